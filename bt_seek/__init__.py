@@ -1,0 +1,44 @@
+"""bt-seek: behaviour trees for source-seeking robots, built on py_trees.
+
+The public API, which plugins (the built-in ones included) use and nothing
+more:
+
+- :class:`SeekBehaviour`, :class:`RunContext`, :data:`Status`: writing behaviours.
+- :class:`World`, :class:`Pose`, :class:`SignalSample`, :class:`GroundTruth`,
+  :data:`RANGE_DIRECTIONS`, :data:`BEAM_ANGLES`: writing worlds.
+- :class:`Sensor`, :class:`FieldModel`, :class:`Probe`: writing sensors.
+- :class:`Param`, :class:`Section`, :class:`BtSeekError`: declaring and
+  checking options, and reporting mistakes to people.
+- :class:`SimClock`, :class:`WallClock`, :func:`stream`: time and randomness.
+- :func:`load_tree_file`, :class:`Runner`: running trees from Python.
+"""
+
+from .behaviour import READ, WRITE, RunContext, SeekBehaviour, Status
+from .clock import Clock, SimClock, WallClock
+from .config import Section
+from .errors import BtSeekError
+from .params import Param
+from .rng import stream
+from .sensor import FieldModel, Probe, Sensor
+from .world import BEAM_ANGLES, RANGE_DIRECTIONS, GroundTruth, Pose, SignalSample, World
+
+__version__ = "0.1.0"
+
+
+def __getattr__(name: str):  # the runner pulls in more; load it on first use
+    if name in ("Runner", "RunResult"):
+        from . import runner
+
+        return getattr(runner, name)
+    if name == "load_tree_file":
+        from .treefile import load_tree_file
+
+        return load_tree_file
+    raise AttributeError(name)
+
+
+__all__ = [
+    "BEAM_ANGLES", "RANGE_DIRECTIONS", "READ", "WRITE", "BtSeekError", "Clock", "FieldModel", "GroundTruth",
+    "Param", "Pose", "Probe", "RunContext", "Runner", "RunResult", "Section", "SeekBehaviour", "Sensor",
+    "SignalSample", "SimClock", "Status", "WallClock", "World", "load_tree_file", "stream",
+]

@@ -1,0 +1,47 @@
+"""The per-run blackboard: what the robot perceives, written by the runner.
+
+py_trees' blackboard is process-global, so each run gets its own namespace,
+cleared when the run starts and when it ends. The runner writes the keys in
+:data:`PERCEPTION_KEYS` every tick; behaviours read them through clients they
+register in ``setup()``, and a few write decision state (``signal_prev``).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import py_trees
+
+#: Keys the runner writes every tick, with what they hold.
+PERCEPTION_KEYS: dict[str, str] = {
+    "t": "time on the run's clock (s)",
+    "signal": "latest raw sensor reading (sensor units), None before the first",
+    "signal_filtered": "moving average of the last `window` readings, None before the first",
+    "signal_seq": "count of readings so far (increments with each new one)",
+    "ranges": "range beams by direction (m), None where out of range",
+    "pose": "pose estimate (bt_seek.Pose)",
+    "flying": "True while airborne",
+}
+#: Keys behaviours write to remember decisions.
+DECISION_KEYS: dict[str, str] = {
+    "signal_prev": "filtered signal at the previous run-or-tumble decision",
+    "declared": "True once the source has been declared",
+    "action": "the last motion behaviour started (run, tumble, avoid, settle, ...)",
+}
+
+_counter = itertools.count()
+
+
+def new_namespace() -> str:
+    """A fresh namespace for one run (unique within the process)."""
+    return f"/bt_seek_run{next(_counter)}"
+
+
+def clear_namespace(namespace: str) -> None:
+    storage = py_trees.blackboard.Blackboard.storage
+    prefix = namespace + "/"
+    for key in [k for k in storage if k.startswith(prefix)]:
+        del storage[key]
+    py_trees.blackboard.Blackboard.metadata = {
+        k: v for k, v in py_trees.blackboard.Blackboard.metadata.items() if not k.startswith(prefix)
+    }

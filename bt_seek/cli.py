@@ -1,0 +1,164 @@
+"""The ``bt-seek`` command line.
+
+Errors a person made (a bad tree file, an unknown plugin, a wrong parameter)
+print one line naming the file, the line and the valid choices, and exit with
+status 2; ``--debug`` adds the traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import click
+
+from .errors import BtSeekError
+
+EXIT_USAGE = 2
+
+
+def _fail(exc: BaseException, debug: bool) -> None:
+    if debug:
+        traceback.print_exception(exc)
+    if isinstance(exc, BtSeekError):
+        click.echo(f"bt-seek: error: {exc}", err=True)
+        sys.exit(EXIT_USAGE)
+    click.echo(f"bt-seek: internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)",
+               err=True)
+    sys.exit(1)
+
+
+def _guarded(debug: bool, fn: Callable[[], Any]) -> Any:
+    try:
+        return fn()
+    except KeyboardInterrupt:
+        click.echo("bt-seek: interrupted", err=True)
+        sys.exit(130)
+    except Exception as exc:  # noqa: BLE001 - the CLI is where errors become messages
+        _fail(exc, debug)
+
+
+debug_option = click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="bt-seek")
+def main() -> None:
+    """Behaviour trees for source-seeking robots."""
+
+
+@main.command()
+@click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--seed", type=int, default=None, help="Seed of the run (default: the tree file's run.seed).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Record folder (default: a new folder under runs/).")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a parameter (fwd_velocity=0.15) or a dotted setting (scenario.success_radius=0.3).")
+@click.option("--world", default=None, help="World plugin to run in (default: the tree file's world).")
+@click.option("--max-time", type=float, default=None, help="End the run after this many (simulated) seconds.")
+@click.option("--no-record", is_flag=True, help="Write no run record.")
+@click.option("--force", is_flag=True, help="Replace the record in an existing --out folder.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress line, only the summary.")
+@debug_option
+def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ...], world: str | None,
+        max_time: float | None, no_record: bool, force: bool, quiet: bool, debug: bool) -> None:
+    """Run TREE (a YAML tree file) until the source is declared, the drone lands or time runs out."""
+
+    def go() -> None:
+        from .record import choose_record_dir
+        from .runner import Runner
+        from .treefile import load_tree_file
+
+        sets = list(overrides)
+        if max_time is not None:
+            sets.append(f"run.max_time={max_time}")
+        tf = load_tree_file(tree, overrides=sets, world=world, seed=seed)
+        record_dir = None if no_record else choose_record_dir(out, tree.stem, tf.run["seed"], force)
+        runner = Runner(tf, record_dir=record_dir, progress=None if quiet else _progress_printer(), force=force)
+        result = runner.run()
+        if not quiet and sys.stderr.isatty():
+            click.echo("", err=True)
+        click.echo(_summary_line(result.summary, record_dir))
+
+    _guarded(debug, go)
+
+
+def _progress_printer() -> Callable[[Any], None]:
+    tty = sys.stderr.isatty()
+    state = {"next": 0.0}
+
+    def show(p: Any) -> None:
+        dist = f"{p.distance:6.2f} m from source" if p.distance is not None else ""
+        line = f"t {p.t:7.1f}/{p.max_time:.0f} s  {dist}  {p.action or '-':<8}"
+        if tty:
+            click.echo("\r" + line, nl=False, err=True)
+        elif p.t >= state["next"]:
+            state["next"] = p.t + max(30.0, p.max_time / 10)
+            click.echo(line, err=True)
+
+    return show
+
+
+def _summary_line(s: dict[str, Any], record_dir: Path | None) -> str:
+    where = f" -> {record_dir}" if record_dir is not None else ""
+    stats = (f"{s['sim_time_s']:.1f} s simulated, {s['ticks']} ticks, path {s['path_length_m']:.2f} m, "
+             f"{s['collisions']} collisions, final distance {s['final_distance_m']:.2f} m")
+    if s["found"]:
+        head = f"found the source at {s['declared_distance_m']:.2f} m after {s['declared_time_s']:.1f} s"
+    elif s["false_declaration"]:
+        head = (f"FALSE declaration {s['declared_distance_m']:.2f} m from the source "
+                f"(success radius {s['success_radius_m']:.2f} m)")
+    else:
+        head = f"source not found ({s['outcome']})"
+    return f"{head}: {stats}{where}"
+
+
+@main.command("list")
+@click.option("--params", "show_params", is_flag=True, help="Show each plugin's parameters.")
+@debug_option
+def list_(show_params: bool, debug: bool) -> None:
+    """List the worlds, sensors and behaviours found through entry points, and the control nodes."""
+
+    def go() -> None:
+        from .nodes import ALIASES, CONTROL_NODES
+        from .registry import registry
+        from .treefile import CORE_PARAMS, RUN_PARAMS
+
+        reg = registry()
+        for kind, title in (("world", "Worlds"), ("sensor", "Sensors"), ("behaviour", "Behaviours")):
+            click.echo(f"{title} (entry points {'bt_seek.' + kind + 's'}):")
+            for info in reg.info(kind):
+                try:
+                    obj = reg.load(kind, info.name)
+                    desc = obj.description or (obj.__doc__ or "").strip().splitlines()[0]
+                    extra = f" [{obj.units}, {obj.rate_hz:g} Hz]" if kind == "sensor" else ""
+                except BtSeekError as exc:
+                    obj, desc, extra = None, f"BROKEN: {exc}", ""
+                click.echo(f"  {info.name:<16} {desc}{extra}  ({info.distribution})")
+                if show_params and obj is not None:
+                    for p in obj.params:
+                        click.echo(f"      {p.describe()}")
+        click.echo("Control nodes (py_trees composites and decorators):")
+        for node in CONTROL_NODES.values():
+            alias = [a for a, t in ALIASES.items() if t == node.type]
+            names = node.type + (f" (= {', '.join(alias)})" if alias else "")
+            click.echo(f"  {names:<16} {node.kind}: {node.description}")
+            if show_params:
+                for p in node.params:
+                    click.echo(f"      {p.describe()}")
+        if show_params:
+            click.echo("Run settings (run:):")
+            for p in RUN_PARAMS:
+                click.echo(f"      {p.describe()}")
+            click.echo("Core parameters (parameters:):")
+            for p in CORE_PARAMS:
+                click.echo(f"      {p.describe()}")
+
+    _guarded(debug, go)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

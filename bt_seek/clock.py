@@ -1,0 +1,68 @@
+"""The one clock every timed thing in bt-seek reads.
+
+py_trees' own ``Timer`` and ``Timeout`` read the wall clock, which would make a
+simulated run depend on how fast the CPU is. bt-seek injects a clock instead:
+a :class:`SimClock` that only moves when the simulation steps it (never
+sleeping), or a :class:`WallClock` for hardware, which reads the monotonic
+clock and really waits.
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+
+
+class Clock(ABC):
+    """Seconds since the start of the run."""
+
+    @abstractmethod
+    def now(self) -> float:
+        """Current time in seconds since the run started."""
+
+    @abstractmethod
+    def wait_until(self, t: float) -> None:
+        """Let time pass until ``t``; simulated clocks jump, wall clocks wait."""
+
+
+class SimClock(Clock):
+    """Simulated time that advances only when told to.
+
+    Time is kept as an integer count of nanoseconds so that a million small
+    steps add up exactly, which keeps runs bit-for-bit reproducible.
+    """
+
+    def __init__(self) -> None:
+        self._ns = 0
+
+    def now(self) -> float:
+        return self._ns * 1e-9
+
+    @property
+    def ns(self) -> int:
+        return self._ns
+
+    def advance_ns(self, dt_ns: int) -> None:
+        if dt_ns < 0:
+            raise ValueError("a clock never runs backwards")
+        self._ns += dt_ns
+
+    def wait_until(self, t: float) -> None:
+        target = round(t * 1e9)
+        if target > self._ns:
+            self._ns = target
+
+
+class WallClock(Clock):
+    """Monotonic wall time, for worlds that run in real time (hardware)."""
+
+    def __init__(self) -> None:
+        self._t0 = time.monotonic()
+
+    def now(self) -> float:
+        return time.monotonic() - self._t0
+
+    def wait_until(self, t: float) -> None:
+        delay = t - self.now()
+        if delay > 0:
+            time.sleep(delay)  # wall clock: hardware only, never in simulation

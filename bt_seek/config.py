@@ -1,0 +1,117 @@
+"""Configuration sections that remember where they came from.
+
+Tree files are parsed into :class:`Section` mappings that carry the file name
+and the line of every key, so that whoever reads a value -- the core's tree
+loader or a plugin checking its scenario -- can point at the exact line when
+the value is wrong. Plugins receive their part of the tree file as a Section.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Mapping
+from typing import Any
+
+from .errors import BtSeekError
+from .params import Param
+
+
+class Section(Mapping[str, Any]):
+    """A read-only mapping from a tree file, with a line for each key.
+
+    Args:
+        data: the mapping's values (nested mappings are Sections too).
+        file: the file it was read from (for messages).
+        line: the line where the mapping starts.
+        key_lines: the line of each key.
+        where: a dotted path of this section inside the file, for messages.
+    """
+
+    def __init__(
+        self,
+        data: Mapping[str, Any] | None = None,
+        *,
+        file: str | None = None,
+        line: int | None = None,
+        key_lines: Mapping[str, int] | None = None,
+        where: str = "",
+    ) -> None:
+        self._data = dict(data or {})
+        self.file = file
+        self.line = line
+        self.key_lines = dict(key_lines or {})
+        self.where = where
+
+    # Mapping protocol
+    def __getitem__(self, key: str) -> Any:
+        return self._data[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __repr__(self) -> str:
+        return f"Section({self._data!r})"
+
+    def line_of(self, key: str | None = None) -> int | None:
+        """The line of ``key``, or of the section itself."""
+        if key is not None and key in self.key_lines:
+            return self.key_lines[key]
+        return self.line
+
+    def error(self, message: str, key: str | None = None, **kwargs: Any) -> BtSeekError:
+        """A :class:`BtSeekError` located at ``key`` (or at the section)."""
+        return BtSeekError(message, file=self.file, line=self.line_of(key), **kwargs)
+
+    def path(self, key: str) -> str:
+        return f"{self.where}.{key}" if self.where else key
+
+    def sub(self, key: str) -> Section:
+        """The nested section at ``key`` (an empty one if absent)."""
+        value = self._data.get(key)
+        if value is None:
+            return Section(file=self.file, line=self.line_of(key), where=self.path(key))
+        if not isinstance(value, Section):
+            raise self.error(f"'{self.path(key)}' must be a mapping, not {type(value).__name__}", key)
+        return value
+
+    def check_keys(self, allowed: Iterable[str]) -> None:
+        """Refuse keys that are not in ``allowed``, naming the close matches."""
+        allowed = list(allowed)
+        for key in self._data:
+            if key not in allowed:
+                raise self.error(
+                    f"unknown key '{self.path(key)}'", key, choices=allowed, wrong=str(key)
+                )
+
+    def value(self, param: Param) -> Any:
+        """Read ``param`` from this section, checked and converted; its default if absent."""
+        if param.name not in self._data:
+            return param.default
+        return self._coerce(param)
+
+    def _coerce(self, param: Param) -> Any:
+        try:
+            return param.coerce(self._data[param.name], where=self.path(param.name))
+        except BtSeekError as exc:
+            raise exc.located(self.file, self.line_of(param.name)) from None
+
+    def read(self, params: Iterable[Param], *, strict: bool = True) -> dict[str, Any]:
+        """Read every declared param; with ``strict``, unknown keys are errors."""
+        params = list(params)
+        if strict:
+            self.check_keys(p.name for p in params)
+        return {p.name: (self._coerce(p) if p.name in self._data else p.default) for p in params}
+
+    def to_plain(self) -> dict[str, Any]:
+        """A plain-dict copy (nested Sections and lists converted)."""
+        return {k: _plain(v) for k, v in self._data.items()}
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, Section):
+        return value.to_plain()
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    return value

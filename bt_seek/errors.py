@@ -1,0 +1,71 @@
+"""The one error type bt-seek raises for things a person got wrong.
+
+Every mistake in a tree file, a command line or a plugin name becomes a
+:class:`BtSeekError` that knows where it happened (file and line) and what the
+valid choices were, so the CLI can print one line a person can act on and exit
+with status 2. Anything else that escapes is a bug in bt-seek or in a plugin.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+
+class BtSeekError(Exception):
+    """A user-facing error: one line, with its location and the valid choices.
+
+    Args:
+        message: what is wrong, in the user's terms.
+        file: the file the problem is in, if any.
+        line: 1-based line in ``file`` where it applies, if known.
+        choices: the valid alternatives; close matches to ``wrong`` are put first.
+        wrong: the value the user typed, used to rank ``choices``.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        file: str | None = None,
+        line: int | None = None,
+        choices: Iterable[str] | None = None,
+        wrong: str | None = None,
+    ) -> None:
+        self.message = message
+        self.file = file
+        self.line = line
+        self.choices = sorted(set(choices)) if choices is not None else None
+        self.wrong = wrong
+        super().__init__(self.format())
+
+    def located(self, file: str | None, line: int | None = None) -> BtSeekError:
+        """Return this error with a location filled in where it had none."""
+        if self.file is None and file is not None:
+            self.file = file
+        if self.line is None and line is not None:
+            self.line = line
+        self.args = (self.format(),)
+        return self
+
+    def format(self) -> str:
+        where = ""
+        if self.file:
+            where = f"{self.file}:{self.line}: " if self.line else f"{self.file}: "
+        text = where + self.message
+        if self.choices is not None:
+            close = close_matches(self.wrong, self.choices) if self.wrong else []
+            if close:
+                text += f"; did you mean {' or '.join(repr(c) for c in close)}?"
+            text += f" (valid: {', '.join(self.choices) if self.choices else 'none installed'})"
+        return text
+
+    def __str__(self) -> str:
+        return self.format()
+
+
+def close_matches(word: str, choices: Iterable[str], n: int = 3) -> list[str]:
+    """The choices that look like ``word``, best first (case-insensitive)."""
+    by_lower = {c.lower(): c for c in choices}
+    hits = difflib.get_close_matches(word.lower(), list(by_lower), n=n, cutoff=0.6)
+    return [by_lower[h] for h in hits]

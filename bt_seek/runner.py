@@ -1,0 +1,228 @@
+"""The runner: tick the tree at a fixed rate on the world's one clock.
+
+Each tick the runner writes what the robot perceives to the blackboard, ticks
+the tree once, records a trajectory row, checks whether the run is over and
+lets the world run until the next tick. In simulation the world jumps its
+clock; on hardware it waits. The runner itself never sleeps and never reads
+the wall clock except to report how long the run took.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import py_trees
+
+from .behaviour import WRITE, RunContext
+from .blackboard import clear_namespace, new_namespace
+from .errors import BtSeekError
+from .filters import MovingAverage
+from .record import RunRecord
+from .registry import Registry, registry as default_registry
+from .sensor import Sensor
+from .treefile import BuiltTree, TreeFile, build_tree
+from .world import RANGE_DIRECTIONS, World
+
+Status = py_trees.common.Status
+
+
+@dataclass
+class Progress:
+    t: float
+    max_time: float
+    ticks: int
+    distance: float | None
+    action: str
+
+
+@dataclass
+class RunResult:
+    summary: dict[str, Any]
+    record_dir: Path | None
+    events: list[tuple[float, str, str]] = field(default_factory=list)
+
+
+def make_sensor(tf: TreeFile, reg: Registry) -> Sensor:
+    try:
+        cls = reg.load("sensor", tf.sensor.name)
+    except BtSeekError as exc:
+        raise exc.located(tf.path, tf.sensor.line) from None
+    return cls(tf.sensor.options.read(cls.params))
+
+
+def make_world(tf: TreeFile, reg: Registry, sensor: Sensor) -> World:
+    try:
+        cls = reg.load("world", tf.world.name)
+    except BtSeekError as exc:
+        raise exc.located(tf.path, tf.world.line) from None
+    options = tf.world.options.read(cls.params)
+    try:
+        return cls(options=options, scenario=tf.scenario, sensor=sensor, seed=tf.run["seed"])
+    except BtSeekError as exc:
+        raise exc.located(tf.path, tf.scenario.line) from None
+
+
+class Runner:
+    """One run of a tree file in a world.
+
+    Args:
+        tf: the loaded tree file (with overrides applied).
+        reg: where plugins come from (the installed entry points by default).
+        record_dir: where to write the run record, or ``None`` for no record.
+        progress: called about once per simulated second.
+    """
+
+    def __init__(
+        self,
+        tf: TreeFile,
+        reg: Registry | None = None,
+        record_dir: Path | None = None,
+        progress: Callable[[Progress], None] | None = None,
+        force: bool = False,
+    ) -> None:
+        self.tf = tf
+        self.reg = reg or default_registry()
+        self.record_dir = record_dir
+        self.progress = progress
+        self.force = force
+        # everything that can be wrong with the input fails here, before anything is written
+        self.sensor = make_sensor(tf, self.reg)
+        self.built: BuiltTree = build_tree(tf, self.reg)
+        self.world = make_world(tf, self.reg, self.sensor)
+
+    def run(self) -> RunResult:
+        tf, world = self.tf, self.world
+        namespace = new_namespace()
+        ctx = RunContext(world=world, clock=world.clock, namespace=namespace, seed=tf.run["seed"])
+        tree = py_trees.trees.BehaviourTree(self.built.root)
+        record = RunRecord(self.record_dir, force=self.force) if self.record_dir is not None else None
+        wall0 = time.perf_counter()  # reporting only; the run reads world.clock
+        outcome = "timeout"
+        interrupted = False
+        declared_at: dict[str, Any] | None = None
+        t, tick, path_length, start_distance = 0.0, 0, 0.0, None
+        try:
+            tree.setup(context=ctx)
+            bb = py_trees.blackboard.Client(name="runner", namespace=namespace)
+            for key in ("t", "signal", "signal_filtered", "signal_seq", "ranges", "pose", "flying",
+                        "signal_prev", "declared"):
+                bb.register_key(key, access=WRITE)
+            bb.signal_prev = None
+            bb.declared = False
+            if record is not None:
+                record.copy_tree_file(tf.path)
+                record.write_json("scene.json", world.static_scene())
+            filt = MovingAverage(self.built.core["window"])
+            period_ns = round(1e9 / tf.run["tick_hz"])
+            max_time = tf.run["max_time"]
+            truth0 = world.ground_truth()
+            start_distance = truth0.distance_to_source if truth0 else None
+            last_xy = (truth0.x, truth0.y) if truth0 else None
+            path_length = 0.0
+            last_seq = -1
+            seen_events = 0
+            tick = 0
+            next_progress = 0.0
+            has_flown = False
+            while True:
+                t = tick * period_ns * 1e-9
+                sample = world.signal()
+                if sample is not None and sample.seq != last_seq:
+                    last_seq = sample.seq
+                    filt.push(sample.value)
+                pose = world.pose()
+                ranges = world.ranges()
+                bb.t = t
+                bb.signal = sample.value if sample is not None else None
+                bb.signal_filtered = filt.value
+                bb.signal_seq = last_seq
+                bb.ranges = ranges
+                bb.pose = pose
+                bb.flying = world.flying
+                tree.tick()
+                truth = world.ground_truth()
+                if truth is not None and last_xy is not None:
+                    path_length += math.hypot(truth.x - last_xy[0], truth.y - last_xy[1])
+                    last_xy = (truth.x, truth.y)
+                tip = tree.tip()
+                action = (getattr(tip, "action", None) or "") if tip is not None else ""
+                for ev_t, kind, _detail in ctx.events[seen_events:]:
+                    if kind == "declared" and declared_at is None:
+                        declared_at = {"t": ev_t, "distance": truth.distance_to_source if truth else None,
+                                       "success_radius": truth.success_radius if truth else None}
+                if record is not None:
+                    record.row((
+                        tick, t, pose.x, pose.y, pose.z, pose.yaw, bb.signal, filt.value, bb.signal_prev,
+                        *(ranges.get(d) for d in RANGE_DIRECTIONS), action,
+                        tip.name if tip is not None else "",
+                        truth.x if truth else None, truth.y if truth else None,
+                        truth.distance_to_source if truth else None, truth.collisions if truth else None,
+                    ))
+                seen_events = len(ctx.events)
+                tick += 1
+                if world.flying:
+                    has_flown = True
+                if self.progress is not None and t >= next_progress:
+                    next_progress += 1.0
+                    self.progress(Progress(t, max_time, tick, truth.distance_to_source if truth else None,
+                                           action))
+                if declared_at is not None and world.landed:
+                    outcome = "declared"
+                    break
+                if has_flown and world.landed:
+                    outcome = "landed"
+                    break
+                if t >= max_time:
+                    outcome = "timeout"
+                    break
+                world.advance((tick * period_ns) * 1e-9)
+        except KeyboardInterrupt:
+            outcome, interrupted = "interrupted", True
+        finally:
+            try:
+                tree.shutdown()
+            finally:
+                world.close()
+                clear_namespace(namespace)
+                if record is not None:
+                    record.close()
+        wall = time.perf_counter() - wall0
+        truth = world.ground_truth()
+        found = bool(declared_at and declared_at["distance"] is not None
+                     and declared_at["distance"] <= declared_at["success_radius"])
+        summary = {
+            "found": found,
+            "outcome": "found" if found else ("false_declaration" if declared_at else outcome),
+            "false_declaration": bool(declared_at) and not found,
+            "declared_time_s": declared_at["t"] if declared_at else None,
+            "declared_distance_m": declared_at["distance"] if declared_at else None,
+            "sim_time_s": t,
+            "wall_time_s": wall,
+            "real_time_factor": t / wall if wall > 0 else None,
+            "ticks": tick,
+            "seed": tf.run["seed"],
+            "path_length_m": path_length,
+            "collisions": truth.collisions if truth else None,
+            "start_distance_m": start_distance,
+            "final_distance_m": truth.distance_to_source if truth else None,
+            "success_radius_m": truth.success_radius if truth else None,
+            "tree": tf.path,
+            "tree_name": tf.name,
+            "world": tf.world.name,
+            "sensor": tf.sensor.name,
+            "sensor_units": self.sensor.units,
+            "tick_hz": tf.run["tick_hz"],
+            "max_time_s": tf.run["max_time"],
+            "overrides": {k: v for k, v in tf.overrides.items()},
+            "events": [{"t": e[0], "kind": e[1], "detail": e[2]} for e in ctx.events],
+        }
+        if record is not None:
+            record.write_json("summary.json", summary)
+        if interrupted:
+            raise KeyboardInterrupt
+        return RunResult(summary, self.record_dir, list(ctx.events))

@@ -1,0 +1,100 @@
+"""The Sensor contract: a named scalar signal with units, a rate and noise.
+
+A sensor plugin declares what it measures once and gives one binding per kind
+of world it supports: ``sim_binding()`` returns a :class:`FieldModel` (the
+source's field plus the sensor's dynamics and noise); a hardware world asks for
+its own kind (for example the log variables of a Crazyflie deck driver). A new
+sensor is a new plugin registered in ``bt_seek.sensors``; nothing in the core
+changes.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .errors import BtSeekError
+from .params import Param
+
+
+@dataclass(frozen=True)
+class Probe:
+    """Where and when a simulated world asks a sensor for a reading.
+
+    Attributes:
+        t: simulated time (s).
+        x, y, z: the sensor's position (m).
+        source: the source's position (x, y, z) in metres.
+        line_of_sight: ``line_of_sight(a, b)`` is False when an obstacle lies
+            on the straight segment between points ``a`` and ``b`` (x, y).
+    """
+
+    t: float
+    x: float
+    y: float
+    z: float
+    source: tuple[float, float, float]
+    line_of_sight: Callable[[tuple[float, float], tuple[float, float]], bool]
+
+
+class FieldModel(ABC):
+    """A sensor's simulation binding: the field, the sensor's dynamics and noise.
+
+    Attributes:
+        noise_scale: multiplies every noise term (0 gives the noiseless field
+            through the sensor's dynamics); a world sets it from its options.
+    """
+
+    noise_scale: float = 1.0
+
+    @abstractmethod
+    def reset(self, rng: np.random.Generator, probe: Probe) -> None:
+        """Start a new episode; ``probe`` is the robot's starting place."""
+
+    @abstractmethod
+    def sample(self, probe: Probe) -> float:
+        """One reading at ``probe``; called at the sensor's rate, in time order."""
+
+    @abstractmethod
+    def expected(self, x: float, y: float, z: float, source: tuple[float, float, float]) -> float:
+        """The noiseless steady field at a point (for maps, baselines and checks)."""
+
+
+class Sensor(ABC):
+    """A scalar sensor, registered in the ``bt_seek.sensors`` entry-point group.
+
+    Class attributes:
+        units: the units of the signal (``lux``, ``degC``, ``dBm``, ``packets/s``).
+        rate_hz: how often a new reading arrives.
+        params: the sensor's options (the ``sensor:`` section of a tree file).
+        description: one line for ``bt-seek list``.
+
+    Args:
+        options: the checked values of ``params``.
+    """
+
+    units: ClassVar[str] = ""
+    rate_hz: ClassVar[float] = 0.0
+    params: ClassVar[tuple[Param, ...]] = ()
+    description: ClassVar[str] = ""
+
+    def __init__(self, options: dict[str, Any]) -> None:
+        self.options = options
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.rate_hz
+
+    def binding(self, kind: str) -> Any:
+        """This sensor's binding for a world of ``kind``, or a clear error."""
+        method = getattr(self, f"{kind}_binding", None)
+        if method is None:
+            have = [n[: -len("_binding")] for n in dir(self) if n.endswith("_binding") and n != "binding"]
+            raise BtSeekError(
+                f"sensor {type(self).__name__} cannot be used in a '{kind}' world", choices=have, wrong=kind
+            )
+        return method()

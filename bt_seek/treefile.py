@@ -1,0 +1,323 @@
+"""Tree files: reading them, applying command-line overrides, building the tree.
+
+A tree file (YAML) holds everything a run needs besides the seed: the
+behaviour tree, the parameters its behaviours share (the paper's Table I),
+the sensor, the world and the scenario. See ``docs/tree-files.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import py_trees
+import yaml
+
+from .config import Section
+from .errors import BtSeekError
+from .nodes import ALIASES, CONTROL_NODES
+from .params import Param
+from .registry import Registry
+from .yamlfile import LocatedList, load_yaml, read_text
+
+TOP_KEYS = ("version", "name", "description", "sensor", "world", "scenario", "run", "parameters", "tree")
+FORMAT_VERSION = 1
+
+#: Options of the ``run:`` section.
+RUN_PARAMS: tuple[Param, ...] = (
+    Param("tick_hz", float, 10.0, unit="Hz", min=0.1, max=1000.0, description="how often the tree is ticked"),
+    Param("max_time", float, 600.0, unit="s", min=0.0, description="the run ends after this much (simulated) time"),
+    Param("seed", int, 0, min=0, max=2**63 - 1, description="seed of every random stream in the run"),
+)
+#: Parameters the core itself reads from ``parameters:`` (besides the behaviours').
+CORE_PARAMS: tuple[Param, ...] = (
+    Param("window", int, 10, unit="samples", min=1, max=100_000,
+          description="moving-average window of the signal filter (the paper: 10 light, 30 heat)"),
+)
+
+
+@dataclass
+class PluginChoice:
+    """A plugin named in a tree file, with its options section."""
+
+    name: str
+    options: Section
+    line: int | None
+
+
+@dataclass
+class TreeFile:
+    path: str
+    name: str
+    description: str
+    sensor: PluginChoice
+    world: PluginChoice
+    scenario: Section
+    run: dict[str, Any]
+    parameters: Section
+    tree: Any
+    tree_line: int | None
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``key=value`` from ``--set``; the value is read as YAML (``0.15``, ``true``, ``[1, 2]``)."""
+    if "=" not in text:
+        raise BtSeekError(f"--set {text!r}: expected key=value")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    if not key:
+        raise BtSeekError(f"--set {text!r}: the key is empty")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError:
+        value = raw
+    return key, value
+
+
+def load_tree_file(
+    path: str | Path,
+    *,
+    overrides: list[str] | None = None,
+    world: str | None = None,
+    seed: int | None = None,
+) -> TreeFile:
+    """Read and check a tree file's sections and apply the command-line overrides."""
+    file = str(path)
+    doc = load_yaml(read_text(path), file)
+    if not isinstance(doc, Section):
+        raise BtSeekError("a tree file is a mapping with keys " + ", ".join(TOP_KEYS), file=file, line=1)
+    doc.check_keys(TOP_KEYS)
+    version = doc.get("version", FORMAT_VERSION)
+    if version != FORMAT_VERSION:
+        raise doc.error(f"unsupported format version {version!r}", "version", choices=[str(FORMAT_VERSION)],
+                        wrong=str(version))
+    for key in ("sensor", "world", "tree"):
+        if key not in doc:
+            raise doc.error(f"missing '{key}:' section")
+
+    data = {k: doc[k] for k in doc}
+    lines = dict(doc.key_lines)
+    plain: dict[str, Any] = {}
+    for item in overrides or []:
+        key, value = parse_override(item)
+        head, _, rest = key.partition(".")
+        if rest and head in ("scenario", "sensor", "world", "run"):
+            data[head] = _set_path(data.get(head), head, rest.split("."), value, file, doc.line_of(head))
+        elif rest:
+            raise BtSeekError(f"--set {key}: dotted keys start with scenario., sensor., world. or run.",
+                              choices=["scenario", "sensor", "world", "run"], wrong=head)
+        else:
+            plain[key] = value
+    if world is not None:
+        data["world"] = world  # another world's options do not carry over
+    doc = Section(data, file=file, line=doc.line, key_lines=lines)
+
+    run_section = doc.sub("run")
+    run = run_section.read(RUN_PARAMS)
+    if seed is not None:
+        run["seed"] = RUN_PARAMS[2].coerce(seed, "--seed")
+
+    name = doc.get("name", Path(file).stem)
+    if not isinstance(name, str):
+        raise doc.error("'name' must be text", "name")
+    return TreeFile(
+        path=file,
+        name=name,
+        description=str(doc.get("description", "")),
+        sensor=_choice(doc, "sensor"),
+        world=_choice(doc, "world"),
+        scenario=doc.sub("scenario"),
+        run=run,
+        parameters=doc.sub("parameters"),
+        tree=doc["tree"],
+        tree_line=doc.line_of("tree"),
+        overrides=plain,
+    )
+
+
+def _set_path(node: Any, head: str, keys: list[str], value: Any, file: str, line: int | None) -> Section:
+    if isinstance(node, str) and head in ("sensor", "world"):
+        node = Section({"type": node}, file=file, line=line, where=head)
+    if node is None:
+        node = Section(file=file, line=line, where=head)
+    if not isinstance(node, Section):
+        raise BtSeekError(f"--set {head}.{'.'.join(keys)}: '{head}' is not a mapping", file=file, line=line)
+    data = dict(node)
+    if len(keys) == 1:
+        data[keys[0]] = value
+    else:
+        data[keys[0]] = _set_path(data.get(keys[0]), node.path(keys[0]), keys[1:], value, file, node.line_of(keys[0]))
+    return Section(data, file=file, line=node.line, key_lines=node.key_lines, where=node.where)
+
+
+def _choice(doc: Section, key: str) -> PluginChoice:
+    value = doc[key]
+    line = doc.line_of(key)
+    if isinstance(value, str):
+        return PluginChoice(value, Section(file=doc.file, line=line, where=key), line)
+    if isinstance(value, Section):
+        kind = value.get("type")
+        if not isinstance(kind, str):
+            raise value.error(f"'{key}' needs 'type: <name>' (or just '{key}: <name>')", "type")
+        options = Section({k: v for k, v in value.items() if k != "type"}, file=doc.file, line=value.line,
+                          key_lines=value.key_lines, where=key)
+        return PluginChoice(kind, options, value.line_of("type"))
+    raise doc.error(f"'{key}' must be a plugin name or a mapping with 'type'", key)
+
+
+# -- building the py_trees tree ------------------------------------------------
+
+@dataclass
+class BuiltTree:
+    """A py_trees tree built from a tree file, with what the build resolved."""
+
+    root: py_trees.behaviour.Behaviour
+    core: dict[str, Any]  # values of CORE_PARAMS
+    node_lines: dict[str, int | None]  # node name -> line in the file
+
+
+class _TreeBuilder:
+    def __init__(self, tf: TreeFile, registry: Registry) -> None:
+        self.tf = tf
+        self.registry = registry
+        self.file = tf.path
+        self.used: set[str] = set()
+        self.names: dict[str, int | None] = {}
+        self.counts: dict[str, int] = {}
+        self.behaviour_params: dict[str, Param] = {p.name: p for p in CORE_PARAMS}
+
+    def shared(self, param: Param, node: str) -> tuple[bool, Any]:
+        """A value for ``param`` from --set or the parameters block, if either has one."""
+        if param.name in self.tf.overrides:
+            self.used.add(param.name)
+            try:
+                return True, param.coerce(self.tf.overrides[param.name], f"--set {param.name}")
+            except BtSeekError as exc:
+                raise BtSeekError(exc.message) from None
+        if param.name in self.tf.parameters:
+            self.used.add(param.name)
+            return True, self.tf.parameters.value(param)
+        return False, None
+
+    def build(self) -> BuiltTree:
+        root = self.node(self.tf.tree, self.tf.tree_line, "tree", 0)
+        core = {}
+        for p in CORE_PARAMS:
+            found, value = self.shared(p, "core")
+            core[p.name] = value if found else p.default
+        known = sorted(self.behaviour_params)
+        for key in self.tf.parameters:
+            if key not in self.used:
+                raise self.tf.parameters.error(
+                    f"parameter '{key}' is not taken by any node in this tree", key, choices=known, wrong=key)
+        for key in self.tf.overrides:
+            if key not in self.used:
+                raise BtSeekError(f"--set {key}: no node in this tree takes a parameter '{key}' "
+                                  "(dotted keys reach scenario., sensor., world., run.)",
+                                  choices=known, wrong=key)
+        return BuiltTree(root, core, self.names)
+
+    def node(self, spec: Any, line: int | None, where: str, depth: int) -> py_trees.behaviour.Behaviour:
+        if isinstance(spec, str):
+            kind, body = spec, Section(file=self.file, line=line, where=where)
+        elif isinstance(spec, Section) and len(spec) == 1:
+            kind = next(iter(spec))
+            body = spec[kind]
+            line = spec.line_of(kind)
+            if body is None:
+                body = Section(file=self.file, line=line, where=where)
+            if not isinstance(body, Section):
+                raise BtSeekError(f"the body of '{kind}' must be a mapping of its settings, not {body!r}",
+                                  file=self.file, line=line)
+        else:
+            found = ", ".join(map(str, spec)) if isinstance(spec, Section) else repr(spec)
+            raise BtSeekError(f"a node is a node type, or a mapping with one key, the node type (found: {found})",
+                              file=self.file, line=getattr(spec, "line", line))
+        kind = ALIASES.get(kind, kind)
+        if kind in CONTROL_NODES:
+            return self.control(kind, body, line, depth)
+        return self.leaf(kind, body, line)
+
+    def unique_name(self, body: Section, kind: str, line: int | None) -> str:
+        name = body.get("name")
+        if name is not None:
+            if not isinstance(name, str) or not name:
+                raise body.error("'name' must be non-empty text", "name")
+            if name in self.names:
+                raise body.error(f"duplicate node name '{name}' (first on line {self.names[name]})", "name")
+        else:
+            n = self.counts.get(kind, 0) + 1
+            self.counts[kind] = n
+            name = kind if n == 1 else f"{kind}#{n}"
+            while name in self.names:
+                n += 1
+                name = f"{kind}#{n}"
+            self.counts[kind] = n
+        self.names[name] = line
+        return name
+
+    def control(self, kind: str, body: Section, line: int | None, depth: int) -> py_trees.behaviour.Behaviour:
+        spec = CONTROL_NODES[kind]
+        structural = "children" if spec.kind == "composite" else "child"
+        allowed = ["name", structural] + [p.name for p in spec.params]
+        body.check_keys(allowed)
+        name = self.unique_name(body, kind, line)
+        values = {p.name: body.value(p) for p in spec.params}
+        for p in spec.params:
+            if values[p.name] is None and p.required:
+                raise BtSeekError(f"{kind} '{name}' needs '{p.name}'", file=self.file, line=line)
+        if spec.kind == "composite":
+            children_spec = body.get("children")
+            if not isinstance(children_spec, LocatedList) or not children_spec:
+                raise BtSeekError(f"{kind} '{name}' needs 'children:', a list of nodes", file=self.file,
+                                  line=body.line_of("children") or line)
+            children = [self.node(c, children_spec.item_lines[i], f"{name}[{i}]", depth + 1)
+                        for i, c in enumerate(children_spec)]
+            return spec.build(name=name, children=children, **values)
+        child_spec = body.get("child")
+        if child_spec is None:
+            raise BtSeekError(f"{kind} '{name}' needs 'child:', one node", file=self.file, line=line)
+        if isinstance(child_spec, LocatedList):
+            raise BtSeekError(f"{kind} '{name}' decorates one node: 'child:' must not be a list",
+                              file=self.file, line=body.line_of("child"))
+        child = self.node(child_spec, body.line_of("child"), f"{name}.child", depth + 1)
+        return spec.build(name=name, child=child, **values)
+
+    def leaf(self, kind: str, body: Section, line: int | None) -> py_trees.behaviour.Behaviour:
+        try:
+            cls = self.registry.load("behaviour", kind)
+        except BtSeekError as exc:
+            if exc.choices is not None:  # unknown: offer control nodes too
+                raise BtSeekError(f"unknown node type '{kind}'", file=self.file, line=line,
+                                  choices=list(exc.choices) + list(CONTROL_NODES) + list(ALIASES),
+                                  wrong=kind) from None
+            raise exc.located(self.file, line) from None
+        params = {p.name: p for p in cls.params}
+        self.behaviour_params.update(params)
+        for key in body:
+            if key != "name" and key not in params:
+                raise body.error(f"{kind} has no parameter '{key}'", key, choices=["name", *params], wrong=key)
+        name = self.unique_name(body, kind, line)
+        values: dict[str, Any] = {}
+        for p in cls.params:
+            found, value = self.shared(p, name)
+            if p.name in self.tf.overrides:
+                values[p.name] = value
+            elif p.name in body:
+                values[p.name] = body.value(p)
+            elif found:
+                values[p.name] = value
+            elif p.required:
+                raise BtSeekError(f"{kind} '{name}' needs parameter '{p.name}' ({p.describe()}); set it on the "
+                                  "node or in 'parameters:'", file=self.file, line=line)
+        try:
+            return cls(name=name, **values)
+        except (TypeError, ValueError) as exc:
+            raise BtSeekError(f"{kind} '{name}': {exc}", file=self.file, line=line) from None
+
+
+def build_tree(tf: TreeFile, registry: Registry) -> BuiltTree:
+    """Build the py_trees tree of ``tf`` with behaviours from ``registry``."""
+    return _TreeBuilder(tf, registry).build()

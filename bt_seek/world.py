@@ -1,0 +1,152 @@
+"""The World contract: what a robot can do and perceive.
+
+A world mirrors cflib's MotionCommander velocity API so that a tree written
+against the simulation flies unchanged on a Crazyflie: take off, land, a
+body-frame velocity setpoint, stop. It reports what the robot may perceive
+(pose estimate, range beams, the sensor's latest sample) and, separately, the
+ground truth it has (true pose, collisions, distance to the source), which
+metrics use and behaviours never see.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from .clock import Clock
+from .config import Section
+from .params import Param
+
+#: The Multi-ranger deck's beams, in the order they are recorded.
+RANGE_DIRECTIONS: tuple[str, ...] = ("front", "back", "left", "right", "up")
+#: The horizontal beams, with their angle from the nose (radians, counter-clockwise).
+BEAM_ANGLES: dict[str, float] = {"front": 0.0, "left": math.pi / 2, "back": math.pi, "right": -math.pi / 2}
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Position (m) and heading (rad, counter-clockwise from +x) in the world frame."""
+
+    x: float
+    y: float
+    z: float
+    yaw: float
+
+
+@dataclass(frozen=True)
+class SignalSample:
+    """One reading of the scalar sensor.
+
+    Attributes:
+        value: the reading, in the sensor's units.
+        t: the time it was taken, on the world's clock.
+        seq: increments by one with every new reading, so a consumer can tell
+            a fresh sample from the one it has already seen.
+    """
+
+    value: float
+    t: float
+    seq: int
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """What a world knows that the robot does not. Used only for metrics."""
+
+    x: float
+    y: float
+    yaw: float
+    source: tuple[float, float]
+    distance_to_source: float
+    collisions: int
+    in_collision: bool
+    success_radius: float
+
+
+class World(ABC):
+    """A place a robot flies in: a simulation or a real drone.
+
+    Subclasses are registered in the ``bt_seek.worlds`` entry-point group.
+
+    Class attributes:
+        kind: which sensor binding the world needs (``"sim"``, ``"crazyflie"``);
+            a sensor provides a ``<kind>_binding()`` method for each kind it supports.
+        params: the world's own options (``world:`` section of a tree file).
+        description: one line for ``bt-seek list``.
+
+    Args:
+        options: the checked values of ``params``.
+        scenario: the tree file's ``scenario:`` section; the world checks it.
+        sensor: the sensor instance the robot carries.
+        seed: the run's seed; derive streams with :func:`bt_seek.rng.stream`.
+    """
+
+    kind: ClassVar[str] = ""
+    params: ClassVar[tuple[Param, ...]] = ()
+    description: ClassVar[str] = ""
+
+    clock: Clock
+
+    def __init__(self, *, options: dict[str, Any], scenario: Section, sensor: Any, seed: int) -> None:
+        self.options = options
+        self.scenario = scenario
+        self.sensor = sensor
+        self.seed = seed
+
+    # -- commands (MotionCommander-like, never blocking) -------------------
+    @abstractmethod
+    def take_off(self, height: float, velocity: float) -> None:
+        """Start climbing to ``height`` metres at ``velocity`` m/s."""
+
+    @abstractmethod
+    def land(self, velocity: float) -> None:
+        """Start descending to the ground at ``velocity`` m/s."""
+
+    @abstractmethod
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        """Body-frame velocity setpoint: forward m/s, left m/s, yaw rate rad/s (CCW)."""
+
+    def stop(self) -> None:
+        """Hover in place."""
+        self.set_velocity(0.0, 0.0, 0.0)
+
+    # -- perception --------------------------------------------------------
+    @abstractmethod
+    def pose(self) -> Pose:
+        """The robot's own pose estimate."""
+
+    @abstractmethod
+    def ranges(self) -> dict[str, float | None]:
+        """Range beam readings in metres by direction; ``None`` when out of range."""
+
+    @abstractmethod
+    def signal(self) -> SignalSample | None:
+        """The sensor's latest sample, or ``None`` before the first one."""
+
+    @property
+    @abstractmethod
+    def flying(self) -> bool:
+        """True once airborne at the commanded height, until landing starts."""
+
+    @property
+    @abstractmethod
+    def landed(self) -> bool:
+        """True when on the ground (before take-off and after landing)."""
+
+    # -- time --------------------------------------------------------------
+    @abstractmethod
+    def advance(self, until: float) -> None:
+        """Let the world run until ``until`` seconds on its clock."""
+
+    # -- ground truth (None where a world has none) --------------------------
+    def ground_truth(self) -> GroundTruth | None:
+        return None
+
+    def static_scene(self) -> dict[str, Any]:
+        """Arena, obstacles, source and start, for records and pictures (may be empty)."""
+        return {}
+
+    def close(self) -> None:
+        """Release resources; on hardware, make sure the drone is down."""

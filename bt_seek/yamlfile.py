@@ -1,0 +1,109 @@
+"""Reading YAML into :class:`Section` mappings that remember their lines.
+
+Only YAML's plain data types are built (PyYAML's safe constructors): a tag that
+asks for a Python object is an error, not code execution. Size, depth and the
+number of nodes (after alias expansion) are bounded so a hostile file fails
+quickly instead of exhausting memory.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .config import Section
+from .errors import BtSeekError
+
+MAX_BYTES = 1 << 20
+MAX_DEPTH = 100
+MAX_NODES = 50_000
+
+
+class LocatedList(list):  # type: ignore[type-arg]
+    """A list from a YAML file, with the line of each item."""
+
+    def __init__(self, items: list[Any], line: int, item_lines: list[int]) -> None:
+        super().__init__(items)
+        self.line = line
+        self.item_lines = item_lines
+
+
+def read_text(path: str | Path) -> str:
+    p = Path(path)
+    if not p.exists():
+        raise BtSeekError("no such file", file=str(path))
+    if not p.is_file():
+        raise BtSeekError("not a file", file=str(path))
+    size = p.stat().st_size
+    if size > MAX_BYTES:
+        raise BtSeekError(f"file is {size} bytes; tree files are limited to {MAX_BYTES} bytes", file=str(path))
+    try:
+        return p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise BtSeekError(f"not UTF-8 text (byte {exc.start})", file=str(path)) from None
+
+
+def load_yaml(text: str, file: str) -> Any:
+    """Parse one YAML document into Sections, LocatedLists and scalars."""
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            raise BtSeekError("the file is empty", file=file, line=1)
+        return _Builder(loader, file).build(node, 0, "")
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = mark.line + 1 if mark is not None else None
+        what = exc.problem or exc.context or "invalid YAML"
+        raise BtSeekError(f"invalid YAML: {what}", file=file, line=line) from None
+    except yaml.YAMLError as exc:
+        raise BtSeekError(f"invalid YAML: {exc}", file=file) from None
+    finally:
+        loader.dispose()
+
+
+class _Builder:
+    def __init__(self, loader: yaml.SafeLoader, file: str) -> None:
+        self.loader = loader
+        self.file = file
+        self.count = 0
+
+    def build(self, node: yaml.Node, depth: int, where: str) -> Any:
+        self.count += 1
+        line = node.start_mark.line + 1
+        if self.count > MAX_NODES:
+            raise BtSeekError(f"more than {MAX_NODES} YAML nodes (after aliases); refusing", file=self.file,
+                              line=line)
+        if depth > MAX_DEPTH:
+            raise BtSeekError(f"nested more than {MAX_DEPTH} deep; refusing", file=self.file, line=line)
+        if isinstance(node, yaml.MappingNode):
+            self.loader.flatten_mapping(node)  # merge keys (<<)
+            data: dict[str, Any] = {}
+            lines: dict[str, int] = {}
+            for key_node, value_node in node.value:
+                key = self._scalar(key_node)
+                kline = key_node.start_mark.line + 1
+                if not isinstance(key, str):
+                    raise BtSeekError(f"keys must be text, not {key!r}", file=self.file, line=kline)
+                if key in data:
+                    raise BtSeekError(f"duplicate key '{key}' (first on line {lines[key]})", file=self.file,
+                                      line=kline)
+                path = f"{where}.{key}" if where else key
+                data[key] = self.build(value_node, depth + 1, path)
+                lines[key] = kline
+            return Section(data, file=self.file, line=line, key_lines=lines, where=where)
+        if isinstance(node, yaml.SequenceNode):
+            items = [self.build(n, depth + 1, f"{where}[{i}]") for i, n in enumerate(node.value)]
+            return LocatedList(items, line, [n.start_mark.line + 1 for n in node.value])
+        return self._scalar(node)
+
+    def _scalar(self, node: yaml.Node) -> Any:
+        if not isinstance(node, yaml.ScalarNode):
+            raise BtSeekError("keys must be plain text", file=self.file, line=node.start_mark.line + 1)
+        try:
+            return self.loader.construct_object(node, deep=True)
+        except yaml.constructor.ConstructorError as exc:
+            raise BtSeekError(f"unsupported YAML tag {node.tag!r} (tree files hold plain data only)",
+                              file=self.file, line=node.start_mark.line + 1) from None

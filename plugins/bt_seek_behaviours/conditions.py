@@ -1,0 +1,75 @@
+"""The conditions a run-and-tumble tree chooses with."""
+
+from __future__ import annotations
+
+from bt_seek import Param, SeekBehaviour, Status
+
+HORIZONTAL = ("front", "back", "left", "right")
+
+OBST_THRESHOLD = Param("obst_threshold", float, 0.5, unit="m", min=0.0, max=4.0,
+                       description="an obstacle closer than this on any horizontal beam triggers avoidance")
+STOP_THRESHOLD = Param("stop_threshold", float, None, unit="signal units",
+                       description="the filtered signal at which the source is declared")
+
+
+def nearest_beam(ranges: dict[str, float | None]) -> tuple[str | None, float]:
+    """The horizontal beam with the shortest reading, and that reading."""
+    best, dist = None, float("inf")
+    for d in HORIZONTAL:
+        r = ranges.get(d)
+        if r is not None and r < dist:
+            best, dist = d, r
+    return best, dist
+
+
+class ObstacleNear(SeekBehaviour):
+    """Succeed when a horizontal range beam reads under ``obst_threshold``."""
+
+    params = (OBST_THRESHOLD,)
+    reads = ("ranges",)
+    description = "min(horizontal ranges) < obst_threshold"
+
+    def update(self) -> Status:
+        beam, dist = nearest_beam(self.bb.ranges)
+        if beam is not None and dist < self.p.obst_threshold:
+            self.feedback_message = f"{beam} {dist:.2f} m"
+            return Status.SUCCESS
+        return Status.FAILURE
+
+
+class SignalAbove(SeekBehaviour):
+    """Succeed when the filtered signal has reached ``stop_threshold``."""
+
+    params = (STOP_THRESHOLD,)
+    reads = ("signal_filtered",)
+    description = "filtered signal >= stop_threshold"
+
+    def update(self) -> Status:
+        value = self.bb.signal_filtered
+        return Status.SUCCESS if value is not None and value >= self.p.stop_threshold else Status.FAILURE
+
+
+class SignalImproved(SeekBehaviour):
+    """Succeed when the filtered signal beats its value at the previous decision.
+
+    This is the run-or-tumble decision of Algorithm 1 (``signal strength >
+    prev strength``). Each evaluation is a decision: the current filtered
+    value becomes ``signal_prev`` for the next one. The first decision has
+    nothing to compare with and succeeds, so the robot runs to get a baseline.
+    """
+
+    params = (Param("margin", float, 0.0, unit="signal units", min=0.0,
+                    description="how much the signal must beat the previous value by"),)
+    reads = ("signal_filtered",)
+    writes = ("signal_prev",)
+    description = "filtered signal > signal at the previous decision (+ margin); records the new value"
+
+    def update(self) -> Status:
+        value = self.bb.signal_filtered
+        prev = self.bb.signal_prev
+        self.bb.signal_prev = value
+        if value is None:
+            return Status.FAILURE
+        if prev is None or value > prev + self.p.margin:
+            return Status.SUCCESS
+        return Status.FAILURE

@@ -1,0 +1,56 @@
+"""Light intensity from a point source, as a BH1750 ambient-light sensor reads it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bt_seek import FieldModel, Param, Probe, Sensor
+
+# Fit to the paper's light-seeking flights (fire as the light source), I = b + K / (r^2 + h^2):
+# K 56 lux m^2, h 0.19 m, R2 0.96 (seed-data README, "What fits to them").
+K_LUX_M2 = 56.0
+H_M = 0.19
+LUX_STEP = 0.833  # BH1750 high-resolution mode quantum seen in the flight logs
+REL_NOISE = 0.12  # 11-15 % multiplicative noise seen in flight
+
+
+class LightModel(FieldModel):
+    def __init__(self, k: float, h: float, ambient: float, rel_noise: float) -> None:
+        self.k, self.h, self.ambient, self.rel_noise = k, h, ambient, rel_noise
+        self.rng: np.random.Generator | None = None
+
+    def reset(self, rng: np.random.Generator, probe: Probe) -> None:
+        self.rng = rng
+
+    def expected(self, x: float, y: float, z: float, source: tuple[float, float, float]) -> float:
+        r2 = (x - source[0]) ** 2 + (y - source[1]) ** 2
+        return self.ambient + self.k / (r2 + self.h * self.h)
+
+    def sample(self, probe: Probe) -> float:
+        assert self.rng is not None, "reset() first"
+        value = self.expected(probe.x, probe.y, probe.z, probe.source)
+        if self.noise_scale > 0:
+            value *= max(0.0, 1.0 + self.noise_scale * self.rel_noise * self.rng.standard_normal())
+        value = round(value / LUX_STEP) * LUX_STEP
+        return float(min(max(value, 0.0), 65535.0))
+
+
+class Light(Sensor):
+    """BH1750 light intensity (lux) of a point source: inverse square with source height."""
+
+    units = "lux"
+    rate_hz = 1.0 / 0.120  # a reading every 120 ms (paper, section II)
+    description = "BH1750 light (lux): ambient + K/(r^2 + h^2), quantised, multiplicative noise"
+    params = (
+        Param("k", float, K_LUX_M2, unit="lux m^2", min=0.0, description="source strength K"),
+        Param("h", float, H_M, unit="m", min=0.0, description="source height above the sensor plane"),
+        Param("ambient", float, 2.0, unit="lux", min=0.0, description="background light"),
+        Param("rel_noise", float, REL_NOISE, min=0.0, max=2.0,
+              description="standard deviation of the multiplicative noise"),
+    )
+
+    def sim_binding(self) -> LightModel:
+        o = self.options
+        return LightModel(o["k"], o["h"], o["ambient"], o["rel_noise"])
+
+

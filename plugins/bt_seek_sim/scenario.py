@@ -1,0 +1,228 @@
+"""Scenarios: the arena, the obstacles, the source and the start, from a tree file.
+
+Obstacles and the start can be given exactly or generated from the run's
+seed (count, size range, placement, keep-out around the source and start),
+so that a scenario with ``random_obstacles`` is a family of episodes, one
+per seed, each reproducible.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bt_seek import BtSeekError, Param, Section, stream
+
+
+@dataclass(frozen=True)
+class Disc:
+    x: float
+    y: float
+    r: float
+
+    def clearance(self, px: float, py: float) -> float:
+        return math.hypot(px - self.x, py - self.y) - self.r
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box, centre (x, y), size (w, h)."""
+
+    x: float
+    y: float
+    w: float
+    h: float
+
+    def clearance(self, px: float, py: float) -> float:
+        dx = max(abs(px - self.x) - self.w / 2, 0.0)
+        dy = max(abs(py - self.y) - self.h / 2, 0.0)
+        if dx == 0.0 and dy == 0.0:
+            return -min(self.w / 2 - abs(px - self.x), self.h / 2 - abs(py - self.y))
+        return math.hypot(dx, dy)
+
+
+Obstacle = Disc | Box
+
+
+@dataclass
+class Scenario:
+    width: float
+    height: float
+    source: tuple[float, float]
+    start: tuple[float, float]
+    start_yaw: float
+    success_radius: float
+    ceiling: float | None
+    obstacles: list[Obstacle] = field(default_factory=list)
+
+    def clearance(self, x: float, y: float) -> float:
+        """Distance from a point to the nearest obstacle or wall (negative inside one)."""
+        walls = min(x, y, self.width - x, self.height - y)
+        return min([walls] + [o.clearance(x, y) for o in self.obstacles])
+
+    def to_json(self) -> dict:
+        return {
+            "arena": [self.width, self.height],
+            "source": list(self.source),
+            "start": list(self.start),
+            "start_yaw_deg": math.degrees(self.start_yaw),
+            "success_radius": self.success_radius,
+            "ceiling": self.ceiling,
+            "obstacles": [
+                {"disc": [o.x, o.y, o.r]} if isinstance(o, Disc) else {"box": [o.x, o.y, o.w, o.h]}
+                for o in self.obstacles
+            ],
+        }
+
+
+SCENARIO_KEYS = ("arena", "source", "start", "start_yaw", "start_distance", "success_radius", "ceiling",
+                 "obstacles", "random_obstacles")
+SUCCESS_RADIUS = Param("success_radius", float, 0.5, unit="m", min=0.0,
+                       description="a declaration within this distance of the source counts as found")
+START_YAW = Param("start_yaw", float, None, unit="deg", optional=True,
+                  description="initial heading; random when absent")
+CEILING = Param("ceiling", float, None, unit="m", min=0.0, optional=True,
+                description="ceiling height for the up beam; none when absent")
+RANDOM_PARAMS = (
+    Param("count", int, 0, min=0, max=1000, description="how many obstacles to generate"),
+    Param("shape", str, "disc", choices=("disc", "box"), description="obstacle shape"),
+    Param("placement", str, "uniform", choices=("uniform", "path"),
+          description="anywhere in the arena, or near the straight path from start to source"),
+    Param("clearance", float, 0.5, unit="m", min=0.0, description="keep-out around the source and the start"),
+    Param("gap", float, 0.3, unit="m", min=0.0, description="least free space between two obstacles"),
+)
+
+
+def _point(section: Section, key: str, size: int = 2) -> tuple[float, ...]:
+    value = section[key]
+    if (not isinstance(value, list) or len(value) != size
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                       for v in value)):
+        raise section.error(f"'{section.path(key)}' must be a list of {size} numbers (m), not {value!r}", key)
+    return tuple(float(v) for v in value)
+
+
+def _range(section: Section, key: str) -> tuple[float, float]:
+    value = section[key]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = [value, value]
+    lo, hi = _point(Section({key: value}, file=section.file, line=section.line_of(key), where=section.where), key)
+    if lo < 0 or hi < lo:
+        raise section.error(f"'{section.path(key)}' must be [min, max] with 0 <= min <= max", key)
+    return lo, hi
+
+
+def parse(section: Section, seed: int, drone_radius: float) -> Scenario:
+    """Check a tree file's ``scenario:`` section and make the episode for ``seed``."""
+    section.check_keys(SCENARIO_KEYS)
+    width, height = _point(section, "arena") if "arena" in section else (4.0, 4.0)
+    if width <= 4 * drone_radius or height <= 4 * drone_radius:
+        raise section.error(f"arena {width} x {height} m is too small for the drone", "arena")
+
+    def inside(p: tuple[float, ...], key: str) -> tuple[float, float]:
+        if not (0 < p[0] < width and 0 < p[1] < height):
+            raise section.error(f"'{key}' {list(p)} is outside the {width} x {height} m arena", key)
+        return p[0], p[1]
+
+    source = inside(_point(section, "source"), "source") if "source" in section else (width / 2, height / 2)
+    success_radius = section.value(SUCCESS_RADIUS)
+    ceiling = section.value(CEILING)
+    yaw_deg = section.value(START_YAW)
+    rng = stream(seed, "scenario")
+
+    obstacles: list[Obstacle] = []
+    given = section.get("obstacles") or []
+    if not isinstance(given, list):
+        raise section.error("'obstacles' must be a list of {disc: [x, y, r]} or {box: [x, y, w, h]}", "obstacles")
+    for i, item in enumerate(given):
+        line = given.item_lines[i] if hasattr(given, "item_lines") else section.line_of("obstacles")
+        if not isinstance(item, Section) or len(item) != 1 or next(iter(item)) not in ("disc", "box"):
+            raise BtSeekError("an obstacle is {disc: [x, y, r]} or {box: [x, y, w, h]}", file=section.file,
+                              line=line, choices=["disc", "box"],
+                              wrong=str(next(iter(item))) if isinstance(item, Section) and item else None)
+        kind = next(iter(item))
+        if kind == "disc":
+            x, y, r = _point(item, "disc", 3)
+            if r <= 0:
+                raise item.error("a disc's radius must be positive", "disc")
+            obstacles.append(Disc(x, y, r))
+        else:
+            x, y, w, h = _point(item, "box", 4)
+            if w <= 0 or h <= 0:
+                raise item.error("a box's width and height must be positive", "box")
+            obstacles.append(Box(x, y, w, h))
+
+    margin = drone_radius * 2
+    if "start" in section:
+        start = inside(_point(section, "start"), "start")
+    else:
+        lo, hi = _range(section, "start_distance") if "start_distance" in section else (1.0, 1.0)
+        start = _random_start(rng, width, height, source, lo, hi, margin, obstacles, drone_radius)
+        if start is None:
+            raise section.error(f"no free start {lo}-{hi} m from the source fits in the arena", "start_distance")
+    start_yaw = math.radians(yaw_deg) if yaw_deg is not None else float(rng.uniform(-math.pi, math.pi))
+
+    spec = section.sub("random_obstacles")
+    if spec:
+        opts = spec.read((*RANDOM_PARAMS,), strict=False)
+        spec.check_keys([p.name for p in RANDOM_PARAMS] + ["size"])
+        size = _range(spec, "size") if "size" in spec else (0.1, 0.3)
+        obstacles += _generate(rng, opts, size, width, height, source, start, obstacles, drone_radius)
+
+    scenario = Scenario(width, height, source, start, start_yaw, success_radius, ceiling, obstacles)
+    if scenario.clearance(*start) < drone_radius:
+        raise section.error(f"the start {list(start)} is inside an obstacle or a wall", "start")
+    return scenario
+
+
+def _random_start(rng: np.random.Generator, width: float, height: float, source: tuple[float, float],
+                  lo: float, hi: float, margin: float, obstacles: list[Obstacle],
+                  drone_radius: float) -> tuple[float, float] | None:
+    for _ in range(1000):
+        d = rng.uniform(lo, hi)
+        a = rng.uniform(-math.pi, math.pi)
+        x, y = source[0] + d * math.cos(a), source[1] + d * math.sin(a)
+        if margin <= x <= width - margin and margin <= y <= height - margin and all(
+                o.clearance(x, y) > 2 * drone_radius for o in obstacles):
+            return x, y
+    return None
+
+
+def _generate(rng: np.random.Generator, opts: dict, size: tuple[float, float], width: float, height: float,
+              source: tuple[float, float], start: tuple[float, float], existing: list[Obstacle],
+              drone_radius: float) -> list[Obstacle]:
+    out: list[Obstacle] = []
+    keep_out = opts["clearance"]
+    for _ in range(opts["count"]):
+        for _attempt in range(2000):
+            r = rng.uniform(*size)
+            if opts["placement"] == "path":
+                f = rng.uniform(0.25, 0.75)
+                ox = start[0] + f * (source[0] - start[0])
+                oy = start[1] + f * (source[1] - start[1])
+                spread = 0.25 * math.hypot(source[0] - start[0], source[1] - start[1])
+                x, y = ox + rng.normal(0, spread * 0.5), oy + rng.normal(0, spread * 0.5)
+            else:
+                x, y = rng.uniform(0, width), rng.uniform(0, height)
+            cand: Obstacle = Disc(x, y, r) if opts["shape"] == "disc" else Box(x, y, 2 * r, 2 * r)
+            # keep the obstacle clear of walls by a passage, of the source and start, and of others
+            if min(x - r, y - r, width - x - r, height - y - r) < opts["gap"]:
+                continue
+            if cand.clearance(*source) < keep_out or cand.clearance(*start) < keep_out:
+                continue
+            if any(_gap(cand, o) < opts["gap"] for o in existing + out):
+                continue
+            out.append(cand)
+            break
+        else:
+            raise BtSeekError(f"could not place {opts['count']} obstacles with these keep-outs; "
+                              "use fewer or smaller ones")
+    return out
+
+
+def _gap(a: Obstacle, b: Obstacle) -> float:
+    ra = a.r if isinstance(a, Disc) else math.hypot(a.w, a.h) / 2
+    rb = b.r if isinstance(b, Disc) else math.hypot(b.w, b.h) / 2
+    return math.hypot(a.x - b.x, a.y - b.y) - ra - rb

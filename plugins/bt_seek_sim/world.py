@@ -1,0 +1,258 @@
+"""The pymunk simulation world: a walled arena, obstacles, a drone, its beams and its sensor.
+
+Units are SI throughout (metres, seconds, radians). The drone is a 112 mm
+disc, a dynamic pymunk body whose velocity tracks the commanded body-frame
+setpoint through a first-order response (the Crazyflie's velocity loop), so
+it cannot teleport and cannot pass through an obstacle: pymunk's solver keeps
+it out, and every contact that begins is counted as a collision. pymunk's
+default collision slop (0.1) is sized for pixels; here it is a tenth of a
+millimetre. Time advances only in fixed physics steps on a SimClock.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pymunk
+
+from bt_seek import (
+    BEAM_ANGLES,
+    FieldModel,
+    GroundTruth,
+    Param,
+    Pose,
+    Probe,
+    Section,
+    Sensor,
+    SignalSample,
+    SimClock,
+    World,
+    stream,
+)
+
+from . import scenario as scenario_mod
+
+DRONE, OBSTACLE = 1, 2
+_CAT_DRONE, _CAT_OBSTACLE = 0b01, 0b10
+_BEAMS = tuple(BEAM_ANGLES.items())
+
+
+class SimWorld(World):
+    """A 2-D pymunk arena with a simulated Crazyflie flying at a fixed height."""
+
+    kind = "sim"
+    description = "pymunk simulation: walled arena, disc/box obstacles, multiranger, simulated sensor"
+    params = (
+        Param("physics_hz", float, 100.0, unit="Hz", min=10.0, max=10_000.0, description="physics step rate"),
+        Param("drone_radius", float, 0.056, unit="m", min=0.005, max=1.0,
+              description="the drone's radius (Crazyflie 2.1: 112 mm across)"),
+        Param("velocity_tau", float, 0.3, unit="s", min=0.0, max=10.0,
+              description="time constant of the velocity response to a setpoint"),
+        Param("yaw_tau", float, 0.05, unit="s", min=0.0, max=10.0,
+              description="time constant of the yaw-rate response"),
+        Param("range_max", float, 4.0, unit="m", min=0.1, max=100.0,
+              description="range beyond which a beam reads nothing (VL53L1X: about 4 m)"),
+        Param("range_hz", float, 10.0, unit="Hz", min=0.1, max=1000.0, description="range beam refresh rate"),
+        Param("range_noise", float, 1.0, min=0.0, max=100.0,
+              description="scale of the range noise (0: exact readings)"),
+        Param("sensor_noise", float, 1.0, min=0.0, max=100.0,
+              description="scale passed to the sensor model's noise (0: noiseless)"),
+    )
+
+    def __init__(self, *, options: dict[str, Any], scenario: Section, sensor: Sensor, seed: int) -> None:
+        super().__init__(options=options, scenario=scenario, sensor=sensor, seed=seed)
+        self.clock = SimClock()
+        self.radius = options["drone_radius"]
+        self.sc = scenario_mod.parse(scenario, seed, self.radius)
+        self._dt_ns = round(1e9 / options["physics_hz"])
+        self._range_ns = round(1e9 / options["range_hz"])
+        self._sensor_ns = round(1e9 / sensor.rate_hz)
+        self._range_rng = stream(seed, "world", "ranges")
+        self._build_space()
+        # flight state
+        self._z = 0.0
+        self._z_target = 0.0
+        self._z_rate = 0.0
+        self._mode = "landed"  # landed | climbing | flying | landing
+        self._cmd = (0.0, 0.0, 0.0)
+        self._yaw = self.sc.start_yaw
+        self._yaw_rate = 0.0
+        self._collisions = 0
+        self._contacts = 0
+        # sensor
+        self.model: FieldModel = sensor.binding("sim")
+        self.model.noise_scale = options["sensor_noise"]
+        self._source3 = (self.sc.source[0], self.sc.source[1], 0.0)
+        self.model.reset(stream(seed, "sensor", type(sensor).__name__), self._probe())
+        self._sample: SignalSample | None = None
+        self._seq = -1
+        self._next_sample_ns = 0
+        self._next_range_ns = 0
+        self._ranges: dict[str, float | None] = {}
+        self._on_schedule()
+
+    # -- construction ---------------------------------------------------------
+    def _build_space(self) -> None:
+        sc = self.sc
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.collision_slop = 1e-4
+        space.iterations = 20
+        static = space.static_body
+        walls = [((0, 0), (sc.width, 0)), ((sc.width, 0), (sc.width, sc.height)),
+                 ((sc.width, sc.height), (0, sc.height)), ((0, sc.height), (0, 0))]
+        shapes: list[pymunk.Shape] = [pymunk.Segment(static, a, b, 0.0) for a, b in walls]
+        for o in sc.obstacles:
+            if isinstance(o, scenario_mod.Disc):
+                shapes.append(pymunk.Circle(static, o.r, (o.x, o.y)))
+            else:
+                hw, hh = o.w / 2, o.h / 2
+                shapes.append(pymunk.Poly(static, [(o.x - hw, o.y - hh), (o.x + hw, o.y - hh),
+                                                   (o.x + hw, o.y + hh), (o.x - hw, o.y + hh)]))
+        for s in shapes:
+            s.collision_type = OBSTACLE
+            s.filter = pymunk.ShapeFilter(categories=_CAT_OBSTACLE)
+            s.elasticity = 0.0
+            s.friction = 0.0
+        body = pymunk.Body(0.027, math.inf)
+        body.position = sc.start
+        drone = pymunk.Circle(body, self.radius)
+        drone.collision_type = DRONE
+        drone.filter = pymunk.ShapeFilter(categories=_CAT_DRONE)
+        drone.elasticity = 0.0
+        drone.friction = 0.0
+        space.add(body, drone, *shapes)
+        space.on_collision(DRONE, OBSTACLE, begin=self._begin_contact, separate=self._end_contact)
+        self.space, self.body = space, body
+        self._beam_filter = pymunk.ShapeFilter(mask=_CAT_OBSTACLE)
+
+    def _begin_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        self._collisions += 1
+        self._contacts += 1
+
+    def _end_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        self._contacts = max(0, self._contacts - 1)
+
+    # -- commands ---------------------------------------------------------------
+    def take_off(self, height: float, velocity: float) -> None:
+        self._z_target, self._z_rate, self._mode = height, velocity, "climbing"
+
+    def land(self, velocity: float) -> None:
+        if self._mode != "landed":
+            self._z_target, self._z_rate, self._mode = 0.0, velocity, "landing"
+            self._cmd = (0.0, 0.0, 0.0)
+
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        if self._mode in ("flying", "climbing"):
+            self._cmd = (vx, vy, yaw_rate)
+
+    # -- perception ---------------------------------------------------------------
+    def pose(self) -> Pose:
+        x, y = self.body.position
+        return Pose(x, y, self._z, self._yaw)
+
+    def ranges(self) -> dict[str, float | None]:
+        return self._ranges
+
+    def signal(self) -> SignalSample | None:
+        return self._sample
+
+    @property
+    def flying(self) -> bool:
+        return self._mode == "flying"
+
+    @property
+    def landed(self) -> bool:
+        return self._mode == "landed"
+
+    def ground_truth(self) -> GroundTruth:
+        x, y = self.body.position
+        sx, sy = self.sc.source
+        return GroundTruth(x, y, self._yaw, self.sc.source, math.hypot(x - sx, y - sy), self._collisions,
+                           self._contacts > 0, self.sc.success_radius)
+
+    def static_scene(self) -> dict[str, Any]:
+        return {**self.sc.to_json(), "drone_radius": self.radius, "sensor_units": self.sensor.units}
+
+    # -- time -----------------------------------------------------------------------
+    def advance(self, until: float) -> None:
+        until_ns = round(until * 1e9)
+        clock = self.clock
+        while clock.ns < until_ns:
+            step = min(self._dt_ns, until_ns - clock.ns)
+            self._step(step * 1e-9)
+            clock.advance_ns(step)
+            self._on_schedule()
+
+    def _step(self, dt: float) -> None:
+        opts = self.options
+        vx_b, vy_b, wz = self._cmd
+        if self._mode == "landed":
+            vx_b = vy_b = wz = 0.0
+        # yaw: first-order response of the rate, integrated
+        tau_w = opts["yaw_tau"]
+        self._yaw_rate += (wz - self._yaw_rate) * (1.0 - math.exp(-dt / tau_w) if tau_w > 0 else 1.0)
+        self._yaw = (self._yaw + self._yaw_rate * dt + math.pi) % (2 * math.pi) - math.pi
+        c, s = math.cos(self._yaw), math.sin(self._yaw)
+        tx, ty = c * vx_b - s * vy_b, s * vx_b + c * vy_b
+        tau = opts["velocity_tau"]
+        a = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
+        v = self.body.velocity
+        self.body.velocity = (v.x + (tx - v.x) * a, v.y + (ty - v.y) * a)
+        self.space.step(dt)
+        # height: climbs and descents at the commanded rate
+        if self._mode in ("climbing", "landing"):
+            dz = self._z_target - self._z
+            move = math.copysign(min(abs(dz), self._z_rate * dt), dz)
+            self._z += move
+            if abs(self._z_target - self._z) < 1e-9:
+                self._z = self._z_target
+                if self._mode == "climbing":
+                    self._mode = "flying"
+                else:
+                    self._mode = "landed"
+                    self.body.velocity = (0.0, 0.0)
+                    self._yaw_rate = 0.0
+
+    def _on_schedule(self) -> None:
+        ns = self.clock.ns
+        if ns >= self._next_range_ns:
+            self._next_range_ns += self._range_ns
+            self._ranges = self._read_ranges()
+        if ns >= self._next_sample_ns:
+            self._next_sample_ns += self._sensor_ns
+            self._seq += 1
+            value = float(self.model.sample(self._probe()))
+            self._sample = SignalSample(value, ns * 1e-9, self._seq)
+
+    def _probe(self) -> Probe:
+        x, y = self.body.position
+        return Probe(self.clock.now(), x, y, self._z, self._source3, self.line_of_sight)
+
+    def line_of_sight(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
+        return self.space.segment_query_first(a, b, 0.0, self._beam_filter) is None
+
+    def _read_ranges(self) -> dict[str, float | None]:
+        x, y = self.body.position
+        rmax = self.options["range_max"]
+        noise = self.options["range_noise"]
+        out: dict[str, float | None] = {}
+        for name, rel in _BEAMS:
+            a = self._yaw + rel
+            hit = self.space.segment_query_first((x, y), (x + rmax * math.cos(a), y + rmax * math.sin(a)),
+                                                 0.0, self._beam_filter)
+            if hit is None:
+                out[name] = None
+                continue
+            d = hit.alpha * rmax
+            if noise > 0:
+                # provisional VL53L1X noise: ~1 cm near, growing with distance
+                d = max(0.0, d + self._range_rng.normal(0.0, noise * (0.005 + 0.02 * d)))
+            out[name] = d if d <= rmax else None
+        if self.sc.ceiling is None:
+            out["up"] = None
+        else:
+            up = self.sc.ceiling - self._z
+            out["up"] = up if 0 <= up <= rmax else None
+        return out

@@ -1,0 +1,73 @@
+# Heat seeking: find a fire by run-and-tumble, avoiding obstacles (the paper's Algorithm 1).
+#
+#   bt-seek run trees/heat.yaml                     # simulation, seed 0
+#   bt-seek run trees/heat.yaml --seed 3 --set fwd_velocity=0.15
+#
+# The tree is ticked 10 times a second. The root Selector is reactive (memory: false): every
+# tick it checks, in priority order, "source reached?", then "obstacle near?", and only then
+# continues the current run or tumble. Format: docs/tree-files.md.
+version: 1
+name: heat
+description: Heat seeking around a fire with the paper's Table I heat parameters.
+
+sensor: heat            # HDC2010 temperature, degC, 5 Hz (bt-seek list --params shows its options)
+world: sim              # pymunk simulation; on the drone: --world crazyflie
+
+scenario:               # the paper's heat arena: about 8 m^2, 2-3 obstacles in the robot's path
+  arena: [4.0, 2.0]     # width, height (m), walled
+  source: [3.4, 1.0]    # the fire (x, y, m)
+  start_distance: [1.6, 2.0]   # start this far from the fire, at a random free place (seeded)
+  success_radius: 0.5   # a declaration this close to the fire counts as found
+  random_obstacles:
+    count: 2
+    size: [0.1, 0.2]    # radius range (m)
+    placement: path     # near the straight line from start to fire
+    clearance: 0.45     # keep-out around the fire and the start (m)
+
+run:
+  tick_hz: 10
+  max_time: 600         # simulated seconds
+
+parameters:             # Table I (heat seeking), shared by every node that takes them
+  stop_threshold: 20.5  # degC, filtered (about 0.4 m from the fire); Table I says 13 C for that day's air, here it is 15 C
+  fwd_velocity: 0.2     # m/s
+  run_time: 1.0         # s
+  settle_time: 3.0      # s hover after each run: the sensor lags (paper: "stop for 3 sec")
+  ao_time: 0.5          # s strafing away from an obstacle
+  ao_angle: 20.0        # deg turned away afterwards
+  obst_threshold: 0.35  # m
+  window: 30            # samples in the moving average (paper: 30 for heat)
+
+tree:
+  Sequence:
+    name: mission
+    memory: true                      # take off once, then seek
+    children:
+      - TakeOff: {height: 0.3}
+      - Selector:
+          name: seek loop
+          memory: false               # reactive: re-check the higher-priority branches every tick
+          children:
+            - Sequence:
+                name: at source?
+                children:
+                  - SignalAbove       # filtered temperature >= stop_threshold
+                  - SourceDeclared    # declare, stop and land; the run ends
+            - Sequence:
+                name: avoid
+                memory: true          # once avoiding, finish the strafe and turn (ao_time)
+                children:
+                  - ObstacleNear      # min(front, back, left, right) < obst_threshold
+                  - AvoidObstacle
+            - Selector:
+                name: run or tumble
+                memory: true          # one decision, carried out to the end unless pre-empted
+                children:
+                  - Sequence:
+                      name: improving
+                      memory: true
+                      children:
+                        - SignalImproved   # better than at the previous decision?
+                        - Run              # forward at fwd_velocity for run_time
+                        - Settle           # hover settle_time for the sensor to catch up
+                  - Tumble                 # else turn a random 0-180 deg left or right
