@@ -114,6 +114,15 @@ class Runner:
                 bb.register_key(key, access=WRITE)
             bb.signal_prev = None
             bb.declared = False
+            # The perception keys are written every tick straight into the namespace's storage: the
+            # keys are registered above (so py_trees' tooling sees the writer), and this skips the
+            # client's per-write bookkeeping, which otherwise costs a fifth of a tick.
+            storage = py_trees.blackboard.Blackboard.storage
+            k_t, k_sig, k_filt, k_seq, k_rng, k_pose, k_fly = (
+                f"{namespace}/{k}" for k in ("t", "signal", "signal_filtered", "signal_seq", "ranges", "pose",
+                                             "flying"))
+            k_prev = f"{namespace}/signal_prev"
+            root = self.built.root
             if record is not None:
                 record.copy_tree_file(tf.path)
                 record.write_json("scene.json", world.static_scene())
@@ -137,19 +146,19 @@ class Runner:
                     filt.push(sample.value)
                 pose = world.pose()
                 ranges = world.ranges()
-                bb.t = t
-                bb.signal = sample.value if sample is not None else None
-                bb.signal_filtered = filt.value
-                bb.signal_seq = last_seq
-                bb.ranges = ranges
-                bb.pose = pose
-                bb.flying = world.flying
-                tree.tick()
+                storage[k_t] = t
+                storage[k_sig] = sample.value if sample is not None else None
+                storage[k_filt] = filt.value
+                storage[k_seq] = last_seq
+                storage[k_rng] = ranges
+                storage[k_pose] = pose
+                storage[k_fly] = world.flying
+                root.tick_once()
                 truth = world.ground_truth()
                 if truth is not None and last_xy is not None:
                     path_length += math.hypot(truth.x - last_xy[0], truth.y - last_xy[1])
                     last_xy = (truth.x, truth.y)
-                tip = tree.tip()
+                tip = root.tip()
                 action = (getattr(tip, "action", None) or "") if tip is not None else ""
                 for ev_t, kind, _detail in ctx.events[seen_events:]:
                     if kind == "declared" and declared_at is None:
@@ -157,7 +166,7 @@ class Runner:
                                        "success_radius": truth.success_radius if truth else None}
                 if record is not None:
                     record.row((
-                        tick, t, pose.x, pose.y, pose.z, pose.yaw, bb.signal, filt.value, bb.signal_prev,
+                        tick, t, pose.x, pose.y, pose.z, pose.yaw, storage[k_sig], filt.value, storage.get(k_prev),
                         *(ranges.get(d) for d in RANGE_DIRECTIONS), action,
                         tip.name if tip is not None else "",
                         truth.x if truth else None, truth.y if truth else None,

@@ -14,15 +14,18 @@ sensor: heat            # HDC2010 temperature, degC, 5 Hz (bt-seek list --params
 world: sim              # pymunk simulation; on the drone: --world crazyflie
 
 scenario:               # the paper's heat arena: about 8 m^2, 2-3 obstacles in the robot's path
-  arena: [4.0, 2.0]     # width, height (m), walled
-  source: [3.4, 1.0]    # the fire (x, y, m)
-  start_distance: [1.6, 2.0]   # start this far from the fire, at a random free place (seeded)
+  arena: [3.6, 2.2]     # width, height (m), walled: about 8 m^2
+  source: [2.9, 1.1]    # the fire (x, y, m)
+  start_distance: [1.2, 1.8]   # start this far from the fire (the logged flights: 1.1-1.7 m), seeded
   success_radius: 0.5   # a declaration this close to the fire counts as found
   random_obstacles:
     count: 2
     size: [0.1, 0.2]    # radius range (m)
     placement: path     # near the straight line from start to fire
-    clearance: 0.45     # keep-out around the fire and the start (m)
+    clearance: 0.5      # keep-out around the fire and the start (m)
+    gap: 0.7            # least free passage between two obstacles (m): the drone avoids at
+                        # obst_threshold on both sides, so narrower gaps are closed to it
+    wall_gap: 0.3       # ... and between an obstacle and a wall
 
 run:
   tick_hz: 10
@@ -70,4 +73,12 @@ tree:
                         - SignalImproved   # better than at the previous decision?
                         - Run              # forward at fwd_velocity for run_time
                         - Settle           # hover settle_time for the sensor to catch up
-                  - Tumble                 # else turn a random 0-180 deg left or right
+                  - Sequence:
+                      name: tumbling
+                      memory: true
+                      children:
+                        - Tumble           # else turn a random 0-180 deg left or right,
+                        - Run:             # then run that way, so the next decision
+                            name: run after tumble   # compares the new heading
+                        - Settle:
+                            name: settle after tumble

@@ -92,6 +92,8 @@ RANDOM_PARAMS = (
           description="anywhere in the arena, or near the straight path from start to source"),
     Param("clearance", float, 0.5, unit="m", min=0.0, description="keep-out around the source and the start"),
     Param("gap", float, 0.3, unit="m", min=0.0, description="least free space between two obstacles"),
+    Param("wall_gap", float, None, unit="m", min=0.0, optional=True,
+          description="least free space between an obstacle and a wall (default: gap)"),
 )
 
 
@@ -196,19 +198,21 @@ def _generate(rng: np.random.Generator, opts: dict, size: tuple[float, float], w
     out: list[Obstacle] = []
     keep_out = opts["clearance"]
     for _ in range(opts["count"]):
-        for _attempt in range(2000):
+        for attempt in range(4000):
             r = rng.uniform(*size)
-            if opts["placement"] == "path":
-                f = rng.uniform(0.25, 0.75)
+            # "path": near the start-source segment; after 2000 misses, anywhere
+            if opts["placement"] == "path" and attempt < 2000:
+                f = rng.uniform(0.2, 0.8)
                 ox = start[0] + f * (source[0] - start[0])
                 oy = start[1] + f * (source[1] - start[1])
-                spread = 0.25 * math.hypot(source[0] - start[0], source[1] - start[1])
-                x, y = ox + rng.normal(0, spread * 0.5), oy + rng.normal(0, spread * 0.5)
+                spread = 0.3 * math.hypot(source[0] - start[0], source[1] - start[1])
+                x, y = ox + rng.normal(0, spread), oy + rng.normal(0, spread)
             else:
                 x, y = rng.uniform(0, width), rng.uniform(0, height)
             cand: Obstacle = Disc(x, y, r) if opts["shape"] == "disc" else Box(x, y, 2 * r, 2 * r)
             # keep the obstacle clear of walls by a passage, of the source and start, and of others
-            if min(x - r, y - r, width - x - r, height - y - r) < opts["gap"]:
+            wall_gap = opts["gap"] if opts["wall_gap"] is None else opts["wall_gap"]
+            if min(x - r, y - r, width - x - r, height - y - r) < wall_gap:
                 continue
             if cand.clearance(*source) < keep_out or cand.clearance(*start) < keep_out:
                 continue

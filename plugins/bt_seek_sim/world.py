@@ -44,7 +44,7 @@ class SimWorld(World):
     kind = "sim"
     description = "pymunk simulation: walled arena, disc/box obstacles, multiranger, simulated sensor"
     params = (
-        Param("physics_hz", float, 100.0, unit="Hz", min=10.0, max=10_000.0, description="physics step rate"),
+        Param("physics_hz", float, 50.0, unit="Hz", min=10.0, max=10_000.0, description="physics step rate"),
         Param("drone_radius", float, 0.056, unit="m", min=0.005, max=1.0,
               description="the drone's radius (Crazyflie 2.1: 112 mm across)"),
         Param("velocity_tau", float, 0.3, unit="s", min=0.0, max=10.0,
@@ -53,6 +53,9 @@ class SimWorld(World):
               description="time constant of the yaw-rate response"),
         Param("range_max", float, 4.0, unit="m", min=0.1, max=100.0,
               description="range beyond which a beam reads nothing (VL53L1X: about 4 m)"),
+        Param("beam_fov", float, 27.0, unit="deg", min=0.0, max=90.0,
+              description="field of view of each range beam (VL53L1X: 27 deg); the nearest hit in it is read"),
+        Param("beam_rays", int, 3, min=1, max=64, description="rays cast across each beam's field of view"),
         Param("range_hz", float, 10.0, unit="Hz", min=0.1, max=1000.0, description="range beam refresh rate"),
         Param("range_noise", float, 1.0, min=0.0, max=100.0,
               description="scale of the range noise (0: exact readings)"),
@@ -69,6 +72,8 @@ class SimWorld(World):
         self._range_ns = round(1e9 / options["range_hz"])
         self._sensor_ns = round(1e9 / sensor.rate_hz)
         self._range_rng = stream(seed, "world", "ranges")
+        n, fov = options["beam_rays"], math.radians(options["beam_fov"])
+        self._ray_offsets = [0.0] if n == 1 else [fov * (i / (n - 1) - 0.5) for i in range(n)]
         self._build_space()
         # flight state
         self._z = 0.0
@@ -238,14 +243,18 @@ class SimWorld(World):
         rmax = self.options["range_max"]
         noise = self.options["range_noise"]
         out: dict[str, float | None] = {}
+        query = self.space.segment_query_first
         for name, rel in _BEAMS:
-            a = self._yaw + rel
-            hit = self.space.segment_query_first((x, y), (x + rmax * math.cos(a), y + rmax * math.sin(a)),
-                                                 0.0, self._beam_filter)
-            if hit is None:
+            alpha = 2.0
+            for off in self._ray_offsets:
+                a = self._yaw + rel + off
+                hit = query((x, y), (x + rmax * math.cos(a), y + rmax * math.sin(a)), 0.0, self._beam_filter)
+                if hit is not None and hit.alpha < alpha:
+                    alpha = hit.alpha
+            if alpha > 1.0:
                 out[name] = None
                 continue
-            d = hit.alpha * rmax
+            d = alpha * rmax
             if noise > 0:
                 # provisional VL53L1X noise: ~1 cm near, growing with distance
                 d = max(0.0, d + self._range_rng.normal(0.0, noise * (0.005 + 0.02 * d)))
