@@ -1,0 +1,80 @@
+# Light seeking: find a light source by run-and-tumble, avoiding obstacles (the paper's Algorithm 1).
+#
+#   bt-seek run trees/light.yaml                     # simulation, seed 0
+#   bt-seek run trees/light.yaml --seed 7 --out runs/light7 --set fwd_velocity=0.15
+#
+# The tree is ticked 10 times a second. The root Selector is reactive (memory: false): every
+# tick it checks, in priority order, "source reached?", then "obstacle near?", and only then
+# continues the current run or tumble. Format: docs/tree-files.md.
+version: 1
+name: light
+description: Light seeking with the paper's Table I light parameters.
+
+sensor: light           # BH1750 light intensity, lux, every 120 ms (bt-seek list --params shows its options)
+world: sim              # pymunk simulation; on the drone: --world crazyflie
+
+scenario:               # the paper's light arena: about 8 m^2, 2-3 obstacles in the robot's path
+  arena: [3.6, 2.2]     # width, height (m), walled
+  source: [2.9, 1.1]    # the light (x, y, m)
+  start_distance: [1.5, 2.0]   # start this far from the light, at a random free place (seeded)
+  success_radius: 0.5   # a declaration this close to the light counts as found
+  random_obstacles:
+    count: 2
+    size: [0.1, 0.2]    # radius range (m)
+    placement: path     # near the straight line from start to light
+    clearance: 0.6      # keep-out around the light and the start (m)
+    gap: 0.9            # least free passage between two obstacles (m): the drone avoids at
+                        # obst_threshold on both sides, so narrower gaps are closed to it
+    wall_gap: 0.3       # ... and between an obstacle and a wall
+
+run:
+  tick_hz: 10
+  max_time: 600         # simulated seconds
+
+parameters:             # Table I (light seeking), shared by every node that takes them
+  stop_threshold: 800.0 # lux, filtered (about 0.2 m from this source)
+  fwd_velocity: 0.1     # m/s
+  run_time: 1.0         # s
+  ao_time: 2.0          # s strafing away from an obstacle
+  ao_angle: 20.0        # deg turned away afterwards
+  obst_threshold: 0.5   # m
+  window: 10            # samples in the moving average (paper: 10 for light)
+
+tree:
+  Sequence:
+    name: mission
+    memory: true                      # take off once, then seek
+    children:
+      - TakeOff: {height: 0.3}
+      - Selector:
+          name: seek loop
+          memory: false               # reactive: re-check the higher-priority branches every tick
+          children:
+            - Sequence:
+                name: at source?
+                children:
+                  - SignalAbove       # filtered intensity >= stop_threshold
+                  - SourceDeclared    # declare, stop and land; the run ends
+            - Sequence:
+                name: avoid
+                memory: true          # once avoiding, finish the strafe and turn (ao_time)
+                children:
+                  - ObstacleNear      # min(front, back, left, right) < obst_threshold
+                  - AvoidObstacle
+            - Selector:
+                name: run or tumble
+                memory: true          # one decision, carried out to the end unless pre-empted
+                children:
+                  - Sequence:
+                      name: improving
+                      memory: true
+                      children:
+                        - SignalImproved   # better than at the previous decision?
+                        - Run              # forward at fwd_velocity for run_time
+                  - Sequence:
+                      name: tumbling
+                      memory: true
+                      children:
+                        - Tumble           # else turn a random 0-180 deg left or right,
+                        - Run:             # then run that way, so the next decision
+                            name: run after tumble   # compares the new heading
