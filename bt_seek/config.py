@@ -15,6 +15,20 @@ from .errors import BtSeekError
 from .params import Param
 
 
+#: The "line" of a value that came from ``--set`` on the command line.
+FROM_CLI = -1
+
+
+def to_section(value: Any, file: str | None, line: int | None, where: str) -> Any:
+    """Plain dicts (from ``--set`` values) as Sections, recursively; other values unchanged."""
+    if isinstance(value, dict) and not isinstance(value, Section):
+        return Section({k: to_section(v, file, line, f"{where}.{k}") for k, v in value.items()}, file=file,
+                       line=line, key_lines={k: line for k in value}, where=where)
+    if isinstance(value, list):
+        return [to_section(v, file, line, where) for v in value]
+    return value
+
+
 class Section(Mapping[str, Any]):
     """A read-only mapping from a tree file, with a line for each key.
 
@@ -55,14 +69,17 @@ class Section(Mapping[str, Any]):
         return f"Section({self._data!r})"
 
     def line_of(self, key: str | None = None) -> int | None:
-        """The line of ``key``, or of the section itself."""
+        """The line of ``key``, or of the section itself (``FROM_CLI`` for a ``--set`` value)."""
         if key is not None and key in self.key_lines:
             return self.key_lines[key]
         return self.line
 
     def error(self, message: str, key: str | None = None, **kwargs: Any) -> BtSeekError:
         """A :class:`BtSeekError` located at ``key`` (or at the section)."""
-        return BtSeekError(message, file=self.file, line=self.line_of(key), **kwargs)
+        line = self.line_of(key)
+        if line == FROM_CLI:
+            return BtSeekError(message, file="--set", **kwargs)
+        return BtSeekError(message, file=self.file, line=line, **kwargs)
 
     def path(self, key: str) -> str:
         return f"{self.where}.{key}" if self.where else key
@@ -95,7 +112,8 @@ class Section(Mapping[str, Any]):
         try:
             return param.coerce(self._data[param.name], where=self.path(param.name))
         except BtSeekError as exc:
-            raise exc.located(self.file, self.line_of(param.name)) from None
+            line = self.line_of(param.name)
+            raise (exc.located("--set") if line == FROM_CLI else exc.located(self.file, line)) from None
 
     def read(self, params: Iterable[Param], *, strict: bool = True) -> dict[str, Any]:
         """Read every declared param; with ``strict``, unknown keys are errors."""

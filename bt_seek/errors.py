@@ -41,10 +41,10 @@ class BtSeekError(Exception):
 
     def located(self, file: str | None, line: int | None = None) -> BtSeekError:
         """Return this error with a location filled in where it had none."""
-        if self.file is None and file is not None:
+        if self.file is None and file is not None:  # a file and its line come as a pair
             self.file = file
-        if self.line is None and line is not None:
-            self.line = line
+            if self.line is None:
+                self.line = line
         self.args = (self.format(),)
         return self
 

@@ -14,7 +14,7 @@ from typing import Any
 import py_trees
 import yaml
 
-from .config import Section
+from .config import FROM_CLI, Section, to_section
 from .errors import BtSeekError
 from .nodes import ALIASES, CONTROL_NODES
 from .params import Param
@@ -145,11 +145,13 @@ def _set_path(node: Any, head: str, keys: list[str], value: Any, file: str, line
     if not isinstance(node, Section):
         raise BtSeekError(f"--set {head}.{'.'.join(keys)}: '{head}' is not a mapping", file=file, line=line)
     data = dict(node)
+    lines = dict(node.key_lines)
     if len(keys) == 1:
-        data[keys[0]] = value
+        data[keys[0]] = to_section(value, "--set", FROM_CLI, node.path(keys[0]))
+        lines[keys[0]] = FROM_CLI
     else:
         data[keys[0]] = _set_path(data.get(keys[0]), node.path(keys[0]), keys[1:], value, file, node.line_of(keys[0]))
-    return Section(data, file=file, line=node.line, key_lines=node.key_lines, where=node.where)
+    return Section(data, file=file, line=node.line, key_lines=lines, where=node.where)
 
 
 def _choice(doc: Section, key: str) -> PluginChoice:

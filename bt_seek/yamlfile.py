@@ -19,6 +19,7 @@ from .errors import BtSeekError
 MAX_BYTES = 1 << 20
 MAX_DEPTH = 100
 MAX_NODES = 50_000
+_PLAIN_TAGS = {"tag:yaml.org,2002:map", "tag:yaml.org,2002:seq"}
 
 
 class LocatedList(list):  # type: ignore[type-arg]
@@ -47,8 +48,9 @@ def read_text(path: str | Path) -> str:
 
 def load_yaml(text: str, file: str) -> Any:
     """Parse one YAML document into Sections, LocatedLists and scalars."""
-    loader = yaml.SafeLoader(text)
+    loader = None
     try:
+        loader = yaml.SafeLoader(text)
         node = loader.get_single_node()
         if node is None:
             raise BtSeekError("the file is empty", file=file, line=1)
@@ -59,9 +61,15 @@ def load_yaml(text: str, file: str) -> Any:
         what = exc.problem or exc.context or "invalid YAML"
         raise BtSeekError(f"invalid YAML: {what}", file=file, line=line) from None
     except yaml.YAMLError as exc:
-        raise BtSeekError(f"invalid YAML: {exc}", file=file) from None
+        # a ReaderError (a control character, say) knows its character position, not its line
+        pos = getattr(exc, "position", None)
+        line = text.count("\n", 0, pos) + 1 if isinstance(pos, int) else None
+        raise BtSeekError(f"invalid YAML: {str(exc).splitlines()[0]}", file=file, line=line) from None
+    except RecursionError:
+        raise BtSeekError("invalid YAML: nested too deep", file=file) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 class _Builder:
@@ -78,6 +86,9 @@ class _Builder:
                               line=line)
         if depth > MAX_DEPTH:
             raise BtSeekError(f"nested more than {MAX_DEPTH} deep; refusing", file=self.file, line=line)
+        if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)) and node.tag not in _PLAIN_TAGS:
+            raise BtSeekError(f"unsupported YAML tag {node.tag!r} (tree files hold plain data only)",
+                              file=self.file, line=line)
         if isinstance(node, yaml.MappingNode):
             self.loader.flatten_mapping(node)  # merge keys (<<)
             data: dict[str, Any] = {}

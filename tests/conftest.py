@@ -1,0 +1,148 @@
+"""Shared fixtures: a scripted fake world on a simulated clock, and tree-file helpers."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import py_trees
+import pytest
+
+from bt_seek import Pose, RunContext, SignalSample, SimClock, World
+from bt_seek.blackboard import clear_namespace, new_namespace
+from bt_seek.config import Section
+
+ROOT = Path(__file__).resolve().parent.parent
+TREES = ROOT / "trees"
+SHIPPED_TREES = sorted(TREES.glob("*.yaml"))
+
+
+class FakeWorld(World):
+    """A world whose perception the test sets by hand and whose commands it records.
+
+    Kinematics are ideal: the pose integrates the last velocity setpoint exactly
+    at each ``advance`` step, so turning and timing can be checked by hand.
+    """
+
+    kind = "fake"
+
+    def __init__(self, step: float = 0.01) -> None:
+        super().__init__(options={}, scenario=Section(), sensor=None, seed=0)
+        self.clock = SimClock()
+        self.step = step
+        self.x = self.y = self.z = self.yaw = 0.0
+        self.cmd = (0.0, 0.0, 0.0)
+        self.commands: list[tuple[float, str, Any]] = []
+        self.range_values: dict[str, float | None] = {d: None for d in ("front", "back", "left", "right", "up")}
+        self.value: float | None = None
+        self.seq = -1
+        self.mode = "flying"
+
+    def take_off(self, height: float, velocity: float) -> None:
+        self.commands.append((self.clock.now(), "take_off", height))
+        self.mode = "flying"
+        self.z = height
+
+    def land(self, velocity: float) -> None:
+        self.commands.append((self.clock.now(), "land", velocity))
+        self.mode = "landing"
+
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        self.cmd = (vx, vy, yaw_rate)
+        self.commands.append((self.clock.now(), "velocity", self.cmd))
+
+    def pose(self) -> Pose:
+        return Pose(self.x, self.y, self.z, self.yaw)
+
+    def ranges(self) -> dict[str, float | None]:
+        return dict(self.range_values)
+
+    def signal(self) -> SignalSample | None:
+        return None if self.value is None else SignalSample(self.value, self.clock.now(), self.seq)
+
+    @property
+    def flying(self) -> bool:
+        return self.mode == "flying"
+
+    @property
+    def landed(self) -> bool:
+        return self.mode == "landed"
+
+    def advance(self, until: float) -> None:
+        while self.clock.now() < until - 1e-12:
+            dt = min(self.step, until - self.clock.now())
+            vx, vy, wz = self.cmd
+            c, s = math.cos(self.yaw), math.sin(self.yaw)
+            self.x += (c * vx - s * vy) * dt
+            self.y += (s * vx + c * vy) * dt
+            self.yaw = (self.yaw + wz * dt + math.pi) % (2 * math.pi) - math.pi
+            if self.mode == "landing":
+                self.mode = "landed"
+            self.clock.wait_until(self.clock.now() + dt)
+
+
+class Harness:
+    """Ticks a behaviour (sub)tree against a FakeWorld at a fixed rate, writing perception like the runner."""
+
+    def __init__(self, root: py_trees.behaviour.Behaviour, world: FakeWorld | None = None, seed: int = 0,
+                 tick_hz: float = 10.0) -> None:
+        self.world = world or FakeWorld()
+        self.root = root
+        self.namespace = new_namespace()
+        self.context = RunContext(world=self.world, clock=self.world.clock, namespace=self.namespace, seed=seed)
+        self.period = 1.0 / tick_hz
+        self.ticks = 0
+        for node in root.iterate():
+            node.setup(context=self.context)
+        self.set("signal_prev", None)
+        self.set("declared", False)
+
+    def set(self, key: str, value: Any) -> None:
+        py_trees.blackboard.Blackboard.storage[f"{self.namespace}/{key}"] = value
+
+    def get(self, key: str) -> Any:
+        return py_trees.blackboard.Blackboard.storage.get(f"{self.namespace}/{key}")
+
+    def tick(self, filtered: float | None = None) -> py_trees.common.Status:
+        w = self.world
+        self.set("t", w.clock.now())
+        self.set("ranges", w.ranges())
+        self.set("pose", w.pose())
+        self.set("signal", filtered)
+        self.set("signal_filtered", filtered if filtered is not None else w.value)
+        self.root.tick_once()
+        self.ticks += 1
+        w.advance(self.ticks * self.period)
+        return self.root.status
+
+    def close(self) -> None:
+        clear_namespace(self.namespace)
+
+
+@pytest.fixture
+def harness_factory():
+    made: list[Harness] = []
+
+    def make(root: py_trees.behaviour.Behaviour, **kwargs: Any) -> Harness:
+        h = Harness(root, **kwargs)
+        made.append(h)
+        return h
+
+    yield make
+    for h in made:
+        h.close()
+
+
+def bt_seek_cmd() -> list[str]:
+    """The CLI as a subprocess command, using this interpreter's environment."""
+    return [sys.executable, "-m", "bt_seek.cli"]
+
+
+@pytest.fixture
+def cli_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env.pop("PYTHONWARNINGS", None)
+    return env
