@@ -45,6 +45,9 @@ class SimWorld(World):
     description = "pymunk simulation: walled arena, disc/box obstacles, multiranger, simulated sensor"
     params = (
         Param("physics_hz", float, 50.0, unit="Hz", min=10.0, max=10_000.0, description="physics step rate"),
+        Param("max_step_distance", float, 0.005, unit="m", min=0.0001, max=0.05,
+              description="physics steps are split so that the drone moves at most this far in one; it bounds "
+                          "how deep a contact can get before the solver pushes the drone out"),
         Param("drone_radius", float, 0.056, unit="m", min=0.005, max=1.0,
               description="the drone's radius (Crazyflie 2.1: 112 mm across)"),
         Param("velocity_tau", float, 0.3, unit="s", min=0.0, max=10.0,
@@ -103,11 +106,14 @@ class SimWorld(World):
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.collision_slop = 1e-4
+        space.collision_bias = 0.5**50  # push out half of any overlap per 20 ms (pymunk's default: 10 %/frame)
         space.iterations = 20
         static = space.static_body
-        walls = [((0, 0), (sc.width, 0)), ((sc.width, 0), (sc.width, sc.height)),
-                 ((sc.width, sc.height), (0, sc.height)), ((0, sc.height), (0, 0))]
-        shapes: list[pymunk.Shape] = [pymunk.Segment(static, a, b, 0.0) for a, b in walls]
+        # walls are 1 m thick boxes outside the arena, so nothing can tunnel through them in one step
+        w, h, t = sc.width, sc.height, 1.0
+        walls = [(-t, -t, w + t, 0.0), (-t, h, w + t, h + t), (-t, 0.0, 0.0, h), (w, 0.0, w + t, h)]
+        shapes: list[pymunk.Shape] = [pymunk.Poly(static, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+                                      for x0, y0, x1, y1 in walls]
         for o in sc.obstacles:
             if isinstance(o, scenario_mod.Disc):
                 shapes.append(pymunk.Circle(static, o.r, (o.x, o.y)))
@@ -202,10 +208,17 @@ class SimWorld(World):
         c, s = math.cos(self._yaw), math.sin(self._yaw)
         tx, ty = c * vx_b - s * vy_b, s * vx_b + c * vy_b
         tau = opts["velocity_tau"]
-        a = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
-        v = self.body.velocity
-        self.body.velocity = (v.x + (tx - v.x) * a, v.y + (ty - v.y) * a)
-        self.space.step(dt)
+        body = self.body
+        v = body.velocity
+        # split the step where the drone is fast, so a contact starts shallow and nothing tunnels
+        speed = max(math.hypot(v.x, v.y), math.hypot(tx, ty))
+        n = max(1, math.ceil(speed * dt / opts["max_step_distance"]))
+        h = dt / n
+        a = 1.0 - math.exp(-h / tau) if tau > 0 else 1.0
+        for _ in range(n):
+            v = body.velocity
+            body.velocity = (v.x + (tx - v.x) * a, v.y + (ty - v.y) * a)
+            self.space.step(h)
         # height: climbs and descents at the commanded rate
         if self._mode in ("climbing", "landing"):
             dz = self._z_target - self._z

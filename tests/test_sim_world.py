@@ -1,0 +1,203 @@
+"""The pymunk world's geometry: range beams against hand-computed distances, collisions, motion."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from bt_seek import BtSeekError, Param
+from bt_seek.config import Section, to_section
+from bt_seek_sensors.heat import Heat
+from bt_seek_sim.world import SimWorld
+from bt_seek_sim import scenario as scen
+
+
+def defaults(params: tuple[Param, ...], **over) -> dict:
+    values = {p.name: p.default for p in params}
+    values.update(over)
+    return values
+
+
+def make_world(scenario: dict, seed: int = 0, **options) -> SimWorld:
+    sensor = Heat(defaults(Heat.params))
+    opts = defaults(SimWorld.params, **{"range_noise": 0.0, **options})
+    return SimWorld(options=opts, scenario=to_section(scenario, "test.yaml", 1, "scenario"), sensor=sensor,
+                    seed=seed)
+
+
+ARENA = {"arena": [4.0, 3.0], "source": [3.5, 1.5], "start": [1.0, 1.5], "start_yaw": 0.0}
+
+
+def fly(world: SimWorld) -> None:
+    world.take_off(0.3, 1.0)
+    t = world.clock.now()
+    while not world.flying:
+        t += 0.1
+        world.advance(t)
+
+
+@pytest.mark.parametrize("fov", [0.0, 27.0])
+def test_ranges_match_hand_computed_distances(fov):
+    # a disc of radius 0.25 centred 1.5 m ahead: its surface is 1.25 m ahead of the drone's centre
+    w = make_world({**ARENA, "obstacles": [{"disc": [2.5, 1.5, 0.25]}], "ceiling": 2.0}, beam_fov=fov)
+    r = w.ranges()
+    assert r["front"] == pytest.approx(1.25, abs=1e-6)
+    assert r["back"] == pytest.approx(1.0, abs=1e-6)   # wall at x = 0
+    assert r["left"] == pytest.approx(1.5, abs=1e-6)   # wall at y = 3
+    assert r["right"] == pytest.approx(1.5, abs=1e-6)  # wall at y = 0
+    assert r["up"] == pytest.approx(2.0)  # on the ground, ceiling at 2 m
+
+
+def test_ranges_turn_with_the_drone_and_read_none_beyond_range():
+    w = make_world({"arena": [12.0, 3.0], "source": [10.0, 1.5], "start": [1.0, 1.0], "start_yaw": 90.0},
+                   beam_fov=0.0)
+    r = w.ranges()
+    # facing +y: front is the wall at y = 3 (2 m), left is the wall at x = 0 (1 m), right is 11 m: out of range
+    assert r["front"] == pytest.approx(2.0, abs=1e-6)
+    assert r["back"] == pytest.approx(1.0, abs=1e-6)
+    assert r["left"] == pytest.approx(1.0, abs=1e-6)
+    assert r["right"] is None
+    assert r["up"] is None  # no ceiling
+
+
+def test_field_of_view_sees_an_obstacle_off_the_beam_axis():
+    # a small disc 0.4 m ahead and 0.08 m to the side: a single ray misses it, the 27 deg cone does not
+    scenario = {**ARENA, "obstacles": [{"disc": [1.4, 1.58, 0.03]}]}
+    assert make_world(scenario, beam_fov=0.0).ranges()["front"] > 2.0
+    assert make_world(scenario, beam_fov=27.0).ranges()["front"] == pytest.approx(0.39, abs=0.02)
+
+
+def test_range_noise_is_seeded_and_grows_with_distance():
+    scenario = {**ARENA, "obstacles": [{"disc": [1.5, 1.5, 0.2]}]}
+    a = make_world(scenario, seed=1, range_noise=1.0)
+    b = make_world(scenario, seed=1, range_noise=1.0)
+    fly(a), fly(b)
+    assert a.ranges() == b.ranges()
+    near = []
+    for k in range(200):
+        a.advance(a.clock.now() + 0.1)
+        near.append(a.ranges()["front"])
+    spread = max(near) - min(near)
+    assert 0.0 < spread < 0.1
+
+
+def test_velocity_tracks_the_setpoint_with_a_lag_not_a_jump():
+    w = make_world(ARENA)
+    fly(w)
+    w.set_velocity(0.2, 0.0, 0.0)
+    x0 = w.pose().x
+    w.advance(w.clock.now() + 0.02)
+    v1 = w.body.velocity.x
+    assert 0.0 < v1 < 0.05  # one 20 ms step into a 0.3 s response
+    w.advance(w.clock.now() + 3.0)
+    assert w.body.velocity.x == pytest.approx(0.2, rel=1e-3)
+    assert w.pose().x - x0 == pytest.approx(0.2 * 3.02 - 0.2 * 0.3, abs=0.01)
+
+
+def test_body_frame_velocity_and_yaw_rate():
+    w = make_world({**ARENA, "start": [2.0, 1.5], "start_yaw": 90.0})
+    fly(w)
+    w.set_velocity(0.0, 0.1, 0.0)  # "left" while facing +y is -x
+    w.advance(w.clock.now() + 5.0)
+    assert w.pose().x < 1.6 and abs(w.pose().y - 1.5) < 1e-6
+    w.set_velocity(0.0, 0.0, math.radians(45))
+    w.advance(w.clock.now() + 2.0)
+    # 45 deg/s for 2 s through a 0.05 s first-order lag: 45 * (2 - 0.05) = 87.75 deg, from 90 deg
+    assert math.degrees(w.pose().yaw) == pytest.approx(90.0 + 87.75, abs=0.5)
+
+
+def test_no_horizontal_motion_on_the_ground():
+    w = make_world(ARENA)
+    w.set_velocity(0.5, 0.0, 1.0)
+    w.advance(2.0)
+    assert (w.pose().x, w.pose().y) == (1.0, 1.5) and w.landed and not w.flying
+
+
+def test_take_off_and_land_take_time():
+    w = make_world(ARENA)
+    w.take_off(0.3, 0.3)
+    w.advance(0.5)
+    assert not w.flying and 0.1 < w.pose().z < 0.2
+    w.advance(1.1)
+    assert w.flying and w.pose().z == pytest.approx(0.3)
+    w.land(0.3)
+    assert not w.flying and not w.landed
+    w.advance(2.2)
+    assert w.landed and w.pose().z == 0.0
+
+
+def test_a_collision_is_detected_counted_and_never_passed_through():
+    w = make_world({**ARENA, "obstacles": [{"disc": [2.0, 1.5, 0.2]}]})
+    fly(w)
+    w.set_velocity(0.5, 0.0, 0.0)  # straight at the obstacle, and keep pushing
+    closest = math.inf
+    for _ in range(100):
+        w.advance(w.clock.now() + 0.1)
+        gt = w.ground_truth()
+        closest = min(closest, math.hypot(gt.x - 2.0, gt.y - 1.5))
+    gt = w.ground_truth()
+    assert gt.collisions == 1 and gt.in_collision
+    # contact starts at most max_step_distance deep, and the solver pushes the drone back out
+    assert closest >= 0.2 + w.radius - w.options["max_step_distance"]
+    assert math.hypot(gt.x - 2.0, gt.y - 1.5) >= 0.2 + w.radius - 0.001  # pushing on: under 1 mm
+    w.set_velocity(-0.5, 0.0, 0.0)
+    w.advance(w.clock.now() + 1.0)
+    assert not w.ground_truth().in_collision
+    w.set_velocity(0.5, 0.0, 0.0)
+    w.advance(w.clock.now() + 3.0)
+    assert w.ground_truth().collisions == 2  # every contact counts
+
+
+def test_walls_are_solid_at_speed():
+    w = make_world({**ARENA, "start_yaw": 180.0})
+    fly(w)
+    w.set_velocity(3.0, 0.0, 0.0)
+    w.advance(w.clock.now() + 5.0)
+    gt = w.ground_truth()
+    assert gt.collisions == 1 and gt.x >= w.radius - w.options["max_step_distance"]
+
+
+def test_random_scenarios_are_seeded_and_keep_their_keep_outs():
+    section = to_section({"arena": [6.0, 6.0], "source": [3.0, 3.0], "start_distance": [2.0, 2.5],
+                          "random_obstacles": {"count": 6, "size": [0.1, 0.3], "clearance": 0.6, "gap": 0.4}},
+                         "t.yaml", 1, "scenario")
+    a = scen.parse(section, 7, 0.056)
+    assert a == scen.parse(section, 7, 0.056)
+    assert a != scen.parse(section, 8, 0.056)
+    assert len(a.obstacles) == 6
+    assert 2.0 <= math.dist(a.start, a.source) <= 2.5
+    for o in a.obstacles:
+        assert o.clearance(*a.source) >= 0.6 and o.clearance(*a.start) >= 0.6
+        assert min(o.x - o.r, o.y - o.r, 6 - o.x - o.r, 6 - o.y - o.r) >= 0.4
+
+
+def test_impossible_scenarios_are_refused_clearly():
+    with pytest.raises(BtSeekError, match="could not place 50 obstacles"):
+        make_world({"arena": [2.0, 2.0], "random_obstacles": {"count": 50, "size": [0.3, 0.4]}})
+    with pytest.raises(BtSeekError, match="inside an obstacle"):
+        make_world({**ARENA, "obstacles": [{"disc": [1.0, 1.5, 0.3]}]})
+    with pytest.raises(BtSeekError, match="an obstacle is"):
+        make_world({**ARENA, "obstacles": [{"circle": [1.0, 1.5, 0.3]}]})
+    with pytest.raises(BtSeekError) as info:
+        make_world({**ARENA, "arena": [4.0, -1.0]})
+    assert info.value.file == "test.yaml"
+
+
+def test_obstacles_cast_shadows_for_line_of_sight_queries():
+    w = make_world({**ARENA, "obstacles": [{"box": [2.5, 1.5, 0.4, 0.4]}]})
+    assert not w.line_of_sight((1.0, 1.5), (3.5, 1.5))
+    assert w.line_of_sight((1.0, 0.5), (3.5, 0.5))
+
+
+def test_sensor_samples_arrive_at_the_sensor_rate():
+    w = make_world(ARENA)
+    seen = []
+    for k in range(1, 41):
+        w.advance(k * 0.05)
+        s = w.signal()
+        if not seen or s.seq != seen[-1].seq:
+            seen.append(s)
+    times = [s.t for s in seen]
+    assert times[:4] == pytest.approx([0.0, 0.2, 0.4, 0.6])  # 5 Hz
+    assert [s.seq for s in seen] == list(range(len(seen)))
