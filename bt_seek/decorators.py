@@ -1,6 +1,6 @@
 """Decorators that need time, rebuilt on the injected clock.
 
-py_trees' ``Timeout`` reads ``time.monotonic()``, which would make a simulated
+py_trees' ``Timeout`` reads the monotonic wall clock, which would make a simulated
 run depend on CPU speed; this one reads the run's clock.
 """
 

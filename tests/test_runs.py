@@ -1,0 +1,109 @@
+"""Whole runs: determinism, the record's guarantees, stop conditions, and what a crash leaves."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from bt_seek import BtSeekError, SeekBehaviour, Status
+from bt_seek.registry import Registry
+from bt_seek.runner import Runner
+from bt_seek.treefile import load_tree_file
+
+from conftest import SHIPPED_TREES, TREES
+
+
+def run(path, tmp_path=None, reg=None, **kwargs):
+    tf = load_tree_file(path, **kwargs)
+    return Runner(tf, reg=reg, record_dir=tmp_path).run()
+
+
+@pytest.mark.parametrize("tree", SHIPPED_TREES, ids=lambda p: p.stem)
+def test_same_seed_same_trajectory_bit_for_bit(tree, tmp_path):
+    a = run(tree, tmp_path / "a", seed=11, overrides=["run.max_time=60"])
+    b = run(tree, tmp_path / "b", seed=11, overrides=["run.max_time=60"])
+    assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
+    strip = lambda s: {k: v for k, v in s.items() if k not in ("wall_time_s", "real_time_factor")}
+    assert strip(a.summary) == strip(b.summary)
+
+
+def test_different_seeds_differ(tmp_path):
+    run(TREES / "heat.yaml", tmp_path / "a", seed=1, overrides=["run.max_time=30"])
+    run(TREES / "heat.yaml", tmp_path / "b", seed=2, overrides=["run.max_time=30"])
+    assert (tmp_path / "a" / "trajectory.csv").read_bytes() != (tmp_path / "b" / "trajectory.csv").read_bytes()
+
+
+def test_runs_in_one_process_do_not_share_a_blackboard(tmp_path):
+    # a run after another run of a different tree must match a fresh run of it
+    run(TREES / "light.yaml", tmp_path / "x", seed=4, overrides=["run.max_time=40"])
+    run(TREES / "heat.yaml", tmp_path / "a", seed=4, overrides=["run.max_time=40"])
+    import py_trees
+
+    assert not any(k.startswith("/bt_seek_run") for k in py_trees.blackboard.Blackboard.storage)
+    run(TREES / "heat.yaml", tmp_path / "b", seed=4, overrides=["run.max_time=40"])
+    assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
+
+
+def test_found_means_declared_within_the_success_radius():
+    s = run(TREES / "heat.yaml", seed=0).summary
+    assert s["found"] and s["outcome"] == "found" and not s["false_declaration"]
+    assert s["declared_distance_m"] <= s["success_radius_m"]
+    assert s["events"][0]["kind"] == "declared"
+
+
+def test_a_declaration_outside_the_radius_is_a_false_declaration():
+    s = run(TREES / "heat.yaml", seed=0, overrides=["stop_threshold=16.0"]).summary
+    assert not s["found"] and s["false_declaration"] and s["outcome"] == "false_declaration"
+    assert s["declared_distance_m"] > s["success_radius_m"]
+
+
+def test_max_time_ends_the_run():
+    s = run(TREES / "heat.yaml", seed=0, overrides=["run.max_time=7.5"]).summary
+    assert s["outcome"] == "timeout" and s["sim_time_s"] == pytest.approx(7.5) and s["ticks"] == 76
+
+
+def test_path_length_and_distances_are_ground_truth():
+    s = run(TREES / "heat.yaml", seed=2).summary
+    assert s["path_length_m"] >= s["start_distance_m"] - s["final_distance_m"] > 0
+
+
+class Explodes(SeekBehaviour):
+    """Raises on its 30th tick, to show what a crash leaves behind."""
+
+    def initialise(self) -> None:
+        self.n = getattr(self, "n", 0)
+
+    def update(self) -> Status:
+        self.n += 1
+        if self.n >= 30:
+            raise RuntimeError("boom")
+        return Status.RUNNING
+
+
+def test_a_crash_leaves_a_readable_trajectory_prefix_and_no_half_summary(tmp_path):
+    tree = tmp_path / "crash.yaml"
+    tree.write_text("sensor: heat\nworld: sim\nscenario: {arena: [3, 3], start: [1, 1]}\ntree: Explodes\n")
+    reg = Registry()
+    reg.add("behaviour", "Explodes", Explodes)
+    with pytest.raises(RuntimeError, match="boom"):
+        run(tree, tmp_path / "rec", reg=reg)
+    rows = list(csv.DictReader((tmp_path / "rec" / "trajectory.csv").open()))
+    assert len(rows) == 29 and [int(r["tick"]) for r in rows] == list(range(29))
+    assert not (tmp_path / "rec" / "summary.json").exists()
+    assert not list((tmp_path / "rec").glob(".*.tmp"))
+
+
+def test_registry_rejects_objects_that_break_the_contract():
+    reg = Registry()
+    with pytest.raises(BtSeekError, match="not a subclass of bt_seek.SeekBehaviour"):
+        reg.add("behaviour", "Nope", dict)
+    with pytest.raises(BtSeekError, match="unknown sensor 'lihgt'; did you mean 'light'"):
+        reg.load("sensor", "lihgt")
+
+
+def test_summary_json_is_complete_json(tmp_path):
+    run(TREES / "light.yaml", tmp_path, seed=1, overrides=["run.max_time=20"])
+    data = json.loads((tmp_path / "summary.json").read_text())
+    assert data["tree_name"] == "light" and data["sensor_units"] == "lux"
