@@ -107,3 +107,12 @@ def test_summary_json_is_complete_json(tmp_path):
     run(TREES / "light.yaml", tmp_path, seed=1, overrides=["run.max_time=20"])
     data = json.loads((tmp_path / "summary.json").read_text())
     assert data["tree_name"] == "light" and data["sensor_units"] == "lux"
+
+
+@pytest.mark.parametrize("tree", SHIPPED_TREES, ids=lambda p: p.stem)
+def test_shipped_trees_find_their_source_without_collisions(tree):
+    # a regression guard on ten seeds; the rates over thirty are measured by bench/success_rate.py
+    summaries = [run(tree, seed=seed).summary for seed in range(10)]
+    assert sum(s["found"] for s in summaries) >= 8
+    assert sum(s["collisions"] == 0 for s in summaries) >= 9
+    assert not any(s["false_declaration"] for s in summaries)
