@@ -69,17 +69,31 @@ def test_field_of_view_sees_an_obstacle_off_the_beam_axis():
 
 
 def test_range_noise_is_seeded_and_grows_with_distance():
+    import numpy as np
+
+    # a disc 0.3 m ahead (surface), the back wall 1.0 m behind, the side walls 1.5 m away
     scenario = {**ARENA, "obstacles": [{"disc": [1.5, 1.5, 0.2]}]}
     a = make_world(scenario, seed=1, range_noise=1.0)
     b = make_world(scenario, seed=1, range_noise=1.0)
     fly(a), fly(b)
     assert a.ranges() == b.ranges()
-    near = []
-    for k in range(200):
+    reads = {"front": [], "left": []}
+    for _ in range(2000):
         a.advance(a.clock.now() + 0.1)
-        near.append(a.ranges()["front"])
-    spread = max(near) - min(near)
-    assert 0.0 < spread < 0.1
+        for k in reads:
+            reads[k].append(a.ranges()[k])
+    front = np.array([r for r in reads["front"] if r is not None and r < 4.0])
+    left = np.array([r for r in reads["left"] if r is not None and r < 4.0])
+    mad = lambda x: 1.4826 * np.median(np.abs(x - np.median(x)))
+    assert np.median(front) == pytest.approx(0.3, abs=0.005)
+    from bt_seek_sim.ranger import noise_sd
+
+    assert mad(front) < mad(left)  # about 1 cm at 0.3 m, 14 cm at 1.5 m (the calibrated table)
+    assert mad(front) == pytest.approx(noise_sd(0.3), rel=0.15)
+    assert mad(left) == pytest.approx(noise_sd(1.5), rel=0.15)
+    # dropouts and spurious far readings, about 1.6 % and 1.7 % of refreshes
+    odd = sum(r is None or r >= 4.0 for r in reads["front"]) / 2000
+    assert 0.015 < odd < 0.05
 
 
 def test_velocity_tracks_the_setpoint_with_a_lag_not_a_jump():
@@ -173,7 +187,7 @@ def test_random_scenarios_are_seeded_and_keep_their_keep_outs():
 
 
 def test_impossible_scenarios_are_refused_clearly():
-    with pytest.raises(BtSeekError, match="could not place 50 obstacles"):
+    with pytest.raises(BtSeekError, match="could not lay out the random obstacles"):
         make_world({"arena": [2.0, 2.0], "random_obstacles": {"count": 50, "size": [0.3, 0.4]}})
     with pytest.raises(BtSeekError, match="inside an obstacle"):
         make_world({**ARENA, "obstacles": [{"disc": [1.0, 1.5, 0.3]}]})

@@ -23,9 +23,10 @@ scenario:               # the paper's heat arena: about 8 m^2, 2-3 obstacles in 
     size: [0.1, 0.2]    # radius range (m)
     placement: path     # near the straight line from start to fire
     clearance: 0.5      # keep-out around the fire and the start (m)
-    gap: 0.7            # least free passage between two obstacles (m): the drone avoids at
-                        # obst_threshold on both sides, so narrower gaps are closed to it
+    gap: 0.7            # least free space between two obstacles (m)
     wall_gap: 0.3       # ... and between an obstacle and a wall
+    passage: 0.4        # keep only layouts with a route this clear of everything from start to
+                        # source: above obst_threshold (0.35 m), or avoidance closes it
 
 run:
   tick_hz: 10

@@ -23,9 +23,10 @@ scenario:               # the paper's light arena: about 8 m^2, 2-3 obstacles in
     size: [0.1, 0.2]    # radius range (m)
     placement: path     # near the straight line from start to light
     clearance: 0.6      # keep-out around the light and the start (m)
-    gap: 0.9            # least free passage between two obstacles (m): the drone avoids at
-                        # obst_threshold on both sides, so narrower gaps are closed to it
+    gap: 1.1            # least free space between two obstacles (m)
     wall_gap: 0.3       # ... and between an obstacle and a wall
+    passage: 0.55       # keep only layouts with a route this clear of everything from start to
+                        # source: above obst_threshold (0.5 m), or avoidance closes it
 
 run:
   tick_hz: 10

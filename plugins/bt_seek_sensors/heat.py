@@ -14,10 +14,14 @@ from bt_seek import FieldModel, Param, Probe, Sensor
 AMPLITUDE_C = 10.0
 LENGTH_M = 0.68
 TAU_S = 3.0  # in-flight lag 2-11 s (hand-held 16-21 s, with no airflow from the propellers)
-WHITE_C = 0.05  # 0.03-0.08 C white noise in flight
+WHITE_C = 0.04  # white noise: the flight logs' reading-to-reading spread is 0.03-0.06 C (0.09 on two)
 PLUME_C = 0.15  # 0.1-0.4 C plume fluctuation ...
 PLUME_TAU_S = 4.0  # ... correlated over 3-6 s
-RESOLUTION_C = 165.0 / 2**14  # HDC2010: 14 bits over -40..125 C
+RESOLUTION_C = 165.0 / 2**16  # HDC2010: a 16-bit register over -40..125 C (the logs step by 0.0025 C)
+# The hand-held records (manual trial 3: the sensor held still at 0.2-4 m from the fire, no
+# propeller wash) fit jointly as Ta 13.4 C, A 32.7 C, L 0.90 m, tau 14.3 s, RMSE 0.22 C
+# (calibration/fit.py). In flight the drone sees a weaker, narrower field and a faster sensor.
+HANDHELD = {"ambient": 13.4, "amplitude": 32.7, "length": 0.90, "tau": 14.3}
 
 
 class HeatModel(FieldModel):

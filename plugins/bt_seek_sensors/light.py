@@ -11,12 +11,17 @@ from bt_seek import FieldModel, Param, Probe, Sensor
 K_LUX_M2 = 56.0
 H_M = 0.19
 LUX_STEP = 0.833  # BH1750 high-resolution mode quantum seen in the flight logs
-REL_NOISE = 0.12  # 11-15 % multiplicative noise seen in flight
+# Multiplicative noise: the reading-to-reading spread of light trial 1 (robust, 5 Hz, about
+# 140 lux) is 8 %, an upper bound since the drone moves between readings. (The seed-data
+# README's 11-15 % counts slower fluctuations too.)
+REL_NOISE = 0.08
 
 
 class LightModel(FieldModel):
-    def __init__(self, k: float, h: float, ambient: float, rel_noise: float) -> None:
+    def __init__(self, k: float, h: float, ambient: float, rel_noise: float, shadows: bool,
+                 diffuse: float) -> None:
         self.k, self.h, self.ambient, self.rel_noise = k, h, ambient, rel_noise
+        self.shadows, self.diffuse = shadows, diffuse
         self.rng: np.random.Generator | None = None
 
     def reset(self, rng: np.random.Generator, probe: Probe) -> None:
@@ -29,6 +34,8 @@ class LightModel(FieldModel):
     def sample(self, probe: Probe) -> float:
         assert self.rng is not None, "reset() first"
         value = self.expected(probe.x, probe.y, probe.z, probe.source)
+        if self.shadows and not probe.line_of_sight((probe.x, probe.y), probe.source[:2]):
+            value = self.ambient + self.diffuse * (value - self.ambient)  # an obstacle blocks the direct light
         if self.noise_scale > 0:
             value *= max(0.0, 1.0 + self.noise_scale * self.rel_noise * self.rng.standard_normal())
         value = round(value / LUX_STEP) * LUX_STEP
@@ -47,10 +54,13 @@ class Light(Sensor):
         Param("ambient", float, 2.0, unit="lux", min=0.0, description="background light"),
         Param("rel_noise", float, REL_NOISE, min=0.0, max=2.0,
               description="standard deviation of the multiplicative noise"),
+        Param("shadows", bool, False, description="obstacles block the direct light (ray cast to the source)"),
+        Param("diffuse", float, 0.1, min=0.0, max=1.0,
+              description="share of the direct light that still reaches a shadowed sensor"),
     )
 
     def sim_binding(self) -> LightModel:
         o = self.options
-        return LightModel(o["k"], o["h"], o["ambient"], o["rel_noise"])
+        return LightModel(o["k"], o["h"], o["ambient"], o["rel_noise"], o["shadows"], o["diffuse"])
 
 

@@ -9,6 +9,7 @@ per seed, each reproducible.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -94,6 +95,9 @@ RANDOM_PARAMS = (
     Param("gap", float, 0.3, unit="m", min=0.0, description="least free space between two obstacles"),
     Param("wall_gap", float, None, unit="m", min=0.0, optional=True,
           description="least free space between an obstacle and a wall (default: gap)"),
+    Param("passage", float, None, unit="m", min=0.0, optional=True,
+          description="keep only layouts where a route with at least this clearance on each side joins "
+                      "the start to the source (set it above obst_threshold)"),
 )
 
 
@@ -166,14 +170,23 @@ def parse(section: Section, seed: int, drone_radius: float) -> Scenario:
             raise section.error(f"no free start {lo}-{hi} m from the source fits in the arena", "start_distance")
     start_yaw = math.radians(yaw_deg) if yaw_deg is not None else float(rng.uniform(-math.pi, math.pi))
 
+    scenario = Scenario(width, height, source, start, start_yaw, success_radius, ceiling, obstacles)
     spec = section.sub("random_obstacles")
     if spec:
         opts = spec.read((*RANDOM_PARAMS,), strict=False)
         spec.check_keys([p.name for p in RANDOM_PARAMS] + ["size"])
         size = _range(spec, "size") if "size" in spec else (0.1, 0.3)
-        obstacles += _generate(rng, opts, size, width, height, source, start, obstacles, drone_radius)
+        for _layout in range(200):
+            extra = _generate(rng, opts, size, width, height, source, start, obstacles)
+            if extra is None:
+                continue
+            scenario.obstacles = obstacles + extra
+            if opts["passage"] is None or has_route(scenario, opts["passage"]):
+                break
+        else:
+            raise section.error("could not lay out the random obstacles with these keep-outs, gaps and passage; "
+                                "use fewer or smaller ones", "random_obstacles")
 
-    scenario = Scenario(width, height, source, start, start_yaw, success_radius, ceiling, obstacles)
     if scenario.clearance(*start) < drone_radius:
         raise section.error(f"the start {list(start)} is inside an obstacle or a wall", "start")
     return scenario
@@ -193,15 +206,16 @@ def _random_start(rng: np.random.Generator, width: float, height: float, source:
 
 
 def _generate(rng: np.random.Generator, opts: dict, size: tuple[float, float], width: float, height: float,
-              source: tuple[float, float], start: tuple[float, float], existing: list[Obstacle],
-              drone_radius: float) -> list[Obstacle]:
+              source: tuple[float, float], start: tuple[float, float],
+              existing: list[Obstacle]) -> list[Obstacle] | None:
+    """One greedy layout of the random obstacles, or None when one could not be placed."""
     out: list[Obstacle] = []
     keep_out = opts["clearance"]
     for _ in range(opts["count"]):
-        for attempt in range(4000):
+        for attempt in range(400):
             r = rng.uniform(*size)
-            # "path": near the start-source segment; after 2000 misses, anywhere
-            if opts["placement"] == "path" and attempt < 2000:
+            # "path": near the start-source segment; after 200 misses, anywhere
+            if opts["placement"] == "path" and attempt < 200:
                 f = rng.uniform(0.2, 0.8)
                 ox = start[0] + f * (source[0] - start[0])
                 oy = start[1] + f * (source[1] - start[1])
@@ -221,9 +235,50 @@ def _generate(rng: np.random.Generator, opts: dict, size: tuple[float, float], w
             out.append(cand)
             break
         else:
-            raise BtSeekError(f"could not place {opts['count']} obstacles with these keep-outs; "
-                              "use fewer or smaller ones")
+            return None
     return out
+
+
+def has_route(sc: Scenario, clearance: float, cell: float = 0.05) -> bool:
+    """Whether the start and the source are joined by free space at least ``clearance`` from everything.
+
+    A flood fill over a grid of ``cell``-sized squares. Within ``clearance`` of the start and
+    of the source the route only needs room for the drone (a start near a wall must not count
+    as enclosed).
+    """
+    nx, ny = max(2, int(sc.width / cell)), max(2, int(sc.height / cell))
+    xs = (np.arange(nx) + 0.5) * sc.width / nx
+    ys = (np.arange(ny) + 0.5) * sc.height / ny
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    clear = np.minimum.reduce([gx, gy, sc.width - gx, sc.height - gy])
+    for o in sc.obstacles:
+        if isinstance(o, Disc):
+            c = np.hypot(gx - o.x, gy - o.y) - o.r
+        else:
+            dx = np.maximum(np.abs(gx - o.x) - o.w / 2, 0.0)
+            dy = np.maximum(np.abs(gy - o.y) - o.h / 2, 0.0)
+            c = np.hypot(dx, dy)
+        clear = np.minimum(clear, c)
+    near = np.minimum(np.hypot(gx - sc.start[0], gy - sc.start[1]), np.hypot(gx - sc.source[0], gy - sc.source[1]))
+    free = (clear >= clearance) | ((near <= clearance) & (clear >= 2 * cell))
+
+    def cell_of(p: tuple[float, float]) -> tuple[int, int]:
+        return min(nx - 1, int(p[0] / sc.width * nx)), min(ny - 1, int(p[1] / sc.height * ny))
+
+    start, goal = cell_of(sc.start), cell_of(sc.source)
+    free[start] = free[goal] = True
+    seen = np.zeros_like(free)
+    seen[start] = True
+    todo = deque([start])
+    while todo:
+        i, j = todo.popleft()
+        if (i, j) == goal:
+            return True
+        for a, b in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
+            if 0 <= a < nx and 0 <= b < ny and free[a, b] and not seen[a, b]:
+                seen[a, b] = True
+                todo.append((a, b))
+    return False
 
 
 def _gap(a: Obstacle, b: Obstacle) -> float:

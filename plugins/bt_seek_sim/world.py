@@ -31,6 +31,7 @@ from bt_seek import (
     stream,
 )
 
+from . import ranger
 from . import scenario as scenario_mod
 
 DRONE, OBSTACLE = 1, 2
@@ -60,8 +61,8 @@ class SimWorld(World):
               description="field of view of each range beam (VL53L1X: 27 deg); the nearest hit in it is read"),
         Param("beam_rays", int, 3, min=1, max=64, description="rays cast across each beam's field of view"),
         Param("range_hz", float, 10.0, unit="Hz", min=0.1, max=1000.0, description="range beam refresh rate"),
-        Param("range_noise", float, 1.0, min=0.0, max=100.0,
-              description="scale of the range noise (0: exact readings)"),
+        Param("range_noise", float, 1.0, min=0.0, max=10.0,
+              description="scale of the range noise, dropouts and spurious far readings (0: exact readings)"),
         Param("sensor_noise", float, 1.0, min=0.0, max=100.0,
               description="scale passed to the sensor model's noise (0: noiseless)"),
     )
@@ -264,14 +265,7 @@ class SimWorld(World):
                 hit = query((x, y), (x + rmax * math.cos(a), y + rmax * math.sin(a)), 0.0, self._beam_filter)
                 if hit is not None and hit.alpha < alpha:
                     alpha = hit.alpha
-            if alpha > 1.0:
-                out[name] = None
-                continue
-            d = alpha * rmax
-            if noise > 0:
-                # provisional VL53L1X noise: ~1 cm near, growing with distance
-                d = max(0.0, d + self._range_rng.normal(0.0, noise * (0.005 + 0.02 * d)))
-            out[name] = d if d <= rmax else None
+            out[name] = ranger.reading(alpha * rmax if alpha <= 1.0 else None, self._range_rng, noise, rmax)
         if self.sc.ceiling is None:
             out["up"] = None
         else:
