@@ -10,7 +10,7 @@ from bt_seek import FieldModel, Param, Probe, Sensor
 # K 56 lux m^2, h 0.19 m, R2 0.96 (seed-data README, "What fits to them").
 K_LUX_M2 = 56.0
 H_M = 0.19
-LUX_STEP = 0.833  # BH1750 high-resolution mode quantum seen in the flight logs
+LUX_STEP = 1 / 1.2  # BH1750 high-resolution mode: one count is 1/1.2 lux, the flight logs' step
 # Multiplicative noise: the reading-to-reading spread of light trial 1 (robust, 5 Hz, about
 # 140 lux) is 8 %, an upper bound since the drone moves between readings. (The seed-data
 # README's 11-15 % counts slower fluctuations too.)

@@ -1,0 +1,145 @@
+"""The sensor models against the paper's real measurements (../shared/seed-data).
+
+Each test states the statistic, its tolerance and why; each is also run with a key parameter
+set wrong, to show the comparison would catch it. Thresholds come from calibration/fit.py
+(``python -m calibration.fit`` prints every statistic).
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from calibration import fit
+from calibration.seeddata import ble_records, flights, manual_temperatures, seed_dir
+from bt_seek_sensors.ble import PRESETS
+from bt_seek_sensors.heat import HANDHELD
+from bt_seek_sensors.light import H_M, K_LUX_M2, REL_NOISE
+from bt_seek_sim import ranger
+
+ROOT = seed_dir()
+if ROOT is None:
+    if os.environ.get("CI"):
+        pytest.fail("the seed data must be present in CI (../shared/seed-data)", pytrace=False)
+    pytest.skip("no seed data here (set BT_SEEK_SEED_DATA to run these)", allow_module_level=True)
+
+pytestmark = pytest.mark.filterwarnings("ignore:loadtxt")
+
+
+@pytest.fixture(scope="module")
+def ble():
+    return ble_records(ROOT)
+
+
+@pytest.fixture(scope="module")
+def all_flights():
+    return flights(ROOT)
+
+
+# -- BLE: each recording must look like a draw from the model at its distance ---------------------
+# 95 % intervals from 100 simulated recordings of the same length at the same distance; with
+# shadowing and fading the real files should fall inside about 95 % of the time. 85 % leaves room
+# for 21-29 files per board (binomial sd about 4-5 %).
+
+@pytest.mark.parametrize("board", sorted(PRESETS))
+def test_ble_rate_and_rssi_versus_distance(ble, board):
+    c = fit.ble_coverage(board, ble, sims=100)
+    assert c.files >= 20
+    assert c.rate_inside >= 0.85, c
+    assert c.rssi_inside >= 0.85, c
+
+
+@pytest.mark.parametrize("board,wrong", [
+    ("dev_board", {"n": 2.0}),             # path loss exponent doubled
+    ("dev_board", {"r50": -74.0}),         # detection curve 6 dB off
+    ("dev_board", {"shadow_sd": 0.0}),     # no shadowing: too little spread between repeats
+    ("small_board", {"p0": -52.0}),        # 9 dB too strong
+])
+def test_ble_comparison_catches_a_wrong_parameter(ble, board, wrong):
+    c = fit.ble_coverage(board, ble, {**PRESETS[board], **wrong}, sims=40)
+    assert min(c.rate_inside, c.rssi_inside) < 0.85, c
+
+
+# -- heat: the hand-held records (field and lag), and the noise seen in flight --------------------
+
+@pytest.fixture(scope="module")
+def trial3():
+    return manual_temperatures(ROOT)[3]
+
+
+def test_heat_field_and_lag_reproduce_the_hand_held_records(trial3):
+    # the best any (Ta, A, L, tau) can do is the least-squares floor; allow 1.5 times it
+    _, floor = fit.heat_best_fit(trial3)
+    assert floor < 0.3
+    assert fit.heat_manual_rmse(trial3, **HANDHELD) <= 1.5 * floor
+
+
+@pytest.mark.parametrize("wrong", [{"tau": 3.0}, {"tau": 28.0}, {"length": 0.45}, {"amplitude": 16.0},
+                                   {"ambient": 15.0}])
+def test_heat_comparison_catches_a_wrong_parameter(trial3, wrong):
+    _, floor = fit.heat_best_fit(trial3)
+    assert fit.heat_manual_rmse(trial3, **{**HANDHELD, **wrong}) > 1.5 * floor
+
+
+def test_heat_reading_noise_matches_flight(all_flights):
+    # reading-to-reading spread in the seven heat flights (an upper bound: the drone moves)
+    seen = [fit.flight_step_noise(f) for f in all_flights if f.kind == "heat"]
+    assert len(seen) == 7
+    assert min(seen) <= fit.heat_step_noise() <= max(seen)
+    assert fit.heat_step_noise(white=0.16) > max(seen)  # four times the white noise is caught
+
+
+def test_heat_resolution_matches_the_logs(all_flights):
+    import numpy as np
+    from bt_seek_sensors.heat import RESOLUTION_C
+
+    steps = np.diff(np.unique(np.concatenate([f.signal[:, 1] for f in all_flights if f.kind == "heat"])))
+    assert steps.min() == pytest.approx(RESOLUTION_C, rel=0.01)
+
+
+# -- light: intensity along the recorded flight paths ---------------------------------------------
+# The source's position and the ambient light are unknown in the logs, so they are fitted per
+# flight with K and h held at the model's values; what is judged is the rms log error left.
+
+@pytest.fixture(scope="module")
+def light_flights(all_flights):
+    return [f for f in all_flights if f.kind == "light"]
+
+
+def test_light_along_the_flight_paths(light_flights):
+    assert len(light_flights) == 2
+    assert fit.light_path_rmse(light_flights, K_LUX_M2, H_M) <= 0.7
+
+
+@pytest.mark.parametrize("k,h", [(4 * K_LUX_M2, H_M), (2 * K_LUX_M2, H_M), (K_LUX_M2, 0.8)])
+def test_light_comparison_catches_a_wrong_parameter(light_flights, k, h):
+    assert fit.light_path_rmse(light_flights, k, h) > 0.7
+
+
+def test_light_noise_and_quantisation(light_flights):
+    import numpy as np
+    from bt_seek_sensors.light import LUX_STEP
+
+    seen = fit.flight_relative_step_noise(light_flights[0])  # trial 1, about 140 lux
+    assert fit.light_step_noise(136.0, REL_NOISE) == pytest.approx(seen, rel=0.25)
+    assert fit.light_step_noise(136.0, 2 * REL_NOISE) > 1.25 * seen
+    lux = np.concatenate([f.signal[:, 1] for f in light_flights])
+    assert np.allclose(lux / LUX_STEP, np.round(lux / LUX_STEP), atol=1e-3)
+
+
+# -- multiranger: noise versus distance, dropouts and spurious far readings ----------------------
+
+def test_range_noise_versus_distance(all_flights):
+    table = fit.range_noise_table(all_flights)
+    for centre, sd, n in table:
+        assert n > 300
+        assert 0.75 <= fit.model_range_noise(centre) / sd <= 1.33, (centre, sd)
+    # doubling the noise is caught in the bins where the data are plentiful
+    assert fit.model_range_noise(1.25, scale=2.0) / table[4][1] > 1.33
+
+
+def test_range_dropouts_and_spurious_readings(all_flights):
+    far, invalid = fit.range_odd_fractions(all_flights)
+    assert ranger.SPURIOUS_FAR == pytest.approx(far, rel=0.3)
+    assert ranger.INVALID == pytest.approx(invalid, rel=0.3)
