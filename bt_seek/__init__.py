@@ -11,6 +11,7 @@ more:
   checking options, and reporting mistakes to people.
 - :class:`SimClock`, :class:`WallClock`, :func:`stream`: time and randomness.
 - :func:`load_tree_file`, :class:`Runner`: running trees from Python.
+- :func:`check_sensor`: holding a sensor plugin to the contract.
 """
 
 from .behaviour import READ, WRITE, RunContext, SeekBehaviour, Status
@@ -30,6 +31,10 @@ def __getattr__(name: str):  # the runner pulls in more; load it on first use
         from . import runner
 
         return getattr(runner, name)
+    if name in ("check_sensor", "SensorReport"):
+        from . import checker
+
+        return getattr(checker, name)
     if name == "load_tree_file":
         from .treefile import load_tree_file
 
@@ -40,5 +45,6 @@ def __getattr__(name: str):  # the runner pulls in more; load it on first use
 __all__ = [
     "BEAM_ANGLES", "RANGE_DIRECTIONS", "READ", "WRITE", "BtSeekError", "Clock", "FieldModel", "GroundTruth",
     "Param", "Pose", "Probe", "RunContext", "Runner", "RunResult", "Section", "SeekBehaviour", "Sensor",
-    "SignalSample", "SimClock", "Status", "WallClock", "World", "load_tree_file", "stream",
+    "SensorReport", "SignalSample", "SimClock", "Status", "WallClock", "World", "check_sensor", "load_tree_file",
+    "stream",
 ]

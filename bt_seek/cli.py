@@ -116,6 +116,30 @@ def _summary_line(s: dict[str, Any], record_dir: Path | None) -> str:
     return f"{head}: {stats}{where}"
 
 
+@main.command("check-sensor")
+@click.argument("name")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="An option of the sensor.")
+@click.option("--seed", type=int, default=0, help="Seed of the determinism check.")
+@debug_option
+def check_sensor_cmd(name: str, overrides: tuple[str, ...], seed: int, debug: bool) -> None:
+    """Check the installed sensor plugin NAME against the Sensor contract."""
+
+    def go() -> None:
+        from .checker import check_sensor
+        from .registry import registry
+        from .treefile import parse_override
+
+        cls = registry().load("sensor", name)
+        report = check_sensor(cls, dict(parse_override(o) for o in overrides), seed=seed, name=name)
+        for problem in report.problems:
+            click.echo(f"  problem: {problem}")
+        if report.problems:
+            raise BtSeekError(f"sensor '{name}' failed {len(report.problems)} check(s)")
+        click.echo(f"sensor '{name}' conforms ({', '.join(report.checked)})")
+
+    _guarded(debug, go)
+
+
 @main.command("list")
 @click.option("--params", "show_params", is_flag=True, help="Show each plugin's parameters.")
 @debug_option

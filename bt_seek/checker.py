@@ -1,0 +1,181 @@
+"""Conformance checks that hold any sensor plugin to the Sensor contract.
+
+In the spirit of Gymnasium's ``check_env``: a plugin author runs ``check_sensor(MySensor)``
+(or ``bt-seek check-sensor NAME``) and gets every way the plugin breaks the contract at once,
+each in a sentence that says what to change. bt-seek runs the same checks on its own sensors.
+
+What is checked:
+
+- the declaration: a subclass of :class:`~bt_seek.Sensor` with units, a positive finite
+  rate, a one-line description and :class:`~bt_seek.Param` options with unique names and
+  defaults that pass their own checks;
+- bad options are refused with a :class:`~bt_seek.BtSeekError` (never another exception),
+  both by the declaration (wrong type, out of range) and by the constructor;
+- the simulation binding: a :class:`~bt_seek.FieldModel` whose readings are finite floats,
+  the same for the same seed, sampled at the declared rate for a minute, at the source, near it
+  and far away; the noiseless field is finite and stronger at the source than far from it (the
+  gradient source seeking climbs).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .config import Section
+from .errors import BtSeekError
+from .params import Param
+from .sensor import FieldModel, Probe, Sensor
+
+SOURCE = (0.0, 0.0, 0.0)
+NEAR, FAR = 0.1, 1000.0
+
+
+@dataclass
+class SensorReport:
+    """The outcome of :func:`check_sensor`: ``problems`` empty means the plugin conforms."""
+
+    sensor: str
+    problems: list[str] = field(default_factory=list)
+    checked: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def raise_for_problems(self) -> None:
+        if self.problems:
+            raise BtSeekError(f"sensor {self.sensor} breaks the contract: " + "; ".join(self.problems))
+
+
+def _probe(t: float, d: float) -> Probe:
+    return Probe(t, d, 0.0, 0.3, SOURCE, lambda a, b: True)
+
+
+def _defaults(params: tuple[Param, ...], options: dict[str, Any] | None) -> dict[str, Any]:
+    values = {p.name: p.default for p in params}
+    values.update(options or {})
+    return values
+
+
+def _readings(model: FieldModel, seed: int, d: float, period: float, n: int) -> list[Any]:
+    model.reset(np.random.Generator(np.random.PCG64(seed)), _probe(0.0, d))
+    return [model.sample(_probe(k * period, d)) for k in range(1, n + 1)]
+
+
+def check_sensor(cls: Any, options: dict[str, Any] | None = None, *, seed: int = 0,
+                 name: str | None = None) -> SensorReport:
+    """Check a sensor class against the contract; ``options`` fills any required parameters."""
+    label = name or getattr(cls, "__name__", repr(cls))
+    report = SensorReport(label)
+    bad = report.problems.append
+
+    # -- the declaration ---------------------------------------------------------------------
+    if not (isinstance(cls, type) and issubclass(cls, Sensor)):
+        bad("it is not a subclass of bt_seek.Sensor")
+        return report
+    if not isinstance(cls.units, str) or not cls.units:
+        bad("'units' must name the signal's units (for example 'ppm')")
+    rate = cls.rate_hz
+    if not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
+        bad(f"'rate_hz' must be a positive finite number of readings per second, not {rate!r}")
+        return report
+    if not (cls.description or (cls.__doc__ or "").strip()):
+        bad("it needs a one-line 'description' (or a docstring) for bt-seek list")
+    params = tuple(cls.params)
+    names = [getattr(p, "name", None) for p in params]
+    if not all(isinstance(p, Param) for p in params):
+        bad("every entry of 'params' must be a bt_seek.Param")
+        return report
+    if len(set(names)) != len(names):
+        bad(f"parameter names repeat: {sorted(n for n in names if names.count(n) > 1)}")
+    for p in params:
+        if p.default is not None:
+            try:
+                p.coerce(p.default)
+            except BtSeekError as exc:
+                bad(f"the default of '{p.name}' fails its own declaration ({exc.message})")
+    report.checked.append("declaration")
+
+    # -- bad options are refused clearly ----------------------------------------------------------
+    for p in params:
+        wrong: list[Any] = ["not-a-value"] if p.type is not str else [12345]
+        if p.min is not None:
+            wrong.append(p.min - 1.0 if p.type is float else int(p.min) - 1)
+        if p.max is not None:
+            wrong.append(p.max + 1.0 if p.type is float else int(p.max) + 1)
+        for value in wrong:
+            section = Section({p.name: value}, file="check", line=1, key_lines={p.name: 1}, where="sensor")
+            try:
+                section.read(params)
+                bad(f"'{p.name}' = {value!r} was accepted; declare its type/range so it is refused")
+            except BtSeekError:
+                pass
+            except Exception as exc:  # noqa: BLE001 - reporting what a plugin raises is the point
+                bad(f"'{p.name}' = {value!r} raised {type(exc).__name__} instead of a clear BtSeekError")
+    try:
+        sensor = cls(_defaults(params, options))
+    except BtSeekError as exc:
+        bad(f"it cannot be built from its defaults ({exc.message}); pass the required options")
+        return report
+    except Exception as exc:  # noqa: BLE001
+        bad(f"building it from its defaults raised {type(exc).__name__}: {exc}")
+        return report
+    for p in params:  # the extremes the declaration allows must build, or be refused clearly
+        for value in (p.min, p.max):
+            if value is None or not math.isfinite(value):
+                continue
+            try:
+                cls(_defaults(params, {**(options or {}), p.name: p.type(value)})).binding("sim")
+            except BtSeekError:
+                pass
+            except Exception as exc:  # noqa: BLE001
+                bad(f"'{p.name}' = {value!r} is allowed by its declaration but makes the sensor raise "
+                    f"{type(exc).__name__}: {exc}; narrow the range or raise BtSeekError")
+    report.checked.append("options")
+
+    # -- the simulation binding -----------------------------------------------------------------
+    if not hasattr(sensor, "sim_binding"):
+        report.checked.append("no sim binding (checked nothing more)")
+        return report
+    try:
+        model = sensor.binding("sim")
+    except Exception as exc:  # noqa: BLE001
+        bad(f"sim_binding() raised {type(exc).__name__}: {exc}")
+        return report
+    if not isinstance(model, FieldModel):
+        bad(f"sim_binding() must return a bt_seek.FieldModel, not {type(model).__name__}")
+        return report
+    period = 1.0 / rate
+    n = max(10, int(60.0 * rate))
+    for d in (0.0, NEAR, 2.0, FAR):
+        try:
+            values = _readings(sensor.binding("sim"), seed, d, period, n)
+            again = _readings(sensor.binding("sim"), seed, d, period, n)
+        except Exception as exc:  # noqa: BLE001
+            bad(f"sampling {d:g} m from the source at {rate:g} Hz raised {type(exc).__name__}: {exc}")
+            continue
+        kinds = {type(v).__name__ for v in values if not isinstance(v, (int, float)) or isinstance(v, bool)}
+        if kinds:
+            bad(f"readings must be numbers; got {', '.join(sorted(kinds))} at {d:g} m")
+            continue
+        if not all(math.isfinite(v) for v in values):
+            bad(f"a reading {d:g} m from the source is not finite (NaN or infinite)")
+        if values != again:
+            bad(f"readings {d:g} m from the source differ between two runs with seed {seed}: take all "
+                "randomness from the generator passed to reset()")
+    try:
+        near = float(model.expected(NEAR, 0.0, 0.3, SOURCE))
+        far = float(model.expected(FAR, 0.0, 0.3, SOURCE))
+        if not (math.isfinite(near) and math.isfinite(far)):
+            bad("expected() is not finite near the source or far from it")
+        elif not near > far:
+            bad(f"expected() is not stronger at the source ({near:g} {cls.units}) than {FAR:g} m away "
+                f"({far:g}): source seeking climbs the signal, so negate a signal that falls towards the source")
+    except Exception as exc:  # noqa: BLE001
+        bad(f"expected() raised {type(exc).__name__}: {exc}")
+    report.checked.append("sim binding")
+    return report
