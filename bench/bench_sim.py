@@ -60,15 +60,34 @@ def measure(tree: Path, seeds: int, record: bool) -> dict[str, float]:
     return out
 
 
+def machine_reference() -> float:
+    """Wall time (ms) of a fixed pure-Python loop: compare figures only between similar values."""
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(1_000_000):
+            s += i
+        best = min(best, time.perf_counter() - t0)
+    return best * 1e3
+
+
+def best_of(n: int, fn, *args):  # noqa: ANN001, ANN202 - the fastest of n repeats, as timeit does
+    runs = [fn(*args) for _ in range(n)]
+    return max(runs, key=lambda r: r["rtf"])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("trees", nargs="*", type=Path, default=TREES)
     ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=3, help="repeats of each measurement; the fastest is shown")
     args = ap.parse_args()
+    print(f"machine reference: 1e6-iteration Python loop in {machine_reference():.1f} ms")
     print(f"{'tree':<12} {'sim s':>8} {'ticks':>7} {'RTF':>7} {'RTF rec':>8} {'us/tick':>8} {'world ms/sim s':>15}")
     for tree in args.trees:
-        bare = measure(tree, args.seeds, record=False)
-        rec = measure(tree, args.seeds, record=True)
+        bare = best_of(args.repeat, measure, tree, args.seeds, False)
+        rec = best_of(args.repeat, measure, tree, args.seeds, True)
         print(f"{tree.stem:<12} {bare['sim']:8.0f} {bare['ticks']:7d} {bare['rtf']:7.0f} {rec['rtf']:8.0f} "
               f"{bare['us_per_tick']:8.1f} {bare['world_ms_per_sim_s']:15.3f}")
 
