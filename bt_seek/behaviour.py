@@ -67,9 +67,12 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         action: the name recorded as the active motion while this runs
             (``None`` for conditions and other instantaneous nodes).
         description: one line for ``bt-seek list`` and the docs.
+        node_kind: ``"action"`` or ``"condition"`` (a check that takes one tick), as
+            BehaviorTree.CPP's TreeNodesModel and Groot2 classify nodes.
     """
 
     params: ClassVar[tuple[Param, ...]] = ()
+    node_kind: ClassVar[str] = "action"
     reads: ClassVar[tuple[str, ...]] = ()
     writes: ClassVar[tuple[str, ...]] = ()
     action: ClassVar[str | None] = None

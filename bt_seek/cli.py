@@ -116,6 +116,106 @@ def _summary_line(s: dict[str, Any], record_dir: Path | None) -> str:
     return f"{head}: {stats}{where}"
 
 
+def _write_output(text: str, output: Path | None, force: bool) -> None:
+    if output is None:
+        click.echo(text, nl=False)
+        return
+    from .record import write_atomic
+
+    if output.exists() and not force:
+        raise BtSeekError(f"{output}: exists; choose another name or pass --force")
+    write_atomic(output, text)
+    click.echo(f"wrote {output}", err=True)
+
+
+@main.command()
+@click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--format", "fmt", type=click.Choice(["xml", "yaml"]), required=True, help="What to write.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Output file (default: standard output).")
+@click.option("--force", is_flag=True, help="Replace an existing output file.")
+@debug_option
+def export(tree: Path, fmt: str, output: Path | None, force: bool, debug: bool) -> None:
+    """Write TREE (YAML or XML) as BehaviorTree.CPP v4 XML or as canonical YAML."""
+
+    def go() -> None:
+        from .export import to_xml, to_yaml
+        from .registry import registry
+        from .treefile import build_tree, load_tree_file, read_document
+
+        build_tree(load_tree_file(tree), registry())  # only valid trees are exported
+        doc = read_document(tree)
+        _write_output(to_xml(doc, registry()) if fmt == "xml" else to_yaml(doc), output, force)
+
+    _guarded(debug, go)
+
+
+@main.command()
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Output file (default: standard output).")
+@click.option("--force", is_flag=True, help="Replace an existing output file.")
+@debug_option
+def models(output: Path | None, force: bool, debug: bool) -> None:
+    """Write the TreeNodesModel of every installed bt-seek node (load it in Groot2)."""
+
+    def go() -> None:
+        from .export import models_xml
+        from .registry import registry
+
+        _write_output(models_xml(registry()), output, force)
+
+    _guarded(debug, go)
+
+
+@main.command()
+@click.argument("trees", nargs=-1, required=True, type=click.Path(path_type=Path))
+@debug_option
+def validate(trees: tuple[Path, ...], debug: bool) -> None:
+    """Check tree files without running them; report every problem (exit 2 if any)."""
+
+    def go() -> None:
+        from .registry import registry
+        from .validate import validate_file
+
+        total = 0
+        for path in trees:
+            problems = validate_file(path, registry())
+            total += len(problems)
+            for p in problems:
+                click.echo(str(p))
+            if not problems:
+                click.echo(f"{path}: ok")
+        if total:
+            raise BtSeekError(f"{total} problem(s) in {len(trees)} file(s)")
+
+    _guarded(debug, go)
+
+
+@main.command()
+@click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--dot", "dot", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Also write the tree as Graphviz DOT to this file.")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="As for run.")
+@debug_option
+def show(tree: Path, dot: Path | None, overrides: tuple[str, ...], debug: bool) -> None:
+    """Draw TREE in the terminal: node names, types, memory flags and resolved parameters."""
+
+    def go() -> None:
+        from .registry import registry
+        from .show import dot_tree, text_tree
+        from .treefile import build_tree, load_tree_file
+
+        tf = load_tree_file(tree, overrides=list(overrides))
+        built = build_tree(tf, registry())
+        click.echo(f"{tf.name}: sensor {tf.sensor.name}, world {tf.world.name}, "
+                   f"{tf.run['tick_hz']:g} Hz, window {built.core['window']}")
+        click.echo(text_tree(built.root), nl=False)
+        if dot is not None:
+            _write_output(dot_tree(built.root, tf.name), dot, True)
+
+    _guarded(debug, go)
+
+
 @main.command("check-sensor")
 @click.argument("name")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="An option of the sensor.")

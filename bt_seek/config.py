@@ -48,12 +48,16 @@ class Section(Mapping[str, Any]):
         line: int | None = None,
         key_lines: Mapping[str, int] | None = None,
         where: str = "",
+        key_cols: Mapping[str, int] | None = None,
+        col: int | None = None,
     ) -> None:
         self._data = dict(data or {})
         self.file = file
         self.line = line
         self.key_lines = dict(key_lines or {})
         self.where = where
+        self.key_cols = dict(key_cols or {})
+        self.col = col
 
     # Mapping protocol
     def __getitem__(self, key: str) -> Any:
@@ -79,7 +83,12 @@ class Section(Mapping[str, Any]):
         line = self.line_of(key)
         if line == FROM_CLI:
             return BtSeekError(message, file="--set", **kwargs)
-        return BtSeekError(message, file=self.file, line=line, **kwargs)
+        return BtSeekError(message, file=self.file, line=line, column=self.col_of(key), **kwargs)
+
+    def col_of(self, key: str | None = None) -> int | None:
+        if key is not None and key in self.key_lines:
+            return self.key_cols.get(key)
+        return self.col
 
     def path(self, key: str) -> str:
         return f"{self.where}.{key}" if self.where else key
@@ -113,7 +122,8 @@ class Section(Mapping[str, Any]):
             return param.coerce(self._data[param.name], where=self.path(param.name))
         except BtSeekError as exc:
             line = self.line_of(param.name)
-            raise (exc.located("--set") if line == FROM_CLI else exc.located(self.file, line)) from None
+            raise (exc.located("--set") if line == FROM_CLI
+                   else exc.located(self.file, line, self.col_of(param.name))) from None
 
     def read(self, params: Iterable[Param], *, strict: bool = True) -> dict[str, Any]:
         """Read every declared param; with ``strict``, unknown keys are errors."""

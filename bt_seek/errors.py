@@ -19,6 +19,7 @@ class BtSeekError(Exception):
         message: what is wrong, in the user's terms.
         file: the file the problem is in, if any.
         line: 1-based line in ``file`` where it applies, if known.
+        column: 1-based column on that line, if known.
         choices: the valid alternatives; close matches to ``wrong`` are put first.
         wrong: the value the user typed, used to rank ``choices``.
     """
@@ -29,29 +30,34 @@ class BtSeekError(Exception):
         *,
         file: str | None = None,
         line: int | None = None,
+        column: int | None = None,
         choices: Iterable[str] | None = None,
         wrong: str | None = None,
     ) -> None:
         self.message = message
         self.file = file
         self.line = line
+        self.column = column if line else None
         self.choices = sorted(set(choices)) if choices is not None else None
         self.wrong = wrong
         super().__init__(self.format())
 
-    def located(self, file: str | None, line: int | None = None) -> BtSeekError:
+    def located(self, file: str | None, line: int | None = None, column: int | None = None) -> BtSeekError:
         """Return this error with a location filled in where it had none."""
         if self.file is None and file is not None:  # a file and its line come as a pair
             self.file = file
             if self.line is None:
                 self.line = line
+                self.column = column if line else None
         self.args = (self.format(),)
         return self
 
     def format(self) -> str:
         where = ""
         if self.file:
-            where = f"{self.file}:{self.line}: " if self.line else f"{self.file}: "
+            where = f"{self.file}: "
+            if self.line:
+                where = f"{self.file}:{self.line}:{self.column}: " if self.column else f"{self.file}:{self.line}: "
         text = where + self.message
         if self.choices is not None:
             close = close_matches(self.wrong, self.choices) if self.wrong else []

@@ -26,7 +26,7 @@ _MEMORY = Param("memory", bool, False, description=(
 @dataclass(frozen=True)
 class ControlNode:
     type: str
-    kind: str  # "composite" | "decorator"
+    kind: str  # "composite" | "decorator" | "leaf"
     params: tuple[Param, ...]
     build: Callable[..., Behaviour]
     description: str
@@ -86,6 +86,10 @@ CONTROL_NODES: dict[str, ControlNode] = {n.type: n for n in [
         Param("status", str, "success", choices=tuple(_STATUS), description="the status to wait for"),),
         lambda name, child, status: _D.Condition(name=name, child=child, status=_STATUS[status]),
         "report running until the child returns `status`, then succeed"),
+    ControlNode("AlwaysSuccess", "leaf", (), lambda name: py_trees.behaviours.Success(name=name),
+                "succeed at once"),
+    ControlNode("AlwaysFailure", "leaf", (), lambda name: py_trees.behaviours.Failure(name=name),
+                "fail at once"),
     ControlNode("Timeout", "decorator", (
         Param("duration", float, None, unit="s", min=0.0, description="how long the child may run"),),
         lambda name, child, duration: ClockTimeout(name=name, child=child, duration=duration),

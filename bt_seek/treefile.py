@@ -61,6 +61,17 @@ class TreeFile:
     overrides: dict[str, Any] = field(default_factory=dict)
 
 
+def read_document(path: str | Path, registry: Registry | None = None) -> Any:
+    """A tree file's document: YAML, or BehaviorTree.CPP XML (by suffix or a leading '<')."""
+    from .registry import registry as default_registry
+    from .xmlfile import looks_like_xml, read_xml_document
+
+    text = read_text(path)
+    if looks_like_xml(path, text):
+        return read_xml_document(path, registry or default_registry())
+    return load_yaml(text, str(path))
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """``key=value`` from ``--set``; the value is read as YAML (``0.15``, ``true``, ``[1, 2]``)."""
     if "=" not in text:
@@ -85,7 +96,7 @@ def load_tree_file(
 ) -> TreeFile:
     """Read and check a tree file's sections and apply the command-line overrides."""
     file = str(path)
-    doc = load_yaml(read_text(path), file)
+    doc = read_document(path)
     if not isinstance(doc, Section):
         raise BtSeekError("a tree file is a mapping with keys " + ", ".join(TOP_KEYS), file=file, line=1)
     doc.check_keys(TOP_KEYS)
@@ -181,9 +192,10 @@ class BuiltTree:
 
 
 class _TreeBuilder:
-    def __init__(self, tf: TreeFile, registry: Registry) -> None:
+    def __init__(self, tf: TreeFile, registry: Registry, errors: list[BtSeekError] | None = None) -> None:
         self.tf = tf
         self.registry = registry
+        self.errors = errors  # collect every problem instead of stopping at the first
         self.file = tf.path
         self.used: set[str] = set()
         self.names: dict[str, int | None] = {}
@@ -203,44 +215,65 @@ class _TreeBuilder:
             return True, self.tf.parameters.value(param)
         return False, None
 
+    def report(self, exc: BtSeekError) -> None:
+        if self.errors is None:
+            raise exc
+        self.errors.append(exc)
+
     def build(self) -> BuiltTree:
         root = self.node(self.tf.tree, self.tf.tree_line, "tree", 0)
         core = {}
         for p in CORE_PARAMS:
-            found, value = self.shared(p, "core")
+            try:
+                found, value = self.shared(p, "core")
+            except BtSeekError as exc:
+                self.report(exc)
+                found, value = False, None
             core[p.name] = value if found else p.default
         known = sorted(self.behaviour_params)
         for key in self.tf.parameters:
             if key not in self.used:
-                raise self.tf.parameters.error(
-                    f"parameter '{key}' is not taken by any node in this tree", key, choices=known, wrong=key)
+                self.report(self.tf.parameters.error(
+                    f"parameter '{key}' is not taken by any node in this tree", key, choices=known, wrong=key))
         for key in self.tf.overrides:
             if key not in self.used:
-                raise BtSeekError(f"--set {key}: no node in this tree takes a parameter '{key}' "
-                                  "(dotted keys reach scenario., sensor., world., run.)",
-                                  choices=known, wrong=key)
+                self.report(BtSeekError(f"--set {key}: no node in this tree takes a parameter '{key}' "
+                                        "(dotted keys reach scenario., sensor., world., run.)",
+                                        choices=known, wrong=key))
         return BuiltTree(root, core, self.names)
 
     def node(self, spec: Any, line: int | None, where: str, depth: int) -> py_trees.behaviour.Behaviour:
+        try:
+            return self._node(spec, line, where, depth)
+        except BtSeekError as exc:
+            self.report(exc)
+            return py_trees.behaviours.Dummy(name=f"<invalid {where}>")
+
+    def _node(self, spec: Any, line: int | None, where: str, depth: int,
+              col: int | None = None) -> py_trees.behaviour.Behaviour:
         if isinstance(spec, str):
-            kind, body = spec, Section(file=self.file, line=line, where=where)
+            kind, body = spec, Section(file=self.file, line=line, where=where, col=col)
         elif isinstance(spec, Section) and len(spec) == 1:
             kind = next(iter(spec))
             body = spec[kind]
-            line = spec.line_of(kind)
+            line, col = spec.line_of(kind), spec.col_of(kind)
             if body is None:
-                body = Section(file=self.file, line=line, where=where)
+                body = Section(file=self.file, line=line, where=where, col=col)
             if not isinstance(body, Section):
                 raise BtSeekError(f"the body of '{kind}' must be a mapping of its settings, not {body!r}",
-                                  file=self.file, line=line)
+                                  file=self.file, line=line, column=col)
         else:
             found = ", ".join(map(str, spec)) if isinstance(spec, Section) else repr(spec)
             raise BtSeekError(f"a node is a node type, or a mapping with one key, the node type (found: {found})",
-                              file=self.file, line=getattr(spec, "line", line))
+                              file=self.file, line=getattr(spec, "line", line), column=getattr(spec, "col", col))
+        loc = (line, col)
         kind = ALIASES.get(kind, kind)
         if kind in CONTROL_NODES:
-            return self.control(kind, body, line, depth)
-        return self.leaf(kind, body, line)
+            return self.control(kind, body, loc, depth)
+        return self.leaf(kind, body, loc)
+
+    def err(self, message: str, loc: tuple[int | None, int | None], **kwargs: Any) -> BtSeekError:
+        return BtSeekError(message, file=self.file, line=loc[0], column=loc[1], **kwargs)
 
     def unique_name(self, body: Section, kind: str, line: int | None) -> str:
         name = body.get("name")
@@ -260,66 +293,89 @@ class _TreeBuilder:
         self.names[name] = line
         return name
 
-    def control(self, kind: str, body: Section, line: int | None, depth: int) -> py_trees.behaviour.Behaviour:
+    def _children(self, items: LocatedList, name: str, depth: int) -> list[py_trees.behaviour.Behaviour]:
+        cols = getattr(items, "item_cols", [None] * len(items))
+        out = []
+        for i, c in enumerate(items):
+            try:
+                out.append(self._node(c, items.item_lines[i], f"{name}[{i}]", depth + 1, cols[i]))
+            except BtSeekError as exc:
+                self.report(exc)
+                out.append(py_trees.behaviours.Dummy(name=f"<invalid {name}[{i}]>"))
+        return out
+
+    def control(self, kind: str, body: Section, loc: tuple[int | None, int | None],
+                depth: int) -> py_trees.behaviour.Behaviour:
         spec = CONTROL_NODES[kind]
-        structural = "children" if spec.kind == "composite" else "child"
-        allowed = ["name", structural] + [p.name for p in spec.params]
+        structural = {"composite": ["children"], "decorator": ["child"]}.get(spec.kind, [])
+        allowed = ["name", *structural] + [p.name for p in spec.params]
         body.check_keys(allowed)
-        name = self.unique_name(body, kind, line)
+        name = self.unique_name(body, kind, loc[0])
         values = {p.name: body.value(p) for p in spec.params}
         for p in spec.params:
             if values[p.name] is None and p.required:
-                raise BtSeekError(f"{kind} '{name}' needs '{p.name}'", file=self.file, line=line)
+                raise self.err(f"{kind} '{name}' needs '{p.name}'", loc)
+        if spec.kind == "leaf":
+            return spec.build(name=name, **values)
         if spec.kind == "composite":
             children_spec = body.get("children")
             if not isinstance(children_spec, LocatedList) or not children_spec:
-                raise BtSeekError(f"{kind} '{name}' needs 'children:', a list of nodes", file=self.file,
-                                  line=body.line_of("children") or line)
-            children = [self.node(c, children_spec.item_lines[i], f"{name}[{i}]", depth + 1)
-                        for i, c in enumerate(children_spec)]
-            return spec.build(name=name, children=children, **values)
+                raise self.err(f"{kind} '{name}' needs 'children:', a list of nodes",
+                               (body.line_of("children") or loc[0], body.col_of("children") or loc[1]))
+            return spec.build(name=name, children=self._children(children_spec, name, depth), **values)
         child_spec = body.get("child")
         if child_spec is None:
-            raise BtSeekError(f"{kind} '{name}' needs 'child:', one node", file=self.file, line=line)
+            raise self.err(f"{kind} '{name}' needs 'child:', one node", loc)
         if isinstance(child_spec, LocatedList):
-            raise BtSeekError(f"{kind} '{name}' decorates one node: 'child:' must not be a list",
-                              file=self.file, line=body.line_of("child"))
+            raise self.err(f"{kind} '{name}' decorates one node: 'child:' must not be a list",
+                           (body.line_of("child"), body.col_of("child")))
         child = self.node(child_spec, body.line_of("child"), f"{name}.child", depth + 1)
         return spec.build(name=name, child=child, **values)
 
-    def leaf(self, kind: str, body: Section, line: int | None) -> py_trees.behaviour.Behaviour:
+    def leaf(self, kind: str, body: Section, loc: tuple[int | None, int | None]) -> py_trees.behaviour.Behaviour:
         try:
             cls = self.registry.load("behaviour", kind)
         except BtSeekError as exc:
             if exc.choices is not None:  # unknown: offer control nodes too
-                raise BtSeekError(f"unknown node type '{kind}'", file=self.file, line=line,
-                                  choices=list(exc.choices) + list(CONTROL_NODES) + list(ALIASES),
-                                  wrong=kind) from None
-            raise exc.located(self.file, line) from None
+                raise self.err(f"unknown node type '{kind}'", loc,
+                               choices=list(exc.choices) + list(CONTROL_NODES) + list(ALIASES), wrong=kind) from None
+            raise exc.located(self.file, *loc) from None
         params = {p.name: p for p in cls.params}
         self.behaviour_params.update(params)
+        bad = False
         for key in body:
             if key != "name" and key not in params:
-                raise body.error(f"{kind} has no parameter '{key}'", key, choices=["name", *params], wrong=key)
-        name = self.unique_name(body, kind, line)
+                self.report(body.error(f"{kind} has no parameter '{key}'", key, choices=["name", *params], wrong=key))
+                bad = True
+        name = self.unique_name(body, kind, loc[0])
         values: dict[str, Any] = {}
         for p in cls.params:
-            found, value = self.shared(p, name)
-            if p.name in self.tf.overrides:
-                values[p.name] = value
-            elif p.name in body:
-                values[p.name] = body.value(p)
-            elif found:
-                values[p.name] = value
-            elif p.required:
-                raise BtSeekError(f"{kind} '{name}' needs parameter '{p.name}' ({p.describe()}); set it on the "
-                                  "node or in 'parameters:'", file=self.file, line=line)
+            try:
+                found, value = self.shared(p, name)
+                if p.name in self.tf.overrides:
+                    values[p.name] = value
+                elif p.name in body:
+                    values[p.name] = body.value(p)
+                elif found:
+                    values[p.name] = value
+                elif p.required:
+                    raise self.err(f"{kind} '{name}' needs parameter '{p.name}' ({p.describe()}); set it on the "
+                                   "node or in 'parameters:'", loc)
+            except BtSeekError as exc:
+                self.report(exc)
+                bad = True
+        if bad:
+            return py_trees.behaviours.Dummy(name=f"<invalid {name}>")
         try:
             return cls(name=name, **values)
         except (TypeError, ValueError) as exc:
-            raise BtSeekError(f"{kind} '{name}': {exc}", file=self.file, line=line) from None
+            raise self.err(f"{kind} '{name}': {exc}", loc) from None
 
 
-def build_tree(tf: TreeFile, registry: Registry) -> BuiltTree:
-    """Build the py_trees tree of ``tf`` with behaviours from ``registry``."""
-    return _TreeBuilder(tf, registry).build()
+def build_tree(tf: TreeFile, registry: Registry, errors: list[BtSeekError] | None = None) -> BuiltTree:
+    """Build the py_trees tree of ``tf`` with behaviours from ``registry``.
+
+    With ``errors`` given, every problem is appended to it and the build goes on (invalid nodes
+    become placeholders), so that ``bt-seek validate`` can report them all at once.
+    """
+    return _TreeBuilder(tf, registry, errors).build()

@@ -93,6 +93,7 @@ class _Builder:
             self.loader.flatten_mapping(node)  # merge keys (<<)
             data: dict[str, Any] = {}
             lines: dict[str, int] = {}
+            cols: dict[str, int] = {}
             for key_node, value_node in node.value:
                 key = self._scalar(key_node)
                 kline = key_node.start_mark.line + 1
@@ -104,7 +105,9 @@ class _Builder:
                 path = f"{where}.{key}" if where else key
                 data[key] = self.build(value_node, depth + 1, path)
                 lines[key] = kline
-            return Section(data, file=self.file, line=line, key_lines=lines, where=where)
+                cols[key] = key_node.start_mark.column + 1
+            return Section(data, file=self.file, line=line, key_lines=lines, where=where, key_cols=cols,
+                           col=node.start_mark.column + 1)
         if isinstance(node, yaml.SequenceNode):
             items = [self.build(n, depth + 1, f"{where}[{i}]") for i, n in enumerate(node.value)]
             return LocatedList(items, line, [n.start_mark.line + 1 for n in node.value])

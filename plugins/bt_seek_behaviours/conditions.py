@@ -26,6 +26,7 @@ class ObstacleNear(SeekBehaviour):
     """Succeed when a horizontal range beam reads under ``obst_threshold``."""
 
     params = (OBST_THRESHOLD,)
+    node_kind = "condition"
     reads = ("ranges",)
     description = "min(horizontal ranges) < obst_threshold"
 
@@ -41,6 +42,7 @@ class SignalAbove(SeekBehaviour):
     """Succeed when the filtered signal has reached ``stop_threshold``."""
 
     params = (STOP_THRESHOLD,)
+    node_kind = "condition"
     reads = ("signal_filtered",)
     description = "filtered signal >= stop_threshold"
 
@@ -60,6 +62,7 @@ class SignalImproved(SeekBehaviour):
 
     params = (Param("margin", float, 0.0, unit="signal units", min=0.0,
                     description="how much the signal must beat the previous value by"),)
+    node_kind = "condition"
     reads = ("signal_filtered",)
     writes = ("signal_prev",)
     description = "filtered signal > signal at the previous decision (+ margin); records the new value"

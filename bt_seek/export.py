@@ -1,0 +1,238 @@
+"""Writing tree files: canonical YAML, BehaviorTree.CPP v4 XML, and the TreeNodesModel for Groot2.
+
+Both writers start from the same canonical document (every composite's memory flag explicit,
+a node's name only where the file gave one, a leaf with no settings written as its bare type), so
+YAML -> XML -> YAML gives back the same YAML. docs/xml.md lists how bt-seek's nodes map to
+BehaviorTree.CPP's.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from typing import Any
+
+import yaml
+
+from .config import Section
+from .errors import BtSeekError
+from .nodes import ALIASES, CONTROL_NODES
+from .params import Param
+from .registry import Registry
+from .xmlfile import BTCPP_BUILTINS, BTSEEK_PARALLEL, BTSEEK_TO_BTCPP, CONFIG_TAG
+
+TOP_ORDER = ("version", "name", "description", "sensor", "world", "scenario", "run", "parameters", "tree")
+_PORT_TYPES = {float: "double", int: "int", bool: "bool", str: "std::string"}
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, Section):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_plain(x) for x in v]
+    return v
+
+
+# -- the canonical document ------------------------------------------------------------------------
+
+def canonical(doc: Section | dict[str, Any]) -> dict[str, Any]:
+    """The document in canonical form (plain data): what both writers write."""
+    d = _plain(doc)
+    if not isinstance(d, dict):
+        raise BtSeekError("a tree file is a mapping")
+    out: dict[str, Any] = {"version": d.get("version", 1)}
+    for key in TOP_ORDER[1:]:
+        if key not in d or d[key] is None:
+            continue
+        value = d[key]
+        if key in ("sensor", "world") and isinstance(value, dict):
+            opts = {k: v for k, v in value.items() if k != "type"}
+            value = {"type": value.get("type"), **opts} if opts else value.get("type")
+        if key == "tree":
+            value = canonical_node(value)
+        if key in ("scenario", "run", "parameters") and value == {}:
+            continue
+        out[key] = value
+    return out
+
+
+def canonical_node(spec: Any) -> Any:
+    if isinstance(spec, str):
+        kind, body = spec, {}
+    elif isinstance(spec, dict) and len(spec) == 1:
+        kind, body = next(iter(spec.items()))
+        body = dict(body or {})
+    else:
+        raise BtSeekError(f"not a node: {spec!r}")
+    kind = ALIASES.get(kind, kind)
+    control = CONTROL_NODES.get(kind)
+    if control is not None and control.kind == "composite":
+        body.setdefault("memory", False) if kind != "Parallel" else None
+        if kind == "Parallel":
+            body.setdefault("policy", "all")
+            body.setdefault("memory", False)
+        body["children"] = [canonical_node(c) for c in body.get("children", [])]
+        ordered = {k: body[k] for k in ("name",) if k in body}
+        ordered.update({k: v for k, v in body.items() if k not in ("name", "children")})
+        ordered["children"] = body["children"]
+        return {kind: ordered}
+    if control is not None and control.kind == "decorator":
+        child = canonical_node(body.pop("child"))
+        return {kind: {**body, "child": child}}
+    if not body:
+        return kind
+    return {kind: body}
+
+
+def to_yaml(doc: Section | dict[str, Any]) -> str:
+    """Canonical YAML text of a document."""
+    return "# bt-seek tree file (written by bt-seek export; see docs/tree-files.md)\n" + yaml.safe_dump(
+        canonical(doc), sort_keys=False, default_flow_style=False, allow_unicode=True, width=100)
+
+
+# -- XML ---------------------------------------------------------------------------------------------
+
+def _attr(value: Any) -> str:
+    """A value as an XML attribute that reads back (as YAML) to the same value."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else str(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        try:
+            same = yaml.safe_load(value) == value
+        except yaml.YAMLError:
+            same = False
+        return value if same and value.strip() == value and value else yaml.safe_dump(value).split("\n")[0]
+    return yaml.safe_dump(value, default_flow_style=True, width=math.inf, sort_keys=False).strip()
+
+
+def _port_value(value: Any) -> str:
+    """A behaviour parameter as a BT.CPP port string (typed back by its declaration on reading)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def _xml_node(spec: Any, used: dict[str, str], shared: set[str], registry: Registry) -> ET.Element:
+    if isinstance(spec, str):
+        kind, body = spec, {}
+    else:
+        kind, body = next(iter(spec.items()))
+        body = dict(body)
+    attrs: dict[str, str] = {}
+    if "name" in body:
+        attrs["name"] = str(body.pop("name"))
+    children = body.pop("children", None)
+    child = body.pop("child", None)
+    tag = kind
+    if kind == "Sequence":
+        tag = "Sequence" if body.pop("memory") else "ReactiveSequence"
+    elif kind == "Selector":
+        tag = "Fallback" if body.pop("memory") else "ReactiveFallback"
+    elif kind == "Parallel":
+        policy, memory = body.pop("policy"), body.pop("memory")
+        if policy == "one":
+            attrs.update(success_count="1", failure_count="1")
+        elif memory:
+            attrs.update(success_count="-1", failure_count="1")
+        else:
+            tag = BTSEEK_PARALLEL
+            attrs.update(policy=policy, memory="false")
+            used[tag] = "Control"
+    elif kind in BTSEEK_TO_BTCPP:
+        tag = BTSEEK_TO_BTCPP[kind]
+    elif kind == "Repeat":
+        attrs["num_cycles"] = str(body.pop("num_success", -1))
+    elif kind == "Retry":
+        attrs["num_attempts"] = str(body.pop("num_failures", 3))
+    elif kind == "Timeout":
+        attrs["msec"] = str(round(body.pop("duration") * 1000))
+    elif kind in CONTROL_NODES:
+        used[kind] = "Decorator" if CONTROL_NODES[kind].kind == "decorator" else "Control"
+    else:
+        used[kind] = "behaviour"
+        # parameters the tree file shares become blackboard references, as BT.CPP ports read them
+        for p in registry.load("behaviour", kind).params:
+            if p.name not in body and p.name in shared:
+                attrs[p.name] = f"{{{p.name}}}"
+    if kind == "Condition":  # the py_trees decorator: BT.CPP reserves <Condition> for explicit notation
+        el = ET.Element("Decorator", {"ID": "Condition", **attrs, **{k: _port_value(v) for k, v in body.items()}})
+    else:
+        el = ET.Element(tag, {**attrs, **{k: _port_value(v) for k, v in body.items()}})
+    for c in children or []:
+        el.append(_xml_node(c, used, shared, registry))
+    if child is not None:
+        el.append(_xml_node(child, used, shared, registry))
+    return el
+
+
+def _ports(el: ET.Element, params: tuple[Param, ...]) -> None:
+    for p in params:
+        attrs = {"name": p.name, "type": _PORT_TYPES.get(p.type, "std::string")}
+        if p.default is not None:
+            attrs["default"] = _port_value(p.default)
+        port = ET.SubElement(el, "input_port", attrs)
+        port.text = p.description + (f" [{p.unit}]" if p.unit else "")
+
+
+def tree_nodes_model(registry: Registry, only: dict[str, str] | None = None) -> ET.Element:
+    """The TreeNodesModel of bt-seek's nodes (all installed ones, or those in ``only``)."""
+    model = ET.Element("TreeNodesModel")
+    names = sorted(only) if only is not None else registry.names("behaviour") + [
+        k for k, n in CONTROL_NODES.items() if n.kind != "leaf" and k not in ("Sequence", "Selector", "Parallel")
+        and k not in BTSEEK_TO_BTCPP and k not in ("Repeat", "Retry", "Timeout")] + [BTSEEK_PARALLEL]
+    for name in names:
+        if name in BTCPP_BUILTINS and name != BTSEEK_PARALLEL:
+            continue
+        if name == BTSEEK_PARALLEL:
+            el = ET.SubElement(model, "Control", {"ID": BTSEEK_PARALLEL})
+            _ports(el, CONTROL_NODES["Parallel"].params)
+        elif name in CONTROL_NODES:
+            node = CONTROL_NODES[name]
+            el = ET.SubElement(model, "Decorator" if node.kind == "decorator" else "Control", {"ID": name})
+            _ports(el, node.params)
+        else:
+            cls = registry.load("behaviour", name)
+            el = ET.SubElement(model, "Condition" if getattr(cls, "node_kind", "action") == "condition"
+                               else "Action", {"ID": name})
+            _ports(el, cls.params)
+    return model
+
+
+def to_xml(doc: Section | dict[str, Any], registry: Registry) -> str:
+    """BehaviorTree.CPP v4 XML of a document, with its TreeNodesModel and run configuration."""
+    c = canonical(doc)
+    tree_id = str(c.get("name") or "MainTree")
+    root = ET.Element("root", {"BTCPP_format": "4", "main_tree_to_execute": tree_id})
+    cfg_attrs = {k: _attr(c[k]) for k in ("name", "description") if k in c}
+    cfg_attrs["version"] = str(c.get("version", 1))
+    cfg = ET.SubElement(root, CONFIG_TAG, cfg_attrs)
+    for key in ("sensor", "world", "scenario", "run", "parameters"):
+        if key not in c:
+            continue
+        value = c[key]
+        if key in ("sensor", "world") and isinstance(value, str):
+            value = {"type": value}
+        ET.SubElement(cfg, key, {k: _attr(v) for k, v in value.items()})
+    used: dict[str, str] = {}
+    bt = ET.SubElement(root, "BehaviorTree", {"ID": tree_id})
+    bt.append(_xml_node(c["tree"], used, set(c.get("parameters", {})), registry))
+    root.append(tree_nodes_model(registry, used))
+    ET.indent(root, space="  ")
+    head = ("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+            "<!-- bt-seek tree file (BehaviorTree.CPP v4). <BtSeekConfig> holds the run configuration;\n"
+            "     BehaviorTree.CPP ignores it. See docs/xml.md. -->\n")
+    return head + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def models_xml(registry: Registry) -> str:
+    """A file holding only the TreeNodesModel of every installed bt-seek node, for Groot2."""
+    root = ET.Element("root", {"BTCPP_format": "4"})
+    root.append(tree_nodes_model(registry))
+    ET.indent(root, space="  ")
+    return "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n" + ET.tostring(root, encoding="unicode") + "\n"

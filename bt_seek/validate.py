@@ -1,0 +1,42 @@
+"""``bt-seek validate``: every problem in a tree file at once, without running it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import BtSeekError
+from .registry import Registry
+from .runner import make_sensor, make_world
+from .treefile import build_tree, load_tree_file
+
+
+def validate_file(path: str | Path, reg: Registry) -> list[BtSeekError]:
+    """The problems of one tree file: structure, node types, names, parameter types and ranges,
+    and whether the named sensor and world are installed and accept their options and scenario.
+
+    A file that cannot be read as a tree file at all (bad syntax, a bad top-level section) gives
+    that one problem. Worlds are constructed to check their scenario, so a world must not reach
+    hardware in its constructor (connect in ``take_off`` or on first use).
+    """
+    try:
+        tf = load_tree_file(path)
+    except BtSeekError as exc:
+        return [exc.located(str(path))]
+    errors: list[BtSeekError] = []
+    sensor = None
+    try:
+        sensor = make_sensor(tf, reg)
+    except BtSeekError as exc:
+        errors.append(exc.located(tf.path, tf.sensor.line))
+    build_tree(tf, reg, errors)
+    if sensor is not None:
+        try:
+            make_world(tf, reg, sensor).close()
+        except BtSeekError as exc:
+            errors.append(exc.located(tf.path, tf.world.line))
+    else:
+        try:
+            reg.load("world", tf.world.name)
+        except BtSeekError as exc:
+            errors.append(exc.located(tf.path, tf.world.line))
+    return sorted(errors, key=lambda e: (e.line or 0, e.column or 0))

@@ -1,0 +1,419 @@
+"""BehaviorTree.CPP v4 XML tree files, read into the same document a YAML tree file gives.
+
+The XML is parsed with defusedxml (no DTD, no entities, no external references), with size,
+depth and element-count bounds, and every element keeps its line and column. ``<SubTree>``
+instances are expanded with their port remapping (``{key}`` references, ``_autoremap``),
+``<include>`` files are read relative to the including file, and BT.CPP's node names are mapped
+to bt-seek's (``ReactiveSequence`` is a ``Sequence`` without memory, and so on; see
+docs/xml.md). The run configuration travels in a ``<BtSeekConfig>`` element, which
+BehaviorTree.CPP ignores.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.sax
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import defusedxml
+import defusedxml.sax
+import yaml
+
+from .config import Section, to_section
+from .errors import BtSeekError
+from .nodes import ALIASES, CONTROL_NODES
+from .params import Param
+from .registry import Registry
+from .yamlfile import MAX_BYTES, LocatedList, read_text
+
+MAX_DEPTH = 100
+MAX_ELEMENTS = 50_000
+MAX_INCLUDE_DEPTH = 16
+CONFIG_TAG = "BtSeekConfig"
+CONFIG_SECTIONS = ("sensor", "world", "scenario", "run", "parameters")
+
+# BT.CPP name -> (bt-seek type, fixed settings, {BT.CPP port: (bt-seek param, its type, scale)})
+_MS = ("duration", float, 1e-3)
+BTCPP_NODES: dict[str, tuple[str, dict[str, Any], dict[str, tuple[str, type, float]]]] = {
+    "Sequence": ("Sequence", {"memory": True}, {}),
+    "SequenceWithMemory": ("Sequence", {"memory": True}, {}),
+    "ReactiveSequence": ("Sequence", {"memory": False}, {}),
+    "Fallback": ("Selector", {"memory": True}, {}),
+    "ReactiveFallback": ("Selector", {"memory": False}, {}),
+    "Inverter": ("Inverter", {}, {}),
+    "ForceSuccess": ("FailureIsSuccess", {}, {}),
+    "ForceFailure": ("SuccessIsFailure", {}, {}),
+    "KeepRunningUntilFailure": ("SuccessIsRunning", {}, {}),
+    "Repeat": ("Repeat", {}, {"num_cycles": ("num_success", int, 1)}),
+    "RetryUntilSuccessful": ("Retry", {}, {"num_attempts": ("num_failures", int, 1)}),
+    "Timeout": ("Timeout", {}, {"msec": _MS}),
+    "AlwaysSuccess": ("AlwaysSuccess", {}, {}),
+    "AlwaysFailure": ("AlwaysFailure", {}, {}),
+}
+#: bt-seek types that have an exact BT.CPP equivalent, for export
+BTSEEK_TO_BTCPP = {"Inverter": "Inverter", "FailureIsSuccess": "ForceSuccess", "SuccessIsFailure": "ForceFailure",
+                   "SuccessIsRunning": "KeepRunningUntilFailure", "AlwaysSuccess": "AlwaysSuccess",
+                   "AlwaysFailure": "AlwaysFailure"}
+#: bt-seek's name for a Parallel that BT.CPP's Parallel cannot express (policy all, not synchronised)
+BTSEEK_PARALLEL = "BtSeekParallel"
+BTCPP_BUILTINS = set(BTCPP_NODES) | {"Parallel", "SubTree", "BehaviorTree"}
+
+
+@dataclass
+class XElement:
+    tag: str
+    attrs: dict[str, str]
+    line: int
+    col: int
+    children: list[XElement] = field(default_factory=list)
+    text: str = ""
+
+    def attr_order(self) -> list[str]:
+        return list(self.attrs)
+
+
+class _Handler(xml.sax.handler.ContentHandler):
+    def __init__(self, file: str) -> None:
+        super().__init__()
+        self.file = file
+        self.stack: list[XElement] = []
+        self.root: XElement | None = None
+        self.count = 0
+        self._locator: Any = None
+
+    def setDocumentLocator(self, locator: Any) -> None:  # noqa: N802 - SAX API
+        self._locator = locator
+
+    def startElement(self, name: str, attrs: Any) -> None:  # noqa: N802 - SAX API
+        line, col = self._locator.getLineNumber(), self._locator.getColumnNumber() + 1
+        self.count += 1
+        if self.count > MAX_ELEMENTS:
+            raise BtSeekError(f"more than {MAX_ELEMENTS} XML elements; refusing", file=self.file, line=line, column=col)
+        if len(self.stack) >= MAX_DEPTH:
+            raise BtSeekError(f"nested more than {MAX_DEPTH} deep; refusing", file=self.file, line=line, column=col)
+        el = XElement(name, {k: attrs[k] for k in attrs.getNames()}, line, col)
+        if self.stack:
+            self.stack[-1].children.append(el)
+        else:
+            self.root = el
+        self.stack.append(el)
+
+    def endElement(self, name: str) -> None:  # noqa: N802 - SAX API
+        self.stack.pop()
+
+    def characters(self, content: str) -> None:
+        if self.stack:
+            self.stack[-1].text += content
+
+
+def parse_xml(text: str, file: str) -> XElement:
+    """Parse XML safely into XElements with lines and columns."""
+    handler = _Handler(file)
+    try:
+        defusedxml.sax.parseString(text.encode("utf-8"), handler, forbid_dtd=True, forbid_entities=True,
+                                   forbid_external=True)
+    except xml.sax.SAXParseException as exc:
+        raise BtSeekError(f"invalid XML: {exc.getMessage()}", file=file, line=exc.getLineNumber(),
+                          column=exc.getColumnNumber() + 1) from None
+    except defusedxml.DTDForbidden:
+        raise BtSeekError("XML with a DTD (<!DOCTYPE ...>) is refused: tree files need none, and DTDs carry "
+                          "entity expansion and external references", file=file) from None
+    except (defusedxml.EntitiesForbidden, defusedxml.ExternalReferenceForbidden) as exc:
+        raise BtSeekError(f"XML entities and external references are refused ({type(exc).__name__})",
+                          file=file) from None
+    except RecursionError:
+        raise BtSeekError("XML nested too deep; refusing", file=file) from None
+    if handler.root is None:
+        raise BtSeekError("the XML has no root element", file=file, line=1)
+    return handler.root
+
+
+def looks_like_xml(path: str | Path, text: str) -> bool:
+    return str(path).lower().endswith(".xml") or text.lstrip().startswith("<")
+
+
+# -- XML -> document ------------------------------------------------------------------------------
+
+def _flow(value: str) -> Any:
+    """An attribute of the configuration, read as YAML (plain data only)."""
+    try:
+        return yaml.safe_load(value) if value.strip() else ""
+    except yaml.YAMLError:
+        return value
+
+
+def _typed(raw: str, param: Param | None, where: str, el: XElement, file: str) -> Any:
+    """An attribute string converted to its parameter's declared type (checks come later)."""
+    if param is None:
+        return raw
+    text = raw.strip()
+    try:
+        if param.type is bool:
+            if text.lower() in ("true", "1"):
+                return True
+            if text.lower() in ("false", "0"):
+                return False
+            raise ValueError
+        if param.type is int:
+            return int(text)
+        if param.type is float:
+            value = float(text)
+            if not math.isfinite(value):
+                raise ValueError
+            return value
+    except ValueError:
+        kind = {bool: "true/false", int: "an integer", float: "a finite number"}[param.type]
+        raise BtSeekError(f"'{where}' must be {kind}{f' ({param.unit})' if param.unit else ''}, not {raw!r}",
+                          file=file, line=el.line, column=el.col) from None
+    return raw
+
+
+class _XmlReader:
+    def __init__(self, path: Path, registry: Registry | None) -> None:
+        self.path = path
+        self.file = str(path)
+        self.registry = registry
+        self.trees: dict[str, tuple[XElement, str]] = {}  # ID -> (element, file)
+        self.parameters: dict[str, Any] = {}
+
+    # -- files and includes ---------------------------------------------------------------------
+    def load(self, path: Path, chain: tuple[Path, ...]) -> XElement:
+        resolved = path.resolve()
+        if resolved in chain:
+            cycle = " -> ".join(p.name for p in (*chain, resolved))
+            raise BtSeekError(f"<include> cycle: {cycle}", file=str(path))
+        if len(chain) > MAX_INCLUDE_DEPTH:
+            raise BtSeekError(f"<include> nested more than {MAX_INCLUDE_DEPTH} deep", file=str(path))
+        root = parse_xml(read_text(path), str(path))
+        if root.tag != "root":
+            raise BtSeekError(f"the root element must be <root>, not <{root.tag}>", file=str(path), line=root.line,
+                              column=root.col)
+        fmt = root.attrs.get("BTCPP_format")
+        if fmt is not None and fmt.strip() != "4":
+            raise BtSeekError(f"BTCPP_format {fmt!r} is not supported", file=str(path), line=root.line,
+                              column=root.col, choices=["4"], wrong=fmt)
+        for el in root.children:
+            if el.tag == "include":
+                if "path" not in el.attrs:
+                    raise BtSeekError("<include> needs a 'path'", file=str(path), line=el.line, column=el.col)
+                if "ros_pkg" in el.attrs:
+                    raise BtSeekError("<include ros_pkg=...> needs ROS; give a path relative to this file",
+                                      file=str(path), line=el.line, column=el.col)
+                target = (path.parent / el.attrs["path"])
+                if not target.exists():
+                    raise BtSeekError(f"<include> file not found: {el.attrs['path']}", file=str(path), line=el.line,
+                                      column=el.col)
+                self.load(target, (*chain, resolved))
+            elif el.tag == "BehaviorTree":
+                tid = el.attrs.get("ID")
+                if not tid:
+                    raise BtSeekError("<BehaviorTree> needs an ID", file=str(path), line=el.line, column=el.col)
+                if tid in self.trees:
+                    raise BtSeekError(f"BehaviorTree ID '{tid}' is defined twice", file=str(path), line=el.line,
+                                      column=el.col)
+                self.trees[tid] = (el, str(path))
+        return root
+
+    # -- the document ---------------------------------------------------------------------------
+    def document(self) -> Section:
+        root = self.load(self.path, ())
+        configs = [el for el in root.children if el.tag == CONFIG_TAG]
+        if len(configs) > 1:
+            raise BtSeekError(f"only one <{CONFIG_TAG}> is allowed", file=self.file, line=configs[1].line,
+                              column=configs[1].col)
+        data: dict[str, Any] = {}
+        lines: dict[str, int] = {}
+        cols: dict[str, int] = {}
+        main = root.attrs.get("main_tree_to_execute")
+        if configs:
+            cfg = configs[0]
+            for key in ("name", "description", "version"):
+                if key in cfg.attrs:
+                    data[key] = _flow(cfg.attrs[key]) if key == "version" else cfg.attrs[key]
+                    lines[key], cols[key] = cfg.line, cfg.col
+            for el in cfg.children:
+                if el.tag not in CONFIG_SECTIONS:
+                    raise BtSeekError(f"unknown element <{el.tag}> in <{CONFIG_TAG}>", file=self.file, line=el.line,
+                                      column=el.col, choices=CONFIG_SECTIONS, wrong=el.tag)
+                if el.tag in data:
+                    raise BtSeekError(f"<{el.tag}> appears twice", file=self.file, line=el.line, column=el.col)
+                values = {k: to_section(_flow(v), self.file, el.line, f"{el.tag}.{k}") for k, v in el.attrs.items()}
+                data[el.tag] = Section(values, file=self.file, line=el.line, key_lines={k: el.line for k in values},
+                                       key_cols={k: el.col for k in values}, where=el.tag, col=el.col)
+                lines[el.tag], cols[el.tag] = el.line, el.col
+        params = data.get("parameters")
+        self.parameters = dict(params) if isinstance(params, Section) else {}
+        if main is None:
+            if len(self.trees) != 1:
+                raise BtSeekError("several <BehaviorTree>s and no main_tree_to_execute on <root>", file=self.file,
+                                  line=root.line, column=root.col, choices=list(self.trees))
+            main = next(iter(self.trees))
+        if main not in self.trees:
+            raise BtSeekError(f"main_tree_to_execute '{main}' is not a BehaviorTree here", file=self.file,
+                              line=root.line, column=root.col, choices=list(self.trees), wrong=main)
+        el, file = self.trees[main]
+        data["tree"] = self.tree_root(el, file, {}, (main,), "")
+        lines["tree"], cols["tree"] = el.line, el.col
+        data.setdefault("name", main)
+        return Section(data, file=self.file, line=root.line, key_lines=lines, key_cols=cols, col=root.col)
+
+    def tree_root(self, bt: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str) -> Any:
+        kids = [c for c in bt.children]
+        if len(kids) != 1:
+            raise BtSeekError(f"<BehaviorTree ID=\"{bt.attrs.get('ID')}\"> must have exactly one child, "
+                              f"not {len(kids)}", file=file, line=bt.line, column=bt.col)
+        return self.node(kids[0], file, remap, stack, prefix, 0)
+
+    def resolve(self, raw: str, remap: dict[str, Any], el: XElement, file: str) -> Any:
+        """A ``{key}`` port reference through the SubTree remapping, then the parameters block."""
+        text = raw.strip()
+        seen = 0
+        while len(text) >= 3 and text[0] == "{" and text[-1] == "}":
+            key = text[1:-1].strip()
+            if key in remap:
+                value = remap[key]
+                if not isinstance(value, str):
+                    return value
+                text = value.strip()
+                seen += 1
+                if seen > 64:
+                    raise BtSeekError(f"port reference loop at {{{key}}}", file=file, line=el.line, column=el.col)
+                continue
+            if key in self.parameters:
+                return self.parameters[key]
+            raise BtSeekError(f"unresolved blackboard reference {{{key}}}: no SubTree port and no "
+                              f"<parameters {key}=...>", file=file, line=el.line, column=el.col,
+                              choices=list(remap) + list(self.parameters), wrong=key)
+        return text if seen else raw
+
+    def params_of(self, kind: str) -> dict[str, Param]:
+        if kind in CONTROL_NODES:
+            return {p.name: p for p in CONTROL_NODES[kind].params}
+        if self.registry is not None:
+            try:
+                return {p.name: p for p in self.registry.load("behaviour", kind).params}
+            except BtSeekError:
+                return {}
+        return {}
+
+    def node(self, el: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str,
+             depth: int) -> Section:
+        if el.tag == "SubTree":
+            return self.subtree(el, file, remap, stack, prefix, depth)
+        attrs = dict(el.attrs)
+        if el.tag in ("Action", "Condition", "Control", "Decorator"):
+            tag = attrs.pop("ID", None)
+            if not tag:
+                raise BtSeekError(f"<{el.tag}> needs an ID", file=file, line=el.line, column=el.col)
+        else:
+            tag = el.tag
+        fixed: dict[str, Any] = {}
+        renames: dict[str, tuple[str, type, float]] = {}
+        if tag in BTCPP_NODES:
+            kind, fixed, renames = BTCPP_NODES[tag]
+        elif tag == "Parallel" or tag == BTSEEK_PARALLEL:
+            kind = "Parallel"
+        else:
+            kind = ALIASES.get(tag, tag)
+        declared = self.params_of(kind)
+        body: dict[str, Any] = dict(fixed)
+        for key, raw in attrs.items():
+            if key.startswith("_"):
+                if key in ("_description", "_uid", "_fullpath"):
+                    continue  # Groot2 metadata
+                raise BtSeekError(f"special attribute '{key}' is not supported by bt-seek", file=file, line=el.line,
+                                  column=el.col, choices=["_description"], wrong=key)
+            if raw.strip() == f"{{{key}}}" and key not in remap and key in self.parameters:
+                continue  # the port reads the tree file's shared parameter of the same name: implicit
+            value = self.resolve(raw, remap, el, file)
+            if key == "name":
+                body["name"] = f"{prefix}{value}" if prefix else value
+                continue
+            if tag == "Parallel" and key in ("success_count", "failure_count"):
+                body[key] = value
+                continue
+            if key in renames:  # a BT.CPP port with its own name and unit
+                target, typ, scale = renames[key]
+                if isinstance(value, str):
+                    value = _typed(value, Param(target, typ), f"{tag}.{key}", el, file)
+                body[target] = value * scale if scale != 1 else value
+                continue
+            if isinstance(value, str):
+                value = _typed(value, declared.get(key), f"{kind}.{key}", el, file)
+            body[key] = value
+        if tag == "Parallel":
+            body = self.parallel(body, el, file)
+        spec = CONTROL_NODES.get(kind)
+        kids = el.children
+        if spec is not None and spec.kind == "composite":
+            items = [self.node(c, file, remap, stack, prefix, depth + 1) for c in kids]
+            body["children"] = LocatedList(items, el.line, [c.line for c in kids])
+            body["children"].item_cols = [c.col for c in kids]
+        elif spec is not None and spec.kind == "decorator":
+            if len(kids) != 1:
+                raise BtSeekError(f"<{tag}> decorates exactly one node, not {len(kids)}", file=file, line=el.line,
+                                  column=el.col)
+            body["child"] = self.node(kids[0], file, remap, stack, prefix, depth + 1)
+        elif kids:
+            raise BtSeekError(f"<{tag}> is a leaf and cannot have children", file=file, line=el.line, column=el.col)
+        inner = Section(body, file=file, line=el.line, key_lines={k: el.line for k in body},
+                        key_cols={k: el.col for k in body}, where=kind, col=el.col)
+        return Section({kind: inner}, file=file, line=el.line, key_lines={kind: el.line}, key_cols={kind: el.col},
+                       col=el.col)
+
+    def parallel(self, body: dict[str, Any], el: XElement, file: str) -> dict[str, Any]:
+        """BT.CPP's Parallel(success_count, failure_count) as a py_trees policy, where one matches."""
+        if "success_count" not in body and "failure_count" not in body:
+            return body  # bt-seek's own spelling (policy, memory) or BtSeekParallel
+        n = len(el.children)
+        try:
+            s = int(str(body.pop("success_count", -1)))
+            f = int(str(body.pop("failure_count", 1)))
+        except ValueError:
+            raise BtSeekError("Parallel success_count and failure_count must be integers", file=file, line=el.line,
+                              column=el.col) from None
+        if f != 1:
+            raise BtSeekError(f"Parallel failure_count={f} has no py_trees equivalent (py_trees fails on the first "
+                              "failure: use 1)", file=file, line=el.line, column=el.col)
+        if s == -1 or s == n:
+            body.update(policy="all", memory=True)
+        elif s == 1:
+            body.update(policy="one")
+        else:
+            raise BtSeekError(f"Parallel success_count={s} has no py_trees equivalent (use -1, {n} or 1)", file=file,
+                              line=el.line, column=el.col)
+        return body
+
+    def subtree(self, el: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str,
+                depth: int) -> Section:
+        tid = el.attrs.get("ID")
+        if not tid:
+            raise BtSeekError("<SubTree> needs an ID", file=file, line=el.line, column=el.col)
+        if el.children:
+            raise BtSeekError(f"<SubTree ID=\"{tid}\"> cannot have children", file=file, line=el.line, column=el.col)
+        if tid not in self.trees:
+            raise BtSeekError(f"SubTree ID '{tid}' is not a BehaviorTree here or in an <include>", file=file,
+                              line=el.line, column=el.col, choices=list(self.trees), wrong=tid)
+        if tid in stack:
+            raise BtSeekError(f"SubTree cycle: {' -> '.join((*stack, tid))}", file=file, line=el.line, column=el.col)
+        inner: dict[str, Any] = {}
+        auto = el.attrs.get("_autoremap", "false").strip().lower() == "true"
+        if auto:
+            inner.update({k: f"{{{k}}}" for k in remap})  # unmapped ports pass through to the outer scope
+        for key, raw in el.attrs.items():
+            if key in ("ID", "name", "_autoremap", "_description", "_uid", "_fullpath"):
+                continue
+            inner[key] = self.resolve(raw, remap, el, file) if raw.strip().startswith("{") else raw
+        name = el.attrs.get("name", tid)
+        bt, bt_file = self.trees[tid]
+        return self.tree_root(bt, bt_file, inner, (*stack, tid), f"{prefix}{name}/")
+
+
+def read_xml_document(path: str | Path, registry: Registry | None = None) -> Section:
+    """An XML tree file as the document a YAML tree file gives (sections, tree, lines and columns)."""
+    p = Path(path)
+    if p.exists() and p.is_file() and p.stat().st_size > MAX_BYTES:
+        read_text(p)  # raises the size error
+    return _XmlReader(p, registry).document()
