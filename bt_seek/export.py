@@ -84,10 +84,22 @@ def canonical_node(spec: Any) -> Any:
     return {kind: body}
 
 
+class _Dumper(yaml.SafeDumper):
+    """Block style, except lists of plain values, which read best inline: [3.6, 2.2]."""
+
+
+def _represent_list(dumper: yaml.SafeDumper, data: list[Any]) -> yaml.Node:
+    flow = all(not isinstance(x, (dict, list)) for x in data)
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
+
+
+_Dumper.add_representer(list, _represent_list)
+
+
 def to_yaml(doc: Section | dict[str, Any]) -> str:
     """Canonical YAML text of a document."""
-    return "# bt-seek tree file (written by bt-seek export; see docs/tree-files.md)\n" + yaml.safe_dump(
-        canonical(doc), sort_keys=False, default_flow_style=False, allow_unicode=True, width=100)
+    return "# bt-seek tree file (written by bt-seek export; see docs/tree-files.md)\n" + yaml.dump(
+        canonical(doc), Dumper=_Dumper, sort_keys=False, default_flow_style=False, allow_unicode=True, width=100)
 
 
 # -- XML ---------------------------------------------------------------------------------------------

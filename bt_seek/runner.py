@@ -51,7 +51,7 @@ def make_sensor(tf: TreeFile, reg: Registry) -> Sensor:
     try:
         cls = reg.load("sensor", tf.sensor.name)
     except BtSeekError as exc:
-        raise exc.located(tf.path, tf.sensor.line) from None
+        raise exc.located(tf.path, tf.sensor.line, tf.sensor.col) from None
     return cls(tf.sensor.options.read(cls.params))
 
 
@@ -59,7 +59,7 @@ def make_world(tf: TreeFile, reg: Registry, sensor: Sensor) -> World:
     try:
         cls = reg.load("world", tf.world.name)
     except BtSeekError as exc:
-        raise exc.located(tf.path, tf.world.line) from None
+        raise exc.located(tf.path, tf.world.line, tf.world.col) from None
     options = tf.world.options.read(cls.params)
     try:
         return cls(options=options, scenario=tf.scenario, sensor=sensor, seed=tf.run["seed"])

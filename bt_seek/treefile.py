@@ -44,6 +44,7 @@ class PluginChoice:
     name: str
     options: Section
     line: int | None
+    col: int | None = None
 
 
 @dataclass
@@ -59,6 +60,8 @@ class TreeFile:
     tree: Any
     tree_line: int | None
     overrides: dict[str, Any] = field(default_factory=dict)
+    referenced: set[str] = field(default_factory=set)  # parameters used through XML {key} references
+    problems: list[BtSeekError] = field(default_factory=list)  # found while reading the file
 
 
 def read_document(path: str | Path, registry: Registry | None = None) -> Any:
@@ -93,10 +96,17 @@ def load_tree_file(
     overrides: list[str] | None = None,
     world: str | None = None,
     seed: int | None = None,
+    missing: list[BtSeekError] | None = None,
 ) -> TreeFile:
-    """Read and check a tree file's sections and apply the command-line overrides."""
+    """Read and check a tree file's sections and apply the command-line overrides.
+
+    A missing ``sensor:`` or ``world:`` section is an error, unless ``missing`` is given: then it is
+    appended there and the file is read on (``bt-seek validate`` reports it with everything else).
+    """
     file = str(path)
     doc = read_document(path)
+    referenced = set(getattr(doc, "referenced_parameters", ()))
+    problems = list(getattr(doc, "problems", ()))
     if not isinstance(doc, Section):
         raise BtSeekError("a tree file is a mapping with keys " + ", ".join(TOP_KEYS), file=file, line=1)
     doc.check_keys(TOP_KEYS)
@@ -106,7 +116,9 @@ def load_tree_file(
                         wrong=str(version))
     for key in ("sensor", "world", "tree"):
         if key not in doc:
-            raise doc.error(f"missing '{key}:' section")
+            if missing is None or key == "tree":
+                raise doc.error(f"missing '{key}:' section")
+            missing.append(doc.error(f"missing '{key}:' section (in XML: <{'BtSeekConfig'}><{key} type=.../>)"))
 
     data = {k: doc[k] for k in doc}
     lines = dict(doc.key_lines)
@@ -137,14 +149,16 @@ def load_tree_file(
         path=file,
         name=name,
         description=str(doc.get("description", "")),
-        sensor=_choice(doc, "sensor"),
-        world=_choice(doc, "world"),
+        sensor=_choice(doc, "sensor") if "sensor" in doc else PluginChoice("", Section(), None),
+        world=_choice(doc, "world") if "world" in doc else PluginChoice("", Section(), None),
         scenario=doc.sub("scenario"),
         run=run,
         parameters=doc.sub("parameters"),
         tree=doc["tree"],
         tree_line=doc.line_of("tree"),
         overrides=plain,
+        referenced=referenced,
+        problems=problems,
     )
 
 
@@ -169,14 +183,14 @@ def _choice(doc: Section, key: str) -> PluginChoice:
     value = doc[key]
     line = doc.line_of(key)
     if isinstance(value, str):
-        return PluginChoice(value, Section(file=doc.file, line=line, where=key), line)
+        return PluginChoice(value, Section(file=doc.file, line=line, where=key), line, doc.col_of(key))
     if isinstance(value, Section):
         kind = value.get("type")
         if not isinstance(kind, str):
             raise value.error(f"'{key}' needs 'type: <name>' (or just '{key}: <name>')", "type")
         options = Section({k: v for k, v in value.items() if k != "type"}, file=doc.file, line=value.line,
                           key_lines=value.key_lines, where=key)
-        return PluginChoice(kind, options, value.line_of("type"))
+        return PluginChoice(kind, options, value.line_of("type"), value.col_of("type"))
     raise doc.error(f"'{key}' must be a plugin name or a mapping with 'type'", key)
 
 
@@ -221,6 +235,8 @@ class _TreeBuilder:
         self.errors.append(exc)
 
     def build(self) -> BuiltTree:
+        for problem in self.tf.problems:
+            self.report(problem)
         root = self.node(self.tf.tree, self.tf.tree_line, "tree", 0)
         core = {}
         for p in CORE_PARAMS:
@@ -232,7 +248,7 @@ class _TreeBuilder:
             core[p.name] = value if found else p.default
         known = sorted(self.behaviour_params)
         for key in self.tf.parameters:
-            if key not in self.used:
+            if key not in self.used and key not in self.tf.referenced:
                 self.report(self.tf.parameters.error(
                     f"parameter '{key}' is not taken by any node in this tree", key, choices=known, wrong=key))
         for key in self.tf.overrides:
@@ -337,8 +353,17 @@ class _TreeBuilder:
             cls = self.registry.load("behaviour", kind)
         except BtSeekError as exc:
             if exc.choices is not None:  # unknown: offer control nodes too
-                raise self.err(f"unknown node type '{kind}'", loc,
-                               choices=list(exc.choices) + list(CONTROL_NODES) + list(ALIASES), wrong=kind) from None
+                error = self.err(f"unknown node type '{kind}'", loc,
+                                 choices=list(exc.choices) + list(CONTROL_NODES) + list(ALIASES), wrong=kind)
+                if self.errors is not None:  # validating: look inside it too
+                    self.report(error)
+                    nested = body.get("children")
+                    if isinstance(nested, LocatedList):
+                        self._children(nested, kind, 0)
+                    elif body.get("child") is not None:
+                        self.node(body["child"], body.line_of("child"), f"{kind}.child", 0)
+                    return py_trees.behaviours.Dummy(name=f"<unknown {kind}>")
+                raise error from None
             raise exc.located(self.file, *loc) from None
         params = {p.name: p for p in cls.params}
         self.behaviour_params.update(params)

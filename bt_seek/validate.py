@@ -18,25 +18,28 @@ def validate_file(path: str | Path, reg: Registry) -> list[BtSeekError]:
     that one problem. Worlds are constructed to check their scenario, so a world must not reach
     hardware in its constructor (connect in ``take_off`` or on first use).
     """
+    errors: list[BtSeekError] = []
     try:
-        tf = load_tree_file(path)
+        tf = load_tree_file(path, missing=errors)
     except BtSeekError as exc:
         return [exc.located(str(path))]
-    errors: list[BtSeekError] = []
     sensor = None
-    try:
-        sensor = make_sensor(tf, reg)
-    except BtSeekError as exc:
-        errors.append(exc.located(tf.path, tf.sensor.line))
+    if tf.sensor.name:
+        try:
+            sensor = make_sensor(tf, reg)
+        except BtSeekError as exc:
+            errors.append(exc.located(tf.path, tf.sensor.line, tf.sensor.col))
     build_tree(tf, reg, errors)
-    if sensor is not None:
+    if not tf.world.name:
+        pass
+    elif sensor is not None:
         try:
             make_world(tf, reg, sensor).close()
         except BtSeekError as exc:
-            errors.append(exc.located(tf.path, tf.world.line))
+            errors.append(exc.located(tf.path, tf.world.line, tf.world.col))
     else:
         try:
             reg.load("world", tf.world.name)
         except BtSeekError as exc:
-            errors.append(exc.located(tf.path, tf.world.line))
+            errors.append(exc.located(tf.path, tf.world.line, tf.world.col))
     return sorted(errors, key=lambda e: (e.line or 0, e.column or 0))

@@ -59,6 +59,7 @@ BTSEEK_TO_BTCPP = {"Inverter": "Inverter", "FailureIsSuccess": "ForceSuccess", "
 #: bt-seek's name for a Parallel that BT.CPP's Parallel cannot express (policy all, not synchronised)
 BTSEEK_PARALLEL = "BtSeekParallel"
 BTCPP_BUILTINS = set(BTCPP_NODES) | {"Parallel", "SubTree", "BehaviorTree"}
+_UNRESOLVED = object()
 
 
 @dataclass
@@ -177,6 +178,8 @@ class _XmlReader:
         self.registry = registry
         self.trees: dict[str, tuple[XElement, str]] = {}  # ID -> (element, file)
         self.parameters: dict[str, Any] = {}
+        self.referenced: set[str] = set()  # parameters read through {key} port references
+        self.problems: list[BtSeekError] = []  # found while reading, reported when the tree is built
 
     # -- files and includes ---------------------------------------------------------------------
     def load(self, path: Path, chain: tuple[Path, ...]) -> XElement:
@@ -257,7 +260,10 @@ class _XmlReader:
         data["tree"] = self.tree_root(el, file, {}, (main,), "")
         lines["tree"], cols["tree"] = el.line, el.col
         data.setdefault("name", main)
-        return Section(data, file=self.file, line=root.line, key_lines=lines, key_cols=cols, col=root.col)
+        doc = Section(data, file=self.file, line=root.line, key_lines=lines, key_cols=cols, col=root.col)
+        doc.referenced_parameters = set(self.referenced)  # type: ignore[attr-defined]
+        doc.problems = list(self.problems)  # type: ignore[attr-defined]
+        return doc
 
     def tree_root(self, bt: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str) -> Any:
         kids = [c for c in bt.children]
@@ -282,10 +288,12 @@ class _XmlReader:
                     raise BtSeekError(f"port reference loop at {{{key}}}", file=file, line=el.line, column=el.col)
                 continue
             if key in self.parameters:
+                self.referenced.add(key)
                 return self.parameters[key]
-            raise BtSeekError(f"unresolved blackboard reference {{{key}}}: no SubTree port and no "
-                              f"<parameters {key}=...>", file=file, line=el.line, column=el.col,
-                              choices=list(remap) + list(self.parameters), wrong=key)
+            self.problems.append(BtSeekError(
+                f"unresolved blackboard reference {{{key}}}: no SubTree port and no <parameters {key}=...>",
+                file=file, line=el.line, column=el.col, choices=list(remap) + list(self.parameters), wrong=key))
+            return _UNRESOLVED
         return text if seen else raw
 
     def params_of(self, kind: str) -> dict[str, Param]:
@@ -328,21 +336,26 @@ class _XmlReader:
             if raw.strip() == f"{{{key}}}" and key not in remap and key in self.parameters:
                 continue  # the port reads the tree file's shared parameter of the same name: implicit
             value = self.resolve(raw, remap, el, file)
+            if value is _UNRESOLVED:
+                continue
             if key == "name":
                 body["name"] = f"{prefix}{value}" if prefix else value
                 continue
             if tag == "Parallel" and key in ("success_count", "failure_count"):
                 body[key] = value
                 continue
-            if key in renames:  # a BT.CPP port with its own name and unit
-                target, typ, scale = renames[key]
+            try:
+                if key in renames:  # a BT.CPP port with its own name and unit
+                    target, typ, scale = renames[key]
+                    if isinstance(value, str):
+                        value = _typed(value, Param(target, typ), f"{tag}.{key}", el, file)
+                    body[target] = value * scale if scale != 1 else value
+                    continue
                 if isinstance(value, str):
-                    value = _typed(value, Param(target, typ), f"{tag}.{key}", el, file)
-                body[target] = value * scale if scale != 1 else value
-                continue
-            if isinstance(value, str):
-                value = _typed(value, declared.get(key), f"{kind}.{key}", el, file)
-            body[key] = value
+                    value = _typed(value, declared.get(key), f"{kind}.{key}", el, file)
+                body[key] = value
+            except BtSeekError as exc:  # reported when the tree is built, with every other problem
+                self.problems.append(exc)
         if tag == "Parallel":
             body = self.parallel(body, el, file)
         spec = CONTROL_NODES.get(kind)
@@ -356,6 +369,11 @@ class _XmlReader:
                 raise BtSeekError(f"<{tag}> decorates exactly one node, not {len(kids)}", file=file, line=el.line,
                                   column=el.col)
             body["child"] = self.node(kids[0], file, remap, stack, prefix, depth + 1)
+        elif kids and not declared and kind not in CONTROL_NODES:
+            # an unknown node: keep its children so that validation reports what is inside it too
+            items = [self.node(c, file, remap, stack, prefix, depth + 1) for c in kids]
+            body["children"] = LocatedList(items, el.line, [c.line for c in kids])
+            body["children"].item_cols = [c.col for c in kids]
         elif kids:
             raise BtSeekError(f"<{tag}> is a leaf and cannot have children", file=file, line=el.line, column=el.col)
         inner = Section(body, file=file, line=el.line, key_lines={k: el.line for k in body},
@@ -394,8 +412,12 @@ class _XmlReader:
         if el.children:
             raise BtSeekError(f"<SubTree ID=\"{tid}\"> cannot have children", file=file, line=el.line, column=el.col)
         if tid not in self.trees:
-            raise BtSeekError(f"SubTree ID '{tid}' is not a BehaviorTree here or in an <include>", file=file,
-                              line=el.line, column=el.col, choices=list(self.trees), wrong=tid)
+            self.problems.append(BtSeekError(f"SubTree ID '{tid}' is not a BehaviorTree here or in an <include>",
+                                             file=file, line=el.line, column=el.col, choices=list(self.trees),
+                                             wrong=tid))
+            stand_in = Section({}, file=file, line=el.line, col=el.col)  # keeps validating the rest
+            return Section({"AlwaysFailure": stand_in}, file=file, line=el.line, key_lines={"AlwaysFailure": el.line},
+                           key_cols={"AlwaysFailure": el.col}, col=el.col)
         if tid in stack:
             raise BtSeekError(f"SubTree cycle: {' -> '.join((*stack, tid))}", file=file, line=el.line, column=el.col)
         inner: dict[str, Any] = {}
@@ -405,7 +427,9 @@ class _XmlReader:
         for key, raw in el.attrs.items():
             if key in ("ID", "name", "_autoremap", "_description", "_uid", "_fullpath"):
                 continue
-            inner[key] = self.resolve(raw, remap, el, file) if raw.strip().startswith("{") else raw
+            value = self.resolve(raw, remap, el, file) if raw.strip().startswith("{") else raw
+            if value is not _UNRESOLVED:
+                inner[key] = value
         name = el.attrs.get("name", tid)
         bt, bt_file = self.trees[tid]
         return self.tree_root(bt, bt_file, inner, (*stack, tid), f"{prefix}{name}/")

@@ -1,0 +1,428 @@
+"""BehaviorTree.CPP v4 XML: round trips, SubTree and include, Groot2-style files, validation, bad input."""
+
+from __future__ import annotations
+
+import re
+import textwrap
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from bt_seek import BtSeekError
+from bt_seek.export import canonical, models_xml, to_xml, to_yaml
+from bt_seek.registry import registry
+from bt_seek.runner import Runner
+from bt_seek.treefile import build_tree, load_tree_file, read_document
+from bt_seek.validate import validate_file
+from bt_seek.xmlfile import BTCPP_NODES
+
+from conftest import SHIPPED_TREES, TREES
+
+YAML_TREES = [p for p in SHIPPED_TREES if p.suffix == ".yaml"]
+
+
+def write(tmp_path: Path, text: str, name: str = "t.xml") -> Path:
+    p = tmp_path / name
+    p.write_text(textwrap.dedent(text).lstrip())
+    return p
+
+
+def shape(root) -> list[tuple[str, str, tuple]]:
+    """What a built tree is: every node's name, type, memory flag and parameters, in order."""
+    out = []
+    for n in root.iterate():
+        params = tuple(sorted(vars(n.p).items())) if hasattr(n, "p") else ()
+        out.append((n.name, type(n).__name__, getattr(n, "memory", None), params))
+    return out
+
+
+# -- round trips ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("tree", YAML_TREES, ids=lambda p: p.stem)
+def test_yaml_to_xml_to_yaml_is_identical(tree, tmp_path):
+    doc = read_document(tree)
+    xml_path = tmp_path / f"{tree.stem}.xml"
+    xml_path.write_text(to_xml(doc, registry()))
+    back = read_document(xml_path)
+    assert canonical(back) == canonical(doc)
+    assert to_yaml(back) == to_yaml(doc)
+    yaml_path = tmp_path / f"{tree.stem}.yaml"
+    yaml_path.write_text(to_yaml(back))
+    assert shape(build_tree(load_tree_file(yaml_path), registry()).root) == \
+        shape(build_tree(load_tree_file(tree), registry()).root)
+
+
+@pytest.mark.parametrize("tree", YAML_TREES, ids=lambda p: p.stem)
+def test_shipped_xml_trees_are_the_exports_of_the_yaml_ones(tree):
+    assert (TREES / f"{tree.stem}.xml").read_text() == to_xml(read_document(tree), registry())
+
+
+def test_an_xml_tree_runs_exactly_like_its_yaml(tmp_path):
+    a = Runner(load_tree_file(TREES / "heat.yaml", seed=3, overrides=["run.max_time=80"]), record_dir=tmp_path / "a")
+    b = Runner(load_tree_file(TREES / "heat.xml", seed=3, overrides=["run.max_time=80"]), record_dir=tmp_path / "b")
+    a.run(), b.run()
+    assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
+
+
+def test_exported_xml_follows_behaviortree_cpp_rules():
+    # BT.CPP v4's schematron rules and XMLParser checks, restated: <root BTCPP_format="4">, the main tree
+    # exists, every custom node has a TreeNodesModel entry, every port used is declared by its model,
+    # one child per BehaviorTree and decorator, no children on leaves, ports as <input_port name type>.
+    builtin = set(BTCPP_NODES) | {"Parallel", "SubTree"}
+    for tree in YAML_TREES:
+        root = ET.fromstring(to_xml(read_document(tree), registry()))
+        assert root.tag == "root" and root.get("BTCPP_format") == "4"
+        trees = {bt.get("ID"): bt for bt in root.findall("BehaviorTree")}
+        assert root.get("main_tree_to_execute") in trees
+        models = {m.get("ID"): m for m in root.find("TreeNodesModel")}
+        for bt in trees.values():
+            assert len(list(bt)) == 1
+            for el in bt.iter():
+                if el is bt:
+                    continue
+                if el.tag in builtin:
+                    continue
+                ident = el.get("ID") if el.tag in ("Action", "Condition", "Decorator", "Control") else el.tag
+                assert ident in models, f"{ident} has no TreeNodesModel entry"
+                model = models[ident]
+                ports = {p.get("name") for p in model.findall("input_port")}
+                assert set(el.attrib) - {"name", "ID"} <= ports, (ident, el.attrib)
+                if model.tag in ("Action", "Condition"):
+                    assert len(list(el)) == 0
+                if model.tag == "Decorator":
+                    assert len(list(el)) == 1
+        for m in models.values():
+            assert m.tag in ("Action", "Condition", "Decorator", "Control")
+            for p in m.findall("input_port"):
+                assert p.get("name") and p.get("type") in ("double", "int", "bool", "std::string")
+
+
+def test_models_file_lists_every_installed_node():
+    root = ET.fromstring(models_xml(registry()))
+    model = root.find("TreeNodesModel")
+    ids = {m.get("ID"): m.tag for m in model}
+    assert {n: ids[n] for n in ("Run", "Tumble", "AvoidObstacle", "SourceDeclared")} == dict.fromkeys(
+        ("Run", "Tumble", "AvoidObstacle", "SourceDeclared"), "Action")
+    assert ids["ObstacleNear"] == ids["SignalImproved"] == "Condition"
+    assert ids["FailureIsRunning"] == "Decorator"
+    run = next(m for m in model if m.get("ID") == "Run")
+    assert {p.get("name"): p.get("type") for p in run} == {"fwd_velocity": "double", "run_time": "double"}
+
+
+# -- what BT.CPP files hold -------------------------------------------------------------------------
+
+CONFIG = """
+  <BtSeekConfig name="t">
+    <sensor type="heat"/>
+    <world type="sim"/>
+    <scenario arena="[3.0, 3.0]" source="[2.5, 1.5]" start="[0.5, 1.5]"/>
+    <parameters fwd_velocity="0.2"/>
+  </BtSeekConfig>
+"""
+
+
+def test_subtrees_with_port_remapping_and_blackboard_references(tmp_path):
+    p = write(tmp_path, f"""
+        <root BTCPP_format="4" main_tree_to_execute="Main">
+          {CONFIG}
+          <BehaviorTree ID="Main">
+            <Sequence>
+              <SubTree ID="Leg" name="first" speed="0.3" time="{{fast}}"/>
+              <SubTree ID="Leg" name="second" speed="{{fwd_velocity}}" time="2.5"/>
+            </Sequence>
+          </BehaviorTree>
+          <BehaviorTree ID="Leg">
+            <ReactiveSequence name="leg">
+              <Run name="go" fwd_velocity="{{speed}}" run_time="{{time}}"/>
+              <Tumble/>
+            </ReactiveSequence>
+          </BehaviorTree>
+        </root>
+        """)
+    p.write_text(p.read_text().replace('fwd_velocity="0.2"', 'fwd_velocity="0.2" fast="0.7"'))
+    root = build_tree(load_tree_file(p), registry()).root  # "fast" is used, through a port reference
+    nodes = {n.name: n for n in root.iterate()}
+    assert nodes["first/go"].p.fwd_velocity == 0.3 and nodes["first/go"].p.run_time == 0.7
+    assert nodes["second/go"].p.fwd_velocity == 0.2 and nodes["second/go"].p.run_time == 2.5
+    assert nodes["first/leg"].memory is False and nodes["Sequence"].memory is True
+
+
+def test_includes_and_main_tree(tmp_path):
+    write(tmp_path, """
+        <root BTCPP_format="4">
+          <BehaviorTree ID="Wander"><Sequence><Tumble/><Run run_time="2"/></Sequence></BehaviorTree>
+        </root>""", "lib.xml")
+    p = write(tmp_path, f"""
+        <root BTCPP_format="4" main_tree_to_execute="Main">
+          <include path="lib.xml"/>
+          {CONFIG}
+          <BehaviorTree ID="Main">
+            <Fallback><Sequence><SignalAbove stop_threshold="20"/><SourceDeclared/></Sequence><SubTree ID="Wander"/></Fallback>
+          </BehaviorTree>
+        </root>""")
+    root = build_tree(load_tree_file(p), registry()).root
+    assert [type(n).__name__ for n in root.children[1].iterate()] == ["Tumble", "Run", "Sequence"]  # post-order
+
+
+def test_btcpp_control_nodes_map_to_py_trees(tmp_path):
+    p = write(tmp_path, f"""
+        <root BTCPP_format="4">
+          {CONFIG}
+          <BehaviorTree ID="Main">
+            <ReactiveFallback name="rf">
+              <SequenceWithMemory name="swm"><AlwaysSuccess/></SequenceWithMemory>
+              <Parallel name="p1" success_count="1" failure_count="1"><AlwaysFailure/><AlwaysSuccess/></Parallel>
+              <Parallel name="pall" success_count="-1" failure_count="1"><AlwaysSuccess/></Parallel>
+              <Inverter name="inv"><ForceSuccess name="fs"><ForceFailure name="ff"><AlwaysSuccess/></ForceFailure></ForceSuccess></Inverter>
+              <Repeat name="rep" num_cycles="3"><AlwaysSuccess/></Repeat>
+              <RetryUntilSuccessful name="retry" num_attempts="4"><AlwaysFailure/></RetryUntilSuccessful>
+              <Timeout name="to" msec="1500"><Run/></Timeout>
+              <KeepRunningUntilFailure name="krf"><AlwaysSuccess/></KeepRunningUntilFailure>
+              <Decorator ID="Condition" name="cond" status="failure"><AlwaysFailure/></Decorator>
+              <Action ID="Tumble" name="explicit"/>
+            </ReactiveFallback>
+          </BehaviorTree>
+        </root>""")
+    nodes = {n.name: n for n in build_tree(load_tree_file(p), registry()).root.iterate()}
+    assert nodes["rf"].memory is False and nodes["swm"].memory is True
+    assert type(nodes["p1"].policy).__name__ == "SuccessOnOne"
+    assert type(nodes["pall"].policy).__name__ == "SuccessOnAll" and nodes["pall"].policy.synchronise
+    assert [type(nodes[n]).__name__ for n in ("inv", "fs", "ff", "rep", "retry", "to", "krf", "cond")] == [
+        "Inverter", "FailureIsSuccess", "SuccessIsFailure", "Repeat", "Retry", "ClockTimeout", "SuccessIsRunning",
+        "Condition"]
+    assert nodes["rep"].num_success == 3 and nodes["retry"].num_failures == 4 and nodes["to"].duration == 1.5
+    assert type(nodes["explicit"]).__name__ == "Tumble"
+
+
+def test_a_groot2_style_file_with_its_tree_nodes_model_runs(tmp_path):
+    # what Groot2 writes: the TreeNodesModel, _description metadata, explicit notation, no name attributes
+    models = ET.fromstring(models_xml(registry())).find("TreeNodesModel")
+    p = write(tmp_path, f"""
+        <?xml version="1.0" encoding="UTF-8"?>
+        <root BTCPP_format="4" main_tree_to_execute="Seek">
+          {CONFIG}
+          <BehaviorTree ID="Seek" _description="drawn in Groot2">
+            <Sequence>
+              <TakeOff/>
+              <ReactiveFallback>
+                <Sequence><Condition ID="SignalAbove"/><Action ID="SourceDeclared"/></Sequence>
+                <Fallback>
+                  <Sequence><SignalImproved/><Run run_time="{{run}}"/></Sequence>
+                  <Sequence><Tumble/><Run run_time="1.0"/></Sequence>
+                </Fallback>
+              </ReactiveFallback>
+            </Sequence>
+          </BehaviorTree>
+          {ET.tostring(models, encoding="unicode")}
+        </root>""")
+    p.write_text(p.read_text().replace('fwd_velocity="0.2"', 'fwd_velocity="0.2" stop_threshold="20.0" run="2.0"'))
+    summary = Runner(load_tree_file(p, seed=1), record_dir=None).run().summary
+    assert summary["found"] and summary["tree_name"] == "t"
+
+
+NAV2_LIKE = """
+<root BTCPP_format="4" main_tree_to_execute="NavigateToPose">
+  <BehaviorTree ID="NavigateToPose">
+    <RecoveryNode number_of_retries="6" name="NavigateRecovery">
+      <PipelineSequence name="NavigateWithReplanning">
+        <RateController hz="1.0">
+          <ComputePathToPose goal="{goal}" path="{path}" planner_id="GridBased"/>
+        </RateController>
+        <FollowPath path="{path}" controller_id="FollowPath"/>
+      </PipelineSequence>
+      <ReactiveFallback name="RecoveryFallback">
+        <GoalUpdated/>
+        <Sequence name="RecoveryActions">
+          <ClearEntireCostmap service_name="local_costmap/clear_entirely_local_costmap"/>
+          <Spin spin_dist="1.57"/>
+          <Wait wait_duration="5"/>
+        </Sequence>
+      </ReactiveFallback>
+    </RecoveryNode>
+  </BehaviorTree>
+</root>
+"""
+
+
+def test_a_navigator_tree_fails_validation_with_its_unknown_node_ids(tmp_path):
+    p = write(tmp_path, NAV2_LIKE.replace("<root BTCPP_format=\"4\" main_tree_to_execute=\"NavigateToPose\">",
+                                          "<root BTCPP_format=\"4\" main_tree_to_execute=\"NavigateToPose\">" + CONFIG))
+    problems = validate_file(p, registry())
+    unknown = {re.search(r"unknown node type '(\w+)'", str(e)).group(1): e.line for e in problems
+               if "unknown node type" in str(e)}
+    assert set(unknown) >= {"RecoveryNode"}  # the outermost unknown node hides nothing below it...
+    text = "\n".join(map(str, problems))
+    assert all(re.match(rf"{re.escape(str(p))}:\d+:\d+: ", str(e)) for e in problems)
+    # ... and every unknown ID in the file is listed, each with its line
+    for ident in ("RecoveryNode", "PipelineSequence", "RateController", "ComputePathToPose", "FollowPath",
+                  "GoalUpdated", "ClearEntireCostmap", "Spin", "Wait"):
+        assert f"unknown node type '{ident}'" in text, ident
+
+
+def test_validate_reports_every_problem_with_line_and_column(tmp_path):
+    p = write(tmp_path, f"""
+        <root BTCPP_format="4">
+          {CONFIG.replace('type="heat"', 'type="haet"')}
+          <BehaviorTree ID="Main">
+            <Sequence>
+              <Rnu run_time="1"/>
+              <Run run_time="fast"/>
+              <Tumble max_angel="90"/>
+              <Run name="dup"/><Run name="dup"/>
+            </Sequence>
+          </BehaviorTree>
+        </root>""")
+    problems = validate_file(p, registry())
+    text = "\n".join(map(str, problems))
+    assert "unknown sensor 'haet'; did you mean 'heat'" in text
+    assert "unknown node type 'Rnu'; did you mean 'Run'" in text
+    assert "must be a finite number (s), not 'fast'" in text
+    assert "has no parameter 'max_angel'; did you mean 'max_angle'" in text
+    assert "duplicate node name 'dup'" in text
+    assert len(problems) == 5
+    assert all(e.line and e.column for e in problems)
+
+
+def test_validate_cli_exit_status(tmp_path):
+    from test_cli import bt_seek
+
+    r = bt_seek("validate", "trees/heat.yaml", "trees/heat.xml", "trees/light.xml")
+    assert r.returncode == 0 and r.stdout.count(": ok") == 3
+    p = write(tmp_path, NAV2_LIKE)
+    r = bt_seek("validate", str(p))
+    assert r.returncode == 2 and "unknown node type 'FollowPath'" in r.stdout and "Traceback" not in r.stderr
+
+
+def test_export_show_and_models_cli(tmp_path):
+    from test_cli import bt_seek
+
+    out = tmp_path / "heat.xml"
+    assert bt_seek("export", "trees/heat.yaml", "--format", "xml", "-o", str(out)).returncode == 0
+    r = bt_seek("export", "trees/heat.yaml", "--format", "xml", "-o", str(out))
+    assert r.returncode == 2 and "--force" in r.stderr
+    back = bt_seek("export", str(out), "--format", "yaml")
+    assert back.returncode == 0 and back.stdout == to_yaml(read_document(TREES / "heat.yaml"))
+    r = bt_seek("show", "trees/heat.xml", "--dot", str(tmp_path / "t.dot"))
+    assert r.returncode == 0 and "├── avoid  Sequence [memory]" in r.stdout
+    assert "Run(fwd_velocity=0.2, run_time=1)" in r.stdout
+    assert (tmp_path / "t.dot").read_text().startswith('digraph "heat"')
+    r = bt_seek("models", "-o", str(tmp_path / "models.xml"))
+    assert r.returncode == 0 and ET.parse(tmp_path / "models.xml").getroot().find("TreeNodesModel") is not None
+
+
+# -- bad input: clear errors in bounded time, never expansion, fetching or code --------------------
+
+def error_of(path: Path) -> BtSeekError:
+    t0 = time.perf_counter()
+    with pytest.raises(BtSeekError) as info:
+        build_tree(load_tree_file(path), registry())
+    assert time.perf_counter() - t0 < 5.0
+    return info.value
+
+
+def test_malformed_xml(tmp_path):
+    e = error_of(write(tmp_path, "<root BTCPP_format=\"4\">\n  <BehaviorTree ID=\"a\">\n    <Run>\n</root>\n"))
+    assert "invalid XML" in str(e) and e.line == 4 and e.column
+
+
+def test_billion_laughs_is_refused(tmp_path):
+    lol = "\n".join(f'<!ENTITY lol{i} "{"&lol" + str(i - 1) + ";" * 1}' + f'{"&lol" + str(i - 1) + ";" * 9}">'
+                    for i in range(1, 10))
+    text = f'<?xml version="1.0"?>\n<!DOCTYPE root [\n<!ENTITY lol0 "lol">\n{lol}\n]>\n<root>&lol9;</root>\n'
+    e = error_of(write(tmp_path, text))
+    assert "DTD" in str(e) or "entities" in str(e)
+
+
+def test_external_entities_are_refused_and_never_read(tmp_path):
+    secret = tmp_path / "secret.txt"
+    secret.write_text("TOP-SECRET")
+    text = (f'<?xml version="1.0"?>\n<!DOCTYPE root [<!ENTITY xxe SYSTEM "file://{secret}">]>\n'
+            '<root BTCPP_format="4"><BehaviorTree ID="a"><Run name="&xxe;"/></BehaviorTree></root>\n')
+    e = error_of(write(tmp_path, text))
+    assert "TOP-SECRET" not in str(e)
+
+
+def test_a_file_of_several_megabytes_is_refused_without_parsing(tmp_path):
+    p = tmp_path / "big.xml"
+    p.write_text("<root>" + "<!-- padding -->" * 300_000 + "</root>")
+    assert "limited to" in str(error_of(p))
+    q = tmp_path / "big.yaml"
+    q.write_text("# x\n" * 400_000)
+    assert "limited to" in str(error_of(q))
+
+
+def test_nesting_thousands_deep_is_refused(tmp_path):
+    deep = "<Inverter>" * 5000 + "<Run/>" + "</Inverter>" * 5000
+    e = error_of(write(tmp_path, f'<root BTCPP_format="4"><BehaviorTree ID="a">{deep}</BehaviorTree></root>'))
+    assert "nested more than" in str(e)
+    y = tmp_path / "deep.yaml"
+    y.write_text("sensor: heat\nworld: sim\ntree: " + "[" * 5000 + "]" * 5000 + "\n")
+    assert "nested" in str(error_of(y))
+
+
+def test_subtree_and_include_cycles_are_refused(tmp_path):
+    p = write(tmp_path, f"""
+        <root BTCPP_format="4" main_tree_to_execute="A">{CONFIG}
+          <BehaviorTree ID="A"><Sequence><SubTree ID="B"/></Sequence></BehaviorTree>
+          <BehaviorTree ID="B"><Sequence><SubTree ID="A"/></Sequence></BehaviorTree>
+        </root>""")
+    assert "SubTree cycle: A -> B -> A" in str(error_of(p))
+    write(tmp_path, '<root BTCPP_format="4"><include path="two.xml"/></root>', "one.xml")
+    write(tmp_path, '<root BTCPP_format="4"><include path="one.xml"/></root>', "two.xml")
+    assert "<include> cycle" in str(error_of(tmp_path / "one.xml"))
+
+
+def test_unresolved_references_and_missing_subtrees(tmp_path):
+    p = write(tmp_path, f"""
+        <root BTCPP_format="4">{CONFIG}
+          <BehaviorTree ID="A"><Sequence><Run run_time="{{nowhere}}"/><SubTree ID="Gone"/></Sequence></BehaviorTree>
+        </root>""")
+    assert "unresolved blackboard reference {nowhere}" in str(error_of(p))  # the first, when running
+    text = "\n".join(map(str, validate_file(p, registry())))  # all of them, when validating
+    assert "unresolved blackboard reference {nowhere}" in text and "SubTree ID 'Gone' is not" in text
+
+
+# -- property: nothing but BtSeekError escapes the XML loader --------------------------------------
+
+_tags = st.sampled_from(["root", "BehaviorTree", "Sequence", "ReactiveFallback", "Run", "Tumble", "SubTree",
+                         "include", "BtSeekConfig", "sensor", "Parallel", "Timeout", "Repeat", "Inverter", "x"])
+_attrs = st.dictionaries(st.sampled_from(["ID", "name", "run_time", "msec", "path", "type", "success_count",
+                                          "main_tree_to_execute", "BTCPP_format", "memory", "_autoremap"]),
+                         st.sampled_from(["1", "-1", "A", "{k}", "true", "", "heat", "x.xml", "4", "1e400"]),
+                         max_size=3)
+_elements = st.recursive(st.tuples(_tags, _attrs, st.just([])),
+                         lambda kids: st.tuples(_tags, _attrs, st.lists(kids, max_size=3)), max_leaves=12)
+
+
+def _render(el) -> str:
+    tag, attrs, kids = el
+    a = "".join(f' {k}="{v}"' for k, v in attrs.items())
+    return f"<{tag}{a}>{''.join(_render(k) for k in kids)}</{tag}>"
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(el=_elements)
+def test_random_xml_documents_fail_only_with_bt_seek_errors(tmp_path, el):
+    p = tmp_path / "fuzz.xml"
+    p.write_text(_render(("root", {"BTCPP_format": "4"}, [el])))
+    try:
+        build_tree(load_tree_file(p), registry())
+    except BtSeekError:
+        pass
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cut=st.integers(0, 10_000), junk=st.text(max_size=6))
+def test_mutated_shipped_xml_fails_only_with_bt_seek_errors(tmp_path, cut, junk):
+    text = (TREES / "heat.xml").read_text()
+    cut %= len(text)
+    p = tmp_path / "mut.xml"
+    p.write_text(text[:cut] + junk + text[cut + len(junk):])
+    try:
+        Runner(load_tree_file(p), record_dir=None)
+    except BtSeekError:
+        pass
