@@ -22,13 +22,15 @@ from bt_seek.treefile import load_tree_file
 TREES = sorted((Path(__file__).resolve().parent.parent / "trees").glob("*.yaml"))
 
 
-def measure(tree: Path, seeds: int, record: bool) -> dict[str, float]:
+def measure(tree: Path, seeds: int, record: bool, rrd: bool = False) -> dict[str, float]:
     sim = wall = tick_wall = world_wall = 0.0
     ticks = 0
     for seed in range(seeds):
         tf = load_tree_file(tree, seed=seed)
         with tempfile.TemporaryDirectory() as tmp:
             runner = Runner(tf, record_dir=Path(tmp) / "rec" if record else None)
+            if rrd:
+                runner.record_rerun(Path(tmp) / "recording.rrd")
             root, world = runner.built.root, runner.world
             tick_once, advance = root.tick_once, world.advance
             spent = {"tick": 0.0, "world": 0.0}
@@ -84,12 +86,17 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="repeats of each measurement; the fastest is shown")
     args = ap.parse_args()
     print(f"machine reference: 1e6-iteration Python loop in {machine_reference():.1f} ms")
-    print(f"{'tree':<12} {'sim s':>8} {'ticks':>7} {'RTF':>7} {'RTF rec':>8} {'us/tick':>8} {'world ms/sim s':>15}")
-    for tree in args.trees:
+    print("RTF: no record; RTF csv: trajectory.csv and summary.json; RTF rrd: plus the Rerun recording")
+    print(f"{'tree':<12} {'sim s':>8} {'ticks':>7} {'RTF':>7} {'RTF csv':>8} {'RTF rrd':>8} {'us/tick':>8} "
+          f"{'world ms/sim s':>15}")
+    import rerun  # noqa: F401 - imported once here, so its import time is not charged to a run
+
+    for tree in [t for t in args.trees if t.suffix == ".yaml"]:
         bare = best_of(args.repeat, measure, tree, args.seeds, False)
         rec = best_of(args.repeat, measure, tree, args.seeds, True)
+        rrd = best_of(args.repeat, measure, tree, args.seeds, True, True)
         print(f"{tree.stem:<12} {bare['sim']:8.0f} {bare['ticks']:7d} {bare['rtf']:7.0f} {rec['rtf']:8.0f} "
-              f"{bare['us_per_tick']:8.1f} {bare['world_ms_per_sim_s']:15.3f}")
+              f"{rrd['rtf']:8.0f} {bare['us_per_tick']:8.1f} {bare['world_ms_per_sim_s']:15.3f}")
 
 
 if __name__ == "__main__":

@@ -60,11 +60,16 @@ def main() -> None:
 @click.option("--world", default=None, help="World plugin to run in (default: the tree file's world).")
 @click.option("--max-time", type=float, default=None, help="End the run after this many (simulated) seconds.")
 @click.option("--no-record", is_flag=True, help="Write no run record.")
+@click.option("--rrd", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Save the Rerun recording here (default: recording.rrd in the record).")
+@click.option("--rerun", "live", is_flag=True, help="Open the Rerun viewer live (where there is a display).")
+@click.option("--no-rrd", is_flag=True, help="Keep no Rerun recording in the record (faster).")
 @click.option("--force", is_flag=True, help="Replace the record in an existing --out folder.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress line, only the summary.")
 @debug_option
 def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ...], world: str | None,
-        max_time: float | None, no_record: bool, force: bool, quiet: bool, debug: bool) -> None:
+        max_time: float | None, no_record: bool, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
+        quiet: bool, debug: bool) -> None:
     """Run TREE (a YAML tree file) until the source is declared, the drone lands or time runs out."""
 
     def go() -> None:
@@ -78,10 +83,57 @@ def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ..
         tf = load_tree_file(tree, overrides=sets, world=world, seed=seed)
         record_dir = None if no_record else choose_record_dir(out, tree.stem, tf.run["seed"], force)
         runner = Runner(tf, record_dir=record_dir, progress=None if quiet else _progress_printer(), force=force)
+        spawn = live and has_display()
+        if live and not spawn:
+            click.echo("bt-seek: no display here (DISPLAY/WAYLAND_DISPLAY unset): saving the recording instead; "
+                       "open it later with: bt-seek view <record>", err=True)
+        target = rrd
+        if target is None and record_dir is not None and not no_rrd:
+            target = record_dir / "recording.rrd"
+        if target is None and live and not spawn:
+            target = Path(f"{tree.stem}-seed{tf.run['seed']}.rrd")
+        if target is not None and target.exists() and not force and target.parent != record_dir:
+            raise BtSeekError(f"--rrd {target}: exists; choose another name or pass --force")
+        if target is not None or spawn:
+            runner.record_rerun(target, spawn=spawn)
+        runner.picture = record_dir is not None
         result = runner.run()
         if not quiet and sys.stderr.isatty():
             click.echo("", err=True)
         click.echo(_summary_line(result.summary, record_dir))
+
+    _guarded(debug, go)
+
+
+def has_display() -> bool:
+    import os
+
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+@main.command()
+@click.argument("record", type=click.Path(exists=False, path_type=Path))
+@click.option("--web", is_flag=True, help="Serve Rerun's web viewer instead (for a machine without a display).")
+@debug_option
+def view(record: Path, web: bool, debug: bool) -> None:
+    """Open a run record's Rerun recording (RECORD: a record folder or an .rrd file) in the viewer."""
+
+    def go() -> None:
+        import shutil
+        import subprocess
+
+        rrd = record / "recording.rrd" if record.is_dir() else record
+        if not rrd.exists():
+            raise BtSeekError(f"{record}: no Rerun recording here (runs record one unless --no-rrd)")
+        exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+        if web:
+            click.echo(f"serving {rrd} in Rerun's web viewer (Ctrl-C to stop)", err=True)
+            subprocess.run([exe, "--serve-web", str(rrd)], check=False)
+            return
+        if not has_display():
+            raise BtSeekError(f"no display here to open {rrd}; use --web, or copy it to a machine with one and run "
+                              f"'rerun {rrd.name}'")
+        subprocess.Popen([exe, str(rrd)])
 
     _guarded(debug, go)
 

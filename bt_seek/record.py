@@ -63,7 +63,7 @@ class RunRecord:
     def __init__(self, path: Path, force: bool = False) -> None:
         self.path = path
         if force and path.is_dir():
-            for name in ("trajectory.csv", "summary.json", "scene.json", "tree.yaml"):
+            for name in ("trajectory.csv", "summary.json", "scene.json", "tree.yaml", "recording.rrd", "summary.png"):
                 (path / name).unlink(missing_ok=True)
         path.mkdir(parents=True, exist_ok=True)
         # line buffering: each row reaches the OS as one whole line

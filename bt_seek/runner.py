@@ -26,6 +26,7 @@ from .record import RunRecord
 from .registry import Registry, registry as default_registry
 from .sensor import Sensor
 from .treefile import BuiltTree, TreeFile, build_tree
+from .recording import TickView
 from .world import RANGE_DIRECTIONS, World
 
 Status = py_trees.common.Status
@@ -45,6 +46,22 @@ class RunResult:
     summary: dict[str, Any]
     record_dir: Path | None
     events: list[tuple[float, str, str]] = field(default_factory=list)
+
+
+def _colour_map(values: Any) -> Any:
+    """A field as an RGB image, dark blue (weak) to yellow (strong), on a log scale when it spans decades."""
+    import numpy as np
+
+    v = np.asarray(values, dtype=float)
+    if np.all(v > 0) and v.max() / max(v.min(), 1e-12) > 100:
+        v = np.log(v)
+    lo, hi = np.nanmin(v), np.nanmax(v)
+    f = (v - lo) / (hi - lo) if hi > lo else np.zeros_like(v)
+    stops = np.array([[20, 30, 90], [40, 120, 160], [120, 190, 90], [250, 230, 60]], dtype=float)
+    pos = f * (len(stops) - 1)
+    i = np.clip(pos.astype(int), 0, len(stops) - 2)
+    w = (pos - i)[..., None]
+    return (stops[i] * (1 - w) + stops[i + 1] * w).astype(np.uint8)
 
 
 def make_sensor(tf: TreeFile, reg: Registry) -> Sensor:
@@ -94,6 +111,28 @@ class Runner:
         self.sensor = make_sensor(tf, self.reg)
         self.built: BuiltTree = build_tree(tf, self.reg)
         self.world = make_world(tf, self.reg, self.sensor)
+        self.recorder: Any = None
+        self.rrd: Path | None = None
+        self.spawn_viewer = False
+        self.picture = False  # draw summary.png into the record
+
+    def record_rerun(self, rrd: Path | None, spawn: bool = False) -> None:
+        """Also write the run to a Rerun recording (``rrd``) and/or a live viewer (``spawn``)."""
+        self.rrd, self.spawn_viewer = rrd, spawn
+
+    def _start_recorder(self) -> Any:
+        from .recording import RerunRecorder
+
+        threshold = next((n.p.obst_threshold for n in self.built.root.iterate()
+                          if hasattr(n, "p") and hasattr(n.p, "obst_threshold")), None)
+        field = self.world.field_map()
+        image = None
+        if field is not None:
+            values, extent = field
+            image = (_colour_map(values), extent)
+        return RerunRecorder(self.built.root, self.world.static_scene(), image, self.sensor.units, threshold,
+                             self.rrd, spawn=self.spawn_viewer, name=self.tf.name,
+                             recording_id=f"{self.tf.name}-seed{self.tf.run['seed']}")
 
     def run(self) -> RunResult:
         tf, world = self.tf, self.world
@@ -104,6 +143,7 @@ class Runner:
         wall0 = time.perf_counter()  # reporting only; the run reads world.clock
         outcome = "timeout"
         interrupted = False
+        recorder = None
         declared_at: dict[str, Any] | None = None
         t, tick, path_length, start_distance = 0.0, 0, 0.0, None
         try:
@@ -126,6 +166,8 @@ class Runner:
             if record is not None:
                 record.copy_tree_file(tf.path)
                 record.write_json("scene.json", world.static_scene())
+            recorder = self._start_recorder() if (self.rrd is not None or self.spawn_viewer) else None
+            nodes = list(self.built.root.iterate()) if recorder is not None else []
             filt = MovingAverage(self.built.core["window"])
             period_ns = round(1e9 / tf.run["tick_hz"])
             max_time = tf.run["max_time"]
@@ -172,6 +214,14 @@ class Runner:
                         truth.x if truth else None, truth.y if truth else None,
                         truth.distance_to_source if truth else None, truth.collisions if truth else None,
                     ))
+                if recorder is not None:
+                    recorder.tick(TickView(
+                        tick, t, pose.x, pose.y, pose.yaw, ranges, storage[k_sig], filt.value, storage.get(k_prev),
+                        action, tip.name if tip is not None else "", tip.feedback_message if tip is not None else "",
+                        (truth.x, truth.y) if truth else None, truth.distance_to_source if truth else None,
+                        truth.collisions if truth else None, [n.status for n in nodes]))
+                    for ev_t, kind, detail in ctx.events[seen_events:]:
+                        recorder.event(ev_t, tick, f"{kind}: {detail}", "WARN" if kind == "declared" else "INFO")
                 seen_events = len(ctx.events)
                 tick += 1
                 if world.flying:
@@ -195,6 +245,8 @@ class Runner:
         finally:
             try:
                 tree.shutdown()
+                if recorder is not None:
+                    recorder.close()
             finally:
                 world.close()
                 clear_namespace(namespace)
@@ -232,6 +284,11 @@ class Runner:
         }
         if record is not None:
             record.write_json("summary.json", summary)
+            if self.picture:
+                from .figure import summary_figure
+
+                field = self.world.field_map()
+                summary_figure(self.record_dir, field)
         if interrupted:
             raise KeyboardInterrupt
         return RunResult(summary, self.record_dir, list(ctx.events))

@@ -148,5 +148,9 @@ class World(ABC):
         """Arena, obstacles, source and start, for records and pictures (may be empty)."""
         return {}
 
+    def field_map(self, cells: int = 120) -> tuple[Any, tuple[float, float, float, float]] | None:
+        """The sensor's noiseless field over the arena: (values H x W, (x0, x1, y0, y1)), or None."""
+        return None
+
     def close(self) -> None:
         """Release resources; on hardware, make sure the drone is down."""

@@ -184,6 +184,17 @@ class SimWorld(World):
         return GroundTruth(x, y, self._yaw, self.sc.source, math.hypot(x - sx, y - sy), self._collisions,
                            self._contacts > 0, self.sc.success_radius)
 
+    def field_map(self, cells: int = 120) -> tuple[Any, tuple[float, float, float, float]]:
+        import numpy as np
+
+        w, h = self.sc.width, self.sc.height
+        step = max(w, h) / cells
+        nx, ny = max(2, round(w / step)), max(2, round(h / step))
+        z = 0.3
+        values = np.array([[self.model.expected((i + 0.5) * w / nx, (j + 0.5) * h / ny, z, self._source3)
+                            for i in range(nx)] for j in range(ny)], dtype=float)
+        return values, (0.0, w, 0.0, h)
+
     def static_scene(self) -> dict[str, Any]:
         return {**self.sc.to_json(), "drone_radius": self.radius, "sensor_units": self.sensor.units}
 

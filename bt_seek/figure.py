@@ -1,0 +1,93 @@
+"""The picture in every run record: the path over the field, and distance and signal against time.
+
+In the spirit of the paper's Fig. 2: where the drone went among the obstacles, from the start
+(red) to the source (black diamond), and how the distance to the source and the signal
+evolved, with the behaviour that was active shaded underneath.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+ACTION_COLOURS = {"run": "#9bd39b", "tumble": "#f4c27a", "avoid": "#f08a8a", "settle": "#c7c7ef",
+                  "takeoff": "#dddddd", "declare": "#888888", "land": "#bbbbbb"}
+
+
+def _floats(rows: list[dict[str, str]], key: str) -> list[float]:
+    return [float(r[key]) if r.get(key) not in (None, "", "nan") else float("nan") for r in rows]
+
+
+def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, float]] | None = None,
+                   out: Path | None = None) -> Path:
+    """Draw ``record``/summary.png from its trajectory.csv, scene.json and summary.json."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle, Rectangle
+
+    rows = list(csv.DictReader((record / "trajectory.csv").open()))
+    scene = json.loads((record / "scene.json").read_text()) if (record / "scene.json").exists() else {}
+    summary = json.loads((record / "summary.json").read_text()) if (record / "summary.json").exists() else {}
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [1.1, 1.4]})
+    if field is not None:
+        values, (x0, x1, y0, y1) = field
+        ax.imshow(values, origin="lower", extent=(x0, x1, y0, y1), cmap="viridis", alpha=0.55, aspect="equal")
+    if "arena" in scene:
+        w, h = scene["arena"]
+        ax.add_patch(Rectangle((0, 0), w, h, fill=False, lw=1.5, color="0.3"))
+        ax.set_xlim(-0.05 * w, 1.05 * w)
+        ax.set_ylim(-0.05 * h, 1.05 * h)
+    for o in scene.get("obstacles", []):
+        if "disc" in o:
+            x, y, r = o["disc"]
+            ax.add_patch(Circle((x, y), r, color="#3c5ac8"))
+        else:
+            x, y, bw, bh = o["box"]
+            ax.add_patch(Rectangle((x - bw / 2, y - bh / 2), bw, bh, color="#3c5ac8"))
+    xs, ys = _floats(rows, "true_x"), _floats(rows, "true_y")
+    if all(v != v for v in xs):  # no ground truth: the pose estimate
+        xs, ys = _floats(rows, "x"), _floats(rows, "y")
+    ax.plot(xs, ys, "-", color="#d21e1e", lw=1.0, label="path")
+    if "source" in scene:
+        ax.plot(*scene["source"], "kD", ms=8, label="source")
+        if scene.get("success_radius"):
+            ax.add_patch(Circle(scene["source"], scene["success_radius"], fill=False, ls="--", color="k"))
+    if "start" in scene:
+        ax.plot(*scene["start"], "o", color="#d21e1e", ms=7, label="start")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    outcome = summary.get("outcome", "")
+    ax.set_title(f"{summary.get('tree_name', '')} seed {summary.get('seed', '')}: {outcome}")
+    ax.legend(loc="upper left", fontsize=8)
+
+    t = _floats(rows, "t")
+    actions = [r["action"] for r in rows]
+    start = 0
+    for i in range(1, len(rows) + 1):
+        if i == len(rows) or actions[i] != actions[start]:
+            colour = ACTION_COLOURS.get(actions[start])
+            if colour and i < len(rows):
+                bx.axvspan(t[start], t[i], color=colour, alpha=0.5, lw=0)
+            start = i
+    bx.plot(t, _floats(rows, "distance"), color="k", lw=1.2, label="distance to source")
+    bx.set_xlabel("time (s)")
+    bx.set_ylabel("distance to source (m)")
+    cx = bx.twinx()
+    cx.plot(t, _floats(rows, "signal"), ".", ms=1.5, color="0.6", label="signal")
+    cx.plot(t, _floats(rows, "signal_filtered"), color="#1e6edc", lw=1.0, label="filtered")
+    cx.set_ylabel(f"signal ({summary.get('sensor_units', '')})")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=c, alpha=0.5) for c in ACTION_COLOURS.values()]
+    bx.legend(handles + bx.get_lines() + cx.get_lines(), list(ACTION_COLOURS) + ["distance", "signal", "filtered"],
+              fontsize=7, ncol=4, loc="upper right")
+    fig.tight_layout()
+    target = out or record / "summary.png"
+    tmp = target.with_name(f".{target.name}.tmp.png")
+    fig.savefig(tmp, dpi=90)
+    plt.close(fig)
+    tmp.replace(target)
+    return target

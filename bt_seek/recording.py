@@ -1,0 +1,255 @@
+"""Rerun recordings of runs: the map, the beams, the signal and the tree's status at every tick.
+
+The recorder buffers what each tick showed and sends it to Rerun in columns (``send_columns``)
+every ``batch`` ticks, so that recording costs a fraction of a tick instead of a dozen log calls
+per tick. Timelines are the tick number and simulated time; the wall-clock ``log_time`` timeline
+is disabled, since a simulated run has no wall time worth showing.
+
+Entities:
+
+- ``world/arena``, ``world/obstacles``, ``world/source`` (ground truth), ``world/start``,
+  ``world/field`` (the sensor's noiseless field as an image behind the map): static;
+- ``world/drone`` (position), ``world/heading`` (arrow), ``world/beams`` (the four horizontal
+  range beams, red under ``obst_threshold``), ``world/trajectory/<k>`` (the path, one piece per
+  ``batch`` ticks that grows every 10 ticks, so that the recording grows linearly), ``world/collisions``;
+- ``signal/raw``, ``signal/filtered``, ``signal/prev`` (the value the last decision compared
+  against), ``signal/distance`` (ground truth);
+- ``tree/graph`` (GraphNodes and GraphEdges; node colours are the status at each tick),
+  ``tree/snapshot`` (the tree as text, when it changes), ``log`` (the active behaviour and
+  why, collisions, declarations, blackboard values).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import py_trees
+
+Status = py_trees.common.Status
+
+STATUS_COLOURS = {
+    Status.SUCCESS: (40, 170, 60),
+    Status.FAILURE: (210, 50, 40),
+    Status.RUNNING: (240, 170, 0),
+    Status.INVALID: (150, 150, 150),
+}
+HORIZONTAL = ("front", "back", "left", "right")
+_BEAM_ANGLE = {"front": 0.0, "left": math.pi / 2, "back": math.pi, "right": -math.pi / 2}
+
+
+def packed(rgb: tuple[int, int, int]) -> int:
+    """A colour as Rerun stores it: 0xRRGGBBAA."""
+    r, g, b = rgb
+    return (r << 24) | (g << 16) | (b << 8) | 0xFF
+
+
+_RED, _GREEN, _GREY = packed((230, 40, 40)), packed((120, 200, 120)), packed((210, 210, 210))
+_STATUS_PACKED = {s: packed(c) for s, c in STATUS_COLOURS.items()}
+_PATH = packed((220, 30, 30))
+
+
+def _num(v: float | None) -> str:
+    return "-" if v is None else f"{v:.4g}"
+
+
+def _nearest(ranges: dict[str, float | None]) -> str:
+    seen = [(r, d) for d, r in ranges.items() if r is not None and d in HORIZONTAL]
+    return f"{min(seen)[1]} {min(seen)[0]:.2f} m" if seen else "none"
+
+
+@dataclass
+class TickView:
+    """What one tick showed, as the runner hands it to observers."""
+
+    tick: int
+    t: float
+    x: float
+    y: float
+    yaw: float
+    ranges: dict[str, float | None]
+    signal: float | None
+    filtered: float | None
+    prev: float | None
+    action: str
+    node: str
+    feedback: str
+    true_xy: tuple[float, float] | None
+    distance: float | None
+    collisions: int | None
+    statuses: list[Status]
+
+
+class RerunRecorder:
+    """Writes a run to a Rerun recording (an .rrd file, a live viewer, or both).
+
+    Args:
+        root: the tree being run (its nodes become the graph).
+        scene: the world's static scene (arena, obstacles, source, start).
+        field: optional (image H x W, (x0, x1, y0, y1)) of the noiseless field.
+        units: the signal's units.
+        obst_threshold: beams under this are drawn red.
+        rrd: file to save to; ``spawn`` opens a viewer too (only where there is a display).
+        batch: ticks buffered before they are sent (default: 10 for a live viewer, 500 for a file).
+    """
+
+    def __init__(self, root: py_trees.behaviour.Behaviour, scene: dict[str, Any],
+                 field: tuple[np.ndarray, tuple[float, float, float, float]] | None, units: str,
+                 obst_threshold: float | None, rrd: Path | None, spawn: bool = False, batch: int | None = None,
+                 name: str = "bt-seek", recording_id: str = "run") -> None:
+        import rerun as rr
+        import rerun.blueprint as rrb
+
+        self.rr = rr
+        self.rec = rr.RecordingStream(f"bt_seek_{name}", recording_id=recording_id)
+        self.rec.set_log_time_enabled(False)
+        if spawn:  # a live viewer, and the file too when one is asked for
+            rr.spawn(connect=False)
+            sinks = [rr.GrpcSink()] + ([rr.FileSink(str(rrd))] if rrd is not None else [])
+            self.rec.set_sinks(*sinks)
+        elif rrd is not None:
+            self.rec.save(str(rrd))
+        self.batch = batch or (10 if spawn else 500)
+        self.threshold = obst_threshold
+        self.nodes = list(root.iterate())
+        self.node_ids = [n.name for n in self.nodes]
+        self.root = root
+        self.units = units
+        self._rows: list[TickView] = []
+        self._piece: list[tuple[float, float]] = []
+        self._pieces = 0
+        self._last_node = None
+        self._last_collisions = 0
+        self._static(scene, field)
+        self.rec.send_blueprint(rrb.Blueprint(
+            rrb.Horizontal(
+                rrb.Spatial2DView(origin="/world", name="map"),
+                rrb.Vertical(
+                    rrb.TimeSeriesView(origin="/signal", name=f"signal ({units})"),
+                    rrb.GraphView(origin="/tree/graph", name="tree"),
+                    rrb.Tabs(rrb.TextLogView(origin="/log", name="log"),
+                             rrb.TextDocumentView(origin="/tree/snapshot", name="tree snapshot")),
+                ),
+                column_shares=[3, 2],
+            ),
+            collapse_panels=True,
+        ))
+
+    # -- static content -----------------------------------------------------------------------------
+    def _static(self, scene: dict[str, Any], field: Any) -> None:
+        rr, rec = self.rr, self.rec
+        if field is not None:
+            image, (x0, x1, y0, y1) = field
+            h, w = image.shape[:2]
+            rec.log("world/field", rr.Transform3D(translation=[x0, y0, 0.0], scale=[(x1 - x0) / w, (y1 - y0) / h, 1.0]),
+                    static=True)
+            rec.log("world/field", rr.Image(image), static=True)
+        if "arena" in scene:
+            w, h = scene["arena"]
+            rec.log("world/arena", rr.LineStrips2D([[[0, 0], [w, 0], [w, h], [0, h], [0, 0]]], colors=[[90, 90, 90]]),
+                    static=True)
+        discs = [o["disc"] for o in scene.get("obstacles", []) if "disc" in o]
+        boxes = [o["box"] for o in scene.get("obstacles", []) if "box" in o]
+        if discs:
+            rec.log("world/obstacles/discs", rr.Ellipses2D(centers=[d[:2] for d in discs],
+                                                            half_sizes=[[d[2], d[2]] for d in discs],
+                                                            colors=[[60, 90, 200]]), static=True)
+        if boxes:
+            rec.log("world/obstacles/boxes", rr.Boxes2D(centers=[b[:2] for b in boxes], sizes=[b[2:] for b in boxes],
+                                                         colors=[[60, 90, 200]]), static=True)
+        if "source" in scene:
+            rec.log("world/source", rr.Points2D([scene["source"]], radii=[0.05], colors=[[0, 0, 0]],
+                                                labels=["source (ground truth)"]), static=True)
+            if scene.get("success_radius"):
+                r = scene["success_radius"]
+                rec.log("world/source/success_radius", rr.Ellipses2D(centers=[scene["source"]], half_sizes=[[r, r]],
+                                                                      colors=[[0, 0, 0]]), static=True)
+        if "start" in scene:
+            rec.log("world/start", rr.Points2D([scene["start"]], radii=[0.04], colors=[[220, 30, 30]],
+                                               labels=["start"]), static=True)
+        edges = [(n.name, c.name) for n in self.nodes for c in n.children]
+        rec.log("tree/graph", rr.GraphNodes(node_ids=self.node_ids,
+                                           labels=[f"{n.name}\n{type(n).__name__}" for n in self.nodes]), static=True)
+        rec.log("tree/graph", rr.GraphEdges(edges=edges, graph_type="directed"), static=True)
+        for series, colour in (("raw", (150, 150, 150)), ("filtered", (30, 110, 220)), ("prev", (240, 150, 0)),
+                               ("distance", (0, 0, 0))):
+            rec.log(f"signal/{series}", rr.SeriesLines(colors=[colour], names=[series]), static=True)
+
+    # -- per tick ------------------------------------------------------------------------------------
+    def tick(self, v: TickView) -> None:
+        rr, rec = self.rr, self.rec
+        self._rows.append(v)
+        if v.node != self._last_node or (v.collisions or 0) != self._last_collisions:
+            rec.set_time("tick", sequence=v.tick)
+            rec.set_time("sim_time", duration=v.t)
+            if v.node != self._last_node:  # a new behaviour took over: say which, why, and what the tree looks like
+                why = f": {v.feedback}" if v.feedback else ""
+                rec.log("log", rr.TextLog(f"{v.action or '-'} ({v.node}){why}; signal {_num(v.filtered)} "
+                                          f"(prev {_num(v.prev)}), nearest beam {_nearest(v.ranges)}", level="INFO"))
+                rec.log("tree/snapshot", rr.TextDocument(py_trees.display.unicode_tree(self.root, show_status=True)))
+                self._last_node = v.node
+            if (v.collisions or 0) > self._last_collisions:
+                rec.log("log", rr.TextLog(f"collision #{v.collisions} at ({v.x:.2f}, {v.y:.2f})", level="WARN"))
+                rec.log("world/collisions", rr.Points2D([[v.x, v.y]], radii=[0.04], colors=[[255, 0, 255]]))
+                self._last_collisions = v.collisions or 0
+        if len(self._rows) >= self.batch:
+            self.flush()
+
+    def event(self, t: float, tick: int, text: str, level: str = "INFO") -> None:
+        self.rec.set_time("tick", sequence=tick)
+        self.rec.set_time("sim_time", duration=t)
+        self.rec.log("log", self.rr.TextLog(text, level=level))
+
+    def flush(self) -> None:
+        rows = self._rows
+        if not rows:
+            return
+        rr, rec = self.rr, self.rec
+        ticks = np.array([r.tick for r in rows])
+        times = np.array([r.t for r in rows])
+        idx = [rr.TimeColumn("tick", sequence=ticks), rr.TimeColumn("sim_time", duration=times)]
+        pos = np.array([[r.x, r.y] for r in rows])
+        rec.send_columns("world/drone", indexes=idx, columns=rr.Points2D.columns(positions=pos))
+        heading = np.array([[0.15 * math.cos(r.yaw), 0.15 * math.sin(r.yaw)] for r in rows])
+        rec.send_columns("world/heading", indexes=idx,
+                         columns=rr.Arrows2D.columns(origins=pos, vectors=heading))
+        # the four horizontal beams of every tick, as one (ticks * 4, 2, 2) array
+        read = np.array([[r.ranges.get(d) if r.ranges.get(d) is not None else np.nan for d in HORIZONTAL]
+                         for r in rows], dtype=float)
+        angles = np.array([r.yaw for r in rows])[:, None] + np.array([_BEAM_ANGLE[d] for d in HORIZONTAL])[None, :]
+        length = np.where(np.isnan(read), 4.0, read)
+        ends = pos[:, None, :] + length[..., None] * np.stack([np.cos(angles), np.sin(angles)], axis=-1)
+        strips = np.stack([np.broadcast_to(pos[:, None, :], ends.shape), ends], axis=2).reshape(-1, 2, 2)
+        near = (read < self.threshold) if self.threshold is not None else np.zeros_like(read, dtype=bool)
+        colours = np.where(np.isnan(read), _GREY, np.where(near, _RED, _GREEN)).astype(np.uint32).reshape(-1)
+        rec.send_columns("world/beams", indexes=idx, columns=rr.LineStrips2D.columns(
+            strips=strips.astype(np.float32), colors=colours).partition([len(HORIZONTAL)] * len(rows)))
+        for series, values in (("raw", [r.signal for r in rows]), ("filtered", [r.filtered for r in rows]),
+                               ("prev", [r.prev for r in rows]), ("distance", [r.distance for r in rows])):
+            keep = [i for i, v in enumerate(values) if v is not None]
+            if keep:
+                sub = [rr.TimeColumn("tick", sequence=ticks[keep]), rr.TimeColumn("sim_time", duration=times[keep])]
+                rec.send_columns(f"signal/{series}", indexes=sub,
+                                 columns=rr.Scalars.columns(scalars=np.array([values[i] for i in keep], dtype=float)))
+        colours = [_STATUS_PACKED[s] for r in rows for s in r.statuses]
+        rec.send_columns("tree/graph", indexes=idx, columns=rr.GraphNodes.columns(
+            colors=np.array(colours, dtype=np.uint32)).partition([len(self.nodes)] * len(rows)))
+        # the path: one entity per batch, growing every 10 ticks within it; earlier pieces stay as they ended
+        start = len(self._piece)
+        self._piece += [(r.true_xy or (r.x, r.y)) for r in rows]
+        every = [i for i in range(len(rows)) if (i + 1) % 10 == 0 or i == len(rows) - 1]
+        strips = [np.array(self._piece[: start + i + 1], dtype=np.float32) for i in every]
+        sub = [rr.TimeColumn("tick", sequence=ticks[every]), rr.TimeColumn("sim_time", duration=times[every])]
+        rec.send_columns(f"world/trajectory/{self._pieces}", indexes=sub, columns=rr.LineStrips2D.columns(
+            strips=strips, colors=np.full(len(strips), _PATH, dtype=np.uint32)).partition([1] * len(strips)))
+        self._piece = [self._piece[-1]]
+        self._pieces += 1
+        self._rows = []
+
+    def close(self) -> None:
+        self.flush()
+        self.rec.flush()
+        self.rec.disconnect()

@@ -1,0 +1,142 @@
+"""Rerun recordings read back with rerun-sdk's reader, the summary picture, and headless behaviour."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+
+import pytest
+
+from bt_seek.recording import STATUS_COLOURS, packed
+from bt_seek.runner import Runner
+from bt_seek.treefile import load_tree_file
+from py_trees.common import Status
+
+from conftest import TREES
+from test_cli import bt_seek
+
+
+@pytest.fixture(scope="module")
+def heat_record(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rec") / "heat1"
+    r = bt_seek("run", "trees/heat.yaml", "--seed", "1", "--out", str(out), "--max-time", "60")
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def chunks(rrd):
+    import rerun.chunk as ch
+
+    return list(ch.RrdReader(str(rrd)).store().stream())
+
+
+def rows_of(rrd, entity, column):
+    """(tick, value) of every row of ``entity`` that has ``column``, in tick order."""
+    out = []
+    for c in chunks(rrd):
+        if str(c.entity_path) != entity or c.is_static:
+            continue
+        batch = c.to_record_batch()
+        names = batch.schema.names
+        col = next((n for n in names if n.endswith(column)), None)
+        if col is None or "tick" not in names:
+            continue
+        ticks = batch.column(names.index("tick")).to_pylist()
+        values = batch.column(names.index(col)).to_pylist()
+        out += list(zip(ticks, values))
+    return sorted(out, key=lambda tv: tv[0])
+
+
+def static_value(rrd, entity, column):
+    for c in chunks(rrd):
+        if str(c.entity_path) == entity and c.is_static:
+            batch = c.to_record_batch()
+            col = next((n for n in batch.schema.names if n.endswith(column)), None)
+            if col is not None:
+                return batch.column(batch.schema.names.index(col)).to_pylist()[0]
+    raise AssertionError(f"no static {column} on {entity}")
+
+
+def test_the_record_keeps_a_recording_and_a_picture(heat_record):
+    assert (heat_record / "recording.rrd").stat().st_size > 10_000
+    assert (heat_record / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_recording_entities_and_timelines(heat_record):
+    cs = chunks(heat_record / "recording.rrd")
+    entities = {str(c.entity_path) for c in cs}
+    for e in ("/world/arena", "/world/obstacles/discs", "/world/source", "/world/start", "/world/field",
+              "/world/drone", "/world/heading", "/world/beams", "/world/trajectory/0", "/signal/raw",
+              "/signal/filtered", "/signal/prev", "/signal/distance", "/tree/graph", "/tree/snapshot", "/log"):
+        assert e in entities, e
+    timelines = {t for c in cs for t in c.timeline_names}
+    assert timelines == {"tick", "sim_time"}  # no wall-clock timeline in simulation
+
+
+def test_one_row_per_tick(heat_record):
+    summary = json.loads((heat_record / "summary.json").read_text())
+    drone = rows_of(heat_record / "recording.rrd", "/world/drone", "positions")
+    assert [t for t, _ in drone] == list(range(summary["ticks"]))
+    beams = rows_of(heat_record / "recording.rrd", "/world/beams", "strips")
+    assert len(beams) == summary["ticks"] and all(len(v) == 4 for _, v in beams)
+    traj = list(csv.DictReader((heat_record / "trajectory.csv").open()))
+    x0, y0 = float(traj[17]["x"]), float(traj[17]["y"])
+    assert drone[17][1][0] == pytest.approx([x0, y0], abs=1e-5)
+
+
+def test_status_colour_of_a_known_node_at_a_known_tick(heat_record):
+    rrd = heat_record / "recording.rrd"
+    ids = static_value(rrd, "/tree/graph", "node_ids")
+    colours = dict(rows_of(rrd, "/tree/graph", "colors"))
+    running, invalid = packed(STATUS_COLOURS[Status.RUNNING]), packed(STATUS_COLOURS[Status.INVALID])
+    # tick 0: the drone is taking off, so TakeOff and the mission above it are RUNNING, the seek loop not yet ticked
+    assert colours[0][ids.index("TakeOff")] == running
+    assert colours[0][ids.index("mission")] == running
+    assert colours[0][ids.index("seek loop")] == invalid
+    # the first tick the trajectory shows a tumble: Tumble is RUNNING there
+    traj = list(csv.DictReader((heat_record / "trajectory.csv").open()))
+    k = next(int(r["tick"]) for r in traj if r["node"] == "Tumble")
+    assert colours[k][ids.index("Tumble")] == running
+    assert colours[k][ids.index("avoid")] != running
+
+
+def test_beams_under_the_threshold_are_red(tmp_path):
+    tf = load_tree_file(TREES / "heat.yaml", seed=1, overrides=["run.max_time=60"])
+    runner = Runner(tf, record_dir=tmp_path / "rec")
+    runner.record_rerun(tmp_path / "rec.rrd")
+    runner.run()
+    traj = list(csv.DictReader((tmp_path / "rec" / "trajectory.csv").open()))
+    beams = dict(rows_of(tmp_path / "rec.rrd", "/world/beams", "colors"))
+    red = packed((230, 40, 40))
+    for row in traj:
+        k = int(row["tick"])
+        for i, d in enumerate(("front", "back", "left", "right")):
+            near = row[d] != "" and float(row[d]) < 0.35
+            assert (beams[k][i] == red) == near
+
+
+def test_headless_rerun_falls_back_to_saving(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = Path(sys.executable).with_name("bt-seek")
+    r = subprocess.run([str(exe), "run", str(TREES / "light.yaml"), "--rerun", "--no-record", "--max-time", "5",
+                        "-q"], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "no display here" in r.stderr and "saving the recording instead" in r.stderr
+    assert (tmp_path / "light-seed0.rrd").exists()
+    v = subprocess.run([str(exe), "view", str(tmp_path / "light-seed0.rrd")], capture_output=True, text=True,
+                       env=env, timeout=60)
+    assert v.returncode == 2 and "no display here" in v.stderr and "--web" in v.stderr
+
+
+def test_no_rrd_and_explicit_rrd(tmp_path):
+    r = bt_seek("run", "trees/heat.yaml", "--max-time", "5", "--out", str(tmp_path / "a"), "--no-rrd")
+    assert r.returncode == 0 and not (tmp_path / "a" / "recording.rrd").exists()
+    r = bt_seek("run", "trees/heat.yaml", "--max-time", "5", "--no-record", "--rrd", str(tmp_path / "x.rrd"))
+    assert r.returncode == 0 and (tmp_path / "x.rrd").exists()
+    r = bt_seek("run", "trees/heat.yaml", "--max-time", "5", "--no-record", "--rrd", str(tmp_path / "x.rrd"))
+    assert r.returncode == 2 and "--force" in r.stderr
