@@ -107,7 +107,12 @@ class RerunRecorder:
         self.rec = rr.RecordingStream(f"bt_seek_{name}", recording_id=recording_id)
         self.rec.set_log_time_enabled(False)
         if spawn:  # a live viewer, and the file too when one is asked for
-            rr.spawn(connect=False)
+            import os
+            import sys
+
+            # the viewer ships in rerun-sdk beside this interpreter, which need not be on PATH
+            os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
+            self.rec.spawn(connect=False, hide_welcome_screen=True)
             sinks = [rr.GrpcSink()] + ([rr.FileSink(str(rrd))] if rrd is not None else [])
             self.rec.set_sinks(*sinks)
         elif rrd is not None:
@@ -251,5 +256,5 @@ class RerunRecorder:
 
     def close(self) -> None:
         self.flush()
-        self.rec.flush()
+        self.rec.flush(timeout_sec=10.0)  # a viewer that went away must not hold the run
         self.rec.disconnect()
