@@ -131,7 +131,7 @@ class RerunRecorder:
         self._static(scene, field)
         self.rec.send_blueprint(rrb.Blueprint(
             rrb.Horizontal(
-                rrb.Spatial2DView(origin="/world", name="map"),
+                rrb.Spatial2DView(origin="/", contents="/world/**", name="map"),
                 rrb.Vertical(
                     rrb.TimeSeriesView(origin="/signal", name=f"signal ({units})"),
                     rrb.GraphView(origin="/tree/graph", name="tree"),
@@ -146,6 +146,8 @@ class RerunRecorder:
     # -- static content -----------------------------------------------------------------------------
     def _static(self, scene: dict[str, Any], field: Any) -> None:
         rr, rec = self.rr, self.rec
+        # Rerun's 2-D views put y downwards; flip the world so the map reads like a plot (y up)
+        rec.log("world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
         if field is not None:
             image, (x0, x1, y0, y1) = field
             h, w = image.shape[:2]
