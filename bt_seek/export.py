@@ -67,10 +67,9 @@ def canonical_node(spec: Any) -> Any:
     kind = ALIASES.get(kind, kind)
     control = CONTROL_NODES.get(kind)
     if control is not None and control.kind == "composite":
-        body.setdefault("memory", False) if kind != "Parallel" else None
         if kind == "Parallel":
             body.setdefault("policy", "all")
-            body.setdefault("memory", False)
+        body.setdefault("memory", False)
         body["children"] = [canonical_node(c) for c in body.get("children", [])]
         ordered = {k: body[k] for k in ("name",) if k in body}
         ordered.update({k: v for k, v in body.items() if k not in ("name", "children")})

@@ -216,7 +216,7 @@ class _TreeBuilder:
         self.counts: dict[str, int] = {}
         self.behaviour_params: dict[str, Param] = {p.name: p for p in CORE_PARAMS}
 
-    def shared(self, param: Param, node: str) -> tuple[bool, Any]:
+    def shared(self, param: Param) -> tuple[bool, Any]:
         """A value for ``param`` from --set or the parameters block, if either has one."""
         if param.name in self.tf.overrides:
             self.used.add(param.name)
@@ -241,7 +241,7 @@ class _TreeBuilder:
         core = {}
         for p in CORE_PARAMS:
             try:
-                found, value = self.shared(p, "core")
+                found, value = self.shared(p)
             except BtSeekError as exc:
                 self.report(exc)
                 found, value = False, None
@@ -376,7 +376,7 @@ class _TreeBuilder:
         values: dict[str, Any] = {}
         for p in cls.params:
             try:
-                found, value = self.shared(p, name)
+                found, value = self.shared(p)
                 if p.name in self.tf.overrides:
                     values[p.name] = value
                 elif p.name in body:

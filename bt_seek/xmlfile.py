@@ -71,9 +71,6 @@ class XElement:
     children: list[XElement] = field(default_factory=list)
     text: str = ""
 
-    def attr_order(self) -> list[str]:
-        return list(self.attrs)
-
 
 class _Handler(xml.sax.handler.ContentHandler):
     def __init__(self, file: str) -> None:
@@ -266,7 +263,7 @@ class _XmlReader:
         return doc
 
     def tree_root(self, bt: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str) -> Any:
-        kids = [c for c in bt.children]
+        kids = bt.children
         if len(kids) != 1:
             raise BtSeekError(f"<BehaviorTree ID=\"{bt.attrs.get('ID')}\"> must have exactly one child, "
                               f"not {len(kids)}", file=file, line=bt.line, column=bt.col)
