@@ -118,3 +118,25 @@ def test_list_shows_what_the_entry_points_provide():
                  "SourceDeclared", "Sequence", "Selector", "Parallel", "Timeout"):
         assert f"  {name} " in r.stdout
     assert "fwd_velocity (number, m/s, 0..5) = 0.1" in r.stdout
+
+
+def test_ctrl_c_ends_the_run_with_a_complete_record(tmp_path):
+    import signal
+    import time
+
+    exe = Path(sys.executable).with_name("bt-seek")
+    out = tmp_path / "intr"
+    proc = subprocess.Popen([str(exe), "run", "trees/heat.yaml", "--out", str(out), "--set", "run.max_time=1e6",
+                             "--set", "stop_threshold=99", "-q"], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not (out / "trajectory.csv").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "interrupted"
+    rows = list(csv.DictReader((out / "trajectory.csv").open()))
+    assert len(rows) == summary["ticks"]
