@@ -66,7 +66,14 @@ class Param:
         else:
             ok = isinstance(value, self.type)
         if not ok:
-            raise BtSeekError(f"'{label}' must be a finite {kind}{self._unit()}, not {value!r}")
+            hint = ""
+            if isinstance(value, str) and self.type in (float, int):
+                try:
+                    float(value)
+                    hint = f" (YAML reads {value} as text: write it with a decimal point, e.g. 1.0e6)"
+                except ValueError:
+                    pass
+            raise BtSeekError(f"'{label}' must be a finite {kind}{self._unit()}, not {value!r}{hint}")
         if self.min is not None and value < self.min:
             raise BtSeekError(f"'{label}' = {value!r} is below its minimum {self.min}{self._unit()}"
                               f" (range {self._range()})")
