@@ -268,6 +268,66 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...], debug: bool) 
     _guarded(debug, go)
 
 
+@main.command()
+@click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--episodes", type=click.IntRange(1, 1_000_000), default=30, show_default=True,
+              help="Episodes per grid cell.")
+@click.option("--grid", multiple=True, metavar="KEY=V1,V2,...",
+              help="Sweep a parameter or dotted setting over these values (repeat for a product).")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="A fixed override, as for run.")
+@click.option("--workers", type=click.IntRange(1, 256), default=None, help="Processes (default: one per core).")
+@click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="Sweep seed.")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Sweep folder; an interrupted sweep resumes from it.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress line.")
+@debug_option
+def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str, ...], workers: int | None,
+          seed: int, out: Path, quiet: bool, debug: bool) -> None:
+    """Run TREE for many seeded episodes over a grid of settings; then see `bt-seek report`."""
+
+    def go() -> None:
+        from .sweep import check_cells, default_workers, parse_grid, run_sweep, write_report
+
+        cells = parse_grid(list(grid))
+        check_cells(str(tree), cells, list(overrides))
+        tty = sys.stderr.isatty()
+
+        def progress(done: int, total: int, elapsed: float) -> None:
+            if quiet:
+                return
+            eta = elapsed / done * (total - done)
+            line = f"{done}/{total} episodes, {done / elapsed:.1f}/s, ETA {eta:.0f} s"
+            if tty:
+                click.echo("\r" + line, nl=False, err=True)
+            elif done == total or done % max(1, total // 10) == 0:
+                click.echo(line, err=True)
+
+        rows = run_sweep(str(tree), out, cells, episodes, workers or default_workers(), seed, list(overrides),
+                         progress)
+        if tty and not quiet:
+            click.echo("", err=True)
+        click.echo(write_report(out))
+        click.echo(f"{len(rows)} episodes -> {out}/report.md")
+
+    _guarded(debug, go)
+
+
+@main.command()
+@click.argument("folder", type=click.Path(file_okay=False, exists=True, path_type=Path))
+@debug_option
+def report(folder: Path, debug: bool) -> None:
+    """Summarise a sweep folder: the table here, report.md and report.png there."""
+
+    def go() -> None:
+        from .sweep import write_report
+
+        if not (folder / "sweep.json").exists():
+            raise BtSeekError(f"{folder}: not a sweep folder (no sweep.json)")
+        click.echo(write_report(folder))
+
+    _guarded(debug, go)
+
+
 @main.command("check-sensor")
 @click.argument("name")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="An option of the sensor.")

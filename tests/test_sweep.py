@@ -1,0 +1,64 @@
+"""Sweeps: the same numbers whatever the worker count, resuming, the report, and bad grids."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from bt_seek import BtSeekError
+from bt_seek.sweep import check_cells, episode_seed, parse_grid, run_sweep, wilson, write_report
+
+from conftest import TREES
+from test_cli import bt_seek
+
+TREE = str(TREES / "heat.yaml")
+FAST = ["run.max_time=120"]
+
+
+def test_one_and_two_workers_give_identical_episodes(tmp_path):
+    cells = parse_grid(["fwd_velocity=0.15,0.25"])
+    one = run_sweep(TREE, tmp_path / "one", cells, 3, 1, 5, FAST)
+    two = run_sweep(TREE, tmp_path / "two", cells, 3, 2, 5, FAST)
+    assert one == two and len(one) == 6
+    assert {r["seed"] for r in one} == {episode_seed(5, c, e) for c in (0, 1) for e in range(3)}
+
+
+def test_an_interrupted_sweep_resumes_without_rerunning(tmp_path):
+    cells = parse_grid(["obst_threshold=0.3,0.4"])
+    first = run_sweep(TREE, tmp_path / "s", cells, 2, 1, 0, FAST)
+    lines = (tmp_path / "s" / "episodes.jsonl").read_text().splitlines()
+    (tmp_path / "s" / "episodes.jsonl").write_text("\n".join(lines[:3]) + "\n" + lines[3][:20])  # a torn last line
+    again = run_sweep(TREE, tmp_path / "s", cells, 3, 1, 0, FAST)
+    assert [r for r in again if r["episode"] < 2] == first and len(again) == 6
+    rows = [json.loads(x) for x in (tmp_path / "s" / "episodes.jsonl").read_text().splitlines()
+            if x.startswith("{") and x.endswith("}")]
+    assert len(rows) == 3 + 3  # three kept, the torn one and two new ones ran
+    with pytest.raises(BtSeekError, match="holds a different sweep"):
+        run_sweep(TREE, tmp_path / "s", parse_grid(["obst_threshold=0.5"]), 1, 1, 0, FAST)
+
+
+def test_report_table_and_files(tmp_path):
+    run_sweep(TREE, tmp_path / "r", parse_grid([]), 4, 1, 0, FAST)
+    table = write_report(tmp_path / "r")
+    assert "(defaults)" in table and "| 4 |" in table
+    assert (tmp_path / "r" / "report.md").read_text().count("|") > 10
+    assert (tmp_path / "r" / "report.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_wilson_interval():
+    assert wilson(0, 10)[0] == 0.0 and wilson(10, 10)[1] == 1.0
+    lo, hi = wilson(27, 30)
+    assert 0.73 < lo < 0.75 and 0.96 < hi < 0.98
+
+
+def test_bad_grids_fail_before_any_episode(tmp_path):
+    with pytest.raises(BtSeekError, match="did you mean 'fwd_velocity'"):
+        check_cells(TREE, parse_grid(["fwd_velocty=0.1"]), [])
+    with pytest.raises(BtSeekError, match="must be a finite number"):
+        check_cells(TREE, parse_grid(["fwd_velocity=0.1,fast"]), [])
+    with pytest.raises(BtSeekError, match="expected key=value"):
+        parse_grid(["fwd_velocity"])
+    r = bt_seek("sweep", "trees/heat.yaml", "--grid", "run_tme=1,2", "--out", str(tmp_path / "bad"))
+    assert r.returncode == 2 and "did you mean 'run_time'" in r.stderr
+    assert not (tmp_path / "bad").exists()
