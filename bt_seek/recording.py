@@ -128,6 +128,10 @@ class RerunRecorder:
         self._pieces = 0
         self._last_node = None
         self._last_collisions = 0
+        self._logs: list[tuple[int, float, str, str]] = []
+        self._snapshots: list[tuple[int, float, str]] = []
+        self._hits: list[tuple[int, float, float, float]] = []
+        self._next_snapshot = 0
         self._static(scene, field)
         self.rec.send_blueprint(rrb.Blueprint(
             rrb.Horizontal(
@@ -187,30 +191,51 @@ class RerunRecorder:
 
     # -- per tick ------------------------------------------------------------------------------------
     def tick(self, v: TickView) -> None:
-        rr, rec = self.rr, self.rec
         self._rows.append(v)
-        if v.node != self._last_node or (v.collisions or 0) != self._last_collisions:
-            rec.set_time("tick", sequence=v.tick)
-            rec.set_time("sim_time", duration=v.t)
-            if v.node != self._last_node:  # a new behaviour took over: say which, why, and what the tree looks like
-                why = f": {v.feedback}" if v.feedback else ""
-                rec.log("log", rr.TextLog(f"{v.action or '-'} ({v.node}){why}; signal {_num(v.filtered)} "
-                                          f"(prev {_num(v.prev)}), nearest beam {_nearest(v.ranges)}", level="INFO"))
-                rec.log("tree/snapshot", rr.TextDocument(py_trees.display.unicode_tree(self.root, show_status=True)))
-                self._last_node = v.node
-            if (v.collisions or 0) > self._last_collisions:
-                rec.log("log", rr.TextLog(f"collision #{v.collisions} at ({v.x:.2f}, {v.y:.2f})", level="WARN"))
-                rec.log("world/collisions", rr.Points2D([[v.x, v.y]], radii=[0.04], colors=[[255, 0, 255]]))
-                self._last_collisions = v.collisions or 0
+        if v.node != self._last_node:  # a new behaviour took over: say which, why, and what the tree looks like
+            why = f": {v.feedback}" if v.feedback else ""
+            self._log(v.tick, v.t, f"{v.action or '-'} ({v.node}){why}; signal {_num(v.filtered)} "
+                                   f"(prev {_num(v.prev)}), nearest beam {_nearest(v.ranges)}", "INFO")
+            if v.tick >= self._next_snapshot:  # at most one text snapshot per 10 ticks: it is costly to draw
+                self._snapshots.append((v.tick, v.t, py_trees.display.unicode_tree(self.root, show_status=True)))
+                self._next_snapshot = v.tick + 10
+            self._last_node = v.node
+        if (v.collisions or 0) > self._last_collisions:
+            self._log(v.tick, v.t, f"collision #{v.collisions} at ({v.x:.2f}, {v.y:.2f})", "WARN")
+            self._hits.append((v.tick, v.t, v.x, v.y))
+            self._last_collisions = v.collisions or 0
         if len(self._rows) >= self.batch:
             self.flush()
 
+    def _log(self, tick: int, t: float, text: str, level: str) -> None:
+        self._logs.append((tick, t, text, level))
+
     def event(self, t: float, tick: int, text: str, level: str = "INFO") -> None:
-        self.rec.set_time("tick", sequence=tick)
-        self.rec.set_time("sim_time", duration=t)
-        self.rec.log("log", self.rr.TextLog(text, level=level))
+        self._log(tick, t, text, level)
+
+    def _flush_text(self) -> None:
+        rr, rec = self.rr, self.rec
+
+        def idx(items: list[Any]) -> list[Any]:
+            return [rr.TimeColumn("tick", sequence=[i[0] for i in items]),
+                    rr.TimeColumn("sim_time", duration=[i[1] for i in items])]
+
+        if self._logs:
+            rec.send_columns("log", indexes=idx(self._logs), columns=rr.TextLog.columns(
+                text=[i[2] for i in self._logs], level=[i[3] for i in self._logs]))
+            self._logs = []
+        if self._snapshots:
+            rec.send_columns("tree/snapshot", indexes=idx(self._snapshots),
+                             columns=rr.TextDocument.columns(text=[i[2] for i in self._snapshots]))
+            self._snapshots = []
+        if self._hits:
+            rec.send_columns("world/collisions", indexes=idx(self._hits), columns=rr.Points2D.columns(
+                positions=[[i[2], i[3]] for i in self._hits], radii=[0.04] * len(self._hits),
+                colors=[packed((255, 0, 255))] * len(self._hits)))
+            self._hits = []
 
     def flush(self) -> None:
+        self._flush_text()
         rows = self._rows
         if not rows:
             return
