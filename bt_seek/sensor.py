@@ -84,6 +84,8 @@ class Sensor(ABC):
 
     def __init__(self, options: dict[str, Any]) -> None:
         self.options = options
+        if options.get("rate_hz"):  # a sensor may declare its rate as an option too
+            self.rate_hz = float(options["rate_hz"])
 
     @property
     def period(self) -> float:

@@ -40,6 +40,7 @@
     <Action ID="AvoidObstacle">
       <input_port name="fwd_velocity" type="double" default="0.1">forward speed of a run (the strafe speed when avoiding) [m/s]</input_port>
       <input_port name="turn_rate" type="double" default="90.0">yaw rate of turns [deg/s]</input_port>
+      <input_port name="turn_gain" type="double" default="4.0">yaw rate per radian still to turn, below turn_rate [1/s]</input_port>
       <input_port name="obst_threshold" type="double" default="0.5">an obstacle closer than this on any horizontal beam triggers avoidance [m]</input_port>
       <input_port name="ao_time" type="double" default="2.0">how long to strafe away [s]</input_port>
       <input_port name="ao_angle" type="double" default="20.0">how far to turn away after strafing [deg]</input_port>
@@ -70,6 +71,7 @@
     <Action ID="Tumble">
       <input_port name="fwd_velocity" type="double" default="0.1">forward speed of a run (the strafe speed when avoiding) [m/s]</input_port>
       <input_port name="turn_rate" type="double" default="90.0">yaw rate of turns [deg/s]</input_port>
+      <input_port name="turn_gain" type="double" default="4.0">yaw rate per radian still to turn, below turn_rate [1/s]</input_port>
       <input_port name="max_angle" type="double" default="180.0">largest tumble angle [deg]</input_port>
     </Action>
   </TreeNodesModel>

@@ -17,6 +17,8 @@ from .conditions import OBST_THRESHOLD, nearest_beam
 FWD_VELOCITY = Param("fwd_velocity", float, 0.1, unit="m/s", min=0.0, max=5.0,
                      description="forward speed of a run (the strafe speed when avoiding)")
 TURN_RATE = Param("turn_rate", float, 90.0, unit="deg/s", min=1.0, max=720.0, description="yaw rate of turns")
+TURN_GAIN = Param("turn_gain", float, 4.0, unit="1/s", min=0.1, max=1000.0,
+                  description="yaw rate per radian still to turn, below turn_rate")
 _TURN_TOLERANCE = math.radians(1.0)
 
 
@@ -33,8 +35,8 @@ class _Turning(SeekBehaviour):
         if abs(err) <= _TURN_TOLERANCE or self.now() >= self._turn_limit:
             return True
         rate = math.radians(self.p.turn_rate)
-        # slow down over the last part so the turn lands on the heading at the tick rate
-        self.world.set_velocity(vx, vy, max(-rate, min(rate, 4.0 * err)))
+        # proportional near the heading (turn_gain), capped at turn_rate, so the turn lands on it
+        self.world.set_velocity(vx, vy, max(-rate, min(rate, self.p.turn_gain * err)))
         return False
 
 
@@ -78,7 +80,7 @@ class Tumble(_Turning):
     ``fwd_velocity`` and the behaviour succeeds.
     """
 
-    params = (FWD_VELOCITY, TURN_RATE,
+    params = (FWD_VELOCITY, TURN_RATE, TURN_GAIN,
               Param("max_angle", float, 180.0, unit="deg", min=0.0, max=360.0,
                     description="largest tumble angle"))
     action = "tumble"
@@ -112,7 +114,7 @@ class AvoidObstacle(_Turning):
     front or behind, towards the side with more room.
     """
 
-    params = (FWD_VELOCITY, TURN_RATE, OBST_THRESHOLD,
+    params = (FWD_VELOCITY, TURN_RATE, TURN_GAIN, OBST_THRESHOLD,
               Param("ao_time", float, 2.0, unit="s", min=0.0, max=60.0, description="how long to strafe away"),
               Param("ao_angle", float, 20.0, unit="deg", min=0.0, max=180.0,
                     description="how far to turn away after strafing"))

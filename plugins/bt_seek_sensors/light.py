@@ -19,9 +19,9 @@ REL_NOISE = 0.08
 
 class LightModel(FieldModel):
     def __init__(self, k: float, h: float, ambient: float, rel_noise: float, shadows: bool,
-                 diffuse: float) -> None:
+                 diffuse: float, quantise: bool = True) -> None:
         self.k, self.h, self.ambient, self.rel_noise = k, h, ambient, rel_noise
-        self.shadows, self.diffuse = shadows, diffuse
+        self.shadows, self.diffuse, self.quantise = shadows, diffuse, quantise
         self.rng: np.random.Generator | None = None
 
     def reset(self, rng: np.random.Generator, probe: Probe) -> None:
@@ -38,6 +38,8 @@ class LightModel(FieldModel):
             value = self.ambient + self.diffuse * (value - self.ambient)  # an obstacle blocks the direct light
         if self.noise_scale > 0:
             value *= max(0.0, 1.0 + self.noise_scale * self.rel_noise * self.rng.standard_normal())
+        if not self.quantise:  # an ideal sensor, as in the authors' simulator
+            return float(value)
         value = round(value / LUX_STEP) * LUX_STEP
         return float(min(max(value, 0.0), 65535.0))
 
@@ -57,10 +59,14 @@ class Light(Sensor):
         Param("shadows", bool, False, description="obstacles block the direct light (ray cast to the source)"),
         Param("diffuse", float, 0.1, min=0.0, max=1.0,
               description="share of the direct light that still reaches a shadowed sensor"),
+        Param("rate_hz", float, 1.0 / 0.120, unit="Hz", min=0.1, max=1000.0,
+              description="readings per second (BH1750 high resolution: one per 120 ms)"),
+        Param("quantise", bool, True,
+              description="round to the BH1750's 1/1.2 lux step and clamp to 0-65535 lux (false: an ideal sensor)"),
     )
 
     def sim_binding(self) -> LightModel:
         o = self.options
-        return LightModel(o["k"], o["h"], o["ambient"], o["rel_noise"], o["shadows"], o["diffuse"])
+        return LightModel(o["k"], o["h"], o["ambient"], o["rel_noise"], o["shadows"], o["diffuse"], o["quantise"])
 
 
