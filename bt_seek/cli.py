@@ -58,6 +58,8 @@ def main() -> None:
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
               help="Override a parameter (fwd_velocity=0.15) or a dotted setting (scenario.success_radius=0.3).")
 @click.option("--world", default=None, help="World plugin to run in (default: the tree file's world).")
+@click.option("--scenario", default=None, help="A scenario file, or the name of one in scenarios/, replacing the "
+              "tree file's scenario.")
 @click.option("--max-time", type=float, default=None, help="End the run after this many (simulated) seconds.")
 @click.option("--no-record", is_flag=True, help="Write no run record.")
 @click.option("--rrd", type=click.Path(dir_okay=False, path_type=Path), default=None,
@@ -68,7 +70,7 @@ def main() -> None:
 @click.option("-q", "--quiet", is_flag=True, help="No progress line, only the summary.")
 @debug_option
 def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ...], world: str | None,
-        max_time: float | None, no_record: bool, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
+        scenario: str | None, max_time: float | None, no_record: bool, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
         quiet: bool, debug: bool) -> None:
     """Run TREE (a YAML tree file) until the source is declared, the drone lands or time runs out."""
 
@@ -80,7 +82,7 @@ def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ..
         sets = list(overrides)
         if max_time is not None:
             sets.append(f"run.max_time={max_time}")
-        tf = load_tree_file(tree, overrides=sets, world=world, seed=seed)
+        tf = load_tree_file(tree, overrides=sets, world=world, seed=seed, scenario=scenario)
         record_dir = None if no_record else choose_record_dir(out, tree.stem, tf.run["seed"], force)
         runner = Runner(tf, record_dir=record_dir, progress=None if quiet else _progress_printer(), force=force)
         spawn = live and has_display()
@@ -275,21 +277,25 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...], debug: bool) 
 @click.option("--grid", multiple=True, metavar="KEY=V1,V2,...",
               help="Sweep a parameter or dotted setting over these values (repeat for a product).")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="A fixed override, as for run.")
+@click.option("--scenario", default=None, help="A scenario file, or the name of one in scenarios/.")
 @click.option("--workers", type=click.IntRange(1, 256), default=None, help="Processes (default: one per core).")
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="Sweep seed.")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Sweep folder; an interrupted sweep resumes from it.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress line.")
 @debug_option
-def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str, ...], workers: int | None,
-          seed: int, out: Path, quiet: bool, debug: bool) -> None:
+def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str, ...], scenario: str | None,
+          workers: int | None, seed: int, out: Path, quiet: bool, debug: bool) -> None:
     """Run TREE for many seeded episodes over a grid of settings; then see `bt-seek report`."""
 
     def go() -> None:
         from .sweep import check_cells, default_workers, parse_grid, run_sweep, write_report
 
+        from .treefile import resolve_scenario
+
         cells = parse_grid(list(grid))
-        check_cells(str(tree), cells, list(overrides))
+        scen = str(resolve_scenario(scenario, tree).resolve()) if scenario else None
+        check_cells(str(tree), cells, list(overrides), scen)
         tty = sys.stderr.isatty()
 
         def progress(done: int, total: int, elapsed: float) -> None:
@@ -303,7 +309,7 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
                 click.echo(line, err=True)
 
         rows = run_sweep(str(tree), out, cells, episodes, workers or default_workers(), seed, list(overrides),
-                         progress)
+                         progress, scen)
         if tty and not quiet:
             click.echo("", err=True)
         click.echo(write_report(out))

@@ -66,26 +66,27 @@ def _overrides(cell: Cell, extra: list[str]) -> list[str]:
     return list(extra) + [f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in cell.settings]
 
 
-def check_cells(tree: str, cells: list[Cell], extra: list[str]) -> None:
+def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | None = None) -> None:
     """Build every cell's tree once, so a bad key or value fails before any episode runs."""
     from .registry import registry
     from .runner import make_sensor
 
     for cell in cells:
         try:
-            tf = load_tree_file(tree, overrides=_overrides(cell, extra))
+            tf = load_tree_file(tree, overrides=_overrides(cell, extra), scenario=scenario)
             build_tree(tf, registry())
             make_sensor(tf, registry())
         except BtSeekError as exc:
             raise BtSeekError(f"--grid cell {cell.label}: {exc}") from None
 
 
-def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: list[str]) -> dict[str, Any]:
+def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: list[str],
+                scenario: str | None = None) -> dict[str, Any]:
     """One episode, with no record; what the report needs of its summary."""
     from .runner import Runner
 
     seed = episode_seed(sweep_seed, cell.index, episode)
-    tf = load_tree_file(tree, overrides=_overrides(cell, extra), seed=seed)
+    tf = load_tree_file(tree, overrides=_overrides(cell, extra), seed=seed, scenario=scenario)
     summary = Runner(tf, record_dir=None).run().summary
     return {"cell": cell.index, "episode": episode, "seed": seed, **{k: summary[k] for k in EPISODE_KEYS}}
 
@@ -103,16 +104,17 @@ def _done(path: Path) -> dict[tuple[int, int], dict[str, Any]]:
 
 
 def run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: int, sweep_seed: int,
-              extra: list[str], progress: Callable[[int, int, float], None] | None = None) -> list[dict[str, Any]]:
+              extra: list[str], progress: Callable[[int, int, float], None] | None = None,
+              scenario: str | None = None) -> list[dict[str, Any]]:
     """Run (or resume) a sweep into ``out``; returns every episode's result, sorted."""
     out.mkdir(parents=True, exist_ok=True)
-    config = {"tree": tree, "episodes": episodes, "seed": sweep_seed, "overrides": extra,
+    config = {"tree": tree, "scenario": scenario, "episodes": episodes, "seed": sweep_seed, "overrides": extra,
               "cells": [{"index": c.index, "settings": [list(kv) for kv in c.settings]} for c in cells]}
     cfg_path = out / "sweep.json"
     if cfg_path.exists():
         old = json.loads(cfg_path.read_text())
-        same = {k: old.get(k) for k in ("tree", "seed", "overrides", "cells")} == \
-            {k: config[k] for k in ("tree", "seed", "overrides", "cells")}
+        same = {k: old.get(k) for k in ("tree", "scenario", "seed", "overrides", "cells")} == \
+            {k: config[k] for k in ("tree", "scenario", "seed", "overrides", "cells")}
         if not same:
             raise BtSeekError(f"{out}: holds a different sweep (tree, seed, overrides or grid); use another --out")
         config["episodes"] = max(episodes, old.get("episodes", 0))
@@ -137,10 +139,10 @@ def run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: i
 
         if workers <= 1:
             for c, e in todo:
-                keep(run_episode(tree, c, e, sweep_seed, extra))
+                keep(run_episode(tree, c, e, sweep_seed, extra, scenario))
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = [pool.submit(run_episode, tree, c, e, sweep_seed, extra) for c, e in todo]
+                futures = [pool.submit(run_episode, tree, c, e, sweep_seed, extra, scenario) for c, e in todo]
                 for f in as_completed(futures):
                     keep(f.result())
     return sorted((r for (ci, e), r in done.items() if e < episodes and ci < len(cells)),
@@ -198,7 +200,8 @@ def write_report(out: Path) -> str:
                      f"{s['path_ratio_median']:.2f} |")
     table = "\n".join(lines)
     plot = _plots(out, labels, stats, rows)
-    text = (f"# Sweep of {cfg['tree']}\n\n{len(rows)} episodes, sweep seed {cfg['seed']}, overrides "
+    scen = f" in scenario {cfg['scenario']}" if cfg.get("scenario") else ""
+    text = (f"# Sweep of {cfg['tree']}{scen}\n\n{len(rows)} episodes, sweep seed {cfg['seed']}, overrides "
             f"{cfg['overrides'] or 'none'}. Success: the source declared within the success radius with no "
             f"collision (Wilson 95 % interval). Times are simulated seconds to the declaration, over successful "
             f"episodes.\n\n{table}\n\n![success and time to source]({plot.name})\n")

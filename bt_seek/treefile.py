@@ -102,6 +102,7 @@ def load_tree_file(
     world: str | None = None,
     seed: int | None = None,
     missing: list[BtSeekError] | None = None,
+    scenario: str | Path | None = None,
 ) -> TreeFile:
     """Read and check a tree file's sections and apply the command-line overrides.
 
@@ -127,6 +128,8 @@ def load_tree_file(
 
     data = {k: doc[k] for k in doc}
     lines = dict(doc.key_lines)
+    if scenario is not None:  # a scenario file replaces the tree file's scenario before any --set
+        _apply_scenario_file(data, lines, resolve_scenario(scenario, Path(file)))
     plain: dict[str, Any] = {}
     for item in overrides or []:
         key, value = parse_override(item)
@@ -165,6 +168,49 @@ def load_tree_file(
         referenced=referenced,
         problems=problems,
     )
+
+
+SCENARIO_FILE_KEYS = ("description", "scenario", "world", "run")
+
+
+def scenario_dirs(tree: Path) -> list[Path]:
+    """Where ``--scenario NAME`` looks: ./scenarios, then scenarios/ beside the tree's folder."""
+    return [Path("scenarios"), tree.resolve().parent.parent / "scenarios"]
+
+
+def resolve_scenario(name: str | Path, tree: Path) -> Path:
+    p = Path(name)
+    if p.suffix in (".yaml", ".yml") and p.is_file():
+        return p
+    found: dict[str, Path] = {}
+    for d in scenario_dirs(tree):
+        if d.is_dir():
+            for f in sorted(d.glob("*.yaml")):
+                found.setdefault(f.stem, f)
+    if str(name) in found:
+        return found[str(name)]
+    raise BtSeekError(f"unknown scenario '{name}'", choices=found, wrong=str(name))
+
+
+def _apply_scenario_file(data: dict[str, Any], lines: dict[str, int], path: Path) -> None:
+    sdoc = load_yaml(read_text(path), str(path))
+    if not isinstance(sdoc, Section) or "scenario" not in sdoc:
+        raise BtSeekError("a scenario file is a mapping with a 'scenario:' section", file=str(path), line=1)
+    sdoc.check_keys(SCENARIO_FILE_KEYS)
+    data["scenario"] = sdoc.sub("scenario")
+    lines["scenario"] = sdoc.line_of("scenario") or 1
+    for key in ("world", "run"):
+        extra = sdoc.sub(key)
+        if not extra:
+            continue
+        base = data.get(key)
+        if isinstance(base, str):
+            base = Section({"type": base}, file=str(path), where=key)
+        merged = dict(base or {})
+        merged.update(extra)
+        klines = dict(getattr(base, "key_lines", {}) or {})
+        klines.update(extra.key_lines)
+        data[key] = Section(merged, file=str(path), line=extra.line, key_lines=klines, where=key)
 
 
 def _set_path(node: Any, head: str, keys: list[str], value: Any, file: str, line: int | None) -> Section:

@@ -8,6 +8,7 @@ import pytest
 
 from bt_seek import BtSeekError
 from bt_seek.sweep import check_cells, episode_seed, parse_grid, run_sweep, wilson, write_report
+from bt_seek.treefile import load_tree_file
 
 from conftest import TREES
 from test_cli import bt_seek
@@ -62,3 +63,39 @@ def test_bad_grids_fail_before_any_episode(tmp_path):
     r = bt_seek("sweep", "trees/heat.yaml", "--grid", "run_tme=1,2", "--out", str(tmp_path / "bad"))
     assert r.returncode == 2 and "did you mean 'run_time'" in r.stderr
     assert not (tmp_path / "bad").exists()
+
+
+def test_scenario_files_replace_the_tree_files_scenario(tmp_path):
+    from conftest import ROOT
+
+    tf = load_tree_file(TREE, scenario="clutter-10")
+    assert tf.scenario["arena"] == [10.0, 10.0] and tf.scenario["random_obstacles"]["cover"] == 0.1
+    tf = load_tree_file(str(TREES / "paper-sim.yaml"), scenario=ROOT / "scenarios" / "paper-sim.yaml")
+    assert tf.world.options["sensor_noise"] == 0.0 and tf.world.options["physics_hz"] == 100
+    with pytest.raises(BtSeekError, match="unknown scenario 'clutter-50'; did you mean 'clutter-5'"):
+        load_tree_file(TREE, scenario="clutter-50")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("scenario: {arena: [3, 3]}\nworlds: {}\n")
+    with pytest.raises(BtSeekError, match="unknown key 'worlds'"):
+        load_tree_file(TREE, scenario=bad)
+
+
+def test_obstacle_cover_sets_the_count():
+    import math
+
+    from bt_seek.runner import make_sensor, make_world
+    from bt_seek.registry import registry
+
+    tf = load_tree_file(TREE, scenario="clutter-15", seed=3)
+    world = make_world(tf, registry(), make_sensor(tf, registry()))
+    cover = sum(math.pi * o.r ** 2 for o in world.sc.obstacles) / 100.0
+    assert 0.10 < cover < 0.20 and len(world.sc.obstacles) > 40
+
+
+def test_sweep_cli_with_a_scenario(tmp_path):
+    r = bt_seek("sweep", "trees/heat.yaml", "--scenario", "heat-flight", "--episodes", "2", "--workers", "1",
+                "--set", "run.max_time=60", "--out", str(tmp_path / "s"), "-q")
+    assert r.returncode == 0, r.stderr
+    assert "scenario" in (tmp_path / "s" / "report.md").read_text()
+    r = bt_seek("sweep", "trees/heat.yaml", "--scenario", "moon", "--out", str(tmp_path / "m"))
+    assert r.returncode == 2 and "unknown scenario 'moon'" in r.stderr and not (tmp_path / "m").exists()

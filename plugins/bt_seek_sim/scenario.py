@@ -88,6 +88,8 @@ CEILING = Param("ceiling", float, None, unit="m", min=0.0, optional=True,
                 description="ceiling height for the up beam; none when absent")
 RANDOM_PARAMS = (
     Param("count", int, 0, min=0, max=1000, description="how many obstacles to generate"),
+    Param("cover", float, None, min=0.0, max=0.5, optional=True,
+          description="instead of count: the share of the arena's area the obstacles cover (about)"),
     Param("shape", str, "disc", choices=("disc", "box"), description="obstacle shape"),
     Param("placement", str, "uniform", choices=("uniform", "path"),
           description="anywhere in the arena, or near the straight path from start to source"),
@@ -176,6 +178,10 @@ def parse(section: Section, seed: int, drone_radius: float) -> Scenario:
         opts = spec.read((*RANDOM_PARAMS,), strict=False)
         spec.check_keys([p.name for p in RANDOM_PARAMS] + ["size"])
         size = _range(spec, "size") if "size" in spec else (0.1, 0.3)
+        if opts["cover"] is not None:  # mean disc area pi E[r^2] for r uniform in size
+            lo, hi = size
+            mean_area = math.pi * (lo * lo + lo * hi + hi * hi) / 3 * (1 if opts["shape"] == "disc" else 4 / math.pi)
+            opts["count"] = max(0, round(opts["cover"] * width * height / mean_area))
         for _layout in range(200):
             extra = _generate(rng, opts, size, width, height, source, start, obstacles)
             if extra is None:
