@@ -130,12 +130,12 @@ def test_ctrl_c_ends_the_run_with_a_complete_record(tmp_path):
                              "--set", "stop_threshold=99", "-q"], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
-    while not (out / "trajectory.csv").exists() and time.monotonic() < deadline:
-        time.sleep(0.1)
-    time.sleep(1.0)
+    traj = out / "trajectory.csv"
+    while time.monotonic() < deadline and not (traj.exists() and traj.read_text().count("\n") > 200):
+        time.sleep(0.1)  # well into the tick loop
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["outcome"] == "interrupted"
     rows = list(csv.DictReader((out / "trajectory.csv").open()))
