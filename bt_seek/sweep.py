@@ -85,10 +85,17 @@ def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: lis
     """One episode, with no record; what the report needs of its summary."""
     from .runner import Runner
 
+    from .metrics import shortest_path_length
+
     seed = episode_seed(sweep_seed, cell.index, episode)
     tf = load_tree_file(tree, overrides=_overrides(cell, extra), seed=seed, scenario=scenario)
-    summary = Runner(tf, record_dir=None).run().summary
-    return {"cell": cell.index, "episode": episode, "seed": seed, **{k: summary[k] for k in EPISODE_KEYS}}
+    runner = Runner(tf, record_dir=None)
+    summary = runner.run().summary
+    shortest = shortest_path_length(runner.world.static_scene())
+    speed = next((n.p.fwd_velocity for n in runner.built.root.iterate() if type(n).__name__ == "Run"), None)
+    t_star = shortest / speed if shortest is not None and speed else None
+    return {"cell": cell.index, "episode": episode, "seed": seed, **{k: summary[k] for k in EPISODE_KEYS},
+            "shortest_path_m": shortest, "t_star_s": t_star}
 
 
 def _done(path: Path) -> dict[tuple[int, int], dict[str, Any]]:
@@ -157,7 +164,7 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     p = k / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
+    return max(0.0, min(p, centre - half)), min(1.0, max(p, centre + half))
 
 
 def cell_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -167,6 +174,10 @@ def cell_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
     times = sorted(r["declared_time_s"] for r in found)
     q = statistics.quantiles(times, n=4) if len(times) >= 2 else [math.nan, math.nan, math.nan]
     ratio = [r["path_length_m"] / r["start_distance_m"] for r in found if r["start_distance_m"]]
+    t_ratio = [r["declared_time_s"] / r["t_star_s"] for r in found if r.get("t_star_s")]
+    # SPL (success weighted by path length): S * l* / max(l, l*), over every episode
+    spl = [(1.0 if (r["found"] and r["collisions"] in (0, None)) else 0.0) * r["shortest_path_m"]
+           / max(r["path_length_m"], r["shortest_path_m"]) for r in rows if r.get("shortest_path_m")]
     return {
         "episodes": n,
         "success": len(found) / n if n else math.nan,
@@ -180,6 +191,8 @@ def cell_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "time_q3": q[2],
         "time_mean": statistics.fmean(times) if times else math.nan,
         "path_ratio_median": statistics.median(ratio) if ratio else math.nan,
+        "t_over_t_star_median": statistics.median(t_ratio) if t_ratio else math.nan,
+        "spl": statistics.fmean(spl) if spl else math.nan,
     }
 
 
@@ -191,20 +204,23 @@ def write_report(out: Path) -> str:
         raise BtSeekError(f"{out}: no finished episodes yet")
     labels = {c["index"]: (", ".join(f"{k}={v}" for k, v in c["settings"]) or "(defaults)") for c in cfg["cells"]}
     stats = {i: cell_stats([r for r in rows if r["cell"] == i]) for i in labels}
-    head = "| cell | episodes | success (95 % CI) | collision-free | false decl. | timeouts | time to source median [IQR] | mean | path / start distance |"
-    lines = [head, "|---|---|---|---|---|---|---|---|---|"]
+    head = ("| cell | episodes | success (95 % CI) | collision-free | false decl. | timeouts | "
+            "time to source median [IQR] | mean | T/T* median | SPL | path / start distance |")
+    lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|"]
     for i, s in stats.items():
         lines.append(f"| {labels[i]} | {s['episodes']} | {s['success']:.0%} ({s['success_lo']:.0%}-{s['success_hi']:.0%}) "
                      f"| {s['collision_free']:.0%} | {s['false_declarations']} | {s['timeouts']} | "
                      f"{s['time_median']:.1f} s [{s['time_q1']:.1f}-{s['time_q3']:.1f}] | {s['time_mean']:.1f} s | "
-                     f"{s['path_ratio_median']:.2f} |")
+                     f"{s['t_over_t_star_median']:.1f} | {s['spl']:.2f} | {s['path_ratio_median']:.2f} |")
     table = "\n".join(lines)
     plot = _plots(out, labels, stats, rows)
     scen = f" in scenario {cfg['scenario']}" if cfg.get("scenario") else ""
     text = (f"# Sweep of {cfg['tree']}{scen}\n\n{len(rows)} episodes, sweep seed {cfg['seed']}, overrides "
             f"{cfg['overrides'] or 'none'}. Success: the source declared within the success radius with no "
             f"collision (Wilson 95 % interval). Times are simulated seconds to the declaration, over successful "
-            f"episodes.\n\n{table}\n\n![success and time to source]({plot.name})\n")
+            f"episodes. T* is the shortest collision-free path into the success radius (A* on a grid, for the "
+            f"drone's radius) at fwd_velocity: the physical limit. SPL weights success by shortest / flown "
+            f"path.\n\n{table}\n\n![success and time to source]({plot.name})\n")
     write_atomic(out / "report.md", text)
     return table
 
@@ -219,8 +235,8 @@ def _plots(out: Path, labels: dict[int, str], stats: dict[int, dict[str, Any]], 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
     x = np.arange(len(idx))
     s = np.array([stats[i]["success"] for i in idx])
-    err = np.array([[stats[i]["success"] - stats[i]["success_lo"] for i in idx],
-                    [stats[i]["success_hi"] - stats[i]["success"] for i in idx]])
+    err = np.clip(np.array([[stats[i]["success"] - stats[i]["success_lo"] for i in idx],
+                            [stats[i]["success_hi"] - stats[i]["success"] for i in idx]]), 0.0, None)
     a.bar(x, s, yerr=err, capsize=4, color="#4c9be8")
     a.set_ylim(0, 1.05)
     a.set_ylabel("success rate (Wilson 95 %)")

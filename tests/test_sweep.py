@@ -99,3 +99,45 @@ def test_sweep_cli_with_a_scenario(tmp_path):
     assert "scenario" in (tmp_path / "s" / "report.md").read_text()
     r = bt_seek("sweep", "trees/heat.yaml", "--scenario", "moon", "--out", str(tmp_path / "m"))
     assert r.returncode == 2 and "unknown scenario 'moon'" in r.stderr and not (tmp_path / "m").exists()
+
+
+def test_shortest_path_straight_and_around_a_wall():
+    from bt_seek.metrics import shortest_path_length
+
+    scene = {"arena": [4, 4], "start": [0.5, 2.0], "source": [3.5, 2.0], "success_radius": 0.5, "obstacles": [],
+             "drone_radius": 0.056}
+    assert shortest_path_length(scene) == pytest.approx(2.5, abs=0.06)
+    scene["obstacles"] = [{"box": [2.0, 2.0, 0.2, 3.0]}]
+    around = shortest_path_length(scene)
+    assert 3.7 < around < 4.3  # over the end of the wall at y = 3.5 (+ the drone's radius)
+    scene["obstacles"] = [{"box": [2.0, 2.0, 0.2, 4.0]}]
+    assert shortest_path_length(scene) is None  # walled off
+
+
+def test_report_has_t_over_t_star_and_spl(tmp_path):
+    rows = run_sweep(TREE, tmp_path / "t", parse_grid([]), 2, 1, 0, FAST)
+    assert all(r["t_star_s"] and r["shortest_path_m"] <= r["path_length_m"] + 0.2 for r in rows)
+    assert "T/T* median | SPL" in write_report(tmp_path / "t")
+
+
+def test_baselines_bracket_the_strategy():
+    from bt_seek.runner import Runner
+
+    def found(tree, seeds=range(4)):
+        return [Runner(load_tree_file(str(TREES / tree), seed=s, overrides=["run.max_time=200"])).run().summary
+                for s in seeds]
+
+    oracle = found("baselines/heat-oracle.yaml")
+    walk = found("baselines/heat-random-walk.yaml")
+    assert sum(s["found"] for s in oracle) >= 3
+    times = [s["declared_time_s"] for s in oracle if s["found"]]
+    assert max(times) < 120
+    assert sum(s["found"] for s in walk) <= 2
+
+
+def test_the_oracle_fails_clearly_without_ground_truth(harness_factory):
+    from bt_seek_behaviours.baselines import OracleTurn
+    from bt_seek import Status
+
+    h = harness_factory(OracleTurn("oracle"))  # the fake world reports no ground truth
+    assert h.tick() == Status.FAILURE and "no ground truth" in h.root.feedback_message
