@@ -7,6 +7,7 @@
 #   bash docs/make_viewer_screenshot.sh            # writes docs/img/viewer.png
 set -euo pipefail
 cd "$(dirname "$0")/.."
+rerun analytics disable >/dev/null 2>&1 || true  # the viewer would otherwise try to send usage data
 out=$(mktemp -d)
 bt-seek run trees/heat.yaml --seed 2 --out "$out/rec" -q
 Xvfb :97 -screen 0 1600x900x24 >/dev/null 2>&1 &
