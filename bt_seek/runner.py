@@ -134,8 +134,37 @@ class Runner:
                              self.rrd, spawn=self.spawn_viewer, name=self.tf.name,
                              recording_id=f"{self.tf.name}-seed{self.tf.run['seed']}")
 
-    def run(self) -> RunResult:
+    _stop_requested = False
+    _old_sigint: Any = None
+
+    def _catch_sigint(self) -> None:
+        """The first Ctrl-C asks the run to stop at the next tick; a second one interrupts at once."""
+        import signal
+        import threading
+
+        if threading.current_thread() is not threading.main_thread():
+            return
+
+        def handler(signum: int, frame: Any) -> None:
+            if self._stop_requested:
+                raise KeyboardInterrupt
+            self._stop_requested = True
+
+        self._old_sigint = signal.signal(signal.SIGINT, handler)
+
+    def _restore_sigint(self) -> None:
+        import signal
+
+        if self._old_sigint is not None:
+            signal.signal(signal.SIGINT, self._old_sigint)
+            self._old_sigint = None
+
+    def run(self, catch_sigint: bool = True) -> RunResult:
+        """Run to the end. With ``catch_sigint``, a first Ctrl-C ends the run cleanly at the next tick."""
         tf, world = self.tf, self.world
+        self._stop_requested = False
+        if catch_sigint:
+            self._catch_sigint()
         namespace = new_namespace()
         ctx = RunContext(world=world, clock=world.clock, namespace=namespace, seed=tf.run["seed"])
         tree = py_trees.trees.BehaviourTree(self.built.root)
@@ -181,6 +210,8 @@ class Runner:
             next_progress = 0.0
             has_flown = False
             while True:
+                if self._stop_requested:  # Ctrl-C, taken between ticks so the record stays whole
+                    raise KeyboardInterrupt
                 t = tick * period_ns * 1e-9
                 sample = world.signal()
                 if sample is not None and sample.seq != last_seq:
@@ -243,6 +274,7 @@ class Runner:
         except KeyboardInterrupt:
             outcome, interrupted = "interrupted", True
         finally:
+            self._restore_sigint()
             try:
                 tree.shutdown()
                 if recorder is not None:

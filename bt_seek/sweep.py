@@ -90,7 +90,7 @@ def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: lis
     seed = episode_seed(sweep_seed, cell.index, episode)
     tf = load_tree_file(tree, overrides=_overrides(cell, extra), seed=seed, scenario=scenario)
     runner = Runner(tf, record_dir=None)
-    summary = runner.run().summary
+    summary = runner.run(catch_sigint=False).summary  # Ctrl-C stops the sweep, not one episode
     shortest = shortest_path_length(runner.world.static_scene())
     speed = next((n.p.fwd_velocity for n in runner.built.root.iterate() if type(n).__name__ == "Run"), None)
     t_star = shortest / speed if shortest is not None and speed else None
