@@ -9,21 +9,12 @@ rate, false declarations, timeouts, median time to declaration and real-time fac
 from __future__ import annotations
 
 import argparse
-import math
 import statistics
 import time
 
 from bt_seek.runner import Runner
+from bt_seek.sweep import wilson
 from bt_seek.treefile import load_tree_file
-
-
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    if n == 0:
-        return 0.0, 1.0
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def main() -> None:

@@ -118,6 +118,6 @@ class _Builder:
             raise BtSeekError("keys must be plain text", file=self.file, line=node.start_mark.line + 1)
         try:
             return self.loader.construct_object(node, deep=True)
-        except yaml.constructor.ConstructorError as exc:
+        except yaml.constructor.ConstructorError:
             raise BtSeekError(f"unsupported YAML tag {node.tag!r} (tree files hold plain data only)",
                               file=self.file, line=node.start_mark.line + 1) from None

@@ -146,3 +146,19 @@ def cli_env() -> dict[str, str]:
     env = dict(os.environ)
     env.pop("PYTHONWARNINGS", None)
     return env
+
+
+def load_mutated(tmp_path: Path, source: Path, cut: int, junk: str) -> None:
+    """Overwrite part of ``source`` with ``junk`` and load it as a run: only BtSeekError may escape."""
+    from bt_seek import BtSeekError
+    from bt_seek.runner import Runner
+    from bt_seek.treefile import load_tree_file
+
+    text = source.read_text()
+    cut %= len(text)
+    p = tmp_path / f"mut{source.suffix}"
+    p.write_text(text[:cut] + junk + text[cut + len(junk):])
+    try:
+        Runner(load_tree_file(p), record_dir=None)
+    except BtSeekError:
+        pass

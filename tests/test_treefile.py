@@ -15,7 +15,7 @@ from bt_seek.registry import registry
 from bt_seek.runner import Runner
 from bt_seek.treefile import build_tree, load_tree_file
 
-from conftest import SHIPPED_TREES, TREES
+from conftest import SHIPPED_TREES, TREES, load_mutated
 
 MINIMAL = """\
 version: 1
@@ -268,12 +268,4 @@ def test_random_documents_fail_only_with_bt_seek_errors(tmp_path, doc):
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(cut=st.integers(0, 3000), junk=st.text(max_size=5))
 def test_mutated_shipped_tree_fails_only_with_bt_seek_errors(tmp_path, cut, junk):
-    text = (TREES / "heat.yaml").read_text()
-    cut %= len(text)
-    p = tmp_path / "mut.yaml"
-    p.write_text(text[:cut] + junk + text[cut + len(junk):])
-    try:
-        tf = load_tree_file(p)
-        Runner(tf, record_dir=None)
-    except BtSeekError:
-        pass
+    load_mutated(tmp_path, TREES / "heat.yaml", cut, junk)

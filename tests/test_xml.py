@@ -20,7 +20,7 @@ from bt_seek.treefile import build_tree, load_tree_file, read_document
 from bt_seek.validate import validate_file
 from bt_seek.xmlfile import BTCPP_NODES
 
-from conftest import SHIPPED_TREES, TREES
+from conftest import SHIPPED_TREES, TREES, load_mutated
 
 YAML_TREES = [p for p in SHIPPED_TREES if p.suffix == ".yaml"]
 
@@ -418,11 +418,4 @@ def test_random_xml_documents_fail_only_with_bt_seek_errors(tmp_path, el):
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(cut=st.integers(0, 10_000), junk=st.text(max_size=6))
 def test_mutated_shipped_xml_fails_only_with_bt_seek_errors(tmp_path, cut, junk):
-    text = (TREES / "heat.xml").read_text()
-    cut %= len(text)
-    p = tmp_path / "mut.xml"
-    p.write_text(text[:cut] + junk + text[cut + len(junk):])
-    try:
-        Runner(load_tree_file(p), record_dir=None)
-    except BtSeekError:
-        pass
+    load_mutated(tmp_path, TREES / "heat.xml", cut, junk)
