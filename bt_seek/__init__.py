@@ -10,7 +10,10 @@ more:
 - :class:`Param`, :class:`Section`, :class:`BtSeekError`: declaring and
   checking options, and reporting mistakes to people.
 - :class:`SimClock`, :class:`WallClock`, :func:`stream`: time and randomness.
-- :func:`load_tree_file`, :class:`Runner`: running trees from Python.
+- :func:`load_tree_file`, :class:`Runner`, :func:`make_sensor`, :func:`make_world`:
+  running trees from Python (a hardware emulator builds its simulated world with these).
+- :class:`LogBinding`, :class:`WorldFault`: sensors on log-variable robots, and
+  worlds that must stop a run for safety.
 - :func:`check_sensor`: holding a sensor plugin to the contract.
 """
 
@@ -20,8 +23,8 @@ from .config import Section
 from .errors import BtSeekError
 from .params import Param
 from .rng import stream
-from .sensor import FieldModel, Probe, Sensor
-from .world import BEAM_ANGLES, RANGE_DIRECTIONS, GroundTruth, Pose, SignalSample, World
+from .sensor import FieldModel, LogBinding, Probe, Sensor
+from .world import BEAM_ANGLES, RANGE_DIRECTIONS, GroundTruth, Pose, SignalSample, World, WorldFault
 
 __version__ = "0.1.0"
 
@@ -35,6 +38,10 @@ def __getattr__(name: str):  # the runner pulls in more; load it on first use
         from . import checker
 
         return getattr(checker, name)
+    if name in ("make_sensor", "make_world"):
+        from . import runner
+
+        return getattr(runner, name)
     if name == "load_tree_file":
         from .treefile import load_tree_file
 
@@ -44,7 +51,7 @@ def __getattr__(name: str):  # the runner pulls in more; load it on first use
 
 __all__ = [
     "BEAM_ANGLES", "RANGE_DIRECTIONS", "READ", "WRITE", "BtSeekError", "Clock", "FieldModel", "GroundTruth",
-    "Param", "Pose", "Probe", "RunContext", "Runner", "RunResult", "Section", "SeekBehaviour", "Sensor",
-    "SensorReport", "SignalSample", "SimClock", "Status", "WallClock", "World", "check_sensor", "load_tree_file",
+    "LogBinding", "Param", "Pose", "Probe", "RunContext", "Runner", "RunResult", "Section", "SeekBehaviour", "Sensor",
+    "SensorReport", "SignalSample", "SimClock", "Status", "WallClock", "World", "WorldFault", "check_sensor", "load_tree_file", "make_sensor", "make_world",
     "stream",
 ]

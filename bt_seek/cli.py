@@ -18,6 +18,8 @@ import click
 from .errors import BtSeekError
 
 EXIT_USAGE = 2
+EXIT_FAULT = 3  # a world stopped the run for safety (link lost, low battery, ...)
+COMMAND_GROUP = "bt_seek.commands"  # plugins may add sub-commands (the Crazyflie plugin adds cfsim)
 
 
 def _fail(exc: BaseException, debug: bool) -> None:
@@ -32,8 +34,18 @@ def _fail(exc: BaseException, debug: bool) -> None:
 
 
 def _guarded(debug: bool, fn: Callable[[], Any]) -> Any:
+    from .world import WorldFault
+
     try:
         return fn()
+    except WorldFault as exc:
+        if debug:
+            traceback.print_exception(exc)
+        result = getattr(exc, "result", None)
+        if result is not None:
+            click.echo(_summary_line(result.summary, result.record_dir))
+        click.echo(f"bt-seek: stopped: {exc}", err=True)
+        sys.exit(EXIT_FAULT)
     except KeyboardInterrupt:
         click.echo("bt-seek: interrupted", err=True)
         sys.exit(130)
@@ -44,7 +56,27 @@ def _guarded(debug: bool, fn: Callable[[], Any]) -> Any:
 debug_option = click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Commands(click.Group):
+    """The built-in commands plus those that plugins register in ``bt_seek.commands``."""
+
+    def _plugin_commands(self) -> dict[str, Any]:
+        from importlib.metadata import entry_points
+
+        return {ep.name: ep for ep in entry_points(group=COMMAND_GROUP) if ep.name not in self.commands}
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(set(super().list_commands(ctx)) | set(self._plugin_commands()))
+
+    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
+        cmd = super().get_command(ctx, name)
+        if cmd is None:
+            ep = self._plugin_commands().get(name)
+            if ep is not None:
+                cmd = ep.load()
+        return cmd
+
+
+@click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="bt-seek")
 def main() -> None:
     """Behaviour trees for source-seeking robots."""
@@ -58,6 +90,11 @@ def main() -> None:
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
               help="Override a parameter (fwd_velocity=0.15) or a dotted setting (scenario.success_radius=0.3).")
 @click.option("--world", default=None, help="World plugin to run in (default: the tree file's world).")
+@click.option("--uri", default=None, help="Where the robot is, for worlds that connect to one "
+              "(--world crazyflie --uri radio://0/80/2M/E7E7E7E7E7); the same as --set world.uri=URI.")
+@click.option("--log", "log_dir", type=click.Path(path_type=Path), default=None,
+              help="A recorded flight to feed through the tree (--world replay --log DIR); "
+              "the same as --set world.log=DIR.")
 @click.option("--scenario", default=None, help="A scenario file, or the name of one in scenarios/, replacing the "
               "tree file's scenario.")
 @click.option("--max-time", type=float, default=None, help="End the run after this many (simulated) seconds.")
@@ -70,7 +107,7 @@ def main() -> None:
 @click.option("-q", "--quiet", is_flag=True, help="No progress line, only the summary.")
 @debug_option
 def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ...], world: str | None,
-        scenario: str | None, max_time: float | None, no_record: bool, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
+        uri: str | None, log_dir: Path | None, scenario: str | None, max_time: float | None, no_record: bool, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
         quiet: bool, debug: bool) -> None:
     """Run TREE (a YAML tree file) until the source is declared, the drone lands or time runs out."""
 
@@ -80,6 +117,10 @@ def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ..
         from .treefile import load_tree_file
 
         sets = list(overrides)
+        if uri is not None:
+            sets.append(f"world.uri={uri}")
+        if log_dir is not None:
+            sets.append(f"world.log={log_dir}")
         if max_time is not None:
             sets.append(f"run.max_time={max_time}")
         tf = load_tree_file(tree, overrides=sets, world=world, seed=seed, scenario=scenario)
@@ -158,13 +199,20 @@ def _progress_printer() -> Callable[[Any], None]:
 
 def _summary_line(s: dict[str, Any], record_dir: Path | None) -> str:
     where = f" -> {record_dir}" if record_dir is not None else ""
-    stats = (f"{s['sim_time_s']:.1f} s simulated, {s['ticks']} ticks, path {s['path_length_m']:.2f} m, "
-             f"{s['collisions']} collisions, final distance {s['final_distance_m']:.2f} m")
+    judged = s["final_distance_m"] is not None  # a world with ground truth (a simulation)
+    stats = f"{s['sim_time_s']:.1f} s {'simulated' if judged else 'flown'}, {s['ticks']} ticks, "
+    stats += f"path {s['path_length_m']:.2f} m"
+    if judged:
+        stats += f", {s['collisions']} collisions, final distance {s['final_distance_m']:.2f} m"
     if s["found"]:
         head = f"found the source at {s['declared_distance_m']:.2f} m after {s['declared_time_s']:.1f} s"
     elif s["false_declaration"]:
         head = (f"FALSE declaration {s['declared_distance_m']:.2f} m from the source "
                 f"(success radius {s['success_radius_m']:.2f} m)")
+    elif s["outcome"] == "declared":
+        head = f"declared the source after {s['declared_time_s']:.1f} s (no ground truth here to judge it)"
+    elif s["outcome"] == "fault":
+        head = f"stopped and landed: {s['fault']}"
     else:
         head = f"source not found ({s['outcome']})"
     return f"{head}: {stats}{where}"

@@ -59,6 +59,12 @@ class WallClock(Clock):
     def __init__(self) -> None:
         self._t0 = time.monotonic()
 
+    @property
+    def epoch(self) -> float:
+        """The system-wide monotonic time of ``now() == 0``: two processes on one machine compare
+        their clocks through it (latency benchmarks)."""
+        return self._t0
+
     def now(self) -> float:
         return time.monotonic() - self._t0
 

@@ -27,7 +27,7 @@ from .registry import Registry, registry as default_registry
 from .sensor import Sensor
 from .treefile import BuiltTree, TreeFile, build_tree
 from .recording import TickView
-from .world import RANGE_DIRECTIONS, World
+from .world import RANGE_DIRECTIONS, World, WorldFault
 
 Status = py_trees.common.Status
 
@@ -64,7 +64,9 @@ def _colour_map(values: Any) -> Any:
     return (stops[i] * (1 - w) + stops[i + 1] * w).astype(np.uint8)
 
 
-def make_sensor(tf: TreeFile, reg: Registry) -> Sensor:
+def make_sensor(tf: TreeFile, reg: Registry | None = None) -> Sensor:
+    """The tree file's sensor, with its options checked."""
+    reg = reg or default_registry()
     try:
         cls = reg.load("sensor", tf.sensor.name)
     except BtSeekError as exc:
@@ -72,7 +74,10 @@ def make_sensor(tf: TreeFile, reg: Registry) -> Sensor:
     return cls(tf.sensor.options.read(cls.params))
 
 
-def make_world(tf: TreeFile, reg: Registry, sensor: Sensor) -> World:
+def make_world(tf: TreeFile, reg: Registry | None = None, sensor: Sensor | None = None) -> World:
+    """The tree file's world, carrying ``sensor`` (default: the tree file's own)."""
+    reg = reg or default_registry()
+    sensor = sensor if sensor is not None else make_sensor(tf, reg)
     try:
         cls = reg.load("world", tf.world.name)
     except BtSeekError as exc:
@@ -82,6 +87,14 @@ def make_world(tf: TreeFile, reg: Registry, sensor: Sensor) -> World:
         return cls(options=options, scenario=tf.scenario, sensor=sensor, seed=tf.run["seed"])
     except BtSeekError as exc:
         raise exc.located(tf.path, tf.scenario.line) from None
+
+
+class RunFault(WorldFault):
+    """A run that a :class:`WorldFault` ended; carries the result (the record is complete)."""
+
+    def __init__(self, message: str, result: "RunResult") -> None:
+        super().__init__(message)
+        self.result = result
 
 
 class Runner:
@@ -138,7 +151,7 @@ class Runner:
     _old_sigint: Any = None
 
     def _catch_sigint(self) -> None:
-        """The first Ctrl-C asks the run to stop at the next tick; a second one interrupts at once."""
+        """The first Ctrl-C (or SIGTERM) asks the run to stop at the next tick; a second one interrupts at once."""
         import signal
         import threading
 
@@ -151,12 +164,14 @@ class Runner:
             self._stop_requested = True
 
         self._old_sigint = signal.signal(signal.SIGINT, handler)
+        self._old_sigterm = signal.signal(signal.SIGTERM, handler)
 
     def _restore_sigint(self) -> None:
         import signal
 
         if self._old_sigint is not None:
             signal.signal(signal.SIGINT, self._old_sigint)
+            signal.signal(signal.SIGTERM, self._old_sigterm)
             self._old_sigint = None
 
     def run(self, catch_sigint: bool = True) -> RunResult:
@@ -172,6 +187,7 @@ class Runner:
         wall0 = time.perf_counter()  # reporting only; the run reads world.clock
         outcome = "timeout"
         interrupted = False
+        fault: str | None = None
         recorder = None
         declared_at: dict[str, Any] | None = None
         t, tick, path_length, start_distance = 0.0, 0, 0.0, None
@@ -195,6 +211,7 @@ class Runner:
             if record is not None:
                 record.copy_tree_file(tf.path)
                 record.write_json("scene.json", world.static_scene())
+                world.record_flight(self.record_dir / "flight")
             recorder = self._start_recorder() if (self.rrd is not None or self.spawn_viewer) else None
             nodes = list(self.built.root.iterate()) if recorder is not None else []
             filt = MovingAverage(self.built.core["window"])
@@ -202,7 +219,8 @@ class Runner:
             max_time = tf.run["max_time"]
             truth0 = world.ground_truth()
             start_distance = truth0.distance_to_source if truth0 else None
-            last_xy = (truth0.x, truth0.y) if truth0 else None
+            pose0 = world.pose()
+            last_xy = (truth0.x, truth0.y) if truth0 else (pose0.x, pose0.y)
             path_length = 0.0
             last_seq = -1
             seen_events = 0
@@ -228,11 +246,12 @@ class Runner:
                 storage[k_fly] = world.flying
                 root.tick_once()
                 truth = world.ground_truth()
-                if truth is not None and last_xy is not None:
-                    path_length += math.hypot(truth.x - last_xy[0], truth.y - last_xy[1])
-                    last_xy = (truth.x, truth.y)
+                xy = (truth.x, truth.y) if truth is not None else (pose.x, pose.y)  # no truth: the estimate
+                path_length += math.hypot(xy[0] - last_xy[0], xy[1] - last_xy[1])
+                last_xy = xy
                 tip = root.tip()
                 action = (getattr(tip, "action", None) or "") if tip is not None else ""
+                world.observe(t, action)
                 for ev_t, kind, _detail in ctx.events[seen_events:]:
                     if kind == "declared" and declared_at is None:
                         declared_at = {"t": ev_t, "distance": truth.distance_to_source if truth else None,
@@ -273,6 +292,8 @@ class Runner:
                 world.advance((tick * period_ns) * 1e-9)
         except KeyboardInterrupt:
             outcome, interrupted = "interrupted", True
+        except WorldFault as exc:
+            outcome, fault = "fault", str(exc)
         finally:
             self._restore_sigint()
             try:
@@ -286,12 +307,21 @@ class Runner:
                     record.close()
         wall = time.perf_counter() - wall0
         truth = world.ground_truth()
-        found = bool(declared_at and declared_at["distance"] is not None
-                     and declared_at["distance"] <= declared_at["success_radius"])
+        judged = bool(declared_at) and declared_at["distance"] is not None  # a world without truth cannot judge
+        found = judged and declared_at["distance"] <= declared_at["success_radius"]
+        if fault is not None:
+            final = "fault"
+        elif found:
+            final = "found"
+        elif declared_at:
+            final = "false_declaration" if judged else "declared"
+        else:
+            final = outcome
         summary = {
             "found": found,
-            "outcome": "found" if found else ("false_declaration" if declared_at else outcome),
-            "false_declaration": bool(declared_at) and not found,
+            "outcome": final,
+            "fault": fault,
+            "false_declaration": judged and not found,
             "declared_time_s": declared_at["t"] if declared_at else None,
             "declared_distance_m": declared_at["distance"] if declared_at else None,
             "sim_time_s": t,
@@ -323,4 +353,6 @@ class Runner:
                 summary_figure(self.record_dir, field)
         if interrupted:
             raise KeyboardInterrupt
+        if fault is not None:
+            raise RunFault(fault, RunResult(summary, self.record_dir, list(ctx.events)))
         return RunResult(summary, self.record_dir, list(ctx.events))

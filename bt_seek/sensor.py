@@ -64,6 +64,29 @@ class FieldModel(ABC):
         """The noiseless steady field at a point (for maps, baselines and checks)."""
 
 
+@dataclass(frozen=True)
+class LogBinding:
+    """A sensor's binding on a real robot that reports through named log variables (a Crazyflie).
+
+    Attributes:
+        variable: the log variable that carries the reading, ``group.name``
+            (the authors' deck drivers: ``HDC2010.temp``, ``BH1750.intensity``,
+            ``nrfI2C.rssi``).
+        ctype: its C type in the firmware's log table (``float``, ``int8_t``, ...).
+        deck: the parameter that tells the deck is attached (``deck.bcHDC2010``),
+            or ``None`` when the sensor needs no deck.
+        csv: the file name stem of the sensor's column in a flight log
+            (``temp`` for ``temp.csv``), as in the authors' recordings.
+        scale: multiplies the raw log value into the sensor's units.
+    """
+
+    variable: str
+    ctype: str
+    deck: str | None
+    csv: str
+    scale: float = 1.0
+
+
 class Sensor(ABC):
     """A scalar sensor, registered in the ``bt_seek.sensors`` entry-point group.
 

@@ -130,6 +130,8 @@ def load_tree_file(
     lines = dict(doc.key_lines)
     if scenario is not None:  # a scenario file replaces the tree file's scenario before any --set
         _apply_scenario_file(data, lines, resolve_scenario(scenario, Path(file)))
+    if world is not None:
+        data["world"] = world  # another world's options do not carry over; --set world.* below still applies
     plain: dict[str, Any] = {}
     for item in overrides or []:
         key, value = parse_override(item)
@@ -141,8 +143,6 @@ def load_tree_file(
                               choices=["scenario", "sensor", "world", "run"], wrong=head)
         else:
             plain[key] = value
-    if world is not None:
-        data["world"] = world  # another world's options do not carry over
     doc = Section(data, file=file, line=doc.line, key_lines=lines)
 
     run_section = doc.sub("run")

@@ -65,6 +65,15 @@ class GroundTruth:
     success_radius: float
 
 
+class WorldFault(RuntimeError):
+    """A world can no longer fly the tree safely: link lost, stale sensor, low battery, no deck.
+
+    The runner ends the run on it (outcome ``fault``), lands the robot through
+    :meth:`World.close`, writes the record, and the CLI prints the message on
+    one line and exits with status 3.
+    """
+
+
 class World(ABC):
     """A place a robot flies in: a simulation or a real drone.
 
@@ -151,6 +160,14 @@ class World(ABC):
     def field_map(self, cells: int = 120) -> tuple[Any, tuple[float, float, float, float]] | None:
         """The sensor's noiseless field over the arena: (values H x W, (x0, x1, y0, y1)), or None."""
         return None
+
+    def record_flight(self, folder: Any) -> None:
+        """Called once before the first tick when the run keeps a record; ``folder`` is a
+        :class:`pathlib.Path` inside it that the world may fill (a hardware flight log)."""
+
+    def observe(self, t: float, action: str) -> None:
+        """Called after every tick with the run's time and the active behaviour's action
+        (``run``, ``tumble``, ``avoid``...), for worlds that log or compare decisions."""
 
     def close(self) -> None:
         """Release resources; on hardware, make sure the drone is down."""

@@ -28,7 +28,7 @@ def test_the_core_never_imports_a_plugin():
     for path in CORE.rglob("*.py"):
         for name in imports(path):
             assert name.split(".")[0] not in PLUGIN_PACKAGES, f"{path} imports {name}"
-        assert not re.search(r"bt_seek_(sim|sensors|behaviours)", path.read_text()), path
+        assert not re.search(r"bt_seek_(sim|sensors|behaviours|crazyflie)", path.read_text()), path
 
 
 def test_plugins_use_only_the_public_api_and_not_each_other():

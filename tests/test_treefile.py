@@ -165,7 +165,7 @@ def test_unused_shared_parameter_is_a_typo(tmp_path):
 
 def test_unknown_world_and_sensor(tmp_path):
     e = error_of(write(tmp_path, MINIMAL.replace("world: sim", "world: simm")))
-    assert e.line == 3 and "unknown world 'simm'" in str(e) and e.choices == ["sim"]
+    assert e.line == 3 and "unknown world 'simm'" in str(e) and e.choices == ["crazyflie", "replay", "sim"]
     e = error_of(write(tmp_path, MINIMAL.replace("sensor: heat", "sensor: haet")))
     assert e.line == 2 and "did you mean 'heat'" in str(e) and "light" in e.choices
     e = error_of(write(tmp_path, MINIMAL), world="crazyfly")

@@ -16,7 +16,7 @@ from collections import deque
 
 import numpy as np
 
-from bt_seek import FieldModel, Param, Probe, Sensor
+from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor
 
 # Fitted jointly to the paper's open-field recordings (seed-data rssi/, 29 and 21 files) by
 # matching, per file, the expected packet rate and mean received RSSI of this generative model
@@ -131,6 +131,10 @@ class BleRssi(_Ble):
     observable = "rssi"
     description = "BLE RSSI (dBm), windowed mean of received advertisements; path loss, shadowing, fading"
 
+    def crazyflie_binding(self) -> LogBinding:
+        """The authors' nRF52840 deck (over I2C) logs the RSSI as ``nrfI2C.rssi`` (int8, dBm)."""
+        return LogBinding("nrfI2C.rssi", "int8_t", "deck.bcNrfI2C", "rssi")
+
 
 class BleRate(_Ble):
     """BLE packet detection rate (packets/s) over the last window."""
@@ -138,3 +142,11 @@ class BleRate(_Ble):
     units = "packets/s"
     observable = "rate"
     description = "BLE packet detection rate (packets/s); logistic detection of each advertisement"
+
+    def crazyflie_binding(self) -> LogBinding:
+        """The packet rate as the nRF deck driver counts it: ``nrfI2C.rate`` (float, packets/s).
+
+        The authors' driver logged only the RSSI; this variable is bt-seek's convention for a
+        driver that also counts advertisements per second.
+        """
+        return LogBinding("nrfI2C.rate", "float", "deck.bcNrfI2C", "rate")

@@ -1,0 +1,83 @@
+"""``bt-seek cfsim``: serve a simulated Crazyflie over CRTP/UDP for cflib to fly."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import traceback
+from pathlib import Path
+from typing import Any
+
+import click
+
+from bt_seek import BtSeekError
+
+
+@click.command("cfsim")
+@click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--port", type=click.IntRange(0, 65535), default=19850, show_default=True,
+              help="UDP port (cflib's udp driver scans 19850-19859); 0 picks a free one.")
+@click.option("--host", default="127.0.0.1", show_default=True, help="Address to serve on.")
+@click.option("--seed", type=int, default=None, help="Seed of the simulated world (default: the tree file's).")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a setting (scenario.*, sensor.*).")
+@click.option("--scenario", default=None, help="A scenario file or name, replacing the tree file's.")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Write peer.json (what happened, with ground truth) and setpoints.csv here on exit.")
+@click.option("--once", is_flag=True, help="Exit when a client that flew has landed and gone quiet for 2 s.")
+@click.option("--duration", type=float, default=None, help="Exit after this many seconds.")
+@click.option("--loss", type=click.FloatRange(0.0, 1.0), default=0.0, help="Fault: lose this fraction of packets.")
+@click.option("--latency-ms", type=click.FloatRange(0.0, 10000.0), default=0.0, help="Fault: added one-way delay.")
+@click.option("--silent-after", type=float, default=None, help="Fault: stop transmitting S s after take-off.")
+@click.option("--die-after", type=float, default=None, help="Fault: close the socket S s after take-off.")
+@click.option("--low-battery-after", type=float, default=None, help="Fault: battery at 2.9 V S s after take-off.")
+@click.option("--sensor-stall-after", type=float, default=None,
+              help="Fault: the sensor deck's log stops S s after take-off.")
+@click.option("--no-deck", "missing", multiple=True, metavar="PARAM", help="Fault: this deck is absent (deck.bcFlow2).")
+@click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
+def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[str, ...], scenario: str | None,
+          out: Path | None, once: bool, duration: float | None, loss: float, latency_ms: float,
+          silent_after: float | None, die_after: float | None, low_battery_after: float | None,
+          sensor_stall_after: float | None, missing: tuple[str, ...], debug: bool) -> None:
+    """Serve a simulated Crazyflie in TREE's scenario, with TREE's sensor deck, for cflib on udp://HOST:PORT.
+
+    \b
+    bt-seek cfsim trees/heat.yaml --port 19850 &
+    bt-seek run trees/heat.yaml --world crazyflie --uri udp://127.0.0.1:19850
+    """
+    from .peer import Faults, peer_for_tree
+
+    try:
+        faults = Faults(loss=loss, latency_ms=latency_ms, silent_after=silent_after, die_after=die_after,
+                        low_battery_after=low_battery_after, sensor_stall_after=sensor_stall_after,
+                        missing_decks=tuple(missing))
+        peer = peer_for_tree(tree, seed=seed, overrides=list(overrides), scenario=scenario, host=host, port=port,
+                             faults=faults)
+    except BtSeekError as exc:
+        if debug:
+            traceback.print_exception(exc)
+        click.echo(f"bt-seek: error: {exc}", err=True)
+        sys.exit(2)
+
+    def stop(signum: int, frame: Any) -> None:
+        peer.stop()
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, stop)
+        signal.signal(signal.SIGTERM, stop)
+    truth = peer.world.ground_truth()
+    where = f"; source at ({truth.source[0]:.2f}, {truth.source[1]:.2f}) m" if truth else ""
+    click.echo(f"cfsim: serving udp://{peer.host}:{peer.port} ({peer.binding.variable} deck, seed {peer.seed}{where})",
+               err=False)
+    sys.stdout.flush()
+    try:
+        peer.serve(duration=duration, once=once)
+    finally:
+        r = peer.report()
+        if out is not None:
+            peer.write_record(out)
+        d = r["distance_to_source_m"]
+        click.echo(f"cfsim: done: {r['take_offs']} take-off(s), {'CRASHED, ' if r['crashed'] else ''}"
+                   f"{'landed' if r['landed'] else 'in the air'}"
+                   + (f" {d:.2f} m from the source" if d is not None else "")
+                   + f", {r['collisions']} collisions, {r['setpoints']} setpoints")

@@ -1,0 +1,687 @@
+"""A simulated Crazyflie 2.1 that speaks CRTP over UDP: ``bt-seek cfsim``.
+
+Behind the socket is the tree file's simulated world (the ``sim`` world, found
+through the registry like any other) carrying the tree's sensor deck. cflib's
+``udp://`` driver sends one CRTP packet per datagram, so the real, unmodified
+cflib connects to it as to a drone: link and platform services, log and
+parameter tables of contents (v2), parameter read and write, log blocks at their
+periods, no memories, supervisor state, commander setpoints and ping.
+
+It behaves like the firmware where a client's safety depends on it:
+
+- hover setpoints move the drone; with no setpoint for 500 ms it levels and
+  hovers, with none for 2 s it cuts the motors (a crash, which stays until a
+  supervisor recovery request);
+- taking off needs a fresh setpoint stream (two setpoints within 500 ms), not a
+  stray packet;
+- a stop setpoint in the air cuts the motors (a fall, unless it is nearly down).
+
+Faults can be injected for tests: packet loss, added latency, going silent
+(still listening), dying (the socket closes), a low battery, a sensor deck that
+stops reporting, and missing decks.
+
+Time is the wall clock (:class:`bt_seek.WallClock`): cflib runs in real time.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import select
+import socket
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bt_seek import BtSeekError, LogBinding, WallClock, World, load_tree_file, make_sensor, make_world
+
+from . import crtp
+
+SETPOINT_LEVEL_S = 0.5  # firmware COMMANDER_WDT_TIMEOUT_STABILIZE
+SETPOINT_CUT_S = 2.0  # firmware COMMANDER_WDT_TIMEOUT_SHUTDOWN
+CLIMB_RATE = 1.0  # m/s the simulated height follows a hover setpoint's height at (at most)
+PHYSICS_PERIOD = 0.005  # s between world updates
+FULL_VBAT, EMPTY_VBAT = 4.15, 3.0
+RANGE_NONE_MM = 8191  # what an out-of-range beam reads; cflib's Multiranger maps >= 8000 to None
+
+
+@dataclass
+class Faults:
+    """What can go wrong, for tests. Times are seconds after the first take-off."""
+
+    loss: float = 0.0  # probability each packet, either way, is lost
+    latency_ms: float = 0.0  # added one-way delay, each way
+    silent_after: float | None = None  # stop transmitting (still receives and flies)
+    die_after: float | None = None  # close the socket and stop
+    low_battery_after: float | None = None  # battery drops to 2.9 V
+    sensor_stall_after: float | None = None  # the sensor deck's log block stops
+    missing_decks: tuple[str, ...] = ()  # deck parameters that read 0 (e.g. deck.bcFlow2)
+
+
+@dataclass
+class Setpoint:
+    t: float
+    kind: str  # hover | stop | notify_stop | velocity_world | rpyt | other
+    vx: float = 0.0
+    vy: float = 0.0
+    yaw_rate: float = 0.0  # deg/s, counter-clockwise positive (as MotionCommander sends it)
+    z: float = 0.0
+
+
+@dataclass
+class PeerEvent:
+    t: float
+    kind: str
+    detail: str = ""
+
+
+class CrazyfliePeer:
+    """A CRTP peer on ``host:port`` (port 0 picks a free one) in front of a simulated world.
+
+    Args:
+        world: a simulated world (normally the tree file's ``sim`` world).
+        binding: the sensor deck's log variable and deck parameter.
+        sensor_units, sensor_rate_hz: for the console banner and the deck's log rate.
+    """
+
+    def __init__(self, world: World, binding: LogBinding, *, sensor_rate_hz: float, host: str = "127.0.0.1",
+                 port: int = 19850, seed: int = 0, faults: Faults | None = None,
+                 battery_life: float = 420.0) -> None:
+        self.world = world
+        self.binding = binding
+        self.sensor_rate_hz = sensor_rate_hz
+        self.faults = faults or Faults()
+        self.battery_life = battery_life
+        self.rng = np.random.default_rng(seed)
+        self.seed = seed
+        self.clock = WallClock()
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind((host, port))
+        except OSError as exc:
+            self.sock.close()
+            raise BtSeekError(f"cfsim: cannot serve on {host}:{port}: {exc.strerror or exc}") from None
+        self.sock.setblocking(False)
+        self.host, self.port = self.sock.getsockname()[:2]
+        self.client: tuple[str, int] | None = None
+        self._out: list[tuple[float, int, bytes]] = []  # delayed datagrams (due, order, bytes)
+        self._in: list[tuple[float, int, bytes, Any]] = []
+        self._order = 0
+        self.stopped = False
+        self.dead = False
+        self.silent = False
+        # flight state
+        self.crashed = False
+        self.take_offs = 0
+        self.first_take_off: float | None = None
+        self.flight_time = 0.0
+        self._last_sp: Setpoint | None = None
+        self._sp_stream = 0
+        self._levelled = False
+        self._z_target = 0.0
+        self._stopped_motors = False
+        self.setpoints: list[Setpoint] = []
+        self.events: list[PeerEvent] = []
+        self.packets_in = 0
+        self.packets_out = 0
+        self.last_packet_in: float | None = None
+        self._origin = (0.0, 0.0, 0.0)
+        self._reset_origin()
+        self.vbat = FULL_VBAT
+        self._sensor_stalled = False
+        self._blocks: dict[int, crtp.LogBlock] = {}
+        self._log_vars = self._make_log_table()
+        self._params = self._make_param_table()
+        self._t_phys = 0.0
+
+    # -- tables ------------------------------------------------------------
+    def _make_log_table(self) -> list[crtp.LogVar]:
+        w = self.world
+
+        def est(i: int):
+            return lambda: self._estimate()[i]
+
+        def rng(d: str):
+            def read() -> float:
+                r = w.ranges().get(d)
+                return RANGE_NONE_MM if r is None else min(r * 1000.0, 65535)
+            return read
+
+        def signal() -> float:
+            s = w.signal()
+            if s is None:
+                return math.nan
+            return s.value / self.binding.scale
+
+        v = [
+            crtp.LogVar("stateEstimate", "x", "float", est(0)),
+            crtp.LogVar("stateEstimate", "y", "float", est(1)),
+            crtp.LogVar("stateEstimate", "z", "float", est(2)),
+            crtp.LogVar("stateEstimate", "yaw", "float", est(3)),
+            crtp.LogVar("stabilizer", "roll", "float", lambda: 0.0),
+            crtp.LogVar("stabilizer", "pitch", "float", lambda: 0.0),
+            crtp.LogVar("stabilizer", "yaw", "float", est(3)),
+            crtp.LogVar("pm", "vbat", "float", lambda: self.vbat),
+            crtp.LogVar("pm", "batteryLevel", "uint8_t", lambda: 100 * (self.vbat - EMPTY_VBAT) / (FULL_VBAT - EMPTY_VBAT)),
+            crtp.LogVar("pm", "state", "int8_t", lambda: 3 if self.vbat < 3.2 else 0),
+            *(crtp.LogVar("range", d, "uint16_t", rng(d)) for d in ("front", "back", "left", "right", "up")),
+            crtp.LogVar("range", "zrange", "uint16_t", lambda: self.world.pose().z * 1000.0),
+            crtp.LogVar("supervisor", "info", "uint16_t", lambda: self.supervisor_bits()),
+        ]
+        group, name = self.binding.variable.split(".", 1)
+        v.append(crtp.LogVar(group, name, self.binding.ctype, signal))
+        return v
+
+    def _make_param_table(self) -> list[crtp.ParamVar]:
+        decks = ["deck.bcFlow2", "deck.bcMultiranger"] + ([self.binding.deck] if self.binding.deck else [])
+        p = [crtp.ParamVar(*d.split(".", 1), "uint8_t", 0 if d in self.faults.missing_decks else 1, read_only=True)
+             for d in decks]
+        p += [
+            crtp.ParamVar("kalman", "resetEstimation", "uint8_t", 0, on_write=self._on_reset_estimation),
+            crtp.ParamVar("stabilizer", "estimator", "uint8_t", 2),
+            crtp.ParamVar("stabilizer", "controller", "uint8_t", 1),
+            crtp.ParamVar("commander", "enHighLevel", "uint8_t", 0),
+            crtp.ParamVar("motorPowerSet", "enable", "uint8_t", 0),
+            crtp.ParamVar("cfsim", "seed", "uint32_t", self.seed & 0xFFFFFFFF, read_only=True),
+        ]
+        return p
+
+    def _on_reset_estimation(self, value: float) -> None:
+        if value:
+            self._reset_origin()
+            self.events.append(PeerEvent(self.clock.now(), "estimator reset"))
+
+    def _reset_origin(self) -> None:
+        truth = self.world.ground_truth()
+        if truth is not None:
+            self._origin = (truth.x, truth.y, truth.yaw)
+        else:
+            p = self.world.pose()
+            self._origin = (p.x, p.y, p.yaw)
+
+    def _estimate(self) -> tuple[float, float, float, float]:
+        """The flow deck's estimate: position and heading from where the estimator was last reset."""
+        p = self.world.pose()
+        x0, y0, yaw0 = self._origin
+        c, s = math.cos(-yaw0), math.sin(-yaw0)
+        dx, dy = p.x - x0, p.y - y0
+        yaw = math.degrees(math.atan2(math.sin(p.yaw - yaw0), math.cos(p.yaw - yaw0)))
+        return (c * dx - s * dy, s * dx + c * dy, p.z, yaw)
+
+    def supervisor_bits(self) -> int:
+        flying = not self.world.landed and not self.crashed
+        bits = (1 << crtp.BIT_CAN_BE_ARMED) | (1 << crtp.BIT_IS_ARMED) | (1 << crtp.BIT_AUTO_ARMED)
+        if not self.crashed:
+            bits |= 1 << crtp.BIT_CAN_FLY
+        if flying:
+            bits |= 1 << crtp.BIT_IS_FLYING
+        if self.crashed:
+            bits |= (1 << crtp.BIT_IS_CRASHED) | (1 << crtp.BIT_IS_LOCKED)
+        return bits
+
+    # -- the loop ----------------------------------------------------------
+    def serve(self, duration: float | None = None, once: bool = False, idle_exit: float = 2.0) -> None:
+        """Serve until :meth:`stop`, ``duration`` seconds, or (``once``) until a client that has flown
+        has landed (or crashed) and then sent nothing for ``idle_exit`` seconds."""
+        while not self.stopped:
+            now = self.clock.now()
+            if duration is not None and now >= duration:
+                break
+            if once and self.take_offs and (self.world.landed or self.crashed) and self.last_packet_in is not None \
+                    and now - self.last_packet_in > idle_exit:
+                break
+            self.step(now)
+            if self.dead:
+                break
+            wake = self._next_wake(now)
+            timeout = max(0.0, wake - self.clock.now())
+            try:
+                ready, _, _ = select.select([self.sock], [], [], timeout)
+            except (OSError, ValueError):  # socket closed under us
+                break
+            if ready:
+                self._receive()
+        self.close()
+
+    def _next_wake(self, now: float) -> float:
+        wake = now + PHYSICS_PERIOD
+        for b in self._blocks.values():
+            if b.started:
+                wake = min(wake, b.next_due)
+        if self._out:
+            wake = min(wake, self._out[0][0])
+        if self._in:
+            wake = min(wake, self._in[0][0])
+        return wake
+
+    def step(self, now: float) -> None:
+        """Advance the world to ``now``, apply firmware timeouts and faults, and send what is due."""
+        self._faults(now)
+        if self.dead:
+            return
+        while self._in and self._in[0][0] <= now:
+            _, _, data, addr = heapq.heappop(self._in)
+            self._handle(data, addr)
+        self._watchdog(now)
+        if now > self._t_phys:
+            airborne = not self.world.landed
+            self.world.advance(now)
+            if airborne:
+                self.flight_time += now - self._t_phys
+            self._t_phys = now
+            if self.crashed is False and not airborne and self.world.landed and self._last_sp is not None:
+                pass
+        self._battery(now)
+        for b in self._blocks.values():
+            if b.started and now >= b.next_due:
+                self._send_block(b, now)
+                b.next_due = b.next_due + b.period_ms / 1000.0
+                if b.next_due < now:
+                    b.next_due = now + b.period_ms / 1000.0
+        while self._out and self._out[0][0] <= now:
+            _, _, data = heapq.heappop(self._out)
+            self._transmit(data)
+
+    def _faults(self, now: float) -> None:
+        f = self.faults
+        if self.first_take_off is None:
+            return
+        since = now - self.first_take_off
+        if f.silent_after is not None and since >= f.silent_after and not self.silent:
+            self.silent = True
+            self.events.append(PeerEvent(now, "fault", "silent"))
+        if f.die_after is not None and since >= f.die_after and not self.dead:
+            self.events.append(PeerEvent(now, "fault", "died"))
+            self.dead = True
+            self.sock.close()
+        if f.low_battery_after is not None and since >= f.low_battery_after and self.vbat > 2.9:
+            self.events.append(PeerEvent(now, "fault", "battery low"))
+        if f.sensor_stall_after is not None and since >= f.sensor_stall_after and not self._sensor_stalled:
+            self._sensor_stalled = True
+            self.events.append(PeerEvent(now, "fault", "sensor deck stalled"))
+
+    def _battery(self, now: float) -> None:
+        drain = (FULL_VBAT - EMPTY_VBAT) * self.flight_time / self.battery_life
+        sag = 0.1 if not self.world.landed else 0.0  # voltage under load
+        self.vbat = FULL_VBAT - drain - sag
+        f = self.faults
+        if f.low_battery_after is not None and self.first_take_off is not None \
+                and now - self.first_take_off >= f.low_battery_after:
+            self.vbat = 2.9
+
+    def _watchdog(self, now: float) -> None:
+        if self.world.landed or self.crashed or self._last_sp is None or self._stopped_motors:
+            return
+        age = now - self._last_sp.t
+        if age > SETPOINT_CUT_S:
+            self._crash(now, "no setpoint for 2 s: motors cut")
+        elif age > SETPOINT_LEVEL_S and not self._levelled:
+            self._levelled = True
+            self.world.set_velocity(0.0, 0.0, 0.0)
+            self.events.append(PeerEvent(now, "watchdog", "no setpoint for 500 ms: levelling, hovering"))
+
+    def _crash(self, now: float, why: str) -> None:
+        self.crashed = True
+        self.world.land(5.0)  # a fall
+        self.events.append(PeerEvent(now, "crash", why))
+
+    # -- packets -----------------------------------------------------------
+    def _receive(self) -> None:
+        while True:
+            try:
+                data, addr = self.sock.recvfrom(256)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:  # e.g. an ICMP error from a client that went away
+                return
+            if self.faults.loss and self.rng.random() < self.faults.loss:
+                continue
+            if self.faults.latency_ms:
+                self._order += 1
+                heapq.heappush(self._in, (self.clock.now() + self.faults.latency_ms / 1000.0, self._order, data, addr))
+            else:
+                self._handle(data, addr)
+
+    def _send(self, port: int, channel: int, payload: bytes) -> None:
+        if len(payload) > crtp.MAX_PAYLOAD:
+            raise ValueError(f"CRTP payload of {len(payload)} bytes")
+        data = bytes([crtp.header(port, channel)]) + payload
+        if self.faults.latency_ms:
+            self._order += 1
+            heapq.heappush(self._out, (self.clock.now() + self.faults.latency_ms / 1000.0, self._order, data))
+        else:
+            self._transmit(data)
+
+    def _transmit(self, data: bytes) -> None:
+        if self.client is None or self.silent or self.dead:
+            return
+        if self.faults.loss and self.rng.random() < self.faults.loss:
+            return
+        try:
+            self.sock.sendto(data, self.client)
+            self.packets_out += 1
+        except OSError:
+            pass
+
+    def _handle(self, data: bytes, addr: Any) -> None:
+        if not data:
+            return
+        now = self.clock.now()
+        if self.client != addr:
+            self.client = addr
+            self.events.append(PeerEvent(now, "client", f"{addr[0]}:{addr[1]}"))
+        self.packets_in += 1
+        self.last_packet_in = now
+        if data[0] == 0xFF and len(data) == 1:  # null packet: a scan probe or a radio poll
+            if not (self.silent or self.dead):
+                try:
+                    self.sock.sendto(b"\xff", addr)
+                except OSError:
+                    pass
+            return
+        port, channel = crtp.split_header(data[0])
+        payload = data[1:]
+        handler = {
+            crtp.LINKCTRL: self._linkctrl, crtp.PLATFORM: self._platform, crtp.LOGGING: self._logging,
+            crtp.PARAM: self._param, crtp.MEM: self._mem, crtp.COMMANDER_GENERIC: self._commander_generic,
+            crtp.COMMANDER: self._commander_rpyt, crtp.SUPERVISOR: self._supervisor,
+        }.get(port)
+        if handler is not None and payload is not None:
+            try:
+                handler(channel, payload, now)
+            except (IndexError, struct.error):
+                self.events.append(PeerEvent(now, "bad packet", data.hex()))
+
+    def _linkctrl(self, channel: int, payload: bytes, now: float) -> None:
+        if channel == crtp.LINK_ECHO:
+            self._send(crtp.LINKCTRL, crtp.LINK_ECHO, payload)
+        elif channel == crtp.LINK_SOURCE:
+            self._send(crtp.LINKCTRL, crtp.LINK_SOURCE, crtp.LINK_MAGIC)
+            self._console(f"bt-seek cfsim: simulated Crazyflie 2.1, Flow + Multi-ranger + "
+                          f"{self.binding.variable.split('.')[0]} decks, seed {self.seed}\n")
+
+    def _console(self, text: str) -> None:
+        raw = text.encode()
+        for i in range(0, len(raw), crtp.MAX_PAYLOAD):
+            self._send(crtp.CONSOLE, 0, raw[i:i + crtp.MAX_PAYLOAD])
+
+    def _platform(self, channel: int, payload: bytes, now: float) -> None:
+        if channel == crtp.PLATFORM_VERSION:
+            if payload[0] == crtp.VERSION_GET_PROTOCOL:
+                self._send(crtp.PLATFORM, crtp.PLATFORM_VERSION, bytes([crtp.VERSION_GET_PROTOCOL,
+                                                                       crtp.PROTOCOL_VERSION]))
+            elif payload[0] == crtp.VERSION_GET_FIRMWARE:
+                self._send(crtp.PLATFORM, crtp.PLATFORM_VERSION, bytes([crtp.VERSION_GET_FIRMWARE]) + b"bt-seek-cfsim")
+
+    def _mem(self, channel: int, payload: bytes, now: float) -> None:
+        if channel == crtp.MEM_INFO and payload[0] == crtp.MEM_INFO_NUMBER:
+            self._send(crtp.MEM, crtp.MEM_INFO, bytes([crtp.MEM_INFO_NUMBER, 0]))  # no memories
+
+    # table of contents, shared by the log and param ports
+    def _toc(self, port: int, entries: list[Any], payload: bytes, type_id: Any) -> None:
+        cmd = payload[0]
+        if cmd == crtp.TOC_INFO_V2:
+            self._send(port, 0, struct.pack("<BHIBB", cmd, len(entries), crtp.toc_crc(entries),
+                                            crtp.LOG_MAX_BLOCKS, crtp.LOG_MAX_OPS))
+        elif cmd == crtp.TOC_ITEM_V2:
+            index = payload[1] | (payload[2] << 8)
+            if index < len(entries):
+                e = entries[index]
+                self._send(port, 0, struct.pack("<BHB", cmd, index, type_id(e)) + crtp.toc_name(e.group, e.name))
+
+    def _logging(self, channel: int, payload: bytes, now: float) -> None:
+        if channel == 0:
+            self._toc(crtp.LOGGING, self._log_vars, payload, lambda e: crtp.LOG_TYPES[e.ctype][0])
+            return
+        if channel != 1:
+            return
+        cmd = payload[0]
+        if cmd == crtp.LOG_RESET:
+            self._blocks.clear()
+            self._send(crtp.LOGGING, 1, bytes([cmd, 0, 0]))
+            return
+        ident = payload[1]
+        err = 0
+        if cmd in (crtp.LOG_CREATE_V2, crtp.LOG_APPEND_V2):
+            if cmd == crtp.LOG_CREATE_V2 and ident in self._blocks:
+                err = crtp.EEXIST
+            elif cmd == crtp.LOG_APPEND_V2 and ident not in self._blocks:
+                err = crtp.ENOENT
+            elif cmd == crtp.LOG_CREATE_V2 and len(self._blocks) >= crtp.LOG_MAX_BLOCKS:
+                err = crtp.ENOMEM
+            else:
+                block = self._blocks.get(ident) or crtp.LogBlock(ident)
+                items = list(block.items)
+                body = payload[2:]
+                for i in range(0, len(body) - 2, 3):
+                    fetch = body[i] & 0x0F
+                    var_id = body[i + 1] | (body[i + 2] << 8)
+                    if var_id >= len(self._log_vars) or fetch not in crtp.LOG_TYPE_BY_ID:
+                        err = crtp.ENOENT
+                        break
+                    items.append((fetch, self._log_vars[var_id]))
+                if not err:
+                    trial = crtp.LogBlock(ident, items)
+                    if trial.size() > crtp.LOG_MAX_DATA:
+                        err = crtp.E2BIG
+                    else:
+                        block.items = items
+                        self._blocks[ident] = block
+            self._send(crtp.LOGGING, 1, bytes([cmd, ident, err]))
+        elif cmd == crtp.LOG_START:
+            block = self._blocks.get(ident)
+            if block is None:
+                err = crtp.ENOENT
+            else:
+                block.period_ms = max(1, payload[2]) * 10
+                block.started = True
+                block.next_due = now
+            self._send(crtp.LOGGING, 1, bytes([cmd, ident, err]))
+        elif cmd == crtp.LOG_STOP:
+            block = self._blocks.get(ident)
+            if block is None:
+                err = crtp.ENOENT
+            else:
+                block.started = False
+            self._send(crtp.LOGGING, 1, bytes([cmd, ident, err]))
+        elif cmd == crtp.LOG_DELETE:
+            err = 0 if self._blocks.pop(ident, None) is not None else crtp.ENOENT
+            self._send(crtp.LOGGING, 1, bytes([cmd, ident, err]))
+        else:  # the v1 commands (255-entry tables) are not served: this peer speaks protocol 12
+            self._send(crtp.LOGGING, 1, bytes([cmd, ident, crtp.ENOEXEC]))
+
+    def _send_block(self, block: crtp.LogBlock, now: float) -> None:
+        if self._sensor_stalled and any(v.full == self.binding.variable for _, v in block.items):
+            return
+        ms = int(now * 1000) & 0xFFFFFF
+        body = bytearray([block.ident, ms & 0xFF, (ms >> 8) & 0xFF, (ms >> 16) & 0xFF])
+        for fetch, var in block.items:
+            body += crtp.pack_value(crtp.LOG_TYPE_BY_ID[fetch][1], var.read())
+        self._send(crtp.LOGGING, 2, bytes(body))
+
+    def _param(self, channel: int, payload: bytes, now: float) -> None:
+        if channel == crtp.PARAM_TOC:
+            self._toc(crtp.PARAM, self._params, payload,
+                      lambda e: crtp.PARAM_TYPES[e.ctype][0] | (crtp.PARAM_READ_ONLY if e.read_only else 0))
+            return
+        if channel == crtp.PARAM_MISC:
+            if payload[0] == crtp.MISC_SETBYNAME:
+                group, name, rest = payload[1:].split(b"\x00", 2)
+                target = next((p for p in self._params if p.group == group.decode() and p.name == name.decode()),
+                              None)
+                err = crtp.ENOENT if target is None else (crtp.EEXIST if target.read_only else 0)
+                if target is not None and not target.read_only:
+                    self._write_param(target, struct.unpack(crtp.PARAM_TYPES[target.ctype][1], rest[1:])[0])
+                self._send(crtp.PARAM, crtp.PARAM_MISC, payload[:1] + group + b"\x00" + name + b"\x00" + bytes([err]))
+            return
+        index = payload[0] | (payload[1] << 8)
+        if index >= len(self._params):
+            if channel == crtp.PARAM_READ:
+                self._send(crtp.PARAM, crtp.PARAM_READ, payload[:2] + bytes([crtp.ENOENT]))
+            return
+        p = self._params[index]
+        fmt = crtp.PARAM_TYPES[p.ctype][1]
+        if channel == crtp.PARAM_READ:
+            self._send(crtp.PARAM, crtp.PARAM_READ, payload[:2] + b"\x00" + crtp.pack_value(fmt, p.value))
+        elif channel == crtp.PARAM_WRITE:
+            if not p.read_only:
+                self._write_param(p, struct.unpack(fmt, payload[2:2 + struct.calcsize(fmt)])[0])
+            self._send(crtp.PARAM, crtp.PARAM_WRITE, payload[:2] + crtp.pack_value(fmt, p.value))
+
+    def _write_param(self, p: crtp.ParamVar, value: float) -> None:
+        p.value = value
+        self.events.append(PeerEvent(self.clock.now(), "param", f"{p.full}={value}"))
+        if p.on_write is not None:
+            p.on_write(value)
+
+    def _supervisor(self, channel: int, payload: bytes, now: float) -> None:
+        cmd = payload[0]
+        if channel == crtp.SUP_INFO and cmd == crtp.SUP_GET_STATE:
+            self._send(crtp.SUPERVISOR, crtp.SUP_INFO, bytes([0x80 | cmd]) + struct.pack("<H", self.supervisor_bits()))
+        elif channel == crtp.SUP_COMMAND:
+            if cmd == crtp.SUP_ARM:
+                self._send(crtp.SUPERVISOR, crtp.SUP_COMMAND, bytes([0x80 | cmd, 1, 1]))
+            elif cmd == crtp.SUP_RECOVER:
+                ok = self.crashed and self.world.landed
+                if ok:
+                    self.crashed = False
+                    self.events.append(PeerEvent(now, "recovered"))
+                self._send(crtp.SUPERVISOR, crtp.SUP_COMMAND, bytes([0x80 | cmd, 1, int(not self.crashed)]))
+            elif cmd == crtp.SUP_EMERGENCY_STOP:
+                if not self.world.landed:
+                    self._crash(now, "emergency stop")
+
+    def _commander_rpyt(self, channel: int, payload: bytes, now: float) -> None:
+        roll, pitch, yawrate, thrust = struct.unpack("<fffH", payload[:14])
+        self._setpoint(Setpoint(now, "rpyt", 0.0, 0.0, yawrate, 0.0), thrust=thrust)
+
+    def _commander_generic(self, channel: int, payload: bytes, now: float) -> None:
+        if channel == 1:  # meta commands
+            if payload[0] == crtp.META_NOTIFY_SETPOINT_STOP:
+                self._record_sp(Setpoint(now, "notify_stop"))
+                self._stopped_motors = True  # hands over to the high-level commander: no watchdog
+            return
+        kind = payload[0]
+        if kind == crtp.SP_STOP:
+            self._setpoint(Setpoint(now, "stop"))
+        elif kind == crtp.SP_HOVER:
+            vx, vy, yawrate, z = struct.unpack("<ffff", payload[1:17])
+            self._setpoint(Setpoint(now, "hover", vx, vy, yawrate, z))
+        elif kind == crtp.SP_VELOCITY_WORLD:
+            vx, vy, vz, yawrate = struct.unpack("<ffff", payload[1:17])
+            yaw = math.radians(self._estimate()[3])  # world frame -> body frame
+            bx = math.cos(yaw) * vx + math.sin(yaw) * vy
+            by = -math.sin(yaw) * vx + math.cos(yaw) * vy
+            z = self.world.pose().z + vz * 0.1
+            self._setpoint(Setpoint(now, "velocity_world", bx, by, yawrate, z))
+        else:
+            self._record_sp(Setpoint(now, f"type {kind} (not simulated)"))
+
+    def _record_sp(self, sp: Setpoint) -> None:
+        self.setpoints.append(sp)
+
+    def _setpoint(self, sp: Setpoint, thrust: int | None = None) -> None:
+        prev = self._last_sp
+        fresh = prev is not None and sp.t - prev.t < SETPOINT_LEVEL_S
+        self._sp_stream = self._sp_stream + 1 if fresh else 1
+        self._last_sp = sp
+        self._levelled = False
+        self._record_sp(sp)
+        w = self.world
+        if self.crashed:
+            return
+        if sp.kind == "rpyt":
+            if thrust == 0 and not w.landed:  # motors off in the air
+                self._motors_off(sp.t)
+            return
+        if sp.kind == "stop":
+            if not w.landed:
+                self._motors_off(sp.t)
+            return
+        self._stopped_motors = False
+        if w.landed:
+            if sp.z > 0.05 and self._sp_stream >= 2:
+                w.take_off(sp.z, CLIMB_RATE)
+                self._z_target = sp.z
+                self.take_offs += 1
+                if self.first_take_off is None:
+                    self.first_take_off = sp.t
+                self.events.append(PeerEvent(sp.t, "take-off", f"to {sp.z:.2f} m"))
+                w.set_velocity(sp.vx, sp.vy, math.radians(sp.yaw_rate))
+            return
+        if sp.z < 0.03:
+            if self._z_target >= 0.03:
+                w.land(CLIMB_RATE)
+                self.events.append(PeerEvent(sp.t, "landing"))
+            self._z_target = sp.z
+            return
+        if abs(sp.z - self._z_target) > 0.002:
+            w.take_off(sp.z, CLIMB_RATE)  # follow the commanded height
+            self._z_target = sp.z
+        w.set_velocity(sp.vx, sp.vy, math.radians(sp.yaw_rate))
+
+    def _motors_off(self, now: float) -> None:
+        if self.world.pose().z > 0.1:
+            self._crash(now, f"motors stopped at {self.world.pose().z:.2f} m")
+        else:
+            self.world.land(5.0)
+            self.events.append(PeerEvent(now, "motors off", "on the ground"))
+
+    # -- the end -----------------------------------------------------------
+    def stop(self) -> None:
+        self.stopped = True
+
+    def close(self) -> None:
+        if not self.dead:
+            try:
+                self.sock.close()
+            except OSError:
+                pass
+
+    def report(self) -> dict[str, Any]:
+        """What happened, with the ground truth that only the simulation knows."""
+        truth = self.world.ground_truth()
+        return {
+            "uri": f"udp://{self.host}:{self.port}",
+            "seed": self.seed,
+            "take_offs": self.take_offs,
+            "crashed": self.crashed,
+            "landed": self.world.landed,
+            "flight_time_s": self.flight_time,
+            "final": {"x": truth.x, "y": truth.y} if truth else None,
+            "source": list(truth.source) if truth else None,
+            "distance_to_source_m": truth.distance_to_source if truth else None,
+            "success_radius_m": truth.success_radius if truth else None,
+            "collisions": truth.collisions if truth else None,
+            "packets_in": self.packets_in,
+            "packets_out": self.packets_out,
+            "setpoints": len(self.setpoints),
+            "events": [{"t": e.t, "kind": e.kind, "detail": e.detail} for e in self.events],
+        }
+
+    def write_record(self, folder: Path) -> None:
+        import csv
+        import json
+
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = folder / ".peer.json.tmp"
+        tmp.write_text(json.dumps(self.report(), indent=2) + "\n")
+        tmp.replace(folder / "peer.json")
+        with open(folder / "setpoints.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(("t", "kind", "vx", "vy", "yaw_rate_deg_s", "z"))
+            for sp in self.setpoints:
+                w.writerow((f"{sp.t:.4f}", sp.kind, f"{sp.vx:.4f}", f"{sp.vy:.4f}", f"{sp.yaw_rate:.3f}", f"{sp.z:.4f}"))
+
+
+def peer_for_tree(tree: str | Path, *, seed: int | None = None, overrides: list[str] | None = None,
+                  scenario: str | None = None, **kwargs: Any) -> CrazyfliePeer:
+    """A peer flying in the simulated world that ``tree``'s scenario describes, with its sensor deck."""
+    tf = load_tree_file(tree, overrides=overrides, world="sim", seed=seed, scenario=scenario)
+    sensor = make_sensor(tf)
+    binding = sensor.binding("crazyflie")
+    world = make_world(tf, sensor=sensor)
+    return CrazyfliePeer(world, binding, sensor_rate_hz=sensor.rate_hz, seed=tf.run["seed"], **kwargs)

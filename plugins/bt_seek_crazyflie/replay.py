@@ -1,0 +1,154 @@
+"""The ``replay`` world: a recorded flight fed through a tree, without flying.
+
+``bt-seek run trees/heat.yaml --world replay --log DIR`` plays back a flight log
+(the authors' layout, a bt-seek Crazyflie record's ``flight/`` folder, or any
+bt-seek run record's ``trajectory.csv``): pose, beams and sensor readings come
+from the recording at each tick's time, and the tree's commands move nothing.
+What the tree decided is compared with what was recorded: the record gets
+``replay.csv``, one line per recorded decision with the tree's action at that
+moment beside it.
+
+Replays run on a simulated clock, so they are deterministic and fast.
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bt_seek import BtSeekError, LogBinding, Param, Pose, SignalSample, SimClock, World
+
+from .flightlog import ACTION_NAMES, Flight, read_flight, read_trajectory
+
+
+class ReplayWorld(World):
+    """Plays a recorded flight back through the tree."""
+
+    kind = "crazyflie"  # the sensor's Crazyflie binding names its log file
+    description = "a recorded flight played back through the tree (--log DIR); compares decisions"
+    params = (
+        Param("log", str, None, optional=True,
+              description="the flight folder: authors' layout, a record's flight/, or a record with trajectory.csv"),
+        Param("airborne_fraction", float, 0.8, min=0.1, max=1.0,
+              description="with no recorded decisions: the drone counts as flying once this fraction of its "
+                          "median height is reached (otherwise at the first recorded decision)"),
+    )
+
+    def __init__(self, *, options: dict[str, Any], scenario: Any, sensor: Any, seed: int) -> None:
+        super().__init__(options=options, scenario=scenario, sensor=sensor, seed=seed)
+        if not options["log"]:
+            raise BtSeekError("the replay world needs a recorded flight: --log DIR (or --set world.log=DIR)")
+        path = Path(options["log"])
+        binding: LogBinding = sensor.binding("crazyflie")
+        if (path / "trajectory.csv").exists() and not (path / "flight" / "pos.csv").exists():
+            self.flight: Flight = read_trajectory(path)
+        else:
+            self.flight = read_flight(path, binding.csv)
+        self.clock = SimClock()
+        f = self.flight
+        z = f.pos[:, 3]
+        airborne = z[z > 0.05]
+        h = float(np.median(airborne)) if len(airborne) else 0.0
+        above = np.nonzero(z >= options["airborne_fraction"] * h)[0] if h > 0 else np.array([], dtype=int)
+        self.t_airborne = float(f.pos[above[0], 0]) if len(above) else 0.0
+        if len(f.actions):  # line the tree's first decision up with the recorded first decision
+            self.t_airborne = float(f.actions[0, 0])
+        self._mode = "landed"
+        self._ticks: list[tuple[float, str]] = []
+        self._out: Path | None = None
+        for note in f.notes:
+            sys.stderr.write(f"bt-seek: replay: {note}\n")
+
+    # commands move nothing: the flight was flown already
+    def take_off(self, height: float, velocity: float) -> None:
+        if self._mode == "landed" and not self._over():
+            self._mode = "climbing"
+
+    def land(self, velocity: float) -> None:
+        self._mode = "landed"
+
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        pass
+
+    def _over(self) -> bool:
+        return self.clock.now() > self.flight.duration
+
+    def _row(self, a: np.ndarray) -> int:
+        return int(np.searchsorted(a[:, 0], self.clock.now() + 1e-9, side="right")) - 1
+
+    def pose(self) -> Pose:
+        f, t = self.flight, self.clock.now()
+        x, y, z = (float(np.interp(t, f.pos[:, 0], f.pos[:, i])) for i in (1, 2, 3))
+        yaw = 0.0
+        if f.yaw is not None and len(f.yaw):
+            i = self._row(f.yaw)
+            yaw = float(f.yaw[max(i, 0), 1])
+        return Pose(x, y, z, yaw)
+
+    def ranges(self) -> dict[str, float | None]:
+        f = self.flight
+        i = self._row(f.ranges) if len(f.ranges) else -1
+        if i < 0:
+            return {"front": None, "back": None, "left": None, "right": None, "up": None}
+        left, front, right, back = (None if not np.isfinite(v) or v >= 8.0 else float(v) for v in f.ranges[i, 1:])
+        return {"front": front, "back": back, "left": left, "right": right, "up": None}
+
+    def signal(self) -> SignalSample | None:
+        i = self._row(self.flight.sensor)
+        if i < 0:
+            return None
+        return SignalSample(float(self.flight.sensor[i, 1]), float(self.flight.sensor[i, 0]), i)
+
+    @property
+    def flying(self) -> bool:
+        return self._mode == "flying"
+
+    @property
+    def landed(self) -> bool:
+        return self._mode == "landed"
+
+    def advance(self, until: float) -> None:
+        self.clock.wait_until(until)
+        if self._mode == "climbing" and self.clock.now() >= self.t_airborne:
+            self._mode = "flying"
+        if self._over():
+            self._mode = "landed"  # the recording ends: so does the flight
+
+    def record_flight(self, folder: Any) -> None:
+        self._out = Path(folder).parent / "replay.csv"
+
+    def observe(self, t: float, action: str) -> None:
+        self._ticks.append((t, action))
+
+    def comparison(self) -> list[tuple[float, str, str]]:
+        """Per recorded decision: (time s, recorded action, the tree's action at that time)."""
+        times = np.array([t for t, _ in self._ticks])
+        out = []
+        for t, code in self.flight.actions:
+            i = int(np.searchsorted(times, t + 1e-3, side="right")) - 1  # the tick at t (times are rounded)
+            tree = self._ticks[i][1] if i >= 0 else ""
+            out.append((float(t), ACTION_NAMES.get(int(code), str(int(code))), tree))
+        return out
+
+    def static_scene(self) -> dict[str, Any]:
+        return {"replay_of": str(self.flight.folder)}
+
+    def close(self) -> None:
+        rows = self.comparison()
+        if self._out is not None:
+            tmp = self._out.with_suffix(".tmp")
+            with open(tmp, "w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(("t_ms", "t_s", "recorded", "tree", "agree"))
+                for t, rec, tree in rows:
+                    w.writerow((int(round(t * 1000)) + self.flight.t0_ms, f"{t:.3f}", rec, tree, int(rec == tree)))
+            tmp.replace(self._out)
+        judged = [(r, tr) for _, r, tr in rows if tr]
+        if judged:
+            agree = sum(r == tr for r, tr in judged)
+            sys.stderr.write(f"bt-seek: replay: the tree agreed with {agree} of {len(judged)} recorded decisions"
+                             f"{f' (see {self._out})' if self._out else ''}\n")

@@ -1,0 +1,404 @@
+"""The ``crazyflie`` world: a real Crazyflie 2.1 through cflib.
+
+The tree file the simulation runs flies here unchanged. The world connects with
+cflib (any URI cflib supports: ``radio://0/80/2M/E7E7E7E7E7``, ``udp://127.0.0.1:19850``,
+``usb://0``), checks the decks the run needs, logs the state estimate, the
+Multi-ranger and the sensor deck's variable, and flies by MotionCommander-style
+hover setpoints (body-frame velocity, yaw rate, height) that it sends without
+ever blocking the tick loop.
+
+It keeps the drone safe on its own, because cflib does not: ``open_link`` waits
+forever on a silent peer and nothing in cflib notices a UDP peer that goes
+quiet. So there is a connect timeout and a link watchdog, and on link loss,
+stale sensor data, a low battery, Ctrl-C or SIGTERM, or an exception anywhere in
+the tree, the run stops and the drone lands (:meth:`CrazyflieWorld.close`, which
+the runner always calls).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+from bt_seek import BtSeekError, LogBinding, Param, Pose, SignalSample, WallClock, World, WorldFault
+
+from .flightlog import FlightLogWriter
+
+DEFAULT_URI = "radio://0/80/2M/E7E7E7E7E7"
+REQUIRED_DECKS = (("deck.bcFlow2", "Flow deck v2"), ("deck.bcMultiranger", "Multi-ranger deck"))
+RANGE_VARS = ("front", "back", "left", "right", "up")
+
+
+def _cflib() -> Any:
+    try:
+        import cflib.crtp  # noqa: F401
+        from cflib.crazyflie import Crazyflie
+        from cflib.crazyflie.log import LogConfig
+    except ImportError:
+        raise BtSeekError("the crazyflie world needs cflib: pip install 'bt-seek[crazyflie]'") from None
+    return cflib, Crazyflie, LogConfig
+
+
+class CrazyflieWorld(World):
+    """A Crazyflie 2.1 with the Flow and Multi-ranger decks and one sensor deck, driven through cflib."""
+
+    kind = "crazyflie"
+    description = "a real Crazyflie 2.1 through cflib (Flow, Multi-ranger and a sensor deck)"
+    params = (
+        Param("uri", str, DEFAULT_URI, description="cflib URI of the drone (--uri sets it)"),
+        Param("connect_timeout", float, 10.0, unit="s", min=0.1, max=120.0,
+              description="give up connecting (and downloading the tables) after this long"),
+        Param("link_timeout", float, 1.0, unit="s", min=0.05, max=10.0,
+              description="no log data for this long: the link is lost, land"),
+        Param("sensor_timeout", float, 3.0, unit="s", min=0.1, max=60.0,
+              description="no new sensor reading for this long: stale sensor, land"),
+        Param("min_vbat", float, 3.1, unit="V", min=0.0, max=4.2,
+              description="battery voltage (averaged over 1 s) under which the run stops and lands"),
+        Param("check_decks", bool, True, description="refuse to fly unless the Flow, Multi-ranger and sensor decks are found"),
+        Param("setpoint_hz", float, 20.0, unit="Hz", min=5.0, max=200.0,
+              description="hover setpoints are resent at least this often"),
+        Param("state_period_ms", int, 10, unit="ms", min=10, max=2500, description="state estimate log period"),
+        Param("range_period_ms", int, 20, unit="ms", min=10, max=2500, description="Multi-ranger log period"),
+        Param("land_velocity", float, 0.3, unit="m/s", min=0.05, max=2.0,
+              description="descent speed of a fail-safe landing"),
+        Param("reset_estimator", bool, True, description="reset the Kalman estimator before flying"),
+    )
+
+    def __init__(self, *, options: dict[str, Any], scenario: Any, sensor: Any, seed: int) -> None:
+        super().__init__(options=options, scenario=scenario, sensor=sensor, seed=seed)
+        self.binding: LogBinding = sensor.binding("crazyflie")
+        self.uri = options["uri"]
+        self.clock = WallClock()
+        self._lock = threading.Lock()
+        self._fault: str | None = None
+        self._closed = False
+        self._pose = Pose(0.0, 0.0, 0.0, 0.0)
+        self._ranges: dict[str, float | None] = {d: None for d in RANGE_VARS}
+        self._sample: SignalSample | None = None
+        self._seq = 0
+        self._vbat: list[tuple[float, float]] = []
+        self._last_log = self._last_sensor = None
+        self._cf_t: tuple[float, int] | None = None  # (our time, the drone's log ms) of the latest packet
+        self._mode = "landed"  # landed | climbing | flying | landing
+        self._cmd = [0.0, 0.0, 0.0]  # vx, vy (m/s, body), yaw rate (deg/s, CCW)
+        self._z_from = self._z_to = 0.0
+        self._z_t0 = 0.0
+        self._z_rate = 0.3
+        self._last_sent = -1.0
+        self._ramp_done_at: float | None = None
+        self.sent: list[tuple[float, tuple[float, float, float, float]]] = []  # (time, setpoint) for benchmarks
+        self._writer: FlightLogWriter | None = None
+        self._connect()
+
+    # -- connection ----------------------------------------------------------
+    def _connect(self) -> None:
+        cflib, Crazyflie, LogConfig = _cflib()
+        import logging
+
+        if not logging.getLogger("cflib").handlers and logging.getLogger().level > logging.DEBUG:
+            # cflib logs a failed connection with its traceback; the fault below says it in one line
+            logging.getLogger("cflib").setLevel(logging.CRITICAL)
+        cflib.crtp.init_drivers()
+        cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "bt-seek" / "cflib-toc"
+        try:
+            cache.mkdir(parents=True, exist_ok=True)
+            rw_cache = str(cache)
+        except OSError:
+            rw_cache = None
+        self.cf = cf = Crazyflie(rw_cache=rw_cache)
+        done = threading.Event()
+        failure: list[str] = []
+        cf.fully_connected.add_callback(lambda uri: done.set())
+        cf.connection_failed.add_callback(lambda uri, msg: (failure.append(msg.splitlines()[0]), done.set()))
+        cf.connection_lost.add_callback(lambda uri, msg: self._set_fault(f"link to {uri} lost: {msg.splitlines()[0]}"))
+        cf.open_link(self.uri)
+        t_end = self.clock.now() + self.options["connect_timeout"]
+        while not done.is_set() and self.clock.now() < t_end:
+            done.wait(0.05)
+        if failure or not done.is_set():
+            why = failure[0] if failure else (f"no answer within {self.options['connect_timeout']:g} s "
+                                              "(is it switched on, the radio plugged in, the URI right?)")
+            self._drop_link(wait=False)
+            raise WorldFault(f"crazyflie {self.uri}: cannot connect: {why}")
+        try:
+            self._check_decks()
+            self._start_logs(LogConfig)
+            if self.options["reset_estimator"] and self._has_param("kalman.resetEstimation"):
+                cf.param.set_value("kalman.resetEstimation", "1")
+                self.clock.wait_until(self.clock.now() + 0.1)
+                cf.param.set_value("kalman.resetEstimation", "0")
+            self._wait_for_data()
+        except BaseException:
+            self._drop_link(wait=False)
+            raise
+        self._mode = "landed"
+
+    def _has_param(self, name: str) -> bool:
+        group, _, var = name.partition(".")
+        return self.cf.param.toc.get_element(group, var) is not None
+
+    def _check_decks(self) -> None:
+        decks = list(REQUIRED_DECKS)
+        if self.binding.deck:
+            decks.append((self.binding.deck, f"{type(self.sensor).__name__.lower()} sensor deck"))
+        if not self.options["check_decks"]:
+            return
+        missing = []
+        for param, what in decks:
+            if not self._has_param(param) or str(self.cf.param.get_value(param)) not in ("1",):
+                missing.append(f"{what} ({param})")
+        if missing:
+            raise WorldFault(f"crazyflie {self.uri}: refusing to take off: not attached: {', '.join(missing)} "
+                             "(world.check_decks=false skips this check)")
+
+    def _start_logs(self, LogConfig: Any) -> None:
+        toc = self.cf.log.toc
+        wanted = {"stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw", "pm.vbat",
+                  *(f"range.{d}" for d in RANGE_VARS), self.binding.variable}
+        absent = sorted(v for v in wanted if toc.get_element_by_complete_name(v) is None)
+        if absent:
+            raise WorldFault(f"crazyflie {self.uri}: the firmware logs no {', '.join(absent)} "
+                             "(is the deck's driver built into the firmware?)")
+        o = self.options
+        state = LogConfig("bt-seek state", o["state_period_ms"])
+        for v in ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw", "pm.vbat"):
+            state.add_variable(v, "float")
+        ranges = LogConfig("bt-seek ranges", o["range_period_ms"])
+        for d in RANGE_VARS:
+            ranges.add_variable(f"range.{d}", "uint16_t")
+        period = max(10, min(2500, int(round(1000.0 / self.sensor.rate_hz / 10.0)) * 10))
+        sensor = LogConfig("bt-seek sensor", period)
+        sensor.add_variable(self.binding.variable, self.binding.ctype)
+        for conf, cb in ((state, self._on_state), (ranges, self._on_ranges), (sensor, self._on_sensor)):
+            try:
+                self.cf.log.add_config(conf)
+            except (KeyError, AttributeError) as exc:
+                raise WorldFault(f"crazyflie {self.uri}: cannot log {conf.name}: {exc}") from None
+            conf.data_received_cb.add_callback(cb)
+            conf.error_cb.add_callback(lambda c, msg: self._set_fault(f"log block {c.name}: {msg}"))
+            conf.start()
+
+    def _wait_for_data(self) -> None:
+        t_end = self.clock.now() + self.options["connect_timeout"]
+        while self.clock.now() < t_end:
+            if self._last_log is not None and self._sample is not None and self._vbat:
+                return
+            self._check_faults()
+            self.clock.wait_until(self.clock.now() + 0.02)
+        raise WorldFault(f"crazyflie {self.uri}: connected, but the log blocks never started")
+
+    # -- log callbacks (cflib's thread) --------------------------------------
+    def _stamp(self, timestamp: int) -> float:
+        now = self.clock.now()
+        self._last_log = now
+        self._cf_t = (now, timestamp)
+        return now
+
+    def _on_state(self, timestamp: int, data: dict[str, float], conf: Any) -> None:
+        now = self._stamp(timestamp)
+        self._pose = Pose(data["stateEstimate.x"], data["stateEstimate.y"], data["stateEstimate.z"],
+                          math.radians(data["stateEstimate.yaw"]))
+        with self._lock:
+            self._vbat.append((now, data["pm.vbat"]))
+            while self._vbat and self._vbat[0][0] < now - 1.0:
+                self._vbat.pop(0)
+        if self._writer is not None:
+            self._writer.pos(timestamp, self._pose)
+
+    def _on_ranges(self, timestamp: int, data: dict[str, float], conf: Any) -> None:
+        self._stamp(timestamp)
+        self._ranges = {d: (None if data[f"range.{d}"] >= 8000 else data[f"range.{d}"] / 1000.0) for d in RANGE_VARS}
+        if self._writer is not None:
+            self._writer.ranges(timestamp, {d: data[f"range.{d}"] for d in RANGE_VARS})
+
+    def _on_sensor(self, timestamp: int, data: dict[str, float], conf: Any) -> None:
+        now = self._stamp(timestamp)
+        value = data[self.binding.variable] * self.binding.scale
+        self._seq += 1
+        self._sample = SignalSample(value, now, self._seq)
+        self._last_sensor = now
+        if self._writer is not None:
+            self._writer.sensor(timestamp, value)
+
+    def _set_fault(self, message: str) -> None:
+        if self._fault is None and not self._closed:
+            self._fault = message
+
+    # -- commands ---------------------------------------------------------------
+    def take_off(self, height: float, velocity: float) -> None:
+        self._check_faults()
+        now = self.clock.now()
+        self._ramp(now, height, velocity)
+        self._mode = "climbing"
+        self._send(now)
+
+    def land(self, velocity: float) -> None:
+        if self._mode == "landed":
+            return
+        now = self.clock.now()
+        self._cmd = [0.0, 0.0, 0.0]
+        self._ramp(now, 0.0, velocity)
+        self._mode = "landing"
+        self._send(now)
+
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        if self._mode not in ("climbing", "flying"):
+            return
+        cmd = [vx, vy, math.degrees(yaw_rate)]
+        if cmd != self._cmd:
+            self._cmd = cmd
+            self._send(self.clock.now())  # at once: the tick-to-setpoint latency is one UDP send
+
+    def _ramp(self, now: float, target: float, rate: float) -> None:
+        self._z_from = self._z_now(now)
+        self._z_to = target
+        self._z_rate = max(rate, 1e-3)
+        self._z_t0 = now
+        self._ramp_done_at = None
+
+    def _z_now(self, now: float) -> float:
+        dz = self._z_to - self._z_from
+        step = self._z_rate * (now - self._z_t0)
+        return self._z_to if abs(dz) <= step else self._z_from + math.copysign(step, dz)
+
+    def _send(self, now: float) -> None:
+        if self._mode == "landed" or self.cf.link is None:
+            return
+        sp = (self._cmd[0], self._cmd[1], self._cmd[2], self._z_now(now))
+        self.cf.commander.send_hover_setpoint(*sp)
+        self._last_sent = now
+        self.sent.append((now, sp))
+        if len(self.sent) > 100_000:
+            del self.sent[:50_000]
+
+    def _motors_off(self) -> None:
+        if self.cf.link is not None:
+            self.cf.commander.send_stop_setpoint()
+            # hand over to the high-level commander so the firmware's setpoint watchdog does not fire
+            self.cf.commander.send_notify_setpoint_stop()
+
+    # -- perception ---------------------------------------------------------------
+    def pose(self) -> Pose:
+        return self._pose
+
+    def ranges(self) -> dict[str, float | None]:
+        return dict(self._ranges)
+
+    def signal(self) -> SignalSample | None:
+        return self._sample
+
+    @property
+    def flying(self) -> bool:
+        return self._mode == "flying"
+
+    @property
+    def landed(self) -> bool:
+        return self._mode == "landed"
+
+    # -- time -----------------------------------------------------------------------
+    def advance(self, until: float) -> None:
+        """Wait (really) until ``until``, resending the setpoint and watching the link, sensor and battery."""
+        period = 1.0 / self.options["setpoint_hz"]
+        while True:
+            now = self.clock.now()
+            self._check_faults(now)
+            self._update_mode(now)
+            if self._mode != "landed" and now - self._last_sent >= period:
+                self._send(now)
+            if now >= until:
+                return
+            self.clock.wait_until(min(until, self._last_sent + period if self._mode != "landed" else until))
+
+    def _update_mode(self, now: float) -> None:
+        z_sp = self._z_now(now)
+        if self._mode in ("climbing", "landing") and z_sp == self._z_to and self._ramp_done_at is None:
+            self._ramp_done_at = now
+        if self._mode == "climbing" and self._ramp_done_at is not None:
+            if self._pose.z >= 0.85 * self._z_to or now - self._ramp_done_at > 2.0:
+                self._mode = "flying"
+        elif self._mode == "landing" and self._ramp_done_at is not None:
+            if self._pose.z < 0.05 or now - self._ramp_done_at > 2.0:
+                self._motors_off()
+                self._mode = "landed"
+
+    def _check_faults(self, now: float | None = None) -> None:
+        now = self.clock.now() if now is None else now
+        o = self.options
+        if self._fault is None and self._last_log is not None and now - self._last_log > o["link_timeout"]:
+            self._fault = f"link to {self.uri} lost: no log data for {now - self._last_log:.1f} s"
+        if self._fault is None and self._last_sensor is not None and now - self._last_sensor > o["sensor_timeout"]:
+            self._fault = (f"stale sensor: no {self.binding.variable} reading for {now - self._last_sensor:.1f} s "
+                           f"(world.sensor_timeout={o['sensor_timeout']:g})")
+        if self._fault is None and self._vbat and now - self._vbat[0][0] > 0.5:
+            with self._lock:
+                mean = sum(v for _, v in self._vbat) / len(self._vbat)
+            if mean < o["min_vbat"]:
+                self._fault = f"battery low: {mean:.2f} V < {o['min_vbat']:.2f} V (world.min_vbat)"
+        if self._fault is not None:
+            raise WorldFault(self._fault)
+
+    # -- records ------------------------------------------------------------------
+    def record_flight(self, folder: Any) -> None:
+        self._writer = FlightLogWriter(Path(folder), self.binding.csv)
+
+    def observe(self, t: float, action: str) -> None:
+        if self._writer is not None and self._cf_t is not None:
+            ours, ms = self._cf_t
+            self._writer.action(int(ms + (self.clock.now() - ours) * 1000.0), action)
+
+    def static_scene(self) -> dict[str, Any]:
+        return {"uri": self.uri, "sensor_variable": self.binding.variable}
+
+    # -- the end: always down ------------------------------------------------------
+    def close(self) -> None:
+        """Stop, land and disconnect. Safe to call more than once and after any failure."""
+        if self._closed:
+            return
+        cf = getattr(self, "cf", None)
+        try:
+            if cf is not None and cf.link is not None and self._mode != "landed":
+                why = f" ({self._fault})" if self._fault else ""
+                sys.stderr.write(f"bt-seek: crazyflie: stopping and landing{why}\n")
+                self._fail_safe_land()
+        finally:
+            self._closed = True
+            if self._writer is not None:
+                self._writer.close()
+            self._drop_link()
+
+    def _fail_safe_land(self) -> None:
+        now = self.clock.now()
+        self._cmd = [0.0, 0.0, 0.0]
+        self._mode = "landing"
+        self._ramp(now, 0.0, self.options["land_velocity"])
+        self._send(now)  # the stop: zero velocity, at once
+        period = 1.0 / self.options["setpoint_hz"]
+        t_end = now + self._z_from / self.options["land_velocity"] + 0.5
+        while self.clock.now() < t_end and self.cf.link is not None:
+            self.clock.wait_until(self.clock.now() + period)
+            self._send(self.clock.now())
+            if self._pose.z < 0.03 and self._z_now(self.clock.now()) == 0.0:
+                break
+        self._motors_off()
+        self._mode = "landed"
+
+    def _drop_link(self, wait: bool = True) -> None:
+        """Close cflib's link; its threads take up to 2 s to notice, so a failure need not wait for them."""
+        cf = getattr(self, "cf", None)
+        if cf is None:
+            return
+
+        def close() -> None:
+            try:
+                cf.close_link()
+            except Exception:  # noqa: BLE001 - closing a dead link must not hide why it died
+                pass
+
+        if wait:
+            close()
+        else:
+            threading.Thread(target=close, name="bt-seek close link", daemon=True).start()

@@ -1,0 +1,397 @@
+"""The Crazyflie world, flown with the real cflib against the CRTP peer on loopback (udp://127.0.0.1)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+cflib = pytest.importorskip("cflib") if not os.environ.get("CI") else __import__("cflib")
+import cflib.crtp  # noqa: E402
+from cflib.crazyflie import Crazyflie  # noqa: E402
+from cflib.crazyflie.log import LogConfig  # noqa: E402
+from cflib.crazyflie.syncCrazyflie import SyncCrazyflie  # noqa: E402
+from cflib.crazyflie.syncLogger import SyncLogger  # noqa: E402
+from cflib.positioning.motion_commander import MotionCommander  # noqa: E402
+from cflib.utils.multiranger import Multiranger  # noqa: E402
+
+from bt_seek import SeekBehaviour, Status, WorldFault, load_tree_file  # noqa: E402
+from bt_seek.registry import Registry  # noqa: E402
+from bt_seek.runner import Runner, RunFault  # noqa: E402
+from bt_seek_crazyflie.peer import Faults, peer_for_tree  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+HEAT = ROOT / "trees" / "heat.yaml"
+BT_SEEK = [sys.executable, "-m", "bt_seek.cli"]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def drivers():
+    cflib.crtp.init_drivers()
+
+
+class Peer:
+    """A peer serving in a thread of this process, stopped at the end."""
+
+    def __init__(self, tree=HEAT, seed=5, faults=None, **kw):
+        self.peer = peer_for_tree(tree, seed=seed, port=0, faults=faults, **kw)
+        self.uri = f"udp://127.0.0.1:{self.peer.port}"
+        self.thread = threading.Thread(target=self.peer.serve, kwargs={"duration": 120}, daemon=True)
+        self.thread.start()
+
+    def close(self):
+        self.peer.stop()
+        self.thread.join(5)
+        assert not self.thread.is_alive()
+
+
+@pytest.fixture
+def peer():
+    p = Peer()
+    yield p
+    p.close()
+
+
+def connect(uri):
+    return SyncCrazyflie(uri, cf=Crazyflie(rw_cache=None))
+
+
+# -- cflib's ordinary API against the peer ---------------------------------------------------------
+
+def test_cflib_connects_reads_decks_and_parameters(peer):
+    with connect(peer.uri) as scf:
+        scf.wait_for_params()
+        cf = scf.cf
+        assert cf.platform.get_protocol_version() == 12
+        assert cf.param.get_value("deck.bcFlow2") == "1"
+        assert cf.param.get_value("deck.bcMultiranger") == "1"
+        assert cf.param.get_value("deck.bcHDC2010") == "1"
+        assert cf.log.toc.get_element_by_complete_name("HDC2010.temp").ctype == "float"
+        # write a parameter and see the peer's value change and cflib's copy follow
+        got = threading.Event()
+        cf.param.add_update_callback(group="stabilizer", name="estimator", cb=lambda name, value: got.set())
+        cf.param.set_value("stabilizer.estimator", 3)
+        assert got.wait(2)
+        assert cf.param.get_value("stabilizer.estimator") == "3"
+        assert next(p for p in peer.peer._params if p.full == "stabilizer.estimator").value == 3
+        with pytest.raises(AttributeError, match="read-only"):
+            cf.param.set_value("deck.bcFlow2", 0)
+        assert cf.supervisor.can_fly and not cf.supervisor.is_flying
+
+
+def test_sync_logger_streams_the_state_ranges_and_sensor_at_their_period(peer):
+    conf = LogConfig("test", 50)
+    for v in ("stateEstimate.x", "stateEstimate.yaw", "range.front", "HDC2010.temp", "pm.vbat"):
+        conf.add_variable(v)
+    with connect(peer.uri) as scf, SyncLogger(scf, conf) as logger:
+        entries = []
+        for ts, data, _ in logger:
+            entries.append((ts, data))
+            if len(entries) == 6:
+                break
+    steps = [b[0] - a[0] for a, b in zip(entries, entries[1:])]
+    assert all(40 <= s <= 80 for s in steps), steps  # the drone's own clock, in ms
+    data = entries[-1][1]
+    assert 10 < data["HDC2010.temp"] < 60 and 3.5 < data["pm.vbat"] < 4.3
+    assert 0 < data["range.front"] <= 8191
+
+
+def test_a_log_block_that_does_not_fit_is_refused_as_by_the_firmware(peer):
+    with connect(peer.uri) as scf:
+        conf = LogConfig("too big", 100)
+        for v in ("x", "y", "z", "yaw"):
+            conf.add_variable(f"stateEstimate.{v}", "float")
+        for v in ("roll", "pitch", "yaw"):
+            conf.add_variable(f"stabilizer.{v}", "float")
+        with pytest.raises(AttributeError, match="too large"):  # cflib checks 26 bytes itself
+            scf.cf.log.add_config(conf)
+        with pytest.raises(KeyError):
+            bad = LogConfig("unknown", 100)
+            bad.add_variable("nope.nothing")
+            scf.cf.log.add_config(bad)
+
+
+def test_motion_commander_and_multiranger_fly_the_simulated_drone(peer):
+    world = peer.peer.world
+    start = world.ground_truth()
+    with connect(peer.uri) as scf:
+        scf.wait_for_params()
+        with Multiranger(scf) as ranger, MotionCommander(scf, default_height=0.3) as mc:
+            assert abs(world.pose().z - 0.3) < 0.05 and not world.landed
+            mc.turn_left(90)
+            turned = world.ground_truth()
+            ranger_front = ranger.front
+            mc.forward(0.2, velocity=0.2)
+            moved = world.ground_truth()
+        assert world.landed
+    import math
+    dyaw = math.atan2(math.sin(turned.yaw - start.yaw), math.cos(turned.yaw - start.yaw))
+    assert abs(math.degrees(dyaw) - 90) < 8  # turn_left is counter-clockwise
+    assert ranger_front is None or 0 < ranger_front < 8
+    travelled = math.hypot(moved.x - turned.x, moved.y - turned.y)
+    assert 0.12 < travelled < 0.3 or moved.collisions > 0
+    kinds = [s.kind for s in peer.peer.setpoints]
+    assert "hover" in kinds and kinds[-2:] == ["stop", "notify_stop"] or kinds[-3:-1] == ["stop", "notify_stop"]
+    assert peer.peer.take_offs == 1 and not peer.peer.crashed
+
+
+def test_udp_scan_finds_a_peer_in_cflibs_port_range():
+    for port in range(19850, 19860):
+        try:
+            p = peer_for_tree(HEAT, seed=0, port=port)
+            break
+        except Exception:  # noqa: BLE001 - the port is taken by something else
+            continue
+    else:
+        pytest.skip("every port cflib scans is taken")
+    t = threading.Thread(target=p.serve, kwargs={"duration": 10}, daemon=True)
+    t.start()
+    try:
+        found = [uri for uri, _ in cflib.crtp.scan_interfaces() if uri.startswith("udp://")]
+        assert f"udp://127.0.0.1:{port}" in found
+    finally:
+        p.stop()
+        t.join(5)
+
+
+# -- the firmware's setpoint timeouts ------------------------------------------------------------
+
+def test_the_peer_levels_after_500_ms_and_cuts_after_2_s_without_setpoints(peer):
+    p = peer.peer
+    with connect(peer.uri) as scf:
+        cf = scf.cf
+        cf.commander.send_hover_setpoint(0, 0, 0, 0.3)  # one stray packet does not take off
+        time.sleep(0.7)
+        assert p.world.landed and p.take_offs == 0
+        for _ in range(30):  # a stream does
+            cf.commander.send_hover_setpoint(0.2, 0, 0, 0.3)
+            time.sleep(0.05)
+        assert p.take_offs == 1 and not p.world.landed
+        last = p.setpoints[-1].t
+        time.sleep(2.4)  # then silence
+        kinds = [e.kind for e in p.events]
+        assert "watchdog" in kinds and "crash" in kinds and p.crashed
+        level = next(e for e in p.events if e.kind == "watchdog")
+        cut = next(e for e in p.events if e.kind == "crash")
+        assert 0.5 <= level.t - last < 0.6 and 2.0 <= cut.t - last < 2.1
+        for _ in range(10):  # a crashed drone stays down until a recovery request
+            cf.commander.send_hover_setpoint(0, 0, 0, 0.3)
+            time.sleep(0.05)
+        assert p.take_offs == 1 and cf.supervisor.is_crashed
+
+
+# -- the world: connecting, and refusing ------------------------------------------------------
+
+def crazyflie_tree(uri, tree=HEAT, seed=5, extra=()):
+    return load_tree_file(tree, world="crazyflie", seed=seed,
+                          overrides=[f"world.uri={uri}", "world.connect_timeout=2", *extra])
+
+
+def test_a_silent_peer_times_out_instead_of_waiting_forever():
+    quiet = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    quiet.bind(("127.0.0.1", 0))
+    try:
+        t0 = time.monotonic()
+        with pytest.raises(WorldFault, match="cannot connect: no answer within 2 s"):
+            Runner(crazyflie_tree(f"udp://127.0.0.1:{quiet.getsockname()[1]}"))
+        assert time.monotonic() - t0 < 4
+    finally:
+        quiet.close()
+
+
+def test_nobody_listening_fails_at_once():
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    t0 = time.monotonic()
+    with pytest.raises(WorldFault, match="cannot connect"):
+        Runner(crazyflie_tree(f"udp://127.0.0.1:{port}"))
+    assert time.monotonic() - t0 < 1
+
+
+def test_a_missing_deck_refuses_take_off_with_the_decks_name():
+    p = Peer(faults=Faults(missing_decks=("deck.bcFlow2",)))
+    try:
+        with pytest.raises(WorldFault, match=r"refusing to take off: not attached: Flow deck v2 \(deck.bcFlow2\)"):
+            Runner(crazyflie_tree(p.uri))
+        assert p.peer.take_offs == 0
+    finally:
+        p.close()
+
+
+def test_a_missing_sensor_deck_is_named_too():
+    p = Peer(faults=Faults(missing_decks=("deck.bcHDC2010",)))
+    try:
+        with pytest.raises(WorldFault, match=r"heat sensor deck \(deck.bcHDC2010\)"):
+            Runner(crazyflie_tree(p.uri))
+    finally:
+        p.close()
+
+
+# -- fail-safes: every way a flight can go wrong ends in stop and land ----------------------------
+
+def fly_until_fault(tmp_path, faults, extra=(), reg=None, tree=HEAT):
+    p = Peer(tree=tree, faults=faults)
+    try:
+        tf = crazyflie_tree(p.uri, tree=tree, extra=["run.max_time=30", "world.link_timeout=0.5", *extra])
+        runner = Runner(tf, reg=reg, record_dir=tmp_path / "rec")
+        t0 = time.monotonic()
+        error = None
+        try:
+            runner.run(catch_sigint=False)
+        except (RunFault, RuntimeError) as exc:
+            error = exc
+        took = time.monotonic() - t0
+    finally:
+        p.close()
+    return p.peer, error, took
+
+
+def landing_after(peer, t_fault, within=1.0):
+    """The peer saw a stop (zero-velocity hover) and a descent to a stop setpoint within ``within`` s."""
+    after = [s for s in peer.setpoints if s.t >= t_fault]
+    hovers = [s for s in after if s.kind == "hover"]
+    first_stop = next(s for s in hovers if s.vx == 0 and s.vy == 0 and s.yaw_rate == 0)
+    assert first_stop.t - t_fault <= within, f"first stop {first_stop.t - t_fault:.2f} s after the fault"
+    descent = [s.z for s in hovers if s.t >= first_stop.t]
+    assert descent[-1] < 0.05 and all(b <= a + 1e-6 for a, b in zip(descent, descent[1:]))
+    assert any(s.kind == "stop" for s in after if s.t >= first_stop.t)
+    return first_stop.t - t_fault
+
+
+def fault_time(peer, detail):
+    return next(e.t for e in peer.events if e.kind == "fault" and e.detail == detail)
+
+
+def test_link_loss_stops_and_lands(tmp_path):
+    peer, error, _ = fly_until_fault(tmp_path, Faults(silent_after=3.0))
+    assert isinstance(error, RunFault) and "link to udp://127.0.0.1" in str(error) and "no log data" in str(error)
+    # the peer went quiet but still listens: it sees the stop within a second, then the descent
+    landing_after(peer, fault_time(peer, "silent"), within=1.0)
+    summary = json.loads((tmp_path / "rec" / "summary.json").read_text())
+    assert summary["outcome"] == "fault" and "lost" in summary["fault"]
+
+
+def test_a_peer_that_dies_ends_the_run_cleanly(tmp_path):
+    peer, error, took = fly_until_fault(tmp_path, Faults(die_after=3.0))
+    assert isinstance(error, RunFault) and "lost" in str(error)
+    assert took < 3.0 + 6.0  # take-off, 3 s, detection; no hang
+    assert (tmp_path / "rec" / "summary.json").exists()
+
+
+def test_stale_sensor_data_stops_and_lands(tmp_path):
+    peer, error, _ = fly_until_fault(tmp_path, Faults(sensor_stall_after=3.0), extra=["world.sensor_timeout=0.6"])
+    assert isinstance(error, RunFault) and "stale sensor: no HDC2010.temp reading" in str(error)
+    landing_after(peer, fault_time(peer, "sensor deck stalled"), within=1.0)
+    assert not peer.crashed and peer.world.landed
+
+
+def test_a_low_battery_stops_and_lands(tmp_path):
+    peer, error, _ = fly_until_fault(tmp_path, Faults(low_battery_after=3.0))
+    assert isinstance(error, RunFault)
+    assert re.fullmatch(r"battery low: [23]\.\d\d V < 3\.10 V \(world\.min_vbat\)", str(error)), str(error)
+    landing_after(peer, fault_time(peer, "battery low"), within=1.0)
+    assert not peer.crashed and peer.world.landed
+
+
+class Explodes(SeekBehaviour):
+    """Raises once it has been ticked for two seconds."""
+
+    def initialise(self) -> None:
+        self.n = getattr(self, "n", 0)
+
+    def update(self) -> Status:
+        self.n += 1
+        if self.n >= 20:
+            raise RuntimeError("boom in a behaviour")
+        return Status.RUNNING
+
+
+def test_an_exception_in_a_behaviour_stops_and_lands(tmp_path):
+    tree = tmp_path / "explodes.yaml"
+    tree.write_text("sensor: heat\nworld: sim\nscenario: {arena: [3, 3], start: [1, 1], source: [2, 2]}\n"
+                    "tree:\n  Sequence:\n    memory: true\n    children: [TakeOff, Explodes]\n")
+    reg = Registry()
+    reg.add("behaviour", "Explodes", Explodes)
+    peer, error, _ = fly_until_fault(tmp_path, Faults(), reg=reg, tree=tree)
+    assert isinstance(error, RuntimeError) and "boom" in str(error)
+    hovers = [s for s in peer.setpoints if s.kind == "hover"]
+    raised_at = hovers[-1].t  # the landing is the last thing the peer hears
+    assert [s.kind for s in peer.setpoints][-3:-1] == ["stop", "notify_stop"] or peer.setpoints[-2].kind == "stop"
+    assert hovers[-1].z < 0.05 and peer.world.landed and not peer.crashed and raised_at > 0
+
+
+def _serve(tmp_path, *args):
+    proc = subprocess.Popen([*BT_SEEK, "cfsim", str(HEAT), "--port", "0", "--out", str(tmp_path / "peer"), *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    line = proc.stdout.readline()
+    assert line.startswith("cfsim: serving udp://127.0.0.1:"), line + proc.stderr.read()
+    return proc, line.split()[2]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_and_sigterm_stop_and_land(tmp_path, sig):
+    peer, uri = _serve(tmp_path, "--seed", "5")
+    try:
+        run = subprocess.Popen([*BT_SEEK, "run", str(HEAT), "--seed", "5", "--world", "crazyflie", "--uri", uri,
+                                "--out", str(tmp_path / "rec"), "-q", "--no-rrd"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not (tmp_path / "rec" / "flight" / "action.csv").exists():
+            time.sleep(0.1)
+        time.sleep(4.0)  # flying by now
+        run.send_signal(sig)
+        out, err = run.communicate(timeout=15)
+        assert run.returncode == 130, err
+        assert "stopping and landing" in err and "interrupted" in err
+    finally:
+        peer.send_signal(signal.SIGTERM)
+        peer.communicate(timeout=10)
+    report = json.loads((tmp_path / "peer" / "peer.json").read_text())
+    assert report["take_offs"] == 1 and report["landed"] and not report["crashed"]
+    rows = list(csv.DictReader((tmp_path / "peer" / "setpoints.csv").open()))
+    assert [r["kind"] for r in rows if r["kind"] != "rpyt"][-2:] == ["stop", "notify_stop"]
+    summary = json.loads((tmp_path / "rec" / "summary.json").read_text())
+    assert summary["outcome"] == "interrupted"
+
+
+# -- the main job on the (simulated) drone -----------------------------------------------------------
+
+def test_the_heat_tree_finds_the_fire_flying_through_cflib(tmp_path):
+    """The simulation's own tree file, flown in real time through cflib and the peer."""
+    peer, uri = _serve(tmp_path, "--seed", "5", "--once")
+    try:
+        run = subprocess.run([*BT_SEEK, "run", str(HEAT), "--seed", "5", "--world", "crazyflie", "--uri", uri,
+                              "--max-time", "240", "--out", str(tmp_path / "rec"), "-q", "--no-rrd"],
+                             capture_output=True, text=True, cwd=ROOT, timeout=300)
+        assert run.returncode == 0, run.stderr
+        assert run.stdout.startswith("declared the source after"), run.stdout
+    finally:
+        out, err = peer.communicate(timeout=30)
+    report = json.loads((tmp_path / "peer" / "peer.json").read_text())
+    assert report["landed"] and not report["crashed"] and report["collisions"] == 0
+    assert report["distance_to_source_m"] <= report["success_radius_m"], report
+    # the flight is recorded in the authors' layout
+    flight = tmp_path / "rec" / "flight"
+    pos = (flight / "pos.csv").read_text().splitlines()
+    assert len(pos) > 100 * 20 and len(pos[0].split(",")) == 4
+    assert len((flight / "range.csv").read_text().splitlines()[0].split(",")) == 5
+    temps = (flight / "temp.csv").read_text().splitlines()
+    seconds = (int(temps[-1].split(",")[0]) - int(temps[0].split(",")[0])) / 1000
+    assert 4.5 <= (len(temps) - 1) / seconds <= 5.5  # the HDC2010 at 5 Hz
+    assert 80 <= (len(pos) - 1) / seconds <= 105  # the state estimate at 100 Hz
+    codes = {line.split(",")[1].strip() for line in (flight / "action.csv").read_text().splitlines()}
+    assert {"1", "2"} <= codes <= {"1", "2", "3"}
+    summary = json.loads((tmp_path / "rec" / "summary.json").read_text())
+    assert summary["world"] == "crazyflie" and summary["outcome"] == "declared"
