@@ -137,6 +137,11 @@ def check_sensor(cls: Any, options: dict[str, Any] | None = None, *, seed: int =
                     f"{type(exc).__name__}: {exc}; narrow the range or raise BtSeekError")
     report.checked.append("options")
 
+    # -- the Crazyflie binding (optional) ----------------------------------------------------------
+    if hasattr(sensor, "crazyflie_binding"):
+        _check_log_binding(sensor, bad)
+        report.checked.append("crazyflie binding")
+
     # -- the simulation binding -----------------------------------------------------------------
     if not hasattr(sensor, "sim_binding"):
         report.checked.append("no sim binding (checked nothing more)")
@@ -179,3 +184,34 @@ def check_sensor(cls: Any, options: dict[str, Any] | None = None, *, seed: int =
         bad(f"expected() raised {type(exc).__name__}: {exc}")
     report.checked.append("sim binding")
     return report
+
+
+LOG_CTYPES = ("uint8_t", "uint16_t", "uint32_t", "int8_t", "int16_t", "int32_t", "float", "FP16")
+
+
+def _check_log_binding(sensor: Any, bad: Any) -> None:
+    """A LogBinding that a Crazyflie's log table can hold: ``group.name`` fitting one TOC packet, a log type."""
+    import re
+
+    from .sensor import LogBinding
+
+    try:
+        b = sensor.binding("crazyflie")
+    except Exception as exc:  # noqa: BLE001
+        bad(f"crazyflie_binding() raised {type(exc).__name__}: {exc}")
+        return
+    if not isinstance(b, LogBinding):
+        bad(f"crazyflie_binding() must return a bt_seek.LogBinding, not {type(b).__name__}")
+        return
+    if not re.fullmatch(r"[A-Za-z_]\w*\.[A-Za-z_]\w*", b.variable or ""):
+        bad(f"crazyflie_binding(): the log variable {b.variable!r} must be 'group.name'")
+    elif len(b.variable) > 25:  # a TOC entry is one 30-byte packet: 4 bytes of header, two NULs
+        bad(f"crazyflie_binding(): {b.variable!r} is too long for the firmware's log table (25 characters)")
+    if b.ctype not in LOG_CTYPES:
+        bad(f"crazyflie_binding(): log type {b.ctype!r} is not one of {', '.join(LOG_CTYPES)}")
+    if b.deck is not None and not re.fullmatch(r"deck\.bc\w+", b.deck):
+        bad(f"crazyflie_binding(): the deck parameter {b.deck!r} must look like 'deck.bcName'")
+    if not re.fullmatch(r"[A-Za-z0-9_-]+", b.csv or ""):
+        bad(f"crazyflie_binding(): the flight-log name {b.csv!r} must be a plain file name stem")
+    if not (isinstance(b.scale, (int, float)) and math.isfinite(b.scale) and b.scale != 0):
+        bad(f"crazyflie_binding(): scale {b.scale!r} must be a finite, non-zero number")

@@ -395,3 +395,15 @@ def test_the_heat_tree_finds_the_fire_flying_through_cflib(tmp_path):
     assert {"1", "2"} <= codes <= {"1", "2", "3"}
     summary = json.loads((tmp_path / "rec" / "summary.json").read_text())
     assert summary["world"] == "crazyflie" and summary["outcome"] == "declared"
+
+
+def test_a_sensor_without_a_crazyflie_binding_is_refused_before_connecting(tmp_path):
+    from bt_seek_sensors.heat import Heat
+
+    class SimOnlyHeat(Heat):
+        crazyflie_binding = None  # as a sensor that has only a simulation binding
+
+    reg = Registry()
+    reg.add("sensor", "heat", SimOnlyHeat)
+    with pytest.raises(Exception, match="cannot be used in a 'crazyflie' world"):
+        Runner(crazyflie_tree("udp://127.0.0.1:9"), reg=reg)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bt_seek import BtSeekError, FieldModel, Param, Sensor, check_sensor
+from bt_seek import BtSeekError, FieldModel, LogBinding, Param, Sensor, check_sensor
 from bt_seek.registry import registry
 
 from conftest import ROOT
@@ -24,7 +24,7 @@ EXAMPLE = ROOT / "docs" / "examples" / "bt-seek-co2"
 def test_built_in_sensors_conform(name):
     report = check_sensor(registry().load("sensor", name), name=name)
     assert report.ok, report.problems
-    assert report.checked == ["declaration", "options", "sim binding"]
+    assert report.checked == ["declaration", "options", "crazyflie binding", "sim binding"]
 
 
 # -- a deliberately broken plugin: each flaw must be named -------------------------------------
@@ -56,6 +56,9 @@ class Broken(Sensor):
     def sim_binding(self):
         return _GlobalNoise()
 
+    def crazyflie_binding(self):
+        return LogBinding("a-deck.reading with spaces", "double", "bcFoo", "../x", 0.0)
+
 
 def test_the_checker_rejects_a_broken_plugin_and_says_why():
     report = check_sensor(Broken)
@@ -67,6 +70,9 @@ def test_the_checker_rejects_a_broken_plugin_and_says_why():
     assert "not finite" in text
     assert "differ between two runs with seed 0" in text
     assert "not stronger at the source" in text
+    assert "the log variable 'a-deck.reading with spaces' must be 'group.name'" in text
+    assert "log type 'double' is not one of" in text and "'deck.bcName'" in text
+    assert "must be a plain file name stem" in text and "scale 0.0 must be a finite, non-zero" in text
     with pytest.raises(BtSeekError, match="sensor Broken breaks the contract"):
         report.raise_for_problems()
 

@@ -646,6 +646,7 @@ class CrazyfliePeer:
         truth = self.world.ground_truth()
         return {
             "uri": f"udp://{self.host}:{self.port}",
+            "clock_epoch": self.clock.epoch,  # system monotonic time of t = 0 in the events and setpoints
             "seed": self.seed,
             "take_offs": self.take_offs,
             "crashed": self.crashed,
@@ -674,7 +675,7 @@ class CrazyfliePeer:
             w = csv.writer(f)
             w.writerow(("t", "kind", "vx", "vy", "yaw_rate_deg_s", "z"))
             for sp in self.setpoints:
-                w.writerow((f"{sp.t:.4f}", sp.kind, f"{sp.vx:.4f}", f"{sp.vy:.4f}", f"{sp.yaw_rate:.3f}", f"{sp.z:.4f}"))
+                w.writerow((f"{sp.t:.6f}", sp.kind, f"{sp.vx:.4f}", f"{sp.vy:.4f}", f"{sp.yaw_rate:.3f}", f"{sp.z:.4f}"))
 
 
 def peer_for_tree(tree: str | Path, *, seed: int | None = None, overrides: list[str] | None = None,

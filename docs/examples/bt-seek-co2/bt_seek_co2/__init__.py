@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from bt_seek import FieldModel, Param, Probe, Sensor
+from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor
 
 
 class Co2Model(FieldModel):
@@ -49,6 +49,10 @@ class Co2(Sensor):
         Param("noise", float, 10.0, unit="ppm", min=0.0, description="constant part of the noise (sd)"),
         Param("rel_noise", float, 0.01, min=0.0, max=1.0, description="proportional part of the noise (sd)"),
     )
+
+    def crazyflie_binding(self) -> LogBinding:
+        """On the drone: an SCD41 deck whose driver logs ``SCD41.co2`` (uint16, ppm)."""
+        return LogBinding("SCD41.co2", "uint16_t", "deck.bcSCD41", "co2")
 
     def sim_binding(self) -> Co2Model:
         o = self.options
