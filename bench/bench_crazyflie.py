@@ -11,7 +11,8 @@ real cflib connects to it over udp://127.0.0.1.
    processes read the same system-wide monotonic clock, so the latency from the start of the tick
    to the setpoint's arrival at the peer is exact. Median and 99th percentile, per tick rate.
 2. Sustained rate: the heat tree itself, run by the Runner at each tick rate for the given time.
-   Achieved ticks per second and CPU time per tick.
+   Achieved ticks per second, how late the slowest ticks end (99th percentile, against the
+   schedule), and CPU time per tick (this process: tree, cflib's threads, the log callbacks).
 """
 
 from __future__ import annotations
@@ -100,13 +101,24 @@ def sustained(rate: float, seconds: float) -> dict[str, float]:
             tf = load_tree_file(HEAT, world="crazyflie", seed=5,
                                 overrides=[f"world.uri={uri}", f"run.tick_hz={rate}", f"run.max_time={seconds}"])
             runner = Runner(tf)
+            world, stamps = runner.world, []
+            observe = world.observe
+
+            def stamped(t: float, action: str) -> None:  # the end of every tick, on the world's clock
+                stamps.append((t, world.clock.now()))
+                observe(t, action)
+
+            world.observe = stamped
             cpu0 = time.process_time()
             s = runner.run(catch_sigint=False).summary
             cpu = time.process_time() - cpu0
         finally:
             stop_peer(peer)
-    return {"rate": rate, "ticks": s["ticks"], "wall_s": s["wall_time_s"], "achieved_hz": s["ticks"] / s["wall_time_s"],
-            "cpu_us_per_tick": cpu / s["ticks"] * 1e6}
+    t = np.array(stamps)
+    offset = t[:, 1] - t[:, 0]
+    late = offset - np.median(offset)  # how far each tick ends behind its usual place in the schedule
+    return {"rate": rate, "ticks": s["ticks"], "achieved_hz": (len(t) - 1) / (t[-1, 1] - t[0, 1]),
+            "late_p99_ms": float(np.percentile(late, 99)) * 1000, "cpu_us_per_tick": cpu / s["ticks"] * 1e6}
 
 
 def main() -> None:
@@ -120,10 +132,11 @@ def main() -> None:
         r = latency(rate, a.seconds)
         print(f"{r['rate']:8.0f} {r['n']:>5}/{r['sent']:<4} {r['median_ms']:10.3f} {r['p99_ms']:8.3f} {r['max_ms']:8.3f}")
     print("\nthe heat tree through the Runner against the peer (wall clock)")
-    print(f"{'tick Hz':>8} {'ticks':>7} {'achieved Hz':>12} {'CPU us/tick':>12}")
+    print(f"{'tick Hz':>8} {'ticks':>7} {'achieved Hz':>12} {'late p99 ms':>12} {'CPU us/tick':>12}")
     for rate in a.rates:
         r = sustained(rate, a.seconds)
-        print(f"{r['rate']:8.0f} {r['ticks']:7d} {r['achieved_hz']:12.1f} {r['cpu_us_per_tick']:12.0f}")
+        print(f"{r['rate']:8.0f} {r['ticks']:7d} {r['achieved_hz']:12.1f} {r['late_p99_ms']:12.2f} "
+              f"{r['cpu_us_per_tick']:12.0f}")
 
 
 if __name__ == "__main__":

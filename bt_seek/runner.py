@@ -227,6 +227,8 @@ class Runner:
             tick = 0
             next_progress = 0.0
             has_flown = False
+            # the run's time starts now: a hardware world's clock has been running since it connected
+            t_origin = world.clock.now()
             while True:
                 if self._stop_requested:  # Ctrl-C, taken between ticks so the record stays whole
                     raise KeyboardInterrupt
@@ -289,7 +291,7 @@ class Runner:
                 if t >= max_time:
                     outcome = "timeout"
                     break
-                world.advance((tick * period_ns) * 1e-9)
+                world.advance(t_origin + (tick * period_ns) * 1e-9)
         except KeyboardInterrupt:
             outcome, interrupted = "interrupted", True
         except WorldFault as exc:
