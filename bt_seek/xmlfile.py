@@ -123,6 +123,9 @@ def parse_xml(text: str, file: str) -> XElement:
                           file=file) from None
     except RecursionError:
         raise BtSeekError("XML nested too deep; refusing", file=file) from None
+    except LookupError as exc:  # <?xml ... encoding="ATF-8"?>
+        raise BtSeekError(f"the XML declaration names an encoding Python does not know ({exc}); "
+                          "tree files are UTF-8", file=file, line=1, choices=["UTF-8"]) from None
     if handler.root is None:
         raise BtSeekError("the XML has no root element", file=file, line=1)
     return handler.root

@@ -415,6 +415,14 @@ def test_random_xml_documents_fail_only_with_bt_seek_errors(tmp_path, el):
         pass
 
 
+def test_an_unknown_encoding_in_the_declaration_is_a_clear_error(tmp_path):
+    # found by the fuzzer below: 'UTF-8' mutated to 'ATF-8' escaped as a LookupError
+    p = tmp_path / "t.xml"
+    p.write_text((TREES / "heat.xml").read_text().replace('encoding="UTF-8"', 'encoding="ATF-8"', 1))
+    with pytest.raises(BtSeekError, match=r"t.xml:1: the XML declaration names an encoding Python does not know"):
+        load_tree_file(p)
+
+
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(cut=st.integers(0, 10_000), junk=st.text(max_size=6))
 def test_mutated_shipped_xml_fails_only_with_bt_seek_errors(tmp_path, cut, junk):
