@@ -326,14 +326,20 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...], debug: bool) 
               help="Sweep a parameter or dotted setting over these values (repeat for a product).")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="A fixed override, as for run.")
 @click.option("--scenario", default=None, help="A scenario file, or the name of one in scenarios/.")
-@click.option("--workers", type=click.IntRange(1, 256), default=None, help="Processes (default: one per core).")
+@click.option("--workers", type=click.IntRange(1, 256), default=None,
+              help="Processes, or a local Ray's CPUs (default: one per core).")
+@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+              help="local: a process pool here; ray: Ray tasks (pip install 'bt-seek[ray]').")
+@click.option("--address", default=None, help="With --backend ray: the cluster (auto, host:port, ray://host:port); "
+              "default: start a local Ray on 127.0.0.1.")
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="Sweep seed.")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Sweep folder; an interrupted sweep resumes from it.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress line.")
 @debug_option
 def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str, ...], scenario: str | None,
-          workers: int | None, seed: int, out: Path, quiet: bool, debug: bool) -> None:
+          workers: int | None, backend: str, address: str | None, seed: int, out: Path, quiet: bool,
+          debug: bool) -> None:
     """Run TREE for many seeded episodes over a grid of settings; then see `bt-seek report`."""
 
     def go() -> None:
@@ -341,6 +347,8 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
 
         from .treefile import resolve_scenario
 
+        if address is not None and backend != "ray":
+            raise BtSeekError("--address needs --backend ray", choices=["--backend ray"])
         cells = parse_grid(list(grid))
         scen = str(resolve_scenario(scenario, tree).resolve()) if scenario else None
         check_cells(str(tree), cells, list(overrides), scen)
@@ -357,7 +365,7 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
                 click.echo(line, err=True)
 
         rows = run_sweep(str(tree), out, cells, episodes, workers or default_workers(), seed, list(overrides),
-                         progress, scen)
+                         progress, scen, backend=backend, address=address)
         if tty and not quiet:
             click.echo("", err=True)
         click.echo(write_report(out))

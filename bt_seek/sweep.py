@@ -112,8 +112,24 @@ def _done(path: Path) -> dict[tuple[int, int], dict[str, Any]]:
 
 def run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: int, sweep_seed: int,
               extra: list[str], progress: Callable[[int, int, float], None] | None = None,
-              scenario: str | None = None) -> list[dict[str, Any]]:
-    """Run (or resume) a sweep into ``out``; returns every episode's result, sorted."""
+              scenario: str | None = None, backend: str = "local", address: str | None = None) -> list[dict[str, Any]]:
+    """Run (or resume) a sweep into ``out``; returns every episode's result, sorted.
+
+    ``backend`` is ``local`` (a process pool of ``workers``) or ``ray`` (Ray tasks on the cluster at
+    ``address``, or on a local Ray of ``workers`` CPUs bound to 127.0.0.1 when ``address`` is None).
+    Either way each episode is the same pure function of (tree, cell, episode, sweep seed).
+    """
+    ray_session = RaySession(address, workers) if backend == "ray" else None  # fails before anything is written
+    try:
+        return _run_sweep(tree, out, cells, episodes, workers, sweep_seed, extra, progress, scenario, ray_session)
+    finally:
+        if ray_session is not None:
+            ray_session.close()
+
+
+def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: int, sweep_seed: int,
+               extra: list[str], progress: Callable[[int, int, float], None] | None, scenario: str | None,
+               ray_session: "RaySession | None") -> list[dict[str, Any]]:
     out.mkdir(parents=True, exist_ok=True)
     config = {"tree": tree, "scenario": scenario, "episodes": episodes, "seed": sweep_seed, "overrides": extra,
               "cells": [{"index": c.index, "settings": [list(kv) for kv in c.settings]} for c in cells]}
@@ -144,7 +160,11 @@ def run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: i
             if progress is not None:
                 progress(finished, total, time.perf_counter() - t0)
 
-        if workers <= 1:
+        if ray_session is not None:
+            absolute = str(Path(tree).resolve())  # Ray workers need not share the driver's working directory
+            for row in ray_session.map(run_episode, [(absolute, c, e, sweep_seed, extra, scenario) for c, e in todo]):
+                keep(row)
+        elif workers <= 1:
             for c, e in todo:
                 keep(run_episode(tree, c, e, sweep_seed, extra, scenario))
         else:
@@ -154,6 +174,95 @@ def run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: i
                     keep(f.result())
     return sorted((r for (ci, e), r in done.items() if e < episodes and ci < len(cells)),
                   key=lambda r: (r["cell"], r["episode"]))
+
+
+# -- Ray ---------------------------------------------------------------------------------------------
+
+class RaySession:
+    """A connection to a Ray cluster (``address``: ``auto``, ``host:port`` or ``ray://host:port``), or a
+    local Ray of ``cpus`` CPUs when ``address`` is None.
+
+    A local Ray is bound to 127.0.0.1 with no dashboard and no usage statistics. An address is
+    checked with a plain TCP connect (bounded) before Ray is asked, because ``ray.init`` waits a long
+    time for an address that does not answer.
+    """
+
+    CONNECT_TIMEOUT = 5.0
+
+    def __init__(self, address: str | None, cpus: int) -> None:
+        import os
+
+        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+        try:
+            import ray
+        except ImportError:
+            raise BtSeekError("--backend ray needs Ray: pip install 'bt-seek[ray]'") from None
+        self.ray = ray
+        self.local = address is None
+        if address is not None:
+            address = self._resolve(address)
+            self._reachable(address)
+            self._init(address=address, log_to_driver=False)
+        else:
+            self._init(num_cpus=cpus, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False,
+                       configure_logging=False)
+
+    @staticmethod
+    def _resolve(address: str) -> str:
+        import os
+
+        if address != "auto":
+            return address
+        found = os.environ.get("RAY_ADDRESS")
+        current = Path(os.environ.get("TMPDIR", "/tmp")) / "ray" / "ray_current_cluster"
+        if not found and current.exists():
+            found = current.read_text().strip()
+        if not found:
+            raise BtSeekError("--address auto: no running Ray cluster found (RAY_ADDRESS is unset and there is no "
+                              f"{current}); start one with 'ray start --head', or leave out --address for a local Ray")
+        return found
+
+    def _reachable(self, address: str) -> None:
+        import socket
+
+        hostport = address.split("://", 1)[-1]
+        host, _, port = hostport.rpartition(":")
+        if not host or not port.isdigit():
+            raise BtSeekError(f"--address {address}: expected host:port, ray://host:port or auto")
+        try:
+            with socket.create_connection((host.strip("[]"), int(port)), timeout=self.CONNECT_TIMEOUT):
+                pass
+        except OSError as exc:
+            why = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+            raise BtSeekError(f"--address {address}: no Ray cluster answers there ({why})") from None
+
+    def _init(self, **kwargs: Any) -> None:
+        # in the main thread: Ray installs signal handlers, and started from another thread a local Ray's
+        # workers never reach its GCS; an address has passed the TCP check above, so this does not hang
+        where = kwargs.get("address", "a local Ray")
+        try:
+            self.ray.init(**kwargs)
+        except Exception as exc:  # noqa: BLE001 - Ray raises several kinds; each becomes one line
+            raise BtSeekError(f"--backend ray: cannot start or reach {where}: "
+                              f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from None
+
+    def map(self, fn: Callable[..., dict[str, Any]], calls: list[tuple[Any, ...]]) -> Any:
+        """Yield ``fn(*args)`` for every call as each finishes, keeping a bounded number in flight."""
+        ray = self.ray
+        remote = ray.remote(fn)
+        window = max(4, 4 * int(ray.cluster_resources().get("CPU", 1)))
+        pending: list[Any] = []
+        queue = list(calls)
+        while queue or pending:
+            while queue and len(pending) < window:
+                pending.append(remote.remote(*queue.pop(0)))
+            ready, pending = ray.wait(pending, num_returns=1)
+            for ref in ready:
+                yield ray.get(ref)
+
+    def close(self) -> None:
+        if self.ray.is_initialized():
+            self.ray.shutdown()
 
 
 # -- statistics -----------------------------------------------------------------------------------

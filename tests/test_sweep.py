@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
+import socket
+import subprocess
+import sys
 
 import pytest
 
@@ -23,6 +27,49 @@ def test_one_and_two_workers_give_identical_episodes(tmp_path):
     two = run_sweep(TREE, tmp_path / "two", cells, 3, 2, 5, FAST)
     assert one == two and len(one) == 6
     assert {r["seed"] for r in one} == {episode_seed(5, c, e) for c in (0, 1) for e in range(3)}
+
+
+def test_a_local_ray_gives_the_same_episodes_as_the_process_pool(tmp_path):
+    pytest.importorskip("ray") if not os.environ.get("CI") else None
+    cells = parse_grid(["fwd_velocity=0.15,0.25"])
+    local = run_sweep(TREE, tmp_path / "local", cells, 3, 2, 5, FAST)
+    on_ray = run_sweep(TREE, tmp_path / "ray", cells, 3, 2, 5, FAST, backend="ray")  # Ray on 127.0.0.1
+    assert on_ray == local and len(on_ray) == 6
+    assert (tmp_path / "ray" / "episodes.jsonl").read_text().count("\n") == 6
+
+
+def _closed_port():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def test_a_ray_address_that_does_not_answer_is_a_clear_error_and_writes_nothing(tmp_path):
+    pytest.importorskip("ray") if not os.environ.get("CI") else None
+    port = _closed_port()
+    r = bt_seek("sweep", "trees/heat.yaml", "--episodes", "2", "--backend", "ray", "--address", f"127.0.0.1:{port}",
+                "--out", str(tmp_path / "s"))
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip() == (f"bt-seek: error: --address 127.0.0.1:{port}: no Ray cluster answers there "
+                                "(Connection refused)")
+    assert not (tmp_path / "s").exists()
+
+
+def test_ray_address_auto_without_a_cluster_says_how_to_start_one(tmp_path):
+    pytest.importorskip("ray") if not os.environ.get("CI") else None
+    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
+    env["TMPDIR"] = str(tmp_path)
+    r = subprocess.run([sys.executable, "-m", "bt_seek.cli", "sweep", TREE, "--backend", "ray", "--address", "auto",
+                        "--out", str(tmp_path / "s")], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 2 and "no running Ray cluster found" in r.stderr and "ray start --head" in r.stderr
+    assert not (tmp_path / "s").exists()
+
+
+def test_address_without_the_ray_backend_is_refused(tmp_path):
+    r = bt_seek("sweep", "trees/heat.yaml", "--address", "auto", "--out", str(tmp_path / "s"))
+    assert r.returncode == 2 and "--address needs --backend ray" in r.stderr and not (tmp_path / "s").exists()
 
 
 def test_an_interrupted_sweep_resumes_without_rerunning(tmp_path):
