@@ -49,9 +49,11 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
             x, y, bw, bh = o["box"]
             ax.add_patch(Rectangle((x - bw / 2, y - bh / 2), bw, bh, color="#3c5ac8"))
     xs, ys = _floats(rows, "true_x"), _floats(rows, "true_y")
+    path_label = "path"
     if all(v != v for v in xs):  # no ground truth: the pose estimate
         xs, ys = _floats(rows, "x"), _floats(rows, "y")
-    ax.plot(xs, ys, "-", color="#d21e1e", lw=1.0, label="path")
+        path_label = "path (estimate)"
+    ax.plot(xs, ys, "-", color="#d21e1e", lw=1.0, label=path_label)
     if "source" in scene:
         ax.plot(*scene["source"], "kD", ms=8, label="source")
         if scene.get("success_radius"):
@@ -74,15 +76,22 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
             if colour and i < len(rows):
                 bx.axvspan(t[start], t[i], color=colour, alpha=0.5, lw=0)
             start = i
-    bx.plot(t, _floats(rows, "distance"), color="k", lw=1.2, label="distance to source")
+    distance = _floats(rows, "distance")
+    if all(v != v for v in distance):  # a world without ground truth (a drone): its height instead
+        bx.plot(t, _floats(rows, "z"), color="k", lw=1.2, label="height")
+        bx.set_ylabel("height (m)")
+        first = "height"
+    else:
+        bx.plot(t, distance, color="k", lw=1.2, label="distance to source")
+        bx.set_ylabel("distance to source (m)")
+        first = "distance"
     bx.set_xlabel("time (s)")
-    bx.set_ylabel("distance to source (m)")
     cx = bx.twinx()
     cx.plot(t, _floats(rows, "signal"), ".", ms=1.5, color="0.6", label="signal")
     cx.plot(t, _floats(rows, "signal_filtered"), color="#1e6edc", lw=1.0, label="filtered")
     cx.set_ylabel(f"signal ({summary.get('sensor_units', '')})")
     handles = [plt.Rectangle((0, 0), 1, 1, color=c, alpha=0.5) for c in ACTION_COLOURS.values()]
-    bx.legend(handles + bx.get_lines() + cx.get_lines(), list(ACTION_COLOURS) + ["distance", "signal", "filtered"],
+    bx.legend(handles + bx.get_lines() + cx.get_lines(), list(ACTION_COLOURS) + [first, "signal", "filtered"],
               fontsize=7, ncol=4, loc="upper right")
     fig.tight_layout()
     target = out or record / "summary.png"

@@ -305,6 +305,20 @@ def test_a_low_battery_stops_and_lands(tmp_path):
     assert not peer.crashed and peer.world.landed
 
 
+def test_a_lossy_slow_link_still_flies_and_lands(tmp_path):
+    """20 % of packets lost each way and 30 ms added each way: no fault, the tree flies on."""
+    p = Peer(faults=Faults(loss=0.2, latency_ms=30.0))
+    try:
+        tf = crazyflie_tree(p.uri, extra=["run.max_time=10"])
+        result = Runner(tf, record_dir=tmp_path / "rec").run(catch_sigint=False)
+    finally:
+        p.close()
+    peer = p.peer
+    assert result.summary["outcome"] in ("timeout", "declared") and result.summary["fault"] is None
+    assert peer.dropped > 100 and peer.take_offs == 1 and peer.world.landed and not peer.crashed
+    assert not any(e.kind == "watchdog" for e in peer.events)  # setpoints kept coming in time
+
+
 class Explodes(SeekBehaviour):
     """Raises once it has been ticked for two seconds."""
 

@@ -26,7 +26,7 @@ from bt_seek import BtSeekError
               help="Write peer.json (what happened, with ground truth) and setpoints.csv here on exit.")
 @click.option("--once", is_flag=True, help="Exit when a client that flew has landed and gone quiet for 2 s.")
 @click.option("--duration", type=float, default=None, help="Exit after this many seconds.")
-@click.option("--loss", type=click.FloatRange(0.0, 1.0), default=0.0, help="Fault: lose this fraction of packets.")
+@click.option("--loss", type=click.FloatRange(0.0, 1.0), default=0.0, help="Fault: once flying, lose this fraction of packets each way.")
 @click.option("--latency-ms", type=click.FloatRange(0.0, 10000.0), default=0.0, help="Fault: added one-way delay.")
 @click.option("--silent-after", type=float, default=None, help="Fault: stop transmitting S s after take-off.")
 @click.option("--die-after", type=float, default=None, help="Fault: close the socket S s after take-off.")

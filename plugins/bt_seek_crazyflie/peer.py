@@ -52,7 +52,7 @@ RANGE_NONE_MM = 8191  # what an out-of-range beam reads; cflib's Multiranger map
 class Faults:
     """What can go wrong, for tests. Times are seconds after the first take-off."""
 
-    loss: float = 0.0  # probability each packet, either way, is lost
+    loss: float = 0.0  # probability each packet, either way, is lost once flying (see _lossy)
     latency_ms: float = 0.0  # added one-way delay, each way
     silent_after: float | None = None  # stop transmitting (still receives and flies)
     die_after: float | None = None  # close the socket and stop
@@ -127,6 +127,7 @@ class CrazyfliePeer:
         self.events: list[PeerEvent] = []
         self.packets_in = 0
         self.packets_out = 0
+        self.dropped = 0
         self.last_packet_in: float | None = None
         self._origin = (0.0, 0.0, 0.0)
         self._reset_origin()
@@ -337,13 +338,20 @@ class CrazyfliePeer:
                 return
             except OSError:  # e.g. an ICMP error from a client that went away
                 return
-            if self.faults.loss and self.rng.random() < self.faults.loss:
+            if self._lossy():
+                self.dropped += 1
                 continue
             if self.faults.latency_ms:
                 self._order += 1
                 heapq.heappush(self._in, (self.clock.now() + self.faults.latency_ms / 1000.0, self._order, data, addr))
             else:
                 self._handle(data, addr)
+
+    def _lossy(self) -> bool:
+        """Drop this packet? Only once the drone has taken off: cflib's udp driver never resends, so a
+        table-of-contents packet lost while connecting stalls the connection for good (a real limit of
+        cflib over UDP; over the radio, cflib resends)."""
+        return bool(self.faults.loss) and self.first_take_off is not None and self.rng.random() < self.faults.loss
 
     def _send(self, port: int, channel: int, payload: bytes) -> None:
         if len(payload) > crtp.MAX_PAYLOAD:
@@ -358,7 +366,8 @@ class CrazyfliePeer:
     def _transmit(self, data: bytes) -> None:
         if self.client is None or self.silent or self.dead:
             return
-        if self.faults.loss and self.rng.random() < self.faults.loss:
+        if self._lossy():
+            self.dropped += 1
             return
         try:
             self.sock.sendto(data, self.client)
@@ -659,6 +668,7 @@ class CrazyfliePeer:
             "collisions": truth.collisions if truth else None,
             "packets_in": self.packets_in,
             "packets_out": self.packets_out,
+            "packets_dropped": self.dropped,
             "setpoints": len(self.setpoints),
             "events": [{"t": e.t, "kind": e.kind, "detail": e.detail} for e in self.events],
         }
