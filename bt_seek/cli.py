@@ -200,7 +200,8 @@ def _progress_printer() -> Callable[[Any], None]:
 def _summary_line(s: dict[str, Any], record_dir: Path | None) -> str:
     where = f" -> {record_dir}" if record_dir is not None else ""
     judged = s["final_distance_m"] is not None  # a world with ground truth (a simulation)
-    stats = f"{s['sim_time_s']:.1f} s {'simulated' if judged else 'flown'}, {s['ticks']} ticks, "
+    how = "simulated" if judged else ("replayed" if s.get("world") == "replay" else "flown")
+    stats = f"{s['sim_time_s']:.1f} s {how}, {s['ticks']} ticks, "
     stats += f"path {s['path_length_m']:.2f} m"
     if judged:
         stats += f", {s['collisions']} collisions, final distance {s['final_distance_m']:.2f} m"
