@@ -421,3 +421,27 @@ def test_a_sensor_without_a_crazyflie_binding_is_refused_before_connecting(tmp_p
     reg.add("sensor", "heat", SimOnlyHeat)
     with pytest.raises(Exception, match="cannot be used in a 'crazyflie' world"):
         Runner(crazyflie_tree("udp://127.0.0.1:9"), reg=reg)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--no-deck", "deck.bcFlow"], "--no-deck deck.bcFlow: this drone has no such deck; did you mean 'deck.bcFlow2'?"),
+    (["--set", "scenario.arena=[1]"], "--set: 'scenario.arena' must be a list of 2 numbers (m), not [1]"),
+    (["--loss", "1.5"], "Invalid value for '--loss'"),
+], ids=["unknown deck", "bad scenario", "loss out of range"])
+def test_cfsim_refuses_bad_input_in_one_line(tmp_path, args, message):
+    r = subprocess.run([*BT_SEEK, "cfsim", str(HEAT), "--port", "0", "--duration", "1", *args],
+                       capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert r.returncode == 2 and message in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_cfsim_on_a_port_in_use_says_so(tmp_path):
+    taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    taken.bind(("127.0.0.1", 0))
+    try:
+        port = taken.getsockname()[1]
+        r = subprocess.run([*BT_SEEK, "cfsim", str(HEAT), "--port", str(port)], capture_output=True, text=True,
+                           cwd=ROOT, timeout=60)
+    finally:
+        taken.close()
+    assert r.returncode == 2 and f"cannot serve on 127.0.0.1:{port}: Address already in use" in r.stderr

@@ -92,6 +92,10 @@ class CrazyfliePeer:
                  battery_life: float = 420.0) -> None:
         self.world = world
         self.binding = binding
+        decks = ["deck.bcFlow2", "deck.bcMultiranger"] + ([binding.deck] if binding.deck else [])
+        for name in (faults.missing_decks if faults else ()):
+            if name not in decks:
+                raise BtSeekError(f"--no-deck {name}: this drone has no such deck", choices=decks, wrong=name)
         self.sensor_rate_hz = sensor_rate_hz
         self.faults = faults or Faults()
         self.battery_life = battery_life
