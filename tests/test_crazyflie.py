@@ -25,7 +25,7 @@ from cflib.crazyflie.syncLogger import SyncLogger  # noqa: E402
 from cflib.positioning.motion_commander import MotionCommander  # noqa: E402
 from cflib.utils.multiranger import Multiranger  # noqa: E402
 
-from bt_seek import SeekBehaviour, Status, WorldFault, load_tree_file  # noqa: E402
+from bt_seek import BtSeekError, SeekBehaviour, Status, load_tree_file  # noqa: E402
 from bt_seek.registry import Registry  # noqa: E402
 from bt_seek.runner import Runner, RunFault  # noqa: E402
 from bt_seek_crazyflie.peer import Faults, peer_for_tree  # noqa: E402
@@ -202,7 +202,7 @@ def test_a_silent_peer_times_out_instead_of_waiting_forever():
     quiet.bind(("127.0.0.1", 0))
     try:
         t0 = time.monotonic()
-        with pytest.raises(WorldFault, match="cannot connect: no answer within 2 s"):
+        with pytest.raises(BtSeekError, match="cannot connect: no answer within 2 s"):
             Runner(crazyflie_tree(f"udp://127.0.0.1:{quiet.getsockname()[1]}"))
         assert time.monotonic() - t0 < 4
     finally:
@@ -215,15 +215,28 @@ def test_nobody_listening_fails_at_once():
     port = s.getsockname()[1]
     s.close()
     t0 = time.monotonic()
-    with pytest.raises(WorldFault, match="cannot connect"):
+    with pytest.raises(BtSeekError, match="cannot connect"):
         Runner(crazyflie_tree(f"udp://127.0.0.1:{port}"))
     assert time.monotonic() - t0 < 1
+
+
+def test_an_unreachable_drone_is_one_line_and_exit_2_on_the_cli(tmp_path):
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    r = subprocess.run([*BT_SEEK, "run", str(HEAT), "--world", "crazyflie", "--uri", f"udp://127.0.0.1:{port}",
+                        "--out", str(tmp_path / "rec")], capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.startswith(f"bt-seek: error: crazyflie udp://127.0.0.1:{port}: cannot connect: ")
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "rec").exists()
 
 
 def test_a_missing_deck_refuses_take_off_with_the_decks_name():
     p = Peer(faults=Faults(missing_decks=("deck.bcFlow2",)))
     try:
-        with pytest.raises(WorldFault, match=r"refusing to take off: not attached: Flow deck v2 \(deck.bcFlow2\)"):
+        with pytest.raises(BtSeekError, match=r"^crazyflie udp://127\.0\.0\.1:\d+: refusing to take off: "
+                                              r"not attached: Flow deck v2 \(deck.bcFlow2\)"):
             Runner(crazyflie_tree(p.uri))
         assert p.peer.take_offs == 0
     finally:
@@ -233,7 +246,7 @@ def test_a_missing_deck_refuses_take_off_with_the_decks_name():
 def test_a_missing_sensor_deck_is_named_too():
     p = Peer(faults=Faults(missing_decks=("deck.bcHDC2010",)))
     try:
-        with pytest.raises(WorldFault, match=r"heat sensor deck \(deck.bcHDC2010\)"):
+        with pytest.raises(BtSeekError, match=r"heat sensor deck \(deck.bcHDC2010\)"):
             Runner(crazyflie_tree(p.uri))
     finally:
         p.close()

@@ -72,6 +72,7 @@ class CrazyflieWorld(World):
         super().__init__(options=options, scenario=scenario, sensor=sensor, seed=seed)
         self.binding: LogBinding = sensor.binding("crazyflie")
         self.uri = options["uri"]
+        self._where = f"crazyflie {self.uri}"  # errors before flight name the drone as others name a file
         self.clock = WallClock()
         self._lock = threading.Lock()
         self._fault: str | None = None
@@ -123,7 +124,7 @@ class CrazyflieWorld(World):
             why = failure[0] if failure else (f"no answer within {self.options['connect_timeout']:g} s "
                                               "(is it switched on, the radio plugged in, the URI right?)")
             self._drop_link(wait=False)
-            raise WorldFault(f"crazyflie {self.uri}: cannot connect: {why}")
+            raise BtSeekError(f"cannot connect: {why}", file=self._where)
         try:
             self._check_decks()
             self._start_logs(LogConfig)
@@ -152,8 +153,8 @@ class CrazyflieWorld(World):
             if not self._has_param(param) or str(self.cf.param.get_value(param)) not in ("1",):
                 missing.append(f"{what} ({param})")
         if missing:
-            raise WorldFault(f"crazyflie {self.uri}: refusing to take off: not attached: {', '.join(missing)} "
-                             "(world.check_decks=false skips this check)")
+            raise BtSeekError(f"refusing to take off: not attached: {', '.join(missing)} "
+                              "(world.check_decks=false skips this check)", file=self._where)
 
     def _start_logs(self, LogConfig: Any) -> None:
         toc = self.cf.log.toc
@@ -161,8 +162,8 @@ class CrazyflieWorld(World):
                   *(f"range.{d}" for d in RANGE_VARS), self.binding.variable}
         absent = sorted(v for v in wanted if toc.get_element_by_complete_name(v) is None)
         if absent:
-            raise WorldFault(f"crazyflie {self.uri}: the firmware logs no {', '.join(absent)} "
-                             "(is the deck's driver built into the firmware?)")
+            raise BtSeekError(f"the firmware logs no {', '.join(absent)} "
+                              "(is the deck's driver built into the firmware?)", file=self._where)
         o = self.options
         state = LogConfig("bt-seek state", o["state_period_ms"])
         for v in ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw", "pm.vbat"):
@@ -177,7 +178,7 @@ class CrazyflieWorld(World):
             try:
                 self.cf.log.add_config(conf)
             except (KeyError, AttributeError) as exc:
-                raise WorldFault(f"crazyflie {self.uri}: cannot log {conf.name}: {exc}") from None
+                raise BtSeekError(f"cannot log {conf.name}: {exc}", file=self._where) from None
             conf.data_received_cb.add_callback(cb)
             conf.error_cb.add_callback(lambda c, msg: self._set_fault(f"log block {c.name}: {msg}"))
             conf.start()
@@ -189,7 +190,7 @@ class CrazyflieWorld(World):
                 return
             self._check_faults()
             self.clock.wait_until(self.clock.now() + 0.02)
-        raise WorldFault(f"crazyflie {self.uri}: connected, but the log blocks never started")
+        raise BtSeekError("connected, but the log blocks never started", file=self._where)
 
     # -- log callbacks (cflib's thread) --------------------------------------
     def _stamp(self, timestamp: int) -> float:
