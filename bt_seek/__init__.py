@@ -52,6 +52,7 @@ def __getattr__(name: str):  # the runner pulls in more; load it on first use
 __all__ = [
     "BEAM_ANGLES", "RANGE_DIRECTIONS", "READ", "WRITE", "BtSeekError", "Clock", "FieldModel", "GroundTruth",
     "LogBinding", "Param", "Pose", "Probe", "RunContext", "Runner", "RunResult", "Section", "SeekBehaviour", "Sensor",
-    "SensorReport", "SignalSample", "SimClock", "Status", "WallClock", "World", "WorldFault", "check_sensor", "load_tree_file", "make_sensor", "make_world",
+    "SensorReport", "SignalSample", "SimClock", "Status", "WallClock", "World", "WorldFault", "check_sensor",
+    "load_tree_file", "make_sensor", "make_world",
     "stream",
 ]

@@ -188,6 +188,7 @@ class Runner:
         outcome = "timeout"
         interrupted = False
         fault: str | None = None
+        t_origin = 0.0  # the world clock's reading at the first tick: run times count from it
         recorder = None
         declared_at: dict[str, Any] | None = None
         t, tick, path_length, start_distance = 0.0, 0, 0.0, None
@@ -256,7 +257,7 @@ class Runner:
                 world.observe(t, action)
                 for ev_t, kind, _detail in ctx.events[seen_events:]:
                     if kind == "declared" and declared_at is None:
-                        declared_at = {"t": ev_t, "distance": truth.distance_to_source if truth else None,
+                        declared_at = {"t": ev_t - t_origin, "distance": truth.distance_to_source if truth else None,
                                        "success_radius": truth.success_radius if truth else None}
                 if record is not None:
                     record.row((
@@ -273,7 +274,8 @@ class Runner:
                         (truth.x, truth.y) if truth else None, truth.distance_to_source if truth else None,
                         truth.collisions if truth else None, [n.status for n in nodes]))
                     for ev_t, kind, detail in ctx.events[seen_events:]:
-                        recorder.event(ev_t, tick, f"{kind}: {detail}", "WARN" if kind == "declared" else "INFO")
+                        recorder.event(ev_t - t_origin, tick, f"{kind}: {detail}",
+                                       "WARN" if kind == "declared" else "INFO")
                 seen_events = len(ctx.events)
                 tick += 1
                 if world.flying:
@@ -344,7 +346,7 @@ class Runner:
             "tick_hz": tf.run["tick_hz"],
             "max_time_s": tf.run["max_time"],
             "overrides": {k: v for k, v in tf.overrides.items()},
-            "events": [{"t": e[0], "kind": e[1], "detail": e[2]} for e in ctx.events],
+            "events": [{"t": e[0] - t_origin, "kind": e[1], "detail": e[2]} for e in ctx.events],
         }
         if record is not None:
             record.write_json("summary.json", summary)

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import pytest
 
-cflib = pytest.importorskip("cflib") if not os.environ.get("CI") else __import__("cflib")
+if not os.environ.get("CI"):  # under CI a missing cflib is a failure, not a skip
+    pytest.importorskip("cflib")
 import cflib.crtp  # noqa: E402
 from cflib.crazyflie import Crazyflie  # noqa: E402
 from cflib.crazyflie.log import LogConfig  # noqa: E402

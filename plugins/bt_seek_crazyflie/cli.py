@@ -20,13 +20,15 @@ from bt_seek import BtSeekError
               help="UDP port (cflib's udp driver scans 19850-19859); 0 picks a free one.")
 @click.option("--host", default="127.0.0.1", show_default=True, help="Address to serve on.")
 @click.option("--seed", type=int, default=None, help="Seed of the simulated world (default: the tree file's).")
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a setting (scenario.*, sensor.*).")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a setting (scenario.*, sensor.*).")
 @click.option("--scenario", default=None, help="A scenario file or name, replacing the tree file's.")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Write peer.json (what happened, with ground truth) and setpoints.csv here on exit.")
 @click.option("--once", is_flag=True, help="Exit when a client that flew has landed and gone quiet for 2 s.")
 @click.option("--duration", type=float, default=None, help="Exit after this many seconds.")
-@click.option("--loss", type=click.FloatRange(0.0, 1.0), default=0.0, help="Fault: once flying, lose this fraction of packets each way.")
+@click.option("--loss", type=click.FloatRange(0.0, 1.0), default=0.0,
+              help="Fault: once flying, lose this fraction of packets each way.")
 @click.option("--latency-ms", type=click.FloatRange(0.0, 10000.0), default=0.0, help="Fault: added one-way delay.")
 @click.option("--silent-after", type=float, default=None, help="Fault: stop transmitting S s after take-off.")
 @click.option("--die-after", type=float, default=None, help="Fault: close the socket S s after take-off.")

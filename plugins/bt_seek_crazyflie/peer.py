@@ -30,7 +30,7 @@ import math
 import select
 import socket
 import struct
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -170,7 +170,8 @@ class CrazyfliePeer:
             crtp.LogVar("stabilizer", "pitch", "float", lambda: 0.0),
             crtp.LogVar("stabilizer", "yaw", "float", est(3)),
             crtp.LogVar("pm", "vbat", "float", lambda: self.vbat),
-            crtp.LogVar("pm", "batteryLevel", "uint8_t", lambda: 100 * (self.vbat - EMPTY_VBAT) / (FULL_VBAT - EMPTY_VBAT)),
+            crtp.LogVar("pm", "batteryLevel", "uint8_t",
+                        lambda: 100 * (self.vbat - EMPTY_VBAT) / (FULL_VBAT - EMPTY_VBAT)),
             crtp.LogVar("pm", "state", "int8_t", lambda: 3 if self.vbat < 3.2 else 0),
             *(crtp.LogVar("range", d, "uint16_t", rng(d)) for d in ("front", "back", "left", "right", "up")),
             crtp.LogVar("range", "zrange", "uint16_t", lambda: self.world.pose().z * 1000.0),
@@ -277,8 +278,6 @@ class CrazyfliePeer:
             if airborne:
                 self.flight_time += now - self._t_phys
             self._t_phys = now
-            if self.crashed is False and not airborne and self.world.landed and self._last_sp is not None:
-                pass
         self._battery(now)
         for b in self._blocks.values():
             if b.started and now >= b.next_due:
@@ -689,7 +688,8 @@ class CrazyfliePeer:
             w = csv.writer(f)
             w.writerow(("t", "kind", "vx", "vy", "yaw_rate_deg_s", "z"))
             for sp in self.setpoints:
-                w.writerow((f"{sp.t:.6f}", sp.kind, f"{sp.vx:.4f}", f"{sp.vy:.4f}", f"{sp.yaw_rate:.3f}", f"{sp.z:.4f}"))
+                w.writerow((f"{sp.t:.6f}", sp.kind, f"{sp.vx:.4f}", f"{sp.vy:.4f}", f"{sp.yaw_rate:.3f}",
+                            f"{sp.z:.4f}"))
 
 
 def peer_for_tree(tree: str | Path, *, seed: int | None = None, overrides: list[str] | None = None,
