@@ -14,6 +14,7 @@ more:
   running trees from Python (a hardware emulator builds its simulated world with these).
 - :class:`LogBinding`, :class:`WorldFault`: sensors on log-variable robots, and
   worlds that must stop a run for safety.
+- :func:`write_atomic`: a file written whole or not at all (records plugins add).
 - :func:`check_sensor`: holding a sensor plugin to the contract.
 """
 
@@ -42,6 +43,10 @@ def __getattr__(name: str):  # the runner pulls in more; load it on first use
         from . import runner
 
         return getattr(runner, name)
+    if name == "write_atomic":
+        from .record import write_atomic
+
+        return write_atomic
     if name == "load_tree_file":
         from .treefile import load_tree_file
 
@@ -53,6 +58,6 @@ __all__ = [
     "BEAM_ANGLES", "RANGE_DIRECTIONS", "READ", "WRITE", "BtSeekError", "Clock", "FieldModel", "GroundTruth",
     "LogBinding", "Param", "Pose", "Probe", "RunContext", "Runner", "RunResult", "Section", "SeekBehaviour", "Sensor",
     "SensorReport", "SignalSample", "SimClock", "Status", "WallClock", "World", "WorldFault", "check_sensor",
-    "load_tree_file", "make_sensor", "make_world",
+    "load_tree_file", "make_sensor", "make_world", "write_atomic",
     "stream",
 ]

@@ -26,10 +26,11 @@ from cflib.crazyflie.syncLogger import SyncLogger  # noqa: E402
 from cflib.positioning.motion_commander import MotionCommander  # noqa: E402
 from cflib.utils.multiranger import Multiranger  # noqa: E402
 
-from bt_seek import BtSeekError, SeekBehaviour, Status, load_tree_file  # noqa: E402
+from bt_seek import BtSeekError, load_tree_file  # noqa: E402
 from bt_seek.registry import Registry  # noqa: E402
 from bt_seek.runner import Runner, RunFault  # noqa: E402
 from bt_seek_crazyflie.peer import Faults, peer_for_tree  # noqa: E402
+from test_runs import Explodes  # noqa: E402  (raises "boom" on its 30th tick)
 
 ROOT = Path(__file__).resolve().parents[1]
 HEAT = ROOT / "trees" / "heat.yaml"
@@ -210,11 +211,16 @@ def test_a_silent_peer_times_out_instead_of_waiting_forever():
         quiet.close()
 
 
-def test_nobody_listening_fails_at_once():
+def closed_udp_port():
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     s.close()
+    return port
+
+
+def test_nobody_listening_fails_at_once():
+    port = closed_udp_port()
     t0 = time.monotonic()
     with pytest.raises(BtSeekError, match="cannot connect"):
         Runner(crazyflie_tree(f"udp://127.0.0.1:{port}"))
@@ -222,10 +228,7 @@ def test_nobody_listening_fails_at_once():
 
 
 def test_an_unreachable_drone_is_one_line_and_exit_2_on_the_cli(tmp_path):
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
+    port = closed_udp_port()
     r = subprocess.run([*BT_SEEK, "run", str(HEAT), "--world", "crazyflie", "--uri", f"udp://127.0.0.1:{port}",
                         "--out", str(tmp_path / "rec")], capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert r.returncode == 2, r.stderr
@@ -331,19 +334,6 @@ def test_a_lossy_slow_link_still_flies_and_lands(tmp_path):
     assert result.summary["outcome"] in ("timeout", "declared") and result.summary["fault"] is None
     assert peer.dropped > 100 and peer.take_offs == 1 and peer.world.landed and not peer.crashed
     assert not any(e.kind == "watchdog" for e in peer.events)  # setpoints kept coming in time
-
-
-class Explodes(SeekBehaviour):
-    """Raises once it has been ticked for two seconds."""
-
-    def initialise(self) -> None:
-        self.n = getattr(self, "n", 0)
-
-    def update(self) -> Status:
-        self.n += 1
-        if self.n >= 20:
-            raise RuntimeError("boom in a behaviour")
-        return Status.RUNNING
 
 
 def test_an_exception_in_a_behaviour_stops_and_lands(tmp_path):

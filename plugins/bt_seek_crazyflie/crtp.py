@@ -142,5 +142,7 @@ class LogBlock:
     started: bool = False
     next_due: float = 0.0
 
-    def size(self) -> int:
-        return sum(struct.calcsize(LOG_TYPE_BY_ID[t][1]) for t, _ in self.items)
+
+def block_size(items: list[tuple[int, LogVar]]) -> int:
+    """Bytes of log data a block's (fetch type id, variable) items take in one packet."""
+    return sum(struct.calcsize(LOG_TYPE_BY_ID[t][1]) for t, _ in items)

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from bt_seek import BtSeekError, LogBinding, WallClock, World, load_tree_file, make_sensor, make_world
+from bt_seek import BtSeekError, LogBinding, WallClock, World, load_tree_file, make_sensor, make_world, write_atomic
 
 from . import crtp
 
@@ -92,10 +92,10 @@ class CrazyfliePeer:
                  battery_life: float = 420.0) -> None:
         self.world = world
         self.binding = binding
-        decks = ["deck.bcFlow2", "deck.bcMultiranger"] + ([binding.deck] if binding.deck else [])
+        self.decks = ["deck.bcFlow2", "deck.bcMultiranger"] + ([binding.deck] if binding.deck else [])
         for name in (faults.missing_decks if faults else ()):
-            if name not in decks:
-                raise BtSeekError(f"--no-deck {name}: this drone has no such deck", choices=decks, wrong=name)
+            if name not in self.decks:
+                raise BtSeekError(f"--no-deck {name}: this drone has no such deck", choices=self.decks, wrong=name)
         self.sensor_rate_hz = sensor_rate_hz
         self.faults = faults or Faults()
         self.battery_life = battery_life
@@ -137,10 +137,16 @@ class CrazyfliePeer:
         self._reset_origin()
         self.vbat = FULL_VBAT
         self._sensor_stalled = False
+        self._battery_failed = False
         self._blocks: dict[int, crtp.LogBlock] = {}
         self._log_vars = self._make_log_table()
         self._params = self._make_param_table()
         self._t_phys = 0.0
+        self._handlers = {
+            crtp.LINKCTRL: self._linkctrl, crtp.PLATFORM: self._platform, crtp.LOGGING: self._logging,
+            crtp.PARAM: self._param, crtp.MEM: self._mem, crtp.COMMANDER_GENERIC: self._commander_generic,
+            crtp.COMMANDER: self._commander_rpyt, crtp.SUPERVISOR: self._supervisor,
+        }
 
     # -- tables ------------------------------------------------------------
     def _make_log_table(self) -> list[crtp.LogVar]:
@@ -182,9 +188,8 @@ class CrazyfliePeer:
         return v
 
     def _make_param_table(self) -> list[crtp.ParamVar]:
-        decks = ["deck.bcFlow2", "deck.bcMultiranger"] + ([self.binding.deck] if self.binding.deck else [])
         p = [crtp.ParamVar(*d.split(".", 1), "uint8_t", 0 if d in self.faults.missing_decks else 1, read_only=True)
-             for d in decks]
+             for d in self.decks]
         p += [
             crtp.ParamVar("kalman", "resetEstimation", "uint8_t", 0, on_write=self._on_reset_estimation),
             crtp.ParamVar("stabilizer", "estimator", "uint8_t", 2),
@@ -301,7 +306,8 @@ class CrazyfliePeer:
             self.events.append(PeerEvent(now, "fault", "died"))
             self.dead = True
             self.sock.close()
-        if f.low_battery_after is not None and since >= f.low_battery_after and self.vbat > 2.9:
+        if f.low_battery_after is not None and since >= f.low_battery_after and not self._battery_failed:
+            self._battery_failed = True
             self.events.append(PeerEvent(now, "fault", "battery low"))
         if f.sensor_stall_after is not None and since >= f.sensor_stall_after and not self._sensor_stalled:
             self._sensor_stalled = True
@@ -310,11 +316,7 @@ class CrazyfliePeer:
     def _battery(self, now: float) -> None:
         drain = (FULL_VBAT - EMPTY_VBAT) * self.flight_time / self.battery_life
         sag = 0.1 if not self.world.landed else 0.0  # voltage under load
-        self.vbat = FULL_VBAT - drain - sag
-        f = self.faults
-        if f.low_battery_after is not None and self.first_take_off is not None \
-                and now - self.first_take_off >= f.low_battery_after:
-            self.vbat = 2.9
+        self.vbat = 2.9 if self._battery_failed else FULL_VBAT - drain - sag
 
     def _watchdog(self, now: float) -> None:
         if self.world.landed or self.crashed or self._last_sp is None or self._stopped_motors:
@@ -396,12 +398,8 @@ class CrazyfliePeer:
             return
         port, channel = crtp.split_header(data[0])
         payload = data[1:]
-        handler = {
-            crtp.LINKCTRL: self._linkctrl, crtp.PLATFORM: self._platform, crtp.LOGGING: self._logging,
-            crtp.PARAM: self._param, crtp.MEM: self._mem, crtp.COMMANDER_GENERIC: self._commander_generic,
-            crtp.COMMANDER: self._commander_rpyt, crtp.SUPERVISOR: self._supervisor,
-        }.get(port)
-        if handler is not None and payload is not None:
+        handler = self._handlers.get(port)
+        if handler is not None:
             try:
                 handler(channel, payload, now)
             except (IndexError, struct.error):
@@ -456,54 +454,40 @@ class CrazyfliePeer:
             self._send(crtp.LOGGING, 1, bytes([cmd, 0, 0]))
             return
         ident = payload[1]
-        err = 0
-        if cmd in (crtp.LOG_CREATE_V2, crtp.LOG_APPEND_V2):
-            if cmd == crtp.LOG_CREATE_V2 and ident in self._blocks:
-                err = crtp.EEXIST
-            elif cmd == crtp.LOG_APPEND_V2 and ident not in self._blocks:
-                err = crtp.ENOENT
-            elif cmd == crtp.LOG_CREATE_V2 and len(self._blocks) >= crtp.LOG_MAX_BLOCKS:
-                err = crtp.ENOMEM
-            else:
-                block = self._blocks.get(ident) or crtp.LogBlock(ident)
-                items = list(block.items)
-                body = payload[2:]
-                for i in range(0, len(body) - 2, 3):
-                    fetch = body[i] & 0x0F
-                    var_id = body[i + 1] | (body[i + 2] << 8)
-                    if var_id >= len(self._log_vars) or fetch not in crtp.LOG_TYPE_BY_ID:
-                        err = crtp.ENOENT
-                        break
-                    items.append((fetch, self._log_vars[var_id]))
-                if not err:
-                    trial = crtp.LogBlock(ident, items)
-                    if trial.size() > crtp.LOG_MAX_DATA:
-                        err = crtp.E2BIG
-                    else:
-                        block.items = items
-                        self._blocks[ident] = block
-            self._send(crtp.LOGGING, 1, bytes([cmd, ident, err]))
+        block = self._blocks.get(ident)
+        if cmd == crtp.LOG_CREATE_V2:
+            err = (crtp.EEXIST if block is not None else crtp.ENOMEM if len(self._blocks) >= crtp.LOG_MAX_BLOCKS
+                   else self._add_to_block(crtp.LogBlock(ident), payload[2:]))
+        elif cmd in (crtp.LOG_APPEND_V2, crtp.LOG_START, crtp.LOG_STOP, crtp.LOG_DELETE) and block is None:
+            err = crtp.ENOENT
+        elif cmd == crtp.LOG_APPEND_V2:
+            err = self._add_to_block(block, payload[2:])
         elif cmd == crtp.LOG_START:
-            block = self._blocks.get(ident)
-            if block is None:
-                err = crtp.ENOENT
-            else:
-                block.period_ms = max(1, payload[2]) * 10
-                block.started = True
-                block.next_due = now
-            self._send(crtp.LOGGING, 1, bytes([cmd, ident, err]))
+            block.period_ms, block.started, block.next_due = max(1, payload[2]) * 10, True, now
+            err = 0
         elif cmd == crtp.LOG_STOP:
-            block = self._blocks.get(ident)
-            if block is None:
-                err = crtp.ENOENT
-            else:
-                block.started = False
-            self._send(crtp.LOGGING, 1, bytes([cmd, ident, err]))
+            block.started = False
+            err = 0
         elif cmd == crtp.LOG_DELETE:
-            err = 0 if self._blocks.pop(ident, None) is not None else crtp.ENOENT
-            self._send(crtp.LOGGING, 1, bytes([cmd, ident, err]))
+            del self._blocks[ident]
+            err = 0
         else:  # the v1 commands (255-entry tables) are not served: this peer speaks protocol 12
-            self._send(crtp.LOGGING, 1, bytes([cmd, ident, crtp.ENOEXEC]))
+            err = crtp.ENOEXEC
+        self._send(crtp.LOGGING, 1, bytes([cmd, ident, err]))
+
+    def _add_to_block(self, block: crtp.LogBlock, body: bytes) -> int:
+        """Append (type, variable id) triples to ``block``; the firmware's errno, 0 when it fits."""
+        items = list(block.items)
+        for i in range(0, len(body) - 2, 3):
+            fetch, var_id = body[i] & 0x0F, body[i + 1] | (body[i + 2] << 8)
+            if var_id >= len(self._log_vars) or fetch not in crtp.LOG_TYPE_BY_ID:
+                return crtp.ENOENT
+            items.append((fetch, self._log_vars[var_id]))
+        if crtp.block_size(items) > crtp.LOG_MAX_DATA:
+            return crtp.E2BIG
+        block.items = items
+        self._blocks[block.ident] = block
+        return 0
 
     def _send_block(self, block: crtp.LogBlock, now: float) -> None:
         if self._sensor_stalled and any(v.full == self.binding.variable for _, v in block.items):
@@ -677,19 +661,13 @@ class CrazyfliePeer:
         }
 
     def write_record(self, folder: Path) -> None:
-        import csv
         import json
 
         folder.mkdir(parents=True, exist_ok=True)
-        tmp = folder / ".peer.json.tmp"
-        tmp.write_text(json.dumps(self.report(), indent=2) + "\n")
-        tmp.replace(folder / "peer.json")
-        with open(folder / "setpoints.csv", "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(("t", "kind", "vx", "vy", "yaw_rate_deg_s", "z"))
-            for sp in self.setpoints:
-                w.writerow((f"{sp.t:.6f}", sp.kind, f"{sp.vx:.4f}", f"{sp.vy:.4f}", f"{sp.yaw_rate:.3f}",
-                            f"{sp.z:.4f}"))
+        write_atomic(folder / "peer.json", json.dumps(self.report(), indent=2) + "\n")
+        rows = ["t,kind,vx,vy,yaw_rate_deg_s,z"] + [
+            f"{sp.t:.6f},{sp.kind},{sp.vx:.4f},{sp.vy:.4f},{sp.yaw_rate:.3f},{sp.z:.4f}" for sp in self.setpoints]
+        write_atomic(folder / "setpoints.csv", "\n".join(rows) + "\n")
 
 
 def peer_for_tree(tree: str | Path, *, seed: int | None = None, overrides: list[str] | None = None,

@@ -13,14 +13,13 @@ Replays run on a simulated clock, so they are deterministic and fast.
 
 from __future__ import annotations
 
-import csv
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from bt_seek import BtSeekError, LogBinding, Param, Pose, SignalSample, SimClock, World
+from bt_seek import BtSeekError, LogBinding, Param, Pose, SignalSample, SimClock, World, write_atomic
 
 from .flightlog import ACTION_NAMES, Flight, read_flight, read_trajectory
 
@@ -140,13 +139,10 @@ class ReplayWorld(World):
     def close(self) -> None:
         rows = self.comparison()
         if self._out is not None:
-            tmp = self._out.with_suffix(".tmp")
-            with open(tmp, "w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(("t_ms", "t_s", "recorded", "tree", "agree"))
-                for t, rec, tree in rows:
-                    w.writerow((int(round(t * 1000)) + self.flight.t0_ms, f"{t:.3f}", rec, tree, int(rec == tree)))
-            tmp.replace(self._out)
+            lines = ["t_ms,t_s,recorded,tree,agree"] + [
+                f"{int(round(t * 1000)) + self.flight.t0_ms},{t:.3f},{rec},{tree},{int(rec == tree)}"
+                for t, rec, tree in rows]
+            write_atomic(self._out, "\n".join(lines) + "\n")
         judged = [(r, tr) for _, r, tr in rows if tr]
         if judged:
             agree = sum(r == tr for r, tr in judged)

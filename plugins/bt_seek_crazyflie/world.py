@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections import deque
 import sys
 import threading
 from pathlib import Path
@@ -82,7 +83,7 @@ class CrazyflieWorld(World):
         self._ranges: dict[str, float | None] = {d: None for d in RANGE_VARS}
         self._sample: SignalSample | None = None
         self._seq = 0
-        self._vbat: list[tuple[float, float]] = []
+        self._vbat: deque[tuple[float, float]] = deque()  # (time, V) over the last second
         self._last_log = self._last_sensor = None
         self._cf_t: tuple[float, int] | None = None  # (our time, the drone's log ms) of the latest packet
         self._mode = "landed"  # landed | climbing | flying | landing
@@ -92,7 +93,6 @@ class CrazyflieWorld(World):
         self._z_rate = 0.3
         self._last_sent = -1.0
         self._ramp_done_at: float | None = None
-        self.sent: list[tuple[float, tuple[float, float, float, float]]] = []  # (time, setpoint) for benchmarks
         self._writer: FlightLogWriter | None = None
         self._connect()
 
@@ -207,7 +207,7 @@ class CrazyflieWorld(World):
         with self._lock:
             self._vbat.append((now, data["pm.vbat"]))
             while self._vbat and self._vbat[0][0] < now - 1.0:
-                self._vbat.pop(0)
+                self._vbat.popleft()
         if self._writer is not None:
             self._writer.pos(timestamp, self._pose)
 
@@ -273,9 +273,6 @@ class CrazyflieWorld(World):
         sp = (self._cmd[0], self._cmd[1], self._cmd[2], self._z_now(now))
         self.cf.commander.send_hover_setpoint(*sp)
         self._last_sent = now
-        self.sent.append((now, sp))
-        if len(self.sent) > 100_000:
-            del self.sent[:50_000]
 
     def _motors_off(self) -> None:
         if self.cf.link is not None:
