@@ -27,6 +27,23 @@ READ = py_trees.common.Access.READ
 WRITE = py_trees.common.Access.WRITE
 
 
+@dataclass(frozen=True)
+class Declaration:
+    """A behaviour's claim that the source is here.
+
+    Attributes:
+        t: when it was made, on the run's clock.
+        by: the name of the node that made it.
+    """
+
+    t: float
+    by: str
+
+
+#: The event kind that :meth:`RunContext.declare_source` reports.
+DECLARED = "declared"
+
+
 @dataclass
 class RunContext:
     """What every behaviour of one run shares.
@@ -36,8 +53,8 @@ class RunContext:
         clock: the run's clock (the world's).
         namespace: the run's blackboard namespace.
         seed: the run's seed.
-        events: (t, kind, detail) tuples that behaviours report (for example a
-            source declaration); the runner records them.
+        events: (t, kind, detail) tuples that behaviours report; the runner records them.
+        declaration: the run's first source declaration, once one is made.
     """
 
     world: World
@@ -45,12 +62,22 @@ class RunContext:
     namespace: str
     seed: int
     events: list[tuple[float, str, str]] = field(default_factory=list)
+    declaration: Declaration | None = None
 
     def rng(self, *names: str) -> np.random.Generator:
+        """A random stream of its own for one behaviour, derived from the run's seed and ``names``."""
         return stream(self.seed, "behaviour", *names)
 
     def report(self, kind: str, detail: str = "") -> None:
+        """Record an event (``kind``, ``detail``) at the clock's time; it goes into the record."""
         self.events.append((self.clock.now(), kind, detail))
+
+    def declare_source(self, by: str) -> None:
+        """Claim the source is where the robot is now. The first claim is the one judged: the run
+        ends once the robot has landed, and the metrics compare the place with the true source."""
+        if self.declaration is None:
+            self.declaration = Declaration(self.clock.now(), by)
+        self.report(DECLARED, by)
 
 
 class SeekBehaviour(py_trees.behaviour.Behaviour):
@@ -69,6 +96,16 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         description: one line for ``bt-seek list`` and the docs.
         node_kind: ``"action"`` or ``"condition"`` (a check that takes one tick), as
             BehaviorTree.CPP's TreeNodesModel and Groot2 classify nodes.
+
+    What a behaviour may and must not do:
+
+    - ``update()`` never blocks and never sleeps: something that lasts returns RUNNING until
+      :meth:`now` says it is over, so higher-priority branches are re-checked every tick;
+    - time comes from :meth:`now` (the injected clock), randomness from ``context.rng(...)``;
+    - it reads and writes only the blackboard keys it declares in ``reads`` and ``writes``
+      (checked when the plugin is registered and when a tree is built);
+    - it sees perception only: the world's ``ground_truth()`` is for metrics and baselines;
+    - a source declaration goes through ``context.declare_source()``.
     """
 
     params: ClassVar[tuple[Param, ...]] = ()
@@ -95,6 +132,9 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         self.context: RunContext
 
     def setup(self, **kwargs: Any) -> None:
+        """Attach the run context (``context=``) and register the declared blackboard keys.
+
+        Subclasses extend :meth:`on_setup` rather than this."""
         context: RunContext = kwargs["context"]
         self.context = context
         self.world = context.world
@@ -110,4 +150,15 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         """Hook for subclasses: runs once the context and blackboard are attached."""
 
     def now(self) -> float:
+        """The run's time (s) on the injected clock; never the wall clock."""
         return self.clock.now()
+
+    def nominal_speed(self) -> float | None:
+        """The ground speed this node moves at when it travels (m/s), if it is the tree's travel
+        motion; sweeps divide the shortest path by the first one found to get T*."""
+        return None
+
+    def beam_threshold(self) -> float | None:
+        """The range (m) under which this node treats a beam as an obstacle, if it has one;
+        recordings colour beams under it."""
+        return None

@@ -29,6 +29,9 @@ DECISION_KEYS: dict[str, str] = {
     "action": "the last motion behaviour started (run, tumble, avoid, settle, ...)",
 }
 
+#: Every key the runner provides: what it writes each tick, and the decision keys it starts as None/False.
+PROVIDED_KEYS: frozenset[str] = frozenset(PERCEPTION_KEYS) | {"signal_prev", "declared"}
+
 _counter = itertools.count()
 
 
@@ -38,6 +41,7 @@ def new_namespace() -> str:
 
 
 def clear_namespace(namespace: str) -> None:
+    """Forget every key of ``namespace`` (and its py_trees metadata): the run is over."""
     storage = py_trees.blackboard.Blackboard.storage
     prefix = namespace + "/"
     for key in [k for k in storage if k.startswith(prefix)]:

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import Section
+from .section import Section
 from .errors import BtSeekError
 from .params import Param
 from .sensor import FieldModel, Probe, Sensor
@@ -44,9 +44,11 @@ class SensorReport:
 
     @property
     def ok(self) -> bool:
+        """True when nothing was found."""
         return not self.problems
 
     def raise_for_problems(self) -> None:
+        """Raise a :class:`BtSeekError` listing every problem, if there is one."""
         if self.problems:
             raise BtSeekError(f"sensor {self.sensor} breaks the contract: " + "; ".join(self.problems))
 
@@ -66,30 +68,25 @@ def _readings(model: FieldModel, seed: int, d: float, period: float, n: int) -> 
     return [model.sample(_probe(k * period, d)) for k in range(1, n + 1)]
 
 
-def check_sensor(cls: Any, options: dict[str, Any] | None = None, *, seed: int = 0,
-                 name: str | None = None) -> SensorReport:
-    """Check a sensor class against the contract; ``options`` fills any required parameters."""
-    label = name or getattr(cls, "__name__", repr(cls))
-    report = SensorReport(label)
+def check_declaration(cls: Any, report: SensorReport) -> bool:
+    """The class, its units, rate, description and parameter declarations. False: nothing more can be checked."""
     bad = report.problems.append
-
-    # -- the declaration ---------------------------------------------------------------------
     if not (isinstance(cls, type) and issubclass(cls, Sensor)):
         bad("it is not a subclass of bt_seek.Sensor")
-        return report
+        return False
     if not isinstance(cls.units, str) or not cls.units:
         bad("'units' must name the signal's units (for example 'ppm')")
     rate = cls.rate_hz
     if not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
         bad(f"'rate_hz' must be a positive finite number of readings per second, not {rate!r}")
-        return report
+        return False
     if not (cls.description or (cls.__doc__ or "").strip()):
         bad("it needs a one-line 'description' (or a docstring) for bt-seek list")
     params = tuple(cls.params)
     names = [getattr(p, "name", None) for p in params]
     if not all(isinstance(p, Param) for p in params):
         bad("every entry of 'params' must be a bt_seek.Param")
-        return report
+        return False
     if len(set(names)) != len(names):
         bad(f"parameter names repeat: {sorted(n for n in names if names.count(n) > 1)}")
     for p in params:
@@ -99,32 +96,49 @@ def check_sensor(cls: Any, options: dict[str, Any] | None = None, *, seed: int =
             except BtSeekError as exc:
                 bad(f"the default of '{p.name}' fails its own declaration ({exc.message})")
     report.checked.append("declaration")
+    return True
 
-    # -- bad options are refused clearly ----------------------------------------------------------
+
+def _wrong_values(p: Param) -> list[Any]:
+    wrong: list[Any] = ["not-a-value"] if p.type is not str else [12345]
+    if p.min is not None:
+        wrong.append(p.min - 1.0 if p.type is float else int(p.min) - 1)
+    if p.max is not None:
+        wrong.append(p.max + 1.0 if p.type is float else int(p.max) + 1)
+    return wrong
+
+
+def check_option_refusal(cls: Any, report: SensorReport) -> None:
+    """Values of the wrong type or out of range are refused by the declaration with a BtSeekError."""
+    params = tuple(cls.params)
     for p in params:
-        wrong: list[Any] = ["not-a-value"] if p.type is not str else [12345]
-        if p.min is not None:
-            wrong.append(p.min - 1.0 if p.type is float else int(p.min) - 1)
-        if p.max is not None:
-            wrong.append(p.max + 1.0 if p.type is float else int(p.max) + 1)
-        for value in wrong:
+        for value in _wrong_values(p):
             section = Section({p.name: value}, file="check", line=1, key_lines={p.name: 1}, where="sensor")
             try:
                 section.read(params)
-                bad(f"'{p.name}' = {value!r} was accepted; declare its type/range so it is refused")
+                report.problems.append(f"'{p.name}' = {value!r} was accepted; declare its type/range so it is refused")
             except BtSeekError:
                 pass
             except Exception as exc:  # noqa: BLE001 - reporting what a plugin raises is the point
-                bad(f"'{p.name}' = {value!r} raised {type(exc).__name__} instead of a clear BtSeekError")
+                report.problems.append(f"'{p.name}' = {value!r} raised {type(exc).__name__} instead of a clear "
+                                       "BtSeekError")
+
+
+def build_from_defaults(cls: Any, options: dict[str, Any] | None, report: SensorReport) -> Sensor | None:
+    """The sensor built from its defaults (and ``options``), or None with the reason reported."""
     try:
-        sensor = cls(_defaults(params, options))
+        return cls(_defaults(tuple(cls.params), options))
     except BtSeekError as exc:
-        bad(f"it cannot be built from its defaults ({exc.message}); pass the required options")
-        return report
+        report.problems.append(f"it cannot be built from its defaults ({exc.message}); pass the required options")
     except Exception as exc:  # noqa: BLE001
-        bad(f"building it from its defaults raised {type(exc).__name__}: {exc}")
-        return report
-    for p in params:  # the extremes the declaration allows must build, or be refused clearly
+        report.problems.append(f"building it from its defaults raised {type(exc).__name__}: {exc}")
+    return None
+
+
+def check_option_extremes(cls: Any, options: dict[str, Any] | None, report: SensorReport) -> None:
+    """The extremes the declaration allows build a sensor and its binding, or are refused clearly."""
+    params = tuple(cls.params)
+    for p in params:
         for value in (p.min, p.max):
             if value is None or not math.isfinite(value):
                 continue
@@ -133,29 +147,24 @@ def check_sensor(cls: Any, options: dict[str, Any] | None = None, *, seed: int =
             except BtSeekError:
                 pass
             except Exception as exc:  # noqa: BLE001
-                bad(f"'{p.name}' = {value!r} is allowed by its declaration but makes the sensor raise "
-                    f"{type(exc).__name__}: {exc}; narrow the range or raise BtSeekError")
+                report.problems.append(f"'{p.name}' = {value!r} is allowed by its declaration but makes the sensor "
+                                       f"raise {type(exc).__name__}: {exc}; narrow the range or raise BtSeekError")
     report.checked.append("options")
 
-    # -- the Crazyflie binding (optional) ----------------------------------------------------------
-    if hasattr(sensor, "crazyflie_binding"):
-        _check_log_binding(sensor, bad)
-        report.checked.append("crazyflie binding")
 
-    # -- the simulation binding -----------------------------------------------------------------
-    if not hasattr(sensor, "sim_binding"):
-        report.checked.append("no sim binding (checked nothing more)")
-        return report
+def check_sim_readings(sensor: Sensor, seed: int, report: SensorReport) -> FieldModel | None:
+    """A minute of readings at the declared rate, at the source, near it and far: numbers, finite, seeded."""
+    bad = report.problems.append
     try:
         model = sensor.binding("sim")
     except Exception as exc:  # noqa: BLE001
         bad(f"sim_binding() raised {type(exc).__name__}: {exc}")
-        return report
+        return None
     if not isinstance(model, FieldModel):
         bad(f"sim_binding() must return a bt_seek.FieldModel, not {type(model).__name__}")
-        return report
-    period = 1.0 / rate
-    n = max(10, int(60.0 * rate))
+        return None
+    rate = sensor.rate_hz
+    period, n = 1.0 / rate, max(10, int(60.0 * rate))
     for d in (0.0, NEAR, 2.0, FAR):
         try:
             values = _readings(sensor.binding("sim"), seed, d, period, n)
@@ -172,17 +181,49 @@ def check_sensor(cls: Any, options: dict[str, Any] | None = None, *, seed: int =
         if values != again:
             bad(f"readings {d:g} m from the source differ between two runs with seed {seed}: take all "
                 "randomness from the generator passed to reset()")
+    return model
+
+
+def check_expected(model: FieldModel, units: str, report: SensorReport) -> None:
+    """The noiseless field is finite, and stronger at the source than far from it."""
     try:
         near = float(model.expected(NEAR, 0.0, 0.3, SOURCE))
         far = float(model.expected(FAR, 0.0, 0.3, SOURCE))
         if not (math.isfinite(near) and math.isfinite(far)):
-            bad("expected() is not finite near the source or far from it")
+            report.problems.append("expected() is not finite near the source or far from it")
         elif not near > far:
-            bad(f"expected() is not stronger at the source ({near:g} {cls.units}) than {FAR:g} m away "
-                f"({far:g}): source seeking climbs the signal, so negate a signal that falls towards the source")
+            report.problems.append(
+                f"expected() is not stronger at the source ({near:g} {units}) than {FAR:g} m away ({far:g}): "
+                "source seeking climbs the signal, so negate a signal that falls towards the source")
     except Exception as exc:  # noqa: BLE001
-        bad(f"expected() raised {type(exc).__name__}: {exc}")
-    report.checked.append("sim binding")
+        report.problems.append(f"expected() raised {type(exc).__name__}: {exc}")
+
+
+def check_sensor(cls: Any, options: dict[str, Any] | None = None, *, seed: int = 0,
+                 name: str | None = None) -> SensorReport:
+    """Check a sensor class against the contract; ``options`` fills any required parameters.
+
+    Runs the ``check_*`` pieces of this module in order and reports every problem at once;
+    each piece can be called alone with a :class:`SensorReport`.
+    """
+    report = SensorReport(name or getattr(cls, "__name__", repr(cls)))
+    if not check_declaration(cls, report):
+        return report
+    check_option_refusal(cls, report)
+    sensor = build_from_defaults(cls, options, report)
+    if sensor is None:
+        return report
+    check_option_extremes(cls, options, report)
+    if "crazyflie" in sensor.bindings:
+        _check_log_binding(sensor, report.problems.append)
+        report.checked.append("crazyflie binding")
+    if "sim" not in sensor.bindings:
+        report.checked.append("no sim binding (checked nothing more)")
+        return report
+    model = check_sim_readings(sensor, seed, report)
+    if model is not None:
+        check_expected(model, cls.units, report)
+        report.checked.append("sim binding")
     return report
 
 

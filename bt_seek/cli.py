@@ -19,70 +19,111 @@ from .errors import BtSeekError
 
 EXIT_USAGE = 2
 EXIT_FAULT = 3  # a world stopped the run for safety (link lost, low battery, ...)
-COMMAND_GROUP = "bt_seek.commands"  # plugins may add sub-commands (the Crazyflie plugin adds cfsim)
+EXIT_INTERRUPTED = 130
+EXIT_BUG = 1  # an exception bt-seek or a plugin did not expect
 
 
-def _fail(exc: BaseException, debug: bool) -> None:
-    if debug:
-        traceback.print_exception(exc)
-    if isinstance(exc, BtSeekError):
-        click.echo(f"bt-seek: error: {exc}", err=True)
-        sys.exit(EXIT_USAGE)
-    click.echo(f"bt-seek: internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)",
-               err=True)
-    sys.exit(1)
+class _Flags:
+    debug = False  # set by any command's --debug, read by the error boundary
 
 
-def _guarded(debug: bool, fn: Callable[[], Any]) -> Any:
+def _set_debug(ctx: click.Context, param: click.Parameter, value: bool) -> bool:
+    _Flags.debug = _Flags.debug or value
+    return value
+
+
+debug_option = click.option("--debug", is_flag=True, expose_value=False, is_eager=True, callback=_set_debug,
+                            help="Show tracebacks for errors.")
+
+
+def _one_line(text: str) -> str:
+    """A message on one line, whatever a file name or an exception put in it."""
+    return " ".join(str(text).split())
+
+
+def exit_status(exc: BaseException) -> int:
+    """The exit status for an exception that ends a command: the CLI's whole error policy in one place.
+
+    2: a mistake in the input (a :class:`BtSeekError`, a usage error); 3: a world stopped the run for
+    safety (:class:`~bt_seek.WorldFault`); 130: Ctrl-C or SIGTERM; 1: anything else (a bug).
+    """
     from .world import WorldFault
 
-    try:
-        return fn()
-    except WorldFault as exc:
-        if debug:
-            traceback.print_exception(exc)
+    if isinstance(exc, (BtSeekError, click.UsageError, click.BadParameter)):
+        return EXIT_USAGE
+    if isinstance(exc, click.ClickException):
+        return exc.exit_code
+    if isinstance(exc, WorldFault):
+        return EXIT_FAULT
+    if isinstance(exc, (KeyboardInterrupt, click.Abort)):
+        return EXIT_INTERRUPTED
+    return EXIT_BUG
+
+
+def _report(exc: BaseException) -> None:
+    """Say what ended the command, on one line on standard error."""
+    from .world import WorldFault
+
+    if isinstance(exc, BtSeekError):
+        click.echo(f"bt-seek: error: {_one_line(str(exc))}", err=True)
+    elif isinstance(exc, click.ClickException):
+        where = f"{exc.ctx.command_path}: " if getattr(exc, "ctx", None) is not None else ""
+        click.echo(f"bt-seek: error: {where}{_one_line(exc.format_message())} (see --help)", err=True)
+    elif isinstance(exc, WorldFault):
         result = getattr(exc, "result", None)
         if result is not None:
             click.echo(_summary_line(result.summary, result.record_dir))
-        click.echo(f"bt-seek: stopped: {exc}", err=True)
-        sys.exit(EXIT_FAULT)
-    except KeyboardInterrupt:
+        click.echo(f"bt-seek: stopped: {_one_line(str(exc))}", err=True)
+    elif isinstance(exc, (KeyboardInterrupt, click.Abort)):
         click.echo("bt-seek: interrupted", err=True)
-        sys.exit(130)
-    except Exception as exc:  # noqa: BLE001 - the CLI is where errors become messages
-        _fail(exc, debug)
+    else:
+        click.echo(f"bt-seek: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
+                   "(run with --debug for the traceback)", err=True)
 
 
-debug_option = click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
+def main(args: list[str] | None = None) -> None:
+    """The ``bt-seek`` program: the one error boundary, for built-in commands and plugin commands alike."""
+    argv = list(sys.argv[1:] if args is None else args)
+    _Flags.debug = "--debug" in argv  # also for plugin commands, whose own --debug the core cannot see
+    try:
+        status = cli.main(args=argv, prog_name="bt-seek", standalone_mode=False)
+    except click.exceptions.Exit as exc:
+        status = exc.exit_code
+    except BaseException as exc:  # noqa: BLE001 - this is where every error becomes a message and a status
+        if isinstance(exc, SystemExit):
+            raise
+        if _Flags.debug:
+            traceback.print_exception(exc)
+        _report(exc)
+        sys.exit(exit_status(exc))
+    sys.exit(status if isinstance(status, int) else 0)
 
 
 class _Commands(click.Group):
-    """The built-in commands plus those that plugins register in ``bt_seek.commands``."""
-
-    def _plugin_commands(self) -> dict[str, Any]:
-        from importlib.metadata import entry_points
-
-        return {ep.name: ep for ep in entry_points(group=COMMAND_GROUP) if ep.name not in self.commands}
+    """The built-in commands plus those that plugins register in ``bt_seek.commands`` (checked on load)."""
 
     def list_commands(self, ctx: click.Context) -> list[str]:
-        return sorted(set(super().list_commands(ctx)) | set(self._plugin_commands()))
+        from .registry import registry
+
+        return sorted(set(super().list_commands(ctx)) | set(registry().names("command")))
 
     def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
         cmd = super().get_command(ctx, name)
         if cmd is None:
-            ep = self._plugin_commands().get(name)
-            if ep is not None:
-                cmd = ep.load()
+            from .registry import registry
+
+            if name in registry().names("command"):
+                cmd = registry().load("command", name)
         return cmd
 
 
 @click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="bt-seek")
-def main() -> None:
+def cli() -> None:
     """Behaviour trees for source-seeking robots."""
 
 
-@main.command()
+@cli.command()
 @click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--seed", type=int, default=None, help="Seed of the run (default: the tree file's run.seed).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
@@ -108,77 +149,70 @@ def main() -> None:
 @debug_option
 def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ...], world: str | None,
         uri: str | None, log_dir: Path | None, scenario: str | None, max_time: float | None, no_record: bool, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
-        quiet: bool, debug: bool) -> None:
+        quiet: bool) -> None:
     """Run TREE (a YAML tree file) until the source is declared, the drone lands or time runs out."""
+    from .run_folder import choose_record_dir
+    from .runner import Runner
+    from .treefile import load_tree_file
 
-    def go() -> None:
-        from .record import choose_record_dir
-        from .runner import Runner
-        from .treefile import load_tree_file
-
-        sets = list(overrides)
-        if uri is not None:
-            sets.append(f"world.uri={uri}")
-        if log_dir is not None:
-            sets.append(f"world.log={log_dir}")
-        if max_time is not None:
-            sets.append(f"run.max_time={max_time}")
-        tf = load_tree_file(tree, overrides=sets, world=world, seed=seed, scenario=scenario)
-        record_dir = None if no_record else choose_record_dir(out, tree.stem, tf.run["seed"], force)
-        runner = Runner(tf, record_dir=record_dir, progress=None if quiet else _progress_printer(), force=force)
-        spawn = live and has_display()
-        if live and not spawn:
-            click.echo("bt-seek: no display here (DISPLAY/WAYLAND_DISPLAY unset): saving the recording instead; "
-                       "open it later with: bt-seek view <record>", err=True)
-        target = rrd
-        if target is None and record_dir is not None and not no_rrd:
-            target = record_dir / "recording.rrd"
-        if target is None and live and not spawn:
-            target = Path(f"{tree.stem}-seed{tf.run['seed']}.rrd")
-        if target is not None and target.exists() and not force and target.parent != record_dir:
-            raise BtSeekError(f"--rrd {target}: exists; choose another name or pass --force")
-        if target is not None or spawn:
-            runner.record_rerun(target, spawn=spawn)
-        runner.picture = record_dir is not None
-        result = runner.run()
-        if not quiet and sys.stderr.isatty():
-            click.echo("", err=True)
-        click.echo(_summary_line(result.summary, record_dir))
-
-    _guarded(debug, go)
+    sets = list(overrides)
+    if uri is not None:
+        sets.append(f"world.uri={uri}")
+    if log_dir is not None:
+        sets.append(f"world.log={log_dir}")
+    if max_time is not None:
+        sets.append(f"run.max_time={max_time}")
+    tf = load_tree_file(tree, overrides=sets, world=world, seed=seed, scenario=scenario)
+    record_dir = None if no_record else choose_record_dir(out, tree.stem, tf.run["seed"], force)
+    runner = Runner(tf, record_dir=record_dir, progress=None if quiet else _progress_printer(), force=force)
+    spawn = live and has_display()
+    if live and not spawn:
+        click.echo("bt-seek: no display here (DISPLAY/WAYLAND_DISPLAY unset): saving the recording instead; "
+                   "open it later with: bt-seek view <record>", err=True)
+    target = rrd
+    if target is None and record_dir is not None and not no_rrd:
+        target = record_dir / "recording.rrd"
+    if target is None and live and not spawn:
+        target = Path(f"{tree.stem}-seed{tf.run['seed']}.rrd")
+    if target is not None and target.exists() and not force and target.parent != record_dir:
+        raise BtSeekError(f"--rrd {target}: exists; choose another name or pass --force")
+    if target is not None or spawn:
+        runner.record_rerun(target, spawn=spawn)
+    runner.picture = record_dir is not None
+    result = runner.run()
+    if not quiet and sys.stderr.isatty():
+        click.echo("", err=True)
+    click.echo(_summary_line(result.summary, record_dir))
 
 
 def has_display() -> bool:
+    """True where a window can be opened (X11 or Wayland)."""
     import os
 
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-@main.command()
+@cli.command()
 @click.argument("record", type=click.Path(exists=False, path_type=Path))
 @click.option("--web", is_flag=True, help="Serve Rerun's web viewer instead (for a machine without a display).")
 @debug_option
-def view(record: Path, web: bool, debug: bool) -> None:
+def view(record: Path, web: bool) -> None:
     """Open a run record's Rerun recording (RECORD: a record folder or an .rrd file) in the viewer."""
+    import shutil
+    import subprocess
 
-    def go() -> None:
-        import shutil
-        import subprocess
-
-        rrd = record / "recording.rrd" if record.is_dir() else record
-        if not rrd.exists():
-            raise BtSeekError(f"{record}: no Rerun recording here (runs record one unless --no-rrd)")
-        exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
-        if web:
-            click.echo(f"serving {rrd} in Rerun's web viewer (Ctrl-C to stop)", err=True)
-            subprocess.run([exe, "--serve-web", str(rrd)], check=False)
-            return
-        if not has_display():
-            raise BtSeekError(f"no display here to open {rrd}; use --web, or copy it to a machine with one and run "
-                              f"'rerun {rrd.name}'")
-        subprocess.Popen([exe, str(rrd)])
-
-    _guarded(debug, go)
+    rrd = record / "recording.rrd" if record.is_dir() else record
+    if not rrd.exists():
+        raise BtSeekError(f"{record}: no Rerun recording here (runs record one unless --no-rrd)")
+    exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    if web:
+        click.echo(f"serving {rrd} in Rerun's web viewer (Ctrl-C to stop)", err=True)
+        subprocess.run([exe, "--serve-web", str(rrd)], check=False)
+        return
+    if not has_display():
+        raise BtSeekError(f"no display here to open {rrd}; use --web, or copy it to a machine with one and run "
+                          f"'rerun {rrd.name}'")
+    subprocess.Popen([exe, str(rrd)])
 
 
 def _progress_printer() -> Callable[[Any], None]:
@@ -223,7 +257,7 @@ def _write_output(text: str, output: Path | None, force: bool) -> None:
     if output is None:
         click.echo(text, nl=False)
         return
-    from .record import write_atomic
+    from .run_folder import write_atomic
 
     if output.exists() and not force:
         raise BtSeekError(f"{output}: exists; choose another name or pass --force")
@@ -231,95 +265,81 @@ def _write_output(text: str, output: Path | None, force: bool) -> None:
     click.echo(f"wrote {output}", err=True)
 
 
-@main.command()
+@cli.command()
 @click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--format", "fmt", type=click.Choice(["xml", "yaml"]), required=True, help="What to write.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Output file (default: standard output).")
 @click.option("--force", is_flag=True, help="Replace an existing output file.")
 @debug_option
-def export(tree: Path, fmt: str, output: Path | None, force: bool, debug: bool) -> None:
+def export(tree: Path, fmt: str, output: Path | None, force: bool) -> None:
     """Write TREE (YAML or XML) as BehaviorTree.CPP v4 XML or as canonical YAML."""
+    from .export import to_xml, to_yaml
+    from .registry import registry
+    from .builder import build_tree
+    from .treefile import load_tree_file, read_document
 
-    def go() -> None:
-        from .export import to_xml, to_yaml
-        from .registry import registry
-        from .treefile import build_tree, load_tree_file, read_document
-
-        build_tree(load_tree_file(tree), registry())  # only valid trees are exported
-        doc = read_document(tree)
-        _write_output(to_xml(doc, registry()) if fmt == "xml" else to_yaml(doc), output, force)
-
-    _guarded(debug, go)
+    build_tree(load_tree_file(tree), registry())  # only valid trees are exported
+    doc = read_document(tree)
+    _write_output(to_xml(doc, registry()) if fmt == "xml" else to_yaml(doc), output, force)
 
 
-@main.command()
+@cli.command()
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Output file (default: standard output).")
 @click.option("--force", is_flag=True, help="Replace an existing output file.")
 @debug_option
-def models(output: Path | None, force: bool, debug: bool) -> None:
+def models(output: Path | None, force: bool) -> None:
     """Write the TreeNodesModel of every installed bt-seek node (load it in Groot2)."""
+    from .export import models_xml
+    from .registry import registry
 
-    def go() -> None:
-        from .export import models_xml
-        from .registry import registry
-
-        _write_output(models_xml(registry()), output, force)
-
-    _guarded(debug, go)
+    _write_output(models_xml(registry()), output, force)
 
 
-@main.command()
+@cli.command()
 @click.argument("trees", nargs=-1, required=True, type=click.Path(path_type=Path))
 @debug_option
-def validate(trees: tuple[Path, ...], debug: bool) -> None:
+def validate(trees: tuple[Path, ...]) -> None:
     """Check tree files without running them; report every problem (exit 2 if any)."""
+    from .registry import registry
+    from .validate import validate_file
 
-    def go() -> None:
-        from .registry import registry
-        from .validate import validate_file
-
-        total = 0
-        for path in trees:
-            problems = validate_file(path, registry())
-            total += len(problems)
-            for p in problems:
-                click.echo(str(p))
-            if not problems:
-                click.echo(f"{path}: ok")
-        if total:
-            raise BtSeekError(f"{total} problem(s) in {len(trees)} file(s)")
-
-    _guarded(debug, go)
+    total = 0
+    for path in trees:
+        problems = validate_file(path, registry())
+        total += len(problems)
+        for p in problems:
+            click.echo(str(p))
+        if not problems:
+            click.echo(f"{path}: ok")
+    if total:
+        raise BtSeekError(f"{total} problem(s) in {len(trees)} file(s)")
 
 
-@main.command()
+@cli.command()
 @click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--dot", "dot", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write the tree as Graphviz DOT to this file.")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="As for run.")
 @debug_option
-def show(tree: Path, dot: Path | None, overrides: tuple[str, ...], debug: bool) -> None:
+def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
     """Draw TREE in the terminal: node names, types, memory flags and resolved parameters."""
+    from .registry import registry
+    from .show import dot_tree, text_tree
+    from .builder import build_tree
+    from .treefile import load_tree_file
 
-    def go() -> None:
-        from .registry import registry
-        from .show import dot_tree, text_tree
-        from .treefile import build_tree, load_tree_file
-
-        tf = load_tree_file(tree, overrides=list(overrides))
-        built = build_tree(tf, registry())
-        click.echo(f"{tf.name}: sensor {tf.sensor.name}, world {tf.world.name}, "
-                   f"{tf.run['tick_hz']:g} Hz, window {built.core['window']}")
-        click.echo(text_tree(built.root), nl=False)
-        if dot is not None:
-            _write_output(dot_tree(built.root, tf.name), dot, True)
-
-    _guarded(debug, go)
+    tf = load_tree_file(tree, overrides=list(overrides))
+    built = build_tree(tf, registry())
+    click.echo(f"{tf.name}: sensor {tf.sensor.name}, world {tf.world.name}, "
+               f"{tf.run['tick_hz']:g} Hz, window {built.core['window']}")
+    click.echo(text_tree(built.root), nl=False)
+    if dot is not None:
+        _write_output(dot_tree(built.root, tf.name), dot, True)
 
 
-@main.command()
+@cli.command()
 @click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--episodes", type=click.IntRange(1, 1_000_000), default=30, show_default=True,
               help="Episodes per grid cell.")
@@ -339,124 +359,107 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...], debug: bool) 
 @click.option("-q", "--quiet", is_flag=True, help="No progress line.")
 @debug_option
 def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str, ...], scenario: str | None,
-          workers: int | None, backend: str, address: str | None, seed: int, out: Path, quiet: bool,
-          debug: bool) -> None:
+          workers: int | None, backend: str, address: str | None, seed: int, out: Path, quiet: bool) -> None:
     """Run TREE for many seeded episodes over a grid of settings; then see `bt-seek report`."""
+    from .sweep import check_cells, default_workers, parse_grid, run_sweep, write_report
 
-    def go() -> None:
-        from .sweep import check_cells, default_workers, parse_grid, run_sweep, write_report
+    from .treefile import resolve_scenario
 
-        from .treefile import resolve_scenario
+    if address is not None and backend != "ray":
+        raise BtSeekError("--address needs --backend ray", choices=["--backend ray"])
+    cells = parse_grid(list(grid))
+    scen = str(resolve_scenario(scenario, tree).resolve()) if scenario else None
+    check_cells(str(tree), cells, list(overrides), scen)
+    tty = sys.stderr.isatty()
 
-        if address is not None and backend != "ray":
-            raise BtSeekError("--address needs --backend ray", choices=["--backend ray"])
-        cells = parse_grid(list(grid))
-        scen = str(resolve_scenario(scenario, tree).resolve()) if scenario else None
-        check_cells(str(tree), cells, list(overrides), scen)
-        tty = sys.stderr.isatty()
+    def progress(done: int, total: int, elapsed: float) -> None:
+        if quiet:
+            return
+        eta = elapsed / done * (total - done)
+        line = f"{done}/{total} episodes, {done / elapsed:.1f}/s, ETA {eta:.0f} s"
+        if tty:
+            click.echo("\r" + line, nl=False, err=True)
+        elif done == total or done % max(1, total // 10) == 0:
+            click.echo(line, err=True)
 
-        def progress(done: int, total: int, elapsed: float) -> None:
-            if quiet:
-                return
-            eta = elapsed / done * (total - done)
-            line = f"{done}/{total} episodes, {done / elapsed:.1f}/s, ETA {eta:.0f} s"
-            if tty:
-                click.echo("\r" + line, nl=False, err=True)
-            elif done == total or done % max(1, total // 10) == 0:
-                click.echo(line, err=True)
-
-        rows = run_sweep(str(tree), out, cells, episodes, workers or default_workers(), seed, list(overrides),
-                         progress, scen, backend=backend, address=address)
-        if tty and not quiet:
-            click.echo("", err=True)
-        click.echo(write_report(out))
-        click.echo(f"{len(rows)} episodes -> {out}/report.md")
-
-    _guarded(debug, go)
+    rows = run_sweep(str(tree), out, cells, episodes, workers or default_workers(), seed, list(overrides),
+                     progress, scen, backend=backend, address=address)
+    if tty and not quiet:
+        click.echo("", err=True)
+    click.echo(write_report(out))
+    click.echo(f"{len(rows)} episodes -> {out}/report.md")
 
 
-@main.command()
+@cli.command()
 @click.argument("folder", type=click.Path(file_okay=False, exists=True, path_type=Path))
 @debug_option
-def report(folder: Path, debug: bool) -> None:
+def report(folder: Path) -> None:
     """Summarise a sweep folder: the table here, report.md and report.png there."""
+    from .sweep import write_report
 
-    def go() -> None:
-        from .sweep import write_report
-
-        if not (folder / "sweep.json").exists():
-            raise BtSeekError(f"{folder}: not a sweep folder (no sweep.json)")
-        click.echo(write_report(folder))
-
-    _guarded(debug, go)
+    if not (folder / "sweep.json").exists():
+        raise BtSeekError(f"{folder}: not a sweep folder (no sweep.json)")
+    click.echo(write_report(folder))
 
 
-@main.command("check-sensor")
+@cli.command("check-sensor")
 @click.argument("name")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="An option of the sensor.")
 @click.option("--seed", type=int, default=0, help="Seed of the determinism check.")
 @debug_option
-def check_sensor_cmd(name: str, overrides: tuple[str, ...], seed: int, debug: bool) -> None:
+def check_sensor_cmd(name: str, overrides: tuple[str, ...], seed: int) -> None:
     """Check the installed sensor plugin NAME against the Sensor contract."""
+    from .checker import check_sensor
+    from .registry import registry
+    from .treefile import parse_override
 
-    def go() -> None:
-        from .checker import check_sensor
-        from .registry import registry
-        from .treefile import parse_override
-
-        cls = registry().load("sensor", name)
-        report = check_sensor(cls, dict(parse_override(o) for o in overrides), seed=seed, name=name)
-        for problem in report.problems:
-            click.echo(f"  problem: {problem}")
-        if report.problems:
-            raise BtSeekError(f"sensor '{name}' failed {len(report.problems)} check(s)")
-        click.echo(f"sensor '{name}' conforms ({', '.join(report.checked)})")
-
-    _guarded(debug, go)
+    cls = registry().load("sensor", name)
+    report = check_sensor(cls, dict(parse_override(o) for o in overrides), seed=seed, name=name)
+    for problem in report.problems:
+        click.echo(f"  problem: {problem}")
+    if report.problems:
+        raise BtSeekError(f"sensor '{name}' failed {len(report.problems)} check(s)")
+    click.echo(f"sensor '{name}' conforms ({', '.join(report.checked)})")
 
 
-@main.command("list")
+@cli.command("list")
 @click.option("--params", "show_params", is_flag=True, help="Show each plugin's parameters.")
 @debug_option
-def list_(show_params: bool, debug: bool) -> None:
+def list_(show_params: bool) -> None:
     """List the worlds, sensors and behaviours found through entry points, and the control nodes."""
+    from .nodes import ALIASES, CONTROL_NODES
+    from .registry import registry
+    from .treefile import CORE_PARAMS, RUN_PARAMS
 
-    def go() -> None:
-        from .nodes import ALIASES, CONTROL_NODES
-        from .registry import registry
-        from .treefile import CORE_PARAMS, RUN_PARAMS
-
-        reg = registry()
-        for kind, title in (("world", "Worlds"), ("sensor", "Sensors"), ("behaviour", "Behaviours")):
-            click.echo(f"{title} (entry points {'bt_seek.' + kind + 's'}):")
-            for info in reg.info(kind):
-                try:
-                    obj = reg.load(kind, info.name)
-                    desc = obj.description or (obj.__doc__ or "").strip().splitlines()[0]
-                    extra = f" [{obj.units}, {obj.rate_hz:g} Hz]" if kind == "sensor" else ""
-                except BtSeekError as exc:
-                    obj, desc, extra = None, f"BROKEN: {exc}", ""
-                click.echo(f"  {info.name:<16} {desc}{extra}  ({info.distribution})")
-                if show_params and obj is not None:
-                    for p in obj.params:
-                        click.echo(f"      {p.describe()}")
-        click.echo("Control nodes (py_trees composites and decorators):")
-        for node in CONTROL_NODES.values():
-            alias = [a for a, t in ALIASES.items() if t == node.type]
-            names = node.type + (f" (= {', '.join(alias)})" if alias else "")
-            click.echo(f"  {names:<16} {node.kind}: {node.description}")
-            if show_params:
-                for p in node.params:
+    reg = registry()
+    for kind, title in (("world", "Worlds"), ("sensor", "Sensors"), ("behaviour", "Behaviours")):
+        click.echo(f"{title} (entry points {'bt_seek.' + kind + 's'}):")
+        for info in reg.info(kind):
+            try:
+                obj = reg.load(kind, info.name)
+                desc = obj.description or (obj.__doc__ or "").strip().splitlines()[0]
+                extra = f" [{obj.units}, {obj.rate_hz:g} Hz]" if kind == "sensor" else ""
+            except BtSeekError as exc:
+                obj, desc, extra = None, f"BROKEN: {exc}", ""
+            click.echo(f"  {info.name:<16} {desc}{extra}  ({info.distribution})")
+            if show_params and obj is not None:
+                for p in obj.params:
                     click.echo(f"      {p.describe()}")
+    click.echo("Control nodes (py_trees composites and decorators):")
+    for node in CONTROL_NODES.values():
+        alias = [a for a, t in ALIASES.items() if t == node.type]
+        names = node.type + (f" (= {', '.join(alias)})" if alias else "")
+        click.echo(f"  {names:<16} {node.kind}: {node.description}")
         if show_params:
-            click.echo("Run settings (run:):")
-            for p in RUN_PARAMS:
+            for p in node.params:
                 click.echo(f"      {p.describe()}")
-            click.echo("Core parameters (parameters:):")
-            for p in CORE_PARAMS:
-                click.echo(f"      {p.describe()}")
-
-    _guarded(debug, go)
+    if show_params:
+        click.echo("Run settings (run:):")
+        for p in RUN_PARAMS:
+            click.echo(f"      {p.describe()}")
+        click.echo("Core parameters (parameters:):")
+        for p in CORE_PARAMS:
+            click.echo(f"      {p.describe()}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -36,18 +36,22 @@ class SimClock(Clock):
         self._ns = 0
 
     def now(self) -> float:
+        """The time on this clock, in seconds."""
         return self._ns * 1e-9
 
     @property
     def ns(self) -> int:
+        """The simulated time in integer nanoseconds (exact; no rounding drift)."""
         return self._ns
 
     def advance_ns(self, dt_ns: int) -> None:
+        """Move the clock forward by ``dt_ns`` nanoseconds."""
         if dt_ns < 0:
             raise ValueError("a clock never runs backwards")
         self._ns += dt_ns
 
     def wait_until(self, t: float) -> None:
+        """Bring the clock to ``t`` seconds (a simulated clock jumps; a wall clock waits)."""
         target = round(t * 1e9)
         if target > self._ns:
             self._ns = target
@@ -66,9 +70,11 @@ class WallClock(Clock):
         return self._t0
 
     def now(self) -> float:
+        """The time on this clock, in seconds."""
         return time.monotonic() - self._t0
 
     def wait_until(self, t: float) -> None:
+        """Bring the clock to ``t`` seconds (a simulated clock jumps; a wall clock waits)."""
         delay = t - self.now()
         if delay > 0:
             time.sleep(delay)  # wall clock: hardware only, never in simulation

@@ -30,6 +30,7 @@ class ClockTimeout(py_trees.decorators.Decorator):
         self._deadline = 0.0
 
     def setup(self, **kwargs: Any) -> None:
+        """Take the run's clock from the run context."""
         context: RunContext = kwargs["context"]
         self._clock = context.clock
 
@@ -45,5 +46,6 @@ class ClockTimeout(py_trees.decorators.Decorator):
         return self.decorated.status
 
     def terminate(self, new_status: Status) -> None:
+        """Forget the deadline when the decorator stops."""
         if new_status == Status.FAILURE and self.decorated.status == Status.RUNNING:
             self.decorated.stop(Status.INVALID)

@@ -53,6 +53,7 @@ class BtSeekError(Exception):
         return self
 
     def format(self) -> str:
+        """The one-line message: location, what is wrong, close matches and the valid choices."""
         where = ""
         if self.file:
             where = f"{self.file}: "
@@ -75,3 +76,33 @@ def close_matches(word: str, choices: Iterable[str], n: int = 3) -> list[str]:
     by_lower = {c.lower(): c for c in choices}
     hits = difflib.get_close_matches(word.lower(), list(by_lower), n=n, cutoff=0.6)
     return [by_lower[h] for h in hits]
+
+
+class Diagnostics:
+    """Where the readers and the builder report problems in a tree file: one channel for all of them.
+
+    Running a tree stops at the first problem (``collect=False``: :meth:`report` raises it);
+    ``bt-seek validate`` keeps going (``collect=True``) and lists them all, each once, in file
+    order.
+
+    Args:
+        collect: keep every problem instead of raising the first.
+    """
+
+    def __init__(self, collect: bool = False) -> None:
+        self.collect = collect
+        self._problems: dict[str, BtSeekError] = {}
+
+    def report(self, problem: BtSeekError) -> None:
+        """Note ``problem``; raise it at once unless collecting. The same problem twice counts once."""
+        if not self.collect:
+            raise problem
+        self._problems.setdefault(problem.format(), problem)
+
+    @property
+    def problems(self) -> list[BtSeekError]:
+        """Every problem reported, in the order of file, line and column."""
+        return sorted(self._problems.values(), key=lambda e: (e.file or "", e.line or 0, e.column or 0))
+
+    def __len__(self) -> int:
+        return len(self._problems)

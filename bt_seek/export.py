@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from .config import Section
+from .section import Section
 from .errors import BtSeekError
 from .nodes import ALIASES, CONTROL_NODES
 from .params import Param
@@ -57,6 +57,7 @@ def canonical(doc: Section | dict[str, Any]) -> dict[str, Any]:
 
 
 def canonical_node(spec: Any) -> Any:
+    """A tree node in its canonical YAML form: ``{Kind: {settings}}``, defaults written out."""
     if isinstance(spec, str):
         kind, body = spec, {}
     elif isinstance(spec, dict) and len(spec) == 1:
@@ -129,38 +130,30 @@ def _port_value(value: Any) -> str:
     return str(value)
 
 
-def _xml_node(spec: Any, used: dict[str, str], shared: set[str], registry: Registry) -> ET.Element:
-    if isinstance(spec, str):
-        kind, body = spec, {}
-    else:
-        kind, body = next(iter(spec.items()))
-        body = dict(body)
-    attrs: dict[str, str] = {}
-    if "name" in body:
-        attrs["name"] = str(body.pop("name"))
-    children = body.pop("children", None)
-    child = body.pop("child", None)
-    tag = kind
-    if kind == "Sequence":
-        tag = "Sequence" if body.pop("memory") else "ReactiveSequence"
-    elif kind == "Selector":
-        tag = "Fallback" if body.pop("memory") else "ReactiveFallback"
-    elif kind == "Parallel":
+def _xml_tag(kind: str, body: dict[str, Any], attrs: dict[str, str], used: dict[str, str], shared: set[str],
+             registry: Registry) -> str:
+    """The BT.CPP tag of a bt-seek node; moves the settings BT.CPP spells differently into ``attrs``."""
+    if kind in ("Sequence", "Selector"):
+        memory = body.pop("memory")
+        return {("Sequence", True): "Sequence", ("Sequence", False): "ReactiveSequence",
+                ("Selector", True): "Fallback", ("Selector", False): "ReactiveFallback"}[(kind, bool(memory))]
+    if kind == "Parallel":
         policy, memory = body.pop("policy"), body.pop("memory")
         if policy == "one":
             attrs.update(success_count="1", failure_count="1")
         elif memory:
             attrs.update(success_count="-1", failure_count="1")
         else:
-            tag = BTSEEK_PARALLEL
             attrs.update(policy=policy, memory="false")
-            used[tag] = "Control"
-    elif kind in BTSEEK_TO_BTCPP:
-        tag = BTSEEK_TO_BTCPP[kind]
-    elif kind == "Repeat":
-        attrs["num_cycles"] = str(body.pop("num_success", -1))
-    elif kind == "Retry":
-        attrs["num_attempts"] = str(body.pop("num_failures", 3))
+            used[BTSEEK_PARALLEL] = "Control"
+            return BTSEEK_PARALLEL
+        return "Parallel"
+    if kind in BTSEEK_TO_BTCPP:
+        return BTSEEK_TO_BTCPP[kind]
+    renamed = {"Repeat": ("num_cycles", "num_success", -1), "Retry": ("num_attempts", "num_failures", 3)}
+    if kind in renamed:
+        port, key, default = renamed[kind]
+        attrs[port] = str(body.pop(key, default))
     elif kind == "Timeout":
         attrs["msec"] = str(round(body.pop("duration") * 1000))
     elif kind in CONTROL_NODES:
@@ -171,14 +164,29 @@ def _xml_node(spec: Any, used: dict[str, str], shared: set[str], registry: Regis
         for p in registry.load("behaviour", kind).params:
             if p.name not in body and p.name in shared:
                 attrs[p.name] = f"{{{p.name}}}"
-    if kind == "Condition":  # the py_trees decorator: BT.CPP reserves <Condition> for explicit notation
-        el = ET.Element("Decorator", {"ID": "Condition", **attrs, **{k: _port_value(v) for k, v in body.items()}})
+    return kind
+
+
+def _xml_node(spec: Any, used: dict[str, str], shared: set[str], registry: Registry) -> ET.Element:
+    """One node of a canonical YAML tree as a BT.CPP v4 element, its children below it."""
+    if isinstance(spec, str):
+        kind, body = spec, {}
     else:
-        el = ET.Element(tag, {**attrs, **{k: _port_value(v) for k, v in body.items()}})
-    for c in children or []:
+        kind, body = next(iter(spec.items()))
+        body = dict(body)
+    attrs: dict[str, str] = {}
+    if "name" in body:
+        attrs["name"] = str(body.pop("name"))
+    children = body.pop("children", None)
+    child = body.pop("child", None)
+    tag = _xml_tag(kind, body, attrs, used, shared, registry)
+    ports = {**attrs, **{k: _port_value(v) for k, v in body.items()}}
+    if kind == "Condition":  # the py_trees decorator: BT.CPP reserves <Condition> for explicit notation
+        el = ET.Element("Decorator", {"ID": "Condition", **ports})
+    else:
+        el = ET.Element(tag, ports)
+    for c in (children or []) + ([child] if child is not None else []):
         el.append(_xml_node(c, used, shared, registry))
-    if child is not None:
-        el.append(_xml_node(child, used, shared, registry))
     return el
 
 

@@ -22,6 +22,7 @@ class MovingAverage:
         self.value: float | None = None
 
     def push(self, x: float) -> float:
+        """Add a reading; returns the new mean."""
         self._values.append(x)
         self.value = sum(self._values) / len(self._values)
         return self.value

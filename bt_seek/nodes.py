@@ -25,6 +25,7 @@ _MEMORY = Param("memory", bool, False, description=(
 
 @dataclass(frozen=True)
 class ControlNode:
+    """A control node of tree files: its type name, kind, parameters and how to build it."""
     type: str
     kind: str  # "composite" | "decorator" | "leaf"
     params: tuple[Param, ...]

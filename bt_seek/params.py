@@ -44,6 +44,7 @@ class Param:
 
     @property
     def required(self) -> bool:
+        """True when a value must be given: no default, and ``None`` is not allowed."""
         return self.default is None and not self.optional
 
     def coerce(self, value: Any, where: str | None = None) -> Any:
@@ -103,6 +104,3 @@ class Param:
         default = "required" if self.required else repr(self.default)
         return f"{self.name} ({', '.join(bits)}) = {default}: {self.description}"
 
-
-def params_by_name(params: tuple[Param, ...] | list[Param]) -> dict[str, Param]:
-    return {p.name: p for p in params}

@@ -1,15 +1,24 @@
 """The runner: tick the tree at a fixed rate on the world's one clock.
 
-Each tick the runner writes what the robot perceives to the blackboard, ticks
-the tree once, records a trajectory row, checks whether the run is over and
-lets the world run until the next tick. In simulation the world jumps its
-clock; on hardware it waits. The runner itself never sleeps and never reads
-the wall clock except to report how long the run took.
+Each tick is a pipeline: the world's readings become a perception (one function,
+:class:`~bt_seek.perception.Perceiver`), the perception goes on the blackboard, the
+tree ticks once, and the observers see what happened (:mod:`bt_seek.observers`: the
+record, the Rerun recording, progress, the declaration, the path). Then the world runs
+until the next tick: a simulation jumps its clock, hardware waits. The runner never
+sleeps and reads the wall clock only to report how long the run took.
+
+The run ends when the source has been declared and the robot has landed, when the
+tree's root returns SUCCESS or FAILURE (the runner then stops the robot at once and
+lands it: the root's end is the mission's end), when the robot lands by itself, at
+``max_time``, on a :class:`~bt_seek.WorldFault`, on Ctrl-C or SIGTERM, or on an
+exception in a behaviour. Whatever ends it, the world is closed (on hardware: landed),
+and every observer gets the summary, so the record is complete.
 """
 
 from __future__ import annotations
 
-import math
+import signal
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -18,50 +27,38 @@ from typing import Any
 
 import py_trees
 
-from .behaviour import WRITE, RunContext
+from .behaviour import RunContext
 from .blackboard import clear_namespace, new_namespace
 from .errors import BtSeekError
-from .filters import MovingAverage
-from .record import RunRecord
+from .observers import (DeclarationTracker, Observer, PathMeter, Progress, ProgressObserver, RunStart, TickView,
+                        judge)
+from .perception import Board, Perceiver
 from .registry import Registry, registry as default_registry
 from .sensor import Sensor
-from .treefile import BuiltTree, TreeFile, build_tree
-from .recording import TickView
-from .world import RANGE_DIRECTIONS, World, WorldFault
+from .builder import BuiltTree, build_tree
+from .treefile import TreeFile
+from .world import World, WorldFault
 
-Status = py_trees.common.Status
+__all__ = ["Progress", "RunFault", "RunResult", "Runner", "make_sensor", "make_world"]
 
-
-@dataclass
-class Progress:
-    t: float
-    max_time: float
-    ticks: int
-    distance: float | None
-    action: str
+_ENDED = (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE)
+#: Once the tree has ended, the runner gives the robot at most this long to land (s).
+LANDING_LIMIT_S = 60.0
 
 
 @dataclass
 class RunResult:
+    """What a finished run gives back.
+
+    Attributes:
+        summary: the run's summary (the content of ``summary.json``).
+        record_dir: its record folder, ``None`` when it kept none.
+        events: what behaviours reported, (clock time, kind, detail).
+    """
+
     summary: dict[str, Any]
     record_dir: Path | None
     events: list[tuple[float, str, str]] = field(default_factory=list)
-
-
-def _colour_map(values: Any) -> Any:
-    """A field as an RGB image, dark blue (weak) to yellow (strong), on a log scale when it spans decades."""
-    import numpy as np
-
-    v = np.asarray(values, dtype=float)
-    if np.all(v > 0) and v.max() / max(v.min(), 1e-12) > 100:
-        v = np.log(v)
-    lo, hi = np.nanmin(v), np.nanmax(v)
-    f = (v - lo) / (hi - lo) if hi > lo else np.zeros_like(v)
-    stops = np.array([[20, 30, 90], [40, 120, 160], [120, 190, 90], [250, 230, 60]], dtype=float)
-    pos = f * (len(stops) - 1)
-    i = np.clip(pos.astype(int), 0, len(stops) - 2)
-    w = (pos - i)[..., None]
-    return (stops[i] * (1 - w) + stops[i + 1] * w).astype(np.uint8)
 
 
 def make_sensor(tf: TreeFile, reg: Registry | None = None) -> Sensor:
@@ -92,19 +89,64 @@ def make_world(tf: TreeFile, reg: Registry | None = None, sensor: Sensor | None 
 class RunFault(WorldFault):
     """A run that a :class:`WorldFault` ended; carries the result (the record is complete)."""
 
-    def __init__(self, message: str, result: "RunResult") -> None:
+    def __init__(self, message: str, result: RunResult) -> None:
         super().__init__(message)
         self.result = result
 
 
+class _StopSignals:
+    """The first Ctrl-C (or SIGTERM) asks the run to stop at the next tick; a second one interrupts at once.
+
+    Only the main thread can take signals; elsewhere this does nothing."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __exit__(self, *exc: Any) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old = {}
+
+
+@dataclass
+class _Loop:
+    """The state of one run's loop."""
+
+    tick: int = 0
+    t: float = 0.0
+    end: str | None = None  # why the loop stopped
+    detail: str | None = None  # the fault's or the error's message
+    root_status: str | None = None  # the root's status when it ended the mission
+    landing_since: float | None = None
+    has_flown: bool = False
+    error: BaseException | None = None
+
+
 class Runner:
     """One run of a tree file in a world.
+
+    Everything that can be wrong with the input fails in the constructor, before
+    anything is written.
 
     Args:
         tf: the loaded tree file (with overrides applied).
         reg: where plugins come from (the installed entry points by default).
         record_dir: where to write the run record, or ``None`` for no record.
         progress: called about once per simulated second.
+        force: replace a record already in ``record_dir``.
+        observers: more observers of the run (see :mod:`bt_seek.observers`).
     """
 
     def __init__(
@@ -114,230 +156,175 @@ class Runner:
         record_dir: Path | None = None,
         progress: Callable[[Progress], None] | None = None,
         force: bool = False,
+        observers: list[Observer] | None = None,
     ) -> None:
         self.tf = tf
         self.reg = reg or default_registry()
         self.record_dir = record_dir
         self.progress = progress
         self.force = force
-        # everything that can be wrong with the input fails here, before anything is written
+        self.observers: list[Observer] = list(observers or [])
         self.sensor = make_sensor(tf, self.reg)
         self.built: BuiltTree = build_tree(tf, self.reg)
         self.world = make_world(tf, self.reg, self.sensor)
-        self.recorder: Any = None
         self.rrd: Path | None = None
         self.spawn_viewer = False
         self.picture = False  # draw summary.png into the record
+        self._start_truth: Any = None
 
     def record_rerun(self, rrd: Path | None, spawn: bool = False) -> None:
         """Also write the run to a Rerun recording (``rrd``) and/or a live viewer (``spawn``)."""
         self.rrd, self.spawn_viewer = rrd, spawn
 
-    def _start_recorder(self) -> Any:
-        from .recording import RerunRecorder
+    def _pipeline(self) -> tuple[DeclarationTracker, PathMeter, list[Observer]]:
+        """The observers of this run: the trackers the summary needs, then the optional ones."""
+        declared, path = DeclarationTracker(), PathMeter()
+        observers: list[Observer] = [declared, path]
+        if self.progress is not None:
+            observers.append(ProgressObserver(self.progress))
+        if self.record_dir is not None:  # first: it makes the folder the others may write into
+            from .run_folder import RecordObserver
 
-        threshold = next((n.p.obst_threshold for n in self.built.root.iterate()
-                          if hasattr(n, "p") and hasattr(n.p, "obst_threshold")), None)
-        field = self.world.field_map()
-        image = None
-        if field is not None:
-            values, extent = field
-            image = (_colour_map(values), extent)
-        return RerunRecorder(self.built.root, self.world.static_scene(), image, self.sensor.units, threshold,
-                             self.rrd, spawn=self.spawn_viewer, name=self.tf.name,
-                             recording_id=f"{self.tf.name}-seed{self.tf.run['seed']}")
+            observers.append(RecordObserver(self.record_dir, force=self.force, picture=self.picture))
+        if self.rrd is not None or self.spawn_viewer:
+            from .rerun_stream import RerunRecorder
 
-    _stop_requested = False
-    _old_sigint: Any = None
-
-    def _catch_sigint(self) -> None:
-        """The first Ctrl-C (or SIGTERM) asks the run to stop at the next tick; a second one interrupts at once."""
-        import signal
-        import threading
-
-        if threading.current_thread() is not threading.main_thread():
-            return
-
-        def handler(signum: int, frame: Any) -> None:
-            if self._stop_requested:
-                raise KeyboardInterrupt
-            self._stop_requested = True
-
-        self._old_sigint = signal.signal(signal.SIGINT, handler)
-        self._old_sigterm = signal.signal(signal.SIGTERM, handler)
-
-    def _restore_sigint(self) -> None:
-        import signal
-
-        if self._old_sigint is not None:
-            signal.signal(signal.SIGINT, self._old_sigint)
-            signal.signal(signal.SIGTERM, self._old_sigterm)
-            self._old_sigint = None
+            observers.append(RerunRecorder(self.rrd, spawn=self.spawn_viewer))
+        return declared, path, observers + self.observers
 
     def run(self, catch_sigint: bool = True) -> RunResult:
-        """Run to the end. With ``catch_sigint``, a first Ctrl-C ends the run cleanly at the next tick."""
+        """Run to the end. With ``catch_sigint``, a first Ctrl-C ends the run cleanly at the next tick.
+
+        Raises:
+            KeyboardInterrupt: after an interrupted run (its record is complete).
+            RunFault: after a world fault (likewise; it carries the result).
+            Exception: whatever a behaviour raised, once the record is complete.
+        """
         tf, world = self.tf, self.world
-        self._stop_requested = False
-        if catch_sigint:
-            self._catch_sigint()
+        declared, path, observers = self._pipeline()
         namespace = new_namespace()
         ctx = RunContext(world=world, clock=world.clock, namespace=namespace, seed=tf.run["seed"])
         tree = py_trees.trees.BehaviourTree(self.built.root)
-        record = RunRecord(self.record_dir, force=self.force) if self.record_dir is not None else None
+        loop = _Loop()
         wall0 = time.perf_counter()  # reporting only; the run reads world.clock
-        outcome = "timeout"
-        interrupted = False
-        fault: str | None = None
-        t_origin = 0.0  # the world clock's reading at the first tick: run times count from it
-        recorder = None
-        declared_at: dict[str, Any] | None = None
-        t, tick, path_length, start_distance = 0.0, 0, 0.0, None
+        start = RunStart(tf, self.built.root, world, self.sensor, self.record_dir, world.ground_truth())
+        self._start_truth = start.truth
+        t_origin = 0.0
+        signals = _StopSignals()
         try:
-            tree.setup(context=ctx)
-            bb = py_trees.blackboard.Client(name="runner", namespace=namespace)
-            for key in ("t", "signal", "signal_filtered", "signal_seq", "ranges", "pose", "flying",
-                        "signal_prev", "declared"):
-                bb.register_key(key, access=WRITE)
-            bb.signal_prev = None
-            bb.declared = False
-            # The perception keys are written every tick straight into the namespace's storage: the
-            # keys are registered above (so py_trees' tooling sees the writer), and this skips the
-            # client's per-write bookkeeping, which otherwise costs a fifth of a tick.
-            storage = py_trees.blackboard.Blackboard.storage
-            k_t, k_sig, k_filt, k_seq, k_rng, k_pose, k_fly = (
-                f"{namespace}/{k}" for k in ("t", "signal", "signal_filtered", "signal_seq", "ranges", "pose",
-                                             "flying"))
-            k_prev = f"{namespace}/signal_prev"
-            root = self.built.root
-            if record is not None:
-                record.copy_tree_file(tf.path)
-                record.write_json("scene.json", world.static_scene())
-                world.record_flight(self.record_dir / "flight")
-            recorder = self._start_recorder() if (self.rrd is not None or self.spawn_viewer) else None
-            nodes = list(self.built.root.iterate()) if recorder is not None else []
-            filt = MovingAverage(self.built.core["window"])
-            period_ns = round(1e9 / tf.run["tick_hz"])
-            max_time = tf.run["max_time"]
-            truth0 = world.ground_truth()
-            start_distance = truth0.distance_to_source if truth0 else None
-            pose0 = world.pose()
-            last_xy = (truth0.x, truth0.y) if truth0 else (pose0.x, pose0.y)
-            path_length = 0.0
-            last_seq = -1
-            seen_events = 0
-            tick = 0
-            next_progress = 0.0
-            has_flown = False
-            # the run's time starts now: a hardware world's clock has been running since it connected
-            t_origin = world.clock.now()
-            while True:
-                if self._stop_requested:  # Ctrl-C, taken between ticks so the record stays whole
-                    raise KeyboardInterrupt
-                t = tick * period_ns * 1e-9
-                sample = world.signal()
-                if sample is not None and sample.seq != last_seq:
-                    last_seq = sample.seq
-                    filt.push(sample.value)
-                pose = world.pose()
-                ranges = world.ranges()
-                storage[k_t] = t
-                storage[k_sig] = sample.value if sample is not None else None
-                storage[k_filt] = filt.value
-                storage[k_seq] = last_seq
-                storage[k_rng] = ranges
-                storage[k_pose] = pose
-                storage[k_fly] = world.flying
-                root.tick_once()
-                truth = world.ground_truth()
-                xy = (truth.x, truth.y) if truth is not None else (pose.x, pose.y)  # no truth: the estimate
-                path_length += math.hypot(xy[0] - last_xy[0], xy[1] - last_xy[1])
-                last_xy = xy
-                tip = root.tip()
-                action = (getattr(tip, "action", None) or "") if tip is not None else ""
-                world.observe(t, action)
-                for ev_t, kind, _detail in ctx.events[seen_events:]:
-                    if kind == "declared" and declared_at is None:
-                        declared_at = {"t": ev_t - t_origin, "distance": truth.distance_to_source if truth else None,
-                                       "success_radius": truth.success_radius if truth else None}
-                if record is not None:
-                    record.row((
-                        tick, t, pose.x, pose.y, pose.z, pose.yaw, storage[k_sig], filt.value, storage.get(k_prev),
-                        *(ranges.get(d) for d in RANGE_DIRECTIONS), action,
-                        tip.name if tip is not None else "",
-                        truth.x if truth else None, truth.y if truth else None,
-                        truth.distance_to_source if truth else None, truth.collisions if truth else None,
-                    ))
-                if recorder is not None:
-                    recorder.tick(TickView(
-                        tick, t, pose.x, pose.y, pose.yaw, ranges, storage[k_sig], filt.value, storage.get(k_prev),
-                        action, tip.name if tip is not None else "", tip.feedback_message if tip is not None else "",
-                        (truth.x, truth.y) if truth else None, truth.distance_to_source if truth else None,
-                        truth.collisions if truth else None, [n.status for n in nodes]))
-                    for ev_t, kind, detail in ctx.events[seen_events:]:
-                        recorder.event(ev_t - t_origin, tick, f"{kind}: {detail}",
-                                       "WARN" if kind == "declared" else "INFO")
-                seen_events = len(ctx.events)
-                tick += 1
-                if world.flying:
-                    has_flown = True
-                if self.progress is not None and t >= next_progress:
-                    next_progress += 1.0
-                    self.progress(Progress(t, max_time, tick, truth.distance_to_source if truth else None,
-                                           action))
-                if declared_at is not None and world.landed:
-                    outcome = "declared"
-                    break
-                if has_flown and world.landed:
-                    outcome = "landed"
-                    break
-                if t >= max_time:
-                    outcome = "timeout"
-                    break
-                world.advance(t_origin + (tick * period_ns) * 1e-9)
+            with signals if catch_sigint else _NoSignals():
+                tree.setup(context=ctx)
+                board = Board(namespace)
+                for obs in observers:
+                    obs.on_start(start)
+                # the run's time starts now: a hardware world's clock has been running since it connected
+                t_origin = world.clock.now()
+                declared.origin(t_origin)
+                self._loop(loop, ctx, board, observers, t_origin, signals)
         except KeyboardInterrupt:
-            outcome, interrupted = "interrupted", True
+            loop.end = "interrupted"
         except WorldFault as exc:
-            outcome, fault = "fault", str(exc)
+            loop.end, loop.detail = "fault", str(exc)
+        except Exception as exc:  # noqa: BLE001 - a behaviour's bug still ends the run safely, recorded
+            loop.end, loop.detail, loop.error = "error", f"{type(exc).__name__}: {exc}", exc
         finally:
-            self._restore_sigint()
             try:
                 tree.shutdown()
-                if recorder is not None:
-                    recorder.close()
             finally:
                 world.close()
                 clear_namespace(namespace)
-                if record is not None:
-                    record.close()
-        wall = time.perf_counter() - wall0
-        truth = world.ground_truth()
-        judged = bool(declared_at) and declared_at["distance"] is not None  # a world without truth cannot judge
-        found = judged and declared_at["distance"] <= declared_at["success_radius"]
-        if fault is not None:
-            final = "fault"
-        elif found:
-            final = "found"
-        elif declared_at:
-            final = "false_declaration" if judged else "declared"
-        else:
-            final = outcome
-        summary = {
-            "found": found,
-            "outcome": final,
-            "fault": fault,
-            "false_declaration": judged and not found,
-            "declared_time_s": declared_at["t"] if declared_at else None,
-            "declared_distance_m": declared_at["distance"] if declared_at else None,
-            "sim_time_s": t,
+        summary = self._summary(loop, declared, path, ctx, t_origin, time.perf_counter() - wall0)
+        for obs in observers:
+            obs.on_end(summary)
+        result = RunResult(summary, self.record_dir, list(ctx.events))
+        if loop.end == "interrupted":
+            raise KeyboardInterrupt
+        if loop.end == "fault":
+            raise RunFault(loop.detail or "fault", result)
+        if loop.error is not None:
+            raise loop.error
+        return result
+
+    def _loop(self, loop: _Loop, ctx: RunContext, board: Board, observers: list[Observer], t_origin: float,
+              signals: _StopSignals) -> None:
+        world, root = self.world, self.built.root
+        perceiver = Perceiver(self.built.core["window"])
+        period_ns = round(1e9 / self.tf.run["tick_hz"])
+        seen_events = 0
+        while True:
+            if signals.requested:  # Ctrl-C, taken between ticks so the record stays whole
+                raise KeyboardInterrupt
+            loop.t = t = loop.tick * period_ns * 1e-9
+            perception = perceiver.sense(world, t)
+            board.write(perception)
+            landing = loop.landing_since is not None
+            if not landing:
+                root.tick_once()
+            tip = root.tip() if not landing else None
+            action = "land" if landing else ((getattr(tip, "action", None) or "") if tip is not None else "")
+            world.observe(t, action)
+            events = tuple((e[0] - t_origin, e[1], e[2]) for e in ctx.events[seen_events:])
+            seen_events = len(ctx.events)
+            view = TickView(loop.tick, t, perception, board.signal_prev, action, tip.name if tip is not None else "",
+                            tip.feedback_message if tip is not None else "", world.ground_truth(), events,
+                            ctx.declaration, landing)
+            for obs in observers:
+                obs.on_tick(view)
+            loop.tick += 1
+            loop.has_flown = loop.has_flown or world.flying
+            loop.end = self._end_of_tick(loop, ctx, root.status, t)
+            if loop.end is not None:
+                return
+            world.advance(t_origin + (loop.tick * period_ns) * 1e-9)
+
+    def _end_of_tick(self, loop: _Loop, ctx: RunContext, status: py_trees.common.Status, t: float) -> str | None:
+        """Why the run ends after this tick, or ``None`` to go on. Starts the landing when the root ends."""
+        world = self.world
+        if ctx.declaration is not None and world.landed:
+            return "declared"
+        if loop.landing_since is None and status in _ENDED:
+            loop.root_status = status.name
+            world.stop()  # the root's end is the mission's end: zero velocity at once, then down
+            if world.landed:
+                return f"tree_{status.name.lower()}"
+            world.land(self.tf.run["land_velocity"])
+            loop.landing_since = t
+            return None
+        if loop.landing_since is not None:
+            if world.landed or t - loop.landing_since >= LANDING_LIMIT_S:
+                return f"tree_{(loop.root_status or '').lower()}"
+            return None
+        if loop.has_flown and world.landed:
+            return "landed"
+        if t >= self.tf.run["max_time"]:
+            return "timeout"
+        return None
+
+    def _summary(self, loop: _Loop, declared: DeclarationTracker, path: PathMeter, ctx: RunContext,
+                 t_origin: float, wall: float) -> dict[str, Any]:
+        tf, truth = self.tf, self.world.ground_truth()
+        verdict = judge(loop.end or "error", declared.at)
+        at = declared.at
+        return {
+            "found": verdict.found,
+            "outcome": verdict.outcome,
+            "fault": loop.detail if loop.end == "fault" else None,
+            "error": loop.detail if loop.end == "error" else None,
+            "root_status": loop.root_status,
+            "false_declaration": verdict.false_declaration,
+            "declared_time_s": at.t if at else None,
+            "declared_distance_m": at.distance if at else None,
+            "sim_time_s": loop.t,
             "wall_time_s": wall,
-            "real_time_factor": t / wall if wall > 0 else None,
-            "ticks": tick,
+            "real_time_factor": loop.t / wall if wall > 0 else None,
+            "ticks": loop.tick,
             "seed": tf.run["seed"],
-            "path_length_m": path_length,
+            "path_length_m": path.length,
             "collisions": truth.collisions if truth else None,
-            "start_distance_m": start_distance,
+            "start_distance_m": self._start_truth.distance_to_source if self._start_truth else None,
             "final_distance_m": truth.distance_to_source if truth else None,
             "success_radius_m": truth.success_radius if truth else None,
+            "landed": self.world.landed,
             "tree": tf.path,
             "tree_name": tf.name,
             "world": tf.world.name,
@@ -345,18 +332,18 @@ class Runner:
             "sensor_units": self.sensor.units,
             "tick_hz": tf.run["tick_hz"],
             "max_time_s": tf.run["max_time"],
-            "overrides": {k: v for k, v in tf.overrides.items()},
+            "overrides": dict(tf.overrides),
             "events": [{"t": e[0] - t_origin, "kind": e[1], "detail": e[2]} for e in ctx.events],
         }
-        if record is not None:
-            record.write_json("summary.json", summary)
-            if self.picture:
-                from .figure import summary_figure
 
-                field = self.world.field_map()
-                summary_figure(self.record_dir, field)
-        if interrupted:
-            raise KeyboardInterrupt
-        if fault is not None:
-            raise RunFault(fault, RunResult(summary, self.record_dir, list(ctx.events)))
-        return RunResult(summary, self.record_dir, list(ctx.events))
+
+class _NoSignals:
+    """Stands in for :class:`_StopSignals` when the caller handles signals itself."""
+
+    requested = False
+
+    def __enter__(self) -> _NoSignals:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        return None

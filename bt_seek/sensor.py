@@ -1,11 +1,12 @@
 """The Sensor contract: a named scalar signal with units, a rate and noise.
 
 A sensor plugin declares what it measures once and gives one binding per kind
-of world it supports: ``sim_binding()`` returns a :class:`FieldModel` (the
-source's field plus the sensor's dynamics and noise); a hardware world asks for
-its own kind (for example the log variables of a Crazyflie deck driver). A new
-sensor is a new plugin registered in ``bt_seek.sensors``; nothing in the core
-changes.
+of world it supports, each a method marked with :func:`binding_for`: the ``sim``
+binding returns a :class:`FieldModel` (the source's field plus the sensor's
+dynamics and noise); a hardware world asks for its own kind (the ``crazyflie``
+binding is a :class:`LogBinding`, the log variables of a deck driver). Each world
+declares the kind it needs (:attr:`bt_seek.World.sensor_binding`). A new sensor is
+a new plugin registered in ``bt_seek.sensors``; nothing in the core changes.
 """
 
 from __future__ import annotations
@@ -13,12 +14,36 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
 from .errors import BtSeekError
 from .params import Param
+
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+_BINDING_MARK = "__bt_seek_binding__"
+
+
+def binding_for(kind: str) -> Callable[[_F], _F]:
+    """Mark a :class:`Sensor` method as the sensor's binding for worlds of ``kind``.
+
+    Example::
+
+        class Co2(Sensor):
+            @binding_for("sim")
+            def sim_binding(self) -> Co2Model: ...
+
+    The method takes no arguments and returns what that kind of world expects (``sim``: a
+    :class:`FieldModel`; ``crazyflie``: a :class:`LogBinding`).
+    """
+
+    def mark(fn: _F) -> _F:
+        setattr(fn, _BINDING_MARK, kind)
+        return fn
+
+    return mark
 
 
 @dataclass(frozen=True)
@@ -95,6 +120,8 @@ class Sensor(ABC):
         rate_hz: how often a new reading arrives.
         params: the sensor's options (the ``sensor:`` section of a tree file).
         description: one line for ``bt-seek list``.
+        bindings: the kinds of world this sensor can be used in, and the method that gives
+            each binding; collected from the methods marked with :func:`binding_for`.
 
     Args:
         options: the checked values of ``params``.
@@ -104,6 +131,19 @@ class Sensor(ABC):
     rate_hz: ClassVar[float] = 0.0
     params: ClassVar[tuple[Param, ...]] = ()
     description: ClassVar[str] = ""
+    bindings: ClassVar[dict[str, str]] = {}
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "bindings" in vars(cls):  # declared by hand
+            return
+        found: dict[str, str] = {}
+        for klass in reversed(cls.__mro__):
+            for attr, value in vars(klass).items():
+                kind = getattr(value, _BINDING_MARK, None)
+                if isinstance(kind, str):
+                    found[kind] = attr
+        cls.bindings = found
 
     def __init__(self, options: dict[str, Any]) -> None:
         self.options = options
@@ -112,14 +152,13 @@ class Sensor(ABC):
 
     @property
     def period(self) -> float:
+        """Seconds between two readings (``1 / rate_hz``)."""
         return 1.0 / self.rate_hz
 
     def binding(self, kind: str) -> Any:
-        """This sensor's binding for a world of ``kind``, or a clear error."""
-        method = getattr(self, f"{kind}_binding", None)
-        if method is None:
-            have = [n[: -len("_binding")] for n in dir(self) if n.endswith("_binding") and n != "binding"]
-            raise BtSeekError(
-                f"sensor {type(self).__name__} cannot be used in a '{kind}' world", choices=have, wrong=kind
-            )
-        return method()
+        """This sensor's binding for a world of ``kind``, or a clear error naming the kinds it has."""
+        attr = self.bindings.get(kind)
+        if attr is None:
+            raise BtSeekError(f"sensor {type(self).__name__} cannot be used in a '{kind}' world",
+                              choices=self.bindings, wrong=kind)
+        return getattr(self, attr)()

@@ -11,15 +11,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import py_trees
 import yaml
 
-from .config import FROM_CLI, Section, to_section
-from .errors import BtSeekError
-from .nodes import ALIASES, CONTROL_NODES
+from .section import FROM_CLI, Section, to_section
+from .errors import BtSeekError, Diagnostics
 from .params import Param
 from .registry import Registry
-from .yamlfile import LocatedList, load_yaml, read_text
+from .yamlfile import load_yaml, read_text
 
 TOP_KEYS = ("version", "name", "description", "sensor", "world", "scenario", "run", "parameters", "tree")
 FORMAT_VERSION = 1
@@ -29,6 +27,8 @@ RUN_PARAMS: tuple[Param, ...] = (
     Param("tick_hz", float, 10.0, unit="Hz", min=0.1, max=1000.0, description="how often the tree is ticked"),
     Param("max_time", float, 600.0, unit="s", min=0.0, description="the run ends after this much (simulated) time"),
     Param("seed", int, 0, min=0, max=2**63 - 1, description="seed of every random stream in the run"),
+    Param("land_velocity", float, 0.3, unit="m/s", min=0.05, max=2.0,
+          description="descent speed when the tree's root ends the mission (SUCCESS or FAILURE) in the air"),
 )
 #: Parameters the core itself reads from ``parameters:`` (besides the behaviours').
 CORE_PARAMS: tuple[Param, ...] = (
@@ -39,7 +39,13 @@ CORE_PARAMS: tuple[Param, ...] = (
 
 @dataclass
 class PluginChoice:
-    """A plugin named in a tree file, with its options section."""
+    """A plugin named in a tree file, with its options section.
+
+    Attributes:
+        name: the plugin's registered name ('' when the section is missing).
+        options: the rest of its section, checked by the plugin's declared params.
+        line, col: where the name is in the file.
+    """
 
     name: str
     options: Section
@@ -49,6 +55,21 @@ class PluginChoice:
 
 @dataclass
 class TreeFile:
+    """A tree file read and checked section by section, with the command line's overrides applied.
+
+    Attributes:
+        path: the file; name, description: from the file (name defaults to the file's stem).
+        sensor, world: the plugins it names, with their option sections.
+        scenario: the ``scenario:`` section (the world checks it).
+        run: the checked ``run:`` settings (tick_hz, max_time, seed, land_velocity).
+        parameters: the shared ``parameters:`` section.
+        tree: the ``tree:`` section, built by :func:`bt_seek.builder.build_tree`.
+        tree_line: its line.
+        overrides: plain ``--set key=value`` overrides, for the builder.
+        referenced: parameters used through XML ``{key}`` references.
+        diagnostics: where problems found while reading and building go.
+    """
+
     path: str
     name: str
     description: str
@@ -60,18 +81,19 @@ class TreeFile:
     tree: Any
     tree_line: int | None
     overrides: dict[str, Any] = field(default_factory=dict)
-    referenced: set[str] = field(default_factory=set)  # parameters used through XML {key} references
-    problems: list[BtSeekError] = field(default_factory=list)  # found while reading the file
+    referenced: set[str] = field(default_factory=set)
+    diagnostics: Diagnostics = field(default_factory=Diagnostics)
 
 
-def read_document(path: str | Path, registry: Registry | None = None) -> Any:
+def read_document(path: str | Path, registry: Registry | None = None,
+                  diagnostics: Diagnostics | None = None) -> Any:
     """A tree file's document: YAML, or BehaviorTree.CPP XML (by suffix or a leading '<')."""
     from .registry import registry as default_registry
     from .xmlfile import looks_like_xml, read_xml_document
 
     text = read_text(path)
     if looks_like_xml(path, text):
-        return read_xml_document(path, registry or default_registry())
+        return read_xml_document(path, registry or default_registry(), diagnostics)
     return load_yaml(text, str(path))
 
 
@@ -101,18 +123,19 @@ def load_tree_file(
     overrides: list[str] | None = None,
     world: str | None = None,
     seed: int | None = None,
-    missing: list[BtSeekError] | None = None,
+    diagnostics: Diagnostics | None = None,
     scenario: str | Path | None = None,
 ) -> TreeFile:
     """Read and check a tree file's sections and apply the command-line overrides.
 
-    A missing ``sensor:`` or ``world:`` section is an error, unless ``missing`` is given: then it is
-    appended there and the file is read on (``bt-seek validate`` reports it with everything else).
+    Problems go to ``diagnostics`` (by default one that raises the first). A collecting one
+    (``bt-seek validate``) gets a missing ``sensor:`` or ``world:`` section and every problem in the
+    tree too; a file that cannot be read as a tree file at all still raises.
     """
     file = str(path)
-    doc = read_document(path)
+    diagnostics = diagnostics if diagnostics is not None else Diagnostics()
+    doc = read_document(path, diagnostics=diagnostics)
     referenced = set(getattr(doc, "referenced_parameters", ()))
-    problems = list(getattr(doc, "problems", ()))
     if not isinstance(doc, Section):
         raise BtSeekError("a tree file is a mapping with keys " + ", ".join(TOP_KEYS), file=file, line=1)
     doc.check_keys(TOP_KEYS)
@@ -122,9 +145,9 @@ def load_tree_file(
                         wrong=str(version))
     for key in ("sensor", "world", "tree"):
         if key not in doc:
-            if missing is None or key == "tree":
+            if key == "tree":
                 raise doc.error(f"missing '{key}:' section")
-            missing.append(doc.error(f"missing '{key}:' section (in XML: <{'BtSeekConfig'}><{key} type=.../>)"))
+            diagnostics.report(doc.error(f"missing '{key}:' section (in XML: <BtSeekConfig><{key} type=.../>)"))
 
     data = {k: doc[k] for k in doc}
     lines = dict(doc.key_lines)
@@ -166,7 +189,7 @@ def load_tree_file(
         tree_line=doc.line_of("tree"),
         overrides=plain,
         referenced=referenced,
-        problems=problems,
+        diagnostics=diagnostics,
     )
 
 
@@ -179,6 +202,7 @@ def scenario_dirs(tree: Path) -> list[Path]:
 
 
 def resolve_scenario(name: str | Path, tree: Path) -> Path:
+    """The scenario file ``--scenario`` names: a path, or a name in :func:`scenario_dirs`."""
     p = Path(name)
     if p.suffix in (".yaml", ".yml") and p.is_file():
         return p
@@ -243,215 +267,3 @@ def _choice(doc: Section, key: str) -> PluginChoice:
                           key_lines=value.key_lines, where=key)
         return PluginChoice(kind, options, value.line_of("type"), value.col_of("type"))
     raise doc.error(f"'{key}' must be a plugin name or a mapping with 'type'", key)
-
-
-# -- building the py_trees tree ------------------------------------------------
-
-@dataclass
-class BuiltTree:
-    """A py_trees tree built from a tree file, with what the build resolved."""
-
-    root: py_trees.behaviour.Behaviour
-    core: dict[str, Any]  # values of CORE_PARAMS
-    node_lines: dict[str, int | None]  # node name -> line in the file
-
-
-class _TreeBuilder:
-    def __init__(self, tf: TreeFile, registry: Registry, errors: list[BtSeekError] | None = None) -> None:
-        self.tf = tf
-        self.registry = registry
-        self.errors = errors  # collect every problem instead of stopping at the first
-        self.file = tf.path
-        self.used: set[str] = set()
-        self.names: dict[str, int | None] = {}
-        self.counts: dict[str, int] = {}
-        self.behaviour_params: dict[str, Param] = {p.name: p for p in CORE_PARAMS}
-
-    def shared(self, param: Param) -> tuple[bool, Any]:
-        """A value for ``param`` from --set or the parameters block, if either has one."""
-        if param.name in self.tf.overrides:
-            self.used.add(param.name)
-            try:
-                return True, param.coerce(self.tf.overrides[param.name], f"--set {param.name}")
-            except BtSeekError as exc:
-                raise BtSeekError(exc.message) from None
-        if param.name in self.tf.parameters:
-            self.used.add(param.name)
-            return True, self.tf.parameters.value(param)
-        return False, None
-
-    def report(self, exc: BtSeekError) -> None:
-        if self.errors is None:
-            raise exc
-        self.errors.append(exc)
-
-    def build(self) -> BuiltTree:
-        for problem in self.tf.problems:
-            self.report(problem)
-        root = self.node(self.tf.tree, self.tf.tree_line, "tree", 0)
-        core = {}
-        for p in CORE_PARAMS:
-            try:
-                found, value = self.shared(p)
-            except BtSeekError as exc:
-                self.report(exc)
-                found, value = False, None
-            core[p.name] = value if found else p.default
-        known = sorted(self.behaviour_params)
-        for key in self.tf.parameters:
-            if key not in self.used and key not in self.tf.referenced:
-                self.report(self.tf.parameters.error(
-                    f"parameter '{key}' is not taken by any node in this tree", key, choices=known, wrong=key))
-        for key in self.tf.overrides:
-            if key not in self.used:
-                self.report(BtSeekError(f"--set {key}: no node in this tree takes a parameter '{key}' "
-                                        "(dotted keys reach scenario., sensor., world., run.)",
-                                        choices=known, wrong=key))
-        return BuiltTree(root, core, self.names)
-
-    def node(self, spec: Any, line: int | None, where: str, depth: int) -> py_trees.behaviour.Behaviour:
-        try:
-            return self._node(spec, line, where, depth)
-        except BtSeekError as exc:
-            self.report(exc)
-            return py_trees.behaviours.Dummy(name=f"<invalid {where}>")
-
-    def _node(self, spec: Any, line: int | None, where: str, depth: int,
-              col: int | None = None) -> py_trees.behaviour.Behaviour:
-        if isinstance(spec, str):
-            kind, body = spec, Section(file=self.file, line=line, where=where, col=col)
-        elif isinstance(spec, Section) and len(spec) == 1:
-            kind = next(iter(spec))
-            body = spec[kind]
-            line, col = spec.line_of(kind), spec.col_of(kind)
-            if body is None:
-                body = Section(file=self.file, line=line, where=where, col=col)
-            if not isinstance(body, Section):
-                raise BtSeekError(f"the body of '{kind}' must be a mapping of its settings, not {body!r}",
-                                  file=self.file, line=line, column=col)
-        else:
-            found = ", ".join(map(str, spec)) if isinstance(spec, Section) else repr(spec)
-            raise BtSeekError(f"a node is a node type, or a mapping with one key, the node type (found: {found})",
-                              file=self.file, line=getattr(spec, "line", line), column=getattr(spec, "col", col))
-        loc = (line, col)
-        kind = ALIASES.get(kind, kind)
-        if kind in CONTROL_NODES:
-            return self.control(kind, body, loc, depth)
-        return self.leaf(kind, body, loc)
-
-    def err(self, message: str, loc: tuple[int | None, int | None], **kwargs: Any) -> BtSeekError:
-        return BtSeekError(message, file=self.file, line=loc[0], column=loc[1], **kwargs)
-
-    def unique_name(self, body: Section, kind: str, line: int | None) -> str:
-        name = body.get("name")
-        if name is not None:
-            if not isinstance(name, str) or not name:
-                raise body.error("'name' must be non-empty text", "name")
-            if name in self.names:
-                raise body.error(f"duplicate node name '{name}' (first on line {self.names[name]})", "name")
-        else:
-            n = self.counts.get(kind, 0) + 1
-            self.counts[kind] = n
-            name = kind if n == 1 else f"{kind}#{n}"
-            while name in self.names:
-                n += 1
-                name = f"{kind}#{n}"
-            self.counts[kind] = n
-        self.names[name] = line
-        return name
-
-    def _children(self, items: LocatedList, name: str, depth: int) -> list[py_trees.behaviour.Behaviour]:
-        cols = getattr(items, "item_cols", [None] * len(items))
-        out = []
-        for i, c in enumerate(items):
-            try:
-                out.append(self._node(c, items.item_lines[i], f"{name}[{i}]", depth + 1, cols[i]))
-            except BtSeekError as exc:
-                self.report(exc)
-                out.append(py_trees.behaviours.Dummy(name=f"<invalid {name}[{i}]>"))
-        return out
-
-    def control(self, kind: str, body: Section, loc: tuple[int | None, int | None],
-                depth: int) -> py_trees.behaviour.Behaviour:
-        spec = CONTROL_NODES[kind]
-        structural = {"composite": ["children"], "decorator": ["child"]}.get(spec.kind, [])
-        allowed = ["name", *structural] + [p.name for p in spec.params]
-        body.check_keys(allowed)
-        name = self.unique_name(body, kind, loc[0])
-        values = {p.name: body.value(p) for p in spec.params}
-        for p in spec.params:
-            if values[p.name] is None and p.required:
-                raise self.err(f"{kind} '{name}' needs '{p.name}'", loc)
-        if spec.kind == "leaf":
-            return spec.build(name=name, **values)
-        if spec.kind == "composite":
-            children_spec = body.get("children")
-            if not isinstance(children_spec, LocatedList) or not children_spec:
-                raise self.err(f"{kind} '{name}' needs 'children:', a list of nodes",
-                               (body.line_of("children") or loc[0], body.col_of("children") or loc[1]))
-            return spec.build(name=name, children=self._children(children_spec, name, depth), **values)
-        child_spec = body.get("child")
-        if child_spec is None:
-            raise self.err(f"{kind} '{name}' needs 'child:', one node", loc)
-        if isinstance(child_spec, LocatedList):
-            raise self.err(f"{kind} '{name}' decorates one node: 'child:' must not be a list",
-                           (body.line_of("child"), body.col_of("child")))
-        child = self.node(child_spec, body.line_of("child"), f"{name}.child", depth + 1)
-        return spec.build(name=name, child=child, **values)
-
-    def leaf(self, kind: str, body: Section, loc: tuple[int | None, int | None]) -> py_trees.behaviour.Behaviour:
-        try:
-            cls = self.registry.load("behaviour", kind)
-        except BtSeekError as exc:
-            if exc.choices is not None:  # unknown: offer control nodes too
-                error = self.err(f"unknown node type '{kind}'", loc,
-                                 choices=list(exc.choices) + list(CONTROL_NODES) + list(ALIASES), wrong=kind)
-                if self.errors is not None:  # validating: look inside it too
-                    self.report(error)
-                    nested = body.get("children")
-                    if isinstance(nested, LocatedList):
-                        self._children(nested, kind, 0)
-                    elif body.get("child") is not None:
-                        self.node(body["child"], body.line_of("child"), f"{kind}.child", 0)
-                    return py_trees.behaviours.Dummy(name=f"<unknown {kind}>")
-                raise error from None
-            raise exc.located(self.file, *loc) from None
-        params = {p.name: p for p in cls.params}
-        self.behaviour_params.update(params)
-        bad = False
-        for key in body:
-            if key != "name" and key not in params:
-                self.report(body.error(f"{kind} has no parameter '{key}'", key, choices=["name", *params], wrong=key))
-                bad = True
-        name = self.unique_name(body, kind, loc[0])
-        values: dict[str, Any] = {}
-        for p in cls.params:
-            try:
-                found, value = self.shared(p)
-                if p.name in self.tf.overrides:
-                    values[p.name] = value
-                elif p.name in body:
-                    values[p.name] = body.value(p)
-                elif found:
-                    values[p.name] = value
-                elif p.required:
-                    raise self.err(f"{kind} '{name}' needs parameter '{p.name}' ({p.describe()}); set it on the "
-                                   "node or in 'parameters:'", loc)
-            except BtSeekError as exc:
-                self.report(exc)
-                bad = True
-        if bad:
-            return py_trees.behaviours.Dummy(name=f"<invalid {name}>")
-        try:
-            return cls(name=name, **values)
-        except (TypeError, ValueError) as exc:
-            raise self.err(f"{kind} '{name}': {exc}", loc) from None
-
-
-def build_tree(tf: TreeFile, registry: Registry, errors: list[BtSeekError] | None = None) -> BuiltTree:
-    """Build the py_trees tree of ``tf`` with behaviours from ``registry``.
-
-    With ``errors`` given, every problem is appended to it and the build goes on (invalid nodes
-    become placeholders), so that ``bt-seek validate`` can report them all at once.
-    """
-    return _TreeBuilder(tf, registry, errors).build()

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import BtSeekError
+from .builder import build_tree
+from .errors import BtSeekError, Diagnostics
 from .registry import Registry
 from .runner import make_sensor, make_world
-from .treefile import build_tree, load_tree_file
+from .treefile import load_tree_file
 
 
 def validate_file(path: str | Path, reg: Registry) -> list[BtSeekError]:
@@ -18,28 +19,23 @@ def validate_file(path: str | Path, reg: Registry) -> list[BtSeekError]:
     that one problem. Worlds are constructed to check their scenario, so a world must not reach
     hardware in its constructor (connect in ``take_off`` or on first use).
     """
-    errors: list[BtSeekError] = []
+    diag = Diagnostics(collect=True)
     try:
-        tf = load_tree_file(path, missing=errors)
+        tf = load_tree_file(path, diagnostics=diag)
     except BtSeekError as exc:
-        return [exc.located(str(path))]
+        return [*diag.problems, exc.located(str(path))]
     sensor = None
     if tf.sensor.name:
         try:
             sensor = make_sensor(tf, reg)
         except BtSeekError as exc:
-            errors.append(exc.located(tf.path, tf.sensor.line, tf.sensor.col))
-    build_tree(tf, reg, errors)
-    if not tf.world.name:
-        pass
-    elif sensor is not None:
-        try:
+            diag.report(exc.located(tf.path, tf.sensor.line, tf.sensor.col))
+    build_tree(tf, reg)
+    try:
+        if sensor is not None and tf.world.name:
             make_world(tf, reg, sensor).close()
-        except BtSeekError as exc:
-            errors.append(exc.located(tf.path, tf.world.line, tf.world.col))
-    else:
-        try:
+        elif tf.world.name:
             reg.load("world", tf.world.name)
-        except BtSeekError as exc:
-            errors.append(exc.located(tf.path, tf.world.line, tf.world.col))
-    return sorted(errors, key=lambda e: (e.line or 0, e.column or 0))
+    except BtSeekError as exc:
+        diag.report(exc.located(tf.path, tf.world.line, tf.world.col))
+    return diag.problems

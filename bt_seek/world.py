@@ -10,19 +10,36 @@ metrics use and behaviours never see.
 
 from __future__ import annotations
 
+import enum
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from .clock import Clock
-from .config import Section
+from .section import Section
 from .params import Param
 
 #: The Multi-ranger deck's beams, in the order they are recorded.
 RANGE_DIRECTIONS: tuple[str, ...] = ("front", "back", "left", "right", "up")
+#: The beams that look sideways, the ones obstacle avoidance reads.
+HORIZONTAL_BEAMS: tuple[str, ...] = RANGE_DIRECTIONS[:4]
 #: The horizontal beams, with their angle from the nose (radians, counter-clockwise).
 BEAM_ANGLES: dict[str, float] = {"front": 0.0, "left": math.pi / 2, "back": math.pi, "right": -math.pi / 2}
+
+
+class FlightState(enum.Enum):
+    """Where a robot is in its flight, as every world reports it.
+
+    The transitions a world must follow (``check_world`` tests them): ``LANDED`` -> ``CLIMBING``
+    on :meth:`World.take_off`, ``CLIMBING`` -> ``FLYING`` at the commanded height, ``FLYING`` (or
+    ``CLIMBING``) -> ``LANDING`` on :meth:`World.land`, ``LANDING`` -> ``LANDED`` on the ground.
+    """
+
+    LANDED = "landed"
+    CLIMBING = "climbing"
+    FLYING = "flying"
+    LANDING = "landing"
 
 
 @dataclass(frozen=True)
@@ -80,10 +97,21 @@ class World(ABC):
     Subclasses are registered in the ``bt_seek.worlds`` entry-point group.
 
     Class attributes:
-        kind: which sensor binding the world needs (``"sim"``, ``"crazyflie"``);
-            a sensor provides a ``<kind>_binding()`` method for each kind it supports.
+        sensor_binding: which sensor binding the world needs (``"sim"``, ``"crazyflie"``); a
+            sensor declares each binding it has with :func:`bt_seek.binding`. Required.
         params: the world's own options (``world:`` section of a tree file).
         description: one line for ``bt-seek list``.
+
+    What a world may and must not do:
+
+    - commands never block; time passes only in :meth:`advance`;
+    - :attr:`state` follows the :class:`FlightState` transitions;
+    - perception (:meth:`pose`, :meth:`ranges`, :meth:`signal`) is what the robot could know;
+      ground truth goes only through :meth:`ground_truth`;
+    - the constructor checks options and the scenario but reaches no hardware that
+      ``bt-seek validate`` would have to wait for, unless it is a hardware world, whose
+      constructor connects (the crazyflie world does: an unreachable drone is an input error);
+    - :meth:`close` may be called more than once and leaves a robot on the ground.
 
     Args:
         options: the checked values of ``params``.
@@ -92,7 +120,7 @@ class World(ABC):
         seed: the run's seed; derive streams with :func:`bt_seek.rng.stream`.
     """
 
-    kind: ClassVar[str] = ""
+    sensor_binding: ClassVar[str] = ""
     params: ClassVar[tuple[Param, ...]] = ()
     description: ClassVar[str] = ""
 
@@ -136,13 +164,18 @@ class World(ABC):
 
     @property
     @abstractmethod
-    def flying(self) -> bool:
-        """True once airborne at the commanded height, until landing starts."""
+    def state(self) -> FlightState:
+        """Where the robot is in its flight."""
 
     @property
-    @abstractmethod
+    def flying(self) -> bool:
+        """True once airborne at the commanded height, until landing starts."""
+        return self.state is FlightState.FLYING
+
+    @property
     def landed(self) -> bool:
         """True when on the ground (before take-off and after landing)."""
+        return self.state is FlightState.LANDED
 
     # -- time --------------------------------------------------------------
     @abstractmethod
@@ -151,6 +184,7 @@ class World(ABC):
 
     # -- ground truth (None where a world has none) --------------------------
     def ground_truth(self) -> GroundTruth | None:
+        """What the world knows that the robot does not, for metrics; ``None`` on hardware."""
         return None
 
     def static_scene(self) -> dict[str, Any]:

@@ -21,8 +21,8 @@ import defusedxml
 import defusedxml.sax
 import yaml
 
-from .config import Section, to_section
-from .errors import BtSeekError
+from .section import Section, to_section
+from .errors import BtSeekError, Diagnostics
 from .nodes import ALIASES, CONTROL_NODES
 from .params import Param
 from .registry import Registry
@@ -64,6 +64,7 @@ _UNRESOLVED = object()
 
 @dataclass
 class XElement:
+    """An XML element with its line and column, as the safe reader keeps it."""
     tag: str
     attrs: dict[str, str]
     line: int
@@ -132,6 +133,7 @@ def parse_xml(text: str, file: str) -> XElement:
 
 
 def looks_like_xml(path: str | Path, text: str) -> bool:
+    """Whether a tree file is XML: by its suffix, or a leading ``<``."""
     return str(path).lower().endswith(".xml") or text.lstrip().startswith("<")
 
 
@@ -172,14 +174,16 @@ def _typed(raw: str, param: Param | None, where: str, el: XElement, file: str) -
 
 
 class _XmlReader:
-    def __init__(self, path: Path, registry: Registry | None) -> None:
+    """Reads one XML tree file (and its includes) into the document a YAML tree file gives."""
+
+    def __init__(self, path: Path, registry: Registry | None, diagnostics: Diagnostics) -> None:
         self.path = path
         self.file = str(path)
         self.registry = registry
         self.trees: dict[str, tuple[XElement, str]] = {}  # ID -> (element, file)
         self.parameters: dict[str, Any] = {}
         self.referenced: set[str] = set()  # parameters read through {key} port references
-        self.problems: list[BtSeekError] = []  # found while reading, reported when the tree is built
+        self.diag = diagnostics
 
     # -- files and includes ---------------------------------------------------------------------
     def load(self, path: Path, chain: tuple[Path, ...]) -> XElement:
@@ -262,7 +266,6 @@ class _XmlReader:
         data.setdefault("name", main)
         doc = Section(data, file=self.file, line=root.line, key_lines=lines, key_cols=cols, col=root.col)
         doc.referenced_parameters = set(self.referenced)  # type: ignore[attr-defined]
-        doc.problems = list(self.problems)  # type: ignore[attr-defined]
         return doc
 
     def tree_root(self, bt: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str) -> Any:
@@ -290,7 +293,7 @@ class _XmlReader:
             if key in self.parameters:
                 self.referenced.add(key)
                 return self.parameters[key]
-            self.problems.append(BtSeekError(
+            self.diag.report(BtSeekError(
                 f"unresolved blackboard reference {{{key}}}: no SubTree port and no <parameters {key}=...>",
                 file=file, line=el.line, column=el.col, choices=list(remap) + list(self.parameters), wrong=key))
             return _UNRESOLVED
@@ -308,78 +311,91 @@ class _XmlReader:
 
     def node(self, el: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str,
              depth: int) -> Section:
+        """One element as the mapping a YAML tree file would hold: ``{kind: {settings, children}}``."""
         if el.tag == "SubTree":
             return self.subtree(el, file, remap, stack, prefix, depth)
         attrs = dict(el.attrs)
-        if el.tag in ("Action", "Condition", "Control", "Decorator"):
+        tag, kind, fixed, renames = self._identify(el, attrs, file)
+        declared = self.params_of(kind)
+        body: dict[str, Any] = dict(fixed)
+        for key, raw in attrs.items():
+            self._attribute(body, key, raw, tag, kind, declared, renames, remap, el, file, prefix)
+        if tag == "Parallel":
+            body = self.parallel(body, el, file)
+        self._children(body, tag, kind, declared, el, file, remap, stack, prefix, depth)
+        inner = Section(body, file=file, line=el.line, key_lines={k: el.line for k in body},
+                        key_cols={k: el.col for k in body}, where=kind, col=el.col)
+        return Section({kind: inner}, file=file, line=el.line, key_lines={kind: el.line}, key_cols={kind: el.col},
+                       col=el.col)
+
+    def _identify(self, el: XElement, attrs: dict[str, str],
+                  file: str) -> tuple[str, str, dict[str, Any], dict[str, tuple[str, type, float]]]:
+        """The element's BT.CPP tag, bt-seek's node kind, fixed settings and renamed ports."""
+        if el.tag in ("Action", "Condition", "Control", "Decorator"):  # explicit notation: <Action ID="Run"/>
             tag = attrs.pop("ID", None)
             if not tag:
                 raise BtSeekError(f"<{el.tag}> needs an ID", file=file, line=el.line, column=el.col)
         else:
             tag = el.tag
-        fixed: dict[str, Any] = {}
-        renames: dict[str, tuple[str, type, float]] = {}
         if tag in BTCPP_NODES:
             kind, fixed, renames = BTCPP_NODES[tag]
-        elif tag == "Parallel" or tag == BTSEEK_PARALLEL:
-            kind = "Parallel"
-        else:
-            kind = ALIASES.get(tag, tag)
-        declared = self.params_of(kind)
-        body: dict[str, Any] = dict(fixed)
-        for key, raw in attrs.items():
-            if key.startswith("_"):
-                if key in ("_description", "_uid", "_fullpath"):
-                    continue  # Groot2 metadata
-                raise BtSeekError(f"special attribute '{key}' is not supported by bt-seek", file=file, line=el.line,
-                                  column=el.col, choices=["_description"], wrong=key)
-            if raw.strip() == f"{{{key}}}" and key not in remap and key in self.parameters:
-                continue  # the port reads the tree file's shared parameter of the same name: implicit
-            value = self.resolve(raw, remap, el, file)
-            if value is _UNRESOLVED:
-                continue
-            if key == "name":
-                body["name"] = f"{prefix}{value}" if prefix else value
-                continue
-            if tag == "Parallel" and key in ("success_count", "failure_count"):
-                body[key] = value
-                continue
-            try:
-                if key in renames:  # a BT.CPP port with its own name and unit
-                    target, typ, scale = renames[key]
-                    if isinstance(value, str):
-                        value = _typed(value, Param(target, typ), f"{tag}.{key}", el, file)
-                    body[target] = value * scale if scale != 1 else value
-                    continue
+            return tag, kind, dict(fixed), renames
+        if tag in ("Parallel", BTSEEK_PARALLEL):
+            return tag, "Parallel", {}, {}
+        return tag, ALIASES.get(tag, tag), {}, {}
+
+    def _attribute(self, body: dict[str, Any], key: str, raw: str, tag: str, kind: str, declared: dict[str, Param],
+                   renames: dict[str, tuple[str, type, float]], remap: dict[str, Any], el: XElement, file: str,
+                   prefix: str) -> None:
+        """Put one attribute into ``body``, typed by the node's declaration; problems go to the diagnostics."""
+        if key.startswith("_"):
+            if key in ("_description", "_uid", "_fullpath"):
+                return  # Groot2 metadata
+            raise BtSeekError(f"special attribute '{key}' is not supported by bt-seek", file=file, line=el.line,
+                              column=el.col, choices=["_description"], wrong=key)
+        if raw.strip() == f"{{{key}}}" and key not in remap and key in self.parameters:
+            return  # the port reads the tree file's shared parameter of the same name: implicit
+        value = self.resolve(raw, remap, el, file)
+        if value is _UNRESOLVED:
+            return
+        if key == "name":
+            body["name"] = f"{prefix}{value}" if prefix else value
+            return
+        if tag == "Parallel" and key in ("success_count", "failure_count"):
+            body[key] = value
+            return
+        try:
+            if key in renames:  # a BT.CPP port with its own name and unit
+                target, typ, scale = renames[key]
                 if isinstance(value, str):
-                    value = _typed(value, declared.get(key), f"{kind}.{key}", el, file)
-                body[key] = value
-            except BtSeekError as exc:  # reported when the tree is built, with every other problem
-                self.problems.append(exc)
-        if tag == "Parallel":
-            body = self.parallel(body, el, file)
+                    value = _typed(value, Param(target, typ), f"{tag}.{key}", el, file)
+                body[target] = value * scale if scale != 1 else value
+                return
+            if isinstance(value, str):
+                value = _typed(value, declared.get(key), f"{kind}.{key}", el, file)
+            body[key] = value
+        except BtSeekError as exc:
+            self.diag.report(exc)
+
+    def _children(self, body: dict[str, Any], tag: str, kind: str, declared: dict[str, Param], el: XElement,
+                  file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str, depth: int) -> None:
+        """The element's children as ``children:`` (composites, unknown nodes) or ``child:`` (decorators)."""
         spec = CONTROL_NODES.get(kind)
         kids = el.children
-        if spec is not None and spec.kind == "composite":
-            items = [self.node(c, file, remap, stack, prefix, depth + 1) for c in kids]
-            body["children"] = LocatedList(items, el.line, [c.line for c in kids])
-            body["children"].item_cols = [c.col for c in kids]
-        elif spec is not None and spec.kind == "decorator":
+        if spec is not None and spec.kind == "decorator":
             if len(kids) != 1:
                 raise BtSeekError(f"<{tag}> decorates exactly one node, not {len(kids)}", file=file, line=el.line,
                                   column=el.col)
             body["child"] = self.node(kids[0], file, remap, stack, prefix, depth + 1)
-        elif kids and not declared and kind not in CONTROL_NODES:
-            # an unknown node: keep its children so that validation reports what is inside it too
+            return
+        composite = spec is not None and spec.kind == "composite"
+        # an unknown node keeps its children, so that validation reports what is inside it too
+        if composite or (kids and not declared and spec is None):
             items = [self.node(c, file, remap, stack, prefix, depth + 1) for c in kids]
             body["children"] = LocatedList(items, el.line, [c.line for c in kids])
             body["children"].item_cols = [c.col for c in kids]
         elif kids:
             raise BtSeekError(f"<{tag}> is a leaf and cannot have children", file=file, line=el.line, column=el.col)
-        inner = Section(body, file=file, line=el.line, key_lines={k: el.line for k in body},
-                        key_cols={k: el.col for k in body}, where=kind, col=el.col)
-        return Section({kind: inner}, file=file, line=el.line, key_lines={kind: el.line}, key_cols={kind: el.col},
-                       col=el.col)
 
     def parallel(self, body: dict[str, Any], el: XElement, file: str) -> dict[str, Any]:
         """BT.CPP's Parallel(success_count, failure_count) as a py_trees policy, where one matches."""
@@ -412,7 +428,7 @@ class _XmlReader:
         if el.children:
             raise BtSeekError(f"<SubTree ID=\"{tid}\"> cannot have children", file=file, line=el.line, column=el.col)
         if tid not in self.trees:
-            self.problems.append(BtSeekError(f"SubTree ID '{tid}' is not a BehaviorTree here or in an <include>",
+            self.diag.report(BtSeekError(f"SubTree ID '{tid}' is not a BehaviorTree here or in an <include>",
                                              file=file, line=el.line, column=el.col, choices=list(self.trees),
                                              wrong=tid))
             stand_in = Section({}, file=file, line=el.line, col=el.col)  # keeps validating the rest
@@ -435,9 +451,13 @@ class _XmlReader:
         return self.tree_root(bt, bt_file, inner, (*stack, tid), f"{prefix}{name}/")
 
 
-def read_xml_document(path: str | Path, registry: Registry | None = None) -> Section:
-    """An XML tree file as the document a YAML tree file gives (sections, tree, lines and columns)."""
+def read_xml_document(path: str | Path, registry: Registry | None = None,
+                      diagnostics: Diagnostics | None = None) -> Section:
+    """An XML tree file as the document a YAML tree file gives (sections, tree, lines and columns).
+
+    Problems that leave the rest readable (an unknown SubTree, an unresolved reference, a bad
+    value) go to ``diagnostics``; by default the first one raises."""
     p = Path(path)
     if p.exists() and p.is_file() and p.stat().st_size > MAX_BYTES:
         read_text(p)  # raises the size error
-    return _XmlReader(p, registry).document()
+    return _XmlReader(p, registry, diagnostics if diagnostics is not None else Diagnostics()).document()

@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from .config import Section
+from .section import Section
 from .errors import BtSeekError
 
 MAX_BYTES = 1 << 20
@@ -32,6 +32,7 @@ class LocatedList(list):  # type: ignore[type-arg]
 
 
 def read_text(path: str | Path) -> str:
+    """A tree file's text, refused clearly when missing, not a file, too large or not UTF-8."""
     p = Path(path)
     if not p.exists():
         raise BtSeekError("no such file", file=str(path))

@@ -11,9 +11,10 @@ from typing import Any
 import py_trees
 import pytest
 
-from bt_seek import Pose, RunContext, SignalSample, SimClock, World
+from bt_seek import FlightState, Pose, RunContext, SignalSample, SimClock, World
 from bt_seek.blackboard import clear_namespace, new_namespace
-from bt_seek.config import Section
+from bt_seek.perception import Board, Perceiver
+from bt_seek.section import Section
 
 ROOT = Path(__file__).resolve().parent.parent
 TREES = ROOT / "trees"
@@ -27,7 +28,7 @@ class FakeWorld(World):
     at each ``advance`` step, so turning and timing can be checked by hand.
     """
 
-    kind = "fake"
+    sensor_binding = "fake"
 
     def __init__(self, step: float = 0.01) -> None:
         super().__init__(options={}, scenario=Section(), sensor=None, seed=0)
@@ -39,16 +40,16 @@ class FakeWorld(World):
         self.range_values: dict[str, float | None] = {d: None for d in ("front", "back", "left", "right", "up")}
         self.value: float | None = None
         self.seq = -1
-        self.mode = "flying"
+        self.mode = FlightState.FLYING
 
     def take_off(self, height: float, velocity: float) -> None:
         self.commands.append((self.clock.now(), "take_off", height))
-        self.mode = "flying"
+        self.mode = FlightState.FLYING
         self.z = height
 
     def land(self, velocity: float) -> None:
         self.commands.append((self.clock.now(), "land", velocity))
-        self.mode = "landing"
+        self.mode = FlightState.LANDING
 
     def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
         self.cmd = (vx, vy, yaw_rate)
@@ -64,12 +65,8 @@ class FakeWorld(World):
         return None if self.value is None else SignalSample(self.value, self.clock.now(), self.seq)
 
     @property
-    def flying(self) -> bool:
-        return self.mode == "flying"
-
-    @property
-    def landed(self) -> bool:
-        return self.mode == "landed"
+    def state(self) -> FlightState:
+        return self.mode
 
     def advance(self, until: float) -> None:
         while self.clock.now() < until - 1e-12:
@@ -79,13 +76,17 @@ class FakeWorld(World):
             self.x += (c * vx - s * vy) * dt
             self.y += (s * vx + c * vy) * dt
             self.yaw = (self.yaw + wz * dt + math.pi) % (2 * math.pi) - math.pi
-            if self.mode == "landing":
-                self.mode = "landed"
+            if self.mode is FlightState.LANDING:
+                self.mode = FlightState.LANDED
             self.clock.wait_until(self.clock.now() + dt)
 
 
 class Harness:
-    """Ticks a behaviour (sub)tree against a FakeWorld at a fixed rate, writing perception like the runner."""
+    """Ticks a behaviour (sub)tree against a FakeWorld at a fixed rate, with the runner's own perception step.
+
+    ``tick(filtered=v)`` makes the fake sensor read ``v`` (a new reading); with a window of one,
+    the filtered signal the tree sees is that reading.
+    """
 
     def __init__(self, root: py_trees.behaviour.Behaviour, world: FakeWorld | None = None, seed: int = 0,
                  tick_hz: float = 10.0) -> None:
@@ -97,8 +98,8 @@ class Harness:
         self.ticks = 0
         for node in root.iterate():
             node.setup(context=self.context)
-        self.set("signal_prev", None)
-        self.set("declared", False)
+        self.board = Board(self.namespace)
+        self.perceiver = Perceiver(1)
 
     def set(self, key: str, value: Any) -> None:
         py_trees.blackboard.Blackboard.storage[f"{self.namespace}/{key}"] = value
@@ -108,11 +109,13 @@ class Harness:
 
     def tick(self, filtered: float | None = None) -> py_trees.common.Status:
         w = self.world
-        self.set("t", w.clock.now())
-        self.set("ranges", w.ranges())
-        self.set("pose", w.pose())
-        self.set("signal", filtered)
-        self.set("signal_filtered", filtered if filtered is not None else w.value)
+        if filtered is not None:
+            w.value, w.seq = filtered, w.seq + 1
+        perception = self.perceiver.sense(w, w.clock.now())
+        if filtered is None and w.value is None:
+            self.perceiver.filter.reset()  # no reading at all: the tree sees none
+            perception = self.perceiver.sense(w, w.clock.now())
+        self.board.write(perception)
         self.root.tick_once()
         self.ticks += 1
         w.advance(self.ticks * self.period)

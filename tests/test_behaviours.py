@@ -7,7 +7,7 @@ import math
 import py_trees
 import pytest
 
-from bt_seek import Status
+from bt_seek import FlightState, Status
 from bt_seek_behaviours.conditions import ObstacleNear, SignalAbove, SignalImproved
 from bt_seek_behaviours.flight import SourceDeclared, TakeOff
 from bt_seek_behaviours.motion import AvoidObstacle, Run, Settle, Tumble
@@ -152,7 +152,7 @@ def test_source_declared_reports_stops_and_lands(harness_factory):
 
 def test_take_off_is_idempotent_once_flying(harness_factory):
     world = FakeWorld()
-    world.mode = "landed"
+    world.mode = FlightState.LANDED
     h = harness_factory(TakeOff("takeoff", height=0.3), world=world)
     assert h.tick() == Status.RUNNING
     assert world.commands[0][1:] == ("take_off", 0.3)

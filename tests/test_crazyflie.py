@@ -419,7 +419,7 @@ def test_a_sensor_without_a_crazyflie_binding_is_refused_before_connecting(tmp_p
     from bt_seek_sensors.heat import Heat
 
     class SimOnlyHeat(Heat):
-        crazyflie_binding = None  # as a sensor that has only a simulation binding
+        bindings = {"sim": "sim_binding"}  # as a sensor that has only a simulation binding
 
     reg = Registry()
     reg.add("sensor", "heat", SimOnlyHeat)

@@ -8,7 +8,7 @@ import os
 
 import pytest
 
-from bt_seek.recording import STATUS_COLOURS, packed
+from bt_seek.rerun_stream import STATUS_COLOURS, packed
 from bt_seek.runner import Runner
 from bt_seek.treefile import load_tree_file
 from py_trees.common import Status

@@ -82,7 +82,7 @@ class Explodes(SeekBehaviour):
         return Status.RUNNING
 
 
-def test_a_crash_leaves_a_readable_trajectory_prefix_and_no_half_summary(tmp_path):
+def test_an_exception_in_a_behaviour_still_leaves_a_complete_record(tmp_path):
     tree = tmp_path / "crash.yaml"
     tree.write_text("sensor: heat\nworld: sim\nscenario: {arena: [3, 3], start: [1, 1]}\ntree: Explodes\n")
     reg = Registry()
@@ -90,8 +90,9 @@ def test_a_crash_leaves_a_readable_trajectory_prefix_and_no_half_summary(tmp_pat
     with pytest.raises(RuntimeError, match="boom"):
         run(tree, tmp_path / "rec", reg=reg)
     rows = list(csv.DictReader((tmp_path / "rec" / "trajectory.csv").open()))
-    assert len(rows) == 29 and [int(r["tick"]) for r in rows] == list(range(29))
-    assert not (tmp_path / "rec" / "summary.json").exists()
+    assert len(rows) == 29 and [int(r["tick"]) for r in rows] == list(range(29))  # the 30th tick raised
+    summary = json.loads((tmp_path / "rec" / "summary.json").read_text())
+    assert summary["outcome"] == "error" and summary["error"] == "RuntimeError: boom" and summary["ticks"] == 29
     assert not list((tmp_path / "rec").glob(".*.tmp"))
 
 

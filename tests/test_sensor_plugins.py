@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bt_seek import BtSeekError, FieldModel, LogBinding, Param, Sensor, check_sensor
+from bt_seek import BtSeekError, FieldModel, LogBinding, Param, Sensor, binding_for, check_sensor
 from bt_seek.registry import registry
 
 from conftest import ROOT
@@ -53,8 +53,12 @@ class Broken(Sensor):
         if options["taps"] == 8:
             raise ValueError("taps too big")  # allowed by its declaration, but crashes
 
+    @binding_for("sim")
+
     def sim_binding(self):
         return _GlobalNoise()
+
+    @binding_for("crazyflie")
 
     def crazyflie_binding(self):
         return LogBinding("a-deck.reading with spaces", "double", "bcFoo", "../x", 0.0)

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from bt_seek import BtSeekError, Param
-from bt_seek.config import to_section
+from bt_seek.section import to_section
 from bt_seek_sensors.heat import Heat
 from bt_seek_sim.world import SimWorld
 from bt_seek_sim import scenario as scen

@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 from bt_seek import BtSeekError
 from bt_seek.registry import registry
 from bt_seek.runner import Runner
-from bt_seek.treefile import build_tree, load_tree_file
+from bt_seek.builder import build_tree
+from bt_seek.treefile import load_tree_file
 
 from conftest import SHIPPED_TREES, TREES, load_mutated
 

@@ -16,7 +16,8 @@ from bt_seek import BtSeekError
 from bt_seek.export import canonical, models_xml, to_xml, to_yaml
 from bt_seek.registry import registry
 from bt_seek.runner import Runner
-from bt_seek.treefile import build_tree, load_tree_file, read_document
+from bt_seek.builder import build_tree
+from bt_seek.treefile import load_tree_file, read_document
 from bt_seek.validate import validate_file
 from bt_seek.xmlfile import BTCPP_NODES
 
@@ -208,13 +209,15 @@ def test_a_groot2_style_file_with_its_tree_nodes_model_runs(tmp_path):
           <BehaviorTree ID="Seek" _description="drawn in Groot2">
             <Sequence>
               <TakeOff/>
-              <ReactiveFallback>
-                <Sequence><Condition ID="SignalAbove"/><Action ID="SourceDeclared"/></Sequence>
-                <Fallback>
-                  <Sequence><SignalImproved/><Run run_time="{{run}}"/></Sequence>
-                  <Sequence><Tumble/><Run run_time="1.0"/></Sequence>
-                </Fallback>
-              </ReactiveFallback>
+              <KeepRunningUntilFailure>
+                <ReactiveFallback>
+                  <Sequence><Condition ID="SignalAbove"/><Action ID="SourceDeclared"/></Sequence>
+                  <Fallback>
+                    <Sequence><SignalImproved/><Run run_time="{{run}}"/></Sequence>
+                    <Sequence><Tumble/><Run run_time="1.0"/></Sequence>
+                  </Fallback>
+                </ReactiveFallback>
+              </KeepRunningUntilFailure>
             </Sequence>
           </BehaviorTree>
           {ET.tostring(models, encoding="unicode")}

@@ -12,26 +12,28 @@
   <BehaviorTree ID="light">
     <Sequence name="mission">
       <TakeOff height="0.3" />
-      <ReactiveFallback name="seek loop">
-        <ReactiveSequence name="at source?">
-          <SignalAbove stop_threshold="{stop_threshold}" />
-          <SourceDeclared />
-        </ReactiveSequence>
-        <Sequence name="avoid">
-          <ObstacleNear obst_threshold="{obst_threshold}" />
-          <AvoidObstacle fwd_velocity="{fwd_velocity}" obst_threshold="{obst_threshold}" ao_time="{ao_time}" ao_angle="{ao_angle}" />
-        </Sequence>
-        <Fallback name="run or tumble">
-          <Sequence name="improving">
-            <SignalImproved />
-            <Run fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
+      <Repeat name="keep seeking" num_cycles="-1">
+        <ReactiveFallback name="seek loop">
+          <ReactiveSequence name="at source?">
+            <SignalAbove stop_threshold="{stop_threshold}" />
+            <SourceDeclared />
+          </ReactiveSequence>
+          <Sequence name="avoid">
+            <ObstacleNear obst_threshold="{obst_threshold}" />
+            <AvoidObstacle fwd_velocity="{fwd_velocity}" obst_threshold="{obst_threshold}" ao_time="{ao_time}" ao_angle="{ao_angle}" />
           </Sequence>
-          <Sequence name="tumbling">
-            <Tumble fwd_velocity="{fwd_velocity}" />
-            <Run name="run after tumble" fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
-          </Sequence>
-        </Fallback>
-      </ReactiveFallback>
+          <Fallback name="run or tumble">
+            <Sequence name="improving">
+              <SignalImproved />
+              <Run fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
+            </Sequence>
+            <Sequence name="tumbling">
+              <Tumble fwd_velocity="{fwd_velocity}" />
+              <Run name="run after tumble" fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
+            </Sequence>
+          </Fallback>
+        </ReactiveFallback>
+      </Repeat>
     </Sequence>
   </BehaviorTree>
   <TreeNodesModel>

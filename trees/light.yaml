@@ -47,35 +47,39 @@ tree:
     memory: true                      # take off once, then seek
     children:
       - TakeOff: {height: 0.3}
-      - Selector:
-          name: seek loop
-          memory: false               # reactive: re-check the higher-priority branches every tick
-          children:
-            - Sequence:
-                name: at source?
-                children:
-                  - SignalAbove       # filtered intensity >= stop_threshold
-                  - SourceDeclared    # declare, stop and land; the run ends
-            - Sequence:
-                name: avoid
-                memory: true          # once avoiding, finish the strafe and turn (ao_time)
-                children:
-                  - ObstacleNear      # min(front, back, left, right) < obst_threshold
-                  - AvoidObstacle
-            - Selector:
-                name: run or tumble
-                memory: true          # one decision, carried out to the end unless pre-empted
-                children:
-                  - Sequence:
-                      name: improving
-                      memory: true
-                      children:
-                        - SignalImproved   # better than at the previous decision?
-                        - Run              # forward at fwd_velocity for run_time
-                  - Sequence:
-                      name: tumbling
-                      memory: true
-                      children:
-                        - Tumble           # else turn a random 0-180 deg left or right,
-                        - Run:             # then run that way, so the next decision
-                            name: run after tumble   # compares the new heading
+      - Repeat:                         # the seek loop succeeds after every run, tumble or avoid:
+          name: keep seeking            # start it again, until a branch ends the mission
+          num_success: -1               # forever (BehaviorTree.CPP: Repeat num_cycles=-1)
+          child:
+            Selector:
+              name: seek loop
+              memory: false               # reactive: re-check the higher-priority branches every tick
+              children:
+                - Sequence:
+                    name: at source?
+                    children:
+                      - SignalAbove       # filtered intensity >= stop_threshold
+                      - SourceDeclared    # declare, stop and land; the run ends
+                - Sequence:
+                    name: avoid
+                    memory: true          # once avoiding, finish the strafe and turn (ao_time)
+                    children:
+                      - ObstacleNear      # min(front, back, left, right) < obst_threshold
+                      - AvoidObstacle
+                - Selector:
+                    name: run or tumble
+                    memory: true          # one decision, carried out to the end unless pre-empted
+                    children:
+                      - Sequence:
+                          name: improving
+                          memory: true
+                          children:
+                            - SignalImproved   # better than at the previous decision?
+                            - Run              # forward at fwd_velocity for run_time
+                      - Sequence:
+                          name: tumbling
+                          memory: true
+                          children:
+                            - Tumble           # else turn a random 0-180 deg left or right,
+                            - Run:             # then run that way, so the next decision
+                                name: run after tumble   # compares the new heading

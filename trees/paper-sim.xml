@@ -12,23 +12,25 @@
   <BehaviorTree ID="paper-sim">
     <Sequence name="mission">
       <TakeOff height="0.3" climb_velocity="2.0" />
-      <ReactiveFallback name="seek loop">
-        <ReactiveSequence name="at source?">
-          <SignalAbove stop_threshold="{stop_threshold}" />
-          <SourceDeclared />
-        </ReactiveSequence>
-        <Sequence name="avoid">
-          <ObstacleNear obst_threshold="{obst_threshold}" />
-          <AvoidObstacle fwd_velocity="{fwd_velocity}" turn_rate="{turn_rate}" turn_gain="{turn_gain}" obst_threshold="{obst_threshold}" ao_time="{ao_time}" ao_angle="{ao_angle}" />
-        </Sequence>
-        <Fallback name="run or tumble">
-          <Sequence name="improving">
-            <SignalImproved />
-            <Run fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
+      <Repeat name="keep seeking" num_cycles="-1">
+        <ReactiveFallback name="seek loop">
+          <ReactiveSequence name="at source?">
+            <SignalAbove stop_threshold="{stop_threshold}" />
+            <SourceDeclared />
+          </ReactiveSequence>
+          <Sequence name="avoid">
+            <ObstacleNear obst_threshold="{obst_threshold}" />
+            <AvoidObstacle fwd_velocity="{fwd_velocity}" turn_rate="{turn_rate}" turn_gain="{turn_gain}" obst_threshold="{obst_threshold}" ao_time="{ao_time}" ao_angle="{ao_angle}" />
           </Sequence>
-          <Tumble fwd_velocity="{fwd_velocity}" turn_rate="{turn_rate}" turn_gain="{turn_gain}" />
-        </Fallback>
-      </ReactiveFallback>
+          <Fallback name="run or tumble">
+            <Sequence name="improving">
+              <SignalImproved />
+              <Run fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
+            </Sequence>
+            <Tumble fwd_velocity="{fwd_velocity}" turn_rate="{turn_rate}" turn_gain="{turn_gain}" />
+          </Fallback>
+        </ReactiveFallback>
+      </Repeat>
     </Sequence>
   </BehaviorTree>
   <TreeNodesModel>

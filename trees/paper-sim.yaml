@@ -65,14 +65,18 @@ tree:
     memory: true
     children:
       - TakeOff: {height: 0.3, climb_velocity: 2.0}
-      - Selector:
-          name: seek loop
-          children:
-            - Sequence: {name: 'at source?', children: [SignalAbove, SourceDeclared]}
-            - Sequence: {name: avoid, memory: true, children: [ObstacleNear, AvoidObstacle]}
-            - Selector:
-                name: run or tumble
-                memory: true
-                children:
-                  - Sequence: {name: improving, memory: true, children: [SignalImproved, Run]}
-                  - Tumble
+      - Repeat:                         # the seek loop succeeds after every run, tumble or avoid:
+          name: keep seeking            # start it again, until a branch ends the mission
+          num_success: -1               # forever (BehaviorTree.CPP: Repeat num_cycles=-1)
+          child:
+            Selector:
+              name: seek loop
+              children:
+                - Sequence: {name: 'at source?', children: [SignalAbove, SourceDeclared]}
+                - Sequence: {name: avoid, memory: true, children: [ObstacleNear, AvoidObstacle]}
+                - Selector:
+                    name: run or tumble
+                    memory: true
+                    children:
+                      - Sequence: {name: improving, memory: true, children: [SignalImproved, Run]}
+                      - Tumble

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-from bt_seek import Param, SeekBehaviour, Status
-
-HORIZONTAL = ("front", "back", "left", "right")
+from bt_seek import HORIZONTAL_BEAMS, Param, SeekBehaviour, Status
 
 OBST_THRESHOLD = Param("obst_threshold", float, 0.5, unit="m", min=0.0, max=4.0,
                        description="an obstacle closer than this on any horizontal beam triggers avoidance")
@@ -15,7 +13,7 @@ STOP_THRESHOLD = Param("stop_threshold", float, None, unit="signal units",
 def nearest_beam(ranges: dict[str, float | None]) -> tuple[str | None, float]:
     """The horizontal beam with the shortest reading, and that reading."""
     best, dist = None, float("inf")
-    for d in HORIZONTAL:
+    for d in HORIZONTAL_BEAMS:
         r = ranges.get(d)
         if r is not None and r < dist:
             best, dist = d, r
@@ -29,6 +27,10 @@ class ObstacleNear(SeekBehaviour):
     node_kind = "condition"
     reads = ("ranges",)
     description = "min(horizontal ranges) < obst_threshold"
+
+    def beam_threshold(self) -> float:
+        """Beams under ``obst_threshold`` count as obstacles."""
+        return self.p.obst_threshold
 
     def update(self) -> Status:
         beam, dist = nearest_beam(self.bb.ranges)

@@ -53,7 +53,7 @@ class SourceDeclared(SeekBehaviour):
 
     def initialise(self) -> None:
         self.bb.declared = True
-        self.context.report("declared", self.name)
+        self.context.declare_source(self.name)
         self.world.stop()
         self.world.land(self.p.land_velocity)
 

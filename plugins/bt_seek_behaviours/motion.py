@@ -48,6 +48,10 @@ class Run(SeekBehaviour):
     action = "run"
     description = "move forward at fwd_velocity for run_time"
 
+    def nominal_speed(self) -> float:
+        """A run travels at ``fwd_velocity``."""
+        return self.p.fwd_velocity
+
     def initialise(self) -> None:
         self._end = self.now() + self.p.run_time
 

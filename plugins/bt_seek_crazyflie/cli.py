@@ -5,13 +5,11 @@ from __future__ import annotations
 import signal
 import sys
 import threading
-import traceback
 from pathlib import Path
 from typing import Any
 
 import click
 
-from bt_seek import BtSeekError
 
 
 @click.command("cfsim")
@@ -49,17 +47,13 @@ def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[s
     """
     from .peer import Faults, peer_for_tree
 
-    try:
-        faults = Faults(loss=loss, latency_ms=latency_ms, silent_after=silent_after, die_after=die_after,
-                        low_battery_after=low_battery_after, sensor_stall_after=sensor_stall_after,
-                        missing_decks=tuple(missing))
-        peer = peer_for_tree(tree, seed=seed, overrides=list(overrides), scenario=scenario, host=host, port=port,
-                             faults=faults)
-    except BtSeekError as exc:
-        if debug:
-            traceback.print_exception(exc)
-        click.echo(f"bt-seek: error: {exc}", err=True)
-        sys.exit(2)
+    faults = Faults(loss=loss, latency_ms=latency_ms, silent_after=silent_after, die_after=die_after,
+                    low_battery_after=low_battery_after, sensor_stall_after=sensor_stall_after,
+                    missing_decks=tuple(missing))
+    # a bad tree file, a port in use or an unknown deck raises BtSeekError: the bt-seek CLI's one error
+    # boundary prints it on one line (with the traceback under --debug) and exits with status 2
+    peer = peer_for_tree(tree, seed=seed, overrides=list(overrides), scenario=scenario, host=host, port=port,
+                         faults=faults)
 
     def stop(signum: int, frame: Any) -> None:
         peer.stop()

@@ -36,7 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from bt_seek import BtSeekError, LogBinding, WallClock, World, load_tree_file, make_sensor, make_world, write_atomic
+from bt_seek import (RANGE_DIRECTIONS, BtSeekError, LogBinding, WallClock, World, load_tree_file, make_sensor, make_world,
+                     write_atomic)
 
 from . import crtp
 
@@ -179,7 +180,7 @@ class CrazyfliePeer:
             crtp.LogVar("pm", "batteryLevel", "uint8_t",
                         lambda: 100 * (self.vbat - EMPTY_VBAT) / (FULL_VBAT - EMPTY_VBAT)),
             crtp.LogVar("pm", "state", "int8_t", lambda: 3 if self.vbat < 3.2 else 0),
-            *(crtp.LogVar("range", d, "uint16_t", rng(d)) for d in ("front", "back", "left", "right", "up")),
+            *(crtp.LogVar("range", d, "uint16_t", rng(d)) for d in RANGE_DIRECTIONS),
             crtp.LogVar("range", "zrange", "uint16_t", lambda: self.world.pose().z * 1000.0),
             crtp.LogVar("supervisor", "info", "uint16_t", lambda: self.supervisor_bits()),
         ]

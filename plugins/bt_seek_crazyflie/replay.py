@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from bt_seek import BtSeekError, LogBinding, Param, Pose, SignalSample, SimClock, World, write_atomic
+from bt_seek import BtSeekError, FlightState, LogBinding, Param, Pose, SignalSample, SimClock, World, write_atomic
 
 from .flightlog import ACTION_NAMES, Flight, read_flight, read_trajectory
 
@@ -27,7 +27,7 @@ from .flightlog import ACTION_NAMES, Flight, read_flight, read_trajectory
 class ReplayWorld(World):
     """Plays a recorded flight back through the tree."""
 
-    kind = "crazyflie"  # the sensor's Crazyflie binding names its log file
+    sensor_binding = "crazyflie"  # the sensor's Crazyflie binding names its log file
     description = "a recorded flight played back through the tree (--log DIR); compares decisions"
     params = (
         Param("log", str, None, optional=True,
@@ -56,7 +56,7 @@ class ReplayWorld(World):
         self.t_airborne = float(f.pos[above[0], 0]) if len(above) else 0.0
         if len(f.actions):  # line the tree's first decision up with the recorded first decision
             self.t_airborne = float(f.actions[0, 0])
-        self._mode = "landed"
+        self._state = FlightState.LANDED
         self._ticks: list[tuple[float, str]] = []
         self._out: Path | None = None
         for note in f.notes:
@@ -64,11 +64,11 @@ class ReplayWorld(World):
 
     # commands move nothing: the flight was flown already
     def take_off(self, height: float, velocity: float) -> None:
-        if self._mode == "landed" and not self._over():
-            self._mode = "climbing"
+        if self._state is FlightState.LANDED and not self._over():
+            self._state = FlightState.CLIMBING
 
     def land(self, velocity: float) -> None:
-        self._mode = "landed"
+        self._state = FlightState.LANDED
 
     def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
         pass
@@ -103,19 +103,15 @@ class ReplayWorld(World):
         return SignalSample(float(self.flight.sensor[i, 1]), float(self.flight.sensor[i, 0]), i)
 
     @property
-    def flying(self) -> bool:
-        return self._mode == "flying"
-
-    @property
-    def landed(self) -> bool:
-        return self._mode == "landed"
+    def state(self) -> FlightState:
+        return self._state
 
     def advance(self, until: float) -> None:
         self.clock.wait_until(until)
-        if self._mode == "climbing" and self.clock.now() >= self.t_airborne:
-            self._mode = "flying"
+        if self._state is FlightState.CLIMBING and self.clock.now() >= self.t_airborne:
+            self._state = FlightState.FLYING
         if self._over():
-            self._mode = "landed"  # the recording ends: so does the flight
+            self._state = FlightState.LANDED  # the recording ends: so does the flight
 
     def record_flight(self, folder: Any) -> None:
         self._out = Path(folder).parent / "replay.csv"

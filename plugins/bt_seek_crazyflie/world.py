@@ -25,13 +25,14 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from bt_seek import BtSeekError, LogBinding, Param, Pose, SignalSample, WallClock, World, WorldFault
+from bt_seek import (RANGE_DIRECTIONS, BtSeekError, FlightState, LogBinding, Param, Pose, SignalSample, WallClock,
+                     World, WorldFault)
 
 from .flightlog import FlightLogWriter
 
 DEFAULT_URI = "radio://0/80/2M/E7E7E7E7E7"
 REQUIRED_DECKS = (("deck.bcFlow2", "Flow deck v2"), ("deck.bcMultiranger", "Multi-ranger deck"))
-RANGE_VARS = ("front", "back", "left", "right", "up")
+RANGE_VARS = RANGE_DIRECTIONS  # the Multi-ranger deck logs range.<direction>
 
 
 def _cflib() -> Any:
@@ -47,7 +48,7 @@ def _cflib() -> Any:
 class CrazyflieWorld(World):
     """A Crazyflie 2.1 with the Flow and Multi-ranger decks and one sensor deck, driven through cflib."""
 
-    kind = "crazyflie"
+    sensor_binding = "crazyflie"
     description = "a real Crazyflie 2.1 through cflib (Flow, Multi-ranger and a sensor deck)"
     params = (
         Param("uri", str, DEFAULT_URI, description="cflib URI of the drone (--uri sets it)"),
@@ -86,7 +87,7 @@ class CrazyflieWorld(World):
         self._vbat: deque[tuple[float, float]] = deque()  # (time, V) over the last second
         self._last_log = self._last_sensor = None
         self._cf_t: tuple[float, int] | None = None  # (our time, the drone's log ms) of the latest packet
-        self._mode = "landed"  # landed | climbing | flying | landing
+        self._state = FlightState.LANDED
         self._cmd = [0.0, 0.0, 0.0]  # vx, vy (m/s, body), yaw rate (deg/s, CCW)
         self._z_from = self._z_to = 0.0
         self._z_t0 = 0.0
@@ -137,7 +138,7 @@ class CrazyflieWorld(World):
         except BaseException:
             self._drop_link(wait=False)
             raise
-        self._mode = "landed"
+        self._state = FlightState.LANDED
 
     def _has_param(self, name: str) -> bool:
         group, _, var = name.partition(".")
@@ -235,20 +236,20 @@ class CrazyflieWorld(World):
         self._check_faults()
         now = self.clock.now()
         self._ramp(now, height, velocity)
-        self._mode = "climbing"
+        self._state = FlightState.CLIMBING
         self._send(now)
 
     def land(self, velocity: float) -> None:
-        if self._mode == "landed":
+        if self._state is FlightState.LANDED:
             return
         now = self.clock.now()
         self._cmd = [0.0, 0.0, 0.0]
         self._ramp(now, 0.0, velocity)
-        self._mode = "landing"
+        self._state = FlightState.LANDING
         self._send(now)
 
     def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
-        if self._mode not in ("climbing", "flying"):
+        if self._state not in (FlightState.CLIMBING, FlightState.FLYING):
             return
         cmd = [vx, vy, math.degrees(yaw_rate)]
         if cmd != self._cmd:
@@ -268,7 +269,7 @@ class CrazyflieWorld(World):
         return self._z_to if abs(dz) <= step else self._z_from + math.copysign(step, dz)
 
     def _send(self, now: float) -> None:
-        if self._mode == "landed" or self.cf.link is None:
+        if self._state is FlightState.LANDED or self.cf.link is None:
             return
         sp = (self._cmd[0], self._cmd[1], self._cmd[2], self._z_now(now))
         self.cf.commander.send_hover_setpoint(*sp)
@@ -291,12 +292,8 @@ class CrazyflieWorld(World):
         return self._sample
 
     @property
-    def flying(self) -> bool:
-        return self._mode == "flying"
-
-    @property
-    def landed(self) -> bool:
-        return self._mode == "landed"
+    def state(self) -> FlightState:
+        return self._state
 
     # -- time -----------------------------------------------------------------------
     def advance(self, until: float) -> None:
@@ -305,24 +302,24 @@ class CrazyflieWorld(World):
         while True:
             now = self.clock.now()
             self._check_faults(now)
-            self._update_mode(now)
-            if self._mode != "landed" and now - self._last_sent >= period:
+            self._update_state(now)
+            if self._state is not FlightState.LANDED and now - self._last_sent >= period:
                 self._send(now)
             if now >= until:
                 return
-            self.clock.wait_until(min(until, self._last_sent + period if self._mode != "landed" else until))
+            self.clock.wait_until(min(until, self._last_sent + period if self._state is not FlightState.LANDED else until))
 
-    def _update_mode(self, now: float) -> None:
+    def _update_state(self, now: float) -> None:
         z_sp = self._z_now(now)
-        if self._mode in ("climbing", "landing") and z_sp == self._z_to and self._ramp_done_at is None:
+        if self._state in (FlightState.CLIMBING, FlightState.LANDING) and z_sp == self._z_to and self._ramp_done_at is None:
             self._ramp_done_at = now
-        if self._mode == "climbing" and self._ramp_done_at is not None:
+        if self._state is FlightState.CLIMBING and self._ramp_done_at is not None:
             if self._pose.z >= 0.85 * self._z_to or now - self._ramp_done_at > 2.0:
-                self._mode = "flying"
-        elif self._mode == "landing" and self._ramp_done_at is not None:
+                self._state = FlightState.FLYING
+        elif self._state is FlightState.LANDING and self._ramp_done_at is not None:
             if self._pose.z < 0.05 or now - self._ramp_done_at > 2.0:
                 self._motors_off()
-                self._mode = "landed"
+                self._state = FlightState.LANDED
 
     def _check_faults(self, now: float | None = None) -> None:
         now = self.clock.now() if now is None else now
@@ -359,7 +356,7 @@ class CrazyflieWorld(World):
             return
         cf = getattr(self, "cf", None)
         try:
-            if cf is not None and cf.link is not None and self._mode != "landed":
+            if cf is not None and cf.link is not None and self._state is not FlightState.LANDED:
                 why = f" ({self._fault})" if self._fault else ""
                 sys.stderr.write(f"bt-seek: crazyflie: stopping and landing{why}\n")
                 self._fail_safe_land()
@@ -372,7 +369,7 @@ class CrazyflieWorld(World):
     def _fail_safe_land(self) -> None:
         now = self.clock.now()
         self._cmd = [0.0, 0.0, 0.0]
-        self._mode = "landing"
+        self._state = FlightState.LANDING
         self._ramp(now, 0.0, self.options["land_velocity"])
         self._send(now)  # the stop: zero velocity, at once
         period = 1.0 / self.options["setpoint_hz"]
@@ -383,7 +380,7 @@ class CrazyflieWorld(World):
             if self._pose.z < 0.03 and self._z_now(self.clock.now()) == 0.0:
                 break
         self._motors_off()
-        self._mode = "landed"
+        self._state = FlightState.LANDED
 
     def _drop_link(self, wait: bool = True) -> None:
         """Close cflib's link; its threads take up to 2 s to notice, so a failure need not wait for them."""

@@ -16,7 +16,7 @@ from collections import deque
 
 import numpy as np
 
-from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor
+from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor, binding_for
 
 # Fitted jointly to the paper's open-field recordings (seed-data rssi/, 29 and 21 files) by
 # matching, per file, the expected packet rate and mean received RSSI of this generative model
@@ -117,6 +117,8 @@ class _Ble(Sensor):
               description="advertising interval (default: the board's measured rate)"),
     )
 
+    @binding_for("sim")
+
     def sim_binding(self) -> BleModel:
         p = dict(PRESETS[self.options["board"]])
         if self.options["adv_interval"] is not None:
@@ -131,6 +133,8 @@ class BleRssi(_Ble):
     observable = "rssi"
     description = "BLE RSSI (dBm), windowed mean of received advertisements; path loss, shadowing, fading"
 
+    @binding_for("crazyflie")
+
     def crazyflie_binding(self) -> LogBinding:
         """The authors' nRF52840 deck (over I2C) logs the RSSI as ``nrfI2C.rssi`` (int8, dBm)."""
         return LogBinding("nrfI2C.rssi", "int8_t", "deck.bcNrfI2C", "rssi")
@@ -142,6 +146,8 @@ class BleRate(_Ble):
     units = "packets/s"
     observable = "rate"
     description = "BLE packet detection rate (packets/s); logistic detection of each advertisement"
+
+    @binding_for("crazyflie")
 
     def crazyflie_binding(self) -> LogBinding:
         """The packet rate as the nRF deck driver counts it: ``nrfI2C.rate`` (float, packets/s).

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor
+from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor, binding_for
 
 # Steady field T = Ta + A exp(-d / L). The hand-held trial 3 fit gives A 30.4 C, L 0.89 m; in flight,
 # seen through the sensor's lag, A 4-13 C and L 0.34-0.68 m (seed-data README). Defaults sit inside
@@ -79,9 +79,13 @@ class Heat(Sensor):
         Param("plume_tau", float, PLUME_TAU_S, unit="s", min=0.01, description="correlation time of the plume"),
     )
 
+    @binding_for("crazyflie")
+
     def crazyflie_binding(self) -> LogBinding:
         """The authors' HDC2010 deck driver logs the temperature as ``HDC2010.temp`` (float, degC)."""
         return LogBinding("HDC2010.temp", "float", "deck.bcHDC2010", "temp")
+
+    @binding_for("sim")
 
     def sim_binding(self) -> HeatModel:
         o = self.options

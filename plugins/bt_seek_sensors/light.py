@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor
+from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor, binding_for
 
 # Fit to the paper's light-seeking flights (fire as the light source), I = b + K / (r^2 + h^2):
 # K 56 lux m^2, h 0.19 m, R2 0.96 (seed-data README, "What fits to them").
@@ -65,9 +65,13 @@ class Light(Sensor):
               description="round to the BH1750's 1/1.2 lux step and clamp to 0-65535 lux (false: an ideal sensor)"),
     )
 
+    @binding_for("crazyflie")
+
     def crazyflie_binding(self) -> LogBinding:
         """The authors' BH1750 deck driver logs the illuminance as ``BH1750.intensity`` (float, lux)."""
         return LogBinding("BH1750.intensity", "float", "deck.bcBH1750", "intensity")
+
+    @binding_for("sim")
 
     def sim_binding(self) -> LightModel:
         o = self.options

@@ -17,6 +17,7 @@ from typing import Any
 import pymunk
 
 from bt_seek import (
+    FlightState,
     BEAM_ANGLES,
     FieldModel,
     GroundTruth,
@@ -42,7 +43,7 @@ _BEAMS = tuple(BEAM_ANGLES.items())
 class SimWorld(World):
     """A 2-D pymunk arena with a simulated Crazyflie flying at a fixed height."""
 
-    kind = "sim"
+    sensor_binding = "sim"
     description = "pymunk simulation: walled arena, disc/box obstacles, multiranger, simulated sensor"
     params = (
         Param("physics_hz", float, 50.0, unit="Hz", min=10.0, max=10_000.0, description="physics step rate"),
@@ -83,7 +84,7 @@ class SimWorld(World):
         self._z = 0.0
         self._z_target = 0.0
         self._z_rate = 0.0
-        self._mode = "landed"  # landed | climbing | flying | landing
+        self._state = FlightState.LANDED
         self._cmd = (0.0, 0.0, 0.0)
         self._yaw = self.sc.start_yaw
         self._yaw_rate = 0.0
@@ -148,15 +149,15 @@ class SimWorld(World):
 
     # -- commands ---------------------------------------------------------------
     def take_off(self, height: float, velocity: float) -> None:
-        self._z_target, self._z_rate, self._mode = height, velocity, "climbing"
+        self._z_target, self._z_rate, self._state = height, velocity, FlightState.CLIMBING
 
     def land(self, velocity: float) -> None:
-        if self._mode != "landed":
-            self._z_target, self._z_rate, self._mode = 0.0, velocity, "landing"
+        if self._state is not FlightState.LANDED:
+            self._z_target, self._z_rate, self._state = 0.0, velocity, FlightState.LANDING
             self._cmd = (0.0, 0.0, 0.0)
 
     def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
-        if self._mode in ("flying", "climbing"):
+        if self._state in (FlightState.FLYING, FlightState.CLIMBING):
             self._cmd = (vx, vy, yaw_rate)
 
     # -- perception ---------------------------------------------------------------
@@ -171,12 +172,8 @@ class SimWorld(World):
         return self._sample
 
     @property
-    def flying(self) -> bool:
-        return self._mode == "flying"
-
-    @property
-    def landed(self) -> bool:
-        return self._mode == "landed"
+    def state(self) -> FlightState:
+        return self._state
 
     def ground_truth(self) -> GroundTruth:
         x, y = self.body.position
@@ -211,7 +208,7 @@ class SimWorld(World):
     def _step(self, dt: float) -> None:
         opts = self.options
         vx_b, vy_b, wz = self._cmd
-        if self._mode == "landed":
+        if self._state is FlightState.LANDED:
             vx_b = vy_b = wz = 0.0
         # yaw: first-order response of the rate, integrated
         tau_w = opts["yaw_tau"]
@@ -232,16 +229,16 @@ class SimWorld(World):
             body.velocity = (v.x + (tx - v.x) * a, v.y + (ty - v.y) * a)
             self.space.step(h)
         # height: climbs and descents at the commanded rate
-        if self._mode in ("climbing", "landing"):
+        if self._state in (FlightState.CLIMBING, FlightState.LANDING):
             dz = self._z_target - self._z
             move = math.copysign(min(abs(dz), self._z_rate * dt), dz)
             self._z += move
             if abs(self._z_target - self._z) < 1e-9:
                 self._z = self._z_target
-                if self._mode == "climbing":
-                    self._mode = "flying"
+                if self._state is FlightState.CLIMBING:
+                    self._state = FlightState.FLYING
                 else:
-                    self._mode = "landed"
+                    self._state = FlightState.LANDED
                     self.body.velocity = (0.0, 0.0)
                     self._yaw_rate = 0.0
 

@@ -42,12 +42,16 @@ tree:
     memory: true
     children:
       - TakeOff: {height: 0.3}
-      - Selector:
-          name: seek loop
-          children:
-            - Sequence: {name: 'at source?', children: [SignalAbove, SourceDeclared]}
-            - Sequence: {name: avoid, memory: true, children: [ObstacleNear, AvoidObstacle]}
-            - Sequence:
-                name: wander
-                memory: true
-                children: [Tumble, Run, Settle]
+      - Repeat:                         # the seek loop succeeds after every run, tumble or avoid:
+          name: keep seeking            # start it again, until a branch ends the mission
+          num_success: -1               # forever (BehaviorTree.CPP: Repeat num_cycles=-1)
+          child:
+            Selector:
+              name: seek loop
+              children:
+                - Sequence: {name: 'at source?', children: [SignalAbove, SourceDeclared]}
+                - Sequence: {name: avoid, memory: true, children: [ObstacleNear, AvoidObstacle]}
+                - Sequence:
+                    name: wander
+                    memory: true
+                    children: [Tumble, Run, Settle]

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor
+from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor, binding_for
 
 
 class Co2Model(FieldModel):
@@ -50,9 +50,13 @@ class Co2(Sensor):
         Param("rel_noise", float, 0.01, min=0.0, max=1.0, description="proportional part of the noise (sd)"),
     )
 
+    @binding_for("crazyflie")
+
     def crazyflie_binding(self) -> LogBinding:
         """On the drone: an SCD41 deck whose driver logs ``SCD41.co2`` (uint16, ppm)."""
         return LogBinding("SCD41.co2", "uint16_t", "deck.bcSCD41", "co2")
+
+    @binding_for("sim")
 
     def sim_binding(self) -> Co2Model:
         o = self.options

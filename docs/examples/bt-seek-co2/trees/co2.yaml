@@ -26,17 +26,21 @@ tree:
     memory: true
     children:
       - TakeOff
-      - Selector:
-          name: seek loop
-          children:
-            - Sequence: {name: 'at source?', children: [SignalAbove, SourceDeclared]}
-            - Sequence: {name: avoid, memory: true, children: [ObstacleNear, AvoidObstacle]}
-            - Selector:
-                name: run or tumble
-                memory: true
-                children:
-                  - Sequence: {name: improving, memory: true, children: [SignalImproved, Run]}
-                  - Sequence:
-                      name: tumbling
-                      memory: true
-                      children: [Tumble, {Run: {name: run after tumble}}]
+      - Repeat:                 # seek again after every run or tumble
+          name: keep seeking
+          num_success: -1       # forever
+          child:
+            Selector:
+              name: seek loop
+              children:
+                - Sequence: {name: 'at source?', children: [SignalAbove, SourceDeclared]}
+                - Sequence: {name: avoid, memory: true, children: [ObstacleNear, AvoidObstacle]}
+                - Selector:
+                    name: run or tumble
+                    memory: true
+                    children:
+                      - Sequence: {name: improving, memory: true, children: [SignalImproved, Run]}
+                      - Sequence:
+                          name: tumbling
+                          memory: true
+                          children: [Tumble, {Run: {name: run after tumble}}]

@@ -1,79 +1,38 @@
-"""Monte-Carlo sweeps: many seeded episodes of a tree over a grid of parameters.
+"""Running a sweep: every episode once, in a process pool or on Ray, resumable from ``episodes.jsonl``.
 
-Every episode is independent and seeded from (sweep seed, cell, episode) alone, so the numbers
-are the same whatever the worker count. Finished episodes are appended to ``episodes.jsonl`` as
-they arrive, one whole line each, so an interrupted sweep keeps them and resumes where it
-stopped.
+Finished episodes are appended to ``episodes.jsonl`` as they arrive, one whole line each, so
+an interrupted sweep keeps them and resumes where it stopped.
 """
 
 from __future__ import annotations
 
-import itertools
 import json
-import math
 import os
-import statistics
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from ..builder import build_tree
+from ..errors import BtSeekError
+from ..run_folder import write_atomic
+from ..treefile import load_tree_file
+from .grid import Cell, episode_seed
 
-from .errors import BtSeekError
-from .record import write_atomic
-from .treefile import build_tree, load_tree_file, parse_override
-
+#: What an episode keeps of its run's summary.
 EPISODE_KEYS = ("found", "outcome", "false_declaration", "declared_time_s", "sim_time_s", "ticks",
                 "path_length_m", "collisions", "start_distance_m", "final_distance_m")
 
 
-@dataclass(frozen=True)
-class Cell:
-    index: int
-    settings: tuple[tuple[str, Any], ...]
-
-    @property
-    def label(self) -> str:
-        return ", ".join(f"{k}={v}" for k, v in self.settings) or "(defaults)"
-
-
-def parse_grid(items: list[str]) -> list[Cell]:
-    """``--grid key=v1,v2`` options as the cells of their cartesian product, in a stable order."""
-    axes: list[tuple[str, list[Any]]] = []
-    for item in items:
-        key, _, raw = item.partition("=")
-        if not key or not raw:
-            raise BtSeekError(f"--grid {item!r}: expected key=value1,value2,...")
-        values = [parse_override(f"{key}={v}")[1] for v in raw.split(",")]
-        axes.append((key.strip(), values))
-    keys = [k for k, _ in axes]
-    if len(set(keys)) != len(keys):
-        raise BtSeekError(f"--grid names a key twice: {keys}")
-    return [Cell(i, tuple(zip(keys, combo))) for i, combo in
-            enumerate(itertools.product(*(v for _, v in axes)))]
-
-
-def episode_seed(sweep_seed: int, cell: int, episode: int) -> int:
-    """A run seed that depends only on (sweep seed, cell, episode)."""
-    ss = np.random.SeedSequence(sweep_seed, spawn_key=(cell, episode))
-    return int(ss.generate_state(1, dtype=np.uint64)[0] >> 1)
-
-
-def _overrides(cell: Cell, extra: list[str]) -> list[str]:
-    return list(extra) + [f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in cell.settings]
-
-
 def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | None = None) -> None:
     """Build every cell's tree once, so a bad key or value fails before any episode runs."""
-    from .registry import registry
-    from .runner import make_sensor
+    from ..registry import registry
+    from ..runner import make_sensor
 
     for cell in cells:
         try:
-            tf = load_tree_file(tree, overrides=_overrides(cell, extra), scenario=scenario)
+            tf = load_tree_file(tree, overrides=cell.overrides(extra), scenario=scenario)
             build_tree(tf, registry())
             make_sensor(tf, registry())
         except BtSeekError as exc:
@@ -83,22 +42,24 @@ def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | 
 def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: list[str],
                 scenario: str | None = None) -> dict[str, Any]:
     """One episode, with no record; what the report needs of its summary."""
-    from .runner import Runner
+    from ..runner import Runner
 
-    from .metrics import shortest_path_length
+    from ..metrics import shortest_path_length
 
     seed = episode_seed(sweep_seed, cell.index, episode)
-    tf = load_tree_file(tree, overrides=_overrides(cell, extra), seed=seed, scenario=scenario)
+    tf = load_tree_file(tree, overrides=cell.overrides(extra), seed=seed, scenario=scenario)
     runner = Runner(tf, record_dir=None)
     summary = runner.run(catch_sigint=False).summary  # Ctrl-C stops the sweep, not one episode
     shortest = shortest_path_length(runner.world.static_scene())
-    speed = next((n.p.fwd_velocity for n in runner.built.root.iterate() if type(n).__name__ == "Run"), None)
+    speed = next((v for n in runner.built.root.iterate()
+                  if (v := getattr(n, "nominal_speed", lambda: None)()) is not None), None)
     t_star = shortest / speed if shortest is not None and speed else None
     return {"cell": cell.index, "episode": episode, "seed": seed, **{k: summary[k] for k in EPISODE_KEYS},
             "shortest_path_m": shortest, "t_star_s": t_star}
 
 
-def _done(path: Path) -> dict[tuple[int, int], dict[str, Any]]:
+def read_episodes(path: Path) -> dict[tuple[int, int], dict[str, Any]]:
+    """The finished episodes in ``episodes.jsonl`` by (cell, episode); a line cut by a crash is skipped."""
     done: dict[tuple[int, int], dict[str, Any]] = {}
     if path.exists():
         for line in path.read_text().splitlines():
@@ -147,7 +108,7 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
         text = results_path.read_text(encoding="utf-8")
         if text and not text.endswith("\n"):
             write_atomic(results_path, text[: text.rfind("\n") + 1])
-    done = _done(results_path)
+    done = read_episodes(results_path)
     todo = [(c, e) for c in cells for e in range(episodes) if (c.index, e) not in done]
     total, finished = len(todo), 0
     t0 = time.perf_counter()  # progress and ETA only
@@ -198,7 +159,6 @@ class RaySession:
         except ImportError:
             raise BtSeekError("--backend ray needs Ray: pip install 'bt-seek[ray]'") from None
         self.ray = ray
-        self.local = address is None
         if address is not None:
             address = self._resolve(address)
             self._reachable(address)
@@ -265,102 +225,7 @@ class RaySession:
             self.ray.shutdown()
 
 
-# -- statistics -----------------------------------------------------------------------------------
-
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    if n == 0:
-        return 0.0, 1.0
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, min(p, centre - half)), min(1.0, max(p, centre + half))
-
-
-def cell_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    n = len(rows)
-    found = [r for r in rows if r["found"] and r["collisions"] in (0, None)]
-    lo, hi = wilson(len(found), n)
-    times = sorted(r["declared_time_s"] for r in found)
-    q = statistics.quantiles(times, n=4) if len(times) >= 2 else [math.nan, math.nan, math.nan]
-    ratio = [r["path_length_m"] / r["start_distance_m"] for r in found if r["start_distance_m"]]
-    t_ratio = [r["declared_time_s"] / r["t_star_s"] for r in found if r.get("t_star_s")]
-    # SPL (success weighted by path length): S * l* / max(l, l*), over every episode
-    spl = [(1.0 if (r["found"] and r["collisions"] in (0, None)) else 0.0) * r["shortest_path_m"]
-           / max(r["path_length_m"], r["shortest_path_m"]) for r in rows if r.get("shortest_path_m")]
-    return {
-        "episodes": n,
-        "success": len(found) / n if n else math.nan,
-        "success_lo": lo,
-        "success_hi": hi,
-        "false_declarations": sum(r["false_declaration"] for r in rows),
-        "timeouts": sum(r["outcome"] == "timeout" for r in rows),
-        "collision_free": sum(r["collisions"] == 0 for r in rows) / n if n else math.nan,
-        "time_median": statistics.median(times) if times else math.nan,
-        "time_q1": q[0],
-        "time_q3": q[2],
-        "time_mean": statistics.fmean(times) if times else math.nan,
-        "path_ratio_median": statistics.median(ratio) if ratio else math.nan,
-        "t_over_t_star_median": statistics.median(t_ratio) if t_ratio else math.nan,
-        "spl": statistics.fmean(spl) if spl else math.nan,
-    }
-
-
-def write_report(out: Path) -> str:
-    """report.md and the plots for a sweep folder; returns the table as text."""
-    cfg = json.loads((out / "sweep.json").read_text())
-    rows = sorted(_done(out / "episodes.jsonl").values(), key=lambda r: (r["cell"], r["episode"]))
-    if not rows:
-        raise BtSeekError(f"{out}: no finished episodes yet")
-    labels = {c["index"]: (", ".join(f"{k}={v}" for k, v in c["settings"]) or "(defaults)") for c in cfg["cells"]}
-    stats = {i: cell_stats([r for r in rows if r["cell"] == i]) for i in labels}
-    head = ("| cell | episodes | success (95 % CI) | collision-free | false decl. | timeouts | "
-            "time to source median [IQR] | mean | T/T* median | SPL | path / start distance |")
-    lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for i, s in stats.items():
-        lines.append(f"| {labels[i]} | {s['episodes']} | {s['success']:.0%} ({s['success_lo']:.0%}-{s['success_hi']:.0%}) "
-                     f"| {s['collision_free']:.0%} | {s['false_declarations']} | {s['timeouts']} | "
-                     f"{s['time_median']:.1f} s [{s['time_q1']:.1f}-{s['time_q3']:.1f}] | {s['time_mean']:.1f} s | "
-                     f"{s['t_over_t_star_median']:.1f} | {s['spl']:.2f} | {s['path_ratio_median']:.2f} |")
-    table = "\n".join(lines)
-    plot = _plots(out, labels, stats, rows)
-    scen = f" in scenario {cfg['scenario']}" if cfg.get("scenario") else ""
-    text = (f"# Sweep of {cfg['tree']}{scen}\n\n{len(rows)} episodes, sweep seed {cfg['seed']}, overrides "
-            f"{cfg['overrides'] or 'none'}. Success: the source declared within the success radius with no "
-            f"collision (Wilson 95 % interval). Times are simulated seconds to the declaration, over successful "
-            f"episodes. T* is the shortest collision-free path into the success radius (A* on a grid, for the "
-            f"drone's radius) at fwd_velocity: the physical limit. SPL weights success by shortest / flown "
-            f"path.\n\n{table}\n\n![success and time to source]({plot.name})\n")
-    write_atomic(out / "report.md", text)
-    return table
-
-
-def _plots(out: Path, labels: dict[int, str], stats: dict[int, dict[str, Any]], rows: list[dict[str, Any]]) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    idx = list(labels)
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
-    x = np.arange(len(idx))
-    s = np.array([stats[i]["success"] for i in idx])
-    err = np.clip(np.array([[stats[i]["success"] - stats[i]["success_lo"] for i in idx],
-                            [stats[i]["success_hi"] - stats[i]["success"] for i in idx]]), 0.0, None)
-    a.bar(x, s, yerr=err, capsize=4, color="#4c9be8")
-    a.set_ylim(0, 1.05)
-    a.set_ylabel("success rate (Wilson 95 %)")
-    b.boxplot([[r["declared_time_s"] for r in rows if r["cell"] == i and r["found"]] or [np.nan] for i in idx],
-              positions=x)
-    b.set_ylabel("time to source (s, simulated)")
-    for ax in (a, b):
-        ax.set_xticks(x, [labels[i] for i in idx], rotation=20, fontsize=8)
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    path = out / "report.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
-
 
 def default_workers() -> int:
+    """One worker per core, at most eight."""
     return max(1, min(os.cpu_count() or 1, 8))

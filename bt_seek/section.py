@@ -86,11 +86,13 @@ class Section(Mapping[str, Any]):
         return BtSeekError(message, file=self.file, line=line, column=self.col_of(key), **kwargs)
 
     def col_of(self, key: str | None = None) -> int | None:
+        """The column of ``key``, or of the section itself."""
         if key is not None and key in self.key_lines:
             return self.key_cols.get(key)
         return self.col
 
     def path(self, key: str) -> str:
+        """The dotted path of ``key`` inside the file, for messages."""
         return f"{self.where}.{key}" if self.where else key
 
     def sub(self, key: str) -> Section:

@@ -29,6 +29,10 @@ from typing import Any
 import numpy as np
 import py_trees
 
+from .behaviour import DECLARED
+from .observers import Observer, RunStart, TickView
+from .world import BEAM_ANGLES, HORIZONTAL_BEAMS
+
 Status = py_trees.common.Status
 
 STATUS_COLOURS = {
@@ -37,8 +41,8 @@ STATUS_COLOURS = {
     Status.RUNNING: (240, 170, 0),
     Status.INVALID: (150, 150, 150),
 }
-HORIZONTAL = ("front", "back", "left", "right")
-_BEAM_ANGLE = {"front": 0.0, "left": math.pi / 2, "back": math.pi, "right": -math.pi / 2}
+
+_BEAM_ANGLE = BEAM_ANGLES
 
 
 def packed(rgb: tuple[int, int, int]) -> int:
@@ -57,13 +61,13 @@ def _num(v: float | None) -> str:
 
 
 def _nearest(ranges: dict[str, float | None]) -> str:
-    seen = [(r, d) for d, r in ranges.items() if r is not None and d in HORIZONTAL]
+    seen = [(r, d) for d, r in ranges.items() if r is not None and d in HORIZONTAL_BEAMS]
     return f"{min(seen)[1]} {min(seen)[0]:.2f} m" if seen else "none"
 
 
 @dataclass
-class TickView:
-    """What one tick showed, as the runner hands it to observers."""
+class _Row:
+    """What the recorder keeps of one tick until it sends a batch."""
 
     tick: int
     t: float
@@ -83,23 +87,57 @@ class TickView:
     statuses: list[Status]
 
 
-class RerunRecorder:
-    """Writes a run to a Rerun recording (an .rrd file, a live viewer, or both).
+def _colour_map(values: Any) -> Any:
+    """A field as an RGB image, dark blue (weak) to yellow (strong), on a log scale when it spans decades."""
+    v = np.asarray(values, dtype=float)
+    if np.all(v > 0) and v.max() / max(v.min(), 1e-12) > 100:
+        v = np.log(v)
+    lo, hi = np.nanmin(v), np.nanmax(v)
+    f = (v - lo) / (hi - lo) if hi > lo else np.zeros_like(v)
+    stops = np.array([[20, 30, 90], [40, 120, 160], [120, 190, 90], [250, 230, 60]], dtype=float)
+    pos = f * (len(stops) - 1)
+    i = np.clip(pos.astype(int), 0, len(stops) - 2)
+    w = (pos - i)[..., None]
+    return (stops[i] * (1 - w) + stops[i + 1] * w).astype(np.uint8)
+
+
+class RerunRecorder(Observer):
+    """Writes a run to a Rerun recording (an .rrd file, a live viewer, or both); an observer.
 
     Args:
-        root: the tree being run (its nodes become the graph).
-        scene: the world's static scene (arena, obstacles, source, start).
-        field: optional (image H x W, (x0, x1, y0, y1)) of the noiseless field.
-        units: the signal's units.
-        obst_threshold: beams under this are drawn red.
         rrd: file to save to; ``spawn`` opens a viewer too (only where there is a display).
         batch: ticks buffered before they are sent (default: 10 for a live viewer, 500 for a file).
     """
 
-    def __init__(self, root: py_trees.behaviour.Behaviour, scene: dict[str, Any],
-                 field: tuple[np.ndarray, tuple[float, float, float, float]] | None, units: str,
-                 obst_threshold: float | None, rrd: Path | None, spawn: bool = False, batch: int | None = None,
-                 name: str = "bt-seek", recording_id: str = "run") -> None:
+    def __init__(self, rrd: Path | None, spawn: bool = False, batch: int | None = None) -> None:
+        self.rrd, self.spawn, self.batch = rrd, spawn, batch or (10 if spawn else 500)
+
+    def on_start(self, start: RunStart) -> None:
+        field = start.world.field_map()
+        image = None
+        if field is not None:
+            values, extent = field
+            image = (_colour_map(values), extent)
+        tf = start.tree_file
+        self._open(start.root, start.world.static_scene(), image, start.sensor.units, start.beam_threshold(),
+                   self.rrd, self.spawn, tf.name, f"{tf.name}-seed{tf.run['seed']}")
+
+    def on_tick(self, view: TickView) -> None:
+        p, truth = view.perception, view.truth
+        self.tick(_Row(view.tick, view.t, p.pose.x, p.pose.y, p.pose.yaw, p.ranges, p.signal, p.filtered, view.prev,
+                       view.action, view.node, view.feedback, (truth.x, truth.y) if truth else None,
+                       truth.distance_to_source if truth else None, truth.collisions if truth else None,
+                       [n.status for n in self.nodes]))
+        for t, kind, detail in view.events:
+            self.event(t, view.tick, f"{kind}: {detail}", "WARN" if kind == DECLARED else "INFO")
+
+    def on_end(self, summary: dict[str, Any]) -> None:
+        if getattr(self, "_open_done", False):
+            self.close()
+
+    def _open(self, root: py_trees.behaviour.Behaviour, scene: dict[str, Any],
+              field: tuple[np.ndarray, tuple[float, float, float, float]] | None, units: str,
+              obst_threshold: float | None, rrd: Path | None, spawn: bool, name: str, recording_id: str) -> None:
         import rerun as rr
         import rerun.blueprint as rrb
 
@@ -117,13 +155,12 @@ class RerunRecorder:
             self.rec.set_sinks(*sinks)
         elif rrd is not None:
             self.rec.save(str(rrd))
-        self.batch = batch or (10 if spawn else 500)
         self.threshold = obst_threshold
         self.nodes = list(root.iterate())
         self.node_ids = [n.name for n in self.nodes]
         self.root = root
         self.units = units
-        self._rows: list[TickView] = []
+        self._rows: list[_Row] = []
         self._piece: list[tuple[float, float]] = []
         self._pieces = 0
         self._last_node = None
@@ -133,6 +170,7 @@ class RerunRecorder:
         self._hits: list[tuple[int, float, float, float]] = []
         self._next_snapshot = 0
         self._static(scene, field)
+        self._open_done = True
         self.rec.send_blueprint(rrb.Blueprint(
             rrb.Horizontal(
                 rrb.Spatial2DView(origin="/", contents="/world/**", name="map"),
@@ -190,7 +228,8 @@ class RerunRecorder:
             rec.log(f"signal/{series}", rr.SeriesLines(colors=[colour], names=[series]), static=True)
 
     # -- per tick ------------------------------------------------------------------------------------
-    def tick(self, v: TickView) -> None:
+    def tick(self, v: _Row) -> None:
+        """Buffer one tick's row; send a batch when it is full."""
         self._rows.append(v)
         if v.node != self._last_node:  # a new behaviour took over: say which, why, and what the tree looks like
             why = f": {v.feedback}" if v.feedback else ""
@@ -211,6 +250,7 @@ class RerunRecorder:
         self._logs.append((tick, t, text, level))
 
     def event(self, t: float, tick: int, text: str, level: str = "INFO") -> None:
+        """Log a text event (a declaration, a collision) at tick ``tick``."""
         self._log(tick, t, text, level)
 
     def _flush_text(self) -> None:
@@ -235,6 +275,7 @@ class RerunRecorder:
             self._hits = []
 
     def flush(self) -> None:
+        """Send the buffered ticks to Rerun in columns."""
         self._flush_text()
         rows = self._rows
         if not rows:
@@ -249,16 +290,16 @@ class RerunRecorder:
         rec.send_columns("world/heading", indexes=idx,
                          columns=rr.Arrows2D.columns(origins=pos, vectors=heading))
         # the four horizontal beams of every tick, as one (ticks * 4, 2, 2) array
-        read = np.array([[r.ranges.get(d) if r.ranges.get(d) is not None else np.nan for d in HORIZONTAL]
+        read = np.array([[r.ranges.get(d) if r.ranges.get(d) is not None else np.nan for d in HORIZONTAL_BEAMS]
                          for r in rows], dtype=float)
-        angles = np.array([r.yaw for r in rows])[:, None] + np.array([_BEAM_ANGLE[d] for d in HORIZONTAL])[None, :]
+        angles = np.array([r.yaw for r in rows])[:, None] + np.array([_BEAM_ANGLE[d] for d in HORIZONTAL_BEAMS])[None, :]
         length = np.where(np.isnan(read), 4.0, read)
         ends = pos[:, None, :] + length[..., None] * np.stack([np.cos(angles), np.sin(angles)], axis=-1)
         strips = np.stack([np.broadcast_to(pos[:, None, :], ends.shape), ends], axis=2).reshape(-1, 2, 2)
         near = (read < self.threshold) if self.threshold is not None else np.zeros_like(read, dtype=bool)
         colours = np.where(np.isnan(read), _GREY, np.where(near, _RED, _GREEN)).astype(np.uint32).reshape(-1)
         rec.send_columns("world/beams", indexes=idx, columns=rr.LineStrips2D.columns(
-            strips=strips.astype(np.float32), colors=colours).partition([len(HORIZONTAL)] * len(rows)))
+            strips=strips.astype(np.float32), colors=colours).partition([len(HORIZONTAL_BEAMS)] * len(rows)))
         for series, values in (("raw", [r.signal for r in rows]), ("filtered", [r.filtered for r in rows]),
                                ("prev", [r.prev for r in rows]), ("distance", [r.distance for r in rows])):
             keep = [i for i, v in enumerate(values) if v is not None]

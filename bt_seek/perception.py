@@ -1,0 +1,97 @@
+"""Perception: what the robot knows at a tick, made from what its world reports.
+
+This is the one place where world readings become the blackboard values the tree
+decides on. The runner, the replay and the test harness all call
+:meth:`Perceiver.sense` and :meth:`Board.write`, so none of them can drift from the
+others (which key holds what is listed in :data:`bt_seek.blackboard.PERCEPTION_KEYS`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import py_trees
+
+from .filters import MovingAverage
+from .world import Pose, World
+
+
+@dataclass(frozen=True)
+class Perception:
+    """What the robot perceives at one tick.
+
+    Attributes:
+        t: the run's time (s).
+        signal: the latest raw reading, ``None`` before the first.
+        filtered: the moving average of the last ``window`` readings, ``None`` before the first.
+        seq: how many readings have arrived, minus one (-1 before the first).
+        ranges: range beams by direction (m), ``None`` where out of range.
+        pose: the robot's own pose estimate.
+        flying: whether the robot is airborne at its height.
+    """
+
+    t: float
+    signal: float | None
+    filtered: float | None
+    seq: int
+    ranges: dict[str, float | None]
+    pose: Pose
+    flying: bool
+
+
+class Perceiver:
+    """Turns a world's readings into a :class:`Perception`, filtering each new reading once.
+
+    Args:
+        window: the moving-average window (samples) of the filtered signal.
+    """
+
+    def __init__(self, window: int) -> None:
+        self.filter = MovingAverage(window)
+        self.last_seq = -1
+
+    def sense(self, world: World, t: float) -> Perception:
+        """Read the world once for the tick at time ``t``; a reading already seen is not filtered again."""
+        sample = world.signal()
+        if sample is not None and sample.seq != self.last_seq:
+            self.last_seq = sample.seq
+            self.filter.push(sample.value)
+        return Perception(t, sample.value if sample is not None else None, self.filter.value, self.last_seq,
+                          world.ranges(), world.pose(), world.flying)
+
+
+class Board:
+    """Writes perceptions into one run's blackboard namespace.
+
+    The keys are registered once with a py_trees client (so its tooling sees the writer); each
+    tick's values then go straight into the namespace's storage, which skips the client's
+    per-write bookkeeping (a fifth of a tick otherwise).
+    """
+
+    KEYS = ("t", "signal", "signal_filtered", "signal_seq", "ranges", "pose", "flying")
+
+    def __init__(self, namespace: str) -> None:
+        self.client = py_trees.blackboard.Client(name="runner", namespace=namespace)
+        for key in (*self.KEYS, "signal_prev", "declared"):
+            self.client.register_key(key, access=py_trees.common.Access.WRITE)
+        self.client.signal_prev = None
+        self.client.declared = False
+        self.storage = py_trees.blackboard.Blackboard.storage
+        self._keys = tuple(f"{namespace}/{k}" for k in self.KEYS)
+        self._prev = f"{namespace}/signal_prev"
+
+    def write(self, p: Perception) -> None:
+        """Put ``p`` on the blackboard for the next tick of the tree."""
+        s, (kt, ks, kf, kq, kr, kp, kfly) = self.storage, self._keys
+        s[kt] = p.t
+        s[ks] = p.signal
+        s[kf] = p.filtered
+        s[kq] = p.seq
+        s[kr] = p.ranges
+        s[kp] = p.pose
+        s[kfly] = p.flying
+
+    @property
+    def signal_prev(self) -> float | None:
+        """The value the last run-or-tumble decision compared against (written by behaviours)."""
+        return self.storage.get(self._prev)

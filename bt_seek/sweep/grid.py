@@ -1,0 +1,61 @@
+"""Sweep grids: ``--grid key=v1,v2`` options as cells, and the seed of every episode.
+
+A cell is one combination of grid values; every episode is seeded from (sweep seed, cell,
+episode) alone, so the numbers are the same whatever the worker count or backend.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import BtSeekError
+from ..treefile import parse_override
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One combination of grid values.
+
+    Attributes:
+        index: its place in the grid (0-based, stable).
+        settings: (key, value) pairs, applied as ``--set key=value``.
+    """
+
+    index: int
+    settings: tuple[tuple[str, Any], ...]
+
+    @property
+    def label(self) -> str:
+        """The settings as ``key=value, ...`` (``(defaults)`` for none)."""
+        return ", ".join(f"{k}={v}" for k, v in self.settings) or "(defaults)"
+
+    def overrides(self, extra: list[str]) -> list[str]:
+        """The ``--set`` overrides of one episode of this cell: the fixed ones, then the cell's."""
+        return list(extra) + [f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in self.settings]
+
+
+def parse_grid(items: list[str]) -> list[Cell]:
+    """``--grid key=v1,v2`` options as the cells of their cartesian product, in a stable order."""
+    axes: list[tuple[str, list[Any]]] = []
+    for item in items:
+        key, _, raw = item.partition("=")
+        if not key or not raw:
+            raise BtSeekError(f"--grid {item!r}: expected key=value1,value2,...")
+        values = [parse_override(f"{key}={v}")[1] for v in raw.split(",")]
+        axes.append((key.strip(), values))
+    keys = [k for k, _ in axes]
+    if len(set(keys)) != len(keys):
+        raise BtSeekError(f"--grid names a key twice: {keys}")
+    return [Cell(i, tuple(zip(keys, combo))) for i, combo in
+            enumerate(itertools.product(*(v for _, v in axes)))]
+
+
+def episode_seed(sweep_seed: int, cell: int, episode: int) -> int:
+    """A run seed that depends only on (sweep seed, cell, episode)."""
+    ss = np.random.SeedSequence(sweep_seed, spawn_key=(cell, episode))
+    return int(ss.generate_state(1, dtype=np.uint64)[0] >> 1)
