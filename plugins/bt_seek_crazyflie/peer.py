@@ -20,7 +20,12 @@ Faults can be injected for tests: packet loss, added latency, going silent
 (still listening), dying (the socket closes), a low battery, a sensor deck that
 stops reporting, and missing decks.
 
-Time is the wall clock (:class:`bt_seek.WallClock`): cflib runs in real time.
+Time comes from an injected clock. :meth:`CrazyfliePeer.serve` needs the wall clock
+(:class:`bt_seek.WallClock`, the default), because cflib on the other side runs in real
+time; everything else -- the packet handlers, the firmware's watchdog, the faults, the
+physics -- reads only ``self.clock``, so tests drive :meth:`CrazyfliePeer.handle` and
+:meth:`CrazyfliePeer.step` on a :class:`bt_seek.SimClock` and check the firmware's timeouts
+exactly, whatever the machine's load.
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from bt_seek import (RANGE_DIRECTIONS, BtSeekError, LogBinding, WallClock, World, load_tree_file, make_sensor, make_world,
+from bt_seek import (RANGE_DIRECTIONS, BtSeekError, Clock, LogBinding, WallClock, World, load_tree_file, make_sensor, make_world,
                      write_atomic)
 
 from . import crtp
@@ -85,12 +90,13 @@ class CrazyfliePeer:
     Args:
         world: a simulated world (normally the tree file's ``sim`` world).
         binding: the sensor deck's log variable and deck parameter.
-        sensor_units, sensor_rate_hz: for the console banner and the deck's log rate.
+        sensor_rate_hz: the deck's log rate.
+        clock: the peer's clock (default: the wall clock, which :meth:`serve` needs).
     """
 
     def __init__(self, world: World, binding: LogBinding, *, sensor_rate_hz: float, host: str = "127.0.0.1",
                  port: int = 19850, seed: int = 0, faults: Faults | None = None,
-                 battery_life: float = 420.0) -> None:
+                 battery_life: float = 420.0, clock: Clock | None = None) -> None:
         self.world = world
         self.binding = binding
         self.decks = ["deck.bcFlow2", "deck.bcMultiranger"] + ([binding.deck] if binding.deck else [])
@@ -102,7 +108,7 @@ class CrazyfliePeer:
         self.battery_life = battery_life
         self.rng = np.random.default_rng(seed)
         self.seed = seed
-        self.clock = WallClock()
+        self.clock = clock if clock is not None else WallClock()
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.bind((host, port))
@@ -276,7 +282,7 @@ class CrazyfliePeer:
             return
         while self._in and self._in[0][0] <= now:
             _, _, data, addr = heapq.heappop(self._in)
-            self._handle(data, addr)
+            self.handle(data, addr)
         self._watchdog(now)
         if now > self._t_phys:
             airborne = not self.world.landed
@@ -351,7 +357,7 @@ class CrazyfliePeer:
                 self._order += 1
                 heapq.heappush(self._in, (self.clock.now() + self.faults.latency_ms / 1000.0, self._order, data, addr))
             else:
-                self._handle(data, addr)
+                self.handle(data, addr)
 
     def _lossy(self) -> bool:
         """Drop this packet? Only once the drone has taken off: cflib's udp driver never resends, so a
@@ -381,7 +387,8 @@ class CrazyfliePeer:
         except OSError:
             pass
 
-    def _handle(self, data: bytes, addr: Any) -> None:
+    def handle(self, data: bytes, addr: Any) -> None:
+        """Take one datagram from ``addr`` (as if it had just arrived), at the clock's time."""
         if not data:
             return
         now = self.clock.now()
@@ -643,7 +650,7 @@ class CrazyfliePeer:
         truth = self.world.ground_truth()
         return {
             "uri": f"udp://{self.host}:{self.port}",
-            "clock_epoch": self.clock.epoch,  # system monotonic time of t = 0 in the events and setpoints
+            "clock_epoch": getattr(self.clock, "epoch", None),  # system monotonic time of t = 0 in the events and setpoints
             "seed": self.seed,
             "take_offs": self.take_offs,
             "crashed": self.crashed,
