@@ -330,3 +330,14 @@ def test_summary_json_names_the_root_status(tmp_path):
     Runner(load_tree_file(p), record_dir=tmp_path / "r").run()
     s = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert s["root_status"] == "SUCCESS" and s["outcome"] == "tree_success"
+
+
+def test_the_observer_example_in_the_plugin_docs_runs(capsys, monkeypatch):
+    text = (ROOT / "docs" / "plugins.md").read_text()
+    section = text[text.index("## An observer"):]
+    code = section[section.index("```python") + len("```python"):]
+    code = code[:code.index("```")]
+    monkeypatch.chdir(ROOT)
+    exec(compile(code, "docs/plugins.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert out.startswith("found closest ")
