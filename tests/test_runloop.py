@@ -305,12 +305,12 @@ def test_no_function_in_the_core_is_above_complexity_15():
     assert not too, too
 
 
-def test_every_public_definition_in_the_core_has_a_docstring():
+def test_every_public_definition_in_the_core_and_the_plugins_has_a_docstring():
     import ast
 
     missing = []
     defs = (ast.FunctionDef, ast.ClassDef, ast.AsyncFunctionDef)
-    for path in sorted((ROOT / "bt_seek").rglob("*.py")):
+    for path in sorted((ROOT / "bt_seek").rglob("*.py")) + sorted((ROOT / "plugins").rglob("*.py")):
         for node in ast.parse(path.read_text()).body:  # public module-level names, and public classes' methods
             if not isinstance(node, defs) or node.name.startswith("_"):
                 continue
@@ -320,7 +320,8 @@ def test_every_public_definition_in_the_core_has_a_docstring():
     # methods that implement a documented hook (on_tick, update, ...) inherit its contract
     allowed = {"on_start", "on_tick", "on_end", "update", "initialise", "take_off", "land", "set_velocity", "pose",
                "ranges", "signal", "state", "advance", "close", "reset", "sample", "expected", "startElement",
-               "endElement", "characters", "setDocumentLocator"}
+               "endElement", "characters", "setDocumentLocator", "on_setup", "ground_truth", "field_map",
+               "static_scene", "record_flight", "observe", "sim_binding", "crazyflie_binding"}
     missing = [m for m in missing if m.split()[-1] not in allowed]
     assert not missing, missing
 

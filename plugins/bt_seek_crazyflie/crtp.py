@@ -73,10 +73,12 @@ PARAM_READ_ONLY = 0x40
 
 
 def header(port: int, channel: int) -> int:
+    """The CRTP header byte of ``port`` and ``channel`` (the link bits set as cflib sends them)."""
     return ((port & 0x0F) << 4) | 0x0C | (channel & 0x03)
 
 
 def split_header(h: int) -> tuple[int, int]:
+    """(port, channel) of a CRTP header byte."""
     return (h >> 4) & 0x0F, h & 0x03
 
 
@@ -103,6 +105,7 @@ class LogVar:
 
     @property
     def full(self) -> str:
+        """The variable's complete name, ``group.name``."""
         return f"{self.group}.{self.name}"
 
 
@@ -119,6 +122,7 @@ class ParamVar:
 
     @property
     def full(self) -> str:
+        """The variable's complete name, ``group.name``."""
         return f"{self.group}.{self.name}"
 
 
@@ -129,6 +133,7 @@ def toc_crc(entries: list[Any]) -> int:
 
 
 def toc_name(group: str, name: str) -> bytes:
+    """A TOC entry's name as the firmware sends it: group and name, each NUL-terminated."""
     return group.encode("ascii") + b"\x00" + name.encode("ascii") + b"\x00"
 
 

@@ -40,17 +40,21 @@ class FlightLogWriter:
         self._last_action = ""
 
     def pos(self, t_ms: int, pose: Any) -> None:
+        """Log a pose estimate at the drone's time ``t_ms`` (pos.csv, and yaw.csv in degrees)."""
         self._files["pos"].write(f"{t_ms},{pose.x!r},{pose.y!r},{pose.z!r}\n")
         self._files["yaw"].write(f"{t_ms},{np.degrees(pose.yaw):.3f}\n")
 
     def ranges(self, t_ms: int, mm: dict[str, float]) -> None:
+        """Log the four horizontal beams (mm) in the authors' column order: left, front, right, back."""
         self._files["range"].write(f"{t_ms},{float(mm['left'])},{float(mm['front'])},{float(mm['right'])},"
                                    f"{float(mm['back'])}\n")
 
     def sensor(self, t_ms: int, value: float) -> None:
+        """Log one sensor reading."""
         self._files[self._sensor].write(f"{t_ms},{value!r}\n")
 
     def action(self, t_ms: int, action: str) -> None:
+        """Log the active action when it changes, as the authors' code (1 run, 2 tumble, 3 avoid)."""
         if action != self._last_action:
             self._last_action = action
             code = ACTION_CODES.get(action)
@@ -58,6 +62,7 @@ class FlightLogWriter:
                 self._files["action"].write(f"{t_ms}, {code}\n")
 
     def close(self) -> None:
+        """Close every file of the flight log."""
         for f in self._files.values():
             f.close()
 
@@ -78,6 +83,7 @@ class Flight:
 
     @property
     def duration(self) -> float:
+        """The flight's length (s), from its first to its last pose."""
         return float(self.pos[-1, 0]) if len(self.pos) else 0.0
 
 

@@ -69,6 +69,7 @@ class Faults:
 
 @dataclass
 class Setpoint:
+    """A setpoint the peer received, at its clock's time (for the record and the tests)."""
     t: float
     kind: str  # hover | stop | notify_stop | velocity_world | rpyt | other
     vx: float = 0.0
@@ -79,6 +80,7 @@ class Setpoint:
 
 @dataclass
 class PeerEvent:
+    """Something that happened at the peer: a client, a take-off, a watchdog, a fault, a crash."""
     t: float
     kind: str
     detail: str = ""
@@ -230,6 +232,7 @@ class CrazyfliePeer:
         return (c * dx - s * dy, s * dx + c * dy, p.z, yaw)
 
     def supervisor_bits(self) -> int:
+        """The supervisor's state bitfield as the firmware reports it (armed, can fly, flying, crashed)."""
         flying = not self.world.landed and not self.crashed
         bits = (1 << crtp.BIT_CAN_BE_ARMED) | (1 << crtp.BIT_IS_ARMED) | (1 << crtp.BIT_AUTO_ARMED)
         if not self.crashed:
@@ -636,9 +639,11 @@ class CrazyfliePeer:
 
     # -- the end -----------------------------------------------------------
     def stop(self) -> None:
+        """Ask :meth:`serve` to return (from a signal handler or another thread)."""
         self.stopped = True
 
     def close(self) -> None:
+        """Close the socket (safe to call twice)."""
         if not self.dead:
             try:
                 self.sock.close()
@@ -669,6 +674,7 @@ class CrazyfliePeer:
         }
 
     def write_record(self, folder: Path) -> None:
+        """Write ``peer.json`` (what happened, with ground truth) and ``setpoints.csv`` into ``folder``."""
         import json
 
         folder.mkdir(parents=True, exist_ok=True)

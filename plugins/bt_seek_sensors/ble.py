@@ -37,6 +37,7 @@ _FEATURES = 64  # random Fourier features of the shadowing field
 
 
 class BleModel(FieldModel):
+    """BLE RSSI or packet rate: log-distance path loss, spatially correlated shadowing, fading and per-packet detection."""
     def __init__(self, p: dict[str, float], window: float, observable: str, shadow_length: float) -> None:
         self.p = p
         self.window, self.observable, self.shadow_length = window, observable, shadow_length
@@ -48,9 +49,11 @@ class BleModel(FieldModel):
 
     # -- the field ------------------------------------------------------------------------
     def mean_rssi(self, d: float) -> float:
+        """The mean RSSI (dBm) at ``d`` metres: log-distance path loss from ``p0`` at 1 m."""
         return self.p["p0"] - 10.0 * self.p["n"] * math.log10(max(d, 0.1))
 
     def detect_probability(self, rssi: float | np.ndarray) -> float | np.ndarray:
+        """The chance a packet at this RSSI is received (logistic in RSSI around ``r50``)."""
         return 1.0 / (1.0 + np.exp(-(np.asarray(rssi) - self.p["r50"]) / self.p["w"]))
 
     def shadow(self, x: float, y: float) -> float:

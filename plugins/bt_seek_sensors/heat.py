@@ -25,6 +25,7 @@ HANDHELD = {"ambient": 13.4, "amplitude": 32.7, "length": 0.90, "tau": 14.3}
 
 
 class HeatModel(FieldModel):
+    """A fire's temperature field as the HDC2010 reads it: ambient plus a decaying excess, first-order lag, plume noise, quantisation."""
     def __init__(self, ambient: float, amplitude: float, length: float, tau: float, white: float,
                  plume: float, plume_tau: float, period: float) -> None:
         self.ambient, self.amplitude, self.length = ambient, amplitude, length

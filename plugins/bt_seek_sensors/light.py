@@ -18,6 +18,7 @@ REL_NOISE = 0.08
 
 
 class LightModel(FieldModel):
+    """A light's illuminance as the BH1750 reads it: inverse square with shadows, relative noise, lux steps."""
     def __init__(self, k: float, h: float, ambient: float, rel_noise: float, shadows: bool,
                  diffuse: float, quantise: bool = True) -> None:
         self.k, self.h, self.ambient, self.rel_noise = k, h, ambient, rel_noise

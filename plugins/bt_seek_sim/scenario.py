@@ -19,11 +19,13 @@ from bt_seek import BtSeekError, Param, Section, stream
 
 @dataclass(frozen=True)
 class Disc:
+    """A round obstacle, centre (x, y), radius r."""
     x: float
     y: float
     r: float
 
     def clearance(self, px: float, py: float) -> float:
+        """Distance from a point to the obstacle's edge (negative inside it)."""
         return math.hypot(px - self.x, py - self.y) - self.r
 
 
@@ -37,6 +39,7 @@ class Box:
     h: float
 
     def clearance(self, px: float, py: float) -> float:
+        """Distance from a point to the obstacle's edge (negative inside it)."""
         dx = max(abs(px - self.x) - self.w / 2, 0.0)
         dy = max(abs(py - self.y) - self.h / 2, 0.0)
         if dx == 0.0 and dy == 0.0:
@@ -49,6 +52,7 @@ Obstacle = Disc | Box
 
 @dataclass
 class Scenario:
+    """A checked scenario: the walled arena, source, start, success radius, ceiling and obstacles (m, rad)."""
     width: float
     height: float
     source: tuple[float, float]
@@ -64,6 +68,7 @@ class Scenario:
         return min([walls] + [o.clearance(x, y) for o in self.obstacles])
 
     def to_json(self) -> dict:
+        """The scenario as plain JSON data, for scene.json and recordings."""
         return {
             "arena": [self.width, self.height],
             "source": list(self.source),

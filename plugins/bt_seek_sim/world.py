@@ -258,6 +258,7 @@ class SimWorld(World):
         return Probe(self.clock.now(), x, y, self._z, self._source3, self.line_of_sight)
 
     def line_of_sight(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
+        """True when no obstacle lies on the straight segment from ``a`` to ``b`` (sensor shadows)."""
         return self.space.segment_query_first(a, b, 0.0, self._beam_filter) is None
 
     def _read_ranges(self) -> dict[str, float | None]:
