@@ -93,6 +93,10 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         reads, writes: blackboard keys (within the run's namespace).
         action: the name recorded as the active motion while this runs
             (``None`` for conditions and other instantaneous nodes).
+        decision: the kind of decision starting this node is (``run``, ``tumble``, ``avoid``,
+            ``declare``), so a tree's choices can be recorded and compared with a flight log's;
+            ``None`` if starting it is not a decision. In a memory Sequence only the first
+            decision node counts (``[Tumble, Run]`` is one tumble).
         description: one line for ``bt-seek list`` and the docs.
         node_kind: ``"action"`` or ``"condition"`` (a check that takes one tick), as
             BehaviorTree.CPP's TreeNodesModel and Groot2 classify nodes.
@@ -113,7 +117,10 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
     reads: ClassVar[tuple[str, ...]] = ()
     writes: ClassVar[tuple[str, ...]] = ()
     action: ClassVar[str | None] = None
+    decision: ClassVar[str | None] = None
     description: ClassVar[str] = ""
+    #: How many times this node has started (py_trees called ``initialise``); the runner reads it.
+    starts: int = 0
 
     def __init__(self, name: str, **values: Any) -> None:
         super().__init__(name=name)
@@ -148,6 +155,12 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
 
     def on_setup(self) -> None:
         """Hook for subclasses: runs once the context and blackboard are attached."""
+
+    def tick(self) -> Any:
+        """py_trees' tick, counting the starts (a tick from any status but RUNNING initialises the node)."""
+        if self.status != Status.RUNNING:
+            self.starts += 1
+        yield from super().tick()
 
     def now(self) -> float:
         """The run's time (s) on the injected clock; never the wall clock."""

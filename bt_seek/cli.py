@@ -130,6 +130,8 @@ def cli() -> None:
               help="Record folder (default: a new folder under runs/).")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
               help="Override a parameter (fwd_velocity=0.15) or a dotted setting (scenario.success_radius=0.3).")
+@click.option("--params", "params_files", multiple=True, type=click.Path(dir_okay=False, path_type=Path),
+              metavar="FILE", help="A YAML file of key: value overrides, as --set takes them (before any --set).")
 @click.option("--world", default=None, help="World plugin to run in (default: the tree file's world).")
 @click.option("--uri", default=None, help="Where the robot is, for worlds that connect to one "
               "(--world crazyflie --uri radio://0/80/2M/E7E7E7E7E7); the same as --set world.uri=URI.")
@@ -147,15 +149,16 @@ def cli() -> None:
 @click.option("--force", is_flag=True, help="Replace the record in an existing --out folder.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress line, only the summary.")
 @debug_option
-def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ...], world: str | None,
+def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ...], params_files: tuple[Path, ...],
+        world: str | None,
         uri: str | None, log_dir: Path | None, scenario: str | None, max_time: float | None, no_record: bool, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
         quiet: bool) -> None:
     """Run TREE (a YAML tree file) until the source is declared, the drone lands or time runs out."""
     from .run_folder import choose_record_dir
     from .runner import Runner
-    from .treefile import load_tree_file
+    from .treefile import load_tree_file, read_params_file
 
-    sets = list(overrides)
+    sets = [item for f in params_files for item in read_params_file(f)] + list(overrides)
     if uri is not None:
         sets.append(f"world.uri={uri}")
     if log_dir is not None:

@@ -84,6 +84,8 @@ class TickView:
         declaration: the run's source declaration, once there is one.
         landing: True once the tree has ended and the runner is landing the robot (the tree
             is no longer ticked).
+        decision: the decision the tree made at this tick (``run``, ``tumble``, ``avoid``,
+            ``declare``: a decision node started), ``None`` if it made none.
     """
 
     tick: int
@@ -97,6 +99,7 @@ class TickView:
     events: tuple[Event, ...] = ()
     declaration: Declaration | None = None
     landing: bool = False
+    decision: str | None = None
 
     @property
     def xy(self) -> tuple[float, float]:
@@ -215,7 +218,8 @@ class Verdict:
     Attributes:
         outcome: ``found``, ``false_declaration``, ``declared`` (no ground truth to judge it),
             ``tree_success`` / ``tree_failure`` (the root ended the mission), ``landed``,
-            ``timeout``, ``fault``, ``interrupted`` or ``error``.
+            ``timeout``, ``replayed`` (a log-driven replay came to the log's end), ``fault``,
+            ``interrupted`` or ``error``.
         found: the source was declared within the success radius.
         false_declaration: it was declared outside it.
     """

@@ -1,7 +1,9 @@
 """The run record: a folder a person (or a script) can look at after a run.
 
 ``trajectory.csv`` is written line by line as the run goes, so a crash leaves
-a readable prefix of whole lines; ``summary.json`` and the other files are
+a readable prefix of whole lines; the signal and beam columns are written exactly
+(Python's shortest round-trip form), so a replay of the record decides on the very
+values the run decided on; ``summary.json`` and the other files are
 written to a temporary name and renamed into place, so none is ever
 half-written. A record folder is never overwritten unless asked.
 """
@@ -21,7 +23,7 @@ from .world import RANGE_DIRECTIONS
 
 TRAJECTORY_COLUMNS: tuple[str, ...] = (
     "tick", "t", "x", "y", "z", "yaw", "signal", "signal_filtered", "signal_prev",
-    *RANGE_DIRECTIONS, "action", "node", "true_x", "true_y", "distance", "collisions",
+    *RANGE_DIRECTIONS, "action", "node", "true_x", "true_y", "distance", "collisions", "signal_seq", "decision",
 )
 
 
@@ -50,6 +52,13 @@ def write_atomic(path: Path, text: str) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
+
+
+def exact(v: float | None) -> str:
+    """A value written so that it reads back bit for bit (readings and beams: a replay decides on them)."""
+    if v is None:
+        return ""
+    return repr(float(v))
 
 
 def _fmt(v: Any) -> str:
@@ -120,10 +129,11 @@ class RecordObserver(Observer):
         p, truth = v.perception, v.truth
         assert self.record is not None
         self.record.row((
-            v.tick, v.t, p.pose.x, p.pose.y, p.pose.z, p.pose.yaw, p.signal, p.filtered, v.prev,
-            *(p.ranges.get(d) for d in RANGE_DIRECTIONS), v.action, v.node,
+            v.tick, v.t, p.pose.x, p.pose.y, p.pose.z, p.pose.yaw, exact(p.signal), exact(p.filtered), exact(v.prev),
+            *(exact(p.ranges.get(d)) for d in RANGE_DIRECTIONS), v.action, v.node,
             *((truth.x, truth.y, truth.distance_to_source, truth.collisions) if truth is not None
               else (None, None, None, None)),
+            p.seq, v.decision or "",
         ))
 
     def on_end(self, summary: dict[str, Any]) -> None:

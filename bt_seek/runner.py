@@ -42,6 +42,39 @@ from .world import World, WorldFault
 __all__ = ["Progress", "RunFault", "RunResult", "Runner", "make_sensor", "make_world"]
 
 _ENDED = (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE)
+
+
+def decision_nodes(root: py_trees.behaviour.Behaviour) -> list[Any]:
+    """The leaves whose start is a decision: a declared ``decision`` kind, and no earlier sibling in the
+    same Sequence with one (so the Run of ``[Tumble, Run]`` belongs to the tumble)."""
+    out = []
+    for node in root.iterate():
+        if getattr(node, "decision", None) is None:
+            continue
+        parent = node.parent
+        if isinstance(parent, py_trees.composites.Sequence):
+            earlier = parent.children[:parent.children.index(node)]
+            if any(getattr(c, "decision", None) for c in earlier):
+                continue
+        out.append(node)
+    return out
+
+
+class _Decisions:
+    """Tells which decision the tree made at a tick: the first decision leaf that started during it."""
+
+    def __init__(self, root: py_trees.behaviour.Behaviour) -> None:
+        self.nodes = decision_nodes(root)
+        self._starts = [n.starts for n in self.nodes]
+
+    def made(self) -> str | None:
+        """The decision kind started since the last call, if any (the first in tree order)."""
+        kind = None
+        for i, node in enumerate(self.nodes):
+            if node.starts != self._starts[i]:
+                self._starts[i] = node.starts
+                kind = kind or node.decision
+        return kind
 #: Once the tree has ended, the runner gives the robot at most this long to land (s).
 LANDING_LIMIT_S = 60.0
 
@@ -248,9 +281,13 @@ class Runner:
     def _loop(self, loop: _Loop, ctx: RunContext, board: Board, observers: list[Observer], t_origin: float,
               signals: _StopSignals) -> None:
         world, root = self.world, self.built.root
+        points = world.decision_points()
+        if points is not None:
+            return self._replay_loop(loop, ctx, board, observers, t_origin, signals, points)
         perceiver = Perceiver(self.built.core["window"])
+        decisions = _Decisions(root)
         period_ns = round(1e9 / self.tf.run["tick_hz"])
-        seen_events = 0
+        seen = [0]
         while True:
             if signals.requested:  # Ctrl-C, taken between ticks so the record stays whole
                 raise KeyboardInterrupt
@@ -263,19 +300,64 @@ class Runner:
             tip = root.tip() if not landing else None
             action = "land" if landing else ((getattr(tip, "action", None) or "") if tip is not None else "")
             world.observe(t, action)
-            events = tuple((e[0] - t_origin, e[1], e[2]) for e in ctx.events[seen_events:])
-            seen_events = len(ctx.events)
-            view = TickView(loop.tick, t, perception, board.signal_prev, action, tip.name if tip is not None else "",
-                            tip.feedback_message if tip is not None else "", world.ground_truth(), events,
-                            ctx.declaration, landing)
-            for obs in observers:
-                obs.on_tick(view)
-            loop.tick += 1
+            self._show(loop, ctx, board, observers, t_origin, perception, tip, action, decisions.made(), landing, seen)
             loop.has_flown = loop.has_flown or world.flying
             loop.end = self._end_of_tick(loop, ctx, root.status, t)
             if loop.end is not None:
                 return
             world.advance(t_origin + (loop.tick * period_ns) * 1e-9)
+
+    def _show(self, loop: _Loop, ctx: RunContext, board: Board, observers: list[Observer], t_origin: float,
+              perception: Any, tip: Any, action: str, decision: str | None, landing: bool, seen: list[int]) -> None:
+        """Hand one tick to the observers and count it."""
+        events = tuple((e[0] - t_origin, e[1], e[2]) for e in ctx.events[seen[0]:])
+        seen[0] = len(ctx.events)
+        view = TickView(loop.tick, perception.t, perception, board.signal_prev, action,
+                        tip.name if tip is not None else "", tip.feedback_message if tip is not None else "",
+                        self.world.ground_truth(), events, ctx.declaration, landing, decision)
+        for obs in observers:
+            obs.on_tick(view)
+        loop.tick += 1
+
+    def _replay_loop(self, loop: _Loop, ctx: RunContext, board: Board, observers: list[Observer], t_origin: float,
+                     signals: _StopSignals, points: list[float]) -> None:
+        """Drive the tree by a log, decision point by decision point.
+
+        The world plays its recording back; perception is made at every tick of the usual grid
+        and at every decision instant, so the filter sees every reading. At a decision instant the
+        tree is halted and ticked afresh once: what it chooses is its decision, which the world
+        compares with the recorded one. Between decisions the tree is not ticked: the world carries
+        out the recorded decision, so the two timelines never drift apart.
+        """
+        world, root = self.world, self.built.root
+        perceiver = Perceiver(self.built.core["window"])
+        decisions = _Decisions(root)
+        period = 1.0 / self.tf.run["tick_hz"]
+        end = min(world.replay_end(), self.tf.run["max_time"])
+        grid = [k * period for k in range(int(end / period) + 1)]
+        due: dict[float, list[int]] = {}
+        for i, t in enumerate(points):  # several decisions may share an instant (a log whose clock froze)
+            due.setdefault(t, []).append(i)
+        seen = [0]
+        for t in sorted(set(grid) | set(points)):
+            if signals.requested:
+                raise KeyboardInterrupt
+            world.advance(t_origin + t)
+            loop.t = t
+            perception = perceiver.sense(world, t)
+            board.write(perception)
+            for index in due.get(t, [None]):
+                tip, decision = None, None
+                if index is not None:
+                    root.stop(py_trees.common.Status.INVALID)  # a fresh decision, as the recorded robot made it
+                    root.tick_once()
+                    tip = root.tip()
+                    decision = decisions.made()
+                    world.on_decision(index, t, decision or "")
+                action = (getattr(tip, "action", None) or "") if tip is not None else ""
+                self._show(loop, ctx, board, observers, t_origin, perception, tip, action, decision, False, seen)
+            loop.has_flown = loop.has_flown or world.flying
+        loop.end = "replayed"
 
     def _end_of_tick(self, loop: _Loop, ctx: RunContext, status: py_trees.common.Status, t: float) -> str | None:
         """Why the run ends after this tick, or ``None`` to go on. Starts the landing when the root ends."""
@@ -334,6 +416,7 @@ class Runner:
             "max_time_s": tf.run["max_time"],
             "overrides": dict(tf.overrides),
             "events": [{"t": e[0] - t_origin, "kind": e[1], "detail": e[2]} for e in ctx.events],
+            "world_report": self.world.report(),
         }
 
 

@@ -117,6 +117,26 @@ def parse_override(text: str) -> tuple[str, Any]:
     return key, value
 
 
+def read_params_file(path: str | Path) -> list[str]:
+    """A ``--params FILE``: a YAML mapping of ``key: value`` overrides, as ``--set key=value`` strings.
+
+    Keys are what ``--set`` takes (a parameter, or a dotted ``scenario.``/``sensor.``/``world.``/``run.``
+    key); values are plain YAML. The file's own lines are kept for its errors."""
+    import json
+
+    doc = load_yaml(read_text(path), str(path))
+    if not isinstance(doc, Section):
+        raise BtSeekError("a parameters file is a mapping of key: value (what --set takes)", file=str(path), line=1)
+    out = []
+    for key in doc:
+        value = doc[key]
+        plain = value.to_plain() if isinstance(value, Section) else value
+        if isinstance(plain, list):
+            plain = [v.to_plain() if isinstance(v, Section) else v for v in plain]
+        out.append(f"{key}={json.dumps(plain)}")
+    return out
+
+
 def load_tree_file(
     path: str | Path,
     *,

@@ -203,5 +203,27 @@ class World(ABC):
         """Called after every tick with the run's time and the active behaviour's action
         (``run``, ``tumble``, ``avoid``...), for worlds that log or compare decisions."""
 
+    def decision_points(self) -> list[float] | None:
+        """For a world driven by a log: the run times (s) at which the recorded robot decided.
+
+        The runner then halts the tree and ticks it afresh at each of them, reports what it chose
+        through :meth:`on_decision`, and between them leaves the world to carry out the recorded
+        decision (see ``Runner._replay_loop``). ``None`` (the default): the world is driven by the
+        clock, as simulations and robots are.
+        """
+        return None
+
+    def replay_end(self) -> float:
+        """For a log-driven world: the run time (s) at which its recording ends."""
+        return 0.0
+
+    def on_decision(self, index: int, t: float, kind: str) -> None:
+        """For a log-driven world: the tree's decision at decision point ``index`` (time ``t``);
+        ``kind`` is ``run``, ``tumble``, ``avoid``, ``declare``, or '' if it made none."""
+
+    def report(self) -> dict[str, Any]:
+        """What the world adds to the run's summary (under ``world_report``); empty by default."""
+        return {}
+
     def close(self) -> None:
         """Release resources; on hardware, make sure the drone is down."""

@@ -500,3 +500,17 @@ def test_check_world_holds_the_crazyflie_world_to_the_contract_against_the_peer(
         p.close()
     assert report.ok, report.problems
     assert any(c.startswith("flight states: landed -> climbing -> flying -> landing -> landed") for c in report.checked)
+
+
+def test_the_paper_heat_tree_flies_through_the_peer_and_logs_its_decisions(tmp_path):
+    tree = ROOT / "trees" / "paper-heat.yaml"
+    p = Peer(tree=tree)
+    try:
+        tf = crazyflie_tree(p.uri, tree=tree, extra=["run.max_time=20"])
+        summary = Runner(tf, record_dir=tmp_path / "rec").run(catch_sigint=False).summary
+        assert wait_for(lambda: p.peer.world.landed)
+    finally:
+        p.close()
+    assert summary["outcome"] == "timeout" and p.peer.take_offs == 1 and not p.peer.crashed
+    codes = [line.split(",")[1].strip() for line in (tmp_path / "rec" / "flight" / "action.csv").read_text().splitlines()]
+    assert len(codes) >= 3 and set(codes) <= {"1", "2", "3"}

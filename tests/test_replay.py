@@ -41,7 +41,7 @@ def test_a_simulated_run_replays_with_the_same_decisions(tmp_path):
     original = Runner(load_tree_file(HEAT, seed=5), record_dir=tmp_path / "sim").run(catch_sigint=False)
     assert original.summary["found"]
     result, rows = replay(HEAT, tmp_path / "sim", tmp_path / "replay", seed=5)
-    assert len(rows) >= 8 and {r["recorded"] for r in rows} == {"run", "tumble", "avoid"}
+    assert len(rows) >= 8 and {r["recorded"] for r in rows} == {"run", "tumble", "avoid", "declare"}
     # the tree sees at each tick what it saw when it flew, so it decides the same, decision for decision
     assert all(r["agree"] == "1" for r in rows), rows
     assert result.summary["outcome"] in ("declared", "landed")

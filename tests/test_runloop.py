@@ -284,8 +284,9 @@ def test_check_world_passes_the_replay_world():
     from test_replay import seed_data
 
     flight = seed_data("temp/controller/trial1")
+    # the command-driven contract holds in the free mode; in decisions mode the log flies the drone
     report = check_world(world_factory(str(TREES / "heat.yaml"), world="replay",
-                                       overrides=[f"world.log={flight}"]), name="replay")
+                                       overrides=[f"world.log={flight}", "world.mode=free"]), name="replay")
     assert report.ok, report.problems
 
 

@@ -110,10 +110,20 @@ def test_summary_json_is_complete_json(tmp_path):
     assert data["tree_name"] == "light" and data["sensor_units"] == "lux"
 
 
-@pytest.mark.parametrize("tree", SHIPPED_TREES, ids=lambda p: p.stem)
+AUTHORS_SCRIPTS = {"paper-heat", "paper-light"}  # the authors' flight logic, measured against their logs
+
+
+@pytest.mark.parametrize("tree", [t for t in SHIPPED_TREES if t.stem not in AUTHORS_SCRIPTS], ids=lambda p: p.stem)
 def test_shipped_trees_find_their_source_without_collisions(tree):
     # a regression guard on ten seeds; the rates over thirty are measured by bench/success_rate.py
     summaries = [run(tree, seed=seed).summary for seed in range(10)]
     assert sum(s["found"] for s in summaries) >= 8
     assert sum(s["collisions"] == 0 for s in summaries) >= 9
     assert not any(s["false_declaration"] for s in summaries)
+
+
+def test_the_paper_heat_tree_never_reaches_the_scripts_30_degC_in_the_simulation():
+    # a finding, documented in docs/algorithm.md: the script's maximum is out of reach of the simulated fire
+    # (and of every logged flight); if the fire model changes, revisit the docs
+    summaries = [run(TREES / "paper-heat.yaml", seed=seed, overrides=["run.max_time=120"]).summary for seed in range(3)]
+    assert all(s["outcome"] == "timeout" and not s["false_declaration"] for s in summaries)

@@ -64,7 +64,11 @@ def test_shipped_trees_load_and_build(path):
     names = [n.name for n in built.root.iterate()]
     assert len(names) == len(set(names))  # stable, unique node names
     types = {type(n).__name__ for n in built.root.iterate()}
-    assert {"Run", "Tumble", "AvoidObstacle", "SourceDeclared", "ObstacleNear", "SignalImproved"} <= types
+    if path.stem in ("paper-heat", "paper-light"):  # the authors' flight logic
+        assert {"Run", "PaperTumble", "PaperAvoid", "SourceDeclared", "AnyBeamWithin", "RawAboveMean",
+                "ReadingAbove"} <= types
+    else:
+        assert {"Run", "Tumble", "AvoidObstacle", "SourceDeclared", "ObstacleNear", "SignalImproved"} <= types
 
 
 def test_parameters_block_and_node_values_and_overrides(tmp_path):

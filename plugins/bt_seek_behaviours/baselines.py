@@ -20,6 +20,7 @@ class OracleTurn(_Turning):
 
     params = (FWD_VELOCITY, TURN_RATE, TURN_GAIN)
     action = "tumble"
+    decision = "tumble"
     description = "baseline: turn to face the true source (ground truth), then start forward"
 
     def initialise(self) -> None:

@@ -49,6 +49,7 @@ class SourceDeclared(SeekBehaviour):
     params = (Param("land_velocity", float, 0.2, unit="m/s", min=0.01, max=2.0, description="descent speed"),)
     writes = ("declared",)
     action = "declare"
+    decision = "declare"
     description = "declare the source, stop and land"
 
     def initialise(self) -> None:

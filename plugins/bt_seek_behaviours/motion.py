@@ -46,6 +46,7 @@ class Run(SeekBehaviour):
     params = (FWD_VELOCITY,
               Param("run_time", float, 1.0, unit="s", min=0.0, max=600.0, description="how long one run lasts"))
     action = "run"
+    decision = "run"
     description = "move forward at fwd_velocity for run_time"
 
     def nominal_speed(self) -> float:
@@ -88,6 +89,7 @@ class Tumble(_Turning):
               Param("max_angle", float, 180.0, unit="deg", min=0.0, max=360.0,
                     description="largest tumble angle"))
     action = "tumble"
+    decision = "tumble"
     description = "turn a random angle in [0, max_angle] left or right, then start forward"
 
     def on_setup(self) -> None:
@@ -124,6 +126,7 @@ class AvoidObstacle(_Turning):
                     description="how far to turn away after strafing"))
     reads = ("ranges",)
     action = "avoid"
+    decision = "avoid"
     description = "strafe away from the nearest obstacle for ao_time, then turn ao_angle away"
 
     def initialise(self) -> None:

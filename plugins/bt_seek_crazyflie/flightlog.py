@@ -6,7 +6,8 @@ milliseconds:
 - ``pos.csv``: ``t_ms,x,y,z`` (metres, the state estimate);
 - ``range.csv``: ``t_ms,left,front,right,back`` (millimetres);
 - ``<sensor>.csv``: ``t_ms,value`` (``temp.csv`` in degC, ``intensity.csv`` in lux, ``rssi.csv`` in dBm);
-- ``action.csv``: ``t_ms, a`` with 1 = run, 2 = tumble, 3 = avoid-obstacle, one line per decision.
+- ``action.csv``: ``t_ms, a`` with 1 = run, 2 = tumble, 3 = avoid-obstacle, one line per decision
+  (bt-seek adds 4 = declare the source; the authors' scripts ended a flight there without a line).
 
 bt-seek's Crazyflie world writes ``yaw.csv`` (``t_ms,deg``) beside them, which the
 authors' logs lack. :func:`read_flight` reads either.
@@ -23,7 +24,7 @@ import numpy as np
 
 from bt_seek import BtSeekError
 
-ACTION_CODES = {"run": 1, "tumble": 2, "avoid": 3}
+ACTION_CODES = {"run": 1, "tumble": 2, "avoid": 3, "declare": 4}
 ACTION_NAMES = {v: k for k, v in ACTION_CODES.items()}
 SENSOR_FILES = ("temp", "intensity", "rssi", "rate")
 
@@ -159,17 +160,28 @@ def read_trajectory(record: Path) -> Flight:
     pos = np.column_stack([t, [num(r["x"]) for r in rows], [num(r["y"]) for r in rows], [num(r["z"]) for r in rows]])
     yaw = np.column_stack([t, [num(r["yaw"]) for r in rows]])
     ranges = np.column_stack([t] + [[num(r[d]) for r in rows] for d in ("left", "front", "right", "back")])
+    notes = []
     sig, last = [], None
+    has_seq = "signal_seq" in rows[0]
     for ti, r in zip(t, rows):
         v = num(r["signal"])
-        if not np.isnan(v) and v != last:
+        key = r["signal_seq"] if has_seq else v  # a new reading: a new seq (equal values are readings too)
+        if not np.isnan(v) and key != last:
             sig.append((ti, v))
-            last = v
-    acts, prev = [], ""
-    for ti, r in zip(t, rows):
-        a = r["action"]
-        if a != prev:
-            prev = a
-            if a in ACTION_CODES:
-                acts.append((ti, ACTION_CODES[a]))
-    return Flight(record, 0, pos, ranges, np.array(sig).reshape(-1, 2), "signal", np.array(acts).reshape(-1, 2), yaw)
+            last = key
+    if not has_seq:
+        notes.append(f"{path}: no signal_seq column (an older record): a reading equal to the one before is "
+                     "taken for the same reading")
+    acts = []
+    if "decision" in rows[0]:  # the tree's decisions, as the runner recorded them
+        acts = [(ti, ACTION_CODES[r["decision"]]) for ti, r in zip(t, rows) if r["decision"] in ACTION_CODES]
+    else:
+        prev = ""
+        for ti, r in zip(t, rows):
+            if r["action"] != prev:
+                prev = r["action"]
+                if prev in ACTION_CODES:
+                    acts.append((ti, ACTION_CODES[prev]))
+        notes.append(f"{path}: no decision column (an older record): decisions are taken from changes of action")
+    return Flight(record, 0, pos, ranges, np.array(sig).reshape(-1, 2), "signal", np.array(acts).reshape(-1, 2), yaw,
+                  notes)
