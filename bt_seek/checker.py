@@ -135,25 +135,180 @@ def build_from_defaults(cls: Any, options: dict[str, Any] | None, report: Sensor
     return None
 
 
+#: The bands of distance the moving probes fly in (m), and the speeds they fly at (m/s): the trees' speeds.
+BANDS = {"near": (0.05, 0.5), "mid-range": (1.0, 3.0), "far": (20.0, 50.0)}
+SPEEDS = (0.1, 0.2, 0.3)
+PATH_SECONDS = 60.0
+
+
+def probe_path(seed: int, band: str, seconds: float, period: float) -> list[Probe]:
+    """A seeded random path inside a band of distance from the source, at a flight speed, one probe per reading."""
+    rng = np.random.Generator(np.random.PCG64(seed))
+    lo, hi = BANDS[band]
+    speed = SPEEDS[int(rng.integers(len(SPEEDS)))]
+    r, a = rng.uniform(lo, hi), rng.uniform(-math.pi, math.pi)
+    x, y, heading = r * math.cos(a), r * math.sin(a), rng.uniform(-math.pi, math.pi)
+    out = []
+    for k in range(1, int(seconds / period) + 1):
+        if rng.random() < period / 2.0:  # a new heading every 2 s on average, as run-and-tumble turns
+            heading = rng.uniform(-math.pi, math.pi)
+        nx, ny = x + speed * period * math.cos(heading), y + speed * period * math.sin(heading)
+        if not lo <= math.hypot(nx, ny) <= hi:  # turn back into the band
+            heading += math.pi
+            nx, ny = x, y
+        x, y = nx, ny
+        out.append(Probe(k * period, x, y, 0.3, SOURCE, lambda a, b: True))
+    return out
+
+
+def _fly(model: FieldModel, seed: int, probes: list[Probe]) -> list[Any]:
+    model.reset(np.random.Generator(np.random.PCG64(seed)), probes[0])
+    return [model.sample(p) for p in probes]
+
+
+class _ShiftedWallClock:
+    """While active, every wall clock of the process reads an hour later and jumps a second at each
+    reading: a field that reads the wall clock, or a lag timed by it, then gives other readings."""
+
+    NAMES = ("time", "monotonic", "perf_counter", "process_time")
+
+    def __enter__(self) -> None:
+        import itertools
+        import time
+
+        self._saved = {n: getattr(time, n) for n in self.NAMES} | {f"{n}_ns": getattr(time, f"{n}_ns")
+                                                                    for n in self.NAMES}
+        jumps = itertools.count(1)
+        for n in self.NAMES:
+            real = self._saved[n]
+            setattr(time, n, lambda real=real: real() + 3600.0 + next(jumps))
+            real_ns = self._saved[f"{n}_ns"]
+            setattr(time, f"{n}_ns", lambda real_ns=real_ns: real_ns() + (3600 + next(jumps)) * 1_000_000_000)
+
+    def __exit__(self, *exc: Any) -> None:
+        import time
+
+        for n, f in self._saved.items():
+            setattr(time, n, f)
+
+
+def _same(a: list[Any], b: list[Any]) -> bool:
+    """Equal reading for reading, NaN equal to NaN (a NaN is reported as a NaN, not as a difference)."""
+    return len(a) == len(b) and all(x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x)
+                                               and math.isnan(y)) for x, y in zip(a, b))
+
+
+def _undeclared(exc: BaseException, cls: Any) -> str | None:
+    """The option an exception shows the sensor reading without declaring it, if that is what happened."""
+    if isinstance(exc, KeyError) and exc.args and isinstance(exc.args[0], str):
+        if exc.args[0] not in {p.name for p in cls.params}:
+            return exc.args[0]
+    return None
+
+
 def check_option_extremes(cls: Any, options: dict[str, Any] | None, report: SensorReport) -> None:
-    """The extremes the declaration allows build a sensor and its binding, or are refused clearly."""
+    """Every option at its declared minimum, maximum and a middle value builds a sensor whose binding
+    samples a short flight near the source, or is refused with a BtSeekError."""
     params = tuple(cls.params)
     for p in params:
-        for value in (p.min, p.max):
-            if value is None or not math.isfinite(value):
-                continue
+        values = [v for v in (p.min, p.max) if v is not None and math.isfinite(v)]
+        if len(values) == 2:
+            values.append((values[0] + values[1]) / 2)
+        for value in values:
             try:
-                cls(_defaults(params, {**(options or {}), p.name: p.type(value)})).binding("sim")
+                sensor = cls(_defaults(params, {**(options or {}), p.name: p.type(value)}))
+                if "sim" in sensor.bindings:
+                    _fly(sensor.binding("sim"), 0, probe_path(0, "near", 20.0, 1.0 / sensor.rate_hz))
             except BtSeekError:
                 pass
             except Exception as exc:  # noqa: BLE001
-                report.problems.append(f"'{p.name}' = {value!r} is allowed by its declaration but makes the sensor "
-                                       f"raise {type(exc).__name__}: {exc}; narrow the range or raise BtSeekError")
-    report.checked.append("options")
+                key = _undeclared(exc, cls)
+                if key is not None:
+                    report.problems.append(f"it reads option '{key}', which its params do not declare: "
+                                           f"add Param('{key}', ...) to params")
+                else:
+                    report.problems.append(
+                        f"'{p.name}' = {value!r} is allowed by its declaration but makes the sensor raise "
+                        f"{type(exc).__name__}: {exc}; narrow the range (min/max) or raise BtSeekError")
+    report.checked.append("options across their ranges")
+
+
+def check_paths(sensor: Sensor, seed: int, report: SensorReport) -> FieldModel | None:
+    """A minute of readings along seeded paths near, mid-range and far, at flight speeds: numbers, finite
+    (unless the sensor may drop readings), and the same for the same seed with the wall clock moved."""
+    bad = report.problems.append
+    try:
+        model = sensor.binding("sim")
+    except Exception as exc:  # noqa: BLE001
+        bad(f"sim_binding() raised {type(exc).__name__}: {exc}")
+        return None
+    if not isinstance(model, FieldModel):
+        bad(f"sim_binding() must return a bt_seek.FieldModel, not {type(model).__name__}")
+        return None
+    period = 1.0 / sensor.rate_hz
+    for k, band in enumerate(BANDS):
+        probes = probe_path(seed + k, band, max(PATH_SECONDS, 10 * period), period)
+        try:
+            values = _fly(sensor.binding("sim"), seed, probes)
+            with _ShiftedWallClock():
+                again = _fly(sensor.binding("sim"), seed, probes)
+        except Exception as exc:  # noqa: BLE001
+            key = _undeclared(exc, type(sensor))
+            if key is not None:
+                bad(f"it reads option '{key}', which its params do not declare: add Param('{key}', ...) to params")
+            else:
+                bad(f"flying the {band} path ({BANDS[band][0]:g}-{BANDS[band][1]:g} m) raised "
+                    f"{type(exc).__name__}: {exc}")
+            continue
+        kinds = {type(v).__name__ for v in values if not isinstance(v, (int, float)) or isinstance(v, bool)}
+        if kinds:
+            bad(f"readings must be numbers; got {', '.join(sorted(kinds))} on the {band} path")
+            continue
+        odd = [(i, v) for i, v in enumerate(values) if not math.isfinite(v)]
+        if odd and not getattr(sensor, "may_drop_readings", False):
+            i, v = odd[0]
+            d = math.hypot(probes[i].x, probes[i].y)
+            bad(f"{len(odd)} of {len(values)} readings on the {band} path are {'NaN' if math.isnan(v) else v} "
+                f"(the first {d:.2f} m from the source, t = {probes[i].t:.1f} s): return a finite number, or declare "
+                "may_drop_readings = True if the sensor really drops samples")
+        if not _same(values, again):
+            first = next(i for i, (x, y) in enumerate(zip(values, again)) if not _same([x], [y]))
+            bad(f"readings on the {band} path differ between two runs with seed {seed} when the wall clock has moved "
+                f"(first at t = {probes[first].t:.1f} s): take time from probe.t, never the wall clock, and all "
+                "randomness from the generator passed to reset()")
+    report.checked.append("paths near, mid-range and far")
+    return model
+
+
+def check_expected_vs_noiseless(sensor: Sensor, report: SensorReport) -> None:
+    """``expected()`` is the steady noiseless reading: the mean of the last 20 s of noiseless readings
+    held still for two minutes, near and mid-range, within a factor of two (or a tenth of the field's span)."""
+    period = 1.0 / sensor.rate_hz
+    model = sensor.binding("sim")
+    span = abs(float(model.expected(NEAR, 0.0, 0.3, SOURCE)) - float(model.expected(FAR, 0.0, 0.3, SOURCE)))
+    for d in (0.3, 2.0):
+        model = sensor.binding("sim")
+        model.noise_scale = 0.0
+        probes = [Probe(k * period, d, 0.0, 0.3, SOURCE, lambda a, b: True) for k in range(1, int(120 / period) + 1)]
+        try:
+            values = [v for v in _fly(model, 0, probes)[-max(1, int(20 / period)):] if math.isfinite(v)]
+            exp = float(model.expected(d, 0.0, 0.3, SOURCE))
+        except Exception as exc:  # noqa: BLE001
+            report.problems.append(f"the noiseless check {d:g} m from the source raised {type(exc).__name__}: {exc}")
+            return
+        if not values:
+            continue
+        mean = sum(values) / len(values)
+        off = abs(mean - exp) > 0.1 * span and (exp == 0 or mean == 0 or not 0.5 <= mean / exp <= 2.0)
+        if off:
+            report.problems.append(
+                f"expected() gives {exp:g} {sensor.units} {d:g} m from the source, but the noiseless sample() settles "
+                f"at {mean:g}: expected() must return the steady noiseless reading (noise_scale = 0, held still)")
+    report.checked.append("expected() against the noiseless readings")
 
 
 def check_sim_readings(sensor: Sensor, seed: int, report: SensorReport) -> FieldModel | None:
-    """A minute of readings at the declared rate, at the source, near it and far: numbers, finite, seeded."""
+    """A minute of readings held still at the source, near it, at 2 m and 1 km: numbers, finite, seeded."""
     bad = report.problems.append
     try:
         model = sensor.binding("sim")
@@ -170,15 +325,21 @@ def check_sim_readings(sensor: Sensor, seed: int, report: SensorReport) -> Field
             values = _readings(sensor.binding("sim"), seed, d, period, n)
             again = _readings(sensor.binding("sim"), seed, d, period, n)
         except Exception as exc:  # noqa: BLE001
-            bad(f"sampling {d:g} m from the source at {rate:g} Hz raised {type(exc).__name__}: {exc}")
+            key = _undeclared(exc, type(sensor))
+            bad(f"it reads option '{key}', which its params do not declare: add Param('{key}', ...) to params"
+                if key is not None else
+                f"sampling {d:g} m from the source at {rate:g} Hz raised {type(exc).__name__}: {exc}")
             continue
         kinds = {type(v).__name__ for v in values if not isinstance(v, (int, float)) or isinstance(v, bool)}
         if kinds:
             bad(f"readings must be numbers; got {', '.join(sorted(kinds))} at {d:g} m")
             continue
-        if not all(math.isfinite(v) for v in values):
-            bad(f"a reading {d:g} m from the source is not finite (NaN or infinite)")
-        if values != again:
+        odd = [v for v in values if not math.isfinite(v)]
+        if odd and not getattr(sensor, "may_drop_readings", False):
+            bad(f"{len(odd)} of {len(values)} readings {d:g} m from the source are "
+                f"{'NaN' if math.isnan(odd[0]) else odd[0]}: return a finite number, or declare "
+                "may_drop_readings = True if the sensor really drops samples")
+        if not _same(values, again):
             bad(f"readings {d:g} m from the source differ between two runs with seed {seed}: take all "
                 "randomness from the generator passed to reset()")
     return model
@@ -223,6 +384,8 @@ def check_sensor(cls: Any, options: dict[str, Any] | None = None, *, seed: int =
     model = check_sim_readings(sensor, seed, report)
     if model is not None:
         check_expected(model, cls.units, report)
+        check_paths(sensor, seed, report)
+        check_expected_vs_noiseless(sensor, report)
         report.checked.append("sim binding")
     return report
 

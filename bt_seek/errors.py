@@ -78,6 +78,14 @@ def close_matches(word: str, choices: Iterable[str], n: int = 3) -> list[str]:
     return [by_lower[h] for h in hits]
 
 
+class PluginError(BtSeekError):
+    """A plugin misbehaved during a run: it raised, or gave a reading that is not a number.
+
+    The message names the plugin, its distribution and version, and what it did; the CLI prints it on
+    one line and exits with status 2, and the run's record is complete up to it (outcome
+    ``plugin_error``)."""
+
+
 class Diagnostics:
     """Where the readers and the builder report problems in a tree file: one channel for all of them.
 

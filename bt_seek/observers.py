@@ -219,7 +219,8 @@ class Verdict:
         outcome: ``found``, ``false_declaration``, ``declared`` (no ground truth to judge it),
             ``tree_success`` / ``tree_failure`` (the root ended the mission), ``landed``,
             ``timeout``, ``replayed`` (a log-driven replay came to the log's end), ``fault``,
-            ``interrupted`` or ``error``.
+            ``interrupted``, ``plugin_error`` (a plugin raised or gave a reading that is not a number)
+            or ``error`` (bt-seek itself raised).
         found: the source was declared within the success radius.
         false_declaration: it was declared outside it.
     """
@@ -236,7 +237,7 @@ def judge(end: str, declared: DeclaredAt | None) -> Verdict:
     a declaration (the robot was stopped, whatever it had claimed); a declaration is judged
     against the true source where the world knows it.
     """
-    if end in ("fault", "error"):
+    if end in ("fault", "error", "plugin_error"):
         return Verdict(end, False, False)
     if declared is not None:
         if declared.distance is None or declared.success_radius is None:

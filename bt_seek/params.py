@@ -104,3 +104,31 @@ class Param:
         default = "required" if self.required else repr(self.default)
         return f"{self.name} ({', '.join(bits)}) = {default}: {self.description}"
 
+
+
+def resolve_options(params: tuple[Param, ...], options: dict[str, Any] | None, owner: str) -> dict[str, Any]:
+    """``options`` checked against the declaration: unknown keys refused, missing ones filled from the
+    defaults, every value checked for type and range. Errors name ``owner`` (``sensor 'voc'``) and the key.
+
+    Values that already passed a :class:`Param` (read from a tree file) pass again unchanged."""
+    from .errors import close_matches
+
+    options = dict(options or {})
+    known = {p.name: p for p in params}
+    for key in options:
+        if key not in known:
+            close = close_matches(str(key), known)
+            hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+            raise BtSeekError(f"{owner} has no option '{key}'{hint} (valid: {', '.join(known) or 'none'})")
+    out: dict[str, Any] = {}
+    for p in params:
+        if p.name in options:
+            try:
+                out[p.name] = p.coerce(options[p.name])
+            except BtSeekError as exc:
+                raise BtSeekError(f"{owner}: {exc.message}") from None
+        elif p.required:
+            raise BtSeekError(f"{owner} needs option '{p.name}' ({p.describe()})")
+        else:
+            out[p.name] = p.default
+    return out

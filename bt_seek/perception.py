@@ -8,6 +8,8 @@ others (which key holds what is listed in :data:`bt_seek.blackboard.PERCEPTION_K
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import py_trees
@@ -42,22 +44,38 @@ class Perception:
 class Perceiver:
     """Turns a world's readings into a :class:`Perception`, filtering each new reading once.
 
+    A reading that is not a finite number never reaches the filter: it is skipped (and counted in
+    :attr:`dropped`) when ``may_drop`` says the sensor may drop samples, and otherwise ``on_bad``
+    is called with it (the runner raises a :class:`~bt_seek.errors.PluginError` naming the sensor).
+
     Args:
         window: the moving-average window (samples) of the filtered signal.
+        may_drop: the sensor declares it may give non-finite readings for dropped samples.
+        on_bad: called with a non-finite reading the sensor may not give.
     """
 
-    def __init__(self, window: int) -> None:
+    def __init__(self, window: int, may_drop: bool = False,
+                 on_bad: Callable[[float, float], None] | None = None) -> None:
         self.filter = MovingAverage(window)
         self.last_seq = -1
+        self.may_drop = may_drop
+        self.on_bad = on_bad
+        self.dropped = 0
 
     def sense(self, world: World, t: float) -> Perception:
         """Read the world once for the tick at time ``t``; a reading already seen is not filtered again."""
         sample = world.signal()
+        value = sample.value if sample is not None else None
         if sample is not None and sample.seq != self.last_seq:
             self.last_seq = sample.seq
-            self.filter.push(sample.value)
-        return Perception(t, sample.value if sample is not None else None, self.filter.value, self.last_seq,
-                          world.ranges(), world.pose(), world.flying)
+            if math.isfinite(sample.value):
+                self.filter.push(sample.value)
+            elif self.may_drop:
+                self.dropped += 1
+                value = None  # a dropped sample: the tree sees no new reading
+            elif self.on_bad is not None:
+                self.on_bad(sample.value, t)
+        return Perception(t, value, self.filter.value, self.last_seq, world.ranges(), world.pose(), world.flying)
 
 
 class Board:

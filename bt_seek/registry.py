@@ -93,7 +93,22 @@ class Registry:
         except BtSeekError:
             del self._loaded[key]
             raise
+        if isinstance(obj, type) and kind in ("world", "sensor"):
+            obj.plugin_name = name  # for messages that name the plugin
         return obj
+
+    def name_of(self, kind: str, obj: Any) -> str | None:
+        """The name a loaded plugin object is registered under, if it is."""
+        return next((n for (k, n), o in self._loaded.items() if k == kind and o is obj), None)
+
+    def provenance(self, kind: str, name: str) -> dict[str, str]:
+        """Where the plugin ``name`` comes from: its entry point, distribution and version."""
+        ep = self._group(kind).get(name)
+        if ep is None:
+            return {"name": name}
+        dist = ep.dist
+        return {"name": name, "entry_point": ep.value, "distribution": dist.name if dist is not None else "?",
+                "version": dist.version if dist is not None else "?"}
 
     def add(self, kind: str, name: str, obj: Any) -> None:
         """Register an object directly (tests, notebooks); checked like an entry point."""

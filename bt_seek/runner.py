@@ -29,7 +29,7 @@ import py_trees
 
 from .behaviour import RunContext
 from .blackboard import clear_namespace, new_namespace
-from .errors import BtSeekError
+from .errors import BtSeekError, PluginError
 from .observers import (DeclarationTracker, Observer, PathMeter, Progress, ProgressObserver, RunStart, TickView,
                         judge)
 from .perception import Board, Perceiver
@@ -101,7 +101,26 @@ def make_sensor(tf: TreeFile, reg: Registry | None = None) -> Sensor:
         cls = reg.load("sensor", tf.sensor.name)
     except BtSeekError as exc:
         raise exc.located(tf.path, tf.sensor.line, tf.sensor.col) from None
-    return cls(tf.sensor.options.read(cls.params))
+    options = tf.sensor.options.read(cls.params)
+    with _plugin_code(reg, "sensor", tf.sensor.name, "its constructor"):
+        return cls(options)
+
+
+class _plugin_code:
+    """Turns an exception other than BtSeekError, raised inside plugin code, into a PluginError naming it."""
+
+    def __init__(self, reg: Registry, kind: str, name: str, where: str) -> None:
+        self.reg, self.kind, self.name, self.where = reg, kind, name, where
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, typ: Any, exc: BaseException | None, tb: Any) -> bool:
+        if exc is None or isinstance(exc, (BtSeekError, KeyboardInterrupt, WorldFault)) or not isinstance(exc, Exception):
+            return False
+        prov = self.reg.provenance(self.kind, self.name)
+        dist = f" ({prov['distribution']} {prov['version']})" if "distribution" in prov else ""
+        raise PluginError(f"{self.kind} '{self.name}'{dist} raised {typ.__name__} in {self.where}: {exc}") from exc
 
 
 def make_world(tf: TreeFile, reg: Registry | None = None, sensor: Sensor | None = None) -> World:
@@ -114,7 +133,10 @@ def make_world(tf: TreeFile, reg: Registry | None = None, sensor: Sensor | None 
         raise exc.located(tf.path, tf.world.line, tf.world.col) from None
     options = tf.world.options.read(cls.params)
     try:
-        return cls(options=options, scenario=tf.scenario, sensor=sensor, seed=tf.run["seed"])
+        with _plugin_code(reg, "world", tf.world.name, "its constructor"):
+            return cls(options=options, scenario=tf.scenario, sensor=sensor, seed=tf.run["seed"])
+    except PluginError:
+        raise
     except BtSeekError as exc:
         raise exc.located(tf.path, tf.scenario.line) from None
 
@@ -258,8 +280,16 @@ class Runner:
             loop.end = "interrupted"
         except WorldFault as exc:
             loop.end, loop.detail = "fault", str(exc)
+        except PluginError as exc:  # a reading that is not a number
+            loop.end, loop.detail, loop.error = "plugin_error", str(exc), exc
         except Exception as exc:  # noqa: BLE001 - a behaviour's bug still ends the run safely, recorded
-            loop.end, loop.detail, loop.error = "error", f"{type(exc).__name__}: {exc}", exc
+            blame = self._blame(exc)
+            if blame is not None:  # a plugin's fault: say which, as an error of the plugin
+                loop.end, loop.detail = "plugin_error", blame
+                loop.error = PluginError(blame)
+                loop.error.__cause__ = exc
+            else:
+                loop.end, loop.detail, loop.error = "error", f"{type(exc).__name__}: {exc}", exc
         finally:
             try:
                 tree.shutdown()
@@ -284,7 +314,7 @@ class Runner:
         points = world.decision_points()
         if points is not None:
             return self._replay_loop(loop, ctx, board, observers, t_origin, signals, points)
-        perceiver = Perceiver(self.built.core["window"])
+        perceiver = self._perceiver()
         decisions = _Decisions(root)
         period_ns = round(1e9 / self.tf.run["tick_hz"])
         seen = [0]
@@ -306,6 +336,61 @@ class Runner:
             if loop.end is not None:
                 return
             world.advance(t_origin + (loop.tick * period_ns) * 1e-9)
+
+    def _perceiver(self) -> Perceiver:
+        """The run's perception step, with the guard against readings that are not numbers."""
+
+        def bad(value: float, t: float) -> None:
+            raise PluginError(f"{self._who('sensor', self.tf.sensor.name)} gave a reading that is not a number "
+                              f"({value!r}) at t = {t:.2f} s; a sensor that may drop samples declares "
+                              "may_drop_readings = True")
+
+        return Perceiver(self.built.core["window"], getattr(self.sensor, "may_drop_readings", False), bad)
+
+    def _who(self, kind: str, name: str) -> str:
+        """A plugin as messages name it: ``sensor 'voc' (bt-seek-voc 0.1.0)``."""
+        prov = self.reg.provenance(kind, name)
+        where = f" ({prov['distribution']} {prov['version']})" if "distribution" in prov else ""
+        return f"{kind} '{name}'{where}"
+
+    def _blame(self, exc: BaseException) -> str | None:
+        """The plugin an exception came from, as one line: the innermost frame of a plugin's object."""
+        from .behaviour import SeekBehaviour
+        from .sensor import FieldModel, Sensor
+
+        culprit = None
+        tb = exc.__traceback__
+        while tb is not None:
+            me = tb.tb_frame.f_locals.get("self")
+            if isinstance(me, SeekBehaviour):
+                culprit = (self._who("behaviour", self._behaviour_names.get(type(me), type(me).__name__))
+                           + f" at node '{me.name}'", tb.tb_frame.f_code.co_name)
+            elif isinstance(me, (Sensor, FieldModel)):
+                culprit = (self._who("sensor", self.tf.sensor.name), tb.tb_frame.f_code.co_name)
+            elif isinstance(me, World):
+                culprit = (self._who("world", self.tf.world.name), tb.tb_frame.f_code.co_name)
+            tb = tb.tb_next
+        if culprit is None:
+            return None
+        return f"{culprit[0]} raised {type(exc).__name__} in {culprit[1]}(): {exc}"
+
+    @property
+    def _behaviour_names(self) -> dict[type, str]:
+        names = {}
+        for node in self.built.root.iterate():
+            cls = type(node)
+            names.setdefault(cls, self.reg.name_of("behaviour", cls) or cls.__name__)
+        return names
+
+    def _plugins(self) -> dict[str, Any]:
+        """Each plugin the run used, with its distribution and version (for summary.json)."""
+        from .behaviour import SeekBehaviour
+
+        behaviours = sorted({self._behaviour_names[type(n)] for n in self.built.root.iterate()
+                             if isinstance(n, SeekBehaviour)})
+        return {"sensor": self.reg.provenance("sensor", self.tf.sensor.name),
+                "world": self.reg.provenance("world", self.tf.world.name),
+                "behaviours": {b: self.reg.provenance("behaviour", b) for b in behaviours}}
 
     def _show(self, loop: _Loop, ctx: RunContext, board: Board, observers: list[Observer], t_origin: float,
               perception: Any, tip: Any, action: str, decision: str | None, landing: bool, seen: list[int]) -> None:
@@ -330,7 +415,7 @@ class Runner:
         out the recorded decision, so the two timelines never drift apart.
         """
         world, root = self.world, self.built.root
-        perceiver = Perceiver(self.built.core["window"])
+        perceiver = self._perceiver()
         decisions = _Decisions(root)
         period = 1.0 / self.tf.run["tick_hz"]
         end = min(world.replay_end(), self.tf.run["max_time"])
@@ -391,7 +476,7 @@ class Runner:
             "found": verdict.found,
             "outcome": verdict.outcome,
             "fault": loop.detail if loop.end == "fault" else None,
-            "error": loop.detail if loop.end == "error" else None,
+            "error": loop.detail if loop.end in ("error", "plugin_error") else None,
             "root_status": loop.root_status,
             "false_declaration": verdict.false_declaration,
             "declared_time_s": at.t if at else None,
@@ -417,6 +502,7 @@ class Runner:
             "overrides": dict(tf.overrides),
             "events": [{"t": e[0] - t_origin, "kind": e[1], "detail": e[2]} for e in ctx.events],
             "world_report": self.world.report(),
+            "plugins": self._plugins(),
         }
 
 

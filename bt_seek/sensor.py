@@ -145,10 +145,23 @@ class Sensor(ABC):
                     found[kind] = attr
         cls.bindings = found
 
-    def __init__(self, options: dict[str, Any]) -> None:
-        self.options = options
-        if options.get("rate_hz"):  # a sensor may declare its rate as an option too
-            self.rate_hz = float(options["rate_hz"])
+    #: Set when a registry loads the plugin: the name it is registered under.
+    plugin_name: ClassVar[str | None] = None
+    #: True if the sensor may give a non-finite reading for a dropped sample (the filter then skips it);
+    #: otherwise a NaN or infinite reading stops the run as a fault of this plugin.
+    may_drop_readings: ClassVar[bool] = False
+
+    def __init__(self, options: dict[str, Any] | None = None) -> None:
+        from .params import resolve_options
+
+        self.options = resolve_options(tuple(self.params), options, f"sensor '{self.label()}'")
+        if self.options.get("rate_hz"):  # a sensor may declare its rate as an option too
+            self.rate_hz = float(self.options["rate_hz"])
+
+    @classmethod
+    def label(cls) -> str:
+        """The sensor's registered name (its class name if it was not loaded through a registry)."""
+        return cls.plugin_name or cls.__name__
 
     @property
     def period(self) -> float:

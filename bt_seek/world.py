@@ -126,8 +126,14 @@ class World(ABC):
 
     clock: Clock
 
+    #: Set when a registry loads the plugin: the name it is registered under.
+    plugin_name: ClassVar[str | None] = None
+
     def __init__(self, *, options: dict[str, Any], scenario: Section, sensor: Any, seed: int) -> None:
-        self.options = options
+        from .params import resolve_options
+
+        self.options = resolve_options(tuple(self.params), options,
+                                       f"world '{type(self).plugin_name or type(self).__name__}'")
         self.scenario = scenario
         self.sensor = sensor
         self.seed = seed

@@ -24,7 +24,9 @@ EXAMPLE = ROOT / "docs" / "examples" / "bt-seek-co2"
 def test_built_in_sensors_conform(name):
     report = check_sensor(registry().load("sensor", name), name=name)
     assert report.ok, report.problems
-    assert report.checked == ["declaration", "options", "crazyflie binding", "sim binding"]
+    assert report.checked == ["declaration", "options across their ranges", "crazyflie binding",
+                              "paths near, mid-range and far", "expected() against the noiseless readings",
+                              "sim binding"]
 
 
 # -- a deliberately broken plugin: each flaw must be named -------------------------------------
@@ -54,12 +56,10 @@ class Broken(Sensor):
             raise ValueError("taps too big")  # allowed by its declaration, but crashes
 
     @binding_for("sim")
-
     def sim_binding(self):
         return _GlobalNoise()
 
     @binding_for("crazyflie")
-
     def crazyflie_binding(self):
         return LogBinding("a-deck.reading with spaces", "double", "bcFoo", "../x", 0.0)
 
@@ -71,7 +71,7 @@ def test_the_checker_rejects_a_broken_plugin_and_says_why():
     assert "'units' must name the signal's units" in text
     assert "needs a one-line 'description'" in text
     assert "'taps' = 8 is allowed by its declaration but makes the sensor raise ValueError" in text
-    assert "not finite" in text
+    assert "readings 0 m from the source are NaN" in text  # named as what it is
     assert "differ between two runs with seed 0" in text
     assert "not stronger at the source" in text
     assert "the log variable 'a-deck.reading with spaces' must be 'group.name'" in text

@@ -121,7 +121,6 @@ class _Ble(Sensor):
     )
 
     @binding_for("sim")
-
     def sim_binding(self) -> BleModel:
         p = dict(PRESETS[self.options["board"]])
         if self.options["adv_interval"] is not None:
@@ -137,7 +136,6 @@ class BleRssi(_Ble):
     description = "BLE RSSI (dBm), windowed mean of received advertisements; path loss, shadowing, fading"
 
     @binding_for("crazyflie")
-
     def crazyflie_binding(self) -> LogBinding:
         """The authors' nRF52840 deck (over I2C) logs the RSSI as ``nrfI2C.rssi`` (int8, dBm)."""
         return LogBinding("nrfI2C.rssi", "int8_t", "deck.bcNrfI2C", "rssi")
@@ -151,7 +149,6 @@ class BleRate(_Ble):
     description = "BLE packet detection rate (packets/s); logistic detection of each advertisement"
 
     @binding_for("crazyflie")
-
     def crazyflie_binding(self) -> LogBinding:
         """The packet rate as the nRF deck driver counts it: ``nrfI2C.rate`` (float, packets/s).
 

@@ -50,7 +50,7 @@ class HeatModel(FieldModel):
         dt = self.period if self.last_t is None else max(probe.t - self.last_t, 0.0)
         self.last_t = probe.t
         target = self.expected(probe.x, probe.y, probe.z, probe.source)
-        if self.noise_scale > 0 and self.plume > 0:
+        if self.noise_scale > 0 and self.plume > 0 and self.amplitude > 0:  # no fire, no plume
             rho = math.exp(-dt / self.plume_tau)
             self.fluct = rho * self.fluct + math.sqrt(1 - rho * rho) * self.plume * self.rng.standard_normal()
             # the plume scales with the fire's excess temperature here
@@ -81,13 +81,11 @@ class Heat(Sensor):
     )
 
     @binding_for("crazyflie")
-
     def crazyflie_binding(self) -> LogBinding:
         """The authors' HDC2010 deck driver logs the temperature as ``HDC2010.temp`` (float, degC)."""
         return LogBinding("HDC2010.temp", "float", "deck.bcHDC2010", "temp")
 
     @binding_for("sim")
-
     def sim_binding(self) -> HeatModel:
         o = self.options
         return HeatModel(o["ambient"], o["amplitude"], o["length"], o["tau"], o["white"], o["plume"],

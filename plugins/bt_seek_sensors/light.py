@@ -67,13 +67,11 @@ class Light(Sensor):
     )
 
     @binding_for("crazyflie")
-
     def crazyflie_binding(self) -> LogBinding:
         """The authors' BH1750 deck driver logs the illuminance as ``BH1750.intensity`` (float, lux)."""
         return LogBinding("BH1750.intensity", "float", "deck.bcBH1750", "intensity")
 
     @binding_for("sim")
-
     def sim_binding(self) -> LightModel:
         o = self.options
         return LightModel(o["k"], o["h"], o["ambient"], o["rel_noise"], o["shadows"], o["diffuse"], o["quantise"])

@@ -51,13 +51,11 @@ class Co2(Sensor):
     )
 
     @binding_for("crazyflie")
-
     def crazyflie_binding(self) -> LogBinding:
         """On the drone: an SCD41 deck whose driver logs ``SCD41.co2`` (uint16, ppm)."""
         return LogBinding("SCD41.co2", "uint16_t", "deck.bcSCD41", "co2")
 
     @binding_for("sim")
-
     def sim_binding(self) -> Co2Model:
         o = self.options
         return Co2Model(o["ambient"], o["peak"], o["length"], o["noise"], o["rel_noise"])
