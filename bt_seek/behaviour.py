@@ -88,7 +88,7 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
     ``setup()``, the world in ``self.world``, the clock in ``self.clock`` and
     the blackboard in ``self.bb``.
 
-    Class attributes:
+    Attributes:
         params: the parameters this behaviour takes.
         reads, writes: blackboard keys (within the run's namespace).
         action: the name recorded as the active motion while this runs

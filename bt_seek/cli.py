@@ -405,6 +405,22 @@ def report(folder: Path) -> None:
     click.echo(write_report(folder))
 
 
+@cli.command("new")
+@click.argument("kind", type=click.Choice(["sensor", "behaviour", "world"]))
+@click.argument("name")
+@click.argument("folder", required=False, type=click.Path(path_type=Path))
+@debug_option
+def new(kind: str, name: str, folder: Path | None) -> None:
+    """Write a working KIND plugin package NAME into FOLDER (default: ./bt-seek-NAME), ready to pip install."""
+    from .scaffold import write_package
+
+    target = folder or Path(f"bt-seek-{name.lower().replace('_', '-')}")
+    written = write_package(kind, name, target)
+    click.echo(f"wrote a {kind} plugin '{name}' in {target} ({len(written)} files)")
+    click.echo(f"next: python3 -m pip install -e {target} && python3 -m pytest {target} && "
+               f"bt-seek run {target}/trees/{name}.yaml")
+
+
 @cli.command("check-sensor")
 @click.argument("name")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="An option of the sensor.")

@@ -119,7 +119,7 @@ class _plugin_code:
         if exc is None or isinstance(exc, (BtSeekError, KeyboardInterrupt, WorldFault)) or not isinstance(exc, Exception):
             return False
         prov = self.reg.provenance(self.kind, self.name)
-        dist = f" ({prov['distribution']} {prov['version']})" if "distribution" in prov else ""
+        dist = f" ({prov['distribution']} {prov['version']})" if prov.get("distribution", "?") != "?" else ""
         raise PluginError(f"{self.kind} '{self.name}'{dist} raised {typ.__name__} in {self.where}: {exc}") from exc
 
 
@@ -350,7 +350,8 @@ class Runner:
     def _who(self, kind: str, name: str) -> str:
         """A plugin as messages name it: ``sensor 'voc' (bt-seek-voc 0.1.0)``."""
         prov = self.reg.provenance(kind, name)
-        where = f" ({prov['distribution']} {prov['version']})" if "distribution" in prov else ""
+        known = prov.get("distribution", "?") != "?"  # a plugin registered by hand has no distribution
+        where = f" ({prov['distribution']} {prov['version']})" if known else ""
         return f"{kind} '{name}'{where}"
 
     def _blame(self, exc: BaseException) -> str | None:

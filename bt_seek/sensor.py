@@ -115,7 +115,7 @@ class LogBinding:
 class Sensor(ABC):
     """A scalar sensor, registered in the ``bt_seek.sensors`` entry-point group.
 
-    Class attributes:
+    Attributes:
         units: the units of the signal (``lux``, ``degC``, ``dBm``, ``packets/s``).
         rate_hz: how often a new reading arrives.
         params: the sensor's options (the ``sensor:`` section of a tree file).

@@ -96,7 +96,7 @@ class World(ABC):
 
     Subclasses are registered in the ``bt_seek.worlds`` entry-point group.
 
-    Class attributes:
+    Attributes:
         sensor_binding: which sensor binding the world needs (``"sim"``, ``"crazyflie"``); a
             sensor declares each binding it has with :func:`bt_seek.binding`. Required.
         params: the world's own options (``world:`` section of a tree file).

@@ -104,9 +104,11 @@ def test_observers_get_the_end_after_an_exception_too(tmp_path):
     reg.add("behaviour", "Explodes", Explodes)
     p = tree_file(tmp_path, "tree: Explodes\n")
     w = Watcher()
-    with pytest.raises(RuntimeError, match="boom"):
+    from bt_seek.errors import PluginError
+
+    with pytest.raises(PluginError, match="behaviour 'Explodes' at node 'Explodes' raised RuntimeError in update"):
         Runner(load_tree_file(p), reg=reg, observers=[w]).run()
-    assert w.calls[-1] == "end error" and w.calls.count("tick 3") == 1 and "tick 4" not in w.calls
+    assert w.calls[-1] == "end plugin_error" and w.calls.count("tick 3") == 1 and "tick 4" not in w.calls
 
 
 @pytest.mark.parametrize("end, declared, outcome", [

@@ -87,12 +87,13 @@ def test_an_exception_in_a_behaviour_still_leaves_a_complete_record(tmp_path):
     tree.write_text("sensor: heat\nworld: sim\nscenario: {arena: [3, 3], start: [1, 1]}\ntree: Explodes\n")
     reg = Registry()
     reg.add("behaviour", "Explodes", Explodes)
-    with pytest.raises(RuntimeError, match="boom"):
+    with pytest.raises(BtSeekError, match="behaviour 'Explodes' at node 'Explodes' raised RuntimeError in update"):
         run(tree, tmp_path / "rec", reg=reg)
     rows = list(csv.DictReader((tmp_path / "rec" / "trajectory.csv").open()))
     assert len(rows) == 29 and [int(r["tick"]) for r in rows] == list(range(29))  # the 30th tick raised
     summary = json.loads((tmp_path / "rec" / "summary.json").read_text())
-    assert summary["outcome"] == "error" and summary["error"] == "RuntimeError: boom" and summary["ticks"] == 29
+    assert summary["outcome"] == "plugin_error" and summary["error"].endswith("RuntimeError in update(): boom")
+    assert summary["ticks"] == 29
     assert not list((tmp_path / "rec").glob(".*.tmp"))
 
 

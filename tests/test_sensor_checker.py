@@ -223,9 +223,42 @@ def test_an_exception_in_a_plugin_names_the_plugin_its_version_and_the_method(tm
 
     with pytest.raises(PluginError) as e:
         run_with(tmp_path, Explodes).run()
-    assert str(e.value).startswith("sensor 'voc' (") and "raised ZeroDivisionError in sample(): " in str(e.value)
+    assert str(e.value).startswith("sensor 'voc' raised ZeroDivisionError in sample(): ")
     s = json.loads((tmp_path / "rec" / "summary.json").read_text())
     assert s["outcome"] == "plugin_error" and "ZeroDivisionError in sample()" in s["error"]
+
+
+def test_an_installed_plugins_error_names_its_distribution_and_version_on_one_line(tmp_path):
+    from test_runloop import _installed_plugin
+
+    env = _installed_plugin(tmp_path, "bt_seek.sensors", "voc", """
+        import math
+        from bt_seek import FieldModel, Param, Sensor, binding_for
+
+        class Model(FieldModel):
+            def reset(self, rng, probe):
+                pass
+            def expected(self, x, y, z, source):
+                return 1.0 / (1.0 + math.hypot(x, y))
+            def sample(self, probe):
+                return 1.0 / (0.0 if probe.t > 3.0 else 1.0)
+
+        class voc(Sensor):
+            units = "ppb"
+            rate_hz = 2.0
+            @binding_for("sim")
+            def sim_binding(self):
+                return Model()
+    """)
+    tree = tmp_path / "voc.yaml"
+    tree.write_text(TREE)
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(tree), "--out", str(tmp_path / "rec")], env=env,
+                       capture_output=True, text=True, timeout=120)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and lines[-1].startswith("bt-seek: error: sensor 'voc' (broken-plugin 0.1) raised "
+                                                      "ZeroDivisionError in sample(): "), r.stderr
+    s = json.loads((tmp_path / "rec" / "summary.json").read_text())
+    assert s["outcome"] == "plugin_error" and s["plugins"]["sensor"]["distribution"] == "broken-plugin"
 
 
 def test_summary_json_records_each_plugins_distribution_and_version(tmp_path):
