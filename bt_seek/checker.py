@@ -129,7 +129,8 @@ def build_from_defaults(cls: Any, options: dict[str, Any] | None, report: Sensor
     try:
         return cls(_defaults(tuple(cls.params), options))
     except BtSeekError as exc:
-        report.problems.append(f"it cannot be built from its defaults ({exc.message}); pass the required options")
+        report.problems.append(f"the options given are refused: {exc.message}" if options else
+                               f"it cannot be built from its defaults ({exc.message}); pass the required options")
     except Exception as exc:  # noqa: BLE001
         report.problems.append(f"building it from its defaults raised {type(exc).__name__}: {exc}")
     return None
@@ -233,17 +234,25 @@ def check_option_extremes(cls: Any, options: dict[str, Any] | None, report: Sens
     report.checked.append("options across their ranges")
 
 
+def _sim_model(sensor: Sensor, report: SensorReport) -> FieldModel | None:
+    """The sensor's simulation binding, or None with what is wrong with it reported."""
+    try:
+        model = sensor.binding("sim")
+    except Exception as exc:  # noqa: BLE001
+        report.problems.append(f"sim_binding() raised {type(exc).__name__}: {exc}")
+        return None
+    if not isinstance(model, FieldModel):
+        report.problems.append(f"sim_binding() must return a bt_seek.FieldModel, not {type(model).__name__}")
+        return None
+    return model
+
+
 def check_paths(sensor: Sensor, seed: int, report: SensorReport) -> FieldModel | None:
     """A minute of readings along seeded paths near, mid-range and far, at flight speeds: numbers, finite
     (unless the sensor may drop readings), and the same for the same seed with the wall clock moved."""
     bad = report.problems.append
-    try:
-        model = sensor.binding("sim")
-    except Exception as exc:  # noqa: BLE001
-        bad(f"sim_binding() raised {type(exc).__name__}: {exc}")
-        return None
-    if not isinstance(model, FieldModel):
-        bad(f"sim_binding() must return a bt_seek.FieldModel, not {type(model).__name__}")
+    model = _sim_model(sensor, report)
+    if model is None:
         return None
     period = 1.0 / sensor.rate_hz
     for k, band in enumerate(BANDS):
@@ -310,13 +319,8 @@ def check_expected_vs_noiseless(sensor: Sensor, report: SensorReport) -> None:
 def check_sim_readings(sensor: Sensor, seed: int, report: SensorReport) -> FieldModel | None:
     """A minute of readings held still at the source, near it, at 2 m and 1 km: numbers, finite, seeded."""
     bad = report.problems.append
-    try:
-        model = sensor.binding("sim")
-    except Exception as exc:  # noqa: BLE001
-        bad(f"sim_binding() raised {type(exc).__name__}: {exc}")
-        return None
-    if not isinstance(model, FieldModel):
-        bad(f"sim_binding() must return a bt_seek.FieldModel, not {type(model).__name__}")
+    model = _sim_model(sensor, report)
+    if model is None:
         return None
     rate = sensor.rate_hz
     period, n = 1.0 / rate, max(10, int(60.0 * rate))

@@ -425,7 +425,7 @@ def test_the_heat_tree_finds_the_fire_flying_through_cflib(tmp_path):
     assert 4.5 <= (len(temps) - 1) / seconds <= 5.5  # the HDC2010 at 5 Hz
     assert 80 <= (len(pos) - 1) / seconds <= 105  # the state estimate at 100 Hz
     codes = {line.split(",")[1].strip() for line in (flight / "action.csv").read_text().splitlines()}
-    assert {"1", "2"} <= codes <= {"1", "2", "3"}
+    assert {"1", "2", "4"} <= codes <= {"1", "2", "3", "4"}  # 4: the declaration (bt-seek adds it to the layout)
     summary = json.loads((tmp_path / "rec" / "summary.json").read_text())
     assert summary["world"] == "crazyflie" and summary["outcome"] == "declared"
 
