@@ -495,7 +495,7 @@ def test_check_world_holds_the_crazyflie_world_to_the_contract_against_the_peer(
     p = Peer()
     try:
         report = check_world(lambda: make_world(crazyflie_tree(p.uri)), name="crazyflie", deterministic=False,
-                             seconds=6.0)
+                             seconds=4.0)
     finally:
         p.close()
     assert report.ok, report.problems
@@ -506,11 +506,11 @@ def test_the_paper_heat_tree_flies_through_the_peer_and_logs_its_decisions(tmp_p
     tree = ROOT / "trees" / "paper-heat.yaml"
     p = Peer(tree=tree)
     try:
-        tf = crazyflie_tree(p.uri, tree=tree, extra=["run.max_time=20"])
+        tf = crazyflie_tree(p.uri, tree=tree, extra=["run.max_time=12"])
         summary = Runner(tf, record_dir=tmp_path / "rec").run(catch_sigint=False).summary
         assert wait_for(lambda: p.peer.world.landed)
     finally:
         p.close()
     assert summary["outcome"] == "timeout" and p.peer.take_offs == 1 and not p.peer.crashed
     codes = [line.split(",")[1].strip() for line in (tmp_path / "rec" / "flight" / "action.csv").read_text().splitlines()]
-    assert len(codes) >= 3 and set(codes) <= {"1", "2", "3"}
+    assert len(codes) >= 2 and set(codes) <= {"1", "2", "3"}

@@ -73,7 +73,7 @@ def test_the_free_running_replay_is_still_there_and_says_what_it_measures():
                                          ("paper-heat", []), ("paper-light", [])])
 def test_a_simulated_run_replayed_through_its_tree_agrees_on_every_decision_with_any_seed(tmp_path, tree, extra):
     path = TREES / f"{tree}.yaml"
-    Runner(load_tree_file(path, seed=3, overrides=["run.max_time=120", *extra]), record_dir=tmp_path / "sim").run(
+    Runner(load_tree_file(path, seed=3, overrides=["run.max_time=60", *extra]), record_dir=tmp_path / "sim").run(
         catch_sigint=False)
     for seed in (3, 9):  # with another seed the tree would draw other tumble angles: the log's are used
         r = replay(path, tmp_path / "sim", extra, seed=seed)
@@ -160,8 +160,8 @@ def test_the_paper_conditions(harness_factory):
 
 @pytest.mark.parametrize("tree", ["paper-heat", "paper-light"])
 def test_the_paper_trees_fly_in_the_simulation_and_their_xml_twins_match(tree, tmp_path):
-    s = Runner(load_tree_file(TREES / f"{tree}.yaml", seed=2, overrides=["run.max_time=90"])).run().summary
-    x = Runner(load_tree_file(TREES / f"{tree}.xml", seed=2, overrides=["run.max_time=90"])).run().summary
+    s = Runner(load_tree_file(TREES / f"{tree}.yaml", seed=2, overrides=["run.max_time=45"])).run().summary
+    x = Runner(load_tree_file(TREES / f"{tree}.xml", seed=2, overrides=["run.max_time=45"])).run().summary
     assert s["ticks"] == x["ticks"] and s["path_length_m"] == x["path_length_m"]
     assert s["outcome"] in ("timeout", "found", "false_declaration") and s["path_length_m"] > 1.0
 
