@@ -247,6 +247,28 @@ def _sim_model(sensor: Sensor, report: SensorReport) -> FieldModel | None:
     return model
 
 
+def _judge(values: list[Any], again: list[Any], sensor: Sensor, where: str, report: SensorReport, seed: int,
+           probes: list[Probe] | None, moved: str, fix: str) -> None:
+    """The verdict on one run of readings and its repeat: numbers, finite (unless dropped), the same again.
+    ``where`` says where they were taken; with ``probes``, the first odd reading's place is named too."""
+    kinds = {type(v).__name__ for v in values if not isinstance(v, (int, float)) or isinstance(v, bool)}
+    if kinds:
+        report.problems.append(f"readings must be numbers; got {', '.join(sorted(kinds))} {where}")
+        return
+    odd = [(i, v) for i, v in enumerate(values) if not math.isfinite(v)]
+    if odd and not sensor.may_drop_readings:
+        i, v = odd[0]
+        at = (f" (the first {math.hypot(probes[i].x, probes[i].y):.2f} m from the source, t = {probes[i].t:.1f} s)"
+              if probes is not None else "")
+        report.problems.append(f"{len(odd)} of {len(values)} readings {where} are {'NaN' if math.isnan(v) else v}{at}: "
+                               "return a finite number, or declare may_drop_readings = True if the sensor really "
+                               "drops samples")
+    if not _same(values, again):
+        first = next(i for i, (x, y) in enumerate(zip(values, again)) if not _same([x], [y]))
+        when = f" (first at t = {probes[first].t:.1f} s)" if probes is not None else ""
+        report.problems.append(f"readings {where} differ between two runs with seed {seed}{moved}{when}: {fix}")
+
+
 def check_paths(sensor: Sensor, seed: int, report: SensorReport) -> FieldModel | None:
     """A minute of readings along seeded paths near, mid-range and far, at flight speeds: numbers, finite
     (unless the sensor may drop readings), and the same for the same seed with the wall clock moved."""
@@ -269,22 +291,9 @@ def check_paths(sensor: Sensor, seed: int, report: SensorReport) -> FieldModel |
                 bad(f"flying the {band} path ({BANDS[band][0]:g}-{BANDS[band][1]:g} m) raised "
                     f"{type(exc).__name__}: {exc}")
             continue
-        kinds = {type(v).__name__ for v in values if not isinstance(v, (int, float)) or isinstance(v, bool)}
-        if kinds:
-            bad(f"readings must be numbers; got {', '.join(sorted(kinds))} on the {band} path")
-            continue
-        odd = [(i, v) for i, v in enumerate(values) if not math.isfinite(v)]
-        if odd and not getattr(sensor, "may_drop_readings", False):
-            i, v = odd[0]
-            d = math.hypot(probes[i].x, probes[i].y)
-            bad(f"{len(odd)} of {len(values)} readings on the {band} path are {'NaN' if math.isnan(v) else v} "
-                f"(the first {d:.2f} m from the source, t = {probes[i].t:.1f} s): return a finite number, or declare "
-                "may_drop_readings = True if the sensor really drops samples")
-        if not _same(values, again):
-            first = next(i for i, (x, y) in enumerate(zip(values, again)) if not _same([x], [y]))
-            bad(f"readings on the {band} path differ between two runs with seed {seed} when the wall clock has moved "
-                f"(first at t = {probes[first].t:.1f} s): take time from probe.t, never the wall clock, and all "
-                "randomness from the generator passed to reset()")
+        where = f"on the {band} path"
+        _judge(values, again, sensor, where, report, seed, probes, " when the wall clock has moved",
+               "take time from probe.t, never the wall clock, and all randomness from the generator passed to reset()")
     report.checked.append("paths near, mid-range and far")
     return model
 
@@ -334,18 +343,8 @@ def check_sim_readings(sensor: Sensor, seed: int, report: SensorReport) -> Field
                 if key is not None else
                 f"sampling {d:g} m from the source at {rate:g} Hz raised {type(exc).__name__}: {exc}")
             continue
-        kinds = {type(v).__name__ for v in values if not isinstance(v, (int, float)) or isinstance(v, bool)}
-        if kinds:
-            bad(f"readings must be numbers; got {', '.join(sorted(kinds))} at {d:g} m")
-            continue
-        odd = [v for v in values if not math.isfinite(v)]
-        if odd and not getattr(sensor, "may_drop_readings", False):
-            bad(f"{len(odd)} of {len(values)} readings {d:g} m from the source are "
-                f"{'NaN' if math.isnan(odd[0]) else odd[0]}: return a finite number, or declare "
-                "may_drop_readings = True if the sensor really drops samples")
-        if not _same(values, again):
-            bad(f"readings {d:g} m from the source differ between two runs with seed {seed}: take all "
-                "randomness from the generator passed to reset()")
+        _judge(values, again, sensor, f"{d:g} m from the source", report, seed, None, "",
+               "take all randomness from the generator passed to reset()")
     return model
 
 

@@ -152,14 +152,16 @@ class RunFault(WorldFault):
 class _StopSignals:
     """The first Ctrl-C (or SIGTERM) asks the run to stop at the next tick; a second one interrupts at once.
 
-    Only the main thread can take signals; elsewhere this does nothing."""
+    Only the main thread can take signals, and only when ``catch`` is set (a sweep handles them itself);
+    otherwise this does nothing."""
 
-    def __init__(self) -> None:
+    def __init__(self, catch: bool = True) -> None:
+        self.catch = catch
         self.requested = False
         self._old: dict[int, Any] = {}
 
     def __enter__(self) -> _StopSignals:
-        if threading.current_thread() is threading.main_thread():
+        if self.catch and threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self._old[sig] = signal.signal(sig, self._handler)
         return self
@@ -225,7 +227,8 @@ class Runner:
         self.rrd: Path | None = None
         self.spawn_viewer = False
         self.picture = False  # draw summary.png into the record
-        self._start_truth: Any = None
+        self._behaviour_names = {type(n): self.reg.name_of("behaviour", type(n)) or type(n).__name__
+                                 for n in self.built.root.iterate()}
 
     def record_rerun(self, rrd: Path | None, spawn: bool = False) -> None:
         """Also write the run to a Rerun recording (``rrd``) and/or a live viewer (``spawn``)."""
@@ -263,11 +266,10 @@ class Runner:
         loop = _Loop()
         wall0 = time.perf_counter()  # reporting only; the run reads world.clock
         start = RunStart(tf, self.built.root, world, self.sensor, self.record_dir, world.ground_truth())
-        self._start_truth = start.truth
         t_origin = 0.0
-        signals = _StopSignals()
+        signals = _StopSignals(catch_sigint)
         try:
-            with signals if catch_sigint else _NoSignals():
+            with signals:
                 tree.setup(context=ctx)
                 board = Board(namespace)
                 for obs in observers:
@@ -296,7 +298,7 @@ class Runner:
             finally:
                 world.close()
                 clear_namespace(namespace)
-        summary = self._summary(loop, declared, path, ctx, t_origin, time.perf_counter() - wall0)
+        summary = self._summary(loop, declared, path, ctx, start, t_origin, time.perf_counter() - wall0)
         for obs in observers:
             obs.on_end(summary)
         result = RunResult(summary, self.record_dir, list(ctx.events))
@@ -345,7 +347,7 @@ class Runner:
                               f"({value!r}) at t = {t:.2f} s; a sensor that may drop samples declares "
                               "may_drop_readings = True")
 
-        return Perceiver(self.built.core["window"], getattr(self.sensor, "may_drop_readings", False), bad)
+        return Perceiver(self.built.core["window"], self.sensor.may_drop_readings, bad)
 
     def _who(self, kind: str, name: str) -> str:
         """A plugin as messages name it: ``sensor 'voc' (bt-seek-voc 0.1.0)``."""
@@ -374,14 +376,6 @@ class Runner:
         if culprit is None:
             return None
         return f"{culprit[0]} raised {type(exc).__name__} in {culprit[1]}(): {exc}"
-
-    @property
-    def _behaviour_names(self) -> dict[type, str]:
-        names = {}
-        for node in self.built.root.iterate():
-            cls = type(node)
-            names.setdefault(cls, self.reg.name_of("behaviour", cls) or cls.__name__)
-        return names
 
     def _plugins(self) -> dict[str, Any]:
         """Each plugin the run used, with its distribution and version (for summary.json)."""
@@ -469,7 +463,7 @@ class Runner:
         return None
 
     def _summary(self, loop: _Loop, declared: DeclarationTracker, path: PathMeter, ctx: RunContext,
-                 t_origin: float, wall: float) -> dict[str, Any]:
+                 start: RunStart, t_origin: float, wall: float) -> dict[str, Any]:
         tf, truth = self.tf, self.world.ground_truth()
         verdict = judge(loop.end or "error", declared.at)
         at = declared.at
@@ -489,7 +483,7 @@ class Runner:
             "seed": tf.run["seed"],
             "path_length_m": path.length,
             "collisions": truth.collisions if truth else None,
-            "start_distance_m": self._start_truth.distance_to_source if self._start_truth else None,
+            "start_distance_m": start.truth.distance_to_source if start.truth else None,
             "final_distance_m": truth.distance_to_source if truth else None,
             "success_radius_m": truth.success_radius if truth else None,
             "landed": self.world.landed,
@@ -506,14 +500,3 @@ class Runner:
             "plugins": self._plugins(),
         }
 
-
-class _NoSignals:
-    """Stands in for :class:`_StopSignals` when the caller handles signals itself."""
-
-    requested = False
-
-    def __enter__(self) -> _NoSignals:
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        return None

@@ -32,7 +32,6 @@ from .flightlog import FlightLogWriter
 
 DEFAULT_URI = "radio://0/80/2M/E7E7E7E7E7"
 REQUIRED_DECKS = (("deck.bcFlow2", "Flow deck v2"), ("deck.bcMultiranger", "Multi-ranger deck"))
-RANGE_VARS = RANGE_DIRECTIONS  # the Multi-ranger deck logs range.<direction>
 
 
 def _cflib() -> Any:
@@ -81,7 +80,7 @@ class CrazyflieWorld(World):
         self._fault: str | None = None
         self._closed = False
         self._pose = Pose(0.0, 0.0, 0.0, 0.0)
-        self._ranges: dict[str, float | None] = {d: None for d in RANGE_VARS}
+        self._ranges: dict[str, float | None] = {d: None for d in RANGE_DIRECTIONS}
         self._sample: SignalSample | None = None
         self._seq = 0
         self._vbat: deque[tuple[float, float]] = deque()  # (time, V) over the last second
@@ -161,7 +160,7 @@ class CrazyflieWorld(World):
     def _start_logs(self, LogConfig: Any) -> None:
         toc = self.cf.log.toc
         wanted = {"stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw", "pm.vbat",
-                  *(f"range.{d}" for d in RANGE_VARS), self.binding.variable}
+                  *(f"range.{d}" for d in RANGE_DIRECTIONS), self.binding.variable}
         absent = sorted(v for v in wanted if toc.get_element_by_complete_name(v) is None)
         if absent:
             raise BtSeekError(f"the firmware logs no {', '.join(absent)} "
@@ -171,7 +170,7 @@ class CrazyflieWorld(World):
         for v in ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw", "pm.vbat"):
             state.add_variable(v, "float")
         ranges = LogConfig("bt-seek ranges", o["range_period_ms"])
-        for d in RANGE_VARS:
+        for d in RANGE_DIRECTIONS:
             ranges.add_variable(f"range.{d}", "uint16_t")
         period = max(10, min(2500, int(round(1000.0 / self.sensor.rate_hz / 10.0)) * 10))
         sensor = LogConfig("bt-seek sensor", period)
@@ -214,9 +213,9 @@ class CrazyflieWorld(World):
 
     def _on_ranges(self, timestamp: int, data: dict[str, float], conf: Any) -> None:
         self._stamp(timestamp)
-        self._ranges = {d: (None if data[f"range.{d}"] >= 8000 else data[f"range.{d}"] / 1000.0) for d in RANGE_VARS}
+        self._ranges = {d: (None if data[f"range.{d}"] >= 8000 else data[f"range.{d}"] / 1000.0) for d in RANGE_DIRECTIONS}
         if self._writer is not None:
-            self._writer.ranges(timestamp, {d: data[f"range.{d}"] for d in RANGE_VARS})
+            self._writer.ranges(timestamp, {d: data[f"range.{d}"] for d in RANGE_DIRECTIONS})
 
     def _on_sensor(self, timestamp: int, data: dict[str, float], conf: Any) -> None:
         now = self._stamp(timestamp)
