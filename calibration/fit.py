@@ -18,7 +18,7 @@ from scipy.optimize import least_squares
 from bt_seek import Probe
 from bt_seek_sensors.ble import PRESETS, BleModel
 from bt_seek_sensors.heat import HANDHELD, HeatModel, Heat
-from bt_seek_sensors.light import H_M, K_LUX_M2, LightModel, REL_NOISE
+from bt_seek_sensors.light import FLICKER, FLICKER_SHARE, H_M, K_LUX_M2, LightModel, REL_NOISE
 from bt_seek_sim import ranger
 
 from .seeddata import BleRecord, Flight, ble_records, flights, manual_temperatures
@@ -81,7 +81,10 @@ def ble_coverage(board: str, records: list[BleRecord], p: dict[str, float] | Non
 # -- heat ----------------------------------------------------------------------------------------
 
 def heat_model(**over: float) -> HeatModel:
+    """The heat model with the shipped parameters except ``over``; no day-to-day draws unless asked
+    (the hand-held records and the hover noise are about the field and the sensor, not the day)."""
     opts = {p.name: p.default for p in Heat.params}
+    opts.update(ambient_spread=0.0, start_excess=0.0, start_excess_spread=0.0)
     opts.update(over)
     return Heat(opts).sim_binding()
 
@@ -179,9 +182,11 @@ def light_path_rmse(fs: list[Flight], k: float = K_LUX_M2, h: float = H_M) -> fl
     return math.sqrt(sq / n)
 
 
-def light_step_noise(lux: float, rel_noise: float = REL_NOISE, seconds: float = 200.0, seed: int = 0) -> float:
+def light_step_noise(lux: float, rel_noise: float = REL_NOISE, seconds: float = 200.0, seed: int = 0,
+                     flicker_share: float = FLICKER_SHARE, flicker: float = FLICKER) -> float:
     """Robust reading-to-reading relative spread of the model at a steady ``lux``."""
-    m = LightModel(k=lux, h=1.0, ambient=0.0, rel_noise=rel_noise, shadows=False, diffuse=0.0)  # lux at r = 0
+    m = LightModel(k=lux, h=1.0, ambient=0.0, rel_noise=rel_noise, shadows=False, diffuse=0.0,  # lux at r = 0
+                   flicker_share=flicker_share, flicker=flicker)
     m.reset(np.random.default_rng(seed), _probe(0.0, 0.0))
     v = np.array([m.sample(_probe(k * 0.2, 0.0)) for k in range(int(seconds * 5))])
     return robust_sd(np.diff(np.log(np.maximum(v, 0.8)))) / math.sqrt(2)

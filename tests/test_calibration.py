@@ -143,3 +143,54 @@ def test_range_dropouts_and_spurious_readings(all_flights):
     far, invalid = fit.range_odd_fractions(all_flights)
     assert ranger.SPURIOUS_FAR == pytest.approx(far, rel=0.3)
     assert ranger.INVALID == pytest.approx(invalid, rel=0.3)
+
+
+# -- whole flights: the same statistics on the logged and the simulated flights --------------------
+# calibration/flight_stats.py computes each statistic the same way on both: the take-off drop and
+# its 63 % time, the rise from the in-flight minimum, the step spread and the residual around a 3 s
+# moving average. The simulated median over 12 flights of the shipped tree must lie inside the
+# logged flights' range.
+
+from calibration import flight_stats  # noqa: E402
+
+
+@pytest.mark.parametrize("kind", ["heat", "light"])
+def test_simulated_flights_look_like_the_logged_ones(kind):
+    verdict = flight_stats.compare(ROOT, kind)
+    assert set(verdict) == set(flight_stats.HEAT_STATS if kind == "heat" else flight_stats.LIGHT_STATS)
+    outside = {k: v for k, v in verdict.items() if not v[3]}
+    assert not outside, outside
+
+
+@pytest.mark.parametrize("kind,wrong,caught", [
+    ("heat", ("sensor.start_excess=0", "sensor.start_excess_spread=0"), "drop"),  # no warm take-off
+    ("heat", ("sensor.plume=0",), "resid"),                                       # no plume
+    ("heat", ("sensor.tau=20",), "drop_time"),                                    # the hand-held lag
+    ("light", ("sensor.flicker=0", "sensor.waver=0"), "white"),                   # Gaussian noise only
+])
+def test_flight_statistics_catch_a_wrong_parameter(kind, wrong, caught):
+    verdict = flight_stats.compare(ROOT, kind, overrides=wrong)
+    assert not verdict[caught][3], verdict
+
+
+# -- the authors' simulator: the replica against their 20 saved rollouts -----------------------------
+
+def test_the_authors_simulator_replica_matches_their_saved_rollouts():
+    # seek times of 24 replica episodes against the 20 rollouts' booked times: a two-sample KS test
+    # that does not reject, and medians within a quarter of each other (theirs: 16.7 s)
+    import numpy as np
+    from scipy.stats import ks_2samp
+
+    from bt_seek.runner import Runner
+    from bt_seek.treefile import load_tree_file
+    from conftest import TREES
+
+    theirs = [float(np.load(f)["rollout_t"][-1]) for f in sorted((ROOT / "light_simulation").glob("*.npz"))]
+    ours = []
+    for seed in range(10000, 10024):
+        s = Runner(load_tree_file(TREES / "authors-sim.yaml", seed=seed)).run().summary
+        assert s["found"], s["outcome"]
+        ours.append(s["declared_time_s"])
+    assert len(theirs) == 20
+    assert ks_2samp(ours, theirs).pvalue > 0.05
+    assert abs(np.median(ours) / np.median(theirs) - 1) < 0.25

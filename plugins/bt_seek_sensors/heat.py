@@ -11,12 +11,33 @@ from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor, binding_for
 # Steady field T = Ta + A exp(-d / L). The hand-held trial 3 fit gives A 30.4 C, L 0.89 m; in flight,
 # seen through the sensor's lag, A 4-13 C and L 0.34-0.68 m (seed-data README). Defaults sit inside
 # the in-flight range, since that is what the drone experiences.
-AMPLITUDE_C = 10.0
-LENGTH_M = 0.68
-TAU_S = 3.0  # in-flight lag 2-11 s (hand-held 16-21 s, with no airflow from the propellers)
-WHITE_C = 0.04  # white noise: the flight logs' reading-to-reading spread is 0.03-0.06 C (0.09 on two)
-PLUME_C = 0.15  # 0.1-0.4 C plume fluctuation ...
-PLUME_TAU_S = 4.0  # ... correlated over 3-6 s
+# The flight paths cannot pin A and L apart. Fitted along the five logged paths with L fixed
+# (python -m calibration.flight_stats --fit), the pooled RMSE is flat in L (0.325, 0.321, 0.331 C
+# at L = 0.3, 0.5, 0.68 m) and A runs to the top of the in-flight range (13 C) at every L: the
+# fits trade a strong, narrow field against a far fire. We take that A and the middle L; docs/results.md
+# sweeps L to show what rides on it.
+AMPLITUDE_C = 13.0
+LENGTH_M = 0.5
+# Fitted to the five logged heat flights (temp/controller) flown along their own paths
+# (python -m calibration.flight_stats --fit, pooled, stable for any L from 0.3 to 0.68 m): the
+# sensor lag in the propellers' airflow is 3.7-3.8 s (hand-held, in still air: 14-21 s); the
+# in-flight air is 9.1-11.5 C. The sensor leaves the ground warmer than the air and the downwash
+# cools it through that lag: the logged drop after take-off is 1.5-5.9 C (median 4.2), 63 % of it
+# in 3.6-4.4 s (trial 1: 17 s). The fits' own take-off excess (1.8-6.8 C) leans on the field they
+# cannot pin, so the excess is set on the logged drop itself: simulated flights, which also fall
+# further as they wander from the fire and dip with the plume, then drop by a median 4.4 C.
+AMBIENT_C = 11.0
+AMBIENT_SPREAD_C = 3.0  # another day's air: ambient drawn per episode in ambient +- this
+TAU_S = 3.8
+START_EXCESS_C = 3.0  # the sensor's warmth at take-off above the field, drawn per episode in
+START_EXCESS_SPREAD_C = 1.8  # ... START_EXCESS_C +- this
+# Noise, matched on the flights' own statistics (5 Hz samples): first differences / sqrt 2 logged
+# 0.053-0.087 C, model 0.077; residual around a 3 s moving average logged 0.072-0.156 C, model 0.11.
+# The plume (seed-data README: 0.1-0.4 C, correlated over 3-6 s) is in the air around the sensor
+# whatever the distance, so it is additive, not scaled by the fire's excess.
+WHITE_C = 0.04
+PLUME_C = 0.3
+PLUME_TAU_S = 4.0
 RESOLUTION_C = 165.0 / 2**16  # HDC2010: a 16-bit register over -40..125 C (the logs step by 0.0025 C)
 # The hand-held records (manual trial 3: the sensor held still at 0.2-4 m from the fire, no
 # propeller wash) fit jointly as Ta 13.4 C, A 32.7 C, L 0.90 m, tau 14.3 s, RMSE 0.22 C
@@ -27,9 +48,13 @@ HANDHELD = {"ambient": 13.4, "amplitude": 32.7, "length": 0.90, "tau": 14.3}
 class HeatModel(FieldModel):
     """A fire's temperature field as the HDC2010 reads it: ambient plus a decaying excess, first-order lag, plume noise, quantisation."""
     def __init__(self, ambient: float, amplitude: float, length: float, tau: float, white: float,
-                 plume: float, plume_tau: float, period: float) -> None:
-        self.ambient, self.amplitude, self.length = ambient, amplitude, length
+                 plume: float, plume_tau: float, period: float, ambient_spread: float = 0.0,
+                 start_excess: float = 0.0, start_excess_spread: float = 0.0) -> None:
+        self.base_ambient, self.amplitude, self.length = ambient, amplitude, length
+        self.ambient = ambient  # this episode's air (drawn at reset)
         self.tau, self.white, self.plume, self.plume_tau, self.period = tau, white, plume, plume_tau, period
+        self.ambient_spread, self.start_excess, self.start_excess_spread = (ambient_spread, start_excess,
+                                                                             start_excess_spread)
         self.rng: np.random.Generator | None = None
         self.reading = ambient
         self.fluct = 0.0
@@ -41,7 +66,10 @@ class HeatModel(FieldModel):
 
     def reset(self, rng: np.random.Generator, probe: Probe) -> None:
         self.rng = rng
-        self.reading = self.expected(probe.x, probe.y, probe.z, probe.source)  # settled at the start
+        # the episode's day: its air, and how warm the sensor leaves the ground (both seeded)
+        self.ambient = self.base_ambient + self.ambient_spread * float(rng.uniform(-1.0, 1.0))
+        excess = max(0.0, self.start_excess + self.start_excess_spread * float(rng.uniform(-1.0, 1.0)))
+        self.reading = self.expected(probe.x, probe.y, probe.z, probe.source) + excess
         self.fluct = 0.0
         self.last_t = probe.t
 
@@ -50,33 +78,38 @@ class HeatModel(FieldModel):
         dt = self.period if self.last_t is None else max(probe.t - self.last_t, 0.0)
         self.last_t = probe.t
         target = self.expected(probe.x, probe.y, probe.z, probe.source)
-        if self.noise_scale > 0 and self.plume > 0 and self.amplitude > 0:  # no fire, no plume
-            rho = math.exp(-dt / self.plume_tau)
-            self.fluct = rho * self.fluct + math.sqrt(1 - rho * rho) * self.plume * self.rng.standard_normal()
-            # the plume scales with the fire's excess temperature here
-            target += self.noise_scale * self.fluct * (target - self.ambient) / self.amplitude
         alpha = 1.0 - math.exp(-dt / self.tau) if self.tau > 0 else 1.0
         self.reading += (target - self.reading) * alpha
         value = self.reading
         if self.noise_scale > 0:
+            if self.plume > 0:  # correlated fluctuation of the air at the sensor, plus white noise
+                rho = math.exp(-dt / self.plume_tau)
+                self.fluct = rho * self.fluct + math.sqrt(1 - rho * rho) * self.plume * self.rng.standard_normal()
+                value += self.noise_scale * self.fluct
             value += self.noise_scale * self.white * self.rng.standard_normal()
         return round(value / RESOLUTION_C) * RESOLUTION_C
 
 
 class Heat(Sensor):
-    """HDC2010 temperature (deg C) near a fire: exponential field, first-order lag, plume noise."""
+    """HDC2010 temperature (deg C) near a fire: exponential field, first-order lag, take-off warmth, plume noise."""
 
     units = "degC"
     rate_hz = 5.0  # a reading every 200 ms (paper, section II)
     description = "HDC2010 temperature (degC): Ta + A exp(-d/L) through a first-order lag, plume noise"
     params = (
-        Param("ambient", float, 15.0, unit="degC", min=-40.0, max=125.0, description="air temperature Ta"),
+        Param("ambient", float, AMBIENT_C, unit="degC", min=-40.0, max=125.0, description="air temperature Ta"),
+        Param("ambient_spread", float, AMBIENT_SPREAD_C, unit="degC", min=0.0, max=50.0,
+              description="another day's air: each episode draws Ta uniformly in ambient +- this"),
+        Param("start_excess", float, START_EXCESS_C, unit="degC", min=0.0, max=50.0,
+              description="how much warmer than the air the sensor leaves the ground (the downwash cools it)"),
+        Param("start_excess_spread", float, START_EXCESS_SPREAD_C, unit="degC", min=0.0, max=50.0,
+              description="each episode draws the take-off excess uniformly in start_excess +- this"),
         Param("amplitude", float, AMPLITUDE_C, unit="degC", min=0.0, description="excess temperature A at the fire"),
         Param("length", float, LENGTH_M, unit="m", min=0.01, description="decay length L of the field"),
         Param("tau", float, TAU_S, unit="s", min=0.0, description="sensor time constant"),
         Param("white", float, WHITE_C, unit="degC", min=0.0, description="white noise standard deviation"),
         Param("plume", float, PLUME_C, unit="degC", min=0.0,
-              description="plume fluctuation standard deviation, relative to a fire excess of A"),
+              description="standard deviation of the air's correlated fluctuation at the sensor"),
         Param("plume_tau", float, PLUME_TAU_S, unit="s", min=0.01, description="correlation time of the plume"),
     )
 
@@ -89,4 +122,5 @@ class Heat(Sensor):
     def sim_binding(self) -> HeatModel:
         o = self.options
         return HeatModel(o["ambient"], o["amplitude"], o["length"], o["tau"], o["white"], o["plume"],
-                         o["plume_tau"], self.period)
+                         o["plume_tau"], self.period, o["ambient_spread"], o["start_excess"],
+                         o["start_excess_spread"])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor, binding_for
@@ -11,22 +13,38 @@ from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor, binding_for
 K_LUX_M2 = 56.0
 H_M = 0.19
 LUX_STEP = 1 / 1.2  # BH1750 high-resolution mode: one count is 1/1.2 lux, the flight logs' step
-# Multiplicative noise: the reading-to-reading spread of light trial 1 (robust, 5 Hz, about
-# 140 lux) is 8 %, an upper bound since the drone moves between readings. (The seed-data
-# README's 11-15 % counts slower fluctuations too.)
-REL_NOISE = 0.08
+# Multiplicative noise with heavy tails: the fire flickers. On the two light flights' readings above
+# 40 lux (where a lux step is under 2 %), log(lux) moves from one 5 Hz reading to the next by a
+# robust spread of 8.6 % but a standard deviation of 15.1 %, with 8 % of the steps beyond 3 robust
+# spreads (a Gaussian has 0.3 %). A 6 % Gaussian core plus, on a quarter of the readings, a further
+# 25 % flicker gives 9.2 % robust, 15.5 % sd and 7.9 % of steps beyond 3 (calibration/flight_stats.py).
+REL_NOISE = 0.06
+FLICKER_SHARE = 0.25
+FLICKER = 0.25
+# ... and the fire's brightness wavers: on the flights the residual around a 3 s moving average is
+# 1.07-1.15 times the step spread, where independent noise alone gives 0.97. With a 10 % wavering
+# correlated over 0.5 s, the light tree's simulated flights give a step spread of 0.152 (logged
+# 0.147-0.158) and a residual of 0.166 (logged 0.157-0.181) on log(lux) above 40 lux.
+WAVER = 0.10
+WAVER_TAU_S = 0.5
 
 
 class LightModel(FieldModel):
     """A light's illuminance as the BH1750 reads it: inverse square with shadows, relative noise, lux steps."""
     def __init__(self, k: float, h: float, ambient: float, rel_noise: float, shadows: bool,
-                 diffuse: float, quantise: bool = True) -> None:
+                 diffuse: float, quantise: bool = True, flicker_share: float = 0.0, flicker: float = 0.0,
+                 waver: float = 0.0, waver_tau: float = 1.0) -> None:
         self.k, self.h, self.ambient, self.rel_noise = k, h, ambient, rel_noise
         self.shadows, self.diffuse, self.quantise = shadows, diffuse, quantise
+        self.flicker_share, self.flicker, self.waver, self.waver_tau = flicker_share, flicker, waver, waver_tau
+        self._waver = 0.0
+        self._last_t: float | None = None
         self.rng: np.random.Generator | None = None
 
     def reset(self, rng: np.random.Generator, probe: Probe) -> None:
         self.rng = rng
+        self._waver = 0.0
+        self._last_t = probe.t
 
     def expected(self, x: float, y: float, z: float, source: tuple[float, float, float]) -> float:
         r2 = (x - source[0]) ** 2 + (y - source[1]) ** 2
@@ -38,7 +56,16 @@ class LightModel(FieldModel):
         if self.shadows and not probe.line_of_sight((probe.x, probe.y), probe.source[:2]):
             value = self.ambient + self.diffuse * (value - self.ambient)  # an obstacle blocks the direct light
         if self.noise_scale > 0:
-            value *= max(0.0, 1.0 + self.noise_scale * self.rel_noise * self.rng.standard_normal())
+            if self.waver > 0:  # log-brightness as a first-order random process with waver_tau
+                dt = 0.0 if self._last_t is None else max(probe.t - self._last_t, 0.0)
+                rho = math.exp(-dt / self.waver_tau)
+                self._waver = rho * self._waver + math.sqrt(1 - rho * rho) * self.waver * self.rng.standard_normal()
+                value *= math.exp(self.noise_scale * self._waver)
+            self._last_t = probe.t
+            rel = self.rel_noise * self.rng.standard_normal()
+            if self.flicker > 0 and self.rng.random() < self.flicker_share:
+                rel += self.flicker * self.rng.standard_normal()
+            value *= max(0.0, 1.0 + self.noise_scale * rel)
         if not self.quantise:  # an ideal sensor, as in the authors' simulator
             return float(value)
         value = round(value / LUX_STEP) * LUX_STEP
@@ -56,7 +83,15 @@ class Light(Sensor):
         Param("h", float, H_M, unit="m", min=0.0, description="source height above the sensor plane"),
         Param("ambient", float, 2.0, unit="lux", min=0.0, description="background light"),
         Param("rel_noise", float, REL_NOISE, min=0.0, max=2.0,
-              description="standard deviation of the multiplicative noise"),
+              description="standard deviation of the multiplicative noise's Gaussian core"),
+        Param("flicker_share", float, FLICKER_SHARE, min=0.0, max=1.0,
+              description="share of readings on which the source flickers (a fire does)"),
+        Param("flicker", float, FLICKER, min=0.0, max=2.0,
+              description="standard deviation of the extra relative noise on a flickering reading"),
+        Param("waver", float, WAVER, min=0.0, max=2.0,
+              description="standard deviation of the slow wavering of the source's log-brightness"),
+        Param("waver_tau", float, WAVER_TAU_S, unit="s", min=0.01, max=600.0,
+              description="correlation time of that wavering"),
         Param("shadows", bool, False, description="obstacles block the direct light (ray cast to the source)"),
         Param("diffuse", float, 0.1, min=0.0, max=1.0,
               description="share of the direct light that still reaches a shadowed sensor"),
@@ -74,6 +109,7 @@ class Light(Sensor):
     @binding_for("sim")
     def sim_binding(self) -> LightModel:
         o = self.options
-        return LightModel(o["k"], o["h"], o["ambient"], o["rel_noise"], o["shadows"], o["diffuse"], o["quantise"])
+        return LightModel(o["k"], o["h"], o["ambient"], o["rel_noise"], o["shadows"], o["diffuse"], o["quantise"],
+                          o["flicker_share"], o["flicker"], o["waver"], o["waver_tau"])
 
 
