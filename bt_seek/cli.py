@@ -357,12 +357,16 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
 @click.option("--address", default=None, help="With --backend ray: the cluster (auto, host:port, ray://host:port); "
               "default: start a local Ray on 127.0.0.1.")
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="Sweep seed.")
+@click.option("--first-seed", type=click.IntRange(0), default=None,
+              help="Run episode k of every cell with seed N+k instead of seeds drawn from --seed "
+                   "(held-out evaluation: --first-seed 10000 --episodes 200 runs seeds 10000-10199).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Sweep folder; an interrupted sweep resumes from it.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress line.")
 @debug_option
 def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str, ...], scenario: str | None,
-          workers: int | None, backend: str, address: str | None, seed: int, out: Path, quiet: bool) -> None:
+          workers: int | None, backend: str, address: str | None, seed: int, first_seed: int | None, out: Path,
+          quiet: bool) -> None:
     """Run TREE for many seeded episodes over a grid of settings; then see `bt-seek report`."""
     from .sweep import check_cells, default_workers, parse_grid, run_sweep, write_report
 
@@ -386,7 +390,7 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
             click.echo(line, err=True)
 
     rows = run_sweep(str(tree), out, cells, episodes, workers or default_workers(), seed, list(overrides),
-                     progress, scen, backend=backend, address=address)
+                     progress, scen, backend=backend, address=address, first_seed=first_seed)
     if tty and not quiet:
         click.echo("", err=True)
     click.echo(write_report(out))

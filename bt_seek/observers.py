@@ -218,6 +218,7 @@ class Verdict:
     Attributes:
         outcome: ``found``, ``false_declaration``, ``declared`` (no ground truth to judge it),
             ``tree_success`` / ``tree_failure`` (the root ended the mission), ``landed``,
+            ``battery`` (the world landed the robot when its flight-time budget ran out),
             ``timeout``, ``replayed`` (a log-driven replay came to the log's end), ``fault``,
             ``interrupted``, ``plugin_error`` (a plugin raised or gave a reading that is not a number)
             or ``error`` (bt-seek itself raised).
@@ -245,3 +246,30 @@ def judge(end: str, declared: DeclaredAt | None) -> Verdict:
         found = declared.distance <= declared.success_radius
         return Verdict("found" if found else "false_declaration", found, not found)
     return Verdict(end, False, False)
+
+
+class ActivityMeter(Observer):
+    """What the robot did: decisions by kind, seconds in each action, and when it first came within
+    the success radius of the source (time and path flown by then), where the world knows the truth.
+
+    It reads the path flown from ``path`` (a :class:`PathMeter` that observes the same run before it).
+    """
+
+    def __init__(self, path: PathMeter) -> None:
+        self.path = path
+        self.decisions: dict[str, int] = {}
+        self.action_time: dict[str, float] = {}
+        self.first_within: tuple[float, float] | None = None  # (t, path length)
+        self._last: tuple[float, str] | None = None
+
+    def on_tick(self, view: TickView) -> None:
+        if view.decision:
+            self.decisions[view.decision] = self.decisions.get(view.decision, 0) + 1
+        if self._last is not None and self._last[1]:
+            self.action_time[self._last[1]] = self.action_time.get(self._last[1], 0.0) + view.t - self._last[0]
+        self._last = (view.t, view.action)
+        truth = view.truth
+        if (self.first_within is None and truth is not None and truth.success_radius is not None
+                and truth.distance_to_source <= truth.success_radius):
+            self.first_within = (view.t, self.path.length)
+

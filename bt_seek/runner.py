@@ -30,7 +30,7 @@ import py_trees
 from .behaviour import RunContext
 from .blackboard import clear_namespace, new_namespace
 from .errors import BtSeekError, PluginError
-from .observers import (DeclarationTracker, Observer, PathMeter, Progress, ProgressObserver, RunStart, TickView,
+from .observers import (ActivityMeter, DeclarationTracker, Observer, PathMeter, Progress, ProgressObserver, RunStart, TickView,
                         judge)
 from .perception import Board, Perceiver
 from .registry import Registry, registry as default_registry
@@ -234,10 +234,11 @@ class Runner:
         """Also write the run to a Rerun recording (``rrd``) and/or a live viewer (``spawn``)."""
         self.rrd, self.spawn_viewer = rrd, spawn
 
-    def _pipeline(self) -> tuple[DeclarationTracker, PathMeter, list[Observer]]:
+    def _pipeline(self) -> tuple[DeclarationTracker, ActivityMeter, list[Observer]]:
         """The observers of this run: the trackers the summary needs, then the optional ones."""
         declared, path = DeclarationTracker(), PathMeter()
-        observers: list[Observer] = [declared, path]
+        activity = ActivityMeter(path)
+        observers: list[Observer] = [declared, path, activity]
         if self.progress is not None:
             observers.append(ProgressObserver(self.progress))
         if self.record_dir is not None:  # first: it makes the folder the others may write into
@@ -248,7 +249,7 @@ class Runner:
             from .rerun_stream import RerunRecorder
 
             observers.append(RerunRecorder(self.rrd, spawn=self.spawn_viewer))
-        return declared, path, observers + self.observers
+        return declared, activity, observers + self.observers
 
     def run(self, catch_sigint: bool = True) -> RunResult:
         """Run to the end. With ``catch_sigint``, a first Ctrl-C ends the run cleanly at the next tick.
@@ -259,7 +260,7 @@ class Runner:
             Exception: whatever a behaviour raised, once the record is complete.
         """
         tf, world = self.tf, self.world
-        declared, path, observers = self._pipeline()
+        declared, activity, observers = self._pipeline()
         namespace = new_namespace()
         ctx = RunContext(world=world, clock=world.clock, namespace=namespace, seed=tf.run["seed"])
         tree = py_trees.trees.BehaviourTree(self.built.root)
@@ -298,7 +299,7 @@ class Runner:
             finally:
                 world.close()
                 clear_namespace(namespace)
-        summary = self._summary(loop, declared, path, ctx, start, t_origin, time.perf_counter() - wall0)
+        summary = self._summary(loop, declared, activity, ctx, start, t_origin, time.perf_counter() - wall0)
         for obs in observers:
             obs.on_end(summary)
         result = RunResult(summary, self.record_dir, list(ctx.events))
@@ -457,12 +458,12 @@ class Runner:
                 return f"tree_{(loop.root_status or '').lower()}"
             return None
         if loop.has_flown and world.landed:
-            return "landed"
+            return world.landing_reason() or "landed"
         if t >= self.tf.run["max_time"]:
             return "timeout"
         return None
 
-    def _summary(self, loop: _Loop, declared: DeclarationTracker, path: PathMeter, ctx: RunContext,
+    def _summary(self, loop: _Loop, declared: DeclarationTracker, activity: ActivityMeter, ctx: RunContext,
                  start: RunStart, t_origin: float, wall: float) -> dict[str, Any]:
         tf, truth = self.tf, self.world.ground_truth()
         verdict = judge(loop.end or "error", declared.at)
@@ -481,7 +482,7 @@ class Runner:
             "real_time_factor": loop.t / wall if wall > 0 else None,
             "ticks": loop.tick,
             "seed": tf.run["seed"],
-            "path_length_m": path.length,
+            "path_length_m": activity.path.length,
             "collisions": truth.collisions if truth else None,
             "start_distance_m": start.truth.distance_to_source if start.truth else None,
             "final_distance_m": truth.distance_to_source if truth else None,
@@ -497,6 +498,10 @@ class Runner:
             "overrides": dict(tf.overrides),
             "events": [{"t": e[0] - t_origin, "kind": e[1], "detail": e[2]} for e in ctx.events],
             "world_report": self.world.report(),
+            "decisions": dict(sorted(activity.decisions.items())),
+            "action_time_s": {k: round(v, 6) for k, v in sorted(activity.action_time.items())},
+            "first_within_time_s": activity.first_within[0] if activity.first_within else None,
+            "first_within_path_m": activity.first_within[1] if activity.first_within else None,
             "plugins": self._plugins(),
         }
 

@@ -231,5 +231,11 @@ class World(ABC):
         """What the world adds to the run's summary (under ``world_report``); empty by default."""
         return {}
 
+    def landing_reason(self) -> str | None:
+        """Why the world put the robot down by itself, as the run's outcome (``battery``: the
+        flight-time budget ran out), or ``None`` if it did not. The runner ends a run that has
+        landed with this outcome instead of ``landed``."""
+        return None
+
     def close(self) -> None:
         """Release resources; on hardware, make sure the drone is down."""

@@ -54,7 +54,7 @@ def test_found_means_declared_within_the_success_radius():
 
 
 def test_a_declaration_outside_the_radius_is_a_false_declaration():
-    s = run(TREES / "heat.yaml", seed=0, overrides=["stop_threshold=16.0"]).summary
+    s = run(TREES / "heat.yaml", seed=0, overrides=["stop_rise=0.5"]).summary
     assert not s["found"] and s["false_declaration"] and s["outcome"] == "false_declaration"
     assert s["declared_distance_m"] > s["success_radius_m"]
 
@@ -128,3 +128,22 @@ def test_the_paper_heat_tree_never_reaches_the_scripts_30_degC_in_the_simulation
     # (and of every logged flight); if the fire model changes, revisit the docs
     summaries = [run(TREES / "paper-heat.yaml", seed=seed, overrides=["run.max_time=120"]).summary for seed in range(3)]
     assert all(s["outcome"] == "timeout" and not s["false_declaration"] for s in summaries)
+
+
+def test_the_summary_counts_decisions_action_time_and_the_first_approach(tmp_path):
+    s = run(TREES / "heat.yaml", tmp_path / "r", seed=3).summary
+    with open(tmp_path / "r" / "trajectory.csv") as f:
+        rows = list(csv.DictReader(f))
+    counted: dict[str, int] = {}
+    for r in rows:
+        if r["decision"]:
+            counted[r["decision"]] = counted.get(r["decision"], 0) + 1
+    assert s["decisions"] == dict(sorted(counted.items())) and s["decisions"].get("run", 0) > 0
+    period = 1.0 / s["tick_hz"]
+    assert sum(s["action_time_s"].values()) == pytest.approx(s["sim_time_s"], abs=2 * period)
+    near = [r for r in rows if float(r["distance"]) <= s["success_radius_m"]]
+    if near:
+        assert s["first_within_time_s"] == pytest.approx(float(near[0]["t"]))
+        assert 0 < s["first_within_path_m"] <= s["path_length_m"]
+    else:
+        assert s["first_within_time_s"] is None

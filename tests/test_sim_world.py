@@ -215,3 +215,73 @@ def test_sensor_samples_arrive_at_the_sensor_rate():
     times = [s.t for s in seen]
     assert times[:4] == pytest.approx([0.0, 0.2, 0.4, 0.6])  # 5 Hz
     assert [s.seq for s in seen] == list(range(len(seen)))
+
+
+# -- the battery ------------------------------------------------------------------------------------
+
+def test_the_battery_lands_the_drone_when_its_budget_is_spent():
+    w = make_world(ARENA, battery=5.0, battery_land_velocity=0.5)
+    assert w.landing_reason() is None
+    fly(w)
+    w.set_velocity(0.2, 0.0, 0.0)
+    w.advance(4.9)
+    assert w.flying and w.landing_reason() is None
+    w.advance(5.05)
+    assert w.state.name == "LANDING" and w.landing_reason() == "battery"
+    x = w.pose().x
+    w.set_velocity(1.0, 0.0, 0.0)  # ignored from here
+    w.advance(6.0)
+    assert w.landed and w.pose().x == pytest.approx(x, abs=0.02)
+    w.take_off(0.3, 1.0)  # an empty battery does not take off again
+    w.advance(7.0)
+    assert w.landed
+    assert w.report() == {"battery_s": 5.0, "flight_time_s": pytest.approx(5.6, abs=0.05), "battery_out": True}
+
+
+def test_battery_zero_means_no_limit():
+    w = make_world(ARENA, battery=0.0)
+    fly(w)
+    w.advance(1000.0)
+    assert w.flying and w.landing_reason() is None
+
+
+def test_a_run_that_spends_its_battery_ends_with_outcome_battery(tmp_path):
+    from bt_seek.runner import Runner
+    from bt_seek.treefile import load_tree_file
+
+    from conftest import TREES
+
+    tf = load_tree_file(TREES / "paper-heat.yaml", seed=2, overrides=["world.battery=30"])
+    s = Runner(tf, record_dir=tmp_path / "r").run().summary
+    assert s["outcome"] == "battery" and not s["found"] and s["landed"]
+    assert 30.0 <= s["sim_time_s"] <= 33.0
+    assert s["world_report"]["battery_out"] is True
+
+
+# -- the heat field's day: the air and the take-off warmth, drawn per episode -------------------------
+
+def test_each_episode_draws_its_air_and_take_off_warmth_from_its_seed():
+    def first_reading(seed: int, **opts) -> tuple[float, float]:
+        sensor = Heat(defaults(Heat.params, **opts))
+        w = SimWorld(options=defaults(SimWorld.params, range_noise=0.0, sensor_noise=0.0),
+                     scenario=to_section(ARENA, "test.yaml", 1, "scenario"), sensor=sensor, seed=seed)
+        return w.signal().value, w.model.ambient
+
+    a, b = first_reading(1), first_reading(1)
+    assert a == b  # seeded
+    days = {first_reading(s)[1] for s in range(20)}
+    assert len(days) == 20 and min(days) >= 8.0 and max(days) <= 14.0  # 11 +- 3 C
+    warm = [first_reading(s)[0] - first_reading(s)[1] for s in range(20)]
+    field_at_start = 13.0 * math.exp(-2.5 / 0.5)
+    assert all(1.2 - 0.01 <= w - field_at_start <= 4.8 + 0.01 for w in warm)  # 3.0 +- 1.8 C
+    flat = first_reading(3, ambient_spread=0.0, start_excess=0.0, start_excess_spread=0.0)
+    assert flat[1] == 11.0 and flat[0] == pytest.approx(11.0 + field_at_start, abs=0.003)
+
+
+def test_the_take_off_warmth_cools_through_the_sensor_lag():
+    sensor = Heat(defaults(Heat.params, ambient_spread=0.0, start_excess=4.0, start_excess_spread=0.0))
+    w = SimWorld(options=defaults(SimWorld.params, range_noise=0.0, sensor_noise=0.0),
+                 scenario=to_section(ARENA, "test.yaml", 1, "scenario"), sensor=sensor, seed=0)
+    base = 11.0 + 13.0 * math.exp(-2.5 / 0.5)
+    w.advance(3.8)  # one time constant, hovering on the spot
+    assert w.signal().value - base == pytest.approx(4.0 * math.exp(-1.0), abs=0.05)

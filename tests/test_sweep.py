@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import socket
 import subprocess
@@ -188,3 +189,45 @@ def test_the_oracle_fails_clearly_without_ground_truth(harness_factory):
 
     h = harness_factory(OracleTurn("oracle"))  # the fake world reports no ground truth
     assert h.tick() == Status.FAILURE and "no ground truth" in h.root.feedback_message
+
+
+def test_first_seed_runs_named_seeds_the_same_in_every_cell(tmp_path):
+    cells = parse_grid(["fwd_velocity=0.2,0.3"])
+    rows = run_sweep(TREE, tmp_path / "s", cells, 3, 1, 0, ["run.max_time=20"], first_seed=10000)
+    assert sorted((r["cell"], r["seed"]) for r in rows) == [(c, 10000 + k) for c in (0, 1) for k in range(3)]
+    assert episode_seed(0, 1, 2, 10000) == 10002
+    write_report(tmp_path / "s")
+    report = (tmp_path / "s" / "report.md").read_text()
+    assert "run seeds 10000-10002 in every cell" in report
+    with pytest.raises(BtSeekError):  # resuming with other seeds is refused, not mixed
+        run_sweep(TREE, tmp_path / "s", cells, 3, 1, 0, ["run.max_time=20"], first_seed=20000)
+
+
+def test_the_cli_takes_first_seed(tmp_path):
+    out = tmp_path / "s"
+    r = bt_seek("sweep", TREE, "--episodes", "2", "--first-seed", "500", "--set", "run.max_time=15",
+                "--workers", "1", "-q", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    seeds = sorted(json.loads(line)["seed"] for line in (out / "episodes.jsonl").read_text().splitlines())
+    assert seeds == [500, 501]
+
+
+def test_median_and_mean_intervals():
+    from bt_seek.sweep.statistics import mean_ci, median_ci
+
+    values = [float(v) for v in range(1, 202)]  # median 101
+    m, lo, hi = median_ci(values)
+    assert m == 101 and lo < 101 < hi and hi - lo < 40
+    m, lo, hi = mean_ci(values)
+    assert m == 101 and lo < 101 < hi and mean_ci(values) == (m, lo, hi)  # seeded
+    assert all(math.isnan(x) for x in median_ci([]) + mean_ci([]))
+
+
+def test_a_sweep_does_not_resume_over_an_edited_tree_file(tmp_path):
+    tree = tmp_path / "heat.yaml"
+    tree.write_text(open(TREE).read())
+    run_sweep(str(tree), tmp_path / "s", parse_grid([]), 1, 1, 0, FAST)
+    tree.write_text(tree.read_text().replace("run_time: 1.0", "run_time: 1.5"))
+    with pytest.raises(BtSeekError, match="tree file has changed"):
+        run_sweep(str(tree), tmp_path / "s", parse_grid([]), 2, 1, 0, FAST)
+    assert len((tmp_path / "s" / "episodes.jsonl").read_text().splitlines()) == 1  # nothing mixed in

@@ -22,7 +22,8 @@ from .grid import Cell, episode_seed
 
 #: What an episode keeps of its run's summary.
 EPISODE_KEYS = ("found", "outcome", "false_declaration", "declared_time_s", "sim_time_s", "ticks",
-                "path_length_m", "collisions", "start_distance_m", "final_distance_m")
+                "path_length_m", "collisions", "start_distance_m", "final_distance_m", "decisions", "action_time_s",
+                "first_within_time_s", "first_within_path_m")
 
 
 def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | None = None) -> None:
@@ -40,13 +41,13 @@ def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | 
 
 
 def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: list[str],
-                scenario: str | None = None) -> dict[str, Any]:
+                scenario: str | None = None, first_seed: int | None = None) -> dict[str, Any]:
     """One episode, with no record; what the report needs of its summary."""
     from ..runner import Runner
 
     from ..metrics import shortest_path_length
 
-    seed = episode_seed(sweep_seed, cell.index, episode)
+    seed = episode_seed(sweep_seed, cell.index, episode, first_seed)
     tf = load_tree_file(tree, overrides=cell.overrides(extra), seed=seed, scenario=scenario)
     runner = Runner(tf, record_dir=None)
     summary = runner.run(catch_sigint=False).summary  # Ctrl-C stops the sweep, not one episode
@@ -73,34 +74,49 @@ def read_episodes(path: Path) -> dict[tuple[int, int], dict[str, Any]]:
 
 def run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: int, sweep_seed: int,
               extra: list[str], progress: Callable[[int, int, float], None] | None = None,
-              scenario: str | None = None, backend: str = "local", address: str | None = None) -> list[dict[str, Any]]:
+              scenario: str | None = None, backend: str = "local", address: str | None = None,
+              first_seed: int | None = None) -> list[dict[str, Any]]:
     """Run (or resume) a sweep into ``out``; returns every episode's result, sorted.
 
     ``backend`` is ``local`` (a process pool of ``workers``) or ``ray`` (Ray tasks on the cluster at
     ``address``, or on a local Ray of ``workers`` CPUs bound to 127.0.0.1 when ``address`` is None).
-    Either way each episode is the same pure function of (tree, cell, episode, sweep seed).
+    Either way each episode is the same pure function of (tree, cell, episode, sweep seed), or of
+    (tree, cell, ``first_seed`` + episode) when ``first_seed`` is given.
     """
     ray_session = RaySession(address, workers) if backend == "ray" else None  # fails before anything is written
     try:
-        return _run_sweep(tree, out, cells, episodes, workers, sweep_seed, extra, progress, scenario, ray_session)
+        return _run_sweep(tree, out, cells, episodes, workers, sweep_seed, extra, progress, scenario, ray_session,
+                          first_seed)
     finally:
         if ray_session is not None:
             ray_session.close()
 
 
+def _digest(path: str) -> str:
+    """SHA-256 of a file's bytes, so a sweep never resumes over an edited tree or scenario."""
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: int, sweep_seed: int,
                extra: list[str], progress: Callable[[int, int, float], None] | None, scenario: str | None,
-               ray_session: "RaySession | None") -> list[dict[str, Any]]:
+               ray_session: "RaySession | None", first_seed: int | None = None) -> list[dict[str, Any]]:
     out.mkdir(parents=True, exist_ok=True)
-    config = {"tree": tree, "scenario": scenario, "episodes": episodes, "seed": sweep_seed, "overrides": extra,
+    config = {"tree": tree, "tree_sha256": _digest(tree), "scenario": scenario,
+              "scenario_sha256": _digest(scenario) if scenario else None, "episodes": episodes, "seed": sweep_seed,
+              "first_seed": first_seed, "overrides": extra,
               "cells": [{"index": c.index, "settings": [list(kv) for kv in c.settings]} for c in cells]}
     cfg_path = out / "sweep.json"
     if cfg_path.exists():
         old = json.loads(cfg_path.read_text())
-        same = {k: old.get(k) for k in ("tree", "scenario", "seed", "overrides", "cells")} == \
-            {k: config[k] for k in ("tree", "scenario", "seed", "overrides", "cells")}
-        if not same:
-            raise BtSeekError(f"{out}: holds a different sweep (tree, seed, overrides or grid); use another --out")
+        keys = ("tree", "scenario", "seed", "first_seed", "overrides", "cells")
+        if {k: old.get(k) for k in keys} != {k: config[k] for k in keys}:
+            raise BtSeekError(f"{out}: holds a different sweep (tree, seeds, overrides or grid); use another --out")
+        for k, what in (("tree_sha256", "tree file"), ("scenario_sha256", "scenario file")):
+            if old.get(k) != config[k]:
+                raise BtSeekError(f"{out}: the {what} has changed since this sweep began, so its episodes would "
+                                  "mix two versions; use another --out")
         config["episodes"] = max(episodes, old.get("episodes", 0))
     write_atomic(cfg_path, json.dumps(config, indent=2) + "\n")
     results_path = out / "episodes.jsonl"
@@ -123,14 +139,14 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
 
         if ray_session is not None:
             absolute = str(Path(tree).resolve())  # Ray workers need not share the driver's working directory
-            for row in ray_session.map(run_episode, [(absolute, c, e, sweep_seed, extra, scenario) for c, e in todo]):
+            for row in ray_session.map(run_episode, [(absolute, c, e, sweep_seed, extra, scenario, first_seed) for c, e in todo]):
                 keep(row)
         elif workers <= 1:
             for c, e in todo:
-                keep(run_episode(tree, c, e, sweep_seed, extra, scenario))
+                keep(run_episode(tree, c, e, sweep_seed, extra, scenario, first_seed))
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = [pool.submit(run_episode, tree, c, e, sweep_seed, extra, scenario) for c, e in todo]
+                futures = [pool.submit(run_episode, tree, c, e, sweep_seed, extra, scenario, first_seed) for c, e in todo]
                 for f in as_completed(futures):
                     keep(f.result())
     return sorted((r for (ci, e), r in done.items() if e < episodes and ci < len(cells)),

@@ -55,7 +55,10 @@ def parse_grid(items: list[str]) -> list[Cell]:
             enumerate(itertools.product(*(v for _, v in axes)))]
 
 
-def episode_seed(sweep_seed: int, cell: int, episode: int) -> int:
-    """A run seed that depends only on (sweep seed, cell, episode)."""
+def episode_seed(sweep_seed: int, cell: int, episode: int, first_seed: int | None = None) -> int:
+    """A run seed that depends only on (sweep seed, cell, episode); with ``first_seed``, episode k of
+    every cell runs seed ``first_seed + k`` (named seeds, the same in every cell, for held-out sets)."""
+    if first_seed is not None:
+        return first_seed + episode
     ss = np.random.SeedSequence(sweep_seed, spawn_key=(cell, episode))
     return int(ss.generate_state(1, dtype=np.uint64)[0] >> 1)

@@ -22,18 +22,20 @@ def write_report(out: Path) -> str:
         raise BtSeekError(f"{out}: no finished episodes yet")
     labels = {c["index"]: (", ".join(f"{k}={v}" for k, v in c["settings"]) or "(defaults)") for c in cfg["cells"]}
     stats = {i: cell_stats([r for r in rows if r["cell"] == i]) for i in labels}
-    head = ("| cell | episodes | success (95 % CI) | collision-free | false decl. | timeouts | "
+    head = ("| cell | episodes | success (95 % CI) | collision-free | false decl. | timeouts / battery | "
             "time to source median [IQR] | mean | T/T* median | SPL | path / start distance |")
     lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|"]
     for i, s in stats.items():
         lines.append(f"| {labels[i]} | {s['episodes']} | {s['success']:.0%} ({s['success_lo']:.0%}-{s['success_hi']:.0%}) "
-                     f"| {s['collision_free']:.0%} | {s['false_declarations']} | {s['timeouts']} | "
+                     f"| {s['collision_free']:.0%} | {s['false_declarations']} | {s['timeouts']} / {s['battery']} | "
                      f"{s['time_median']:.1f} s [{s['time_q1']:.1f}-{s['time_q3']:.1f}] | {s['time_mean']:.1f} s | "
                      f"{s['t_over_t_star_median']:.1f} | {s['spl']:.2f} | {s['path_ratio_median']:.2f} |")
     table = "\n".join(lines)
     plot = _plots(out, labels, stats, rows)
     scen = f" in scenario {cfg['scenario']}" if cfg.get("scenario") else ""
-    text = (f"# Sweep of {cfg['tree']}{scen}\n\n{len(rows)} episodes, sweep seed {cfg['seed']}, overrides "
+    seeds = (f"run seeds {cfg['first_seed']}-{cfg['first_seed'] + cfg['episodes'] - 1} in every cell"
+             if cfg.get("first_seed") is not None else f"sweep seed {cfg['seed']}")
+    text = (f"# Sweep of {cfg['tree']}{scen}\n\n{len(rows)} episodes, {seeds}, overrides "
             f"{cfg['overrides'] or 'none'}. Success: the source declared within the success radius with no "
             f"collision (Wilson 95 % interval). Times are simulated seconds to the declaration, over successful "
             f"episodes. T* is the shortest collision-free path into the success radius (A* on a grid, for the "

@@ -17,6 +17,29 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return max(0.0, min(p, centre - half)), min(1.0, max(p, centre + half))
 
 
+def median_ci(values: list[float], z: float = 1.96) -> tuple[float, float, float]:
+    """The median and a distribution-free 95 % interval for it (binomial order statistics, normal
+    approximation): (median, low, high). NaNs for no values; the whole range for very few."""
+    v = sorted(values)
+    n = len(v)
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    half = z * math.sqrt(n) / 2
+    lo, hi = max(0, math.floor(n / 2 - half)), min(n - 1, math.ceil(n / 2 + half) - 1)
+    return statistics.median(v), v[lo], v[hi]
+
+
+def mean_ci(values: list[float], resamples: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+    """The mean and a 95 % percentile-bootstrap interval for it (seeded, so reproducible)."""
+    import numpy as np
+
+    v = np.asarray(values, dtype=float)
+    if len(v) == 0:
+        return math.nan, math.nan, math.nan
+    means = np.random.default_rng(seed).choice(v, size=(resamples, len(v))).mean(axis=1)
+    return float(v.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+
+
 def cell_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """What the report shows of one cell's episodes. Success is a declaration inside the radius with no collision."""
     n = len(rows)
@@ -36,6 +59,7 @@ def cell_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "success_hi": hi,
         "false_declarations": sum(r["false_declaration"] for r in rows),
         "timeouts": sum(r["outcome"] == "timeout" for r in rows),
+        "battery": sum(r["outcome"] == "battery" for r in rows),
         "collision_free": sum(r["collisions"] == 0 for r in rows) / n if n else math.nan,
         "time_median": statistics.median(times) if times else math.nan,
         "time_q1": q[0],

@@ -35,6 +35,12 @@ from bt_seek import (
 from . import ranger
 from . import scenario as scenario_mod
 
+# Flight-time budget. Bitcraze gives the Crazyflie 2.1 "7 minutes" of flight on its stock 250 mAh
+# battery with no deck and a 15 g payload limit; the paper's drone carried a Flow deck v2 (1.6 g),
+# a Multi-ranger (2.3 g) and a sensor deck, and the issue's own figure for three decks is 6-7
+# minutes. We take the low end, 6 minutes airborne, so no run counts on flight the drone lacks.
+BATTERY_S = 360.0
+
 DRONE, OBSTACLE = 1, 2
 _CAT_DRONE, _CAT_OBSTACLE = 0b01, 0b10
 _BEAMS = tuple(BEAM_ANGLES.items())
@@ -66,6 +72,11 @@ class SimWorld(World):
               description="scale of the range noise, dropouts and spurious far readings (0: exact readings)"),
         Param("sensor_noise", float, 1.0, min=0.0, max=100.0,
               description="scale passed to the sensor model's noise (0: noiseless)"),
+        Param("battery", float, BATTERY_S, unit="s", min=0.0, max=1e6,
+              description="flight-time budget from the start of the take-off; when it runs out the drone lands "
+                          "by itself and the run ends with outcome 'battery' (0: no limit)"),
+        Param("battery_land_velocity", float, 0.2, unit="m/s", min=0.01, max=5.0,
+              description="descent rate of the landing when the battery runs out"),
     )
 
     def __init__(self, *, options: dict[str, Any], scenario: Section, sensor: Sensor, seed: int) -> None:
@@ -90,6 +101,8 @@ class SimWorld(World):
         self._yaw_rate = 0.0
         self._collisions = 0
         self._contacts = 0
+        self._airborne_ns = 0  # time since the take-off began, for the battery
+        self._battery_out = False
         # sensor
         self.model: FieldModel = sensor.binding("sim")
         self.model.noise_scale = options["sensor_noise"]
@@ -149,6 +162,8 @@ class SimWorld(World):
 
     # -- commands ---------------------------------------------------------------
     def take_off(self, height: float, velocity: float) -> None:
+        if self._battery_out:
+            return
         self._z_target, self._z_rate, self._state = height, velocity, FlightState.CLIMBING
 
     def land(self, velocity: float) -> None:
@@ -201,9 +216,30 @@ class SimWorld(World):
         clock = self.clock
         while clock.ns < until_ns:
             step = min(self._dt_ns, until_ns - clock.ns)
+            self._drain(step)
             self._step(step * 1e-9)
             clock.advance_ns(step)
             self._on_schedule()
+
+    def landing_reason(self) -> str | None:
+        return "battery" if self._battery_out else None
+
+    def report(self) -> dict[str, Any]:
+        budget = self.options["battery"]
+        return {"battery_s": budget, "flight_time_s": round(self._airborne_ns * 1e-9, 3),
+                "battery_out": self._battery_out}
+
+    def _drain(self, step_ns: int) -> None:
+        """Count flight time; when the budget is spent, land at once (commands are ignored from here)."""
+        if self._state is FlightState.LANDED:
+            return
+        self._airborne_ns += step_ns
+        budget = self.options["battery"]
+        if budget > 0 and not self._battery_out and self._airborne_ns >= round(budget * 1e9):
+            self._battery_out = True
+            self._cmd = (0.0, 0.0, 0.0)
+            self._z_target, self._z_rate = 0.0, self.options["battery_land_velocity"]
+            self._state = FlightState.LANDING
 
     def _step(self, dt: float) -> None:
         opts = self.options
