@@ -8,7 +8,7 @@ import py_trees
 import pytest
 
 from bt_seek import FlightState, Status
-from bt_seek_behaviours.conditions import ObstacleNear, SignalAbove, SignalImproved
+from bt_seek_behaviours.conditions import ObstacleNear, SignalAbove, SignalImproved, SignalRisen
 from bt_seek_behaviours.flight import SourceDeclared, TakeOff
 from bt_seek_behaviours.motion import AvoidObstacle, Run, Settle, Tumble
 from bt_seek.decorators import ClockTimeout
@@ -137,6 +137,33 @@ def test_signal_above_uses_the_filtered_signal(harness_factory):
     assert h.tick(filtered=None) == Status.FAILURE
     assert h.tick(filtered=799.9) == Status.FAILURE
     assert h.tick(filtered=800.0) == Status.SUCCESS
+
+
+def test_signal_risen_measures_the_rise_from_the_lowest_reading_so_far(harness_factory):
+    h = harness_factory(SignalRisen("risen", stop_rise=2.0))
+    assert h.tick(filtered=None) == Status.FAILURE
+    # a sensor that leaves the ground warm: the take-off reading is the highest, then it cools
+    for v in (16.0, 14.0, 12.0, 11.0):
+        assert h.tick(filtered=v) == Status.FAILURE
+    assert h.tick(filtered=12.9) == Status.FAILURE   # +1.9 over the lowest, 11.0
+    assert h.tick(filtered=13.0) == Status.SUCCESS   # +2.0
+    assert h.tick(filtered=10.0) == Status.FAILURE   # a new lowest: the rise counts from it
+    assert h.tick(filtered=11.9) == Status.FAILURE
+    assert h.tick(filtered=12.0) == Status.SUCCESS
+
+
+def test_signal_risen_from_the_start_compares_with_the_take_off_reading(harness_factory):
+    h = harness_factory(SignalRisen("risen", stop_rise=2.0, baseline="start"))
+    for v in (16.0, 12.0, 17.9):
+        assert h.tick(filtered=v) == Status.FAILURE  # the cooling does not move the baseline
+    assert h.tick(filtered=18.0) == Status.SUCCESS
+
+
+def test_signal_risen_refuses_an_unknown_baseline(harness_factory):
+    from bt_seek import BtSeekError
+
+    with pytest.raises((BtSeekError, ValueError), match="baseline"):
+        SignalRisen("risen", stop_rise=2.0, baseline="median")
 
 
 def test_source_declared_reports_stops_and_lands(harness_factory):

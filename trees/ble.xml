@@ -6,8 +6,8 @@
     <sensor type="ble_rssi" board="dev_board" window="1.0" />
     <world type="sim" />
     <scenario arena="[70.0, 70.0]" source="[35.0, 35.0]" start_distance="[10.0, 20.0]" success_radius="5.0" random_obstacles="{count: 6, size: [0.3, 1.0], placement: uniform, clearance: 5.0, gap: 3.0}" />
-    <run tick_hz="10" max_time="900" />
-    <parameters stop_threshold="-63.0" fwd_velocity="1.0" run_time="2.0" ao_time="1.0" ao_angle="30.0" obst_threshold="1.0" window="4" />
+    <run tick_hz="10" max_time="420" />
+    <parameters stop_threshold="-65.0" fwd_velocity="1.0" run_time="4.0" ao_time="1.0" ao_angle="30.0" obst_threshold="1.0" window="1" />
   </BtSeekConfig>
   <BehaviorTree ID="ble">
     <Sequence name="mission">

@@ -4,7 +4,11 @@
 #   bt-seek run trees/ble.yaml --set sensor.board=small_board     # the insect-scale transmitter
 #
 # Outdoors, over tens of metres: the drone flies faster and runs longer than indoors, and
-# compares the mean RSSI of the advertisements received in the last second. The packet
+# compares the mean RSSI of the advertisements received in the last second, at the end of each
+# 4 s run, with that at the end of the previous one. Shadowing (2 dB over about 3 m) tilts the
+# field more than the path loss does beyond a few metres (0.3-0.6 dB/m at 10-20 m), so a run must
+# outlast the shadowing's correlation length, and a longer moving average only blurs the two
+# ends of a run together. Chosen on tuning seeds 0-49 from 3/4 s runs and -65/-66.5 dBm. The packet
 # detection rate (sensor: ble_rate) also gives a gradient, but only beyond about 20 m, where
 # packets start to be lost; near the transmitter it saturates. Format: docs/tree-files.md.
 version: 1
@@ -20,8 +24,8 @@ world: sim
 scenario:
   arena: [70.0, 70.0]   # an open field (m), fenced
   source: [35.0, 35.0]  # the transmitter
-  start_distance: [10.0, 20.0]  # from 20-30 m, shadowing (2 dB over ~3 m) makes 900 s too short
-                                # for 1 in 4 starts; a Crazyflie's battery lasts about 7 minutes
+  start_distance: [10.0, 20.0]  # from 20-30 m, shadowing (2 dB over ~3 m) makes a battery
+                                # too short for many starts
   success_radius: 5.0
   random_obstacles:     # a few trees
     count: 6
@@ -32,16 +36,16 @@ scenario:
 
 run:
   tick_hz: 10
-  max_time: 900
+  max_time: 420         # the sim world's battery (6 min airborne) lands it first
 
 parameters:
-  stop_threshold: -63.0 # dBm, filtered (about 2 m from the dev board, before shadowing)
+  stop_threshold: -65.0 # dBm, filtered (about 2.5 m from the dev board, before shadowing)
   fwd_velocity: 1.0     # m/s
-  run_time: 2.0         # s
+  run_time: 4.0         # s
   ao_time: 1.0          # s
   ao_angle: 30.0        # deg
   obst_threshold: 1.0   # m
-  window: 4             # readings in the moving average (2 s)
+  window: 1             # the latest reading (itself the mean RSSI of a second of packets)
 
 tree:
   Sequence:

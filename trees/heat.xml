@@ -2,12 +2,12 @@
 <!-- bt-seek tree file (BehaviorTree.CPP v4). <BtSeekConfig> holds the run configuration;
      BehaviorTree.CPP ignores it. See docs/xml.md. -->
 <root BTCPP_format="4" main_tree_to_execute="heat">
-  <BtSeekConfig name="heat" description="Heat seeking around a fire with the paper's Table I heat parameters." version="1">
+  <BtSeekConfig name="heat" description="Heat seeking around a fire, Table I's heat parameters but a relative declaration and 0.3 m/s runs." version="1">
     <sensor type="heat" />
     <world type="sim" />
     <scenario arena="[3.6, 2.2]" source="[2.9, 1.1]" start_distance="[1.2, 1.8]" success_radius="0.5" random_obstacles="{count: 2, size: [0.1, 0.2], placement: path, clearance: 0.5, gap: 0.7, wall_gap: 0.3, passage: 0.4}" />
-    <run tick_hz="10" max_time="600" />
-    <parameters stop_threshold="20.5" fwd_velocity="0.2" run_time="1.0" settle_time="3.0" ao_time="0.5" ao_angle="20.0" obst_threshold="0.35" window="30" />
+    <run tick_hz="10" max_time="420" />
+    <parameters stop_rise="5.0" fwd_velocity="0.3" run_time="1.0" settle_time="3.0" ao_time="0.5" ao_angle="20.0" obst_threshold="0.35" window="30" />
   </BtSeekConfig>
   <BehaviorTree ID="heat">
     <Sequence name="mission">
@@ -15,7 +15,7 @@
       <Repeat name="keep seeking" num_cycles="-1">
         <ReactiveFallback name="seek loop">
           <ReactiveSequence name="at source?">
-            <SignalAbove stop_threshold="{stop_threshold}" />
+            <SignalRisen stop_rise="{stop_rise}" />
             <SourceDeclared />
           </ReactiveSequence>
           <Sequence name="avoid">
@@ -57,11 +57,12 @@
     <Action ID="Settle">
       <input_port name="settle_time" type="double" default="3.0">how long to hover after a run [s]</input_port>
     </Action>
-    <Condition ID="SignalAbove">
-      <input_port name="stop_threshold" type="double">the filtered signal at which the source is declared [signal units]</input_port>
-    </Condition>
     <Condition ID="SignalImproved">
       <input_port name="margin" type="double" default="0.0">how much the signal must beat the previous value by [signal units]</input_port>
+    </Condition>
+    <Condition ID="SignalRisen">
+      <input_port name="stop_rise" type="double">how far the filtered signal must rise above the baseline to declare the source [signal units]</input_port>
+      <input_port name="baseline" type="std::string" default="minimum">what the rise is measured from: the lowest filtered value so far, or the first</input_port>
     </Condition>
     <Action ID="SourceDeclared">
       <input_port name="land_velocity" type="double" default="0.2">descent speed [m/s]</input_port>

@@ -1,14 +1,18 @@
-# Heat seeking: find a fire by run-and-tumble, avoiding obstacles (the paper's Algorithm 1).
+# Heat seeking: find a fire by run-and-tumble, avoiding obstacles (bt-seek's variant of the
+# paper's Algorithm 1; the paper's own flight script is trees/paper-heat.yaml).
 #
 #   bt-seek run trees/heat.yaml                     # simulation, seed 0
 #   bt-seek run trees/heat.yaml --seed 3 --set fwd_velocity=0.15
 #
 # The tree is ticked 10 times a second. The root Selector is reactive (memory: false): every
 # tick it checks, in priority order, "source reached?", then "obstacle near?", and only then
-# continues the current run or tumble. Format: docs/tree-files.md.
+# continues the current run or tumble. Where it departs from Table I: it declares the fire on a
+# rise above the lowest reading of the flight, not on an absolute temperature that only suits one
+# day's air, and it runs at 0.3 m/s, not 0.2, so that a seek fits in a battery. Both were chosen
+# on tuning seeds 0-199 (docs/results.md gives held-out results). Format: docs/tree-files.md.
 version: 1
 name: heat
-description: Heat seeking around a fire with the paper's Table I heat parameters.
+description: Heat seeking around a fire, Table I's heat parameters but a relative declaration and 0.3 m/s runs.
 
 sensor: heat            # HDC2010 temperature, degC, 5 Hz (bt-seek list --params shows its options)
 world: sim              # pymunk simulation; on the drone: --world crazyflie
@@ -30,11 +34,13 @@ scenario:               # the paper's heat arena: about 8 m^2, 2-3 obstacles in 
 
 run:
   tick_hz: 10
-  max_time: 600         # simulated seconds
+  max_time: 420         # simulated seconds; the sim world's battery (6 min airborne) lands it first
 
-parameters:             # Table I (heat seeking), shared by every node that takes them
-  stop_threshold: 20.5  # degC, filtered (about 0.4 m from the fire); Table I says 13 C for that day's air, here it is 15 C
-  fwd_velocity: 0.2     # m/s
+parameters:             # Table I (heat seeking) but two, shared by every node that takes them
+  stop_rise: 5.0        # degC the filtered reading must rise above its lowest value in this flight
+                        # (Table I's absolute 13 C lay below four of the five logged take-off
+                        # readings); chosen from 4.5/5.0/5.5 on seeds 0-199 (docs/results.md)
+  fwd_velocity: 0.3     # m/s (Table I: 0.2; at 0.2, 8 of 60 tuning seeds ran out of battery)
   run_time: 1.0         # s
   settle_time: 3.0      # s hover after each run: the sensor lags (paper: "stop for 3 sec")
   ao_time: 0.5          # s strafing away from an obstacle
@@ -59,7 +65,7 @@ tree:
                 - Sequence:
                     name: at source?
                     children:
-                      - SignalAbove       # filtered temperature >= stop_threshold
+                      - SignalRisen       # filtered temperature >= its lowest so far + stop_rise
                       - SourceDeclared    # declare, stop and land; the run ends
                 - Sequence:
                     name: avoid

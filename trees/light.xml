@@ -6,8 +6,8 @@
     <sensor type="light" />
     <world type="sim" />
     <scenario arena="[3.6, 2.2]" source="[2.9, 1.1]" start_distance="[1.5, 2.0]" success_radius="0.5" random_obstacles="{count: 2, size: [0.1, 0.2], placement: path, clearance: 0.6, gap: 1.1, wall_gap: 0.3, passage: 0.55}" />
-    <run tick_hz="10" max_time="600" />
-    <parameters stop_threshold="800.0" fwd_velocity="0.1" run_time="1.0" ao_time="2.0" ao_angle="20.0" obst_threshold="0.5" window="10" />
+    <run tick_hz="10" max_time="420" />
+    <parameters stop_rise="250.0" fwd_velocity="0.1" run_time="1.0" ao_time="2.0" ao_angle="20.0" obst_threshold="0.5" window="10" />
   </BtSeekConfig>
   <BehaviorTree ID="light">
     <Sequence name="mission">
@@ -15,7 +15,7 @@
       <Repeat name="keep seeking" num_cycles="-1">
         <ReactiveFallback name="seek loop">
           <ReactiveSequence name="at source?">
-            <SignalAbove stop_threshold="{stop_threshold}" />
+            <SignalRisen stop_rise="{stop_rise}" />
             <SourceDeclared />
           </ReactiveSequence>
           <Sequence name="avoid">
@@ -52,11 +52,12 @@
       <input_port name="fwd_velocity" type="double" default="0.1">forward speed of a run (the strafe speed when avoiding) [m/s]</input_port>
       <input_port name="run_time" type="double" default="1.0">how long one run lasts [s]</input_port>
     </Action>
-    <Condition ID="SignalAbove">
-      <input_port name="stop_threshold" type="double">the filtered signal at which the source is declared [signal units]</input_port>
-    </Condition>
     <Condition ID="SignalImproved">
       <input_port name="margin" type="double" default="0.0">how much the signal must beat the previous value by [signal units]</input_port>
+    </Condition>
+    <Condition ID="SignalRisen">
+      <input_port name="stop_rise" type="double">how far the filtered signal must rise above the baseline to declare the source [signal units]</input_port>
+      <input_port name="baseline" type="std::string" default="minimum">what the rise is measured from: the lowest filtered value so far, or the first</input_port>
     </Condition>
     <Action ID="SourceDeclared">
       <input_port name="land_velocity" type="double" default="0.2">descent speed [m/s]</input_port>

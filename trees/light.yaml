@@ -30,10 +30,12 @@ scenario:               # the paper's light arena: about 8 m^2, 2-3 obstacles in
 
 run:
   tick_hz: 10
-  max_time: 600         # simulated seconds
+  max_time: 420         # simulated seconds; the sim world's battery (6 min airborne) lands it first
 
 parameters:             # Table I (light seeking), shared by every node that takes them
-  stop_threshold: 800.0 # lux, filtered (about 0.2 m from this source)
+  stop_rise: 250.0      # lux the filtered reading must rise above its lowest value in this flight
+                        # (about 0.45 m from this source; chosen on seeds 0-59 from 200/250/300,
+                        # docs/results.md; the logged flights peaked at 234 and 384 lux)
   fwd_velocity: 0.1     # m/s
   run_time: 1.0         # s
   ao_time: 2.0          # s strafing away from an obstacle
@@ -58,7 +60,7 @@ tree:
                 - Sequence:
                     name: at source?
                     children:
-                      - SignalAbove       # filtered intensity >= stop_threshold
+                      - SignalRisen       # filtered light >= its lowest so far + stop_rise
                       - SourceDeclared    # declare, stop and land; the run ends
                 - Sequence:
                     name: avoid

@@ -6,7 +6,7 @@
     <sensor type="heat" />
     <world type="sim" />
     <scenario arena="[3.6, 2.2]" source="[2.9, 1.1]" start_distance="[1.2, 1.8]" success_radius="0.5" random_obstacles="{count: 2, size: [0.1, 0.2], placement: path, clearance: 0.5, gap: 0.7, wall_gap: 0.3, passage: 0.4}" />
-    <run tick_hz="100" max_time="600" />
+    <run tick_hz="100" max_time="420" />
     <parameters stop_threshold="30.0" window="30" fwd_velocity="0.2" run_time="1.0" settle_time="3.0" obst_threshold="0.35" strafe_velocity="0.1" strafe_time="1.0" ao_angle="20.0" ao_time="0.5" tumble_time="0.5" max_angle="180.0" turn_rate="72.0" />
   </BtSeekConfig>
   <BehaviorTree ID="paper-heat">

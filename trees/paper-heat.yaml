@@ -10,7 +10,7 @@
 # checked while a manoeuvre lasts: the decision Selector has memory. Every difference from
 # bt-seek's own trees/heat.yaml is in docs/algorithm.md. The script's 30 degC maximum is kept:
 # no logged flight reached it (the operators ended them by hand), and the simulated fire does not
-# either, so in the simulation this tree runs until max_time (a finding, see docs/algorithm.md).
+# either, so in the simulation this tree flies until the battery runs out (a finding, see docs/algorithm.md).
 version: 1
 name: paper-heat
 description: The authors' heat-seeking flight script as a tree (raw reading vs window mean, blocking manoeuvres).
@@ -28,7 +28,7 @@ scenario:               # the paper's heat arena, as trees/heat.yaml
 
 run:
   tick_hz: 100          # the script decided as soon as a manoeuvre ended; its action log is timed to 10 ms
-  max_time: 600
+  max_time: 420         # the sim world's battery (6 min airborne) lands it first
 
 parameters:             # the script's constants (per-flight differences: trees/paper-flights/)
   stop_threshold: 30.0  # max_temp, degC, on the raw reading

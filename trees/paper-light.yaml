@@ -34,7 +34,7 @@ scenario:               # the paper's light arena, as trees/light.yaml
 
 run:
   tick_hz: 100          # the script decided as soon as a manoeuvre ended; its action log is timed to 10 ms
-  max_time: 600
+  max_time: 420         # the sim world's battery (6 min airborne) lands it first
 
 parameters:             # the script's constants (per-flight differences: trees/paper-flights/)
   stop_threshold: 800.0 # max_intensity, lux, on the raw reading

@@ -53,6 +53,38 @@ class SignalAbove(SeekBehaviour):
         return Status.SUCCESS if value is not None and value >= self.p.stop_threshold else Status.FAILURE
 
 
+class SignalRisen(SeekBehaviour):
+    """Succeed when the filtered signal has risen ``stop_rise`` above a baseline the drone measured itself.
+
+    A rule that holds on any day: an absolute threshold is only right for the air (or the
+    ambient light) of the day it was chosen on. ``baseline: minimum`` (the default) compares with
+    the lowest filtered value seen so far in this run, which is robust to a sensor that leaves
+    the ground warm and cools in the downwash (in four of the five logged heat flights the
+    take-off reading is the highest of the flight); ``baseline: start`` compares with the first
+    filtered value, the reading at take-off.
+    """
+
+    params = (Param("stop_rise", float, None, unit="signal units", min=0.0,
+                    description="how far the filtered signal must rise above the baseline to declare the source"),
+              Param("baseline", str, "minimum", choices=("minimum", "start"),
+                    description="what the rise is measured from: the lowest filtered value so far, or the first"))
+    node_kind = "condition"
+    reads = ("signal_filtered",)
+    description = "filtered signal >= baseline (lowest so far, or first) + stop_rise"
+
+    def on_setup(self) -> None:
+        self._baseline: float | None = None
+
+    def update(self) -> Status:
+        value = self.bb.signal_filtered
+        if value is None:
+            return Status.FAILURE
+        if self._baseline is None or (self.p.baseline == "minimum" and value < self._baseline):
+            self._baseline = value
+        self.feedback_message = f"{value - self._baseline:+.3g} over {self._baseline:.4g}"
+        return Status.SUCCESS if value >= self._baseline + self.p.stop_rise else Status.FAILURE
+
+
 class SignalImproved(SeekBehaviour):
     """Succeed when the filtered signal beats its value at the previous decision.
 

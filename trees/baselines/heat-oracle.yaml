@@ -24,11 +24,11 @@ scenario:               # the paper's heat arena: about 8 m^2, 2-3 obstacles in 
 
 run:
   tick_hz: 10
-  max_time: 600         # simulated seconds
+  max_time: 420         # simulated seconds; the sim world's battery (6 min airborne) lands it first
 
 parameters:             # Table I (heat seeking), shared by every node that takes them
-  stop_threshold: 20.5  # degC, filtered (about 0.4 m from the fire); Table I says 13 C for that day's air, here it is 15 C
-  fwd_velocity: 0.2     # m/s
+  stop_rise: 5.0        # degC above the lowest filtered reading of the flight, as trees/heat.yaml
+  fwd_velocity: 0.3     # m/s, as trees/heat.yaml
   run_time: 1.0         # s
   settle_time: 3.0      # s hover after each run: the sensor lags (paper: "stop for 3 sec")
   ao_time: 0.5          # s strafing away from an obstacle
@@ -49,7 +49,7 @@ tree:
             Selector:
               name: seek loop
               children:
-                - Sequence: {name: 'at source?', children: [SignalAbove, SourceDeclared]}
+                - Sequence: {name: 'at source?', children: [SignalRisen, SourceDeclared]}
                 - Sequence: {name: avoid, memory: true, children: [ObstacleNear, AvoidObstacle]}
                 - Sequence:
                     name: straight there
