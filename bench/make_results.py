@@ -4,9 +4,9 @@
     python bench/make_results.py --episodes 400 --workers 8
 
 Every sweep runs named seeds: the held-out set is 10000 to 10000 + episodes - 1 (no tree or world
-parameter was tuned on them); the tuning set is 0 to episodes - 1 (the declaration thresholds of
-heat.yaml and light.yaml were chosen on seeds 0-59). Sweeps are kept under ``--cache`` (default
-sweeps/results) and an interrupted run resumes. With seed data present (../shared/seed-data)
+parameter was tuned on them), a second held-out set starts at 20000, and the tuning set is 0 to
+episodes - 1 (heat.yaml was tuned on seeds 0-199, light.yaml on 0-59, ble.yaml on 0-49). Sweeps
+are kept under ``--cache`` (default sweeps/results) and an interrupted run resumes. With seed data present (../shared/seed-data)
 the flight and rollout comparisons are added; without it they are left out, and said so.
 """
 
@@ -161,8 +161,9 @@ def main() -> None:
         f"Regenerate with `python bench/make_results.py --episodes {n}` (sweeps cached in `sweeps/results`).",
         f"Every cell below is {n} episodes on named seeds. **Held-out** seeds are {HELD_OUT}-{HELD_OUT + n - 1}: no",
         "tree or world parameter was chosen on them. The **tuning** seeds are "
-        f"{TUNING}-{TUNING + n - 1}; the declaration",
-        "thresholds of `heat.yaml` and `light.yaml` were chosen on seeds 0-59 of them. Success is a declaration within the",
+        f"{TUNING}-{TUNING + n - 1}: `heat.yaml`'s declaration",
+        "threshold was chosen on all of them, `light.yaml`'s on 0-59, `ble.yaml`'s run time and threshold on 0-49.",
+        "The world's parameters were fitted to the flights, never to a tree's success. Success is a declaration within the",
         "success radius with no collision; a false declaration is one outside it. Rates carry Wilson 95 % intervals,",
         "medians a distribution-free 95 % interval, means a bootstrap one. Times are simulated seconds to the",
         "declaration over successful episodes. T* is the shortest collision-free path into the success radius at",

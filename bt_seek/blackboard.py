@@ -17,6 +17,8 @@ PERCEPTION_KEYS: dict[str, str] = {
     "t": "time on the run's clock (s)",
     "signal": "latest raw sensor reading (sensor units), None before the first",
     "signal_filtered": "moving average of the last `window` readings, None before the first",
+    "signal_filtered_min": "the lowest `signal_filtered` so far in this run, None before the first reading",
+    "signal_filtered_first": "the first `signal_filtered` of this run (the take-off reading), None before it",
     "signal_seq": "count of readings so far (increments with each new one)",
     "ranges": "range beams by direction (m), None where out of range",
     "pose": "pose estimate (bt_seek.Pose)",

@@ -30,6 +30,8 @@ class Perception:
         ranges: range beams by direction (m), ``None`` where out of range.
         pose: the robot's own pose estimate.
         flying: whether the robot is airborne at its height.
+        filtered_min: the lowest filtered value so far in the run, ``None`` before the first.
+        filtered_first: the run's first filtered value, ``None`` before it.
     """
 
     t: float
@@ -39,6 +41,8 @@ class Perception:
     ranges: dict[str, float | None]
     pose: Pose
     flying: bool
+    filtered_min: float | None = None
+    filtered_first: float | None = None
 
 
 class Perceiver:
@@ -57,6 +61,8 @@ class Perceiver:
     def __init__(self, window: int, may_drop: bool = False,
                  on_bad: Callable[[float, float], None] | None = None) -> None:
         self.filter = MovingAverage(window)
+        self.lowest: float | None = None  # of the filtered values, each reading counted once: the same
+        self.first: float | None = None   # whether the tree is ticked every tick or only at decisions
         self.last_seq = -1
         self.may_drop = may_drop
         self.on_bad = on_bad
@@ -69,13 +75,18 @@ class Perceiver:
         if sample is not None and sample.seq != self.last_seq:
             self.last_seq = sample.seq
             if math.isfinite(sample.value):
-                self.filter.push(sample.value)
+                f = self.filter.push(sample.value)
+                if self.first is None:
+                    self.first = f
+                if self.lowest is None or f < self.lowest:
+                    self.lowest = f
             elif self.may_drop:
                 self.dropped += 1
                 value = None  # a dropped sample: the tree sees no new reading
             elif self.on_bad is not None:
                 self.on_bad(sample.value, t)
-        return Perception(t, value, self.filter.value, self.last_seq, world.ranges(), world.pose(), world.flying)
+        return Perception(t, value, self.filter.value, self.last_seq, world.ranges(), world.pose(), world.flying,
+                          self.lowest, self.first)
 
 
 class Board:
@@ -86,7 +97,8 @@ class Board:
     per-write bookkeeping (a fifth of a tick otherwise).
     """
 
-    KEYS = ("t", "signal", "signal_filtered", "signal_seq", "ranges", "pose", "flying")
+    KEYS = ("t", "signal", "signal_filtered", "signal_seq", "ranges", "pose", "flying", "signal_filtered_min",
+            "signal_filtered_first")
 
     def __init__(self, namespace: str) -> None:
         self.client = py_trees.blackboard.Client(name="runner", namespace=namespace)
@@ -100,7 +112,7 @@ class Board:
 
     def write(self, p: Perception) -> None:
         """Put ``p`` on the blackboard for the next tick of the tree."""
-        s, (kt, ks, kf, kq, kr, kp, kfly) = self.storage, self._keys
+        s, (kt, ks, kf, kq, kr, kp, kfly, kmin, kfirst) = self.storage, self._keys
         s[kt] = p.t
         s[ks] = p.signal
         s[kf] = p.filtered
@@ -108,6 +120,8 @@ class Board:
         s[kr] = p.ranges
         s[kp] = p.pose
         s[kfly] = p.flying
+        s[kmin] = p.filtered_min
+        s[kfirst] = p.filtered_first
 
     @property
     def signal_prev(self) -> float | None:

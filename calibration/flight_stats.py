@@ -2,9 +2,12 @@
 
 A logged flight is a 5 Hz (heat) or 8.3 Hz (light) series from the start of its log (the
 propellers spin up about 3.6 s before the drone lifts off). A simulated flight is the series of
-readings a shipped tree's run received, from the start of the run, for as long as one of the logged
+readings a run of the shipped tree (trees/heat.yaml, light.yaml) received, flown at the speed the
+logged drone flew (Table I: 0.2 m/s heat, 0.1 m/s light), from the start of the run, for as long as one of the logged
 flights lasted (the k-th simulated flight as long as logged flight k modulo their number). No logged flight declared the source (the operators ended them by
-hand), so the simulated ones do not either: their ``stop_rise`` is set out of reach. On both:
+hand), so the simulated ones do not either: their ``stop_rise`` is set out of reach. (The paper
+trees, flown in the simulation, barely approach the fire, so their rise says more about the
+script than about the world.) On both:
 
 - ``start``: the first reading;
 - ``drop``: the first reading minus the lowest 1 s moving average (the sensor leaves the ground
@@ -141,6 +144,7 @@ def inside(sim: dict[str, list[float]], real: dict[str, list[float]]) -> dict[st
 
 
 LOG_RATE, LIGHT_FLOOR = 5.0, 40.0
+LOGGED_SPEED = {"heat": 0.2, "light": 0.1}  # m/s, Table I, as the logged flights flew
 
 
 def compare(root: Path, kind: str, seeds: range = range(12), overrides: tuple[str, ...] = ()
@@ -150,7 +154,8 @@ def compare(root: Path, kind: str, seeds: range = range(12), overrides: tuple[st
     logs = logged(root, kind)
     real = table(logs, LOG_RATE, keys, log, floor)
     durations = [float(s.t[-1]) for s in logs]  # each simulated flight lasts as long as a logged one
-    flown = simulated(ROOT / "trees" / f"{kind}.yaml", seeds, durations, overrides=("stop_rise=1e9", *overrides))
+    flown = simulated(ROOT / "trees" / f"{kind}.yaml", seeds, durations,
+                      overrides=("stop_rise=1e9", f"fwd_velocity={LOGGED_SPEED[kind]}", *overrides))
     runs = [resample(s, 1.0 / LOG_RATE) for s in flown]
     return inside(table(runs, LOG_RATE, keys, log, floor), real)
 
@@ -229,7 +234,8 @@ def main() -> None:
                                                       r["rmse"])))
         return
     for kind in ("heat", "light"):
-        print(f"{kind}: statistic, simulated median ({args.seeds} runs of trees/{kind}.yaml), logged range")
+        print(f"{kind}: statistic, simulated median ({args.seeds} runs of trees/{kind}.yaml at "
+              f"{LOGGED_SPEED[kind]} m/s), logged range")
         for k, (med, lo, hi, ok) in compare(root, kind, range(args.seeds)).items():
             print(f"  {k:10s} {med:9.3f}   [{lo:.3f}, {hi:.3f}]   {'inside' if ok else 'OUTSIDE'}")
 

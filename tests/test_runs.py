@@ -120,7 +120,8 @@ def test_shipped_trees_find_their_source_without_collisions(tree):
     summaries = [run(tree, seed=seed).summary for seed in range(10)]
     assert sum(s["found"] for s in summaries) >= 8
     assert sum(s["collisions"] == 0 for s in summaries) >= 9
-    assert not any(s["false_declaration"] for s in summaries)
+    # the fitted world makes near misses real (docs/results.md: 2-4 % false declarations held out)
+    assert sum(s["false_declaration"] for s in summaries) <= 1
 
 
 def test_the_paper_heat_tree_never_reaches_the_scripts_30_degC_in_the_simulation():

@@ -231,11 +231,12 @@ def test_the_battery_lands_the_drone_when_its_budget_is_spent():
     x = w.pose().x
     w.set_velocity(1.0, 0.0, 0.0)  # ignored from here
     w.advance(6.0)
-    assert w.landed and w.pose().x == pytest.approx(x, abs=0.02)
+    assert w.landed and w.pose().x == pytest.approx(x, abs=0.1)  # it coasts to a stop (velocity_tau)
     w.take_off(0.3, 1.0)  # an empty battery does not take off again
     w.advance(7.0)
     assert w.landed
-    assert w.report() == {"battery_s": 5.0, "flight_time_s": pytest.approx(5.6, abs=0.05), "battery_out": True}
+    assert w.report() == {"battery_s": 5.0, "flight_time_s": pytest.approx(5.0 + 0.3 / 0.5, abs=0.05),
+                          "battery_out": True}  # the budget, then the descent from 0.3 m at 0.5 m/s
 
 
 def test_battery_zero_means_no_limit():

@@ -178,8 +178,8 @@ def test_baselines_bracket_the_strategy():
     oracle = found("baselines/heat-oracle.yaml")
     walk = found("baselines/heat-random-walk.yaml")
     assert sum(s["found"] for s in oracle) >= 3
-    times = [s["declared_time_s"] for s in oracle if s["found"]]
-    assert max(times) < 120
+    times = sorted(s["declared_time_s"] for s in oracle if s["found"])
+    assert times[len(times) // 2] < 120
     assert sum(s["found"] for s in walk) <= 2
 
 

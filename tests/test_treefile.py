@@ -64,7 +64,10 @@ def test_shipped_trees_load_and_build(path):
     names = [n.name for n in built.root.iterate()]
     assert len(names) == len(set(names))  # stable, unique node names
     types = {type(n).__name__ for n in built.root.iterate()}
-    if path.stem in ("paper-heat", "paper-light"):  # the authors' flight logic
+    if path.stem == "authors-sim":  # the authors' simulator: raw readings compared, their manoeuvres
+        assert {"Run", "PaperTumble", "PaperAvoid", "SourceDeclared", "AnyBeamWithin", "SignalImproved",
+                "ReadingAbove"} <= types
+    elif path.stem in ("paper-heat", "paper-light"):  # the authors' flight logic
         assert {"Run", "PaperTumble", "PaperAvoid", "SourceDeclared", "AnyBeamWithin", "RawAboveMean",
                 "ReadingAbove"} <= types
     else:

@@ -6,9 +6,9 @@
 # Outdoors, over tens of metres: the drone flies faster and runs longer than indoors, and
 # compares the mean RSSI of the advertisements received in the last second, at the end of each
 # 4 s run, with that at the end of the previous one. Shadowing (2 dB over about 3 m) tilts the
-# field more than the path loss does beyond a few metres (0.3-0.6 dB/m at 10-20 m), so a run must
-# outlast the shadowing's correlation length, and a longer moving average only blurs the two
-# ends of a run together. Chosen on tuning seeds 0-49 from 3/4 s runs and -65/-66.5 dBm. The packet
+# field by 0.69 dB/m (sd), as much as the path loss does at 10 m (0.58 dB/m) and twice as much at
+# 20 m, so a run must outlast the shadowing's correlation length, and a longer moving average
+# only blurs the two ends of a run together. Chosen on tuning seeds 0-49 from 3/4 s runs and -65/-66.5 dBm. The packet
 # detection rate (sensor: ble_rate) also gives a gradient, but only beyond about 20 m, where
 # packets start to be lost; near the transmitter it saturates. Format: docs/tree-files.md.
 version: 1

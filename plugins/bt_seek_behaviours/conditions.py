@@ -69,20 +69,18 @@ class SignalRisen(SeekBehaviour):
               Param("baseline", str, "minimum", choices=("minimum", "start"),
                     description="what the rise is measured from: the lowest filtered value so far, or the first"))
     node_kind = "condition"
-    reads = ("signal_filtered",)
+    reads = ("signal_filtered", "signal_filtered_min", "signal_filtered_first")
     description = "filtered signal >= baseline (lowest so far, or first) + stop_rise"
 
-    def on_setup(self) -> None:
-        self._baseline: float | None = None
-
     def update(self) -> Status:
+        # the runner's perception keeps the baseline over every reading, so the rule is the same
+        # whether this node is ticked every tick or only when the tree reaches it
         value = self.bb.signal_filtered
-        if value is None:
+        base = self.bb.signal_filtered_min if self.p.baseline == "minimum" else self.bb.signal_filtered_first
+        if value is None or base is None:
             return Status.FAILURE
-        if self._baseline is None or (self.p.baseline == "minimum" and value < self._baseline):
-            self._baseline = value
-        self.feedback_message = f"{value - self._baseline:+.3g} over {self._baseline:.4g}"
-        return Status.SUCCESS if value >= self._baseline + self.p.stop_rise else Status.FAILURE
+        self.feedback_message = f"{value - base:+.3g} over {base:.4g}"
+        return Status.SUCCESS if value >= base + self.p.stop_rise else Status.FAILURE
 
 
 class SignalImproved(SeekBehaviour):

@@ -222,9 +222,11 @@ class SimWorld(World):
             self._on_schedule()
 
     def landing_reason(self) -> str | None:
+        """``battery`` once the flight-time budget has run out and the drone was put down."""
         return "battery" if self._battery_out else None
 
     def report(self) -> dict[str, Any]:
+        """The battery budget, the flight time spent, and whether it ran out."""
         budget = self.options["battery"]
         return {"battery_s": budget, "flight_time_s": round(self._airborne_ns * 1e-9, 3),
                 "battery_out": self._battery_out}
