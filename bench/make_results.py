@@ -67,7 +67,17 @@ def med(values: list[float], unit: str = "s", digits: int = 0) -> str:
     if not values:
         return "-"
     m, lo, hi = median_ci(values)
-    return f"{m:.{digits}f} ({lo:.{digits}f}-{hi:.{digits}f}) {unit}"
+    return f"{m:.{digits}f} ({lo:.{digits}f}-{hi:.{digits}f}) {unit}".rstrip()
+
+
+def num(x: float, fmt: str = ".1f") -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
+
+
+def success(rows: list[dict]) -> str:
+    k = sum(r["found"] and r["collisions"] in (0, None) for r in rows)
+    lo, hi = wilson(k, len(rows))
+    return f"{k / len(rows):.0%} ({lo:.0%}-{hi:.0%})"
 
 
 def outcome_row(label: str, rows: list[dict]) -> str:
@@ -77,7 +87,7 @@ def outcome_row(label: str, rows: list[dict]) -> str:
     clean = sum(r["collisions"] == 0 for r in rows)
     return (f"| {label} | {pct(len(found), n)} | {pct(s['false_declarations'], n)} | {pct(clean, n)} | "
             f"{s['battery']} / {s['timeouts']} | {med([r['declared_time_s'] for r in found])} | "
-            f"{s['t_over_t_star_median']:.1f} | {s['spl']:.2f} |")
+            f"{num(s['t_over_t_star_median'])} | {num(s['spl'], '.2f')} |")
 
 
 OUTCOME_HEAD = ["| tree | success (95 % CI) | false declarations | collision-free | battery / timeout | "
@@ -155,6 +165,9 @@ def main() -> None:
     ble_v1 = sw.rows("ble", HELD_OUT, overrides=BLE_V1, tag="-v1")
     lengths = {L: sw.rows("heat", HELD_OUT, overrides=[f"sensor.length={L}"], tag=f"-L{L}") for L in (0.3, 0.68)}
 
+    t2_cells = parse_grid(["obst_threshold=" + ",".join(str(k) for k in PAPER_TABLE2)])
+    gaps = [statistics.fmean([r["declared_time_s"] for r in table2 if r["cell"] == c.index and r["found"]])
+            - PAPER_TABLE2[dict(c.settings)["obst_threshold"]] for c in t2_cells]
     L = [
         "# Results: bt-seek beside the paper, like for like",
         "",
@@ -175,6 +188,24 @@ def main() -> None:
         "cools through a 3.8 s lag, an additive plume correlated over 4 s, another day's air each episode, and a",
         "light that flickers and wavers as the fire did. Its statistics lie inside the logged flights' range",
         "(`python -m calibration.flight_stats`, tested in tests/test_calibration.py).",
+        "",
+        "## Findings",
+        "",
+        f"- **bt-seek's trees on held-out seeds:** `heat.yaml` {success(held['heat'])} (second held-out set "
+        f"{success(fresh['heat'])}), `light.yaml` {success(held['light'])}, `ble.yaml` {success(held['ble'])} "
+        f"(second set {success(fresh['ble'])}). Heat sits at the 90 % mark, not clearly above it; BLE is well "
+        "below it (the reason, and the better tree, under BLE below).",
+        f"- **The paper's trees in the fitted world:** `paper-heat.yaml` {success(held['paper-heat'])}: its raw 30 degC "
+        "maximum is never reached, so every episode flies until the battery is spent, and "
+        f"{sum(r['collisions'] > 0 for r in held['paper-heat'])} of {len(held['paper-heat'])} touch an obstacle on "
+        "the way (its manoeuvres are blocking, as the script's were); `paper-light.yaml` "
+        f"{success(held['paper-light'])}. Neither is retuned: they are the authors' scripts.",
+        f"- **The authors' simulator:** the replica's seek times match their 20 saved rollouts (KS test below), "
+        f"but not Table II, which is {min(gaps):.0f}-{max(gaps):.0f} s faster than the replica at every threshold "
+        "it lists.",
+        f"- **The unpinned field:** moving the fire's decay length to either end of the range the flights allow "
+        f"gives `heat.yaml` {success(lengths[0.3])} (L 0.3 m) and {success(lengths[0.68])} (L 0.68 m), against "
+        f"{success(held['heat'])} at the shipped 0.5 m.",
         "",
         "## Every shipped tree on its own scenario, held-out seeds",
         "",
@@ -248,7 +279,9 @@ def main() -> None:
                                                           if r["cell"] == c.index and r["found"]])
              for c in parse_grid(["obst_threshold=" + ",".join(str(k) for k in PAPER_TABLE2)])}
     inside = [thr for thr, (m, lo, hi) in means.items() if lo <= PAPER_TABLE2[thr] <= hi]
-    L += ["", f"The paper's mean lies inside the replica's 95 % interval at "
+    rising = all(a[0] < b[0] for a, b in zip(list(means.values()), list(means.values())[1:]))
+    L += ["", f"The replica's mean seek time {'rises with the threshold, as the paper' if rising else 'does not rise monotonically with the threshold, unlike the paper'}'s "
+          f"does. The paper's mean lies inside the replica's 95 % interval at "
           f"{', '.join(f'{t * 100:.0f} px' for t in inside) or 'no threshold'}. A mean of 10 runs of a distribution this "
           "wide (the rollouts' standard deviation is about 8 s) has a standard error near 2.5 s, so single "
           "cells of Table II cannot separate much; the rollouts saved at the paper's 40 px average "
