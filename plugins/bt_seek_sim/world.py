@@ -36,8 +36,8 @@ from . import ranger
 from . import scenario as scenario_mod
 
 # Flight-time budget. Bitcraze gives the Crazyflie 2.1 "7 minutes" of flight on its stock 250 mAh
-# battery with no deck and a 15 g payload limit; the paper's drone carried a Flow deck v2 (1.6 g),
-# a Multi-ranger (2.3 g) and a sensor deck, and the issue's own figure for three decks is 6-7
+# battery with no deck and a 15 g payload limit. The paper's drone carried a Flow deck v2 (1.6 g),
+# a Multi-ranger (2.3 g) and a sensor deck, and with three decks a Crazyflie flies about 6-7
 # minutes. We take the low end, 6 minutes airborne, so no run counts on flight the drone lacks.
 BATTERY_S = 360.0
 
