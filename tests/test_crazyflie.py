@@ -513,4 +513,9 @@ def test_the_paper_heat_tree_flies_through_the_peer_and_logs_its_decisions(tmp_p
         p.close()
     assert summary["outcome"] == "timeout" and p.peer.take_offs == 1 and not p.peer.crashed
     codes = [line.split(",")[1].strip() for line in (tmp_path / "rec" / "flight" / "action.csv").read_text().splitlines()]
-    assert len(codes) >= 2 and set(codes) <= {"1", "2", "3"}
+    assert len(codes) >= 1 and set(codes) <= {"1", "2", "3"}
+    # the flight log's action.csv has a line per change of action, so back-to-back tumbles (the warm
+    # sensor cooling after take-off makes the script tumble for its first seconds) share one line;
+    # the record's trajectory has every decision
+    decisions = [row["decision"] for row in csv.DictReader((tmp_path / "rec" / "trajectory.csv").open()) if row["decision"]]
+    assert len(decisions) >= 2 and set(decisions) <= {"run", "tumble", "avoid"}
