@@ -27,6 +27,11 @@ sys.path.insert(0, str(ROOT))
 from bt_seek.sweep import parse_grid, run_sweep  # noqa: E402
 from bt_seek.sweep.statistics import cell_stats, mean_ci, median_ci, wilson  # noqa: E402
 
+sys.path.insert(0, str(ROOT / "bench"))
+from authors_sim import PAPER_TABLE2, rollout_times  # noqa: E402
+
+T2_GRID = ["obst_threshold=" + ",".join(str(k) for k in PAPER_TABLE2)]
+
 HELD_OUT, TUNING, FRESH = 10000, 0, 20000
 # every shipped tree, on the scenario in its own file
 TREES = ["heat", "light", "ble", "paper-heat", "paper-light", "authors-sim", "paper-sim",
@@ -41,7 +46,6 @@ FIRST_LOOK = {
             "56 out of battery"),
 }
 BLE_V1 = ["run_time=2", "window=4", "stop_threshold=-63"]  # ble.yaml before this work, as overrides
-PAPER_TABLE2 = {0.2: 6.54, 0.4: 11.10, 0.8: 13.74, 1.0: 22.88}  # s, "average seek time for 10 runs"
 NEAR_M = 0.5  # "first within": the success radius of the heat and light scenarios
 
 
@@ -160,12 +164,11 @@ def main() -> None:
     held = {t: sw.rows(t, HELD_OUT) for t in TREES}
     fresh = {t: sw.rows(t, FRESH) for t in FIRST_LOOK}
     tuned = {t: sw.rows(t, TUNING) for t in TUNED}
-    table2 = sw.rows("authors-sim", HELD_OUT, grid=["obst_threshold=" + ",".join(str(k) for k in PAPER_TABLE2)],
-                     tag="-table2")
+    table2 = sw.rows("authors-sim", HELD_OUT, grid=T2_GRID, tag="-table2")
     ble_v1 = sw.rows("ble", HELD_OUT, overrides=BLE_V1, tag="-v1")
     lengths = {L: sw.rows("heat", HELD_OUT, overrides=[f"sensor.length={L}"], tag=f"-L{L}") for L in (0.3, 0.68)}
 
-    t2_cells = parse_grid(["obst_threshold=" + ",".join(str(k) for k in PAPER_TABLE2)])
+    t2_cells = parse_grid(T2_GRID)
     gaps = [statistics.fmean([r["declared_time_s"] for r in table2 if r["cell"] == c.index and r["found"]])
             - PAPER_TABLE2[dict(c.settings)["obst_threshold"]] for c in t2_cells]
     L = [
@@ -248,7 +251,7 @@ def main() -> None:
     if root is not None:
         from scipy.stats import ks_2samp
 
-        theirs = [float(np.load(f)["rollout_t"][-1]) for f in sorted((root / "light_simulation").glob("*.npz"))]
+        theirs = list(rollout_times(root))
         ks = ks_2samp(rep_times, theirs)
         m1, m2 = mean_ci(rep_times), mean_ci(theirs)
         L += ["| seek time | their 20 rollouts | replica, held-out seeds |", "|---|---|---|",
@@ -268,7 +271,7 @@ def main() -> None:
           "column is the same setting on the held-out seeds.", "",
           "| obst_threshold | paper: mean of 10 | replica: mean (95 % CI) | median (95 % CI) | declared |",
           "|---|---|---|---|---|"]
-    for cell in parse_grid(["obst_threshold=" + ",".join(str(k) for k in PAPER_TABLE2)]):
+    for cell in t2_cells:
         thr = dict(cell.settings)["obst_threshold"]
         rows = [r for r in table2 if r["cell"] == cell.index]
         times = [r["declared_time_s"] for r in rows if r["found"]]
@@ -277,7 +280,7 @@ def main() -> None:
                  f"{med(times, digits=1)} | {pct(len(times), len(rows))} |")
     means = {dict(c.settings)["obst_threshold"]: mean_ci([r["declared_time_s"] for r in table2
                                                           if r["cell"] == c.index and r["found"]])
-             for c in parse_grid(["obst_threshold=" + ",".join(str(k) for k in PAPER_TABLE2)])}
+             for c in t2_cells}
     inside = [thr for thr, (m, lo, hi) in means.items() if lo <= PAPER_TABLE2[thr] <= hi]
     rising = all(a[0] < b[0] for a, b in zip(list(means.values()), list(means.values())[1:]))
     L += ["", f"The replica's mean seek time {'rises with the threshold, as the paper' if rising else 'does not rise monotonically with the threshold, unlike the paper'}'s "
