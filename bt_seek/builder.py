@@ -15,12 +15,20 @@ from typing import Any
 import py_trees
 
 from .errors import BtSeekError, Diagnostics
-from .nodes import ALIASES, CONTROL_NODES
+from .nodes import ALIASES, CONTROL_NODES, MAX_TREE_NODES
 from .params import Param
 from .registry import Registry
 from .section import Section
 from .treefile import CORE_PARAMS, TreeFile
-from .yamlfile import LocatedList
+from .yamlfile import MAX_DEPTH, LocatedList
+
+
+class _TooBig(Exception):
+    """A bound on the built tree was hit: the build stops (not one problem among others to collect)."""
+
+    def __init__(self, error: BtSeekError) -> None:
+        super().__init__(str(error))
+        self.error = error
 
 @dataclass
 class BuiltTree:
@@ -48,6 +56,7 @@ class _TreeBuilder:
         self.counts: dict[str, int] = {}
         self.behaviour_params: dict[str, Param] = {p.name: p for p in CORE_PARAMS}
         self.leaves: list[tuple[type, str, tuple[int | None, int | None]]] = []  # (class, name, where)
+        self.built = 0  # nodes built so far (a YAML alias repeats its nodes)
 
     def shared(self, param: Param) -> tuple[bool, Any]:
         """A value for ``param`` from --set or the parameters block, if either has one."""
@@ -127,6 +136,11 @@ class _TreeBuilder:
             raise BtSeekError(f"a node is a node type, or a mapping with one key, the node type (found: {found})",
                               file=self.file, line=getattr(spec, "line", line), column=getattr(spec, "col", col))
         loc = (line, col)
+        self.built += 1
+        if self.built > MAX_TREE_NODES:
+            raise _TooBig(self.err(f"the tree has more than {MAX_TREE_NODES} nodes; refusing", loc))
+        if depth > MAX_DEPTH:
+            raise _TooBig(self.err(f"the tree nests more than {MAX_DEPTH} deep; refusing", loc))
         kind = ALIASES.get(kind, kind)
         if kind in CONTROL_NODES:
             return self.control(kind, body, loc, depth)
@@ -260,4 +274,7 @@ def build_tree(tf: TreeFile, registry: Registry) -> BuiltTree:
     (``bt-seek validate``) gets every problem while the build goes on (invalid nodes become
     placeholders).
     """
-    return _TreeBuilder(tf, registry, tf.diagnostics).build()
+    try:
+        return _TreeBuilder(tf, registry, tf.diagnostics).build()
+    except _TooBig as big:
+        raise big.error from None

@@ -19,6 +19,7 @@ from .errors import BtSeekError
 from .nodes import ALIASES, CONTROL_NODES
 from .params import Param
 from .registry import Registry
+from .yamlfile import load_value
 from .xmlfile import BTCPP_BUILTINS, BTSEEK_PARALLEL, BTSEEK_TO_BTCPP, CONFIG_TAG
 
 TOP_ORDER = ("version", "name", "description", "sensor", "world", "scenario", "run", "parameters", "tree")
@@ -114,8 +115,8 @@ def _attr(value: Any) -> str:
         return str(value)
     if isinstance(value, str):
         try:
-            same = yaml.safe_load(value) == value
-        except yaml.YAMLError:
+            same = load_value(value, "a value") == value
+        except BtSeekError:
             same = False
         return value if same and value.strip() == value and value else yaml.safe_dump(value).split("\n")[0]
     return yaml.safe_dump(value, default_flow_style=True, width=math.inf, sort_keys=False).strip()

@@ -98,3 +98,6 @@ CONTROL_NODES: dict[str, ControlNode] = {n.type: n for n in [
 ]}
 #: BehaviorTree.CPP names accepted for the same nodes.
 ALIASES = {"Fallback": "Selector"}
+
+#: A tree is built with at most this many nodes (in XML, after SubTrees are instantiated; in YAML, after aliases).
+MAX_TREE_NODES = 5_000

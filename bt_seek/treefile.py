@@ -11,13 +11,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from .section import FROM_CLI, Section, to_section
 from .errors import BtSeekError, Diagnostics
 from .params import Param
 from .registry import Registry
-from .yamlfile import load_yaml, read_text
+from .yamlfile import load_value, load_yaml, read_text
 
 TOP_KEYS = ("version", "name", "description", "sensor", "world", "scenario", "run", "parameters", "tree")
 FORMAT_VERSION = 1
@@ -105,10 +103,7 @@ def parse_override(text: str) -> tuple[str, Any]:
     key = key.strip()
     if not key:
         raise BtSeekError(f"--set {text!r}: the key is empty")
-    try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
-    except yaml.YAMLError:
-        value = raw
+    value = load_value(raw, f"--set {key}")
     if isinstance(value, str):  # YAML 1.1 reads 1e6 as text; a person means the number
         try:
             value = int(value) if value.strip().lstrip("+-").isdigit() else float(value)

@@ -30,7 +30,10 @@ def validate_file(path: str | Path, reg: Registry) -> list[BtSeekError]:
             sensor = make_sensor(tf, reg)
         except BtSeekError as exc:
             diag.report(exc.located(tf.path, tf.sensor.line, tf.sensor.col))
-    build_tree(tf, reg)
+    try:
+        build_tree(tf, reg)
+    except BtSeekError as exc:  # a bound on the built tree: the build stopped there
+        return [*diag.problems, exc.located(str(path))]
     try:
         if sensor is not None and tf.world.name:
             make_world(tf, reg, sensor).close()

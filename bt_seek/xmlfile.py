@@ -19,18 +19,22 @@ from typing import Any
 
 import defusedxml
 import defusedxml.sax
-import yaml
 
 from .section import Section, to_section
 from .errors import BtSeekError, Diagnostics
-from .nodes import ALIASES, CONTROL_NODES
+from .nodes import ALIASES, CONTROL_NODES, MAX_TREE_NODES
 from .params import Param
 from .registry import Registry
-from .yamlfile import MAX_BYTES, LocatedList, read_text
+from .yamlfile import MAX_BYTES, LocatedList, load_value, read_text
 
+#: Elements nest at most this deep, counted through SubTree instances (the tree as built, not as written).
 MAX_DEPTH = 100
+#: At most this many elements in one XML file, as parsed.
 MAX_ELEMENTS = 50_000
+#: Includes nest at most this deep.
 MAX_INCLUDE_DEPTH = 16
+#: At most this many files are read through <include> for one tree file (each is read once).
+MAX_INCLUDE_FILES = 64
 CONFIG_TAG = "BtSeekConfig"
 CONFIG_SECTIONS = ("sensor", "world", "scenario", "run", "parameters")
 
@@ -139,12 +143,12 @@ def looks_like_xml(path: str | Path, text: str) -> bool:
 
 # -- XML -> document ------------------------------------------------------------------------------
 
-def _flow(value: str) -> Any:
-    """An attribute of the configuration, read as YAML (plain data only)."""
+def _flow(value: str, what: str, file: str, el: XElement) -> Any:
+    """An attribute of the configuration, read as YAML (plain data only, bounded like a file)."""
     try:
-        return yaml.safe_load(value) if value.strip() else ""
-    except yaml.YAMLError:
-        return value
+        return load_value(value, what)
+    except BtSeekError as exc:
+        raise exc.located(file, el.line, el.col) from None
 
 
 def _typed(raw: str, param: Param | None, where: str, el: XElement, file: str) -> Any:
@@ -184,6 +188,8 @@ class _XmlReader:
         self.parameters: dict[str, Any] = {}
         self.referenced: set[str] = set()  # parameters read through {key} port references
         self.diag = diagnostics
+        self.loaded: set[Path] = set()  # files already read (an include of one of them adds nothing)
+        self.built = 0  # nodes instantiated so far, SubTree instances included
 
     # -- files and includes ---------------------------------------------------------------------
     def load(self, path: Path, chain: tuple[Path, ...]) -> XElement:
@@ -193,6 +199,9 @@ class _XmlReader:
             raise BtSeekError(f"<include> cycle: {cycle}", file=str(path))
         if len(chain) > MAX_INCLUDE_DEPTH:
             raise BtSeekError(f"<include> nested more than {MAX_INCLUDE_DEPTH} deep", file=str(path))
+        if len(self.loaded) >= MAX_INCLUDE_FILES:
+            raise BtSeekError(f"more than {MAX_INCLUDE_FILES} files through <include>; refusing", file=str(path))
+        self.loaded.add(resolved)
         root = parse_xml(read_text(path), str(path))
         if root.tag != "root":
             raise BtSeekError(f"the root element must be <root>, not <{root.tag}>", file=str(path), line=root.line,
@@ -212,7 +221,9 @@ class _XmlReader:
                 if not target.exists():
                     raise BtSeekError(f"<include> file not found: {el.attrs['path']}", file=str(path), line=el.line,
                                       column=el.col)
-                self.load(target, (*chain, resolved))
+                again = target.resolve()
+                if again not in self.loaded or again in (*chain, resolved):  # each file is read once (a cycle fails)
+                    self.load(target, (*chain, resolved))
             elif el.tag == "BehaviorTree":
                 tid = el.attrs.get("ID")
                 if not tid:
@@ -238,7 +249,7 @@ class _XmlReader:
             cfg = configs[0]
             for key in ("name", "description", "version"):
                 if key in cfg.attrs:
-                    data[key] = _flow(cfg.attrs[key]) if key == "version" else cfg.attrs[key]
+                    data[key] = _flow(cfg.attrs[key], key, self.file, cfg) if key == "version" else cfg.attrs[key]
                     lines[key], cols[key] = cfg.line, cfg.col
             for el in cfg.children:
                 if el.tag not in CONFIG_SECTIONS:
@@ -246,7 +257,7 @@ class _XmlReader:
                                       column=el.col, choices=CONFIG_SECTIONS, wrong=el.tag)
                 if el.tag in data:
                     raise BtSeekError(f"<{el.tag}> appears twice", file=self.file, line=el.line, column=el.col)
-                values = {k: to_section(_flow(v), self.file, el.line, f"{el.tag}.{k}") for k, v in el.attrs.items()}
+                values = {k: to_section(_flow(v, f"<{el.tag} {k}>", self.file, el), self.file, el.line, f"{el.tag}.{k}") for k, v in el.attrs.items()}
                 data[el.tag] = Section(values, file=self.file, line=el.line, key_lines={k: el.line for k in values},
                                        key_cols={k: el.col for k in values}, where=el.tag, col=el.col)
                 lines[el.tag], cols[el.tag] = el.line, el.col
@@ -268,12 +279,13 @@ class _XmlReader:
         doc.referenced_parameters = set(self.referenced)  # type: ignore[attr-defined]
         return doc
 
-    def tree_root(self, bt: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str) -> Any:
+    def tree_root(self, bt: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str,
+                  depth: int = 0) -> Any:
         kids = bt.children
         if len(kids) != 1:
             raise BtSeekError(f"<BehaviorTree ID=\"{bt.attrs.get('ID')}\"> must have exactly one child, "
                               f"not {len(kids)}", file=file, line=bt.line, column=bt.col)
-        return self.node(kids[0], file, remap, stack, prefix, 0)
+        return self.node(kids[0], file, remap, stack, prefix, depth)
 
     def resolve(self, raw: str, remap: dict[str, Any], el: XElement, file: str) -> Any:
         """A ``{key}`` port reference through the SubTree remapping, then the parameters block."""
@@ -312,8 +324,15 @@ class _XmlReader:
     def node(self, el: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str,
              depth: int) -> Section:
         """One element as the mapping a YAML tree file would hold: ``{kind: {settings, children}}``."""
+        if depth > MAX_DEPTH:
+            raise BtSeekError(f"the tree nests more than {MAX_DEPTH} deep through its SubTrees; refusing", file=file,
+                              line=el.line, column=el.col)
         if el.tag == "SubTree":
             return self.subtree(el, file, remap, stack, prefix, depth)
+        self.built += 1
+        if self.built > MAX_TREE_NODES:
+            raise BtSeekError(f"the tree has more than {MAX_TREE_NODES} nodes once its SubTrees are instantiated; "
+                              "refusing", file=file, line=el.line, column=el.col)
         attrs = dict(el.attrs)
         tag, kind, fixed, renames = self._identify(el, attrs, file)
         declared = self.params_of(kind)
@@ -448,7 +467,7 @@ class _XmlReader:
                 inner[key] = value
         name = el.attrs.get("name", tid)
         bt, bt_file = self.trees[tid]
-        return self.tree_root(bt, bt_file, inner, (*stack, tid), f"{prefix}{name}/")
+        return self.tree_root(bt, bt_file, inner, (*stack, tid), f"{prefix}{name}/", depth + 1)
 
 
 def read_xml_document(path: str | Path, registry: Registry | None = None,

@@ -16,9 +16,14 @@ import yaml
 from .section import Section
 from .errors import BtSeekError
 
+#: A tree, scenario or parameters file is at most this many bytes.
 MAX_BYTES = 1 << 20
+#: Mappings and lists nest at most this deep.
 MAX_DEPTH = 100
+#: At most this many YAML nodes in a document, counted after aliases are expanded (a billion laughs stops here).
 MAX_NODES = 50_000
+#: A ``--set`` value or an XML configuration attribute is at most this many characters.
+MAX_VALUE_CHARS = 64 * 1024
 _PLAIN_TAGS = {"tag:yaml.org,2002:map", "tag:yaml.org,2002:seq"}
 
 
@@ -73,8 +78,43 @@ def load_yaml(text: str, file: str) -> Any:
             loader.dispose()
 
 
+def load_value(text: str, what: str) -> Any:
+    """A short YAML value (a ``--set`` value, an XML configuration attribute) as plain data.
+
+    The same bounds as a file (size, depth, nodes after aliases) apply; text that is not valid YAML
+    stays text. ``what`` names the value in errors (``--set fwd_velocity``)."""
+    if len(text) > MAX_VALUE_CHARS:
+        raise BtSeekError(f"{what}: the value is {len(text)} characters; values are limited to {MAX_VALUE_CHARS}")
+    if not text.strip():
+        return ""
+    loader = None
+    try:
+        loader = yaml.SafeLoader(text)
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        return _plain(_Builder(loader, None).build(node, 0, ""))
+    except yaml.YAMLError:
+        return text
+    except RecursionError:
+        raise BtSeekError(f"{what}: nested too deep; refusing") from None
+    except BtSeekError as exc:
+        raise BtSeekError(f"{what}: {exc.message}") from None
+    finally:
+        if loader is not None:
+            loader.dispose()
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, Section):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    return value
+
+
 class _Builder:
-    def __init__(self, loader: yaml.SafeLoader, file: str) -> None:
+    def __init__(self, loader: yaml.SafeLoader, file: str | None) -> None:
         self.loader = loader
         self.file = file
         self.count = 0
@@ -91,22 +131,29 @@ class _Builder:
             raise BtSeekError(f"unsupported YAML tag {node.tag!r} (tree files hold plain data only)",
                               file=self.file, line=line)
         if isinstance(node, yaml.MappingNode):
-            self.loader.flatten_mapping(node)  # merge keys (<<)
+            own = sum(1 for k, _ in node.value if k.tag != "tag:yaml.org,2002:merge")
+            self.loader.flatten_mapping(node)  # merge keys (<<): the merged pairs come first
+            merged = len(node.value) - own
             data: dict[str, Any] = {}
             lines: dict[str, int] = {}
             cols: dict[str, int] = {}
-            for key_node, value_node in node.value:
+            from_merge: set[str] = set()
+            for index, (key_node, value_node) in enumerate(node.value):
                 key = self._scalar(key_node)
                 kline = key_node.start_mark.line + 1
                 if not isinstance(key, str):
                     raise BtSeekError(f"keys must be text, not {key!r}", file=self.file, line=kline)
-                if key in data:
+                if key in data and key not in from_merge:
                     raise BtSeekError(f"duplicate key '{key}' (first on line {lines[key]})", file=self.file,
                                       line=kline)
                 path = f"{where}.{key}" if where else key
                 data[key] = self.build(value_node, depth + 1, path)
                 lines[key] = kline
                 cols[key] = key_node.start_mark.column + 1
+                if index < merged:
+                    from_merge.add(key)  # a later merged pair or the mapping's own key may override it
+                else:
+                    from_merge.discard(key)
             return Section(data, file=self.file, line=line, key_lines=lines, where=where, key_cols=cols,
                            col=node.start_mark.column + 1)
         if isinstance(node, yaml.SequenceNode):
