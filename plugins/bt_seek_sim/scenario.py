@@ -9,7 +9,6 @@ per seed, each reproducible.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -83,6 +82,19 @@ class Scenario:
         }
 
 
+#: The arena is at most this long on each side (m): the paper's was 4 m, a lab hall 30 m.
+MAX_ARENA_M = 100.0
+#: At most this many obstacles, given and generated together.
+MAX_OBSTACLES = 1000
+#: Random obstacles are at least this large (their ``size``, m).
+MIN_OBSTACLE_SIZE_M = 0.01
+#: Laying out random obstacles stops after this much work (a unit is one placement attempt, a route
+#: check costs its grid's share), summed over every layout tried: a few seconds at most, and the same
+#: inputs always stop at the same point. The shipped clutter-15 scenario needs about 46 000 at worst.
+MAX_LAYOUT_WORK = 150_000
+#: The route check (``passage``) uses 5 cm cells, coarser in a large arena so the grid has at most this many.
+MAX_ROUTE_CELLS = 40_000
+
 SCENARIO_KEYS = ("arena", "source", "start", "start_yaw", "start_distance", "success_radius", "ceiling",
                  "obstacles", "random_obstacles")
 SUCCESS_RADIUS = Param("success_radius", float, 0.5, unit="m", min=0.0,
@@ -131,6 +143,8 @@ def parse(section: Section, seed: int, drone_radius: float) -> Scenario:
     """Check a tree file's ``scenario:`` section and make the episode for ``seed``."""
     section.check_keys(SCENARIO_KEYS)
     width, height = _point(section, "arena") if "arena" in section else (4.0, 4.0)
+    if width > MAX_ARENA_M or height > MAX_ARENA_M:
+        raise section.error(f"arena {width} x {height} m is larger than {MAX_ARENA_M:g} m on a side", "arena")
     if width <= 4 * drone_radius or height <= 4 * drone_radius:
         raise section.error(f"arena {width} x {height} m is too small for the drone", "arena")
 
@@ -149,6 +163,8 @@ def parse(section: Section, seed: int, drone_radius: float) -> Scenario:
     given = section.get("obstacles") or []
     if not isinstance(given, list):
         raise section.error("'obstacles' must be a list of {disc: [x, y, r]} or {box: [x, y, w, h]}", "obstacles")
+    if len(given) > MAX_OBSTACLES:
+        raise section.error(f"{len(given)} obstacles; at most {MAX_OBSTACLES}", "obstacles")
     for i, item in enumerate(given):
         line = given.item_lines[i] if hasattr(given, "item_lines") else section.line_of("obstacles")
         if not isinstance(item, Section) or len(item) != 1 or next(iter(item)) not in ("disc", "box"):
@@ -183,18 +199,28 @@ def parse(section: Section, seed: int, drone_radius: float) -> Scenario:
         opts = spec.read((*RANDOM_PARAMS,), strict=False)
         spec.check_keys([p.name for p in RANDOM_PARAMS] + ["size"])
         size = _range(spec, "size") if "size" in spec else (0.1, 0.3)
+        if size[0] < MIN_OBSTACLE_SIZE_M:
+            raise spec.error(f"'random_obstacles.size' must be at least {MIN_OBSTACLE_SIZE_M} m", "size")
         if opts["cover"] is not None:  # mean disc area pi E[r^2] for r uniform in size
             lo, hi = size
             mean_area = math.pi * (lo * lo + lo * hi + hi * hi) / 3 * (1 if opts["shape"] == "disc" else 4 / math.pi)
             opts["count"] = max(0, round(opts["cover"] * width * height / mean_area))
+        if opts["count"] + len(obstacles) > MAX_OBSTACLES:
+            raise spec.error(f"{opts['count']} random obstacles{' (from cover)' if opts['cover'] is not None else ''}"
+                             f" and {len(obstacles)} given; at most {MAX_OBSTACLES} in all: use fewer or larger ones",
+                             "cover" if opts["cover"] is not None else "count")
+        budget = [MAX_LAYOUT_WORK]
+        laid_out = False
         for _layout in range(200):
-            extra = _generate(rng, opts, size, width, height, source, start, obstacles)
-            if extra is None:
-                continue
-            scenario.obstacles = obstacles + extra
-            if opts["passage"] is None or has_route(scenario, opts["passage"]):
+            extra = _generate(rng, opts, size, width, height, source, start, obstacles, budget)
+            if extra is not None:
+                scenario.obstacles = obstacles + extra
+                if opts["passage"] is None or has_route(scenario, opts["passage"], budget=budget):
+                    laid_out = True
+                    break
+            if budget[0] <= 0:
                 break
-        else:
+        if not laid_out:
             raise section.error("could not lay out the random obstacles with these keep-outs, gaps and passage; "
                                 "use fewer or smaller ones", "random_obstacles")
 
@@ -218,12 +244,17 @@ def _random_start(rng: np.random.Generator, width: float, height: float, source:
 
 def _generate(rng: np.random.Generator, opts: dict, size: tuple[float, float], width: float, height: float,
               source: tuple[float, float], start: tuple[float, float],
-              existing: list[Obstacle]) -> list[Obstacle] | None:
-    """One greedy layout of the random obstacles, or None when one could not be placed."""
+              existing: list[Obstacle], budget: list[int]) -> list[Obstacle] | None:
+    """One greedy layout of the random obstacles, or None when one could not be placed (or the work
+    ``budget[0]`` ran out: it is decreased by the checks made)."""
     out: list[Obstacle] = []
     keep_out = opts["clearance"]
+    placed = _Placed(existing, size[1], opts["gap"])
     for _ in range(opts["count"]):
         for attempt in range(400):
+            budget[0] -= 1  # a unit: one placement attempt
+            if budget[0] <= 0:
+                return None
             r = rng.uniform(*size)
             # "path": near the start-source segment; after 200 misses, anywhere
             if opts["placement"] == "path" and attempt < 200:
@@ -241,35 +272,50 @@ def _generate(rng: np.random.Generator, opts: dict, size: tuple[float, float], w
                 continue
             if cand.clearance(*source) < keep_out or cand.clearance(*start) < keep_out:
                 continue
-            if any(_gap(cand, o) < opts["gap"] for o in existing + out):
+            if placed.too_close(cand, opts["gap"]):
                 continue
             out.append(cand)
+            placed.add(cand)
             break
         else:
             return None
     return out
 
 
-def has_route(sc: Scenario, clearance: float, cell: float = 0.05) -> bool:
+def has_route(sc: Scenario, clearance: float, cell: float = 0.05, budget: list[int] | None = None) -> bool:
     """Whether the start and the source are joined by free space at least ``clearance`` from everything.
 
-    A flood fill over a grid of ``cell``-sized squares. Within ``clearance`` of the start and
-    of the source the route only needs room for the drone (a start near a wall must not count
-    as enclosed).
+    A flood fill over a grid of ``cell``-sized squares (coarser where the arena would need more
+    than :data:`MAX_ROUTE_CELLS`). Within ``clearance`` of the start and of the source the route
+    only needs room for the drone (a start near a wall must not count as enclosed). The grid's
+    cost is taken from ``budget[0]`` when given.
     """
+    cell = max(cell, math.sqrt(sc.width * sc.height / MAX_ROUTE_CELLS))
     nx, ny = max(2, int(sc.width / cell)), max(2, int(sc.height / cell))
+    if budget is not None:
+        budget[0] -= nx * ny // 400 + len(sc.obstacles) // 4
     xs = (np.arange(nx) + 0.5) * sc.width / nx
     ys = (np.arange(ny) + 0.5) * sc.height / ny
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     clear = np.minimum.reduce([gx, gy, sc.width - gx, sc.height - gy])
+    # an obstacle changes which cells are free only within reach (its size plus the larger threshold)
+    reach = max(clearance, 2 * cell) + 2 * max(sc.width / nx, sc.height / ny)
     for o in sc.obstacles:
+        half_x, half_y = (o.r, o.r) if isinstance(o, Disc) else (o.w / 2, o.h / 2)
+        i0 = max(0, int((o.x - half_x - reach) / sc.width * nx))
+        i1 = min(nx, int((o.x + half_x + reach) / sc.width * nx) + 2)
+        j0 = max(0, int((o.y - half_y - reach) / sc.height * ny))
+        j1 = min(ny, int((o.y + half_y + reach) / sc.height * ny) + 2)
+        if i0 >= i1 or j0 >= j1:
+            continue
+        wx, wy = gx[i0:i1, j0:j1], gy[i0:i1, j0:j1]
         if isinstance(o, Disc):
-            c = np.hypot(gx - o.x, gy - o.y) - o.r
+            c = np.hypot(wx - o.x, wy - o.y) - o.r
         else:
-            dx = np.maximum(np.abs(gx - o.x) - o.w / 2, 0.0)
-            dy = np.maximum(np.abs(gy - o.y) - o.h / 2, 0.0)
+            dx = np.maximum(np.abs(wx - o.x) - o.w / 2, 0.0)
+            dy = np.maximum(np.abs(wy - o.y) - o.h / 2, 0.0)
             c = np.hypot(dx, dy)
-        clear = np.minimum(clear, c)
+        np.minimum(clear[i0:i1, j0:j1], c, out=clear[i0:i1, j0:j1])
     near = np.minimum(np.hypot(gx - sc.start[0], gy - sc.start[1]), np.hypot(gx - sc.source[0], gy - sc.source[1]))
     free = (clear >= clearance) | ((near <= clearance) & (clear >= 2 * cell))
 
@@ -278,18 +324,61 @@ def has_route(sc: Scenario, clearance: float, cell: float = 0.05) -> bool:
 
     start, goal = cell_of(sc.start), cell_of(sc.source)
     free[start] = free[goal] = True
+    # grow the region reachable from the start one cell at a time (4-neighbours), whole grid at once
     seen = np.zeros_like(free)
     seen[start] = True
-    todo = deque([start])
-    while todo:
-        i, j = todo.popleft()
-        if (i, j) == goal:
+    while not seen[goal]:
+        grown = seen.copy()
+        grown[1:, :] |= seen[:-1, :]
+        grown[:-1, :] |= seen[1:, :]
+        grown[:, 1:] |= seen[:, :-1]
+        grown[:, :-1] |= seen[:, 1:]
+        grown &= free
+        if np.array_equal(grown, seen):
+            return False
+        seen = grown
+    return True
+
+
+class _Placed:
+    """The obstacles placed so far, binned on a grid so that a candidate is checked only against its
+    neighbours: the same decisions as checking :func:`_gap` against every one (a pair closer than
+    ``gap`` always lies in neighbouring bins), in time that does not grow with the count."""
+
+    def __init__(self, existing: list[Obstacle], size_hi: float, gap: float) -> None:
+        self.r_max = size_hi * math.sqrt(2)  # the largest a random disc or box can be (its circumradius)
+        # two obstacles of at most r_max clash only when their centres are closer than this: neighbouring bins
+        self.bin = (2 * self.r_max + gap) * (1 + 1e-9) + 1e-9
+        self.bins: dict[tuple[int, int], list[Obstacle]] = {}
+        self.large: list[Obstacle] = []  # given obstacles bigger than any random one: always checked
+        self.n = 0
+        for o in existing:
+            self.add(o)
+
+    def _key(self, x: float, y: float) -> tuple[int, int]:
+        return int(math.floor(x / self.bin)), int(math.floor(y / self.bin))
+
+    def add(self, o: Obstacle) -> None:
+        self.n += 1
+        if _radius(o) > self.r_max:
+            self.large.append(o)
+            return
+        self.bins.setdefault(self._key(o.x, o.y), []).append(o)
+
+    def too_close(self, cand: Obstacle, gap: float) -> bool:
+        if any(_gap(cand, o) < gap for o in self.large):
             return True
-        for a, b in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
-            if 0 <= a < nx and 0 <= b < ny and free[a, b] and not seen[a, b]:
-                seen[a, b] = True
-                todo.append((a, b))
-    return False
+        i, j = self._key(cand.x, cand.y)
+        for a in (i - 1, i, i + 1):
+            for b in (j - 1, j, j + 1):
+                for o in self.bins.get((a, b), ()):
+                    if _gap(cand, o) < gap:
+                        return True
+        return False
+
+
+def _radius(o: Obstacle) -> float:
+    return o.r if isinstance(o, Disc) else math.hypot(o.w, o.h) / 2
 
 
 def _gap(a: Obstacle, b: Obstacle) -> float:
