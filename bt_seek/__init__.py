@@ -59,10 +59,10 @@ def __getattr__(name: str):  # the runner pulls in more; load it on first use
         from . import runner
 
         return getattr(runner, name)
-    if name == "write_atomic":
-        from .run_folder import write_atomic
+    if name in ("write_atomic", "check_writable", "trajectory_rows"):
+        from . import run_folder
 
-        return write_atomic
+        return getattr(run_folder, name)
     if name == "load_tree_file":
         from .treefile import load_tree_file
 
@@ -75,6 +75,6 @@ __all__ = [
     "Diagnostics", "FieldModel", "FlightState", "GroundTruth", "LogBinding", "Observer", "Param", "Pose",
     "Perception", "Probe", "RunContext", "RunStart", "Runner", "RunResult", "Section", "SeekBehaviour", "Sensor",
     "SensorReport", "SignalSample", "SimClock", "Status", "TickView", "WallClock", "World", "WorldFault",
-    "WorldReport", "binding_for", "check_sensor", "check_world", "load_tree_file", "make_sensor", "make_world",
-    "stream", "write_atomic",
+    "WorldReport", "binding_for", "check_sensor", "check_writable", "check_world", "load_tree_file", "make_sensor", "make_world",
+    "stream", "trajectory_rows", "write_atomic",
 ]

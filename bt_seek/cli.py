@@ -21,6 +21,7 @@ EXIT_USAGE = 2
 EXIT_FAULT = 3  # a world stopped the run for safety (link lost, low battery, ...)
 EXIT_INTERRUPTED = 130
 EXIT_BUG = 1  # an exception bt-seek or a plugin did not expect
+EXIT_PIPE = 141  # standard output was closed by the reader (| head): 128 + SIGPIPE, as a shell reports it
 
 
 class _Flags:
@@ -44,12 +45,16 @@ def _one_line(text: str) -> str:
 def exit_status(exc: BaseException) -> int:
     """The exit status for an exception that ends a command: the CLI's whole error policy in one place.
 
-    2: a mistake in the input (a :class:`BtSeekError`, a usage error); 3: a world stopped the run for
-    safety (:class:`~bt_seek.WorldFault`); 130: Ctrl-C or SIGTERM; 1: anything else (a bug).
+    2: a mistake in the input (a :class:`BtSeekError`, a usage error) or a file that cannot be read or
+    written (an :class:`OSError`: a full disk, a read-only folder); 3: a world stopped the run for
+    safety (:class:`~bt_seek.WorldFault`); 130: Ctrl-C or SIGTERM; 141: standard output was closed;
+    1: anything else (a bug).
     """
     from .world import WorldFault
 
-    if isinstance(exc, (BtSeekError, click.UsageError, click.BadParameter)):
+    if isinstance(exc, BrokenPipeError):
+        return EXIT_PIPE
+    if isinstance(exc, (BtSeekError, click.UsageError, click.BadParameter, OSError)):
         return EXIT_USAGE
     if isinstance(exc, click.ClickException):
         return exc.exit_code
@@ -76,6 +81,11 @@ def _report(exc: BaseException) -> None:
         click.echo(f"bt-seek: stopped: {_one_line(str(exc))}", err=True)
     elif isinstance(exc, (KeyboardInterrupt, click.Abort)):
         click.echo("bt-seek: interrupted", err=True)
+    elif isinstance(exc, BrokenPipeError):
+        pass  # the reader has gone: nothing to say, and nowhere to say it
+    elif isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        click.echo(f"bt-seek: error: {_one_line(where + (exc.strerror or str(exc)))}", err=True)
     else:
         click.echo(f"bt-seek: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
                    "(run with --debug for the traceback)", err=True)
@@ -91,12 +101,32 @@ def main(args: list[str] | None = None) -> None:
         status = exc.exit_code
     except BaseException as exc:  # noqa: BLE001 - this is where every error becomes a message and a status
         if isinstance(exc, SystemExit):
+            if exc.code == 1 and type(sys.stdout).__name__ == "_PacifyFlushWrapper":  # click met a closed stdout
+                sys.exit(EXIT_PIPE)
             raise
+        if isinstance(exc, BrokenPipeError):
+            _silence_stdout()
         if _Flags.debug:
             traceback.print_exception(exc)
         _report(exc)
         sys.exit(exit_status(exc))
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        _silence_stdout()
+        sys.exit(EXIT_PIPE)
     sys.exit(status if isinstance(status, int) else 0)
+
+
+def _silence_stdout() -> None:
+    """Point standard output at /dev/null, so that Python's own flush at exit does not fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 class _Commands(click.Group):
@@ -154,8 +184,7 @@ def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ..
         uri: str | None, log_dir: Path | None, scenario: str | None, max_time: float | None, no_record: bool, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
         quiet: bool) -> None:
     """Run TREE (a YAML tree file) until the source is declared, the drone lands or time runs out."""
-    from .run_folder import choose_record_dir
-    from .runner import Runner
+    from .run_folder import check_writable, choose_record_dir, release_record_dir
     from .treefile import load_tree_file, read_params_file
 
     sets = [item for f in params_files for item in read_params_file(f)] + list(overrides)
@@ -166,7 +195,21 @@ def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ..
     if max_time is not None:
         sets.append(f"run.max_time={max_time}")
     tf = load_tree_file(tree, overrides=sets, world=world, seed=seed, scenario=scenario)
+    if rrd is not None:
+        check_writable(rrd, "--rrd")
     record_dir = None if no_record else choose_record_dir(out, tree.stem, tf.run["seed"], force)
+    try:
+        _run(tf, tree, record_dir, rrd, live, no_rrd, force, quiet)
+    except BaseException:
+        if out is None:
+            release_record_dir(record_dir)  # the folder this run claimed, if it never wrote into it
+        raise
+
+
+def _run(tf: Any, tree: Path, record_dir: Path | None, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
+         quiet: bool) -> None:
+    from .runner import Runner
+
     runner = Runner(tf, record_dir=record_dir, progress=None if quiet else _progress_printer(), force=force)
     spawn = live and has_display()
     if live and not spawn:
@@ -260,11 +303,15 @@ def _write_output(text: str, output: Path | None, force: bool) -> None:
     if output is None:
         click.echo(text, nl=False)
         return
-    from .run_folder import write_atomic
+    from .run_folder import check_writable, write_atomic
 
     if output.exists() and not force:
         raise BtSeekError(f"{output}: exists; choose another name or pass --force")
-    write_atomic(output, text)
+    check_writable(output, "")
+    try:
+        write_atomic(output, text)
+    except OSError as exc:
+        raise BtSeekError(f"cannot write {output}: {exc.strerror or exc}") from None
     click.echo(f"wrote {output}", err=True)
 
 
@@ -282,6 +329,10 @@ def export(tree: Path, fmt: str, output: Path | None, force: bool) -> None:
     from .builder import build_tree
     from .treefile import load_tree_file, read_document
 
+    if output is not None:
+        from .run_folder import check_writable
+
+        check_writable(output, "-o")
     build_tree(load_tree_file(tree), registry())  # only valid trees are exported
     doc = read_document(tree)
     _write_output(to_xml(doc, registry()) if fmt == "xml" else to_yaml(doc), output, force)
@@ -313,9 +364,9 @@ def validate(trees: tuple[Path, ...]) -> None:
         problems = validate_file(path, registry())
         total += len(problems)
         for p in problems:
-            click.echo(str(p))
+            click.echo(_one_line(str(p)))
         if not problems:
-            click.echo(f"{path}: ok")
+            click.echo(_one_line(f"{path}: ok"))
     if total:
         raise BtSeekError(f"{total} problem(s) in {len(trees)} file(s)")
 
@@ -333,6 +384,10 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
     from .builder import build_tree
     from .treefile import load_tree_file
 
+    if dot is not None:
+        from .run_folder import check_writable
+
+        check_writable(dot, "--dot")
     tf = load_tree_file(tree, overrides=list(overrides))
     built = build_tree(tf, registry())
     click.echo(f"{tf.name}: sensor {tf.sensor.name}, world {tf.world.name}, "
@@ -376,7 +431,7 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
         raise BtSeekError("--address needs --backend ray", choices=["--backend ray"])
     cells = parse_grid(list(grid))
     scen = str(resolve_scenario(scenario, tree).resolve()) if scenario else None
-    check_cells(str(tree), cells, list(overrides), scen)
+    check_cells(str(tree), cells, list(overrides), scen, seed, first_seed)
     tty = sys.stderr.isatty()
 
     def progress(done: int, total: int, elapsed: float) -> None:
@@ -389,6 +444,9 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
         elif done == total or done % max(1, total // 10) == 0:
             click.echo(line, err=True)
 
+    from .run_folder import check_writable
+
+    check_writable(out, "--out", folder=True)
     rows = run_sweep(str(tree), out, cells, episodes, workers or default_workers(), seed, list(overrides),
                      progress, scen, backend=backend, address=address, first_seed=first_seed)
     if tty and not quiet:
@@ -428,7 +486,7 @@ def new(kind: str, name: str, folder: Path | None) -> None:
 @cli.command("check-sensor")
 @click.argument("name")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="An option of the sensor.")
-@click.option("--seed", type=int, default=0, help="Seed of the determinism check.")
+@click.option("--seed", type=click.IntRange(0), default=0, help="Seed of the determinism check.")
 @debug_option
 def check_sensor_cmd(name: str, overrides: tuple[str, ...], seed: int) -> None:
     """Check the installed sensor plugin NAME against the Sensor contract."""
@@ -436,8 +494,13 @@ def check_sensor_cmd(name: str, overrides: tuple[str, ...], seed: int) -> None:
     from .registry import registry
     from .treefile import parse_override
 
+    from .section import Section
+
     cls = registry().load("sensor", name)
-    report = check_sensor(cls, dict(parse_override(o) for o in overrides), seed=seed, name=name)
+    given = dict(parse_override(o) for o in overrides)
+    checked = Section(given, file=None, where="").read(tuple(cls.params))  # unknown keys, types, ranges
+    options = {k: checked[k] for k in given}
+    report = check_sensor(cls, options, seed=seed, name=name)
     for problem in report.problems:
         click.echo(f"  problem: {problem}")
     if report.problems:

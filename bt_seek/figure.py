@@ -7,17 +7,45 @@ evolved, with the behaviour that was active shaded underneath.
 
 from __future__ import annotations
 
-import csv
 import json
+import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
+from .run_folder import trajectory_rows
 
 ACTION_COLOURS = {"run": "#9bd39b", "tumble": "#f4c27a", "avoid": "#f08a8a", "settle": "#c7c7ef",
                   "takeoff": "#dddddd", "declare": "#888888", "land": "#bbbbbb"}
 
 
+#: The picture draws at most about this many of a run's ticks (evenly spaced), whatever its length.
+MAX_POINTS = 20_000
+_KEEP = ("t", "x", "y", "z", "true_x", "true_y", "distance", "signal", "signal_filtered", "action")
+
+
+def _thinned(rows: Iterator[dict[str, str]], most: int) -> list[dict[str, str]]:
+    """Every k-th row, k doubling whenever more than ``most`` are kept: bounded memory for any run."""
+    kept: list[dict[str, str]] = []
+    step = 1
+    for i, r in enumerate(rows):
+        if i % step == 0:
+            kept.append({k: r.get(k, "") for k in _KEEP})
+            if len(kept) > most:
+                kept = kept[::2]
+                step *= 2
+    return kept
+
+
 def _floats(rows: list[dict[str, str]], key: str) -> list[float]:
-    return [float(r[key]) if r.get(key) not in (None, "", "nan") else float("nan") for r in rows]
+    return [_number(r.get(key)) for r in rows]
+
+
+def _number(text: str | None) -> float:
+    try:
+        return float(text) if text else float("nan")
+    except ValueError:  # a hand-edited record: the picture draws what it can
+        return float("nan")
 
 
 def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, float]] | None = None,
@@ -29,7 +57,7 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle, Rectangle
 
-    rows = list(csv.DictReader((record / "trajectory.csv").open()))
+    rows = _thinned(trajectory_rows(record), MAX_POINTS)
     scene = json.loads((record / "scene.json").read_text()) if (record / "scene.json").exists() else {}
     summary = json.loads((record / "summary.json").read_text()) if (record / "summary.json").exists() else {}
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [1.1, 1.4]})
@@ -95,8 +123,11 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
               fontsize=7, ncol=4, loc="upper right")
     fig.tight_layout()
     target = out or record / "summary.png"
-    tmp = target.with_name(f".{target.name}.tmp.png")
-    fig.savefig(tmp, dpi=90)
-    plt.close(fig)
-    tmp.replace(target)
+    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp.png")
+    try:
+        fig.savefig(tmp, dpi=90)
+        tmp.replace(target)
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
     return target

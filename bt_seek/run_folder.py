@@ -13,8 +13,8 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 from pathlib import Path
+from collections.abc import Iterator
 from typing import Any
 
 from .errors import BtSeekError
@@ -27,31 +27,133 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = (
 )
 
 
+def _current_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _current_umask()
+
+
+def _why(exc: OSError) -> str:
+    return exc.strerror or type(exc).__name__
+
+
+def check_writable(path: str | Path, what: str, folder: bool = False) -> None:
+    """Refuse, before any work starts, an output that cannot be written: a :class:`BtSeekError` naming
+    ``what`` (the option, ``--out``) and the path, or nothing.
+
+    ``folder``: the path is a folder to create or fill (else a file to create or replace). Checked: a
+    symlink that points nowhere or loops, a file where a folder is needed (or the reverse), a missing
+    parent folder of a file, and write permission (a read-only filesystem included) where it would be
+    created."""
+    p = Path(path)
+    label = f"{what} {p}" if what else str(p)
+    if p.is_symlink():
+        try:
+            p.resolve(strict=True)
+        except (OSError, RuntimeError):
+            raise BtSeekError(f"{label}: a symbolic link that points nowhere or loops; remove it or choose "
+                              "another path") from None
+    if p.exists():
+        if folder and not p.is_dir():
+            raise BtSeekError(f"{label}: exists and is not a folder")
+        if not folder and p.is_dir():
+            raise BtSeekError(f"{label}: is a folder; give a file name")
+        where = p if folder else p.parent
+        if not os.access(where if str(where) else ".", os.W_OK | os.X_OK):
+            raise BtSeekError(f"{label}: {'cannot write into it' if folder else 'cannot replace it'} "
+                              f"({_access_why(where)}); choose another path")
+        return
+    if not folder and not (p.parent if str(p.parent) else Path(".")).is_dir():
+        parent = p.parent
+        if parent.exists():
+            raise BtSeekError(f"{label}: {parent} is not a folder")
+        raise BtSeekError(f"{label}: folder {parent} does not exist; create it first or choose another path")
+    ancestor = p.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        if ancestor.is_symlink():
+            raise BtSeekError(f"{label}: {ancestor} is a symbolic link that points nowhere")
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise BtSeekError(f"{label}: {ancestor} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise BtSeekError(f"{label}: cannot create it in {ancestor} ({_access_why(ancestor)}); choose another path")
+
+
+def _access_why(folder: Path) -> str:
+    """Why a folder cannot be written: a read-only filesystem or the permissions."""
+    try:
+        st = os.statvfs(folder)
+        if st.f_flag & os.ST_RDONLY:
+            return "read-only filesystem"
+    except (OSError, AttributeError):
+        pass
+    return "permission denied"
+
+
 def choose_record_dir(out: str | Path | None, base_name: str, seed: int, force: bool) -> Path:
     """The folder for a new record: ``out`` if given (refused if it holds something, unless
-    ``force``), else a fresh ``runs/<base_name>-seed<seed>[-k]``."""
+    ``force``), else a fresh ``runs/<base_name>-seed<seed>[-k]``, created here so that no other run
+    can choose it too (remove it with :func:`release_record_dir` if the run never starts)."""
     if out is not None:
         path = Path(out)
-        if path.exists() and not path.is_dir():
-            raise BtSeekError(f"--out {out}: exists and is not a folder")
+        check_writable(path, "--out", folder=True)
         if path.is_dir() and any(path.iterdir()) and not force:
             raise BtSeekError(f"--out {out}: folder exists and is not empty; choose another or pass --force")
         return path
     root = Path("runs")
+    check_writable(root, "the record folder", folder=True)
     stem = f"{base_name}-seed{seed}"
-    path = root / stem
     n = 1
-    while path.exists():
-        n += 1
-        path = root / f"{stem}-{n}"
-    return path
+    while True:
+        path = root / (stem if n == 1 else f"{stem}-{n}")
+        try:
+            if not root.exists():
+                root.mkdir(exist_ok=True)
+                _CREATED.add(root)
+            path.mkdir()  # exclusive: a run started at the same moment gets the next name
+            return path
+        except FileExistsError:
+            n += 1
+        except OSError as exc:
+            raise BtSeekError(f"cannot create the record folder {path}: {_why(exc)}; pass --out or --no-record") from None
+
+
+_CREATED: set[Path] = set()  # runs/ folders that choose_record_dir made
+
+
+def release_record_dir(path: Path | None) -> None:
+    """Remove a record folder that a run claimed but never wrote into (and ``runs/``, if it made it)."""
+    if path is None:
+        return
+    for folder in (path, path.parent if path.parent in _CREATED else None):
+        if folder is None:
+            continue
+        try:
+            folder.rmdir()  # only if empty
+        except OSError:
+            return
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` whole or not at all (a temporary file renamed into place)."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    """Write ``text`` to ``path`` whole or not at all: a uniquely named temporary file beside it, flushed
+    to disk, then renamed into place (two writers never share the temporary file; the last one wins)."""
+    import tempfile
+
+    data = text.encode("utf-8")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent if str(path.parent) else ".")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            os.fchmod(f.fileno(), 0o666 & ~_UMASK)  # as open() would have made it (mkstemp makes 0600)
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def exact(v: float | None) -> str:
@@ -66,40 +168,132 @@ def _fmt(v: Any) -> str:
         return ""
     if isinstance(v, float):
         return "nan" if math.isnan(v) else f"{v:.6f}"
-    return str(v)
+    text = str(v)
+    if any(c in text for c in ',"\r\n'):  # a node name is the user's text: one CSV field on one line
+        text = '"' + " ".join(text.splitlines()).replace('"', '""') + '"'
+    return text
+
+
+def trajectory_rows(record: Path, notes: list[str] | None = None) -> Iterator[dict[str, str]]:
+    """The rows of a record's ``trajectory.csv``, each a dict of column -> text.
+
+    A row that a crash or a full disk cut short (no end of line, or too few fields) is skipped and
+    named in ``notes``; a file that cannot be read, or is not UTF-8, is a :class:`BtSeekError`."""
+    import csv
+
+    path = Path(record) / "trajectory.csv"
+    try:
+        f = open(path, encoding="utf-8", newline="")
+    except OSError as exc:
+        raise BtSeekError(f"{path}: cannot read ({_why(exc)})") from None
+    with f:
+        n = 1
+        try:
+            header = f.readline()
+            if not header.endswith("\n"):
+                raise BtSeekError(f"{path}: no header line (an empty or cut record)")
+            columns = header.rstrip("\r\n").split(",")
+            for n, line in enumerate(f, 2):
+                fields = next(csv.reader([line.rstrip("\r\n")]), [])
+                if not line.endswith("\n") or len(fields) != len(columns):
+                    if notes is not None:
+                        notes.append(f"{path}:{n}: a cut row ({len(fields)} of {len(columns)} fields); skipped")
+                    continue
+                yield dict(zip(columns, fields))
+        except UnicodeDecodeError:
+            raise BtSeekError(f"{path}:{n}: not UTF-8 text") from None
+
+
+RECORD_FILES = ("trajectory.csv", "summary.json", "scene.json", "tree.yaml", "recording.rrd", "summary.png")
 
 
 class RunRecord:
-    """Writes one run's folder: the trajectory row by row, the other files whole."""
+    """Writes one run's folder: the trajectory row by row, the other files whole.
+
+    The folder is locked for the run (``flock`` on the folder itself, released when the process ends,
+    however it ends): a second run into the same folder is refused. Each trajectory row reaches the
+    file whole or not at all: a failed or short write (a full disk) is cut back to the last whole
+    row and raises a :class:`BtSeekError`."""
 
     def __init__(self, path: Path, force: bool = False) -> None:
         self.path = path
-        if force and path.is_dir():
-            for name in ("trajectory.csv", "summary.json", "scene.json", "tree.yaml", "recording.rrd", "summary.png"):
-                (path / name).unlink(missing_ok=True)
-        path.mkdir(parents=True, exist_ok=True)
-        # line buffering: each row reaches the OS as one whole line
-        self._traj = open(path / "trajectory.csv", "w", encoding="utf-8", buffering=1, newline="\n")
-        self._traj.write(",".join(TRAJECTORY_COLUMNS) + "\n")
+        self._lock_fd: int | None = None
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+            self._lock()
+            if not force and any(n.name in RECORD_FILES for n in path.iterdir()):
+                raise BtSeekError(f"{path}: another run has written into this folder; choose another or pass --force")
+            if force:
+                for name in RECORD_FILES:
+                    (path / name).unlink(missing_ok=True)
+            self._fd = os.open(path / "trajectory.csv", os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
+        except OSError as exc:
+            self._unlock()
+            raise BtSeekError(f"cannot write the record in {path}: {_why(exc)}") from None
+        except BaseException:
+            self._unlock()
+            raise
+        self._size = 0
+        self.rows = 0
+        self._write_line(",".join(TRAJECTORY_COLUMNS) + "\n")
+
+    def _lock(self) -> None:
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: no lock
+            return
+        self._lock_fd = os.open(self.path, os.O_RDONLY)
+        try:
+            fcntl.flock(self._lock_fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(self._lock_fd)
+            self._lock_fd = None
+            raise BtSeekError(f"{self.path}: another bt-seek run is writing this folder; choose another") from None
+
+    def _unlock(self) -> None:
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)  # releases the flock
+            self._lock_fd = None
+
+    def _write_line(self, line: str) -> None:
+        data = line.encode("utf-8")
+        try:
+            written = os.write(self._fd, data)
+            while written < len(data):  # a short write: more, until the disk refuses
+                more = os.write(self._fd, data[written:])
+                if more == 0:
+                    raise OSError(28, "No space left on device")
+                written += more
+        except OSError as exc:
+            os.ftruncate(self._fd, self._size)  # back to the last whole row
+            raise BtSeekError(f"cannot write {self.path / 'trajectory.csv'}: {_why(exc)}; the record keeps "
+                              f"{self.rows} whole rows") from None
+        self._size += len(data)
 
     def row(self, values: tuple[Any, ...]) -> None:
-        """Append one trajectory row (values in :data:`TRAJECTORY_COLUMNS` order)."""
-        self._traj.write(",".join(map(_fmt, values)) + "\n")
+        """Append one trajectory row (values in :data:`TRAJECTORY_COLUMNS` order), whole or not at all."""
+        self._write_line(",".join(map(_fmt, values)) + "\n")
+        self.rows += 1
 
     def copy_tree_file(self, src: str | Path) -> None:
         """Keep a copy of the tree file the run was made from, as ``tree.yaml``."""
-        tmp = self.path / ".tree.yaml.tmp"
-        shutil.copyfile(src, tmp)
-        os.replace(tmp, self.path / "tree.yaml")
+        write_atomic(self.path / "tree.yaml", Path(src).read_text(encoding="utf-8"))
 
     def write_json(self, name: str, data: dict[str, Any]) -> None:
         """Write ``name`` in the folder as indented JSON, whole or not at all."""
         write_atomic(self.path / name, json.dumps(data, indent=2, sort_keys=False) + "\n")
 
     def close(self) -> None:
-        """Close the trajectory file (safe to call twice)."""
-        if not self._traj.closed:
-            self._traj.close()
+        """Close the trajectory file (safe to call twice); the folder stays locked until :meth:`unlock`."""
+        if self._fd is not None:
+            try:
+                os.close(self._fd)
+            finally:
+                self._fd = None  # type: ignore[assignment]
+
+    def unlock(self) -> None:
+        """Let another run write this folder (after the last file is written)."""
+        self._unlock()
 
 
 class RecordObserver(Observer):
@@ -120,8 +314,11 @@ class RecordObserver(Observer):
 
     def on_start(self, start: RunStart) -> None:
         self.record = RunRecord(self.path, force=self.force)
-        self.record.copy_tree_file(start.tree_file.path)
-        self.record.write_json("scene.json", start.world.static_scene())
+        try:
+            self.record.copy_tree_file(start.tree_file.path)
+            self.record.write_json("scene.json", start.world.static_scene())
+        except OSError as exc:
+            raise BtSeekError(f"cannot write the record in {self.path}: {_why(exc)}") from None
         self._world = start.world
         start.world.record_flight(self.path / "flight")
 
@@ -139,9 +336,15 @@ class RecordObserver(Observer):
     def on_end(self, summary: dict[str, Any]) -> None:
         if self.record is None:  # the run ended before it started
             return
-        self.record.close()
-        self.record.write_json("summary.json", summary)
-        if self.picture:
-            from .figure import summary_figure
+        try:
+            self.record.close()
+            self.record.write_json("summary.json", summary)
+            if self.picture:
+                from .figure import summary_figure
 
-            summary_figure(self.path, self._world.field_map())
+                summary_figure(self.path, self._world.field_map())
+        except OSError as exc:
+            raise BtSeekError(f"cannot finish the record in {self.path}: {_why(exc)}; its trajectory.csv holds "
+                              f"{self.record.rows} whole rows") from None
+        finally:
+            self.record.unlock()

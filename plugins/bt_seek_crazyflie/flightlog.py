@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from bt_seek import BtSeekError
+from bt_seek import BtSeekError, trajectory_rows
 
 ACTION_CODES = {"run": 1, "tumble": 2, "avoid": 3, "declare": 4}
 ACTION_NAMES = {v: k for k, v in ACTION_CODES.items()}
@@ -148,19 +148,25 @@ def read_flight(path: Path, sensor_csv: str | None = None) -> Flight:
 def read_trajectory(record: Path) -> Flight:
     """A bt-seek run record's ``trajectory.csv`` as a flight (any world: a simulated run replays too)."""
     path = record / "trajectory.csv"
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
+    notes: list[str] = []
+    rows = list(trajectory_rows(record, notes))
     if not rows:
-        raise BtSeekError(f"{path}: empty")
+        raise BtSeekError(f"{path}: no whole rows")
+    missing = [c for c in ("t", "x", "y", "z", "yaw", "signal", "left", "front", "right", "back", "action")
+               if c not in rows[0]]
+    if missing:
+        raise BtSeekError(f"{path}: not a bt-seek trajectory (no column {', '.join(missing)})")
 
     def num(v: str) -> float:
-        return float(v) if v not in ("", "None") else np.nan
+        try:
+            return float(v) if v not in ("", "None") else np.nan
+        except ValueError:
+            raise BtSeekError(f"{path}: {v!r} is not a number") from None
 
     t = np.array([num(r["t"]) for r in rows])
     pos = np.column_stack([t, [num(r["x"]) for r in rows], [num(r["y"]) for r in rows], [num(r["z"]) for r in rows]])
     yaw = np.column_stack([t, [num(r["yaw"]) for r in rows]])
     ranges = np.column_stack([t] + [[num(r[d]) for r in rows] for d in ("left", "front", "right", "back")])
-    notes = []
     sig, last = [], None
     has_seq = "signal_seq" in rows[0]
     for ti, r in zip(t, rows):
