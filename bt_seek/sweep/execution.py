@@ -9,8 +9,9 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import threading
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -26,16 +27,23 @@ EPISODE_KEYS = ("found", "outcome", "false_declaration", "declared_time_s", "sim
                 "first_within_time_s", "first_within_path_m")
 
 
-def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | None = None) -> None:
-    """Build every cell's tree once, so a bad key or value fails before any episode runs."""
+#: Episodes in flight at once on the local pool, per worker (the rest wait unsubmitted).
+WINDOW_PER_WORKER = 4
+
+
+def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | None = None,
+                sweep_seed: int = 0, first_seed: int | None = None) -> None:
+    """Build every cell's tree, sensor and world (for its first episode's seed) once, so a bad key or
+    value fails before anything is written or run."""
     from ..registry import registry
-    from ..runner import make_sensor
+    from ..runner import make_sensor, make_world
 
     for cell in cells:
         try:
-            tf = load_tree_file(tree, overrides=cell.overrides(extra), scenario=scenario)
+            seed = episode_seed(sweep_seed, cell.index, 0, first_seed)
+            tf = load_tree_file(tree, overrides=cell.overrides(extra), scenario=scenario, seed=seed)
             build_tree(tf, registry())
-            make_sensor(tf, registry())
+            make_world(tf, registry(), make_sensor(tf, registry())).close()
         except BtSeekError as exc:
             raise BtSeekError(f"--grid cell {cell.label}: {exc}") from None
 
@@ -59,17 +67,84 @@ def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: lis
             "shortest_path_m": shortest, "t_star_s": t_star}
 
 
-def read_episodes(path: Path) -> dict[tuple[int, int], dict[str, Any]]:
-    """The finished episodes in ``episodes.jsonl`` by (cell, episode); a line cut by a crash is skipped."""
+_BOOL_KEYS = ("found", "false_declaration")
+_MAP_KEYS = ("decisions", "action_time_s")
+_NUMBER_KEYS = tuple(k for k in EPISODE_KEYS if k not in (*_BOOL_KEYS, *_MAP_KEYS, "outcome"))
+
+
+def episode_problem(row: Any) -> str | None:
+    """Why a parsed line of ``episodes.jsonl`` is not an episode, or None when it is one."""
+    if not isinstance(row, dict):
+        return f"a {type(row).__name__}, not an episode"
+    for key in ("cell", "episode", "seed"):
+        if not isinstance(row.get(key), int) or isinstance(row.get(key), bool) or row[key] < 0:
+            return f"'{key}' is missing or not a whole number"
+    for key in _BOOL_KEYS:
+        if not isinstance(row.get(key), bool):
+            return f"'{key}' is missing or not true/false"
+    if not isinstance(row.get("outcome"), str):
+        return "'outcome' is missing or not text"
+    for key in _MAP_KEYS:
+        if key in row and not isinstance(row[key], (dict, type(None))):
+            return f"'{key}' is not a mapping"
+    for key in _NUMBER_KEYS:
+        if key not in row:
+            return f"'{key}' is missing"
+        v = row[key]
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
+            return f"'{key}' is not a number"
+    if row["found"] and not isinstance(row["declared_time_s"], (int, float)):
+        return "'found' without a 'declared_time_s'"
+    return None
+
+
+def read_episodes(path: Path, skipped: list[str] | None = None) -> dict[tuple[int, int], dict[str, Any]]:
+    """The finished episodes in ``episodes.jsonl`` by (cell, episode).
+
+    A line cut by a crash, a line that is not UTF-8 or not JSON, and JSON that is not an episode are
+    skipped (that episode runs again on resume); each is named in ``skipped`` when given."""
     done: dict[tuple[int, int], dict[str, Any]] = {}
-    if path.exists():
-        for line in path.read_text().splitlines():
-            try:
-                row = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a line cut by a crash: that episode runs again
-            done[(row["cell"], row["episode"])] = row
+    if not path.exists():
+        return done
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise BtSeekError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    for n, raw in enumerate(data.split(b"\n"), 1):
+        if not raw.strip():
+            continue
+        try:
+            row = json.loads(raw.decode("utf-8"))
+            why = episode_problem(row)
+        except UnicodeDecodeError:
+            why = "not UTF-8"
+        except (json.JSONDecodeError, RecursionError):
+            why = "not JSON (a line cut short?)"
+        if why is not None:
+            if skipped is not None:
+                skipped.append(f"{path}:{n}: {why}; skipped")
+            continue
+        done[(row["cell"], row["episode"])] = row
     return done
+
+
+def read_config(out: Path) -> dict[str, Any]:
+    """A sweep folder's ``sweep.json``, checked enough to resume or report from."""
+    path = out / "sweep.json"
+    try:
+        cfg = json.loads(path.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise BtSeekError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
+        raise BtSeekError(f"{path}: not a sweep's configuration (not JSON); use another --out") from None
+    ok = (isinstance(cfg, dict) and isinstance(cfg.get("cells"), list) and isinstance(cfg.get("episodes"), int)
+          and all(isinstance(c, dict) and isinstance(c.get("index"), int) and isinstance(c.get("settings"), list)
+                  and all(isinstance(kv, list) and len(kv) == 2 and isinstance(kv[0], str) for kv in c["settings"])
+                  for c in cfg["cells"]))
+    if not ok:
+        raise BtSeekError(f"{path}: not a sweep's configuration (cells or episodes missing or malformed); "
+                          "use another --out")
+    return cfg
 
 
 def run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: int, sweep_seed: int,
@@ -92,6 +167,38 @@ def run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: i
             ray_session.close()
 
 
+def _begin(out: Path, config: dict[str, Any], episodes: int) -> None:
+    """Write ``sweep.json``, or check that the folder's own describes the same sweep (resume)."""
+    cfg_path = out / "sweep.json"
+    if cfg_path.exists():
+        old = read_config(out)
+        keys = ("tree", "scenario", "seed", "first_seed", "overrides", "cells")
+        if {k: old.get(k) for k in keys} != {k: config[k] for k in keys}:
+            raise BtSeekError(f"{out}: holds a different sweep (tree, seeds, overrides or grid); use another --out")
+        for k, what in (("tree_sha256", "tree file"), ("scenario_sha256", "scenario file")):
+            if old.get(k) != config[k]:
+                raise BtSeekError(f"{out}: the {what} has changed since this sweep began, so its episodes would "
+                                  "mix two versions; use another --out")
+        config["episodes"] = max(episodes, old.get("episodes", 0))
+    write_atomic(cfg_path, json.dumps(config, indent=2) + "\n")
+
+
+def _finished(results_path: Path) -> dict[tuple[int, int], dict[str, Any]]:
+    """The episodes already in ``episodes.jsonl`` (a line a crash cut short is dropped, so new lines start
+    clean); the lines that are not episodes are named in warnings."""
+    if results_path.exists():
+        data = results_path.read_bytes()
+        if data and not data.endswith(b"\n"):
+            _write_bytes_atomic(results_path, data[: data.rfind(b"\n") + 1])
+    skipped: list[str] = []
+    done = read_episodes(results_path, skipped)
+    for line in skipped[:10]:
+        warn(line)
+    if len(skipped) > 10:
+        warn(f"... and {len(skipped) - 10} more lines skipped")
+    return done
+
+
 def _digest(path: str) -> str:
     """SHA-256 of a file's bytes, so a sweep never resumes over an edited tree or scenario."""
     import hashlib
@@ -107,26 +214,12 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
               "scenario_sha256": _digest(scenario) if scenario else None, "episodes": episodes, "seed": sweep_seed,
               "first_seed": first_seed, "overrides": extra,
               "cells": [{"index": c.index, "settings": [list(kv) for kv in c.settings]} for c in cells]}
-    cfg_path = out / "sweep.json"
-    if cfg_path.exists():
-        old = json.loads(cfg_path.read_text())
-        keys = ("tree", "scenario", "seed", "first_seed", "overrides", "cells")
-        if {k: old.get(k) for k in keys} != {k: config[k] for k in keys}:
-            raise BtSeekError(f"{out}: holds a different sweep (tree, seeds, overrides or grid); use another --out")
-        for k, what in (("tree_sha256", "tree file"), ("scenario_sha256", "scenario file")):
-            if old.get(k) != config[k]:
-                raise BtSeekError(f"{out}: the {what} has changed since this sweep began, so its episodes would "
-                                  "mix two versions; use another --out")
-        config["episodes"] = max(episodes, old.get("episodes", 0))
-    write_atomic(cfg_path, json.dumps(config, indent=2) + "\n")
+    _begin(out, config, episodes)
     results_path = out / "episodes.jsonl"
-    if results_path.exists():  # drop a line a crash cut short, so new lines start clean
-        text = results_path.read_text(encoding="utf-8")
-        if text and not text.endswith("\n"):
-            write_atomic(results_path, text[: text.rfind("\n") + 1])
-    done = read_episodes(results_path)
-    todo = [(c, e) for c in cells for e in range(episodes) if (c.index, e) not in done]
-    total, finished = len(todo), 0
+    done = _finished(results_path)
+    total = sum(1 for c in cells for e in range(episodes) if (c.index, e) not in done)
+    todo = ((c, e) for c in cells for e in range(episodes) if (c.index, e) not in done)
+    finished = 0
     t0 = time.perf_counter()  # progress and ETA only
     with results_path.open("a", encoding="utf-8", buffering=1) as sink:
         def keep(row: dict[str, Any]) -> None:
@@ -139,18 +232,83 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
 
         if ray_session is not None:
             absolute = str(Path(tree).resolve())  # Ray workers need not share the driver's working directory
-            for row in ray_session.map(run_episode, [(absolute, c, e, sweep_seed, extra, scenario, first_seed) for c, e in todo]):
+            for row in ray_session.map(run_episode, ((absolute, c, e, sweep_seed, extra, scenario, first_seed)
+                                                     for c, e in todo)):
                 keep(row)
         elif workers <= 1:
             for c, e in todo:
                 keep(run_episode(tree, c, e, sweep_seed, extra, scenario, first_seed))
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = [pool.submit(run_episode, tree, c, e, sweep_seed, extra, scenario, first_seed) for c, e in todo]
-                for f in as_completed(futures):
-                    keep(f.result())
-    return sorted((r for (ci, e), r in done.items() if e < episodes and ci < len(cells)),
+            for row in _pool_map(workers, ((tree, c, e, sweep_seed, extra, scenario, first_seed) for c, e in todo)):
+                keep(row)
+    return sorted((r for (ci, e), r in done.items() if e < config["episodes"] and ci < len(cells)),
                   key=lambda r: (r["cell"], r["episode"]))
+
+
+def _write_bytes_atomic(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def warn(text: str) -> None:
+    """A warning on standard error, one line."""
+    import sys
+
+    print(f"bt-seek: warning: {' '.join(text.split())}", file=sys.stderr)
+
+
+def _worker_init(parent: int) -> None:
+    """In each pool worker: die with the parent (Linux), and leave Ctrl-C to the parent."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent cancels and ends the workers
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG: killed when the parent dies, even by kill -9
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+def _pool_map(workers: int, calls: Iterator[tuple[Any, ...]]) -> Iterator[dict[str, Any]]:
+    """``run_episode(*call)`` for every call on a process pool, as each finishes, with a bounded window
+    in flight. Ctrl-C or SIGTERM (or any error) cancels what is queued and ends the workers at once."""
+    import signal
+
+    def on_term(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, on_term) if threading.current_thread() is threading.main_thread() else None
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),))
+    try:
+        pending: set[Any] = set()
+        window = WINDOW_PER_WORKER * workers
+        exhausted = False
+        while True:
+            while not exhausted and len(pending) < window:
+                call = next(calls, None)
+                if call is None:
+                    exhausted = True
+                    break
+                pending.add(pool.submit(run_episode, *call))
+            if not pending:
+                break
+            ready, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in ready:
+                yield f.result()
+    except BaseException:
+        for proc in list(getattr(pool, "_processes", {}).values()):  # no public way to stop a running task
+            proc.kill()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
 
 
 # -- Ray ---------------------------------------------------------------------------------------------
@@ -222,16 +380,23 @@ class RaySession:
             raise BtSeekError(f"--backend ray: cannot start or reach {where}: "
                               f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from None
 
-    def map(self, fn: Callable[..., dict[str, Any]], calls: list[tuple[Any, ...]]) -> Any:
+    def map(self, fn: Callable[..., dict[str, Any]], calls: Iterable[tuple[Any, ...]]) -> Any:
         """Yield ``fn(*args)`` for every call as each finishes, keeping a bounded number in flight."""
         ray = self.ray
         remote = ray.remote(fn)
         window = max(4, 4 * int(ray.cluster_resources().get("CPU", 1)))
         pending: list[Any] = []
-        queue = list(calls)
-        while queue or pending:
-            while queue and len(pending) < window:
-                pending.append(remote.remote(*queue.pop(0)))
+        queue = iter(calls)
+        exhausted = False
+        while not exhausted or pending:
+            while not exhausted and len(pending) < window:
+                call = next(queue, None)
+                if call is None:
+                    exhausted = True
+                    break
+                pending.append(remote.remote(*call))
+            if not pending:
+                break
             ready, pending = ray.wait(pending, num_returns=1)
             for ref in ready:
                 yield ray.get(ref)

@@ -46,13 +46,39 @@ def parse_grid(items: list[str]) -> list[Cell]:
         key, _, raw = item.partition("=")
         if not key or not raw:
             raise BtSeekError(f"--grid {item!r}: expected key=value1,value2,...")
-        values = [parse_override(f"{key}={v}")[1] for v in raw.split(",")]
+        values = [parse_override(f"{key}={v}")[1] for v in split_values(raw, item)]
         axes.append((key.strip(), values))
     keys = [k for k, _ in axes]
     if len(set(keys)) != len(keys):
         raise BtSeekError(f"--grid names a key twice: {keys}")
     return [Cell(i, tuple(zip(keys, combo))) for i, combo in
             enumerate(itertools.product(*(v for _, v in axes)))]
+
+
+def split_values(raw: str, item: str) -> list[str]:
+    """The values of ``--grid key=v1,v2``: split at the commas outside brackets and quotes, so a value
+    may be a list (``scenario.source=[1.0,1.0],[2.0,1.0]``) or quoted text."""
+    values, depth, quote, start = [], 0, "", 0
+    for i, ch in enumerate(raw):
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+            if depth < 0:
+                raise BtSeekError(f"--grid {item!r}: '{ch}' without its opening bracket")
+        elif ch == "," and depth == 0:
+            values.append(raw[start:i])
+            start = i + 1
+    if depth or quote:
+        raise BtSeekError(f"--grid {item!r}: unclosed {'quote' if quote else 'bracket'}")
+    values.append(raw[start:])
+    if any(not v.strip() for v in values):
+        raise BtSeekError(f"--grid {item!r}: an empty value")
+    return values
 
 
 def episode_seed(sweep_seed: int, cell: int, episode: int, first_seed: int | None = None) -> int:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -10,17 +9,23 @@ import numpy as np
 
 from ..errors import BtSeekError
 from ..run_folder import write_atomic
-from .execution import read_episodes
+from .execution import read_config, read_episodes, warn
 from .statistics import cell_stats
 
 
 def write_report(out: Path) -> str:
     """report.md and the plots for a sweep folder; returns the table as text."""
-    cfg = json.loads((out / "sweep.json").read_text())
-    rows = sorted(read_episodes(out / "episodes.jsonl").values(), key=lambda r: (r["cell"], r["episode"]))
+    cfg = read_config(out)
+    skipped: list[str] = []
+    labels = {c["index"]: (", ".join(f"{k}={v}" for k, v in c["settings"]) or "(defaults)") for c in cfg["cells"]}
+    rows = sorted((r for r in read_episodes(out / "episodes.jsonl", skipped).values()
+                   if r["cell"] in labels and r["episode"] < cfg["episodes"]), key=lambda r: (r["cell"], r["episode"]))
+    for line in skipped[:10]:
+        warn(line)
+    if len(skipped) > 10:
+        warn(f"... and {len(skipped) - 10} more lines skipped")
     if not rows:
         raise BtSeekError(f"{out}: no finished episodes yet")
-    labels = {c["index"]: (", ".join(f"{k}={v}" for k, v in c["settings"]) or "(defaults)") for c in cfg["cells"]}
     stats = {i: cell_stats([r for r in rows if r["cell"] == i]) for i in labels}
     head = ("| cell | episodes | success (95 % CI) | collision-free | false decl. | timeouts / battery | "
             "time to source median [IQR] | mean | T/T* median | SPL | path / start distance |")
