@@ -45,7 +45,12 @@ def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[s
     bt-seek cfsim trees/heat.yaml --port 19850 &
     bt-seek run trees/heat.yaml --world crazyflie --uri udp://127.0.0.1:19850
     """
+    from bt_seek import check_writable
+
     from .peer import Faults, peer_for_tree
+
+    if out is not None:
+        check_writable(out, "--out", folder=True)  # before serving: the peer's record must not be lost at the end
 
     faults = Faults(loss=loss, latency_ms=latency_ms, silent_after=silent_after, die_after=die_after,
                     low_battery_after=low_battery_after, sensor_stall_after=sensor_stall_after,
@@ -76,4 +81,6 @@ def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[s
         click.echo(f"cfsim: done: {r['take_offs']} take-off(s), {'CRASHED, ' if r['crashed'] else ''}"
                    f"{'landed' if r['landed'] else 'in the air'}"
                    + (f" {d:.2f} m from the source" if d is not None else "")
-                   + f", {r['collisions']} collisions, {r['setpoints']} setpoints")
+                   + f", {r['collisions']} collisions, {r['setpoints']} setpoints"
+                   + (f", {sum(r['bad_packets'].values())} malformed and {r['refused_packets']} refused packets"
+                      if r["bad_packets"] or r["refused_packets"] else ""))

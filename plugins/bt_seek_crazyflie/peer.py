@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from collections import deque
 import select
 import socket
 import struct
@@ -52,6 +53,14 @@ CLIMB_RATE = 1.0  # m/s the simulated height follows a hover setpoint's height a
 PHYSICS_PERIOD = 0.005  # s between world updates
 FULL_VBAT, EMPTY_VBAT = 4.15, 3.0
 RANGE_NONE_MM = 8191  # what an out-of-range beam reads; cflib's Multiranger maps >= 8000 to None
+# -- the peer as a network service: what it accepts and how much it keeps
+MAX_DATAGRAM = 1 + crtp.MAX_PAYLOAD  # a CRTP packet over UDP: a header byte and at most 30 bytes of payload
+MAX_VELOCITY = 1.0  # m/s: hover setpoints are clamped to the firmware position controller's xVelMax/yVelMax
+MAX_YAW_RATE = 720.0  # deg/s: clamped (the firmware's rate controller saturates well before)
+MAX_HEIGHT = 3.0  # m: a hover height above this is clamped (the Flow deck measures up to about 4 m)
+CLIENT_IDLE_S = 2.0  # another address may take over once the client has sent nothing for this long
+KEEP_SETPOINTS = 100_000  # the most recent setpoints kept for the record; older ones are only counted
+KEEP_EVENTS = 10_000  # likewise for events (a malformed packet is an event once per kind, then a count)
 
 
 @dataclass
@@ -136,8 +145,12 @@ class CrazyfliePeer:
         self._levelled = False
         self._z_target = 0.0
         self._stopped_motors = False
-        self.setpoints: list[Setpoint] = []
-        self.events: list[PeerEvent] = []
+        self.setpoints: deque[Setpoint] = deque(maxlen=KEEP_SETPOINTS)
+        self.setpoints_total = 0
+        self.events: deque[PeerEvent] = deque(maxlen=KEEP_EVENTS)
+        self.events_total = 0
+        self.bad_packets: dict[str, int] = {}  # kind -> count; the first of each kind is also an event
+        self.refused_packets = 0  # from an address other than the client's
         self.packets_in = 0
         self.packets_out = 0
         self.dropped = 0
@@ -212,7 +225,7 @@ class CrazyfliePeer:
     def _on_reset_estimation(self, value: float) -> None:
         if value:
             self._reset_origin()
-            self.events.append(PeerEvent(self.clock.now(), "estimator reset"))
+            self.event(self.clock.now(), "estimator reset")
 
     def _reset_origin(self) -> None:
         truth = self.world.ground_truth()
@@ -311,17 +324,17 @@ class CrazyfliePeer:
         since = now - self.first_take_off
         if f.silent_after is not None and since >= f.silent_after and not self.silent:
             self.silent = True
-            self.events.append(PeerEvent(now, "fault", "silent"))
+            self.event(now, "fault", "silent")
         if f.die_after is not None and since >= f.die_after and not self.dead:
-            self.events.append(PeerEvent(now, "fault", "died"))
+            self.event(now, "fault", "died")
             self.dead = True
             self.sock.close()
         if f.low_battery_after is not None and since >= f.low_battery_after and not self._battery_failed:
             self._battery_failed = True
-            self.events.append(PeerEvent(now, "fault", "battery low"))
+            self.event(now, "fault", "battery low")
         if f.sensor_stall_after is not None and since >= f.sensor_stall_after and not self._sensor_stalled:
             self._sensor_stalled = True
-            self.events.append(PeerEvent(now, "fault", "sensor deck stalled"))
+            self.event(now, "fault", "sensor deck stalled")
 
     def _battery(self, now: float) -> None:
         drain = (FULL_VBAT - EMPTY_VBAT) * self.flight_time / self.battery_life
@@ -337,16 +350,16 @@ class CrazyfliePeer:
         elif age > SETPOINT_LEVEL_S and not self._levelled:
             self._levelled = True
             self.world.set_velocity(0.0, 0.0, 0.0)
-            self.events.append(PeerEvent(now, "watchdog", "no setpoint for 500 ms: levelling, hovering"))
+            self.event(now, "watchdog", "no setpoint for 500 ms: levelling, hovering")
 
     def _crash(self, now: float, why: str) -> None:
         self.crashed = True
         self.world.land(5.0)  # a fall
-        self.events.append(PeerEvent(now, "crash", why))
+        self.event(now, "crash", why)
 
     # -- packets -----------------------------------------------------------
     def _receive(self) -> None:
-        while True:
+        for _ in range(256):  # then back to the physics and the log blocks, however fast datagrams come
             try:
                 data, addr = self.sock.recvfrom(256)
             except (BlockingIOError, InterruptedError):
@@ -357,6 +370,9 @@ class CrazyfliePeer:
                 self.dropped += 1
                 continue
             if self.faults.latency_ms:
+                if len(self._in) >= 10_000:  # a flood under added latency: bounded like a full radio queue
+                    self.dropped += 1
+                    continue
                 self._order += 1
                 heapq.heappush(self._in, (self.clock.now() + self.faults.latency_ms / 1000.0, self._order, data, addr))
             else:
@@ -369,8 +385,8 @@ class CrazyfliePeer:
         return bool(self.faults.loss) and self.first_take_off is not None and self.rng.random() < self.faults.loss
 
     def _send(self, port: int, channel: int, payload: bytes) -> None:
-        if len(payload) > crtp.MAX_PAYLOAD:
-            raise ValueError(f"CRTP payload of {len(payload)} bytes")
+        if len(payload) > crtp.MAX_PAYLOAD:  # only a malformed request can ask for this: not answered
+            raise _Refused(f"the answer would be {len(payload)} bytes")
         data = bytes([crtp.header(port, channel)]) + payload
         if self.faults.latency_ms:
             self._order += 1
@@ -390,35 +406,76 @@ class CrazyfliePeer:
         except OSError:
             pass
 
+    def event(self, t: float, kind: str, detail: str = "") -> None:
+        """Note something that happened (the most recent :data:`KEEP_EVENTS` are kept)."""
+        self.events.append(PeerEvent(t, kind, detail))
+        self.events_total += 1
+
+    def malformed(self, now: float, kind: str, data: bytes) -> None:
+        """Count a packet that is not what the firmware would accept; the first of each kind is an event."""
+        n = self.bad_packets.get(kind, 0)
+        if n == 0 and len(self.bad_packets) < 256:
+            self.event(now, "bad packet", f"{kind}: {data[:40].hex()} (further ones are counted)")
+        if n or len(self.bad_packets) < 256:
+            self.bad_packets[kind] = n + 1
+        else:
+            self.bad_packets["other"] = self.bad_packets.get("other", 0) + 1
+
     def handle(self, data: bytes, addr: Any) -> None:
-        """Take one datagram from ``addr`` (as if it had just arrived), at the clock's time."""
+        """Take one datagram from ``addr`` (as if it had just arrived), at the clock's time.
+
+        One client at a time: the first address that sends a CRTP packet (not a scan's null probe) is
+        the client until it has been silent for :data:`CLIENT_IDLE_S`; packets from other addresses
+        are counted and dropped. A packet that cannot be parsed is counted (and logged once per kind),
+        never fatal."""
         if not data:
             return
         now = self.clock.now()
+        probe = data[0] == 0xFF and len(data) == 1  # null packet: a scan probe or a radio poll
         if self.client != addr:
+            idle = self.last_packet_in is None or now - self.last_packet_in > CLIENT_IDLE_S
+            if self.client is not None and not idle:
+                self.refused_packets += 1
+                if self.refused_packets == 1:
+                    self.event(now, "refused", f"{addr[0]}:{addr[1]} while {self.client[0]}:{self.client[1]} "
+                                               "is connected (further ones are counted)")
+                return
+            if probe:
+                self._answer_probe(addr)
+                return
             self.client = addr
-            self.events.append(PeerEvent(now, "client", f"{addr[0]}:{addr[1]}"))
+            self.event(now, "client", f"{addr[0]}:{addr[1]}")
         self.packets_in += 1
         self.last_packet_in = now
-        if data[0] == 0xFF and len(data) == 1:  # null packet: a scan probe or a radio poll
-            if not (self.silent or self.dead):
-                try:
-                    self.sock.sendto(b"\xff", addr)
-                except OSError:
-                    pass
+        if probe:
+            self._answer_probe(addr)
+            return
+        if len(data) > MAX_DATAGRAM:
+            self.malformed(now, f"datagram of {len(data)} bytes", data)
             return
         port, channel = crtp.split_header(data[0])
         payload = data[1:]
         handler = self._handlers.get(port)
-        if handler is not None:
+        if handler is None:
+            self.malformed(now, f"port {port}", data)
+            return
+        try:
+            handler(channel, payload, now)
+        except _Refused as why:
+            self.malformed(now, f"port {port} channel {channel}: {why}", data)
+        except (IndexError, struct.error, ValueError, UnicodeDecodeError, OverflowError, KeyError):
+            self.malformed(now, f"port {port} channel {channel}: cannot parse", data)
+
+    def _answer_probe(self, addr: Any) -> None:
+        if not (self.silent or self.dead):
             try:
-                handler(channel, payload, now)
-            except (IndexError, struct.error):
-                self.events.append(PeerEvent(now, "bad packet", data.hex()))
+                self.sock.sendto(b"\xff", addr)
+            except OSError:
+                pass
 
     def _linkctrl(self, channel: int, payload: bytes, now: float) -> None:
         if channel == crtp.LINK_ECHO:
-            self._send(crtp.LINKCTRL, crtp.LINK_ECHO, payload)
+            self._send(crtp.LINKCTRL, crtp.LINK_ECHO, payload[:crtp.MAX_PAYLOAD])
         elif channel == crtp.LINK_SOURCE:
             self._send(crtp.LINKCTRL, crtp.LINK_SOURCE, crtp.LINK_MAGIC)
             self._console(f"bt-seek cfsim: simulated Crazyflie 2.1, Flow + Multi-ranger + "
@@ -516,12 +573,16 @@ class CrazyfliePeer:
             return
         if channel == crtp.PARAM_MISC:
             if payload[0] == crtp.MISC_SETBYNAME:
-                group, name, rest = payload[1:].split(b"\x00", 2)
-                target = next((p for p in self._params if p.group == group.decode() and p.name == name.decode()),
-                              None)
+                parts = payload[1:].split(b"\x00", 2)
+                if len(parts) != 3:
+                    raise _Refused("set-by-name without group and name")
+                group, name, rest = parts
+                target = next((p for p in self._params if p.group == group.decode("ascii")
+                               and p.name == name.decode("ascii")), None)
                 err = crtp.ENOENT if target is None else (crtp.EEXIST if target.read_only else 0)
                 if target is not None and not target.read_only:
-                    self._write_param(target, struct.unpack(crtp.PARAM_TYPES[target.ctype][1], rest[1:])[0])
+                    fmt = crtp.PARAM_TYPES[target.ctype][1]
+                    self._write_param(target, struct.unpack(fmt, rest[1:1 + struct.calcsize(fmt)])[0])
                 self._send(crtp.PARAM, crtp.PARAM_MISC, payload[:1] + group + b"\x00" + name + b"\x00" + bytes([err]))
             return
         index = payload[0] | (payload[1] << 8)
@@ -539,8 +600,10 @@ class CrazyfliePeer:
             self._send(crtp.PARAM, crtp.PARAM_WRITE, payload[:2] + crtp.pack_value(fmt, p.value))
 
     def _write_param(self, p: crtp.ParamVar, value: float) -> None:
+        if isinstance(value, float) and not math.isfinite(value):
+            raise _Refused(f"{p.full}={value}")
         p.value = value
-        self.events.append(PeerEvent(self.clock.now(), "param", f"{p.full}={value}"))
+        self.event(self.clock.now(), "param", f"{p.full}={value}")
         if p.on_write is not None:
             p.on_write(value)
 
@@ -555,7 +618,7 @@ class CrazyfliePeer:
                 ok = self.crashed and self.world.landed
                 if ok:
                     self.crashed = False
-                    self.events.append(PeerEvent(now, "recovered"))
+                    self.event(now, "recovered")
                 self._send(crtp.SUPERVISOR, crtp.SUP_COMMAND, bytes([0x80 | cmd, 1, int(not self.crashed)]))
             elif cmd == crtp.SUP_EMERGENCY_STOP:
                 if not self.world.landed:
@@ -563,7 +626,8 @@ class CrazyfliePeer:
 
     def _commander_rpyt(self, channel: int, payload: bytes, now: float) -> None:
         roll, pitch, yawrate, thrust = struct.unpack("<fffH", payload[:14])
-        self._setpoint(Setpoint(now, "rpyt", 0.0, 0.0, yawrate, 0.0), thrust=thrust)
+        _finite(roll, pitch, yawrate)
+        self._setpoint(Setpoint(now, "rpyt", 0.0, 0.0, _clamp(yawrate, MAX_YAW_RATE), 0.0), thrust=thrust)
 
     def _commander_generic(self, channel: int, payload: bytes, now: float) -> None:
         if channel == 1:  # meta commands
@@ -575,20 +639,24 @@ class CrazyfliePeer:
         if kind == crtp.SP_STOP:
             self._setpoint(Setpoint(now, "stop"))
         elif kind == crtp.SP_HOVER:
-            vx, vy, yawrate, z = struct.unpack("<ffff", payload[1:17])
-            self._setpoint(Setpoint(now, "hover", vx, vy, yawrate, z))
+            vx, vy, yawrate, z = _finite(*struct.unpack("<ffff", payload[1:17]))
+            self._setpoint(Setpoint(now, "hover", _clamp(vx, MAX_VELOCITY), _clamp(vy, MAX_VELOCITY),
+                                    _clamp(yawrate, MAX_YAW_RATE), min(max(z, 0.0), MAX_HEIGHT)))
         elif kind == crtp.SP_VELOCITY_WORLD:
-            vx, vy, vz, yawrate = struct.unpack("<ffff", payload[1:17])
+            vx, vy, vz, yawrate = _finite(*struct.unpack("<ffff", payload[1:17]))
+            vx, vy, vz, yawrate = (_clamp(vx, MAX_VELOCITY), _clamp(vy, MAX_VELOCITY), _clamp(vz, MAX_VELOCITY),
+                                   _clamp(yawrate, MAX_YAW_RATE))
             yaw = math.radians(self._estimate()[3])  # world frame -> body frame
             bx = math.cos(yaw) * vx + math.sin(yaw) * vy
             by = -math.sin(yaw) * vx + math.cos(yaw) * vy
-            z = self.world.pose().z + vz * 0.1
+            z = min(max(self.world.pose().z + vz * 0.1, 0.0), MAX_HEIGHT)
             self._setpoint(Setpoint(now, "velocity_world", bx, by, yawrate, z))
-        else:
-            self._record_sp(Setpoint(now, f"type {kind} (not simulated)"))
+        else:  # a setpoint type the simulation does not fly: counted, not kept
+            raise _Refused(f"setpoint type {kind} (not simulated)")
 
     def _record_sp(self, sp: Setpoint) -> None:
         self.setpoints.append(sp)
+        self.setpoints_total += 1
 
     def _setpoint(self, sp: Setpoint, thrust: int | None = None) -> None:
         prev = self._last_sp
@@ -616,13 +684,13 @@ class CrazyfliePeer:
                 self.take_offs += 1
                 if self.first_take_off is None:
                     self.first_take_off = sp.t
-                self.events.append(PeerEvent(sp.t, "take-off", f"to {sp.z:.2f} m"))
+                self.event(sp.t, "take-off", f"to {sp.z:.2f} m")
                 w.set_velocity(sp.vx, sp.vy, math.radians(sp.yaw_rate))
             return
         if sp.z < 0.03:
             if self._z_target >= 0.03:
                 w.land(CLIMB_RATE)
-                self.events.append(PeerEvent(sp.t, "landing"))
+                self.event(sp.t, "landing")
             self._z_target = sp.z
             return
         if abs(sp.z - self._z_target) > 0.002:
@@ -635,7 +703,7 @@ class CrazyfliePeer:
             self._crash(now, f"motors stopped at {self.world.pose().z:.2f} m")
         else:
             self.world.land(5.0)
-            self.events.append(PeerEvent(now, "motors off", "on the ground"))
+            self.event(now, "motors off", "on the ground")
 
     # -- the end -----------------------------------------------------------
     def stop(self) -> None:
@@ -669,7 +737,11 @@ class CrazyfliePeer:
             "packets_in": self.packets_in,
             "packets_out": self.packets_out,
             "packets_dropped": self.dropped,
-            "setpoints": len(self.setpoints),
+            "setpoints": self.setpoints_total,
+            "setpoints_kept": len(self.setpoints),
+            "bad_packets": dict(self.bad_packets),
+            "refused_packets": self.refused_packets,
+            "events_total": self.events_total,
             "events": [{"t": e.t, "kind": e.kind, "detail": e.detail} for e in self.events],
         }
 
@@ -677,11 +749,28 @@ class CrazyfliePeer:
         """Write ``peer.json`` (what happened, with ground truth) and ``setpoints.csv`` into ``folder``."""
         import json
 
-        folder.mkdir(parents=True, exist_ok=True)
-        write_atomic(folder / "peer.json", json.dumps(self.report(), indent=2) + "\n")
         rows = ["t,kind,vx,vy,yaw_rate_deg_s,z"] + [
             f"{sp.t:.6f},{sp.kind},{sp.vx:.4f},{sp.vy:.4f},{sp.yaw_rate:.3f},{sp.z:.4f}" for sp in self.setpoints]
-        write_atomic(folder / "setpoints.csv", "\n".join(rows) + "\n")
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            write_atomic(folder / "peer.json", json.dumps(self.report(), indent=2) + "\n")
+            write_atomic(folder / "setpoints.csv", "\n".join(rows) + "\n")
+        except OSError as exc:
+            raise BtSeekError(f"cfsim --out {folder}: cannot write the record ({exc.strerror or exc})") from None
+
+
+class _Refused(Exception):
+    """A packet the peer does not accept (not fatal: it is counted as malformed)."""
+
+
+def _finite(*values: float) -> tuple[float, ...]:
+    if not all(math.isfinite(v) for v in values):
+        raise _Refused("a value that is not finite")
+    return values
+
+
+def _clamp(v: float, limit: float) -> float:
+    return min(max(v, -limit), limit)
 
 
 def peer_for_tree(tree: str | Path, *, seed: int | None = None, overrides: list[str] | None = None,
