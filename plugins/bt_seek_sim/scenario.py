@@ -90,7 +90,8 @@ MAX_OBSTACLES = 1000
 MIN_OBSTACLE_SIZE_M = 0.01
 #: Laying out random obstacles stops after this much work (a unit is one placement attempt, a route
 #: check costs its grid's share), summed over every layout tried: a few seconds at most, and the same
-#: inputs always stop at the same point. The shipped clutter-15 scenario needs about 46 000 at worst.
+#: inputs always stop at the same point. The shipped clutter-15 scenario needs at most 77 020 over seeds
+#: 0-999 and 10000-10999 (about 460 a layout, and it may try 200 layouts: about 92 000 is its ceiling).
 MAX_LAYOUT_WORK = 150_000
 #: The route check (``passage``) uses 5 cm cells, coarser in a large arena so the grid has at most this many.
 MAX_ROUTE_CELLS = 40_000
