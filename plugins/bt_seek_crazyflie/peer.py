@@ -59,7 +59,7 @@ MAX_VELOCITY = 1.0  # m/s: hover setpoints are clamped to the firmware position 
 MAX_YAW_RATE = 720.0  # deg/s: clamped (the firmware's rate controller saturates well before)
 MAX_HEIGHT = 3.0  # m: a hover height above this is clamped (the Flow deck measures up to about 4 m)
 CLIENT_IDLE_S = 2.0  # another address may take over once the client has sent nothing for this long
-KEEP_SETPOINTS = 100_000  # the most recent setpoints kept for the record; older ones are only counted
+KEEP_SETPOINTS = 100_000  # the most recent setpoints kept for the record (about 8 MB); older ones are counted
 KEEP_EVENTS = 10_000  # likewise for events (a malformed packet is an event once per kind, then a count)
 
 
@@ -76,7 +76,7 @@ class Faults:
     missing_decks: tuple[str, ...] = ()  # deck parameters that read 0 (e.g. deck.bcFlow2)
 
 
-@dataclass
+@dataclass(slots=True)
 class Setpoint:
     """A setpoint the peer received, at its clock's time (for the record and the tests)."""
     t: float
@@ -87,7 +87,7 @@ class Setpoint:
     z: float = 0.0
 
 
-@dataclass
+@dataclass(slots=True)
 class PeerEvent:
     """Something that happened at the peer: a client, a take-off, a watchdog, a fault, a crash."""
     t: float

@@ -89,10 +89,10 @@ MAX_OBSTACLES = 1000
 #: Random obstacles are at least this large (their ``size``, m).
 MIN_OBSTACLE_SIZE_M = 0.01
 #: Laying out random obstacles stops after this much work (a unit is one placement attempt, a route
-#: check costs its grid's share), summed over every layout tried: a few seconds at most, and the same
-#: inputs always stop at the same point. The shipped clutter-15 scenario needs at most 77 020 over seeds
-#: 0-999 and 10000-10999 (about 460 a layout, and it may try 200 layouts: about 92 000 is its ceiling).
-MAX_LAYOUT_WORK = 150_000
+#: check costs its grid's share), summed over every layout tried: about 4 s at most on one core here,
+#: and the same inputs always stop at the same point. The shipped clutter-15 scenario needs at most
+#: 77 020 over seeds 0-999 and 10000-10999 (about 460 a layout; it may try 200 layouts).
+MAX_LAYOUT_WORK = 100_000
 #: The route check (``passage``) uses 5 cm cells, coarser in a large arena so the grid has at most this many.
 MAX_ROUTE_CELLS = 40_000
 
@@ -249,16 +249,18 @@ def _generate(rng: np.random.Generator, opts: dict, size: tuple[float, float], w
     """One greedy layout of the random obstacles, or None when one could not be placed (or the work
     ``budget[0]`` ran out: it is decreased by the checks made)."""
     out: list[Obstacle] = []
-    keep_out = opts["clearance"]
-    placed = _Placed(existing, size[1], opts["gap"])
+    keep_out, gap, discs, path = opts["clearance"], opts["gap"], opts["shape"] == "disc", opts["placement"] == "path"
+    wall_gap = gap if opts["wall_gap"] is None else opts["wall_gap"]
+    lo, hi = size
+    placed = _Placed(existing, hi, gap)
     for _ in range(opts["count"]):
         for attempt in range(400):
             budget[0] -= 1  # a unit: one placement attempt
             if budget[0] <= 0:
                 return None
-            r = rng.uniform(*size)
+            r = rng.uniform(lo, hi)
             # "path": near the start-source segment; after 200 misses, anywhere
-            if opts["placement"] == "path" and attempt < 200:
+            if path and attempt < 200:
                 f = rng.uniform(0.2, 0.8)
                 ox = start[0] + f * (source[0] - start[0])
                 oy = start[1] + f * (source[1] - start[1])
@@ -266,14 +268,13 @@ def _generate(rng: np.random.Generator, opts: dict, size: tuple[float, float], w
                 x, y = ox + rng.normal(0, spread), oy + rng.normal(0, spread)
             else:
                 x, y = rng.uniform(0, width), rng.uniform(0, height)
-            cand: Obstacle = Disc(x, y, r) if opts["shape"] == "disc" else Box(x, y, 2 * r, 2 * r)
             # keep the obstacle clear of walls by a passage, of the source and start, and of others
-            wall_gap = opts["gap"] if opts["wall_gap"] is None else opts["wall_gap"]
             if min(x - r, y - r, width - x - r, height - y - r) < wall_gap:
                 continue
+            cand: Obstacle = Disc(x, y, r) if discs else Box(x, y, 2 * r, 2 * r)
             if cand.clearance(*source) < keep_out or cand.clearance(*start) < keep_out:
                 continue
-            if placed.too_close(cand, opts["gap"]):
+            if placed.too_close(cand, gap):
                 continue
             out.append(cand)
             placed.add(cand)
