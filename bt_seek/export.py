@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from .section import Section
+from .section import Section, plain
 from .errors import BtSeekError
 from .nodes import ALIASES, CONTROL_NODES
 from .params import Param
@@ -26,19 +26,11 @@ TOP_ORDER = ("version", "name", "description", "sensor", "world", "scenario", "r
 _PORT_TYPES = {float: "double", int: "int", bool: "bool", str: "std::string"}
 
 
-def _plain(v: Any) -> Any:
-    if isinstance(v, Section):
-        return {k: _plain(x) for k, x in v.items()}
-    if isinstance(v, list):
-        return [_plain(x) for x in v]
-    return v
-
-
 # -- the canonical document ------------------------------------------------------------------------
 
 def canonical(doc: Section | dict[str, Any]) -> dict[str, Any]:
     """The document in canonical form (plain data): what both writers write."""
-    d = _plain(doc)
+    d = plain(doc)
     if not isinstance(d, dict):
         raise BtSeekError("a tree file is a mapping")
     out: dict[str, Any] = {"version": d.get("version", 1)}

@@ -136,12 +136,13 @@ class Section(Mapping[str, Any]):
 
     def to_plain(self) -> dict[str, Any]:
         """A plain-dict copy (nested Sections and lists converted)."""
-        return {k: _plain(v) for k, v in self._data.items()}
+        return {k: plain(v) for k, v in self._data.items()}
 
 
-def _plain(value: Any) -> Any:
+def plain(value: Any) -> Any:
+    """A value read from a file as plain data: Sections as dicts and lists of them as lists, recursively."""
     if isinstance(value, Section):
         return value.to_plain()
     if isinstance(value, list):
-        return [_plain(v) for v in value]
+        return [plain(v) for v in value]
     return value

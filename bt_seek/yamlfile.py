@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from .section import Section
+from .section import Section, plain
 from .errors import BtSeekError
 
 #: A tree, scenario or parameters file is at most this many bytes.
@@ -93,7 +93,7 @@ def load_value(text: str, what: str) -> Any:
         node = loader.get_single_node()
         if node is None:
             return None
-        return _plain(_Builder(loader, None).build(node, 0, ""))
+        return plain(_Builder(loader, None).build(node, 0, ""))
     except yaml.YAMLError:
         return text
     except RecursionError:
@@ -103,14 +103,6 @@ def load_value(text: str, what: str) -> Any:
     finally:
         if loader is not None:
             loader.dispose()
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, Section):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_plain(v) for v in value]
-    return value
 
 
 class _Builder:
