@@ -258,11 +258,8 @@ def run_peer_cases() -> list[tuple[str, bool, str]]:
                 peer.handle(hv(), ("127.0.0.1", 40000))
             took = time.process_time() - t0
             sp = max((abs(s.vx) for s in peer.setpoints), default=0.0)
-            ok = (peer.take_offs == 1 and not peer.crashed and sp <= MAX_VELOCITY and took < 5
-                  and (sum(peer.bad_packets.values()) >= 1 or "100 m/s" in name or "1e30" in name
-                       or "echo" in name and False))
-            if "echo" in name:
-                ok = sum(peer.bad_packets.values()) == 1 and peer.take_offs == 1
+            counted = sum(peer.bad_packets.values()) >= 1 or "100 m/s" in name or "1e30" in name  # clamped, not bad
+            ok = peer.take_offs == 1 and not peer.crashed and sp <= MAX_VELOCITY and took < 5 and counted
             out.append((name, ok, f"bad {dict(peer.bad_packets)}, max |vx| kept {sp}, {took:.2f} s"))
         except Exception as exc:  # noqa: BLE001 - this is what is being counted
             out.append((name, False, f"{type(exc).__name__}: {exc}"))

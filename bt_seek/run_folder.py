@@ -62,15 +62,14 @@ def check_writable(path: str | Path, what: str, folder: bool = False) -> None:
         if not folder and p.is_dir():
             raise BtSeekError(f"{label}: is a folder; give a file name")
         where = p if folder else p.parent
-        if not os.access(where if str(where) else ".", os.W_OK | os.X_OK):
+        if not os.access(where, os.W_OK | os.X_OK):
             raise BtSeekError(f"{label}: {'cannot write into it' if folder else 'cannot replace it'} "
                               f"({_access_why(where)}); choose another path")
         return
-    if not folder and not (p.parent if str(p.parent) else Path(".")).is_dir():
-        parent = p.parent
-        if parent.exists():
-            raise BtSeekError(f"{label}: {parent} is not a folder")
-        raise BtSeekError(f"{label}: folder {parent} does not exist; create it first or choose another path")
+    if not folder and not p.parent.is_dir():
+        if p.parent.exists():
+            raise BtSeekError(f"{label}: {p.parent} is not a folder")
+        raise BtSeekError(f"{label}: folder {p.parent} does not exist; create it first or choose another path")
     ancestor = p.parent
     while not ancestor.exists() and ancestor != ancestor.parent:
         if ancestor.is_symlink():
@@ -128,22 +127,22 @@ def release_record_dir(path: Path | None) -> None:
     """Remove a record folder that a run claimed but never wrote into (and ``runs/``, if it made it)."""
     if path is None:
         return
-    for folder in (path, path.parent if path.parent in _CREATED else None):
-        if folder is None:
-            continue
-        try:
-            folder.rmdir()  # only if empty
-        except OSError:
-            return
+    try:
+        path.rmdir()  # only if empty
+        if path.parent in _CREATED:
+            path.parent.rmdir()
+    except OSError:
+        pass
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` whole or not at all: a uniquely named temporary file beside it, flushed
-    to disk, then renamed into place (two writers never share the temporary file; the last one wins)."""
+def write_atomic(path: Path, text: str | bytes) -> None:
+    """Write ``text`` (or bytes) to ``path`` whole or not at all: a uniquely named temporary file beside
+    it, flushed to disk, then renamed into place (two writers never share the temporary file; the last
+    one wins)."""
     import tempfile
 
-    data = text.encode("utf-8")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent if str(path.parent) else ".")
+    data = text.encode("utf-8") if isinstance(text, str) else text
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             os.fchmod(f.fileno(), 0o666 & ~_UMASK)  # as open() would have made it (mkstemp makes 0600)

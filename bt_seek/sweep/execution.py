@@ -189,7 +189,7 @@ def _finished(results_path: Path) -> dict[tuple[int, int], dict[str, Any]]:
     if results_path.exists():
         data = results_path.read_bytes()
         if data and not data.endswith(b"\n"):
-            _write_bytes_atomic(results_path, data[: data.rfind(b"\n") + 1])
+            write_atomic(results_path, data[: data.rfind(b"\n") + 1])
     skipped: list[str] = []
     done = read_episodes(results_path, skipped)
     for line in skipped[:10]:
@@ -243,12 +243,6 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
                 keep(row)
     return sorted((r for (ci, e), r in done.items() if e < config["episodes"] and ci < len(cells)),
                   key=lambda r: (r["cell"], r["episode"]))
-
-
-def _write_bytes_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
 
 
 def warn(text: str) -> None:

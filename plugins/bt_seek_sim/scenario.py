@@ -353,7 +353,6 @@ class _Placed:
         self.bin = (2 * self.r_max + gap) * (1 + 1e-9) + 1e-9
         self.bins: dict[tuple[int, int], list[Obstacle]] = {}
         self.large: list[Obstacle] = []  # given obstacles bigger than any random one: always checked
-        self.n = 0
         for o in existing:
             self.add(o)
 
@@ -361,7 +360,6 @@ class _Placed:
         return int(math.floor(x / self.bin)), int(math.floor(y / self.bin))
 
     def add(self, o: Obstacle) -> None:
-        self.n += 1
         if _radius(o) > self.r_max:
             self.large.append(o)
             return
