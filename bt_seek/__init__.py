@@ -21,53 +21,43 @@ more:
 - :func:`check_sensor`, :func:`check_world`: holding a sensor or world plugin to the contract.
 """
 
-from .behaviour import READ, WRITE, Declaration, RunContext, SeekBehaviour, Status
-from .clock import Clock, SimClock, WallClock
-from .errors import BtSeekError, Diagnostics
-from .section import Section
-from .params import Param
-from .rng import stream
-from .sensor import FieldModel, LogBinding, Probe, Sensor, binding_for
-from .world import (BEAM_ANGLES, HORIZONTAL_BEAMS, RANGE_DIRECTIONS, FlightState, GroundTruth, Pose, SignalSample,
-                    World, WorldFault)
-
 __version__ = "0.1.0"
 
+# Every public name is loaded on first use (PEP 562), so that ``import bt_seek`` and ``bt-seek --help``
+# cost what they use: numpy and py_trees come in with the first name that needs them.
+_HOME = {
+    **dict.fromkeys(("READ", "WRITE", "Declaration", "RunContext", "SeekBehaviour", "Status"), "behaviour"),
+    **dict.fromkeys(("Clock", "SimClock", "WallClock"), "clock"),
+    **dict.fromkeys(("BtSeekError", "Diagnostics"), "errors"),
+    "Section": "section",
+    "Param": "params",
+    "stream": "rng",
+    **dict.fromkeys(("FieldModel", "LogBinding", "Probe", "Sensor", "binding_for"), "sensor"),
+    **dict.fromkeys(("BEAM_ANGLES", "HORIZONTAL_BEAMS", "RANGE_DIRECTIONS", "FlightState", "GroundTruth", "Pose",
+                     "SignalSample", "World", "WorldFault"), "world"),
+    **dict.fromkeys(("Runner", "RunResult", "make_sensor", "make_world"), "runner"),
+    **dict.fromkeys(("check_sensor", "SensorReport"), "checker"),
+    **dict.fromkeys(("check_world", "WorldReport"), "world_checker"),
+    **dict.fromkeys(("Observer", "RunStart", "TickView"), "observers"),
+    "Perception": "perception",
+    **dict.fromkeys(("write_atomic", "check_writable", "trajectory_rows"), "run_folder"),
+    "load_tree_file": "treefile",
+}
 
-def __getattr__(name: str):  # the runner pulls in more; load it on first use
-    if name in ("Runner", "RunResult"):
-        from . import runner
 
-        return getattr(runner, name)
-    if name in ("check_sensor", "SensorReport"):
-        from . import checker
+def __getattr__(name: str):
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module 'bt_seek' has no attribute {name!r}")
+    import importlib
 
-        return getattr(checker, name)
-    if name in ("check_world", "WorldReport"):
-        from . import world_checker
+    value = getattr(importlib.import_module(f".{home}", __name__), name)
+    globals()[name] = value  # once loaded, a plain attribute
+    return value
 
-        return getattr(world_checker, name)
-    if name in ("Observer", "RunStart", "TickView"):
-        from . import observers
 
-        return getattr(observers, name)
-    if name == "Perception":
-        from .perception import Perception
-
-        return Perception
-    if name in ("make_sensor", "make_world"):
-        from . import runner
-
-        return getattr(runner, name)
-    if name in ("write_atomic", "check_writable", "trajectory_rows"):
-        from . import run_folder
-
-        return getattr(run_folder, name)
-    if name == "load_tree_file":
-        from .treefile import load_tree_file
-
-        return load_tree_file
-    raise AttributeError(name)
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_HOME))
 
 
 __all__ = [

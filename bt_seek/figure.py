@@ -24,43 +24,49 @@ MAX_POINTS = 20_000
 _KEEP = ("t", "x", "y", "z", "true_x", "true_y", "distance", "signal", "signal_filtered", "action")
 
 
-def _thinned(rows: Iterator[dict[str, str]], most: int) -> list[dict[str, str]]:
-    """Every k-th row, k doubling whenever more than ``most`` are kept: bounded memory for any run."""
-    kept: list[dict[str, str]] = []
-    step = 1
-    for i, r in enumerate(rows):
-        if i % step == 0:
-            kept.append({k: r.get(k, "") for k in _KEEP})
-            if len(kept) > most:
-                kept = kept[::2]
-                step *= 2
-    return kept
+class Thinned:
+    """Every k-th row, k doubling whenever more than ``most`` are kept: bounded memory for any run.
+
+    Rows are mappings of column -> value (text from a CSV, or numbers from a run in progress)."""
+
+    def __init__(self, most: int = MAX_POINTS) -> None:
+        self.most, self.step, self.seen = most, 1, 0
+        self.rows: list[dict[str, Any]] = []
+
+    def add(self, row: Any) -> None:
+        if self.seen % self.step == 0:
+            self.rows.append({k: row.get(k, "") for k in _KEEP})
+            if len(self.rows) > self.most:
+                self.rows = self.rows[::2]
+                self.step *= 2
+        self.seen += 1
 
 
-def _floats(rows: list[dict[str, str]], key: str) -> list[float]:
+def _thinned(rows: Iterator[dict[str, Any]], most: int) -> list[dict[str, Any]]:
+    kept = Thinned(most)
+    for r in rows:
+        kept.add(r)
+    return kept.rows
+
+
+def _floats(rows: list[dict[str, Any]], key: str) -> list[float]:
     return [_number(r.get(key)) for r in rows]
 
 
-def _number(text: str | None) -> float:
+def _number(value: Any) -> float:
+    if value is None or value == "":
+        return float("nan")
     try:
-        return float(text) if text else float("nan")
-    except ValueError:  # a hand-edited record: the picture draws what it can
+        return float(value)
+    except (TypeError, ValueError):  # a hand-edited record: the picture draws what it can
         return float("nan")
 
 
-def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, float]] | None = None,
-                   out: Path | None = None) -> Path:
-    """Draw ``record``/summary.png from its trajectory.csv, scene.json and summary.json."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def _draw_map(ax: Any, rows: list[dict[str, Any]], scene: dict[str, Any], summary: dict[str, Any],
+              field: tuple[Any, tuple[float, float, float, float]] | None) -> None:
+    """The left panel: the field, the arena, the obstacles, the path, the source and the start."""
     from matplotlib.patches import Circle, Rectangle
 
-    rows = _thinned(trajectory_rows(record), MAX_POINTS)
-    scene = json.loads((record / "scene.json").read_text()) if (record / "scene.json").exists() else {}
-    summary = json.loads((record / "summary.json").read_text()) if (record / "summary.json").exists() else {}
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [1.1, 1.4]})
     if field is not None:
         values, (x0, x1, y0, y1) = field
         ax.imshow(values, origin="lower", extent=(x0, x1, y0, y1), cmap="viridis", alpha=0.55, aspect="equal")
@@ -95,15 +101,48 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
     ax.set_title(f"{summary.get('tree_name', '')} seed {summary.get('seed', '')}: {outcome}")
     ax.legend(loc="upper left", fontsize=8)
 
-    t = _floats(rows, "t")
+
+def _shade_actions(bx: Any, rows: list[dict[str, Any]], t: list[float]) -> None:
+    """The right panel's background: the action of each stretch of time, one collection per action."""
+    from matplotlib.collections import PolyCollection
+
     actions = [r["action"] for r in rows]
+    spans: dict[str, list[list[tuple[float, float]]]] = {}  # one collection per action, not a patch per span
     start = 0
     for i in range(1, len(rows) + 1):
         if i == len(rows) or actions[i] != actions[start]:
-            colour = ACTION_COLOURS.get(actions[start])
-            if colour and i < len(rows):
-                bx.axvspan(t[start], t[i], color=colour, alpha=0.5, lw=0)
+            if actions[start] in ACTION_COLOURS and i < len(rows):
+                t0, t1 = t[start], t[i]
+                spans.setdefault(actions[start], []).append([(t0, 0.0), (t1, 0.0), (t1, 1.0), (t0, 1.0)])
             start = i
+    for action, boxes in spans.items():  # x in data, y across the whole axes (as axvspan)
+        bx.add_collection(PolyCollection(boxes, facecolors=ACTION_COLOURS[action], alpha=0.5, linewidths=0,
+                                         transform=bx.get_xaxis_transform()), autolim=False)
+
+
+def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, float]] | None = None,
+                   out: Path | None = None, rows: list[dict[str, Any]] | None = None,
+                   scene: dict[str, Any] | None = None, summary: dict[str, Any] | None = None) -> Path:
+    """Draw ``record``/summary.png (or ``out``).
+
+    ``rows``, ``scene`` and ``summary`` are what a run has in memory (the record observer passes them);
+    each one not given is read from the record's trajectory.csv, scene.json and summary.json."""
+    from matplotlib.figure import Figure  # not pyplot: no backend machinery, no global figure state
+    from matplotlib.patches import Rectangle
+
+    if rows is None:
+        rows = _thinned(trajectory_rows(record), MAX_POINTS)
+    if scene is None:
+        scene = json.loads((record / "scene.json").read_text()) if (record / "scene.json").exists() else {}
+    if summary is None:
+        summary = json.loads((record / "summary.json").read_text()) if (record / "summary.json").exists() else {}
+    fig = Figure(figsize=(12, 4.8))
+    # fixed margins, not tight_layout (which draws the whole figure once more to measure it)
+    fig.subplots_adjust(left=0.055, right=0.935, bottom=0.11, top=0.93, wspace=0.18)
+    ax, bx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.1, 1.4]})
+    _draw_map(ax, rows, scene, summary, field)
+    t = _floats(rows, "t")
+    _shade_actions(bx, rows, t)
     distance = _floats(rows, "distance")
     if all(v != v for v in distance):  # a world without ground truth (a drone): its height instead
         bx.plot(t, _floats(rows, "z"), color="k", lw=1.2, label="height")
@@ -118,16 +157,14 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
     cx.plot(t, _floats(rows, "signal"), ".", ms=1.5, color="0.6", label="signal")
     cx.plot(t, _floats(rows, "signal_filtered"), color="#1e6edc", lw=1.0, label="filtered")
     cx.set_ylabel(f"signal ({summary.get('sensor_units', '')})")
-    handles = [plt.Rectangle((0, 0), 1, 1, color=c, alpha=0.5) for c in ACTION_COLOURS.values()]
+    handles = [Rectangle((0, 0), 1, 1, color=c, alpha=0.5) for c in ACTION_COLOURS.values()]
     bx.legend(handles + bx.get_lines() + cx.get_lines(), list(ACTION_COLOURS) + [first, "signal", "filtered"],
               fontsize=7, ncol=4, loc="upper right")
-    fig.tight_layout()
     target = out or record / "summary.png"
     tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp.png")
     try:
         fig.savefig(tmp, dpi=90)
         tmp.replace(target)
     finally:
-        plt.close(fig)
         tmp.unlink(missing_ok=True)
     return target

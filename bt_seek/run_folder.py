@@ -10,6 +10,7 @@ half-written. A record folder is never overwritten unless asked.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -165,11 +166,17 @@ def exact(v: float | None) -> str:
 def _fmt(v: Any) -> str:
     if v is None:
         return ""
+    if type(v) is float:  # the common case first (numpy's floats take the isinstance path below)
+        return "nan" if v != v else f"{v:.6f}"
     if isinstance(v, float):
         return "nan" if math.isnan(v) else f"{v:.6f}"
-    text = str(v)
-    if any(c in text for c in ',"\r\n'):  # a node name is the user's text: one CSV field on one line
-        text = '"' + " ".join(text.splitlines()).replace('"', '""') + '"'
+    return _field(v if type(v) is str else str(v))
+
+
+@functools.lru_cache(maxsize=4096)  # node names and actions repeat every tick
+def _field(text: str) -> str:
+    if "," in text or '"' in text or "\r" in text or "\n" in text:  # a node name is the user's text
+        return '"' + " ".join(text.splitlines()).replace('"', '""') + '"'  # one CSV field on one line
     return text
 
 
@@ -310,15 +317,22 @@ class RecordObserver(Observer):
         self.picture = picture
         self.record: RunRecord | None = None
         self._world: Any = None
+        self._scene: dict[str, Any] = {}
+        self._kept: Any = None  # the rows the picture draws, thinned (figure.Thinned)
 
     def on_start(self, start: RunStart) -> None:
         self.record = RunRecord(self.path, force=self.force)
         try:
             self.record.copy_tree_file(start.tree_file.path)
-            self.record.write_json("scene.json", start.world.static_scene())
+            self._scene = start.world.static_scene()
+            self.record.write_json("scene.json", self._scene)
         except OSError as exc:
             raise BtSeekError(f"cannot write the record in {self.path}: {_why(exc)}") from None
         self._world = start.world
+        if self.picture:
+            from .figure import Thinned
+
+            self._kept = Thinned()
         start.world.record_flight(self.path / "flight")
 
     def on_tick(self, v: TickView) -> None:
@@ -331,6 +345,11 @@ class RecordObserver(Observer):
               else (None, None, None, None)),
             p.seq, v.decision or "",
         ))
+        if self._kept is not None:  # what the picture draws, kept in memory rather than read back
+            self._kept.add({"t": v.t, "x": p.pose.x, "y": p.pose.y, "z": p.pose.z,
+                            "true_x": truth.x if truth else None, "true_y": truth.y if truth else None,
+                            "distance": truth.distance_to_source if truth else None, "signal": p.signal,
+                            "signal_filtered": p.filtered, "action": v.action})
 
     def on_end(self, summary: dict[str, Any]) -> None:
         if self.record is None:  # the run ended before it started
@@ -341,7 +360,8 @@ class RecordObserver(Observer):
             if self.picture:
                 from .figure import summary_figure
 
-                summary_figure(self.path, self._world.field_map())
+                summary_figure(self.path, self._world.field_map(), rows=self._kept.rows, scene=self._scene,
+                               summary=summary)
         except OSError as exc:
             raise BtSeekError(f"cannot finish the record in {self.path}: {_why(exc)}; its trajectory.csv holds "
                               f"{self.record.rows} whole rows") from None

@@ -265,7 +265,7 @@ class Runner:
         ctx = RunContext(world=world, clock=world.clock, namespace=namespace, seed=tf.run["seed"])
         tree = py_trees.trees.BehaviourTree(self.built.root)
         loop = _Loop()
-        wall0 = time.perf_counter()  # reporting only; the run reads world.clock
+        wall0 = time.perf_counter()  # reporting only (the run reads world.clock); reset when the loop starts
         start = RunStart(tf, self.built.root, world, self.sensor, self.record_dir, world.ground_truth())
         t_origin = 0.0
         signals = _StopSignals(catch_sigint)
@@ -278,6 +278,7 @@ class Runner:
                 # the run's time starts now: a hardware world's clock has been running since it connected
                 t_origin = world.clock.now()
                 declared.origin(t_origin)
+                wall0 = time.perf_counter()  # wall_time_s is the loop's: not the recorder's set-up or imports
                 self._loop(loop, ctx, board, observers, t_origin, signals)
         except KeyboardInterrupt:
             loop.end = "interrupted"

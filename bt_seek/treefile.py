@@ -83,14 +83,20 @@ class TreeFile:
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
 
 
+def looks_like_xml(path: str | Path, text: str) -> bool:
+    """Whether a tree file is XML: by its suffix, or a leading ``<``."""
+    return str(path).lower().endswith(".xml") or text.lstrip().startswith("<")
+
+
 def read_document(path: str | Path, registry: Registry | None = None,
                   diagnostics: Diagnostics | None = None) -> Any:
     """A tree file's document: YAML, or BehaviorTree.CPP XML (by suffix or a leading '<')."""
     from .registry import registry as default_registry
-    from .xmlfile import looks_like_xml, read_xml_document
 
     text = read_text(path)
     if looks_like_xml(path, text):
+        from .xmlfile import read_xml_document  # defusedxml and the SAX machinery: only for XML
+
         return read_xml_document(path, registry or default_registry(), diagnostics)
     return load_yaml(text, str(path))
 

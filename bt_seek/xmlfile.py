@@ -136,11 +136,6 @@ def parse_xml(text: str, file: str) -> XElement:
     return handler.root
 
 
-def looks_like_xml(path: str | Path, text: str) -> bool:
-    """Whether a tree file is XML: by its suffix, or a leading ``<``."""
-    return str(path).lower().endswith(".xml") or text.lstrip().startswith("<")
-
-
 # -- XML -> document ------------------------------------------------------------------------------
 
 def _flow(value: str, what: str, file: str, el: XElement) -> Any:

@@ -65,3 +65,52 @@ def test_the_parameter_reference_is_up_to_date():
 
     committed = (ROOT / "docs" / "reference.md").read_text()
     assert committed == reference(), "run: python -m bt_seek.docgen > docs/reference.md"
+
+
+# -- a command imports what it uses --------------------------------------------------------------------
+
+_HEAVY = ("numpy", "py_trees", "pymunk", "rerun", "matplotlib", "defusedxml", "cflib", "scipy")
+
+_IMPORTED = """
+import sys
+from bt_seek.cli import main
+try:
+    main(sys.argv[1:])
+except SystemExit:
+    pass
+print(" ".join(m for m in {heavy!r} if m in sys.modules))
+"""
+
+
+def _heavy_imports(*args: str) -> set[str]:
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", _IMPORTED.format(heavy=_HEAVY), *args], capture_output=True,
+                          text=True, cwd=ROOT, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return set(done.stdout.split("\n")[-2].split())
+
+
+def test_help_imports_no_numerical_or_plotting_library():
+    assert _heavy_imports("--help") == set()
+
+
+def test_a_yaml_run_without_a_record_imports_no_xml_parser_recorder_or_plotter(tmp_path):
+    used = _heavy_imports("run", str(ROOT / "trees" / "heat.yaml"), "--no-record", "-q", "--set", "run.max_time=2")
+    assert {"numpy", "py_trees", "pymunk"} <= used  # the simulation's own
+    assert not used & {"defusedxml", "rerun", "matplotlib", "cflib"}, used
+
+
+def test_the_package_root_loads_its_names_on_first_use():
+    import bt_seek
+
+    assert set(bt_seek.__all__) <= set(dir(bt_seek))
+    for name in bt_seek.__all__:
+        assert getattr(bt_seek, name) is not None
+    try:
+        bt_seek.NoSuchName  # noqa: B018
+    except AttributeError as exc:
+        assert "NoSuchName" in str(exc)
+    else:
+        raise AssertionError("an unknown name must be an AttributeError")

@@ -63,6 +63,28 @@ def test_the_record_keeps_a_recording_and_a_picture(heat_record):
     assert (heat_record / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_the_picture_is_drawn_from_the_run_in_memory_as_from_the_record(heat_record, tmp_path):
+    """The run draws summary.png from the rows it kept; the same picture comes from the record's files
+    alone, and the in-memory one needs none of them."""
+    from bt_seek.figure import Thinned, _thinned, summary_figure
+    from bt_seek.run_folder import trajectory_rows
+
+    rows = _thinned(trajectory_rows(heat_record), 20_000)
+    scene = json.loads((heat_record / "scene.json").read_text())
+    summary = json.loads((heat_record / "summary.json").read_text())
+    empty = tmp_path / "nothing-here"
+    empty.mkdir()
+    drawn = summary_figure(empty, rows=rows, scene=scene, summary=summary, out=tmp_path / "memory.png")
+    again = summary_figure(heat_record, out=tmp_path / "files.png")
+    assert drawn.read_bytes()[:8] == again.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert list(empty.iterdir()) == []  # nothing read from (or written to) the record folder
+    # thinning keeps every k-th row, k doubling, whatever the length
+    kept = Thinned(most=100)
+    for i in range(1000):
+        kept.add({"t": i})
+    assert 50 <= len(kept.rows) <= 100 and [r["t"] for r in kept.rows[:3]] == [0, kept.step, 2 * kept.step]
+
+
 def test_recording_entities_and_timelines(heat_record):
     cs = chunks(heat_record / "recording.rrd")
     entities = {str(c.entity_path) for c in cs}

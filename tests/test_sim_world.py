@@ -286,3 +286,48 @@ def test_the_take_off_warmth_cools_through_the_sensor_lag():
     base = 11.0 + 13.0 * math.exp(-2.5 / 0.5)
     w.advance(3.8)  # one time constant, hovering on the spot
     assert w.signal().value - base == pytest.approx(4.0 * math.exp(-1.0), abs=0.05)
+
+
+# -- the analytic beams against pymunk's own segment queries -------------------------------------------
+
+def _pymunk_first_hit(world: SimWorld, a, b):
+    import pymunk
+
+    hit = world.space.segment_query_first(a, b, 0.0, pymunk.ShapeFilter(mask=0b10))  # obstacles and walls
+    return None if hit is None else hit.alpha
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_analytic_beams_agree_with_pymunk_on_random_segments(seed):
+    """raycast.Scene is what the beams and lines of sight use; pymunk's segment query on the same
+    shapes is the reference: the same hit or miss, at the same place to 1e-12 m, for segments that
+    start anywhere (inside obstacles and walls too) and point anywhere, discs and boxes both."""
+    import random
+
+    scenario = {"arena": [4.0, 3.0], "source": [3.5, 1.5], "start": [0.5, 0.5],
+                "obstacles": [{"disc": [2.0, 1.5, 0.3]}, {"box": [1.0, 2.2, 0.5, 0.3]}, {"disc": [3.0, 0.6, 0.15]}],
+                "random_obstacles": {"count": 6, "size": [0.05, 0.3], "clearance": 0.3, "gap": 0.1}}
+    world = make_world(scenario, seed=seed)
+    rng = random.Random(seed)
+    hits = misses = 0
+    for _ in range(3000):
+        x, y = rng.uniform(-0.5, 4.5), rng.uniform(-0.5, 3.5)
+        angle, length = rng.uniform(-math.pi, math.pi), rng.choice([0.2, 1.0, 4.0, 10.0])
+        b = (x + length * math.cos(angle), y + length * math.sin(angle))
+        if rng.random() < 0.05:  # axis-parallel segments: the slab test's zero-direction branches
+            b = (x + length, y) if rng.random() < 0.5 else (x, y - length)
+        want, got = _pymunk_first_hit(world, (x, y), b), world.scene.first_hit(x, y, *b)
+        assert (want is None) == (got is None), ((x, y), b, want, got)
+        if want is not None:
+            hits += 1
+            assert abs(want - got) * length < 1e-12, ((x, y), b, want, got)
+        else:
+            misses += 1
+    assert hits > 1000 and misses > 100  # both kinds were tried
+
+
+def test_a_segment_that_starts_inside_a_shape_hits_it_at_once():
+    world = make_world({**ARENA, "obstacles": [{"disc": [2.0, 1.5, 0.3]}, {"box": [3.0, 0.5, 0.4, 0.4]}]})
+    for a in [(2.0, 1.5), (2.1, 1.6), (3.0, 0.5), (4.5, 1.0), (-0.2, 1.0)]:  # disc, box, walls
+        assert world.scene.first_hit(*a, a[0] + 0.05, a[1]) == 0.0 == _pymunk_first_hit(world, a, (a[0] + 0.05, a[1]))
+    assert world.scene.first_hit(1.0, 1.0, 1.2, 1.0) is None  # in free air, a short segment meets nothing

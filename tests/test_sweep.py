@@ -231,3 +231,25 @@ def test_a_sweep_does_not_resume_over_an_edited_tree_file(tmp_path):
     with pytest.raises(BtSeekError, match="tree file has changed"):
         run_sweep(str(tree), tmp_path / "s", parse_grid([]), 2, 1, 0, FAST)
     assert len((tmp_path / "s" / "episodes.jsonl").read_text().splitlines()) == 1  # nothing mixed in
+
+
+def test_a_worker_reads_each_cells_tree_file_once_and_episodes_differ_only_in_the_seed(tmp_path, monkeypatch):
+    from bt_seek.sweep import execution
+    from bt_seek.sweep.grid import Cell
+
+    tree = str(TREES / "heat.yaml")
+    reads = []
+    real = execution.load_tree_file
+    monkeypatch.setattr(execution, "load_tree_file", lambda *a, **kw: reads.append(a) or real(*a, **kw))
+    execution._parsed.cache_clear()
+    cell = Cell(0, (("fwd_velocity", 0.2),))
+    episodes = [execution.episode_tree(tree, cell, seed, ["run.max_time=30"]) for seed in (7, 8, 7)]
+    assert len(reads) == 1  # one read and check for three episodes
+    for tf, seed in zip(episodes, (7, 8, 7)):
+        fresh = load_tree_file(tree, overrides=cell.overrides(["run.max_time=30"]), seed=seed)
+        assert tf.run == fresh.run and tf.overrides == fresh.overrides and tf.scenario.to_plain() == fresh.scenario.to_plain()
+    # and an episode run from the cached file is the episode run from a fresh read
+    a = execution.run_episode(tree, cell, 0, 3, ["run.max_time=30"])
+    execution._parsed.cache_clear()
+    b = execution.run_episode(tree, cell, 0, 3, ["run.max_time=30"])
+    assert a == b

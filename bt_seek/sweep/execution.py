@@ -6,6 +6,8 @@ an interrupted sweep keeps them and resumes where it stopped.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import json
 import os
 import time
@@ -18,7 +20,7 @@ from typing import Any
 from ..builder import build_tree
 from ..errors import BtSeekError
 from ..run_folder import write_atomic
-from ..treefile import load_tree_file
+from ..treefile import RUN_PARAMS, TreeFile, load_tree_file
 from .grid import Cell, episode_seed
 
 #: What an episode keeps of its run's summary.
@@ -48,6 +50,19 @@ def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | 
             raise BtSeekError(f"--grid cell {cell.label}: {exc}") from None
 
 
+@functools.lru_cache(maxsize=16)
+def _parsed(tree: str, overrides: tuple[str, ...], scenario: str | None) -> TreeFile:
+    return load_tree_file(tree, overrides=list(overrides), scenario=scenario)
+
+
+def episode_tree(tree: str, cell: Cell, seed: int, extra: list[str], scenario: str | None = None) -> TreeFile:
+    """The cell's tree file for one episode's seed. Each worker reads and checks the file once per cell
+    (not once per episode); an episode differs from its cell only in ``run.seed``, which is all
+    ``load_tree_file(..., seed=)`` changes."""
+    tf = _parsed(tree, tuple(cell.overrides(extra)), scenario)
+    return dataclasses.replace(tf, run={**tf.run, "seed": RUN_PARAMS[2].coerce(seed, "seed")})
+
+
 def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: list[str],
                 scenario: str | None = None, first_seed: int | None = None) -> dict[str, Any]:
     """One episode, with no record; what the report needs of its summary."""
@@ -56,7 +71,7 @@ def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: lis
     from ..metrics import shortest_path_length
 
     seed = episode_seed(sweep_seed, cell.index, episode, first_seed)
-    tf = load_tree_file(tree, overrides=cell.overrides(extra), seed=seed, scenario=scenario)
+    tf = episode_tree(tree, cell, seed, extra, scenario)
     runner = Runner(tf, record_dir=None)
     summary = runner.run(catch_sigint=False).summary  # Ctrl-C stops the sweep, not one episode
     shortest = shortest_path_length(runner.world.static_scene())

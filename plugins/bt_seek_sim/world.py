@@ -34,6 +34,7 @@ from bt_seek import (
 
 from . import ranger
 from . import scenario as scenario_mod
+from .raycast import Scene, wall_boxes
 
 # Flight-time budget. Bitcraze gives the Crazyflie 2.1 "7 minutes" of flight on its stock 250 mAh
 # battery with no deck and a 15 g payload limit. The paper's drone carried a Flow deck v2 (1.6 g),
@@ -91,6 +92,9 @@ class SimWorld(World):
         n, fov = options["beam_rays"], math.radians(options["beam_fov"])
         self._ray_offsets = [0.0] if n == 1 else [fov * (i / (n - 1) - 0.5) for i in range(n)]
         self._build_space()
+        self._yaw_tau, self._velocity_tau = options["yaw_tau"], options["velocity_tau"]
+        self._max_step = options["max_step_distance"]
+        self._gains: dict[tuple[float, float], float] = {}
         # flight state
         self._z = 0.0
         self._z_target = 0.0
@@ -125,17 +129,19 @@ class SimWorld(World):
         space.iterations = 20
         static = space.static_body
         # walls are 1 m thick boxes outside the arena, so nothing can tunnel through them in one step
-        w, h, t = sc.width, sc.height, 1.0
-        walls = [(-t, -t, w + t, 0.0), (-t, h, w + t, h + t), (-t, 0.0, 0.0, h), (w, 0.0, w + t, h)]
-        shapes: list[pymunk.Shape] = [pymunk.Poly(static, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
-                                      for x0, y0, x1, y1 in walls]
+        w, h = sc.width, sc.height
+        walls = list(wall_boxes(w, h))
+        boxes = []
+        discs = []
         for o in sc.obstacles:
             if isinstance(o, scenario_mod.Disc):
-                shapes.append(pymunk.Circle(static, o.r, (o.x, o.y)))
+                discs.append((o.x, o.y, o.r))
             else:
                 hw, hh = o.w / 2, o.h / 2
-                shapes.append(pymunk.Poly(static, [(o.x - hw, o.y - hh), (o.x + hw, o.y - hh),
-                                                   (o.x + hw, o.y + hh), (o.x - hw, o.y + hh)]))
+                boxes.append((o.x - hw, o.y - hh, o.x + hw, o.y + hh))
+        shapes: list[pymunk.Shape] = [pymunk.Poly(static, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+                                      for x0, y0, x1, y1 in walls + boxes]
+        shapes += [pymunk.Circle(static, r, (x, y)) for x, y, r in discs]
         for s in shapes:
             s.collision_type = OBSTACLE
             s.filter = pymunk.ShapeFilter(categories=_CAT_OBSTACLE)
@@ -151,7 +157,7 @@ class SimWorld(World):
         space.add(body, drone, *shapes)
         space.on_collision(DRONE, OBSTACLE, begin=self._begin_contact, separate=self._end_contact)
         self.space, self.body = space, body
-        self._beam_filter = pymunk.ShapeFilter(mask=_CAT_OBSTACLE)
+        self.scene = Scene(w, h, boxes, discs)  # the same shapes, for beams and lines of sight (raycast.py)
 
     def _begin_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         self._collisions += 1
@@ -244,28 +250,27 @@ class SimWorld(World):
             self._state = FlightState.LANDING
 
     def _step(self, dt: float) -> None:
-        opts = self.options
         vx_b, vy_b, wz = self._cmd
         if self._state is FlightState.LANDED:
             vx_b = vy_b = wz = 0.0
         # yaw: first-order response of the rate, integrated
-        tau_w = opts["yaw_tau"]
-        self._yaw_rate += (wz - self._yaw_rate) * (1.0 - math.exp(-dt / tau_w) if tau_w > 0 else 1.0)
+        self._yaw_rate += (wz - self._yaw_rate) * self._gain(dt, self._yaw_tau)
         self._yaw = (self._yaw + self._yaw_rate * dt + math.pi) % (2 * math.pi) - math.pi
         c, s = math.cos(self._yaw), math.sin(self._yaw)
         tx, ty = c * vx_b - s * vy_b, s * vx_b + c * vy_b
-        tau = opts["velocity_tau"]
         body = self.body
-        v = body.velocity
+        vx, vy = body.velocity
         # split the step where the drone is fast, so a contact starts shallow and nothing tunnels
-        speed = max(math.hypot(v.x, v.y), math.hypot(tx, ty))
-        n = max(1, math.ceil(speed * dt / opts["max_step_distance"]))
+        speed = max(math.hypot(vx, vy), math.hypot(tx, ty))
+        n = max(1, math.ceil(speed * dt / self._max_step))
         h = dt / n
-        a = 1.0 - math.exp(-h / tau) if tau > 0 else 1.0
-        for _ in range(n):
-            v = body.velocity
-            body.velocity = (v.x + (tx - v.x) * a, v.y + (ty - v.y) * a)
-            self.space.step(h)
+        a = self._gain(h, self._velocity_tau)
+        step = self.space.step
+        for i in range(n):
+            if i:
+                vx, vy = body.velocity
+            body.velocity = (vx + (tx - vx) * a, vy + (ty - vy) * a)
+            step(h)
         # height: climbs and descents at the commanded rate
         if self._state in (FlightState.CLIMBING, FlightState.LANDING):
             dz = self._z_target - self._z
@@ -279,6 +284,17 @@ class SimWorld(World):
                     self._state = FlightState.LANDED
                     self.body.velocity = (0.0, 0.0)
                     self._yaw_rate = 0.0
+
+    def _gain(self, dt: float, tau: float) -> float:
+        """1 - exp(-dt / tau), the share of a first-order response's gap closed in dt (1 for tau 0); memoised,
+        as a run asks for a handful of (dt, tau) pairs millions of times."""
+        key = (dt, tau)
+        gain = self._gains.get(key)
+        if gain is None:
+            gain = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
+            if len(self._gains) < 1024:
+                self._gains[key] = gain
+        return gain
 
     def _on_schedule(self) -> None:
         ns = self.clock.ns
@@ -297,21 +313,21 @@ class SimWorld(World):
 
     def line_of_sight(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
         """True when no obstacle lies on the straight segment from ``a`` to ``b`` (sensor shadows)."""
-        return self.space.segment_query_first(a, b, 0.0, self._beam_filter) is None
+        return self.scene.clear(a[0], a[1], b[0], b[1])
 
     def _read_ranges(self) -> dict[str, float | None]:
         x, y = self.body.position
         rmax = self.options["range_max"]
         noise = self.options["range_noise"]
         out: dict[str, float | None] = {}
-        query = self.space.segment_query_first
+        first_hit = self.scene.first_hit
         for name, rel in _BEAMS:
             alpha = 2.0
             for off in self._ray_offsets:
                 a = self._yaw + rel + off
-                hit = query((x, y), (x + rmax * math.cos(a), y + rmax * math.sin(a)), 0.0, self._beam_filter)
-                if hit is not None and hit.alpha < alpha:
-                    alpha = hit.alpha
+                hit = first_hit(x, y, x + rmax * math.cos(a), y + rmax * math.sin(a))
+                if hit is not None and hit < alpha:
+                    alpha = hit
             out[name] = ranger.reading(alpha * rmax if alpha <= 1.0 else None, self._range_rng, noise, rmax)
         if self.sc.ceiling is None:
             out["up"] = None

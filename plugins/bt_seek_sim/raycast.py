@@ -1,0 +1,108 @@
+"""Range beams and lines of sight, cast analytically against the scene's own shapes.
+
+The arena is four axis-aligned wall boxes and the obstacles are discs and axis-aligned boxes,
+so the first thing a ray meets has a closed form: the slab test for a box, the entering root of
+a quadratic for a disc. That is what pymunk's segment query computes too, for the same shapes,
+without a call into C, a Python wrapper object per hit and a shape filter per ray:
+``tests/test_sim_world.py`` holds the two to each other (to 1e-12 m on random rays in every
+shipped scenario).
+
+A segment that starts inside a shape hits it at once (t = 0, as pymunk's segment query has it),
+and a hit must lie on the segment (0 <= t <= 1).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+
+class Scene:
+    """What beams can hit: the walled arena ``width`` x ``height`` (walls outside it), obstacle boxes
+    ``(x0, y0, x1, y1)`` with x0 < x1 and y0 < y1, and obstacle discs ``(x, y, r)``."""
+
+    __slots__ = ("width", "height", "boxes", "discs")
+
+    def __init__(self, width: float, height: float, boxes: Iterable[tuple[float, float, float, float]] = (),
+                 discs: Iterable[tuple[float, float, float]] = ()) -> None:
+        self.width, self.height = width, height
+        self.boxes = tuple(boxes)
+        self.discs = tuple(discs)
+
+    def first_hit(self, ax: float, ay: float, bx: float, by: float) -> float | None:
+        """The fraction t in [0, 1] of the segment a -> b at which it first enters a shape, or None."""
+        dx, dy = bx - ax, by - ay
+        w, h = self.width, self.height
+        if 0.0 <= ax <= w and 0.0 <= ay <= h:
+            # inside the arena: the walls are met where the segment leaves it
+            best = 2.0
+            if dx > 0.0:
+                best = (w - ax) / dx
+            elif dx < 0.0:
+                best = -ax / dx
+            if dy > 0.0:
+                t = (h - ay) / dy
+                if t < best:
+                    best = t
+            elif dy < 0.0:
+                t = -ay / dy
+                if t < best:
+                    best = t
+        else:  # outside the arena: the wall boxes as boxes
+            best = 2.0
+            for box in wall_boxes(w, h):
+                t = _box(ax, ay, dx, dy, *box)
+                if t < best:
+                    best = t
+        if self.discs:
+            a = dx * dx + dy * dy
+            for cx, cy, r in self.discs:
+                fx, fy = ax - cx, ay - cy
+                c = fx * fx + fy * fy - r * r
+                if c < 0.0:  # starts inside: a hit at once
+                    return 0.0
+                b = fx * dx + fy * dy
+                if b >= 0.0:  # heading away from the centre, from outside: no entry
+                    continue
+                det = b * b - a * c
+                if det < 0.0:
+                    continue
+                t = (-b - math.sqrt(det)) / a
+                if t < best:
+                    best = t
+        for x0, y0, x1, y1 in self.boxes:
+            t = _box(ax, ay, dx, dy, x0, y0, x1, y1)
+            if t < best:
+                best = t
+        return best if best <= 1.0 else None
+
+    def clear(self, ax: float, ay: float, bx: float, by: float) -> bool:
+        """True when the segment a -> b enters no shape (a line of sight)."""
+        return self.first_hit(ax, ay, bx, by) is None
+
+
+def wall_boxes(w: float, h: float, t: float = 1.0) -> tuple[tuple[float, float, float, float], ...]:
+    """The four wall boxes, ``t`` thick, outside the arena (as the physics has them)."""
+    return ((-t, -t, w + t, 0.0), (-t, h, w + t, h + t), (-t, 0.0, 0.0, h), (w, 0.0, w + t, h))
+
+
+def _box(ax: float, ay: float, dx: float, dy: float, x0: float, y0: float, x1: float, y1: float) -> float:
+    """Where the ray enters the box (the slab test; 0 from inside it), or 2.0 for a miss."""
+    lo, hi = -math.inf, math.inf
+    if dx != 0.0:
+        t0, t1 = (x0 - ax) / dx, (x1 - ax) / dx
+        if t0 > t1:
+            t0, t1 = t1, t0
+        lo, hi = t0, t1
+    elif not x0 <= ax <= x1:
+        return 2.0
+    if dy != 0.0:
+        t0, t1 = (y0 - ay) / dy, (y1 - ay) / dy
+        if t0 > t1:
+            t0, t1 = t1, t0
+        lo, hi = max(lo, t0), min(hi, t1)
+    elif not y0 <= ay <= y1:
+        return 2.0
+    if lo > hi or hi < 0.0:  # missed, or the box lies behind the start
+        return 2.0
+    return max(lo, 0.0)  # lo < 0: the start is inside, a hit at once
