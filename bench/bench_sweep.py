@@ -6,6 +6,11 @@
 Each setting runs the same sweep (same seeds) into a fresh folder, and the script checks that
 every backend produced identical episodes. Times include start-up (the process pool's, or
 starting a local Ray on 127.0.0.1), as a user would see them.
+
+    python bench/bench_sweep.py --whole-process trees/heat.yaml --episodes 200 [--base /tmp/base]
+
+times the `bt-seek sweep` command itself (the whole process: start-up, the pool, the report), on
+1 and 2 workers, and with ``--base`` the same command against another checkout, interleaved.
 """
 
 from __future__ import annotations
@@ -24,11 +29,51 @@ SETTINGS = [  # (label, tree, scenario)
 ]
 
 
+def whole_process(tree: Path, episodes: int, base: Path | None, repeats: int) -> None:
+    import json
+    import os
+    import statistics
+    import subprocess
+    import sys
+
+    sides = {"this": None} if base is None else {"this": None, "base": base.resolve()}
+    times: dict[tuple[str, int], list[float]] = {}
+    found: dict[tuple[str, int], list[bool]] = {}
+    for _ in range(repeats):
+        for side, checkout in sides.items():
+            env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+            if checkout is not None:
+                env["PYTHONPATH"] = os.pathsep.join([str(checkout), str(checkout / "plugins")])
+            for workers in (1, 2):
+                with tempfile.TemporaryDirectory() as tmp:
+                    t0 = time.perf_counter()
+                    subprocess.run([sys.executable, "-m", "bt_seek.cli", "sweep", str(tree), "--episodes",
+                                    str(episodes), "--first-seed", "0", "--workers", str(workers), "--out",
+                                    f"{tmp}/s", "-q"], env=env, check=True, stdout=subprocess.DEVNULL)
+                    times.setdefault((side, workers), []).append(time.perf_counter() - t0)
+                    rows = [json.loads(line) for line in open(f"{tmp}/s/episodes.jsonl")]
+                    found.setdefault((side, workers), []).append(sorted((r["seed"], r["found"]) for r in rows))
+    print(f"{tree.name}: {episodes} episodes (seeds 0-{episodes - 1}), whole `bt-seek sweep` process, "
+          f"median of {repeats} (best)")
+    print("| checkout | workers | seconds | episodes/s |")
+    print("|---|---|---|---|")
+    for (side, workers), ts in times.items():
+        med = statistics.median(ts)
+        print(f"| {side} | {workers} | {med:.1f} ({min(ts):.1f}) | {episodes / med:.2f} ({episodes / min(ts):.2f}) |")
+    outcomes = {json.dumps(v) for v in found.values()}
+    print("identical episodes on every side and worker count:", len(outcomes) == 1)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--episodes", type=int, default=40)
     ap.add_argument("--no-ray", action="store_true")
+    ap.add_argument("--whole-process", type=Path, metavar="TREE", help="time the bt-seek sweep command on TREE")
+    ap.add_argument("--base", type=Path, help="with --whole-process: another checkout, measured beside this one")
+    ap.add_argument("--repeats", type=int, default=1, help="with --whole-process: repeats (the median is shown)")
     a = ap.parse_args()
+    if a.whole_process is not None:
+        return whole_process(a.whole_process, a.episodes, a.base, a.repeats)
     backends = [("local", 1), ("local", 2)] + ([] if a.no_ray else [("ray", 2)])
     print(f"{'scenario':<12} {'backend':<10} {'episodes':>8} {'seconds':>8} {'episodes/s':>11} {'speed-up':>9}")
     for label, tree, scenario in SETTINGS:

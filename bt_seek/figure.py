@@ -34,6 +34,7 @@ class Thinned:
         self.rows: list[dict[str, Any]] = []
 
     def add(self, row: Any) -> None:
+        """Offer the next row; it is kept if it falls on the current stride."""
         if self.seen % self.step == 0:
             self.rows.append({k: row.get(k, "") for k in _KEEP})
             if len(self.rows) > self.most:

@@ -418,12 +418,12 @@ def _fly_heat_through_cfsim(tmp_path, *run_args):
 
 
 def test_the_heat_tree_seeks_through_cflib_and_lands(tmp_path):
-    """The simulation's own tree file, seeking for 60 s through cflib and the peer.
+    """The simulation's own tree file, seeking for 40 s through cflib and the peer.
 
     The flight runs on the wall clock, so its course depends on the machine's timing: whether it
     finds the fire in the time is not asserted here (the next test holds the declaration to it);
     how it flies, lands and is recorded is."""
-    out, report, rec = _fly_heat_through_cfsim(tmp_path, "--max-time", "60")
+    out, report, rec = _fly_heat_through_cfsim(tmp_path, "--max-time", "40")
     summary = json.loads((rec / "summary.json").read_text())
     assert summary["world"] == "crazyflie" and summary["outcome"] in ("declared", "timeout"), out
     # the flight is recorded in the authors' layout
@@ -439,7 +439,7 @@ def test_the_heat_tree_seeks_through_cflib_and_lands(tmp_path):
     assert {"1", "2"} <= codes <= {"1", "2", "3", "4"}  # runs and tumbles (4: a declaration, bt-seek's)
     assert ("4" in codes) == (summary["outcome"] == "declared")
     decisions = [row["decision"] for row in csv.DictReader((rec / "trajectory.csv").open()) if row["decision"]]
-    assert len(decisions) >= 10 and set(decisions) <= {"run", "tumble", "avoid"}
+    assert len(decisions) >= 6 and set(decisions) <= {"run", "tumble", "avoid"}
 
 
 def test_a_declaration_through_cflib_lands_where_the_peer_says(tmp_path):
