@@ -74,7 +74,11 @@ class Param:
                     hint = f" (YAML reads {value} as text: write it with a decimal point, e.g. 1.0e6)"
                 except ValueError:
                     pass
-            raise BtSeekError(f"'{label}' must be a finite {kind}{self._unit()}, not {value!r}{hint}")
+            if self.type is bool and isinstance(value, str) and value.lower() in ("yes", "no", "on", "off"):
+                hint = " (tree files read YAML 1.2, where only true and false are booleans)"
+            kind = "true or false" if self.type is bool else f"a finite {kind}" if self.type in (float, int) \
+                else f"a {kind}"
+            raise BtSeekError(f"'{label}' must be {kind}{self._unit()}, not {value!r}{hint}")
         if self.min is not None and value < self.min:
             raise BtSeekError(f"'{label}' = {value!r} is below its minimum {self.min}{self._unit()}"
                               f" (range {self._range()})")

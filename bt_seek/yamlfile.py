@@ -8,6 +8,7 @@ quickly instead of exhausting memory.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -52,11 +53,24 @@ def read_text(path: str | Path) -> str:
         raise BtSeekError(f"not UTF-8 text (byte {exc.start})", file=str(path)) from None
 
 
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2's booleans: only true and false (any case). ``on``, ``off``,
+    ``yes`` and ``no`` are text, as in YAML 1.2 and BehaviorTree.CPP, so a key named ``on`` stays one."""
+
+
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:bool"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver("tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
+                              list("tTfF"))
+
+
 def load_yaml(text: str, file: str) -> Any:
     """Parse one YAML document into Sections, LocatedLists and scalars."""
     loader = None
     try:
-        loader = yaml.SafeLoader(text)
+        loader = _Loader(text)
         node = loader.get_single_node()
         if node is None:
             raise BtSeekError("the file is empty", file=file, line=1)
@@ -89,7 +103,7 @@ def load_value(text: str, what: str) -> Any:
         return ""
     loader = None
     try:
-        loader = yaml.SafeLoader(text)
+        loader = _Loader(text)
         node = loader.get_single_node()
         if node is None:
             return None

@@ -277,3 +277,40 @@ def test_random_documents_fail_only_with_bt_seek_errors(tmp_path, doc):
 @given(cut=st.integers(0, 3000), junk=st.text(max_size=5))
 def test_mutated_shipped_tree_fails_only_with_bt_seek_errors(tmp_path, cut, junk):
     load_mutated(tmp_path, TREES / "heat.yaml", cut, junk)
+
+# -- YAML 1.2 booleans: `on` is a key, `yes` is text ---------------------------------------------------
+
+_ONESHOT = """\
+sensor: heat
+world: sim
+scenario: {arena: [3, 3], start: [1, 1], source: [2, 2]}
+run: {max_time: 5}
+tree:
+  Sequence:
+    memory: MEMORY
+    children:
+      - TakeOff
+      - OneShot: {on: completion, child: Settle}
+"""
+
+
+def test_a_key_named_on_is_a_key_and_only_true_and_false_are_booleans(tmp_path):
+    from bt_seek.yamlfile import load_value, load_yaml
+
+    doc = load_yaml("a: on\nb: yes\nc: no\nd: off\ne: true\nf: False\ng: TRUE\non: 1\n", "x.yaml")
+    assert {k: doc[k] for k in doc} == {"a": "on", "b": "yes", "c": "no", "d": "off", "e": True, "f": False,
+                                        "g": True, "on": 1}
+    assert load_value("yes", "--set x") == "yes" and load_value("false", "--set x") is False
+    path = tmp_path / "oneshot.yaml"
+    path.write_text(_ONESHOT.replace("MEMORY", "true"))  # docs/tree-files.md names OneShot's `on:` key
+    built = build_tree(load_tree_file(path), registry())
+    oneshot = next(n for n in built.root.iterate() if isinstance(n, py_trees.decorators.OneShot))
+    assert oneshot.policy == py_trees.common.OneShotPolicy.ON_COMPLETION
+
+
+def test_yes_where_a_boolean_belongs_says_yaml_1_2_on_its_line(tmp_path):
+    path = tmp_path / "oneshot.yaml"
+    path.write_text(_ONESHOT.replace("MEMORY", "yes"))
+    with pytest.raises(BtSeekError) as e:
+        build_tree(load_tree_file(path), registry())
+    assert e.value.line == 7 and "must be true or false, not 'yes'" in str(e.value) and "YAML 1.2" in str(e.value)
