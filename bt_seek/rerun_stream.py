@@ -101,6 +101,23 @@ def _colour_map(values: Any) -> Any:
     return (stops[i] * (1 - w) + stops[i + 1] * w).astype(np.uint8)
 
 
+def recording_id(tf: Any) -> str:
+    """The Rerun recording id of a run: ``NAME-seedN-HASH``, where HASH is a digest of everything else
+    the run is a function of (the tree, the plugins' options, the scenario, run settings and every
+    override). Runs that differ only in a ``--set`` get different ids, so they do not merge in the
+    viewer; the same run made twice gets the same id, as it is the same run."""
+    import hashlib
+    import json
+
+    from .section import plain
+
+    config = {"sensor": [tf.sensor.name, plain(tf.sensor.options)], "world": [tf.world.name, plain(tf.world.options)],
+              "scenario": plain(tf.scenario), "run": {k: v for k, v in tf.run.items() if k != "seed"},
+              "parameters": plain(tf.parameters), "tree": plain(tf.tree), "overrides": tf.overrides}
+    digest = hashlib.sha256(json.dumps(config, sort_keys=True, default=repr).encode()).hexdigest()[:10]
+    return f"{tf.name}-seed{tf.run['seed']}-{digest}"
+
+
 class RerunRecorder(Observer):
     """Writes a run to a Rerun recording (an .rrd file, a live viewer, or both); an observer.
 
@@ -120,7 +137,7 @@ class RerunRecorder(Observer):
             image = (_colour_map(values), extent)
         tf = start.tree_file
         self._open(start.root, start.world.static_scene(), image, start.sensor.units, start.beam_threshold(),
-                   self.rrd, self.spawn, tf.name, f"{tf.name}-seed{tf.run['seed']}")
+                   self.rrd, self.spawn, tf.name, recording_id(tf))
 
     def on_tick(self, view: TickView) -> None:
         p, truth = view.perception, view.truth

@@ -162,3 +162,24 @@ def test_no_rrd_and_explicit_rrd(tmp_path):
     assert r.returncode == 0 and (tmp_path / "x.rrd").exists()
     r = bt_seek("run", "trees/heat.yaml", "--max-time", "5", "--no-record", "--rrd", str(tmp_path / "x.rrd"))
     assert r.returncode == 2 and "--force" in r.stderr
+
+
+def test_runs_that_differ_only_in_a_setting_get_different_recording_ids():
+    """Rerun merges recordings that share an id; the id names the tree and seed and digests the rest."""
+    import subprocess
+    import sys
+
+    from bt_seek.rerun_stream import recording_id
+
+    def rid(*overrides, seed=3):
+        return recording_id(load_tree_file(TREES / "heat.yaml", seed=seed, overrides=list(overrides)))
+
+    base = rid()
+    assert base.startswith("heat-seed3-") and base == rid()  # the same run, the same id
+    others = [rid("fwd_velocity=0.2"), rid("scenario.success_radius=0.4"), rid("sensor.tau=2.0"),
+              rid("world.range_noise=0.0"), rid("run.max_time=100"), rid(seed=4)]
+    assert len({base, *others}) == 1 + len(others)
+    # and across processes (no per-process hash seed in it)
+    code = ("from bt_seek import load_tree_file; from bt_seek.rerun_stream import recording_id; "
+            f"print(recording_id(load_tree_file({str(TREES / 'heat.yaml')!r}, seed=3)))")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == base
