@@ -73,6 +73,7 @@ class _Row:
     t: float
     x: float
     y: float
+    z: float
     yaw: float
     ranges: dict[str, float | None]
     signal: float | None
@@ -141,7 +142,7 @@ class RerunRecorder(Observer):
 
     def on_tick(self, view: TickView) -> None:
         p, truth = view.perception, view.truth
-        self.tick(_Row(view.tick, view.t, p.pose.x, p.pose.y, p.pose.yaw, p.ranges, p.signal, p.filtered, view.prev,
+        self.tick(_Row(view.tick, view.t, p.pose.x, p.pose.y, p.pose.z, p.pose.yaw, p.ranges, p.signal, p.filtered, view.prev,
                        view.action, view.node, view.feedback, (truth.x, truth.y) if truth else None,
                        truth.distance_to_source if truth else None, truth.collisions if truth else None,
                        [n.status for n in self.nodes]))
@@ -195,6 +196,7 @@ class RerunRecorder(Observer):
                     rrb.TimeSeriesView(origin="/signal", name=f"signal ({units})"),
                     rrb.GraphView(origin="/tree/graph", name="tree"),
                     rrb.Tabs(rrb.TextLogView(origin="/log", name="log"),
+                             rrb.TimeSeriesView(origin="/flight", name="height (m)"),
                              rrb.TextDocumentView(origin="/tree/snapshot", name="tree snapshot")),
                 ),
                 column_shares=[3, 2],
@@ -324,6 +326,9 @@ class RerunRecorder(Observer):
                 sub = [rr.TimeColumn("tick", sequence=ticks[keep]), rr.TimeColumn("sim_time", duration=times[keep])]
                 rec.send_columns(f"signal/{series}", indexes=sub,
                                  columns=rr.Scalars.columns(scalars=np.array([values[i] for i in keep], dtype=float)))
+        # the height: take-off, flight and landing (the map is a plan view and cannot show them)
+        rec.send_columns("flight/height", indexes=idx,
+                         columns=rr.Scalars.columns(scalars=np.array([r.z for r in rows], dtype=float)))
         colours = [_STATUS_PACKED[s] for r in rows for s in r.statuses]
         rec.send_columns("tree/graph", indexes=idx, columns=rr.GraphNodes.columns(
             colors=np.array(colours, dtype=np.uint32)).partition([len(self.nodes)] * len(rows)))

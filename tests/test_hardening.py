@@ -60,11 +60,15 @@ def test_subtree_instances_are_counted_as_they_are_built(tmp_path, levels):
     f = tmp_path / "bomb.xml"
     f.write_text(subtree_bomb(levels))
     assert f.stat().st_size < 4096
-    t0 = time.process_time()
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     r = bt_seek("validate", str(f))
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the child's CPU, counted once it is waited for
     assert r.returncode == 2
     assert f"more than {MAX_TREE_NODES} nodes once its SubTrees are instantiated" in r.stdout
-    assert time.process_time() - t0 < 60  # the child's CPU is not counted here; the bound is what matters
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    assert 0 < cpu < 20  # about 1 s; the unbounded 5-level build took 41 s, the 7-level one did not end
 
 
 def test_a_small_subtree_fan_out_still_builds(tmp_path):

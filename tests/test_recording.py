@@ -105,6 +105,12 @@ def test_one_row_per_tick(heat_record):
     traj = list(csv.DictReader((heat_record / "trajectory.csv").open()))
     x0, y0 = float(traj[17]["x"]), float(traj[17]["y"])
     assert drone[17][1][0] == pytest.approx([x0, y0], abs=1e-5)
+    # the height, every tick: on the ground, climbing to the take-off height, flying there
+    height = rows_of(heat_record / "recording.rrd", "/flight/height", "scalars")
+    assert [t for t, _ in height] == list(range(summary["ticks"]))
+    z = [v[0] if isinstance(v, list) else v for _, v in height]
+    assert z[0] == pytest.approx(float(traj[0]["z"]), abs=1e-9) and z[0] < 0.05
+    assert max(z) == pytest.approx(0.3, abs=0.01) and z[100] == pytest.approx(float(traj[100]["z"]), abs=1e-9)
 
 
 def test_status_colour_of_a_known_node_at_a_known_tick(heat_record):
