@@ -238,22 +238,72 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
+def rerun_executable() -> str:
+    """The ``rerun`` viewer of the rerun-sdk this interpreter has (the version bt-seek pins and records
+    with), before any other ``rerun`` on PATH."""
+    import shutil
+
+    beside = Path(sys.executable).with_name("rerun")
+    return str(beside) if beside.exists() else (shutil.which("rerun") or str(beside))
+
+
+def _serve_until_stopped(args: list[str]) -> None:
+    """Run the Rerun server in the foreground; Ctrl-C or SIGTERM to ``bt-seek view`` stops it too.
+
+    ``rerun`` on a pip install is a Python wrapper that runs the viewer binary as its own child, so the
+    server gets a process group of its own and the whole group is stopped."""
+    import os
+    import signal
+    import subprocess
+
+    proc = subprocess.Popen(args, start_new_session=True)
+
+    def kill_group(sig: int) -> None:
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            pass
+
+    def stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        proc.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        kill_group(signal.SIGTERM)  # the wrapper and the binary, even when the wrapper has gone already
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            kill_group(signal.SIGKILL)
+            proc.wait()
+
+
 @cli.command()
 @click.argument("record", type=click.Path(exists=False, path_type=Path))
 @click.option("--web", is_flag=True, help="Serve Rerun's web viewer instead (for a machine without a display).")
+@click.option("--bind", default="127.0.0.1", show_default=True,
+              help="With --web: the address to listen on (0.0.0.0 or :: for every interface).")
+@click.option("--web-port", type=click.IntRange(0, 65535), default=9090, show_default=True,
+              help="With --web: the web viewer's HTTP port (0: any free port).")
+@click.option("--port", type=click.IntRange(1, 65535), default=9876, show_default=True,
+              help="With --web: the port of the gRPC server the web viewer reads the recording from.")
 @debug_option
-def view(record: Path, web: bool) -> None:
+def view(record: Path, web: bool, bind: str, web_port: int, port: int) -> None:
     """Open a run record's Rerun recording (RECORD: a record folder or an .rrd file) in the viewer."""
-    import shutil
     import subprocess
 
     rrd = record / "recording.rrd" if record.is_dir() else record
     if not rrd.exists():
         raise BtSeekError(f"{record}: no Rerun recording here (runs record one unless --no-rrd)")
-    exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    exe = rerun_executable()
     if web:
-        click.echo(f"serving {rrd} in Rerun's web viewer (Ctrl-C to stop)", err=True)
-        subprocess.run([exe, "--serve-web", str(rrd)], check=False)
+        click.echo(f"serving {rrd} in Rerun's web viewer on http://{bind}:{web_port} (Ctrl-C to stop)", err=True)
+        _serve_until_stopped([exe, "--serve-web", "--bind", bind, "--web-viewer-port", str(web_port),
+                              "--port", str(port), str(rrd)])
         return
     if not has_display():
         raise BtSeekError(f"no display here to open {rrd}; use --web, or copy it to a machine with one and run "

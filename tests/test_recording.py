@@ -189,3 +189,90 @@ def test_runs_that_differ_only_in_a_setting_get_different_recording_ids():
     code = ("from bt_seek import load_tree_file; from bt_seek.rerun_stream import recording_id; "
             f"print(recording_id(load_tree_file({str(TREES / 'heat.yaml')!r}, seed=3)))")
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == base
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _listening(pid: int) -> set[tuple[str, int]]:
+    """(address, port) of the TCP sockets process ``pid`` listens on, from /proc (Linux)."""
+    import os
+    import re
+
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            m = re.match(r"socket:\[(\d+)\]", os.readlink(f"/proc/{pid}/fd/{fd}"))
+        except OSError:
+            continue
+        if m:
+            inodes.add(m.group(1))
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in open(table).read().splitlines()[1:]:
+            f = line.split()
+            if f[3] == "0A" and f[9] in inodes:  # LISTEN
+                addr, port = f[1].rsplit(":", 1)
+                ip = ".".join(str(int(addr[i:i + 2], 16)) for i in (6, 4, 2, 0)) if len(addr) == 8 else addr
+                found.add((ip, int(port, 16)))
+    return found
+
+
+def _descendants(pid: int) -> list[int]:
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            kids = [int(c) for t in os.listdir(f"/proc/{p}/task")
+                    for c in open(f"/proc/{p}/task/{t}/children").read().split()]
+        except OSError:
+            continue
+        out += kids
+        todo += kids
+    return out
+
+
+def _alive(pid: int) -> bool:
+    """A process that exists and is not a zombie."""
+    try:
+        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="reads /proc")
+def test_view_web_serves_on_loopback_only_and_sigterm_stops_the_server(heat_record):
+    """`bt-seek view --web` binds 127.0.0.1 unless told otherwise, on the ports given, and stopping it
+    stops Rerun's server too (it used to keep serving)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    web, grpc = _free_port(), _free_port()
+    view = subprocess.Popen([sys.executable, "-m", "bt_seek.cli", "view", str(heat_record), "--web",
+                             "--web-port", str(web), "--port", str(grpc)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        servers, sockets = [], set()
+        while time.monotonic() < deadline and {web, grpc} - {p for _, p in sockets}:
+            servers = _descendants(view.pid)  # the rerun wrapper script, and the viewer binary it runs
+            sockets = set().union(*(_listening(pid) for pid in servers))
+            time.sleep(0.2)
+        assert sockets == {("127.0.0.1", web), ("127.0.0.1", grpc)}, sockets
+        view.send_signal(signal.SIGTERM)
+        view.wait(timeout=30)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and any(_alive(pid) for pid in servers):
+            time.sleep(0.1)
+        assert not any(_alive(pid) for pid in servers)
+    finally:
+        if view.poll() is None:
+            view.kill()
+    assert f"http://127.0.0.1:{web}" in view.stderr.read()
