@@ -302,6 +302,28 @@ class RunRecord:
         self._unlock()
 
 
+def _truth_fields(truth: Any) -> tuple[Any, Any, Any, Any]:
+    if truth is None:
+        return None, None, None, None
+    return truth.x, truth.y, truth.distance_to_source, truth.collisions
+
+
+class TrajectoryKeeper(Observer):
+    """Keeps the run's trajectory in memory: one dict per tick, with :data:`TRAJECTORY_COLUMNS` as keys
+    and the values as numbers (``None`` for a reading or a ground truth that is absent), as
+    ``trajectory.csv`` holds them in text. ``Runner(..., keep_trajectory=True)`` uses it."""
+
+    def __init__(self) -> None:
+        self.rows: list[dict[str, Any]] = []
+
+    def on_tick(self, v: TickView) -> None:
+        p = v.perception
+        self.rows.append(dict(zip(TRAJECTORY_COLUMNS, (
+            v.tick, v.t, p.pose.x, p.pose.y, p.pose.z, p.pose.yaw, p.signal, p.filtered, v.prev,
+            *(p.ranges.get(d) for d in RANGE_DIRECTIONS), v.action, v.node, *_truth_fields(v.truth),
+            p.seq, v.decision or ""))))
+
+
 class RecordObserver(Observer):
     """The run record as an observer: a folder a person can look at after the run.
 
@@ -341,9 +363,7 @@ class RecordObserver(Observer):
         self.record.row((
             v.tick, v.t, p.pose.x, p.pose.y, p.pose.z, p.pose.yaw, exact(p.signal), exact(p.filtered), exact(v.prev),
             *(exact(p.ranges.get(d)) for d in RANGE_DIRECTIONS), v.action, v.node,
-            *((truth.x, truth.y, truth.distance_to_source, truth.collisions) if truth is not None
-              else (None, None, None, None)),
-            p.seq, v.decision or "",
+            *_truth_fields(truth), p.seq, v.decision or "",
         ))
         if self._kept is not None:  # what the picture draws, kept in memory rather than read back
             self._kept.add({"t": v.t, "x": p.pose.x, "y": p.pose.y, "z": p.pose.z,

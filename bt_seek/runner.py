@@ -87,11 +87,14 @@ class RunResult:
         summary: the run's summary (the content of ``summary.json``).
         record_dir: its record folder, ``None`` when it kept none.
         events: what behaviours reported, (clock time, kind, detail).
+        trajectory: with ``Runner(..., keep_trajectory=True)``, one dict per tick with the columns of
+            ``trajectory.csv`` (:data:`bt_seek.run_folder.TRAJECTORY_COLUMNS`) as numbers; else ``None``.
     """
 
     summary: dict[str, Any]
     record_dir: Path | None
     events: list[tuple[float, str, str]] = field(default_factory=list)
+    trajectory: list[dict[str, Any]] | None = None
 
 
 def make_sensor(tf: TreeFile, reg: Registry | None = None) -> Sensor:
@@ -204,6 +207,8 @@ class Runner:
         progress: called about once per simulated second.
         force: replace a record already in ``record_dir``.
         observers: more observers of the run (see :mod:`bt_seek.observers`).
+        keep_trajectory: keep every tick's row in memory, as :attr:`RunResult.trajectory` (a record
+            folder is not needed for it).
     """
 
     def __init__(
@@ -214,6 +219,7 @@ class Runner:
         progress: Callable[[Progress], None] | None = None,
         force: bool = False,
         observers: list[Observer] | None = None,
+        keep_trajectory: bool = False,
     ) -> None:
         self.tf = tf
         self.reg = reg or default_registry()
@@ -221,6 +227,7 @@ class Runner:
         self.progress = progress
         self.force = force
         self.observers: list[Observer] = list(observers or [])
+        self.keep_trajectory = keep_trajectory
         self.sensor = make_sensor(tf, self.reg)
         self.built: BuiltTree = build_tree(tf, self.reg)
         self.world = make_world(tf, self.reg, self.sensor)
@@ -249,6 +256,12 @@ class Runner:
             from .rerun_stream import RerunRecorder
 
             observers.append(RerunRecorder(self.rrd, spawn=self.spawn_viewer))
+        self._kept = None
+        if self.keep_trajectory:
+            from .run_folder import TrajectoryKeeper
+
+            self._kept = TrajectoryKeeper()
+            observers.append(self._kept)
         return declared, activity, observers + self.observers
 
     def run(self, catch_sigint: bool = True) -> RunResult:
@@ -303,7 +316,8 @@ class Runner:
         summary = self._summary(loop, declared, activity, ctx, start, t_origin, time.perf_counter() - wall0)
         for obs in observers:
             obs.on_end(summary)
-        result = RunResult(summary, self.record_dir, list(ctx.events))
+        result = RunResult(summary, self.record_dir, list(ctx.events),
+                           self._kept.rows if self._kept is not None else None)
         if loop.end == "interrupted":
             raise KeyboardInterrupt
         if loop.end == "fault":
