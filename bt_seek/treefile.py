@@ -159,7 +159,7 @@ def load_tree_file(
     referenced = set(getattr(doc, "referenced_parameters", ()))
     if not isinstance(doc, Section):
         raise BtSeekError("a tree file is a mapping with keys " + ", ".join(TOP_KEYS), file=file, line=1)
-    doc.check_keys(TOP_KEYS)
+    _unknown_keys(doc, TOP_KEYS, diagnostics)  # each one; validate goes on past them
     version = doc.get("version", FORMAT_VERSION)
     if version != FORMAT_VERSION:
         raise doc.error(f"unsupported format version {version!r}", "version", choices=[str(FORMAT_VERSION)],
@@ -189,8 +189,7 @@ def load_tree_file(
             plain[key] = value
     doc = Section(data, file=file, line=doc.line, key_lines=lines)
 
-    run_section = doc.sub("run")
-    run = run_section.read(RUN_PARAMS)
+    run = _read_run(doc.sub("run"), diagnostics)
     if seed is not None:
         run["seed"] = RUN_PARAMS[2].coerce(seed, "--seed")
 
@@ -212,6 +211,30 @@ def load_tree_file(
         referenced=referenced,
         diagnostics=diagnostics,
     )
+
+
+def _unknown_keys(section: Section, allowed: Any, diagnostics: Diagnostics) -> None:
+    """Report every key of ``section`` that is not in ``allowed`` (the first raises unless collecting)."""
+    allowed = list(allowed)
+    for key in section:
+        if key not in allowed:
+            diagnostics.report(section.error(f"unknown key '{section.path(key)}'", key, choices=allowed,
+                                             wrong=str(key)))
+
+
+def _read_run(section: Section, diagnostics: Diagnostics) -> dict[str, Any]:
+    """The ``run:`` settings; when collecting, each bad one is reported and its default used."""
+    if not diagnostics.collect:
+        return section.read(RUN_PARAMS)
+    _unknown_keys(section, [p.name for p in RUN_PARAMS], diagnostics)
+    run = {}
+    for param in RUN_PARAMS:
+        try:
+            run[param.name] = section.value(param)
+        except BtSeekError as exc:
+            diagnostics.report(exc)
+            run[param.name] = param.default
+    return run
 
 
 SCENARIO_FILE_KEYS = ("description", "scenario", "world", "run")

@@ -314,3 +314,26 @@ def test_yes_where_a_boolean_belongs_says_yaml_1_2_on_its_line(tmp_path):
     with pytest.raises(BtSeekError) as e:
         build_tree(load_tree_file(path), registry())
     assert e.value.line == 7 and "must be true or false, not 'yes'" in str(e.value) and "YAML 1.2" in str(e.value)
+
+
+def test_validate_lists_top_level_and_run_problems_with_the_parameter_ones(tmp_path):
+    """A bad top-level key or run: setting no longer hides the problems after it."""
+    from bt_seek.validate import validate_file
+
+    text = (TREES / "heat.yaml").read_text()
+    for old, new in [("name: heat", "nme: heat"), ("version: 1", "versio: 1"), ("tick_hz: 10", "tick_hz: 0"),
+                     ("max_time: 420", "max_time: -5"), ("fwd_velocity: 0.3", "fwd_velocity: fast"),
+                     ("obst_threshold: 0.35", "obst_threshold: -1")]:
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    problems = [p.format() for p in validate_file(bad, registry())]
+    wanted = ["unknown key 'versio'", "unknown key 'nme'", "'run.tick_hz' = 0.0", "'run.max_time' = -5.0",
+              "'parameters.fwd_velocity' must be a finite number", "'parameters.obst_threshold' = -1.0"]
+    assert len(problems) == len(wanted), problems
+    for text_, want in zip(problems, wanted):
+        assert want in text_ and text_.startswith(str(bad) + ":"), (text_, want)
+    assert "nme" not in problems[0].split("valid:")[1]  # the valid choices are the real keys only
+    with pytest.raises(BtSeekError, match="unknown key 'versio'"):  # a run still stops at the first
+        load_tree_file(bad)
