@@ -248,6 +248,12 @@ def test_a_worker_reads_each_cells_tree_file_once_and_episodes_differ_only_in_th
     for tf, seed in zip(episodes, (7, 8, 7)):
         fresh = load_tree_file(tree, overrides=cell.overrides(["run.max_time=30"]), seed=seed)
         assert tf.run == fresh.run and tf.overrides == fresh.overrides and tf.scenario.to_plain() == fresh.scenario.to_plain()
+    # an edited file is read again (a Ray worker outlives its sweep)
+    edited = tmp_path / "heat.yaml"
+    edited.write_text((TREES / "heat.yaml").read_text())
+    execution.episode_tree(str(edited), cell, 1, [])
+    edited.write_text((TREES / "heat.yaml").read_text().replace("fwd_velocity: 0.3", "fwd_velocity: 0.25"))
+    assert execution.episode_tree(str(edited), cell, 1, []).parameters["fwd_velocity"] == 0.25 and len(reads) == 3
     # and an episode run from the cached file is the episode run from a fresh read
     a = execution.run_episode(tree, cell, 0, 3, ["run.max_time=30"])
     execution._parsed.cache_clear()

@@ -20,7 +20,7 @@ from typing import Any
 from ..builder import build_tree
 from ..errors import BtSeekError
 from ..run_folder import write_atomic
-from ..treefile import RUN_PARAMS, TreeFile, load_tree_file
+from ..treefile import RUN_PARAMS, TreeFile, load_tree_file, resolve_scenario
 from .grid import Cell, episode_seed
 
 #: What an episode keeps of its run's summary.
@@ -51,15 +51,25 @@ def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | 
 
 
 @functools.lru_cache(maxsize=16)
-def _parsed(tree: str, overrides: tuple[str, ...], scenario: str | None) -> TreeFile:
+def _parsed(tree: str, overrides: tuple[str, ...], scenario: str | None, stamp: tuple[int, ...]) -> TreeFile:
     return load_tree_file(tree, overrides=list(overrides), scenario=scenario)
+
+
+def _stamp(tree: str, scenario: str | None) -> tuple[int, ...]:
+    """The tree's and the scenario file's modification times and sizes: a worker that outlives one sweep
+    (on Ray) reads an edited file again."""
+    try:
+        paths = [Path(tree)] + ([resolve_scenario(scenario, Path(tree))] if scenario is not None else [])
+        return tuple(v for p in paths for v in (p.stat().st_mtime_ns, p.stat().st_size))
+    except (OSError, BtSeekError):
+        return ()  # load_tree_file says what is wrong
 
 
 def episode_tree(tree: str, cell: Cell, seed: int, extra: list[str], scenario: str | None = None) -> TreeFile:
     """The cell's tree file for one episode's seed. Each worker reads and checks the file once per cell
     (not once per episode); an episode differs from its cell only in ``run.seed``, which is all
     ``load_tree_file(..., seed=)`` changes."""
-    tf = _parsed(tree, tuple(cell.overrides(extra)), scenario)
+    tf = _parsed(tree, tuple(cell.overrides(extra)), scenario, _stamp(tree, scenario))
     return dataclasses.replace(tf, run={**tf.run, "seed": RUN_PARAMS[2].coerce(seed, "seed")})
 
 
