@@ -497,8 +497,19 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
     from .run_folder import check_writable
 
     check_writable(out, "--out", folder=True)
-    rows = run_sweep(str(tree), out, cells, episodes, workers or default_workers(), seed, list(overrides),
-                     progress, scen, backend=backend, address=address, first_seed=first_seed)
+    try:
+        rows = run_sweep(str(tree), out, cells, episodes, workers or default_workers(), seed, list(overrides),
+                         progress, scen, backend=backend, address=address, first_seed=first_seed)
+    except KeyboardInterrupt:
+        # Every finished episode is on disk and the workers are killed. Python's own exit would now join
+        # the process pool's manager thread, which can hang after its workers were killed (CPython 3.11),
+        # so the interrupted sweep ends here, its output flushed.
+        import os
+
+        _report(KeyboardInterrupt())
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(EXIT_INTERRUPTED)
     if tty and not quiet:
         click.echo("", err=True)
     click.echo(write_report(out))

@@ -320,14 +320,32 @@ def _pool_map(workers: int, calls: Iterator[tuple[Any, ...]]) -> Iterator[dict[s
             for f in ready:
                 yield f.result()
     except BaseException:
-        for proc in list(getattr(pool, "_processes", {}).values()):  # no public way to stop a running task
-            proc.kill()
-        pool.shutdown(wait=False, cancel_futures=True)
+        killed = True
+        _kill_workers(pool)
         raise
+    else:
+        killed = False
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        if not killed:  # after a kill, waiting on the pool can hang; its workers are gone already
+            pool.shutdown(wait=True, cancel_futures=True)
         if old is not None:
             signal.signal(signal.SIGTERM, old)
+
+
+def _kill_workers(pool: ProcessPoolExecutor) -> None:
+    """Kill the pool's workers (there is no public way to stop a running task), also one that was being
+    started when the signal came and is not registered with the pool yet; then drop the queue."""
+    import multiprocessing
+
+    for _ in range(3):
+        procs = {*getattr(pool, "_processes", {}).values(), *multiprocessing.active_children()}
+        for proc in procs:
+            proc.kill()
+        for proc in procs:
+            proc.join(timeout=5)
+        if not multiprocessing.active_children():
+            break
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 # -- Ray ---------------------------------------------------------------------------------------------
