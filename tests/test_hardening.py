@@ -381,8 +381,11 @@ def _alive(pid: int) -> bool:
 
 def _start_big_sweep(out: Path) -> subprocess.Popen:
     exe = str(Path(sys.executable).with_name("bt-seek"))
+    # SIGINT as a terminal delivers it: a test runner started in the background inherits SIGINT ignored
+    # (POSIX shells ignore it for asynchronous commands), and Python then never raises KeyboardInterrupt
     p = subprocess.Popen([exe, "sweep", str(HEAT), "--episodes", "1000000", "--workers", "2", "--out", str(out), "-q"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and len(_children(p.pid)) < 2:
         time.sleep(0.2)
