@@ -147,6 +147,39 @@ class _Commands(click.Group):
         return cmd
 
 
+class TreeFile(click.ParamType):
+    """A tree file argument: a path, or the name of a built-in tree (``heat``); see :mod:`bt_seek.library`.
+
+    ``strict`` refuses a name that is neither, listing the built-in ones; otherwise (``validate``,
+    which reports every file's problems) the path is passed on as given. The shell completes both."""
+
+    name = "tree"
+
+    def __init__(self, strict: bool = True, what: str = "tree") -> None:
+        self.strict = strict
+        self.what = what
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Path:
+        from .library import resolve_tree
+
+        if isinstance(value, Path) and value.exists():
+            return value
+        try:
+            return resolve_tree(value, self.what)
+        except BtSeekError:
+            if self.strict:
+                raise
+            return Path(value)
+
+    def shell_complete(self, ctx: click.Context, param: click.Parameter, incomplete: str) -> list[Any]:
+        from click.shell_completion import CompletionItem
+
+        from .library import params_files, tree_files
+
+        names = tree_files() if self.what == "tree" else params_files()
+        return [CompletionItem(n) for n in names if n.startswith(incomplete)] + [CompletionItem(incomplete, type="file")]
+
+
 @click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="bt-seek")
 def cli() -> None:
@@ -154,13 +187,13 @@ def cli() -> None:
 
 
 @cli.command()
-@click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("tree", type=TreeFile())
 @click.option("--seed", type=int, default=None, help="Seed of the run (default: the tree file's run.seed).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Record folder (default: a new folder under runs/).")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
               help="Override a parameter (fwd_velocity=0.15) or a dotted setting (scenario.success_radius=0.3).")
-@click.option("--params", "params_files", multiple=True, type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--params", "params_files", multiple=True, type=TreeFile(what="params"),
               metavar="FILE", help="A YAML file of key: value overrides, as --set takes them (before any --set).")
 @click.option("--world", default=None, help="World plugin to run in (default: the tree file's world).")
 @click.option("--uri", default=None, help="Where the robot is, for worlds that connect to one "
@@ -183,7 +216,8 @@ def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ..
         world: str | None,
         uri: str | None, log_dir: Path | None, scenario: str | None, max_time: float | None, no_record: bool, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
         quiet: bool) -> None:
-    """Run TREE (a YAML tree file) until the source is declared, the drone lands or time runs out."""
+    """Run TREE (a YAML or XML tree file, or a built-in tree's name: bt-seek trees) until the source is
+    declared, the drone lands or time runs out."""
     from .run_folder import check_writable, choose_record_dir, release_record_dir
     from .treefile import load_tree_file, read_params_file
 
@@ -366,7 +400,7 @@ def _write_output(text: str, output: Path | None, force: bool) -> None:
 
 
 @cli.command()
-@click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("tree", type=TreeFile())
 @click.option("--format", "fmt", type=click.Choice(["xml", "yaml"]), required=True, help="What to write.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Output file (default: standard output).")
@@ -402,7 +436,7 @@ def models(output: Path | None, force: bool) -> None:
 
 
 @cli.command()
-@click.argument("trees", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.argument("trees", nargs=-1, required=True, type=TreeFile(strict=False))
 @debug_option
 def validate(trees: tuple[Path, ...]) -> None:
     """Check tree files without running them; report every problem (exit 2 if any)."""
@@ -422,7 +456,7 @@ def validate(trees: tuple[Path, ...]) -> None:
 
 
 @cli.command()
-@click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("tree", type=TreeFile())
 @click.option("--dot", "dot", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write the tree as Graphviz DOT to this file.")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="As for run.")
@@ -448,7 +482,7 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
 
 
 @cli.command()
-@click.argument("tree", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("tree", type=TreeFile())
 @click.option("--episodes", type=click.IntRange(1, 1_000_000), default=30, show_default=True,
               help="Episodes per grid cell.")
 @click.option("--grid", multiple=True, metavar="KEY=V1,V2,...",
@@ -567,6 +601,45 @@ def check_sensor_cmd(name: str, overrides: tuple[str, ...], seed: int) -> None:
     if report.problems:
         raise BtSeekError(f"sensor '{name}' failed {len(report.problems)} check(s)")
     click.echo(f"sensor '{name}' conforms ({', '.join(report.checked)})")
+
+
+@cli.command("trees")
+@debug_option
+def trees_() -> None:
+    """List the built-in trees, parameter files and scenarios (bt-seek run NAME, --params NAME, --scenario NAME)."""
+    from .library import SHIPPED, listing
+
+    titles = {"tree": "Trees (bt-seek run NAME; NAME.xml is its XML twin where there is one):",
+              "params": "Parameter files (--params NAME):", "scenario": "Scenarios (--scenario NAME):"}
+    shown = None
+    for section, name, desc in listing():
+        if section != shown:
+            click.echo(titles[section])
+            shown = section
+        click.echo(f"  {name:<26} {desc}")
+    click.echo(f"(in {SHIPPED}; bt-seek init DIR copies one to edit)")
+
+
+@cli.command("init")
+@click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--from", "source", default="heat", show_default=True, type=TreeFile(),
+              help="The built-in tree (or a tree file) to start from.")
+@click.option("--force", is_flag=True, help="Replace a tree file of that name in FOLDER/trees.")
+@debug_option
+def init(folder: Path, source: Path, force: bool) -> None:
+    """Start a folder of your own trees: copy a built-in tree to FOLDER/trees/ for editing."""
+    from .run_folder import write_atomic
+
+    target = folder / "trees" / source.name
+    if target.exists() and not force:
+        raise BtSeekError(f"{target}: exists; choose another folder or pass --force")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(target, source.read_bytes())
+    except OSError as exc:
+        raise BtSeekError(f"cannot write {target}: {exc.strerror or exc}") from None
+    click.echo(f"wrote {target} (a copy of {source})")
+    click.echo(f"next: cd {folder} && bt-seek validate trees/{source.name} && bt-seek run trees/{source.name}")
 
 
 @cli.command("list")

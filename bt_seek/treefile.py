@@ -241,8 +241,11 @@ SCENARIO_FILE_KEYS = ("description", "scenario", "world", "run")
 
 
 def scenario_dirs(tree: Path) -> list[Path]:
-    """Where ``--scenario NAME`` looks: ./scenarios, then scenarios/ beside the tree's folder."""
-    return [Path("scenarios"), tree.resolve().parent.parent / "scenarios"]
+    """Where ``--scenario NAME`` looks: ./scenarios, then scenarios/ beside the tree's folder, then the
+    built-in scenarios (:mod:`bt_seek.library`)."""
+    from .library import SCENARIOS
+
+    return [Path("scenarios"), tree.resolve().parent.parent / "scenarios", SCENARIOS]
 
 
 def resolve_scenario(name: str | Path, tree: Path) -> Path:
