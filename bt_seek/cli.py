@@ -160,6 +160,7 @@ class TreeFile(click.ParamType):
         self.what = what
 
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Path:
+        """The path the argument names (:func:`bt_seek.library.resolve_tree`)."""
         from .library import resolve_tree
 
         if isinstance(value, Path) and value.exists():
@@ -172,6 +173,7 @@ class TreeFile(click.ParamType):
             return Path(value)
 
     def shell_complete(self, ctx: click.Context, param: click.Parameter, incomplete: str) -> list[Any]:
+        """The built-in names that start with what was typed, then the shell's own file completion."""
         from click.shell_completion import CompletionItem
 
         from .library import params_files, tree_files
@@ -405,21 +407,37 @@ def _write_output(text: str, output: Path | None, force: bool) -> None:
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Output file (default: standard output).")
 @click.option("--force", is_flag=True, help="Replace an existing output file.")
+@click.option("--config", "config", type=click.Choice(["inline", "beside"]), default="inline", show_default=True,
+              help="XML only: the run configuration in <BtSeekConfig>, or in NAME.bt-seek.yaml beside -o NAME.xml "
+                   "(a file BT.CPP's XSD accepts).")
 @debug_option
-def export(tree: Path, fmt: str, output: Path | None, force: bool) -> None:
+def export(tree: Path, fmt: str, output: Path | None, force: bool, config: str) -> None:
     """Write TREE (YAML or XML) as BehaviorTree.CPP v4 XML or as canonical YAML."""
-    from .export import to_xml, to_yaml
+    from .export import config_yaml, to_xml, to_yaml
     from .registry import registry
     from .builder import build_tree
     from .treefile import load_tree_file, read_document
+    from .xmlfile import config_file_beside
 
+    beside = None
+    if config == "beside":
+        if fmt != "xml" or output is None:
+            raise BtSeekError("--config beside writes two files: it needs --format xml and -o FILE.xml")
+        beside = config_file_beside(output)
+        if beside.exists() and not force:
+            raise BtSeekError(f"{beside}: exists; pass --force to replace it")
     if output is not None:
         from .run_folder import check_writable
 
         check_writable(output, "-o")
     build_tree(load_tree_file(tree), registry())  # only valid trees are exported
     doc = read_document(tree)
-    _write_output(to_xml(doc, registry()) if fmt == "xml" else to_yaml(doc), output, force)
+    text = to_xml(doc, registry(), config=config) if fmt == "xml" else to_yaml(doc)
+    if beside is not None:
+        if output.exists() and not force:  # checked before either file is written
+            raise BtSeekError(f"{output}: exists; pass --force to replace it")
+        _write_output(config_yaml(doc), beside, force)
+    _write_output(text, output, force)
 
 
 @cli.command()

@@ -20,7 +20,8 @@ from .nodes import ALIASES, CONTROL_NODES
 from .params import Param
 from .registry import Registry
 from .yamlfile import load_value
-from .xmlfile import BTCPP_BUILTINS, BTSEEK_PARALLEL, BTSEEK_TO_BTCPP, CONFIG_TAG
+from .xmlfile import (BTCPP_BUILTINS, BTCPP_REGISTERED, BTSEEK_CONDITION, BTSEEK_PARALLEL, BTSEEK_TO_BTCPP,
+                      CONFIG_TAG, PARAMS_WRAPPER, btcpp_id_problem, btcpp_port_problem)
 
 TOP_ORDER = ("version", "name", "description", "sensor", "world", "scenario", "run", "parameters", "tree")
 _PORT_TYPES = {float: "double", int: "int", bool: "bool", str: "std::string"}
@@ -114,13 +115,72 @@ def _attr(value: Any) -> str:
     return yaml.safe_dump(value, default_flow_style=True, width=math.inf, sort_keys=False).strip()
 
 
+def _decimal(value: float) -> str:
+    """A float in plain decimal notation (XSD's xs:decimal has no exponent), digit for digit its repr."""
+    from decimal import Decimal
+
+    if not math.isfinite(value):
+        return repr(value)
+    text = format(Decimal(repr(value)), "f")
+    return text if "." in text else text + ".0"
+
+
 def _port_value(value: Any) -> str:
     """A behaviour parameter as a BT.CPP port string (typed back by its declaration on reading)."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
-        return repr(value)
+        return _decimal(value)
     return str(value)
+
+
+def _script_literal(value: Any) -> str | None:
+    """A value in BT.CPP's script language, as :func:`bt_seek.xmlfile.parse_parameter_script` reads it back;
+    None for what it cannot say exactly (a list, a mapping, text with a quote, a non-finite number)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return _decimal(value) if math.isfinite(value) else None
+    if isinstance(value, str) and "'" not in value and all(c.isprintable() for c in value):
+        return f"'{value}'"
+    return None
+
+
+def parameter_script(parameters: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """The BT.CPP Script that puts the tree file's parameters on the blackboard, and the parameters
+    it cannot hold (those stay in ``<BtSeekConfig><parameters>``)."""
+    said, rest = [], {}
+    for key, value in parameters.items():
+        literal = _script_literal(value) if btcpp_port_problem(key) is None else None
+        if literal is None:
+            rest[key] = value
+        else:
+            said.append(f"{key}:={literal}")
+    return "; ".join(said), rest
+
+
+def export_tree_id(name: str, registry: Registry) -> str:
+    """The BehaviorTree ID for a tree named ``name``: the name where BT.CPP allows it, else the name
+    with each forbidden character made ``_`` (and ``Tree`` added where it names a node)."""
+    tid = "".join("_" if btcpp_id_problem(c) is not None else c for c in name) or "MainTree"
+    if tid in ("Root", "root") or tid in BTCPP_REGISTERED or tid in CONTROL_NODES or tid in ALIASES or \
+            tid in registry.names("behaviour"):
+        tid += "Tree"
+    return tid
+
+
+def _check_exportable(kind: str, ports: list[str]) -> None:
+    why = btcpp_id_problem(kind)
+    if why is None and kind in BTCPP_REGISTERED:
+        why = "BT.CPP has a node of that name"
+    if why is not None:
+        raise BtSeekError(f"node '{kind}' cannot be written as BehaviorTree.CPP XML: {why}")
+    for port in ports:
+        why = btcpp_port_problem(port)
+        if why is not None:
+            raise BtSeekError(f"parameter '{port}' of node '{kind}' cannot be a BehaviorTree.CPP port: {why}")
 
 
 def _xml_tag(kind: str, body: dict[str, Any], attrs: dict[str, str], used: dict[str, str], shared: set[str],
@@ -143,18 +203,25 @@ def _xml_tag(kind: str, body: dict[str, Any], attrs: dict[str, str], used: dict[
         return "Parallel"
     if kind in BTSEEK_TO_BTCPP:
         return BTSEEK_TO_BTCPP[kind]
-    renamed = {"Repeat": ("num_cycles", "num_success", -1), "Retry": ("num_attempts", "num_failures", 3)}
+    renamed = {"Repeat": ("Repeat", "num_cycles", "num_success", -1),
+               "Retry": ("RetryUntilSuccessful", "num_attempts", "num_failures", 3)}
     if kind in renamed:
-        port, key, default = renamed[kind]
+        tag, port, key, default = renamed[kind]
         attrs[port] = str(body.pop(key, default))
+        return tag
     elif kind == "Timeout":
         attrs["msec"] = str(round(body.pop("duration") * 1000))
+    elif kind == "Condition":
+        used[BTSEEK_CONDITION] = "Decorator"
+        return BTSEEK_CONDITION
     elif kind in CONTROL_NODES:
         used[kind] = "Decorator" if CONTROL_NODES[kind].kind == "decorator" else "Control"
     else:
         used[kind] = "behaviour"
+        params = registry.load("behaviour", kind).params
+        _check_exportable(kind, [p.name for p in params])
         # parameters the tree file shares become blackboard references, as BT.CPP ports read them
-        for p in registry.load("behaviour", kind).params:
+        for p in params:
             if p.name not in body and p.name in shared:
                 attrs[p.name] = f"{{{p.name}}}"
     return kind
@@ -174,10 +241,7 @@ def _xml_node(spec: Any, used: dict[str, str], shared: set[str], registry: Regis
     child = body.pop("child", None)
     tag = _xml_tag(kind, body, attrs, used, shared, registry)
     ports = {**attrs, **{k: _port_value(v) for k, v in body.items()}}
-    if kind == "Condition":  # the py_trees decorator: BT.CPP reserves <Condition> for explicit notation
-        el = ET.Element("Decorator", {"ID": "Condition", **ports})
-    else:
-        el = ET.Element(tag, ports)
+    el = ET.Element(tag, ports)
     for c in (children or []) + ([child] if child is not None else []):
         el.append(_xml_node(c, used, shared, registry))
     return el
@@ -204,6 +268,9 @@ def tree_nodes_model(registry: Registry, only: dict[str, str] | None = None) -> 
         if name == BTSEEK_PARALLEL:
             el = ET.SubElement(model, "Control", {"ID": BTSEEK_PARALLEL})
             _ports(el, CONTROL_NODES["Parallel"].params)
+        elif name in (BTSEEK_CONDITION, "Condition"):
+            el = ET.SubElement(model, "Decorator", {"ID": BTSEEK_CONDITION})
+            _ports(el, CONTROL_NODES["Condition"].params)
         elif name in CONTROL_NODES:
             node = CONTROL_NODES[name]
             el = ET.SubElement(model, "Decorator" if node.kind == "decorator" else "Control", {"ID": name})
@@ -216,29 +283,59 @@ def tree_nodes_model(registry: Registry, only: dict[str, str] | None = None) -> 
     return model
 
 
-def to_xml(doc: Section | dict[str, Any], registry: Registry) -> str:
-    """BehaviorTree.CPP v4 XML of a document, with its TreeNodesModel and run configuration."""
+def config_yaml(doc: Section | dict[str, Any]) -> str:
+    """The configuration file ``--config beside`` writes next to the XML: every section but the tree,
+    and the parameters the XML's Script cannot hold."""
     c = canonical(doc)
-    tree_id = str(c.get("name") or "MainTree")
+    _, unsaid = parameter_script(dict(c.get("parameters", {})))
+    out = {k: v for k, v in c.items() if k not in ("tree", "parameters")}
+    if unsaid:
+        out["parameters"] = unsaid
+    return ("# bt-seek configuration of the tree in the XML file of the same name (bt-seek export --config beside);\n"
+            "# the tree and its parameters are in the XML. See docs/xml.md.\n") + yaml.dump(
+        out, Dumper=_Dumper, sort_keys=False, default_flow_style=False, allow_unicode=True, width=100)
+
+
+def to_xml(doc: Section | dict[str, Any], registry: Registry, config: str = "inline") -> str:
+    """BehaviorTree.CPP v4 XML of a document, with its TreeNodesModel, and its run configuration in
+    ``<BtSeekConfig>`` (``config="inline"``) or nowhere (``"beside"``: :func:`config_yaml` holds it,
+    and the file is one that BT.CPP's XSD accepts)."""
+    c = canonical(doc)
+    tree_id = export_tree_id(str(c.get("name") or "MainTree"), registry)
     root = ET.Element("root", {"BTCPP_format": "4", "main_tree_to_execute": tree_id})
     cfg_attrs = {k: _attr(c[k]) for k in ("name", "description") if k in c}
     cfg_attrs["version"] = str(c.get("version", 1))
     cfg = ET.SubElement(root, CONFIG_TAG, cfg_attrs)
+    shared = dict(c.get("parameters", {}))
+    code, unsaid = parameter_script(shared)
     for key in ("sensor", "world", "scenario", "run", "parameters"):
-        if key not in c:
+        value = unsaid if key == "parameters" else c.get(key)
+        if not value:
             continue
-        value = c[key]
         if key in ("sensor", "world") and isinstance(value, str):
             value = {"type": value}
         ET.SubElement(cfg, key, {k: _attr(v) for k, v in value.items()})
     used: dict[str, str] = {}
     bt = ET.SubElement(root, "BehaviorTree", {"ID": tree_id})
-    bt.append(_xml_node(c["tree"], used, set(c.get("parameters", {})), registry))
+    top = _xml_node(c["tree"], used, set(shared), registry)
+    if code:  # BT.CPP ports read {key} from the blackboard: a Script puts the parameters there first
+        wrapper = ET.SubElement(bt, "Sequence", {"name": PARAMS_WRAPPER})
+        ET.SubElement(wrapper, "Script", {"code": code})
+        wrapper.append(top)
+    else:
+        bt.append(top)
     root.append(tree_nodes_model(registry, used))
+    if config == "beside":
+        root.remove(cfg)
     ET.indent(root, space="  ")
+    if config == "beside":
+        return ("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<!-- bt-seek tree file (BehaviorTree.CPP v4); its run "
+                "configuration is in the .bt-seek.yaml file beside it. See docs/xml.md. -->\n"
+                + ET.tostring(root, encoding="unicode") + "\n")
     head = ("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
             "<!-- bt-seek tree file (BehaviorTree.CPP v4). <BtSeekConfig> holds the run configuration;\n"
-            "     BehaviorTree.CPP ignores it. See docs/xml.md. -->\n")
+            "     BehaviorTree.CPP ignores it. The Script in <Sequence name=\"BtSeekParameters\"> puts the\n"
+            "     parameters on the blackboard, where BT.CPP's {key} ports read them. See docs/xml.md. -->\n")
     return head + ET.tostring(root, encoding="unicode") + "\n"
 
 

@@ -62,7 +62,48 @@ BTSEEK_TO_BTCPP = {"Inverter": "Inverter", "FailureIsSuccess": "ForceSuccess", "
                    "AlwaysFailure": "AlwaysFailure"}
 #: bt-seek's name for a Parallel that BT.CPP's Parallel cannot express (policy all, not synchronised)
 BTSEEK_PARALLEL = "BtSeekParallel"
+#: bt-seek's name for py_trees' Condition decorator: ``<Condition>`` is BT.CPP's explicit notation for a
+#: condition leaf, and a model of that name would collide with it in BT.CPP's XSD
+BTSEEK_CONDITION = "BtSeekCondition"
+#: the wrapper an export puts around the tree so that BT.CPP sets the parameters on the blackboard:
+#: ``<Sequence name="BtSeekParameters"><Script code="a:=1; b:=2.5"/> (the tree) </Sequence>``
+PARAMS_WRAPPER = "BtSeekParameters"
+#: every node BT.CPP 4.10 registers itself (BehaviorTreeFactory::builtinNodes(), printed from a build of
+#: 4.10.0); a tree or plugin of one of these names cannot be exported
+BTCPP_REGISTERED = frozenset((
+    "AlwaysFailure", "AlwaysSuccess", "AsyncFallback", "AsyncSequence", "Delay", "Fallback", "ForceFailure",
+    "ForceSuccess", "IfThenElse", "Inverter", "KeepRunningUntilFailure", "LoopBool", "LoopDouble", "LoopInt",
+    "LoopString", "Parallel", "ParallelAll", "Precondition", "ReactiveFallback", "ReactiveSequence", "Repeat",
+    "RetryUntilSuccessful", "RunOnce", "Script", "ScriptCondition", "Sequence", "SequenceWithMemory",
+    "SetBlackboard", "SkipUnlessUpdated", "Sleep", "SubTree", "Switch2", "Switch3", "Switch4", "Switch5",
+    "Switch6", "Timeout", "TryCatch", "UnsetBlackboard", "WaitValueUpdate", "WasEntryUpdated", "WhileDoElse"))
 BTCPP_BUILTINS = set(BTCPP_NODES) | {"Parallel", "SubTree", "BehaviorTree"}
+_FORBIDDEN = set(" \t\n\r<>&\"'/\\:*?|.")
+_RESERVED_PORTS = {"name", "ID", "_autoremap", "_failureIf", "_successIf", "_skipIf", "_while", "_onSuccess",
+                   "_onFailure", "_onHalted", "_post"}
+
+
+def btcpp_id_problem(name: str) -> str | None:
+    """Why ``name`` cannot be a BT.CPP v4 tree or node ID (its xml_parsing.cpp validateModelName), or None."""
+    if not name:
+        return "it is empty"
+    if name in ("Root", "root"):
+        return "'Root' is reserved"
+    bad = next((c for c in name if (ord(c) < 32 or ord(c) == 127 or c in _FORBIDDEN) and ord(c) < 128), None)
+    if bad is not None:
+        shown = repr(bad) if bad.isprintable() else f"control character {ord(bad)}"
+        return f"it contains {shown} (BT.CPP IDs have no spaces, tabs, < > & \" ' / \\ : * ? | . or control characters)"
+    return None
+
+
+def btcpp_port_problem(name: str) -> str | None:
+    """Why ``name`` cannot be a BT.CPP v4 port (validatePortName), or None."""
+    if not (name[:1].isascii() and name[:1].isalpha()):
+        return "BT.CPP port names start with a letter"
+    why = btcpp_id_problem(name)
+    if why is not None:
+        return why
+    return "it is a reserved attribute" if name in _RESERVED_PORTS else None
 _UNRESOLVED = object()
 
 
@@ -172,6 +213,44 @@ def _typed(raw: str, param: Param | None, where: str, el: XElement, file: str) -
     return raw
 
 
+#: what a configuration file beside an XML tree may hold (the tree file's keys but the tree)
+CONFIG_KEYS = ("version", "name", "description", *CONFIG_SECTIONS)
+
+
+def config_file_beside(xml_path: Path) -> Path:
+    """Where ``bt-seek export --config beside`` puts an XML tree's configuration: NAME.bt-seek.yaml."""
+    return xml_path.with_name(xml_path.stem + ".bt-seek.yaml")
+
+
+def parse_parameter_script(code: str, file: str, el: XElement) -> dict[str, Any]:
+    """The assignments of an exported parameter Script (``a:=1; b:=2.5; c:=true; d:='text'``): the
+    subset of BT.CPP's script language that :func:`bt_seek.export.parameter_script` writes."""
+    out: dict[str, Any] = {}
+    for stmt in (s.strip() for s in code.split(";")):
+        if not stmt:
+            continue
+        key, sep, literal = (part.strip() for part in stmt.partition(":="))
+        if not sep or not key or btcpp_port_problem(key) is not None:
+            raise BtSeekError(f"the parameter Script's statement {stmt!r} is not 'name:=value'", file=file,
+                              line=el.line, column=el.col)
+        if key in out:
+            raise BtSeekError(f"the parameter Script sets '{key}' twice", file=file, line=el.line, column=el.col)
+        if len(literal) >= 2 and literal[0] == literal[-1] == "'" and "'" not in literal[1:-1]:
+            out[key] = literal[1:-1]
+        elif literal in ("true", "false"):
+            out[key] = literal == "true"
+        else:
+            try:
+                out[key] = int(literal) if literal.lstrip("-").isdigit() else float(literal)
+            except ValueError:
+                raise BtSeekError(f"the parameter Script gives '{key}' the value {literal!r}: a number, true, false "
+                                  "or 'text'", file=file, line=el.line, column=el.col) from None
+            if isinstance(out[key], float) and not math.isfinite(out[key]):
+                raise BtSeekError(f"the parameter Script gives '{key}' the value {literal!r}: not finite", file=file,
+                                  line=el.line, column=el.col)
+    return out
+
+
 class _XmlReader:
     """Reads one XML tree file (and its includes) into the document a YAML tree file gives."""
 
@@ -223,11 +302,22 @@ class _XmlReader:
                 tid = el.attrs.get("ID")
                 if not tid:
                     raise BtSeekError("<BehaviorTree> needs an ID", file=str(path), line=el.line, column=el.col)
+                self.check_tree_id(tid, path, el)
                 if tid in self.trees:
                     raise BtSeekError(f"BehaviorTree ID '{tid}' is defined twice", file=str(path), line=el.line,
                                       column=el.col)
                 self.trees[tid] = (el, str(path))
         return root
+
+    def check_tree_id(self, tid: str, path: Path, el: XElement) -> None:
+        """BT.CPP refuses a tree ID that is not a model name or that names a registered node; so does bt-seek."""
+        why = btcpp_id_problem(tid)
+        if why is None and (tid in BTCPP_REGISTERED or tid in CONTROL_NODES or tid in ALIASES or (
+                self.registry is not None and tid in self.registry.names("behaviour"))):
+            why = "it is the name of a node (BT.CPP: 'must not use the name of a registered Node')"
+        if why is not None:
+            self.diag.report(BtSeekError(f"BehaviorTree ID '{tid}' is not one BehaviorTree.CPP accepts: {why}",
+                                         file=str(path), line=el.line, column=el.col))
 
     # -- the document ---------------------------------------------------------------------------
     def document(self) -> Section:
@@ -256,6 +346,8 @@ class _XmlReader:
                 data[el.tag] = Section(values, file=self.file, line=el.line, key_lines={k: el.line for k in values},
                                        key_cols={k: el.col for k in values}, where=el.tag, col=el.col)
                 lines[el.tag], cols[el.tag] = el.line, el.col
+        if not configs:
+            self.config_beside(data, lines, cols)
         params = data.get("parameters")
         self.parameters = dict(params) if isinstance(params, Section) else {}
         if main is None:
@@ -267,12 +359,57 @@ class _XmlReader:
             raise BtSeekError(f"main_tree_to_execute '{main}' is not a BehaviorTree here", file=self.file,
                               line=root.line, column=root.col, choices=list(self.trees), wrong=main)
         el, file = self.trees[main]
+        el = self.unwrap_parameters(el, file, data, lines, cols)
         data["tree"] = self.tree_root(el, file, {}, (main,), "")
         lines["tree"], cols["tree"] = el.line, el.col
         data.setdefault("name", main)
         doc = Section(data, file=self.file, line=root.line, key_lines=lines, key_cols=cols, col=root.col)
         doc.referenced_parameters = set(self.referenced)  # type: ignore[attr-defined]
         return doc
+
+    def config_beside(self, data: dict[str, Any], lines: dict[str, int], cols: dict[str, int]) -> None:
+        """The configuration from ``NAME.bt-seek.yaml`` beside ``NAME.xml`` (``bt-seek export --config
+        beside``), for a file that holds only what BT.CPP's XSD allows."""
+        from .yamlfile import load_yaml
+
+        beside = config_file_beside(self.path)
+        if not beside.is_file():
+            return
+        sdoc = load_yaml(read_text(beside), str(beside))
+        if not isinstance(sdoc, Section):
+            raise BtSeekError("a tree's configuration file is a mapping of " + ", ".join(CONFIG_KEYS), file=str(beside),
+                              line=1)
+        sdoc.check_keys(CONFIG_KEYS)
+        for key in CONFIG_KEYS:
+            if key in sdoc:
+                data[key] = sdoc[key]
+                lines[key], cols[key] = sdoc.line_of(key) or 1, 1
+
+    def unwrap_parameters(self, bt: XElement, file: str, data: dict[str, Any], lines: dict[str, int],
+                          cols: dict[str, int]) -> XElement:
+        """The main tree without the wrapper an export adds (:data:`PARAMS_WRAPPER`), its Script's
+        assignments taken as the tree file's parameters."""
+        kids = bt.children
+        wrapper = kids[0] if len(kids) == 1 else None
+        if wrapper is None or wrapper.tag != "Sequence" or wrapper.attrs.get("name") != PARAMS_WRAPPER:
+            return bt
+        if len(wrapper.children) != 2 or wrapper.children[0].tag != "Script" or set(wrapper.attrs) != {"name"}:
+            raise BtSeekError(f"<Sequence name=\"{PARAMS_WRAPPER}\"> holds a <Script code=...> and the tree, nothing "
+                              "else", file=file, line=wrapper.line, column=wrapper.col)
+        script = wrapper.children[0]
+        values = parse_parameter_script(script.attrs.get("code", ""), file, script)
+        given = data.get("parameters")
+        for key, value in (given or {}).items():
+            if key in values and values[key] != value:
+                raise BtSeekError(f"parameter '{key}' is {values[key]!r} in the Script and {value!r} in "
+                                  f"<{CONFIG_TAG}><parameters>; give it once", file=file, line=script.line,
+                                  column=script.col)
+        merged = {**dict(given or {}), **values}
+        data["parameters"] = Section(merged, file=file, line=script.line, key_lines={k: script.line for k in merged},
+                                     key_cols={k: script.col for k in merged}, where="parameters", col=script.col)
+        lines["parameters"], cols["parameters"] = script.line, script.col
+        self.parameters = dict(merged)
+        return XElement(bt.tag, bt.attrs, bt.line, bt.col, [wrapper.children[1]])
 
     def tree_root(self, bt: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str,
                   depth: int = 0) -> Any:
@@ -356,6 +493,8 @@ class _XmlReader:
             return tag, kind, dict(fixed), renames
         if tag in ("Parallel", BTSEEK_PARALLEL):
             return tag, "Parallel", {}, {}
+        if tag == BTSEEK_CONDITION:
+            return tag, "Condition", {}, {}
         return tag, ALIASES.get(tag, tag), {}, {}
 
     def _attribute(self, body: dict[str, Any], key: str, raw: str, tag: str, kind: str, declared: dict[str, Param],

@@ -13,14 +13,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bt_seek import BtSeekError
-from bt_seek.export import canonical, models_xml, to_xml, to_yaml
+from bt_seek.export import canonical, config_yaml, models_xml, to_xml, to_yaml
 from bt_seek.registry import registry
 from bt_seek.runner import Runner
 from bt_seek.builder import build_tree
 from bt_seek.treefile import load_tree_file, read_document
 from bt_seek.validate import validate_file
-from bt_seek.xmlfile import BTCPP_NODES
 
+import btcpp_rules
 from conftest import SHIPPED_TREES, TREES, load_mutated
 
 YAML_TREES = [p for p in SHIPPED_TREES if p.suffix == ".yaml"]
@@ -69,37 +69,110 @@ def test_an_xml_tree_runs_exactly_like_its_yaml(tmp_path):
     assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
 
 
-def test_exported_xml_follows_behaviortree_cpp_rules():
-    # BT.CPP v4's schematron rules and XMLParser checks, restated: <root BTCPP_format="4">, the main tree
-    # exists, every custom node has a TreeNodesModel entry, every port used is declared by its model,
-    # one child per BehaviorTree and decorator, no children on leaves, ports as <input_port name type>.
-    builtin = set(BTCPP_NODES) | {"Parallel", "SubTree"}
-    for tree in YAML_TREES:
-        root = ET.fromstring(to_xml(read_document(tree), registry()))
-        assert root.tag == "root" and root.get("BTCPP_format") == "4"
-        trees = {bt.get("ID"): bt for bt in root.findall("BehaviorTree")}
-        assert root.get("main_tree_to_execute") in trees
-        models = {m.get("ID"): m for m in root.find("TreeNodesModel")}
-        for bt in trees.values():
-            assert len(list(bt)) == 1
-            for el in bt.iter():
-                if el is bt:
-                    continue
-                if el.tag in builtin:
-                    continue
-                ident = el.get("ID") if el.tag in ("Action", "Condition", "Decorator", "Control") else el.tag
-                assert ident in models, f"{ident} has no TreeNodesModel entry"
-                model = models[ident]
-                ports = {p.get("name") for p in model.findall("input_port")}
-                assert set(el.attrib) - {"name", "ID"} <= ports, (ident, el.attrib)
-                if model.tag in ("Action", "Condition"):
-                    assert len(list(el)) == 0
-                if model.tag == "Decorator":
-                    assert len(list(el)) == 1
-        for m in models.values():
-            assert m.tag in ("Action", "Condition", "Decorator", "Control")
-            for p in m.findall("input_port"):
-                assert p.get("name") and p.get("type") in ("double", "int", "bool", "std::string")
+CORPUS = YAML_TREES + [Path(__file__).parent / "data" / "every-node.yaml"]
+
+
+@pytest.mark.parametrize("tree", CORPUS, ids=lambda p: p.stem)
+def test_exports_follow_behaviortree_cpp_rules_and_its_xsd(tree, tmp_path):
+    # BT.CPP 4.10's parser rules (tests/btcpp_rules.py); with --config beside, its XSD's too
+    inline = to_xml(read_document(tree), registry())
+    assert btcpp_rules.problems(inline) == []
+    beside = to_xml(read_document(tree), registry(), config="beside")
+    assert btcpp_rules.problems(beside, xsd=True) == []
+    assert btcpp_rules.problems(inline, xsd=True) == ["<BtSeekConfig> under <root> is not in the XSD"]
+    # and both read back to the same tree file
+    (tmp_path / "t.xml").write_text(beside)
+    (tmp_path / "t.bt-seek.yaml").write_text(config_yaml(read_document(tree)))
+    (tmp_path / "u.xml").write_text(inline)
+    for path in (tmp_path / "t.xml", tmp_path / "u.xml"):
+        assert to_yaml(read_document(path)) == to_yaml(read_document(tree))
+
+
+def test_the_rules_checker_catches_what_btcpp_refuses():
+    # the checker is only worth something if it fails: each of these is a file BT.CPP 4.10 refuses
+    good = to_xml(read_document(TREES / "heat.yaml"), registry(), config="beside")
+    assert btcpp_rules.problems(good, xsd=True) == []
+    broken = {
+        good.replace("<Repeat ", "<Retry ").replace("</Repeat>", "</Retry>"): "Node not recognized: Retry",
+        good.replace('BehaviorTree ID="heat"', 'BehaviorTree ID="heat v2.1"').replace(
+            'main_tree_to_execute="heat"', 'main_tree_to_execute="heat v2.1"'): "forbidden character ' '",
+        good.replace('BehaviorTree ID="heat"', 'BehaviorTree ID="Run"').replace(
+            'main_tree_to_execute="heat"', 'main_tree_to_execute="Run"'): "name of a registered node",
+        good.replace('<TakeOff height="0.3" />', '<Action ID="TakeOff" height="0.3" />'): "compact notation",
+        good.replace('<TakeOff height="0.3" />', '<TakeOff height="1e-3" />'): "not an xs:decimal",
+        good.replace('<TakeOff height="0.3" />', '<TakeOff hieght="0.3" />'): "not in its providedPorts",
+        good.replace("<TreeNodesModel>", "<BtSeekConfig />\n  <TreeNodesModel>"): "<BtSeekConfig> under <root>",
+        good.replace("</root>", "  <TreeNodesModel />\n</root>"): "one TreeNodesModel, last",
+    }
+    for text, needle in broken.items():
+        assert text != good
+        found = btcpp_rules.problems(text, xsd=True)
+        assert any(needle in p for p in found), (needle, found)
+
+
+@pytest.mark.parametrize("name, tree_id", [("heat v2.1", "heat_v2_1"), ("Run", "RunTree"), ("Root", "RootTree"),
+                                           ("a/b:c*d?", "a_b_c_d_"), ("Sequence", "SequenceTree"), ("", "MainTree"),
+                                           ("chaleur-é", "chaleur-é")])
+def test_odd_tree_names_get_an_id_btcpp_accepts_and_keep_their_name(name, tree_id, tmp_path):
+    text = (TREES / "heat.yaml").read_text().replace("name: heat\n", f"name: {name!r}\n" if name else "")
+    src = tmp_path / "odd.yaml"
+    src.write_text(text)
+    out = to_xml(read_document(src), registry())
+    assert f'<BehaviorTree ID="{tree_id}">' in out and btcpp_rules.problems(out) == []
+    (tmp_path / "odd.xml").write_text(out)
+    assert read_document(tmp_path / "odd.xml")["name"] == (name or "MainTree")  # a nameless tree is named by its ID
+
+
+def test_an_xml_tree_id_btcpp_refuses_is_refused_with_the_rule(tmp_path):
+    text = (TREES / "heat.xml").read_text()
+    for tid, needle in (("heat v2.1", "contains ' '"), ("Run", "is the name of a node"), ("Root", "'Root' is reserved"),
+                        ("a.b", "contains '.'")):
+        bad = tmp_path / "bad.xml"
+        bad.write_text(text.replace('"heat"', f'"{tid}"'))
+        problems = validate_file(bad, registry())
+        assert any(f"BehaviorTree ID '{tid}' is not one BehaviorTree.CPP accepts" in str(p) and needle in str(p)
+                   for p in problems), problems
+
+
+def test_parameters_reach_btcpp_through_the_script_and_come_back(tmp_path):
+    out = to_xml(read_document(TREES / "heat.yaml"), registry())
+    root = ET.fromstring(out)
+    wrapper = root.find("BehaviorTree")[0]
+    assert wrapper.tag == "Sequence" and wrapper.get("name") == "BtSeekParameters"
+    assert wrapper[0].tag == "Script" and "stop_rise:=5.0" in wrapper[0].get("code") and "window:=30" in wrapper[0].get("code")
+    assert root.find("BtSeekConfig").find("parameters") is None  # said once, in the Script
+    # a Script and a <parameters> that disagree, or a statement that is not name:=value, are refused
+    for bad_code, needle in (("stop_rise:=5.0; stop_rise:=6.0", "sets 'stop_rise' twice"),
+                             ("stop_rise=5.0", "is not 'name:=value'"), ("stop_rise:=hot", "a number, true, false"),
+                             ("stop_rise:=inf", "not finite")):
+        (tmp_path / "b.xml").write_text(out.replace(wrapper[0].get("code"), bad_code))
+        with pytest.raises(BtSeekError, match=needle):
+            read_document(tmp_path / "b.xml")
+    (tmp_path / "c.xml").write_text(out.replace('<run tick_hz', '<parameters stop_rise="4.0" />\n    <run tick_hz'))
+    with pytest.raises(BtSeekError, match="in the Script and 4.0 in <BtSeekConfig><parameters>"):
+        read_document(tmp_path / "c.xml")
+
+
+def test_export_config_beside_writes_two_files_or_none(tmp_path):
+    r = _cli("export", str(TREES / "light.yaml"), "--format", "xml", "--config", "beside", "-o", str(tmp_path / "l.xml"))
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "l.bt-seek.yaml").is_file() and btcpp_rules.problems((tmp_path / "l.xml").read_text(), xsd=True) == []
+    again = _cli("export", str(TREES / "light.yaml"), "--format", "xml", "--config", "beside", "-o", str(tmp_path / "l.xml"))
+    assert again.returncode == 2 and "exists; pass --force" in again.stderr
+    r = _cli("export", str(TREES / "light.yaml"), "--format", "xml", "--config", "beside")
+    assert r.returncode == 2 and "needs --format xml and -o FILE.xml" in r.stderr
+    run_xml = _cli("run", str(tmp_path / "l.xml"), "--seed", "3", "--no-record", "-q", "--max-time", "40")
+    run_yaml = _cli("run", str(TREES / "light.yaml"), "--seed", "3", "--no-record", "-q", "--max-time", "40")
+    assert run_xml.returncode == 0 and run_xml.stdout == run_yaml.stdout
+
+
+def _cli(*args: str):
+    import subprocess
+    import sys
+
+    exe = Path(sys.executable).with_name("bt-seek")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "bt_seek"]
+    return subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=300)
 
 
 def test_models_file_lists_every_installed_node():

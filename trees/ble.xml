@@ -1,39 +1,42 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- bt-seek tree file (BehaviorTree.CPP v4). <BtSeekConfig> holds the run configuration;
-     BehaviorTree.CPP ignores it. See docs/xml.md. -->
+     BehaviorTree.CPP ignores it. The Script in <Sequence name="BtSeekParameters"> puts the
+     parameters on the blackboard, where BT.CPP's {key} ports read them. See docs/xml.md. -->
 <root BTCPP_format="4" main_tree_to_execute="ble">
   <BtSeekConfig name="ble" description="Bluetooth seeking in an open field with a few trees, on windowed RSSI." version="1">
     <sensor type="ble_rssi" board="dev_board" window="1.0" />
     <world type="sim" />
     <scenario arena="[70.0, 70.0]" source="[35.0, 35.0]" start_distance="[10.0, 20.0]" success_radius="5.0" random_obstacles="{count: 6, size: [0.3, 1.0], placement: uniform, clearance: 5.0, gap: 3.0}" />
     <run tick_hz="10" max_time="420" />
-    <parameters stop_threshold="-65.0" fwd_velocity="1.0" run_time="4.0" ao_time="1.0" ao_angle="30.0" obst_threshold="1.0" window="1" />
   </BtSeekConfig>
   <BehaviorTree ID="ble">
-    <Sequence name="mission">
-      <TakeOff height="0.3" />
-      <Repeat name="keep seeking" num_cycles="-1">
-        <ReactiveFallback name="seek loop">
-          <ReactiveSequence name="at source?">
-            <SignalAbove stop_threshold="{stop_threshold}" />
-            <SourceDeclared />
-          </ReactiveSequence>
-          <Sequence name="avoid">
-            <ObstacleNear obst_threshold="{obst_threshold}" />
-            <AvoidObstacle fwd_velocity="{fwd_velocity}" obst_threshold="{obst_threshold}" ao_time="{ao_time}" ao_angle="{ao_angle}" />
-          </Sequence>
-          <Fallback name="run or tumble">
-            <Sequence name="improving">
-              <SignalImproved />
-              <Run fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
+    <Sequence name="BtSeekParameters">
+      <Script code="stop_threshold:=-65.0; fwd_velocity:=1.0; run_time:=4.0; ao_time:=1.0; ao_angle:=30.0; obst_threshold:=1.0; window:=1" />
+      <Sequence name="mission">
+        <TakeOff height="0.3" />
+        <Repeat name="keep seeking" num_cycles="-1">
+          <ReactiveFallback name="seek loop">
+            <ReactiveSequence name="at source?">
+              <SignalAbove stop_threshold="{stop_threshold}" />
+              <SourceDeclared />
+            </ReactiveSequence>
+            <Sequence name="avoid">
+              <ObstacleNear obst_threshold="{obst_threshold}" />
+              <AvoidObstacle fwd_velocity="{fwd_velocity}" obst_threshold="{obst_threshold}" ao_time="{ao_time}" ao_angle="{ao_angle}" />
             </Sequence>
-            <Sequence name="tumbling">
-              <Tumble fwd_velocity="{fwd_velocity}" />
-              <Run name="run after tumble" fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
-            </Sequence>
-          </Fallback>
-        </ReactiveFallback>
-      </Repeat>
+            <Fallback name="run or tumble">
+              <Sequence name="improving">
+                <SignalImproved />
+                <Run fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
+              </Sequence>
+              <Sequence name="tumbling">
+                <Tumble fwd_velocity="{fwd_velocity}" />
+                <Run name="run after tumble" fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
+              </Sequence>
+            </Fallback>
+          </ReactiveFallback>
+        </Repeat>
+      </Sequence>
     </Sequence>
   </BehaviorTree>
   <TreeNodesModel>

@@ -1,41 +1,44 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- bt-seek tree file (BehaviorTree.CPP v4). <BtSeekConfig> holds the run configuration;
-     BehaviorTree.CPP ignores it. See docs/xml.md. -->
+     BehaviorTree.CPP ignores it. The Script in <Sequence name="BtSeekParameters"> puts the
+     parameters on the blackboard, where BT.CPP's {key} ports read them. See docs/xml.md. -->
 <root BTCPP_format="4" main_tree_to_execute="heat">
   <BtSeekConfig name="heat" description="Heat seeking around a fire, Table I's heat parameters but a relative declaration and 0.3 m/s runs." version="1">
     <sensor type="heat" />
     <world type="sim" />
     <scenario arena="[3.6, 2.2]" source="[2.9, 1.1]" start_distance="[1.2, 1.8]" success_radius="0.5" random_obstacles="{count: 2, size: [0.1, 0.2], placement: path, clearance: 0.5, gap: 0.7, wall_gap: 0.3, passage: 0.4}" />
     <run tick_hz="10" max_time="420" />
-    <parameters stop_rise="5.0" fwd_velocity="0.3" run_time="1.0" settle_time="3.0" ao_time="0.5" ao_angle="20.0" obst_threshold="0.35" window="30" />
   </BtSeekConfig>
   <BehaviorTree ID="heat">
-    <Sequence name="mission">
-      <TakeOff height="0.3" />
-      <Repeat name="keep seeking" num_cycles="-1">
-        <ReactiveFallback name="seek loop">
-          <ReactiveSequence name="at source?">
-            <SignalRisen stop_rise="{stop_rise}" />
-            <SourceDeclared />
-          </ReactiveSequence>
-          <Sequence name="avoid">
-            <ObstacleNear obst_threshold="{obst_threshold}" />
-            <AvoidObstacle fwd_velocity="{fwd_velocity}" obst_threshold="{obst_threshold}" ao_time="{ao_time}" ao_angle="{ao_angle}" />
-          </Sequence>
-          <Fallback name="run or tumble">
-            <Sequence name="improving">
-              <SignalImproved />
-              <Run fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
-              <Settle settle_time="{settle_time}" />
+    <Sequence name="BtSeekParameters">
+      <Script code="stop_rise:=5.0; fwd_velocity:=0.3; run_time:=1.0; settle_time:=3.0; ao_time:=0.5; ao_angle:=20.0; obst_threshold:=0.35; window:=30" />
+      <Sequence name="mission">
+        <TakeOff height="0.3" />
+        <Repeat name="keep seeking" num_cycles="-1">
+          <ReactiveFallback name="seek loop">
+            <ReactiveSequence name="at source?">
+              <SignalRisen stop_rise="{stop_rise}" />
+              <SourceDeclared />
+            </ReactiveSequence>
+            <Sequence name="avoid">
+              <ObstacleNear obst_threshold="{obst_threshold}" />
+              <AvoidObstacle fwd_velocity="{fwd_velocity}" obst_threshold="{obst_threshold}" ao_time="{ao_time}" ao_angle="{ao_angle}" />
             </Sequence>
-            <Sequence name="tumbling">
-              <Tumble fwd_velocity="{fwd_velocity}" />
-              <Run name="run after tumble" fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
-              <Settle name="settle after tumble" settle_time="{settle_time}" />
-            </Sequence>
-          </Fallback>
-        </ReactiveFallback>
-      </Repeat>
+            <Fallback name="run or tumble">
+              <Sequence name="improving">
+                <SignalImproved />
+                <Run fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
+                <Settle settle_time="{settle_time}" />
+              </Sequence>
+              <Sequence name="tumbling">
+                <Tumble fwd_velocity="{fwd_velocity}" />
+                <Run name="run after tumble" fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
+                <Settle name="settle after tumble" settle_time="{settle_time}" />
+              </Sequence>
+            </Fallback>
+          </ReactiveFallback>
+        </Repeat>
+      </Sequence>
     </Sequence>
   </BehaviorTree>
   <TreeNodesModel>
