@@ -212,12 +212,20 @@ def cli() -> None:
 @click.option("--rerun", "live", is_flag=True, help="Open the Rerun viewer live (where there is a display).")
 @click.option("--no-rrd", is_flag=True, help="Keep no Rerun recording in the record (faster).")
 @click.option("--force", is_flag=True, help="Replace the record in an existing --out folder.")
+@click.option("--groot2", "groot2", type=click.IntRange(1, 65534), default=None, is_flag=False, flag_value=1667,
+              metavar="[PORT]", help="Serve the run to Groot2 / btview (Groot2 protocol: PORT, 1667 by default, "
+              "and PORT+1), on 127.0.0.1 unless --groot2-bind says otherwise.")
+@click.option("--groot2-bind", default="127.0.0.1", show_default=True, help="Address the Groot2 server listens on.")
+@click.option("--groot2-wait", type=click.FloatRange(0, 3600), default=0.0, metavar="S",
+              help="Hold the first tick up to S seconds (wall clock) until a client has fetched the tree.")
+@click.option("--btview-log", is_flag=True, help="Also write tree.btv.jsonl in the record: every node's status "
+              "over the run, which btview replays (btview play FILE).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress line, only the summary.")
 @debug_option
 def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ...], params_files: tuple[Path, ...],
         world: str | None,
         uri: str | None, log_dir: Path | None, scenario: str | None, max_time: float | None, no_record: bool, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
-        quiet: bool) -> None:
+        groot2: int | None, groot2_bind: str, groot2_wait: float, btview_log: bool, quiet: bool) -> None:
     """Run TREE (a YAML or XML tree file, or a built-in tree's name: bt-seek trees) until the source is
     declared, the drone lands or time runs out."""
     from .run_folder import check_writable, choose_record_dir, release_record_dir
@@ -233,9 +241,23 @@ def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ..
     tf = load_tree_file(tree, overrides=sets, world=world, seed=seed, scenario=scenario)
     if rrd is not None:
         check_writable(rrd, "--rrd")
+    observers = []
+    if groot2 is not None:
+        from .groot2 import Groot2Server
+
+        observers.append(Groot2Server(groot2, bind=groot2_bind, wait=groot2_wait))  # a port in use fails here
+        if not quiet:
+            click.echo(f"bt-seek: serving the tree to Groot2 clients on {groot2_bind}:{groot2} (and {groot2 + 1})",
+                       err=True)
+    if btview_log and no_record:
+        raise BtSeekError("--btview-log writes into the run record: drop --no-record")
     record_dir = None if no_record else choose_record_dir(out, tree.stem, tf.run["seed"], force)
+    if btview_log:
+        from .groot2 import StatusLog
+
+        observers.append(StatusLog(record_dir / "tree.btv.jsonl"))
     try:
-        _run(tf, tree, record_dir, rrd, live, no_rrd, force, quiet)
+        _run(tf, tree, record_dir, rrd, live, no_rrd, force, quiet, observers)
     except BaseException:
         if out is None:
             release_record_dir(record_dir)  # the folder this run claimed, if it never wrote into it
@@ -243,10 +265,11 @@ def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ..
 
 
 def _run(tf: Any, tree: Path, record_dir: Path | None, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
-         quiet: bool) -> None:
+         quiet: bool, observers: list[Any]) -> None:
     from .runner import Runner
 
-    runner = Runner(tf, record_dir=record_dir, progress=None if quiet else _progress_printer(), force=force)
+    runner = Runner(tf, record_dir=record_dir, progress=None if quiet else _progress_printer(), force=force,
+                    observers=observers)
     spawn = live and has_display()
     if live and not spawn:
         click.echo("bt-seek: no display here (DISPLAY/WAYLAND_DISPLAY unset): saving the recording instead; "
