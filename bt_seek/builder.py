@@ -37,10 +37,12 @@ class BuiltTree:
     Attributes:
         root: the root behaviour.
         core: the values of the core's own parameters (:data:`bt_seek.treefile.CORE_PARAMS`).
+        used: the shared parameters (``parameters:`` or ``--set``) that some node of the tree takes.
     """
 
     root: py_trees.behaviour.Behaviour
     core: dict[str, Any]
+    used: frozenset[str] = frozenset()  # the shared parameters some node takes
 
 
 class _TreeBuilder:
@@ -95,7 +97,7 @@ class _TreeBuilder:
                 self.report(BtSeekError(f"--set {key}: no node in this tree takes a parameter '{key}' "
                                         "(dotted keys reach scenario., sensor., world., run.)",
                                         choices=known, wrong=key))
-        return BuiltTree(root, core)
+        return BuiltTree(root, core, frozenset(self.used))
 
     def check_keys(self) -> None:
         """Every blackboard key a node reads must be written by the runner or by a node of this tree."""

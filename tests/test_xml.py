@@ -166,6 +166,35 @@ def test_export_config_beside_writes_two_files_or_none(tmp_path):
     assert run_xml.returncode == 0 and run_xml.stdout == run_yaml.stdout
 
 
+def test_a_subtree_file_exports_flat_and_still_validates_and_runs_the_same(tmp_path):
+    src = write(tmp_path, f"""
+        <root BTCPP_format="4" main_tree_to_execute="Main">
+          {CONFIG.replace('fwd_velocity="0.2"', 'fwd_velocity="0.2" fast="0.7"')}
+          <BehaviorTree ID="Main">
+            <Sequence>
+              <TakeOff/>
+              <SubTree ID="Leg" name="first" speed="0.3" time="{{fast}}"/>
+              <SubTree ID="Leg" name="second" speed="{{fwd_velocity}}" time="2.5"/>
+            </Sequence>
+          </BehaviorTree>
+          <BehaviorTree ID="Leg">
+            <ReactiveSequence name="leg">
+              <Run name="go" fwd_velocity="{{speed}}" run_time="{{time}}"/>
+              <Tumble/>
+            </ReactiveSequence>
+          </BehaviorTree>
+        </root>
+        """, "leg.xml")
+    for fmt, out in (("xml", tmp_path / "flat.xml"), ("yaml", tmp_path / "flat.yaml")):
+        r = _cli("export", str(src), "--format", fmt, "-o", str(out))
+        assert r.returncode == 0, r.stderr
+        assert "fast (read only through SubTree ports) are written into the nodes" in r.stderr
+        assert validate_file(out, registry()) == []
+        assert btcpp_rules.problems(out.read_text()) == [] if fmt == "xml" else True
+        runs = [Runner(load_tree_file(p, overrides=["run.max_time=15"]), keep_trajectory=True).run() for p in (src, out)]
+        assert runs[0].trajectory == runs[1].trajectory and len(runs[0].trajectory) > 100
+
+
 def _cli(*args: str):
     import subprocess
     import sys
