@@ -10,8 +10,8 @@ Entities:
 - ``world/arena``, ``world/obstacles``, ``world/source`` (ground truth), ``world/start``,
   ``world/field`` (the sensor's noiseless field as an image behind the map): static;
 - ``world/drone`` (position), ``world/heading`` (arrow), ``world/beams`` (the four horizontal
-  range beams, red under ``obst_threshold``), ``world/trajectory/<k>`` (the path, one piece per
-  ``batch`` ticks that grows every 10 ticks, so that the recording grows linearly), ``world/collisions``;
+  range beams, red under ``obst_threshold``), ``world/trajectory`` (the path: one stretch
+  every 10 ticks, shown over all time up to the cursor, so the recording grows linearly), ``world/collisions``;
 - ``signal/raw``, ``signal/filtered``, ``signal/prev`` (the value the last decision compared
   against), ``signal/distance`` (ground truth);
 - ``tree/graph`` (GraphNodes and GraphEdges; node colours are the status at each tick),
@@ -180,7 +180,6 @@ class RerunRecorder(Observer):
         self.units = units
         self._rows: list[_Row] = []
         self._piece: list[tuple[float, float]] = []
-        self._pieces = 0
         self._last_node = None
         self._last_collisions = 0
         self._logs: list[tuple[int, float, str, str]] = []
@@ -191,7 +190,9 @@ class RerunRecorder(Observer):
         self._open_done = True
         self.rec.send_blueprint(rrb.Blueprint(
             rrb.Horizontal(
-                rrb.Spatial2DView(origin="/", contents="/world/**", name="map"),
+                rrb.Spatial2DView(origin="/", contents="/world/**", name="map", overrides={
+                    "world/trajectory": rrb.VisibleTimeRanges(rrb.VisibleTimeRange(
+                        "tick", start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()))}),
                 rrb.Vertical(
                     rrb.TimeSeriesView(origin="/signal", name=f"signal ({units})"),
                     rrb.GraphView(origin="/tree/graph", name="tree"),
@@ -332,16 +333,20 @@ class RerunRecorder(Observer):
         colours = [_STATUS_PACKED[s] for r in rows for s in r.statuses]
         rec.send_columns("tree/graph", indexes=idx, columns=rr.GraphNodes.columns(
             colors=np.array(colours, dtype=np.uint32)).partition([len(self.nodes)] * len(rows)))
-        # the path: one entity per batch, growing every 10 ticks within it; earlier pieces stay as they ended
-        start = len(self._piece)
-        self._piece += [(r.true_xy or (r.x, r.y)) for r in rows]
+        # the path: one entity; each row is the stretch since the last (every 10 ticks), joined to it.
+        # The map shows the entity over all time up to the cursor (the blueprint's visible time range),
+        # so the whole path so far is drawn, and the recording grows linearly.
+        points = self._piece + [(r.true_xy or (r.x, r.y)) for r in rows]
+        lead = len(self._piece)  # the last point of the previous stretch, if any
         every = [i for i in range(len(rows)) if (i + 1) % 10 == 0 or i == len(rows) - 1]
-        strips = [np.array(self._piece[: start + i + 1], dtype=np.float32) for i in every]
+        strips, begin = [], 0
+        for i in every:
+            strips.append(np.array(points[begin: lead + i + 1], dtype=np.float32))
+            begin = lead + i
         sub = [rr.TimeColumn("tick", sequence=ticks[every]), rr.TimeColumn("sim_time", duration=times[every])]
-        rec.send_columns(f"world/trajectory/{self._pieces}", indexes=sub, columns=rr.LineStrips2D.columns(
+        rec.send_columns("world/trajectory", indexes=sub, columns=rr.LineStrips2D.columns(
             strips=strips, colors=np.full(len(strips), _PATH, dtype=np.uint32)).partition([1] * len(strips)))
-        self._piece = [self._piece[-1]]
-        self._pieces += 1
+        self._piece = [points[-1]]
         self._rows = []
 
     def close(self) -> None:

@@ -6,6 +6,7 @@ import csv
 import json
 import os
 
+import numpy as np
 import pytest
 
 from bt_seek.rerun_stream import STATUS_COLOURS, packed
@@ -89,11 +90,29 @@ def test_recording_entities_and_timelines(heat_record):
     cs = chunks(heat_record / "recording.rrd")
     entities = {str(c.entity_path) for c in cs}
     for e in ("/world/arena", "/world/obstacles/discs", "/world/source", "/world/start", "/world/field",
-              "/world/drone", "/world/heading", "/world/beams", "/world/trajectory/0", "/signal/raw",
+              "/world/drone", "/world/heading", "/world/beams", "/world/trajectory", "/signal/raw",
               "/signal/filtered", "/signal/prev", "/signal/distance", "/tree/graph", "/tree/snapshot", "/log"):
         assert e in entities, e
     timelines = {t for c in cs for t in c.timeline_names}
     assert timelines == {"tick", "sim_time"}  # no wall-clock timeline in simulation
+
+
+def test_the_trajectory_is_one_entity_whose_stretches_make_the_whole_path(heat_record):
+    cs = chunks(heat_record / "recording.rrd")
+    assert not any(str(c.entity_path).startswith("/world/trajectory/") for c in cs)  # no pieces
+    stretches = rows_of(heat_record / "recording.rrd", "/world/trajectory", "strips")
+    summary = json.loads((heat_record / "summary.json").read_text())
+    assert [t for t, _ in stretches] == [t for t in range(summary["ticks"]) if (t + 1) % 10 == 0 or
+                                         t == summary["ticks"] - 1 or (t + 1) % 500 == 0]
+    path = []
+    for i, (_, (strip,)) in enumerate(stretches):
+        if i:
+            assert strip[0] == path[-1]  # each stretch starts where the last ended
+            strip = strip[1:]
+        path += strip
+    traj = list(csv.DictReader((heat_record / "trajectory.csv").open()))
+    want = [[float(np.float32(float(r["true_x"]))), float(np.float32(float(r["true_y"])))] for r in traj]
+    assert len(path) == len(want) and all(np.allclose(a, b, atol=1e-6) for a, b in zip(path, want))
 
 
 def test_one_row_per_tick(heat_record):
