@@ -167,24 +167,7 @@ def test_export_config_beside_writes_two_files_or_none(tmp_path):
 
 
 def test_a_subtree_file_exports_flat_and_still_validates_and_runs_the_same(tmp_path):
-    src = write(tmp_path, f"""
-        <root BTCPP_format="4" main_tree_to_execute="Main">
-          {CONFIG.replace('fwd_velocity="0.2"', 'fwd_velocity="0.2" fast="0.7"')}
-          <BehaviorTree ID="Main">
-            <Sequence>
-              <TakeOff/>
-              <SubTree ID="Leg" name="first" speed="0.3" time="{{fast}}"/>
-              <SubTree ID="Leg" name="second" speed="{{fwd_velocity}}" time="2.5"/>
-            </Sequence>
-          </BehaviorTree>
-          <BehaviorTree ID="Leg">
-            <ReactiveSequence name="leg">
-              <Run name="go" fwd_velocity="{{speed}}" run_time="{{time}}"/>
-              <Tumble/>
-            </ReactiveSequence>
-          </BehaviorTree>
-        </root>
-        """, "leg.xml")
+    src = leg_file(tmp_path, "leg.xml", take_off=True)
     for fmt, out in (("xml", tmp_path / "flat.xml"), ("yaml", tmp_path / "flat.yaml")):
         r = _cli("export", str(src), "--format", fmt, "-o", str(out))
         assert r.returncode == 0, r.stderr
@@ -228,12 +211,14 @@ CONFIG = """
 """
 
 
-def test_subtrees_with_port_remapping_and_blackboard_references(tmp_path):
+def leg_file(tmp_path: Path, name: str = "t.xml", take_off: bool = False) -> Path:
+    """Main runs the SubTree Leg twice, its ports remapped: from a literal and {fast}, then from {fwd_velocity}."""
     p = write(tmp_path, f"""
         <root BTCPP_format="4" main_tree_to_execute="Main">
           {CONFIG}
           <BehaviorTree ID="Main">
             <Sequence>
+              {'<TakeOff/>' if take_off else ''}
               <SubTree ID="Leg" name="first" speed="0.3" time="{{fast}}"/>
               <SubTree ID="Leg" name="second" speed="{{fwd_velocity}}" time="2.5"/>
             </Sequence>
@@ -245,8 +230,13 @@ def test_subtrees_with_port_remapping_and_blackboard_references(tmp_path):
             </ReactiveSequence>
           </BehaviorTree>
         </root>
-        """)
+        """, name)
     p.write_text(p.read_text().replace('fwd_velocity="0.2"', 'fwd_velocity="0.2" fast="0.7"'))
+    return p
+
+
+def test_subtrees_with_port_remapping_and_blackboard_references(tmp_path):
+    p = leg_file(tmp_path)
     root = build_tree(load_tree_file(p), registry()).root  # "fast" is used, through a port reference
     nodes = {n.name: n for n in root.iterate()}
     assert nodes["first/go"].p.fwd_velocity == 0.3 and nodes["first/go"].p.run_time == 0.7
