@@ -165,3 +165,28 @@ def load_mutated(tmp_path: Path, source: Path, cut: int, junk: str) -> None:
         Runner(load_tree_file(p), record_dir=None)
     except BtSeekError:
         pass
+
+
+# -- processes (for the tests that stop a command and check nothing of it lives on) ---------------
+
+def descendants(pid: int) -> list[int]:
+    """Every process below ``pid`` (children, theirs, ...), as /proc lists them now."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            kids = [int(c) for t in os.listdir(f"/proc/{p}/task")
+                    for c in open(f"/proc/{p}/task/{t}/children").read().split()]
+        except OSError:
+            continue
+        out += kids
+        todo += kids
+    return out
+
+
+def alive(pid: int) -> bool:
+    """A process that exists and is not a zombie (one waiting for its parent is gone for our purposes)."""
+    try:
+        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False

@@ -25,7 +25,7 @@ from bt_seek.run_folder import RunRecord, check_writable, choose_record_dir, tra
 from bt_seek.treefile import parse_override
 from bt_seek_crazyflie import crtp
 from bt_seek_crazyflie.peer import KEEP_SETPOINTS, MAX_HEIGHT, MAX_VELOCITY, peer_for_tree
-from conftest import ROOT, TREES
+from conftest import ROOT, TREES, alive
 
 HEAT = TREES / "heat.yaml"
 CONFIG = '<BtSeekConfig><sensor type="heat"/><world type="sim"/></BtSeekConfig>'
@@ -368,17 +368,6 @@ def _children(pid: int) -> list[int]:
         return []
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:  # a zombie waiting for its parent is gone for our purposes
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except OSError:
-        return False
-
-
 def _start_big_sweep(out: Path) -> subprocess.Popen:
     exe = str(Path(sys.executable).with_name("bt-seek"))
     # SIGINT as a terminal delivers it: a test runner started in the background inherits SIGINT ignored
@@ -404,9 +393,9 @@ def test_a_signal_stops_a_huge_sweep_at_once_and_its_workers_with_it(tmp_path, s
     assert time.monotonic() - t0 < 15  # generous for a loaded machine; about a second unloaded
     assert p.returncode == 130
     deadline = time.monotonic() + 15
-    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+    while time.monotonic() < deadline and any(alive(w) for w in workers):
         time.sleep(0.1)
-    assert not any(_alive(w) for w in workers)
+    assert not any(alive(w) for w in workers)
 
 
 def test_kill_9_of_a_sweep_takes_its_workers_with_it(tmp_path):
@@ -415,9 +404,9 @@ def test_kill_9_of_a_sweep_takes_its_workers_with_it(tmp_path):
     p.kill()
     p.wait(timeout=30)
     deadline = time.monotonic() + 15
-    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+    while time.monotonic() < deadline and any(alive(w) for w in workers):
         time.sleep(0.1)
-    assert not any(_alive(w) for w in workers)
+    assert not any(alive(w) for w in workers)
 
 
 # -- 7. the CRTP peer as a network service --------------------------------------------------------------

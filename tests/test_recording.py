@@ -14,7 +14,7 @@ from bt_seek.runner import Runner
 from bt_seek.treefile import load_tree_file
 from py_trees.common import Status
 
-from conftest import TREES
+from conftest import TREES, alive, descendants
 from test_cli import bt_seek
 
 
@@ -242,28 +242,6 @@ def _listening(pid: int) -> set[tuple[str, int]]:
     return found
 
 
-def _descendants(pid: int) -> list[int]:
-    out, todo = [], [pid]
-    while todo:
-        p = todo.pop()
-        try:
-            kids = [int(c) for t in os.listdir(f"/proc/{p}/task")
-                    for c in open(f"/proc/{p}/task/{t}/children").read().split()]
-        except OSError:
-            continue
-        out += kids
-        todo += kids
-    return out
-
-
-def _alive(pid: int) -> bool:
-    """A process that exists and is not a zombie."""
-    try:
-        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 @pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="reads /proc")
 def test_view_web_serves_on_loopback_only_and_sigterm_stops_the_server(heat_record):
     """`bt-seek view --web` binds 127.0.0.1 unless told otherwise, on the ports given, and stopping it
@@ -281,16 +259,16 @@ def test_view_web_serves_on_loopback_only_and_sigterm_stops_the_server(heat_reco
         deadline = time.monotonic() + 60
         servers, sockets = [], set()
         while time.monotonic() < deadline and {web, grpc} - {p for _, p in sockets}:
-            servers = _descendants(view.pid)  # the rerun wrapper script, and the viewer binary it runs
+            servers = descendants(view.pid)  # the rerun wrapper script, and the viewer binary it runs
             sockets = set().union(*(_listening(pid) for pid in servers))
             time.sleep(0.2)
         assert sockets == {("127.0.0.1", web), ("127.0.0.1", grpc)}, sockets
         view.send_signal(signal.SIGTERM)
         view.wait(timeout=30)
         deadline = time.monotonic() + 15
-        while time.monotonic() < deadline and any(_alive(pid) for pid in servers):
+        while time.monotonic() < deadline and any(alive(pid) for pid in servers):
             time.sleep(0.1)
-        assert not any(_alive(pid) for pid in servers)
+        assert not any(alive(pid) for pid in servers)
     finally:
         if view.poll() is None:
             view.kill()
