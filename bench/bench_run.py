@@ -42,7 +42,9 @@ def machine_reference() -> float:
     return time.perf_counter() - t
 
 
-def _env(checkout: Path | None) -> dict[str, str]:
+def checkout_env(checkout: Path | None) -> dict[str, str]:
+    """The environment of a measured child: bytecode caching on (as a user has it), and with ``checkout``
+    (``--base DIR``) that checkout's bt-seek and plugins ahead of the installed one."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     if checkout is not None:
         env["PYTHONPATH"] = os.pathsep.join([str(checkout), str(checkout / "plugins")])
@@ -110,9 +112,9 @@ def main() -> None:
     a = ap.parse_args()
     cpu = None if a.cpu < 0 else a.cpu
     tree = Path(a.tree).resolve()
-    sides = {"this": _env(None)}
+    sides = {"this": checkout_env(None)}
     if a.base is not None:
-        sides["base"] = _env(a.base.resolve())
+        sides["base"] = checkout_env(a.base.resolve())
     print(f"machine reference: {machine_reference():.2f} s for 10M Python additions; "
           f"{os.cpu_count()} cores; Python {sys.version.split()[0]}; pinned to core {cpu}")
     results: dict[tuple[str, str], list[dict[str, float]]] = {}

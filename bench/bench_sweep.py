@@ -20,6 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_run import checkout_env  # bench/ is on the path when this script runs
 from bt_seek.sweep import parse_grid, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -31,7 +32,6 @@ SETTINGS = [  # (label, tree, scenario)
 
 def whole_process(tree: Path, episodes: int, base: Path | None, repeats: int) -> None:
     import json
-    import os
     import statistics
     import subprocess
     import sys
@@ -41,9 +41,7 @@ def whole_process(tree: Path, episodes: int, base: Path | None, repeats: int) ->
     found: dict[tuple[str, int], list[bool]] = {}
     for _ in range(repeats):
         for side, checkout in sides.items():
-            env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-            if checkout is not None:
-                env["PYTHONPATH"] = os.pathsep.join([str(checkout), str(checkout / "plugins")])
+            env = checkout_env(checkout)
             for workers in (1, 2):
                 with tempfile.TemporaryDirectory() as tmp:
                     t0 = time.perf_counter()
