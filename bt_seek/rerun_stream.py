@@ -119,6 +119,28 @@ def recording_id(tf: Any) -> str:
     return f"{tf.name}-seed{tf.run['seed']}-{digest}"
 
 
+def tree_layout(root: py_trees.behaviour.Behaviour, nodes: list[py_trees.behaviour.Behaviour],
+                slot: float = 160.0, level: float = 90.0) -> np.ndarray:
+    """Graph positions that draw the tree as a tree: leaves side by side in order, each parent above
+    the middle of its children, one row per depth (so the viewer need not lay it out by force)."""
+    where: dict[int, tuple[float, float]] = {}
+    leaves = 0
+
+    def place(node: py_trees.behaviour.Behaviour, depth: int) -> float:
+        nonlocal leaves
+        if node.children:
+            xs = [place(c, depth + 1) for c in node.children]
+            x = (xs[0] + xs[-1]) / 2
+        else:
+            x = leaves * slot
+            leaves += 1
+        where[id(node)] = (x, depth * level)
+        return x
+
+    place(root, 0)
+    return np.array([where[id(n)] for n in nodes], dtype=np.float32)
+
+
 class RerunRecorder(Observer):
     """Writes a run to a Rerun recording (an .rrd file, a live viewer, or both); an observer.
 
@@ -240,7 +262,7 @@ class RerunRecorder(Observer):
             rec.log("world/start", rr.Points2D([scene["start"]], radii=[0.04], colors=[[220, 30, 30]],
                                                labels=["start"]), static=True)
         edges = [(n.name, c.name) for n in self.nodes for c in n.children]
-        rec.log("tree/graph", rr.GraphNodes(node_ids=self.node_ids,
+        rec.log("tree/graph", rr.GraphNodes(node_ids=self.node_ids, positions=tree_layout(self.root, self.nodes),
                                            labels=[f"{n.name}\n{type(n).__name__}" for n in self.nodes]), static=True)
         rec.log("tree/graph", rr.GraphEdges(edges=edges, graph_type="directed"), static=True)
         for series, colour in (("raw", (150, 150, 150)), ("filtered", (30, 110, 220)), ("prev", (240, 150, 0)),

@@ -273,3 +273,20 @@ def test_view_web_serves_on_loopback_only_and_sigterm_stops_the_server(heat_reco
         if view.poll() is None:
             view.kill()
     assert f"http://127.0.0.1:{web}" in view.stderr.read()
+
+
+def test_the_tree_graph_is_laid_out_as_the_tree():
+    from bt_seek.builder import build_tree
+    from bt_seek.registry import registry
+    from bt_seek.rerun_stream import tree_layout
+
+    root = build_tree(load_tree_file(TREES / "heat.yaml"), registry()).root
+    nodes = list(root.iterate())
+    pos = {id(n): tuple(p) for n, p in zip(nodes, tree_layout(root, nodes))}
+    assert len(set(pos.values())) == len(nodes)  # no two nodes on one spot
+    for n in nodes:
+        if n.children:
+            kids = [pos[id(c)] for c in n.children]
+            assert all(k[1] > pos[id(n)][1] for k in kids)  # children one row below
+            assert min(k[0] for k in kids) <= pos[id(n)][0] <= max(k[0] for k in kids)  # parent over them
+            assert [k[0] for k in kids] == sorted(k[0] for k in kids)  # in their order
