@@ -14,6 +14,7 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -77,8 +78,16 @@ def test_every_command_of_the_tutorial_gives_the_output_it_shows(tmp_path):
                 background[0].wait(timeout=60)
                 continue
             if command.endswith(" &"):
-                background.append(subprocess.Popen(shlex.split(command[:-2]), cwd=cwd, env=env,
-                                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                log = tmp_path / f"background-{len(background)}.log"
+                with log.open("w") as sink:
+                    background.append(subprocess.Popen(shlex.split(command[:-2]), cwd=cwd, env=env,
+                                                       stdout=sink, stderr=subprocess.STDOUT))
+                # as the page says: wait for the peer to say it is serving before the next command
+                deadline = time.monotonic() + 120
+                while "cfsim: serving" not in log.read_text() and time.monotonic() < deadline:
+                    assert background[-1].poll() is None, log.read_text()
+                    time.sleep(0.1)
+                assert "cfsim: serving" in log.read_text(), log.read_text()
                 continue
             r = subprocess.run(["bash", "-c", command], cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
             assert r.returncode == 0, f"{command}\n{r.stderr}"
