@@ -161,6 +161,20 @@ def test_motion_commander_and_multiranger_fly_the_simulated_drone(peer):
     assert peer.peer.take_offs == 1 and not peer.peer.crashed
 
 
+def test_a_high_level_commander_call_is_said_once_not_dropped(peer):
+    """The peer does not fly cflib's high-level commander (port 8) yet: it says so, once per kind."""
+    said = []
+    peer.peer.warn = said.append
+    with connect(peer.uri) as scf:
+        scf.wait_for_params()
+        for _ in range(3):
+            scf.cf.high_level_commander.takeoff(0.5, 2.0)
+        assert wait_for(lambda: peer.peer.bad_packets.get("port 8", 0) == 3)
+    assert len([line for line in said if "port 8" in line]) == 1, said
+    assert said[0].startswith("cfsim: not served: port 8 (high-level commander): ") and "further ones are counted" in said[0]
+    assert peer.peer.take_offs == 0
+
+
 def test_udp_scan_finds_a_peer_in_cflibs_port_range():
     for port in range(19850, 19860):
         try:

@@ -60,6 +60,8 @@ def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[s
     peer = peer_for_tree(tree, seed=seed, overrides=list(overrides), scenario=scenario, host=host, port=port,
                          faults=faults)
 
+    peer.warn = lambda line: click.echo(line, err=True)  # what the peer does not serve is said, not dropped
+
     def stop(signum: int, frame: Any) -> None:
         peer.stop()
 

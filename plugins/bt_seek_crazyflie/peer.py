@@ -95,6 +95,13 @@ class PeerEvent:
     detail: str = ""
 
 
+#: how many kinds of unserved or unparsable packet the peer reports as they come (all are counted)
+WARN_KINDS = 20
+#: CRTP ports by number, as the firmware names them, for the peer's warnings
+PORT_NAMES = {0: "console", 2: "parameters", 3: "commander", 4: "memory", 5: "logging", 6: "localization",
+              7: "generic commander", 8: "high-level commander", 9: "supervisor", 13: "platform", 15: "link control"}
+
+
 class CrazyfliePeer:
     """A CRTP peer on ``host:port`` (port 0 picks a free one) in front of a simulated world.
 
@@ -128,6 +135,9 @@ class CrazyfliePeer:
             raise BtSeekError(f"cfsim: cannot serve on {host}:{port}: {exc.strerror or exc}") from None
         self.sock.setblocking(False)
         self.host, self.port = self.sock.getsockname()[:2]
+        #: called with one line for the first packet of each kind the peer does not serve or cannot
+        #: parse (cfsim prints it on stderr), for at most WARN_KINDS kinds; all are counted
+        self.warn: Any = None
         self.client: tuple[str, int] | None = None
         self._out: list[tuple[float, int, bytes]] = []  # delayed datagrams (due, order, bytes)
         self._in: list[tuple[float, int, bytes, Any]] = []
@@ -416,6 +426,11 @@ class CrazyfliePeer:
         n = self.bad_packets.get(kind, 0)
         if n == 0 and len(self.bad_packets) < 256:
             self.event(now, "bad packet", f"{kind}: {data[:40].hex()} (further ones are counted)")
+            if self.warn is not None and len(self.bad_packets) < WARN_KINDS:
+                name = PORT_NAMES.get(crtp.split_header(data[0])[0], "") if data else ""
+                self.warn(f"cfsim: not served: {kind}{f' ({name})' if name else ''}: {data[:16].hex()}"
+                          + (" (further ones are counted)" if len(self.bad_packets) < WARN_KINDS - 1 else
+                             " (further kinds are only counted: cfsim --out DIR keeps them in peer.json)"))
         if n or len(self.bad_packets) < 256:
             self.bad_packets[kind] = n + 1
         else:
