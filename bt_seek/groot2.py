@@ -34,6 +34,7 @@ import py_trees
 
 from .errors import BtSeekError
 from .observers import Observer, RunStart, TickView
+from .xmlfile import BTCPP_REGISTERED, BTSEEK_TO_BTCPP
 
 PROTOCOL = 2
 DEFAULT_PORT = 1667
@@ -43,12 +44,8 @@ MAX_FRAMES = 4
 _STATUS = {py_trees.common.Status.RUNNING: 1, py_trees.common.Status.SUCCESS: 2, py_trees.common.Status.FAILURE: 3}
 _COMPOSITE_TAGS = {("Sequence", True): "Sequence", ("Sequence", False): "ReactiveSequence",
                    ("Selector", True): "Fallback", ("Selector", False): "ReactiveFallback"}
-_DECORATOR_TAGS = {"SuccessIsFailure": "ForceFailure", "FailureIsSuccess": "ForceSuccess",
-                   "SuccessIsRunning": "KeepRunningUntilFailure", "Success": "AlwaysSuccess",
-                   "Failure": "AlwaysFailure"}
-_BTCPP_OWN = {"Sequence", "ReactiveSequence", "Fallback", "ReactiveFallback", "Parallel", "Inverter", "ForceFailure",
-              "ForceSuccess", "KeepRunningUntilFailure", "Repeat", "RetryUntilSuccessful", "Timeout",
-              "AlwaysSuccess", "AlwaysFailure"}
+#: py_trees' class names for bt-seek's leaves, where they differ from bt-seek's (and BT.CPP's) names
+_LEAF_TAGS = {"Success": "AlwaysSuccess", "Failure": "AlwaysFailure"}
 
 
 def node_tag(node: py_trees.behaviour.Behaviour) -> str:
@@ -59,7 +56,13 @@ def node_tag(node: py_trees.behaviour.Behaviour) -> str:
         return _COMPOSITE_TAGS.get((kind, bool(memory)), kind)
     if kind == "Retry":
         return "RetryUntilSuccessful"
-    return _DECORATOR_TAGS.get(kind, kind)
+    kind = _LEAF_TAGS.get(kind, kind)
+    return BTSEEK_TO_BTCPP.get(kind, kind)
+
+
+def _tree_id(name: str) -> str:
+    """The tree's name as the ID a monitor shows (only letters, digits, _ and -)."""
+    return "".join(c if c.isalnum() or c in "_-" else "_" for c in name) or "MainTree"
 
 
 def _model_kind(node: py_trees.behaviour.Behaviour) -> str:
@@ -81,7 +84,7 @@ def tree_xml(root: py_trees.behaviour.Behaviour, tree_id: str) -> tuple[str, lis
     def add(node: py_trees.behaviour.Behaviour, parent: ET.Element) -> None:
         order.append(node)
         tag = node_tag(node)
-        if tag not in _BTCPP_OWN:
+        if tag not in BTCPP_REGISTERED:
             models.setdefault(tag, _model_kind(node))
         el = ET.SubElement(parent, tag, {"name": node.name, "_uid": str(len(order)), "_fullpath": node.name})
         for child in node.children:
@@ -126,7 +129,7 @@ class StatusLog(Observer):
         import json
 
         name = start.tree_file.name
-        xml, self._nodes = tree_xml(start.root, "".join(c if c.isalnum() or c in "_-" else "_" for c in name) or "MainTree")
+        xml, self._nodes = tree_xml(start.root, _tree_id(name))
         self._last = [0] * len(self._nodes)
         self._lines = [json.dumps({"btview": "0.2.0", "kind": "header", "protocol": "v4", "endpoint": "bt-seek",
                                    "tree_name": name, "tree_xml": xml}, separators=(",", ":"))]
@@ -195,8 +198,7 @@ class Groot2Server(Observer):
         """Serve this tree, and (with ``wait``) hold the run until a client has asked for it."""
         from .section import plain
 
-        tree_id = "".join(c if c.isalnum() or c in "_-" else "_" for c in start.tree_file.name) or "MainTree"
-        xml, nodes = tree_xml(start.root, tree_id)
+        xml, nodes = tree_xml(start.root, _tree_id(start.tree_file.name))
         self._last = [0] * len(nodes)
         self.nodes = nodes
         self._blackboard = {"parameters": plain(start.tree_file.parameters) or {}}
