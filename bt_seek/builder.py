@@ -93,7 +93,7 @@ class _TreeBuilder:
                 self.report(self.tf.parameters.error(
                     f"parameter '{key}' is not taken by any node in this tree", key, choices=known, wrong=key))
         for key in self.tf.overrides:
-            if key not in self.used:
+            if key not in self.used and key not in self.tf.referenced:
                 self.report(BtSeekError(f"--set {key}: no node in this tree takes a parameter '{key}' "
                                         "(dotted keys reach scenario., sensor., world., run.)",
                                         choices=known, wrong=key))

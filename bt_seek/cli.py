@@ -453,33 +453,14 @@ def export(tree: Path, fmt: str, output: Path | None, force: bool, config: str) 
         from .run_folder import check_writable
 
         check_writable(output, "-o")
-    built = build_tree(load_tree_file(tree), registry())  # only valid trees are exported
+    build_tree(load_tree_file(tree), registry())  # only valid trees are exported
     doc = read_document(tree)
-    doc = _without_inlined_parameters(doc, built.used)
     text = to_xml(doc, registry(), config=config) if fmt == "xml" else to_yaml(doc)
     if beside is not None:
         if output.exists() and not force:  # checked before either file is written
             raise BtSeekError(f"{output}: exists; pass --force to replace it")
         _write_output(config_yaml(doc), beside, force)
     _write_output(text, output, force)
-
-
-def _without_inlined_parameters(doc: Any, used: frozenset[str]) -> Any:
-    """The document without the parameters only a flattened SubTree's ports read (their values are
-    written into the nodes, so an export that kept them would fail its own validation); said on stderr."""
-    from .section import Section, plain
-
-    params = doc.get("parameters") if isinstance(doc, Section) else None
-    if not params:
-        return doc
-    inlined = [k for k in params if k not in used]
-    if not inlined:
-        return doc
-    click.echo(f"bt-seek: SubTrees are written flattened; {', '.join(inlined)} (read only through SubTree "
-               "ports) are written into the nodes that read them, not as parameters", err=True)
-    data = plain(doc)
-    data["parameters"] = {k: v for k, v in data["parameters"].items() if k in used}
-    return data
 
 
 @cli.command()

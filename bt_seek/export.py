@@ -19,11 +19,13 @@ from .errors import BtSeekError
 from .nodes import ALIASES, CONTROL_NODES
 from .params import Param
 from .registry import Registry
+from .subtrees import SUBTREE, reference
 from .yamlfile import load_value
 from .xmlfile import (BTCPP_BUILTINS, BTCPP_REGISTERED, BTSEEK_CONDITION, BTSEEK_PARALLEL, BTSEEK_TO_BTCPP,
                       CONFIG_TAG, PARAMS_WRAPPER, btcpp_id_problem, btcpp_port_problem)
 
-TOP_ORDER = ("version", "name", "description", "sensor", "world", "scenario", "run", "parameters", "tree")
+TOP_ORDER = ("version", "name", "description", "sensor", "world", "scenario", "run", "parameters", "tree",
+             "subtrees")
 _PORT_TYPES = {float: "double", int: "int", bool: "bool", str: "std::string"}
 
 
@@ -44,6 +46,8 @@ def canonical(doc: Section | dict[str, Any]) -> dict[str, Any]:
             value = {"type": value.get("type"), **opts} if opts else value.get("type")
         if key == "tree":
             value = canonical_node(value)
+        if key == "subtrees" and isinstance(value, dict):
+            value = {sid: canonical_node(spec) for sid, spec in value.items()}
         if key in ("scenario", "run", "parameters") and value == {}:
             continue
         out[key] = value
@@ -60,6 +64,11 @@ def canonical_node(spec: Any) -> Any:
     else:
         raise BtSeekError(f"not a node: {spec!r}")
     kind = ALIASES.get(kind, kind)
+    body = {k: _ref_text(v) if k not in ("children", "child") else v for k, v in body.items()}
+    if kind == SUBTREE:
+        ports = {k: _ref_text(v) for k, v in (body.get("ports") or {}).items()}
+        out = {k: body[k] for k in ("id", "name", "autoremap") if k in body}
+        return {kind: {**out, "ports": ports} if ports else out}
     control = CONTROL_NODES.get(kind)
     if control is not None and control.kind == "composite":
         if kind == "Parallel":
@@ -76,6 +85,12 @@ def canonical_node(spec: Any) -> Any:
     if not body:
         return kind
     return {kind: body}
+
+
+def _ref_text(value: Any) -> Any:
+    """A reference as its text ``"{key}"`` (YAML's unquoted ``{key}`` reads as a mapping); else the value."""
+    key = reference(value if not isinstance(value, dict) else Section(value))
+    return f"{{{key}}}" if key is not None and not isinstance(value, str) else value
 
 
 class _Dumper(yaml.SafeDumper):
@@ -161,12 +176,13 @@ def parameter_script(parameters: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     return "; ".join(said), rest
 
 
-def export_tree_id(name: str, registry: Registry) -> str:
+def export_tree_id(name: str, registry: Registry, taken: Any = ()) -> str:
     """The BehaviorTree ID for a tree named ``name``: the name where BT.CPP allows it, else the name
-    with each forbidden character made ``_`` (and ``Tree`` added where it names a node)."""
+    with each forbidden character made ``_`` (and ``Tree`` added where it names a node or one of the
+    ``taken`` subtree IDs)."""
     tid = "".join("_" if btcpp_id_problem(c) is not None else c for c in name) or "MainTree"
-    if tid in ("Root", "root") or tid in BTCPP_REGISTERED or tid in CONTROL_NODES or tid in ALIASES or \
-            tid in registry.names("behaviour"):
+    while tid in ("Root", "root") or tid in BTCPP_REGISTERED or tid in CONTROL_NODES or tid in ALIASES or \
+            tid in registry.names("behaviour") or tid in taken:
         tid += "Tree"
     return tid
 
@@ -186,6 +202,10 @@ def _check_exportable(kind: str, ports: list[str]) -> None:
 def _xml_tag(kind: str, body: dict[str, Any], attrs: dict[str, str], used: dict[str, str], shared: set[str],
              registry: Registry) -> str:
     """The BT.CPP tag of a bt-seek node; moves the settings BT.CPP spells differently into ``attrs``."""
+    for key in ("memory", "policy", "duration"):
+        if kind in CONTROL_NODES and reference(body.get(key)) is not None:
+            raise BtSeekError(f"{kind}'s '{key}' is a reference ({body[key]}); BehaviorTree.CPP XML needs a value "
+                              "there")
     if kind in ("Sequence", "Selector"):
         memory = body.pop("memory")
         return {("Sequence", True): "Sequence", ("Sequence", False): "ReactiveSequence",
@@ -227,13 +247,74 @@ def _xml_tag(kind: str, body: dict[str, Any], attrs: dict[str, str], used: dict[
     return kind
 
 
-def _xml_node(spec: Any, used: dict[str, str], shared: set[str], registry: Registry) -> ET.Element:
+class _Reads:
+    """What each subtree reads from its caller's blackboard in BT.CPP: the ``{key}`` references that no
+    port of its own maps, and the shared parameters its leaves take unset (exported as ``{name}``)."""
+
+    def __init__(self, subtrees: dict[str, Any], shared: set[str], registry: Registry) -> None:
+        self.subtrees, self.shared, self.registry = subtrees, shared, registry
+        self.memo: dict[str, tuple[set[str], set[str]]] = {}
+
+    def of(self, sid: str) -> tuple[set[str], set[str]]:
+        """(references, implicit parameters) of subtree ``sid``, through the SubTrees inside it."""
+        if sid not in self.memo:
+            reads: set[str] = set()
+            implicit: set[str] = set()
+            self.memo[sid] = (reads, implicit)  # a cycle cannot be exported (the build refuses it first)
+            self.walk(self.subtrees[sid], reads, implicit)
+        return self.memo[sid]
+
+    def walk(self, spec: Any, reads: set[str], implicit: set[str]) -> None:
+        kind, body = (spec, {}) if isinstance(spec, str) else next(iter(spec.items()))
+        if kind == SUBTREE:
+            inner_reads, inner_implicit = self.of(body["id"])
+            ports = body.get("ports") or {}
+            reads |= (inner_reads | inner_implicit) - set(ports)
+            reads |= {k for k in map(reference, ports.values()) if k is not None}
+            implicit |= inner_implicit
+            return
+        reads |= {k for key, v in body.items() if key not in ("children", "child", "name")
+                  for k in [reference(v)] if k is not None}
+        if kind not in CONTROL_NODES:
+            implicit |= {p.name for p in self.registry.load("behaviour", kind).params
+                         if p.name not in body and p.name in self.shared}
+        for c in body.get("children", []) + ([body["child"]] if "child" in body else []):
+            self.walk(c, reads, implicit)
+
+
+def _subtree_element(body: dict[str, Any], reads: _Reads) -> ET.Element:
+    """``<SubTree ID name port=.../>``, with ``key="{key}"`` for what the subtree reads from its caller."""
+    attrs = {"ID": body["id"]}
+    if "name" in body:
+        attrs["name"] = str(body["name"])
+    ports = dict(body.get("ports") or {})
+    inner_reads, inner_implicit = reads.of(body["id"])
+    for key, value in ports.items():
+        why = btcpp_port_problem(key)
+        if why is not None:
+            raise BtSeekError(f"port '{key}' of SubTree '{attrs.get('name', attrs['ID'])}' cannot be a "
+                              f"BehaviorTree.CPP port: {why}")
+        if key in inner_implicit:
+            raise BtSeekError(f"SubTree '{attrs.get('name', attrs['ID'])}' has a port '{key}', and nodes in subtree "
+                              f"'{attrs['ID']}' take the parameter '{key}' unset: BehaviorTree.CPP would give them "
+                              "the port's value, bt-seek the parameter's; rename the port")
+        attrs[key] = value if reference(value) is not None else _attr(value)
+    for key in sorted((inner_reads | inner_implicit) - set(ports)):
+        attrs[key] = f"{{{key}}}"  # BT.CPP's SubTree has a blackboard of its own: pass what it reads
+    if "autoremap" in body:
+        attrs["_autoremap"] = "true" if body["autoremap"] else "false"
+    return ET.Element("SubTree", attrs)
+
+
+def _xml_node(spec: Any, used: dict[str, str], shared: set[str], registry: Registry, reads: _Reads) -> ET.Element:
     """One node of a canonical YAML tree as a BT.CPP v4 element, its children below it."""
     if isinstance(spec, str):
         kind, body = spec, {}
     else:
         kind, body = next(iter(spec.items()))
         body = dict(body)
+    if kind == SUBTREE:
+        return _subtree_element(body, reads)
     attrs: dict[str, str] = {}
     if "name" in body:
         attrs["name"] = str(body.pop("name"))
@@ -243,7 +324,7 @@ def _xml_node(spec: Any, used: dict[str, str], shared: set[str], registry: Regis
     ports = {**attrs, **{k: _port_value(v) for k, v in body.items()}}
     el = ET.Element(tag, ports)
     for c in (children or []) + ([child] if child is not None else []):
-        el.append(_xml_node(c, used, shared, registry))
+        el.append(_xml_node(c, used, shared, registry, reads))
     return el
 
 
@@ -284,11 +365,11 @@ def tree_nodes_model(registry: Registry, only: dict[str, str] | None = None) -> 
 
 
 def config_yaml(doc: Section | dict[str, Any]) -> str:
-    """The configuration file ``--config beside`` writes next to the XML: every section but the tree,
-    and the parameters the XML's Script cannot hold."""
+    """The configuration file ``--config beside`` writes next to the XML: every section but the tree and
+    its subtrees, and the parameters the XML's Script cannot hold."""
     c = canonical(doc)
     _, unsaid = parameter_script(dict(c.get("parameters", {})))
-    out = {k: v for k, v in c.items() if k not in ("tree", "parameters")}
+    out = {k: v for k, v in c.items() if k not in ("tree", "subtrees", "parameters")}
     if unsaid:
         out["parameters"] = unsaid
     return ("# bt-seek configuration of the tree in the XML file of the same name (bt-seek export --config beside);\n"
@@ -301,7 +382,8 @@ def to_xml(doc: Section | dict[str, Any], registry: Registry, config: str = "inl
     ``<BtSeekConfig>`` (``config="inline"``) or nowhere (``"beside"``: :func:`config_yaml` holds it,
     and the file is one that BT.CPP's XSD accepts)."""
     c = canonical(doc)
-    tree_id = export_tree_id(str(c.get("name") or "MainTree"), registry)
+    subtrees = dict(c.get("subtrees", {}))
+    tree_id = export_tree_id(str(c.get("name") or "MainTree"), registry, subtrees)
     root = ET.Element("root", {"BTCPP_format": "4", "main_tree_to_execute": tree_id})
     cfg_attrs = {k: _attr(c[k]) for k in ("name", "description") if k in c}
     cfg_attrs["version"] = str(c.get("version", 1))
@@ -317,13 +399,16 @@ def to_xml(doc: Section | dict[str, Any], registry: Registry, config: str = "inl
         ET.SubElement(cfg, key, {k: _attr(v) for k, v in value.items()})
     used: dict[str, str] = {}
     bt = ET.SubElement(root, "BehaviorTree", {"ID": tree_id})
-    top = _xml_node(c["tree"], used, set(shared), registry)
+    reads = _Reads(subtrees, set(shared), registry)
+    top = _xml_node(c["tree"], used, set(shared), registry, reads)
     if code:  # BT.CPP ports read {key} from the blackboard: a Script puts the parameters there first
         wrapper = ET.SubElement(bt, "Sequence", {"name": PARAMS_WRAPPER})
         ET.SubElement(wrapper, "Script", {"code": code})
         wrapper.append(top)
     else:
         bt.append(top)
+    for sid, spec in subtrees.items():
+        ET.SubElement(root, "BehaviorTree", {"ID": sid}).append(_xml_node(spec, used, set(shared), registry, reads))
     root.append(tree_nodes_model(registry, used))
     if config == "beside":
         root.remove(cfg)

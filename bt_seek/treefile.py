@@ -17,7 +17,8 @@ from .params import Param
 from .registry import Registry
 from .yamlfile import load_value, load_yaml, read_text
 
-TOP_KEYS = ("version", "name", "description", "sensor", "world", "scenario", "run", "parameters", "tree")
+TOP_KEYS = ("version", "name", "description", "sensor", "world", "scenario", "run", "parameters", "tree",
+            "subtrees")
 FORMAT_VERSION = 1
 
 #: Options of the ``run:`` section.
@@ -61,10 +62,10 @@ class TreeFile:
         scenario: the ``scenario:`` section (the world checks it).
         run: the checked ``run:`` settings (tick_hz, max_time, seed, land_velocity).
         parameters: the shared ``parameters:`` section.
-        tree: the ``tree:`` section, built by :func:`bt_seek.builder.build_tree`.
+        tree: the ``tree:`` section, its SubTrees expanded, built by :func:`bt_seek.builder.build_tree`.
         tree_line: its line.
         overrides: plain ``--set key=value`` overrides, for the builder.
-        referenced: parameters used through XML ``{key}`` references.
+        referenced: parameters read through ``{key}`` references (:mod:`bt_seek.subtrees`).
         diagnostics: where problems found while reading and building go.
     """
 
@@ -156,7 +157,6 @@ def load_tree_file(
     file = str(path)
     diagnostics = diagnostics if diagnostics is not None else Diagnostics()
     doc = read_document(path, diagnostics=diagnostics)
-    referenced = set(getattr(doc, "referenced_parameters", ()))
     if not isinstance(doc, Section):
         raise BtSeekError("a tree file is a mapping with keys " + ", ".join(TOP_KEYS), file=file, line=1)
     _unknown_keys(doc, TOP_KEYS, diagnostics)  # each one; validate goes on past them
@@ -188,6 +188,10 @@ def load_tree_file(
         else:
             plain[key] = value
     doc = Section(data, file=file, line=doc.line, key_lines=lines)
+    from .registry import registry
+    from .subtrees import expand_subtrees
+
+    tree, referenced = expand_subtrees(doc, registry(), plain, diagnostics)
 
     run = _read_run(doc.sub("run"), diagnostics)
     if seed is not None:
@@ -205,7 +209,7 @@ def load_tree_file(
         scenario=doc.sub("scenario"),
         run=run,
         parameters=doc.sub("parameters"),
-        tree=doc["tree"],
+        tree=tree,
         tree_line=doc.line_of("tree"),
         overrides=plain,
         referenced=referenced,

@@ -1,9 +1,10 @@
 """BehaviorTree.CPP v4 XML tree files, read into the same document a YAML tree file gives.
 
 The XML is parsed with defusedxml (no DTD, no entities, no external references), with size,
-depth and element-count bounds, and every element keeps its line and column. ``<SubTree>``
-instances are expanded with their port remapping (``{key}`` references, ``_autoremap``),
-``<include>`` files are read relative to the including file, and BT.CPP's node names are mapped
+depth and element-count bounds, and every element keeps its line and column. The
+``<BehaviorTree>``s the main tree instantiates become the document's ``subtrees:`` and each
+``<SubTree>`` a ``SubTree`` node with its ports (:mod:`bt_seek.subtrees` expands them, for XML and
+YAML alike), ``<include>`` files are read relative to the including file, and BT.CPP's node names are mapped
 to bt-seek's (``ReactiveSequence`` is a ``Sequence`` without memory, and so on; see
 docs/xml.md). The run configuration travels in a ``<BtSeekConfig>`` element, which
 BehaviorTree.CPP ignores.
@@ -22,12 +23,13 @@ import defusedxml.sax
 
 from .section import Section, to_section
 from .errors import BtSeekError, Diagnostics
-from .nodes import ALIASES, CONTROL_NODES, MAX_TREE_NODES
+from .nodes import ALIASES, CONTROL_NODES
 from .params import Param
 from .registry import Registry
+from .subtrees import reference
 from .yamlfile import MAX_BYTES, LocatedList, load_value, read_text
 
-#: Elements nest at most this deep, counted through SubTree instances (the tree as built, not as written).
+#: Elements nest at most this deep in one file.
 MAX_DEPTH = 100
 #: At most this many elements in one XML file, as parsed.
 MAX_ELEMENTS = 50_000
@@ -104,7 +106,6 @@ def btcpp_port_problem(name: str) -> str | None:
     if why is not None:
         return why
     return "it is a reserved attribute" if name in _RESERVED_PORTS else None
-_UNRESOLVED = object()
 
 
 @dataclass
@@ -260,10 +261,10 @@ class _XmlReader:
         self.registry = registry
         self.trees: dict[str, tuple[XElement, str]] = {}  # ID -> (element, file)
         self.parameters: dict[str, Any] = {}
-        self.referenced: set[str] = set()  # parameters read through {key} port references
         self.diag = diagnostics
         self.loaded: set[Path] = set()  # files already read (an include of one of them adds nothing)
-        self.built = 0  # nodes instantiated so far, SubTree instances included
+        self.called: list[str] = []  # the BehaviorTree IDs some <SubTree> of the main tree reaches
+        self.port_names: set[str] = set()  # every SubTree port given a value of its own (not {same name})
 
     # -- files and includes ---------------------------------------------------------------------
     def load(self, path: Path, chain: tuple[Path, ...]) -> XElement:
@@ -360,12 +361,40 @@ class _XmlReader:
                               line=root.line, column=root.col, choices=list(self.trees), wrong=main)
         el, file = self.trees[main]
         el = self.unwrap_parameters(el, file, data, lines, cols)
-        data["tree"] = self.tree_root(el, file, {}, (main,), "")
+        self.port_names = {k for t, _ in self.trees.values() for s in _iter(t) if s.tag == "SubTree"
+                           for k, v in s.attrs.items() if v.strip() != f"{{{k}}}"}
+        self.check_cycles(main, (main,), set())
+        data["tree"] = self.tree_root(el, file)
         lines["tree"], cols["tree"] = el.line, el.col
+        subtrees: dict[str, Any] = {}
+        for tid in self.called:  # grows while the subtrees are read
+            if tid != main and tid in self.trees and tid not in subtrees:
+                sub, sub_file = self.trees[tid]
+                subtrees[tid] = self.tree_root(sub, sub_file)
+                lines.setdefault("subtrees", sub.line)
+        if subtrees:
+            order = [t for t in self.trees if t in subtrees]  # as the file defines them
+            data["subtrees"] = Section({t: subtrees[t] for t in order}, file=self.file, line=lines["subtrees"],
+                                       key_lines={t: self.trees[t][0].line for t in order},
+                                       key_cols={t: self.trees[t][0].col for t in order}, where="subtrees")
         data.setdefault("name", main)
-        doc = Section(data, file=self.file, line=root.line, key_lines=lines, key_cols=cols, col=root.col)
-        doc.referenced_parameters = set(self.referenced)  # type: ignore[attr-defined]
-        return doc
+        return Section(data, file=self.file, line=root.line, key_lines=lines, key_cols=cols, col=root.col)
+
+    def check_cycles(self, tid: str, stack: tuple[str, ...], done: set[str]) -> None:
+        """Refuse a BehaviorTree that instantiates itself through its SubTrees (``A -> B -> A``)."""
+        bt, file = self.trees[tid]
+        for el in _iter(bt):
+            callee = el.attrs.get("ID") if el.tag == "SubTree" else None
+            if callee is None or callee not in self.trees or callee in done:
+                continue
+            if callee in stack:
+                raise BtSeekError(f"SubTree cycle: {' -> '.join((*stack, callee))}", file=file, line=el.line,
+                                  column=el.col)
+            if len(stack) >= MAX_DEPTH:
+                raise BtSeekError(f"SubTrees nest more than {MAX_DEPTH} deep; refusing", file=file, line=el.line,
+                                  column=el.col)
+            self.check_cycles(callee, (*stack, callee), done)
+        done.add(tid)
 
     def config_beside(self, data: dict[str, Any], lines: dict[str, int], cols: dict[str, int]) -> None:
         """The configuration from ``NAME.bt-seek.yaml`` beside ``NAME.xml`` (``bt-seek export --config
@@ -411,37 +440,12 @@ class _XmlReader:
         self.parameters = dict(merged)
         return XElement(bt.tag, bt.attrs, bt.line, bt.col, [wrapper.children[1]])
 
-    def tree_root(self, bt: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str,
-                  depth: int = 0) -> Any:
+    def tree_root(self, bt: XElement, file: str) -> Any:
         kids = bt.children
         if len(kids) != 1:
             raise BtSeekError(f"<BehaviorTree ID=\"{bt.attrs.get('ID')}\"> must have exactly one child, "
                               f"not {len(kids)}", file=file, line=bt.line, column=bt.col)
-        return self.node(kids[0], file, remap, stack, prefix, depth)
-
-    def resolve(self, raw: str, remap: dict[str, Any], el: XElement, file: str) -> Any:
-        """A ``{key}`` port reference through the SubTree remapping, then the parameters block."""
-        text = raw.strip()
-        seen = 0
-        while len(text) >= 3 and text[0] == "{" and text[-1] == "}":
-            key = text[1:-1].strip()
-            if key in remap:
-                value = remap[key]
-                if not isinstance(value, str):
-                    return value
-                text = value.strip()
-                seen += 1
-                if seen > 64:
-                    raise BtSeekError(f"port reference loop at {{{key}}}", file=file, line=el.line, column=el.col)
-                continue
-            if key in self.parameters:
-                self.referenced.add(key)
-                return self.parameters[key]
-            self.diag.report(BtSeekError(
-                f"unresolved blackboard reference {{{key}}}: no SubTree port and no <parameters {key}=...>",
-                file=file, line=el.line, column=el.col, choices=list(remap) + list(self.parameters), wrong=key))
-            return _UNRESOLVED
-        return text if seen else raw
+        return self.node(kids[0], file)
 
     def params_of(self, kind: str) -> dict[str, Param]:
         if kind in CONTROL_NODES:
@@ -453,27 +457,19 @@ class _XmlReader:
                 return {}
         return {}
 
-    def node(self, el: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str,
-             depth: int) -> Section:
+    def node(self, el: XElement, file: str) -> Section:
         """One element as the mapping a YAML tree file would hold: ``{kind: {settings, children}}``."""
-        if depth > MAX_DEPTH:
-            raise BtSeekError(f"the tree nests more than {MAX_DEPTH} deep through its SubTrees; refusing", file=file,
-                              line=el.line, column=el.col)
         if el.tag == "SubTree":
-            return self.subtree(el, file, remap, stack, prefix, depth)
-        self.built += 1
-        if self.built > MAX_TREE_NODES:
-            raise BtSeekError(f"the tree has more than {MAX_TREE_NODES} nodes once its SubTrees are instantiated; "
-                              "refusing", file=file, line=el.line, column=el.col)
+            return self.subtree(el, file)
         attrs = dict(el.attrs)
         tag, kind, fixed, renames = self._identify(el, attrs, file)
         declared = self.params_of(kind)
         body: dict[str, Any] = dict(fixed)
         for key, raw in attrs.items():
-            self._attribute(body, key, raw, tag, kind, declared, renames, remap, el, file, prefix)
+            self._attribute(body, key, raw, tag, kind, declared, renames, el, file)
         if tag == "Parallel":
             body = self.parallel(body, el, file)
-        self._children(body, tag, kind, declared, el, file, remap, stack, prefix, depth)
+        self._children(body, tag, kind, declared, el, file)
         inner = Section(body, file=file, line=el.line, key_lines={k: el.line for k in body},
                         key_cols={k: el.col for k in body}, where=kind, col=el.col)
         return Section({kind: inner}, file=file, line=el.line, key_lines={kind: el.line}, key_cols={kind: el.col},
@@ -498,21 +494,24 @@ class _XmlReader:
         return tag, ALIASES.get(tag, tag), {}, {}
 
     def _attribute(self, body: dict[str, Any], key: str, raw: str, tag: str, kind: str, declared: dict[str, Param],
-                   renames: dict[str, tuple[str, type, float]], remap: dict[str, Any], el: XElement, file: str,
-                   prefix: str) -> None:
+                   renames: dict[str, tuple[str, type, float]], el: XElement, file: str) -> None:
         """Put one attribute into ``body``, typed by the node's declaration; problems go to the diagnostics."""
         if key.startswith("_"):
             if key in ("_description", "_uid", "_fullpath"):
                 return  # Groot2 metadata
             raise BtSeekError(f"special attribute '{key}' is not supported by bt-seek", file=file, line=el.line,
                               column=el.col, choices=["_description"], wrong=key)
-        if raw.strip() == f"{{{key}}}" and key not in remap and key in self.parameters:
-            return  # the port reads the tree file's shared parameter of the same name: implicit
-        value = self.resolve(raw, remap, el, file)
-        if value is _UNRESOLVED:
+        value: Any = raw
+        if reference(raw) is not None and key != "name":
+            if raw.strip() == f"{{{key}}}" and key in self.parameters and key not in self.port_names:
+                return  # the port reads the tree file's shared parameter of the same name: implicit
+            if key in renames and renames[key][2] != 1:
+                raise BtSeekError(f"<{tag} {key}=\"{raw}\">: a reference cannot be scaled to bt-seek's "
+                                  f"'{renames[key][0]}'; give a number", file=file, line=el.line, column=el.col)
+            body[renames[key][0] if key in renames else key] = raw.strip()  # resolved by bt_seek.subtrees
             return
         if key == "name":
-            body["name"] = f"{prefix}{value}" if prefix else value
+            body["name"] = value
             return
         if tag == "Parallel" and key in ("success_count", "failure_count"):
             body[key] = value
@@ -531,7 +530,7 @@ class _XmlReader:
             self.diag.report(exc)
 
     def _children(self, body: dict[str, Any], tag: str, kind: str, declared: dict[str, Param], el: XElement,
-                  file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str, depth: int) -> None:
+                  file: str) -> None:
         """The element's children as ``children:`` (composites, unknown nodes) or ``child:`` (decorators)."""
         spec = CONTROL_NODES.get(kind)
         kids = el.children
@@ -539,12 +538,12 @@ class _XmlReader:
             if len(kids) != 1:
                 raise BtSeekError(f"<{tag}> decorates exactly one node, not {len(kids)}", file=file, line=el.line,
                                   column=el.col)
-            body["child"] = self.node(kids[0], file, remap, stack, prefix, depth + 1)
+            body["child"] = self.node(kids[0], file)
             return
         composite = spec is not None and spec.kind == "composite"
         # an unknown node keeps its children, so that validation reports what is inside it too
         if composite or (kids and not declared and spec is None):
-            items = [self.node(c, file, remap, stack, prefix, depth + 1) for c in kids]
+            items = [self.node(c, file) for c in kids]
             body["children"] = LocatedList(items, el.line, [c.line for c in kids])
             body["children"].item_cols = [c.col for c in kids]
         elif kids:
@@ -573,8 +572,9 @@ class _XmlReader:
                               line=el.line, column=el.col)
         return body
 
-    def subtree(self, el: XElement, file: str, remap: dict[str, Any], stack: tuple[str, ...], prefix: str,
-                depth: int) -> Section:
+    def subtree(self, el: XElement, file: str) -> Section:
+        """``<SubTree ID=... name=... port="value"/>`` as ``{SubTree: {id, name, autoremap, ports}}``; a
+        port ``key="{key}"`` is left out: an unmapped reference reads the calling scope anyway."""
         tid = el.attrs.get("ID")
         if not tid:
             raise BtSeekError("<SubTree> needs an ID", file=file, line=el.line, column=el.col)
@@ -582,26 +582,43 @@ class _XmlReader:
             raise BtSeekError(f"<SubTree ID=\"{tid}\"> cannot have children", file=file, line=el.line, column=el.col)
         if tid not in self.trees:
             self.diag.report(BtSeekError(f"SubTree ID '{tid}' is not a BehaviorTree here or in an <include>",
-                                             file=file, line=el.line, column=el.col, choices=list(self.trees),
-                                             wrong=tid))
+                                         file=file, line=el.line, column=el.col, choices=list(self.trees),
+                                         wrong=tid))
             stand_in = Section({}, file=file, line=el.line, col=el.col)  # keeps validating the rest
             return Section({"AlwaysFailure": stand_in}, file=file, line=el.line, key_lines={"AlwaysFailure": el.line},
                            key_cols={"AlwaysFailure": el.col}, col=el.col)
-        if tid in stack:
-            raise BtSeekError(f"SubTree cycle: {' -> '.join((*stack, tid))}", file=file, line=el.line, column=el.col)
-        inner: dict[str, Any] = {}
-        auto = el.attrs.get("_autoremap", "false").strip().lower() == "true"
-        if auto:
-            inner.update({k: f"{{{k}}}" for k in remap})  # unmapped ports pass through to the outer scope
+        self.called.append(tid)
+        body: dict[str, Any] = {"id": tid}
+        if "name" in el.attrs:
+            body["name"] = el.attrs["name"]
+        auto = el.attrs.get("_autoremap")
+        if auto is not None:
+            if auto.strip().lower() not in ("true", "false"):
+                raise BtSeekError(f"_autoremap must be true or false, not {auto!r}", file=file, line=el.line,
+                                  column=el.col)
+            body["autoremap"] = auto.strip().lower() == "true"
+        ports: dict[str, Any] = {}
         for key, raw in el.attrs.items():
-            if key in ("ID", "name", "_autoremap", "_description", "_uid", "_fullpath"):
+            if key in ("ID", "name", "_autoremap", "_description", "_uid", "_fullpath") or raw.strip() == f"{{{key}}}":
                 continue
-            value = self.resolve(raw, remap, el, file) if raw.strip().startswith("{") else raw
-            if value is not _UNRESOLVED:
-                inner[key] = value
-        name = el.attrs.get("name", tid)
-        bt, bt_file = self.trees[tid]
-        return self.tree_root(bt, bt_file, inner, (*stack, tid), f"{prefix}{name}/", depth + 1)
+            if key.startswith("_"):
+                raise BtSeekError(f"special attribute '{key}' is not supported by bt-seek", file=file, line=el.line,
+                                  column=el.col, choices=["_autoremap", "_description"], wrong=key)
+            ports[key] = raw.strip() if reference(raw) is not None else _flow(raw, f"<SubTree {key}>", file, el)
+        if ports:
+            body["ports"] = Section(ports, file=file, line=el.line, key_lines=dict.fromkeys(ports, el.line),
+                                    key_cols=dict.fromkeys(ports, el.col), where="ports", col=el.col)
+        inner = Section(body, file=file, line=el.line, key_lines=dict.fromkeys(body, el.line),
+                        key_cols=dict.fromkeys(body, el.col), where="SubTree", col=el.col)
+        return Section({"SubTree": inner}, file=file, line=el.line, key_lines={"SubTree": el.line},
+                       key_cols={"SubTree": el.col}, col=el.col)
+
+
+def _iter(el: XElement) -> Any:
+    """The element and every element below it."""
+    yield el
+    for c in el.children:
+        yield from _iter(c)
 
 
 def read_xml_document(path: str | Path, registry: Registry | None = None,

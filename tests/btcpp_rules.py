@@ -120,6 +120,8 @@ def problems(text: str, xsd: bool = False) -> list[str]:
     if main is not None and main not in trees:
         out.append(f"main_tree_to_execute {main!r} is not a BehaviorTree")
     known = {**BUILTIN, **models}
+    if main in trees or (main is None and len(trees) == 1):
+        out += blackboard_problems(trees[main] if main in trees else next(iter(trees.values())), trees)
     for tid, bt in trees.items():
         if model_name_problem(tid or ""):
             out.append(f"BehaviorTree ID {tid!r}: {model_name_problem(tid or '')}")
@@ -175,3 +177,51 @@ def _node(el: ET.Element, known: dict, trees: dict, xsd: bool, out: list[str]) -
                 out.append(f"{ident}: required port {port!r} missing (no default)")
     for child in el:
         _node(child, known, trees, xsd, out)
+
+
+_SCRIPT_SET = re.compile(r"([A-Za-z_@][\w]*)\s*:=")
+_SUBTREE_OWN = {"ID", "name", "_autoremap", "_description", "_uid", "_fullpath"}
+
+
+def _keys(value: str) -> set[str]:
+    return {value.strip()[1:-1]} if _BLACKBOARD.match(value.strip()) else set()
+
+
+def _reads(bt: ET.Element, trees: dict, out: list[str], stack: tuple[str, ...] = ()) -> set[str]:
+    """The blackboard keys ``bt``'s nodes read from ``bt``'s own blackboard. A SubTree has a blackboard of
+    its own (xml_parsing.cpp, recursivelyCreateSubtree): it sees its caller's entries only through the
+    ports the <SubTree> element remaps, or all of them with _autoremap="true" (Blackboard::getEntry)."""
+    reads: set[str] = set()
+    for el in bt.iter():
+        if el.tag == "SubTree":
+            ports = {k: v for k, v in el.attrib.items() if k not in _SUBTREE_OWN}
+            for v in ports.values():
+                reads |= _keys(v)
+            sid = el.get("ID") or ""
+            if sid not in trees or sid in stack:
+                continue
+            inner = _reads(trees[sid], trees, out, (*stack, sid))
+            missing = inner - set(ports)
+            if (el.get("_autoremap") or "").strip().lower() == "true":
+                reads |= missing
+            else:
+                out += [f"SubTree {sid!r} ({el.get('name') or sid}): getInput() of [{k}] fails, unable to find the key "
+                        "(not remapped into the subtree's blackboard)" for k in sorted(missing)]
+        elif el.tag == "Script":
+            continue
+        else:
+            for key, value in el.attrib.items():
+                if key not in ("name", "ID"):
+                    reads |= _keys(value)
+    return reads
+
+
+def blackboard_problems(main: ET.Element, trees: dict) -> list[str]:
+    """Each ``{key}`` a node of the main tree reads (through its SubTrees too) must be on the main tree's
+    blackboard before it is read: here, set by a Script of the main tree (bt-seek's parameter Script)."""
+    out: list[str] = []
+    reads = _reads(main, trees, out, (main.get("ID") or "",))
+    written = {m.group(1) for el in main.iter("Script") for m in _SCRIPT_SET.finditer(el.get("code") or "")}
+    out += [f"main tree: getInput() of [{k}] fails, unable to find the key (no Script sets it)"
+            for k in sorted(reads - written)]
+    return out

@@ -24,10 +24,11 @@ from conftest import TREES
 
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                          HealthCheck.too_slow], derandomize=True)
-SHIPPED = sorted(TREES.glob("*.yaml")) + sorted(TREES.glob("*.xml"))
+SHIPPED = sorted(TREES.glob("*.yaml")) + sorted(TREES.glob("*.xml")) + [Path(__file__).parent / "data" / "every-node.yaml"]
 TOKENS = ["<", ">", "/>", "</", '"', "'", "{", "}", "[", "]", ":", "-", "&a ", "*a", "<<: ", "\n", "  ", "\t",
           "<SubTree ID=\"X\"/>", "<include path=\"x.xml\"/>", "_autoremap=\"true\"", "{fwd_velocity}", "!!python/none",
-          "\x00", "\udcff", "1e309", "nan", "-1", "9" * 30, "Sequence", "children", "name", "type"]
+          "\x00", "\udcff", "1e309", "nan", "-1", "9" * 30, "Sequence", "children", "name", "type",
+          "- SubTree: {id: Leg}\n", "ports: {speed: '{time}'}", "{speed}", "id: Turn", "autoremap: 3", "subtrees:\n"]
 
 
 def mutate(text: str, data: st.DataObject) -> str:
@@ -46,6 +47,15 @@ def check_file(path: Path) -> None:
     except BtSeekError:
         problems = []
     assert all(isinstance(p, BtSeekError) for p in problems)
+    if not problems:  # a valid tree exports both ways, or says why not
+        from bt_seek.export import to_xml, to_yaml
+        from bt_seek.treefile import read_document
+
+        try:
+            to_xml(read_document(path), registry())
+            to_yaml(read_document(path))
+        except BtSeekError:
+            pass
     assert time.process_time() - t0 < 10
 
 

@@ -9,6 +9,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -166,16 +167,34 @@ def test_export_config_beside_writes_two_files_or_none(tmp_path):
     assert run_xml.returncode == 0 and run_xml.stdout == run_yaml.stdout
 
 
-def test_a_subtree_file_exports_flat_and_still_validates_and_runs_the_same(tmp_path):
+def test_a_subtree_file_exports_with_its_subtrees_and_runs_the_same(tmp_path):
     src = leg_file(tmp_path, "leg.xml", take_off=True)
-    for fmt, out in (("xml", tmp_path / "flat.xml"), ("yaml", tmp_path / "flat.yaml")):
+    outs = {}
+    for fmt, out in (("xml", tmp_path / "kept.xml"), ("yaml", tmp_path / "kept.yaml")):
         r = _cli("export", str(src), "--format", fmt, "-o", str(out))
-        assert r.returncode == 0, r.stderr
-        assert "fast (read only through SubTree ports) are written into the nodes" in r.stderr
+        assert r.returncode == 0 and r.stderr == f"wrote {out}\n", r.stderr
         assert validate_file(out, registry()) == []
-        assert btcpp_rules.problems(out.read_text()) == [] if fmt == "xml" else True
+        outs[fmt] = out.read_text()
         runs = [Runner(load_tree_file(p, overrides=["run.max_time=15"]), keep_trajectory=True).run() for p in (src, out)]
         assert runs[0].trajectory == runs[1].trajectory and len(runs[0].trajectory) > 100
+    assert btcpp_rules.problems(outs["xml"]) == []
+    root = ET.fromstring(outs["xml"])
+    assert [bt.get("ID") for bt in root.findall("BehaviorTree")] == ["t", "Leg"]  # the tree keeps its name
+    calls = [dict(e.attrib) for e in root.iter("SubTree")]
+    # Tumble in Leg takes fwd_velocity unset: BT.CPP's SubTree has a blackboard of its own, so it is passed in
+    assert calls == [{"ID": "Leg", "name": "first", "speed": "0.3", "time": "{fast}", "fwd_velocity": "{fwd_velocity}"},
+                     {"ID": "Leg", "name": "second", "speed": "{fwd_velocity}", "time": "2.5",
+                      "fwd_velocity": "{fwd_velocity}"}]
+    leg = root.findall("BehaviorTree")[1].find("ReactiveSequence")
+    assert leg.find("Run").attrib == {"name": "go", "fwd_velocity": "{speed}", "run_time": "{time}"}
+    doc = yaml.safe_load(outs["yaml"])
+    assert doc["parameters"] == {"fwd_velocity": 0.2, "fast": 0.7}  # fast is read through a port, and kept
+    assert doc["tree"]["Sequence"]["children"][1] == {
+        "SubTree": {"id": "Leg", "name": "first", "ports": {"speed": 0.3, "time": "{fast}"}}}
+    assert list(doc["subtrees"]) == ["Leg"]
+    # and back: YAML -> XML and XML -> YAML give the same files again
+    assert to_xml(read_document(tmp_path / "kept.yaml"), registry()) == outs["xml"]
+    assert to_yaml(read_document(tmp_path / "kept.xml")) == outs["yaml"]
 
 
 def _cli(*args: str):
@@ -478,7 +497,7 @@ def test_unresolved_references_and_missing_subtrees(tmp_path):
         <root BTCPP_format="4">{CONFIG}
           <BehaviorTree ID="A"><Sequence><Run run_time="{{nowhere}}"/><SubTree ID="Gone"/></Sequence></BehaviorTree>
         </root>""")
-    assert "unresolved blackboard reference {nowhere}" in str(error_of(p))  # the first, when running
+    assert "SubTree ID 'Gone' is not" in str(error_of(p))  # the first, when running (found reading the file)
     text = "\n".join(map(str, validate_file(p, registry())))  # all of them, when validating
     assert "unresolved blackboard reference {nowhere}" in text and "SubTree ID 'Gone' is not" in text
 

@@ -1,4 +1,4 @@
-# Every control node, decorator and leaf bt-seek has, in one tree: the export corpus (tests/test_xml.py).
+# Every control node, decorator and leaf bt-seek has, and SubTrees, in one tree: the export corpus (tests/test_xml.py).
 version: 1
 name: every node
 description: Each composite (both memory flags, every Parallel policy), each decorator and each leaf once.
@@ -17,6 +17,8 @@ tree:
     memory: true
     children:
       - TakeOff
+      - SubTree: {id: Leg, name: first leg, ports: {speed: 0.3, time: "{run_time}"}}
+      - SubTree: {id: Leg, name: second leg, autoremap: true, ports: {speed: "{fwd_velocity}", time: 0.5}}
       - Parallel: {name: both, policy: all, memory: false, children: [AlwaysSuccess, SignalImproved]}
       - SignalRisen
       - Parallel: {name: both kept, policy: all, memory: true, children: [AlwaysSuccess, AlwaysSuccess]}
@@ -56,3 +58,14 @@ tree:
                                                   child: {Run: {name: go}}
       - FailureIsRunning: {child: {SuccessIsRunning: {child: AlwaysFailure}}}
       - SourceDeclared
+# SubTrees: ports set from a value and from references, one nested SubTree reading its caller's port
+subtrees:
+  Leg:
+    Sequence:
+      name: leg
+      memory: true
+      children:
+        - Run: {name: go, fwd_velocity: "{speed}", run_time: "{time}"}
+        - SubTree: {id: Turn, ports: {pace: "{speed}"}}
+  Turn:
+    Tumble: {fwd_velocity: "{pace}"}
