@@ -1,0 +1,202 @@
+"""The docs, checked: every internal link resolves, and every fenced ``bt-seek`` command of README.md
+and docs/ runs (with small sizes where a command would take minutes), or is listed below with the
+reason it cannot run here. docs/tutorial.md's commands are run, output and all, by test_tutorial.py.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+SEED_DATA = ROOT.parent / "shared" / "seed-data"
+
+# -- links ------------------------------------------------------------------------------------------
+
+_LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def slug(heading: str) -> str:
+    """GitHub's anchor for a heading: lower case, punctuation dropped, spaces made '-'."""
+    text = re.sub(r"[`*_]", "", heading.strip().lower())
+    text = re.sub(r"[^\w\- ]", "", text)
+    return text.replace(" ", "-")
+
+
+def anchors(page: Path) -> set[str]:
+    text = re.sub(r"```.*?```", "", page.read_text(), flags=re.S)
+    return {slug(h) for h in re.findall(r"^#+ (.+)$", text, flags=re.M)}
+
+
+def broken_links(page: Path) -> list[str]:
+    """Every relative link of ``page`` whose file or heading does not exist."""
+    out = []
+    text = re.sub(r"```.*?```", "", page.read_text(), flags=re.S)
+    for target in _LINK.findall(text):
+        if re.match(r"^[a-z]+:", target):
+            continue  # http(s), mailto: not checked here (no internet)
+        path, _, anchor = target.partition("#")
+        dest = (page.parent / path).resolve() if path else page
+        if not dest.exists():
+            out.append(f"{page.name}: {target}: no such file")
+        elif anchor and dest.suffix == ".md" and anchor not in anchors(dest):
+            out.append(f"{page.name}: {target}: no heading #{anchor} in {dest.name}")
+    return out
+
+
+def test_every_internal_link_of_the_docs_resolves():
+    assert [p for page in PAGES for p in broken_links(page)] == []
+
+
+def test_the_link_check_catches_a_missing_file_and_a_missing_heading(tmp_path):
+    (tmp_path / "b.md").write_text("# Real heading\n")
+    page = tmp_path / "a.md"
+    page.write_text("[ok](b.md#real-heading) [gone](c.md) [typo](b.md#real-headin) [web](https://x.org/y)\n")
+    assert broken_links(page) == ["a.md: c.md: no such file", "a.md: b.md#real-headin: no heading #real-headin in b.md"]
+
+
+# -- commands ---------------------------------------------------------------------------------------
+
+#: commands that cannot run on this machine, each with the reason; any other fenced command must run
+NOT_HERE = {
+    "--uri radio://": "needs a Crazyflie and a Crazyradio",
+    "--backend ray --address auto": "needs a running Ray cluster",
+    "--backend ray": "starts a local Ray, minutes of start-up; tests/test_sweep.py runs the Ray backend",
+    "--rerun": "spawns the Rerun viewer, which needs a display",
+    "bt-seek view ": "opens the Rerun viewer (or serves it until stopped); tests/test_recording.py runs view --web",
+    "bt-seek cfsim TREE": "a synopsis, not a command",
+    "bt-seek new sensor": "writes a plugin package to pip-install; tests/test_scaffold.py builds, installs and runs one",
+    "bt-seek-humidity/trees": "needs the package that `bt-seek new sensor` writes, installed",
+    "--groot2-wait": "waits for a Groot2 client; tests/test_groot2.py runs it with one",
+    "co2": "needs `pip install -e docs/examples/bt-seek-co2`; tests/test_sensor_plugins.py installs it and runs these",
+}
+#: commands that need the seed data beside the repository (run when it is there)
+NEEDS_SEED_DATA = "../shared/seed-data"
+
+
+def commands(page: Path) -> list[str]:
+    """The ``bt-seek`` command lines of a page's fenced blocks (continuations joined, prompts and
+    comments dropped); output lines such as ``bt-seek: error: ...`` are not commands."""
+    out = []
+    for block in re.findall(r"```[a-z]*\n(.*?)```", page.read_text(), flags=re.S):
+        lines = block.splitlines()
+        i = 0
+        while i < len(lines):
+            line = lines[i].strip()
+            while line.endswith("\\") and i + 1 < len(lines):
+                i += 1
+                line = line[:-1].rstrip() + " " + lines[i].strip()
+            i += 1
+            line = line.removeprefix("$ ")
+            if re.match(r"^(bt-seek|python -m bt_seek)( |$)", line):
+                out.append(line)
+    return out
+
+
+def small(cmd: str) -> str:
+    """The command (comment dropped) with sizes a test can afford: sweeps of 4 episodes, and 15 s of a
+    flight through cfsim, which goes in real time (the tutorial's test flies one to the end)."""
+    line = re.sub(r"--episodes \d+", "--episodes 4", cmd.split(" #")[0].strip())
+    if "--world crazyflie" in line and "--max-time" not in line:
+        line += " --max-time 15"
+    return line
+
+
+def why_not(cmd: str) -> str | None:
+    for needle, reason in NOT_HERE.items():
+        if needle in cmd:
+            return reason
+    if NEEDS_SEED_DATA in cmd and not SEED_DATA.is_dir():
+        return "needs ../shared/seed-data"
+    return None
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def workspace(tmp_path: Path) -> Path:
+    """A folder laid out like the checkout (trees/, scenarios/, docs/examples/, ../shared beside it)."""
+    ws = tmp_path / "repo"
+    ws.mkdir()
+    for name in ("trees", "scenarios"):
+        (ws / name).symlink_to(ROOT / name)
+    (ws / "docs").mkdir()
+    (ws / "docs" / "examples").symlink_to(ROOT / "docs" / "examples")
+    if SEED_DATA.is_dir():
+        (tmp_path / "shared").symlink_to(SEED_DATA.parent)
+    return ws
+
+
+def run_page(page: Path, ws: Path) -> list[str]:
+    """Run the page's commands in order in ``ws``; a command ending in `` &`` runs in the background
+    until the page's commands are done. The failures, one line each."""
+    exe = Path(sys.executable).with_name("bt-seek")
+    env = dict(os.environ, PATH=f"{exe.parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    port = str(free_udp_port())
+    failures, background = [], []
+    try:
+        for cmd in commands(page):
+            if why_not(cmd):
+                continue
+            line = small(cmd).replace("19850", port)  # run by bash, as a person would: globs expanded
+            if line.endswith("&"):
+                log = ws / f"background-{len(background)}.log"
+                with log.open("w") as sink:
+                    background.append(subprocess.Popen(["bash", "-c", "exec " + line[:-1]], cwd=ws, env=env,
+                                                       stdout=sink, stderr=subprocess.STDOUT))
+                deadline = time.monotonic() + 120  # as the pages say: wait until the peer says it is serving
+                while "serving" not in log.read_text() and background[-1].poll() is None and \
+                        time.monotonic() < deadline:
+                    time.sleep(0.1)
+                if "serving" not in log.read_text():
+                    failures.append(f"{page.name}: {cmd}: {log.read_text().strip() or 'never said it was serving'}")
+                continue
+            r = subprocess.run(["bash", "-c", line], cwd=ws, env=env, capture_output=True, text=True, timeout=600)
+            if r.returncode != 0:
+                last = (r.stderr.strip().splitlines() or ["(no output)"])[-1]
+                failures.append(f"{page.name}: {cmd}: exit {r.returncode}: {last}")
+    finally:
+        for proc in background:
+            proc.terminate()
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    return failures
+
+
+DOC_PAGES = [p for p in PAGES if p.name != "tutorial.md" and commands(p)]
+
+
+@pytest.mark.parametrize("page", DOC_PAGES, ids=[p.name for p in DOC_PAGES])
+def test_every_fenced_command_of_the_page_runs(tmp_path, page):
+    if any("crazyflie" in c and "udp://" in c for c in commands(page)):
+        pytest.importorskip("cflib")
+    assert run_page(page, workspace(tmp_path)) == []
+
+
+def test_the_pages_have_commands_and_every_exception_names_a_real_one():
+    every = [c for p in PAGES for c in commands(p)]
+    assert len(every) > 40
+    for needle in NOT_HERE:
+        assert any(needle in c for c in every), f"NOT_HERE lists {needle!r}, which no page has any more"
+
+
+def test_a_broken_command_fails_the_page(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text("```\nbt-seek run trees/heat.yaml --sed 5    # a typo\nbt-seek trees\n```\n")
+    assert commands(page) == ["bt-seek run trees/heat.yaml --sed 5    # a typo", "bt-seek trees"]
+    failures = run_page(page, workspace(tmp_path))
+    assert len(failures) == 1 and "--sed 5" in failures[0] and "exit 2" in failures[0]
