@@ -706,6 +706,8 @@ def list_(show_params: bool) -> None:
             if show_params and obj is not None:
                 for p in obj.params:
                     click.echo(f"      {p.describe()}")
+                for p in getattr(obj, "scenario_params", ()):
+                    click.echo(f"      scenario.{p.describe()}")
     click.echo("Control nodes (py_trees composites and decorators):")
     for node in CONTROL_NODES.values():
         alias = [a for a, t in ALIASES.items() if t == node.type]

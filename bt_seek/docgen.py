@@ -54,6 +54,8 @@ def reference() -> str:
                 lines += [f"Blackboard: reads {', '.join(obj.reads) or '-'}; writes {', '.join(obj.writes) or '-'}.",
                           ""]
             lines += _table(obj.params)
+            if getattr(obj, "scenario_params", ()):
+                lines += ["Its scenario (`scenario:`):", ""] + _table(obj.scenario_params)
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -122,6 +122,9 @@ class World(ABC):
 
     sensor_binding: ClassVar[str] = ""
     params: ClassVar[tuple[Param, ...]] = ()
+    #: the keys of the ``scenario:`` section the world reads, for the reference and ``bt-seek list
+    #: --params`` (the world checks the section itself: a scenario has lists and nested keys)
+    scenario_params: ClassVar[tuple[Param, ...]] = ()
     description: ClassVar[str] = ""
 
     clock: Clock

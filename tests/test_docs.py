@@ -104,7 +104,7 @@ def commands(page: Path) -> list[str]:
 
 def small(cmd: str) -> str:
     """The command (comment dropped) with sizes a test can afford: sweeps of 4 episodes, and 15 s of a
-    flight through cfsim, which goes in real time (the tutorial's test flies one to the end)."""
+    flight through cfsim, which goes in real time (the tutorial's test flies one for 30 s)."""
     line = re.sub(r"--episodes \d+", "--episodes 4", cmd.split(" #")[0].strip())
     if "--world crazyflie" in line and "--max-time" not in line:
         line += " --max-time 15"
@@ -200,3 +200,38 @@ def test_a_broken_command_fails_the_page(tmp_path):
     assert commands(page) == ["bt-seek run trees/heat.yaml --sed 5    # a typo", "bt-seek trees"]
     failures = run_page(page, workspace(tmp_path))
     assert len(failures) == 1 and "--sed 5" in failures[0] and "exit 2" in failures[0]
+
+
+# -- the reference ----------------------------------------------------------------------------------
+
+def scenario_keys(section: dict, prefix: str = "") -> set[str]:
+    out = set()
+    for key, value in section.items():
+        out.add(prefix + key)
+        if key == "random_obstacles" and isinstance(value, dict):
+            out |= scenario_keys(value, "random_obstacles.")
+    return out
+
+
+def test_every_scenario_key_the_shipped_files_use_is_in_the_reference():
+    import yaml
+
+    reference = (ROOT / "docs" / "reference.md").read_text()
+    used = set()
+    for f in [*(ROOT / "trees").rglob("*.yaml"), *(ROOT / "scenarios").glob("*.yaml")]:
+        doc = yaml.safe_load(f.read_text()) or {}
+        used |= scenario_keys(doc.get("scenario") or {})
+    assert {"arena", "source", "random_obstacles.passage", "random_obstacles.count"} <= used
+    assert [k for k in sorted(used) if f"| `{k}` |" not in reference] == []
+
+
+def test_the_reference_check_fails_when_a_declared_key_is_missing(monkeypatch):
+    from bt_seek import Param
+    from bt_seek.docgen import reference
+    from bt_seek.registry import registry
+
+    sim = registry().load("world", "sim")
+    committed = (ROOT / "docs" / "reference.md").read_text()
+    assert reference() == committed
+    monkeypatch.setattr(sim, "scenario_params", (*sim.scenario_params, Param("wind", float, 0.0, unit="m/s")))
+    assert reference() != committed and "| `wind` | float | m/s |" in reference()

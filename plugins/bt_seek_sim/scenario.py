@@ -96,8 +96,6 @@ MAX_LAYOUT_WORK = 100_000
 #: The route check (``passage``) uses 5 cm cells, coarser in a large arena so the grid has at most this many.
 MAX_ROUTE_CELLS = 40_000
 
-SCENARIO_KEYS = ("arena", "source", "start", "start_yaw", "start_distance", "success_radius", "ceiling",
-                 "obstacles", "random_obstacles")
 SUCCESS_RADIUS = Param("success_radius", float, 0.5, unit="m", min=0.0,
                        description="a declaration within this distance of the source counts as found")
 START_YAW = Param("start_yaw", float, None, unit="deg", optional=True,
@@ -119,6 +117,33 @@ RANDOM_PARAMS = (
           description="keep only layouts where a route with at least this clearance on each side joins "
                       "the start to the source (set it above obst_threshold)"),
 )
+
+#: Every key of the ``scenario:`` section, declared for the reference (docs/reference.md) and
+#: ``bt-seek list --params`` (:attr:`bt_seek.World.scenario_params`); :func:`parse` checks them.
+SCENARIO_PARAMS: tuple[Param, ...] = (
+    Param("arena", list, [4.0, 4.0], unit="m", description="[width, height] of the walled arena; x and y run "
+                                                            "from 0 to these"),
+    Param("source", list, None, unit="m", optional=True, description="[x, y] of the source; default: the "
+                                                                       "arena's centre"),
+    Param("start", list, None, unit="m", optional=True,
+          description="[x, y] where the drone starts; default: a random free point start_distance from the source"),
+    Param("start_distance", float, 1.0, unit="m", min=0.0,
+          description="without start: the random start's distance from the source, a number or [min, max]"),
+    START_YAW,
+    SUCCESS_RADIUS,
+    CEILING,
+    Param("obstacles", list, [], description="fixed obstacles, each {disc: [x, y, r]} or {box: [x, y, w, h]} "
+                                             "(centre and size, m)"),
+    Param("random_obstacles", dict, None, optional=True,
+          description="obstacles laid out anew for each seed: the random_obstacles.* keys below"),
+    *(Param(f"random_obstacles.{p.name}", p.type, p.default, unit=p.unit, description=p.description, min=p.min,
+            max=p.max, choices=p.choices, optional=p.optional) for p in RANDOM_PARAMS),
+    Param("random_obstacles.size", list, [0.1, 0.3], unit="m",
+          description="[min, max] of each obstacle's radius (a box's half side), drawn uniformly"),
+)
+#: the keys :func:`parse` accepts: those declared, so that the reference cannot miss one
+SCENARIO_KEYS = tuple(p.name for p in SCENARIO_PARAMS if "." not in p.name)
+RANDOM_KEYS = tuple(p.name.partition(".")[2] for p in SCENARIO_PARAMS if p.name.startswith("random_obstacles."))
 
 
 def _point(section: Section, key: str, size: int = 2) -> tuple[float, ...]:
@@ -198,7 +223,7 @@ def parse(section: Section, seed: int, drone_radius: float) -> Scenario:
     spec = section.sub("random_obstacles")
     if spec:
         opts = spec.read((*RANDOM_PARAMS,), strict=False)
-        spec.check_keys([p.name for p in RANDOM_PARAMS] + ["size"])
+        spec.check_keys(RANDOM_KEYS)
         size = _range(spec, "size") if "size" in spec else (0.1, 0.3)
         if size[0] < MIN_OBSTACLE_SIZE_M:
             raise spec.error(f"'random_obstacles.size' must be at least {MIN_OBSTACLE_SIZE_M} m", "size")

@@ -52,6 +52,7 @@ class SimWorld(World):
 
     sensor_binding = "sim"
     description = "pymunk simulation: walled arena, disc/box obstacles, multiranger, simulated sensor"
+    scenario_params = scenario_mod.SCENARIO_PARAMS
     params = (
         Param("physics_hz", float, 50.0, unit="Hz", min=10.0, max=10_000.0, description="physics step rate"),
         Param("max_step_distance", float, 0.005, unit="m", min=0.0001, max=0.05,
