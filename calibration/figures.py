@@ -102,7 +102,7 @@ def ranger_figure(all_flights, path: Path) -> None:
     ax.set_xlabel("distance (m)")
     ax.set_ylabel("reading noise (m)")
     far, invalid = fit.range_odd_fractions(all_flights)
-    ax.set_title(f"VL53L1X: spurious 4-8 m {far:.1%}, invalid {invalid:.1%} of refreshes")
+    ax.set_title(f"VL53L1X refreshes: spurious 4-5.5 m {far:.1%}, invalid {invalid:.1%}")
     ax.legend()
     ax.grid(alpha=0.3)
     fig.tight_layout()

@@ -220,7 +220,8 @@ def range_noise_table(fs: list[Flight]) -> list[tuple[float, float, int]]:
 
 
 def range_odd_fractions(fs: list[Flight]) -> tuple[float, float]:
-    """Shares of refreshes reading 4-8 m (spurious far) and 8 m or more (invalid), over all beams."""
+    """Shares of refreshes reading 4-8 m (spurious far; the logged ones all lie in 4-5.5 m) and 8 m or more
+    (invalid), over all beams."""
     v = np.concatenate([f.ranges[:, 1:].ravel() for f in fs if f.ranges.shape[0]])
     return float(((v > 4.0) & (v < 8.0)).mean()), float((v >= 8.0).mean())
 
