@@ -39,20 +39,52 @@ def text_tree(root: py_trees.behaviour.Behaviour) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _dot_label(node: py_trees.behaviour.Behaviour) -> str:
+    """The node's name, its type (and memory flag) if the name is not the type, a parameter a line."""
+    kind = _label(node).split("(", 1)[0]
+    lines = [node.name] if node.name == kind else [node.name, kind]
+    if isinstance(node, SeekBehaviour):
+        lines += [f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in vars(node.p).items()]
+    return "\\n".join(line.replace("\\", "\\\\").replace('"', '\\"') for line in lines)
+
+
+#: how each kind of node is drawn: composites as boxes (blue with memory, orange reactive: re-checked
+#: every tick), decorators as diamonds, conditions as grey ellipses, actions as white ones
+_STYLE = {"memory": 'shape=box, style="rounded,filled", fillcolor="#cfe2f3"',
+          "reactive": 'shape=box, style="rounded,filled", fillcolor="#fce5cd"',
+          "parallel": 'shape=box, style="rounded,filled", fillcolor="#d9ead3"',
+          "decorator": 'shape=diamond, style=filled, fillcolor="#eeeeee"',
+          "condition": 'shape=ellipse, style=filled, fillcolor="#e6e6e6"',
+          "action": "shape=ellipse"}
+
+
+def _style(node: py_trees.behaviour.Behaviour) -> str:
+    if isinstance(node, py_trees.composites.Composite):
+        memory = getattr(node, "memory", None)
+        return _STYLE["parallel" if memory is None else "memory" if memory else "reactive"]
+    if isinstance(node, py_trees.decorators.Decorator):
+        return _STYLE["decorator"]
+    return _STYLE["condition" if getattr(node, "node_kind", "action") == "condition" else "action"]
+
+
 def dot_tree(root: py_trees.behaviour.Behaviour, title: str = "tree") -> str:
-    """Graphviz DOT of the tree (composites as boxes, decorators as diamonds, leaves as ellipses)."""
-    out = [f'digraph "{title}" {{', "  rankdir=TB;", '  node [fontname="Helvetica", fontsize=11];']
+    """Graphviz DOT of the tree, children left to right in tick order: composites as boxes (blue with
+    memory, orange reactive, green parallel), decorators as diamonds, conditions as grey ellipses,
+    actions as white ones; each node's parameters under its name."""
+    out = [f'digraph "{title}" {{', "  rankdir=TB;", "  ordering=out;",
+           '  node [fontname="Helvetica", fontsize=11];']
     ids: dict[int, str] = {}
 
     def nid(node: Any) -> str:
         return ids.setdefault(id(node), f"n{len(ids)}")
 
-    for node in root.iterate():
-        shape = ("box" if isinstance(node, py_trees.composites.Composite)
-                 else "diamond" if isinstance(node, py_trees.decorators.Decorator) else "ellipse")
-        label = (node.name + "\\n" + _label(node)).replace('"', '\\"')
-        out.append(f'  {nid(node)} [shape={shape}, label="{label}"];')
+    def walk(node: py_trees.behaviour.Behaviour) -> None:
+        out.append(f'  {nid(node)} [{_style(node)}, label="{_dot_label(node)}"];')
+        for child in node.children:
+            walk(child)
         for child in node.children:
             out.append(f"  {nid(node)} -> {nid(child)};")
+
+    walk(root)
     out.append("}")
     return "\n".join(out) + "\n"

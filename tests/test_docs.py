@@ -235,3 +235,20 @@ def test_the_reference_check_fails_when_a_declared_key_is_missing(monkeypatch):
     assert reference() == committed
     monkeypatch.setattr(sim, "scenario_params", (*sim.scenario_params, Param("wind", float, 0.0, unit="m/s")))
     assert reference() != committed and "| `wind` | float | m/s |" in reference()
+
+
+def test_the_tree_diagram_in_tree_files_is_drawn_from_the_tree():
+    """docs/img/heat-tree.svg is Graphviz's drawing of heat-tree.dot, which is what `bt-seek show --dot`
+    writes for trees/heat.yaml now (docs/make_tree_diagram.sh redraws both)."""
+    from bt_seek.builder import build_tree
+    from bt_seek.registry import registry
+    from bt_seek.show import dot_tree
+    from bt_seek.treefile import load_tree_file
+
+    tf = load_tree_file(ROOT / "trees" / "heat.yaml")
+    dot = (ROOT / "docs" / "img" / "heat-tree.dot").read_text()
+    assert dot == dot_tree(build_tree(tf, registry()).root, tf.name), "run docs/make_tree_diagram.sh"
+    svg = (ROOT / "docs" / "img" / "heat-tree.svg").read_text()
+    labels = re.findall(r'label="([^"]*)"', dot)
+    assert len(labels) == 19 and all(f">{label.split(chr(92))[0]}</text>" in svg for label in labels)
+    assert "(img/heat-tree.svg)" in (ROOT / "docs" / "tree-files.md").read_text()
