@@ -102,6 +102,30 @@ def test_cflib_connects_reads_decks_and_parameters(peer):
         assert cf.supervisor.can_fly and not cf.supervisor.is_flying
 
 
+def test_the_firmwares_pid_cpu_and_kalman_tables_answer_as_on_a_drone(peer):
+    # what cflib's parameter and estimator examples read: the PID gains at the firmware's defaults, the
+    # CPU's flash size and id, and the Kalman variances that cflib's reset_estimator() waits on
+    from cflib.utils.reset_estimator import reset_estimator
+
+    with connect(peer.uri) as scf:
+        scf.wait_for_params()
+        cf = scf.cf
+        assert cf.param.get_value("pid_attitude.roll_kp") == "6.0"
+        assert cf.param.get_value("pid_rate.yaw_ki") == "16.700000762939453"  # a C float, as cflib reads it
+        assert cf.param.get_value("cpu.flash") == "1024"
+        assert cf.param.toc.get_element_by_complete_name("cpu.id0").access == 1  # read-only
+        got = threading.Event()
+        cf.param.add_update_callback(group="pid_attitude", name="pitch_kd", cb=lambda name, value: got.set())
+        cf.param.set_value("pid_attitude.pitch_kd", 0.5)
+        assert got.wait(2) and cf.param.get_value("pid_attitude.pitch_kd") == "0.5"
+        assert {"kalman.varPX", "kalman.stateX", "stabilizer.thrust"} <= {
+            f"{g}.{n}" for g, names in cf.log.toc.toc.items() for n in names}
+        t0 = time.monotonic()
+        reset_estimator(scf)  # resets, then waits until ten samples of varPX/PY/PZ agree within 0.001
+        assert time.monotonic() - t0 < 30
+        assert any("estimator reset" in (e.kind, e.detail) for e in peer.peer.events)
+
+
 @pytest.mark.realtime
 def test_sync_logger_streams_the_state_ranges_and_sensor_at_their_period(peer):
     conf = LogConfig("test", 50)
@@ -355,7 +379,8 @@ def test_a_lossy_slow_link_still_flies_and_lands(tmp_path):
     """20 % of packets lost each way and 30 ms added each way: no fault, the tree flies on."""
     p = Peer(faults=Faults(loss=0.2, latency_ms=30.0))
     try:
-        tf = crazyflie_tree(p.uri, extra=["run.max_time=10"])
+        # 60 ms a round trip: the tables of contents (about 90 entries, one round trip each) take seconds
+        tf = crazyflie_tree(p.uri, extra=["run.max_time=10", "world.connect_timeout=20"])
         result = Runner(tf, record_dir=tmp_path / "rec").run(catch_sigint=False)
     finally:
         p.close()

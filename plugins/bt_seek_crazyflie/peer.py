@@ -53,6 +53,15 @@ CLIMB_RATE = 1.0  # m/s the simulated height follows a hover setpoint's height a
 PHYSICS_PERIOD = 0.005  # s between world updates
 FULL_VBAT, EMPTY_VBAT = 4.15, 3.0
 RANGE_NONE_MM = 8191  # what an out-of-range beam reads; cflib's Multiranger maps >= 8000 to None
+#: stabilizer.thrust while flying: about what a Crazyflie 2.1 with three decks needs to hover
+HOVER_THRUST = 40000.0
+#: kalman.var*: the settled value, the value just after a reset, and how fast it falls (m^2, m^2, s)
+VARIANCE_SETTLED, VARIANCE_RESET, VARIANCE_TAU_S = 1e-4, 0.5, 0.2
+#: the firmware's default attitude and rate PID gains (platform_defaults.h): axis -> (kp, ki, kd, kff)
+PID_DEFAULTS = {
+    "pid_attitude": {"roll": (6.0, 3.0, 0.0, 0.0), "pitch": (6.0, 3.0, 0.0, 0.0), "yaw": (6.0, 1.0, 0.35, 0.0)},
+    "pid_rate": {"roll": (250.0, 500.0, 2.5, 0.0), "pitch": (250.0, 500.0, 2.5, 0.0), "yaw": (120.0, 16.7, 0.0, 0.0)},
+}
 # -- the peer as a network service: what it accepts and how much it keeps
 MAX_DATAGRAM = 1 + crtp.MAX_PAYLOAD  # a CRTP packet over UDP: a header byte and at most 30 bytes of payload
 MAX_VELOCITY = 1.0  # m/s: hover setpoints are clamped to the firmware position controller's xVelMax/yVelMax
@@ -167,6 +176,7 @@ class CrazyfliePeer:
         self.last_packet_in: float | None = None
         self._origin = (0.0, 0.0, 0.0)
         self._reset_origin()
+        self._reset_at = self.clock.now()  # the Kalman filter's variances settle after a reset
         self.vbat = FULL_VBAT
         self._sensor_stalled = False
         self._battery_failed = False
@@ -214,6 +224,15 @@ class CrazyfliePeer:
             *(crtp.LogVar("range", d, "uint16_t", rng(d)) for d in RANGE_DIRECTIONS),
             crtp.LogVar("range", "zrange", "uint16_t", lambda: self.world.pose().z * 1000.0),
             crtp.LogVar("supervisor", "info", "uint16_t", lambda: self.supervisor_bits()),
+            crtp.LogVar("stabilizer", "thrust", "float", lambda: 0.0 if self.world.landed else HOVER_THRUST),
+            # the Kalman estimator's group (estimator_kalman.c): the state is the estimate above; the
+            # variances fall after a reset as the Flow deck's do, so cflib's reset_estimator() returns
+            crtp.LogVar("kalman", "stateX", "float", est(0)),
+            crtp.LogVar("kalman", "stateY", "float", est(1)),
+            crtp.LogVar("kalman", "stateZ", "float", est(2)),
+            *(crtp.LogVar("kalman", f"var{v}", "float", self._variance) for v in ("X", "Y", "Z", "PX", "PY", "PZ")),
+            crtp.LogVar("kalman", "q0", "float", lambda: math.cos(math.radians(self._estimate()[3]) / 2)),
+            crtp.LogVar("kalman", "q3", "float", lambda: math.sin(math.radians(self._estimate()[3]) / 2)),
         ]
         group, name = self.binding.variable.split(".", 1)
         v.append(crtp.LogVar(group, name, self.binding.ctype, signal))
@@ -229,11 +248,25 @@ class CrazyfliePeer:
             crtp.ParamVar("commander", "enHighLevel", "uint8_t", 0),
             crtp.ParamVar("motorPowerSet", "enable", "uint8_t", 0),
             crtp.ParamVar("cfsim", "seed", "uint32_t", self.seed & 0xFFFFFFFF, read_only=True),
+            # the CPU group (platform.c): flash size in kB and the unique id, read-only
+            crtp.ParamVar("cpu", "flash", "uint16_t", 1024, read_only=True),
+            *(crtp.ParamVar("cpu", f"id{i}", "uint32_t", (self.seed * 2654435761 + i) & 0xFFFFFFFF, read_only=True)
+              for i in range(3)),
         ]
+        # the attitude and rate PID gains (attitude_pid_controller.c), at the firmware's defaults; the
+        # simulated drone's response does not depend on them
+        for group, gains in PID_DEFAULTS.items():
+            p += [crtp.ParamVar(group, f"{axis}_{k}", "float", value)
+                  for axis, row in gains.items() for k, value in zip(("kp", "ki", "kd", "kff"), row)]
         return p
+
+    def _variance(self) -> float:
+        """A position variance of the estimator: large after a reset, settled within about 1.5 s."""
+        return VARIANCE_SETTLED + VARIANCE_RESET * math.exp(-(self.clock.now() - self._reset_at) / VARIANCE_TAU_S)
 
     def _on_reset_estimation(self, value: float) -> None:
         if value:
+            self._reset_at = self.clock.now()
             self._reset_origin()
             self.event(self.clock.now(), "estimator reset")
 
