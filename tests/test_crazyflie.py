@@ -126,6 +126,22 @@ def test_the_firmwares_pid_cpu_and_kalman_tables_answer_as_on_a_drone(peer):
         assert any("estimator reset" in (e.kind, e.detail) for e in peer.peer.events)
 
 
+def test_the_next_cflib_client_is_served_at_once_after_the_last_one_closed(peer):
+    # cflib's udp:// driver says nothing when it closes, and never resends: a second script started
+    # within the 2 s idle time had its first packet refused and waited forever
+    for _ in range(3):
+        cf = Crazyflie(rw_cache=None)
+        connected = threading.Event()
+        cf.fully_connected.add_callback(lambda uri: connected.set())
+        cf.open_link(peer.uri)
+        try:
+            assert connected.wait(15), "the peer did not serve the new client"
+            assert cf.param.get_value("cpu.flash") == "1024"
+        finally:
+            cf.close_link()
+    assert sum(e.kind == "client" for e in peer.peer.events) == 3
+
+
 @pytest.mark.realtime
 def test_sync_logger_streams_the_state_ranges_and_sensor_at_their_period(peer):
     conf = LogConfig("test", 50)

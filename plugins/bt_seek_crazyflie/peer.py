@@ -482,6 +482,12 @@ class CrazyfliePeer:
         probe = data[0] == 0xFF and len(data) == 1  # null packet: a scan probe or a radio poll
         if self.client != addr:
             idle = self.last_packet_in is None or now - self.last_packet_in > CLIENT_IDLE_S
+            if self.client is not None and not idle and self._opens_link(data) and self.world.landed:
+                # a new cflib opening its link while the drone is on the ground: the previous client has
+                # closed its (cflib's udp:// driver says nothing when it does, and never resends)
+                self.event(now, "handover", f"{addr[0]}:{addr[1]} opened a link; {self.client[0]}:{self.client[1]} "
+                                          "is no longer served")
+                self.client, idle = None, True
             if self.client is not None and not idle:
                 self.refused_packets += 1
                 if self.refused_packets == 1:
@@ -513,6 +519,16 @@ class CrazyfliePeer:
             self.malformed(now, f"port {port} channel {channel}: {why}", data)
         except (IndexError, struct.error, ValueError, UnicodeDecodeError, OverflowError, KeyError):
             self.malformed(now, f"port {port} channel {channel}: cannot parse", data)
+
+    @staticmethod
+    def _opens_link(data: bytes) -> bool:
+        """Whether a datagram is what cflib sends first when it opens a link: the link-source request (cflib
+        asks what is at the other end), or the platform's protocol version request."""
+        if len(data) < 2:
+            return False
+        port, channel = crtp.split_header(data[0])
+        return (port == crtp.LINKCTRL and channel == crtp.LINK_SOURCE) or (
+            port == crtp.PLATFORM and channel == crtp.PLATFORM_VERSION and data[1] == crtp.VERSION_GET_PROTOCOL)
 
     def _answer_probe(self, addr: Any) -> None:
         if not (self.silent or self.dead):
