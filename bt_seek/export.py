@@ -22,7 +22,7 @@ from .registry import Registry
 from .subtrees import SUBTREE, reference
 from .yamlfile import load_value
 from .xmlfile import (BTCPP_BUILTINS, BTCPP_REGISTERED, BTSEEK_CONDITION, BTSEEK_PARALLEL, BTSEEK_TO_BTCPP,
-                      CONFIG_TAG, PARAMS_WRAPPER, btcpp_id_problem, btcpp_port_problem)
+                      CONFIG_TAG, PARAMS_WRAPPER, btcpp_id_problem, btcpp_port_problem, tree_id_problem)
 
 TOP_ORDER = ("version", "name", "description", "sensor", "world", "scenario", "run", "parameters", "tree",
              "subtrees")
@@ -181,8 +181,7 @@ def export_tree_id(name: str, registry: Registry, taken: Any = ()) -> str:
     with each forbidden character made ``_`` (and ``Tree`` added where it names a node or one of the
     ``taken`` subtree IDs)."""
     tid = "".join("_" if btcpp_id_problem(c) is not None else c for c in name) or "MainTree"
-    while tid in ("Root", "root") or tid in BTCPP_REGISTERED or tid in CONTROL_NODES or tid in ALIASES or \
-            tid in registry.names("behaviour") or tid in taken:
+    while tree_id_problem(tid, registry) is not None or tid in taken:
         tid += "Tree"
     return tid
 

@@ -78,14 +78,10 @@ class _Expander:
 
     def check_ids(self) -> None:
         """Subtree IDs are ones BehaviorTree.CPP accepts (the same rule as its XML reader)."""
-        from .xmlfile import btcpp_id_problem, BTCPP_REGISTERED
-        from .nodes import ALIASES
+        from .xmlfile import tree_id_problem
 
-        names = set(self.registry.names("behaviour")) if self.registry is not None else set()
         for sid in self.subtrees:
-            why = btcpp_id_problem(str(sid))
-            if why is None and (sid in BTCPP_REGISTERED or sid in CONTROL_NODES or sid in ALIASES or sid in names):
-                why = "it is the name of a node"
+            why = tree_id_problem(str(sid), self.registry)
             if why is not None:
                 self.diag.report(self.subtrees.error(f"subtree ID '{sid}' is not one BehaviorTree.CPP accepts: {why}",
                                                      sid))
@@ -101,19 +97,21 @@ class _Expander:
         return out
 
     # -- references -------------------------------------------------------------------------------
-    def lookup(self, key: str, scope: _Scope | None) -> Any:
-        """The value of ``{key}`` in ``scope``: a port, out through the calling scopes, then the parameters."""
+    def port(self, key: str, scope: _Scope | None) -> Any:
+        """The value of port ``key`` in ``scope`` or, out through the calling scopes, theirs."""
         while scope is not None:
             if key in scope.ports:
                 scope.read.add(key)
                 return scope.ports[key]
             scope = scope.outer
-        if key in self.overrides:
-            self.referenced.add(key)
-            return self.overrides[key]
-        if key in self.parameters:
-            self.referenced.add(key)
-            return self.parameters[key]
+        return _UNRESOLVED
+
+    def parameter(self, key: str) -> Any:
+        """The shared parameter ``key`` (``--set`` first), noted as referenced."""
+        for source in (self.overrides, self.parameters):
+            if key in source:
+                self.referenced.add(key)
+                return source[key]
         return _UNRESOLVED
 
     def visible(self, scope: _Scope | None) -> list[str]:
@@ -127,11 +125,11 @@ class _Expander:
         ref = reference(raw)
         if ref is None:
             return raw
-        in_ports = any(ref in s.ports for s in _chain(scope))
-        if leaf and ref == key and not in_ports and (ref in self.parameters or ref in self.overrides):
-            self.referenced.add(ref)
-            return _DROP  # the node's parameter of the same name: what leaving it out means
-        value = self.lookup(ref, scope)
+        value = self.port(ref, scope)
+        if value is _UNRESOLVED:
+            value = self.parameter(ref)
+            if leaf and ref == key and value is not _UNRESOLVED:
+                return _DROP  # the node's parameter of the same name: what leaving it out means
         if value is _UNRESOLVED:
             self.diag.report(body.error(f"unresolved blackboard reference {{{ref}}} in '{key}': no SubTree port and no "
                                         f"parameter '{ref}'", key, choices=self.visible(scope), wrong=ref))
@@ -212,14 +210,6 @@ class _Expander:
                 self.diag.report(ports.error(f"port '{key}' of SubTree '{name}' is read by no node of subtree "
                                              f"'{sid}' (a node reads it as \"{{{key}}}\")", key))
         return out
-
-
-def _chain(scope: _Scope | None) -> list[_Scope]:
-    out = []
-    while scope is not None:
-        out.append(scope)
-        scope = scope.outer
-    return out
 
 
 def _error(where: Section | None, kind: str, message: str, **kwargs: Any) -> BtSeekError:

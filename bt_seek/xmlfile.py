@@ -98,6 +98,16 @@ def btcpp_id_problem(name: str) -> str | None:
     return None
 
 
+def tree_id_problem(name: str, registry: Registry | None) -> str | None:
+    """Why ``name`` cannot be a BT.CPP v4 tree ID: not a model name, or the name of a node BT.CPP or
+    bt-seek registers (BT.CPP: 'must not use the name of a registered Node'); or None."""
+    why = btcpp_id_problem(name)
+    if why is None and (name in BTCPP_REGISTERED or name in CONTROL_NODES or name in ALIASES or (
+            registry is not None and name in registry.names("behaviour"))):
+        why = "it is the name of a node (BT.CPP: 'must not use the name of a registered Node')"
+    return why
+
+
 def btcpp_port_problem(name: str) -> str | None:
     """Why ``name`` cannot be a BT.CPP v4 port (validatePortName), or None."""
     if not (name[:1].isascii() and name[:1].isalpha()):
@@ -312,10 +322,7 @@ class _XmlReader:
 
     def check_tree_id(self, tid: str, path: Path, el: XElement) -> None:
         """BT.CPP refuses a tree ID that is not a model name or that names a registered node; so does bt-seek."""
-        why = btcpp_id_problem(tid)
-        if why is None and (tid in BTCPP_REGISTERED or tid in CONTROL_NODES or tid in ALIASES or (
-                self.registry is not None and tid in self.registry.names("behaviour"))):
-            why = "it is the name of a node (BT.CPP: 'must not use the name of a registered Node')"
+        why = tree_id_problem(tid, self.registry)
         if why is not None:
             self.diag.report(BtSeekError(f"BehaviorTree ID '{tid}' is not one BehaviorTree.CPP accepts: {why}",
                                          file=str(path), line=el.line, column=el.col))

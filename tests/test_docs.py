@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import os
 import re
-import socket
 import subprocess
 import sys
 import time
@@ -15,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, free_udp_port
 
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 SEED_DATA = ROOT.parent / "shared" / "seed-data"
@@ -118,12 +117,6 @@ def why_not(cmd: str) -> str | None:
     if NEEDS_SEED_DATA in cmd and not SEED_DATA.is_dir():
         return "needs ../shared/seed-data"
     return None
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def workspace(tmp_path: Path) -> Path:

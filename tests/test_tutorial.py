@@ -11,7 +11,6 @@ import os
 import re
 import shlex
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -19,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, free_udp_port
 
 DOC = ROOT / "docs" / "tutorial.md"
 
@@ -44,12 +43,6 @@ def matches(expected: list[str], got: list[str]) -> bool:
         if not re.match(pattern, line):
             return False
     return True
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_the_tutorial_page_has_the_steps_it_promises():
