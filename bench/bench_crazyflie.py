@@ -125,18 +125,27 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rates", type=float, nargs="+", default=[10, 50, 100])
     ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--write", action="store_true", help="save the results as docs/figures/bench_crazyflie.json")
     a = ap.parse_args()
+    lat, sus = [], []
     print("tick-to-setpoint latency over udp://127.0.0.1 (cflib -> cfsim peer)")
     print(f"{'tick Hz':>8} {'setpoints':>10} {'median ms':>10} {'p99 ms':>8} {'max ms':>8}")
     for rate in a.rates:
         r = latency(rate, a.seconds)
+        lat.append(r)
         print(f"{r['rate']:8.0f} {r['n']:>5}/{r['sent']:<4} {r['median_ms']:10.3f} {r['p99_ms']:8.3f} {r['max_ms']:8.3f}")
     print("\nthe heat tree through the Runner against the peer (wall clock)")
     print(f"{'tick Hz':>8} {'ticks':>7} {'achieved Hz':>12} {'late p99 ms':>12} {'CPU us/tick':>12}")
     for rate in a.rates:
         r = sustained(rate, a.seconds)
+        sus.append(r)
         print(f"{r['rate']:8.0f} {r['ticks']:7d} {r['achieved_hz']:12.1f} {r['late_p99_ms']:12.2f} "
               f"{r['cpu_us_per_tick']:12.0f}")
+    if a.write:
+        sys.path.insert(0, str(ROOT / "bench"))
+        from figures import save
+
+        save("bench_crazyflie", {"seconds": a.seconds, "latency": lat, "sustained": sus})
 
 
 if __name__ == "__main__":

@@ -29,17 +29,11 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "bench"))
+
+from figures import commit_of, machine_reference, save  # noqa: E402
 
 MODES = {"plain (csv + rrd + png)": [], "--no-rrd": ["--no-rrd"], "--no-record": ["--no-record"]}
-
-
-def machine_reference() -> float:
-    """Seconds for 10 million additions in a Python loop (a fixed workload; smaller is faster)."""
-    t = time.perf_counter()
-    s = 0
-    for i in range(10_000_000):
-        s += i
-    return time.perf_counter() - t
 
 
 def checkout_env(checkout: Path | None) -> dict[str, str]:
@@ -72,6 +66,22 @@ r = Runner(load_tree_file(sys.argv[1], seed=int(sys.argv[2])), record_dir=None).
 print(json.dumps(r.summary))
 """
 
+PARTS = """
+import json, sys, time
+from bt_seek import Runner, load_tree_file
+runner = Runner(load_tree_file(sys.argv[1], seed=int(sys.argv[2])), record_dir=None)
+root, world = runner.built.root, runner.world
+tick_once, advance = root.tick_once, world.advance
+spent = {"tree": 0.0, "world": 0.0}
+def timed_tick():
+    t0 = time.perf_counter(); tick_once(); spent["tree"] += time.perf_counter() - t0
+def timed_advance(until):
+    t0 = time.perf_counter(); advance(until); spent["world"] += time.perf_counter() - t0
+root.tick_once, world.advance = timed_tick, timed_advance
+ticks = runner.run(catch_sigint=False).summary["ticks"]
+print(json.dumps({"tree_us": spent["tree"] / ticks * 1e6, "world_us": spent["world"] / ticks * 1e6}))
+"""
+
 
 def one(label: str, mode: list[str], tree: Path, seed: int, env: dict[str, str], cpu: int | None,
         tmp: Path) -> dict[str, float]:
@@ -89,7 +99,16 @@ def one(label: str, mode: list[str], tree: Path, seed: int, env: dict[str, str],
         summary = json.loads((out / "summary.json").read_text())
     sim = summary["sim_time_s"]
     return {"wall": wall, "cpu": cpu_s, "rss": rss / 1024, "rtf_process": sim / wall,
-            "rtf_loop": summary["real_time_factor"]}
+            "rtf_loop": summary["real_time_factor"], "sim_s": sim, "ticks": summary["ticks"]}
+
+
+def parts(tree: Path, seed: int, env: dict[str, str], cpu: int | None, tmp: Path) -> dict[str, float]:
+    """Microseconds a tick in the py_trees tick and in ``world.advance``, timed around the calls (a run of its own,
+    since the timing costs time)."""
+    pre = (lambda: os.sched_setaffinity(0, {cpu})) if cpu is not None else None
+    done = subprocess.run([sys.executable, "-c", PARTS, str(tree), str(seed)], env=env, cwd=tmp,
+                          capture_output=True, text=True, check=True, preexec_fn=pre)
+    return json.loads(done.stdout)
 
 
 def help_cost(env: dict[str, str], cpu: int | None, tmp: Path) -> dict[str, float]:
@@ -109,15 +128,18 @@ def main() -> None:
     ap.add_argument("--cpu", type=int, default=min(os.cpu_count() or 1, 2) - 1,
                     help="pin every child to this core (-1: do not pin)")
     ap.add_argument("--base", type=Path, help="another checkout of bt-seek to measure beside this one")
+    ap.add_argument("--write", action="store_true", help="save the samples as docs/figures/bench_run.json")
     a = ap.parse_args()
     cpu = None if a.cpu < 0 else a.cpu
     tree = Path(a.tree).resolve()
     sides = {"this": checkout_env(None)}
     if a.base is not None:
         sides["base"] = checkout_env(a.base.resolve())
-    print(f"machine reference: {machine_reference():.2f} s for 10M Python additions; "
+    reference = machine_reference()
+    print(f"machine reference: {reference:.2f} s for 10M Python additions; "
           f"{os.cpu_count()} cores; Python {sys.version.split()[0]}; pinned to core {cpu}")
     results: dict[tuple[str, str], list[dict[str, float]]] = {}
+    timed_parts: list[dict[str, float]] = []
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
         for side, env in sides.items():  # the first round writes the bytecode cache; not measured
@@ -127,6 +149,7 @@ def main() -> None:
                 results.setdefault((side, "--help"), []).append(help_cost(env, cpu, tmp))
                 for label, mode in MODES.items():
                     results.setdefault((side, label), []).append(one(side, mode, tree, a.seed, env, cpu, tmp))
+            timed_parts.append(parts(tree, a.seed, sides["this"], cpu, tmp))
     print(f"{tree.name} seed {a.seed}, {a.repeats} interleaved repeats; median (best)\n")
     print("| checkout | what | whole process: wall s | CPU s | peak MiB | real-time factor | in the loop: real-time factor |")
     print("|---|---|---|---|---|---|---|")
@@ -140,6 +163,21 @@ def main() -> None:
               f"{_med(col['cpu'])} ({min(col['cpu']):.3g}) | {_med(col['rss'])} | "
               f"{_med(col['rtf_process'])}x ({max(col['rtf_process']):.0f}x) | "
               f"{_med(col['rtf_loop'])}x ({max(col['rtf_loop']):.0f}x) |")
+
+
+    if a.write:
+        first = results[("this", "--no-record")][0]
+        out = {"tree": _rel(tree), "seed": a.seed, "repeats": a.repeats, "sim_s": first["sim_s"],
+               "ticks": first["ticks"], "parts": timed_parts, "sides": {}}
+        for (side, label), rows in results.items():
+            out["sides"].setdefault(side, {})[label] = rows
+        if a.base is not None:
+            out["base_commit"] = commit_of(a.base)
+        save("bench_run", out, reference)
+
+
+def _rel(p: Path) -> str:
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(p)
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from bench_run import checkout_env  # bench/ is on the path when this script runs
+from figures import commit_of, save
 from bt_seek.sweep import parse_grid, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -30,7 +31,9 @@ SETTINGS = [  # (label, tree, scenario)
 ]
 
 
-def whole_process(tree: Path, episodes: int, base: Path | None, repeats: int) -> None:
+def whole_process(tree: Path, episodes: int, base: Path | None, repeats: int, write: bool = False) -> None:
+    """Time the whole ``bt-seek sweep`` command on 1 and 2 workers (and at ``base``), interleaved; ``write`` saves
+    the samples as docs/figures/bench_sweep.json."""
     import json
     import statistics
     import subprocess
@@ -60,6 +63,13 @@ def whole_process(tree: Path, episodes: int, base: Path | None, repeats: int) ->
         print(f"| {side} | {workers} | {med:.1f} ({min(ts):.1f}) | {episodes / med:.2f} ({episodes / min(ts):.2f}) |")
     outcomes = {json.dumps(v) for v in found.values()}
     print("identical episodes on every side and worker count:", len(outcomes) == 1)
+    if write:
+        out = {"tree": str(tree.resolve().relative_to(ROOT)), "episodes": episodes, "repeats": repeats,
+               "identical": len(outcomes) == 1,
+               "times": [{"side": side, "workers": w, "seconds": ts} for (side, w), ts in times.items()]}
+        if base is not None:
+            out["base_commit"] = commit_of(base)
+        save("bench_sweep", out)
 
 
 def main() -> None:
@@ -69,9 +79,10 @@ def main() -> None:
     ap.add_argument("--whole-process", type=Path, metavar="TREE", help="time the bt-seek sweep command on TREE")
     ap.add_argument("--base", type=Path, help="with --whole-process: another checkout, measured beside this one")
     ap.add_argument("--repeats", type=int, default=1, help="with --whole-process: repeats (the median is shown)")
+    ap.add_argument("--write", action="store_true", help="with --whole-process: save docs/figures/bench_sweep.json")
     a = ap.parse_args()
     if a.whole_process is not None:
-        return whole_process(a.whole_process, a.episodes, a.base, a.repeats)
+        return whole_process(a.whole_process, a.episodes, a.base, a.repeats, a.write)
     backends = [("local", 1), ("local", 2)] + ([] if a.no_ray else [("ray", 2)])
     print(f"{'scenario':<12} {'backend':<10} {'episodes':>8} {'seconds':>8} {'episodes/s':>11} {'speed-up':>9}")
     for label, tree, scenario in SETTINGS:

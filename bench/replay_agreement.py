@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,16 +38,24 @@ def replay(tree: Path, log: Path, sets: list[str], mode: str = "decisions") -> d
     return Runner(tf, record_dir=None).run(catch_sigint=False).summary["world_report"]
 
 
-def flights(variant: bool, mode: str) -> list[tuple[str, dict]]:
-    """Every flight's report, for the paper trees (with their parameters) or bt-seek's variants."""
+def flights(variant: bool, mode: str, signal_improved: bool = False) -> list[tuple[str, dict]]:
+    """Every flight's report, for the paper trees (with their parameters) or bt-seek's variants; with
+    ``signal_improved`` the paper trees decide by ``SignalImproved`` instead of ``RawAboveMean``."""
     out = []
-    for label, rel, kind, params in FLIGHTS:
-        if variant:
-            tree, sets = ROOT / "trees" / f"{kind}.yaml", []
-        else:
-            tree = ROOT / "trees" / f"paper-{kind}.yaml"
-            sets = read_params_file(ROOT / "trees" / "paper-flights" / f"{params}.yaml")
-        out.append((label, replay(tree, SEED / rel, sets, mode)))
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, rel, kind, params in FLIGHTS:
+            if variant:
+                tree, sets = ROOT / "trees" / f"{kind}.yaml", []
+            else:
+                tree = ROOT / "trees" / f"paper-{kind}.yaml"
+                sets = read_params_file(ROOT / "trees" / "paper-flights" / f"{params}.yaml")
+            if signal_improved:
+                text = tree.read_text()
+                if text.count("[RawAboveMean, Run") != 1:
+                    sys.exit(f"{tree}: expected one [RawAboveMean, Run ...] sequence to swap")
+                tree = Path(tmp) / tree.name
+                tree.write_text(text.replace("[RawAboveMean, Run", "[SignalImproved, Run"))
+            out.append((label, replay(tree, SEED / rel, sets, mode)))
     return out
 
 
@@ -55,10 +64,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variant", action="store_true", help="bt-seek's own trees instead of the paper trees")
     ap.add_argument("--mode", choices=("decisions", "free"), default="decisions")
+    ap.add_argument("--signal-improved", action="store_true",
+                    help="the paper trees with SignalImproved in place of RawAboveMean")
+    ap.add_argument("--write", action="store_true", help="save docs/figures/replay-{paper,variant,free,...}.json")
     args = ap.parse_args()
     if not SEED.exists():
         sys.exit(f"no seed data at {SEED}")
-    rows = flights(args.variant, args.mode)
+    if args.variant and args.signal_improved:
+        sys.exit("--signal-improved swaps the rule in the paper trees; leave out --variant")
+    rows = flights(args.variant, args.mode, args.signal_improved)
     trees = "trees/heat.yaml, trees/light.yaml" if args.variant else "trees/paper-*.yaml + trees/paper-flights/"
     print(f"replay ({args.mode}) through {trees}\n")
     print("| flight | decisions | agree | agreement |\n|---|---|---|---|")
@@ -76,6 +90,17 @@ def main() -> None:
     print("| recorded, tree: | " + " | ".join(KINDS) + " |\n|---|" + "---|" * len(KINDS))
     for rec in ("run", "tumble", "avoid"):
         print(f"| {rec} | " + " | ".join(str(pooled.get(rec, {}).get(k, 0)) for k in KINDS) + " |")
+    if args.write:
+        sys.path.insert(0, str(ROOT / "bench"))
+        from figures import save
+
+        name = "replay-" + ("variant" if args.variant else "signal-improved" if args.signal_improved else
+                            "free" if args.mode == "free" else "paper")
+        if args.mode == "free" and (args.variant or args.signal_improved):
+            sys.exit("--write saves the free-running replay of the paper trees only")
+        save(name, {"mode": args.mode, "confusion": pooled,
+                    "flights": [{"label": label, "decisions": r["decisions"], "agree": r["agree"]}
+                                for label, r in rows]})
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ bt-seek's own trees are measured, not required to.
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -42,25 +43,37 @@ def test_the_paper_trees_reproduce_every_logged_decision(rel, kind, params, n):
     assert r["decisions"] == n and r["agree"] == n, r["confusion"]
 
 
+def figure_agreement(name: str) -> list[int]:
+    """The per-flight agreement docs/algorithm.md shows, from its figure file (bench/figures.py)."""
+    return [f["agree"] for f in json.loads((ROOT / "docs" / "figures" / f"{name}.json").read_text())["results"]["flights"]]
+
+
 def test_bt_seeks_own_trees_depart_from_the_authors_rule(tmp_path):
-    # measured, not required: docs/algorithm.md reports 259 of 367 (70.6 %)
+    # measured, not required; the figure file docs/algorithm.md is made from must hold what is measured
     agree = total = 0
+    per_flight = []
     for rel, kind, _, _ in FLIGHTS:
         r = replay(TREES / f"{kind}.yaml", seed_data(rel))
         agree, total = agree + r["agree"], total + r["decisions"]
+        per_flight.append(r["agree"])
         assert r["confusion"]["avoid"].get("avoid", 0) >= 0.9 * sum(r["confusion"]["avoid"].values())
     assert total == 367 and 0.5 < agree / total < 0.9
+    assert per_flight == figure_agreement("replay-variant"), "rerun python bench/replay_agreement.py --variant --write"
 
 
 def test_a_wrong_rule_filtered_versus_previous_falls_below_80_percent(tmp_path):
     agree = total = 0
+    per_flight = []
     for rel, kind, params, _ in FLIGHTS:
         tree, sets = paper(kind, params)
         wrong = tmp_path / tree.name
         wrong.write_text(tree.read_text().replace("[RawAboveMean, Run", "[SignalImproved, Run"))
         r = replay(wrong, seed_data(rel), sets)
         agree, total = agree + r["agree"], total + r["decisions"]
+        per_flight.append(r["agree"])
     assert agree / total < 0.8, f"{agree} of {total}"
+    assert per_flight == figure_agreement("replay-signal-improved"), \
+        "rerun python bench/replay_agreement.py --signal-improved --write"
 
 
 def test_the_free_running_replay_is_still_there_and_says_what_it_measures():
