@@ -201,18 +201,158 @@ def test_motion_commander_and_multiranger_fly_the_simulated_drone(peer):
     assert peer.peer.take_offs == 1 and not peer.peer.crashed
 
 
-def test_a_high_level_commander_call_is_said_once_not_dropped(peer):
-    """The peer does not fly cflib's high-level commander (port 8) yet: it says so, once per kind."""
+@pytest.mark.realtime
+def test_the_high_level_commander_takes_off_goes_to_and_lands(peer):
+    import math
+
+    world = peer.peer.world
+    with connect(peer.uri) as scf:
+        scf.wait_for_params()
+        hlc, sup = scf.cf.high_level_commander, scf.cf.supervisor
+        assert sup.is_auto_armed and sup.is_armed and sup.can_fly and not sup.can_be_armed
+        start = world.ground_truth()
+        hlc.takeoff(0.5, 1.5)
+        assert wait_for(lambda: abs(world.pose().z - 0.5) < 0.03, timeout=8)
+        assert sup.is_flying and sup.hl_control_active
+        hlc.go_to(0.4, 0.0, 0.0, 0.0, 2.0, relative=True)  # 0.4 m forward, as the estimator's x points
+        assert wait_for(lambda: math.hypot(world.ground_truth().x - start.x, world.ground_truth().y - start.y) > 0.38,
+                        timeout=8)
+        time.sleep(0.5)  # the path is over: the drone holds the goal
+        held = world.ground_truth()
+        hlc.land(0.0, 1.5)
+        assert wait_for(lambda: world.landed, timeout=8)
+    moved = math.hypot(held.x - start.x, held.y - start.y)
+    assert 0.35 < moved < 0.45 or held.collisions > 0, moved
+    heading = math.atan2(held.y - start.y, held.x - start.x)
+    assert abs(math.atan2(math.sin(heading - start.yaw), math.cos(heading - start.yaw))) < 0.15  # straight ahead
+    assert peer.peer.take_offs == 1 and not peer.peer.crashed
+    assert peer.peer.hl_commands == {"takeoff": 1, "go_to": 1, "land": 1}
+    said = [e.detail for e in peer.peer.events if e.kind == "high-level"]
+    assert said[0].startswith("takeoff to 0.50 m") and said[-1] == "on the ground: idle", said
+
+
+@pytest.mark.realtime
+def test_position_setpoints_fly_to_the_point_as_the_firmwares_position_controller(peer):
+    import math
+
+    world = peer.peer.world
+    with connect(peer.uri) as scf:
+        scf.wait_for_params()
+        cf = scf.cf
+        cf.supervisor.send_arming_request(True)  # already armed (auto arming): no change, no error
+        for _ in range(10):  # take off with velocity-world setpoints, as cflib's autonomous example does
+            cf.commander.send_velocity_world_setpoint(0, 0, 0.4, 0)
+            time.sleep(0.1)
+        start = world.ground_truth()
+        for target in ((0.3, 0.0, 0.4, 0.0), (0.3, 0.3, 0.5, 90.0)):
+            for _ in range(25):
+                cf.commander.send_position_setpoint(*target)
+                time.sleep(0.1)
+            x, y, z, yaw = peer.peer._estimate()
+            assert math.hypot(x - target[0], y - target[1]) < 0.05 and abs(z - target[2]) < 0.03, (x, y, z)
+            assert abs(yaw - target[3]) < 5, yaw
+        for _ in range(15):
+            cf.commander.send_position_setpoint(0.3, 0.3, 0.0, 90.0)  # below 3 cm: lands where it is
+            time.sleep(0.1)
+        cf.commander.send_stop_setpoint()
+        cf.commander.send_notify_setpoint_stop()
+        assert wait_for(lambda: world.landed)
+    assert peer.peer.take_offs == 1 and not peer.peer.crashed and peer.peer.bad_packets == {}
+    assert "position" in {sp.kind for sp in peer.peer.setpoints} and world.ground_truth().collisions == start.collisions
+
+
+def test_a_trajectory_upload_is_said_once_not_dropped(peer):
+    """Uploaded trajectories are not simulated: the peer says so once per kind and counts the rest."""
     said = []
     peer.peer.warn = said.append
     with connect(peer.uri) as scf:
         scf.wait_for_params()
         for _ in range(3):
-            scf.cf.high_level_commander.takeoff(0.5, 2.0)
-        assert wait_for(lambda: peer.peer.bad_packets.get("port 8", 0) == 3)
-    assert len([line for line in said if "port 8" in line]) == 1, said
-    assert said[0].startswith("cfsim: not served: port 8 (high-level commander): ") and "further ones are counted" in said[0]
+            scf.cf.high_level_commander.start_trajectory(1)
+        kind = "port 8 channel 0: high-level start_trajectory (not simulated)"
+        assert wait_for(lambda: peer.peer.bad_packets.get(kind, 0) == 3)
+    lines = [line for line in said if "start_trajectory" in line]
+    assert len(lines) == 1 and lines[0].startswith(f"cfsim: not served: {kind} (high-level commander): 8c0d") \
+        and lines[0].endswith("(further ones are counted)"), said
     assert peer.peer.take_offs == 0
+
+
+def test_the_supervisor_arms_as_the_firmware_does_when_arming_is_required():
+    p = Peer(require_arming=True)
+    said = []
+    p.peer.warn = said.append
+    try:
+        world = p.peer.world
+        with connect(p.uri) as scf:
+            scf.wait_for_params()
+            sup, hlc = scf.cf.supervisor, scf.cf.high_level_commander
+            assert sup.can_be_armed and not sup.is_armed and not sup.can_fly and not sup.is_auto_armed
+            hlc.takeoff(0.4, 1.0)  # not armed: the motors stay off, and the peer says why
+            assert wait_for(lambda: any("not armed" in line for line in said))
+            assert world.landed and p.peer.take_offs == 0
+            sup.send_arming_request(True)
+            assert wait_for(lambda: p.peer.armed)
+            sup._last_fetch_time = 0  # cflib caches the bitfield briefly
+            assert sup.is_armed and sup.can_fly and not sup.can_be_armed
+            hlc.takeoff(0.4, 1.0)
+            assert wait_for(lambda: abs(world.pose().z - 0.4) < 0.03, timeout=8)
+            sup.send_arming_request(False)  # disarming in the air stops the motors: a fall from 0.4 m
+            assert wait_for(lambda: p.peer.crashed)
+            sup._last_fetch_time = 0
+            assert sup.is_crashed and sup.is_locked and not sup.can_fly
+    finally:
+        p.close()
+    assert p.peer.take_offs == 1
+
+
+def test_low_level_setpoints_have_priority_over_the_high_level_commander(peer):
+    said = []
+    peer.peer.warn = said.append
+    with connect(peer.uri) as scf:
+        scf.wait_for_params()
+        cf = scf.cf
+        for _ in range(5):
+            cf.commander.send_hover_setpoint(0, 0, 0, 0.3)
+            time.sleep(0.05)
+        cf.high_level_commander.go_to(1, 0, 0.3, 0, 2.0, relative=True)  # ignored: the hover stream has it
+        assert wait_for(lambda: any("low-level setpoints have the commander" in line for line in said))
+        cf.commander.send_notify_setpoint_stop()
+        cf.high_level_commander.land(0.0, 1.0)  # refused, as by the firmware: its planner is idle
+        assert wait_for(lambda: any("land while not flying a plan" in line for line in said))
+        cf.high_level_commander.takeoff(0.3, 0.5)  # an idle planner takes off from where the drone is
+        cf.high_level_commander.land(0.0, 1.0)
+        assert wait_for(lambda: peer.peer.world.landed, timeout=8)
+    assert peer.peer.take_offs == 1 and not peer.peer.crashed
+
+
+def test_the_deck_memory_lists_the_decks_and_reads_through_cflibs_memory_api(peer):
+    from cflib.crazyflie.mem import MemoryElement
+
+    with connect(peer.uri) as scf:
+        mems = scf.cf.mem.get_mems(MemoryElement.TYPE_DECK_MEMORY)
+        assert len(mems) == 1 and len(scf.cf.mem.mems) == 1
+        done = threading.Event()
+        mems[0].query_decks(lambda decks: done.set())
+        assert done.wait(5)
+        decks = mems[0].deck_memories
+        assert [d.name for d in decks.values()] == ["bcFlow2", "bcMultiranger", peer.peer.binding.deck.split(".")[1]]
+        assert all(d.is_valid and d.is_started and d.supports_read and not d.supports_write for d in decks.values())
+        assert decks[1].read_sync(0, 30) == b"bt-seek cfsim simulates five r"
+        assert decks[0].read_sync(0, 10) == b"bt-seek cf"
+        failed = threading.Event()
+        decks[0].read(0, 10_000, lambda addr, data: None, lambda addr: failed.set())  # past its end
+        assert failed.wait(5)
+        assert "memory write" not in str(peer.peer.bad_packets)
+        with pytest.raises(Exception, match="does not support write"):  # cflib reads the flags, as on a drone
+            decks[0].write(0, b"\x01", lambda addr: None)
+        import struct
+
+        from cflib.crtp.crtpstack import CRTPPacket, CRTPPort
+        pk = CRTPPacket()
+        pk.set_header(CRTPPort.MEM, 2)  # a raw write to the command section: refused, with an error status
+        pk.data = struct.pack("<BI", 0, 0x1000) + b"\x01"
+        scf.cf.send_packet(pk)
+        assert wait_for(lambda: any("memory write" in k for k in peer.peer.bad_packets))
 
 
 def test_udp_scan_finds_a_peer_in_cflibs_port_range():
@@ -312,6 +452,19 @@ def test_a_missing_deck_refuses_take_off_with_the_decks_name():
                                               r"not attached: Flow deck v2 \(deck.bcFlow2\)"):
             Runner(crazyflie_tree(p.uri))
         assert p.peer.take_offs == 0
+    finally:
+        p.close()
+
+
+@pytest.mark.parametrize("arm", [True, False], ids=["arms", "does-not-arm"])
+def test_the_world_arms_a_drone_that_must_be_armed(arm):
+    p = Peer(require_arming=True)
+    try:
+        runner = Runner(crazyflie_tree(p.uri, extra=["run.max_time=4", f"world.arm={str(arm).lower()}"]))
+        assert wait_for(lambda: p.peer.armed == arm, timeout=3) or not arm
+        runner.run(catch_sigint=False)
+        assert p.peer.take_offs == (1 if arm else 0)
+        assert any("not armed" in k for k in p.peer.bad_packets) != arm
     finally:
         p.close()
 

@@ -177,6 +177,16 @@ DATAGRAM = st.one_of(
     st.builds(_datagram, st.integers(0, 15), st.integers(0, 3), st.binary(max_size=31)),
     st.builds(lambda *v: _datagram(7, 0, bytes([7]) + struct.pack("<ffff", *v)), FLOATS, FLOATS, FLOATS, FLOATS),
     st.builds(lambda b: _datagram(2, 3, bytes([0]) + b), st.binary(max_size=30)),
+    # the high-level commander: take-off, land and go-to with any floats and flags, and any command byte
+    st.builds(lambda c, m, h, y, f, d: _datagram(8, 0, struct.pack("<BBffBf", c, m, h, y, f, d)),
+              st.sampled_from([7, 8]), st.integers(0, 255), FLOATS, FLOATS, st.integers(0, 255), FLOATS),
+    st.builds(lambda m, r, *v: _datagram(8, 0, struct.pack("<BBBBfffff", 12, m, r, 0, *v)), st.integers(0, 255),
+              st.integers(0, 255), FLOATS, FLOATS, FLOATS, FLOATS, FLOATS),
+    st.builds(lambda c, b: _datagram(8, 0, bytes([c]) + b), st.integers(0, 255), st.binary(max_size=29)),
+    # memory reads at any address and length, and the info requests
+    st.builds(lambda i, a, n: _datagram(4, 1, struct.pack("<BIB", i, a, n)), st.integers(0, 255),
+              st.integers(0, 2**32 - 1), st.integers(0, 255)),
+    st.builds(lambda c, i: _datagram(4, 0, bytes([c, i])), st.integers(0, 3), st.integers(0, 255)),
 )
 
 

@@ -93,3 +93,78 @@ def test_injected_faults_start_on_the_peers_clock():
         assert d.peer.vbat == 2.9
     finally:
         d.close()
+
+
+# -- the high-level commander, exactly on the clock ---------------------------------------------------
+
+def hl(cmd: int, fmt: str, *values) -> bytes:
+    return bytes([crtp.header(crtp.SETPOINT_HL, 0), cmd]) + struct.pack(fmt, *values)
+
+
+def test_the_planned_path_starts_and_ends_at_rest():
+    from bt_seek_crazyflie.highlevel import smooth
+
+    assert smooth(0.0) == (0.0, 0.0, 0.0) and smooth(1.0) == (1.0, 0.0, 0.0)
+    assert smooth(0.5)[0] == pytest.approx(0.5) and smooth(0.5)[1] == pytest.approx(2.1875)  # the fastest point
+    steps = [smooth(k / 100)[0] for k in range(101)]
+    assert all(b >= a for a, b in zip(steps, steps[1:]))  # never back, never beyond the goal
+    h = 1e-6
+    for tau in (0.1, 0.3, 0.7):  # the rates are the derivatives
+        assert smooth(tau)[1] == pytest.approx((smooth(tau + h)[0] - smooth(tau - h)[0]) / (2 * h), rel=1e-5)
+        assert smooth(tau)[2] == pytest.approx((smooth(tau + h)[1] - smooth(tau - h)[1]) / (2 * h), rel=1e-4)
+
+
+@pytest.mark.parametrize("payload, why", [
+    (bytes([7]) + struct.pack("<BffBf", 0, 0.5, 0.0, 0, 0.0), "duration of 0 s"),
+    (bytes([7]) + struct.pack("<BffBf", 0, float("nan"), 0.0, 0, 2.0), "not finite"),
+    (bytes([12]) + struct.pack("<BBBfffff", 0, 0, 0, 0, 0, 0.5, 0, 1e9), "duration of 1e+09 s"),
+    (bytes([5, 0, 0, 0, 1]), "start_trajectory (not simulated)"),
+    (bytes([11]) + bytes(23), "spiral (not simulated)"),
+    (bytes([99]), "command 99 (unknown)"),
+    (b"", "empty"),
+])
+def test_a_high_level_packet_the_firmware_would_refuse_is_refused_with_why(payload, why):
+    from bt_seek_crazyflie.highlevel import Refused, decode
+
+    with pytest.raises(Refused, match=why.replace("(", r"\(").replace(")", r"\)").replace("+", r"\+")):
+        decode(payload)
+
+
+def test_go_to_flies_the_planned_path_and_a_relative_one_adds_to_the_goal(drive):
+    import math
+
+    start = drive.peer.world.ground_truth()
+    drive.send(hl(7, "<BffBf", 0, 0.5, 0.0, 0, 1.0))  # take off to 0.5 m in 1 s
+    drive.run(1.5)
+    assert drive.peer.world.pose().z == pytest.approx(0.5) and drive.peer.take_offs == 1
+    drive.send(hl(12, "<BBBfffff", 0, 0, 0, 0.6, 0.0, 0.5, 0.0, 2.0))  # absolute: (0.6, 0) m in 2 s
+    drive.run(1.0)
+    half = drive.peer._estimate()
+    assert 0.2 < half[0] < 0.4  # the path is symmetric in time: about half way at half time
+    drive.run(2.0)
+    x, y, z, yaw = drive.peer._estimate()
+    assert (x, y, z) == pytest.approx((0.6, 0.0, 0.5), abs=0.01) and abs(yaw) < 1
+    drive.send(hl(12, "<BBBfffff", 0, 1, 0, 0.0, 0.3, 0.0, math.pi / 2, 1.5))  # relative: 0.3 m left, a quarter turn
+    drive.run(2.5)
+    x, y, z, yaw = drive.peer._estimate()
+    assert (x, y, z) == pytest.approx((0.6, 0.3, 0.5), abs=0.01) and yaw == pytest.approx(90.0, abs=1.5)
+    drive.run(3.0)  # no watchdog under the high-level commander: it holds the goal
+    assert not drive.peer.crashed and drive.peer._estimate()[:2] == pytest.approx((0.6, 0.3), abs=0.01)
+    drive.send(hl(8, "<BffBf", 0, 0.0, 0.0, 1, 1.0))  # land, keeping the heading
+    drive.run(1.5)
+    assert drive.peer.world.landed and not drive.peer.crashed and drive.peer._plan is None
+    moved = math.hypot(drive.peer.world.ground_truth().x - start.x, drive.peer.world.ground_truth().y - start.y)
+    assert moved == pytest.approx(math.hypot(0.6, 0.3), abs=0.02)
+
+
+def test_a_command_for_another_group_is_ignored_and_a_high_level_stop_in_the_air_is_a_fall(drive):
+    drive.send(hl(0, "<B", 0b10))  # this drone is in group 2
+    drive.send(hl(7, "<BffBf", 0b01, 0.5, 0.0, 0, 1.0))  # to group 1: not for it
+    drive.run(1.0)
+    assert drive.peer.world.landed and drive.peer.take_offs == 0
+    drive.send(hl(7, "<BffBf", 0b10, 0.5, 0.0, 0, 1.0))
+    drive.run(1.5)
+    assert drive.peer.take_offs == 1 and not drive.peer.world.landed
+    drive.send(hl(3, "<B", 0))  # stop, to all groups: the motors stop at 0.5 m
+    drive.run(0.5)
+    assert drive.peer.crashed and any(e.kind == "crash" for e in drive.peer.events)

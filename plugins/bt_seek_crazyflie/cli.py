@@ -34,11 +34,13 @@ import click
 @click.option("--sensor-stall-after", type=float, default=None,
               help="Fault: the sensor deck's log stops S s after take-off.")
 @click.option("--no-deck", "missing", multiple=True, metavar="PARAM", help="Fault: this deck is absent (deck.bcFlow2).")
+@click.option("--require-arming", is_flag=True,
+              help="A drone a client must arm before it flies (CONFIG_MOTORS_REQUIRE_ARMING); a Crazyflie 2.1 arms itself.")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[str, ...], scenario: str | None,
           out: Path | None, once: bool, duration: float | None, loss: float, latency_ms: float,
           silent_after: float | None, die_after: float | None, low_battery_after: float | None,
-          sensor_stall_after: float | None, missing: tuple[str, ...], debug: bool) -> None:
+          sensor_stall_after: float | None, missing: tuple[str, ...], require_arming: bool, debug: bool) -> None:
     """Serve a simulated Crazyflie in TREE's scenario, with TREE's sensor deck, for cflib on udp://HOST:PORT.
 
     \b
@@ -58,7 +60,7 @@ def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[s
     # a bad tree file, a port in use or an unknown deck raises BtSeekError: the bt-seek CLI's one error
     # boundary prints it on one line (with the traceback under --debug) and exits with status 2
     peer = peer_for_tree(tree, seed=seed, overrides=list(overrides), scenario=scenario, host=host, port=port,
-                         faults=faults)
+                         faults=faults, require_arming=require_arming)
 
     peer.warn = lambda line: click.echo(line, err=True)  # what the peer does not serve is said, not dropped
 

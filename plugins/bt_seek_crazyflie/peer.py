@@ -45,7 +45,7 @@ import numpy as np
 from bt_seek import (RANGE_DIRECTIONS, BtSeekError, Clock, LogBinding, WallClock, World, load_tree_file, make_sensor, make_world,
                      write_atomic)
 
-from . import crtp
+from . import crtp, highlevel, memory
 
 SETPOINT_LEVEL_S = 0.5  # firmware COMMANDER_WDT_TIMEOUT_STABILIZE
 SETPOINT_CUT_S = 2.0  # firmware COMMANDER_WDT_TIMEOUT_SHUTDOWN
@@ -66,6 +66,8 @@ PID_DEFAULTS = {
 MAX_DATAGRAM = 1 + crtp.MAX_PAYLOAD  # a CRTP packet over UDP: a header byte and at most 30 bytes of payload
 MAX_VELOCITY = 1.0  # m/s: hover setpoints are clamped to the firmware position controller's xVelMax/yVelMax
 MAX_YAW_RATE = 720.0  # deg/s: clamped (the firmware's rate controller saturates well before)
+POSITION_GAIN = 2.0  # 1/s: the firmware's position controller (posCtrlX/Y kp)
+YAW_GAIN = 6.0  # 1/s: the attitude controller's yaw gain (pid_attitude.yaw_kp)
 MAX_HEIGHT = 3.0  # m: a hover height above this is clamped (the Flow deck measures up to about 4 m)
 CLIENT_IDLE_S = 2.0  # another address may take over once the client has sent nothing for this long
 KEEP_SETPOINTS = 100_000  # the most recent setpoints kept for the record (about 8 MB); older ones are counted
@@ -89,7 +91,7 @@ class Faults:
 class Setpoint:
     """A setpoint the peer received, at its clock's time (for the record and the tests)."""
     t: float
-    kind: str  # hover | stop | notify_stop | velocity_world | rpyt | other
+    kind: str  # hover | position (vx, vy: the commanded body velocity) | stop | notify_stop | velocity_world | rpyt
     vx: float = 0.0
     vy: float = 0.0
     yaw_rate: float = 0.0  # deg/s, counter-clockwise positive (as MotionCommander sends it)
@@ -123,7 +125,7 @@ class CrazyfliePeer:
 
     def __init__(self, world: World, binding: LogBinding, *, sensor_rate_hz: float, host: str = "127.0.0.1",
                  port: int = 19850, seed: int = 0, faults: Faults | None = None,
-                 battery_life: float = 420.0, clock: Clock | None = None) -> None:
+                 battery_life: float = 420.0, clock: Clock | None = None, require_arming: bool = False) -> None:
         self.world = world
         self.binding = binding
         self.decks = ["deck.bcFlow2", "deck.bcMultiranger"] + ([binding.deck] if binding.deck else [])
@@ -164,6 +166,15 @@ class CrazyfliePeer:
         self._levelled = False
         self._z_target = 0.0
         self._stopped_motors = False
+        # the supervisor: a Crazyflie 2.1 arms itself (auto arming, the firmware's default for it);
+        # with require_arming (CONFIG_MOTORS_REQUIRE_ARMING, as on a brushless drone) a client must arm it
+        self.require_arming = require_arming
+        self.armed = not require_arming
+        # the high-level commander: the plan it flies (None: idle) and the drone's group mask
+        self._plan: highlevel.Plan | None = None
+        self._position_target = (0.0, 0.0, 0.0, 0.0)  # the last position setpoint (x, y, z, yaw in degrees)
+        self._group_mask = 0
+        self.hl_commands: dict[str, int] = {}
         self.setpoints: deque[Setpoint] = deque(maxlen=KEEP_SETPOINTS)
         self.setpoints_total = 0
         self.events: deque[PeerEvent] = deque(maxlen=KEEP_EVENTS)
@@ -183,11 +194,13 @@ class CrazyfliePeer:
         self._blocks: dict[int, crtp.LogBlock] = {}
         self._log_vars = self._make_log_table()
         self._params = self._make_param_table()
+        self._deck_memory = self._make_deck_memory()
         self._t_phys = 0.0
         self._handlers = {
             crtp.LINKCTRL: self._linkctrl, crtp.PLATFORM: self._platform, crtp.LOGGING: self._logging,
             crtp.PARAM: self._param, crtp.MEM: self._mem, crtp.COMMANDER_GENERIC: self._commander_generic,
             crtp.COMMANDER: self._commander_rpyt, crtp.SUPERVISOR: self._supervisor,
+            crtp.SETPOINT_HL: self._high_level,
         }
 
     # -- tables ------------------------------------------------------------
@@ -288,16 +301,35 @@ class CrazyfliePeer:
         return (c * dx - s * dy, s * dx + c * dy, p.z, yaw)
 
     def supervisor_bits(self) -> int:
-        """The supervisor's state bitfield as the firmware reports it (armed, can fly, flying, crashed)."""
+        """The supervisor's state bitfield as the firmware reports it (supervisor.c's info field): can be armed
+        (pre-flight checks passed, not armed), armed, auto arming, can fly, flying, locked and crashed, and the
+        high-level commander's three bits (in control, its path finished, disabled by low-level setpoints)."""
         flying = not self.world.landed and not self.crashed
-        bits = (1 << crtp.BIT_CAN_BE_ARMED) | (1 << crtp.BIT_IS_ARMED) | (1 << crtp.BIT_AUTO_ARMED)
-        if not self.crashed:
+        bits = 0 if self.require_arming else 1 << crtp.BIT_AUTO_ARMED
+        if self.armed:
+            bits |= 1 << crtp.BIT_IS_ARMED
+        elif not self.crashed:
+            bits |= 1 << crtp.BIT_CAN_BE_ARMED
+        if self.armed and not self.crashed:
             bits |= 1 << crtp.BIT_CAN_FLY
         if flying:
             bits |= 1 << crtp.BIT_IS_FLYING
         if self.crashed:
             bits |= (1 << crtp.BIT_IS_CRASHED) | (1 << crtp.BIT_IS_LOCKED)
+        now = self.clock.now()
+        if self._plan is not None and flying:
+            bits |= 1 << crtp.BIT_HL_CONTROL_ACTIVE
+        if self._plan is None or self._plan.finished(now):
+            bits |= 1 << crtp.BIT_HL_TRAJ_FINISHED
+        if self._low_level_active(now):
+            bits |= 1 << crtp.BIT_HL_CONTROL_DISABLED
         return bits
+
+    def _low_level_active(self, now: float) -> bool:
+        """Whether low-level setpoints have the commander (the firmware gives them priority over the high-level
+        commander until they stop for 2 s or the client sends notify_setpoint_stop)."""
+        return (self._last_sp is not None and not self._stopped_motors and self._last_sp.kind != "notify_stop"
+                and now - self._last_sp.t < SETPOINT_CUT_S)
 
     # -- the loop ----------------------------------------------------------
     def serve(self, duration: float | None = None, once: bool = False, idle_exit: float = 2.0) -> None:
@@ -343,12 +375,15 @@ class CrazyfliePeer:
             _, _, data, addr = heapq.heappop(self._in)
             self.handle(data, addr)
         self._watchdog(now)
+        self._fly_plan(now)
+        self._fly_position(now)
         if now > self._t_phys:
             airborne = not self.world.landed
             self.world.advance(now)
             if airborne:
                 self.flight_time += now - self._t_phys
             self._t_phys = now
+            self._plan_on_the_ground(now)
         self._battery(now)
         for b in self._blocks.values():
             if b.started and now >= b.next_due:
@@ -385,7 +420,8 @@ class CrazyfliePeer:
         self.vbat = 2.9 if self._battery_failed else FULL_VBAT - drain - sag
 
     def _watchdog(self, now: float) -> None:
-        if self.world.landed or self.crashed or self._last_sp is None or self._stopped_motors:
+        if self.world.landed or self.crashed or self._last_sp is None or self._stopped_motors or \
+                self._plan is not None:
             return
         age = now - self._last_sp.t
         if age > SETPOINT_CUT_S:
@@ -397,6 +433,7 @@ class CrazyfliePeer:
 
     def _crash(self, now: float, why: str) -> None:
         self.crashed = True
+        self._plan = None
         self.world.land(5.0)  # a fall
         self.event(now, "crash", why)
 
@@ -558,9 +595,38 @@ class CrazyfliePeer:
             elif payload[0] == crtp.VERSION_GET_FIRMWARE:
                 self._send(crtp.PLATFORM, crtp.PLATFORM_VERSION, bytes([crtp.VERSION_GET_FIRMWARE]) + b"bt-seek-cfsim")
 
+    def _make_deck_memory(self) -> memory.DeckMemory:
+        what = {"deck.bcFlow2": "position, heading and height (stateEstimate, kalman, range.zrange)",
+                "deck.bcMultiranger": "five range beams (range.front, back, left, right, up)"}
+        rate = f"{self.sensor_rate_hz:g} Hz"
+        return memory.DeckMemory({
+            name.split(".", 1)[1]: f"bt-seek cfsim simulates {what.get(name, f'{self.binding.variable} at {rate}')}"
+            .encode() for name in self.decks if name not in self.faults.missing_decks})
+
     def _mem(self, channel: int, payload: bytes, now: float) -> None:
-        if channel == crtp.MEM_INFO and payload[0] == crtp.MEM_INFO_NUMBER:
-            self._send(crtp.MEM, crtp.MEM_INFO, bytes([crtp.MEM_INFO_NUMBER, 0]))  # no memories
+        """The memory port: one memory, the deck memory (see :mod:`.memory`); its reads, and refused writes."""
+        mem = self._deck_memory
+        if channel == crtp.MEM_INFO:
+            if payload[0] == crtp.MEM_INFO_NUMBER:
+                self._send(crtp.MEM, crtp.MEM_INFO, bytes([crtp.MEM_INFO_NUMBER, 1]))
+            elif payload[0] == crtp.MEM_INFO_DETAILS:
+                if payload[1] != 0:
+                    raise _Refused(f"details of memory {payload[1]} (there is one, id 0)")
+                self._send(crtp.MEM, crtp.MEM_INFO, bytes([crtp.MEM_INFO_DETAILS, 0, memory.TYPE_DECK_MEMORY])
+                           + struct.pack("<I", mem.size) + bytes(8))
+            else:
+                raise _Refused(f"memory info command {payload[0]}")
+        elif channel == crtp.MEM_READ:
+            mem_id, address, length = struct.unpack("<BIB", payload[:6])
+            data = mem.read(address, length) if mem_id == 0 else None
+            status = memory.STATUS_OK if data is not None else memory.STATUS_EIO
+            self._send(crtp.MEM, crtp.MEM_READ, bytes([mem_id]) + struct.pack("<IB", address, status) + (data or b""))
+        elif channel == crtp.MEM_WRITE:
+            mem_id, address = struct.unpack("<BI", payload[:5])
+            self._send(crtp.MEM, crtp.MEM_WRITE, bytes([mem_id]) + struct.pack("<IB", address, memory.STATUS_EIO))
+            raise _Refused("a memory write (the simulated decks' memories are read-only)")
+        else:
+            raise _Refused(f"memory channel {channel}")
 
     # table of contents, shared by the log and param ports
     def _toc(self, port: int, entries: list[Any], payload: bytes, type_id: Any) -> None:
@@ -677,7 +743,8 @@ class CrazyfliePeer:
             self._send(crtp.SUPERVISOR, crtp.SUP_INFO, bytes([0x80 | cmd]) + struct.pack("<H", self.supervisor_bits()))
         elif channel == crtp.SUP_COMMAND:
             if cmd == crtp.SUP_ARM:
-                self._send(crtp.SUPERVISOR, crtp.SUP_COMMAND, bytes([0x80 | cmd, 1, 1]))
+                self._arm(bool(payload[1]), now)
+                self._send(crtp.SUPERVISOR, crtp.SUP_COMMAND, bytes([0x80 | cmd, 1, int(self.armed)]))
             elif cmd == crtp.SUP_RECOVER:
                 ok = self.crashed and self.world.landed
                 if ok:
@@ -715,8 +782,34 @@ class CrazyfliePeer:
             by = -math.sin(yaw) * vx + math.cos(yaw) * vy
             z = min(max(self.world.pose().z + vz * 0.1, 0.0), MAX_HEIGHT)
             self._setpoint(Setpoint(now, "velocity_world", bx, by, yawrate, z))
+        elif kind == crtp.SP_POSITION:
+            x, y, z, yaw = _finite(*struct.unpack("<ffff", payload[1:17]))
+            self._position_target = (x, y, min(max(z, 0.0), MAX_HEIGHT), yaw)
+            bx, by, yaw_rate = self._towards(self._position_target)
+            self._setpoint(Setpoint(now, "position", bx, by, yaw_rate, self._position_target[2]))
         else:  # a setpoint type the simulation does not fly: counted, not kept
             raise _Refused(f"setpoint type {kind} (not simulated)")
+
+    def _towards(self, target: tuple[float, float, float, float]) -> tuple[float, float, float]:
+        """Body-frame velocity and yaw rate (deg/s) toward a position setpoint (x, y, z, yaw in degrees, the
+        estimator's frame), as the firmware's position controller steers: proportional, at most 1 m/s."""
+        ex, ey, _, eyaw = self._estimate()
+        wx, wy = POSITION_GAIN * (target[0] - ex), POSITION_GAIN * (target[1] - ey)
+        speed = math.hypot(wx, wy)
+        if speed > MAX_VELOCITY:
+            wx, wy = wx * MAX_VELOCITY / speed, wy * MAX_VELOCITY / speed
+        yaw = math.radians(eyaw)
+        turn = math.degrees(math.atan2(math.sin(math.radians(target[3] - eyaw)), math.cos(math.radians(target[3] - eyaw))))
+        return (math.cos(yaw) * wx + math.sin(yaw) * wy, -math.sin(yaw) * wx + math.cos(yaw) * wy,
+                _clamp(YAW_GAIN * turn, MAX_YAW_RATE))
+
+    def _fly_position(self, now: float) -> None:
+        """Between position setpoints, keep steering toward the last one (the firmware's controller runs at 500 Hz)."""
+        sp = self._last_sp
+        if sp is None or sp.kind != "position" or self._levelled or self.crashed or self.world.landed:
+            return
+        bx, by, yaw_rate = self._towards(self._position_target)
+        self.world.set_velocity(bx, by, math.radians(yaw_rate))
 
     def _record_sp(self, sp: Setpoint) -> None:
         self.setpoints.append(sp)
@@ -732,6 +825,11 @@ class CrazyfliePeer:
         w = self.world
         if self.crashed:
             return
+        if self._plan is not None and sp.kind != "notify_stop":
+            self._plan = None  # low-level setpoints take the commander from the high-level one
+            self.event(sp.t, "high-level", "overridden by low-level setpoints")
+        if not self.armed and sp.kind not in ("stop", "rpyt"):
+            raise _Refused("a setpoint while the supervisor is not armed (the motors stay off; arm first)")
         if sp.kind == "rpyt":
             if thrust == 0 and not w.landed:  # motors off in the air
                 self._motors_off(sp.t)
@@ -743,12 +841,7 @@ class CrazyfliePeer:
         self._stopped_motors = False
         if w.landed:
             if sp.z > 0.05 and self._sp_stream >= 2:
-                w.take_off(sp.z, CLIMB_RATE)
-                self._z_target = sp.z
-                self.take_offs += 1
-                if self.first_take_off is None:
-                    self.first_take_off = sp.t
-                self.event(sp.t, "take-off", f"to {sp.z:.2f} m")
+                self._take_off(sp.t, sp.z, CLIMB_RATE)
                 w.set_velocity(sp.vx, sp.vy, math.radians(sp.yaw_rate))
             return
         if sp.z < 0.03:
@@ -761,6 +854,124 @@ class CrazyfliePeer:
             w.take_off(sp.z, CLIMB_RATE)  # follow the commanded height
             self._z_target = sp.z
         w.set_velocity(sp.vx, sp.vy, math.radians(sp.yaw_rate))
+
+    def _take_off(self, now: float, z: float, rate: float) -> None:
+        self.world.take_off(z, rate)
+        self._z_target = z
+        self.take_offs += 1
+        if self.first_take_off is None:
+            self.first_take_off = now
+        self.event(now, "take-off", f"to {z:.2f} m")
+
+    def _arm(self, arm: bool, now: float) -> None:
+        """An arming request, as the supervisor takes it: with auto arming a disarmed drone arms itself again at
+        once; disarming in the air stops the motors."""
+        if arm == self.armed or self.crashed:
+            return
+        if not arm and not self.world.landed:
+            self._plan = None
+            self._motors_off(now)
+        self.armed = arm or not self.require_arming
+        self.event(now, "supervisor", ("armed" if arm else "disarmed")
+                   + ("" if self.armed == arm else "; auto arming armed it again"))
+
+    # -- the high-level commander (CRTP port 8) ------------------------------------------------------
+    def _high_level(self, channel: int, payload: bytes, now: float) -> None:
+        try:
+            c = highlevel.decode(payload)
+        except highlevel.Refused as why:
+            raise _Refused(str(why)) from None
+        self.hl_commands[c.kind] = self.hl_commands.get(c.kind, 0) + 1
+        if c.kind == "set_group_mask":
+            self._group_mask = c.group_mask
+            return
+        if not highlevel.in_group(c.group_mask, self._group_mask):
+            return  # addressed to other drones
+        if self.crashed:
+            raise _Refused(f"high-level {c.kind} while crashed (recover first)")
+        if c.kind == "stop":
+            self._plan = None
+            self.event(now, "high-level", "stop: motors off")
+            if not self.world.landed:
+                self._motors_off(now)
+            return
+        if not self.armed:
+            raise _Refused(f"high-level {c.kind} while the supervisor is not armed (arm first)")
+        if self._low_level_active(now):
+            raise _Refused(f"high-level {c.kind} while low-level setpoints have the commander "
+                           "(send notify_setpoint_stop first)")
+        getattr(self, f"_hl_{c.kind}")(c, now)
+
+    def _goal(self, now: float) -> tuple[float, float, float, float]:
+        """Where the commander is headed: the current plan's point, or where the drone is (yaw in radians)."""
+        if self._plan is not None:
+            return self._plan.at(now)[0]  # type: ignore[return-value]
+        x, y, z, yaw = self._estimate()
+        return (x, y, z, math.radians(yaw))
+
+    def _hl_takeoff(self, c: highlevel.Command, now: float) -> None:
+        if self._plan is not None and not self.world.landed:
+            raise _Refused("high-level takeoff while a plan is flying (the firmware takes off only when idle)")
+        x, y, z, yaw = self._goal(now)
+        height = min(max(c.z, 0.0), MAX_HEIGHT)
+        self._plan = highlevel.Plan("takeoff", now, c.duration, (x, y, z, yaw),
+                                    (x, y, height, yaw if c.current_yaw else c.yaw))
+        if self.world.landed:
+            self._take_off(now, height, max(height - z, 0.01) / c.duration)
+        else:
+            self.world.take_off(height, max(abs(height - z), 0.01) / c.duration)
+            self._z_target = height
+        self.event(now, "high-level", f"takeoff to {height:.2f} m in {c.duration:g} s")
+
+    def _hl_land(self, c: highlevel.Command, now: float) -> None:
+        if self._plan is None or self.world.landed:
+            raise _Refused("high-level land while not flying a plan (the firmware lands only from a plan)")
+        x, y, z, yaw = self._goal(now)
+        height = min(max(c.z, 0.0), MAX_HEIGHT)
+        self._plan = highlevel.Plan("land", now, c.duration, (x, y, z, yaw),
+                                    (x, y, height, yaw if c.current_yaw else c.yaw))
+        drop = max(abs(self.world.pose().z - height), 0.01) / c.duration
+        if height < 0.03:
+            self.world.land(drop)
+        else:
+            self.world.take_off(height, drop)
+        self._z_target = height
+        self.event(now, "high-level", f"land to {height:.2f} m in {c.duration:g} s")
+
+    def _hl_go_to(self, c: highlevel.Command, now: float) -> None:
+        if self._plan is None or self.world.landed:
+            raise _Refused("high-level go_to while not flying a plan (take off first)")
+        start = self._goal(now)
+        goal = (c.x, c.y, c.z, c.yaw)
+        if c.relative:
+            goal = tuple(a + b for a, b in zip(start, goal))  # type: ignore[assignment]
+        height = min(max(goal[2], 0.0), MAX_HEIGHT)
+        goal = (goal[0], goal[1], height, goal[3])
+        self._plan = highlevel.Plan("go_to", now, c.duration, start, goal)
+        if abs(height - self._z_target) > 0.002:
+            self.world.take_off(height, max(abs(height - self.world.pose().z), 0.01) / c.duration)
+            self._z_target = height
+        self.event(now, "high-level", f"go_to ({goal[0]:.2f}, {goal[1]:.2f}, {height:.2f}) m in {c.duration:g} s")
+
+    def _fly_plan(self, now: float) -> None:
+        """Steer the simulated drone along the high-level commander's plan; a landing plan ends on the ground."""
+        plan = self._plan
+        if plan is None or self.crashed or self._plan_on_the_ground(now):
+            return
+        if plan.kind == "land" and plan.goal[2] < 0.03:
+            return  # straight down, at the current x-y
+        vx, vy, yaw_rate = highlevel.follow(plan, now, self._estimate(), MAX_VELOCITY, MAX_YAW_RATE)
+        self.world.set_velocity(vx, vy, math.radians(yaw_rate))
+
+    def _plan_on_the_ground(self, now: float) -> bool:
+        """End a plan whose landing is done (or whose take-off never left the ground): the commander is idle."""
+        plan = self._plan
+        if plan is None or not self.world.landed:
+            return False
+        if plan.kind == "land" or now > plan.t0 + 1.0:
+            self._plan = None
+            self.event(now, "high-level", "on the ground: idle")
+        return True
 
     def _motors_off(self, now: float) -> None:
         if self.world.pose().z > 0.1:
@@ -802,6 +1013,8 @@ class CrazyfliePeer:
             "packets_out": self.packets_out,
             "packets_dropped": self.dropped,
             "setpoints": self.setpoints_total,
+            "high_level_commands": dict(self.hl_commands),
+            "armed": self.armed,
             "setpoints_kept": len(self.setpoints),
             "bad_packets": dict(self.bad_packets),
             "refused_packets": self.refused_packets,

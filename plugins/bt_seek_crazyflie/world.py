@@ -68,6 +68,8 @@ class CrazyflieWorld(World):
         Param("land_velocity", float, 0.3, unit="m/s", min=0.05, max=2.0,
               description="descent speed of a fail-safe landing"),
         Param("reset_estimator", bool, True, description="reset the Kalman estimator before flying"),
+        Param("arm", bool, True, description="ask the supervisor to arm before flying (a Crazyflie 2.1 arms itself; "
+                                            "a brushless one must be armed)"),
     )
 
     def __init__(self, *, options: dict[str, Any], scenario: Any, sensor: Any, seed: int) -> None:
@@ -133,6 +135,9 @@ class CrazyflieWorld(World):
                 cf.param.set_value("kalman.resetEstimation", "1")
                 self.clock.wait_until(self.clock.now() + 0.1)
                 cf.param.set_value("kalman.resetEstimation", "0")
+            if self.options["arm"]:
+                arming = getattr(cf, "supervisor", None) or cf.platform  # older cflib: the platform service
+                arming.send_arming_request(True)
             self._wait_for_data()
         except BaseException:
             self._drop_link(wait=False)
