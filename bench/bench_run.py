@@ -37,8 +37,9 @@ MODES = {"plain (csv + rrd + png)": [], "--no-rrd": ["--no-rrd"], "--no-record":
 
 
 def checkout_env(checkout: Path | None) -> dict[str, str]:
-    """The environment of a measured child: bytecode caching on (as a user has it), and with ``checkout``
-    (``--base DIR``) that checkout's bt-seek and plugins ahead of the installed one."""
+    """The environment of a measured child: bytecode caching on (as a user has it), and ``checkout``'s bt-seek
+    and plugins ahead of the installed one (the installed entry points name the modules; the checkout's are
+    the ones imported)."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     if checkout is not None:
         env["PYTHONPATH"] = os.pathsep.join([str(checkout), str(checkout / "plugins")])
@@ -78,8 +79,10 @@ def timed_tick():
 def timed_advance(until):
     t0 = time.perf_counter(); advance(until); spent["world"] += time.perf_counter() - t0
 root.tick_once, world.advance = timed_tick, timed_advance
-ticks = runner.run(catch_sigint=False).summary["ticks"]
-print(json.dumps({"tree_us": spent["tree"] / ticks * 1e6, "world_us": spent["world"] / ticks * 1e6}))
+summary = runner.run(catch_sigint=False).summary
+ticks = summary["ticks"]
+print(json.dumps({"tree_us": spent["tree"] / ticks * 1e6, "world_us": spent["world"] / ticks * 1e6,
+                  "loop_us": summary["wall_time_s"] / ticks * 1e6}))
 """
 
 
@@ -132,7 +135,8 @@ def main() -> None:
     a = ap.parse_args()
     cpu = None if a.cpu < 0 else a.cpu
     tree = Path(a.tree).resolve()
-    sides = {"this": checkout_env(None)}
+    sides = {"this": checkout_env(ROOT)}  # the checkout this script is in, whichever bt-seek is installed
+    commit = commit_of(ROOT)  # before anything runs: what is measured is the code at this commit
     if a.base is not None:
         sides["base"] = checkout_env(a.base.resolve())
     reference = machine_reference()
@@ -173,7 +177,7 @@ def main() -> None:
             out["sides"].setdefault(side, {})[label] = rows
         if a.base is not None:
             out["base_commit"] = commit_of(a.base)
-        save("bench_run", out, reference)
+        save("bench_run", out, reference, commit=commit)
 
 
 def _rel(p: Path) -> str:

@@ -39,7 +39,8 @@ def whole_process(tree: Path, episodes: int, base: Path | None, repeats: int, wr
     import subprocess
     import sys
 
-    sides = {"this": None} if base is None else {"this": None, "base": base.resolve()}
+    sides = {"this": ROOT} if base is None else {"this": ROOT, "base": base.resolve()}
+    commit = commit_of(ROOT)  # before anything runs
     times: dict[tuple[str, int], list[float]] = {}
     found: dict[tuple[str, int], list[bool]] = {}
     for _ in range(repeats):
@@ -69,7 +70,7 @@ def whole_process(tree: Path, episodes: int, base: Path | None, repeats: int, wr
                "times": [{"side": side, "workers": w, "seconds": ts} for (side, w), ts in times.items()]}
         if base is not None:
             out["base_commit"] = commit_of(base)
-        save("bench_sweep", out)
+        save("bench_sweep", out, commit=commit)
 
 
 def main() -> None:

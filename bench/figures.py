@@ -58,11 +58,12 @@ def commit_of(checkout: Path = ROOT) -> str:
         return "unknown"
 
 
-def save(name: str, results: dict, reference_s: float | None = None) -> Path:
-    """Write ``docs/figures/NAME.json``: ``results`` and how they were measured. Returns the path."""
+def save(name: str, results: dict, reference_s: float | None = None, commit: str | None = None) -> Path:
+    """Write ``docs/figures/NAME.json``: ``results`` and how they were measured (``commit``: the checkout's when
+    the measuring began; by default, now). Returns the path."""
     data = {
         "command": " ".join(["python", *[_rel(a) for a in sys.argv]]),
-        "commit": commit_of(),
+        "commit": commit or commit_of(),
         "date": datetime.date.today().isoformat(),
         "machine": {"reference_s": round(reference_s if reference_s is not None else machine_reference(), 3),
                     "cores": _cores(), "python": platform.python_version()},
@@ -120,6 +121,7 @@ def _run_rows(side: dict) -> list[str]:
             continue
         rtf_p = f"{_med(col['rtf_process']):.0f}x ({max(col['rtf_process']):.0f}x)"
         rtf_l = f"{_med(col['rtf_loop']):.0f}x ({max(col['rtf_loop']):.0f}x)"
+        label = f"`{label}`" if label.startswith("--") else label
         rows.append(f"| {label} | {wall} | {cpu} | {mib} | {rtf_p} | {rtf_l} |")
     return rows
 
@@ -140,18 +142,19 @@ def render_bench_run(d: dict) -> str:
         base = r["sides"]["base"]
         out += ["", f"The same commands at `{r['base_commit']}`, interleaved with the rows above:", "",
                 head + "\n".join(_run_rows(base)), ""]
-        changes = [f"{label if label != '--help' else '`--help`'} {100 * (_cpu(r['sides']['this'], label) / _cpu(base, label) - 1):+.0f} %"
-                   for label in base]
+        changes = [f"{label if not label.startswith('--') else f'`{label}`'} "
+                   f"{100 * (_cpu(r['sides']['this'], label) / _cpu(base, label) - 1):+.0f} %" for label in base]
         out.append("Median CPU time against it: " + ", ".join(changes) + ".")
     this = r["sides"]["this"]
     loop_s = r["sim_s"] / _med([s["rtf_loop"] for s in this["--no-record"]])
     parts = {k: _med([p[k] for p in r["parts"]]) for k in r["parts"][0]}
-    rest = loop_s / r["ticks"] * 1e6 - parts["tree_us"] - parts["world_us"]
+    rest = parts["loop_us"] - parts["tree_us"] - parts["world_us"]
     out += ["", "Where a plain run's CPU time goes (differences of the medians above):", "",
             f"- the Rerun recording (plain minus `--no-rrd`): {_cpu(this, 'plain (csv + rrd + png)') - _cpu(this, '--no-rrd'):.2f} s;",
             f"- the record and summary.png (`--no-rrd` minus `--no-record`): {_cpu(this, '--no-rrd') - _cpu(this, '--no-record'):.2f} s;",
             f"- the loop: {loop_s:.2f} s for {r['ticks']} ticks, {loop_s / r['ticks'] * 1e6:.0f} us a tick. Timed around the "
-            f"calls in a separate run: {parts['tree_us']:.0f} us in the py_trees tick with the behaviours, "
+            f"calls in a separate run (which the timing slows to {parts['loop_us']:.0f} us a tick): "
+            f"{parts['tree_us']:.0f} us in the py_trees tick with the behaviours, "
             f"{parts['world_us']:.0f} us in `world.advance` (five 50 Hz physics steps, the range beams at 10 Hz, the "
             f"sensor), {rest:.0f} us in the runner's perception, observers and bookkeeping;",
             f"- start-up and the rest (`--no-record` minus the loop): {_cpu(this, '--no-record') - loop_s:.2f} s.", ""]
@@ -257,8 +260,8 @@ def load(name: str) -> dict:
     try:
         return json.loads(path.read_text())
     except (OSError, ValueError) as e:
-        raise SystemExit(f"{path.relative_to(ROOT)}: cannot read the figure file ({e}); run the benchmark "
-                         f"that writes it with --write") from None
+        raise SystemExit(f"{_rel(str(path))}: cannot read the figure file ({e.__class__.__name__}: {e}); run the "
+                         f"benchmark that writes it with --write") from None
 
 
 def render(name: str) -> str:

@@ -245,3 +245,43 @@ def test_the_tree_diagram_in_tree_files_is_drawn_from_the_tree():
     labels = re.findall(r'label="([^"]*)"', dot)
     assert len(labels) == 19 and all(f">{label.split(chr(92))[0]}</text>" in svg for label in labels)
     assert "(img/heat-tree.svg)" in (ROOT / "docs" / "tree-files.md").read_text()
+
+
+# -- the figures ------------------------------------------------------------------------------------
+
+sys.path.insert(0, str(ROOT / "bench"))
+import figures  # noqa: E402  (bench/figures.py: the docs' tables from the benchmarks' files)
+
+
+def test_every_figure_in_the_docs_is_made_from_its_benchmark_file():
+    assert figures.problems() == []
+    blocks = {m.group(1) for doc in figures.DOCS for m in figures.BLOCK.finditer(doc.read_text())}
+    assert blocks == set(figures.RENDER)  # every renderer is used, and only those exist
+    for path in sorted(figures.FIGURES.glob("*.json")):
+        saved = figures.load(path.stem)
+        assert saved["command"].startswith("python bench/") and "--write" in saved["command"], path.name
+        assert re.fullmatch(r"[0-9a-f]{7}", saved["commit"]), f"{path.name}: measured on a changed checkout"
+        assert saved["machine"]["reference_s"] > 0 and saved["date"], path.name
+
+
+def test_the_figure_check_catches_a_typed_number_a_missing_file_and_a_table_outside_a_block(tmp_path, monkeypatch):
+    page = tmp_path / "performance.md"  # named like a page whose tables must all be figures
+    good = f"# P\n\n<!-- figure: bench_sweep -->\n{figures.render('bench_sweep')}<!-- end figure -->\n"
+    page.write_text(good)
+    assert figures.problems([page]) == []
+    typed = re.sub(r"\| (\d+)\.(\d) \(", lambda m: f"| {int(m.group(1)) + 1}.{m.group(2)} (", good, count=1)
+    assert typed != good
+    page.write_text(typed)
+    assert figures.problems([page]) == ["performance.md:3: figure 'bench_sweep' differs from docs/figures "
+                                        "(run python bench/figures.py)"]
+    page.write_text(good + "\n| a | typed |\n|---|---|\n")
+    assert [p.split(": ")[0] for p in figures.problems([page])] == [f"performance.md:{good.count(chr(10)) + 2}",
+                                                                   f"performance.md:{good.count(chr(10)) + 3}"]
+    page.write_text("<!-- figure: bench_nothing -->\nx\n<!-- end figure -->\n")
+    assert "unknown figure 'bench_nothing'" in figures.problems([page])[0]
+    monkeypatch.setattr(figures, "FIGURES", tmp_path / "none")
+    page.write_text(good)
+    assert "cannot read the figure file" in figures.problems([page])[0]
+    monkeypatch.undo()
+    page.write_text(typed)
+    assert figures.rewrite([page]) == [page] and page.read_text() == good  # the generator puts the file's figure back
