@@ -245,11 +245,26 @@ def render_replay(_d: dict) -> str:
     return "\n".join(out)
 
 
+# ---------------------------------------------------------------- clutter_cover.py
+
+
+def render_clutter_cover(d: dict) -> str:
+    """The floor share the clutter scenarios' obstacles cover: one line, for the scenario table."""
+    r = d["results"]
+    parts = []
+    for name, shares in r["scenarios"].items():
+        parts.append(f"{100 * _med(shares):.1f} % for `{name}` ({100 * min(shares):.1f}-{100 * max(shares):.1f})")
+    return (f"The share of the floor the obstacles actually cover, median (range) over seeds "
+            f"{r['seeds'][0]}-{r['seeds'][1]}: " + ", ".join(parts) + f" (`{d['command']}`, commit "
+            f"`{d['commit']}`).\n")
+
+
 RENDER: dict[str, Callable[[dict], str]] = {
     "bench_run": render_bench_run,
     "bench_sweep": render_bench_sweep,
     "bench_crazyflie": render_bench_crazyflie,
     "replay": render_replay,
+    "clutter_cover": render_clutter_cover,
 }
 FILE_OF = {"replay": "replay-paper"}  # a figure made from several files names its first
 

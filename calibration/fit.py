@@ -234,6 +234,17 @@ def model_range_noise(d: float, n: int = 4000, seed: int = 0, scale: float = 1.0
     return robust_sd(np.diff(v)) / math.sqrt(2)
 
 
+def ble_row(c: BleCoverage) -> str:
+    """The row docs/sensors.md shows for one board's coverage."""
+    return (f"| `{c.board}` | {c.rate_inside:.0%} of {c.files} | {c.rssi_inside:.0%} | {c.rate_log_rmse:.2f} | "
+            f"{c.rssi_rmse:.1f} dB |").replace("%", " %")
+
+
+def heat_fit_text(x: np.ndarray, best: float) -> str:
+    """The hand-held fit as docs/sensors.md states it."""
+    return f"Ta {x[0]:.1f} °C, A {x[1]:.1f} °C, L {x[2]:.2f} m, τ {x[3]:.1f} s, RMSE {best:.2f} °C"
+
+
 def main() -> None:
     from .seeddata import seed_dir
 
@@ -241,11 +252,8 @@ def main() -> None:
     if root is None:
         raise SystemExit("no seed data found (set BT_SEEK_SEED_DATA)")
     recs = ble_records(root)
-    for board in PRESETS:
-        c = ble_coverage(board, recs)
-        print(f"BLE {board}: {c.files} files; inside the model's 95% range: rate {c.rate_inside:.0%}, "
-              f"mean RSSI {c.rssi_inside:.0%}; rms log(rate/model) {c.rate_log_rmse:.2f}, "
-              f"rms RSSI error {c.rssi_rmse:.2f} dB")
+    for board in PRESETS:  # 100 simulated recordings per file, as docs/sensors.md says and the tests use
+        print(f"BLE: {ble_row(ble_coverage(board, recs, sims=100))}")
     trial3 = manual_temperatures(root)[3]
     x, best = heat_best_fit(trial3)
     print(f"heat hand-held trial 3: best fit Ta {x[0]:.2f} A {x[1]:.1f} L {x[2]:.2f} tau {x[3]:.1f}, RMSE {best:.3f} C; "

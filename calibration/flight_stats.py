@@ -215,6 +215,41 @@ def fit_heat_flights(root: Path, length: float, max_amplitude: float = 13.0) -> 
             "closest": closest, "rmse": rmse}
 
 
+def fit_row(r: dict, max_amplitude: float = 13.0) -> str:
+    """The row docs/sensors.md shows for one pooled fit (:func:`fit_heat_flights`)."""
+    bound = " (bound)" if r["amplitude"] > max_amplitude - 1e-3 else ""
+
+    def span(v: list[float], dec: int, unit: str = "") -> str:
+        return f"{min(v):.{dec}f}–{max(v):.{dec}f}{unit}"
+
+    return (f"| {r['length']:.2f} m | {r['amplitude']:.1f} °C{bound} | {r['tau']:.2f} s | {r['pooled_rmse']:.3f} °C | "
+            f"{span(r['rmse'], 2)} | {span(r['ambient'], 1, ' °C')} | {span(r['start_excess'], 1, ' °C')} |")
+
+
+#: how docs/sensors.md labels each statistic, and its unit and decimals
+STAT_ROWS = {
+    "heat": {"drop": ("take-off drop (first reading − lowest 1 s mean)", "°C", 2),
+             "drop_time": ("time to 63 % of the drop", "s", 1),
+             "rise": ("rise from the in-flight minimum", "°C", 2),
+             "white": ("white: sd of first differences / √2", "°C", 3),
+             "resid": ("residual around a 3 s moving average", "°C", 3)},
+    "light": {"start": ("first reading", "lux", 1),
+              "white": ("step spread of log(lux), sd / √2, above 40 lux", "", 3),
+              "resid": ("residual around a 3 s moving average, above 40 lux", "", 3)},
+}
+
+
+def markdown(kind: str, verdict: dict[str, tuple[float, float, float, bool]]) -> str:
+    """The table docs/sensors.md shows for ``kind``: each statistic's logged range and simulated median."""
+    n = {"heat": 5, "light": 2}[kind]
+    rows = [f"| statistic | logged flights ({n}) | simulated median |", "|---|---|---|"]
+    for key, (label, unit, dec) in STAT_ROWS[kind].items():
+        med, lo, hi, _ = verdict[key]
+        u = f" {unit}" if unit else ""
+        rows.append(f"| {label} | {lo:.{dec}f}–{hi:.{dec}f}{u} | {med:.{dec}f}{u} |")
+    return "\n".join(rows) + "\n"
+
+
 def main() -> None:
     from .seeddata import seed_dir
 
@@ -226,18 +261,20 @@ def main() -> None:
     if root is None:
         raise SystemExit("no seed data found (set BT_SEEK_SEED_DATA)")
     if args.fit:
-        for length in (0.3, 0.5, 0.68, 0.9):
-            r = fit_heat_flights(root, length)
-            print(f"L {length:.2f} m: A {r['amplitude']:.2f} C, tau {r['tau']:.2f} s, pooled RMSE {r['pooled_rmse']:.3f} C; "
-                  + "; ".join(f"{n.split('/')[-1]} Ta {a:.2f} E0 {e:.2f} closest {c:.2f} m RMSE {m:.3f}"
-                              for n, a, e, c, m in zip(r["flights"], r["ambient"], r["start_excess"], r["closest"],
-                                                      r["rmse"])))
+        fits = [fit_heat_flights(root, length) for length in (0.3, 0.5, 0.68, 0.9)]
+        for r in fits:
+            print(f"L {r['length']:.2f} m: " + "; ".join(
+                f"{n.split('/')[-1]} Ta {a:.2f} E0 {e:.2f} closest {c:.2f} m RMSE {m:.3f}"
+                for n, a, e, c, m in zip(r["flights"], r["ambient"], r["start_excess"], r["closest"], r["rmse"])))
+        print("\n| L (fixed) | A | τ | pooled RMSE | per flight | in-flight air | take-off excess |\n"
+              "|---|---|---|---|---|---|---|")
+        print("\n".join(fit_row(r) for r in fits))
         return
     for kind in ("heat", "light"):
-        print(f"{kind}: statistic, simulated median ({args.seeds} runs of trees/{kind}.yaml at "
-              f"{LOGGED_SPEED[kind]} m/s), logged range")
-        for k, (med, lo, hi, ok) in compare(root, kind, range(args.seeds)).items():
-            print(f"  {k:10s} {med:9.3f}   [{lo:.3f}, {hi:.3f}]   {'inside' if ok else 'OUTSIDE'}")
+        verdict = compare(root, kind, range(args.seeds))
+        print(f"{kind} ({args.seeds} runs of trees/{kind}.yaml at {LOGGED_SPEED[kind]} m/s); outside the logged "
+              f"range: {', '.join(k for k, v in verdict.items() if not v[3]) or 'none'}\n")
+        print(markdown(kind, verdict))
 
 
 if __name__ == "__main__":

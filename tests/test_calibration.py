@@ -8,6 +8,7 @@ set wrong, to show the comparison would catch it. Thresholds come from calibrati
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 
@@ -25,6 +26,14 @@ if ROOT is None:
     pytest.skip("no seed data here (set BT_SEEK_SEED_DATA to run these)", allow_module_level=True)
 
 pytestmark = pytest.mark.filterwarnings("ignore:loadtxt")
+
+SENSORS_MD = " ".join((Path(__file__).resolve().parents[1] / "docs" / "sensors.md").read_text().split())
+
+
+def quoted(text: str) -> bool:
+    """Whether docs/sensors.md states ``text`` (whitespace as in running text): its figures are what the
+    calibration measures, checked here, never typed apart from it."""
+    return " ".join(text.split()) in SENSORS_MD
 
 
 @pytest.fixture(scope="module")
@@ -48,6 +57,7 @@ def test_ble_rate_and_rssi_versus_distance(ble, board):
     assert c.files >= 20
     assert c.rate_inside >= 0.85, c
     assert c.rssi_inside >= 0.85, c
+    assert quoted(fit.ble_row(c)), f"docs/sensors.md should have the row {fit.ble_row(c)}"
 
 
 @pytest.mark.parametrize("board,wrong", [
@@ -70,16 +80,21 @@ def trial3():
 
 def test_heat_field_and_lag_reproduce_the_hand_held_records(trial3):
     # the best any (Ta, A, L, tau) can do is the least-squares floor; allow 1.5 times it
-    _, floor = fit.heat_best_fit(trial3)
+    x, floor = fit.heat_best_fit(trial3)
     assert floor < 0.3
     assert fit.heat_manual_rmse(trial3, **HANDHELD) <= 1.5 * floor
+    assert quoted(fit.heat_fit_text(x, floor)), f"docs/sensors.md should say {fit.heat_fit_text(x, floor)}"
 
 
 @pytest.mark.parametrize("wrong", [{"tau": 3.0}, {"tau": 28.0}, {"length": 0.45}, {"amplitude": 16.0},
                                    {"ambient": 15.0}])
 def test_heat_comparison_catches_a_wrong_parameter(trial3, wrong):
     _, floor = fit.heat_best_fit(trial3)
-    assert fit.heat_manual_rmse(trial3, **{**HANDHELD, **wrong}) > 1.5 * floor
+    rmse = fit.heat_manual_rmse(trial3, **{**HANDHELD, **wrong})
+    assert rmse > 1.5 * floor
+    (key, value), = wrong.items()
+    name, unit = {"tau": ("τ", "s"), "length": ("L", "m"), "amplitude": ("A", "°C"), "ambient": ("Ta", "°C")}[key]
+    assert quoted(f"{name} {value:g} {unit} ({rmse:.2f}") or quoted(f"{name} {value:g} {unit} (RMSE {rmse:.2f} °C)")
 
 
 def test_heat_reading_noise_matches_flight(all_flights):
@@ -109,12 +124,19 @@ def light_flights(all_flights):
 
 def test_light_along_the_flight_paths(light_flights):
     assert len(light_flights) == 2
-    assert fit.light_path_rmse(light_flights, K_LUX_M2, H_M) <= 0.7
+    pooled = fit.light_path_rmse(light_flights, K_LUX_M2, H_M)
+    assert pooled <= 0.7
+    one, two = (fit.light_path_fit(f)[1] for f in light_flights)
+    assert quoted(f"The rms log error is {one:.2f} (trial 1) and {two:.2f} (trial 2), or {pooled:.2f} weighted by "
+                  "samples. The test bound is 0.7.")
 
 
 @pytest.mark.parametrize("k,h", [(4 * K_LUX_M2, H_M), (2 * K_LUX_M2, H_M), (K_LUX_M2, 0.8)])
 def test_light_comparison_catches_a_wrong_parameter(light_flights, k, h):
-    assert fit.light_path_rmse(light_flights, k, h) > 0.7
+    rmse = fit.light_path_rmse(light_flights, k, h)
+    assert rmse > 0.7
+    name = f"K × {k / K_LUX_M2:g}" if k != K_LUX_M2 else f"h {h:g} m"
+    assert quoted(f"{name} ({rmse:.2f})")
 
 
 def test_light_noise_and_quantisation(light_flights):
@@ -160,6 +182,14 @@ def test_simulated_flights_look_like_the_logged_ones(kind):
     assert set(verdict) == set(flight_stats.HEAT_STATS if kind == "heat" else flight_stats.LIGHT_STATS)
     outside = {k: v for k, v in verdict.items() if not v[3]}
     assert not outside, outside
+    table = flight_stats.markdown(kind, verdict)
+    assert quoted(table), f"docs/sensors.md should have the table printed by python -m calibration.flight_stats:\n{table}"
+
+
+@pytest.mark.parametrize("length", [0.3, 0.5, 0.68])
+def test_the_pooled_flight_fits_are_what_docs_sensors_shows(length):
+    row = flight_stats.fit_row(flight_stats.fit_heat_flights(ROOT, length))
+    assert quoted(row), f"docs/sensors.md should have the row printed by python -m calibration.flight_stats --fit:\n{row}"
 
 
 @pytest.mark.parametrize("kind,wrong,caught", [
@@ -194,3 +224,15 @@ def test_the_authors_simulator_replica_matches_their_saved_rollouts():
     assert len(theirs) == 20
     assert ks_2samp(ours, theirs).pvalue > 0.05
     assert abs(np.median(ours) / np.median(theirs) - 1) < 0.25
+
+
+@pytest.mark.parametrize("board", sorted(PRESETS))
+def test_the_ble_parameters_docs_sensors_shows_are_the_shipped_ones(board):
+    p = PRESETS[board]
+
+    def num(v: float, dec: int) -> str:
+        return f"{v:.{dec}f}".replace("-", "−")
+
+    row = (f"| `{board}` | {num(p['p0'], 1)} | {num(p['n'], 2)} | {num(p['packet_sd'], 2)} | {num(p['shadow_sd'], 2)} | "
+           f"{num(p['adv_rate'], 1)} | {num(p['r50'], 1)} | {num(p['w'], 2)} |")
+    assert quoted(row), row

@@ -261,6 +261,24 @@ def test_position_setpoints_fly_to_the_point_as_the_firmwares_position_controlle
     assert "position" in {sp.kind for sp in peer.peer.setpoints} and world.ground_truth().collisions == start.collisions
 
 
+@pytest.mark.realtime
+def test_a_client_that_leaves_the_drone_in_the_air_is_followed_by_one_that_lands_it(peer):
+    world = peer.peer.world
+    with connect(peer.uri) as scf:  # the first script takes off with the high-level commander and quits
+        scf.wait_for_params()
+        scf.cf.high_level_commander.takeoff(0.4, 1.0)
+        assert wait_for(lambda: abs(world.pose().z - 0.4) < 0.03, timeout=8)
+    time.sleep(3.0)  # the high-level commander has no watchdog: the drone holds its goal, as a real one does
+    assert not world.landed and not peer.peer.crashed
+    with connect(peer.uri) as scf:  # the next script is served once the first has been quiet for 2 s
+        scf.wait_for_params()
+        assert scf.cf.supervisor.is_flying
+        scf.cf.high_level_commander.land(0.0, 1.0)
+        assert wait_for(lambda: world.landed, timeout=8)
+    assert peer.peer.take_offs == 1 and not peer.peer.crashed
+    assert len([e for e in peer.peer.events if e.kind == "client"]) == 2
+
+
 def test_a_trajectory_upload_is_said_once_not_dropped(peer):
     """Uploaded trajectories are not simulated: the peer says so once per kind and counts the rest."""
     said = []

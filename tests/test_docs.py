@@ -285,3 +285,19 @@ def test_the_figure_check_catches_a_typed_number_a_missing_file_and_a_table_outs
     monkeypatch.undo()
     page.write_text(typed)
     assert figures.rewrite([page]) == [page] and page.read_text() == good  # the generator puts the file's figure back
+
+
+def test_the_readme_quotes_what_the_main_job_prints(tmp_path):
+    """The README's example output and the simulated length of seed 0 are what the commands print now."""
+    ws = workspace(tmp_path)
+    exe = str(Path(sys.executable).with_name("bt-seek"))
+    readme = (ROOT / "README.md").read_text()
+    five = subprocess.run([exe, "run", "trees/heat.yaml", "--seed", "5", "--no-rrd"], cwd=ws, capture_output=True,
+                          text=True, timeout=300)
+    assert five.returncode == 0, five.stderr
+    line = five.stdout.strip().splitlines()[-1]
+    assert line.startswith("found the source at ") and f"\n{line}\n" in readme, line
+    zero = subprocess.run([exe, "run", "trees/heat.yaml", "--no-record"], cwd=ws, capture_output=True, text=True,
+                          timeout=300)
+    simulated = re.search(r"(\d+\.\d) s simulated", zero.stdout).group(1)
+    assert f"({simulated} s simulated)" in readme
