@@ -153,7 +153,7 @@ def render_bench_run(d: dict) -> str:
             f"- the Rerun recording (plain minus `--no-rrd`): {_cpu(this, 'plain (csv + rrd + png)') - _cpu(this, '--no-rrd'):.2f} s;",
             f"- the record and summary.png (`--no-rrd` minus `--no-record`): {_cpu(this, '--no-rrd') - _cpu(this, '--no-record'):.2f} s;",
             f"- the loop: {loop_s:.2f} s for {r['ticks']} ticks, {loop_s / r['ticks'] * 1e6:.0f} us a tick. Timed around the "
-            f"calls in a separate run (which the timing slows to {parts['loop_us']:.0f} us a tick): "
+            f"calls in a separate run ({parts['loop_us']:.0f} us a tick in that run, timing included): "
             f"{parts['tree_us']:.0f} us in the py_trees tick with the behaviours, "
             f"{parts['world_us']:.0f} us in `world.advance` (five 50 Hz physics steps, the range beams at 10 Hz, the "
             f"sensor), {rest:.0f} us in the runner's perception, observers and bookkeeping;",

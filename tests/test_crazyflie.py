@@ -262,20 +262,30 @@ def test_position_setpoints_fly_to_the_point_as_the_firmwares_position_controlle
 
 
 @pytest.mark.realtime
-def test_a_client_that_leaves_the_drone_in_the_air_is_followed_by_one_that_lands_it(peer):
+def test_a_script_that_quits_in_the_air_drops_the_drone_and_the_next_one_recovers_it(peer):
+    """cflib's close_link() sends a zero-thrust setpoint: a real Crazyflie left flying by a script that
+    quits stops its motors and falls. So does the peer; the next script recovers it and flies."""
     world = peer.peer.world
-    with connect(peer.uri) as scf:  # the first script takes off with the high-level commander and quits
+    with connect(peer.uri) as scf:  # takes off with the high-level commander and quits without landing
         scf.wait_for_params()
         scf.cf.high_level_commander.takeoff(0.4, 1.0)
         assert wait_for(lambda: abs(world.pose().z - 0.4) < 0.03, timeout=8)
-    time.sleep(3.0)  # the high-level commander has no watchdog: the drone holds its goal, as a real one does
-    assert not world.landed and not peer.peer.crashed
-    with connect(peer.uri) as scf:  # the next script is served once the first has been quiet for 2 s
+    assert wait_for(lambda: peer.peer.crashed)
+    assert [e.detail for e in peer.peer.events if e.kind == "crash"][0].startswith("motors stopped at 0.")
+    time.sleep(2.2)  # the next script is served once the first has been quiet for 2 s
+    with connect(peer.uri) as scf:
         scf.wait_for_params()
-        assert scf.cf.supervisor.is_flying
+        sup = scf.cf.supervisor
+        assert sup.is_crashed and sup.is_locked and not sup.can_fly
+        sup.send_crash_recovery_request()
+        assert wait_for(lambda: not peer.peer.crashed)
+        sup._last_fetch_time = 0  # cflib caches the bitfield briefly
+        assert sup.can_fly
+        scf.cf.high_level_commander.takeoff(0.3, 1.0)
+        assert wait_for(lambda: abs(world.pose().z - 0.3) < 0.03, timeout=8)
         scf.cf.high_level_commander.land(0.0, 1.0)
         assert wait_for(lambda: world.landed, timeout=8)
-    assert peer.peer.take_offs == 1 and not peer.peer.crashed
+    assert peer.peer.take_offs == 2 and not peer.peer.crashed
     assert len([e for e in peer.peer.events if e.kind == "client"]) == 2
 
 
