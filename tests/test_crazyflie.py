@@ -118,7 +118,10 @@ def test_the_firmwares_pid_cpu_and_kalman_tables_answer_as_on_a_drone(peer):
         cf.param.add_update_callback(group="pid_attitude", name="pitch_kd", cb=lambda name, value: got.set())
         cf.param.set_value("pid_attitude.pitch_kd", 0.5)
         assert got.wait(2) and cf.param.get_value("pid_attitude.pitch_kd") == "0.5"
-        assert {"kalman.varPX", "kalman.stateX", "stabilizer.thrust"} <= {
+        assert cf.param.get_value("posCtlPid.xKp") == "2.0" and cf.param.get_value("velCtlPid.vzKi") == "15.0"
+        assert cf.param.get_value("posCtlPid.thrustBase") == "36000"
+        assert cf.param.toc.get_element_by_complete_name("posCtlPid.thrustBase").ctype == "uint16_t"
+        assert {"kalman.varPX", "kalman.stateX", "stabilizer.thrust", "motor.m1", "motor.m4", "stateEstimate.roll"} <= {
             f"{g}.{n}" for g, names in cf.log.toc.toc.items() for n in names}
         t0 = time.monotonic()
         reset_estimator(scf)  # resets, then waits until ten samples of varPX/PY/PZ agree within 0.001

@@ -168,3 +168,18 @@ def test_a_command_for_another_group_is_ignored_and_a_high_level_stop_in_the_air
     drive.send(hl(3, "<B", 0))  # stop, to all groups: the motors stop at 0.5 m
     drive.run(0.5)
     assert drive.peer.crashed and any(e.kind == "crash" for e in drive.peer.events)
+
+
+def test_position_setpoints_follow_the_position_controllers_gain_and_speed_limit(drive):
+    def position(x: float) -> bytes:
+        return bytes([crtp.header(crtp.COMMANDER_GENERIC, 0), crtp.SP_POSITION]) + struct.pack("<ffff", x, 0, 0.4, 0)
+
+    drive.run(1.0, each=lambda: drive.send(position(0.0)))  # take off where it is
+    drive.run(0.5, each=lambda: drive.send(position(1.0)))
+    at_default = drive.peer._estimate()[0]
+    drive.run(3.0, each=lambda: drive.send(position(0.0)))  # back
+    drive.peer._param_by_name["posCtlPid.xVelMax"].value = 0.2  # as cflib's param.set_value would
+    drive.run(0.5, each=lambda: drive.send(position(1.0)))
+    slowed = drive.peer._estimate()[0]
+    assert 0.2 < at_default < 0.5 and 0.02 < slowed < 0.11, (at_default, slowed)
+    assert drive.peer.param("posCtlPid.xKp") == 2.0

@@ -62,11 +62,23 @@ PID_DEFAULTS = {
     "pid_attitude": {"roll": (6.0, 3.0, 0.0, 0.0), "pitch": (6.0, 3.0, 0.0, 0.0), "yaw": (6.0, 1.0, 0.35, 0.0)},
     "pid_rate": {"roll": (250.0, 500.0, 2.5, 0.0), "pitch": (250.0, 500.0, 2.5, 0.0), "yaw": (120.0, 16.7, 0.0, 0.0)},
 }
+#: the position controller's groups (position_controller_pid.c) at the Crazyflie 2's defaults
+#: (platform_defaults_cf2.h): (type, value); posCtlPid's x/y gains and velocity limits steer position setpoints
+POSITION_CONTROLLER = {
+    "velCtlPid": {**{f"{a}K{k}": ("float", v) for a, gains in (("vx", (25.0, 1.0, 0.0, 0.0)), ("vy", (25.0, 1.0, 0.0, 0.0)),
+                                                              ("vz", (25.0, 15.0, 0.0, 0.0)))
+                    for k, v in zip(("p", "i", "d", "FF"), gains)}},
+    "posCtlPid": {**{f"{a}K{k}": ("float", v) for a, gains in (("x", (2.0, 0.0, 0.0, 0.0)), ("y", (2.0, 0.0, 0.0, 0.0)),
+                                                              ("z", (2.0, 0.5, 0.0, 0.0)))
+                    for k, v in zip(("p", "i", "d", "ff"), gains)},
+                  "thrustBase": ("uint16_t", 36000), "thrustMin": ("uint16_t", 20000), "rLimit": ("float", 20.0),
+                  "pLimit": ("float", 20.0), "xVelMax": ("float", 1.0), "yVelMax": ("float", 1.0),
+                  "zVelMax": ("float", 1.0)},
+}
 # -- the peer as a network service: what it accepts and how much it keeps
 MAX_DATAGRAM = 1 + crtp.MAX_PAYLOAD  # a CRTP packet over UDP: a header byte and at most 30 bytes of payload
 MAX_VELOCITY = 1.0  # m/s: hover setpoints are clamped to the firmware position controller's xVelMax/yVelMax
 MAX_YAW_RATE = 720.0  # deg/s: clamped (the firmware's rate controller saturates well before)
-POSITION_GAIN = 2.0  # 1/s: the firmware's position controller (posCtrlX/Y kp)
 YAW_GAIN = 6.0  # 1/s: the attitude controller's yaw gain (pid_attitude.yaw_kp)
 MAX_HEIGHT = 3.0  # m: a hover height above this is clamped (the Flow deck measures up to about 4 m)
 CLIENT_IDLE_S = 2.0  # another address may take over once the client has sent nothing for this long
@@ -194,6 +206,7 @@ class CrazyfliePeer:
         self._blocks: dict[int, crtp.LogBlock] = {}
         self._log_vars = self._make_log_table()
         self._params = self._make_param_table()
+        self._param_by_name = {p.full: p for p in self._params}
         self._deck_memory = self._make_deck_memory()
         self._t_phys = 0.0
         self._handlers = {
@@ -238,6 +251,11 @@ class CrazyfliePeer:
             crtp.LogVar("range", "zrange", "uint16_t", lambda: self.world.pose().z * 1000.0),
             crtp.LogVar("supervisor", "info", "uint16_t", lambda: self.supervisor_bits()),
             crtp.LogVar("stabilizer", "thrust", "float", lambda: 0.0 if self.world.landed else HOVER_THRUST),
+            crtp.LogVar("stateEstimate", "roll", "float", lambda: 0.0),  # the simulated drone flies level
+            crtp.LogVar("stateEstimate", "pitch", "float", lambda: 0.0),
+            # the motors' PWM (motors.c): the hover thrust on each while flying
+            *(crtp.LogVar("motor", f"m{i}", "uint16_t", lambda: 0.0 if self.world.landed or self.crashed
+                          else HOVER_THRUST) for i in range(1, 5)),
             # the Kalman estimator's group (estimator_kalman.c): the state is the estimate above; the
             # variances fall after a reset as the Flow deck's do, so cflib's reset_estimator() returns
             crtp.LogVar("kalman", "stateX", "float", est(0)),
@@ -271,7 +289,13 @@ class CrazyfliePeer:
         for group, gains in PID_DEFAULTS.items():
             p += [crtp.ParamVar(group, f"{axis}_{k}", "float", value)
                   for axis, row in gains.items() for k, value in zip(("kp", "ki", "kd", "kff"), row)]
+        for group, entries in POSITION_CONTROLLER.items():
+            p += [crtp.ParamVar(group, name, ctype, value) for name, (ctype, value) in entries.items()]
         return p
+
+    def param(self, name: str) -> float:
+        """The current value of the parameter ``group.name`` (as a client last set it)."""
+        return self._param_by_name[name].value
 
     def _variance(self) -> float:
         """A position variance of the estimator: large after a reset, settled within about 1.5 s."""
@@ -792,12 +816,14 @@ class CrazyfliePeer:
 
     def _towards(self, target: tuple[float, float, float, float]) -> tuple[float, float, float]:
         """Body-frame velocity and yaw rate (deg/s) toward a position setpoint (x, y, z, yaw in degrees, the
-        estimator's frame), as the firmware's position controller steers: proportional, at most 1 m/s."""
+        estimator's frame), as the firmware's position controller steers: proportional (``posCtlPid.xKp``, ``yKp``),
+        at most ``posCtlPid.xVelMax`` (1 m/s)."""
         ex, ey, _, eyaw = self._estimate()
-        wx, wy = POSITION_GAIN * (target[0] - ex), POSITION_GAIN * (target[1] - ey)
+        wx, wy = self.param("posCtlPid.xKp") * (target[0] - ex), self.param("posCtlPid.yKp") * (target[1] - ey)
+        limit = min(self.param("posCtlPid.xVelMax"), self.param("posCtlPid.yVelMax"), MAX_VELOCITY)
         speed = math.hypot(wx, wy)
-        if speed > MAX_VELOCITY:
-            wx, wy = wx * MAX_VELOCITY / speed, wy * MAX_VELOCITY / speed
+        if speed > limit:
+            wx, wy = wx * limit / speed, wy * limit / speed
         yaw = math.radians(eyaw)
         turn = math.degrees(math.atan2(math.sin(math.radians(target[3] - eyaw)), math.cos(math.radians(target[3] - eyaw))))
         return (math.cos(yaw) * wx + math.sin(yaw) * wy, -math.sin(yaw) * wx + math.cos(yaw) * wy,
