@@ -121,8 +121,11 @@ def test_the_firmwares_pid_cpu_and_kalman_tables_answer_as_on_a_drone(peer):
         assert cf.param.get_value("posCtlPid.xKp") == "2.0" and cf.param.get_value("velCtlPid.vzKi") == "15.0"
         assert cf.param.get_value("posCtlPid.thrustBase") == "36000"
         assert cf.param.toc.get_element_by_complete_name("posCtlPid.thrustBase").ctype == "uint16_t"
-        assert {"kalman.varPX", "kalman.stateX", "stabilizer.thrust", "motor.m1", "motor.m4", "stateEstimate.roll"} <= {
-            f"{g}.{n}" for g, names in cf.log.toc.toc.items() for n in names}
+        assert cf.param.get_value("hlCommander.vtoff") == "0.5" and cf.param.get_value("motion.disable") == "0"
+        logged = {f"{g}.{n}" for g, names in cf.log.toc.toc.items() for n in names}
+        assert {"kalman.varPX", "kalman.stateX", "stabilizer.thrust", "motor.m1", "motor.m4", "stateEstimate.roll",
+                "controller.cmd_thrust", "controller.actuatorThrust", "motion.squal", "motion.deltaX"} <= logged
+        assert cf.log.toc.get_element_by_complete_name("motion.deltaX").ctype == "int16_t"
         t0 = time.monotonic()
         reset_estimator(scf)  # resets, then waits until ten samples of varPX/PY/PZ agree within 0.001
         assert time.monotonic() - t0 < 30

@@ -158,7 +158,9 @@ def test_go_to_flies_the_planned_path_and_a_relative_one_adds_to_the_goal(drive)
 
 
 def test_a_command_for_another_group_is_ignored_and_a_high_level_stop_in_the_air_is_a_fall(drive):
-    drive.send(hl(0, "<B", 0b10))  # this drone is in group 2
+    drive.send(hl(0, "<B", 0b01))
+    assert drive.peer.param("hlCommander.groupmask") == 0b01  # set_group_mask and the parameter are one setting
+    drive.peer._write_param(drive.peer._param_by_name["hlCommander.groupmask"], 0b10)  # this drone is in group 2
     drive.send(hl(7, "<BffBf", 0b01, 0.5, 0.0, 0, 1.0))  # to group 1: not for it
     drive.run(1.0)
     assert drive.peer.world.landed and drive.peer.take_offs == 0

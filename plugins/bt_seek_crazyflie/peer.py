@@ -254,8 +254,22 @@ class CrazyfliePeer:
             crtp.LogVar("stateEstimate", "roll", "float", lambda: 0.0),  # the simulated drone flies level
             crtp.LogVar("stateEstimate", "pitch", "float", lambda: 0.0),
             # the motors' PWM (motors.c): the hover thrust on each while flying
-            *(crtp.LogVar("motor", f"m{i}", "uint16_t", lambda: 0.0 if self.world.landed or self.crashed
-                          else HOVER_THRUST) for i in range(1, 5)),
+            *(crtp.LogVar("motor", f"m{i}", "uint16_t", self._thrust) for i in range(1, 5)),
+            # the PID controller's commands (controller_pid.c): level flight at the hover thrust
+            crtp.LogVar("controller", "cmd_thrust", "float", self._thrust),
+            *(crtp.LogVar("controller", n, "float", lambda: 0.0)
+              for n in ("cmd_roll", "cmd_pitch", "cmd_yaw", "r_roll", "r_pitch", "r_yaw", "roll", "pitch")),
+            crtp.LogVar("controller", "accelz", "float", lambda: 1.0),
+            crtp.LogVar("controller", "actuatorThrust", "float", self._thrust),
+            crtp.LogVar("controller", "yaw", "float", est(3)),
+            # the Flow deck's sensor (flowdeck_v1v2.c): motion seen while airborne; the raw flow is not simulated
+            crtp.LogVar("motion", "motion", "uint8_t", lambda: 0 if self.world.landed else 0xB0),
+            crtp.LogVar("motion", "deltaX", "int16_t", lambda: 0.0),
+            crtp.LogVar("motion", "deltaY", "int16_t", lambda: 0.0),
+            crtp.LogVar("motion", "shutter", "uint16_t", lambda: 1000.0),
+            crtp.LogVar("motion", "squal", "uint8_t", lambda: 0 if self.world.landed else 100),
+            crtp.LogVar("motion", "outlierCount", "uint8_t", lambda: 0.0),
+            crtp.LogVar("motion", "std", "float", lambda: 2.0),
             # the Kalman estimator's group (estimator_kalman.c): the state is the estimate above; the
             # variances fall after a reset as the Flow deck's do, so cflib's reset_estimator() returns
             crtp.LogVar("kalman", "stateX", "float", est(0)),
@@ -291,7 +305,18 @@ class CrazyfliePeer:
                   for axis, row in gains.items() for k, value in zip(("kp", "ki", "kd", "kff"), row)]
         for group, entries in POSITION_CONTROLLER.items():
             p += [crtp.ParamVar(group, name, ctype, value) for name, (ctype, value) in entries.items()]
+        # the high-level commander's (crtp_commander_high_level.c): default take-off and landing speeds, and the
+        # group mask that set_group_mask sets too; the Flow deck's switch for the estimator
+        p += [crtp.ParamVar("hlCommander", "vtoff", "float", 0.5), crtp.ParamVar("hlCommander", "vland", "float", 0.5),
+              crtp.ParamVar("hlCommander", "groupmask", "uint8_t", 0, on_write=self._on_group_mask),
+              crtp.ParamVar("motion", "disable", "uint8_t", 0)]
         return p
+
+    def _thrust(self) -> float:
+        return 0.0 if self.world.landed or self.crashed else HOVER_THRUST
+
+    def _on_group_mask(self, value: float) -> None:
+        self._group_mask = int(value) & 0xFF
 
     def param(self, name: str) -> float:
         """The current value of the parameter ``group.name`` (as a client last set it)."""
@@ -910,6 +935,7 @@ class CrazyfliePeer:
         self.hl_commands[c.kind] = self.hl_commands.get(c.kind, 0) + 1
         if c.kind == "set_group_mask":
             self._group_mask = c.group_mask
+            self._param_by_name["hlCommander.groupmask"].value = c.group_mask
             return
         if not highlevel.in_group(c.group_mask, self._group_mask):
             return  # addressed to other drones
