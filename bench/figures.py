@@ -259,12 +259,30 @@ def render_clutter_cover(d: dict) -> str:
             f"`{d['commit']}`).\n")
 
 
+# ---------------------------------------------------------------- bench_groot2.py
+
+
+def render_groot2_cost(d: dict) -> str:
+    """What a Groot2 server nobody connects to costs a run, in one sentence."""
+    r = d["results"]
+    served, plain = _med(r["served"]), _med(r["plain"])
+    noise = max(r["plain"]) - min(r["plain"])
+    verdict = ("within the spread of the runs without it" if abs(served - plain) <= noise else
+               "more than the spread of the runs without it")
+    return (f"With the whole process measured (`{d['command']}`: `bt-seek run trees/heat.yaml --no-record -q`, "
+            f"{r['repeats']} interleaved pairs pinned to one core, commit `{d['commit']}`, machine reference "
+            f"{d['machine']['reference_s']:.2f} s), the median CPU time was {served:.2f} s with `--groot2` and "
+            f"{plain:.2f} s without, a difference of {served - plain:+.2f} s: {verdict} "
+            f"({min(r['plain']):.2f}-{max(r['plain']):.2f} s).\n")
+
+
 RENDER: dict[str, Callable[[dict], str]] = {
     "bench_run": render_bench_run,
     "bench_sweep": render_bench_sweep,
     "bench_crazyflie": render_bench_crazyflie,
     "replay": render_replay,
     "clutter_cover": render_clutter_cover,
+    "groot2_cost": render_groot2_cost,
 }
 FILE_OF = {"replay": "replay-paper"}  # a figure made from several files names its first
 

@@ -234,6 +234,31 @@ def model_range_noise(d: float, n: int = 4000, seed: int = 0, scale: float = 1.0
     return robust_sd(np.diff(v)) / math.sqrt(2)
 
 
+def ble_plain_fit(records: list[BleRecord], board: str) -> tuple[float, float]:
+    """(P0 at 1 m in dBm, n) of a plain least-squares fit of every received packet's RSSI on log10 distance."""
+    mine = [r for r in records if r.board == board]
+    x = np.concatenate([np.full(len(r.rssi), math.log10(r.distance)) for r in mine])
+    y = np.concatenate([r.rssi for r in mine])
+    slope, p0 = np.polyfit(x, y, 1)
+    return float(p0), float(-slope / 10)
+
+
+def ble_within_sd(records: list[BleRecord], board: str) -> float:
+    """The rms over a board's files of the packets' RSSI standard deviation within each file (dB)."""
+    return float(np.sqrt(np.mean([r.rssi.var(ddof=1) for r in records if r.board == board and len(r.rssi) > 1])))
+
+
+def ble_text(records: list[BleRecord], coverages: dict[str, BleCoverage]) -> str:
+    """How docs/sensors.md states the plain regression and the two spreads (dev_board / small_board)."""
+    (pd, nd), (ps, ns) = (ble_plain_fit(records, b) for b in ("dev_board", "small_board"))
+    within = sorted(ble_within_sd(records, b) for b in ("dev_board", "small_board"))
+    between = sorted(c.rssi_rmse for c in coverages.values())
+    minus = "−"
+    return (f"which gives P0 {minus}{-pd:.1f} / {minus}{-ps:.1f} dBm and n {nd:.2f} / {ns:.2f}|"
+            f"The within-file spread (the rms of each file's packet sd) is {within[0]:.1f}–{within[1]:.1f} dB. The "
+            f"file means scatter {between[0]:.1f}–{between[1]:.1f} dB around the fit (the rms RSSI error below)")
+
+
 def ble_row(c: BleCoverage) -> str:
     """The row docs/sensors.md shows for one board's coverage."""
     return (f"| `{c.board}` | {c.rate_inside:.0%} of {c.files} | {c.rssi_inside:.0%} | {c.rate_log_rmse:.2f} | "

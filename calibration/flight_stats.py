@@ -215,6 +215,51 @@ def fit_heat_flights(root: Path, length: float, max_amplitude: float = 13.0) -> 
             "closest": closest, "rmse": rmse}
 
 
+def step_tails(series: list[Series], floor: float = LIGHT_FLOOR) -> tuple[float, float, float]:
+    """The steps of log(lux) from one 5 Hz reading to the next where the first is at least ``floor``, pooled
+    over ``series``: their robust spread and standard deviation (each / √2, the per-reading noise) and the
+    share of steps beyond three robust spreads of the median step (a Gaussian gives 0.3 %)."""
+    steps = []
+    for s in series:
+        v = s.v.astype(float)
+        x = np.log(np.maximum(v, 0.8))
+        steps.append(np.diff(x)[v[:-1] >= floor])
+    d = np.concatenate(steps)
+    robust = 1.4826 * float(np.median(np.abs(d - np.median(d))))
+    tail = float(np.mean(np.abs(d - np.median(d)) > 3 * robust))
+    return robust / math.sqrt(2), float(np.std(d)) / math.sqrt(2), tail
+
+
+def light_tails(root: Path, seeds: range = range(12)) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """:func:`step_tails` of the logged light flights and of ``trees/light.yaml``'s simulated ones (as in
+    :func:`compare`)."""
+    logs = logged(root, "light")
+    durations = [float(s.t[-1]) for s in logs]
+    flown = simulated(ROOT / "trees" / "light.yaml", seeds, durations,
+                      overrides=("stop_rise=1e9", f"fwd_velocity={LOGGED_SPEED['light']}"))
+    return step_tails(logs), step_tails([resample(s, 1.0 / LOG_RATE) for s in flown])
+
+
+def tails_text(logged_: tuple[float, float, float], model: tuple[float, float, float]) -> str:
+    """How docs/sensors.md states :func:`light_tails`."""
+    (r, sd, tail), (mr, msd, mtail) = logged_, model
+    return (f"a robust spread of {100 * r:.1f} % but a standard deviation of {100 * sd:.1f} %, with "
+            f"{100 * tail:.1f} % of the steps beyond three robust spreads (a Gaussian gives 0.3 %): heavy tails. "
+            f"The model's simulated flights give {100 * mr:.1f} %, {100 * msd:.1f} % and {100 * mtail:.1f} %.")
+
+
+def resid_ratio_text(root: Path) -> str:
+    """How docs/sensors.md states the residual around a 3 s moving average against the step spread, per logged
+    light flight, beside what independent noise gives (sqrt(1 - 1/15) for a 15-reading window)."""
+    ratios = []
+    for s in logged(root, "light"):
+        st = signal_stats(s, LOG_RATE, True, LIGHT_FLOOR)
+        ratios.append(st["resid"] / st["white"])
+    n3 = max(3, round(3 * LOG_RATE) | 1)
+    return (f"The residual around a 3 s moving average is {min(ratios):.2f}–{max(ratios):.2f} times the step spread "
+            f"on the flights, where independent noise gives {math.sqrt(1 - 1 / n3):.2f}")
+
+
 def fit_row(r: dict, max_amplitude: float = 13.0) -> str:
     """The row docs/sensors.md shows for one pooled fit (:func:`fit_heat_flights`)."""
     bound = " (bound)" if r["amplitude"] > max_amplitude - 1e-3 else ""
@@ -275,6 +320,7 @@ def main() -> None:
         print(f"{kind} ({args.seeds} runs of trees/{kind}.yaml at {LOGGED_SPEED[kind]} m/s); outside the logged "
               f"range: {', '.join(k for k, v in verdict.items() if not v[3]) or 'none'}\n")
         print(markdown(kind, verdict))
+    print("light noise: " + tails_text(*light_tails(root, range(args.seeds))))
 
 
 if __name__ == "__main__":

@@ -236,3 +236,15 @@ def test_the_ble_parameters_docs_sensors_shows_are_the_shipped_ones(board):
     row = (f"| `{board}` | {num(p['p0'], 1)} | {num(p['n'], 2)} | {num(p['packet_sd'], 2)} | {num(p['shadow_sd'], 2)} | "
            f"{num(p['adv_rate'], 1)} | {num(p['r50'], 1)} | {num(p['w'], 2)} |")
     assert quoted(row), row
+
+
+def test_the_ble_regression_and_spreads_docs_sensors_states_are_measured(ble):
+    coverages = {board: fit.ble_coverage(board, ble, sims=100) for board in sorted(PRESETS)}
+    for part in fit.ble_text(ble, coverages).split("|"):
+        assert quoted(part), f"docs/sensors.md should say: {part}"
+
+
+def test_the_light_noise_docs_sensors_states_is_measured():
+    text = flight_stats.tails_text(*flight_stats.light_tails(ROOT))
+    assert quoted(text), f"docs/sensors.md should say: {text}"
+    assert quoted(flight_stats.resid_ratio_text(ROOT)), flight_stats.resid_ratio_text(ROOT)
