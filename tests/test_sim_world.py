@@ -326,6 +326,35 @@ def test_analytic_beams_agree_with_pymunk_on_random_segments(seed):
     assert hits > 1000 and misses > 100  # both kinds were tried
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_the_batch_cast_is_the_reference_cast_to_the_last_bit(seed):
+    """raycast.first_hits (many segments at once, numpy; the batch engine's form) gives each segment exactly
+    the t of Scene.first_hit, NaN for a miss: random segments from anywhere (inside shapes and walls, outside
+    the arena), axis-parallel ones, and zero-length ones."""
+    import numpy as np
+
+    from bt_seek_sim.raycast import first_hits
+
+    scenario = {"arena": [4.0, 3.0], "source": [3.5, 1.5], "start": [0.5, 0.5],
+                "obstacles": [{"disc": [2.0, 1.5, 0.3]}, {"box": [1.0, 2.2, 0.5, 0.3]}, {"disc": [3.0, 0.6, 0.15]}],
+                "random_obstacles": {"count": 6, "size": [0.05, 0.3], "clearance": 0.3, "gap": 0.1}}
+    scene = make_world(scenario, seed=seed).scene
+    rng = np.random.default_rng(seed)
+    n = 5000
+    ax, ay = rng.uniform(-0.5, 4.5, n), rng.uniform(-0.5, 3.5, n)
+    angle, length = rng.uniform(-math.pi, math.pi, n), rng.choice([0.0, 0.2, 1.0, 4.0, 10.0], n)
+    bx, by = ax + length * np.cos(angle), ay + length * np.sin(angle)
+    flat = rng.random(n) < 0.1  # axis-parallel: the slab test's zero-direction branches
+    bx[flat], by[flat] = ax[flat] + length[flat], ay[flat]
+    up = rng.random(n) < 0.1
+    bx[up], by[up] = ax[up], ay[up] - length[up]
+    got = first_hits(scene, ax, ay, bx, by)
+    want = np.array([np.nan if (t := scene.first_hit(*v)) is None else t for v in zip(ax, ay, bx, by)])
+    assert np.array_equal(np.isnan(got), np.isnan(want))
+    assert np.array_equal(got[~np.isnan(got)], want[~np.isnan(want)])  # bit for bit, not to a tolerance
+    assert 1000 < np.count_nonzero(~np.isnan(got)) < n - 100 and np.count_nonzero(got == 0.0) > 50
+
+
 def test_a_segment_that_starts_inside_a_shape_hits_it_at_once():
     world = make_world({**ARENA, "obstacles": [{"disc": [2.0, 1.5, 0.3]}, {"box": [3.0, 0.5, 0.4, 0.4]}]})
     for a in [(2.0, 1.5), (2.1, 1.6), (3.0, 0.5), (4.5, 1.0), (-0.2, 1.0)]:  # disc, box, walls

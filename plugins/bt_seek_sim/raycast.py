@@ -106,3 +106,60 @@ def _box(ax: float, ay: float, dx: float, dy: float, x0: float, y0: float, x1: f
     if lo > hi or hi < 0.0:  # missed, or the box lies behind the start
         return 2.0
     return max(lo, 0.0)  # lo < 0: the start is inside, a hit at once
+
+
+def first_hits(scene: Scene, ax, ay, bx, by):  # noqa: ANN001, ANN201 - numpy arrays in, a numpy array out
+    """:meth:`Scene.first_hit` for many segments at once (numpy arrays of one shape, broadcast): the fraction
+    t of each segment at which it first enters a shape, NaN where it enters none.
+
+    The batch form of the reference cast, for stepping many drones at once (issue #15): the same
+    arithmetic in the same order, so each t is the reference's to the last bit
+    (``tests/test_sim_world.py`` holds them to each other)."""
+    import numpy as np
+
+    ax, ay, bx, by = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (ax, ay, bx, by)))
+    dx, dy = bx - ax, by - ay
+    w, h = scene.width, scene.height
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inside = (ax >= 0.0) & (ax <= w) & (ay >= 0.0) & (ay <= h)
+        tx = np.where(dx > 0.0, (w - ax) / dx, np.where(dx < 0.0, -ax / dx, 2.0))
+        ty = np.where(dy > 0.0, (h - ay) / dy, np.where(dy < 0.0, -ay / dy, 2.0))
+        walls_from_inside = np.where(ty < tx, ty, tx)
+        from_outside = np.full(ax.shape, 2.0)
+        for box in wall_boxes(w, h):
+            from_outside = np.minimum(from_outside, _boxes(ax, ay, dx, dy, *box))
+        best = np.where(inside, walls_from_inside, from_outside)
+        at_once = np.zeros(ax.shape, dtype=bool)
+        a = dx * dx + dy * dy
+        for cx, cy, r in scene.discs:
+            fx, fy = ax - cx, ay - cy
+            c = fx * fx + fy * fy - r * r
+            at_once |= c < 0.0
+            b = fx * dx + fy * dy
+            det = b * b - a * c
+            t = (-b - np.sqrt(np.where(det < 0.0, 0.0, det))) / a
+            best = np.where((c >= 0.0) & (b < 0.0) & (det >= 0.0) & (t < best), t, best)
+        for x0, y0, x1, y1 in scene.boxes:
+            best = np.minimum(best, _boxes(ax, ay, dx, dy, x0, y0, x1, y1))
+    best = np.where(at_once, 0.0, best)
+    return np.where(best <= 1.0, best, np.nan)
+
+
+def _boxes(ax, ay, dx, dy, x0: float, y0: float, x1: float, y1: float):  # noqa: ANN001, ANN202 - numpy arrays
+    """:func:`_box` for arrays of rays: where each enters the box (0 from inside), 2.0 for a miss."""
+    import numpy as np
+
+    t0x, t1x = (x0 - ax) / dx, (x1 - ax) / dx
+    lo_x, hi_x = np.minimum(t0x, t1x), np.maximum(t0x, t1x)
+    flat_x = dx == 0.0
+    lo = np.where(flat_x, -np.inf, lo_x)
+    hi = np.where(flat_x, np.inf, hi_x)
+    miss = flat_x & ~((x0 <= ax) & (ax <= x1))
+    t0y, t1y = (y0 - ay) / dy, (y1 - ay) / dy
+    lo_y, hi_y = np.minimum(t0y, t1y), np.maximum(t0y, t1y)
+    flat_y = dy == 0.0
+    lo = np.where(flat_y, lo, np.maximum(lo, lo_y))
+    hi = np.where(flat_y, hi, np.minimum(hi, hi_y))
+    miss |= flat_y & ~((y0 <= ay) & (ay <= y1))
+    miss |= (lo > hi) | (hi < 0.0)
+    return np.where(miss, 2.0, np.maximum(lo, 0.0))
