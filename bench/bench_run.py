@@ -31,7 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
 
-from figures import commit_of, machine_reference, save  # noqa: E402
+from figures import commit_of, machine_reference, rel, save  # noqa: E402
 
 MODES = {"plain (csv + rrd + png)": [], "--no-rrd": ["--no-rrd"], "--no-record": ["--no-record"]}
 
@@ -171,17 +171,13 @@ def main() -> None:
 
     if a.write:
         first = results[("this", "--no-record")][0]
-        out = {"tree": _rel(tree), "seed": a.seed, "repeats": a.repeats, "sim_s": first["sim_s"],
+        out = {"tree": rel(tree), "seed": a.seed, "repeats": a.repeats, "sim_s": first["sim_s"],
                "ticks": first["ticks"], "parts": timed_parts, "sides": {}}
         for (side, label), rows in results.items():
             out["sides"].setdefault(side, {})[label] = rows
         if a.base is not None:
             out["base_commit"] = commit_of(a.base)
         save("bench_run", out, reference, commit=commit)
-
-
-def _rel(p: Path) -> str:
-    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(p)
 
 
 if __name__ == "__main__":

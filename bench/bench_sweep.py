@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from bench_run import checkout_env  # bench/ is on the path when this script runs
-from figures import commit_of, save
+from figures import commit_of, rel, save
 from bt_seek.sweep import parse_grid, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -65,7 +65,7 @@ def whole_process(tree: Path, episodes: int, base: Path | None, repeats: int, wr
     outcomes = {json.dumps(v) for v in found.values()}
     print("identical episodes on every side and worker count:", len(outcomes) == 1)
     if write:
-        out = {"tree": str(tree.resolve().relative_to(ROOT)), "episodes": episodes, "repeats": repeats,
+        out = {"tree": rel(tree.resolve()), "episodes": episodes, "repeats": repeats,
                "identical": len(outcomes) == 1,
                "times": [{"side": side, "workers": w, "seconds": ts} for (side, w), ts in times.items()]}
         if base is not None:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import os
 import platform
 import re
 import statistics
@@ -62,11 +63,11 @@ def save(name: str, results: dict, reference_s: float | None = None, commit: str
     """Write ``docs/figures/NAME.json``: ``results`` and how they were measured (``commit``: the checkout's when
     the measuring began; by default, now). Returns the path."""
     data = {
-        "command": " ".join(["python", *[_rel(a) for a in sys.argv]]),
+        "command": " ".join(["python", *[rel(a) for a in sys.argv]]),
         "commit": commit or commit_of(),
         "date": datetime.date.today().isoformat(),
         "machine": {"reference_s": round(reference_s if reference_s is not None else machine_reference(), 3),
-                    "cores": _cores(), "python": platform.python_version()},
+                    "cores": os.cpu_count() or 1, "python": platform.python_version()},
         "results": results,
     }
     FIGURES.mkdir(parents=True, exist_ok=True)
@@ -78,17 +79,12 @@ def save(name: str, results: dict, reference_s: float | None = None, commit: str
     return path
 
 
-def _cores() -> int:
-    import os
-
-    return os.cpu_count() or 1
-
-
-def _rel(arg: str) -> str:
+def rel(arg: str | Path) -> str:
+    """A path inside the checkout as a relative one (how commands and files are named in the docs)."""
     p = Path(arg)
     if p.is_absolute() and p.is_relative_to(ROOT):
         return str(p.relative_to(ROOT))
-    return arg
+    return str(arg)
 
 
 def _provenance(d: dict, what: str) -> str:
@@ -293,7 +289,7 @@ def load(name: str) -> dict:
     try:
         return json.loads(path.read_text())
     except (OSError, ValueError) as e:
-        raise SystemExit(f"{_rel(str(path))}: cannot read the figure file ({e.__class__.__name__}: {e}); run the "
+        raise SystemExit(f"{rel(path)}: cannot read the figure file ({e.__class__.__name__}: {e}); run the "
                          f"benchmark that writes it with --write") from None
 
 

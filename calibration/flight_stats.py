@@ -38,6 +38,7 @@ from bt_seek import Observer, TickView
 from bt_seek.runner import Runner
 from bt_seek.treefile import load_tree_file
 
+from .fit import robust_sd
 from .seeddata import Flight, flights
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -151,13 +152,19 @@ def compare(root: Path, kind: str, seeds: range = range(12), overrides: tuple[st
             ) -> dict[str, tuple[float, float, float, bool]]:
     """Logged against simulated (the shipped tree of ``kind`` on its own scenario), statistic by statistic."""
     keys, log, floor = (HEAT_STATS, False, None) if kind == "heat" else (LIGHT_STATS, True, LIGHT_FLOOR)
+    logs, runs = logged_and_simulated(root, kind, seeds, overrides)
+    return inside(table(runs, LOG_RATE, keys, log, floor), table(logs, LOG_RATE, keys, log, floor))
+
+
+def logged_and_simulated(root: Path, kind: str, seeds: range = range(12), overrides: tuple[str, ...] = ()
+                         ) -> tuple[list[Series], list[Series]]:
+    """The logged flights of ``kind`` and the shipped tree's simulated ones on ``seeds``, flown at the logged
+    speed, each as long as a logged one, not declaring, at the logs' 5 Hz."""
     logs = logged(root, kind)
-    real = table(logs, LOG_RATE, keys, log, floor)
     durations = [float(s.t[-1]) for s in logs]  # each simulated flight lasts as long as a logged one
     flown = simulated(ROOT / "trees" / f"{kind}.yaml", seeds, durations,
                       overrides=("stop_rise=1e9", f"fwd_velocity={LOGGED_SPEED[kind]}", *overrides))
-    runs = [resample(s, 1.0 / LOG_RATE) for s in flown]
-    return inside(table(runs, LOG_RATE, keys, log, floor), real)
+    return logs, [resample(s, 1.0 / LOG_RATE) for s in flown]
 
 
 # -- the heat model along the logged paths ---------------------------------------------------------
@@ -225,7 +232,7 @@ def step_tails(series: list[Series], floor: float = LIGHT_FLOOR) -> tuple[float,
         x = np.log(np.maximum(v, 0.8))
         steps.append(np.diff(x)[v[:-1] >= floor])
     d = np.concatenate(steps)
-    robust = 1.4826 * float(np.median(np.abs(d - np.median(d))))
+    robust = robust_sd(d)
     tail = float(np.mean(np.abs(d - np.median(d)) > 3 * robust))
     return robust / math.sqrt(2), float(np.std(d)) / math.sqrt(2), tail
 
@@ -233,11 +240,8 @@ def step_tails(series: list[Series], floor: float = LIGHT_FLOOR) -> tuple[float,
 def light_tails(root: Path, seeds: range = range(12)) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """:func:`step_tails` of the logged light flights and of ``trees/light.yaml``'s simulated ones (as in
     :func:`compare`)."""
-    logs = logged(root, "light")
-    durations = [float(s.t[-1]) for s in logs]
-    flown = simulated(ROOT / "trees" / "light.yaml", seeds, durations,
-                      overrides=("stop_rise=1e9", f"fwd_velocity={LOGGED_SPEED['light']}"))
-    return step_tails(logs), step_tails([resample(s, 1.0 / LOG_RATE) for s in flown])
+    logs, runs = logged_and_simulated(root, "light", seeds)
+    return step_tails(logs), step_tails(runs)
 
 
 def tails_text(logged_: tuple[float, float, float], model: tuple[float, float, float]) -> str:

@@ -113,7 +113,7 @@ class Plan:
         the end)."""
         s, ds, dds = smooth((t - self.t0) / self.duration)
         d = [g - a for a, g in zip(self.start, self.goal)]
-        d[3] = _wrap(d[3])
+        d[3] = wrap(d[3])
         pos = tuple(a + s * k for a, k in zip(self.start, d))
         vel = tuple(ds * k / self.duration for k in d)
         acc = tuple(dds * k / self.duration ** 2 for k in d)
@@ -124,8 +124,21 @@ class Plan:
         return t >= self.t0 + self.duration
 
 
-def _wrap(a: float) -> float:
+def wrap(a: float) -> float:
+    """An angle (rad) brought into (-pi, pi]."""
     return math.atan2(math.sin(a), math.cos(a))
+
+
+def to_body(wx: float, wy: float, yaw: float) -> tuple[float, float]:
+    """A velocity in the estimator's frame turned into the body frame of a drone heading ``yaw`` (rad)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return c * wx + s * wy, -s * wx + c * wy
+
+
+def clamp_speed(wx: float, wy: float, limit: float) -> tuple[float, float]:
+    """The velocity scaled down to ``limit`` m/s if it is faster."""
+    speed = math.hypot(wx, wy)
+    return (wx * limit / speed, wy * limit / speed) if speed > limit else (wx, wy)
 
 
 def follow(plan: Plan, t: float, estimate: tuple[float, float, float, float],
@@ -136,12 +149,7 @@ def follow(plan: Plan, t: float, estimate: tuple[float, float, float, float],
     (px, py, _, pyaw), (vx, vy, _, vyaw), (ax, ay, _, _) = plan.at(t)
     ex, ey, _, eyaw_deg = estimate
     eyaw = math.radians(eyaw_deg)
-    wx = vx + LAG * ax + FEEDBACK * (px - ex)
-    wy = vy + LAG * ay + FEEDBACK * (py - ey)
-    speed = math.hypot(wx, wy)
-    if speed > max_velocity:
-        wx, wy = wx * max_velocity / speed, wy * max_velocity / speed
-    bx = math.cos(eyaw) * wx + math.sin(eyaw) * wy
-    by = -math.sin(eyaw) * wx + math.cos(eyaw) * wy
-    yaw_rate = math.degrees(vyaw + FEEDBACK * _wrap(pyaw - eyaw))
+    wx, wy = clamp_speed(vx + LAG * ax + FEEDBACK * (px - ex), vy + LAG * ay + FEEDBACK * (py - ey), max_velocity)
+    bx, by = to_body(wx, wy, eyaw)
+    yaw_rate = math.degrees(vyaw + FEEDBACK * wrap(pyaw - eyaw))
     return bx, by, min(max(yaw_rate, -max_yaw_rate_deg), max_yaw_rate_deg)

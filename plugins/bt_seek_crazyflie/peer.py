@@ -65,9 +65,9 @@ PID_DEFAULTS = {
 #: the position controller's groups (position_controller_pid.c) at the Crazyflie 2's defaults
 #: (platform_defaults_cf2.h): (type, value); posCtlPid's x/y gains and velocity limits steer position setpoints
 POSITION_CONTROLLER = {
-    "velCtlPid": {**{f"{a}K{k}": ("float", v) for a, gains in (("vx", (25.0, 1.0, 0.0, 0.0)), ("vy", (25.0, 1.0, 0.0, 0.0)),
-                                                              ("vz", (25.0, 15.0, 0.0, 0.0)))
-                    for k, v in zip(("p", "i", "d", "FF"), gains)}},
+    "velCtlPid": {f"{a}K{k}": ("float", v) for a, gains in (("vx", (25.0, 1.0, 0.0, 0.0)), ("vy", (25.0, 1.0, 0.0, 0.0)),
+                                                           ("vz", (25.0, 15.0, 0.0, 0.0)))
+                  for k, v in zip(("p", "i", "d", "FF"), gains)},
     "posCtlPid": {**{f"{a}K{k}": ("float", v) for a, gains in (("x", (2.0, 0.0, 0.0, 0.0)), ("y", (2.0, 0.0, 0.0, 0.0)),
                                                               ("z", (2.0, 0.5, 0.0, 0.0)))
                     for k, v in zip(("p", "i", "d", "ff"), gains)},
@@ -185,7 +185,6 @@ class CrazyfliePeer:
         # the high-level commander: the plan it flies (None: idle) and the drone's group mask
         self._plan: highlevel.Plan | None = None
         self._position_target = (0.0, 0.0, 0.0, 0.0)  # the last position setpoint (x, y, z, yaw in degrees)
-        self._group_mask = 0
         self.hl_commands: dict[str, int] = {}
         self.setpoints: deque[Setpoint] = deque(maxlen=KEEP_SETPOINTS)
         self.setpoints_total = 0
@@ -308,15 +307,12 @@ class CrazyfliePeer:
         # the high-level commander's (crtp_commander_high_level.c): default take-off and landing speeds, and the
         # group mask that set_group_mask sets too; the Flow deck's switch for the estimator
         p += [crtp.ParamVar("hlCommander", "vtoff", "float", 0.5), crtp.ParamVar("hlCommander", "vland", "float", 0.5),
-              crtp.ParamVar("hlCommander", "groupmask", "uint8_t", 0, on_write=self._on_group_mask),
+              crtp.ParamVar("hlCommander", "groupmask", "uint8_t", 0),
               crtp.ParamVar("motion", "disable", "uint8_t", 0)]
         return p
 
     def _thrust(self) -> float:
         return 0.0 if self.world.landed or self.crashed else HOVER_THRUST
-
-    def _on_group_mask(self, value: float) -> None:
-        self._group_mask = int(value) & 0xFF
 
     def param(self, name: str) -> float:
         """The current value of the parameter ``group.name`` (as a client last set it)."""
@@ -377,8 +373,7 @@ class CrazyfliePeer:
     def _low_level_active(self, now: float) -> bool:
         """Whether low-level setpoints have the commander (the firmware gives them priority over the high-level
         commander until they stop for 2 s or the client sends notify_setpoint_stop)."""
-        return (self._last_sp is not None and not self._stopped_motors and self._last_sp.kind != "notify_stop"
-                and now - self._last_sp.t < SETPOINT_CUT_S)
+        return self._last_sp is not None and not self._stopped_motors and now - self._last_sp.t < SETPOINT_CUT_S
 
     # -- the loop ----------------------------------------------------------
     def serve(self, duration: float | None = None, once: bool = False, idle_exit: float = 2.0) -> None:
@@ -821,19 +816,17 @@ class CrazyfliePeer:
         elif kind == crtp.SP_HOVER:
             vx, vy, yawrate, z = _finite(*struct.unpack("<ffff", payload[1:17]))
             self._setpoint(Setpoint(now, "hover", _clamp(vx, MAX_VELOCITY), _clamp(vy, MAX_VELOCITY),
-                                    _clamp(yawrate, MAX_YAW_RATE), min(max(z, 0.0), MAX_HEIGHT)))
+                                    _clamp(yawrate, MAX_YAW_RATE), _height(z)))
         elif kind == crtp.SP_VELOCITY_WORLD:
             vx, vy, vz, yawrate = _finite(*struct.unpack("<ffff", payload[1:17]))
             vx, vy, vz, yawrate = (_clamp(vx, MAX_VELOCITY), _clamp(vy, MAX_VELOCITY), _clamp(vz, MAX_VELOCITY),
                                    _clamp(yawrate, MAX_YAW_RATE))
-            yaw = math.radians(self._estimate()[3])  # world frame -> body frame
-            bx = math.cos(yaw) * vx + math.sin(yaw) * vy
-            by = -math.sin(yaw) * vx + math.cos(yaw) * vy
-            z = min(max(self.world.pose().z + vz * 0.1, 0.0), MAX_HEIGHT)
+            bx, by = highlevel.to_body(vx, vy, math.radians(self._estimate()[3]))
+            z = _height(self.world.pose().z + vz * 0.1)
             self._setpoint(Setpoint(now, "velocity_world", bx, by, yawrate, z))
         elif kind == crtp.SP_POSITION:
             x, y, z, yaw = _finite(*struct.unpack("<ffff", payload[1:17]))
-            self._position_target = (x, y, min(max(z, 0.0), MAX_HEIGHT), yaw)
+            self._position_target = (x, y, _height(z), yaw)
             bx, by, yaw_rate = self._towards(self._position_target)
             self._setpoint(Setpoint(now, "position", bx, by, yaw_rate, self._position_target[2]))
         else:  # a setpoint type the simulation does not fly: counted, not kept
@@ -844,15 +837,11 @@ class CrazyfliePeer:
         estimator's frame), as the firmware's position controller steers: proportional (``posCtlPid.xKp``, ``yKp``),
         at most ``posCtlPid.xVelMax`` (1 m/s)."""
         ex, ey, _, eyaw = self._estimate()
-        wx, wy = self.param("posCtlPid.xKp") * (target[0] - ex), self.param("posCtlPid.yKp") * (target[1] - ey)
-        limit = min(self.param("posCtlPid.xVelMax"), self.param("posCtlPid.yVelMax"), MAX_VELOCITY)
-        speed = math.hypot(wx, wy)
-        if speed > limit:
-            wx, wy = wx * limit / speed, wy * limit / speed
-        yaw = math.radians(eyaw)
-        turn = math.degrees(math.atan2(math.sin(math.radians(target[3] - eyaw)), math.cos(math.radians(target[3] - eyaw))))
-        return (math.cos(yaw) * wx + math.sin(yaw) * wy, -math.sin(yaw) * wx + math.cos(yaw) * wy,
-                _clamp(YAW_GAIN * turn, MAX_YAW_RATE))
+        wx, wy = highlevel.clamp_speed(
+            self.param("posCtlPid.xKp") * (target[0] - ex), self.param("posCtlPid.yKp") * (target[1] - ey),
+            min(self.param("posCtlPid.xVelMax"), self.param("posCtlPid.yVelMax"), MAX_VELOCITY))
+        turn = math.degrees(highlevel.wrap(math.radians(target[3] - eyaw)))
+        return (*highlevel.to_body(wx, wy, math.radians(eyaw)), _clamp(YAW_GAIN * turn, MAX_YAW_RATE))
 
     def _fly_position(self, now: float) -> None:
         """Between position setpoints, keep steering toward the last one (the firmware's controller runs at 500 Hz)."""
@@ -876,7 +865,7 @@ class CrazyfliePeer:
         w = self.world
         if self.crashed:
             return
-        if self._plan is not None and sp.kind != "notify_stop":
+        if self._plan is not None:
             self._plan = None  # low-level setpoints take the commander from the high-level one
             self.event(sp.t, "high-level", "overridden by low-level setpoints")
         if not self.armed and sp.kind not in ("stop", "rpyt"):
@@ -933,11 +922,10 @@ class CrazyfliePeer:
         except highlevel.Refused as why:
             raise _Refused(str(why)) from None
         self.hl_commands[c.kind] = self.hl_commands.get(c.kind, 0) + 1
-        if c.kind == "set_group_mask":
-            self._group_mask = c.group_mask
+        if c.kind == "set_group_mask":  # the same setting as the parameter hlCommander.groupmask
             self._param_by_name["hlCommander.groupmask"].value = c.group_mask
             return
-        if not highlevel.in_group(c.group_mask, self._group_mask):
+        if not highlevel.in_group(c.group_mask, int(self.param("hlCommander.groupmask")) & 0xFF):
             return  # addressed to other drones
         if self.crashed:
             raise _Refused(f"high-level {c.kind} while crashed (recover first)")
@@ -965,29 +953,23 @@ class CrazyfliePeer:
         if self._plan is not None and not self.world.landed:
             raise _Refused("high-level takeoff while a plan is flying (the firmware takes off only when idle)")
         x, y, z, yaw = self._goal(now)
-        height = min(max(c.z, 0.0), MAX_HEIGHT)
+        height = _height(c.z)
         self._plan = highlevel.Plan("takeoff", now, c.duration, (x, y, z, yaw),
                                     (x, y, height, yaw if c.current_yaw else c.yaw))
         if self.world.landed:
             self._take_off(now, height, max(height - z, 0.01) / c.duration)
         else:
-            self.world.take_off(height, max(abs(height - z), 0.01) / c.duration)
-            self._z_target = height
+            self._climb(height, c.duration)
         self.event(now, "high-level", f"takeoff to {height:.2f} m in {c.duration:g} s")
 
     def _hl_land(self, c: highlevel.Command, now: float) -> None:
         if self._plan is None or self.world.landed:
             raise _Refused("high-level land while not flying a plan (the firmware lands only from a plan)")
         x, y, z, yaw = self._goal(now)
-        height = min(max(c.z, 0.0), MAX_HEIGHT)
+        height = _height(c.z)
         self._plan = highlevel.Plan("land", now, c.duration, (x, y, z, yaw),
                                     (x, y, height, yaw if c.current_yaw else c.yaw))
-        drop = max(abs(self.world.pose().z - height), 0.01) / c.duration
-        if height < 0.03:
-            self.world.land(drop)
-        else:
-            self.world.take_off(height, drop)
-        self._z_target = height
+        self._climb(height, c.duration, land=height < 0.03)
         self.event(now, "high-level", f"land to {height:.2f} m in {c.duration:g} s")
 
     def _hl_go_to(self, c: highlevel.Command, now: float) -> None:
@@ -997,13 +979,21 @@ class CrazyfliePeer:
         goal = (c.x, c.y, c.z, c.yaw)
         if c.relative:
             goal = tuple(a + b for a, b in zip(start, goal))  # type: ignore[assignment]
-        height = min(max(goal[2], 0.0), MAX_HEIGHT)
+        height = _height(goal[2])
         goal = (goal[0], goal[1], height, goal[3])
         self._plan = highlevel.Plan("go_to", now, c.duration, start, goal)
         if abs(height - self._z_target) > 0.002:
-            self.world.take_off(height, max(abs(height - self.world.pose().z), 0.01) / c.duration)
-            self._z_target = height
+            self._climb(height, c.duration)
         self.event(now, "high-level", f"go_to ({goal[0]:.2f}, {goal[1]:.2f}, {height:.2f}) m in {c.duration:g} s")
+
+    def _climb(self, height: float, duration: float, land: bool = False) -> None:
+        """Change height to ``height`` in ``duration`` s (``land``: down onto the ground)."""
+        rate = max(abs(height - self.world.pose().z), 0.01) / duration
+        if land:
+            self.world.land(rate)
+        else:
+            self.world.take_off(height, rate)
+        self._z_target = height
 
     def _fly_plan(self, now: float) -> None:
         """Steer the simulated drone along the high-level commander's plan; a landing plan ends on the ground."""
@@ -1100,6 +1090,11 @@ def _finite(*values: float) -> tuple[float, ...]:
 
 def _clamp(v: float, limit: float) -> float:
     return min(max(v, -limit), limit)
+
+
+def _height(z: float) -> float:
+    """A commanded height, within what the simulated drone flies (0 to MAX_HEIGHT)."""
+    return min(max(z, 0.0), MAX_HEIGHT)
 
 
 def peer_for_tree(tree: str | Path, *, seed: int | None = None, overrides: list[str] | None = None,
