@@ -166,6 +166,12 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         """The run's time (s) on the injected clock; never the wall clock."""
         return self.clock.now()
 
+    def batch(self) -> Any:
+        """This behaviour's batch form: a :class:`bt_seek.batch.BatchLeaf` subclass, built with the
+        compiled node and the number of episodes; ``None`` (the default) when it has none, and a
+        tree that uses it runs on the reference engine only."""
+        return None
+
     def nominal_speed(self) -> float | None:
         """The ground speed this node moves at when it travels (m/s), if it is the tree's travel
         motion; sweeps divide the shortest path by the first one found to get T*."""

@@ -536,6 +536,10 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
               help="local: a process pool here; ray: Ray tasks (pip install 'bt-seek[ray]').")
 @click.option("--address", default=None, help="With --backend ray: the cluster (auto, host:port, ray://host:port); "
               "default: start a local Ray on 127.0.0.1.")
+@click.option("--engine", type=click.Choice(["reference", "batch"]), default="reference", show_default=True,
+              help="reference: py_trees and the world, an episode at a time; batch: the compiled tree, a batch of "
+                   "episodes per worker, many times faster (docs/sweeps.md). A tree batch cannot run falls back, "
+                   "with a warning.")
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="Sweep seed.")
 @click.option("--first-seed", type=click.IntRange(0), default=None,
               help="Run episode k of every cell with seed N+k instead of seeds drawn from --seed "
@@ -545,8 +549,8 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
 @click.option("-q", "--quiet", is_flag=True, help="No progress line.")
 @debug_option
 def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str, ...], scenario: str | None,
-          workers: int | None, backend: str, address: str | None, seed: int, first_seed: int | None, out: Path,
-          quiet: bool) -> None:
+          workers: int | None, backend: str, address: str | None, engine: str, seed: int, first_seed: int | None,
+          out: Path, quiet: bool) -> None:
     """Run TREE for many seeded episodes over a grid of settings; then see `bt-seek report`."""
     from .sweep import check_cells, default_workers, parse_grid, run_sweep, write_report
 
@@ -557,6 +561,13 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
     cells = parse_grid(list(grid))
     scen = str(resolve_scenario(scenario, tree).resolve()) if scenario else None
     check_cells(str(tree), cells, list(overrides), scen, seed, first_seed)
+    if engine == "batch":
+        from .sweep.execution import batch_problem, warn
+
+        why = batch_problem(str(tree), cells, list(overrides), scen, seed, first_seed)
+        if why is not None:
+            warn(f"--engine batch cannot run {tree} ({why}); running it on the reference engine")
+            engine = "reference"
     tty = sys.stderr.isatty()
 
     def progress(done: int, total: int, elapsed: float) -> None:
@@ -574,7 +585,7 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
     check_writable(out, "--out", folder=True)
     try:
         rows = run_sweep(str(tree), out, cells, episodes, workers or default_workers(), seed, list(overrides),
-                         progress, scen, backend=backend, address=address, first_seed=first_seed)
+                         progress, scen, backend=backend, address=address, first_seed=first_seed, engine=engine)
     except KeyboardInterrupt:
         # Every finished episode is on disk and the workers are killed. Python's own exit would now join
         # the process pool's manager thread, which can hang after its workers were killed (CPython 3.11),

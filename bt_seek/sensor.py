@@ -88,6 +88,11 @@ class FieldModel(ABC):
     def expected(self, x: float, y: float, z: float, source: tuple[float, float, float]) -> float:
         """The noiseless steady field at a point (for maps, baselines and checks)."""
 
+    def batch(self, n: int) -> Any:
+        """This model for ``n`` episodes at once (a :class:`bt_seek.batch.BatchField`), or ``None``
+        when it has no batch form (sweeps of it then run on the reference engine)."""
+        return None
+
 
 @dataclass(frozen=True)
 class LogBinding:

@@ -132,6 +132,13 @@ class World(ABC):
     #: Set when a registry loads the plugin: the name it is registered under.
     plugin_name: ClassVar[str | None] = None
 
+    @classmethod
+    def batch(cls, *, options: dict[str, Any], scenario: Section, sensor: Any, seeds: list[int]) -> Any:
+        """This world for one episode per seed in ``seeds``, stepped together (a
+        :class:`bt_seek.batch.BatchWorld`), or ``None`` when it has no batch form, or none for this
+        sensor; sweeps then run on the reference engine. The arguments are the constructor's."""
+        return None
+
     def __init__(self, *, options: dict[str, Any], scenario: Section, sensor: Any, seed: int) -> None:
         from .params import resolve_options
 

@@ -78,18 +78,73 @@ def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: lis
     """One episode, with no record; what the report needs of its summary."""
     from ..runner import Runner
 
-    from ..metrics import shortest_path_length
-
     seed = episode_seed(sweep_seed, cell.index, episode, first_seed)
     tf = episode_tree(tree, cell, seed, extra, scenario)
     runner = Runner(tf, record_dir=None)
     summary = runner.run(catch_sigint=False).summary  # Ctrl-C stops the sweep, not one episode
-    shortest = shortest_path_length(runner.world.static_scene())
-    speed = next((v for n in runner.built.root.iterate()
-                  if (v := getattr(n, "nominal_speed", lambda: None)()) is not None), None)
-    t_star = shortest / speed if shortest is not None and speed else None
+    shortest, t_star = _t_star(runner.built, runner.world.static_scene())
     return {"cell": cell.index, "episode": episode, "seed": seed, **{k: summary[k] for k in EPISODE_KEYS},
             "shortest_path_m": shortest, "t_star_s": t_star}
+
+
+def _t_star(built: Any, scene: dict[str, Any]) -> tuple[float | None, float | None]:
+    """The shortest path to the source and the time T* it takes at the tree's travel speed."""
+    from ..metrics import shortest_path_length
+
+    shortest = shortest_path_length(scene)
+    speed = next((v for n in built.root.iterate()
+                  if (v := getattr(n, "nominal_speed", lambda: None)()) is not None), None)
+    return shortest, (shortest / speed if shortest is not None and speed else None)
+
+
+def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int, extra: list[str],
+                    scenario: str | None = None, first_seed: int | None = None) -> list[dict[str, Any]]:
+    """Episodes ``episodes`` of ``cell`` at once on the batch engine (:mod:`bt_seek.batch`): the same
+    rows as :func:`run_episode` gives each."""
+    from ..batch import run_batch
+    from ..registry import registry
+
+    seeds = [episode_seed(sweep_seed, cell.index, e, first_seed) for e in episodes]
+    tf = episode_tree(tree, cell, seeds[0], extra, scenario)
+    rows = run_batch(tf, seeds, with_scenes=True)
+    built = build_tree(tf, registry())
+    out = []
+    for e, seed, row in zip(episodes, seeds, rows):
+        shortest, t_star = _t_star(built, row.pop("scene"))
+        out.append({"cell": cell.index, "episode": e, "seed": seed, **{k: row[k] for k in EPISODE_KEYS},
+                    "shortest_path_m": shortest, "t_star_s": t_star})
+    return out
+
+
+def batch_problem(tree: str, cells: list[Cell], extra: list[str], scenario: str | None = None,
+                  sweep_seed: int = 0, first_seed: int | None = None) -> str | None:
+    """Why the batch engine cannot run this sweep (a node, the world or the sensor without a batch
+    form), or None when it can."""
+    from ..batch import NotCompilable, check_batch
+
+    for cell in cells:
+        seed = episode_seed(sweep_seed, cell.index, 0, first_seed)
+        try:
+            check_batch(episode_tree(tree, cell, seed, extra, scenario), seed)
+        except NotCompilable as exc:
+            return f"--grid cell {cell.label}: {exc}" if len(cells) > 1 else str(exc)
+    return None
+
+
+#: The most episodes one batch steps at once (memory grows with it: about 0.1 MiB an episode).
+BATCH_MAX = 1000
+
+
+def batch_chunks(cells: list[Cell], todo: list[tuple[Cell, int]], workers: int) -> list[tuple[Cell, list[int]]]:
+    """The episodes to run, by cell, cut into one batch per worker (at most :data:`BATCH_MAX` each)."""
+    out = []
+    for cell in cells:
+        eps = [e for c, e in todo if c.index == cell.index]
+        if not eps:
+            continue
+        size = min(BATCH_MAX, max(1, -(-len(eps) // max(1, workers))))
+        out += [(cell, eps[i:i + size]) for i in range(0, len(eps), size)]
+    return out
 
 
 _BOOL_KEYS = ("found", "false_declaration")
@@ -175,18 +230,23 @@ def read_config(out: Path) -> dict[str, Any]:
 def run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: int, sweep_seed: int,
               extra: list[str], progress: Callable[[int, int, float], None] | None = None,
               scenario: str | None = None, backend: str = "local", address: str | None = None,
-              first_seed: int | None = None) -> list[dict[str, Any]]:
+              first_seed: int | None = None, engine: str = "reference") -> list[dict[str, Any]]:
     """Run (or resume) a sweep into ``out``; returns every episode's result, sorted.
 
     ``backend`` is ``local`` (a process pool of ``workers``) or ``ray`` (Ray tasks on the cluster at
     ``address``, or on a local Ray of ``workers`` CPUs bound to 127.0.0.1 when ``address`` is None).
     Either way each episode is the same pure function of (tree, cell, episode, sweep seed), or of
     (tree, cell, ``first_seed`` + episode) when ``first_seed`` is given.
+
+    ``engine`` is ``reference`` (py_trees and the world, an episode at a time) or ``batch`` (the
+    compiled tree and the world's batch form, a batch of episodes per worker); the caller checks
+    with :func:`batch_problem` that the batch engine can run the tree. A folder keeps the engine it
+    was begun with.
     """
     ray_session = RaySession(address, workers) if backend == "ray" else None  # fails before anything is written
     try:
         return _run_sweep(tree, out, cells, episodes, workers, sweep_seed, extra, progress, scenario, ray_session,
-                          first_seed)
+                          first_seed, engine)
     finally:
         if ray_session is not None:
             ray_session.close()
@@ -200,6 +260,9 @@ def _begin(out: Path, config: dict[str, Any], episodes: int) -> None:
         keys = ("tree", "scenario", "seed", "first_seed", "overrides", "cells")
         if {k: old.get(k) for k in keys} != {k: config[k] for k in keys}:
             raise BtSeekError(f"{out}: holds a different sweep (tree, seeds, overrides or grid); use another --out")
+        if old.get("engine", "reference") != config["engine"]:
+            raise BtSeekError(f"{out}: was begun with --engine {old.get('engine', 'reference')}; resume it with "
+                              "that engine, or use another --out", choices=[f"--engine {old.get('engine', 'reference')}"])
         for k, what in (("tree_sha256", "tree file"), ("scenario_sha256", "scenario file")):
             if old.get(k) != config[k]:
                 raise BtSeekError(f"{out}: the {what} has changed since this sweep began, so its episodes would "
@@ -233,11 +296,12 @@ def _digest(path: str) -> str:
 
 def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: int, sweep_seed: int,
                extra: list[str], progress: Callable[[int, int, float], None] | None, scenario: str | None,
-               ray_session: "RaySession | None", first_seed: int | None = None) -> list[dict[str, Any]]:
+               ray_session: "RaySession | None", first_seed: int | None = None,
+               engine: str = "reference") -> list[dict[str, Any]]:
     out.mkdir(parents=True, exist_ok=True)
     config = {"tree": tree, "tree_sha256": _digest(tree), "scenario": scenario,
               "scenario_sha256": _digest(scenario) if scenario else None, "episodes": episodes, "seed": sweep_seed,
-              "first_seed": first_seed, "overrides": extra,
+              "first_seed": first_seed, "overrides": extra, "engine": engine,
               "cells": [{"index": c.index, "settings": [list(kv) for kv in c.settings]} for c in cells]}
     _begin(out, config, episodes)
     results_path = out / "episodes.jsonl"
@@ -255,7 +319,20 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
             if progress is not None:
                 progress(finished, total, time.perf_counter() - t0)
 
-        if ray_session is not None:
+        if engine == "batch":
+            chunks = batch_chunks(cells, list(todo), workers)
+            calls = ((tree, c, eps, sweep_seed, extra, scenario, first_seed) for c, eps in chunks)
+            if ray_session is not None:
+                absolute = str(Path(tree).resolve())
+                results: Iterator[Any] = ray_session.map(run_batch_chunk, ((absolute, *call[1:]) for call in calls))
+            elif workers <= 1 or len(chunks) <= 1:
+                results = (run_batch_chunk(*call) for call in calls)
+            else:
+                results = _pool_map(workers, calls, run_batch_chunk)
+            for rows in results:
+                for row in rows:
+                    keep(row)
+        elif ray_session is not None:
             absolute = str(Path(tree).resolve())  # Ray workers need not share the driver's working directory
             for row in ray_session.map(run_episode, ((absolute, c, e, sweep_seed, extra, scenario, first_seed)
                                                      for c, e in todo)):
@@ -293,9 +370,9 @@ def _worker_init(parent: int) -> None:
         os._exit(1)
 
 
-def _pool_map(workers: int, calls: Iterator[tuple[Any, ...]]) -> Iterator[dict[str, Any]]:
-    """``run_episode(*call)`` for every call on a process pool, as each finishes, with a bounded window
-    in flight. Ctrl-C or SIGTERM (or any error) cancels what is queued and ends the workers at once."""
+def _pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., Any] = run_episode) -> Iterator[Any]:
+    """``fn(*call)`` (one episode, or a batch of them) for every call on a process pool, as each finishes,
+    with a bounded window in flight. Ctrl-C or SIGTERM (or any error) cancels what is queued and ends the workers at once."""
     import signal
 
     def on_term(signum: int, frame: Any) -> None:
@@ -313,7 +390,7 @@ def _pool_map(workers: int, calls: Iterator[tuple[Any, ...]]) -> Iterator[dict[s
                 if call is None:
                     exhausted = True
                     break
-                pending.add(pool.submit(run_episode, *call))
+                pending.add(pool.submit(fn, *call))
             if not pending:
                 break
             ready, pending = wait(pending, return_when=FIRST_COMPLETED)

@@ -15,6 +15,12 @@ class TakeOff(SeekBehaviour):
     action = "takeoff"
     description = "take off to `height` and hover"
 
+    def batch(self) -> type:
+        """The batch form (``batch.py``)."""
+        from .batch import TakeOff as form
+
+        return form
+
     def update(self) -> Status:
         if self.world.flying:
             return Status.SUCCESS
@@ -29,6 +35,12 @@ class Land(SeekBehaviour):
     params = (Param("land_velocity", float, 0.2, unit="m/s", min=0.01, max=2.0, description="descent speed"),)
     action = "land"
     description = "land where the drone is"
+
+    def batch(self) -> type:
+        """The batch form (``batch.py``)."""
+        from .batch import Land as form
+
+        return form
 
     def initialise(self) -> None:
         if not self.world.landed:
@@ -51,6 +63,12 @@ class SourceDeclared(SeekBehaviour):
     action = "declare"
     decision = "declare"
     description = "declare the source, stop and land"
+
+    def batch(self) -> type:
+        """The batch form (``batch.py``)."""
+        from .batch import SourceDeclared as form
+
+        return form
 
     def initialise(self) -> None:
         self.bb.declared = True

@@ -49,6 +49,12 @@ class Run(SeekBehaviour):
     decision = "run"
     description = "move forward at fwd_velocity for run_time"
 
+    def batch(self) -> type:
+        """The batch form (``batch.py``)."""
+        from .batch import Run as form
+
+        return form
+
     def nominal_speed(self) -> float:
         """A run travels at ``fwd_velocity``."""
         return self.p.fwd_velocity
@@ -68,6 +74,12 @@ class Settle(SeekBehaviour):
                     description="how long to hover after a run"),)
     action = "settle"
     description = "hover for settle_time"
+
+    def batch(self) -> type:
+        """The batch form (``batch.py``)."""
+        from .batch import Settle as form
+
+        return form
 
     def initialise(self) -> None:
         self._end = self.now() + self.p.settle_time
@@ -91,6 +103,12 @@ class Tumble(_Turning):
     action = "tumble"
     decision = "tumble"
     description = "turn a random angle in [0, max_angle] left or right, then start forward"
+
+    def batch(self) -> type:
+        """The batch form (``batch.py``)."""
+        from .batch import Tumble as form
+
+        return form
 
     def on_setup(self) -> None:
         self._rng = self.context.rng("Tumble", self.name)
@@ -128,6 +146,12 @@ class AvoidObstacle(_Turning):
     action = "avoid"
     decision = "avoid"
     description = "strafe away from the nearest obstacle for ao_time, then turn ao_angle away"
+
+    def batch(self) -> type:
+        """The batch form (``batch.py``)."""
+        from .batch import AvoidObstacle as form
+
+        return form
 
     def initialise(self) -> None:
         beam, _ = nearest_beam(self.bb.ranges)

@@ -125,10 +125,13 @@ def first_hits(scene: Scene, ax, ay, bx, by):  # noqa: ANN001, ANN201 - numpy ar
         tx = np.where(dx > 0.0, (w - ax) / dx, np.where(dx < 0.0, -ax / dx, 2.0))
         ty = np.where(dy > 0.0, (h - ay) / dy, np.where(dy < 0.0, -ay / dy, 2.0))
         walls_from_inside = np.where(ty < tx, ty, tx)
-        from_outside = np.full(ax.shape, 2.0)
-        for box in wall_boxes(w, h):
-            from_outside = np.minimum(from_outside, _boxes(ax, ay, dx, dy, *box))
-        best = np.where(inside, walls_from_inside, from_outside)
+        if inside.all():  # the usual case: every ray starts in the arena (the walls' boxes cannot be nearer)
+            best = walls_from_inside
+        else:
+            from_outside = np.full(ax.shape, 2.0)
+            for box in wall_boxes(w, h):
+                from_outside = np.minimum(from_outside, _boxes(ax, ay, dx, dy, *box))
+            best = np.where(inside, walls_from_inside, from_outside)
         at_once = np.zeros(ax.shape, dtype=bool)
         a = dx * dx + dy * dy
         for cx, cy, r in scene.discs:

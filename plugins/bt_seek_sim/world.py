@@ -81,6 +81,18 @@ class SimWorld(World):
               description="descent rate of the landing when the battery runs out"),
     )
 
+    @classmethod
+    def batch(cls, *, options: dict[str, Any], scenario: Section, sensor: Sensor, seeds: list[int]) -> Any:
+        """One episode per seed, stepped together (``batch.py``); None when the sensor's model has no
+        batch form."""
+        model = sensor.binding("sim")
+        field = model.batch(len(seeds))
+        if field is None:
+            return None
+        from .batch import SimBatch
+
+        return SimBatch(options, scenario, sensor, seeds, field)
+
     def __init__(self, *, options: dict[str, Any], scenario: Section, sensor: Sensor, seed: int) -> None:
         super().__init__(options=options, scenario=scenario, sensor=sensor, seed=seed)
         self.clock = SimClock()

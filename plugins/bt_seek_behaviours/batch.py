@@ -1,0 +1,215 @@
+"""The batch forms of the run-and-tumble behaviours: the same rules, for many episodes at once.
+
+Each class mirrors the reference behaviour of the same name line for line (``motion.py``,
+``conditions.py``, ``flight.py``), on arrays over the episodes in the mask it is given.
+``tests/test_batch.py`` drives each pair with the same inputs and holds their statuses and
+commands equal, tick for tick. Random draws (Tumble's angle) come from each episode's own stream,
+the one the reference node draws from, so those are equal too.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from bt_seek import HORIZONTAL_BEAMS, RANGE_DIRECTIONS, BatchLeaf, BatchStatus
+
+RUNNING, SUCCESS, FAILURE = BatchStatus.RUNNING, BatchStatus.SUCCESS, BatchStatus.FAILURE
+
+_TURN_TOLERANCE = math.radians(1.0)  # as motion.py's
+_HORIZONTAL = [RANGE_DIRECTIONS.index(d) for d in HORIZONTAL_BEAMS]  # their columns in Batch.ranges
+_AWAY = np.array([(-1.0, 0.0), (1.0, 0.0), (0.0, -1.0), (0.0, 1.0)])  # front, back, left, right
+_FRONT, _BACK, _LEFT, _RIGHT = 0, 1, 2, 3
+
+
+def wrap(a: np.ndarray) -> np.ndarray:
+    """Wrap angles to [-pi, pi) (the same arithmetic as ``_angles.wrap``)."""
+    return np.mod(a + math.pi, 2.0 * math.pi) - math.pi
+
+
+def nearest_beam(ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The nearest horizontal beam's column (-1 for none) and reading (inf for none), per episode;
+    ties go to the first beam in HORIZONTAL_BEAMS order, as in ``conditions.nearest_beam``."""
+    h = ranges[:, _HORIZONTAL]
+    filled = np.where(np.isnan(h), np.inf, h)
+    col = np.argmin(filled, axis=1)
+    dist = filled[np.arange(len(h)), col]
+    return np.where(np.isfinite(dist), col, -1), dist
+
+
+def _status(ok: np.ndarray, yes: int = SUCCESS, no: int = FAILURE) -> np.ndarray:
+    return np.where(ok, yes, no).astype(np.int8)
+
+
+class TakeOff(BatchLeaf):
+    def update(self, b, m):
+        w = b.world
+        flying = w.flying
+        go = m & ~flying & w.landed
+        if go.any():
+            w.take_off(go, self.p.height, self.p.climb_velocity)
+        return _status(flying, SUCCESS, RUNNING)
+
+
+class Land(BatchLeaf):
+    def initialise(self, b, m):
+        go = m & ~b.world.landed
+        if go.any():
+            b.world.land(go, self.p.land_velocity)
+
+    def update(self, b, m):
+        return _status(b.world.landed, SUCCESS, RUNNING)
+
+
+class SourceDeclared(BatchLeaf):
+    def initialise(self, b, m):
+        b.declare(m)
+        b.world.stop(m)
+        b.world.land(m, self.p.land_velocity)
+
+    def update(self, b, m):
+        return _status(b.world.landed, SUCCESS, RUNNING)
+
+
+class ObstacleNear(BatchLeaf):
+    def update(self, b, m):
+        beam, dist = nearest_beam(b.ranges)
+        return _status((beam >= 0) & (dist < self.p.obst_threshold))
+
+
+class SignalAbove(BatchLeaf):
+    def update(self, b, m):
+        v = b.filtered
+        return _status(~np.isnan(v) & (v >= self.p.stop_threshold))
+
+
+class SignalRisen(BatchLeaf):
+    def update(self, b, m):
+        v = b.filtered
+        base = b.filtered_min if self.p.baseline == "minimum" else b.filtered_first
+        return _status(~np.isnan(v) & ~np.isnan(base) & (v >= base + self.p.stop_rise))
+
+
+class SignalImproved(BatchLeaf):
+    def update(self, b, m):
+        v = b.filtered
+        prev = b.signal_prev.copy()
+        b.signal_prev[m] = v[m]
+        return _status(~np.isnan(v) & (np.isnan(prev) | (v > prev + self.p.margin)))
+
+
+class _Timed(BatchLeaf):
+    rows = ("end",)
+
+    def __init__(self, node, n):
+        super().__init__(node, n)
+        self.end = np.zeros(n)
+
+    def done(self, b):
+        return b.t >= self.end - 1e-9
+
+
+class Run(_Timed):
+    def initialise(self, b, m):
+        self.end[m] = b.t + self.p.run_time
+
+    def update(self, b, m):
+        b.world.set_velocity(m, self.p.fwd_velocity, 0.0, 0.0)
+        return _status(self.done(b), SUCCESS, RUNNING)
+
+
+class Settle(_Timed):
+    def initialise(self, b, m):
+        self.end[m] = b.t + self.p.settle_time
+
+    def update(self, b, m):
+        b.world.stop(m)
+        return _status(self.done(b), SUCCESS, RUNNING)
+
+
+class _Turning(BatchLeaf):
+    rows = ("target", "limit")
+
+    def __init__(self, node, n):
+        super().__init__(node, n)
+        self.target = np.zeros(n)
+        self.limit = np.zeros(n)
+
+    def start_turn(self, b, m, angle):
+        self.target[m] = wrap(b.world.yaw + angle)[m]
+        self.limit[m] = (b.t + np.abs(angle) / math.radians(self.p.turn_rate) * 2.0 + 1.0)[m]
+
+    def turn_step(self, b, m, vx=0.0, vy=0.0):
+        """Command one tick of the turn where ``m`` and not yet there; True where the heading is reached."""
+        err = wrap(self.target - b.world.yaw)
+        there = (np.abs(err) <= _TURN_TOLERANCE) | (b.t >= self.limit)
+        rate = math.radians(self.p.turn_rate)
+        turn = m & ~there
+        if turn.any():
+            b.world.set_velocity(turn, vx, vy, np.maximum(-rate, np.minimum(rate, self.p.turn_gain * err)))
+        return there
+
+
+class Tumble(_Turning):
+    def initialise(self, b, m):
+        angle = np.zeros(self.n)
+        for i in np.flatnonzero(m).tolist():  # each episode's own stream, drawn as the reference draws
+            rng = b.rng(i, "Tumble", self.name)
+            side = 1.0 if rng.random() < 0.5 else -1.0
+            angle[i] = side * math.radians(rng.uniform(0.0, self.p.max_angle))
+        self.start_turn(b, m, angle)
+
+    def update(self, b, m):
+        there = self.turn_step(b, m)
+        go = m & there
+        if go.any():
+            b.world.set_velocity(go, self.p.fwd_velocity, 0.0, 0.0)
+        return _status(there, SUCCESS, RUNNING)
+
+
+class AvoidObstacle(_Turning):
+    rows = ("target", "limit", "beam", "end", "turning")
+
+    def __init__(self, node, n):
+        super().__init__(node, n)
+        self.beam = np.zeros(n, dtype=np.int64)
+        self.end = np.zeros(n)
+        self.turning = np.zeros(n, dtype=bool)
+
+    def initialise(self, b, m):
+        beam, _ = nearest_beam(b.ranges)
+        self.beam[m] = np.where(beam >= 0, beam, _FRONT)[m]
+        self.end[m] = b.t + self.p.ao_time
+        self.turning[m] = False
+
+    def _turn_sign(self, b):
+        left = b.ranges[:, _HORIZONTAL[_LEFT]]
+        right = b.ranges[:, _HORIZONTAL[_RIGHT]]
+        left = np.where(np.isnan(left), np.inf, left)
+        right = np.where(np.isnan(right), np.inf, right)
+        side = np.where(left >= right, 1.0, -1.0)
+        return np.where(self.beam == _LEFT, -1.0, np.where(self.beam == _RIGHT, 1.0, side))
+
+    def update(self, b, m):
+        out = np.full(self.n, RUNNING, dtype=np.int8)
+        strafing = m & ~self.turning
+        if strafing.any():
+            beam, dist = nearest_beam(b.ranges)
+            near = strafing & (beam >= 0) & (dist < self.p.obst_threshold)
+            self.beam[near] = beam[near]
+            still = strafing & (b.t < self.end - 1e-9)
+            if still.any():
+                away = _AWAY[self.beam] * self.p.fwd_velocity
+                b.world.set_velocity(still, away[:, 0], away[:, 1], 0.0)
+            begin = strafing & ~still
+            if begin.any():
+                self.turning[begin] = True
+                self.start_turn(b, begin, self._turn_sign(b) * math.radians(self.p.ao_angle))
+            m = m & ~still
+        there = self.turn_step(b, m)
+        go = m & there
+        if go.any():
+            b.world.set_velocity(go, self.p.fwd_velocity, 0.0, 0.0)
+        out[go] = SUCCESS
+        return out

@@ -1,0 +1,345 @@
+"""The sim world's batch form: N episodes of the arena stepped together in numpy.
+
+What is the same as the reference world (``world.py``), and what is not:
+
+- **The same:** each episode's scenario (``scenario.parse`` with its seed: arena, obstacles,
+  start, source), the clock and its schedules (50 Hz physics split into sub-steps of at most
+  ``max_step_distance``, beams at ``range_hz``, the sensor at its rate), the first-order yaw and
+  velocity responses, climbs, landings and the battery, and the beams' geometry
+  (``raycast.first_hits``, the reference cast itself, over every episode's shapes at once).
+  Free flight integrates as pymunk does (position += velocity x step), so away from obstacles an
+  episode flies the reference trajectory to rounding.
+- **Not the same:** contacts. pymunk's solver is replaced by a projection: a drone that
+  overlaps a wall or an obstacle is put back on its surface and loses the velocity into it
+  (inelastic, frictionless, as the reference's shapes), and a contact that begins is counted as
+  a collision. And the beams' noise is drawn from streams of their own (same distributions as
+  ``ranger.reading``, other draws). Episodes that touch obstacles or read noisy beams therefore
+  agree with the reference in distribution, not draw for draw (docs/performance.md).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from bt_seek import RANGE_DIRECTIONS, BatchWorld, stream
+
+from . import ranger
+from . import scenario as scenario_mod
+from .raycast import first_hits
+
+LANDED, CLIMBING, FLYING, LANDING = 0, 1, 2, 3
+_BEAM_ANGLE = {"front": 0.0, "left": math.pi / 2, "back": math.pi, "right": -math.pi / 2}
+_FAR = 1e6  # where padding shapes sit: no beam or drone reaches them
+_REFILL = 512  # draws per episode and stream fetched at a time
+
+
+class _Draws:
+    """Each episode's own stream of one kind of draw, fetched in blocks (the same values, in the same
+    order, as drawing one at a time), so an episode's draws do not depend on its batch."""
+
+    def __init__(self, gens: list[np.random.Generator], kind: str) -> None:
+        self.gens, self.kind = gens, kind
+        self.buf = np.empty((len(gens), 0))
+        self.pos = 0
+
+    def compact(self, keep: np.ndarray) -> None:
+        self.gens = [self.gens[i] for i in keep.tolist()]
+        self.buf = self.buf[keep]
+
+    def take(self, k: int) -> np.ndarray:
+        if self.pos + k > self.buf.shape[1]:
+            rest = self.buf[:, self.pos:]
+            size = max(_REFILL, k)
+            fresh = np.array([getattr(g, self.kind)(size) for g in self.gens]).reshape(len(self.gens), size)
+            self.buf, self.pos = np.concatenate([rest, fresh], axis=1), 0
+        out = self.buf[:, self.pos:self.pos + k]
+        self.pos += k
+        return out
+
+
+class _Scenes:
+    """Every episode's shapes, padded to the same count, as ``first_hits`` broadcasts them."""
+
+    def __init__(self, scs: list[scenario_mod.Scenario]) -> None:
+        n = len(scs)
+        discs = [[(o.x, o.y, o.r) for o in sc.obstacles if isinstance(o, scenario_mod.Disc)] for sc in scs]
+        boxes = [[(o.x - o.w / 2, o.y - o.h / 2, o.x + o.w / 2, o.y + o.h / 2) for o in sc.obstacles
+                  if not isinstance(o, scenario_mod.Disc)] for sc in scs]
+        nd, nb = max(map(len, discs), default=0), max(map(len, boxes), default=0)
+        d = np.tile([_FAR, _FAR, 0.0], (n, nd, 1))
+        b = np.tile([_FAR, _FAR, _FAR + 1.0, _FAR + 1.0], (n, nb, 1))
+        for i in range(n):
+            if discs[i]:
+                d[i, :len(discs[i])] = discs[i]
+            if boxes[i]:
+                b[i, :len(boxes[i])] = boxes[i]
+        self.d, self.b = d, b  # (n, nd, 3), (n, nb, 4)
+        self.width = np.array([sc.width for sc in scs])[:, None]
+        self.height = np.array([sc.height for sc in scs])[:, None]
+        self._columns()
+
+    def _columns(self) -> None:
+        d, b = self.d, self.b
+        self.discs = [tuple(d[:, j, k][:, None] for k in range(3)) for j in range(d.shape[1])]
+        self.boxes = [tuple(b[:, j, k][:, None] for k in range(4)) for j in range(b.shape[1])]
+
+    def compact(self, keep: np.ndarray) -> None:
+        self.d, self.b, self.width, self.height = self.d[keep], self.b[keep], self.width[keep], self.height[keep]
+        self._columns()
+
+
+class SimBatch(BatchWorld):
+    """``SimWorld`` for one episode per seed, stepped together."""
+
+    rows = ("x", "y", "yaw", "source", "radius_ok", "ceiling", "vx", "vy", "yaw_rate", "z", "z_target", "z_rate",
+            "state", "cmd", "airborne_ns", "battery_out", "collisions", "contact", "scs", "seeds", "_value", "_ranges")
+
+    def compact(self, keep):
+        super().compact(keep)
+        self.scenes.compact(keep)
+        for draws in (self._u, self._spur, self._noise):
+            draws.compact(keep)
+        self.field.compact(keep)
+
+    def __init__(self, options: dict[str, Any], scenario: Any, sensor: Any, seeds: list[int], field: Any) -> None:
+        n = self.n = len(seeds)
+        self.options, self.sensor, self.seeds = options, sensor, list(seeds)
+        self.radius = r = options["drone_radius"]
+        self.scs = [scenario_mod.parse(scenario, s, r) for s in seeds]
+        self.scenes = _Scenes(self.scs)
+        self.x = np.array([sc.start[0] for sc in self.scs], dtype=float)
+        self.y = np.array([sc.start[1] for sc in self.scs], dtype=float)
+        self.yaw = np.array([sc.start_yaw for sc in self.scs], dtype=float)
+        self.source = np.array([[sc.source[0], sc.source[1], 0.0] for sc in self.scs])
+        self.radius_ok = np.array([sc.success_radius for sc in self.scs])
+        self.ceiling = np.array([np.nan if sc.ceiling is None else sc.ceiling for sc in self.scs])
+        self.vx, self.vy, self.yaw_rate = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.z, self.z_target, self.z_rate = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.state = np.full(n, LANDED, dtype=np.int8)
+        self.cmd = np.zeros((n, 3))
+        self.airborne_ns = np.zeros(n, dtype=np.int64)
+        self.battery_out = np.zeros(n, dtype=bool)
+        self.collisions = np.zeros(n, dtype=np.int64)
+        self.contact = np.zeros((n, 4 + self.scenes.d.shape[1] + self.scenes.b.shape[1]), dtype=bool)
+        self.ns = 0
+        self._dt_ns = round(1e9 / options["physics_hz"])
+        self._range_ns = round(1e9 / options["range_hz"])
+        self._sensor_ns = round(1e9 / sensor.rate_hz)
+        k, fov = options["beam_rays"], math.radians(options["beam_fov"])
+        offsets = [0.0] if k == 1 else [fov * (i / (k - 1) - 0.5) for i in range(k)]
+        self._rays = np.array([_BEAM_ANGLE[d] + off for d in RANGE_DIRECTIONS[:4] for off in offsets])
+        self._per_beam = k
+        ranges = [stream(s, "world", "ranges", "batch") for s in seeds]
+        self._u, self._spur, self._noise = (_Draws(ranges, "random"), _Draws(ranges, "random"),
+                                            _Draws(ranges, "standard_normal"))
+        self.field = field
+        field.noise_scale = options["sensor_noise"]
+        field.reset([stream(s, "sensor", type(sensor).__name__) for s in seeds], 0.0, self.x, self.y, self.z,
+                    self.source)
+        self._value = np.full(n, np.nan)
+        self._seq = -1
+        self._ranges = np.full((n, len(RANGE_DIRECTIONS)), np.nan)
+        self._next_sample_ns = 0
+        self._next_range_ns = 0
+        self._gains: dict[tuple[float, float], float] = {}
+        self._on_schedule()
+
+    # -- commands ------------------------------------------------------------------------------
+    def take_off(self, m, height, velocity):
+        go = m & ~self.battery_out
+        self.z_target[go], self.z_rate[go], self.state[go] = height, velocity, CLIMBING
+
+    def land(self, m, velocity):
+        go = m & (self.state != LANDED)
+        self.z_target[go], self.z_rate[go], self.state[go] = 0.0, velocity, LANDING
+        self.cmd[go] = 0.0
+
+    def set_velocity(self, m, vx, vy, yaw_rate):
+        go = m & ((self.state == FLYING) | (self.state == CLIMBING))
+        n = self.n
+        self.cmd[go, 0] = np.broadcast_to(vx, n)[go]
+        self.cmd[go, 1] = np.broadcast_to(vy, n)[go]
+        self.cmd[go, 2] = np.broadcast_to(yaw_rate, n)[go]
+
+    @property
+    def flying(self):
+        return self.state == FLYING
+
+    @property
+    def landed(self):
+        return self.state == LANDED
+
+    # -- readings --------------------------------------------------------------------------------
+    def signal(self):
+        return self._value, np.full(self.n, self._seq, dtype=np.int64)
+
+    def ranges(self):
+        return self._ranges
+
+    def truth(self):
+        d = np.hypot(self.x - self.source[:, 0], self.y - self.source[:, 1])
+        return self.x, self.y, d, self.collisions
+
+    def success_radius(self):
+        return self.radius_ok
+
+    def landing_reason(self):
+        return ["battery" if b else None for b in self.battery_out.tolist()]
+
+    def static_scene(self, i):
+        return {**self.scs[i].to_json(), "drone_radius": self.radius, "sensor_units": self.sensor.units}
+
+    def report(self, i):
+        return {"battery_s": self.options["battery"], "flight_time_s": round(int(self.airborne_ns[i]) * 1e-9, 3),
+                "battery_out": bool(self.battery_out[i])}
+
+    # -- time ------------------------------------------------------------------------------------
+    def advance(self, until):
+        until_ns = round(until * 1e9)
+        while self.ns < until_ns:
+            step = min(self._dt_ns, until_ns - self.ns)
+            self._drain(step)
+            self._step(step * 1e-9)
+            self.ns += step
+            self._on_schedule()
+
+    def _drain(self, step_ns):
+        up = self.state != LANDED
+        self.airborne_ns[up] += step_ns
+        budget = self.options["battery"]
+        if budget <= 0:
+            return
+        out = up & ~self.battery_out & (self.airborne_ns >= round(budget * 1e9))
+        if out.any():
+            self.battery_out |= out
+            self.cmd[out] = 0.0
+            self.z_target[out], self.z_rate[out] = 0.0, self.options["battery_land_velocity"]
+            self.state[out] = LANDING
+
+    def _gain(self, dt, tau):
+        key = (dt, tau)
+        g = self._gains.get(key)
+        if g is None:
+            g = self._gains[key] = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
+        return g
+
+    def _step(self, dt):
+        o = self.options
+        landed = self.state == LANDED
+        vx_b = np.where(landed, 0.0, self.cmd[:, 0])
+        vy_b = np.where(landed, 0.0, self.cmd[:, 1])
+        wz = np.where(landed, 0.0, self.cmd[:, 2])
+        self.yaw_rate += (wz - self.yaw_rate) * self._gain(dt, o["yaw_tau"])
+        self.yaw = np.mod(self.yaw + self.yaw_rate * dt + math.pi, 2 * math.pi) - math.pi
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        tx, ty = c * vx_b - s * vy_b, s * vx_b + c * vy_b
+        speed = np.maximum(np.hypot(self.vx, self.vy), np.hypot(tx, ty))
+        parts = np.maximum(1, np.ceil(speed * dt / o["max_step_distance"])).astype(np.int64)
+        tau = o["velocity_tau"]
+        for k in range(int(parts.max())):
+            go = parts > k if k else np.ones(self.n, dtype=bool)
+            h = dt / parts
+            a = 1.0 - np.exp(-h / tau) if tau > 0 else np.ones(self.n)
+            self.vx = np.where(go, self.vx + (tx - self.vx) * a, self.vx)
+            self.vy = np.where(go, self.vy + (ty - self.vy) * a, self.vy)
+            self.x = np.where(go, self.x + self.vx * h, self.x)
+            self.y = np.where(go, self.y + self.vy * h, self.y)
+            self._collide(go)
+        moving = (self.state == CLIMBING) | (self.state == LANDING)
+        if moving.any():
+            dz = self.z_target - self.z
+            move = np.copysign(np.minimum(np.abs(dz), self.z_rate * dt), dz)
+            self.z = np.where(moving, self.z + move, self.z)
+            there = moving & (np.abs(self.z_target - self.z) < 1e-9)
+            self.z[there] = self.z_target[there]
+            self.state[there & (self.state == CLIMBING)] = FLYING
+            down = there & (self.state == LANDING)
+            self.state[down] = LANDED
+            self.vx[down] = self.vy[down] = self.yaw_rate[down] = 0.0
+
+    def _collide(self, go):
+        """Put overlapping drones back on the surface, drop their velocity into it, count new contacts."""
+        r = self.radius
+        sc = self.scenes
+        w, h = sc.width[:, 0], sc.height[:, 0]
+        touching = np.zeros_like(self.contact)
+        # the walls: half-planes x >= 0, x <= w, y >= 0, y <= h
+        for j, (pos, lim, sign, vel) in enumerate(((self.x, 0.0, 1.0, "vx"), (self.x, w, -1.0, "vx"),
+                                                   (self.y, 0.0, 1.0, "vy"), (self.y, h, -1.0, "vy"))):
+            depth = r - sign * (pos - lim)
+            hit = go & (depth >= 0.0)
+            if hit.any():
+                pos[hit] += (sign * depth)[hit]
+                v = getattr(self, vel)
+                v[hit] = np.where(sign * v[hit] < 0.0, 0.0, v[hit])
+                touching[hit, j] = True
+        k = 4
+        for j in range(sc.d.shape[1]):
+            cx, cy, cr = sc.d[:, j, 0], sc.d[:, j, 1], sc.d[:, j, 2]
+            self._push(go, cx, cy, cr, touching, k + j)
+        k += sc.d.shape[1]
+        for j in range(sc.b.shape[1]):
+            x0, y0, x1, y1 = (sc.b[:, j, q] for q in range(4))
+            qx, qy = np.clip(self.x, x0, x1), np.clip(self.y, y0, y1)
+            self._push(go, qx, qy, 0.0, touching, k + j)
+        new = touching & ~self.contact
+        self.collisions += new.sum(axis=1)
+        self.contact = np.where(go[:, None], touching, self.contact)
+
+    def _push(self, go, cx, cy, cr, touching, col):
+        """Out of a disc at (cx, cy) of radius cr (a box: its nearest point, cr 0)."""
+        dx, dy = self.x - cx, self.y - cy
+        d = np.hypot(dx, dy)
+        depth = self.radius + cr - d
+        hit = go & (depth >= 0.0) & (d > 0.0)
+        if not hit.any():
+            return
+        nx, ny = dx[hit] / d[hit], dy[hit] / d[hit]
+        self.x[hit] += nx * depth[hit]
+        self.y[hit] += ny * depth[hit]
+        vn = self.vx[hit] * nx + self.vy[hit] * ny
+        into = np.minimum(vn, 0.0)
+        self.vx[hit] -= into * nx
+        self.vy[hit] -= into * ny
+        touching[hit, col] = True
+
+    def _on_schedule(self):
+        ns = self.ns
+        if ns >= self._next_range_ns:
+            self._next_range_ns += self._range_ns
+            self._ranges = self._read_ranges()
+        if ns >= self._next_sample_ns:
+            self._next_sample_ns += self._sensor_ns
+            self._seq += 1
+            self._value = self.field.sample(ns * 1e-9, self.x, self.y, self.z, self.source)
+
+    def _read_ranges(self):
+        o = self.options
+        rmax, scale = o["range_max"], o["range_noise"]
+        a = self.yaw[:, None] + self._rays[None, :]
+        x, y = self.x[:, None], self.y[:, None]
+        t = first_hits(self.scenes, x, y, x + rmax * np.cos(a), y + rmax * np.sin(a))
+        t = t.reshape(self.n, 4, self._per_beam)
+        alpha = np.min(np.where(np.isnan(t), 2.0, t), axis=2)
+        true = np.where(alpha <= 1.0, alpha * rmax, np.nan)
+        out = np.full((self.n, len(RANGE_DIRECTIONS)), np.nan)
+        out[:, :4] = reading(true, self._u.take(4), self._spur.take(4), self._noise.take(4), scale, rmax)
+        up = self.ceiling - self.z
+        out[:, 4] = np.where((up >= 0) & (up <= rmax), up, np.nan)
+        return out
+
+
+def reading(true, u, spur, noise, scale, range_max):
+    """``ranger.reading`` for arrays of beams: ``true`` nan where nothing is in range; ``u``, ``spur``
+    uniform in [0, 1) and ``noise`` standard normal, one each per beam."""
+    if scale <= 0:
+        return true
+    lo, hi = ranger.SPURIOUS_RANGE_M
+    sd = np.interp(true, [d for d, _ in ranger.NOISE_TABLE_M], [s for _, s in ranger.NOISE_TABLE_M])
+    d = np.maximum(0.0, true + scale * sd * noise)
+    d = np.where(d <= range_max, d, np.nan)
+    d = np.where(u < (ranger.INVALID + ranger.SPURIOUS_FAR) * scale, lo + (hi - lo) * spur, d)
+    return np.where(u < ranger.INVALID * scale, np.nan, d)

@@ -1,0 +1,332 @@
+"""The batch engine against the reference engine.
+
+(a) Node by node: a tree's py_trees form and its compiled batch form are fed the same input
+    streams (signals, beams, headings, a toy world's flight states) and must give every node the
+    same status and the world the same commands, tick for tick, for every episode.
+(b) Episode by episode: with the beams' noise off (the one set of draws the two engines do not
+    share) and no contact, a batch episode flies the reference episode of its seed.
+Also: an episode's result does not depend on what else is in its batch; sweeps run on the batch
+engine, refuse to mix engines in one folder, and fall back (with a warning) for a tree it cannot run.
+(c), the agreement in distribution over 1000 held-out episodes, is a benchmark
+(``bench/batch_agreement.py``), as it takes minutes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bt_seek import FlightState, Pose, RunContext, SignalSample, SimClock, World, load_tree_file
+from bt_seek.batch import Batch, BatchWorld, Machine, NotCompilable, check_batch, run_batch
+from bt_seek.blackboard import clear_namespace, new_namespace
+from bt_seek.builder import build_tree
+from bt_seek.compiled import compile_tree
+from bt_seek.perception import Board, Perception
+from bt_seek.registry import registry
+from bt_seek.world import RANGE_DIRECTIONS
+from conftest import ROOT
+
+TREES = ROOT / "trees"
+DT = 0.1
+_CODE = {"INVALID": 0, "RUNNING": 1, "SUCCESS": 2, "FAILURE": 3}
+
+
+# -- (a) node by node --------------------------------------------------------------------------------
+
+class Inputs:
+    """One episode's input streams: per tick a filtered signal, its lowest and first values, the
+    beams (nan: nothing in range) and a heading disturbance."""
+
+    def __init__(self, seed: int, ticks: int) -> None:
+        rng = np.random.default_rng(seed)
+        self.filtered = np.cumsum(rng.normal(0.0, 0.4, ticks)) + 20.0
+        self.filtered[rng.random(ticks) < 0.05] = np.nan
+        self.fmin = np.fmin.accumulate(np.where(np.isnan(self.filtered), np.inf, self.filtered))
+        self.fmin[np.isinf(self.fmin)] = np.nan
+        first = self.filtered[~np.isnan(self.filtered)]
+        self.ffirst = np.where(np.arange(ticks) >= np.argmax(~np.isnan(self.filtered)), first[0], np.nan)
+        self.ranges = rng.uniform(0.1, 1.2, (ticks, len(RANGE_DIRECTIONS)))
+        self.ranges[rng.random(self.ranges.shape) < 0.3] = np.nan
+        self.ranges[rng.random(ticks) < 0.1, :2] = 0.3  # ties between beams
+        self.drift = rng.normal(0.0, 0.05, ticks)
+
+
+class ToyWorld(World):
+    """A world whose flight follows commands by simple rules (climb and landing take 3 ticks, the
+    heading integrates the yaw rate plus a disturbance); the batch form below has the same rules."""
+
+    sensor_binding = "sim"
+
+    def __init__(self, inputs: Inputs) -> None:
+        self.clock = SimClock()
+        self.inputs, self.k = inputs, 0
+        self._state, self.left, self.yaw, self.cmd = FlightState.LANDED, 0, 0.0, (0.0, 0.0, 0.0)
+        self.commands: list[tuple] = []
+
+    def take_off(self, height, velocity):
+        self._state, self.left = FlightState.CLIMBING, 3
+        self.commands.append(("take_off", height, velocity))
+
+    def land(self, velocity):
+        if self._state is not FlightState.LANDED:
+            self._state, self.left, self.cmd = FlightState.LANDING, 3, (0.0, 0.0, 0.0)
+            self.commands.append(("land", velocity))
+
+    def set_velocity(self, vx, vy, yaw_rate):
+        if self._state in (FlightState.FLYING, FlightState.CLIMBING):
+            self.cmd = (vx, vy, yaw_rate)
+
+    def pose(self):
+        return Pose(0.0, 0.0, 0.3, self.yaw)
+
+    def ranges(self):
+        return {d: (None if math.isnan(v) else float(v)) for d, v in zip(RANGE_DIRECTIONS, self.inputs.ranges[self.k])}
+
+    def signal(self):
+        return None
+
+    @property
+    def state(self):
+        return self._state
+
+    def advance(self, until):
+        self.yaw = (self.yaw + self.cmd[2] * DT + self.inputs.drift[self.k] + math.pi) % (2 * math.pi) - math.pi
+        if self.left:
+            self.left -= 1
+            if not self.left:
+                self._state = FlightState.FLYING if self._state is FlightState.CLIMBING else FlightState.LANDED
+        self.k += 1
+        self.clock.advance_ns(round(DT * 1e9))
+
+
+class ToyBatch(BatchWorld):
+    def __init__(self, inputs: list[Inputs]) -> None:
+        n = self.n = len(inputs)
+        self.inputs, self.k = inputs, 0
+        self.state = np.zeros(n, dtype=np.int8)  # 0 landed, 1 climbing, 2 flying, 3 landing
+        self.left = np.zeros(n, dtype=np.int64)
+        self.yaw = np.zeros(n)
+        self.cmd = np.zeros((n, 3))
+        self.commands: list[list[tuple]] = [[] for _ in range(n)]
+
+    def take_off(self, m, height, velocity):
+        self.state[m], self.left[m] = 1, 3
+        for i in np.flatnonzero(m):
+            self.commands[i].append(("take_off", height, velocity))
+
+    def land(self, m, velocity):
+        go = m & (self.state != 0)
+        self.state[go], self.left[go] = 3, 3
+        self.cmd[go] = 0.0
+        for i in np.flatnonzero(go):
+            self.commands[i].append(("land", velocity))
+
+    def set_velocity(self, m, vx, vy, yaw_rate):
+        go = m & ((self.state == 2) | (self.state == 1))
+        for j, v in enumerate((vx, vy, yaw_rate)):
+            self.cmd[go, j] = np.broadcast_to(v, self.n)[go]
+
+    @property
+    def flying(self):
+        return self.state == 2
+
+    @property
+    def landed(self):
+        return self.state == 0
+
+    def advance(self, until):
+        drift = np.array([inp.drift[self.k] for inp in self.inputs])
+        self.yaw = np.mod(self.yaw + self.cmd[:, 2] * DT + drift + math.pi, 2 * math.pi) - math.pi
+        ending = self.left == 1
+        self.left = np.maximum(self.left - 1, 0)
+        self.state[ending & (self.state == 1)] = 2
+        self.state[ending & (self.state == 3)] = 0
+        self.k += 1
+
+
+NODE_ZOO = """
+version: 1
+sensor: heat
+world: sim
+parameters: {fwd_velocity: 0.3, obst_threshold: 0.35, stop_threshold: 21.0, stop_rise: 1.5, run_time: 0.3,
+             settle_time: 0.4, ao_time: 0.3, ao_angle: 30.0}
+tree:
+  Sequence:
+    memory: true
+    children:
+      - TakeOff: {height: 0.3}
+      - Repeat:
+          num_success: 25
+          child:
+            Selector:
+              memory: false
+              children:
+                - Sequence: {children: [SignalAbove, Inverter: {child: ObstacleNear}, Land]}
+                - Timeout:
+                    duration: 0.5
+                    child: {Sequence: {memory: true, children: [ObstacleNear, AvoidObstacle]}}
+                - Retry:
+                    num_failures: 2
+                    child:
+                      Selector:
+                        memory: true
+                        children:
+                          - Sequence: {memory: true, children: [SignalImproved, Run, Settle]}
+                          - Sequence: {memory: false, children: [RunningIsSuccess: {child: Tumble}, SignalRisen,
+                                                                  FailureIsRunning: {child: AlwaysFailure}]}
+                - AlwaysSuccess
+"""
+
+
+def _tree(tmp_path, text=None, name="heat.yaml"):
+    if text is None:
+        return load_tree_file(TREES / name)
+    path = tmp_path / "zoo.yaml"
+    path.write_text(text)
+    return load_tree_file(path)
+
+
+def _preorder(node):
+    return [node] + [n for c in node.children for n in _preorder(c)]
+
+
+def _reference(tf, inputs: Inputs, seed: int, ticks: int):
+    built = build_tree(tf, registry())
+    world = ToyWorld(inputs)
+    ns = new_namespace()
+    try:
+        ctx = RunContext(world=world, clock=world.clock, namespace=ns, seed=seed)
+        import py_trees
+
+        py_trees.trees.BehaviourTree(built.root).setup(context=ctx)  # as the runner sets a tree up
+        board = Board(ns)
+        nodes = _preorder(built.root)
+        statuses, cmds, declared = [], [], []
+        for k in range(ticks):
+            t = k * DT
+            f, lo, first = (None if math.isnan(v) else float(v)
+                            for v in (inputs.filtered[k], inputs.fmin[k], inputs.ffirst[k]))
+            board.write(Perception(t, f, f, k, world.ranges(), world.pose(), world.flying, lo, first))
+            built.root.tick_once()
+            statuses.append([_CODE[n.status.name] for n in nodes])
+            cmds.append(world.cmd)
+            declared.append(ctx.declaration is not None)
+            world.advance(t + DT)
+        return np.array(statuses), np.array(cmds), world.commands, np.array(declared)
+    finally:
+        clear_namespace(ns)
+
+
+def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):
+    built = build_tree(tf, registry())
+    program = compile_tree(built.root)
+    world = ToyBatch(inputs)
+    machine = Machine(program, len(inputs))
+    b = Batch(world, seeds, window=1)
+    statuses, cmds, declared = [], [], []
+    for k in range(ticks):
+        b.t = k * DT
+        b.filtered = np.array([inp.filtered[k] for inp in inputs])
+        b.filtered_min = np.array([inp.fmin[k] for inp in inputs])
+        b.filtered_first = np.array([inp.ffirst[k] for inp in inputs])
+        b.ranges = np.array([inp.ranges[k] for inp in inputs])
+        machine.tick(b, np.ones(len(inputs), dtype=bool))
+        statuses.append(machine.status.T.copy())
+        cmds.append(world.cmd.copy())
+        declared.append(b.declared.copy())
+        world.advance(b.t + DT)
+    return np.array(statuses), np.array(cmds), world.commands, np.array(declared)
+
+
+@pytest.mark.parametrize("name,text", [("heat.yaml", None), ("zoo", NODE_ZOO)])
+def test_every_node_gives_the_reference_status_and_commands_tick_for_tick(tmp_path, name, text):
+    tf = _tree(tmp_path, text, name)
+    ticks, seeds = 400, [3, 17, 101, 2024, 99999, 5]
+    inputs = [Inputs(1000 + s, ticks) for s in seeds]
+    st_b, cmd_b, log_b, decl_b = _batch(tf, inputs, seeds, ticks)
+    seen = set()
+    for e, seed in enumerate(seeds):
+        st_r, cmd_r, log_r, decl_r = _reference(tf, inputs[e], seed, ticks)
+        for k in range(ticks):
+            assert list(st_b[k, e]) == list(st_r[k]), f"episode {e} tick {k}: node statuses differ"
+            assert np.allclose(cmd_b[k, e], cmd_r[k], rtol=0, atol=1e-12), f"episode {e} tick {k}: commands differ"
+        assert log_b[e] == log_r
+        assert list(decl_b[:, e]) == list(decl_r)
+        seen |= {(i, s) for row in st_r for i, s in enumerate(row)}
+    # the inputs reach every node in every status it can take (so the comparison covers them)
+    nodes = {i for i, _ in seen}
+    assert nodes == set(range(st_b.shape[2]))
+    assert {s for _, s in seen} == {0, 1, 2, 3}
+
+
+def test_a_tree_with_a_node_without_a_batch_form_says_which(tmp_path):
+    tf = load_tree_file(TREES / "paper-heat.yaml")
+    with pytest.raises(NotCompilable, match="has no batch form"):
+        check_batch(tf)
+    tf = _tree(tmp_path, NODE_ZOO.replace("- AlwaysSuccess", "- Parallel: {children: [AlwaysSuccess]}"))
+    with pytest.raises(NotCompilable, match=r"\(Parallel\) has no compiled form"):
+        check_batch(tf)
+
+
+# -- (b) episode by episode -------------------------------------------------------------------------
+
+KEYS = ("outcome", "found", "declared_time_s", "sim_time_s", "ticks", "collisions", "decisions", "action_time_s")
+
+
+def test_without_beam_noise_a_batch_episode_flies_the_reference_episode_of_its_seed():
+    from bt_seek.runner import Runner
+
+    tf = load_tree_file(TREES / "heat.yaml", overrides=["world.range_noise=0", "run.max_time=150"])
+    seeds = [10000, 10001, 10002, 10003, 10004, 10005]
+    rows = run_batch(tf, seeds)
+    for seed, row in zip(seeds, rows):
+        ref = Runner(dataclasses.replace(tf, run={**tf.run, "seed": seed})).run(catch_sigint=False).summary
+        if ref["collisions"]:
+            continue  # contacts are where the engines differ (pymunk's solver against a projection)
+        assert {k: row[k] for k in KEYS} == {k: ref[k] for k in KEYS}, seed
+        for k in ("path_length_m", "final_distance_m", "start_distance_m"):
+            assert row[k] == pytest.approx(ref[k], abs=1e-6), (seed, k)
+
+
+def test_an_episode_does_not_depend_on_its_batch():
+    tf = load_tree_file(TREES / "heat.yaml", overrides=["run.max_time=60"])
+    alone = run_batch(tf, [10007])[0]
+    together = run_batch(tf, list(range(10000, 10040)))
+    assert together[7] == alone
+    assert run_batch(tf, list(range(10000, 10040))) == together  # and it is a function of its seed
+
+
+# -- sweeps ------------------------------------------------------------------------------------------
+
+def _sweep(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-m", "bt_seek", "sweep", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=600)
+
+
+def test_a_batch_sweep_writes_every_episode_and_keeps_its_engine(tmp_path):
+    out = tmp_path / "s"
+    r = _sweep(str(TREES / "heat.yaml"), "--engine", "batch", "--episodes", "6", "--workers", "2",
+               "--grid", "fwd_velocity=0.25,0.3", "--set", "run.max_time=40", "--out", str(out), "-q")
+    assert r.returncode == 0, r.stderr
+    lines = (out / "episodes.jsonl").read_text().splitlines()
+    assert len(lines) == 12 and "12 episodes" in r.stdout
+    import json
+
+    assert json.loads((out / "sweep.json").read_text())["engine"] == "batch"
+    again = _sweep(str(TREES / "heat.yaml"), "--episodes", "6", "--grid", "fwd_velocity=0.25,0.3", "--set",
+                   "run.max_time=40", "--out", str(out), "-q")
+    assert again.returncode == 2
+    assert "was begun with --engine batch" in again.stderr and len(again.stderr.strip().splitlines()) == 1
+
+
+def test_a_batch_sweep_of_a_tree_it_cannot_run_falls_back_with_a_warning(tmp_path):
+    r = _sweep(str(TREES / "paper-heat.yaml"), "--engine", "batch", "--episodes", "1", "--set", "run.max_time=3",
+               "--out", str(tmp_path / "s"), "-q")
+    assert r.returncode == 0, r.stderr
+    assert "--engine batch cannot run" in r.stderr and "(ReadingAbove) has no batch form" in r.stderr
+    assert "running it on the reference engine" in r.stderr
