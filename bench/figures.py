@@ -272,7 +272,38 @@ def render_groot2_cost(d: dict) -> str:
             f"({min(r['plain']):.2f}-{max(r['plain']):.2f} s).\n")
 
 
+# ---------------------------------------------------------------- batch_agreement.py
+
+
+def render_batch_agreement(d: dict) -> str:
+    """Both engines' sweep times and memory, and how their episodes agree in distribution."""
+    r = d["results"]
+    n, first = r["episodes"], r["first_seed"]
+    out = [_provenance(d, f"`bt-seek sweep {r['tree']} --episodes {n} --first-seed {first}` (seeds {first}-"
+                          f"{first + n - 1}), the whole command, once each"), "",
+           "| engine | workers | seconds | episodes/s |", "|---|---|---|---|"]
+    for run in r["runs"]:
+        out.append(f"| {run['engine']} | {run['workers']} | {run['seconds']:.1f} | {n / run['seconds']:.1f} |")
+    one = next(x for x in r["runs"] if x["engine"] == "batch" and x["workers"] == 1)
+    out += ["", f"Peak memory of the 1-worker batch sweep (all {n} episodes in one batch): "
+                f"{one['peak_mib_so_far']:.0f} MiB. Each engine gave the same episodes on every worker count: "
+                f"{'yes' if r['same_on_every_worker_count'] else '**no**'}.", "",
+            "| engine | found (95 % interval) | time to the source, median (95 % interval) | collision-free "
+            "| false declarations | battery ran out |", "|---|---|---|---|---|---|"]
+    for name in ("batch", "reference"):
+        s = r["stats"][name]
+        lo, hi = s["wilson"]
+        med, mlo, mhi = s["median_time"]
+        out.append(f"| {name} | {s['found']}/{s['episodes']} ({lo:.1%}-{hi:.1%}) | {med:.1f} s ({mlo:.1f}-{mhi:.1f}) "
+                   f"| {s['collision_free']} | {s['false_declarations']} | {s['battery']} |")
+    ks = r["stats"]["ks"]
+    out += ["", f"Two-sample Kolmogorov-Smirnov test on the times to the source of the episodes each engine found: "
+                f"D = {ks['statistic']:.3f}, p = {ks['p']:.3f}.", ""]
+    return "\n".join(out)
+
+
 RENDER: dict[str, Callable[[dict], str]] = {
+    "batch_agreement": render_batch_agreement,
     "bench_run": render_bench_run,
     "bench_sweep": render_bench_sweep,
     "bench_crazyflie": render_bench_crazyflie,

@@ -44,8 +44,6 @@ INVALID, RUNNING, SUCCESS, FAILURE = (BatchStatus.INVALID, BatchStatus.RUNNING, 
                                       BatchStatus.FAILURE)
 CODES = {"INVALID": INVALID, "RUNNING": RUNNING, "SUCCESS": SUCCESS, "FAILURE": FAILURE}
 NAMES = {v: k for k, v in CODES.items()}
-#: Columns of :meth:`BatchWorld.ranges`: the beams by direction, as :data:`bt_seek.RANGE_DIRECTIONS`.
-BEAM_COLUMN = {d: i for i, d in enumerate(RANGE_DIRECTIONS)}
 
 LANDING_LIMIT_S = 60.0  # as the runner's
 
@@ -134,10 +132,6 @@ class BatchWorld:
         """Episode ``i``'s arena, obstacles, source and start, as the reference world's."""
         raise NotImplementedError
 
-    def report(self, i: int) -> dict[str, Any]:
-        """Episode ``i``'s world report, as the reference world's."""
-        return {}
-
 
 class BatchField:
     """A sensor model's batch form: one field per episode, sampled for all at once.
@@ -161,7 +155,8 @@ class BatchField:
 
     def sample(self, t: float, x: np.ndarray, y: np.ndarray, z: np.ndarray, source: np.ndarray,
                line_of_sight: Any = None) -> np.ndarray:
-        """One reading per episode at time ``t``."""
+        """One reading per episode at time ``t``; ``line_of_sight()``, where the world gives it, says per
+        episode whether the straight segment from the robot to the source is clear (shadows)."""
         raise NotImplementedError
 
 
@@ -294,7 +289,7 @@ class Machine:
         self.deadline = np.zeros((k, n))  # Timeout's
         self.started = np.zeros((k, n), dtype=bool)  # leaves that started during this tick
         self.leaves: dict[int, BatchLeaf] = {nd.index: _leaf_form(nd, n) for nd in program.leaves}
-        self._below = [np.array(program.descendants(i), dtype=np.int64) for i in range(k)]
+        self._end = [i + 1 + len(program.descendants(i)) for i in range(k)]  # a subtree: rows i .. end - 1
         self._ticks = {"sequence": self._sequence, "selector": self._selector, "map": self._map,
                        "repeat": self._counted, "retry": self._counted, "timeout": self._timeout,
                        "success": self._fixed, "failure": self._fixed, "leaf": self._leaf}
@@ -315,25 +310,28 @@ class Machine:
 
     def _tick(self, i: int, b: Batch, m: np.ndarray) -> np.ndarray:
         out = self._ticks[self.program.nodes[i].kind](i, b, m)
-        self.status[i, m] = out[m]
+        np.copyto(self.status[i], out, where=m, casting="unsafe")
         return out
 
-    def _invalidate(self, i: int, m: np.ndarray) -> None:
-        """``stop(INVALID)`` of node ``i``'s subtree where ``m`` (bt-seek's leaves have no terminate)."""
-        if not m.any():
-            return
-        below = self._below[i]
-        cols = np.flatnonzero(m)
-        idx = np.concatenate(([i], below))
-        self.status[np.ix_(idx, cols)] = INVALID
-        self.current[np.ix_(idx, cols)] = -1
+    def _invalidate(self, i: int, m: np.ndarray, upto: int | None = None) -> None:
+        """``stop(INVALID)`` of node ``i``'s subtree where ``m`` (bt-seek's leaves have no terminate); with
+        ``upto``, of the nodes ``i`` to ``upto`` - 1 (in pre-order a subtree, and a run of siblings' subtrees,
+        are rows in a row)."""
+        end = self._end[i] if upto is None else upto
+        self.status[i:end, m] = INVALID
+        self.current[i:end, m] = -1
 
-    def _invalidate_children(self, i: int, m: np.ndarray, after: np.ndarray | int = -1,
-                             before: np.ndarray | None = None) -> None:
+    def _invalidate_children(self, i: int, m: np.ndarray, after: int = -1, before: np.ndarray | None = None) -> None:
         """Invalidate the children of ``i`` at positions > ``after`` (or < ``before``) where ``m``."""
-        for pos, c in enumerate(self.program.nodes[i].children):
-            sel = m & (pos > after) if before is None else m & (pos < before)
-            self._invalidate(c, sel & (self.status[c] != INVALID))
+        children = self.program.nodes[i].children
+        if before is None:
+            if after + 1 < len(children) and m.any():
+                self._invalidate(children[after + 1], m, upto=self._end[i])
+            return
+        for pos, c in enumerate(children[1:], 1):  # where the current child is at pos: children 0 .. pos - 1
+            sel = m & (before == pos)
+            if sel.any():
+                self._invalidate(children[0], sel, upto=c)
 
     def _leaf(self, i: int, b: Batch, m: np.ndarray) -> np.ndarray:
         leaf = self.leaves[i]
@@ -363,12 +361,14 @@ class Machine:
             if not sel.any():
                 continue
             s = self._tick(c, b, sel)
-            halt = sel & (s != SUCCESS)
+            won = s == SUCCESS
+            halt = sel & ~won
             if not node.memory and pos < last:
                 self._invalidate_children(i, halt, after=pos)
-            out[halt] = s[halt]
+            np.copyto(out, s, where=halt)
             active &= ~halt
-            cur[sel & (s == SUCCESS) & (pos < last)] = pos + 1
+            if pos < last:
+                cur[sel & won] = pos + 1
         return out
 
     def _selector(self, i: int, b: Batch, m: np.ndarray) -> np.ndarray:
@@ -389,10 +389,10 @@ class Machine:
             if not sel.any():
                 continue
             s = self._tick(c, b, sel)
-            hit = sel & ((s == RUNNING) | (s == SUCCESS))
+            hit = sel & (s != FAILURE) & (s != INVALID)
             cur[hit] = pos
             self._invalidate_children(i, hit & (previous != pos), after=pos)
-            out[hit] = s[hit]
+            np.copyto(out, s, where=hit)
             active &= ~hit
         cur[active] = len(node.children) - 1
         return out

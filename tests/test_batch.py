@@ -21,7 +21,7 @@ import sys
 import numpy as np
 import pytest
 
-from bt_seek import FlightState, Pose, RunContext, SignalSample, SimClock, World, load_tree_file
+from bt_seek import FlightState, Pose, RunContext, SimClock, World, load_tree_file
 from bt_seek.batch import Batch, BatchWorld, Machine, NotCompilable, check_batch, run_batch
 from bt_seek.blackboard import clear_namespace, new_namespace
 from bt_seek.builder import build_tree
@@ -46,6 +46,7 @@ class Inputs:
         rng = np.random.default_rng(seed)
         self.filtered = np.cumsum(rng.normal(0.0, 0.4, ticks)) + 20.0
         self.filtered[rng.random(ticks) < 0.05] = np.nan
+        self.raw = self.filtered + rng.normal(0.0, 0.5, ticks)
         self.fmin = np.fmin.accumulate(np.where(np.isnan(self.filtered), np.inf, self.filtered))
         self.fmin[np.isinf(self.fmin)] = np.nan
         first = self.filtered[~np.isnan(self.filtered)]
@@ -183,6 +184,29 @@ tree:
 """
 
 
+PAPER_ZOO = """
+version: 1
+sensor: light
+world: sim
+parameters: {fwd_velocity: 0.3, obst_threshold: 0.5, stop_threshold: 21.5, strafe_time: 0.4, ao_time: 0.3,
+             tumble_time: 0.3, turn_rate: 300.0}
+tree:
+  Sequence:
+    memory: true
+    children:
+      - TakeOff
+      - Repeat:
+          child:
+            Selector:
+              memory: true
+              children:
+                - Sequence: {children: [ReadingAbove, SourceDeclared]}
+                - Sequence: {children: [AnyBeamWithin, PaperAvoid]}
+                - Sequence: {children: [RawAboveMean, Run: {run_time: 0.2}]}
+                - PaperTumble
+"""
+
+
 def _tree(tmp_path, text=None, name="heat.yaml"):
     if text is None:
         return load_tree_file(TREES / name)
@@ -209,9 +233,9 @@ def _reference(tf, inputs: Inputs, seed: int, ticks: int):
         statuses, cmds, declared = [], [], []
         for k in range(ticks):
             t = k * DT
-            f, lo, first = (None if math.isnan(v) else float(v)
-                            for v in (inputs.filtered[k], inputs.fmin[k], inputs.ffirst[k]))
-            board.write(Perception(t, f, f, k, world.ranges(), world.pose(), world.flying, lo, first))
+            raw, f, lo, first = (None if math.isnan(v) else float(v)
+                                 for v in (inputs.raw[k], inputs.filtered[k], inputs.fmin[k], inputs.ffirst[k]))
+            board.write(Perception(t, raw, f, k, world.ranges(), world.pose(), world.flying, lo, first))
             built.root.tick_once()
             statuses.append([_CODE[n.status.name] for n in nodes])
             cmds.append(world.cmd)
@@ -231,6 +255,7 @@ def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):
     statuses, cmds, declared = [], [], []
     for k in range(ticks):
         b.t = k * DT
+        b.signal = np.array([inp.raw[k] for inp in inputs])
         b.filtered = np.array([inp.filtered[k] for inp in inputs])
         b.filtered_min = np.array([inp.fmin[k] for inp in inputs])
         b.filtered_first = np.array([inp.ffirst[k] for inp in inputs])
@@ -243,7 +268,8 @@ def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):
     return np.array(statuses), np.array(cmds), world.commands, np.array(declared)
 
 
-@pytest.mark.parametrize("name,text", [("heat.yaml", None), ("zoo", NODE_ZOO)])
+@pytest.mark.parametrize("name,text", [("heat.yaml", None), ("paper-heat.yaml", None), ("zoo", NODE_ZOO),
+                                       ("paper zoo", PAPER_ZOO)])
 def test_every_node_gives_the_reference_status_and_commands_tick_for_tick(tmp_path, name, text):
     tf = _tree(tmp_path, text, name)
     ticks, seeds = 400, [3, 17, 101, 2024, 99999, 5]
@@ -265,9 +291,11 @@ def test_every_node_gives_the_reference_status_and_commands_tick_for_tick(tmp_pa
 
 
 def test_a_tree_with_a_node_without_a_batch_form_says_which(tmp_path):
-    tf = load_tree_file(TREES / "paper-heat.yaml")
-    with pytest.raises(NotCompilable, match="has no batch form"):
+    tf = load_tree_file(TREES / "baselines" / "heat-oracle.yaml")
+    with pytest.raises(NotCompilable, match=r"\(OracleTurn\) has no batch form"):
         check_batch(tf)
+    with pytest.raises(NotCompilable, match="world 'sim' has no batch form for sensor 'ble_rssi'"):
+        check_batch(load_tree_file(TREES / "ble.yaml"))
     tf = _tree(tmp_path, NODE_ZOO.replace("- AlwaysSuccess", "- Parallel: {children: [AlwaysSuccess]}"))
     with pytest.raises(NotCompilable, match=r"\(Parallel\) has no compiled form"):
         check_batch(tf)
@@ -278,10 +306,13 @@ def test_a_tree_with_a_node_without_a_batch_form_says_which(tmp_path):
 KEYS = ("outcome", "found", "declared_time_s", "sim_time_s", "ticks", "collisions", "decisions", "action_time_s")
 
 
-def test_without_beam_noise_a_batch_episode_flies_the_reference_episode_of_its_seed():
+@pytest.mark.parametrize("tree,overrides", [("heat.yaml", []), ("paper-light.yaml", ["world.sensor_noise=0"]),
+                                            ("paper-sim.yaml", ["world.sensor_noise=0"])])
+def test_without_the_draws_it_does_not_share_a_batch_episode_flies_the_reference_episode(tree, overrides):
+    """The heat model's draws are the reference's own; the light model's are not, so it runs noiseless."""
     from bt_seek.runner import Runner
 
-    tf = load_tree_file(TREES / "heat.yaml", overrides=["world.range_noise=0", "run.max_time=150"])
+    tf = load_tree_file(TREES / tree, overrides=["world.range_noise=0", "run.max_time=150", *overrides])
     seeds = [10000, 10001, 10002, 10003, 10004, 10005]
     rows = run_batch(tf, seeds)
     for seed, row in zip(seeds, rows):
@@ -325,8 +356,8 @@ def test_a_batch_sweep_writes_every_episode_and_keeps_its_engine(tmp_path):
 
 
 def test_a_batch_sweep_of_a_tree_it_cannot_run_falls_back_with_a_warning(tmp_path):
-    r = _sweep(str(TREES / "paper-heat.yaml"), "--engine", "batch", "--episodes", "1", "--set", "run.max_time=3",
-               "--out", str(tmp_path / "s"), "-q")
+    r = _sweep(str(TREES / "baselines" / "heat-oracle.yaml"), "--engine", "batch", "--episodes", "1", "--set",
+               "run.max_time=3", "--out", str(tmp_path / "s"), "-q")
     assert r.returncode == 0, r.stderr
-    assert "--engine batch cannot run" in r.stderr and "(ReadingAbove) has no batch form" in r.stderr
+    assert "--engine batch cannot run" in r.stderr and "(OracleTurn) has no batch form" in r.stderr
     assert "running it on the reference engine" in r.stderr

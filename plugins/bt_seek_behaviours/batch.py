@@ -213,3 +213,87 @@ class AvoidObstacle(_Turning):
             b.world.set_velocity(go, self.p.fwd_velocity, 0.0, 0.0)
         out[go] = SUCCESS
         return out
+
+
+# -- the paper's behaviours (paper.py) ------------------------------------------------------------------
+
+_AUTHORS = [RANGE_DIRECTIONS.index(d) for d in ("left", "front", "right", "back")]  # paper.AUTHORS_BEAM_ORDER
+_A_LEFT, _A_FRONT, _A_RIGHT, _A_BACK = range(4)
+
+
+class AnyBeamWithin(BatchLeaf):
+    def update(self, b, m):
+        h = b.ranges[:, _HORIZONTAL]
+        return _status((np.where(np.isnan(h), np.inf, h) <= self.p.obst_threshold).any(axis=1))
+
+
+class RawAboveMean(BatchLeaf):
+    def update(self, b, m):
+        raw, mean = b.signal, b.filtered
+        unknown = np.isnan(raw) | np.isnan(mean)
+        return _status(unknown | (raw > mean))
+
+
+class ReadingAbove(BatchLeaf):
+    def update(self, b, m):
+        raw = b.signal
+        return _status(~np.isnan(raw) & (raw >= self.p.stop_threshold))
+
+
+class _Phased(BatchLeaf):
+    """``paper._Timed``: up to three (duration, command) phases per episode, flown in order; the last
+    phase's command carries on when it is over."""
+
+    rows = ("t0", "durations", "commands", "phases")
+
+    def __init__(self, node, n):
+        super().__init__(node, n)
+        self.t0 = np.zeros(n)
+        self.durations = np.zeros((n, 3))
+        self.commands = np.zeros((n, 3, 3))
+        self.phases = np.ones(n, dtype=np.int64)
+
+    def update(self, b, m):
+        elapsed = b.t - self.t0
+        cmd = self.commands[np.arange(self.n), self.phases - 1].copy()  # the last phase's, if all are over
+        running = np.zeros(self.n, dtype=bool)
+        for p in range(3):
+            now = ~running & (p < self.phases) & (elapsed < self.durations[:, p] - 1e-9)
+            cmd[now] = self.commands[now, p]
+            running |= now
+            elapsed = np.where(p < self.phases, elapsed - self.durations[:, p], elapsed)
+        b.world.set_velocity(m, cmd[:, 0], cmd[:, 1], cmd[:, 2])
+        return _status(running, RUNNING, SUCCESS)
+
+
+class PaperTumble(_Phased):
+    def initialise(self, b, m):
+        rate = math.radians(self.p.turn_rate)
+        for i in np.flatnonzero(m).tolist():  # each episode's own stream, drawn as the reference draws (side first)
+            rng = b.rng(i, "PaperTumble", self.name)
+            left = rng.random() <= 0.5
+            angle = self.p.max_angle * rng.random()
+            self.durations[i, :2] = (angle / self.p.turn_rate, self.p.tumble_time)
+            self.commands[i, 0] = (0.0, 0.0, rate if left else -rate)
+            self.commands[i, 1] = (self.p.fwd_velocity, 0.0, 0.0)
+            self.phases[i] = 2
+        self.t0[m] = b.t
+
+
+class PaperAvoid(_Phased):
+    def initialise(self, b, m):
+        h = b.ranges[:, _AUTHORS]
+        beam = np.argmin(np.where(np.isnan(h), np.inf, h), axis=1)  # the first on a tie, as min() over the order
+        v, turn, rate = self.p.strafe_velocity, self.p.ao_angle / self.p.turn_rate, math.radians(self.p.turn_rate)
+        forward = (self.p.fwd_velocity, 0.0, 0.0)
+        away = {_A_LEFT: ((0.0, -v, 0.0), -rate), _A_FRONT: ((-v, 0.0, 0.0), rate), _A_RIGHT: ((0.0, v, 0.0), rate)}
+        for i in np.flatnonzero(m).tolist():
+            k = int(beam[i])
+            if k not in away:  # behind: go forward
+                self.durations[i, 0], self.commands[i, 0], self.phases[i] = self.p.ao_time, forward, 1
+                continue
+            strafe, yaw = away[k]
+            self.durations[i] = (self.p.strafe_time, turn, self.p.ao_time)
+            self.commands[i] = (strafe, (0.0, 0.0, yaw), forward)
+            self.phases[i] = 3
+        self.t0[m] = b.t

@@ -48,6 +48,12 @@ class AnyBeamWithin(SeekBehaviour):
     reads = ("ranges",)
     description = "any horizontal beam <= obst_threshold (the authors' test)"
 
+    def batch(self) -> type:
+        """The batch form (``batch.py``)."""
+        from .batch import AnyBeamWithin as form
+
+        return form
+
     def beam_threshold(self) -> float:
         """Beams at or under ``obst_threshold`` count as obstacles."""
         return self.p.obst_threshold
@@ -72,6 +78,12 @@ class RawAboveMean(SeekBehaviour):
     reads = ("signal", "signal_filtered")
     description = "latest raw reading > mean of the last window readings (the authors' rule)"
 
+    def batch(self) -> type:
+        """The batch form (``batch.py``)."""
+        from .batch import RawAboveMean as form
+
+        return form
+
     def update(self) -> Status:
         raw, mean = self.bb.signal, self.bb.signal_filtered
         if raw is None or mean is None:
@@ -88,6 +100,12 @@ class ReadingAbove(SeekBehaviour):
     node_kind = "condition"
     reads = ("signal",)
     description = "latest raw reading >= stop_threshold (the authors' declare rule)"
+
+    def batch(self) -> type:
+        """The batch form (``batch.py``)."""
+        from .batch import ReadingAbove as form
+
+        return form
 
     def update(self) -> Status:
         raw = self.bb.signal
@@ -128,6 +146,12 @@ class PaperTumble(_Timed):
     decision = "tumble"
     description = "the authors' tumble: coin, U(0, max_angle) at turn_rate, forward tumble_time"
 
+    def batch(self) -> type:
+        """The batch form (``batch.py``)."""
+        from .batch import PaperTumble as form
+
+        return form
+
     def on_setup(self) -> None:
         self._rng = self.context.rng("PaperTumble", self.name)
 
@@ -160,6 +184,12 @@ class PaperAvoid(_Timed):
     action = "avoid"
     decision = "avoid"
     description = "the authors' avoidance: by the nearest beam, strafe away, turn ao_angle, forward ao_time"
+
+    def batch(self) -> type:
+        """The batch form (``batch.py``)."""
+        from .batch import PaperAvoid as form
+
+        return form
 
     def plan(self) -> list[tuple[float, tuple[float, float, float]]]:
         """The nearest beam's manoeuvre."""

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from bt_seek import FieldModel, LogBinding, Param, Probe, Sensor, binding_for
+from bt_seek import BatchField, FieldModel, LogBinding, Param, Probe, Sensor, binding_for
 
 # Fit to the paper's light-seeking flights (fire as the light source), I = b + K / (r^2 + h^2):
 # K 56 lux m^2, h 0.19 m, R2 0.96 (seed-data README, "What fits to them").
@@ -70,6 +70,81 @@ class LightModel(FieldModel):
             return float(value)
         value = round(value / LUX_STEP) * LUX_STEP
         return float(min(max(value, 0.0), 65535.0))
+
+    def batch(self, n: int) -> "LightBatch":
+        """This model for ``n`` episodes at once."""
+        return LightBatch(self, n)
+
+
+class _Draws:
+    """One kind of draw per episode, from a stream of its own derived from the episode's, in blocks."""
+
+    def __init__(self, rngs: list[np.random.Generator], kind: str) -> None:
+        self.gens = [np.random.default_rng(r.integers(0, 2**63, size=2)) for r in rngs]
+        self.kind = kind
+        self.buf = np.empty((len(rngs), 0))
+        self.pos = 0
+
+    def take(self) -> np.ndarray:
+        if self.pos >= self.buf.shape[1]:
+            self.buf = np.array([getattr(g, self.kind)(512) for g in self.gens]).reshape(len(self.gens), 512)
+            self.pos = 0
+        self.pos += 1
+        return self.buf[:, self.pos - 1]
+
+    def compact(self, keep: np.ndarray) -> None:
+        self.gens = [self.gens[i] for i in keep.tolist()]
+        self.buf = self.buf[keep]
+
+
+class LightBatch(BatchField):
+    """:class:`LightModel` for many episodes at once: the same field, shadows, wavering, noise, flicker
+    and steps. The noise terms come from streams of their own for each episode (the reference draws
+    them from one stream, some only on some readings), so they agree with the reference in
+    distribution, not draw for draw."""
+
+    rows = ("waver",)
+
+    def __init__(self, model: LightModel, n: int) -> None:
+        self.m, self.n = model, n
+        self.noise_scale = model.noise_scale
+        self.waver = np.zeros(n)
+        self.last_t: float | None = None
+        self.draws: list[_Draws] = []
+
+    def compact(self, keep: np.ndarray) -> None:
+        super().compact(keep)
+        for d in self.draws:
+            d.compact(keep)
+
+    def reset(self, rngs, t, x, y, z, source):  # noqa: ANN001 - arrays, as BatchField says
+        self.draws = [_Draws(rngs, "standard_normal"), _Draws(rngs, "standard_normal"), _Draws(rngs, "random"),
+                      _Draws(rngs, "standard_normal")]
+        self.waver = np.zeros(self.n)
+        self.last_t = t
+
+    def sample(self, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001, ANN201
+        m = self.m
+        r2 = (x - source[:, 0]) ** 2 + (y - source[:, 1]) ** 2
+        value = m.ambient + m.k / (r2 + m.h * m.h)
+        if m.shadows and line_of_sight is not None:
+            seen = line_of_sight()
+            value = np.where(seen, value, m.ambient + m.diffuse * (value - m.ambient))
+        if self.noise_scale > 0:
+            wav, core, share, flick = self.draws
+            if m.waver > 0:
+                dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)
+                rho = math.exp(-dt / m.waver_tau)
+                self.waver = rho * self.waver + math.sqrt(1 - rho * rho) * m.waver * wav.take()
+                value = value * np.exp(self.noise_scale * self.waver)
+            self.last_t = t
+            rel = m.rel_noise * core.take()
+            if m.flicker > 0:
+                rel = np.where(share.take() < m.flicker_share, rel + m.flicker * flick.take(), rel)
+            value = value * np.maximum(0.0, 1.0 + self.noise_scale * rel)
+        if not m.quantise:
+            return value
+        return np.clip(np.round(value / LUX_STEP) * LUX_STEP, 0.0, 65535.0)
 
 
 class Light(Sensor):

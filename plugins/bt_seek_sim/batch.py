@@ -124,6 +124,7 @@ class SimBatch(BatchWorld):
         self.battery_out = np.zeros(n, dtype=bool)
         self.collisions = np.zeros(n, dtype=np.int64)
         self.contact = np.zeros((n, 4 + self.scenes.d.shape[1] + self.scenes.b.shape[1]), dtype=bool)
+        self._touched = False  # whether any drone is in contact
         self.ns = 0
         self._dt_ns = round(1e9 / options["physics_hz"])
         self._range_ns = round(1e9 / options["range_hz"])
@@ -159,10 +160,8 @@ class SimBatch(BatchWorld):
 
     def set_velocity(self, m, vx, vy, yaw_rate):
         go = m & ((self.state == FLYING) | (self.state == CLIMBING))
-        n = self.n
-        self.cmd[go, 0] = np.broadcast_to(vx, n)[go]
-        self.cmd[go, 1] = np.broadcast_to(vy, n)[go]
-        self.cmd[go, 2] = np.broadcast_to(yaw_rate, n)[go]
+        for j, v in enumerate((vx, vy, yaw_rate)):
+            self.cmd[go, j] = v if np.ndim(v) == 0 else v[go]
 
     @property
     def flying(self):
@@ -191,10 +190,6 @@ class SimBatch(BatchWorld):
 
     def static_scene(self, i):
         return {**self.scs[i].to_json(), "drone_radius": self.radius, "sensor_units": self.sensor.units}
-
-    def report(self, i):
-        return {"battery_s": self.options["battery"], "flight_time_s": round(int(self.airborne_ns[i]) * 1e-9, 3),
-                "battery_out": bool(self.battery_out[i])}
 
     # -- time ------------------------------------------------------------------------------------
     def advance(self, until):
@@ -239,14 +234,23 @@ class SimBatch(BatchWorld):
         speed = np.maximum(np.hypot(self.vx, self.vy), np.hypot(tx, ty))
         parts = np.maximum(1, np.ceil(speed * dt / o["max_step_distance"])).astype(np.int64)
         tau = o["velocity_tau"]
-        for k in range(int(parts.max())):
-            go = parts > k if k else np.ones(self.n, dtype=bool)
+        most = int(parts.max())
+        if most == int(parts.min()):  # the usual case: every drone splits the step alike
+            h = dt / most
+            a = self._gain(h, tau)
+        else:  # each drone's sub-step and gain, with the reference's memoised arithmetic
             h = dt / parts
-            a = 1.0 - np.exp(-h / tau) if tau > 0 else np.ones(self.n)
-            self.vx = np.where(go, self.vx + (tx - self.vx) * a, self.vx)
-            self.vy = np.where(go, self.vy + (ty - self.vy) * a, self.vy)
-            self.x = np.where(go, self.x + self.vx * h, self.x)
-            self.y = np.where(go, self.y + self.vy * h, self.y)
+            table = np.array([0.0] + [self._gain(dt / k, tau) for k in range(1, most + 1)])
+            a = table[parts]
+        every = np.ones(self.n, dtype=bool)
+        for k in range(most):
+            go = parts > k if k else every
+            vx, vy = self.vx + (tx - self.vx) * a, self.vy + (ty - self.vy) * a
+            x, y = self.x + vx * h, self.y + vy * h
+            if k:
+                vx, vy, x, y = (np.where(go, new, old) for new, old in ((vx, self.vx), (vy, self.vy), (x, self.x),
+                                                                          (y, self.y)))
+            self.vx, self.vy, self.x, self.y = vx, vy, x, y
             self._collide(go)
         moving = (self.state == CLIMBING) | (self.state == LANDING)
         if moving.any():
@@ -264,47 +268,56 @@ class SimBatch(BatchWorld):
         """Put overlapping drones back on the surface, drop their velocity into it, count new contacts."""
         r = self.radius
         sc = self.scenes
-        w, h = sc.width[:, 0], sc.height[:, 0]
+        nd = sc.d.shape[1]
         touching = np.zeros_like(self.contact)
-        # the walls: half-planes x >= 0, x <= w, y >= 0, y <= h
-        for j, (pos, lim, sign, vel) in enumerate(((self.x, 0.0, 1.0, "vx"), (self.x, w, -1.0, "vx"),
-                                                   (self.y, 0.0, 1.0, "vy"), (self.y, h, -1.0, "vy"))):
-            depth = r - sign * (pos - lim)
-            hit = go & (depth >= 0.0)
+        # the walls: the centre stays r inside the arena; velocity into a wall is dropped
+        w, h = sc.width[:, 0], sc.height[:, 0]
+        lo_x, hi_x, lo_y, hi_y = self.x <= r, self.x >= w - r, self.y <= r, self.y >= h - r
+        if (lo_x | hi_x | lo_y | hi_y).any():
+            walls = np.stack([lo_x, hi_x, lo_y, hi_y], axis=1) & go[:, None]
+            touching[:, :4] = walls
+            self.x = np.where(go, np.clip(self.x, r, w - r), self.x)
+            self.y = np.where(go, np.clip(self.y, r, h - r), self.y)
+            self.vx = np.where((walls[:, 0] & (self.vx < 0)) | (walls[:, 1] & (self.vx > 0)), 0.0, self.vx)
+            self.vy = np.where((walls[:, 2] & (self.vy < 0)) | (walls[:, 3] & (self.vy > 0)), 0.0, self.vy)
+        # obstacles: discs (their centres), boxes (their nearest points, radius 0), all at once
+        x, y, col = self.x[:, None], self.y[:, None], 4
+        for kind in ("discs", "boxes"):
+            if kind == "discs":
+                if not nd:
+                    continue
+                cx, cy, cr = sc.d[:, :, 0], sc.d[:, :, 1], sc.d[:, :, 2]
+            else:
+                if not sc.b.shape[1]:
+                    continue
+                cx, cy, cr = np.clip(x, sc.b[:, :, 0], sc.b[:, :, 2]), np.clip(y, sc.b[:, :, 1], sc.b[:, :, 3]), 0.0
+            d = np.hypot(x - cx, y - cy)
+            hit = (d <= r + cr) & (d > 0.0) & go[:, None]
             if hit.any():
-                pos[hit] += (sign * depth)[hit]
-                v = getattr(self, vel)
-                v[hit] = np.where(sign * v[hit] < 0.0, 0.0, v[hit])
-                touching[hit, j] = True
-        k = 4
-        for j in range(sc.d.shape[1]):
-            cx, cy, cr = sc.d[:, j, 0], sc.d[:, j, 1], sc.d[:, j, 2]
-            self._push(go, cx, cy, cr, touching, k + j)
-        k += sc.d.shape[1]
-        for j in range(sc.b.shape[1]):
-            x0, y0, x1, y1 = (sc.b[:, j, q] for q in range(4))
-            qx, qy = np.clip(self.x, x0, x1), np.clip(self.y, y0, y1)
-            self._push(go, qx, qy, 0.0, touching, k + j)
-        new = touching & ~self.contact
-        self.collisions += new.sum(axis=1)
-        self.contact = np.where(go[:, None], touching, self.contact)
+                rows, cols = np.nonzero(hit)
+                for i, j in zip(rows.tolist(), cols.tolist()):  # rare: one contact at a time
+                    self._push(i, float(cx[i, j]), float(cy[i, j]), float(cr if kind == "boxes" else cr[i, j]))
+                touching[:, col:col + hit.shape[1]] = hit
+            col += sc.d.shape[1]
+        if self._touched or touching.any():  # contacts begin and end (nothing to do while nothing touches)
+            new = touching & ~self.contact
+            self.collisions += new.sum(axis=1)
+            self.contact = np.where(go[:, None], touching, self.contact)
+            self._touched = bool(self.contact.any())
 
-    def _push(self, go, cx, cy, cr, touching, col):
-        """Out of a disc at (cx, cy) of radius cr (a box: its nearest point, cr 0)."""
-        dx, dy = self.x - cx, self.y - cy
-        d = np.hypot(dx, dy)
+    def _push(self, i, cx, cy, cr):
+        """Episode ``i``'s drone out of a disc at (cx, cy) of radius cr (a box: its nearest point, cr 0)."""
+        dx, dy = self.x[i] - cx, self.y[i] - cy
+        d = math.hypot(dx, dy)
         depth = self.radius + cr - d
-        hit = go & (depth >= 0.0) & (d > 0.0)
-        if not hit.any():
+        if depth < 0.0 or d == 0.0:
             return
-        nx, ny = dx[hit] / d[hit], dy[hit] / d[hit]
-        self.x[hit] += nx * depth[hit]
-        self.y[hit] += ny * depth[hit]
-        vn = self.vx[hit] * nx + self.vy[hit] * ny
-        into = np.minimum(vn, 0.0)
-        self.vx[hit] -= into * nx
-        self.vy[hit] -= into * ny
-        touching[hit, col] = True
+        nx, ny = dx / d, dy / d
+        self.x[i] += nx * depth
+        self.y[i] += ny * depth
+        into = min(self.vx[i] * nx + self.vy[i] * ny, 0.0)
+        self.vx[i] -= into * nx
+        self.vy[i] -= into * ny
 
     def _on_schedule(self):
         ns = self.ns
@@ -314,7 +327,12 @@ class SimBatch(BatchWorld):
         if ns >= self._next_sample_ns:
             self._next_sample_ns += self._sensor_ns
             self._seq += 1
-            self._value = self.field.sample(ns * 1e-9, self.x, self.y, self.z, self.source)
+            self._value = self.field.sample(ns * 1e-9, self.x, self.y, self.z, self.source, self._line_of_sight)
+
+    def _line_of_sight(self):
+        """Per episode: no obstacle on the straight segment from the drone to the source (sensor shadows)."""
+        x, y = self.x[:, None], self.y[:, None]
+        return np.isnan(first_hits(self.scenes, x, y, self.source[:, :1], self.source[:, 1:2]))[:, 0]
 
     def _read_ranges(self):
         o = self.options
