@@ -1,7 +1,8 @@
 """The batch engine against the reference engine: speed, memory, and agreement in distribution.
 
     python bench/batch_agreement.py                          # trees/heat.yaml, seeds 10000-10999
-    python bench/batch_agreement.py --episodes 200 --write   # docs/figures/batch_agreement.json
+    python bench/batch_agreement.py --reference-one-worker --write   # docs/figures/batch_agreement.json
+    python bench/batch_agreement.py --first-seed 11000 --name batch_agreement_11000 --write
 
 Runs the same held-out sweep (``--first-seed 10000``) as whole ``bt-seek sweep`` processes: the batch
 engine on 1 and 2 workers, the reference engine on 2 (and on 1 with ``--reference-one-worker``).
@@ -68,7 +69,8 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=1000)
     ap.add_argument("--first-seed", type=int, default=10000)
     ap.add_argument("--reference-one-worker", action="store_true", help="also time the reference engine on 1 worker")
-    ap.add_argument("--write", action="store_true", help="save docs/figures/batch_agreement.json")
+    ap.add_argument("--write", action="store_true", help="save docs/figures/NAME.json")
+    ap.add_argument("--name", default="batch_agreement", help="the figure's name (default: batch_agreement)")
     args = ap.parse_args()
     commit = commit_of(ROOT)
     plan = [("batch", 1), ("batch", 2), ("reference", 2)] + ([("reference", 1)] if args.reference_one_worker else [])
@@ -93,7 +95,7 @@ def main() -> None:
     print(f"KS on times to the source: D = {stats['ks']['statistic']:.3f}, p = {stats['ks']['p']:.3f}; "
           f"each engine's sweeps identical on 1 and 2 workers: {same}")
     if args.write:
-        save("batch_agreement", {
+        save(args.name, {
             "tree": rel(args.tree.resolve()), "episodes": args.episodes, "first_seed": args.first_seed,
             "runs": [{k: v for k, v in r.items() if k != "rows"} for r in runs], "same_on_every_worker_count": same,
             "stats": stats}, commit=commit)

@@ -304,6 +304,7 @@ def render_batch_agreement(d: dict) -> str:
 
 RENDER: dict[str, Callable[[dict], str]] = {
     "batch_agreement": render_batch_agreement,
+    "batch_agreement_11000": render_batch_agreement,
     "bench_run": render_bench_run,
     "bench_sweep": render_bench_sweep,
     "bench_crazyflie": render_bench_crazyflie,

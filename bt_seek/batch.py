@@ -31,7 +31,8 @@ from .compiled import NotCompilable, Node, Program, compile_tree
 from .rng import stream
 from .world import RANGE_DIRECTIONS
 
-__all__ = ["BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "Batch", "Machine", "NotCompilable", "run_batch"]
+__all__ = ["BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "Batch", "Machine", "NotCompilable", "PerEpisodeField",
+           "run_batch"]
 
 
 class BatchStatus:
@@ -149,15 +150,55 @@ class BatchField:
         self.n = len(keep)
 
     def reset(self, rngs: list[np.random.Generator], t: float, x: np.ndarray, y: np.ndarray, z: np.ndarray,
-              source: np.ndarray) -> None:
-        """Start every episode's field; ``source`` is (N, 3)."""
+              source: np.ndarray, line_of_sight: Any = None) -> None:
+        """Start every episode's field; ``source`` is (N, 3); ``line_of_sight`` as for :meth:`sample`."""
         raise NotImplementedError
 
     def sample(self, t: float, x: np.ndarray, y: np.ndarray, z: np.ndarray, source: np.ndarray,
                line_of_sight: Any = None) -> np.ndarray:
-        """One reading per episode at time ``t``; ``line_of_sight()``, where the world gives it, says per
-        episode whether the straight segment from the robot to the source is clear (shadows)."""
+        """One reading per episode at time ``t``.
+
+        ``line_of_sight(a, b, rows=None)``, where the world gives it, says for each of the segments
+        from ``a[k]`` to ``b[k]`` (arrays of (x, y) points, one per episode, or one per episode in
+        ``rows``) whether no obstacle lies on it (shadows)."""
         raise NotImplementedError
+
+
+class PerEpisodeField(BatchField):
+    """Any sensor model in a batch: one reference model per episode, sampled in turn.
+
+    A world uses it for a model without a batch form of its own. Its readings are the reference's
+    own, draw for draw (the same model, the same stream); it costs what the reference model
+    costs, for the sensor only, while the tree and the world still step as arrays.
+
+    Args:
+        models: one fresh :class:`~bt_seek.FieldModel` per episode (the sensor's sim binding).
+    """
+
+    def __init__(self, models: list[Any]) -> None:
+        self.models, self.n = list(models), len(models)
+
+    rows = ("models",)
+
+    def reset(self, rngs, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001 - arrays, as BatchField says
+        for i, m in enumerate(self.models):
+            m.noise_scale = self.noise_scale
+            m.reset(rngs[i], self._probe(i, t, x, y, z, source, line_of_sight))
+
+    def sample(self, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001, ANN201
+        return np.array([float(m.sample(self._probe(i, t, x, y, z, source, line_of_sight)))
+                         for i, m in enumerate(self.models)])
+
+    @staticmethod
+    def _probe(i: int, t: float, x: Any, y: Any, z: Any, source: Any, line_of_sight: Any) -> Any:
+        from .sensor import Probe
+
+        def clear(a: tuple[float, float], b: tuple[float, float]) -> bool:
+            if line_of_sight is None:
+                return True
+            return bool(line_of_sight(np.array([a], dtype=float), np.array([b], dtype=float), rows=[i])[0])
+
+        return Probe(t, float(x[i]), float(y[i]), float(z[i]), tuple(float(v) for v in source[i]), clear)
 
 
 class BatchLeaf:
@@ -258,10 +299,9 @@ class Batch:
         buf[new, -1] = value[new]
         self._count[new] = np.minimum(self._count[new] + 1, w)
         count = self._count[new]
-        rows = buf[new]
-        total = np.zeros(len(rows))
-        for j in range(w):  # oldest first, as Python's sum over the reference's deque
-            total = np.where(j >= w - count, total + rows[:, j], total)
+        # the sum oldest first, as Python's sum over the reference's deque: a cumulative sum adds in order,
+        # and the slots not filled yet (on the left) hold zeros
+        total = np.cumsum(buf[new], axis=1)[:, -1]
         f = total / count
         self.filtered[new] = f
         first = new & np.isnan(self.filtered_first)
@@ -444,26 +484,26 @@ class Machine:
 
     # -- what the runner records --------------------------------------------------------------
     def tip(self) -> np.ndarray:
-        """Each episode's tip node index (py_trees' ``tip()``), -1 for none."""
-        return self._tip(0, np.ones(self.n, dtype=bool))
-
-    def _tip(self, i: int, m: np.ndarray) -> np.ndarray:
-        node = self.program.nodes[i]
-        out = np.where(m & (self.status[i] != INVALID), i, -1)
-        if not node.children:
-            return out
-        if node.kind in ("sequence", "selector"):
-            via = [(m & (self.current[i] == pos), c) for pos, c in enumerate(node.children)]
-            none = m & (self.current[i] < 0)
-            out = np.where(none, out, -1)
-        else:
-            c = node.children[0]
-            via = [(m & (self.status[c] != INVALID), c)]
-        for sel, c in via:
-            if sel.any():
-                sub = self._tip(c, sel)
-                out = np.where(sel, sub, out)
-        return out
+        """Each episode's tip node index (py_trees' ``tip()``), -1 for none: a composite's is its current
+        child's tip, a decorator's its child's while the child is not INVALID, a node's own else (if it
+        is not INVALID). Computed bottom-up over the nodes in reverse pre-order."""
+        nodes = self.program.nodes
+        tips: list[np.ndarray] = [None] * len(nodes)  # type: ignore[list-item]
+        for i in range(len(nodes) - 1, -1, -1):
+            node = nodes[i]
+            own = np.where(self.status[i] != INVALID, i, -1)
+            if not node.children:
+                tips[i] = own
+            elif node.kind in ("sequence", "selector"):
+                cur = self.current[i]
+                out = own
+                for pos, c in enumerate(node.children):
+                    out = np.where(cur == pos, tips[c], out)
+                tips[i] = out
+            else:
+                c = node.children[0]
+                tips[i] = np.where(self.status[c] != INVALID, tips[c], own)
+        return tips[0]
 
     def decisions(self) -> np.ndarray:
         """Each episode's decision this tick: the index of the first counted decision leaf that

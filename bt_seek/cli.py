@@ -536,10 +536,11 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
               help="local: a process pool here; ray: Ray tasks (pip install 'bt-seek[ray]').")
 @click.option("--address", default=None, help="With --backend ray: the cluster (auto, host:port, ray://host:port); "
               "default: start a local Ray on 127.0.0.1.")
-@click.option("--engine", type=click.Choice(["reference", "batch"]), default="reference", show_default=True,
+@click.option("--engine", type=click.Choice(["auto", "batch", "reference"]), default="auto", show_default=True,
               help="reference: py_trees and the world, an episode at a time; batch: the compiled tree, a batch of "
-                   "episodes per worker, many times faster (docs/sweeps.md). A tree batch cannot run falls back, "
-                   "with a warning.")
+                   "episodes per worker, many times faster (a tree it cannot run falls back, with a warning); "
+                   "auto: batch where it applies and pays (50 or more episodes a worker), else reference "
+                   "(docs/sweeps.md).")
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="Sweep seed.")
 @click.option("--first-seed", type=click.IntRange(0), default=None,
               help="Run episode k of every cell with seed N+k instead of seeds drawn from --seed "
@@ -561,13 +562,12 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
     cells = parse_grid(list(grid))
     scen = str(resolve_scenario(scenario, tree).resolve()) if scenario else None
     check_cells(str(tree), cells, list(overrides), scen, seed, first_seed)
-    if engine == "batch":
-        from .sweep.execution import batch_problem, warn
+    from .sweep.execution import choose_engine, warn
 
-        why = batch_problem(str(tree), cells, list(overrides), scen, seed, first_seed)
-        if why is not None:
-            warn(f"--engine batch cannot run {tree} ({why}); running it on the reference engine")
-            engine = "reference"
+    engine, why = choose_engine(engine, str(tree), out, cells, episodes, workers or default_workers(),
+                                list(overrides), scen, seed, first_seed)
+    if why is not None:
+        warn(why)
     tty = sys.stderr.isatty()
 
     def progress(done: int, total: int, elapsed: float) -> None:

@@ -237,7 +237,8 @@ def _reference(tf, inputs: Inputs, seed: int, ticks: int):
                                  for v in (inputs.raw[k], inputs.filtered[k], inputs.fmin[k], inputs.ffirst[k]))
             board.write(Perception(t, raw, f, k, world.ranges(), world.pose(), world.flying, lo, first))
             built.root.tick_once()
-            statuses.append([_CODE[n.status.name] for n in nodes])
+            tip = built.root.tip()
+            statuses.append([_CODE[n.status.name] for n in nodes] + [nodes.index(tip) if tip is not None else -1])
             cmds.append(world.cmd)
             declared.append(ctx.declaration is not None)
             world.advance(t + DT)
@@ -261,7 +262,7 @@ def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):
         b.filtered_first = np.array([inp.ffirst[k] for inp in inputs])
         b.ranges = np.array([inp.ranges[k] for inp in inputs])
         machine.tick(b, np.ones(len(inputs), dtype=bool))
-        statuses.append(machine.status.T.copy())
+        statuses.append(np.concatenate([machine.status.T, machine.tip()[:, None]], axis=1))
         cmds.append(world.cmd.copy())
         declared.append(b.declared.copy())
         world.advance(b.t + DT)
@@ -270,7 +271,7 @@ def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):
 
 @pytest.mark.parametrize("name,text", [("heat.yaml", None), ("paper-heat.yaml", None), ("zoo", NODE_ZOO),
                                        ("paper zoo", PAPER_ZOO)])
-def test_every_node_gives_the_reference_status_and_commands_tick_for_tick(tmp_path, name, text):
+def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
     tf = _tree(tmp_path, text, name)
     ticks, seeds = 400, [3, 17, 101, 2024, 99999, 5]
     inputs = [Inputs(1000 + s, ticks) for s in seeds]
@@ -279,23 +280,22 @@ def test_every_node_gives_the_reference_status_and_commands_tick_for_tick(tmp_pa
     for e, seed in enumerate(seeds):
         st_r, cmd_r, log_r, decl_r = _reference(tf, inputs[e], seed, ticks)
         for k in range(ticks):
-            assert list(st_b[k, e]) == list(st_r[k]), f"episode {e} tick {k}: node statuses differ"
+            assert list(st_b[k, e]) == list(st_r[k]), f"episode {e} tick {k}: node statuses or tips differ"
             assert np.allclose(cmd_b[k, e], cmd_r[k], rtol=0, atol=1e-12), f"episode {e} tick {k}: commands differ"
         assert log_b[e] == log_r
         assert list(decl_b[:, e]) == list(decl_r)
         seen |= {(i, s) for row in st_r for i, s in enumerate(row)}
     # the inputs reach every node in every status it can take (so the comparison covers them)
     nodes = {i for i, _ in seen}
-    assert nodes == set(range(st_b.shape[2]))
-    assert {s for _, s in seen} == {0, 1, 2, 3}
+    assert nodes == set(range(st_b.shape[2]))  # every node (and the tip column)
+    assert {s for i, s in seen if i < st_b.shape[2] - 1} == {0, 1, 2, 3}
 
 
 def test_a_tree_with_a_node_without_a_batch_form_says_which(tmp_path):
     tf = load_tree_file(TREES / "baselines" / "heat-oracle.yaml")
     with pytest.raises(NotCompilable, match=r"\(OracleTurn\) has no batch form"):
         check_batch(tf)
-    with pytest.raises(NotCompilable, match="world 'sim' has no batch form for sensor 'ble_rssi'"):
-        check_batch(load_tree_file(TREES / "ble.yaml"))
+    check_batch(load_tree_file(TREES / "ble.yaml"))  # a sensor model without a batch form runs per episode
     tf = _tree(tmp_path, NODE_ZOO.replace("- AlwaysSuccess", "- Parallel: {children: [AlwaysSuccess]}"))
     with pytest.raises(NotCompilable, match=r"\(Parallel\) has no compiled form"):
         check_batch(tf)
@@ -307,9 +307,10 @@ KEYS = ("outcome", "found", "declared_time_s", "sim_time_s", "ticks", "collision
 
 
 @pytest.mark.parametrize("tree,overrides", [("heat.yaml", []), ("paper-light.yaml", ["world.sensor_noise=0"]),
-                                            ("paper-sim.yaml", ["world.sensor_noise=0"])])
+                                            ("paper-sim.yaml", ["world.sensor_noise=0"]), ("ble.yaml", [])])
 def test_without_the_draws_it_does_not_share_a_batch_episode_flies_the_reference_episode(tree, overrides):
-    """The heat model's draws are the reference's own; the light model's are not, so it runs noiseless."""
+    """The heat model's draws are the reference's own, and so are the BLE model's (it runs per episode,
+    PerEpisodeField); the light model's are not, so it runs noiseless."""
     from bt_seek.runner import Runner
 
     tf = load_tree_file(TREES / tree, overrides=["world.range_noise=0", "run.max_time=150", *overrides])
@@ -322,6 +323,25 @@ def test_without_the_draws_it_does_not_share_a_batch_episode_flies_the_reference
         assert {k: row[k] for k in KEYS} == {k: ref[k] for k in KEYS}, seed
         for k in ("path_length_m", "final_distance_m", "start_distance_m"):
             assert row[k] == pytest.approx(ref[k], abs=1e-6), (seed, k)
+
+
+def test_the_batch_line_of_sight_is_the_reference_worlds():
+    from bt_seek.batch import _world_batch
+    from bt_seek.runner import make_sensor, make_world
+
+    tf = load_tree_file(TREES / "heat.yaml", overrides=["scenario.random_obstacles.count=4"])
+    seeds = list(range(10000, 10012))
+    world = _world_batch(tf, registry(), make_sensor(tf), seeds)
+    refs = [make_world(dataclasses.replace(tf, run={**tf.run, "seed": seed})) for seed in seeds]
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        a, b = rng.uniform(0, 3.6, (len(seeds), 2)), rng.uniform(0, 2.2, (len(seeds), 2))
+        got = world._line_of_sight(a, b)
+        rows = [3, 5, 11]
+        assert list(world._line_of_sight(a[rows], b[rows], rows=rows)) == [got[i] for i in rows]
+        assert list(got) == [ref.line_of_sight(tuple(a[i]), tuple(b[i])) for i, ref in enumerate(refs)]
+    for ref in refs:
+        ref.close()
 
 
 def test_an_episode_does_not_depend_on_its_batch():
@@ -349,10 +369,14 @@ def test_a_batch_sweep_writes_every_episode_and_keeps_its_engine(tmp_path):
     import json
 
     assert json.loads((out / "sweep.json").read_text())["engine"] == "batch"
-    again = _sweep(str(TREES / "heat.yaml"), "--episodes", "6", "--grid", "fwd_velocity=0.25,0.3", "--set",
-                   "run.max_time=40", "--out", str(out), "-q")
+    same = ("--grid", "fwd_velocity=0.25,0.3", "--set", "run.max_time=40", "--out", str(out), "-q")
+    again = _sweep(str(TREES / "heat.yaml"), "--engine", "reference", "--episodes", "6", *same)
     assert again.returncode == 2
     assert "was begun with --engine batch" in again.stderr and len(again.stderr.strip().splitlines()) == 1
+    more = _sweep(str(TREES / "heat.yaml"), "--episodes", "8", *same)  # auto: on the engine it was begun with
+    assert more.returncode == 0, more.stderr
+    assert len((out / "episodes.jsonl").read_text().splitlines()) == 16
+    assert "on the batch engine" in (out / "report.md").read_text()
 
 
 def test_a_batch_sweep_of_a_tree_it_cannot_run_falls_back_with_a_warning(tmp_path):
@@ -361,3 +385,80 @@ def test_a_batch_sweep_of_a_tree_it_cannot_run_falls_back_with_a_warning(tmp_pat
     assert r.returncode == 0, r.stderr
     assert "--engine batch cannot run" in r.stderr and "(OracleTurn) has no batch form" in r.stderr
     assert "running it on the reference engine" in r.stderr
+
+
+def test_auto_takes_the_batch_engine_where_it_applies_and_pays(tmp_path):
+    from bt_seek.sweep import parse_grid
+    from bt_seek.sweep.execution import AUTO_BATCH_PER_WORKER, choose_engine
+
+    cells, heat, ble = parse_grid([]), str(TREES / "heat.yaml"), str(TREES / "ble.yaml")
+    big = AUTO_BATCH_PER_WORKER * 2
+    assert choose_engine("auto", heat, tmp_path / "new", cells, big, 2, []) == ("batch", None)
+    assert choose_engine("auto", heat, tmp_path / "new", cells, big - 1, 2, []) == ("reference", None)
+    assert choose_engine("auto", ble, tmp_path / "new", cells, 10 * big, 2, []) == ("reference", None)  # quietly
+    assert choose_engine("reference", heat, tmp_path / "new", cells, 10 * big, 2, []) == ("reference", None)
+    engine, why = choose_engine("batch", ble, tmp_path / "new", cells, 4, 2, [])
+    assert engine == "reference" and "no batch form for sensor 'ble_rssi'" in why
+    assert choose_engine("batch", heat, tmp_path / "new", cells, 4, 2, []) == ("batch", None)
+    begun = tmp_path / "begun"
+    begun.mkdir()
+    (begun / "sweep.json").write_text('{"engine": "batch"}')
+    assert choose_engine("auto", heat, begun, cells, 4, 2, []) == ("batch", None)  # a folder keeps its engine
+
+
+# -- (a) on random trees ------------------------------------------------------------------------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_CONDITIONS = ["ObstacleNear: {obst_threshold: 0.5}", "SignalAbove: {stop_threshold: 21.0}",
+               "SignalRisen: {stop_rise: 1.5}", "SignalImproved", "AnyBeamWithin: {obst_threshold: 0.5}", "RawAboveMean",
+               "ReadingAbove: {stop_threshold: 21.0}", "AlwaysSuccess", "AlwaysFailure"]
+_ACTIONS = ["Run: {run_time: 0.2}", "Settle: {settle_time: 0.3}", "Tumble: {turn_rate: 200.0}",
+            "AvoidObstacle: {ao_time: 0.2, obst_threshold: 0.5}", "PaperTumble: {tumble_time: 0.2, turn_rate: 300.0}",
+            "PaperAvoid: {strafe_time: 0.2, ao_time: 0.1}", "TakeOff", "Land", "SourceDeclared"]
+_MAPS = ["Inverter", "SuccessIsFailure", "FailureIsSuccess", "SuccessIsRunning", "FailureIsRunning",
+         "RunningIsFailure", "RunningIsSuccess", "PassThrough"]
+
+
+def _trees():
+    """Random trees of every compiled node kind, as YAML flow text."""
+    leaf = st.sampled_from(_CONDITIONS + _ACTIONS)
+
+    def extend(children):
+        composite = st.builds(lambda kind, memory, kids: f"{kind}: {{memory: {memory}, children: [{', '.join(kids)}]}}",
+                              st.sampled_from(["Sequence", "Selector"]), st.sampled_from(["true", "false"]),
+                              st.lists(children, min_size=1, max_size=4))
+        decorator = st.one_of(
+            st.builds(lambda d, c: f"{d}: {{child: {{{c}}}}}", st.sampled_from(_MAPS), children),
+            st.builds(lambda n, c: f"Repeat: {{num_success: {n}, child: {{{c}}}}}", st.sampled_from([-1, 1, 3]),
+                      children),
+            st.builds(lambda n, c: f"Retry: {{num_failures: {n}, child: {{{c}}}}}", st.sampled_from([1, 2, 4]),
+                      children),
+            st.builds(lambda d, c: f"Timeout: {{duration: {d}, child: {{{c}}}}}", st.sampled_from([0.1, 0.35, 1.0]),
+                      children))
+        return st.one_of(composite, composite, decorator)
+
+    return st.recursive(leaf, extend, max_leaves=12)
+
+
+_HEAD = """version: 1
+sensor: heat
+world: sim
+tree: {Repeat: {child: {%s}}}
+"""
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                                                 HealthCheck.too_slow])
+@given(tree=_trees(), seed=st.integers(0, 2**20))
+def test_random_trees_give_the_reference_statuses_tips_and_commands_tick_for_tick(tmp_path, tree, seed):
+    tf = _tree(tmp_path, _HEAD % tree)
+    ticks, seeds = 120, [seed, seed + 1, seed + 2]
+    inputs = [Inputs(s, ticks) for s in seeds]
+    st_b, cmd_b, log_b, decl_b = _batch(tf, inputs, seeds, ticks)
+    for e, s in enumerate(seeds):
+        st_r, cmd_r, log_r, decl_r = _reference(tf, inputs[e], s, ticks)
+        assert (st_b[:, e] == st_r).all(), f"{tree}: episode {e}: node statuses or tips differ"
+        assert np.allclose(cmd_b[:, e], cmd_r, rtol=0, atol=1e-12), f"{tree}: episode {e}: commands differ"
+        assert log_b[e] == log_r and list(decl_b[:, e]) == list(decl_r)

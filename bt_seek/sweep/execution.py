@@ -133,6 +133,37 @@ def batch_problem(tree: str, cells: list[Cell], extra: list[str], scenario: str 
 
 #: The most episodes one batch steps at once (memory grows with it: about 0.1 MiB an episode).
 BATCH_MAX = 1000
+#: ``--engine auto`` takes the batch engine from this many episodes of a cell per worker: a batch pays a
+#: fixed cost per tick until its longest episode ends, so below it the reference engine is as fast.
+AUTO_BATCH_PER_WORKER = 50
+
+
+def choose_engine(requested: str, tree: str, out: Path, cells: list[Cell], episodes: int, workers: int,
+                  extra: list[str], scenario: str | None = None, sweep_seed: int = 0,
+                  first_seed: int | None = None) -> tuple[str, str | None]:
+    """The engine a sweep runs on, and a warning when it is not the one asked for.
+
+    ``auto`` resumes a folder on the engine it was begun with; a new sweep takes the batch engine
+    when it can run the tree and there are at least :data:`AUTO_BATCH_PER_WORKER` episodes of a
+    cell per worker, else the reference engine. ``batch`` falls back to ``reference``, with a
+    warning, for a tree the batch engine cannot run."""
+    if requested == "reference":
+        return "reference", None
+    if requested == "auto":
+        try:
+            begun = json.loads((out / "sweep.json").read_text()).get("engine", "reference")
+        except (OSError, ValueError, AttributeError):
+            begun = None
+        if begun in ("batch", "reference"):
+            return begun, None
+        if episodes < AUTO_BATCH_PER_WORKER * max(1, workers):
+            return "reference", None
+    why = batch_problem(tree, cells, extra, scenario, sweep_seed, first_seed)
+    if why is None:
+        return "batch", None
+    if requested == "auto":
+        return "reference", None
+    return "reference", f"--engine batch cannot run {tree} ({why}); running it on the reference engine"
 
 
 def batch_chunks(cells: list[Cell], todo: list[tuple[Cell, int]], workers: int) -> list[tuple[Cell, list[int]]]:

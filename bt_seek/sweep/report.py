@@ -40,7 +40,8 @@ def write_report(out: Path) -> str:
     scen = f" in scenario {cfg['scenario']}" if cfg.get("scenario") else ""
     seeds = (f"run seeds {cfg['first_seed']}-{cfg['first_seed'] + cfg['episodes'] - 1} in every cell"
              if cfg.get("first_seed") is not None else f"sweep seed {cfg['seed']}")
-    text = (f"# Sweep of {cfg['tree']}{scen}\n\n{len(rows)} episodes, {seeds}, overrides "
+    engine = cfg.get("engine", "reference")
+    text = (f"# Sweep of {cfg['tree']}{scen}\n\n{len(rows)} episodes on the {engine} engine, {seeds}, overrides "
             f"{cfg['overrides'] or 'none'}. Success: the source declared within the success radius with no "
             f"collision (Wilson 95 % interval). Times are simulated seconds to the declaration, over successful "
             f"episodes. T* is the shortest collision-free path into the success radius (A* on a grid, for the "

@@ -116,7 +116,7 @@ class HeatBatch(BatchField):
         d = np.hypot(x - source[:, 0], y - source[:, 1])
         return self.ambient + self.m.amplitude * np.exp(-d / self.m.length)
 
-    def reset(self, rngs, t, x, y, z, source):  # noqa: ANN001 - arrays, as BatchField says
+    def reset(self, rngs, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001 - arrays, as BatchField says
         m = self.m
         self.rngs = rngs
         amb, exc = np.empty(self.n), np.empty(self.n)

@@ -117,7 +117,7 @@ class LightBatch(BatchField):
         for d in self.draws:
             d.compact(keep)
 
-    def reset(self, rngs, t, x, y, z, source):  # noqa: ANN001 - arrays, as BatchField says
+    def reset(self, rngs, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001 - arrays, as BatchField says
         self.draws = [_Draws(rngs, "standard_normal"), _Draws(rngs, "standard_normal"), _Draws(rngs, "random"),
                       _Draws(rngs, "standard_normal")]
         self.waver = np.zeros(self.n)
@@ -128,7 +128,7 @@ class LightBatch(BatchField):
         r2 = (x - source[:, 0]) ** 2 + (y - source[:, 1]) ** 2
         value = m.ambient + m.k / (r2 + m.h * m.h)
         if m.shadows and line_of_sight is not None:
-            seen = line_of_sight()
+            seen = line_of_sight(np.stack([x, y], axis=1), source[:, :2])
             value = np.where(seen, value, m.ambient + m.diffuse * (value - m.ambient))
         if self.noise_scale > 0:
             wav, core, share, flick = self.draws

@@ -90,12 +90,20 @@ class _Scenes:
         self.d, self.b, self.width, self.height = self.d[keep], self.b[keep], self.width[keep], self.height[keep]
         self._columns()
 
+    def subset(self, rows: np.ndarray) -> "_Scenes":
+        """The scenes of the episodes ``rows`` only."""
+        sub = object.__new__(_Scenes)
+        sub.d, sub.b, sub.width, sub.height = self.d[rows], self.b[rows], self.width[rows], self.height[rows]
+        sub._columns()
+        return sub
+
 
 class SimBatch(BatchWorld):
     """``SimWorld`` for one episode per seed, stepped together."""
 
     rows = ("x", "y", "yaw", "source", "radius_ok", "ceiling", "vx", "vy", "yaw_rate", "z", "z_target", "z_rate",
-            "state", "cmd", "airborne_ns", "battery_out", "collisions", "contact", "scs", "seeds", "_value", "_ranges")
+            "state", "cmd", "airborne_ns", "battery_out", "collisions", "contact", "scs", "seeds", "_value", "_ranges",
+            "_near")
 
     def compact(self, keep):
         super().compact(keep)
@@ -125,6 +133,7 @@ class SimBatch(BatchWorld):
         self.collisions = np.zeros(n, dtype=np.int64)
         self.contact = np.zeros((n, 4 + self.scenes.d.shape[1] + self.scenes.b.shape[1]), dtype=bool)
         self._touched = False  # whether any drone is in contact
+        self._near = np.ones(n, dtype=bool)  # the drones that may touch something before the next tick
         self.ns = 0
         self._dt_ns = round(1e9 / options["physics_hz"])
         self._range_ns = round(1e9 / options["range_hz"])
@@ -139,7 +148,7 @@ class SimBatch(BatchWorld):
         self.field = field
         field.noise_scale = options["sensor_noise"]
         field.reset([stream(s, "sensor", type(sensor).__name__) for s in seeds], 0.0, self.x, self.y, self.z,
-                    self.source)
+                    self.source, self._line_of_sight)
         self._value = np.full(n, np.nan)
         self._seq = -1
         self._ranges = np.full((n, len(RANGE_DIRECTIONS)), np.nan)
@@ -161,7 +170,7 @@ class SimBatch(BatchWorld):
     def set_velocity(self, m, vx, vy, yaw_rate):
         go = m & ((self.state == FLYING) | (self.state == CLIMBING))
         for j, v in enumerate((vx, vy, yaw_rate)):
-            self.cmd[go, j] = v if np.ndim(v) == 0 else v[go]
+            self.cmd[go, j] = v[go] if isinstance(v, np.ndarray) else v
 
     @property
     def flying(self):
@@ -194,6 +203,7 @@ class SimBatch(BatchWorld):
     # -- time ------------------------------------------------------------------------------------
     def advance(self, until):
         until_ns = round(until * 1e9)
+        self._near = self._may_touch((until_ns - self.ns) * 1e-9)
         while self.ns < until_ns:
             step = min(self._dt_ns, until_ns - self.ns)
             self._drain(step)
@@ -264,8 +274,26 @@ class SimBatch(BatchWorld):
             self.state[down] = LANDED
             self.vx[down] = self.vy[down] = self.yaw_rate[down] = 0.0
 
+    def _may_touch(self, span):
+        """The drones that could touch a wall or an obstacle within ``span`` seconds: those nearer to one than
+        they can fly in that time. A first-order response never outruns the larger of the speed now and
+        the commanded one, and the commands hold until the next tick (the battery only zeroes them)."""
+        r, sc = self.radius, self.scenes
+        gap = np.minimum.reduce([self.x - r, sc.width[:, 0] - r - self.x, self.y - r, sc.height[:, 0] - r - self.y])
+        x, y = self.x[:, None], self.y[:, None]
+        if sc.d.shape[1]:
+            gap = np.minimum(gap, (np.hypot(x - sc.d[:, :, 0], y - sc.d[:, :, 1]) - sc.d[:, :, 2]).min(axis=1) - r)
+        if sc.b.shape[1]:
+            qx, qy = np.clip(x, sc.b[:, :, 0], sc.b[:, :, 2]), np.clip(y, sc.b[:, :, 1], sc.b[:, :, 3])
+            gap = np.minimum(gap, np.hypot(x - qx, y - qy).min(axis=1) - r)
+        reach = np.maximum(np.hypot(self.vx, self.vy), np.hypot(self.cmd[:, 0], self.cmd[:, 1])) * span
+        return gap <= reach + 1e-6
+
     def _collide(self, go):
         """Put overlapping drones back on the surface, drop their velocity into it, count new contacts."""
+        go = go & self._near
+        if not (self._touched or go.any()):  # nothing near anything, and nothing touching: nothing to do
+            return
         r = self.radius
         sc = self.scenes
         nd = sc.d.shape[1]
@@ -329,10 +357,10 @@ class SimBatch(BatchWorld):
             self._seq += 1
             self._value = self.field.sample(ns * 1e-9, self.x, self.y, self.z, self.source, self._line_of_sight)
 
-    def _line_of_sight(self):
-        """Per episode: no obstacle on the straight segment from the drone to the source (sensor shadows)."""
-        x, y = self.x[:, None], self.y[:, None]
-        return np.isnan(first_hits(self.scenes, x, y, self.source[:, :1], self.source[:, 1:2]))[:, 0]
+    def _line_of_sight(self, a, b, rows=None):
+        """Per segment a[k] -> b[k] (one per episode, or one per episode in ``rows``): no obstacle on it."""
+        scenes = self.scenes if rows is None else self.scenes.subset(np.asarray(rows))
+        return np.isnan(first_hits(scenes, a[:, :1], a[:, 1:2], b[:, :1], b[:, 1:2]))[:, 0]
 
     def _read_ranges(self):
         o = self.options

@@ -83,12 +83,13 @@ class SimWorld(World):
 
     @classmethod
     def batch(cls, *, options: dict[str, Any], scenario: Section, sensor: Sensor, seeds: list[int]) -> Any:
-        """One episode per seed, stepped together (``batch.py``); None when the sensor's model has no
-        batch form."""
-        model = sensor.binding("sim")
-        field = model.batch(len(seeds))
+        """One episode per seed, stepped together (``batch.py``). A sensor model without a batch form of its
+        own runs as one reference model per episode (``PerEpisodeField``)."""
+        from bt_seek import PerEpisodeField
+
+        field = sensor.binding("sim").batch(len(seeds))
         if field is None:
-            return None
+            field = PerEpisodeField([sensor.binding("sim") for _ in seeds])
         from .batch import SimBatch
 
         return SimBatch(options, scenario, sensor, seeds, field)
