@@ -9,8 +9,9 @@ starting a local Ray on 127.0.0.1), as a user would see them.
 
     python bench/bench_sweep.py --whole-process trees/heat.yaml --episodes 200 [--base /tmp/base]
 
-times the `bt-seek sweep` command itself (the whole process: start-up, the pool, the report), on
-1 and 2 workers, and with ``--base`` the same command against another checkout, interleaved.
+times the `bt-seek sweep --engine reference` command itself (the whole process: start-up, the pool,
+the report), on 1 and 2 workers, and with ``--base`` the same command against another checkout,
+interleaved. ``bench/batch_agreement.py`` times both engines on 1000 episodes.
 """
 
 from __future__ import annotations
@@ -49,8 +50,10 @@ def whole_process(tree: Path, episodes: int, base: Path | None, repeats: int, wr
             for workers in (1, 2):
                 with tempfile.TemporaryDirectory() as tmp:
                     t0 = time.perf_counter()
+                    # the reference engine (a base from before --engine had no other)
+                    engine = ["--engine", "reference"] if side == "this" else []
                     subprocess.run([sys.executable, "-m", "bt_seek.cli", "sweep", str(tree), "--episodes",
-                                    str(episodes), "--first-seed", "0", "--workers", str(workers), "--out",
+                                    str(episodes), "--first-seed", "0", "--workers", str(workers), *engine, "--out",
                                     f"{tmp}/s", "-q"], env=env, check=True, stdout=subprocess.DEVNULL)
                     times.setdefault((side, workers), []).append(time.perf_counter() - t0)
                     rows = [json.loads(line) for line in open(f"{tmp}/s/episodes.jsonl")]

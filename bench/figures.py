@@ -164,8 +164,8 @@ def render_bench_sweep(d: dict) -> str:
     """The whole-process sweep table and the projection to 1000 episodes."""
     r = d["results"]
     n = r["episodes"]
-    out = [_provenance(d, f"`bt-seek sweep {r['tree']} --episodes {n} --first-seed 0` (seeds 0-{n - 1}), the whole "
-                          f"command, median of {r['repeats']} interleaved (best)"), "",
+    out = [_provenance(d, f"`bt-seek sweep {r['tree']} --episodes {n} --first-seed 0 --engine reference` (seeds 0-"
+                          f"{n - 1}), the whole command, median of {r['repeats']} interleaved (best)"), "",
            "| checkout | workers | seconds | episodes/s |", "|---|---|---|---|"]
     for t in r["times"]:
         med = _med(t["seconds"])

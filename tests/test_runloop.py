@@ -324,7 +324,9 @@ def test_every_public_definition_in_the_core_and_the_plugins_has_a_docstring():
     allowed = {"on_start", "on_tick", "on_end", "update", "initialise", "take_off", "land", "set_velocity", "pose",
                "ranges", "signal", "state", "advance", "close", "reset", "sample", "expected", "startElement",
                "endElement", "characters", "setDocumentLocator", "on_setup", "ground_truth", "field_map",
-               "static_scene", "record_flight", "observe", "sim_binding", "crazyflie_binding"}
+               "static_scene", "record_flight", "observe", "sim_binding", "crazyflie_binding",
+               # and the batch forms' (bt_seek.batch's BatchWorld, BatchField, BatchLeaf)
+               "compact", "flying", "landed", "truth", "success_radius", "landing_reason"}
     missing = [m for m in missing if m.split()[-1] not in allowed]
     assert not missing, missing
 

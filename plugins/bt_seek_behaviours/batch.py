@@ -43,6 +43,8 @@ def _status(ok: np.ndarray, yes: int = SUCCESS, no: int = FAILURE) -> np.ndarray
 
 
 class TakeOff(BatchLeaf):
+    """``flight.TakeOff`` for a batch of episodes."""
+
     def update(self, b, m):
         w = b.world
         flying = w.flying
@@ -53,6 +55,8 @@ class TakeOff(BatchLeaf):
 
 
 class Land(BatchLeaf):
+    """``flight.Land`` for a batch of episodes."""
+
     def initialise(self, b, m):
         go = m & ~b.world.landed
         if go.any():
@@ -63,6 +67,8 @@ class Land(BatchLeaf):
 
 
 class SourceDeclared(BatchLeaf):
+    """``flight.SourceDeclared`` for a batch of episodes."""
+
     def initialise(self, b, m):
         b.declare(m)
         b.world.stop(m)
@@ -73,18 +79,24 @@ class SourceDeclared(BatchLeaf):
 
 
 class ObstacleNear(BatchLeaf):
+    """``conditions.ObstacleNear`` for a batch of episodes."""
+
     def update(self, b, m):
         beam, dist = nearest_beam(b.ranges)
         return _status((beam >= 0) & (dist < self.p.obst_threshold))
 
 
 class SignalAbove(BatchLeaf):
+    """``conditions.SignalAbove`` for a batch of episodes."""
+
     def update(self, b, m):
         v = b.filtered
         return _status(~np.isnan(v) & (v >= self.p.stop_threshold))
 
 
 class SignalRisen(BatchLeaf):
+    """``conditions.SignalRisen`` for a batch of episodes."""
+
     def update(self, b, m):
         v = b.filtered
         base = b.filtered_min if self.p.baseline == "minimum" else b.filtered_first
@@ -92,6 +104,8 @@ class SignalRisen(BatchLeaf):
 
 
 class SignalImproved(BatchLeaf):
+    """``conditions.SignalImproved`` for a batch of episodes."""
+
     def update(self, b, m):
         v = b.filtered
         prev = b.signal_prev.copy()
@@ -111,6 +125,8 @@ class _Timed(BatchLeaf):
 
 
 class Run(_Timed):
+    """``motion.Run`` for a batch of episodes."""
+
     def initialise(self, b, m):
         self.end[m] = b.t + self.p.run_time
 
@@ -120,6 +136,8 @@ class Run(_Timed):
 
 
 class Settle(_Timed):
+    """``motion.Settle`` for a batch of episodes."""
+
     def initialise(self, b, m):
         self.end[m] = b.t + self.p.settle_time
 
@@ -152,6 +170,8 @@ class _Turning(BatchLeaf):
 
 
 class Tumble(_Turning):
+    """``motion.Tumble`` for a batch of episodes."""
+
     def initialise(self, b, m):
         angle = np.zeros(self.n)
         for i in np.flatnonzero(m).tolist():  # each episode's own stream, drawn as the reference draws
@@ -169,6 +189,8 @@ class Tumble(_Turning):
 
 
 class AvoidObstacle(_Turning):
+    """``motion.AvoidObstacle`` for a batch of episodes."""
+
     rows = ("target", "limit", "beam", "end", "turning")
 
     def __init__(self, node, n):
@@ -222,12 +244,16 @@ _A_LEFT, _A_FRONT, _A_RIGHT, _A_BACK = range(4)
 
 
 class AnyBeamWithin(BatchLeaf):
+    """``paper.AnyBeamWithin`` for a batch of episodes."""
+
     def update(self, b, m):
         h = b.ranges[:, _HORIZONTAL]
         return _status((np.where(np.isnan(h), np.inf, h) <= self.p.obst_threshold).any(axis=1))
 
 
 class RawAboveMean(BatchLeaf):
+    """``paper.RawAboveMean`` for a batch of episodes."""
+
     def update(self, b, m):
         raw, mean = b.signal, b.filtered
         unknown = np.isnan(raw) | np.isnan(mean)
@@ -235,6 +261,8 @@ class RawAboveMean(BatchLeaf):
 
 
 class ReadingAbove(BatchLeaf):
+    """``paper.ReadingAbove`` for a batch of episodes."""
+
     def update(self, b, m):
         raw = b.signal
         return _status(~np.isnan(raw) & (raw >= self.p.stop_threshold))
@@ -267,6 +295,8 @@ class _Phased(BatchLeaf):
 
 
 class PaperTumble(_Phased):
+    """``paper.PaperTumble`` for a batch of episodes."""
+
     def initialise(self, b, m):
         rate = math.radians(self.p.turn_rate)
         for i in np.flatnonzero(m).tolist():  # each episode's own stream, drawn as the reference draws (side first)
@@ -281,6 +311,8 @@ class PaperTumble(_Phased):
 
 
 class PaperAvoid(_Phased):
+    """``paper.PaperAvoid`` for a batch of episodes."""
+
     def initialise(self, b, m):
         h = b.ranges[:, _AUTHORS]
         beam = np.argmin(np.where(np.isnan(h), np.inf, h), axis=1)  # the first on a tie, as min() over the order
