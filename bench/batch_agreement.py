@@ -5,7 +5,8 @@
     python bench/batch_agreement.py --first-seed 11000 --name batch_agreement_11000 --write
 
 Runs the same held-out sweep (``--first-seed 10000``) as whole ``bt-seek sweep`` processes: the batch
-engine on 1 and 2 workers, the reference engine on 2 (and on 1 with ``--reference-one-worker``).
+engine on 1 and 2 workers (``--repeats`` times each, interleaved: the median and the best), the
+reference engine on 2 once (and on 1 with ``--reference-one-worker``).
 Then it compares the two engines' episodes: success rates with Wilson 95 % intervals, the median
 time to the source with its 95 % interval, and a two-sample Kolmogorov-Smirnov test on the times
 to the source of the episodes each found (scipy). The batch engine's episodes are not the
@@ -68,15 +69,17 @@ def main() -> None:
     ap.add_argument("--tree", type=Path, default=ROOT / "trees" / "heat.yaml")
     ap.add_argument("--episodes", type=int, default=1000)
     ap.add_argument("--first-seed", type=int, default=10000)
+    ap.add_argument("--repeats", type=int, default=5, help="runs of each batch setting (default 5)")
     ap.add_argument("--reference-one-worker", action="store_true", help="also time the reference engine on 1 worker")
     ap.add_argument("--write", action="store_true", help="save docs/figures/NAME.json")
     ap.add_argument("--name", default="batch_agreement", help="the figure's name (default: batch_agreement)")
     args = ap.parse_args()
     commit = commit_of(ROOT)
-    plan = [("batch", 1), ("batch", 2), ("reference", 2)] + ([("reference", 1)] if args.reference_one_worker else [])
-    runs = []
+    plan = [("batch", 1), ("batch", 2)] * args.repeats + [("reference", 2)]
+    plan += [("reference", 1)] if args.reference_one_worker else []
+    runs: list[dict] = []
     with tempfile.TemporaryDirectory() as tmp:
-        for i, (engine, workers) in enumerate(plan):  # the 1-worker batch first: its peak is the first child's
+        for i, (engine, workers) in enumerate(plan):  # a 1-worker batch first: its peak is the first child's
             r = sweep(args.tree, args.episodes, args.first_seed, engine, workers, Path(tmp) / f"s{i}")
             runs.append(r)
             print(f"{engine:9s} {workers} worker(s): {r['seconds']:.1f} s, {args.episodes / r['seconds']:.1f} "
@@ -98,6 +101,7 @@ def main() -> None:
         save(args.name, {
             "tree": rel(args.tree.resolve()), "episodes": args.episodes, "first_seed": args.first_seed,
             "runs": [{k: v for k, v in r.items() if k != "rows"} for r in runs], "same_on_every_worker_count": same,
+            "repeats": args.repeats,
             "stats": stats}, commit=commit)
 
 

@@ -279,11 +279,19 @@ def render_batch_agreement(d: dict) -> str:
     """Both engines' sweep times and memory, and how their episodes agree in distribution."""
     r = d["results"]
     n, first = r["episodes"], r["first_seed"]
+    reps = r.get("repeats", 1)
     out = [_provenance(d, f"`bt-seek sweep {r['tree']} --episodes {n} --first-seed {first}` (seeds {first}-"
-                          f"{first + n - 1}), the whole command, once each"), "",
+                          f"{first + n - 1}), the whole command: the batch engine {reps} times on each worker count, "
+                          f"interleaved, median (best); the reference engine once"), "",
            "| engine | workers | seconds | episodes/s |", "|---|---|---|---|"]
+    settings: dict[tuple[str, int], list[float]] = {}
     for run in r["runs"]:
-        out.append(f"| {run['engine']} | {run['workers']} | {run['seconds']:.1f} | {n / run['seconds']:.1f} |")
+        settings.setdefault((run["engine"], run["workers"]), []).append(run["seconds"])
+    for (engine, workers), ts in settings.items():
+        med = _med(ts)
+        best = f" ({min(ts):.1f})" if len(ts) > 1 else ""
+        rate = f" ({n / min(ts):.1f})" if len(ts) > 1 else ""
+        out.append(f"| {engine} | {workers} | {med:.1f}{best} | {n / med:.1f}{rate} |")
     one = next(x for x in r["runs"] if x["engine"] == "batch" and x["workers"] == 1)
     out += ["", f"Peak memory of the 1-worker batch sweep (all {n} episodes in one batch): "
                 f"{one['peak_mib_so_far']:.0f} MiB. Each engine gave the same episodes on every worker count: "
