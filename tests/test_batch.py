@@ -391,14 +391,16 @@ def test_auto_takes_the_batch_engine_where_it_applies_and_pays(tmp_path):
     from bt_seek.sweep import parse_grid
     from bt_seek.sweep.execution import AUTO_BATCH_PER_WORKER, choose_engine
 
-    cells, heat, ble = parse_grid([]), str(TREES / "heat.yaml"), str(TREES / "ble.yaml")
+    cells, heat, oracle = parse_grid([]), str(TREES / "heat.yaml"), str(TREES / "baselines" / "heat-oracle.yaml")
     big = AUTO_BATCH_PER_WORKER * 2
     assert choose_engine("auto", heat, tmp_path / "new", cells, big, 2, []) == ("batch", None)
     assert choose_engine("auto", heat, tmp_path / "new", cells, big - 1, 2, []) == ("reference", None)
-    assert choose_engine("auto", ble, tmp_path / "new", cells, 10 * big, 2, []) == ("reference", None)  # quietly
+    assert choose_engine("auto", oracle, tmp_path / "new", cells, 10 * big, 2, []) == ("reference", None)  # quietly
     assert choose_engine("reference", heat, tmp_path / "new", cells, 10 * big, 2, []) == ("reference", None)
-    engine, why = choose_engine("batch", ble, tmp_path / "new", cells, 4, 2, [])
-    assert engine == "reference" and "no batch form for sensor 'ble_rssi'" in why
+    engine, why = choose_engine("batch", oracle, tmp_path / "new", cells, 4, 2, [])
+    assert engine == "reference" and "(OracleTurn) has no batch form" in why
+    ble = str(TREES / "ble.yaml")  # a sensor model without a batch form of its own runs per episode
+    assert choose_engine("auto", ble, tmp_path / "new", cells, big, 2, []) == ("batch", None)
     assert choose_engine("batch", heat, tmp_path / "new", cells, 4, 2, []) == ("batch", None)
     begun = tmp_path / "begun"
     begun.mkdir()
