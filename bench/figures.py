@@ -281,8 +281,9 @@ def render_batch_agreement(d: dict) -> str:
     n, first = r["episodes"], r["first_seed"]
     reps = r.get("repeats", 1)
     out = [_provenance(d, f"`bt-seek sweep {r['tree']} --episodes {n} --first-seed {first}` (seeds {first}-"
-                          f"{first + n - 1}), the whole command: the batch engine {reps} times on each worker count, "
-                          f"interleaved, median (best); the reference engine once"), "",
+                          f"{first + n - 1}), the whole command: "
+                          + (f"the batch engine {reps} times on each worker count, interleaved, median (best)"
+                             if reps > 1 else "each engine once on each worker count")), "",
            "| engine | workers | seconds | episodes/s |", "|---|---|---|---|"]
     settings: dict[tuple[str, int], list[float]] = {}
     for run in r["runs"]:
@@ -311,8 +312,8 @@ def render_batch_agreement(d: dict) -> str:
 
 
 RENDER: dict[str, Callable[[dict], str]] = {
-    "batch_agreement": render_batch_agreement,
-    "batch_agreement_11000": render_batch_agreement,
+    **{f"batch_agreement{suffix}": render_batch_agreement  # one per seed set or tree
+       for suffix in ("", "_11000", "_light", "_ble", "_paper-sim", "_random_walk")},
     "bench_run": render_bench_run,
     "bench_sweep": render_bench_sweep,
     "bench_crazyflie": render_bench_crazyflie,
