@@ -20,7 +20,7 @@ more:
 - :func:`write_atomic`: a file written whole or not at all (records plugins add).
 - :func:`check_sensor`, :func:`check_world`: holding a sensor or world plugin to the contract.
 - :class:`BatchLeaf`, :class:`BatchWorld`, :class:`BatchField`, :class:`PerEpisodeField`,
-  :class:`Batch`, :class:`BatchStatus`: batch forms of behaviours, worlds and sensor models, for the batch engine
+  :class:`BatchDraws`, :class:`Batch`, :class:`BatchStatus`: batch forms of behaviours, worlds and sensor models, for the batch engine
   that runs sweeps many episodes at a time (:mod:`bt_seek.batch`).
 """
 
@@ -43,7 +43,7 @@ _HOME = {
     **dict.fromkeys(("check_world", "WorldReport"), "world_checker"),
     **dict.fromkeys(("Observer", "RunStart", "TickView"), "observers"),
     "Perception": "perception",
-    **dict.fromkeys(("Batch", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "PerEpisodeField"), "batch"),
+    **dict.fromkeys(("Batch", "BatchDraws", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "PerEpisodeField"), "batch"),
     **dict.fromkeys(("write_atomic", "check_writable", "trajectory_rows"), "run_folder"),
     "load_tree_file": "treefile",
 }
@@ -65,7 +65,7 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
-    "BEAM_ANGLES", "Batch", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "HORIZONTAL_BEAMS", "PerEpisodeField", "RANGE_DIRECTIONS", "READ", "WRITE", "BtSeekError", "Clock", "Declaration",
+    "BEAM_ANGLES", "Batch", "BatchDraws", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "HORIZONTAL_BEAMS", "PerEpisodeField", "RANGE_DIRECTIONS", "READ", "WRITE", "BtSeekError", "Clock", "Declaration",
     "Diagnostics", "FieldModel", "FlightState", "GroundTruth", "LogBinding", "Observer", "Param", "Pose",
     "Perception", "Probe", "RunContext", "RunStart", "Runner", "RunResult", "Section", "SeekBehaviour", "Sensor",
     "SensorReport", "SignalSample", "SimClock", "Status", "TickView", "WallClock", "World", "WorldFault",

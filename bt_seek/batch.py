@@ -31,7 +31,7 @@ from .compiled import NotCompilable, Node, Program, compile_tree
 from .rng import stream
 from .world import RANGE_DIRECTIONS
 
-__all__ = ["BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "Batch", "Machine", "NotCompilable", "PerEpisodeField",
+__all__ = ["BatchDraws", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "Batch", "Machine", "NotCompilable", "PerEpisodeField",
            "run_batch"]
 
 
@@ -175,10 +175,10 @@ class PerEpisodeField(BatchField):
         models: one fresh :class:`~bt_seek.FieldModel` per episode (the sensor's sim binding).
     """
 
+    rows = ("models",)
+
     def __init__(self, models: list[Any]) -> None:
         self.models, self.n = list(models), len(models)
-
-    rows = ("models",)
 
     def reset(self, rngs, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001 - arrays, as BatchField says
         for i, m in enumerate(self.models):
@@ -199,6 +199,40 @@ class PerEpisodeField(BatchField):
             return bool(line_of_sight(np.array([a], dtype=float), np.array([b], dtype=float), rows=[i])[0])
 
         return Probe(t, float(x[i]), float(y[i]), float(z[i]), tuple(float(v) for v in source[i]), clear)
+
+
+class BatchDraws:
+    """One kind of draw for each episode, from each episode's own stream, fetched in blocks.
+
+    ``take(k)`` gives the next ``k`` draws of every episode, shape (N, k): the same values, in the
+    same order, as drawing them one at a time, so an episode's draws do not depend on its batch.
+
+    Args:
+        gens: one generator per episode.
+        kind: the generator method that draws (``random``, ``standard_normal``, ...).
+    """
+
+    BLOCK = 512  # draws per episode fetched at a time
+
+    def __init__(self, gens: list[np.random.Generator], kind: str) -> None:
+        self.gens, self.kind = list(gens), kind
+        self.buf = np.empty((len(self.gens), 0))
+        self.pos = 0
+
+    def take(self, k: int) -> np.ndarray:
+        """The next ``k`` draws of every episode."""
+        if self.pos + k > self.buf.shape[1]:
+            size = max(self.BLOCK, k)
+            fresh = np.array([getattr(g, self.kind)(size) for g in self.gens]).reshape(len(self.gens), size)
+            self.buf, self.pos = np.concatenate([self.buf[:, self.pos:], fresh], axis=1), 0
+        out = self.buf[:, self.pos:self.pos + k]
+        self.pos += k
+        return out
+
+    def compact(self, keep: np.ndarray) -> None:
+        """Keep only the episodes ``keep``."""
+        self.gens = [self.gens[i] for i in keep.tolist()]
+        self.buf = self.buf[keep]
 
 
 class BatchLeaf:
@@ -310,13 +344,6 @@ class Batch:
         self.filtered_min[low] = self.filtered[low]
 
 
-def _leaf_form(node: Node, n: int) -> BatchLeaf:
-    form = node.source.batch()
-    if form is None:
-        raise NotCompilable(f"node '{node.name}' ({node.behaviour}) has no batch form")
-    return form(node, n)
-
-
 class Machine:
     """A :class:`Program`'s state for N episodes, and its tick (py_trees' semantics, per episode)."""
 
@@ -328,8 +355,7 @@ class Machine:
         self.count = np.zeros((k, n), dtype=np.int64)  # Repeat's successes, Retry's failures
         self.deadline = np.zeros((k, n))  # Timeout's
         self.started = np.zeros((k, n), dtype=bool)  # leaves that started during this tick
-        self.leaves: dict[int, BatchLeaf] = {nd.index: _leaf_form(nd, n) for nd in program.leaves}
-        self._end = [i + 1 + len(program.descendants(i)) for i in range(k)]  # a subtree: rows i .. end - 1
+        self.leaves: dict[int, BatchLeaf] = {nd.index: nd.source.batch()(nd, n) for nd in program.leaves}
         self._ticks = {"sequence": self._sequence, "selector": self._selector, "map": self._map,
                        "repeat": self._counted, "retry": self._counted, "timeout": self._timeout,
                        "success": self._fixed, "failure": self._fixed, "leaf": self._leaf}
@@ -357,7 +383,7 @@ class Machine:
         """``stop(INVALID)`` of node ``i``'s subtree where ``m`` (bt-seek's leaves have no terminate); with
         ``upto``, of the nodes ``i`` to ``upto`` - 1 (in pre-order a subtree, and a run of siblings' subtrees,
         are rows in a row)."""
-        end = self._end[i] if upto is None else upto
+        end = self.program.nodes[i].end if upto is None else upto
         self.status[i:end, m] = INVALID
         self.current[i:end, m] = -1
 
@@ -366,7 +392,7 @@ class Machine:
         children = self.program.nodes[i].children
         if before is None:
             if after + 1 < len(children) and m.any():
-                self._invalidate(children[after + 1], m, upto=self._end[i])
+                self._invalidate(children[after + 1], m, upto=self.program.nodes[i].end)
             return
         for pos, c in enumerate(children[1:], 1):  # where the current child is at pos: children 0 .. pos - 1
             sel = m & (before == pos)
@@ -539,11 +565,7 @@ def prepare(tf: Any, reg: Any = None) -> tuple[Any, Program, Any]:
 
     reg = reg or default_registry()
     built = build_tree(tf, reg)
-    program = compile_tree(built.root)
-    for nd in program.leaves:
-        if nd.source.batch() is None:
-            raise NotCompilable(f"node '{nd.name}' ({nd.behaviour}) has no batch form")
-    return built, program, make_sensor(tf, reg)
+    return built, compile_tree(built.root), make_sensor(tf, reg)
 
 
 def check_batch(tf: Any, seed: int = 0, reg: Any = None) -> None:
@@ -555,10 +577,12 @@ def check_batch(tf: Any, seed: int = 0, reg: Any = None) -> None:
     _world_batch(tf, reg, sensor, [seed])
 
 
-def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = False) -> list[dict[str, Any]]:
+def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = False,
+              prepared: tuple[Any, Program, Any] | None = None) -> list[dict[str, Any]]:
     """Run ``tf`` once for each seed in ``seeds``, all at once; each episode's summary (the keys a
     sweep keeps, :data:`bt_seek.sweep.execution.EPISODE_KEYS`), in the order of ``seeds``. With
-    ``with_scenes``, each also carries its world's ``static_scene()`` as ``scene``.
+    ``with_scenes``, each also carries its world's ``static_scene()`` as ``scene``. ``prepared`` is
+    what :func:`prepare` gave for ``tf``, when the caller has it already.
 
     Raises:
         NotCompilable: the tree, the world or the sensor has no batch form.
@@ -566,7 +590,7 @@ def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = Fa
     from .registry import registry as default_registry
 
     reg = reg or default_registry()
-    built, program, sensor = prepare(tf, reg)
+    built, program, sensor = prepared or prepare(tf, reg)
     world = _world_batch(tf, reg, sensor, seeds)
     return _Episodes(tf, built, program, world, seeds, with_scenes).run()
 

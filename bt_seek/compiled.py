@@ -54,6 +54,7 @@ class Node:
             starts (see :class:`bt_seek.SeekBehaviour`).
         counts_decision: whether its start counts as a decision (the runner's rule: no earlier
             sibling in the same Sequence makes one).
+        end: one past its last descendant: its subtree is the nodes ``index`` to ``end - 1``.
         source: the reference node it was compiled from (for back ends that want more).
     """
 
@@ -69,6 +70,7 @@ class Node:
     action: str | None = None
     decision: str | None = None
     counts_decision: bool = False
+    end: int = 0
     source: Any = field(default=None, repr=False, compare=False)
 
 
@@ -82,20 +84,6 @@ class Program:
     def leaves(self) -> list[Node]:
         """The leaves, in tree order."""
         return [n for n in self.nodes if n.kind == "leaf"]
-
-    def descendants(self, index: int) -> list[int]:
-        """Every node below ``index`` (pre-order makes them a contiguous run after it)."""
-        end = index + 1
-        while end < len(self.nodes) and self._below(end, index):
-            end += 1
-        return list(range(index + 1, end))
-
-    def _below(self, i: int, ancestor: int) -> bool:
-        while i != -1:
-            i = self.nodes[i].parent
-            if i == ancestor:
-                return True
-        return False
 
 
 def compile_tree(root: py_trees.behaviour.Behaviour) -> Program:
@@ -116,6 +104,7 @@ def compile_tree(root: py_trees.behaviour.Behaviour) -> Program:
         nodes.append(node)
         for child in b.children:
             node.children.append(visit(child, node.index))
+        node.end = len(nodes)
         return node.index
 
     visit(root, -1)
@@ -145,7 +134,7 @@ def _node(b: py_trees.behaviour.Behaviour, index: int) -> Node:
     if type(b) is py_trees.behaviours.Failure:
         return Node(index, "failure", name)
     if isinstance(b, SeekBehaviour):
-        if type(b).batch is SeekBehaviour.batch:
+        if b.batch() is None:
             raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no batch form")
         return Node(index, "leaf", name, behaviour=type(b).__name__, params=dict(vars(b.p)), action=b.action,
                     decision=b.decision, source=b)

@@ -101,13 +101,13 @@ def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int,
                     scenario: str | None = None, first_seed: int | None = None) -> list[dict[str, Any]]:
     """Episodes ``episodes`` of ``cell`` at once on the batch engine (:mod:`bt_seek.batch`): the same
     rows as :func:`run_episode` gives each."""
-    from ..batch import run_batch
-    from ..registry import registry
+    from ..batch import prepare, run_batch
 
     seeds = [episode_seed(sweep_seed, cell.index, e, first_seed) for e in episodes]
     tf = episode_tree(tree, cell, seeds[0], extra, scenario)
-    rows = run_batch(tf, seeds, with_scenes=True)
-    built = build_tree(tf, registry())
+    prepared = prepare(tf)
+    rows = run_batch(tf, seeds, with_scenes=True, prepared=prepared)
+    built = prepared[0]
     out = []
     for e, seed, row in zip(episodes, seeds, rows):
         shortest, t_star = _t_star(built, row.pop("scene"))
@@ -291,9 +291,10 @@ def _begin(out: Path, config: dict[str, Any], episodes: int) -> None:
         keys = ("tree", "scenario", "seed", "first_seed", "overrides", "cells")
         if {k: old.get(k) for k in keys} != {k: config[k] for k in keys}:
             raise BtSeekError(f"{out}: holds a different sweep (tree, seeds, overrides or grid); use another --out")
-        if old.get("engine", "reference") != config["engine"]:
-            raise BtSeekError(f"{out}: was begun with --engine {old.get('engine', 'reference')}; resume it with "
-                              "that engine, or use another --out", choices=[f"--engine {old.get('engine', 'reference')}"])
+        begun = old.get("engine", "reference")
+        if begun != config["engine"]:
+            raise BtSeekError(f"{out}: was begun with --engine {begun}; resume it with that engine, or use another "
+                              "--out", choices=[f"--engine {begun}"])
         for k, what in (("tree_sha256", "tree file"), ("scenario_sha256", "scenario file")):
             if old.get(k) != config[k]:
                 raise BtSeekError(f"{out}: the {what} has changed since this sweep began, so its episodes would "
@@ -350,11 +351,11 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
             if progress is not None:
                 progress(finished, total, time.perf_counter() - t0)
 
+        absolute = str(Path(tree).resolve())  # Ray workers need not share the driver's working directory
         if engine == "batch":
             chunks = batch_chunks(cells, list(todo), workers)
             calls = ((tree, c, eps, sweep_seed, extra, scenario, first_seed) for c, eps in chunks)
             if ray_session is not None:
-                absolute = str(Path(tree).resolve())
                 results: Iterator[Any] = ray_session.map(run_batch_chunk, ((absolute, *call[1:]) for call in calls))
             elif workers <= 1 or len(chunks) <= 1:
                 results = (run_batch_chunk(*call) for call in calls)
@@ -364,7 +365,6 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
                 for row in rows:
                     keep(row)
         elif ray_session is not None:
-            absolute = str(Path(tree).resolve())  # Ray workers need not share the driver's working directory
             for row in ray_session.map(run_episode, ((absolute, c, e, sweep_seed, extra, scenario, first_seed)
                                                      for c, e in todo)):
                 keep(row)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from bt_seek import BatchField, FieldModel, LogBinding, Param, Probe, Sensor, binding_for
+from bt_seek import BatchDraws, BatchField, FieldModel, LogBinding, Param, Probe, Sensor, binding_for
 
 # Steady field T = Ta + A exp(-d / L). The hand-held trial 3 fit gives A 30.4 C, L 0.89 m; in flight,
 # seen through the sensor's lag, A 4-13 C and L 0.34-0.68 m (seed-data README). Defaults sit inside
@@ -99,7 +99,7 @@ class HeatBatch(BatchField):
     draws (its day's air and take-off warmth, then the plume's and the white noise's normals, in
     that order) from its own stream, as the reference model draws them."""
 
-    rows = ("ambient", "reading", "fluct", "rngs", "buf")
+    rows = ("ambient", "reading", "fluct")
 
     def __init__(self, model: HeatModel, n: int) -> None:
         self.m, self.n = model, n
@@ -108,9 +108,7 @@ class HeatBatch(BatchField):
         self.reading = np.zeros(n)
         self.fluct = np.zeros(n)
         self.last_t: float | None = None
-        self.rngs: list[np.random.Generator] = []
-        self.buf = np.empty((n, 0))
-        self.pos = 0
+        self.normals = BatchDraws([], "standard_normal")
 
     def expected(self, x: np.ndarray, y: np.ndarray, source: np.ndarray) -> np.ndarray:
         d = np.hypot(x - source[:, 0], y - source[:, 1])
@@ -118,7 +116,7 @@ class HeatBatch(BatchField):
 
     def reset(self, rngs, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001 - arrays, as BatchField says
         m = self.m
-        self.rngs = rngs
+        self.normals = BatchDraws(rngs, "standard_normal")  # after the two uniforms, as the reference draws
         amb, exc = np.empty(self.n), np.empty(self.n)
         for i, rng in enumerate(rngs):
             amb[i] = m.base_ambient + m.ambient_spread * float(rng.uniform(-1.0, 1.0))
@@ -128,13 +126,9 @@ class HeatBatch(BatchField):
         self.fluct = np.zeros(self.n)
         self.last_t = t
 
-    def _normals(self, k: int) -> np.ndarray:
-        if self.pos + k > self.buf.shape[1]:
-            fresh = np.array([g.standard_normal(512 * k) for g in self.rngs]).reshape(self.n, -1)
-            self.buf, self.pos = np.concatenate([self.buf[:, self.pos:], fresh], axis=1), 0
-        out = self.buf[:, self.pos:self.pos + k]
-        self.pos += k
-        return out
+    def compact(self, keep: np.ndarray) -> None:
+        super().compact(keep)
+        self.normals.compact(keep)
 
     def sample(self, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001, ANN201
         m = self.m
@@ -145,7 +139,7 @@ class HeatBatch(BatchField):
         self.reading = self.reading + (target - self.reading) * alpha
         value = self.reading
         if self.noise_scale > 0:
-            draw = self._normals(2 if m.plume > 0 else 1)
+            draw = self.normals.take(2 if m.plume > 0 else 1)
             if m.plume > 0:
                 rho = math.exp(-dt / m.plume_tau)
                 self.fluct = rho * self.fluct + math.sqrt(1 - rho * rho) * m.plume * draw[:, 0]

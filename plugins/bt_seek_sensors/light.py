@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from bt_seek import BatchField, FieldModel, LogBinding, Param, Probe, Sensor, binding_for
+from bt_seek import BatchDraws, BatchField, FieldModel, LogBinding, Param, Probe, Sensor, binding_for
 
 # Fit to the paper's light-seeking flights (fire as the light source), I = b + K / (r^2 + h^2):
 # K 56 lux m^2, h 0.19 m, R2 0.96 (seed-data README, "What fits to them").
@@ -76,27 +76,6 @@ class LightModel(FieldModel):
         return LightBatch(self, n)
 
 
-class _Draws:
-    """One kind of draw per episode, from a stream of its own derived from the episode's, in blocks."""
-
-    def __init__(self, rngs: list[np.random.Generator], kind: str) -> None:
-        self.gens = [np.random.default_rng(r.integers(0, 2**63, size=2)) for r in rngs]
-        self.kind = kind
-        self.buf = np.empty((len(rngs), 0))
-        self.pos = 0
-
-    def take(self) -> np.ndarray:
-        if self.pos >= self.buf.shape[1]:
-            self.buf = np.array([getattr(g, self.kind)(512) for g in self.gens]).reshape(len(self.gens), 512)
-            self.pos = 0
-        self.pos += 1
-        return self.buf[:, self.pos - 1]
-
-    def compact(self, keep: np.ndarray) -> None:
-        self.gens = [self.gens[i] for i in keep.tolist()]
-        self.buf = self.buf[keep]
-
-
 class LightBatch(BatchField):
     """:class:`LightModel` for many episodes at once: the same field, shadows, wavering, noise, flicker
     and steps. The noise terms come from streams of their own for each episode (the reference draws
@@ -110,7 +89,7 @@ class LightBatch(BatchField):
         self.noise_scale = model.noise_scale
         self.waver = np.zeros(n)
         self.last_t: float | None = None
-        self.draws: list[_Draws] = []
+        self.draws: list[BatchDraws] = []
 
     def compact(self, keep: np.ndarray) -> None:
         super().compact(keep)
@@ -118,8 +97,9 @@ class LightBatch(BatchField):
             d.compact(keep)
 
     def reset(self, rngs, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001 - arrays, as BatchField says
-        self.draws = [_Draws(rngs, "standard_normal"), _Draws(rngs, "standard_normal"), _Draws(rngs, "random"),
-                      _Draws(rngs, "standard_normal")]
+        # one stream of its own per kind of draw, derived from each episode's
+        self.draws = [BatchDraws([np.random.default_rng(r.integers(0, 2**63, size=2)) for r in rngs], kind)
+                      for kind in ("standard_normal", "standard_normal", "random", "standard_normal")]
         self.waver = np.zeros(self.n)
         self.last_t = t
 
@@ -135,12 +115,12 @@ class LightBatch(BatchField):
             if m.waver > 0:
                 dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)
                 rho = math.exp(-dt / m.waver_tau)
-                self.waver = rho * self.waver + math.sqrt(1 - rho * rho) * m.waver * wav.take()
+                self.waver = rho * self.waver + math.sqrt(1 - rho * rho) * m.waver * wav.take(1)[:, 0]
                 value = value * np.exp(self.noise_scale * self.waver)
             self.last_t = t
-            rel = m.rel_noise * core.take()
+            rel = m.rel_noise * core.take(1)[:, 0]
             if m.flicker > 0:
-                rel = np.where(share.take() < m.flicker_share, rel + m.flicker * flick.take(), rel)
+                rel = np.where(share.take(1)[:, 0] < m.flicker_share, rel + m.flicker * flick.take(1)[:, 0], rel)
             value = value * np.maximum(0.0, 1.0 + self.noise_scale * rel)
         if not m.quantise:
             return value

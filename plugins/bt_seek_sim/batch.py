@@ -24,46 +24,31 @@ from typing import Any
 
 import numpy as np
 
-from bt_seek import RANGE_DIRECTIONS, BatchWorld, stream
+from bt_seek import RANGE_DIRECTIONS, BatchDraws, BatchWorld, stream
 
 from . import ranger
+from .dynamics import gain
 from . import scenario as scenario_mod
 from .raycast import first_hits
 
 LANDED, CLIMBING, FLYING, LANDING = 0, 1, 2, 3
 _BEAM_ANGLE = {"front": 0.0, "left": math.pi / 2, "back": math.pi, "right": -math.pi / 2}
 _FAR = 1e6  # where padding shapes sit: no beam or drone reaches them
-_REFILL = 512  # draws per episode and stream fetched at a time
-
-
-class _Draws:
-    """Each episode's own stream of one kind of draw, fetched in blocks (the same values, in the same
-    order, as drawing one at a time), so an episode's draws do not depend on its batch."""
-
-    def __init__(self, gens: list[np.random.Generator], kind: str) -> None:
-        self.gens, self.kind = gens, kind
-        self.buf = np.empty((len(gens), 0))
-        self.pos = 0
-
-    def compact(self, keep: np.ndarray) -> None:
-        self.gens = [self.gens[i] for i in keep.tolist()]
-        self.buf = self.buf[keep]
-
-    def take(self, k: int) -> np.ndarray:
-        if self.pos + k > self.buf.shape[1]:
-            rest = self.buf[:, self.pos:]
-            size = max(_REFILL, k)
-            fresh = np.array([getattr(g, self.kind)(size) for g in self.gens]).reshape(len(self.gens), size)
-            self.buf, self.pos = np.concatenate([rest, fresh], axis=1), 0
-        out = self.buf[:, self.pos:self.pos + k]
-        self.pos += k
-        return out
 
 
 class _Scenes:
-    """Every episode's shapes, padded to the same count, as ``first_hits`` broadcasts them."""
+    """Every episode's shapes, padded to the same count, as ``first_hits`` broadcasts them: discs
+    (n, nd, 3) as x, y, r and boxes (n, nb, 4) as x0, y0, x1, y1, in arenas ``width`` x ``height``
+    (n, 1)."""
 
-    def __init__(self, scs: list[scenario_mod.Scenario]) -> None:
+    def __init__(self, d: np.ndarray, b: np.ndarray, width: np.ndarray, height: np.ndarray) -> None:
+        self.d, self.b, self.width, self.height = d, b, width, height
+        self.discs = [tuple(d[:, j, k][:, None] for k in range(3)) for j in range(d.shape[1])]
+        self.boxes = [tuple(b[:, j, k][:, None] for k in range(4)) for j in range(b.shape[1])]
+
+    @classmethod
+    def of(cls, scs: list[scenario_mod.Scenario]) -> "_Scenes":
+        """The shapes of these scenarios (padding shapes sit far away, where nothing reaches them)."""
         n = len(scs)
         discs = [[(o.x, o.y, o.r) for o in sc.obstacles if isinstance(o, scenario_mod.Disc)] for sc in scs]
         boxes = [[(o.x - o.w / 2, o.y - o.h / 2, o.x + o.w / 2, o.y + o.h / 2) for o in sc.obstacles
@@ -76,26 +61,11 @@ class _Scenes:
                 d[i, :len(discs[i])] = discs[i]
             if boxes[i]:
                 b[i, :len(boxes[i])] = boxes[i]
-        self.d, self.b = d, b  # (n, nd, 3), (n, nb, 4)
-        self.width = np.array([sc.width for sc in scs])[:, None]
-        self.height = np.array([sc.height for sc in scs])[:, None]
-        self._columns()
-
-    def _columns(self) -> None:
-        d, b = self.d, self.b
-        self.discs = [tuple(d[:, j, k][:, None] for k in range(3)) for j in range(d.shape[1])]
-        self.boxes = [tuple(b[:, j, k][:, None] for k in range(4)) for j in range(b.shape[1])]
-
-    def compact(self, keep: np.ndarray) -> None:
-        self.d, self.b, self.width, self.height = self.d[keep], self.b[keep], self.width[keep], self.height[keep]
-        self._columns()
+        return cls(d, b, np.array([sc.width for sc in scs])[:, None], np.array([sc.height for sc in scs])[:, None])
 
     def subset(self, rows: np.ndarray) -> "_Scenes":
-        """The scenes of the episodes ``rows`` only."""
-        sub = object.__new__(_Scenes)
-        sub.d, sub.b, sub.width, sub.height = self.d[rows], self.b[rows], self.width[rows], self.height[rows]
-        sub._columns()
-        return sub
+        """The scenes of the episodes ``rows`` only (indices, in order)."""
+        return _Scenes(self.d[rows], self.b[rows], self.width[rows], self.height[rows])
 
 
 class SimBatch(BatchWorld):
@@ -107,7 +77,7 @@ class SimBatch(BatchWorld):
 
     def compact(self, keep):
         super().compact(keep)
-        self.scenes.compact(keep)
+        self.scenes = self.scenes.subset(keep)
         for draws in (self._u, self._spur, self._noise):
             draws.compact(keep)
         self.field.compact(keep)
@@ -117,7 +87,7 @@ class SimBatch(BatchWorld):
         self.options, self.sensor, self.seeds = options, sensor, list(seeds)
         self.radius = r = options["drone_radius"]
         self.scs = [scenario_mod.parse(scenario, s, r) for s in seeds]
-        self.scenes = _Scenes(self.scs)
+        self.scenes = _Scenes.of(self.scs)
         self.x = np.array([sc.start[0] for sc in self.scs], dtype=float)
         self.y = np.array([sc.start[1] for sc in self.scs], dtype=float)
         self.yaw = np.array([sc.start_yaw for sc in self.scs], dtype=float)
@@ -143,8 +113,8 @@ class SimBatch(BatchWorld):
         self._rays = np.array([_BEAM_ANGLE[d] + off for d in RANGE_DIRECTIONS[:4] for off in offsets])
         self._per_beam = k
         ranges = [stream(s, "world", "ranges", "batch") for s in seeds]
-        self._u, self._spur, self._noise = (_Draws(ranges, "random"), _Draws(ranges, "random"),
-                                            _Draws(ranges, "standard_normal"))
+        self._u, self._spur, self._noise = (BatchDraws(ranges, "random"), BatchDraws(ranges, "random"),
+                                            BatchDraws(ranges, "standard_normal"))
         self.field = field
         field.noise_scale = options["sensor_noise"]
         field.reset([stream(s, "sensor", type(sensor).__name__) for s in seeds], 0.0, self.x, self.y, self.z,
@@ -154,7 +124,6 @@ class SimBatch(BatchWorld):
         self._ranges = np.full((n, len(RANGE_DIRECTIONS)), np.nan)
         self._next_sample_ns = 0
         self._next_range_ns = 0
-        self._gains: dict[tuple[float, float], float] = {}
         self._on_schedule()
 
     # -- commands ------------------------------------------------------------------------------
@@ -224,20 +193,13 @@ class SimBatch(BatchWorld):
             self.z_target[out], self.z_rate[out] = 0.0, self.options["battery_land_velocity"]
             self.state[out] = LANDING
 
-    def _gain(self, dt, tau):
-        key = (dt, tau)
-        g = self._gains.get(key)
-        if g is None:
-            g = self._gains[key] = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
-        return g
-
     def _step(self, dt):
         o = self.options
         landed = self.state == LANDED
         vx_b = np.where(landed, 0.0, self.cmd[:, 0])
         vy_b = np.where(landed, 0.0, self.cmd[:, 1])
         wz = np.where(landed, 0.0, self.cmd[:, 2])
-        self.yaw_rate += (wz - self.yaw_rate) * self._gain(dt, o["yaw_tau"])
+        self.yaw_rate += (wz - self.yaw_rate) * gain(dt, o["yaw_tau"])
         self.yaw = np.mod(self.yaw + self.yaw_rate * dt + math.pi, 2 * math.pi) - math.pi
         c, s = np.cos(self.yaw), np.sin(self.yaw)
         tx, ty = c * vx_b - s * vy_b, s * vx_b + c * vy_b
@@ -247,10 +209,10 @@ class SimBatch(BatchWorld):
         most = int(parts.max())
         if most == int(parts.min()):  # the usual case: every drone splits the step alike
             h = dt / most
-            a = self._gain(h, tau)
+            a = gain(h, tau)
         else:  # each drone's sub-step and gain, with the reference's memoised arithmetic
             h = dt / parts
-            table = np.array([0.0] + [self._gain(dt / k, tau) for k in range(1, most + 1)])
+            table = np.array([0.0] + [gain(dt / k, tau) for k in range(1, most + 1)])
             a = table[parts]
         every = np.ones(self.n, dtype=bool)
         for k in range(most):

@@ -33,6 +33,7 @@ from bt_seek import (
 )
 
 from . import ranger
+from .dynamics import gain
 from . import scenario as scenario_mod
 from .raycast import Scene, wall_boxes
 
@@ -108,7 +109,6 @@ class SimWorld(World):
         self._build_space()
         self._yaw_tau, self._velocity_tau = options["yaw_tau"], options["velocity_tau"]
         self._max_step = options["max_step_distance"]
-        self._gains: dict[tuple[float, float], float] = {}
         # flight state
         self._z = 0.0
         self._z_target = 0.0
@@ -268,7 +268,7 @@ class SimWorld(World):
         if self._state is FlightState.LANDED:
             vx_b = vy_b = wz = 0.0
         # yaw: first-order response of the rate, integrated
-        self._yaw_rate += (wz - self._yaw_rate) * self._gain(dt, self._yaw_tau)
+        self._yaw_rate += (wz - self._yaw_rate) * gain(dt, self._yaw_tau)
         self._yaw = (self._yaw + self._yaw_rate * dt + math.pi) % (2 * math.pi) - math.pi
         c, s = math.cos(self._yaw), math.sin(self._yaw)
         tx, ty = c * vx_b - s * vy_b, s * vx_b + c * vy_b
@@ -278,7 +278,7 @@ class SimWorld(World):
         speed = max(math.hypot(vx, vy), math.hypot(tx, ty))
         n = max(1, math.ceil(speed * dt / self._max_step))
         h = dt / n
-        a = self._gain(h, self._velocity_tau)
+        a = gain(h, self._velocity_tau)
         step = self.space.step
         for i in range(n):
             if i:
@@ -298,17 +298,6 @@ class SimWorld(World):
                     self._state = FlightState.LANDED
                     self.body.velocity = (0.0, 0.0)
                     self._yaw_rate = 0.0
-
-    def _gain(self, dt: float, tau: float) -> float:
-        """1 - exp(-dt / tau), the share of a first-order response's gap closed in dt (1 for tau 0); memoised,
-        as a run asks for a handful of (dt, tau) pairs millions of times."""
-        key = (dt, tau)
-        gain = self._gains.get(key)
-        if gain is None:
-            gain = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
-            if len(self._gains) < 1024:
-                self._gains[key] = gain
-        return gain
 
     def _on_schedule(self) -> None:
         ns = self.clock.ns
