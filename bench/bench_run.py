@@ -146,9 +146,9 @@ def main() -> None:
     timed_parts: list[dict[str, float]] = []
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
-        for side, env in sides.items():  # the first round writes the bytecode cache; not measured
+        for env in sides.values():  # the first round writes the bytecode cache; not measured
             help_cost(env, cpu, tmp)
-        for r in range(a.repeats):
+        for _ in range(a.repeats):
             for side, env in sides.items():
                 results.setdefault((side, "--help"), []).append(help_cost(env, cpu, tmp))
                 for label, mode in MODES.items():

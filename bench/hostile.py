@@ -191,7 +191,7 @@ def run_case(case: Case, d: Path, mounts: dict[str, Path]) -> tuple[bool, str]:
     except subprocess.TimeoutExpired:
         return False, "did not finish"
     took = time.monotonic() - t0
-    err = [l for l in r.stderr.strip().splitlines() if not l.startswith("\x1b") and "re_" not in l]
+    err = [line for line in r.stderr.strip().splitlines() if not line.startswith("\x1b") and "re_" not in line]
     if case.expect == "ok":
         return (r.returncode == 0 and took <= case.limit), f"exit {r.returncode} in {took:.1f} s"
     if case.expect == "full-disk":
@@ -206,7 +206,8 @@ def run_case(case: Case, d: Path, mounts: dict[str, Path]) -> tuple[bool, str]:
         case.args[0] == "validate" and r.returncode == 2 and len(err) == 1)
     after = sorted(p.name for p in d.iterdir())
     ok = r.returncode == 2 and one and took <= case.limit and after == before
-    return ok, f"exit {r.returncode} in {took:.1f} s, {len(err)} stderr lines{'' if after == before else ', wrote ' + str(set(after) - set(before))}: {(err or out or [''])[-1][:110]}"
+    wrote = '' if after == before else ', wrote ' + str(set(after) - set(before))
+    return ok, f"exit {r.returncode} in {took:.1f} s, {len(err)} stderr lines{wrote}: {(err or out or [''])[-1][:110]}"
 
 
 def peer_cases() -> list[tuple[str, bytes]]:
@@ -225,11 +226,13 @@ def peer_cases() -> list[tuple[str, bytes]]:
             ("a param write cut short", bytes([crtp.header(crtp.PARAM, crtp.PARAM_WRITE)]) + b"\x00"),
             ("hover with NaN velocity", hv(vx=math.nan)), ("hover with infinite height", hv(z=math.inf)),
             ("hover at vx = 1e30", hv(vx=1e30)), ("hover at vx = 100 m/s", hv(vx=100.0)),
-            ("velocity-world with NaN", bytes([crtp.header(crtp.COMMANDER_GENERIC, 0), crtp.SP_VELOCITY_WORLD]) + struct.pack("<ffff", math.nan, 0, 0, 0)),
+            ("velocity-world with NaN",
+             bytes([crtp.header(crtp.COMMANDER_GENERIC, 0), crtp.SP_VELOCITY_WORLD]) + struct.pack("<ffff", math.nan, 0, 0, 0)),
             ("rpyt with NaN", bytes([crtp.header(crtp.COMMANDER, 0)]) + struct.pack("<fffH", math.nan, 0, 0, 100)),
             ("an unknown setpoint type", bytes([crtp.header(crtp.COMMANDER_GENERIC, 0), 42]) + b"\x00" * 16),
             ("an unknown port (11)", bytes([0xBC]) + b"\x01\x02"),
-            ("a high-level commander take-off (port 8, not simulated)", bytes([0x8C, 7, 0]) + struct.pack("<fff", 0.5, 0, 2.0)), ("a supervisor packet with no body", bytes([crtp.header(crtp.SUPERVISOR, 0)])),
+            ("a high-level commander take-off (port 8, not simulated)", bytes([0x8C, 7, 0]) + struct.pack("<fff", 0.5, 0, 2.0)),
+            ("a supervisor packet with no body", bytes([crtp.header(crtp.SUPERVISOR, 0)])),
             ("a TOC item request cut short", bytes([crtp.header(crtp.LOGGING, 0), crtp.TOC_ITEM_V2]))]
 
 

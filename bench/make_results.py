@@ -283,7 +283,9 @@ def main() -> None:
              for c in t2_cells}
     inside = [thr for thr, (m, lo, hi) in means.items() if lo <= PAPER_TABLE2[thr] <= hi]
     rising = all(a[0] < b[0] for a, b in zip(list(means.values()), list(means.values())[1:]))
-    L += ["", f"The replica's mean seek time {'rises with the threshold, as the paper' if rising else 'does not rise monotonically with the threshold, unlike the paper'}'s "
+    trend = ('rises with the threshold, as the paper' if rising
+             else 'does not rise monotonically with the threshold, unlike the paper')
+    L += ["", f"The replica's mean seek time {trend}'s "
           f"does. The paper's mean lies inside the replica's 95 % interval at "
           f"{', '.join(f'{t * 100:.0f} px' for t in inside) or 'no threshold'}. A mean of 10 runs of a distribution this "
           "wide (the rollouts' standard deviation is about 8 s) has a standard error near 2.5 s, so single "

@@ -10,15 +10,18 @@ more:
   :data:`BEAM_ANGLES`: writing worlds.
 - :class:`Sensor`, :func:`binding_for`, :class:`FieldModel`, :class:`Probe`: writing sensors.
 - :class:`Observer`, :class:`RunStart`, :class:`TickView`, :class:`Perception`: watching runs.
+- :class:`Command`, :data:`READ`, :data:`WRITE`: a behaviour's command path and its blackboard access.
 - :class:`Param`, :class:`Section`, :class:`BtSeekError`, :class:`Diagnostics`: declaring and
   checking options, and reporting mistakes to people.
-- :class:`SimClock`, :class:`WallClock`, :func:`stream`: time and randomness.
-- :func:`load_tree_file`, :class:`Runner`, :func:`make_sensor`, :func:`make_world`:
+- :class:`Clock`, :class:`SimClock`, :class:`WallClock`, :func:`stream`: time and randomness.
+- :func:`load_tree_file`, :class:`Runner`, :class:`RunResult`, :func:`make_sensor`, :func:`make_world`:
   running trees from Python (a hardware emulator builds its simulated world with these).
 - :class:`LogBinding`, :class:`WorldFault`: sensors on log-variable robots, and
   worlds that must stop a run for safety.
-- :func:`write_atomic`: a file written whole or not at all (records plugins add).
-- :func:`check_sensor`, :func:`check_world`: holding a sensor or world plugin to the contract.
+- :func:`write_atomic`, :func:`check_writable`, :func:`trajectory_rows`: a file written whole or not at
+  all (records plugins add), a folder checked before a run writes it, a record's trajectory read back.
+- :func:`check_sensor`, :class:`SensorReport`, :func:`check_world`, :class:`WorldReport`: holding a
+  sensor or world plugin to the contract, and what the check found.
 - :class:`BatchLeaf`, :class:`BatchWorld`, :class:`BatchField`, :class:`PerEpisodeField`,
   :class:`BatchDraws`, :class:`Batch`, :class:`BatchStatus`: batch forms of behaviours, worlds and sensor models, for the batch engine
   that runs sweeps many episodes at a time (:mod:`bt_seek.batch`).
@@ -29,7 +32,7 @@ __version__ = "0.1.0"
 # Every public name is loaded on first use (PEP 562), so that ``import bt_seek`` and ``bt-seek --help``
 # cost what they use: numpy and py_trees come in with the first name that needs them.
 _HOME = {
-    **dict.fromkeys(("READ", "WRITE", "Declaration", "RunContext", "SeekBehaviour", "Status"), "behaviour"),
+    **dict.fromkeys(("READ", "WRITE", "Command", "Declaration", "RunContext", "SeekBehaviour", "Status"), "behaviour"),
     **dict.fromkeys(("Clock", "SimClock", "WallClock"), "clock"),
     **dict.fromkeys(("BtSeekError", "Diagnostics"), "errors"),
     "Section": "section",
@@ -38,7 +41,8 @@ _HOME = {
     **dict.fromkeys(("FieldModel", "LogBinding", "Probe", "Sensor", "binding_for"), "sensor"),
     **dict.fromkeys(("BEAM_ANGLES", "HORIZONTAL_BEAMS", "RANGE_DIRECTIONS", "FlightState", "GroundTruth", "Pose",
                      "SignalSample", "World", "WorldFault"), "world"),
-    **dict.fromkeys(("Runner", "RunResult", "make_sensor", "make_world"), "runner"),
+    **dict.fromkeys(("Runner", "RunResult"), "runner"),
+    **dict.fromkeys(("make_sensor", "make_world"), "factory"),
     **dict.fromkeys(("check_sensor", "SensorReport"), "checker"),
     **dict.fromkeys(("check_world", "WorldReport"), "world_checker"),
     **dict.fromkeys(("Observer", "RunStart", "TickView"), "observers"),
@@ -64,11 +68,5 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_HOME))
 
 
-__all__ = [
-    "BEAM_ANGLES", "Batch", "BatchDraws", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "HORIZONTAL_BEAMS", "PerEpisodeField", "RANGE_DIRECTIONS", "READ", "WRITE", "BtSeekError", "Clock", "Declaration",
-    "Diagnostics", "FieldModel", "FlightState", "GroundTruth", "LogBinding", "Observer", "Param", "Pose",
-    "Perception", "Probe", "RunContext", "RunStart", "Runner", "RunResult", "Section", "SeekBehaviour", "Sensor",
-    "SensorReport", "SignalSample", "SimClock", "Status", "TickView", "WallClock", "World", "WorldFault",
-    "WorldReport", "binding_for", "check_sensor", "check_writable", "check_world", "load_tree_file", "make_sensor", "make_world",
-    "stream", "trajectory_rows", "write_atomic",
-]
+#: The public names: the keys of the one table above.
+__all__ = sorted(_HOME)

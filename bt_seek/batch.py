@@ -21,13 +21,18 @@ equal to the reference node by node, episode by episode, or in distribution.
 
 from __future__ import annotations
 
+import functools
+import importlib
 import math
+from collections.abc import Callable
+from functools import partial
 from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
 from .compiled import NotCompilable, Node, Program, compile_tree
+from .nodes import CONTROL_NODES
 from .rng import stream
 from .world import RANGE_DIRECTIONS
 
@@ -356,9 +361,7 @@ class Machine:
         self.deadline = np.zeros((k, n))  # Timeout's
         self.started = np.zeros((k, n), dtype=bool)  # leaves that started during this tick
         self.leaves: dict[int, BatchLeaf] = {nd.index: nd.source.batch()(nd, n) for nd in program.leaves}
-        self._ticks = {"sequence": self._sequence, "selector": self._selector, "map": self._map,
-                       "repeat": self._counted, "retry": self._counted, "timeout": self._timeout,
-                       "success": self._fixed, "failure": self._fixed, "leaf": self._leaf}
+        self._ticks = [partial(batch_form(nd.kind), self) for nd in program.nodes]
 
     def compact(self, keep: np.ndarray) -> None:
         """Keep only the episodes ``keep``, in every node's state and every leaf's."""
@@ -375,7 +378,7 @@ class Machine:
         return self._tick(0, b, m)
 
     def _tick(self, i: int, b: Batch, m: np.ndarray) -> np.ndarray:
-        out = self._ticks[self.program.nodes[i].kind](i, b, m)
+        out = self._ticks[i](i, b, m)
         np.copyto(self.status[i], out, where=m, casting="unsafe")
         return out
 
@@ -463,6 +466,28 @@ class Machine:
         cur[active] = len(node.children) - 1
         return out
 
+    def _if_then_else(self, i: int, b: Batch, m: np.ndarray) -> np.ndarray:
+        """:class:`bt_seek.nodes.IfThenElse`: the condition (position 0) until it ends, then the branch it chose."""
+        node = self.program.nodes[i]
+        cur = self.current[i]
+        fresh = m & (self.status[i] != RUNNING)
+        if fresh.any():
+            self._invalidate_children(i, fresh)
+        cur[fresh] = 0
+        out = np.full(self.n, FAILURE, dtype=np.int8)
+        asking = m & (cur == 0)
+        if asking.any():
+            s = self._tick(node.children[0], b, asking)
+            np.copyto(out, s, where=asking)  # RUNNING, or FAILURE with no third child
+            cur[asking & (s == SUCCESS)] = 1
+            if len(node.children) == 3:
+                cur[asking & (s == FAILURE)] = 2
+        for pos in range(1, len(node.children)):
+            sel = m & (cur == pos)
+            if sel.any():
+                np.copyto(out, self._tick(node.children[pos], b, sel), where=sel)
+        return out
+
     def _map(self, i: int, b: Batch, m: np.ndarray) -> np.ndarray:
         node = self.program.nodes[i]
         s = self._tick(node.children[0], b, m)
@@ -520,7 +545,7 @@ class Machine:
             own = np.where(self.status[i] != INVALID, i, -1)
             if not node.children:
                 tips[i] = own
-            elif node.kind in ("sequence", "selector"):
+            elif node.kind in _COMPOSITES:
                 cur = self.current[i]
                 out = own
                 for pos, c in enumerate(node.children):
@@ -541,18 +566,31 @@ class Machine:
         return out
 
 
-def _world_batch(tf: Any, reg: Any, sensor: Any, seeds: list[int]) -> BatchWorld:
-    from .runner import _plugin_code
+#: The compiled kinds whose tip is their current child's (py_trees' Composite.tip).
+_COMPOSITES = frozenset(n.compiled for n in CONTROL_NODES.values() if n.kind == "composite" and n.compiled)
 
-    cls = reg.load("world", tf.world.name)
-    make = getattr(cls, "batch", None)
-    if make is None:
-        raise NotCompilable(f"world '{tf.world.name}' has no batch form")
-    options = tf.world.options.read(cls.params)
-    with _plugin_code(reg, "world", tf.world.name, "its batch form"):
-        world = make(options=options, scenario=tf.scenario, sensor=sensor, seeds=seeds)
+
+@functools.cache
+def batch_form(kind: str) -> Callable[..., np.ndarray]:
+    """The batch form of a compiled kind: a leaf's is the machine's; a control node's is named by its entry."""
+    if kind == "leaf":
+        return Machine._leaf
+    spec = next(n.batch for n in CONTROL_NODES.values() if n.compiled == kind)
+    module, _, attr = spec.partition(":")
+    value: Any = importlib.import_module(module)
+    for part in attr.split("."):
+        value = getattr(value, part)
+    return value
+
+
+def _world_batch(tf: Any, reg: Any, sensor: Any, seeds: list[int]) -> BatchWorld:
+    from .factory import make_batch_world
+
+    world = make_batch_world(tf, reg, sensor, seeds)
     if world is None:
-        raise NotCompilable(f"world '{tf.world.name}' has no batch form for sensor '{tf.sensor.name}'")
+        has_form = getattr(reg.load("world", tf.world.name), "batch", None) is not None
+        raise NotCompilable(f"world '{tf.world.name}' has no batch form"
+                            + (f" for sensor '{tf.sensor.name}'" if has_form else ""))
     return world
 
 
@@ -561,7 +599,7 @@ def prepare(tf: Any, reg: Any = None) -> tuple[Any, Program, Any]:
     (a node, the world, the sensor model) has no batch form, so the caller can fall back."""
     from .builder import build_tree
     from .registry import registry as default_registry
-    from .runner import make_sensor
+    from .factory import make_sensor
 
     reg = reg or default_registry()
     built = build_tree(tf, reg)

@@ -80,13 +80,47 @@ class RunContext:
         self.report(DECLARED, by)
 
 
+class Command:
+    """The one way a behaviour moves the robot: MotionCommander-like setpoints, never blocking.
+
+    ``self.command`` of every :class:`SeekBehaviour`. On the reference engine it forwards to the
+    world; a back end without a world object (the batch engine, C on the drone) gives its behaviours'
+    forms the same four commands. What the robot perceives comes back through the blackboard
+    (``pose``, ``flying``, ``landed``, ``battery``, ``ranges``, the signal keys), never from here.
+    """
+
+    __slots__ = ("_world",)
+
+    def __init__(self, world: World) -> None:
+        self._world = world
+
+    def take_off(self, height: float, velocity: float) -> None:
+        """Start climbing to ``height`` m at ``velocity`` m/s."""
+        self._world.take_off(height, velocity)
+
+    def land(self, velocity: float) -> None:
+        """Start descending to the ground at ``velocity`` m/s."""
+        self._world.land(velocity)
+
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        """Body-frame velocity setpoint: forward m/s, left m/s, yaw rate rad/s (counter-clockwise)."""
+        self._world.set_velocity(vx, vy, yaw_rate)
+
+    def stop(self) -> None:
+        """Hover in place."""
+        self._world.stop()
+
+
 class SeekBehaviour(py_trees.behaviour.Behaviour):
     """A py_trees behaviour with declared parameters and a run context.
 
     Subclasses declare ``params`` and the blackboard keys they ``reads`` and
     ``writes``; they find their parameter values in ``self.p`` and, after
-    ``setup()``, the world in ``self.world``, the clock in ``self.clock`` and
-    the blackboard in ``self.bb``.
+    ``setup()``, the blackboard in ``self.bb`` (what the robot perceives:
+    :data:`bt_seek.blackboard.PERCEPTION_KEYS`), the command path in
+    ``self.command`` (:class:`Command`), the clock in ``self.clock`` and the run
+    context in ``self.context``. ``self.world`` is the world itself: for baselines
+    that read ground truth, not for perception or commands.
 
     Attributes:
         params: the parameters this behaviour takes.
@@ -108,7 +142,10 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
     - time comes from :meth:`now` (the injected clock), randomness from ``context.rng(...)``;
     - it reads and writes only the blackboard keys it declares in ``reads`` and ``writes``
       (checked when the plugin is registered and when a tree is built);
-    - it sees perception only: the world's ``ground_truth()`` is for metrics and baselines;
+    - it sees perception only, through the blackboard (``pose``, ``flying``, ``landed`` and
+      ``battery`` included), and moves the robot only through ``self.command``: that is what
+      lets the same tree run where there is no world object (on the drone's microcontroller);
+      the world's ``ground_truth()`` is for metrics and baselines;
     - a source declaration goes through ``context.declare_source()``.
     """
 
@@ -135,6 +172,7 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
             raise TypeError(f"{type(self).__name__} needs parameter(s) {missing}")
         self.p = SimpleNamespace(**resolved)
         self.world: World
+        self.command: Command
         self.clock: Clock
         self.context: RunContext
 
@@ -145,6 +183,7 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         context: RunContext = kwargs["context"]
         self.context = context
         self.world = context.world
+        self.command = Command(context.world)
         self.clock = context.clock
         self.bb = self.attach_blackboard_client(name=self.name, namespace=context.namespace)
         for key in self.reads:

@@ -22,7 +22,9 @@ PERCEPTION_KEYS: dict[str, str] = {
     "signal_seq": "count of readings so far (increments with each new one)",
     "ranges": "range beams by direction (m), None where out of range",
     "pose": "pose estimate (bt_seek.Pose)",
-    "flying": "True while airborne",
+    "flying": "True while airborne at the flight height",
+    "landed": "True while on the ground (before take-off and after landing)",
+    "battery": "the charge left, a fraction (1 full, 0 empty); None where the world does not know it",
 }
 #: Keys behaviours write to remember decisions.
 DECISION_KEYS: dict[str, str] = {

@@ -198,6 +198,11 @@ class _TreeBuilder:
             if not isinstance(children_spec, LocatedList) or not children_spec:
                 raise self.err(f"{kind} '{name}' needs 'children:', a list of nodes",
                                (body.line_of("children") or loc[0], body.col_of("children") or loc[1]))
+            fewest, most = spec.children
+            if not fewest <= len(children_spec) <= (most or len(children_spec)):
+                count = f"{fewest} to {most}" if most else f"at least {fewest}"
+                raise self.err(f"{kind} '{name}' takes {count} children, not {len(children_spec)}",
+                               (body.line_of("children") or loc[0], body.col_of("children") or loc[1]))
             return spec.build(name=name, children=self._children(children_spec, name, depth), **values)
         child_spec = body.get("child")
         if child_spec is None:

@@ -224,7 +224,8 @@ def cli() -> None:
 @debug_option
 def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ...], params_files: tuple[Path, ...],
         world: str | None,
-        uri: str | None, log_dir: Path | None, scenario: str | None, max_time: float | None, no_record: bool, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
+        uri: str | None, log_dir: Path | None, scenario: str | None, max_time: float | None, no_record: bool,
+        rrd: Path | None, live: bool, no_rrd: bool, force: bool,
         groot2: int | None, groot2_bind: str, groot2_wait: float, btview_log: bool, quiet: bool) -> None:
     """Run TREE (a YAML or XML tree file, or a built-in tree's name: bt-seek trees) until the source is
     declared, the drone lands or time runs out."""

@@ -5,8 +5,8 @@ A :class:`Program` is plain data: the tree's nodes in pre-order, each with its k
 in it refers to py_trees, numpy or a world, so a back end other than :mod:`bt_seek.batch` (C for
 the drone's own microcontroller, say) can read the same program.
 
-Every control node that tree files offer has a kind here except ``Parallel``, ``OneShot`` and
-``Condition``; a leaf compiles when its behaviour says how it runs in a batch
+A control node compiles when its entry in :data:`bt_seek.nodes.CONTROL_NODES` names a compiled
+kind (every one does but ``Parallel``, ``OneShot`` and ``Condition``); a leaf compiles when its behaviour says how it runs in a batch
 (:meth:`bt_seek.SeekBehaviour.batch`). :func:`compile_tree` raises :class:`NotCompilable`, naming
 the first node that does not, and the caller falls back to the reference engine.
 """
@@ -18,18 +18,7 @@ from typing import Any
 
 import py_trees
 
-#: Decorators whose whole semantics is a map of the child's status (child status -> own status).
-STATUS_MAPS: dict[type, dict[str, str]] = {
-    py_trees.decorators.Inverter: {"SUCCESS": "FAILURE", "FAILURE": "SUCCESS"},
-    py_trees.decorators.SuccessIsFailure: {"SUCCESS": "FAILURE"},
-    py_trees.decorators.FailureIsSuccess: {"FAILURE": "SUCCESS"},
-    py_trees.decorators.SuccessIsRunning: {"SUCCESS": "RUNNING"},
-    py_trees.decorators.FailureIsRunning: {"FAILURE": "RUNNING"},
-    py_trees.decorators.RunningIsFailure: {"RUNNING": "FAILURE"},
-    py_trees.decorators.RunningIsSuccess: {"RUNNING": "SUCCESS"},
-    py_trees.decorators.PassThrough: {},
-}
-
+from .nodes import BY_CLASS
 
 class NotCompilable(Exception):
     """The tree has a node with no compiled form; the message names it and why."""
@@ -41,14 +30,16 @@ class Node:
 
     Attributes:
         index: its place in :attr:`Program.nodes` (pre-order).
-        kind: ``sequence``, ``selector``, ``map`` (a status-mapping decorator), ``repeat``,
-            ``retry``, ``timeout``, ``success``, ``failure`` or ``leaf``.
+        kind: the control node's compiled kind (:attr:`bt_seek.nodes.ControlNode.compiled`:
+            ``sequence``, ``selector``, ``if_then_else``, ``map`` (a status-mapping decorator),
+            ``repeat``, ``retry``, ``timeout``, ``success``, ``failure``), or ``leaf``.
         name: the node's name in the tree.
         children: indices of its children, in order.
         parent: index of its parent (-1 for the root).
         memory: for composites, whether they resume at the running child.
-        settings: what the kind needs (``map``: the status map; ``repeat``: ``num_success``;
-            ``retry``: ``num_failures``; ``timeout``: ``duration``).
+        settings: the node's settings but ``memory`` (:attr:`bt_seek.nodes.ControlNode.read`:
+            ``repeat``: ``num_success``; ``retry``: ``num_failures``; ``timeout``: ``duration``);
+            for ``map``, the status map as ``map``.
         behaviour: for a leaf, its behaviour class's name; ``params`` its parameter values.
         action, decision: for a leaf, what the reference engine records while it runs and when it
             starts (see :class:`bt_seek.SeekBehaviour`).
@@ -86,14 +77,28 @@ class Program:
         return [n for n in self.nodes if n.kind == "leaf"]
 
 
+def decision_nodes(root: py_trees.behaviour.Behaviour) -> list[Any]:
+    """The leaves whose start is a decision: a declared ``decision`` kind, and no earlier sibling in the
+    same Sequence with one (so the Run of ``[Tumble, Run]`` belongs to the tumble)."""
+    out = []
+    for node in root.iterate():
+        if getattr(node, "decision", None) is None:
+            continue
+        parent = node.parent
+        if isinstance(parent, py_trees.composites.Sequence):
+            earlier = parent.children[:parent.children.index(node)]
+            if any(getattr(c, "decision", None) for c in earlier):
+                continue
+        out.append(node)
+    return out
+
+
 def compile_tree(root: py_trees.behaviour.Behaviour) -> Program:
     """The built tree ``root`` as a :class:`Program`.
 
     Raises:
         NotCompilable: a node has no compiled form (the message names it).
     """
-    from .runner import decision_nodes
-
     counted = {id(n) for n in decision_nodes(root)}
     nodes: list[Node] = []
 
@@ -113,26 +118,17 @@ def compile_tree(root: py_trees.behaviour.Behaviour) -> Program:
 
 def _node(b: py_trees.behaviour.Behaviour, index: int) -> Node:
     from .behaviour import SeekBehaviour
-    from .decorators import ClockTimeout
 
-    comp, deco = py_trees.composites, py_trees.decorators
     name = b.name
-    if isinstance(b, comp.Sequence):
-        return Node(index, "sequence", name, memory=b.memory)
-    if isinstance(b, comp.Selector):
-        return Node(index, "selector", name, memory=b.memory)
-    if type(b) in STATUS_MAPS:
-        return Node(index, "map", name, settings={"map": STATUS_MAPS[type(b)]})
-    if isinstance(b, deco.Repeat):
-        return Node(index, "repeat", name, settings={"num_success": b.num_success})
-    if isinstance(b, deco.Retry):
-        return Node(index, "retry", name, settings={"num_failures": b.num_failures})
-    if isinstance(b, ClockTimeout):
-        return Node(index, "timeout", name, settings={"duration": b.duration})
-    if type(b) is py_trees.behaviours.Success:
-        return Node(index, "success", name)
-    if type(b) is py_trees.behaviours.Failure:
-        return Node(index, "failure", name)
+    control = BY_CLASS.get(type(b))
+    if control is not None:
+        if control.compiled is None:
+            raise NotCompilable(f"node '{name}' ({control.type}) has no compiled form")
+        settings = control.read(b)
+        memory = bool(settings.pop("memory", False))
+        if control.status_map is not None:
+            settings = {"map": control.status_map}
+        return Node(index, control.compiled, name, memory=memory, settings=settings)
     if isinstance(b, SeekBehaviour):
         if b.batch() is None:
             raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no batch form")

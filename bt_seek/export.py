@@ -21,8 +21,9 @@ from .params import Param
 from .registry import Registry
 from .subtrees import SUBTREE, reference
 from .yamlfile import load_value
-from .xmlfile import (BTCPP_BUILTINS, BTCPP_REGISTERED, BTSEEK_CONDITION, BTSEEK_PARALLEL, BTSEEK_TO_BTCPP,
-                      CONFIG_TAG, PARAMS_WRAPPER, btcpp_id_problem, btcpp_port_problem, tree_id_problem)
+from .btcpp import (BTCPP_REGISTERED, PARAMS_WRAPPER, btcpp_id_problem, btcpp_port_problem, model_kind,
+                    tree_id_problem, unregistered_tags, write_tag)
+from .xmlfile import CONFIG_TAG
 
 TOP_ORDER = ("version", "name", "description", "sensor", "world", "scenario", "run", "parameters", "tree",
              "subtrees")
@@ -71,9 +72,8 @@ def canonical_node(spec: Any) -> Any:
         return {kind: {**out, "ports": ports} if ports else out}
     control = CONTROL_NODES.get(kind)
     if control is not None and control.kind == "composite":
-        if kind == "Parallel":
-            body.setdefault("policy", "all")
-        body.setdefault("memory", False)
+        for p in control.params:
+            body.setdefault(p.name, p.default)
         body["children"] = [canonical_node(c) for c in body.get("children", [])]
         ordered = {k: body[k] for k in ("name",) if k in body}
         ordered.update({k: v for k, v in body.items() if k not in ("name", "children")})
@@ -201,48 +201,23 @@ def _check_exportable(kind: str, ports: list[str]) -> None:
 def _xml_tag(kind: str, body: dict[str, Any], attrs: dict[str, str], used: dict[str, str], shared: set[str],
              registry: Registry) -> str:
     """The BT.CPP tag of a bt-seek node; moves the settings BT.CPP spells differently into ``attrs``."""
-    for key in ("memory", "policy", "duration"):
-        if kind in CONTROL_NODES and reference(body.get(key)) is not None:
-            raise BtSeekError(f"{kind}'s '{key}' is a reference ({body[key]}); BehaviorTree.CPP XML needs a value "
-                              "there")
-    if kind in ("Sequence", "Selector"):
-        memory = body.pop("memory")
-        return {("Sequence", True): "Sequence", ("Sequence", False): "ReactiveSequence",
-                ("Selector", True): "Fallback", ("Selector", False): "ReactiveFallback"}[(kind, bool(memory))]
-    if kind == "Parallel":
-        policy, memory = body.pop("policy"), body.pop("memory")
-        if policy == "one":
-            attrs.update(success_count="1", failure_count="1")
-        elif memory:
-            attrs.update(success_count="-1", failure_count="1")
-        else:
-            attrs.update(policy=policy, memory="false")
-            used[BTSEEK_PARALLEL] = "Control"
-            return BTSEEK_PARALLEL
-        return "Parallel"
-    if kind in BTSEEK_TO_BTCPP:
-        return BTSEEK_TO_BTCPP[kind]
-    renamed = {"Repeat": ("Repeat", "num_cycles", "num_success", -1),
-               "Retry": ("RetryUntilSuccessful", "num_attempts", "num_failures", 3)}
-    if kind in renamed:
-        tag, port, key, default = renamed[kind]
-        attrs[port] = str(body.pop(key, default))
+    control = CONTROL_NODES.get(kind)
+    if control is not None:
+        for key in control.btcpp.literal:
+            if reference(body.get(key)) is not None:
+                raise BtSeekError(f"{kind}'s '{key}' is a reference ({body[key]}); BehaviorTree.CPP XML needs a "
+                                  "value there")
+        tag = write_tag(control, body, attrs)
+        if tag not in BTCPP_REGISTERED:
+            used[tag] = model_kind(control)
         return tag
-    elif kind == "Timeout":
-        attrs["msec"] = str(round(body.pop("duration") * 1000))
-    elif kind == "Condition":
-        used[BTSEEK_CONDITION] = "Decorator"
-        return BTSEEK_CONDITION
-    elif kind in CONTROL_NODES:
-        used[kind] = "Decorator" if CONTROL_NODES[kind].kind == "decorator" else "Control"
-    else:
-        used[kind] = "behaviour"
-        params = registry.load("behaviour", kind).params
-        _check_exportable(kind, [p.name for p in params])
-        # parameters the tree file shares become blackboard references, as BT.CPP ports read them
-        for p in params:
-            if p.name not in body and p.name in shared:
-                attrs[p.name] = f"{{{p.name}}}"
+    used[kind] = "behaviour"
+    params = registry.load("behaviour", kind).params
+    _check_exportable(kind, [p.name for p in params])
+    # parameters the tree file shares become blackboard references, as BT.CPP ports read them
+    for p in params:
+        if p.name not in body and p.name in shared:
+            attrs[p.name] = f"{{{p.name}}}"
     return kind
 
 
@@ -339,22 +314,12 @@ def _ports(el: ET.Element, params: tuple[Param, ...]) -> None:
 def tree_nodes_model(registry: Registry, only: dict[str, str] | None = None) -> ET.Element:
     """The TreeNodesModel of bt-seek's nodes (all installed ones, or those in ``only``)."""
     model = ET.Element("TreeNodesModel")
-    names = sorted(only) if only is not None else registry.names("behaviour") + [
-        k for k, n in CONTROL_NODES.items() if n.kind != "leaf" and k not in ("Sequence", "Selector", "Parallel")
-        and k not in BTSEEK_TO_BTCPP and k not in ("Repeat", "Retry", "Timeout")] + [BTSEEK_PARALLEL]
+    controls = unregistered_tags()
+    names = sorted(only) if only is not None else registry.names("behaviour") + list(controls)
     for name in names:
-        if name in BTCPP_BUILTINS and name != BTSEEK_PARALLEL:
-            continue
-        if name == BTSEEK_PARALLEL:
-            el = ET.SubElement(model, "Control", {"ID": BTSEEK_PARALLEL})
-            _ports(el, CONTROL_NODES["Parallel"].params)
-        elif name in (BTSEEK_CONDITION, "Condition"):
-            el = ET.SubElement(model, "Decorator", {"ID": BTSEEK_CONDITION})
-            _ports(el, CONTROL_NODES["Condition"].params)
-        elif name in CONTROL_NODES:
-            node = CONTROL_NODES[name]
-            el = ET.SubElement(model, "Decorator" if node.kind == "decorator" else "Control", {"ID": name})
-            _ports(el, node.params)
+        if name in controls:
+            node = controls[name]
+            _ports(ET.SubElement(model, model_kind(node), {"ID": name}), node.params)
         else:
             cls = registry.load("behaviour", name)
             el = ET.SubElement(model, "Condition" if getattr(cls, "node_kind", "action") == "condition"

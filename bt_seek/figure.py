@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from .observers import Observer, RunStart, TickView
 from .run_folder import trajectory_rows
 
 ACTION_COLOURS = {"run": "#9bd39b", "tumble": "#f4c27a", "avoid": "#f08a8a", "settle": "#c7c7ef",
@@ -169,3 +170,31 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
     finally:
         tmp.unlink(missing_ok=True)
     return target
+
+
+class SummaryPicture(Observer):
+    """``summary.png`` of a run, as an observer: keeps what the picture draws (thinned, so memory is
+    bounded) while the run goes, and draws it when the run ends. The record observer runs it as one of
+    its extras, so the picture is part of the record."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self._kept = Thinned()
+        self._world: Any = None
+        self._scene: dict[str, Any] = {}
+
+    def on_start(self, start: RunStart) -> None:
+        """Keep the world (its field) and the scene the picture is drawn over."""
+        self._world, self._scene = start.world, start.world.static_scene()
+
+    def on_tick(self, v: TickView) -> None:
+        """Keep this tick's point, if it falls on the current stride."""
+        p, truth = v.perception, v.truth
+        self._kept.add({"t": v.t, "x": p.pose.x, "y": p.pose.y, "z": p.pose.z,
+                        "true_x": truth.x if truth else None, "true_y": truth.y if truth else None,
+                        "distance": truth.distance_to_source if truth else None, "signal": p.signal,
+                        "signal_filtered": p.filtered, "action": v.action})
+
+    def on_end(self, summary: dict[str, Any]) -> None:
+        """Draw the picture into the folder."""
+        summary_figure(self.folder, self._world.field_map(), rows=self._kept.rows, scene=self._scene, summary=summary)

@@ -34,7 +34,7 @@ import py_trees
 
 from .errors import BtSeekError
 from .observers import Observer, RunStart, TickView
-from .xmlfile import BTCPP_REGISTERED, BTSEEK_TO_BTCPP
+from .btcpp import BTCPP_REGISTERED, shown_tag
 
 PROTOCOL = 2
 DEFAULT_PORT = 1667
@@ -42,22 +42,11 @@ _HEADER = struct.Struct("<BBI")  # protocol, request type, request id
 MAX_FRAME = 4096
 MAX_FRAMES = 4
 _STATUS = {py_trees.common.Status.RUNNING: 1, py_trees.common.Status.SUCCESS: 2, py_trees.common.Status.FAILURE: 3}
-_COMPOSITE_TAGS = {("Sequence", True): "Sequence", ("Sequence", False): "ReactiveSequence",
-                   ("Selector", True): "Fallback", ("Selector", False): "ReactiveFallback"}
-#: py_trees' class names for bt-seek's leaves, where they differ from bt-seek's (and BT.CPP's) names
-_LEAF_TAGS = {"Success": "AlwaysSuccess", "Failure": "AlwaysFailure"}
 
 
 def node_tag(node: py_trees.behaviour.Behaviour) -> str:
-    """The BT.CPP element name a built node is shown under."""
-    kind = type(node).__name__
-    if isinstance(node, py_trees.composites.Composite):
-        memory = getattr(node, "memory", None)
-        return _COMPOSITE_TAGS.get((kind, bool(memory)), kind)
-    if kind == "Retry":
-        return "RetryUntilSuccessful"
-    kind = _LEAF_TAGS.get(kind, kind)
-    return BTSEEK_TO_BTCPP.get(kind, kind)
+    """The BT.CPP element name a built node is shown under: a control node's export tag, a behaviour's name."""
+    return shown_tag(node) or type(node).__name__
 
 
 def _tree_id(name: str) -> str:

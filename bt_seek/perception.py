@@ -32,6 +32,8 @@ class Perception:
         flying: whether the robot is airborne at its height.
         filtered_min: the lowest filtered value so far in the run, ``None`` before the first.
         filtered_first: the run's first filtered value, ``None`` before it.
+        landed: whether the robot is on the ground.
+        battery: the charge left (a fraction), ``None`` where the world does not know it.
     """
 
     t: float
@@ -43,6 +45,8 @@ class Perception:
     flying: bool
     filtered_min: float | None = None
     filtered_first: float | None = None
+    landed: bool = False
+    battery: float | None = None
 
 
 class Perceiver:
@@ -86,7 +90,7 @@ class Perceiver:
             elif self.on_bad is not None:
                 self.on_bad(sample.value, t)
         return Perception(t, value, self.filter.value, self.last_seq, world.ranges(), world.pose(), world.flying,
-                          self.lowest, self.first)
+                          self.lowest, self.first, world.landed, world.battery())
 
 
 class Board:
@@ -98,7 +102,7 @@ class Board:
     """
 
     KEYS = ("t", "signal", "signal_filtered", "signal_seq", "ranges", "pose", "flying", "signal_filtered_min",
-            "signal_filtered_first")
+            "signal_filtered_first", "landed", "battery")
 
     def __init__(self, namespace: str) -> None:
         self.client = py_trees.blackboard.Client(name="runner", namespace=namespace)
@@ -112,7 +116,7 @@ class Board:
 
     def write(self, p: Perception) -> None:
         """Put ``p`` on the blackboard for the next tick of the tree."""
-        s, (kt, ks, kf, kq, kr, kp, kfly, kmin, kfirst) = self.storage, self._keys
+        s, (kt, ks, kf, kq, kr, kp, kfly, kmin, kfirst, kland, kbat) = self.storage, self._keys
         s[kt] = p.t
         s[ks] = p.signal
         s[kf] = p.filtered
@@ -122,6 +126,8 @@ class Board:
         s[kfly] = p.flying
         s[kmin] = p.filtered_min
         s[kfirst] = p.filtered_first
+        s[kland] = p.landed
+        s[kbat] = p.battery
 
     @property
     def signal_prev(self) -> float | None:

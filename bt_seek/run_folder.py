@@ -329,32 +329,27 @@ class RecordObserver(Observer):
 
     ``on_start`` creates the folder (refusing a non-empty one unless ``force``) and writes the tree
     file's copy and ``scene.json``, and gives hardware worlds a ``flight/`` folder to log into;
-    ``on_tick`` appends a trajectory row; ``on_end`` writes ``summary.json`` and, with ``picture``,
-    ``summary.png``.
+    ``on_tick`` appends a trajectory row; ``on_end`` writes ``summary.json``. The ``extras`` are
+    observers that write more files into the folder (``summary.png``: :class:`bt_seek.figure.SummaryPicture`):
+    they see the run after the record does, while the folder is still locked, and a file they cannot
+    write is the record's error.
     """
 
-    def __init__(self, path: Path, force: bool = False, picture: bool = False) -> None:
+    def __init__(self, path: Path, force: bool = False, extras: list[Observer] | None = None) -> None:
         self.path = path
         self.force = force
-        self.picture = picture
+        self.extras = list(extras or [])
         self.record: RunRecord | None = None
-        self._world: Any = None
-        self._scene: dict[str, Any] = {}
-        self._kept: Any = None  # the rows the picture draws, thinned (figure.Thinned)
 
     def on_start(self, start: RunStart) -> None:
         self.record = RunRecord(self.path, force=self.force)
         try:
             self.record.copy_tree_file(start.tree_file.path)
-            self._scene = start.world.static_scene()
-            self.record.write_json("scene.json", self._scene)
+            self.record.write_json("scene.json", start.world.static_scene())
         except OSError as exc:
             raise BtSeekError(f"cannot write the record in {self.path}: {_why(exc)}") from None
-        self._world = start.world
-        if self.picture:
-            from .figure import Thinned
-
-            self._kept = Thinned()
+        for extra in self.extras:
+            extra.on_start(start)
         start.world.record_flight(self.path / "flight")
 
     def on_tick(self, v: TickView) -> None:
@@ -365,11 +360,8 @@ class RecordObserver(Observer):
             *(exact(p.ranges.get(d)) for d in RANGE_DIRECTIONS), v.action, v.node,
             *_truth_fields(truth), p.seq, v.decision or "",
         ))
-        if self._kept is not None:  # what the picture draws, kept in memory rather than read back
-            self._kept.add({"t": v.t, "x": p.pose.x, "y": p.pose.y, "z": p.pose.z,
-                            "true_x": truth.x if truth else None, "true_y": truth.y if truth else None,
-                            "distance": truth.distance_to_source if truth else None, "signal": p.signal,
-                            "signal_filtered": p.filtered, "action": v.action})
+        for extra in self.extras:
+            extra.on_tick(v)
 
     def on_end(self, summary: dict[str, Any]) -> None:
         if self.record is None:  # the run ended before it started
@@ -377,11 +369,8 @@ class RecordObserver(Observer):
         try:
             self.record.close()
             self.record.write_json("summary.json", summary)
-            if self.picture:
-                from .figure import summary_figure
-
-                summary_figure(self.path, self._world.field_map(), rows=self._kept.rows, scene=self._scene,
-                               summary=summary)
+            for extra in self.extras:
+                extra.on_end(summary)
         except OSError as exc:
             raise BtSeekError(f"cannot finish the record in {self.path}: {_why(exc)}; its trajectory.csv holds "
                               f"{self.record.rows} whole rows") from None

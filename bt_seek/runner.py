@@ -29,35 +29,20 @@ import py_trees
 
 from .behaviour import RunContext
 from .blackboard import clear_namespace, new_namespace
-from .errors import BtSeekError, PluginError
+from .errors import PluginError
 from .observers import (ActivityMeter, DeclarationTracker, Observer, PathMeter, Progress, ProgressObserver, RunStart, TickView,
                         judge)
 from .perception import Board, Perceiver
+from .factory import make_sensor, make_world
 from .registry import Registry, registry as default_registry
-from .sensor import Sensor
 from .builder import BuiltTree, build_tree
+from .compiled import decision_nodes
 from .treefile import TreeFile
 from .world import World, WorldFault
 
 __all__ = ["Progress", "RunFault", "RunResult", "Runner", "make_sensor", "make_world"]
 
 _ENDED = (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE)
-
-
-def decision_nodes(root: py_trees.behaviour.Behaviour) -> list[Any]:
-    """The leaves whose start is a decision: a declared ``decision`` kind, and no earlier sibling in the
-    same Sequence with one (so the Run of ``[Tumble, Run]`` belongs to the tumble)."""
-    out = []
-    for node in root.iterate():
-        if getattr(node, "decision", None) is None:
-            continue
-        parent = node.parent
-        if isinstance(parent, py_trees.composites.Sequence):
-            earlier = parent.children[:parent.children.index(node)]
-            if any(getattr(c, "decision", None) for c in earlier):
-                continue
-        out.append(node)
-    return out
 
 
 class _Decisions:
@@ -95,53 +80,6 @@ class RunResult:
     record_dir: Path | None
     events: list[tuple[float, str, str]] = field(default_factory=list)
     trajectory: list[dict[str, Any]] | None = None
-
-
-def make_sensor(tf: TreeFile, reg: Registry | None = None) -> Sensor:
-    """The tree file's sensor, with its options checked."""
-    reg = reg or default_registry()
-    try:
-        cls = reg.load("sensor", tf.sensor.name)
-    except BtSeekError as exc:
-        raise exc.located(tf.path, tf.sensor.line, tf.sensor.col) from None
-    options = tf.sensor.options.read(cls.params)
-    with _plugin_code(reg, "sensor", tf.sensor.name, "its constructor"):
-        return cls(options)
-
-
-class _plugin_code:
-    """Turns an exception other than BtSeekError, raised inside plugin code, into a PluginError naming it."""
-
-    def __init__(self, reg: Registry, kind: str, name: str, where: str) -> None:
-        self.reg, self.kind, self.name, self.where = reg, kind, name, where
-
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, typ: Any, exc: BaseException | None, tb: Any) -> bool:
-        if exc is None or isinstance(exc, (BtSeekError, KeyboardInterrupt, WorldFault)) or not isinstance(exc, Exception):
-            return False
-        prov = self.reg.provenance(self.kind, self.name)
-        dist = f" ({prov['distribution']} {prov['version']})" if prov.get("distribution", "?") != "?" else ""
-        raise PluginError(f"{self.kind} '{self.name}'{dist} raised {typ.__name__} in {self.where}: {exc}") from exc
-
-
-def make_world(tf: TreeFile, reg: Registry | None = None, sensor: Sensor | None = None) -> World:
-    """The tree file's world, carrying ``sensor`` (default: the tree file's own)."""
-    reg = reg or default_registry()
-    sensor = sensor if sensor is not None else make_sensor(tf, reg)
-    try:
-        cls = reg.load("world", tf.world.name)
-    except BtSeekError as exc:
-        raise exc.located(tf.path, tf.world.line, tf.world.col) from None
-    options = tf.world.options.read(cls.params)
-    try:
-        with _plugin_code(reg, "world", tf.world.name, "its constructor"):
-            return cls(options=options, scenario=tf.scenario, sensor=sensor, seed=tf.run["seed"])
-    except PluginError:
-        raise
-    except BtSeekError as exc:
-        raise exc.located(tf.path, tf.scenario.line) from None
 
 
 class RunFault(WorldFault):
@@ -251,7 +189,12 @@ class Runner:
         if self.record_dir is not None:  # first: it makes the folder the others may write into
             from .run_folder import RecordObserver
 
-            observers.append(RecordObserver(self.record_dir, force=self.force, picture=self.picture))
+            extras: list[Observer] = []
+            if self.picture:
+                from .figure import SummaryPicture
+
+                extras.append(SummaryPicture(self.record_dir))
+            observers.append(RecordObserver(self.record_dir, force=self.force, extras=extras))
         if self.rrd is not None or self.spawn_viewer:
             from .rerun_stream import RerunRecorder
 

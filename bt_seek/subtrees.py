@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from .btcpp import tree_id_problem
 from .errors import BtSeekError, Diagnostics
 from .nodes import CONTROL_NODES, MAX_TREE_NODES
 from .registry import Registry
@@ -78,8 +79,6 @@ class _Expander:
 
     def check_ids(self) -> None:
         """Subtree IDs are ones BehaviorTree.CPP accepts (the same rule as its XML reader)."""
-        from .xmlfile import tree_id_problem
-
         for sid in self.subtrees:
             why = tree_id_problem(str(sid), self.registry)
             if why is not None:

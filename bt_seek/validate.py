@@ -7,7 +7,7 @@ from pathlib import Path
 from .builder import build_tree
 from .errors import BtSeekError, Diagnostics
 from .registry import Registry
-from .runner import make_sensor, make_world
+from .factory import make_sensor, make_world
 from .treefile import load_tree_file
 
 

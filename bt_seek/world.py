@@ -193,6 +193,11 @@ class World(ABC):
         """True when on the ground (before take-off and after landing)."""
         return self.state is FlightState.LANDED
 
+    def battery(self) -> float | None:
+        """The charge left, as a fraction (1 full, 0 empty), where the world knows it; ``None`` (the
+        default) where it does not. Perception puts it on the blackboard as ``battery``."""
+        return None
+
     # -- time --------------------------------------------------------------
     @abstractmethod
     def advance(self, until: float) -> None:

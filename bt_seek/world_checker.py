@@ -198,7 +198,7 @@ def check_world(make: Callable[[], World], *, name: str | None = None, determini
 def world_factory(tree: str, world: str | None = None, overrides: list[str] | None = None,
                   seed: int = 0) -> Callable[[], Any]:
     """A factory of the worlds a tree file's ``world:`` (or ``world``) makes, for :func:`check_world`."""
-    from .runner import make_world
+    from .factory import make_world
     from .treefile import load_tree_file
 
     def make() -> World:

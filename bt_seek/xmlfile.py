@@ -23,6 +23,7 @@ import defusedxml.sax
 
 from .section import Section, to_section
 from .errors import BtSeekError, Diagnostics
+from .btcpp import BTCPP_READS, PARAMS_WRAPPER, btcpp_port_problem, tree_id_problem
 from .nodes import ALIASES, CONTROL_NODES
 from .params import Param
 from .registry import Registry
@@ -39,84 +40,6 @@ MAX_INCLUDE_DEPTH = 16
 MAX_INCLUDE_FILES = 64
 CONFIG_TAG = "BtSeekConfig"
 CONFIG_SECTIONS = ("sensor", "world", "scenario", "run", "parameters")
-
-# BT.CPP name -> (bt-seek type, fixed settings, {BT.CPP port: (bt-seek param, its type, scale)})
-_MS = ("duration", float, 1e-3)
-BTCPP_NODES: dict[str, tuple[str, dict[str, Any], dict[str, tuple[str, type, float]]]] = {
-    "Sequence": ("Sequence", {"memory": True}, {}),
-    "SequenceWithMemory": ("Sequence", {"memory": True}, {}),
-    "ReactiveSequence": ("Sequence", {"memory": False}, {}),
-    "Fallback": ("Selector", {"memory": True}, {}),
-    "ReactiveFallback": ("Selector", {"memory": False}, {}),
-    "Inverter": ("Inverter", {}, {}),
-    "ForceSuccess": ("FailureIsSuccess", {}, {}),
-    "ForceFailure": ("SuccessIsFailure", {}, {}),
-    "KeepRunningUntilFailure": ("SuccessIsRunning", {}, {}),
-    "Repeat": ("Repeat", {}, {"num_cycles": ("num_success", int, 1)}),
-    "RetryUntilSuccessful": ("Retry", {}, {"num_attempts": ("num_failures", int, 1)}),
-    "Timeout": ("Timeout", {}, {"msec": _MS}),
-    "AlwaysSuccess": ("AlwaysSuccess", {}, {}),
-    "AlwaysFailure": ("AlwaysFailure", {}, {}),
-}
-#: bt-seek types that have an exact BT.CPP equivalent, for export
-BTSEEK_TO_BTCPP = {"Inverter": "Inverter", "FailureIsSuccess": "ForceSuccess", "SuccessIsFailure": "ForceFailure",
-                   "SuccessIsRunning": "KeepRunningUntilFailure", "AlwaysSuccess": "AlwaysSuccess",
-                   "AlwaysFailure": "AlwaysFailure"}
-#: bt-seek's name for a Parallel that BT.CPP's Parallel cannot express (policy all, not synchronised)
-BTSEEK_PARALLEL = "BtSeekParallel"
-#: bt-seek's name for py_trees' Condition decorator: ``<Condition>`` is BT.CPP's explicit notation for a
-#: condition leaf, and a model of that name would collide with it in BT.CPP's XSD
-BTSEEK_CONDITION = "BtSeekCondition"
-#: the wrapper an export puts around the tree so that BT.CPP sets the parameters on the blackboard:
-#: ``<Sequence name="BtSeekParameters"><Script code="a:=1; b:=2.5"/> (the tree) </Sequence>``
-PARAMS_WRAPPER = "BtSeekParameters"
-#: every node BT.CPP 4.10 registers itself (BehaviorTreeFactory::builtinNodes(), printed from a build of
-#: 4.10.0); a tree or plugin of one of these names cannot be exported
-BTCPP_REGISTERED = frozenset((
-    "AlwaysFailure", "AlwaysSuccess", "AsyncFallback", "AsyncSequence", "Delay", "Fallback", "ForceFailure",
-    "ForceSuccess", "IfThenElse", "Inverter", "KeepRunningUntilFailure", "LoopBool", "LoopDouble", "LoopInt",
-    "LoopString", "Parallel", "ParallelAll", "Precondition", "ReactiveFallback", "ReactiveSequence", "Repeat",
-    "RetryUntilSuccessful", "RunOnce", "Script", "ScriptCondition", "Sequence", "SequenceWithMemory",
-    "SetBlackboard", "SkipUnlessUpdated", "Sleep", "SubTree", "Switch2", "Switch3", "Switch4", "Switch5",
-    "Switch6", "Timeout", "TryCatch", "UnsetBlackboard", "WaitValueUpdate", "WasEntryUpdated", "WhileDoElse"))
-BTCPP_BUILTINS = set(BTCPP_NODES) | {"Parallel", "SubTree", "BehaviorTree"}
-_FORBIDDEN = set(" \t\n\r<>&\"'/\\:*?|.")
-_RESERVED_PORTS = {"name", "ID", "_autoremap", "_failureIf", "_successIf", "_skipIf", "_while", "_onSuccess",
-                   "_onFailure", "_onHalted", "_post"}
-
-
-def btcpp_id_problem(name: str) -> str | None:
-    """Why ``name`` cannot be a BT.CPP v4 tree or node ID (its xml_parsing.cpp validateModelName), or None."""
-    if not name:
-        return "it is empty"
-    if name in ("Root", "root"):
-        return "'Root' is reserved"
-    bad = next((c for c in name if (ord(c) < 32 or ord(c) == 127 or c in _FORBIDDEN) and ord(c) < 128), None)
-    if bad is not None:
-        shown = repr(bad) if bad.isprintable() else f"control character {ord(bad)}"
-        return f"it contains {shown} (BT.CPP IDs have no spaces, tabs, < > & \" ' / \\ : * ? | . or control characters)"
-    return None
-
-
-def tree_id_problem(name: str, registry: Registry | None) -> str | None:
-    """Why ``name`` cannot be a BT.CPP v4 tree ID: not a model name, or the name of a node BT.CPP or
-    bt-seek registers (BT.CPP: 'must not use the name of a registered Node'); or None."""
-    why = btcpp_id_problem(name)
-    if why is None and (name in BTCPP_REGISTERED or name in CONTROL_NODES or name in ALIASES or (
-            registry is not None and name in registry.names("behaviour"))):
-        why = "it is the name of a node (BT.CPP: 'must not use the name of a registered Node')"
-    return why
-
-
-def btcpp_port_problem(name: str) -> str | None:
-    """Why ``name`` cannot be a BT.CPP v4 port (validatePortName), or None."""
-    if not (name[:1].isascii() and name[:1].isalpha()):
-        return "BT.CPP port names start with a letter"
-    why = btcpp_id_problem(name)
-    if why is not None:
-        return why
-    return "it is a reserved attribute" if name in _RESERVED_PORTS else None
-
 
 @dataclass
 class XElement:
@@ -491,13 +414,9 @@ class _XmlReader:
                 raise BtSeekError(f"<{el.tag}> needs an ID", file=file, line=el.line, column=el.col)
         else:
             tag = el.tag
-        if tag in BTCPP_NODES:
-            kind, fixed, renames = BTCPP_NODES[tag]
+        if tag in BTCPP_READS:
+            kind, fixed, renames = BTCPP_READS[tag]
             return tag, kind, dict(fixed), renames
-        if tag in ("Parallel", BTSEEK_PARALLEL):
-            return tag, "Parallel", {}, {}
-        if tag == BTSEEK_CONDITION:
-            return tag, "Condition", {}, {}
         return tag, ALIASES.get(tag, tag), {}, {}
 
     def _attribute(self, body: dict[str, Any], key: str, raw: str, tag: str, kind: str, declared: dict[str, Param],

@@ -4,7 +4,8 @@ A logged flight is a 5 Hz (heat) or 8.3 Hz (light) series from the start of its 
 propellers spin up about 3.6 s before the drone lifts off). A simulated flight is the series of
 readings a run of the shipped tree (trees/heat.yaml, light.yaml) received, flown at the speed the
 logged drone flew (Table I: 0.2 m/s heat, 0.1 m/s light), from the start of the run, for as long as one of the logged
-flights lasted (the k-th simulated flight as long as logged flight k modulo their number). No logged flight declared the source (the operators ended them by
+flights lasted (the k-th simulated flight as long as logged flight k modulo their number). No logged flight declared the
+source (the operators ended them by
 hand), so the simulated ones do not either: their ``stop_rise`` is set out of reach. (The paper
 trees, flown in the simulation, barely approach the fire, so their rise says more about the
 script than about the world.) On both:
@@ -205,7 +206,7 @@ def fit_heat_flights(root: Path, length: float, max_amplitude: float = 13.0) -> 
         return np.concatenate([lagged_field(p, t, x, y, a, length, tau) - v for (t, x, y, v), p in zip(data, per)])
 
     th0, lo, hi = [8.0, 4.0], [0.1, 0.3], [max_amplitude, 40.0]
-    for t, x, y, v in data:
+    for _t, x, y, v in data:
         th0 += [float(v.min()), float(v[0] - v.min()), float(x[-1]), float(y[-1])]
         lo += [-10.0, -5.0, -10.0, -10.0]
         hi += [40.0, 15.0, 10.0, 10.0]

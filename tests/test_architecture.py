@@ -114,3 +114,126 @@ def test_the_package_root_loads_its_names_on_first_use():
         assert "NoSuchName" in str(exc)
     else:
         raise AssertionError("an unknown name must be an AttributeError")
+
+
+# -- one home per concept: layers, cycles, private names, the linter ---------------------------------
+
+#: The core's modules by layer, lowest first. A module imports only from its own layer or the ones below;
+#: run and engines share a layer (the runner counts decisions with the compiler's rule).
+LAYERS: dict[str, tuple[str, ...]] = {
+    "foundation": ("errors", "params", "clock", "rng", "section", "yamlfile", "filters", "metrics", "library",
+                   "blackboard"),
+    "contracts": ("world", "sensor", "behaviour", "registry", "perception", "checker"),
+    "tree": ("decorators", "nodes", "btcpp", "subtrees", "xmlfile", "treefile", "builder", "export", "docgen",
+             "show", "factory", "validate", "world_checker"),
+    "run and engines": ("observers", "runner", "run_folder", "figure", "rerun_stream", "groot2", "compiled",
+                        "batch"),
+    "sweep": ("sweep", "sweep.execution", "sweep.grid", "sweep.report", "sweep.statistics"),
+    "cli": ("cli", "__main__", "scaffold"),
+}
+
+
+def _core_modules() -> dict[str, object]:
+    out = {}
+    for path in CORE.rglob("*.py"):
+        rel = path.relative_to(CORE).with_suffix("")
+        parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+        out[".".join(parts)] = path
+    return out
+
+
+def _core_imports(name: str, path) -> set[tuple[str, tuple[str, ...]]]:
+    """(module imported, names taken) for every import of a core module in ``path``, function-level ones included."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = [p for p in package.split(".") if p]
+                base = base[:len(base) - (node.level - 1)] if node.level > 1 else base
+                module = ".".join(base + ([node.module] if node.module else []))
+            elif node.module and node.module.startswith("bt_seek"):
+                module = node.module[len("bt_seek."):] if node.module != "bt_seek" else ""
+            else:
+                continue
+            found.add((module, tuple(a.name for a in node.names)))
+        elif isinstance(node, ast.Import):
+            found |= {(a.name[len("bt_seek."):], ()) for a in node.names if a.name.startswith("bt_seek.")}
+    return found
+
+
+def _graph() -> dict[str, set[str]]:
+    mods = _core_modules()
+    graph = {}
+    for name, path in mods.items():
+        deps = set()
+        for module, names in _core_imports(name, path):
+            for candidate in [module, *(f"{module}.{n}" if module else n for n in names)]:
+                if candidate in mods and candidate != name:
+                    deps.add(candidate)
+        graph[name] = deps
+    return graph
+
+
+def test_every_core_module_has_a_layer_and_imports_only_downwards():
+    layer = {m: i for i, mods in enumerate(LAYERS.values()) for m in mods}
+    graph = _graph()
+    assert set(graph) - {""} == set(layer), "give each new module a layer in LAYERS"
+    names = list(LAYERS)
+    for module, deps in graph.items():
+        for dep in deps - {""}:
+            assert layer[dep] <= layer.get(module, len(names)), (
+                f"bt_seek.{module} ({names[layer[module]]}) imports bt_seek.{dep} ({names[layer[dep]]}), a higher layer")
+
+
+def test_no_import_cycle_in_the_core_function_level_imports_included():
+    graph = _graph()
+    state: dict[str, int] = {}
+
+    def visit(m, path):
+        state[m] = 1
+        for d in sorted(graph.get(m, ())):
+            if d == "":
+                continue
+            assert state.get(d) != 1, "import cycle: " + " -> ".join(path + [d])
+            if d not in state:
+                visit(d, path + [d])
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+
+
+def test_no_core_module_imports_another_modules_private_names():
+    for name, path in _core_modules().items():
+        for module, names in _core_imports(name, path):
+            private = [n for n in names if n.startswith("_")]
+            assert not private, f"bt_seek.{name} imports {private} from bt_seek.{module}: make it public or move it"
+
+
+def test_the_code_passes_the_linter_configured_in_pyproject():
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", "--output-format", "concise", str(ROOT)],
+                          capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+
+
+def test_every_control_node_has_every_form_in_its_entry():
+    """One entry per control node: its tags read back to it, its batch form resolves, its name map is derived."""
+    from bt_seek.batch import batch_form
+    from bt_seek.btcpp import BTCPP_READS, write_tag
+    from bt_seek.nodes import BY_CLASS, CONTROL_NODES
+
+    for node in CONTROL_NODES.values():
+        assert BY_CLASS[node.built] is node
+        for tag in node.btcpp.tags:
+            assert BTCPP_READS[tag][0] == node.type
+        settings = {p.name: 1.0 if p.default is None else p.default for p in node.params}
+        tag = write_tag(node, settings, {})
+        assert tag in node.btcpp.tags, node.type
+        assert (node.compiled is None) == (node.batch is None), node.type
+        if node.batch is not None:
+            assert callable(batch_form(node.compiled)), node.type

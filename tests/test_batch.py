@@ -235,7 +235,8 @@ def _reference(tf, inputs: Inputs, seed: int, ticks: int):
             t = k * DT
             raw, f, lo, first = (None if math.isnan(v) else float(v)
                                  for v in (inputs.raw[k], inputs.filtered[k], inputs.fmin[k], inputs.ffirst[k]))
-            board.write(Perception(t, raw, f, k, world.ranges(), world.pose(), world.flying, lo, first))
+            board.write(Perception(t, raw, f, k, world.ranges(), world.pose(), world.flying, lo, first, world.landed,
+                                   world.battery()))
             built.root.tick_once()
             tip = built.root.tip()
             statuses.append([_CODE[n.status.name] for n in nodes] + [nodes.index(tip) if tip is not None else -1])
@@ -269,8 +270,31 @@ def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):
     return np.array(statuses), np.array(cmds), world.commands, np.array(declared)
 
 
+ITE_TREE = """version: 1
+sensor: heat
+world: sim
+parameters: {fwd_velocity: 0.3, obst_threshold: 0.35, stop_threshold: 21.0, run_time: 0.3, settle_time: 0.4,
+             ao_time: 0.3, ao_angle: 30.0}
+tree:
+  Repeat:
+    child:
+      IfThenElse:
+        children:
+          - ObstacleNear
+          - AvoidObstacle
+          - IfThenElse:
+              children:
+                - SignalImproved
+                - Sequence: {memory: true, children: [Run, Settle]}
+                - Selector:
+                    children:
+                      - IfThenElse: {children: [SignalAbove, SourceDeclared]}
+                      - Sequence: {memory: true, children: [Tumble, Run]}
+"""
+
+
 @pytest.mark.parametrize("name,text", [("heat.yaml", None), ("paper-heat.yaml", None), ("zoo", NODE_ZOO),
-                                       ("paper zoo", PAPER_ZOO)])
+                                       ("paper zoo", PAPER_ZOO), ("if-then-else", ITE_TREE)])
 def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
     tf = _tree(tmp_path, text, name)
     ticks, seeds = 400, [3, 17, 101, 2024, 99999, 5]
@@ -395,7 +419,8 @@ def test_auto_takes_the_batch_engine_where_it_applies_and_pays(tmp_path):
     big = AUTO_BATCH_PER_WORKER * 2
     assert choose_engine("auto", heat, tmp_path / "new", cells, big, 2, []) == ("batch", None)
     assert choose_engine("auto", heat, tmp_path / "new", cells, big - 1, 2, []) == ("reference", None)
-    assert choose_engine("auto", oracle, tmp_path / "new", cells, 10 * big, 2, []) == ("reference", None)  # quietly
+    engine, why = choose_engine("auto", oracle, tmp_path / "new", cells, 10 * big, 2, [])  # says why, naming the node
+    assert engine == "reference" and "--engine auto" in why and "'OracleTurn'" in why and "no batch form" in why
     assert choose_engine("reference", heat, tmp_path / "new", cells, 10 * big, 2, []) == ("reference", None)
     engine, why = choose_engine("batch", oracle, tmp_path / "new", cells, 4, 2, [])
     assert engine == "reference" and "(OracleTurn) has no batch form" in why
@@ -439,7 +464,9 @@ def _trees():
                       children),
             st.builds(lambda d, c: f"Timeout: {{duration: {d}, child: {{{c}}}}}", st.sampled_from([0.1, 0.35, 1.0]),
                       children))
-        return st.one_of(composite, composite, decorator)
+        branches = st.builds(lambda kids: f"IfThenElse: {{children: [{', '.join(kids)}]}}",
+                             st.lists(children, min_size=2, max_size=3))
+        return st.one_of(composite, composite, decorator, branches)
 
     return st.recursive(leaf, extend, max_leaves=12)
 

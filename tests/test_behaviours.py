@@ -66,6 +66,7 @@ def test_tumble_angles_are_uniform_left_and_right_and_seeded():
 
         t = Tumble("tumble", max_angle=180.0)
         h = Harness(t, seed=seed)
+        h.board.write(h.perceiver.sense(h.world, 0.0))  # the pose a turn starts from
         out = []
         for _ in range(n):
             t.initialise()

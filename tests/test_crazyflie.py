@@ -138,7 +138,7 @@ def test_the_next_cflib_client_is_served_at_once_after_the_last_one_closed(peer)
     for _ in range(3):
         cf = Crazyflie(rw_cache=None)
         connected = threading.Event()
-        cf.fully_connected.add_callback(lambda uri: connected.set())
+        cf.fully_connected.add_callback(lambda uri, connected=connected: connected.set())
         cf.open_link(peer.uri)
         try:
             assert connected.wait(15), "the peer did not serve the new client"

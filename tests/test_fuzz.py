@@ -199,7 +199,7 @@ def test_fuzz_crtp_datagrams(datagrams):
     peer = peer_for_tree(TREES / "heat.yaml", seed=1, port=0, clock=clock)
     try:
         t0 = time.process_time()
-        for i, d in enumerate(datagrams):
+        for d in datagrams:
             peer.handle(d, ("127.0.0.1", 40000))
             clock.wait_until(clock.now() + 0.01)
             peer.step(clock.now())

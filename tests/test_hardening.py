@@ -481,7 +481,7 @@ def test_one_client_at_a_time(peer):
 
 def test_memory_is_bounded_whatever_is_sent(peer):
     fly(peer, [hover(vx=0.1)] * 3, 1.0)
-    for i in range(KEEP_SETPOINTS + 5000):
+    for _ in range(KEEP_SETPOINTS + 5000):
         peer.handle(hover(vx=0.1), CLIENT)
     for i in range(20000):
         peer.handle(bytes([0x30 | (i % 4), i % 256, 7]), CLIENT)

@@ -201,7 +201,7 @@ def test_params_files_refuse_what_is_not_a_mapping(tmp_path):
 
 
 def test_decisions_in_a_memory_sequence_count_once():
-    from bt_seek.runner import decision_nodes
+    from bt_seek.compiled import decision_nodes
 
     tf = load_tree_file(TREES / "heat.yaml")
     from bt_seek.builder import build_tree

@@ -25,7 +25,8 @@ def test_same_seed_same_trajectory_bit_for_bit(tree, tmp_path):
     a = run(tree, tmp_path / "a", seed=11, overrides=["run.max_time=60"])
     b = run(tree, tmp_path / "b", seed=11, overrides=["run.max_time=60"])
     assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
-    strip = lambda s: {k: v for k, v in s.items() if k not in ("wall_time_s", "real_time_factor")}
+    def strip(s):
+        return {k: v for k, v in s.items() if k not in ("wall_time_s", "real_time_factor")}
     assert strip(a.summary) == strip(b.summary)
 
 

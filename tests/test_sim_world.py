@@ -84,7 +84,8 @@ def test_range_noise_is_seeded_and_grows_with_distance():
             reads[k].append(a.ranges()[k])
     front = np.array([r for r in reads["front"] if r is not None and r < 4.0])
     left = np.array([r for r in reads["left"] if r is not None and r < 4.0])
-    mad = lambda x: 1.4826 * np.median(np.abs(x - np.median(x)))
+    def mad(x):
+        return 1.4826 * np.median(np.abs(x - np.median(x)))
     assert np.median(front) == pytest.approx(0.3, abs=0.005)
     from bt_seek_sim.ranger import noise_sd
 

@@ -38,7 +38,7 @@ def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | 
     """Build every cell's tree, sensor and world (for its first episode's seed) once, so a bad key or
     value fails before anything is written or run."""
     from ..registry import registry
-    from ..runner import make_sensor, make_world
+    from ..factory import make_sensor, make_world
 
     for cell in cells:
         try:
@@ -146,7 +146,8 @@ def choose_engine(requested: str, tree: str, out: Path, cells: list[Cell], episo
     ``auto`` resumes a folder on the engine it was begun with; a new sweep takes the batch engine
     when it can run the tree and there are at least :data:`AUTO_BATCH_PER_WORKER` episodes of a
     cell per worker, else the reference engine. ``batch`` falls back to ``reference``, with a
-    warning, for a tree the batch engine cannot run."""
+    warning, for a tree the batch engine cannot run; ``auto`` says so too, naming the part that has
+    no batch form, when the sweep is large enough that the batch engine would have been taken."""
     if requested == "reference":
         return "reference", None
     if requested == "auto":
@@ -162,7 +163,7 @@ def choose_engine(requested: str, tree: str, out: Path, cells: list[Cell], episo
     if why is None:
         return "batch", None
     if requested == "auto":
-        return "reference", None
+        return "reference", f"--engine auto: the batch engine cannot run {tree} ({why}); running it on the reference engine"
     return "reference", f"--engine batch cannot run {tree} ({why}); running it on the reference engine"
 
 

@@ -30,13 +30,13 @@ class OracleTurn(_Turning):
             return
         self._target_ok = True
         bearing = math.atan2(truth.source[1] - truth.y, truth.source[0] - truth.x)
-        self.start_turn(wrap(bearing - self.world.pose().yaw))
+        self.start_turn(wrap(bearing - self.bb.pose.yaw))
 
     def update(self) -> Status:
         if not self._target_ok:
             self.feedback_message = "no ground truth in this world"
             return Status.FAILURE
         if self.turn_step():
-            self.world.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
+            self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
             return Status.SUCCESS
         return Status.RUNNING

@@ -12,6 +12,7 @@ class TakeOff(SeekBehaviour):
         Param("height", float, 0.3, unit="m", min=0.05, max=5.0, description="flight height (the paper flew at 0.3 m)"),
         Param("climb_velocity", float, 0.3, unit="m/s", min=0.01, max=2.0, description="climb speed"),
     )
+    reads = ("flying", "landed")
     action = "takeoff"
     description = "take off to `height` and hover"
 
@@ -22,10 +23,10 @@ class TakeOff(SeekBehaviour):
         return form
 
     def update(self) -> Status:
-        if self.world.flying:
+        if self.bb.flying:
             return Status.SUCCESS
-        if self.world.landed:
-            self.world.take_off(self.p.height, self.p.climb_velocity)
+        if self.bb.landed:
+            self.command.take_off(self.p.height, self.p.climb_velocity)
         return Status.RUNNING
 
 
@@ -33,6 +34,7 @@ class Land(SeekBehaviour):
     """Descend and succeed once on the ground."""
 
     params = (Param("land_velocity", float, 0.2, unit="m/s", min=0.01, max=2.0, description="descent speed"),)
+    reads = ("landed",)
     action = "land"
     description = "land where the drone is"
 
@@ -43,11 +45,11 @@ class Land(SeekBehaviour):
         return form
 
     def initialise(self) -> None:
-        if not self.world.landed:
-            self.world.land(self.p.land_velocity)
+        if not self.bb.landed:
+            self.command.land(self.p.land_velocity)
 
     def update(self) -> Status:
-        return Status.SUCCESS if self.world.landed else Status.RUNNING
+        return Status.SUCCESS if self.bb.landed else Status.RUNNING
 
 
 class SourceDeclared(SeekBehaviour):
@@ -59,6 +61,7 @@ class SourceDeclared(SeekBehaviour):
     """
 
     params = (Param("land_velocity", float, 0.2, unit="m/s", min=0.01, max=2.0, description="descent speed"),)
+    reads = ("landed",)
     writes = ("declared",)
     action = "declare"
     decision = "declare"
@@ -73,8 +76,8 @@ class SourceDeclared(SeekBehaviour):
     def initialise(self) -> None:
         self.bb.declared = True
         self.context.declare_source(self.name)
-        self.world.stop()
-        self.world.land(self.p.land_velocity)
+        self.command.stop()
+        self.command.land(self.p.land_velocity)
 
     def update(self) -> Status:
-        return Status.SUCCESS if self.world.landed else Status.RUNNING
+        return Status.SUCCESS if self.bb.landed else Status.RUNNING

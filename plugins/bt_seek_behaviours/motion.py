@@ -25,18 +25,20 @@ _TURN_TOLERANCE = math.radians(1.0)
 class _Turning(SeekBehaviour):
     """Shared turning logic: yaw towards a target on the pose estimate, slowing near it."""
 
+    reads: tuple[str, ...] = ("pose",)
+
     def start_turn(self, angle: float) -> None:
-        self._target = wrap(self.world.pose().yaw + angle)
+        self._target = wrap(self.bb.pose.yaw + angle)
         self._turn_limit = self.now() + abs(angle) / math.radians(self.p.turn_rate) * 2.0 + 1.0
 
     def turn_step(self, vx: float = 0.0, vy: float = 0.0) -> bool:
         """Command one tick of the turn; True when the heading is reached."""
-        err = wrap(self._target - self.world.pose().yaw)
+        err = wrap(self._target - self.bb.pose.yaw)
         if abs(err) <= _TURN_TOLERANCE or self.now() >= self._turn_limit:
             return True
         rate = math.radians(self.p.turn_rate)
         # proportional near the heading (turn_gain), capped at turn_rate, so the turn lands on it
-        self.world.set_velocity(vx, vy, max(-rate, min(rate, self.p.turn_gain * err)))
+        self.command.set_velocity(vx, vy, max(-rate, min(rate, self.p.turn_gain * err)))
         return False
 
 
@@ -63,7 +65,7 @@ class Run(SeekBehaviour):
         self._end = self.now() + self.p.run_time
 
     def update(self) -> Status:
-        self.world.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
+        self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
         return Status.SUCCESS if self.now() >= self._end - 1e-9 else Status.RUNNING
 
 
@@ -85,7 +87,7 @@ class Settle(SeekBehaviour):
         self._end = self.now() + self.p.settle_time
 
     def update(self) -> Status:
-        self.world.stop()
+        self.command.stop()
         return Status.SUCCESS if self.now() >= self._end - 1e-9 else Status.RUNNING
 
 
@@ -121,7 +123,7 @@ class Tumble(_Turning):
 
     def update(self) -> Status:
         if self.turn_step():
-            self.world.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
+            self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
             return Status.SUCCESS
         return Status.RUNNING
 
@@ -142,7 +144,7 @@ class AvoidObstacle(_Turning):
               Param("ao_time", float, 2.0, unit="s", min=0.0, max=60.0, description="how long to strafe away"),
               Param("ao_angle", float, 20.0, unit="deg", min=0.0, max=180.0,
                     description="how far to turn away after strafing"))
-    reads = ("ranges",)
+    reads = ("ranges", "pose")
     action = "avoid"
     decision = "avoid"
     description = "strafe away from the nearest obstacle for ao_time, then turn ao_angle away"
@@ -179,11 +181,11 @@ class AvoidObstacle(_Turning):
                 self._beam = beam
             if self.now() < self._end - 1e-9:
                 ax, ay = _AWAY[self._beam]
-                self.world.set_velocity(ax * self.p.fwd_velocity, ay * self.p.fwd_velocity, 0.0)
+                self.command.set_velocity(ax * self.p.fwd_velocity, ay * self.p.fwd_velocity, 0.0)
                 return Status.RUNNING
             self._turning = True
             self.start_turn(self._turn_sign() * math.radians(self.p.ao_angle))
         if self.turn_step():
-            self.world.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
+            self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
             return Status.SUCCESS
         return Status.RUNNING

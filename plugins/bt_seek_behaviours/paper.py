@@ -127,10 +127,10 @@ class _Timed(SeekBehaviour):
         elapsed = self.now() - self._t0
         for duration, command in self._phases:
             if elapsed < duration - 1e-9:
-                self.world.set_velocity(*command)
+                self.command.set_velocity(*command)
                 return Status.RUNNING
             elapsed -= duration
-        self.world.set_velocity(*self._phases[-1][1])  # the last phase's motion carries on, as start_forward's does
+        self.command.set_velocity(*self._phases[-1][1])  # the last phase's motion carries on, as start_forward's does
         return Status.SUCCESS
 
 

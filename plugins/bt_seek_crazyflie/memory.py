@@ -32,7 +32,7 @@ class DeckMemory:
             raise ValueError(f"at most {MAX_DECK_MEMORIES} deck memories")
         self.decks = dict(decks)
         info = bytearray([VERSION])
-        for i, (name, data) in enumerate(self.decks.items()):
+        for i, name in enumerate(self.decks):
             info += struct.pack("<BBLLL18s", IS_VALID | IS_STARTED | SUPPORTS_READ, 0, 0, 0, (i + 1) * DECK_BASE,
                                 name.encode()[:17])
         info += bytes(INFO_SIZE - len(info))

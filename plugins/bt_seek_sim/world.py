@@ -241,6 +241,11 @@ class SimWorld(World):
             clock.advance_ns(step)
             self._on_schedule()
 
+    def battery(self) -> float | None:
+        """The share of the flight-time budget (``battery``) still left; ``None`` with no budget."""
+        budget = self.options["battery"]
+        return max(0.0, 1.0 - self._airborne_ns * 1e-9 / budget) if budget > 0 else None
+
     def landing_reason(self) -> str | None:
         """``battery`` once the flight-time budget has run out and the drone was put down."""
         return "battery" if self._battery_out else None
