@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from .compiled import NotCompilable, Node, Program, compile_tree
+from .runner import LANDING_LIMIT_S
 from .nodes import CONTROL_NODES
 from .rng import stream
 from .world import RANGE_DIRECTIONS
@@ -51,7 +52,6 @@ INVALID, RUNNING, SUCCESS, FAILURE = (BatchStatus.INVALID, BatchStatus.RUNNING, 
 CODES = {"INVALID": INVALID, "RUNNING": RUNNING, "SUCCESS": SUCCESS, "FAILURE": FAILURE}
 NAMES = {v: k for k, v in CODES.items()}
 
-LANDING_LIMIT_S = 60.0  # as the runner's
 
 
 def take_rows(obj: Any, names: tuple[str, ...], keep: np.ndarray) -> None:
@@ -185,12 +185,14 @@ class PerEpisodeField(BatchField):
     def __init__(self, models: list[Any]) -> None:
         self.models, self.n = list(models), len(models)
 
-    def reset(self, rngs, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001 - arrays, as BatchField says
+    def reset(self, rngs: list[np.random.Generator], t: float, x: np.ndarray, y: np.ndarray, z: np.ndarray,
+              source: np.ndarray, line_of_sight: Any = None) -> None:
         for i, m in enumerate(self.models):
             m.noise_scale = self.noise_scale
             m.reset(rngs[i], self._probe(i, t, x, y, z, source, line_of_sight))
 
-    def sample(self, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001, ANN201
+    def sample(self, t: float, x: np.ndarray, y: np.ndarray, z: np.ndarray, source: np.ndarray,
+               line_of_sight: Any = None) -> np.ndarray:
         return np.array([float(m.sample(self._probe(i, t, x, y, z, source, line_of_sight)))
                          for i, m in enumerate(self.models)])
 

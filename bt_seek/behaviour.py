@@ -134,6 +134,10 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         description: one line for ``bt-seek list`` and the docs.
         node_kind: ``"action"`` or ``"condition"`` (a check that takes one tick), as
             BehaviorTree.CPP's TreeNodesModel and Groot2 classify nodes.
+        batch_form: where its batch form lives, as ``"module:Class"`` (a leading ``.`` is
+            relative to the behaviour's own package), the way Gymnasium declares a
+            ``vector_entry_point``; ``None`` (the default): it has none, and a tree that uses it
+            runs on the reference engine only. Imported only when the batch engine runs it.
 
     What a behaviour may and must not do:
 
@@ -156,6 +160,7 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
     action: ClassVar[str | None] = None
     decision: ClassVar[str | None] = None
     description: ClassVar[str] = ""
+    batch_form: ClassVar[str | None] = None
     #: How many times this node has started (py_trees called ``initialise``); the runner reads it.
     starts: int = 0
 
@@ -207,9 +212,16 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
 
     def batch(self) -> Any:
         """This behaviour's batch form: a :class:`bt_seek.batch.BatchLeaf` subclass, built with the
-        compiled node and the number of episodes; ``None`` (the default) when it has none, and a
-        tree that uses it runs on the reference engine only."""
-        return None
+        compiled node and the number of episodes; ``None`` when it has none, and a tree that uses it
+        runs on the reference engine only. The default imports what :attr:`batch_form` names;
+        overriding this method (as plugins written before ``batch_form`` did) still works."""
+        if self.batch_form is None:
+            return None
+        import importlib
+
+        module, _, attr = self.batch_form.partition(":")
+        package = type(self).__module__.rpartition(".")[0] if module.startswith(".") else None
+        return getattr(importlib.import_module(module, package), attr)
 
     def nominal_speed(self) -> float | None:
         """The ground speed this node moves at when it travels (m/s), if it is the tree's travel

@@ -50,7 +50,7 @@ def exit_status(exc: BaseException) -> int:
     safety (:class:`~bt_seek.WorldFault`); 130: Ctrl-C or SIGTERM; 141: standard output was closed;
     1: anything else (a bug).
     """
-    from .world import WorldFault
+    from .errors import WorldFault
 
     if isinstance(exc, BrokenPipeError):
         return EXIT_PIPE
@@ -67,7 +67,7 @@ def exit_status(exc: BaseException) -> int:
 
 def _report(exc: BaseException) -> None:
     """Say what ended the command, on one line on standard error."""
-    from .world import WorldFault
+    from .errors import WorldFault
 
     if isinstance(exc, BtSeekError):
         click.echo(f"bt-seek: error: {_one_line(str(exc))}", err=True)

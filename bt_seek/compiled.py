@@ -18,11 +18,8 @@ from typing import Any
 
 import py_trees
 
+from .errors import NotCompilable
 from .nodes import BY_CLASS
-
-class NotCompilable(Exception):
-    """The tree has a node with no compiled form; the message names it and why."""
-
 
 @dataclass
 class Node:

@@ -1,15 +1,19 @@
-"""The one error type bt-seek raises for things a person got wrong.
+"""Every exception type bt-seek defines, in one place.
 
 Every mistake in a tree file, a command line or a plugin name becomes a
 :class:`BtSeekError` that knows where it happened (file and line) and what the
 valid choices were, so the CLI can print one line a person can act on and exit
-with status 2. Anything else that escapes is a bug in bt-seek or in a plugin.
+with status 2 (:class:`PluginError` and :class:`NotCompilable` are kinds of it).
+A world that can no longer fly safely raises :class:`WorldFault` (exit status 3),
+and a run it ended is a :class:`RunFault`. Anything else that escapes is a bug
+in bt-seek or in a plugin.
 """
 
 from __future__ import annotations
 
 import difflib
 from collections.abc import Iterable
+from typing import Any
 
 
 class BtSeekError(Exception):
@@ -84,6 +88,28 @@ class PluginError(BtSeekError):
     The message names the plugin, its distribution and version, and what it did; the CLI prints it on
     one line and exits with status 2, and the run's record is complete up to it (outcome
     ``plugin_error``)."""
+
+
+class NotCompilable(BtSeekError):
+    """The tree (or its world or sensor) has a part with no compiled or batch form; the message
+    names the node or the part. The batch engine's callers fall back to the reference engine."""
+
+
+class WorldFault(RuntimeError):
+    """A world can no longer fly the tree safely: link lost, stale sensor, low battery, no deck.
+
+    The runner ends the run on it (outcome ``fault``), lands the robot through
+    :meth:`bt_seek.World.close`, writes the record, and the CLI prints the message on
+    one line and exits with status 3.
+    """
+
+
+class RunFault(WorldFault):
+    """A run that a :class:`WorldFault` ended; carries the result (the record is complete)."""
+
+    def __init__(self, message: str, result: Any) -> None:
+        super().__init__(message)
+        self.result = result
 
 
 class Diagnostics:

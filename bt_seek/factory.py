@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from .errors import BtSeekError, PluginError
+from .errors import BtSeekError, PluginError, WorldFault
 from .registry import Registry, registry as default_registry
 from .sensor import Sensor
 from .treefile import TreeFile
-from .world import World, WorldFault
+from .world import World
 
 __all__ = ["make_batch_world", "make_sensor", "make_world", "plugin_code"]
 

@@ -15,17 +15,54 @@ import json
 import math
 import os
 from pathlib import Path
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from .errors import BtSeekError
 from .observers import Observer, RunStart, TickView
 from .world import RANGE_DIRECTIONS
 
-TRAJECTORY_COLUMNS: tuple[str, ...] = (
-    "tick", "t", "x", "y", "z", "yaw", "signal", "signal_filtered", "signal_prev",
-    *RANGE_DIRECTIONS, "action", "node", "true_x", "true_y", "distance", "collisions", "signal_seq", "decision",
-)
+def _truth(attr: str) -> Callable[[TickView], Any]:
+    return lambda v: getattr(v.truth, attr) if v.truth is not None else None
+
+
+def _beam(direction: str) -> Callable[[TickView], Any]:
+    return lambda v: v.perception.ranges.get(direction)
+
+
+#: Every trajectory column, in order, with how a tick's view gives its value: one entry per column,
+#: so a new column of ``trajectory.csv`` (and of ``RunResult.trajectory``) is one edit here.
+COLUMNS: dict[str, Callable[[TickView], Any]] = {
+    "tick": lambda v: v.tick,
+    "t": lambda v: v.t,
+    "x": lambda v: v.perception.pose.x,
+    "y": lambda v: v.perception.pose.y,
+    "z": lambda v: v.perception.pose.z,
+    "yaw": lambda v: v.perception.pose.yaw,
+    "signal": lambda v: v.perception.signal,
+    "signal_filtered": lambda v: v.perception.filtered,
+    "signal_prev": lambda v: v.prev,
+    **{d: _beam(d) for d in RANGE_DIRECTIONS},
+    "action": lambda v: v.action,
+    "node": lambda v: v.node,
+    "true_x": _truth("x"),
+    "true_y": _truth("y"),
+    "distance": _truth("distance_to_source"),
+    "collisions": _truth("collisions"),
+    "signal_seq": lambda v: v.perception.seq,
+    "decision": lambda v: v.decision or "",
+}
+TRAJECTORY_COLUMNS: tuple[str, ...] = tuple(COLUMNS)
+#: Columns written so that they read back bit for bit (readings and beams: a replay decides on them).
+EXACT_COLUMNS = frozenset(("signal", "signal_filtered", "signal_prev", *RANGE_DIRECTIONS))
+_GETTERS = tuple(COLUMNS.values())
+_EXACT = tuple(c in EXACT_COLUMNS for c in TRAJECTORY_COLUMNS)
+
+
+def row_of(v: TickView) -> dict[str, Any]:
+    """One tick's trajectory row: each of :data:`TRAJECTORY_COLUMNS` as a number or text (``None`` for a
+    reading or a ground truth that is absent)."""
+    return dict(zip(TRAJECTORY_COLUMNS, (get(v) for get in _GETTERS)))
 
 
 def _current_umask() -> int:
@@ -302,12 +339,6 @@ class RunRecord:
         self._unlock()
 
 
-def _truth_fields(truth: Any) -> tuple[Any, Any, Any, Any]:
-    if truth is None:
-        return None, None, None, None
-    return truth.x, truth.y, truth.distance_to_source, truth.collisions
-
-
 class TrajectoryKeeper(Observer):
     """Keeps the run's trajectory in memory: one dict per tick, with :data:`TRAJECTORY_COLUMNS` as keys
     and the values as numbers (``None`` for a reading or a ground truth that is absent), as
@@ -317,11 +348,7 @@ class TrajectoryKeeper(Observer):
         self.rows: list[dict[str, Any]] = []
 
     def on_tick(self, v: TickView) -> None:
-        p = v.perception
-        self.rows.append(dict(zip(TRAJECTORY_COLUMNS, (
-            v.tick, v.t, p.pose.x, p.pose.y, p.pose.z, p.pose.yaw, p.signal, p.filtered, v.prev,
-            *(p.ranges.get(d) for d in RANGE_DIRECTIONS), v.action, v.node, *_truth_fields(v.truth),
-            p.seq, v.decision or ""))))
+        self.rows.append(row_of(v))
 
 
 class RecordObserver(Observer):
@@ -353,13 +380,8 @@ class RecordObserver(Observer):
         start.world.record_flight(self.path / "flight")
 
     def on_tick(self, v: TickView) -> None:
-        p, truth = v.perception, v.truth
         assert self.record is not None
-        self.record.row((
-            v.tick, v.t, p.pose.x, p.pose.y, p.pose.z, p.pose.yaw, exact(p.signal), exact(p.filtered), exact(v.prev),
-            *(exact(p.ranges.get(d)) for d in RANGE_DIRECTIONS), v.action, v.node,
-            *_truth_fields(truth), p.seq, v.decision or "",
-        ))
+        self.record.row(tuple(exact(get(v)) if ex else get(v) for get, ex in zip(_GETTERS, _EXACT)))
         for extra in self.extras:
             extra.on_tick(v)
 

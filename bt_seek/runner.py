@@ -29,7 +29,7 @@ import py_trees
 
 from .behaviour import RunContext
 from .blackboard import clear_namespace, new_namespace
-from .errors import PluginError
+from .errors import PluginError, RunFault, WorldFault
 from .observers import (ActivityMeter, DeclarationTracker, Observer, PathMeter, Progress, ProgressObserver, RunStart, TickView,
                         judge)
 from .perception import Board, Perceiver
@@ -38,7 +38,7 @@ from .registry import Registry, registry as default_registry
 from .builder import BuiltTree, build_tree
 from .compiled import decision_nodes
 from .treefile import TreeFile
-from .world import World, WorldFault
+from .world import World
 
 __all__ = ["Progress", "RunFault", "RunResult", "Runner", "make_sensor", "make_world"]
 
@@ -82,14 +82,6 @@ class RunResult:
     trajectory: list[dict[str, Any]] | None = None
 
 
-class RunFault(WorldFault):
-    """A run that a :class:`WorldFault` ended; carries the result (the record is complete)."""
-
-    def __init__(self, message: str, result: RunResult) -> None:
-        super().__init__(message)
-        self.result = result
-
-
 class _StopSignals:
     """The first Ctrl-C (or SIGTERM) asks the run to stop at the next tick; a second one interrupts at once.
 
@@ -120,8 +112,16 @@ class _StopSignals:
 
 @dataclass
 class _Loop:
-    """The state of one run's loop."""
+    """The state of one run's loop, in one place: what the loop shares with the observers and the
+    summary (the context, the blackboard writer, the observers, the clock's origin, the stop
+    signals), and what it has found so far."""
 
+    ctx: RunContext
+    board: Board | None
+    observers: list[Observer]
+    signals: _StopSignals
+    t_origin: float = 0.0
+    events_shown: int = 0  # how many of ctx.events the observers have seen
     tick: int = 0
     t: float = 0.0
     end: str | None = None  # why the loop stopped
@@ -220,22 +220,24 @@ class Runner:
         namespace = new_namespace()
         ctx = RunContext(world=world, clock=world.clock, namespace=namespace, seed=tf.run["seed"])
         tree = py_trees.trees.BehaviourTree(self.built.root)
-        loop = _Loop()
+        loop = _Loop(ctx, None, observers, _StopSignals(catch_sigint))
         wall0 = time.perf_counter()  # reporting only (the run reads world.clock); reset when the loop starts
         start = RunStart(tf, self.built.root, world, self.sensor, self.record_dir, world.ground_truth())
-        t_origin = 0.0
-        signals = _StopSignals(catch_sigint)
         try:
-            with signals:
+            with loop.signals:
                 tree.setup(context=ctx)
-                board = Board(namespace)
+                loop.board = Board(namespace)
                 for obs in observers:
                     obs.on_start(start)
                 # the run's time starts now: a hardware world's clock has been running since it connected
-                t_origin = world.clock.now()
-                declared.origin(t_origin)
+                loop.t_origin = world.clock.now()
+                declared.origin(loop.t_origin)
                 wall0 = time.perf_counter()  # wall_time_s is the loop's: not the recorder's set-up or imports
-                self._loop(loop, ctx, board, observers, t_origin, signals)
+                points = world.decision_points()
+                if points is None:  # driven by the clock: simulations and robots
+                    self._clock_loop(loop)
+                else:  # driven by a log, decision point by decision point
+                    self._replay_loop(loop, points)
         except KeyboardInterrupt:
             loop.end = "interrupted"
         except WorldFault as exc:
@@ -256,7 +258,7 @@ class Runner:
             finally:
                 world.close()
                 clear_namespace(namespace)
-        summary = self._summary(loop, declared, activity, ctx, start, t_origin, time.perf_counter() - wall0)
+        summary = self._summary(loop, declared, activity, start, time.perf_counter() - wall0)
         for obs in observers:
             obs.on_end(summary)
         result = RunResult(summary, self.record_dir, list(ctx.events),
@@ -269,34 +271,31 @@ class Runner:
             raise loop.error
         return result
 
-    def _loop(self, loop: _Loop, ctx: RunContext, board: Board, observers: list[Observer], t_origin: float,
-              signals: _StopSignals) -> None:
+    def _clock_loop(self, loop: _Loop) -> None:
+        """Tick the tree at the tree file's rate on the world's clock until the run ends."""
         world, root = self.world, self.built.root
-        points = world.decision_points()
-        if points is not None:
-            return self._replay_loop(loop, ctx, board, observers, t_origin, signals, points)
+        assert loop.board is not None
         perceiver = self._perceiver()
         decisions = _Decisions(root)
         period_ns = round(1e9 / self.tf.run["tick_hz"])
-        seen = [0]
         while True:
-            if signals.requested:  # Ctrl-C, taken between ticks so the record stays whole
+            if loop.signals.requested:  # Ctrl-C, taken between ticks so the record stays whole
                 raise KeyboardInterrupt
             loop.t = t = loop.tick * period_ns * 1e-9
             perception = perceiver.sense(world, t)
-            board.write(perception)
+            loop.board.write(perception)
             landing = loop.landing_since is not None
             if not landing:
                 root.tick_once()
             tip = root.tip() if not landing else None
             action = "land" if landing else ((getattr(tip, "action", None) or "") if tip is not None else "")
             world.observe(t, action)
-            self._show(loop, ctx, board, observers, t_origin, perception, tip, action, decisions.made(), landing, seen)
+            self._show(loop, perception, tip, action, decisions.made(), landing)
             loop.has_flown = loop.has_flown or world.flying
-            loop.end = self._end_of_tick(loop, ctx, root.status, t)
+            loop.end = self._end_of_tick(loop, root.status, t)
             if loop.end is not None:
                 return
-            world.advance(t_origin + (loop.tick * period_ns) * 1e-9)
+            world.advance(loop.t_origin + (loop.tick * period_ns) * 1e-9)
 
     def _perceiver(self) -> Perceiver:
         """The run's perception step, with the guard against readings that are not numbers."""
@@ -346,20 +345,22 @@ class Runner:
                 "world": self.reg.provenance("world", self.tf.world.name),
                 "behaviours": {b: self.reg.provenance("behaviour", b) for b in behaviours}}
 
-    def _show(self, loop: _Loop, ctx: RunContext, board: Board, observers: list[Observer], t_origin: float,
-              perception: Any, tip: Any, action: str, decision: str | None, landing: bool, seen: list[int]) -> None:
+    def _show(self, loop: _Loop, perception: Any, tip: Any, action: str, decision: str | None,
+              landing: bool) -> None:
         """Hand one tick to the observers and count it."""
-        events = tuple((e[0] - t_origin, e[1], e[2]) for e in ctx.events[seen[0]:])
-        seen[0] = len(ctx.events)
-        view = TickView(loop.tick, perception.t, perception, board.signal_prev, action,
-                        tip.name if tip is not None else "", tip.feedback_message if tip is not None else "",
-                        self.world.ground_truth(), events, ctx.declaration, landing, decision)
-        for obs in observers:
+        ctx = loop.ctx
+        assert loop.board is not None
+        events = tuple((e[0] - loop.t_origin, e[1], e[2]) for e in ctx.events[loop.events_shown:])
+        loop.events_shown = len(ctx.events)
+        view = TickView(tick=loop.tick, t=perception.t, perception=perception, prev=loop.board.signal_prev,
+                        action=action, node=tip.name if tip is not None else "",
+                        feedback=tip.feedback_message if tip is not None else "", truth=self.world.ground_truth(),
+                        events=events, declaration=ctx.declaration, landing=landing, decision=decision)
+        for obs in loop.observers:
             obs.on_tick(view)
         loop.tick += 1
 
-    def _replay_loop(self, loop: _Loop, ctx: RunContext, board: Board, observers: list[Observer], t_origin: float,
-                     signals: _StopSignals, points: list[float]) -> None:
+    def _replay_loop(self, loop: _Loop, points: list[float]) -> None:
         """Drive the tree by a log, decision point by decision point.
 
         The world plays its recording back; perception is made at every tick of the usual grid
@@ -369,6 +370,7 @@ class Runner:
         out the recorded decision, so the two timelines never drift apart.
         """
         world, root = self.world, self.built.root
+        assert loop.board is not None
         perceiver = self._perceiver()
         decisions = _Decisions(root)
         period = 1.0 / self.tf.run["tick_hz"]
@@ -377,14 +379,13 @@ class Runner:
         due: dict[float, list[int]] = {}
         for i, t in enumerate(points):  # several decisions may share an instant (a log whose clock froze)
             due.setdefault(t, []).append(i)
-        seen = [0]
         for t in sorted(set(grid) | set(points)):
-            if signals.requested:
+            if loop.signals.requested:
                 raise KeyboardInterrupt
-            world.advance(t_origin + t)
+            world.advance(loop.t_origin + t)
             loop.t = t
             perception = perceiver.sense(world, t)
-            board.write(perception)
+            loop.board.write(perception)
             for index in due.get(t, [None]):
                 tip, decision = None, None
                 if index is not None:
@@ -394,14 +395,14 @@ class Runner:
                     decision = decisions.made()
                     world.on_decision(index, t, decision or "")
                 action = (getattr(tip, "action", None) or "") if tip is not None else ""
-                self._show(loop, ctx, board, observers, t_origin, perception, tip, action, decision, False, seen)
+                self._show(loop, perception, tip, action, decision, False)
             loop.has_flown = loop.has_flown or world.flying
         loop.end = "replayed"
 
-    def _end_of_tick(self, loop: _Loop, ctx: RunContext, status: py_trees.common.Status, t: float) -> str | None:
+    def _end_of_tick(self, loop: _Loop, status: py_trees.common.Status, t: float) -> str | None:
         """Why the run ends after this tick, or ``None`` to go on. Starts the landing when the root ends."""
         world = self.world
-        if ctx.declaration is not None and world.landed:
+        if loop.ctx.declaration is not None and world.landed:
             return "declared"
         if loop.landing_since is None and status in _ENDED:
             loop.root_status = status.name
@@ -421,9 +422,9 @@ class Runner:
             return "timeout"
         return None
 
-    def _summary(self, loop: _Loop, declared: DeclarationTracker, activity: ActivityMeter, ctx: RunContext,
-                 start: RunStart, t_origin: float, wall: float) -> dict[str, Any]:
-        tf, truth = self.tf, self.world.ground_truth()
+    def _summary(self, loop: _Loop, declared: DeclarationTracker, activity: ActivityMeter, start: RunStart,
+                 wall: float) -> dict[str, Any]:
+        tf, truth, ctx, t_origin = self.tf, self.world.ground_truth(), loop.ctx, loop.t_origin
         verdict = judge(loop.end or "error", declared.at)
         at = declared.at
         return {

@@ -243,7 +243,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from bt_seek import (FlightState, GroundTruth, Param, Pose, Probe, SignalSample, SimClock, World, stream)
+from bt_seek import (FlightState, GroundTruth, Param, Pose, Probe, SignalSample, SimClock, World)
 
 
 class {cls}(World):
@@ -260,7 +260,7 @@ class {cls}(World):
         self.x, self.y, self.z, self.yaw = 0.5, 0.5, 0.0, 0.0
         self._state, self._cmd, self._z_to, self._z_rate = FlightState.LANDED, (0.0, 0.0, 0.0), 0.0, 0.0
         self.model = sensor.binding("sim")
-        self.model.reset(stream(seed, "sensor"), self._probe())
+        self.model.reset(sensor.stream(seed), self._probe())
         self._sample: SignalSample | None = None
         self._next, self._seq = 0.0, -1
 

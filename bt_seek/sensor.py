@@ -168,6 +168,14 @@ class Sensor(ABC):
         """The sensor's registered name (its class name if it was not loaded through a registry)."""
         return cls.plugin_name or cls.__name__
 
+    def stream(self, seed: int) -> Any:
+        """The random stream the sensor's model draws its noise from in a run of ``seed``: every world
+        (and every batch form) seeds the model with this one, so a sensor's draws are the same in
+        whichever world computes them. Named by the sensor's class, not by the world."""
+        from .rng import stream
+
+        return stream(seed, "sensor", type(self).__name__)
+
     @property
     def period(self) -> float:
         """Seconds between two readings (``1 / rate_hz``)."""

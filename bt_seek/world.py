@@ -16,6 +16,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from .errors import WorldFault  # noqa: F401 - its home is errors; bt_seek.world.WorldFault still works
 from .clock import Clock
 from .section import Section
 from .params import Param
@@ -80,15 +81,6 @@ class GroundTruth:
     collisions: int
     in_collision: bool
     success_radius: float
-
-
-class WorldFault(RuntimeError):
-    """A world can no longer fly the tree safely: link lost, stale sensor, low battery, no deck.
-
-    The runner ends the run on it (outcome ``fault``), lands the robot through
-    :meth:`World.close`, writes the record, and the CLI prints the message on
-    one line and exits with status 3.
-    """
 
 
 class World(ABC):

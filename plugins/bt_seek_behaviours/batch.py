@@ -13,13 +13,16 @@ import math
 
 import numpy as np
 
-from bt_seek import HORIZONTAL_BEAMS, RANGE_DIRECTIONS, BatchLeaf, BatchStatus
+from typing import Any
+
+from bt_seek import HORIZONTAL_BEAMS, RANGE_DIRECTIONS, Batch, BatchLeaf, BatchStatus
+
+from .motion import AWAY, TURN_TOLERANCE
 
 RUNNING, SUCCESS, FAILURE = BatchStatus.RUNNING, BatchStatus.SUCCESS, BatchStatus.FAILURE
 
-_TURN_TOLERANCE = math.radians(1.0)  # as motion.py's
 _HORIZONTAL = [RANGE_DIRECTIONS.index(d) for d in HORIZONTAL_BEAMS]  # their columns in Batch.ranges
-_AWAY = np.array([(-1.0, 0.0), (1.0, 0.0), (0.0, -1.0), (0.0, 1.0)])  # front, back, left, right
+_AWAY = np.array([AWAY[d] for d in HORIZONTAL_BEAMS])  # by column of _HORIZONTAL
 _FRONT, _BACK, _LEFT, _RIGHT = 0, 1, 2, 3
 
 
@@ -45,7 +48,7 @@ def _status(ok: np.ndarray, yes: int = SUCCESS, no: int = FAILURE) -> np.ndarray
 class TakeOff(BatchLeaf):
     """``flight.TakeOff`` for a batch of episodes."""
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         w = b.world
         flying = w.flying
         go = m & ~flying & w.landed
@@ -57,31 +60,31 @@ class TakeOff(BatchLeaf):
 class Land(BatchLeaf):
     """``flight.Land`` for a batch of episodes."""
 
-    def initialise(self, b, m):
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
         go = m & ~b.world.landed
         if go.any():
             b.world.land(go, self.p.land_velocity)
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         return _status(b.world.landed, SUCCESS, RUNNING)
 
 
 class SourceDeclared(BatchLeaf):
     """``flight.SourceDeclared`` for a batch of episodes."""
 
-    def initialise(self, b, m):
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
         b.declare(m)
         b.world.stop(m)
         b.world.land(m, self.p.land_velocity)
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         return _status(b.world.landed, SUCCESS, RUNNING)
 
 
 class ObstacleNear(BatchLeaf):
     """``conditions.ObstacleNear`` for a batch of episodes."""
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         beam, dist = nearest_beam(b.ranges)
         return _status((beam >= 0) & (dist < self.p.obst_threshold))
 
@@ -89,7 +92,7 @@ class ObstacleNear(BatchLeaf):
 class SignalAbove(BatchLeaf):
     """``conditions.SignalAbove`` for a batch of episodes."""
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         v = b.filtered
         return _status(~np.isnan(v) & (v >= self.p.stop_threshold))
 
@@ -97,7 +100,7 @@ class SignalAbove(BatchLeaf):
 class SignalRisen(BatchLeaf):
     """``conditions.SignalRisen`` for a batch of episodes."""
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         v = b.filtered
         base = b.filtered_min if self.p.baseline == "minimum" else b.filtered_first
         return _status(~np.isnan(v) & ~np.isnan(base) & (v >= base + self.p.stop_rise))
@@ -106,7 +109,7 @@ class SignalRisen(BatchLeaf):
 class SignalImproved(BatchLeaf):
     """``conditions.SignalImproved`` for a batch of episodes."""
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         v = b.filtered
         prev = b.signal_prev.copy()
         b.signal_prev[m] = v[m]
@@ -116,21 +119,21 @@ class SignalImproved(BatchLeaf):
 class _Timed(BatchLeaf):
     rows = ("end",)
 
-    def __init__(self, node, n):
+    def __init__(self, node: Any, n: int) -> None:
         super().__init__(node, n)
         self.end = np.zeros(n)
 
-    def done(self, b):
+    def done(self, b: Batch) -> np.ndarray:
         return b.t >= self.end - 1e-9
 
 
 class Run(_Timed):
     """``motion.Run`` for a batch of episodes."""
 
-    def initialise(self, b, m):
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
         self.end[m] = b.t + self.p.run_time
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         b.world.set_velocity(m, self.p.fwd_velocity, 0.0, 0.0)
         return _status(self.done(b), SUCCESS, RUNNING)
 
@@ -138,10 +141,10 @@ class Run(_Timed):
 class Settle(_Timed):
     """``motion.Settle`` for a batch of episodes."""
 
-    def initialise(self, b, m):
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
         self.end[m] = b.t + self.p.settle_time
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         b.world.stop(m)
         return _status(self.done(b), SUCCESS, RUNNING)
 
@@ -149,19 +152,20 @@ class Settle(_Timed):
 class _Turning(BatchLeaf):
     rows = ("target", "limit")
 
-    def __init__(self, node, n):
+    def __init__(self, node: Any, n: int) -> None:
         super().__init__(node, n)
         self.target = np.zeros(n)
         self.limit = np.zeros(n)
 
-    def start_turn(self, b, m, angle):
+    def start_turn(self, b: Batch, m: np.ndarray, angle: np.ndarray) -> None:
         self.target[m] = wrap(b.world.yaw + angle)[m]
         self.limit[m] = (b.t + np.abs(angle) / math.radians(self.p.turn_rate) * 2.0 + 1.0)[m]
 
-    def turn_step(self, b, m, vx=0.0, vy=0.0):
+    def turn_step(self, b: Batch, m: np.ndarray, vx: float | np.ndarray = 0.0,
+                  vy: float | np.ndarray = 0.0) -> np.ndarray:
         """Command one tick of the turn where ``m`` and not yet there; True where the heading is reached."""
         err = wrap(self.target - b.world.yaw)
-        there = (np.abs(err) <= _TURN_TOLERANCE) | (b.t >= self.limit)
+        there = (np.abs(err) <= TURN_TOLERANCE) | (b.t >= self.limit)
         rate = math.radians(self.p.turn_rate)
         turn = m & ~there
         if turn.any():
@@ -172,7 +176,7 @@ class _Turning(BatchLeaf):
 class Tumble(_Turning):
     """``motion.Tumble`` for a batch of episodes."""
 
-    def initialise(self, b, m):
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
         angle = np.zeros(self.n)
         for i in np.flatnonzero(m).tolist():  # each episode's own stream, drawn as the reference draws
             rng = b.rng(i, "Tumble", self.name)
@@ -180,7 +184,7 @@ class Tumble(_Turning):
             angle[i] = side * math.radians(rng.uniform(0.0, self.p.max_angle))
         self.start_turn(b, m, angle)
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         there = self.turn_step(b, m)
         go = m & there
         if go.any():
@@ -193,19 +197,19 @@ class AvoidObstacle(_Turning):
 
     rows = ("target", "limit", "beam", "end", "turning")
 
-    def __init__(self, node, n):
+    def __init__(self, node: Any, n: int) -> None:
         super().__init__(node, n)
         self.beam = np.zeros(n, dtype=np.int64)
         self.end = np.zeros(n)
         self.turning = np.zeros(n, dtype=bool)
 
-    def initialise(self, b, m):
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
         beam, _ = nearest_beam(b.ranges)
         self.beam[m] = np.where(beam >= 0, beam, _FRONT)[m]
         self.end[m] = b.t + self.p.ao_time
         self.turning[m] = False
 
-    def _turn_sign(self, b):
+    def _turn_sign(self, b: Batch) -> np.ndarray:
         left = b.ranges[:, _HORIZONTAL[_LEFT]]
         right = b.ranges[:, _HORIZONTAL[_RIGHT]]
         left = np.where(np.isnan(left), np.inf, left)
@@ -213,7 +217,7 @@ class AvoidObstacle(_Turning):
         side = np.where(left >= right, 1.0, -1.0)
         return np.where(self.beam == _LEFT, -1.0, np.where(self.beam == _RIGHT, 1.0, side))
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         out = np.full(self.n, RUNNING, dtype=np.int8)
         strafing = m & ~self.turning
         if strafing.any():
@@ -246,7 +250,7 @@ _A_LEFT, _A_FRONT, _A_RIGHT, _A_BACK = range(4)
 class AnyBeamWithin(BatchLeaf):
     """``paper.AnyBeamWithin`` for a batch of episodes."""
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         h = b.ranges[:, _HORIZONTAL]
         return _status((np.where(np.isnan(h), np.inf, h) <= self.p.obst_threshold).any(axis=1))
 
@@ -254,7 +258,7 @@ class AnyBeamWithin(BatchLeaf):
 class RawAboveMean(BatchLeaf):
     """``paper.RawAboveMean`` for a batch of episodes."""
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         raw, mean = b.signal, b.filtered
         unknown = np.isnan(raw) | np.isnan(mean)
         return _status(unknown | (raw > mean))
@@ -263,7 +267,7 @@ class RawAboveMean(BatchLeaf):
 class ReadingAbove(BatchLeaf):
     """``paper.ReadingAbove`` for a batch of episodes."""
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         raw = b.signal
         return _status(~np.isnan(raw) & (raw >= self.p.stop_threshold))
 
@@ -274,14 +278,14 @@ class _Phased(BatchLeaf):
 
     rows = ("t0", "durations", "commands", "phases")
 
-    def __init__(self, node, n):
+    def __init__(self, node: Any, n: int) -> None:
         super().__init__(node, n)
         self.t0 = np.zeros(n)
         self.durations = np.zeros((n, 3))
         self.commands = np.zeros((n, 3, 3))
         self.phases = np.ones(n, dtype=np.int64)
 
-    def update(self, b, m):
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         elapsed = b.t - self.t0
         cmd = self.commands[np.arange(self.n), self.phases - 1].copy()  # the last phase's, if all are over
         running = np.zeros(self.n, dtype=bool)
@@ -297,7 +301,7 @@ class _Phased(BatchLeaf):
 class PaperTumble(_Phased):
     """``paper.PaperTumble`` for a batch of episodes."""
 
-    def initialise(self, b, m):
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
         rate = math.radians(self.p.turn_rate)
         for i in np.flatnonzero(m).tolist():  # each episode's own stream, drawn as the reference draws (side first)
             rng = b.rng(i, "PaperTumble", self.name)
@@ -313,7 +317,7 @@ class PaperTumble(_Phased):
 class PaperAvoid(_Phased):
     """``paper.PaperAvoid`` for a batch of episodes."""
 
-    def initialise(self, b, m):
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
         h = b.ranges[:, _AUTHORS]
         beam = np.argmin(np.where(np.isnan(h), np.inf, h), axis=1)  # the first on a tie, as min() over the order
         v, turn, rate = self.p.strafe_velocity, self.p.ao_angle / self.p.turn_rate, math.radians(self.p.turn_rate)

@@ -27,12 +27,7 @@ class ObstacleNear(SeekBehaviour):
     node_kind = "condition"
     reads = ("ranges",)
     description = "min(horizontal ranges) < obst_threshold"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import ObstacleNear as form
-
-        return form
+    batch_form = ".batch:ObstacleNear"
 
     def beam_threshold(self) -> float:
         """Beams under ``obst_threshold`` count as obstacles."""
@@ -53,12 +48,7 @@ class SignalAbove(SeekBehaviour):
     node_kind = "condition"
     reads = ("signal_filtered",)
     description = "filtered signal >= stop_threshold"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import SignalAbove as form
-
-        return form
+    batch_form = ".batch:SignalAbove"
 
     def update(self) -> Status:
         value = self.bb.signal_filtered
@@ -83,12 +73,7 @@ class SignalRisen(SeekBehaviour):
     node_kind = "condition"
     reads = ("signal_filtered", "signal_filtered_min", "signal_filtered_first")
     description = "filtered signal >= baseline (lowest so far, or first) + stop_rise"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import SignalRisen as form
-
-        return form
+    batch_form = ".batch:SignalRisen"
 
     def update(self) -> Status:
         # the runner's perception keeps the baseline over every reading, so the rule is the same
@@ -116,12 +101,7 @@ class SignalImproved(SeekBehaviour):
     reads = ("signal_filtered",)
     writes = ("signal_prev",)
     description = "filtered signal > signal at the previous decision (+ margin); records the new value"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import SignalImproved as form
-
-        return form
+    batch_form = ".batch:SignalImproved"
 
     def update(self) -> Status:
         value = self.bb.signal_filtered

@@ -15,12 +15,7 @@ class TakeOff(SeekBehaviour):
     reads = ("flying", "landed")
     action = "takeoff"
     description = "take off to `height` and hover"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import TakeOff as form
-
-        return form
+    batch_form = ".batch:TakeOff"
 
     def update(self) -> Status:
         if self.bb.flying:
@@ -37,12 +32,7 @@ class Land(SeekBehaviour):
     reads = ("landed",)
     action = "land"
     description = "land where the drone is"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import Land as form
-
-        return form
+    batch_form = ".batch:Land"
 
     def initialise(self) -> None:
         if not self.bb.landed:
@@ -66,12 +56,7 @@ class SourceDeclared(SeekBehaviour):
     action = "declare"
     decision = "declare"
     description = "declare the source, stop and land"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import SourceDeclared as form
-
-        return form
+    batch_form = ".batch:SourceDeclared"
 
     def initialise(self) -> None:
         self.bb.declared = True

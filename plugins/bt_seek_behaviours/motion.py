@@ -19,7 +19,8 @@ FWD_VELOCITY = Param("fwd_velocity", float, 0.1, unit="m/s", min=0.0, max=5.0,
 TURN_RATE = Param("turn_rate", float, 90.0, unit="deg/s", min=1.0, max=720.0, description="yaw rate of turns")
 TURN_GAIN = Param("turn_gain", float, 4.0, unit="1/s", min=0.1, max=1000.0,
                   description="yaw rate per radian still to turn, below turn_rate")
-_TURN_TOLERANCE = math.radians(1.0)
+#: A turn ends within this of its heading (rad).
+TURN_TOLERANCE = math.radians(1.0)
 
 
 class _Turning(SeekBehaviour):
@@ -34,7 +35,7 @@ class _Turning(SeekBehaviour):
     def turn_step(self, vx: float = 0.0, vy: float = 0.0) -> bool:
         """Command one tick of the turn; True when the heading is reached."""
         err = wrap(self._target - self.bb.pose.yaw)
-        if abs(err) <= _TURN_TOLERANCE or self.now() >= self._turn_limit:
+        if abs(err) <= TURN_TOLERANCE or self.now() >= self._turn_limit:
             return True
         rate = math.radians(self.p.turn_rate)
         # proportional near the heading (turn_gain), capped at turn_rate, so the turn lands on it
@@ -50,12 +51,7 @@ class Run(SeekBehaviour):
     action = "run"
     decision = "run"
     description = "move forward at fwd_velocity for run_time"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import Run as form
-
-        return form
+    batch_form = ".batch:Run"
 
     def nominal_speed(self) -> float:
         """A run travels at ``fwd_velocity``."""
@@ -76,12 +72,7 @@ class Settle(SeekBehaviour):
                     description="how long to hover after a run"),)
     action = "settle"
     description = "hover for settle_time"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import Settle as form
-
-        return form
+    batch_form = ".batch:Settle"
 
     def initialise(self) -> None:
         self._end = self.now() + self.p.settle_time
@@ -105,12 +96,7 @@ class Tumble(_Turning):
     action = "tumble"
     decision = "tumble"
     description = "turn a random angle in [0, max_angle] left or right, then start forward"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import Tumble as form
-
-        return form
+    batch_form = ".batch:Tumble"
 
     def on_setup(self) -> None:
         self._rng = self.context.rng("Tumble", self.name)
@@ -128,7 +114,8 @@ class Tumble(_Turning):
         return Status.RUNNING
 
 
-_AWAY = {"front": (-1.0, 0.0), "back": (1.0, 0.0), "left": (0.0, -1.0), "right": (0.0, 1.0)}
+#: The strafe direction (body frame, unit) away from an obstacle on each horizontal beam.
+AWAY = {"front": (-1.0, 0.0), "back": (1.0, 0.0), "left": (0.0, -1.0), "right": (0.0, 1.0)}
 
 
 class AvoidObstacle(_Turning):
@@ -148,12 +135,7 @@ class AvoidObstacle(_Turning):
     action = "avoid"
     decision = "avoid"
     description = "strafe away from the nearest obstacle for ao_time, then turn ao_angle away"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import AvoidObstacle as form
-
-        return form
+    batch_form = ".batch:AvoidObstacle"
 
     def initialise(self) -> None:
         beam, _ = nearest_beam(self.bb.ranges)
@@ -180,7 +162,7 @@ class AvoidObstacle(_Turning):
             if beam is not None and dist < self.p.obst_threshold:
                 self._beam = beam
             if self.now() < self._end - 1e-9:
-                ax, ay = _AWAY[self._beam]
+                ax, ay = AWAY[self._beam]
                 self.command.set_velocity(ax * self.p.fwd_velocity, ay * self.p.fwd_velocity, 0.0)
                 return Status.RUNNING
             self._turning = True

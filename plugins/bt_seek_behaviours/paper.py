@@ -47,12 +47,7 @@ class AnyBeamWithin(SeekBehaviour):
     node_kind = "condition"
     reads = ("ranges",)
     description = "any horizontal beam <= obst_threshold (the authors' test)"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import AnyBeamWithin as form
-
-        return form
+    batch_form = ".batch:AnyBeamWithin"
 
     def beam_threshold(self) -> float:
         """Beams at or under ``obst_threshold`` count as obstacles."""
@@ -77,12 +72,7 @@ class RawAboveMean(SeekBehaviour):
     node_kind = "condition"
     reads = ("signal", "signal_filtered")
     description = "latest raw reading > mean of the last window readings (the authors' rule)"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import RawAboveMean as form
-
-        return form
+    batch_form = ".batch:RawAboveMean"
 
     def update(self) -> Status:
         raw, mean = self.bb.signal, self.bb.signal_filtered
@@ -100,12 +90,7 @@ class ReadingAbove(SeekBehaviour):
     node_kind = "condition"
     reads = ("signal",)
     description = "latest raw reading >= stop_threshold (the authors' declare rule)"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import ReadingAbove as form
-
-        return form
+    batch_form = ".batch:ReadingAbove"
 
     def update(self) -> Status:
         raw = self.bb.signal
@@ -145,12 +130,7 @@ class PaperTumble(_Timed):
     action = "tumble"
     decision = "tumble"
     description = "the authors' tumble: coin, U(0, max_angle) at turn_rate, forward tumble_time"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import PaperTumble as form
-
-        return form
+    batch_form = ".batch:PaperTumble"
 
     def on_setup(self) -> None:
         self._rng = self.context.rng("PaperTumble", self.name)
@@ -184,12 +164,7 @@ class PaperAvoid(_Timed):
     action = "avoid"
     decision = "avoid"
     description = "the authors' avoidance: by the nearest beam, strafe away, turn ao_angle, forward ao_time"
-
-    def batch(self) -> type:
-        """The batch form (``batch.py``)."""
-        from .batch import PaperAvoid as form
-
-        return form
+    batch_form = ".batch:PaperAvoid"
 
     def plan(self) -> list[tuple[float, tuple[float, float, float]]]:
         """The nearest beam's manoeuvre."""

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from bt_seek import RANGE_DIRECTIONS, BatchDraws, BatchWorld, stream
+from bt_seek import BEAM_ANGLES, HORIZONTAL_BEAMS, RANGE_DIRECTIONS, BatchDraws, BatchWorld, stream
 
 from . import ranger
 from .dynamics import gain
@@ -32,7 +32,6 @@ from . import scenario as scenario_mod
 from .raycast import first_hits
 
 LANDED, CLIMBING, FLYING, LANDING = 0, 1, 2, 3
-_BEAM_ANGLE = {"front": 0.0, "left": math.pi / 2, "back": math.pi, "right": -math.pi / 2}
 _FAR = 1e6  # where padding shapes sit: no beam or drone reaches them
 
 
@@ -75,7 +74,7 @@ class SimBatch(BatchWorld):
             "state", "cmd", "airborne_ns", "battery_out", "collisions", "contact", "scs", "seeds", "_value", "_ranges",
             "_near")
 
-    def compact(self, keep):
+    def compact(self, keep: np.ndarray) -> None:
         super().compact(keep)
         self.scenes = self.scenes.subset(keep)
         for draws in (self._u, self._spur, self._noise):
@@ -108,16 +107,16 @@ class SimBatch(BatchWorld):
         self._dt_ns = round(1e9 / options["physics_hz"])
         self._range_ns = round(1e9 / options["range_hz"])
         self._sensor_ns = round(1e9 / sensor.rate_hz)
-        k, fov = options["beam_rays"], math.radians(options["beam_fov"])
-        offsets = [0.0] if k == 1 else [fov * (i / (k - 1) - 0.5) for i in range(k)]
-        self._rays = np.array([_BEAM_ANGLE[d] + off for d in RANGE_DIRECTIONS[:4] for off in offsets])
+        k = options["beam_rays"]
+        offsets = ranger.ray_offsets(k, math.radians(options["beam_fov"]))
+        self._rays = np.array([BEAM_ANGLES[d] + off for d in HORIZONTAL_BEAMS for off in offsets])
         self._per_beam = k
         ranges = [stream(s, "world", "ranges", "batch") for s in seeds]
         self._u, self._spur, self._noise = (BatchDraws(ranges, "random"), BatchDraws(ranges, "random"),
                                             BatchDraws(ranges, "standard_normal"))
         self.field = field
         field.noise_scale = options["sensor_noise"]
-        field.reset([stream(s, "sensor", type(sensor).__name__) for s in seeds], 0.0, self.x, self.y, self.z,
+        field.reset([sensor.stream(s) for s in seeds], 0.0, self.x, self.y, self.z,
                     self.source, self._line_of_sight)
         self._value = np.full(n, np.nan)
         self._seq = -1
@@ -127,50 +126,50 @@ class SimBatch(BatchWorld):
         self._on_schedule()
 
     # -- commands ------------------------------------------------------------------------------
-    def take_off(self, m, height, velocity):
+    def take_off(self, m: np.ndarray, height: float, velocity: float) -> None:
         go = m & ~self.battery_out
         self.z_target[go], self.z_rate[go], self.state[go] = height, velocity, CLIMBING
 
-    def land(self, m, velocity):
+    def land(self, m: np.ndarray, velocity: float) -> None:
         go = m & (self.state != LANDED)
         self.z_target[go], self.z_rate[go], self.state[go] = 0.0, velocity, LANDING
         self.cmd[go] = 0.0
 
-    def set_velocity(self, m, vx, vy, yaw_rate):
+    def set_velocity(self, m: np.ndarray, vx: Any, vy: Any, yaw_rate: Any) -> None:
         go = m & ((self.state == FLYING) | (self.state == CLIMBING))
         for j, v in enumerate((vx, vy, yaw_rate)):
             self.cmd[go, j] = v[go] if isinstance(v, np.ndarray) else v
 
     @property
-    def flying(self):
+    def flying(self) -> np.ndarray:
         return self.state == FLYING
 
     @property
-    def landed(self):
+    def landed(self) -> np.ndarray:
         return self.state == LANDED
 
     # -- readings --------------------------------------------------------------------------------
-    def signal(self):
+    def signal(self) -> tuple[np.ndarray, np.ndarray]:
         return self._value, np.full(self.n, self._seq, dtype=np.int64)
 
-    def ranges(self):
+    def ranges(self) -> np.ndarray:
         return self._ranges
 
-    def truth(self):
+    def truth(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         d = np.hypot(self.x - self.source[:, 0], self.y - self.source[:, 1])
         return self.x, self.y, d, self.collisions
 
-    def success_radius(self):
+    def success_radius(self) -> np.ndarray:
         return self.radius_ok
 
-    def landing_reason(self):
+    def landing_reason(self) -> list[str | None]:
         return ["battery" if b else None for b in self.battery_out.tolist()]
 
-    def static_scene(self, i):
+    def static_scene(self, i: int) -> dict[str, Any]:
         return {**self.scs[i].to_json(), "drone_radius": self.radius, "sensor_units": self.sensor.units}
 
     # -- time ------------------------------------------------------------------------------------
-    def advance(self, until):
+    def advance(self, until: float) -> None:
         until_ns = round(until * 1e9)
         self._near = self._may_touch((until_ns - self.ns) * 1e-9)
         while self.ns < until_ns:
@@ -180,7 +179,7 @@ class SimBatch(BatchWorld):
             self.ns += step
             self._on_schedule()
 
-    def _drain(self, step_ns):
+    def _drain(self, step_ns: int) -> None:
         up = self.state != LANDED
         self.airborne_ns[up] += step_ns
         budget = self.options["battery"]
@@ -193,7 +192,7 @@ class SimBatch(BatchWorld):
             self.z_target[out], self.z_rate[out] = 0.0, self.options["battery_land_velocity"]
             self.state[out] = LANDING
 
-    def _step(self, dt):
+    def _step(self, dt: float) -> None:
         o = self.options
         landed = self.state == LANDED
         vx_b = np.where(landed, 0.0, self.cmd[:, 0])
@@ -236,7 +235,7 @@ class SimBatch(BatchWorld):
             self.state[down] = LANDED
             self.vx[down] = self.vy[down] = self.yaw_rate[down] = 0.0
 
-    def _may_touch(self, span):
+    def _may_touch(self, span: float) -> np.ndarray:
         """The drones that could touch a wall or an obstacle within ``span`` seconds: those nearer to one than
         they can fly in that time. A first-order response never outruns the larger of the speed now and
         the commanded one, and the commands hold until the next tick (the battery only zeroes them)."""
@@ -251,7 +250,7 @@ class SimBatch(BatchWorld):
         reach = np.maximum(np.hypot(self.vx, self.vy), np.hypot(self.cmd[:, 0], self.cmd[:, 1])) * span
         return gap <= reach + 1e-6
 
-    def _collide(self, go):
+    def _collide(self, go: np.ndarray) -> None:
         """Put overlapping drones back on the surface, drop their velocity into it, count new contacts."""
         go = go & self._near
         if not (self._touched or go.any()):  # nothing near anything, and nothing touching: nothing to do
@@ -295,7 +294,7 @@ class SimBatch(BatchWorld):
             self.contact = np.where(go[:, None], touching, self.contact)
             self._touched = bool(self.contact.any())
 
-    def _push(self, i, cx, cy, cr):
+    def _push(self, i: int, cx: float, cy: float, cr: float) -> None:
         """Episode ``i``'s drone out of a disc at (cx, cy) of radius cr (a box: its nearest point, cr 0)."""
         dx, dy = self.x[i] - cx, self.y[i] - cy
         d = math.hypot(dx, dy)
@@ -309,7 +308,7 @@ class SimBatch(BatchWorld):
         self.vx[i] -= into * nx
         self.vy[i] -= into * ny
 
-    def _on_schedule(self):
+    def _on_schedule(self) -> None:
         ns = self.ns
         if ns >= self._next_range_ns:
             self._next_range_ns += self._range_ns
@@ -319,12 +318,12 @@ class SimBatch(BatchWorld):
             self._seq += 1
             self._value = self.field.sample(ns * 1e-9, self.x, self.y, self.z, self.source, self._line_of_sight)
 
-    def _line_of_sight(self, a, b, rows=None):
+    def _line_of_sight(self, a: np.ndarray, b: np.ndarray, rows: Any = None) -> np.ndarray:
         """Per segment a[k] -> b[k] (one per episode, or one per episode in ``rows``): no obstacle on it."""
         scenes = self.scenes if rows is None else self.scenes.subset(np.asarray(rows))
         return np.isnan(first_hits(scenes, a[:, :1], a[:, 1:2], b[:, :1], b[:, 1:2]))[:, 0]
 
-    def _read_ranges(self):
+    def _read_ranges(self) -> np.ndarray:
         o = self.options
         rmax, scale = o["range_max"], o["range_noise"]
         a = self.yaw[:, None] + self._rays[None, :]
@@ -340,7 +339,8 @@ class SimBatch(BatchWorld):
         return out
 
 
-def reading(true, u, spur, noise, scale, range_max):
+def reading(true: np.ndarray, u: np.ndarray, spur: np.ndarray, noise: np.ndarray, scale: float,
+            range_max: float) -> np.ndarray:
     """``ranger.reading`` for arrays of beams: ``true`` nan where nothing is in range; ``u``, ``spur``
     uniform in [0, 1) and ``noise`` standard normal, one each per beam."""
     if scale <= 0:

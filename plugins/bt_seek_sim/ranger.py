@@ -28,6 +28,11 @@ _D = [d for d, _ in NOISE_TABLE_M]
 _S = [s for _, s in NOISE_TABLE_M]
 
 
+def ray_offsets(rays: int, fov: float) -> list[float]:
+    """The angles (rad) of a beam's ``rays`` rays about its axis, spread evenly over ``fov`` (rad)."""
+    return [0.0] if rays == 1 else [fov * (i / (rays - 1) - 0.5) for i in range(rays)]
+
+
 def noise_sd(d: float) -> float:
     """Standard deviation (m) of a reading at true distance ``d`` (m), linear between table rows."""
     i = bisect_right(_D, d)

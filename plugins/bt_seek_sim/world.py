@@ -104,8 +104,7 @@ class SimWorld(World):
         self._range_ns = round(1e9 / options["range_hz"])
         self._sensor_ns = round(1e9 / sensor.rate_hz)
         self._range_rng = stream(seed, "world", "ranges")
-        n, fov = options["beam_rays"], math.radians(options["beam_fov"])
-        self._ray_offsets = [0.0] if n == 1 else [fov * (i / (n - 1) - 0.5) for i in range(n)]
+        self._ray_offsets = ranger.ray_offsets(options["beam_rays"], math.radians(options["beam_fov"]))
         self._build_space()
         self._yaw_tau, self._velocity_tau = options["yaw_tau"], options["velocity_tau"]
         self._max_step = options["max_step_distance"]
@@ -125,7 +124,7 @@ class SimWorld(World):
         self.model: FieldModel = sensor.binding("sim")
         self.model.noise_scale = options["sensor_noise"]
         self._source3 = (self.sc.source[0], self.sc.source[1], 0.0)
-        self.model.reset(stream(seed, "sensor", type(sensor).__name__), self._probe())
+        self.model.reset(sensor.stream(seed), self._probe())
         self._sample: SignalSample | None = None
         self._seq = -1
         self._next_sample_ns = 0
