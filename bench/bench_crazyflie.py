@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from bt_seek import load_tree_file
-from bt_seek.runner import Runner
+from bt_seek.run.runner import Runner
 
 ROOT = Path(__file__).resolve().parent.parent
 HEAT = ROOT / "trees" / "heat.yaml"

@@ -20,8 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
 
 from bt_seek import load_tree_file  # noqa: E402
-from bt_seek.registry import registry  # noqa: E402
-from bt_seek.runner import make_sensor, make_world  # noqa: E402
+from bt_seek.contracts.registry import registry  # noqa: E402
+from bt_seek.run.runner import make_sensor, make_world  # noqa: E402
 from bt_seek_sim.raycast import first_hits  # noqa: E402
 from figures import machine_reference  # noqa: E402
 

@@ -16,8 +16,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from bt_seek.runner import Runner
-from bt_seek.treefile import load_tree_file
+from bt_seek.run.runner import Runner
+from bt_seek.tree.treefile import load_tree_file
 
 TREES = sorted((Path(__file__).resolve().parent.parent / "trees").glob("*.yaml"))
 

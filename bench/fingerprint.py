@@ -60,8 +60,8 @@ def _batch(path: Path) -> str:
     try:
         from bt_seek.engines.batch import NotCompilable, run_batch
     except ImportError:
-        from bt_seek.batch import run_batch
-        from bt_seek.compiled import NotCompilable
+        from bt_seek.engines.batch import run_batch
+        from bt_seek.engines.compiled import NotCompilable
     try:
         rows = run_batch(load_tree_file(str(path), seed=0, overrides=[MAX_TIME]), BATCH_SEEDS)
     except NotCompilable as exc:

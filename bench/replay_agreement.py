@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bt_seek import Runner, load_tree_file  # noqa: E402
-from bt_seek.treefile import read_params_file  # noqa: E402
+from bt_seek.tree.treefile import read_params_file  # noqa: E402
 
 SEED = ROOT.parent / "shared" / "seed-data"
 FLIGHTS = [("heat trial 1", "temp/controller/trial1", "heat", "heat-trial1"),

@@ -12,9 +12,9 @@ import argparse
 import statistics
 import time
 
-from bt_seek.runner import Runner
+from bt_seek.run.runner import Runner
 from bt_seek.sweep import wilson
-from bt_seek.treefile import load_tree_file
+from bt_seek.tree.treefile import load_tree_file
 
 
 def main() -> None:

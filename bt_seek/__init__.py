@@ -20,36 +20,41 @@ more:
   worlds that must stop a run for safety.
 - :func:`write_atomic`, :func:`check_writable`, :func:`trajectory_rows`: a file written whole or not at
   all (records plugins add), a folder checked before a run writes it, a record's trajectory read back.
-- :func:`check_sensor`, :class:`SensorReport`, :func:`check_world`, :class:`WorldReport`: holding a
-  sensor or world plugin to the contract, and what the check found.
+- :func:`check_sensor`, :class:`SensorReport`, :func:`check_world`, :class:`WorldReport`,
+  :func:`world_factory`: holding a sensor or world plugin to the contract, what the check found,
+  and the worlds a tree file makes, to check.
 - :class:`BatchLeaf`, :class:`BatchWorld`, :class:`BatchField`, :class:`PerEpisodeField`,
   :class:`BatchDraws`, :class:`Batch`, :class:`BatchStatus`: batch forms of behaviours, worlds and sensor models, for the batch engine
-  that runs sweeps many episodes at a time (:mod:`bt_seek.batch`).
+  that runs sweeps many episodes at a time (:mod:`bt_seek.engines.batch`).
 """
 
 __version__ = "0.1.0"
 
+from .moved import install as _install_moved
+
+_install_moved()  # bt-seek 0.1's module paths (bt_seek.runner, ...) still import, with a warning
+
 # Every public name is loaded on first use (PEP 562), so that ``import bt_seek`` and ``bt-seek --help``
 # cost what they use: numpy and py_trees come in with the first name that needs them.
 _HOME = {
-    **dict.fromkeys(("READ", "WRITE", "Command", "Declaration", "RunContext", "SeekBehaviour", "Status"), "behaviour"),
+    **dict.fromkeys(("READ", "WRITE", "Command", "Declaration", "RunContext", "SeekBehaviour", "Status"), "contracts.behaviour"),
     **dict.fromkeys(("Clock", "SimClock", "WallClock"), "clock"),
     **dict.fromkeys(("BtSeekError", "Diagnostics", "WorldFault"), "errors"),
     "Section": "section",
     "Param": "params",
     "stream": "rng",
-    **dict.fromkeys(("FieldModel", "LogBinding", "Probe", "Sensor", "binding_for"), "sensor"),
+    **dict.fromkeys(("FieldModel", "LogBinding", "Probe", "Sensor", "binding_for"), "contracts.sensor"),
     **dict.fromkeys(("BEAM_ANGLES", "HORIZONTAL_BEAMS", "RANGE_DIRECTIONS", "FlightState", "GroundTruth", "Pose",
-                     "SignalSample", "World"), "world"),
-    **dict.fromkeys(("Runner", "RunResult"), "runner"),
-    **dict.fromkeys(("make_sensor", "make_world"), "factory"),
-    **dict.fromkeys(("check_sensor", "SensorReport"), "checker"),
-    **dict.fromkeys(("check_world", "WorldReport"), "world_checker"),
-    **dict.fromkeys(("Observer", "RunStart", "TickView"), "observers"),
-    "Perception": "perception",
-    **dict.fromkeys(("Batch", "BatchDraws", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "PerEpisodeField"), "batch"),
-    **dict.fromkeys(("write_atomic", "check_writable", "trajectory_rows"), "run_folder"),
-    "load_tree_file": "treefile",
+                     "SignalSample", "World"), "contracts.world"),
+    **dict.fromkeys(("Runner", "RunResult"), "run.runner"),
+    **dict.fromkeys(("make_sensor", "make_world", "world_factory"), "tree.factory"),
+    **dict.fromkeys(("check_sensor", "SensorReport"), "contracts.sensor_check"),
+    **dict.fromkeys(("check_world", "WorldReport"), "contracts.world_check"),
+    **dict.fromkeys(("Observer", "RunStart", "TickView"), "run.observers"),
+    "Perception": "run.perception",
+    **dict.fromkeys(("Batch", "BatchDraws", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "PerEpisodeField"), "engines.batch"),
+    **dict.fromkeys(("write_atomic", "check_writable", "trajectory_rows"), "run.record"),
+    "load_tree_file": "tree.treefile",
 }
 
 

@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 
 from bt_seek import Observer, TickView
-from bt_seek.runner import Runner
-from bt_seek.treefile import load_tree_file
+from bt_seek.run.runner import Runner
+from bt_seek.tree.treefile import load_tree_file
 
 from .fit import robust_sd
 from .seeddata import Flight, flights

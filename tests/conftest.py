@@ -14,7 +14,7 @@ import pytest
 
 from bt_seek import FlightState, Pose, RunContext, SignalSample, SimClock, World
 from bt_seek.blackboard import clear_namespace, new_namespace
-from bt_seek.perception import Board, Perceiver
+from bt_seek.run.perception import Board, Perceiver
 from bt_seek.section import Section
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -155,8 +155,8 @@ def cli_env() -> dict[str, str]:
 def load_mutated(tmp_path: Path, source: Path, cut: int, junk: str) -> None:
     """Overwrite part of ``source`` with ``junk`` and load it as a run: only BtSeekError may escape."""
     from bt_seek import BtSeekError
-    from bt_seek.runner import Runner
-    from bt_seek.treefile import load_tree_file
+    from bt_seek.run.runner import Runner
+    from bt_seek.tree.treefile import load_tree_file
 
     text = source.read_text()
     cut %= len(text)

@@ -61,10 +61,10 @@ def test_no_sleep_or_wall_clock_outside_the_wall_clock():
 
 
 def test_the_parameter_reference_is_up_to_date():
-    from bt_seek.docgen import reference
+    from bt_seek.tree.docgen import reference
 
     committed = (ROOT / "docs" / "reference.md").read_text()
-    assert committed == reference(), "run: python -m bt_seek.docgen > docs/reference.md"
+    assert committed == reference(), "run: python -m bt_seek.tree.docgen > docs/reference.md"
 
 
 # -- a command imports what it uses --------------------------------------------------------------------
@@ -118,19 +118,27 @@ def test_the_package_root_loads_its_names_on_first_use():
 
 # -- one home per concept: layers, cycles, private names, the linter ---------------------------------
 
-#: The core's modules by layer, lowest first. A module imports only from its own layer or the ones below;
-#: run and engines share a layer (the runner counts decisions with the compiler's rule).
+#: The core's layers, lowest first: the foundation's modules at the package root, then one subpackage (or two)
+#: a layer. A module imports only from its own layer or the ones below; run and engines share a layer (the runner
+#: counts decisions with the compiler's rule). ``bt_seek/__init__`` is the facade: it names every layer's public
+#: names and imports them lazily.
 LAYERS: dict[str, tuple[str, ...]] = {
     "foundation": ("errors", "params", "clock", "rng", "section", "yamlfile", "filters", "metrics", "library",
-                   "blackboard"),
-    "contracts": ("world", "sensor", "behaviour", "registry", "perception", "checker"),
-    "tree": ("decorators", "nodes", "btcpp", "subtrees", "xmlfile", "treefile", "builder", "export", "docgen",
-             "show", "factory", "validate", "world_checker"),
-    "run and engines": ("observers", "runner", "run_folder", "figure", "rerun_stream", "groot2", "compiled",
-                        "batch"),
-    "sweep": ("sweep", "sweep.execution", "sweep.grid", "sweep.report", "sweep.statistics"),
-    "cli": ("cli", "__main__", "scaffold"),
+                   "blackboard", "moved"),
+    "contracts": ("contracts",),
+    "tree": ("tree",),
+    "run and engines": ("run", "engines"),
+    "sweep": ("sweep",),
+    "cli": ("cli", "__main__"),
 }
+
+
+def _layer_of(module: str) -> int | None:
+    """The layer of a core module (``run.runner``: its subpackage's; ``errors``: the foundation's)."""
+    for i, homes in enumerate(LAYERS.values()):
+        if module in homes or module.split(".")[0] in homes:
+            return i
+    return None
 
 
 def _core_modules() -> dict[str, object]:
@@ -176,14 +184,26 @@ def _graph() -> dict[str, set[str]]:
 
 
 def test_every_core_module_has_a_layer_and_imports_only_downwards():
-    layer = {m: i for i, mods in enumerate(LAYERS.values()) for m in mods}
     graph = _graph()
-    assert set(graph) - {""} == set(layer), "give each new module a layer in LAYERS"
     names = list(LAYERS)
+    unplaced = sorted(m for m in graph if m and _layer_of(m) is None)
+    assert not unplaced, f"give these modules a layer in LAYERS (or move them into a layer's subpackage): {unplaced}"
     for module, deps in graph.items():
+        if not module:
+            continue  # the facade
         for dep in deps - {""}:
-            assert layer[dep] <= layer.get(module, len(names)), (
-                f"bt_seek.{module} ({names[layer[module]]}) imports bt_seek.{dep} ({names[layer[dep]]}), a higher layer")
+            assert _layer_of(dep) <= _layer_of(module), (
+                f"bt_seek.{module} ({names[_layer_of(module)]}) imports bt_seek.{dep} ({names[_layer_of(dep)]}), "
+                "a higher layer")
+
+
+def test_the_folders_show_the_layers():
+    """Every subpackage of the core is a layer's, and the package root holds only the foundation."""
+    packages = {p.parent.name for p in CORE.glob("*/__init__.py")}
+    placed = {home for homes in LAYERS.values() for home in homes}
+    assert packages <= placed, packages - placed
+    roots = {p.stem for p in CORE.glob("*.py")} - {"__init__", "__main__"}
+    assert roots == set(LAYERS["foundation"]), roots ^ set(LAYERS["foundation"])
 
 
 def test_no_import_cycle_in_the_core_function_level_imports_included():
@@ -223,9 +243,9 @@ def test_the_code_passes_the_linter_configured_in_pyproject():
 
 def test_every_control_node_has_every_form_in_its_entry():
     """One entry per control node: its tags read back to it, its batch form resolves, its name map is derived."""
-    from bt_seek.batch import batch_form
-    from bt_seek.btcpp import BTCPP_READS, write_tag
-    from bt_seek.nodes import BY_CLASS, CONTROL_NODES
+    from bt_seek.engines.batch import batch_form
+    from bt_seek.tree.btcpp import BTCPP_READS, write_tag
+    from bt_seek.tree.nodes import BY_CLASS, CONTROL_NODES
 
     for node in CONTROL_NODES.values():
         assert BY_CLASS[node.built] is node

@@ -22,13 +22,13 @@ import numpy as np
 import pytest
 
 from bt_seek import FlightState, Pose, RunContext, SimClock, World, load_tree_file
-from bt_seek.batch import Batch, BatchWorld, Machine, NotCompilable, check_batch, run_batch
+from bt_seek.engines.batch import Batch, BatchWorld, Machine, NotCompilable, check_batch, run_batch
 from bt_seek.blackboard import clear_namespace, new_namespace
-from bt_seek.builder import build_tree
-from bt_seek.compiled import compile_tree
-from bt_seek.perception import Board, Perception
-from bt_seek.registry import registry
-from bt_seek.world import RANGE_DIRECTIONS
+from bt_seek.tree.builder import build_tree
+from bt_seek.engines.compiled import compile_tree
+from bt_seek.run.perception import Board, Perception
+from bt_seek.contracts.registry import registry
+from bt_seek.contracts.world import RANGE_DIRECTIONS
 from conftest import ROOT
 
 TREES = ROOT / "trees"
@@ -335,7 +335,7 @@ KEYS = ("outcome", "found", "declared_time_s", "sim_time_s", "ticks", "collision
 def test_without_the_draws_it_does_not_share_a_batch_episode_flies_the_reference_episode(tree, overrides):
     """The heat model's draws are the reference's own, and so are the BLE model's (it runs per episode,
     PerEpisodeField); the light model's are not, so it runs noiseless."""
-    from bt_seek.runner import Runner
+    from bt_seek.run.runner import Runner
 
     tf = load_tree_file(TREES / tree, overrides=["world.range_noise=0", "run.max_time=150", *overrides])
     seeds = [10000, 10001, 10002, 10003, 10004, 10005]
@@ -350,8 +350,8 @@ def test_without_the_draws_it_does_not_share_a_batch_episode_flies_the_reference
 
 
 def test_the_batch_line_of_sight_is_the_reference_worlds():
-    from bt_seek.batch import _world_batch
-    from bt_seek.runner import make_sensor, make_world
+    from bt_seek.engines.batch import _world_batch
+    from bt_seek.run.runner import make_sensor, make_world
 
     tf = load_tree_file(TREES / "heat.yaml", overrides=["scenario.random_obstacles.count=4"])
     seeds = list(range(10000, 10012))

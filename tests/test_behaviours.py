@@ -11,7 +11,7 @@ from bt_seek import FlightState, Status
 from bt_seek_behaviours.conditions import ObstacleNear, SignalAbove, SignalImproved, SignalRisen
 from bt_seek_behaviours.flight import SourceDeclared, TakeOff
 from bt_seek_behaviours.motion import AvoidObstacle, Run, Settle, Tumble
-from bt_seek.decorators import ClockTimeout
+from bt_seek.tree.decorators import ClockTimeout
 
 from conftest import FakeWorld
 

@@ -211,8 +211,8 @@ def test_the_authors_simulator_replica_matches_their_saved_rollouts():
     import numpy as np
     from scipy.stats import ks_2samp
 
-    from bt_seek.runner import Runner
-    from bt_seek.treefile import load_tree_file
+    from bt_seek.run.runner import Runner
+    from bt_seek.tree.treefile import load_tree_file
     from conftest import TREES
 
     theirs = [float(np.load(f)["rollout_t"][-1]) for f in sorted((ROOT / "light_simulation").glob("*.npz"))]

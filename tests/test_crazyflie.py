@@ -27,8 +27,8 @@ from cflib.positioning.motion_commander import MotionCommander  # noqa: E402
 from cflib.utils.multiranger import Multiranger  # noqa: E402
 
 from bt_seek import BtSeekError, load_tree_file  # noqa: E402
-from bt_seek.registry import Registry  # noqa: E402
-from bt_seek.runner import Runner, RunFault  # noqa: E402
+from bt_seek.contracts.registry import Registry  # noqa: E402
+from bt_seek.run.runner import Runner, RunFault  # noqa: E402
 from bt_seek_crazyflie.peer import Faults, peer_for_tree  # noqa: E402
 from test_runs import Explodes  # noqa: E402  (raises "boom" on its 30th tick)
 
@@ -756,7 +756,7 @@ def test_a_tree_whose_root_succeeds_lands_the_drone_through_the_peer(tmp_path):
 
 def test_check_world_holds_the_crazyflie_world_to_the_contract_against_the_peer():
     from bt_seek import check_world
-    from bt_seek.runner import make_world
+    from bt_seek.run.runner import make_world
 
     p = Peer()
     try:

@@ -220,8 +220,8 @@ def test_every_scenario_key_the_shipped_files_use_is_in_the_reference():
 
 def test_the_reference_check_fails_when_a_declared_key_is_missing(monkeypatch):
     from bt_seek import Param
-    from bt_seek.docgen import reference
-    from bt_seek.registry import registry
+    from bt_seek.tree.docgen import reference
+    from bt_seek.contracts.registry import registry
 
     sim = registry().load("world", "sim")
     committed = (ROOT / "docs" / "reference.md").read_text()
@@ -233,10 +233,10 @@ def test_the_reference_check_fails_when_a_declared_key_is_missing(monkeypatch):
 def test_the_tree_diagram_in_tree_files_is_drawn_from_the_tree():
     """docs/img/heat-tree.svg is Graphviz's drawing of heat-tree.dot, which is what `bt-seek show --dot`
     writes for trees/heat.yaml now (docs/make_tree_diagram.sh redraws both)."""
-    from bt_seek.builder import build_tree
-    from bt_seek.registry import registry
-    from bt_seek.show import dot_tree
-    from bt_seek.treefile import load_tree_file
+    from bt_seek.tree.builder import build_tree
+    from bt_seek.contracts.registry import registry
+    from bt_seek.tree.show import dot_tree
+    from bt_seek.tree.treefile import load_tree_file
 
     tf = load_tree_file(ROOT / "trees" / "heat.yaml")
     dot = (ROOT / "docs" / "img" / "heat-tree.dot").read_text()

@@ -18,8 +18,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bt_seek import BtSeekError, SimClock
-from bt_seek.registry import registry
-from bt_seek.validate import validate_file
+from bt_seek.contracts.registry import registry
+from bt_seek.tree.validate import validate_file
 from conftest import TREES
 
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
@@ -48,8 +48,8 @@ def check_file(path: Path) -> None:
         problems = []
     assert all(isinstance(p, BtSeekError) for p in problems)
     if not problems:  # a valid tree exports both ways, or says why not
-        from bt_seek.export import to_xml, to_yaml
-        from bt_seek.treefile import read_document
+        from bt_seek.tree.export import to_xml, to_yaml
+        from bt_seek.tree.treefile import read_document
 
         try:
             to_xml(read_document(path), registry())
@@ -86,9 +86,9 @@ def test_fuzz_xml_includes_and_subtrees(tmp_path, data):
        value=st.one_of(st.text(max_size=60), st.sampled_from(["[1, 2]", "{count: 5}", "[" * 200, "&a [*a]",
                                                                 "1e400", "-0", "[1e9, 1e9]", "{size: 0}", "null"])))
 def test_fuzz_set_overrides(key, value):
-    from bt_seek.builder import build_tree
-    from bt_seek.runner import make_sensor, make_world
-    from bt_seek.treefile import load_tree_file
+    from bt_seek.tree.builder import build_tree
+    from bt_seek.run.runner import make_sensor, make_world
+    from bt_seek.tree.treefile import load_tree_file
 
     t0 = time.process_time()
     try:
@@ -121,8 +121,8 @@ SCENARIO = st.fixed_dictionaries({}, optional={
 @settings(FUZZ, max_examples=200)
 @given(scenario=SCENARIO, seed=st.integers(0, 2**32))
 def test_fuzz_scenario(scenario, seed):
-    from bt_seek.runner import make_sensor, make_world
-    from bt_seek.treefile import load_tree_file
+    from bt_seek.run.runner import make_sensor, make_world
+    from bt_seek.tree.treefile import load_tree_file
 
     sets = [f"scenario.{k}={json.dumps(v)}" for k, v in scenario.items()]
     t0 = time.process_time()

@@ -20,11 +20,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bt_seek.builder import build_tree
-from bt_seek.groot2 import Groot2Server, statuses, tree_xml
-from bt_seek.registry import registry
-from bt_seek.runner import Runner
-from bt_seek.treefile import load_tree_file
+from bt_seek.tree.builder import build_tree
+from bt_seek.run.groot2 import Groot2Server, statuses, tree_xml
+from bt_seek.contracts.registry import registry
+from bt_seek.run.runner import Runner
+from bt_seek.tree.treefile import load_tree_file
 
 from conftest import TREES
 

@@ -20,9 +20,9 @@ from pathlib import Path
 import pytest
 
 from bt_seek import BtSeekError, SimClock
-from bt_seek.nodes import MAX_TREE_NODES
-from bt_seek.run_folder import RunRecord, check_writable, choose_record_dir, trajectory_rows
-from bt_seek.treefile import parse_override
+from bt_seek.tree.nodes import MAX_TREE_NODES
+from bt_seek.run.record import RunRecord, check_writable, choose_record_dir, trajectory_rows
+from bt_seek.tree.treefile import parse_override
 from bt_seek_crazyflie import crtp
 from bt_seek_crazyflie.peer import KEEP_SETPOINTS, MAX_HEIGHT, MAX_VELOCITY, peer_for_tree
 from conftest import ROOT, TREES, alive

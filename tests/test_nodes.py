@@ -6,7 +6,7 @@ import py_trees
 import pytest
 
 from bt_seek import BtSeekError, Runner, load_tree_file
-from bt_seek.nodes import IfThenElse
+from bt_seek.tree.nodes import IfThenElse
 from conftest import ROOT
 
 S, F, R, INVALID = (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE, py_trees.common.Status.RUNNING,
@@ -90,9 +90,9 @@ ITE = """tree:
 
 
 def test_a_tree_with_if_then_else_runs_exports_to_btcpp_and_reads_back_the_same(tmp_path):
-    from bt_seek.registry import registry
-    from bt_seek.export import to_xml, to_yaml
-    from bt_seek.treefile import read_document
+    from bt_seek.contracts.registry import registry
+    from bt_seek.tree.export import to_xml, to_yaml
+    from bt_seek.tree.treefile import read_document
 
     path = _heat_with(tmp_path, ITE)
     xml = to_xml(read_document(path), registry())
@@ -109,8 +109,8 @@ def test_a_tree_with_if_then_else_runs_exports_to_btcpp_and_reads_back_the_same(
 def test_if_then_else_with_the_wrong_number_of_children_is_refused_naming_the_line(tmp_path, kids):
     children = ", ".join(["ObstacleNear"] * kids)
     path = _heat_with(tmp_path, f"tree:\n  IfThenElse:\n    children: [{children}]\n")
-    from bt_seek.builder import build_tree
-    from bt_seek.registry import registry
+    from bt_seek.tree.builder import build_tree
+    from bt_seek.contracts.registry import registry
 
     with pytest.raises(BtSeekError) as err:
         build_tree(load_tree_file(path), registry())
@@ -119,7 +119,7 @@ def test_if_then_else_with_the_wrong_number_of_children_is_refused_naming_the_li
 
 
 def test_the_batch_engine_runs_if_then_else_and_sweep_auto_may_choose_it(tmp_path):
-    from bt_seek.batch import check_batch, run_batch
+    from bt_seek.engines.batch import check_batch, run_batch
 
     tf = load_tree_file(_heat_with(tmp_path, ITE), seed=0, overrides=["run.max_time=60"])
     check_batch(tf)  # compiles: no fallback

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from bt_seek import Runner, load_tree_file
-from bt_seek.treefile import read_params_file
+from bt_seek.tree.treefile import read_params_file
 from conftest import ROOT, FakeWorld
 from test_replay import seed_data
 
@@ -201,11 +201,11 @@ def test_params_files_refuse_what_is_not_a_mapping(tmp_path):
 
 
 def test_decisions_in_a_memory_sequence_count_once():
-    from bt_seek.compiled import decision_nodes
+    from bt_seek.engines.compiled import decision_nodes
 
     tf = load_tree_file(TREES / "heat.yaml")
-    from bt_seek.builder import build_tree
-    from bt_seek.registry import registry
+    from bt_seek.tree.builder import build_tree
+    from bt_seek.contracts.registry import registry
 
     names = [n.name for n in decision_nodes(build_tree(tf, registry()).root)]
     assert names == ["SourceDeclared", "AvoidObstacle", "Run", "Tumble"]  # not "run after tumble"

@@ -37,7 +37,7 @@ def test_the_in_memory_trajectory_is_the_records_trajectory(tmp_path):
     import csv
 
     from bt_seek import Runner, load_tree_file
-    from bt_seek.run_folder import TRAJECTORY_COLUMNS
+    from bt_seek.run.record import TRAJECTORY_COLUMNS
 
     result = Runner(load_tree_file(ROOT / "trees" / "heat.yaml", seed=2, overrides=["run.max_time=30"]),
                     record_dir=tmp_path / "rec", keep_trajectory=True).run()

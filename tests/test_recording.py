@@ -9,9 +9,9 @@ import os
 import numpy as np
 import pytest
 
-from bt_seek.rerun_stream import STATUS_COLOURS, packed
-from bt_seek.runner import Runner
-from bt_seek.treefile import load_tree_file
+from bt_seek.run.rerun_stream import STATUS_COLOURS, packed
+from bt_seek.run.runner import Runner
+from bt_seek.tree.treefile import load_tree_file
 from py_trees.common import Status
 
 from conftest import TREES, alive, descendants
@@ -67,8 +67,8 @@ def test_the_record_keeps_a_recording_and_a_picture(heat_record):
 def test_the_picture_is_drawn_from_the_run_in_memory_as_from_the_record(heat_record, tmp_path):
     """The run draws summary.png from the rows it kept; the same picture comes from the record's files
     alone, and the in-memory one needs none of them."""
-    from bt_seek.figure import Thinned, _thinned, summary_figure
-    from bt_seek.run_folder import trajectory_rows
+    from bt_seek.run.picture import Thinned, _thinned, summary_figure
+    from bt_seek.run.record import trajectory_rows
 
     rows = _thinned(trajectory_rows(heat_record), 20_000)
     scene = json.loads((heat_record / "scene.json").read_text())
@@ -194,7 +194,7 @@ def test_runs_that_differ_only_in_a_setting_get_different_recording_ids():
     import subprocess
     import sys
 
-    from bt_seek.rerun_stream import recording_id
+    from bt_seek.run.rerun_stream import recording_id
 
     def rid(*overrides, seed=3):
         return recording_id(load_tree_file(TREES / "heat.yaml", seed=seed, overrides=list(overrides)))
@@ -205,7 +205,7 @@ def test_runs_that_differ_only_in_a_setting_get_different_recording_ids():
               rid("world.range_noise=0.0"), rid("run.max_time=100"), rid(seed=4)]
     assert len({base, *others}) == 1 + len(others)
     # and across processes (no per-process hash seed in it)
-    code = ("from bt_seek import load_tree_file; from bt_seek.rerun_stream import recording_id; "
+    code = ("from bt_seek import load_tree_file; from bt_seek.run.rerun_stream import recording_id; "
             f"print(recording_id(load_tree_file({str(TREES / 'heat.yaml')!r}, seed=3)))")
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == base
 
@@ -276,9 +276,9 @@ def test_view_web_serves_on_loopback_only_and_sigterm_stops_the_server(heat_reco
 
 
 def test_the_tree_graph_is_laid_out_as_the_tree():
-    from bt_seek.builder import build_tree
-    from bt_seek.registry import registry
-    from bt_seek.rerun_stream import tree_layout
+    from bt_seek.tree.builder import build_tree
+    from bt_seek.contracts.registry import registry
+    from bt_seek.run.rerun_stream import tree_layout
 
     root = build_tree(load_tree_file(TREES / "heat.yaml"), registry()).root
     nodes = list(root.iterate())

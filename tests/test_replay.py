@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from bt_seek import Pose, load_tree_file
-from bt_seek.runner import Runner
+from bt_seek.run.runner import Runner
 from bt_seek_crazyflie.flightlog import FlightLogWriter, read_flight
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 from bt_seek import BtSeekError, FlightState, Observer, Runner, SeekBehaviour, Status, check_world, load_tree_file
-from bt_seek.observers import DeclaredAt, judge
-from bt_seek.registry import Registry
-from bt_seek.world_checker import world_factory
+from bt_seek.run.observers import DeclaredAt, judge
+from bt_seek.contracts.registry import Registry
+from bt_seek import world_factory
 from conftest import ROOT, TREES, FakeWorld
 
 SHORT = "sensor: heat\nworld: sim\nscenario: {arena: [3, 3], start: [1, 1], source: [2.5, 2.5]}\n"
@@ -325,7 +325,7 @@ def test_every_public_definition_in_the_core_and_the_plugins_has_a_docstring():
                "ranges", "signal", "state", "advance", "close", "reset", "sample", "expected", "startElement",
                "endElement", "characters", "setDocumentLocator", "on_setup", "ground_truth", "field_map",
                "static_scene", "record_flight", "observe", "sim_binding", "crazyflie_binding",
-               # and the batch forms' (bt_seek.batch's BatchWorld, BatchField, BatchLeaf)
+               # and the batch forms' (bt_seek.engines.batch's BatchWorld, BatchField, BatchLeaf)
                "compact", "flying", "landed", "truth", "success_radius", "landing_reason"}
     missing = [m for m in missing if m.split()[-1] not in allowed]
     assert not missing, missing

@@ -8,9 +8,9 @@ import json
 import pytest
 
 from bt_seek import BtSeekError, SeekBehaviour, Status
-from bt_seek.registry import Registry
-from bt_seek.runner import Runner
-from bt_seek.treefile import load_tree_file
+from bt_seek.contracts.registry import Registry
+from bt_seek.run.runner import Runner
+from bt_seek.tree.treefile import load_tree_file
 
 from conftest import SHIPPED_TREES, TREES
 

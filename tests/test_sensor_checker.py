@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from bt_seek import BtSeekError, FieldModel, Param, Runner, Sensor, binding_for, check_sensor, load_tree_file
-from bt_seek.registry import Registry
+from bt_seek.contracts.registry import Registry
 from conftest import ROOT
 
 
@@ -144,7 +144,7 @@ def test_options_are_checked_against_the_declaration_when_a_sensor_is_built():
 
 
 def test_the_built_in_sensors_and_the_co2_example_still_conform():
-    from bt_seek.registry import registry
+    from bt_seek.contracts.registry import registry
 
     for name in ("light", "heat", "ble_rssi", "ble_rate"):
         report = check_sensor(registry().load("sensor", name), name=name)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from bt_seek import BtSeekError, FieldModel, LogBinding, Param, Sensor, binding_for, check_sensor
-from bt_seek.registry import registry
+from bt_seek.contracts.registry import registry
 
 from conftest import ROOT
 

@@ -248,8 +248,8 @@ def test_battery_zero_means_no_limit():
 
 
 def test_a_run_that_spends_its_battery_ends_with_outcome_battery(tmp_path):
-    from bt_seek.runner import Runner
-    from bt_seek.treefile import load_tree_file
+    from bt_seek.run.runner import Runner
+    from bt_seek.tree.treefile import load_tree_file
 
     from conftest import TREES
 

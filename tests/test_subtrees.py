@@ -9,12 +9,12 @@ from pathlib import Path
 import pytest
 
 from bt_seek import BtSeekError
-from bt_seek.builder import build_tree
-from bt_seek.export import to_xml, to_yaml
-from bt_seek.registry import registry
-from bt_seek.runner import Runner
-from bt_seek.treefile import load_tree_file, read_document
-from bt_seek.validate import validate_file
+from bt_seek.tree.builder import build_tree
+from bt_seek.tree.export import to_xml, to_yaml
+from bt_seek.contracts.registry import registry
+from bt_seek.run.runner import Runner
+from bt_seek.tree.treefile import load_tree_file, read_document
+from bt_seek.tree.validate import validate_file
 
 import btcpp_rules
 

@@ -13,7 +13,7 @@ import pytest
 
 from bt_seek import BtSeekError
 from bt_seek.sweep import check_cells, episode_seed, parse_grid, run_sweep, wilson, write_report
-from bt_seek.treefile import load_tree_file
+from bt_seek.tree.treefile import load_tree_file
 
 from conftest import TREES
 from test_cli import bt_seek
@@ -131,8 +131,8 @@ def test_scenario_files_replace_the_tree_files_scenario(tmp_path):
 def test_obstacle_cover_sets_the_count():
     import math
 
-    from bt_seek.runner import make_sensor, make_world
-    from bt_seek.registry import registry
+    from bt_seek.run.runner import make_sensor, make_world
+    from bt_seek.contracts.registry import registry
 
     tf = load_tree_file(TREE, scenario="clutter-15", seed=3)
     world = make_world(tf, registry(), make_sensor(tf, registry()))
@@ -169,7 +169,7 @@ def test_report_has_t_over_t_star_and_spl(tmp_path):
 
 
 def test_baselines_bracket_the_strategy():
-    from bt_seek.runner import Runner
+    from bt_seek.run.runner import Runner
 
     def found(tree, seeds=range(4)):
         return [Runner(load_tree_file(str(TREES / tree), seed=s, overrides=["run.max_time=200"])).run().summary

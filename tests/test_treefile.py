@@ -11,10 +11,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bt_seek import BtSeekError
-from bt_seek.registry import registry
-from bt_seek.runner import Runner
-from bt_seek.builder import build_tree
-from bt_seek.treefile import load_tree_file
+from bt_seek.contracts.registry import registry
+from bt_seek.run.runner import Runner
+from bt_seek.tree.builder import build_tree
+from bt_seek.tree.treefile import load_tree_file
 
 from conftest import SHIPPED_TREES, TREES, load_mutated
 
@@ -318,7 +318,7 @@ def test_yes_where_a_boolean_belongs_says_yaml_1_2_on_its_line(tmp_path):
 
 def test_validate_lists_top_level_and_run_problems_with_the_parameter_ones(tmp_path):
     """A bad top-level key or run: setting no longer hides the problems after it."""
-    from bt_seek.validate import validate_file
+    from bt_seek.tree.validate import validate_file
 
     text = (TREES / "heat.yaml").read_text()
     for old, new in [("name: heat", "nme: heat"), ("version: 1", "versio: 1"), ("tick_hz: 10", "tick_hz: 0"),

@@ -17,10 +17,10 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
-from ..builder import build_tree
+from ..tree.builder import build_tree
 from ..errors import BtSeekError
-from ..run_folder import write_atomic
-from ..treefile import RUN_PARAMS, TreeFile, load_tree_file, resolve_scenario
+from ..run.record import write_atomic
+from ..tree.treefile import RUN_PARAMS, TreeFile, load_tree_file, resolve_scenario
 from .grid import Cell, episode_seed
 
 #: What an episode keeps of its run's summary.
@@ -37,8 +37,8 @@ def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | 
                 sweep_seed: int = 0, first_seed: int | None = None) -> None:
     """Build every cell's tree, sensor and world (for its first episode's seed) once, so a bad key or
     value fails before anything is written or run."""
-    from ..registry import registry
-    from ..factory import make_sensor, make_world
+    from ..contracts.registry import registry
+    from ..tree.factory import make_sensor, make_world
 
     for cell in cells:
         try:
@@ -76,7 +76,7 @@ def episode_tree(tree: str, cell: Cell, seed: int, extra: list[str], scenario: s
 def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: list[str],
                 scenario: str | None = None, first_seed: int | None = None) -> dict[str, Any]:
     """One episode, with no record; what the report needs of its summary."""
-    from ..runner import Runner
+    from ..run.runner import Runner
 
     seed = episode_seed(sweep_seed, cell.index, episode, first_seed)
     tf = episode_tree(tree, cell, seed, extra, scenario)
@@ -99,9 +99,9 @@ def _t_star(built: Any, scene: dict[str, Any]) -> tuple[float | None, float | No
 
 def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int, extra: list[str],
                     scenario: str | None = None, first_seed: int | None = None) -> list[dict[str, Any]]:
-    """Episodes ``episodes`` of ``cell`` at once on the batch engine (:mod:`bt_seek.batch`): the same
+    """Episodes ``episodes`` of ``cell`` at once on the batch engine (:mod:`bt_seek.engines.batch`): the same
     rows as :func:`run_episode` gives each."""
-    from ..batch import prepare, run_batch
+    from ..engines.batch import prepare, run_batch
 
     seeds = [episode_seed(sweep_seed, cell.index, e, first_seed) for e in episodes]
     tf = episode_tree(tree, cell, seeds[0], extra, scenario)
@@ -120,7 +120,7 @@ def batch_problem(tree: str, cells: list[Cell], extra: list[str], scenario: str 
                   sweep_seed: int = 0, first_seed: int | None = None) -> str | None:
     """Why the batch engine cannot run this sweep (a node, the world or the sensor without a batch
     form), or None when it can."""
-    from ..batch import NotCompilable, check_batch
+    from ..engines.batch import NotCompilable, check_batch
 
     for cell in cells:
         seed = episode_seed(sweep_seed, cell.index, 0, first_seed)

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import BtSeekError
-from ..treefile import parse_override
+from ..tree.treefile import parse_override
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import BtSeekError
-from ..run_folder import write_atomic
+from ..run.record import write_atomic
 from .execution import read_config, read_episodes, warn
 from .statistics import cell_stats
 

@@ -1,0 +1,741 @@
+"""The ``bt-seek`` command line.
+
+Errors a person made (a bad tree file, an unknown plugin, a wrong parameter)
+print one line naming the file, the line and the valid choices, and exit with
+status 2; ``--debug`` adds the traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import click
+
+from ..errors import BtSeekError
+
+EXIT_USAGE = 2
+EXIT_FAULT = 3  # a world stopped the run for safety (link lost, low battery, ...)
+EXIT_INTERRUPTED = 130
+EXIT_BUG = 1  # an exception bt-seek or a plugin did not expect
+EXIT_PIPE = 141  # standard output was closed by the reader (| head): 128 + SIGPIPE, as a shell reports it
+
+
+class _Flags:
+    debug = False  # set by any command's --debug, read by the error boundary
+
+
+def _set_debug(ctx: click.Context, param: click.Parameter, value: bool) -> bool:
+    _Flags.debug = _Flags.debug or value
+    return value
+
+
+debug_option = click.option("--debug", is_flag=True, expose_value=False, is_eager=True, callback=_set_debug,
+                            help="Show tracebacks for errors.")
+
+
+def _one_line(text: str) -> str:
+    """A message on one line, whatever a file name or an exception put in it."""
+    return " ".join(str(text).split())
+
+
+def exit_status(exc: BaseException) -> int:
+    """The exit status for an exception that ends a command: the CLI's whole error policy in one place.
+
+    2: a mistake in the input (a :class:`BtSeekError`, a usage error) or a file that cannot be read or
+    written (an :class:`OSError`: a full disk, a read-only folder); 3: a world stopped the run for
+    safety (:class:`~bt_seek.WorldFault`); 130: Ctrl-C or SIGTERM; 141: standard output was closed;
+    1: anything else (a bug).
+    """
+    from ..errors import WorldFault
+
+    if isinstance(exc, BrokenPipeError):
+        return EXIT_PIPE
+    if isinstance(exc, (BtSeekError, click.UsageError, click.BadParameter, OSError)):
+        return EXIT_USAGE
+    if isinstance(exc, click.ClickException):
+        return exc.exit_code
+    if isinstance(exc, WorldFault):
+        return EXIT_FAULT
+    if isinstance(exc, (KeyboardInterrupt, click.Abort)):
+        return EXIT_INTERRUPTED
+    return EXIT_BUG
+
+
+def _report(exc: BaseException) -> None:
+    """Say what ended the command, on one line on standard error."""
+    from ..errors import WorldFault
+
+    if isinstance(exc, BtSeekError):
+        click.echo(f"bt-seek: error: {_one_line(str(exc))}", err=True)
+    elif isinstance(exc, click.ClickException):
+        where = f"{exc.ctx.command_path}: " if getattr(exc, "ctx", None) is not None else ""
+        click.echo(f"bt-seek: error: {where}{_one_line(exc.format_message())} (see --help)", err=True)
+    elif isinstance(exc, WorldFault):
+        result = getattr(exc, "result", None)
+        if result is not None:
+            click.echo(_summary_line(result.summary, result.record_dir))
+        click.echo(f"bt-seek: stopped: {_one_line(str(exc))}", err=True)
+    elif isinstance(exc, (KeyboardInterrupt, click.Abort)):
+        click.echo("bt-seek: interrupted", err=True)
+    elif isinstance(exc, BrokenPipeError):
+        pass  # the reader has gone: nothing to say, and nowhere to say it
+    elif isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        click.echo(f"bt-seek: error: {_one_line(where + (exc.strerror or str(exc)))}", err=True)
+    else:
+        click.echo(f"bt-seek: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
+                   "(run with --debug for the traceback)", err=True)
+
+
+def main(args: list[str] | None = None) -> None:
+    """The ``bt-seek`` program: the one error boundary, for built-in commands and plugin commands alike."""
+    argv = list(sys.argv[1:] if args is None else args)
+    _Flags.debug = "--debug" in argv  # also for plugin commands, whose own --debug the core cannot see
+    try:
+        status = cli.main(args=argv, prog_name="bt-seek", standalone_mode=False)
+    except click.exceptions.Exit as exc:
+        status = exc.exit_code
+    except BaseException as exc:  # noqa: BLE001 - this is where every error becomes a message and a status
+        if isinstance(exc, SystemExit):
+            if exc.code == 1 and type(sys.stdout).__name__ == "_PacifyFlushWrapper":  # click met a closed stdout
+                sys.exit(EXIT_PIPE)
+            raise
+        if isinstance(exc, BrokenPipeError):
+            _silence_stdout()
+        if _Flags.debug:
+            traceback.print_exception(exc)
+        _report(exc)
+        sys.exit(exit_status(exc))
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        _silence_stdout()
+        sys.exit(EXIT_PIPE)
+    sys.exit(status if isinstance(status, int) else 0)
+
+
+def _silence_stdout() -> None:
+    """Point standard output at /dev/null, so that Python's own flush at exit does not fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
+class _Commands(click.Group):
+    """The built-in commands plus those that plugins register in ``bt_seek.commands`` (checked on load)."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        from ..contracts.registry import registry
+
+        return sorted(set(super().list_commands(ctx)) | set(registry().names("command")))
+
+    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
+        cmd = super().get_command(ctx, name)
+        if cmd is None:
+            from ..contracts.registry import registry
+
+            if name in registry().names("command"):
+                cmd = registry().load("command", name)
+        return cmd
+
+
+class TreeFile(click.ParamType):
+    """A tree file argument: a path, or the name of a built-in tree (``heat``); see :mod:`bt_seek.library`.
+
+    ``strict`` refuses a name that is neither, listing the built-in ones; otherwise (``validate``,
+    which reports every file's problems) the path is passed on as given. The shell completes both."""
+
+    name = "tree"
+
+    def __init__(self, strict: bool = True, what: str = "tree") -> None:
+        self.strict = strict
+        self.what = what
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Path:
+        """The path the argument names (:func:`bt_seek.library.resolve_tree`)."""
+        from ..library import resolve_tree
+
+        if isinstance(value, Path) and value.exists():
+            return value
+        try:
+            return resolve_tree(value, self.what)
+        except BtSeekError:
+            if self.strict:
+                raise
+            return Path(value)
+
+    def shell_complete(self, ctx: click.Context, param: click.Parameter, incomplete: str) -> list[Any]:
+        """The built-in names that start with what was typed, then the shell's own file completion."""
+        from click.shell_completion import CompletionItem
+
+        from ..library import params_files, tree_files
+
+        names = tree_files() if self.what == "tree" else params_files()
+        return [CompletionItem(n) for n in names if n.startswith(incomplete)] + [CompletionItem(incomplete, type="file")]
+
+
+@click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="bt-seek")
+def cli() -> None:
+    """Behaviour trees for source-seeking robots."""
+
+
+@cli.command()
+@click.argument("tree", type=TreeFile())
+@click.option("--seed", type=int, default=None, help="Seed of the run (default: the tree file's run.seed).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Record folder (default: a new folder under runs/).")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a parameter (fwd_velocity=0.15) or a dotted setting (scenario.success_radius=0.3).")
+@click.option("--params", "params_files", multiple=True, type=TreeFile(what="params"),
+              metavar="FILE", help="A YAML file of key: value overrides, as --set takes them (before any --set).")
+@click.option("--world", default=None, help="World plugin to run in (default: the tree file's world).")
+@click.option("--uri", default=None, help="Where the robot is, for worlds that connect to one "
+              "(--world crazyflie --uri radio://0/80/2M/E7E7E7E7E7); the same as --set world.uri=URI.")
+@click.option("--log", "log_dir", type=click.Path(path_type=Path), default=None,
+              help="A recorded flight to feed through the tree (--world replay --log DIR); "
+              "the same as --set world.log=DIR.")
+@click.option("--scenario", default=None, help="A scenario file, or the name of one in scenarios/, replacing the "
+              "tree file's scenario.")
+@click.option("--max-time", type=float, default=None, help="End the run after this many (simulated) seconds.")
+@click.option("--no-record", is_flag=True, help="Write no run record.")
+@click.option("--rrd", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Save the Rerun recording here (default: recording.rrd in the record).")
+@click.option("--rerun", "live", is_flag=True, help="Open the Rerun viewer live (where there is a display).")
+@click.option("--no-rrd", is_flag=True, help="Keep no Rerun recording in the record (faster).")
+@click.option("--force", is_flag=True, help="Replace the record in an existing --out folder.")
+@click.option("--groot2", "groot2", type=click.IntRange(1, 65534), default=None, is_flag=False, flag_value=1667,
+              metavar="[PORT]", help="Serve the run to Groot2 / btview (Groot2 protocol: PORT, 1667 by default, "
+              "and PORT+1), on 127.0.0.1 unless --groot2-bind says otherwise.")
+@click.option("--groot2-bind", default="127.0.0.1", show_default=True, help="Address the Groot2 server listens on.")
+@click.option("--groot2-wait", type=click.FloatRange(0, 3600), default=0.0, metavar="S",
+              help="Hold the first tick up to S seconds (wall clock) until a client has fetched the tree.")
+@click.option("--btview-log", is_flag=True, help="Also write tree.btv.jsonl in the record: every node's status "
+              "over the run, which btview replays (btview play FILE).")
+@click.option("-q", "--quiet", is_flag=True, help="No progress line, only the summary.")
+@debug_option
+def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ...], params_files: tuple[Path, ...],
+        world: str | None,
+        uri: str | None, log_dir: Path | None, scenario: str | None, max_time: float | None, no_record: bool,
+        rrd: Path | None, live: bool, no_rrd: bool, force: bool,
+        groot2: int | None, groot2_bind: str, groot2_wait: float, btview_log: bool, quiet: bool) -> None:
+    """Run TREE (a YAML or XML tree file, or a built-in tree's name: bt-seek trees) until the source is
+    declared, the drone lands or time runs out."""
+    from ..run.record import check_writable, choose_record_dir, release_record_dir
+    from ..tree.treefile import load_tree_file, read_params_file
+
+    sets = [item for f in params_files for item in read_params_file(f)] + list(overrides)
+    if uri is not None:
+        sets.append(f"world.uri={uri}")
+    if log_dir is not None:
+        sets.append(f"world.log={log_dir}")
+    if max_time is not None:
+        sets.append(f"run.max_time={max_time}")
+    tf = load_tree_file(tree, overrides=sets, world=world, seed=seed, scenario=scenario)
+    if rrd is not None:
+        check_writable(rrd, "--rrd")
+    observers = []
+    if groot2 is not None:
+        from ..run.groot2 import Groot2Server
+
+        observers.append(Groot2Server(groot2, bind=groot2_bind, wait=groot2_wait))  # a port in use fails here
+        if not quiet:
+            click.echo(f"bt-seek: serving the tree to Groot2 clients on {groot2_bind}:{groot2} (and {groot2 + 1})",
+                       err=True)
+    if btview_log and no_record:
+        raise BtSeekError("--btview-log writes into the run record: drop --no-record")
+    record_dir = None if no_record else choose_record_dir(out, tree.stem, tf.run["seed"], force)
+    if btview_log:
+        from ..run.groot2 import StatusLog
+
+        observers.append(StatusLog(record_dir / "tree.btv.jsonl"))
+    try:
+        _run(tf, tree, record_dir, rrd, live, no_rrd, force, quiet, observers)
+    except BaseException:
+        if out is None:
+            release_record_dir(record_dir)  # the folder this run claimed, if it never wrote into it
+        raise
+
+
+def _run(tf: Any, tree: Path, record_dir: Path | None, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
+         quiet: bool, observers: list[Any]) -> None:
+    from ..run.runner import Runner
+
+    runner = Runner(tf, record_dir=record_dir, progress=None if quiet else _progress_printer(), force=force,
+                    observers=observers)
+    spawn = live and has_display()
+    if live and not spawn:
+        click.echo("bt-seek: no display here (DISPLAY/WAYLAND_DISPLAY unset): saving the recording instead; "
+                   "open it later with: bt-seek view <record>", err=True)
+    target = rrd
+    if target is None and record_dir is not None and not no_rrd:
+        target = record_dir / "recording.rrd"
+    if target is None and live and not spawn:
+        target = Path(f"{tree.stem}-seed{tf.run['seed']}.rrd")
+    if target is not None and target.exists() and not force and target.parent != record_dir:
+        raise BtSeekError(f"--rrd {target}: exists; choose another name or pass --force")
+    if target is not None or spawn:
+        runner.record_rerun(target, spawn=spawn)
+    runner.picture = record_dir is not None
+    result = runner.run()
+    if not quiet and sys.stderr.isatty():
+        click.echo("", err=True)
+    click.echo(_summary_line(result.summary, record_dir))
+
+
+def has_display() -> bool:
+    """True where a window can be opened (X11 or Wayland)."""
+    import os
+
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def rerun_executable() -> str:
+    """The ``rerun`` viewer of the rerun-sdk this interpreter has (the version bt-seek pins and records
+    with), before any other ``rerun`` on PATH."""
+    import shutil
+
+    beside = Path(sys.executable).with_name("rerun")
+    return str(beside) if beside.exists() else (shutil.which("rerun") or str(beside))
+
+
+def _serve_until_stopped(args: list[str]) -> None:
+    """Run the Rerun server in the foreground; Ctrl-C or SIGTERM to ``bt-seek view`` stops it too.
+
+    ``rerun`` on a pip install is a Python wrapper that runs the viewer binary as its own child, so the
+    server gets a process group of its own and the whole group is stopped."""
+    import os
+    import signal
+    import subprocess
+
+    proc = subprocess.Popen(args, start_new_session=True)
+
+    def kill_group(sig: int) -> None:
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            pass
+
+    def stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        proc.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        kill_group(signal.SIGTERM)  # the wrapper and the binary, even when the wrapper has gone already
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            kill_group(signal.SIGKILL)
+            proc.wait()
+
+
+@cli.command()
+@click.argument("record", type=click.Path(exists=False, path_type=Path))
+@click.option("--web", is_flag=True, help="Serve Rerun's web viewer instead (for a machine without a display).")
+@click.option("--bind", default="127.0.0.1", show_default=True,
+              help="With --web: the address to listen on (0.0.0.0 or :: for every interface).")
+@click.option("--web-port", type=click.IntRange(0, 65535), default=9090, show_default=True,
+              help="With --web: the web viewer's HTTP port (0: any free port).")
+@click.option("--port", type=click.IntRange(1, 65535), default=9876, show_default=True,
+              help="With --web: the port of the gRPC server the web viewer reads the recording from.")
+@debug_option
+def view(record: Path, web: bool, bind: str, web_port: int, port: int) -> None:
+    """Open a run record's Rerun recording (RECORD: a record folder or an .rrd file) in the viewer."""
+    import subprocess
+
+    rrd = record / "recording.rrd" if record.is_dir() else record
+    if not rrd.exists():
+        raise BtSeekError(f"{record}: no Rerun recording here (runs record one unless --no-rrd)")
+    exe = rerun_executable()
+    if web:
+        click.echo(f"serving {rrd} in Rerun's web viewer on http://{bind}:{web_port} (Ctrl-C to stop)", err=True)
+        _serve_until_stopped([exe, "--serve-web", "--bind", bind, "--web-viewer-port", str(web_port),
+                              "--port", str(port), str(rrd)])
+        return
+    if not has_display():
+        raise BtSeekError(f"no display here to open {rrd}; use --web, or copy it to a machine with one and run "
+                          f"'rerun {rrd.name}'")
+    subprocess.Popen([exe, str(rrd)])
+
+
+def _progress_printer() -> Callable[[Any], None]:
+    tty = sys.stderr.isatty()
+    state = {"next": 0.0}
+
+    def show(p: Any) -> None:
+        dist = f"{p.distance:6.2f} m from source" if p.distance is not None else ""
+        line = f"t {p.t:7.1f}/{p.max_time:.0f} s  {dist}  {p.action or '-':<8}"
+        if tty:
+            click.echo("\r" + line, nl=False, err=True)
+        elif p.t >= state["next"]:
+            state["next"] = p.t + max(30.0, p.max_time / 10)
+            click.echo(line, err=True)
+
+    return show
+
+
+def _summary_line(s: dict[str, Any], record_dir: Path | None) -> str:
+    where = f" -> {record_dir}" if record_dir is not None else ""
+    judged = s["final_distance_m"] is not None  # a world with ground truth (a simulation)
+    how = "simulated" if judged else ("replayed" if s.get("world") == "replay" else "flown")
+    stats = f"{s['sim_time_s']:.1f} s {how}, {s['ticks']} ticks, "
+    stats += f"path {s['path_length_m']:.2f} m"
+    if judged:
+        stats += f", {s['collisions']} collisions, final distance {s['final_distance_m']:.2f} m"
+    if s["found"]:
+        head = f"found the source at {s['declared_distance_m']:.2f} m after {s['declared_time_s']:.1f} s"
+    elif s["false_declaration"]:
+        head = (f"FALSE declaration {s['declared_distance_m']:.2f} m from the source "
+                f"(success radius {s['success_radius_m']:.2f} m)")
+    elif s["outcome"] == "declared":
+        head = f"declared the source after {s['declared_time_s']:.1f} s (no ground truth here to judge it)"
+    elif s["outcome"] == "fault":
+        head = f"stopped and landed: {s['fault']}"
+    else:
+        head = f"source not found ({s['outcome']})"
+    return f"{head}: {stats}{where}"
+
+
+def _write_output(text: str, output: Path | None, force: bool) -> None:
+    if output is None:
+        click.echo(text, nl=False)
+        return
+    from ..run.record import check_writable, write_atomic
+
+    if output.exists() and not force:
+        raise BtSeekError(f"{output}: exists; choose another name or pass --force")
+    check_writable(output, "")
+    try:
+        write_atomic(output, text)
+    except OSError as exc:
+        raise BtSeekError(f"cannot write {output}: {exc.strerror or exc}") from None
+    click.echo(f"wrote {output}", err=True)
+
+
+@cli.command()
+@click.argument("tree", type=TreeFile())
+@click.option("--format", "fmt", type=click.Choice(["xml", "yaml"]), required=True, help="What to write.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Output file (default: standard output).")
+@click.option("--force", is_flag=True, help="Replace an existing output file.")
+@click.option("--config", "config", type=click.Choice(["inline", "beside"]), default="inline", show_default=True,
+              help="XML only: the run configuration in <BtSeekConfig>, or in NAME.bt-seek.yaml beside -o NAME.xml "
+                   "(a file BT.CPP's XSD accepts).")
+@debug_option
+def export(tree: Path, fmt: str, output: Path | None, force: bool, config: str) -> None:
+    """Write TREE (YAML or XML) as BehaviorTree.CPP v4 XML or as canonical YAML."""
+    from ..tree.export import config_yaml, to_xml, to_yaml
+    from ..contracts.registry import registry
+    from ..tree.builder import build_tree
+    from ..tree.treefile import load_tree_file, read_document
+    from ..tree.xmlfile import config_file_beside
+
+    beside = None
+    if config == "beside":
+        if fmt != "xml" or output is None:
+            raise BtSeekError("--config beside writes two files: it needs --format xml and -o FILE.xml")
+        beside = config_file_beside(output)
+        if beside.exists() and not force:
+            raise BtSeekError(f"{beside}: exists; pass --force to replace it")
+    if output is not None:
+        from ..run.record import check_writable
+
+        check_writable(output, "-o")
+    build_tree(load_tree_file(tree), registry())  # only valid trees are exported
+    doc = read_document(tree)
+    text = to_xml(doc, registry(), config=config) if fmt == "xml" else to_yaml(doc)
+    if beside is not None:
+        if output.exists() and not force:  # checked before either file is written
+            raise BtSeekError(f"{output}: exists; pass --force to replace it")
+        _write_output(config_yaml(doc), beside, force)
+    _write_output(text, output, force)
+
+
+@cli.command()
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Output file (default: standard output).")
+@click.option("--force", is_flag=True, help="Replace an existing output file.")
+@debug_option
+def models(output: Path | None, force: bool) -> None:
+    """Write the TreeNodesModel of every installed bt-seek node (load it in Groot2)."""
+    from ..tree.export import models_xml
+    from ..contracts.registry import registry
+
+    _write_output(models_xml(registry()), output, force)
+
+
+@cli.command()
+@click.argument("trees", nargs=-1, required=True, type=TreeFile(strict=False))
+@debug_option
+def validate(trees: tuple[Path, ...]) -> None:
+    """Check tree files without running them; report every problem (exit 2 if any)."""
+    from ..contracts.registry import registry
+    from ..tree.validate import validate_file
+
+    total = 0
+    for path in trees:
+        problems = validate_file(path, registry())
+        total += len(problems)
+        for p in problems:
+            click.echo(_one_line(str(p)))
+        if not problems:
+            click.echo(_one_line(f"{path}: ok"))
+    if total:
+        raise BtSeekError(f"{total} problem(s) in {len(trees)} file(s)")
+
+
+@cli.command()
+@click.argument("tree", type=TreeFile())
+@click.option("--dot", "dot", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Also write the tree as Graphviz DOT to this file.")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="As for run.")
+@debug_option
+def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
+    """Draw TREE in the terminal: node names, types, memory flags and resolved parameters."""
+    from ..contracts.registry import registry
+    from ..tree.show import dot_tree, text_tree
+    from ..tree.builder import build_tree
+    from ..tree.treefile import load_tree_file
+
+    if dot is not None:
+        from ..run.record import check_writable
+
+        check_writable(dot, "--dot")
+    tf = load_tree_file(tree, overrides=list(overrides))
+    built = build_tree(tf, registry())
+    click.echo(f"{tf.name}: sensor {tf.sensor.name}, world {tf.world.name}, "
+               f"{tf.run['tick_hz']:g} Hz, window {built.core['window']}")
+    click.echo(text_tree(built.root), nl=False)
+    if dot is not None:
+        _write_output(dot_tree(built.root, tf.name), dot, True)
+
+
+@cli.command()
+@click.argument("tree", type=TreeFile())
+@click.option("--episodes", type=click.IntRange(1, 1_000_000), default=30, show_default=True,
+              help="Episodes per grid cell.")
+@click.option("--grid", multiple=True, metavar="KEY=V1,V2,...",
+              help="Sweep a parameter or dotted setting over these values (repeat for a product).")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="A fixed override, as for run.")
+@click.option("--scenario", default=None, help="A scenario file, or the name of one in scenarios/.")
+@click.option("--workers", type=click.IntRange(1, 256), default=None,
+              help="Processes, or a local Ray's CPUs (default: one per core).")
+@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+              help="local: a process pool here; ray: Ray tasks (pip install 'bt-seek[ray]').")
+@click.option("--address", default=None, help="With --backend ray: the cluster (auto, host:port, ray://host:port); "
+              "default: start a local Ray on 127.0.0.1.")
+@click.option("--engine", type=click.Choice(["auto", "batch", "reference"]), default="auto", show_default=True,
+              help="reference: py_trees and the world, an episode at a time; batch: the compiled tree, a batch of "
+                   "episodes per worker, many times faster (a tree it cannot run falls back, with a warning); "
+                   "auto: batch where it applies and pays (50 or more episodes a worker), else reference "
+                   "(docs/sweeps.md).")
+@click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="Sweep seed.")
+@click.option("--first-seed", type=click.IntRange(0), default=None,
+              help="Run episode k of every cell with seed N+k instead of seeds drawn from --seed "
+                   "(held-out evaluation: --first-seed 10000 --episodes 200 runs seeds 10000-10199).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Sweep folder; an interrupted sweep resumes from it.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress line.")
+@debug_option
+def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str, ...], scenario: str | None,
+          workers: int | None, backend: str, address: str | None, engine: str, seed: int, first_seed: int | None,
+          out: Path, quiet: bool) -> None:
+    """Run TREE for many seeded episodes over a grid of settings; then see `bt-seek report`."""
+    from ..sweep import check_cells, default_workers, parse_grid, run_sweep, write_report
+
+    from ..tree.treefile import resolve_scenario
+
+    if address is not None and backend != "ray":
+        raise BtSeekError("--address needs --backend ray", choices=["--backend ray"])
+    cells = parse_grid(list(grid))
+    scen = str(resolve_scenario(scenario, tree).resolve()) if scenario else None
+    check_cells(str(tree), cells, list(overrides), scen, seed, first_seed)
+    from ..sweep.execution import choose_engine, warn
+
+    engine, why = choose_engine(engine, str(tree), out, cells, episodes, workers or default_workers(),
+                                list(overrides), scen, seed, first_seed)
+    if why is not None:
+        warn(why)
+    tty = sys.stderr.isatty()
+
+    def progress(done: int, total: int, elapsed: float) -> None:
+        if quiet:
+            return
+        eta = elapsed / done * (total - done)
+        line = f"{done}/{total} episodes, {done / elapsed:.1f}/s, ETA {eta:.0f} s"
+        if tty:
+            click.echo("\r" + line, nl=False, err=True)
+        elif done == total or done % max(1, total // 10) == 0:
+            click.echo(line, err=True)
+
+    from ..run.record import check_writable
+
+    check_writable(out, "--out", folder=True)
+    try:
+        rows = run_sweep(str(tree), out, cells, episodes, workers or default_workers(), seed, list(overrides),
+                         progress, scen, backend=backend, address=address, first_seed=first_seed, engine=engine)
+    except KeyboardInterrupt:
+        # Every finished episode is on disk and the workers are killed. Python's own exit would now join
+        # the process pool's manager thread, which can hang after its workers were killed (CPython 3.11),
+        # so the interrupted sweep ends here, its output flushed.
+        import os
+
+        _report(KeyboardInterrupt())
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(EXIT_INTERRUPTED)
+    if tty and not quiet:
+        click.echo("", err=True)
+    click.echo(write_report(out))
+    click.echo(f"{len(rows)} episodes -> {out}/report.md")
+
+
+@cli.command()
+@click.argument("folder", type=click.Path(file_okay=False, exists=True, path_type=Path))
+@debug_option
+def report(folder: Path) -> None:
+    """Summarise a sweep folder: the table here, report.md and report.png there."""
+    from ..sweep import write_report
+
+    if not (folder / "sweep.json").exists():
+        raise BtSeekError(f"{folder}: not a sweep folder (no sweep.json)")
+    click.echo(write_report(folder))
+
+
+@cli.command("new")
+@click.argument("kind", type=click.Choice(["sensor", "behaviour", "world"]))
+@click.argument("name")
+@click.argument("folder", required=False, type=click.Path(path_type=Path))
+@debug_option
+def new(kind: str, name: str, folder: Path | None) -> None:
+    """Write a working KIND plugin package NAME into FOLDER (default: ./bt-seek-NAME), ready to pip install."""
+    from .scaffold import write_package
+
+    target = folder or Path(f"bt-seek-{name.lower().replace('_', '-')}")
+    written = write_package(kind, name, target)
+    click.echo(f"wrote a {kind} plugin '{name}' in {target} ({len(written)} files)")
+    click.echo(f"next: python3 -m pip install -e {target} && python3 -m pytest {target} && "
+               f"bt-seek run {target}/trees/{name}.yaml")
+
+
+@cli.command("check-sensor")
+@click.argument("name")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="An option of the sensor.")
+@click.option("--seed", type=click.IntRange(0), default=0, help="Seed of the determinism check.")
+@debug_option
+def check_sensor_cmd(name: str, overrides: tuple[str, ...], seed: int) -> None:
+    """Check the installed sensor plugin NAME against the Sensor contract."""
+    from ..contracts.sensor_check import check_sensor
+    from ..contracts.registry import registry
+    from ..tree.treefile import parse_override
+
+    from ..section import Section
+
+    cls = registry().load("sensor", name)
+    given = dict(parse_override(o) for o in overrides)
+    checked = Section(given, file=None, where="").read(tuple(cls.params))  # unknown keys, types, ranges
+    options = {k: checked[k] for k in given}
+    report = check_sensor(cls, options, seed=seed, name=name)
+    for problem in report.problems:
+        click.echo(f"  problem: {problem}")
+    if report.problems:
+        raise BtSeekError(f"sensor '{name}' failed {len(report.problems)} check(s)")
+    click.echo(f"sensor '{name}' conforms ({', '.join(report.checked)})")
+
+
+@cli.command("trees")
+@debug_option
+def trees_() -> None:
+    """List the built-in trees, parameter files and scenarios (bt-seek run NAME, --params NAME, --scenario NAME)."""
+    from ..library import SHIPPED, listing
+
+    titles = {"tree": "Trees (bt-seek run NAME; NAME.xml is its XML twin where there is one):",
+              "params": "Parameter files (--params NAME):", "scenario": "Scenarios (--scenario NAME):"}
+    shown = None
+    for section, name, desc in listing():
+        if section != shown:
+            click.echo(titles[section])
+            shown = section
+        click.echo(f"  {name:<26} {desc}")
+    click.echo(f"(in {SHIPPED}; bt-seek init DIR copies one to edit)")
+
+
+@cli.command("init")
+@click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--from", "source", default="heat", show_default=True, type=TreeFile(),
+              help="The built-in tree (or a tree file) to start from.")
+@click.option("--force", is_flag=True, help="Replace a tree file of that name in FOLDER/trees.")
+@debug_option
+def init(folder: Path, source: Path, force: bool) -> None:
+    """Start a folder of your own trees: copy a built-in tree to FOLDER/trees/ for editing."""
+    from ..run.record import write_atomic
+
+    target = folder / "trees" / source.name
+    if target.exists() and not force:
+        raise BtSeekError(f"{target}: exists; choose another folder or pass --force")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(target, source.read_bytes())
+    except OSError as exc:
+        raise BtSeekError(f"cannot write {target}: {exc.strerror or exc}") from None
+    click.echo(f"wrote {target} (a copy of {source})")
+    click.echo(f"next: cd {folder} && bt-seek validate trees/{source.name} && bt-seek run trees/{source.name}")
+
+
+@cli.command("list")
+@click.option("--params", "show_params", is_flag=True, help="Show each plugin's parameters.")
+@debug_option
+def list_(show_params: bool) -> None:
+    """List the worlds, sensors and behaviours found through entry points, and the control nodes."""
+    from ..tree.nodes import ALIASES, CONTROL_NODES
+    from ..contracts.registry import registry
+    from ..tree.treefile import CORE_PARAMS, RUN_PARAMS
+
+    reg = registry()
+    for kind, title in (("world", "Worlds"), ("sensor", "Sensors"), ("behaviour", "Behaviours")):
+        click.echo(f"{title} (entry points {'bt_seek.' + kind + 's'}):")
+        for info in reg.info(kind):
+            try:
+                obj = reg.load(kind, info.name)
+                desc = obj.description or (obj.__doc__ or "").strip().splitlines()[0]
+                extra = f" [{obj.units}, {obj.rate_hz:g} Hz]" if kind == "sensor" else ""
+            except BtSeekError as exc:
+                obj, desc, extra = None, f"BROKEN: {exc}", ""
+            click.echo(f"  {info.name:<16} {desc}{extra}  ({info.distribution})")
+            if show_params and obj is not None:
+                for p in obj.params:
+                    click.echo(f"      {p.describe()}")
+                for p in getattr(obj, "scenario_params", ()):
+                    click.echo(f"      scenario.{p.describe()}")
+    click.echo("Control nodes (py_trees composites and decorators):")
+    for node in CONTROL_NODES.values():
+        alias = [a for a, t in ALIASES.items() if t == node.type]
+        names = node.type + (f" (= {', '.join(alias)})" if alias else "")
+        click.echo(f"  {names:<16} {node.kind}: {node.description}")
+        if show_params:
+            for p in node.params:
+                click.echo(f"      {p.describe()}")
+    if show_params:
+        click.echo("Run settings (run:):")
+        for p in RUN_PARAMS:
+            click.echo(f"      {p.describe()}")
+        click.echo("Core parameters (parameters:):")
+        for p in CORE_PARAMS:
+            click.echo(f"      {p.describe()}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

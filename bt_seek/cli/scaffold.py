@@ -1,0 +1,415 @@
+"""``bt-seek new``: a working plugin package to start from (a sensor, a behaviour or a world).
+
+The package it writes is complete as written: a ``pyproject.toml`` with the entry point, the plugin
+with one declared option, its tests (the contract checker included), a tree file that uses it and a
+README. ``pip install -e DIR && pytest DIR && bt-seek run DIR/trees/NAME.yaml`` works as generated.
+The folder is written in a temporary place beside the target and renamed into place, so a failure
+leaves nothing half-written.
+"""
+
+from __future__ import annotations
+
+import keyword
+import os
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
+from ..errors import BtSeekError
+
+KINDS = ("sensor", "behaviour", "world")
+GROUPS = {"sensor": "bt_seek.sensors", "behaviour": "bt_seek.behaviours", "world": "bt_seek.worlds"}
+
+_PYPROJECT = '''[build-system]
+requires = ["setuptools>=61"]
+build-backend = "setuptools.build_meta"
+
+[project]
+name = "bt-seek-{dist}"
+version = "0.1.0"
+description = "A {kind} plugin for bt-seek: {title}"
+requires-python = ">=3.11"
+dependencies = ["bt-seek>=0.1", "numpy>=1.24"]
+
+[project.optional-dependencies]
+test = ["pytest>=7.4"]
+
+# This one table is how bt-seek finds the {kind}: nothing in bt-seek changes.
+[project.entry-points."{group}"]
+{name} = "{package}:{cls}"
+
+[tool.setuptools]
+packages = ["{package}"]
+'''
+
+_SENSOR = '''"""{title}: a sensor plugin for bt-seek.
+
+The source raises the {name} reading above its background; the excess falls off as
+peak / (1 + (d / length)^2), and the sensor adds white noise and reads in steps of 0.1.
+Change the field, the noise and the options to your sensor's; keep the contract
+(``bt-seek check-sensor {name}`` says what it is).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from bt_seek import FieldModel, Param, Probe, Sensor, binding_for
+
+
+class {cls}Model(FieldModel):
+    """The simulation binding: the field, the sensor's noise and resolution."""
+
+    def __init__(self, background: float, peak: float, length: float, noise: float) -> None:
+        self.background, self.peak, self.length, self.noise = background, peak, length, noise
+        self.rng: np.random.Generator | None = None
+
+    def reset(self, rng: np.random.Generator, probe: Probe) -> None:
+        self.rng = rng  # all randomness comes from here, so runs are reproducible
+
+    def expected(self, x: float, y: float, z: float, source: tuple[float, float, float]) -> float:
+        """The steady noiseless reading at a point: what sample() settles to with noise_scale 0."""
+        d = math.hypot(x - source[0], y - source[1])
+        return self.background + self.peak / (1.0 + (d / self.length) ** 2)
+
+    def sample(self, probe: Probe) -> float:
+        """One reading; time comes from probe.t, never from the wall clock."""
+        assert self.rng is not None, "reset() first"
+        value = self.expected(probe.x, probe.y, probe.z, probe.source)
+        value += self.noise_scale * self.noise * self.rng.standard_normal()
+        return round(value, 1)
+
+
+class {cls}(Sensor):
+    """{title} near a source, read once a second."""
+
+    units = "{units}"
+    rate_hz = 1.0
+    description = "{title}: background + peak / (1 + (d/length)^2), white noise"
+    params = (
+        Param("peak", float, 40.0, unit="{units}", min=0.0, max=1000.0, description="excess at the source"),
+    )
+
+    @binding_for("sim")
+    def sim_binding(self) -> {cls}Model:
+        """In the simulation: the field model, with this sensor's options."""
+        return {cls}Model(background=40.0, peak=self.options["peak"], length=0.8, noise=0.3)
+'''
+
+_SENSOR_TEST = '''"""The plugin's own tests: the contract checker, the field, and a short run of its tree."""
+
+from pathlib import Path
+
+from bt_seek import Runner, check_sensor, load_tree_file
+from {package} import {cls}
+
+TREE = Path(__file__).resolve().parents[1] / "trees" / "{name}.yaml"
+
+
+def test_the_sensor_conforms_to_the_contract():
+    report = check_sensor({cls}, name="{name}")
+    assert report.ok, report.problems
+
+
+def test_the_excess_halves_at_the_length():
+    model = {cls}({{}}).sim_binding()
+    at_source = model.expected(0.0, 0.0, 0.3, (0.0, 0.0, 0.0))
+    assert at_source == 80.0 and model.expected(0.8, 0.0, 0.3, (0.0, 0.0, 0.0)) == 60.0
+
+
+def test_its_tree_runs():
+    summary = Runner(load_tree_file(TREE, seed=1, overrides=["run.max_time=60"])).run().summary
+    assert summary["sensor"] == "{name}" and summary["ticks"] > 100
+'''
+
+_TREE = '''# Seek the {name} source by run-and-tumble: bt-seek run trees/{name}.yaml
+version: 1
+name: {name}
+description: Run-and-tumble towards the {name} source, avoiding obstacles.
+
+sensor: {sensor}
+world: {world}
+
+scenario:
+  arena: [3.6, 2.2]
+  source: [2.9, 1.1]
+  start_distance: [1.2, 1.8]
+  success_radius: 0.5
+  random_obstacles: {{count: 2, size: [0.1, 0.2], placement: path, clearance: 0.5, gap: 0.7, wall_gap: 0.3,
+                     passage: 0.4}}
+
+run:
+  max_time: 300
+
+parameters:
+  stop_threshold: {stop}
+  fwd_velocity: 0.2
+  run_time: 1.0
+  settle_time: 1.0
+  obst_threshold: 0.35
+  window: 5
+
+tree:
+  Sequence:
+    name: mission
+    memory: true
+    children:
+      - TakeOff
+      - Repeat:
+          name: keep seeking
+          num_success: -1
+          child:
+            Selector:
+              name: seek loop
+              children:
+                - Sequence: {{name: 'at source?', children: [SignalAbove, SourceDeclared]}}
+                - Sequence: {{name: avoid, memory: true, children: [ObstacleNear, AvoidObstacle]}}
+                - Selector:
+                    name: run or tumble
+                    memory: true
+                    children:
+                      - Sequence: {{name: improving, memory: true, children: [{improving}, Run, Settle]}}
+                      - Sequence:
+                          name: tumbling
+                          memory: true
+                          children:
+                            - Tumble
+                            - Run: {{name: run after tumble}}
+                            - Settle: {{name: settle after tumble}}
+'''
+
+_BEHAVIOUR = '''"""{title}: a behaviour plugin for bt-seek.
+
+A condition that succeeds when the filtered signal has risen by at least ``margin`` since the
+previous decision: a stricter SignalImproved. Behaviours never block: they read the blackboard
+keys they declare and return at once.
+"""
+
+from __future__ import annotations
+
+from bt_seek import Param, SeekBehaviour, Status
+
+
+class {cls}(SeekBehaviour):
+    """Succeed when the filtered signal beats its value at the previous decision by ``margin``."""
+
+    params = (Param("margin", float, 0.05, unit="signal units", min=0.0, max=1e6,
+                    description="how much the signal must rise by"),)
+    node_kind = "condition"
+    reads = ("signal_filtered",)
+    writes = ("signal_prev",)
+    description = "filtered signal > previous decision's + margin"
+
+    def update(self) -> Status:
+        value, prev = self.bb.signal_filtered, self.bb.signal_prev
+        self.bb.signal_prev = value
+        if value is None:
+            return Status.FAILURE
+        return Status.SUCCESS if prev is None or value > prev + self.p.margin else Status.FAILURE
+'''
+
+_BEHAVIOUR_TEST = '''"""The plugin's own tests: it registers, and its tree runs in the simulation."""
+
+from pathlib import Path
+
+from bt_seek import Runner, load_tree_file
+from bt_seek.contracts.registry import Registry
+from {package} import {cls}
+
+TREE = Path(__file__).resolve().parents[1] / "trees" / "{name}.yaml"
+
+
+def test_the_behaviour_passes_the_registration_checks():
+    Registry().add("behaviour", "{cls}", {cls})
+
+
+def test_its_tree_runs():
+    summary = Runner(load_tree_file(TREE, seed=1, overrides=["run.max_time=60"])).run().summary
+    assert summary["ticks"] > 100 and "{cls}" in summary["plugins"]["behaviours"]
+'''
+
+_WORLD = '''"""{title}: a world plugin for bt-seek.
+
+A kinematic world: an open arena with no obstacles and no physics, where the drone's pose
+integrates the commanded body-frame velocity exactly. A starting point for a world of your own
+(another simulator, another robot): keep the contract (``bt_seek.check_world`` says what it is).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from bt_seek import (FlightState, GroundTruth, Param, Pose, Probe, SignalSample, SimClock, World)
+
+
+class {cls}(World):
+    """An open arena flown with ideal kinematics, on a simulated clock."""
+
+    sensor_binding = "sim"  # the sensor's simulation binding gives the field
+    description = "{title}: ideal kinematics, no obstacles"
+    params = (Param("step", float, 0.02, unit="s", min=0.001, max=1.0, description="integration step"),)
+
+    def __init__(self, *, options: dict[str, Any], scenario: Any, sensor: Any, seed: int) -> None:
+        super().__init__(options=options, scenario=scenario, sensor=sensor, seed=seed)
+        self.clock = SimClock()
+        self.source = tuple(scenario.get("source", (2.0, 2.0)))
+        self.x, self.y, self.z, self.yaw = 0.5, 0.5, 0.0, 0.0
+        self._state, self._cmd, self._z_to, self._z_rate = FlightState.LANDED, (0.0, 0.0, 0.0), 0.0, 0.0
+        self.model = sensor.binding("sim")
+        self.model.reset(sensor.stream(seed), self._probe())
+        self._sample: SignalSample | None = None
+        self._next, self._seq = 0.0, -1
+
+    def _probe(self) -> Probe:
+        return Probe(self.clock.now(), self.x, self.y, self.z, (*self.source, 0.0), lambda a, b: True)
+
+    def take_off(self, height: float, velocity: float) -> None:
+        self._state, self._z_to, self._z_rate = FlightState.CLIMBING, height, velocity
+
+    def land(self, velocity: float) -> None:
+        if self._state is not FlightState.LANDED:
+            self._state, self._z_to, self._z_rate, self._cmd = FlightState.LANDING, 0.0, velocity, (0.0, 0.0, 0.0)
+
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        if self._state in (FlightState.CLIMBING, FlightState.FLYING):
+            self._cmd = (vx, vy, yaw_rate)
+
+    def pose(self) -> Pose:
+        return Pose(self.x, self.y, self.z, self.yaw)
+
+    def ranges(self) -> dict[str, float | None]:
+        return {{"front": None, "back": None, "left": None, "right": None, "up": None}}
+
+    def signal(self) -> SignalSample | None:
+        return self._sample
+
+    @property
+    def state(self) -> FlightState:
+        return self._state
+
+    def ground_truth(self) -> GroundTruth:
+        d = math.hypot(self.x - self.source[0], self.y - self.source[1])
+        return GroundTruth(self.x, self.y, self.yaw, self.source, d, 0, False, 0.5)
+
+    def advance(self, until: float) -> None:
+        while self.clock.now() < until - 1e-12:
+            dt = min(self.options["step"], until - self.clock.now())
+            vx, vy, wz = self._cmd if self._state is not FlightState.LANDED else (0.0, 0.0, 0.0)
+            c, s = math.cos(self.yaw), math.sin(self.yaw)
+            self.x, self.y = self.x + (c * vx - s * vy) * dt, self.y + (s * vx + c * vy) * dt
+            self.yaw = (self.yaw + wz * dt + math.pi) % (2 * math.pi) - math.pi
+            if self._state in (FlightState.CLIMBING, FlightState.LANDING):
+                self.z += math.copysign(min(abs(self._z_to - self.z), self._z_rate * dt), self._z_to - self.z)
+                if abs(self.z - self._z_to) < 1e-9:
+                    self._state = FlightState.FLYING if self._state is FlightState.CLIMBING else FlightState.LANDED
+            self.clock.wait_until(self.clock.now() + dt)
+            if self.clock.now() >= self._next - 1e-12:
+                self._next += self.sensor.period
+                self._seq += 1
+                self._sample = SignalSample(float(self.model.sample(self._probe())), self.clock.now(), self._seq)
+'''
+
+_WORLD_TEST = '''"""The plugin's own tests: the world contract checker, and a short run of its tree."""
+
+from pathlib import Path
+
+from bt_seek import Runner, check_world, load_tree_file, world_factory
+
+TREE = Path(__file__).resolve().parents[1] / "trees" / "{name}.yaml"
+
+
+def test_the_world_conforms_to_the_contract():
+    report = check_world(world_factory(str(TREE)), name="{name}")
+    assert report.ok, report.problems
+
+
+def test_its_tree_runs():
+    summary = Runner(load_tree_file(TREE, seed=1, overrides=["run.max_time=60"])).run().summary
+    assert summary["world"] == "{name}" and summary["path_length_m"] > 1.0
+'''
+
+_README = '''# bt-seek-{dist}
+
+{title}: a {kind} plugin for [bt-seek](https://pypi.org/project/bt-seek/), written by
+`bt-seek new {kind} {name}`.
+
+```
+python3 -m pip install -e .            # registers the {kind} '{name}' through its entry point
+python3 -m pytest                       # its tests{checker}
+bt-seek run trees/{name}.yaml           # a run-and-tumble tree that uses it
+```
+
+- `{package}/__init__.py` holds the {kind}; `pyproject.toml` declares the entry point
+  (`[project.entry-points."{group}"]`), which is all bt-seek needs to find it.
+- `trees/{name}.yaml` is a tree file that uses it; `bt-seek validate trees/{name}.yaml` checks it.
+'''
+
+
+def _check_name(kind: str, name: str) -> str:
+    """The class name for ``name``; a clear error for a name that cannot be a plugin's."""
+    pattern = r"[A-Z][A-Za-z0-9]*" if kind == "behaviour" else r"[a-z][a-z0-9_]*"
+    if not re.fullmatch(pattern, name) or keyword.iskeyword(name):
+        example = "Hover" if kind == "behaviour" else "humidity"
+        shape = "CamelCase, like the node types" if kind == "behaviour" else "lower case, digits and _"
+        raise BtSeekError(f"new {kind} {name!r}: a {kind} name is {shape} (for example {example})")
+    return name if kind == "behaviour" else "".join(part.capitalize() for part in name.split("_"))
+
+
+def files(kind: str, name: str) -> dict[str, str]:
+    """The package ``bt-seek new KIND NAME`` writes: relative path -> text."""
+    if kind not in KINDS:
+        raise BtSeekError(f"new {kind!r}: unknown kind", choices=KINDS, wrong=kind)
+    cls = _check_name(kind, name)
+    dist = name.lower().replace("_", "-")
+    package = f"bt_seek_{name.lower()}"
+    title = f"{cls} {kind}"
+    fields = dict(kind=kind, name=name, cls=cls, dist=dist, package=package, title=title, group=GROUPS[kind],
+                  units="%RH")
+    tree = dict(name=name, sensor="heat", world="sim", stop=20.5, improving="SignalImproved")
+    body = {"sensor": (_SENSOR, _SENSOR_TEST), "behaviour": (_BEHAVIOUR, _BEHAVIOUR_TEST),
+            "world": (_WORLD, _WORLD_TEST)}[kind]
+    if kind == "sensor":
+        tree.update(sensor=name, stop=70.0)
+    elif kind == "behaviour":
+        tree.update(improving=cls)
+    else:
+        tree.update(world=name)
+    checker = {"sensor": f", bt_seek.check_sensor among them (or: bt-seek check-sensor {name})",
+               "world": ", bt_seek.check_world among them", "behaviour": ""}[kind]
+    return {
+        "pyproject.toml": _PYPROJECT.format(**fields),
+        f"{package}/__init__.py": body[0].format(**fields),
+        f"tests/test_{name.lower()}.py": body[1].format(**fields),
+        f"trees/{name}.yaml": _TREE.format(**tree),
+        "README.md": _README.format(**fields, checker=checker),
+    }
+
+
+def write_package(kind: str, name: str, folder: Path) -> list[Path]:
+    """Write the package into ``folder`` (which must not exist, or be empty); returns the files written."""
+    content = files(kind, name)
+    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        raise BtSeekError(f"{folder}: exists and is not an empty folder; choose another")
+    parent = folder.resolve().parent
+    if not parent.is_dir():
+        raise BtSeekError(f"{folder}: its parent folder {parent} does not exist")
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=parent))
+    except OSError as exc:
+        raise BtSeekError(f"{folder}: cannot write there ({exc.strerror or exc})") from None
+    try:
+        for rel, text in content.items():
+            path = tmp / rel
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text, encoding="utf-8")
+        if folder.exists():
+            folder.rmdir()
+        os.replace(tmp, folder)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise BtSeekError(f"{folder}: cannot write there ({exc.strerror or exc})") from None
+    return [folder / rel for rel in content]

@@ -1,0 +1,234 @@
+"""The base class for bt-seek behaviours and the context they run in.
+
+Behaviours are py_trees behaviours with two additions: they declare their
+parameters once (``params``), and they reach the world, the clock and their
+random stream through a :class:`RunContext` handed to ``setup()``. They never
+block: something that lasts ``run_time`` returns RUNNING until the injected
+clock says the time is over, so conditions higher in the tree are checked
+every tick and can pre-empt it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+from typing import Any, ClassVar
+
+import numpy as np
+import py_trees
+
+from ..clock import Clock
+from ..params import Param
+from ..rng import stream
+from .world import World
+
+Status = py_trees.common.Status
+READ = py_trees.common.Access.READ
+WRITE = py_trees.common.Access.WRITE
+
+
+@dataclass(frozen=True)
+class Declaration:
+    """A behaviour's claim that the source is here.
+
+    Attributes:
+        t: when it was made, on the run's clock.
+        by: the name of the node that made it.
+    """
+
+    t: float
+    by: str
+
+
+#: The event kind that :meth:`RunContext.declare_source` reports.
+DECLARED = "declared"
+
+
+@dataclass
+class RunContext:
+    """What every behaviour of one run shares.
+
+    Attributes:
+        world: the world the robot is in.
+        clock: the run's clock (the world's).
+        namespace: the run's blackboard namespace.
+        seed: the run's seed.
+        events: (t, kind, detail) tuples that behaviours report; the runner records them.
+        declaration: the run's first source declaration, once one is made.
+    """
+
+    world: World
+    clock: Clock
+    namespace: str
+    seed: int
+    events: list[tuple[float, str, str]] = field(default_factory=list)
+    declaration: Declaration | None = None
+
+    def rng(self, *names: str) -> np.random.Generator:
+        """A random stream of its own for one behaviour, derived from the run's seed and ``names``."""
+        return stream(self.seed, "behaviour", *names)
+
+    def report(self, kind: str, detail: str = "") -> None:
+        """Record an event (``kind``, ``detail``) at the clock's time; it goes into the record."""
+        self.events.append((self.clock.now(), kind, detail))
+
+    def declare_source(self, by: str) -> None:
+        """Claim the source is where the robot is now. The first claim is the one judged: the run
+        ends once the robot has landed, and the metrics compare the place with the true source."""
+        if self.declaration is None:
+            self.declaration = Declaration(self.clock.now(), by)
+        self.report(DECLARED, by)
+
+
+class Command:
+    """The one way a behaviour moves the robot: MotionCommander-like setpoints, never blocking.
+
+    ``self.command`` of every :class:`SeekBehaviour`. On the reference engine it forwards to the
+    world; a back end without a world object (the batch engine, C on the drone) gives its behaviours'
+    forms the same four commands. What the robot perceives comes back through the blackboard
+    (``pose``, ``flying``, ``landed``, ``battery``, ``ranges``, the signal keys), never from here.
+    """
+
+    __slots__ = ("_world",)
+
+    def __init__(self, world: World) -> None:
+        self._world = world
+
+    def take_off(self, height: float, velocity: float) -> None:
+        """Start climbing to ``height`` m at ``velocity`` m/s."""
+        self._world.take_off(height, velocity)
+
+    def land(self, velocity: float) -> None:
+        """Start descending to the ground at ``velocity`` m/s."""
+        self._world.land(velocity)
+
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        """Body-frame velocity setpoint: forward m/s, left m/s, yaw rate rad/s (counter-clockwise)."""
+        self._world.set_velocity(vx, vy, yaw_rate)
+
+    def stop(self) -> None:
+        """Hover in place."""
+        self._world.stop()
+
+
+class SeekBehaviour(py_trees.behaviour.Behaviour):
+    """A py_trees behaviour with declared parameters and a run context.
+
+    Subclasses declare ``params`` and the blackboard keys they ``reads`` and
+    ``writes``; they find their parameter values in ``self.p`` and, after
+    ``setup()``, the blackboard in ``self.bb`` (what the robot perceives:
+    :data:`bt_seek.blackboard.PERCEPTION_KEYS`), the command path in
+    ``self.command`` (:class:`Command`), the clock in ``self.clock`` and the run
+    context in ``self.context``. ``self.world`` is the world itself: for baselines
+    that read ground truth, not for perception or commands.
+
+    Attributes:
+        params: the parameters this behaviour takes.
+        reads, writes: blackboard keys (within the run's namespace).
+        action: the name recorded as the active motion while this runs
+            (``None`` for conditions and other instantaneous nodes).
+        decision: the kind of decision starting this node is (``run``, ``tumble``, ``avoid``,
+            ``declare``), so a tree's choices can be recorded and compared with a flight log's;
+            ``None`` if starting it is not a decision. In a memory Sequence only the first
+            decision node counts (``[Tumble, Run]`` is one tumble).
+        description: one line for ``bt-seek list`` and the docs.
+        node_kind: ``"action"`` or ``"condition"`` (a check that takes one tick), as
+            BehaviorTree.CPP's TreeNodesModel and Groot2 classify nodes.
+        batch_form: where its batch form lives, as ``"module:Class"`` (a leading ``.`` is
+            relative to the behaviour's own package), the way Gymnasium declares a
+            ``vector_entry_point``; ``None`` (the default): it has none, and a tree that uses it
+            runs on the reference engine only. Imported only when the batch engine runs it.
+
+    What a behaviour may and must not do:
+
+    - ``update()`` never blocks and never sleeps: something that lasts returns RUNNING until
+      :meth:`now` says it is over, so higher-priority branches are re-checked every tick;
+    - time comes from :meth:`now` (the injected clock), randomness from ``context.rng(...)``;
+    - it reads and writes only the blackboard keys it declares in ``reads`` and ``writes``
+      (checked when the plugin is registered and when a tree is built);
+    - it sees perception only, through the blackboard (``pose``, ``flying``, ``landed`` and
+      ``battery`` included), and moves the robot only through ``self.command``: that is what
+      lets the same tree run where there is no world object (on the drone's microcontroller);
+      the world's ``ground_truth()`` is for metrics and baselines;
+    - a source declaration goes through ``context.declare_source()``.
+    """
+
+    params: ClassVar[tuple[Param, ...]] = ()
+    node_kind: ClassVar[str] = "action"
+    reads: ClassVar[tuple[str, ...]] = ()
+    writes: ClassVar[tuple[str, ...]] = ()
+    action: ClassVar[str | None] = None
+    decision: ClassVar[str | None] = None
+    description: ClassVar[str] = ""
+    batch_form: ClassVar[str | None] = None
+    #: How many times this node has started (py_trees called ``initialise``); the runner reads it.
+    starts: int = 0
+
+    def __init__(self, name: str, **values: Any) -> None:
+        super().__init__(name=name)
+        known = {p.name: p for p in self.params}
+        unknown = set(values) - set(known)
+        if unknown:
+            raise TypeError(f"{type(self).__name__} has no parameter(s) {sorted(unknown)}")
+        resolved = {p.name: p.default for p in self.params}
+        resolved.update({k: known[k].coerce(v, k) for k, v in values.items()})
+        missing = [k for k, v in resolved.items() if v is None and not known[k].optional]
+        if missing:
+            raise TypeError(f"{type(self).__name__} needs parameter(s) {missing}")
+        self.p = SimpleNamespace(**resolved)
+        self.world: World
+        self.command: Command
+        self.clock: Clock
+        self.context: RunContext
+
+    def setup(self, **kwargs: Any) -> None:
+        """Attach the run context (``context=``) and register the declared blackboard keys.
+
+        Subclasses extend :meth:`on_setup` rather than this."""
+        context: RunContext = kwargs["context"]
+        self.context = context
+        self.world = context.world
+        self.command = Command(context.world)
+        self.clock = context.clock
+        self.bb = self.attach_blackboard_client(name=self.name, namespace=context.namespace)
+        for key in self.reads:
+            self.bb.register_key(key, access=READ)
+        for key in self.writes:
+            self.bb.register_key(key, access=WRITE)
+        self.on_setup()
+
+    def on_setup(self) -> None:
+        """Hook for subclasses: runs once the context and blackboard are attached."""
+
+    def tick(self) -> Any:
+        """py_trees' tick, counting the starts (a tick from any status but RUNNING initialises the node)."""
+        if self.status != Status.RUNNING:
+            self.starts += 1
+        yield from super().tick()
+
+    def now(self) -> float:
+        """The run's time (s) on the injected clock; never the wall clock."""
+        return self.clock.now()
+
+    def batch(self) -> Any:
+        """This behaviour's batch form: a :class:`bt_seek.engines.batch.BatchLeaf` subclass, built with the
+        compiled node and the number of episodes; ``None`` when it has none, and a tree that uses it
+        runs on the reference engine only. The default imports what :attr:`batch_form` names;
+        overriding this method (as plugins written before ``batch_form`` did) still works."""
+        if self.batch_form is None:
+            return None
+        import importlib
+
+        module, _, attr = self.batch_form.partition(":")
+        package = type(self).__module__.rpartition(".")[0] if module.startswith(".") else None
+        return getattr(importlib.import_module(module, package), attr)
+
+    def nominal_speed(self) -> float | None:
+        """The ground speed this node moves at when it travels (m/s), if it is the tree's travel
+        motion; sweeps divide the shortest path by the first one found to get T*."""
+        return None
+
+    def beam_threshold(self) -> float | None:
+        """The range (m) under which this node treats a beam as an obstacle, if it has one;
+        recordings colour beams under it."""
+        return None

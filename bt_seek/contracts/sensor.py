@@ -1,0 +1,190 @@
+"""The Sensor contract: a named scalar signal with units, a rate and noise.
+
+A sensor plugin declares what it measures once and gives one binding per kind
+of world it supports, each a method marked with :func:`binding_for`: the ``sim``
+binding returns a :class:`FieldModel` (the source's field plus the sensor's
+dynamics and noise); a hardware world asks for its own kind (the ``crazyflie``
+binding is a :class:`LogBinding`, the log variables of a deck driver). Each world
+declares the kind it needs (:attr:`bt_seek.World.sensor_binding`). A new sensor is
+a new plugin registered in ``bt_seek.sensors``; nothing in the core changes.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+
+from ..errors import BtSeekError
+from ..params import Param
+
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+_BINDING_MARK = "__bt_seek_binding__"
+
+
+def binding_for(kind: str) -> Callable[[_F], _F]:
+    """Mark a :class:`Sensor` method as the sensor's binding for worlds of ``kind``.
+
+    Example::
+
+        class Co2(Sensor):
+            @binding_for("sim")
+            def sim_binding(self) -> Co2Model: ...
+
+    The method takes no arguments and returns what that kind of world expects (``sim``: a
+    :class:`FieldModel`; ``crazyflie``: a :class:`LogBinding`).
+    """
+
+    def mark(fn: _F) -> _F:
+        setattr(fn, _BINDING_MARK, kind)
+        return fn
+
+    return mark
+
+
+@dataclass(frozen=True)
+class Probe:
+    """Where and when a simulated world asks a sensor for a reading.
+
+    Attributes:
+        t: simulated time (s).
+        x, y, z: the sensor's position (m).
+        source: the source's position (x, y, z) in metres.
+        line_of_sight: ``line_of_sight(a, b)`` is False when an obstacle lies
+            on the straight segment between points ``a`` and ``b`` (x, y).
+    """
+
+    t: float
+    x: float
+    y: float
+    z: float
+    source: tuple[float, float, float]
+    line_of_sight: Callable[[tuple[float, float], tuple[float, float]], bool]
+
+
+class FieldModel(ABC):
+    """A sensor's simulation binding: the field, the sensor's dynamics and noise.
+
+    Attributes:
+        noise_scale: multiplies every noise term (0 gives the noiseless field
+            through the sensor's dynamics); a world sets it from its options.
+    """
+
+    noise_scale: float = 1.0
+
+    @abstractmethod
+    def reset(self, rng: np.random.Generator, probe: Probe) -> None:
+        """Start a new episode; ``probe`` is the robot's starting place."""
+
+    @abstractmethod
+    def sample(self, probe: Probe) -> float:
+        """One reading at ``probe``; called at the sensor's rate, in time order."""
+
+    @abstractmethod
+    def expected(self, x: float, y: float, z: float, source: tuple[float, float, float]) -> float:
+        """The noiseless steady field at a point (for maps, baselines and checks)."""
+
+    def batch(self, n: int) -> Any:
+        """This model for ``n`` episodes at once (a :class:`bt_seek.engines.batch.BatchField`), or ``None``
+        when it has no batch form (sweeps of it then run on the reference engine)."""
+        return None
+
+
+@dataclass(frozen=True)
+class LogBinding:
+    """A sensor's binding on a real robot that reports through named log variables (a Crazyflie).
+
+    Attributes:
+        variable: the log variable that carries the reading, ``group.name``
+            (the authors' deck drivers: ``HDC2010.temp``, ``BH1750.intensity``,
+            ``nrfI2C.rssi``).
+        ctype: its C type in the firmware's log table (``float``, ``int8_t``, ...).
+        deck: the parameter that tells the deck is attached (``deck.bcHDC2010``),
+            or ``None`` when the sensor needs no deck.
+        csv: the file name stem of the sensor's column in a flight log
+            (``temp`` for ``temp.csv``), as in the authors' recordings.
+        scale: multiplies the raw log value into the sensor's units.
+    """
+
+    variable: str
+    ctype: str
+    deck: str | None
+    csv: str
+    scale: float = 1.0
+
+
+class Sensor(ABC):
+    """A scalar sensor, registered in the ``bt_seek.sensors`` entry-point group.
+
+    Attributes:
+        units: the units of the signal (``lux``, ``degC``, ``dBm``, ``packets/s``).
+        rate_hz: how often a new reading arrives.
+        params: the sensor's options (the ``sensor:`` section of a tree file).
+        description: one line for ``bt-seek list``.
+        bindings: the kinds of world this sensor can be used in, and the method that gives
+            each binding; collected from the methods marked with :func:`binding_for`.
+
+    Args:
+        options: the checked values of ``params``.
+    """
+
+    units: ClassVar[str] = ""
+    rate_hz: ClassVar[float] = 0.0
+    params: ClassVar[tuple[Param, ...]] = ()
+    description: ClassVar[str] = ""
+    bindings: ClassVar[dict[str, str]] = {}
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "bindings" in vars(cls):  # declared by hand
+            return
+        found: dict[str, str] = {}
+        for klass in reversed(cls.__mro__):
+            for attr, value in vars(klass).items():
+                kind = getattr(value, _BINDING_MARK, None)
+                if isinstance(kind, str):
+                    found[kind] = attr
+        cls.bindings = found
+
+    #: Set when a registry loads the plugin: the name it is registered under.
+    plugin_name: ClassVar[str | None] = None
+    #: True if the sensor may give a non-finite reading for a dropped sample (the filter then skips it);
+    #: otherwise a NaN or infinite reading stops the run as a fault of this plugin.
+    may_drop_readings: ClassVar[bool] = False
+
+    def __init__(self, options: dict[str, Any] | None = None) -> None:
+        from ..params import resolve_options
+
+        self.options = resolve_options(tuple(self.params), options, f"sensor '{self.label()}'")
+        if self.options.get("rate_hz"):  # a sensor may declare its rate as an option too
+            self.rate_hz = float(self.options["rate_hz"])
+
+    @classmethod
+    def label(cls) -> str:
+        """The sensor's registered name (its class name if it was not loaded through a registry)."""
+        return cls.plugin_name or cls.__name__
+
+    def stream(self, seed: int) -> Any:
+        """The random stream the sensor's model draws its noise from in a run of ``seed``: every world
+        (and every batch form) seeds the model with this one, so a sensor's draws are the same in
+        whichever world computes them. Named by the sensor's class, not by the world."""
+        from ..rng import stream
+
+        return stream(seed, "sensor", type(self).__name__)
+
+    @property
+    def period(self) -> float:
+        """Seconds between two readings (``1 / rate_hz``)."""
+        return 1.0 / self.rate_hz
+
+    def binding(self, kind: str) -> Any:
+        """This sensor's binding for a world of ``kind``, or a clear error naming the kinds it has."""
+        attr = self.bindings.get(kind)
+        if attr is None:
+            raise BtSeekError(f"sensor {type(self).__name__} cannot be used in a '{kind}' world",
+                              choices=self.bindings, wrong=kind)
+        return getattr(self, attr)()

@@ -1,0 +1,275 @@
+"""Observers: everything that watches a run without steering it.
+
+The runner's loop is perception -> tick -> observers. Whatever else happens at a
+tick -- the CSV record, the Rerun recording, the progress line, tracking the source
+declaration and the path, a user's own logger -- is an :class:`Observer`, in the
+spirit of py_trees' visitors and post-tick handlers and BehaviorTree.CPP's loggers.
+
+The protocol is three calls:
+
+- ``on_start(start)`` once, before the first tick, with a :class:`RunStart`;
+- ``on_tick(view)`` after every tick, with a :class:`TickView`;
+- ``on_end(summary)`` once, after the world is closed, with the run's summary (a dict,
+  the content of ``summary.json``), whatever ended the run: the source declared, the
+  tree finished, a timeout, a fault, Ctrl-C, or an exception in a behaviour.
+
+An observer may read everything it is given and write files of its own. It must not
+command the world, write the blackboard, tick the tree or read the wall clock into
+anything a simulated run compares, and it should be cheap per tick: it runs inside the
+loop. Hand observers to :class:`bt_seek.Runner` (``observers=[...]``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ..contracts.behaviour import Declaration
+from .perception import Perception
+from ..contracts.world import GroundTruth, World
+
+if TYPE_CHECKING:
+    import py_trees
+
+    from ..contracts.sensor import Sensor
+    from ..tree.treefile import TreeFile
+
+#: An event a behaviour reported: (time since the run started, kind, detail).
+Event = tuple[float, str, str]
+
+
+@dataclass(frozen=True)
+class RunStart:
+    """What an observer is told before the first tick.
+
+    Attributes:
+        tree_file: the loaded tree file (with its overrides).
+        root: the root of the py_trees tree that is about to run.
+        world: the world it runs in (for its scene and field; do not command it).
+        sensor: the sensor the robot carries.
+        record_dir: the run's record folder, or ``None`` when it keeps none.
+        truth: the world's ground truth at the start, ``None`` where it has none.
+    """
+
+    tree_file: "TreeFile"
+    root: "py_trees.behaviour.Behaviour"
+    world: World
+    sensor: "Sensor"
+    record_dir: Path | None
+    truth: GroundTruth | None
+
+    def beam_threshold(self) -> float | None:
+        """The range under which the tree treats a beam as an obstacle (the first node that has one)."""
+        return next((v for n in self.root.iterate()
+                     if (v := getattr(n, "beam_threshold", lambda: None)()) is not None), None)
+
+
+@dataclass(frozen=True)
+class TickView:
+    """What one tick showed.
+
+    Attributes:
+        tick: the tick's number, from 0.
+        t: the run's time at the tick (s).
+        perception: what the tree saw (pose, beams, raw and filtered signal).
+        prev: the value the last run-or-tumble decision compared against (``signal_prev``).
+        action: the active motion (``run``, ``tumble``, ``avoid``, ``land``...), '' if none.
+        node: the name of the active leaf ('' if none).
+        feedback: the active leaf's feedback message.
+        truth: the world's ground truth after the tick, ``None`` where it has none.
+        events: what behaviours reported during this tick, times since the run started.
+        declaration: the run's source declaration, once there is one.
+        landing: True once the tree has ended and the runner is landing the robot (the tree
+            is no longer ticked).
+        decision: the decision the tree made at this tick (``run``, ``tumble``, ``avoid``,
+            ``declare``: a decision node started), ``None`` if it made none.
+    """
+
+    tick: int
+    t: float
+    perception: Perception
+    prev: float | None
+    action: str
+    node: str
+    feedback: str
+    truth: GroundTruth | None
+    events: tuple[Event, ...] = ()
+    declaration: Declaration | None = None
+    landing: bool = False
+    decision: str | None = None
+
+    @property
+    def xy(self) -> tuple[float, float]:
+        """Where the robot is: the true position where the world knows it, else the estimate."""
+        if self.truth is not None:
+            return self.truth.x, self.truth.y
+        return self.perception.pose.x, self.perception.pose.y
+
+
+class Observer:
+    """The base of observers: every hook does nothing, so a subclass overrides only what it needs."""
+
+    def on_start(self, start: RunStart) -> None:
+        """Called once before the first tick."""
+
+    def on_tick(self, view: TickView) -> None:
+        """Called after every tick, in order."""
+
+    def on_end(self, summary: dict[str, Any]) -> None:
+        """Called once when the run is over, with its summary; release what the observer holds."""
+
+
+@dataclass
+class Progress:
+    """A progress report, about once per simulated second.
+
+    Attributes:
+        t: the run's time (s); max_time: when the run will stop at the latest (s).
+        ticks: ticks so far; distance: ground-truth distance to the source, if known.
+        action: the active motion.
+    """
+
+    t: float
+    max_time: float
+    ticks: int
+    distance: float | None
+    action: str
+
+
+class ProgressObserver(Observer):
+    """Calls ``callback`` with a :class:`Progress` about once per simulated second."""
+
+    def __init__(self, callback: Callable[[Progress], None]) -> None:
+        self.callback = callback
+        self._next = 0.0
+        self._max_time = math.inf
+
+    def on_start(self, start: RunStart) -> None:
+        self._max_time = start.tree_file.run["max_time"]
+
+    def on_tick(self, view: TickView) -> None:
+        if view.t >= self._next:
+            self._next += 1.0
+            distance = view.truth.distance_to_source if view.truth is not None else None
+            self.callback(Progress(view.t, self._max_time, view.tick + 1, distance, view.action))
+
+
+@dataclass
+class DeclaredAt:
+    """Where and when the source was declared.
+
+    Attributes:
+        t: since the run started (s).
+        distance: the true distance to the source then (m), ``None`` where the world has no truth.
+        success_radius: the scenario's success radius (m), ``None`` likewise.
+    """
+
+    t: float
+    distance: float | None
+    success_radius: float | None
+
+
+class DeclarationTracker(Observer):
+    """Notes the first source declaration with the ground truth at that tick, for the judge."""
+
+    def __init__(self) -> None:
+        self.at: DeclaredAt | None = None
+        self._origin = 0.0
+
+    def origin(self, t0: float) -> None:
+        """The clock's reading when the run started (declarations are timed from it)."""
+        self._origin = t0
+
+    def on_tick(self, view: TickView) -> None:
+        if self.at is None and view.declaration is not None:
+            truth = view.truth
+            self.at = DeclaredAt(view.declaration.t - self._origin, truth.distance_to_source if truth else None,
+                                 truth.success_radius if truth else None)
+
+
+@dataclass
+class PathMeter(Observer):
+    """The length of the path flown (true positions where known, else the pose estimate)."""
+
+    length: float = 0.0
+    _last: tuple[float, float] | None = field(default=None, repr=False)
+
+    def on_start(self, start: RunStart) -> None:
+        if start.truth is not None:
+            self._last = (start.truth.x, start.truth.y)
+        else:
+            pose = start.world.pose()
+            self._last = (pose.x, pose.y)
+
+    def on_tick(self, view: TickView) -> None:
+        x, y = view.xy
+        if self._last is not None:
+            self.length += math.hypot(x - self._last[0], y - self._last[1])
+        self._last = (x, y)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The judge's reading of how a run ended.
+
+    Attributes:
+        outcome: ``found``, ``false_declaration``, ``declared`` (no ground truth to judge it),
+            ``tree_success`` / ``tree_failure`` (the root ended the mission), ``landed``,
+            ``battery`` (the world landed the robot when its flight-time budget ran out),
+            ``timeout``, ``replayed`` (a log-driven replay came to the log's end), ``fault``,
+            ``interrupted``, ``plugin_error`` (a plugin raised or gave a reading that is not a number)
+            or ``error`` (bt-seek itself raised).
+        found: the source was declared within the success radius.
+        false_declaration: it was declared outside it.
+    """
+
+    outcome: str
+    found: bool
+    false_declaration: bool
+
+
+def judge(end: str, declared: DeclaredAt | None) -> Verdict:
+    """The outcome of a run from how its loop ended (``end``) and its declaration, if any.
+
+    A pure function: the same inputs give the same verdict. A fault or an error wins over
+    a declaration (the robot was stopped, whatever it had claimed); a declaration is judged
+    against the true source where the world knows it.
+    """
+    if end in ("fault", "error", "plugin_error"):
+        return Verdict(end, False, False)
+    if declared is not None:
+        if declared.distance is None or declared.success_radius is None:
+            return Verdict("declared", False, False)
+        found = declared.distance <= declared.success_radius
+        return Verdict("found" if found else "false_declaration", found, not found)
+    return Verdict(end, False, False)
+
+
+class ActivityMeter(Observer):
+    """What the robot did: decisions by kind, seconds in each action, and when it first came within
+    the success radius of the source (time and path flown by then), where the world knows the truth.
+
+    It reads the path flown from ``path`` (a :class:`PathMeter` that observes the same run before it).
+    """
+
+    def __init__(self, path: PathMeter) -> None:
+        self.path = path
+        self.decisions: dict[str, int] = {}
+        self.action_time: dict[str, float] = {}
+        self.first_within: tuple[float, float] | None = None  # (t, path length)
+        self._last: tuple[float, str] | None = None
+
+    def on_tick(self, view: TickView) -> None:
+        if view.decision:
+            self.decisions[view.decision] = self.decisions.get(view.decision, 0) + 1
+        if self._last is not None and self._last[1]:
+            self.action_time[self._last[1]] = self.action_time.get(self._last[1], 0.0) + view.t - self._last[0]
+        self._last = (view.t, view.action)
+        truth = view.truth
+        if (self.first_within is None and truth is not None and truth.success_radius is not None
+                and truth.distance_to_source <= truth.success_radius):
+            self.first_within = (view.t, self.path.length)
+

@@ -1,0 +1,200 @@
+"""The picture in every run record: the path over the field, and distance and signal against time.
+
+In the spirit of the paper's Fig. 2: where the drone went among the obstacles, from the start
+(red) to the source (black diamond), and how the distance to the source and the signal
+evolved, with the behaviour that was active shaded underneath.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from .observers import Observer, RunStart, TickView
+from .record import trajectory_rows
+
+ACTION_COLOURS = {"run": "#9bd39b", "tumble": "#f4c27a", "avoid": "#f08a8a", "settle": "#c7c7ef",
+                  "takeoff": "#dddddd", "declare": "#888888", "land": "#bbbbbb"}
+
+
+#: The picture draws at most about this many of a run's ticks (evenly spaced), whatever its length.
+MAX_POINTS = 20_000
+_KEEP = ("t", "x", "y", "z", "true_x", "true_y", "distance", "signal", "signal_filtered", "action")
+
+
+class Thinned:
+    """Every k-th row, k doubling whenever more than ``most`` are kept: bounded memory for any run.
+
+    Rows are mappings of column -> value (text from a CSV, or numbers from a run in progress)."""
+
+    def __init__(self, most: int = MAX_POINTS) -> None:
+        self.most, self.step, self.seen = most, 1, 0
+        self.rows: list[dict[str, Any]] = []
+
+    def add(self, row: Any) -> None:
+        """Offer the next row; it is kept if it falls on the current stride."""
+        if self.seen % self.step == 0:
+            self.rows.append({k: row.get(k, "") for k in _KEEP})
+            if len(self.rows) > self.most:
+                self.rows = self.rows[::2]
+                self.step *= 2
+        self.seen += 1
+
+
+def _thinned(rows: Iterator[dict[str, Any]], most: int) -> list[dict[str, Any]]:
+    kept = Thinned(most)
+    for r in rows:
+        kept.add(r)
+    return kept.rows
+
+
+def _floats(rows: list[dict[str, Any]], key: str) -> list[float]:
+    return [_number(r.get(key)) for r in rows]
+
+
+def _number(value: Any) -> float:
+    if value is None or value == "":
+        return float("nan")
+    try:
+        return float(value)
+    except (TypeError, ValueError):  # a hand-edited record: the picture draws what it can
+        return float("nan")
+
+
+def _draw_map(ax: Any, rows: list[dict[str, Any]], scene: dict[str, Any], summary: dict[str, Any],
+              field: tuple[Any, tuple[float, float, float, float]] | None) -> None:
+    """The left panel: the field, the arena, the obstacles, the path, the source and the start."""
+    from matplotlib.patches import Circle, Rectangle
+
+    if field is not None:
+        values, (x0, x1, y0, y1) = field
+        ax.imshow(values, origin="lower", extent=(x0, x1, y0, y1), cmap="viridis", alpha=0.55, aspect="equal")
+    if "arena" in scene:
+        w, h = scene["arena"]
+        ax.add_patch(Rectangle((0, 0), w, h, fill=False, lw=1.5, color="0.3"))
+        ax.set_xlim(-0.05 * w, 1.05 * w)
+        ax.set_ylim(-0.05 * h, 1.05 * h)
+    for o in scene.get("obstacles", []):
+        if "disc" in o:
+            x, y, r = o["disc"]
+            ax.add_patch(Circle((x, y), r, color="#3c5ac8"))
+        else:
+            x, y, bw, bh = o["box"]
+            ax.add_patch(Rectangle((x - bw / 2, y - bh / 2), bw, bh, color="#3c5ac8"))
+    xs, ys = _floats(rows, "true_x"), _floats(rows, "true_y")
+    path_label = "path"
+    if all(v != v for v in xs):  # no ground truth: the pose estimate
+        xs, ys = _floats(rows, "x"), _floats(rows, "y")
+        path_label = "path (estimate)"
+    ax.plot(xs, ys, "-", color="#d21e1e", lw=1.0, label=path_label)
+    if "source" in scene:
+        ax.plot(*scene["source"], "kD", ms=8, label="source")
+        if scene.get("success_radius"):
+            ax.add_patch(Circle(scene["source"], scene["success_radius"], fill=False, ls="--", color="k"))
+    if "start" in scene:
+        ax.plot(*scene["start"], "o", color="#d21e1e", ms=7, label="start")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    outcome = summary.get("outcome", "")
+    ax.set_title(f"{summary.get('tree_name', '')} seed {summary.get('seed', '')}: {outcome}")
+    ax.legend(loc="upper left", fontsize=8)
+
+
+def _shade_actions(bx: Any, rows: list[dict[str, Any]], t: list[float]) -> None:
+    """The right panel's background: the action of each stretch of time, one collection per action."""
+    from matplotlib.collections import PolyCollection
+
+    actions = [r["action"] for r in rows]
+    spans: dict[str, list[list[tuple[float, float]]]] = {}  # one collection per action, not a patch per span
+    start = 0
+    for i in range(1, len(rows) + 1):
+        if i == len(rows) or actions[i] != actions[start]:
+            if actions[start] in ACTION_COLOURS and i < len(rows):
+                t0, t1 = t[start], t[i]
+                spans.setdefault(actions[start], []).append([(t0, 0.0), (t1, 0.0), (t1, 1.0), (t0, 1.0)])
+            start = i
+    for action, boxes in spans.items():  # x in data, y across the whole axes (as axvspan)
+        bx.add_collection(PolyCollection(boxes, facecolors=ACTION_COLOURS[action], alpha=0.5, linewidths=0,
+                                         transform=bx.get_xaxis_transform()), autolim=False)
+
+
+def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, float]] | None = None,
+                   out: Path | None = None, rows: list[dict[str, Any]] | None = None,
+                   scene: dict[str, Any] | None = None, summary: dict[str, Any] | None = None) -> Path:
+    """Draw ``record``/summary.png (or ``out``).
+
+    ``rows``, ``scene`` and ``summary`` are what a run has in memory (the record observer passes them);
+    each one not given is read from the record's trajectory.csv, scene.json and summary.json."""
+    from matplotlib.figure import Figure  # not pyplot: no backend machinery, no global figure state
+    from matplotlib.patches import Rectangle
+
+    if rows is None:
+        rows = _thinned(trajectory_rows(record), MAX_POINTS)
+    if scene is None:
+        scene = json.loads((record / "scene.json").read_text()) if (record / "scene.json").exists() else {}
+    if summary is None:
+        summary = json.loads((record / "summary.json").read_text()) if (record / "summary.json").exists() else {}
+    fig = Figure(figsize=(12, 4.8))
+    # fixed margins, not tight_layout (which draws the whole figure once more to measure it)
+    fig.subplots_adjust(left=0.055, right=0.935, bottom=0.11, top=0.93, wspace=0.18)
+    ax, bx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.1, 1.4]})
+    _draw_map(ax, rows, scene, summary, field)
+    t = _floats(rows, "t")
+    _shade_actions(bx, rows, t)
+    distance = _floats(rows, "distance")
+    if all(v != v for v in distance):  # a world without ground truth (a drone): its height instead
+        bx.plot(t, _floats(rows, "z"), color="k", lw=1.2, label="height")
+        bx.set_ylabel("height (m)")
+        first = "height"
+    else:
+        bx.plot(t, distance, color="k", lw=1.2, label="distance to source")
+        bx.set_ylabel("distance to source (m)")
+        first = "distance"
+    bx.set_xlabel("time (s)")
+    cx = bx.twinx()
+    cx.plot(t, _floats(rows, "signal"), ".", ms=1.5, color="0.6", label="signal")
+    cx.plot(t, _floats(rows, "signal_filtered"), color="#1e6edc", lw=1.0, label="filtered")
+    cx.set_ylabel(f"signal ({summary.get('sensor_units', '')})")
+    handles = [Rectangle((0, 0), 1, 1, color=c, alpha=0.5) for c in ACTION_COLOURS.values()]
+    bx.legend(handles + bx.get_lines() + cx.get_lines(), list(ACTION_COLOURS) + [first, "signal", "filtered"],
+              fontsize=7, ncol=4, loc="upper right")
+    target = out or record / "summary.png"
+    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp.png")
+    try:
+        fig.savefig(tmp, dpi=90)
+        tmp.replace(target)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return target
+
+
+class SummaryPicture(Observer):
+    """``summary.png`` of a run, as an observer: keeps what the picture draws (thinned, so memory is
+    bounded) while the run goes, and draws it when the run ends. The record observer runs it as one of
+    its extras, so the picture is part of the record."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self._kept = Thinned()
+        self._world: Any = None
+        self._scene: dict[str, Any] = {}
+
+    def on_start(self, start: RunStart) -> None:
+        """Keep the world (its field) and the scene the picture is drawn over."""
+        self._world, self._scene = start.world, start.world.static_scene()
+
+    def on_tick(self, v: TickView) -> None:
+        """Keep this tick's point, if it falls on the current stride."""
+        p, truth = v.perception, v.truth
+        self._kept.add({"t": v.t, "x": p.pose.x, "y": p.pose.y, "z": p.pose.z,
+                        "true_x": truth.x if truth else None, "true_y": truth.y if truth else None,
+                        "distance": truth.distance_to_source if truth else None, "signal": p.signal,
+                        "signal_filtered": p.filtered, "action": v.action})
+
+    def on_end(self, summary: dict[str, Any]) -> None:
+        """Draw the picture into the folder."""
+        summary_figure(self.folder, self._world.field_map(), rows=self._kept.rows, scene=self._scene, summary=summary)

@@ -1,0 +1,466 @@
+"""The runner: tick the tree at a fixed rate on the world's one clock.
+
+Each tick is a pipeline: the world's readings become a perception (one function,
+:class:`~bt_seek.run.perception.Perceiver`), the perception goes on the blackboard, the
+tree ticks once, and the observers see what happened (:mod:`bt_seek.run.observers`: the
+record, the Rerun recording, progress, the declaration, the path). Then the world runs
+until the next tick: a simulation jumps its clock, hardware waits. The runner never
+sleeps and reads the wall clock only to report how long the run took.
+
+The run ends when the source has been declared and the robot has landed, when the
+tree's root returns SUCCESS or FAILURE (the runner then stops the robot at once and
+lands it: the root's end is the mission's end), when the robot lands by itself, at
+``max_time``, on a :class:`~bt_seek.WorldFault`, on Ctrl-C or SIGTERM, or on an
+exception in a behaviour. Whatever ends it, the world is closed (on hardware: landed),
+and every observer gets the summary, so the record is complete.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import py_trees
+
+from ..contracts.behaviour import RunContext
+from ..blackboard import clear_namespace, new_namespace
+from ..errors import PluginError, RunFault, WorldFault
+from .observers import (ActivityMeter, DeclarationTracker, Observer, PathMeter, Progress, ProgressObserver, RunStart, TickView,
+                        judge)
+from .perception import Board, Perceiver
+from ..tree.factory import make_sensor, make_world
+from ..contracts.registry import Registry, registry as default_registry
+from ..tree.builder import BuiltTree, build_tree
+from ..engines.compiled import decision_nodes
+from ..tree.treefile import TreeFile
+from ..contracts.world import World
+
+__all__ = ["Progress", "RunFault", "RunResult", "Runner", "make_sensor", "make_world"]
+
+_ENDED = (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE)
+
+
+class _Decisions:
+    """Tells which decision the tree made at a tick: the first decision leaf that started during it."""
+
+    def __init__(self, root: py_trees.behaviour.Behaviour) -> None:
+        self.nodes = decision_nodes(root)
+        self._starts = [n.starts for n in self.nodes]
+
+    def made(self) -> str | None:
+        """The decision kind started since the last call, if any (the first in tree order)."""
+        kind = None
+        for i, node in enumerate(self.nodes):
+            if node.starts != self._starts[i]:
+                self._starts[i] = node.starts
+                kind = kind or node.decision
+        return kind
+#: Once the tree has ended, the runner gives the robot at most this long to land (s).
+LANDING_LIMIT_S = 60.0
+
+
+@dataclass
+class RunResult:
+    """What a finished run gives back.
+
+    Attributes:
+        summary: the run's summary (the content of ``summary.json``).
+        record_dir: its record folder, ``None`` when it kept none.
+        events: what behaviours reported, (clock time, kind, detail).
+        trajectory: with ``Runner(..., keep_trajectory=True)``, one dict per tick with the columns of
+            ``trajectory.csv`` (:data:`bt_seek.run.record.TRAJECTORY_COLUMNS`) as numbers; else ``None``.
+    """
+
+    summary: dict[str, Any]
+    record_dir: Path | None
+    events: list[tuple[float, str, str]] = field(default_factory=list)
+    trajectory: list[dict[str, Any]] | None = None
+
+
+class _StopSignals:
+    """The first Ctrl-C (or SIGTERM) asks the run to stop at the next tick; a second one interrupts at once.
+
+    Only the main thread can take signals, and only when ``catch`` is set (a sweep handles them itself);
+    otherwise this does nothing."""
+
+    def __init__(self, catch: bool = True) -> None:
+        self.catch = catch
+        self.requested = False
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _StopSignals:
+        if self.catch and threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __exit__(self, *exc: Any) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old = {}
+
+
+@dataclass
+class _Loop:
+    """The state of one run's loop, in one place: what the loop shares with the observers and the
+    summary (the context, the blackboard writer, the observers, the clock's origin, the stop
+    signals), and what it has found so far."""
+
+    ctx: RunContext
+    board: Board | None
+    observers: list[Observer]
+    signals: _StopSignals
+    t_origin: float = 0.0
+    events_shown: int = 0  # how many of ctx.events the observers have seen
+    tick: int = 0
+    t: float = 0.0
+    end: str | None = None  # why the loop stopped
+    detail: str | None = None  # the fault's or the error's message
+    root_status: str | None = None  # the root's status when it ended the mission
+    landing_since: float | None = None
+    has_flown: bool = False
+    error: BaseException | None = None
+
+
+class Runner:
+    """One run of a tree file in a world.
+
+    Everything that can be wrong with the input fails in the constructor, before
+    anything is written.
+
+    Args:
+        tf: the loaded tree file (with overrides applied).
+        reg: where plugins come from (the installed entry points by default).
+        record_dir: where to write the run record, or ``None`` for no record.
+        progress: called about once per simulated second.
+        force: replace a record already in ``record_dir``.
+        observers: more observers of the run (see :mod:`bt_seek.run.observers`).
+        keep_trajectory: keep every tick's row in memory, as :attr:`RunResult.trajectory` (a record
+            folder is not needed for it).
+    """
+
+    def __init__(
+        self,
+        tf: TreeFile,
+        reg: Registry | None = None,
+        record_dir: Path | None = None,
+        progress: Callable[[Progress], None] | None = None,
+        force: bool = False,
+        observers: list[Observer] | None = None,
+        keep_trajectory: bool = False,
+    ) -> None:
+        self.tf = tf
+        self.reg = reg or default_registry()
+        self.record_dir = record_dir
+        self.progress = progress
+        self.force = force
+        self.observers: list[Observer] = list(observers or [])
+        self.keep_trajectory = keep_trajectory
+        self.sensor = make_sensor(tf, self.reg)
+        self.built: BuiltTree = build_tree(tf, self.reg)
+        self.world = make_world(tf, self.reg, self.sensor)
+        self.rrd: Path | None = None
+        self.spawn_viewer = False
+        self.picture = False  # draw summary.png into the record
+        self._behaviour_names = {type(n): self.reg.name_of("behaviour", type(n)) or type(n).__name__
+                                 for n in self.built.root.iterate()}
+
+    def record_rerun(self, rrd: Path | None, spawn: bool = False) -> None:
+        """Also write the run to a Rerun recording (``rrd``) and/or a live viewer (``spawn``)."""
+        self.rrd, self.spawn_viewer = rrd, spawn
+
+    def _pipeline(self) -> tuple[DeclarationTracker, ActivityMeter, list[Observer]]:
+        """The observers of this run: the trackers the summary needs, then the optional ones."""
+        declared, path = DeclarationTracker(), PathMeter()
+        activity = ActivityMeter(path)
+        observers: list[Observer] = [declared, path, activity]
+        if self.progress is not None:
+            observers.append(ProgressObserver(self.progress))
+        if self.record_dir is not None:  # first: it makes the folder the others may write into
+            from .record import RecordObserver
+
+            extras: list[Observer] = []
+            if self.picture:
+                from .picture import SummaryPicture
+
+                extras.append(SummaryPicture(self.record_dir))
+            observers.append(RecordObserver(self.record_dir, force=self.force, extras=extras))
+        if self.rrd is not None or self.spawn_viewer:
+            from .rerun_stream import RerunRecorder
+
+            observers.append(RerunRecorder(self.rrd, spawn=self.spawn_viewer))
+        self._kept = None
+        if self.keep_trajectory:
+            from .record import TrajectoryKeeper
+
+            self._kept = TrajectoryKeeper()
+            observers.append(self._kept)
+        return declared, activity, observers + self.observers
+
+    def run(self, catch_sigint: bool = True) -> RunResult:
+        """Run to the end. With ``catch_sigint``, a first Ctrl-C ends the run cleanly at the next tick.
+
+        Raises:
+            KeyboardInterrupt: after an interrupted run (its record is complete).
+            RunFault: after a world fault (likewise; it carries the result).
+            Exception: whatever a behaviour raised, once the record is complete.
+        """
+        tf, world = self.tf, self.world
+        declared, activity, observers = self._pipeline()
+        namespace = new_namespace()
+        ctx = RunContext(world=world, clock=world.clock, namespace=namespace, seed=tf.run["seed"])
+        tree = py_trees.trees.BehaviourTree(self.built.root)
+        loop = _Loop(ctx, None, observers, _StopSignals(catch_sigint))
+        wall0 = time.perf_counter()  # reporting only (the run reads world.clock); reset when the loop starts
+        start = RunStart(tf, self.built.root, world, self.sensor, self.record_dir, world.ground_truth())
+        try:
+            with loop.signals:
+                tree.setup(context=ctx)
+                loop.board = Board(namespace)
+                for obs in observers:
+                    obs.on_start(start)
+                # the run's time starts now: a hardware world's clock has been running since it connected
+                loop.t_origin = world.clock.now()
+                declared.origin(loop.t_origin)
+                wall0 = time.perf_counter()  # wall_time_s is the loop's: not the recorder's set-up or imports
+                points = world.decision_points()
+                if points is None:  # driven by the clock: simulations and robots
+                    self._clock_loop(loop)
+                else:  # driven by a log, decision point by decision point
+                    self._replay_loop(loop, points)
+        except KeyboardInterrupt:
+            loop.end = "interrupted"
+        except WorldFault as exc:
+            loop.end, loop.detail = "fault", str(exc)
+        except PluginError as exc:  # a reading that is not a number
+            loop.end, loop.detail, loop.error = "plugin_error", str(exc), exc
+        except Exception as exc:  # noqa: BLE001 - a behaviour's bug still ends the run safely, recorded
+            blame = self._blame(exc)
+            if blame is not None:  # a plugin's fault: say which, as an error of the plugin
+                loop.end, loop.detail = "plugin_error", blame
+                loop.error = PluginError(blame)
+                loop.error.__cause__ = exc
+            else:
+                loop.end, loop.detail, loop.error = "error", f"{type(exc).__name__}: {exc}", exc
+        finally:
+            try:
+                tree.shutdown()
+            finally:
+                world.close()
+                clear_namespace(namespace)
+        summary = self._summary(loop, declared, activity, start, time.perf_counter() - wall0)
+        for obs in observers:
+            obs.on_end(summary)
+        result = RunResult(summary, self.record_dir, list(ctx.events),
+                           self._kept.rows if self._kept is not None else None)
+        if loop.end == "interrupted":
+            raise KeyboardInterrupt
+        if loop.end == "fault":
+            raise RunFault(loop.detail or "fault", result)
+        if loop.error is not None:
+            raise loop.error
+        return result
+
+    def _clock_loop(self, loop: _Loop) -> None:
+        """Tick the tree at the tree file's rate on the world's clock until the run ends."""
+        world, root = self.world, self.built.root
+        assert loop.board is not None
+        perceiver = self._perceiver()
+        decisions = _Decisions(root)
+        period_ns = round(1e9 / self.tf.run["tick_hz"])
+        while True:
+            if loop.signals.requested:  # Ctrl-C, taken between ticks so the record stays whole
+                raise KeyboardInterrupt
+            loop.t = t = loop.tick * period_ns * 1e-9
+            perception = perceiver.sense(world, t)
+            loop.board.write(perception)
+            landing = loop.landing_since is not None
+            if not landing:
+                root.tick_once()
+            tip = root.tip() if not landing else None
+            action = "land" if landing else ((getattr(tip, "action", None) or "") if tip is not None else "")
+            world.observe(t, action)
+            self._show(loop, perception, tip, action, decisions.made(), landing)
+            loop.has_flown = loop.has_flown or world.flying
+            loop.end = self._end_of_tick(loop, root.status, t)
+            if loop.end is not None:
+                return
+            world.advance(loop.t_origin + (loop.tick * period_ns) * 1e-9)
+
+    def _perceiver(self) -> Perceiver:
+        """The run's perception step, with the guard against readings that are not numbers."""
+
+        def bad(value: float, t: float) -> None:
+            raise PluginError(f"{self._who('sensor', self.tf.sensor.name)} gave a reading that is not a number "
+                              f"({value!r}) at t = {t:.2f} s; a sensor that may drop samples declares "
+                              "may_drop_readings = True")
+
+        return Perceiver(self.built.core["window"], self.sensor.may_drop_readings, bad)
+
+    def _who(self, kind: str, name: str) -> str:
+        """A plugin as messages name it: ``sensor 'voc' (bt-seek-voc 0.1.0)``."""
+        prov = self.reg.provenance(kind, name)
+        known = prov.get("distribution", "?") != "?"  # a plugin registered by hand has no distribution
+        where = f" ({prov['distribution']} {prov['version']})" if known else ""
+        return f"{kind} '{name}'{where}"
+
+    def _blame(self, exc: BaseException) -> str | None:
+        """The plugin an exception came from, as one line: the innermost frame of a plugin's object."""
+        from ..contracts.behaviour import SeekBehaviour
+        from ..contracts.sensor import FieldModel, Sensor
+
+        culprit = None
+        tb = exc.__traceback__
+        while tb is not None:
+            me = tb.tb_frame.f_locals.get("self")
+            if isinstance(me, SeekBehaviour):
+                culprit = (self._who("behaviour", self._behaviour_names.get(type(me), type(me).__name__))
+                           + f" at node '{me.name}'", tb.tb_frame.f_code.co_name)
+            elif isinstance(me, (Sensor, FieldModel)):
+                culprit = (self._who("sensor", self.tf.sensor.name), tb.tb_frame.f_code.co_name)
+            elif isinstance(me, World):
+                culprit = (self._who("world", self.tf.world.name), tb.tb_frame.f_code.co_name)
+            tb = tb.tb_next
+        if culprit is None:
+            return None
+        return f"{culprit[0]} raised {type(exc).__name__} in {culprit[1]}(): {exc}"
+
+    def _plugins(self) -> dict[str, Any]:
+        """Each plugin the run used, with its distribution and version (for summary.json)."""
+        from ..contracts.behaviour import SeekBehaviour
+
+        behaviours = sorted({self._behaviour_names[type(n)] for n in self.built.root.iterate()
+                             if isinstance(n, SeekBehaviour)})
+        return {"sensor": self.reg.provenance("sensor", self.tf.sensor.name),
+                "world": self.reg.provenance("world", self.tf.world.name),
+                "behaviours": {b: self.reg.provenance("behaviour", b) for b in behaviours}}
+
+    def _show(self, loop: _Loop, perception: Any, tip: Any, action: str, decision: str | None,
+              landing: bool) -> None:
+        """Hand one tick to the observers and count it."""
+        ctx = loop.ctx
+        assert loop.board is not None
+        events = tuple((e[0] - loop.t_origin, e[1], e[2]) for e in ctx.events[loop.events_shown:])
+        loop.events_shown = len(ctx.events)
+        view = TickView(tick=loop.tick, t=perception.t, perception=perception, prev=loop.board.signal_prev,
+                        action=action, node=tip.name if tip is not None else "",
+                        feedback=tip.feedback_message if tip is not None else "", truth=self.world.ground_truth(),
+                        events=events, declaration=ctx.declaration, landing=landing, decision=decision)
+        for obs in loop.observers:
+            obs.on_tick(view)
+        loop.tick += 1
+
+    def _replay_loop(self, loop: _Loop, points: list[float]) -> None:
+        """Drive the tree by a log, decision point by decision point.
+
+        The world plays its recording back; perception is made at every tick of the usual grid
+        and at every decision instant, so the filter sees every reading. At a decision instant the
+        tree is halted and ticked afresh once: what it chooses is its decision, which the world
+        compares with the recorded one. Between decisions the tree is not ticked: the world carries
+        out the recorded decision, so the two timelines never drift apart.
+        """
+        world, root = self.world, self.built.root
+        assert loop.board is not None
+        perceiver = self._perceiver()
+        decisions = _Decisions(root)
+        period = 1.0 / self.tf.run["tick_hz"]
+        end = min(world.replay_end(), self.tf.run["max_time"])
+        grid = [k * period for k in range(int(end / period) + 1)]
+        due: dict[float, list[int]] = {}
+        for i, t in enumerate(points):  # several decisions may share an instant (a log whose clock froze)
+            due.setdefault(t, []).append(i)
+        for t in sorted(set(grid) | set(points)):
+            if loop.signals.requested:
+                raise KeyboardInterrupt
+            world.advance(loop.t_origin + t)
+            loop.t = t
+            perception = perceiver.sense(world, t)
+            loop.board.write(perception)
+            for index in due.get(t, [None]):
+                tip, decision = None, None
+                if index is not None:
+                    root.stop(py_trees.common.Status.INVALID)  # a fresh decision, as the recorded robot made it
+                    root.tick_once()
+                    tip = root.tip()
+                    decision = decisions.made()
+                    world.on_decision(index, t, decision or "")
+                action = (getattr(tip, "action", None) or "") if tip is not None else ""
+                self._show(loop, perception, tip, action, decision, False)
+            loop.has_flown = loop.has_flown or world.flying
+        loop.end = "replayed"
+
+    def _end_of_tick(self, loop: _Loop, status: py_trees.common.Status, t: float) -> str | None:
+        """Why the run ends after this tick, or ``None`` to go on. Starts the landing when the root ends."""
+        world = self.world
+        if loop.ctx.declaration is not None and world.landed:
+            return "declared"
+        if loop.landing_since is None and status in _ENDED:
+            loop.root_status = status.name
+            world.stop()  # the root's end is the mission's end: zero velocity at once, then down
+            if world.landed:
+                return f"tree_{status.name.lower()}"
+            world.land(self.tf.run["land_velocity"])
+            loop.landing_since = t
+            return None
+        if loop.landing_since is not None:
+            if world.landed or t - loop.landing_since >= LANDING_LIMIT_S:
+                return f"tree_{(loop.root_status or '').lower()}"
+            return None
+        if loop.has_flown and world.landed:
+            return world.landing_reason() or "landed"
+        if t >= self.tf.run["max_time"]:
+            return "timeout"
+        return None
+
+    def _summary(self, loop: _Loop, declared: DeclarationTracker, activity: ActivityMeter, start: RunStart,
+                 wall: float) -> dict[str, Any]:
+        tf, truth, ctx, t_origin = self.tf, self.world.ground_truth(), loop.ctx, loop.t_origin
+        verdict = judge(loop.end or "error", declared.at)
+        at = declared.at
+        return {
+            "found": verdict.found,
+            "outcome": verdict.outcome,
+            "fault": loop.detail if loop.end == "fault" else None,
+            "error": loop.detail if loop.end in ("error", "plugin_error") else None,
+            "root_status": loop.root_status,
+            "false_declaration": verdict.false_declaration,
+            "declared_time_s": at.t if at else None,
+            "declared_distance_m": at.distance if at else None,
+            "sim_time_s": loop.t,
+            "wall_time_s": wall,
+            "real_time_factor": loop.t / wall if wall > 0 else None,
+            "ticks": loop.tick,
+            "seed": tf.run["seed"],
+            "path_length_m": activity.path.length,
+            "collisions": truth.collisions if truth else None,
+            "start_distance_m": start.truth.distance_to_source if start.truth else None,
+            "final_distance_m": truth.distance_to_source if truth else None,
+            "success_radius_m": truth.success_radius if truth else None,
+            "landed": self.world.landed,
+            "tree": tf.path,
+            "tree_name": tf.name,
+            "world": tf.world.name,
+            "sensor": tf.sensor.name,
+            "sensor_units": self.sensor.units,
+            "tick_hz": tf.run["tick_hz"],
+            "max_time_s": tf.run["max_time"],
+            "overrides": dict(tf.overrides),
+            "events": [{"t": e[0] - t_origin, "kind": e[1], "detail": e[2]} for e in ctx.events],
+            "world_report": self.world.report(),
+            "decisions": dict(sorted(activity.decisions.items())),
+            "action_time_s": {k: round(v, 6) for k, v in sorted(activity.action_time.items())},
+            "first_within_time_s": activity.first_within[0] if activity.first_within else None,
+            "first_within_path_m": activity.first_within[1] if activity.first_within else None,
+            "plugins": self._plugins(),
+        }
+
