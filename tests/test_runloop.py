@@ -347,3 +347,21 @@ def test_the_observer_example_in_the_plugin_docs_runs(capsys, monkeypatch):
     exec(compile(code, "docs/plugins.md", "exec"), {})
     out = capsys.readouterr().out
     assert out.startswith("found closest ")
+
+
+def test_perception_carries_landed_and_battery_for_the_behaviours():
+    class Watch(Observer):
+        def __init__(self):
+            self.seen = []
+
+        def on_tick(self, view):
+            p = view.perception
+            self.seen.append((p.landed, p.battery, p.flying))
+
+    watch = Watch()
+    Runner(load_tree_file(TREES / "heat.yaml", seed=5, overrides=["run.max_time=20"]), observers=[watch]).run()
+    first_landed, first_battery, _ = watch.seen[0]
+    assert first_landed is True and first_battery == 1.0  # on the ground, a full flight-time budget
+    assert any(flying for _, _, flying in watch.seen) and not any(landed for landed, _, flying in watch.seen if flying)
+    charge = [b for _, b, _ in watch.seen]
+    assert charge == sorted(charge, reverse=True) and 0.9 < charge[-1] < 1.0  # 20 s of a 360 s battery

@@ -147,7 +147,7 @@ class _Commands(click.Group):
         return cmd
 
 
-class TreeFile(click.ParamType):
+class TreePath(click.ParamType):
     """A tree file argument: a path, or the name of a built-in tree (``heat``); see :mod:`bt_seek.library`.
 
     ``strict`` refuses a name that is neither, listing the built-in ones; otherwise (``validate``,
@@ -189,13 +189,13 @@ def cli() -> None:
 
 
 @cli.command()
-@click.argument("tree", type=TreeFile())
+@click.argument("tree", type=TreePath())
 @click.option("--seed", type=int, default=None, help="Seed of the run (default: the tree file's run.seed).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Record folder (default: a new folder under runs/).")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
               help="Override a parameter (fwd_velocity=0.15) or a dotted setting (scenario.success_radius=0.3).")
-@click.option("--params", "params_files", multiple=True, type=TreeFile(what="params"),
+@click.option("--params", "params_files", multiple=True, type=TreePath(what="params"),
               metavar="FILE", help="A YAML file of key: value overrides, as --set takes them (before any --set).")
 @click.option("--world", default=None, help="World plugin to run in (default: the tree file's world).")
 @click.option("--uri", default=None, help="Where the robot is, for worlds that connect to one "
@@ -426,7 +426,7 @@ def _write_output(text: str, output: Path | None, force: bool) -> None:
 
 
 @cli.command()
-@click.argument("tree", type=TreeFile())
+@click.argument("tree", type=TreePath())
 @click.option("--format", "fmt", type=click.Choice(["xml", "yaml"]), required=True, help="What to write.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Output file (default: standard output).")
@@ -478,7 +478,7 @@ def models(output: Path | None, force: bool) -> None:
 
 
 @cli.command()
-@click.argument("trees", nargs=-1, required=True, type=TreeFile(strict=False))
+@click.argument("trees", nargs=-1, required=True, type=TreePath(strict=False))
 @debug_option
 def validate(trees: tuple[Path, ...]) -> None:
     """Check tree files without running them; report every problem (exit 2 if any)."""
@@ -498,7 +498,7 @@ def validate(trees: tuple[Path, ...]) -> None:
 
 
 @cli.command()
-@click.argument("tree", type=TreeFile())
+@click.argument("tree", type=TreePath())
 @click.option("--dot", "dot", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write the tree as Graphviz DOT to this file.")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="As for run.")
@@ -524,7 +524,7 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
 
 
 @cli.command()
-@click.argument("tree", type=TreeFile())
+@click.argument("tree", type=TreePath())
 @click.option("--episodes", type=click.IntRange(1, 1_000_000), default=30, show_default=True,
               help="Episodes per grid cell.")
 @click.option("--grid", multiple=True, metavar="KEY=V1,V2,...",
@@ -675,7 +675,7 @@ def trees_() -> None:
 
 @cli.command("init")
 @click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
-@click.option("--from", "source", default="heat", show_default=True, type=TreeFile(),
+@click.option("--from", "source", default="heat", show_default=True, type=TreePath(),
               help="The built-in tree (or a tree file) to start from.")
 @click.option("--force", is_flag=True, help="Replace a tree file of that name in FOLDER/trees.")
 @debug_option

@@ -91,12 +91,14 @@ class PacketRefused(Exception):
 
 
 def finite(*values: float) -> tuple[float, ...]:
+    """The values, if every one is a finite number; else the packet that carried them is refused."""
     if not all(math.isfinite(v) for v in values):
         raise PacketRefused("a value that is not finite")
     return values
 
 
 def clamp(v: float, limit: float) -> float:
+    """``v`` within ``-limit`` and ``limit``."""
     return min(max(v, -limit), limit)
 
 
