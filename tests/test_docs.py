@@ -102,9 +102,13 @@ def commands(page: Path) -> list[str]:
 
 
 def small(cmd: str) -> str:
-    """The command (comment dropped) with sizes a test can afford: sweeps of 4 episodes, and 15 s of a
+    """The command (comment dropped) with sizes a test can afford: sweeps of 4 episodes, tunes of two trials, and 15 s of a
     flight through cfsim, which goes in real time (the tutorial's test flies one for 30 s)."""
     line = re.sub(r"--episodes \d+", "--episodes 4", cmd.split(" #")[0].strip())
+    if line.startswith("bt-seek tune"):  # two short trials, and four held-out episodes
+        line = re.sub(r" --(trials|holdout-episodes) \d+", "", line)
+        line += " --trials 2 --holdout-episodes 4 --rungs 1 --set run.max_time=30" + \
+            ("" if "--episodes" in line else " --episodes 4")
     if "--world crazyflie" in line and "--max-time" not in line:
         line += " --max-time 15"
     return line

@@ -604,6 +604,127 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
 
 
 @cli.command()
+@click.argument("tree", type=TreePath())
+@click.option("--space", "space", multiple=True, metavar="KEY=LOW..HIGH[:int][:log]",
+              help="A parameter to search and its bounds (repeat); a bare KEY takes the bounds it declares.")
+@click.option("--space-file", type=click.Path(dir_okay=False, exists=True, path_type=Path), default=None,
+              help="A YAML file of the space: key: [low, high], key: {low, high, int, log}, or key: (declared bounds).")
+@click.option("--objective", default="success", show_default=True,
+              help="success, spl, time (median time to the declaration, a failure counted as the battery), or a mix "
+                   "such as success=1,spl=0.5.")
+@click.option("--trials", type=click.IntRange(1, 100_000), default=40, show_default=True,
+              help="Run until the study holds this many finished trials (a resumed study counts its own).")
+@click.option("--episodes", type=click.IntRange(1, 100_000), default=200, show_default=True,
+              help="Tuning episodes per trial: seeds FIRST-SEED to FIRST-SEED + N - 1, the same for every trial.")
+@click.option("--first-seed", type=click.IntRange(0), default=0, show_default=True, help="The first tuning seed.")
+@click.option("--holdout-episodes", type=click.IntRange(0, 100_000), default=200, show_default=True,
+              help="Held-out episodes the best values (and the tree as written) are scored on at the end; 0: none.")
+@click.option("--holdout-first-seed", type=click.IntRange(0), default=10000, show_default=True,
+              help="The first held-out seed (it must not overlap the tuning seeds).")
+@click.option("--sampler", type=click.Choice(["tpe", "cmaes", "random"]), default="tpe", show_default=True,
+              help="Optuna's sampler.")
+@click.option("--pruner", type=click.Choice(["median", "halving", "none"]), default="median", show_default=True,
+              help="Optuna's pruner: stop a trial whose first rungs of episodes score clearly worse.")
+@click.option("--rungs", type=click.IntRange(1, 100), default=4, show_default=True,
+              help="A trial runs its episodes in this many rungs, reporting each to the pruner.")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="A fixed override, as for run.")
+@click.option("--study", "study_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="The study's SQLite file (default: tune/<tree>.db); give the same file to resume.")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Where the best values go, as a --params file (default: beside the study, <study>-best.yaml).")
+@click.option("--workers", type=click.IntRange(1, 256), default=None, help="Processes (default: one per core).")
+@click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="The sampler's seed.")
+@click.option("-q", "--quiet", is_flag=True, help="No line per trial.")
+@debug_option
+def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective: str, trials: int, episodes: int,
+         first_seed: int, holdout_episodes: int, holdout_first_seed: int, sampler: str, pruner: str, rungs: int,
+         overrides: tuple[str, ...], study_path: Path | None, out: Path | None, workers: int | None, seed: int,
+         quiet: bool) -> None:
+    """Tune TREE's parameters with Optuna on seeded episodes, then score the best on held-out seeds (docs/tuning.md)."""
+    from ..sweep import default_workers
+    from ..sweep.execution import batch_problem, warn
+    from ..sweep.grid import Cell
+    from ..sweep import tune as t
+
+    try:
+        import optuna  # noqa: F401 - checked before anything runs
+    except ImportError:
+        raise BtSeekError("bt-seek tune needs Optuna: pip install 'bt-seek[tune]'") from None
+    extra = list(overrides)
+    from ..sweep import check_cells
+
+    check_cells(str(tree), [Cell(0, ())], extra, what="")  # the tree, its plugins and the fixed overrides, before anything runs
+    items = list(space) + (t.read_space_file(space_file) if space_file is not None else [])
+    dims = t.parse_space(items, str(tree), extra)
+    goal = t.parse_objective(objective)
+    if holdout_episodes and not (holdout_first_seed >= first_seed + episodes
+                                 or holdout_first_seed + holdout_episodes <= first_seed):
+        raise BtSeekError(f"--holdout-first-seed {holdout_first_seed}: the held-out seeds overlap the tuning seeds "
+                          f"{first_seed}-{first_seed + episodes - 1}")
+    study = t.Study(str(tree), dims, goal, episodes, first_seed, extra, rungs)
+    study_path = study_path or Path("tune") / f"{tree.stem}.db"
+    out = out or study_path.with_name(study_path.stem + "-best.yaml")
+    from ..run.record import check_writable
+
+    check_writable(study_path.parent, "--study", folder=True)
+    check_writable(out.parent, "--out", folder=True)
+    why = batch_problem(str(tree), [Cell(0, ())], extra, None, 0, first_seed)
+    engine = "batch" if why is None else "reference"
+    if why is not None:
+        warn(f"tune: the batch engine cannot run {tree} ({why}); trials run on the reference engine, many times "
+             "slower")
+    opt = t.open_study(study_path, study, sampler, pruner, seed)
+    done_before = len(t.finished(opt))
+    if done_before and not quiet:
+        click.echo(f"resuming {study_path}: {done_before} finished trials", err=True)
+    if not done_before and not opt.trials:  # trial 0 is the tree as written, where the space holds its values
+        params = t.tree_parameters(str(tree), extra)
+        given = {d.key: params[d.key][1] for d in dims if d.key in params}
+        if len(given) == len(dims) and all(d.low <= v <= d.high for d, v in zip(dims, given.values())):
+            opt.enqueue_trial(given, user_attrs={"as_written": True})
+
+    def on_done(trial: Any) -> None:
+        if quiet:
+            return
+        values = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in trial.params.items())
+        m = trial.user_attrs.get("metrics", {})
+        shown = f"success {m['found']}/{m['episodes']}" if m else ""
+        what = (f"pruned after {m.get('episodes', 0)} episodes ({shown})" if trial.value is None
+                else f"{goal.name} {trial.value:.4g} ({shown})")
+        best = opt.best_trial
+        click.echo(f"trial {trial.number} ({len(t.finished(opt))}/{trials}): {values}: {what}; best so far "
+                   f"{best.value:.4g} (trial {best.number})", err=True)
+
+    try:
+        with t.Evaluator(str(tree), extra, workers or default_workers(), engine) as evaluator:
+            t.run_trials(opt, study, evaluator, trials, on_done)
+            best = opt.best_trial
+            values = dict(best.params)
+            t.write_params(out, values, study, best)
+            m = best.user_attrs["metrics"]
+            m = {k: (tuple(v) if isinstance(v, list) else v) for k, v in m.items()}
+            click.echo(f"best: trial {best.number} of {len(t.finished(opt))}: "
+                       + ", ".join(f"{k}={v!r}" for k, v in values.items()) + f" -> {out}")
+            click.echo(f"  tuning seeds {first_seed}-{first_seed + episodes - 1} (the search saw them): {t.describe(m)}")
+            if holdout_episodes:
+                battery = t.battery_of(str(tree), extra)
+                seeds = list(range(holdout_first_seed, holdout_first_seed + holdout_episodes))
+                tuned = t.metrics(evaluator.run(t.overrides_of(values), seeds), battery)
+                written = t.metrics(evaluator.run([], seeds), battery)
+                span = f"{seeds[0]}-{seeds[-1]}"
+                click.echo(f"  held-out seeds {span} (never seen), tuned:          {t.describe(tuned)}")
+                click.echo(f"  held-out seeds {span} (never seen), tree as written: {t.describe(written)}")
+    except KeyboardInterrupt:
+        import os
+
+        click.echo(f"bt-seek: interrupted; {len(t.finished(opt))} finished trials are kept in {study_path}: run the "
+                   "same command to resume", err=True)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(EXIT_INTERRUPTED)
+
+
+@cli.command()
 @click.argument("folder", type=click.Path(file_okay=False, exists=True, path_type=Path))
 @debug_option
 def report(folder: Path) -> None:

@@ -34,9 +34,9 @@ WINDOW_PER_WORKER = 4
 
 
 def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | None = None,
-                sweep_seed: int = 0, first_seed: int | None = None) -> None:
+                sweep_seed: int = 0, first_seed: int | None = None, what: str = "--grid cell") -> None:
     """Build every cell's tree, sensor and world (for its first episode's seed) once, so a bad key or
-    value fails before anything is written or run."""
+    value fails before anything is written or run. An error names the cell, after ``what``."""
     from ..contracts.registry import registry
     from ..tree.factory import make_sensor, make_world
 
@@ -47,7 +47,8 @@ def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | 
             build_tree(tf, registry())
             make_world(tf, registry(), make_sensor(tf, registry())).close()
         except BtSeekError as exc:
-            raise BtSeekError(f"--grid cell {cell.label}: {exc}") from None
+            raise BtSeekError(f"{what} {cell.label}: {exc}" if cell.settings or what == "--grid cell" else str(exc)) \
+                from None
 
 
 @functools.lru_cache(maxsize=16)
@@ -361,7 +362,7 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
             elif workers <= 1 or len(chunks) <= 1:
                 results = (run_batch_chunk(*call) for call in calls)
             else:
-                results = _pool_map(workers, calls, run_batch_chunk)
+                results = pool_map(workers, calls, run_batch_chunk)
             for rows in results:
                 for row in rows:
                     keep(row)
@@ -373,7 +374,7 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
             for c, e in todo:
                 keep(run_episode(tree, c, e, sweep_seed, extra, scenario, first_seed))
         else:
-            for row in _pool_map(workers, ((tree, c, e, sweep_seed, extra, scenario, first_seed) for c, e in todo)):
+            for row in pool_map(workers, ((tree, c, e, sweep_seed, extra, scenario, first_seed) for c, e in todo)):
                 keep(row)
     return sorted((r for (ci, e), r in done.items() if e < config["episodes"] and ci < len(cells)),
                   key=lambda r: (r["cell"], r["episode"]))
@@ -386,7 +387,7 @@ def warn(text: str) -> None:
     print(f"bt-seek: warning: {' '.join(text.split())}", file=sys.stderr)
 
 
-def _worker_init(parent: int) -> None:
+def worker_init(parent: int) -> None:
     """In each pool worker: die with the parent (Linux), and leave Ctrl-C to the parent."""
     import signal
 
@@ -402,7 +403,7 @@ def _worker_init(parent: int) -> None:
         os._exit(1)
 
 
-def _pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., Any] = run_episode) -> Iterator[Any]:
+def pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., Any] = run_episode) -> Iterator[Any]:
     """``fn(*call)`` (one episode, or a batch of them) for every call on a process pool, as each finishes,
     with a bounded window in flight. Ctrl-C or SIGTERM (or any error) cancels what is queued and ends the workers at once."""
     import signal
@@ -411,7 +412,7 @@ def _pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., 
         raise KeyboardInterrupt
 
     old = signal.signal(signal.SIGTERM, on_term) if threading.current_thread() is threading.main_thread() else None
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),))
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=worker_init, initargs=(os.getpid(),))
     try:
         pending: set[Any] = set()
         window = WINDOW_PER_WORKER * workers
@@ -430,7 +431,7 @@ def _pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., 
                 yield f.result()
     except BaseException:
         killed = True
-        _kill_workers(pool)
+        kill_workers(pool)
         raise
     else:
         killed = False
@@ -441,7 +442,7 @@ def _pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., 
             signal.signal(signal.SIGTERM, old)
 
 
-def _kill_workers(pool: ProcessPoolExecutor) -> None:
+def kill_workers(pool: ProcessPoolExecutor) -> None:
     """Kill the pool's workers (there is no public way to stop a running task), also one that was being
     started when the signal came and is not registered with the pool yet; then drop the queue."""
     import multiprocessing

@@ -1,0 +1,431 @@
+"""Tuning a tree's parameters on seeded episodes: ``bt-seek tune``.
+
+Optuna proposes the values (TPE by default, CMA-ES as an option) in a search space taken from the
+tree's own declared parameters. Each trial runs the same tuning seeds (common random numbers: two
+trials differ only in their values), in rungs, so that Optuna's pruner can stop a clearly worse trial
+early. The study lives in an SQLite file through Optuna's RDB storage: a finished trial is on disk
+as soon as it ends, so Ctrl-C loses none, and the same command resumes. At the end the best values
+are written as a ``--params`` file and scored again on held-out seeds that the search never saw,
+beside the tree as written, each with its interval, so the overfitting gap is in plain view.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import BtSeekError
+from .execution import kill_workers, run_batch_chunk, run_episode, worker_init
+from .grid import Cell
+from .statistics import mean_ci, median_ci, wilson
+
+#: Objectives by name: what each scores (higher is better for all but ``time``).
+OBJECTIVES = ("success", "spl", "time")
+SAMPLERS = ("tpe", "cmaes", "random")
+PRUNERS = ("median", "halving", "none")
+_RANGE = re.compile(r"^\s*(?P<low>[-+0-9.eE]+)\s*\.\.\s*(?P<high>[-+0-9.eE]+)\s*(?P<flags>(:\s*(int|log)\s*)*)$")
+
+
+@dataclass(frozen=True)
+class Dimension:
+    """One parameter of the search: its ``--set`` key, bounds, and whether it is an integer or searched on a log scale."""
+
+    key: str
+    low: float
+    high: float
+    integer: bool = False
+    log: bool = False
+
+    def describe(self) -> str:
+        """The dimension as ``--space`` takes it."""
+        flags = (":int" if self.integer else "") + (":log" if self.log else "")
+        return f"{self.key}={_num(self.low, self.integer)}..{_num(self.high, self.integer)}{flags}"
+
+
+def _num(v: float, integer: bool) -> str:
+    return str(int(v)) if integer else f"{v:g}"
+
+
+def tree_parameters(tree: str, extra: list[str]) -> dict[str, Any]:
+    """The parameters the tree takes (the core's, such as ``window``, and its behaviours'): name -> (the
+    :class:`bt_seek.Param`, the value the tree runs with)."""
+    from ..contracts.registry import registry
+    from ..tree.builder import build_tree
+    from ..tree.treefile import load_tree_file
+
+    from ..tree.treefile import CORE_PARAMS
+
+    tf = load_tree_file(tree, overrides=extra)
+    built = build_tree(tf, registry())
+    out = {p.name: (p, built.core.get(p.name, p.default)) for p in CORE_PARAMS}
+    for node in built.root.iterate():
+        for p in getattr(type(node), "params", ()):
+            out.setdefault(p.name, (p, getattr(node.p, p.name, p.default)))
+    return out
+
+
+def parse_space(items: list[str], tree: str, extra: list[str]) -> list[Dimension]:
+    """``--space`` options as dimensions. ``key=LOW..HIGH[:int][:log]``; a bare ``key`` takes the bounds (and
+    the type) the parameter declares. Keys are the tree's parameters; a dotted setting (``sensor.tau``)
+    needs its bounds, and is checked at both."""
+    params = tree_parameters(tree, extra)
+    numeric = sorted(k for k, (p, _) in params.items() if p.type in (int, float))
+    dims: list[Dimension] = []
+    for item in items:
+        d = _dimension(item, params, numeric, tree)
+        if d.key not in params:  # a dotted setting: the world's and the sensor's checks say if it takes both bounds
+            from .execution import check_cells
+
+            check_cells(tree, [Cell(0, ((d.key, int(b) if d.integer else b),)) for b in (d.low, d.high)], extra,
+                        what="--space")
+        if any(x.key == d.key for x in dims):
+            raise BtSeekError(f"--space {item!r}: '{d.key}' is given twice")
+        dims.append(d)
+    if not dims:
+        raise BtSeekError("give at least one --space KEY=LOW..HIGH (or a bare KEY: its declared bounds)",
+                          choices=numeric)
+    return dims
+
+
+def _dimension(item: str, params: dict[str, Any], numeric: list[str], tree: str) -> Dimension:
+    """One ``--space`` item, checked against the parameter it names (if it names one)."""
+    key, eq, rng = (part.strip() for part in item.partition("="))
+    param = params.get(key, (None, None))[0]
+    if param is None and "." not in key:
+        raise BtSeekError(f"--space {item!r}: '{key}' is not a parameter of {tree}", choices=numeric, wrong=key)
+    if param is not None and param.type not in (int, float):
+        raise BtSeekError(f"--space {item!r}: '{key}' is a {param.type.__name__} parameter; only numbers can be searched")
+    if not eq:
+        if param is None or param.min is None or param.max is None:
+            raise BtSeekError(f"--space {item!r}: give its bounds, as {key}=LOW..HIGH (the parameter declares none)")
+        return Dimension(key, float(param.min), float(param.max), param.type is int)
+    m = _RANGE.match(rng)
+    if m is None:
+        raise BtSeekError(f"--space {item!r}: expected {key}=LOW..HIGH, optionally followed by :int and :log")
+    try:
+        low, high = float(m.group("low")), float(m.group("high"))
+    except ValueError:
+        raise BtSeekError(f"--space {item!r}: the bounds must be numbers") from None
+    flags = (m.group("flags") or "").replace(" ", "")
+    d = Dimension(key, low, high, ":int" in flags or (param is not None and param.type is int), ":log" in flags)
+    why = _bounds_problem(d, param)
+    if why is not None:
+        raise BtSeekError(f"--space {item!r}: {why}")
+    return d
+
+
+def _bounds_problem(d: Dimension, param: Any) -> str | None:
+    """Why a dimension's bounds cannot be searched, or None."""
+    if not (math.isfinite(d.low) and math.isfinite(d.high)) or not d.low < d.high:
+        return "the low bound must be below the high one"
+    if d.log and d.low <= 0:
+        return "a log scale needs a positive low bound"
+    if param is not None and (param.min is not None and d.low < param.min or param.max is not None and d.high > param.max):
+        return f"{d.key} takes {param.describe()}"
+    if d.integer and (d.low != int(d.low) or d.high != int(d.high)):
+        return "an integer parameter needs whole-number bounds"
+    return None
+
+
+def read_space_file(path: Path) -> list[str]:
+    """A YAML space file as ``--space`` items: ``key: [low, high]``, ``key: {low, high, int, log}`` or ``key:`` (declared bounds)."""
+    from ..yamlfile import load_yaml, read_text
+
+    doc = load_yaml(read_text(path), str(path))
+    if not hasattr(doc, "keys"):
+        raise BtSeekError("a space file is a mapping of parameter: [low, high]", file=str(path), line=1)
+    items = []
+    for key in doc:
+        value = doc[key]
+        plain = value.to_plain() if hasattr(value, "to_plain") else value
+        if plain is None:
+            items.append(str(key))
+        elif isinstance(plain, list) and len(plain) == 2:
+            items.append(f"{key}={plain[0]}..{plain[1]}")
+        elif isinstance(plain, dict) and {"low", "high"} <= set(plain) and set(plain) <= {"low", "high", "int", "log"}:
+            flags = (":int" if plain.get("int") else "") + (":log" if plain.get("log") else "")
+            items.append(f"{key}={plain['low']}..{plain['high']}{flags}")
+        else:
+            raise BtSeekError(f"'{key}': expected [low, high], {{low, high, int, log}} or nothing (declared bounds)",
+                              file=str(path), line=doc.line_of(key) if hasattr(doc, "line_of") else None)
+    return items
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What a trial is scored by: ``success`` (rate), ``spl`` (mean SPL), ``time`` (median time to the
+    declaration, a failure counted as the battery's length), or a weighted mix of them."""
+
+    weights: tuple[tuple[str, float], ...]
+
+    @property
+    def name(self) -> str:
+        """As ``--objective`` takes it."""
+        if len(self.weights) == 1 and self.weights[0][1] == 1.0:
+            return self.weights[0][0]
+        return ",".join(f"{k}={w:g}" for k, w in self.weights)
+
+    @property
+    def direction(self) -> str:
+        """``minimize`` for time alone, else ``maximize``."""
+        return "minimize" if self.weights == (("time", 1.0),) else "maximize"
+
+    def score(self, m: dict[str, float]) -> float:
+        """The objective of a set of episodes' metrics. In a mix, time counts as the fraction of the
+        battery it took, subtracted (a mix is maximised)."""
+        if self.direction == "minimize":
+            return m["time"]
+        total = 0.0
+        for key, w in self.weights:
+            total += w * (-m["time"] / m["battery"] if key == "time" else m[key])
+        return total
+
+
+def parse_objective(text: str) -> Objective:
+    """``success``, ``spl``, ``time``, or a mix ``success=1,spl=0.5,time=0.2``."""
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    weights = []
+    for part in parts:
+        key, eq, w = part.partition("=")
+        if key not in OBJECTIVES:
+            raise BtSeekError(f"--objective {text!r}: unknown objective '{key}'", choices=OBJECTIVES, wrong=key)
+        try:
+            weight = float(w) if eq else 1.0
+        except ValueError:
+            raise BtSeekError(f"--objective {text!r}: the weight of '{key}' must be a number") from None
+        if not math.isfinite(weight) or weight <= 0:
+            raise BtSeekError(f"--objective {text!r}: weights are positive numbers")
+        weights.append((key, weight))
+    if not weights or len({k for k, _ in weights}) != len(weights):
+        raise BtSeekError(f"--objective {text!r}: name each objective once", choices=OBJECTIVES)
+    return Objective(tuple(weights))
+
+
+def metrics(rows: list[dict[str, Any]], battery: float) -> dict[str, Any]:
+    """Success (found, no collision), mean SPL and the median time to the declaration (a failure counts as
+    ``battery`` seconds) of some episodes, with their 95 % intervals."""
+    n = len(rows)
+    ok = [r["found"] and r["collisions"] in (0, None) for r in rows]
+    k = sum(ok)
+    spl = [(1.0 if good else 0.0) * r["shortest_path_m"] / max(r["path_length_m"], r["shortest_path_m"])
+           for r, good in zip(rows, ok) if r.get("shortest_path_m")]
+    times = [r["declared_time_s"] if good else battery for r, good in zip(rows, ok)]
+    t, t_lo, t_hi = median_ci(times)
+    s, s_lo, s_hi = mean_ci(spl) if spl else (math.nan, math.nan, math.nan)
+    lo, hi = wilson(k, n)
+    return {"episodes": n, "found": k, "success": k / n if n else math.nan, "success_ci": (lo, hi),
+            "spl": s, "spl_ci": (s_lo, s_hi), "time": t, "time_ci": (t_lo, t_hi), "battery": battery}
+
+
+def describe(m: dict[str, Any]) -> str:
+    """One line: success with its Wilson interval, SPL and median time with theirs."""
+    lo, hi = m["success_ci"]
+    return (f"success {m['found']}/{m['episodes']} = {m['success']:.1%} ({lo:.1%}-{hi:.1%}), "
+            f"SPL {m['spl']:.3f} ({m['spl_ci'][0]:.3f}-{m['spl_ci'][1]:.3f}), "
+            f"median time {m['time']:.1f} s ({m['time_ci'][0]:.1f}-{m['time_ci'][1]:.1f})")
+
+
+@dataclass
+class Evaluator:
+    """Runs a tree's episodes for given overrides on a process pool that lives as long as the study."""
+
+    tree: str
+    extra: list[str]
+    workers: int
+    engine: str = "batch"
+    pool: ProcessPoolExecutor | None = field(default=None, repr=False)
+
+    def __enter__(self) -> Evaluator:
+        import os
+
+        self.pool = ProcessPoolExecutor(max_workers=self.workers, initializer=worker_init, initargs=(os.getpid(),))
+        return self
+
+    def __exit__(self, typ: Any, exc: BaseException | None, tb: Any) -> None:
+        assert self.pool is not None
+        if exc is not None:
+            kill_workers(self.pool)
+        else:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def run(self, overrides: list[str], seeds: list[int]) -> list[dict[str, Any]]:
+        """The episodes of ``seeds`` (named seeds: episode k is seed ``seeds[k]``) with ``overrides``."""
+        assert self.pool is not None
+        first, count = seeds[0], len(seeds)
+        assert seeds == list(range(first, first + count))
+        cell = Cell(0, ())
+        extra = list(self.extra) + list(overrides)
+        episodes = list(range(count))
+        if self.engine == "batch":
+            size = max(1, math.ceil(count / self.workers))
+            futures = [self.pool.submit(run_batch_chunk, self.tree, cell, episodes[i:i + size], 0, extra, None, first)
+                       for i in range(0, count, size)]
+        else:
+            futures = [self.pool.submit(run_episode, self.tree, cell, e, 0, extra, None, first) for e in episodes]
+        rows: list[dict[str, Any]] = []
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                result = f.result()
+                rows.extend(result if isinstance(result, list) else [result])
+        return sorted(rows, key=lambda r: r["episode"])
+
+
+@dataclass
+class Study:
+    """What ``bt-seek tune`` was asked for: the tree, the space, the objective and the seeds."""
+
+    tree: str
+    space: list[Dimension]
+    objective: Objective
+    episodes: int
+    first_seed: int
+    extra: list[str]
+    rungs: int = 4
+
+    def signature(self) -> dict[str, Any]:
+        """What a resumed study must agree on."""
+        return {"tree": self.tree, "space": [d.describe() for d in self.space], "objective": self.objective.name,
+                "episodes": self.episodes, "first_seed": self.first_seed, "extra": list(self.extra)}
+
+    def seeds(self) -> list[int]:
+        """The tuning seeds, the same for every trial."""
+        return list(range(self.first_seed, self.first_seed + self.episodes))
+
+
+def battery_of(tree: str, extra: list[str]) -> float:
+    """How long a failed episode counts for ``time``: the world's battery (its flight-time budget) if it
+    declares one, else the run's ``max_time``."""
+    from ..contracts.registry import registry
+    from ..tree.treefile import load_tree_file
+
+    tf = load_tree_file(tree, overrides=extra)
+    cls = registry().load("world", tf.world.name)
+    options = tf.world.options.read(cls.params)
+    battery = options.get("battery")
+    return float(battery) if battery else float(tf.run["max_time"])
+
+
+def suggest(trial: Any, space: list[Dimension]) -> dict[str, Any]:
+    """A trial's values for the space."""
+    out: dict[str, Any] = {}
+    for d in space:
+        if d.integer:
+            out[d.key] = trial.suggest_int(d.key, int(d.low), int(d.high), log=d.log)
+        else:
+            out[d.key] = trial.suggest_float(d.key, d.low, d.high, log=d.log)
+    return out
+
+
+def overrides_of(values: dict[str, Any]) -> list[str]:
+    """Values as ``--set`` strings (floats in full, so the params file reproduces the trial exactly)."""
+    return [f"{k}={v!r}" for k, v in values.items()]
+
+
+def make_sampler(name: str, seed: int) -> Any:
+    """An Optuna sampler by name, seeded."""
+    import optuna
+
+    if name == "tpe":
+        return optuna.samplers.TPESampler(seed=seed)
+    if name == "cmaes":
+        return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
+    return optuna.samplers.RandomSampler(seed=seed)
+
+
+def make_pruner(name: str) -> Any:
+    """An Optuna pruner by name (``none``: never prune)."""
+    import optuna
+
+    if name == "median":
+        return optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=1)
+    if name == "halving":
+        return optuna.pruners.SuccessiveHalvingPruner()
+    return optuna.pruners.NopPruner()
+
+
+def open_study(path: Path, study: Study, sampler: str, pruner: str, seed: int) -> Any:
+    """The Optuna study in ``path`` (SQLite), made or resumed; a study begun with other settings is refused."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.ERROR)  # bt-seek says what went wrong, in one line
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        storage = optuna.storages.RDBStorage(f"sqlite:///{path.resolve()}")
+        opt = optuna.create_study(storage=storage, study_name="bt-seek-tune", direction=study.objective.direction,
+                                  sampler=make_sampler(sampler, seed), pruner=make_pruner(pruner), load_if_exists=True)
+    except (OSError, ValueError, RuntimeError, ImportError) as exc:
+        raise BtSeekError(f"--study {path}: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - SQLAlchemy's errors: a file that is not an Optuna study
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise BtSeekError(f"--study {path}: cannot open it as an Optuna study ({first})") from None
+    if opt.trials:  # a resumed study: a sampler seeded afresh would propose its first points again
+        opt.sampler = make_sampler(sampler, seed + len(opt.trials))
+    begun = opt.user_attrs.get("bt_seek")
+    if begun is None:
+        opt.set_user_attr("bt_seek", study.signature())
+    elif begun != study.signature():
+        differ = sorted(k for k in study.signature() if begun.get(k) != study.signature()[k])
+        raise BtSeekError(f"--study {path} was begun with other settings ({', '.join(differ)}: "
+                          f"{', '.join(f'{k}={begun.get(k)!r}' for k in differ)}); give another --study file to start "
+                          "a new one")
+    return opt
+
+
+def finished(opt: Any) -> list[Any]:
+    """The study's trials that ended (complete or pruned)."""
+    import optuna
+
+    return [t for t in opt.trials if t.state in (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)]
+
+
+def run_trials(opt: Any, study: Study, evaluator: Evaluator, trials: int,
+               on_done: Callable[[Any], None] | None = None) -> None:
+    """Run trials until the study holds ``trials`` finished ones. Each runs the tuning seeds in rungs and
+    reports each rung's score, so the pruner can stop it; ``on_done`` gets each trial once it is stored."""
+    import optuna
+
+    seeds = study.seeds()
+    battery = battery_of(study.tree, study.extra)
+    rung = max(1, math.ceil(len(seeds) / study.rungs))
+
+    def objective(trial: Any) -> float:
+        values = suggest(trial, study.space)
+        rows: list[dict[str, Any]] = []
+        for step, start in enumerate(range(0, len(seeds), rung)):
+            rows += evaluator.run(overrides_of(values), seeds[start:start + rung])
+            m = metrics(rows, battery)
+            score = study.objective.score(m)
+            if start + rung < len(seeds):
+                trial.report(score, step)
+                if trial.should_prune():
+                    trial.set_user_attr("metrics", _plain(m))
+                    raise optuna.TrialPruned()
+        trial.set_user_attr("metrics", _plain(m))
+        return score
+
+    callbacks = [lambda _study, frozen: on_done(frozen)] if on_done is not None else []
+    while len(finished(opt)) < trials:
+        opt.optimize(objective, n_trials=1, catch=(), callbacks=callbacks)
+
+
+def _plain(m: dict[str, Any]) -> dict[str, Any]:
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in m.items()}
+
+
+def write_params(path: Path, values: dict[str, Any], study: Study, trial: Any) -> None:
+    """The best values as a ``--params`` file, with where they came from."""
+    from ..run.record import write_atomic
+
+    head = (f"# bt-seek tune: trial {trial.number} of {study.tree}, objective {study.objective.name} "
+            f"= {trial.value:.6g} on seeds {study.first_seed}-{study.first_seed + study.episodes - 1}\n"
+            f"# space: {' '.join(d.describe() for d in study.space)}\n"
+            f"# use it: bt-seek run {study.tree} --params {path}\n")
+    body = "".join(f"{k}: {v!r}\n" for k, v in values.items())
+    write_atomic(path, head + body)

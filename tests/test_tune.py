@@ -1,0 +1,146 @@
+"""bt-seek tune: Optuna over seeded episodes, a resumable study, the best values scored on held-out seeds."""
+
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+import time
+
+import pytest
+
+from bt_seek import BtSeekError
+from bt_seek.sweep import tune as t
+from conftest import ROOT, bt_seek_cmd
+
+optuna = pytest.importorskip("optuna")
+
+HEAT = str(ROOT / "trees" / "heat.yaml")
+#: small, quick trials: six one-minute episodes, one rung
+QUICK = ["--episodes", "6", "--rungs", "1", "--pruner", "none", "--workers", "2", "--set", "run.max_time=60"]
+
+
+def _tune(tmp_path, *args, timeout=600):
+    return subprocess.run([*bt_seek_cmd(), "tune", HEAT, "--space", "fwd_velocity=0.15..0.45", "--space", "window",
+                           "--study", str(tmp_path / "s.db"), *QUICK, *args],
+                          capture_output=True, text=True, timeout=timeout, cwd=tmp_path)
+
+
+def _trials(path):
+    study = optuna.load_study(study_name="bt-seek-tune", storage=f"sqlite:///{path}")
+    return [tr for tr in study.trials if tr.state.is_finished()]
+
+
+def test_a_tune_writes_the_best_values_as_params_and_scores_them_on_held_out_seeds(tmp_path):
+    r = _tune(tmp_path, "--trials", "3", "--holdout-episodes", "6")
+    assert r.returncode == 0, r.stderr
+    assert "trial 0 (1/3): fwd_velocity=0.3, window=30" in r.stderr  # trial 0: the tree as written
+    assert "tuning seeds 0-5 (the search saw them): success" in r.stdout
+    assert "held-out seeds 10000-10005 (never seen), tuned:" in r.stdout
+    assert "held-out seeds 10000-10005 (never seen), tree as written:" in r.stdout
+    best = tmp_path / "s-best.yaml"
+    text = best.read_text()
+    assert "fwd_velocity:" in text and "window:" in text
+    trials = _trials(tmp_path / "s.db")
+    assert len(trials) == 3 and trials[0].params == {"fwd_velocity": 0.3, "window": 30}
+    assert all(0.15 <= tr.params["fwd_velocity"] <= 0.45 and 1 <= tr.params["window"] <= 100_000 for tr in trials)
+    # the params file is one that run takes
+    run = subprocess.run([*bt_seek_cmd(), "run", HEAT, "--params", str(best), "--no-record", "-q",
+                          "--set", "run.max_time=5"], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+
+
+def test_a_study_resumes_where_it_stopped_and_refuses_other_settings(tmp_path):
+    assert _tune(tmp_path, "--trials", "2", "--holdout-episodes", "0").returncode == 0
+    again = _tune(tmp_path, "--trials", "4", "--holdout-episodes", "0")
+    assert again.returncode == 0, again.stderr
+    assert "resuming" in again.stderr and "2 finished trials" in again.stderr
+    trials = _trials(tmp_path / "s.db")
+    assert len(trials) == 4
+    assert len({(tr.params["fwd_velocity"], tr.params["window"]) for tr in trials}) == 4  # no proposal repeated
+    other = _tune(tmp_path, "--trials", "5", "--holdout-episodes", "0", "--objective", "spl")
+    assert other.returncode == 2 and "was begun with other settings (objective" in other.stderr
+    assert len(other.stderr.strip().splitlines()) == 1
+
+
+def test_ctrl_c_keeps_every_finished_trial_and_the_same_command_resumes(tmp_path):
+    cmd = [*bt_seek_cmd(), "tune", HEAT, "--space", "fwd_velocity=0.15..0.45", "--study", str(tmp_path / "s.db"),
+           *QUICK, "--trials", "50", "--holdout-episodes", "0"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    assert proc.stderr is not None
+    seen = []
+    deadline = time.monotonic() + 300
+    for line in proc.stderr:  # wait for the first finished trial
+        seen.append(line)
+        if line.startswith("trial 0 (1/50)") or time.monotonic() > deadline:
+            break
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, "".join(seen) + err
+    assert "finished trials are kept in" in err
+    kept = len(_trials(tmp_path / "s.db"))
+    assert kept >= 1
+    resumed = subprocess.run(cmd[:-4] + ["--trials", str(kept + 1), "--holdout-episodes", "0"], capture_output=True,
+                             text=True, timeout=600, cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    assert len(_trials(tmp_path / "s.db")) == kept + 1
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--space", "speed=0.1..0.2"], "'speed' is not a parameter of"),
+    (["--space", "fwd_velocity=0.5..0.1"], "the low bound must be below the high one"),
+    (["--space", "fwd_velocity=a..b"], "expected fwd_velocity=LOW..HIGH"),
+    (["--space", "fwd_velocity=0..10"], "fwd_velocity takes"),
+    (["--space", "window=1.5..3"], "whole-number bounds"),
+    (["--space", "fwd_velocity=0.1..0.2", "--space", "fwd_velocity=0.2..0.3"], "is given twice"),
+    (["--space", "fwd_velocity=0..1:log"], "a log scale needs a positive low bound"),
+    (["--space", "sensor.no_such=1..2"], "no_such"),
+    ([], "give at least one --space"),
+    (["--space", "fwd_velocity", "--objective", "speed"], "unknown objective 'speed'"),
+    (["--space", "fwd_velocity", "--objective", "success=-1"], "weights are positive numbers"),
+    (["--space", "fwd_velocity", "--episodes", "20", "--holdout-first-seed", "10"], "overlap the tuning seeds"),
+])
+def test_bad_tune_options_are_one_line_errors_with_exit_status_2(tmp_path, args, says):
+    r = subprocess.run([*bt_seek_cmd(), "tune", HEAT, "--study", str(tmp_path / "s.db"), *args],
+                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    assert says in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not (tmp_path / "s.db").exists()  # nothing was begun
+
+
+def test_a_study_file_that_is_not_a_study_is_refused(tmp_path):
+    (tmp_path / "s.db").write_text("not a database")
+    r = _tune(tmp_path, "--trials", "1")
+    assert r.returncode == 2 and "cannot open it as an Optuna study" in r.stderr
+    assert (tmp_path / "s.db").read_text() == "not a database"
+
+
+def test_a_space_file_gives_the_same_space_as_the_options(tmp_path):
+    f = tmp_path / "space.yaml"
+    f.write_text("fwd_velocity: [0.15, 0.45]\nwindow: {low: 5, high: 60}\nrun_time:\n")
+    items = t.read_space_file(f)
+    assert t.parse_space(items, HEAT, []) == [t.Dimension("fwd_velocity", 0.15, 0.45), t.Dimension("window", 5, 60, True),
+                                               t.Dimension("run_time", 0.0, 600.0)]
+    f.write_text("fwd_velocity: 0.3\n")
+    with pytest.raises(BtSeekError) as err:
+        t.read_space_file(f)
+    assert err.value.file == str(f) and err.value.line == 1
+
+
+def test_the_objectives_score_what_they_say():
+    def row(found, time, path, shortest=1.0, collisions=0):
+        return {"found": found, "collisions": collisions, "declared_time_s": time, "path_length_m": path,
+                "shortest_path_m": shortest}
+
+    rows = [row(True, 60.0, 2.0), row(True, 100.0, 4.0), row(False, None, 9.0), row(True, 80.0, 1.0, collisions=1)]
+    m = t.metrics(rows, battery=360.0)
+    assert m["found"] == 2 and m["success"] == 0.5 and m["episodes"] == 4
+    assert m["spl"] == pytest.approx((0.5 + 0.25) / 4)  # a collision is not a success
+    assert m["time"] == pytest.approx((100.0 + 360.0) / 2)  # failures count as the battery's length
+    assert t.parse_objective("success").score(m) == 0.5
+    assert t.parse_objective("time").direction == "minimize" and t.parse_objective("time").score(m) == m["time"]
+    mix = t.parse_objective("success=1,spl=2,time=0.5")
+    assert mix.direction == "maximize"
+    assert mix.score(m) == pytest.approx(0.5 + 2 * m["spl"] - 0.5 * m["time"] / 360.0)
+    lo, hi = m["success_ci"]
+    assert lo < 0.5 < hi and not math.isnan(m["spl_ci"][0])
