@@ -11,7 +11,9 @@ the paper's logged flights (``--world replay``). Run it before and after a chang
     python bench/fingerprint.py --compare /tmp/before.json
 
 A simulated run is a function of its tree, world config and seed, so equal digests mean equal
-behaviour, bit for bit.
+behaviour, bit for bit (on one machine: another CPU or numpy build may round differently).
+``bench/fingerprint-e31254e.json`` holds the digests of e31254e, the commit before issue 29's
+refactoring, measured on the project's machine.
 """
 
 from __future__ import annotations
