@@ -16,8 +16,8 @@ from conftest import ROOT, bt_seek_cmd
 optuna = pytest.importorskip("optuna")
 
 HEAT = str(ROOT / "trees" / "heat.yaml")
-#: small, quick trials: six one-minute episodes, one rung
-QUICK = ["--episodes", "6", "--rungs", "1", "--pruner", "none", "--workers", "2", "--set", "run.max_time=60"]
+#: small, quick trials: six episodes of at most 150 s (about half find the fire), one rung
+QUICK = ["--episodes", "6", "--rungs", "1", "--pruner", "none", "--workers", "2", "--set", "run.max_time=150"]
 
 
 def _tune(tmp_path, *args, timeout=600):
@@ -48,6 +48,37 @@ def test_a_tune_writes_the_best_values_as_params_and_scores_them_on_held_out_see
     run = subprocess.run([*bt_seek_cmd(), "run", HEAT, "--params", str(best), "--no-record", "-q",
                           "--set", "run.max_time=5"], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
+
+
+class FakeEvaluator:
+    """Episodes whose success rises with fwd_velocity (an episode of seed s finds the source when its own
+    threshold, spread over 0-1 by the seed, is below (fwd_velocity - 0.1) / 0.4): a landscape the pruner sees."""
+
+    def run(self, overrides, seeds):
+        speed = float(next(o for o in overrides if o.startswith("fwd_velocity=")).split("=")[1])
+        return [{"found": (s * 37 % 100) / 100 < (speed - 0.1) / 0.4, "collisions": 0, "declared_time_s": 50.0,
+                 "path_length_m": 2.0, "shortest_path_m": 1.0, "episode": s} for s in seeds]
+
+
+def test_the_pruner_stops_clearly_worse_trials_after_their_first_rung(tmp_path):
+    study = t.Study(HEAT, [t.Dimension("fwd_velocity", 0.1, 0.5)], t.parse_objective("success"), episodes=30,
+                    first_seed=0, extra=[], rungs=3)
+    opt = t.open_study(tmp_path / "s.db", study, "tpe", "median", seed=1)
+    lines = []
+    t.run_trials(opt, study, FakeEvaluator(), 14, lambda tr: lines.append(t.trial_line(tr, opt, study, 14)))
+    trials = t.finished(opt)
+    pruned = [tr for tr in trials if tr.state == optuna.trial.TrialState.PRUNED]
+    assert pruned, "a trial scoring 0 after its first rung, below the median, is stopped"
+    for tr in pruned:
+        assert tr.user_attrs["metrics"]["episodes"] in (10, 20)
+        assert lines[tr.number].startswith(f"trial {tr.number} (") and "pruned after" in lines[tr.number]
+    for tr in trials:
+        if tr.state == optuna.trial.TrialState.COMPLETE:
+            assert tr.user_attrs["metrics"]["episodes"] == 30
+    slowest_kept = min(tr.params["fwd_velocity"] for tr in trials if tr.state == optuna.trial.TrialState.COMPLETE)
+    assert max(tr.params["fwd_velocity"] for tr in pruned) < max(tr.params["fwd_velocity"] for tr in trials)
+    assert opt.best_trial.params["fwd_velocity"] > 0.4 and slowest_kept < opt.best_trial.params["fwd_velocity"]
+    assert len(lines) == 14 and all("best so far" in line for line in lines)
 
 
 def test_a_study_resumes_where_it_stopped_and_refuses_other_settings(tmp_path):

@@ -684,16 +684,8 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
             opt.enqueue_trial(given, user_attrs={"as_written": True})
 
     def on_done(trial: Any) -> None:
-        if quiet:
-            return
-        values = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in trial.params.items())
-        m = trial.user_attrs.get("metrics", {})
-        shown = f"success {m['found']}/{m['episodes']}" if m else ""
-        what = (f"pruned after {m.get('episodes', 0)} episodes ({shown})" if trial.value is None
-                else f"{goal.name} {trial.value:.4g} ({shown})")
-        best = opt.best_trial
-        click.echo(f"trial {trial.number} ({len(t.finished(opt))}/{trials}): {values}: {what}; best so far "
-                   f"{best.value:.4g} (trial {best.number})", err=True)
+        if not quiet:
+            click.echo(t.trial_line(trial, opt, study, trials), err=True)
 
     try:
         with t.Evaluator(str(tree), extra, workers or default_workers(), engine) as evaluator:

@@ -344,7 +344,7 @@ def make_pruner(name: str) -> Any:
     import optuna
 
     if name == "median":
-        return optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=1)
+        return optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=0)
     if name == "halving":
         return optuna.pruners.SuccessiveHalvingPruner()
     return optuna.pruners.NopPruner()
@@ -413,6 +413,22 @@ def run_trials(opt: Any, study: Study, evaluator: Evaluator, trials: int,
     callbacks = [lambda _study, frozen: on_done(frozen)] if on_done is not None else []
     while len(finished(opt)) < trials:
         opt.optimize(objective, n_trials=1, catch=(), callbacks=callbacks)
+
+
+def trial_line(trial: Any, opt: Any, study: Study, trials: int) -> str:
+    """The line ``bt-seek tune`` prints when a trial ends: its values, its score (or where it was pruned), the best so far."""
+    import optuna
+
+    values = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in trial.params.items())
+    m = trial.user_attrs.get("metrics", {})
+    shown = f"success {m['found']}/{m['episodes']}" if m else ""
+    if trial.state == optuna.trial.TrialState.PRUNED:
+        what = f"pruned after {m.get('episodes', 0)} episodes ({shown})"
+    else:
+        what = f"{study.objective.name} {trial.value:.4g} ({shown})"
+    best = opt.best_trial
+    return (f"trial {trial.number} ({len(finished(opt))}/{trials}): {values}: {what}; best so far {best.value:.4g} "
+            f"(trial {best.number})")
 
 
 def _plain(m: dict[str, Any]) -> dict[str, Any]:
