@@ -118,10 +118,12 @@ def main() -> int:
         Path(args.out).write_text(json.dumps(got, indent=1, sort_keys=True) + "\n")
     if args.compare:
         want = json.loads(Path(args.compare).read_text())
-        differ = sorted(k for k in set(want) | set(got) if want.get(k) != got.get(k))
+        differ = sorted(k for k in set(want) if want.get(k) != got.get(k))
         for k in differ:
             print(f"DIFFERS {k}: before {want.get(k)}, now {got.get(k)}")
-        print(f"{len(got) - len(differ)} of {len(got)} digests equal")
+        for k in sorted(set(got) - set(want)):
+            print(f"new since: {k}")
+        print(f"{len(want) - len(differ)} of {len(want)} digests equal")
         return 1 if differ else 0
     return 0
 

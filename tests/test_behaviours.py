@@ -133,6 +133,38 @@ def test_signal_improved_compares_with_the_previous_decision(harness_factory):
     assert h.get("signal_prev") == 10.2
 
 
+def test_signal_improving_counts_the_improving_decisions_in_a_row(harness_factory):
+    from bt_seek_behaviours.conditions import SignalImproving
+
+    h = harness_factory(SignalImproving("improving"))
+    assert h.get("improving_streak") == 0
+    streaks = []
+    for v in (10.0, 10.5, 11.0, 10.8, 11.5, 12.0):
+        h.tick(filtered=v)
+        streaks.append(h.get("improving_streak"))
+    assert streaks == [1, 2, 3, 0, 1, 2]
+    assert h.get("signal_prev") == 12.0
+
+
+def test_an_adaptive_run_lasts_longer_the_longer_the_signal_has_kept_improving(harness_factory):
+    from bt_seek_behaviours.motion import AdaptiveRun
+
+    def duration(streak, **params):
+        run = AdaptiveRun("run", fwd_velocity=0.3, run_time=1.0, **params)
+        h = harness_factory(run)
+        h.set("improving_streak", streak)
+        ticks = 0
+        while h.tick() == Status.RUNNING:
+            ticks += 1
+        return ticks + 1  # the tick that succeeded
+
+    # ticks at t = 0 .. T: the one at t = T sees the time is up (as Run's: 11 ticks for 1 s)
+    assert duration(1) == 11  # after one improving decision: run_time
+    assert duration(3) == 21  # two earlier ones: 1 + 0.5 x 2 = twice as long
+    assert duration(9, max_run_time=2.5) == 26  # capped
+    assert duration(5, run_gain=0.0) == 11  # run_gain 0: a plain Run
+
+
 def test_signal_above_uses_the_filtered_signal(harness_factory):
     h = harness_factory(SignalAbove("above", stop_threshold=800.0))
     assert h.tick(filtered=None) == Status.FAILURE

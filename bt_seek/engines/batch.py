@@ -292,6 +292,7 @@ class Batch:
         self._buf = np.zeros((n, window))  # newest in the last column
         self._count = np.zeros(n, dtype=np.int64)
         self._rngs: dict[tuple[str, ...], list[np.random.Generator]] = {}
+        self._keys: dict[str, np.ndarray] = {}
 
     ROWS = ("signal", "filtered", "filtered_min", "filtered_first", "seq", "ranges", "signal_prev", "declared",
             "declared_t", "_buf", "_count", "seeds")
@@ -299,6 +300,7 @@ class Batch:
     def compact(self, keep: np.ndarray) -> None:
         """Keep only the episodes ``keep``, here and in the world."""
         take_rows(self, self.ROWS, keep)
+        self._keys = {name: values[keep] for name, values in self._keys.items()}
         for names, gens in self._rngs.items():
             self._rngs[names] = [gens[i] for i in keep.tolist()]
         self.n = len(keep)
@@ -307,6 +309,15 @@ class Batch:
     def now(self) -> float:
         """The shared clock's time (s)."""
         return self.t
+
+    def key(self, name: str, fill: float = math.nan, dtype: Any = float) -> np.ndarray:
+        """A blackboard key a behaviour writes (beyond ``signal_prev``), as one value per episode: made on
+        first use, filled with ``fill``, and kept through compaction. Leaves that share the key share
+        the array, as reference nodes share the blackboard."""
+        values = self._keys.get(name)
+        if values is None:
+            values = self._keys[name] = np.full(self.n, fill, dtype=dtype)
+        return values
 
     def rng(self, i: int, *names: str) -> np.random.Generator:
         """Episode ``i``'s random stream ``names``: the one the reference behaviour draws from."""

@@ -116,6 +116,16 @@ class SignalImproved(BatchLeaf):
         return _status(~np.isnan(v) & (np.isnan(prev) | (v > prev + self.p.margin)))
 
 
+class SignalImproving(SignalImproved):
+    """``conditions.SignalImproving`` for a batch of episodes."""
+
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
+        status = super().update(b, m)
+        streak = b.key("improving_streak", 0, np.int64)
+        streak[m] = np.where(status[m] == SUCCESS, streak[m] + 1, 0)
+        return status
+
+
 class _Timed(BatchLeaf):
     rows = ("end",)
 
@@ -136,6 +146,14 @@ class Run(_Timed):
     def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         b.world.set_velocity(m, self.p.fwd_velocity, 0.0, 0.0)
         return _status(self.done(b), SUCCESS, RUNNING)
+
+
+class AdaptiveRun(Run):
+    """``motion.AdaptiveRun`` for a batch of episodes."""
+
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
+        earlier = np.maximum(0, b.key("improving_streak", 0, np.int64) - 1)
+        self.end[m] = b.t + np.minimum(self.p.max_run_time, self.p.run_time * (1.0 + self.p.run_gain * earlier[m]))
 
 
 class Settle(_Timed):

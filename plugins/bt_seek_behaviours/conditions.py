@@ -112,3 +112,24 @@ class SignalImproved(SeekBehaviour):
         if prev is None or value > prev + self.p.margin:
             return Status.SUCCESS
         return Status.FAILURE
+
+
+class SignalImproving(SignalImproved):
+    """:class:`SignalImproved`, counting its streak: ``improving_streak`` is how many decisions in a row
+    have found the signal improved (0 after one that did not). Adaptive runs read it (``AdaptiveRun``),
+    so that a drone that keeps climbing the gradient tumbles less often, as E. coli does."""
+
+    reads = ("signal_filtered",)
+    writes = ("signal_prev", "improving_streak")
+    description = "as SignalImproved, and counts the improving decisions in a row (improving_streak)"
+    batch_form = ".batch:SignalImproving"
+
+    def on_setup(self) -> None:
+        """The streak starts at 0."""
+        self.bb.improving_streak = 0
+
+    def update(self) -> Status:
+        status = super().update()
+        self.bb.improving_streak = self.bb.improving_streak + 1 if status == Status.SUCCESS else 0
+        return status
+

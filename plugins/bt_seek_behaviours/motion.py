@@ -65,6 +65,30 @@ class Run(SeekBehaviour):
         return Status.SUCCESS if self.now() >= self._end - 1e-9 else Status.RUNNING
 
 
+class AdaptiveRun(Run):
+    """A run that lasts longer the longer the signal has kept improving: run-length-adaptive chemotaxis.
+
+    E. coli's runs last longer while it swims up an attractant gradient, so its tumbles come less often
+    and its random walk is biased up the gradient (Berg and Brown, 1972). This run lasts ``run_time``
+    after the first improving decision, and ``run_gain`` x ``run_time`` longer for each earlier one in
+    a row (``improving_streak``, which :class:`SignalImproving` counts), up to ``max_run_time``. With
+    ``run_gain`` 0 it is :class:`Run`.
+    """
+
+    params = (*Run.params,
+              Param("run_gain", float, 0.5, min=0.0, max=10.0,
+                    description="how much longer a run lasts for each earlier improving decision in a row "
+                                "(a share of run_time)"),
+              Param("max_run_time", float, 4.0, unit="s", min=0.0, max=600.0, description="the longest run"))
+    reads = ("improving_streak",)
+    description = "run for run_time x (1 + run_gain x earlier improving decisions in a row), at most max_run_time"
+    batch_form = ".batch:AdaptiveRun"
+
+    def initialise(self) -> None:
+        earlier = max(0, self.bb.improving_streak - 1)  # the streak counts the decision that started this run
+        self._end = self.now() + min(self.p.max_run_time, self.p.run_time * (1.0 + self.p.run_gain * earlier))
+
+
 class Settle(SeekBehaviour):
     """Hover still for ``settle_time`` so a lagging sensor catches up (heat seeking: 3 s)."""
 
