@@ -70,6 +70,9 @@ def test_shipped_trees_load_and_build(path):
     elif path.stem in ("paper-heat", "paper-light"):  # the authors' flight logic
         assert {"Run", "PaperTumble", "PaperAvoid", "SourceDeclared", "AnyBeamWithin", "RawAboveMean",
                 "ReadingAbove"} <= types
+    elif path.stem == "heat-adaptive":  # heat.yaml with run-length-adaptive runs (docs/strategies.md)
+        assert {"AdaptiveRun", "SignalImproving", "Run", "Tumble", "AvoidObstacle", "SourceDeclared",
+                "ObstacleNear"} <= types
     else:
         assert {"Run", "Tumble", "AvoidObstacle", "SourceDeclared", "ObstacleNear", "SignalImproved"} <= types
 

@@ -43,8 +43,8 @@ parameters:             # Table I (heat seeking) but two, shared by every node t
   ao_angle: 20.0        # deg turned away afterwards
   obst_threshold: 0.35  # m
   window: 30            # samples in the moving average (paper: 30 for heat)
-  run_gain: 0.5         # each earlier improving decision in a row makes a run this share of run_time longer
-  max_run_time: 4.0     # s: the longest run
+  run_gain: 1.7         # each earlier improving decision in a row makes a run this share of run_time longer
+  max_run_time: 1.6     # s: the longest run (both tuned: bt-seek tune, 16 trials on seeds 0-199)
 
 tree:
   Sequence:
