@@ -139,6 +139,31 @@ def test_bad_tune_options_are_one_line_errors_with_exit_status_2(tmp_path, args,
     assert not (tmp_path / "s.db").exists()  # nothing was begun
 
 
+def test_robust_tuning_spreads_every_trial_over_the_worlds_and_reports_each(tmp_path):
+    r = _tune(tmp_path, "--trials", "2", "--holdout-episodes", "4", "--vary", "sensor.length=0.3..0.68:2")
+    assert r.returncode == 0, r.stderr
+    for world in ("sensor.length=0.3", "sensor.length=0.68"):
+        assert f"    {world}: tuned success" in r.stdout and f"    {world}: as written success" in r.stdout
+    # held-out seeds 10000-10003: two in each world, the same ones for the tuned values and the tree as written
+    assert r.stdout.count("success 1/2") + r.stdout.count("success 0/2") + r.stdout.count("success 2/2") == 4
+    other = _tune(tmp_path, "--trials", "3", "--holdout-episodes", "0", "--vary", "sensor.length=0.3,0.5")
+    assert other.returncode == 2 and "(worlds:" in other.stderr
+
+
+def test_the_worlds_of_vary_are_a_product_of_evenly_spaced_or_listed_values():
+    worlds = t.parse_worlds(["sensor.length=0.3..0.7:3", "sensor.tau=2,5"], HEAT, [])
+    assert worlds == [(("sensor.length", 0.3), ("sensor.tau", 2)), (("sensor.length", 0.3), ("sensor.tau", 5)),
+                      (("sensor.length", 0.5), ("sensor.tau", 2)), (("sensor.length", 0.5), ("sensor.tau", 5)),
+                      (("sensor.length", 0.7), ("sensor.tau", 2)), (("sensor.length", 0.7), ("sensor.tau", 5))]
+    assert t.parse_worlds([], HEAT, []) == [()]
+    for bad, says in [("sensor.length=0.7..0.3:3", "LOW below HIGH"), ("sensor.length=0.3..0.7:1", "N of 2 or more"),
+                      ("sensor.length=-1,2", "below its minimum"), ("sensor.nope=1,2", "unknown key 'sensor.nope'"),
+                      ("sensor.length", "expected key=value1,value2")]:
+        with pytest.raises(BtSeekError) as err:
+            t.parse_worlds([bad], HEAT, [])
+        assert says in str(err.value) and "--vary" in str(err.value), str(err.value)
+
+
 def test_a_study_file_that_is_not_a_study_is_refused(tmp_path):
     (tmp_path / "s.db").write_text("not a database")
     r = _tune(tmp_path, "--trials", "1")

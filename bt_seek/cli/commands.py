@@ -628,6 +628,9 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
 @click.option("--rungs", type=click.IntRange(1, 100), default=4, show_default=True,
               help="A trial runs its episodes in this many rungs, reporting each to the pruner.")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="A fixed override, as for run.")
+@click.option("--vary", multiple=True, metavar="KEY=V1,V2,...|KEY=LOW..HIGH:N",
+              help="Robust tuning: spread every trial's episodes over these worlds (repeat for a product), such as "
+                   "sensor.length=0.3..0.68:3; the score is over all of them.")
 @click.option("--study", "study_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="The study's SQLite file (default: tune/<tree>.db); give the same file to resume.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
@@ -638,8 +641,8 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
 @debug_option
 def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective: str, trials: int, episodes: int,
          first_seed: int, holdout_episodes: int, holdout_first_seed: int, sampler: str, pruner: str, rungs: int,
-         overrides: tuple[str, ...], study_path: Path | None, out: Path | None, workers: int | None, seed: int,
-         quiet: bool) -> None:
+         overrides: tuple[str, ...], vary: tuple[str, ...], study_path: Path | None, out: Path | None,
+         workers: int | None, seed: int, quiet: bool) -> None:
     """Tune TREE's parameters with Optuna on seeded episodes, then score the best on held-out seeds (docs/tuning.md)."""
     from ..sweep import default_workers
     from ..sweep.execution import batch_problem, warn
@@ -661,7 +664,8 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
                                  or holdout_first_seed + holdout_episodes <= first_seed):
         raise BtSeekError(f"--holdout-first-seed {holdout_first_seed}: the held-out seeds overlap the tuning seeds "
                           f"{first_seed}-{first_seed + episodes - 1}")
-    study = t.Study(str(tree), dims, goal, episodes, first_seed, extra, rungs)
+    worlds = t.parse_worlds(list(vary), str(tree), extra)
+    study = t.Study(str(tree), dims, goal, episodes, first_seed, extra, rungs, worlds)
     study_path = study_path or Path("tune") / f"{tree.stem}.db"
     out = out or study_path.with_name(study_path.stem + "-best.yaml")
     from ..run.record import check_writable
@@ -701,11 +705,20 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
             if holdout_episodes:
                 battery = t.battery_of(str(tree), extra)
                 seeds = list(range(holdout_first_seed, holdout_first_seed + holdout_episodes))
-                tuned = t.metrics(evaluator.run(t.overrides_of(values), seeds), battery)
-                written = t.metrics(evaluator.run([], seeds), battery)
+                tuned_rows = evaluator.run(t.overrides_of(values), seeds, worlds)
+                written_rows = evaluator.run([], seeds, worlds)
                 span = f"{seeds[0]}-{seeds[-1]}"
-                click.echo(f"  held-out seeds {span} (never seen), tuned:          {t.describe(tuned)}")
-                click.echo(f"  held-out seeds {span} (never seen), tree as written: {t.describe(written)}")
+                click.echo(f"  held-out seeds {span} (never seen), tuned:          "
+                           f"{t.describe(t.metrics(tuned_rows, battery))}")
+                click.echo(f"  held-out seeds {span} (never seen), tree as written: "
+                           f"{t.describe(t.metrics(written_rows, battery))}")
+                if len(worlds) > 1:  # tuned values must not exploit one world: each world's figures
+                    for w, settings in enumerate(worlds):
+                        name = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in settings)
+                        mine = [t.metrics([r for r in rows if r["world"] == w], battery)
+                                for rows in (tuned_rows, written_rows)]
+                        click.echo(f"    {name}: tuned {t.describe(mine[0])}")
+                        click.echo(f"    {name}: as written {t.describe(mine[1])}")
     except KeyboardInterrupt:
         import os
 

@@ -230,6 +230,36 @@ def describe(m: dict[str, Any]) -> str:
             f"median time {m['time']:.1f} s ({m['time_ci'][0]:.1f}-{m['time_ci'][1]:.1f})")
 
 
+def parse_worlds(items: list[str], tree: str, extra: list[str]) -> list[tuple[tuple[str, Any], ...]]:
+    """``--vary`` options as the worlds a trial's episodes are spread over: ``KEY=V1,V2,...`` (as ``--grid``
+    takes them) or ``KEY=LOW..HIGH:N`` (N evenly spaced values, ends included); several make a product.
+    Each world is checked (its sensor's and world's own checks) before anything runs. ``[()]``: one world,
+    the tree's own."""
+    from .execution import check_cells
+    from .grid import parse_grid
+
+    expanded = []
+    for item in items:
+        key, eq, raw = item.partition("=")
+        m = re.fullmatch(r"\s*([-+0-9.eE]+)\s*\.\.\s*([-+0-9.eE]+)\s*:\s*(\d+)\s*", raw)
+        if eq and m:
+            try:
+                low, high, n = float(m.group(1)), float(m.group(2)), int(m.group(3))
+            except ValueError:
+                raise BtSeekError(f"--vary {item!r}: the bounds must be numbers") from None
+            if n < 2 or not low < high:
+                raise BtSeekError(f"--vary {item!r}: LOW..HIGH:N needs LOW below HIGH and N of 2 or more")
+            raw = ",".join(repr(high if i == n - 1 else low + (high - low) * i / (n - 1)) for i in range(n))
+        expanded.append(f"{key}={raw}" if eq else item)
+    try:
+        cells = parse_grid(expanded)
+    except BtSeekError as exc:
+        raise BtSeekError(str(exc).replace("--grid", "--vary")) from None
+    if items:
+        check_cells(tree, cells, extra, what="--vary")
+    return [c.settings for c in cells]
+
+
 @dataclass
 class Evaluator:
     """Runs a tree's episodes for given overrides on a process pool that lives as long as the study."""
@@ -253,20 +283,27 @@ class Evaluator:
         else:
             self.pool.shutdown(wait=True, cancel_futures=True)
 
-    def run(self, overrides: list[str], seeds: list[int]) -> list[dict[str, Any]]:
-        """The episodes of ``seeds`` (named seeds: episode k is seed ``seeds[k]``) with ``overrides``."""
+    def run(self, overrides: list[str], seeds: list[int],
+            worlds: list[tuple[tuple[str, Any], ...]] | None = None) -> list[dict[str, Any]]:
+        """The episodes of ``seeds`` (named seeds: episode k is seed ``seeds[k]``) with ``overrides``. With
+        several ``worlds``, the episode of seed s runs in world ``s mod len(worlds)``, the same world in
+        every trial; each row says which (``world``)."""
         assert self.pool is not None
-        first, count = seeds[0], len(seeds)
-        assert seeds == list(range(first, first + count))
-        cell = Cell(0, ())
-        extra = list(self.extra) + list(overrides)
-        episodes = list(range(count))
-        if self.engine == "batch":
-            size = max(1, math.ceil(count / self.workers))
-            futures = [self.pool.submit(run_batch_chunk, self.tree, cell, episodes[i:i + size], 0, extra, None, first)
-                       for i in range(0, count, size)]
-        else:
-            futures = [self.pool.submit(run_episode, self.tree, cell, e, 0, extra, None, first) for e in episodes]
+        worlds = worlds or [()]
+        futures = []
+        for w, settings in enumerate(worlds):
+            mine = [s for s in seeds if s % len(worlds) == w]
+            if not mine:
+                continue
+            cell = Cell(w, settings)
+            extra = list(self.extra) + list(overrides)
+            episodes = [s - seeds[0] for s in mine]  # named seeds: episode e is seed first + e
+            if self.engine == "batch":
+                size = max(1, math.ceil(len(episodes) / self.workers))
+                futures += [self.pool.submit(run_batch_chunk, self.tree, cell, episodes[i:i + size], 0, extra, None,
+                                             seeds[0]) for i in range(0, len(episodes), size)]
+            else:
+                futures += [self.pool.submit(run_episode, self.tree, cell, e, 0, extra, None, seeds[0]) for e in episodes]
         rows: list[dict[str, Any]] = []
         pending = set(futures)
         while pending:
@@ -274,7 +311,9 @@ class Evaluator:
             for f in done:
                 result = f.result()
                 rows.extend(result if isinstance(result, list) else [result])
-        return sorted(rows, key=lambda r: r["episode"])
+        for r in rows:
+            r["world"] = r.pop("cell")
+        return sorted(rows, key=lambda r: r["seed"])
 
 
 @dataclass
@@ -288,11 +327,13 @@ class Study:
     first_seed: int
     extra: list[str]
     rungs: int = 4
+    worlds: list[tuple[tuple[str, Any], ...]] = field(default_factory=lambda: [()])
 
     def signature(self) -> dict[str, Any]:
         """What a resumed study must agree on."""
         return {"tree": self.tree, "space": [d.describe() for d in self.space], "objective": self.objective.name,
-                "episodes": self.episodes, "first_seed": self.first_seed, "extra": list(self.extra)}
+                "episodes": self.episodes, "first_seed": self.first_seed, "extra": list(self.extra),
+                "worlds": [", ".join(f"{k}={v}" for k, v in w) for w in self.worlds]}
 
     def seeds(self) -> list[int]:
         """The tuning seeds, the same for every trial."""
@@ -399,7 +440,7 @@ def run_trials(opt: Any, study: Study, evaluator: Evaluator, trials: int,
         values = suggest(trial, study.space)
         rows: list[dict[str, Any]] = []
         for step, start in enumerate(range(0, len(seeds), rung)):
-            rows += evaluator.run(overrides_of(values), seeds[start:start + rung])
+            rows += evaluator.run(overrides_of(values), seeds[start:start + rung], study.worlds)
             m = metrics(rows, battery)
             score = study.objective.score(m)
             if start + rung < len(seeds):
