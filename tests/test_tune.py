@@ -54,7 +54,7 @@ class FakeEvaluator:
     """Episodes whose success rises with fwd_velocity (an episode of seed s finds the source when its own
     threshold, spread over 0-1 by the seed, is below (fwd_velocity - 0.1) / 0.4): a landscape the pruner sees."""
 
-    def run(self, overrides, seeds):
+    def run(self, overrides, seeds, worlds=None):
         speed = float(next(o for o in overrides if o.startswith("fwd_velocity=")).split("=")[1])
         return [{"found": (s * 37 % 100) / 100 < (speed - 0.1) / 0.4, "collisions": 0, "declared_time_s": 50.0,
                  "path_length_m": 2.0, "shortest_path_m": 1.0, "episode": s} for s in seeds]
