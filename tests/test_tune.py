@@ -164,6 +164,22 @@ def test_the_worlds_of_vary_are_a_product_of_evenly_spaced_or_listed_values():
         assert says in str(err.value) and "--vary" in str(err.value), str(err.value)
 
 
+def test_a_study_on_a_local_ray_is_the_study_on_the_process_pool(tmp_path):
+    """The same seeds give the same trials whichever backend runs them (Ray on 127.0.0.1, as sweep's)."""
+    local, ray = tmp_path / "local", tmp_path / "ray"
+    local.mkdir(), ray.mkdir()
+    a = _tune(local, "--trials", "2", "--holdout-episodes", "0")
+    b = _tune(ray, "--trials", "2", "--holdout-episodes", "0", "--backend", "ray")
+    assert a.returncode == 0 and b.returncode == 0, b.stderr
+    def values(folder):  # the file but the line that names where it is
+        return [line for line in (folder / "s-best.yaml").read_text().splitlines() if not line.startswith("# use it")]
+
+    assert values(local) == values(ray)
+    assert [tr.values for tr in _trials(local / "s.db")] == [tr.values for tr in _trials(ray / "s.db")]
+    wrong = _tune(tmp_path, "--trials", "1", "--address", "127.0.0.1:1")
+    assert wrong.returncode == 2 and "--address needs --backend ray" in wrong.stderr
+
+
 def test_a_study_file_that_is_not_a_study_is_refused(tmp_path):
     (tmp_path / "s.db").write_text("not a database")
     r = _tune(tmp_path, "--trials", "1")

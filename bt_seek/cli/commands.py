@@ -635,14 +635,19 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
               help="The study's SQLite file (default: tune/<tree>.db); give the same file to resume.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Where the best values go, as a --params file (default: beside the study, <study>-best.yaml).")
-@click.option("--workers", type=click.IntRange(1, 256), default=None, help="Processes (default: one per core).")
+@click.option("--workers", type=click.IntRange(1, 256), default=None,
+              help="Processes, or a local Ray's CPUs (default: one per core).")
+@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+              help="local: a process pool here; ray: Ray tasks (pip install 'bt-seek[ray]'), as sweep's.")
+@click.option("--address", default=None, help="With --backend ray: the cluster (auto, host:port, ray://host:port); "
+              "default: a local Ray on 127.0.0.1.")
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="The sampler's seed.")
 @click.option("-q", "--quiet", is_flag=True, help="No line per trial.")
 @debug_option
 def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective: str, trials: int, episodes: int,
          first_seed: int, holdout_episodes: int, holdout_first_seed: int, sampler: str, pruner: str, rungs: int,
          overrides: tuple[str, ...], vary: tuple[str, ...], study_path: Path | None, out: Path | None,
-         workers: int | None, seed: int, quiet: bool) -> None:
+         workers: int | None, backend: str, address: str | None, seed: int, quiet: bool) -> None:
     """Tune TREE's parameters with Optuna on seeded episodes, then score the best on held-out seeds (docs/tuning.md)."""
     from ..sweep import default_workers
     from ..sweep.execution import batch_problem, warn
@@ -654,6 +659,8 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
     except ImportError:
         raise BtSeekError("bt-seek tune needs Optuna: pip install 'bt-seek[tune]'") from None
     extra = list(overrides)
+    if address is not None and backend != "ray":
+        raise BtSeekError("--address needs --backend ray", choices=["--backend ray"])
     from ..sweep import check_cells
 
     check_cells(str(tree), [Cell(0, ())], extra, what="")  # the tree, its plugins and the fixed overrides, before anything runs
@@ -692,33 +699,10 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
             click.echo(t.trial_line(trial, opt, study, trials), err=True)
 
     try:
-        with t.Evaluator(str(tree), extra, workers or default_workers(), engine) as evaluator:
+        with t.Evaluator(str(tree), extra, workers or default_workers(), engine, backend, address) as evaluator:
             t.run_trials(opt, study, evaluator, trials, on_done)
-            best = opt.best_trial
-            values = dict(best.params)
-            t.write_params(out, values, study, best)
-            m = best.user_attrs["metrics"]
-            m = {k: (tuple(v) if isinstance(v, list) else v) for k, v in m.items()}
-            click.echo(f"best: trial {best.number} of {len(t.finished(opt))}: "
-                       + ", ".join(f"{k}={v!r}" for k, v in values.items()) + f" -> {out}")
-            click.echo(f"  tuning seeds {first_seed}-{first_seed + episodes - 1} (the search saw them): {t.describe(m)}")
-            if holdout_episodes:
-                battery = t.battery_of(str(tree), extra)
-                seeds = list(range(holdout_first_seed, holdout_first_seed + holdout_episodes))
-                tuned_rows = evaluator.run(t.overrides_of(values), seeds, worlds)
-                written_rows = evaluator.run([], seeds, worlds)
-                span = f"{seeds[0]}-{seeds[-1]}"
-                click.echo(f"  held-out seeds {span} (never seen), tuned:          "
-                           f"{t.describe(t.metrics(tuned_rows, battery))}")
-                click.echo(f"  held-out seeds {span} (never seen), tree as written: "
-                           f"{t.describe(t.metrics(written_rows, battery))}")
-                if len(worlds) > 1:  # tuned values must not exploit one world: each world's figures
-                    for w, settings in enumerate(worlds):
-                        name = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in settings)
-                        mine = [t.metrics([r for r in rows if r["world"] == w], battery)
-                                for rows in (tuned_rows, written_rows)]
-                        click.echo(f"    {name}: tuned {t.describe(mine[0])}")
-                        click.echo(f"    {name}: as written {t.describe(mine[1])}")
+            for line in t.finish(opt, study, evaluator, out, holdout_episodes, holdout_first_seed):
+                click.echo(line)
     except KeyboardInterrupt:
         import os
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -262,35 +262,57 @@ def parse_worlds(items: list[str], tree: str, extra: list[str]) -> list[tuple[tu
 
 @dataclass
 class Evaluator:
-    """Runs a tree's episodes for given overrides on a process pool that lives as long as the study."""
+    """Runs a tree's episodes for given overrides on a process pool (or a Ray cluster) that lives as long
+    as the study. ``backend`` is ``local`` or ``ray``; ``address`` a Ray cluster's (None: a local Ray)."""
 
     tree: str
     extra: list[str]
     workers: int
     engine: str = "batch"
+    backend: str = "local"
+    address: str | None = None
     pool: ProcessPoolExecutor | None = field(default=None, repr=False)
+    ray: Any = field(default=None, repr=False)
 
     def __enter__(self) -> Evaluator:
         import os
 
-        self.pool = ProcessPoolExecutor(max_workers=self.workers, initializer=worker_init, initargs=(os.getpid(),))
+        if self.backend == "ray":
+            from .execution import RaySession
+
+            self.ray = RaySession(self.address, self.workers)
+        else:
+            self.pool = ProcessPoolExecutor(max_workers=self.workers, initializer=worker_init, initargs=(os.getpid(),))
         return self
 
     def __exit__(self, typ: Any, exc: BaseException | None, tb: Any) -> None:
+        if self.ray is not None:
+            self.ray.close()
+        elif self.pool is not None:
+            if exc is not None:
+                kill_workers(self.pool)
+            else:
+                self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def _results(self, fn: Callable[..., Any], calls: list[tuple[Any, ...]]) -> list[Any]:
+        """``fn(*call)`` for every call, on the pool or on Ray."""
+        if self.ray is not None:
+            return list(self.ray.map(fn, calls))
         assert self.pool is not None
-        if exc is not None:
-            kill_workers(self.pool)
-        else:
-            self.pool.shutdown(wait=True, cancel_futures=True)
+        pending = {self.pool.submit(fn, *call) for call in calls}
+        out = []
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            out += [f.result() for f in done]
+        return out
 
     def run(self, overrides: list[str], seeds: list[int],
             worlds: list[tuple[tuple[str, Any], ...]] | None = None) -> list[dict[str, Any]]:
         """The episodes of ``seeds`` (named seeds: episode k is seed ``seeds[k]``) with ``overrides``. With
         several ``worlds``, the episode of seed s runs in world ``s mod len(worlds)``, the same world in
         every trial; each row says which (``world``)."""
-        assert self.pool is not None
         worlds = worlds or [()]
-        futures = []
+        calls: list[tuple[Any, ...]] = []
         for w, settings in enumerate(worlds):
             mine = [s for s in seeds if s % len(worlds) == w]
             if not mine:
@@ -300,17 +322,13 @@ class Evaluator:
             episodes = [s - seeds[0] for s in mine]  # named seeds: episode e is seed first + e
             if self.engine == "batch":
                 size = max(1, math.ceil(len(episodes) / self.workers))
-                futures += [self.pool.submit(run_batch_chunk, self.tree, cell, episodes[i:i + size], 0, extra, None,
-                                             seeds[0]) for i in range(0, len(episodes), size)]
+                calls += [(self.tree, cell, episodes[i:i + size], 0, extra, None, seeds[0])
+                          for i in range(0, len(episodes), size)]
             else:
-                futures += [self.pool.submit(run_episode, self.tree, cell, e, 0, extra, None, seeds[0]) for e in episodes]
+                calls += [(self.tree, cell, e, 0, extra, None, seeds[0]) for e in episodes]
         rows: list[dict[str, Any]] = []
-        pending = set(futures)
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for f in done:
-                result = f.result()
-                rows.extend(result if isinstance(result, list) else [result])
+        for result in self._results(run_batch_chunk if self.engine == "batch" else run_episode, calls):
+            rows.extend(result if isinstance(result, list) else [result])
         for r in rows:
             r["world"] = r.pop("cell")
         return sorted(rows, key=lambda r: r["seed"])
@@ -486,3 +504,31 @@ def write_params(path: Path, values: dict[str, Any], study: Study, trial: Any) -
             f"# use it: bt-seek run {study.tree} --params {path}\n")
     body = "".join(f"{k}: {v!r}\n" for k, v in values.items())
     write_atomic(path, head + body)
+
+
+def finish(opt: Any, study: Study, evaluator: Evaluator, out: Path, holdout_episodes: int,
+           holdout_first_seed: int) -> Iterator[str]:
+    """Write the best trial's values to ``out`` and score them, and the tree as written, on the held-out
+    seeds: the lines ``bt-seek tune`` ends with (each world's too, for a robust study)."""
+    best = opt.best_trial
+    values = dict(best.params)
+    write_params(out, values, study, best)
+    m = {k: (tuple(v) if isinstance(v, list) else v) for k, v in best.user_attrs["metrics"].items()}
+    seeds = study.seeds()
+    yield (f"best: trial {best.number} of {len(finished(opt))}: " + ", ".join(f"{k}={v!r}" for k, v in values.items())
+           + f" -> {out}")
+    yield f"  tuning seeds {seeds[0]}-{seeds[-1]} (the search saw them): {describe(m)}"
+    if not holdout_episodes:
+        return
+    battery = battery_of(study.tree, study.extra)
+    held = list(range(holdout_first_seed, holdout_first_seed + holdout_episodes))
+    tuned = evaluator.run(overrides_of(values), held, study.worlds)
+    written = evaluator.run([], held, study.worlds)
+    span = f"{held[0]}-{held[-1]}"
+    yield f"  held-out seeds {span} (never seen), tuned:          {describe(metrics(tuned, battery))}"
+    yield f"  held-out seeds {span} (never seen), tree as written: {describe(metrics(written, battery))}"
+    if len(study.worlds) > 1:  # tuned values must not exploit one world: each world's own figures
+        for w, settings in enumerate(study.worlds):
+            name = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in settings)
+            yield f"    {name}: tuned {describe(metrics([r for r in tuned if r['world'] == w], battery))}"
+            yield f"    {name}: as written {describe(metrics([r for r in written if r['world'] == w], battery))}"
