@@ -523,6 +523,17 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
         _write_output(dot_tree(built.root, tf.name), dot, True)
 
 
+def workers_options(f: Any) -> Any:
+    """``--workers``, ``--backend`` and ``--address``: where sweeps and tunes run their episodes."""
+    f = click.option("--address", default=None,
+                     help="With --backend ray: the cluster (auto, host:port, ray://host:port); default: start a local "
+                          "Ray on 127.0.0.1.")(f)
+    f = click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+                     help="local: a process pool here; ray: Ray tasks (pip install 'bt-seek[ray]').")(f)
+    return click.option("--workers", type=click.IntRange(1, 256), default=None,
+                        help="Processes, or a local Ray's CPUs (default: one per core).")(f)
+
+
 @cli.command()
 @click.argument("tree", type=TreePath())
 @click.option("--episodes", type=click.IntRange(1, 1_000_000), default=30, show_default=True,
@@ -531,12 +542,7 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
               help="Sweep a parameter or dotted setting over these values (repeat for a product).")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="A fixed override, as for run.")
 @click.option("--scenario", default=None, help="A scenario file, or the name of one in scenarios/.")
-@click.option("--workers", type=click.IntRange(1, 256), default=None,
-              help="Processes, or a local Ray's CPUs (default: one per core).")
-@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
-              help="local: a process pool here; ray: Ray tasks (pip install 'bt-seek[ray]').")
-@click.option("--address", default=None, help="With --backend ray: the cluster (auto, host:port, ray://host:port); "
-              "default: start a local Ray on 127.0.0.1.")
+@workers_options
 @click.option("--engine", type=click.Choice(["auto", "batch", "reference"]), default="auto", show_default=True,
               help="reference: py_trees and the world, an episode at a time; batch: the compiled tree, a batch of "
                    "episodes per worker, many times faster (a tree it cannot run falls back, with a warning); "
@@ -635,12 +641,7 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
               help="The study's SQLite file (default: tune/<tree>.db); give the same file to resume.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Where the best values go, as a --params file (default: beside the study, <study>-best.yaml).")
-@click.option("--workers", type=click.IntRange(1, 256), default=None,
-              help="Processes, or a local Ray's CPUs (default: one per core).")
-@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
-              help="local: a process pool here; ray: Ray tasks (pip install 'bt-seek[ray]'), as sweep's.")
-@click.option("--address", default=None, help="With --backend ray: the cluster (auto, host:port, ray://host:port); "
-              "default: a local Ray on 127.0.0.1.")
+@workers_options
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="The sampler's seed.")
 @click.option("-q", "--quiet", is_flag=True, help="No line per trial.")
 @debug_option
