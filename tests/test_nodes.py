@@ -95,8 +95,11 @@ def test_a_tree_with_if_then_else_runs_exports_to_btcpp_and_reads_back_the_same(
     from bt_seek.tree.treefile import read_document
 
     path = _heat_with(tmp_path, ITE)
+    import btcpp_rules
+
     xml = to_xml(read_document(path), registry())
     assert "<IfThenElse>" in xml and "IfThenElse" not in xml.split("<TreeNodesModel>")[1]  # BT.CPP's own node
+    assert btcpp_rules.problems(xml) == []  # what BT.CPP 4.10's parser would say of the file
     (tmp_path / "ite.xml").write_text(xml)
     assert to_yaml(read_document(tmp_path / "ite.xml")) == to_yaml(read_document(path))
     a = Runner(load_tree_file(path, seed=4, overrides=["run.max_time=60"]), keep_trajectory=True).run()
