@@ -82,12 +82,15 @@ def _replays() -> dict[str, str]:
     seed = ROOT.parent / "shared" / "seed-data"
     if not seed.exists():
         return {}
-    import yaml
     from bt_seek import Runner, load_tree_file
 
+    try:
+        from bt_seek.tree.treefile import read_params_file
+    except ImportError:  # the layout before issue 29
+        from bt_seek.treefile import read_params_file
     out = {}
     for rel, kind, params in FLIGHTS:
-        sets = [f"{k}={v}" for k, v in (yaml.safe_load((ROOT / "trees" / "paper-flights" / f"{params}.yaml").read_text()) or {}).items()]
+        sets = read_params_file(ROOT / "trees" / "paper-flights" / f"{params}.yaml")
         tf = load_tree_file(ROOT / "trees" / f"paper-{kind}.yaml", world="replay", seed=0,
                             overrides=[f"world.log={seed / rel}", *sets])
         result = Runner(tf, keep_trajectory=True).run(catch_sigint=False)

@@ -664,7 +664,7 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
         raise BtSeekError("--address needs --backend ray", choices=["--backend ray"])
     from ..sweep import check_cells
 
-    check_cells(str(tree), [Cell(0, ())], extra, what="")  # the tree, its plugins and the fixed overrides, before anything runs
+    check_cells(str(tree), [Cell(0, ())], extra, what=None)  # the tree, its plugins and the fixed overrides, before anything runs
     items = list(space) + (t.read_space_file(space_file) if space_file is not None else [])
     dims = t.parse_space(items, str(tree), extra)
     goal = t.parse_objective(objective)

@@ -34,9 +34,10 @@ WINDOW_PER_WORKER = 4
 
 
 def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | None = None,
-                sweep_seed: int = 0, first_seed: int | None = None, what: str = "--grid cell") -> None:
+                sweep_seed: int = 0, first_seed: int | None = None, what: str | None = "--grid cell") -> None:
     """Build every cell's tree, sensor and world (for its first episode's seed) once, so a bad key or
-    value fails before anything is written or run. An error names the cell, after ``what``."""
+    value fails before anything is written or run. An error names the cell after ``what`` (None: the
+    error alone, for a check of the tree's own settings)."""
     from ..contracts.registry import registry
     from ..tree.factory import make_sensor, make_world
 
@@ -47,8 +48,7 @@ def check_cells(tree: str, cells: list[Cell], extra: list[str], scenario: str | 
             build_tree(tf, registry())
             make_world(tf, registry(), make_sensor(tf, registry())).close()
         except BtSeekError as exc:
-            raise BtSeekError(f"{what} {cell.label}: {exc}" if cell.settings or what == "--grid cell" else str(exc)) \
-                from None
+            raise BtSeekError(f"{what} {cell.label}: {exc}" if what else str(exc)) from None
 
 
 @functools.lru_cache(maxsize=16)

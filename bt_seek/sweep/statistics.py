@@ -40,18 +40,27 @@ def mean_ci(values: list[float], resamples: int = 2000, seed: int = 0) -> tuple[
     return float(v.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
 
 
+def succeeded(r: dict[str, Any]) -> bool:
+    """An episode's success: the source declared inside the radius, with no collision."""
+    return bool(r["found"]) and r["collisions"] in (0, None)
+
+
+def spl_values(rows: list[dict[str, Any]]) -> list[float]:
+    """SPL (success weighted by path length), S * l* / max(l, l*), of every episode that has a shortest path."""
+    return [(1.0 if succeeded(r) else 0.0) * r["shortest_path_m"] / max(r["path_length_m"], r["shortest_path_m"])
+            for r in rows if r.get("shortest_path_m")]
+
+
 def cell_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """What the report shows of one cell's episodes. Success is a declaration inside the radius with no collision."""
     n = len(rows)
-    found = [r for r in rows if r["found"] and r["collisions"] in (0, None)]
+    found = [r for r in rows if succeeded(r)]
     lo, hi = wilson(len(found), n)
     times = sorted(r["declared_time_s"] for r in found)
     q = statistics.quantiles(times, n=4) if len(times) >= 2 else [math.nan, math.nan, math.nan]
     ratio = [r["path_length_m"] / r["start_distance_m"] for r in found if r["start_distance_m"]]
     t_ratio = [r["declared_time_s"] / r["t_star_s"] for r in found if r.get("t_star_s")]
-    # SPL (success weighted by path length): S * l* / max(l, l*), over every episode
-    spl = [(1.0 if (r["found"] and r["collisions"] in (0, None)) else 0.0) * r["shortest_path_m"]
-           / max(r["path_length_m"], r["shortest_path_m"]) for r in rows if r.get("shortest_path_m")]
+    spl = spl_values(rows)
     return {
         "episodes": n,
         "success": len(found) / n if n else math.nan,

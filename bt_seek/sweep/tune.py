@@ -22,7 +22,7 @@ from typing import Any
 from ..errors import BtSeekError
 from .execution import kill_workers, run_batch_chunk, run_episode, worker_init
 from .grid import Cell
-from .statistics import mean_ci, median_ci, wilson
+from .statistics import mean_ci, median_ci, spl_values, succeeded, wilson
 
 #: Objectives by name: what each scores (higher is better for all but ``time``).
 OBJECTIVES = ("success", "spl", "time")
@@ -210,10 +210,9 @@ def metrics(rows: list[dict[str, Any]], battery: float) -> dict[str, Any]:
     """Success (found, no collision), mean SPL and the median time to the declaration (a failure counts as
     ``battery`` seconds) of some episodes, with their 95 % intervals."""
     n = len(rows)
-    ok = [r["found"] and r["collisions"] in (0, None) for r in rows]
+    ok = [succeeded(r) for r in rows]
     k = sum(ok)
-    spl = [(1.0 if good else 0.0) * r["shortest_path_m"] / max(r["path_length_m"], r["shortest_path_m"])
-           for r, good in zip(rows, ok) if r.get("shortest_path_m")]
+    spl = spl_values(rows)
     times = [r["declared_time_s"] if good else battery for r, good in zip(rows, ok)]
     t, t_lo, t_hi = median_ci(times)
     s, s_lo, s_hi = mean_ci(spl) if spl else (math.nan, math.nan, math.nan)
