@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import signal
 import subprocess
 import time
@@ -13,7 +14,8 @@ from bt_seek import BtSeekError
 from bt_seek.sweep import tune as t
 from conftest import ROOT, bt_seek_cmd
 
-optuna = pytest.importorskip("optuna")
+# Optuna is in the test extra: under CI its absence is a failure, not a skip
+optuna = __import__("optuna") if os.environ.get("CI") else pytest.importorskip("optuna")
 
 HEAT = str(ROOT / "trees" / "heat.yaml")
 #: small, quick trials: six episodes of at most 150 s (about half find the fire), one rung
