@@ -26,6 +26,8 @@ more:
 - :class:`BatchLeaf`, :class:`BatchWorld`, :class:`BatchField`, :class:`PerEpisodeField`,
   :class:`BatchDraws`, :class:`Batch`, :class:`BatchStatus`: batch forms of behaviours, worlds and sensor models, for the batch engine
   that runs sweeps many episodes at a time (:mod:`bt_seek.engines.batch`).
+- :class:`CForm`: a behaviour's C form, for the C back end that runs a tree on the drone's own
+  microcontroller (``bt-seek export --format c``, ``bt-seek run --engine c``).
 """
 
 __version__ = "0.1.0"
@@ -55,6 +57,7 @@ _HOME = {
     **dict.fromkeys(("Batch", "BatchDraws", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "PerEpisodeField"), "engines.batch"),
     **dict.fromkeys(("write_atomic", "check_writable", "trajectory_rows"), "run.record"),
     "load_tree_file": "tree.treefile",
+    "CForm": "engines.c.forms",
 }
 
 

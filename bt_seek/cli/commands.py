@@ -220,13 +220,16 @@ def cli() -> None:
               help="Hold the first tick up to S seconds (wall clock) until a client has fetched the tree.")
 @click.option("--btview-log", is_flag=True, help="Also write tree.btv.jsonl in the record: every node's status "
               "over the run, which btview replays (btview play FILE).")
+@click.option("--engine", type=click.Choice(["reference", "c", "c-double"]), default="reference", show_default=True,
+              help="What ticks the tree: py_trees (reference), or the tree's C built with this machine's compiler, in "
+              "float as on the drone (c) or in double, the reference's precision (c-double). docs/onboard.md.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress line, only the summary.")
 @debug_option
 def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ...], params_files: tuple[Path, ...],
         world: str | None,
         uri: str | None, log_dir: Path | None, scenario: str | None, max_time: float | None, no_record: bool,
         rrd: Path | None, live: bool, no_rrd: bool, force: bool,
-        groot2: int | None, groot2_bind: str, groot2_wait: float, btview_log: bool, quiet: bool) -> None:
+        groot2: int | None, groot2_bind: str, groot2_wait: float, btview_log: bool, engine: str, quiet: bool) -> None:
     """Run TREE (a YAML or XML tree file, or a built-in tree's name: bt-seek trees) until the source is
     declared, the drone lands or time runs out."""
     from ..run.record import check_writable, choose_record_dir, release_record_dir
@@ -258,7 +261,7 @@ def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ..
 
         observers.append(StatusLog(record_dir / "tree.btv.jsonl"))
     try:
-        _run(tf, tree, record_dir, rrd, live, no_rrd, force, quiet, observers)
+        _run(tf, tree, record_dir, rrd, live, no_rrd, force, quiet, observers, engine)
     except BaseException:
         if out is None:
             release_record_dir(record_dir)  # the folder this run claimed, if it never wrote into it
@@ -266,11 +269,11 @@ def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ..
 
 
 def _run(tf: Any, tree: Path, record_dir: Path | None, rrd: Path | None, live: bool, no_rrd: bool, force: bool,
-         quiet: bool, observers: list[Any]) -> None:
+         quiet: bool, observers: list[Any], engine: str = "reference") -> None:
     from ..run.runner import Runner
 
     runner = Runner(tf, record_dir=record_dir, progress=None if quiet else _progress_printer(), force=force,
-                    observers=observers)
+                    observers=observers, engine=engine)
     spawn = live and has_display()
     if live and not spawn:
         click.echo("bt-seek: no display here (DISPLAY/WAYLAND_DISPLAY unset): saving the recording instead; "

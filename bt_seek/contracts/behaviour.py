@@ -138,6 +138,9 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
             relative to the behaviour's own package), the way Gymnasium declares a
             ``vector_entry_point``; ``None`` (the default): it has none, and a tree that uses it
             runs on the reference engine only. Imported only when the batch engine runs it.
+        c_form: where its C form lives, likewise (``".c_forms:RUN"``, a :class:`bt_seek.CForm`);
+            ``None``: it has none, and a tree that uses it cannot be exported to C or run with
+            ``--engine c`` (the refusal names the node).
 
     What a behaviour may and must not do:
 
@@ -161,6 +164,7 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
     decision: ClassVar[str | None] = None
     description: ClassVar[str] = ""
     batch_form: ClassVar[str | None] = None
+    c_form: ClassVar[str | None] = None
     #: How many times this node has started (py_trees called ``initialise``); the runner reads it.
     starts: int = 0
 
@@ -217,9 +221,17 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         overriding this method (as plugins written before ``batch_form`` did) still works."""
         if self.batch_form is None:
             return None
+        return self._form(self.batch_form)
+
+    def c(self) -> Any:
+        """This behaviour's C form, a :class:`bt_seek.CForm`, imported from :attr:`c_form`; ``None`` when it
+        has none."""
+        return None if self.c_form is None else self._form(self.c_form)
+
+    def _form(self, spec: str) -> Any:
         import importlib
 
-        module, _, attr = self.batch_form.partition(":")
+        module, _, attr = spec.partition(":")
         package = type(self).__module__.rpartition(".")[0] if module.startswith(".") else None
         return getattr(importlib.import_module(module, package), attr)
 

@@ -29,7 +29,7 @@ import py_trees
 
 from ..contracts.behaviour import RunContext
 from ..blackboard import clear_namespace, new_namespace
-from ..errors import PluginError, RunFault, WorldFault
+from ..errors import BtSeekError, PluginError, RunFault, WorldFault
 from .observers import (ActivityMeter, DeclarationTracker, Observer, PathMeter, Progress, ProgressObserver, RunStart, TickView,
                         judge)
 from .perception import Board, Perceiver
@@ -62,6 +62,95 @@ class _Decisions:
         return kind
 #: Once the tree has ended, the runner gives the robot at most this long to land (s).
 LANDING_LIMIT_S = 60.0
+#: The engines a run can tick its tree on: py_trees (the reference), or the tree's C (float, as the drone
+#: runs it; double, the reference's precision).
+ENGINES = ("reference", "c", "c-double")
+_BY_CODE = (py_trees.common.Status.INVALID, py_trees.common.Status.RUNNING, py_trees.common.Status.SUCCESS,
+            py_trees.common.Status.FAILURE)
+
+
+class _ReferenceTree:
+    """The tree as py_trees ticks it: what the loops ask of a tree, on the reference engine."""
+
+    def __init__(self, root: py_trees.behaviour.Behaviour, board: Board) -> None:
+        self.root, self.board = root, board
+        self.decisions = _Decisions(root)
+        self._tip: Any = None
+
+    def sense(self, perception: Any) -> None:
+        """Put a tick's perception where the tree reads it."""
+        self.board.write(perception)
+
+    def tick(self) -> py_trees.common.Status:
+        self.root.tick_once()
+        self._tip = self.root.tip()
+        return self.root.status
+
+    def restart(self) -> None:
+        """A fresh decision: every node back to INVALID (the replay's)."""
+        self.root.stop(py_trees.common.Status.INVALID)
+
+    def tip(self) -> tuple[str, str, str] | None:
+        """The last tick's tip: its name, action and feedback."""
+        tip = self._tip
+        if tip is None:
+            return None
+        return tip.name, getattr(tip, "action", None) or "", tip.feedback_message
+
+    def made(self) -> str | None:
+        return self.decisions.made()
+
+    @property
+    def signal_prev(self) -> float | None:
+        return self.board.signal_prev
+
+
+class _CTree:
+    """The tree's C (``--engine c``), ticked through ctypes; its commands are replayed on the world in
+    the order the tree gave them, as the reference's behaviours call the world."""
+
+    def __init__(self, lib: Any, seed: int, world: World, ctx: RunContext) -> None:
+        from ..contracts.behaviour import Command
+
+        self.state = lib.new_state(seed)
+        self.manifest = lib.manifest
+        self.names = [n["name"] for n in self.manifest["nodes"]]
+        self.command, self.ctx = Command(world), ctx
+        self._seq = -1
+        self._tip: tuple[str, str, str] | None = None
+        self._decision: str | None = None
+
+    def sense(self, p: Any) -> None:
+        new = p.seq != self._seq
+        self._seq = p.seq
+        self.state.set_inputs(p.t, p.signal, new, p.ranges, p.pose, p.flying, p.landed, p.battery)
+        self.state.lib.bt_seek_sense(self.state.ptr, self.state._in_ref)
+
+    def tick(self) -> py_trees.common.Status:
+        from ..engines.c.host import apply_ops
+
+        code = self.state.decide()
+        apply_ops(self.state.ops(), self.command, self.ctx, self.names)
+        cmd = self.state.command
+        actions, decisions = self.manifest["actions"], self.manifest["decisions"]
+        self._tip = None if cmd.tip < 0 else (self.names[cmd.tip], actions[cmd.action] if cmd.action >= 0 else "", "")
+        self._decision = decisions[cmd.decision] if cmd.decision >= 0 else None
+        return _BY_CODE[code]
+
+    def restart(self) -> None:
+        self.state.halt()
+
+    def tip(self) -> tuple[str, str, str] | None:
+        return self._tip
+
+    def made(self) -> str | None:
+        made, self._decision = self._decision, None
+        return made
+
+    @property
+    def signal_prev(self) -> float | None:
+        v = self.state.pc.signal_prev
+        return None if v != v else float(v)
 
 
 @dataclass
@@ -130,6 +219,7 @@ class _Loop:
     landing_since: float | None = None
     has_flown: bool = False
     error: BaseException | None = None
+    tree: Any = None  # what the loops tick: _ReferenceTree or _CTree
 
 
 class Runner:
@@ -158,6 +248,7 @@ class Runner:
         force: bool = False,
         observers: list[Observer] | None = None,
         keep_trajectory: bool = False,
+        engine: str = "reference",
     ) -> None:
         self.tf = tf
         self.reg = reg or default_registry()
@@ -174,6 +265,23 @@ class Runner:
         self.picture = False  # draw summary.png into the record
         self._behaviour_names = {type(n): self.reg.name_of("behaviour", type(n)) or type(n).__name__
                                  for n in self.built.root.iterate()}
+        if engine not in ENGINES:
+            raise BtSeekError(f"unknown engine '{engine}'", choices=list(ENGINES), wrong=engine)
+        self.engine = engine
+        self._clib = self._load_c() if engine != "reference" else None
+
+    def _load_c(self) -> Any:
+        """The tree's C, built and loaded (``--engine c``); refused, naming the node, where a node has no C form."""
+        from ..engines.c.host import load
+        from ..engines.compiled import compile_tree
+        from ..errors import NotCompilable
+
+        try:
+            program = compile_tree(self.built.root)
+            return load(program, self.tf.name, self.built.core["window"], self.built.followers,
+                        "double" if self.engine == "c-double" else "float", self.tf.run["tick_hz"])
+        except NotCompilable as exc:
+            raise BtSeekError(f"{self.tf.path}: --engine {self.engine}: {exc}") from None
 
     def record_rerun(self, rrd: Path | None, spawn: bool = False) -> None:
         """Also write the run to a Rerun recording (``rrd``) and/or a live viewer (``spawn``)."""
@@ -227,6 +335,8 @@ class Runner:
             with loop.signals:
                 tree.setup(context=ctx)
                 loop.board = Board(namespace)
+                loop.tree = (_CTree(self._clib, tf.run["seed"], world, ctx) if self._clib is not None
+                             else _ReferenceTree(self.built.root, loop.board))
                 for obs in observers:
                     obs.on_start(start)
                 # the run's time starts now: a hardware world's clock has been running since it connected
@@ -273,26 +383,26 @@ class Runner:
 
     def _clock_loop(self, loop: _Loop) -> None:
         """Tick the tree at the tree file's rate on the world's clock until the run ends."""
-        world, root = self.world, self.built.root
-        assert loop.board is not None
+        world, tree = self.world, loop.tree
         perceiver = self._perceiver()
-        decisions = _Decisions(root)
         period_ns = round(1e9 / self.tf.run["tick_hz"])
+        status = py_trees.common.Status.INVALID
         while True:
             if loop.signals.requested:  # Ctrl-C, taken between ticks so the record stays whole
                 raise KeyboardInterrupt
             loop.t = t = loop.tick * period_ns * 1e-9
             perception = perceiver.sense(world, t)
-            loop.board.write(perception)
+            tree.sense(perception)
             landing = loop.landing_since is not None
+            tip = None
             if not landing:
-                root.tick_once()
-            tip = root.tip() if not landing else None
-            action = "land" if landing else ((getattr(tip, "action", None) or "") if tip is not None else "")
+                status = tree.tick()
+                tip = tree.tip()
+            action = "land" if landing else (tip[1] if tip is not None else "")
             world.observe(t, action)
-            self._show(loop, perception, tip, action, decisions.made(), landing)
+            self._show(loop, perception, tip, action, tree.made(), landing)
             loop.has_flown = loop.has_flown or world.flying
-            loop.end = self._end_of_tick(loop, root.status, t)
+            loop.end = self._end_of_tick(loop, status, t)
             if loop.end is not None:
                 return
             world.advance(loop.t_origin + (loop.tick * period_ns) * 1e-9)
@@ -345,16 +455,15 @@ class Runner:
                 "world": self.reg.provenance("world", self.tf.world.name),
                 "behaviours": {b: self.reg.provenance("behaviour", b) for b in behaviours}}
 
-    def _show(self, loop: _Loop, perception: Any, tip: Any, action: str, decision: str | None,
+    def _show(self, loop: _Loop, perception: Any, tip: tuple[str, str, str] | None, action: str, decision: str | None,
               landing: bool) -> None:
-        """Hand one tick to the observers and count it."""
+        """Hand one tick to the observers and count it; ``tip`` is the tip's (name, action, feedback)."""
         ctx = loop.ctx
-        assert loop.board is not None
         events = tuple((e[0] - loop.t_origin, e[1], e[2]) for e in ctx.events[loop.events_shown:])
         loop.events_shown = len(ctx.events)
-        view = TickView(tick=loop.tick, t=perception.t, perception=perception, prev=loop.board.signal_prev,
-                        action=action, node=tip.name if tip is not None else "",
-                        feedback=tip.feedback_message if tip is not None else "", truth=self.world.ground_truth(),
+        view = TickView(tick=loop.tick, t=perception.t, perception=perception, prev=loop.tree.signal_prev,
+                        action=action, node=tip[0] if tip is not None else "",
+                        feedback=tip[2] if tip is not None else "", truth=self.world.ground_truth(),
                         events=events, declaration=ctx.declaration, landing=landing, decision=decision)
         for obs in loop.observers:
             obs.on_tick(view)
@@ -369,10 +478,8 @@ class Runner:
         compares with the recorded one. Between decisions the tree is not ticked: the world carries
         out the recorded decision, so the two timelines never drift apart.
         """
-        world, root = self.world, self.built.root
-        assert loop.board is not None
+        world, tree = self.world, loop.tree
         perceiver = self._perceiver()
-        decisions = _Decisions(root)
         period = 1.0 / self.tf.run["tick_hz"]
         end = min(world.replay_end(), self.tf.run["max_time"])
         grid = [k * period for k in range(int(end / period) + 1)]
@@ -385,16 +492,16 @@ class Runner:
             world.advance(loop.t_origin + t)
             loop.t = t
             perception = perceiver.sense(world, t)
-            loop.board.write(perception)
+            tree.sense(perception)
             for index in due.get(t, [None]):
                 tip, decision = None, None
                 if index is not None:
-                    root.stop(py_trees.common.Status.INVALID)  # a fresh decision, as the recorded robot made it
-                    root.tick_once()
-                    tip = root.tip()
-                    decision = decisions.made()
+                    tree.restart()  # a fresh decision, as the recorded robot made it
+                    tree.tick()
+                    tip = tree.tip()
+                    decision = tree.made()
                     world.on_decision(index, t, decision or "")
-                action = (getattr(tip, "action", None) or "") if tip is not None else ""
+                action = tip[1] if tip is not None else ""
                 self._show(loop, perception, tip, action, decision, False)
             loop.has_flown = loop.has_flown or world.flying
         loop.end = "replayed"
@@ -462,5 +569,6 @@ class Runner:
             "first_within_time_s": activity.first_within[0] if activity.first_within else None,
             "first_within_path_m": activity.first_within[1] if activity.first_within else None,
             "plugins": self._plugins(),
+            "engine": self.engine,
         }
 

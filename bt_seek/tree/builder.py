@@ -9,7 +9,7 @@ what the runner and the tree's other nodes write, and reports every problem thro
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import py_trees
@@ -38,11 +38,14 @@ class BuiltTree:
         root: the root behaviour.
         core: the values of the core's own parameters (:data:`bt_seek.tree.treefile.CORE_PARAMS`).
         used: the shared parameters (``parameters:`` or ``--set``) that some node of the tree takes.
+        followers: for each shared parameter, the nodes whose value is it (not their own): the nodes a
+            back end sets when the parameter changes (the C back end's ``bt_seek_set_param``).
     """
 
     root: py_trees.behaviour.Behaviour
     core: dict[str, Any]
     used: frozenset[str] = frozenset()  # the shared parameters some node takes
+    followers: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
 
 class _TreeBuilder:
@@ -54,6 +57,7 @@ class _TreeBuilder:
         self.diag = diagnostics
         self.file = tf.path
         self.used: set[str] = set()
+        self.followers: dict[str, list[str]] = {}
         self.names: dict[str, int | None] = {}
         self.counts: dict[str, int] = {}
         self.behaviour_params: dict[str, Param] = {p.name: p for p in CORE_PARAMS}
@@ -97,7 +101,7 @@ class _TreeBuilder:
                 self.report(BtSeekError(f"--set {key}: no node in this tree takes a parameter '{key}' "
                                         "(dotted keys reach scenario., sensor., world., run.)",
                                         choices=known, wrong=key))
-        return BuiltTree(root, core, frozenset(self.used))
+        return BuiltTree(root, core, frozenset(self.used), {k: tuple(v) for k, v in self.followers.items()})
 
     def check_keys(self) -> None:
         """Every blackboard key a node reads must be written by the runner or by a node of this tree."""
@@ -229,7 +233,8 @@ class _TreeBuilder:
         values: dict[str, Any] = {}
         for p in cls.params:
             try:
-                self.resolve(p, body, values, f"{kind} '{name}'", loc)
+                if self.resolve(p, body, values, f"{kind} '{name}'", loc):
+                    self.followers.setdefault(p.name, []).append(name)
             except BtSeekError as exc:
                 self.report(exc)
                 bad = True
@@ -260,18 +265,23 @@ class _TreeBuilder:
             return None
 
     def resolve(self, p: Param, body: Section, values: dict[str, Any], what: str,
-                loc: tuple[int | None, int | None]) -> None:
-        """``p``'s value, in order of precedence: ``--set``, the node's own, ``parameters:``, the default."""
+                loc: tuple[int | None, int | None]) -> bool:
+        """``p``'s value, in order of precedence: ``--set``, the node's own, ``parameters:``, the default;
+        whether it is the shared value (``--set`` or ``parameters:``)."""
         found, value = self.shared(p)
         if p.name in self.tf.overrides:
             values[p.name] = value
-        elif p.name in body:
+            return True
+        if p.name in body:
             values[p.name] = body.value(p)
-        elif found:
+            return False
+        if found:
             values[p.name] = value
-        elif p.required:
+            return True
+        if p.required:
             raise self.err(f"{what} needs parameter '{p.name}' ({p.describe()}); set it on the node or in "
                            "'parameters:'", loc)
+        return False
 
 
 def build_tree(tf: TreeFile, registry: Registry) -> BuiltTree:

@@ -52,6 +52,7 @@ class Run(SeekBehaviour):
     decision = "run"
     description = "move forward at fwd_velocity for run_time"
     batch_form = ".batch:Run"
+    c_form = ".c_forms:RUN"
 
     def nominal_speed(self) -> float:
         """A run travels at ``fwd_velocity``."""
@@ -83,6 +84,7 @@ class AdaptiveRun(Run):
     reads = ("improving_streak",)
     description = "run for run_time x (1 + run_gain x earlier improving decisions in a row), at most max_run_time"
     batch_form = ".batch:AdaptiveRun"
+    c_form = ".c_forms:ADAPTIVE_RUN"
 
     def initialise(self) -> None:
         earlier = max(0, self.bb.improving_streak - 1)  # the streak counts the decision that started this run
@@ -97,6 +99,7 @@ class Settle(SeekBehaviour):
     action = "settle"
     description = "hover for settle_time"
     batch_form = ".batch:Settle"
+    c_form = ".c_forms:SETTLE"
 
     def initialise(self) -> None:
         self._end = self.now() + self.p.settle_time
@@ -121,6 +124,7 @@ class Tumble(_Turning):
     decision = "tumble"
     description = "turn a random angle in [0, max_angle] left or right, then start forward"
     batch_form = ".batch:Tumble"
+    c_form = ".c_forms:TUMBLE"
 
     def on_setup(self) -> None:
         self._rng = self.context.rng("Tumble", self.name)
@@ -160,6 +164,7 @@ class AvoidObstacle(_Turning):
     decision = "avoid"
     description = "strafe away from the nearest obstacle for ao_time, then turn ao_angle away"
     batch_form = ".batch:AvoidObstacle"
+    c_form = ".c_forms:AVOID_OBSTACLE"
 
     def initialise(self) -> None:
         beam, _ = nearest_beam(self.bb.ranges)

@@ -48,6 +48,7 @@ class AnyBeamWithin(SeekBehaviour):
     reads = ("ranges",)
     description = "any horizontal beam <= obst_threshold (the authors' test)"
     batch_form = ".batch:AnyBeamWithin"
+    c_form = ".c_forms:ANY_BEAM_WITHIN"
 
     def beam_threshold(self) -> float:
         """Beams at or under ``obst_threshold`` count as obstacles."""
@@ -73,6 +74,7 @@ class RawAboveMean(SeekBehaviour):
     reads = ("signal", "signal_filtered")
     description = "latest raw reading > mean of the last window readings (the authors' rule)"
     batch_form = ".batch:RawAboveMean"
+    c_form = ".c_forms:RAW_ABOVE_MEAN"
 
     def update(self) -> Status:
         raw, mean = self.bb.signal, self.bb.signal_filtered
@@ -91,6 +93,7 @@ class ReadingAbove(SeekBehaviour):
     reads = ("signal",)
     description = "latest raw reading >= stop_threshold (the authors' declare rule)"
     batch_form = ".batch:ReadingAbove"
+    c_form = ".c_forms:READING_ABOVE"
 
     def update(self) -> Status:
         raw = self.bb.signal
@@ -131,6 +134,7 @@ class PaperTumble(_Timed):
     decision = "tumble"
     description = "the authors' tumble: coin, U(0, max_angle) at turn_rate, forward tumble_time"
     batch_form = ".batch:PaperTumble"
+    c_form = ".c_forms:PAPER_TUMBLE"
 
     def on_setup(self) -> None:
         self._rng = self.context.rng("PaperTumble", self.name)
@@ -165,6 +169,7 @@ class PaperAvoid(_Timed):
     decision = "avoid"
     description = "the authors' avoidance: by the nearest beam, strafe away, turn ao_angle, forward ao_time"
     batch_form = ".batch:PaperAvoid"
+    c_form = ".c_forms:PAPER_AVOID"
 
     def plan(self) -> list[tuple[float, tuple[float, float, float]]]:
         """The nearest beam's manoeuvre."""

@@ -1,0 +1,325 @@
+"""A compiled tree as portable C99: the C back end's code generator.
+
+:func:`c_sources` turns a :class:`~bt_seek.engines.compiled.Program` into the files of an export:
+
+- ``bt_seek.h``: the API (inputs, command, perception, the helpers behaviours' C forms call), the same
+  for every tree;
+- ``bt_seek_runtime.c``: perception, the control nodes (each entry's ``c`` in
+  :data:`bt_seek.tree.nodes.CONTROL_NODES`), the random streams; the same for every tree;
+- ``bt_seek_tree.h``: this tree's sizes, its parameter and state structs (``struct bt_seek_state``);
+- ``bt_seek_tree.c``: its behaviours' C forms (:class:`bt_seek.CForm`), once each, its node table and
+  leaf table, the parameters' values, the seeding of its random streams, ``bt_seek_set_param``;
+- ``bt_seek_tree.json``: what a host needs to read a tick's command (the node names, the action and
+  decision codes, the parameters), for ``--engine c`` and the Crazyflie app.
+
+Nothing is allocated: the state's size is fixed here. A node with no C form is refused
+(:class:`~bt_seek.errors.NotCompilable`, naming it).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import zlib
+from dataclasses import dataclass
+from importlib import resources
+from typing import Any
+
+from ...contracts.world import HORIZONTAL_BEAMS, RANGE_DIRECTIONS
+from ...errors import NotCompilable
+from ...tree.nodes import CONTROL_NODES
+from ..compiled import Node, Program
+from .forms import CForm
+
+#: The files of an export, in the order a reader meets them.
+FILES = ("bt_seek.h", "bt_seek_tree.h", "bt_seek_runtime.c", "bt_seek_tree.c", "bt_seek_tree.json")
+_CODES = {"INVALID": 0, "RUNNING": 1, "SUCCESS": 2, "FAILURE": 3}
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+def runtime_text(name: str) -> str:
+    """One of the runtime's fixed files (``bt_seek.h``, ``bt_seek_runtime.c``)."""
+    return resources.files(__package__).joinpath("runtime", name).read_text(encoding="utf-8")
+
+
+def _c_string(text: str) -> str:
+    """``text`` as a C string literal (ASCII; anything else escaped)."""
+    out = []
+    for ch in text:
+        code = ord(ch)
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif 32 <= code < 127 and ch != "?":  # '?' escaped: no trigraphs
+            out.append(ch)
+        else:
+            out.extend(f"\\{b:03o}" for b in ch.encode("utf-8"))
+    return '"' + "".join(out) + '"'
+
+
+def _comment(text: str) -> str:
+    return text.replace("*/", "* /").replace("/*", "/ *").encode("ascii", "replace").decode("ascii")
+
+
+def _double(value: float) -> str:
+    """A double literal that reads back as ``value`` exactly."""
+    if math.isnan(value):
+        return "NAN"
+    if math.isinf(value):
+        return "INFINITY" if value > 0 else "-INFINITY"
+    return repr(float(value))
+
+
+@dataclass
+class _Leaf:
+    node: Node
+    form: CForm
+    params: list[Any]  # the behaviour's Params
+
+
+def _form_of(node: Node) -> CForm:
+    source = node.source
+    form = source.c() if source is not None else None
+    if form is None:
+        raise NotCompilable(f"node '{node.name}' ({node.behaviour}) has no C form")
+    if not isinstance(form, CForm):
+        raise NotCompilable(f"node '{node.name}' ({node.behaviour}): its c_form is not a bt_seek.CForm")
+    if not _IDENT.match(form.name):
+        raise NotCompilable(f"node '{node.name}' ({node.behaviour}): C form name {form.name!r} is not a C identifier")
+    return form
+
+
+def _ctype(param: Any) -> str:
+    if param.type is bool:
+        return "uint8_t"
+    if param.type is int or param.type is str:
+        return "int32_t"
+    return "bt_real"
+
+
+def _value(param: Any, value: Any, where: str) -> str:
+    if param.type is str:
+        if not param.choices or value not in param.choices:
+            raise NotCompilable(f"{where}: parameter '{param.name}' is text without a fixed set of choices, "
+                                "which C cannot hold")
+        return str(list(param.choices).index(value))
+    if param.type is bool:
+        return "1" if value else "0"
+    if value is None:
+        return "NAN" if param.type is float else "0"
+    if param.type is int:
+        return str(int(value))
+    return f"(bt_real){_double(float(value))}"
+
+
+def _control_c(node: Node) -> str:
+    for entry in CONTROL_NODES.values():
+        if entry.compiled == node.kind:
+            if entry.c is None:
+                raise NotCompilable(f"node '{node.name}' ({entry.type}) has no C form")
+            if node.kind in ("repeat", "retry") and entry.c != f"bt_seek_{node.kind}":
+                continue
+            return entry.c
+    raise NotCompilable(f"node '{node.name}' ({node.kind}) has no C form")
+
+
+def c_sources(program: Program, tree_name: str, window: int, followers: dict[str, tuple[str, ...]] | None = None,
+              tick_hz: float | None = None) -> dict[str, str]:
+    """The C files of ``program`` (see the module's docstring), by file name.
+
+    Args:
+        program: the compiled tree.
+        tree_name: its name, for comments and the manifest.
+        window: the moving-average window (samples): the perception's buffer is this big.
+        followers: the built tree's :attr:`~bt_seek.tree.builder.BuiltTree.followers`, for
+            ``bt_seek_set_param``.
+        tick_hz: the tree's tick rate, for the manifest.
+
+    Raises:
+        NotCompilable: a node has no C form (the message names it).
+    """
+    nodes = program.nodes
+    leaves: list[_Leaf] = []
+    for nd in nodes:
+        if nd.kind == "leaf":
+            form = _form_of(nd)
+            leaves.append(_Leaf(nd, form, list(type(nd.source).params)))
+        else:
+            _control_c(nd)
+    by_name: dict[str, CForm] = {}
+    for leaf in leaves:  # one form per C name
+        other = by_name.setdefault(leaf.form.name, leaf.form)
+        if other is not leaf.form:
+            raise NotCompilable(f"node '{leaf.node.name}' ({leaf.node.behaviour}): two different C forms are "
+                                f"named {leaf.form.name!r}")
+    actions = sorted({nd.action for nd in nodes if nd.action})
+    decisions = sorted({nd.decision for nd in nodes if nd.decision and nd.counts_decision})
+    keys: dict[str, tuple[str, str]] = {}
+    for leaf in leaves:
+        for key, ctype, init in leaf.form.keys:
+            keys.setdefault(key, (ctype, init))
+    header = _tree_header(program, tree_name, window, leaves, keys)
+    source = _tree_source(program, tree_name, leaves, actions, decisions, keys, followers or {})
+    manifest = {
+        "format": 1, "tree": tree_name, "window": window, "tick_hz": tick_hz,
+        "nodes": [{"name": nd.name, "kind": nd.kind, "behaviour": nd.behaviour, "action": nd.action,
+                   "decision": nd.decision if nd.counts_decision else None} for nd in nodes],
+        "actions": actions, "decisions": decisions,
+        "parameters": {k: list(v) for k, v in sorted((followers or {}).items()) if _settable(k, v, leaves)},
+    }
+    return {"bt_seek.h": runtime_text("bt_seek.h"), "bt_seek_tree.h": header,
+            "bt_seek_runtime.c": runtime_text("bt_seek_runtime.c"), "bt_seek_tree.c": source,
+            "bt_seek_tree.json": json.dumps(manifest, indent=1) + "\n"}
+
+
+def _settable(name: str, node_names: tuple[str, ...], leaves: list[_Leaf]) -> bool:
+    return any(leaf.node.name in node_names and any(p.name == name for p in leaf.params) for leaf in leaves)
+
+
+def _tree_header(program: Program, tree_name: str, window: int, leaves: list[_Leaf],
+                 keys: dict[str, tuple[str, str]]) -> str:
+    out = [f"/* The tree '{_comment(tree_name)}', exported by bt-seek: its sizes and its state. Generated: do not edit. */",
+           "#ifndef BT_SEEK_TREE_H", "#define BT_SEEK_TREE_H", "",
+           f"#define BT_SEEK_NODES {len(program.nodes)}", f"#define BT_SEEK_LEAVES {len(leaves)}",
+           f"#define BT_SEEK_WINDOW {int(window)}  /* samples in the moving average */", ""]
+    done_types: set[str] = set()
+    done_forms: set[str] = set()
+    for leaf in leaves:
+        form = leaf.form
+        if form.types and form.types not in done_types:
+            done_types.add(form.types)
+            out.append(form.types.strip("\n"))
+            out.append("")
+        if form.name in done_forms:
+            continue
+        done_forms.add(form.name)
+        out.append(f"/* {form.name}: parameters and state */")
+        for p in leaf.params:
+            if p.type is str and p.choices:
+                for k, choice in enumerate(p.choices):
+                    out.append(f"#define {form.name.upper()}_{p.name.upper()}_{re.sub(r'[^A-Za-z0-9]', '_', str(choice)).upper()} {k}")
+        fields = [f"    {_ctype(p)} {p.name};" for p in leaf.params] or ["    uint8_t none_;"]
+        out += ["typedef struct {", *fields, f"}} {form.name}_params;"]
+        state = [f"    {line.strip()}" for line in re.split(r"(?<=;)\s*", form.state.strip()) if line.strip()]
+        if form.stream is not None:
+            state.append("    bt_seek_rng rng;")
+        out += ["typedef struct {", *(state or ["    uint8_t none_;"]), f"}} {form.name}_state;", ""]
+    key_fields = [f"    {ctype} {key};" for key, (ctype, _) in keys.items()] or ["    uint8_t none_;"]
+    out += ["/* the blackboard keys the tree's behaviours write, beyond the perception */",
+            "typedef struct {", *key_fields, "} bt_seek_keys;", ""]
+    out.append("typedef struct {")
+    out += [f"    {leaf.form.name}_params n{leaf.node.index};  /* {_comment(leaf.node.name)} */" for leaf in leaves] or ["    uint8_t none_;"]
+    out += ["} bt_seek_params;", "", "typedef struct {"]
+    out += [f"    {leaf.form.name}_state n{leaf.node.index};" for leaf in leaves] or ["    uint8_t none_;"]
+    out += ["} bt_seek_leaf_states;", "",
+            "/* everything the tree keeps between ticks */",
+            "struct bt_seek_state {",
+            "    bt_seek_perception pc;",
+            "    bt_real window_buf[BT_SEEK_WINDOW];",
+            "    int8_t status[BT_SEEK_NODES];     /* each node's status (BT_*) */",
+            "    int16_t current[BT_SEEK_NODES];   /* a composite's current child (position), -1: none */",
+            "    uint8_t started[BT_SEEK_NODES];   /* a leaf started during this tick */",
+            "    int64_t aux[BT_SEEK_NODES];       /* Repeat's successes, Retry's failures, Timeout's deadline (ns) */",
+            "    bt_seek_keys keys;",
+            "    bt_seek_params params;",
+            "    bt_seek_leaf_states leaves;",
+            "};", "", "#endif /* BT_SEEK_TREE_H */", ""]
+    return "\n".join(out)
+
+
+def _tree_source(program: Program, tree_name: str, leaves: list[_Leaf], actions: list[str], decisions: list[str],
+                 keys: dict[str, tuple[str, str]], followers: dict[str, tuple[str, ...]]) -> str:
+    out = [f"/* The tree '{_comment(tree_name)}', exported by bt-seek: its behaviours' C forms and its tables.",
+           " * Generated: do not edit; export the tree file again. */",
+           "#include <stddef.h>", "#include <string.h>", '#include "bt_seek.h"', ""]
+    done_helpers: set[str] = set()
+    done_forms: set[str] = set()
+    for leaf in leaves:
+        form = leaf.form
+        if form.helpers and form.helpers not in done_helpers:
+            done_helpers.add(form.helpers)
+            out += [form.helpers.strip("\n"), ""]
+        if form.name in done_forms:
+            continue
+        done_forms.add(form.name)
+        behaviour = type(leaf.node.source)
+        out.append(f"/* {form.name}: the C form of {behaviour.__module__}.{behaviour.__qualname__} */")
+        for fn, body, ret in (("initialise", form.initialise, "void"), ("update", form.update, "int8_t")):
+            if fn == "initialise" and not body.strip():
+                continue
+            out += [f"static {ret} {form.name}_{fn}(bt_seek_ctx *c, void *params, void *state)", "{",
+                    f"    {form.name}_params *p = ({form.name}_params *)params;",
+                    f"    {form.name}_state *st = ({form.name}_state *)state;",
+                    "    (void)c; (void)p; (void)st;",
+                    "    {", *("    " + line if line.strip() else "" for line in body.strip("\n").split("\n")), "    }",
+                    *(["}"] if ret == "int8_t" else ["}"]), ""]
+    # the tables
+    out.append("const bt_seek_leaf bt_seek_leaves[] = {")
+    for leaf in leaves:
+        form, i = leaf.form, leaf.node.index
+        init = f"{form.name}_initialise" if form.initialise.strip() else "0"
+        out.append(f"    {{{init}, {form.name}_update, (uint16_t)offsetof(bt_seek_state, params.n{i}), "
+                   f"(uint16_t)offsetof(bt_seek_state, leaves.n{i})}},  /* {_comment(leaf.node.name)} */")
+    if not leaves:
+        out.append("    {0, 0, 0, 0}")
+    out += ["};", ""]
+    leaf_row = {leaf.node.index: k for k, leaf in enumerate(leaves)}
+    composites = {n.compiled for n in CONTROL_NODES.values() if n.kind == "composite" and n.compiled}
+    out.append("const bt_seek_node bt_seek_nodes[] = {")
+    for nd in program.nodes:
+        tick = "bt_seek_leaf_tick" if nd.kind == "leaf" else _control_c(nd)
+        count = nd.settings.get("num_success", nd.settings.get("num_failures", 0))
+        duration = float(nd.settings.get("duration", 0.0))
+        status_map = [0, 1, 2, 3]
+        for a, z in nd.settings.get("map", {}).items():
+            status_map[_CODES[a]] = _CODES[z]
+        action = actions.index(nd.action) if nd.action else -1
+        decision = decisions.index(nd.decision) if nd.decision and nd.counts_decision else -1
+        out.append(f"    {{{tick}, {int(nd.memory)}, {int(nd.kind in composites)}, {int(nd.counts_decision)}, "
+                   f"{len(nd.children)}, {nd.end}, {leaf_row.get(nd.index, -1)}, {action}, {decision}, {int(count)}, "
+                   f"{_double(duration)}, {{{', '.join(map(str, status_map))}}}}},  /* {nd.index}: {_comment(nd.name)} */")
+    out += ["};", ""]
+    for title, names in (("node", [nd.name for nd in program.nodes]), ("action", actions), ("decision", decisions)):
+        out.append(f"const char *const bt_seek_{title}_names[] = {{")
+        out += [f"    {_c_string(n)}," for n in names]
+        out += ["    0", "};", ""]
+    # init: parameters, keys, streams
+    out += ["void bt_seek_init_tree(bt_seek_state *s, uint64_t seed)", "{"]
+    streams = []
+    for leaf in leaves:
+        i, form = leaf.node.index, leaf.form
+        values = leaf.node.params
+        for p in leaf.params:
+            out.append(f"    s->params.n{i}.{p.name} = {_value(p, values.get(p.name), f'node {leaf.node.name!r}')};")
+        if form.stream is not None:
+            names = ("behaviour", *form.stream, leaf.node.name)
+            words = ", ".join(f"0x{zlib.crc32(n.encode('utf-8')):08x}u" for n in names)
+            streams.append((i, words, names))
+    if not leaves:
+        out.append("    s->params.none_ = 0;")
+    for key, (_, init) in keys.items():
+        out.append(f"    s->keys.{key} = {init};")
+    for i, words, names in streams:
+        out += ["    {", f"        /* stream {_comment(repr(names))} */", f"        static const uint32_t key[] = {{{words}}};",
+                f"        bt_rng_seed(&s->leaves.n{i}.rng, seed, key, {len(names)});", "    }"]
+    out += ["    (void)seed;", "}", ""]
+    # set_param
+    out += ["int bt_seek_set_param(bt_seek_state *s, const char *name, double value)", "{"]
+    by_node = {leaf.node.name: leaf for leaf in leaves}
+    for name, node_names in sorted(followers.items()):
+        sets = []
+        for node_name in node_names:
+            leaf = by_node.get(node_name)
+            if leaf is None:
+                continue
+            param = next((p for p in leaf.params if p.name == name), None)
+            if param is not None:
+                sets.append(f"        s->params.n{leaf.node.index}.{name} = ({_ctype(param)})value;")
+        if sets:
+            out += [f"    if (strcmp(name, {_c_string(name)}) == 0) {{", *sets, "        return 0;", "    }"]
+    out += ["    (void)s; (void)value;", "    return -1;", "}", ""]
+    return "\n".join(out)
+
+
+#: The horizontal beams are the first ones, in the order the runtime's BT_BEAM_* constants give them.
+assert RANGE_DIRECTIONS[:4] == HORIZONTAL_BEAMS == ("front", "back", "left", "right") and len(RANGE_DIRECTIONS) == 5

@@ -1,0 +1,605 @@
+/*
+ * bt-seek's C runtime: perception, the control nodes, the random streams and the helpers that
+ * behaviours' C forms call. It is the same for every tree; the tree itself is in bt_seek_tree.c.
+ *
+ * Each control node mirrors its batch form in bt_seek/engines/batch.py (py_trees' semantics, rule
+ * for rule) for one episode: a node initialises on a tick from any status but RUNNING, dangling
+ * children are stopped and invalidated, a reactive composite starts again from its first child,
+ * and a Selector stops the lower-priority children when a new one takes over.
+ */
+#include "bt_seek.h"
+
+/* -- the children of a node ------------------------------------------------------------------- */
+static int16_t child_at(int16_t i, int pos)
+{
+    int16_t c = (int16_t)(i + 1);
+    while (pos-- > 0) {
+        c = bt_seek_nodes[c].end;
+    }
+    return c;
+}
+
+static int8_t tick_node(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+{
+    int8_t out = bt_seek_nodes[i].tick(s, c, i);
+    s->status[i] = out;
+    return out;
+}
+
+/* stop(INVALID) of the nodes from..upto-1 (a subtree, or a run of siblings' subtrees) */
+static void invalidate(bt_seek_state *s, int16_t from, int16_t upto)
+{
+    int16_t k;
+    for (k = from; k < upto; k++) {
+        s->status[k] = BT_INVALID;
+        s->current[k] = -1;
+    }
+}
+
+/* invalidate the children of i at positions > after */
+static void invalidate_after(bt_seek_state *s, int16_t i, int after)
+{
+    if (after + 1 < bt_seek_nodes[i].n_children) {
+        invalidate(s, child_at(i, after + 1), bt_seek_nodes[i].end);
+    }
+}
+
+/* a decorator that ends while its child still runs stops the child */
+static void stop_running_child(bt_seek_state *s, int16_t i, int8_t out)
+{
+    int16_t child = (int16_t)(i + 1);
+    if (out != BT_RUNNING && s->status[child] == BT_RUNNING) {
+        invalidate(s, child, bt_seek_nodes[child].end);
+    }
+}
+
+/* -- control nodes ----------------------------------------------------------------------------- */
+int8_t bt_seek_success(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+{
+    (void)s; (void)c; (void)i;
+    return BT_SUCCESS;
+}
+
+int8_t bt_seek_failure(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+{
+    (void)s; (void)c; (void)i;
+    return BT_FAILURE;
+}
+
+int8_t bt_seek_leaf_tick(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+{
+    const bt_seek_leaf *leaf = &bt_seek_leaves[bt_seek_nodes[i].leaf];
+    void *params = (char *)s + leaf->params_offset;
+    void *state = (char *)s + leaf->state_offset;
+    c->node = i;
+    if (s->status[i] != BT_RUNNING) {
+        s->started[i] = 1;
+        if (leaf->initialise != 0) {
+            leaf->initialise(c, params, state);
+        }
+    }
+    return leaf->update(c, params, state);
+}
+
+int8_t bt_seek_sequence(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+{
+    const bt_seek_node *node = &bt_seek_nodes[i];
+    int last = node->n_children - 1;
+    int pos;
+    int16_t child = (int16_t)(i + 1);
+    int8_t fresh = s->status[i] != BT_RUNNING;
+    if (fresh) {
+        invalidate_after(s, i, -1);
+    }
+    if (fresh || !node->memory) {
+        s->current[i] = 0;
+    }
+    for (pos = 0; pos <= last; pos++, child = bt_seek_nodes[child].end) {
+        int8_t st;
+        if (s->current[i] != pos) {
+            continue;
+        }
+        st = tick_node(s, c, child);
+        if (st != BT_SUCCESS) {
+            if (!node->memory && pos < last) {
+                invalidate_after(s, i, pos);
+            }
+            return st;
+        }
+        if (pos < last) {
+            s->current[i] = (int16_t)(pos + 1);
+        }
+    }
+    return BT_SUCCESS;
+}
+
+int8_t bt_seek_selector(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+{
+    const bt_seek_node *node = &bt_seek_nodes[i];
+    int pos, start = 0, previous;
+    int16_t child = (int16_t)(i + 1);
+    if (s->status[i] != BT_RUNNING) {
+        s->current[i] = 0;
+    }
+    if (node->memory) {
+        if (s->current[i] > 0) {
+            invalidate(s, (int16_t)(i + 1), child_at(i, s->current[i]));
+        }
+        start = s->current[i];
+    }
+    previous = s->current[i];
+    for (pos = 0; pos < node->n_children; pos++, child = bt_seek_nodes[child].end) {
+        int8_t st;
+        if (pos < start) {
+            continue;
+        }
+        st = tick_node(s, c, child);
+        if (st != BT_FAILURE && st != BT_INVALID) {
+            s->current[i] = (int16_t)pos;
+            if (previous != pos) {
+                invalidate_after(s, i, pos);
+            }
+            return st;
+        }
+    }
+    s->current[i] = (int16_t)(node->n_children - 1);
+    return BT_FAILURE;
+}
+
+int8_t bt_seek_if_then_else(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+{
+    const bt_seek_node *node = &bt_seek_nodes[i];
+    int8_t out = BT_FAILURE;
+    if (s->status[i] != BT_RUNNING) {
+        invalidate_after(s, i, -1);
+        s->current[i] = 0;
+    }
+    if (s->current[i] == 0) {
+        int8_t st = tick_node(s, c, (int16_t)(i + 1));
+        out = st;
+        if (st == BT_SUCCESS) {
+            s->current[i] = 1;
+        } else if (st == BT_FAILURE && node->n_children == 3) {
+            s->current[i] = 2;
+        }
+    }
+    if (s->current[i] >= 1) {
+        out = tick_node(s, c, child_at(i, s->current[i]));
+    }
+    return out;
+}
+
+int8_t bt_seek_map(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+{
+    int8_t st = tick_node(s, c, (int16_t)(i + 1));
+    int8_t out = bt_seek_nodes[i].map[st & 3];
+    stop_running_child(s, i, out);
+    return out;
+}
+
+int8_t bt_seek_repeat(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+{
+    int8_t st, out = BT_RUNNING;
+    if (s->status[i] != BT_RUNNING) {
+        s->aux[i] = 0;
+    }
+    st = tick_node(s, c, (int16_t)(i + 1));
+    if (st == BT_FAILURE) {
+        out = BT_FAILURE;
+    } else if (st == BT_SUCCESS) {
+        s->aux[i] += 1;
+        if (s->aux[i] == bt_seek_nodes[i].count) {
+            out = BT_SUCCESS;
+        }
+    }
+    stop_running_child(s, i, out);
+    return out;
+}
+
+int8_t bt_seek_retry(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+{
+    int8_t st, out = BT_RUNNING;
+    if (s->status[i] != BT_RUNNING) {
+        s->aux[i] = 0;
+    }
+    st = tick_node(s, c, (int16_t)(i + 1));
+    if (st == BT_SUCCESS) {
+        out = BT_SUCCESS;
+    } else if (st == BT_FAILURE) {
+        s->aux[i] += 1;
+        if (s->aux[i] >= bt_seek_nodes[i].count) {
+            out = BT_FAILURE;
+        }
+    }
+    stop_running_child(s, i, out);
+    return out;
+}
+
+int8_t bt_seek_timeout(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+{
+    int8_t st, out;
+    if (s->status[i] != BT_RUNNING) {
+        s->aux[i] = c->in->t_ns + bt_ns_ends(bt_seek_nodes[i].duration);
+    }
+    st = tick_node(s, c, (int16_t)(i + 1));
+    out = st;
+    if (st == BT_RUNNING && c->in->t_ns >= s->aux[i]) {
+        out = BT_FAILURE;
+    }
+    stop_running_child(s, i, out);
+    return out;
+}
+
+/* py_trees' tip(): a composite's is its current child's, a decorator's its child's while the child
+ * is not INVALID, a node's own otherwise (if it is not INVALID). */
+static int16_t tip(const bt_seek_state *s, int16_t i)
+{
+    for (;;) {
+        const bt_seek_node *node = &bt_seek_nodes[i];
+        int16_t own = s->status[i] != BT_INVALID ? i : -1;
+        if (node->n_children == 0) {
+            return own;
+        }
+        if (node->composite) {
+            if (s->current[i] < 0) {
+                return own;
+            }
+            i = child_at(i, s->current[i]);
+        } else {
+            if (s->status[i + 1] == BT_INVALID) {
+                return own;
+            }
+            i = (int16_t)(i + 1);
+        }
+    }
+}
+
+/* -- perception -------------------------------------------------------------------------------- */
+int bt_isnan(double x)
+{
+    return x != x;
+}
+
+static int is_finite(bt_real x)
+{
+    return x == x && x - x == 0;
+}
+
+void bt_seek_sense(bt_seek_state *s, const bt_seek_inputs *in)
+{
+    bt_seek_perception *pc = &s->pc;
+    bt_real x = in->reading;
+    pc->signal = is_finite(x) ? x : BT_NAN;
+    if (in->reading_new && is_finite(x)) {
+        double total;
+#ifdef BT_SEEK_DOUBLE
+        int32_t k, oldest;
+        s->window_buf[pc->head] = x;
+        pc->head = (pc->head + 1) % BT_SEEK_WINDOW;
+        if (pc->count < BT_SEEK_WINDOW) {
+            pc->count += 1;
+        }
+        /* the sum oldest first, as the reference sums its window: the same number, bit for bit */
+        oldest = (pc->head - pc->count + BT_SEEK_WINDOW) % BT_SEEK_WINDOW;
+        total = 0;
+        for (k = 0; k < pc->count; k++) {
+            total += s->window_buf[(oldest + k) % BT_SEEK_WINDOW];
+        }
+#else
+        /* a running sum in double: exact for float32 readings within a factor 2^24 of each other,
+         * so the same number as the reference's sum, in constant time */
+        if (pc->count == BT_SEEK_WINDOW) {
+            pc->sum -= (double)s->window_buf[pc->head];
+        } else {
+            pc->count += 1;
+        }
+        pc->sum += (double)x;
+        s->window_buf[pc->head] = x;
+        pc->head = (pc->head + 1) % BT_SEEK_WINDOW;
+        total = pc->sum;
+#endif
+        pc->filtered = total / (double)pc->count;
+        if (bt_isnan(pc->filtered_first)) {
+            pc->filtered_first = pc->filtered;
+        }
+        if (bt_isnan(pc->filtered_min) || pc->filtered < pc->filtered_min) {
+            pc->filtered_min = pc->filtered;
+        }
+    }
+}
+
+/* -- the tick ---------------------------------------------------------------------------------- */
+int8_t bt_seek_decide(bt_seek_state *s, const bt_seek_inputs *in, bt_seek_command *cmd)
+{
+    bt_seek_ctx c;
+    int16_t k, t;
+    int8_t status;
+    c.in = in;
+    c.pc = &s->pc;
+    c.keys = &s->keys;
+    c.cmd = cmd;
+    c.node = 0;
+    cmd->n_ops = 0;
+    cmd->overflow = 0;
+    cmd->has_velocity = cmd->take_off = cmd->land = cmd->declared = 0;
+    cmd->vx = cmd->vy = cmd->yaw_rate = cmd->height = cmd->velocity = 0;
+    for (k = 0; k < BT_SEEK_NODES; k++) {
+        s->started[k] = 0;
+    }
+    status = tick_node(s, &c, 0);
+    cmd->status = status;
+    t = tip(s, 0);
+    cmd->tip = t;
+    cmd->action = t >= 0 ? bt_seek_nodes[t].action : -1;
+    cmd->decision = -1;
+    cmd->decision_node = -1;
+    for (k = 0; k < BT_SEEK_NODES; k++) {
+        if (s->started[k] && bt_seek_nodes[k].counts_decision) {
+            cmd->decision = bt_seek_nodes[k].decision;
+            cmd->decision_node = k;
+            break;
+        }
+    }
+    return status;
+}
+
+int8_t bt_seek_tick(bt_seek_state *s, const bt_seek_inputs *in, bt_seek_command *cmd)
+{
+    bt_seek_sense(s, in);
+    return bt_seek_decide(s, in, cmd);
+}
+
+void bt_seek_halt(bt_seek_state *s)
+{
+    invalidate(s, 0, BT_SEEK_NODES);
+}
+
+void bt_seek_init(bt_seek_state *s, uint64_t seed)
+{
+    int16_t k;
+    s->pc.signal = BT_NAN;
+    s->pc.filtered = s->pc.filtered_min = s->pc.filtered_first = s->pc.signal_prev = NAN;
+    s->pc.sum = 0;
+    s->pc.declared = 0;
+    s->pc.count = 0;
+    s->pc.head = 0;
+    for (k = 0; k < BT_SEEK_WINDOW; k++) {
+        s->window_buf[k] = 0;
+    }
+    for (k = 0; k < BT_SEEK_NODES; k++) {
+        s->status[k] = BT_INVALID;
+        s->current[k] = -1;
+        s->started[k] = 0;
+        s->aux[k] = 0;
+    }
+    bt_seek_init_tree(s, seed);
+}
+
+uint32_t bt_seek_sizeof(int which)
+{
+    switch (which) {
+    case 0: return (uint32_t)sizeof(bt_seek_inputs);
+    case 1: return (uint32_t)sizeof(bt_seek_command);
+    case 2: return (uint32_t)sizeof(bt_seek_state);
+    case 3: return (uint32_t)sizeof(bt_real);
+    default: return 0;
+    }
+}
+
+/* -- commands ---------------------------------------------------------------------------------- */
+static void push_op(bt_seek_ctx *c, uint8_t op, bt_real a, bt_real b, bt_real d)
+{
+    bt_seek_command *cmd = c->cmd;
+    if (cmd->n_ops >= BT_SEEK_MAX_OPS) {
+        cmd->overflow = 1;
+        return;
+    }
+    cmd->ops[cmd->n_ops].op = op;
+    cmd->ops[cmd->n_ops].node = c->node;
+    cmd->ops[cmd->n_ops].a = a;
+    cmd->ops[cmd->n_ops].b = b;
+    cmd->ops[cmd->n_ops].c = d;
+    cmd->n_ops += 1;
+}
+
+void bt_cmd_velocity(bt_seek_ctx *c, bt_real vx, bt_real vy, bt_real yaw_rate)
+{
+    push_op(c, BT_OP_VELOCITY, vx, vy, yaw_rate);
+    c->cmd->has_velocity = 1;
+    c->cmd->vx = vx;
+    c->cmd->vy = vy;
+    c->cmd->yaw_rate = yaw_rate;
+}
+
+void bt_cmd_stop(bt_seek_ctx *c)
+{
+    push_op(c, BT_OP_STOP, 0, 0, 0);
+    c->cmd->has_velocity = 1;
+    c->cmd->vx = c->cmd->vy = c->cmd->yaw_rate = 0;
+}
+
+void bt_cmd_take_off(bt_seek_ctx *c, bt_real height, bt_real velocity)
+{
+    push_op(c, BT_OP_TAKEOFF, height, velocity, 0);
+    c->cmd->take_off = 1;
+    c->cmd->height = height;
+    c->cmd->velocity = velocity;
+}
+
+void bt_cmd_land(bt_seek_ctx *c, bt_real velocity)
+{
+    push_op(c, BT_OP_LAND, velocity, 0, 0);
+    c->cmd->land = 1;
+    c->cmd->velocity = velocity;
+    c->cmd->has_velocity = 0;
+    c->cmd->vx = c->cmd->vy = c->cmd->yaw_rate = 0;
+}
+
+void bt_declare(bt_seek_ctx *c)
+{
+    push_op(c, BT_OP_DECLARE, 0, 0, 0);
+    c->pc->declared = 1;
+    c->cmd->declared = 1;
+}
+
+/* -- helpers ------------------------------------------------------------------------------------ */
+bt_real bt_wrap(bt_real a)
+{
+    /* Python's float %: the remainder takes the divisor's sign */
+    const bt_real two_pi = (bt_real)(2.0 * BT_PI);
+    bt_real r = (bt_real)fmod(a + (bt_real)BT_PI, two_pi);
+    if (r != 0 && r < 0) {
+        r += two_pi;
+    }
+    return r - (bt_real)BT_PI;
+}
+
+int64_t bt_ns_ends(double seconds)
+{
+    return (int64_t)ceil(seconds * 1e9 - 1.0);
+}
+
+int64_t bt_ns_strict(double seconds)
+{
+    return (int64_t)ceil(seconds * 1e9);
+}
+
+int bt_nearest_beam(const bt_real ranges[BT_SEEK_BEAMS], bt_real *dist)
+{
+    int k, best = -1;
+    bt_real d = (bt_real)INFINITY;
+    for (k = 0; k < BT_SEEK_HORIZONTAL_BEAMS; k++) {
+        if (!bt_isnan(ranges[k]) && ranges[k] < d) {
+            best = k;
+            d = ranges[k];
+        }
+    }
+    *dist = d;
+    return best;
+}
+
+/* -- random streams: numpy's SeedSequence and PCG64 ---------------------------------------------- */
+#define SS_INIT_A 0x43b0d7e5u
+#define SS_MULT_A 0x931e8875u
+#define SS_INIT_B 0x8b51f9ddu
+#define SS_MULT_B 0x58f38dedu
+#define SS_MIX_L 0xca01f9ddu
+#define SS_MIX_R 0x4973f715u
+#define SS_POOL 4
+#define SS_MAX_KEY 8
+
+static uint32_t hashmix(uint32_t value, uint32_t *hash_const)
+{
+    value ^= *hash_const;
+    *hash_const *= SS_MULT_A;
+    value *= *hash_const;
+    value ^= value >> 16;
+    return value;
+}
+
+static uint32_t mix(uint32_t x, uint32_t y)
+{
+    uint32_t r = SS_MIX_L * x - SS_MIX_R * y;
+    return r ^ (r >> 16);
+}
+
+/* (hi, lo) * (bhi, blo) mod 2^128 */
+static void mul128(uint64_t *hi, uint64_t *lo, uint64_t bhi, uint64_t blo)
+{
+    uint64_t a0 = *lo & 0xffffffffu, a1 = *lo >> 32, b0 = blo & 0xffffffffu, b1 = blo >> 32;
+    uint64_t p00 = a0 * b0, p01 = a0 * b1, p10 = a1 * b0, p11 = a1 * b1;
+    uint64_t mid = (p00 >> 32) + (p01 & 0xffffffffu) + (p10 & 0xffffffffu);
+    uint64_t low = (mid << 32) | (p00 & 0xffffffffu);
+    uint64_t high = p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32);
+    high += *hi * blo + *lo * bhi;
+    *hi = high;
+    *lo = low;
+}
+
+static void add128(uint64_t *hi, uint64_t *lo, uint64_t bhi, uint64_t blo)
+{
+    uint64_t low = *lo + blo;
+    *hi += bhi + (low < blo);
+    *lo = low;
+}
+
+#define PCG_MULT_HI 2549297995355413924ull
+#define PCG_MULT_LO 4865540595714422341ull
+
+static void pcg_step(bt_seek_rng *r)
+{
+    mul128(&r->state_hi, &r->state_lo, PCG_MULT_HI, PCG_MULT_LO);
+    add128(&r->state_hi, &r->state_lo, r->inc_hi, r->inc_lo);
+}
+
+static uint64_t pcg_next(bt_seek_rng *r)
+{
+    uint64_t x;
+    unsigned rot;
+    pcg_step(r);
+    x = r->state_hi ^ r->state_lo;
+    rot = (unsigned)(r->state_hi >> 58);
+    return (x >> rot) | (x << ((64u - rot) & 63u));
+}
+
+double bt_rng_random(bt_seek_rng *r)
+{
+    return (double)(pcg_next(r) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+void bt_rng_seed(bt_seek_rng *r, uint64_t seed, const uint32_t *key, int n_key)
+{
+    uint32_t entropy[SS_POOL + SS_MAX_KEY];
+    uint32_t pool[SS_POOL], words[8];
+    uint32_t hash_const = SS_INIT_A;
+    uint64_t val[4];
+    int n = 0, i, j;
+    entropy[n++] = (uint32_t)seed;
+    if (seed >> 32) {
+        entropy[n++] = (uint32_t)(seed >> 32);
+    }
+    if (n_key > SS_MAX_KEY) {
+        n_key = SS_MAX_KEY;
+    }
+    if (n_key > 0) {
+        while (n < SS_POOL) {
+            entropy[n++] = 0;
+        }
+    }
+    for (i = 0; i < n_key; i++) {
+        entropy[n++] = key[i];
+    }
+    for (i = 0; i < SS_POOL; i++) {
+        pool[i] = hashmix(i < n ? entropy[i] : 0u, &hash_const);
+    }
+    for (i = 0; i < SS_POOL; i++) {
+        for (j = 0; j < SS_POOL; j++) {
+            if (i != j) {
+                pool[j] = mix(pool[j], hashmix(pool[i], &hash_const));
+            }
+        }
+    }
+    for (i = SS_POOL; i < n; i++) {
+        for (j = 0; j < SS_POOL; j++) {
+            pool[j] = mix(pool[j], hashmix(entropy[i], &hash_const));
+        }
+    }
+    hash_const = SS_INIT_B;
+    for (i = 0; i < 8; i++) {
+        uint32_t v = pool[i % SS_POOL] ^ hash_const;
+        hash_const *= SS_MULT_B;
+        v *= hash_const;
+        words[i] = v ^ (v >> 16);
+    }
+    for (i = 0; i < 4; i++) {
+        val[i] = (uint64_t)words[2 * i] | ((uint64_t)words[2 * i + 1] << 32);
+    }
+    /* numpy's pcg64_set_seed: state from val[0] (high), val[1]; increment from val[2], val[3] */
+    r->state_hi = 0;
+    r->state_lo = 0;
+    r->inc_hi = (val[2] << 1) | (val[3] >> 63);
+    r->inc_lo = (val[3] << 1) | 1u;
+    pcg_step(r);
+    add128(&r->state_hi, &r->state_lo, val[0], val[1]);
+    pcg_step(r);
+}

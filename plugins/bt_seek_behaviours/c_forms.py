@@ -1,0 +1,285 @@
+"""The C forms of the run-and-tumble behaviours: the same rules, for the drone's own microcontroller.
+
+Each :class:`~bt_seek.CForm` mirrors the reference behaviour of the same name line for line
+(``motion.py``, ``conditions.py``, ``flight.py``, ``paper.py``), as ``batch.py`` does for many episodes.
+Durations are kept on the run's clock in nanoseconds (``bt_ns_ends`` gives the reference's
+``now >= end - 1e-9``); random draws come from the stream the reference node draws from, in double
+precision, so the angles are the reference's numbers. ``tests/test_c_engine.py`` drives each tree in C
+and in py_trees with the same inputs and holds their statuses and commands equal, tick for tick.
+"""
+
+from __future__ import annotations
+
+from bt_seek import CForm
+
+_LANDED = "return c->in->landed ? BT_SUCCESS : BT_RUNNING;"
+
+TAKE_OFF = CForm("TakeOff", update="""
+    if (c->in->flying) {
+        return BT_SUCCESS;
+    }
+    if (c->in->landed) {
+        bt_cmd_take_off(c, p->height, p->climb_velocity);
+    }
+    return BT_RUNNING;""")
+
+LAND = CForm("Land", initialise="""
+    if (!c->in->landed) {
+        bt_cmd_land(c, p->land_velocity);
+    }""", update=_LANDED)
+
+SOURCE_DECLARED = CForm("SourceDeclared", initialise="""
+    bt_declare(c);
+    bt_cmd_stop(c);
+    bt_cmd_land(c, p->land_velocity);""", update=_LANDED)
+
+# -- timed motions --------------------------------------------------------------------------------------
+
+_TIMED = "int64_t start; int64_t ends;"
+
+
+def _timed(name: str, seconds: str, command: str) -> CForm:
+    return CForm(name, state=_TIMED, initialise=f"""
+    st->start = c->in->t_ns;
+    st->ends = bt_ns_ends({seconds});""", update=f"""
+    {command}
+    return c->in->t_ns - st->start >= st->ends ? BT_SUCCESS : BT_RUNNING;""")
+
+
+RUN = _timed("Run", "p->run_time", "bt_cmd_velocity(c, p->fwd_velocity, 0, 0);")
+SETTLE = _timed("Settle", "p->settle_time", "bt_cmd_stop(c);")
+
+ADAPTIVE_RUN = CForm("AdaptiveRun", state=_TIMED, keys=(("improving_streak", "int32_t", "0"),), initialise="""
+    /* the streak counts the decision that started this run */
+    int32_t earlier = c->keys->improving_streak - 1 > 0 ? c->keys->improving_streak - 1 : 0;
+    double d = (double)p->run_time * (1.0 + (double)p->run_gain * (double)earlier);
+    if ((double)p->max_run_time <= d) {
+        d = (double)p->max_run_time;
+    }
+    st->start = c->in->t_ns;
+    st->ends = bt_ns_ends(d);""", update="""
+    bt_cmd_velocity(c, p->fwd_velocity, 0, 0);
+    return c->in->t_ns - st->start >= st->ends ? BT_SUCCESS : BT_RUNNING;""")
+
+# -- turning -----------------------------------------------------------------------------------------------
+
+_TURN_TYPES = """
+/* a turn towards a heading on the pose estimate (motion._Turning) */
+typedef struct {
+    bt_real target;
+    int64_t start, limit;
+} bt_turn;"""
+
+_TURN_HELPERS = """
+/* start_turn: aim at yaw + angle; give up after twice the turn's time at turn_rate, plus 1 s */
+static void bt_turn_start(bt_turn *t, const bt_seek_ctx *c, double angle, bt_real turn_rate)
+{
+    t->target = bt_wrap((bt_real)((double)c->in->yaw + angle));
+    t->start = c->in->t_ns;
+    t->limit = bt_ns_strict(fabs(angle) / BT_RAD((double)turn_rate) * 2.0 + 1.0);
+}
+
+/* turn_step: one tick of the turn, proportional near the heading and capped at turn_rate; 1 when there */
+static int bt_turn_step(const bt_turn *t, bt_seek_ctx *c, bt_real vx, bt_real vy, bt_real turn_rate,
+                        bt_real turn_gain)
+{
+    bt_real err = bt_wrap(t->target - c->in->yaw);
+    bt_real rate, yaw_rate;
+    if (fabs(err) <= (bt_real)BT_RAD(1.0) || c->in->t_ns - t->start >= t->limit) {
+        return 1;
+    }
+    rate = (bt_real)BT_RAD(turn_rate);
+    yaw_rate = turn_gain * err;
+    if (rate < yaw_rate) {
+        yaw_rate = rate;
+    }
+    if (yaw_rate < -rate) {
+        yaw_rate = -rate;
+    }
+    bt_cmd_velocity(c, vx, vy, yaw_rate);
+    return 0;
+}"""
+
+TUMBLE = CForm("Tumble", state="bt_turn turn;", stream=("Tumble",), types=_TURN_TYPES, helpers=_TURN_HELPERS,
+               initialise="""
+    double side = bt_rng_random(&st->rng) < 0.5 ? 1.0 : -1.0;
+    double angle = side * BT_RAD(0.0 + ((double)p->max_angle - 0.0) * bt_rng_random(&st->rng));
+    bt_turn_start(&st->turn, c, angle, p->turn_rate);""", update="""
+    if (bt_turn_step(&st->turn, c, 0, 0, p->turn_rate, p->turn_gain)) {
+        bt_cmd_velocity(c, p->fwd_velocity, 0, 0);
+        return BT_SUCCESS;
+    }
+    return BT_RUNNING;""")
+
+AVOID_OBSTACLE = CForm("AvoidObstacle", state="bt_turn turn; int32_t beam; int64_t start; int64_t ends; uint8_t turning;",
+                       types=_TURN_TYPES, helpers=_TURN_HELPERS, initialise="""
+    bt_real dist;
+    int beam = bt_nearest_beam(c->in->ranges, &dist);
+    st->beam = beam >= 0 ? beam : BT_BEAM_FRONT;
+    st->start = c->in->t_ns;
+    st->ends = bt_ns_ends(p->ao_time);
+    st->turning = 0;""", update="""
+    /* the strafe direction (body frame) away from an obstacle on each horizontal beam (motion.AWAY) */
+    static const bt_real away[BT_SEEK_HORIZONTAL_BEAMS][2] = {{-1, 0}, {1, 0}, {0, -1}, {0, 1}};
+    if (!st->turning) {
+        bt_real dist, sign;
+        int beam = bt_nearest_beam(c->in->ranges, &dist);
+        if (beam >= 0 && dist < p->obst_threshold) {
+            st->beam = beam;
+        }
+        if (c->in->t_ns - st->start < st->ends) {
+            bt_cmd_velocity(c, away[st->beam][0] * p->fwd_velocity, away[st->beam][1] * p->fwd_velocity, 0);
+            return BT_RUNNING;
+        }
+        st->turning = 1;
+        if (st->beam == BT_BEAM_LEFT) {
+            sign = -1;
+        } else if (st->beam == BT_BEAM_RIGHT) {
+            sign = 1;
+        } else {  /* in front or behind: towards the side with more room (nothing in range: far) */
+            bt_real left = c->in->ranges[BT_BEAM_LEFT], right = c->in->ranges[BT_BEAM_RIGHT];
+            left = bt_isnan(left) ? (bt_real)INFINITY : left;
+            right = bt_isnan(right) ? (bt_real)INFINITY : right;
+            sign = left >= right ? 1 : -1;
+        }
+        bt_turn_start(&st->turn, c, (double)sign * BT_RAD((double)p->ao_angle), p->turn_rate);
+    }
+    if (bt_turn_step(&st->turn, c, 0, 0, p->turn_rate, p->turn_gain)) {
+        bt_cmd_velocity(c, p->fwd_velocity, 0, 0);
+        return BT_SUCCESS;
+    }
+    return BT_RUNNING;""")
+
+# -- conditions --------------------------------------------------------------------------------------------
+
+OBSTACLE_NEAR = CForm("ObstacleNear", update="""
+    bt_real dist;
+    int beam = bt_nearest_beam(c->in->ranges, &dist);
+    return beam >= 0 && dist < p->obst_threshold ? BT_SUCCESS : BT_FAILURE;""")
+
+SIGNAL_ABOVE = CForm("SignalAbove", update="""
+    double v = c->pc->filtered;
+    return !bt_isnan(v) && v >= p->stop_threshold ? BT_SUCCESS : BT_FAILURE;""")
+
+SIGNAL_RISEN = CForm("SignalRisen", update="""
+    double v = c->pc->filtered;
+    double base = p->baseline == SIGNALRISEN_BASELINE_MINIMUM ? c->pc->filtered_min : c->pc->filtered_first;
+    if (bt_isnan(v) || bt_isnan(base)) {
+        return BT_FAILURE;
+    }
+    return v >= base + p->stop_rise ? BT_SUCCESS : BT_FAILURE;""")
+
+_IMPROVED = """
+/* SignalImproved: the filtered signal against its value at the previous decision, which it replaces */
+static int8_t bt_signal_improved(bt_seek_ctx *c, bt_real margin)
+{
+    double v = c->pc->filtered, prev = c->pc->signal_prev;
+    c->pc->signal_prev = v;
+    if (bt_isnan(v)) {
+        return BT_FAILURE;
+    }
+    return bt_isnan(prev) || v > prev + margin ? BT_SUCCESS : BT_FAILURE;
+}"""
+
+SIGNAL_IMPROVED = CForm("SignalImproved", helpers=_IMPROVED, update="return bt_signal_improved(c, p->margin);")
+
+SIGNAL_IMPROVING = CForm("SignalImproving", helpers=_IMPROVED, keys=(("improving_streak", "int32_t", "0"),), update="""
+    int8_t status = bt_signal_improved(c, p->margin);
+    c->keys->improving_streak = status == BT_SUCCESS ? c->keys->improving_streak + 1 : 0;
+    return status;""")
+
+ANY_BEAM_WITHIN = CForm("AnyBeamWithin", update="""
+    int k;
+    for (k = 0; k < BT_SEEK_HORIZONTAL_BEAMS; k++) {
+        if (!bt_isnan(c->in->ranges[k]) && c->in->ranges[k] <= p->obst_threshold) {
+            return BT_SUCCESS;
+        }
+    }
+    return BT_FAILURE;""")
+
+RAW_ABOVE_MEAN = CForm("RawAboveMean", update="""
+    double raw = c->pc->signal, mean = c->pc->filtered;
+    if (bt_isnan(raw) || bt_isnan(mean)) {
+        return BT_SUCCESS;
+    }
+    return raw > mean ? BT_SUCCESS : BT_FAILURE;""")
+
+READING_ABOVE = CForm("ReadingAbove", update="""
+    double raw = c->pc->signal;
+    return !bt_isnan(raw) && raw >= p->stop_threshold ? BT_SUCCESS : BT_FAILURE;""")
+
+# -- the authors' manoeuvres (paper._Timed) ------------------------------------------------------------------
+
+_PHASES = "int64_t start; int32_t n; int64_t ends[3]; bt_real cmd[3][3];"
+
+_PHASE_HELPERS = """
+/* paper._Timed: up to three (duration, velocity) phases; ends[k] is when phase k is over */
+static void bt_phase(int64_t ends[3], bt_real cmd[3][3], int k, double *total, double seconds, bt_real vx,
+                     bt_real vy, bt_real yaw_rate)
+{
+    *total += seconds;
+    ends[k] = bt_ns_ends(*total);
+    cmd[k][0] = vx;
+    cmd[k][1] = vy;
+    cmd[k][2] = yaw_rate;
+}
+
+static int8_t bt_phases_step(bt_seek_ctx *c, int64_t start, int32_t n, const int64_t ends[3],
+                             bt_real cmd[3][3])
+{
+    int64_t elapsed = c->in->t_ns - start;
+    int32_t k;
+    for (k = 0; k < n; k++) {
+        if (elapsed < ends[k]) {
+            bt_cmd_velocity(c, cmd[k][0], cmd[k][1], cmd[k][2]);
+            return BT_RUNNING;
+        }
+    }
+    /* the last phase's motion carries on */
+    bt_cmd_velocity(c, cmd[n - 1][0], cmd[n - 1][1], cmd[n - 1][2]);
+    return BT_SUCCESS;
+}"""
+
+_PHASED_UPDATE = "return bt_phases_step(c, st->start, st->n, st->ends, st->cmd);"
+
+PAPER_TUMBLE = CForm("PaperTumble", state=_PHASES, stream=("PaperTumble",), helpers=_PHASE_HELPERS, initialise="""
+    /* the side first, then the angle, as the authors' script drew them */
+    int left = bt_rng_random(&st->rng) <= 0.5;
+    double angle = (double)p->max_angle * bt_rng_random(&st->rng);
+    bt_real rate = (bt_real)BT_RAD((double)p->turn_rate);
+    double total = 0;
+    bt_phase(st->ends, st->cmd, 0, &total, angle / (double)p->turn_rate, 0, 0, left ? rate : -rate);
+    bt_phase(st->ends, st->cmd, 1, &total, (double)p->tumble_time, p->fwd_velocity, 0, 0);
+    st->n = 2;
+    st->start = c->in->t_ns;""", update=_PHASED_UPDATE)
+
+PAPER_AVOID = CForm("PaperAvoid", state=_PHASES, helpers=_PHASE_HELPERS, initialise="""
+    /* the nearest beam in the authors' order (left, front, right, back), the first on a tie */
+    static const int order[4] = {BT_BEAM_LEFT, BT_BEAM_FRONT, BT_BEAM_RIGHT, BT_BEAM_BACK};
+    int k, beam = 0;
+    bt_real best = (bt_real)INFINITY;
+    bt_real v = p->strafe_velocity, rate = (bt_real)BT_RAD((double)p->turn_rate);
+    double total = 0, turn = (double)p->ao_angle / (double)p->turn_rate;
+    for (k = 0; k < 4; k++) {
+        bt_real r = c->in->ranges[order[k]];
+        r = bt_isnan(r) ? (bt_real)INFINITY : r;
+        if (k == 0 || r < best) {
+            best = r;
+            beam = k;
+        }
+    }
+    st->n = 3;
+    if (beam == 0) {         /* left: strafe right, turn right */
+        bt_phase(st->ends, st->cmd, 0, &total, (double)p->strafe_time, 0, -v, 0);
+        bt_phase(st->ends, st->cmd, 1, &total, turn, 0, 0, -rate);
+    } else if (beam == 1) {  /* front: back up, turn left */
+        bt_phase(st->ends, st->cmd, 0, &total, (double)p->strafe_time, -v, 0, 0);
+        bt_phase(st->ends, st->cmd, 1, &total, turn, 0, 0, rate);
+    } else if (beam == 2) {  /* right: strafe left, turn left */
+        bt_phase(st->ends, st->cmd, 0, &total, (double)p->strafe_time, 0, v, 0);
+        bt_phase(st->ends, st->cmd, 1, &total, turn, 0, 0, rate);
+    } else {                 /* behind: only forward */
+        st->n = 1;
+    }
+    bt_phase(st->ends, st->cmd, st->n - 1, &total, (double)p->ao_time, p->fwd_velocity, 0, 0);
+    st->start = c->in->t_ns;""", update=_PHASED_UPDATE)
