@@ -430,21 +430,39 @@ def _write_output(text: str, output: Path | None, force: bool) -> None:
 
 @cli.command()
 @click.argument("tree", type=TreePath())
-@click.option("--format", "fmt", type=click.Choice(["xml", "yaml"]), required=True, help="What to write.")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Output file (default: standard output).")
-@click.option("--force", is_flag=True, help="Replace an existing output file.")
+@click.option("--format", "fmt", type=click.Choice(["xml", "yaml", "c", "crazyflie-app"]), required=True,
+              help="What to write: BT.CPP XML, canonical YAML, the tree as portable C99 (a folder), or a Crazyflie "
+                   "app-layer folder (docs/onboard.md).")
+@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
+              help="Output file (default: standard output); for c and crazyflie-app, the folder to create.")
+@click.option("--force", is_flag=True, help="Replace an existing output file (or an earlier export's folder).")
 @click.option("--config", "config", type=click.Choice(["inline", "beside"]), default="inline", show_default=True,
               help="XML only: the run configuration in <BtSeekConfig>, or in NAME.bt-seek.yaml beside -o NAME.xml "
                    "(a file BT.CPP's XSD accepts).")
 @debug_option
 def export(tree: Path, fmt: str, output: Path | None, force: bool, config: str) -> None:
-    """Write TREE (YAML or XML) as BehaviorTree.CPP v4 XML or as canonical YAML."""
+    """Write TREE (YAML or XML) as BehaviorTree.CPP v4 XML, as canonical YAML, or as C for the drone."""
     from ..tree.export import config_yaml, to_xml, to_yaml
     from ..contracts.registry import registry
     from ..tree.builder import build_tree
     from ..tree.treefile import load_tree_file, read_document
     from ..tree.xmlfile import config_file_beside
+
+    if fmt in ("c", "crazyflie-app"):
+        from ..engines.c.export import export_files, write_folder
+
+        if output is None:
+            raise BtSeekError(f"--format {fmt} writes a folder: give it with -o DIR")
+        if config != "inline":
+            raise BtSeekError("--config is for --format xml")
+        if output.exists() and not force:  # before the tree is built: a refusal costs nothing
+            raise BtSeekError(f"-o {output}: exists; choose another folder or pass --force to replace an earlier export")
+        files = export_files(load_tree_file(tree), registry(), fmt)
+        write_folder(files, output, force)
+        click.echo(f"wrote {output}/ ({len(files)} files)", err=True)
+        return
+    if output is not None and output.is_dir():
+        raise BtSeekError(f"-o {output}: is a folder; --format {fmt} writes a file")
 
     beside = None
     if config == "beside":

@@ -159,7 +159,7 @@ OBSTACLE_NEAR = CForm("ObstacleNear", update="""
 
 SIGNAL_ABOVE = CForm("SignalAbove", update="""
     double v = c->pc->filtered;
-    return !bt_isnan(v) && v >= p->stop_threshold ? BT_SUCCESS : BT_FAILURE;""")
+    return !bt_isnan(v) && v >= (double)p->stop_threshold ? BT_SUCCESS : BT_FAILURE;""")
 
 SIGNAL_RISEN = CForm("SignalRisen", update="""
     double v = c->pc->filtered;
@@ -167,7 +167,7 @@ SIGNAL_RISEN = CForm("SignalRisen", update="""
     if (bt_isnan(v) || bt_isnan(base)) {
         return BT_FAILURE;
     }
-    return v >= base + p->stop_rise ? BT_SUCCESS : BT_FAILURE;""")
+    return v >= base + (double)p->stop_rise ? BT_SUCCESS : BT_FAILURE;""")
 
 _IMPROVED = """
 /* SignalImproved: the filtered signal against its value at the previous decision, which it replaces */
@@ -178,7 +178,7 @@ static int8_t bt_signal_improved(bt_seek_ctx *c, bt_real margin)
     if (bt_isnan(v)) {
         return BT_FAILURE;
     }
-    return bt_isnan(prev) || v > prev + margin ? BT_SUCCESS : BT_FAILURE;
+    return bt_isnan(prev) || v > prev + (double)margin ? BT_SUCCESS : BT_FAILURE;
 }"""
 
 SIGNAL_IMPROVED = CForm("SignalImproved", helpers=_IMPROVED, update="return bt_signal_improved(c, p->margin);")
@@ -206,7 +206,7 @@ RAW_ABOVE_MEAN = CForm("RawAboveMean", update="""
 
 READING_ABOVE = CForm("ReadingAbove", update="""
     double raw = c->pc->signal;
-    return !bt_isnan(raw) && raw >= p->stop_threshold ? BT_SUCCESS : BT_FAILURE;""")
+    return !bt_isnan(raw) && raw >= (double)p->stop_threshold ? BT_SUCCESS : BT_FAILURE;""")
 
 # -- the authors' manoeuvres (paper._Timed) ------------------------------------------------------------------
 

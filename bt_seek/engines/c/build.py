@@ -22,7 +22,7 @@ from pathlib import Path
 from ...errors import BtSeekError
 
 #: The flags every host build uses: the C the drone gets must build without a warning here too.
-FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror")
+FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion")
 #: The precisions a host can build: float is what the Cortex-M4F runs; double is the reference's.
 REALS = {"float": (), "double": ("-DBT_SEEK_DOUBLE",)}
 NO_COMPILER = ("--engine c needs a C compiler and found none (tried $CC, cc, gcc, clang and python -m ziglang): "

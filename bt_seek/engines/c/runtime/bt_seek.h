@@ -181,7 +181,7 @@ uint32_t bt_seek_sizeof(int which);
 
 /* -- for behaviours' C forms -------------------------------------------------------------------- */
 #define BT_PI 3.14159265358979323846
-#define BT_RAD(deg) ((deg) * (BT_PI / 180.0))
+#define BT_RAD(deg) ((double)(deg) * (BT_PI / 180.0))
 #define BT_NAN ((bt_real)NAN)
 void bt_cmd_velocity(bt_seek_ctx *c, bt_real vx, bt_real vy, bt_real yaw_rate);
 void bt_cmd_stop(bt_seek_ctx *c);

@@ -1,0 +1,96 @@
+"""``bt-seek export --format c`` and ``--format crazyflie-app``: a tree's C, written as a folder.
+
+A folder is written whole or not at all: into a temporary folder beside it, then renamed into place.
+An existing folder is refused; with ``--force`` it is replaced only if it holds an earlier export
+(its ``bt_seek_tree.json``), so a mistyped ``-o`` never deletes someone's files.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from ...errors import BtSeekError, NotCompilable
+from .generate import c_sources
+
+FORMATS = ("c", "crazyflie-app")
+
+
+def tree_sources(tf: Any, reg: Any) -> tuple[dict[str, str], Any, Any]:
+    """The C of ``tf``'s tree, its built tree and its program.
+
+    Raises:
+        BtSeekError: a node has no C form (named), with the tree file's name.
+    """
+    from ...tree.builder import build_tree
+    from ..compiled import compile_tree
+
+    built = build_tree(tf, reg)
+    try:
+        program = compile_tree(built.root)
+        return c_sources(program, tf.name, built.core["window"], built.followers, tf.run["tick_hz"]), built, program
+    except NotCompilable as exc:
+        raise BtSeekError(f"{tf.path}: cannot export to C: {exc}") from None
+
+
+def export_files(tf: Any, reg: Any, fmt: str) -> dict[str, str]:
+    """The files of an export of ``tf`` in format ``fmt`` (relative path -> text)."""
+    sources, built, program = tree_sources(tf, reg)
+    if fmt == "c":
+        return sources
+    from ...tree.factory import make_sensor
+    from .app import app_files
+
+    sensor = make_sensor(tf, reg)
+    try:
+        binding = sensor.binding("crazyflie")
+    except BtSeekError as exc:
+        raise BtSeekError(f"{tf.path}: sensor '{tf.sensor.name}' has no binding on a Crazyflie: {exc}") from None
+    manifest = json.loads(sources["bt_seek_tree.json"])
+    values: dict[str, float] = {}
+    by_name = {nd.name: nd for nd in program.leaves}
+    for key, nodes in manifest["parameters"].items():
+        for node_name in nodes:
+            value = by_name[node_name].params.get(key) if node_name in by_name else None
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                values[key] = float(value)
+                break
+    return app_files(sources, tf, binding, sensor.rate_hz, values)
+
+
+def write_folder(files: dict[str, str], out: Path, force: bool) -> None:
+    """Write ``files`` as the folder ``out``, whole or not at all."""
+    out = Path(out)
+    if out.exists() or out.is_symlink():
+        if not force:
+            raise BtSeekError(f"-o {out}: exists; choose another folder or pass --force to replace an earlier export")
+        if out.is_symlink() or not out.is_dir() or not (out / "bt_seek_tree.json").is_file():
+            raise BtSeekError(f"-o {out}: exists and is not an earlier bt-seek export (no bt_seek_tree.json): "
+                              "not replaced")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise BtSeekError(f"-o {out}: the folder {parent} does not exist")
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+    except OSError as exc:
+        raise BtSeekError(f"-o {out}: cannot write there: {exc.strerror or exc}") from None
+    try:
+        for rel, text in files.items():
+            path = tmp / rel
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text, encoding="utf-8")
+        os.chmod(tmp, 0o755)
+        old = None
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=parent))
+            os.replace(out, old / "x")
+        os.replace(tmp, out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise BtSeekError(f"-o {out}: cannot write there: {exc.strerror or exc}") from None

@@ -1,0 +1,233 @@
+/*
+ * bt-seek on board: the flight around the tree (see bt_seek_flight.h). Portable C99: the firmware
+ * app and the simulated drone both run this file.
+ */
+#include "bt_seek_flight.h"
+
+#define RAD2DEG (180.0f / 3.14159265358979f)
+
+void bt_seek_flight_defaults(bt_seek_flight *f, uint32_t period_ms, uint32_t max_time_ms)
+{
+    f->period_ms = period_ms;
+    f->max_time_ms = max_time_ms;
+    f->sensor_timeout_ms = 3000;
+    f->min_vbat = 3.1f;
+    f->land_velocity = 0.3f;
+    f->phase = BT_PHASE_IDLE;
+    f->end = BT_END_NONE;
+    f->state = BT_STATE_LANDED;
+    f->z_from = f->z_to = 0;
+    f->z_rate = 1;
+    f->vbat_n = f->vbat_head = 0;
+}
+
+static float z_now(const bt_seek_flight *f, uint32_t now)
+{
+    float dz = f->z_to - f->z_from;
+    float step = f->z_rate * (float)(now - f->z_t0_ms) * 1e-3f;
+    if (fabsf(dz) <= step) {
+        return f->z_to;
+    }
+    return dz > 0 ? f->z_from + step : f->z_from - step;
+}
+
+static void ramp(bt_seek_flight *f, uint32_t now, float target, float rate)
+{
+    f->z_from = z_now(f, now);
+    f->z_to = target;
+    f->z_rate = rate > 1e-3f ? rate : 1e-3f;
+    f->z_t0_ms = now;
+    f->ramp_done = 0;
+}
+
+static void take_off(bt_seek_flight *f, uint32_t now, float height, float velocity)
+{
+    ramp(f, now, height, velocity);
+    f->state = BT_STATE_CLIMBING;
+}
+
+static void land(bt_seek_flight *f, uint32_t now, float velocity)
+{
+    if (f->state == BT_STATE_LANDED) {
+        return;
+    }
+    f->vx = f->vy = f->yaw_rate = 0;
+    ramp(f, now, 0, velocity);
+    f->state = BT_STATE_LANDING;
+}
+
+static void set_velocity(bt_seek_flight *f, float vx, float vy, float yaw_rate)
+{
+    if (f->state == BT_STATE_CLIMBING || f->state == BT_STATE_FLYING) {
+        f->vx = vx;
+        f->vy = vy;
+        f->yaw_rate = yaw_rate;
+    }
+}
+
+/* the crazyflie world's _update_state; 1 when the motors are to stop now */
+static int update_state(bt_seek_flight *f, uint32_t now, float z)
+{
+    if ((f->state == BT_STATE_CLIMBING || f->state == BT_STATE_LANDING) && !f->ramp_done && z_now(f, now) == f->z_to) {
+        f->ramp_done = 1;
+        f->ramp_done_ms = now;
+    }
+    if (f->state == BT_STATE_CLIMBING && f->ramp_done) {
+        if (z >= 0.85f * f->z_to || now - f->ramp_done_ms > 2000) {
+            f->state = BT_STATE_FLYING;
+        }
+    } else if (f->state == BT_STATE_LANDING && f->ramp_done) {
+        if (z < 0.05f || now - f->ramp_done_ms > 2000) {
+            f->state = BT_STATE_LANDED;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+static void end_run(bt_seek_flight *f, uint32_t now, uint8_t why)
+{
+    f->end = why;
+    f->vx = f->vy = f->yaw_rate = 0;
+    if (f->state == BT_STATE_LANDED) {
+        f->phase = BT_PHASE_DONE;
+    } else {
+        land(f, now, f->land_velocity);
+        f->phase = BT_PHASE_LANDING;
+    }
+}
+
+void bt_seek_flight_start(bt_seek_flight *f, uint64_t seed, uint32_t now_ms)
+{
+    bt_seek_init(&f->tree, seed);
+    f->phase = BT_PHASE_RUNNING;
+    f->end = BT_END_NONE;
+    f->state = BT_STATE_LANDED;
+    f->has_flown = 0;
+    f->status = BT_INVALID;
+    f->action = f->decision = -1;
+    f->t0_ms = now_ms;
+    f->ticks = f->decisions = 0;
+    f->z_from = f->z_to = 0;
+    f->z_t0_ms = now_ms;
+    f->ramp_done = 0;
+    f->vx = f->vy = f->yaw_rate = 0;
+    f->last_reading = NAN;
+    f->last_change_ms = now_ms;
+    f->vbat_n = f->vbat_head = 0;
+}
+
+static int vbat_low(bt_seek_flight *f, uint32_t now, float vbat)
+{
+    uint32_t k, n = 0;
+    float total = 0;
+    f->vbat[f->vbat_head] = vbat;
+    f->vbat_ms[f->vbat_head] = now;
+    f->vbat_head = (f->vbat_head + 1) % BT_VBAT_SAMPLES;
+    if (f->vbat_n < BT_VBAT_SAMPLES) {
+        f->vbat_n += 1;
+    }
+    for (k = 0; k < f->vbat_n; k++) {
+        if (now - f->vbat_ms[k] <= 1000) {
+            total += f->vbat[k];
+            n += 1;
+        }
+    }
+    return n > 0 && total / (float)n < f->min_vbat;
+}
+
+static void apply(bt_seek_flight *f, uint32_t now)
+{
+    uint8_t k;
+    for (k = 0; k < f->cmd.n_ops; k++) {
+        const bt_seek_op *op = &f->cmd.ops[k];
+        switch (op->op) {
+        case BT_OP_VELOCITY: set_velocity(f, (float)op->a, (float)op->b, (float)op->c); break;
+        case BT_OP_STOP: set_velocity(f, 0, 0, 0); break;
+        case BT_OP_TAKEOFF: take_off(f, now, (float)op->a, (float)op->b); break;
+        case BT_OP_LAND: land(f, now, (float)op->a); break;
+        default: break;  /* BT_OP_DECLARE: the tree's perception holds it */
+        }
+    }
+}
+
+uint8_t bt_seek_flight_step(bt_seek_flight *f, uint32_t now, const bt_seek_board *b, bt_seek_setpoint *sp)
+{
+    uint32_t t = now - f->t0_ms;
+    int k;
+    sp->send = 0;
+    sp->motors_off = 0;
+    if (f->phase == BT_PHASE_IDLE) {
+        return f->phase;
+    }
+    if (f->phase == BT_PHASE_DONE) {
+        if (!b->run) {
+            f->phase = BT_PHASE_IDLE;
+        }
+        return f->phase;
+    }
+    if (update_state(f, now, b->z)) {
+        sp->motors_off = 1;
+    }
+    if (b->reading != f->last_reading) {
+        f->last_reading = b->reading;
+        f->last_change_ms = now;
+    }
+    if (f->phase == BT_PHASE_RUNNING) {
+        int low = vbat_low(f, now, b->vbat);
+        if (!b->run) {
+            end_run(f, now, BT_END_STOPPED);
+        } else if (b->reading != b->reading || now - f->last_change_ms > f->sensor_timeout_ms) {
+            end_run(f, now, BT_END_SENSOR);
+        } else if (low) {
+            end_run(f, now, BT_END_BATTERY);
+        } else {
+            bt_seek_inputs *in = &f->in;
+            in->t_ns = (int64_t)t * 1000000;
+            in->reading = (bt_real)b->reading;
+            in->reading_new = b->reading_new;
+            in->flying = f->state == BT_STATE_FLYING;
+            in->landed = f->state == BT_STATE_LANDED;
+            for (k = 0; k < BT_SEEK_BEAMS; k++) {
+                in->ranges[k] = b->range_mm[k] >= 8000 ? (bt_real)NAN : (bt_real)b->range_mm[k] / (bt_real)1000;
+            }
+            in->x = (bt_real)b->x;
+            in->y = (bt_real)b->y;
+            in->z = (bt_real)b->z;
+            in->yaw = (bt_real)b->yaw_deg / (bt_real)RAD2DEG;
+            in->battery = (bt_real)NAN;
+            f->status = bt_seek_tick(&f->tree, in, &f->cmd);
+            f->ticks += 1;
+            f->action = f->cmd.action;
+            if (f->cmd.decision >= 0) {
+                f->decision = f->cmd.decision;
+                f->decisions += 1;
+            }
+            apply(f, now);
+            if (f->state != BT_STATE_LANDED) {
+                f->has_flown = 1;
+            }
+            if (f->tree.pc.declared && f->state == BT_STATE_LANDED) {
+                f->end = BT_END_DECLARED;
+                f->phase = BT_PHASE_DONE;
+            } else if (f->status == BT_SUCCESS || f->status == BT_FAILURE) {
+                end_run(f, now, f->status == BT_SUCCESS ? BT_END_TREE_SUCCESS : BT_END_TREE_FAILURE);
+            } else if (f->has_flown && f->state == BT_STATE_LANDED) {
+                f->end = BT_END_LANDED;
+                f->phase = BT_PHASE_DONE;
+            } else if (t >= f->max_time_ms) {
+                end_run(f, now, BT_END_TIMEOUT);
+            }
+        }
+    } else if (f->phase == BT_PHASE_LANDING && f->state == BT_STATE_LANDED) {
+        f->phase = BT_PHASE_DONE;
+    }
+    if (f->state != BT_STATE_LANDED) {
+        sp->send = 1;
+        sp->vx = f->vx;
+        sp->vy = f->vy;
+        sp->yaw_rate_deg = f->yaw_rate * RAD2DEG;
+        sp->z = z_now(f, now);
+    }
+    return f->phase;
+}

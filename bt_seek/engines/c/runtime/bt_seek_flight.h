@@ -1,0 +1,99 @@
+/*
+ * bt-seek on board: the flight around the tree, as the Python crazyflie world flies it, in portable C.
+ *
+ * The Crazyflie app (bt_seek_app.c, the firmware glue) and the simulated drone of `bt-seek cfsim
+ * --onboard` both call this, so the two fly the same code. Each tick, the caller fills a
+ * bt_seek_board with what the drone's log variables say, calls bt_seek_flight_step, and sends the
+ * bt_seek_setpoint it gets (a hover setpoint: body velocity, yaw rate, absolute height).
+ *
+ * The rules, those of bt_seek's crazyflie world and runner:
+ * - the run starts when `run` goes to 1 (the parameter btseek.run): the tree is initialised with the
+ *   seed and ticked every period; TakeOff ramps the height setpoint up at its velocity, Land and a
+ *   declaration ramp it down; the drone counts as flying once the ramp is over and the estimate is at
+ *   85 % of the height (or 2 s later), and as landed once the ramp is down and the estimate is under
+ *   5 cm (or 2 s later), when the motors are stopped;
+ * - the root's SUCCESS or FAILURE ends the mission: stop, then land;
+ * - fail-safes land the drone and end the run: `run` back to 0, a sensor reading that is not a number
+ *   or that has not changed for `sensor_timeout_ms` (a deck that went silent), a battery voltage whose
+ *   1 s mean is under `min_vbat`, and `max_time_ms`.
+ */
+#ifndef BT_SEEK_FLIGHT_H
+#define BT_SEEK_FLIGHT_H
+
+#include "bt_seek.h"
+
+/* What the drone reports at a tick (its log variables). */
+typedef struct {
+    uint8_t run;                    /* btseek.run */
+    float reading;                  /* the source sensor's log variable, in the sensor's units */
+    uint8_t reading_new;            /* a sensor period has passed: this reading counts as a new one */
+    float x, y, z, yaw_deg;         /* stateEstimate.x, .y, .z (m), .yaw (deg) */
+    uint16_t range_mm[BT_SEEK_BEAMS];  /* range.front, back, left, right, up (mm; 8000 and up: nothing) */
+    float vbat;                     /* pm.vbat (V) */
+} bt_seek_board;
+
+/* What to send this tick. */
+typedef struct {
+    uint8_t send;                   /* send a hover setpoint */
+    uint8_t motors_off;             /* send a stop setpoint (and hand the commander back) */
+    float vx, vy, yaw_rate_deg, z;  /* body m/s, deg/s (counter-clockwise), m */
+} bt_seek_setpoint;
+
+/* The flight's phases (btseek.phase). */
+#define BT_PHASE_IDLE 0             /* waiting for btseek.run = 1 */
+#define BT_PHASE_RUNNING 1          /* the tree is ticking */
+#define BT_PHASE_LANDING 2          /* the run has ended; coming down */
+#define BT_PHASE_DONE 3             /* landed; waiting for btseek.run = 0 */
+
+/* Why the run ended (btseek.end). */
+#define BT_END_NONE 0
+#define BT_END_DECLARED 1
+#define BT_END_TREE_SUCCESS 2
+#define BT_END_TREE_FAILURE 3
+#define BT_END_STOPPED 4            /* btseek.run = 0 */
+#define BT_END_SENSOR 5             /* silent or not a number */
+#define BT_END_BATTERY 6
+#define BT_END_TIMEOUT 7
+#define BT_END_LANDED 8             /* came down by itself */
+
+#define BT_STATE_LANDED 0
+#define BT_STATE_CLIMBING 1
+#define BT_STATE_FLYING 2
+#define BT_STATE_LANDING 3
+
+#define BT_VBAT_SAMPLES 64
+
+typedef struct {
+    /* settings (the app's parameters) */
+    uint32_t period_ms, sensor_timeout_ms, max_time_ms;
+    float min_vbat, land_velocity;
+    /* the run */
+    uint8_t phase, end, state, has_flown;
+    int8_t status;                  /* the root's last status */
+    int16_t action, decision;       /* the last tick's action, and the last decision (codes) */
+    uint32_t t0_ms, ticks, decisions;
+    /* the height ramp */
+    float z_from, z_to, z_rate;
+    uint32_t z_t0_ms, ramp_done_ms;
+    uint8_t ramp_done;
+    float vx, vy, yaw_rate;         /* the velocity setpoint, rad/s */
+    /* fail-safes */
+    float last_reading;
+    uint32_t last_change_ms;
+    float vbat[BT_VBAT_SAMPLES];
+    uint32_t vbat_ms[BT_VBAT_SAMPLES];
+    uint32_t vbat_n, vbat_head;
+    /* the tree */
+    bt_seek_state tree;
+    bt_seek_inputs in;
+    bt_seek_command cmd;
+} bt_seek_flight;
+
+/* Settings to their defaults (the crazyflie world's: 3 s sensor timeout, 3.1 V, 0.3 m/s fail-safe landing). */
+void bt_seek_flight_defaults(bt_seek_flight *f, uint32_t period_ms, uint32_t max_time_ms);
+/* A new run: the tree initialised with `seed` (set its parameters after this, before the first step). */
+void bt_seek_flight_start(bt_seek_flight *f, uint64_t seed, uint32_t now_ms);
+/* One tick; returns the phase. */
+uint8_t bt_seek_flight_step(bt_seek_flight *f, uint32_t now_ms, const bt_seek_board *board, bt_seek_setpoint *sp);
+
+#endif /* BT_SEEK_FLIGHT_H */
