@@ -218,7 +218,6 @@ def _tree_header(program: Program, tree_name: str, window: int, leaves: list[_Le
             "    bt_real window_buf[BT_SEEK_WINDOW];",
             "    int8_t status[BT_SEEK_NODES];     /* each node's status (BT_*) */",
             "    int16_t current[BT_SEEK_NODES];   /* a composite's current child (position), -1: none */",
-            "    uint8_t started[BT_SEEK_NODES];   /* a leaf started during this tick */",
             "    int64_t aux[BT_SEEK_NODES];       /* Repeat's successes, Retry's failures, Timeout's deadline (ns) */",
             "    bt_seek_keys keys;",
             "    bt_seek_params params;",

@@ -201,6 +201,19 @@ double bt_rng_random(bt_seek_rng *r);
 void bt_rng_seed(bt_seek_rng *r, uint64_t seed, const uint32_t *key, int n_key);
 /* The nearest horizontal beam (BT_BEAM_*, ties to the first) and its reading; -1 and +inf for none. */
 int bt_nearest_beam(const bt_real ranges[BT_SEEK_BEAMS], bt_real *dist);
-int bt_isnan(double x);
+/* NaN by the bits, float or double (where a type has no FPU, x != x is a library call) */
+static inline int bt_isnanf_(float x)
+{
+    union { float f; uint32_t u; } v;
+    v.f = x;
+    return (v.u & 0x7fffffffu) > 0x7f800000u;
+}
+static inline int bt_isnand_(double x)
+{
+    union { double d; uint64_t u; } v;
+    v.d = x;
+    return (v.u & 0x7fffffffffffffffull) > 0x7ff0000000000000ull;
+}
+#define bt_isnan(x) (sizeof(x) == sizeof(float) ? bt_isnanf_((float)(x)) : bt_isnand_((double)(x)))
 
 #endif /* BT_SEEK_H */

@@ -73,7 +73,10 @@ int8_t bt_seek_leaf_tick(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
     void *state = (char *)s + leaf->state_offset;
     c->node = i;
     if (s->status[i] != BT_RUNNING) {
-        s->started[i] = 1;
+        /* a start: the first counted decision leaf to start, in tree order, is the tick's decision */
+        if (bt_seek_nodes[i].counts_decision && (c->cmd->decision_node < 0 || i < c->cmd->decision_node)) {
+            c->cmd->decision_node = i;
+        }
         if (leaf->initialise != 0) {
             leaf->initialise(c, params, state);
         }
@@ -255,11 +258,6 @@ static int16_t tip(const bt_seek_state *s, int16_t i)
 }
 
 /* -- perception -------------------------------------------------------------------------------- */
-int bt_isnan(double x)
-{
-    return x != x;
-}
-
 static int is_finite(bt_real x)
 {
     return x == x && x - x == 0;
@@ -312,7 +310,7 @@ void bt_seek_sense(bt_seek_state *s, const bt_seek_inputs *in)
 int8_t bt_seek_decide(bt_seek_state *s, const bt_seek_inputs *in, bt_seek_command *cmd)
 {
     bt_seek_ctx c;
-    int16_t k, t;
+    int16_t t;
     int8_t status;
     c.in = in;
     c.pc = &s->pc;
@@ -323,23 +321,13 @@ int8_t bt_seek_decide(bt_seek_state *s, const bt_seek_inputs *in, bt_seek_comman
     cmd->overflow = 0;
     cmd->has_velocity = cmd->take_off = cmd->land = cmd->declared = 0;
     cmd->vx = cmd->vy = cmd->yaw_rate = cmd->height = cmd->velocity = 0;
-    for (k = 0; k < BT_SEEK_NODES; k++) {
-        s->started[k] = 0;
-    }
+    cmd->decision_node = -1;
     status = tick_node(s, &c, 0);
     cmd->status = status;
     t = tip(s, 0);
     cmd->tip = t;
     cmd->action = t >= 0 ? bt_seek_nodes[t].action : -1;
-    cmd->decision = -1;
-    cmd->decision_node = -1;
-    for (k = 0; k < BT_SEEK_NODES; k++) {
-        if (s->started[k] && bt_seek_nodes[k].counts_decision) {
-            cmd->decision = bt_seek_nodes[k].decision;
-            cmd->decision_node = k;
-            break;
-        }
-    }
+    cmd->decision = cmd->decision_node >= 0 ? bt_seek_nodes[cmd->decision_node].decision : -1;
     return status;
 }
 
@@ -369,7 +357,6 @@ void bt_seek_init(bt_seek_state *s, uint64_t seed)
     for (k = 0; k < BT_SEEK_NODES; k++) {
         s->status[k] = BT_INVALID;
         s->current[k] = -1;
-        s->started[k] = 0;
         s->aux[k] = 0;
     }
     bt_seek_init_tree(s, seed);
@@ -445,11 +432,22 @@ void bt_declare(bt_seek_ctx *c)
 /* -- helpers ------------------------------------------------------------------------------------ */
 bt_real bt_wrap(bt_real a)
 {
-    /* Python's float %: the remainder takes the divisor's sign */
+    /* Python's float %, the remainder taking the divisor's sign, in a step where that step is exact as
+     * fmod is (Sterbenz: r - 2 pi is exact for r in [pi, 4 pi]), else fmod: the same number, without
+     * a library call for the angles a turn meets (yaw + up to one turn) */
     const bt_real two_pi = (bt_real)(2.0 * BT_PI);
-    bt_real r = (bt_real)fmod(a + (bt_real)BT_PI, two_pi);
-    if (r != 0 && r < 0) {
-        r += two_pi;
+    bt_real r = a + (bt_real)BT_PI;
+    if (r >= 0 && r < two_pi) {
+        /* already there */
+    } else if (r >= two_pi && r < 2 * two_pi) {
+        r -= two_pi;
+    } else if (r < 0 && r > -two_pi) {
+        r += two_pi;  /* fmod gives r itself; Python then adds the divisor */
+    } else {
+        r = (bt_real)fmod(r, two_pi);
+        if (r != 0 && r < 0) {
+            r += two_pi;
+        }
     }
     return r - (bt_real)BT_PI;
 }
