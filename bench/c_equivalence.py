@@ -109,7 +109,7 @@ def compare(tree: str, ep: Episode, real: str) -> tuple[int | None, str]:
 
     tf = load_tree_file(tree, seed=ep.seed)
     built = build_tree(tf, registry())
-    lib = load(compile_tree(built.root), tf.name, built.core["window"], built.followers, real, tf.run["tick_hz"])
+    lib = load(compile_tree(built.root, "c"), tf.name, built.core["window"], built.followers, real, tf.run["tick_hz"])
     state = lib.new_state(ep.seed)
     names = [n["name"] for n in lib.manifest["nodes"]]
     actions, decisions = lib.manifest["actions"], lib.manifest["decisions"]
@@ -119,7 +119,7 @@ def compare(tree: str, ep: Episode, real: str) -> tuple[int | None, str]:
         state.set_inputs(p.t, p.signal, p.seq != seq, p.ranges, p.pose, p.flying, p.landed, p.battery)
         seq = p.seq
         if not ticked:
-            state.lib.bt_seek_sense(state.ptr, state._in_ref)
+            state.sense()
             continue
         state.tick()
         cmd = state.command

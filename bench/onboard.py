@@ -168,9 +168,9 @@ def emulate(info: dict[str, Any], episode: Any) -> dict[str, Any]:
     from unicorn import arm_const as a
 
     from bt_seek.contracts.world import RANGE_DIRECTIONS
-    from bt_seek.engines.c.host import _structs
+    from bt_seek.engines.c.host import structs
 
-    Inputs = _structs(ctypes.c_float)[0]
+    Inputs = structs(ctypes.c_float)[0]
     uc = Uc(UC_ARCH_ARM, UC_MODE_THUMB | UC_MODE_MCLASS)
     uc.ctl_set_cpu_model(a.UC_CPU_ARM_CORTEX_M4)
     uc.mem_map(FLASH, 1024 * 1024)

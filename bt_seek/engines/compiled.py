@@ -90,17 +90,18 @@ def decision_nodes(root: py_trees.behaviour.Behaviour) -> list[Any]:
     return out
 
 
-def compile_tree(root: py_trees.behaviour.Behaviour) -> Program:
-    """The built tree ``root`` as a :class:`Program`.
+def compile_tree(root: py_trees.behaviour.Behaviour, form: str = "batch") -> Program:
+    """The built tree ``root`` as a :class:`Program`, for the back end that needs ``form`` of each leaf
+    (``batch``: :meth:`~bt_seek.SeekBehaviour.batch`; ``c``: :meth:`~bt_seek.SeekBehaviour.c`).
 
     Raises:
-        NotCompilable: a node has no compiled form (the message names it).
+        NotCompilable: a node has no compiled form, or no such form (the message names it).
     """
     counted = {id(n) for n in decision_nodes(root)}
     nodes: list[Node] = []
 
     def visit(b: py_trees.behaviour.Behaviour, parent: int) -> int:
-        node = _node(b, len(nodes))
+        node = _node(b, len(nodes), form)
         node.parent = parent
         node.counts_decision = id(b) in counted
         nodes.append(node)
@@ -113,22 +114,22 @@ def compile_tree(root: py_trees.behaviour.Behaviour) -> Program:
     return Program(nodes)
 
 
-def _node(b: py_trees.behaviour.Behaviour, index: int) -> Node:
+def _node(b: py_trees.behaviour.Behaviour, index: int, form: str = "batch") -> Node:
     from ..contracts.behaviour import SeekBehaviour
 
     name = b.name
     control = BY_CLASS.get(type(b))
     if control is not None:
-        if control.compiled is None:
-            raise NotCompilable(f"node '{name}' ({control.type}) has no compiled form")
+        if control.compiled is None or (form == "c" and control.c is None):
+            raise NotCompilable(f"node '{name}' ({control.type}) has no {'C' if form == 'c' else 'compiled'} form")
         settings = control.read(b)
         memory = bool(settings.pop("memory", False))
         if control.status_map is not None:
             settings = {"map": control.status_map}
         return Node(index, control.compiled, name, memory=memory, settings=settings)
     if isinstance(b, SeekBehaviour):
-        if b.batch() is None:
-            raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no batch form")
+        if (b.c() if form == "c" else b.batch()) is None:
+            raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no {'C' if form == 'c' else 'batch'} form")
         return Node(index, "leaf", name, behaviour=type(b).__name__, params=dict(vars(b.p)), action=b.action,
                     decision=b.decision, source=b)
     raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no compiled form")

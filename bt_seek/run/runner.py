@@ -124,7 +124,7 @@ class _CTree:
         new = p.seq != self._seq
         self._seq = p.seq
         self.state.set_inputs(p.t, p.signal, new, p.ranges, p.pose, p.flying, p.landed, p.battery)
-        self.state.lib.bt_seek_sense(self.state.ptr, self.state._in_ref)
+        self.state.sense()
 
     def tick(self) -> py_trees.common.Status:
         from ..engines.c.host import apply_ops
@@ -277,7 +277,7 @@ class Runner:
         from ..errors import NotCompilable
 
         try:
-            program = compile_tree(self.built.root)
+            program = compile_tree(self.built.root, "c")
             return load(program, self.tf.name, self.built.core["window"], self.built.followers,
                         "double" if self.engine == "c-double" else "float", self.tf.run["tick_hz"])
         except NotCompilable as exc:

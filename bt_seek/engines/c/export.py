@@ -31,7 +31,7 @@ def tree_sources(tf: Any, reg: Any) -> tuple[dict[str, str], Any, Any]:
 
     built = build_tree(tf, reg)
     try:
-        program = compile_tree(built.root)
+        program = compile_tree(built.root, "c")
         return c_sources(program, tf.name, built.core["window"], built.followers, tf.run["tick_hz"]), built, program
     except NotCompilable as exc:
         raise BtSeekError(f"{tf.path}: cannot export to C: {exc}") from None

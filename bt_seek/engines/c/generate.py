@@ -43,7 +43,7 @@ def runtime_text(name: str) -> str:
     return resources.files(__package__).joinpath("runtime", name).read_text(encoding="utf-8")
 
 
-def _c_string(text: str) -> str:
+def c_string(text: str) -> str:
     """``text`` as a C string literal (ASCII; anything else escaped)."""
     out = []
     for ch in text:
@@ -57,7 +57,8 @@ def _c_string(text: str) -> str:
     return '"' + "".join(out) + '"'
 
 
-def _comment(text: str) -> str:
+def c_comment(text: str) -> str:
+    """``text`` made safe inside a C comment (ASCII, no comment delimiters)."""
     return text.replace("*/", "* /").replace("/*", "/ *").encode("ascii", "replace").decode("ascii")
 
 
@@ -178,7 +179,7 @@ def _settable(name: str, node_names: tuple[str, ...], leaves: list[_Leaf]) -> bo
 
 def _tree_header(program: Program, tree_name: str, window: int, leaves: list[_Leaf],
                  keys: dict[str, tuple[str, str]]) -> str:
-    out = [f"/* The tree '{_comment(tree_name)}', exported by bt-seek: its sizes and its state. Generated: do not edit. */",
+    out = [f"/* The tree '{c_comment(tree_name)}', exported by bt-seek: its sizes and its state. Generated: do not edit. */",
            "#ifndef BT_SEEK_TREE_H", "#define BT_SEEK_TREE_H", "",
            f"#define BT_SEEK_NODES {len(program.nodes)}", f"#define BT_SEEK_LEAVES {len(leaves)}",
            f"#define BT_SEEK_WINDOW {int(window)}  /* samples in the moving average */", ""]
@@ -208,7 +209,7 @@ def _tree_header(program: Program, tree_name: str, window: int, leaves: list[_Le
     out += ["/* the blackboard keys the tree's behaviours write, beyond the perception */",
             "typedef struct {", *key_fields, "} bt_seek_keys;", ""]
     out.append("typedef struct {")
-    out += [f"    {leaf.form.name}_params n{leaf.node.index};  /* {_comment(leaf.node.name)} */" for leaf in leaves] or ["    uint8_t none_;"]
+    out += [f"    {leaf.form.name}_params n{leaf.node.index};  /* {c_comment(leaf.node.name)} */" for leaf in leaves] or ["    uint8_t none_;"]
     out += ["} bt_seek_params;", "", "typedef struct {"]
     out += [f"    {leaf.form.name}_state n{leaf.node.index};" for leaf in leaves] or ["    uint8_t none_;"]
     out += ["} bt_seek_leaf_states;", "",
@@ -228,9 +229,19 @@ def _tree_header(program: Program, tree_name: str, window: int, leaves: list[_Le
 
 def _tree_source(program: Program, tree_name: str, leaves: list[_Leaf], actions: list[str], decisions: list[str],
                  keys: dict[str, tuple[str, str]], followers: dict[str, tuple[str, ...]]) -> str:
-    out = [f"/* The tree '{_comment(tree_name)}', exported by bt-seek: its behaviours' C forms and its tables.",
+    out = [f"/* The tree '{c_comment(tree_name)}', exported by bt-seek: its behaviours' C forms and its tables.",
            " * Generated: do not edit; export the tree file again. */",
            "#include <stddef.h>", "#include <string.h>", '#include "bt_seek.h"', ""]
+    out += _forms_source(leaves)
+    out += _tables_source(program, leaves, actions, decisions)
+    out += _init_source(leaves, keys)
+    out += _set_param_source(leaves, followers)
+    return "\n".join(out)
+
+
+def _forms_source(leaves: list[_Leaf]) -> list[str]:
+    """Each behaviour's C form once (and each shared helper once)."""
+    out: list[str] = []
     done_helpers: set[str] = set()
     done_forms: set[str] = set()
     for leaf in leaves:
@@ -251,14 +262,18 @@ def _tree_source(program: Program, tree_name: str, leaves: list[_Leaf], actions:
                     f"    {form.name}_state *st = ({form.name}_state *)state;",
                     "    (void)c; (void)p; (void)st;",
                     "    {", *("    " + line if line.strip() else "" for line in body.strip("\n").split("\n")), "    }",
-                    *(["}"] if ret == "int8_t" else ["}"]), ""]
-    # the tables
-    out.append("const bt_seek_leaf bt_seek_leaves[] = {")
+                    "}", ""]
+    return out
+
+
+def _tables_source(program: Program, leaves: list[_Leaf], actions: list[str], decisions: list[str]) -> list[str]:
+    """The leaf table, the node table and the names."""
+    out = ["const bt_seek_leaf bt_seek_leaves[] = {"]
     for leaf in leaves:
         form, i = leaf.form, leaf.node.index
         init = f"{form.name}_initialise" if form.initialise.strip() else "0"
         out.append(f"    {{{init}, {form.name}_update, (uint16_t)offsetof(bt_seek_state, params.n{i}), "
-                   f"(uint16_t)offsetof(bt_seek_state, leaves.n{i})}},  /* {_comment(leaf.node.name)} */")
+                   f"(uint16_t)offsetof(bt_seek_state, leaves.n{i})}},  /* {c_comment(leaf.node.name)} */")
     if not leaves:
         out.append("    {0, 0, 0, 0}")
     out += ["};", ""]
@@ -276,14 +291,18 @@ def _tree_source(program: Program, tree_name: str, leaves: list[_Leaf], actions:
         decision = decisions.index(nd.decision) if nd.decision and nd.counts_decision else -1
         out.append(f"    {{{tick}, {int(nd.memory)}, {int(nd.kind in composites)}, {int(nd.counts_decision)}, "
                    f"{len(nd.children)}, {nd.end}, {leaf_row.get(nd.index, -1)}, {action}, {decision}, {int(count)}, "
-                   f"{_double(duration)}, {{{', '.join(map(str, status_map))}}}}},  /* {nd.index}: {_comment(nd.name)} */")
+                   f"{_double(duration)}, {{{', '.join(map(str, status_map))}}}}},  /* {nd.index}: {c_comment(nd.name)} */")
     out += ["};", ""]
     for title, names in (("node", [nd.name for nd in program.nodes]), ("action", actions), ("decision", decisions)):
         out.append(f"const char *const bt_seek_{title}_names[] = {{")
-        out += [f"    {_c_string(n)}," for n in names]
+        out += [f"    {c_string(n)}," for n in names]
         out += ["    0", "};", ""]
-    # init: parameters, keys, streams
-    out += ["void bt_seek_init_tree(bt_seek_state *s, uint64_t seed)", "{"]
+    return out
+
+
+def _init_source(leaves: list[_Leaf], keys: dict[str, tuple[str, str]]) -> list[str]:
+    """bt_seek_init_tree: the parameters' values, the keys' first values, the random streams' seeds."""
+    out = ["void bt_seek_init_tree(bt_seek_state *s, uint64_t seed)", "{"]
     streams = []
     for leaf in leaves:
         i, form = leaf.node.index, leaf.form
@@ -294,30 +313,28 @@ def _tree_source(program: Program, tree_name: str, leaves: list[_Leaf], actions:
             names = ("behaviour", *form.stream, leaf.node.name)
             words = ", ".join(f"0x{zlib.crc32(n.encode('utf-8')):08x}u" for n in names)
             streams.append((i, words, names))
-    if not leaves:
-        out.append("    s->params.none_ = 0;")
     for key, (_, init) in keys.items():
         out.append(f"    s->keys.{key} = {init};")
     for i, words, names in streams:
-        out += ["    {", f"        /* stream {_comment(repr(names))} */", f"        static const uint32_t key[] = {{{words}}};",
+        out += ["    {", f"        /* stream {c_comment(repr(names))} */", f"        static const uint32_t key[] = {{{words}}};",
                 f"        bt_rng_seed(&s->leaves.n{i}.rng, seed, key, {len(names)});", "    }"]
-    out += ["    (void)seed;", "}", ""]
-    # set_param
-    out += ["int bt_seek_set_param(bt_seek_state *s, const char *name, double value)", "{"]
+    return out + ["    (void)s; (void)seed;", "}", ""]
+
+
+def _set_param_source(leaves: list[_Leaf], followers: dict[str, tuple[str, ...]]) -> list[str]:
+    """bt_seek_set_param: a shared parameter set in every node that takes it from the tree file."""
+    out = ["int bt_seek_set_param(bt_seek_state *s, const char *name, double value)", "{"]
     by_node = {leaf.node.name: leaf for leaf in leaves}
     for name, node_names in sorted(followers.items()):
         sets = []
         for node_name in node_names:
             leaf = by_node.get(node_name)
-            if leaf is None:
-                continue
-            param = next((p for p in leaf.params if p.name == name), None)
-            if param is not None:
+            param = next((p for p in leaf.params if p.name == name), None) if leaf is not None else None
+            if leaf is not None and param is not None:
                 sets.append(f"        s->params.n{leaf.node.index}.{name} = ({_ctype(param)})value;")
         if sets:
-            out += [f"    if (strcmp(name, {_c_string(name)}) == 0) {{", *sets, "        return 0;", "    }"]
-    out += ["    (void)s; (void)value;", "    return -1;", "}", ""]
-    return "\n".join(out)
+            out += [f"    if (strcmp(name, {c_string(name)}) == 0) {{", *sets, "        return 0;", "    }"]
+    return out + ["    (void)s; (void)name; (void)value;", "    return -1;", "}", ""]
 
 
 #: The horizontal beams are the first ones, in the order the runtime's BT_BEAM_* constants give them.

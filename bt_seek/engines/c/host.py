@@ -25,7 +25,9 @@ OP_VELOCITY, OP_STOP, OP_TAKEOFF, OP_LAND, OP_DECLARE = 1, 2, 3, 4, 5
 MAX_OPS = 8
 
 
-def _structs(real: Any) -> tuple[type, type, type, type]:
+def structs(real: Any) -> tuple[type, type, type, type]:
+    """ctypes mirrors of ``bt_seek_inputs``, ``bt_seek_op``, ``bt_seek_command`` and ``bt_seek_perception`` for a
+    build whose ``bt_real`` is ``real`` (ctypes.c_float or ctypes.c_double)."""
     class Inputs(ctypes.Structure):
         _fields_ = [("t_ns", ctypes.c_int64), ("reading", real), ("reading_new", ctypes.c_uint8),
                     ("flying", ctypes.c_uint8), ("landed", ctypes.c_uint8), ("ranges", real * len(RANGE_DIRECTIONS)),
@@ -60,7 +62,7 @@ class CLibrary:
 
     def __post_init__(self) -> None:
         self.ctype = ctypes.c_float if self.real == "float" else ctypes.c_double
-        self.Inputs, self.Op, self.Command, self.Perception = _structs(self.ctype)
+        self.Inputs, self.Op, self.Command, self.Perception = structs(self.ctype)
         lib = self.lib
         lib.bt_seek_sizeof.restype = ctypes.c_uint32
         lib.bt_seek_sizeof.argtypes = [ctypes.c_int]
@@ -82,6 +84,8 @@ class CLibrary:
         lib.bt_seek_halt.restype = None
         lib.bt_seek_set_param.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_double]
         lib.bt_seek_set_param.restype = ctypes.c_int
+        lib.bt_seek_node_status.argtypes = [ctypes.c_void_p, ctypes.c_int16]
+        lib.bt_seek_node_status.restype = ctypes.c_int8
 
     def new_state(self, seed: int) -> "CState":
         """A fresh run's state, initialised with ``seed``."""
@@ -132,6 +136,10 @@ class CState:
         i.x, i.y, i.z, i.yaw = pose.x, pose.y, pose.z, pose.yaw
         i.battery = _real(battery)
 
+    def sense(self) -> None:
+        """Perceive the inputs set last (the filter takes a new reading), without ticking the tree."""
+        self.lib.bt_seek_sense(self.ptr, self._in_ref)
+
     def tick(self) -> int:
         """Perceive and tick once; the root's status code."""
         return self.lib.bt_seek_tick(self.ptr, self._in_ref, self._cmd_ref)
@@ -143,6 +151,10 @@ class CState:
     def halt(self) -> None:
         """Stop every node (py_trees' ``root.stop(INVALID)``)."""
         self.lib.bt_seek_halt(self.ptr)
+
+    def statuses(self) -> list[int]:
+        """Every node's status code, in pre-order."""
+        return [self.lib.bt_seek_node_status(self.ptr, i) for i in range(len(self.libc.manifest["nodes"]))]
 
     def set_param(self, name: str, value: float) -> bool:
         """Set a tree parameter in every node that takes it; False for a name the tree lacks."""
@@ -172,3 +184,84 @@ def apply_ops(ops: list[tuple[int, int, float, float, float]], command: Any, ctx
             ctx.declare_source(names[node] if 0 <= node < len(names) else "?")
         else:
             raise BtSeekError(f"the tree's C gave an unknown command code {op}")
+
+
+class Board(ctypes.Structure):
+    """``bt_seek_board`` (bt_seek_flight.h): what the drone's log variables say at a tick."""
+
+    _fields_ = [("run", ctypes.c_uint8), ("reading", ctypes.c_float), ("reading_new", ctypes.c_uint8),
+                ("x", ctypes.c_float), ("y", ctypes.c_float), ("z", ctypes.c_float), ("yaw_deg", ctypes.c_float),
+                ("range_mm", ctypes.c_uint16 * len(RANGE_DIRECTIONS)), ("vbat", ctypes.c_float)]
+
+
+class Setpoint(ctypes.Structure):
+    """``bt_seek_setpoint`` (bt_seek_flight.h): what to send this tick."""
+
+    _fields_ = [("send", ctypes.c_uint8), ("motors_off", ctypes.c_uint8), ("vx", ctypes.c_float),
+                ("vy", ctypes.c_float), ("yaw_rate_deg", ctypes.c_float), ("z", ctypes.c_float)]
+
+
+#: bt_seek_flight_get's fields, by name.
+FLIGHT_FIELDS = {"phase": 0, "end": 1, "state": 2, "status": 3, "ticks": 4, "decisions": 5, "decision": 6, "action": 7}
+PHASES = ("idle", "running", "landing", "done")
+ENDS = ("none", "declared", "tree_success", "tree_failure", "stopped", "sensor", "battery", "timeout", "landed")
+
+
+class OnboardFlight:
+    """The on-board app's flight (bt_seek_flight.c around the tree's C), loaded on the host: what
+    ``cfsim --onboard`` runs inside the simulated drone, and what the tests fly against a fake drone.
+    The library is built in float, as the drone's."""
+
+    def __init__(self, sources: dict[str, str], period_ms: int, max_time_ms: int) -> None:
+        from .generate import runtime_text
+
+        files = {k: v for k, v in sources.items() if not k.endswith(".json")}
+        files["bt_seek_flight.h"] = runtime_text("bt_seek_flight.h")
+        files["bt_seek_flight.c"] = runtime_text("bt_seek_flight.c")
+        self.manifest = json.loads(sources["bt_seek_tree.json"])
+        lib = self.lib = ctypes.CDLL(str(build_library(files, "float")))
+        lib.bt_seek_flight_sizeof.restype = ctypes.c_uint32
+        lib.bt_seek_flight_get.restype = ctypes.c_int32
+        lib.bt_seek_flight_get.argtypes = [ctypes.c_void_p, ctypes.c_int]
+        lib.bt_seek_flight_defaults.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_uint32]
+        lib.bt_seek_flight_start.argtypes = [ctypes.c_void_p, ctypes.c_uint64, ctypes.c_uint32]
+        lib.bt_seek_flight_step.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.POINTER(Board), ctypes.POINTER(Setpoint)]
+        lib.bt_seek_flight_step.restype = ctypes.c_uint8
+        lib.bt_seek_set_param.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_double]
+        lib.bt_seek_set_param.restype = ctypes.c_int
+        self.buf = (ctypes.c_uint64 * ((lib.bt_seek_flight_sizeof() + 7) // 8))()
+        self.ptr = ctypes.cast(self.buf, ctypes.c_void_p)
+        self.tree_offset = self._tree_offset()
+        lib.bt_seek_flight_defaults(self.ptr, period_ms, max_time_ms)
+        self.board, self.setpoint = Board(), Setpoint()
+
+    def _tree_offset(self) -> int:
+        # bt_seek_set_param takes the tree's state, which bt_seek_flight holds; its offset is found by
+        # asking the library (the flight's first bytes are settings, the tree follows them)
+        self.lib.bt_seek_flight_tree.restype = ctypes.c_void_p
+        self.lib.bt_seek_flight_tree.argtypes = [ctypes.c_void_p]
+        return int(self.lib.bt_seek_flight_tree(self.ptr)) - int(self.ptr.value)
+
+    def start(self, seed: int, now_ms: int, params: dict[str, float] | None = None) -> None:
+        """A new run, with the tree's parameters set as the app sets them from btseek.*."""
+        self.lib.bt_seek_flight_start(self.ptr, int(seed) & 0xFFFFFFFFFFFFFFFF, now_ms)
+        tree = ctypes.c_void_p(int(self.ptr.value) + self.tree_offset)
+        for k, v in (params or {}).items():
+            if self.lib.bt_seek_set_param(tree, k.encode("utf-8"), float(v)) != 0:
+                raise BtSeekError(f"the tree has no parameter '{k}'")
+
+    def step(self, now_ms: int) -> Setpoint:
+        """One tick on ``self.board``; the setpoint to send."""
+        self.lib.bt_seek_flight_step(self.ptr, now_ms, ctypes.byref(self.board), ctypes.byref(self.setpoint))
+        return self.setpoint
+
+    def get(self, what: str) -> int:
+        """A field of the flight: ``phase``, ``end``, ``state``, ``status``, ``ticks``, ``decisions``, ..."""
+        return self.lib.bt_seek_flight_get(self.ptr, FLIGHT_FIELDS[what])
+
+    def set(self, **settings: float) -> None:
+        """The fail-safes' settings (sensor_timeout_ms, min_vbat, land_velocity, max_time_ms)."""
+        for k, v in settings.items():
+            fn = getattr(self.lib, f"bt_seek_flight_set_{k}")
+            fn.argtypes = [ctypes.c_void_p, ctypes.c_double]
+            fn(self.ptr, float(v))

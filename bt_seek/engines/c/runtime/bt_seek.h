@@ -176,6 +176,8 @@ int bt_seek_set_param(bt_seek_state *s, const char *name, double value);
 extern const char *const bt_seek_node_names[];
 extern const char *const bt_seek_action_names[];
 extern const char *const bt_seek_decision_names[];
+/* A node's status (BT_*), by its index in pre-order: what a monitor shows. */
+int8_t bt_seek_node_status(const bt_seek_state *s, int16_t i);
 /* For hosts that load the library: sizeof of the three structs, to check their own layout. */
 uint32_t bt_seek_sizeof(int which);
 

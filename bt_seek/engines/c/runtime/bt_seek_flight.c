@@ -231,3 +231,33 @@ uint8_t bt_seek_flight_step(bt_seek_flight *f, uint32_t now, const bt_seek_board
     }
     return f->phase;
 }
+
+uint32_t bt_seek_flight_sizeof(void)
+{
+    return (uint32_t)sizeof(bt_seek_flight);
+}
+
+int32_t bt_seek_flight_get(const bt_seek_flight *f, int what)
+{
+    switch (what) {
+    case 0: return f->phase;
+    case 1: return f->end;
+    case 2: return f->state;
+    case 3: return f->status;
+    case 4: return (int32_t)f->ticks;
+    case 5: return (int32_t)f->decisions;
+    case 6: return f->decision;
+    case 7: return f->action;
+    default: return -1;
+    }
+}
+
+bt_seek_state *bt_seek_flight_tree(bt_seek_flight *f)
+{
+    return &f->tree;
+}
+
+void bt_seek_flight_set_sensor_timeout_ms(bt_seek_flight *f, double v) { f->sensor_timeout_ms = (uint32_t)v; }
+void bt_seek_flight_set_min_vbat(bt_seek_flight *f, double v) { f->min_vbat = (float)v; }
+void bt_seek_flight_set_land_velocity(bt_seek_flight *f, double v) { f->land_velocity = (float)v; }
+void bt_seek_flight_set_max_time_ms(bt_seek_flight *f, double v) { f->max_time_ms = (uint32_t)v; }

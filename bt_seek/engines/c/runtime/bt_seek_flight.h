@@ -95,5 +95,14 @@ void bt_seek_flight_defaults(bt_seek_flight *f, uint32_t period_ms, uint32_t max
 void bt_seek_flight_start(bt_seek_flight *f, uint64_t seed, uint32_t now_ms);
 /* One tick; returns the phase. */
 uint8_t bt_seek_flight_step(bt_seek_flight *f, uint32_t now_ms, const bt_seek_board *board, bt_seek_setpoint *sp);
+/* For hosts that load this as a library: sizeof(bt_seek_flight), and a field by number (0 phase, 1 end,
+ * 2 state, 3 the root's status, 4 ticks, 5 decisions, 6 the last decision's code, 7 the last action's). */
+uint32_t bt_seek_flight_sizeof(void);
+bt_seek_state *bt_seek_flight_tree(bt_seek_flight *f);
+void bt_seek_flight_set_sensor_timeout_ms(bt_seek_flight *f, double v);
+void bt_seek_flight_set_min_vbat(bt_seek_flight *f, double v);
+void bt_seek_flight_set_land_velocity(bt_seek_flight *f, double v);
+void bt_seek_flight_set_max_time_ms(bt_seek_flight *f, double v);
+int32_t bt_seek_flight_get(const bt_seek_flight *f, int what);
 
 #endif /* BT_SEEK_FLIGHT_H */

@@ -362,6 +362,11 @@ void bt_seek_init(bt_seek_state *s, uint64_t seed)
     bt_seek_init_tree(s, seed);
 }
 
+int8_t bt_seek_node_status(const bt_seek_state *s, int16_t i)
+{
+    return i >= 0 && i < BT_SEEK_NODES ? s->status[i] : BT_INVALID;
+}
+
 uint32_t bt_seek_sizeof(int which)
 {
     switch (which) {
