@@ -134,6 +134,8 @@ def test_a_wheel_installed_outside_the_checkout_runs_the_main_job(tmp_path):
         names = set(z.namelist())
     assert "bt_seek/shipped/trees/heat.yaml" in names and "bt_seek/shipped/scenarios/clutter-10.yaml" in names
     assert "bt_seek/__main__.py" in names and "bt_seek_sim/world.py" in names
+    assert {"bt_seek/engines/c/runtime/bt_seek.h", "bt_seek/engines/c/runtime/bt_seek_runtime.c",
+            "bt_seek/engines/c/runtime/bt_seek_flight.c", "bt_seek/engines/c/runtime/bt_seek_flight.h"} <= names
 
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
@@ -168,6 +170,11 @@ def test_a_wheel_installed_outside_the_checkout_runs_the_main_job(tmp_path):
                "-q", cwd=elsewhere)
     assert here.returncode == 0, here.stderr
     assert by_name.stdout == here.stdout
+
+    # the C back end from the wheel: its runtime is package data
+    in_c = subprocess.run([str(bt_seek), "run", "heat", "--engine", "c", "--no-record", "-q", "--max-time", "20"],
+                          cwd=elsewhere, env=env, capture_output=True, text=True, timeout=600)
+    assert in_c.returncode == 0, in_c.stderr[-3000:]
 
 
 def test_the_shell_completes_built_in_tree_names(tmp_path):
