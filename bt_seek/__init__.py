@@ -27,7 +27,8 @@ more:
   :class:`BatchDraws`, :class:`Batch`, :class:`BatchStatus`: batch forms of behaviours, worlds and sensor models, for the batch engine
   that runs sweeps many episodes at a time (:mod:`bt_seek.engines.batch`).
 - :class:`CForm`: a behaviour's C form, for the C back end that runs a tree on the drone's own
-  microcontroller (``bt-seek export --format c``, ``bt-seek run --engine c``).
+  microcontroller (``bt-seek export --format c``, ``bt-seek run --engine c``); :func:`onboard_flight`,
+  :class:`OnboardFlight`: that app, loaded on the host, for a simulated drone to run (``cfsim --onboard``).
 """
 
 __version__ = "0.1.0"
@@ -58,6 +59,7 @@ _HOME = {
     **dict.fromkeys(("write_atomic", "check_writable", "trajectory_rows"), "run.record"),
     "load_tree_file": "tree.treefile",
     "CForm": "engines.c.forms",
+    **dict.fromkeys(("OnboardFlight", "onboard_flight"), "engines.c.host"),
 }
 
 

@@ -8,6 +8,7 @@ import re
 import os
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import threading
@@ -29,6 +30,7 @@ from cflib.utils.multiranger import Multiranger  # noqa: E402
 from bt_seek import BtSeekError, load_tree_file  # noqa: E402
 from bt_seek.contracts.registry import Registry  # noqa: E402
 from bt_seek.run.runner import Runner, RunFault  # noqa: E402
+from bt_seek_crazyflie import crtp  # noqa: E402
 from bt_seek_crazyflie.peer import Faults, peer_for_tree  # noqa: E402
 from test_runs import Explodes  # noqa: E402  (raises "boom" on its 30th tick)
 
@@ -785,3 +787,59 @@ def test_the_paper_heat_tree_flies_through_the_peer_and_logs_its_decisions(tmp_p
     # the record's trajectory has every decision
     decisions = [row["decision"] for row in csv.DictReader((tmp_path / "rec" / "trajectory.csv").open()) if row["decision"]]
     assert len(decisions) >= 2 and set(decisions) <= {"run", "tumble", "avoid"}
+
+
+# -- the tree on board (cfsim --onboard) ------------------------------------------------------------------
+
+ONBOARD_TREE = ROOT / "trees" / "heat-tuned.yaml"
+#: a scenario the on-board flight finishes in about 45 s of real time, whenever the script starts it
+ONBOARD_SETS = ["scenario.start_distance=[0.9,1.0]", "scenario.random_obstacles.count=0"]
+
+
+@pytest.mark.realtime
+def test_a_cflib_script_that_only_sets_btseek_run_sees_the_onboard_tree_find_the_fire_and_land(tmp_path):
+    p = Peer(ONBOARD_TREE, seed=3, onboard=True, overrides=ONBOARD_SETS)
+    try:
+        r = subprocess.run([sys.executable, str(ROOT / "examples" / "onboard_flight.py"), p.uri, "--timeout", "150"],
+                           capture_output=True, text=True, timeout=200)
+        assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+        assert "the run is over: declared" in r.stdout
+        assert wait_for(lambda: p.peer.world.landed, 10)
+    finally:
+        p.close()
+    report = p.peer.report()
+    run = report["onboard"]["runs"][0]
+    assert run["end"] == "declared" and run["decisions"] > 3
+    assert report["distance_to_source_m"] <= report["success_radius_m"] and report["landed"] and not report["crashed"]
+    # nothing came over the link once btseek.run was set, until the run was over: every setpoint is the app's own
+    # (cflib's close_link sends one stop setpoint, after the run)
+    assert run["link_setpoints_after"] == 0 and report["onboard"]["link_setpoints_ignored"] == 0
+    during = [sp for sp in p.peer.setpoints if run["t_run"] <= sp.t <= run["t_end"]]
+    assert len(during) > 100 and {sp.kind for sp in during} <= {"onboard", "onboard_stop"}
+    assert not [sp for sp in p.peer.setpoints if sp.t < run["t_run"]]
+    p.peer.write_record(tmp_path)
+    assert json.loads((tmp_path / "peer.json").read_text())["onboard"]["runs"][0]["end"] == "declared"
+
+
+def test_onboard_setpoints_from_the_link_are_ignored_while_the_app_flies():
+    from bt_seek import SimClock
+
+    clock = SimClock()
+    peer = peer_for_tree(ONBOARD_TREE, seed=3, port=0, clock=clock, onboard=True, overrides=ONBOARD_SETS)
+    try:
+        run = peer._param_by_name["btseek.run"]
+        peer._write_param(run, 1)
+        for _ in range(600):  # 3 s: taking off
+            clock.advance_ns(5_000_000)
+            peer.step(clock.now())
+        assert peer.onboard.phase_name == "running" and not peer.world.landed
+        peer.handle(bytes([crtp.header(crtp.COMMANDER_GENERIC, 0)]) + bytes([crtp.SP_HOVER]) +
+                    struct.pack("<ffff", 1.0, 0.0, 0.0, 0.3), ("127.0.0.1", 40000))
+        assert peer.report()["onboard"]["link_setpoints_ignored"] == 1
+        peer._write_param(run, 0)  # btseek.run = 0: the app lands
+        for _ in range(1000):
+            clock.advance_ns(5_000_000)
+            peer.step(clock.now())
+        assert peer.onboard.end_name == "stopped" and peer.world.landed
+    finally:
+        peer.close()

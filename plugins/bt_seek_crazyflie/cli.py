@@ -36,11 +36,15 @@ import click
 @click.option("--no-deck", "missing", multiple=True, metavar="PARAM", help="Fault: this deck is absent (deck.bcFlow2).")
 @click.option("--require-arming", is_flag=True,
               help="A drone a client must arm before it flies (CONFIG_MOTORS_REQUIRE_ARMING); a Crazyflie 2.1 arms itself.")
+@click.option("--onboard", is_flag=True,
+              help="Run the tree's C as the drone's app (export --format crazyflie-app, built for this machine): cflib "
+                   "sets btseek.run = 1 and watches the btseek log group; docs/onboard.md.")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[str, ...], scenario: str | None,
           out: Path | None, once: bool, duration: float | None, loss: float, latency_ms: float,
           silent_after: float | None, die_after: float | None, low_battery_after: float | None,
-          sensor_stall_after: float | None, missing: tuple[str, ...], require_arming: bool, debug: bool) -> None:
+          sensor_stall_after: float | None, missing: tuple[str, ...], require_arming: bool, onboard: bool,
+          debug: bool) -> None:
     """Serve a simulated Crazyflie in TREE's scenario, with TREE's sensor deck, for cflib on udp://HOST:PORT.
 
     \b
@@ -60,7 +64,7 @@ def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[s
     # a bad tree file, a port in use or an unknown deck raises BtSeekError: the bt-seek CLI's one error
     # boundary prints it on one line (with the traceback under --debug) and exits with status 2
     peer = peer_for_tree(tree, seed=seed, overrides=list(overrides), scenario=scenario, host=host, port=port,
-                         faults=faults, require_arming=require_arming)
+                         faults=faults, require_arming=require_arming, onboard=onboard)
 
     peer.warn = lambda line: click.echo(line, err=True)  # what the peer does not serve is said, not dropped
 
@@ -72,7 +76,8 @@ def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[s
         signal.signal(signal.SIGTERM, stop)
     truth = peer.world.ground_truth()
     where = f"; source at ({truth.source[0]:.2f}, {truth.source[1]:.2f}) m" if truth else ""
-    click.echo(f"cfsim: serving udp://{peer.host}:{peer.port} ({peer.binding.variable} deck, seed {peer.seed}{where})",
+    app = " with the tree on board (set btseek.run = 1 to start it)" if onboard else ""
+    click.echo(f"cfsim: serving udp://{peer.host}:{peer.port} ({peer.binding.variable} deck, seed {peer.seed}{where}){app}",
                err=False)
     sys.stdout.flush()
     try:

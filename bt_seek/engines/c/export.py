@@ -50,6 +50,12 @@ def export_files(tf: Any, reg: Any, fmt: str) -> dict[str, str]:
         binding = sensor.binding("crazyflie")
     except BtSeekError as exc:
         raise BtSeekError(f"{tf.path}: sensor '{tf.sensor.name}' has no binding on a Crazyflie: {exc}") from None
+    return app_files(sources, tf, binding, sensor.rate_hz, param_defaults(sources, program))
+
+
+def param_defaults(sources: dict[str, str], program: Any) -> dict[str, float]:
+    """The tree's settable numeric parameters (those its nodes take from the tree file) and their values:
+    what the app exposes as ``btseek.<name>``."""
     manifest = json.loads(sources["bt_seek_tree.json"])
     values: dict[str, float] = {}
     by_name = {nd.name: nd for nd in program.leaves}
@@ -59,7 +65,7 @@ def export_files(tf: Any, reg: Any, fmt: str) -> dict[str, str]:
             if isinstance(value, (int, float)) and not isinstance(value, bool):
                 values[key] = float(value)
                 break
-    return app_files(sources, tf, binding, sensor.rate_hz, values)
+    return values
 
 
 def write_folder(files: dict[str, str], out: Path, force: bool) -> None:

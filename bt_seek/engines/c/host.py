@@ -212,8 +212,13 @@ class OnboardFlight:
     ``cfsim --onboard`` runs inside the simulated drone, and what the tests fly against a fake drone.
     The library is built in float, as the drone's."""
 
-    def __init__(self, sources: dict[str, str], period_ms: int, max_time_ms: int) -> None:
+    def __init__(self, sources: dict[str, str], period_ms: int, max_time_ms: int,
+                 params: dict[str, float] | None = None, sensor_period_ms: int = 200) -> None:
         from .generate import runtime_text
+
+        #: the tree's settable parameters and their defaults (the app's btseek.<name>)
+        self.params = dict(params or {})
+        self.period_ms, self.sensor_period_ms, self.max_time_ms = period_ms, sensor_period_ms, max_time_ms
 
         files = {k: v for k, v in sources.items() if not k.endswith(".json")}
         files["bt_seek_flight.h"] = runtime_text("bt_seek_flight.h")
@@ -259,9 +264,43 @@ class OnboardFlight:
         """A field of the flight: ``phase``, ``end``, ``state``, ``status``, ``ticks``, ``decisions``, ..."""
         return self.lib.bt_seek_flight_get(self.ptr, FLIGHT_FIELDS[what])
 
+    @property
+    def phase_name(self) -> str:
+        """The flight's phase: ``idle``, ``running``, ``landing`` or ``done``."""
+        return PHASES[self.get("phase")]
+
+    @property
+    def end_name(self) -> str:
+        """Why the last run ended (``none`` while it goes on): ``declared``, ``stopped``, ``sensor``, ..."""
+        return ENDS[self.get("end")]
+
+    def perception(self) -> Any:
+        """The tree's perception (its signal keys), read in place."""
+        return structs(ctypes.c_float)[3].from_buffer(self.buf, self.tree_offset)
+
     def set(self, **settings: float) -> None:
         """The fail-safes' settings (sensor_timeout_ms, min_vbat, land_velocity, max_time_ms)."""
         for k, v in settings.items():
             fn = getattr(self.lib, f"bt_seek_flight_set_{k}")
             fn.argtypes = [ctypes.c_void_p, ctypes.c_double]
             fn(self.ptr, float(v))
+
+
+def onboard_flight(tf: Any, reg: Any = None) -> OnboardFlight:
+    """The on-board app of tree file ``tf`` (its C and the flight around it), built for this machine and
+    loaded: what a simulated drone runs as its app (``bt-seek cfsim --onboard``).
+
+    Raises:
+        BtSeekError: a node has no C form (named), or no C compiler (the message says what to install).
+    """
+    from ...contracts.registry import registry
+    from ...tree.factory import make_sensor
+    from .export import param_defaults, tree_sources
+
+    reg = reg or registry()
+    sources, _, program = tree_sources(tf, reg)
+    sensor = make_sensor(tf, reg)
+    period_ms = round(1000.0 / float(tf.run["tick_hz"]))
+    sensor_ms = max(10, min(2500, int(round(1000.0 / sensor.rate_hz / 10.0)) * 10))
+    return OnboardFlight(sources, period_ms, int(float(tf.run["max_time"]) * 1000), param_defaults(sources, program),
+                         sensor_ms)

@@ -80,6 +80,7 @@ from .high_level import HighLevelService
 from .link import LinkService
 from .log import LogService
 from .memory_service import MemoryService
+from .onboard import OnboardService
 from .param import ParamService
 from .supervisor import SupervisorService
 
@@ -90,7 +91,8 @@ __all__ = ["CrazyfliePeer", "peer_for_tree", "CLIENT_IDLE_S", "CLIMB_RATE", "EMP
            "VARIANCE_SETTLED", "VARIANCE_TAU_S", "WARN_KINDS", "YAW_GAIN", "clamp", "finite", "flight_height"]
 
 
-class CrazyfliePeer(LinkService, LogService, ParamService, CommanderService, HighLevelService, MemoryService, SupervisorService):
+class CrazyfliePeer(LinkService, LogService, ParamService, CommanderService, HighLevelService, MemoryService, SupervisorService,
+                    OnboardService):
     """A CRTP peer on ``host:port`` (port 0 picks a free one) in front of a simulated world.
 
     Args:
@@ -98,13 +100,16 @@ class CrazyfliePeer(LinkService, LogService, ParamService, CommanderService, Hig
         binding: the sensor deck's log variable and deck parameter.
         sensor_rate_hz: the deck's log rate.
         clock: the peer's clock (default: the wall clock, which :meth:`serve` needs).
+        onboard: the tree's app (:func:`bt_seek.onboard_flight`), to run on board (``cfsim --onboard``), or None.
     """
 
 
     def __init__(self, world: World, binding: LogBinding, *, sensor_rate_hz: float, host: str = "127.0.0.1",
                  port: int = 19850, seed: int = 0, faults: Faults | None = None,
-                 battery_life: float = 420.0, clock: Clock | None = None, require_arming: bool = False) -> None:
+                 battery_life: float = 420.0, clock: Clock | None = None, require_arming: bool = False,
+                 onboard: Any = None) -> None:
         self.world = world
+        self.onboard = onboard
         self.binding = binding
         self.decks = ["deck.bcFlow2", "deck.bcMultiranger"] + ([binding.deck] if binding.deck else [])
         for name in (faults.missing_decks if faults else ()):
@@ -169,8 +174,9 @@ class CrazyfliePeer(LinkService, LogService, ParamService, CommanderService, Hig
         self._sensor_stalled = False
         self._battery_failed = False
         self._blocks: dict[int, crtp.LogBlock] = {}
-        self._log_vars = self._make_log_table()
-        self._params = self._make_param_table()
+        self._onboard_setup()
+        self._log_vars = self._make_log_table() + self._onboard_logs()
+        self._params = self._make_param_table() + self._onboard_params()
         self._param_by_name = {p.full: p for p in self._params}
         self._deck_memory = self._make_deck_memory()
         self._t_phys = 0.0
@@ -220,6 +226,7 @@ class CrazyfliePeer(LinkService, LogService, ParamService, CommanderService, Hig
             "refused_packets": self.refused_packets,
             "events_total": self.events_total,
             "events": [{"t": e.t, "kind": e.kind, "detail": e.detail} for e in self.events],
+            "onboard": self.onboard_report(),
         }
 
     def write_record(self, folder: Path) -> None:
@@ -237,9 +244,14 @@ class CrazyfliePeer(LinkService, LogService, ParamService, CommanderService, Hig
 
 
 def peer_for_tree(tree: str | Path, *, seed: int | None = None, overrides: list[str] | None = None,
-                  scenario: str | None = None, **kwargs: Any) -> CrazyfliePeer:
-    """A peer flying in the simulated world that ``tree``'s scenario describes, with its sensor deck."""
+                  scenario: str | None = None, onboard: bool = False, **kwargs: Any) -> CrazyfliePeer:
+    """A peer flying in the simulated world that ``tree``'s scenario describes, with its sensor deck; with
+    ``onboard``, running the tree's C as its app (the tree's ``--set`` parameters are the app's defaults)."""
     tf = load_tree_file(tree, overrides=overrides, world="sim", seed=seed, scenario=scenario)
+    if onboard:
+        from bt_seek import onboard_flight
+
+        kwargs["onboard"] = onboard_flight(tf)
     sensor = make_sensor(tf)
     binding = sensor.binding("crazyflie")
     world = make_world(tf, sensor=sensor)

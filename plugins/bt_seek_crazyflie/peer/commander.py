@@ -88,6 +88,8 @@ class CommanderService:
         self.setpoints_total += 1
 
     def _setpoint(self, sp: Setpoint, thrust: int | None = None) -> None:
+        if self._link_setpoint_while_onboard(sp):  # the on-board app has the commander
+            return
         prev = self._last_sp
         fresh = prev is not None and sp.t - prev.t < SETPOINT_LEVEL_S
         self._sp_stream = self._sp_stream + 1 if fresh else 1

@@ -47,6 +47,8 @@ class LinkService:
             wake = min(wake, self._out[0][0])
         if self._in:
             wake = min(wake, self._in[0][0])
+        if self.onboard is not None and self._app_next is not None:
+            wake = min(wake, self._app_next)
         return wake
 
     def step(self, now: float) -> None:
@@ -60,6 +62,8 @@ class LinkService:
         self._watchdog(now)
         self._fly_plan(now)
         self._fly_position(now)
+        if self.onboard is not None:
+            self._onboard_step(now)
         if now > self._t_phys:
             airborne = not self.world.landed
             self.world.advance(now)
