@@ -843,3 +843,31 @@ def test_onboard_setpoints_from_the_link_are_ignored_while_the_app_flies():
         assert peer.onboard.end_name == "stopped" and peer.world.landed
     finally:
         peer.close()
+
+
+@pytest.mark.realtime
+def test_the_crazyflie_world_onboard_starts_the_tree_on_the_drone_and_records_its_flight(tmp_path):
+    p = Peer(ONBOARD_TREE, seed=3, onboard=True, overrides=ONBOARD_SETS)
+    try:
+        tf = load_tree_file(ONBOARD_TREE, world="crazyflie", overrides=[f"world.uri={p.uri}", "world.onboard=true"])
+        result = Runner(tf, record_dir=tmp_path / "rec").run(catch_sigint=False)
+        assert wait_for(lambda: p.peer.world.landed, 10)
+    finally:
+        p.close()
+    s = result.summary
+    assert s["engine"] == "onboard" and s["outcome"] == "declared" and s["landed"]
+    assert s["decisions"].get("declare") == 1 and sum(s["decisions"].values()) >= 4 and s["action_time_s"]["settle"] > 0
+    rows = list(csv.DictReader((tmp_path / "rec" / "trajectory.csv").open()))
+    assert len(rows) == s["ticks"] and {r["action"] for r in rows} >= {"takeoff", "run", "settle", "declare"}
+    report = p.peer.report()
+    run = report["onboard"]["runs"][0]
+    assert run["end"] == "declared" and run["link_setpoints_after"] == 0
+    assert report["distance_to_source_m"] <= report["success_radius_m"]
+    during = [sp for sp in p.peer.setpoints if run["t_run"] <= sp.t <= run["t_end"]]
+    assert {sp.kind for sp in during} <= {"onboard", "onboard_stop"}  # the host sent no setpoint
+
+
+def test_world_onboard_refuses_a_drone_without_the_app(peer):
+    tf = load_tree_file(HEAT, world="crazyflie", overrides=[f"world.uri={peer.uri}", "world.onboard=true"])
+    with pytest.raises(BtSeekError, match=r"runs no bt-seek app \(no parameter btseek\.run\)"):
+        Runner(tf)

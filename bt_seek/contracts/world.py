@@ -230,6 +230,15 @@ class World(ABC):
         """For a log-driven world: the run time (s) at which its recording ends."""
         return 0.0
 
+    def tree_on_board(self) -> Any:
+        """For a robot that runs the tree itself (its C, as the app of ``bt-seek export --format
+        crazyflie-app``): what reports the tree's ticks, with ``start(params, seed)`` (upload the tree's
+        parameters, start the run) and ``view()`` (the latest ``status``, ``action``, ``decision``,
+        ``decisions``, ``phase`` and ``end`` codes, as the app logs them). The runner then watches the
+        tree instead of ticking it, and sends nothing the robot would fly. ``None`` (the default): the
+        runner ticks the tree."""
+        return None
+
     def on_decision(self, index: int, t: float, kind: str) -> None:
         """For a log-driven world: the tree's decision at decision point ``index`` (time ``t``);
         ``kind`` is ``run``, ``tumble``, ``avoid``, ``declare``, or '' if it made none."""

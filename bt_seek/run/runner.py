@@ -105,6 +105,64 @@ class _ReferenceTree:
         return self.board.signal_prev
 
 
+class _OnboardTree:
+    """The tree on the robot (:meth:`World.tree_on_board`): the runner watches its ticks instead of making them.
+
+    The first tick uploads the tree's parameters and starts it; each tick then reads what the app logged (its
+    action, its decisions, how its run ended) and reports it as a tick of the tree, with the tree's own names
+    (the codes are the export's, from the same tree file). Nothing it does moves the robot."""
+
+    #: the app's btseek.end codes (bt_seek_flight.h) that are the robot's fail-safes, not the tree's end
+    FAULTS = {4: "btseek.run was set to 0", 5: "the sensor went silent", 6: "the battery is low", 7: "max_time"}
+
+    def __init__(self, board: Any, manifest: dict[str, Any], params: dict[str, float], seed: int,
+                 ctx: RunContext) -> None:
+        self.board, self.params, self.seed, self.ctx = board, params, seed, ctx
+        self.actions, self.kinds = manifest["actions"], manifest["decisions"]
+        self.started = False
+        self._seen = 0
+        self._made: str | None = None
+        self._tip: tuple[str, str, str] | None = None
+
+    def sense(self, perception: Any) -> None:
+        """The robot perceives for itself."""
+
+    def tick(self) -> py_trees.common.Status:
+        if not self.started:
+            self.board.start(self.params, self.seed)
+            self.started = True
+        v = self.board.view()
+        action = v.get("action", -1)
+        self._tip = ("on board", self.actions[action], "") if 0 <= action < len(self.actions) else None
+        count = v.get("decisions", 0)
+        if count > self._seen:
+            self._seen = count
+            decision = v.get("decision", -1)
+            self._made = self.kinds[decision] if 0 <= decision < len(self.kinds) else None
+        end = v.get("end", 0)
+        if (self._made == "declare" or end == 1) and self.ctx.declaration is None:  # declared (end 1: landed since)
+            self.ctx.declare_source("on board")
+        if end in self.FAULTS and v.get("phase") in (2, 3):
+            raise WorldFault(f"on board: the app ended the run: {self.FAULTS[end]}")
+        if end in (2, 3):  # the root's SUCCESS or FAILURE
+            return _BY_CODE[end]
+        return py_trees.common.Status.RUNNING
+
+    def restart(self) -> None:
+        raise BtSeekError("a tree on board cannot be replayed decision by decision")
+
+    def tip(self) -> tuple[str, str, str] | None:
+        return self._tip
+
+    def made(self) -> str | None:
+        made, self._made = self._made, None
+        return made
+
+    @property
+    def signal_prev(self) -> float | None:
+        return None
+
+
 class _CTree:
     """The tree's C (``--engine c``), ticked through ctypes; its commands are replayed on the world in
     the order the tree gave them, as the reference's behaviours call the world."""
@@ -283,6 +341,17 @@ class Runner:
         except NotCompilable as exc:
             raise BtSeekError(f"{self.tf.path}: --engine {self.engine}: {exc}") from None
 
+    def _onboard_tree(self, board: Any, ctx: RunContext) -> _OnboardTree:
+        """The watcher of a tree the robot runs itself, with the export's codes and the tree's parameters."""
+        from ..engines.c.export import param_defaults, tree_sources
+
+        sources, _, program = tree_sources(self.tf, self.reg)
+        import json
+
+        self.engine = "onboard"
+        return _OnboardTree(board, json.loads(sources["bt_seek_tree.json"]), param_defaults(sources, program),
+                            self.tf.run["seed"], ctx)
+
     def record_rerun(self, rrd: Path | None, spawn: bool = False) -> None:
         """Also write the run to a Rerun recording (``rrd``) and/or a live viewer (``spawn``)."""
         self.rrd, self.spawn_viewer = rrd, spawn
@@ -335,8 +404,13 @@ class Runner:
             with loop.signals:
                 tree.setup(context=ctx)
                 loop.board = Board(namespace)
-                loop.tree = (_CTree(self._clib, tf.run["seed"], world, ctx) if self._clib is not None
-                             else _ReferenceTree(self.built.root, loop.board))
+                board = world.tree_on_board()
+                if board is not None:
+                    loop.tree = self._onboard_tree(board, ctx)
+                elif self._clib is not None:
+                    loop.tree = _CTree(self._clib, tf.run["seed"], world, ctx)
+                else:
+                    loop.tree = _ReferenceTree(self.built.root, loop.board)
                 for obs in observers:
                     obs.on_start(start)
                 # the run's time starts now: a hardware world's clock has been running since it connected

@@ -44,6 +44,19 @@ def _cflib() -> Any:
     return cflib, Crazyflie, LogConfig
 
 
+#: The on-board app's log group (bt_seek_app.c): name, C type.
+ONBOARD_LOG = (("phase", "uint8_t"), ("end", "uint8_t"), ("status", "int8_t"), ("action", "int16_t"),
+               ("decision", "int16_t"), ("decisions", "uint32_t"))
+
+
+def _running_state(z: float) -> FlightState:
+    return FlightState.FLYING if z > 0.1 else FlightState.CLIMBING
+
+
+#: The flight state the runner sees, by the app's btseek.phase (idle, running, landing, done) and the height.
+_APP_STATES = (lambda z: FlightState.LANDED, _running_state, lambda z: FlightState.LANDING, lambda z: FlightState.LANDED)
+
+
 class CrazyflieWorld(World):
     """A Crazyflie 2.1 with the Flow and Multi-ranger decks and one sensor deck, driven through cflib."""
 
@@ -70,6 +83,9 @@ class CrazyflieWorld(World):
         Param("reset_estimator", bool, True, description="reset the Kalman estimator before flying"),
         Param("arm", bool, True, description="ask the supervisor to arm before flying (a Crazyflie 2.1 arms itself; "
                                             "a brushless one must be armed)"),
+        Param("onboard", bool, False, description=(
+            "the tree runs on the drone (its app: bt-seek export --format crazyflie-app, or cfsim --onboard): "
+            "upload the tree's parameters, set btseek.run = 1, record the flight from the logs; no setpoint is sent")),
     )
 
     def __init__(self, *, options: dict[str, Any], scenario: Any, sensor: Any, seed: int) -> None:
@@ -96,6 +112,7 @@ class CrazyflieWorld(World):
         self._last_sent = -1.0
         self._ramp_done_at: float | None = None
         self._writer: FlightLogWriter | None = None
+        self._app: dict[str, int] = {}  # the on-board app's btseek.* log values (world.onboard)
         self._connect()
 
     # -- connection ----------------------------------------------------------
@@ -130,6 +147,10 @@ class CrazyflieWorld(World):
             raise BtSeekError(f"cannot connect: {why}", file=self._where)
         try:
             self._check_decks()
+            if self.options["onboard"] and not self._has_param("btseek.run"):
+                raise BtSeekError("world.onboard: the drone runs no bt-seek app (no parameter btseek.run): flash the "
+                                  "tree's app (bt-seek export TREE --format crazyflie-app) or serve cfsim --onboard",
+                                  file=self._where)
             self._start_logs(LogConfig)
             if self.options["reset_estimator"] and self._has_param("kalman.resetEstimation"):
                 cf.param.set_value("kalman.resetEstimation", "1")
@@ -180,7 +201,13 @@ class CrazyflieWorld(World):
         period = max(10, min(2500, int(round(1000.0 / self.sensor.rate_hz / 10.0)) * 10))
         sensor = LogConfig("bt-seek sensor", period)
         sensor.add_variable(self.binding.variable, self.binding.ctype)
-        for conf, cb in ((state, self._on_state), (ranges, self._on_ranges), (sensor, self._on_sensor)):
+        confs = [(state, self._on_state), (ranges, self._on_ranges), (sensor, self._on_sensor)]
+        if o["onboard"]:
+            app = LogConfig("bt-seek on board", 20)
+            for name, ctype in ONBOARD_LOG:
+                app.add_variable(f"btseek.{name}", ctype)
+            confs.append((app, self._on_app))
+        for conf, cb in confs:
             try:
                 self.cf.log.add_config(conf)
             except (KeyError, AttributeError) as exc:
@@ -222,6 +249,10 @@ class CrazyflieWorld(World):
         if self._writer is not None:
             self._writer.ranges(timestamp, {d: data[f"range.{d}"] for d in RANGE_DIRECTIONS})
 
+    def _on_app(self, timestamp: int, data: dict[str, float], conf: Any) -> None:
+        self._stamp(timestamp)
+        self._app = {name: int(data[f"btseek.{name}"]) for name, _ in ONBOARD_LOG}
+
     def _on_sensor(self, timestamp: int, data: dict[str, float], conf: Any) -> None:
         now = self._stamp(timestamp)
         value = data[self.binding.variable] * self.binding.scale
@@ -237,6 +268,8 @@ class CrazyflieWorld(World):
 
     # -- commands ---------------------------------------------------------------
     def take_off(self, height: float, velocity: float) -> None:
+        if self.options["onboard"]:
+            return  # the app flies
         self._check_faults()
         now = self.clock.now()
         self._ramp(now, height, velocity)
@@ -244,7 +277,7 @@ class CrazyflieWorld(World):
         self._send(now)
 
     def land(self, velocity: float) -> None:
-        if self._state is FlightState.LANDED:
+        if self._state is FlightState.LANDED or self.options["onboard"]:
             return
         now = self.clock.now()
         self._cmd = [0.0, 0.0, 0.0]
@@ -253,7 +286,7 @@ class CrazyflieWorld(World):
         self._send(now)
 
     def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
-        if self._state not in (FlightState.CLIMBING, FlightState.FLYING):
+        if self._state not in (FlightState.CLIMBING, FlightState.FLYING) or self.options["onboard"]:
             return
         cmd = [vx, vy, math.degrees(yaw_rate)]
         if cmd != self._cmd:
@@ -297,7 +330,27 @@ class CrazyflieWorld(World):
 
     @property
     def state(self) -> FlightState:
+        if self.options["onboard"] and self._app:
+            return _APP_STATES[min(self._app.get("phase", 0), 3)](self._pose.z)
         return self._state
+
+    # -- the tree on board (world.onboard) --------------------------------------------
+    def tree_on_board(self) -> Any:
+        """This world itself, when the tree runs on the drone (``world.onboard``)."""
+        return self if self.options["onboard"] else None
+
+    def start(self, params: dict[str, float], seed: int) -> None:
+        """Upload the tree's parameters and the seed, then set btseek.run = 1."""
+        for key, value in sorted(params.items()):
+            if self._has_param(f"btseek.{key}"):
+                self.cf.param.set_value(f"btseek.{key}", repr(float(value)))
+        self.cf.param.set_value("btseek.seed", str(int(seed) & 0xFFFFFFFF))
+        self.cf.param.set_value("btseek.run", "1")
+        self._app_started = True
+
+    def view(self) -> dict[str, int]:
+        """The on-board app's latest btseek.* log values."""
+        return dict(self._app)
 
     # -- time -----------------------------------------------------------------------
     def advance(self, until: float) -> None:
@@ -306,12 +359,14 @@ class CrazyflieWorld(World):
         while True:
             now = self.clock.now()
             self._check_faults(now)
-            self._update_state(now)
-            if self._state is not FlightState.LANDED and now - self._last_sent >= period:
+            if not self.options["onboard"]:
+                self._update_state(now)
+            if not self.options["onboard"] and self._state is not FlightState.LANDED and now - self._last_sent >= period:
                 self._send(now)
             if now >= until:
                 return
-            self.clock.wait_until(min(until, self._last_sent + period if self._state is not FlightState.LANDED else until))
+            self.clock.wait_until(min(until, self._last_sent + period
+                                      if self._state is not FlightState.LANDED and not self.options["onboard"] else until))
 
     def _update_state(self, now: float) -> None:
         z_sp = self._z_now(now)
@@ -360,7 +415,9 @@ class CrazyflieWorld(World):
             return
         cf = getattr(self, "cf", None)
         try:
-            if cf is not None and cf.link is not None and self._state is not FlightState.LANDED:
+            if cf is not None and cf.link is not None and self.options["onboard"]:
+                self._stop_app()
+            elif cf is not None and cf.link is not None and self._state is not FlightState.LANDED:
                 why = f" ({self._fault})" if self._fault else ""
                 sys.stderr.write(f"bt-seek: crazyflie: stopping and landing{why}\n")
                 self._fail_safe_land()
@@ -369,6 +426,22 @@ class CrazyflieWorld(World):
             if self._writer is not None:
                 self._writer.close()
             self._drop_link()
+
+    def _stop_app(self) -> None:
+        """btseek.run = 0: the app lands the drone itself; wait (bounded) until it is down."""
+        if not getattr(self, "_app_started", False):
+            return
+        running = self._app.get("phase") in (1, 2)
+        if running:
+            why = f" ({self._fault})" if self._fault else ""
+            sys.stderr.write(f"bt-seek: crazyflie: btseek.run = 0: the app lands the drone{why}\n")
+        self.cf.param.set_value("btseek.run", "0")
+        t_end = self.clock.now() + max(self._pose.z, 0.0) / self.options["land_velocity"] + 5.0
+        while running and self.clock.now() < t_end and self.cf.link is not None:
+            self.clock.wait_until(self.clock.now() + 0.05)
+            if self._app.get("phase") in (0, 3):
+                break
+        self.clock.wait_until(self.clock.now() + 0.2)  # the write and the last log packets
 
     def _fail_safe_land(self) -> None:
         now = self.clock.now()

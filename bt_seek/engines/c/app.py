@@ -107,7 +107,8 @@ silent (`btseek.sensor_timeout`), on a low battery (`btseek.min_vbat`) and at `b
 {params}
 
 Log group `btseek`: `decision`, `action` (codes: `bt_seek_tree.json`), `status`, `signal`, `filtered`,
-`phase` (0 idle, 1 running, 2 landing, 3 done), `end` (why the run ended: bt_seek_flight.h), `ticks`.
+`phase` (0 idle, 1 running, 2 landing, 3 done), `end` (why the run ended: bt_seek_flight.h), `ticks`,
+`decisions` (how many so far: a new one each time it grows).
 """
 
 
@@ -159,7 +160,7 @@ static float land_velocity_param = {float(tf.run["land_velocity"])!r}f;
 static int16_t log_decision = -1, log_action = -1;
 static int8_t log_status;
 static uint8_t log_phase, log_end;
-static uint32_t log_ticks;
+static uint32_t log_ticks, log_decisions;
 static float log_signal, log_filtered;
 
 static void start(uint32_t now)
@@ -241,6 +242,7 @@ void appMain(void)
         log_phase = flight.phase;
         log_end = flight.end;
         log_ticks = flight.ticks;
+        log_decisions = flight.decisions;
         log_signal = (float)flight.tree.pc.signal;
         log_filtered = (float)flight.tree.pc.filtered;
     }}
@@ -263,6 +265,7 @@ LOG_ADD(LOG_INT8, status, &log_status)
 LOG_ADD(LOG_UINT8, phase, &log_phase)
 LOG_ADD(LOG_UINT8, end, &log_end)
 LOG_ADD(LOG_UINT32, ticks, &log_ticks)
+LOG_ADD(LOG_UINT32, decisions, &log_decisions)
 LOG_ADD(LOG_FLOAT, signal, &log_signal)
 LOG_ADD(LOG_FLOAT, filtered, &log_filtered)
 LOG_GROUP_STOP(btseek)

@@ -6,7 +6,7 @@ built for this machine. As the firmware app does, it:
 
 - adds the parameter group ``btseek`` (``run``, ``seed``, the fail-safes' settings and the tree's
   parameters) and the log group ``btseek`` (``decision``, ``action``, ``status``, ``phase``, ``end``,
-  ``ticks``, ``signal``, ``filtered``) to the drone's tables, for cflib to set and watch;
+  ``ticks``, ``decisions``, ``signal``, ``filtered``) to the drone's tables, for cflib to set and watch;
 - starts when ``btseek.run`` is set to 1, and ticks at the tree's rate on the drone's own values (the state
   estimate, the Multi-ranger in mm, the sensor deck's log variable, ``pm.vbat``), as its log variables give them;
 - sends its setpoints itself, above the radio's priority: while it flies, setpoints from the link are
@@ -80,6 +80,7 @@ class OnboardService:
                 crtp.LogVar("btseek", "phase", "uint8_t", field("phase")),
                 crtp.LogVar("btseek", "end", "uint8_t", field("end")),
                 crtp.LogVar("btseek", "ticks", "uint32_t", field("ticks")),
+                crtp.LogVar("btseek", "decisions", "uint32_t", field("decisions")),
                 crtp.LogVar("btseek", "signal", "float", pc("signal")),
                 crtp.LogVar("btseek", "filtered", "float", pc("filtered"))]
 

@@ -16,6 +16,9 @@ void bt_seek_flight_defaults(bt_seek_flight *f, uint32_t period_ms, uint32_t max
     f->phase = BT_PHASE_IDLE;
     f->end = BT_END_NONE;
     f->state = BT_STATE_LANDED;
+    f->status = BT_INVALID;
+    f->action = f->decision = -1;
+    f->ticks = f->decisions = 0;
     f->z_from = f->z_to = 0;
     f->z_rate = 1;
     f->vbat_n = f->vbat_head = 0;
