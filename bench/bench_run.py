@@ -63,7 +63,7 @@ def _child(args: list[str], env: dict[str, str], cpu: int | None, cwd: Path) -> 
 IN_PROCESS = """
 import json, sys
 from bt_seek import Runner, load_tree_file
-r = Runner(load_tree_file(sys.argv[1], seed=int(sys.argv[2])), record_dir=None).run(catch_sigint=False)
+r = Runner(load_tree_file(sys.argv[1], seed=int(sys.argv[2])), record_dir=None, engine=sys.argv[3]).run(catch_sigint=False)
 print(json.dumps(r.summary))
 """
 
@@ -87,15 +87,15 @@ print(json.dumps({"tree_us": spent["tree"] / ticks * 1e6, "world_us": spent["wor
 
 
 def one(label: str, mode: list[str], tree: Path, seed: int, env: dict[str, str], cpu: int | None,
-        tmp: Path) -> dict[str, float]:
+        tmp: Path, engine: str = "reference") -> dict[str, float]:
     out = tmp / f"rec-{label}"
-    args = [sys.executable, "-m", "bt_seek.cli", "run", str(tree), "--seed", str(seed), "-q", *mode]
+    args = [sys.executable, "-m", "bt_seek.cli", "run", str(tree), "--seed", str(seed), "-q", "--engine", engine, *mode]
     if "--no-record" not in mode:
         args += ["--out", str(out), "--force"]
     wall, cpu_s, rss, _ = _child(args, env, cpu, tmp)
     if "--no-record" in mode:
         pre = (lambda: os.sched_setaffinity(0, {cpu})) if cpu is not None else None
-        done = subprocess.run([sys.executable, "-c", IN_PROCESS, str(tree), str(seed)], env=env, cwd=tmp,
+        done = subprocess.run([sys.executable, "-c", IN_PROCESS, str(tree), str(seed), engine], env=env, cwd=tmp,
                               capture_output=True, text=True, check=True, preexec_fn=pre)
         summary = json.loads(done.stdout)
     else:
@@ -132,6 +132,8 @@ def main() -> None:
                     help="pin every child to this core (-1: do not pin)")
     ap.add_argument("--base", type=Path, help="another checkout of bt-seek to measure beside this one")
     ap.add_argument("--write", action="store_true", help="save the samples as docs/figures/bench_run.json")
+    ap.add_argument("--engine", default="reference", choices=("reference", "c", "c-double"),
+                    help="what ticks the tree (bt-seek run --engine)")
     a = ap.parse_args()
     cpu = None if a.cpu < 0 else a.cpu
     tree = Path(a.tree).resolve()
@@ -152,7 +154,7 @@ def main() -> None:
             for side, env in sides.items():
                 results.setdefault((side, "--help"), []).append(help_cost(env, cpu, tmp))
                 for label, mode in MODES.items():
-                    results.setdefault((side, label), []).append(one(side, mode, tree, a.seed, env, cpu, tmp))
+                    results.setdefault((side, label), []).append(one(side, mode, tree, a.seed, env, cpu, tmp, a.engine))
             timed_parts.append(parts(tree, a.seed, sides["this"], cpu, tmp))
     print(f"{tree.name} seed {a.seed}, {a.repeats} interleaved repeats; median (best)\n")
     print("| checkout | what | whole process: wall s | CPU s | peak MiB | real-time factor | in the loop: real-time factor |")
@@ -177,7 +179,8 @@ def main() -> None:
             out["sides"].setdefault(side, {})[label] = rows
         if a.base is not None:
             out["base_commit"] = commit_of(a.base)
-        save("bench_run", out, reference, commit=commit)
+        out["engine"] = a.engine
+        save("bench_run" if a.engine == "reference" else f"bench_run-{a.engine}", out, reference, commit=commit)
 
 
 if __name__ == "__main__":

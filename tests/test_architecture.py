@@ -257,6 +257,29 @@ def test_every_control_node_has_every_form_in_its_entry():
         assert (node.compiled is None) == (node.batch is None), node.type
         if node.batch is not None:
             assert callable(batch_form(node.compiled)), node.type
+        # the C form: a function the runtime defines and declares, for every compiled kind
+        assert (node.compiled is None) == (node.c is None), node.type
+        if node.c is not None:
+            runtime = (ROOT / "bt_seek" / "engines" / "c" / "runtime")
+            assert f"int8_t {node.c}(bt_seek_state *s, bt_seek_ctx *c, int16_t i)\n{{" in \
+                (runtime / "bt_seek_runtime.c").read_text(), node.type
+            assert f"int8_t {node.c}(bt_seek_state *s, bt_seek_ctx *c, int16_t i);" in \
+                (runtime / "bt_seek.h").read_text(), node.type
+
+
+def test_every_built_in_behaviour_has_a_c_form_but_the_baselines():
+    from bt_seek import CForm
+    from bt_seek.contracts.registry import registry
+
+    reg = registry()
+    for name in reg.names("behaviour"):
+        cls = reg.load("behaviour", name)
+        if cls.__module__.startswith("bt_seek_behaviours.baselines"):
+            assert cls.c_form is None  # ground truth: never on a drone
+            continue
+        if cls.__module__.startswith("bt_seek_behaviours"):
+            form = cls(name="x", **{p.name: 1.0 for p in cls.params if p.required}).c()
+            assert isinstance(form, CForm) and form.name == name, name
 
 
 def test_bt_seek_0_1_module_paths_still_import_with_a_deprecation_warning():
