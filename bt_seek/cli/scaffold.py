@@ -10,10 +10,7 @@ leaves nothing half-written.
 from __future__ import annotations
 
 import keyword
-import os
 import re
-import shutil
-import tempfile
 from pathlib import Path
 
 from ..errors import BtSeekError
@@ -394,22 +391,7 @@ def write_package(kind: str, name: str, folder: Path) -> list[Path]:
     content = files(kind, name)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
         raise BtSeekError(f"{folder}: exists and is not an empty folder; choose another")
-    parent = folder.resolve().parent
-    if not parent.is_dir():
-        raise BtSeekError(f"{folder}: its parent folder {parent} does not exist")
-    try:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=parent))
-    except OSError as exc:
-        raise BtSeekError(f"{folder}: cannot write there ({exc.strerror or exc})") from None
-    try:
-        for rel, text in content.items():
-            path = tmp / rel
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(text, encoding="utf-8")
-        if folder.exists():
-            folder.rmdir()
-        os.replace(tmp, folder)
-    except OSError as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise BtSeekError(f"{folder}: cannot write there ({exc.strerror or exc})") from None
+    from ..run.record import write_folder
+
+    write_folder(folder, content)
     return [folder / rel for rel in content]

@@ -193,6 +193,39 @@ def write_atomic(path: Path, text: str | bytes) -> None:
         raise
 
 
+def write_folder(folder: Path, files: dict[str, str], what: str = "") -> None:
+    """Write ``files`` (relative path -> text) as the folder ``folder``, whole or not at all: into a temporary
+    folder beside it, then renamed into place; a folder already there (the caller has said it may go) is
+    moved aside first and removed after. ``what`` prefixes the error messages (``-o DIR``)."""
+    import shutil
+    import tempfile
+
+    where = what or str(folder)
+    parent = folder.resolve().parent
+    if not parent.is_dir():
+        raise BtSeekError(f"{where}: its parent folder {parent} does not exist")
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=parent))
+    except OSError as exc:
+        raise BtSeekError(f"{where}: cannot write there ({exc.strerror or exc})") from None
+    try:
+        for rel, text in files.items():
+            path = tmp / rel
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text, encoding="utf-8")
+        os.chmod(tmp, 0o777 & ~_UMASK)  # as mkdir would have made it (mkdtemp makes 0700)
+        old = None
+        if folder.exists() or folder.is_symlink():
+            old = Path(tempfile.mkdtemp(prefix=f".{folder.name}.old.", dir=parent))
+            os.replace(folder, old / "previous")
+        os.replace(tmp, folder)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise BtSeekError(f"{where}: cannot write there ({exc.strerror or exc})") from None
+
+
 def exact(v: float | None) -> str:
     """A value written so that it reads back bit for bit (readings and beams: a replay decides on them)."""
     if v is None:

@@ -8,9 +8,6 @@ An existing folder is refused; with ``--force`` it is replaced only if it holds 
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -77,26 +74,6 @@ def write_folder(files: dict[str, str], out: Path, force: bool) -> None:
         if out.is_symlink() or not out.is_dir() or not (out / "bt_seek_tree.json").is_file():
             raise BtSeekError(f"-o {out}: exists and is not an earlier bt-seek export (no bt_seek_tree.json): "
                               "not replaced")
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise BtSeekError(f"-o {out}: the folder {parent} does not exist")
-    try:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
-    except OSError as exc:
-        raise BtSeekError(f"-o {out}: cannot write there: {exc.strerror or exc}") from None
-    try:
-        for rel, text in files.items():
-            path = tmp / rel
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(text, encoding="utf-8")
-        os.chmod(tmp, 0o755)
-        old = None
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=parent))
-            os.replace(out, old / "x")
-        os.replace(tmp, out)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except OSError as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise BtSeekError(f"-o {out}: cannot write there: {exc.strerror or exc}") from None
+    from ...run.record import write_folder
+
+    write_folder(out, files, f"-o {out}")

@@ -65,11 +65,7 @@ class LinkService:
         if self.onboard is not None:
             self._onboard_step(now)
         if now > self._t_phys:
-            airborne = not self.world.landed
-            self.world.advance(now)
-            if airborne:
-                self.flight_time += now - self._t_phys
-            self._t_phys = now
+            self._advance_world(now)
             self._plan_on_the_ground(now)
         self._battery(now)
         for b in self._blocks.values():
@@ -81,6 +77,14 @@ class LinkService:
         while self._out and self._out[0][0] <= now:
             _, _, data = heapq.heappop(self._out)
             self._transmit(data)
+
+    def _advance_world(self, t: float) -> None:
+        """The world's physics up to ``t``, counting the time in the air."""
+        airborne = not self.world.landed
+        self.world.advance(t)
+        if airborne:
+            self.flight_time += t - self._t_phys
+        self._t_phys = t
 
     def _receive(self) -> None:
         for _ in range(256):  # then back to the physics and the log blocks, however fast datagrams come

@@ -97,11 +97,7 @@ class OnboardService:
             t = self._app_next
             self._app_next = t + period
             if t > self._t_phys:  # the world at the tick's instant
-                airborne = not self.world.landed
-                self.world.advance(t)
-                if airborne:
-                    self.flight_time += t - self._t_phys
-                self._t_phys = t
+                self._advance_world(t)
             self._onboard_tick(t)
 
     def _onboard_tick(self, t: float) -> None:
