@@ -311,6 +311,25 @@ def render_batch_agreement(d: dict) -> str:
     return "\n".join(out)
 
 
+# ---------------------------------------------------------------- onboard.py
+
+def render_onboard(d: dict) -> str:
+    """The trees' C on the microcontrollers: flash, RAM, stack, instructions per tick and per decision."""
+    r = d["results"]
+    out = [_provenance(d, f"arm-none-eabi-gcc {r['compiler']} -Os; instructions counted on unicorn's Cortex-M4 over "
+                          f"the inputs of held-out seed {r['seed']}'s reference episode, tick by tick; CPU: one "
+                          f"instruction a cycle at {r['cpu_hz'] / 1e6:g} MHz"), "",
+           "| tree | target | flash B (linked) | RAM B (linked) | largest frame B | stack B | instructions per tick: "
+           "mean, max | per decision: mean, max | ticks, decisions | rate | CPU |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for x in r["rows"]:
+        out.append(f"| {x['tree']} | {x['target']} | {x['flash_objects']:,} ({x['flash_linked']:,}) | "
+                   f"{x['ram_objects']:,} ({x['ram_linked']:,}) | {x['max_frame']} | {x['stack_measured']} | "
+                   f"{x['instr_mean']:,.0f}, {x['instr_max']:,} | {x['decision_mean']:,.0f}, {x['decision_max']:,} | "
+                   f"{x['ticks']:,}, {x['decisions']} | {x['tick_hz']:g} Hz | {100 * x['cpu_share']:.3f} % |")
+    return "\n".join(out) + "\n"
+
+
 RENDER: dict[str, Callable[[dict], str]] = {
     **{f"batch_agreement{suffix}": render_batch_agreement  # one per seed set or tree
        for suffix in ("", "_11000", "_light", "_ble", "_paper-sim", "_random_walk")},
@@ -320,6 +339,7 @@ RENDER: dict[str, Callable[[dict], str]] = {
     "replay": render_replay,
     "clutter_cover": render_clutter_cover,
     "groot2_cost": render_groot2_cost,
+    "onboard": render_onboard,
 }
 FILE_OF = {"replay": "replay-paper"}  # a figure made from several files names its first
 

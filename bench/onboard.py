@@ -17,8 +17,9 @@ The CPU share takes an instruction as one cycle of the 168 MHz STM32F405 (an M4 
 instruction a cycle on this kind of code; flash wait states make it somewhat more). The paper's own
 estimate is 14 to 16 instructions per 500 ms cycle (Section IV).
 
-    python bench/onboard.py                   # the five seeking trees; prints the table, writes docs/figures/onboard.json
-    python bench/onboard.py --trees heat --no-emulate
+    python bench/onboard.py                   # the five seeking trees: the table
+    python bench/onboard.py --write           # ... and docs/figures/onboard.json, which docs/onboard.md's table is made from
+    python bench/onboard.py --trees heat --json /tmp/heat.json
 """
 
 from __future__ import annotations
@@ -239,9 +240,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trees", nargs="*", default=list(SHIPPED))
     ap.add_argument("--seed", type=int, default=10000, help="the simulated episode whose inputs are replayed")
     ap.add_argument("--no-emulate", action="store_true", help="sizes only")
-    ap.add_argument("--json", type=Path, default=ROOT / "docs" / "figures" / "onboard.json")
+    ap.add_argument("--write", action="store_true", help="save the figures as docs/figures/onboard.json")
+    ap.add_argument("--json", type=Path, default=None, help="also write the rows to this file")
     args = ap.parse_args(argv)
     from c_equivalence import record_reference
+    from figures import commit_of, save
+
+    commit = commit_of(ROOT)  # before anything runs: what is measured is the code at this commit
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -268,10 +273,15 @@ def main(argv: list[str] | None = None) -> int:
     print("flash/RAM: the tree's objects (and the linked image with libgcc/newlib); frame: the largest stack frame of one "
           "function; stack: the high-water mark measured in the emulator; instructions counted in bt_seek_tick, "
           "mean and max over the episode's ticks (and over its decision ticks); the paper estimates 14 to 16 per cycle.")
+    results = {"seed": args.seed, "cpu_hz": CPU_HZ, "cflags": CFLAGS, "targets": TARGETS, "rows": rows,
+               "compiler": subprocess.run([need("arm-none-eabi-gcc"), "-dumpversion"], capture_output=True, text=True,
+                                          check=True).stdout.strip()}
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"seed": args.seed, "cpu_hz": CPU_HZ, "rows": rows}, indent=1) + "\n")
+        args.json.write_text(json.dumps(results, indent=1) + "\n")
         print(f"wrote {args.json}", file=sys.stderr)
+    if args.write:
+        print(f"wrote {save('onboard', results, commit=commit)}", file=sys.stderr)
     return 0
 
 
