@@ -406,3 +406,17 @@ def test_the_onboard_flight_lands_on_a_silent_sensor_and_on_a_low_battery():
     ms, phases, end = _fly_board(f, drone, 0, 12_000, reading=lambda t: 20.0 + (t % 900) / 1000.0,
                                  vbat=lambda t: 4.0 if t < 6_000 else 2.9)
     assert end == "battery" and phases[-1] == "done" and drone.z < 0.06
+
+
+def test_under_engine_c_the_py_trees_nodes_show_the_cs_statuses(tmp_path):
+    # what watches the tree (Groot2, btview's log) reads the py_trees nodes: under --engine c they carry the C's statuses
+    r = _cli("run", "trees/heat.yaml", "--engine", "c-double", "--out", tmp_path / "c", "--btview-log", "--no-rrd", "-q",
+             "--max-time", "30")
+    ref = _cli("run", "trees/heat.yaml", "--out", tmp_path / "ref", "--btview-log", "--no-rrd", "-q", "--max-time", "30")
+    assert r.returncode == 0 and ref.returncode == 0, r.stderr + ref.stderr
+
+    def statuses(folder):
+        rows = [json.loads(line) for line in (folder / "tree.btv.jsonl").read_text().splitlines()]
+        return [{k: v for k, v in row.items() if k not in ("t", "wall", "time")} for row in rows]
+
+    assert statuses(tmp_path / "c") == statuses(tmp_path / "ref")

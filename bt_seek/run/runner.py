@@ -165,11 +165,18 @@ class _OnboardTree:
 
 class _CTree:
     """The tree's C (``--engine c``), ticked through ctypes; its commands are replayed on the world in
-    the order the tree gave them, as the reference's behaviours call the world."""
+    the order the tree gave them, as the reference's behaviours call the world. After each tick the C's
+    node statuses are copied onto the py_trees nodes (pre-order, the compiled program's order), so what
+    watches the tree (Groot2, btview's log, Rerun) sees the C's tree."""
 
-    def __init__(self, lib: Any, seed: int, world: World, ctx: RunContext) -> None:
+    def __init__(self, lib: Any, seed: int, world: World, ctx: RunContext,
+                 root: py_trees.behaviour.Behaviour | None = None) -> None:
         from ..contracts.behaviour import Command
 
+        def preorder(node: py_trees.behaviour.Behaviour) -> list[py_trees.behaviour.Behaviour]:
+            return [node] + [n for c in node.children for n in preorder(c)]
+
+        self.nodes = preorder(root) if root is not None else []
         self.state = lib.new_state(seed)
         self.manifest = lib.manifest
         self.names = [n["name"] for n in self.manifest["nodes"]]
@@ -190,6 +197,8 @@ class _CTree:
         code = self.state.decide()
         apply_ops(self.state.ops(), self.command, self.ctx, self.names)
         cmd = self.state.command
+        for node, status in zip(self.nodes, self.state.statuses()):
+            node.status = _BY_CODE[status]
         actions, decisions = self.manifest["actions"], self.manifest["decisions"]
         self._tip = None if cmd.tip < 0 else (self.names[cmd.tip], actions[cmd.action] if cmd.action >= 0 else "", "")
         self._decision = decisions[cmd.decision] if cmd.decision >= 0 else None
@@ -408,7 +417,7 @@ class Runner:
                 if board is not None:
                     loop.tree = self._onboard_tree(board, ctx)
                 elif self._clib is not None:
-                    loop.tree = _CTree(self._clib, tf.run["seed"], world, ctx)
+                    loop.tree = _CTree(self._clib, tf.run["seed"], world, ctx, self.built.root)
                 else:
                     loop.tree = _ReferenceTree(self.built.root, loop.board)
                 for obs in observers:
