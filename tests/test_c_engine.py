@@ -361,18 +361,18 @@ class _Drone:
 
 
 def _flight(tree="heat"):
-    from bt_seek.engines.c.host import OnboardFlight
-    from bt_seek.engines.c.export import tree_sources
+    from bt_seek import onboard_flight
 
-    tf = load_tree_file(TREES / f"{tree}.yaml")
-    sources, _, _ = tree_sources(tf, registry())
-    return OnboardFlight(sources, 100, 420_000)
+    f = onboard_flight(load_tree_file(TREES / f"{tree}.yaml"))
+    assert f.period_ms == 100 and f.max_time_ms == 420_000 and f.params["fwd_velocity"] == 0.3
+    return f
 
 
 def _fly_board(f, drone, ms, until, reading=lambda t: 20.0, run=lambda t: 1, vbat=lambda t: 4.0):
     from bt_seek.engines.c.host import ENDS, PHASES
 
     phases = []
+    drone.fastest = getattr(drone, "fastest", 0.0)
     while ms < until:
         b = f.board
         b.run, b.reading, b.reading_new = run(ms), reading(ms), ms % 200 == 0
@@ -380,7 +380,9 @@ def _fly_board(f, drone, ms, until, reading=lambda t: 20.0, run=lambda t: 1, vba
         for k in range(5):
             b.range_mm[k] = 8000
         b.vbat = vbat(ms)
-        drone.apply(f.step(ms), 0.1)
+        sp = f.step(ms)
+        drone.fastest = max(drone.fastest, abs(sp.vx), abs(sp.vy)) if sp.send else drone.fastest
+        drone.apply(sp, 0.1)
         phases.append(PHASES[f.get("phase")])
         ms += 100
     return ms, phases, ENDS[f.get("end")]
@@ -420,3 +422,22 @@ def test_under_engine_c_the_py_trees_nodes_show_the_cs_statuses(tmp_path):
         return [{k: v for k, v in row.items() if k not in ("t", "wall", "time")} for row in rows]
 
     assert statuses(tmp_path / "c") == statuses(tmp_path / "ref")
+
+
+def test_the_app_takes_a_parameter_out_of_its_range_as_the_tree_files_value():
+    # a cflib client can write any float to btseek.*: NaN, 1e30 and -5 must not fly (nor convert undefinedly)
+    lib = _lib(load_tree_file(TREES / "heat.yaml")).lib
+    for fn in (lib.bt_ns_ends, lib.bt_ns_strict):
+        fn.argtypes, fn.restype = [ctypes.c_double], ctypes.c_int64
+        assert fn(math.nan) < 0 and fn(-1e30) < 0 and 0 < fn(1e30) <= 9_000_000_000 * 10**9
+        assert fn(1.0) in (999_999_999, 1_000_000_000)
+    f, drone = _flight(), _Drone()
+    f.start(0, 0, {"fwd_velocity": 1e30, "run_time": math.nan, "settle_time": -5.0, "stop_rise": 5.0})
+    assert f.setting("max_time", math.nan) == 420.0 and f.setting("min_vbat", 99.0) == 3.1
+    ms, phases, end = _fly_board(f, drone, 0, 20_000, reading=lambda t: 20.0 + (t % 1700) / 1000.0)
+    assert phases[-1] == "running" and f.get("decisions") > 2  # it flies with the tree file's values
+    assert 0.25 < drone.fastest <= 0.3 + 1e-6  # fwd_velocity 1e30 was taken as the tree file's 0.3
+    f, drone = _flight(), _Drone()
+    f.start(0, 0, {"fwd_velocity": 0.2})  # in range: taken
+    _fly_board(f, drone, 0, 20_000, reading=lambda t: 20.0 + (t % 1700) / 1000.0)
+    assert 0.15 < drone.fastest <= 0.2 + 1e-6

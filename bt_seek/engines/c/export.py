@@ -47,7 +47,8 @@ def export_files(tf: Any, reg: Any, fmt: str) -> dict[str, str]:
         binding = sensor.binding("crazyflie")
     except BtSeekError as exc:
         raise BtSeekError(f"{tf.path}: sensor '{tf.sensor.name}' has no binding on a Crazyflie: {exc}") from None
-    return app_files(sources, tf, binding, sensor.rate_hz, param_defaults(sources, program))
+    defaults = param_defaults(sources, program)
+    return app_files(sources, tf, binding, sensor.rate_hz, defaults, param_ranges(program, defaults))
 
 
 def param_defaults(sources: dict[str, str], program: Any) -> dict[str, float]:
@@ -63,6 +64,21 @@ def param_defaults(sources: dict[str, str], program: Any) -> dict[str, float]:
                 values[key] = float(value)
                 break
     return values
+
+
+def param_ranges(program: Any, defaults: dict[str, float]) -> dict[str, tuple[float, float]]:
+    """Each settable parameter's range: the narrowest of the ranges its nodes' Params declare (unbounded: the
+    float range). A value the app is given outside it, or not a number, is replaced by the tree file's."""
+    out: dict[str, tuple[float, float]] = {}
+    for key in defaults:
+        lo, hi = -3.0e38, 3.0e38
+        for leaf in program.leaves:
+            for p in type(leaf.source).params:
+                if p.name == key:
+                    lo = max(lo, -3.0e38 if p.min is None else float(p.min))
+                    hi = min(hi, 3.0e38 if p.max is None else float(p.max))
+        out[key] = (lo, hi)
+    return out
 
 
 def write_folder(files: dict[str, str], out: Path, force: bool) -> None:

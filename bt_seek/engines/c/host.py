@@ -20,6 +20,7 @@ from ...contracts.world import RANGE_DIRECTIONS
 from ...errors import BtSeekError
 from .build import build_library
 from .generate import c_sources
+from .settings import APP_SETTINGS, in_range
 
 OP_VELOCITY, OP_STOP, OP_TAKEOFF, OP_LAND, OP_DECLARE = 1, 2, 3, 4, 5
 MAX_OPS = 8
@@ -213,11 +214,16 @@ class OnboardFlight:
     The library is built in float, as the drone's."""
 
     def __init__(self, sources: dict[str, str], period_ms: int, max_time_ms: int,
-                 params: dict[str, float] | None = None, sensor_period_ms: int = 200) -> None:
+                 params: dict[str, float] | None = None, sensor_period_ms: int = 200,
+                 ranges: dict[str, tuple[float, float]] | None = None, land_velocity: float = 0.3) -> None:
         from .generate import runtime_text
 
-        #: the tree's settable parameters and their defaults (the app's btseek.<name>)
+        #: the app's own settings' defaults (btseek.max_time, ...), as bt_seek_app.c has them
+        self.settings = {"max_time": max_time_ms / 1000.0, "sensor_timeout": 3.0, "min_vbat": 3.1,
+                         "land_velocity": land_velocity}
+        #: the tree's settable parameters and their defaults (the app's btseek.<name>), and their ranges
         self.params = dict(params or {})
+        self.ranges = dict(ranges or {})
         self.period_ms, self.sensor_period_ms, self.max_time_ms = period_ms, sensor_period_ms, max_time_ms
 
         files = {k: v for k, v in sources.items() if not k.endswith(".json")}
@@ -252,7 +258,9 @@ class OnboardFlight:
         self.lib.bt_seek_flight_start(self.ptr, int(seed) & 0xFFFFFFFFFFFFFFFF, now_ms)
         tree = ctypes.c_void_p(int(self.ptr.value) + self.tree_offset)
         for k, v in (params or {}).items():
-            if self.lib.bt_seek_set_param(tree, k.encode("utf-8"), float(v)) != 0:
+            lo, hi = self.ranges.get(k, (-3.0e38, 3.0e38))
+            value = in_range(float(v), lo, hi, self.params.get(k, 0.0))  # as the app does (bt_seek_app.c)
+            if self.lib.bt_seek_set_param(tree, k.encode("utf-8"), value) != 0:
                 raise BtSeekError(f"the tree has no parameter '{k}'")
 
     def step(self, now_ms: int) -> Setpoint:
@@ -278,8 +286,14 @@ class OnboardFlight:
         """The tree's perception (its signal keys), read in place."""
         return structs(ctypes.c_float)[3].from_buffer(self.buf, self.tree_offset)
 
+    def setting(self, name: str, value: float) -> float:
+        """An app setting (``max_time``, ``sensor_timeout``, ``min_vbat``, ``land_velocity``) as the app takes it:
+        ``value`` in its range, else its default."""
+        lo, hi = APP_SETTINGS[name]
+        return in_range(float(value), lo, hi, self.settings[name])
+
     def set(self, **settings: float) -> None:
-        """The fail-safes' settings (sensor_timeout_ms, min_vbat, land_velocity, max_time_ms)."""
+        """The fail-safes' settings (sensor_timeout_ms, min_vbat, land_velocity, max_time_ms), as numbers in range."""
         for k, v in settings.items():
             fn = getattr(self.lib, f"bt_seek_flight_set_{k}")
             fn.argtypes = [ctypes.c_void_p, ctypes.c_double]
@@ -295,12 +309,13 @@ def onboard_flight(tf: Any, reg: Any = None) -> OnboardFlight:
     """
     from ...contracts.registry import registry
     from ...tree.factory import make_sensor
-    from .export import param_defaults, tree_sources
+    from .export import param_defaults, param_ranges, tree_sources
 
     reg = reg or registry()
     sources, _, program = tree_sources(tf, reg)
     sensor = make_sensor(tf, reg)
     period_ms = round(1000.0 / float(tf.run["tick_hz"]))
     sensor_ms = max(10, min(2500, int(round(1000.0 / sensor.rate_hz / 10.0)) * 10))
-    return OnboardFlight(sources, period_ms, int(float(tf.run["max_time"]) * 1000), param_defaults(sources, program),
-                         sensor_ms)
+    defaults = param_defaults(sources, program)
+    return OnboardFlight(sources, period_ms, int(float(tf.run["max_time"]) * 1000), defaults, sensor_ms,
+                         param_ranges(program, defaults), float(tf.run["land_velocity"]))

@@ -54,7 +54,7 @@ class OnboardService:
             if self._app_run:
                 self.event(self.clock.now(), "onboard", "btseek.run = 1")
 
-        settings = {"max_time": app.max_time_ms / 1000.0, "sensor_timeout": 3.0, "min_vbat": 3.1, "land_velocity": 0.3}
+        settings = app.settings
         return [crtp.ParamVar("btseek", "run", "uint8_t", 0, on_write=on_run),
                 crtp.ParamVar("btseek", "seed", "uint32_t", 0),
                 *(crtp.ParamVar("btseek", k, "float", v) for k, v in settings.items()),
@@ -106,8 +106,10 @@ class OnboardService:
         phase = app.get("phase")
         if phase == 0 and self._app_run:
             params = {k: self.param(f"btseek.{k}") for k in app.params}
-            app.set(sensor_timeout_ms=self.param("btseek.sensor_timeout") * 1000, min_vbat=self.param("btseek.min_vbat"),
-                    land_velocity=self.param("btseek.land_velocity"), max_time_ms=self.param("btseek.max_time") * 1000)
+            s = {k: app.setting(k, self.param(f"btseek.{k}")) for k in ("sensor_timeout", "min_vbat", "land_velocity",
+                                                                          "max_time")}
+            app.set(sensor_timeout_ms=s["sensor_timeout"] * 1000, min_vbat=s["min_vbat"],
+                    land_velocity=s["land_velocity"], max_time_ms=s["max_time"] * 1000)
             app.start(int(self.param("btseek.seed")), ms, params)
             self.onboard_runs.append({"t_run": t, "setpoints_before": self.setpoints_total,
                                       "link_setpoints_after": 0, "end": None, "t_end": None})

@@ -457,14 +457,23 @@ bt_real bt_wrap(bt_real a)
     return r - (bt_real)BT_PI;
 }
 
+/* seconds within what int64 ns holds (a parameter set to NaN or 1e30 must not make an undefined conversion) */
+static double ns_range(double seconds)
+{
+    if (!(seconds > -1.0)) {
+        return -1.0;
+    }
+    return seconds < 9.0e9 ? seconds : 9.0e9;
+}
+
 int64_t bt_ns_ends(double seconds)
 {
-    return (int64_t)ceil(seconds * 1e9 - 1.0);
+    return (int64_t)ceil(ns_range(seconds) * 1e9 - 1.0);
 }
 
 int64_t bt_ns_strict(double seconds)
 {
-    return (int64_t)ceil(seconds * 1e9);
+    return (int64_t)ceil(ns_range(seconds) * 1e9);
 }
 
 int bt_nearest_beam(const bt_real ranges[BT_SEEK_BEAMS], bt_real *dist)
