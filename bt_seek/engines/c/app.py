@@ -15,7 +15,7 @@ from typing import Any
 
 from ...errors import BtSeekError
 from .generate import c_comment, c_string, runtime_text
-from .settings import APP_SETTINGS
+from .settings import APP_SETTINGS, sensor_period_ms
 
 #: The app's stack in 32-bit words (APP_STACKSIZE): the firmware's default, 300 words, with room to spare
 #: over the worst stack the tree's tick needs (bench/onboard.py measures it; docs/onboard.md gives it).
@@ -52,7 +52,7 @@ def app_files(sources: dict[str, str], tf: Any, binding: Any, sensor_rate_hz: fl
     if abs(1000.0 / period_ms - tick_hz) > 1e-9:
         raise BtSeekError(f"{tf.path}: run.tick_hz {tick_hz:g} is not a whole number of milliseconds per tick, "
                           "which the firmware's scheduler needs")
-    sensor_ms = max(10, min(2500, int(round(1000.0 / sensor_rate_hz / 10.0)) * 10))  # the crazyflie world's period
+    sensor_ms = sensor_period_ms(sensor_rate_hz)
     files = {f"src/{k}": v for k, v in sources.items() if not k.endswith(".json")}
     files["src/bt_seek_flight.h"] = runtime_text("bt_seek_flight.h")
     files["src/bt_seek_flight.c"] = runtime_text("bt_seek_flight.c")

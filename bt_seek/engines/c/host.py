@@ -20,7 +20,7 @@ from ...contracts.world import RANGE_DIRECTIONS
 from ...errors import BtSeekError
 from .build import build_library
 from .generate import c_sources
-from .settings import APP_SETTINGS, in_range
+from .settings import APP_SETTINGS, in_range, sensor_period_ms
 
 OP_VELOCITY, OP_STOP, OP_TAKEOFF, OP_LAND, OP_DECLARE = 1, 2, 3, 4, 5
 MAX_OPS = 8
@@ -315,7 +315,7 @@ def onboard_flight(tf: Any, reg: Any = None) -> OnboardFlight:
     sources, _, program = tree_sources(tf, reg)
     sensor = make_sensor(tf, reg)
     period_ms = round(1000.0 / float(tf.run["tick_hz"]))
-    sensor_ms = max(10, min(2500, int(round(1000.0 / sensor.rate_hz / 10.0)) * 10))
+    sensor_ms = sensor_period_ms(sensor.rate_hz)
     defaults = param_defaults(sources, program)
     return OnboardFlight(sources, period_ms, int(float(tf.run["max_time"]) * 1000), defaults, sensor_ms,
                          param_ranges(program, defaults), float(tf.run["land_velocity"]))

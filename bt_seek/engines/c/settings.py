@@ -12,3 +12,9 @@ APP_SETTINGS: dict[str, tuple[float, float]] = {"max_time": (1.0, 86400.0), "sen
 def in_range(value: float, lo: float, hi: float, default: float) -> float:
     """``value`` if it lies in [lo, hi], else ``default`` (NaN included): what the app takes from a parameter."""
     return value if lo <= value <= hi else default
+
+
+def sensor_period_ms(rate_hz: float) -> int:
+    """How often the app counts a new reading of a sensor that reads ``rate_hz`` times a second: the period
+    of the crazyflie world's sensor log block (whole 10 ms, 10 ms to 2.5 s)."""
+    return max(10, min(2500, int(round(1000.0 / rate_hz / 10.0)) * 10))
