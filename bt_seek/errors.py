@@ -90,6 +90,16 @@ class PluginError(BtSeekError):
     ``plugin_error``)."""
 
 
+class ReadingError(PluginError):
+    """A sensor model's ``sample()`` gave something that is not a number (raised by
+    :meth:`bt_seek.FieldModel.read`). The message says what it gave and when; ``where`` is the ``file:line``
+    of the ``sample()`` that gave it. The runner adds the sensor's name and distribution."""
+
+    def __init__(self, message: str, where: str | None = None) -> None:
+        super().__init__(message)
+        self.where = where
+
+
 class NotCompilable(BtSeekError):
     """The tree (or its world or sensor) has a part with no compiled or batch form; the message
     names the node or the part. The batch engine's callers fall back to the reference engine."""

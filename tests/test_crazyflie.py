@@ -602,7 +602,7 @@ def test_an_exception_in_a_behaviour_stops_and_lands(tmp_path):
     reg = Registry()
     reg.add("behaviour", "Explodes", Explodes)
     peer, error, _ = fly_until_fault(tmp_path, Faults(), reg=reg, tree=tree)
-    assert isinstance(error, BtSeekError) and "raised RuntimeError in update(): boom" in str(error)
+    assert isinstance(error, BtSeekError) and "raised RuntimeError in update() at " in str(error)
     hovers = [s for s in peer.setpoints if s.kind == "hover"]
     raised_at = hovers[-1].t  # the landing is the last thing the peer hears
     assert [s.kind for s in peer.setpoints][-3:-1] == ["stop", "notify_stop"] or peer.setpoints[-2].kind == "stop"

@@ -93,7 +93,8 @@ def test_an_exception_in_a_behaviour_still_leaves_a_complete_record(tmp_path):
     rows = list(csv.DictReader((tmp_path / "rec" / "trajectory.csv").open()))
     assert len(rows) == 29 and [int(r["tick"]) for r in rows] == list(range(29))  # the 30th tick raised
     summary = json.loads((tmp_path / "rec" / "summary.json").read_text())
-    assert summary["outcome"] == "plugin_error" and summary["error"].endswith("RuntimeError in update(): boom")
+    assert summary["outcome"] == "plugin_error" and "RuntimeError in update() at " in summary["error"]
+    assert summary["error"].endswith(": boom")
     assert summary["ticks"] == 29
     assert not list((tmp_path / "rec").glob(".*.tmp"))
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 import time
@@ -223,7 +224,8 @@ def test_an_exception_in_a_plugin_names_the_plugin_its_version_and_the_method(tm
 
     with pytest.raises(PluginError) as e:
         run_with(tmp_path, Explodes).run()
-    assert str(e.value).startswith("sensor 'voc' raised ZeroDivisionError in sample(): ")
+    assert re.match(r"sensor 'voc' raised ZeroDivisionError in sample\(\) at tests/test_sensor_checker.py:\d+: ",
+                    str(e.value)), str(e.value)
     s = json.loads((tmp_path / "rec" / "summary.json").read_text())
     assert s["outcome"] == "plugin_error" and "ZeroDivisionError in sample()" in s["error"]
 
@@ -255,8 +257,9 @@ def test_an_installed_plugins_error_names_its_distribution_and_version_on_one_li
     r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(tree), "--out", str(tmp_path / "rec")], env=env,
                        capture_output=True, text=True, timeout=120)
     lines = r.stderr.strip().splitlines()
-    assert r.returncode == 2 and lines[-1].startswith("bt-seek: error: sensor 'voc' (broken-plugin 0.1) raised "
-                                                      "ZeroDivisionError in sample(): "), r.stderr
+    assert r.returncode == 2 and re.fullmatch(r"bt-seek: error: sensor 'voc' \(broken-plugin 0\.1\) raised "
+                                              r"ZeroDivisionError in sample\(\) at \S*broken_plugin\.py:\d+: .* "
+                                              r"\(--debug for the traceback\)", lines[-1]), r.stderr
     s = json.loads((tmp_path / "rec" / "summary.json").read_text())
     assert s["outcome"] == "plugin_error" and s["plugins"]["sensor"]["distribution"] == "broken-plugin"
 

@@ -69,7 +69,12 @@ def _report(exc: BaseException) -> None:
     """Say what ended the command, on one line on standard error."""
     from ..errors import WorldFault
 
-    if isinstance(exc, BtSeekError):
+    from ..errors import PluginError
+
+    if isinstance(exc, PluginError):  # a plugin's bug: its traceback is what its author needs next
+        hint = "" if _Flags.debug else " (--debug for the traceback)"
+        click.echo(f"bt-seek: error: {_one_line(str(exc))}{hint}", err=True)
+    elif isinstance(exc, BtSeekError):
         click.echo(f"bt-seek: error: {_one_line(str(exc))}", err=True)
     elif isinstance(exc, click.ClickException):
         where = f"{exc.ctx.command_path}: " if getattr(exc, "ctx", None) is not None else ""

@@ -307,7 +307,7 @@ class {cls}(World):
             if self.clock.now() >= self._next - 1e-12:
                 self._next += self.sensor.period
                 self._seq += 1
-                self._sample = SignalSample(float(self.model.sample(self._probe())), self.clock.now(), self._seq)
+                self._sample = SignalSample(self.model.read(self._probe()), self.clock.now(), self._seq)
 '''
 
 _WORLD_TEST = '''"""The plugin's own tests: the world contract checker, and a short run of its tree."""

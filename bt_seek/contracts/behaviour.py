@@ -111,6 +111,28 @@ class Command:
         self._world.stop()
 
 
+def _checked_update(update: Any) -> Any:
+    """``update`` that raises a TypeError naming the node when it returns anything but a py_trees Status:
+    py_trees itself would log it and go on with the node INVALID, and the run would end at its timeout as if
+    nothing had happened. The error ends the run as the behaviour plugin's (``plugin_error``)."""
+    import functools
+
+    from .sensor import code_location
+
+    @functools.wraps(update)
+    def checked(self: Any) -> Any:
+        status = update(self)
+        if type(status) is not Status:
+            where = code_location(update)
+            raise TypeError(f"update(){f' at {where}' if where else ''} returned {status!r}, not a py_trees Status "
+                            "(Status.SUCCESS, FAILURE or RUNNING)")
+        return status
+
+    checked.__code__ = checked.__code__.replace(co_name="update")  # tracebacks and messages name update()
+    checked._bt_seek_checked = True  # type: ignore[attr-defined]
+    return checked
+
+
 class SeekBehaviour(py_trees.behaviour.Behaviour):
     """A py_trees behaviour with declared parameters and a run context.
 
@@ -167,6 +189,12 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
     c_form: ClassVar[str | None] = None
     #: How many times this node has started (py_trees called ``initialise``); the runner reads it.
     starts: int = 0
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        update = vars(cls).get("update")
+        if update is not None and not getattr(update, "_bt_seek_checked", False):
+            cls.update = _checked_update(update)  # type: ignore[method-assign]
 
     def __init__(self, name: str, **values: Any) -> None:
         super().__init__(name=name)

@@ -11,6 +11,8 @@ a new plugin registered in ``bt_seek.sensors``; nothing in the core changes.
 
 from __future__ import annotations
 
+import math
+import numbers
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,7 +20,7 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-from ..errors import BtSeekError
+from ..errors import BtSeekError, ReadingError
 from ..params import Param
 
 
@@ -44,6 +46,42 @@ def binding_for(kind: str) -> Callable[[_F], _F]:
         return fn
 
     return mark
+
+
+def reading_problem(value: Any) -> str | None:
+    """What is wrong with ``value`` as one sensor reading, or ``None`` when it is a number (an int or a float,
+    numpy's included; not a bool). Finite or not is judged apart (see :attr:`Sensor.may_drop_readings`). The one
+    contract both ``check-sensor`` and a running world apply."""
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        return None
+    shown = repr(value)
+    if len(shown) > 40:
+        shown = shown[:37] + "..."
+    return f"gave a reading that is not a number ({shown}, a {type(value).__name__})"
+
+
+def code_location(fn: Any) -> str | None:
+    """``file:line`` of a function's definition, the file relative to the working folder when under it."""
+    import inspect
+    from pathlib import Path
+
+    try:
+        fn = inspect.unwrap(fn)
+        path, line = Path(inspect.getsourcefile(fn) or ""), fn.__code__.co_firstlineno
+    except (TypeError, AttributeError, OSError):
+        return None
+    return f"{shown_path(path)}:{line}"
+
+
+def shown_path(path: Any) -> str:
+    """A path as messages show it: relative to the working folder when it is under it."""
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except (ValueError, OSError):
+        return str(path)
 
 
 @dataclass(frozen=True)
@@ -75,6 +113,39 @@ class FieldModel(ABC):
     """
 
     noise_scale: float = 1.0
+    #: Copied from the sensor's :attr:`Sensor.may_drop_readings` by :meth:`Sensor.binding`: a ``None``
+    #: reading is then a dropped sample (read as NaN) rather than a fault.
+    may_drop_readings: bool = False
+    _failed: bool = False
+
+    def read(self, probe: Probe) -> float:
+        """One reading, judged by the contract ``check-sensor`` uses: what a world calls, never :meth:`sample`
+        directly. A number comes back as a float (NaN and infinities too: perception drops them for a sensor
+        that may drop readings, and stops the run otherwise).
+
+        Once :meth:`sample` has raised or given a non-number, the model reads NaN (a dropped sample) for the
+        rest of its episode: the run has ended as the sensor's error, and its world can still land the drone.
+
+        Raises:
+            ReadingError: :meth:`sample` gave something that is not a number (a string, even a numeric one,
+                an array, a bool, or ``None`` from a sensor that does not declare ``may_drop_readings``).
+        """
+        if self._failed:
+            return math.nan
+        try:
+            value = self.sample(probe)
+        except Exception:
+            self._failed = True
+            raise
+        if type(value) is float:  # noqa: E721 - the common case, decided at once
+            return value
+        problem = reading_problem(value)
+        if problem is None:
+            return float(value)
+        if value is None and self.may_drop_readings:
+            return math.nan
+        self._failed = True
+        raise ReadingError(f"{problem} at t = {probe.t:.2f} s", where=code_location(type(self).sample))
 
     @abstractmethod
     def reset(self, rng: np.random.Generator, probe: Probe) -> None:
@@ -187,4 +258,7 @@ class Sensor(ABC):
         if attr is None:
             raise BtSeekError(f"sensor {type(self).__name__} cannot be used in a '{kind}' world",
                               choices=self.bindings, wrong=kind)
-        return getattr(self, attr)()
+        made = getattr(self, attr)()
+        if isinstance(made, FieldModel) and self.may_drop_readings:
+            made.may_drop_readings = True
+        return made

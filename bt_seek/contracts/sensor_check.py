@@ -28,7 +28,7 @@ import numpy as np
 from ..section import Section
 from ..errors import BtSeekError
 from ..params import Param
-from .sensor import FieldModel, Probe, Sensor
+from .sensor import FieldModel, Probe, Sensor, reading_problem
 
 SOURCE = (0.0, 0.0, 0.0)
 NEAR, FAR = 0.1, 1000.0
@@ -251,7 +251,7 @@ def _judge(values: list[Any], again: list[Any], sensor: Sensor, where: str, repo
            probes: list[Probe] | None, moved: str, fix: str) -> None:
     """The verdict on one run of readings and its repeat: numbers, finite (unless dropped), the same again.
     ``where`` says where they were taken; with ``probes``, the first odd reading's place is named too."""
-    kinds = {type(v).__name__ for v in values if not isinstance(v, (int, float)) or isinstance(v, bool)}
+    kinds = {type(v).__name__ for v in values if reading_problem(v) is not None}
     if kinds:
         report.problems.append(f"readings must be numbers; got {', '.join(sorted(kinds))} {where}")
         return

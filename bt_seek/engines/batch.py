@@ -193,7 +193,7 @@ class PerEpisodeField(BatchField):
 
     def sample(self, t: float, x: np.ndarray, y: np.ndarray, z: np.ndarray, source: np.ndarray,
                line_of_sight: Any = None) -> np.ndarray:
-        return np.array([float(m.sample(self._probe(i, t, x, y, z, source, line_of_sight)))
+        return np.array([m.read(self._probe(i, t, x, y, z, source, line_of_sight))
                          for i, m in enumerate(self.models)])
 
     @staticmethod

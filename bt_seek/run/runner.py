@@ -289,6 +289,32 @@ class _Loop:
     tree: Any = None  # what the loops tick: _ReferenceTree or _CTree
 
 
+def _last_frame_in(exc: BaseException, owner: Any) -> str:
+    """`` at FILE:LINE``: the innermost frame of ``exc``'s traceback in the package that defines ``owner`` (the
+    plugin's own code, however deep it called), or ``""`` when there is none."""
+    import sys
+
+    from ..contracts.sensor import shown_path
+
+    module = sys.modules.get(getattr(owner, "__module__", ""), None)
+    file = getattr(module, "__file__", None)
+    if not file:
+        return ""
+    top = Path(file).resolve().parent  # the plugin's package (or the folder of a one-module plugin)
+    found = ""
+    tb = exc.__traceback__
+    while tb is not None:
+        name = tb.tb_frame.f_code.co_filename
+        try:
+            inside = Path(name).resolve().is_relative_to(top) if not name.startswith("<") else False
+        except OSError:
+            inside = False
+        if inside:
+            found = f" at {shown_path(name)}:{tb.tb_lineno}"
+        tb = tb.tb_next
+    return found
+
+
 class Runner:
     """One run of a tree file in a world.
 
@@ -435,16 +461,9 @@ class Runner:
             loop.end = "interrupted"
         except WorldFault as exc:
             loop.end, loop.detail = "fault", str(exc)
-        except PluginError as exc:  # a reading that is not a number
-            loop.end, loop.detail, loop.error = "plugin_error", str(exc), exc
-        except Exception as exc:  # noqa: BLE001 - a behaviour's bug still ends the run safely, recorded
-            blame = self._blame(exc)
-            if blame is not None:  # a plugin's fault: say which, as an error of the plugin
-                loop.end, loop.detail = "plugin_error", blame
-                loop.error = PluginError(blame)
-                loop.error.__cause__ = exc
-            else:
-                loop.end, loop.detail, loop.error = "error", f"{type(exc).__name__}: {exc}", exc
+        except Exception as exc:  # noqa: BLE001 - a plugin's bug still ends the run safely, landed and recorded
+            self._ended_by(loop, exc)
+            self._land_after_fault(loop)
         finally:
             try:
                 tree.shutdown()
@@ -494,11 +513,58 @@ class Runner:
         """The run's perception step, with the guard against readings that are not numbers."""
 
         def bad(value: float, t: float) -> None:
+            from ..contracts.sensor import code_location
+
+            where = code_location(type(getattr(self.world, "model", None)).sample) if hasattr(
+                getattr(self.world, "model", None), "sample") else None
             raise PluginError(f"{self._who('sensor', self.tf.sensor.name)} gave a reading that is not a number "
-                              f"({value!r}) at t = {t:.2f} s; a sensor that may drop samples declares "
-                              "may_drop_readings = True")
+                              f"({value!r}) at t = {t:.2f} s" + (f", from sample() at {where}" if where else "")
+                              + "; a sensor that may drop samples declares may_drop_readings = True")
 
         return Perceiver(self.built.core["window"], self.sensor.may_drop_readings, bad)
+
+    def _ended_by(self, loop: _Loop, exc: BaseException) -> None:
+        """Set why the loop ended from the exception that ended it: a world's fault, a plugin's error (named,
+        with the plugin's own file:line), or a bug of bt-seek's."""
+        from ..errors import ReadingError
+
+        if isinstance(exc, ReadingError):  # the reading judged by the contract: the sensor's, wherever it was read
+            detail = f"{self._who('sensor', self.tf.sensor.name)} {exc}" + (
+                f", from sample() at {exc.where}" if exc.where else "")
+        elif isinstance(exc, PluginError):
+            detail = str(exc)
+        else:
+            detail = self._blame(exc)
+        if detail is None:
+            loop.end, loop.detail, loop.error = "error", f"{type(exc).__name__}: {exc}", exc
+            return
+        loop.end, loop.detail = "plugin_error", detail
+        loop.error = exc if type(exc) is PluginError else PluginError(detail)
+        if loop.error is not exc:
+            loop.error.__cause__ = exc
+
+    def _land_after_fault(self, loop: _Loop) -> None:
+        """After a plugin's error or a bug, bring the drone down at ``run.land_velocity`` with the tree no longer
+        ticked, showing each tick to the observers, so the record ends on the ground. A hardware world's
+        own fail-safe still lands it if this cannot (a world fault is left to it, as is a second error)."""
+        if loop.end == "fault" or loop.board is None or loop.tree is None:
+            return
+        world = self.world
+        try:
+            if world.landed:
+                return
+            world.stop()
+            world.land(self.tf.run["land_velocity"])
+            period_ns = round(1e9 / self.tf.run["tick_hz"])
+            perceiver = Perceiver(self.built.core["window"], True)  # whatever the sensor gives now is ignored
+            since = loop.t
+            while not world.landed and loop.t - since < LANDING_LIMIT_S and not loop.signals.requested:
+                world.advance(loop.t_origin + (loop.tick * period_ns) * 1e-9)
+                loop.t = loop.tick * period_ns * 1e-9
+                perception = perceiver.sense(world, loop.t)
+                self._show(loop, perception, None, "land", None, True)
+        except Exception:  # noqa: BLE001 - the first error is the one reported; close() is the last resort
+            return
 
     def _who(self, kind: str, name: str) -> str:
         """A plugin as messages name it: ``sensor 'voc' (bt-seek-voc 0.1.0)``."""
@@ -512,7 +578,7 @@ class Runner:
         from ..contracts.behaviour import SeekBehaviour
         from ..contracts.sensor import FieldModel, Sensor
 
-        culprit = None
+        culprit, owner = None, None
         tb = exc.__traceback__
         while tb is not None:
             me = tb.tb_frame.f_locals.get("self")
@@ -523,10 +589,15 @@ class Runner:
                 culprit = (self._who("sensor", self.tf.sensor.name), tb.tb_frame.f_code.co_name)
             elif isinstance(me, World):
                 culprit = (self._who("world", self.tf.world.name), tb.tb_frame.f_code.co_name)
+            else:
+                tb = tb.tb_next
+                continue
+            owner = type(me)
             tb = tb.tb_next
         if culprit is None:
             return None
-        return f"{culprit[0]} raised {type(exc).__name__} in {culprit[1]}(): {exc}"
+        where = _last_frame_in(exc, owner)
+        return f"{culprit[0]} raised {type(exc).__name__} in {culprit[1]}(){where}: {exc}"
 
     def _plugins(self) -> dict[str, Any]:
         """Each plugin the run used, with its distribution and version (for summary.json)."""

@@ -311,7 +311,7 @@ class SimWorld(World):
         if ns >= self._next_sample_ns:
             self._next_sample_ns += self._sensor_ns
             self._seq += 1
-            value = float(self.model.sample(self._probe()))
+            value = self.model.read(self._probe())
             self._sample = SignalSample(value, ns * 1e-9, self._seq)
 
     def _probe(self) -> Probe:
