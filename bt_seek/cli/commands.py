@@ -279,6 +279,9 @@ def _run(tf: Any, tree: Path, record_dir: Path | None, rrd: Path | None, live: b
 
     runner = Runner(tf, record_dir=record_dir, progress=None if quiet else _progress_printer(), force=force,
                     observers=observers, engine=engine)
+    early = runner.built.early_end(str(tree))
+    if early is not None:
+        click.echo(f"bt-seek: {_one_line(early)}", err=True)
     spawn = live and has_display()
     if live and not spawn:
         click.echo("bt-seek: no display here (DISPLAY/WAYLAND_DISPLAY unset): saving the recording instead; "
@@ -412,6 +415,11 @@ def _summary_line(s: dict[str, Any], record_dir: Path | None) -> str:
         head = f"declared the source after {s['declared_time_s']:.1f} s (no ground truth here to judge it)"
     elif s["outcome"] == "fault":
         head = f"stopped and landed: {s['fault']}"
+    elif s.get("root_ended_in_air") and s["outcome"] in ("tree_success", "tree_failure"):
+        n = sum(s.get("decisions", {}).values())
+        after = "its first decision" if n <= 1 else f"{n} decisions"
+        head = (f"source not found ({s['outcome']}: the tree ended after {after}, with the drone in the air; "
+                "see docs/tree-files.md, \"The lifecycle\")")
     else:
         head = f"source not found ({s['outcome']})"
     return f"{head}: {stats}{where}"
@@ -513,12 +521,15 @@ def validate(trees: tuple[Path, ...]) -> None:
 
     total = 0
     for path in trees:
-        problems = validate_file(path, registry())
+        warnings: list[str] = []
+        problems = validate_file(path, registry(), warnings)
         total += len(problems)
         for p in problems:
             click.echo(_one_line(str(p)))
+        for w in warnings:
+            click.echo(_one_line(w))
         if not problems:
-            click.echo(_one_line(f"{path}: ok"))
+            click.echo(_one_line(f"{path}: ok" + (f" ({len(warnings)} warning)" if warnings else "")))
     if total:
         raise BtSeekError(f"{total} problem(s) in {len(trees)} file(s)")
 

@@ -284,6 +284,7 @@ class _Loop:
     detail: str | None = None  # the fault's or the error's message
     root_status: str | None = None  # the root's status when it ended the mission
     landing_since: float | None = None
+    root_ended_in_air: bool = False  # the root ended with the drone airborne and nothing declared
     has_flown: bool = False
     error: BaseException | None = None
     tree: Any = None  # what the loops tick: _ReferenceTree or _CTree
@@ -670,6 +671,7 @@ class Runner:
             world.stop()  # the root's end is the mission's end: zero velocity at once, then down
             if world.landed:
                 return f"tree_{status.name.lower()}"
+            loop.root_ended_in_air = loop.ctx.declaration is None
             world.land(self.tf.run["land_velocity"])
             loop.landing_since = t
             return None
@@ -694,6 +696,7 @@ class Runner:
             "fault": loop.detail if loop.end == "fault" else None,
             "error": loop.detail if loop.end in ("error", "plugin_error") else None,
             "root_status": loop.root_status,
+            "root_ended_in_air": loop.root_ended_in_air,
             "false_declaration": verdict.false_declaration,
             "declared_time_s": at.t if at else None,
             "declared_distance_m": at.distance if at else None,

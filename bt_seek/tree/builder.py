@@ -46,6 +46,14 @@ class BuiltTree:
     core: dict[str, Any]
     used: frozenset[str] = frozenset()  # the shared parameters some node takes
     followers: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    lines: dict[str, int | None] = field(default_factory=dict)  # each node's line in the tree file, by name
+
+    def early_end(self, path: str | None = None) -> str | None:
+        """The warning for a tree that can end after its first decision with the drone in the air
+        (:func:`bt_seek.tree.lifecycle.early_end`), or ``None``."""
+        from .lifecycle import early_end
+
+        return early_end(self.root, self.lines, path)
 
 
 class _TreeBuilder:
@@ -101,7 +109,8 @@ class _TreeBuilder:
                 self.report(BtSeekError(f"--set {key}: no node in this tree takes a parameter '{key}' "
                                         "(dotted keys reach scenario., sensor., world., run.)",
                                         choices=known, wrong=key))
-        return BuiltTree(root, core, frozenset(self.used), {k: tuple(v) for k, v in self.followers.items()})
+        return BuiltTree(root, core, frozenset(self.used), {k: tuple(v) for k, v in self.followers.items()},
+                         dict(self.names))
 
     def check_keys(self) -> None:
         """Every blackboard key a node reads must be written by the runner or by a node of this tree."""

@@ -11,9 +11,11 @@ from .factory import make_sensor, make_world
 from .treefile import load_tree_file
 
 
-def validate_file(path: str | Path, reg: Registry) -> list[BtSeekError]:
+def validate_file(path: str | Path, reg: Registry, warnings: list[str] | None = None) -> list[BtSeekError]:
     """The problems of one tree file: structure, node types, names, parameter types and ranges,
     and whether the named sensor and world are installed and accept their options and scenario.
+    Warnings (a tree that can end after its first decision, with the drone in the air) go into
+    ``warnings`` when it is given.
 
     A file that cannot be read as a tree file at all (bad syntax, a bad top-level section) gives
     that one problem. Worlds are constructed to check their scenario, so a world must not reach
@@ -31,9 +33,12 @@ def validate_file(path: str | Path, reg: Registry) -> list[BtSeekError]:
         except BtSeekError as exc:
             diag.report(exc.located(tf.path, tf.sensor.line, tf.sensor.col))
     try:
-        build_tree(tf, reg)
+        built = build_tree(tf, reg)
     except BtSeekError as exc:  # a bound on the built tree: the build stopped there
         return [*diag.problems, exc.located(str(path))]
+    early = built.early_end(str(path)) if not diag.problems else None
+    if early is not None and warnings is not None:
+        warnings.append(early)
     try:
         if sensor is not None and tf.world.name:
             make_world(tf, reg, sensor).close()
