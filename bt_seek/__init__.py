@@ -42,7 +42,8 @@ _install_moved()  # bt-seek 0.1's module paths (bt_seek.runner, ...) still impor
 _HOME = {
     **dict.fromkeys(("READ", "WRITE", "Command", "Declaration", "RunContext", "SeekBehaviour", "Status"), "contracts.behaviour"),
     **dict.fromkeys(("Clock", "SimClock", "WallClock"), "clock"),
-    **dict.fromkeys(("BtSeekError", "Diagnostics", "WorldFault"), "errors"),
+    **dict.fromkeys(("BtSeekDeprecationWarning", "BtSeekError", "Diagnostics", "PluginError", "ReadingError",
+                     "WorldFault"), "errors"),
     "Section": "section",
     "Param": "params",
     "stream": "rng",

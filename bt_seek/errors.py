@@ -100,6 +100,11 @@ class ReadingError(PluginError):
         self.where = where
 
 
+class BtSeekDeprecationWarning(DeprecationWarning):
+    """Something a plugin or a tree written to an earlier bt-seek does that still works, but will not:
+    the message names what to write instead. The CLI shows these (Python hides other DeprecationWarnings)."""
+
+
 class NotCompilable(BtSeekError):
     """The tree (or its world or sensor) has a part with no compiled or batch form; the message
     names the node or the part. The batch engine's callers fall back to the reference engine."""

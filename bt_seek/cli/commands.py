@@ -96,10 +96,32 @@ def _report(exc: BaseException) -> None:
                    "(run with --debug for the traceback)", err=True)
 
 
+def _show_deprecations() -> None:
+    """Show bt-seek's own deprecation warnings (Python hides DeprecationWarning outside ``__main__``), each on one
+    line of standard error, once per place."""
+    import warnings
+
+    from ..errors import BtSeekDeprecationWarning
+
+    warnings.filterwarnings("default", category=BtSeekDeprecationWarning)
+    shown = warnings.showwarning
+
+    def one_line(message: Any, category: Any, filename: str, lineno: int, file: Any = None, line: Any = None) -> None:
+        if not issubclass(category, BtSeekDeprecationWarning):
+            return shown(message, category, filename, lineno, file, line)
+        from ..contracts.sensor import shown_path
+
+        click.echo(f"bt-seek: deprecated: {shown_path(filename)}:{lineno}: {_one_line(str(message))}", err=True)
+        return None
+
+    warnings.showwarning = one_line
+
+
 def main(args: list[str] | None = None) -> None:
     """The ``bt-seek`` program: the one error boundary, for built-in commands and plugin commands alike."""
     argv = list(sys.argv[1:] if args is None else args)
     _Flags.debug = "--debug" in argv  # also for plugin commands, whose own --debug the core cannot see
+    _show_deprecations()
     try:
         status = cli.main(args=argv, prog_name="bt-seek", standalone_mode=False)
     except click.exceptions.Exit as exc:

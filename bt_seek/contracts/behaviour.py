@@ -111,6 +111,42 @@ class Command:
         self._world.stop()
 
 
+class BehaviourBoard(py_trees.blackboard.Client):
+    """``self.bb`` of a :class:`SeekBehaviour`: a py_trees blackboard client in the run's namespace, holding the
+    keys the behaviour declares in ``reads`` (read access) and ``writes`` (write access). A key it did not
+    declare fails with an AttributeError that says which declaration to add, instead of py_trees' own
+    "does not have read/write access" text.
+
+    Args:
+        owner: the behaviour's class name, for the messages.
+        name, namespace: as for :class:`py_trees.blackboard.Client`.
+    """
+
+    def __init__(self, owner: str, *, name: str, namespace: str) -> None:
+        super().__init__(name=name, namespace=namespace)
+        object.__setattr__(self, "_owner", owner)
+
+    def __getattr__(self, key: str) -> Any:
+        try:
+            return super().__getattr__(key)
+        except AttributeError as exc:
+            if "does not have read/write access" not in str(exc):
+                raise
+            owner = object.__getattribute__(self, "_owner")
+            raise AttributeError(f"behaviour {owner} (node '{self.name}') reads blackboard key '{key}' without "
+                                 f"declaring it: add '{key}' to its reads (reads = (..., \"{key}\"))") from None
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        try:
+            super().__setattr__(key, value)
+        except AttributeError as exc:
+            if "does not have write access" not in str(exc):
+                raise
+            owner = object.__getattribute__(self, "_owner")
+            raise AttributeError(f"behaviour {owner} (node '{self.name}') writes blackboard key '{key}' without "
+                                 f"declaring it: add '{key}' to its writes (writes = (..., \"{key}\"))") from None
+
+
 def _checked_update(update: Any) -> Any:
     """``update`` that raises a TypeError naming the node when it returns anything but a py_trees Status:
     py_trees itself would log it and go on with the node INVALID, and the run would end at its timeout as if
@@ -149,6 +185,8 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         reads, writes: blackboard keys (within the run's namespace).
         action: the name recorded as the active motion while this runs
             (``None`` for conditions and other instantaneous nodes).
+        action_colour: the colour summary.png shades ``action`` with (``"#rrggbb"`` or a matplotlib colour
+            name); ``None``: the built-in actions' own, or a stable colour picked by the action's name.
         decision: the kind of decision starting this node is (``run``, ``tumble``, ``avoid``,
             ``declare``), so a tree's choices can be recorded and compared with a flight log's;
             ``None`` if starting it is not a decision. In a memory Sequence only the first
@@ -183,6 +221,7 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
     reads: ClassVar[tuple[str, ...]] = ()
     writes: ClassVar[tuple[str, ...]] = ()
     action: ClassVar[str | None] = None
+    action_colour: ClassVar[str | None] = None
     decision: ClassVar[str | None] = None
     description: ClassVar[str] = ""
     batch_form: ClassVar[str | None] = None
@@ -222,7 +261,8 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         self.world = context.world
         self.command = Command(context.world)
         self.clock = context.clock
-        self.bb = self.attach_blackboard_client(name=self.name, namespace=context.namespace)
+        self.bb = BehaviourBoard(type(self).__name__, name=self.name, namespace=context.namespace)
+        self.blackboards.append(self.bb)
         for key in self.reads:
             self.bb.register_key(key, access=READ)
         for key in self.writes:

@@ -217,7 +217,21 @@ def _check_behaviour(obj: Any, reg: Registry | None) -> list[str]:
                             f"writes{hint} (the runner writes: {', '.join(sorted(PROVIDED_KEYS))})")
     if obj.node_kind not in ("action", "condition"):
         problems.append(f"declares node_kind {obj.node_kind!r} (valid: action, condition)")
+    colour = getattr(obj, "action_colour", None)
+    if colour is not None and not (isinstance(colour, str) and _colour_like(colour)):
+        problems.append(f"declares action_colour {colour!r}, not a colour ('#rrggbb' or a matplotlib colour name)")
     return problems + _params(obj)
+
+
+def _colour_like(text: str) -> bool:
+    """A colour summary.png can draw: ``#rgb``, ``#rrggbb`` (or with alpha), or a name matplotlib knows."""
+    import re
+
+    if re.fullmatch(r"#(?:[0-9a-fA-F]{3,4}|[0-9a-fA-F]{6}|[0-9a-fA-F]{8})", text):
+        return True
+    from matplotlib.colors import is_color_like
+
+    return is_color_like(text)
 
 
 def _check_command(obj: Any, reg: Registry | None) -> list[str]:

@@ -84,6 +84,23 @@ def shown_path(path: Any) -> str:
         return str(path)
 
 
+def _warn_unmarked(cls: type, attr: str, kind: str, fn: Any) -> None:
+    """The deprecation warning for a binding found by its name only (bt-seek 0.1's convention), pointing at it."""
+    import warnings
+
+    from ..errors import BtSeekDeprecationWarning
+
+    code = getattr(fn, "__code__", None)
+    message = (f"sensor {cls.__name__}: '{attr}' is a binding by its name only (the bt-seek 0.1 convention); mark it "
+               f"@binding_for({kind!r}) (from bt_seek import binding_for): unmarked bindings are refused from bt-seek "
+               "1.0 (docs/plugins.md, \"Compatibility\")")
+    if code is None:
+        warnings.warn(message, BtSeekDeprecationWarning, stacklevel=4)
+    else:
+        warnings.warn_explicit(message, BtSeekDeprecationWarning, code.co_filename, code.co_firstlineno,
+                               module=cls.__module__)
+
+
 @dataclass(frozen=True)
 class Probe:
     """Where and when a simulated world asks a sensor for a reading.
@@ -214,11 +231,18 @@ class Sensor(ABC):
         if "bindings" in vars(cls):  # declared by hand
             return
         found: dict[str, str] = {}
+        by_name: dict[str, tuple[str, Any]] = {}
         for klass in reversed(cls.__mro__):
             for attr, value in vars(klass).items():
                 kind = getattr(value, _BINDING_MARK, None)
                 if isinstance(kind, str):
                     found[kind] = attr
+                elif attr.endswith("_binding") and not attr.startswith("_") and callable(value) and klass is not Sensor:
+                    by_name[attr[:-len("_binding")]] = (attr, value)
+        for kind, (attr, fn) in by_name.items():
+            if kind and kind not in found:  # bt-seek 0.1: a binding by its name alone
+                found[kind] = attr
+                _warn_unmarked(cls, attr, kind, fn)
         cls.bindings = found
 
     #: Set when a registry loads the plugin: the name it is registered under.

@@ -19,7 +19,9 @@ from typing import Any
 import py_trees
 
 from ..errors import NotCompilable
+from ..tree.lifecycle import decision_nodes
 from ..tree.nodes import BY_CLASS
+
 
 @dataclass
 class Node:
@@ -72,22 +74,6 @@ class Program:
     def leaves(self) -> list[Node]:
         """The leaves, in tree order."""
         return [n for n in self.nodes if n.kind == "leaf"]
-
-
-def decision_nodes(root: py_trees.behaviour.Behaviour) -> list[Any]:
-    """The leaves whose start is a decision: a declared ``decision`` kind, and no earlier sibling in the
-    same Sequence with one (so the Run of ``[Tumble, Run]`` belongs to the tumble)."""
-    out = []
-    for node in root.iterate():
-        if getattr(node, "decision", None) is None:
-            continue
-        parent = node.parent
-        if isinstance(parent, py_trees.composites.Sequence):
-            earlier = parent.children[:parent.children.index(node)]
-            if any(getattr(c, "decision", None) for c in earlier):
-                continue
-        out.append(node)
-    return out
 
 
 def compile_tree(root: py_trees.behaviour.Behaviour, form: str = "batch") -> Program:

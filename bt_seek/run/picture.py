@@ -18,6 +18,47 @@ from .record import trajectory_rows
 
 ACTION_COLOURS = {"run": "#9bd39b", "tumble": "#f4c27a", "avoid": "#f08a8a", "settle": "#c7c7ef",
                   "takeoff": "#dddddd", "declare": "#888888", "land": "#bbbbbb"}
+#: Colours for an action that declares none (a plugin's): picked by a hash of its name, so the same action has
+#: the same colour in every picture, whatever else the run did.
+PALETTE = ("#66c2a5", "#e78ac3", "#a6d854", "#ffd92f", "#1f78b4", "#b15928", "#6a3d9a", "#33a02c", "#ff7f00",
+           "#17becf", "#bcbd22", "#7f7f7f")  # strong hues, none close to a built-in action's
+
+
+def action_colour(action: str, declared: dict[str, str] | None = None) -> str:
+    """The colour ``action`` is shaded with: the behaviour's declared ``action_colour``, the built-in table's, or a
+    stable pick from :data:`PALETTE`."""
+    import zlib
+
+    from matplotlib.colors import is_color_like
+
+    if declared and action in declared and is_color_like(declared[action]):
+        return declared[action]
+    if action in ACTION_COLOURS:
+        return ACTION_COLOURS[action]
+    return PALETTE[zlib.crc32(action.encode()) % len(PALETTE)]
+
+
+def declared_colours(root: Any) -> dict[str, str]:
+    """The actions of a tree's behaviours that declare an ``action_colour``, and the colours."""
+    out = {}
+    for node in root.iterate():
+        action, colour = getattr(node, "action", None), getattr(node, "action_colour", None)
+        if isinstance(action, str) and isinstance(colour, str):
+            out[action] = colour
+    return out
+
+
+def _title(summary: dict[str, Any]) -> str:
+    """The map's title: tree, seed and outcome; for a plugin's error, the plugin it names."""
+    import re
+
+    outcome = summary.get("outcome", "")
+    title = f"{summary.get('tree_name', '')} seed {summary.get('seed', '')}: {outcome}"
+    if outcome == "plugin_error":
+        who = re.match(r"(sensor|behaviour|world) '[^']*'( \([^)]*\))?", str(summary.get("error") or ""))
+        if who:
+            title += f" in {who.group(0)}"
+    return title
 
 
 #: The picture draws at most about this many of a run's ticks (evenly spaced), whatever its length.
@@ -71,7 +112,11 @@ def _draw_map(ax: Any, rows: list[dict[str, Any]], scene: dict[str, Any], summar
 
     if field is not None:
         values, (x0, x1, y0, y1) = field
-        ax.imshow(values, origin="lower", extent=(x0, x1, y0, y1), cmap="viridis", alpha=0.55, aspect="equal")
+        image = ax.imshow(values, origin="lower", extent=(x0, x1, y0, y1), cmap="viridis", alpha=0.55,
+                          aspect="equal")
+        bar = ax.figure.colorbar(image, ax=ax, fraction=0.046, pad=0.02)
+        bar.set_label(f"expected signal ({summary.get('sensor_units', '')})", fontsize=8)
+        bar.ax.tick_params(labelsize=7)
     if "arena" in scene:
         w, h = scene["arena"]
         ax.add_patch(Rectangle((0, 0), w, h, fill=False, lw=1.5, color="0.3"))
@@ -99,13 +144,14 @@ def _draw_map(ax: Any, rows: list[dict[str, Any]], scene: dict[str, Any], summar
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    outcome = summary.get("outcome", "")
-    ax.set_title(f"{summary.get('tree_name', '')} seed {summary.get('seed', '')}: {outcome}")
-    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(_title(summary), fontsize=10)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=8, ncol=3, frameon=False)  # under the map
 
 
-def _shade_actions(bx: Any, rows: list[dict[str, Any]], t: list[float]) -> None:
-    """The right panel's background: the action of each stretch of time, one collection per action."""
+def _shade_actions(bx: Any, rows: list[dict[str, Any]], t: list[float],
+                   declared: dict[str, str] | None = None) -> list[tuple[str, str]]:
+    """The right panel's background: the action of each stretch of time, one collection per action. Returns the
+    (action, colour) pairs it shaded, in order of first appearance, for the legend."""
     from matplotlib.collections import PolyCollection
 
     actions = [r["action"] for r in rows]
@@ -113,22 +159,29 @@ def _shade_actions(bx: Any, rows: list[dict[str, Any]], t: list[float]) -> None:
     start = 0
     for i in range(1, len(rows) + 1):
         if i == len(rows) or actions[i] != actions[start]:
-            if actions[start] in ACTION_COLOURS and i < len(rows):
+            if isinstance(actions[start], str) and actions[start] and i < len(rows):
                 t0, t1 = t[start], t[i]
                 spans.setdefault(actions[start], []).append([(t0, 0.0), (t1, 0.0), (t1, 1.0), (t0, 1.0)])
             start = i
+    shaded = []
     for action, boxes in spans.items():  # x in data, y across the whole axes (as axvspan)
-        bx.add_collection(PolyCollection(boxes, facecolors=ACTION_COLOURS[action], alpha=0.5, linewidths=0,
+        colour = action_colour(action, declared)
+        bx.add_collection(PolyCollection(boxes, facecolors=colour, alpha=0.5, linewidths=0,
                                          transform=bx.get_xaxis_transform()), autolim=False)
+        shaded.append((action, colour))
+    return shaded
 
 
 def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, float]] | None = None,
                    out: Path | None = None, rows: list[dict[str, Any]] | None = None,
-                   scene: dict[str, Any] | None = None, summary: dict[str, Any] | None = None) -> Path:
+                   scene: dict[str, Any] | None = None, summary: dict[str, Any] | None = None,
+                   colours: dict[str, str] | None = None) -> Path:
     """Draw ``record``/summary.png (or ``out``).
 
     ``rows``, ``scene`` and ``summary`` are what a run has in memory (the record observer passes them);
-    each one not given is read from the record's trajectory.csv, scene.json and summary.json."""
+    each one not given is read from the record's trajectory.csv, scene.json and summary.json. ``colours`` are
+    the actions' declared colours (:func:`declared_colours`); an action without one gets a stable colour of its
+    own (:func:`action_colour`)."""
     from matplotlib.figure import Figure  # not pyplot: no backend machinery, no global figure state
     from matplotlib.patches import Rectangle
 
@@ -138,13 +191,14 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
         scene = json.loads((record / "scene.json").read_text()) if (record / "scene.json").exists() else {}
     if summary is None:
         summary = json.loads((record / "summary.json").read_text()) if (record / "summary.json").exists() else {}
-    fig = Figure(figsize=(12, 4.8))
-    # fixed margins, not tight_layout (which draws the whole figure once more to measure it)
-    fig.subplots_adjust(left=0.055, right=0.935, bottom=0.11, top=0.93, wspace=0.18)
+    fig = Figure(figsize=(12, 5.6))
+    # fixed margins, not tight_layout (which draws the whole figure once more to measure it); the legends go
+    # under the panels, where they cover no data
+    fig.subplots_adjust(left=0.055, right=0.935, bottom=0.25, top=0.93, wspace=0.3)
     ax, bx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.1, 1.4]})
     _draw_map(ax, rows, scene, summary, field)
     t = _floats(rows, "t")
-    _shade_actions(bx, rows, t)
+    shaded = _shade_actions(bx, rows, t, colours)
     distance = _floats(rows, "distance")
     if all(v != v for v in distance):  # a world without ground truth (a drone): its height instead
         bx.plot(t, _floats(rows, "z"), color="k", lw=1.2, label="height")
@@ -159,9 +213,9 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
     cx.plot(t, _floats(rows, "signal"), ".", ms=1.5, color="0.6", label="signal")
     cx.plot(t, _floats(rows, "signal_filtered"), color="#1e6edc", lw=1.0, label="filtered")
     cx.set_ylabel(f"signal ({summary.get('sensor_units', '')})")
-    handles = [Rectangle((0, 0), 1, 1, color=c, alpha=0.5) for c in ACTION_COLOURS.values()]
-    bx.legend(handles + bx.get_lines() + cx.get_lines(), list(ACTION_COLOURS) + [first, "signal", "filtered"],
-              fontsize=7, ncol=4, loc="upper right")
+    handles = [Rectangle((0, 0), 1, 1, color=c, alpha=0.5) for _, c in shaded]
+    bx.legend(handles + bx.get_lines() + cx.get_lines(), [a for a, _ in shaded] + [first, "signal", "filtered"],
+              fontsize=7, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.16), frameon=False)
     target = out or record / "summary.png"
     tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp.png")
     try:
@@ -182,10 +236,12 @@ class SummaryPicture(Observer):
         self._kept = Thinned()
         self._world: Any = None
         self._scene: dict[str, Any] = {}
+        self._colours: dict[str, str] = {}
 
     def on_start(self, start: RunStart) -> None:
         """Keep the world (its field) and the scene the picture is drawn over."""
         self._world, self._scene = start.world, start.world.static_scene()
+        self._colours = declared_colours(start.root)
 
     def on_tick(self, v: TickView) -> None:
         """Keep this tick's point, if it falls on the current stride."""
@@ -197,4 +253,5 @@ class SummaryPicture(Observer):
 
     def on_end(self, summary: dict[str, Any]) -> None:
         """Draw the picture into the folder."""
-        summary_figure(self.folder, self._world.field_map(), rows=self._kept.rows, scene=self._scene, summary=summary)
+        summary_figure(self.folder, self._world.field_map(), rows=self._kept.rows, scene=self._scene, summary=summary,
+                       colours=self._colours)

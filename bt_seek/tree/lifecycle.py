@@ -13,7 +13,21 @@ from typing import Any
 
 import py_trees
 
-from ..engines.compiled import decision_nodes
+def decision_nodes(root: py_trees.behaviour.Behaviour) -> list[Any]:
+    """The leaves whose start is a decision: a declared ``decision`` kind, and no earlier sibling in the
+    same Sequence with one (so the Run of ``[Tumble, Run]`` belongs to the tumble)."""
+    out = []
+    for node in root.iterate():
+        if getattr(node, "decision", None) is None:
+            continue
+        parent = node.parent
+        if isinstance(parent, py_trees.composites.Sequence):
+            earlier = parent.children[:parent.children.index(node)]
+            if any(getattr(c, "decision", None) for c in earlier):
+                continue
+        out.append(node)
+    return out
+
 
 #: Where the docs explain it.
 LIFECYCLE_DOC = 'docs/tree-files.md, "The lifecycle"'
