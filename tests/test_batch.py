@@ -418,20 +418,28 @@ def test_auto_takes_the_batch_engine_where_it_applies_and_pays(tmp_path):
 
     cells, heat, oracle = parse_grid([]), str(TREES / "heat.yaml"), str(TREES / "baselines" / "heat-oracle.yaml")
     big = AUTO_BATCH_PER_WORKER * 2
-    assert choose_engine("auto", heat, tmp_path / "new", cells, big, 2, []) == ("batch", None)
-    assert choose_engine("auto", heat, tmp_path / "new", cells, big - 1, 2, []) == ("reference", None)
-    engine, why = choose_engine("auto", oracle, tmp_path / "new", cells, 10 * big, 2, [])  # says why, naming the node
+
+    def pick(*args):
+        c = choose_engine(*args)
+        return c.engine, c.warning
+
+    assert pick("auto", heat, tmp_path / "new", cells, big, 2, []) == ("batch", None)
+    assert pick("auto", heat, tmp_path / "new", cells, big - 1, 2, []) == ("reference", None)
+    assert "under 50 episodes a worker" in choose_engine("auto", heat, tmp_path / "new", cells, big - 1, 2, []).reason
+    engine, why = pick("auto", oracle, tmp_path / "new", cells, 10 * big, 2, [])  # says why, naming the node
     assert engine == "reference" and "--engine auto" in why and "'OracleTurn'" in why and "no batch form" in why
-    assert choose_engine("reference", heat, tmp_path / "new", cells, 10 * big, 2, []) == ("reference", None)
-    engine, why = choose_engine("batch", oracle, tmp_path / "new", cells, 4, 2, [])
+    assert pick("reference", heat, tmp_path / "new", cells, 10 * big, 2, []) == ("reference", None)
+    engine, why = pick("batch", oracle, tmp_path / "new", cells, 4, 2, [])
     assert engine == "reference" and "(OracleTurn) has no batch form" in why
     ble = str(TREES / "ble.yaml")  # a sensor model without a batch form of its own runs per episode
-    assert choose_engine("auto", ble, tmp_path / "new", cells, big, 2, []) == ("batch", None)
-    assert choose_engine("batch", heat, tmp_path / "new", cells, 4, 2, []) == ("batch", None)
+    assert pick("auto", ble, tmp_path / "new", cells, big, 2, []) == ("batch", None)
+    assert pick("batch", heat, tmp_path / "new", cells, 4, 2, []) == ("batch", None)
+    assert choose_engine("batch", heat, tmp_path / "new", cells, 4, 2, []).line(4) == (
+        "sweep: 4 episodes on the batch engine (--engine batch)")
     begun = tmp_path / "begun"
     begun.mkdir()
     (begun / "sweep.json").write_text('{"engine": "batch"}')
-    assert choose_engine("auto", heat, begun, cells, 4, 2, []) == ("batch", None)  # a folder keeps its engine
+    assert pick("auto", heat, begun, cells, 4, 2, []) == ("batch", None)  # a folder keeps its engine
 
 
 # -- (a) on random trees ------------------------------------------------------------------------------

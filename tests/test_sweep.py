@@ -53,8 +53,8 @@ def test_a_ray_address_that_does_not_answer_is_a_clear_error_and_writes_nothing(
     r = bt_seek("sweep", "trees/heat.yaml", "--episodes", "2", "--backend", "ray", "--address", f"127.0.0.1:{port}",
                 "--out", str(tmp_path / "s"))
     assert r.returncode == 2, r.stderr
-    assert r.stderr.strip() == (f"bt-seek: error: --address 127.0.0.1:{port}: no Ray cluster answers there "
-                                "(Connection refused)")
+    assert r.stderr.strip().splitlines()[-1] == (f"bt-seek: error: --address 127.0.0.1:{port}: no Ray cluster "
+                                                 "answers there (Connection refused)")
     assert not (tmp_path / "s").exists()
 
 

@@ -630,10 +630,13 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
     check_cells(str(tree), cells, list(overrides), scen, seed, first_seed)
     from ..sweep.execution import choose_engine, warn
 
-    engine, why = choose_engine(engine, str(tree), out, cells, episodes, workers or default_workers(),
-                                list(overrides), scen, seed, first_seed)
-    if why is not None:
-        warn(why)
+    choice = choose_engine(engine, str(tree), out, cells, episodes, workers or default_workers(),
+                           list(overrides), scen, seed, first_seed)
+    engine = choice.engine
+    if choice.warning is not None:
+        warn(choice.warning)
+    if not quiet:
+        click.echo(f"bt-seek: {choice.line(episodes * len(cells))}", err=True)
     tty = sys.stderr.isatty()
 
     def progress(done: int, total: int, elapsed: float) -> None:

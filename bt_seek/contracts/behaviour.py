@@ -198,6 +198,10 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
             relative to the behaviour's own package), the way Gymnasium declares a
             ``vector_entry_point``; ``None`` (the default): it has none, and a tree that uses it
             runs on the reference engine only. Imported only when the batch engine runs it.
+        runs_per_episode: with no batch form, whether the batch engine may run the behaviour as one reference
+            node per episode (:class:`bt_seek.PerEpisodeLeaf`): it may (the default) when it keeps to perception
+            and ``self.command``; a behaviour that reads ``self.world`` (ground truth) sets False, and a tree that
+            uses it runs on the reference engine.
         c_form: where its C form lives, likewise (``".c_forms:RUN"``, a :class:`bt_seek.CForm`);
             ``None``: it has none, and a tree that uses it cannot be exported to C or run with
             ``--engine c`` (the refusal names the node).
@@ -225,6 +229,7 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
     decision: ClassVar[str | None] = None
     description: ClassVar[str] = ""
     batch_form: ClassVar[str | None] = None
+    runs_per_episode: ClassVar[bool] = True
     c_form: ClassVar[str | None] = None
     #: How many times this node has started (py_trees called ``initialise``); the runner reads it.
     starts: int = 0
@@ -284,8 +289,8 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
 
     def batch(self) -> Any:
         """This behaviour's batch form: a :class:`bt_seek.engines.batch.BatchLeaf` subclass, built with the
-        compiled node and the number of episodes; ``None`` when it has none, and a tree that uses it
-        runs on the reference engine only. The default imports what :attr:`batch_form` names;
+        compiled node and the number of episodes; ``None`` when it has none (the batch engine then runs it per
+        episode, unless :attr:`runs_per_episode` is False). The default imports what :attr:`batch_form` names;
         overriding this method (as plugins written before ``batch_form`` did) still works."""
         if self.batch_form is None:
             return None

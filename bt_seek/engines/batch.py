@@ -35,10 +35,12 @@ from .compiled import NotCompilable, Node, Program, compile_tree
 from ..run.runner import LANDING_LIMIT_S
 from ..tree.nodes import CONTROL_NODES
 from ..rng import stream
-from ..contracts.world import RANGE_DIRECTIONS
+from ..contracts.behaviour import Command, Declaration, RunContext, Status
+from ..contracts.world import RANGE_DIRECTIONS, Pose
+from ..errors import PluginError
 
-__all__ = ["BatchDraws", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "Batch", "Machine", "NotCompilable", "PerEpisodeField",
-           "run_batch"]
+__all__ = ["BatchDraws", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "Batch", "Machine", "NotCompilable",
+           "PerEpisodeField", "PerEpisodeLeaf", "run_batch"]
 
 
 class BatchStatus:
@@ -133,6 +135,11 @@ class BatchWorld:
     def landing_reason(self) -> list[str | None]:
         """Why each episode's drone came down by itself (``battery``), or None."""
         return [None] * self.n
+
+    def battery(self) -> np.ndarray | None:
+        """The charge left per episode (a fraction, as :meth:`bt_seek.World.battery`), or ``None`` (the default)
+        where the world does not know it."""
+        return None
 
     def static_scene(self, i: int) -> dict[str, Any]:
         """Episode ``i``'s arena, obstacles, source and start, as the reference world's."""
@@ -266,6 +273,199 @@ class BatchLeaf:
         """One tick where ``m``: the new status codes."""
         raise NotImplementedError
 
+    def close(self) -> None:
+        """The batch is over: let go of what the leaf holds outside itself (the default holds nothing)."""
+
+
+class _Clock:
+    """The batch's shared clock, as a behaviour's ``self.clock``."""
+
+    def __init__(self, batch: Any) -> None:
+        self.batch = batch
+
+    def now(self) -> float:
+        """The batch's time (s)."""
+        return float(self.batch.t)
+
+
+class _Row:
+    """One episode's row of the batch world, as the world a :class:`~bt_seek.Command` forwards to."""
+
+    def __init__(self, leaf: "PerEpisodeLeaf", batch: Any) -> None:
+        self.leaf, self.batch = leaf, batch
+
+    def _mask(self) -> np.ndarray:
+        m = np.zeros(self.batch.world.n, dtype=bool)
+        m[self.leaf.row] = True
+        return m
+
+    def take_off(self, height: float, velocity: float) -> None:
+        """Climb, in this episode only."""
+        self.batch.world.take_off(self._mask(), height, velocity)
+
+    def land(self, velocity: float) -> None:
+        """Descend, in this episode only."""
+        self.batch.world.land(self._mask(), velocity)
+
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        """A body-frame velocity setpoint, in this episode only."""
+        self.batch.world.set_velocity(self._mask(), float(vx), float(vy), float(yaw_rate))
+
+    def stop(self) -> None:
+        """Hover, in this episode only."""
+        self.batch.world.stop(self._mask())
+
+    def __getattr__(self, name: str) -> Any:
+        raise PluginError(f"behaviour {self.leaf.behaviour} (node '{self.leaf.name}') uses self.world.{name}, which "
+                          "the batch engine has no object for; a behaviour that needs the world itself declares "
+                          "runs_per_episode = False (its trees then run on the reference engine), or use --engine "
+                          "reference")
+
+
+class _EpisodeContext(RunContext):
+    """A :class:`~bt_seek.RunContext` for one episode of a batch: declarations go to the batch's arrays, and
+    events are not kept (a batch records none)."""
+
+    leaf: Any = None
+
+    def report(self, kind: str, detail: str = "") -> None:
+        """Events are not recorded in a batch."""
+
+    def declare_source(self, by: str) -> None:
+        """This episode declares the source here (the batch's :meth:`~bt_seek.Batch.declare`)."""
+        batch = self.leaf.batch
+        if self.declaration is None:
+            self.declaration = Declaration(batch.t, by)
+        m = np.zeros(batch.n, dtype=bool)
+        m[self.leaf.row] = True
+        batch.declare(m)
+
+
+def _none(v: float) -> float | None:
+    return None if math.isnan(v) else v
+
+
+class PerEpisodeLeaf(BatchLeaf):
+    """A leaf without a batch form, run as one reference node per episode.
+    The batch engine steps the tree, the world and the sensor as arrays. A leaf whose behaviour has no batch
+    form of its own (a plugin's, typically) need not send the whole sweep back to the reference engine: it
+    runs as :class:`PerEpisodeLeaf`, which keeps one copy of the reference node for each episode, set up in a
+    per-episode context, and calls its ``initialise()`` and ``update()`` for the episodes the machine ticks
+    it for. It is what :class:`~bt_seek.engines.batch.PerEpisodeField` is to sensor models.
+
+    Each episode's node sees what the reference node would: its own blackboard namespace holding the
+    perception of that episode (written from the batch's arrays before each call), the batch's clock, its
+    random streams from the episode's seed (``context.rng``), and a :class:`~bt_seek.Command` whose setpoints
+    go to that episode's row of the batch world. What it writes to ``signal_prev`` (and to any key a batch
+    form also uses) goes back into the batch's arrays, so the leaves around it see it. Two things the
+    reference engine has and a batch has not: ``self.world`` (a behaviour that reads ground truth declares
+    ``runs_per_episode = False``, and a tree that uses it runs on the reference engine), and ``terminate()``
+    on pre-emption (it is called when the node ends by itself, SUCCESS or FAILURE, as py_trees does).
+
+    Args:
+        node: the compiled leaf (its ``source`` is the reference node, copied once per episode).
+        n: the number of episodes.
+    """
+
+    rows = ("nodes", "spaces")
+
+    def __init__(self, node: Any, n: int) -> None:
+        super().__init__(node, n)
+        self.behaviour = type(node.source).__name__
+        self.nodes: list[Any] = []
+        self.spaces: list[str] = []
+        self.batch: Any = None
+        self.row = 0
+
+    def _setup(self, b: Any) -> None:
+        """Make the episodes' nodes, on first use (when the batch, its seeds and its world are known)."""
+        src = self.node.source
+        self.batch, base = b, b.episode_space()
+        for i, seed in enumerate(b.seeds):  # noqa: B007
+            space = f"{base}/e{int(b.ids[i])}"
+            node = type(src)(src.name, **vars(src.p))
+            ctx = _EpisodeContext(world=None, clock=_Clock(b), namespace=space, seed=int(seed))  # type: ignore[arg-type]
+            ctx.leaf = self
+            node.setup(context=ctx)
+            node.world = _Row(self, b)
+            node.command = Command(node.world)  # its setpoints go to this episode's row
+            self.nodes.append(node)
+            self.spaces.append(space)
+
+    def _perceive(self, i: int) -> None:
+        """Write episode ``i``'s perception into its namespace, as :class:`~bt_seek.run.perception.Board` does."""
+        from py_trees.blackboard import Blackboard
+
+        b, w, s, ns = self.batch, self.batch.world, Blackboard.storage, self.spaces[i]
+        battery = w.battery()
+        ranges = b.ranges[i]
+        s[f"{ns}/t"] = float(b.t)
+        s[f"{ns}/signal"] = _none(float(b.signal[i]))
+        s[f"{ns}/signal_filtered"] = _none(float(b.filtered[i]))
+        s[f"{ns}/signal_seq"] = int(b.seq[i])
+        s[f"{ns}/ranges"] = {d: _none(float(ranges[k])) for k, d in enumerate(RANGE_DIRECTIONS)}
+        s[f"{ns}/pose"] = Pose(float(w.x[i]), float(w.y[i]), float(w.z[i]), float(w.yaw[i]))
+        s[f"{ns}/flying"] = bool(w.flying[i])
+        s[f"{ns}/signal_filtered_min"] = _none(float(b.filtered_min[i]))
+        s[f"{ns}/signal_filtered_first"] = _none(float(b.filtered_first[i]))
+        s[f"{ns}/landed"] = bool(w.landed[i])
+        s[f"{ns}/battery"] = None if battery is None else _none(float(battery[i]))
+        s[f"{ns}/signal_prev"] = _none(float(b.signal_prev[i]))
+        s[f"{ns}/declared"] = bool(b.declared[i])
+        for key in type(self.nodes[i]).reads:
+            if key in b.shared_keys():
+                s[f"{ns}/{key}"] = _none(float(b.key(key)[i]))
+
+    def _written(self, i: int) -> None:
+        """Carry what episode ``i``'s node wrote back into the batch's arrays."""
+        from py_trees.blackboard import Blackboard
+
+        b, s, ns = self.batch, Blackboard.storage, self.spaces[i]
+        for key in type(self.nodes[i]).writes:
+            value = s.get(f"{ns}/{key}")
+            if key == "signal_prev":
+                b.signal_prev[i] = math.nan if value is None else float(value)
+            elif key in b.shared_keys() and isinstance(value, (int, float)):
+                b.key(key)[i] = float(value)
+
+    def initialise(self, b: Any, m: np.ndarray) -> None:
+        """Start the episodes' nodes where ``m``."""
+        if self.batch is None:
+            self._setup(b)
+        for i in np.flatnonzero(m).tolist():
+            self.row = i
+            self._perceive(i)
+            node = self.nodes[i]
+            node.starts += 1
+            node.initialise()
+            self._written(i)
+
+    def update(self, b: Any, m: np.ndarray) -> np.ndarray:
+        """Tick the episodes' nodes where ``m``; their statuses as codes."""
+        if self.batch is None:
+            self._setup(b)
+        out = np.zeros(self.n, dtype=np.int8)
+        for i in np.flatnonzero(m).tolist():
+            self.row = i
+            self._perceive(i)
+            node = self.nodes[i]
+            status = node.update()
+            node.status = status
+            if status in (Status.SUCCESS, Status.FAILURE):
+                node.terminate(status)
+            self._written(i)
+            out[i] = CODES[status.name]
+        return out
+
+    def close(self) -> None:
+        """Forget the episodes' blackboard clients: the batch is over (:meth:`Batch.close` forgets the keys)."""
+        import py_trees
+
+        for node in self.nodes:
+            for client in node.blackboards:
+                py_trees.blackboard.Blackboard.clients.pop(client.unique_identifier, None)
+        self.nodes, self.spaces = [], []
+
 
 class Batch:
     """What the leaves of a batch see and reach: the shared clock, the world, and perception.
@@ -293,9 +493,32 @@ class Batch:
         self._count = np.zeros(n, dtype=np.int64)
         self._rngs: dict[tuple[str, ...], list[np.random.Generator]] = {}
         self._keys: dict[str, np.ndarray] = {}
+        self.ids = np.arange(n)  # each row's episode, through compaction
+        self._space: str | None = None
 
     ROWS = ("signal", "filtered", "filtered_min", "filtered_first", "seq", "ranges", "signal_prev", "declared",
-            "declared_t", "_buf", "_count", "seeds")
+            "declared_t", "_buf", "_count", "seeds", "ids")
+
+    def episode_space(self) -> str:
+        """The blackboard namespace under which each episode's per-episode nodes keep their keys (one
+        ``/e<k>`` per episode, shared by all of that episode's :class:`PerEpisodeLeaf` nodes)."""
+        if self._space is None:
+            from ..blackboard import new_namespace
+
+            self._space = new_namespace()
+        return self._space
+
+    def shared_keys(self) -> set[str]:
+        """The blackboard keys batch forms keep as arrays (:meth:`key`)."""
+        return set(self._keys)
+
+    def close(self) -> None:
+        """The batch is over: forget the per-episode namespaces."""
+        if self._space is not None:
+            from ..blackboard import clear_namespace
+
+            clear_namespace(self._space)
+            self._space = None
 
     def compact(self, keep: np.ndarray) -> None:
         """Keep only the episodes ``keep``, here and in the world."""
@@ -373,7 +596,8 @@ class Machine:
         self.count = np.zeros((k, n), dtype=np.int64)  # Repeat's successes, Retry's failures
         self.deadline = np.zeros((k, n))  # Timeout's
         self.started = np.zeros((k, n), dtype=bool)  # leaves that started during this tick
-        self.leaves: dict[int, BatchLeaf] = {nd.index: nd.source.batch()(nd, n) for nd in program.leaves}
+        self.leaves: dict[int, BatchLeaf] = {nd.index: (nd.source.batch() or PerEpisodeLeaf)(nd, n)
+                                             for nd in program.leaves}
         self._ticks = [partial(batch_form(nd.kind), self) for nd in program.nodes]
 
     def compact(self, keep: np.ndarray) -> None:
@@ -619,13 +843,15 @@ def prepare(tf: Any, reg: Any = None) -> tuple[Any, Program, Any]:
     return built, compile_tree(built.root), make_sensor(tf, reg)
 
 
-def check_batch(tf: Any, seed: int = 0, reg: Any = None) -> None:
-    """Raise :class:`NotCompilable` (naming the part) when the batch engine cannot run ``tf``."""
+def check_batch(tf: Any, seed: int = 0, reg: Any = None) -> list[str]:
+    """Raise :class:`NotCompilable` (naming the part) when the batch engine cannot run ``tf``; else the leaves
+    it runs per episode (:class:`PerEpisodeLeaf`), as ``'name' (Behaviour)``."""
     from ..contracts.registry import registry as default_registry
 
     reg = reg or default_registry()
-    _, _, sensor = prepare(tf, reg)
+    _, program, sensor = prepare(tf, reg)
     _world_batch(tf, reg, sensor, [seed])
+    return [f"'{nd.name}' ({type(nd.source).__name__})" for nd in program.leaves if nd.source.batch() is None]
 
 
 def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = False,
@@ -692,16 +918,21 @@ class _Episodes:
     def run(self) -> list[dict[str, Any]]:
         period_ns = round(1e9 / self.tf.run["tick_hz"])
         tick = 0
-        while True:
-            t = tick * period_ns * 1e-9
-            self._tick(t, tick)
-            left = int(self.live.sum())
-            if not left:
-                break
-            if left <= self.n // 2 and self.n > self.MIN_ROWS:
-                self._compact(np.flatnonzero(self.live))
-            tick += 1
-            self.world.advance(tick * period_ns * 1e-9)
+        try:
+            while True:
+                t = tick * period_ns * 1e-9
+                self._tick(t, tick)
+                left = int(self.live.sum())
+                if not left:
+                    break
+                if left <= self.n // 2 and self.n > self.MIN_ROWS:
+                    self._compact(np.flatnonzero(self.live))
+                tick += 1
+                self.world.advance(tick * period_ns * 1e-9)
+        finally:
+            for leaf in self.machine.leaves.values():
+                leaf.close()
+            self.b.close()
         return [r for r in self.results if r is not None]
 
     def _compact(self, keep: np.ndarray) -> None:

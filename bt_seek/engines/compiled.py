@@ -114,8 +114,11 @@ def _node(b: py_trees.behaviour.Behaviour, index: int, form: str = "batch") -> N
             settings = {"map": control.status_map}
         return Node(index, control.compiled, name, memory=memory, settings=settings)
     if isinstance(b, SeekBehaviour):
-        if (b.c() if form == "c" else b.batch()) is None:
-            raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no {'C' if form == 'c' else 'batch'} form")
+        if form == "c" and b.c() is None:
+            raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no C form")
+        if form == "batch" and b.batch() is None and not type(b).runs_per_episode:
+            raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no batch form, and cannot run per episode "
+                                "(runs_per_episode = False)")
         return Node(index, "leaf", name, behaviour=type(b).__name__, params=dict(vars(b.p)), action=b.action,
                     decision=b.decision, source=b)
     raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no compiled form")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+from dataclasses import dataclass
 import os
 import time
 import threading
@@ -118,17 +119,19 @@ def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int,
 
 
 def batch_problem(tree: str, cells: list[Cell], extra: list[str], scenario: str | None = None,
-                  sweep_seed: int = 0, first_seed: int | None = None) -> str | None:
+                  sweep_seed: int = 0, first_seed: int | None = None, per_episode: list[str] | None = None) -> str | None:
     """Why the batch engine cannot run this sweep (a node, the world or the sensor without a batch
-    form), or None when it can."""
+    form), or None when it can. ``per_episode`` is given the leaves it would run per episode."""
     from ..engines.batch import NotCompilable, check_batch
 
     for cell in cells:
         seed = episode_seed(sweep_seed, cell.index, 0, first_seed)
         try:
-            check_batch(episode_tree(tree, cell, seed, extra, scenario), seed)
+            leaves = check_batch(episode_tree(tree, cell, seed, extra, scenario), seed)
         except NotCompilable as exc:
             return f"--grid cell {cell.label}: {exc}" if len(cells) > 1 else str(exc)
+        if per_episode is not None:
+            per_episode.extend(x for x in leaves if x not in per_episode)
     return None
 
 
@@ -139,33 +142,60 @@ BATCH_MAX = 1000
 AUTO_BATCH_PER_WORKER = 50
 
 
+@dataclass(frozen=True)
+class EngineChoice:
+    """The engine a sweep runs on (:func:`choose_engine`).
+
+    Attributes:
+        engine: ``batch`` or ``reference``.
+        warning: set when it is not the engine asked for, saying why.
+        reason: why this engine, in a few words, for the line the sweep prints.
+    """
+
+    engine: str
+    warning: str | None
+    reason: str
+
+    def line(self, episodes: int) -> str:
+        """``sweep: 200 episodes on the batch engine (--engine auto; ...)``."""
+        return f"sweep: {episodes} episodes on the {self.engine} engine ({self.reason})"
+
+
 def choose_engine(requested: str, tree: str, out: Path, cells: list[Cell], episodes: int, workers: int,
                   extra: list[str], scenario: str | None = None, sweep_seed: int = 0,
-                  first_seed: int | None = None) -> tuple[str, str | None]:
-    """The engine a sweep runs on, and a warning when it is not the one asked for.
+                  first_seed: int | None = None) -> EngineChoice:
+    """The engine a sweep runs on, why, and a warning when it is not the one asked for.
 
     ``auto`` resumes a folder on the engine it was begun with; a new sweep takes the batch engine
     when it can run the tree and there are at least :data:`AUTO_BATCH_PER_WORKER` episodes of a
     cell per worker, else the reference engine. ``batch`` falls back to ``reference``, with a
     warning, for a tree the batch engine cannot run; ``auto`` says so too, naming the part that has
-    no batch form, when the sweep is large enough that the batch engine would have been taken."""
+    no batch form, when the sweep is large enough that the batch engine would have been taken. A leaf
+    without a batch form runs per episode inside the batch (:class:`bt_seek.PerEpisodeLeaf`); the reason
+    names it."""
     if requested == "reference":
-        return "reference", None
+        return EngineChoice("reference", None, "--engine reference")
     if requested == "auto":
         try:
             begun = json.loads((out / "sweep.json").read_text()).get("engine", "reference")
         except (OSError, ValueError, AttributeError):
             begun = None
         if begun in ("batch", "reference"):
-            return begun, None
+            return EngineChoice(begun, None, f"--engine auto: the engine {out} was begun with")
         if episodes < AUTO_BATCH_PER_WORKER * max(1, workers):
-            return "reference", None
-    why = batch_problem(tree, cells, extra, scenario, sweep_seed, first_seed)
+            return EngineChoice("reference", None, f"--engine auto: under {AUTO_BATCH_PER_WORKER} episodes a worker, "
+                                                   "where the batch engine does not pay")
+    per_episode: list[str] = []
+    why = batch_problem(tree, cells, extra, scenario, sweep_seed, first_seed, per_episode)
     if why is None:
-        return "batch", None
+        inside = (f"; {', '.join(per_episode)} {'runs' if len(per_episode) == 1 else 'run'} per episode inside the "
+                  "batch, having no batch form" if per_episode else "")
+        return EngineChoice("batch", None, f"--engine {requested}{inside}")
     if requested == "auto":
-        return "reference", f"--engine auto: the batch engine cannot run {tree} ({why}); running it on the reference engine"
-    return "reference", f"--engine batch cannot run {tree} ({why}); running it on the reference engine"
+        return EngineChoice("reference", f"--engine auto: the batch engine cannot run {tree} ({why}); running it on "
+                            "the reference engine", f"the batch engine cannot run it: {why}")
+    return EngineChoice("reference", f"--engine batch cannot run {tree} ({why}); running it on the reference engine",
+                        f"the batch engine cannot run it: {why}")
 
 
 def batch_chunks(cells: list[Cell], todo: list[tuple[Cell, int]], workers: int) -> list[tuple[Cell, list[int]]]:

@@ -22,6 +22,7 @@ class OracleTurn(_Turning):
     action = "tumble"
     decision = "tumble"
     description = "baseline: turn to face the true source (ground truth), then start forward"
+    runs_per_episode = False  # it reads the world's ground truth, which a batch has no object for
 
     def initialise(self) -> None:
         truth = self.world.ground_truth()

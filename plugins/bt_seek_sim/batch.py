@@ -165,6 +165,11 @@ class SimBatch(BatchWorld):
     def landing_reason(self) -> list[str | None]:
         return ["battery" if b else None for b in self.battery_out.tolist()]
 
+    def battery(self) -> np.ndarray | None:
+        """The share of the flight-time budget left, as ``SimWorld.battery``; ``None`` with no budget."""
+        budget = self.options["battery"]
+        return np.maximum(0.0, 1.0 - self.airborne_ns * 1e-9 / budget) if budget > 0 else None
+
     def static_scene(self, i: int) -> dict[str, Any]:
         return {**self.scs[i].to_json(), "drone_radius": self.radius, "sensor_units": self.sensor.units}
 
