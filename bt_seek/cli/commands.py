@@ -389,9 +389,7 @@ def view(record: Path, web: bool, bind: str, web_port: int, port: int) -> None:
     """Open a run record's Rerun recording (RECORD: a record folder or an .rrd file) in the viewer."""
     import subprocess
 
-    rrd = record / "recording.rrd" if record.is_dir() else record
-    if not rrd.exists():
-        raise BtSeekError(f"{record}: no Rerun recording here (runs record one unless --no-rrd)")
+    rrd = _recording_of(record)
     exe = rerun_executable()
     if web:
         click.echo(f"serving {rrd} in Rerun's web viewer on http://{bind}:{web_port} (Ctrl-C to stop)", err=True)
@@ -404,18 +402,45 @@ def view(record: Path, web: bool, bind: str, web_port: int, port: int) -> None:
     subprocess.Popen([exe, str(rrd)])
 
 
-def _progress_printer() -> Callable[[Any], None]:
-    tty = sys.stderr.isatty()
-    state = {"next": 0.0}
+def _is_tree_file(name: str) -> bool:
+    """Whether a NAME argument is a tree file (a path that exists, or one ending .yaml, .yml or .xml)."""
+    return name.endswith((".yaml", ".yml", ".xml")) or Path(name).is_file()
+
+
+def _recording_of(record: Path) -> Path:
+    """The Rerun recording of ``record``: the file itself, the folder's recording.rrd, or where the folder's
+    summary.json says the run saved it (``--rrd FILE``)."""
+    import json
+
+    if not record.is_dir():
+        if not record.exists():
+            raise BtSeekError(f"{record}: no such recording or record folder")
+        return record
+    rrd = record / "recording.rrd"
+    if rrd.exists():
+        return rrd
+    try:
+        saved = json.loads((record / "summary.json").read_text()).get("recording")
+    except (OSError, ValueError, AttributeError):
+        saved = None
+    if isinstance(saved, str) and saved:
+        found = Path(saved) if Path(saved).is_absolute() else record / saved
+        if found.exists():
+            return found
+        raise BtSeekError(f"{record}: its run saved the recording to {saved}, which is no longer there")
+    raise BtSeekError(f"{record}: no Rerun recording here (runs record one unless --no-rrd)")
+
+
+def _progress_printer() -> Callable[[Any], None] | None:
+    """The run's progress line, rewritten in place on a terminal; none when standard error is not one (a log or a
+    pipe gets the summary line only, not a line per update)."""
+    if not sys.stderr.isatty():
+        return None
 
     def show(p: Any) -> None:
         dist = f"{p.distance:6.2f} m from source" if p.distance is not None else ""
         line = f"t {p.t:7.1f}/{p.max_time:.0f} s  {dist}  {p.action or '-':<8}"
-        if tty:
-            click.echo("\r" + line, nl=False, err=True)
-        elif p.t >= state["next"]:
-            state["next"] = p.t + max(30.0, p.max_time / 10)
-            click.echo(line, err=True)
+        click.echo("\r" + line, nl=False, err=True)
 
     return show
 
@@ -646,7 +671,7 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
         line = f"{done}/{total} episodes, {done / elapsed:.1f}/s, ETA {eta:.0f} s"
         if tty:
             click.echo("\r" + line, nl=False, err=True)
-        elif done == total or done % max(1, total // 10) == 0:
+        elif done == total:  # not a terminal: one line, at the end
             click.echo(line, err=True)
 
     from ..run.record import check_writable
@@ -792,13 +817,15 @@ def report(folder: Path) -> None:
 @click.argument("kind", type=click.Choice(["sensor", "behaviour", "world"]))
 @click.argument("name")
 @click.argument("folder", required=False, type=click.Path(path_type=Path))
+@click.option("--units", default="a.u.", show_default=True,
+              help="A sensor's units (ppm, degC, lux); a.u. is arbitrary units.")
 @debug_option
-def new(kind: str, name: str, folder: Path | None) -> None:
+def new(kind: str, name: str, folder: Path | None, units: str) -> None:
     """Write a working KIND plugin package NAME into FOLDER (default: ./bt-seek-NAME), ready to pip install."""
     from .scaffold import write_package
 
     target = folder or Path(f"bt-seek-{name.lower().replace('_', '-')}")
-    written = write_package(kind, name, target)
+    written = write_package(kind, name, target, units)
     click.echo(f"wrote a {kind} plugin '{name}' in {target} ({len(written)} files)")
     click.echo(f"next: python3 -m pip install -e {target} && python3 -m pytest {target} && "
                f"bt-seek run {target}/trees/{name}.yaml")
@@ -810,17 +837,26 @@ def new(kind: str, name: str, folder: Path | None) -> None:
 @click.option("--seed", type=click.IntRange(0), default=0, help="Seed of the determinism check.")
 @debug_option
 def check_sensor_cmd(name: str, overrides: tuple[str, ...], seed: int) -> None:
-    """Check the installed sensor plugin NAME against the Sensor contract."""
+    """Check the installed sensor plugin NAME against the Sensor contract; or, when NAME is a tree file, the tree's
+    sensor with the tree's options (--set then sets its options, as sensor.KEY=VALUE does for run)."""
     from ..contracts.sensor_check import check_sensor
     from ..contracts.registry import registry
     from ..tree.treefile import parse_override
 
     from ..section import Section
 
-    cls = registry().load("sensor", name)
-    given = dict(parse_override(o) for o in overrides)
-    checked = Section(given, file=None, where="").read(tuple(cls.params))  # unknown keys, types, ranges
-    options = {k: checked[k] for k in given}
+    if _is_tree_file(name):
+        from ..tree.treefile import load_tree_file
+
+        tf = load_tree_file(name, overrides=[f"sensor.{o}" for o in overrides])
+        cls = registry().load("sensor", tf.sensor.name)
+        options = tf.sensor.options.read(tuple(cls.params))
+        name = tf.sensor.name
+    else:
+        cls = registry().load("sensor", name)
+        given = dict(parse_override(o) for o in overrides)
+        checked = Section(given, file=None, where="").read(tuple(cls.params))  # unknown keys, types, ranges
+        options = {k: checked[k] for k in given}
     report = check_sensor(cls, options, seed=seed, name=name)
     for problem in report.problems:
         click.echo(f"  problem: {problem}")

@@ -356,8 +356,9 @@ def _check_name(kind: str, name: str) -> str:
     return name if kind == "behaviour" else "".join(part.capitalize() for part in name.split("_"))
 
 
-def files(kind: str, name: str) -> dict[str, str]:
-    """The package ``bt-seek new KIND NAME`` writes: relative path -> text."""
+def files(kind: str, name: str, units: str = "a.u.") -> dict[str, str]:
+    """The package ``bt-seek new KIND NAME`` writes: relative path -> text. ``units`` are a sensor's (``ppm``,
+    ``degC``); by default arbitrary units, ``a.u.``, until the author says what the sensor reads."""
     if kind not in KINDS:
         raise BtSeekError(f"new {kind!r}: unknown kind", choices=KINDS, wrong=kind)
     cls = _check_name(kind, name)
@@ -365,7 +366,7 @@ def files(kind: str, name: str) -> dict[str, str]:
     package = f"bt_seek_{name.lower()}"
     title = f"{cls} {kind}"
     fields = dict(kind=kind, name=name, cls=cls, dist=dist, package=package, title=title, group=GROUPS[kind],
-                  units="%RH")
+                  units=_check_units(units))
     tree = dict(name=name, sensor="heat", world="sim", stop=20.5, improving="SignalImproved")
     body = {"sensor": (_SENSOR, _SENSOR_TEST), "behaviour": (_BEHAVIOUR, _BEHAVIOUR_TEST),
             "world": (_WORLD, _WORLD_TEST)}[kind]
@@ -386,9 +387,17 @@ def files(kind: str, name: str) -> dict[str, str]:
     }
 
 
-def write_package(kind: str, name: str, folder: Path) -> list[Path]:
+def _check_units(units: str) -> str:
+    """``units`` as the generated code can hold them: short printable text, no quotes or braces."""
+    if not (0 < len(units) <= 20) or not units.isprintable() or set(units) & set("\"'{}\\"):
+        raise BtSeekError(f"--units {units!r}: give the sensor's units as short text, like ppm or degC "
+                          "(no quotes, braces or backslashes)")
+    return units
+
+
+def write_package(kind: str, name: str, folder: Path, units: str = "a.u.") -> list[Path]:
     """Write the package into ``folder`` (which must not exist, or be empty); returns the files written."""
-    content = files(kind, name)
+    content = files(kind, name, units)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
         raise BtSeekError(f"{folder}: exists and is not an empty folder; choose another")
     from ..run.record import write_folder

@@ -727,5 +727,6 @@ class Runner:
             "first_within_path_m": activity.first_within[1] if activity.first_within else None,
             "plugins": self._plugins(),
             "engine": self.engine,
+            "recording": str(Path(self.rrd).resolve()) if self.rrd is not None else None,
         }
 

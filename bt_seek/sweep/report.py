@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import BtSeekError
 from ..run.record import write_atomic
 from .execution import read_config, read_episodes, warn
-from .statistics import cell_stats
+from .statistics import cell_stats, has_value as _has, shown as _f
 
 
 def write_report(out: Path) -> str:
@@ -31,10 +31,12 @@ def write_report(out: Path) -> str:
             "time to source median [IQR] | mean | T/T* median | SPL | path / start distance |")
     lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|"]
     for i, s in stats.items():
+        times = (f"{s['time_median']:.1f} s [{_f(s['time_q1'], '.1f')}-{_f(s['time_q3'], '.1f')}]"
+                 if _has(s['time_median']) else "-")
         lines.append(f"| {labels[i]} | {s['episodes']} | {s['success']:.0%} ({s['success_lo']:.0%}-{s['success_hi']:.0%}) "
                      f"| {s['collision_free']:.0%} | {s['false_declarations']} | {s['timeouts']} / {s['battery']} | "
-                     f"{s['time_median']:.1f} s [{s['time_q1']:.1f}-{s['time_q3']:.1f}] | {s['time_mean']:.1f} s | "
-                     f"{s['t_over_t_star_median']:.1f} | {s['spl']:.2f} | {s['path_ratio_median']:.2f} |")
+                     f"{times} | {_f(s['time_mean'], '.1f', ' s')} | "
+                     f"{_f(s['t_over_t_star_median'], '.1f')} | {_f(s['spl'], '.2f')} | {_f(s['path_ratio_median'], '.2f')} |")
     table = "\n".join(lines)
     plot = _plots(out, labels, stats, rows)
     scen = f" in scenario {cfg['scenario']}" if cfg.get("scenario") else ""

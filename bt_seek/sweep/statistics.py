@@ -80,3 +80,12 @@ def cell_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def has_value(value: Any) -> bool:
+    """A figure that has a value: a finite number (not the NaN a statistic of no episodes is)."""
+    return isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def shown(value: Any, spec: str, unit: str = "") -> str:
+    """``value`` formatted with ``spec`` (and ``unit``), or ``-`` where there is none (no success, no T*): a
+    report never says nan."""
+    return f"{value:{spec}}{unit}" if has_value(value) else "-"

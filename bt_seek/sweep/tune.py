@@ -223,10 +223,13 @@ def metrics(rows: list[dict[str, Any]], battery: float) -> dict[str, Any]:
 
 def describe(m: dict[str, Any]) -> str:
     """One line: success with its Wilson interval, SPL and median time with theirs."""
+    from .statistics import shown
+
     lo, hi = m["success_ci"]
-    return (f"success {m['found']}/{m['episodes']} = {m['success']:.1%} ({lo:.1%}-{hi:.1%}), "
-            f"SPL {m['spl']:.3f} ({m['spl_ci'][0]:.3f}-{m['spl_ci'][1]:.3f}), "
-            f"median time {m['time']:.1f} s ({m['time_ci'][0]:.1f}-{m['time_ci'][1]:.1f})")
+    return (f"success {m['found']}/{m['episodes']} = {shown(m['success'], '.1%')} ({lo:.1%}-{hi:.1%}), "
+            f"SPL {shown(m['spl'], '.3f')} ({shown(m['spl_ci'][0], '.3f')}-{shown(m['spl_ci'][1], '.3f')}), "
+            f"median time {shown(m['time'], '.1f', ' s')} ({shown(m['time_ci'][0], '.1f')}-"
+            f"{shown(m['time_ci'][1], '.1f')})")
 
 
 def parse_worlds(items: list[str], tree: str, extra: list[str]) -> list[tuple[tuple[str, Any], ...]]:

@@ -7,6 +7,8 @@ the sensor, the world and the scenario. See ``docs/tree-files.md``.
 
 from __future__ import annotations
 
+import dataclasses
+
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -204,8 +206,10 @@ def load_tree_file(
         path=file,
         name=name,
         description=str(doc.get("description", "")),
-        sensor=_choice(doc, "sensor") if "sensor" in doc else PluginChoice("", Section(), None),
-        world=_choice(doc, "world") if "world" in doc else PluginChoice("", Section(), None),
+        sensor=_referencing(_choice(doc, "sensor"), doc, plain, referenced, diagnostics) if "sensor" in doc
+        else PluginChoice("", Section(), None),
+        world=_referencing(_choice(doc, "world"), doc, plain, referenced, diagnostics) if "world" in doc
+        else PluginChoice("", Section(), None),
         scenario=doc.sub("scenario"),
         run=run,
         parameters=doc.sub("parameters"),
@@ -303,6 +307,37 @@ def _set_path(node: Any, head: str, keys: list[str], value: Any, file: str, line
     else:
         data[keys[0]] = _set_path(data.get(keys[0]), node.path(keys[0]), keys[1:], value, file, node.line_of(keys[0]))
     return Section(data, file=file, line=node.line, key_lines=lines, where=node.where)
+
+
+def _referencing(choice: PluginChoice, doc: Section, plain: dict[str, Any], referenced: set[str],
+                 diagnostics: Diagnostics) -> PluginChoice:
+    """``choice`` with each option written ``"{key}"`` replaced by the parameter ``key`` (``--set key=`` first,
+    then the ``parameters:`` block), so a setting a sensor and a behaviour share (``wind_dir``) is written once.
+    A reference to a parameter the file does not set is reported at its line."""
+    from .subtrees import reference
+
+    options = choice.options
+    params = doc.sub("parameters")
+    values = dict(options.items())
+    for key, raw in options.items():
+        ref = reference(raw)
+        if ref is None:
+            continue
+        if ref in plain:
+            values[key] = plain[ref]
+        elif ref in params:
+            values[key] = params[ref]
+        else:
+            diagnostics.report(options.error(f"{options.where} option '{key}' reads parameter '{ref}', which neither "
+                                             "the parameters block nor --set gives", key, choices=list(params),
+                                             wrong=ref))
+            values.pop(key)  # the option's default, so that the one problem is reported once
+            continue
+        referenced.add(ref)
+    if values == dict(options.items()):
+        return choice
+    return dataclasses.replace(choice, options=Section(values, file=options.file, line=options.line,
+                                                       key_lines=options.key_lines, where=options.where))
 
 
 def _choice(doc: Section, key: str) -> PluginChoice:
