@@ -660,12 +660,16 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
     engine = choice.engine
     if choice.warning is not None:
         warn(choice.warning)
-    if not quiet:
-        click.echo(f"bt-seek: {choice.line(episodes * len(cells))}", err=True)
     tty = sys.stderr.isatty()
+    started = []
 
     def progress(done: int, total: int, elapsed: float) -> None:
         if quiet:
+            return
+        if not started:  # the sweep has begun (its folder and backend are good): say on what, and why
+            started.append(True)
+            click.echo(f"bt-seek: {choice.line(episodes * len(cells))}", err=True)
+        if done == 0:
             return
         eta = elapsed / done * (total - done)
         line = f"{done}/{total} episodes, {done / elapsed:.1f}/s, ETA {eta:.0f} s"

@@ -182,15 +182,30 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
     each one not given is read from the record's trajectory.csv, scene.json and summary.json. ``colours`` are
     the actions' declared colours (:func:`declared_colours`); an action without one gets a stable colour of its
     own (:func:`action_colour`)."""
-    from matplotlib.figure import Figure  # not pyplot: no backend machinery, no global figure state
-    from matplotlib.patches import Rectangle
-
     if rows is None:
         rows = _thinned(trajectory_rows(record), MAX_POINTS)
     if scene is None:
         scene = json.loads((record / "scene.json").read_text()) if (record / "scene.json").exists() else {}
     if summary is None:
         summary = json.loads((record / "summary.json").read_text()) if (record / "summary.json").exists() else {}
+    fig = draw_summary(rows, scene, summary, field, colours)
+    target = out or record / "summary.png"
+    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp.png")
+    try:
+        fig.savefig(tmp, dpi=90)
+        tmp.replace(target)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return target
+
+
+def draw_summary(rows: list[dict[str, Any]], scene: dict[str, Any], summary: dict[str, Any],
+                 field: tuple[Any, tuple[float, float, float, float]] | None = None,
+                 colours: dict[str, str] | None = None) -> Any:
+    """The summary picture as a matplotlib Figure (what :func:`summary_figure` saves)."""
+    from matplotlib.figure import Figure  # not pyplot: no backend machinery, no global figure state
+    from matplotlib.patches import Rectangle
+
     fig = Figure(figsize=(12, 5.6))
     # fixed margins, not tight_layout (which draws the whole figure once more to measure it); the legends go
     # under the panels, where they cover no data
@@ -216,14 +231,7 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
     handles = [Rectangle((0, 0), 1, 1, color=c, alpha=0.5) for _, c in shaded]
     bx.legend(handles + bx.get_lines() + cx.get_lines(), [a for a, _ in shaded] + [first, "signal", "filtered"],
               fontsize=7, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.16), frameon=False)
-    target = out or record / "summary.png"
-    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp.png")
-    try:
-        fig.savefig(tmp, dpi=90)
-        tmp.replace(target)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return target
+    return fig
 
 
 class SummaryPicture(Observer):

@@ -374,6 +374,8 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
     todo = ((c, e) for c in cells for e in range(episodes) if (c.index, e) not in done)
     finished = 0
     t0 = time.perf_counter()  # progress and ETA only
+    if progress is not None:
+        progress(0, total, 0.0)  # begun: the folder and the backend are good
     with results_path.open("a", encoding="utf-8", buffering=1) as sink:
         def keep(row: dict[str, Any]) -> None:
             nonlocal finished
