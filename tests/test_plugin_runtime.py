@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bt_seek import (BtSeekDeprecationWarning, FieldModel, Param, PluginError, Runner, SeekBehaviour, Sensor, Status,
+from bt_seek import (BtSeekDeprecationWarning, FieldModel, PluginError, Runner, SeekBehaviour, Sensor, Status,
                      binding_for, load_tree_file)
 from bt_seek.contracts.registry import Registry, registry
 from conftest import ROOT

@@ -124,6 +124,8 @@ def test_example_plugin_is_found_by_entry_point(installed_example):
     assert r.returncode == 0 and "  co2 " in r.stdout and "(bt-seek-co2)" in r.stdout
     r = _cli(installed_example, "check-sensor", "co2")
     assert r.returncode == 0, r.stdout + r.stderr
+    r = _cli(installed_example, "check-sensor", "trees/co2.yaml", cwd=EXAMPLE)  # as writing-a-sensor.md runs it
+    assert r.returncode == 0 and r.stdout.startswith("sensor 'co2' conforms"), r.stdout + r.stderr
 
 
 def test_example_plugin_runs_a_tree_through_the_cli(installed_example, tmp_path):

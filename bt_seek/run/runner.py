@@ -564,7 +564,7 @@ class Runner:
                 loop.t = loop.tick * period_ns * 1e-9
                 perception = perceiver.sense(world, loop.t)
                 self._show(loop, perception, None, "land", None, True)
-        except Exception:  # noqa: BLE001 - the first error is the one reported; close() is the last resort
+        except (Exception, KeyboardInterrupt):  # noqa: BLE001 - the first error is the one reported; close() is the last resort
             return
 
     def _who(self, kind: str, name: str) -> str:
