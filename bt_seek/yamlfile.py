@@ -48,7 +48,14 @@ def read_text(path: str | Path) -> str:
     if size > MAX_BYTES:
         raise BtSeekError(f"file is {size} bytes; tree files are limited to {MAX_BYTES} bytes", file=str(path))
     try:
-        return p.read_text(encoding="utf-8")
+        with p.open("rb") as f:
+            data = f.read(MAX_BYTES + 1)  # bounded whatever the size says (a /proc file says 0)
+    except OSError as exc:
+        raise BtSeekError(f"cannot read it: {exc.strerror or exc}", file=str(path)) from None
+    if len(data) > MAX_BYTES:
+        raise BtSeekError(f"file is over {MAX_BYTES} bytes; tree files are limited to {MAX_BYTES} bytes", file=str(path))
+    try:
+        return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise BtSeekError(f"not UTF-8 text (byte {exc.start})", file=str(path)) from None
 
@@ -64,6 +71,10 @@ _Loader.yaml_implicit_resolvers = {
 }
 _Loader.add_implicit_resolver("tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
                               list("tTfF"))
+
+
+#: The most digits an integer in a tree file, ``--set`` or ``--grid`` may have (Python converts at most 4300).
+MAX_INT_DIGITS = 4300
 
 
 def load_yaml(text: str, file: str) -> Any:
@@ -175,3 +186,9 @@ class _Builder:
         except yaml.constructor.ConstructorError:
             raise BtSeekError(f"unsupported YAML tag {node.tag!r} (tree files hold plain data only)",
                               file=self.file, line=node.start_mark.line + 1) from None
+        except ValueError:  # an integer longer than Python converts (4300 digits), or another unreadable scalar
+            shown = str(node.value)
+            what = (f"a number of {len(shown)} digits" if shown.lstrip("+-").replace("_", "").isdigit()
+                    else f"the value {shown[:20]!r}...")
+            raise BtSeekError(f"{what} is too long to read; write a number of at most {MAX_INT_DIGITS} digits",
+                              file=self.file, line=node.start_mark.line + 1, column=node.start_mark.column + 1) from None

@@ -126,7 +126,7 @@ def test_ctrl_c_ends_the_run_with_a_complete_record(tmp_path):
 
     exe = Path(sys.executable).with_name("bt-seek")
     out = tmp_path / "intr"
-    proc = subprocess.Popen([str(exe), "run", "trees/heat.yaml", "--out", str(out), "--set", "run.max_time=1e6",
+    proc = subprocess.Popen([str(exe), "run", "trees/heat.yaml", "--out", str(out), "--set", "run.max_time=86400",
                              "--set", "stop_rise=1e9", "--set", "world.battery=0", "-q"], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60

@@ -586,8 +586,9 @@ def validate(trees: tuple[Path, ...]) -> None:
 @click.option("--dot", "dot", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write the tree as Graphviz DOT to this file.")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="As for run.")
+@click.option("--force", is_flag=True, help="Replace an existing --dot file.")
 @debug_option
-def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
+def show(tree: Path, dot: Path | None, overrides: tuple[str, ...], force: bool) -> None:
     """Draw TREE in the terminal: node names, types, memory flags and resolved parameters."""
     from ..contracts.registry import registry
     from ..tree.show import dot_tree, text_tree
@@ -597,6 +598,8 @@ def show(tree: Path, dot: Path | None, overrides: tuple[str, ...]) -> None:
     if dot is not None:
         from ..run.record import check_writable
 
+        if (dot.exists() or dot.is_symlink()) and not force:
+            raise BtSeekError(f"--dot {dot}: exists; choose another name or pass --force")
         check_writable(dot, "--dot")
     tf = load_tree_file(tree, overrides=list(overrides))
     built = build_tree(tf, registry())

@@ -39,8 +39,14 @@ class Cell:
         return list(extra) + [f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in self.settings]
 
 
+#: The most cells one sweep's grid may have: each is checked before the first episode and described in
+#: sweep.json and the report, so a grid beyond this is hours of set-up before any result.
+MAX_CELLS = 1000
+
+
 def parse_grid(items: list[str]) -> list[Cell]:
-    """``--grid key=v1,v2`` options as the cells of their cartesian product, in a stable order."""
+    """``--grid key=v1,v2`` options as the cells of their cartesian product, in a stable order; at most
+    :data:`MAX_CELLS` of them."""
     axes: list[tuple[str, list[Any]]] = []
     for item in items:
         key, _, raw = item.partition("=")
@@ -51,6 +57,13 @@ def parse_grid(items: list[str]) -> list[Cell]:
     keys = [k for k, _ in axes]
     if len(set(keys)) != len(keys):
         raise BtSeekError(f"--grid names a key twice: {keys}")
+    cells = 1
+    for _, v in axes:
+        cells *= len(v)
+    if cells > MAX_CELLS:
+        sizes = " x ".join(f"{len(v)} {k}" for k, v in axes)
+        raise BtSeekError(f"--grid: {sizes} make {cells} cells; a sweep takes at most {MAX_CELLS} (docs/sweeps.md): "
+                          "split it into several sweeps, or sample the space with bt-seek tune")
     return [Cell(i, tuple(zip(keys, combo))) for i, combo in
             enumerate(itertools.product(*(v for _, v in axes)))]
 

@@ -26,7 +26,8 @@ FORMAT_VERSION = 1
 #: Options of the ``run:`` section.
 RUN_PARAMS: tuple[Param, ...] = (
     Param("tick_hz", float, 10.0, unit="Hz", min=0.1, max=1000.0, description="how often the tree is ticked"),
-    Param("max_time", float, 600.0, unit="s", min=0.0, description="the run ends after this much (simulated) time"),
+    Param("max_time", float, 600.0, unit="s", min=0.0, max=86_400.0,
+          description="the run ends after this much (simulated) time; at most a day"),
     Param("seed", int, 0, min=0, max=2**63 - 1, description="seed of every random stream in the run"),
     Param("land_velocity", float, 0.3, unit="m/s", min=0.05, max=2.0,
           description="descent speed when the tree's root ends the mission (SUCCESS or FAILURE) in the air"),
@@ -230,18 +231,29 @@ def _unknown_keys(section: Section, allowed: Any, diagnostics: Diagnostics) -> N
                                              wrong=str(key)))
 
 
+#: The most ticks one run may take (``max_time`` x ``tick_hz``): what its record grows to is bounded by it
+#: (about 100 bytes of trajectory a tick, and its recording), whatever the world's battery allows.
+MAX_TICKS = 2_000_000
+
+
 def _read_run(section: Section, diagnostics: Diagnostics) -> dict[str, Any]:
     """The ``run:`` settings; when collecting, each bad one is reported and its default used."""
     if not diagnostics.collect:
-        return section.read(RUN_PARAMS)
-    _unknown_keys(section, [p.name for p in RUN_PARAMS], diagnostics)
-    run = {}
-    for param in RUN_PARAMS:
-        try:
-            run[param.name] = section.value(param)
-        except BtSeekError as exc:
-            diagnostics.report(exc)
-            run[param.name] = param.default
+        run = section.read(RUN_PARAMS)
+    else:
+        _unknown_keys(section, [p.name for p in RUN_PARAMS], diagnostics)
+        run = {}
+        for param in RUN_PARAMS:
+            try:
+                run[param.name] = section.value(param)
+            except BtSeekError as exc:
+                diagnostics.report(exc)
+                run[param.name] = param.default
+    ticks = run["max_time"] * run["tick_hz"]
+    if ticks > MAX_TICKS:
+        diagnostics.report(section.error(
+            f"run.max_time {run['max_time']:g} s at run.tick_hz {run['tick_hz']:g} is {ticks:.0f} ticks; a run takes at "
+            f"most {MAX_TICKS} (docs/limits.md): shorten max_time or tick less often", "max_time"))
     return run
 
 
