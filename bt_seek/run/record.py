@@ -87,6 +87,12 @@ def check_writable(path: str | Path, what: str, folder: bool = False) -> None:
     parent folder of a file, and write permission (a read-only filesystem included) where it would be
     created."""
     p = Path(path)
+    try:
+        str(p.absolute()).encode("utf-8")
+    except UnicodeEncodeError:
+        shown = os.fsencode(str(p)).decode("utf-8", "backslashreplace")
+        raise BtSeekError(f"{what + ' ' if what else ''}{shown}: the path is not UTF-8 text, which the recording "
+                          "and the record cannot hold; choose a UTF-8 name") from None
     label = f"{what} {p}" if what else str(p)
     if p.is_symlink():
         try:
@@ -142,6 +148,8 @@ def choose_record_dir(out: str | Path | None, base_name: str, seed: int, force: 
         return path
     root = Path("runs")
     check_writable(root, "the record folder", folder=True)
+    # a tree file whose name is not UTF-8 still gets a folder a recording can be written into
+    base_name = os.fsencode(base_name).decode("utf-8", "replace").replace("\ufffd", "_")
     stem = f"{base_name}-seed{seed}"
     n = 1
     while True:
