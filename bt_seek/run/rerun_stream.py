@@ -184,6 +184,8 @@ class RerunRecorder(Observer):
         self.rr = rr
         self.rec = rr.RecordingStream(f"bt_seek_{name}", recording_id=recording_id)
         self.rec.set_log_time_enabled(False)
+        if rrd is not None and Path(rrd).is_symlink():  # replaced (the caller has --force), never written through
+            Path(rrd).unlink()
         if spawn:  # a live viewer, and the file too when one is asked for
             import os
             import sys

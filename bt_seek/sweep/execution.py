@@ -363,6 +363,39 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
                ray_session: "RaySession | None", first_seed: int | None = None,
                engine: str = "reference") -> list[dict[str, Any]]:
     out.mkdir(parents=True, exist_ok=True)
+    if not (out / "sweep.json").exists() and any(out.iterdir()):
+        raise BtSeekError(f"--out {out}: holds files but no sweep.json, so it is not a sweep's folder; choose another "
+                          "--out (an empty or new folder, or a sweep's to resume it)")
+    for name in ("sweep.json", "episodes.jsonl"):
+        if (out / name).is_symlink():
+            raise BtSeekError(f"--out {out}: its {name} is a symbolic link; a sweep writes only its own files, so "
+                              "remove the link or choose another --out")
+    lock = _lock_folder(out)
+    try:
+        return _sweep_into(tree, out, cells, episodes, workers, sweep_seed, extra, progress, scenario, ray_session,
+                           first_seed, engine)
+    finally:
+        os.close(lock)  # releases the flock
+
+
+def _lock_folder(out: Path) -> int:
+    """Hold ``out`` for this sweep (``flock`` on the folder): a second sweep into it, at the same time, is refused
+    rather than running every episode again beside the first. The descriptor to close when done."""
+    import fcntl
+
+    fd = os.open(out, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise BtSeekError(f"--out {out}: another bt-seek sweep is writing this folder; wait for it, or choose another "
+                          "--out") from None
+    return fd
+
+
+def _sweep_into(tree: str, out: Path, cells: list[Cell], episodes: int, workers: int, sweep_seed: int,
+                extra: list[str], progress: Callable[[int, int, float], None] | None, scenario: str | None,
+                ray_session: "RaySession | None", first_seed: int | None, engine: str) -> list[dict[str, Any]]:
     config = {"tree": tree, "tree_sha256": _digest(tree), "scenario": scenario,
               "scenario_sha256": _digest(scenario) if scenario else None, "episodes": episodes, "seed": sweep_seed,
               "first_seed": first_seed, "overrides": extra, "engine": engine,
@@ -376,7 +409,8 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
     t0 = time.perf_counter()  # progress and ETA only
     if progress is not None:
         progress(0, total, 0.0)  # begun: the folder and the backend are good
-    with results_path.open("a", encoding="utf-8", buffering=1) as sink:
+    fd = os.open(results_path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW, 0o666)
+    with os.fdopen(fd, "a", encoding="utf-8", buffering=1) as sink:
         def keep(row: dict[str, Any]) -> None:
             nonlocal finished
             sink.write(json.dumps(row) + "\n")
@@ -435,32 +469,58 @@ def worker_init(parent: int) -> None:
         os._exit(1)
 
 
+#: How many times a sweep starts its process pool afresh after a worker died (``kill -9``, the out-of-memory
+#: killer) and runs the lost calls again, before it stops with an error.
+POOL_RESTARTS = 2
+
+
 def pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., Any] = run_episode) -> Iterator[Any]:
     """``fn(*call)`` (one episode, or a batch of them) for every call on a process pool, as each finishes,
-    with a bounded window in flight. Ctrl-C or SIGTERM (or any error) cancels what is queued and ends the workers at once."""
+    with a bounded window in flight. Ctrl-C or SIGTERM (or any error) cancels what is queued and ends the workers at once.
+    A worker that dies (killed) breaks the pool: the calls in flight are run again on a fresh pool, with a warning,
+    up to :data:`POOL_RESTARTS` times; then a :class:`BtSeekError` says what happened (the finished results are
+    the caller's, kept)."""
     import signal
+    from concurrent.futures.process import BrokenProcessPool
 
     def on_term(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
 
     old = signal.signal(signal.SIGTERM, on_term) if threading.current_thread() is threading.main_thread() else None
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=worker_init, initargs=(os.getpid(),))
+    pool = _new_pool(workers)
+    restarts = 0
     try:
-        pending: set[Any] = set()
+        inflight: dict[Any, tuple[Any, ...]] = {}
         window = WINDOW_PER_WORKER * workers
         exhausted = False
+        again: list[tuple[Any, ...]] = []
         while True:
-            while not exhausted and len(pending) < window:
-                call = next(calls, None)
+            while (again or not exhausted) and len(inflight) < window:
+                call = again.pop() if again else next(calls, None)
                 if call is None:
                     exhausted = True
                     break
-                pending.add(pool.submit(fn, *call))
-            if not pending:
+                inflight[pool.submit(fn, *call)] = call
+            if not inflight:
                 break
-            ready, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for f in ready:
-                yield f.result()
+            ready, _ = wait(set(inflight), return_when=FIRST_COMPLETED)
+            try:
+                for f in ready:
+                    result = f.result()
+                    del inflight[f]
+                    yield result
+            except BrokenProcessPool:
+                restarts += 1
+                if restarts > POOL_RESTARTS:
+                    raise BtSeekError(f"sweep workers died {restarts} times (killed by a signal: the out-of-memory "
+                                      "killer, or kill -9); the finished episodes are kept, so the same command "
+                                      "resumes the sweep (with fewer --workers if memory is short)") from None
+                warn(f"a sweep worker died (killed by a signal); running its {len(inflight)} unfinished call(s) again "
+                     "on a fresh pool")
+                again = list(inflight.values())
+                inflight.clear()
+                kill_workers(pool)
+                pool = _new_pool(workers)
     except BaseException:
         killed = True
         kill_workers(pool)
@@ -472,6 +532,10 @@ def pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., A
             pool.shutdown(wait=True, cancel_futures=True)
         if old is not None:
             signal.signal(signal.SIGTERM, old)
+
+
+def _new_pool(workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(max_workers=workers, initializer=worker_init, initargs=(os.getpid(),))
 
 
 def kill_workers(pool: ProcessPoolExecutor) -> None:

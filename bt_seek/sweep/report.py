@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -76,6 +77,11 @@ def _plots(out: Path, labels: dict[int, str], stats: dict[int, dict[str, Any]], 
         ax.grid(alpha=0.3)
     fig.tight_layout()
     path = out / "report.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
+    try:  # whole or not at all, and a symbolic link in its place is replaced, never written through
+        fig.savefig(tmp, dpi=90)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+        plt.close(fig)
     return path
