@@ -96,6 +96,20 @@ def _report(exc: BaseException) -> None:
                    "(run with --debug for the traceback)", err=True)
 
 
+def _term_is_an_interrupt() -> None:
+    """SIGTERM, in any phase of any command, is taken as Ctrl-C is: what is being written is finished or cleaned
+    up (temporary files removed) and the command exits 130 with one line, never 143 with none. A run's loop and
+    a sweep's pool install their own handlers for their phases and put this one back."""
+    import signal
+    import threading
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, interrupt)
+
+
 def _show_deprecations() -> None:
     """Show bt-seek's own deprecation warnings (Python hides DeprecationWarning outside ``__main__``), each on one
     line of standard error, once per place."""
@@ -122,6 +136,7 @@ def main(args: list[str] | None = None) -> None:
     argv = list(sys.argv[1:] if args is None else args)
     _Flags.debug = "--debug" in argv  # also for plugin commands, whose own --debug the core cannot see
     _show_deprecations()
+    _term_is_an_interrupt()
     try:
         status = cli.main(args=argv, prog_name="bt-seek", standalone_mode=False)
     except click.exceptions.Exit as exc:

@@ -310,6 +310,9 @@ class RunRecord:
             if force:
                 for name in RECORD_FILES:
                     (path / name).unlink(missing_ok=True)
+                for leftover in path.iterdir():  # a killed run's temporary files (.summary.png.<pid>.tmp.png, ...)
+                    if leftover.name.startswith(tuple(f".{n}." for n in RECORD_FILES)) and ".tmp" in leftover.name:
+                        leftover.unlink(missing_ok=True)
             self._fd = os.open(path / "trajectory.csv", os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
         except OSError as exc:
             self._unlock()

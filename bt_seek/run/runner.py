@@ -247,6 +247,7 @@ class _StopSignals:
     def __init__(self, catch: bool = True) -> None:
         self.catch = catch
         self.requested = False
+        self.patient = False  # set once the loop is over: every signal then waits for the record to be whole
         self._old: dict[int, Any] = {}
 
     def __enter__(self) -> _StopSignals:
@@ -256,7 +257,7 @@ class _StopSignals:
         return self
 
     def _handler(self, signum: int, frame: Any) -> None:
-        if self.requested:
+        if self.requested and not self.patient:
             raise KeyboardInterrupt
         self.requested = True
 
@@ -436,8 +437,8 @@ class Runner:
         loop = _Loop(ctx, None, observers, _StopSignals(catch_sigint))
         wall0 = time.perf_counter()  # reporting only (the run reads world.clock); reset when the loop starts
         start = RunStart(tf, self.built.root, world, self.sensor, self.record_dir, world.ground_truth())
-        try:
-            with loop.signals:
+        with loop.signals:  # until the record is whole: a signal after the loop still lets it finish
+            try:
                 tree.setup(context=ctx)
                 loop.board = Board(namespace)
                 board = world.tree_on_board()
@@ -458,25 +459,26 @@ class Runner:
                     self._clock_loop(loop)
                 else:  # driven by a log, decision point by decision point
                     self._replay_loop(loop, points)
-        except KeyboardInterrupt:
-            loop.end = "interrupted"
-        except WorldFault as exc:
-            loop.end, loop.detail = "fault", str(exc)
-        except Exception as exc:  # noqa: BLE001 - a plugin's bug still ends the run safely, landed and recorded
-            self._ended_by(loop, exc)
-            self._land_after_fault(loop)
-        finally:
-            try:
-                tree.shutdown()
+            except KeyboardInterrupt:
+                loop.end = "interrupted"
+            except WorldFault as exc:
+                loop.end, loop.detail = "fault", str(exc)
+            except Exception as exc:  # noqa: BLE001 - a plugin's bug still ends the run safely, landed and recorded
+                self._ended_by(loop, exc)
+                self._land_after_fault(loop)
             finally:
-                world.close()
-                clear_namespace(namespace)
-        summary = self._summary(loop, declared, activity, start, time.perf_counter() - wall0)
-        for obs in observers:
-            obs.on_end(summary)
+                loop.signals.patient = True  # from here a signal waits for the record (summary, picture) to be whole
+                try:
+                    tree.shutdown()
+                finally:
+                    world.close()
+                    clear_namespace(namespace)
+            summary = self._summary(loop, declared, activity, start, time.perf_counter() - wall0)
+            for obs in observers:
+                obs.on_end(summary)
         result = RunResult(summary, self.record_dir, list(ctx.events),
                            self._kept.rows if self._kept is not None else None)
-        if loop.end == "interrupted":
+        if loop.end == "interrupted" or loop.signals.requested:  # a signal while the record was finished: it is whole
             raise KeyboardInterrupt
         if loop.end == "fault":
             raise RunFault(loop.detail or "fault", result)
