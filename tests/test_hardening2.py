@@ -1,0 +1,242 @@
+"""Hardening, round 2 (#31): the faults a second attack found, each re-tried as a user or a peer would."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from bt_seek import BtSeekError
+from conftest import ROOT, TREES
+
+HEAT = str(TREES / "heat.yaml")
+
+
+def bt_seek(*args: str, cwd: Path | None = None, timeout: float = 300, env=None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "bt_seek", *args], capture_output=True, text=True, cwd=cwd or ROOT,
+                          timeout=timeout, env=env)
+
+
+def one_line(r: subprocess.CompletedProcess, *needles: str) -> str:
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("bt-seek: error: "), (r.returncode, r.stderr)
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+    return lines[0]
+
+
+# -- 5. integers beyond Python's 4300 digits -----------------------------------------------------------------------
+
+BIG = "9" * 5000
+
+
+@pytest.mark.parametrize("make", [
+    lambda d: ["validate", _file(d, "t.yaml", f"sensor: heat\nworld: sim\nrun: {{max_time: {BIG}}}\ntree: TakeOff\n")],
+    lambda d: ["show", _file(d, "t.yaml", f"sensor: heat\nworld: sim\nparameters: {{window: {BIG}}}\ntree: TakeOff\n")],
+    lambda d: ["export", _file(d, "t.yaml", f"sensor: heat\nworld: sim\nrun: {{seed: {BIG}}}\ntree: TakeOff\n"),
+               "--format", "xml"],
+    lambda d: ["run", HEAT, "--set", f"run.seed={BIG}"],
+    lambda d: ["run", HEAT, "--set", f"window={BIG}"],
+    lambda d: ["sweep", HEAT, "--grid", f"window={BIG},3", "--out", str(d / "s")],
+])
+def test_an_integer_over_4300_digits_is_a_one_line_error_with_its_place(tmp_path, make):
+    args = make(tmp_path)
+    r = bt_seek(*args)
+    assert r.returncode == 2 and "internal error" not in r.stderr, r.stderr
+    if args[0] == "validate":  # validate lists each problem on standard output, at its place
+        assert "t.yaml:3:17: a number of 5000 digits is too long to read" in r.stdout, r.stdout
+    else:
+        assert "a number of 5000 digits is too long to read" in one_line(r)
+
+
+def _file(folder: Path, name: str, text: str) -> str:
+    p = folder / name
+    p.write_text(text)
+    return str(p)
+
+
+def test_an_xml_attribute_over_4300_digits_is_refused_at_its_place(tmp_path):
+    p = _file(tmp_path, "t.xml", '<root BTCPP_format="4"><BehaviorTree ID="M"><Repeat num_cycles="' + BIG +
+              '"><AlwaysSuccess/></Repeat></BehaviorTree></root>')
+    r = bt_seek("validate", p)
+    assert r.returncode == 2 and "internal error" not in r.stderr and "t.xml:1:" in r.stdout
+
+
+# -- 9, 10. grids and runs that would never end --------------------------------------------------------------------
+
+def test_a_grid_over_max_cells_is_refused_before_anything_runs(tmp_path):
+    from bt_seek.sweep.grid import MAX_CELLS
+
+    values = ",".join(str(k) for k in range(1, 101))
+    r = bt_seek("sweep", HEAT, "--grid", f"window={values}", "--grid", f"settle_time={values}", "--out",
+                str(tmp_path / "s"), timeout=60)
+    one_line(r, "100 window x 100 settle_time make 10000 cells", f"at most {MAX_CELLS}")
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("sets, needle", [
+    (["world.battery=0", "run.max_time=1e9"], "'run.max_time' = 1000000000.0 is above its maximum 86400.0"),
+    (["run.tick_hz=1000", "run.max_time=86400"], "is 86400000 ticks; a run takes at most 2000000"),
+])
+def test_a_run_without_end_is_refused_before_it_starts(tmp_path, sets, needle):
+    args = [a for s in sets for a in ("--set", s)]
+    one_line(bt_seek("run", HEAT, *args, "--out", str(tmp_path / "r"), timeout=60), needle)
+    assert not (tmp_path / "r").exists()
+
+
+# -- 11. the smaller ones ------------------------------------------------------------------------------------------
+
+def test_a_special_file_as_a_tree_file_names_itself():
+    one_line(bt_seek("run", "/proc/self/mem", timeout=60), "/proc/self/mem: cannot read it")
+
+
+def test_show_dot_replaces_a_file_only_with_force(tmp_path):
+    dot = tmp_path / "t.dot"
+    dot.write_text("mine")
+    one_line(bt_seek("show", HEAT, "--dot", str(dot)), "exists; choose another name or pass --force")
+    assert dot.read_text() == "mine"
+    r = bt_seek("show", HEAT, "--dot", str(dot), "--force")
+    assert r.returncode == 0 and dot.read_text().startswith("digraph")
+
+
+# -- 6. names that are not UTF-8 ------------------------------------------------------------------------------------
+
+def test_outputs_named_in_bytes_that_are_not_utf8_are_refused_and_a_tree_so_named_runs(tmp_path):
+    work = os.fsencode(str(tmp_path))
+    tree = os.path.join(work, b"n\xff.yaml")
+    with open(tree, "wb") as f:
+        f.write(Path(HEAT).read_bytes())
+    exe = [sys.executable.encode(), b"-m", b"bt_seek"]
+    for args, needle in (([b"--out", b"r\xff"], b"--out r\\xff: the path is not UTF-8 text"),
+                         ([b"--rrd", b"x\xff.rrd", b"--no-record"], b"--rrd x\\xff.rrd: the path is not UTF-8 text")):
+        r = subprocess.run(exe + [b"run", HEAT.encode(), b"--max-time", b"2", *args], capture_output=True, cwd=work,
+                           timeout=120)
+        assert r.returncode == 2 and needle in r.stderr and b"Traceback" not in r.stderr, r.stderr
+        assert not os.path.exists(os.path.join(work, args[1]))
+    r = subprocess.run(exe + [b"run", tree, b"--max-time", b"2"], capture_output=True, cwd=work, timeout=120)
+    assert r.returncode == 0, r.stderr
+    record = tmp_path / "runs" / "n_-seed0"
+    assert (record / "recording.rrd").stat().st_size > 0 and json.loads((record / "summary.json").read_text())
+
+
+# -- 2. symbolic links in place of outputs -------------------------------------------------------------------------
+
+def test_no_output_is_written_through_a_symbolic_link(tmp_path):
+    precious = tmp_path / "precious.txt"
+    precious.write_text("keep me")
+    link = tmp_path / "link.rrd"
+    link.symlink_to(precious)
+    r = bt_seek("run", HEAT, "--max-time", "2", "--rrd", str(link), "--force", "--no-record")
+    assert r.returncode == 0, r.stderr
+    assert precious.read_text() == "keep me" and not link.is_symlink() and link.stat().st_size > 0
+    sweep = tmp_path / "s"
+    sweep.mkdir()
+    (sweep / "episodes.jsonl").symlink_to(precious)
+    one_line(bt_seek("sweep", HEAT, "--episodes", "1", "--out", str(sweep)), "holds files but no sweep.json")
+    (sweep / "episodes.jsonl").unlink()
+    r = bt_seek("sweep", HEAT, "--episodes", "1", "--set", "run.max_time=2", "--out", str(sweep), "-q")
+    assert r.returncode == 0, r.stderr
+    (sweep / "episodes.jsonl").rename(tmp_path / "kept.jsonl")
+    (sweep / "episodes.jsonl").symlink_to(precious)
+    one_line(bt_seek("sweep", HEAT, "--episodes", "2", "--set", "run.max_time=2", "--out", str(sweep), "-q"),
+             "its episodes.jsonl is a symbolic link")
+    (sweep / "episodes.jsonl").unlink()
+    (tmp_path / "kept.jsonl").rename(sweep / "episodes.jsonl")
+    (sweep / "report.png").unlink()
+    (sweep / "report.png").symlink_to(precious)
+    r = bt_seek("report", str(sweep))
+    assert r.returncode == 0, r.stderr
+    assert precious.read_text() == "keep me" and not (sweep / "report.png").is_symlink()
+    assert not [p for p in sweep.iterdir() if ".tmp" in p.name]
+
+
+def test_a_second_sweep_into_the_same_folder_at_once_is_refused(tmp_path):
+    out = tmp_path / "s"
+    first = subprocess.Popen([sys.executable, "-m", "bt_seek", "sweep", HEAT, "--episodes", "40", "--engine",
+                              "reference", "--workers", "1", "--out", str(out), "-q"], cwd=ROOT,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / "episodes.jsonl").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        second = bt_seek("sweep", HEAT, "--episodes", "40", "--engine", "reference", "--workers", "1", "--out",
+                         str(out), "-q")
+        one_line(second, "another bt-seek sweep is writing this folder")
+    finally:
+        first.send_signal(signal.SIGINT)
+        first.communicate(timeout=120)
+    rows = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
+    assert len({(r["cell"], r["episode"]) for r in rows}) == len(rows)  # no episode twice
+
+
+# -- 8. a sweep worker killed mid-sweep ----------------------------------------------------------------------------
+
+def _dies_the_first_time(marker: str, k: int) -> int:
+    if not os.path.exists(marker):
+        open(marker, "w").close()
+        os.kill(os.getpid(), signal.SIGKILL)
+    return k * k
+
+
+def _always_dies(k: int) -> int:
+    os.kill(os.getpid(), signal.SIGKILL)
+    return k
+
+
+def test_a_killed_worker_is_replaced_and_its_calls_run_again(tmp_path, capsys):
+    from bt_seek.sweep.execution import pool_map
+
+    marker = str(tmp_path / "died")
+    out = sorted(pool_map(2, ((marker, k) for k in range(12)), _dies_the_first_time))
+    assert out == [k * k for k in range(12)]  # each once, none lost
+    assert "a sweep worker died (killed by a signal)" in capsys.readouterr().err
+
+
+def test_workers_that_keep_dying_stop_the_sweep_with_one_line(tmp_path):
+    from bt_seek.sweep.execution import POOL_RESTARTS, pool_map
+
+    with pytest.raises(BtSeekError, match=f"sweep workers died {POOL_RESTARTS + 1} times .* the same command resumes"):
+        list(pool_map(2, ((k,) for k in range(4)), _always_dies))
+
+
+# -- 7. signals at every phase of run, sweep and report ------------------------------------------------------------
+
+def _terminated_at(args: list[str], when: float, cwd: Path) -> subprocess.CompletedProcess:
+    p = subprocess.Popen([sys.executable, "-m", "bt_seek", *args], cwd=cwd, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    time.sleep(when)
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=120)
+    return subprocess.CompletedProcess(p.args, p.returncode, out, err)
+
+
+@pytest.mark.parametrize("when", [0.8, 1.2, 1.6, 2.0, 2.4, 2.8])
+def test_sigterm_at_any_moment_of_a_run_leaves_a_whole_record_and_exits_130_or_0(tmp_path, when):
+    out = tmp_path / "r"
+    r = _terminated_at(["run", HEAT, "--max-time", "300", "--out", str(out), "--no-rrd"], when, tmp_path)
+    if r.returncode == 0:  # it had finished
+        return
+    assert r.returncode == 130 and r.stderr.strip().splitlines()[-1] == "bt-seek: interrupted", r.stderr
+    if out.exists() and (out / "trajectory.csv").exists():
+        names = {p.name for p in out.iterdir()}
+        assert {"summary.json", "summary.png", "trajectory.csv"} <= names, names
+        assert not [n for n in names if ".tmp" in n]
+        json.loads((out / "summary.json").read_text())
+
+
+@pytest.mark.parametrize("when", [0.6, 1.5, 3.0, 5.0])
+def test_sigterm_at_any_moment_of_a_sweep_exits_130_with_one_line_and_no_temporary_files(tmp_path, when):
+    out = tmp_path / "s"
+    r = _terminated_at(["sweep", HEAT, "--episodes", "6", "--set", "run.max_time=40", "--out", str(out)], when,
+                       tmp_path)
+    if r.returncode == 0:
+        return
+    assert r.returncode == 130 and r.stderr.strip().splitlines()[-1] == "bt-seek: interrupted", r.stderr
+    if out.exists():
+        assert not [p for p in out.iterdir() if ".tmp" in p.name]
