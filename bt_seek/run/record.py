@@ -181,6 +181,18 @@ def release_record_dir(path: Path | None) -> None:
         pass
 
 
+def _finite(data: Any) -> Any:
+    """``data`` with every NaN or infinite float as ``None`` (JSON's null): a record's JSON stays JSON, whatever a
+    world or a log gave (JSON has no NaN)."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: _finite(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [_finite(v) for v in data]
+    return data
+
+
 def write_atomic(path: Path, text: str | bytes) -> None:
     """Write ``text`` (or bytes) to ``path`` whole or not at all: a uniquely named temporary file beside
     it, flushed to disk, then renamed into place (two writers never share the temporary file; the last
@@ -368,7 +380,7 @@ class RunRecord:
 
     def write_json(self, name: str, data: dict[str, Any]) -> None:
         """Write ``name`` in the folder as indented JSON, whole or not at all."""
-        write_atomic(self.path / name, json.dumps(data, indent=2, sort_keys=False) + "\n")
+        write_atomic(self.path / name, json.dumps(_finite(data), indent=2, sort_keys=False, allow_nan=False) + "\n")
 
     def close(self) -> None:
         """Close the trajectory file (safe to call twice); the folder stays locked until :meth:`unlock`."""

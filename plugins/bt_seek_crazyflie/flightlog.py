@@ -88,22 +88,87 @@ class Flight:
         return float(self.pos[-1, 0]) if len(self.pos) else 0.0
 
 
+#: The longest flight a log may hold, in seconds: ten times what a Crazyflie 2.1's battery allows (about 7 min).
+MAX_FLIGHT_S = 4200.0
+#: The largest log file read, in bytes: a flight of MAX_FLIGHT_S logged at 100 Hz is about 20 MB.
+MAX_LOG_BYTES = 64 * 1024 * 1024
+#: The longest field read (characters): numbers are short.
+MAX_FIELD = 64
+
+
+def _open_log(path: Path) -> Any:
+    """A log file opened for reading, refused clearly unless it is a regular file within :data:`MAX_LOG_BYTES`
+    (a FIFO would hang the replay, /dev/zero fill the memory)."""
+    import stat
+
+    try:
+        st = path.stat()
+    except OSError as exc:
+        raise BtSeekError(f"{path}: cannot read it ({exc.strerror or exc})") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise BtSeekError(f"{path}: not a regular file (a flight log is a CSV file)")
+    if st.st_size > MAX_LOG_BYTES:
+        raise BtSeekError(f"{path}: {st.st_size} bytes; a flight log file is at most {MAX_LOG_BYTES} bytes "
+                          f"({MAX_FLIGHT_S:.0f} s of flight, ten batteries)")
+    try:
+        return open(path, newline="", encoding="utf-8")
+    except OSError as exc:
+        raise BtSeekError(f"{path}: cannot read it ({exc.strerror or exc})") from None
+
+
 def _read(path: Path, cols: int) -> np.ndarray:
-    rows = []
-    with open(path, newline="") as f:
-        for lineno, row in enumerate(csv.reader(f), 1):
-            if not row or not row[0].strip():
-                continue
-            try:
-                vals = [float(v) for v in row[:cols]]
-            except ValueError:
-                if lineno == 1:  # a header line
+    """A log's rows of ``cols`` finite numbers, the first column times that never go back; each problem is one
+    line with the file and the line."""
+    import math
+
+    rows: list[list[float]] = []
+    lineno = 0
+    with _open_log(path) as f:
+        reader = csv.reader(f)
+        try:
+            for lineno, row in enumerate(reader, 1):
+                if not row or not row[0].strip():
                     continue
-                raise BtSeekError(f"{path}:{lineno}: expected {cols} numbers, got {','.join(row)!r}") from None
-            if len(vals) != cols:
-                raise BtSeekError(f"{path}:{lineno}: expected {cols} columns, got {len(vals)}")
-            rows.append(vals)
-    return np.array(rows, dtype=float).reshape(-1, cols)
+                if any(len(v) > MAX_FIELD for v in row[:cols]):
+                    raise BtSeekError(f"{path}:{lineno}: a field of over {MAX_FIELD} characters; expected {cols} numbers")
+                try:
+                    vals = [float(v) for v in row[:cols]]
+                except ValueError:
+                    if lineno == 1:  # a header line
+                        continue
+                    shown = ",".join(row)[:60]
+                    raise BtSeekError(f"{path}:{lineno}: expected {cols} numbers, got {shown!r}") from None
+                if len(vals) != cols:
+                    raise BtSeekError(f"{path}:{lineno}: expected {cols} columns, got {len(vals)}")
+                if not math.isfinite(vals[0]):
+                    raise BtSeekError(f"{path}:{lineno}: the time {row[0].strip()!r} is not a finite number")
+                if rows and vals[0] < rows[-1][0]:
+                    raise BtSeekError(f"{path}:{lineno}: the time {vals[0]:g} ms goes back (the line before: "
+                                      f"{rows[-1][0]:g} ms); a log's times never decrease")
+                rows.append(vals)
+        except UnicodeDecodeError:
+            data = path.read_bytes()  # within MAX_LOG_BYTES: find the line of the first byte that is not UTF-8
+            try:
+                data.decode("utf-8")
+                at = len(data)
+            except UnicodeDecodeError as exc:
+                at = exc.start
+            line = data.count(b"\n", 0, at) + 1
+            raise BtSeekError(f"{path}:{line}: not UTF-8 text") from None
+        except csv.Error as exc:
+            raise BtSeekError(f"{path}:{lineno + 1}: not CSV ({exc})") from None
+    out = np.array(rows, dtype=float).reshape(-1, cols)
+    if len(out) > 1 and out[-1, 0] - out[0, 0] > MAX_FLIGHT_S * 1000.0:
+        raise BtSeekError(f"{path}: its times span {(out[-1, 0] - out[0, 0]) / 1000.0:.4g} s; a flight log holds at "
+                          f"most {MAX_FLIGHT_S:.0f} s (ten batteries)")
+    return out
+
+
+def _finite(path: Path, a: np.ndarray, what: str) -> None:
+    """Every value of ``a`` (after its time column) finite, else one line naming the first bad line."""
+    bad = np.flatnonzero(~np.isfinite(a[:, 1:]).all(axis=1)) if len(a) else []
+    if len(bad):
+        raise BtSeekError(f"{path}: {what} on data line {bad[0] + 1} is not a finite number ({a[bad[0], 1:].tolist()})")
 
 
 def find_flight_folder(path: Path) -> Path:
@@ -127,10 +192,19 @@ def read_flight(path: Path, sensor_csv: str | None = None) -> Flight:
     pos = _read(folder / "pos.csv", 4)
     if not len(pos):
         raise BtSeekError(f"{folder / 'pos.csv'}: empty")
+    _finite(folder / "pos.csv", pos, "a position")
+    if len(pos) > 1 and pos[-1, 0] == pos[0, 0]:
+        raise BtSeekError(f"{folder / 'pos.csv'}: every line has the same time ({pos[0, 0]:g} ms): nothing to replay")
     ranges = _read(folder / "range.csv", 5) if (folder / "range.csv").exists() else np.zeros((0, 5))
     sensor = _read(sensor_file, 2)
     actions = _read(folder / "action.csv", 2) if (folder / "action.csv").exists() else np.zeros((0, 2))
     yaw = _read(folder / "yaw.csv", 2) if (folder / "yaw.csv").exists() else None
+    if len(actions):
+        _finite(folder / "action.csv", actions, "an action code")
+        odd = np.flatnonzero(~np.isin(actions[:, 1], list(ACTION_NAMES)))
+        if len(odd):
+            raise BtSeekError(f"{folder / 'action.csv'}: action code {actions[odd[0], 1]:g} on data line {odd[0] + 1} is "
+                              "not one of " + ", ".join(f"{c} ({n})" for c, n in ACTION_NAMES.items()))
     notes = []
     if not len(ranges):
         notes.append("no range log: beams read out of range")
@@ -149,6 +223,7 @@ def read_trajectory(record: Path) -> Flight:
     """A bt-seek run record's ``trajectory.csv`` as a flight (any world: a simulated run replays too)."""
     path = record / "trajectory.csv"
     notes: list[str] = []
+    _open_log(path).close()  # a regular file within MAX_LOG_BYTES, before a line is read
     rows = list(trajectory_rows(record, notes))
     if not rows:
         raise BtSeekError(f"{path}: no whole rows")
@@ -165,6 +240,15 @@ def read_trajectory(record: Path) -> Flight:
 
     t = np.array([num(r["t"]) for r in rows])
     pos = np.column_stack([t, [num(r["x"]) for r in rows], [num(r["y"]) for r in rows], [num(r["z"]) for r in rows]])
+    bad = np.flatnonzero(~np.isfinite(pos).all(axis=1))
+    if len(bad):
+        raise BtSeekError(f"{path}:{bad[0] + 2}: t, x, y and z must be finite numbers ({pos[bad[0]].tolist()})")
+    back = np.flatnonzero(np.diff(t) < 0)
+    if len(back):
+        raise BtSeekError(f"{path}:{back[0] + 3}: the time {t[back[0] + 1]:g} s goes back (the row before: "
+                          f"{t[back[0]]:g} s); a trajectory's times never decrease")
+    if len(t) and t[-1] - t[0] > MAX_FLIGHT_S:
+        raise BtSeekError(f"{path}: its times span {t[-1] - t[0]:.4g} s; a replay holds at most {MAX_FLIGHT_S:.0f} s")
     yaw = np.column_stack([t, [num(r["yaw"]) for r in rows]])
     ranges = np.column_stack([t] + [[num(r[d]) for r in rows] for d in ("left", "front", "right", "back")])
     sig, last = [], None
