@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -339,3 +340,162 @@ def test_a_summary_never_holds_nan(tmp_path):
     rec.write_json("summary.json", {"path_length_m": float("nan"), "x": [float("inf"), 1.0], "y": {"z": -float("inf")}})
     assert json.loads((tmp_path / "r" / "summary.json").read_text()) == {"path_length_m": None, "x": [None, 1.0],
                                                                          "y": {"z": None}}
+
+
+# -- 1. the CRTP peer's parameter space ----------------------------------------------------------------------------
+
+def _peer():
+    from bt_seek import SimClock
+    from bt_seek_crazyflie.peer import peer_for_tree
+
+    clock = SimClock()
+    p = peer_for_tree(HEAT, seed=5, port=0, clock=clock)
+    p.test_clock = clock
+    return p
+
+
+def _setpoints() -> list[bytes]:
+    """One setpoint of every type the peer takes, each a plausible one."""
+    import struct
+
+    from bt_seek_crazyflie import crtp
+
+    h = crtp.header(crtp.COMMANDER_GENERIC, 0)
+    return [bytes([h, crtp.SP_HOVER]) + struct.pack("<ffff", 0.2, 0.1, 10.0, 0.3),
+            bytes([h, crtp.SP_VELOCITY_WORLD]) + struct.pack("<ffff", 0.1, 0.0, 0.0, 0.0),
+            bytes([h, crtp.SP_ZDISTANCE]) + struct.pack("<ffff", 0.0, 0.0, 0.0, 0.3),
+            bytes([h, crtp.SP_POSITION]) + struct.pack("<ffff", 0.5, 0.5, 0.3, 0.0),
+            bytes([h, crtp.SP_STOP])]
+
+
+def _values(ctype: str, limits):
+    """A parameter's hostile values: its bounds and just beyond, NaN, the infinities, the extremes of its C type."""
+    import struct
+
+    if ctype == "float":
+        near = [] if limits is None else [limits[0], limits[1], limits[0] - 1e-3, limits[1] + 1e-3]
+        return near + [0.0, -1.0, 1e30, -1e30, float("nan"), float("inf"), float("-inf"), 3.4e38, -3.4e38, 1e-45]
+    fmt = {"uint8_t": "B", "uint16_t": "H", "uint32_t": "I", "int8_t": "b", "int16_t": "h", "int32_t": "i"}[ctype]
+    bits = struct.calcsize(fmt) * 8
+    lo, hi = (0, 2 ** bits - 1) if fmt.isupper() else (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
+    near = [] if limits is None else [int(limits[0]), int(limits[1]), int(limits[0]) - 1, int(limits[1]) + 1]
+    return [v for v in near + [lo, hi, 0, 1] if lo <= v <= hi]
+
+
+def test_every_writable_parameter_at_its_bounds_nan_inf_and_extremes_then_every_setpoint_keeps_the_peer_bounded():
+    import struct
+    import tracemalloc
+
+    from bt_seek_crazyflie import crtp
+
+    peer = _peer()
+    clock = peer.test_clock
+    echo = bytes([crtp.header(crtp.LINKCTRL, crtp.LINK_ECHO)]) + b"ping"
+    answered: list[bytes] = []
+    sent = peer._send
+
+    def capture(port, channel, payload):
+        answered.append(bytes([port, channel]) + bytes(payload))
+        return sent(port, channel, payload)
+
+    peer._send = capture
+    writable = [(i, p) for i, p in enumerate(peer._params) if not p.read_only]
+    cases, worst = 0, 0.0
+    from bt_seek_crazyflie.peer import KEEP_SETPOINTS
+    from bt_seek_crazyflie.peer.common import KEEP_EVENTS
+
+    hover = _setpoints()[0]
+    tracemalloc.start()  # before the fill, so what replaces the kept setpoints and events is counted both ways
+    for _k in range(KEEP_SETPOINTS):  # fill what the peer keeps to its bounds first: from there memory is flat
+        peer.handle(hover, CLIENT_ADDR)
+    kalman = next(i for i, q in writable if q.full == "stabilizer.estimator")
+    for _k in range(KEEP_EVENTS):
+        peer.handle(bytes([crtp.header(crtp.PARAM, crtp.PARAM_WRITE), kalman & 0xFF, kalman >> 8, 2]), CLIENT_ADDR)
+    base = None
+    for round_ in range(2):  # the second round: memory must be where the first left it
+        for index, p in writable:
+            fmt = crtp.PARAM_TYPES[p.ctype][1]
+            for value in _values(p.ctype, p.limits):
+                before = p.value
+                packet = bytes([crtp.header(crtp.PARAM, crtp.PARAM_WRITE), index & 0xFF, index >> 8]) + struct.pack(fmt, value)
+                peer.handle(packet, CLIENT_ADDR)
+                sent_value = struct.unpack(fmt, struct.pack(fmt, value))[0]  # what the packet carried (float32)
+                ok = math.isfinite(sent_value) and (p.limits is None or p.limits[0] <= sent_value <= p.limits[1])
+                assert p.value == (sent_value if ok else before), (p.full, value, p.value)
+                for sp in _setpoints():
+                    t0 = time.process_time()
+                    for _ in range(5):
+                        peer.handle(sp, CLIENT_ADDR)
+                        clock.wait_until(clock.now() + 0.01)
+                        peer.step(clock.now())
+                    answered.clear()
+                    peer.handle(echo, CLIENT_ADDR)
+                    worst = max(worst, time.process_time() - t0)
+                    assert answered, (p.full, value)  # the link still answers
+                    cases += 1
+                p.value = before
+        size = tracemalloc.get_traced_memory()[0]
+        if round_ == 0:
+            base = size
+    tracemalloc.stop()
+    assert cases > 1000, cases
+    assert worst < 0.5, worst  # five physics steps and an echo, each case (generous for a loaded machine)
+    assert size < base + 500_000, (base, size)  # flat: the kept setpoints and events are bounded
+    assert len(peer.setpoints) == KEEP_SETPOINTS and len(peer.events) <= KEEP_EVENTS + 10
+    pose = peer.world.pose()
+    assert all(map(math.isfinite, (pose.x, pose.y, pose.z, pose.yaw)))
+
+
+CLIENT_ADDR = ("127.0.0.1", 40000)
+
+
+def test_a_speed_limit_out_of_range_is_refused_and_the_drone_still_flies():
+    import struct
+
+    from bt_seek_crazyflie import crtp
+
+    peer = _peer()
+    clock = peer.test_clock
+    index = next(i for i, p in enumerate(peer._params) if p.full == "posCtlPid.xVelMax")
+    peer.handle(bytes([crtp.header(crtp.PARAM, crtp.PARAM_WRITE), index, 0]) + struct.pack("<f", -1e30), CLIENT_ADDR)
+    assert peer.param("posCtlPid.xVelMax") == 1.0
+    assert any(e.kind == "param refused" and "posCtlPid.xVelMax" in e.detail for e in peer.events)
+    sps = _setpoints()
+    t0 = time.process_time()
+    for _ in range(300):  # 3 s: take off, then the position setpoint
+        peer.handle(sps[0] if clock.now() < 1.5 else sps[3], CLIENT_ADDR)
+        clock.wait_until(clock.now() + 0.01)
+        peer.step(clock.now())
+    assert time.process_time() - t0 < 20
+    assert peer.take_offs == 1 and not peer.crashed
+
+
+@pytest.mark.realtime
+def test_cflib_writing_an_absurd_speed_limit_does_not_lock_up_the_peer_and_the_heat_tree_flies_after():
+    pytest.importorskip("cflib")
+    import cflib.crtp
+
+    from test_crazyflie import Peer, connect, crazyflie_tree, wait_for
+    from bt_seek.run.runner import Runner
+
+    cflib.crtp.init_drivers()
+    peer = Peer()
+    try:
+        with connect(peer.uri) as scf:
+            scf.wait_for_params()
+            cf = scf.cf
+            cf.param.set_value("posCtlPid.xVelMax", "-1e30")  # the issue's reproduction
+            assert wait_for(lambda: any(e.kind == "param refused" for e in peer.peer.events))
+            assert peer.peer.param("posCtlPid.xVelMax") == 1.0
+            t0 = time.monotonic()
+            for _ in range(20):
+                cf.commander.send_hover_setpoint(0.0, 0.0, 0.0, 0.3)
+                time.sleep(0.05)
+            cf.commander.send_position_setpoint(0.2, 0.0, 0.3, 0.0)
+            time.sleep(0.3)
+            cf.commander.send_stop_setpoint()
+            assert time.monotonic() - t0 < 10
+        summary = Runner(crazyflie_tree(peer.uri, extra=["run.max_time=6"])).run(catch_sigint=False).summary
+        assert summary["ticks"] > 30 and summary["landed"], summary
+    finally:
+        peer.close()

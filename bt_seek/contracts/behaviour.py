@@ -10,6 +10,7 @@ every tick and can pre-empt it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Any, ClassVar
@@ -103,7 +104,10 @@ class Command:
         self._world.land(velocity)
 
     def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
-        """Body-frame velocity setpoint: forward m/s, left m/s, yaw rate rad/s (counter-clockwise)."""
+        """Body-frame velocity setpoint: forward m/s, left m/s, yaw rate rad/s (counter-clockwise). Each must be a
+        finite number (a NaN or infinite one is the calling behaviour's error)."""
+        if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(yaw_rate)):
+            raise ValueError(f"set_velocity({vx!r}, {vy!r}, {yaw_rate!r}): the setpoint must be finite numbers")
         self._world.set_velocity(vx, vy, yaw_rate)
 
     def stop(self) -> None:

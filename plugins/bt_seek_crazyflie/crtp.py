@@ -57,7 +57,7 @@ MEM_INFO, MEM_READ, MEM_WRITE = 0, 1, 2  # channels
 MEM_INFO_NUMBER, MEM_INFO_DETAILS = 1, 2
 
 # errno values the firmware answers with
-ENOENT, ENOEXEC, ENOMEM, E2BIG, EEXIST = 2, 8, 12, 7, 17
+ENOENT, ENOEXEC, ENOMEM, E2BIG, EEXIST, EINVAL = 2, 8, 12, 7, 17, 22
 
 #: log variable types: C name -> (type id, struct format)
 LOG_TYPES: dict[str, tuple[int, str]] = {
@@ -120,6 +120,9 @@ class ParamVar:
     value: float
     read_only: bool = False
     on_write: Callable[[float], None] | None = None
+    #: the values a write may set (inclusive); a write outside is refused and the value kept. ``None``: the
+    #: C type's own range
+    limits: tuple[float, float] | None = None
 
     @property
     def full(self) -> str:

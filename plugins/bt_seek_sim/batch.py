@@ -27,7 +27,7 @@ import numpy as np
 from bt_seek import BEAM_ANGLES, HORIZONTAL_BEAMS, RANGE_DIRECTIONS, BatchDraws, BatchWorld, stream
 
 from . import ranger
-from .dynamics import gain
+from .dynamics import MAX_COMMAND_SPEED, gain
 from . import scenario as scenario_mod
 from .raycast import first_hits
 
@@ -139,6 +139,11 @@ class SimBatch(BatchWorld):
         go = m & ((self.state == FLYING) | (self.state == CLIMBING))
         for j, v in enumerate((vx, vy, yaw_rate)):
             self.cmd[go, j] = v[go] if isinstance(v, np.ndarray) else v
+        speed = np.hypot(self.cmd[go, 0], self.cmd[go, 1])
+        fast = speed > MAX_COMMAND_SPEED  # as SimWorld clamps them
+        if fast.any():
+            rows = np.flatnonzero(go)[fast]
+            self.cmd[rows, :2] *= (MAX_COMMAND_SPEED / speed[fast])[:, None]
 
     @property
     def flying(self) -> np.ndarray:

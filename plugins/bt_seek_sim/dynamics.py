@@ -5,6 +5,10 @@ from __future__ import annotations
 import functools
 import math
 
+#: Commanded horizontal speeds are clamped to this (m/s), in the world and its batch form alike: several
+#: times a Crazyflie's top speed, so no tree flies slower for it, and no command makes the physics unbounded.
+MAX_COMMAND_SPEED = 10.0
+
 
 @functools.lru_cache(maxsize=1024)
 def gain(dt: float, tau: float) -> float:

@@ -33,7 +33,7 @@ from bt_seek import (
 )
 
 from . import ranger
-from .dynamics import gain
+from .dynamics import MAX_COMMAND_SPEED, gain
 from . import scenario as scenario_mod
 from .raycast import Scene, wall_boxes
 
@@ -42,6 +42,10 @@ from .raycast import Scene, wall_boxes
 # a Multi-ranger (2.3 g) and a sensor deck, and with three decks a Crazyflie flies about 6-7
 # minutes. We take the low end, 6 minutes airborne, so no run counts on flight the drone lacks.
 BATTERY_S = 360.0
+
+#: A physics step is split into at most this many sub-steps, however fast the drone is commanded to go (a
+#: bounded cost per step: a speed of 1e30 m/s must not mean 1e30 sub-steps).
+MAX_SUBSTEPS = 64
 
 DRONE, OBSTACLE = 1, 2
 _CAT_DRONE, _CAT_OBSTACLE = 0b01, 0b10
@@ -192,6 +196,9 @@ class SimWorld(World):
 
     def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
         if self._state in (FlightState.FLYING, FlightState.CLIMBING):
+            speed = math.hypot(vx, vy)
+            if speed > MAX_COMMAND_SPEED:
+                vx, vy = vx * MAX_COMMAND_SPEED / speed, vy * MAX_COMMAND_SPEED / speed
             self._cmd = (vx, vy, yaw_rate)
 
     # -- perception ---------------------------------------------------------------
@@ -280,7 +287,7 @@ class SimWorld(World):
         vx, vy = body.velocity
         # split the step where the drone is fast, so a contact starts shallow and nothing tunnels
         speed = max(math.hypot(vx, vy), math.hypot(tx, ty))
-        n = max(1, math.ceil(speed * dt / self._max_step))
+        n = min(MAX_SUBSTEPS, max(1, math.ceil(speed * dt / self._max_step)))  # bounded, whatever the speed
         h = dt / n
         a = gain(h, self._velocity_tau)
         step = self.space.step

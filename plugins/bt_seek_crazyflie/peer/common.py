@@ -36,6 +36,26 @@ POSITION_CONTROLLER = {
                   "pLimit": ("float", 20.0), "xVelMax": ("float", 1.0), "yVelMax": ("float", 1.0),
                   "zVelMax": ("float", 1.0)},
 }
+#: the values a client may write to each writable parameter that is not a flag: a drone's controller has a
+#: working range, and a value outside it (a negative speed limit, a gain of 1e30) is refused and the value kept,
+#: as the firmware's own bounds checks would, rather than flown. Prefix match on ``group.name``.
+PARAM_LIMITS: dict[str, tuple[float, float]] = {
+    "stabilizer.estimator": (0, 3), "stabilizer.controller": (0, 4), "kalman.resetEstimation": (0, 1),
+    "commander.enHighLevel": (0, 1), "motorPowerSet.enable": (0, 1), "motion.disable": (0, 1),
+    "pid_attitude.": (0.0, 10_000.0), "pid_rate.": (0.0, 10_000.0), "velCtlPid.": (0.0, 10_000.0),
+    "posCtlPid.xK": (0.0, 100.0), "posCtlPid.yK": (0.0, 100.0), "posCtlPid.zK": (0.0, 100.0),
+    "posCtlPid.xVelMax": (0.0, 10.0), "posCtlPid.yVelMax": (0.0, 10.0), "posCtlPid.zVelMax": (0.0, 10.0),
+    "posCtlPid.rLimit": (0.0, 90.0), "posCtlPid.pLimit": (0.0, 90.0),
+    "hlCommander.vtoff": (0.01, 5.0), "hlCommander.vland": (0.01, 5.0),
+}
+
+
+def param_limits(full: str) -> tuple[float, float] | None:
+    """The range :data:`PARAM_LIMITS` gives the parameter ``group.name``, or ``None`` (its C type's)."""
+    return next((r for prefix, r in PARAM_LIMITS.items() if full == prefix or (prefix.endswith((".", "K"))
+                                                                              and full.startswith(prefix))), None)
+
+
 # -- the peer as a network service: what it accepts and how much it keeps
 MAX_DATAGRAM = 1 + crtp.MAX_PAYLOAD  # a CRTP packet over UDP: a header byte and at most 30 bytes of payload
 MAX_VELOCITY = 1.0  # m/s: hover setpoints are clamped to the firmware position controller's xVelMax/yVelMax

@@ -7,7 +7,8 @@ import math
 import struct
 
 from .. import crtp
-from .common import HOVER_THRUST, PID_DEFAULTS, POSITION_CONTROLLER, VARIANCE_RESET, VARIANCE_SETTLED, VARIANCE_TAU_S, PacketRefused
+from .common import (HOVER_THRUST, PID_DEFAULTS, POSITION_CONTROLLER, VARIANCE_RESET, VARIANCE_SETTLED, VARIANCE_TAU_S,
+                     PacketRefused, param_limits)
 
 
 class ParamService:
@@ -42,6 +43,8 @@ class ParamService:
         p += [crtp.ParamVar("hlCommander", "vtoff", "float", 0.5), crtp.ParamVar("hlCommander", "vland", "float", 0.5),
               crtp.ParamVar("hlCommander", "groupmask", "uint8_t", 0),
               crtp.ParamVar("motion", "disable", "uint8_t", 0)]
+        for var in p:
+            var.limits = param_limits(var.full)
         return p
 
     def _thrust(self) -> float:
@@ -94,7 +97,10 @@ class ParamService:
                 err = crtp.ENOENT if target is None else (crtp.EEXIST if target.read_only else 0)
                 if target is not None and not target.read_only:
                     fmt = crtp.PARAM_TYPES[target.ctype][1]
-                    self._write_param(target, struct.unpack(fmt, rest[1:1 + struct.calcsize(fmt)])[0])
+                    if len(rest) < 1 + struct.calcsize(fmt):
+                        raise PacketRefused(f"set-by-name {target.full} without its value")
+                    if not self._write_param(target, struct.unpack(fmt, rest[1:1 + struct.calcsize(fmt)])[0]):
+                        err = crtp.EINVAL
                 self._send(crtp.PARAM, crtp.PARAM_MISC, payload[:1] + group + b"\x00" + name + b"\x00" + bytes([err]))
             return
         index = payload[0] | (payload[1] << 8)
@@ -107,14 +113,22 @@ class ParamService:
         if channel == crtp.PARAM_READ:
             self._send(crtp.PARAM, crtp.PARAM_READ, payload[:2] + b"\x00" + crtp.pack_value(fmt, p.value))
         elif channel == crtp.PARAM_WRITE:
+            if len(payload) < 2 + struct.calcsize(fmt):
+                raise PacketRefused(f"write of {p.full} without its value")
             if not p.read_only:
                 self._write_param(p, struct.unpack(fmt, payload[2:2 + struct.calcsize(fmt)])[0])
-            self._send(crtp.PARAM, crtp.PARAM_WRITE, payload[:2] + crtp.pack_value(fmt, p.value))
+            self._send(crtp.PARAM, crtp.PARAM_WRITE, payload[:2] + crtp.pack_value(fmt, p.value))  # the value it holds
 
-    def _write_param(self, p: crtp.ParamVar, value: float) -> None:
+    def _write_param(self, p: crtp.ParamVar, value: float) -> bool:
+        """Set ``p`` to ``value`` if it is within the parameter's range; else keep it (an event says so) and
+        return False. A non-finite float is a malformed packet."""
         if isinstance(value, float) and not math.isfinite(value):
             raise PacketRefused(f"{p.full}={value}")
+        if p.limits is not None and not p.limits[0] <= value <= p.limits[1]:
+            self.event(self.clock.now(), "param refused", f"{p.full}={value:g} (its range: {p.limits[0]:g}..{p.limits[1]:g})")
+            return False
         p.value = value
         self.event(self.clock.now(), "param", f"{p.full}={value}")
         if p.on_write is not None:
             p.on_write(value)
+        return True
