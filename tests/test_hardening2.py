@@ -499,3 +499,46 @@ def test_cflib_writing_an_absurd_speed_limit_does_not_lock_up_the_peer_and_the_h
         assert summary["ticks"] > 30 and summary["landed"], summary
     finally:
         peer.close()
+
+
+# -- 3. a flood of Groot2 connections ------------------------------------------------------------------------------
+
+def test_a_flood_of_groot2_connections_leaves_the_run_and_its_result_unchanged(tmp_path):
+    """The issue's case: ``ulimit -n 1024`` and 1200 connections to the monitor's two ports while the run goes."""
+    pytest.importorskip("zmq")
+    import resource
+    import socket
+
+    from test_groot2 import free_ports
+
+    port = free_ports()
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if soft < 4096:
+        resource.setrlimit(resource.RLIMIT_NOFILE, (min(4096, hard), hard))
+    tree = str(TREES / "paper-heat.yaml")  # 100 Hz: a few seconds of wall time to flood
+    out = tmp_path / "watched"
+    cmd = f"ulimit -n 1024; exec {sys.executable} -m bt_seek run {tree} --groot2 {port} --out {out} --no-rrd"
+    p = subprocess.Popen(["bash", "-c", cmd], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    socks = []
+    try:
+        deadline = time.monotonic() + 60
+        while not (out / "trajectory.csv").exists() and time.monotonic() < deadline:
+            time.sleep(0.02)  # the run has begun
+        while len(socks) < 1200 and p.poll() is None:
+            s = socket.socket()
+            s.settimeout(0.5)
+            try:
+                s.connect(("127.0.0.1", port + len(socks) % 2))
+                socks.append(s)
+            except OSError:
+                s.close()
+        flooded = p.poll() is None
+        stdout, stderr = p.communicate(timeout=300)
+    finally:
+        for s in socks:
+            s.close()
+    assert flooded and len(socks) == 1200, len(socks)  # more connections than the run has files, while it ran
+    assert p.returncode == 0 and "Traceback" not in stderr and "Too many open files" not in stderr, stderr
+    plain = bt_seek("run", tree, "--out", str(tmp_path / "alone"), "--no-rrd")
+    assert plain.returncode == 0 and stdout.replace(str(out), "X") == plain.stdout.replace(str(tmp_path / "alone"), "X")
+    assert {"summary.json", "summary.png"} <= {f.name for f in out.iterdir()}

@@ -41,6 +41,26 @@ DEFAULT_PORT = 1667
 _HEADER = struct.Struct("<BBI")  # protocol, request type, request id
 MAX_FRAME = 4096
 MAX_FRAMES = 4
+#: The most clients served at once on each port; a connection beyond it is hung up as it is accepted, so
+#: whoever connects, the run keeps its file descriptors (and its result).
+MAX_CLIENTS = 16
+
+
+def _hang_up(fd: int) -> None:
+    """Shut down the TCP connection on ``fd`` (a descriptor libzmq owns) through a duplicate: the connection
+    ends for both, and libzmq closes its descriptor itself when it sees it gone."""
+    import socket
+
+    try:
+        dup = socket.socket(fileno=os.dup(fd))
+    except OSError:
+        return
+    try:
+        dup.shutdown(socket.SHUT_RDWR)
+    except OSError:
+        pass
+    finally:
+        dup.close()
 _STATUS = {py_trees.common.Status.RUNNING: 1, py_trees.common.Status.SUCCESS: 2, py_trees.common.Status.FAILURE: 3}
 
 
@@ -156,6 +176,7 @@ class Groot2Server(Observer):
         self._asked_tree = threading.Event()
         self._thread: threading.Thread | None = None
         self.requests = 0  # answered so far (for the tests)
+        self.refused = 0  # connections hung up past MAX_CLIENTS
         self.nodes: list[py_trees.behaviour.Behaviour] = []
         self._ctx: Any = None
         self._listen()
@@ -226,11 +247,19 @@ class Groot2Server(Observer):
     def _serve(self, rep: Any, pub: Any) -> None:
         import zmq
 
+        events = zmq.EVENT_ACCEPTED | zmq.EVENT_DISCONNECTED | zmq.EVENT_CLOSED
+        monitors = {rep.get_monitor_socket(events): set(), pub.get_monitor_socket(events): set()}
         poller = zmq.Poller()
         poller.register(rep, zmq.POLLIN)
+        for mon in monitors:
+            poller.register(mon, zmq.POLLIN)
         try:
             while not self._stop.is_set():
-                if not poller.poll(50):
+                ready = dict(poller.poll(50))
+                for mon, open_fds in monitors.items():
+                    if mon in ready:
+                        self._watch(mon, open_fds)
+                if rep not in ready:
                     continue
                 try:
                     frames = rep.recv_multipart(zmq.NOBLOCK, copy=True)
@@ -238,8 +267,34 @@ class Groot2Server(Observer):
                     continue
                 rep.send_multipart(self.answer(frames))
         finally:
+            for sock in (rep, pub):
+                sock.disable_monitor()
+            for mon in monitors:
+                mon.close(linger=0)
             rep.close(linger=0)
             pub.close(linger=0)
+
+    def _watch(self, mon: Any, open_fds: set[int]) -> None:
+        """Count one port's connections from its monitor's events, and drop each one past :data:`MAX_CLIENTS`
+        the moment it is accepted: a flood of clients costs the run a bounded number of file descriptors."""
+        import zmq
+
+        while True:
+            try:  # a monitor event: (uint16 event, int32 value) then the endpoint; parsed here, as zmq.utils.monitor
+                frames = mon.recv_multipart(zmq.NOBLOCK)  # would import asyncio, opening files mid-flood
+            except zmq.ZMQError:
+                return
+            if not frames or len(frames[0]) < 6:
+                continue
+            kind, fd = struct.unpack("=Hi", frames[0][:6])
+            if kind == zmq.EVENT_ACCEPTED:
+                if len(open_fds) >= MAX_CLIENTS:
+                    _hang_up(fd)  # libzmq sees the peer gone and closes its own descriptor
+                    self.refused += 1
+                else:
+                    open_fds.add(fd)
+            else:
+                open_fds.discard(fd)
 
     def answer(self, frames: list[bytes]) -> list[bytes]:
         """The reply to one request (multipart frames in, frames out); never raises on bad input."""
