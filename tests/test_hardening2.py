@@ -542,3 +542,53 @@ def test_a_flood_of_groot2_connections_leaves_the_run_and_its_result_unchanged(t
     plain = bt_seek("run", tree, "--out", str(tmp_path / "alone"), "--no-rrd")
     assert plain.returncode == 0 and stdout.replace(str(out), "X") == plain.stdout.replace(str(tmp_path / "alone"), "X")
     assert {"summary.json", "summary.png"} <= {f.name for f in out.iterdir()}
+
+
+LINKED_OUTPUTS = [  # (command, the output replaced by a link to a precious file)
+    (lambda d: ["run", HEAT, "--max-time", "2", "--out", str(d / "rec"), "--force"], "rec/trajectory.csv"),
+    (lambda d: ["run", HEAT, "--max-time", "2", "--out", str(d / "rec"), "--force"], "rec/summary.json"),
+    (lambda d: ["run", HEAT, "--max-time", "2", "--out", str(d / "rec"), "--force"], "rec/summary.png"),
+    (lambda d: ["run", HEAT, "--max-time", "2", "--out", str(d / "rec"), "--force"], "rec/scene.json"),
+    (lambda d: ["run", HEAT, "--max-time", "2", "--out", str(d / "rec"), "--force"], "rec/tree.yaml"),
+    (lambda d: ["run", HEAT, "--max-time", "2", "--out", str(d / "rec"), "--force"], "rec/recording.rrd"),
+    (lambda d: ["export", HEAT, "--format", "xml", "-o", str(d / "out.xml"), "--force"], "out.xml"),
+    (lambda d: ["models", "-o", str(d / "models.xml"), "--force"], "models.xml"),
+    (lambda d: ["show", HEAT, "--dot", str(d / "t.dot"), "--force"], "t.dot"),
+    (lambda d: ["report", str(d / "s")], "s/report.md"),
+    (lambda d: ["report", str(d / "s")], "s/report.png"),
+    (lambda d: ["sweep", HEAT, "--episodes", "2", "--set", "run.max_time=2", "--out", str(d / "s"), "-q"], "s/sweep.json"),
+]
+
+
+@pytest.mark.parametrize("k", range(len(LINKED_OUTPUTS)), ids=[o[1] for o in LINKED_OUTPUTS])
+def test_every_output_replaces_a_symbolic_link_and_never_writes_through_it(tmp_path, k):
+    make, rel = LINKED_OUTPUTS[k]
+    precious = tmp_path / "precious.txt"
+    precious.write_text("keep me")
+    if rel.startswith("rec/"):
+        assert bt_seek("run", HEAT, "--max-time", "2", "--out", str(tmp_path / "rec"), "-q").returncode == 0
+    if rel.startswith("s/"):
+        assert bt_seek("sweep", HEAT, "--episodes", "1", "--set", "run.max_time=2", "--out", str(tmp_path / "s"),
+                       "-q").returncode == 0
+    target = tmp_path / rel
+    target.unlink(missing_ok=True)
+    target.symlink_to(precious)
+    r = bt_seek(*make(tmp_path))
+    assert precious.read_text() == "keep me", r.stderr  # never written through
+    if r.returncode == 0:
+        assert not target.is_symlink() and target.exists()  # replaced by the real output
+    else:
+        assert r.returncode == 2 and "symbolic link" in r.stderr, r.stderr  # or refused in one line
+
+
+@pytest.mark.parametrize("when", [0.4, 0.8, 1.2])
+def test_sigterm_during_a_report_exits_130_and_leaves_the_old_report_or_the_new_one_whole(tmp_path, when):
+    out = tmp_path / "s"
+    assert bt_seek("sweep", HEAT, "--episodes", "2", "--set", "run.max_time=2", "--out", str(out), "-q").returncode == 0
+    before = (out / "report.md").read_text()
+    r = _terminated_at(["report", str(out)], when, tmp_path)
+    assert r.returncode in (0, 130), r.stderr
+    if r.returncode == 130:
+        assert r.stderr.strip().splitlines()[-1] == "bt-seek: interrupted", r.stderr
+    assert (out / "report.md").read_text() == before  # the same sweep: the same table, whole
+    assert not [p for p in out.iterdir() if ".tmp" in p.name]
