@@ -400,7 +400,7 @@ def test_every_writable_parameter_at_its_bounds_nan_inf_and_extremes_then_every_
 
     peer._send = capture
     writable = [(i, p) for i, p in enumerate(peer._params) if not p.read_only]
-    cases, worst = 0, 0.0
+    cases, worst, slowest = 0, 0.0, 0.0
     from bt_seek_crazyflie.peer import KEEP_SETPOINTS
     from bt_seek_crazyflie.peer.common import KEEP_EVENTS
 
@@ -418,7 +418,11 @@ def test_every_writable_parameter_at_its_bounds_nan_inf_and_extremes_then_every_
             for value in _values(p.ctype, p.limits):
                 before = p.value
                 packet = bytes([crtp.header(crtp.PARAM, crtp.PARAM_WRITE), index & 0xFF, index >> 8]) + struct.pack(fmt, value)
+                answered.clear()
+                t1 = time.process_time()
                 peer.handle(packet, CLIENT_ADDR)
+                slowest = max(slowest, time.process_time() - t1)
+                assert len(answered) == 1 and answered[0][2:4] == packet[1:3], (p.full, value)  # answered, always
                 sent_value = struct.unpack(fmt, struct.pack(fmt, value))[0]  # what the packet carried (float32)
                 ok = math.isfinite(sent_value) and (p.limits is None or p.limits[0] <= sent_value <= p.limits[1])
                 assert p.value == (sent_value if ok else before), (p.full, value, p.value)
@@ -429,7 +433,9 @@ def test_every_writable_parameter_at_its_bounds_nan_inf_and_extremes_then_every_
                         clock.wait_until(clock.now() + 0.01)
                         peer.step(clock.now())
                     answered.clear()
+                    t1 = time.process_time()
                     peer.handle(echo, CLIENT_ADDR)
+                    slowest = max(slowest, time.process_time() - t1)
                     worst = max(worst, time.process_time() - t0)
                     assert answered, (p.full, value)  # the link still answers
                     cases += 1
@@ -440,6 +446,7 @@ def test_every_writable_parameter_at_its_bounds_nan_inf_and_extremes_then_every_
     tracemalloc.stop()
     assert cases > 1000, cases
     assert worst < 0.5, worst  # five physics steps and an echo, each case (generous for a loaded machine)
+    assert slowest < 0.05, slowest  # every packet answered within 50 ms of the peer's own time
     assert size < base + 500_000, (base, size)  # flat: the kept setpoints and events are bounded
     assert len(peer.setpoints) == KEEP_SETPOINTS and len(peer.events) <= KEEP_EVENTS + 10
     pose = peer.world.pose()
@@ -592,3 +599,55 @@ def test_sigterm_during_a_report_exits_130_and_leaves_the_old_report_or_the_new_
         assert r.stderr.strip().splitlines()[-1] == "bt-seek: interrupted", r.stderr
     assert (out / "report.md").read_text() == before  # the same sweep: the same table, whole
     assert not [p for p in out.iterdir() if ".tmp" in p.name]
+
+
+@pytest.mark.realtime
+def test_cflib_writes_every_parameter_at_hostile_values_each_answered_and_the_heat_tree_flies_after():
+    pytest.importorskip("cflib")
+    import threading
+
+    import cflib.crtp
+
+    from test_crazyflie import Peer, connect, crazyflie_tree
+    from bt_seek.run.runner import Runner
+
+    cflib.crtp.init_drivers()
+    peer = Peer()
+    latencies: list[float] = []
+    try:
+        with connect(peer.uri) as scf:
+            scf.wait_for_params()
+            cf = scf.cf
+            writable = [p for p in peer.peer._params if not p.read_only]
+            for p in writable:
+                original = p.value
+                got = threading.Event()
+                cf.param.add_update_callback(group=p.group, name=p.name, cb=lambda name, value, got=got: got.set())
+                if p.ctype == "float":
+                    values = ["nan", "inf", "-inf", "1e30", "-1e30", "-1"]
+                    if p.limits is not None:
+                        values += [repr(p.limits[0]), repr(p.limits[1]), repr(p.limits[1] * 2 + 1)]
+                else:
+                    bits = {"uint8_t": 8, "uint16_t": 16, "uint32_t": 32}[p.ctype]
+                    values = ["0", str(2 ** bits - 1)]
+                for v in values:
+                    got.clear()
+                    t0 = time.monotonic()
+                    cf.param.set_value(p.full, v)
+                    assert got.wait(2.0), (p.full, v)  # answered
+                    latencies.append(time.monotonic() - t0)
+                    for _ in range(3):  # and setpoints of every kind after each
+                        cf.commander.send_hover_setpoint(0.0, 0.0, 0.0, 0.3)
+                        cf.commander.send_velocity_world_setpoint(0.1, 0.0, 0.0, 0.0)
+                        cf.commander.send_position_setpoint(0.2, 0.0, 0.3, 0.0)
+                        cf.commander.send_zdistance_setpoint(0.0, 0.0, 0.0, 0.3)
+                cf.param.set_value(p.full, repr(original) if p.ctype == "float" else str(int(original)))
+                assert got.wait(2.0) and p.value == original
+            cf.commander.send_stop_setpoint()
+        latencies.sort()
+        assert len(latencies) > 150
+        assert latencies[len(latencies) // 2] < 0.05, latencies[len(latencies) // 2]  # the median within 50 ms
+        summary = Runner(crazyflie_tree(peer.uri, extra=["run.max_time=6"])).run(catch_sigint=False).summary
+        assert summary["ticks"] > 30 and summary["landed"], summary
+    finally:
+        peer.close()

@@ -120,12 +120,12 @@ class ParamService:
             self._send(crtp.PARAM, crtp.PARAM_WRITE, payload[:2] + crtp.pack_value(fmt, p.value))  # the value it holds
 
     def _write_param(self, p: crtp.ParamVar, value: float) -> bool:
-        """Set ``p`` to ``value`` if it is within the parameter's range; else keep it (an event says so) and
-        return False. A non-finite float is a malformed packet."""
-        if isinstance(value, float) and not math.isfinite(value):
-            raise PacketRefused(f"{p.full}={value}")
-        if p.limits is not None and not p.limits[0] <= value <= p.limits[1]:
-            self.event(self.clock.now(), "param refused", f"{p.full}={value:g} (its range: {p.limits[0]:g}..{p.limits[1]:g})")
+        """Set ``p`` to ``value`` if it is a finite number within the parameter's range; else keep it (an event
+        says so) and return False. Either way the write is answered, with the value the parameter holds."""
+        if (isinstance(value, float) and not math.isfinite(value)) or (
+                p.limits is not None and not p.limits[0] <= value <= p.limits[1]):
+            span = f"{p.limits[0]:g}..{p.limits[1]:g}" if p.limits is not None else "finite numbers"
+            self.event(self.clock.now(), "param refused", f"{p.full}={value:g} (its range: {span})")
             return False
         p.value = value
         self.event(self.clock.now(), "param", f"{p.full}={value}")
