@@ -78,6 +78,16 @@ def _why(exc: OSError) -> str:
     return exc.strerror or type(exc).__name__
 
 
+def _check_utf8(p: Path, what: str) -> None:
+    """Refuse a path that is not UTF-8 text (bytes a file system allows, which a recording cannot hold)."""
+    try:
+        str(p.absolute()).encode("utf-8")
+    except UnicodeEncodeError:
+        shown = os.fsencode(str(p)).decode("utf-8", "backslashreplace")
+        raise BtSeekError(f"{what + ' ' if what else ''}{shown}: the path is not UTF-8 text, which the recording "
+                          "and the record cannot hold; choose a UTF-8 name") from None
+
+
 def check_writable(path: str | Path, what: str, folder: bool = False) -> None:
     """Refuse, before any work starts, an output that cannot be written: a :class:`BtSeekError` naming
     ``what`` (the option, ``--out``) and the path, or nothing.
@@ -87,12 +97,7 @@ def check_writable(path: str | Path, what: str, folder: bool = False) -> None:
     parent folder of a file, and write permission (a read-only filesystem included) where it would be
     created."""
     p = Path(path)
-    try:
-        str(p.absolute()).encode("utf-8")
-    except UnicodeEncodeError:
-        shown = os.fsencode(str(p)).decode("utf-8", "backslashreplace")
-        raise BtSeekError(f"{what + ' ' if what else ''}{shown}: the path is not UTF-8 text, which the recording "
-                          "and the record cannot hold; choose a UTF-8 name") from None
+    _check_utf8(p, what)
     label = f"{what} {p}" if what else str(p)
     if p.is_symlink():
         try:
