@@ -47,7 +47,10 @@ class BtSeekError(Exception):
         super().__init__(self.format())
 
     def located(self, file: str | None, line: int | None = None, column: int | None = None) -> BtSeekError:
-        """Return this error with a location filled in where it had none."""
+        """Return this error with a location filled in where it had none. A negative line is a value given on
+        the command line (``--set``, :data:`bt_seek.section.FROM_CLI`): the location is ``--set``, not a line."""
+        if line is not None and line < 0:
+            file, line, column = "--set", None, None
         if self.file is None and file is not None:  # a file and its line come as a pair
             self.file = file
             if self.line is None:
@@ -61,7 +64,7 @@ class BtSeekError(Exception):
         where = ""
         if self.file:
             where = f"{self.file}: "
-            if self.line:
+            if self.line and self.line > 0:
                 where = f"{self.file}:{self.line}:{self.column}: " if self.column else f"{self.file}:{self.line}: "
         text = where + self.message
         if self.choices is not None:

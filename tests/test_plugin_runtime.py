@@ -546,3 +546,12 @@ def test_a_sensor_option_can_reference_a_tree_parameter_and_a_missing_one_is_nam
     with pytest.raises(BtSeekError, match=r"ref.yaml:\d+: sensor option 'tau' reads parameter 'tau', which neither "
                                           r"the parameters block nor --set gives"):
         load_tree_file(p)
+
+
+def test_an_error_located_at_a_command_line_value_says_set_never_line_minus_one():
+    from bt_seek.errors import BtSeekError
+    from bt_seek.section import FROM_CLI
+
+    assert str(BtSeekError("sensor 'voc': bad").located("trees/voc.yaml", FROM_CLI, 3)) == "--set: sensor 'voc': bad"
+    assert str(BtSeekError("bad", file="trees/voc.yaml", line=FROM_CLI)) == "trees/voc.yaml: bad"
+    assert str(BtSeekError("bad").located("trees/voc.yaml", 12, 3)) == "trees/voc.yaml:12:3: bad"
