@@ -555,3 +555,15 @@ def test_an_error_located_at_a_command_line_value_says_set_never_line_minus_one(
     assert str(BtSeekError("sensor 'voc': bad").located("trees/voc.yaml", FROM_CLI, 3)) == "--set: sensor 'voc': bad"
     assert str(BtSeekError("bad", file="trees/voc.yaml", line=FROM_CLI)) == "trees/voc.yaml: bad"
     assert str(BtSeekError("bad").located("trees/voc.yaml", 12, 3)) == "trees/voc.yaml:12:3: bad"
+
+
+def test_in_a_batch_a_bad_reading_is_the_sensors_error_too(tmp_path):
+    from bt_seek.engines.batch import run_batch
+
+    reg = Registry()
+    reg.add("sensor", "voc", _sensor(_later("123.4")))
+    p = tmp_path / "voc.yaml"
+    p.write_text(SEEK)
+    with pytest.raises(PluginError, match=r"sensor 'voc' gave a reading that is not a number \('123\.4', a str\) .*"
+                                          r"from sample\(\) at tests/test_plugin_runtime\.py:\d+ \(in a batch of seeds 1\.\.3\)"):
+        run_batch(load_tree_file(p), [1, 2, 3], reg=reg)

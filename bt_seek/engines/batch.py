@@ -866,10 +866,16 @@ def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = Fa
     """
     from ..contracts.registry import registry as default_registry
 
+    from ..errors import ReadingError
+
     reg = reg or default_registry()
     built, program, sensor = prepared or prepare(tf, reg)
     world = _world_batch(tf, reg, sensor, seeds)
-    return _Episodes(tf, built, program, world, seeds, with_scenes).run()
+    try:
+        return _Episodes(tf, built, program, world, seeds, with_scenes).run()
+    except ReadingError as exc:  # a sensor model run per episode gave a non-number: the sensor's error, named
+        where = f", from sample() at {exc.where}" if exc.where else ""
+        raise PluginError(f"sensor '{tf.sensor.name}' {exc}{where} (in a batch of seeds {seeds[0]}..{seeds[-1]})") from exc
 
 
 class _Episodes:
