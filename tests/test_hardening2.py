@@ -608,7 +608,7 @@ def test_cflib_writes_every_parameter_at_hostile_values_each_answered_and_the_he
 
     import cflib.crtp
 
-    from test_crazyflie import Peer, connect, crazyflie_tree
+    from test_crazyflie import Peer, connect, crazyflie_tree, wait_for
     from bt_seek.run.runner import Runner
 
     cflib.crtp.init_drivers()
@@ -641,8 +641,9 @@ def test_cflib_writes_every_parameter_at_hostile_values_each_answered_and_the_he
                         cf.commander.send_velocity_world_setpoint(0.1, 0.0, 0.0, 0.0)
                         cf.commander.send_position_setpoint(0.2, 0.0, 0.3, 0.0)
                         cf.commander.send_zdistance_setpoint(0.0, 0.0, 0.0, 0.3)
+                got.clear()
                 cf.param.set_value(p.full, repr(original) if p.ctype == "float" else str(int(original)))
-                assert got.wait(2.0) and p.value == original
+                assert got.wait(2.0) and wait_for(lambda p=p, o=original: abs(p.value - o) <= 1e-6 * max(1.0, abs(o))), p.full
             cf.commander.send_stop_setpoint()
         latencies.sort()
         assert len(latencies) > 150
