@@ -208,20 +208,30 @@ def test_workers_that_keep_dying_stop_the_sweep_with_one_line(tmp_path):
 
 # -- 7. signals at every phase of run, sweep and report ------------------------------------------------------------
 
-def _terminated_at(args: list[str], when: float, cwd: Path) -> subprocess.CompletedProcess:
+def _terminated_at(args: list[str], when: float, cwd: Path, after: Path | None = None) -> subprocess.CompletedProcess:
+    """The command, sent SIGTERM ``when`` seconds after it started, or after ``after`` appeared (so the moment is
+    in the command's own phases whatever the machine's load)."""
     p = subprocess.Popen([sys.executable, "-m", "bt_seek", *args], cwd=cwd, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
+    if after is not None:
+        deadline = time.monotonic() + 120
+        while not after.exists() and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
     time.sleep(when)
     p.send_signal(signal.SIGTERM)
     out, err = p.communicate(timeout=120)
     return subprocess.CompletedProcess(p.args, p.returncode, out, err)
 
 
-@pytest.mark.parametrize("when", [0.8, 1.2, 1.6, 2.0, 2.4, 2.8])
+@pytest.mark.parametrize("when", [0.0, 0.1, 0.3, 0.6, 0.9, 1.2, 1.6])
 def test_sigterm_at_any_moment_of_a_run_leaves_a_whole_record_and_exits_130_or_0(tmp_path, when):
     out = tmp_path / "r"
-    r = _terminated_at(["run", HEAT, "--max-time", "300", "--out", str(out), "--no-rrd"], when, tmp_path)
+    r = _terminated_at(["run", HEAT, "--max-time", "300", "--out", str(out), "--no-rrd"], when, tmp_path,
+                       after=out / "trajectory.csv")  # from the loop's start to the record's end
     if r.returncode == 0:  # it had finished
+        return
+    if r.returncode == -signal.SIGTERM:  # Python's default, before bt-seek's own code ran (a slow start-up, loaded)
+        assert not out.exists(), r.stderr  # so nothing had begun: the handler is in place before any output
         return
     assert r.returncode == 130 and r.stderr.strip().splitlines()[-1] == "bt-seek: interrupted", r.stderr
     if out.exists() and (out / "trajectory.csv").exists():
@@ -237,6 +247,9 @@ def test_sigterm_at_any_moment_of_a_sweep_exits_130_with_one_line_and_no_tempora
     r = _terminated_at(["sweep", HEAT, "--episodes", "6", "--set", "run.max_time=40", "--out", str(out)], when,
                        tmp_path)
     if r.returncode == 0:
+        return
+    if r.returncode == -signal.SIGTERM:  # before bt-seek's own code ran: nothing begun
+        assert not out.exists(), r.stderr
         return
     assert r.returncode == 130 and r.stderr.strip().splitlines()[-1] == "bt-seek: interrupted", r.stderr
     if out.exists():
@@ -594,7 +607,7 @@ def test_sigterm_during_a_report_exits_130_and_leaves_the_old_report_or_the_new_
     assert bt_seek("sweep", HEAT, "--episodes", "2", "--set", "run.max_time=2", "--out", str(out), "-q").returncode == 0
     before = (out / "report.md").read_text()
     r = _terminated_at(["report", str(out)], when, tmp_path)
-    assert r.returncode in (0, 130), r.stderr
+    assert r.returncode in (0, 130, -signal.SIGTERM), r.stderr  # -15: before bt-seek's own code ran (checked below)
     if r.returncode == 130:
         assert r.stderr.strip().splitlines()[-1] == "bt-seek: interrupted", r.stderr
     assert (out / "report.md").read_text() == before  # the same sweep: the same table, whole

@@ -110,6 +110,17 @@ def _term_is_an_interrupt() -> None:
         signal.signal(signal.SIGTERM, interrupt)
 
 
+def _term_is_ignored() -> None:
+    """The command's work is done (its output written, or its error being said): a SIGTERM from now on is ignored,
+    so it can neither cut the last message short nor, once Python's exit restores the default handler, kill the
+    finished process with status 143."""
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
 def _show_deprecations() -> None:
     """Show bt-seek's own deprecation warnings (Python hides DeprecationWarning outside ``__main__``), each on one
     line of standard error, once per place."""
@@ -140,8 +151,10 @@ def main(args: list[str] | None = None) -> None:
     try:
         status = cli.main(args=argv, prog_name="bt-seek", standalone_mode=False)
     except click.exceptions.Exit as exc:
+        _term_is_ignored()
         status = exc.exit_code
     except BaseException as exc:  # noqa: BLE001 - this is where every error becomes a message and a status
+        _term_is_ignored()
         if isinstance(exc, SystemExit):
             if exc.code == 1 and type(sys.stdout).__name__ == "_PacifyFlushWrapper":  # click met a closed stdout
                 sys.exit(EXIT_PIPE)
@@ -152,6 +165,7 @@ def main(args: list[str] | None = None) -> None:
             traceback.print_exception(exc)
         _report(exc)
         sys.exit(exit_status(exc))
+    _term_is_ignored()
     try:
         sys.stdout.flush()
     except BrokenPipeError:
