@@ -57,9 +57,16 @@ class Inputs:
         self.drift = rng.normal(0.0, 0.05, ticks)
 
 
+def _moved(x: float, y: float, yaw: float, cmd) -> tuple[float, float]:
+    """The toy worlds' position after one tick of the body-frame velocity ``cmd`` at heading ``yaw``."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return x + (cmd[0] * c - cmd[1] * s) * DT, y + (cmd[0] * s + cmd[1] * c) * DT
+
+
 class ToyWorld(World):
     """A world whose flight follows commands by simple rules (climb and landing take 3 ticks, the
-    heading integrates the yaw rate plus a disturbance); the batch form below has the same rules."""
+    heading integrates the yaw rate plus a disturbance, the position the body-frame velocity); the batch
+    form below has the same rules."""
 
     sensor_binding = "sim"
 
@@ -67,6 +74,7 @@ class ToyWorld(World):
         self.clock = SimClock()
         self.inputs, self.k = inputs, 0
         self._state, self.left, self.yaw, self.cmd = FlightState.LANDED, 0, 0.0, (0.0, 0.0, 0.0)
+        self.x = self.y = 0.0
         self.commands: list[tuple] = []
 
     def take_off(self, height, velocity):
@@ -83,7 +91,7 @@ class ToyWorld(World):
             self.cmd = (vx, vy, yaw_rate)
 
     def pose(self):
-        return Pose(0.0, 0.0, 0.3, self.yaw)
+        return Pose(self.x, self.y, 0.3, self.yaw)
 
     def ranges(self):
         return {d: (None if math.isnan(v) else float(v)) for d, v in zip(RANGE_DIRECTIONS, self.inputs.ranges[self.k])}
@@ -96,6 +104,7 @@ class ToyWorld(World):
         return self._state
 
     def advance(self, until):
+        self.x, self.y = _moved(self.x, self.y, self.yaw, self.cmd)
         self.yaw = (self.yaw + self.cmd[2] * DT + self.inputs.drift[self.k] + math.pi) % (2 * math.pi) - math.pi
         if self.left:
             self.left -= 1
@@ -112,6 +121,7 @@ class ToyBatch(BatchWorld):
         self.state = np.zeros(n, dtype=np.int8)  # 0 landed, 1 climbing, 2 flying, 3 landing
         self.left = np.zeros(n, dtype=np.int64)
         self.yaw = np.zeros(n)
+        self.x, self.y, self.z = np.zeros(n), np.zeros(n), np.full(n, 0.3)
         self.cmd = np.zeros((n, 3))
         self.commands: list[list[tuple]] = [[] for _ in range(n)]
 
@@ -142,6 +152,8 @@ class ToyBatch(BatchWorld):
 
     def advance(self, until):
         drift = np.array([inp.drift[self.k] for inp in self.inputs])
+        for i in range(self.n):  # in floats, as the reference world moves
+            self.x[i], self.y[i] = _moved(float(self.x[i]), float(self.y[i]), float(self.yaw[i]), self.cmd[i].tolist())
         self.yaw = np.mod(self.yaw + self.cmd[:, 2] * DT + drift + math.pi, 2 * math.pi) - math.pi
         ending = self.left == 1
         self.left = np.maximum(self.left - 1, 0)
@@ -204,6 +216,40 @@ tree:
                 - Sequence: {children: [AnyBeamWithin, PaperAvoid]}
                 - Sequence: {children: [RawAboveMean, Run: {run_time: 0.2}]}
                 - PaperTumble
+"""
+
+
+STRATEGY_ZOO = """
+version: 1
+sensor: heat
+world: sim
+parameters: {fwd_velocity: 0.3, run_time: 0.3, settle_time: 0.2, lost_drop: 3.0, arrive_radius: 0.05,
+             turn_rate: 180.0}
+tree:
+  Sequence:
+    memory: true
+    children:
+      - TakeOff: {height: 0.3}
+      - Repeat:
+          num_success: 60
+          child:
+            Selector:
+              memory: false
+              children:
+                - Sequence: {memory: true, children: [SignalLost, ReturnToBest, Settle]}
+                - Selector:
+                    memory: true
+                    children:
+                      - Sequence: {memory: true, children: [SignalImproved, Run]}
+                      - Sequence: {memory: true, children: [FaceProbeBest, Run]}  # without samples: fails
+                      - Sequence:
+                          memory: true
+                          children:
+                            - Repeat:
+                                num_success: 3
+                                child: {Sequence: {memory: true, children: [TurnBy: {turn_angle: -120.0}, Run, ProbeMark]}}
+                            - FaceProbeBest
+                            - Run
 """
 
 
@@ -295,7 +341,8 @@ tree:
 
 @pytest.mark.parametrize("name,text", [("heat.yaml", None), ("paper-heat.yaml", None), ("zoo", NODE_ZOO),
                                        ("paper zoo", PAPER_ZOO), ("if-then-else", ITE_TREE),
-                                       ("heat-adaptive.yaml", None)])
+                                       ("heat-adaptive.yaml", None), ("heat-return.yaml", None),
+                                       ("heat-probe.yaml", None), ("strategy zoo", STRATEGY_ZOO)])
 def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
     tf = _tree(tmp_path, text, name)
     ticks, seeds = 400, [3, 17, 101, 2024, 99999, 5]

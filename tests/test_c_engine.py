@@ -33,7 +33,7 @@ from bt_seek.engines.c.host import apply_ops, load
 from bt_seek.engines.compiled import compile_tree
 from bt_seek.tree.builder import build_tree
 from conftest import ROOT
-from test_batch import DT, ITE_TREE, NODE_ZOO, PAPER_ZOO, Inputs, ToyWorld, _HEAD, _reference, _tree, _trees
+from test_batch import DT, ITE_TREE, NODE_ZOO, PAPER_ZOO, STRATEGY_ZOO, Inputs, ToyWorld, _HEAD, _reference, _tree, _trees
 
 TREES = ROOT / "trees"
 IN_CI = bool(os.environ.get("CI"))
@@ -79,7 +79,9 @@ def _c(tf, inputs: Inputs, seed: int, ticks: int, real="double"):
 
 @pytest.mark.parametrize("name,text", [("heat.yaml", None), ("paper-heat.yaml", None), ("zoo", NODE_ZOO),
                                        ("paper zoo", PAPER_ZOO), ("if-then-else", ITE_TREE),
-                                       ("heat-adaptive.yaml", None), ("light.yaml", None), ("ble.yaml", None)])
+                                       ("heat-adaptive.yaml", None), ("light.yaml", None), ("ble.yaml", None),
+                                       ("heat-return.yaml", None), ("heat-probe.yaml", None),
+                                       ("strategy zoo", STRATEGY_ZOO)])
 def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
     tf = _tree(tmp_path, text, name)
     ticks = 400
@@ -174,7 +176,7 @@ def _fly(tree, seed, engine):
     return rec.rows, result.summary
 
 
-@pytest.mark.parametrize("tree", SHIPPED + ["heat-adaptive", "heat-tuned"])
+@pytest.mark.parametrize("tree", SHIPPED + ["heat-adaptive", "heat-tuned", "heat-return", "heat-probe"])
 def test_c_double_flies_the_reference_episode_tick_for_tick(tree):
     for seed in (10000,) if tree.startswith("paper") else (10000, 10001):
         ref, s_ref = _fly(tree, seed, "reference")

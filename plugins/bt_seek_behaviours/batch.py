@@ -18,6 +18,7 @@ from typing import Any
 from bt_seek import HORIZONTAL_BEAMS, RANGE_DIRECTIONS, Batch, BatchLeaf, BatchStatus
 
 from .motion import AWAY, TURN_TOLERANCE
+from .strategies import MIN_SPEED
 
 RUNNING, SUCCESS, FAILURE = BatchStatus.RUNNING, BatchStatus.SUCCESS, BatchStatus.FAILURE
 
@@ -351,3 +352,123 @@ class PaperAvoid(_Phased):
             self.commands[i] = (strafe, (0.0, 0.0, yaw), forward)
             self.phases[i] = 3
         self.t0[m] = b.t
+
+
+# -- the strategies beyond the paper (strategies.py) -------------------------------------------------------
+
+class SignalLost(BatchLeaf):
+    """``strategies.SignalLost`` for a batch of episodes."""
+
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
+        v, w = b.filtered, b.world
+        best, bx, by = b.key("best_signal"), b.key("best_x", 0.0), b.key("best_y", 0.0)
+        armed = b.key("best_armed", False, bool)
+        known = ~np.isnan(v)
+        new = m & known & (np.isnan(best) | (v > best))
+        best[new], bx[new], by[new], armed[new] = v[new], w.x[new], w.y[new], True
+        return _status(known & ~new & armed & (v < best - self.p.lost_drop))
+
+
+def _toward(dx: np.ndarray, dy: np.ndarray, yaw: np.ndarray, speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """``strategies.toward`` on arrays."""
+    dist = np.sqrt(dx * dx + dy * dy)
+    ux, uy = dx / dist, dy / dist
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    return speed * (ux * cy + uy * sy), speed * (uy * cy - ux * sy)
+
+
+class ReturnToBest(BatchLeaf):
+    """``strategies.ReturnToBest`` for a batch of episodes."""
+
+    rows = ("limit",)
+
+    def __init__(self, node: Any, n: int) -> None:
+        super().__init__(node, n)
+        self.limit = np.zeros(n)
+
+    def _offset(self, b: Batch) -> tuple[np.ndarray, np.ndarray]:
+        return b.key("best_x", 0.0) - b.world.x, b.key("best_y", 0.0) - b.world.y
+
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
+        b.key("best_armed", False, bool)[m] = False
+        dx, dy = self._offset(b)
+        speed = max(self.p.fwd_velocity, MIN_SPEED)
+        self.limit[m] = (b.t + (np.sqrt(dx * dx + dy * dy) / speed * 2.0 + 1.0))[m]
+
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
+        dx, dy = self._offset(b)
+        there = (np.sqrt(dx * dx + dy * dy) <= self.p.arrive_radius) | (b.t >= self.limit)
+        stop, go = m & there, m & ~there
+        if stop.any():
+            b.world.stop(stop)
+        if go.any():
+            with np.errstate(invalid="ignore", divide="ignore"):
+                vx, vy = _toward(dx, dy, b.world.yaw, self.p.fwd_velocity)
+            b.world.set_velocity(go, vx, vy, 0.0)
+        return _status(there, SUCCESS, RUNNING)
+
+
+class TurnBy(_Turning):
+    """``strategies.TurnBy`` for a batch of episodes."""
+
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
+        self.start_turn(b, m, np.full(self.n, math.radians(self.p.turn_angle)))
+
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
+        there = self.turn_step(b, m)
+        go = m & there
+        if go.any():
+            b.world.set_velocity(go, self.p.fwd_velocity, 0.0, 0.0)
+        return _status(there, SUCCESS, RUNNING)
+
+
+_PROBE_KEYS = ("probe_best", "probe_best_x", "probe_best_y", "probe_worst", "probe_worst_x", "probe_worst_y")
+
+
+def _probe(b: Batch) -> list[np.ndarray]:
+    """The probe's keys: best, best x, best y, worst, worst x, worst y (NaN value: no sample)."""
+    return [b.key(k, math.nan if k in ("probe_best", "probe_worst") else 0.0) for k in _PROBE_KEYS]
+
+
+class ProbeMark(BatchLeaf):
+    """``strategies.ProbeMark`` for a batch of episodes."""
+
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
+        v, w = b.filtered, b.world
+        best, bx, by, worst, wx, wy = _probe(b)
+        known = m & ~np.isnan(v)
+        hi = known & (np.isnan(best) | (v > best))
+        best[hi], bx[hi], by[hi] = v[hi], w.x[hi], w.y[hi]
+        lo = known & (np.isnan(worst) | (v < worst))
+        worst[lo], wx[lo], wy[lo] = v[lo], w.x[lo], w.y[lo]
+        return np.full(self.n, SUCCESS, dtype=np.int8)
+
+
+class FaceProbeBest(_Turning):
+    """``strategies.FaceProbeBest`` for a batch of episodes."""
+
+    rows = ("target", "limit", "ok")
+
+    def __init__(self, node: Any, n: int) -> None:
+        super().__init__(node, n)
+        self.ok = np.zeros(n, dtype=bool)
+
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
+        w, r = b.world, self.p.arrive_radius
+        best, bx, by, worst, wx, wy = _probe(b)
+        dx, dy = bx - w.x, by - w.y
+        here = np.sqrt(dx * dx + dy * dy) <= r
+        dx, dy = np.where(here, wx - w.x, dx), np.where(here, wy - w.y, dy)
+        sign = np.where(here, -1.0, 1.0)
+        ok = m & ~np.isnan(best) & (np.sqrt(dx * dx + dy * dy) > r)
+        self.ok[m] = ok[m]
+        if ok.any():
+            self.start_turn(b, ok, wrap(np.arctan2(sign * dy, sign * dx) - w.yaw))
+        best[m], worst[m] = math.nan, math.nan
+
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
+        there = self.turn_step(b, m & self.ok)
+        go = m & self.ok & there
+        if go.any():
+            b.world.set_velocity(go, self.p.fwd_velocity, 0.0, 0.0)
+        return np.where(~self.ok, FAILURE, np.where(there, SUCCESS, RUNNING)).astype(np.int8)

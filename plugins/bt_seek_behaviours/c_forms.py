@@ -283,3 +283,100 @@ PAPER_AVOID = CForm("PaperAvoid", state=_PHASES, helpers=_PHASE_HELPERS, initial
     }
     bt_phase(st->ends, st->cmd, st->n - 1, &total, (double)p->ao_time, p->fwd_velocity, 0, 0);
     st->start = c->in->t_ns;""", update=_PHASED_UPDATE)
+
+# -- the strategies beyond the paper (strategies.py) --------------------------------------------------------
+
+_BEST_KEYS = (("best_signal", "double", "NAN"), ("best_x", "bt_real", "0"), ("best_y", "bt_real", "0"),
+              ("best_armed", "uint8_t", "0"))
+
+SIGNAL_LOST = CForm("SignalLost", keys=_BEST_KEYS, update="""
+    double v = c->pc->filtered, best = c->keys->best_signal;
+    if (bt_isnan(v)) {
+        return BT_FAILURE;
+    }
+    if (bt_isnan(best) || v > best) {
+        c->keys->best_signal = v;
+        c->keys->best_x = c->in->x;
+        c->keys->best_y = c->in->y;
+        c->keys->best_armed = 1;
+        return BT_FAILURE;
+    }
+    return c->keys->best_armed && v < best - (double)p->lost_drop ? BT_SUCCESS : BT_FAILURE;""")
+
+RETURN_TO_BEST = CForm("ReturnToBest", state="int64_t start; int64_t limit;", keys=_BEST_KEYS, initialise="""
+    /* strategies.return_limit: twice the return's time at fwd_velocity (at least 1e-3 m/s), plus 1 s */
+    double dx = (double)c->keys->best_x - (double)c->in->x, dy = (double)c->keys->best_y - (double)c->in->y;
+    double v = (double)p->fwd_velocity > 1e-3 ? (double)p->fwd_velocity : 1e-3;
+    c->keys->best_armed = 0;
+    st->start = c->in->t_ns;
+    st->limit = bt_ns_strict(sqrt(dx * dx + dy * dy) / v * 2.0 + 1.0);""", update="""
+    double dx = (double)c->keys->best_x - (double)c->in->x, dy = (double)c->keys->best_y - (double)c->in->y;
+    double dist = sqrt(dx * dx + dy * dy), ux, uy, cy, sy, v;
+    if (dist <= (double)p->arrive_radius || c->in->t_ns - st->start >= st->limit) {
+        bt_cmd_stop(c);
+        return BT_SUCCESS;
+    }
+    /* strategies.toward: the body-frame velocity along the world-frame offset */
+    ux = dx / dist;
+    uy = dy / dist;
+    cy = cos((double)c->in->yaw);
+    sy = sin((double)c->in->yaw);
+    v = (double)p->fwd_velocity;
+    bt_cmd_velocity(c, (bt_real)(v * (ux * cy + uy * sy)), (bt_real)(v * (uy * cy - ux * sy)), 0);
+    return BT_RUNNING;""")
+
+TURN_BY = CForm("TurnBy", state="bt_turn turn;", types=_TURN_TYPES, helpers=_TURN_HELPERS, initialise="""
+    bt_turn_start(&st->turn, c, BT_RAD((double)p->turn_angle), p->turn_rate);""", update="""
+    if (bt_turn_step(&st->turn, c, 0, 0, p->turn_rate, p->turn_gain)) {
+        bt_cmd_velocity(c, p->fwd_velocity, 0, 0);
+        return BT_SUCCESS;
+    }
+    return BT_RUNNING;""")
+
+_PROBE_KEYS = (("probe_best", "double", "NAN"), ("probe_best_x", "bt_real", "0"), ("probe_best_y", "bt_real", "0"),
+               ("probe_worst", "double", "NAN"), ("probe_worst_x", "bt_real", "0"), ("probe_worst_y", "bt_real", "0"))
+
+PROBE_MARK = CForm("ProbeMark", keys=_PROBE_KEYS, update="""
+    double v = c->pc->filtered;
+    if (!bt_isnan(v)) {
+        if (bt_isnan(c->keys->probe_best) || v > c->keys->probe_best) {
+            c->keys->probe_best = v;
+            c->keys->probe_best_x = c->in->x;
+            c->keys->probe_best_y = c->in->y;
+        }
+        if (bt_isnan(c->keys->probe_worst) || v < c->keys->probe_worst) {
+            c->keys->probe_worst = v;
+            c->keys->probe_worst_x = c->in->x;
+            c->keys->probe_worst_y = c->in->y;
+        }
+    }
+    return BT_SUCCESS;""")
+
+FACE_PROBE_BEST = CForm("FaceProbeBest", state="bt_turn turn; uint8_t ok;", keys=_PROBE_KEYS, types=_TURN_TYPES,
+                        helpers=_TURN_HELPERS, initialise="""
+    /* face the best sample; where it is here, face away from the worst; with neither away from here, fail */
+    double dx = (double)c->keys->probe_best_x - (double)c->in->x, dy = (double)c->keys->probe_best_y - (double)c->in->y;
+    double sign = 1.0;
+    st->ok = 0;
+    if (!bt_isnan(c->keys->probe_best)) {
+        if (sqrt(dx * dx + dy * dy) <= (double)p->arrive_radius) {
+            dx = (double)c->keys->probe_worst_x - (double)c->in->x;
+            dy = (double)c->keys->probe_worst_y - (double)c->in->y;
+            sign = -1.0;
+        }
+        if (sqrt(dx * dx + dy * dy) > (double)p->arrive_radius) {
+            st->ok = 1;
+            bt_turn_start(&st->turn, c, (double)bt_wrap((bt_real)(atan2(sign * dy, sign * dx) - (double)c->in->yaw)),
+                          p->turn_rate);
+        }
+    }
+    c->keys->probe_best = NAN;
+    c->keys->probe_worst = NAN;""", update="""
+    if (!st->ok) {
+        return BT_FAILURE;
+    }
+    if (bt_turn_step(&st->turn, c, 0, 0, p->turn_rate, p->turn_gain)) {
+        bt_cmd_velocity(c, p->fwd_velocity, 0, 0);
+        return BT_SUCCESS;
+    }
+    return BT_RUNNING;""")

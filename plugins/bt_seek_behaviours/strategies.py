@@ -1,0 +1,209 @@
+"""Behaviours of the strategies beyond the paper (docs/strategies.md): return-to-best and the heading probe.
+
+They sense only what the drone can: the filtered signal, the pose estimate (odometry) and the clock.
+Each has a batch form (``batch.py``) and a C form (``c_forms.py``) that mirror it line for line.
+"""
+
+from __future__ import annotations
+
+import math
+
+from bt_seek import Param, SeekBehaviour, Status
+
+from ._angles import wrap
+from .motion import FWD_VELOCITY, TURN_GAIN, TURN_RATE, _Turning
+
+ARRIVE_RADIUS = Param("arrive_radius", float, 0.1, unit="m", min=0.01, max=2.0,
+                      description="a return to a remembered point ends this close to it")
+#: The speed a limit on a return is computed with when fwd_velocity is 0 (m/s).
+MIN_SPEED = 1e-3
+
+
+def return_limit(dist: float, speed: float) -> float:
+    """How long a return of ``dist`` metres at ``speed`` may take before it gives up (s): twice its time, plus 1 s."""
+    return dist / max(speed, MIN_SPEED) * 2.0 + 1.0
+
+
+def toward(dx: float, dy: float, yaw: float, speed: float) -> tuple[float, float]:
+    """The body-frame velocity (forward, left) that moves ``speed`` m/s along the world-frame (dx, dy)."""
+    dist = math.sqrt(dx * dx + dy * dy)
+    ux, uy = dx / dist, dy / dist
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return speed * (ux * cy + uy * sy), speed * (uy * cy - ux * sy)
+
+
+class SignalLost(SeekBehaviour):
+    """Remember the best filtered signal and where it was; succeed when the signal has fallen ``lost_drop`` below it.
+
+    Each tick it is evaluated, a filtered value above the best so far becomes the best, with the pose
+    estimate where it was read (``best_signal``, ``best_x``, ``best_y``), and arms the rule. The rule
+    fires once per best: :class:`ReturnToBest` disarms it, and only a new best arms it again, so a
+    drone that flew back and finds nothing better searches from there instead of returning again.
+    """
+
+    params = (Param("lost_drop", float, 1.0, unit="signal units", min=0.0,
+                    description="how far the filtered signal must fall below the best so far to count as lost"),)
+    node_kind = "condition"
+    reads = ("signal_filtered", "pose")
+    writes = ("best_signal", "best_x", "best_y", "best_armed")
+    description = "filtered signal < best so far - lost_drop, once per best (records the best and where)"
+    batch_form = ".batch:SignalLost"
+    c_form = ".c_forms:SIGNAL_LOST"
+
+    def on_setup(self) -> None:
+        """No best yet."""
+        self.bb.best_signal = None
+        self.bb.best_x = 0.0
+        self.bb.best_y = 0.0
+        self.bb.best_armed = False
+
+    def update(self) -> Status:
+        value = self.bb.signal_filtered
+        if value is None:
+            return Status.FAILURE
+        best = self.bb.best_signal
+        if best is None or value > best:
+            pose = self.bb.pose
+            self.bb.best_signal, self.bb.best_x, self.bb.best_y = value, pose.x, pose.y
+            self.bb.best_armed = True
+            return Status.FAILURE
+        if self.bb.best_armed and value < best - self.p.lost_drop:
+            self.feedback_message = f"{value:.4g} is {best - value:.3g} below the best"
+            return Status.SUCCESS
+        return Status.FAILURE
+
+
+class ReturnToBest(SeekBehaviour):
+    """Fly back by odometry to where the best signal was read, at ``fwd_velocity``, keeping the heading.
+
+    It disarms :class:`SignalLost`'s rule, and succeeds, hovering, within ``arrive_radius`` of the
+    remembered point, or after twice the time the return should take plus 1 s.
+    """
+
+    params = (FWD_VELOCITY, ARRIVE_RADIUS)
+    reads = ("pose", "best_x", "best_y")
+    writes = ("best_armed",)
+    action = "return"
+    action_colour = "#80b1d3"
+    decision = "return"
+    description = "fly back by odometry to where the best signal was read (best_x, best_y), then hover"
+    batch_form = ".batch:ReturnToBest"
+    c_form = ".c_forms:RETURN_TO_BEST"
+
+    def initialise(self) -> None:
+        self.bb.best_armed = False
+        pose = self.bb.pose
+        dx, dy = self.bb.best_x - pose.x, self.bb.best_y - pose.y
+        self._limit = self.now() + return_limit(math.sqrt(dx * dx + dy * dy), self.p.fwd_velocity)
+
+    def update(self) -> Status:
+        pose = self.bb.pose
+        dx, dy = self.bb.best_x - pose.x, self.bb.best_y - pose.y
+        if math.sqrt(dx * dx + dy * dy) <= self.p.arrive_radius or self.now() >= self._limit:
+            self.command.stop()
+            return Status.SUCCESS
+        vx, vy = toward(dx, dy, pose.yaw, self.p.fwd_velocity)
+        self.command.set_velocity(vx, vy, 0.0)
+        return Status.RUNNING
+
+
+class TurnBy(_Turning):
+    """Turn by a fixed ``turn_angle`` (counter-clockwise positive), then head off forward: one leg of a probe."""
+
+    params = (FWD_VELOCITY, TURN_RATE, TURN_GAIN,
+              Param("turn_angle", float, 90.0, unit="deg", min=-360.0, max=360.0,
+                    description="the angle turned (counter-clockwise positive)"))
+    action = "probe"
+    action_colour = "#b3de69"
+    description = "turn turn_angle, then start forward"
+    batch_form = ".batch:TurnBy"
+    c_form = ".c_forms:TURN_BY"
+
+    def initialise(self) -> None:
+        self.start_turn(math.radians(self.p.turn_angle))
+
+    def update(self) -> Status:
+        if self.turn_step():
+            self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
+            return Status.SUCCESS
+        return Status.RUNNING
+
+
+class ProbeMark(SeekBehaviour):
+    """Record one sample of a heading probe: the filtered signal here and the pose estimate; always succeeds.
+
+    It keeps the best and the worst sample of the probe (``probe_best``/``probe_best_x``/``probe_best_y``
+    and ``probe_worst``/``probe_worst_x``/``probe_worst_y``), which :class:`FaceProbeBest` reads and clears.
+    """
+
+    reads = ("signal_filtered", "pose")
+    writes = ("probe_best", "probe_best_x", "probe_best_y", "probe_worst", "probe_worst_x", "probe_worst_y")
+    action = "probe"
+    action_colour = "#b3de69"
+    description = "record the filtered signal and the pose here as a probe sample (the best and the worst kept)"
+    batch_form = ".batch:ProbeMark"
+    c_form = ".c_forms:PROBE_MARK"
+
+    def on_setup(self) -> None:
+        """No samples yet."""
+        self.bb.probe_best = None
+        self.bb.probe_worst = None
+        for key in ("probe_best_x", "probe_best_y", "probe_worst_x", "probe_worst_y"):
+            setattr(self.bb, key, 0.0)
+
+    def update(self) -> Status:
+        value = self.bb.signal_filtered
+        if value is not None:
+            pose = self.bb.pose
+            best, worst = self.bb.probe_best, self.bb.probe_worst
+            if best is None or value > best:
+                self.bb.probe_best, self.bb.probe_best_x, self.bb.probe_best_y = value, pose.x, pose.y
+            if worst is None or value < worst:
+                self.bb.probe_worst, self.bb.probe_worst_x, self.bb.probe_worst_y = value, pose.x, pose.y
+        return Status.SUCCESS
+
+
+class FaceProbeBest(_Turning):
+    """Turn to face the best sample of the probe, then head off forward; the probe's samples are cleared.
+
+    Where the best sample is here (within ``arrive_radius``), it faces away from the worst one. With
+    no sample, or with both here, it fails, so the tree can fall back to a tumble.
+    """
+
+    params = (FWD_VELOCITY, TURN_RATE, TURN_GAIN, ARRIVE_RADIUS)
+    reads = ("pose",)
+    writes = ("probe_best", "probe_best_x", "probe_best_y", "probe_worst", "probe_worst_x", "probe_worst_y")
+    action = "probe"
+    action_colour = "#b3de69"
+    decision = "probe"
+    description = "turn to face the probe's best sample (or away from its worst), then start forward"
+    batch_form = ".batch:FaceProbeBest"
+    c_form = ".c_forms:FACE_PROBE_BEST"
+
+    def on_setup(self) -> None:
+        """No samples yet (as ProbeMark's)."""
+        ProbeMark.on_setup(self)  # type: ignore[arg-type]
+
+    def initialise(self) -> None:
+        pose = self.bb.pose
+        self._ok = False
+        if self.bb.probe_best is not None:
+            dx, dy = self.bb.probe_best_x - pose.x, self.bb.probe_best_y - pose.y
+            sign = 1.0
+            if math.sqrt(dx * dx + dy * dy) <= self.p.arrive_radius:
+                dx, dy = self.bb.probe_worst_x - pose.x, self.bb.probe_worst_y - pose.y
+                sign = -1.0
+            if math.sqrt(dx * dx + dy * dy) > self.p.arrive_radius:
+                self._ok = True
+                self.start_turn(wrap(math.atan2(sign * dy, sign * dx) - pose.yaw))
+        self.bb.probe_best = None
+        self.bb.probe_worst = None
+
+    def update(self) -> Status:
+        if not self._ok:
+            self.feedback_message = "no sample away from here"
+            return Status.FAILURE
+        if self.turn_step():
+            self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
+            return Status.SUCCESS
+        return Status.RUNNING
