@@ -224,7 +224,8 @@ version: 1
 sensor: heat
 world: sim
 parameters: {fwd_velocity: 0.3, run_time: 0.3, settle_time: 0.2, lost_drop: 3.0, arrive_radius: 0.05,
-             turn_rate: 180.0}
+             turn_rate: 180.0, grid_half: 1.5, grid_cells: 7, min_samples: 5, fit_model: FIT_MODEL,
+             fit_length: 0.5, fit_slope: FIT_SLOPE}
 tree:
   Sequence:
     memory: true
@@ -233,24 +234,35 @@ tree:
       - Repeat:
           num_success: 60
           child:
-            Selector:
+            Sequence:
               memory: false
               children:
-                - Sequence: {memory: true, children: [SignalLost, ReturnToBest, Settle]}
+                - FitSource
                 - Selector:
-                    memory: true
+                    memory: false
                     children:
-                      - Sequence: {memory: true, children: [SignalImproved, Run]}
-                      - Sequence: {memory: true, children: [FaceProbeBest, Run]}  # without samples: fails
-                      - Sequence:
+                      - Sequence: {memory: true, children: [SignalLost, ReturnToBest, Settle]}
+                      - Sequence: {memory: true, children: [FaceEstimate, Run]}
+                      - Selector:
                           memory: true
                           children:
-                            - Repeat:
-                                num_success: 3
-                                child: {Sequence: {memory: true, children: [TurnBy: {turn_angle: -120.0}, Run, ProbeMark]}}
-                            - FaceProbeBest
-                            - Run
+                            - Sequence: {memory: true, children: [SignalImproved, Run]}
+                            - Sequence: {memory: true, children: [FaceProbeBest, Run]}  # without samples: fails
+                            - Sequence:
+                                memory: true
+                                children:
+                                  - Repeat:
+                                      num_success: 3
+                                      child: {Sequence: {memory: true, children: [TurnBy: {turn_angle: -120.0}, Run,
+                                                                                   ProbeMark]}}
+                                  - FaceProbeBest
+                                  - Run
 """
+_FIT = STRATEGY_ZOO.replace("FIT_MODEL", "log").replace("FIT_SLOPE", "0.0")
+STRATEGY_ZOOS = {  # the probe reached where no estimate pre-empts it; the fit in both shapes, fitted and given slope
+    "probe zoo": _FIT.replace("                      - Sequence: {memory: true, children: [FaceEstimate, Run]}\n", ""),
+    "fit zoo": _FIT,
+    "fit zoo, exp, slope": STRATEGY_ZOO.replace("FIT_MODEL", "exp").replace("FIT_SLOPE", "2.0")}
 
 
 def _tree(tmp_path, text=None, name="heat.yaml"):
@@ -307,6 +319,7 @@ def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):
         b.filtered = np.array([inp.filtered[k] for inp in inputs])
         b.filtered_min = np.array([inp.fmin[k] for inp in inputs])
         b.filtered_first = np.array([inp.ffirst[k] for inp in inputs])
+        b.seq = np.full(len(inputs), k)  # a new sample every tick, as the reference's Perception says
         b.ranges = np.array([inp.ranges[k] for inp in inputs])
         machine.tick(b, np.ones(len(inputs), dtype=bool))
         statuses.append(np.concatenate([machine.status.T, machine.tip()[:, None]], axis=1))
@@ -342,7 +355,7 @@ tree:
 @pytest.mark.parametrize("name,text", [("heat.yaml", None), ("paper-heat.yaml", None), ("zoo", NODE_ZOO),
                                        ("paper zoo", PAPER_ZOO), ("if-then-else", ITE_TREE),
                                        ("heat-adaptive.yaml", None), ("heat-return.yaml", None),
-                                       ("heat-probe.yaml", None), ("strategy zoo", STRATEGY_ZOO)])
+                                       ("heat-probe.yaml", None), ("ble-fit.yaml", None), *STRATEGY_ZOOS.items()])
 def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
     tf = _tree(tmp_path, text, name)
     ticks, seeds = 400, [3, 17, 101, 2024, 99999, 5]

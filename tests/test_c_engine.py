@@ -33,7 +33,7 @@ from bt_seek.engines.c.host import apply_ops, load
 from bt_seek.engines.compiled import compile_tree
 from bt_seek.tree.builder import build_tree
 from conftest import ROOT
-from test_batch import DT, ITE_TREE, NODE_ZOO, PAPER_ZOO, STRATEGY_ZOO, Inputs, ToyWorld, _HEAD, _reference, _tree, _trees
+from test_batch import DT, ITE_TREE, NODE_ZOO, PAPER_ZOO, STRATEGY_ZOOS, Inputs, ToyWorld, _HEAD, _reference, _tree, _trees
 
 TREES = ROOT / "trees"
 IN_CI = bool(os.environ.get("CI"))
@@ -65,6 +65,7 @@ def _c(tf, inputs: Inputs, seed: int, ticks: int, real="double"):
         pc = state.pc
         pc.signal, pc.filtered, pc.filtered_min, pc.filtered_first = (
             inputs.raw[k], inputs.filtered[k], inputs.fmin[k], inputs.ffirst[k])
+        pc.readings = int(np.count_nonzero(~np.isnan(inputs.raw[:k + 1])))  # a new finite reading: one more
         state.set_inputs(k * DT, None, False, world.ranges(), world.pose(), world.flying, world.landed, None)
         state.decide()
         apply_ops(state.ops(), command, ctx, names)
@@ -81,7 +82,7 @@ def _c(tf, inputs: Inputs, seed: int, ticks: int, real="double"):
                                        ("paper zoo", PAPER_ZOO), ("if-then-else", ITE_TREE),
                                        ("heat-adaptive.yaml", None), ("light.yaml", None), ("ble.yaml", None),
                                        ("heat-return.yaml", None), ("heat-probe.yaml", None),
-                                       ("strategy zoo", STRATEGY_ZOO)])
+                                       ("ble-fit.yaml", None), *STRATEGY_ZOOS.items()])
 def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
     tf = _tree(tmp_path, text, name)
     ticks = 400
@@ -176,7 +177,8 @@ def _fly(tree, seed, engine):
     return rec.rows, result.summary
 
 
-@pytest.mark.parametrize("tree", SHIPPED + ["heat-adaptive", "heat-tuned", "heat-return", "heat-probe"])
+@pytest.mark.parametrize("tree", SHIPPED + ["heat-adaptive", "heat-tuned", "heat-return", "heat-probe", "ble-fit",
+                                             "ble-return", "ble-probe", "light-return"])
 def test_c_double_flies_the_reference_episode_tick_for_tick(tree):
     for seed in (10000,) if tree.startswith("paper") else (10000, 10001):
         ref, s_ref = _fly(tree, seed, "reference")

@@ -18,7 +18,7 @@ from typing import Any
 from bt_seek import HORIZONTAL_BEAMS, RANGE_DIRECTIONS, Batch, BatchLeaf, BatchStatus
 
 from .motion import AWAY, TURN_TOLERANCE
-from .strategies import MIN_SPEED
+from .strategies import MIN_SPEED, fit_error, regressor
 
 RUNNING, SUCCESS, FAILURE = BatchStatus.RUNNING, BatchStatus.SUCCESS, BatchStatus.FAILURE
 
@@ -465,6 +465,82 @@ class FaceProbeBest(_Turning):
         if ok.any():
             self.start_turn(b, ok, wrap(np.arctan2(sign * dy, sign * dx) - w.yaw))
         best[m], worst[m] = math.nan, math.nan
+
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
+        there = self.turn_step(b, m & self.ok)
+        go = m & self.ok & there
+        if go.any():
+            b.world.set_velocity(go, self.p.fwd_velocity, 0.0, 0.0)
+        return np.where(~self.ok, FAILURE, np.where(there, SUCCESS, RUNNING)).astype(np.int8)
+
+
+class FitSource(BatchLeaf):
+    """``strategies.FitSource`` for a batch of episodes."""
+
+    rows = ("seen", "count", "sr", "srr", "sg", "sgg", "srg", "ox", "oy", "started")
+
+    def __init__(self, node: Any, n: int) -> None:
+        super().__init__(node, n)
+        cells = self.p.grid_cells * self.p.grid_cells
+        self.seen = np.full(n, -2, dtype=np.int64)  # never a sequence number (the first is -1 or more)
+        self.count = np.zeros(n, dtype=np.int64)
+        self.sr, self.srr = np.zeros(n), np.zeros(n)
+        self.sg, self.sgg, self.srg = np.zeros((n, cells)), np.zeros((n, cells)), np.zeros((n, cells))
+        self.ox, self.oy = np.zeros(n), np.zeros(n)
+        self.started = np.zeros(n, dtype=bool)
+
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
+        new = m & (b.seq != self.seen)
+        self.seen[new] = b.seq[new]
+        take = new & ~np.isnan(b.signal)
+        if take.any():
+            w, p = b.world, self.p
+            first = take & ~self.started
+            self.ox[first], self.oy[first], self.started[first] = w.x[first], w.y[first], True
+            i = np.flatnonzero(take)
+            half, step = p.grid_half, 2.0 * p.grid_half / p.grid_cells
+            k = np.arange(p.grid_cells * p.grid_cells)
+            cx = self.ox[i, None] + ((k % p.grid_cells) + 0.5) * step - half
+            cy = self.oy[i, None] + ((k // p.grid_cells) + 0.5) * step - half
+            x, y, v = w.x[i, None], w.y[i, None], b.signal[i]
+            g = regressor(np.sqrt((cx - x) ** 2 + (cy - y) ** 2), p.fit_model, p.fit_length)
+            self.count[i] += 1
+            self.sr[i] += v
+            self.srr[i] += v * v
+            self.sg[i] += g
+            self.sgg[i] += g * g
+            self.srg[i] += v[:, None] * g
+            ready = i[self.count[i] >= p.min_samples]
+            if len(ready):
+                self._estimate(b, ready, cx[self.count[i] >= p.min_samples], cy[self.count[i] >= p.min_samples])
+        return np.full(self.n, SUCCESS, dtype=np.int8)
+
+    def _estimate(self, b: Batch, i: np.ndarray, cx: np.ndarray, cy: np.ndarray) -> None:
+        n, sr, srr = self.count[i][:, None], self.sr[i][:, None], self.srr[i][:, None]
+        err = fit_error(n, sr, srr, self.sg[i], self.sgg[i], self.srg[i], self.p.fit_slope)
+        k = np.argmin(err, axis=1)
+        rows = np.arange(len(i))
+        b.key("estimate_x", 0.0)[i] = cx[rows, k]
+        b.key("estimate_y", 0.0)[i] = cy[rows, k]
+        b.key("estimate_ok", False, bool)[i] = err[rows, k] < (srr - sr * sr / n)[:, 0]
+
+
+class FaceEstimate(_Turning):
+    """``strategies.FaceEstimate`` for a batch of episodes."""
+
+    rows = ("target", "limit", "ok")
+
+    def __init__(self, node: Any, n: int) -> None:
+        super().__init__(node, n)
+        self.ok = np.zeros(n, dtype=bool)
+
+    def initialise(self, b: Batch, m: np.ndarray) -> None:
+        w = b.world
+        dx, dy = b.key("estimate_x", 0.0) - w.x, b.key("estimate_y", 0.0) - w.y
+        ok = m & b.key("estimate_ok", False, bool) & (np.sqrt(dx * dx + dy * dy) > self.p.arrive_radius)
+        self.ok[m] = ok[m]
+        if ok.any():
+            self.start_turn(b, ok, wrap(np.arctan2(dy, dx) - w.yaw))
 
     def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
         there = self.turn_step(b, m & self.ok)

@@ -380,3 +380,85 @@ FACE_PROBE_BEST = CForm("FaceProbeBest", state="bt_turn turn; uint8_t ok;", keys
         return BT_SUCCESS;
     }
     return BT_RUNNING;""")
+
+# the estimator's sums per grid cell, in double (on the Cortex-M4F, emulated: about 1 ms a reading at 24 x 24)
+_FIT_STATE = """int32_t seen; int32_t count; uint8_t started; double ox, oy, sr, srr;
+    double sg[BT_FIT_MAX_CELLS]; double sgg[BT_FIT_MAX_CELLS]; double srg[BT_FIT_MAX_CELLS];"""
+
+_FIT_TYPES = """
+/* strategies.MAX_GRID_CELLS squared: the estimator's grid, its size fixed at export */
+#define BT_FIT_MAX_CELLS 576"""
+
+FIT_SOURCE = CForm("FitSource", state=_FIT_STATE, types=_FIT_TYPES,
+                   keys=(("estimate_x", "bt_real", "0"), ("estimate_y", "bt_real", "0"),
+                         ("estimate_ok", "uint8_t", "0")), update="""
+    /* strategies.FitSource: each new finite reading regressed on the field's shape from every grid cell */
+    int32_t cells = p->grid_cells * p->grid_cells, k, best = 0;
+    double half = (double)p->grid_half, step = 2.0 * (double)p->grid_half / (double)p->grid_cells;
+    double x = (double)c->in->x, y = (double)c->in->y, v = (double)c->pc->signal, n, vr, best_err = 0;
+    if (c->pc->readings == st->seen) {
+        return BT_SUCCESS;
+    }
+    st->seen = c->pc->readings;
+    if (!st->started) {
+        st->ox = x;
+        st->oy = y;
+        st->started = 1;
+    }
+    st->count += 1;
+    st->sr += v;
+    st->srr += v * v;
+    for (k = 0; k < cells; k++) {
+        double cx = st->ox + ((double)(k % p->grid_cells) + 0.5) * step - half;
+        double cy = st->oy + ((double)(k / p->grid_cells) + 0.5) * step - half;
+        double d = sqrt((cx - x) * (cx - x) + (cy - y) * (cy - y)), g;
+        if (p->fit_model == FITSOURCE_FIT_MODEL_LOG) {
+            g = -log10(d > 1.0 ? d : 1.0);
+        } else {
+            g = exp(-d / (double)p->fit_length);
+        }
+        st->sg[k] += g;
+        st->sgg[k] += g * g;
+        st->srg[k] += v * g;
+    }
+    if (st->count < p->min_samples) {
+        return BT_SUCCESS;
+    }
+    /* strategies.fit_error: the least squared error over the cells the readings rise towards */
+    n = (double)st->count;
+    vr = st->srr - st->sr * st->sr / n;
+    for (k = 0; k < cells; k++) {
+        double err;
+        if ((double)p->fit_slope > 0.0) {  /* the coefficient given: only the offset fitted */
+            double b = (double)p->fit_slope, se = st->sr - b * st->sg[k];
+            err = (st->srr - 2.0 * b * st->srg[k] + b * b * st->sgg[k]) - se * se / n;
+        } else {
+            double vg = st->sgg[k] - st->sg[k] * st->sg[k] / n, cov = st->srg[k] - st->sr * st->sg[k] / n;
+            err = vg > 0.0 && cov > 0.0 ? vr - cov * cov / vg : vr;
+        }
+        if (k == 0 || err < best_err) {
+            best_err = err;
+            best = k;
+        }
+    }
+    c->keys->estimate_x = (bt_real)(st->ox + ((double)(best % p->grid_cells) + 0.5) * step - half);
+    c->keys->estimate_y = (bt_real)(st->oy + ((double)(best / p->grid_cells) + 0.5) * step - half);
+    c->keys->estimate_ok = best_err < vr;
+    return BT_SUCCESS;""")
+
+FACE_ESTIMATE = CForm("FaceEstimate", state="bt_turn turn; uint8_t ok;", types=_TURN_TYPES, helpers=_TURN_HELPERS,
+                      keys=(("estimate_x", "bt_real", "0"), ("estimate_y", "bt_real", "0"),
+                            ("estimate_ok", "uint8_t", "0")), initialise="""
+    double dx = (double)c->keys->estimate_x - (double)c->in->x, dy = (double)c->keys->estimate_y - (double)c->in->y;
+    st->ok = c->keys->estimate_ok && sqrt(dx * dx + dy * dy) > (double)p->arrive_radius;
+    if (st->ok) {
+        bt_turn_start(&st->turn, c, (double)bt_wrap((bt_real)(atan2(dy, dx) - (double)c->in->yaw)), p->turn_rate);
+    }""", update="""
+    if (!st->ok) {
+        return BT_FAILURE;
+    }
+    if (bt_turn_step(&st->turn, c, 0, 0, p->turn_rate, p->turn_gain)) {
+        bt_cmd_velocity(c, p->fwd_velocity, 0, 0);
+        return BT_SUCCESS;
+    }
+    return BT_RUNNING;""")

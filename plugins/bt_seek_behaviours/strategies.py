@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from bt_seek import Param, SeekBehaviour, Status
 
 from ._angles import wrap
 from .motion import FWD_VELOCITY, TURN_GAIN, TURN_RATE, _Turning
 
-ARRIVE_RADIUS = Param("arrive_radius", float, 0.1, unit="m", min=0.01, max=2.0,
+ARRIVE_RADIUS = Param("arrive_radius", float, 0.1, unit="m", min=0.01, max=50.0,
                       description="a return to a remembered point ends this close to it")
 #: The speed a limit on a return is computed with when fwd_velocity is 0 (m/s).
 MIN_SPEED = 1e-3
@@ -202,6 +204,149 @@ class FaceProbeBest(_Turning):
     def update(self) -> Status:
         if not self._ok:
             self.feedback_message = "no sample away from here"
+            return Status.FAILURE
+        if self.turn_step():
+            self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
+            return Status.SUCCESS
+        return Status.RUNNING
+
+
+#: The largest estimator grid (cells per side), so that its C state has a size fixed at export.
+MAX_GRID_CELLS = 24
+#: The nearest a cell counts as being to a reading (m): the path-loss model holds from 1 m out.
+NEAR_M = 1.0
+
+
+def grid_centres(ox: float, oy: float, half: float, cells: int) -> tuple[np.ndarray, np.ndarray]:
+    """The centres of a ``cells`` x ``cells`` grid of side ``2 half`` centred on (ox, oy), row by row (y, then x)."""
+    step = 2.0 * half / cells
+    k = np.arange(cells * cells)
+    return ox + ((k % cells) + 0.5) * step - half, oy + ((k // cells) + 0.5) * step - half
+
+
+def regressor(d: np.ndarray, model: str, length: float) -> np.ndarray:
+    """The field shape a reading is regressed on, at distance ``d``: ``-log10(d)`` (path loss, from 1 m) or
+    ``exp(-d / length)``."""
+    if model == "log":
+        return -np.log10(np.maximum(d, NEAR_M))
+    return np.exp(-d / length)
+
+
+def fit_error(n: int, sr: float, srr: float, sg: np.ndarray, sgg: np.ndarray, srg: np.ndarray,
+              slope: float = 0.0) -> np.ndarray:
+    """Each cell's squared error of the least-squares line reading = a + b x shape.
+
+    With ``slope`` 0, b is fitted and must be positive: a cell whose best slope is not (the readings do not
+    rise towards it) gets the readings' own spread. With ``slope`` > 0, b is that and only a is fitted.
+    """
+    vr = srr - sr * sr / n
+    if slope > 0.0:
+        se = sr - slope * sg
+        return (srr - 2.0 * slope * srg + slope * slope * sgg) - se * se / n
+    vg = sgg - sg * sg / n
+    cov = srg - sr * sg / n
+    good = (vg > 0.0) & (cov > 0.0)
+    return np.where(good, vr - cov * cov / np.where(good, vg, 1.0), vr)
+
+
+class FitSource(SeekBehaviour):
+    """Estimate where the source is from the readings along the path: a least-squares fit of the field's shape.
+
+    Each new reading, with the pose estimate where it was read, is added to a fit for every cell of a grid
+    (``grid_cells`` per side, ``2 grid_half`` metres wide, centred where the first reading was taken): the
+    reading regressed on the field's shape at the distance from that cell, ``-log10(d)`` for a
+    log-distance path loss (``fit_model: log``, BLE RSSI) or ``exp(-d / fit_length)`` (``fit_model:
+    exp``). The offset (the transmit power) is always fitted; the coefficient too, unless ``fit_slope``
+    gives it from the sensor's model. The cell with the least squared error, among those the readings
+    rise towards, is the estimate (``estimate_x``, ``estimate_y``), once
+    ``min_samples`` readings are in (``estimate_ok``). This is the maximum-likelihood source under
+    Gaussian shadowing with a flat prior on the grid. It always succeeds: put it first in a reactive
+    ``Sequence`` so it sees every reading.
+    """
+
+    params = (Param("fit_model", str, "log", choices=("log", "exp"),
+                    description="the field's shape: log-distance path loss (BLE) or an exponential decay"),
+              Param("fit_length", float, 0.5, unit="m", min=0.01, max=100.0,
+                    description="the decay length of the exponential shape (fit_model exp)"),
+              Param("fit_slope", float, 0.0, unit="signal units", min=0.0, max=1e6,
+                    description="the shape's coefficient, where the sensor's model gives it (BLE: 10 n, the "
+                                "path-loss exponent); 0: fitted too"),
+              Param("grid_half", float, 25.0, unit="m", min=0.1, max=500.0,
+                    description="half the width of the square of candidate source positions"),
+              Param("grid_cells", int, 24, min=2, max=MAX_GRID_CELLS, description="candidate positions per side"),
+              Param("min_samples", int, 10, min=3, max=100000,
+                    description="readings needed before the estimate is used"))
+    reads = ("signal", "signal_seq", "pose")
+    writes = ("estimate_x", "estimate_y", "estimate_ok")
+    description = "fit the field's shape to the readings along the path; the best-fitting grid cell is the estimate"
+    batch_form = ".batch:FitSource"
+    c_form = ".c_forms:FIT_SOURCE"
+
+    def on_setup(self) -> None:
+        """No estimate yet."""
+        self.bb.estimate_x = 0.0
+        self.bb.estimate_y = 0.0
+        self.bb.estimate_ok = False
+        cells = self.p.grid_cells * self.p.grid_cells
+        self._seen = None
+        self._n, self._sr, self._srr = 0, 0.0, 0.0
+        self._sg, self._sgg, self._srg = np.zeros(cells), np.zeros(cells), np.zeros(cells)
+        self._cx = self._cy = None
+
+    def update(self) -> Status:
+        seq = self.bb.signal_seq
+        if seq == self._seen:
+            return Status.SUCCESS
+        self._seen = seq
+        value = self.bb.signal
+        if value is None:
+            return Status.SUCCESS
+        pose = self.bb.pose
+        if self._cx is None:
+            self._cx, self._cy = grid_centres(pose.x, pose.y, self.p.grid_half, self.p.grid_cells)
+        d = np.sqrt((self._cx - pose.x) ** 2 + (self._cy - pose.y) ** 2)
+        g = regressor(d, self.p.fit_model, self.p.fit_length)
+        self._n += 1
+        self._sr += value
+        self._srr += value * value
+        self._sg += g
+        self._sgg += g * g
+        self._srg += value * g
+        if self._n >= self.p.min_samples:
+            err = fit_error(self._n, self._sr, self._srr, self._sg, self._sgg, self._srg, self.p.fit_slope)
+            k = int(np.argmin(err))
+            self.bb.estimate_x, self.bb.estimate_y = float(self._cx[k]), float(self._cy[k])
+            self.bb.estimate_ok = bool(err[k] < self._srr - self._sr * self._sr / self._n)
+            self.feedback_message = f"estimate ({self.bb.estimate_x:.1f}, {self.bb.estimate_y:.1f}) m"
+        return Status.SUCCESS
+
+
+class FaceEstimate(_Turning):
+    """Turn to face the estimated source (:class:`FitSource`), then head off forward.
+
+    It fails while there is no estimate, or within ``arrive_radius`` of it, so the tree can fall back to
+    its own search there.
+    """
+
+    params = (FWD_VELOCITY, TURN_RATE, TURN_GAIN, ARRIVE_RADIUS)
+    reads = ("pose", "estimate_x", "estimate_y", "estimate_ok")
+    action = "estimate"
+    action_colour = "#fb8072"
+    decision = "estimate"
+    description = "turn to face the estimated source (estimate_x, estimate_y), then start forward"
+    batch_form = ".batch:FaceEstimate"
+    c_form = ".c_forms:FACE_ESTIMATE"
+
+    def initialise(self) -> None:
+        pose = self.bb.pose
+        dx, dy = self.bb.estimate_x - pose.x, self.bb.estimate_y - pose.y
+        self._ok = bool(self.bb.estimate_ok) and math.sqrt(dx * dx + dy * dy) > self.p.arrive_radius
+        if self._ok:
+            self.start_turn(wrap(math.atan2(dy, dx) - pose.yaw))
+
+    def update(self) -> Status:
+        if not self._ok:
+            self.feedback_message = "no estimate away from here"
             return Status.FAILURE
         if self.turn_step():
             self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)

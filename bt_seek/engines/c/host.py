@@ -47,7 +47,8 @@ def structs(real: Any) -> tuple[type, type, type, type]:
     class Perception(ctypes.Structure):
         _fields_ = [("signal", real), ("filtered", ctypes.c_double), ("filtered_min", ctypes.c_double),
                     ("filtered_first", ctypes.c_double), ("signal_prev", ctypes.c_double), ("sum", ctypes.c_double),
-                    ("declared", ctypes.c_uint8), ("count", ctypes.c_int32), ("head", ctypes.c_int32)]
+                    ("declared", ctypes.c_uint8), ("count", ctypes.c_int32), ("head", ctypes.c_int32),
+                    ("readings", ctypes.c_int32)]
 
     return Inputs, Op, Command, Perception
 

@@ -107,6 +107,7 @@ typedef struct {
     uint8_t declared;
     int32_t count;                  /* readings in the window */
     int32_t head;                   /* where the next reading goes */
+    int32_t readings;               /* finite readings so far: a node that samples each one compares it */
 } bt_seek_perception;
 
 /* PCG64 (XSL-RR 128/64), numpy's default bit generator, seeded as numpy's SeedSequence seeds it. */

@@ -270,6 +270,7 @@ void bt_seek_sense(bt_seek_state *s, const bt_seek_inputs *in)
     pc->signal = is_finite(x) ? x : BT_NAN;
     if (in->reading_new && is_finite(x)) {
         double total;
+        pc->readings += 1;
 #ifdef BT_SEEK_DOUBLE
         int32_t k, oldest;
         s->window_buf[pc->head] = x;
@@ -351,6 +352,7 @@ void bt_seek_init(bt_seek_state *s, uint64_t seed)
     s->pc.declared = 0;
     s->pc.count = 0;
     s->pc.head = 0;
+    s->pc.readings = 0;
     for (k = 0; k < BT_SEEK_WINDOW; k++) {
         s->window_buf[k] = 0;
     }
