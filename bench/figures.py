@@ -340,8 +340,16 @@ RENDER: dict[str, Callable[[dict], str]] = {
     "clutter_cover": render_clutter_cover,
     "groot2_cost": render_groot2_cost,
     "onboard": render_onboard,
+    "strategies": lambda d: _strategies().render(d),
 }
 FILE_OF = {"replay": "replay-paper"}  # a figure made from several files names its first
+
+
+def _strategies():  # bench/strategies.py renders its own tables (it imports this module)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import strategies
+
+    return strategies
 
 
 def load(name: str) -> dict:

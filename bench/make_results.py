@@ -329,6 +329,9 @@ def main() -> None:
         L.append("")
     else:
         L += ["(The flight comparison needs ../shared/seed-data, absent here.)", ""]
+    from strategies import section  # the Strategies section: bench/strategies.py measures it
+
+    L += section().splitlines() + [""]
     L += ["## What the paper reported", "",
           "The paper reports 6/7 fires and 4/4 lights found in flight (mean seek times 1 min 13 s and 1 min 58 s),",
           "with absolute thresholds (Table I) that no logged flight reached: the operators ended those flights by",

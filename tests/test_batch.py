@@ -355,7 +355,8 @@ tree:
 @pytest.mark.parametrize("name,text", [("heat.yaml", None), ("paper-heat.yaml", None), ("zoo", NODE_ZOO),
                                        ("paper zoo", PAPER_ZOO), ("if-then-else", ITE_TREE),
                                        ("heat-adaptive.yaml", None), ("heat-return.yaml", None),
-                                       ("heat-probe.yaml", None), ("ble-fit.yaml", None), *STRATEGY_ZOOS.items()])
+                                       ("heat-probe.yaml", None), ("ble-fit.yaml", None),
+                                       ("heat-fit.yaml", None), *STRATEGY_ZOOS.items()])
 def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
     tf = _tree(tmp_path, text, name)
     ticks, seeds = 400, [3, 17, 101, 2024, 99999, 5]

@@ -38,6 +38,9 @@ from test_batch import DT, ITE_TREE, NODE_ZOO, PAPER_ZOO, STRATEGY_ZOOS, Inputs,
 TREES = ROOT / "trees"
 IN_CI = bool(os.environ.get("CI"))
 SHIPPED = ["paper-heat", "paper-light", "heat", "light", "ble"]
+#: the strategy trees (docs/strategies.md)
+STRATEGIES = ["heat-adaptive", "heat-tuned", "heat-return", "heat-probe", "heat-fit", "ble-fit", "ble-return", "ble-probe",
+              "light-return"]
 
 
 def _lib(tf, real="double"):
@@ -82,7 +85,7 @@ def _c(tf, inputs: Inputs, seed: int, ticks: int, real="double"):
                                        ("paper zoo", PAPER_ZOO), ("if-then-else", ITE_TREE),
                                        ("heat-adaptive.yaml", None), ("light.yaml", None), ("ble.yaml", None),
                                        ("heat-return.yaml", None), ("heat-probe.yaml", None),
-                                       ("ble-fit.yaml", None), *STRATEGY_ZOOS.items()])
+                                       ("ble-fit.yaml", None), ("heat-fit.yaml", None), *STRATEGY_ZOOS.items()])
 def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
     tf = _tree(tmp_path, text, name)
     ticks = 400
@@ -177,8 +180,7 @@ def _fly(tree, seed, engine):
     return rec.rows, result.summary
 
 
-@pytest.mark.parametrize("tree", SHIPPED + ["heat-adaptive", "heat-tuned", "heat-return", "heat-probe", "ble-fit",
-                                             "ble-return", "ble-probe", "light-return"])
+@pytest.mark.parametrize("tree", SHIPPED + STRATEGIES)
 def test_c_double_flies_the_reference_episode_tick_for_tick(tree):
     for seed in (10000,) if tree.startswith("paper") else (10000, 10001):
         ref, s_ref = _fly(tree, seed, "reference")
@@ -312,7 +314,7 @@ def _arm_gcc():
     return gcc
 
 
-@pytest.mark.parametrize("tree", SHIPPED)
+@pytest.mark.parametrize("tree", SHIPPED + STRATEGIES)
 def test_the_trees_c_cross_compiles_for_the_cortex_m4f_without_a_warning(tmp_path, tree):
     gcc = _arm_gcc()
     out = tmp_path / "app"

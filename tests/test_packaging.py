@@ -184,6 +184,6 @@ def test_the_shell_completes_built_in_tree_names(tmp_path):
     env = dict(os.environ, COMP_WORDS="bt-seek run he", COMP_CWORD="2", _BT_SEEK_COMPLETE="bash_complete")
     res = subprocess.run([str(exe)], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
-    assert res.stdout.splitlines() == ["plain,heat-adaptive", "plain,heat-probe", "plain,heat-return", "plain,heat-tuned",
-                                       "plain,heat", "plain,heat-adaptive.xml", "plain,heat-probe.xml",
-                                       "plain,heat-return.xml", "plain,heat-tuned.xml", "plain,heat.xml", "file,he"]
+    stems = ["heat-adaptive", "heat-fit", "heat-probe", "heat-return", "heat-tuned"]
+    assert res.stdout.splitlines() == [f"plain,{s}" for s in [*stems, "heat", *[f"{t}.xml" for t in stems], "heat.xml"]] \
+        + ["file,he"]

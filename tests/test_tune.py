@@ -123,7 +123,7 @@ def test_ctrl_c_keeps_every_finished_trial_and_the_same_command_resumes(tmp_path
     (["--space", "speed=0.1..0.2"], "'speed' is not a parameter of"),
     (["--space", "fwd_velocity=0.5..0.1"], "the low bound must be below the high one"),
     (["--space", "fwd_velocity=a..b"], "expected fwd_velocity=LOW..HIGH"),
-    (["--space", "fwd_velocity=0..10"], "fwd_velocity takes"),
+    (["--space", "fwd_velocity=0..10"], "the bounds 0..10 go outside fwd_velocity's own range, 0..5"),
     (["--space", "window=1.5..3"], "whole-number bounds"),
     (["--space", "fwd_velocity=0.1..0.2", "--space", "fwd_velocity=0.2..0.3"], "is given twice"),
     (["--space", "fwd_velocity=0..1:log"], "a log scale needs a positive low bound"),

@@ -126,7 +126,8 @@ def _bounds_problem(d: Dimension, param: Any) -> str | None:
     if d.log and d.low <= 0:
         return "a log scale needs a positive low bound"
     if param is not None and (param.min is not None and d.low < param.min or param.max is not None and d.high > param.max):
-        return f"{d.key} takes {param.describe()}"
+        own = f"{'-inf' if param.min is None else format(param.min, 'g')}..{'inf' if param.max is None else format(param.max, 'g')}"
+        return f"the bounds {d.low:g}..{d.high:g} go outside {d.key}'s own range, {own} ({param.describe()})"
     if d.integer and (d.low != int(d.low) or d.high != int(d.high)):
         return "an integer parameter needs whole-number bounds"
     return None

@@ -18,7 +18,7 @@ from typing import Any
 from bt_seek import HORIZONTAL_BEAMS, RANGE_DIRECTIONS, Batch, BatchLeaf, BatchStatus
 
 from .motion import AWAY, TURN_TOLERANCE
-from .strategies import MIN_SPEED, fit_error, regressor
+from .strategies import EXPLAINED, MIN_SPEED, fit_error, regressor
 
 RUNNING, SUCCESS, FAILURE = BatchStatus.RUNNING, BatchStatus.SUCCESS, BatchStatus.FAILURE
 
@@ -522,7 +522,7 @@ class FitSource(BatchLeaf):
         rows = np.arange(len(i))
         b.key("estimate_x", 0.0)[i] = cx[rows, k]
         b.key("estimate_y", 0.0)[i] = cy[rows, k]
-        b.key("estimate_ok", False, bool)[i] = err[rows, k] < (srr - sr * sr / n)[:, 0]
+        b.key("estimate_ok", False, bool)[i] = err[rows, k] < (1.0 - EXPLAINED) * (srr - sr * sr / n)[:, 0]
 
 
 class FaceEstimate(_Turning):

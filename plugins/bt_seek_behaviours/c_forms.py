@@ -285,6 +285,8 @@ PAPER_AVOID = CForm("PaperAvoid", state=_PHASES, helpers=_PHASE_HELPERS, initial
     st->start = c->in->t_ns;""", update=_PHASED_UPDATE)
 
 # -- the strategies beyond the paper (strategies.py) --------------------------------------------------------
+# The maths functions are called as (cos)(x): the double functions themselves, not <tgmath.h>'s macros,
+# whose complex branches newlib's libm does not have.
 
 _BEST_KEYS = (("best_signal", "double", "NAN"), ("best_x", "bt_real", "0"), ("best_y", "bt_real", "0"),
               ("best_armed", "uint8_t", "0"))
@@ -311,7 +313,7 @@ RETURN_TO_BEST = CForm("ReturnToBest", state="int64_t start; int64_t limit;", ke
     st->start = c->in->t_ns;
     st->limit = bt_ns_strict(sqrt(dx * dx + dy * dy) / v * 2.0 + 1.0);""", update="""
     double dx = (double)c->keys->best_x - (double)c->in->x, dy = (double)c->keys->best_y - (double)c->in->y;
-    double dist = sqrt(dx * dx + dy * dy), ux, uy, cy, sy, v;
+    double dist = (sqrt)(dx * dx + dy * dy), ux, uy, cy, sy, v;
     if (dist <= (double)p->arrive_radius || c->in->t_ns - st->start >= st->limit) {
         bt_cmd_stop(c);
         return BT_SUCCESS;
@@ -319,8 +321,8 @@ RETURN_TO_BEST = CForm("ReturnToBest", state="int64_t start; int64_t limit;", ke
     /* strategies.toward: the body-frame velocity along the world-frame offset */
     ux = dx / dist;
     uy = dy / dist;
-    cy = cos((double)c->in->yaw);
-    sy = sin((double)c->in->yaw);
+    cy = (cos)((double)c->in->yaw);
+    sy = (sin)((double)c->in->yaw);
     v = (double)p->fwd_velocity;
     bt_cmd_velocity(c, (bt_real)(v * (ux * cy + uy * sy)), (bt_real)(v * (uy * cy - ux * sy)), 0);
     return BT_RUNNING;""")
@@ -411,11 +413,11 @@ FIT_SOURCE = CForm("FitSource", state=_FIT_STATE, types=_FIT_TYPES,
     for (k = 0; k < cells; k++) {
         double cx = st->ox + ((double)(k % p->grid_cells) + 0.5) * step - half;
         double cy = st->oy + ((double)(k / p->grid_cells) + 0.5) * step - half;
-        double d = sqrt((cx - x) * (cx - x) + (cy - y) * (cy - y)), g;
+        double d = (sqrt)((cx - x) * (cx - x) + (cy - y) * (cy - y)), g;
         if (p->fit_model == FITSOURCE_FIT_MODEL_LOG) {
-            g = -log10(d > 1.0 ? d : 1.0);
+            g = -(log10)(d > 1.0 ? d : 1.0);
         } else {
-            g = exp(-d / (double)p->fit_length);
+            g = (exp)(-d / (double)p->fit_length);
         }
         st->sg[k] += g;
         st->sgg[k] += g * g;
@@ -434,7 +436,7 @@ FIT_SOURCE = CForm("FitSource", state=_FIT_STATE, types=_FIT_TYPES,
             err = (st->srr - 2.0 * b * st->srg[k] + b * b * st->sgg[k]) - se * se / n;
         } else {
             double vg = st->sgg[k] - st->sg[k] * st->sg[k] / n, cov = st->srg[k] - st->sr * st->sg[k] / n;
-            err = vg > 0.0 && cov > 0.0 ? vr - cov * cov / vg : vr;
+            err = vg > 1e-9 * st->sgg[k] && cov > 0.0 ? vr - cov * cov / vg : vr;  /* strategies.DEGENERATE */
         }
         if (k == 0 || err < best_err) {
             best_err = err;
@@ -443,14 +445,14 @@ FIT_SOURCE = CForm("FitSource", state=_FIT_STATE, types=_FIT_TYPES,
     }
     c->keys->estimate_x = (bt_real)(st->ox + ((double)(best % p->grid_cells) + 0.5) * step - half);
     c->keys->estimate_y = (bt_real)(st->oy + ((double)(best / p->grid_cells) + 0.5) * step - half);
-    c->keys->estimate_ok = best_err < vr;
+    c->keys->estimate_ok = best_err < (1.0 - 0.01) * vr;  /* strategies.EXPLAINED */
     return BT_SUCCESS;""")
 
 FACE_ESTIMATE = CForm("FaceEstimate", state="bt_turn turn; uint8_t ok;", types=_TURN_TYPES, helpers=_TURN_HELPERS,
                       keys=(("estimate_x", "bt_real", "0"), ("estimate_y", "bt_real", "0"),
                             ("estimate_ok", "uint8_t", "0")), initialise="""
     double dx = (double)c->keys->estimate_x - (double)c->in->x, dy = (double)c->keys->estimate_y - (double)c->in->y;
-    st->ok = c->keys->estimate_ok && sqrt(dx * dx + dy * dy) > (double)p->arrive_radius;
+    st->ok = c->keys->estimate_ok && (sqrt)(dx * dx + dy * dy) > (double)p->arrive_radius;
     if (st->ok) {
         bt_turn_start(&st->turn, c, (double)bt_wrap((bt_real)(atan2(dy, dx) - (double)c->in->yaw)), p->turn_rate);
     }""", update="""

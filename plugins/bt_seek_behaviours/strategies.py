@@ -213,6 +213,10 @@ class FaceProbeBest(_Turning):
 
 #: The largest estimator grid (cells per side), so that its C state has a size fixed at export.
 MAX_GRID_CELLS = 24
+#: A cell's shape varies less than this share of its mean square over the readings: they were read in one place.
+DEGENERATE = 1e-9
+#: The share of the readings' own spread a fit must explain for its estimate to be used.
+EXPLAINED = 0.01
 #: The nearest a cell counts as being to a reading (m): the path-loss model holds from 1 m out.
 NEAR_M = 1.0
 
@@ -245,7 +249,7 @@ def fit_error(n: int, sr: float, srr: float, sg: np.ndarray, sgg: np.ndarray, sr
         return (srr - 2.0 * slope * srg + slope * slope * sgg) - se * se / n
     vg = sgg - sg * sg / n
     cov = srg - sr * sg / n
-    good = (vg > 0.0) & (cov > 0.0)
+    good = (vg > DEGENERATE * sgg) & (cov > 0.0)  # readings from (nearly) one place fit no line
     return np.where(good, vr - cov * cov / np.where(good, vg, 1.0), vr)
 
 
@@ -258,8 +262,8 @@ class FitSource(SeekBehaviour):
     log-distance path loss (``fit_model: log``, BLE RSSI) or ``exp(-d / fit_length)`` (``fit_model:
     exp``). The offset (the transmit power) is always fitted; the coefficient too, unless ``fit_slope``
     gives it from the sensor's model. The cell with the least squared error, among those the readings
-    rise towards, is the estimate (``estimate_x``, ``estimate_y``), once
-    ``min_samples`` readings are in (``estimate_ok``). This is the maximum-likelihood source under
+    rise towards, is the estimate (``estimate_x``, ``estimate_y``), used once ``min_samples`` readings
+    are in and the fit explains at least 1 % of their spread (``estimate_ok``). This is the maximum-likelihood source under
     Gaussian shadowing with a flat prior on the grid. It always succeeds: put it first in a reactive
     ``Sequence`` so it sees every reading.
     """
@@ -316,7 +320,7 @@ class FitSource(SeekBehaviour):
             err = fit_error(self._n, self._sr, self._srr, self._sg, self._sgg, self._srg, self.p.fit_slope)
             k = int(np.argmin(err))
             self.bb.estimate_x, self.bb.estimate_y = float(self._cx[k]), float(self._cy[k])
-            self.bb.estimate_ok = bool(err[k] < self._srr - self._sr * self._sr / self._n)
+            self.bb.estimate_ok = bool(err[k] < (1.0 - EXPLAINED) * (self._srr - self._sr * self._sr / self._n))
             self.feedback_message = f"estimate ({self.bb.estimate_x:.1f}, {self.bb.estimate_y:.1f}) m"
         return Status.SUCCESS
 
