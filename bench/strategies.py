@@ -35,7 +35,7 @@ TABLE = {
     "heat": [("paper-heat", "the paper's"), ("heat", "bt-seek's run-and-tumble"),
              ("heat-tuned", "run-and-tumble, tuned"), ("heat-adaptive", "(b) run-length-adaptive"),
              ("heat-probe", "(a) heading probe"), ("heat-return", "(c) return-to-best"),
-             ("heat-fit", "(e) source estimate + (c)"), ("baselines/heat-oracle", "baseline: knows the bearing")],
+             ("heat-fit", "(e) source estimate + (c)")],
     "light": [("paper-light", "the paper's"), ("light", "bt-seek's run-and-tumble"),
               ("light-return", "(c) return-to-best")],
     "ble": [("ble", "bt-seek's run-and-tumble"), ("ble-probe", "(a)/(d) heading probe, 3 s averages"),
