@@ -37,12 +37,12 @@ TABLE = {
              ("heat-probe", "(a) heading probe"), ("heat-return", "(c) return-to-best"),
              ("heat-fit", "(e) source estimate + (c)")],
     "light": [("paper-light", "the paper's"), ("light", "bt-seek's run-and-tumble"),
-              ("light-return", "(c) return-to-best")],
+              ("light-return", "(c) return-to-best"), ("light-fit", "(e) source estimate + (c)")],
     "ble": [("ble", "bt-seek's run-and-tumble"), ("ble-probe", "(a)/(d) heading probe, 3 s averages"),
             ("ble-return", "(c) return-to-best"), ("ble-fit", "(d)/(e) path-loss fit")],
 }
 #: trees with parameters chosen on tuning seeds: also run on the fresh set
-TUNED = ["heat-tuned", "heat-adaptive", "heat-return", "heat-fit", "ble-fit"]
+TUNED = ["heat-tuned", "heat-adaptive", "heat-return", "heat-fit", "light-fit", "ble-fit"]
 #: the unpinned world parameter: the fire's decay length (m), its ends and the shipped value
 LENGTHS = [0.3, 0.5, 0.68]
 ROBUST = ["heat", "heat-tuned", "heat-return", "heat-fit", "heat-probe"]

@@ -262,7 +262,8 @@ _FIT = STRATEGY_ZOO.replace("FIT_MODEL", "log").replace("FIT_SLOPE", "0.0")
 STRATEGY_ZOOS = {  # the probe reached where no estimate pre-empts it; the fit in both shapes, fitted and given slope
     "probe zoo": _FIT.replace("                      - Sequence: {memory: true, children: [FaceEstimate, Run]}\n", ""),
     "fit zoo": _FIT,
-    "fit zoo, exp, slope": STRATEGY_ZOO.replace("FIT_MODEL", "exp").replace("FIT_SLOPE", "2.0")}
+    "fit zoo, exp, slope": STRATEGY_ZOO.replace("FIT_MODEL", "exp").replace("FIT_SLOPE", "2.0"),
+    "fit zoo, inverse": STRATEGY_ZOO.replace("FIT_MODEL", "inverse").replace("FIT_SLOPE", "0.0")}
 
 
 def _tree(tmp_path, text=None, name="heat.yaml"):
@@ -356,7 +357,7 @@ tree:
                                        ("paper zoo", PAPER_ZOO), ("if-then-else", ITE_TREE),
                                        ("heat-adaptive.yaml", None), ("heat-return.yaml", None),
                                        ("heat-probe.yaml", None), ("ble-fit.yaml", None),
-                                       ("heat-fit.yaml", None), *STRATEGY_ZOOS.items()])
+                                       ("heat-fit.yaml", None), ("light-fit.yaml", None), *STRATEGY_ZOOS.items()])
 def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
     tf = _tree(tmp_path, text, name)
     ticks, seeds = 400, [3, 17, 101, 2024, 99999, 5]

@@ -40,7 +40,7 @@ IN_CI = bool(os.environ.get("CI"))
 SHIPPED = ["paper-heat", "paper-light", "heat", "light", "ble"]
 #: the strategy trees (docs/strategies.md)
 STRATEGIES = ["heat-adaptive", "heat-tuned", "heat-return", "heat-probe", "heat-fit", "ble-fit", "ble-return", "ble-probe",
-              "light-return"]
+              "light-return", "light-fit"]
 
 
 def _lib(tf, real="double"):
@@ -85,7 +85,8 @@ def _c(tf, inputs: Inputs, seed: int, ticks: int, real="double"):
                                        ("paper zoo", PAPER_ZOO), ("if-then-else", ITE_TREE),
                                        ("heat-adaptive.yaml", None), ("light.yaml", None), ("ble.yaml", None),
                                        ("heat-return.yaml", None), ("heat-probe.yaml", None),
-                                       ("ble-fit.yaml", None), ("heat-fit.yaml", None), *STRATEGY_ZOOS.items()])
+                                       ("ble-fit.yaml", None), ("heat-fit.yaml", None),
+                                       ("light-fit.yaml", None), *STRATEGY_ZOOS.items()])
 def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
     tf = _tree(tmp_path, text, name)
     ticks = 400

@@ -60,6 +60,15 @@ def test_the_decay_fit_finds_a_fire_and_says_when_it_cannot():
     assert not ok
 
 
+def test_the_inverse_square_fit_finds_a_light():
+    rng = np.random.default_rng(2)
+    light = np.array([-0.7, 0.9])
+    xs, ys = rng.uniform(-1.0, 1.0, 80), rng.uniform(-1.0, 1.0, 80)
+    lux = (20.0 + 56.0 / ((xs - light[0]) ** 2 + (ys - light[1]) ** 2 + 0.19 ** 2)) * np.exp(rng.normal(0.0, 0.1, 80))
+    (ex, ey), ok = _fit(lux, xs, ys, "inverse", 0.19, 3.0, 24)
+    assert ok and math.dist((ex, ey), light) < 0.5
+
+
 def test_the_grid_is_centred_where_it_is_told_and_row_by_row():
     cx, cy = grid_centres(10.0, -2.0, 1.0, 2)
     assert list(cx) == [9.5, 10.5, 9.5, 10.5] and list(cy) == [-2.5, -2.5, -1.5, -1.5]

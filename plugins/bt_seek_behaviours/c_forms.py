@@ -416,6 +416,8 @@ FIT_SOURCE = CForm("FitSource", state=_FIT_STATE, types=_FIT_TYPES,
         double d = (sqrt)((cx - x) * (cx - x) + (cy - y) * (cy - y)), g;
         if (p->fit_model == FITSOURCE_FIT_MODEL_LOG) {
             g = -(log10)(d > 1.0 ? d : 1.0);
+        } else if (p->fit_model == FITSOURCE_FIT_MODEL_INVERSE) {
+            g = 1.0 / (d * d + (double)p->fit_length * (double)p->fit_length);
         } else {
             g = (exp)(-d / (double)p->fit_length);
         }

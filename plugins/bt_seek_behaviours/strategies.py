@@ -229,10 +229,12 @@ def grid_centres(ox: float, oy: float, half: float, cells: int) -> tuple[np.ndar
 
 
 def regressor(d: np.ndarray, model: str, length: float) -> np.ndarray:
-    """The field shape a reading is regressed on, at distance ``d``: ``-log10(d)`` (path loss, from 1 m) or
-    ``exp(-d / length)``."""
+    """The field shape a reading is regressed on, at distance ``d``: ``-log10(d)`` (path loss, from 1 m),
+    ``exp(-d / length)`` (a decay), or ``1 / (d^2 + length^2)`` (a light at height ``length``: inverse square)."""
     if model == "log":
         return -np.log10(np.maximum(d, NEAR_M))
+    if model == "inverse":
+        return 1.0 / (d * d + length * length)
     return np.exp(-d / length)
 
 
@@ -259,8 +261,8 @@ class FitSource(SeekBehaviour):
     Each new reading, with the pose estimate where it was read, is added to a fit for every cell of a grid
     (``grid_cells`` per side, ``2 grid_half`` metres wide, centred where the first reading was taken): the
     reading regressed on the field's shape at the distance from that cell, ``-log10(d)`` for a
-    log-distance path loss (``fit_model: log``, BLE RSSI) or ``exp(-d / fit_length)`` (``fit_model:
-    exp``). The offset (the transmit power) is always fitted; the coefficient too, unless ``fit_slope``
+    log-distance path loss (``fit_model: log``, BLE RSSI), ``exp(-d / fit_length)`` (``fit_model:
+    exp``, heat) or ``1 / (d^2 + fit_length^2)`` (``fit_model: inverse``, a light ``fit_length`` above). The offset (the transmit power) is always fitted; the coefficient too, unless ``fit_slope``
     gives it from the sensor's model. The cell with the least squared error, among those the readings
     rise towards, is the estimate (``estimate_x``, ``estimate_y``), used once ``min_samples`` readings
     are in and the fit explains at least 1 % of their spread (``estimate_ok``). This is the maximum-likelihood source under
@@ -268,10 +270,11 @@ class FitSource(SeekBehaviour):
     ``Sequence`` so it sees every reading.
     """
 
-    params = (Param("fit_model", str, "log", choices=("log", "exp"),
-                    description="the field's shape: log-distance path loss (BLE) or an exponential decay"),
+    params = (Param("fit_model", str, "log", choices=("log", "exp", "inverse"),
+                    description="the field's shape: log-distance path loss (BLE), an exponential decay (heat), "
+                                "or the inverse square of a light above the sensor's plane"),
               Param("fit_length", float, 0.5, unit="m", min=0.01, max=100.0,
-                    description="the decay length of the exponential shape (fit_model exp)"),
+                    description="the decay length (fit_model exp), or the light's height (fit_model inverse)"),
               Param("fit_slope", float, 0.0, unit="signal units", min=0.0, max=1e6,
                     description="the shape's coefficient, where the sensor's model gives it (BLE: 10 n, the "
                                 "path-loss exponent); 0: fitted too"),
