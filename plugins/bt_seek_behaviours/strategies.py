@@ -262,11 +262,13 @@ class FitSource(SeekBehaviour):
     (``grid_cells`` per side, ``2 grid_half`` metres wide, centred where the first reading was taken): the
     reading regressed on the field's shape at the distance from that cell, ``-log10(d)`` for a
     log-distance path loss (``fit_model: log``, BLE RSSI), ``exp(-d / fit_length)`` (``fit_model:
-    exp``, heat) or ``1 / (d^2 + fit_length^2)`` (``fit_model: inverse``, a light ``fit_length`` above). The offset (the transmit power) is always fitted; the coefficient too, unless ``fit_slope``
-    gives it from the sensor's model. The cell with the least squared error, among those the readings
-    rise towards, is the estimate (``estimate_x``, ``estimate_y``), used once ``min_samples`` readings
-    are in and the fit explains at least 1 % of their spread (``estimate_ok``). This is the maximum-likelihood source under
-    Gaussian shadowing with a flat prior on the grid. It always succeeds: put it first in a reactive
+    exp``, heat) or ``1 / (d^2 + fit_length^2)`` (``fit_model: inverse``, a light ``fit_length`` above).
+    The offset (the transmit power, the day's air) is always fitted; the coefficient too, unless
+    ``fit_slope`` gives it from the sensor's model. The cell with the least squared error, among those
+    the readings rise towards, is the estimate (``estimate_x``, ``estimate_y``), used once
+    ``min_samples`` readings are in and the fit explains at least 1 % of their spread
+    (``estimate_ok``). This is the maximum-likelihood source under Gaussian noise with a flat prior on
+    the grid. It always succeeds: put it first in a reactive
     ``Sequence`` so it sees every reading.
     """
 
