@@ -116,11 +116,15 @@ def test_summary_json_is_complete_json(tmp_path):
 AUTHORS_SCRIPTS = {"paper-heat", "paper-light"}  # the authors' flight logic, measured against their logs
 
 
+#: BLE's run-and-tumble trees find 60-71 % of held-out episodes (docs/results.md, Strategies): their guard is lower
+FOUND_AT_LEAST = {"ble": 5, "ble-probe": 5, "ble-return": 5}
+
+
 @pytest.mark.parametrize("tree", [t for t in SHIPPED_TREES if t.stem not in AUTHORS_SCRIPTS], ids=lambda p: p.stem)
 def test_shipped_trees_find_their_source_without_collisions(tree):
     # a regression guard on ten seeds; the rates over thirty are measured by bench/success_rate.py
     summaries = [run(tree, seed=seed).summary for seed in range(10)]
-    assert sum(s["found"] for s in summaries) >= 8
+    assert sum(s["found"] for s in summaries) >= FOUND_AT_LEAST.get(tree.stem, 8)
     assert sum(s["collisions"] == 0 for s in summaries) >= 9
     # the fitted world makes near misses real (docs/results.md: 2-4 % false declarations held out)
     assert sum(s["false_declaration"] for s in summaries) <= 1

@@ -71,8 +71,8 @@
       <input_port name="arrive_radius" type="double" default="0.1">a return to a remembered point ends this close to it [m]</input_port>
     </Action>
     <Action ID="FitSource">
-      <input_port name="fit_model" type="std::string" default="log">the field's shape: log-distance path loss (BLE) or an exponential decay</input_port>
-      <input_port name="fit_length" type="double" default="0.5">the decay length of the exponential shape (fit_model exp) [m]</input_port>
+      <input_port name="fit_model" type="std::string" default="log">the field's shape: log-distance path loss (BLE), an exponential decay (heat), or the inverse square of a light above the sensor's plane</input_port>
+      <input_port name="fit_length" type="double" default="0.5">the decay length (fit_model exp), or the light's height (fit_model inverse) [m]</input_port>
       <input_port name="fit_slope" type="double" default="0.0">the shape's coefficient, where the sensor's model gives it (BLE: 10 n, the path-loss exponent); 0: fitted too [signal units]</input_port>
       <input_port name="grid_half" type="double" default="25.0">half the width of the square of candidate source positions [m]</input_port>
       <input_port name="grid_cells" type="int" default="24">candidate positions per side</input_port>
