@@ -191,6 +191,14 @@ class _Turning(BatchLeaf):
             b.world.set_velocity(turn, vx, vy, np.maximum(-rate, np.minimum(rate, self.p.turn_gain * err)))
         return there
 
+    def turn_then_go(self, b: Batch, m: np.ndarray) -> np.ndarray:
+        """One tick of the turn where ``m``; where there, head off forward: SUCCESS there, RUNNING elsewhere."""
+        there = self.turn_step(b, m)
+        go = m & there
+        if go.any():
+            b.world.set_velocity(go, self.p.fwd_velocity, 0.0, 0.0)
+        return _status(there, SUCCESS, RUNNING)
+
 
 class Tumble(_Turning):
     """``motion.Tumble`` for a batch of episodes."""
@@ -204,11 +212,7 @@ class Tumble(_Turning):
         self.start_turn(b, m, angle)
 
     def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
-        there = self.turn_step(b, m)
-        go = m & there
-        if go.any():
-            b.world.set_velocity(go, self.p.fwd_velocity, 0.0, 0.0)
-        return _status(there, SUCCESS, RUNNING)
+        return self.turn_then_go(b, m)
 
 
 class AvoidObstacle(_Turning):
@@ -415,11 +419,7 @@ class TurnBy(_Turning):
         self.start_turn(b, m, np.full(self.n, math.radians(self.p.turn_angle)))
 
     def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
-        there = self.turn_step(b, m)
-        go = m & there
-        if go.any():
-            b.world.set_velocity(go, self.p.fwd_velocity, 0.0, 0.0)
-        return _status(there, SUCCESS, RUNNING)
+        return self.turn_then_go(b, m)
 
 
 _PROBE_KEYS = ("probe_best", "probe_best_x", "probe_best_y", "probe_worst", "probe_worst_x", "probe_worst_y")
@@ -444,14 +444,22 @@ class ProbeMark(BatchLeaf):
         return np.full(self.n, SUCCESS, dtype=np.int8)
 
 
-class FaceProbeBest(_Turning):
-    """``strategies.FaceProbeBest`` for a batch of episodes."""
+class _Facing(_Turning):
+    """``strategies._Facing``: a turn whose ``initialise`` sets ``ok`` where it has a target; FAILURE elsewhere."""
 
     rows = ("target", "limit", "ok")
 
     def __init__(self, node: Any, n: int) -> None:
         super().__init__(node, n)
         self.ok = np.zeros(n, dtype=bool)
+
+    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
+        return np.where(self.ok, self.turn_then_go(b, m & self.ok), FAILURE).astype(np.int8)
+
+
+class FaceProbeBest(_Facing):
+    """``strategies.FaceProbeBest`` for a batch of episodes."""
+
 
     def initialise(self, b: Batch, m: np.ndarray) -> None:
         w, r = b.world, self.p.arrive_radius
@@ -466,12 +474,6 @@ class FaceProbeBest(_Turning):
             self.start_turn(b, ok, wrap(np.arctan2(sign * dy, sign * dx) - w.yaw))
         best[m], worst[m] = math.nan, math.nan
 
-    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
-        there = self.turn_step(b, m & self.ok)
-        go = m & self.ok & there
-        if go.any():
-            b.world.set_velocity(go, self.p.fwd_velocity, 0.0, 0.0)
-        return np.where(~self.ok, FAILURE, np.where(there, SUCCESS, RUNNING)).astype(np.int8)
 
 
 class FitSource(BatchLeaf):
@@ -510,9 +512,9 @@ class FitSource(BatchLeaf):
             self.sg[i] += g
             self.sgg[i] += g * g
             self.srg[i] += v[:, None] * g
-            ready = i[self.count[i] >= p.min_samples]
-            if len(ready):
-                self._estimate(b, ready, cx[self.count[i] >= p.min_samples], cy[self.count[i] >= p.min_samples])
+            ready = self.count[i] >= p.min_samples
+            if ready.any():
+                self._estimate(b, i[ready], cx[ready], cy[ready])
         return np.full(self.n, SUCCESS, dtype=np.int8)
 
     def _estimate(self, b: Batch, i: np.ndarray, cx: np.ndarray, cy: np.ndarray) -> None:
@@ -525,14 +527,9 @@ class FitSource(BatchLeaf):
         b.key("estimate_ok", False, bool)[i] = err[rows, k] < (1.0 - EXPLAINED) * (srr - sr * sr / n)[:, 0]
 
 
-class FaceEstimate(_Turning):
+class FaceEstimate(_Facing):
     """``strategies.FaceEstimate`` for a batch of episodes."""
 
-    rows = ("target", "limit", "ok")
-
-    def __init__(self, node: Any, n: int) -> None:
-        super().__init__(node, n)
-        self.ok = np.zeros(n, dtype=bool)
 
     def initialise(self, b: Batch, m: np.ndarray) -> None:
         w = b.world
@@ -542,9 +539,3 @@ class FaceEstimate(_Turning):
         if ok.any():
             self.start_turn(b, ok, wrap(np.arctan2(dy, dx) - w.yaw))
 
-    def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
-        there = self.turn_step(b, m & self.ok)
-        go = m & self.ok & there
-        if go.any():
-            b.world.set_velocity(go, self.p.fwd_velocity, 0.0, 0.0)
-        return np.where(~self.ok, FAILURE, np.where(there, SUCCESS, RUNNING)).astype(np.int8)

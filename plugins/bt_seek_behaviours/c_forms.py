@@ -100,16 +100,19 @@ static int bt_turn_step(const bt_turn *t, bt_seek_ctx *c, bt_real vx, bt_real vy
     return 0;
 }"""
 
-TUMBLE = CForm("Tumble", state="bt_turn turn;", stream=("Tumble",), types=_TURN_TYPES, helpers=_TURN_HELPERS,
-               initialise="""
-    double side = bt_rng_random(&st->rng) < 0.5 ? 1.0 : -1.0;
-    double angle = side * BT_RAD(0.0 + ((double)p->max_angle - 0.0) * bt_rng_random(&st->rng));
-    bt_turn_start(&st->turn, c, angle, p->turn_rate);""", update="""
+# turn_then_go: one tick of the turn; once there, head off forward and succeed
+_TURN_THEN_GO = """
     if (bt_turn_step(&st->turn, c, 0, 0, p->turn_rate, p->turn_gain)) {
         bt_cmd_velocity(c, p->fwd_velocity, 0, 0);
         return BT_SUCCESS;
     }
-    return BT_RUNNING;""")
+    return BT_RUNNING;"""
+
+TUMBLE = CForm("Tumble", state="bt_turn turn;", stream=("Tumble",), types=_TURN_TYPES, helpers=_TURN_HELPERS,
+               initialise="""
+    double side = bt_rng_random(&st->rng) < 0.5 ? 1.0 : -1.0;
+    double angle = side * BT_RAD(0.0 + ((double)p->max_angle - 0.0) * bt_rng_random(&st->rng));
+    bt_turn_start(&st->turn, c, angle, p->turn_rate);""", update=_TURN_THEN_GO)
 
 AVOID_OBSTACLE = CForm("AvoidObstacle", state="bt_turn turn; int32_t beam; int64_t start; int64_t ends; uint8_t turning;",
                        types=_TURN_TYPES, helpers=_TURN_HELPERS, initialise="""
@@ -328,12 +331,13 @@ RETURN_TO_BEST = CForm("ReturnToBest", state="int64_t start; int64_t limit;", ke
     return BT_RUNNING;""")
 
 TURN_BY = CForm("TurnBy", state="bt_turn turn;", types=_TURN_TYPES, helpers=_TURN_HELPERS, initialise="""
-    bt_turn_start(&st->turn, c, BT_RAD((double)p->turn_angle), p->turn_rate);""", update="""
-    if (bt_turn_step(&st->turn, c, 0, 0, p->turn_rate, p->turn_gain)) {
-        bt_cmd_velocity(c, p->fwd_velocity, 0, 0);
-        return BT_SUCCESS;
-    }
-    return BT_RUNNING;""")
+    bt_turn_start(&st->turn, c, BT_RAD((double)p->turn_angle), p->turn_rate);""", update=_TURN_THEN_GO)
+
+# strategies._Facing: fail where initialise found nothing to face
+_FACING = """
+    if (!st->ok) {
+        return BT_FAILURE;
+    }""" + _TURN_THEN_GO
 
 _PROBE_KEYS = (("probe_best", "double", "NAN"), ("probe_best_x", "bt_real", "0"), ("probe_best_y", "bt_real", "0"),
                ("probe_worst", "double", "NAN"), ("probe_worst_x", "bt_real", "0"), ("probe_worst_y", "bt_real", "0"))
@@ -368,22 +372,16 @@ FACE_PROBE_BEST = CForm("FaceProbeBest", state="bt_turn turn; uint8_t ok;", keys
         }
         if (sqrt(dx * dx + dy * dy) > (double)p->arrive_radius) {
             st->ok = 1;
-            bt_turn_start(&st->turn, c, (double)bt_wrap((bt_real)(atan2(sign * dy, sign * dx) - (double)c->in->yaw)),
+            bt_turn_start(&st->turn, c, (double)bt_wrap((bt_real)((atan2)(sign * dy, sign * dx) - (double)c->in->yaw)),
                           p->turn_rate);
         }
     }
     c->keys->probe_best = NAN;
-    c->keys->probe_worst = NAN;""", update="""
-    if (!st->ok) {
-        return BT_FAILURE;
-    }
-    if (bt_turn_step(&st->turn, c, 0, 0, p->turn_rate, p->turn_gain)) {
-        bt_cmd_velocity(c, p->fwd_velocity, 0, 0);
-        return BT_SUCCESS;
-    }
-    return BT_RUNNING;""")
+    c->keys->probe_worst = NAN;""", update=_FACING)
 
-# the estimator's sums per grid cell, in double (on the Cortex-M4F, emulated: about 1 ms a reading at 24 x 24)
+_ESTIMATE_KEYS = (("estimate_x", "bt_real", "0"), ("estimate_y", "bt_real", "0"), ("estimate_ok", "uint8_t", "0"))
+
+# the estimator's sums per grid cell, in double (the Cortex-M4F does double precision in software)
 _FIT_STATE = """int32_t seen; int32_t count; uint8_t started; double ox, oy, sr, srr;
     double sg[BT_FIT_MAX_CELLS]; double sgg[BT_FIT_MAX_CELLS]; double srg[BT_FIT_MAX_CELLS];"""
 
@@ -392,8 +390,7 @@ _FIT_TYPES = """
 #define BT_FIT_MAX_CELLS 576"""
 
 FIT_SOURCE = CForm("FitSource", state=_FIT_STATE, types=_FIT_TYPES,
-                   keys=(("estimate_x", "bt_real", "0"), ("estimate_y", "bt_real", "0"),
-                         ("estimate_ok", "uint8_t", "0")), update="""
+                   keys=_ESTIMATE_KEYS, update="""
     /* strategies.FitSource: each new finite reading regressed on the field's shape from every grid cell */
     int32_t cells = p->grid_cells * p->grid_cells, k, best = 0;
     double half = (double)p->grid_half, step = 2.0 * (double)p->grid_half / (double)p->grid_cells;
@@ -451,18 +448,9 @@ FIT_SOURCE = CForm("FitSource", state=_FIT_STATE, types=_FIT_TYPES,
     return BT_SUCCESS;""")
 
 FACE_ESTIMATE = CForm("FaceEstimate", state="bt_turn turn; uint8_t ok;", types=_TURN_TYPES, helpers=_TURN_HELPERS,
-                      keys=(("estimate_x", "bt_real", "0"), ("estimate_y", "bt_real", "0"),
-                            ("estimate_ok", "uint8_t", "0")), initialise="""
+                      keys=_ESTIMATE_KEYS, initialise="""
     double dx = (double)c->keys->estimate_x - (double)c->in->x, dy = (double)c->keys->estimate_y - (double)c->in->y;
     st->ok = c->keys->estimate_ok && (sqrt)(dx * dx + dy * dy) > (double)p->arrive_radius;
     if (st->ok) {
-        bt_turn_start(&st->turn, c, (double)bt_wrap((bt_real)(atan2(dy, dx) - (double)c->in->yaw)), p->turn_rate);
-    }""", update="""
-    if (!st->ok) {
-        return BT_FAILURE;
-    }
-    if (bt_turn_step(&st->turn, c, 0, 0, p->turn_rate, p->turn_gain)) {
-        bt_cmd_velocity(c, p->fwd_velocity, 0, 0);
-        return BT_SUCCESS;
-    }
-    return BT_RUNNING;""")
+        bt_turn_start(&st->turn, c, (double)bt_wrap((bt_real)((atan2)(dy, dx) - (double)c->in->yaw)), p->turn_rate);
+    }""", update=_FACING)

@@ -42,6 +42,13 @@ class _Turning(SeekBehaviour):
         self.command.set_velocity(vx, vy, max(-rate, min(rate, self.p.turn_gain * err)))
         return False
 
+    def turn_then_go(self) -> Status:
+        """One tick of the turn; once there, head off forward at ``fwd_velocity`` and succeed."""
+        if self.turn_step():
+            self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
+            return Status.SUCCESS
+        return Status.RUNNING
+
 
 class Run(SeekBehaviour):
     """Move forward at ``fwd_velocity`` for ``run_time``, then succeed (still moving)."""
@@ -136,10 +143,7 @@ class Tumble(_Turning):
         self.start_turn(angle)
 
     def update(self) -> Status:
-        if self.turn_step():
-            self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
-            return Status.SUCCESS
-        return Status.RUNNING
+        return self.turn_then_go()
 
 
 #: The strafe direction (body frame, unit) away from an obstacle on each horizontal beam.

@@ -125,10 +125,15 @@ class TurnBy(_Turning):
         self.start_turn(math.radians(self.p.turn_angle))
 
     def update(self) -> Status:
-        if self.turn_step():
-            self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
-            return Status.SUCCESS
-        return Status.RUNNING
+        return self.turn_then_go()
+
+
+def _clear_probe(bb) -> None:
+    """A probe with no samples yet, on the blackboard ``bb``."""
+    bb.probe_best = None
+    bb.probe_worst = None
+    for key in ("probe_best_x", "probe_best_y", "probe_worst_x", "probe_worst_y"):
+        setattr(bb, key, 0.0)
 
 
 class ProbeMark(SeekBehaviour):
@@ -148,10 +153,7 @@ class ProbeMark(SeekBehaviour):
 
     def on_setup(self) -> None:
         """No samples yet."""
-        self.bb.probe_best = None
-        self.bb.probe_worst = None
-        for key in ("probe_best_x", "probe_best_y", "probe_worst_x", "probe_worst_y"):
-            setattr(self.bb, key, 0.0)
+        _clear_probe(self.bb)
 
     def update(self) -> Status:
         value = self.bb.signal_filtered
@@ -165,7 +167,20 @@ class ProbeMark(SeekBehaviour):
         return Status.SUCCESS
 
 
-class FaceProbeBest(_Turning):
+class _Facing(_Turning):
+    """A turn its ``initialise`` may find has no target (``_ok`` False, ``_why`` says what): then it fails."""
+
+    _ok = False
+    _why = "nothing to face"
+
+    def update(self) -> Status:
+        if not self._ok:
+            self.feedback_message = self._why
+            return Status.FAILURE
+        return self.turn_then_go()
+
+
+class FaceProbeBest(_Facing):
     """Turn to face the best sample of the probe, then head off forward; the probe's samples are cleared.
 
     Where the best sample is here (within ``arrive_radius``), it faces away from the worst one. With
@@ -179,12 +194,13 @@ class FaceProbeBest(_Turning):
     action_colour = "#b3de69"
     decision = "probe"
     description = "turn to face the probe's best sample (or away from its worst), then start forward"
+    _why = "no sample away from here"
     batch_form = ".batch:FaceProbeBest"
     c_form = ".c_forms:FACE_PROBE_BEST"
 
     def on_setup(self) -> None:
-        """No samples yet (as ProbeMark's)."""
-        ProbeMark.on_setup(self)  # type: ignore[arg-type]
+        """No samples yet."""
+        _clear_probe(self.bb)
 
     def initialise(self) -> None:
         pose = self.bb.pose
@@ -201,14 +217,6 @@ class FaceProbeBest(_Turning):
         self.bb.probe_best = None
         self.bb.probe_worst = None
 
-    def update(self) -> Status:
-        if not self._ok:
-            self.feedback_message = "no sample away from here"
-            return Status.FAILURE
-        if self.turn_step():
-            self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
-            return Status.SUCCESS
-        return Status.RUNNING
 
 
 #: The largest estimator grid (cells per side), so that its C state has a size fixed at export.
@@ -330,7 +338,7 @@ class FitSource(SeekBehaviour):
         return Status.SUCCESS
 
 
-class FaceEstimate(_Turning):
+class FaceEstimate(_Facing):
     """Turn to face the estimated source (:class:`FitSource`), then head off forward.
 
     It fails while there is no estimate, or within ``arrive_radius`` of it, so the tree can fall back to
@@ -343,6 +351,7 @@ class FaceEstimate(_Turning):
     action_colour = "#fb8072"
     decision = "estimate"
     description = "turn to face the estimated source (estimate_x, estimate_y), then start forward"
+    _why = "no estimate away from here"
     batch_form = ".batch:FaceEstimate"
     c_form = ".c_forms:FACE_ESTIMATE"
 
@@ -352,12 +361,3 @@ class FaceEstimate(_Turning):
         self._ok = bool(self.bb.estimate_ok) and math.sqrt(dx * dx + dy * dy) > self.p.arrive_radius
         if self._ok:
             self.start_turn(wrap(math.atan2(dy, dx) - pose.yaw))
-
-    def update(self) -> Status:
-        if not self._ok:
-            self.feedback_message = "no estimate away from here"
-            return Status.FAILURE
-        if self.turn_step():
-            self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
-            return Status.SUCCESS
-        return Status.RUNNING
