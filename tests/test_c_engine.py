@@ -302,7 +302,7 @@ def test_crazyflie_app_export_is_laid_out_as_the_firmware_examples(tmp_path):
     assert "include $(CRAZYFLIE_BASE)/tools/make/oot.mk" in (out / "Makefile").read_text()
     assert "CONFIG_APP_ENABLE=y" in (out / "app-config").read_text()
     app = (out / "src" / "bt_seek_app.c").read_text()
-    assert 'logGetVarId("HDC2010", "temp")' in app and "PARAM_ADD(PARAM_UINT8, run, &run_param)" in app
+    assert 'sensor_group[] = "HDC2010";' in app and 'sensor_name[] = "temp";' in app and "PARAM_ADD(PARAM_UINT8, run, &run_param)" in app
     assert "PARAM_ADD(PARAM_FLOAT, fwd_velocity, &p_fwd_velocity)" in app and "commanderSetSetpoint" in app
 
 
@@ -375,14 +375,15 @@ def _flight(tree="heat"):
     return f
 
 
-def _fly_board(f, drone, ms, until, reading=lambda t: 20.0, run=lambda t: 1, vbat=lambda t: 4.0):
+def _fly_board(f, drone, ms, until, reading=lambda t: 20.0, run=lambda t: 1, vbat=lambda t: 4.0,
+               arrives=lambda t: True):
     from bt_seek.engines.c.host import ENDS, PHASES
 
     phases = []
     drone.fastest = getattr(drone, "fastest", 0.0)
     while ms < until:
         b = f.board
-        b.run, b.reading, b.reading_new = run(ms), reading(ms), ms % 200 == 0
+        b.run, b.reading, b.reading_new = run(ms), reading(ms), ms % 200 == 0 and arrives(ms)
         b.x, b.y, b.z, b.yaw_deg = drone.x, drone.y, drone.z, drone.yaw
         for k in range(5):
             b.range_mm[k] = 8000
@@ -408,7 +409,11 @@ def test_the_onboard_flight_lands_on_a_silent_sensor_and_on_a_low_battery():
     f, drone = _flight(), _Drone()
     f.start(0, 0)
     ms, _, _ = _fly_board(f, drone, 0, 8_000, reading=lambda t: 20.0 + (t % 900) / 1000.0)
-    ms, phases, end = _fly_board(f, drone, ms, ms + 8_000, reading=lambda t: 21.0)  # frozen: the deck went silent
+    # a reading that honestly stays the same (no gas, a dark room) still arrives: the flight goes on
+    ms, phases, end = _fly_board(f, drone, ms, ms + 8_000, reading=lambda t: 0.0)
+    assert end == "none" and phases[-1] == "running"
+    # no reading arrives any more: the deck went silent, and the drone lands after sensor_timeout
+    ms, phases, end = _fly_board(f, drone, ms, ms + 8_000, reading=lambda t: 0.0, arrives=lambda t: False)
     assert end == "sensor" and phases[-1] == "done" and drone.z < 0.06
     f, drone = _flight(), _Drone()
     f.start(0, 0)

@@ -14,7 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 from ...errors import BtSeekError
-from .generate import c_comment, c_string, runtime_text
+from .generate import c_comment, c_ident, c_string, runtime_text
 from .settings import APP_SETTINGS, sensor_period_ms
 
 #: The app's stack in 32-bit words (APP_STACKSIZE): the firmware's default, 300 words, with room to spare
@@ -44,6 +44,7 @@ def app_files(sources: dict[str, str], tf: Any, binding: Any, sensor_rate_hz: fl
         raise BtSeekError(f"sensor '{tf.sensor.name}': its log variable {binding.variable!r} ({binding.ctype}) is "
                           f"not one the app can read (a group.name of type {', '.join(_LOG_READ)})")
     for key in defaults:
+        c_ident(key, f"{tf.path}: parameter")
         if len(key) > MAX_PARAM_NAME or key in _FIXED:
             raise BtSeekError(f"{tf.path}: parameter '{key}' cannot be a firmware parameter of group btseek "
                               f"(at most {MAX_PARAM_NAME} characters, and not one of {', '.join(_FIXED)})")
@@ -152,9 +153,14 @@ def _glue(tf: Any, group: str, name: str, binding: Any, period_ms: int, sensor_m
 #include "bt_seek_flight.h"
 
 #define BT_SEEK_PERIOD_MS {period_ms}         /* run.tick_hz {float(tf.run["tick_hz"]):g} */
-#define BT_SEEK_SENSOR_PERIOD_MS {sensor_ms}  /* a new reading of {binding.variable} this often */
+#define BT_SEEK_SENSOR_PERIOD_MS {sensor_ms}  /* a new reading of {c_comment(binding.variable)} this often */
 /* above the radio's setpoints (COMMANDER_PRIORITY_CRTP): the app flies, the link only watches */
 #define BT_SEEK_PRIORITY COMMANDER_PRIORITY_EXTRX
+
+/* names reach the firmware only as string data, printed with %s */
+static const char tree_name[] = {c_string(tf.name)};
+static const char sensor_group[] = {c_string(group)};
+static const char sensor_name[] = {c_string(name)};
 
 static bt_seek_flight flight;
 static bt_seek_board board;
@@ -198,7 +204,7 @@ void appMain(void)
     logVarId_t id_x = logGetVarId("stateEstimate", "x"), id_y = logGetVarId("stateEstimate", "y");
     logVarId_t id_z = logGetVarId("stateEstimate", "z"), id_yaw = logGetVarId("stateEstimate", "yaw");
     logVarId_t id_vbat = logGetVarId("pm", "vbat");
-    logVarId_t id_sensor = logGetVarId({c_string(group)}, {c_string(name)});
+    logVarId_t id_sensor = logGetVarId(sensor_group, sensor_name);
     logVarId_t id_range[BT_SEEK_BEAMS];
     TickType_t wake;
     uint32_t last_reading = 0;
@@ -208,9 +214,9 @@ void appMain(void)
     }}
     bt_seek_flight_defaults(&flight, BT_SEEK_PERIOD_MS, (uint32_t)(max_time_param * 1000.0f));
     if (!logVarIdIsValid(id_sensor)) {{
-        DEBUG_PRINT("no log variable {c_comment(binding.variable)}: is the sensor deck attached?\\n");
+        DEBUG_PRINT("no log variable %s.%s: is the sensor deck attached?\\n", sensor_group, sensor_name);
     }}
-    DEBUG_PRINT("tree {c_comment(tf.name)} ready: set btseek.run = 1 to start\\n");
+    DEBUG_PRINT("tree %s ready: set btseek.run = 1 to start\\n", tree_name);
     wake = xTaskGetTickCount();
     while (1) {{
         uint32_t now;
@@ -222,7 +228,9 @@ void appMain(void)
         }}
         board.run = run_param;
         board.reading = logVarIdIsValid(id_sensor) ? {cast}{read}(id_sensor) * {float(binding.scale)!r}f : (float)NAN;
-        board.reading_new = now - last_reading >= BT_SEEK_SENSOR_PERIOD_MS;
+        /* a reading arrives once a sensor period while the deck's variable exists: silence is judged by arrival,
+         * never by the value, which may honestly stay the same (a dark room, no gas) */
+        board.reading_new = logVarIdIsValid(id_sensor) && now - last_reading >= BT_SEEK_SENSOR_PERIOD_MS;
         if (board.reading_new) {{
             last_reading = now;
         }}

@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import string
 import zlib
 from dataclasses import dataclass
 from importlib import resources
@@ -44,22 +45,50 @@ def runtime_text(name: str) -> str:
 
 
 def c_string(text: str) -> str:
-    """``text`` as a C string literal (ASCII; anything else escaped)."""
+    """``text`` as a C string literal: printable ASCII but ``?``, ``"`` and ``\\`` as it is, every other byte of its
+    UTF-8 as a three-digit octal escape (so no trigraph, no line splice and no escape reads on past it)."""
     out = []
-    for ch in text:
+    for ch in str(text):
         code = ord(ch)
         if ch in '"\\':
             out.append("\\" + ch)
         elif 32 <= code < 127 and ch != "?":  # '?' escaped: no trigraphs
             out.append(ch)
         else:
-            out.extend(f"\\{b:03o}" for b in ch.encode("utf-8"))
+            out.extend(f"\\{b:03o}" for b in ch.encode("utf-8", "surrogatepass"))
     return '"' + "".join(out) + '"'
 
 
+#: The characters a comment keeps from user text; every other one becomes ``_``. No ``*`` or ``/`` (no comment
+#: delimiter), no ``\\`` or ``?`` (no line splice, no trigraph), no control character and nothing outside ASCII.
+COMMENT_SAFE = frozenset(string.ascii_letters + string.digits + " _-.,:;=+()[]<>#@!&|^~$%'\"{}")
+#: The longest user text a comment holds (the rest is cut, with "...").
+MAX_COMMENT = 80
+
+
 def c_comment(text: str) -> str:
-    """``text`` made safe inside a C comment (ASCII, no comment delimiters)."""
-    return text.replace("*/", "* /").replace("/*", "/ *").encode("ascii", "replace").decode("ascii")
+    """``text`` made safe inside a C comment: only :data:`COMMENT_SAFE` characters, at most :data:`MAX_COMMENT`
+    of them. A name reaches C as code only through :func:`c_string` (the name tables); a comment is for a reader."""
+    out = "".join(ch if ch in COMMENT_SAFE else "_" for ch in str(text))
+    return out if len(out) <= MAX_COMMENT else out[:MAX_COMMENT - 3] + "..."
+
+
+#: C99's keywords, which no generated identifier may be.
+C_KEYWORDS = frozenset("""auto break case char const continue default do double else enum extern float for goto if inline int
+long register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while _Bool
+_Complex _Imaginary""".split())
+
+
+def c_ident(text: str, what: str) -> str:
+    """``text`` as a C identifier, checked: letters, digits and ``_``, not a keyword, at most 63 characters.
+
+    Raises:
+        NotCompilable: it is not one (the message says ``what`` it names).
+    """
+    if not isinstance(text, str) or not _IDENT.match(text) or text in C_KEYWORDS or len(text) > 63:
+        raise NotCompilable(f"{what} {text!r} is not a C identifier (letters, digits and _, not a C keyword, "
+                            "at most 63 characters)")
+    return text
 
 
 def _double(value: float) -> str:
@@ -153,6 +182,7 @@ def c_sources(program: Program, tree_name: str, window: int, followers: dict[str
         if other is not leaf.form:
             raise NotCompilable(f"node '{leaf.node.name}' ({leaf.node.behaviour}): two different C forms are "
                                 f"named {leaf.form.name!r}")
+    _check_fits(program, leaves, window)
     actions = sorted({nd.action for nd in nodes if nd.action})
     decisions = sorted({nd.decision for nd in nodes if nd.decision and nd.counts_decision})
     keys: dict[str, tuple[str, str]] = {}
@@ -171,6 +201,51 @@ def c_sources(program: Program, tree_name: str, window: int, followers: dict[str
     return {"bt_seek.h": runtime_text("bt_seek.h"), "bt_seek_tree.h": header,
             "bt_seek_runtime.c": runtime_text("bt_seek_runtime.c"), "bt_seek_tree.c": source,
             "bt_seek_tree.json": json.dumps(manifest, indent=1) + "\n"}
+
+
+#: The C's fixed widths (bt_seek.h): node indices and a composite's current child are int16_t, counts int32_t,
+#: the window's count int32_t; a float parameter is a float on the drone.
+MAX_C_NODES = 32767
+MAX_C_CHILDREN = 32767
+MAX_C_COUNT = 2**31 - 1
+MAX_C_WINDOW = 1_000_000
+FLOAT_MAX = 3.4028234663852886e38
+INT32 = (-(2**31), 2**31 - 1)
+
+
+def _check_fits(program: Program, leaves: list[_Leaf], window: int) -> None:
+    """Every value the tree puts in a fixed-width field of the C fits it (docs/limits.md), else one line naming the
+    node and the parameter: a value that wrapped would be silent memory corruption or a wrong decision on the drone."""
+    if len(program.nodes) > MAX_C_NODES:
+        raise NotCompilable(f"the tree has {len(program.nodes)} nodes; its C holds at most {MAX_C_NODES}")
+    if not 1 <= int(window) <= MAX_C_WINDOW:
+        raise NotCompilable(f"parameter 'window' is {window}; the C's moving average holds 1 to {MAX_C_WINDOW} samples")
+    for nd in program.nodes:
+        if len(nd.children) > MAX_C_CHILDREN:
+            raise NotCompilable(f"node '{nd.name}' has {len(nd.children)} children; the C holds at most {MAX_C_CHILDREN}")
+        for key in ("num_success", "num_failures"):
+            if key in nd.settings and not -1 <= int(nd.settings[key]) <= MAX_C_COUNT:
+                raise NotCompilable(f"node '{nd.name}': parameter '{key}' is {nd.settings[key]}; the C counts "
+                                    f"from -1 to {MAX_C_COUNT}")
+        if "duration" in nd.settings and not math.isfinite(float(nd.settings["duration"])):
+            raise NotCompilable(f"node '{nd.name}': parameter 'duration' is {nd.settings['duration']}; give a "
+                                "finite number of seconds")
+    for leaf in leaves:
+        c_ident(leaf.form.name, f"node '{leaf.node.name}' ({leaf.node.behaviour}): its C form's name")
+        for p in leaf.params:
+            c_ident(p.name, f"node '{leaf.node.name}' ({leaf.node.behaviour}): parameter")
+            value = leaf.node.params.get(p.name)
+            if value is None or isinstance(value, (bool, str)):
+                continue
+            if p.type is int and not INT32[0] <= int(value) <= INT32[1]:
+                raise NotCompilable(f"node '{leaf.node.name}' ({leaf.node.behaviour}): parameter '{p.name}' is "
+                                    f"{value}; the C holds it in 32 bits ({INT32[0]} to {INT32[1]})")
+            if p.type is float and math.isfinite(float(value)) and abs(float(value)) > FLOAT_MAX:
+                raise NotCompilable(f"node '{leaf.node.name}' ({leaf.node.behaviour}): parameter '{p.name}' is "
+                                    f"{float(value):g}, beyond the range of the drone's float (at most {FLOAT_MAX:.4g} "
+                                    "in size)")
+        for key, _, _ in leaf.form.keys:
+            c_ident(key, f"node '{leaf.node.name}' ({leaf.node.behaviour}): blackboard key")
 
 
 def _settable(name: str, node_names: tuple[str, ...], leaves: list[_Leaf]) -> bool:
@@ -253,7 +328,7 @@ def _forms_source(leaves: list[_Leaf]) -> list[str]:
             continue
         done_forms.add(form.name)
         behaviour = type(leaf.node.source)
-        out.append(f"/* {form.name}: the C form of {behaviour.__module__}.{behaviour.__qualname__} */")
+        out.append(f"/* {form.name}: the C form of {c_comment(behaviour.__module__ + '.' + behaviour.__qualname__)} */")
         for fn, body, ret in (("initialise", form.initialise, "void"), ("update", form.update, "int8_t")):
             if fn == "initialise" and not body.strip():
                 continue
@@ -272,8 +347,8 @@ def _tables_source(program: Program, leaves: list[_Leaf], actions: list[str], de
     for leaf in leaves:
         form, i = leaf.form, leaf.node.index
         init = f"{form.name}_initialise" if form.initialise.strip() else "0"
-        out.append(f"    {{{init}, {form.name}_update, (uint16_t)offsetof(bt_seek_state, params.n{i}), "
-                   f"(uint16_t)offsetof(bt_seek_state, leaves.n{i})}},  /* {c_comment(leaf.node.name)} */")
+        out.append(f"    {{{init}, {form.name}_update, (uint32_t)offsetof(bt_seek_state, params.n{i}), "
+                   f"(uint32_t)offsetof(bt_seek_state, leaves.n{i})}},  /* {c_comment(leaf.node.name)} */")
     if not leaves:
         out.append("    {0, 0, 0, 0}")
     out += ["};", ""]
@@ -293,6 +368,11 @@ def _tables_source(program: Program, leaves: list[_Leaf], actions: list[str], de
                    f"{len(nd.children)}, {nd.end}, {leaf_row.get(nd.index, -1)}, {action}, {decision}, {int(count)}, "
                    f"{_double(duration)}, {{{', '.join(map(str, status_map))}}}}},  /* {nd.index}: {c_comment(nd.name)} */")
     out += ["};", ""]
+    out += ["/* second guards: this tree's sizes fit the runtime's fixed-width fields (bt_seek.h; the exporter checks",
+            " * every value first, docs/limits.md) */",
+            f"typedef char bt_seek_fits_nodes[(BT_SEEK_NODES <= {MAX_C_NODES}) ? 1 : -1];",
+            f"typedef char bt_seek_fits_window[(BT_SEEK_WINDOW >= 1 && BT_SEEK_WINDOW <= {MAX_C_WINDOW}) ? 1 : -1];",
+            "typedef char bt_seek_fits_state[(sizeof(bt_seek_state) <= 0xFFFFFFFFu) ? 1 : -1];", ""]
     for title, names in (("node", [nd.name for nd in program.nodes]), ("action", actions), ("decision", decisions)):
         out.append(f"const char *const bt_seek_{title}_names[] = {{")
         out += [f"    {c_string(n)}," for n in names]

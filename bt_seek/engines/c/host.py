@@ -18,12 +18,12 @@ from typing import Any
 
 from ...contracts.world import RANGE_DIRECTIONS
 from ...errors import BtSeekError
-from .build import build_library
+from .build import cache_dir, load_library
 from .generate import c_sources
 from .settings import APP_SETTINGS, in_range, sensor_period_ms
 
 OP_VELOCITY, OP_STOP, OP_TAKEOFF, OP_LAND, OP_DECLARE = 1, 2, 3, 4, 5
-MAX_OPS = 8
+MAX_OPS = 16  # BT_SEEK_MAX_OPS
 
 
 def structs(real: Any) -> tuple[type, type, type, type]:
@@ -94,17 +94,17 @@ class CLibrary:
         return CState(self, seed)
 
 
-_LOADED: dict[tuple[str, str], CLibrary] = {}
+_LOADED: dict[tuple[str, str, str, str], CLibrary] = {}
 
 
 def load(program: Any, tree_name: str, window: int, followers: dict[str, tuple[str, ...]] | None = None,
          real: str = "float", tick_hz: float | None = None) -> CLibrary:
     """Generate, build (cached) and load ``program``'s C."""
     sources = c_sources(program, tree_name, window, followers, tick_hz)
-    path = build_library(sources, real)
-    key = (str(path), real)
+    key = (str(cache_dir()), sources["bt_seek_tree.c"], sources["bt_seek_tree.h"], real)
     if key not in _LOADED:
-        _LOADED[key] = CLibrary(ctypes.CDLL(str(path)), json.loads(sources["bt_seek_tree.json"]), real, path)
+        lib = load_library(sources, real)
+        _LOADED[key] = CLibrary(lib, json.loads(sources["bt_seek_tree.json"]), real, Path(lib._name))
     return _LOADED[key]
 
 
@@ -231,7 +231,7 @@ class OnboardFlight:
         files["bt_seek_flight.h"] = runtime_text("bt_seek_flight.h")
         files["bt_seek_flight.c"] = runtime_text("bt_seek_flight.c")
         self.manifest = json.loads(sources["bt_seek_tree.json"])
-        lib = self.lib = ctypes.CDLL(str(build_library(files, "float")))
+        lib = self.lib = load_library(files, "float")
         lib.bt_seek_flight_sizeof.restype = ctypes.c_uint32
         lib.bt_seek_flight_get.restype = ctypes.c_int32
         lib.bt_seek_flight_get.argtypes = [ctypes.c_void_p, ctypes.c_int]

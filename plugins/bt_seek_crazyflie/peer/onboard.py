@@ -118,7 +118,9 @@ class OnboardService:
         b = app.board
         b.run = self._app_run
         b.reading = self._app_reading()
-        b.reading_new = int(t * 1000 - self._app_last_reading * 1000 >= app.sensor_period_ms - 1e-6)
+        # a reading arrives once a sensor period unless the deck has stalled (the app judges silence by arrival)
+        b.reading_new = int(not self._sensor_stalled
+                            and t * 1000 - self._app_last_reading * 1000 >= app.sensor_period_ms - 1e-6)
         if b.reading_new:
             self._app_last_reading = t
         b.x, b.y, b.z, b.yaw_deg = self._estimate()

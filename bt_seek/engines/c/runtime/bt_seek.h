@@ -69,7 +69,7 @@ typedef struct {
 #define BT_OP_TAKEOFF 3   /* a: height (m), b: climb velocity (m/s) */
 #define BT_OP_LAND 4      /* a: descent velocity (m/s) */
 #define BT_OP_DECLARE 5   /* the source is declared here; node: which node declared it */
-#define BT_SEEK_MAX_OPS 8
+#define BT_SEEK_MAX_OPS 16  /* when full, a velocity after a velocity replaces it; more is `overflow` */
 
 typedef struct {
     uint8_t op;
@@ -85,7 +85,7 @@ typedef struct {
  */
 typedef struct {
     uint8_t n_ops;
-    uint8_t overflow;               /* more than BT_SEEK_MAX_OPS commands: the last ones were dropped */
+    uint8_t overflow;               /* more than BT_SEEK_MAX_OPS commands that could not be merged: some dropped */
     bt_seek_op ops[BT_SEEK_MAX_OPS];
     uint8_t has_velocity, take_off, land, declared;
     bt_real vx, vy, yaw_rate, height, velocity;
@@ -135,7 +135,7 @@ typedef struct {
     uint8_t memory;                 /* composites: resume at the running child */
     uint8_t composite;              /* its tip is its current child's */
     uint8_t counts_decision;        /* a leaf whose start is a decision */
-    uint8_t n_children;
+    uint16_t n_children;
     int16_t end;                    /* one past its last descendant (pre-order) */
     int16_t leaf;                   /* its row of bt_seek_leaves, -1 for a control node */
     int16_t action, decision;       /* codes, -1 for none */
@@ -146,7 +146,7 @@ typedef struct {
 typedef struct {
     void (*initialise)(bt_seek_ctx *c, void *params, void *state);
     int8_t (*update)(bt_seek_ctx *c, void *params, void *state);
-    uint16_t params_offset, state_offset;  /* within bt_seek_state */
+    uint32_t params_offset, state_offset;  /* within bt_seek_state */
 } bt_seek_leaf;
 extern const bt_seek_node bt_seek_nodes[];
 extern const bt_seek_leaf bt_seek_leaves[];

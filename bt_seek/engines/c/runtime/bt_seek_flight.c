@@ -115,8 +115,7 @@ void bt_seek_flight_start(bt_seek_flight *f, uint64_t seed, uint32_t now_ms)
     f->z_t0_ms = now_ms;
     f->ramp_done = 0;
     f->vx = f->vy = f->yaw_rate = 0;
-    f->last_reading = NAN;
-    f->last_change_ms = now_ms;
+    f->last_arrival_ms = now_ms;
     f->vbat_n = f->vbat_head = 0;
 }
 
@@ -172,15 +171,14 @@ uint8_t bt_seek_flight_step(bt_seek_flight *f, uint32_t now, const bt_seek_board
     if (update_state(f, now, b->z)) {
         sp->motors_off = 1;
     }
-    if (b->reading != f->last_reading) {
-        f->last_reading = b->reading;
-        f->last_change_ms = now;
+    if (b->reading_new) {
+        f->last_arrival_ms = now;
     }
     if (f->phase == BT_PHASE_RUNNING) {
         int low = vbat_low(f, now, b->vbat);
         if (!b->run) {
             end_run(f, now, BT_END_STOPPED);
-        } else if (b->reading != b->reading || now - f->last_change_ms > f->sensor_timeout_ms) {
+        } else if (b->reading != b->reading || now - f->last_arrival_ms > f->sensor_timeout_ms) {
             end_run(f, now, BT_END_SENSOR);
         } else if (low) {
             end_run(f, now, BT_END_BATTERY);
@@ -260,7 +258,31 @@ bt_seek_state *bt_seek_flight_tree(bt_seek_flight *f)
     return &f->tree;
 }
 
-void bt_seek_flight_set_sensor_timeout_ms(bt_seek_flight *f, double v) { f->sensor_timeout_ms = (uint32_t)v; }
-void bt_seek_flight_set_min_vbat(bt_seek_flight *f, double v) { f->min_vbat = (float)v; }
-void bt_seek_flight_set_land_velocity(bt_seek_flight *f, double v) { f->land_velocity = (float)v; }
-void bt_seek_flight_set_max_time_ms(bt_seek_flight *f, double v) { f->max_time_ms = (uint32_t)v; }
+/* A setting from a double: a value out of the field's range saturates, NaN keeps the current one (a cast of either
+ * would be undefined behaviour). */
+static uint32_t ms_of(double v, uint32_t keep)
+{
+    if (v != v) {
+        return keep;
+    }
+    if (v <= 0.0) {
+        return 0;
+    }
+    return v >= 4294967295.0 ? 0xFFFFFFFFu : (uint32_t)v;
+}
+
+static float float_of(double v, float keep)
+{
+    if (v != v) {
+        return keep;
+    }
+    if (v > 3.0e38) {
+        return 3.0e38f;
+    }
+    return v < -3.0e38 ? -3.0e38f : (float)v;
+}
+
+void bt_seek_flight_set_sensor_timeout_ms(bt_seek_flight *f, double v) { f->sensor_timeout_ms = ms_of(v, f->sensor_timeout_ms); }
+void bt_seek_flight_set_min_vbat(bt_seek_flight *f, double v) { f->min_vbat = float_of(v, f->min_vbat); }
+void bt_seek_flight_set_land_velocity(bt_seek_flight *f, double v) { f->land_velocity = float_of(v, f->land_velocity); }
+void bt_seek_flight_set_max_time_ms(bt_seek_flight *f, double v) { f->max_time_ms = ms_of(v, f->max_time_ms); }

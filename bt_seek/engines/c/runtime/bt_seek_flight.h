@@ -14,8 +14,9 @@
  *   5 cm (or 2 s later), when the motors are stopped;
  * - the root's SUCCESS or FAILURE ends the mission: stop, then land;
  * - fail-safes land the drone and end the run: `run` back to 0, a sensor reading that is not a number
- *   or that has not changed for `sensor_timeout_ms` (a deck that went silent), a battery voltage whose
- *   1 s mean is under `min_vbat`, and `max_time_ms`.
+ *   or no reading arriving for `sensor_timeout_ms` (a deck that went silent: judged by arrival, as the
+ *   crazyflie world judges its log packets, never by the value, which may honestly stay the same), a
+ *   battery voltage whose 1 s mean is under `min_vbat`, and `max_time_ms`.
  */
 #ifndef BT_SEEK_FLIGHT_H
 #define BT_SEEK_FLIGHT_H
@@ -26,7 +27,7 @@
 typedef struct {
     uint8_t run;                    /* btseek.run */
     float reading;                  /* the source sensor's log variable, in the sensor's units */
-    uint8_t reading_new;            /* a sensor period has passed: this reading counts as a new one */
+    uint8_t reading_new;            /* a new reading arrived since the previous tick (the glue says when) */
     float x, y, z, yaw_deg;         /* stateEstimate.x, .y, .z (m), .yaw (deg) */
     uint16_t range_mm[BT_SEEK_BEAMS];  /* range.front, back, left, right, up (mm; 8000 and up: nothing) */
     float vbat;                     /* pm.vbat (V) */
@@ -78,8 +79,7 @@ typedef struct {
     uint8_t ramp_done;
     float vx, vy, yaw_rate;         /* the velocity setpoint, rad/s */
     /* fail-safes */
-    float last_reading;
-    uint32_t last_change_ms;
+    uint32_t last_arrival_ms;       /* when the last reading arrived */
     float vbat[BT_VBAT_SAMPLES];
     uint32_t vbat_ms[BT_VBAT_SAMPLES];
     uint32_t vbat_n, vbat_head;

@@ -385,7 +385,19 @@ static void push_op(bt_seek_ctx *c, uint8_t op, bt_real a, bt_real b, bt_real d)
 {
     bt_seek_command *cmd = c->cmd;
     if (cmd->n_ops >= BT_SEEK_MAX_OPS) {
-        cmd->overflow = 1;
+        /* full: a velocity (or stop) right after another replaces it, as the world keeps only the last;
+         * anything else is dropped and said (docs/limits.md) */
+        bt_seek_op *last = &cmd->ops[cmd->n_ops - 1];
+        int moving = op == BT_OP_VELOCITY || op == BT_OP_STOP;
+        if (moving && (last->op == BT_OP_VELOCITY || last->op == BT_OP_STOP)) {
+            last->op = op;
+            last->node = c->node;
+            last->a = a;
+            last->b = b;
+            last->c = d;
+        } else {
+            cmd->overflow = 1;
+        }
         return;
     }
     cmd->ops[cmd->n_ops].op = op;
