@@ -140,3 +140,10 @@ def test_ctrl_c_ends_the_run_with_a_complete_record(tmp_path):
     assert summary["outcome"] == "interrupted"
     rows = list(csv.DictReader((out / "trajectory.csv").open()))
     assert len(rows) == summary["ticks"]
+
+
+def test_a_sensor_setting_beyond_its_physical_range_is_the_settings_error_not_the_worlds(tmp_path):
+    r = bt_seek("run", str(TREES / "heat.yaml"), "--set", "sensor.amplitude=1e308", "--no-record", "-q",
+                cwd=tmp_path)
+    assert r.returncode == 2 and "'sensor.amplitude' = 1e+308 is above its maximum 2000.0" in r.stderr, r.stderr
+    assert "world 'sim'" not in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -290,3 +290,33 @@ def test_the_tree_graph_is_laid_out_as_the_tree():
             assert all(k[1] > pos[id(n)][1] for k in kids)  # children one row below
             assert min(k[0] for k in kids) <= pos[id(n)][0] <= max(k[0] for k in kids)  # parent over them
             assert [k[0] for k in kids] == sorted(k[0] for k in kids)  # in their order
+
+
+# -- summary.png: extreme values and the last action (#36 W3, #40 defect 1) ------------------------------------------
+
+def _rows(n, action, signal):
+    return [{"t": 0.1 * k, "x": 1.0, "y": 1.0, "z": 0.3, "action": action(k), "signal": signal(k),
+             "signal_filtered": signal(k), "distance": 1.0} for k in range(n)]
+
+
+@pytest.mark.parametrize("signal", [lambda k: -1e308, lambda k: 1e308 if k % 2 else -1e308, lambda k: float("inf"),
+                                    lambda k: "nan"])
+def test_the_picture_draws_extreme_readings_without_crashing(tmp_path, signal):
+    from bt_seek.run.picture import draw_summary
+
+    fig = draw_summary(_rows(50, lambda k: "run", signal), {"arena": [3, 3]}, {"sensor_units": "degC"})
+    fig.savefig(tmp_path / "s.png")
+    assert (tmp_path / "s.png").stat().st_size > 1000
+
+
+def test_the_last_action_is_shaded_to_the_end_of_the_run():
+    from matplotlib.figure import Figure
+
+    from bt_seek.run.picture import _shade_actions
+
+    rows = _rows(400, lambda k: "run" if k < 35 else "cast", lambda k: 20.0)  # ends casting, as a timeout does
+    bx = Figure().subplots()
+    shaded = _shade_actions(bx, rows, [r["t"] for r in rows])
+    assert [a for a, _ in shaded] == ["run", "cast"]
+    cast = bx.collections[1].get_paths()[0].vertices
+    assert cast[:, 0].min() == pytest.approx(3.5) and cast[:, 0].max() == pytest.approx(39.9)

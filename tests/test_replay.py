@@ -120,3 +120,23 @@ def test_a_log_without_the_sensors_file_names_the_file_it_wants(tmp_path):
     (d / "pos.csv").write_text("100,0,0,0.3\n")
     r = cli("run", str(LIGHT), "--world", "replay", "--log", str(d))
     assert r.returncode == 2 and "no sensor log" in r.stderr and "intensity.csv" in r.stderr
+
+
+def test_a_log_whose_times_never_advance_is_refused(tmp_path):
+    # a record whose every row has one time: nothing to replay, said in one line
+    folder = tmp_path / "rec"
+    folder.mkdir()
+    head = "t,x,y,z,yaw,signal,left,front,right,back,action\n"
+    (folder / "trajectory.csv").write_text(head + "".join(f"1.0,{k * 0.01},0,0.3,0,20,,,,,run\n" for k in range(20)))
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(HEAT), "--world", "replay", "--log", str(folder),
+                        "--no-record", "-q"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "every row has the same time (1 s): nothing to replay" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("name", ["inf", "1e3", "true", "null"])
+def test_a_log_folder_named_like_a_yaml_value_is_a_folder(tmp_path, name):
+    # --log is a path: never read as YAML (once `--log inf` was the number inf)
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(HEAT), "--world", "replay", "--log", name,
+                        "--no-record", "-q"], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert r.returncode == 2 and f"{name}: no such folder" in r.stderr, r.stderr

@@ -38,8 +38,13 @@ def test_a_tune_writes_the_best_values_as_params_and_scores_them_on_held_out_see
     assert r.returncode == 0, r.stderr
     assert "trial 0 (1/3): fwd_velocity=0.3, window=30" in r.stderr  # trial 0: the tree as written
     assert "tuning seeds 0-5 (the search saw them): success" in r.stdout
-    assert "held-out seeds 10000-10005 (never seen), tuned:" in r.stdout
-    assert "held-out seeds 10000-10005 (never seen), tree as written:" in r.stdout
+    assert "tune: trials of 6 episodes on the batch engine" in r.stderr  # the engine is said, as sweep says it
+    if "best: trial 0 " in r.stdout:  # the tree as written is best: its held-out episodes run once, one line
+        assert "held-out seeds 10000-10005 (never seen): the best is the tree as written: success" in r.stdout
+        assert "tuned:" not in r.stdout
+    else:
+        assert "held-out seeds 10000-10005 (never seen), tuned:" in r.stdout
+        assert "held-out seeds 10000-10005 (never seen), tree as written:" in r.stdout
     best = tmp_path / "s-best.yaml"
     text = best.read_text()
     assert "fwd_velocity:" in text and "window:" in text
@@ -127,6 +132,7 @@ def test_ctrl_c_keeps_every_finished_trial_and_the_same_command_resumes(tmp_path
     (["--space", "window=1.5..3"], "whole-number bounds"),
     (["--space", "fwd_velocity=0.1..0.2", "--space", "fwd_velocity=0.2..0.3"], "is given twice"),
     (["--space", "fwd_velocity=0..1:log"], "a log scale needs a positive low bound"),
+    (["--space", "fwd_velocity=0.1..1e400"], "the bound inf is not a finite number"),
     (["--space", "sensor.no_such=1..2"], "no_such"),
     ([], "give at least one --space"),
     (["--space", "fwd_velocity", "--objective", "speed"], "unknown objective 'speed'"),
@@ -218,3 +224,64 @@ def test_the_objectives_score_what_they_say():
     assert mix.score(m) == pytest.approx(0.5 + 2 * m["spl"] - 0.5 * m["time"] / 360.0)
     lo, hi = m["success_ci"]
     assert lo < 0.5 < hi and not math.isnan(m["spl_ci"][0])
+
+
+# -- a study is a file, read as any input (#36 W4, W5) --------------------------------------------------------------
+
+def _good_metrics():
+    return {"episodes": 6, "found": 6, "success": 1.0, "success_ci": [0.6, 1.0], "spl": 0.5, "spl_ci": [0.4, 0.6],
+            "time": 50.0, "time_ci": [40.0, 60.0], "battery": 360.0}
+
+
+def _tamper(path, fn):
+    study = optuna.load_study(study_name="bt-seek-tune", storage=f"sqlite:///{path}")
+    fn(study)
+
+
+def test_a_studys_trials_are_checked_before_one_is_taken_as_best(tmp_path):
+    r = _tune(tmp_path, "--trials", "2", "--holdout-episodes", "0")
+    assert r.returncode == 0, r.stderr
+    dists = {"fwd_velocity": optuna.distributions.FloatDistribution(0.15, 0.45),
+             "window": optuna.distributions.IntDistribution(1, 100_000)}
+
+    def plant(study):
+        # a complete trial with no metrics, and one whose values lie outside the space, both scoring best
+        study.add_trial(optuna.trial.create_trial(params={"fwd_velocity": 0.3, "window": 30}, distributions=dists,
+                                                  value=99.0))
+        study.add_trial(optuna.trial.create_trial(
+            params={"fwd_velocity": 0.3, "window": 30}, value=98.0, user_attrs={"metrics": {"found": 6, "episodes": 6}},
+            distributions=dists))
+        study.add_trial(optuna.trial.create_trial(
+            params={"fwd_velocity": 8.0, "window": 30}, value=97.0, user_attrs={"metrics": _good_metrics()},
+            distributions={"fwd_velocity": optuna.distributions.FloatDistribution(0.0, 9.0),
+                           "window": optuna.distributions.IntDistribution(1, 100_000)}))
+
+    _tamper(tmp_path / "s.db", plant)
+    r = _tune(tmp_path, "--trials", "2", "--holdout-episodes", "0")
+    assert r.returncode == 0 and "internal error" not in r.stderr, r.stderr
+    assert "trial 2 is left out: it has no metrics of bt-seek's" in r.stderr
+    assert "trial 3 is left out: it has no metrics of bt-seek's" in r.stderr  # some, but not all
+    assert "trial 4 is left out: its fwd_velocity=8.0 lies outside the space" in r.stderr
+    best = (tmp_path / "s-best.yaml").read_text()
+    assert "fwd_velocity: 8.0" not in best and ("trial 0 " in best or "trial 1 " in best), best
+
+
+def test_a_study_whose_settings_are_not_bt_seeks_is_refused(tmp_path):
+    assert _tune(tmp_path, "--trials", "1", "--holdout-episodes", "0").returncode == 0
+    _tamper(tmp_path / "s.db", lambda study: study.set_user_attr("bt_seek", 5))
+    r = _tune(tmp_path, "--trials", "1", "--holdout-episodes", "0")
+    assert r.returncode == 2 and "its 'bt_seek' settings are a int, not what bt-seek writes" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_second_tuner_on_the_same_study_is_refused(tmp_path):
+    import fcntl
+
+    fd = os.open(tmp_path / "s.db.lock", os.O_RDWR | os.O_CREAT, 0o600)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a running tuner holds it
+    try:
+        r = _tune(tmp_path, "--trials", "1", "--holdout-episodes", "0")
+    finally:
+        os.close(fd)
+    assert r.returncode == 2 and "another bt-seek tune is running this study" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "s-best.yaml").exists()

@@ -7,6 +7,7 @@ status 2; ``--debug`` adds the traceback.
 
 from __future__ import annotations
 
+import json
 import sys
 import traceback
 from collections.abc import Callable
@@ -292,10 +293,11 @@ def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ..
     from ..tree.treefile import load_tree_file, read_params_file
 
     sets = [item for f in params_files for item in read_params_file(f)] + list(overrides)
+    # a path or an address is text, never YAML to interpret (`--log inf` is the folder "inf"): given as a quoted string
     if uri is not None:
-        sets.append(f"world.uri={uri}")
+        sets.append(f"world.uri={json.dumps(uri)}")
     if log_dir is not None:
-        sets.append(f"world.log={log_dir}")
+        sets.append(f"world.log={json.dumps(str(log_dir))}")
     if max_time is not None:
         sets.append(f"run.max_time={max_time}")
     tf = load_tree_file(tree, overrides=sets, world=world, seed=seed, scenario=scenario)
@@ -808,7 +810,15 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
     if why is not None:
         warn(f"tune: the batch engine cannot run {tree} ({why}); trials run on the reference engine, many times "
              "slower")
+    t.lock_study(study_path)  # held until the process ends
     opt = t.open_study(study_path, study, sampler, pruner, seed)
+    for trial in opt.trials:
+        problem = t.trial_problem(trial, study)
+        if problem is not None:
+            warn(f"--study {study_path}: trial {trial.number} is left out: {problem}")
+    if not quiet:
+        shown = f"batch engine ({workers or default_workers()} workers)" if engine == "batch" else "reference engine"
+        click.echo(f"tune: trials of {episodes} episodes on the {shown}", err=True)
     done_before = len(t.finished(opt))
     if done_before and not quiet:
         click.echo(f"resuming {study_path}: {done_before} finished trials", err=True)

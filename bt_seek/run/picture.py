@@ -8,6 +8,7 @@ evolved, with the behaviour that was active shaded underneath.
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -96,13 +97,21 @@ def _floats(rows: list[dict[str, Any]], key: str) -> list[float]:
     return [_number(r.get(key)) for r in rows]
 
 
+#: The largest size the picture draws a value at: beyond it matplotlib cannot lay out an axis (a span of
+#: -1e308..1e308 overflows), so larger values are drawn at the bound and infinite ones not at all.
+PLOT_BOUND = 1e100
+
+
 def _number(value: Any) -> float:
     if value is None or value == "":
         return float("nan")
     try:
-        return float(value)
-    except (TypeError, ValueError):  # a hand-edited record: the picture draws what it can
+        x = float(value)
+    except (TypeError, ValueError, OverflowError):  # a hand-edited record: the picture draws what it can
         return float("nan")
+    if not math.isfinite(x):
+        return float("nan")
+    return max(-PLOT_BOUND, min(PLOT_BOUND, x))
 
 
 def _draw_map(ax: Any, rows: list[dict[str, Any]], scene: dict[str, Any], summary: dict[str, Any],
@@ -159,8 +168,9 @@ def _shade_actions(bx: Any, rows: list[dict[str, Any]], t: list[float],
     start = 0
     for i in range(1, len(rows) + 1):
         if i == len(rows) or actions[i] != actions[start]:
-            if isinstance(actions[start], str) and actions[start] and i < len(rows):
-                t0, t1 = t[start], t[i]
+            if isinstance(actions[start], str) and actions[start]:
+                # a span runs to the next one's start; the last runs to the run's last row
+                t0, t1 = t[start], t[i] if i < len(rows) else t[-1]
                 spans.setdefault(actions[start], []).append([(t0, 0.0), (t1, 0.0), (t1, 1.0), (t0, 1.0)])
             start = i
     shaded = []

@@ -12,6 +12,7 @@ beside the tree as written, each with its interval, so the overfitting gap is in
 from __future__ import annotations
 
 import math
+import os
 import re
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -121,7 +122,10 @@ def _dimension(item: str, params: dict[str, Any], numeric: list[str], tree: str)
 
 def _bounds_problem(d: Dimension, param: Any) -> str | None:
     """Why a dimension's bounds cannot be searched, or None."""
-    if not (math.isfinite(d.low) and math.isfinite(d.high)) or not d.low < d.high:
+    for bound in (d.low, d.high):
+        if not math.isfinite(bound):
+            return f"the bound {bound:g} is not a finite number (beyond a float's range, about 1.8e308)"
+    if not d.low < d.high:
         return "the low bound must be below the high one"
     if d.log and d.low <= 0:
         return "a log scale needs a positive low bound"
@@ -430,6 +434,9 @@ def open_study(path: Path, study: Study, sampler: str, pruner: str, seed: int) -
     if opt.trials:  # a resumed study: a sampler seeded afresh would propose its first points again
         opt.sampler = make_sampler(sampler, seed + len(opt.trials))
     begun = opt.user_attrs.get("bt_seek")
+    if begun is not None and not isinstance(begun, dict):
+        raise BtSeekError(f"--study {path}: its 'bt_seek' settings are a {type(begun).__name__}, not what bt-seek "
+                          "writes; give another --study file to start a new one")
     if begun is None:
         opt.set_user_attr("bt_seek", study.signature())
     elif begun != study.signature():
@@ -438,6 +445,80 @@ def open_study(path: Path, study: Study, sampler: str, pruner: str, seed: int) -
                           f"{', '.join(f'{k}={begun.get(k)!r}' for k in differ)}); give another --study file to start "
                           "a new one")
     return opt
+
+
+def lock_study(path: Path) -> int:
+    """Hold the study ``path`` for this tuner (``flock`` on ``<path>.lock``): a second tuner on the same study, at
+    the same time, is refused rather than racing it for trials and for the ``-best.yaml``. The descriptor to
+    close when done (the lock goes with the process in any case)."""
+    import fcntl
+
+    lock = path.with_name(path.name + ".lock")
+    try:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o600)
+    except OSError as exc:
+        raise BtSeekError(f"--study {path}: cannot open its lock file {lock.name}: {exc.strerror}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise BtSeekError(f"--study {path}: another bt-seek tune is running this study; wait for it, or give another "
+                          "--study file") from None
+    return fd
+
+
+#: What a trial's ``metrics`` must hold for bt-seek to report and compare it (what :func:`metrics` writes).
+METRIC_KEYS = ("episodes", "found", "success", "success_ci", "spl", "spl_ci", "time", "time_ci")
+
+
+def _metrics_problem(m: Any) -> str | None:
+    if not isinstance(m, dict) or any(k not in m for k in METRIC_KEYS):
+        return "it has no metrics of bt-seek's"
+    numbers = [m[k] for k in ("episodes", "found", "success", "spl", "time")]
+    pairs = [m[k] for k in ("success_ci", "spl_ci", "time_ci")]
+    if (any(not isinstance(v, (int, float)) or isinstance(v, bool) for v in numbers)
+            or any(not isinstance(v, (list, tuple)) or len(v) != 2
+                   or any(not isinstance(x, (int, float)) or isinstance(x, bool) for x in v) for v in pairs)):
+        return "its metrics are not numbers where bt-seek writes numbers"
+    return None
+
+
+def trial_problem(trial: Any, study: Study) -> str | None:
+    """Why a finished trial read from a study file cannot be taken as bt-seek's (None when it can): a study is a
+    file, and its contents are checked as any input is."""
+    import optuna
+
+    if trial.state != optuna.trial.TrialState.COMPLETE:
+        return None
+    if not isinstance(trial.value, (int, float)) or not math.isfinite(trial.value):
+        return f"its value {trial.value!r} is not a finite number"
+    problem = _metrics_problem(trial.user_attrs.get("metrics"))
+    if problem is not None:
+        return problem
+    dims = {d.key: d for d in study.space}
+    if set(trial.params) != set(dims):
+        return f"its parameters ({', '.join(sorted(trial.params)) or 'none'}) are not the space's"
+    for key, value in trial.params.items():
+        d = dims[key]
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not d.low <= value <= d.high:
+            return f"its {key}={value!r} lies outside the space ({d.describe()})"
+    return None
+
+
+def best_trial(opt: Any, study: Study) -> Any:
+    """The best complete trial that bt-seek can take (see :func:`trial_problem`).
+
+    Raises:
+        BtSeekError: there is none.
+    """
+    import optuna
+
+    good = [t for t in opt.trials if t.state == optuna.trial.TrialState.COMPLETE and trial_problem(t, study) is None]
+    if not good:
+        raise BtSeekError("the study has no complete trial that bt-seek can take (each is checked: finite value, "
+                          "metrics, values in the space)")
+    pick = max if study.objective.direction == "maximize" else min
+    return pick(good, key=lambda t: (t.value, -t.number))
 
 
 def finished(opt: Any) -> list[Any]:
@@ -488,7 +569,7 @@ def trial_line(trial: Any, opt: Any, study: Study, trials: int) -> str:
         what = f"pruned after {m.get('episodes', 0)} episodes ({shown})"
     else:
         what = f"{study.objective.name} {trial.value:.4g} ({shown})"
-    best = opt.best_trial
+    best = best_trial(opt, study)
     return (f"trial {trial.number} ({len(finished(opt))}/{trials}): {values}: {what}; best so far {best.value:.4g} "
             f"(trial {best.number})")
 
@@ -513,10 +594,11 @@ def finish(opt: Any, study: Study, evaluator: Evaluator, out: Path, holdout_epis
            holdout_first_seed: int) -> Iterator[str]:
     """Write the best trial's values to ``out`` and score them, and the tree as written, on the held-out
     seeds: the lines ``bt-seek tune`` ends with (each world's too, for a robust study)."""
-    best = opt.best_trial
+    best = best_trial(opt, study)
     values = dict(best.params)
     write_params(out, values, study, best)
     m = {k: (tuple(v) if isinstance(v, list) else v) for k, v in best.user_attrs["metrics"].items()}
+    as_written = bool(best.user_attrs.get("as_written"))
     seeds = study.seeds()
     yield (f"best: trial {best.number} of {len(finished(opt))}: " + ", ".join(f"{k}={v!r}" for k, v in values.items())
            + f" -> {out}")
@@ -525,11 +607,15 @@ def finish(opt: Any, study: Study, evaluator: Evaluator, out: Path, holdout_epis
         return
     battery = battery_of(study.tree, study.extra)
     held = list(range(holdout_first_seed, holdout_first_seed + holdout_episodes))
-    tuned = evaluator.run(overrides_of(values), held, study.worlds)
     written = evaluator.run([], held, study.worlds)
+    # the best trial may be the tree as written (trial 0): its held-out episodes are the same ones, run once
+    tuned = written if as_written else evaluator.run(overrides_of(values), held, study.worlds)
     span = f"{held[0]}-{held[-1]}"
-    yield f"  held-out seeds {span} (never seen), tuned:          {describe(metrics(tuned, battery))}"
-    yield f"  held-out seeds {span} (never seen), tree as written: {describe(metrics(written, battery))}"
+    if as_written:
+        yield f"  held-out seeds {span} (never seen): the best is the tree as written: {describe(metrics(written, battery))}"
+    else:
+        yield f"  held-out seeds {span} (never seen), tuned:          {describe(metrics(tuned, battery))}"
+        yield f"  held-out seeds {span} (never seen), tree as written: {describe(metrics(written, battery))}"
     if len(study.worlds) > 1:  # tuned values must not exploit one world: each world's own figures
         for w, settings in enumerate(study.worlds):
             name = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in settings)

@@ -114,7 +114,8 @@ def parse_override(text: str) -> tuple[str, Any]:
     if not key:
         raise BtSeekError(f"--set {text!r}: the key is empty")
     value = load_value(raw, f"--set {key}")
-    if isinstance(value, str):  # YAML 1.1 reads 1e6 as text; a person means the number
+    quoted = raw.strip()[:1] in ("'", '"')  # a quoted value is text, as YAML says: --log inf is the folder "inf"
+    if isinstance(value, str) and not quoted:  # YAML 1.1 reads 1e6 as text; a person means the number
         try:
             value = int(value) if value.strip().lstrip("+-").isdigit() else float(value)
         except ValueError:

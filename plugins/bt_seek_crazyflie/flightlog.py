@@ -197,6 +197,9 @@ def read_flight(path: Path, sensor_csv: str | None = None) -> Flight:
         raise BtSeekError(f"{folder / 'pos.csv'}: every line has the same time ({pos[0, 0]:g} ms): nothing to replay")
     ranges = _read(folder / "range.csv", 5) if (folder / "range.csv").exists() else np.zeros((0, 5))
     sensor = _read(sensor_file, 2)
+    if len(sensor) > 1 and sensor[-1, 0] == sensor[0, 0]:
+        raise BtSeekError(f"{sensor_file}: every line has the same time ({sensor[0, 0]:g} ms): its readings cannot be "
+                          "replayed in time")
     actions = _read(folder / "action.csv", 2) if (folder / "action.csv").exists() else np.zeros((0, 2))
     yaw = _read(folder / "yaw.csv", 2) if (folder / "yaw.csv").exists() else None
     if len(actions):
@@ -247,6 +250,8 @@ def read_trajectory(record: Path) -> Flight:
     if len(back):
         raise BtSeekError(f"{path}:{back[0] + 3}: the time {t[back[0] + 1]:g} s goes back (the row before: "
                           f"{t[back[0]]:g} s); a trajectory's times never decrease")
+    if len(t) > 1 and t[-1] == t[0]:
+        raise BtSeekError(f"{path}: every row has the same time ({t[0]:g} s): nothing to replay")
     if len(t) and t[-1] - t[0] > MAX_FLIGHT_S:
         raise BtSeekError(f"{path}: its times span {t[-1] - t[0]:.4g} s; a replay holds at most {MAX_FLIGHT_S:.0f} s")
     yaw = np.column_stack([t, [num(r["yaw"]) for r in rows]])

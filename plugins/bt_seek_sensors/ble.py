@@ -114,7 +114,7 @@ class _Ble(Sensor):
     params = (
         Param("board", str, "dev_board", choices=tuple(PRESETS), description="which measured transmitter"),
         Param("window", float, 1.0, unit="s", min=0.05, max=60.0, description="averaging window of a reading"),
-        Param("shadow_length", float, SHADOW_LENGTH_M, unit="m", min=0.1,
+        Param("shadow_length", float, SHADOW_LENGTH_M, unit="m", min=0.1, max=100.0,
               description="correlation length of the shadowing"),
         Param("adv_interval", float, None, unit="s", min=0.001, max=10.0, optional=True,
               description="advertising interval (default: the board's measured rate)"),

@@ -162,13 +162,13 @@ class Heat(Sensor):
               description="how much warmer than the air the sensor leaves the ground (the downwash cools it)"),
         Param("start_excess_spread", float, START_EXCESS_SPREAD_C, unit="degC", min=0.0, max=50.0,
               description="each episode draws the take-off excess uniformly in start_excess +- this"),
-        Param("amplitude", float, AMPLITUDE_C, unit="degC", min=0.0, description="excess temperature A at the fire"),
-        Param("length", float, LENGTH_M, unit="m", min=0.01, description="decay length L of the field"),
-        Param("tau", float, TAU_S, unit="s", min=0.0, description="sensor time constant"),
-        Param("white", float, WHITE_C, unit="degC", min=0.0, description="white noise standard deviation"),
-        Param("plume", float, PLUME_C, unit="degC", min=0.0,
+        Param("amplitude", float, AMPLITUDE_C, unit="degC", min=0.0, max=2000.0, description="excess temperature A at the fire"),
+        Param("length", float, LENGTH_M, unit="m", min=0.01, max=100.0, description="decay length L of the field"),
+        Param("tau", float, TAU_S, unit="s", min=0.0, max=3600.0, description="sensor time constant"),
+        Param("white", float, WHITE_C, unit="degC", min=0.0, max=1000.0, description="white noise standard deviation"),
+        Param("plume", float, PLUME_C, unit="degC", min=0.0, max=1000.0,
               description="standard deviation of the air's correlated fluctuation at the sensor"),
-        Param("plume_tau", float, PLUME_TAU_S, unit="s", min=0.01, description="correlation time of the plume"),
+        Param("plume_tau", float, PLUME_TAU_S, unit="s", min=0.01, max=3600.0, description="correlation time of the plume"),
     )
 
     @binding_for("crazyflie")

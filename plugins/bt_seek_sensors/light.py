@@ -134,9 +134,9 @@ class Light(Sensor):
     rate_hz = 1.0 / 0.120  # a reading every 120 ms (paper, section II)
     description = "BH1750 light (lux): ambient + K/(r^2 + h^2), quantised, multiplicative noise"
     params = (
-        Param("k", float, K_LUX_M2, unit="lux m^2", min=0.0, description="source strength K"),
-        Param("h", float, H_M, unit="m", min=0.0, description="source height above the sensor plane"),
-        Param("ambient", float, 2.0, unit="lux", min=0.0, description="background light"),
+        Param("k", float, K_LUX_M2, unit="lux m^2", min=0.0, max=1e9, description="source strength K"),
+        Param("h", float, H_M, unit="m", min=0.0, max=100.0, description="source height above the sensor plane"),
+        Param("ambient", float, 2.0, unit="lux", min=0.0, max=2e5, description="background light"),
         Param("rel_noise", float, REL_NOISE, min=0.0, max=2.0,
               description="standard deviation of the multiplicative noise's Gaussian core"),
         Param("flicker_share", float, FLICKER_SHARE, min=0.0, max=1.0,

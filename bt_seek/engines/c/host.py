@@ -19,7 +19,7 @@ from typing import Any
 from ...contracts.world import RANGE_DIRECTIONS
 from ...errors import BtSeekError
 from .build import cache_dir, load_library
-from .generate import c_sources
+from .generate import FLOAT_MAX, c_sources
 from .settings import APP_SETTINGS, in_range, sensor_period_ms
 
 OP_VELOCITY, OP_STOP, OP_TAKEOFF, OP_LAND, OP_DECLARE = 1, 2, 3, 4, 5
@@ -130,6 +130,11 @@ class CState:
         """The inputs of the next tick (``None``: not known)."""
         i = self.inputs
         i.t_ns = round(t * 1e9)
+        if (self.libc.real == "float" and reading is not None and math.isfinite(reading)
+                and abs(reading) > FLOAT_MAX):
+            raise BtSeekError(f"at {t:.2f} s the sensor read {reading:g}, beyond the range of a float (at most "
+                              f"{FLOAT_MAX:.4g} in size), which the tree's C in float (--engine c, the drone's "
+                              "precision) cannot hold; run it with --engine c-double")
         i.reading = _real(reading)
         i.reading_new = 1 if new else 0
         i.flying, i.landed = int(bool(flying)), int(bool(landed))
@@ -166,7 +171,11 @@ class CState:
         """This tick's commands, in order: (op, node, a, b, c)."""
         c = self.command
         if c.overflow:
-            raise BtSeekError(f"the tree gave more than {MAX_OPS} commands in one tick")
+            nodes = sorted({self.libc.manifest["nodes"][o.node]["name"] for o in c.ops[:c.n_ops]
+                            if 0 <= o.node < len(self.libc.manifest["nodes"])})
+            raise BtSeekError(f"at {self.inputs.t_ns / 1e9:.2f} s the tree gave more than {MAX_OPS} commands in one tick "
+                              f"that could not be merged (from {', '.join(nodes)}); its C holds {MAX_OPS} "
+                              "(docs/limits.md)")
         return [(o.op, o.node, o.a, o.b, o.c) for o in c.ops[:c.n_ops]]
 
 

@@ -381,31 +381,51 @@ uint32_t bt_seek_sizeof(int which)
 }
 
 /* -- commands ---------------------------------------------------------------------------------- */
+static int moving_op(uint8_t op)
+{
+    return op == BT_OP_VELOCITY || op == BT_OP_STOP;
+}
+
+/* A full command list made shorter without changing what it does: in a run of velocities (and stops) the world
+ * keeps only the last, so each run becomes its last. 1 when that freed room. */
+static int compact_ops(bt_seek_command *cmd)
+{
+    uint8_t r, w = 0;
+    for (r = 0; r < cmd->n_ops; r++) {
+        if (w > 0 && moving_op(cmd->ops[r].op) && moving_op(cmd->ops[w - 1].op)) {
+            cmd->ops[w - 1] = cmd->ops[r];
+        } else {
+            cmd->ops[w++] = cmd->ops[r];
+        }
+    }
+    r = cmd->n_ops;
+    cmd->n_ops = w;
+    return w < r;
+}
+
 static void push_op(bt_seek_ctx *c, uint8_t op, bt_real a, bt_real b, bt_real d)
 {
     bt_seek_command *cmd = c->cmd;
+    bt_seek_op *slot;
     if (cmd->n_ops >= BT_SEEK_MAX_OPS) {
-        /* full: a velocity (or stop) right after another replaces it, as the world keeps only the last;
-         * anything else is dropped and said (docs/limits.md) */
-        bt_seek_op *last = &cmd->ops[cmd->n_ops - 1];
-        int moving = op == BT_OP_VELOCITY || op == BT_OP_STOP;
-        if (moving && (last->op == BT_OP_VELOCITY || last->op == BT_OP_STOP)) {
-            last->op = op;
-            last->node = c->node;
-            last->a = a;
-            last->b = b;
-            last->c = d;
+        /* full: a velocity (or stop) after another replaces it, as the world keeps only the last; else room is
+         * made that way, and only a list that cannot be shortened overflows (said, docs/limits.md) */
+        if (moving_op(op) && moving_op(cmd->ops[cmd->n_ops - 1].op)) {
+            slot = &cmd->ops[cmd->n_ops - 1];
+        } else if (compact_ops(cmd)) {
+            slot = &cmd->ops[cmd->n_ops++];
         } else {
             cmd->overflow = 1;
+            return;
         }
-        return;
+    } else {
+        slot = &cmd->ops[cmd->n_ops++];
     }
-    cmd->ops[cmd->n_ops].op = op;
-    cmd->ops[cmd->n_ops].node = c->node;
-    cmd->ops[cmd->n_ops].a = a;
-    cmd->ops[cmd->n_ops].b = b;
-    cmd->ops[cmd->n_ops].c = d;
-    cmd->n_ops += 1;
+    slot->op = op;
+    slot->node = c->node;
+    slot->a = a;
+    slot->b = b;
+    slot->c = d;
 }
 
 void bt_cmd_velocity(bt_seek_ctx *c, bt_real vx, bt_real vy, bt_real yaw_rate)
