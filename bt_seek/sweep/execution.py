@@ -381,15 +381,19 @@ def _run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: 
 def _lock_folder(out: Path) -> int:
     """Hold ``out`` for this sweep (``flock`` on the folder): a second sweep into it, at the same time, is refused
     rather than running every episode again beside the first. The descriptor to close when done."""
+    return hold(os.open(out, os.O_RDONLY), f"--out {out}: another bt-seek sweep is writing this folder; wait for it, "
+                "or choose another --out")
+
+
+def hold(fd: int, busy: str) -> int:
+    """``fd`` locked (``flock``, exclusive, not waiting), or closed and ``busy`` raised as the error."""
     import fcntl
 
-    fd = os.open(out, os.O_RDONLY)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
         os.close(fd)
-        raise BtSeekError(f"--out {out}: another bt-seek sweep is writing this folder; wait for it, or choose another "
-                          "--out") from None
+        raise BtSeekError(busy) from None
     return fd
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import BtSeekError
-from .execution import kill_workers, run_batch_chunk, run_episode, worker_init
+from .execution import hold, kill_workers, run_batch_chunk, run_episode, worker_init
 from .grid import Cell
 from .statistics import mean_ci, median_ci, spl_values, succeeded, wilson
 
@@ -451,20 +451,14 @@ def lock_study(path: Path) -> int:
     """Hold the study ``path`` for this tuner (``flock`` on ``<path>.lock``): a second tuner on the same study, at
     the same time, is refused rather than racing it for trials and for the ``-best.yaml``. The descriptor to
     close when done (the lock goes with the process in any case)."""
-    import fcntl
-
     lock = path.with_name(path.name + ".lock")
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         fd = os.open(lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o600)
     except OSError as exc:
         raise BtSeekError(f"--study {path}: cannot open its lock file {lock.name}: {exc.strerror}") from None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        os.close(fd)
-        raise BtSeekError(f"--study {path}: another bt-seek tune is running this study; wait for it, or give another "
-                          "--study file") from None
-    return fd
+    return hold(fd, f"--study {path}: another bt-seek tune is running this study; wait for it, or give another "
+                "--study file")
 
 
 #: What a trial's ``metrics`` must hold for bt-seek to report and compare it (what :func:`metrics` writes).
