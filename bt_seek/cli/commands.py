@@ -812,13 +812,7 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
              "slower")
     t.lock_study(study_path)  # held until the process ends
     opt = t.open_study(study_path, study, sampler, pruner, seed)
-    for trial in opt.trials:
-        problem = t.trial_problem(trial, study)
-        if problem is not None:
-            warn(f"--study {study_path}: trial {trial.number} is left out: {problem}")
-    if not quiet:
-        shown = f"batch engine ({workers or default_workers()} workers)" if engine == "batch" else "reference engine"
-        click.echo(f"tune: trials of {episodes} episodes on the {shown}", err=True)
+    _said_of_study(t, opt, study, study_path, engine, workers or default_workers(), quiet)
     done_before = len(t.finished(opt))
     if done_before and not quiet:
         click.echo(f"resuming {study_path}: {done_before} finished trials", err=True)
@@ -845,6 +839,19 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(EXIT_INTERRUPTED)
+
+
+def _said_of_study(t: Any, opt: Any, study: Any, path: Path, engine: str, workers: int, quiet: bool) -> None:
+    """Before the trials: each trial of the study file that is left out, and the engine the trials run on."""
+    from ..sweep.execution import warn
+
+    for trial in opt.trials:
+        problem = t.trial_problem(trial, study)
+        if problem is not None:
+            warn(f"--study {path}: trial {trial.number} is left out: {problem}")
+    if not quiet:
+        shown = f"batch engine ({workers} workers)" if engine == "batch" else "reference engine"
+        click.echo(f"tune: trials of {study.episodes} episodes on the {shown}", err=True)
 
 
 @cli.command()
