@@ -5,12 +5,12 @@ outside the output."""
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
 import os
 import random
 import re
-import shutil
 import stat
 import subprocess
 import sys
@@ -257,7 +257,7 @@ def test_a_library_planted_at_the_predictable_name_is_never_loaded(tmp_path, mon
     sources = _sources()
     target = build.library_path(sources, "float", build.find_compiler())
     target.write_bytes(_planted(tmp_path))  # no sha256 beside it
-    lib = build.load_library(sources, "float")
+    lib, _ = build.load_library(sources, "float")
     assert not (tmp_path / "PLANTED").exists() and lib.bt_seek_sizeof(2) > 0
     # a planted library with a forged sha256 beside it, but in a folder others may write: refused before any load
     target.write_bytes(_planted(tmp_path))
@@ -350,8 +350,7 @@ def test_a_value_the_c_cannot_hold_is_refused_naming_node_and_parameter(tmp_path
         r = bt_seek("export", path, "--format", fmt, "-o", tmp_path / fmt, cwd=tmp_path, env=_env(tmp_path))
         one_line(r, "cannot export to C", *needles)
         assert not (tmp_path / fmt).exists()
-    one_line(_run_c(tmp_path, _env(tmp_path)) if False else bt_seek(
-        "run", path, "--engine", "c", "--no-record", "-q", cwd=tmp_path, env=_env(tmp_path)), *needles)
+    one_line(bt_seek("run", path, "--engine", "c", "--no-record", "-q", cwd=tmp_path, env=_env(tmp_path)), *needles)
 
 
 def test_a_large_state_and_many_children_fit_the_c(tmp_path):
@@ -405,15 +404,13 @@ def test_the_onboard_setters_saturate_instead_of_wrapping():
     f = onboard_flight(load_tree_file(HEAT))
     f.set(sensor_timeout_ms=1e30, max_time_ms=-5.0)
     f.set(sensor_timeout_ms=float("nan"))  # NaN keeps the value it had
-    lib = f.lib
-    import ctypes
 
     class Head(ctypes.Structure):
         _fields_ = [("period_ms", ctypes.c_uint32), ("sensor_timeout_ms", ctypes.c_uint32),
                     ("max_time_ms", ctypes.c_uint32)]
 
     head = Head.from_buffer(f.buf)
-    assert head.sensor_timeout_ms == 0xFFFFFFFF and head.max_time_ms == 0 and lib is not None
+    assert head.sensor_timeout_ms == 0xFFFFFFFF and head.max_time_ms == 0
 
 
 def test_no_file_outside_the_output_after_the_hostile_exports(tmp_path):
@@ -421,6 +418,5 @@ def test_no_file_outside_the_output_after_the_hostile_exports(tmp_path):
     path, _ = _hostile_tree(tmp_path, PAYLOAD, iter(lambda: PAYLOAD, None))
     r = bt_seek("export", path, "--format", "c", "-o", tmp_path / "out", cwd=tmp_path, env=_env(tmp_path))
     assert r.returncode == 0, r.stderr
-    assert set(os.listdir(ROOT)) == before and sorted(os.listdir(tmp_path)) == ["cache", "out", "t.yaml"] or \
-        sorted(os.listdir(tmp_path)) == ["out", "t.yaml"]
-    assert shutil.which("cc")
+    assert set(os.listdir(ROOT)) == before  # nothing beside the checkout
+    assert set(os.listdir(tmp_path)) <= {"cache", "out", "t.yaml"}  # nothing beside the output

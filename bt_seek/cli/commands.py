@@ -812,7 +812,7 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
              "slower")
     t.lock_study(study_path)  # held until the process ends
     opt = t.open_study(study_path, study, sampler, pruner, seed)
-    _said_of_study(t, opt, study, study_path, engine, workers or default_workers(), quiet)
+    _said_of_study(opt, study, study_path, engine, workers or default_workers(), quiet)
     done_before = len(t.finished(opt))
     if done_before and not quiet:
         click.echo(f"resuming {study_path}: {done_before} finished trials", err=True)
@@ -841,8 +841,9 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
         os._exit(EXIT_INTERRUPTED)
 
 
-def _said_of_study(t: Any, opt: Any, study: Any, path: Path, engine: str, workers: int, quiet: bool) -> None:
+def _said_of_study(opt: Any, study: Any, path: Path, engine: str, workers: int, quiet: bool) -> None:
     """Before the trials: each trial of the study file that is left out, and the engine the trials run on."""
+    from ..sweep import tune as t
     from ..sweep.execution import warn
 
     for trial in opt.trials:

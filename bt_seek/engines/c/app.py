@@ -14,7 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 from ...errors import BtSeekError
-from .generate import c_comment, c_ident, c_string, runtime_text
+from .generate import c_comment, c_string, runtime_text
 from .settings import APP_SETTINGS, sensor_period_ms
 
 #: The app's stack in 32-bit words (APP_STACKSIZE): the firmware's default, 300 words, with room to spare
@@ -44,7 +44,6 @@ def app_files(sources: dict[str, str], tf: Any, binding: Any, sensor_rate_hz: fl
         raise BtSeekError(f"sensor '{tf.sensor.name}': its log variable {binding.variable!r} ({binding.ctype}) is "
                           f"not one the app can read (a group.name of type {', '.join(_LOG_READ)})")
     for key in defaults:
-        c_ident(key, f"{tf.path}: parameter")
         if len(key) > MAX_PARAM_NAME or key in _FIXED:
             raise BtSeekError(f"{tf.path}: parameter '{key}' cannot be a firmware parameter of group btseek "
                               f"(at most {MAX_PARAM_NAME} characters, and not one of {', '.join(_FIXED)})")

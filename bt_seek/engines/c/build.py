@@ -134,8 +134,9 @@ def trusted_cache() -> Path:
     return folder
 
 
-def _digest(path: Path) -> str | None:
-    """The sha256 of a regular file of the user's own that only they may write, else ``None``."""
+def _own_bytes(path: Path, most: int) -> bytes | None:
+    """At most ``most`` bytes of ``path`` when it is a regular file (not a link) of the user's own that nobody
+    else may write, else ``None``."""
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
     except OSError:
@@ -143,36 +144,24 @@ def _digest(path: Path) -> str | None:
     try:
         st = os.fstat(fd)
         if (not stat.S_ISREG(st.st_mode) or st.st_mode & 0o022
-                or (hasattr(os, "getuid") and st.st_uid != os.getuid())):
+                or (hasattr(os, "getuid") and st.st_uid != os.getuid()) or st.st_size > most):
             return None
-        h = hashlib.sha256()
-        while True:
-            block = os.read(fd, 1 << 20)
-            if not block:
-                break
-            h.update(block)
-        return h.hexdigest()
+        with os.fdopen(os.dup(fd), "rb") as fh:
+            return fh.read(most)
     finally:
         os.close(fd)
 
 
+#: The largest library the cache takes (a tree's is tens of kilobytes).
+MAX_LIBRARY_BYTES = 256 << 20
+
+
 def _stored(target: Path) -> bool:
-    """A library at ``target`` whose content is the one stored beside it."""
-    digest = _digest(target)
-    if digest is None:
-        return False
-    try:
-        fd = os.open(target.with_name(target.name + ".sha256"), os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
-        try:
-            st = os.fstat(fd)
-            if not stat.S_ISREG(st.st_mode) or (hasattr(os, "getuid") and st.st_uid != os.getuid()):
-                return False
-            recorded = os.read(fd, 200).decode("ascii", "replace").strip()
-        finally:
-            os.close(fd)
-    except OSError:
-        return False
-    return recorded == digest
+    """A library at ``target`` whose content is the one whose sha256 is stored beside it."""
+    data = _own_bytes(target, MAX_LIBRARY_BYTES)
+    recorded = _own_bytes(target.with_name(target.name + ".sha256"), 200)
+    return (data is not None and recorded is not None
+            and recorded.decode("ascii", "replace").strip() == hashlib.sha256(data).hexdigest())
 
 
 def _remove(target: Path) -> None:
@@ -280,8 +269,8 @@ def build_library(sources: dict[str, str], real: str = "float", compiler: list[s
     return target
 
 
-def load_library(sources: dict[str, str], real: str = "float", compiler: list[str] | None = None) -> Any:
-    """The loaded library (ctypes) of ``sources``: built or taken from the cache, checked, loaded; a cached one
+def load_library(sources: dict[str, str], real: str = "float", compiler: list[str] | None = None) -> tuple[Any, Path]:
+    """The loaded library (ctypes) of ``sources`` and its path: built or taken from the cache, checked, loaded; a cached one
     that will not load, or lacks a symbol, is removed and built again once.
 
     Raises:
@@ -294,7 +283,7 @@ def load_library(sources: dict[str, str], real: str = "float", compiler: list[st
             lib = ctypes.CDLL(str(path))
             for symbol in REQUIRED_SYMBOLS:
                 getattr(lib, symbol)
-            return lib
+            return lib, path
         except (OSError, AttributeError) as exc:
             last = " ".join(str(exc).split())[:200]
             if attempt == 0:

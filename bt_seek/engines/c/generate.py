@@ -114,8 +114,7 @@ def _form_of(node: Node) -> CForm:
         raise NotCompilable(f"node '{node.name}' ({node.behaviour}) has no C form")
     if not isinstance(form, CForm):
         raise NotCompilable(f"node '{node.name}' ({node.behaviour}): its c_form is not a bt_seek.CForm")
-    if not _IDENT.match(form.name):
-        raise NotCompilable(f"node '{node.name}' ({node.behaviour}): C form name {form.name!r} is not a C identifier")
+    c_ident(form.name, f"node '{node.name}' ({node.behaviour}): its C form's name")
     return form
 
 
@@ -231,7 +230,6 @@ def _check_fits(program: Program, leaves: list[_Leaf], window: int) -> None:
             raise NotCompilable(f"node '{nd.name}': parameter 'duration' is {nd.settings['duration']}; give a "
                                 "finite number of seconds")
     for leaf in leaves:
-        c_ident(leaf.form.name, f"node '{leaf.node.name}' ({leaf.node.behaviour}): its C form's name")
         for p in leaf.params:
             c_ident(p.name, f"node '{leaf.node.name}' ({leaf.node.behaviour}): parameter")
             value = leaf.node.params.get(p.name)

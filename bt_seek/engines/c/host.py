@@ -103,8 +103,8 @@ def load(program: Any, tree_name: str, window: int, followers: dict[str, tuple[s
     sources = c_sources(program, tree_name, window, followers, tick_hz)
     key = (str(cache_dir()), sources["bt_seek_tree.c"], sources["bt_seek_tree.h"], real)
     if key not in _LOADED:
-        lib = load_library(sources, real)
-        _LOADED[key] = CLibrary(lib, json.loads(sources["bt_seek_tree.json"]), real, Path(lib._name))
+        lib, path = load_library(sources, real)
+        _LOADED[key] = CLibrary(lib, json.loads(sources["bt_seek_tree.json"]), real, path)
     return _LOADED[key]
 
 
@@ -240,7 +240,7 @@ class OnboardFlight:
         files["bt_seek_flight.h"] = runtime_text("bt_seek_flight.h")
         files["bt_seek_flight.c"] = runtime_text("bt_seek_flight.c")
         self.manifest = json.loads(sources["bt_seek_tree.json"])
-        lib = self.lib = load_library(files, "float")
+        lib = self.lib = load_library(files, "float")[0]
         lib.bt_seek_flight_sizeof.restype = ctypes.c_uint32
         lib.bt_seek_flight_get.restype = ctypes.c_int32
         lib.bt_seek_flight_get.argtypes = [ctypes.c_void_p, ctypes.c_int]
