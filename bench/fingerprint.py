@@ -31,7 +31,14 @@ REFERENCE_SEEDS = (0, 1, 2)
 BATCH_SEEDS = list(range(10000, 10016))
 MAX_TIME = "run.max_time=150"
 #: summary keys that measure the machine, not the run (and the tree file's path)
-_MACHINE = ("wall_time_s", "real_time_factor", "tree")
+_MACHINE = ("wall_time_s", "real_time_factor", "tree", "bt_seek_version")
+
+
+def _unversioned(value):
+    """A summary's plugins without their distributions' versions: a release is not a change of behaviour."""
+    if isinstance(value, dict):
+        return {k: _unversioned(v) for k, v in value.items() if k != "version"}
+    return value
 
 
 def _digest(items: list) -> str:
@@ -42,7 +49,7 @@ def _digest(items: list) -> str:
 
 
 def _summary(summary: dict) -> list:
-    return sorted((k, v) for k, v in summary.items() if k not in _MACHINE)
+    return sorted((k, _unversioned(v) if k == "plugins" else v) for k, v in summary.items() if k not in _MACHINE)
 
 
 def _reference(path: Path) -> str:

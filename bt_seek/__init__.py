@@ -31,7 +31,7 @@ more:
   :class:`OnboardFlight`: that app, loaded on the host, for a simulated drone to run (``cfsim --onboard``).
 """
 
-__version__ = "0.1.0"
+__version__ = "0.3.0"  # the one source of the version (pyproject.toml reads it); CHANGELOG.md says what each brought
 
 from .moved import install as _install_moved
 

@@ -58,10 +58,17 @@ class SimClock(Clock):
 
 
 class WallClock(Clock):
-    """Monotonic wall time, for worlds that run in real time (hardware)."""
+    """Monotonic wall time, for worlds that run in real time (hardware).
 
-    def __init__(self) -> None:
+    ``rate`` makes it run faster (or slower) than real time: ``WallClock(rate=4)`` counts four seconds in
+    each real one. Only a simulated drone served to a real client uses it (``cfsim --speed``), where the
+    client's own timeouts are real seconds; a world on hardware keeps the default, 1."""
+
+    def __init__(self, rate: float = 1.0) -> None:
+        if not (isinstance(rate, (int, float)) and 0.01 <= rate <= 100.0):
+            raise ValueError(f"WallClock rate must be a number from 0.01 to 100, not {rate!r}")
         self._t0 = time.monotonic()
+        self.rate = float(rate)
 
     @property
     def epoch(self) -> float:
@@ -71,10 +78,14 @@ class WallClock(Clock):
 
     def now(self) -> float:
         """The time on this clock, in seconds."""
-        return time.monotonic() - self._t0
+        return (time.monotonic() - self._t0) * self.rate
+
+    def real_seconds(self, dt: float) -> float:
+        """How many real seconds ``dt`` seconds on this clock take."""
+        return dt / self.rate
 
     def wait_until(self, t: float) -> None:
         """Bring the clock to ``t`` seconds (a simulated clock jumps; a wall clock waits)."""
         delay = t - self.now()
         if delay > 0:
-            time.sleep(delay)  # wall clock: hardware only, never in simulation
+            time.sleep(delay / self.rate)  # wall clock: hardware only, never in simulation

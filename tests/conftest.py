@@ -22,6 +22,13 @@ TREES = ROOT / "trees"
 SHIPPED_TREES = sorted(TREES.glob("*.yaml"))
 
 
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The tests marked ``slow`` first (in their own order), then the rest: handed out one or two at a time
+    (``--dist load --maxschedchunk``), the longest start while the short ones fill the other workers, and no
+    worker is left with a 40 s test when the others are done."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
 class FakeWorld(World):
     """A world whose perception the test sets by hand and whose commands it records.
 

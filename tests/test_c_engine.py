@@ -106,6 +106,7 @@ def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tm
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                  HealthCheck.too_slow])
 @given(tree=_trees(), seed=st.integers(0, 2**20))
+@pytest.mark.slow
 def test_random_trees_give_the_reference_statuses_tips_and_commands_tick_for_tick(tmp_path, tree, seed):
     tf = _tree(tmp_path, _HEAD % tree)
     ticks = 120
@@ -203,6 +204,7 @@ def test_the_float_build_flies_the_same_decisions_on_the_reference_inputs():
 
 # -- (a) the logged flights --------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_the_logged_flights_give_the_reference_replays_decisions_in_c():
     from test_paper_replay import FLIGHTS, paper
     from test_replay import seed_data

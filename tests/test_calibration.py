@@ -187,6 +187,7 @@ def test_simulated_flights_look_like_the_logged_ones(kind):
 
 
 @pytest.mark.parametrize("length", [0.3, 0.5, 0.68])
+@pytest.mark.slow
 def test_the_pooled_flight_fits_are_what_docs_sensors_shows(length):
     row = flight_stats.fit_row(flight_stats.fit_heat_flights(ROOT, length))
     assert quoted(row), f"docs/sensors.md should have the row printed by python -m calibration.flight_stats --fit:\n{row}"
@@ -205,6 +206,7 @@ def test_flight_statistics_catch_a_wrong_parameter(kind, wrong, caught):
 
 # -- the authors' simulator: the replica against their 20 saved rollouts -----------------------------
 
+@pytest.mark.slow
 def test_the_authors_simulator_replica_matches_their_saved_rollouts():
     # seek times of 24 replica episodes against the 20 rollouts' booked times: a two-sample KS test
     # that does not reject, and medians within a quarter of each other (theirs: 16.7 s)

@@ -27,7 +27,7 @@ from cflib.crazyflie.syncLogger import SyncLogger  # noqa: E402
 from cflib.positioning.motion_commander import MotionCommander  # noqa: E402
 from cflib.utils.multiranger import Multiranger  # noqa: E402
 
-from bt_seek import BtSeekError, load_tree_file  # noqa: E402
+from bt_seek import BtSeekError, WallClock, load_tree_file  # noqa: E402
 from bt_seek.contracts.registry import Registry  # noqa: E402
 from bt_seek.run.runner import Runner, RunFault  # noqa: E402
 from bt_seek_crazyflie import crtp  # noqa: E402
@@ -104,6 +104,7 @@ def test_cflib_connects_reads_decks_and_parameters(peer):
         assert cf.supervisor.can_fly and not cf.supervisor.is_flying
 
 
+@pytest.mark.slow
 def test_the_firmwares_pid_cpu_and_kalman_tables_answer_as_on_a_drone(peer):
     # what cflib's parameter and estimator examples read: the PID gains at the firmware's defaults, the
     # CPU's flash size and id, and the Kalman variances that cflib's reset_estimator() waits on
@@ -185,6 +186,7 @@ def test_a_log_block_that_does_not_fit_is_refused_as_by_the_firmware(peer):
 
 
 @pytest.mark.realtime
+@pytest.mark.slow
 def test_motion_commander_and_multiranger_fly_the_simulated_drone(peer):
     world = peer.peer.world
     start = world.ground_truth()
@@ -240,6 +242,7 @@ def test_the_high_level_commander_takes_off_goes_to_and_lands(peer):
 
 
 @pytest.mark.realtime
+@pytest.mark.slow
 def test_position_setpoints_fly_to_the_point_as_the_firmwares_position_controller(peer):
     import math
 
@@ -549,6 +552,7 @@ def fault_time(peer, detail):
     return next(e.t for e in peer.events if e.kind == "fault" and e.detail == detail)
 
 
+@pytest.mark.slow
 def test_link_loss_stops_and_lands(tmp_path):
     peer, error, _ = fly_until_fault(tmp_path, Faults(silent_after=3.0))
     assert isinstance(error, RunFault) and "link to udp://127.0.0.1" in str(error) and "no log data" in str(error)
@@ -580,6 +584,7 @@ def test_a_low_battery_stops_and_lands(tmp_path):
     assert not peer.crashed and peer.world.landed
 
 
+@pytest.mark.slow
 def test_a_lossy_slow_link_still_flies_and_lands(tmp_path):
     """20 % of packets lost each way and 30 ms added each way: no fault, the tree flies on."""
     p = Peer(faults=Faults(loss=0.2, latency_ms=30.0))
@@ -661,19 +666,20 @@ def _fly_heat_through_cfsim(tmp_path, *run_args):
     return run.stdout, report, tmp_path / "rec"
 
 
+@pytest.mark.slow
 def test_the_heat_tree_seeks_through_cflib_and_lands(tmp_path):
-    """The simulation's own tree file, seeking for 40 s through cflib and the peer.
+    """The simulation's own tree file, seeking for 28 s through cflib and the peer.
 
     The flight runs on the wall clock, so its course depends on the machine's timing: whether it
     finds the fire in the time is not asserted here (the next test holds the declaration to it);
     how it flies, lands and is recorded is."""
-    out, report, rec = _fly_heat_through_cfsim(tmp_path, "--max-time", "40")
+    out, report, rec = _fly_heat_through_cfsim(tmp_path, "--max-time", "28")
     summary = json.loads((rec / "summary.json").read_text())
     assert summary["world"] == "crazyflie" and summary["outcome"] in ("declared", "timeout"), out
     # the flight is recorded in the authors' layout
     flight = rec / "flight"
     pos = (flight / "pos.csv").read_text().splitlines()
-    assert len(pos) > 100 * 20 and len(pos[0].split(",")) == 4
+    assert len(pos) > 100 * 15 and len(pos[0].split(",")) == 4
     assert len((flight / "range.csv").read_text().splitlines()[0].split(",")) == 5
     temps = (flight / "temp.csv").read_text().splitlines()
     seconds = (int(temps[-1].split(",")[0]) - int(temps[0].split(",")[0])) / 1000
@@ -714,12 +720,37 @@ def test_a_sensor_without_a_crazyflie_binding_is_refused_before_connecting(tmp_p
     (["--no-deck", "deck.bcFlow"], "--no-deck deck.bcFlow: this drone has no such deck; did you mean 'deck.bcFlow2'?"),
     (["--set", "scenario.arena=[1]"], "--set: 'scenario.arena' must be a list of 2 numbers (m), not [1]"),
     (["--loss", "1.5"], "Invalid value for '--loss'"),
-], ids=["unknown deck", "bad scenario", "loss out of range"])
+    (["--speed", "0"], "Invalid value for '--speed': 0.0 is not in the range 0.1<=x<=10.0."),
+], ids=["unknown deck", "bad scenario", "loss out of range", "speed out of range"])
 def test_cfsim_refuses_bad_input_in_one_line(tmp_path, args, message):
     r = subprocess.run([*BT_SEEK, "cfsim", str(HEAT), "--port", "0", "--duration", "1", *args],
                        capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert r.returncode == 2 and message in r.stderr, r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_cfsim_speed_runs_the_drones_clock_faster_than_real_time(tmp_path):
+    """--speed 4: the peer's 8 s (--duration is on its clock) pass in about 2 real seconds, and it says so."""
+    t0 = time.monotonic()
+    proc = subprocess.run([*BT_SEEK, "cfsim", str(HEAT), "--port", "0", "--out", str(tmp_path / "peer"), "--speed", "4",
+                           "--duration", "8"], capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert ", at 4x real time" in proc.stdout.splitlines()[0]
+    assert time.monotonic() - t0 < 7.5  # at 1x the 8 s alone would take 8; a loaded machine adds start-up, not 4x
+    assert json.loads((tmp_path / "peer" / "peer.json").read_text())["take_offs"] == 0
+
+
+def test_a_wall_clock_at_a_rate_counts_that_many_seconds_a_second():
+    from bt_seek import WallClock
+
+    fast = WallClock(rate=5)
+    assert fast.real_seconds(10.0) == 2.0 and fast.rate == 5.0
+    t0 = time.monotonic()
+    fast.wait_until(0.5)  # 0.1 real seconds
+    assert fast.now() >= 0.5 and time.monotonic() - t0 < 0.5 + 0.4
+    for bad in (0, -1, 1000, float("nan"), "2"):
+        with pytest.raises(ValueError, match="WallClock rate must be a number from 0.01 to 100"):
+            WallClock(rate=bad)
 
 
 def test_cfsim_on_a_port_in_use_says_so(tmp_path):
@@ -770,6 +801,7 @@ def test_check_world_holds_the_crazyflie_world_to_the_contract_against_the_peer(
     assert any(c.startswith("flight states: landed -> climbing -> flying -> landing -> landed") for c in report.checked)
 
 
+@pytest.mark.slow
 def test_the_paper_heat_tree_flies_through_the_peer_and_logs_its_decisions(tmp_path):
     tree = ROOT / "trees" / "paper-heat.yaml"
     p = Peer(tree=tree)
@@ -792,13 +824,17 @@ def test_the_paper_heat_tree_flies_through_the_peer_and_logs_its_decisions(tmp_p
 # -- the tree on board (cfsim --onboard) ------------------------------------------------------------------
 
 ONBOARD_TREE = ROOT / "trees" / "heat-tuned.yaml"
-#: a scenario the on-board flight finishes in about 45 s of real time, whenever the script starts it
-ONBOARD_SETS = ["scenario.start_distance=[0.9,1.0]", "scenario.random_obstacles.count=0"]
+#: a scenario (and seed) whose on-board flight declares 0.1 m from the fire about 19 s after btseek.run is set,
+#: whenever the script sets it (measured for starts 0.05-8 s after the peer began: 18.9-19.9 s)
+ONBOARD_SETS = ["scenario.start_distance=[1.1,1.2]", "scenario.random_obstacles.count=0"]
+ONBOARD_SEED = 19
 
 
 @pytest.mark.realtime
+@pytest.mark.slow
 def test_a_cflib_script_that_only_sets_btseek_run_sees_the_onboard_tree_find_the_fire_and_land(tmp_path):
-    p = Peer(ONBOARD_TREE, seed=3, onboard=True, overrides=ONBOARD_SETS)
+    # the script measures no time: the drone's clock runs at 4x real time (cfsim --speed 4), the 19 s flight in 5 s
+    p = Peer(ONBOARD_TREE, seed=ONBOARD_SEED, onboard=True, overrides=ONBOARD_SETS, clock=WallClock(rate=4))
     try:
         r = subprocess.run([sys.executable, str(ROOT / "examples" / "onboard_flight.py"), p.uri, "--timeout", "150"],
                            capture_output=True, text=True, timeout=200)
@@ -825,7 +861,7 @@ def test_onboard_setpoints_from_the_link_are_ignored_while_the_app_flies():
     from bt_seek import SimClock
 
     clock = SimClock()
-    peer = peer_for_tree(ONBOARD_TREE, seed=3, port=0, clock=clock, onboard=True, overrides=ONBOARD_SETS)
+    peer = peer_for_tree(ONBOARD_TREE, seed=ONBOARD_SEED, port=0, clock=clock, onboard=True, overrides=ONBOARD_SETS)
     try:
         run = peer._param_by_name["btseek.run"]
         peer._write_param(run, 1)
@@ -846,8 +882,9 @@ def test_onboard_setpoints_from_the_link_are_ignored_while_the_app_flies():
 
 
 @pytest.mark.realtime
+@pytest.mark.slow
 def test_the_crazyflie_world_onboard_starts_the_tree_on_the_drone_and_records_its_flight(tmp_path):
-    p = Peer(ONBOARD_TREE, seed=3, onboard=True, overrides=ONBOARD_SETS)
+    p = Peer(ONBOARD_TREE, seed=ONBOARD_SEED, onboard=True, overrides=ONBOARD_SETS)
     try:
         tf = load_tree_file(ONBOARD_TREE, world="crazyflie", overrides=[f"world.uri={p.uri}", "world.onboard=true"])
         result = Runner(tf, record_dir=tmp_path / "rec").run(catch_sigint=False)

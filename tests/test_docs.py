@@ -178,6 +178,7 @@ DOC_PAGES = [p for p in PAGES if p.name != "tutorial.md" and commands(p)]
 
 
 @pytest.mark.parametrize("page", DOC_PAGES, ids=[p.name for p in DOC_PAGES])
+@pytest.mark.slow
 def test_every_fenced_command_of_the_page_runs(tmp_path, page):
     if any("crazyflie" in c and "udp://" in c for c in commands(page)):
         pytest.importorskip("cflib")

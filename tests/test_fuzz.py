@@ -211,6 +211,7 @@ def test_fuzz_crtp_datagrams(datagrams):
         peer.close()
 
 
+@pytest.mark.slow
 def test_after_a_datagram_flood_real_cflib_still_connects_and_flies():
     pytest.importorskip("cflib")
     import random

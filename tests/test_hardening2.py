@@ -395,6 +395,7 @@ def _values(ctype: str, limits):
     return [v for v in near + [lo, hi, 0, 1] if lo <= v <= hi]
 
 
+@pytest.mark.slow
 def test_every_writable_parameter_at_its_bounds_nan_inf_and_extremes_then_every_setpoint_keeps_the_peer_bounded():
     import struct
     import tracemalloc
@@ -491,6 +492,7 @@ def test_a_speed_limit_out_of_range_is_refused_and_the_drone_still_flies():
 
 
 @pytest.mark.realtime
+@pytest.mark.slow
 def test_cflib_writing_an_absurd_speed_limit_does_not_lock_up_the_peer_and_the_heat_tree_flies_after():
     pytest.importorskip("cflib")
     import cflib.crtp
@@ -615,6 +617,7 @@ def test_sigterm_during_a_report_exits_130_and_leaves_the_old_report_or_the_new_
 
 
 @pytest.mark.realtime
+@pytest.mark.slow
 def test_cflib_writes_every_parameter_at_hostile_values_each_answered_and_the_heat_tree_flies_after():
     pytest.importorskip("cflib")
     import threading

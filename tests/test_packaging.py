@@ -123,6 +123,7 @@ def _tracked_copy(dest: Path) -> Path:
     return dest
 
 
+@pytest.mark.slow
 def test_a_wheel_installed_outside_the_checkout_runs_the_main_job(tmp_path):
     src = _tracked_copy(tmp_path / "src")
     wheels = tmp_path / "wheels"

@@ -93,6 +93,7 @@ def _sweep(tree, out, episodes=200):
     return k, wilson(k, len(rows))
 
 
+@pytest.mark.slow
 def test_the_path_loss_fit_beats_run_and_tumble_on_ble_outside_the_intervals(tmp_path):
     # on the tuning seeds (0-199: where ble-fit's window and threshold were chosen); docs/results.md has the
     # held-out figures. Both trees fly the same episodes: same fields, same starts, same shadowing.

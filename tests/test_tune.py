@@ -33,6 +33,7 @@ def _trials(path):
     return [tr for tr in study.trials if tr.state.is_finished()]
 
 
+@pytest.mark.slow
 def test_a_tune_writes_the_best_values_as_params_and_scores_them_on_held_out_seeds(tmp_path):
     r = _tune(tmp_path, "--trials", "3", "--holdout-episodes", "6")
     assert r.returncode == 0, r.stderr
@@ -88,6 +89,7 @@ def test_the_pruner_stops_clearly_worse_trials_after_their_first_rung(tmp_path):
     assert len(lines) == 14 and all("best so far" in line for line in lines)
 
 
+@pytest.mark.slow
 def test_a_study_resumes_where_it_stopped_and_refuses_other_settings(tmp_path):
     assert _tune(tmp_path, "--trials", "2", "--holdout-episodes", "0").returncode == 0
     again = _tune(tmp_path, "--trials", "4", "--holdout-episodes", "0")
@@ -147,6 +149,7 @@ def test_bad_tune_options_are_one_line_errors_with_exit_status_2(tmp_path, args,
     assert not (tmp_path / "s.db").exists()  # nothing was begun
 
 
+@pytest.mark.slow
 def test_robust_tuning_spreads_every_trial_over_the_worlds_and_reports_each(tmp_path):
     r = _tune(tmp_path, "--trials", "2", "--holdout-episodes", "4", "--vary", "sensor.length=0.3..0.68:2")
     assert r.returncode == 0, r.stderr
@@ -172,6 +175,7 @@ def test_the_worlds_of_vary_are_a_product_of_evenly_spaced_or_listed_values():
         assert says in str(err.value) and "--vary" in str(err.value), str(err.value)
 
 
+@pytest.mark.slow
 def test_a_study_on_a_local_ray_is_the_study_on_the_process_pool(tmp_path):
     """The same seeds give the same trials whichever backend runs them (Ray on 127.0.0.1, as sweep's)."""
     local, ray = tmp_path / "local", tmp_path / "ray"

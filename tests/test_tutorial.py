@@ -54,6 +54,7 @@ def test_the_tutorial_page_has_the_steps_it_promises():
     assert "docs/tutorial.md" in (ROOT / "README.md").read_text()
 
 
+@pytest.mark.slow
 def test_every_command_of_the_tutorial_gives_the_output_it_shows(tmp_path):
     pytest.importorskip("cflib")
     port = str(free_udp_port())

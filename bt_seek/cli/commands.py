@@ -16,6 +16,7 @@ from typing import Any
 
 import click
 
+from .. import __version__
 from ..errors import BtSeekError
 
 EXIT_USAGE = 2
@@ -240,7 +241,7 @@ class TreePath(click.ParamType):
 
 
 @click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="bt-seek")
+@click.version_option(__version__, prog_name="bt-seek")
 def cli() -> None:
     """Behaviour trees for source-seeking robots."""
 

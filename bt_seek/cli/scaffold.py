@@ -27,7 +27,7 @@ name = "bt-seek-{dist}"
 version = "0.1.0"
 description = "A {kind} plugin for bt-seek: {title}"
 requires-python = ">=3.11"
-dependencies = ["bt-seek>=0.1", "numpy>=1.24"]
+dependencies = ["bt-seek>={requires}", "numpy>=1.24"]  # the bt-seek it was written against
 
 [project.optional-dependencies]
 test = ["pytest>=7.4"]
@@ -365,8 +365,10 @@ def files(kind: str, name: str, units: str = "a.u.") -> dict[str, str]:
     dist = name.lower().replace("_", "-")
     package = f"bt_seek_{name.lower()}"
     title = f"{cls} {kind}"
-    fields = dict(kind=kind, name=name, cls=cls, dist=dist, package=package, title=title, group=GROUPS[kind],
-                  units=_check_units(units))
+    from .. import __version__
+
+    fields = dict(requires=".".join(__version__.split(".")[:2]), kind=kind, name=name, cls=cls, dist=dist,
+                  package=package, title=title, group=GROUPS[kind], units=_check_units(units))
     tree = dict(name=name, sensor="heat", world="sim", stop=20.5, improving="SignalImproved")
     body = {"sensor": (_SENSOR, _SENSOR_TEST), "behaviour": (_BEHAVIOUR, _BEHAVIOUR_TEST),
             "world": (_WORLD, _WORLD_TEST)}[kind]

@@ -189,12 +189,19 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         reads, writes: blackboard keys (within the run's namespace).
         action: the name recorded as the active motion while this runs
             (``None`` for conditions and other instantaneous nodes).
+        phases: further actions this behaviour shows while it runs, beside ``action`` (``("cast",)`` for one
+            that surges and casts): :meth:`show_action` switches between them, and each is recorded, timed and
+            shaded as an action of its own. On the batch engine and in C a node's time counts under ``action``.
         action_colour: the colour summary.png shades ``action`` with (``"#rrggbb"`` or a matplotlib colour
-            name); ``None``: the built-in actions' own, or a stable colour picked by the action's name.
-        decision: the kind of decision starting this node is (``run``, ``tumble``, ``avoid``,
-            ``declare``), so a tree's choices can be recorded and compared with a flight log's;
-            ``None`` if starting it is not a decision. In a memory Sequence only the first
-            decision node counts (``[Tumble, Run]`` is one tumble).
+            name), or a dict of colours by action for a behaviour with ``phases``; ``None``: the built-in
+            actions' own, or a stable colour picked by the action's name.
+        decision: the kind of decision starting this node is, so a tree's choices can be recorded, counted and
+            compared with a flight log's; ``None`` if starting it is not a decision. Any lowercase name
+            (``[a-z][a-z0-9_]*``, at most 32 characters) is allowed and is counted as given (``cast``,
+            ``surge``); four have a meaning beyond that: ``run``, ``tumble`` and ``avoid`` are the paper's
+            decisions, compared with the authors' flight logs, and ``declare`` is a source declaration, which a
+            tree may end after (the others warn: :func:`bt_seek.tree.lifecycle`). In a memory Sequence only
+            the first decision node counts (``[Tumble, Run]`` is one tumble).
         description: one line for ``bt-seek list`` and the docs.
         node_kind: ``"action"`` or ``"condition"`` (a check that takes one tick), as
             BehaviorTree.CPP's TreeNodesModel and Groot2 classify nodes.
@@ -229,7 +236,8 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
     reads: ClassVar[tuple[str, ...]] = ()
     writes: ClassVar[tuple[str, ...]] = ()
     action: ClassVar[str | None] = None
-    action_colour: ClassVar[str | None] = None
+    phases: ClassVar[tuple[str, ...]] = ()
+    action_colour: ClassVar[str | dict[str, str] | None] = None
     decision: ClassVar[str | None] = None
     description: ClassVar[str] = ""
     batch_form: ClassVar[str | None] = None
@@ -286,6 +294,16 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         if self.status != Status.RUNNING:
             self.starts += 1
         yield from super().tick()
+
+    def show_action(self, name: str) -> None:
+        """Show ``name`` (the class's ``action`` or one of its ``phases``) as this node's action from this tick on:
+        a behaviour with phases (surge, cast) shows each in the record, summary.png and Rerun. The phase stays
+        until another is shown, across pre-emption too; ``initialise()`` is where to choose the first."""
+        allowed = (type(self).action, *self.phases)
+        if name not in allowed:
+            raise ValueError(f"{type(self).__name__}.show_action({name!r}): not its action or one of its phases "
+                             f"(valid: {', '.join(str(a) for a in allowed)})")
+        self.action = name  # type: ignore[misc]  # the instance's current phase shadows the class's first
 
     def now(self) -> float:
         """The run's time (s) on the injected clock; never the wall clock."""

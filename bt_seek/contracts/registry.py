@@ -217,10 +217,41 @@ def _check_behaviour(obj: Any, reg: Registry | None) -> list[str]:
                             f"writes{hint} (the runner writes: {', '.join(sorted(PROVIDED_KEYS))})")
     if obj.node_kind not in ("action", "condition"):
         problems.append(f"declares node_kind {obj.node_kind!r} (valid: action, condition)")
+    return problems + _actions(obj) + _params(obj)
+
+
+def _actions(obj: Any) -> list[str]:
+    """A behaviour's action, phases, their colours and its decision kind, as the base class documents them."""
+    import re
+    import warnings
+
+    from ..errors import BtSeekDeprecationWarning
+
+    problems = []
+    action, phases = getattr(obj, "action", None), getattr(obj, "phases", ())
+    if action is not None and not (isinstance(action, str) and action):
+        problems.append(f"declares action {action!r}, not a name")
+    if not isinstance(phases, tuple) or not all(isinstance(p, str) and p for p in phases):
+        problems.append(f"declares phases {phases!r}, not a tuple of action names")
+    elif phases and not isinstance(action, str):
+        problems.append("declares phases but no action (the first phase)")
     colour = getattr(obj, "action_colour", None)
-    if colour is not None and not (isinstance(colour, str) and _colour_like(colour)):
-        problems.append(f"declares action_colour {colour!r}, not a colour ('#rrggbb' or a matplotlib colour name)")
-    return problems + _params(obj)
+    shown = (action, *phases) if isinstance(phases, tuple) else (action,)
+    colours = colour if isinstance(colour, dict) else {action: colour} if colour is not None else {}
+    for name, c in colours.items():
+        if name not in shown:
+            problems.append(f"declares action_colour for {name!r}, not its action or one of its phases")
+        elif not (isinstance(c, str) and _colour_like(c)):
+            problems.append(f"declares action_colour {c!r}, not a colour ('#rrggbb' or a matplotlib colour name)")
+    decision = getattr(obj, "decision", None)
+    if decision is not None and not isinstance(decision, str):
+        problems.append(f"declares decision {decision!r}, not a name")
+    elif decision is not None and not re.fullmatch(r"[a-z][a-z0-9_]{0,31}", decision):
+        # counted as given, as before 0.3; a name the docs allow reads the same in every record
+        warnings.warn(f"{obj.__name__} declares decision {decision!r}: a decision is a lowercase name "
+                      "([a-z][a-z0-9_]*, at most 32 characters); it is counted as given", BtSeekDeprecationWarning,
+                      stacklevel=4)
+    return problems
 
 
 def _colour_like(text: str) -> bool:

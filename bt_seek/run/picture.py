@@ -40,11 +40,13 @@ def action_colour(action: str, declared: dict[str, str] | None = None) -> str:
 
 
 def declared_colours(root: Any) -> dict[str, str]:
-    """The actions of a tree's behaviours that declare an ``action_colour``, and the colours."""
+    """The actions (and phases) of a tree's behaviours that declare an ``action_colour``, and the colours."""
     out = {}
     for node in root.iterate():
-        action, colour = getattr(node, "action", None), getattr(node, "action_colour", None)
-        if isinstance(action, str) and isinstance(colour, str):
+        action, colour = getattr(type(node), "action", None), getattr(node, "action_colour", None)
+        if isinstance(colour, dict):
+            out.update({k: v for k, v in colour.items() if isinstance(k, str) and isinstance(v, str)})
+        elif isinstance(action, str) and isinstance(colour, str):
             out[action] = colour
     return out
 

@@ -27,6 +27,7 @@ from typing import Any
 
 import py_trees
 
+from .. import __version__
 from ..contracts.behaviour import RunContext
 from ..blackboard import clear_namespace, new_namespace
 from ..errors import BtSeekError, PluginError, RunFault, WorldFault
@@ -728,6 +729,7 @@ class Runner:
             "first_within_time_s": activity.first_within[0] if activity.first_within else None,
             "first_within_path_m": activity.first_within[1] if activity.first_within else None,
             "plugins": self._plugins(),
+            "bt_seek_version": __version__,
             "engine": self.engine,
             "recording": str(Path(self.rrd).resolve()) if self.rrd is not None else None,
         }

@@ -39,19 +39,22 @@ import click
 @click.option("--onboard", is_flag=True,
               help="Run the tree's C as the drone's app (export --format crazyflie-app, built for this machine): cflib "
                    "sets btseek.run = 1 and watches the btseek log group; docs/onboard.md.")
+@click.option("--speed", type=click.FloatRange(0.1, 10.0), default=1.0, show_default=True,
+              help="The simulated drone's clock runs this many times real time: for an on-board flight or a script "
+                   "that measures no real time. A tree flown from the PC needs 1 (its setpoints come each real 0.1 s).")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[str, ...], scenario: str | None,
           out: Path | None, once: bool, duration: float | None, loss: float, latency_ms: float,
           silent_after: float | None, die_after: float | None, low_battery_after: float | None,
           sensor_stall_after: float | None, missing: tuple[str, ...], require_arming: bool, onboard: bool,
-          debug: bool) -> None:
+          speed: float, debug: bool) -> None:
     """Serve a simulated Crazyflie in TREE's scenario, with TREE's sensor deck, for cflib on udp://HOST:PORT.
 
     \b
     bt-seek cfsim trees/heat.yaml --port 19850 &
     bt-seek run trees/heat.yaml --world crazyflie --uri udp://127.0.0.1:19850
     """
-    from bt_seek import check_writable
+    from bt_seek import WallClock, check_writable
 
     from .peer import Faults, peer_for_tree
 
@@ -64,7 +67,8 @@ def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[s
     # a bad tree file, a port in use or an unknown deck raises BtSeekError: the bt-seek CLI's one error
     # boundary prints it on one line (with the traceback under --debug) and exits with status 2
     peer = peer_for_tree(tree, seed=seed, overrides=list(overrides), scenario=scenario, host=host, port=port,
-                         faults=faults, require_arming=require_arming, onboard=onboard)
+                         faults=faults, require_arming=require_arming, onboard=onboard,
+                         clock=WallClock(rate=speed))
 
     peer.warn = lambda line: click.echo(line, err=True)  # what the peer does not serve is said, not dropped
 
@@ -77,6 +81,7 @@ def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[s
     truth = peer.world.ground_truth()
     where = f"; source at ({truth.source[0]:.2f}, {truth.source[1]:.2f}) m" if truth else ""
     app = " with the tree on board (set btseek.run = 1 to start it)" if onboard else ""
+    app += f", at {speed:g}x real time" if speed != 1.0 else ""
     click.echo(f"cfsim: serving udp://{peer.host}:{peer.port} ({peer.binding.variable} deck, seed {peer.seed}{where}){app}",
                err=False)
     sys.stdout.flush()

@@ -17,19 +17,20 @@ class LinkService:
 
     def serve(self, duration: float | None = None, once: bool = False, idle_exit: float = 2.0) -> None:
         """Serve until :meth:`stop`, ``duration`` seconds, or (``once``) until a client that has flown
-        has landed (or crashed) and then sent nothing for ``idle_exit`` seconds."""
+        has landed (or crashed) and then sent nothing for ``idle_exit`` real seconds (``duration`` is on the peer's
+        clock, which ``cfsim --speed`` makes run faster than real time)."""
         while not self.stopped:
             now = self.clock.now()
             if duration is not None and now >= duration:
                 break
             if once and self.take_offs and (self.world.landed or self.crashed) and self.last_packet_in is not None \
-                    and now - self.last_packet_in > idle_exit:
+                    and now - self.last_packet_in > idle_exit * getattr(self.clock, "rate", 1.0):
                 break
             self.step(now)
             if self.dead:
                 break
             wake = self._next_wake(now)
-            timeout = max(0.0, wake - self.clock.now())
+            timeout = max(0.0, wake - self.clock.now()) / getattr(self.clock, "rate", 1.0)  # in real seconds
             try:
                 ready, _, _ = select.select([self.sock], [], [], timeout)
             except (OSError, ValueError):  # socket closed under us
