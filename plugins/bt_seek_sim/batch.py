@@ -27,7 +27,7 @@ import numpy as np
 from bt_seek import BEAM_ANGLES, HORIZONTAL_BEAMS, RANGE_DIRECTIONS, BatchDraws, BatchWorld, stream
 
 from . import ranger
-from .dynamics import MAX_COMMAND_SPEED, gain
+from .dynamics import ARRIVED_M, MAX_COMMAND_SPEED, gain, substeps_array
 from . import scenario as scenario_mod
 from .raycast import first_hits
 
@@ -213,7 +213,7 @@ class SimBatch(BatchWorld):
         c, s = np.cos(self.yaw), np.sin(self.yaw)
         tx, ty = c * vx_b - s * vy_b, s * vx_b + c * vy_b
         speed = np.maximum(np.hypot(self.vx, self.vy), np.hypot(tx, ty))
-        parts = np.maximum(1, np.ceil(speed * dt / o["max_step_distance"])).astype(np.int64)
+        parts = substeps_array(speed * dt / o["max_step_distance"])
         tau = o["velocity_tau"]
         most = int(parts.max())
         if most == int(parts.min()):  # the usual case: every drone splits the step alike
@@ -238,7 +238,7 @@ class SimBatch(BatchWorld):
             dz = self.z_target - self.z
             move = np.copysign(np.minimum(np.abs(dz), self.z_rate * dt), dz)
             self.z = np.where(moving, self.z + move, self.z)
-            there = moving & (np.abs(self.z_target - self.z) < 1e-9)
+            there = moving & (np.abs(self.z_target - self.z) < ARRIVED_M)
             self.z[there] = self.z_target[there]
             self.state[there & (self.state == CLIMBING)] = FLYING
             down = there & (self.state == LANDING)

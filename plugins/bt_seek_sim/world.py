@@ -33,7 +33,7 @@ from bt_seek import (
 )
 
 from . import ranger
-from .dynamics import MAX_COMMAND_SPEED, gain
+from .dynamics import ARRIVED_M, MAX_COMMAND_SPEED, gain, substeps
 from . import scenario as scenario_mod
 from .raycast import Scene, wall_boxes
 
@@ -287,7 +287,7 @@ class SimWorld(World):
         vx, vy = body.velocity
         # split the step where the drone is fast, so a contact starts shallow and nothing tunnels
         speed = max(math.hypot(vx, vy), math.hypot(tx, ty))
-        n = min(MAX_SUBSTEPS, max(1, math.ceil(speed * dt / self._max_step)))  # bounded, whatever the speed
+        n = min(MAX_SUBSTEPS, substeps(speed * dt / self._max_step))  # bounded, whatever the speed
         h = dt / n
         a = gain(h, self._velocity_tau)
         step = self.space.step
@@ -301,7 +301,7 @@ class SimWorld(World):
             dz = self._z_target - self._z
             move = math.copysign(min(abs(dz), self._z_rate * dt), dz)
             self._z += move
-            if abs(self._z_target - self._z) < 1e-9:
+            if abs(self._z_target - self._z) < ARRIVED_M:
                 self._z = self._z_target
                 if self._state is FlightState.CLIMBING:
                     self._state = FlightState.FLYING
