@@ -73,6 +73,12 @@ class RareNaN(Gas):
         return math.nan if self.rng.random() < 0.02 else v
 
 
+class OneIn500NaN(Gas):
+    def sample(self, probe):
+        v = super().sample(probe)
+        return math.nan if self.rng.random() < 0.002 else v
+
+
 class NaNNear(Gas):
     def sample(self, probe):
         return math.nan if math.hypot(probe.x, probe.y) < 0.2 else super().sample(probe)
@@ -124,6 +130,14 @@ class Undeclared(Gas):
 def test_the_checker_names_each_mistake(model, kwargs, message):
     text = problems(sensor(model, **kwargs))
     assert message in text, text
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_a_slow_sensor_that_gives_nan_once_in_500_readings_is_caught_whatever_the_seed(seed):
+    """At 1 Hz a minute in each place is 420 readings, and the fault hid two times in five; the checker reads at
+    least 1,500 in each place."""
+    report = check_sensor(sensor(OneIn500NaN, rate_hz=1.0), name="voc", seed=seed)
+    assert any("are NaN" in p for p in report.problems), report.problems
 
 
 def test_nan_is_reported_as_nan_not_as_non_determinism():

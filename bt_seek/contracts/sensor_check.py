@@ -12,9 +12,9 @@ What is checked:
 - bad options are refused with a :class:`~bt_seek.BtSeekError` (never another exception),
   both by the declaration (wrong type, out of range) and by the constructor;
 - the simulation binding: a :class:`~bt_seek.FieldModel` whose readings are finite floats,
-  the same for the same seed, sampled at the declared rate for a minute, at the source, near it
-  and far away; the noiseless field is finite and stronger at the source than far from it (the
-  gradient source seeking climbs).
+  the same for the same seed, sampled at the declared rate for a minute (and at least 1,500 readings),
+  at the source, near it and far away, held still and along flown paths; the noiseless field is
+  finite and stronger at the source than far from it (the gradient source seeking climbs).
 """
 
 from __future__ import annotations
@@ -63,8 +63,14 @@ def _defaults(params: tuple[Param, ...], options: dict[str, Any] | None) -> dict
     return values
 
 
-def _readings(model: FieldModel, seed: int, d: float, period: float, n: int) -> list[Any]:
-    model.reset(np.random.Generator(np.random.PCG64(seed)), _probe(0.0, d))
+def _generator(seed: int, place: int) -> np.random.Generator:
+    """The generator a place's readings are drawn from: its own stream of ``seed``, so that seven places are seven
+    samples of the sensor's noise, not one sample seven times."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, place]) if place else seed))
+
+
+def _readings(model: FieldModel, seed: int, d: float, period: float, n: int, place: int = 0) -> list[Any]:
+    model.reset(_generator(seed, place), _probe(0.0, d))
     return [model.sample(_probe(k * period, d)) for k in range(1, n + 1)]
 
 
@@ -140,6 +146,10 @@ def build_from_defaults(cls: Any, options: dict[str, Any] | None, report: Sensor
 BANDS = {"near": (0.05, 0.5), "mid-range": (1.0, 3.0), "far": (20.0, 50.0)}
 SPEEDS = (0.1, 0.2, 0.3)
 PATH_SECONDS = 60.0
+#: At least this many readings in each place held still and on each path, however slow the sensor: seven places
+#: of 1,500 catch a reading that goes bad once in 500 but for one chance in 10^9 (a minute at 1 Hz is 60 readings,
+#: and seven minutes missed such a fault two times in five).
+MIN_READINGS = 1500
 
 
 def probe_path(seed: int, band: str, seconds: float, period: float) -> list[Probe]:
@@ -162,8 +172,8 @@ def probe_path(seed: int, band: str, seconds: float, period: float) -> list[Prob
     return out
 
 
-def _fly(model: FieldModel, seed: int, probes: list[Probe]) -> list[Any]:
-    model.reset(np.random.Generator(np.random.PCG64(seed)), probes[0])
+def _fly(model: FieldModel, seed: int, probes: list[Probe], place: int = 0) -> list[Any]:
+    model.reset(_generator(seed, place), probes[0])
     return [model.sample(p) for p in probes]
 
 
@@ -270,7 +280,8 @@ def _judge(values: list[Any], again: list[Any], sensor: Sensor, where: str, repo
 
 
 def check_paths(sensor: Sensor, seed: int, report: SensorReport) -> FieldModel | None:
-    """A minute of readings along seeded paths near, mid-range and far, at flight speeds: numbers, finite
+    """A minute of readings (at least :data:`MIN_READINGS`) along seeded paths near, mid-range and far, at flight
+    speeds: numbers, finite
     (unless the sensor may drop readings), and the same for the same seed with the wall clock moved."""
     bad = report.problems.append
     model = _sim_model(sensor, report)
@@ -278,11 +289,11 @@ def check_paths(sensor: Sensor, seed: int, report: SensorReport) -> FieldModel |
         return None
     period = 1.0 / sensor.rate_hz
     for k, band in enumerate(BANDS):
-        probes = probe_path(seed + k, band, max(PATH_SECONDS, 10 * period), period)
+        probes = probe_path(seed + k, band, max(PATH_SECONDS, MIN_READINGS * period), period)
         try:
-            values = _fly(sensor.binding("sim"), seed, probes)
+            values = _fly(sensor.binding("sim"), seed, probes, 10 + k)
             with _ShiftedWallClock():
-                again = _fly(sensor.binding("sim"), seed, probes)
+                again = _fly(sensor.binding("sim"), seed, probes, 10 + k)
         except Exception as exc:  # noqa: BLE001
             key = _undeclared(exc, type(sensor))
             if key is not None:
@@ -326,17 +337,18 @@ def check_expected_vs_noiseless(sensor: Sensor, report: SensorReport) -> None:
 
 
 def check_sim_readings(sensor: Sensor, seed: int, report: SensorReport) -> FieldModel | None:
-    """A minute of readings held still at the source, near it, at 2 m and 1 km: numbers, finite, seeded."""
+    """A minute of readings (at least :data:`MIN_READINGS`) held still at the source, near it, at 2 m and 1 km:
+    numbers, finite, seeded."""
     bad = report.problems.append
     model = _sim_model(sensor, report)
     if model is None:
         return None
     rate = sensor.rate_hz
-    period, n = 1.0 / rate, max(10, int(60.0 * rate))
-    for d in (0.0, NEAR, 2.0, FAR):
+    period, n = 1.0 / rate, max(MIN_READINGS, int(60.0 * rate))
+    for place, d in enumerate((0.0, NEAR, 2.0, FAR)):
         try:
-            values = _readings(sensor.binding("sim"), seed, d, period, n)
-            again = _readings(sensor.binding("sim"), seed, d, period, n)
+            values = _readings(sensor.binding("sim"), seed, d, period, n, place)
+            again = _readings(sensor.binding("sim"), seed, d, period, n, place)
         except Exception as exc:  # noqa: BLE001
             key = _undeclared(exc, type(sensor))
             bad(f"it reads option '{key}', which its params do not declare: add Param('{key}', ...) to params"
