@@ -31,7 +31,8 @@ REFERENCE_SEEDS = (0, 1, 2)
 BATCH_SEEDS = list(range(10000, 10016))
 MAX_TIME = "run.max_time=150"
 #: summary keys that measure the machine, not the run (and the tree file's path)
-_MACHINE = ("wall_time_s", "real_time_factor", "tree", "bt_seek_version")
+_MACHINE = ("wall_time_s", "real_time_factor", "tree", "bt_seek_version",
+            "pose_frame")  # added in 0.3 (the same "arena" for every simulated run): not a change of the run
 
 
 def _unversioned(value):

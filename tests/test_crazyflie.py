@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import re
 import os
 import signal
@@ -445,6 +446,43 @@ def test_the_peer_levels_and_cuts_without_setpoints_from_real_cflib(peer):
 def crazyflie_tree(uri, tree=HEAT, seed=5, extra=()):
     return load_tree_file(tree, world="crazyflie", seed=seed,
                           overrides=[f"world.uri={uri}", "world.connect_timeout=2", *extra])
+
+
+def test_the_pose_is_in_the_estimators_frame_unless_the_take_off_pose_is_given():
+    from bt_seek import Pose
+    from bt_seek_crazyflie.world import CrazyflieWorld
+
+    tf = crazyflie_tree("udp://127.0.0.1:9")
+    world = CrazyflieWorld.__new__(CrazyflieWorld)  # the frame's arithmetic alone: no link
+    world.options = {**tf.world.options, "start_x": None, "start_y": None, "start_yaw": 0.0}
+    world._pose, world.pose_frame = Pose(1.0, 0.5, 0.3, 0.2), "takeoff"
+    assert world.pose() == Pose(1.0, 0.5, 0.3, 0.2)
+    world.options.update(start_x=2.0, start_y=3.0, start_yaw=90.0)
+    world.pose_frame = "arena"
+    p = world.pose()  # turned a quarter counter-clockwise, then moved to the take-off point
+    assert (p.x, p.y, p.z) == pytest.approx((1.5, 4.0, 0.3)) and p.yaw == pytest.approx(0.2 + math.pi / 2)
+    with pytest.raises(BtSeekError, match="world.start_x and world.start_y go together"):
+        Runner(crazyflie_tree("udp://127.0.0.1:9", extra=["world.start_x=1.0"]))
+
+
+def test_with_the_take_off_pose_cfsim_prints_the_pose_is_the_simulations_own(tmp_path):
+    """The simulation's tick 0 is in the arena's frame; through cfsim, given the take-off pose cfsim prints, so is
+    the crazyflie world's (issue 40, defect 2: it was 0, 0, yaw 0)."""
+    sim = Runner(load_tree_file(HEAT, seed=5, overrides=["run.max_time=4"]), keep_trajectory=True).run(catch_sigint=False)
+    proc = subprocess.Popen([*BT_SEEK, "cfsim", str(HEAT), "--port", "0", "--seed", "5", "--once"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        line, start = proc.stdout.readline(), proc.stdout.readline()
+        sets = re.findall(r"--set (world\.start_\w+=\S+)", start)
+        assert start.startswith("cfsim: the drone stands at (") and len(sets) == 3, start
+        tf = load_tree_file(HEAT, world="crazyflie", seed=5,
+                            overrides=[f"world.uri={line.split()[2]}", "run.max_time=4", *sets])
+        result = Runner(tf, keep_trajectory=True).run(catch_sigint=False)
+    finally:
+        proc.communicate(timeout=30)
+    assert result.summary["pose_frame"] == "arena" and sim.summary["pose_frame"] == "arena"
+    a, b = sim.trajectory[0], result.trajectory[0]
+    assert math.hypot(a["x"] - b["x"], a["y"] - b["y"]) < 0.01 and abs(a["yaw"] - b["yaw"]) < 0.01, (a, b)
 
 
 def test_a_silent_peer_times_out_instead_of_waiting_forever():

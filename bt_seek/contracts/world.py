@@ -45,7 +45,7 @@ class FlightState(enum.Enum):
 
 @dataclass(frozen=True)
 class Pose:
-    """Position (m) and heading (rad, counter-clockwise from +x) in the world frame."""
+    """Position (m) and heading (rad, counter-clockwise from +x) in the world's frame (:attr:`World.pose_frame`)."""
 
     x: float
     y: float
@@ -123,6 +123,13 @@ class World(ABC):
 
     #: Set when a registry loads the plugin: the name it is registered under.
     plugin_name: ClassVar[str | None] = None
+
+    #: The frame :meth:`pose` is in, the same for every behaviour of a run: ``"arena"``, the scenario's (x and y
+    #: in metres from its corner, yaw counter-clockwise from its +x; the source and the obstacles are in it), or
+    #: ``"takeoff"``, the robot's own estimator's (origin where it took off, yaw 0 its heading then), where a
+    #: real drone that was not told where it stands keeps its pose. A direction a behaviour holds (upwind, a
+    #: bearing) means the same in every world only in the arena frame. summary.json records it (``pose_frame``).
+    pose_frame: str = "arena"
 
     @classmethod
     def batch(cls, *, options: dict[str, Any], scenario: Section, sensor: Any, seeds: list[int]) -> Any:

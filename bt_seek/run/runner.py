@@ -730,6 +730,7 @@ class Runner:
             "first_within_path_m": activity.first_within[1] if activity.first_within else None,
             "plugins": self._plugins(),
             "bt_seek_version": __version__,
+            "pose_frame": getattr(self.world, "pose_frame", "arena"),
             "engine": self.engine,
             "recording": str(Path(self.rrd).resolve()) if self.rrd is not None else None,
         }

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import threading
@@ -80,10 +81,15 @@ def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[s
         signal.signal(signal.SIGTERM, stop)
     truth = peer.world.ground_truth()
     where = f"; source at ({truth.source[0]:.2f}, {truth.source[1]:.2f}) m" if truth else ""
+
     app = " with the tree on board (set btseek.run = 1 to start it)" if onboard else ""
     app += f", at {speed:g}x real time" if speed != 1.0 else ""
     click.echo(f"cfsim: serving udp://{peer.host}:{peer.port} ({peer.binding.variable} deck, seed {peer.seed}{where}){app}",
                err=False)
+    if truth:  # the take-off pose in the arena's frame, for the crazyflie world's world.start_* (docs/crazyflie.md)
+        click.echo(f"cfsim: the drone stands at ({truth.x:.4f}, {truth.y:.4f}) m heading {math.degrees(truth.yaw):.2f} deg "
+                   f"in the arena's frame: --set world.start_x={truth.x:.4f} --set world.start_y={truth.y:.4f} "
+                   f"--set world.start_yaw={math.degrees(truth.yaw):.2f}")
     sys.stdout.flush()
     try:
         peer.serve(duration=duration, once=once)

@@ -38,6 +38,7 @@ class ReplayWorld(World):
     """Plays a recorded flight back through the tree."""
 
     sensor_binding = "crazyflie"  # the sensor's Crazyflie binding names its log file
+    pose_frame = "takeoff"  # the logged estimate's: origin where the drone took off
     description = "a recorded flight played back through the tree (--log DIR); compares decisions"
     params = (
         Param("log", str, None, optional=True,

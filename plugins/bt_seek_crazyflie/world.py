@@ -83,6 +83,13 @@ class CrazyflieWorld(World):
         Param("reset_estimator", bool, True, description="reset the Kalman estimator before flying"),
         Param("arm", bool, True, description="ask the supervisor to arm before flying (a Crazyflie 2.1 arms itself; "
                                             "a brushless one must be armed)"),
+        Param("start_x", float, None, optional=True, unit="m", min=-1000.0, max=1000.0, description=(
+            "where the drone takes off, in the arena's frame: with start_y (and start_yaw) the pose is in the "
+            "arena's frame, as in the simulation; unset, in the estimator's (origin and heading 0 at take-off)")),
+        Param("start_y", float, None, optional=True, unit="m", min=-1000.0, max=1000.0,
+              description="where the drone takes off, in the arena's frame (with start_x)"),
+        Param("start_yaw", float, 0.0, unit="deg", min=-360.0, max=360.0,
+              description="the drone's heading at take-off in the arena's frame, counter-clockwise from +x (with start_x)"),
         Param("onboard", bool, False, description=(
             "the tree runs on the drone (its app: bt-seek export --format crazyflie-app, or cfsim --onboard): "
             "upload the tree's parameters, set btseek.run = 1, record the flight from the logs; no setpoint is sent")),
@@ -97,7 +104,11 @@ class CrazyflieWorld(World):
         self._lock = threading.Lock()
         self._fault: str | None = None
         self._closed = False
-        self._pose = Pose(0.0, 0.0, 0.0, 0.0)
+        self._pose = Pose(0.0, 0.0, 0.0, 0.0)  # the estimator's, in its own frame (origin and yaw 0 at take-off)
+        if (options["start_x"] is None) != (options["start_y"] is None):
+            raise BtSeekError("world.start_x and world.start_y go together: set both (the take-off point in the "
+                              "arena's frame) or neither (the estimator's frame)")
+        self.pose_frame = "takeoff" if options["start_x"] is None else "arena"
         self._ranges: dict[str, float | None] = {d: None for d in RANGE_DIRECTIONS}
         self._sample: SignalSample | None = None
         self._seq = 0
@@ -320,7 +331,14 @@ class CrazyflieWorld(World):
 
     # -- perception ---------------------------------------------------------------
     def pose(self) -> Pose:
-        return self._pose
+        """The state estimate; with world.start_x/start_y, turned and moved into the arena's frame."""
+        p, o = self._pose, self.options
+        if self.pose_frame == "takeoff":
+            return p
+        a = math.radians(o["start_yaw"])
+        c, s = math.cos(a), math.sin(a)
+        yaw = (p.yaw + a + math.pi) % (2 * math.pi) - math.pi
+        return Pose(o["start_x"] + c * p.x - s * p.y, o["start_y"] + s * p.x + c * p.y, p.z, yaw)
 
     def ranges(self) -> dict[str, float | None]:
         return dict(self._ranges)
