@@ -22,7 +22,8 @@ more:
   all (records plugins add), a folder checked before a run writes it, a record's trajectory read back.
 - :func:`check_sensor`, :class:`SensorReport`, :func:`check_world`, :class:`WorldReport`,
   :func:`world_factory`: holding a sensor or world plugin to the contract, what the check found,
-  and the worlds a tree file makes, to check.
+  and the worlds a tree file makes, to check; :func:`check_behaviour`, :class:`BehaviourReport`: a
+  behaviour's batch and C forms held to its reference.
 - :class:`BatchLeaf`, :class:`BatchWorld`, :class:`BatchField`, :class:`PerEpisodeField`,
   :class:`BatchDraws`, :class:`Batch`, :class:`BatchStatus`: batch forms of behaviours, worlds and sensor models, for the batch engine
   that runs sweeps many episodes at a time (:mod:`bt_seek.engines.batch`).
@@ -54,6 +55,7 @@ _HOME = {
     **dict.fromkeys(("make_sensor", "make_world", "world_factory"), "tree.factory"),
     **dict.fromkeys(("check_sensor", "SensorReport"), "contracts.sensor_check"),
     **dict.fromkeys(("check_world", "WorldReport"), "contracts.world_check"),
+    **dict.fromkeys(("check_behaviour", "BehaviourReport"), "engines.check"),
     **dict.fromkeys(("Observer", "RunStart", "TickView"), "run.observers"),
     "Perception": "run.perception",
     **dict.fromkeys(("Batch", "BatchDraws", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "PerEpisodeField",

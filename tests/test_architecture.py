@@ -228,7 +228,7 @@ def test_no_import_cycle_in_the_core_function_level_imports_included():
 def test_no_core_module_imports_another_modules_private_names():
     for name, path in _core_modules().items():
         for module, names in _core_imports(name, path):
-            private = [n for n in names if n.startswith("_")]
+            private = [n for n in names if n.startswith("_") and not (n.startswith("__") and n.endswith("__"))]
             assert not private, f"bt_seek.{name} imports {private} from bt_seek.{module}: make it public or move it"
 
 

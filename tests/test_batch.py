@@ -14,152 +14,33 @@ engine, refuse to mix engines in one folder, and fall back (with a warning) for 
 from __future__ import annotations
 
 import dataclasses
-import math
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from bt_seek import FlightState, Pose, RunContext, SimClock, World, load_tree_file
-from bt_seek.engines.batch import Batch, BatchWorld, Machine, NotCompilable, check_batch, run_batch
-from bt_seek.blackboard import clear_namespace, new_namespace
-from bt_seek.tree.builder import build_tree
-from bt_seek.engines.compiled import compile_tree
-from bt_seek.run.perception import Board, Perception
+from bt_seek import load_tree_file
+from bt_seek.engines.batch import NotCompilable, check_batch, run_batch
+from bt_seek.engines.check import Inputs, drive_batch, drive_reference
 from bt_seek.contracts.registry import registry
-from bt_seek.contracts.world import RANGE_DIRECTIONS
 from conftest import ROOT
 
 TREES = ROOT / "trees"
-DT = 0.1
-_CODE = {"INVALID": 0, "RUNNING": 1, "SUCCESS": 2, "FAILURE": 3}
 
 
 # -- (a) node by node --------------------------------------------------------------------------------
 
-class Inputs:
-    """One episode's input streams: per tick a filtered signal, its lowest and first values, the
-    beams (nan: nothing in range) and a heading disturbance."""
-
-    def __init__(self, seed: int, ticks: int) -> None:
-        rng = np.random.default_rng(seed)
-        self.filtered = np.cumsum(rng.normal(0.0, 0.4, ticks)) + 20.0
-        self.filtered[rng.random(ticks) < 0.05] = np.nan
-        self.raw = self.filtered + rng.normal(0.0, 0.5, ticks)
-        self.fmin = np.fmin.accumulate(np.where(np.isnan(self.filtered), np.inf, self.filtered))
-        self.fmin[np.isinf(self.fmin)] = np.nan
-        first = self.filtered[~np.isnan(self.filtered)]
-        self.ffirst = np.where(np.arange(ticks) >= np.argmax(~np.isnan(self.filtered)), first[0], np.nan)
-        self.ranges = rng.uniform(0.1, 1.2, (ticks, len(RANGE_DIRECTIONS)))
-        self.ranges[rng.random(self.ranges.shape) < 0.3] = np.nan
-        self.ranges[rng.random(ticks) < 0.1, :2] = 0.3  # ties between beams
-        self.drift = rng.normal(0.0, 0.05, ticks)
+# the streams, the toy worlds and the drivers are bt_seek.check_behaviour's (bt_seek/engines/check.py)
+def _reference(tf, inputs: Inputs, seed: int, ticks: int):
+    r = drive_reference(tf, inputs, seed, ticks)
+    return r.statuses, r.commands, r.flight, r.declared
 
 
-def _moved(x: float, y: float, yaw: float, cmd) -> tuple[float, float]:
-    """The toy worlds' position after one tick of the body-frame velocity ``cmd`` at heading ``yaw``."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return x + (cmd[0] * c - cmd[1] * s) * DT, y + (cmd[0] * s + cmd[1] * c) * DT
-
-
-class ToyWorld(World):
-    """A world whose flight follows commands by simple rules (climb and landing take 3 ticks, the
-    heading integrates the yaw rate plus a disturbance, the position the body-frame velocity); the batch
-    form below has the same rules."""
-
-    sensor_binding = "sim"
-
-    def __init__(self, inputs: Inputs) -> None:
-        self.clock = SimClock()
-        self.inputs, self.k = inputs, 0
-        self._state, self.left, self.yaw, self.cmd = FlightState.LANDED, 0, 0.0, (0.0, 0.0, 0.0)
-        self.x = self.y = 0.0
-        self.commands: list[tuple] = []
-
-    def take_off(self, height, velocity):
-        self._state, self.left = FlightState.CLIMBING, 3
-        self.commands.append(("take_off", height, velocity))
-
-    def land(self, velocity):
-        if self._state is not FlightState.LANDED:
-            self._state, self.left, self.cmd = FlightState.LANDING, 3, (0.0, 0.0, 0.0)
-            self.commands.append(("land", velocity))
-
-    def set_velocity(self, vx, vy, yaw_rate):
-        if self._state in (FlightState.FLYING, FlightState.CLIMBING):
-            self.cmd = (vx, vy, yaw_rate)
-
-    def pose(self):
-        return Pose(self.x, self.y, 0.3, self.yaw)
-
-    def ranges(self):
-        return {d: (None if math.isnan(v) else float(v)) for d, v in zip(RANGE_DIRECTIONS, self.inputs.ranges[self.k])}
-
-    def signal(self):
-        return None
-
-    @property
-    def state(self):
-        return self._state
-
-    def advance(self, until):
-        self.x, self.y = _moved(self.x, self.y, self.yaw, self.cmd)
-        self.yaw = (self.yaw + self.cmd[2] * DT + self.inputs.drift[self.k] + math.pi) % (2 * math.pi) - math.pi
-        if self.left:
-            self.left -= 1
-            if not self.left:
-                self._state = FlightState.FLYING if self._state is FlightState.CLIMBING else FlightState.LANDED
-        self.k += 1
-        self.clock.advance_ns(round(DT * 1e9))
-
-
-class ToyBatch(BatchWorld):
-    def __init__(self, inputs: list[Inputs]) -> None:
-        n = self.n = len(inputs)
-        self.inputs, self.k = inputs, 0
-        self.state = np.zeros(n, dtype=np.int8)  # 0 landed, 1 climbing, 2 flying, 3 landing
-        self.left = np.zeros(n, dtype=np.int64)
-        self.yaw = np.zeros(n)
-        self.x, self.y, self.z = np.zeros(n), np.zeros(n), np.full(n, 0.3)
-        self.cmd = np.zeros((n, 3))
-        self.commands: list[list[tuple]] = [[] for _ in range(n)]
-
-    def take_off(self, m, height, velocity):
-        self.state[m], self.left[m] = 1, 3
-        for i in np.flatnonzero(m):
-            self.commands[i].append(("take_off", height, velocity))
-
-    def land(self, m, velocity):
-        go = m & (self.state != 0)
-        self.state[go], self.left[go] = 3, 3
-        self.cmd[go] = 0.0
-        for i in np.flatnonzero(go):
-            self.commands[i].append(("land", velocity))
-
-    def set_velocity(self, m, vx, vy, yaw_rate):
-        go = m & ((self.state == 2) | (self.state == 1))
-        for j, v in enumerate((vx, vy, yaw_rate)):
-            self.cmd[go, j] = np.broadcast_to(v, self.n)[go]
-
-    @property
-    def flying(self):
-        return self.state == 2
-
-    @property
-    def landed(self):
-        return self.state == 0
-
-    def advance(self, until):
-        drift = np.array([inp.drift[self.k] for inp in self.inputs])
-        for i in range(self.n):  # in floats, as the reference world moves
-            self.x[i], self.y[i] = _moved(float(self.x[i]), float(self.y[i]), float(self.yaw[i]), self.cmd[i].tolist())
-        self.yaw = np.mod(self.yaw + self.cmd[:, 2] * DT + drift + math.pi, 2 * math.pi) - math.pi
-        ending = self.left == 1
-        self.left = np.maximum(self.left - 1, 0)
-        self.state[ending & (self.state == 1)] = 2
-        self.state[ending & (self.state == 3)] = 0
-        self.k += 1
+def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):
+    traces = drive_batch(tf, inputs, seeds, ticks)
+    return (np.stack([t.statuses for t in traces], axis=1), np.stack([t.commands for t in traces], axis=1),
+            [t.flight for t in traces], np.stack([t.declared for t in traces], axis=1))
 
 
 NODE_ZOO = """
@@ -272,62 +153,6 @@ def _tree(tmp_path, text=None, name="heat.yaml"):
     path = tmp_path / "zoo.yaml"
     path.write_text(text)
     return load_tree_file(path)
-
-
-def _preorder(node):
-    return [node] + [n for c in node.children for n in _preorder(c)]
-
-
-def _reference(tf, inputs: Inputs, seed: int, ticks: int):
-    built = build_tree(tf, registry())
-    world = ToyWorld(inputs)
-    ns = new_namespace()
-    try:
-        ctx = RunContext(world=world, clock=world.clock, namespace=ns, seed=seed)
-        import py_trees
-
-        py_trees.trees.BehaviourTree(built.root).setup(context=ctx)  # as the runner sets a tree up
-        board = Board(ns)
-        nodes = _preorder(built.root)
-        statuses, cmds, declared = [], [], []
-        for k in range(ticks):
-            t = k * DT
-            raw, f, lo, first = (None if math.isnan(v) else float(v)
-                                 for v in (inputs.raw[k], inputs.filtered[k], inputs.fmin[k], inputs.ffirst[k]))
-            board.write(Perception(t, raw, f, k, world.ranges(), world.pose(), world.flying, lo, first, world.landed,
-                                   world.battery()))
-            built.root.tick_once()
-            tip = built.root.tip()
-            statuses.append([_CODE[n.status.name] for n in nodes] + [nodes.index(tip) if tip is not None else -1])
-            cmds.append(world.cmd)
-            declared.append(ctx.declaration is not None)
-            world.advance(t + DT)
-        return np.array(statuses), np.array(cmds), world.commands, np.array(declared)
-    finally:
-        clear_namespace(ns)
-
-
-def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):
-    built = build_tree(tf, registry())
-    program = compile_tree(built.root)
-    world = ToyBatch(inputs)
-    machine = Machine(program, len(inputs))
-    b = Batch(world, seeds, window=1)
-    statuses, cmds, declared = [], [], []
-    for k in range(ticks):
-        b.t = k * DT
-        b.signal = np.array([inp.raw[k] for inp in inputs])
-        b.filtered = np.array([inp.filtered[k] for inp in inputs])
-        b.filtered_min = np.array([inp.fmin[k] for inp in inputs])
-        b.filtered_first = np.array([inp.ffirst[k] for inp in inputs])
-        b.seq = np.full(len(inputs), k)  # a new sample every tick, as the reference's Perception says
-        b.ranges = np.array([inp.ranges[k] for inp in inputs])
-        machine.tick(b, np.ones(len(inputs), dtype=bool))
-        statuses.append(np.concatenate([machine.status.T, machine.tip()[:, None]], axis=1))
-        cmds.append(world.cmd.copy())
-        declared.append(b.declared.copy())
-        world.advance(b.t + DT)
-    return np.array(statuses), np.array(cmds), world.commands, np.array(declared)
 
 
 ITE_TREE = """version: 1

@@ -27,13 +27,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bt_seek import Runner, load_tree_file, stream
-from bt_seek.contracts.behaviour import Command
-from bt_seek.contracts.registry import registry
-from bt_seek.engines.c.host import apply_ops, load
-from bt_seek.engines.compiled import compile_tree
-from bt_seek.tree.builder import build_tree
 from conftest import ROOT
-from test_batch import DT, ITE_TREE, NODE_ZOO, PAPER_ZOO, STRATEGY_ZOOS, Inputs, ToyWorld, _HEAD, _reference, _tree, _trees
+from bt_seek.engines.check import Inputs, c_library, drive_c
+from test_batch import ITE_TREE, NODE_ZOO, PAPER_ZOO, STRATEGY_ZOOS, _HEAD, _reference, _tree, _trees
 
 TREES = ROOT / "trees"
 IN_CI = bool(os.environ.get("CI"))
@@ -44,39 +40,13 @@ STRATEGIES = ["heat-adaptive", "heat-tuned", "heat-return", "heat-probe", "heat-
 
 
 def _lib(tf, real="double"):
-    built = build_tree(tf, registry())
-    return load(compile_tree(built.root, "c"), tf.name, built.core["window"], built.followers, real, tf.run["tick_hz"])
-
-
-class _Ctx:
-    declaration = None
-
-    def declare_source(self, by):
-        self.declaration = by
+    return c_library(tf, real)
 
 
 def _c(tf, inputs: Inputs, seed: int, ticks: int, real="double"):
-    """The C of ``tf`` driven as tests/test_batch.py drives the reference: the same perception at every tick
-    (set in the C's perception directly), the same toy world."""
-    lib = _lib(tf, real)
-    state = lib.new_state(seed)
-    world = ToyWorld(inputs)
-    ctx = _Ctx()
-    command, names = Command(world), [n["name"] for n in lib.manifest["nodes"]]
-    statuses, cmds, declared = [], [], []
-    for k in range(ticks):
-        pc = state.pc
-        pc.signal, pc.filtered, pc.filtered_min, pc.filtered_first = (
-            inputs.raw[k], inputs.filtered[k], inputs.fmin[k], inputs.ffirst[k])
-        pc.readings = int(np.count_nonzero(~np.isnan(inputs.raw[:k + 1])))  # a new finite reading: one more
-        state.set_inputs(k * DT, None, False, world.ranges(), world.pose(), world.flying, world.landed, None)
-        state.decide()
-        apply_ops(state.ops(), command, ctx, names)
-        statuses.append(state.statuses() + [state.command.tip])
-        cmds.append(world.cmd)
-        declared.append(ctx.declaration is not None)
-        world.advance((k + 1) * DT)
-    return np.array(statuses), np.array(cmds), world.commands, np.array(declared)
+    """The C of ``tf`` driven as tests/test_batch.py drives the reference (bt_seek.engines.check.drive_c)."""
+    r = drive_c(tf, inputs, seed, ticks, real)
+    return r.statuses, r.commands, r.flight, r.declared
 
 
 # -- (c) node by node ----------------------------------------------------------------------------------

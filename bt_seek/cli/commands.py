@@ -920,6 +920,29 @@ def check_sensor_cmd(name: str, overrides: tuple[str, ...], seed: int) -> None:
     click.echo(f"sensor '{name}' conforms ({', '.join(report.checked)})")
 
 
+@cli.command("check-behaviour")
+@click.argument("name")
+@click.argument("tree", type=TreePath(), required=False)
+@debug_option
+def check_behaviour_cmd(name: str, tree: Path | None) -> None:
+    """Check the installed behaviour NAME: its batch and C forms against its py_trees reference, tick by tick, on
+    scripted and random perception (pre-emption, missing and NaN readings, long runs), in TREE or a tree made for
+    it; bt_seek.check_behaviour is the same from Python."""
+    from ..engines.check import check_behaviour
+
+    report = check_behaviour(name, tree)
+    for problem in report.problems:
+        click.echo(f"  problem: {problem}")
+    if report.problems:
+        raise BtSeekError(f"behaviour '{name}' failed {len(report.problems)} check(s)")
+    others = [f for f in report.forms if f != "reference"]
+    said = (f"its {' and '.join(others)} form{'s agree' if len(others) > 1 else ' agrees'} with the reference" if others
+            else "it has its reference form only: nothing to compare")
+    click.echo(f"{name}: {said}")
+    for line in report.checked:
+        click.echo(f"  checked: {line}")
+
+
 @cli.command("trees")
 @debug_option
 def trees_() -> None:

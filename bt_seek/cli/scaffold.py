@@ -212,15 +212,17 @@ _BEHAVIOUR_TEST = '''"""The plugin's own tests: it registers, and its tree runs 
 
 from pathlib import Path
 
-from bt_seek import Runner, load_tree_file
-from bt_seek.contracts.registry import Registry
+from bt_seek import Runner, check_behaviour, load_tree_file
 from {package} import {cls}
 
 TREE = Path(__file__).resolve().parents[1] / "trees" / "{name}.yaml"
 
 
-def test_the_behaviour_passes_the_registration_checks():
-    Registry().add("behaviour", "{cls}", {cls})
+def test_the_behaviour_passes_check_behaviour():
+    """The registration rules, and every form the engines run it in (here: one reference node per episode on the
+    batch engine) tick for tick against the reference, on scripted and random perception."""
+    report = check_behaviour({cls})
+    assert report.ok, report.problems
 
 
 def test_its_tree_runs():

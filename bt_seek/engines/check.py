@@ -1,0 +1,528 @@
+"""Holding a behaviour's fast forms to its reference: :func:`bt_seek.check_behaviour`, ``bt-seek check-behaviour``.
+
+A behaviour runs three ways: its py_trees class (the reference), the batch engine's form (its ``batch_form``, or
+one reference node per episode when it has none) and C (its ``c_form``, for ``--engine c`` and the drone). The
+checker drives every form it has on the same perception, tick by tick, and reports the first tick where a
+node's status, the tree's tip, the commands to the world, a take-off or landing, or a declaration differ from
+the reference's, with the inputs that got it there. What it feeds them:
+
+- ``random``: a filtered signal that random-walks (one reading in 20 is NaN), beams in range or not at random
+  (with ties between beams), a heading disturbance;
+- ``missing``: no reading at all for the first 40 ticks, then as ``random``;
+- ``nan``: as ``random``, with 40 ticks of NaN readings in the middle;
+- ``flat``: a signal that does not move (every comparison a tie);
+- ``long``: ``random`` for 3,000 ticks (timers, counters and windows that wrap or fill).
+
+The behaviour runs in a tree: the one given, or one made for it, where an obstacle check pre-empts it about one
+tick in eight, so its ``initialise()``, ``update()`` and ``terminate()`` meet pre-emption and halts. The flight
+underneath is a toy one (a climb and a landing take three ticks; the pose integrates the commands), the same in
+every form, so that what is compared is the behaviour and not a world. The tests hold every built-in behaviour
+to it, and hold it to the planted faults of ``tests/test_behaviour_check.py``.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..clock import SimClock
+from ..contracts.world import RANGE_DIRECTIONS, FlightState, Pose, World
+from ..errors import BtSeekError
+
+DT = 0.1
+_CODE = {"INVALID": 0, "RUNNING": 1, "SUCCESS": 2, "FAILURE": 3}
+_STATUS = {v: k for k, v in _CODE.items()}
+#: The input streams the checker feeds every form, and their lengths in ticks.
+SCRIPTS = {"random": 400, "missing": 200, "nan": 200, "flat": 200, "long": 3000}
+
+
+class Inputs:
+    """One episode's input streams: per tick a raw reading, the filtered signal, its lowest and first values,
+    the beams (nan: nothing in range) and a heading disturbance. ``kind`` is one of :data:`SCRIPTS`."""
+
+    def __init__(self, seed: int, ticks: int, kind: str = "random") -> None:
+        rng = np.random.default_rng(seed)
+        self.filtered = np.cumsum(rng.normal(0.0, 0.4, ticks)) + 20.0
+        self.filtered[rng.random(ticks) < 0.05] = np.nan
+        if kind == "flat":
+            self.filtered[:] = 20.0
+        elif kind == "missing":
+            self.filtered[:min(40, ticks)] = np.nan
+        elif kind == "nan":
+            self.filtered[ticks // 3:ticks // 3 + 40] = np.nan
+        self.raw = self.filtered + (0.0 if kind == "flat" else rng.normal(0.0, 0.5, ticks))
+        self.fmin = np.fmin.accumulate(np.where(np.isnan(self.filtered), np.inf, self.filtered))
+        self.fmin[np.isinf(self.fmin)] = np.nan
+        finite = ~np.isnan(self.filtered)
+        first = self.filtered[finite][0] if finite.any() else np.nan
+        self.ffirst = np.where(np.arange(ticks) >= np.argmax(finite), first, np.nan) if finite.any() \
+            else np.full(ticks, np.nan)
+        self.ranges = rng.uniform(0.1, 1.2, (ticks, len(RANGE_DIRECTIONS)))
+        self.ranges[rng.random(self.ranges.shape) < 0.3] = np.nan
+        self.ranges[rng.random(ticks) < 0.1, :2] = 0.3  # ties between beams
+        self.drift = rng.normal(0.0, 0.05, ticks)
+
+
+def _moved(x: float, y: float, yaw: float, cmd: Any) -> tuple[float, float]:
+    """The toy worlds' position after one tick of the body-frame velocity ``cmd`` at heading ``yaw``."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return x + (cmd[0] * c - cmd[1] * s) * DT, y + (cmd[0] * s + cmd[1] * c) * DT
+
+
+class ToyWorld(World):
+    """A world whose flight follows commands by simple rules (climb and landing take 3 ticks, the heading
+    integrates the yaw rate plus a disturbance, the position the body-frame velocity); :class:`ToyBatch` is the
+    same rules for many episodes."""
+
+    sensor_binding = "sim"
+
+    def __init__(self, inputs: Inputs) -> None:  # noqa: D107 - no options, scenario or sensor: a toy
+        self.clock = SimClock()
+        self.inputs, self.k = inputs, 0
+        self._state, self.left, self.yaw, self.cmd = FlightState.LANDED, 0, 0.0, (0.0, 0.0, 0.0)
+        self.x = self.y = 0.0
+        self.commands: list[tuple] = []
+
+    def take_off(self, height: float, velocity: float) -> None:
+        self._state, self.left = FlightState.CLIMBING, 3
+        self.commands.append(("take_off", height, velocity))
+
+    def land(self, velocity: float) -> None:
+        if self._state is not FlightState.LANDED:
+            self._state, self.left, self.cmd = FlightState.LANDING, 3, (0.0, 0.0, 0.0)
+            self.commands.append(("land", velocity))
+
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        if self._state in (FlightState.FLYING, FlightState.CLIMBING):
+            self.cmd = (vx, vy, yaw_rate)
+
+    def pose(self) -> Pose:
+        return Pose(self.x, self.y, 0.3, self.yaw)
+
+    def ranges(self) -> dict[str, float | None]:
+        return {d: (None if math.isnan(v) else float(v)) for d, v in zip(RANGE_DIRECTIONS, self.inputs.ranges[self.k])}
+
+    def signal(self) -> None:
+        return None
+
+    @property
+    def state(self) -> FlightState:
+        return self._state
+
+    def advance(self, until: float) -> None:
+        self.x, self.y = _moved(self.x, self.y, self.yaw, self.cmd)
+        self.yaw = (self.yaw + self.cmd[2] * DT + self.inputs.drift[self.k] + math.pi) % (2 * math.pi) - math.pi
+        if self.left:
+            self.left -= 1
+            if not self.left:
+                self._state = FlightState.FLYING if self._state is FlightState.CLIMBING else FlightState.LANDED
+        self.k += 1
+        self.clock.advance_ns(round(DT * 1e9))
+
+
+class ToyBatch:
+    """:class:`ToyWorld` for a batch of episodes (a :class:`bt_seek.BatchWorld`)."""
+
+    def __init__(self, inputs: list[Inputs]) -> None:
+        n = self.n = len(inputs)
+        self.inputs, self.k = inputs, 0
+        self.state = np.zeros(n, dtype=np.int8)  # 0 landed, 1 climbing, 2 flying, 3 landing
+        self.left = np.zeros(n, dtype=np.int64)
+        self.yaw = np.zeros(n)
+        self.x, self.y, self.z = np.zeros(n), np.zeros(n), np.full(n, 0.3)
+        self.cmd = np.zeros((n, 3))
+        self.commands: list[list[tuple]] = [[] for _ in range(n)]
+
+    def take_off(self, m: np.ndarray, height: float, velocity: float) -> None:
+        self.state[m], self.left[m] = 1, 3
+        for i in np.flatnonzero(m):
+            self.commands[i].append(("take_off", height, velocity))
+
+    def land(self, m: np.ndarray, velocity: float) -> None:
+        go = m & (self.state != 0)
+        self.state[go], self.left[go] = 3, 3
+        self.cmd[go] = 0.0
+        for i in np.flatnonzero(go):
+            self.commands[i].append(("land", velocity))
+
+    def set_velocity(self, m: np.ndarray, vx: Any, vy: Any, yaw_rate: Any) -> None:
+        go = m & ((self.state == 2) | (self.state == 1))
+        for j, v in enumerate((vx, vy, yaw_rate)):
+            self.cmd[go, j] = np.broadcast_to(v, self.n)[go]
+
+    def stop(self, m: np.ndarray) -> None:
+        """Hover, where ``m``."""
+        self.set_velocity(m, 0.0, 0.0, 0.0)
+
+    def battery(self) -> None:
+        """No battery model: the toy flies on."""
+        return None
+
+    @property
+    def flying(self) -> np.ndarray:
+        return self.state == 2
+
+    @property
+    def landed(self) -> np.ndarray:
+        return self.state == 0
+
+    def advance(self, until: float) -> None:
+        drift = np.array([inp.drift[self.k] for inp in self.inputs])
+        for i in range(self.n):  # in floats, as the reference world moves
+            self.x[i], self.y[i] = _moved(float(self.x[i]), float(self.y[i]), float(self.yaw[i]), self.cmd[i].tolist())
+        self.yaw = np.mod(self.yaw + self.cmd[:, 2] * DT + drift + math.pi, 2 * math.pi) - math.pi
+        ending = self.left == 1
+        self.left = np.maximum(self.left - 1, 0)
+        self.state[ending & (self.state == 1)] = 2
+        self.state[ending & (self.state == 3)] = 0
+        self.k += 1
+
+
+@dataclass
+class Trace:
+    """What one form did, tick by tick: every node's status and the tip (``statuses``, preorder, the tip's
+    index last), the velocity command (``commands``), the take-offs and landings (``flight``) and whether the
+    source had been declared (``declared``)."""
+
+    statuses: np.ndarray
+    commands: np.ndarray
+    flight: list[tuple]
+    declared: np.ndarray
+
+
+def _preorder(node: Any) -> list[Any]:
+    return [node] + [n for c in node.children for n in _preorder(c)]
+
+
+def _none(v: float) -> float | None:
+    return None if math.isnan(v) else float(v)
+
+
+def drive_reference(tf: Any, inputs: Inputs, seed: int, ticks: int, reg: Any = None) -> Trace:
+    """The reference (py_trees) form of ``tf``'s tree on ``inputs`` and :class:`ToyWorld`."""
+    import py_trees
+
+    from ..blackboard import clear_namespace, new_namespace
+    from ..contracts.behaviour import RunContext
+    from ..contracts.registry import registry
+    from ..run.perception import Board, Perception
+    from ..tree.builder import build_tree
+
+    built = build_tree(tf, reg or registry())
+    world = ToyWorld(inputs)
+    ns = new_namespace()
+    try:
+        ctx = RunContext(world=world, clock=world.clock, namespace=ns, seed=seed)
+        py_trees.trees.BehaviourTree(built.root).setup(context=ctx)  # as the runner sets a tree up
+        board = Board(ns)
+        nodes = _preorder(built.root)
+        statuses, cmds, declared = [], [], []
+        for k in range(ticks):
+            t = k * DT
+            raw, f, lo, first = (_none(v) for v in (inputs.raw[k], inputs.filtered[k], inputs.fmin[k], inputs.ffirst[k]))
+            board.write(Perception(t, raw, f, k, world.ranges(), world.pose(), world.flying, lo, first, world.landed,
+                                   world.battery()))
+            built.root.tick_once()
+            tip = built.root.tip()
+            statuses.append([_CODE[n.status.name] for n in nodes] + [nodes.index(tip) if tip is not None else -1])
+            cmds.append(world.cmd)
+            declared.append(ctx.declaration is not None)
+            world.advance(t + DT)
+        return Trace(np.array(statuses), np.array(cmds), world.commands, np.array(declared))
+    finally:
+        clear_namespace(ns)
+
+
+def drive_batch(tf: Any, inputs: list[Inputs], seeds: list[int], ticks: int, reg: Any = None) -> list[Trace]:
+    """The batch engine's form of ``tf``'s tree, all of ``inputs`` at once on :class:`ToyBatch`; one
+    :class:`Trace` per episode."""
+    from ..contracts.registry import registry
+    from ..tree.builder import build_tree
+    from .batch import Batch, Machine
+    from .compiled import compile_tree
+
+    built = build_tree(tf, reg or registry())
+    program = compile_tree(built.root)
+    world = ToyBatch(inputs)
+    machine = Machine(program, len(inputs))
+    b = Batch(world, seeds, window=1)
+    statuses, cmds, declared = [], [], []
+    try:
+        for k in range(ticks):
+            b.t = k * DT
+            b.signal = np.array([inp.raw[k] for inp in inputs])
+            b.filtered = np.array([inp.filtered[k] for inp in inputs])
+            b.filtered_min = np.array([inp.fmin[k] for inp in inputs])
+            b.filtered_first = np.array([inp.ffirst[k] for inp in inputs])
+            b.seq = np.full(len(inputs), k)  # a new sample every tick, as the reference's Perception says
+            b.ranges = np.array([inp.ranges[k] for inp in inputs])
+            machine.tick(b, np.ones(len(inputs), dtype=bool))
+            statuses.append(np.concatenate([machine.status.T, machine.tip()[:, None]], axis=1))
+            cmds.append(world.cmd.copy())
+            declared.append(b.declared.copy())
+            world.advance(b.t + DT)
+    finally:
+        for leaf in machine.leaves.values():
+            leaf.close()
+        b.close()
+    st, cm, de = np.array(statuses), np.array(cmds), np.array(declared)
+    return [Trace(st[:, e], cm[:, e], world.commands[e], de[:, e]) for e in range(len(inputs))]
+
+
+class _Declarations:
+    declaration = None
+
+    def declare_source(self, by: str) -> None:
+        self.declaration = by
+
+
+def c_library(tf: Any, real: str = "double", reg: Any = None) -> Any:
+    """``tf``'s tree compiled to C and loaded (:func:`bt_seek.engines.c.host.load`)."""
+    from ..contracts.registry import registry
+    from ..tree.builder import build_tree
+    from .c.host import load
+    from .compiled import compile_tree
+
+    built = build_tree(tf, reg or registry())
+    return load(compile_tree(built.root, "c"), tf.name, built.core["window"], built.followers, real, tf.run["tick_hz"])
+
+
+def drive_c(tf: Any, inputs: Inputs, seed: int, ticks: int, real: str = "double", reg: Any = None,
+            lib: Any = None) -> Trace:
+    """The tree's C, driven as :func:`drive_reference` drives the reference: the same perception at every tick
+    (set in the C's perception directly), the same toy world."""
+    from ..contracts.behaviour import Command
+    from .c.host import apply_ops
+
+    lib = lib if lib is not None else c_library(tf, real, reg)
+    state = lib.new_state(seed)
+    world = ToyWorld(inputs)
+    ctx = _Declarations()
+    command, names = Command(world), [n["name"] for n in lib.manifest["nodes"]]
+    statuses, cmds, declared = [], [], []
+    for k in range(ticks):
+        pc = state.pc
+        pc.signal, pc.filtered, pc.filtered_min, pc.filtered_first = (
+            inputs.raw[k], inputs.filtered[k], inputs.fmin[k], inputs.ffirst[k])
+        pc.readings = int(np.count_nonzero(~np.isnan(inputs.raw[:k + 1])))  # a new finite reading: one more
+        state.set_inputs(k * DT, None, False, world.ranges(), world.pose(), world.flying, world.landed, None)
+        state.decide()
+        apply_ops(state.ops(), command, ctx, names)
+        statuses.append(state.statuses() + [state.command.tip])
+        cmds.append(world.cmd)
+        declared.append(ctx.declaration is not None)
+        world.advance((k + 1) * DT)
+    return Trace(np.array(statuses), np.array(cmds), world.commands, np.array(declared))
+
+
+def first_difference(ref: Trace, other: Trace, names: list[str]) -> str | None:
+    """Where ``other`` first parts from ``ref``, in words; None when they agree throughout."""
+    for k in range(len(ref.statuses)):
+        a, b = list(ref.statuses[k]), list(other.statuses[k])
+        if a[:-1] != b[:-1]:  # the last differing node in preorder: a leaf, not the parents it carried with it
+            i = max(j for j, (x, y) in enumerate(zip(a[:-1], b[:-1])) if x != y)
+            return (f"tick {k}: node '{names[i]}' is {_STATUS.get(int(b[i]), b[i])}, the reference's "
+                    f"{_STATUS.get(int(a[i]), a[i])}")
+        if a[-1] != b[-1]:
+            return f"tick {k}: the tip is {_name(names, b[-1])}, the reference's {_name(names, a[-1])}"
+        if not np.array_equal(np.asarray(ref.commands[k], float), np.asarray(other.commands[k], float)):
+            return f"tick {k}: the velocity command is {tuple(other.commands[k])}, the reference's {tuple(ref.commands[k])}"
+        if bool(ref.declared[k]) != bool(other.declared[k]):
+            return f"tick {k}: {'declared' if other.declared[k] else 'no declaration'}, the reference " \
+                   f"{'declared' if ref.declared[k] else 'did not'}"
+    if ref.flight != other.flight:
+        return f"take-offs and landings {other.flight}, the reference's {ref.flight}"
+    return None
+
+
+def _name(names: list[str], i: int) -> str:
+    return f"'{names[i]}'" if 0 <= i < len(names) else "none"
+
+
+@dataclass
+class BehaviourReport:
+    """The outcome of :func:`check_behaviour`: ``problems`` empty means every form agrees with the reference."""
+
+    behaviour: str
+    problems: list[str] = field(default_factory=list)
+    checked: list[str] = field(default_factory=list)
+    forms: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """True when nothing was found."""
+        return not self.problems
+
+    def raise_for_problems(self) -> None:
+        """Raise a :class:`BtSeekError` listing every problem, if there is one."""
+        if self.problems:
+            raise BtSeekError(f"behaviour {self.behaviour}: " + "; ".join(self.problems))
+
+
+_HARNESS = """version: 1
+sensor: heat
+world: sim
+tree:
+  Sequence:
+    memory: true
+    children:
+      - TakeOff: {{height: 0.3}}
+      - Repeat:
+          child:
+            Selector:
+              memory: false
+              children:
+                - Sequence: {{memory: true, children: [ObstacleNear: {{obst_threshold: 0.15}}, Settle: {{settle_time: 0.3}}]}}
+                                                                    # pre-empts it, about one tick in eight
+                - {body}
+"""
+
+
+def _required(cls: Any) -> str:
+    """Values for the parameters ``cls`` needs and has no default for: the middle of a declared range, else 21
+    (the scripted signal starts at 20 and walks, so a threshold there is met and missed)."""
+    values = []
+    for p in cls.params:
+        if p.default is None and not p.optional:
+            lo, hi = p.min, p.max
+            mid = (lo + hi) / 2 if lo is not None and hi is not None and math.isfinite(lo) and math.isfinite(hi) else 21.0
+            values.append(f"{p.name}: {int(mid) if p.type is int else float(mid)!r}")
+    return "{" + ", ".join(values) + "}" if values else ""
+
+
+def harness_tree(name: str, reg: Any = None) -> str:
+    """The tree :func:`check_behaviour` puts a behaviour in when it is given none: after a take-off, an obstacle
+    check pre-empts it about one tick in eight; a condition chooses between a run and a tumble. The behaviours
+    that write what it reads tick before it (their failures ignored), and a parameter it needs gets a value."""
+    from ..blackboard import PROVIDED_KEYS
+    from ..contracts.registry import registry
+
+    reg = reg or registry()
+    cls = reg.load("behaviour", name)
+    params = _required(cls)
+    leaf = f"{name}: {params}" if params else name
+    body = leaf if cls.node_kind == "action" else \
+        f"Selector: {{memory: true, children: [Sequence: {{memory: true, children: [{leaf}, Run: {{run_time: 0.3}}]}}, Tumble]}}"
+    writers = []
+    for key in cls.reads:
+        if key not in PROVIDED_KEYS and key not in cls.writes:
+            found = [w for w in reg.writers(key, skip=cls) if w not in writers]
+            writers += found[:1]
+    if writers:
+        feeds = ", ".join(f"FailureIsSuccess: {{child: {{RunningIsSuccess: {{child: {w}}}}}}}" for w in writers)
+        body = f"Sequence: {{memory: false, children: [{feeds}, {body}]}}"
+    return _HARNESS.format(body=body)
+
+
+def _load(name: str, tree: str | Path | None, reg: Any, folder: Path) -> Any:
+    from ..tree.treefile import load_tree_file
+
+    if tree is None:
+        path = folder / f"check-{name}.yaml"
+        path.write_text(harness_tree(name, reg))
+    else:
+        path = Path(tree)
+    return load_tree_file(path)
+
+
+def _compare_forms(tf: Any, report: BehaviourReport, seeds: list[int], reg: Any, c_lib: Any) -> None:
+    from ..contracts.registry import registry
+    from ..tree.builder import build_tree
+
+    names = [n.name for n in _preorder(build_tree(tf, reg or registry()).root)]
+    for kind, ticks in SCRIPTS.items():
+        inputs = [Inputs(1000 * (i + 1) + s, ticks, kind) for i, s in enumerate(seeds)]
+        refs = [drive_reference(tf, inp, s, ticks, reg) for inp, s in zip(inputs, seeds)]
+        others: dict[str, list[Trace]] = {}
+        if "batch" in report.forms:
+            others["batch"] = drive_batch(tf, inputs, seeds, ticks, reg)
+        if c_lib is not None:
+            others["C"] = [drive_c(tf, inp, s, ticks, lib=c_lib) for inp, s in zip(inputs, seeds)]
+        for form, traces in others.items():
+            for s, ref, other in zip(seeds, refs, traces):
+                where = first_difference(ref, other, names)
+                if where is not None:
+                    report.problems.append(f"its {form} form parts from the reference on the '{kind}' inputs, seed {s}, "
+                                           f"at {where}")
+                    break
+        report.checked.append(f"'{kind}' inputs ({ticks} ticks, {len(seeds)} seeds)")
+
+
+def _forms(tf: Any, name: str, reg: Any, report: BehaviourReport) -> Any:
+    """Which forms the tree runs in (recorded in ``report.forms``); the C library, when it has one."""
+    from ..contracts.registry import registry
+    from ..tree.builder import build_tree
+    from .batch import NotCompilable, check_batch
+    from .c.build import find_compiler
+    from .compiled import compile_tree
+
+    report.forms.append("reference")
+    try:
+        per_episode = check_batch(tf, reg=reg)
+        report.forms.append("batch")
+        if per_episode:
+            report.checked.append(f"batch: run per episode, as the reference node: {', '.join(per_episode)}")
+    except (NotCompilable, BtSeekError) as exc:
+        report.checked.append(f"no batch form ({exc})")
+    built = build_tree(tf, reg or registry())
+    try:
+        compile_tree(built.root, "c")
+    except (NotCompilable, BtSeekError) as exc:
+        report.checked.append(f"no C form ({exc})")
+        return None
+    if find_compiler() is None:
+        report.checked.append("a C form, not checked: no C compiler here (bt-seek run --engine c says how to get one)")
+        return None
+    report.forms.append("C")
+    return c_library(tf, "double", reg)
+
+
+def check_behaviour(behaviour: str | type, tree: str | Path | None = None, *, seeds: tuple[int, ...] = (3, 17, 101),
+                    reg: Any = None) -> BehaviourReport:
+    """Hold ``behaviour`` (a registered name, or a class) to the contract and its batch and C forms to its
+    reference, on scripted and random perception (:data:`SCRIPTS`), in ``tree`` or a tree made for it
+    (:func:`harness_tree`). Every problem is reported at once; ``report.forms`` names the forms compared."""
+    import tempfile
+
+    from ..contracts.registry import Registry, registry
+
+    name = behaviour if isinstance(behaviour, str) else getattr(behaviour, "__name__", repr(behaviour))
+    report = BehaviourReport(name)
+    if not isinstance(behaviour, str):
+        reg = reg or Registry()
+        try:
+            reg.add("behaviour", name, behaviour)
+        except BtSeekError as exc:
+            report.problems.append(str(exc))
+            return report
+    reg_ = reg or registry()
+    if name not in reg_.names("behaviour"):
+        raise BtSeekError(f"check-behaviour {name}: no behaviour of that name is installed", choices=reg_.names("behaviour"),
+                          wrong=name)
+    reg_.load("behaviour", name)  # checked as it registers
+    report.checked.append("registration")
+    with tempfile.TemporaryDirectory(prefix="bt-seek-check-") as folder:
+        try:
+            tf = _load(name, tree, reg, Path(folder))
+        except BtSeekError as exc:
+            report.problems.append(f"its tree does not load: {exc}" + ("" if tree else ": give a TREE that holds it "
+                                   "with the behaviours it reads from and the parameters it needs"))
+            return report
+        try:
+            c_lib = _forms(tf, name, reg, report)
+            _compare_forms(tf, report, list(seeds), reg, c_lib)
+        except Exception as exc:  # noqa: BLE001 - a form that raises is the finding
+            report.problems.append(f"driving it raised {type(exc).__name__}: {exc}")
+    return report
+
+
+def compiler_found() -> bool:
+    """Whether a C compiler is found (the C form can be checked)."""
+    from .c.build import find_compiler
+
+    return find_compiler() is not None or shutil.which("cc") is not None
