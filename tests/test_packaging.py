@@ -98,6 +98,18 @@ def test_init_copies_a_tree_to_edit_and_never_overwrites(tmp_path):
     assert len(res.stderr.splitlines()) == 1 and not (tmp_path / "x").exists()
 
 
+def test_the_version_has_one_source_and_the_changelog_a_section_for_it():
+    import bt_seek
+
+    r = cli("--version", cwd=ROOT)
+    assert r.returncode == 0 and r.stdout == f"bt-seek, version {bt_seek.__version__}\n", r.stdout
+    changelog = (ROOT / "CHANGELOG.md").read_text()
+    assert f"\n## {bt_seek.__version__} - " in changelog
+    assert 'dynamic = ["version"]' in (ROOT / "pyproject.toml").read_text()
+    scaffold = (ROOT / "bt_seek" / "cli" / "scaffold.py").read_text()
+    assert "bt-seek>=0.1" not in scaffold
+
+
 def test_python_dash_m_is_the_command():
     res = subprocess.run([sys.executable, "-m", "bt_seek", "trees"], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
@@ -131,8 +143,13 @@ def test_a_wheel_installed_outside_the_checkout_runs_the_main_job(tmp_path):
                            capture_output=True, text=True, timeout=600)
     assert build.returncode == 0, build.stderr[-3000:]
     (wheel,) = wheels.glob("bt_seek-*.whl")
+    import bt_seek
+
+    assert wheel.name.startswith(f"bt_seek-{bt_seek.__version__}-")  # the version's one source is the wheel's
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
+        metadata = z.read(next(n for n in names if n.endswith(".dist-info/METADATA"))).decode()
+    assert f"\nVersion: {bt_seek.__version__}\n" in metadata
     assert "bt_seek/shipped/trees/heat.yaml" in names and "bt_seek/shipped/scenarios/clutter-10.yaml" in names
     assert "bt_seek/__main__.py" in names and "bt_seek_sim/world.py" in names
     assert {"bt_seek/engines/c/runtime/bt_seek.h", "bt_seek/engines/c/runtime/bt_seek_runtime.c",

@@ -403,6 +403,81 @@ def test_a_declared_action_colour_must_be_a_colour():
         Registry().add("behaviour", "Bad", Bad)
 
 
+class SurgeCast(SeekBehaviour):
+    """Surges for 1 s, then casts for 1 s: a behaviour with two phases."""
+
+    action, phases = "surge", ("cast",)
+    action_colour = {"surge": "tab:green", "cast": "#ff7f0e"}
+    decision = "cast"
+    params = ()
+
+    def initialise(self):
+        self.t0 = self.now()
+        self.show_action("surge")
+
+    def update(self):
+        dt = self.now() - self.t0
+        if dt >= 1.0:
+            self.show_action("cast")
+        self.command.set_velocity(0.2 if dt < 1.0 else 0.0, 0.0 if dt < 1.0 else 0.2, 0.0)
+        return Status.SUCCESS if dt >= 2.0 else Status.RUNNING
+
+
+PHASED = """sensor: heat
+world: sim
+run: {max_time: 12}
+tree:
+  Sequence:
+    memory: true
+    children:
+      - TakeOff
+      - Repeat: {child: SurgeCast}
+"""
+
+
+def test_a_behaviour_shows_its_phases_as_actions_of_their_own_in_the_record_and_the_picture(tmp_path):
+    reg = Registry()
+    reg.add("behaviour", "SurgeCast", SurgeCast)
+    (tmp_path / "t.yaml").write_text(PHASED)
+    result = Runner(load_tree_file(tmp_path / "t.yaml", seed=2), reg=reg, record_dir=tmp_path / "rec").run(
+        catch_sigint=False)
+    rows = list(csv.DictReader((tmp_path / "rec" / "trajectory.csv").open()))
+    actions = [r["action"] for r in rows if r["action"] in ("surge", "cast")]
+    assert actions[:10] == ["surge"] * 10 and actions[10:21] == ["cast"] * 11 and actions[21] == "surge"  # 1 s, then 1 s
+    times = result.summary["action_time_s"]
+    assert times["surge"] == pytest.approx(times["cast"], abs=1.0) and times["surge"] > 3
+    assert result.summary["decisions"]["cast"] >= 3  # a decision kind of its own, counted as given
+    from bt_seek.run.picture import declared_colours
+
+    class Root:
+        def iterate(self):
+            return [SurgeCast("s")]
+
+    assert declared_colours(Root()) == {"surge": "tab:green", "cast": "#ff7f0e"}
+    with pytest.raises(ValueError, match=r"show_action\('hover'\): not its action or one of its phases \(valid: "
+                                         r"surge, cast\)"):
+        SurgeCast("s").show_action("hover")
+
+
+@pytest.mark.parametrize("attrs, message", [
+    ({"phases": ["cast"]}, "declares phases ['cast'], not a tuple of action names"),
+    ({"phases": ("cast",), "action": None}, "declares phases but no action"),
+    ({"action_colour": {"spin": "red"}}, "declares action_colour for 'spin', not its action or one of its phases"),
+    ({"action_colour": {"cast": "nope"}}, "declares action_colour 'nope', not a colour"),
+    ({"decision": 7}, "declares decision 7, not a name"),
+])
+def test_phases_colours_and_decisions_are_checked_on_registration(attrs, message):
+    bad = type("BadPhases", (SurgeCast,), {"__module__": __name__, **attrs})
+    with pytest.raises(Exception, match=re.escape(message)):
+        Registry().add("behaviour", "BadPhases", bad)
+
+
+def test_a_decision_outside_the_naming_rule_is_counted_as_given_with_a_warning():
+    odd = type("OddDecision", (SurgeCast,), {"__module__": __name__, "decision": "Cast Wide"})
+    with pytest.warns(BtSeekDeprecationWarning, match=r"declares decision 'Cast Wide': a decision is a lowercase name"):
+        Registry().add("behaviour", "OddDecision", odd)
+
+
 # -- 8. plugin behaviours in the batch engine ------------------------------------------------------------------
 
 PLAIN = ("TakeOff", "SignalRisen", "SourceDeclared", "ObstacleNear", "AvoidObstacle", "SignalImproved", "Tumble", "Run",
