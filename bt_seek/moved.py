@@ -11,7 +11,6 @@ new path.
 from __future__ import annotations
 
 import importlib
-import importlib.abc
 import importlib.machinery
 import sys
 import types
@@ -33,7 +32,10 @@ MOVED: dict[str, str] = {f"bt_seek.{old}": f"bt_seek.{new}" for old, new in {
 }.items()}
 
 
-class _Forward(importlib.abc.Loader):
+class _Forward:
+    """The loader of an old path (the loader protocol without importlib.abc, whose import costs every ``bt-seek``
+    command 8 ms)."""
+
     def create_module(self, spec: importlib.machinery.ModuleSpec) -> types.ModuleType | None:
         return None  # a fresh module, filled in below
 
@@ -55,7 +57,9 @@ class _Forward(importlib.abc.Loader):
         module.__doc__ = f"Moved: see {new}."
 
 
-class _Finder(importlib.abc.MetaPathFinder):
+class _Finder:
+    """The finder of bt-seek 0.1's paths, last on ``sys.meta_path`` (the meta path finder protocol)."""
+
     def find_spec(self, fullname: str, path: Any, target: Any = None) -> importlib.machinery.ModuleSpec | None:
         if fullname not in MOVED:
             return None

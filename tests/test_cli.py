@@ -147,3 +147,22 @@ def test_a_sensor_setting_beyond_its_physical_range_is_the_settings_error_not_th
                 cwd=tmp_path)
     assert r.returncode == 2 and "'sensor.amplitude' = 1e+308 is above its maximum 2000.0" in r.stderr, r.stderr
     assert "world 'sim'" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_the_help_finds_plugin_commands_as_importlib_metadata_does_without_importing_it(tmp_path, monkeypatch):
+    import importlib.metadata as metadata
+
+    from bt_seek.cli.commands import _entry_points
+
+    for group in ("bt_seek.commands", "bt_seek.behaviours", "bt_seek.sensors", "bt_seek.worlds", "console_scripts"):
+        want = {}
+        for ep in metadata.entry_points(group=group):
+            want.setdefault(ep.name, ep.value)
+        assert _entry_points(group) == want, group
+    (tmp_path / "plugins.zip").write_bytes(b"PK\x05\x06" + bytes(18))  # a zip on the path: importlib.metadata's job
+    monkeypatch.syspath_prepend(str(tmp_path / "plugins.zip"))
+    assert _entry_points("bt_seek.commands") is None
+    r = subprocess.run([sys.executable, "-c", "import sys; from bt_seek.cli import main; sys.argv = ['bt-seek', '--help'];"
+                        "\ntry:\n    main()\nexcept SystemExit:\n    pass\nprint('importlib.metadata' in sys.modules)"],
+                       capture_output=True, text=True, timeout=120)
+    assert "cfsim" in r.stdout and r.stdout.splitlines()[-1] == "False", r.stdout + r.stderr

@@ -479,7 +479,11 @@ def test_with_the_take_off_pose_cfsim_prints_the_pose_is_the_simulations_own(tmp
                             overrides=[f"world.uri={line.split()[2]}", "run.max_time=4", *sets])
         result = Runner(tf, keep_trajectory=True).run(catch_sigint=False)
     finally:
-        proc.communicate(timeout=30)
+        try:
+            proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:  # a failed run: the peer must not outlive the test
+            proc.kill()
+            proc.communicate()
     assert result.summary["pose_frame"] == "arena" and sim.summary["pose_frame"] == "arena"
     a, b = sim.trajectory[0], result.trajectory[0]
     assert math.hypot(a["x"] - b["x"], a["y"] - b["y"]) < 0.01 and abs(a["yaw"] - b["yaw"]) < 0.01, (a, b)

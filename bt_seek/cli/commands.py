@@ -187,21 +187,79 @@ def _silence_stdout() -> None:
         pass
 
 
+def _entry_points(group: str) -> dict[str, str] | None:
+    """Entry-point ``group``'s names and targets (``module:attr``), read from the ``*.dist-info`` and ``*.egg-info``
+    folders on ``sys.path`` in its order, the first of a name winning, as importlib.metadata finds them, without
+    importing it (its import is a third of ``bt-seek --help``'s CPU); None where a path entry is not a plain folder
+    (a zip), and importlib.metadata is asked instead."""
+    import os
+
+    names: dict[str, str] = {}
+    for entry in sys.path:
+        folder = entry or "."
+        if not os.path.isdir(folder):
+            if os.path.exists(folder):
+                return None  # a zip or another importer's: importlib.metadata knows how to read it
+            continue
+        try:
+            children = [e.path for e in os.scandir(folder) if e.name.endswith((".dist-info", ".egg-info"))]
+        except OSError:
+            continue
+        for child in children:
+            try:
+                with open(os.path.join(child, "entry_points.txt"), encoding="utf-8") as f:
+                    text = f.read(1 << 20)
+            except OSError:
+                continue
+            section = None
+            for line in text.splitlines():
+                line = line.strip()
+                if line.startswith("[") and line.endswith("]"):
+                    section = line[1:-1].strip()
+                elif section == group and "=" in line and not line.startswith(("#", ";")):
+                    name, _, target = line.partition("=")
+                    names.setdefault(name.strip(), target.strip())
+    return names
+
+
+def _plain_command(name: str) -> click.Command | None:
+    """A plugin command found by :func:`_entry_points` and imported without importlib.metadata, when it imports and is
+    a click command; None otherwise (the registry then loads it, and says what is wrong with it)."""
+    import importlib
+
+    target = (_entry_points("bt_seek.commands") or {}).get(name)
+    if target is None or ":" not in target:
+        return None
+    module, _, attr = target.partition(":")
+    try:
+        obj = importlib.import_module(module.strip())
+        for part in attr.strip().split("."):
+            obj = getattr(obj, part)
+    except Exception:  # noqa: BLE001 - the registry's load reports it, with the plugin's name
+        return None
+    return obj if isinstance(obj, click.Command) else None
+
+
 class _Commands(click.Group):
     """The built-in commands plus those that plugins register in ``bt_seek.commands`` (checked on load)."""
 
     def list_commands(self, ctx: click.Context) -> list[str]:
-        from ..contracts.registry import registry
+        found = _entry_points("bt_seek.commands")
+        if found is None:
+            from ..contracts.registry import registry
 
-        return sorted(set(super().list_commands(ctx)) | set(registry().names("command")))
+            return sorted(set(super().list_commands(ctx)) | set(registry().names("command")))
+        return sorted(set(super().list_commands(ctx)) | set(found))
 
     def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
         cmd = super().get_command(ctx, name)
         if cmd is None:
+            cmd = _plain_command(name)
+        if cmd is None:
             from ..contracts.registry import registry
 
             if name in registry().names("command"):
-                cmd = registry().load("command", name)
+                cmd = registry().load("command", name)  # checked, and a broken one said on one line
         return cmd
 
 
