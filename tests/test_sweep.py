@@ -259,3 +259,24 @@ def test_a_worker_reads_each_cells_tree_file_once_and_episodes_differ_only_in_th
     execution._parsed.cache_clear()
     b = execution.run_episode(tree, cell, 0, 3, ["run.max_time=30"])
     assert a == b
+
+
+def test_a_batch_sweep_says_its_progress_from_the_ticks_while_its_chunks_run(tmp_path, monkeypatch):
+    """The batch engine's episodes come back a chunk at a time: progress is said from the episode-ticks stepped, not
+    as a burst of one episode each when a chunk is in (issue 40: it began at 'ETA 5467 s')."""
+    from bt_seek.cli.commands import _eta_line
+    from bt_seek.sweep import execution
+
+    monkeypatch.setattr(execution, "PROGRESS_EVERY_S", 0.01)  # said many times however fast the machine
+    calls = []
+    rows = run_sweep(str(TREES / "heat.yaml"), tmp_path / "s", parse_grid([]), 120, 1, 0, [],
+                     lambda *a: calls.append(a), engine="batch")
+    assert len(rows) == 120
+    during = [c for c in calls if len(c) == 4 and c[0] < 120]
+    assert all(0 <= c[3] < 1 for c in during) and any(c[3] > 0.1 for c in during), calls  # while the chunk ran
+    shares = [c[3] for c in during]
+    assert shares == sorted(shares)
+    assert [c[0] for c in calls if len(c) == 4 and c[0] > 0] == [120]  # the chunk's rows said once, not 120 times
+    assert _eta_line(0, 400, 2.0, 0.1) == "0/400 episodes, 10% of the ticks, ETA 18 s"
+    assert _eta_line(200, 400, 10.0, None) == "200/400 episodes, 20.0/s, ETA 10 s"
+    assert _eta_line(0, 400, 0.0, None) is None

@@ -521,6 +521,17 @@ def _recording_of(record: Path) -> Path:
     raise BtSeekError(f"{record}: no Rerun recording here (runs record one unless --no-rrd)")
 
 
+def _eta_line(done: int, total: int, elapsed: float, ticks: float | None) -> str | None:
+    """A sweep's progress line: from the share of the ticks stepped where the batch engine says it (its episodes
+    finish together, a chunk at a time), else from the episodes done; None before there is anything to say."""
+    if ticks is not None and 0.0 < ticks < 1.0 and done < total:
+        return (f"{done}/{total} episodes, {100 * ticks:.0f}% of the ticks, "
+                f"ETA {elapsed / ticks * (1.0 - ticks):.0f} s")
+    if done == 0 or elapsed <= 0:
+        return None
+    return f"{done}/{total} episodes, {done / elapsed:.1f}/s, ETA {elapsed / done * (total - done):.0f} s"
+
+
 def _progress_printer() -> Callable[[Any], None] | None:
     """The run's progress line, rewritten in place on a terminal; none when standard error is not one (a log or a
     pipe gets the summary line only, not a line per update)."""
@@ -756,16 +767,15 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
     tty = sys.stderr.isatty()
     started = []
 
-    def progress(done: int, total: int, elapsed: float) -> None:
+    def progress(done: int, total: int, elapsed: float, ticks: float | None = None) -> None:
         if quiet:
             return
         if not started:  # the sweep has begun (its folder and backend are good): say on what, and why
             started.append(True)
             click.echo(f"bt-seek: {choice.line(episodes * len(cells))}", err=True)
-        if done == 0:
+        line = _eta_line(done, total, elapsed, ticks)
+        if line is None:
             return
-        eta = elapsed / done * (total - done)
-        line = f"{done}/{total} episodes, {done / elapsed:.1f}/s, ETA {eta:.0f} s"
         if tty:
             click.echo("\r" + line, nl=False, err=True)
         elif done == total:  # not a terminal: one line, at the end

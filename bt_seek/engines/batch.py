@@ -855,11 +855,13 @@ def check_batch(tf: Any, seed: int = 0, reg: Any = None) -> list[str]:
 
 
 def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = False,
-              prepared: tuple[Any, Program, Any] | None = None) -> list[dict[str, Any]]:
+              prepared: tuple[Any, Program, Any] | None = None,
+              on_tick: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
     """Run ``tf`` once for each seed in ``seeds``, all at once; each episode's summary (the keys a
     sweep keeps, :data:`bt_seek.sweep.execution.EPISODE_KEYS`), in the order of ``seeds``. With
     ``with_scenes``, each also carries its world's ``static_scene()`` as ``scene``. ``prepared`` is
-    what :func:`prepare` gave for ``tf``, when the caller has it already.
+    what :func:`prepare` gave for ``tf``, when the caller has it already. ``on_tick(n)`` is called after
+    each tick with the number of episodes it stepped (a sweep's progress counts episode-ticks).
 
     Raises:
         NotCompilable: the tree, the world or the sensor has no batch form.
@@ -872,7 +874,7 @@ def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = Fa
     built, program, sensor = prepared or prepare(tf, reg)
     world = _world_batch(tf, reg, sensor, seeds)
     try:
-        return _Episodes(tf, built, program, world, seeds, with_scenes).run()
+        return _Episodes(tf, built, program, world, seeds, with_scenes).run(on_tick)
     except ReadingError as exc:  # a sensor model run per episode gave a non-number: the sensor's error, named
         where = f", from sample() at {exc.where}" if exc.where else ""
         raise PluginError(f"sensor '{tf.sensor.name}' {exc}{where} (in a batch of seeds {seeds[0]}..{seeds[-1]})") from exc
@@ -921,13 +923,16 @@ class _Episodes:
         self.decision_counts = np.zeros((n, len(self.kinds)), dtype=np.int64)
         self.radius = world.success_radius().copy()
 
-    def run(self) -> list[dict[str, Any]]:
+    def run(self, on_tick: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
         period_ns = round(1e9 / self.tf.run["tick_hz"])
         tick = 0
         try:
             while True:
                 t = tick * period_ns * 1e-9
+                stepped = int(self.live.sum())
                 self._tick(t, tick)
+                if on_tick is not None:
+                    on_tick(stepped)
                 left = int(self.live.sum())
                 if not left:
                     break

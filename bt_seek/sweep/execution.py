@@ -99,6 +99,72 @@ def _t_star(built: Any, scene: dict[str, Any]) -> tuple[float | None, float | No
     return shortest, (shortest / speed if shortest is not None and speed else None)
 
 
+#: The episode-ticks this process's batch chunks have stepped, shared with the sweep's parent (a
+#: ``multiprocessing.Value``, set by :func:`worker_init`, or by the parent itself when it runs the chunks), from
+#: which the parent estimates the sweep's progress while the chunks run; None outside such a sweep.
+_TICKS: Any = None
+#: How often (wall seconds) a batch sweep's progress is said while its chunks run.
+PROGRESS_EVERY_S = 1.0
+
+
+def _count_ticks(n: int) -> None:
+    counter = _TICKS
+    if counter is not None:
+        with counter.get_lock():
+            counter.value += n
+
+
+class TickMeter:
+    """A batch sweep's progress while its chunks run, from the episode-ticks they have stepped (the chunks of a batch
+    finish together, so finished episodes say nothing until the end): the share of the ticks expected, where an
+    episode is expected to take as many as the finished ones took on average, and the tree's whole ``max_time``
+    before one has finished. ``report`` (the sweep's progress callback) hears it every :data:`PROGRESS_EVERY_S`, from a thread."""
+
+    def __init__(self, total: int, max_ticks: float, report: Callable[..., None], t0: float) -> None:
+        import multiprocessing
+
+        self.counter = multiprocessing.Value("q", 0)
+        self.total, self.max_ticks, self.report, self.t0 = total, max(1.0, max_ticks), report, t0
+        self.done = self.done_ticks = 0
+        self.lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, daemon=True)
+
+    def finished(self, rows: list[dict[str, Any]]) -> None:
+        """A chunk's rows are in: counted, and the progress said."""
+        with self.lock:
+            self.done += len(rows)
+            self.done_ticks += sum(int(r.get("ticks") or 0) for r in rows)
+        self.say()
+
+    def fraction(self) -> float:
+        """The share of the sweep's episode-ticks stepped (below 1 until the last chunk is in)."""
+        per = self.done_ticks / self.done if self.done else self.max_ticks
+        expected = max(1.0, self.total * per)
+        return 1.0 if self.done >= self.total else min(0.99, self.counter.value / expected)
+
+    def say(self) -> None:
+        """Report the progress now."""
+        with self.lock:
+            self.report(self.done, self.total, time.perf_counter() - self.t0, self.fraction())
+
+    def _watch(self) -> None:
+        while not self._stop.wait(PROGRESS_EVERY_S):
+            self.say()
+
+    def __enter__(self) -> "TickMeter":
+        global _TICKS
+        _TICKS = self.counter  # chunks run here (one worker) count into it too
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        global _TICKS
+        self._stop.set()
+        self._thread.join(5)
+        _TICKS = None
+
+
 def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int, extra: list[str],
                     scenario: str | None = None, first_seed: int | None = None) -> list[dict[str, Any]]:
     """Episodes ``episodes`` of ``cell`` at once on the batch engine (:mod:`bt_seek.engines.batch`): the same
@@ -108,7 +174,7 @@ def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int,
     seeds = [episode_seed(sweep_seed, cell.index, e, first_seed) for e in episodes]
     tf = episode_tree(tree, cell, seeds[0], extra, scenario)
     prepared = prepare(tf)
-    rows = run_batch(tf, seeds, with_scenes=True, prepared=prepared)
+    rows = run_batch(tf, seeds, with_scenes=True, prepared=prepared, on_tick=_count_ticks if _TICKS is not None else None)
     built = prepared[0]
     out = []
     for e, seed, row in zip(episodes, seeds, rows):
@@ -415,27 +481,18 @@ def _sweep_into(tree: str, out: Path, cells: list[Cell], episodes: int, workers:
         progress(0, total, 0.0)  # begun: the folder and the backend are good
     fd = os.open(results_path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW, 0o666)
     with os.fdopen(fd, "a", encoding="utf-8", buffering=1) as sink:
-        def keep(row: dict[str, Any]) -> None:
+        def keep(row: dict[str, Any], say: bool = True) -> None:
             nonlocal finished
             sink.write(json.dumps(row) + "\n")
             done[(row["cell"], row["episode"])] = row
             finished += 1
-            if progress is not None:
+            if progress is not None and say:
                 progress(finished, total, time.perf_counter() - t0)
 
         absolute = str(Path(tree).resolve())  # Ray workers need not share the driver's working directory
         if engine == "batch":
-            chunks = batch_chunks(cells, list(todo), workers)
-            calls = ((tree, c, eps, sweep_seed, extra, scenario, first_seed) for c, eps in chunks)
-            if ray_session is not None:
-                results: Iterator[Any] = ray_session.map(run_batch_chunk, ((absolute, *call[1:]) for call in calls))
-            elif workers <= 1 or len(chunks) <= 1:
-                results = (run_batch_chunk(*call) for call in calls)
-            else:
-                results = pool_map(workers, calls, run_batch_chunk)
-            for rows in results:
-                for row in rows:
-                    keep(row)
+            _batch_sweep(tree, absolute, cells, list(todo), workers, (sweep_seed, extra, scenario, first_seed),
+                         ray_session, keep, progress, t0)
         elif ray_session is not None:
             for row in ray_session.map(run_episode, ((absolute, c, e, sweep_seed, extra, scenario, first_seed)
                                                      for c, e in todo)):
@@ -450,6 +507,29 @@ def _sweep_into(tree: str, out: Path, cells: list[Cell], episodes: int, workers:
                   key=lambda r: (r["cell"], r["episode"]))
 
 
+def _batch_sweep(tree: str, absolute: str, cells: list[Cell], todo: list[tuple[Cell, int]], workers: int,
+                 common: tuple[Any, ...], ray_session: "RaySession | None", keep: Callable[..., None],
+                 progress: Callable[..., None] | None, t0: float) -> None:
+    """The batch engine's chunks of a sweep, each chunk's rows kept together; with a process pool or none, the
+    progress said once a second from the ticks stepped (:class:`TickMeter`), with Ray once a chunk."""
+    chunks = batch_chunks(cells, todo, workers)
+    calls = ((tree, c, eps, *common) for c, eps in chunks)
+    if ray_session is not None:
+        for rows in ray_session.map(run_batch_chunk, ((absolute, *call[1:]) for call in calls)):
+            for i, row in enumerate(rows):
+                keep(row, say=i == len(rows) - 1)
+        return
+    first = episode_tree(tree, cells[0], 0, common[1], common[2])
+    meter = TickMeter(len(todo), first.run["max_time"] * first.run["tick_hz"], progress or (lambda *a: None), t0)
+    with meter:
+        results: Iterator[Any] = ((run_batch_chunk(*call) for call in calls) if workers <= 1 or len(chunks) <= 1
+                                  else pool_map(workers, calls, run_batch_chunk, ticks=meter.counter))
+        for rows in results:
+            for row in rows:
+                keep(row, say=False)
+            meter.finished(rows)
+
+
 def warn(text: str) -> None:
     """A warning on standard error, one line."""
     import sys
@@ -457,9 +537,13 @@ def warn(text: str) -> None:
     print(f"bt-seek: warning: {' '.join(text.split())}", file=sys.stderr)
 
 
-def worker_init(parent: int) -> None:
-    """In each pool worker: die with the parent (Linux), and leave Ctrl-C to the parent."""
+def worker_init(parent: int, ticks: Any = None) -> None:
+    """In each pool worker: die with the parent (Linux), and leave Ctrl-C to the parent; count batch ticks into
+    ``ticks`` (a :class:`TickMeter`'s shared counter), when given."""
     import signal
+
+    global _TICKS
+    _TICKS = ticks
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent cancels and ends the workers
     try:
@@ -478,7 +562,8 @@ def worker_init(parent: int) -> None:
 POOL_RESTARTS = 2
 
 
-def pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., Any] = run_episode) -> Iterator[Any]:
+def pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., Any] = run_episode,
+             ticks: Any = None) -> Iterator[Any]:
     """``fn(*call)`` (one episode, or a batch of them) for every call on a process pool, as each finishes,
     with a bounded window in flight. Ctrl-C or SIGTERM (or any error) cancels what is queued and ends the workers at once.
     A worker that dies (killed) breaks the pool: the calls in flight are run again on a fresh pool, with a warning,
@@ -491,7 +576,7 @@ def pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., A
         raise KeyboardInterrupt
 
     old = signal.signal(signal.SIGTERM, on_term) if threading.current_thread() is threading.main_thread() else None
-    pool = _new_pool(workers)
+    pool = _new_pool(workers, ticks)
     restarts = 0
     try:
         inflight: dict[Any, tuple[Any, ...]] = {}
@@ -524,7 +609,7 @@ def pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., A
                 again = list(inflight.values())
                 inflight.clear()
                 kill_workers(pool)
-                pool = _new_pool(workers)
+                pool = _new_pool(workers, ticks)
     except BaseException:
         killed = True
         kill_workers(pool)
@@ -538,8 +623,8 @@ def pool_map(workers: int, calls: Iterator[tuple[Any, ...]], fn: Callable[..., A
             signal.signal(signal.SIGTERM, old)
 
 
-def _new_pool(workers: int) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(max_workers=workers, initializer=worker_init, initargs=(os.getpid(),))
+def _new_pool(workers: int, ticks: Any = None) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(max_workers=workers, initializer=worker_init, initargs=(os.getpid(), ticks))
 
 
 def kill_workers(pool: ProcessPoolExecutor) -> None:
