@@ -540,7 +540,8 @@ def _progress_printer() -> Callable[[Any], None] | None:
 
     def show(p: Any) -> None:
         dist = f"{p.distance:6.2f} m from source" if p.distance is not None else ""
-        line = f"t {p.t:7.1f}/{p.max_time:.0f} s  {dist}  {p.action or '-':<8}"
+        battery = f", battery {100 * p.battery:3.0f}%" if p.battery is not None else ""
+        line = f"t {p.t:7.1f}/{p.max_time:.0f} s{battery}  {dist}  {p.action or '-':<8}"
         click.echo("\r" + line, nl=False, err=True)
 
     return show

@@ -127,9 +127,11 @@ class Progress:
     """A progress report, about once per simulated second.
 
     Attributes:
-        t: the run's time (s); max_time: when the run will stop at the latest (s).
+        t: the run's time (s); max_time: when the run will stop at the latest (s, ``run.max_time``; a
+            simulated battery lands the drone before it).
         ticks: ticks so far; distance: ground-truth distance to the source, if known.
         action: the active motion.
+        battery: the charge left (a fraction), where the world knows it.
     """
 
     t: float
@@ -137,6 +139,7 @@ class Progress:
     ticks: int
     distance: float | None
     action: str
+    battery: float | None = None
 
 
 class ProgressObserver(Observer):
@@ -154,7 +157,8 @@ class ProgressObserver(Observer):
         if view.t >= self._next:
             self._next += 1.0
             distance = view.truth.distance_to_source if view.truth is not None else None
-            self.callback(Progress(view.t, self._max_time, view.tick + 1, distance, view.action))
+            battery = getattr(view.perception, "battery", None)
+            self.callback(Progress(view.t, self._max_time, view.tick + 1, distance, view.action, battery))
 
 
 @dataclass
