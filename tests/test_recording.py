@@ -272,7 +272,79 @@ def test_view_web_serves_on_loopback_only_and_sigterm_stops_the_server(heat_reco
     finally:
         if view.poll() is None:
             view.kill()
-    assert f"http://127.0.0.1:{web}" in view.stderr.read()
+    said = view.stderr.read()
+    assert f"open http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy (Ctrl-C" in said, said
+
+
+def _path_pixels(png: bytes) -> int:
+    """How many pixels of the run's path colour (220, 30, 30: rerun_stream's _PATH) a screenshot has."""
+    import io
+
+    import numpy as np
+    from matplotlib import image
+
+    rgb = (image.imread(io.BytesIO(png), format="png")[..., :3] * 255).astype(int)
+    return int(((abs(rgb[..., 0] - 220) < 30) & (rgb[..., 1] < 70) & (rgb[..., 2] < 70)).sum())
+
+
+def _browser():
+    """Headless Chromium through chromedriver (Debian's chromium and chromium-driver), drawing WebGL in software."""
+    import shutil
+
+    if not os.environ.get("CI"):  # under CI (.ci/run installs both) a missing one is a failure, not a skip
+        pytest.importorskip("selenium")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    driver = shutil.which("chromedriver")
+    if driver is None and not os.environ.get("CI"):
+        pytest.skip("no chromedriver (apt install chromium chromium-driver)")
+    options = webdriver.ChromeOptions()
+    for arg in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1400,900",
+                "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist"):
+        options.add_argument(arg)
+    return webdriver.Chrome(service=Service(driver), options=options)
+
+
+@pytest.mark.slow
+def test_the_page_view_web_names_shows_the_run_in_a_real_browser(heat_record, tmp_path):
+    """Opened in headless Chromium, the URL `view --web` prints draws the run (its path, in the map); the viewer's
+    root, which it used to print, is Rerun's empty welcome page (issue 40, defect 11)."""
+    import re
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    web, grpc = _free_port(), _free_port()
+    view = subprocess.Popen([sys.executable, "-m", "bt_seek.cli", "view", str(heat_record), "--web",
+                             "--web-port", str(web), "--port", str(grpc)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    browser = _browser()
+    try:
+        line = view.stderr.readline()
+        url = re.search(r"open (http://\S+)", line).group(1)
+        shots = {}
+        for name, page in (("welcome", f"http://127.0.0.1:{web}/"), ("run", url)):
+            deadline, best = time.monotonic() + 90, 0
+            browser.get(page)
+            while time.monotonic() < deadline:  # the viewer loads (wasm), connects and draws; poll its pixels
+                time.sleep(2.0)
+                png = browser.get_screenshot_as_png()
+                best = max(best, _path_pixels(png))
+                if best > 500 or (name == "welcome" and time.monotonic() > deadline - 80):
+                    break
+            shots[name] = (best, png)
+            (tmp_path / f"{name}.png").write_bytes(png)
+    finally:
+        browser.quit()
+        view.send_signal(signal.SIGTERM)
+        try:
+            view.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            view.kill()
+    assert shots["run"][0] > 500, f"the run's page shows no path ({shots['run'][0]} pixels): {tmp_path}/run.png"
+    assert shots["welcome"][0] < 50, shots["welcome"][0]  # the root alone shows no run: the check can fail
 
 
 def test_the_tree_graph_is_laid_out_as_the_tree():

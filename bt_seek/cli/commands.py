@@ -482,7 +482,8 @@ def view(record: Path, web: bool, bind: str, web_port: int, port: int) -> None:
     rrd = _recording_of(record)
     exe = rerun_executable()
     if web:
-        click.echo(f"serving {rrd} in Rerun's web viewer on http://{bind}:{web_port} (Ctrl-C to stop)", err=True)
+        click.echo(f"serving {rrd} in Rerun's web viewer: open {web_page(bind, web_port, port)} (Ctrl-C to stop)",
+                   err=True)
         _serve_until_stopped([exe, "--serve-web", "--bind", bind, "--web-viewer-port", str(web_port),
                               "--port", str(port), str(rrd)])
         return
@@ -490,6 +491,20 @@ def view(record: Path, web: bool, bind: str, web_port: int, port: int) -> None:
         raise BtSeekError(f"no display here to open {rrd}; use --web, or copy it to a machine with one and run "
                           f"'rerun {rrd.name}'")
     subprocess.Popen([exe, str(rrd)])
+
+
+def web_page(bind: str, web_port: int, port: int) -> str:
+    """The page of Rerun's web viewer that shows the recording: the viewer at ``web_port`` told (``?url=``) to read
+    the recording from the gRPC server at ``port``. Its root alone is Rerun's empty welcome page. A server bound to
+    every interface is named by this machine's host name."""
+    import socket
+    from urllib.parse import quote
+
+    host = socket.gethostname() if bind in ("0.0.0.0", "::") else bind or "127.0.0.1"
+    host = f"[{host}]" if ":" in host else host
+    if web_port == 0:
+        return "the 'connect at' page Rerun prints below (--web-port 0: Rerun picks the port)"
+    return f"http://{host}:{web_port}/?url={quote(f'rerun+http://{host}:{port}/proxy', safe='')}"
 
 
 def _is_tree_file(name: str) -> bool:
