@@ -280,7 +280,6 @@ def _path_pixels(png: bytes) -> int:
     """How many pixels of the run's path colour (220, 30, 30: rerun_stream's _PATH) a screenshot has."""
     import io
 
-    import numpy as np
     from matplotlib import image
 
     rgb = (image.imread(io.BytesIO(png), format="png")[..., :3] * 255).astype(int)
