@@ -22,7 +22,9 @@ import pytest
 
 from bt_seek import load_tree_file
 from bt_seek.engines.batch import NotCompilable, check_batch, run_batch
-from bt_seek.engines.check import Inputs, drive_batch, drive_reference
+from bt_seek.engines.check import Inputs, drive_batch
+from zoos import (_HEAD, ITE_TREE, NODE_ZOO, PAPER_ZOO, STRATEGY_ZOOS, random_trees, reference_trace,
+                  tree_of)
 from bt_seek.contracts.registry import registry
 from conftest import ROOT
 
@@ -32,9 +34,6 @@ TREES = ROOT / "trees"
 # -- (a) node by node --------------------------------------------------------------------------------
 
 # the streams, the toy worlds and the drivers are bt_seek.check_behaviour's (bt_seek/engines/check.py)
-def _reference(tf, inputs: Inputs, seed: int, ticks: int):
-    r = drive_reference(tf, inputs, seed, ticks)
-    return r.statuses, r.commands, r.flight, r.declared
 
 
 def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):
@@ -43,154 +42,19 @@ def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):
             [t.flight for t in traces], np.stack([t.declared for t in traces], axis=1))
 
 
-NODE_ZOO = """
-version: 1
-sensor: heat
-world: sim
-parameters: {fwd_velocity: 0.3, obst_threshold: 0.35, stop_threshold: 21.0, stop_rise: 1.5, run_time: 0.3,
-             settle_time: 0.4, ao_time: 0.3, ao_angle: 30.0}
-tree:
-  Sequence:
-    memory: true
-    children:
-      - TakeOff: {height: 0.3}
-      - Repeat:
-          num_success: 25
-          child:
-            Selector:
-              memory: false
-              children:
-                - Sequence: {children: [SignalAbove, Inverter: {child: ObstacleNear}, Land]}
-                - Timeout:
-                    duration: 0.5
-                    child: {Sequence: {memory: true, children: [ObstacleNear, AvoidObstacle]}}
-                - Retry:
-                    num_failures: 2
-                    child:
-                      Selector:
-                        memory: true
-                        children:
-                          - Sequence: {memory: true, children: [SignalImproved, Run, Settle]}
-                          - Sequence: {memory: false, children: [RunningIsSuccess: {child: Tumble}, SignalRisen,
-                                                                  FailureIsRunning: {child: AlwaysFailure}]}
-                - AlwaysSuccess
-"""
-
-
-PAPER_ZOO = """
-version: 1
-sensor: light
-world: sim
-parameters: {fwd_velocity: 0.3, obst_threshold: 0.5, stop_threshold: 21.5, strafe_time: 0.4, ao_time: 0.3,
-             tumble_time: 0.3, turn_rate: 300.0}
-tree:
-  Sequence:
-    memory: true
-    children:
-      - TakeOff
-      - Repeat:
-          child:
-            Selector:
-              memory: true
-              children:
-                - Sequence: {children: [ReadingAbove, SourceDeclared]}
-                - Sequence: {children: [AnyBeamWithin, PaperAvoid]}
-                - Sequence: {children: [RawAboveMean, Run: {run_time: 0.2}]}
-                - PaperTumble
-"""
-
-
-STRATEGY_ZOO = """
-version: 1
-sensor: heat
-world: sim
-parameters: {fwd_velocity: 0.3, run_time: 0.3, settle_time: 0.2, lost_drop: 3.0, arrive_radius: 0.05,
-             turn_rate: 180.0, grid_half: 1.5, grid_cells: 7, min_samples: 5, fit_model: FIT_MODEL,
-             fit_length: 0.5, fit_slope: FIT_SLOPE}
-tree:
-  Sequence:
-    memory: true
-    children:
-      - TakeOff: {height: 0.3}
-      - Repeat:
-          num_success: 60
-          child:
-            Sequence:
-              memory: false
-              children:
-                - FitSource
-                - Selector:
-                    memory: false
-                    children:
-                      - Sequence: {memory: true, children: [SignalLost, ReturnToBest, Settle]}
-                      - Sequence: {memory: true, children: [FaceEstimate, Run]}
-                      - Selector:
-                          memory: true
-                          children:
-                            - Sequence: {memory: true, children: [SignalImproved, Run]}
-                            - Sequence: {memory: true, children: [FaceProbeBest, Run]}  # without samples: fails
-                            - Sequence:
-                                memory: true
-                                children:
-                                  - Repeat:
-                                      num_success: 3
-                                      child: {Sequence: {memory: true, children: [TurnBy: {turn_angle: -120.0}, Run,
-                                                                                   ProbeMark]}}
-                                  - FaceProbeBest
-                                  - Run
-"""
-_FIT = STRATEGY_ZOO.replace("FIT_MODEL", "log").replace("FIT_SLOPE", "0.0")
-STRATEGY_ZOOS = {  # the probe reached where no estimate pre-empts it; the fit in both shapes, fitted and given slope
-    "probe zoo": _FIT.replace("                      - Sequence: {memory: true, children: [FaceEstimate, Run]}\n", ""),
-    "fit zoo": _FIT,
-    "fit zoo, exp, slope": STRATEGY_ZOO.replace("FIT_MODEL", "exp").replace("FIT_SLOPE", "2.0"),
-    "fit zoo, inverse": STRATEGY_ZOO.replace("FIT_MODEL", "inverse").replace("FIT_SLOPE", "0.0")}
-
-
-def _tree(tmp_path, text=None, name="heat.yaml"):
-    if text is None:
-        return load_tree_file(TREES / name)
-    path = tmp_path / "zoo.yaml"
-    path.write_text(text)
-    return load_tree_file(path)
-
-
-ITE_TREE = """version: 1
-sensor: heat
-world: sim
-parameters: {fwd_velocity: 0.3, obst_threshold: 0.35, stop_threshold: 21.0, run_time: 0.3, settle_time: 0.4,
-             ao_time: 0.3, ao_angle: 30.0}
-tree:
-  Repeat:
-    child:
-      IfThenElse:
-        children:
-          - ObstacleNear
-          - AvoidObstacle
-          - IfThenElse:
-              children:
-                - SignalImproved
-                - Sequence: {memory: true, children: [Run, Settle]}
-                - Selector:
-                    children:
-                      - IfThenElse: {children: [SignalAbove, SourceDeclared]}
-                      - Sequence: {memory: true, children: [Tumble, Run]}
-"""
-
-
 @pytest.mark.parametrize("name,text", [("heat.yaml", None), ("paper-heat.yaml", None), ("zoo", NODE_ZOO),
                                        ("paper zoo", PAPER_ZOO), ("if-then-else", ITE_TREE),
                                        ("heat-adaptive.yaml", None), ("heat-return.yaml", None),
                                        ("heat-probe.yaml", None), ("ble-fit.yaml", None),
                                        ("heat-fit.yaml", None), ("light-fit.yaml", None), *STRATEGY_ZOOS.items()])
 def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
-    tf = _tree(tmp_path, text, name)
+    tf = tree_of(tmp_path, text, name)
     ticks, seeds = 400, [3, 17, 101, 2024, 99999, 5]
     inputs = [Inputs(1000 + s, ticks) for s in seeds]
     st_b, cmd_b, log_b, decl_b = _batch(tf, inputs, seeds, ticks)
     seen = set()
     for e, seed in enumerate(seeds):
-        st_r, cmd_r, log_r, decl_r = _reference(tf, inputs[e], seed, ticks)
+        st_r, cmd_r, log_r, decl_r = reference_trace(tf, inputs[e], seed, ticks)
         for k in range(ticks):
             assert list(st_b[k, e]) == list(st_r[k]), f"episode {e} tick {k}: node statuses or tips differ"
             assert np.allclose(cmd_b[k, e], cmd_r[k], rtol=0, atol=1e-12), f"episode {e} tick {k}: commands differ"
@@ -208,7 +72,7 @@ def test_a_tree_with_a_node_without_a_batch_form_says_which(tmp_path):
     with pytest.raises(NotCompilable, match=r"\(OracleTurn\) has no batch form"):
         check_batch(tf)
     check_batch(load_tree_file(TREES / "ble.yaml"))  # a sensor model without a batch form runs per episode
-    tf = _tree(tmp_path, NODE_ZOO.replace("- AlwaysSuccess", "- Parallel: {children: [AlwaysSuccess]}"))
+    tf = tree_of(tmp_path, NODE_ZOO.replace("- AlwaysSuccess", "- Parallel: {children: [AlwaysSuccess]}"))
     with pytest.raises(NotCompilable, match=r"\(Parallel\) has no compiled form"):
         check_batch(tf)
 
@@ -334,56 +198,17 @@ def test_auto_takes_the_batch_engine_where_it_applies_and_pays(tmp_path):
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-_CONDITIONS = ["ObstacleNear: {obst_threshold: 0.5}", "SignalAbove: {stop_threshold: 21.0}",
-               "SignalRisen: {stop_rise: 1.5}", "SignalImproved", "AnyBeamWithin: {obst_threshold: 0.5}", "RawAboveMean",
-               "ReadingAbove: {stop_threshold: 21.0}", "AlwaysSuccess", "AlwaysFailure"]
-_ACTIONS = ["Run: {run_time: 0.2}", "Settle: {settle_time: 0.3}", "Tumble: {turn_rate: 200.0}",
-            "AvoidObstacle: {ao_time: 0.2, obst_threshold: 0.5}", "PaperTumble: {tumble_time: 0.2, turn_rate: 300.0}",
-            "PaperAvoid: {strafe_time: 0.2, ao_time: 0.1}", "TakeOff", "Land", "SourceDeclared"]
-_MAPS = ["Inverter", "SuccessIsFailure", "FailureIsSuccess", "SuccessIsRunning", "FailureIsRunning",
-         "RunningIsFailure", "RunningIsSuccess", "PassThrough"]
-
-
-def _trees():
-    """Random trees of every compiled node kind, as YAML flow text."""
-    leaf = st.sampled_from(_CONDITIONS + _ACTIONS)
-
-    def extend(children):
-        composite = st.builds(lambda kind, memory, kids: f"{kind}: {{memory: {memory}, children: [{', '.join(kids)}]}}",
-                              st.sampled_from(["Sequence", "Selector"]), st.sampled_from(["true", "false"]),
-                              st.lists(children, min_size=1, max_size=4))
-        decorator = st.one_of(
-            st.builds(lambda d, c: f"{d}: {{child: {{{c}}}}}", st.sampled_from(_MAPS), children),
-            st.builds(lambda n, c: f"Repeat: {{num_success: {n}, child: {{{c}}}}}", st.sampled_from([-1, 1, 3]),
-                      children),
-            st.builds(lambda n, c: f"Retry: {{num_failures: {n}, child: {{{c}}}}}", st.sampled_from([1, 2, 4]),
-                      children),
-            st.builds(lambda d, c: f"Timeout: {{duration: {d}, child: {{{c}}}}}", st.sampled_from([0.1, 0.35, 1.0]),
-                      children))
-        branches = st.builds(lambda kids: f"IfThenElse: {{children: [{', '.join(kids)}]}}",
-                             st.lists(children, min_size=2, max_size=3))
-        return st.one_of(composite, composite, decorator, branches)
-
-    return st.recursive(leaf, extend, max_leaves=12)
-
-
-_HEAD = """version: 1
-sensor: heat
-world: sim
-tree: {Repeat: {child: {%s}}}
-"""
-
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                  HealthCheck.too_slow])
-@given(tree=_trees(), seed=st.integers(0, 2**20))
+@given(tree=random_trees(), seed=st.integers(0, 2**20))
 def test_random_trees_give_the_reference_statuses_tips_and_commands_tick_for_tick(tmp_path, tree, seed):
-    tf = _tree(tmp_path, _HEAD % tree)
+    tf = tree_of(tmp_path, _HEAD % tree)
     ticks, seeds = 120, [seed, seed + 1, seed + 2]
     inputs = [Inputs(s, ticks) for s in seeds]
     st_b, cmd_b, log_b, decl_b = _batch(tf, inputs, seeds, ticks)
     for e, s in enumerate(seeds):
-        st_r, cmd_r, log_r, decl_r = _reference(tf, inputs[e], s, ticks)
+        st_r, cmd_r, log_r, decl_r = reference_trace(tf, inputs[e], s, ticks)
         assert (st_b[:, e] == st_r).all(), f"{tree}: episode {e}: node statuses or tips differ"
         assert np.allclose(cmd_b[:, e], cmd_r, rtol=0, atol=1e-12), f"{tree}: episode {e}: commands differ"
         assert log_b[e] == log_r and list(decl_b[:, e]) == list(decl_r)

@@ -12,6 +12,7 @@ import pytest
 
 from bt_seek import BatchStatus, check_behaviour
 from bt_seek.engines.c.build import find_compiler
+from bt_seek.engines.check import SCRIPTS
 from bt_seek_behaviours import batch as batch_forms
 from bt_seek_behaviours import c_forms
 from bt_seek_behaviours.conditions import SignalImproved
@@ -33,10 +34,12 @@ BUILT_IN = ["TakeOff", "Land", "SourceDeclared", "Run", "AdaptiveRun", "Tumble",
 @pytest.mark.slow
 @pytest.mark.parametrize("name", BUILT_IN)
 def test_every_built_in_behaviours_batch_and_c_forms_agree_with_its_reference(name):
-    report = check_behaviour(name)
+    # one seed and no 3,000-tick run here: tests/test_batch.py and test_c_engine.py hold the same forms node by node
+    # on four seeds, and whole episodes elsewhere; the planted faults below meet every input
+    report = check_behaviour(name, seeds=(3,), scripts={k: n for k, n in SCRIPTS.items() if k != "long"})
     assert report.ok, report.problems
     assert report.forms == ["reference", "batch", "C"], report.checked
-    assert any(c.startswith("'long' inputs") for c in report.checked)
+    assert any(c.startswith("'missing' inputs") for c in report.checked)
 
 
 def test_a_behaviour_that_reads_the_world_is_checked_on_the_reference_alone():

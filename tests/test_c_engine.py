@@ -29,7 +29,7 @@ from hypothesis import strategies as st
 from bt_seek import Runner, load_tree_file, stream
 from conftest import ROOT
 from bt_seek.engines.check import Inputs, c_library, drive_c
-from test_batch import ITE_TREE, NODE_ZOO, PAPER_ZOO, STRATEGY_ZOOS, _HEAD, _reference, _tree, _trees
+from zoos import _HEAD, ITE_TREE, NODE_ZOO, PAPER_ZOO, STRATEGY_ZOOS, random_trees, reference_trace, tree_of
 
 TREES = ROOT / "trees"
 IN_CI = bool(os.environ.get("CI"))
@@ -58,13 +58,13 @@ def _c(tf, inputs: Inputs, seed: int, ticks: int, real="double"):
                                        ("ble-fit.yaml", None), ("heat-fit.yaml", None),
                                        ("light-fit.yaml", None), *STRATEGY_ZOOS.items()])
 def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
-    tf = _tree(tmp_path, text, name)
+    tf = tree_of(tmp_path, text, name)
     ticks = 400
     seen = set()
     for seed in (3, 17, 101, 2024):
         inputs = Inputs(1000 + seed, ticks)
         st_c, cmd_c, log_c, decl_c = _c(tf, inputs, seed, ticks)
-        st_r, cmd_r, log_r, decl_r = _reference(tf, inputs, seed, ticks)
+        st_r, cmd_r, log_r, decl_r = reference_trace(tf, inputs, seed, ticks)
         for k in range(ticks):
             assert list(st_c[k]) == list(st_r[k]), f"seed {seed} tick {k}: node statuses or tips differ"
             assert (cmd_c[k] == cmd_r[k]).all(), f"seed {seed} tick {k}: commands differ"
@@ -75,14 +75,14 @@ def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tm
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                  HealthCheck.too_slow])
-@given(tree=_trees(), seed=st.integers(0, 2**20))
+@given(tree=random_trees(), seed=st.integers(0, 2**20))
 @pytest.mark.slow
 def test_random_trees_give_the_reference_statuses_tips_and_commands_tick_for_tick(tmp_path, tree, seed):
-    tf = _tree(tmp_path, _HEAD % tree)
+    tf = tree_of(tmp_path, _HEAD % tree)
     ticks = 120
     inputs = Inputs(seed, ticks)
     st_c, cmd_c, log_c, decl_c = _c(tf, inputs, seed, ticks)
-    st_r, cmd_r, log_r, decl_r = _reference(tf, inputs, seed, ticks)
+    st_r, cmd_r, log_r, decl_r = reference_trace(tf, inputs, seed, ticks)
     assert (st_c == st_r).all(), f"{tree}: node statuses or tips differ"
     assert (cmd_c == cmd_r).all(), f"{tree}: commands differ"
     assert log_c == log_r and list(decl_c) == list(decl_r)
@@ -91,10 +91,10 @@ def test_random_trees_give_the_reference_statuses_tips_and_commands_tick_for_tic
 def test_the_float_build_gives_the_same_statuses_on_the_same_inputs(tmp_path):
     # in float the yaw rates carry float32's rounding, so the toy world's heading drifts from the reference's
     # by ~1e-7 rad a tick; over 400 ticks of the shipped tree the statuses stay the same
-    tf = _tree(tmp_path, None, "heat.yaml")
+    tf = tree_of(tmp_path, None, "heat.yaml")
     inputs = Inputs(7, 400)
     st_c, cmd_c, _, _ = _c(tf, inputs, 7, 400, real="float")
-    st_r, cmd_r, _, _ = _reference(tf, inputs, 7, 400)
+    st_r, cmd_r, _, _ = reference_trace(tf, inputs, 7, 400)
     assert (st_c == st_r).all()
     assert np.allclose(cmd_c, cmd_r, rtol=1e-5, atol=1e-5)
 
@@ -176,8 +176,7 @@ def test_the_float_build_flies_the_same_decisions_on_the_reference_inputs():
 
 @pytest.mark.slow
 def test_the_logged_flights_give_the_reference_replays_decisions_in_c():
-    from test_paper_replay import FLIGHTS, paper
-    from test_replay import seed_data
+    from helpers import FLIGHTS, paper, seed_data
 
     totals = {"reference": 0, "c": 0, "c-double": 0}
     for rel, kind, params, n in FLIGHTS:
@@ -241,7 +240,7 @@ def test_a_node_without_a_c_form_is_refused_by_name(tmp_path):
     assert not (tmp_path / "x").exists()
     r = _cli("run", "trees/baselines/heat-oracle.yaml", "--engine", "c", "--no-record", "-q")
     assert r.returncode == 2 and "(OracleTurn) has no C form" in r.stderr
-    tf = _tree(tmp_path, NODE_ZOO.replace("- AlwaysSuccess", "- Parallel: {children: [AlwaysSuccess]}"))
+    tf = tree_of(tmp_path, NODE_ZOO.replace("- AlwaysSuccess", "- Parallel: {children: [AlwaysSuccess]}"))
     tf_path = tmp_path / "zoo.yaml"
     r = _cli("export", tf_path, "--format", "c", "-o", tmp_path / "y")
     assert r.returncode == 2 and "(Parallel) has no" in r.stderr, r.stderr

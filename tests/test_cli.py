@@ -12,15 +12,10 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT, TREES
+from helpers import bt_seek
 
 SUMMARY_KEYS = {"found", "sim_time_s", "wall_time_s", "ticks", "seed", "path_length_m", "collisions",
                 "start_distance_m", "final_distance_m", "tree", "world", "sensor"}
-
-
-def bt_seek(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    exe = Path(sys.executable).with_name("bt-seek")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "bt_seek.cli"]
-    return subprocess.run([*cmd, *args], capture_output=True, text=True, cwd=cwd or ROOT, timeout=300)
 
 
 def test_run_heat_writes_a_record(tmp_path):

@@ -23,7 +23,6 @@ if not os.environ.get("CI"):  # under CI a missing cflib is a failure, not a ski
 import cflib.crtp  # noqa: E402
 from cflib.crazyflie import Crazyflie  # noqa: E402
 from cflib.crazyflie.log import LogConfig  # noqa: E402
-from cflib.crazyflie.syncCrazyflie import SyncCrazyflie  # noqa: E402
 from cflib.crazyflie.syncLogger import SyncLogger  # noqa: E402
 from cflib.positioning.motion_commander import MotionCommander  # noqa: E402
 from cflib.utils.multiranger import Multiranger  # noqa: E402
@@ -33,7 +32,7 @@ from bt_seek.contracts.registry import Registry  # noqa: E402
 from bt_seek.run.runner import Runner, RunFault  # noqa: E402
 from bt_seek_crazyflie import crtp  # noqa: E402
 from bt_seek_crazyflie.peer import Faults, peer_for_tree  # noqa: E402
-from test_runs import Explodes  # noqa: E402  (raises "boom" on its 30th tick)
+from helpers import Explodes, Peer, connect, crazyflie_tree, wait_for  # noqa: E402  (Explodes: "boom" at tick 30)
 
 ROOT = Path(__file__).resolve().parents[1]
 HEAT = ROOT / "trees" / "heat.yaml"
@@ -45,41 +44,11 @@ def drivers():
     cflib.crtp.init_drivers()
 
 
-class Peer:
-    """A peer serving in a thread of this process, stopped at the end."""
-
-    def __init__(self, tree=HEAT, seed=5, faults=None, **kw):
-        self.peer = peer_for_tree(tree, seed=seed, port=0, faults=faults, **kw)
-        self.uri = f"udp://127.0.0.1:{self.peer.port}"
-        self.thread = threading.Thread(target=self.peer.serve, kwargs={"duration": 120}, daemon=True)
-        self.thread.start()
-
-    def close(self):
-        self.peer.stop()
-        self.thread.join(5)
-        assert not self.thread.is_alive()
-
-
 @pytest.fixture
 def peer():
     p = Peer()
     yield p
     p.close()
-
-
-def connect(uri):
-    return SyncCrazyflie(uri, cf=Crazyflie(rw_cache=None))
-
-
-def wait_for(condition, timeout=5.0):
-    """Poll ``condition`` until it holds or ``timeout`` wall seconds pass: cflib's calls return before the
-    peer (a thread sharing the GIL) has acted on them, later still on a loaded machine."""
-    end = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > end:
-            return False
-        time.sleep(0.01)
-    return True
 
 
 # -- cflib's ordinary API against the peer ---------------------------------------------------------
@@ -442,11 +411,6 @@ def test_the_peer_levels_and_cuts_without_setpoints_from_real_cflib(peer):
 
 
 # -- the world: connecting, and refusing ------------------------------------------------------
-
-def crazyflie_tree(uri, tree=HEAT, seed=5, extra=()):
-    return load_tree_file(tree, world="crazyflie", seed=seed,
-                          overrides=[f"world.uri={uri}", "world.connect_timeout=2", *extra])
-
 
 def test_the_pose_is_in_the_estimators_frame_unless_the_take_off_pose_is_given():
     from bt_seek import Pose

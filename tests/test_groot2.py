@@ -27,28 +27,11 @@ from bt_seek.run.runner import Runner
 from bt_seek.tree.treefile import load_tree_file
 
 from conftest import TREES
+from helpers import free_ports
 
 btview_client = pytest.importorskip("btview.client")
 from btview.protocol.groot2 import ProtocolError  # noqa: E402
 from btview.recording import ReplaySource  # noqa: E402
-
-
-def free_ports() -> int:
-    """A port P with P and P+1 free on 127.0.0.1 (the server binds both)."""
-    for _ in range(100):
-        with socket.socket() as a:
-            a.bind(("127.0.0.1", 0))
-            port = a.getsockname()[1]
-        if port >= 65534:
-            continue
-        try:
-            with socket.socket() as b, socket.socket() as c:
-                b.bind(("127.0.0.1", port))
-                c.bind(("127.0.0.1", port + 1))
-            return port
-        except OSError:
-            continue
-    raise RuntimeError("no two free ports")
 
 
 def heat(max_time: float = 60.0):

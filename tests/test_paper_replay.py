@@ -16,24 +16,13 @@ from pathlib import Path
 import pytest
 
 from bt_seek import Runner, load_tree_file
-from bt_seek.tree.treefile import read_params_file
 from conftest import ROOT, FakeWorld
-from test_replay import seed_data
+from helpers import FLIGHTS, paper, seed_data
 
 TREES = ROOT / "trees"
-FLIGHTS = [("temp/controller/trial1", "heat", "heat-trial1", 94), ("temp/controller/trial3", "heat", "heat-trial3", 51),
-           ("temp/controller/trial4", "heat", "heat-trial4", 13), ("temp/controller/trial5", "heat", "heat-trial5", 17),
-           ("temp/controller/trial6", "heat", "heat-trial6", 45), ("light/trial1", "light", "light-trial1", 28),
-           ("light/trial2", "light", "light-trial2", 119)]
-
-
 def replay(tree: Path, log: Path, sets=(), seed: int = 0, mode: str = "decisions", record=None) -> dict:
     tf = load_tree_file(tree, world="replay", seed=seed, overrides=[f"world.log={log}", f"world.mode={mode}", *sets])
     return Runner(tf, record_dir=record).run(catch_sigint=False).summary["world_report"]
-
-
-def paper(kind: str, params: str) -> tuple[Path, list[str]]:
-    return TREES / f"paper-{kind}.yaml", read_params_file(TREES / "paper-flights" / f"{params}.yaml")
 
 
 @pytest.mark.parametrize("rel, kind, params, n", FLIGHTS, ids=[f[2] for f in FLIGHTS])

@@ -20,7 +20,7 @@ from bt_seek import (BtSeekDeprecationWarning, FieldModel, PluginError, Runner, 
                      binding_for, load_tree_file)
 from bt_seek.contracts.registry import Registry, registry
 from conftest import ROOT
-from test_runloop import _installed_plugin
+from helpers import installed_plugin
 
 TREES = ROOT / "trees"
 
@@ -165,7 +165,7 @@ def test_fieldmodel_read_judges_and_then_stays_quiet_for_the_landing():
 
 
 def test_on_the_cli_a_sensors_bad_reading_is_one_line_naming_its_distribution_and_exit_2(tmp_path):
-    env = _installed_plugin(tmp_path, "bt_seek.sensors", "voc", """
+    env = installed_plugin(tmp_path, "bt_seek.sensors", "voc", """
         import math
         from bt_seek import FieldModel, Sensor, binding_for
 
@@ -335,7 +335,7 @@ def test_a_sensor_with_a_binding_by_name_only_works_with_a_deprecation_warning_n
 
 
 def test_on_the_cli_the_deprecation_is_one_line_and_the_run_goes_on(tmp_path):
-    env = _installed_plugin(tmp_path, "bt_seek.sensors", "voc", """
+    env = installed_plugin(tmp_path, "bt_seek.sensors", "voc", """
         from bt_seek import FieldModel, Sensor
 
         class Model(FieldModel):
@@ -523,7 +523,7 @@ def test_a_sweep_says_which_engine_it_took_and_why_naming_the_per_episode_leaves
     from bt_seek.sweep import parse_grid
     from bt_seek.sweep.execution import choose_engine
 
-    env = _installed_plugin(tmp_path, "bt_seek.behaviours", "Cast", """
+    env = installed_plugin(tmp_path, "bt_seek.behaviours", "Cast", """
         from bt_seek import SeekBehaviour, Status
 
         class Cast(SeekBehaviour):

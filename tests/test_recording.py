@@ -15,7 +15,7 @@ from bt_seek.tree.treefile import load_tree_file
 from py_trees.common import Status
 
 from conftest import TREES, alive, descendants
-from test_cli import bt_seek
+from helpers import bt_seek
 
 
 @pytest.fixture(scope="module")
@@ -299,7 +299,7 @@ def _browser():
     if driver is None and not os.environ.get("CI"):
         pytest.skip("no chromedriver (apt install chromium chromium-driver)")
     options = webdriver.ChromeOptions()
-    for arg in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1400,900",
+    for arg in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1100,700",
                 "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist"):
         options.add_argument(arg)
     return webdriver.Chrome(service=Service(driver), options=options)
@@ -331,7 +331,7 @@ def test_the_page_view_web_names_shows_the_run_in_a_real_browser(heat_record, tm
                 time.sleep(2.0)
                 png = browser.get_screenshot_as_png()
                 best = max(best, _path_pixels(png))
-                if best > 500 or (name == "welcome" and time.monotonic() > deadline - 80):
+                if best > 500 or (name == "welcome" and time.monotonic() > deadline - 84):
                     break
             shots[name] = (best, png)
             (tmp_path / f"{name}.png").write_bytes(png)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -13,21 +12,13 @@ import pytest
 from bt_seek import Pose, load_tree_file
 from bt_seek.run.runner import Runner
 from bt_seek_crazyflie.flightlog import FlightLogWriter, read_flight
+from helpers import seed_data
 
 ROOT = Path(__file__).resolve().parents[1]
 HEAT = ROOT / "trees" / "heat.yaml"
 LIGHT = ROOT / "trees" / "light.yaml"
 SEED = ROOT.parent / "shared" / "seed-data"
 BT_SEEK = [sys.executable, "-m", "bt_seek.cli"]
-
-
-def seed_data(rel):
-    path = SEED / rel
-    if not path.exists():
-        if os.environ.get("CI"):
-            pytest.fail(f"seed data missing under CI: {path}")
-        pytest.skip(f"no seed data at {path}")
-    return path
 
 
 def replay(tree, log, out, seed=0):

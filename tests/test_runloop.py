@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import subprocess
 import sys
 import textwrap
@@ -17,6 +16,7 @@ from bt_seek.run.observers import DeclaredAt, judge
 from bt_seek.contracts.registry import Registry
 from bt_seek import world_factory
 from conftest import ROOT, TREES, FakeWorld
+from helpers import installed_plugin
 
 SHORT = "sensor: heat\nworld: sim\nscenario: {arena: [3, 3], start: [1, 1], source: [2.5, 2.5]}\n"
 
@@ -191,16 +191,6 @@ def test_a_parameter_declaration_whose_default_fails_itself_is_refused():
         Registry().add("behaviour", "BadDefault", BadDefault)
 
 
-def _installed_plugin(tmp_path: Path, group: str, name: str, source: str) -> dict[str, str]:
-    """A plugin distribution on PYTHONPATH (a module and a dist-info with its entry point), for the CLI."""
-    (tmp_path / "broken_plugin.py").write_text(textwrap.dedent(source))
-    info = tmp_path / "broken_plugin-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-plugin\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text(f"[{group}]\n{name} = broken_plugin:{name}\n")
-    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
-
-
 @pytest.mark.parametrize("group, name, source, message", [
     ("bt_seek.worlds", "half", """
         from bt_seek import World
@@ -218,7 +208,7 @@ def _installed_plugin(tmp_path: Path, group: str, name: str, source: str) -> dic
 ])
 def test_broken_installed_plugins_are_refused_at_load_with_one_line_and_exit_2(tmp_path, group, name, source,
                                                                                 message):
-    env = _installed_plugin(tmp_path, group, name, source)
+    env = installed_plugin(tmp_path, group, name, source)
     tree = tmp_path / "t.yaml"
     if group == "bt_seek.worlds":
         tree.write_text("sensor: heat\nworld: half\ntree: TakeOff\n")
@@ -232,7 +222,7 @@ def test_broken_installed_plugins_are_refused_at_load_with_one_line_and_exit_2(t
 
 
 def test_a_plugin_command_that_is_not_a_click_command_is_refused(tmp_path):
-    env = _installed_plugin(tmp_path, "bt_seek.commands", "oops", "oops = 42\n")
+    env = installed_plugin(tmp_path, "bt_seek.commands", "oops", "oops = 42\n")
     r = subprocess.run([sys.executable, "-m", "bt_seek", "oops"], env=env, capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 2 and "command plugin 'oops'" in r.stderr and "not a click command" in r.stderr
@@ -283,7 +273,7 @@ def test_check_world_names_what_a_broken_world_gets_wrong():
 
 
 def test_check_world_passes_the_replay_world():
-    from test_replay import seed_data
+    from helpers import seed_data
 
     flight = seed_data("temp/controller/trial1")
     # the command-driven contract holds in the free mode; in decisions mode the log flies the drone

@@ -7,12 +7,13 @@ import json
 
 import pytest
 
-from bt_seek import BtSeekError, SeekBehaviour, Status
+from bt_seek import BtSeekError
 from bt_seek.contracts.registry import Registry
 from bt_seek.run.runner import Runner
 from bt_seek.tree.treefile import load_tree_file
 
 from conftest import SHIPPED_TREES, TREES
+from helpers import Explodes
 
 
 def run(path, tmp_path=None, reg=None, **kwargs):
@@ -68,19 +69,6 @@ def test_max_time_ends_the_run():
 def test_path_length_and_distances_are_ground_truth():
     s = run(TREES / "heat.yaml", seed=2).summary
     assert s["path_length_m"] >= s["start_distance_m"] - s["final_distance_m"] > 0
-
-
-class Explodes(SeekBehaviour):
-    """Raises on its 30th tick, to show what a crash leaves behind."""
-
-    def initialise(self) -> None:
-        self.n = getattr(self, "n", 0)
-
-    def update(self) -> Status:
-        self.n += 1
-        if self.n >= 30:
-            raise RuntimeError("boom")
-        return Status.RUNNING
 
 
 def test_an_exception_in_a_behaviour_still_leaves_a_complete_record(tmp_path):

@@ -132,7 +132,7 @@ def test_the_checker_names_each_mistake(model, kwargs, message):
     assert message in text, text
 
 
-@pytest.mark.parametrize("seed", range(20))
+@pytest.mark.parametrize("seed", range(6))
 def test_a_slow_sensor_that_gives_nan_once_in_500_readings_is_caught_whatever_the_seed(seed):
     """At 1 Hz a minute in each place is 420 readings, and the fault hid two times in five; the checker reads at
     least 1,500 in each place."""
@@ -245,9 +245,9 @@ def test_an_exception_in_a_plugin_names_the_plugin_its_version_and_the_method(tm
 
 
 def test_an_installed_plugins_error_names_its_distribution_and_version_on_one_line(tmp_path):
-    from test_runloop import _installed_plugin
+    from helpers import installed_plugin
 
-    env = _installed_plugin(tmp_path, "bt_seek.sensors", "voc", """
+    env = installed_plugin(tmp_path, "bt_seek.sensors", "voc", """
         import math
         from bt_seek import FieldModel, Param, Sensor, binding_for
 

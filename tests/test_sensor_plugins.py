@@ -93,7 +93,7 @@ def test_the_checker_rejects_what_is_not_a_sensor():
 
 
 def test_check_sensor_cli(tmp_path):
-    from test_cli import bt_seek
+    from helpers import bt_seek
 
     r = bt_seek("check-sensor", "heat")
     assert r.returncode == 0 and "conforms" in r.stdout
@@ -144,7 +144,7 @@ def test_example_plugin_own_tests_pass(installed_example):
 
 
 def test_without_the_plugin_the_tree_names_the_missing_sensor(tmp_path):
-    from test_cli import bt_seek
+    from helpers import bt_seek
 
     r = bt_seek("run", str(EXAMPLE / "trees" / "co2.yaml"), "--no-record")
     assert r.returncode == 2 and "unknown sensor 'co2'" in r.stderr

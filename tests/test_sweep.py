@@ -16,7 +16,7 @@ from bt_seek.sweep import check_cells, episode_seed, parse_grid, run_sweep, wils
 from bt_seek.tree.treefile import load_tree_file
 
 from conftest import TREES
-from test_cli import bt_seek
+from helpers import bt_seek
 
 TREE = str(TREES / "heat.yaml")
 FAST = ["run.max_time=120"]

@@ -404,7 +404,7 @@ def test_validate_reports_every_problem_with_line_and_column(tmp_path):
 
 
 def test_validate_cli_exit_status(tmp_path):
-    from test_cli import bt_seek
+    from helpers import bt_seek
 
     r = bt_seek("validate", "trees/heat.yaml", "trees/heat.xml", "trees/light.xml")
     assert r.returncode == 0 and r.stdout.count(": ok") == 3
@@ -414,7 +414,7 @@ def test_validate_cli_exit_status(tmp_path):
 
 
 def test_export_show_and_models_cli(tmp_path):
-    from test_cli import bt_seek
+    from helpers import bt_seek
 
     out = tmp_path / "heat.xml"
     assert bt_seek("export", "trees/heat.yaml", "--format", "xml", "-o", str(out)).returncode == 0

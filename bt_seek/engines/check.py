@@ -430,12 +430,13 @@ def _load(name: str, tree: str | Path | None, reg: Any, folder: Path) -> Any:
     return load_tree_file(path)
 
 
-def _compare_forms(tf: Any, report: BehaviourReport, seeds: list[int], reg: Any, c_lib: Any) -> None:
+def _compare_forms(tf: Any, report: BehaviourReport, seeds: list[int], reg: Any, c_lib: Any,
+                   scripts: dict[str, int]) -> None:
     from ..contracts.registry import registry
     from ..tree.builder import build_tree
 
     names = [n.name for n in _preorder(build_tree(tf, reg or registry()).root)]
-    for kind, ticks in SCRIPTS.items():
+    for kind, ticks in scripts.items():
         inputs = [Inputs(1000 * (i + 1) + s, ticks, kind) for i, s in enumerate(seeds)]
         refs = [drive_reference(tf, inp, s, ticks, reg) for inp, s in zip(inputs, seeds)]
         others: dict[str, list[Trace]] = {}
@@ -483,10 +484,15 @@ def _forms(tf: Any, name: str, reg: Any, report: BehaviourReport) -> Any:
 
 
 def check_behaviour(behaviour: str | type, tree: str | Path | None = None, *, seeds: tuple[int, ...] = (3, 17, 101),
-                    reg: Any = None) -> BehaviourReport:
+                    reg: Any = None, scripts: dict[str, int] | None = None) -> BehaviourReport:
     """Hold ``behaviour`` (a registered name, or a class) to the contract and its batch and C forms to its
-    reference, on scripted and random perception (:data:`SCRIPTS`), in ``tree`` or a tree made for it
-    (:func:`harness_tree`). Every problem is reported at once; ``report.forms`` names the forms compared."""
+    reference, on scripted and random perception (``scripts``: input kinds and their lengths in ticks, by default
+    all of :data:`SCRIPTS`), in ``tree`` or a tree made for it (:func:`harness_tree`). Every problem is reported at
+    once; ``report.forms`` names the forms compared."""
+    scripts = dict(SCRIPTS if scripts is None else scripts)
+    unknown = sorted(set(scripts) - set(SCRIPTS))
+    if unknown:
+        raise BtSeekError(f"check_behaviour: no such inputs {unknown}", choices=list(SCRIPTS), wrong=unknown[0])
     import tempfile
 
     from ..contracts.registry import Registry, registry
@@ -515,7 +521,7 @@ def check_behaviour(behaviour: str | type, tree: str | Path | None = None, *, se
             return report
         try:
             c_lib = _forms(tf, name, reg, report)
-            _compare_forms(tf, report, list(seeds), reg, c_lib)
+            _compare_forms(tf, report, list(seeds), reg, c_lib, scripts)
         except Exception as exc:  # noqa: BLE001 - a form that raises is the finding
             report.problems.append(f"driving it raised {type(exc).__name__}: {exc}")
     return report
