@@ -18,10 +18,11 @@ def sh(*args, env=None, cwd=None, timeout=600):
     return subprocess.run([str(a) for a in args], capture_output=True, text=True, env=env, cwd=cwd, timeout=timeout)
 
 
-@pytest.mark.parametrize("kind, name", [("behaviour", "RisingBy"), ("world", "grid")])
+@pytest.mark.parametrize("kind, name", [("behaviour", "RisingBy"), ("world", "grid"), ("behaviour --kind action", "Cast")])
 def test_a_generated_package_passes_its_own_tests_and_runs(tmp_path, kind, name):
     pkg, site = tmp_path / name, tmp_path / "site"
-    r = sh(BIN / "bt-seek", "new", kind, name, pkg)
+    kind, *how = kind.split()
+    r = sh(BIN / "bt-seek", "new", kind, name, pkg, *how)
     assert r.returncode == 0 and f"wrote a {kind} plugin '{name}'" in r.stdout, r.stderr
     r = sh(sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", site,
            pkg)
@@ -31,6 +32,40 @@ def test_a_generated_package_passes_its_own_tests_and_runs(tmp_path, kind, name)
     assert r.returncode == 0, r.stdout + r.stderr
     r = sh(BIN / "bt-seek", "run", f"trees/{name}.yaml", "--no-record", "-q", "--max-time", "60", env=env, cwd=pkg)
     assert r.returncode == 0 and "simulated" in r.stdout, r.stderr
+
+
+@pytest.mark.slow
+def test_one_package_holds_a_sensor_an_action_and_a_condition_and_each_passes_its_tests_and_runs(tmp_path):
+    """bt-seek new sensor gas, then new behaviour Cast --kind action and RisingBy --into it: one package, three entry
+    points, six tests (check_behaviour among them), three trees that run, the behaviours' on the package's sensor."""
+    pkg, site = tmp_path / "bt-seek-gas", tmp_path / "site"
+    assert sh(BIN / "bt-seek", "new", "sensor", "gas", pkg, "--units", "ppm").returncode == 0
+    r = sh(BIN / "bt-seek", "new", "behaviour", "Cast", "--kind", "action", "--into", pkg)
+    assert r.returncode == 0 and f"added a behaviour plugin 'Cast' to {pkg}" in r.stdout, r.stderr
+    assert sh(BIN / "bt-seek", "new", "behaviour", "RisingBy", "--into", pkg).returncode == 0
+    again = sh(BIN / "bt-seek", "new", "behaviour", "Cast", "--into", pkg)
+    assert again.returncode == 2 and "it has a behaviour named Cast already" in again.stderr, again.stderr
+    assert "sensor: gas" in (pkg / "trees" / "Cast.yaml").read_text()
+    r = sh(sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", site, pkg)
+    assert r.returncode == 0, r.stderr
+    env = {**os.environ, "PYTHONPATH": str(site)}
+    r = sh(sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", env=env, cwd=pkg)
+    assert r.returncode == 0 and "7 passed" in r.stdout, r.stdout + r.stderr
+    for tree in ("gas", "Cast", "RisingBy"):
+        r = sh(BIN / "bt-seek", "run", f"trees/{tree}.yaml", "--no-record", "-q", "--max-time", "60", env=env, cwd=pkg)
+        assert r.returncode == 0 and "simulated" in r.stdout, (tree, r.stderr)
+    r = sh(BIN / "bt-seek", "check-behaviour", "Cast", env=env)
+    assert r.returncode == 0 and r.stdout.startswith("Cast: its batch form agrees with the reference"), r.stdout + r.stderr
+
+
+def test_into_a_folder_bt_seek_new_did_not_write_is_refused_and_nothing_is_written(tmp_path):
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "pyproject.toml").write_text('[project]\nname = "mine"\n')
+    r = sh(BIN / "bt-seek", "new", "behaviour", "Cast", "--into", tmp_path / "mine")
+    assert r.returncode == 2 and "not a package bt-seek new wrote" in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    assert [p.name for p in (tmp_path / "mine").iterdir()] == ["pyproject.toml"]
+    both = sh(BIN / "bt-seek", "new", "behaviour", "Cast", tmp_path / "x", "--into", tmp_path / "mine")
+    assert both.returncode == 2 and "give FOLDER or --into, not both" in both.stderr
 
 
 def test_new_sensor_pip_install_e_pytest_and_run_as_the_readme_says(tmp_path):

@@ -958,13 +958,27 @@ def report(folder: Path) -> None:
 @click.argument("folder", required=False, type=click.Path(path_type=Path))
 @click.option("--units", default="a.u.", show_default=True,
               help="A sensor's units (ppm, degC, lux); a.u. is arbitrary units.")
+@click.option("--kind", "behaviour_kind", type=click.Choice(["condition", "action"]), default="condition",
+              show_default=True, help="A behaviour's kind: a condition (a check that takes one tick) or an action "
+                                      "(a motion that lasts).")
+@click.option("--into", type=click.Path(file_okay=False, exists=True, path_type=Path), default=None,
+              help="Add it to a package bt-seek new wrote (one package holds a sensor and several behaviours).")
 @debug_option
-def new(kind: str, name: str, folder: Path | None, units: str) -> None:
-    """Write a working KIND plugin package NAME into FOLDER (default: ./bt-seek-NAME), ready to pip install."""
-    from .scaffold import write_package
+def new(kind: str, name: str, folder: Path | None, units: str, behaviour_kind: str, into: Path | None) -> None:
+    """Write a working KIND plugin package NAME into FOLDER (default: ./bt-seek-NAME), ready to pip install; or,
+    with --into, add the plugin to a package written before."""
+    from .scaffold import add_to_package, write_package
 
+    if into is not None:
+        if folder is not None:
+            raise BtSeekError("new: give FOLDER or --into, not both", choices=["FOLDER", "--into"])
+        written = add_to_package(kind, name, into, units, behaviour_kind)
+        click.echo(f"added a {kind} plugin '{name}' to {into} ({len(written)} files written)")
+        click.echo(f"next: python3 -m pip install -e {into} && python3 -m pytest {into} && "
+                   f"bt-seek run {into}/trees/{name}.yaml")
+        return
     target = folder or Path(f"bt-seek-{name.lower().replace('_', '-')}")
-    written = write_package(kind, name, target, units)
+    written = write_package(kind, name, target, units, behaviour_kind)
     click.echo(f"wrote a {kind} plugin '{name}' in {target} ({len(written)} files)")
     click.echo(f"next: python3 -m pip install -e {target} && python3 -m pytest {target} && "
                f"bt-seek run {target}/trees/{name}.yaml")

@@ -173,7 +173,7 @@ tree:
                           name: tumbling
                           memory: true
                           children:
-                            - Tumble
+                            - {turn}
                             - Run: {{name: run after tumble}}
                             - Settle: {{name: settle after tumble}}
 '''
@@ -206,6 +206,41 @@ class {cls}(SeekBehaviour):
         if value is None:
             return Status.FAILURE
         return Status.SUCCESS if prev is None or value > prev + self.p.margin else Status.FAILURE
+'''
+
+_ACTION = '''"""{title}: a behaviour plugin for bt-seek.
+
+An action that flies sideways for ``cast_time``, to the left and to the right by turns: a casting motion, as a
+moth casts across the wind when it has lost a plume. The side it flies next is kept across pre-emption and halts
+(a higher branch can stop it mid-cast). Behaviours never block: a motion returns RUNNING until the clock says it
+is over, so the conditions above it are checked every tick.
+"""
+
+from __future__ import annotations
+
+from bt_seek import Param, SeekBehaviour, Status
+
+
+class {cls}(SeekBehaviour):
+    """Fly sideways for ``cast_time`` at ``cast_velocity``, left and right by turns."""
+
+    params = (Param("cast_time", float, 2.0, unit="s", min=0.1, max=60.0, description="how long one cast lasts"),
+              Param("cast_velocity", float, 0.2, unit="m/s", min=0.0, max=2.0, description="the sideways speed"))
+    node_kind = "action"
+    action = "{action}"
+    decision = "{action}"
+    description = "fly sideways for cast_time, left and right by turns"
+
+    def on_setup(self) -> None:
+        self.side = 1.0  # -1 left... +1 right: the next cast goes the other way, whatever stopped the last one
+
+    def initialise(self) -> None:
+        self.side = -self.side
+        self.until = self.now() + self.p.cast_time
+
+    def update(self) -> Status:
+        self.command.set_velocity(0.0, self.side * self.p.cast_velocity, 0.0)
+        return Status.SUCCESS if self.now() >= self.until - 1e-9 else Status.RUNNING
 '''
 
 _BEHAVIOUR_TEST = '''"""The plugin's own tests: it registers, and its tree runs in the simulation."""
@@ -358,11 +393,21 @@ def _check_name(kind: str, name: str) -> str:
     return name if kind == "behaviour" else "".join(part.capitalize() for part in name.split("_"))
 
 
-def files(kind: str, name: str, units: str = "a.u.") -> dict[str, str]:
+#: What a behaviour scaffold is: a condition (a check that takes one tick) or an action (a motion that lasts).
+BEHAVIOUR_KINDS = ("condition", "action")
+
+
+def files(kind: str, name: str, units: str = "a.u.", behaviour_kind: str = "condition",
+          sensor: str | None = None) -> dict[str, str]:
     """The package ``bt-seek new KIND NAME`` writes: relative path -> text. ``units`` are a sensor's (``ppm``,
-    ``degC``); by default arbitrary units, ``a.u.``, until the author says what the sensor reads."""
+    ``degC``); by default arbitrary units, ``a.u.``, until the author says what the sensor reads. A behaviour is a
+    ``condition`` (the default) or an ``action`` (``behaviour_kind``); its tree seeks heat, or ``sensor`` (a sensor
+    this command wrote, whose field it knows) when given."""
     if kind not in KINDS:
         raise BtSeekError(f"new {kind!r}: unknown kind", choices=KINDS, wrong=kind)
+    if behaviour_kind not in BEHAVIOUR_KINDS:
+        raise BtSeekError(f"new --kind {behaviour_kind!r}: a behaviour is a condition or an action",
+                          choices=BEHAVIOUR_KINDS, wrong=behaviour_kind)
     cls = _check_name(kind, name)
     dist = name.lower().replace("_", "-")
     package = f"bt_seek_{name.lower()}"
@@ -371,13 +416,19 @@ def files(kind: str, name: str, units: str = "a.u.") -> dict[str, str]:
 
     fields = dict(requires=".".join(__version__.split(".")[:2]), kind=kind, name=name, cls=cls, dist=dist,
                   package=package, title=title, group=GROUPS[kind], units=_check_units(units))
-    tree = dict(name=name, sensor="heat", world="sim", stop=20.5, improving="SignalImproved")
-    body = {"sensor": (_SENSOR, _SENSOR_TEST), "behaviour": (_BEHAVIOUR, _BEHAVIOUR_TEST),
+    fields["action"] = name.lower()
+    tree = dict(name=name, sensor="heat", world="sim", stop=20.5, improving="SignalImproved", turn="Tumble")
+    behaviour = _ACTION if behaviour_kind == "action" else _BEHAVIOUR
+    body = {"sensor": (_SENSOR, _SENSOR_TEST), "behaviour": (behaviour, _BEHAVIOUR_TEST),
             "world": (_WORLD, _WORLD_TEST)}[kind]
     if kind == "sensor":
         tree.update(sensor=name, stop=70.0)
+    elif behaviour_kind == "action":
+        tree.update(turn=cls)  # it searches where the tree tumbled
     elif kind == "behaviour":
         tree.update(improving=cls)
+    if kind == "behaviour" and sensor is not None:
+        tree.update(sensor=sensor, stop=70.0)  # the scaffold sensor's field: 70 is met near its source
     else:
         tree.update(world=name)
     checker = {"sensor": f", bt_seek.check_sensor among them (or: bt-seek check-sensor {name})",
@@ -399,12 +450,61 @@ def _check_units(units: str) -> str:
     return units
 
 
-def write_package(kind: str, name: str, folder: Path, units: str = "a.u.") -> list[Path]:
+def write_package(kind: str, name: str, folder: Path, units: str = "a.u.", behaviour_kind: str = "condition"
+                  ) -> list[Path]:
     """Write the package into ``folder`` (which must not exist, or be empty); returns the files written."""
-    content = files(kind, name, units)
+    content = files(kind, name, units, behaviour_kind)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
         raise BtSeekError(f"{folder}: exists and is not an empty folder; choose another")
     from ..run.record import write_folder
 
     write_folder(folder, content)
     return [folder / rel for rel in content]
+
+
+def add_to_package(kind: str, name: str, folder: Path, units: str = "a.u.", behaviour_kind: str = "condition"
+                   ) -> list[Path]:
+    """Add a plugin to a package ``bt-seek new`` wrote (``--into``): its module beside the package's first one, its
+    test and its tree, and its entry point in ``pyproject.toml``; one package then holds a sensor and several
+    behaviours. Nothing is written when a file or the entry point is there already, or the package is not one
+    this command wrote. Returns the files written."""
+    import tomllib
+
+    from ..run.record import write_atomic
+
+    project = folder / "pyproject.toml"
+    try:
+        data = tomllib.loads(project.read_text(encoding="utf-8"))
+        package = data["tool"]["setuptools"]["packages"][0]
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError, IndexError, TypeError) as exc:
+        raise BtSeekError(f"new --into {folder}: not a package bt-seek new wrote (its pyproject.toml names no "
+                          f"[tool.setuptools] packages: {exc})") from None
+    if not isinstance(package, str) or not re.fullmatch(r"[a-z_][a-z0-9_]*", package):
+        raise BtSeekError(f"new --into {folder}: its package {package!r} is not a plain package name")
+    sensors = list(data.get("project", {}).get("entry-points", {}).get(GROUPS["sensor"], {}))
+    fresh = files(kind, name, units, behaviour_kind, sensor=sensors[0] if sensors else None)
+    module = name.lower()
+    group = GROUPS[kind]
+    if name in data.get("project", {}).get("entry-points", {}).get(group, {}):
+        raise BtSeekError(f"new --into {folder}: it has a {kind} named {name} already (pyproject.toml, {group})")
+    if (folder / package / f"{module}.py").exists() or module == "__init__":
+        raise BtSeekError(f"new --into {folder}: {package}/{module}.py exists; choose another name")
+    plugin = fresh[f"bt_seek_{module}/__init__.py"]
+    test = fresh[f"tests/test_{module}.py"].replace(f"bt_seek_{module}", f"{package}.{module}")
+    writes = {folder / package / f"{module}.py": plugin, folder / "tests" / f"test_{module}.py": test,
+              folder / "trees" / f"{name}.yaml": fresh[f"trees/{name}.yaml"]}
+    taken = [str(p.relative_to(folder)) for p in writes if p.exists()]
+    if taken:
+        raise BtSeekError(f"new --into {folder}: {', '.join(taken)} exist already; choose another name")
+    text = project.read_text(encoding="utf-8")
+    entry = f'{name} = "{package}.{module}:{_check_name(kind, name)}"'
+    header = f'[project.entry-points."{group}"]'
+    text = text.replace(header, f"{header}\n{entry}", 1) if header in text else \
+        text.rstrip("\n") + f"\n\n{header}\n{entry}\n"
+    if tomllib.loads(text)["project"]["entry-points"][group].get(name) != f"{package}.{module}:{_check_name(kind, name)}":
+        raise BtSeekError(f"new --into {folder}: cannot add the entry point to its pyproject.toml")  # pragma: no cover
+    for path, body in writes.items():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, body)
+    write_atomic(project, text)
+    return [*writes, project]
