@@ -423,14 +423,14 @@ def files(kind: str, name: str, units: str = "a.u.", behaviour_kind: str = "cond
             "world": (_WORLD, _WORLD_TEST)}[kind]
     if kind == "sensor":
         tree.update(sensor=name, stop=70.0)
+    elif kind == "world":
+        tree.update(world=name)
     elif behaviour_kind == "action":
         tree.update(turn=cls)  # it searches where the tree tumbled
-    elif kind == "behaviour":
+    else:
         tree.update(improving=cls)
     if kind == "behaviour" and sensor is not None:
         tree.update(sensor=sensor, stop=70.0)  # the scaffold sensor's field: 70 is met near its source
-    else:
-        tree.update(world=name)
     checker = {"sensor": f", bt_seek.check_sensor among them (or: bt-seek check-sensor {name})",
                "world": ", bt_seek.check_world among them", "behaviour": ""}[kind]
     return {
