@@ -75,6 +75,8 @@ NOT_HERE = {
     "bt-seek cfsim TREE": "a synopsis, not a command",
     "bt-seek new sensor": "writes a plugin package to pip-install; tests/test_scaffold.py builds, installs and runs one",
     "bt-seek-humidity/trees": "needs the package that `bt-seek new sensor` writes, installed",
+    "--into bt-seek-gas": "adds to the package `bt-seek new sensor` writes; tests/test_scaffold.py writes one, adds two "
+                          "behaviours, installs it and runs its tests and trees",
     "--groot2-wait": "waits for a Groot2 client; tests/test_groot2.py runs it with one",
     "co2": "needs `pip install -e docs/examples/bt-seek-co2`; tests/test_sensor_plugins.py installs it and runs these",
 }
