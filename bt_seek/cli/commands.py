@@ -8,6 +8,7 @@ status 2; ``--debug`` adds the traceback.
 from __future__ import annotations
 
 import json
+import os
 import sys
 import traceback
 from collections.abc import Callable
@@ -28,6 +29,7 @@ EXIT_PIPE = 141  # standard output was closed by the reader (| head): 128 + SIGP
 
 class _Flags:
     debug = False  # set by any command's --debug, read by the error boundary
+    terminated = False  # a SIGTERM came (the error boundary then takes what it unwinds as the interrupt)
 
 
 def _set_debug(ctx: click.Context, param: click.Parameter, value: bool) -> bool:
@@ -106,10 +108,23 @@ def _term_is_an_interrupt() -> None:
     import threading
 
     def interrupt(signum: int, frame: Any) -> None:
+        _Flags.terminated = True
         raise KeyboardInterrupt
 
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, interrupt)
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` is the interrupt, or what an interrupt became on its way out: a Ctrl-C or SIGTERM that lands
+    inside a C extension's import comes out as ``ImportError: initialization failed``, its cause the interrupt."""
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__  # type: ignore[assignment]
+    return False
 
 
 def _term_is_ignored() -> None:
@@ -157,6 +172,11 @@ def main(args: list[str] | None = None) -> None:
         status = exc.exit_code
     except BaseException as exc:  # noqa: BLE001 - this is where every error becomes a message and a status
         _term_is_ignored()
+        if not isinstance(exc, (SystemExit, KeyboardInterrupt)) and (_Flags.terminated or _interrupted(exc)):
+            _report(KeyboardInterrupt())  # an import the signal cut short: the interpreter's state is not to be
+            sys.stdout.flush()  # trusted to finalise, so the interrupted command ends here, its output flushed
+            sys.stderr.flush()
+            os._exit(EXIT_INTERRUPTED)
         if isinstance(exc, SystemExit):
             if exc.code == 1 and type(sys.stdout).__name__ == "_PacifyFlushWrapper":  # click met a closed stdout
                 sys.exit(EXIT_PIPE)
