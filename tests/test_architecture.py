@@ -118,16 +118,18 @@ def test_the_package_root_loads_its_names_on_first_use():
 
 # -- one home per concept: layers, cycles, private names, the linter ---------------------------------
 
-#: The core's layers, lowest first: the foundation's modules at the package root, then one subpackage (or two)
-#: a layer. A module imports only from its own layer or the ones below; run and engines share a layer (the runner
-#: counts decisions with the compiler's rule). ``bt_seek/__init__`` is the facade: it names every layer's public
-#: names and imports them lazily.
+#: The core's layers, lowest first: the foundation's modules at the package root, then one subpackage a layer. A
+#: module imports only from its own layer or the ones below: the engines (batch, C) know nothing of the reference
+#: runner, which ticks a tree on them (``--engine c``) and counts decisions with the compiler's rule; the outcome
+#: rules and the file writing they share are in the foundation. ``bt_seek/__init__`` is the facade: it names every
+#: layer's public names and imports them lazily.
 LAYERS: dict[str, tuple[str, ...]] = {
     "foundation": ("errors", "params", "clock", "rng", "section", "yamlfile", "filters", "metrics", "library",
-                   "blackboard", "moved"),
+                   "blackboard", "moved", "outcomes", "files"),
     "contracts": ("contracts",),
     "tree": ("tree",),
-    "run and engines": ("run", "engines"),
+    "engines": ("engines",),
+    "run": ("run",),
     "sweep": ("sweep",),
     "cli": ("cli", "__main__"),
 }

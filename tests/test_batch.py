@@ -22,7 +22,7 @@ import pytest
 
 from bt_seek import load_tree_file
 from bt_seek.engines.batch import NotCompilable, check_batch, run_batch
-from bt_seek.engines.check import Inputs, drive_batch
+from bt_seek.run.behaviour_check import Inputs, drive_batch
 from zoos import (_HEAD, ITE_TREE, NODE_ZOO, PAPER_ZOO, STRATEGY_ZOOS, random_trees, reference_trace,
                   tree_of)
 from bt_seek.contracts.registry import registry
@@ -33,7 +33,7 @@ TREES = ROOT / "trees"
 
 # -- (a) node by node --------------------------------------------------------------------------------
 
-# the streams, the toy worlds and the drivers are bt_seek.check_behaviour's (bt_seek/engines/check.py)
+# the streams, the toy worlds and the drivers are bt_seek.check_behaviour's (bt_seek/run/behaviour_check.py)
 
 
 def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):

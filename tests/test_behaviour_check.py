@@ -12,7 +12,7 @@ import pytest
 
 from bt_seek import BatchStatus, check_behaviour
 from bt_seek.engines.c.build import find_compiler
-from bt_seek.engines.check import SCRIPTS
+from bt_seek.run.behaviour_check import SCRIPTS
 from bt_seek_behaviours import batch as batch_forms
 from bt_seek_behaviours import c_forms
 from bt_seek_behaviours.conditions import SignalImproved

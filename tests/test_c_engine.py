@@ -28,7 +28,7 @@ from hypothesis import strategies as st
 
 from bt_seek import Runner, load_tree_file, stream
 from conftest import ROOT
-from bt_seek.engines.check import Inputs, c_library, drive_c
+from bt_seek.run.behaviour_check import Inputs, c_library, drive_c
 from zoos import _HEAD, ITE_TREE, NODE_ZOO, PAPER_ZOO, STRATEGY_ZOOS, random_trees, reference_trace, tree_of
 
 TREES = ROOT / "trees"
@@ -44,7 +44,7 @@ def _lib(tf, real="double"):
 
 
 def _c(tf, inputs: Inputs, seed: int, ticks: int, real="double"):
-    """The C of ``tf`` driven as tests/test_batch.py drives the reference (bt_seek.engines.check.drive_c)."""
+    """The C of ``tf`` driven as tests/test_batch.py drives the reference (bt_seek.run.behaviour_check.drive_c)."""
     r = drive_c(tf, inputs, seed, ticks, real)
     return r.statuses, r.commands, r.flight, r.declared
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 from hypothesis import strategies as st
 
 from bt_seek import load_tree_file
-from bt_seek.engines.check import Inputs, drive_reference
+from bt_seek.run.behaviour_check import Inputs, drive_reference
 from conftest import ROOT
 
 TREES = ROOT / "trees"

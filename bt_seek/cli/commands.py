@@ -1046,7 +1046,7 @@ def check_behaviour_cmd(name: str, tree: Path | None) -> None:
     """Check the installed behaviour NAME: its batch and C forms against its py_trees reference, tick by tick, on
     scripted and random perception (pre-emption, missing and NaN readings, long runs), in TREE or a tree made for
     it; bt_seek.check_behaviour is the same from Python."""
-    from ..engines.check import check_behaviour
+    from ..run.behaviour_check import check_behaviour
 
     report = check_behaviour(name, tree)
     for problem in report.problems:
@@ -1086,7 +1086,7 @@ def trees_() -> None:
 @debug_option
 def init(folder: Path, source: Path, force: bool) -> None:
     """Start a folder of your own trees: copy a built-in tree to FOLDER/trees/ for editing."""
-    from ..run.record import write_atomic
+    from ..files import write_atomic
 
     target = folder / "trees" / source.name
     if target.exists() and not force:

@@ -456,7 +456,7 @@ def write_package(kind: str, name: str, folder: Path, units: str = "a.u.", behav
     content = files(kind, name, units, behaviour_kind)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
         raise BtSeekError(f"{folder}: exists and is not an empty folder; choose another")
-    from ..run.record import write_folder
+    from ..files import write_folder
 
     write_folder(folder, content)
     return [folder / rel for rel in content]
@@ -470,7 +470,7 @@ def add_to_package(kind: str, name: str, folder: Path, units: str = "a.u.", beha
     this command wrote. Returns the files written."""
     import tomllib
 
-    from ..run.record import write_atomic
+    from ..files import write_atomic
 
     project = folder / "pyproject.toml"
     try:

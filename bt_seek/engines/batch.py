@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from .compiled import NotCompilable, Node, Program, compile_tree
-from ..run.runner import LANDING_LIMIT_S
+from ..outcomes import LANDING_LIMIT_S
 from ..tree.nodes import CONTROL_NODES
 from ..rng import stream
 from ..contracts.behaviour import Command, Declaration, RunContext, Status
@@ -1025,7 +1025,7 @@ class _Episodes:
             self.live[list(ended)] = False
 
     def _summary(self, i: int, end: str, t: float, ticks: int, distance: float, collisions: int) -> dict[str, Any]:
-        from ..run.observers import DeclaredAt, judge
+        from ..outcomes import DeclaredAt, judge
 
         declared = bool(self.b.declared[i])
         at = (DeclaredAt(float(self.b.declared_t[i]), float(self.declared_distance[i]), float(self.radius[i]))

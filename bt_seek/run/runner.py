@@ -30,6 +30,7 @@ import py_trees
 from .. import __version__
 from ..contracts.behaviour import RunContext
 from ..blackboard import clear_namespace, new_namespace
+from ..outcomes import LANDING_LIMIT_S
 from ..errors import BtSeekError, PluginError, RunFault, WorldFault
 from .observers import (ActivityMeter, DeclarationTracker, Observer, PathMeter, Progress, ProgressObserver, RunStart, TickView,
                         judge)
@@ -61,8 +62,6 @@ class _Decisions:
                 self._starts[i] = node.starts
                 kind = kind or node.decision
         return kind
-#: Once the tree has ended, the runner gives the robot at most this long to land (s).
-LANDING_LIMIT_S = 60.0
 #: The engines a run can tick its tree on: py_trees (the reference), or the tree's C (float, as the drone
 #: runs it; double, the reference's precision).
 ENGINES = ("reference", "c", "c-double")

@@ -20,7 +20,7 @@ from typing import Any
 
 from ..tree.builder import build_tree
 from ..errors import BtSeekError
-from ..run.record import write_atomic
+from ..files import write_atomic
 from ..tree.treefile import RUN_PARAMS, TreeFile, load_tree_file, resolve_scenario
 from .grid import Cell, episode_seed
 

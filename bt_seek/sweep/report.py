@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import BtSeekError
-from ..run.record import write_atomic
+from ..files import write_atomic
 from .execution import read_config, read_episodes, warn
 from .statistics import cell_stats, has_value as _has, shown as _f
 

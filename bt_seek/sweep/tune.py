@@ -574,7 +574,7 @@ def _plain(m: dict[str, Any]) -> dict[str, Any]:
 
 def write_params(path: Path, values: dict[str, Any], study: Study, trial: Any) -> None:
     """The best values as a ``--params`` file, with where they came from."""
-    from ..run.record import write_atomic
+    from ..files import write_atomic
 
     head = (f"# bt-seek tune: trial {trial.number} of {study.tree}, objective {study.objective.name} "
             f"= {trial.value:.6g} on seeds {study.first_seed}-{study.first_seed + study.episodes - 1}\n"

@@ -90,6 +90,6 @@ def write_folder(files: dict[str, str], out: Path, force: bool) -> None:
         if out.is_symlink() or not out.is_dir() or not (out / "bt_seek_tree.json").is_file():
             raise BtSeekError(f"-o {out}: exists and is not an earlier bt-seek export (no bt_seek_tree.json): "
                               "not replaced")
-    from ...run.record import write_folder
+    from ...files import write_folder
 
     write_folder(out, files, f"-o {out}")

@@ -210,7 +210,7 @@ def drive_reference(tf: Any, inputs: Inputs, seed: int, ticks: int, reg: Any = N
     from ..blackboard import clear_namespace, new_namespace
     from ..contracts.behaviour import RunContext
     from ..contracts.registry import registry
-    from ..run.perception import Board, Perception
+    from .perception import Board, Perception
     from ..tree.builder import build_tree
 
     built = build_tree(tf, reg or registry())
@@ -243,8 +243,8 @@ def drive_batch(tf: Any, inputs: list[Inputs], seeds: list[int], ticks: int, reg
     :class:`Trace` per episode."""
     from ..contracts.registry import registry
     from ..tree.builder import build_tree
-    from .batch import Batch, Machine
-    from .compiled import compile_tree
+    from ..engines.batch import Batch, Machine
+    from ..engines.compiled import compile_tree
 
     built = build_tree(tf, reg or registry())
     program = compile_tree(built.root)
@@ -285,8 +285,8 @@ def c_library(tf: Any, real: str = "double", reg: Any = None) -> Any:
     """``tf``'s tree compiled to C and loaded (:func:`bt_seek.engines.c.host.load`)."""
     from ..contracts.registry import registry
     from ..tree.builder import build_tree
-    from .c.host import load
-    from .compiled import compile_tree
+    from ..engines.c.host import load
+    from ..engines.compiled import compile_tree
 
     built = build_tree(tf, reg or registry())
     return load(compile_tree(built.root, "c"), tf.name, built.core["window"], built.followers, real, tf.run["tick_hz"])
@@ -297,7 +297,7 @@ def drive_c(tf: Any, inputs: Inputs, seed: int, ticks: int, real: str = "double"
     """The tree's C, driven as :func:`drive_reference` drives the reference: the same perception at every tick
     (set in the C's perception directly), the same toy world."""
     from ..contracts.behaviour import Command
-    from .c.host import apply_ops
+    from ..engines.c.host import apply_ops
 
     lib = lib if lib is not None else c_library(tf, real, reg)
     state = lib.new_state(seed)
@@ -458,9 +458,9 @@ def _forms(tf: Any, name: str, reg: Any, report: BehaviourReport) -> Any:
     """Which forms the tree runs in (recorded in ``report.forms``); the C library, when it has one."""
     from ..contracts.registry import registry
     from ..tree.builder import build_tree
-    from .batch import NotCompilable, check_batch
-    from .c.build import find_compiler
-    from .compiled import compile_tree
+    from ..engines.batch import NotCompilable, check_batch
+    from ..engines.c.build import find_compiler
+    from ..engines.compiled import compile_tree
 
     report.forms.append("reference")
     try:
@@ -529,6 +529,6 @@ def check_behaviour(behaviour: str | type, tree: str | Path | None = None, *, se
 
 def compiler_found() -> bool:
     """Whether a C compiler is found (the C form can be checked)."""
-    from .c.build import find_compiler
+    from ..engines.c.build import find_compiler
 
     return find_compiler() is not None or shutil.which("cc") is not None
