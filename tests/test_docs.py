@@ -104,8 +104,9 @@ def commands(page: Path) -> list[str]:
 
 
 def small(cmd: str) -> str:
-    """The command (comment dropped) with sizes a test can afford: sweeps of 4 episodes, tunes of two trials, and 15 s of a
-    flight through cfsim, which goes in real time (the tutorial's test flies one for 30 s)."""
+    """The command (comment dropped) with sizes a test can afford: sweeps of 4 episodes of at most 60 s, tunes of two
+    trials, runs of 30 s, and 15 s of a flight through cfsim, which goes in real time (the tutorial's test flies one
+    for 30 s)."""
     line = re.sub(r"--episodes \d+", "--episodes 4", cmd.split(" #")[0].strip())
     if line.startswith("bt-seek tune"):  # two short trials, and four held-out episodes
         line = re.sub(r" --(trials|holdout-episodes) \d+", "", line)
@@ -113,6 +114,10 @@ def small(cmd: str) -> str:
             ("" if "--episodes" in line else " --episodes 4")
     if "--world crazyflie" in line and "--max-time" not in line:
         line += " --max-time 15"
+    elif re.match(r"^(bt-seek|python -m bt_seek) run ", line) and "--max-time" not in line and "--world replay" not in line:
+        line += " --max-time 30"  # the command runs as written; the first 30 s show it does
+    if line.startswith("bt-seek sweep") and "run.max_time" not in line:
+        line += " --set run.max_time=60"
     return line
 
 

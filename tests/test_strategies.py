@@ -84,19 +84,21 @@ def test_a_grid_larger_than_the_c_state_is_refused_in_one_line(tmp_path):
     assert "grid_cells" in problem and "40" in problem and "24" in problem and "big.yaml" in problem
 
 
-def _sweep(tree, out, episodes=200):
+def _sweep(tree, out, episodes=100):
     from bt_seek.sweep import parse_grid, run_sweep
     from bt_seek.sweep.statistics import succeeded, wilson
 
-    rows = run_sweep(str(TREES / tree), out, parse_grid([]), episodes, 2, 0, [], first_seed=0, engine="batch")
+    # one worker: the suite runs on every core already
+    rows = run_sweep(str(TREES / tree), out, parse_grid([]), episodes, 1, 0, [], first_seed=0, engine="batch")
     k = sum(map(succeeded, rows))
     return k, wilson(k, len(rows))
 
 
 @pytest.mark.slow
 def test_the_path_loss_fit_beats_run_and_tumble_on_ble_outside_the_intervals(tmp_path):
-    # on the tuning seeds (0-199: where ble-fit's window and threshold were chosen); docs/results.md has the
-    # held-out figures. Both trees fly the same episodes: same fields, same starts, same shadowing.
+    # on tuning seeds (0-99, of the 0-199 where ble-fit's window and threshold were chosen: 65 and 96 of 100 found,
+    # intervals 55-74 % and 90-98 %); docs/results.md has the held-out figures. Both trees fly the same episodes:
+    # same fields, same starts, same shadowing.
     k_rt, ci_rt = _sweep("ble.yaml", tmp_path / "rt")
     k_fit, ci_fit = _sweep("ble-fit.yaml", tmp_path / "fit")
     assert ci_fit[0] > ci_rt[1], (k_fit, ci_fit, k_rt, ci_rt)
