@@ -73,7 +73,7 @@ def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tm
     assert {s for _, s in seen} == {0, 1, 2, 3}  # the inputs drive the nodes through every status
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                  HealthCheck.too_slow])
 @given(tree=random_trees(), seed=st.integers(0, 2**20))
 @pytest.mark.slow

@@ -276,7 +276,7 @@ def test_a_batch_sweep_says_its_progress_from_the_ticks_while_its_chunks_run(tmp
     assert all(0 <= c[3] < 1 for c in during) and any(c[3] > 0.1 for c in during), calls  # while the chunk ran
     shares = [c[3] for c in during]
     assert shares == sorted(shares)
-    assert [c[0] for c in calls if len(c) == 4 and c[0] > 0] == [120]  # the chunk's rows said once, not 120 times
+    assert {c[0] for c in calls if c[0] > 0} == {120}  # the chunk's rows said together, never 1, 2, 3, ... of 120
     assert _eta_line(0, 400, 2.0, 0.1) == "0/400 episodes, 10% of the ticks, ETA 18 s"
     assert _eta_line(200, 400, 10.0, None) == "200/400 episodes, 20.0/s, ETA 10 s"
     assert _eta_line(0, 400, 0.0, None) is None

@@ -405,10 +405,10 @@ class PerEpisodeLeaf(BatchLeaf):
         s[f"{ns}/signal_seq"] = int(b.seq[i])
         s[f"{ns}/ranges"] = {d: _none(float(ranges[k])) for k, d in enumerate(RANGE_DIRECTIONS)}
         s[f"{ns}/pose"] = Pose(float(w.x[i]), float(w.y[i]), float(w.z[i]), float(w.yaw[i]))
-        s[f"{ns}/flying"] = bool(w.flying[i])
+        s[f"{ns}/flying"] = bool(b.flying[i])
         s[f"{ns}/signal_filtered_min"] = _none(float(b.filtered_min[i]))
         s[f"{ns}/signal_filtered_first"] = _none(float(b.filtered_first[i]))
-        s[f"{ns}/landed"] = bool(w.landed[i])
+        s[f"{ns}/landed"] = bool(b.landed[i])
         s[f"{ns}/battery"] = None if battery is None else _none(float(battery[i]))
         s[f"{ns}/signal_prev"] = _none(float(b.signal_prev[i]))
         s[f"{ns}/declared"] = bool(b.declared[i])
@@ -486,6 +486,10 @@ class Batch:
         self.filtered_first = np.full(n, np.nan)
         self.seq = np.full(n, -1, dtype=np.int64)
         self.ranges = np.full((n, len(RANGE_DIRECTIONS)), np.nan)
+        # the flight state as perceived at the start of the tick (the reference's blackboard ``flying`` and
+        # ``landed``, the C's inputs): a command earlier in the same tick does not change what a later node reads
+        self.flying = np.zeros(n, dtype=bool)
+        self.landed = np.ones(n, dtype=bool)
         self.signal_prev = np.full(n, np.nan)
         self.declared = np.zeros(n, dtype=bool)
         self.declared_t = np.full(n, np.nan)
@@ -496,8 +500,8 @@ class Batch:
         self.ids = np.arange(n)  # each row's episode, through compaction
         self._space: str | None = None
 
-    ROWS = ("signal", "filtered", "filtered_min", "filtered_first", "seq", "ranges", "signal_prev", "declared",
-            "declared_t", "_buf", "_count", "seeds", "ids")
+    ROWS = ("signal", "filtered", "filtered_min", "filtered_first", "seq", "ranges", "flying", "landed", "signal_prev",
+            "declared", "declared_t", "_buf", "_count", "seeds", "ids")
 
     def episode_space(self) -> str:
         """The blackboard namespace under which each episode's per-episode nodes keep their keys (one
@@ -566,6 +570,8 @@ class Batch:
         if new.any():
             self._push(new, value)
         self.ranges = self.world.ranges()
+        self.flying = np.array(self.world.flying, dtype=bool)
+        self.landed = np.array(self.world.landed, dtype=bool)
 
     def _push(self, new: np.ndarray, value: np.ndarray) -> None:
         w = self.window

@@ -261,6 +261,7 @@ def drive_batch(tf: Any, inputs: list[Inputs], seeds: list[int], ticks: int, reg
             b.filtered_first = np.array([inp.ffirst[k] for inp in inputs])
             b.seq = np.full(len(inputs), k)  # a new sample every tick, as the reference's Perception says
             b.ranges = np.array([inp.ranges[k] for inp in inputs])
+            b.flying, b.landed = world.flying.copy(), world.landed.copy()  # as Batch.sense takes them
             machine.tick(b, np.ones(len(inputs), dtype=bool))
             statuses.append(np.concatenate([machine.status.T, machine.tip()[:, None]], axis=1))
             cmds.append(world.cmd.copy())

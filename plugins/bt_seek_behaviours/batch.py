@@ -50,11 +50,10 @@ class TakeOff(BatchLeaf):
     """``flight.TakeOff`` for a batch of episodes."""
 
     def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
-        w = b.world
-        flying = w.flying
-        go = m & ~flying & w.landed
+        flying = b.flying  # as perceived at the tick's start, as the reference reads its blackboard
+        go = m & ~flying & b.landed
         if go.any():
-            w.take_off(go, self.p.height, self.p.climb_velocity)
+            b.world.take_off(go, self.p.height, self.p.climb_velocity)
         return _status(flying, SUCCESS, RUNNING)
 
 
@@ -62,12 +61,12 @@ class Land(BatchLeaf):
     """``flight.Land`` for a batch of episodes."""
 
     def initialise(self, b: Batch, m: np.ndarray) -> None:
-        go = m & ~b.world.landed
+        go = m & ~b.landed
         if go.any():
             b.world.land(go, self.p.land_velocity)
 
     def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
-        return _status(b.world.landed, SUCCESS, RUNNING)
+        return _status(b.landed, SUCCESS, RUNNING)
 
 
 class SourceDeclared(BatchLeaf):
@@ -79,7 +78,7 @@ class SourceDeclared(BatchLeaf):
         b.world.land(m, self.p.land_velocity)
 
     def update(self, b: Batch, m: np.ndarray) -> np.ndarray:
-        return _status(b.world.landed, SUCCESS, RUNNING)
+        return _status(b.landed, SUCCESS, RUNNING)
 
 
 class ObstacleNear(BatchLeaf):
