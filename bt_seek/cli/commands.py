@@ -212,8 +212,6 @@ def _entry_points(group: str) -> dict[str, str] | None:
     folders on ``sys.path`` in its order, the first of a name winning, as importlib.metadata finds them, without
     importing it (its import is a third of ``bt-seek --help``'s CPU); None where a path entry is not a plain folder
     (a zip), and importlib.metadata is asked instead."""
-    import os
-
     names: dict[str, str] = {}
     for entry in sys.path:
         folder = entry or "."

@@ -935,7 +935,7 @@ class _Episodes:
         try:
             while True:
                 t = tick * period_ns * 1e-9
-                stepped = int(self.live.sum())
+                stepped = int(self.live.sum()) if on_tick is not None else 0  # counted only for a sweep's progress
                 self._tick(t, tick)
                 if on_tick is not None:
                     on_tick(stepped)

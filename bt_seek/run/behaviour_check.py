@@ -23,7 +23,6 @@ to it, and hold it to the planted faults of ``tests/test_behaviour_check.py``.
 from __future__ import annotations
 
 import math
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -526,10 +525,3 @@ def check_behaviour(behaviour: str | type, tree: str | Path | None = None, *, se
         except Exception as exc:  # noqa: BLE001 - a form that raises is the finding
             report.problems.append(f"driving it raised {type(exc).__name__}: {exc}")
     return report
-
-
-def compiler_found() -> bool:
-    """Whether a C compiler is found (the C form can be checked)."""
-    from ..engines.c.build import find_compiler
-
-    return find_compiler() is not None or shutil.which("cc") is not None
