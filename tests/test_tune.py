@@ -19,7 +19,7 @@ optuna = __import__("optuna") if os.environ.get("CI") else pytest.importorskip("
 
 HEAT = str(ROOT / "trees" / "heat.yaml")
 #: small, quick trials: six episodes of at most 150 s (about half find the fire), one rung
-QUICK = ["--episodes", "6", "--rungs", "1", "--pruner", "none", "--workers", "1", "--set", "run.max_time=150"]
+QUICK = ["--episodes", "6", "--rungs", "1", "--pruner", "none", "--workers", "1", "--set", "run.max_time=60"]
 
 
 def _tune(tmp_path, *args, timeout=600):
