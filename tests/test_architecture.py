@@ -269,9 +269,10 @@ def test_every_control_node_has_every_form_in_its_entry():
                 (runtime / "bt_seek.h").read_text(), node.type
 
 
-def test_every_built_in_behaviour_has_a_c_form_but_the_baselines():
+def test_every_built_in_behaviour_has_a_c_form_named_or_derived_but_the_baselines():
     from bt_seek import CForm
     from bt_seek.contracts.registry import registry
+    from bt_seek.engines.c.derive import c_form_of
 
     reg = registry()
     for name in reg.names("behaviour"):
@@ -280,7 +281,7 @@ def test_every_built_in_behaviour_has_a_c_form_but_the_baselines():
             assert cls.c_form is None  # ground truth: never on a drone
             continue
         if cls.__module__.startswith("bt_seek_behaviours"):
-            form = cls(name="x", **{p.name: 1.0 for p in cls.params if p.required}).c()
+            form = c_form_of(cls(name="x", **{p.name: 1.0 for p in cls.params if p.required}), "x")
             assert isinstance(form, CForm) and form.name == name, name
 
 

@@ -12,9 +12,9 @@ import pytest
 
 from bt_seek import BatchStatus, check_behaviour
 from bt_seek.engines.c.build import find_compiler
+from bt_seek.engines.c.derive import derive_cform
 from bt_seek.run.behaviour_check import SCRIPTS
 from bt_seek_behaviours import batch as batch_forms
-from bt_seek_behaviours import c_forms
 from bt_seek_behaviours.conditions import SignalImproved
 from bt_seek_behaviours.motion import Run, Tumble
 from conftest import ROOT
@@ -84,15 +84,21 @@ class OtherDrawLeaf(batch_forms.Tumble):
         self.start_turn(b, m, angle)
 
 
-FAST_RUN_C = dataclasses.replace(c_forms.RUN, name="FastRunC",
-                                 update=c_forms.RUN.update.replace("p->fwd_velocity", "1.01 * p->fwd_velocity"))
-LONG_RUN_C = dataclasses.replace(c_forms.RUN, name="LongRunC",
-                                 update=c_forms.RUN.update.replace(">= st->ends", ">= st->ends + 100000000"))  # +0.1 s
+def _planted_c(name, old, new):
+    """The C form derived from a subclass of Run called ``name``, with ``old`` replaced by ``new`` in its C."""
+    form = derive_cform(type(name, (Run,), {"__module__": __name__}))
+    assert old in form.helpers, form.helpers
+    return dataclasses.replace(form, helpers=form.helpers.replace(old, new))
+
+
+FAST_RUN_C = _planted_c("FastRunC", "(bt_real)(double)p->fwd_velocity", "(bt_real)(1.01 * (double)p->fwd_velocity)")
+LONG_RUN_C = _planted_c("LongRunC", "(st->s_end - 1e-09)", "(st->s_end + 0.1 - 1e-09)")  # +0.1 s
 
 
 def _fault(base, name, **forms):
     """A subclass of ``base`` in this module with ``forms`` replaced (the rest still the built-in's)."""
-    keep = {k: "bt_seek_behaviours" + getattr(base, k) for k in ("batch_form", "c_form")}  # relative to their package
+    keep = {k: "bt_seek_behaviours" + getattr(base, k) for k in ("batch_form", "c_form")  # relative to their package
+            if getattr(base, k) is not None}
     return type(name, (base,), {"__module__": __name__, **keep, **forms})
 
 

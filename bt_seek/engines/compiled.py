@@ -114,8 +114,10 @@ def _node(b: py_trees.behaviour.Behaviour, index: int, form: str = "batch") -> N
             settings = {"map": control.status_map}
         return Node(index, control.compiled, name, memory=memory, settings=settings)
     if isinstance(b, SeekBehaviour):
-        if form == "c" and b.c() is None:
-            raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no C form")
+        if form == "c":
+            from .c.derive import c_form_of  # the C back end, only when C is asked for
+
+            c_form_of(b, name)
         if form == "batch" and b.batch() is None and not type(b).runs_per_episode:
             raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no batch form, and cannot run per episode "
                                 "(runs_per_episode = False)")

@@ -12,55 +12,6 @@ from __future__ import annotations
 
 from bt_seek import CForm
 
-_LANDED = "return c->in->landed ? BT_SUCCESS : BT_RUNNING;"
-
-TAKE_OFF = CForm("TakeOff", update="""
-    if (c->in->flying) {
-        return BT_SUCCESS;
-    }
-    if (c->in->landed) {
-        bt_cmd_take_off(c, p->height, p->climb_velocity);
-    }
-    return BT_RUNNING;""")
-
-LAND = CForm("Land", initialise="""
-    if (!c->in->landed) {
-        bt_cmd_land(c, p->land_velocity);
-    }""", update=_LANDED)
-
-SOURCE_DECLARED = CForm("SourceDeclared", initialise="""
-    bt_declare(c);
-    bt_cmd_stop(c);
-    bt_cmd_land(c, p->land_velocity);""", update=_LANDED)
-
-# -- timed motions --------------------------------------------------------------------------------------
-
-_TIMED = "int64_t start; int64_t ends;"
-
-
-def _timed(name: str, seconds: str, command: str) -> CForm:
-    return CForm(name, state=_TIMED, initialise=f"""
-    st->start = c->in->t_ns;
-    st->ends = bt_ns_ends({seconds});""", update=f"""
-    {command}
-    return c->in->t_ns - st->start >= st->ends ? BT_SUCCESS : BT_RUNNING;""")
-
-
-RUN = _timed("Run", "p->run_time", "bt_cmd_velocity(c, p->fwd_velocity, 0, 0);")
-SETTLE = _timed("Settle", "p->settle_time", "bt_cmd_stop(c);")
-
-ADAPTIVE_RUN = CForm("AdaptiveRun", state=_TIMED, keys=(("improving_streak", "int32_t", "0"),), initialise="""
-    /* the streak counts the decision that started this run */
-    int32_t earlier = c->keys->improving_streak - 1 > 0 ? c->keys->improving_streak - 1 : 0;
-    double d = (double)p->run_time * (1.0 + (double)p->run_gain * (double)earlier);
-    if ((double)p->max_run_time <= d) {
-        d = (double)p->max_run_time;
-    }
-    st->start = c->in->t_ns;
-    st->ends = bt_ns_ends(d);""", update="""
-    bt_cmd_velocity(c, p->fwd_velocity, 0, 0);
-    return c->in->t_ns - st->start >= st->ends ? BT_SUCCESS : BT_RUNNING;""")
-
 # -- turning -----------------------------------------------------------------------------------------------
 
 _TURN_TYPES = """
@@ -108,12 +59,6 @@ _TURN_THEN_GO = """
     }
     return BT_RUNNING;"""
 
-TUMBLE = CForm("Tumble", state="bt_turn turn;", stream=("Tumble",), types=_TURN_TYPES, helpers=_TURN_HELPERS,
-               initialise="""
-    double side = bt_rng_random(&st->rng) < 0.5 ? 1.0 : -1.0;
-    double angle = side * BT_RAD(0.0 + ((double)p->max_angle - 0.0) * bt_rng_random(&st->rng));
-    bt_turn_start(&st->turn, c, angle, p->turn_rate);""", update=_TURN_THEN_GO)
-
 AVOID_OBSTACLE = CForm("AvoidObstacle", state="bt_turn turn; int32_t beam; int64_t start; int64_t ends; uint8_t turning;",
                        types=_TURN_TYPES, helpers=_TURN_HELPERS, initialise="""
     bt_real dist;
@@ -160,37 +105,6 @@ OBSTACLE_NEAR = CForm("ObstacleNear", update="""
     int beam = bt_nearest_beam(c->in->ranges, &dist);
     return beam >= 0 && dist < p->obst_threshold ? BT_SUCCESS : BT_FAILURE;""")
 
-SIGNAL_ABOVE = CForm("SignalAbove", update="""
-    double v = c->pc->filtered;
-    return !bt_isnan(v) && v >= (double)p->stop_threshold ? BT_SUCCESS : BT_FAILURE;""")
-
-SIGNAL_RISEN = CForm("SignalRisen", update="""
-    double v = c->pc->filtered;
-    double base = p->baseline == SIGNALRISEN_BASELINE_MINIMUM ? c->pc->filtered_min : c->pc->filtered_first;
-    if (bt_isnan(v) || bt_isnan(base)) {
-        return BT_FAILURE;
-    }
-    return v >= base + (double)p->stop_rise ? BT_SUCCESS : BT_FAILURE;""")
-
-_IMPROVED = """
-/* SignalImproved: the filtered signal against its value at the previous decision, which it replaces */
-static int8_t bt_signal_improved(bt_seek_ctx *c, bt_real margin)
-{
-    double v = c->pc->filtered, prev = c->pc->signal_prev;
-    c->pc->signal_prev = v;
-    if (bt_isnan(v)) {
-        return BT_FAILURE;
-    }
-    return bt_isnan(prev) || v > prev + (double)margin ? BT_SUCCESS : BT_FAILURE;
-}"""
-
-SIGNAL_IMPROVED = CForm("SignalImproved", helpers=_IMPROVED, update="return bt_signal_improved(c, p->margin);")
-
-SIGNAL_IMPROVING = CForm("SignalImproving", helpers=_IMPROVED, keys=(("improving_streak", "int32_t", "0"),), update="""
-    int8_t status = bt_signal_improved(c, p->margin);
-    c->keys->improving_streak = status == BT_SUCCESS ? c->keys->improving_streak + 1 : 0;
-    return status;""")
-
 ANY_BEAM_WITHIN = CForm("AnyBeamWithin", update="""
     int k;
     for (k = 0; k < BT_SEEK_HORIZONTAL_BEAMS; k++) {
@@ -199,17 +113,6 @@ ANY_BEAM_WITHIN = CForm("AnyBeamWithin", update="""
         }
     }
     return BT_FAILURE;""")
-
-RAW_ABOVE_MEAN = CForm("RawAboveMean", update="""
-    double raw = c->pc->signal, mean = c->pc->filtered;
-    if (bt_isnan(raw) || bt_isnan(mean)) {
-        return BT_SUCCESS;
-    }
-    return raw > mean ? BT_SUCCESS : BT_FAILURE;""")
-
-READING_ABOVE = CForm("ReadingAbove", update="""
-    double raw = c->pc->signal;
-    return !bt_isnan(raw) && raw >= (double)p->stop_threshold ? BT_SUCCESS : BT_FAILURE;""")
 
 # -- the authors' manoeuvres (paper._Timed) ------------------------------------------------------------------
 
@@ -329,9 +232,6 @@ RETURN_TO_BEST = CForm("ReturnToBest", state="int64_t start; int64_t limit;", ke
     v = (double)p->fwd_velocity;
     bt_cmd_velocity(c, (bt_real)(v * (ux * cy + uy * sy)), (bt_real)(v * (uy * cy - ux * sy)), 0);
     return BT_RUNNING;""")
-
-TURN_BY = CForm("TurnBy", state="bt_turn turn;", types=_TURN_TYPES, helpers=_TURN_HELPERS, initialise="""
-    bt_turn_start(&st->turn, c, BT_RAD((double)p->turn_angle), p->turn_rate);""", update=_TURN_THEN_GO)
 
 # strategies._Facing: fail where initialise found nothing to face
 _FACING = """

@@ -50,7 +50,6 @@ class SignalAbove(SeekBehaviour):
     reads = ("signal_filtered",)
     description = "filtered signal >= stop_threshold"
     batch_form = ".batch:SignalAbove"
-    c_form = ".c_forms:SIGNAL_ABOVE"
 
     def update(self) -> Status:
         value = self.bb.signal_filtered
@@ -76,7 +75,6 @@ class SignalRisen(SeekBehaviour):
     reads = ("signal_filtered", "signal_filtered_min", "signal_filtered_first")
     description = "filtered signal >= baseline (lowest so far, or first) + stop_rise"
     batch_form = ".batch:SignalRisen"
-    c_form = ".c_forms:SIGNAL_RISEN"
 
     def update(self) -> Status:
         # the runner's perception keeps the baseline over every reading, so the rule is the same
@@ -105,7 +103,6 @@ class SignalImproved(SeekBehaviour):
     writes = ("signal_prev",)
     description = "filtered signal > signal at the previous decision (+ margin); records the new value"
     batch_form = ".batch:SignalImproved"
-    c_form = ".c_forms:SIGNAL_IMPROVED"
 
     def update(self) -> Status:
         value = self.bb.signal_filtered
@@ -127,7 +124,6 @@ class SignalImproving(SignalImproved):
     writes = ("signal_prev", "improving_streak")
     description = "as SignalImproved, and counts the improving decisions in a row (improving_streak)"
     batch_form = ".batch:SignalImproving"
-    c_form = ".c_forms:SIGNAL_IMPROVING"
 
     def on_setup(self) -> None:
         """The streak starts at 0."""

@@ -16,7 +16,6 @@ class TakeOff(SeekBehaviour):
     action = "takeoff"
     description = "take off to `height` and hover"
     batch_form = ".batch:TakeOff"
-    c_form = ".c_forms:TAKE_OFF"
 
     def update(self) -> Status:
         if self.bb.flying:
@@ -34,7 +33,6 @@ class Land(SeekBehaviour):
     action = "land"
     description = "land where the drone is"
     batch_form = ".batch:Land"
-    c_form = ".c_forms:LAND"
 
     def initialise(self) -> None:
         if not self.bb.landed:
@@ -59,7 +57,6 @@ class SourceDeclared(SeekBehaviour):
     decision = "declare"
     description = "declare the source, stop and land"
     batch_form = ".batch:SourceDeclared"
-    c_form = ".c_forms:SOURCE_DECLARED"
 
     def initialise(self) -> None:
         self.bb.declared = True

@@ -59,7 +59,6 @@ class Run(SeekBehaviour):
     decision = "run"
     description = "move forward at fwd_velocity for run_time"
     batch_form = ".batch:Run"
-    c_form = ".c_forms:RUN"
 
     def nominal_speed(self) -> float:
         """A run travels at ``fwd_velocity``."""
@@ -91,7 +90,6 @@ class AdaptiveRun(Run):
     reads = ("improving_streak",)
     description = "run for run_time x (1 + run_gain x earlier improving decisions in a row), at most max_run_time"
     batch_form = ".batch:AdaptiveRun"
-    c_form = ".c_forms:ADAPTIVE_RUN"
 
     def initialise(self) -> None:
         earlier = max(0, self.bb.improving_streak - 1)  # the streak counts the decision that started this run
@@ -106,7 +104,6 @@ class Settle(SeekBehaviour):
     action = "settle"
     description = "hover for settle_time"
     batch_form = ".batch:Settle"
-    c_form = ".c_forms:SETTLE"
 
     def initialise(self) -> None:
         self._end = self.now() + self.p.settle_time
@@ -131,7 +128,6 @@ class Tumble(_Turning):
     decision = "tumble"
     description = "turn a random angle in [0, max_angle] left or right, then start forward"
     batch_form = ".batch:Tumble"
-    c_form = ".c_forms:TUMBLE"
 
     def on_setup(self) -> None:
         self._rng = self.context.rng("Tumble", self.name)

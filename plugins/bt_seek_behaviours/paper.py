@@ -74,7 +74,6 @@ class RawAboveMean(SeekBehaviour):
     reads = ("signal", "signal_filtered")
     description = "latest raw reading > mean of the last window readings (the authors' rule)"
     batch_form = ".batch:RawAboveMean"
-    c_form = ".c_forms:RAW_ABOVE_MEAN"
 
     def update(self) -> Status:
         raw, mean = self.bb.signal, self.bb.signal_filtered
@@ -93,7 +92,6 @@ class ReadingAbove(SeekBehaviour):
     reads = ("signal",)
     description = "latest raw reading >= stop_threshold (the authors' declare rule)"
     batch_form = ".batch:ReadingAbove"
-    c_form = ".c_forms:READING_ABOVE"
 
     def update(self) -> Status:
         raw = self.bb.signal

@@ -119,7 +119,6 @@ class TurnBy(_Turning):
     action_colour = "#b3de69"
     description = "turn turn_angle, then start forward"
     batch_form = ".batch:TurnBy"
-    c_form = ".c_forms:TURN_BY"
 
     def initialise(self) -> None:
         self.start_turn(math.radians(self.p.turn_angle))

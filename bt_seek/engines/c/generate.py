@@ -31,6 +31,7 @@ from ...contracts.world import HORIZONTAL_BEAMS, RANGE_DIRECTIONS
 from ...errors import NotCompilable
 from ...tree.nodes import CONTROL_NODES
 from ..compiled import Node, Program
+from .derive import c_form_of
 from .forms import CForm
 
 #: The files of an export, in the order a reader meets them.
@@ -108,10 +109,10 @@ class _Leaf:
 
 
 def _form_of(node: Node) -> CForm:
-    source = node.source
-    form = source.c() if source is not None else None
-    if form is None:
+    """The node's C form: the one its behaviour names (``c_form``), else the one derived from its Python (derive.py)."""
+    if node.source is None:
         raise NotCompilable(f"node '{node.name}' ({node.behaviour}) has no C form")
+    form = c_form_of(node.source, node.name)
     if not isinstance(form, CForm):
         raise NotCompilable(f"node '{node.name}' ({node.behaviour}): its c_form is not a bt_seek.CForm")
     c_ident(form.name, f"node '{node.name}' ({node.behaviour}): its C form's name")
@@ -184,10 +185,7 @@ def c_sources(program: Program, tree_name: str, window: int, followers: dict[str
     _check_fits(program, leaves, window)
     actions = sorted({nd.action for nd in nodes if nd.action})
     decisions = sorted({nd.decision for nd in nodes if nd.decision and nd.counts_decision})
-    keys: dict[str, tuple[str, str]] = {}
-    for leaf in leaves:
-        for key, ctype, init in leaf.form.keys:
-            keys.setdefault(key, (ctype, init))
+    keys = _merged_keys(leaves)
     header = _tree_header(program, tree_name, window, leaves, keys)
     source = _tree_source(program, tree_name, leaves, actions, decisions, keys, followers or {})
     manifest = {
@@ -200,6 +198,24 @@ def c_sources(program: Program, tree_name: str, window: int, followers: dict[str
     return {"bt_seek.h": runtime_text("bt_seek.h"), "bt_seek_tree.h": header,
             "bt_seek_runtime.c": runtime_text("bt_seek_runtime.c"), "bt_seek_tree.c": source,
             "bt_seek_tree.json": json.dumps(manifest, indent=1) + "\n"}
+
+
+def _merged_keys(leaves: list[_Leaf]) -> dict[str, tuple[str, str]]:
+    """The blackboard keys of every form, once each: a form that only reads a key gives no first value (``""``), so the
+    one that sets it (``on_setup``) does; two forms that give a key different C types are refused."""
+    keys: dict[str, tuple[str, str]] = {}
+    for leaf in leaves:
+        for key, ctype, init in leaf.form.keys:
+            have = keys.get(key)
+            if have is None or (not have[1] and init):
+                if have is not None and have[0] != ctype:
+                    raise NotCompilable(f"node '{leaf.node.name}' ({leaf.node.behaviour}): blackboard key '{key}' is a "
+                                        f"{ctype} here and a {have[0]} in another node's C form")
+                keys[key] = (ctype, init)
+            elif have[0] != ctype:
+                raise NotCompilable(f"node '{leaf.node.name}' ({leaf.node.behaviour}): blackboard key '{key}' is a "
+                                    f"{ctype} here and a {have[0]} in another node's C form")
+    return {k: (t, i or ("NAN" if t in ("double", "float", "bt_real") else "0")) for k, (t, i) in keys.items()}
 
 
 #: The C's fixed widths (bt_seek.h): node indices and a composite's current child are int16_t, counts int32_t,

@@ -219,4 +219,14 @@ static inline int bt_isnand_(double x)
 }
 #define bt_isnan(x) (sizeof(x) == sizeof(float) ? bt_isnanf_((float)(x)) : bt_isnand_((double)(x)))
 
+/* Python's own arithmetic, for C forms derived from a behaviour's Python (bt_seek/engines/c/derive.py): min and
+ * max of two as Python picks (the first unless the second is strictly below / above it, so NaN falls as Python's
+ * does), and float % as CPython's float_rem computes it (the remainder taking the divisor's sign). */
+static inline double bt_min_d(double a, double b) { return b < a ? b : a; }
+static inline double bt_max_d(double a, double b) { return b > a ? b : a; }
+static inline int32_t bt_min_i(int32_t a, int32_t b) { return b < a ? b : a; }
+static inline int32_t bt_max_i(int32_t a, int32_t b) { return b > a ? b : a; }
+static inline int32_t bt_iabs(int32_t a) { return a < 0 ? -a : a; }
+double bt_pymod(double x, double y);
+
 #endif /* BT_SEEK_H */

@@ -469,6 +469,20 @@ void bt_declare(bt_seek_ctx *c)
 }
 
 /* -- helpers ------------------------------------------------------------------------------------ */
+double bt_pymod(double x, double y)
+{
+    /* CPython's float_rem: fmod, then the divisor's sign; a zero remainder takes the divisor's sign too */
+    double mod = (fmod)(x, y);
+    if (mod != 0.0) {
+        if ((y < 0) != (mod < 0)) {
+            mod += y;
+        }
+    } else {
+        mod = (copysign)(0.0, y);
+    }
+    return mod;
+}
+
 bt_real bt_wrap(bt_real a)
 {
     /* Python's float %, the remainder taking the divisor's sign, in a step where that step is exact as

@@ -1,0 +1,770 @@
+"""A behaviour's C form derived from its Python: one source for the reference and the drone.
+
+:func:`derive_cform` reads a :class:`~bt_seek.SeekBehaviour` subclass's own methods (``initialise``,
+``update``, ``on_setup`` and the methods and module functions they call, along its classes up to
+``SeekBehaviour``) with :mod:`ast` and writes the C the exporter needs (a :class:`~bt_seek.CForm`), each
+method and helper as a C function and each module constant by name. It accepts a documented subset of
+Python (docs/behaviours-in-c.md); a construct outside it is refused with ``FILE:LINE: rule``
+(:class:`~bt_seek.errors.NotCompilable`), never translated loosely.
+
+The numbers are the reference's: every Python float is a C ``double`` (a parameter is read from its
+``bt_real`` field and widened), the clock is ``(double)t_ns * 1e-9`` as :meth:`bt_seek.SimClock.now`
+computes it, ``%`` on floats is Python's (:c:func:`bt_pymod`), ``min``/``max`` pick as Python's do, and a
+blackboard value that may be None is a double that is NaN for None. So ``--engine c-double`` gives the
+reference's statuses and commands bit for bit, and the float build differs only where a parameter or an
+input is rounded to float.
+"""
+
+from __future__ import annotations
+
+import ast
+import inspect
+import math
+import os
+import re
+import textwrap
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from ...errors import NotCompilable
+from .forms import CForm
+
+_DOUBLE, _INT, _BOOL, _STATUS = "double", "int", "bool", "status"
+_CTYPE = {_DOUBLE: "double", _INT: "int32_t", _BOOL: "uint8_t", _STATUS: "int8_t"}
+_ANNOT = {"float": _DOUBLE, "int": _INT, "bool": _BOOL, "Status": _STATUS}
+_STATUS_C = {"SUCCESS": "BT_SUCCESS", "FAILURE": "BT_FAILURE", "RUNNING": "BT_RUNNING", "INVALID": "BT_INVALID"}
+#: Perception and decision keys, as C: (expression, type, may be None).
+_PERCEPTION = {
+    "signal": ("(double)c->pc->signal", _DOUBLE), "signal_filtered": ("c->pc->filtered", _DOUBLE),
+    "signal_filtered_min": ("c->pc->filtered_min", _DOUBLE),
+    "signal_filtered_first": ("c->pc->filtered_first", _DOUBLE),
+    "signal_prev": ("c->pc->signal_prev", _DOUBLE), "declared": ("c->pc->declared", _BOOL),
+    "flying": ("c->in->flying", _BOOL), "landed": ("c->in->landed", _BOOL),
+    "battery": ("(double)c->in->battery", _DOUBLE), "t": ("((double)c->in->t_ns * 1e-9)", _DOUBLE),
+}
+_WRITABLE = {"signal_prev", "declared"}
+_POSE = {"x": "(double)c->in->x", "y": "(double)c->in->y", "z": "(double)c->in->z", "yaw": "(double)c->in->yaw"}
+#: math's functions, as the double functions themselves ((sin)(x): not <tgmath.h>'s macros).
+_MATH_FN = {name: 1 for name in ("sin", "cos", "tan", "asin", "acos", "atan", "sqrt", "exp", "log", "floor", "ceil",
+                                 "fabs", "tanh", "log10")}
+_MATH_FN.update({"atan2": 2, "hypot": 2, "copysign": 2, "fmod": 2, "pow": 2})
+_MATH_CONST = {"pi": "BT_PI", "inf": "INFINITY", "e": repr(math.e), "tau": "(2.0 * BT_PI)"}
+_COMMANDS = {"set_velocity": ("bt_cmd_velocity", 3), "stop": ("bt_cmd_stop", 0), "take_off": ("bt_cmd_take_off", 2),
+             "land": ("bt_cmd_land", 1)}
+_BINOP = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
+_CMPOP = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
+#: The most iterations a ``for ... in range(N)`` may have (N a constant).
+MAX_LOOP = 4096
+
+
+@dataclass
+class _Fn:
+    """A Python function being translated: where it is, and its locals."""
+
+    node: ast.FunctionDef
+    file: str
+    line0: int
+    owner: type | None  # the class that defines it (a method), None for a module function
+    globals: dict[str, Any]
+    c_name: str
+    args: dict[str, str] = field(default_factory=dict)
+    locals: dict[str, str] = field(default_factory=dict)
+    returns: str | None = None
+    defaults: dict[str, ast.expr] = field(default_factory=dict)
+    order: list[str] = field(default_factory=list)
+    shown: str = ""  # the file as the C's comments name it
+
+    def where(self, node: ast.AST) -> str:
+        return f"{self.file}:{self.line0 + getattr(node, 'lineno', 1) - 1}"
+
+
+def _source(fn: Callable[..., Any], owner: type | None, c_name: str) -> _Fn:
+    fn = inspect.unwrap(fn)
+    try:
+        lines, line0 = inspect.getsourcelines(fn)
+        file = inspect.getsourcefile(fn) or "?"
+    except (OSError, TypeError) as exc:
+        raise NotCompilable(f"{getattr(fn, '__qualname__', fn)}: its source cannot be read ({exc}), so no C is derived "
+                            "from it") from None
+    tree = ast.parse(textwrap.dedent("".join(lines)))
+    node = tree.body[0]
+    assert isinstance(node, ast.FunctionDef)
+    rel = os.path.relpath(file) if not os.path.relpath(file).startswith("..") else file
+    return _Fn(node, rel, line0, owner, fn.__globals__, c_name, shown=_module_path(fn, file))
+
+
+def _module_path(fn: Callable[..., Any], file: str) -> str:
+    """The file as its package names it (``my_plugin/motion.py``), for the C's comments: the same text
+    wherever the export runs from (the C is cached by its text)."""
+    parts = fn.__module__.split(".")
+    return "/".join([*parts[:-1], os.path.basename(file)])
+
+
+class _Deriver:
+    """Derives one behaviour's C form."""
+
+    def __init__(self, cls: type) -> None:
+        from ...contracts.behaviour import SeekBehaviour
+
+        self.cls = cls
+        self.name = cls.__name__
+        self.base = SeekBehaviour
+        self.mro = [k for k in cls.__mro__ if issubclass(k, SeekBehaviour) and k is not SeekBehaviour]
+        self.params = {p.name: p for p in cls.params}
+        self.state: dict[str, str] = {}
+        self.keys: dict[str, tuple[str, str]] = {}
+        self.stream: tuple[str, ...] | None = None
+        self.rng_attr: str | None = None
+        self.functions: dict[str, tuple[str, bool]] = {}  # C name -> (definition, a module function)
+        self.active: list[str] = []  # the functions being translated, to refuse recursion
+        self.shared: dict[str, str] = {}  # guarded module functions and constants
+        self.pending: list[tuple[Callable[..., Any], type | None, str]] = []
+        self.signatures: dict[str, _Fn] = {}
+
+    # -- where things are ---------------------------------------------------------------------------
+    def method(self, name: str, after: type | None = None) -> tuple[Callable[..., Any], type] | None:
+        """The definition of method ``name`` the class uses (or the next after class ``after``, for super())."""
+        classes = self.mro if after is None else self.mro[self.mro.index(after) + 1:]
+        for k in classes:
+            if name in vars(k):
+                return vars(k)[name], k
+        return None
+
+    def fail(self, fn: _Fn, node: ast.AST, rule: str) -> NotCompilable:
+        return NotCompilable(f"{fn.where(node)}: {self.name}: {rule} (the Python a C form is derived from: "
+                             "docs/behaviours-in-c.md)")
+
+    # -- the form -----------------------------------------------------------------------------------
+    def derive(self) -> CForm:
+        setup = self.method("on_setup")
+        if setup is not None:
+            self.read_setup(_source(setup[0], setup[1], ""))
+        bodies = {}
+        for hook in ("initialise", "update"):
+            found = self.method(hook)
+            if found is None:
+                continue
+            bodies[hook] = self.method_call_name(found[1], hook)
+        if "update" not in bodies:
+            raise NotCompilable(f"{self.name}: it has no update() of its own to derive C from")
+        for _ in range(2):  # the second pass knows every state field's type
+            self.functions.clear()
+            self.signatures.clear()
+            self.pending = [(self.method(h)[0], self.method(h)[1], bodies[h]) for h in bodies]  # type: ignore[index]
+            while self.pending:
+                fn, owner, c_name = self.pending.pop(0)
+                if c_name not in self.functions:
+                    self.functions[c_name] = ("", owner is None)
+                    self.functions[c_name] = (self.function(_source(fn, owner, c_name)), owner is None)
+        helpers = "\n\n".join([*self.shared.values(), *_assemble(self.functions)])
+        state = " ".join(f"{_CTYPE[t]} s{name};" for name, t in self.state.items())
+        init = f"{bodies['initialise']}(c, p, st);" if "initialise" in bodies else ""
+        return CForm(self.name, update=f"return {bodies['update']}(c, p, st);", initialise=init, state=state,
+                     stream=self.stream, keys=tuple((k, t, i) for k, (t, i) in self.keys.items()), helpers=helpers)
+
+    def method_call_name(self, owner: type, name: str) -> str:
+        return f"bt_d_{self.name}_{owner.__name__}_{name}"
+
+    def read_setup(self, fn: _Fn) -> None:
+        """on_setup: only a random stream (``self._rng = self.context.rng("Name", self.name)``) and first values of
+        blackboard keys (``self.bb.key = <constant>``)."""
+        for st in fn.node.body:
+            if _is_docstring(st):
+                continue
+            if isinstance(st, ast.Assign) and len(st.targets) == 1 and _self_attr(st.targets[0]):
+                call = st.value
+                if (isinstance(call, ast.Call) and _dotted(call.func) == "self.context.rng" and call.args
+                        and all(isinstance(a, ast.Constant) and isinstance(a.value, str) for a in call.args[:-1])
+                        and _dotted(call.args[-1]) == "self.name"):
+                    self.rng_attr = _self_attr(st.targets[0])
+                    self.stream = tuple(a.value for a in call.args[:-1])  # type: ignore[union-attr]
+                    continue
+            if isinstance(st, ast.Assign) and len(st.targets) == 1 and _bb_key(st.targets[0]):
+                key = _bb_key(st.targets[0])
+                value = _constant(st.value, fn)
+                if value is not None and key not in _PERCEPTION:
+                    self.keys[key] = ("double", _literal(float(value)))
+                    continue
+            raise self.fail(fn, st, "on_setup() may only open a random stream (self.x = self.context.rng('Name', "
+                                    "self.name)) and give blackboard keys a first number")
+
+    # -- functions ----------------------------------------------------------------------------------
+    def function(self, fn: _Fn) -> str:
+        node = fn.node
+        args = node.args
+        if args.vararg or args.kwarg or args.kwonlyargs or args.posonlyargs:
+            raise self.fail(fn, node, "a function's arguments are plain positional ones")
+        names = [a.arg for a in args.args]
+        if fn.owner is not None:
+            names = names[1:]  # self
+            plain = args.args[1:]
+        else:
+            plain = args.args
+        for a in plain:
+            t = _ANNOT.get(_dotted(a.annotation) if a.annotation is not None else "")
+            if t is None:
+                raise self.fail(fn, a, f"argument '{a.arg}' needs an annotation: float, int or bool")
+            fn.args[a.arg] = t
+        says_none = node.returns is None or (isinstance(node.returns, ast.Constant) and node.returns.value is None)
+        fn.returns = None if says_none else _ANNOT.get(_dotted(node.returns) or "")
+        if not says_none and fn.returns is None:
+            raise self.fail(fn, node, "a function returns float, int, bool, Status or None")
+        if node.name == "update" and fn.owner is not None:
+            fn.returns = _STATUS
+        for a, d in zip(plain[len(plain) - len(args.defaults):], args.defaults):
+            fn.defaults[a.arg] = d
+        fn.order = names
+        self.signatures[fn.c_name] = fn
+        self.active.append(fn.c_name)
+        body = self.block(fn, [s for s in node.body if not _is_docstring(s)], 1)
+        self.active.pop()
+        if fn.owner is not None:
+            body.insert(0, "    (void)c; (void)p; (void)st;")
+        decls = [f"    {_CTYPE[t]} {_local(n)};" for n, t in fn.locals.items()]
+        ret = _CTYPE[fn.returns] if fn.returns else "void"
+        signature = self.signature(fn, ret)
+        if fn.returns and not _ends_in_return(node.body):
+            raise self.fail(fn, node.body[-1], "a function that returns a value ends with a return")
+        return "\n".join([f"/* {_comment(fn.shown)}:{fn.line0} {_comment(node.name)} */", signature, "{", *decls, *body, "}"])
+
+    def signature(self, fn: _Fn, ret: str) -> str:
+        args = [f"{_CTYPE[t]} {_local(n)}" for n, t in fn.args.items()]
+        if fn.owner is not None:
+            args = ["bt_seek_ctx *c", f"{self.name}_params *p", f"{self.name}_state *st", *args]
+        return f"static {ret} {fn.c_name}({', '.join(args) or 'void'})"
+
+    def block(self, fn: _Fn, body: list[ast.stmt], depth: int) -> list[str]:
+        out: list[str] = []
+        for st in body:
+            out += self.statement(fn, st, depth)
+        return out
+
+    def statement(self, fn: _Fn, st: ast.stmt, depth: int) -> list[str]:
+        pad = "    " * depth
+        if isinstance(st, ast.Return):
+            if st.value is None:
+                return [f"{pad}return;"]
+            code, t = self.expr(fn, st.value)
+            if fn.returns is None:
+                raise self.fail(fn, st, "a function that returns a value says so (-> float, int, bool or Status)")
+            return [f"{pad}return {_convert(code, t, fn.returns)};"]
+        if isinstance(st, ast.If):
+            test, _ = self.expr(fn, st.test)
+            out = [f"{pad}if ({_strip(test)}) {{", *self.block(fn, st.body, depth + 1)]
+            if st.orelse:
+                out += [f"{pad}}} else {{", *self.block(fn, st.orelse, depth + 1)]
+            return out + [f"{pad}}}"]
+        if isinstance(st, ast.For):
+            return self.loop(fn, st, depth)
+        if isinstance(st, ast.Assign):
+            if len(st.targets) != 1:
+                raise self.fail(fn, st, "one target an assignment")
+            return self.assign(fn, st.targets[0], st.value, depth, st)
+        if isinstance(st, ast.AugAssign) and type(st.op) in _BINOP:
+            value = ast.BinOp(left=_load(st.target), op=st.op, right=st.value)
+            ast.copy_location(value, st)
+            return self.assign(fn, st.target, value, depth, st)
+        if isinstance(st, ast.AnnAssign) and st.value is not None:
+            return self.assign(fn, st.target, st.value, depth, st)
+        if isinstance(st, ast.Expr) and isinstance(st.value, ast.Call):
+            code = self.call_statement(fn, st.value)
+            return [f"{pad}{code};"] if code else []
+        if isinstance(st, ast.Pass):
+            return []
+        raise self.fail(fn, st, f"a {type(st).__name__} statement is not in the subset (assignments, if, for over "
+                                "range(N), return, calls)")
+
+    def loop(self, fn: _Fn, st: ast.For, depth: int) -> list[str]:
+        pad = "    " * depth
+        it = st.iter
+        if not (isinstance(st.target, ast.Name) and isinstance(it, ast.Call) and _dotted(it.func) == "range"
+                and len(it.args) == 1 and not st.orelse):
+            raise self.fail(fn, st, "a for loop is `for i in range(N):`, N a constant, with no else")
+        n = _constant(it.args[0], fn)
+        if not isinstance(n, int) or isinstance(n, bool) or not 0 <= n <= MAX_LOOP:
+            raise self.fail(fn, st, f"a for loop's range(N) has a constant N from 0 to {MAX_LOOP}, so its time is bounded")
+        var = st.target.id
+        fn.locals[var] = _INT
+        return [f"{pad}for ({_local(var)} = 0; {_local(var)} < {n}; {_local(var)}++) {{",
+                *self.block(fn, st.body, depth + 1), f"{pad}}}"]
+
+    def assign(self, fn: _Fn, target: ast.expr, value: ast.expr, depth: int, st: ast.stmt) -> list[str]:
+        pad = "    " * depth
+        if isinstance(target, ast.Tuple):
+            if not isinstance(value, ast.Tuple) or len(value.elts) != len(target.elts):
+                raise self.fail(fn, st, "a tuple is assigned from a tuple of as many values (a, b = x, y)")
+            temps, out = [], []
+            for k, v in enumerate(value.elts):
+                code, t = self.expr(fn, v)
+                tmp = f"bt_t{k}_{st.lineno}"
+                temps.append(tmp)
+                fn.locals[tmp] = t
+                out.append(f"{pad}{tmp} = {_strip(code)};")
+            for k, tgt in enumerate(target.elts):
+                out += self.assign(fn, tgt, ast.copy_location(ast.Name(id=temps[k], ctx=ast.Load()), st), depth, st)
+            return out
+        attr = _self_attr(target)
+        if attr == "feedback_message":
+            return []  # display only: the C shows no feedback
+        if attr is not None:
+            code, t = self.expr(fn, value)
+            old = self.state.get(attr)
+            self.state[attr] = _join(old, t) if old else t
+            return [f"{pad}st->s{attr} = {_convert(code, t, self.state[attr])};"]
+        key = _bb_key(target)
+        if key is not None:
+            code, t = self.expr(fn, value, none_as=_DOUBLE)
+            if key in _PERCEPTION:
+                if key not in _WRITABLE:
+                    raise self.fail(fn, st, f"the perception key '{key}' is the runner's; a behaviour may write "
+                                            f"{', '.join(sorted(_WRITABLE))} and keys of its own")
+                lhs, kt = _PERCEPTION[key]
+            else:
+                self.keys.setdefault(key, ("double", ""))
+                lhs, kt = f"c->keys->{key}", _DOUBLE
+            return [f"{pad}{lhs} = {_convert(code, t, kt)};"]
+        if isinstance(target, ast.Name):
+            if target.id in fn.args:
+                raise self.fail(fn, st, f"an argument ('{target.id}') is not assigned; use a new local")
+            code, t = self.expr(fn, value)
+            old = fn.locals.get(target.id)
+            fn.locals[target.id] = _join(old, t) if old else t
+            return [f"{pad}{_local(target.id)} = {_convert(code, t, fn.locals[target.id])};"]
+        raise self.fail(fn, st, "an assignment's target is a local name, self._field, self.bb.key or a tuple of them")
+
+    def call_statement(self, fn: _Fn, call: ast.Call) -> str:
+        name = _dotted(call.func)
+        if name is not None and name.startswith("self.command."):
+            verb = name[len("self.command."):]
+            if verb not in _COMMANDS or call.keywords:
+                raise self.fail(fn, call, f"self.command.{verb}: the commands are "
+                                          f"{', '.join(sorted(_COMMANDS))}, with positional arguments")
+            c_fn, n = _COMMANDS[verb]
+            if len(call.args) != n:
+                raise self.fail(fn, call, f"self.command.{verb} takes {n} argument(s)")
+            args = [f"(bt_real){_convert(*self.expr(fn, a), _DOUBLE)}" for a in call.args]
+            return f"{c_fn}({', '.join(['c', *args])})"
+        if name == "self.context.declare_source":
+            return "bt_declare(c)"
+        code, _ = self.expr(fn, call)
+        return _strip(code)
+
+    # -- expressions: (C, type) -----------------------------------------------------------------------
+    def expr(self, fn: _Fn, e: ast.expr, none_as: str | None = None) -> tuple[str, str]:
+        if isinstance(e, ast.Constant):
+            return self.constant(fn, e, none_as)
+        if isinstance(e, ast.Name):
+            return self.name_expr(fn, e)
+        if isinstance(e, ast.Attribute):
+            return self.attribute(fn, e)
+        if isinstance(e, ast.BinOp):
+            return self.binop(fn, e)
+        if isinstance(e, ast.UnaryOp):
+            code, t = self.expr(fn, e.operand)
+            if isinstance(e.op, ast.Not):
+                return f"(!{code})", _BOOL
+            if isinstance(e.op, ast.USub) and t in (_DOUBLE, _INT):
+                return f"(-{code})", t
+            if isinstance(e.op, ast.UAdd) and t in (_DOUBLE, _INT):
+                return code, t
+            raise self.fail(fn, e, "a unary operator is not, - or + on a number")
+        if isinstance(e, ast.BoolOp):
+            op = " && " if isinstance(e.op, ast.And) else " || "
+            parts = [self.truth(fn, v) for v in e.values]
+            return "(" + op.join(parts) + ")", _BOOL
+        if isinstance(e, ast.Compare):
+            return self.compare(fn, e)
+        if isinstance(e, ast.IfExp):
+            test = self.truth(fn, e.test)
+            a, ta = self.expr(fn, e.body)
+            b, tb = self.expr(fn, e.orelse)
+            t = _join(ta, tb)
+            return f"({test} ? {_convert(a, ta, t)} : {_convert(b, tb, t)})", t
+        if isinstance(e, ast.Call):
+            return self.call(fn, e)
+        raise self.fail(fn, e, f"a {type(e).__name__} expression is not in the subset (numbers, names, arithmetic, "
+                               "comparisons, and/or/not, x if c else y, calls of the functions listed)")
+
+    def truth(self, fn: _Fn, e: ast.expr) -> str:
+        code, t = self.expr(fn, e)
+        if t not in (_BOOL, _INT):
+            raise self.fail(fn, e, "a condition is a comparison or a bool (a number's truth is spelled out: x != 0)")
+        return code
+
+    def constant(self, fn: _Fn, e: ast.Constant, none_as: str | None) -> tuple[str, str]:
+        v = e.value
+        if isinstance(v, bool):
+            return ("1" if v else "0"), _BOOL
+        if isinstance(v, int):
+            if not -(2**31) <= v < 2**31:
+                raise self.fail(fn, e, "an int constant fits 32 bits")
+            return str(v), _INT
+        if isinstance(v, float):
+            return _literal(v), _DOUBLE
+        if v is None and none_as == _DOUBLE:
+            return "NAN", _DOUBLE
+        raise self.fail(fn, e, f"the constant {v!r} has no C value here (numbers and bools; None only as a "
+                               "blackboard value or in `is None`)")
+
+    def name_expr(self, fn: _Fn, e: ast.Name) -> tuple[str, str]:
+        if e.id in fn.args:
+            return _local(e.id), fn.args[e.id]
+        if e.id in fn.locals:
+            return _local(e.id), fn.locals[e.id]
+        if e.id.startswith("bt_t"):
+            return e.id, fn.locals.get(e.id, _DOUBLE)
+        value = fn.globals.get(e.id)
+        if isinstance(value, (bool, int, float)):
+            return self.module_constant(fn, e, e.id, value)
+        raise self.fail(fn, e, f"'{e.id}' is not a local, an argument or a module constant (a number)")
+
+    def module_constant(self, fn: _Fn, e: ast.AST, name: str, value: Any) -> tuple[str, str]:
+        module = fn.globals.get("__name__", "m").rpartition(".")[2].strip("_").upper()
+        c_name = f"BT_K_{module}_{name.upper()}"
+        if isinstance(value, bool):
+            text, t = ("1" if value else "0"), _BOOL
+        elif isinstance(value, int):
+            if not -(2**31) <= value < 2**31:
+                raise self.fail(fn, e, f"the constant {name} fits 32 bits")
+            text, t = str(value), _INT
+        else:
+            text, t = _literal(float(value)), _DOUBLE
+        self.shared.setdefault(c_name, f"#ifndef {c_name}\n#define {c_name} {text}  /* {_comment(fn.globals.get('__name__', ''))}.{name} */\n#endif")
+        return c_name, t
+
+    def attribute(self, fn: _Fn, e: ast.Attribute) -> tuple[str, str]:
+        dotted = _dotted(e)
+        if dotted is None:
+            raise self.fail(fn, e, "an attribute is read from a name (self.p.x, self.bb.key, math.pi, Status.SUCCESS)")
+        head, _, last = dotted.rpartition(".")
+        if head == "Status" and last in _STATUS_C:
+            return _STATUS_C[last], _STATUS
+        if head == "math" and last in _MATH_CONST:
+            return _MATH_CONST[last], _DOUBLE
+        if head == "self.p":
+            return self.param(fn, e, last)
+        if head == "self.bb.pose" and last in _POSE:
+            return _POSE[last], _DOUBLE
+        if head == "self.bb":
+            if last in _PERCEPTION:
+                return _PERCEPTION[last]
+            if last in ("ranges", "pose"):
+                raise self.fail(fn, e, f"self.bb.{last} is read by its parts in C: self.bb.pose.x/y/z/yaw (the range "
+                                       "beams are not in the subset yet)")
+            self.keys.setdefault(last, ("double", ""))
+            return f"c->keys->{last}", _DOUBLE
+        if head == "self" and last.startswith("_") and last != self.rng_attr:
+            if last not in self.state:
+                self.state[last] = _DOUBLE
+            return f"st->s{last}", self.state[last]
+        raise self.fail(fn, e, f"'{dotted}' is not in the subset (self.p.<param>, self.bb.<key>, self.bb.pose.<x|y|z|yaw>, "
+                               "self._<field>, math.<constant>, Status.<status>, a module constant)")
+
+    def param(self, fn: _Fn, e: ast.AST, name: str) -> tuple[str, str]:
+        p = self.params.get(name)
+        if p is None:
+            raise self.fail(fn, e, f"self.p.{name}: not one of its params ({', '.join(self.params) or 'none'})")
+        if p.type is float:
+            return f"(double)p->{name}", _DOUBLE
+        if p.type is int:
+            return f"p->{name}", _INT
+        if p.type is bool:
+            return f"p->{name}", _BOOL
+        if p.type is str and p.choices:
+            return f"p->{name}", f"choice:{name}"
+        raise self.fail(fn, e, f"self.p.{name}: a text parameter reaches C only with a fixed set of choices")
+
+    def binop(self, fn: _Fn, e: ast.BinOp) -> tuple[str, str]:
+        a, ta = self.expr(fn, e.left)
+        b, tb = self.expr(fn, e.right)
+        if ta not in (_DOUBLE, _INT) or tb not in (_DOUBLE, _INT):
+            raise self.fail(fn, e, "arithmetic is on numbers (float or int)")
+        t = _join(ta, tb)
+        if isinstance(e.op, ast.Mod):
+            if t != _DOUBLE:
+                raise self.fail(fn, e, "% is on floats (Python's remainder, bt_pymod); write int remainders out")
+            return f"bt_pymod({_strip(a)}, {_strip(b)})", _DOUBLE
+        if type(e.op) not in _BINOP:
+            raise self.fail(fn, e, "the arithmetic operators are + - * / and % on floats")
+        if isinstance(e.op, ast.Div):
+            return f"({_convert(a, ta, _DOUBLE)} / {_convert(b, tb, _DOUBLE)})", _DOUBLE
+        return f"({a} {_BINOP[type(e.op)]} {b})", t
+
+    def compare(self, fn: _Fn, e: ast.Compare) -> tuple[str, str]:
+        parts = []
+        left = e.left
+        for op, right in zip(e.ops, e.comparators):
+            if isinstance(op, (ast.Is, ast.IsNot)):
+                if not (isinstance(right, ast.Constant) and right.value is None):
+                    raise self.fail(fn, e, "`is` compares with None only")
+                code, t = self.expr(fn, left)
+                if t != _DOUBLE:
+                    raise self.fail(fn, e, "`is None` asks of a number that may be None (a signal key, a field set to None)")
+                test = f"bt_isnan({_strip(code)})"
+                parts.append(test if isinstance(op, ast.Is) else f"!{test}")
+            elif type(op) in _CMPOP:
+                parts.append(self.plain_compare(fn, e, left, op, right))
+            else:
+                raise self.fail(fn, e, "the comparisons are < <= > >= == != and is (not) None")
+            left = right
+        return ("(" + " && ".join(parts) + ")" if len(parts) > 1 else parts[0]), _BOOL
+
+    def plain_compare(self, fn: _Fn, e: ast.AST, left: ast.expr, op: ast.cmpop, right: ast.expr) -> str:
+        a, ta = self.expr(fn, left)
+        if ta.startswith("choice:") or (isinstance(left, ast.Constant) and isinstance(left.value, str)):
+            return self.choice_compare(fn, e, left, op, right)
+        b, tb = self.expr(fn, right)
+        if {ta, tb} <= {_DOUBLE, _INT} or ta == tb:
+            return f"{a} {_CMPOP[type(op)]} {b}"
+        raise self.fail(fn, e, f"a comparison of a {ta} with a {tb}")
+
+    def choice_compare(self, fn: _Fn, e: ast.AST, left: ast.expr, op: ast.cmpop, right: ast.expr) -> str:
+        if isinstance(left, ast.Constant):
+            left, right = right, left
+        a, ta = self.expr(fn, left)
+        p = self.params[ta.partition(":")[2]]
+        if not (isinstance(right, ast.Constant) and isinstance(right.value, str)) or type(op) not in (ast.Eq, ast.NotEq):
+            raise self.fail(fn, e, f"self.p.{p.name} is compared (== or !=) with one of its choices, a string")
+        if right.value not in p.choices:
+            raise self.fail(fn, e, f"{right.value!r} is not one of self.p.{p.name}'s choices "
+                                   f"({', '.join(map(str, p.choices))})")
+        return f"{a} {_CMPOP[type(op)]} {list(p.choices).index(right.value)}"
+
+    def call(self, fn: _Fn, e: ast.Call) -> tuple[str, str]:
+        if e.keywords:
+            raise self.fail(fn, e, "calls take positional arguments only")
+        name = _dotted(e.func)
+        if name is None and isinstance(e.func, ast.Attribute) and isinstance(e.func.value, ast.Call) \
+                and _dotted(e.func.value.func) == "super" and not e.func.value.args and fn.owner is not None:
+            return self.method_call(fn, e, e.func.attr, after=fn.owner)
+        if name is None:
+            raise self.fail(fn, e, "a call is of a name (a function, self.method, math.f, abs, min, max)")
+        if name == "self.now" and not e.args:
+            return "((double)c->in->t_ns * 1e-9)", _DOUBLE
+        if name.startswith("self.") and name.count(".") == 1:
+            return self.method_call(fn, e, name[5:], after=None)
+        args = [self.expr(fn, a) for a in e.args]
+        found = self.builtin_call(fn, e, name, args)
+        if found is not None:
+            return found
+        if self.rng_attr and name in (f"self.{self.rng_attr}.random", f"self.{self.rng_attr}.uniform"):
+            if name.endswith("random") and not args:
+                return "bt_rng_random(&st->rng)", _DOUBLE
+            if name.endswith("uniform") and len(args) == 2:  # random.uniform: a + (b - a) * random()
+                a, b = (_convert(c, t, _DOUBLE) for c, t in args)
+                return f"({a} + ({b} - {a}) * bt_rng_random(&st->rng))", _DOUBLE
+            raise self.fail(fn, e, "the random stream gives random() and uniform(a, b)")
+        target = fn.globals.get(name) if "." not in name else None
+        if inspect.isfunction(target):
+            return self.function_call(fn, e, target, name)
+        raise self.fail(fn, e, f"{name}() is not in the subset (its own methods, module functions, math's functions, "
+                               "abs, min and max of two, float, the random stream's random() and uniform())")
+
+    def builtin_call(self, fn: _Fn, e: ast.Call, name: str, args: list[tuple[str, str]]) -> tuple[str, str] | None:
+        """abs, min and max of two, float, and math's functions; None for any other name."""
+        if name in ("abs", "math.fabs") and len(args) == 1:
+            code, t = args[0]
+            if t == _INT and name == "abs":
+                return f"bt_iabs({_strip(code)})", _INT
+            return f"(fabs)({_strip(_convert(code, t, _DOUBLE))})", _DOUBLE
+        if name in ("min", "max") and len(args) == 2:
+            (a, ta), (b, tb) = args
+            t = _join(ta, tb)
+            if t not in (_DOUBLE, _INT):
+                raise self.fail(fn, e, f"{name}() is of two numbers")
+            return f"bt_{name}_{'d' if t == _DOUBLE else 'i'}({_strip(_convert(a, ta, t))}, {_strip(_convert(b, tb, t))})", t
+        if name == "float" and len(args) == 1:
+            return _convert(args[0][0], args[0][1], _DOUBLE), _DOUBLE
+        if name in ("math.radians", "math.degrees") and len(args) == 1:
+            x = _convert(args[0][0], args[0][1], _DOUBLE)
+            factor = "(BT_PI / 180.0)" if name == "math.radians" else "(180.0 / BT_PI)"
+            return f"({x} * {factor})", _DOUBLE
+        if name.startswith("math.") and _MATH_FN.get(name[5:]) == len(args):
+            conv = ", ".join(_strip(_convert(c, t, _DOUBLE)) for c, t in args)
+            return f"({name[5:]})({conv})", _DOUBLE
+        return None
+
+    def method_call(self, fn: _Fn, e: ast.Call, name: str, after: type | None) -> tuple[str, str]:
+        found = self.method(name, after)
+        if found is None or not inspect.isfunction(inspect.unwrap(found[0])):
+            raise self.fail(fn, e, f"self.{name}() is not a method of {self.name} below SeekBehaviour (its own "
+                                   "methods only; now(), command and context as documented)")
+        c_name = self.method_call_name(found[1], name)
+        return self.emit_call(fn, e, found[0], found[1], c_name, ["c", "p", "st"])
+
+    def function_call(self, fn: _Fn, e: ast.Call, target: Callable[..., Any], name: str) -> tuple[str, str]:
+        module = target.__module__.rpartition(".")[2].strip("_")
+        c_name = f"bt_d_{module}_{target.__name__}"
+        return self.emit_call(fn, e, target, None, c_name, [])
+
+    def emit_call(self, fn: _Fn, e: ast.Call, target: Callable[..., Any], owner: type | None, c_name: str,
+                  lead: list[str]) -> tuple[str, str]:
+        if c_name in self.active:
+            raise self.fail(fn, e, f"{c_name[5:]} calls itself: the C has no recursion (its stack is bounded)")
+        callee = self.signatures.get(c_name)
+        if callee is None:
+            callee = _source(target, owner, c_name)
+            self.function(callee)  # to learn its signature (translated again, in order, from pending)
+            self.pending.append((target, owner, c_name))
+        order = callee.order
+        if len(e.args) > len(order):
+            raise self.fail(fn, e, f"{c_name}: too many arguments")
+        args = []
+        for k, arg_name in enumerate(order):
+            if k < len(e.args):
+                code, t = self.expr(fn, e.args[k])
+            elif arg_name in callee.defaults:
+                code, t = self.expr(callee, callee.defaults[arg_name])
+            else:
+                raise self.fail(fn, e, f"argument '{arg_name}' is missing")
+            args.append(_strip(_convert(code, t, callee.args[arg_name])))
+        ret = callee.returns or "void"
+        return f"{c_name}({', '.join([*lead, *args])})", ret
+
+
+def _assemble(functions: dict[str, tuple[str, bool]]) -> list[str]:
+    """The prototypes, then the definitions; a module function (which several forms may share) guarded so that it is
+    written once into a tree's C however many forms call it."""
+    protos, defs = [], []
+    for c_name, (text, module) in functions.items():
+        sig = next(line for line in text.splitlines() if line.startswith("static ")) + ";"
+        if module:
+            guard = c_name.upper()
+            protos.append(f"#ifndef {guard}_P\n#define {guard}_P\n{sig}\n#endif")
+            defs.append(f"#ifndef {guard}_D\n#define {guard}_D\n{text}\n#endif")
+        else:
+            protos.append(sig)
+            defs.append(text)
+    return ["\n".join(protos), *defs] if protos else []
+
+
+def _is_docstring(st: ast.stmt) -> bool:
+    return isinstance(st, ast.Expr) and isinstance(st.value, ast.Constant) and isinstance(st.value.value, str)
+
+
+def _dotted(e: ast.AST | None) -> str | None:
+    parts = []
+    while isinstance(e, ast.Attribute):
+        parts.append(e.attr)
+        e = e.value
+    if isinstance(e, ast.Name):
+        parts.append(e.id)
+        return ".".join(reversed(parts))
+    return None
+
+
+def _self_attr(e: ast.AST) -> str | None:
+    d = _dotted(e)
+    return d[5:] if d and d.startswith("self.") and d.count(".") == 1 else None
+
+
+def _bb_key(e: ast.AST) -> str | None:
+    d = _dotted(e)
+    return d[8:] if d and d.startswith("self.bb.") and d.count(".") == 2 else None
+
+
+def _load(target: ast.expr) -> ast.expr:
+    node = ast.parse(ast.unparse(target), mode="eval").body
+    return ast.copy_location(node, target)
+
+
+def _constant(e: ast.expr, fn: _Fn) -> Any:
+    if isinstance(e, ast.Constant) and isinstance(e.value, (int, float)):
+        return e.value
+    if isinstance(e, ast.Name) and isinstance(fn.globals.get(e.id), (int, float)):
+        return fn.globals[e.id]
+    return None
+
+
+def _literal(v: float) -> str:
+    if math.isnan(v):
+        return "NAN"
+    if math.isinf(v):
+        return "INFINITY" if v > 0 else "(-INFINITY)"
+    text = repr(float(v))
+    return text if v >= 0 else f"({text})"
+
+
+def _join(a: str | None, b: str) -> str:
+    if a is None or a == b:
+        return b
+    if {a, b} <= {_DOUBLE, _INT}:
+        return _DOUBLE
+    if {a, b} <= {_BOOL, _INT}:
+        return _INT
+    return b
+
+
+def _convert(code: str, have: str, want: str) -> str:
+    """``code`` (of type ``have``) as a ``want``: a double stays as it is; every other value is cast to its C type
+    (comparisons are C ints, and -Wconversion holds the generated C to explicit narrowing)."""
+    if want == _DOUBLE and have == _DOUBLE:
+        return code
+    if re.fullmatch(r"-?\d+", code) and want in (_INT, _BOOL, _STATUS):
+        return code
+    return f"(({_CTYPE.get(want, 'double')}){code})"
+
+
+def _strip(code: str) -> str:
+    if code.startswith("(") and code.endswith(")"):
+        depth = 0
+        for k, ch in enumerate(code):
+            depth += ch == "("
+            depth -= ch == ")"
+            if depth == 0 and k < len(code) - 1:
+                return code
+        return code[1:-1]
+    return code
+
+
+def _local(name: str) -> str:
+    return name if name.startswith("bt_t") else f"v_{name}"
+
+
+def _comment(text: str) -> str:
+    return "".join(ch if ch.isascii() and (ch.isalnum() or ch in "._ /") else "_" for ch in str(text))[:80]
+
+
+def _ends_in_return(body: list[ast.stmt]) -> bool:
+    last = body[-1]
+    if isinstance(last, ast.Return):
+        return True
+    if isinstance(last, ast.If):
+        return bool(last.orelse) and _ends_in_return(last.body) and _ends_in_return(last.orelse)
+    return False
+
+
+_CACHE: dict[type, CForm] = {}
+
+
+def c_form_of(behaviour: Any, node_name: str) -> Any:
+    """A behaviour node's C form: the one it names (``c_form``, or its ``c()``), else the one derived from its Python.
+
+    Raises:
+        NotCompilable: neither: the message names the node, and the file, line and rule of the first construct
+            outside the subset.
+    """
+    form = behaviour.c()
+    if form is not None:
+        return form
+    try:
+        return derived_form(type(behaviour))
+    except NotCompilable as exc:
+        raise NotCompilable(f"node '{node_name}' ({type(behaviour).__name__}) has no C form: {exc}") from None
+
+
+def derived_form(cls: type) -> CForm:
+    """:func:`derive_cform`, once per class (a tree with many nodes of one behaviour derives it once)."""
+    form = _CACHE.get(cls)
+    if form is None:
+        form = _CACHE[cls] = derive_cform(cls)
+    return form
+
+
+def derive_cform(cls: type) -> CForm:
+    """The C form of behaviour class ``cls``, derived from its Python (see the module's docstring).
+
+    Raises:
+        NotCompilable: a construct outside the subset, as ``FILE:LINE: Class: rule``.
+    """
+    return _Deriver(cls).derive()
