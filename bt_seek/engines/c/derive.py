@@ -4,7 +4,7 @@
 ``update``, ``on_setup`` and the methods and module functions they call, along its classes up to
 ``SeekBehaviour``) with :mod:`ast` and writes the C the exporter needs (a :class:`~bt_seek.CForm`), each
 method and helper as a C function and each module constant by name. It accepts a documented subset of
-Python (docs/behaviours-in-c.md); a construct outside it is refused with ``FILE:LINE: rule``
+Python (docs/onboard.md, "A behaviour's C"); a construct outside it is refused with ``FILE:LINE: rule``
 (:class:`~bt_seek.errors.NotCompilable`), never translated loosely.
 
 The numbers are the reference's: every Python float is a C ``double`` (a parameter is read from its
@@ -131,8 +131,7 @@ class _Deriver:
         return None
 
     def fail(self, fn: _Fn, node: ast.AST, rule: str) -> NotCompilable:
-        return NotCompilable(f"{fn.where(node)}: {self.name}: {rule} (the Python a C form is derived from: "
-                             "docs/behaviours-in-c.md)")
+        return NotCompilable(f"{fn.where(node)}: {self.name}: {rule} (docs/onboard.md, \"A behaviour's C\")")
 
     # -- the form -----------------------------------------------------------------------------------
     def derive(self) -> CForm:
@@ -454,11 +453,25 @@ class _Deriver:
             self.keys.setdefault(last, ("double", ""))
             return f"c->keys->{last}", _DOUBLE
         if head == "self" and last.startswith("_") and last != self.rng_attr:
+            first = self.check_default(fn, e, last)
             if last not in self.state:
-                self.state[last] = _DOUBLE
+                self.state[last] = first or _DOUBLE
             return f"st->s{last}", self.state[last]
         raise self.fail(fn, e, f"'{dotted}' is not in the subset (self.p.<param>, self.bb.<key>, self.bb.pose.<x|y|z|yaw>, "
                                "self._<field>, math.<constant>, Status.<status>, a module constant)")
+
+    def check_default(self, fn: _Fn, e: ast.AST, attr: str) -> str | None:
+        """A state field the class gives a first value (``_casts = 0``) starts at zero in C, so that value is 0; its
+        type is the field's (None: the class gives none)."""
+        for k in self.mro:
+            if attr in vars(k):
+                value = vars(k)[attr]
+                if isinstance(value, (bool, int, float)) and value == 0:
+                    return _BOOL if isinstance(value, bool) else _INT if isinstance(value, int) else _DOUBLE
+                raise self.fail(fn, e, f"self.{attr}: the class gives it the first value {value!r}; a C form's state "
+                                       "starts at zero, so a first value on the class is 0, 0.0 or False (set "
+                                       "others in initialise)")
+        return None
 
     def param(self, fn: _Fn, e: ast.AST, name: str) -> tuple[str, str]:
         p = self.params.get(name)
@@ -747,6 +760,9 @@ def c_form_of(behaviour: Any, node_name: str) -> Any:
     form = behaviour.c()
     if form is not None:
         return form
+    if not type(behaviour).runs_per_episode:
+        raise NotCompilable(f"node '{node_name}' ({type(behaviour).__name__}) has no C form: it reads the world "
+                            "(runs_per_episode = False), which a drone never has")
     try:
         return derived_form(type(behaviour))
     except NotCompilable as exc:

@@ -396,7 +396,8 @@ def _tables_source(program: Program, leaves: list[_Leaf], actions: list[str], de
 
 def _init_source(leaves: list[_Leaf], keys: dict[str, tuple[str, str]]) -> list[str]:
     """bt_seek_init_tree: the parameters' values, the keys' first values, the random streams' seeds."""
-    out = ["void bt_seek_init_tree(bt_seek_state *s, uint64_t seed)", "{"]
+    out = ["void bt_seek_init_tree(bt_seek_state *s, uint64_t seed)", "{",
+           "    memset(&s->leaves, 0, sizeof(s->leaves));  /* every node's state starts at zero, once */"]
     streams = []
     for leaf in leaves:
         i, form = leaf.node.index, leaf.form

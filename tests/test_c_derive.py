@@ -1,0 +1,178 @@
+"""C forms derived from a behaviour's Python (bt_seek/engines/c/derive.py): a plugin behaviour written only in
+Python runs in C as its reference does, and each construct outside the subset is refused with its file, its line
+and the rule it breaks."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+import re
+import textwrap
+
+import pytest
+
+from bt_seek import Param, SeekBehaviour, Status, check_behaviour
+from bt_seek.engines.c.build import find_compiler
+from bt_seek.engines.c.derive import c_form_of, derive_cform
+from bt_seek.errors import NotCompilable
+from conftest import ROOT
+from helpers import bt_seek, installed_plugin, one_line_error
+
+IN_CI = bool(os.environ.get("CI"))
+
+if not IN_CI and find_compiler() is None:  # under CI a missing compiler is a failure, not a skip
+    pytest.skip("no C compiler", allow_module_level=True)
+
+#: The yaw rate of a cast (deg/s): a module constant, which reaches the C by name.
+CAST_YAW = 30.0
+
+
+def _toward(err: float, gain: float) -> float:
+    """A module helper: a proportional yaw rate, capped at 1 rad/s."""
+    return max(-1.0, min(1.0, gain * err))
+
+
+class Cast(SeekBehaviour):
+    """Sweep crosswind for a random share of ``cast_time``, on the other side each time it starts: the side is kept
+    across pre-emption (a state field with a first value on the class), as a plugin author writes it."""
+
+    params = (Param("cast_time", float, 1.0, unit="s", min=0.0, max=60.0, description="how long a cast lasts"),
+              Param("fwd_velocity", float, 0.2, unit="m/s", min=0.0, max=2.0, description="the cast's speed"),
+              Param("mode", str, "sweep", choices=("sweep", "hold"), description="sweep sideways or hold"))
+    reads = ("pose",)
+    action = "cast"
+    decision = "cast"
+    description = "cast crosswind, the other side each time"
+    _side = 0.0
+    _casts = 0
+
+    def on_setup(self) -> None:
+        self._rng = self.context.rng("Cast", self.name)
+
+    def initialise(self) -> None:
+        self._side = 1.0 if self._side <= 0.0 else -1.0
+        self._casts += 1
+        self._end = self.now() + self.p.cast_time * (0.5 + self._rng.random())
+        self._heading = self.bb.pose.yaw
+
+    def update(self) -> Status:
+        if self.p.mode == "hold":
+            self.command.stop()
+        else:
+            yaw_rate = math.radians(CAST_YAW) * self._side + _toward(self._heading - self.bb.pose.yaw, 0.5)
+            self.command.set_velocity(0.5 * self.p.fwd_velocity, self._side * self.p.fwd_velocity, yaw_rate)
+        return Status.SUCCESS if self.now() >= self._end - 1e-9 else Status.RUNNING
+
+
+def test_a_behaviour_written_only_in_python_runs_in_c_as_its_reference_does():
+    report = check_behaviour(Cast, seeds=(3, 17))
+    assert report.ok, report.problems
+    assert report.forms == ["reference", "batch", "C"], report.checked
+    form = derive_cform(Cast)
+    assert "#define BT_K_TEST_C_DERIVE_CAST_YAW 30.0" in form.helpers  # the constant by name
+    assert "bt_d_test_c_derive__toward(" in form.helpers  # the helper as a function
+    assert form.stream == ("Cast",) and "double s_side;" in form.state and "int32_t s_casts;" in form.state
+    assert "p->mode == 1" in form.helpers  # the choice by its index
+
+
+def test_a_named_c_form_still_wins_over_the_derived_one():
+    from bt_seek_behaviours.motion import AvoidObstacle
+
+    form = c_form_of(AvoidObstacle("a"), "a")
+    assert form is AvoidObstacle("a").c()
+
+
+def test_a_behaviour_that_reads_the_world_is_refused_for_what_it_is():
+    from bt_seek_behaviours.baselines import OracleTurn
+
+    with pytest.raises(NotCompilable, match=r"\(OracleTurn\) has no C form: it reads the world"):
+        c_form_of(OracleTurn("o"), "o")
+
+
+MODULE = '''\
+from __future__ import annotations
+import math
+from bt_seek import Param, SeekBehaviour, Status
+
+LIMIT = 2 ** 40
+
+
+def helper(x):
+    return x
+
+
+def again(x: float) -> float:
+    return again(x)
+
+
+class Bad(SeekBehaviour):
+    params = (Param("k", float, 1.0, min=0.0, max=10.0, description="a number"),)
+    _n = 3
+
+    def update(self) -> Status:
+{body}
+        return Status.SUCCESS
+'''
+
+OUTSIDE = {
+    "a while loop": ("while self.p.k > 0:\n    break", "while", "a While statement is not in the subset"),
+    "a loop over a list": ("for x in [1, 2]:\n    pass", "for x", "a for loop is `for i in range(N):`"),
+    "a loop of no constant length": ("n = 3\nfor i in range(n):\n    pass", "for i", "a constant N from 0 to 4096"),
+    "text": ("s = 'a' + 'b'", "s =", "the constant 'a' has no C value"),
+    "a list": ("x = [1.0, 2.0]", "x =", "a List expression is not in the subset"),
+    "an unannotated helper": ("x = helper(1.0)", "def helper", "argument 'x' needs an annotation"),
+    "keyword arguments": ("self.command.set_velocity(vx=1.0, vy=0.0, yaw_rate=0.0)", "set_velocity",
+                          "with positional arguments"),
+    "the world": ("x = self.world.ground_truth()", "ground_truth", "self.world.ground_truth() is not in the subset"),
+    "an unknown parameter": ("x = self.p.nope", "nope", "self.p.nope: not one of its params (k)"),
+    "recursion": ("x = again(1.0)", "return again", "again calls itself: the C has no recursion"),
+    "try": ("try:\n    pass\nexcept Exception:\n    pass", "try:", "a Try statement is not in the subset"),
+    "a first value that is not zero": ("x = self._n", "x = self._n", "the class gives it the first value 3"),
+    "a constant too big for 32 bits": ("x = LIMIT", "x = LIMIT", "the constant LIMIT fits 32 bits"),
+    "a text parameter compared with no choice": ("x = 1.0 if self.p.k == 'big' else 0.0", "x = 1.0",
+                                                 "the constant 'big' has no C value"),
+}
+
+
+@pytest.mark.parametrize("case", OUTSIDE, ids=list(OUTSIDE))
+def test_a_construct_outside_the_subset_is_named_with_its_file_line_and_rule(tmp_path, case):
+    body, marker, rule = OUTSIDE[case]
+    path = tmp_path / f"bad_{re.sub(r'[^a-z]', '_', case)}.py"
+    path.write_text(MODULE.format(body=textwrap.indent(body, " " * 8)))
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    with pytest.raises(NotCompilable) as info:
+        c_form_of(module.Bad("b"), "b")
+    message = str(info.value)
+    assert "\n" not in message
+    found = re.search(r"has no C form: (.+?):(\d+): Bad: (.+)", message)
+    assert found, message
+    assert found.group(1) == str(path)
+    line = path.read_text().splitlines()[int(found.group(2)) - 1]
+    assert marker in line, (line, message)
+    assert rule in found.group(3), message
+
+
+def test_export_refuses_such_a_behaviour_in_one_line_and_writes_nothing(tmp_path):
+    env = installed_plugin(tmp_path, "bt_seek.behaviours", "Listy", """
+        from bt_seek import SeekBehaviour, Status
+
+
+        class Listy(SeekBehaviour):
+            description = "keeps a list"
+
+            def update(self):
+                seen = [self.now()]
+                return Status.SUCCESS if seen else Status.FAILURE
+    """)
+    tree = tmp_path / "t.yaml"
+    tree.write_text((ROOT / "trees" / "heat.yaml").read_text().replace("- Run", "- Listy", 1))
+    assert "- Listy" in tree.read_text()
+    r = bt_seek("export", str(tree), "--format", "c", "-o", str(tmp_path / "out"), env=env)
+    one_line_error(r, "node 'Listy' (Listy) has no C form: ", "broken_plugin.py:9: Listy: "
+                   "a List expression is not in the subset")
+    assert not (tmp_path / "out").exists()
+    ok = bt_seek("run", str(tree), "--no-record", "-q", "--set", "run.max_time=5", env=env)  # the reference runs it
+    assert ok.returncode == 0, ok.stderr
