@@ -46,9 +46,11 @@ class Cast(SeekBehaviour):
     description = "cast crosswind, the other side each time"
     _side = 0.0
     _casts = 0
+    _gain = 0.5  # a first value on the class, set when the C's tree starts
 
     def on_setup(self) -> None:
         self._rng = self.context.rng("Cast", self.name)
+        self._side = 1.0 if self.p.mode == "sweep" else -1.0  # a first value made of a parameter
 
     def initialise(self) -> None:
         self._side = 1.0 if self._side <= 0.0 else -1.0
@@ -60,7 +62,7 @@ class Cast(SeekBehaviour):
         if self.p.mode == "hold":
             self.command.stop()
         else:
-            yaw_rate = math.radians(CAST_YAW) * self._side + _toward(self._heading - self.bb.pose.yaw, 0.5)
+            yaw_rate = math.radians(CAST_YAW) * self._side + _toward(self._heading - self.bb.pose.yaw, self._gain)
             self.command.set_velocity(0.5 * self.p.fwd_velocity, self._side * self.p.fwd_velocity, yaw_rate)
         return Status.SUCCESS if self.now() >= self._end - 1e-9 else Status.RUNNING
 
@@ -74,6 +76,7 @@ def test_a_behaviour_written_only_in_python_runs_in_c_as_its_reference_does():
     assert "bt_d_test_c_derive__toward(" in form.helpers  # the helper as a function
     assert form.stream == ("Cast",) and "double s_side;" in form.state and "int32_t s_casts;" in form.state
     assert "p->mode == 1" in form.helpers  # the choice by its index
+    assert "st->s_gain = 0.5;" in form.setup and "st->s_side = " in form.setup
 
 
 def test_a_named_c_form_still_wins_over_the_derived_one():
@@ -108,7 +111,7 @@ def again(x: float) -> float:
 
 class Bad(SeekBehaviour):
     params = (Param("k", float, 1.0, min=0.0, max=10.0, description="a number"),)
-    _n = 3
+    _n = "three"
 
     def update(self) -> Status:
 {body}
@@ -128,7 +131,7 @@ OUTSIDE = {
     "an unknown parameter": ("x = self.p.nope", "nope", "self.p.nope: not one of its params (k)"),
     "recursion": ("x = again(1.0)", "return again", "again calls itself: the C has no recursion"),
     "try": ("try:\n    pass\nexcept Exception:\n    pass", "try:", "a Try statement is not in the subset"),
-    "a first value that is not zero": ("x = self._n", "x = self._n", "the class gives it the first value 3"),
+    "a first value that is not a number": ("x = self._n", "x = self._n", "the class gives it the first value 'three'"),
     "a constant too big for 32 bits": ("x = LIMIT", "x = LIMIT", "the constant LIMIT fits 32 bits"),
     "a text parameter compared with no choice": ("x = 1.0 if self.p.k == 'big' else 0.0", "x = 1.0",
                                                  "the constant 'big' has no C value"),

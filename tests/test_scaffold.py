@@ -54,8 +54,13 @@ def test_one_package_holds_a_sensor_an_action_and_a_condition_and_each_passes_it
     for tree in ("gas", "Cast", "RisingBy"):
         r = sh(BIN / "bt-seek", "run", f"trees/{tree}.yaml", "--no-record", "-q", "--max-time", "60", env=env, cwd=pkg)
         assert r.returncode == 0 and "simulated" in r.stdout, (tree, r.stderr)
-    r = sh(BIN / "bt-seek", "check-behaviour", "Cast", env=env)
-    assert r.returncode == 0 and r.stdout.startswith("Cast: its batch form agrees with the reference"), r.stdout + r.stderr
+    for name in ("Cast", "RisingBy"):  # each scaffold is in the subset: its C is derived from its Python
+        r = sh(BIN / "bt-seek", "check-behaviour", name, env=env)
+        assert r.returncode == 0 and r.stdout.startswith(f"{name}: its batch and C forms agree with the reference"), \
+            r.stdout + r.stderr
+    r = sh(BIN / "bt-seek", "run", "trees/Cast.yaml", "--engine", "c", "--no-record", "-q", "--max-time", "30", env=env,
+           cwd=pkg)
+    assert r.returncode == 0 and "simulated" in r.stdout, r.stderr
 
 
 def test_into_a_folder_bt_seek_new_did_not_write_is_refused_and_nothing_is_written(tmp_path):

@@ -213,7 +213,9 @@ _ACTION = '''"""{title}: a behaviour plugin for bt-seek.
 An action that flies sideways for ``cast_time``, to the left and to the right by turns: a casting motion, as a
 moth casts across the wind when it has lost a plume. The side it flies next is kept across pre-emption and halts
 (a higher branch can stop it mid-cast). Behaviours never block: a motion returns RUNNING until the clock says it
-is over, so the conditions above it are checked every tick.
+is over, so the conditions above it are checked every tick. It is written in the Python bt-seek derives C from
+(its state in ``self._fields``, numbers, ``if``; docs/onboard.md, "A behaviour's C"), so the same class runs with
+``--engine c`` and on the drone.
 """
 
 from __future__ import annotations
@@ -232,15 +234,15 @@ class {cls}(SeekBehaviour):
     description = "fly sideways for cast_time, left and right by turns"
 
     def on_setup(self) -> None:
-        self.side = 1.0  # -1 left... +1 right: the next cast goes the other way, whatever stopped the last one
+        self._side = 1.0  # -1 left... +1 right: the next cast goes the other way, whatever stopped the last one
 
     def initialise(self) -> None:
-        self.side = -self.side
-        self.until = self.now() + self.p.cast_time
+        self._side = -self._side
+        self._until = self.now() + self.p.cast_time
 
     def update(self) -> Status:
-        self.command.set_velocity(0.0, self.side * self.p.cast_velocity, 0.0)
-        return Status.SUCCESS if self.now() >= self.until - 1e-9 else Status.RUNNING
+        self.command.set_velocity(0.0, self._side * self.p.cast_velocity, 0.0)
+        return Status.SUCCESS if self.now() >= self._until - 1e-9 else Status.RUNNING
 '''
 
 _BEHAVIOUR_TEST = '''"""The plugin's own tests: it registers, and its tree runs in the simulation."""
@@ -254,8 +256,9 @@ TREE = Path(__file__).resolve().parents[1] / "trees" / "{name}.yaml"
 
 
 def test_the_behaviour_passes_check_behaviour():
-    """The registration rules, and every form the engines run it in (here: one reference node per episode on the
-    batch engine) tick for tick against the reference, on scripted and random perception."""
+    """The registration rules, and every form the engines run it in (one reference node per episode on the batch
+    engine, and the C derived from its Python where a C compiler is found) tick for tick against the reference, on
+    scripted and random perception."""
     report = check_behaviour({cls})
     assert report.ok, report.problems
 

@@ -120,6 +120,8 @@ class _Deriver:
         self.shared: dict[str, str] = {}  # guarded module functions and constants
         self.pending: list[tuple[Callable[..., Any], type | None, str]] = []
         self.signatures: dict[str, _Fn] = {}
+        self.setup: list[tuple[_Fn, str, ast.expr]] = []  # on_setup's first values of state fields
+        self.defaults: dict[str, Any] = {}  # first values the class gives state fields
 
     # -- where things are ---------------------------------------------------------------------------
     def method(self, name: str, after: type | None = None) -> tuple[Callable[..., Any], type] | None:
@@ -155,11 +157,29 @@ class _Deriver:
                 if c_name not in self.functions:
                     self.functions[c_name] = ("", owner is None)
                     self.functions[c_name] = (self.function(_source(fn, owner, c_name)), owner is None)
+        setup = self.setup_body()
         helpers = "\n\n".join([*self.shared.values(), *_assemble(self.functions)])
         state = " ".join(f"{_CTYPE[t]} s{name};" for name, t in self.state.items())
         init = f"{bodies['initialise']}(c, p, st);" if "initialise" in bodies else ""
         return CForm(self.name, update=f"return {bodies['update']}(c, p, st);", initialise=init, state=state,
-                     stream=self.stream, keys=tuple((k, t, i) for k, (t, i) in self.keys.items()), helpers=helpers)
+                     stream=self.stream, keys=tuple((k, t, i) for k, (t, i) in self.keys.items()), helpers=helpers,
+                     setup=setup)
+
+    def setup_body(self) -> str:
+        """The C run once when the tree starts: the class's first values of state fields, then on_setup's."""
+        out = []
+        for attr, value in self.defaults.items():
+            if attr in self.state and value != 0:
+                text = _literal(float(value)) if self.state[attr] == _DOUBLE else str(int(value))
+                out.append(f"st->s{attr} = {text};")
+        for fn, attr, value in self.setup:
+            code, t = self.expr(fn, value)
+            if "c->" in code or "(c," in code or "st->rng" in code:
+                raise self.fail(fn, value, f"self.{attr}: a first value in on_setup is made of numbers and parameters")
+            old = self.state.get(attr)
+            self.state[attr] = _join(old, t) if old else t
+            out.append(f"st->s{attr} = {_convert(code, t, self.state[attr])};")
+        return "\n".join(out)
 
     def method_call_name(self, owner: type, name: str) -> str:
         return f"bt_d_{self.name}_{owner.__name__}_{name}"
@@ -178,6 +198,10 @@ class _Deriver:
                     self.rng_attr = _self_attr(st.targets[0])
                     self.stream = tuple(a.value for a in call.args[:-1])  # type: ignore[union-attr]
                     continue
+            attr = _self_attr(st.targets[0]) if isinstance(st, ast.Assign) and len(st.targets) == 1 else None
+            if attr is not None and attr.startswith("_"):
+                self.setup.append((fn, attr, st.value))
+                continue
             if isinstance(st, ast.Assign) and len(st.targets) == 1 and _bb_key(st.targets[0]):
                 key = _bb_key(st.targets[0])
                 value = _constant(st.value, fn)
@@ -185,7 +209,8 @@ class _Deriver:
                     self.keys[key] = ("double", _literal(float(value)))
                     continue
             raise self.fail(fn, st, "on_setup() may only open a random stream (self.x = self.context.rng('Name', "
-                                    "self.name)) and give blackboard keys a first number")
+                                    "self.name)), give state fields (self._x) first values, and blackboard keys a "
+                                    "first number")
 
     # -- functions ----------------------------------------------------------------------------------
     def function(self, fn: _Fn) -> str:
@@ -461,16 +486,16 @@ class _Deriver:
                                "self._<field>, math.<constant>, Status.<status>, a module constant)")
 
     def check_default(self, fn: _Fn, e: ast.AST, attr: str) -> str | None:
-        """A state field the class gives a first value (``_casts = 0``) starts at zero in C, so that value is 0; its
-        type is the field's (None: the class gives none)."""
+        """A state field's first value on the class (``_casts = 0``): a number, set when the tree starts; its type is
+        the field's (None: the class gives none)."""
         for k in self.mro:
             if attr in vars(k):
                 value = vars(k)[attr]
-                if isinstance(value, (bool, int, float)) and value == 0:
-                    return _BOOL if isinstance(value, bool) else _INT if isinstance(value, int) else _DOUBLE
-                raise self.fail(fn, e, f"self.{attr}: the class gives it the first value {value!r}; a C form's state "
-                                       "starts at zero, so a first value on the class is 0, 0.0 or False (set "
-                                       "others in initialise)")
+                if not isinstance(value, (bool, int, float)) or (isinstance(value, int) and not -(2**31) <= value < 2**31):
+                    raise self.fail(fn, e, f"self.{attr}: the class gives it the first value {value!r}; a state field's "
+                                           "first value is a number (int in 32 bits, float or bool)")
+                self.defaults[attr] = value
+                return _BOOL if isinstance(value, bool) else _INT if isinstance(value, int) else _DOUBLE
         return None
 
     def param(self, fn: _Fn, e: ast.AST, name: str) -> tuple[str, str]:

@@ -38,6 +38,8 @@ class CForm:
         types: C type definitions it needs in the tree's header (written once per tree, however many
             forms give the same text).
         helpers: C functions it shares with other forms (written once per tree, likewise).
+        setup: the body run once when the tree starts (``on_setup``'s first values), after the state is zeroed; it
+            sees ``p`` and ``st`` only.
     """
 
     name: str
@@ -48,3 +50,4 @@ class CForm:
     keys: tuple[tuple[str, str, str], ...] = ()
     types: str = ""
     helpers: str = ""
+    setup: str = ""

@@ -343,6 +343,11 @@ def _forms_source(leaves: list[_Leaf]) -> list[str]:
         done_forms.add(form.name)
         behaviour = type(leaf.node.source)
         out.append(f"/* {form.name}: the C form of {c_comment(behaviour.__module__ + '.' + behaviour.__qualname__)} */")
+        if form.setup.strip():
+            out += [f"static void {form.name}_setup(void *params, void *state)", "{",
+                    f"    {form.name}_params *p = ({form.name}_params *)params;",
+                    f"    {form.name}_state *st = ({form.name}_state *)state;", "    (void)p; (void)st;",
+                    *("    " + line for line in form.setup.strip("\n").split("\n")), "}", ""]
         for fn, body, ret in (("initialise", form.initialise, "void"), ("update", form.update, "int8_t")):
             if fn == "initialise" and not body.strip():
                 continue
@@ -413,6 +418,10 @@ def _init_source(leaves: list[_Leaf], keys: dict[str, tuple[str, str]]) -> list[
     for i, words, names in streams:
         out += ["    {", f"        /* stream {c_comment(repr(names))} */", f"        static const uint32_t key[] = {{{words}}};",
                 f"        bt_rng_seed(&s->leaves.n{i}.rng, seed, key, {len(names)});", "    }"]
+    for leaf in leaves:
+        if leaf.form.setup.strip():
+            i = leaf.node.index
+            out.append(f"    {leaf.form.name}_setup(&s->params.n{i}, &s->leaves.n{i});  /* its on_setup */")
     return out + ["    (void)s; (void)seed;", "}", ""]
 
 
