@@ -91,7 +91,7 @@ def _planted_c(name, old, new):
     return dataclasses.replace(form, helpers=form.helpers.replace(old, new))
 
 
-FAST_RUN_C = _planted_c("FastRunC", "(bt_real)(double)p->fwd_velocity", "(bt_real)(1.01 * (double)p->fwd_velocity)")
+FAST_RUN_C = _planted_c("FastRunC", "bt_cmd_velocity(c, p->fwd_velocity,", "bt_cmd_velocity(c, (bt_real)1.01 * p->fwd_velocity,")
 LONG_RUN_C = _planted_c("LongRunC", "(st->s_end - 1e-09)", "(st->s_end + 0.1 - 1e-09)")  # +0.1 s
 
 

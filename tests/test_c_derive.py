@@ -74,9 +74,10 @@ def test_a_behaviour_written_only_in_python_runs_in_c_as_its_reference_does():
     form = derive_cform(Cast)
     assert "#define BT_K_TEST_C_DERIVE_CAST_YAW 30.0" in form.helpers  # the constant by name
     assert "bt_d_test_c_derive__toward(" in form.helpers  # the helper as a function
-    assert form.stream == ("Cast",) and "double s_side;" in form.state and "int32_t s_casts;" in form.state
+    assert form.stream == ("Cast",) and "int32_t s_casts;" in form.state
+    assert "bt_real s_side;" in form.state and "double s_end;" in form.state  # a float is a bt_real, the clock's a double
     assert "p->mode == 1" in form.helpers  # the choice by its index
-    assert "st->s_gain = 0.5;" in form.setup and "st->s_side = " in form.setup
+    assert "st->s_gain = ((bt_real)0.5);" in form.setup and "st->s_side = " in form.setup
 
 
 def test_a_named_c_form_still_wins_over_the_derived_one():

@@ -29,26 +29,31 @@ from typing import Any, Callable
 from ...errors import NotCompilable
 from .forms import CForm
 
-_DOUBLE, _INT, _BOOL, _STATUS = "double", "int", "bool", "status"
-_CTYPE = {_DOUBLE: "double", _INT: "int32_t", _BOOL: "uint8_t", _STATUS: "int8_t"}
-_ANNOT = {"float": _DOUBLE, "int": _INT, "bool": _BOOL, "Status": _STATUS}
+#: The types of the derived C. A float is a ``bt_real`` (float on the drone, double in the double build) but where
+#: the reference's numbers need a double: the clock, the random draws and the signal's mean (``_DOUBLE``). A float
+#: constant (``_LIT``) takes the type of what it meets, as C folds it at compile time.
+_DOUBLE, _REAL, _LIT, _INT, _BOOL, _STATUS = "double", "real", "lit", "int", "bool", "status"
+_CTYPE = {_DOUBLE: "double", _REAL: "bt_real", _LIT: "bt_real", _INT: "int32_t", _BOOL: "uint8_t", _STATUS: "int8_t"}
+_NUMBERS = (_DOUBLE, _REAL, _LIT, _INT)
+_ANNOT = {"float": _REAL, "int": _INT, "bool": _BOOL, "Status": _STATUS}
 _STATUS_C = {"SUCCESS": "BT_SUCCESS", "FAILURE": "BT_FAILURE", "RUNNING": "BT_RUNNING", "INVALID": "BT_INVALID"}
 #: Perception and decision keys, as C: (expression, type, may be None).
 _PERCEPTION = {
-    "signal": ("(double)c->pc->signal", _DOUBLE), "signal_filtered": ("c->pc->filtered", _DOUBLE),
+    "signal": ("c->pc->signal", _REAL), "signal_filtered": ("c->pc->filtered", _DOUBLE),
     "signal_filtered_min": ("c->pc->filtered_min", _DOUBLE),
     "signal_filtered_first": ("c->pc->filtered_first", _DOUBLE),
     "signal_prev": ("c->pc->signal_prev", _DOUBLE), "declared": ("c->pc->declared", _BOOL),
     "flying": ("c->in->flying", _BOOL), "landed": ("c->in->landed", _BOOL),
-    "battery": ("(double)c->in->battery", _DOUBLE), "t": ("((double)c->in->t_ns * 1e-9)", _DOUBLE),
+    "battery": ("c->in->battery", _REAL), "t": ("((double)c->in->t_ns * 1e-9)", _DOUBLE),
 }
 _WRITABLE = {"signal_prev", "declared"}
-_POSE = {"x": "(double)c->in->x", "y": "(double)c->in->y", "z": "(double)c->in->z", "yaw": "(double)c->in->yaw"}
+_POSE = {"x": "c->in->x", "y": "c->in->y", "z": "c->in->z", "yaw": "c->in->yaw"}
 #: math's functions, as the double functions themselves ((sin)(x): not <tgmath.h>'s macros).
 _MATH_FN = {name: 1 for name in ("sin", "cos", "tan", "asin", "acos", "atan", "sqrt", "exp", "log", "floor", "ceil",
                                  "fabs", "tanh", "log10")}
 _MATH_FN.update({"atan2": 2, "hypot": 2, "copysign": 2, "fmod": 2, "pow": 2})
-_MATH_CONST = {"pi": "BT_PI", "inf": "INFINITY", "e": repr(math.e), "tau": "(2.0 * BT_PI)"}
+_MATHS = frozenset(f"math.{name}" for name in (*_MATH_FN, "radians", "degrees"))
+_MATH_CONST = {"pi": "BT_PI", "inf": "((double)INFINITY)", "e": repr(math.e), "tau": "(2.0 * BT_PI)"}
 _COMMANDS = {"set_velocity": ("bt_cmd_velocity", 3), "stop": ("bt_cmd_stop", 0), "take_off": ("bt_cmd_take_off", 2),
              "land": ("bt_cmd_land", 1)}
 _BINOP = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
@@ -73,6 +78,7 @@ class _Fn:
     defaults: dict[str, ast.expr] = field(default_factory=dict)
     order: list[str] = field(default_factory=list)
     shown: str = ""  # the file as the C's comments name it
+    seen_returns: str | None = None  # the join of its return expressions' types
 
     def where(self, node: ast.AST) -> str:
         return f"{self.file}:{self.line0 + getattr(node, 'lineno', 1) - 1}"
@@ -122,6 +128,7 @@ class _Deriver:
         self.signatures: dict[str, _Fn] = {}
         self.setup: list[tuple[_Fn, str, ast.expr]] = []  # on_setup's first values of state fields
         self.defaults: dict[str, Any] = {}  # first values the class gives state fields
+        self.returns: dict[str, str] = {}  # a float function's C type, learnt from its returns (real or double)
 
     # -- where things are ---------------------------------------------------------------------------
     def method(self, name: str, after: type | None = None) -> tuple[Callable[..., Any], type] | None:
@@ -170,15 +177,14 @@ class _Deriver:
         out = []
         for attr, value in self.defaults.items():
             if attr in self.state and value != 0:
-                text = _literal(float(value)) if self.state[attr] == _DOUBLE else str(int(value))
-                out.append(f"st->s{attr} = {text};")
+                text = _literal(float(value)) if self.state[attr] in (_DOUBLE, _REAL) else str(int(value))
+                out.append(f"st->s{attr} = {_as(text, _LIT if self.state[attr] in (_DOUBLE, _REAL) else _INT, self.state[attr])};")
         for fn, attr, value in self.setup:
             code, t = self.expr(fn, value)
             if "c->" in code or "(c," in code or "st->rng" in code:
                 raise self.fail(fn, value, f"self.{attr}: a first value in on_setup is made of numbers and parameters")
-            old = self.state.get(attr)
-            self.state[attr] = _join(old, t) if old else t
-            out.append(f"st->s{attr} = {_convert(code, t, self.state[attr])};")
+            self.state[attr] = _settle(_join(self.state.get(attr), t))
+            out.append(f"st->s{attr} = {_as(code, t, self.state[attr])};")
         return "\n".join(out)
 
     def method_call_name(self, owner: type, name: str) -> str:
@@ -235,6 +241,8 @@ class _Deriver:
             raise self.fail(fn, node, "a function returns float, int, bool, Status or None")
         if node.name == "update" and fn.owner is not None:
             fn.returns = _STATUS
+        if fn.returns == _REAL:  # a float result is a double where the function returns one (the clock's)
+            fn.returns = self.returns.get(fn.c_name, _REAL)
         for a, d in zip(plain[len(plain) - len(args.defaults):], args.defaults):
             fn.defaults[a.arg] = d
         fn.order = names
@@ -242,6 +250,8 @@ class _Deriver:
         self.active.append(fn.c_name)
         body = self.block(fn, [s for s in node.body if not _is_docstring(s)], 1)
         self.active.pop()
+        if fn.returns in (_REAL, _DOUBLE) and fn.seen_returns:
+            self.returns[fn.c_name] = _settle(_join(fn.seen_returns, _REAL))
         if fn.owner is not None:
             body.insert(0, "    (void)c; (void)p; (void)st;")
         decls = [f"    {_CTYPE[t]} {_local(n)};" for n, t in fn.locals.items()]
@@ -271,7 +281,9 @@ class _Deriver:
             code, t = self.expr(fn, st.value)
             if fn.returns is None:
                 raise self.fail(fn, st, "a function that returns a value says so (-> float, int, bool or Status)")
-            return [f"{pad}return {_convert(code, t, fn.returns)};"]
+            if fn.returns in (_REAL, _DOUBLE):
+                fn.seen_returns = _join(fn.seen_returns, t)
+            return [f"{pad}return {_as(code, t, fn.returns)};"]
         if isinstance(st, ast.If):
             test, _ = self.expr(fn, st.test)
             out = [f"{pad}if ({_strip(test)}) {{", *self.block(fn, st.body, depth + 1)]
@@ -322,8 +334,8 @@ class _Deriver:
                 code, t = self.expr(fn, v)
                 tmp = f"bt_t{k}_{st.lineno}"
                 temps.append(tmp)
-                fn.locals[tmp] = t
-                out.append(f"{pad}{tmp} = {_strip(code)};")
+                fn.locals[tmp] = _settle(t)
+                out.append(f"{pad}{tmp} = {_strip(_as(code, t, fn.locals[tmp]))};")
             for k, tgt in enumerate(target.elts):
                 out += self.assign(fn, tgt, ast.copy_location(ast.Name(id=temps[k], ctx=ast.Load()), st), depth, st)
             return out
@@ -332,9 +344,8 @@ class _Deriver:
             return []  # display only: the C shows no feedback
         if attr is not None:
             code, t = self.expr(fn, value)
-            old = self.state.get(attr)
-            self.state[attr] = _join(old, t) if old else t
-            return [f"{pad}st->s{attr} = {_convert(code, t, self.state[attr])};"]
+            self.state[attr] = _settle(_join(self.state.get(attr), t))
+            return [f"{pad}st->s{attr} = {_as(code, t, self.state[attr])};"]
         key = _bb_key(target)
         if key is not None:
             code, t = self.expr(fn, value, none_as=_DOUBLE)
@@ -346,14 +357,13 @@ class _Deriver:
             else:
                 self.keys.setdefault(key, ("double", ""))
                 lhs, kt = f"c->keys->{key}", _DOUBLE
-            return [f"{pad}{lhs} = {_convert(code, t, kt)};"]
+            return [f"{pad}{lhs} = {_as(code, t, kt)};"]
         if isinstance(target, ast.Name):
             if target.id in fn.args:
                 raise self.fail(fn, st, f"an argument ('{target.id}') is not assigned; use a new local")
             code, t = self.expr(fn, value)
-            old = fn.locals.get(target.id)
-            fn.locals[target.id] = _join(old, t) if old else t
-            return [f"{pad}{_local(target.id)} = {_convert(code, t, fn.locals[target.id])};"]
+            fn.locals[target.id] = _settle(_join(fn.locals.get(target.id), t))
+            return [f"{pad}{_local(target.id)} = {_strip(_as(code, t, fn.locals[target.id]))};"]
         raise self.fail(fn, st, "an assignment's target is a local name, self._field, self.bb.key or a tuple of them")
 
     def call_statement(self, fn: _Fn, call: ast.Call) -> str:
@@ -366,7 +376,7 @@ class _Deriver:
             c_fn, n = _COMMANDS[verb]
             if len(call.args) != n:
                 raise self.fail(fn, call, f"self.command.{verb} takes {n} argument(s)")
-            args = [f"(bt_real){_convert(*self.expr(fn, a), _DOUBLE)}" for a in call.args]
+            args = [_strip(_as(*self.expr(fn, a), _REAL)) for a in call.args]
             return f"{c_fn}({', '.join(['c', *args])})"
         if name == "self.context.declare_source":
             return "bt_declare(c)"
@@ -387,9 +397,9 @@ class _Deriver:
             code, t = self.expr(fn, e.operand)
             if isinstance(e.op, ast.Not):
                 return f"(!{code})", _BOOL
-            if isinstance(e.op, ast.USub) and t in (_DOUBLE, _INT):
+            if isinstance(e.op, ast.USub) and t in _NUMBERS:
                 return f"(-{code})", t
-            if isinstance(e.op, ast.UAdd) and t in (_DOUBLE, _INT):
+            if isinstance(e.op, ast.UAdd) and t in _NUMBERS:
                 return code, t
             raise self.fail(fn, e, "a unary operator is not, - or + on a number")
         if isinstance(e, ast.BoolOp):
@@ -403,7 +413,7 @@ class _Deriver:
             a, ta = self.expr(fn, e.body)
             b, tb = self.expr(fn, e.orelse)
             t = _join(ta, tb)
-            return f"({test} ? {_convert(a, ta, t)} : {_convert(b, tb, t)})", t
+            return f"({test} ? {_as(a, ta, t)} : {_as(b, tb, t)})", t
         if isinstance(e, ast.Call):
             return self.call(fn, e)
         raise self.fail(fn, e, f"a {type(e).__name__} expression is not in the subset (numbers, names, arithmetic, "
@@ -424,9 +434,9 @@ class _Deriver:
                 raise self.fail(fn, e, "an int constant fits 32 bits")
             return str(v), _INT
         if isinstance(v, float):
-            return _literal(v), _DOUBLE
+            return _literal(v), _LIT
         if v is None and none_as == _DOUBLE:
-            return "NAN", _DOUBLE
+            return "((double)NAN)", _LIT
         raise self.fail(fn, e, f"the constant {v!r} has no C value here (numbers and bools; None only as a "
                                "blackboard value or in `is None`)")
 
@@ -452,7 +462,7 @@ class _Deriver:
                 raise self.fail(fn, e, f"the constant {name} fits 32 bits")
             text, t = str(value), _INT
         else:
-            text, t = _literal(float(value)), _DOUBLE
+            text, t = _literal(float(value)), _LIT
         self.shared.setdefault(c_name, f"#ifndef {c_name}\n#define {c_name} {text}  /* {_comment(fn.globals.get('__name__', ''))}.{name} */\n#endif")
         return c_name, t
 
@@ -464,11 +474,11 @@ class _Deriver:
         if head == "Status" and last in _STATUS_C:
             return _STATUS_C[last], _STATUS
         if head == "math" and last in _MATH_CONST:
-            return _MATH_CONST[last], _DOUBLE
+            return _MATH_CONST[last], _LIT
         if head == "self.p":
             return self.param(fn, e, last)
         if head == "self.bb.pose" and last in _POSE:
-            return _POSE[last], _DOUBLE
+            return _POSE[last], _REAL
         if head == "self.bb":
             if last in _PERCEPTION:
                 return _PERCEPTION[last]
@@ -480,7 +490,7 @@ class _Deriver:
         if head == "self" and last.startswith("_") and last != self.rng_attr:
             first = self.check_default(fn, e, last)
             if last not in self.state:
-                self.state[last] = first or _DOUBLE
+                self.state[last] = first or _REAL
             return f"st->s{last}", self.state[last]
         raise self.fail(fn, e, f"'{dotted}' is not in the subset (self.p.<param>, self.bb.<key>, self.bb.pose.<x|y|z|yaw>, "
                                "self._<field>, math.<constant>, Status.<status>, a module constant)")
@@ -495,7 +505,7 @@ class _Deriver:
                     raise self.fail(fn, e, f"self.{attr}: the class gives it the first value {value!r}; a state field's "
                                            "first value is a number (int in 32 bits, float or bool)")
                 self.defaults[attr] = value
-                return _BOOL if isinstance(value, bool) else _INT if isinstance(value, int) else _DOUBLE
+                return _BOOL if isinstance(value, bool) else _INT if isinstance(value, int) else _REAL
         return None
 
     def param(self, fn: _Fn, e: ast.AST, name: str) -> tuple[str, str]:
@@ -503,7 +513,7 @@ class _Deriver:
         if p is None:
             raise self.fail(fn, e, f"self.p.{name}: not one of its params ({', '.join(self.params) or 'none'})")
         if p.type is float:
-            return f"(double)p->{name}", _DOUBLE
+            return f"p->{name}", _REAL
         if p.type is int:
             return f"p->{name}", _INT
         if p.type is bool:
@@ -515,18 +525,20 @@ class _Deriver:
     def binop(self, fn: _Fn, e: ast.BinOp) -> tuple[str, str]:
         a, ta = self.expr(fn, e.left)
         b, tb = self.expr(fn, e.right)
-        if ta not in (_DOUBLE, _INT) or tb not in (_DOUBLE, _INT):
+        if ta not in _NUMBERS or tb not in _NUMBERS:
             raise self.fail(fn, e, "arithmetic is on numbers (float or int)")
         t = _join(ta, tb)
         if isinstance(e.op, ast.Mod):
-            if t != _DOUBLE:
+            if t == _INT:
                 raise self.fail(fn, e, "% is on floats (Python's remainder, bt_pymod); write int remainders out")
-            return f"bt_pymod({_strip(a)}, {_strip(b)})", _DOUBLE
+            t = _DOUBLE if t == _LIT else t
+            helper = "bt_pymod" if t == _DOUBLE else "bt_pymod_r"
+            return f"{helper}({_strip(_as(a, ta, t))}, {_strip(_as(b, tb, t))})", t
         if type(e.op) not in _BINOP:
             raise self.fail(fn, e, "the arithmetic operators are + - * / and % on floats")
-        if isinstance(e.op, ast.Div):
-            return f"({_convert(a, ta, _DOUBLE)} / {_convert(b, tb, _DOUBLE)})", _DOUBLE
-        return f"({a} {_BINOP[type(e.op)]} {b})", t
+        if isinstance(e.op, ast.Div) and t == _INT:
+            t = _REAL  # Python's / is a float's
+        return f"({_as(a, ta, t)} {_BINOP[type(e.op)]} {_as(b, tb, t)})", t
 
     def compare(self, fn: _Fn, e: ast.Compare) -> tuple[str, str]:
         parts = []
@@ -536,7 +548,7 @@ class _Deriver:
                 if not (isinstance(right, ast.Constant) and right.value is None):
                     raise self.fail(fn, e, "`is` compares with None only")
                 code, t = self.expr(fn, left)
-                if t != _DOUBLE:
+                if t not in (_DOUBLE, _REAL):
                     raise self.fail(fn, e, "`is None` asks of a number that may be None (a signal key, a field set to None)")
                 test = f"bt_isnan({_strip(code)})"
                 parts.append(test if isinstance(op, ast.Is) else f"!{test}")
@@ -552,8 +564,9 @@ class _Deriver:
         if ta.startswith("choice:") or (isinstance(left, ast.Constant) and isinstance(left.value, str)):
             return self.choice_compare(fn, e, left, op, right)
         b, tb = self.expr(fn, right)
-        if {ta, tb} <= {_DOUBLE, _INT} or ta == tb:
-            return f"{a} {_CMPOP[type(op)]} {b}"
+        if (ta in _NUMBERS and tb in _NUMBERS) or ta == tb:
+            t = _join(ta, tb)
+            return f"{_as(a, ta, t)} {_CMPOP[type(op)]} {_as(b, tb, t)}"
         raise self.fail(fn, e, f"a comparison of a {ta} with a {tb}")
 
     def choice_compare(self, fn: _Fn, e: ast.AST, left: ast.expr, op: ast.cmpop, right: ast.expr) -> str:
@@ -589,7 +602,7 @@ class _Deriver:
             if name.endswith("random") and not args:
                 return "bt_rng_random(&st->rng)", _DOUBLE
             if name.endswith("uniform") and len(args) == 2:  # random.uniform: a + (b - a) * random()
-                a, b = (_convert(c, t, _DOUBLE) for c, t in args)
+                a, b = (_as(c, t, _DOUBLE) for c, t in args)
                 return f"({a} + ({b} - {a}) * bt_rng_random(&st->rng))", _DOUBLE
             raise self.fail(fn, e, "the random stream gives random() and uniform(a, b)")
         target = fn.globals.get(name) if "." not in name else None
@@ -600,26 +613,34 @@ class _Deriver:
 
     def builtin_call(self, fn: _Fn, e: ast.Call, name: str, args: list[tuple[str, str]]) -> tuple[str, str] | None:
         """abs, min and max of two, float, and math's functions; None for any other name."""
+        if any(t not in _NUMBERS for _, t in args) and name in ("abs", "min", "max", "float") | _MATHS:
+            raise self.fail(fn, e, f"{name}() is of numbers")
         if name in ("abs", "math.fabs") and len(args) == 1:
             code, t = args[0]
             if t == _INT and name == "abs":
                 return f"bt_iabs({_strip(code)})", _INT
-            return f"(fabs)({_strip(_convert(code, t, _DOUBLE))})", _DOUBLE
+            if t == _REAL or t == _INT:
+                return f"bt_fabs_r({_strip(_as(code, t, _REAL))})", _REAL
+            return f"(fabs)({_strip(code)})", _DOUBLE if t == _DOUBLE else _LIT
         if name in ("min", "max") and len(args) == 2:
             (a, ta), (b, tb) = args
             t = _join(ta, tb)
-            if t not in (_DOUBLE, _INT):
-                raise self.fail(fn, e, f"{name}() is of two numbers")
-            return f"bt_{name}_{'d' if t == _DOUBLE else 'i'}({_strip(_convert(a, ta, t))}, {_strip(_convert(b, tb, t))})", t
+            t = _DOUBLE if t == _LIT else t
+            suffix = {_DOUBLE: "d", _REAL: "r", _INT: "i"}[t]
+            return f"bt_{name}_{suffix}({_strip(_as(a, ta, t))}, {_strip(_as(b, tb, t))})", t
         if name == "float" and len(args) == 1:
-            return _convert(args[0][0], args[0][1], _DOUBLE), _DOUBLE
+            code, t = args[0]
+            return (_as(code, t, _REAL), _REAL) if t == _INT else (code, t)
         if name in ("math.radians", "math.degrees") and len(args) == 1:
-            x = _convert(args[0][0], args[0][1], _DOUBLE)
+            code, t = args[0]
+            t = _REAL if t == _INT else t
             factor = "(BT_PI / 180.0)" if name == "math.radians" else "(180.0 / BT_PI)"
-            return f"({x} * {factor})", _DOUBLE
+            return f"({_as(code, args[0][1], t)} * {_as(factor, _LIT, t)})", t
         if name.startswith("math.") and _MATH_FN.get(name[5:]) == len(args):
-            conv = ", ".join(_strip(_convert(c, t, _DOUBLE)) for c, t in args)
-            return f"({name[5:]})({conv})", _DOUBLE
+            conv = ", ".join(_strip(_as(c, t, _DOUBLE)) for c, t in args)
+            if any(t == _DOUBLE for _, t in args):
+                return f"({name[5:]})({conv})", _DOUBLE
+            return f"((bt_real)({name[5:]})({conv}))", _REAL  # the double function, as Python's; a float's result
         return None
 
     def method_call(self, fn: _Fn, e: ast.Call, name: str, after: type | None) -> tuple[str, str]:
@@ -655,7 +676,7 @@ class _Deriver:
                 code, t = self.expr(callee, callee.defaults[arg_name])
             else:
                 raise self.fail(fn, e, f"argument '{arg_name}' is missing")
-            args.append(_strip(_convert(code, t, callee.args[arg_name])))
+            args.append(_strip(_as(code, t, callee.args[arg_name])))
         ret = callee.returns or "void"
         return f"{c_name}({', '.join([*lead, *args])})", ret
 
@@ -716,31 +737,41 @@ def _constant(e: ast.expr, fn: _Fn) -> Any:
 
 def _literal(v: float) -> str:
     if math.isnan(v):
-        return "NAN"
+        return "((double)NAN)"
     if math.isinf(v):
-        return "INFINITY" if v > 0 else "(-INFINITY)"
+        return "((double)INFINITY)" if v > 0 else "(-(double)INFINITY)"
     text = repr(float(v))
     return text if v >= 0 else f"({text})"
 
 
 def _join(a: str | None, b: str) -> str:
+    """The type of an operation on an ``a`` and a ``b`` (or of a name given both): the wider number."""
     if a is None or a == b:
         return b
-    if {a, b} <= {_DOUBLE, _INT}:
-        return _DOUBLE
-    if {a, b} <= {_BOOL, _INT}:
+    pair = {a, b}
+    if _LIT in pair:
+        other = (pair - {_LIT}).pop()
+        return _REAL if other in (_INT, _BOOL) else other
+    if pair <= {_DOUBLE, _REAL, _INT}:
+        return _DOUBLE if _DOUBLE in pair else _REAL
+    if pair <= {_BOOL, _INT}:
         return _INT
     return b
 
 
-def _convert(code: str, have: str, want: str) -> str:
-    """``code`` (of type ``have``) as a ``want``: a double stays as it is; every other value is cast to its C type
-    (comparisons are C ints, and -Wconversion holds the generated C to explicit narrowing)."""
-    if want == _DOUBLE and have == _DOUBLE:
+def _settle(t: str) -> str:
+    """A name's type: a constant it holds makes it a float (a ``bt_real``)."""
+    return _REAL if t == _LIT else t
+
+
+def _as(code: str, have: str, want: str) -> str:
+    """``code`` (of type ``have``) as a ``want``, every conversion written out (-Wconversion and -Wdouble-promotion
+    hold the generated C to explicit ones); a constant meets a double as it is."""
+    if have == want or want == _LIT or (have == _LIT and want == _DOUBLE):
         return code
     if re.fullmatch(r"-?\d+", code) and want in (_INT, _BOOL, _STATUS):
         return code
-    return f"(({_CTYPE.get(want, 'double')}){code})"
+    return f"(({_CTYPE[want]}){code})"
 
 
 def _strip(code: str) -> str:

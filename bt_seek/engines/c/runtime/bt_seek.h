@@ -224,9 +224,18 @@ static inline int bt_isnand_(double x)
  * does), and float % as CPython's float_rem computes it (the remainder taking the divisor's sign). */
 static inline double bt_min_d(double a, double b) { return b < a ? b : a; }
 static inline double bt_max_d(double a, double b) { return b > a ? b : a; }
+static inline bt_real bt_min_r(bt_real a, bt_real b) { return b < a ? b : a; }
+static inline bt_real bt_max_r(bt_real a, bt_real b) { return b > a ? b : a; }
 static inline int32_t bt_min_i(int32_t a, int32_t b) { return b < a ? b : a; }
 static inline int32_t bt_max_i(int32_t a, int32_t b) { return b > a ? b : a; }
 static inline int32_t bt_iabs(int32_t a) { return a < 0 ? -a : a; }
 double bt_pymod(double x, double y);
+#ifdef BT_SEEK_DOUBLE
+#define bt_pymod_r bt_pymod
+static inline bt_real bt_fabs_r(bt_real x) { return (fabs)(x); }
+#else
+float bt_pymod_r(float x, float y);
+static inline bt_real bt_fabs_r(bt_real x) { return (fabsf)(x); }
+#endif
 
 #endif /* BT_SEEK_H */

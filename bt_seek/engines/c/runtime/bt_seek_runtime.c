@@ -471,8 +471,23 @@ void bt_declare(bt_seek_ctx *c)
 /* -- helpers ------------------------------------------------------------------------------------ */
 double bt_pymod(double x, double y)
 {
-    /* CPython's float_rem: fmod, then the divisor's sign; a zero remainder takes the divisor's sign too */
-    double mod = (fmod)(x, y);
+    /* CPython's float_rem: fmod, then the divisor's sign; a zero remainder takes the divisor's sign too. The
+     * remainders a wrap meets (|x| below 2y) are done without the library: x itself, x - y (exact by Sterbenz's
+     * lemma for y <= x < 2y, as fmod is) or x + y (the sum CPython itself rounds) */
+    double mod;
+    if (y > 0) {
+        if (x > 0 && x < y) {
+            return x;
+        }
+        if (x >= y && x < 2 * y) {
+            mod = x - y;
+            return mod != 0 ? mod : 0.0;
+        }
+        if (x < 0 && x > -y) {
+            return x + y;
+        }
+    }
+    mod = (fmod)(x, y);
     if (mod != 0.0) {
         if ((y < 0) != (mod < 0)) {
             mod += y;
@@ -482,6 +497,35 @@ double bt_pymod(double x, double y)
     }
     return mod;
 }
+
+#ifndef BT_SEEK_DOUBLE
+float bt_pymod_r(float x, float y)
+{
+    /* bt_pymod in float (the float build's derived C: within the float build's tolerance of the reference) */
+    float mod;
+    if (y > 0) {
+        if (x > 0 && x < y) {
+            return x;
+        }
+        if (x >= y && x < 2 * y) {
+            mod = x - y;
+            return mod != 0 ? mod : 0.0f;
+        }
+        if (x < 0 && x > -y) {
+            return x + y;
+        }
+    }
+    mod = (fmodf)(x, y);
+    if (mod != 0.0f) {
+        if ((y < 0) != (mod < 0)) {
+            mod += y;
+        }
+    } else {
+        mod = (copysignf)(0.0f, y);
+    }
+    return mod;
+}
+#endif
 
 bt_real bt_wrap(bt_real a)
 {
