@@ -81,10 +81,10 @@ def test_a_behaviour_written_only_in_python_runs_in_c_as_its_reference_does():
 
 
 def test_a_named_c_form_still_wins_over_the_derived_one():
-    from bt_seek_behaviours.motion import AvoidObstacle
+    from bt_seek_behaviours.paper import PaperAvoid
 
-    form = c_form_of(AvoidObstacle("a"), "a")
-    assert form is AvoidObstacle("a").c()
+    form = c_form_of(PaperAvoid("a"), "a")
+    assert form is PaperAvoid("a").c()
 
 
 def test_a_behaviour_that_reads_the_world_is_refused_for_what_it_is():

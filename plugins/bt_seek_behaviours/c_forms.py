@@ -59,61 +59,6 @@ _TURN_THEN_GO = """
     }
     return BT_RUNNING;"""
 
-AVOID_OBSTACLE = CForm("AvoidObstacle", state="bt_turn turn; int32_t beam; int64_t start; int64_t ends; uint8_t turning;",
-                       types=_TURN_TYPES, helpers=_TURN_HELPERS, initialise="""
-    bt_real dist;
-    int beam = bt_nearest_beam(c->in->ranges, &dist);
-    st->beam = beam >= 0 ? beam : BT_BEAM_FRONT;
-    st->start = c->in->t_ns;
-    st->ends = bt_ns_ends(p->ao_time);
-    st->turning = 0;""", update="""
-    /* the strafe direction (body frame) away from an obstacle on each horizontal beam (motion.AWAY) */
-    static const bt_real away[BT_SEEK_HORIZONTAL_BEAMS][2] = {{-1, 0}, {1, 0}, {0, -1}, {0, 1}};
-    if (!st->turning) {
-        bt_real dist, sign;
-        int beam = bt_nearest_beam(c->in->ranges, &dist);
-        if (beam >= 0 && dist < p->obst_threshold) {
-            st->beam = beam;
-        }
-        if (c->in->t_ns - st->start < st->ends) {
-            bt_cmd_velocity(c, away[st->beam][0] * p->fwd_velocity, away[st->beam][1] * p->fwd_velocity, 0);
-            return BT_RUNNING;
-        }
-        st->turning = 1;
-        if (st->beam == BT_BEAM_LEFT) {
-            sign = -1;
-        } else if (st->beam == BT_BEAM_RIGHT) {
-            sign = 1;
-        } else {  /* in front or behind: towards the side with more room (nothing in range: far) */
-            bt_real left = c->in->ranges[BT_BEAM_LEFT], right = c->in->ranges[BT_BEAM_RIGHT];
-            left = bt_isnan(left) ? (bt_real)INFINITY : left;
-            right = bt_isnan(right) ? (bt_real)INFINITY : right;
-            sign = left >= right ? 1 : -1;
-        }
-        bt_turn_start(&st->turn, c, (double)sign * BT_RAD((double)p->ao_angle), p->turn_rate);
-    }
-    if (bt_turn_step(&st->turn, c, 0, 0, p->turn_rate, p->turn_gain)) {
-        bt_cmd_velocity(c, p->fwd_velocity, 0, 0);
-        return BT_SUCCESS;
-    }
-    return BT_RUNNING;""")
-
-# -- conditions --------------------------------------------------------------------------------------------
-
-OBSTACLE_NEAR = CForm("ObstacleNear", update="""
-    bt_real dist;
-    int beam = bt_nearest_beam(c->in->ranges, &dist);
-    return beam >= 0 && dist < p->obst_threshold ? BT_SUCCESS : BT_FAILURE;""")
-
-ANY_BEAM_WITHIN = CForm("AnyBeamWithin", update="""
-    int k;
-    for (k = 0; k < BT_SEEK_HORIZONTAL_BEAMS; k++) {
-        if (!bt_isnan(c->in->ranges[k]) && c->in->ranges[k] <= p->obst_threshold) {
-            return BT_SUCCESS;
-        }
-    }
-    return BT_FAILURE;""")
-
 # -- the authors' manoeuvres (paper._Timed) ------------------------------------------------------------------
 
 _PHASES = "int64_t start; int32_t n; int64_t ends[3]; bt_real cmd[3][3];"

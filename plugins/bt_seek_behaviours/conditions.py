@@ -28,7 +28,6 @@ class ObstacleNear(SeekBehaviour):
     reads = ("ranges",)
     description = "min(horizontal ranges) < obst_threshold"
     batch_form = ".batch:ObstacleNear"
-    c_form = ".c_forms:OBSTACLE_NEAR"
 
     def beam_threshold(self) -> float:
         """Beams under ``obst_threshold`` count as obstacles."""

@@ -164,7 +164,6 @@ class AvoidObstacle(_Turning):
     decision = "avoid"
     description = "strafe away from the nearest obstacle for ao_time, then turn ao_angle away"
     batch_form = ".batch:AvoidObstacle"
-    c_form = ".c_forms:AVOID_OBSTACLE"
 
     def initialise(self) -> None:
         beam, _ = nearest_beam(self.bb.ranges)

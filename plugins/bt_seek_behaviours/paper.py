@@ -48,7 +48,6 @@ class AnyBeamWithin(SeekBehaviour):
     reads = ("ranges",)
     description = "any horizontal beam <= obst_threshold (the authors' test)"
     batch_form = ".batch:AnyBeamWithin"
-    c_form = ".c_forms:ANY_BEAM_WITHIN"
 
     def beam_threshold(self) -> float:
         """Beams at or under ``obst_threshold`` count as obstacles."""
@@ -56,9 +55,13 @@ class AnyBeamWithin(SeekBehaviour):
 
     def update(self) -> Status:
         ranges = self.bb.ranges
-        near = [d for d in HORIZONTAL_BEAMS if _far(ranges.get(d)) <= self.p.obst_threshold]
+        near = False
+        for d in HORIZONTAL_BEAMS:
+            if _far(ranges.get(d)) <= self.p.obst_threshold:
+                near = True
         if near:
-            self.feedback_message = ", ".join(f"{d} {ranges[d]:.2f} m" for d in near)
+            self.feedback_message = ", ".join(f"{d} {ranges[d]:.2f} m" for d in HORIZONTAL_BEAMS
+                                              if _far(ranges.get(d)) <= self.p.obst_threshold)
             return Status.SUCCESS
         return Status.FAILURE
 

@@ -33,9 +33,14 @@ from .forms import CForm
 #: the reference's numbers need a double: the clock, the random draws and the signal's mean (``_DOUBLE``). A float
 #: constant (``_LIT``) takes the type of what it meets, as C folds it at compile time.
 _DOUBLE, _REAL, _LIT, _INT, _BOOL, _STATUS = "double", "real", "lit", "int", "bool", "status"
-_CTYPE = {_DOUBLE: "double", _REAL: "bt_real", _LIT: "bt_real", _INT: "int32_t", _BOOL: "uint8_t", _STATUS: "int8_t"}
+#: A range beam's name or None (``BT_BEAM_*``, -1 for None), the range beams themselves (``c->in->ranges``, a reading
+#: NaN for None), None before it meets a type, and a function's tuple of results.
+_BEAM, _RANGES, _NONE, _TUPLE = "beam", "ranges", "none", "tuple"
+_CTYPE = {_DOUBLE: "double", _REAL: "bt_real", _LIT: "bt_real", _INT: "int32_t", _BOOL: "uint8_t", _STATUS: "int8_t",
+          _BEAM: "int32_t", _RANGES: "const bt_real *"}
 _NUMBERS = (_DOUBLE, _REAL, _LIT, _INT)
-_ANNOT = {"float": _REAL, "int": _INT, "bool": _BOOL, "Status": _STATUS}
+_ANNOT = {"float": _REAL, "float | None": _REAL, "int": _INT, "bool": _BOOL, "Status": _STATUS, "str": _BEAM, "str | None": _BEAM,
+          "dict[str, float | None]": _RANGES, "Mapping[str, float | None]": _RANGES}
 _STATUS_C = {"SUCCESS": "BT_SUCCESS", "FAILURE": "BT_FAILURE", "RUNNING": "BT_RUNNING", "INVALID": "BT_INVALID"}
 #: Perception and decision keys, as C: (expression, type, may be None).
 _PERCEPTION = {
@@ -58,6 +63,8 @@ _COMMANDS = {"set_velocity": ("bt_cmd_velocity", 3), "stop": ("bt_cmd_stop", 0),
              "land": ("bt_cmd_land", 1)}
 _BINOP = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
 _CMPOP = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
+#: The range beams by name, as the C numbers them (BT_BEAM_*).
+_BEAMS = ("front", "back", "left", "right", "up")
 #: The most iterations a ``for ... in range(N)`` may have (N a constant).
 MAX_LOOP = 4096
 
@@ -79,6 +86,8 @@ class _Fn:
     order: list[str] = field(default_factory=list)
     shown: str = ""  # the file as the C's comments name it
     seen_returns: str | None = None  # the join of its return expressions' types
+    aliases: dict[str, tuple[str, str]] = field(default_factory=dict)  # names for the range beams
+    results: list[str] | None = None  # a function returning a tuple: its results' types
 
     def where(self, node: ast.AST) -> str:
         return f"{self.file}:{self.line0 + getattr(node, 'lineno', 1) - 1}"
@@ -129,6 +138,8 @@ class _Deriver:
         self.setup: list[tuple[_Fn, str, ast.expr]] = []  # on_setup's first values of state fields
         self.defaults: dict[str, Any] = {}  # first values the class gives state fields
         self.returns: dict[str, str] = {}  # a float function's C type, learnt from its returns (real or double)
+        self.tuples: dict[str, list[str]] = {}  # a tuple-returning function's results' types, learnt likewise
+        self.local_types: dict[str, dict[str, str]] = {}  # each function's locals, learnt in the first pass
 
     # -- where things are ---------------------------------------------------------------------------
     def method(self, name: str, after: type | None = None) -> tuple[Callable[..., Any], type] | None:
@@ -231,12 +242,15 @@ class _Deriver:
         else:
             plain = args.args
         for a in plain:
-            t = _ANNOT.get(_dotted(a.annotation) if a.annotation is not None else "")
+            t = _ANNOT.get(_annotation(a.annotation))
             if t is None:
-                raise self.fail(fn, a, f"argument '{a.arg}' needs an annotation: float, int or bool")
+                raise self.fail(fn, a, f"argument '{a.arg}' needs an annotation: float, int, bool, str (a range beam's "
+                                       "name) or dict[str, float | None] (the range beams)")
             fn.args[a.arg] = t
         says_none = node.returns is None or (isinstance(node.returns, ast.Constant) and node.returns.value is None)
-        fn.returns = None if says_none else _ANNOT.get(_dotted(node.returns) or "")
+        fn.returns = None if says_none else _ANNOT.get(_annotation(node.returns))
+        if not says_none and _annotation(node.returns).startswith("tuple["):
+            fn.returns, fn.results = _TUPLE, self.tuples.get(fn.c_name)
         if not says_none and fn.returns is None:
             raise self.fail(fn, node, "a function returns float, int, bool, Status or None")
         if node.name == "update" and fn.owner is not None:
@@ -247,22 +261,28 @@ class _Deriver:
             fn.defaults[a.arg] = d
         fn.order = names
         self.signatures[fn.c_name] = fn
+        fn.locals.update(self.local_types.get(fn.c_name, {}))
         self.active.append(fn.c_name)
         body = self.block(fn, [s for s in node.body if not _is_docstring(s)], 1)
         self.active.pop()
         if fn.returns in (_REAL, _DOUBLE) and fn.seen_returns:
             self.returns[fn.c_name] = _settle(_join(fn.seen_returns, _REAL))
+        if fn.returns == _TUPLE and fn.results is not None:
+            self.tuples[fn.c_name] = [_settle(t) for t in fn.results]
+        self.local_types[fn.c_name] = dict(fn.locals)
         if fn.owner is not None:
             body.insert(0, "    (void)c; (void)p; (void)st;")
         decls = [f"    {_CTYPE[t]} {_local(n)};" for n, t in fn.locals.items()]
-        ret = _CTYPE[fn.returns] if fn.returns else "void"
+        ret = _CTYPE[fn.returns] if fn.returns and fn.returns != _TUPLE else "void"
         signature = self.signature(fn, ret)
-        if fn.returns and not _ends_in_return(node.body):
+        if fn.returns and fn.returns != _TUPLE and not _ends_in_return(node.body):
             raise self.fail(fn, node.body[-1], "a function that returns a value ends with a return")
         return "\n".join([f"/* {_comment(fn.shown)}:{fn.line0} {_comment(node.name)} */", signature, "{", *decls, *body, "}"])
 
     def signature(self, fn: _Fn, ret: str) -> str:
         args = [f"{_CTYPE[t]} {_local(n)}" for n, t in fn.args.items()]
+        if fn.returns == _TUPLE:
+            args += [f"{_CTYPE[t]} *bt_r{k}" for k, t in enumerate(fn.results or [])]
         if fn.owner is not None:
             args = ["bt_seek_ctx *c", f"{self.name}_params *p", f"{self.name}_state *st", *args]
         return f"static {ret} {fn.c_name}({', '.join(args) or 'void'})"
@@ -278,6 +298,8 @@ class _Deriver:
         if isinstance(st, ast.Return):
             if st.value is None:
                 return [f"{pad}return;"]
+            if fn.returns == _TUPLE:
+                return self.return_tuple(fn, st, pad)
             code, t = self.expr(fn, st.value)
             if fn.returns is None:
                 raise self.fail(fn, st, "a function that returns a value says so (-> float, int, bool or Status)")
@@ -310,9 +332,34 @@ class _Deriver:
         raise self.fail(fn, st, f"a {type(st).__name__} statement is not in the subset (assignments, if, for over "
                                 "range(N), return, calls)")
 
+    def return_tuple(self, fn: _Fn, st: ast.Return, pad: str) -> list[str]:
+        """``return a, b`` from a function annotated ``-> tuple[...]``: its results through pointers."""
+        if not isinstance(st.value, ast.Tuple):
+            raise self.fail(fn, st, "a function annotated -> tuple[...] returns a tuple (return a, b)")
+        values = [self.expr(fn, v) for v in st.value.elts]
+        if fn.results is None or len(fn.results) != len(values):
+            if fn.results is not None and len(fn.results) != len(values):
+                raise self.fail(fn, st, "every return gives as many results")
+            fn.results = [t for _, t in values]
+        else:
+            fn.results = [_join(have, t) for have, (_, t) in zip(fn.results, values)]
+        wants = self.tuples.get(fn.c_name, [_settle(t) for t in fn.results])
+        return [*(f"{pad}*bt_r{k} = {_strip(_as(code, t, wants[k]))};" for k, (code, t) in enumerate(values)),
+                f"{pad}return;"]
+
     def loop(self, fn: _Fn, st: ast.For, depth: int) -> list[str]:
         pad = "    " * depth
         it = st.iter
+        beams = _beam_tuple(it, fn)
+        if beams is not None and isinstance(st.target, ast.Name) and not st.orelse:
+            k, var = f"bt_i{st.lineno}", st.target.id
+            fn.locals[k] = _INT
+            fn.locals[var] = _BEAM
+            items = ", ".join(f"BT_BEAM_{b.upper()}" for b in beams)
+            return [f"{pad}{{", f"{pad}    static const int32_t bt_each{st.lineno}[{len(beams)}] = {{{items}}};",
+                    f"{pad}    for ({k} = 0; {k} < {len(beams)}; {k}++) {{",
+                    f"{pad}        {_local(var)} = bt_each{st.lineno}[{k}];",
+                    *self.block(fn, st.body, depth + 2), f"{pad}    }}", f"{pad}}}"]
         if not (isinstance(st.target, ast.Name) and isinstance(it, ast.Call) and _dotted(it.func) == "range"
                 and len(it.args) == 1 and not st.orelse):
             raise self.fail(fn, st, "a for loop is `for i in range(N):`, N a constant, with no else")
@@ -326,19 +373,29 @@ class _Deriver:
 
     def assign(self, fn: _Fn, target: ast.expr, value: ast.expr, depth: int, st: ast.stmt) -> list[str]:
         pad = "    " * depth
+        if isinstance(target, ast.Tuple) and isinstance(value, ast.Call):
+            return self.assign_results(fn, target, value, depth, st)
+        if isinstance(target, ast.Tuple) and isinstance(value, ast.Subscript):
+            return self.assign_row(fn, target, value, depth, st)
         if isinstance(target, ast.Tuple):
             if not isinstance(value, ast.Tuple) or len(value.elts) != len(target.elts):
                 raise self.fail(fn, st, "a tuple is assigned from a tuple of as many values (a, b = x, y)")
-            temps, out = [], []
-            for k, v in enumerate(value.elts):
+            sources: list[ast.expr] = []
+            out = []
+            for k, v in enumerate(value.elts):  # every value first (a, b = b, a), a constant as it is
+                if isinstance(v, ast.Constant):
+                    sources.append(v)
+                    continue
                 code, t = self.expr(fn, v)
                 tmp = f"bt_t{k}_{st.lineno}"
-                temps.append(tmp)
                 fn.locals[tmp] = _settle(t)
                 out.append(f"{pad}{tmp} = {_strip(_as(code, t, fn.locals[tmp]))};")
-            for k, tgt in enumerate(target.elts):
-                out += self.assign(fn, tgt, ast.copy_location(ast.Name(id=temps[k], ctx=ast.Load()), st), depth, st)
+                sources.append(ast.copy_location(ast.Name(id=tmp, ctx=ast.Load()), st))
+            for tgt, src in zip(target.elts, sources):
+                out += self.assign(fn, tgt, src, depth, st)
             return out
+        if isinstance(target, ast.Name) and target.id == "_":
+            return []  # a result thrown away
         attr = _self_attr(target)
         if attr == "feedback_message":
             return []  # display only: the C shows no feedback
@@ -358,6 +415,13 @@ class _Deriver:
                 self.keys.setdefault(key, ("double", ""))
                 lhs, kt = f"c->keys->{key}", _DOUBLE
             return [f"{pad}{lhs} = {_as(code, t, kt)};"]
+        if isinstance(target, ast.Name) and target.id not in fn.args:
+            code, t = self.expr(fn, value)
+            if t == _RANGES:  # a name for the range beams: no C variable
+                fn.aliases[target.id] = (code, t)
+                return []
+            fn.locals[target.id] = _settle(_join(fn.locals.get(target.id), t))
+            return [f"{pad}{_local(target.id)} = {_strip(_as(code, t, fn.locals[target.id]))};"]
         if isinstance(target, ast.Name):
             if target.id in fn.args:
                 raise self.fail(fn, st, f"an argument ('{target.id}') is not assigned; use a new local")
@@ -365,6 +429,53 @@ class _Deriver:
             fn.locals[target.id] = _settle(_join(fn.locals.get(target.id), t))
             return [f"{pad}{_local(target.id)} = {_strip(_as(code, t, fn.locals[target.id]))};"]
         raise self.fail(fn, st, "an assignment's target is a local name, self._field, self.bb.key or a tuple of them")
+
+    def assign_results(self, fn: _Fn, target: ast.Tuple, call: ast.Call, depth: int, st: ast.stmt) -> list[str]:
+        """``a, b = f(x)``: a function's tuple of results, through temporaries."""
+        code, t = self.expr(fn, call, results=True)
+        callee = self.signatures.get(code.partition("(")[0])
+        types = self.tuples.get(callee.c_name) if callee is not None else None
+        types = types or (callee.results if callee is not None else None)
+        if t != _TUPLE or types is None or len(types) != len(target.elts):
+            raise self.fail(fn, st, "a tuple is assigned from a tuple of as many values, or a function returning one")
+        temps = [f"bt_t{k}_{st.lineno}" for k in range(len(types))]
+        for tmp, tt in zip(temps, types):
+            fn.locals[tmp] = _settle(tt)
+        pad = "    " * depth
+        args = ", ".join(f"&{tmp}" for tmp in temps)
+        call_code = code[:-1] + (", " if not code.endswith("()") else "") + args + ")"
+        out = [f"{pad}{call_code};"]
+        for k, tgt in enumerate(target.elts):
+            out += self.assign(fn, tgt, ast.copy_location(ast.Name(id=temps[k], ctx=ast.Load()), st), depth, st)
+        return out
+
+    def assign_row(self, fn: _Fn, target: ast.Tuple, value: ast.Subscript, depth: int, st: ast.stmt) -> list[str]:
+        """``a, b = TABLE[beam]``: a row of a module dict of number tuples, keyed by beam names."""
+        table = _dotted(value.value)
+        rows = fn.globals.get(table) if table is not None else None
+        if not (isinstance(rows, dict) and rows and all(k in _BEAMS for k in rows)
+                and all(isinstance(v, tuple) and len(v) == len(target.elts) for v in rows.values())):
+            raise self.fail(fn, st, "a, b = TABLE[beam] reads a module dict of tuples of numbers keyed by beam names")
+        key, kt = self.expr(fn, value.slice)
+        if kt != _BEAM:
+            raise self.fail(fn, st, f"{table}[...] is indexed by a range beam's name")
+        name = self.table(fn, table, rows, len(target.elts))
+        pad = "    " * depth
+        out = []
+        for k, tgt in enumerate(target.elts):
+            node = ast.copy_location(ast.Name(id=f"{name}[{_strip(key)}][{k}]", ctx=ast.Load()), st)
+            out += self.assign(fn, tgt, node, depth, st)
+        return [f"{pad}{line.strip()}" if not line.startswith(pad) else line for line in out]
+
+    def table(self, fn: _Fn, table: str, rows: dict[str, tuple[Any, ...]], width: int) -> str:
+        module = fn.globals.get("__name__", "m").rpartition(".")[2].strip("_").upper()
+        c_name = f"BT_K_{module}_{table.upper()}"
+        body = ", ".join("{" + ", ".join(_literal(float(x)) for x in rows.get(b, (math.nan,) * width)) + "}"
+                         for b in _BEAMS)
+        self.shared.setdefault(c_name, f"#ifndef {c_name}_D\n#define {c_name}_D\n/* {_comment(fn.globals.get('__name__', ''))}"
+                                       f".{table}, by beam (BT_BEAM_*; NaN: no entry) */\n"
+                                       f"static const double {c_name}[{len(_BEAMS)}][{width}] = {{{body}}};\n#endif")
+        return c_name
 
     def call_statement(self, fn: _Fn, call: ast.Call) -> str:
         name = _dotted(call.func)
@@ -384,9 +495,11 @@ class _Deriver:
         return _strip(code)
 
     # -- expressions: (C, type) -----------------------------------------------------------------------
-    def expr(self, fn: _Fn, e: ast.expr, none_as: str | None = None) -> tuple[str, str]:
+    def expr(self, fn: _Fn, e: ast.expr, none_as: str | None = None, results: bool = False) -> tuple[str, str]:
         if isinstance(e, ast.Constant):
             return self.constant(fn, e, none_as)
+        if isinstance(e, ast.Subscript):
+            return self.reading(fn, e, e.value, e.slice)
         if isinstance(e, ast.Name):
             return self.name_expr(fn, e)
         if isinstance(e, ast.Attribute):
@@ -402,6 +515,13 @@ class _Deriver:
             if isinstance(e.op, ast.UAdd) and t in _NUMBERS:
                 return code, t
             raise self.fail(fn, e, "a unary operator is not, - or + on a number")
+        if isinstance(e, ast.BoolOp) and isinstance(e.op, ast.Or) and len(e.values) == 2:
+            a, ta = self.expr(fn, e.values[0])
+            if ta == _BEAM:  # beam or "front": the beam, else the other
+                b, tb = self.expr(fn, e.values[1])
+                if tb not in (_BEAM, _NONE) or not isinstance(e.values[0], (ast.Name, ast.Attribute)):
+                    raise self.fail(fn, e, "x or y on a beam's name is of a name and another beam")
+                return f"({a} >= 0 ? {a} : {_as(b, tb, _BEAM)})", _BEAM
         if isinstance(e, ast.BoolOp):
             op = " && " if isinstance(e.op, ast.And) else " || "
             parts = [self.truth(fn, v) for v in e.values]
@@ -415,12 +535,27 @@ class _Deriver:
             t = _join(ta, tb)
             return f"({test} ? {_as(a, ta, t)} : {_as(b, tb, t)})", t
         if isinstance(e, ast.Call):
-            return self.call(fn, e)
+            code, t = self.call(fn, e)
+            if t == _TUPLE and not results:
+                raise self.fail(fn, e, "a function returning a tuple is called as a, b = f(...)")
+            return code, t
         raise self.fail(fn, e, f"a {type(e).__name__} expression is not in the subset (numbers, names, arithmetic, "
                                "comparisons, and/or/not, x if c else y, calls of the functions listed)")
 
+    def reading(self, fn: _Fn, e: ast.AST, beams: ast.expr, key: ast.expr) -> tuple[str, str]:
+        """``ranges[beam]`` or ``ranges.get(beam)``: the beam's reading (NaN: None)."""
+        code, t = self.expr(fn, beams)
+        if t != _RANGES:
+            raise self.fail(fn, e, "[...] reads the range beams (self.bb.ranges[beam]) or a row of a table (a, b = T[beam])")
+        k, kt = self.expr(fn, key)
+        if kt != _BEAM:
+            raise self.fail(fn, e, "the range beams are read by a beam's name (front, back, left, right, up)")
+        return f"{code}[{_strip(k)}]", _REAL
+
     def truth(self, fn: _Fn, e: ast.expr) -> str:
         code, t = self.expr(fn, e)
+        if t == _BEAM:
+            return f"({code} >= 0)"
         if t not in (_BOOL, _INT):
             raise self.fail(fn, e, "a condition is a comparison or a bool (a number's truth is spelled out: x != 0)")
         return code
@@ -435,18 +570,24 @@ class _Deriver:
             return str(v), _INT
         if isinstance(v, float):
             return _literal(v), _LIT
-        if v is None and none_as == _DOUBLE:
-            return "((double)NAN)", _LIT
+        if v is None:
+            return "None", _NONE
+        if isinstance(v, str) and v in _BEAMS:
+            return f"BT_BEAM_{v.upper()}", _BEAM
         raise self.fail(fn, e, f"the constant {v!r} has no C value here (numbers and bools; None only as a "
                                "blackboard value or in `is None`)")
 
     def name_expr(self, fn: _Fn, e: ast.Name) -> tuple[str, str]:
+        if e.id in fn.aliases:
+            return fn.aliases[e.id]
         if e.id in fn.args:
             return _local(e.id), fn.args[e.id]
         if e.id in fn.locals:
             return _local(e.id), fn.locals[e.id]
         if e.id.startswith("bt_t"):
             return e.id, fn.locals.get(e.id, _DOUBLE)
+        if e.id.startswith("BT_K_"):  # a row of a table (assign_row)
+            return e.id, _LIT
         value = fn.globals.get(e.id)
         if isinstance(value, (bool, int, float)):
             return self.module_constant(fn, e, e.id, value)
@@ -482,9 +623,10 @@ class _Deriver:
         if head == "self.bb":
             if last in _PERCEPTION:
                 return _PERCEPTION[last]
-            if last in ("ranges", "pose"):
-                raise self.fail(fn, e, f"self.bb.{last} is read by its parts in C: self.bb.pose.x/y/z/yaw (the range "
-                                       "beams are not in the subset yet)")
+            if last == "ranges":
+                return "c->in->ranges", _RANGES
+            if last == "pose":
+                raise self.fail(fn, e, "self.bb.pose is read by its parts in C: self.bb.pose.x/y/z/yaw")
             self.keys.setdefault(last, ("double", ""))
             return f"c->keys->{last}", _DOUBLE
         if head == "self" and last.startswith("_") and last != self.rng_attr:
@@ -548,6 +690,10 @@ class _Deriver:
                 if not (isinstance(right, ast.Constant) and right.value is None):
                     raise self.fail(fn, e, "`is` compares with None only")
                 code, t = self.expr(fn, left)
+                if t == _BEAM:
+                    parts.append(f"{code} < 0" if isinstance(op, ast.Is) else f"{code} >= 0")
+                    left = right
+                    continue
                 if t not in (_DOUBLE, _REAL):
                     raise self.fail(fn, e, "`is None` asks of a number that may be None (a signal key, a field set to None)")
                 test = f"bt_isnan({_strip(code)})"
@@ -564,6 +710,8 @@ class _Deriver:
         if ta.startswith("choice:") or (isinstance(left, ast.Constant) and isinstance(left.value, str)):
             return self.choice_compare(fn, e, left, op, right)
         b, tb = self.expr(fn, right)
+        if (ta == _BEAM and tb == _NONE) or (ta == _NONE and tb == _BEAM):
+            raise self.fail(fn, e, "a beam is compared with None by `is None`")
         if (ta in _NUMBERS and tb in _NUMBERS) or ta == tb:
             t = _join(ta, tb)
             return f"{_as(a, ta, t)} {_CMPOP[type(op)]} {_as(b, tb, t)}"
@@ -588,6 +736,11 @@ class _Deriver:
         if name is None and isinstance(e.func, ast.Attribute) and isinstance(e.func.value, ast.Call) \
                 and _dotted(e.func.value.func) == "super" and not e.func.value.args and fn.owner is not None:
             return self.method_call(fn, e, e.func.attr, after=fn.owner)
+        if isinstance(e.func, ast.Attribute) and e.func.attr == "get" and len(e.args) == 1:
+            return self.reading(fn, e, e.func.value, e.args[0])
+        if name == "float" and len(e.args) == 1 and isinstance(e.args[0], ast.Constant) \
+                and e.args[0].value in ("inf", "-inf", "nan"):
+            return {"inf": "((double)INFINITY)", "-inf": "(-(double)INFINITY)", "nan": "((double)NAN)"}[e.args[0].value], _LIT
         if name is None:
             raise self.fail(fn, e, "a call is of a name (a function, self.method, math.f, abs, min, max)")
         if name == "self.now" and not e.args:
@@ -613,7 +766,7 @@ class _Deriver:
 
     def builtin_call(self, fn: _Fn, e: ast.Call, name: str, args: list[tuple[str, str]]) -> tuple[str, str] | None:
         """abs, min and max of two, float, and math's functions; None for any other name."""
-        if any(t not in _NUMBERS for _, t in args) and name in ("abs", "min", "max", "float") | _MATHS:
+        if any(t not in _NUMBERS for _, t in args) and name in _MATHS | {"abs", "min", "max", "float"}:
             raise self.fail(fn, e, f"{name}() is of numbers")
         if name in ("abs", "math.fabs") and len(args) == 1:
             code, t = args[0]
@@ -746,8 +899,10 @@ def _literal(v: float) -> str:
 
 def _join(a: str | None, b: str) -> str:
     """The type of an operation on an ``a`` and a ``b`` (or of a name given both): the wider number."""
-    if a is None or a == b:
+    if a is None or a == b or a == _NONE:
         return b
+    if b == _NONE:
+        return a
     pair = {a, b}
     if _LIT in pair:
         other = (pair - {_LIT}).pop()
@@ -760,8 +915,25 @@ def _join(a: str | None, b: str) -> str:
 
 
 def _settle(t: str) -> str:
-    """A name's type: a constant it holds makes it a float (a ``bt_real``)."""
-    return _REAL if t == _LIT else t
+    """A name's type: a constant it holds makes it a float (a ``bt_real``), and so does only ever None."""
+    return _REAL if t in (_LIT, _NONE) else t
+
+
+def _annotation(e: ast.expr | None) -> str:
+    return "" if e is None else (e.value if isinstance(e, ast.Constant) and isinstance(e.value, str) else ast.unparse(e))
+
+
+def _beam_tuple(e: ast.expr, fn: _Fn) -> tuple[str, ...] | None:
+    """The beams a ``for`` walks: a tuple of beam names, written out or a module constant (HORIZONTAL_BEAMS)."""
+    if isinstance(e, ast.Tuple) and all(isinstance(x, ast.Constant) for x in e.elts):
+        items = tuple(x.value for x in e.elts)  # type: ignore[attr-defined]
+    elif isinstance(e, ast.Name):
+        items = fn.globals.get(e.id)
+    else:
+        return None
+    if isinstance(items, tuple) and items and all(isinstance(b, str) and b in _BEAMS for b in items):
+        return items
+    return None
 
 
 def _as(code: str, have: str, want: str) -> str:
@@ -769,6 +941,8 @@ def _as(code: str, have: str, want: str) -> str:
     hold the generated C to explicit ones); a constant meets a double as it is."""
     if have == want or want == _LIT or (have == _LIT and want == _DOUBLE):
         return code
+    if have == _NONE:
+        return "-1" if want == _BEAM else f"(({_CTYPE[want]})NAN)" if want in (_REAL, _DOUBLE) else "0"
     if re.fullmatch(r"-?\d+", code) and want in (_INT, _BOOL, _STATUS):
         return code
     return f"(({_CTYPE[want]}){code})"
@@ -787,7 +961,7 @@ def _strip(code: str) -> str:
 
 
 def _local(name: str) -> str:
-    return name if name.startswith("bt_t") else f"v_{name}"
+    return name if name.startswith("bt_") else f"v_{name}"
 
 
 def _comment(text: str) -> str:

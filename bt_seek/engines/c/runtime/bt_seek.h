@@ -202,8 +202,6 @@ int64_t bt_ns_strict(double seconds);
 double bt_rng_random(bt_seek_rng *r);
 /* Seed a stream as bt_seek.rng.stream(seed, names...) does: `key` holds the CRC-32 of each name. */
 void bt_rng_seed(bt_seek_rng *r, uint64_t seed, const uint32_t *key, int n_key);
-/* The nearest horizontal beam (BT_BEAM_*, ties to the first) and its reading; -1 and +inf for none. */
-int bt_nearest_beam(const bt_real ranges[BT_SEEK_BEAMS], bt_real *dist);
 /* NaN by the bits, float or double (where a type has no FPU, x != x is a library call) */
 static inline int bt_isnanf_(float x)
 {
