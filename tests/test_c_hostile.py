@@ -280,6 +280,46 @@ def test_a_link_planted_in_the_cache_is_replaced_not_followed(tmp_path, monkeypa
     assert victim.read_text() == "keep me" and not path.is_symlink() and path.stat().st_size > 1000
 
 
+def test_two_builds_of_the_same_library_at_once_both_get_it(tmp_path, monkeypatch):
+    """Two test workers (or two sweeps) compiling one tree into one cache, held at the worst moment (both have staged
+    the library's digest, neither has renamed it): neither trips on the other's files. The digest was once staged
+    under one shared name, and the second rename found it gone."""
+    import threading
+
+    monkeypatch.setenv("BT_SEEK_C_CACHE", str(tmp_path / "cache"))
+    sources = _sources()
+    both = threading.Barrier(2, timeout=120)
+    seen = threading.local()
+    original = build._stage
+
+    def staged(folder, data, final):
+        out = original(folder, data, final)
+        if not getattr(seen, "once", False):  # the first file each build stages: the digest
+            seen.once = True
+            both.wait()
+        return out
+
+    monkeypatch.setattr(build, "_stage", staged)
+    results, errors = [], []
+
+    def one():
+        try:
+            results.append(build.build_library(sources, "float"))
+        except Exception as exc:  # noqa: BLE001 - the test reports whatever a build raised
+            errors.append(exc)
+
+    threads = [threading.Thread(target=one) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=300)
+    assert not errors, errors
+    assert len(results) == 2 and results[0] == results[1]
+    built = results[0]
+    assert hashlib.sha256(built.read_bytes()).hexdigest() == (built.parent / (built.name + ".sha256")).read_text().strip()
+    assert not [p.name for p in built.parent.iterdir() if p.name.startswith(".stage-")]  # no temporary file left
+
+
 @pytest.mark.parametrize("damage", ["truncate", "garbage", "no-sha", "empty"])
 def test_a_damaged_cached_library_is_rebuilt(tmp_path, monkeypatch, damage):
     monkeypatch.setenv("BT_SEEK_C_CACHE", str(tmp_path / "cache"))

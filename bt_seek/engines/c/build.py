@@ -174,15 +174,18 @@ def _remove(target: Path) -> None:
             raise BtSeekError(f"{_where()} {p.parent}: cannot remove a bad library {p.name}: {exc.strerror}") from None
 
 
-def _stage(folder: Path, data: bytes, final: Path) -> None:
-    """Write ``data`` to ``final`` through an exclusive temporary file (0600) renamed into place."""
+def _stage(folder: Path, data: bytes, final: Path | None) -> str:
+    """Write ``data`` to ``final`` through an exclusive temporary file (0600) renamed into place; with no ``final``,
+    the temporary file is left for the caller to rename (its path is returned)."""
     fd, tmp = tempfile.mkstemp(prefix=".stage-", suffix=".tmp", dir=folder)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, final)
+        if final is not None:
+            os.replace(tmp, final)
+        return tmp
     except BaseException:
         try:
             os.unlink(tmp)
@@ -244,10 +247,15 @@ def _compile(sources: dict[str, str], real: str, cc: list[str], target: Path) ->
                               "compiler?") from None
         if not data:
             raise BtSeekError(f"the C compiler ({shown}) wrote an empty library; is $CC a C compiler?")
-    _stage(target.parent, hashlib.sha256(data).hexdigest().encode("ascii") + b"\n",
-           target.with_name(target.name + ".sha256.new"))
-    _stage(target.parent, data, target)
-    os.replace(target.with_name(target.name + ".sha256.new"), target.with_name(target.name + ".sha256"))
+    # the digest staged first under a name of this process's own, the library renamed into place, then the digest:
+    # two processes building the same library at once (test workers, two sweeps) never share a temporary file
+    digest = _stage(target.parent, hashlib.sha256(data).hexdigest().encode("ascii") + b"\n", None)
+    try:
+        _stage(target.parent, data, target)
+        os.replace(digest, target.with_name(target.name + ".sha256"))
+    except BaseException:
+        Path(digest).unlink(missing_ok=True)
+        raise
 
 
 def build_library(sources: dict[str, str], real: str = "float", compiler: list[str] | None = None) -> Path:
