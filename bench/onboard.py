@@ -7,8 +7,7 @@ For each tree, the portable C of `bt-seek export --format c` is cross-compiled w
 - flash (text + rodata) and static RAM (data + bss) are read from the objects (the tree's own code and
   state) and from a linked image that pulls in what they call from libgcc and newlib;
 - the stack: the largest frame of each function (-fstack-usage), and the high-water mark measured while
-  the emulator runs the episode (the tree's recursion depth is the tree's depth, which static analysis
-  through the node table's function pointers cannot bound by itself);
+  the emulator runs the episode (the tick is iterative, on BT_SEEK_DEPTH frames the exporter sizes);
 - instructions per tick and per decision: the linked image runs on an emulated Cortex-M4 (unicorn), fed
   tick by tick with the inputs the reference engine recorded in a simulated episode (seed 10000, a
   held-out seed), counting every instruction bt_seek_tick executes.

@@ -262,6 +262,15 @@ def _check_fits(program: Program, leaves: list[_Leaf], window: int) -> None:
             c_ident(key, f"node '{leaf.node.name}' ({leaf.node.behaviour}): blackboard key")
 
 
+def tree_depth(program: Program) -> int:
+    """The number of nodes on the longest path from the root to a leaf: the frames the C's iterative tick needs."""
+    depth = [1] * len(program.nodes)
+    for nd in reversed(program.nodes):  # pre-order: children come after their parent
+        if nd.children:
+            depth[nd.index] = 1 + max(depth[c] for c in nd.children)
+    return depth[0] if depth else 1
+
+
 def _settable(name: str, node_names: tuple[str, ...], leaves: list[_Leaf]) -> bool:
     return any(leaf.node.name in node_names and any(p.name == name for p in leaf.params) for leaf in leaves)
 
@@ -271,7 +280,9 @@ def _tree_header(program: Program, tree_name: str, window: int, leaves: list[_Le
     out = [f"/* The tree '{c_comment(tree_name)}', exported by bt-seek: its sizes and its state. Generated: do not edit. */",
            "#ifndef BT_SEEK_TREE_H", "#define BT_SEEK_TREE_H", "",
            f"#define BT_SEEK_NODES {len(program.nodes)}", f"#define BT_SEEK_LEAVES {len(leaves)}",
-           f"#define BT_SEEK_WINDOW {int(window)}  /* samples in the moving average */", ""]
+           f"#define BT_SEEK_WINDOW {int(window)}  /* samples in the moving average */",
+           f"#define BT_SEEK_DEPTH {tree_depth(program)}  /* the longest path from the root, in nodes: the tick's stack of frames */",
+           ""]
     done_types: set[str] = set()
     done_forms: set[str] = set()
     for leaf in leaves:
@@ -375,7 +386,7 @@ def _tables_source(program: Program, leaves: list[_Leaf], actions: list[str], de
     composites = {n.compiled for n in CONTROL_NODES.values() if n.kind == "composite" and n.compiled}
     out.append("const bt_seek_node bt_seek_nodes[] = {")
     for nd in program.nodes:
-        tick = "bt_seek_leaf_tick" if nd.kind == "leaf" else _control_c(nd)
+        tick = "BT_KIND_LEAF" if nd.kind == "leaf" else _control_c(nd).upper().replace("BT_SEEK_", "BT_KIND_", 1)
         count = nd.settings.get("num_success", nd.settings.get("num_failures", 0))
         duration = float(nd.settings.get("duration", 0.0))
         status_map = [0, 1, 2, 3]

@@ -128,10 +128,20 @@ typedef struct {
     int16_t node;                   /* the node being ticked */
 } bt_seek_ctx;
 
-/* The exported tree's tables (bt_seek_tree.c), read by the runtime (bt_seek_runtime.c). */
-typedef int8_t (*bt_seek_tick_fn)(bt_seek_state *s, bt_seek_ctx *c, int16_t i);
+/* The exported tree's tables (bt_seek_tree.c), read by the runtime (bt_seek_runtime.c). A node's kind is its
+ * control node (the `c` field of bt_seek.tree.nodes.CONTROL_NODES, as BT_KIND_*) or a leaf. */
+#define BT_KIND_LEAF 0
+#define BT_KIND_SUCCESS 1
+#define BT_KIND_FAILURE 2
+#define BT_KIND_SEQUENCE 3
+#define BT_KIND_SELECTOR 4
+#define BT_KIND_IF_THEN_ELSE 5
+#define BT_KIND_MAP 6
+#define BT_KIND_REPEAT 7
+#define BT_KIND_RETRY 8
+#define BT_KIND_TIMEOUT 9
 typedef struct {
-    bt_seek_tick_fn tick;           /* the node's C form: its control node's, or bt_seek_leaf_tick */
+    uint8_t kind;                   /* BT_KIND_* */
     uint8_t memory;                 /* composites: resume at the running child */
     uint8_t composite;              /* its tip is its current child's */
     uint8_t counts_decision;        /* a leaf whose start is a decision */
@@ -152,17 +162,6 @@ extern const bt_seek_node bt_seek_nodes[];
 extern const bt_seek_leaf bt_seek_leaves[];
 /* Seeds the leaves' random streams and sets the parameters' values (generated). */
 void bt_seek_init_tree(bt_seek_state *s, uint64_t seed);
-/* The control nodes' C forms (the `c` field of bt_seek.tree.nodes.CONTROL_NODES). */
-int8_t bt_seek_leaf_tick(bt_seek_state *s, bt_seek_ctx *c, int16_t i);
-int8_t bt_seek_sequence(bt_seek_state *s, bt_seek_ctx *c, int16_t i);
-int8_t bt_seek_selector(bt_seek_state *s, bt_seek_ctx *c, int16_t i);
-int8_t bt_seek_if_then_else(bt_seek_state *s, bt_seek_ctx *c, int16_t i);
-int8_t bt_seek_map(bt_seek_state *s, bt_seek_ctx *c, int16_t i);
-int8_t bt_seek_repeat(bt_seek_state *s, bt_seek_ctx *c, int16_t i);
-int8_t bt_seek_retry(bt_seek_state *s, bt_seek_ctx *c, int16_t i);
-int8_t bt_seek_timeout(bt_seek_state *s, bt_seek_ctx *c, int16_t i);
-int8_t bt_seek_success(bt_seek_state *s, bt_seek_ctx *c, int16_t i);
-int8_t bt_seek_failure(bt_seek_state *s, bt_seek_ctx *c, int16_t i);
 
 /* -- the API ---------------------------------------------------------------------------------- */
 void bt_seek_init(bt_seek_state *s, uint64_t seed);

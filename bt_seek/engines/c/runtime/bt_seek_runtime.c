@@ -19,14 +19,6 @@ static int16_t child_at(int16_t i, int pos)
     return c;
 }
 
-static int8_t tick_node(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
-{
-    int8_t out = bt_seek_nodes[i].tick(s, c, i);
-    s->status[i] = out;
-    return out;
-}
-
-/* stop(INVALID) of the nodes from..upto-1 (a subtree, or a run of siblings' subtrees) */
 static void invalidate(bt_seek_state *s, int16_t from, int16_t upto)
 {
     int16_t k;
@@ -53,20 +45,17 @@ static void stop_running_child(bt_seek_state *s, int16_t i, int8_t out)
     }
 }
 
-/* -- control nodes ----------------------------------------------------------------------------- */
-int8_t bt_seek_success(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
-{
-    (void)s; (void)c; (void)i;
-    return BT_SUCCESS;
-}
+/* -- the tick: iterative, on a stack of BT_SEEK_DEPTH frames (the tree's depth, which the exporter computes) ---
+ * Each control node is entered (enter) and told how the child it asked for ended (resume); each says which child
+ * to tick next (its index) or that it is done (-1, its status in *out). No function calls itself. */
+typedef struct {
+    int16_t node;
+    int16_t pos;                    /* the child being ticked, by position */
+    int16_t child;                  /* ... and by index */
+    int16_t previous;               /* a Selector's current child when it was entered */
+} bt_frame;
 
-int8_t bt_seek_failure(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
-{
-    (void)s; (void)c; (void)i;
-    return BT_FAILURE;
-}
-
-int8_t bt_seek_leaf_tick(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+static int8_t leaf_tick(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
 {
     const bt_seek_leaf *leaf = &bt_seek_leaves[bt_seek_nodes[i].leaf];
     void *params = (char *)s + leaf->params_offset;
@@ -84,153 +73,189 @@ int8_t bt_seek_leaf_tick(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
     return leaf->update(c, params, state);
 }
 
-int8_t bt_seek_sequence(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+static int16_t enter(bt_seek_state *s, bt_seek_ctx *c, bt_frame *f, int8_t *out)
 {
+    int16_t i = f->node;
+    const bt_seek_node *node = &bt_seek_nodes[i];
+    int8_t fresh = s->status[i] != BT_RUNNING;
+    switch (node->kind) {
+    case BT_KIND_LEAF:
+        *out = leaf_tick(s, c, i);
+        return -1;
+    case BT_KIND_SUCCESS:
+        *out = BT_SUCCESS;
+        return -1;
+    case BT_KIND_FAILURE:
+        *out = BT_FAILURE;
+        return -1;
+    case BT_KIND_SEQUENCE:
+        if (fresh) {
+            invalidate_after(s, i, -1);
+        }
+        if (fresh || !node->memory) {
+            s->current[i] = 0;
+        }
+        if (node->n_children == 0) {
+            *out = BT_SUCCESS;
+            return -1;
+        }
+        f->pos = s->current[i];
+        f->child = child_at(i, f->pos);
+        return f->child;
+    case BT_KIND_SELECTOR:
+        if (fresh) {
+            s->current[i] = 0;
+        }
+        f->pos = 0;
+        if (node->memory) {
+            if (s->current[i] > 0) {
+                invalidate(s, (int16_t)(i + 1), child_at(i, s->current[i]));
+            }
+            f->pos = s->current[i];
+        }
+        f->previous = s->current[i];
+        if (f->pos >= node->n_children) {
+            s->current[i] = (int16_t)(node->n_children - 1);
+            *out = BT_FAILURE;
+            return -1;
+        }
+        f->child = child_at(i, f->pos);
+        return f->child;
+    case BT_KIND_IF_THEN_ELSE:
+        if (fresh) {
+            invalidate_after(s, i, -1);
+            s->current[i] = 0;
+        }
+        f->pos = s->current[i];  /* 0: the condition; 1 or 2: a branch */
+        return child_at(i, f->pos);
+    case BT_KIND_REPEAT:
+    case BT_KIND_RETRY:
+        if (fresh) {
+            s->aux[i] = 0;
+        }
+        return (int16_t)(i + 1);
+    case BT_KIND_TIMEOUT:
+        if (fresh) {
+            s->aux[i] = c->in->t_ns + bt_ns_ends(node->duration);
+        }
+        return (int16_t)(i + 1);
+    default:  /* BT_KIND_MAP */
+        return (int16_t)(i + 1);
+    }
+}
+
+static int16_t resume(bt_seek_state *s, bt_seek_ctx *c, bt_frame *f, int8_t st, int8_t *out)
+{
+    int16_t i = f->node;
     const bt_seek_node *node = &bt_seek_nodes[i];
     int last = node->n_children - 1;
-    int pos;
-    int16_t child = (int16_t)(i + 1);
-    int8_t fresh = s->status[i] != BT_RUNNING;
-    if (fresh) {
-        invalidate_after(s, i, -1);
-    }
-    if (fresh || !node->memory) {
-        s->current[i] = 0;
-    }
-    for (pos = 0; pos <= last; pos++, child = bt_seek_nodes[child].end) {
-        int8_t st;
-        if (s->current[i] != pos) {
-            continue;
-        }
-        st = tick_node(s, c, child);
+    switch (node->kind) {
+    case BT_KIND_SEQUENCE:
         if (st != BT_SUCCESS) {
-            if (!node->memory && pos < last) {
-                invalidate_after(s, i, pos);
+            if (!node->memory && f->pos < last) {
+                invalidate_after(s, i, f->pos);
             }
-            return st;
+            *out = st;
+            return -1;
         }
-        if (pos < last) {
-            s->current[i] = (int16_t)(pos + 1);
+        if (f->pos < last) {
+            f->pos = (int16_t)(f->pos + 1);
+            s->current[i] = f->pos;
+            f->child = bt_seek_nodes[f->child].end;  /* the next sibling */
+            return f->child;
         }
+        *out = BT_SUCCESS;
+        return -1;
+    case BT_KIND_SELECTOR:
+        if (st != BT_FAILURE && st != BT_INVALID) {
+            s->current[i] = f->pos;
+            if (f->previous != f->pos) {
+                invalidate_after(s, i, f->pos);
+            }
+            *out = st;
+            return -1;
+        }
+        if (f->pos < last) {
+            f->pos = (int16_t)(f->pos + 1);
+            f->child = bt_seek_nodes[f->child].end;
+            return f->child;
+        }
+        s->current[i] = (int16_t)last;
+        *out = BT_FAILURE;
+        return -1;
+    case BT_KIND_IF_THEN_ELSE:
+        *out = st;
+        if (f->pos == 0) {
+            if (st == BT_SUCCESS) {
+                s->current[i] = 1;
+            } else if (st == BT_FAILURE && node->n_children == 3) {
+                s->current[i] = 2;
+            }
+            if (s->current[i] >= 1) {
+                f->pos = s->current[i];
+                return child_at(i, f->pos);
+            }
+        }
+        return -1;
+    case BT_KIND_MAP:
+        *out = node->map[st & 3];
+        break;
+    case BT_KIND_REPEAT:
+        *out = BT_RUNNING;
+        if (st == BT_FAILURE) {
+            *out = BT_FAILURE;
+        } else if (st == BT_SUCCESS) {
+            s->aux[i] += 1;
+            if (s->aux[i] == node->count) {
+                *out = BT_SUCCESS;
+            }
+        }
+        break;
+    case BT_KIND_RETRY:
+        *out = BT_RUNNING;
+        if (st == BT_SUCCESS) {
+            *out = BT_SUCCESS;
+        } else if (st == BT_FAILURE) {
+            s->aux[i] += 1;
+            if (s->aux[i] >= node->count) {
+                *out = BT_FAILURE;
+            }
+        }
+        break;
+    default:  /* BT_KIND_TIMEOUT */
+        *out = st;
+        if (st == BT_RUNNING && c->in->t_ns >= s->aux[i]) {
+            *out = BT_FAILURE;
+        }
+        break;
     }
-    return BT_SUCCESS;
+    stop_running_child(s, i, *out);  /* the decorators */
+    return -1;
 }
 
-int8_t bt_seek_selector(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
+/* One tick of the tree from the root: its status. */
+static int8_t tick_tree(bt_seek_state *s, bt_seek_ctx *c)
 {
-    const bt_seek_node *node = &bt_seek_nodes[i];
-    int pos, start = 0, previous;
-    int16_t child = (int16_t)(i + 1);
-    if (s->status[i] != BT_RUNNING) {
-        s->current[i] = 0;
-    }
-    if (node->memory) {
-        if (s->current[i] > 0) {
-            invalidate(s, (int16_t)(i + 1), child_at(i, s->current[i]));
-        }
-        start = s->current[i];
-    }
-    previous = s->current[i];
-    for (pos = 0; pos < node->n_children; pos++, child = bt_seek_nodes[child].end) {
-        int8_t st;
-        if (pos < start) {
+    bt_frame f[BT_SEEK_DEPTH];
+    int top = 0;
+    int8_t out = BT_INVALID;
+    int16_t next;
+    f[0].node = 0;
+    next = enter(s, c, &f[0], &out);
+    for (;;) {
+        if (next >= 0) {
+            top++;  /* below BT_SEEK_DEPTH: no path from the root is longer (the exporter's bound) */
+            f[top].node = next;
+            next = enter(s, c, &f[top], &out);
             continue;
         }
-        st = tick_node(s, c, child);
-        if (st != BT_FAILURE && st != BT_INVALID) {
-            s->current[i] = (int16_t)pos;
-            if (previous != pos) {
-                invalidate_after(s, i, pos);
-            }
-            return st;
+        s->status[f[top].node] = out;
+        if (top == 0) {
+            return out;
         }
+        top--;
+        next = resume(s, c, &f[top], out, &out);
     }
-    s->current[i] = (int16_t)(node->n_children - 1);
-    return BT_FAILURE;
-}
-
-int8_t bt_seek_if_then_else(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
-{
-    const bt_seek_node *node = &bt_seek_nodes[i];
-    int8_t out = BT_FAILURE;
-    if (s->status[i] != BT_RUNNING) {
-        invalidate_after(s, i, -1);
-        s->current[i] = 0;
-    }
-    if (s->current[i] == 0) {
-        int8_t st = tick_node(s, c, (int16_t)(i + 1));
-        out = st;
-        if (st == BT_SUCCESS) {
-            s->current[i] = 1;
-        } else if (st == BT_FAILURE && node->n_children == 3) {
-            s->current[i] = 2;
-        }
-    }
-    if (s->current[i] >= 1) {
-        out = tick_node(s, c, child_at(i, s->current[i]));
-    }
-    return out;
-}
-
-int8_t bt_seek_map(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
-{
-    int8_t st = tick_node(s, c, (int16_t)(i + 1));
-    int8_t out = bt_seek_nodes[i].map[st & 3];
-    stop_running_child(s, i, out);
-    return out;
-}
-
-int8_t bt_seek_repeat(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
-{
-    int8_t st, out = BT_RUNNING;
-    if (s->status[i] != BT_RUNNING) {
-        s->aux[i] = 0;
-    }
-    st = tick_node(s, c, (int16_t)(i + 1));
-    if (st == BT_FAILURE) {
-        out = BT_FAILURE;
-    } else if (st == BT_SUCCESS) {
-        s->aux[i] += 1;
-        if (s->aux[i] == bt_seek_nodes[i].count) {
-            out = BT_SUCCESS;
-        }
-    }
-    stop_running_child(s, i, out);
-    return out;
-}
-
-int8_t bt_seek_retry(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
-{
-    int8_t st, out = BT_RUNNING;
-    if (s->status[i] != BT_RUNNING) {
-        s->aux[i] = 0;
-    }
-    st = tick_node(s, c, (int16_t)(i + 1));
-    if (st == BT_SUCCESS) {
-        out = BT_SUCCESS;
-    } else if (st == BT_FAILURE) {
-        s->aux[i] += 1;
-        if (s->aux[i] >= bt_seek_nodes[i].count) {
-            out = BT_FAILURE;
-        }
-    }
-    stop_running_child(s, i, out);
-    return out;
-}
-
-int8_t bt_seek_timeout(bt_seek_state *s, bt_seek_ctx *c, int16_t i)
-{
-    int8_t st, out;
-    if (s->status[i] != BT_RUNNING) {
-        s->aux[i] = c->in->t_ns + bt_ns_ends(bt_seek_nodes[i].duration);
-    }
-    st = tick_node(s, c, (int16_t)(i + 1));
-    out = st;
-    if (st == BT_RUNNING && c->in->t_ns >= s->aux[i]) {
-        out = BT_FAILURE;
-    }
-    stop_running_child(s, i, out);
-    return out;
 }
 
 /* py_trees' tip(): a composite's is its current child's, a decorator's its child's while the child
@@ -323,7 +348,7 @@ int8_t bt_seek_decide(bt_seek_state *s, const bt_seek_inputs *in, bt_seek_comman
     cmd->has_velocity = cmd->take_off = cmd->land = cmd->declared = 0;
     cmd->vx = cmd->vy = cmd->yaw_rate = cmd->height = cmd->velocity = 0;
     cmd->decision_node = -1;
-    status = tick_node(s, &c, 0);
+    status = tick_tree(s, &c);
     cmd->status = status;
     t = tip(s, 0);
     cmd->tip = t;
