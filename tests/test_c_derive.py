@@ -180,3 +180,40 @@ def test_export_refuses_such_a_behaviour_in_one_line_and_writes_nothing(tmp_path
     assert not (tmp_path / "out").exists()
     ok = bt_seek("run", str(tree), "--no-record", "-q", "--set", "run.max_time=5", env=env)  # the reference runs it
     assert ok.returncode == 0, ok.stderr
+    v = bt_seek("validate", str(tree), env=env)  # validate says so too: a note, not a problem
+    assert v.returncode == 0, v.stderr
+    assert v.stdout.splitlines()[0] == f"{tree}: ok", v.stdout
+    assert "note: node 'Listy' (Listy) has no C, so the tree runs on the PC only" in v.stdout
+    assert "broken_plugin.py:9: Listy: a List expression is not in the subset" in v.stdout
+    shipped = bt_seek("validate", str(ROOT / "trees" / "heat.yaml"))
+    assert shipped.returncode == 0 and "note:" not in shipped.stdout, shipped.stdout
+
+
+def test_a_hand_written_c_form_the_python_could_give_warns_once_and_still_wins():
+    import warnings
+
+    from bt_seek import CForm
+    from bt_seek.errors import BtSeekDeprecationWarning
+
+    class OldCast(Cast):
+        """A plugin written before the C was derived: its own C form, which still wins."""
+
+        c_form = f"{__name__}:OLD_CAST_C"
+
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        form = c_form_of(OldCast("o"), "o")
+        c_form_of(OldCast("p"), "p")  # once per class
+    assert form is OLD_CAST_C and isinstance(form, CForm)
+    mine = [w for w in seen if issubclass(w.category, BtSeekDeprecationWarning)]
+    assert len(mine) == 1 and "OldCast names a hand-written C form" in str(mine[0].message), [str(w.message) for w in seen]
+    assert mine[0].filename.endswith("test_c_derive.py")
+    with warnings.catch_warnings(record=True) as seen:  # a built-in outside the subset keeps its form without a word
+        warnings.simplefilter("always")
+        from bt_seek_behaviours.paper import PaperAvoid
+
+        c_form_of(PaperAvoid("a"), "a")
+    assert not [w for w in seen if issubclass(w.category, BtSeekDeprecationWarning)]
+
+
+OLD_CAST_C = derive_cform(Cast)

@@ -693,6 +693,34 @@ def models(output: Path | None, force: bool) -> None:
     _write_output(models_xml(registry()), output, force)
 
 
+def _c_notes(path: Path) -> list[str]:
+    """Which behaviours of a valid tree have no C (none named, none derived from their Python), with the file, line
+    and rule of the first construct outside the subset: they run on the PC only (a note, not a problem)."""
+    from ..contracts.behaviour import SeekBehaviour
+    from ..contracts.registry import registry
+    from ..engines.c.derive import derived_form
+    from ..errors import NotCompilable
+    from ..tree.builder import build_tree
+    from ..tree.treefile import load_tree_file
+
+    try:
+        built = build_tree(load_tree_file(path), registry())
+    except BtSeekError:
+        return []
+    notes, seen = [], set()
+    for node in built.root.iterate():
+        cls = type(node)
+        if not isinstance(node, SeekBehaviour) or cls in seen or not cls.runs_per_episode or node.c() is not None:
+            continue
+        seen.add(cls)
+        try:
+            derived_form(cls)
+        except NotCompilable as exc:
+            notes.append(f"{path}: note: node '{node.name}' ({cls.__name__}) has no C, so the tree runs on the PC only "
+                         f"(not --engine c, not on board): {exc}")
+    return notes
+
+
 @cli.command()
 @click.argument("trees", nargs=-1, required=True, type=TreePath(strict=False))
 @debug_option
@@ -712,6 +740,8 @@ def validate(trees: tuple[Path, ...]) -> None:
             click.echo(_one_line(w))
         if not problems:
             click.echo(_one_line(f"{path}: ok" + (f" ({len(warnings)} warning)" if warnings else "")))
+            for note in _c_notes(path):
+                click.echo(_one_line(note))
     if total:
         raise BtSeekError(f"{total} problem(s) in {len(trees)} file(s)")
 

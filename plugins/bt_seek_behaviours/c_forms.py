@@ -1,11 +1,12 @@
-"""The C forms of the run-and-tumble behaviours: the same rules, for the drone's own microcontroller.
+"""The hand-written C forms of the six behaviours whose Python is outside the subset C is derived from.
 
-Each :class:`~bt_seek.CForm` mirrors the reference behaviour of the same name line for line
-(``motion.py``, ``conditions.py``, ``flight.py``, ``paper.py``), as ``batch.py`` does for many episodes.
-Durations are kept on the run's clock in nanoseconds (``bt_ns_ends`` gives the reference's
-``now >= end - 1e-9``); random draws come from the stream the reference node draws from, in double
-precision, so the angles are the reference's numbers. ``tests/test_c_engine.py`` drives each tree in C
-and in py_trees with the same inputs and holds their statuses and commands equal, tick for tick.
+Every other built-in behaviour's C is derived from its Python (``bt_seek/engines/c/derive.py``, docs/onboard.md);
+these keep a hand-written :class:`~bt_seek.CForm` while the subset has no lists: the authors' manoeuvres
+(``paper._Timed``: a list of phases) and the probe and the fit (``strategies.py``: samples, keys set by name).
+Each mirrors the reference behaviour of the same name line for line. Durations are kept on the run's clock in
+nanoseconds (``bt_ns_ends`` gives the reference's ``now >= end - 1e-9``); random draws come from the stream the
+reference node draws from, in double precision. ``tests/test_c_engine.py`` drives each tree in C and in py_trees
+with the same inputs and holds their statuses and commands equal, tick for tick.
 """
 
 from __future__ import annotations
@@ -138,45 +139,6 @@ PAPER_AVOID = CForm("PaperAvoid", state=_PHASES, helpers=_PHASE_HELPERS, initial
 # -- the strategies beyond the paper (strategies.py) --------------------------------------------------------
 # The maths functions are called as (cos)(x): the double functions themselves, not <tgmath.h>'s macros,
 # whose complex branches newlib's libm does not have.
-
-_BEST_KEYS = (("best_signal", "double", "NAN"), ("best_x", "bt_real", "0"), ("best_y", "bt_real", "0"),
-              ("best_armed", "uint8_t", "0"))
-
-SIGNAL_LOST = CForm("SignalLost", keys=_BEST_KEYS, update="""
-    double v = c->pc->filtered, best = c->keys->best_signal;
-    if (bt_isnan(v)) {
-        return BT_FAILURE;
-    }
-    if (bt_isnan(best) || v > best) {
-        c->keys->best_signal = v;
-        c->keys->best_x = c->in->x;
-        c->keys->best_y = c->in->y;
-        c->keys->best_armed = 1;
-        return BT_FAILURE;
-    }
-    return c->keys->best_armed && v < best - (double)p->lost_drop ? BT_SUCCESS : BT_FAILURE;""")
-
-RETURN_TO_BEST = CForm("ReturnToBest", state="int64_t start; int64_t limit;", keys=_BEST_KEYS, initialise="""
-    /* strategies.return_limit: twice the return's time at fwd_velocity (at least 1e-3 m/s), plus 1 s */
-    double dx = (double)c->keys->best_x - (double)c->in->x, dy = (double)c->keys->best_y - (double)c->in->y;
-    double v = (double)p->fwd_velocity > 1e-3 ? (double)p->fwd_velocity : 1e-3;
-    c->keys->best_armed = 0;
-    st->start = c->in->t_ns;
-    st->limit = bt_ns_strict(sqrt(dx * dx + dy * dy) / v * 2.0 + 1.0);""", update="""
-    double dx = (double)c->keys->best_x - (double)c->in->x, dy = (double)c->keys->best_y - (double)c->in->y;
-    double dist = (sqrt)(dx * dx + dy * dy), ux, uy, cy, sy, v;
-    if (dist <= (double)p->arrive_radius || c->in->t_ns - st->start >= st->limit) {
-        bt_cmd_stop(c);
-        return BT_SUCCESS;
-    }
-    /* strategies.toward: the body-frame velocity along the world-frame offset */
-    ux = dx / dist;
-    uy = dy / dist;
-    cy = (cos)((double)c->in->yaw);
-    sy = (sin)((double)c->in->yaw);
-    v = (double)p->fwd_velocity;
-    bt_cmd_velocity(c, (bt_real)(v * (ux * cy + uy * sy)), (bt_real)(v * (uy * cy - ux * sy)), 0);
-    return BT_RUNNING;""")
 
 # strategies._Facing: fail where initialise found nothing to face
 _FACING = """

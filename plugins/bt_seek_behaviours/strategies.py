@@ -1,7 +1,8 @@
 """Behaviours of the strategies beyond the paper (docs/strategies.md): return-to-best and the heading probe.
 
 They sense only what the drone can: the filtered signal, the pose estimate (odometry) and the clock.
-Each has a batch form (``batch.py``) and a C form (``c_forms.py``) that mirror it line for line.
+Each has a batch form (``batch.py``) that mirrors it line for line; its C is derived from this Python (docs/onboard.md),
+but for the probe's and the fit's, which keep hand-written C forms (``c_forms.py``).
 """
 
 from __future__ import annotations
@@ -50,7 +51,6 @@ class SignalLost(SeekBehaviour):
     writes = ("best_signal", "best_x", "best_y", "best_armed")
     description = "filtered signal < best so far - lost_drop, once per best (records the best and where)"
     batch_form = ".batch:SignalLost"
-    c_form = ".c_forms:SIGNAL_LOST"
 
     def on_setup(self) -> None:
         """No best yet."""
@@ -90,7 +90,6 @@ class ReturnToBest(SeekBehaviour):
     decision = "return"
     description = "fly back by odometry to where the best signal was read (best_x, best_y), then hover"
     batch_form = ".batch:ReturnToBest"
-    c_form = ".c_forms:RETURN_TO_BEST"
 
     def initialise(self) -> None:
         self.bb.best_armed = False

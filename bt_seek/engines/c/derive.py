@@ -35,7 +35,7 @@ from .forms import CForm
 _DOUBLE, _REAL, _LIT, _INT, _BOOL, _STATUS = "double", "real", "lit", "int", "bool", "status"
 #: A range beam's name or None (``BT_BEAM_*``, -1 for None), the range beams themselves (``c->in->ranges``, a reading
 #: NaN for None), None before it meets a type, and a function's tuple of results.
-_BEAM, _RANGES, _NONE, _TUPLE = "beam", "ranges", "none", "tuple"
+_BEAM, _RANGES, _NONE, _TUPLE, _POSE_T = "beam", "ranges", "none", "tuple", "pose"
 _CTYPE = {_DOUBLE: "double", _REAL: "bt_real", _LIT: "bt_real", _INT: "int32_t", _BOOL: "uint8_t", _STATUS: "int8_t",
           _BEAM: "int32_t", _RANGES: "const bt_real *"}
 _NUMBERS = (_DOUBLE, _REAL, _LIT, _INT)
@@ -222,6 +222,8 @@ class _Deriver:
             if isinstance(st, ast.Assign) and len(st.targets) == 1 and _bb_key(st.targets[0]):
                 key = _bb_key(st.targets[0])
                 value = _constant(st.value, fn)
+                if isinstance(st.value, ast.Constant) and st.value.value is None:
+                    value = math.nan  # None: NaN
                 if value is not None and key not in _PERCEPTION:
                     self.keys[key] = ("double", _literal(float(value)))
                     continue
@@ -417,7 +419,7 @@ class _Deriver:
             return [f"{pad}{lhs} = {_as(code, t, kt)};"]
         if isinstance(target, ast.Name) and target.id not in fn.args:
             code, t = self.expr(fn, value)
-            if t == _RANGES:  # a name for the range beams: no C variable
+            if t in (_RANGES, _POSE_T):  # a name for the range beams or the pose: no C variable
                 fn.aliases[target.id] = (code, t)
                 return []
             fn.locals[target.id] = _settle(_join(fn.locals.get(target.id), t))
@@ -556,6 +558,8 @@ class _Deriver:
         code, t = self.expr(fn, e)
         if t == _BEAM:
             return f"({code} >= 0)"
+        if t == _DOUBLE and code.startswith("c->keys->"):  # a key's truth: not None (NaN), not 0 or False
+            return f"(!bt_isnan({code}) && {code} != 0.0)"
         if t not in (_BOOL, _INT):
             raise self.fail(fn, e, "a condition is a comparison or a bool (a number's truth is spelled out: x != 0)")
         return code
@@ -612,6 +616,8 @@ class _Deriver:
         if dotted is None:
             raise self.fail(fn, e, "an attribute is read from a name (self.p.x, self.bb.key, math.pi, Status.SUCCESS)")
         head, _, last = dotted.rpartition(".")
+        if head in fn.aliases and fn.aliases[head][1] == _POSE_T and last in _POSE:  # pose = self.bb.pose; pose.x
+            return _POSE[last], _REAL
         if head == "Status" and last in _STATUS_C:
             return _STATUS_C[last], _STATUS
         if head == "math" and last in _MATH_CONST:
@@ -626,7 +632,7 @@ class _Deriver:
             if last == "ranges":
                 return "c->in->ranges", _RANGES
             if last == "pose":
-                raise self.fail(fn, e, "self.bb.pose is read by its parts in C: self.bb.pose.x/y/z/yaw")
+                return "pose", _POSE_T
             self.keys.setdefault(last, ("double", ""))
             return f"c->keys->{last}", _DOUBLE
         if head == "self" and last.startswith("_") and last != self.rng_attr:
@@ -978,6 +984,32 @@ def _ends_in_return(body: list[ast.stmt]) -> bool:
 
 
 _CACHE: dict[type, CForm] = {}
+_WARNED: set[type] = set()
+
+
+def _warn_if_derivable(cls: type) -> None:
+    """A behaviour that names a hand-written C form its Python could give: the form still wins, with a deprecation
+    warning once per class (the compatibility promise: docs/plugins.md)."""
+    if cls in _WARNED or not cls.runs_per_episode:
+        return
+    _WARNED.add(cls)
+    try:
+        derived_form(cls)
+    except NotCompilable:
+        return  # outside the subset: the hand-written form is the only C it has
+    import warnings
+
+    from ...errors import BtSeekDeprecationWarning
+
+    try:
+        _, line = inspect.getsourcelines(cls)
+        file = inspect.getsourcefile(cls) or "?"
+    except (OSError, TypeError):
+        file, line = "?", 0
+    warnings.warn_explicit(f"{cls.__name__} names a hand-written C form (c_form = {cls.c_form!r}), but its C can now "
+                           "be derived from its Python: the hand-written form is still used, and deprecated; drop "
+                           "c_form to use the derived one (docs/onboard.md, \"A behaviour's C\")",
+                           BtSeekDeprecationWarning, file, line)
 
 
 def c_form_of(behaviour: Any, node_name: str) -> Any:
@@ -989,6 +1021,7 @@ def c_form_of(behaviour: Any, node_name: str) -> Any:
     """
     form = behaviour.c()
     if form is not None:
+        _warn_if_derivable(type(behaviour))
         return form
     if not type(behaviour).runs_per_episode:
         raise NotCompilable(f"node '{node_name}' ({type(behaviour).__name__}) has no C form: it reads the world "
