@@ -380,22 +380,7 @@ class _Deriver:
         if isinstance(target, ast.Tuple) and isinstance(value, ast.Subscript):
             return self.assign_row(fn, target, value, depth, st)
         if isinstance(target, ast.Tuple):
-            if not isinstance(value, ast.Tuple) or len(value.elts) != len(target.elts):
-                raise self.fail(fn, st, "a tuple is assigned from a tuple of as many values (a, b = x, y)")
-            sources: list[ast.expr] = []
-            out = []
-            for k, v in enumerate(value.elts):  # every value first (a, b = b, a), a constant as it is
-                if isinstance(v, ast.Constant):
-                    sources.append(v)
-                    continue
-                code, t = self.expr(fn, v)
-                tmp = f"bt_t{k}_{st.lineno}"
-                fn.locals[tmp] = _settle(t)
-                out.append(f"{pad}{tmp} = {_strip(_as(code, t, fn.locals[tmp]))};")
-                sources.append(ast.copy_location(ast.Name(id=tmp, ctx=ast.Load()), st))
-            for tgt, src in zip(target.elts, sources):
-                out += self.assign(fn, tgt, src, depth, st)
-            return out
+            return self.assign_tuple(fn, target, value, depth, st)
         if isinstance(target, ast.Name) and target.id == "_":
             return []  # a result thrown away
         attr = _self_attr(target)
@@ -407,16 +392,7 @@ class _Deriver:
             return [f"{pad}st->s{attr} = {_as(code, t, self.state[attr])};"]
         key = _bb_key(target)
         if key is not None:
-            code, t = self.expr(fn, value, none_as=_DOUBLE)
-            if key in _PERCEPTION:
-                if key not in _WRITABLE:
-                    raise self.fail(fn, st, f"the perception key '{key}' is the runner's; a behaviour may write "
-                                            f"{', '.join(sorted(_WRITABLE))} and keys of its own")
-                lhs, kt = _PERCEPTION[key]
-            else:
-                self.keys.setdefault(key, ("double", ""))
-                lhs, kt = f"c->keys->{key}", _DOUBLE
-            return [f"{pad}{lhs} = {_as(code, t, kt)};"]
+            return self.assign_key(fn, key, value, pad, st)
         if isinstance(target, ast.Name) and target.id not in fn.args:
             code, t = self.expr(fn, value)
             if t in (_RANGES, _POSE_T):  # a name for the range beams or the pose: no C variable
@@ -431,6 +407,39 @@ class _Deriver:
             fn.locals[target.id] = _settle(_join(fn.locals.get(target.id), t))
             return [f"{pad}{_local(target.id)} = {_strip(_as(code, t, fn.locals[target.id]))};"]
         raise self.fail(fn, st, "an assignment's target is a local name, self._field, self.bb.key or a tuple of them")
+
+    def assign_tuple(self, fn: _Fn, target: ast.Tuple, value: ast.expr, depth: int, st: ast.stmt) -> list[str]:
+        """``a, b = x, y``: every value first (as Python evaluates them), then each target."""
+        pad = "    " * depth
+        if not isinstance(value, ast.Tuple) or len(value.elts) != len(target.elts):
+            raise self.fail(fn, st, "a tuple is assigned from a tuple of as many values (a, b = x, y)")
+        sources: list[ast.expr] = []
+        out = []
+        for k, v in enumerate(value.elts):  # every value first (a, b = b, a), a constant as it is
+            if isinstance(v, ast.Constant):
+                sources.append(v)
+                continue
+            code, t = self.expr(fn, v)
+            tmp = f"bt_t{k}_{st.lineno}"
+            fn.locals[tmp] = _settle(t)
+            out.append(f"{pad}{tmp} = {_strip(_as(code, t, fn.locals[tmp]))};")
+            sources.append(ast.copy_location(ast.Name(id=tmp, ctx=ast.Load()), st))
+        for tgt, src in zip(target.elts, sources):
+            out += self.assign(fn, tgt, src, depth, st)
+        return out
+
+    def assign_key(self, fn: _Fn, key: str, value: ast.expr, pad: str, st: ast.stmt) -> list[str]:
+        """``self.bb.key = value``: a decision key of the runner's, or a key of its own (a double)."""
+        code, t = self.expr(fn, value, none_as=_DOUBLE)
+        if key in _PERCEPTION:
+            if key not in _WRITABLE:
+                raise self.fail(fn, st, f"the perception key '{key}' is the runner's; a behaviour may write "
+                                        f"{', '.join(sorted(_WRITABLE))} and keys of its own")
+            lhs, kt = _PERCEPTION[key]
+        else:
+            self.keys.setdefault(key, ("double", ""))
+            lhs, kt = f"c->keys->{key}", _DOUBLE
+        return [f"{pad}{lhs} = {_as(code, t, kt)};"]
 
     def assign_results(self, fn: _Fn, target: ast.Tuple, call: ast.Call, depth: int, st: ast.stmt) -> list[str]:
         """``a, b = f(x)``: a function's tuple of results, through temporaries."""
@@ -509,25 +518,9 @@ class _Deriver:
         if isinstance(e, ast.BinOp):
             return self.binop(fn, e)
         if isinstance(e, ast.UnaryOp):
-            code, t = self.expr(fn, e.operand)
-            if isinstance(e.op, ast.Not):
-                return f"(!{code})", _BOOL
-            if isinstance(e.op, ast.USub) and t in _NUMBERS:
-                return f"(-{code})", t
-            if isinstance(e.op, ast.UAdd) and t in _NUMBERS:
-                return code, t
-            raise self.fail(fn, e, "a unary operator is not, - or + on a number")
-        if isinstance(e, ast.BoolOp) and isinstance(e.op, ast.Or) and len(e.values) == 2:
-            a, ta = self.expr(fn, e.values[0])
-            if ta == _BEAM:  # beam or "front": the beam, else the other
-                b, tb = self.expr(fn, e.values[1])
-                if tb not in (_BEAM, _NONE) or not isinstance(e.values[0], (ast.Name, ast.Attribute)):
-                    raise self.fail(fn, e, "x or y on a beam's name is of a name and another beam")
-                return f"({a} >= 0 ? {a} : {_as(b, tb, _BEAM)})", _BEAM
+            return self.unary(fn, e)
         if isinstance(e, ast.BoolOp):
-            op = " && " if isinstance(e.op, ast.And) else " || "
-            parts = [self.truth(fn, v) for v in e.values]
-            return "(" + op.join(parts) + ")", _BOOL
+            return self.boolop(fn, e)
         if isinstance(e, ast.Compare):
             return self.compare(fn, e)
         if isinstance(e, ast.IfExp):
@@ -543,6 +536,28 @@ class _Deriver:
             return code, t
         raise self.fail(fn, e, f"a {type(e).__name__} expression is not in the subset (numbers, names, arithmetic, "
                                "comparisons, and/or/not, x if c else y, calls of the functions listed)")
+
+    def unary(self, fn: _Fn, e: ast.UnaryOp) -> tuple[str, str]:
+        code, t = self.expr(fn, e.operand)
+        if isinstance(e.op, ast.Not):
+            return f"(!{code})", _BOOL
+        if isinstance(e.op, ast.USub) and t in _NUMBERS:
+            return f"(-{code})", t
+        if isinstance(e.op, ast.UAdd) and t in _NUMBERS:
+            return code, t
+        raise self.fail(fn, e, "a unary operator is not, - or + on a number")
+
+    def boolop(self, fn: _Fn, e: ast.BoolOp) -> tuple[str, str]:
+        if isinstance(e.op, ast.Or) and len(e.values) == 2:
+            a, ta = self.expr(fn, e.values[0])
+            if ta == _BEAM:  # beam or "front": the beam, else the other
+                b, tb = self.expr(fn, e.values[1])
+                if tb not in (_BEAM, _NONE) or not isinstance(e.values[0], (ast.Name, ast.Attribute)):
+                    raise self.fail(fn, e, "x or y on a beam's name is of a name and another beam")
+                return f"({a} >= 0 ? {a} : {_as(b, tb, _BEAM)})", _BEAM
+        op = " && " if isinstance(e.op, ast.And) else " || "
+        parts = [self.truth(fn, v) for v in e.values]
+        return "(" + op.join(parts) + ")", _BOOL
 
     def reading(self, fn: _Fn, e: ast.AST, beams: ast.expr, key: ast.expr) -> tuple[str, str]:
         """``ranges[beam]`` or ``ranges.get(beam)``: the beam's reading (NaN: None)."""
