@@ -259,14 +259,14 @@ def test_every_control_node_has_every_form_in_its_entry():
         assert (node.compiled is None) == (node.batch is None), node.type
         if node.batch is not None:
             assert callable(batch_form(node.compiled)), node.type
-        # the C form: a function the runtime defines and declares, for every compiled kind
+        # the C form: a kind the runtime declares and its iterative tick handles, for every compiled kind
         assert (node.compiled is None) == (node.c is None), node.type
         if node.c is not None:
             runtime = (ROOT / "bt_seek" / "engines" / "c" / "runtime")
-            assert f"int8_t {node.c}(bt_seek_state *s, bt_seek_ctx *c, int16_t i)\n{{" in \
-                (runtime / "bt_seek_runtime.c").read_text(), node.type
-            assert f"int8_t {node.c}(bt_seek_state *s, bt_seek_ctx *c, int16_t i);" in \
-                (runtime / "bt_seek.h").read_text(), node.type
+            kind = node.c.upper().replace("BT_SEEK_", "BT_KIND_", 1)
+            assert re.search(rf"#define {kind} \d+\n", (runtime / "bt_seek.h").read_text()), node.type
+            assert f"case {kind}:" in (runtime / "bt_seek_runtime.c").read_text() \
+                or f"/* {kind} */" in (runtime / "bt_seek_runtime.c").read_text(), node.type
 
 
 def test_every_built_in_behaviour_has_a_c_form_named_or_derived_but_the_baselines():
