@@ -116,6 +116,7 @@ FAULTS = {
 }
 
 
+@pytest.mark.filterwarnings("ignore::bt_seek.BtSeekDeprecationWarning")  # the C faults are hand-written forms on purpose
 @pytest.mark.parametrize("fault", FAULTS, ids=list(FAULTS))
 def test_each_planted_fault_is_caught_and_named(fault):
     cls, form, words = FAULTS[fault]

@@ -1,8 +1,9 @@
-"""The hand-written C forms of the six behaviours whose Python is outside the subset C is derived from.
+"""The hand-written C forms of the four behaviours whose Python is outside the subset C is derived from.
 
 Every other built-in behaviour's C is derived from its Python (``bt_seek/engines/c/derive.py``, docs/onboard.md);
 these keep a hand-written :class:`~bt_seek.CForm` while the subset has no lists: the authors' manoeuvres
-(``paper._Timed``: a list of phases) and the probe and the fit (``strategies.py``: samples, keys set by name).
+(``paper._Timed``: a list of phases) and the fit (``strategies.py``: a least-squares fit in numpy, and the
+behaviour that reads its keys, which must have the fit's C types).
 Each mirrors the reference behaviour of the same name line for line. Durations are kept on the run's clock in
 nanoseconds (``bt_ns_ends`` gives the reference's ``now >= end - 1e-9``); random draws come from the stream the
 reference node draws from, in double precision. ``tests/test_c_engine.py`` drives each tree in C and in py_trees
@@ -145,46 +146,6 @@ _FACING = """
     if (!st->ok) {
         return BT_FAILURE;
     }""" + _TURN_THEN_GO
-
-_PROBE_KEYS = (("probe_best", "double", "NAN"), ("probe_best_x", "bt_real", "0"), ("probe_best_y", "bt_real", "0"),
-               ("probe_worst", "double", "NAN"), ("probe_worst_x", "bt_real", "0"), ("probe_worst_y", "bt_real", "0"))
-
-PROBE_MARK = CForm("ProbeMark", keys=_PROBE_KEYS, update="""
-    double v = c->pc->filtered;
-    if (!bt_isnan(v)) {
-        if (bt_isnan(c->keys->probe_best) || v > c->keys->probe_best) {
-            c->keys->probe_best = v;
-            c->keys->probe_best_x = c->in->x;
-            c->keys->probe_best_y = c->in->y;
-        }
-        if (bt_isnan(c->keys->probe_worst) || v < c->keys->probe_worst) {
-            c->keys->probe_worst = v;
-            c->keys->probe_worst_x = c->in->x;
-            c->keys->probe_worst_y = c->in->y;
-        }
-    }
-    return BT_SUCCESS;""")
-
-FACE_PROBE_BEST = CForm("FaceProbeBest", state="bt_turn turn; uint8_t ok;", keys=_PROBE_KEYS, types=_TURN_TYPES,
-                        helpers=_TURN_HELPERS, initialise="""
-    /* face the best sample; where it is here, face away from the worst; with neither away from here, fail */
-    double dx = (double)c->keys->probe_best_x - (double)c->in->x, dy = (double)c->keys->probe_best_y - (double)c->in->y;
-    double sign = 1.0;
-    st->ok = 0;
-    if (!bt_isnan(c->keys->probe_best)) {
-        if (sqrt(dx * dx + dy * dy) <= (double)p->arrive_radius) {
-            dx = (double)c->keys->probe_worst_x - (double)c->in->x;
-            dy = (double)c->keys->probe_worst_y - (double)c->in->y;
-            sign = -1.0;
-        }
-        if (sqrt(dx * dx + dy * dy) > (double)p->arrive_radius) {
-            st->ok = 1;
-            bt_turn_start(&st->turn, c, (double)bt_wrap((bt_real)((atan2)(sign * dy, sign * dx) - (double)c->in->yaw)),
-                          p->turn_rate);
-        }
-    }
-    c->keys->probe_best = NAN;
-    c->keys->probe_worst = NAN;""", update=_FACING)
 
 _ESTIMATE_KEYS = (("estimate_x", "bt_real", "0"), ("estimate_y", "bt_real", "0"), ("estimate_ok", "uint8_t", "0"))
 

@@ -2,7 +2,7 @@
 
 They sense only what the drone can: the filtered signal, the pose estimate (odometry) and the clock.
 Each has a batch form (``batch.py``) that mirrors it line for line; its C is derived from this Python (docs/onboard.md),
-but for the probe's and the fit's, which keep hand-written C forms (``c_forms.py``).
+but for the fit's (FitSource, FaceEstimate), which keep hand-written C forms (``c_forms.py``).
 """
 
 from __future__ import annotations
@@ -126,15 +126,20 @@ class TurnBy(_Turning):
         return self.turn_then_go()
 
 
-def _clear_probe(bb) -> None:
-    """A probe with no samples yet, on the blackboard ``bb``."""
-    bb.probe_best = None
-    bb.probe_worst = None
-    for key in ("probe_best_x", "probe_best_y", "probe_worst_x", "probe_worst_y"):
-        setattr(bb, key, 0.0)
+class _ProbeKeys(SeekBehaviour):
+    """A behaviour that keeps a heading probe's samples on the blackboard: none when the tree starts."""
+
+    def on_setup(self) -> None:
+        """No samples yet."""
+        self.bb.probe_best = None
+        self.bb.probe_worst = None
+        self.bb.probe_best_x = 0.0
+        self.bb.probe_best_y = 0.0
+        self.bb.probe_worst_x = 0.0
+        self.bb.probe_worst_y = 0.0
 
 
-class ProbeMark(SeekBehaviour):
+class ProbeMark(_ProbeKeys):
     """Record one sample of a heading probe: the filtered signal here and the pose estimate; always succeeds.
 
     It keeps the best and the worst sample of the probe (``probe_best``/``probe_best_x``/``probe_best_y``
@@ -147,11 +152,6 @@ class ProbeMark(SeekBehaviour):
     action_colour = "#b3de69"
     description = "record the filtered signal and the pose here as a probe sample (the best and the worst kept)"
     batch_form = ".batch:ProbeMark"
-    c_form = ".c_forms:PROBE_MARK"
-
-    def on_setup(self) -> None:
-        """No samples yet."""
-        _clear_probe(self.bb)
 
     def update(self) -> Status:
         value = self.bb.signal_filtered
@@ -178,7 +178,7 @@ class _Facing(_Turning):
         return self.turn_then_go()
 
 
-class FaceProbeBest(_Facing):
+class FaceProbeBest(_Facing, _ProbeKeys):
     """Turn to face the best sample of the probe, then head off forward; the probe's samples are cleared.
 
     Where the best sample is here (within ``arrive_radius``), it faces away from the worst one. With
@@ -194,11 +194,6 @@ class FaceProbeBest(_Facing):
     description = "turn to face the probe's best sample (or away from its worst), then start forward"
     _why = "no sample away from here"
     batch_form = ".batch:FaceProbeBest"
-    c_form = ".c_forms:FACE_PROBE_BEST"
-
-    def on_setup(self) -> None:
-        """No samples yet."""
-        _clear_probe(self.bb)
 
     def initialise(self) -> None:
         pose = self.bb.pose
