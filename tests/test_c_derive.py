@@ -217,3 +217,64 @@ def test_a_hand_written_c_form_the_python_could_give_warns_once_and_still_wins()
 
 
 OLD_CAST_C = derive_cform(Cast)
+
+
+class PyRun(SeekBehaviour):
+    """A plugin's run written only in Python: forward at ``fwd_velocity`` for ``run_time``, each run a little longer
+    than the last (``_runs``, kept across pre-emption) up to ``run_time`` x 1.5."""
+
+    params = (Param("fwd_velocity", float, 0.1, unit="m/s", min=0.0, max=5.0, description="forward speed"),
+              Param("run_time", float, 1.0, unit="s", min=0.0, max=600.0, description="the first run's length"))
+    action = "run"
+    decision = "run"
+    description = "run forward, each run 10 % longer than the last, at most 1.5 x run_time"
+    _runs = 0
+
+    def initialise(self) -> None:
+        self._end = self.now() + self.p.run_time * min(1.5, 1.0 + 0.1 * self._runs)
+        self._runs += 1
+
+    def update(self) -> Status:
+        self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
+        return Status.SUCCESS if self.now() >= self._end - 1e-9 else Status.RUNNING
+
+
+def test_a_python_only_plugin_behaviour_flies_on_board_in_cfsim_on_the_simulated_clock(tmp_path, monkeypatch):
+    """The tree's C, with the plugin's derived form, runs in cfsim's on-board app (the drone's own tick), on a
+    simulated clock: it finds the fire and lands, and the link sends no setpoint while it flies."""
+    pytest.importorskip("cflib")
+    from bt_seek import SimClock
+    from bt_seek.contracts.registry import registry
+    from bt_seek_crazyflie.peer import peer_for_tree
+
+    reg = registry()
+    reg.names("behaviour")  # the entry points read first, so that the additions below are undone with them
+    monkeypatch.setitem(reg._eps["behaviour"], "PyRun", reg._eps["behaviour"].get("Run"))
+    monkeypatch.setitem(reg._loaded, ("behaviour", "PyRun"), PyRun)
+    tree = tmp_path / "pyrun.yaml"
+    tree.write_text((ROOT / "trees" / "heat-tuned.yaml").read_text().replace("- Run ", "- PyRun "))
+    assert "- PyRun " in tree.read_text()
+    from bt_seek.engines.c import derive
+
+    derived = []
+    original = derive.derived_form
+    monkeypatch.setattr(derive, "derived_form", lambda cls: derived.append(cls) or original(cls))
+    clock = SimClock()
+    peer = peer_for_tree(tree, seed=19, port=0, clock=clock, onboard=True,
+                         overrides=["scenario.start_distance=[1.1,1.2]", "scenario.random_obstacles.count=0"])
+    try:
+        peer._write_param(peer._param_by_name["btseek.run"], 1)
+        for _ in range(60_000):  # at most 300 s of the drone's clock, in 5 ms steps
+            clock.advance_ns(5_000_000)
+            peer.step(clock.now())
+            if peer.onboard.end_name not in (None, "", "none") and peer.world.landed:
+                break
+        report = peer.report()
+    finally:
+        peer.close()
+    assert PyRun in derived  # the app's C holds the plugin's derived form
+    run = report["onboard"]["runs"][0]
+    assert run["end"] == "declared", report["onboard"]
+    assert report["distance_to_source_m"] <= report["success_radius_m"] and report["landed"]
+    assert run["decisions"] > 3 and run["link_setpoints_after"] == 0
+    assert run["t_end"] - run["t_run"] > 5  # a flight of the drone's clock, not a shortcut
