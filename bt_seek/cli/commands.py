@@ -795,11 +795,13 @@ def workers_options(f: Any) -> Any:
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="A fixed override, as for run.")
 @click.option("--scenario", default=None, help="A scenario file, or the name of one in scenarios/.")
 @workers_options
-@click.option("--engine", type=click.Choice(["auto", "batch", "reference"]), default="auto", show_default=True,
+@click.option("--engine", type=click.Choice(["auto", "batch", "batch-c", "reference"]), default="auto",
+              show_default=True,
               help="reference: py_trees and the world, an episode at a time; batch: the compiled tree, a batch of "
                    "episodes per worker, many times faster (a tree it cannot run falls back, with a warning); "
-                   "auto: batch where it applies and pays (50 or more episodes a worker), else reference "
-                   "(docs/sweeps.md).")
+                   "batch-c: the batch engine with the tree's C ticking every episode in one call (faster again, "
+                   "plugin behaviours at the built-ins' speed; needs a C compiler); auto: batch where it applies "
+                   "and pays (50 or more episodes a worker), else reference (docs/sweeps.md).")
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="Sweep seed.")
 @click.option("--first-seed", type=click.IntRange(0), default=None,
               help="Run episode k of every cell with seed N+k instead of seeds drawn from --seed "

@@ -862,12 +862,14 @@ def check_batch(tf: Any, seed: int = 0, reg: Any = None) -> list[str]:
 
 def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = False,
               prepared: tuple[Any, Program, Any] | None = None,
-              on_tick: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
+              on_tick: Callable[[int], None] | None = None, tree: str = "numpy") -> list[dict[str, Any]]:
     """Run ``tf`` once for each seed in ``seeds``, all at once; each episode's summary (the keys a
     sweep keeps, :data:`bt_seek.sweep.execution.EPISODE_KEYS`), in the order of ``seeds``. With
     ``with_scenes``, each also carries its world's ``static_scene()`` as ``scene``. ``prepared`` is
     what :func:`prepare` gave for ``tf``, when the caller has it already. ``on_tick(n)`` is called after
-    each tick with the number of episodes it stepped (a sweep's progress counts episode-ticks).
+    each tick with the number of episodes it stepped (a sweep's progress counts episode-ticks). ``tree`` is what
+    ticks the tree: ``"numpy"`` (its batch forms, :class:`Machine`) or ``"c"`` (its C, every episode in one call a
+    tick: :class:`bt_seek.engines.c.batch_c.CMachine`; a node with no C form is refused).
 
     Raises:
         NotCompilable: the tree, the world or the sensor has no batch form.
@@ -880,7 +882,7 @@ def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = Fa
     built, program, sensor = prepared or prepare(tf, reg)
     world = _world_batch(tf, reg, sensor, seeds)
     try:
-        return _Episodes(tf, built, program, world, seeds, with_scenes).run(on_tick)
+        return _Episodes(tf, built, program, world, seeds, with_scenes, tree).run(on_tick)
     except ReadingError as exc:  # a sensor model run per episode gave a non-number: the sensor's error, named
         where = f", from sample() at {exc.where}" if exc.where else ""
         raise PluginError(f"sensor '{tf.sensor.name}' {exc}{where} (in a batch of seeds {seeds[0]}..{seeds[-1]})") from exc
@@ -900,10 +902,16 @@ class _Episodes:
     MIN_ROWS = 32
 
     def __init__(self, tf: Any, built: Any, program: Program, world: BatchWorld, seeds: list[int],
-                 with_scenes: bool = False) -> None:
+                 with_scenes: bool = False, tree: str = "numpy") -> None:
         n = world.n
         self.tf, self.program, self.world, self.n, self.with_scenes = tf, program, world, n, with_scenes
-        self.machine = Machine(program, n)
+        if tree == "c":
+            from .c.batch_c import CMachine
+
+            self.machine: Any = CMachine(program, n, seeds, tf.name, built.core["window"], built.followers,
+                                         tf.run["tick_hz"])
+        else:
+            self.machine = Machine(program, n)
         self.b = Batch(world, seeds, built.core["window"])
         self.results: list[dict[str, Any] | None] = [None] * n
         self.ids = np.arange(n)
@@ -963,7 +971,10 @@ class _Episodes:
         b.sense(t)
         landing = ~np.isnan(self.landing_since)
         ticked = live & ~landing
-        status = self.machine.tick(b, ticked) if ticked.any() else np.zeros(self.n, dtype=np.int8)
+        if hasattr(self.machine, "libc"):  # the tree's C: every live episode perceives, the ticked ones decide
+            status = self.machine.tick(b, ticked, live)
+        else:
+            status = self.machine.tick(b, ticked) if ticked.any() else np.zeros(self.n, dtype=np.int8)
         act = np.where(landing, self.actions.index("land"), self.action_of[self.machine.tip()])
         decision = self.machine.decisions()
         self._observe(t, live, act, np.where(ticked, decision, -1))

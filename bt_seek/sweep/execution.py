@@ -166,15 +166,17 @@ class TickMeter:
 
 
 def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int, extra: list[str],
-                    scenario: str | None = None, first_seed: int | None = None) -> list[dict[str, Any]]:
+                    scenario: str | None = None, first_seed: int | None = None,
+                    tree_in: str = "numpy") -> list[dict[str, Any]]:
     """Episodes ``episodes`` of ``cell`` at once on the batch engine (:mod:`bt_seek.engines.batch`): the same
-    rows as :func:`run_episode` gives each."""
+    rows as :func:`run_episode` gives each. ``tree_in`` ``"c"`` ticks the tree's C (``--engine batch-c``)."""
     from ..engines.batch import prepare, run_batch
 
     seeds = [episode_seed(sweep_seed, cell.index, e, first_seed) for e in episodes]
     tf = episode_tree(tree, cell, seeds[0], extra, scenario)
     prepared = prepare(tf)
-    rows = run_batch(tf, seeds, with_scenes=True, prepared=prepared, on_tick=_count_ticks if _TICKS is not None else None)
+    rows = run_batch(tf, seeds, with_scenes=True, prepared=prepared, on_tick=_count_ticks if _TICKS is not None else None,
+                     tree=tree_in)
     built = prepared[0]
     out = []
     for e, seed, row in zip(episodes, seeds, rows):
@@ -182,6 +184,25 @@ def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int,
         out.append({"cell": cell.index, "episode": e, "seed": seed, **{k: row[k] for k in EPISODE_KEYS},
                     "shortest_path_m": shortest, "t_star_s": t_star})
     return out
+
+
+def c_problem(tree: str, cell: Cell, extra: list[str], scenario: str | None = None, sweep_seed: int = 0,
+              first_seed: int | None = None) -> str | None:
+    """Why ``--engine batch-c`` cannot tick this tree in C (a node with no C form, no C compiler), or None."""
+    from ..contracts.registry import registry
+    from ..engines.c.build import find_compiler
+    from ..engines.compiled import compile_tree
+    from ..errors import NotCompilable
+    from ..tree.builder import build_tree
+
+    if find_compiler() is None:
+        return "no C compiler here (bt-seek run --engine c says how to get one)"
+    tf = episode_tree(tree, cell, episode_seed(sweep_seed, cell.index, 0, first_seed), extra, scenario)
+    try:
+        compile_tree(build_tree(tf, registry()).root, "c")
+    except NotCompilable as exc:
+        return str(exc)
+    return None
 
 
 def batch_problem(tree: str, cells: list[Cell], extra: list[str], scenario: str | None = None,
@@ -246,13 +267,19 @@ def choose_engine(requested: str, tree: str, out: Path, cells: list[Cell], episo
             begun = json.loads((out / "sweep.json").read_text()).get("engine", "reference")
         except (OSError, ValueError, AttributeError):
             begun = None
-        if begun in ("batch", "reference"):
+        if begun in ("batch", "batch-c", "reference"):
             return EngineChoice(begun, None, f"--engine auto: the engine {out} was begun with")
         if episodes < AUTO_BATCH_PER_WORKER * max(1, workers):
             return EngineChoice("reference", None, f"--engine auto: under {AUTO_BATCH_PER_WORKER} episodes a worker, "
                                                    "where the batch engine does not pay")
     per_episode: list[str] = []
     why = batch_problem(tree, cells, extra, scenario, sweep_seed, first_seed, per_episode)
+    if why is None and requested == "batch-c":
+        no_c = c_problem(tree, cells[0], extra, scenario, sweep_seed, first_seed)
+        if no_c is None:
+            return EngineChoice("batch-c", None, "--engine batch-c: the tree's C, every episode of a batch in one call")
+        return EngineChoice("batch", f"--engine batch-c cannot run {tree}'s tree in C ({no_c}); running its batch "
+                            "forms", f"the tree has no C: {no_c}")
     if why is None:
         inside = (f"; {', '.join(per_episode)} {'runs' if len(per_episode) == 1 else 'run'} per episode inside the "
                   "batch, having no batch form" if per_episode else "")
@@ -490,8 +517,9 @@ def _sweep_into(tree: str, out: Path, cells: list[Cell], episodes: int, workers:
                 progress(finished, total, time.perf_counter() - t0)
 
         absolute = str(Path(tree).resolve())  # Ray workers need not share the driver's working directory
-        if engine == "batch":
-            _batch_sweep(tree, absolute, cells, list(todo), workers, (sweep_seed, extra, scenario, first_seed),
+        if engine in ("batch", "batch-c"):
+            _batch_sweep(tree, absolute, cells, list(todo), workers,
+                         (sweep_seed, extra, scenario, first_seed, "c" if engine == "batch-c" else "numpy"),
                          ray_session, keep, progress, t0)
         elif ray_session is not None:
             for row in ray_session.map(run_episode, ((absolute, c, e, sweep_seed, extra, scenario, first_seed)

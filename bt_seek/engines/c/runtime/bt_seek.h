@@ -167,6 +167,10 @@ void bt_seek_init_tree(bt_seek_state *s, uint64_t seed);
 void bt_seek_init(bt_seek_state *s, uint64_t seed);
 int8_t bt_seek_tick(bt_seek_state *s, const bt_seek_inputs *in, bt_seek_command *cmd);
 void bt_seek_sense(bt_seek_state *s, const bt_seek_inputs *in);
+/* n runs' states side by side (state_size bytes each): what[i] 1 perceives run i's inputs, 2 perceives and decides
+ * (its command in cmd[i]), 0 leaves it; the batch engine's tick of a tree that is all C */
+void bt_seek_tick_many(void *states, uint32_t state_size, const bt_seek_inputs *in, bt_seek_command *cmd,
+                       const uint8_t *what, int32_t n);
 int8_t bt_seek_decide(bt_seek_state *s, const bt_seek_inputs *in, bt_seek_command *cmd);
 void bt_seek_halt(bt_seek_state *s);
 /* Set a tree parameter (a name of the tree file's `parameters:`) in every node that takes it:

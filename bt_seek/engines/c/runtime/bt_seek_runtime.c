@@ -363,6 +363,22 @@ int8_t bt_seek_tick(bt_seek_state *s, const bt_seek_inputs *in, bt_seek_command 
     return bt_seek_decide(s, in, cmd);
 }
 
+void bt_seek_tick_many(void *states, uint32_t state_size, const bt_seek_inputs *in, bt_seek_command *cmd,
+                       const uint8_t *what, int32_t n)
+{
+    /* the batch engine's tick: n runs' states side by side; what[i] 1 perceives run i, 2 perceives and decides */
+    int32_t i;
+    for (i = 0; i < n; i++) {
+        bt_seek_state *s = (bt_seek_state *)(void *)((char *)states + (uint32_t)i * state_size);
+        if (what[i] >= 1) {
+            bt_seek_sense(s, &in[i]);
+        }
+        if (what[i] == 2) {
+            (void)bt_seek_decide(s, &in[i], &cmd[i]);
+        }
+    }
+}
+
 void bt_seek_halt(bt_seek_state *s)
 {
     invalidate(s, 0, BT_SEEK_NODES);

@@ -1,0 +1,122 @@
+"""The batch engine with the tree in C (``run_batch(tree="c")``, ``bt-seek sweep --engine batch-c``): every episode's
+C ticked in one call a tick, fed by the numpy batch world; the same episodes as the numpy batch forms, and a
+plugin behaviour written only in Python at the built-ins' speed (no per-episode fallback)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from bt_seek import Param, SeekBehaviour, Status, load_tree_file
+from bt_seek.engines.batch import run_batch
+from bt_seek.engines.c.build import find_compiler
+from conftest import ROOT
+from helpers import bt_seek, installed_plugin
+
+IN_CI = bool(os.environ.get("CI"))
+if not IN_CI and find_compiler() is None:  # under CI a missing compiler is a failure, not a skip
+    pytest.skip("no C compiler", allow_module_level=True)
+
+TREES = ROOT / "trees"
+
+
+@pytest.mark.parametrize("name", ["heat", "paper-heat", "light-return", "ble"])
+def test_the_trees_c_gives_the_numpy_batch_forms_episodes_bit_for_bit(name):
+    tf = load_tree_file(TREES / f"{name}.yaml", overrides=["run.max_time=120"])
+    seeds = list(range(10000, 10006))
+    numpy_rows = run_batch(tf, seeds)
+    c_rows = run_batch(tf, seeds, tree="c")
+    assert c_rows == numpy_rows
+
+
+class PyRun(SeekBehaviour):
+    """A plugin's run written only in Python, with state kept across pre-emption (``_runs``)."""
+
+    params = (Param("fwd_velocity", float, 0.1, unit="m/s", min=0.0, max=5.0, description="forward speed"),
+              Param("run_time", float, 1.0, unit="s", min=0.0, max=600.0, description="the first run's length"))
+    action = "run"
+    decision = "run"
+    description = "run forward, each run 10 % longer than the last, at most 1.5 x run_time"
+    _runs = 0
+
+    def initialise(self) -> None:
+        self._end = self.now() + self.p.run_time * min(1.5, 1.0 + 0.1 * self._runs)
+        self._runs += 1
+
+    def update(self) -> Status:
+        self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
+        return Status.SUCCESS if self.now() >= self._end - 1e-9 else Status.RUNNING
+
+
+def test_a_python_only_plugin_behaviour_runs_in_its_derived_c_in_a_batch(tmp_path, monkeypatch):
+    from bt_seek.contracts.registry import registry
+    from bt_seek.engines import batch
+
+    reg = registry()
+    reg.names("behaviour")
+    monkeypatch.setitem(reg._eps["behaviour"], "PyRun", reg._eps["behaviour"].get("Run"))
+    monkeypatch.setitem(reg._loaded, ("behaviour", "PyRun"), PyRun)
+    tree = tmp_path / "pyrun.yaml"
+    tree.write_text((TREES / "heat.yaml").read_text().replace("- Run ", "- PyRun "))
+    tf = load_tree_file(tree, overrides=["run.max_time=120"])
+    seeds = list(range(10000, 10006))
+    per_episode = []
+    original = batch.PerEpisodeLeaf.__init__
+
+    def spy(self, node, n):
+        per_episode.append(node.name)
+        original(self, node, n)
+
+    monkeypatch.setattr(batch.PerEpisodeLeaf, "__init__", spy)
+    c_rows = run_batch(tf, seeds, tree="c")
+    assert per_episode == []  # no node ran as a reference node per episode: the plugin's C is derived
+    numpy_rows = run_batch(tf, seeds)  # the numpy batch engine runs it per episode, as the reference node
+    assert per_episode == ["PyRun"]
+    assert c_rows == numpy_rows
+    assert any(r["decisions"].get("run", 0) > 0 for r in c_rows)
+
+
+def test_sweep_engine_batch_c_gives_the_batch_engines_episodes_and_says_so(tmp_path):
+    outs = {}
+    for engine in ("batch", "batch-c"):
+        out = tmp_path / engine
+        r = bt_seek("sweep", str(TREES / "heat.yaml"), "--episodes", "8", "--first-seed", "10000", "--engine", engine,
+                    "--workers", "1", "--set", "run.max_time=120", "--out", str(out))
+        assert r.returncode == 0, r.stderr
+        outs[engine] = out
+    assert "on the batch-c engine (--engine batch-c: the tree's C" in r.stderr
+    assert json.loads((outs["batch-c"] / "sweep.json").read_text())["engine"] == "batch-c"
+
+    def rows(out):
+        got = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+        return sorted(({k: v for k, v in g.items() if k != "wall_time_s"} for g in got),
+                      key=lambda g: (g["cell"], g["episode"]))
+
+    assert rows(outs["batch"]) == rows(outs["batch-c"])
+    again = bt_seek("sweep", str(TREES / "heat.yaml"), "--episodes", "8", "--first-seed", "10000", "--engine", "batch",
+                    "--workers", "1", "--set", "run.max_time=120", "--out", str(outs["batch-c"]))
+    assert again.returncode == 2 and "was begun with --engine batch-c" in again.stderr
+
+
+def test_a_tree_with_no_c_falls_back_to_the_batch_forms_with_one_line(tmp_path):
+    env = installed_plugin(tmp_path, "bt_seek.behaviours", "Listy", """
+        from bt_seek import SeekBehaviour, Status
+
+
+        class Listy(SeekBehaviour):
+            description = "succeeds, keeping a list (outside the subset C is derived from)"
+
+            def update(self):
+                seen = [self.now()]
+                return Status.SUCCESS if seen else Status.FAILURE
+    """)
+    tree = tmp_path / "t.yaml"
+    tree.write_text((TREES / "heat.yaml").read_text().replace("- Run ", "- Listy\n                            - Run ", 1))
+    r = bt_seek("sweep", str(tree), "--episodes", "4", "--engine", "batch-c", "--workers", "1", "--set",
+                "run.max_time=30", "--out", str(tmp_path / "o"), env=env)
+    assert r.returncode == 0, r.stderr
+    warning = [line for line in r.stderr.splitlines() if "--engine batch-c cannot run" in line]
+    assert len(warning) == 1 and "(Listy) has no C form" in warning[0], r.stderr
+    assert json.loads((tmp_path / "o" / "sweep.json").read_text())["engine"] == "batch"
