@@ -22,6 +22,13 @@ TREES = ROOT / "trees"
 SHIPPED_TREES = sorted(TREES.glob("*.yaml"))
 
 
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto``: one worker more than the cores. About a fifth of the suite's wall time is waits on real time
+    (cflib flights, the browser, Ray's start), when a worker holds a core idle; the spare worker fills it. On the 2
+    cores of CI, with no C library cached: 6 min 15 s with three workers, 8 min 26 s with two."""
+    return (os.cpu_count() or 1) + 1
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """The tests marked ``slow`` first (in their own order), then the rest: handed out one or two at a time
     (``--dist load --maxschedchunk``), the longest start while the short ones fill the other workers, and no

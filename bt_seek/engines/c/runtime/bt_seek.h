@@ -196,6 +196,10 @@ void bt_cmd_land(bt_seek_ctx *c, bt_real velocity);
 void bt_declare(bt_seek_ctx *c);
 /* Wrap an angle to [-pi, pi), as Python's (a + pi) % (2 pi) - pi. */
 bt_real bt_wrap(bt_real a);
+/* Deprecated (0.4; removed in 1.0): the nearest horizontal beam (BT_BEAM_*, ties to the first) and its reading, -1 and
+ * +inf for none. Derived C forms carry the behaviours' own rule (nearest_beam); kept so that a hand-written plugin
+ * form that calls it still builds. */
+int bt_nearest_beam(const bt_real ranges[BT_SEEK_BEAMS], bt_real *dist);
 /* Durations on the run's clock. A behaviour that ends once `now >= start + d - 1e-9` (the
  * reference's tolerance) is over when now_ns - start_ns >= bt_ns_ends(d); one that ends once
  * `now >= start + d` when now_ns - start_ns >= bt_ns_strict(d). */

@@ -609,6 +609,21 @@ int64_t bt_ns_strict(double seconds)
     return (int64_t)ceil(ns_range(seconds) * 1e9);
 }
 
+int bt_nearest_beam(const bt_real ranges[BT_SEEK_BEAMS], bt_real *dist)
+{
+    /* deprecated (bt_seek.h): no built-in form calls it */
+    int k, best = -1;
+    bt_real d = (bt_real)INFINITY;
+    for (k = 0; k < BT_SEEK_HORIZONTAL_BEAMS; k++) {
+        if (!bt_isnan(ranges[k]) && ranges[k] < d) {
+            best = k;
+            d = ranges[k];
+        }
+    }
+    *dist = d;
+    return best;
+}
+
 /* -- random streams: numpy's SeedSequence and PCG64 ---------------------------------------------- */
 #define SS_INIT_A 0x43b0d7e5u
 #define SS_MULT_A 0x931e8875u
