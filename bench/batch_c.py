@@ -2,7 +2,7 @@
 
 What a user gets: the whole ``bt-seek sweep`` process, default options but the engine, held-out seeds, the median of
 ``--runs`` runs, wall time and episodes per second; and the same with a plugin behaviour written only in Python
-(the tree's ``Run`` replaced by ``PyRun``, installed as a plugin on PYTHONPATH), which the numpy batch engine runs
+(the tree's ``Run`` replaced by ``PyRun``, examples/pyrun_plugin.py, installed as a plugin on PYTHONPATH), which the numpy batch engine runs
 one reference node per episode and ``batch-c`` runs in its derived C. Each pair of sweeps is checked to give the
 same episodes (every summary field, bit for bit).
 
@@ -19,38 +19,17 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import textwrap
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-PLUGIN = '''
-from bt_seek import Param, SeekBehaviour, Status
-
-
-class PyRun(SeekBehaviour):
-    """Run forward at fwd_velocity for run_time, each run 10 % longer than the last (at most 1.5 x)."""
-
-    params = (Param("fwd_velocity", float, 0.1, unit="m/s", min=0.0, max=5.0, description="forward speed"),
-              Param("run_time", float, 1.0, unit="s", min=0.0, max=600.0, description="the first run's length"))
-    action = "run"
-    decision = "run"
-    description = "run forward, each run 10 % longer than the last"
-    _runs = 0
-
-    def initialise(self) -> None:
-        self._end = self.now() + self.p.run_time * min(1.5, 1.0 + 0.1 * self._runs)
-        self._runs += 1
-
-    def update(self) -> Status:
-        self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
-        return Status.SUCCESS if self.now() >= self._end - 1e-9 else Status.RUNNING
-'''
+#: The plugin: examples/pyrun_plugin.py, copied into a folder on PYTHONPATH with an entry point.
+PLUGIN = ROOT / "examples" / "pyrun_plugin.py"
 
 
 def plugin_env(folder: Path) -> dict[str, str]:
-    (folder / "pyrun_plugin.py").write_text(textwrap.dedent(PLUGIN))
+    (folder / "pyrun_plugin.py").write_text(PLUGIN.read_text())
     info = folder / "pyrun_plugin-0.1.dist-info"
     info.mkdir(exist_ok=True)
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: pyrun-plugin\nVersion: 0.1\n")

@@ -51,13 +51,7 @@ def on_board(tree: Path, seed: int, max_time: float) -> bool:
     clock = SimClock()
     peer = peer_for_tree(tree, seed=seed, port=0, clock=clock, onboard=True, overrides=[f"run.max_time={max_time}"])
     try:
-        peer._write_param(peer._param_by_name["btseek.run"], 1)
-        for _ in range(int((max_time + 30) / 0.005)):
-            clock.advance_ns(5_000_000)
-            peer.step(clock.now())
-            if peer.onboard.end_name not in (None, "", "none") and peer.world.landed:
-                break
-        report = peer.report()
+        report = peer.fly_onboard(max_time + 30)
     finally:
         peer.close()
     runs = report["onboard"]["runs"]

@@ -6,10 +6,11 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 
 import pytest
 
-from bt_seek import Param, SeekBehaviour, Status, load_tree_file
+from bt_seek import load_tree_file
 from bt_seek.engines.batch import run_batch
 from bt_seek.engines.c.build import find_compiler
 from conftest import ROOT
@@ -31,23 +32,8 @@ def test_the_trees_c_gives_the_numpy_batch_forms_episodes_bit_for_bit(name):
     assert c_rows == numpy_rows
 
 
-class PyRun(SeekBehaviour):
-    """A plugin's run written only in Python, with state kept across pre-emption (``_runs``)."""
-
-    params = (Param("fwd_velocity", float, 0.1, unit="m/s", min=0.0, max=5.0, description="forward speed"),
-              Param("run_time", float, 1.0, unit="s", min=0.0, max=600.0, description="the first run's length"))
-    action = "run"
-    decision = "run"
-    description = "run forward, each run 10 % longer than the last, at most 1.5 x run_time"
-    _runs = 0
-
-    def initialise(self) -> None:
-        self._end = self.now() + self.p.run_time * min(1.5, 1.0 + 0.1 * self._runs)
-        self._runs += 1
-
-    def update(self) -> Status:
-        self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
-        return Status.SUCCESS if self.now() >= self._end - 1e-9 else Status.RUNNING
+sys.path.insert(0, str(ROOT / "examples"))
+from pyrun_plugin import PyRun  # noqa: E402  (a plugin behaviour written only in Python)
 
 
 def test_a_python_only_plugin_behaviour_runs_in_its_derived_c_in_a_batch(tmp_path, monkeypatch):

@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
+import sys
 import re
 import textwrap
 
@@ -219,24 +220,8 @@ def test_a_hand_written_c_form_the_python_could_give_warns_once_and_still_wins()
 OLD_CAST_C = derive_cform(Cast)
 
 
-class PyRun(SeekBehaviour):
-    """A plugin's run written only in Python: forward at ``fwd_velocity`` for ``run_time``, each run a little longer
-    than the last (``_runs``, kept across pre-emption) up to ``run_time`` x 1.5."""
-
-    params = (Param("fwd_velocity", float, 0.1, unit="m/s", min=0.0, max=5.0, description="forward speed"),
-              Param("run_time", float, 1.0, unit="s", min=0.0, max=600.0, description="the first run's length"))
-    action = "run"
-    decision = "run"
-    description = "run forward, each run 10 % longer than the last, at most 1.5 x run_time"
-    _runs = 0
-
-    def initialise(self) -> None:
-        self._end = self.now() + self.p.run_time * min(1.5, 1.0 + 0.1 * self._runs)
-        self._runs += 1
-
-    def update(self) -> Status:
-        self.command.set_velocity(self.p.fwd_velocity, 0.0, 0.0)
-        return Status.SUCCESS if self.now() >= self._end - 1e-9 else Status.RUNNING
+sys.path.insert(0, str(ROOT / "examples"))
+from pyrun_plugin import PyRun  # noqa: E402  (a plugin behaviour written only in Python)
 
 
 def test_a_python_only_plugin_behaviour_flies_on_board_in_cfsim_on_the_simulated_clock(tmp_path, monkeypatch):
@@ -263,13 +248,7 @@ def test_a_python_only_plugin_behaviour_flies_on_board_in_cfsim_on_the_simulated
     peer = peer_for_tree(tree, seed=19, port=0, clock=clock, onboard=True,
                          overrides=["scenario.start_distance=[1.1,1.2]", "scenario.random_obstacles.count=0"])
     try:
-        peer._write_param(peer._param_by_name["btseek.run"], 1)
-        for _ in range(60_000):  # at most 300 s of the drone's clock, in 5 ms steps
-            clock.advance_ns(5_000_000)
-            peer.step(clock.now())
-            if peer.onboard.end_name not in (None, "", "none") and peer.world.landed:
-                break
-        report = peer.report()
+        report = peer.fly_onboard(300)  # at most 300 s of the drone's clock, in 5 ms steps
     finally:
         peer.close()
     assert PyRun in derived  # the app's C holds the plugin's derived form

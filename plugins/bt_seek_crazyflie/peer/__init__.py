@@ -199,6 +199,22 @@ class CrazyfliePeer(LinkService, LogService, ParamService, CommanderService, Hig
             except OSError:
                 pass
 
+    def fly_onboard(self, limit_s: float, step_ns: int = 5_000_000) -> dict[str, Any]:
+        """Start the on-board app (``btseek.run = 1``, as a cflib script would) and step the drone on its own clock,
+        which must be a :class:`bt_seek.SimClock`, until the app's run is over and the drone is down, or ``limit_s``
+        of that clock: ``cfsim --onboard`` flown faster than real time, with nothing on the link (tests,
+        ``bench/onboard_rate.py``). The report (:meth:`report`)."""
+        clock = self.clock
+        if not hasattr(clock, "advance_ns"):
+            raise BtSeekError("fly_onboard steps the drone's clock itself: give the peer a bt_seek.SimClock")
+        self._write_param(self._param_by_name["btseek.run"], 1)
+        for _ in range(int(limit_s * 1e9 / step_ns)):
+            clock.advance_ns(step_ns)
+            self.step(clock.now())
+            if self.onboard is not None and self.onboard.end_name not in (None, "", "none") and self.world.landed:
+                break
+        return self.report()
+
     def report(self) -> dict[str, Any]:
         """What happened, with the ground truth that only the simulation knows."""
         truth = self.world.ground_truth()
