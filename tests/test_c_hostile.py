@@ -460,3 +460,11 @@ def test_no_file_outside_the_output_after_the_hostile_exports(tmp_path):
     assert r.returncode == 0, r.stderr
     assert set(os.listdir(ROOT)) == before  # nothing beside the checkout
     assert set(os.listdir(tmp_path)) <= {"cache", "out", "t.yaml"}  # nothing beside the output
+
+
+def test_a_window_beyond_what_an_int16_counts_builds_and_runs(tmp_path):
+    """window 40,000 (MAX_C_WINDOW is 1,000,000): the runtime cleared the window with an int16_t, which never
+    reached its end, and the C did not build (-Werror=type-limits)."""
+    r = bt_seek("run", HEAT, "--engine", "c", "--set", "window=40000", "--max-time", "5", "--no-record", "-q",
+                cwd=tmp_path, env=_env(tmp_path))
+    assert r.returncode == 0, r.stderr

@@ -18,7 +18,7 @@ from conftest import ROOT, bt_seek_cmd
 optuna = __import__("optuna") if os.environ.get("CI") else pytest.importorskip("optuna")
 
 HEAT = str(ROOT / "trees" / "heat.yaml")
-#: small, quick trials: six episodes of at most 150 s (about half find the fire), one rung
+#: small, quick trials: six episodes of at most 60 s, one rung
 QUICK = ["--episodes", "6", "--rungs", "1", "--pruner", "none", "--workers", "1", "--set", "run.max_time=60"]
 
 
@@ -289,3 +289,14 @@ def test_a_second_tuner_on_the_same_study_is_refused(tmp_path):
         os.close(fd)
     assert r.returncode == 2 and "another bt-seek tune is running this study" in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "s-best.yaml").exists()
+
+
+def test_engine_batch_c_runs_the_trials_in_the_trees_c_and_gives_the_batch_engines_scores(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    batch = _tune(a, "--trials", "2", "--holdout-episodes", "0")
+    in_c = _tune(b, "--trials", "2", "--holdout-episodes", "0", "--engine", "batch-c")
+    assert batch.returncode == 0 and in_c.returncode == 0, batch.stderr + in_c.stderr
+    assert "tune: trials of 6 episodes on the batch-c engine (1 workers)" in in_c.stderr, in_c.stderr
+    assert [t.values for t in _trials(a / "s.db")] == [t.values for t in _trials(b / "s.db")]  # the same scores

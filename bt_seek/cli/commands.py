@@ -903,15 +903,17 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
               help="Where the best values go, as a --params file (default: beside the study, <study>-best.yaml).")
 @workers_options
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="The sampler's seed.")
+@click.option("--engine", "engine_name", type=click.Choice(["batch", "batch-c"]), default="batch", show_default=True,
+              help="What runs the trials' episodes: the batch engine, or the batch engine with the tree in C "
+                   "(as sweep's --engine batch-c: faster, and a plugin behaviour in its derived C).")
 @click.option("-q", "--quiet", is_flag=True, help="No line per trial.")
 @debug_option
 def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective: str, trials: int, episodes: int,
          first_seed: int, holdout_episodes: int, holdout_first_seed: int, sampler: str, pruner: str, rungs: int,
          overrides: tuple[str, ...], vary: tuple[str, ...], study_path: Path | None, out: Path | None,
-         workers: int | None, backend: str, address: str | None, seed: int, quiet: bool) -> None:
+         workers: int | None, backend: str, address: str | None, seed: int, engine_name: str, quiet: bool) -> None:
     """Tune TREE's parameters with Optuna on seeded episodes, then score the best on held-out seeds (docs/tuning.md)."""
     from ..sweep import default_workers
-    from ..sweep.execution import batch_problem, warn
     from ..sweep.grid import Cell
     from ..sweep import tune as t
 
@@ -940,11 +942,7 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
 
     check_writable(study_path.parent, "--study", folder=True)
     check_writable(out.parent, "--out", folder=True)
-    why = batch_problem(str(tree), [Cell(0, ())], extra, None, 0, first_seed)
-    engine = "batch" if why is None else "reference"
-    if why is not None:
-        warn(f"tune: the batch engine cannot run {tree} ({why}); trials run on the reference engine, many times "
-             "slower")
+    engine = _tune_engine(tree, extra, first_seed, engine_name)
     t.lock_study(study_path)  # held until the process ends
     opt = t.open_study(study_path, study, sampler, pruner, seed)
     _said_of_study(opt, study, study_path, engine, workers or default_workers(), quiet)
@@ -976,6 +974,26 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
         os._exit(EXIT_INTERRUPTED)
 
 
+def _tune_engine(tree: Path, extra: list[str], first_seed: int, asked: str) -> str:
+    """The engine a study's trials run on (``batch``, ``batch-c`` or ``reference``), with a warning where it is not
+    the one asked for."""
+    from ..sweep.execution import batch_problem, c_problem, warn
+    from ..sweep.grid import Cell
+
+    why = batch_problem(str(tree), [Cell(0, ())], extra, None, 0, first_seed)
+    if why is not None:
+        warn(f"tune: the batch engine cannot run {tree} ({why}); trials run on the reference engine, many times "
+             "slower")
+        return "reference"
+    if asked != "batch-c":
+        return "batch"
+    no_c = c_problem(str(tree), Cell(0, ()), extra, None, 0, first_seed)
+    if no_c is not None:
+        warn(f"tune: --engine batch-c cannot run {tree}'s tree in C ({no_c}); trials run on its batch forms")
+        return "batch"
+    return "batch-c"
+
+
 def _said_of_study(opt: Any, study: Any, path: Path, engine: str, workers: int, quiet: bool) -> None:
     """Before the trials: each trial of the study file that is left out, and the engine the trials run on."""
     from ..sweep import tune as t
@@ -986,7 +1004,7 @@ def _said_of_study(opt: Any, study: Any, path: Path, engine: str, workers: int, 
         if problem is not None:
             warn(f"--study {path}: trial {trial.number} is left out: {problem}")
     if not quiet:
-        shown = f"batch engine ({workers} workers)" if engine == "batch" else "reference engine"
+        shown = f"{engine} engine ({workers} workers)" if engine in ("batch", "batch-c") else "reference engine"
         click.echo(f"tune: trials of {study.episodes} episodes on the {shown}", err=True)
 
 

@@ -327,14 +327,15 @@ class Evaluator:
             cell = Cell(w, settings)
             extra = list(self.extra) + list(overrides)
             episodes = [s - seeds[0] for s in mine]  # named seeds: episode e is seed first + e
-            if self.engine == "batch":
+            if self.engine in ("batch", "batch-c"):
                 size = max(1, math.ceil(len(episodes) / self.workers))
-                calls += [(self.tree, cell, episodes[i:i + size], 0, extra, None, seeds[0])
+                tree_in = "c" if self.engine == "batch-c" else "numpy"
+                calls += [(self.tree, cell, episodes[i:i + size], 0, extra, None, seeds[0], tree_in)
                           for i in range(0, len(episodes), size)]
             else:
                 calls += [(self.tree, cell, e, 0, extra, None, seeds[0]) for e in episodes]
         rows: list[dict[str, Any]] = []
-        for result in self._results(run_batch_chunk if self.engine == "batch" else run_episode, calls):
+        for result in self._results(run_batch_chunk if self.engine in ("batch", "batch-c") else run_episode, calls):
             rows.extend(result if isinstance(result, list) else [result])
         for r in rows:
             r["world"] = r.pop("cell")

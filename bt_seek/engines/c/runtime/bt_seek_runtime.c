@@ -387,6 +387,7 @@ void bt_seek_halt(bt_seek_state *s)
 void bt_seek_init(bt_seek_state *s, uint64_t seed)
 {
     int16_t k;
+    int32_t w;  /* the window holds up to 1,000,000 samples (MAX_C_WINDOW): an int16_t never reached its end */
     s->pc.signal = BT_NAN;
     s->pc.filtered = s->pc.filtered_min = s->pc.filtered_first = s->pc.signal_prev = NAN;
     s->pc.sum = 0;
@@ -394,8 +395,8 @@ void bt_seek_init(bt_seek_state *s, uint64_t seed)
     s->pc.count = 0;
     s->pc.head = 0;
     s->pc.readings = 0;
-    for (k = 0; k < BT_SEEK_WINDOW; k++) {
-        s->window_buf[k] = 0;
+    for (w = 0; w < BT_SEEK_WINDOW; w++) {
+        s->window_buf[w] = 0;
     }
     for (k = 0; k < BT_SEEK_NODES; k++) {
         s->status[k] = BT_INVALID;
