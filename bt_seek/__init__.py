@@ -63,7 +63,7 @@ _HOME = {
     "write_atomic": "files",
     **dict.fromkeys(("check_writable", "trajectory_rows"), "run.record"),
     "load_tree_file": "tree.treefile",
-    "CForm": "engines.c.forms",
+    "CForm": "contracts.cform",
     **dict.fromkeys(("OnboardFlight", "onboard_flight"), "engines.c.host"),
 }
 

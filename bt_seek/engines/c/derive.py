@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from ...errors import NotCompilable
-from .forms import CForm
+from ...contracts.cform import CForm
 
 #: The types of the derived C. A float is a ``bt_real`` (float on the drone, double in the double build) but where
 #: the reference's numbers need a double: the clock, the random draws and the signal's mean (``_DOUBLE``). A float

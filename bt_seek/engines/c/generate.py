@@ -32,7 +32,7 @@ from ...errors import NotCompilable
 from ...tree.nodes import CONTROL_NODES
 from ..compiled import Node, Program
 from .derive import c_form_of
-from .forms import CForm
+from ...contracts.cform import CForm
 
 #: The files of an export, in the order a reader meets them.
 FILES = ("bt_seek.h", "bt_seek_tree.h", "bt_seek_runtime.c", "bt_seek_tree.c", "bt_seek_tree.json")
