@@ -104,7 +104,8 @@ def _source(fn: Callable[..., Any], owner: type | None, c_name: str) -> _Fn:
     tree = ast.parse(textwrap.dedent("".join(lines)))
     node = tree.body[0]
     assert isinstance(node, ast.FunctionDef)
-    rel = os.path.relpath(file) if not os.path.relpath(file).startswith("..") else file
+    rel = os.path.relpath(file)
+    rel = file if rel.startswith("..") else rel
     return _Fn(node, rel, line0, owner, fn.__globals__, c_name, shown=_module_path(fn, file))
 
 
@@ -121,9 +122,7 @@ class _Deriver:
     def __init__(self, cls: type) -> None:
         from ...contracts.behaviour import SeekBehaviour
 
-        self.cls = cls
         self.name = cls.__name__
-        self.base = SeekBehaviour
         self.mro = [k for k in cls.__mro__ if issubclass(k, SeekBehaviour) and k is not SeekBehaviour]
         self.params = {p.name: p for p in cls.params}
         self.state: dict[str, str] = {}
@@ -133,7 +132,6 @@ class _Deriver:
         self.functions: dict[str, tuple[str, bool]] = {}  # C name -> (definition, a module function)
         self.active: list[str] = []  # the functions being translated, to refuse recursion
         self.shared: dict[str, str] = {}  # guarded module functions and constants
-        self.pending: list[tuple[Callable[..., Any], type | None, str]] = []
         self.signatures: dict[str, _Fn] = {}
         self.setup: list[tuple[_Fn, str, ast.expr]] = []  # on_setup's first values of state fields
         self.defaults: dict[str, Any] = {}  # first values the class gives state fields
@@ -158,23 +156,20 @@ class _Deriver:
         setup = self.method("on_setup")
         if setup is not None:
             self.read_setup(_source(setup[0], setup[1], ""))
-        bodies = {}
+        hooks = {}  # hook -> (its function, its class, its C name)
         for hook in ("initialise", "update"):
             found = self.method(hook)
-            if found is None:
-                continue
-            bodies[hook] = self.method_call_name(found[1], hook)
-        if "update" not in bodies:
+            if found is not None:
+                hooks[hook] = (*found, self.method_call_name(found[1], hook))
+        if "update" not in hooks:
             raise NotCompilable(f"{self.name}: it has no update() of its own to derive C from")
+        bodies = {hook: c_name for hook, (_, _, c_name) in hooks.items()}
         for _ in range(2):  # the second pass knows every state field's type
             self.functions.clear()
             self.signatures.clear()
-            self.pending = [(self.method(h)[0], self.method(h)[1], bodies[h]) for h in bodies]  # type: ignore[index]
-            while self.pending:
-                fn, owner, c_name = self.pending.pop(0)
-                if c_name not in self.functions:
-                    self.functions[c_name] = ("", owner is None)
-                    self.functions[c_name] = (self.function(_source(fn, owner, c_name)), owner is None)
+            for fn, owner, c_name in hooks.values():
+                if c_name not in self.signatures:  # (one hook may have called the other)
+                    self.translate(fn, owner, c_name)
         setup = self.setup_body()
         helpers = "\n\n".join([*self.shared.values(), *_assemble(self.functions)])
         state = " ".join(f"{_CTYPE[t]} s{name};" for name, t in self.state.items())
@@ -197,6 +192,12 @@ class _Deriver:
             self.state[attr] = _settle(_join(self.state.get(attr), t))
             out.append(f"st->s{attr} = {_as(code, t, self.state[attr])};")
         return "\n".join(out)
+
+    def translate(self, fn: Callable[..., Any], owner: type | None, c_name: str) -> _Fn:
+        """Translate one method or module function into :attr:`functions` (its callees first); its signature."""
+        source = _source(fn, owner, c_name)
+        self.functions[c_name] = (self.function(source), owner is None)
+        return source
 
     def method_call_name(self, owner: type, name: str) -> str:
         return f"bt_d_{self.name}_{owner.__name__}_{name}"
@@ -375,62 +376,56 @@ class _Deriver:
 
     def assign(self, fn: _Fn, target: ast.expr, value: ast.expr, depth: int, st: ast.stmt) -> list[str]:
         pad = "    " * depth
+        if (isinstance(target, ast.Name) and target.id == "_") or _self_attr(target) == "feedback_message":
+            return []  # a result thrown away; display only (the C shows no feedback): the value is not translated
         if isinstance(target, ast.Tuple) and isinstance(value, ast.Call):
-            return self.assign_results(fn, target, value, depth, st)
+            return self.assign_results(fn, target, value, pad, st)
         if isinstance(target, ast.Tuple) and isinstance(value, ast.Subscript):
-            return self.assign_row(fn, target, value, depth, st)
+            return self.assign_row(fn, target, value, pad, st)
         if isinstance(target, ast.Tuple):
-            return self.assign_tuple(fn, target, value, depth, st)
+            return self.assign_tuple(fn, target, value, pad, st)
+        return self.store(fn, target, *self.expr(fn, value), pad, st)
+
+    def store(self, fn: _Fn, target: ast.expr, code: str, t: str, pad: str, st: ast.stmt) -> list[str]:
+        """``target = <code, of type t>``: a local, a state field, a blackboard key (or a name for the beams)."""
         if isinstance(target, ast.Name) and target.id == "_":
-            return []  # a result thrown away
+            return []
         attr = _self_attr(target)
-        if attr == "feedback_message":
-            return []  # display only: the C shows no feedback
         if attr is not None:
-            code, t = self.expr(fn, value)
             self.state[attr] = _settle(_join(self.state.get(attr), t))
             return [f"{pad}st->s{attr} = {_as(code, t, self.state[attr])};"]
         key = _bb_key(target)
         if key is not None:
-            return self.assign_key(fn, key, value, pad, st)
-        if isinstance(target, ast.Name) and target.id not in fn.args:
-            code, t = self.expr(fn, value)
+            return self.assign_key(fn, key, code, t, pad, st)
+        if isinstance(target, ast.Name):
+            if target.id in fn.args:
+                raise self.fail(fn, st, f"an argument ('{target.id}') is not assigned; use a new local")
             if t in (_RANGES, _POSE_T):  # a name for the range beams or the pose: no C variable
                 fn.aliases[target.id] = (code, t)
                 return []
             fn.locals[target.id] = _settle(_join(fn.locals.get(target.id), t))
             return [f"{pad}{_local(target.id)} = {_strip(_as(code, t, fn.locals[target.id]))};"]
-        if isinstance(target, ast.Name):
-            if target.id in fn.args:
-                raise self.fail(fn, st, f"an argument ('{target.id}') is not assigned; use a new local")
-            code, t = self.expr(fn, value)
-            fn.locals[target.id] = _settle(_join(fn.locals.get(target.id), t))
-            return [f"{pad}{_local(target.id)} = {_strip(_as(code, t, fn.locals[target.id]))};"]
         raise self.fail(fn, st, "an assignment's target is a local name, self._field, self.bb.key or a tuple of them")
 
-    def assign_tuple(self, fn: _Fn, target: ast.Tuple, value: ast.expr, depth: int, st: ast.stmt) -> list[str]:
-        """``a, b = x, y``: every value first (as Python evaluates them), then each target."""
-        pad = "    " * depth
+    def assign_tuple(self, fn: _Fn, target: ast.Tuple, value: ast.expr, pad: str, st: ast.stmt) -> list[str]:
+        """``a, b = x, y``: every value first (as Python evaluates them; a constant as it is), then each target."""
         if not isinstance(value, ast.Tuple) or len(value.elts) != len(target.elts):
             raise self.fail(fn, st, "a tuple is assigned from a tuple of as many values (a, b = x, y)")
-        sources: list[ast.expr] = []
-        out = []
-        for k, v in enumerate(value.elts):  # every value first (a, b = b, a), a constant as it is
-            if isinstance(v, ast.Constant):
-                sources.append(v)
-                continue
+        values, out = [], []
+        for k, v in enumerate(value.elts):
             code, t = self.expr(fn, v)
-            tmp = f"bt_t{k}_{st.lineno}"
-            fn.locals[tmp] = _settle(t)
-            out.append(f"{pad}{tmp} = {_strip(_as(code, t, fn.locals[tmp]))};")
-            sources.append(ast.copy_location(ast.Name(id=tmp, ctx=ast.Load()), st))
-        for tgt, src in zip(target.elts, sources):
-            out += self.assign(fn, tgt, src, depth, st)
+            if not isinstance(v, ast.Constant):
+                tmp = f"bt_t{k}_{st.lineno}"
+                fn.locals[tmp] = _settle(t)
+                out.append(f"{pad}{tmp} = {_strip(_as(code, t, fn.locals[tmp]))};")
+                code, t = tmp, fn.locals[tmp]
+            values.append((code, t))
+        for tgt, (code, t) in zip(target.elts, values):
+            out += self.store(fn, tgt, code, t, pad, st)
         return out
 
-    def assign_key(self, fn: _Fn, key: str, value: ast.expr, pad: str, st: ast.stmt) -> list[str]:
+    def assign_key(self, fn: _Fn, key: str, code: str, t: str, pad: str, st: ast.stmt) -> list[str]:
         """``self.bb.key = value``: a decision key of the runner's, or a key of its own (a double)."""
-        code, t = self.expr(fn, value, none_as=_DOUBLE)
         if key in _PERCEPTION:
             if key not in _WRITABLE:
                 raise self.fail(fn, st, f"the perception key '{key}' is the runner's; a behaviour may write "
@@ -441,7 +436,7 @@ class _Deriver:
             lhs, kt = f"c->keys->{key}", _DOUBLE
         return [f"{pad}{lhs} = {_as(code, t, kt)};"]
 
-    def assign_results(self, fn: _Fn, target: ast.Tuple, call: ast.Call, depth: int, st: ast.stmt) -> list[str]:
+    def assign_results(self, fn: _Fn, target: ast.Tuple, call: ast.Call, pad: str, st: ast.stmt) -> list[str]:
         """``a, b = f(x)``: a function's tuple of results, through temporaries."""
         code, t = self.expr(fn, call, results=True)
         callee = self.signatures.get(code.partition("(")[0])
@@ -452,15 +447,13 @@ class _Deriver:
         temps = [f"bt_t{k}_{st.lineno}" for k in range(len(types))]
         for tmp, tt in zip(temps, types):
             fn.locals[tmp] = _settle(tt)
-        pad = "    " * depth
         args = ", ".join(f"&{tmp}" for tmp in temps)
-        call_code = code[:-1] + (", " if not code.endswith("()") else "") + args + ")"
-        out = [f"{pad}{call_code};"]
-        for k, tgt in enumerate(target.elts):
-            out += self.assign(fn, tgt, ast.copy_location(ast.Name(id=temps[k], ctx=ast.Load()), st), depth, st)
+        out = [f"{pad}{code[:-1]}{', ' if not code.endswith('()') else ''}{args});"]
+        for tgt, tmp in zip(target.elts, temps):
+            out += self.store(fn, tgt, tmp, fn.locals[tmp], pad, st)
         return out
 
-    def assign_row(self, fn: _Fn, target: ast.Tuple, value: ast.Subscript, depth: int, st: ast.stmt) -> list[str]:
+    def assign_row(self, fn: _Fn, target: ast.Tuple, value: ast.Subscript, pad: str, st: ast.stmt) -> list[str]:
         """``a, b = TABLE[beam]``: a row of a module dict of number tuples, keyed by beam names."""
         table = _dotted(value.value)
         rows = fn.globals.get(table) if table is not None else None
@@ -471,12 +464,10 @@ class _Deriver:
         if kt != _BEAM:
             raise self.fail(fn, st, f"{table}[...] is indexed by a range beam's name")
         name = self.table(fn, table, rows, len(target.elts))
-        pad = "    " * depth
         out = []
         for k, tgt in enumerate(target.elts):
-            node = ast.copy_location(ast.Name(id=f"{name}[{_strip(key)}][{k}]", ctx=ast.Load()), st)
-            out += self.assign(fn, tgt, node, depth, st)
-        return [f"{pad}{line.strip()}" if not line.startswith(pad) else line for line in out]
+            out += self.store(fn, tgt, f"{name}[{_strip(key)}][{k}]", _LIT, pad, st)
+        return out
 
     def table(self, fn: _Fn, table: str, rows: dict[str, tuple[Any, ...]], width: int) -> str:
         module = fn.globals.get("__name__", "m").rpartition(".")[2].strip("_").upper()
@@ -506,9 +497,9 @@ class _Deriver:
         return _strip(code)
 
     # -- expressions: (C, type) -----------------------------------------------------------------------
-    def expr(self, fn: _Fn, e: ast.expr, none_as: str | None = None, results: bool = False) -> tuple[str, str]:
+    def expr(self, fn: _Fn, e: ast.expr, results: bool = False) -> tuple[str, str]:
         if isinstance(e, ast.Constant):
-            return self.constant(fn, e, none_as)
+            return self.constant(fn, e)
         if isinstance(e, ast.Subscript):
             return self.reading(fn, e, e.value, e.slice)
         if isinstance(e, ast.Name):
@@ -579,7 +570,7 @@ class _Deriver:
             raise self.fail(fn, e, "a condition is a comparison or a bool (a number's truth is spelled out: x != 0)")
         return code
 
-    def constant(self, fn: _Fn, e: ast.Constant, none_as: str | None) -> tuple[str, str]:
+    def constant(self, fn: _Fn, e: ast.Constant) -> tuple[str, str]:
         v = e.value
         if isinstance(v, bool):
             return ("1" if v else "0"), _BOOL
@@ -603,10 +594,6 @@ class _Deriver:
             return _local(e.id), fn.args[e.id]
         if e.id in fn.locals:
             return _local(e.id), fn.locals[e.id]
-        if e.id.startswith("bt_t"):
-            return e.id, fn.locals.get(e.id, _DOUBLE)
-        if e.id.startswith("BT_K_"):  # a row of a table (assign_row)
-            return e.id, _LIT
         value = fn.globals.get(e.id)
         if isinstance(value, (bool, int, float)):
             return self.module_constant(fn, e, e.id, value)
@@ -834,11 +821,7 @@ class _Deriver:
                   lead: list[str]) -> tuple[str, str]:
         if c_name in self.active:
             raise self.fail(fn, e, f"{c_name[5:]} calls itself: the C has no recursion (its stack is bounded)")
-        callee = self.signatures.get(c_name)
-        if callee is None:
-            callee = _source(target, owner, c_name)
-            self.function(callee)  # to learn its signature (translated again, in order, from pending)
-            self.pending.append((target, owner, c_name))
+        callee = self.signatures.get(c_name) or self.translate(target, owner, c_name)
         order = callee.order
         if len(e.args) > len(order):
             raise self.fail(fn, e, f"{c_name}: too many arguments")
