@@ -615,8 +615,10 @@ class Machine:
         self.n = len(keep)
 
     # -- the tick --------------------------------------------------------------------------
-    def tick(self, b: Batch, m: np.ndarray) -> np.ndarray:
+    def tick(self, b: Batch, m: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
         """Tick the root for the episodes in ``m``; the root's status codes."""
+        if not m.any():  # no episode's tree ticks (``live`` ones landing: perception is Batch's, done already)
+            return np.zeros(self.n, dtype=np.int8)
         self.started[:] = False
         return self._tick(0, b, m)
 
@@ -971,10 +973,7 @@ class _Episodes:
         b.sense(t)
         landing = ~np.isnan(self.landing_since)
         ticked = live & ~landing
-        if hasattr(self.machine, "libc"):  # the tree's C: every live episode perceives, the ticked ones decide
-            status = self.machine.tick(b, ticked, live)
-        else:
-            status = self.machine.tick(b, ticked) if ticked.any() else np.zeros(self.n, dtype=np.int8)
+        status = self.machine.tick(b, ticked, live)
         act = np.where(landing, self.actions.index("land"), self.action_of[self.machine.tip()])
         decision = self.machine.decisions()
         self._observe(t, live, act, np.where(ticked, decision, -1))

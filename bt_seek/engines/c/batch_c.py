@@ -56,10 +56,11 @@ class CMachine:
         self._seq = self._seq[keep]
         self.n = len(keep)
 
-    def tick(self, b: Any, m: np.ndarray, live: np.ndarray | None = None) -> np.ndarray:
-        """Perceive every live episode (``live``, default all) and tick those in ``m``; the root's statuses."""
+    def tick(self, b: Any, m: np.ndarray, live: np.ndarray) -> np.ndarray:
+        """Perceive every ``live`` episode (the C keeps its own perception) and tick those in ``m``; the root's
+        statuses."""
         self._inputs(b)
-        what = np.where(m, 2, np.where(live if live is not None else True, 1, 0)).astype(np.uint8)
+        what = np.where(m, 2, np.where(live, 1, 0)).astype(np.uint8)
         self.cmds["decision_node"] = -1
         self.libc.lib.bt_seek_tick_many(ctypes.c_void_p(self.states.ctypes.data), self.words * 8,
                                         ctypes.c_void_p(self.inputs.ctypes.data), ctypes.c_void_p(self.cmds.ctypes.data),
@@ -96,7 +97,7 @@ class CMachine:
             a, bb, cc = slot["a"], slot["b"], slot["c"]
             rows = code == OP_VELOCITY
             if rows.any():
-                world.set_velocity(rows, np.where(rows, a, 0.0), np.where(rows, bb, 0.0), np.where(rows, cc, 0.0))
+                world.set_velocity(rows, a, bb, cc)
             rows = code == OP_STOP
             if rows.any():
                 world.stop(rows)
