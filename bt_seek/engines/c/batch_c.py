@@ -30,17 +30,12 @@ class CMachine:
         self.program, self.n = program, n
         self.libc: CLibrary = load(program, tree_name, window, followers, real="double", tick_hz=tick_hz)
         lib = self.libc.lib
-        lib.bt_seek_tick_many.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_void_p, ctypes.c_void_p,
-                                          ctypes.c_void_p, ctypes.c_int32]
-        lib.bt_seek_tick_many.restype = None
         self.words = (self.libc.state_size + 7) // 8  # each state aligned for int64 and double
         self.states = np.zeros((n, self.words), dtype=np.uint64)
         for i, seed in enumerate(seeds):
             lib.bt_seek_init(ctypes.c_void_p(self.states[i].ctypes.data), int(seed) & 0xFFFFFFFFFFFFFFFF)
-        self.in_dtype = np.dtype(self.libc.Inputs)
-        self.cmd_dtype = np.dtype(self.libc.Command)
-        self.inputs = np.zeros(n, dtype=self.in_dtype)
-        self.cmds = np.zeros(n, dtype=self.cmd_dtype)
+        self.inputs = np.zeros(n, dtype=np.dtype(self.libc.Inputs))  # the C's structs, field for field
+        self.cmds = np.zeros(n, dtype=np.dtype(self.libc.Command))
         self.cmds["tip"] = -1
         self.cmds["decision_node"] = -1
         self._seq = np.full(n, -1, dtype=np.int64)

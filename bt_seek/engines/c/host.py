@@ -82,6 +82,9 @@ class CLibrary:
             fn.restype = ctypes.c_int8
         lib.bt_seek_sense.argtypes = [ctypes.c_void_p, ctypes.POINTER(self.Inputs)]
         lib.bt_seek_sense.restype = None
+        lib.bt_seek_tick_many.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_void_p, ctypes.c_void_p,
+                                          ctypes.c_void_p, ctypes.c_int32]
+        lib.bt_seek_tick_many.restype = None
         lib.bt_seek_halt.argtypes = [ctypes.c_void_p]
         lib.bt_seek_halt.restype = None
         lib.bt_seek_set_param.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_double]
