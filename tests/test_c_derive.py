@@ -257,3 +257,15 @@ def test_a_python_only_plugin_behaviour_flies_on_board_in_cfsim_on_the_simulated
     assert report["distance_to_source_m"] <= report["success_radius_m"] and report["landed"]
     assert run["decisions"] > 3 and run["link_setpoints_after"] == 0
     assert run["t_end"] - run["t_run"] > 5  # a flight of the drone's clock, not a shortcut
+
+
+def test_a_name_c_cannot_hold_is_refused_not_written(tmp_path):
+    """Every name that reaches the C is a Python identifier (no C syntax can ride in), with a prefix of the derivation's
+    own (no C keyword); one that is not ASCII is refused, since a C identifier must be."""
+    path = tmp_path / "wide.py"
+    path.write_text(MODULE.format(body="        größe = self.p.k"))
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    with pytest.raises(NotCompilable, match=r"\(Bad\) has no C form: Bad: a name in its Python .* is not ASCII"):
+        c_form_of(module.Bad("b"), "b")

@@ -172,6 +172,9 @@ class _Deriver:
                     self.translate(fn, owner, c_name)
         setup = self.setup_body()
         helpers = "\n\n".join([*self.shared.values(), *_assemble(self.functions)])
+        if not (helpers + setup).isascii():  # comments are made ASCII (_comment): the rest is identifiers
+            raise NotCompilable(f"{self.name}: a name in its Python (a local, a field, a function or its module) is "
+                                "not ASCII, which a C identifier must be")
         state = " ".join(f"{_CTYPE[t]} s{name};" for name, t in self.state.items())
         init = f"{bodies['initialise']}(c, p, st);" if "initialise" in bodies else ""
         return CForm(self.name, update=f"return {bodies['update']}(c, p, st);", initialise=init, state=state,
