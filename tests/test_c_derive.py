@@ -81,11 +81,16 @@ def test_a_behaviour_written_only_in_python_runs_in_c_as_its_reference_does():
     assert "st->s_gain = ((bt_real)0.5);" in form.setup and "st->s_side = " in form.setup
 
 
-def test_a_named_c_form_still_wins_over_the_derived_one():
-    from bt_seek_behaviours.paper import PaperAvoid
+def test_every_built_in_behaviour_has_its_c_derived_from_its_python():
+    from bt_seek.contracts.registry import registry
 
-    form = c_form_of(PaperAvoid("a"), "a")
-    assert form is PaperAvoid("a").c()
+    reg = registry()
+    named = {n: reg.load("behaviour", n) for n in reg.names("behaviour")}
+    named = {n: cls for n, cls in named.items() if cls.runs_per_episode and cls.__module__.startswith("bt_seek_")}
+    assert len(named) >= 25
+    for name, cls in named.items():
+        assert cls.c_form is None, f"{name} names a hand-written C form"
+        assert derive_cform(cls).name == cls.__name__
 
 
 def test_a_behaviour_that_reads_the_world_is_refused_for_what_it_is():
@@ -98,6 +103,7 @@ def test_a_behaviour_that_reads_the_world_is_refused_for_what_it_is():
 MODULE = '''\
 from __future__ import annotations
 import math
+import numpy as np
 from bt_seek import Param, SeekBehaviour, Status
 
 LIMIT = 2 ** 40
@@ -125,7 +131,12 @@ OUTSIDE = {
     "a loop over a list": ("for x in [1, 2]:\n    pass", "for x", "a for loop is `for i in range(N):`"),
     "a loop of no constant length": ("n = 3\nfor i in range(n):\n    pass", "for i", "a constant N from 0 to 4096"),
     "text": ("s = 'a' + 'b'", "s =", "the constant 'a' has no C value"),
-    "a list": ("x = [1.0, 2.0]", "x =", "a List expression is not in the subset"),
+    "a list": ("x = [1.0, 2.0]", "x =", "a list is made as [number] * n, for an array field"),
+    "an undeclared array": ("self._a = [0.0] * 3", "self._a", "self._a is given an array: declare it, arrays = "),
+    "an array read after its loop": ("a = np.zeros(3)\nx = 1.0\nb = a + 1.0", "b = a",
+                                      "'a' holds an array, read only in the array statements right after it"),
+    "an array in an if": ("if np.zeros(2) > 0.0:\n    pass", "if np", "an array (a numpy expression) is assigned"),
+    "an unknown numpy function": ("a = np.cumsum(np.zeros(2))", "a = np", "np.cumsum() is not in the subset"),
     "an unannotated helper": ("x = helper(1.0)", "def helper", "argument 'x' needs an annotation"),
     "keyword arguments": ("self.command.set_velocity(vx=1.0, vy=0.0, yaw_rate=0.0)", "set_velocity",
                           "with positional arguments"),
@@ -177,7 +188,7 @@ def test_export_refuses_such_a_behaviour_in_one_line_and_writes_nothing(tmp_path
     assert "- Listy" in tree.read_text()
     r = bt_seek("export", str(tree), "--format", "c", "-o", str(tmp_path / "out"), env=env)
     one_line_error(r, "node 'Listy' (Listy) has no C form: ", "broken_plugin.py:9: Listy: "
-                   "a List expression is not in the subset")
+                   "a list is made as [number] * n")
     assert not (tmp_path / "out").exists()
     ok = bt_seek("run", str(tree), "--no-record", "-q", "--set", "run.max_time=5", env=env)  # the reference runs it
     assert ok.returncode == 0, ok.stderr
@@ -185,7 +196,7 @@ def test_export_refuses_such_a_behaviour_in_one_line_and_writes_nothing(tmp_path
     assert v.returncode == 0, v.stderr
     assert v.stdout.splitlines()[0] == f"{tree}: ok", v.stdout
     assert "note: node 'Listy' (Listy) has no C, so the tree runs on the PC only" in v.stdout
-    assert "broken_plugin.py:9: Listy: a List expression is not in the subset" in v.stdout
+    assert "broken_plugin.py:9: Listy: a list is made as [number] * n" in v.stdout
     shipped = bt_seek("validate", str(ROOT / "trees" / "heat.yaml"))
     assert shipped.returncode == 0 and "note:" not in shipped.stdout, shipped.stdout
 
@@ -209,11 +220,18 @@ def test_a_hand_written_c_form_the_python_could_give_warns_once_and_still_wins()
     mine = [w for w in seen if issubclass(w.category, BtSeekDeprecationWarning)]
     assert len(mine) == 1 and "OldCast names a hand-written C form" in str(mine[0].message), [str(w.message) for w in seen]
     assert mine[0].filename.endswith("test_c_derive.py")
-    with warnings.catch_warnings(record=True) as seen:  # a built-in outside the subset keeps its form without a word
-        warnings.simplefilter("always")
-        from bt_seek_behaviours.paper import PaperAvoid
 
-        c_form_of(PaperAvoid("a"), "a")
+    class OutsideCast(Cast):
+        """A form for a behaviour outside the subset: the only C it has, kept without a word."""
+
+        c_form = f"{__name__}:OLD_CAST_C"
+
+        def update(self):
+            return Status.SUCCESS if [self.now()] else Status.FAILURE
+
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        assert c_form_of(OutsideCast("a"), "a") is OLD_CAST_C
     assert not [w for w in seen if issubclass(w.category, BtSeekDeprecationWarning)]
 
 

@@ -216,6 +216,13 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         c_form: where its C form lives, likewise (``".c_forms:RUN"``, a :class:`bt_seek.CForm`);
             ``None``: it has none, and a tree that uses it cannot be exported to C or run with
             ``--engine c`` (the refusal names the node).
+        arrays: the fixed-size arrays its state keeps, for the C derived from its Python: each state field that
+            holds a list or a numpy array (``self._sums = np.zeros(n)``) named with the most elements it ever
+            holds (``{"_sums": MAX_CELLS}``), so that the drone's RAM for it is fixed at export (docs/onboard.md,
+            "A behaviour's C"). The reference ignores it.
+        doubles: the state fields (numbers or arrays) the derived C keeps in double precision in the float build
+            too (the drone's): each a place where exactness needs it (a running sum of squares), counted by
+            ``bt-seek check-behaviour``. The double build keeps every number in double anyway.
 
     What a behaviour may and must not do:
 
@@ -243,6 +250,8 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
     batch_form: ClassVar[str | None] = None
     runs_per_episode: ClassVar[bool] = True
     c_form: ClassVar[str | None] = None
+    arrays: ClassVar[dict[str, int]] = {}
+    doubles: ClassVar[tuple[str, ...]] = ()
     #: How many times this node has started (py_trees called ``initialise``); the runner reads it.
     starts: int = 0
 

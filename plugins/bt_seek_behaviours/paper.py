@@ -101,25 +101,51 @@ class ReadingAbove(SeekBehaviour):
         return Status.SUCCESS if raw is not None and raw >= self.p.stop_threshold else Status.FAILURE
 
 
-class _Timed(SeekBehaviour):
-    """A manoeuvre as a list of (duration s, (vx, vy, yaw rate rad/s)) phases, flown in order."""
+#: The most phases a manoeuvre has (the avoidance's strafe, turn and forward).
+MAX_PHASES = 3
 
-    def plan(self) -> list[tuple[float, tuple[float, float, float]]]:
-        """The phases of this start of the manoeuvre."""
+
+class _Timed(SeekBehaviour):
+    """A manoeuvre of up to :data:`MAX_PHASES` phases, each a duration (s) and a velocity (vx, vy, yaw rate rad/s),
+    flown in order; :meth:`plan` sets them (:meth:`phase`) at each start."""
+
+    arrays = {"_durations": MAX_PHASES, "_vx": MAX_PHASES, "_vy": MAX_PHASES, "_yaw_rate": MAX_PHASES}
+    doubles = ("_durations",)  # the phases end when the reference's do, on the drone too
+
+    def on_setup(self) -> None:
+        """No phases yet."""
+        self._durations = [0.0] * MAX_PHASES
+        self._vx = [0.0] * MAX_PHASES
+        self._vy = [0.0] * MAX_PHASES
+        self._yaw_rate = [0.0] * MAX_PHASES
+        self._count = 0
+        self._t0 = 0.0
+
+    def plan(self) -> None:
+        """Set the phases of this start of the manoeuvre (:meth:`phase`) and how many there are (``_count``)."""
         raise NotImplementedError
 
+    def phase(self, k: int, duration: float, vx: float, vy: float, yaw_rate: float) -> None:
+        """Phase ``k``: ``duration`` seconds at (vx, vy, yaw_rate)."""
+        self._durations[k] = duration
+        self._vx[k] = vx
+        self._vy[k] = vy
+        self._yaw_rate[k] = yaw_rate
+
     def initialise(self) -> None:
-        self._phases = self.plan()
+        self.plan()
         self._t0 = self.now()
 
     def update(self) -> Status:
         elapsed = self.now() - self._t0
-        for duration, command in self._phases:
-            if elapsed < duration - 1e-9:
-                self.command.set_velocity(*command)
-                return Status.RUNNING
-            elapsed -= duration
-        self.command.set_velocity(*self._phases[-1][1])  # the last phase's motion carries on, as start_forward's does
+        for k in range(MAX_PHASES):
+            if k < self._count:
+                if elapsed < self._durations[k] - 1e-9:
+                    self.command.set_velocity(self._vx[k], self._vy[k], self._yaw_rate[k])
+                    return Status.RUNNING
+                elapsed -= self._durations[k]
+        last = self._count - 1  # the last phase's motion carries on, as start_forward's does
+        self.command.set_velocity(self._vx[last], self._vy[last], self._yaw_rate[last])
         return Status.SUCCESS
 
 
@@ -135,19 +161,20 @@ class PaperTumble(_Timed):
     decision = "tumble"
     description = "the authors' tumble: coin, U(0, max_angle) at turn_rate, forward tumble_time"
     batch_form = ".batch:PaperTumble"
-    c_form = ".c_forms:PAPER_TUMBLE"
 
     def on_setup(self) -> None:
+        super().on_setup()
         self._rng = self.context.rng("PaperTumble", self.name)
 
-    def plan(self) -> list[tuple[float, tuple[float, float, float]]]:
-        """Draw the side and the angle, as the authors' script did (side first)."""
+    def plan(self) -> None:
+        """Draw the side and the angle, as the authors' script did (side first): turn, then forward."""
         left = self._rng.random() <= 0.5
         angle = self.p.max_angle * self._rng.random()
         rate = math.radians(self.p.turn_rate)
         self.feedback_message = f"turn {'left' if left else 'right'} {angle:.0f} deg"
-        return [(angle / self.p.turn_rate, (0.0, 0.0, rate if left else -rate)),
-                (self.p.tumble_time, (self.p.fwd_velocity, 0.0, 0.0))]
+        self.phase(0, angle / self.p.turn_rate, 0.0, 0.0, rate if left else -rate)
+        self.phase(1, self.p.tumble_time, self.p.fwd_velocity, 0.0, 0.0)
+        self._count = 2
 
 
 class PaperAvoid(_Timed):
@@ -170,18 +197,30 @@ class PaperAvoid(_Timed):
     decision = "avoid"
     description = "the authors' avoidance: by the nearest beam, strafe away, turn ao_angle, forward ao_time"
     batch_form = ".batch:PaperAvoid"
-    c_form = ".c_forms:PAPER_AVOID"
 
-    def plan(self) -> list[tuple[float, tuple[float, float, float]]]:
-        """The nearest beam's manoeuvre."""
+    def plan(self) -> None:
+        """The nearest beam's manoeuvre: strafe away, turn, forward (behind: only forward)."""
         ranges = self.bb.ranges
-        beam = min(AUTHORS_BEAM_ORDER, key=lambda d: (_far(ranges.get(d)), AUTHORS_BEAM_ORDER.index(d)))
+        beam = "left"  # AUTHORS_BEAM_ORDER's first
+        nearest = _far(ranges.get(beam))
+        for d in AUTHORS_BEAM_ORDER:  # the first of the nearest, as numpy.argmin takes it
+            r = _far(ranges.get(d))
+            if r < nearest:
+                beam, nearest = d, r
         self.feedback_message = f"nearest {beam}"
         v, turn = self.p.strafe_velocity, self.p.ao_angle / self.p.turn_rate
         rate = math.radians(self.p.turn_rate)
-        forward = (self.p.ao_time, (self.p.fwd_velocity, 0.0, 0.0))
-        away = {"left": ((0.0, -v, 0.0), -rate), "front": ((-v, 0.0, 0.0), rate), "right": ((0.0, v, 0.0), rate)}
-        if beam not in away:  # behind: go forward
-            return [forward]
-        strafe, yaw = away[beam]
-        return [(self.p.strafe_time, strafe), (turn, (0.0, 0.0, yaw)), forward]
+        count = 3
+        if beam == "left":  # strafe right, turn right
+            self.phase(0, self.p.strafe_time, 0.0, -v, 0.0)
+            self.phase(1, turn, 0.0, 0.0, -rate)
+        elif beam == "front":  # back up, turn left
+            self.phase(0, self.p.strafe_time, -v, 0.0, 0.0)
+            self.phase(1, turn, 0.0, 0.0, rate)
+        elif beam == "right":  # strafe left, turn left
+            self.phase(0, self.p.strafe_time, 0.0, v, 0.0)
+            self.phase(1, turn, 0.0, 0.0, rate)
+        else:  # behind: only forward
+            count = 1
+        self.phase(count - 1, self.p.ao_time, self.p.fwd_velocity, 0.0, 0.0)
+        self._count = count

@@ -1,8 +1,8 @@
 """Behaviours of the strategies beyond the paper (docs/strategies.md): return-to-best and the heading probe.
 
 They sense only what the drone can: the filtered signal, the pose estimate (odometry) and the clock.
-Each has a batch form (``batch.py``) that mirrors it line for line; its C is derived from this Python (docs/onboard.md),
-but for the fit's (FitSource, FaceEstimate), which keep hand-written C forms (``c_forms.py``).
+Each has a batch form (``batch.py``) that mirrors it line for line; its C is derived from this Python (docs/onboard.md):
+the fit's numpy too (its arrays declared in ``arrays``, its sums in ``doubles``).
 """
 
 from __future__ import annotations
@@ -214,6 +214,8 @@ class FaceProbeBest(_Facing, _ProbeKeys):
 
 #: The largest estimator grid (cells per side), so that its C state has a size fixed at export.
 MAX_GRID_CELLS = 24
+#: The most cells of the estimator's grid.
+MAX_CELLS = MAX_GRID_CELLS * MAX_GRID_CELLS
 #: A cell's shape varies less than this share of its mean square over the readings: they were read in one place.
 DEGENERATE = 1e-9
 #: The share of the readings' own spread a fit must explain for its estimate to be used.
@@ -222,11 +224,16 @@ EXPLAINED = 0.01
 NEAR_M = 1.0
 
 
+def grid_centre(k: np.ndarray, ox: float, oy: float, half: float, cells: int) -> tuple[np.ndarray, np.ndarray]:
+    """The centre of cell ``k`` of a ``cells`` x ``cells`` grid of side ``2 half`` centred on (ox, oy), numbered row
+    by row (y, then x)."""
+    step = 2.0 * half / cells
+    return ox + ((k % cells) + 0.5) * step - half, oy + ((k // cells) + 0.5) * step - half
+
+
 def grid_centres(ox: float, oy: float, half: float, cells: int) -> tuple[np.ndarray, np.ndarray]:
     """The centres of a ``cells`` x ``cells`` grid of side ``2 half`` centred on (ox, oy), row by row (y, then x)."""
-    step = 2.0 * half / cells
-    k = np.arange(cells * cells)
-    return ox + ((k % cells) + 0.5) * step - half, oy + ((k // cells) + 0.5) * step - half
+    return grid_centre(np.arange(cells * cells), ox, oy, half, cells)
 
 
 def regressor(d: np.ndarray, model: str, length: float) -> np.ndarray:
@@ -290,18 +297,22 @@ class FitSource(SeekBehaviour):
     writes = ("estimate_x", "estimate_y", "estimate_ok")
     description = "fit the field's shape to the readings along the path; the best-fitting grid cell is the estimate"
     batch_form = ".batch:FitSource"
-    c_form = ".c_forms:FIT_SOURCE"
+    # the grid's centres, and each cell's sums of the shape, its square and the reading times it
+    arrays = {"_cx": MAX_CELLS, "_cy": MAX_CELLS, "_sg": MAX_CELLS, "_sgg": MAX_CELLS, "_srg": MAX_CELLS}
+    doubles = ("_sr", "_srr", "_sg", "_sgg", "_srg")  # sums of squares, differenced: in double on the drone too
 
     def on_setup(self) -> None:
         """No estimate yet."""
         self.bb.estimate_x = 0.0
         self.bb.estimate_y = 0.0
         self.bb.estimate_ok = False
-        cells = self.p.grid_cells * self.p.grid_cells
-        self._seen = None
-        self._n, self._sr, self._srr = 0, 0.0, 0.0
-        self._sg, self._sgg, self._srg = np.zeros(cells), np.zeros(cells), np.zeros(cells)
-        self._cx = self._cy = None
+        self._seen = -1
+        self._n = 0
+        self._sr = 0.0
+        self._srr = 0.0
+        self._sg = np.zeros(self.p.grid_cells * self.p.grid_cells)
+        self._sgg = np.zeros(self.p.grid_cells * self.p.grid_cells)
+        self._srg = np.zeros(self.p.grid_cells * self.p.grid_cells)
 
     def update(self) -> Status:
         seq = self.bb.signal_seq
@@ -312,21 +323,23 @@ class FitSource(SeekBehaviour):
         if value is None:
             return Status.SUCCESS
         pose = self.bb.pose
-        if self._cx is None:
-            self._cx, self._cy = grid_centres(pose.x, pose.y, self.p.grid_half, self.p.grid_cells)
-        d = np.sqrt((self._cx - pose.x) ** 2 + (self._cy - pose.y) ** 2)
-        g = regressor(d, self.p.fit_model, self.p.fit_length)
+        if self._n == 0:  # the grid centred where the first reading is
+            self._cx, self._cy = grid_centre(np.arange(self.p.grid_cells * self.p.grid_cells), pose.x, pose.y,
+                                             self.p.grid_half, self.p.grid_cells)
         self._n += 1
         self._sr += value
         self._srr += value * value
+        d = np.sqrt((self._cx - pose.x) ** 2 + (self._cy - pose.y) ** 2)
+        g = regressor(d, self.p.fit_model, self.p.fit_length)
         self._sg += g
         self._sgg += g * g
         self._srg += value * g
         if self._n >= self.p.min_samples:
             err = fit_error(self._n, self._sr, self._srr, self._sg, self._sgg, self._srg, self.p.fit_slope)
             k = int(np.argmin(err))
+            least = float(np.min(err))
             self.bb.estimate_x, self.bb.estimate_y = float(self._cx[k]), float(self._cy[k])
-            self.bb.estimate_ok = bool(err[k] < (1.0 - EXPLAINED) * (self._srr - self._sr * self._sr / self._n))
+            self.bb.estimate_ok = bool(least < (1.0 - EXPLAINED) * (self._srr - self._sr * self._sr / self._n))
             self.feedback_message = f"estimate ({self.bb.estimate_x:.1f}, {self.bb.estimate_y:.1f}) m"
         return Status.SUCCESS
 
@@ -346,7 +359,6 @@ class FaceEstimate(_Facing):
     description = "turn to face the estimated source (estimate_x, estimate_y), then start forward"
     _why = "no estimate away from here"
     batch_form = ".batch:FaceEstimate"
-    c_form = ".c_forms:FACE_ESTIMATE"
 
     def initialise(self) -> None:
         pose = self.bb.pose

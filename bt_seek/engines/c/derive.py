@@ -40,7 +40,19 @@ _CTYPE = {_DOUBLE: "double", _REAL: "bt_real", _LIT: "bt_real", _INT: "int32_t",
           _BEAM: "int32_t", _RANGES: "const bt_real *"}
 _NUMBERS = (_DOUBLE, _REAL, _LIT, _INT)
 _ANNOT = {"float": _REAL, "float | None": _REAL, "int": _INT, "bool": _BOOL, "Status": _STATUS, "str": _BEAM, "str | None": _BEAM,
-          "dict[str, float | None]": _RANGES, "Mapping[str, float | None]": _RANGES}
+          "dict[str, float | None]": _RANGES, "Mapping[str, float | None]": _RANGES,
+          "np.ndarray": _DOUBLE, "numpy.ndarray": _DOUBLE}
+#: An array's elements, one at a time: a numpy expression over arrays is a loop in C, its value ``v:<element type>``
+#: (the element's C, written with the loop's index ``bt_k``). Consecutive array statements fuse into one loop.
+_V = "v:"
+#: numpy's elementwise functions, as C's double functions (a numpy array's elements are doubles).
+_NP_FN = {"sqrt": 1, "exp": 1, "log": 1, "log10": 1, "sin": 1, "cos": 1, "tan": 1, "arctan": 1, "tanh": 1,
+          "floor": 1, "ceil": 1, "fabs": 1, "abs": 1, "arctan2": 2, "hypot": 2}
+_NP_C = {"arctan": "atan", "arctan2": "atan2", "abs": "fabs"}
+_REDUCE = {"np.argmin": ("<", True), "np.argmax": (">", True), "np.min": ("<", False), "np.max": (">", False),
+           "np.amin": ("<", False), "np.amax": (">", False)}
+#: The most elements a declared array may have.
+MAX_ARRAY = 65536
 _STATUS_C = {"SUCCESS": "BT_SUCCESS", "FAILURE": "BT_FAILURE", "RUNNING": "BT_RUNNING", "INVALID": "BT_INVALID"}
 #: Perception and decision keys, as C: (expression, type, may be None).
 _PERCEPTION = {
@@ -50,6 +62,9 @@ _PERCEPTION = {
     "signal_prev": ("c->pc->signal_prev", _DOUBLE), "declared": ("c->pc->declared", _BOOL),
     "flying": ("c->in->flying", _BOOL), "landed": ("c->in->landed", _BOOL),
     "battery": ("c->in->battery", _REAL), "t": ("((double)c->in->t_ns * 1e-9)", _DOUBLE),
+    # the count of finite readings less one (-1 before the first): the reference counts a non-finite one too (None to
+    # the tree), which a behaviour that samples each reading skips either way
+    "signal_seq": ("(c->pc->readings - 1)", _INT),
 }
 _WRITABLE = {"signal_prev", "declared"}
 _POSE = {"x": "c->in->x", "y": "c->in->y", "z": "c->in->z", "yaw": "c->in->yaw"}
@@ -88,9 +103,25 @@ class _Fn:
     seen_returns: str | None = None  # the join of its return expressions' types
     aliases: dict[str, tuple[str, str]] = field(default_factory=dict)  # names for the range beams
     results: list[str] | None = None  # a function returning a tuple: its results' types
+    numpy: bool = False  # a numpy function (np.ndarray in its annotations): applied to an array's elements one by one
+    vec_live: set[str] = field(default_factory=set)  # array locals of the loop being fused
+    vec_dead: set[str] = field(default_factory=set)  # array locals of a loop already closed
 
     def where(self, node: ast.AST) -> str:
         return f"{self.file}:{self.line0 + getattr(node, 'lineno', 1) - 1}"
+
+
+@dataclass
+class _Group:
+    """Consecutive array statements, fused into one loop over their elements (``bt_k``)."""
+
+    lens: list[str] = field(default_factory=list)  # the lengths of the arrays they read and write (C)
+    pre: list[str] = field(default_factory=list)  # C before the loop (a reduction's start)
+    body: list[str] = field(default_factory=list)
+    post: list[str] = field(default_factory=list)  # C after it (an array's new length, a reduction's result)
+    names: set[str] = field(default_factory=set)  # the array locals they make
+    results: set[str] = field(default_factory=set)  # the locals their reductions give (known after the loop)
+    vector: bool = False
 
 
 def _source(fn: Callable[..., Any], owner: type | None, c_name: str) -> _Fn:
@@ -138,6 +169,15 @@ class _Deriver:
         self.returns: dict[str, str] = {}  # a float function's C type, learnt from its returns (real or double)
         self.tuples: dict[str, list[str]] = {}  # a tuple-returning function's results' types, learnt likewise
         self.local_types: dict[str, dict[str, str]] = {}  # each function's locals, learnt in the first pass
+        self.arrays: dict[str, int] = dict(getattr(cls, "arrays", {}) or {})
+        self.doubles = frozenset(getattr(cls, "doubles", ()) or ())
+        for attr, cap in self.arrays.items():
+            if not (isinstance(attr, str) and attr.startswith("_") and isinstance(cap, int) and not isinstance(cap, bool)
+                    and 1 <= cap <= MAX_ARRAY):
+                raise NotCompilable(f"{self.name}: arrays = {{{attr!r}: {cap!r}}}: each entry names a state field "
+                                    f"(self._name) and the most elements it holds, 1 to {MAX_ARRAY}")
+        self.group: _Group | None = None  # the array statement being translated
+        self.hints: dict[str, dict[int, str]] = {}  # a function's str arguments given a parameter's choices
 
     # -- where things are ---------------------------------------------------------------------------
     def method(self, name: str, after: type | None = None) -> tuple[Callable[..., Any], type] | None:
@@ -164,6 +204,7 @@ class _Deriver:
         if "update" not in hooks:
             raise NotCompilable(f"{self.name}: it has no update() of its own to derive C from")
         bodies = {hook: c_name for hook, (_, _, c_name) in hooks.items()}
+        self.setup_body()  # the types on_setup gives state fields, before the methods read them
         for _ in range(2):  # the second pass knows every state field's type
             self.functions.clear()
             self.signatures.clear()
@@ -175,7 +216,8 @@ class _Deriver:
         if not (helpers + setup).isascii():  # comments are made ASCII (_comment): the rest is identifiers
             raise NotCompilable(f"{self.name}: a name in its Python (a local, a field, a function or its module) is "
                                 "not ASCII, which a C identifier must be")
-        state = " ".join(f"{_CTYPE[t]} s{name};" for name, t in self.state.items())
+        state = " ".join(f"{_ct(t)} s{name}[{self.arrays[name]}]; int32_t s{name}_n;" if name in self.arrays
+                         else f"{_ct(t)} s{name};" for name, t in self.state.items())
         init = f"{bodies['initialise']}(c, p, st);" if "initialise" in bodies else ""
         return CForm(self.name, update=f"return {bodies['update']}(c, p, st);", initialise=init, state=state,
                      stream=self.stream, keys=tuple((k, t, i) for k, (t, i) in self.keys.items()), helpers=helpers,
@@ -188,13 +230,29 @@ class _Deriver:
             if attr in self.state and value != 0:
                 text = _literal(float(value)) if self.state[attr] in (_DOUBLE, _REAL) else str(int(value))
                 out.append(f"st->s{attr} = {_as(text, _LIT if self.state[attr] in (_DOUBLE, _REAL) else _INT, self.state[attr])};")
-        for fn, attr, value in self.setup:
-            code, t = self.expr(fn, value)
+        for fn, attr, st in self.setup:
+            value = st.value
+            if attr in self.arrays:  # an array's first elements: a loop
+                fn.locals.clear()
+                lines = self.block(fn, [st], 1)
+                code = "\n".join(lines)
+                decls = [f"    {_ct(t)} {_local(n)};" for n, t in fn.locals.items()]
+                out += ["{", *decls, *lines, "}"]
+            else:
+                code, t = self.expr(fn, value)
+                self.state[attr] = self.field_type(attr, self.state.get(attr), t)
+                out.append(f"st->s{attr} = {_as(code, t, self.state[attr])};")
             if "c->" in code or "(c," in code or "st->rng" in code:
                 raise self.fail(fn, value, f"self.{attr}: a first value in on_setup is made of numbers and parameters")
-            self.state[attr] = _settle(_join(self.state.get(attr), t))
-            out.append(f"st->s{attr} = {_as(code, t, self.state[attr])};")
         return "\n".join(out)
+
+    def field_type(self, attr: str, have: str | None, t: str) -> str:
+        """A state field's type, given a value of type ``t``: the wider; a float in ``doubles`` a double, an array's
+        float elements a ``bt_real`` otherwise (a number's: a double where its value is one, the clock's)."""
+        t = _settle(_join(have, _el(t)))
+        if attr in self.doubles and t in (_REAL, _DOUBLE):
+            return _DOUBLE
+        return _REAL if attr in self.arrays and t == _DOUBLE else t
 
     def translate(self, fn: Callable[..., Any], owner: type | None, c_name: str) -> _Fn:
         """Translate one method or module function into :attr:`functions` (its callees first); its signature."""
@@ -211,6 +269,13 @@ class _Deriver:
         for st in fn.node.body:
             if _is_docstring(st):
                 continue
+            if (isinstance(st, ast.Expr) and isinstance(st.value, ast.Call) and not st.value.args
+                    and isinstance(st.value.func, ast.Attribute) and st.value.func.attr == "on_setup"
+                    and isinstance(st.value.func.value, ast.Call) and _dotted(st.value.func.value.func) == "super"):
+                found = self.method("on_setup", after=fn.owner)  # super().on_setup(): the base's first values
+                if found is not None and found[1] is not None:
+                    self.read_setup(_source(found[0], found[1], ""))
+                continue
             if isinstance(st, ast.Assign) and len(st.targets) == 1 and _self_attr(st.targets[0]):
                 call = st.value
                 if (isinstance(call, ast.Call) and _dotted(call.func) == "self.context.rng" and call.args
@@ -221,7 +286,7 @@ class _Deriver:
                     continue
             attr = _self_attr(st.targets[0]) if isinstance(st, ast.Assign) and len(st.targets) == 1 else None
             if attr is not None and attr.startswith("_"):
-                self.setup.append((fn, attr, st.value))
+                self.setup.append((fn, attr, st))
                 continue
             if isinstance(st, ast.Assign) and len(st.targets) == 1 and _bb_key(st.targets[0]):
                 key = _bb_key(st.targets[0])
@@ -247,12 +312,9 @@ class _Deriver:
             plain = args.args[1:]
         else:
             plain = args.args
-        for a in plain:
-            t = _ANNOT.get(_annotation(a.annotation))
-            if t is None:
-                raise self.fail(fn, a, f"argument '{a.arg}' needs an annotation: float, int, bool, str (a range beam's "
-                                       "name) or dict[str, float | None] (the range beams)")
-            fn.args[a.arg] = t
+        fn.numpy = fn.owner is None and any("ndarray" in _annotation(x) for x in [*(a.annotation for a in plain),
+                                                                                node.returns])
+        self.arg_types(fn, plain)
         says_none = node.returns is None or (isinstance(node.returns, ast.Constant) and node.returns.value is None)
         fn.returns = None if says_none else _ANNOT.get(_annotation(node.returns))
         if not says_none and _annotation(node.returns).startswith("tuple["):
@@ -262,7 +324,7 @@ class _Deriver:
         if node.name == "update" and fn.owner is not None:
             fn.returns = _STATUS
         if fn.returns == _REAL:  # a float result is a double where the function returns one (the clock's)
-            fn.returns = self.returns.get(fn.c_name, _REAL)
+            fn.returns = _DOUBLE if fn.numpy else self.returns.get(fn.c_name, _REAL)
         for a, d in zip(plain[len(plain) - len(args.defaults):], args.defaults):
             fn.defaults[a.arg] = d
         fn.order = names
@@ -278,26 +340,92 @@ class _Deriver:
         self.local_types[fn.c_name] = dict(fn.locals)
         if fn.owner is not None:
             body.insert(0, "    (void)c; (void)p; (void)st;")
-        decls = [f"    {_CTYPE[t]} {_local(n)};" for n, t in fn.locals.items()]
-        ret = _CTYPE[fn.returns] if fn.returns and fn.returns != _TUPLE else "void"
+        decls = [f"    {_ct(t)} {_local(n)};" for n, t in fn.locals.items()]
+        ret = _ct(fn.returns) if fn.returns and fn.returns != _TUPLE else "void"
         signature = self.signature(fn, ret)
         if fn.returns and fn.returns != _TUPLE and not _ends_in_return(node.body):
             raise self.fail(fn, node.body[-1], "a function that returns a value ends with a return")
         return "\n".join([f"/* {_comment(fn.shown)}:{fn.line0} {_comment(node.name)} */", signature, "{", *decls, *body, "}"])
 
+    def arg_types(self, fn: _Fn, plain: list[ast.arg]) -> None:
+        """Each argument's type, from its annotation (and, for a str or an array, what the callers pass)."""
+        hints = self.hints.get(fn.c_name, {})
+        for k, a in enumerate(plain):
+            t = _ANNOT.get(_annotation(a.annotation))
+            if t is None:
+                raise self.fail(fn, a, f"argument '{a.arg}' needs an annotation: float, int, bool, str (a range beam's "
+                                       "name, or a parameter's choice), dict[str, float | None] (the range beams) or "
+                                       "np.ndarray (in a numpy function)")
+            if k in hints and (t == _BEAM or "ndarray" in _annotation(a.annotation)):
+                t = hints[k]  # a parameter's choice passed on (compared with its choices); an array of ints
+            if fn.numpy and t == _REAL:
+                t = _DOUBLE  # in a numpy function, numbers are numpy's: double
+            fn.args[a.arg] = t
+
     def signature(self, fn: _Fn, ret: str) -> str:
-        args = [f"{_CTYPE[t]} {_local(n)}" for n, t in fn.args.items()]
+        args = [f"{_ct(t)} {_local(n)}" for n, t in fn.args.items()]
         if fn.returns == _TUPLE:
-            args += [f"{_CTYPE[t]} *bt_r{k}" for k, t in enumerate(fn.results or [])]
+            args += [f"{_ct(t)} *bt_r{k}" for k, t in enumerate(fn.results or [])]
         if fn.owner is not None:
             args = ["bt_seek_ctx *c", f"{self.name}_params *p", f"{self.name}_state *st", *args]
         return f"static {ret} {fn.c_name}({', '.join(args) or 'void'})"
 
     def block(self, fn: _Fn, body: list[ast.stmt], depth: int) -> list[str]:
+        """The statements' C; consecutive array statements fused into one loop over their elements."""
         out: list[str] = []
+        run: _Group | None = None
+        pad = "    " * depth
         for st in body:
-            out += self.statement(fn, st, depth)
+            g = _Group()
+            outer, self.group = self.group, g
+            try:
+                lines = self.statement(fn, st, depth + 1)
+            finally:
+                self.group = outer
+            if not g.vector:
+                if run is not None:
+                    out += self.fuse(fn, run, pad)
+                    run = None
+                out += [line[4:] if line.startswith("    ") else line for line in lines]
+                continue
+            if not isinstance(st, (ast.Assign, ast.AugAssign, ast.AnnAssign)):
+                raise self.fail(fn, st, "an array (a numpy expression) is assigned, to a local or to an array field "
+                                        "(self._x), or reduced (k = int(np.argmin(a))); an if, a for, a return or a "
+                                        "call reads one element (self._x[i])")
+            if run is not None and run.results & {n.id for n in ast.walk(st) if isinstance(n, ast.Name)}:
+                out += self.fuse(fn, run, pad)  # it reads a reduction's result: after that loop
+                run = None
+            if run is None:
+                run = _Group()
+            run.lens += g.lens
+            run.pre += g.pre
+            run.body += lines
+            run.post += g.post
+            run.names |= g.names
+            run.results |= g.results
+        if run is not None:
+            out += self.fuse(fn, run, pad)
         return out
+
+    def fuse(self, fn: _Fn, run: _Group, pad: str) -> list[str]:
+        """One loop over the elements of a run of array statements: as many as the shortest array they touch."""
+        lens = list(dict.fromkeys(run.lens))
+        n = lens[0]
+        for other in lens[1:]:
+            n = f"bt_min_i({n}, {other})"
+        fn.locals["bt_k"] = _INT
+        fn.locals["bt_n"] = _INT
+        fn.vec_live -= run.names
+        fn.vec_dead |= run.names
+        return [*(pad + line for line in run.pre), f"{pad}bt_n = {n};", f"{pad}for (bt_k = 0; bt_k < bt_n; bt_k++) {{",
+                *run.body, f"{pad}}}", *(pad + line for line in run.post)]
+
+    def need_group(self, fn: _Fn, e: ast.AST) -> _Group:
+        if self.group is None or fn.numpy:
+            raise self.fail(fn, e, "an array is made or read whole in a behaviour's method, in an assignment (in a "
+                                   "numpy function, an array argument is one element)")
+        self.group.vector = True
+        return self.group
 
     def statement(self, fn: _Fn, st: ast.stmt, depth: int) -> list[str]:
         pad = "    " * depth
@@ -381,6 +509,9 @@ class _Deriver:
         pad = "    " * depth
         if (isinstance(target, ast.Name) and target.id == "_") or _self_attr(target) == "feedback_message":
             return []  # a result thrown away; display only (the C shows no feedback): the value is not translated
+        reduction = _reduction(value)
+        if reduction is not None and isinstance(target, ast.Name):
+            return self.reduce(fn, target.id, *reduction, pad, st)
         if isinstance(target, ast.Tuple) and isinstance(value, ast.Call):
             return self.assign_results(fn, target, value, pad, st)
         if isinstance(target, ast.Tuple) and isinstance(value, ast.Subscript):
@@ -394,9 +525,28 @@ class _Deriver:
         if isinstance(target, ast.Name) and target.id == "_":
             return []
         attr = _self_attr(target)
+        if attr is not None and attr in self.arrays:
+            if not _is_v(t):
+                raise self.fail(fn, st, f"self.{attr} is an array (arrays = ...): it is given a whole array "
+                                        f"(np.zeros(n), [0.0] * n, a numpy expression) or one element (self.{attr}[i])")
+            g = self.need_group(fn, st)
+            g.lens.append(str(self.arrays[attr]))
+            g.post.append(f"st->s{attr}_n = bt_n;")
+            self.state[attr] = self.field_type(attr, self.state.get(attr), t)
+            return [f"{pad}st->s{attr}[bt_k] = {_strip(_as(code, t, self.state[attr]))};"]
         if attr is not None:
-            self.state[attr] = _settle(_join(self.state.get(attr), t))
+            if _is_v(t):
+                raise self.fail(fn, st, f"self.{attr} is given an array: declare it, arrays = {{'{attr}': N}} on the "
+                                        "class, N the most elements it holds")
+            self.state[attr] = self.field_type(attr, self.state.get(attr), t)
             return [f"{pad}st->s{attr} = {_as(code, t, self.state[attr])};"]
+        if isinstance(target, ast.Subscript) and _self_attr(target.value) in self.arrays:
+            if _is_v(t):
+                raise self.fail(fn, st, "one element (self._x[i]) is given one number")
+            attr = _self_attr(target.value)
+            index = self.index(fn, target, attr)
+            self.state[attr] = self.field_type(attr, self.state.get(attr), t)
+            return [f"{pad}st->s{attr}[{index}] = {_strip(_as(code, t, self.state[attr]))};"]
         key = _bb_key(target)
         if key is not None:
             return self.assign_key(fn, key, code, t, pad, st)
@@ -406,9 +556,54 @@ class _Deriver:
             if t in (_RANGES, _POSE_T):  # a name for the range beams or the pose: no C variable
                 fn.aliases[target.id] = (code, t)
                 return []
+            if _is_v(t):  # an array local: one element in the fused loop
+                g = self.need_group(fn, st)
+                g.names.add(target.id)
+                fn.vec_live.add(target.id)
+                fn.vec_dead.discard(target.id)
+            elif _is_v(fn.locals.get(target.id, "")):
+                raise self.fail(fn, st, f"'{target.id}' holds an array: a number goes in a new local")
             fn.locals[target.id] = _settle(_join(fn.locals.get(target.id), t))
             return [f"{pad}{_local(target.id)} = {_strip(_as(code, t, fn.locals[target.id]))};"]
         raise self.fail(fn, st, "an assignment's target is a local name, self._field, self.bb.key or a tuple of them")
+
+    def reduce(self, fn: _Fn, name: str, how: str, arg: ast.expr, pad: str, st: ast.stmt) -> list[str]:
+        """``k = int(np.argmin(a))``, ``m = float(np.max(a))``: a reduction in the fused loop, as numpy's (the first
+        of equals; a NaN, the first, wins), its result known after the loop."""
+        code, t = self.expr(fn, arg)
+        if not _is_v(t) or _el(t) not in _NUMBERS:
+            raise self.fail(fn, st, f"{how}() reduces an array of numbers")
+        g = self.need_group(fn, st)
+        op, index = _REDUCE[how]
+        et = _settle(_el(t))
+        elem, best = f"bt_e{st.lineno}", f"bt_m{st.lineno}"
+        fn.locals[elem] = et
+        fn.locals[best] = et
+        g.pre.append(f"{best} = 0;")
+        if index:
+            fn.locals[name] = _INT
+            g.pre.append(f"{_local(name)} = 0;")
+        else:
+            fn.locals[name] = _settle(_join(fn.locals.get(name), et))
+            g.post.append(f"{_local(name)} = {_as(best, et, fn.locals[name])};")
+        g.results.add(name)
+        take = f" {_local(name)} = bt_k;" if index else ""
+        return [f"{pad}{elem} = {_strip(_as(code, t, et))};",
+                f"{pad}if (bt_k == 0 || (!bt_isnan({best}) && ({elem} {op} {best} || bt_isnan({elem})))) {{ "
+                f"{best} = {elem};{take} }}"]
+
+    def index(self, fn: _Fn, e: ast.Subscript, attr: str) -> str:
+        """The C index of ``self._x[i]``: i an int, held inside the array (C has no IndexError)."""
+        code, t = self.expr(fn, e.slice)
+        if _el(t) != _INT or _is_v(t):
+            raise self.fail(fn, e, f"self.{attr}[i]: i is an int")
+        cap = self.arrays[attr]
+        value = _constant(e.slice, fn)
+        if isinstance(value, int):
+            if not 0 <= value < cap:
+                raise self.fail(fn, e, f"self.{attr}[{value}]: an index from 0 to {cap - 1} (the size arrays gives it)")
+            return str(value)
+        return f"bt_at({_strip(code)}, {cap})"
 
     def assign_tuple(self, fn: _Fn, target: ast.Tuple, value: ast.expr, pad: str, st: ast.stmt) -> list[str]:
         """``a, b = x, y``: every value first (as Python evaluates them; a constant as it is), then each target."""
@@ -445,11 +640,11 @@ class _Deriver:
         callee = self.signatures.get(code.partition("(")[0])
         types = self.tuples.get(callee.c_name) if callee is not None else None
         types = types or (callee.results if callee is not None else None)
-        if t != _TUPLE or types is None or len(types) != len(target.elts):
+        if _el(t) != _TUPLE or types is None or len(types) != len(target.elts):
             raise self.fail(fn, st, "a tuple is assigned from a tuple of as many values, or a function returning one")
         temps = [f"bt_t{k}_{st.lineno}" for k in range(len(types))]
         for tmp, tt in zip(temps, types):
-            fn.locals[tmp] = _settle(tt)
+            fn.locals[tmp] = (_V if _is_v(t) else "") + _settle(tt)
         args = ", ".join(f"&{tmp}" for tmp in temps)
         out = [f"{pad}{code[:-1]}{', ' if not code.endswith('()') else ''}{args});"]
         for tgt, tmp in zip(target.elts, temps):
@@ -504,6 +699,12 @@ class _Deriver:
         if isinstance(e, ast.Constant):
             return self.constant(fn, e)
         if isinstance(e, ast.Subscript):
+            attr = _self_attr(e.value)
+            if attr in self.arrays:
+                return f"st->s{attr}[{self.index(fn, e, attr)}]", self.array_elem(attr)
+            if isinstance(e.value, ast.Name) and _is_v(fn.locals.get(e.value.id, "")):
+                raise self.fail(fn, e, f"'{e.value.id}' is an array local: one element is read from an array field "
+                                       "(self._x[i]); a local's best is found by k = int(np.argmin(a))")
             return self.reading(fn, e, e.value, e.slice)
         if isinstance(e, ast.Name):
             return self.name_expr(fn, e)
@@ -517,6 +718,8 @@ class _Deriver:
             return self.boolop(fn, e)
         if isinstance(e, ast.Compare):
             return self.compare(fn, e)
+        if isinstance(e, ast.List):
+            raise self.fail(fn, e, "a list is made as [number] * n, for an array field (self._x = [0.0] * N)")
         if isinstance(e, ast.IfExp):
             test = self.truth(fn, e.test)
             a, ta = self.expr(fn, e.body)
@@ -525,7 +728,7 @@ class _Deriver:
             return f"({test} ? {_as(a, ta, t)} : {_as(b, tb, t)})", t
         if isinstance(e, ast.Call):
             code, t = self.call(fn, e)
-            if t == _TUPLE and not results:
+            if _el(t) == _TUPLE and not results:
                 raise self.fail(fn, e, "a function returning a tuple is called as a, b = f(...)")
             return code, t
         raise self.fail(fn, e, f"a {type(e).__name__} expression is not in the subset (numbers, names, arithmetic, "
@@ -533,11 +736,11 @@ class _Deriver:
 
     def unary(self, fn: _Fn, e: ast.UnaryOp) -> tuple[str, str]:
         code, t = self.expr(fn, e.operand)
-        if isinstance(e.op, ast.Not):
+        if isinstance(e.op, ast.Not) and not _is_v(t):
             return f"(!{code})", _BOOL
-        if isinstance(e.op, ast.USub) and t in _NUMBERS:
+        if isinstance(e.op, ast.USub) and _el(t) in _NUMBERS:
             return f"(-{code})", t
-        if isinstance(e.op, ast.UAdd) and t in _NUMBERS:
+        if isinstance(e.op, ast.UAdd) and _el(t) in _NUMBERS:
             return code, t
         raise self.fail(fn, e, "a unary operator is not, - or + on a number")
 
@@ -596,6 +799,9 @@ class _Deriver:
         if e.id in fn.args:
             return _local(e.id), fn.args[e.id]
         if e.id in fn.locals:
+            if _is_v(fn.locals[e.id]) and e.id not in fn.vec_live:
+                raise self.fail(fn, e, f"'{e.id}' holds an array, read only in the array statements right after it is "
+                                       "made (one loop in C): make it again, or keep it in an array field")
             return _local(e.id), fn.locals[e.id]
         value = fn.globals.get(e.id)
         if isinstance(value, (bool, int, float)):
@@ -625,7 +831,7 @@ class _Deriver:
             return _POSE[last], _REAL
         if head == "Status" and last in _STATUS_C:
             return _STATUS_C[last], _STATUS
-        if head == "math" and last in _MATH_CONST:
+        if head in ("math", "np", "numpy") and last in _MATH_CONST:
             return _MATH_CONST[last], _LIT
         if head == "self.p":
             return self.param(fn, e, last)
@@ -640,13 +846,21 @@ class _Deriver:
                 return "pose", _POSE_T
             self.keys.setdefault(last, ("double", ""))
             return f"c->keys->{last}", _DOUBLE
+        if head == "self" and last in self.arrays:  # a whole array: its element in the fused loop
+            self.need_group(fn, e).lens.append(f"st->s{last}_n")
+            return f"st->s{last}[bt_k]", _V + self.array_elem(last)
         if head == "self" and last.startswith("_") and last != self.rng_attr:
             first = self.check_default(fn, e, last)
             if last not in self.state:
-                self.state[last] = first or _REAL
+                self.state[last] = self.field_type(last, None, first or _REAL)
             return f"st->s{last}", self.state[last]
         raise self.fail(fn, e, f"'{dotted}' is not in the subset (self.p.<param>, self.bb.<key>, self.bb.pose.<x|y|z|yaw>, "
                                "self._<field>, math.<constant>, Status.<status>, a module constant)")
+
+    def array_elem(self, attr: str) -> str:
+        if attr not in self.state:
+            self.state[attr] = _DOUBLE if attr in self.doubles else _REAL
+        return self.state[attr]
 
     def check_default(self, fn: _Fn, e: ast.AST, attr: str) -> str | None:
         """A state field's first value on the class (``_casts = 0``): a number, set when the tree starts; its type is
@@ -676,26 +890,53 @@ class _Deriver:
         raise self.fail(fn, e, f"self.p.{name}: a text parameter reaches C only with a fixed set of choices")
 
     def binop(self, fn: _Fn, e: ast.BinOp) -> tuple[str, str]:
+        if isinstance(e.left, ast.List) and isinstance(e.op, ast.Mult):  # [0.0] * n: an array of n
+            return self.creator(fn, e, e.right, e.left.elts[0] if len(e.left.elts) == 1 else None)
         a, ta = self.expr(fn, e.left)
         b, tb = self.expr(fn, e.right)
-        if ta not in _NUMBERS or tb not in _NUMBERS:
+        vec = _V if _is_v(ta) or _is_v(tb) else ""
+        ea, eb = _el(ta), _el(tb)
+        if isinstance(e.op, (ast.BitAnd, ast.BitOr)) and ea == eb == _BOOL:  # numpy's elementwise and, or
+            return f"({a} {'&&' if isinstance(e.op, ast.BitAnd) else '||'} {b})", vec + _BOOL
+        if ea not in _NUMBERS or eb not in _NUMBERS:
             raise self.fail(fn, e, "arithmetic is on numbers (float or int)")
-        t = _join(ta, tb)
+        t = _join(ea, eb)
+        if (vec or fn.numpy) and t == _REAL:
+            t = _DOUBLE  # numpy's arithmetic: in double
+        if isinstance(e.op, ast.Pow):
+            if isinstance(e.right, ast.Constant) and e.right.value == 2:
+                return f"({_as(a, ea, t)} * {_as(a, ea, t)})", vec + t  # x ** 2: x * x, as numpy and pow round it
+            return f"(pow)({_strip(_as(a, ea, _DOUBLE))}, {_strip(_as(b, eb, _DOUBLE))})", vec + _DOUBLE
+        if isinstance(e.op, (ast.Mod, ast.FloorDiv)) and t == _INT:
+            helper = "bt_imod" if isinstance(e.op, ast.Mod) else "bt_ifloordiv"  # Python's: floor, the divisor's sign
+            return f"{helper}({_strip(a)}, {_strip(b)})", vec + _INT
         if isinstance(e.op, ast.Mod):
-            if t == _INT:
-                raise self.fail(fn, e, "% is on floats (Python's remainder, bt_pymod); write int remainders out")
             t = _DOUBLE if t == _LIT else t
             helper = "bt_pymod" if t == _DOUBLE else "bt_pymod_r"
-            return f"{helper}({_strip(_as(a, ta, t))}, {_strip(_as(b, tb, t))})", t
+            return f"{helper}({_strip(_as(a, ea, t))}, {_strip(_as(b, eb, t))})", vec + t
         if type(e.op) not in _BINOP:
-            raise self.fail(fn, e, "the arithmetic operators are + - * / and % on floats")
+            raise self.fail(fn, e, "the arithmetic operators are + - * / ** and %, and // on ints")
         if isinstance(e.op, ast.Div) and t == _INT:
-            t = _REAL  # Python's / is a float's
-        return f"({_as(a, ta, t)} {_BINOP[type(e.op)]} {_as(b, tb, t)})", t
+            t = _DOUBLE if vec or fn.numpy else _REAL  # Python's / is a float's
+        return f"({_as(a, ea, t)} {_BINOP[type(e.op)]} {_as(b, eb, t)})", vec + t
+
+    def creator(self, fn: _Fn, e: ast.AST, length: ast.expr, value: ast.expr | None) -> tuple[str, str]:
+        """An array of ``length`` elements, each ``value`` (a number): np.zeros, np.ones, np.full, [x] * n."""
+        if value is None:
+            raise self.fail(fn, e, "an array is made of one number, n times: np.zeros(n), np.full(n, x), [0.0] * n")
+        n, nt = self.expr(fn, length)
+        if nt != _INT:
+            raise self.fail(fn, e, "an array's length is an int")
+        code, t = self.expr(fn, value)
+        if _is_v(t) or t not in _NUMBERS:
+            raise self.fail(fn, e, "an array is made of one number, n times")
+        self.need_group(fn, e).lens.append(_strip(n))
+        return code, _V + t
 
     def compare(self, fn: _Fn, e: ast.Compare) -> tuple[str, str]:
         parts = []
         left = e.left
+        vec = False
         for op, right in zip(e.ops, e.comparators):
             if isinstance(op, (ast.Is, ast.IsNot)):
                 if not (isinstance(right, ast.Constant) and right.value is None):
@@ -710,22 +951,28 @@ class _Deriver:
                 test = f"bt_isnan({_strip(code)})"
                 parts.append(test if isinstance(op, ast.Is) else f"!{test}")
             elif type(op) in _CMPOP:
-                parts.append(self.plain_compare(fn, e, left, op, right))
+                code, v = self.plain_compare(fn, e, left, op, right)
+                parts.append(code)
+                vec = vec or v
             else:
                 raise self.fail(fn, e, "the comparisons are < <= > >= == != and is (not) None")
             left = right
-        return ("(" + " && ".join(parts) + ")" if len(parts) > 1 else parts[0]), _BOOL
+        return ("(" + " && ".join(parts) + ")" if len(parts) > 1 else parts[0]), (_V if vec else "") + _BOOL
 
-    def plain_compare(self, fn: _Fn, e: ast.AST, left: ast.expr, op: ast.cmpop, right: ast.expr) -> str:
+    def plain_compare(self, fn: _Fn, e: ast.AST, left: ast.expr, op: ast.cmpop, right: ast.expr) -> tuple[str, bool]:
         a, ta = self.expr(fn, left)
         if ta.startswith("choice:") or (isinstance(left, ast.Constant) and isinstance(left.value, str)):
-            return self.choice_compare(fn, e, left, op, right)
+            return self.choice_compare(fn, e, left, op, right), False
         b, tb = self.expr(fn, right)
+        vec = _is_v(ta) or _is_v(tb)
+        ta, tb = _el(ta), _el(tb)
         if (ta == _BEAM and tb == _NONE) or (ta == _NONE and tb == _BEAM):
             raise self.fail(fn, e, "a beam is compared with None by `is None`")
         if (ta in _NUMBERS and tb in _NUMBERS) or ta == tb:
             t = _join(ta, tb)
-            return f"{_as(a, ta, t)} {_CMPOP[type(op)]} {_as(b, tb, t)}"
+            if (vec or fn.numpy) and t == _REAL:
+                t = _DOUBLE
+            return f"{_as(a, ta, t)} {_CMPOP[type(op)]} {_as(b, tb, t)}", vec
         raise self.fail(fn, e, f"a comparison of a {ta} with a {tb}")
 
     def choice_compare(self, fn: _Fn, e: ast.AST, left: ast.expr, op: ast.cmpop, right: ast.expr) -> str:
@@ -756,6 +1003,10 @@ class _Deriver:
             raise self.fail(fn, e, "a call is of a name (a function, self.method, math.f, abs, min, max)")
         if name == "self.now" and not e.args:
             return "((double)c->in->t_ns * 1e-9)", _DOUBLE
+        if name == "len" and len(e.args) == 1 and _self_attr(e.args[0]) in self.arrays:
+            return f"st->s{_self_attr(e.args[0])}_n", _INT
+        if name.startswith(("np.", "numpy.")):
+            return self.np_call(fn, e, name.partition(".")[2])
         if name.startswith("self.") and name.count(".") == 1:
             return self.method_call(fn, e, name[5:], after=None)
         args = [self.expr(fn, a) for a in e.args]
@@ -775,8 +1026,54 @@ class _Deriver:
         raise self.fail(fn, e, f"{name}() is not in the subset (its own methods, module functions, math's functions, "
                                "abs, min and max of two, float, the random stream's random() and uniform())")
 
+    def np_call(self, fn: _Fn, e: ast.Call, name: str) -> tuple[str, str]:
+        """numpy, elementwise: an array's elements one by one in the fused loop (a number's: as it is)."""
+        if name in ("zeros", "ones") and len(e.args) == 1:
+            return self.creator(fn, e, e.args[0], ast.copy_location(ast.Constant(0.0 if name == "zeros" else 1.0), e))
+        if name == "full" and len(e.args) == 2:
+            return self.creator(fn, e, e.args[0], e.args[1])
+        if name == "arange" and len(e.args) == 1:
+            n, nt = self.expr(fn, e.args[0])
+            if nt != _INT:
+                raise self.fail(fn, e, "np.arange(n): n is an int")
+            self.need_group(fn, e).lens.append(_strip(n))
+            return "bt_k", _V + _INT
+        if "np." + name in _REDUCE:
+            raise self.fail(fn, e, f"np.{name}() is assigned to a local of its own (k = int(np.{name}(a)))")
+        args = [self.expr(fn, a) for a in e.args]
+        vec = _V if any(_is_v(t) for _, t in args) else ""
+        if any(_el(t) not in (*_NUMBERS, _BOOL) for _, t in args):
+            raise self.fail(fn, e, f"np.{name}() is of numbers")
+        if _NP_FN.get(name) == len(args):
+            conv = ", ".join(_strip(_as(c, t, _DOUBLE)) for c, t in args)
+            return f"({_NP_C.get(name, name)})({conv})", vec + _DOUBLE
+        if name in ("maximum", "minimum") and len(args) == 2:
+            conv = ", ".join(_strip(_as(c, t, _DOUBLE)) for c, t in args)
+            return f"bt_np_{name[:3]}({conv})", vec + _DOUBLE
+        if name == "where" and len(args) == 3:
+            (c, tc), (a, ta), (b, tb) = args
+            if _el(tc) != _BOOL:
+                raise self.fail(fn, e, "np.where(condition, a, b): the condition is a comparison or a bool")
+            t = _join(_el(ta), _el(tb))
+            t = _DOUBLE if t in (_REAL, _LIT) else t
+            return f"({c} ? {_as(a, ta, t)} : {_as(b, tb, t)})", vec + t
+        raise self.fail(fn, e, f"np.{name}() is not in the subset (np.zeros, ones, full, arange; sqrt, exp, log, log10, "
+                               "sin, cos, tan, arctan, arctan2, hypot, tanh, floor, ceil, abs, maximum, minimum, where; "
+                               "argmin, argmax, min, max assigned to a local)")
+
     def builtin_call(self, fn: _Fn, e: ast.Call, name: str, args: list[tuple[str, str]]) -> tuple[str, str] | None:
-        """abs, min and max of two, float, and math's functions; None for any other name."""
+        """abs, min and max of two, float, int, bool, and math's functions; None for any other name."""
+        if name == "bool" and len(args) == 1 and not _is_v(args[0][1]):
+            code, t = args[0]
+            if t == _BOOL:
+                return code, _BOOL
+            if t == _DOUBLE and code.startswith("c->keys->"):
+                return self.truth(fn, e.args[0]), _BOOL
+            if t in _NUMBERS:
+                return f"({code} != 0)", _BOOL
+        if name == "int" and len(args) == 1 and not _is_v(args[0][1]) and args[0][1] in (*_NUMBERS, _BOOL):
+            code, t = args[0]
+            return (code, _INT) if t in (_INT, _BOOL) else (f"((int32_t){code})", _INT)  # toward zero, as Python's
         if any(t not in _NUMBERS for _, t in args) and name in _MATHS | {"abs", "min", "max", "float"}:
             raise self.fail(fn, e, f"{name}() is of numbers")
         if name in ("abs", "math.fabs") and len(args) == 1:
@@ -824,21 +1121,31 @@ class _Deriver:
                   lead: list[str]) -> tuple[str, str]:
         if c_name in self.active:
             raise self.fail(fn, e, f"{c_name[5:]} calls itself: the C has no recursion (its stack is bounded)")
+        given = [self.expr(fn, a) for a in e.args]
+        hints = {k: _el(t) for k, (_, t) in enumerate(given) if t.startswith("choice:") or t == _V + _INT}
+        if hints:
+            if self.hints.setdefault(c_name, hints) != hints:
+                raise self.fail(fn, e, f"{c_name[5:]} is passed the choices of two parameters, or ints and floats in "
+                                       "one array argument; one function, one type for each argument")
         callee = self.signatures.get(c_name) or self.translate(target, owner, c_name)
         order = callee.order
         if len(e.args) > len(order):
             raise self.fail(fn, e, f"{c_name}: too many arguments")
+        vec = any(_is_v(t) for _, t in given)
+        if vec and not callee.numpy:
+            raise self.fail(fn, e, f"an array is passed to {c_name[5:]}, which is not a numpy function (one with "
+                                   "np.ndarray in its annotations, applied to each element)")
         args = []
         for k, arg_name in enumerate(order):
             if k < len(e.args):
-                code, t = self.expr(fn, e.args[k])
+                code, t = given[k]
             elif arg_name in callee.defaults:
                 code, t = self.expr(callee, callee.defaults[arg_name])
             else:
                 raise self.fail(fn, e, f"argument '{arg_name}' is missing")
             args.append(_strip(_as(code, t, callee.args[arg_name])))
         ret = callee.returns or "void"
-        return f"{c_name}({', '.join([*lead, *args])})", ret
+        return f"{c_name}({', '.join([*lead, *args])})", (_V if vec else "") + ret
 
 
 def _assemble(functions: dict[str, tuple[str, bool]]) -> list[str]:
@@ -855,6 +1162,17 @@ def _assemble(functions: dict[str, tuple[str, bool]]) -> list[str]:
             protos.append(sig)
             defs.append(text)
     return ["\n".join(protos), *defs] if protos else []
+
+
+def _reduction(value: ast.expr) -> tuple[str, ast.expr] | None:
+    """``np.argmin(a)`` (or int(...), float(...) of it): the reduction and its array; None for anything else."""
+    while isinstance(value, ast.Call) and _dotted(value.func) in ("int", "float") and len(value.args) == 1:
+        value = value.args[0]
+    if isinstance(value, ast.Call) and len(value.args) == 1 and not value.keywords:
+        name = (_dotted(value.func) or "").replace("numpy.", "np.")
+        if name in _REDUCE:
+            return name, value.args[0]
+    return None
 
 
 def _is_docstring(st: ast.stmt) -> bool:
@@ -906,6 +1224,8 @@ def _literal(v: float) -> str:
 
 def _join(a: str | None, b: str) -> str:
     """The type of an operation on an ``a`` and a ``b`` (or of a name given both): the wider number."""
+    if _is_v(a) or _is_v(b):
+        return _V + _join(_el(a) if a is not None else None, _el(b))
     if a is None or a == b or a == _NONE:
         return b
     if b == _NONE:
@@ -923,6 +1243,8 @@ def _join(a: str | None, b: str) -> str:
 
 def _settle(t: str) -> str:
     """A name's type: a constant it holds makes it a float (a ``bt_real``), and so does only ever None."""
+    if _is_v(t):
+        return _V + _settle(_el(t))
     return _REAL if t in (_LIT, _NONE) else t
 
 
@@ -943,9 +1265,24 @@ def _beam_tuple(e: ast.expr, fn: _Fn) -> tuple[str, ...] | None:
     return None
 
 
+def _is_v(t: str | None) -> bool:
+    return bool(t) and t.startswith(_V)  # type: ignore[union-attr]
+
+
+def _el(t: str) -> str:
+    """An array's element type (a number's: itself)."""
+    return t[len(_V):] if t.startswith(_V) else t
+
+
+def _ct(t: str) -> str:
+    t = _el(t)
+    return "int32_t" if t.startswith("choice:") else _CTYPE[t]
+
+
 def _as(code: str, have: str, want: str) -> str:
     """``code`` (of type ``have``) as a ``want``, every conversion written out (-Wconversion and -Wdouble-promotion
     hold the generated C to explicit ones); a constant meets a double as it is."""
+    have, want = _el(have), _el(want)
     if have == want or want == _LIT or (have == _LIT and want == _DOUBLE):
         return code
     if have == _NONE:

@@ -234,6 +234,31 @@ static inline bt_real bt_max_r(bt_real a, bt_real b) { return b > a ? b : a; }
 static inline int32_t bt_min_i(int32_t a, int32_t b) { return b < a ? b : a; }
 static inline int32_t bt_max_i(int32_t a, int32_t b) { return b > a ? b : a; }
 static inline int32_t bt_iabs(int32_t a) { return a < 0 ? -a : a; }
+/* int // and % as Python's (floor division; the remainder takes the divisor's sign); 0 for a zero divisor, where
+ * Python raises */
+static inline int32_t bt_ifloordiv(int32_t a, int32_t b)
+{
+    int32_t q;
+    if (b == 0) {
+        return 0;
+    }
+    q = a / b;
+    return (a % b != 0 && ((a < 0) != (b < 0))) ? q - 1 : q;
+}
+static inline int32_t bt_imod(int32_t a, int32_t b)
+{
+    int32_t r;
+    if (b == 0) {
+        return 0;
+    }
+    r = a % b;
+    return (r != 0 && ((r < 0) != (b < 0))) ? r + b : r;
+}
+/* numpy's maximum and minimum: NaN if either is NaN (the first NaN) */
+static inline double bt_np_max(double a, double b) { return (a >= b || bt_isnand_(a)) ? a : b; }
+static inline double bt_np_min(double a, double b) { return (a <= b || bt_isnand_(a)) ? a : b; }
+/* an index into a fixed-size array of n elements, held inside it (Python raises where C would read outside) */
+static inline int32_t bt_at(int32_t i, int32_t n) { return i < 0 ? 0 : (i >= n ? n - 1 : i); }
 double bt_pymod(double x, double y);
 #ifdef BT_SEEK_DOUBLE
 #define bt_pymod_r bt_pymod
