@@ -186,7 +186,7 @@ def test_auto_takes_the_batch_engine_where_it_applies_and_pays(tmp_path):
     assert pick("auto", ble, tmp_path / "new", cells, big, 2, []) == ("batch", None)
     assert pick("batch", heat, tmp_path / "new", cells, 4, 2, []) == ("batch", None)
     assert choose_engine("batch", heat, tmp_path / "new", cells, 4, 2, []).line(4) == (
-        "sweep: 4 episodes on the batch engine (--engine batch)")
+        "sweep: 4 episodes on the batch engine (--engine batch: the tree's C, every episode of a batch in one call)")
     begun = tmp_path / "begun"
     begun.mkdir()
     (begun / "sweep.json").write_text('{"engine": "batch"}')

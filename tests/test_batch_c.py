@@ -1,6 +1,7 @@
-"""The batch engine with the tree in C (``run_batch(tree="c")``, ``bt-seek sweep --engine batch-c``): every episode's
-C ticked in one call a tick, fed by the numpy batch world; the same episodes as the numpy batch forms, and a
-plugin behaviour written only in Python at the built-ins' speed (no per-episode fallback)."""
+"""The batch engine with the tree in C (the default where the tree has C; ``run_batch(tree="c")``, ``bt-seek sweep
+--engine batch-c``): every episode's C ticked in one call a tick, fed by the numpy batch world; the same episodes as
+the numpy machine with each leaf its reference node per episode, and a plugin behaviour written only in Python at the
+built-ins' speed (no per-episode fallback)."""
 
 from __future__ import annotations
 
@@ -24,12 +25,13 @@ TREES = ROOT / "trees"
 
 
 @pytest.mark.parametrize("name", ["heat", "paper-heat", "light-return", "ble"])
-def test_the_trees_c_gives_the_numpy_batch_forms_episodes_bit_for_bit(name):
+def test_the_trees_c_gives_the_reference_nodes_episodes_bit_for_bit(name):
     tf = load_tree_file(TREES / f"{name}.yaml", overrides=["run.max_time=120"])
     seeds = list(range(10000, 10006))
-    numpy_rows = run_batch(tf, seeds)
+    numpy_rows = run_batch(tf, seeds, tree="numpy")  # each leaf its reference node, per episode
     c_rows = run_batch(tf, seeds, tree="c")
     assert c_rows == numpy_rows
+    assert run_batch(tf, seeds) == c_rows  # the default: the tree's C
 
 
 sys.path.insert(0, str(ROOT / "examples"))
@@ -58,8 +60,8 @@ def test_a_python_only_plugin_behaviour_runs_in_its_derived_c_in_a_batch(tmp_pat
     monkeypatch.setattr(batch.PerEpisodeLeaf, "__init__", spy)
     c_rows = run_batch(tf, seeds, tree="c")
     assert per_episode == []  # no node ran as a reference node per episode: the plugin's C is derived
-    numpy_rows = run_batch(tf, seeds)  # the numpy batch engine runs it per episode, as the reference node
-    assert per_episode == ["PyRun"]
+    numpy_rows = run_batch(tf, seeds, tree="numpy")  # the numpy machine runs it per episode, as the reference node
+    assert "PyRun" in per_episode
     assert c_rows == numpy_rows
     assert any(r["decisions"].get("run", 0) > 0 for r in c_rows)
 

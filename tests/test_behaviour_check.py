@@ -14,7 +14,7 @@ from bt_seek import BatchStatus, check_behaviour
 from bt_seek.engines.c.build import find_compiler
 from bt_seek.engines.c.derive import derive_cform
 from bt_seek.run.behaviour_check import SCRIPTS
-from bt_seek_behaviours import batch as batch_forms
+import plugin_batch_forms as batch_forms
 from bt_seek_behaviours.conditions import SignalImproved
 from bt_seek_behaviours.motion import Run, Tumble
 from conftest import ROOT
@@ -38,7 +38,8 @@ def test_every_built_in_behaviours_batch_and_c_forms_agree_with_its_reference(na
     # on four seeds, and whole episodes elsewhere; the planted faults below meet every input
     report = check_behaviour(name, seeds=(3,), scripts={k: n for k, n in SCRIPTS.items() if k != "long"})
     assert report.ok, report.problems
-    assert report.forms == ["reference", "batch", "C"], report.checked
+    assert report.forms == ["reference", "C"], report.checked  # the batch engine ticks the C
+    assert "batch: the batch engine ticks the tree's C (checked as the C form)" in report.checked
     assert any(c.startswith("'missing' inputs") for c in report.checked)
 
 
@@ -97,9 +98,7 @@ LONG_RUN_C = _planted_c("LongRunC", "(st->s_end - 1e-09)", "(st->s_end + 0.1 - 1
 
 def _fault(base, name, **forms):
     """A subclass of ``base`` in this module with ``forms`` replaced (the rest still the built-in's)."""
-    keep = {k: "bt_seek_behaviours" + getattr(base, k) for k in ("batch_form", "c_form")  # relative to their package
-            if getattr(base, k) is not None}
-    return type(name, (base,), {"__module__": __name__, **keep, **forms})
+    return type(name, (base,), {"__module__": __name__, **forms})
 
 
 FAULTS = {
@@ -137,7 +136,7 @@ def test_the_command_checks_a_behaviour_and_says_what_it_compared(tmp_path):
     r = subprocess.run([sys.executable, "-m", "bt_seek.cli", "check-behaviour", "Run"], capture_output=True, text=True,
                        cwd=ROOT, timeout=300)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.splitlines()[0] == "Run: its batch and C forms agree with the reference", r.stdout
+    assert r.stdout.splitlines()[0] == "Run: its C form agrees with the reference", r.stdout
     bad = subprocess.run([sys.executable, "-m", "bt_seek.cli", "check-behaviour", "Rnu"], capture_output=True, text=True,
                          cwd=ROOT, timeout=300)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "did you mean 'Run'" in bad.stderr, bad.stderr

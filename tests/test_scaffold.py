@@ -56,7 +56,7 @@ def test_one_package_holds_a_sensor_an_action_and_a_condition_and_each_passes_it
         assert r.returncode == 0 and "simulated" in r.stdout, (tree, r.stderr)
     for name in ("Cast", "RisingBy"):  # each scaffold is in the subset: its C is derived from its Python
         r = sh(BIN / "bt-seek", "check-behaviour", name, env=env)
-        assert r.returncode == 0 and r.stdout.startswith(f"{name}: its batch and C forms agree with the reference"), \
+        assert r.returncode == 0 and r.stdout.startswith(f"{name}: its C form agrees with the reference"), \
             r.stdout + r.stderr
     r = sh(BIN / "bt-seek", "run", "trees/Cast.yaml", "--engine", "c", "--no-record", "-q", "--max-time", "30", env=env,
            cwd=pkg)

@@ -619,6 +619,9 @@ class Machine:
         """Tick the root for the episodes in ``m``; the root's status codes."""
         if not m.any():  # no episode's tree ticks (``live`` ones landing: perception is Batch's, done already)
             return np.zeros(self.n, dtype=np.int8)
+        for leaf in self.leaves.values():  # every per-episode node set up before the first tick, in tree order, as
+            if isinstance(leaf, PerEpisodeLeaf) and leaf.batch is None:  # py_trees' setup (its on_setup's first values)
+                leaf._setup(b)
         self.started[:] = False
         return self._tick(0, b, m)
 
@@ -862,16 +865,60 @@ def check_batch(tf: Any, seed: int = 0, reg: Any = None) -> list[str]:
     return [f"'{nd.name}' ({type(nd.source).__name__})" for nd in program.leaves if nd.source.batch() is None]
 
 
+_WARNED: set[type] = set()
+
+
+def _warn_unused_batch_forms(program: Program) -> None:
+    """A plugin behaviour that names a batch form, in a tree the batch engine ticks in C: the form is not used (its C
+    is), and deprecated; a warning once per class, at the class (the compatibility promise: docs/plugins.md)."""
+    import inspect
+    import warnings
+
+    from ..errors import BtSeekDeprecationWarning
+
+    for nd in program.leaves:
+        cls = type(nd.source)
+        if cls in _WARNED or getattr(cls, "batch_form", None) is None:
+            continue
+        _WARNED.add(cls)
+        try:
+            _, line = inspect.getsourcelines(cls)
+            file = inspect.getsourcefile(cls) or "?"
+        except (OSError, TypeError):
+            file, line = "?", 0
+        warnings.warn_explicit(f"{cls.__name__} names a batch form (batch_form = {cls.batch_form!r}), but the batch "
+                               "engine now ticks the tree's C (derived from its Python): the batch form is not used, "
+                               "and deprecated; drop batch_form (docs/plugins.md, \"Batch forms\")",
+                               BtSeekDeprecationWarning, file, line)
+
+
+def tree_in_c(program: Program) -> str | None:
+    """Why the batch engine cannot tick ``program`` in C (no C compiler; a node with no C form), or None when it can."""
+    from .c.build import find_compiler
+    from .c.derive import c_form_of
+
+    if find_compiler() is None:
+        return "no C compiler here (bt-seek run --engine c says how to get one)"
+    for nd in program.leaves:
+        try:
+            c_form_of(nd.source, nd.name)
+        except NotCompilable as exc:
+            return str(exc)
+    return None
+
+
 def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = False,
               prepared: tuple[Any, Program, Any] | None = None,
-              on_tick: Callable[[int], None] | None = None, tree: str = "numpy") -> list[dict[str, Any]]:
+              on_tick: Callable[[int], None] | None = None, tree: str = "auto") -> list[dict[str, Any]]:
     """Run ``tf`` once for each seed in ``seeds``, all at once; each episode's summary (the keys a
     sweep keeps, :data:`bt_seek.sweep.execution.EPISODE_KEYS`), in the order of ``seeds``. With
     ``with_scenes``, each also carries its world's ``static_scene()`` as ``scene``. ``prepared`` is
     what :func:`prepare` gave for ``tf``, when the caller has it already. ``on_tick(n)`` is called after
     each tick with the number of episodes it stepped (a sweep's progress counts episode-ticks). ``tree`` is what
-    ticks the tree: ``"numpy"`` (its batch forms, :class:`Machine`) or ``"c"`` (its C, every episode in one call a
-    tick: :class:`bt_seek.engines.c.batch_c.CMachine`; a node with no C form is refused).
+    ticks the tree: ``"c"`` (its C, every episode in one call a tick: :class:`bt_seek.engines.c.batch_c.CMachine`;
+    a node with no C form is refused), ``"numpy"`` (:class:`Machine`: a leaf's batch form where a plugin names one,
+    else the leaf per episode, :class:`PerEpisodeLeaf`), or ``"auto"`` (the default): its C where every node has C
+    and a C compiler is found (:func:`tree_in_c`), else numpy.
 
     Raises:
         NotCompilable: the tree, the world or the sensor has no batch form.
@@ -907,7 +954,10 @@ class _Episodes:
                  with_scenes: bool = False, tree: str = "numpy") -> None:
         n = world.n
         self.tf, self.program, self.world, self.n, self.with_scenes = tf, program, world, n, with_scenes
+        if tree == "auto":
+            tree = "c" if tree_in_c(program) is None else "numpy"
         if tree == "c":
+            _warn_unused_batch_forms(program)
             from .c.batch_c import CMachine
 
             self.machine: Any = CMachine(program, n, seeds, tf.name, built.core["window"], built.followers,

@@ -1,7 +1,9 @@
 """Holding a behaviour's fast forms to its reference: :func:`bt_seek.check_behaviour`, ``bt-seek check-behaviour``.
 
-A behaviour runs three ways: its py_trees class (the reference), the batch engine's form (its ``batch_form``, or
-one reference node per episode when it has none) and C (its ``c_form``, for ``--engine c`` and the drone). The
+A behaviour runs three ways: its py_trees class (the reference), C (derived from its Python, or a plugin's
+``c_form``: for ``--engine c``, the drone, and the batch engine, which ticks the tree's C for every episode) and,
+for a tree with no C or a plugin that names one, the numpy batch engine's form (its ``batch_form``, or one reference
+node per episode when it has none). The
 checker drives every form it has on the same perception, tick by tick, and reports the first tick where a
 node's status, the tree's tip, the commands to the world, a take-off or landing, or a declaration differ from
 the reference's, with the inputs that got it there. What it feeds them:
@@ -463,21 +465,26 @@ def _forms(tf: Any, name: str, reg: Any, report: BehaviourReport) -> Any:
     from ..engines.compiled import compile_tree
 
     report.forms.append("reference")
-    try:
-        per_episode = check_batch(tf, reg=reg)
-        report.forms.append("batch")
-        if per_episode:
-            report.checked.append(f"batch: run per episode, as the reference node: {', '.join(per_episode)}")
-    except (NotCompilable, BtSeekError) as exc:
-        report.checked.append(f"no batch form ({exc})")
     built = build_tree(tf, reg or registry())
     try:
         compile_tree(built.root, "c")
+        no_c = None if find_compiler() is not None else \
+            "a C form, not checked: no C compiler here (bt-seek run --engine c says how to get one)"
     except (NotCompilable, BtSeekError) as exc:
-        report.checked.append(f"no C form ({exc})")
-        return None
-    if find_compiler() is None:
-        report.checked.append("a C form, not checked: no C compiler here (bt-seek run --engine c says how to get one)")
+        no_c = f"no C form ({exc})"
+    named = [nd.name for nd in _preorder(built.root) if getattr(type(nd), "batch_form", None)]
+    if no_c is None and not named:  # the batch engine ticks the tree's C: the C form is the batch engine's
+        report.checked.append("batch: the batch engine ticks the tree's C (checked as the C form)")
+    else:  # the numpy batch engine: a plugin's own batch forms, the other leaves per episode
+        try:
+            per_episode = check_batch(tf, reg=reg)
+            report.forms.append("batch")
+            if per_episode:
+                report.checked.append(f"batch: run per episode, as the reference node: {', '.join(per_episode)}")
+        except (NotCompilable, BtSeekError) as exc:
+            report.checked.append(f"no batch form ({exc})")
+    if no_c is not None:
+        report.checked.append(no_c)
         return None
     report.forms.append("C")
     return c_library(tf, "double", reg)

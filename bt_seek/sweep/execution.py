@@ -167,9 +167,10 @@ class TickMeter:
 
 def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int, extra: list[str],
                     scenario: str | None = None, first_seed: int | None = None,
-                    tree_in: str = "numpy") -> list[dict[str, Any]]:
+                    tree_in: str = "auto") -> list[dict[str, Any]]:
     """Episodes ``episodes`` of ``cell`` at once on the batch engine (:mod:`bt_seek.engines.batch`): the same
-    rows as :func:`run_episode` gives each. ``tree_in`` ``"c"`` ticks the tree's C (``--engine batch-c``)."""
+    rows as :func:`run_episode` gives each. ``tree_in`` is what ticks the tree (:func:`bt_seek.engines.batch.run_batch`):
+    ``"auto"`` its C where it has C (``--engine batch``), ``"c"`` its C or an error (``--engine batch-c``)."""
     from ..engines.batch import prepare, run_batch
 
     seeds = [episode_seed(sweep_seed, cell.index, e, first_seed) for e in episodes]
@@ -274,16 +275,17 @@ def choose_engine(requested: str, tree: str, out: Path, cells: list[Cell], episo
                                                    "where the batch engine does not pay")
     per_episode: list[str] = []
     why = batch_problem(tree, cells, extra, scenario, sweep_seed, first_seed, per_episode)
+    no_c = c_problem(tree, cells[0], extra, scenario, sweep_seed, first_seed) if why is None else None
+    if why is None and no_c is None:
+        return EngineChoice("batch-c" if requested == "batch-c" else "batch", None,
+                            f"--engine {requested}: the tree's C, every episode of a batch in one call")
     if why is None and requested == "batch-c":
-        no_c = c_problem(tree, cells[0], extra, scenario, sweep_seed, first_seed)
-        if no_c is None:
-            return EngineChoice("batch-c", None, "--engine batch-c: the tree's C, every episode of a batch in one call")
-        return EngineChoice("batch", f"--engine batch-c cannot run {tree}'s tree in C ({no_c}); running its batch "
-                            "forms", f"the tree has no C: {no_c}")
+        return EngineChoice("batch", f"--engine batch-c cannot run {tree}'s tree in C ({no_c}); running it on the "
+                            "numpy batch engine", f"the tree has no C: {no_c}")
     if why is None:
         inside = (f"; {', '.join(per_episode)} {'runs' if len(per_episode) == 1 else 'run'} per episode inside the "
                   "batch, having no batch form" if per_episode else "")
-        return EngineChoice("batch", None, f"--engine {requested}{inside}")
+        return EngineChoice("batch", None, f"--engine {requested}: the tree has no C ({no_c}), so numpy ticks it{inside}")
     if requested == "auto":
         return EngineChoice("reference", f"--engine auto: the batch engine cannot run {tree} ({why}); running it on "
                             "the reference engine", f"the batch engine cannot run it: {why}")
@@ -519,7 +521,7 @@ def _sweep_into(tree: str, out: Path, cells: list[Cell], episodes: int, workers:
         absolute = str(Path(tree).resolve())  # Ray workers need not share the driver's working directory
         if engine in ("batch", "batch-c"):
             _batch_sweep(tree, absolute, cells, list(todo), workers,
-                         (sweep_seed, extra, scenario, first_seed, "c" if engine == "batch-c" else "numpy"),
+                         (sweep_seed, extra, scenario, first_seed, "c" if engine == "batch-c" else "auto"),
                          ray_session, keep, progress, t0)
         elif ray_session is not None:
             for row in ray_session.map(run_episode, ((absolute, c, e, sweep_seed, extra, scenario, first_seed)

@@ -27,7 +27,6 @@ class ObstacleNear(SeekBehaviour):
     node_kind = "condition"
     reads = ("ranges",)
     description = "min(horizontal ranges) < obst_threshold"
-    batch_form = ".batch:ObstacleNear"
 
     def beam_threshold(self) -> float:
         """Beams under ``obst_threshold`` count as obstacles."""
@@ -48,7 +47,6 @@ class SignalAbove(SeekBehaviour):
     node_kind = "condition"
     reads = ("signal_filtered",)
     description = "filtered signal >= stop_threshold"
-    batch_form = ".batch:SignalAbove"
 
     def update(self) -> Status:
         value = self.bb.signal_filtered
@@ -73,7 +71,6 @@ class SignalRisen(SeekBehaviour):
     node_kind = "condition"
     reads = ("signal_filtered", "signal_filtered_min", "signal_filtered_first")
     description = "filtered signal >= baseline (lowest so far, or first) + stop_rise"
-    batch_form = ".batch:SignalRisen"
 
     def update(self) -> Status:
         # the runner's perception keeps the baseline over every reading, so the rule is the same
@@ -101,7 +98,6 @@ class SignalImproved(SeekBehaviour):
     reads = ("signal_filtered",)
     writes = ("signal_prev",)
     description = "filtered signal > signal at the previous decision (+ margin); records the new value"
-    batch_form = ".batch:SignalImproved"
 
     def update(self) -> Status:
         value = self.bb.signal_filtered
@@ -122,7 +118,6 @@ class SignalImproving(SignalImproved):
     reads = ("signal_filtered",)
     writes = ("signal_prev", "improving_streak")
     description = "as SignalImproved, and counts the improving decisions in a row (improving_streak)"
-    batch_form = ".batch:SignalImproving"
 
     def on_setup(self) -> None:
         """The streak starts at 0."""

@@ -15,7 +15,6 @@ class TakeOff(SeekBehaviour):
     reads = ("flying", "landed")
     action = "takeoff"
     description = "take off to `height` and hover"
-    batch_form = ".batch:TakeOff"
 
     def update(self) -> Status:
         if self.bb.flying:
@@ -32,7 +31,6 @@ class Land(SeekBehaviour):
     reads = ("landed",)
     action = "land"
     description = "land where the drone is"
-    batch_form = ".batch:Land"
 
     def initialise(self) -> None:
         if not self.bb.landed:
@@ -56,7 +54,6 @@ class SourceDeclared(SeekBehaviour):
     action = "declare"
     decision = "declare"
     description = "declare the source, stop and land"
-    batch_form = ".batch:SourceDeclared"
 
     def initialise(self) -> None:
         self.bb.declared = True

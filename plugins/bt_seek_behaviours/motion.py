@@ -58,7 +58,6 @@ class Run(SeekBehaviour):
     action = "run"
     decision = "run"
     description = "move forward at fwd_velocity for run_time"
-    batch_form = ".batch:Run"
 
     def nominal_speed(self) -> float:
         """A run travels at ``fwd_velocity``."""
@@ -89,7 +88,6 @@ class AdaptiveRun(Run):
               Param("max_run_time", float, 4.0, unit="s", min=0.0, max=600.0, description="the longest run"))
     reads = ("improving_streak",)
     description = "run for run_time x (1 + run_gain x earlier improving decisions in a row), at most max_run_time"
-    batch_form = ".batch:AdaptiveRun"
 
     def initialise(self) -> None:
         earlier = max(0, self.bb.improving_streak - 1)  # the streak counts the decision that started this run
@@ -103,7 +101,6 @@ class Settle(SeekBehaviour):
                     description="how long to hover after a run"),)
     action = "settle"
     description = "hover for settle_time"
-    batch_form = ".batch:Settle"
 
     def initialise(self) -> None:
         self._end = self.now() + self.p.settle_time
@@ -127,7 +124,6 @@ class Tumble(_Turning):
     action = "tumble"
     decision = "tumble"
     description = "turn a random angle in [0, max_angle] left or right, then start forward"
-    batch_form = ".batch:Tumble"
 
     def on_setup(self) -> None:
         self._rng = self.context.rng("Tumble", self.name)
@@ -163,7 +159,6 @@ class AvoidObstacle(_Turning):
     action = "avoid"
     decision = "avoid"
     description = "strafe away from the nearest obstacle for ao_time, then turn ao_angle away"
-    batch_form = ".batch:AvoidObstacle"
 
     def initialise(self) -> None:
         beam, _ = nearest_beam(self.bb.ranges)

@@ -47,7 +47,6 @@ class AnyBeamWithin(SeekBehaviour):
     node_kind = "condition"
     reads = ("ranges",)
     description = "any horizontal beam <= obst_threshold (the authors' test)"
-    batch_form = ".batch:AnyBeamWithin"
 
     def beam_threshold(self) -> float:
         """Beams at or under ``obst_threshold`` count as obstacles."""
@@ -76,7 +75,6 @@ class RawAboveMean(SeekBehaviour):
     node_kind = "condition"
     reads = ("signal", "signal_filtered")
     description = "latest raw reading > mean of the last window readings (the authors' rule)"
-    batch_form = ".batch:RawAboveMean"
 
     def update(self) -> Status:
         raw, mean = self.bb.signal, self.bb.signal_filtered
@@ -94,7 +92,6 @@ class ReadingAbove(SeekBehaviour):
     node_kind = "condition"
     reads = ("signal",)
     description = "latest raw reading >= stop_threshold (the authors' declare rule)"
-    batch_form = ".batch:ReadingAbove"
 
     def update(self) -> Status:
         raw = self.bb.signal
@@ -160,7 +157,6 @@ class PaperTumble(_Timed):
     action = "tumble"
     decision = "tumble"
     description = "the authors' tumble: coin, U(0, max_angle) at turn_rate, forward tumble_time"
-    batch_form = ".batch:PaperTumble"
 
     def on_setup(self) -> None:
         super().on_setup()
@@ -196,7 +192,6 @@ class PaperAvoid(_Timed):
     action = "avoid"
     decision = "avoid"
     description = "the authors' avoidance: by the nearest beam, strafe away, turn ao_angle, forward ao_time"
-    batch_form = ".batch:PaperAvoid"
 
     def plan(self) -> None:
         """The nearest beam's manoeuvre: strafe away, turn, forward (behind: only forward)."""

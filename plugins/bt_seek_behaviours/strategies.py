@@ -50,7 +50,6 @@ class SignalLost(SeekBehaviour):
     reads = ("signal_filtered", "pose")
     writes = ("best_signal", "best_x", "best_y", "best_armed")
     description = "filtered signal < best so far - lost_drop, once per best (records the best and where)"
-    batch_form = ".batch:SignalLost"
 
     def on_setup(self) -> None:
         """No best yet."""
@@ -89,7 +88,6 @@ class ReturnToBest(SeekBehaviour):
     action_colour = "#80b1d3"
     decision = "return"
     description = "fly back by odometry to where the best signal was read (best_x, best_y), then hover"
-    batch_form = ".batch:ReturnToBest"
 
     def initialise(self) -> None:
         self.bb.best_armed = False
@@ -117,7 +115,6 @@ class TurnBy(_Turning):
     action = "probe"
     action_colour = "#b3de69"
     description = "turn turn_angle, then start forward"
-    batch_form = ".batch:TurnBy"
 
     def initialise(self) -> None:
         self.start_turn(math.radians(self.p.turn_angle))
@@ -151,7 +148,6 @@ class ProbeMark(_ProbeKeys):
     action = "probe"
     action_colour = "#b3de69"
     description = "record the filtered signal and the pose here as a probe sample (the best and the worst kept)"
-    batch_form = ".batch:ProbeMark"
 
     def update(self) -> Status:
         value = self.bb.signal_filtered
@@ -193,7 +189,6 @@ class FaceProbeBest(_Facing, _ProbeKeys):
     decision = "probe"
     description = "turn to face the probe's best sample (or away from its worst), then start forward"
     _why = "no sample away from here"
-    batch_form = ".batch:FaceProbeBest"
 
     def initialise(self) -> None:
         pose = self.bb.pose
@@ -296,7 +291,6 @@ class FitSource(SeekBehaviour):
     reads = ("signal", "signal_seq", "pose")
     writes = ("estimate_x", "estimate_y", "estimate_ok")
     description = "fit the field's shape to the readings along the path; the best-fitting grid cell is the estimate"
-    batch_form = ".batch:FitSource"
     # the grid's centres, and each cell's sums of the shape, its square and the reading times it
     arrays = {"_cx": MAX_CELLS, "_cy": MAX_CELLS, "_sg": MAX_CELLS, "_sgg": MAX_CELLS, "_srg": MAX_CELLS}
     doubles = ("_sr", "_srr", "_sg", "_sgg", "_srg")  # sums of squares, differenced: in double on the drone too
@@ -358,7 +352,6 @@ class FaceEstimate(_Facing):
     decision = "estimate"
     description = "turn to face the estimated source (estimate_x, estimate_y), then start forward"
     _why = "no estimate away from here"
-    batch_form = ".batch:FaceEstimate"
 
     def initialise(self) -> None:
         pose = self.bb.pose

@@ -11,7 +11,8 @@ name) and stored beside its sha256, which is checked before every load. A librar
 check, or fails to load, is removed and built again, once.
 
 The compiler is the first of ``$CC``, ``cc``, ``gcc``, ``clang`` on the PATH, then Zig's bundled clang
-(``pip install ziglang``, run as ``python -m ziglang cc``), which needs nothing from the system. It
+(the ``ziglang`` wheel, a dependency of bt-seek, run as ``python -m ziglang cc``), which needs nothing from the
+system. It
 is given :data:`COMPILE_TIMEOUT_S` (``BT_SEEK_CC_TIMEOUT`` overrides it).
 """
 

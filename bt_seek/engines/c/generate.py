@@ -94,10 +94,10 @@ def c_ident(text: str, what: str) -> str:
 
 def _double(value: float) -> str:
     """A double literal that reads back as ``value`` exactly."""
-    if math.isnan(value):
-        return "NAN"
+    if math.isnan(value):  # (NAN and INFINITY are floats in some C libraries: clang's -Wdouble-promotion)
+        return "((double)NAN)"
     if math.isinf(value):
-        return "INFINITY" if value > 0 else "-INFINITY"
+        return "((double)INFINITY)" if value > 0 else "(-(double)INFINITY)"
     return repr(float(value))
 
 
@@ -136,7 +136,7 @@ def _value(param: Any, value: Any, where: str) -> str:
     if param.type is bool:
         return "1" if value else "0"
     if value is None:
-        return "NAN" if param.type is float else "0"
+        return "((bt_real)NAN)" if param.type is float else "0"
     if param.type is int:
         return str(int(value))
     return f"(bt_real){_double(float(value))}"
@@ -215,7 +215,7 @@ def _merged_keys(leaves: list[_Leaf]) -> dict[str, tuple[str, str]]:
             elif have[0] != ctype:
                 raise NotCompilable(f"node '{leaf.node.name}' ({leaf.node.behaviour}): blackboard key '{key}' is a "
                                     f"{ctype} here and a {have[0]} in another node's C form")
-    return {k: (t, i or ("NAN" if t in ("double", "float", "bt_real") else "0")) for k, (t, i) in keys.items()}
+    return {k: (t, i or (f"(({t})NAN)" if t in ("double", "float", "bt_real") else "0")) for k, (t, i) in keys.items()}
 
 
 #: The C's fixed widths (bt_seek.h): node indices and a composite's current child are int16_t, counts int32_t,

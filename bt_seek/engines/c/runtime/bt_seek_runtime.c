@@ -389,7 +389,7 @@ void bt_seek_init(bt_seek_state *s, uint64_t seed)
     int16_t k;
     int32_t w;  /* the window holds up to 1,000,000 samples (MAX_C_WINDOW): an int16_t never reached its end */
     s->pc.signal = BT_NAN;
-    s->pc.filtered = s->pc.filtered_min = s->pc.filtered_first = s->pc.signal_prev = NAN;
+    s->pc.filtered = s->pc.filtered_min = s->pc.filtered_first = s->pc.signal_prev = (double)NAN;
     s->pc.sum = 0;
     s->pc.declared = 0;
     s->pc.count = 0;
