@@ -71,7 +71,7 @@ class Cast(SeekBehaviour):
 def test_a_behaviour_written_only_in_python_runs_in_c_as_its_reference_does():
     report = check_behaviour(Cast, seeds=(3, 17))
     assert report.ok, report.problems
-    assert report.forms == ["reference", "batch", "C"], report.checked
+    assert report.forms == ["reference", "C"], report.checked  # the batch engine ticks the C
     form = derive_cform(Cast)
     assert "#define BT_K_TEST_C_DERIVE_CAST_YAW 30.0" in form.helpers  # the constant by name
     assert "bt_d_test_c_derive__toward(" in form.helpers  # the helper as a function

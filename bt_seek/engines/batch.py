@@ -24,6 +24,7 @@ from __future__ import annotations
 import functools
 import importlib
 import math
+import os
 from collections.abc import Callable
 from functools import partial
 from types import SimpleNamespace
@@ -954,8 +955,9 @@ class _Episodes:
                  with_scenes: bool = False, tree: str = "numpy") -> None:
         n = world.n
         self.tf, self.program, self.world, self.n, self.with_scenes = tf, program, world, n, with_scenes
-        if tree == "auto":
-            tree = "c" if tree_in_c(program) is None else "numpy"
+        if tree == "auto":  # BT_SEEK_BATCH_TREE=numpy: the numpy machine, to compare with (bench/batch_c.py)
+            tree = os.environ.get("BT_SEEK_BATCH_TREE", "")
+            tree = tree if tree in ("numpy", "c") else "c" if tree_in_c(program) is None else "numpy"
         if tree == "c":
             _warn_unused_batch_forms(program)
             from .c.batch_c import CMachine

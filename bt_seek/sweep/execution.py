@@ -283,8 +283,8 @@ def choose_engine(requested: str, tree: str, out: Path, cells: list[Cell], episo
         return EngineChoice("batch", f"--engine batch-c cannot run {tree}'s tree in C ({no_c}); running it on the "
                             "numpy batch engine", f"the tree has no C: {no_c}")
     if why is None:
-        inside = (f"; {', '.join(per_episode)} {'runs' if len(per_episode) == 1 else 'run'} per episode inside the "
-                  "batch, having no batch form" if per_episode else "")
+        inside = (f", its leaves with no batch form ({len(per_episode)}) one reference node per episode inside the batch"
+                  if per_episode else "")
         return EngineChoice("batch", None, f"--engine {requested}: the tree has no C ({no_c}), so numpy ticks it{inside}")
     if requested == "auto":
         return EngineChoice("reference", f"--engine auto: the batch engine cannot run {tree} ({why}); running it on "
