@@ -291,8 +291,8 @@ class FitSource(SeekBehaviour):
     reads = ("signal", "signal_seq", "pose")
     writes = ("estimate_x", "estimate_y", "estimate_ok")
     description = "fit the field's shape to the readings along the path; the best-fitting grid cell is the estimate"
-    # the grid's centres, and each cell's sums of the shape, its square and the reading times it
-    arrays = {"_cx": MAX_CELLS, "_cy": MAX_CELLS, "_sg": MAX_CELLS, "_sgg": MAX_CELLS, "_srg": MAX_CELLS}
+    # each cell's sums of the shape, its square and the reading times it (the cells' centres are computed, not kept)
+    arrays = {"_sg": MAX_CELLS, "_sgg": MAX_CELLS, "_srg": MAX_CELLS}
     doubles = ("_sr", "_srr", "_sg", "_sgg", "_srg")  # sums of squares, differenced: in double on the drone too
 
     def on_setup(self) -> None:
@@ -301,6 +301,8 @@ class FitSource(SeekBehaviour):
         self.bb.estimate_y = 0.0
         self.bb.estimate_ok = False
         self._seen = -1
+        self._ox = 0.0
+        self._oy = 0.0
         self._n = 0
         self._sr = 0.0
         self._srr = 0.0
@@ -318,12 +320,13 @@ class FitSource(SeekBehaviour):
             return Status.SUCCESS
         pose = self.bb.pose
         if self._n == 0:  # the grid centred where the first reading is
-            self._cx, self._cy = grid_centre(np.arange(self.p.grid_cells * self.p.grid_cells), pose.x, pose.y,
-                                             self.p.grid_half, self.p.grid_cells)
+            self._ox, self._oy = pose.x, pose.y
         self._n += 1
         self._sr += value
         self._srr += value * value
-        d = np.sqrt((self._cx - pose.x) ** 2 + (self._cy - pose.y) ** 2)
+        cx, cy = grid_centre(np.arange(self.p.grid_cells * self.p.grid_cells), self._ox, self._oy, self.p.grid_half,
+                             self.p.grid_cells)
+        d = np.sqrt((cx - pose.x) ** 2 + (cy - pose.y) ** 2)
         g = regressor(d, self.p.fit_model, self.p.fit_length)
         self._sg += g
         self._sgg += g * g
@@ -332,7 +335,8 @@ class FitSource(SeekBehaviour):
             err = fit_error(self._n, self._sr, self._srr, self._sg, self._sgg, self._srg, self.p.fit_slope)
             k = int(np.argmin(err))
             least = float(np.min(err))
-            self.bb.estimate_x, self.bb.estimate_y = float(self._cx[k]), float(self._cy[k])
+            self.bb.estimate_x, self.bb.estimate_y = grid_centre(k, self._ox, self._oy, self.p.grid_half,
+                                                                 self.p.grid_cells)
             self.bb.estimate_ok = bool(least < (1.0 - EXPLAINED) * (self._srr - self._sr * self._sr / self._n))
             self.feedback_message = f"estimate ({self.bb.estimate_x:.1f}, {self.bb.estimate_y:.1f}) m"
         return Status.SUCCESS

@@ -177,6 +177,7 @@ class _Deriver:
                 raise NotCompilable(f"{self.name}: arrays = {{{attr!r}: {cap!r}}}: each entry names a state field "
                                     f"(self._name) and the most elements it holds, 1 to {MAX_ARRAY}")
         self.group: _Group | None = None  # the array statement being translated
+        self.wide = False  # translating the value of a field in ``doubles``: its arithmetic in double
         self.hints: dict[str, dict[int, str]] = {}  # a function's str arguments given a parameter's choices
 
     # -- where things are ---------------------------------------------------------------------------
@@ -518,7 +519,12 @@ class _Deriver:
             return self.assign_row(fn, target, value, pad, st)
         if isinstance(target, ast.Tuple):
             return self.assign_tuple(fn, target, value, pad, st)
-        return self.store(fn, target, *self.expr(fn, value), pad, st)
+        wide, self.wide = self.wide, _self_attr(target) in self.doubles  # a doubles field's value: computed in double
+        try:
+            code, t = self.expr(fn, value)
+        finally:
+            self.wide = wide
+        return self.store(fn, target, code, t, pad, st)
 
     def store(self, fn: _Fn, target: ast.expr, code: str, t: str, pad: str, st: ast.stmt) -> list[str]:
         """``target = <code, of type t>``: a local, a state field, a blackboard key (or a name for the beams)."""
@@ -901,8 +907,8 @@ class _Deriver:
         if ea not in _NUMBERS or eb not in _NUMBERS:
             raise self.fail(fn, e, "arithmetic is on numbers (float or int)")
         t = _join(ea, eb)
-        if (vec or fn.numpy) and t == _REAL:
-            t = _DOUBLE  # numpy's arithmetic: in double
+        if (vec or fn.numpy or self.wide) and t == _REAL:
+            t = _DOUBLE  # numpy's arithmetic, and a doubles field's: in double
         if isinstance(e.op, ast.Pow):
             if isinstance(e.right, ast.Constant) and e.right.value == 2:
                 return f"({_as(a, ea, t)} * {_as(a, ea, t)})", vec + t  # x ** 2: x * x, as numpy and pow round it
@@ -917,7 +923,7 @@ class _Deriver:
         if type(e.op) not in _BINOP:
             raise self.fail(fn, e, "the arithmetic operators are + - * / ** and %, and // on ints")
         if isinstance(e.op, ast.Div) and t == _INT:
-            t = _DOUBLE if vec or fn.numpy else _REAL  # Python's / is a float's
+            t = _DOUBLE if vec or fn.numpy or self.wide else _REAL  # Python's / is a float's
         return f"({_as(a, ea, t)} {_BINOP[type(e.op)]} {_as(b, eb, t)})", vec + t
 
     def creator(self, fn: _Fn, e: ast.AST, length: ast.expr, value: ast.expr | None) -> tuple[str, str]:
