@@ -487,6 +487,9 @@ def _forms(tf: Any, name: str, reg: Any, report: BehaviourReport) -> Any:
         report.checked.append(no_c)
         return None
     report.forms.append("C")
+    wide = sorted({f"{type(nd).__name__}.{f}" for nd in _preorder(built.root) for f in getattr(type(nd), "doubles", ())})
+    report.checked.append(f"C: kept in double in the float build: {', '.join(wide) or 'no state field'} (doubles), "
+                          f"beside the clock, the random draws and the signal's mean")
     return c_library(tf, "double", reg)
 
 

@@ -194,7 +194,9 @@ void bt_cmd_stop(bt_seek_ctx *c);
 void bt_cmd_take_off(bt_seek_ctx *c, bt_real height, bt_real velocity);
 void bt_cmd_land(bt_seek_ctx *c, bt_real velocity);
 void bt_declare(bt_seek_ctx *c);
-/* Wrap an angle to [-pi, pi), as Python's (a + pi) % (2 pi) - pi. */
+/* Deprecated (0.4; removed in 1.0): wrap an angle to [-pi, pi), as Python's (a + pi) % (2 pi) - pi. No built-in C
+ * calls it (the derived C carries the behaviours' own wrap); kept so that a hand-written plugin form that calls it
+ * still builds. */
 bt_real bt_wrap(bt_real a);
 /* Deprecated (0.4; removed in 1.0): the nearest horizontal beam (BT_BEAM_*, ties to the first) and its reading, -1 and
  * +inf for none. Derived C forms carry the behaviours' own rule (nearest_beam); kept so that a hand-written plugin
