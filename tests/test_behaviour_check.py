@@ -42,7 +42,7 @@ def test_every_built_in_behaviours_batch_and_c_forms_agree_with_its_reference(na
     assert "batch: the batch engine ticks the tree's C (checked as the C form)" in report.checked
     wide = next(c for c in report.checked if c.startswith("C: kept in double in the float build: "))
     if name == "FitSource":  # each place the float build keeps a double, counted
-        assert "FitSource._sr, FitSource._sg, FitSource._sgg, FitSource._srg, FitSource._srr (doubles)" in wide, wide
+        assert "FitSource._sg, FitSource._sgg, FitSource._sr, FitSource._srg, FitSource._srr (doubles)" in wide, wide
     assert any(c.startswith("'missing' inputs") for c in report.checked)
 
 
