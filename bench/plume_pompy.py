@@ -119,9 +119,20 @@ def main() -> None:
     ap.add_argument("--warm", type=float, default=30.0, help="simulated seconds before the first reading")
     ap.add_argument("--threshold", type=float, default=0.01, help="a reading under this counts as zero")
     ap.add_argument("--batch", type=int, default=1000, help="episodes in the batch whose speed is measured")
+    ap.add_argument("--pompy-cache", type=Path, default=None,
+                    help="keep pompy's readings here and reuse them while the settings are the same (pompy is slow)")
     args = ap.parse_args()
     warm, steps = int(round(args.warm / DT)), int(round((args.warm + args.seconds) / DT))
-    theirs, their_speed, puff_steps = run_pompy(args.pompy_python, list(range(args.pompy_runs)), steps, warm)
+    key = {"runs": args.pompy_runs, "steps": steps, "warm": warm, "points": POINTS, "region": REGION, "source": SOURCE}
+    cached = json.loads(args.pompy_cache.read_text()) if args.pompy_cache and args.pompy_cache.exists() else None
+    if cached is not None and cached["key"] == json.loads(json.dumps(key)):
+        theirs, their_speed, puff_steps = np.array(cached["series"]), cached["speed"], cached["puff_steps"]
+        print(f"pompy's readings from {args.pompy_cache} (its speed as measured then)")
+    else:
+        theirs, their_speed, puff_steps = run_pompy(args.pompy_python, list(range(args.pompy_runs)), steps, warm)
+        if args.pompy_cache:
+            args.pompy_cache.write_text(json.dumps({"key": key, "series": theirs.tolist(), "speed": their_speed,
+                                                    "puff_steps": puff_steps}))
     ours, _ = run_ours(list(range(1000, 1000 + args.runs)), steps, warm)
     _, one_speed = run_ours([7], steps // 4, 0)
     _, batch_speed = run_ours(list(range(args.batch)), 200, 0)
