@@ -108,6 +108,19 @@ class BtSeekDeprecationWarning(DeprecationWarning):
     the message names what to write instead. The CLI shows these (Python hides other DeprecationWarnings)."""
 
 
+def warn_deprecated_at(cls: type, message: str) -> None:
+    """A :class:`BtSeekDeprecationWarning` at the line that defines ``cls`` (a plugin's class, where the fix goes)."""
+    import inspect
+    import warnings
+
+    try:
+        _, line = inspect.getsourcelines(cls)
+        file = inspect.getsourcefile(cls) or "?"
+    except (OSError, TypeError):
+        file, line = "?", 0
+    warnings.warn_explicit(message, BtSeekDeprecationWarning, file, line)
+
+
 class NotCompilable(BtSeekError):
     """The tree (or its world or sensor) has a part with no compiled or batch form; the message
     names the node or the part. The batch engine's callers fall back to the reference engine."""

@@ -108,3 +108,34 @@ def test_a_tree_with_no_c_falls_back_to_the_batch_forms_with_one_line(tmp_path):
     warning = [line for line in r.stderr.splitlines() if "--engine batch-c cannot run" in line]
     assert len(warning) == 1 and "(Listy) has no C form" in warning[0], r.stderr
     assert json.loads((tmp_path / "o" / "sweep.json").read_text())["engine"] == "batch"
+
+
+def test_a_plugins_batch_form_the_c_replaces_warns_once_at_its_class(tmp_path, monkeypatch):
+    import warnings
+
+    from bt_seek.contracts.registry import registry
+    from bt_seek.errors import BtSeekDeprecationWarning
+    from bt_seek_behaviours.motion import Run
+
+    class OldRun(Run):
+        """A plugin written before the batch engine ticked C: its own batch form, no longer used."""
+
+        batch_form = "plugin_batch_forms:Run"
+
+    reg = registry()
+    reg.names("behaviour")
+    monkeypatch.setitem(reg._eps["behaviour"], "OldRun", reg._eps["behaviour"].get("Run"))
+    monkeypatch.setitem(reg._loaded, ("behaviour", "OldRun"), OldRun)
+    path = tmp_path / "old.yaml"
+    path.write_text((TREES / "heat.yaml").read_text().replace("- Run ", "- OldRun "))
+    tf = load_tree_file(path, overrides=["run.max_time=30"])
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        rows = run_batch(tf, [10000, 10001])
+        run_batch(tf, [10002])  # once per class
+    mine = [w for w in seen if issubclass(w.category, BtSeekDeprecationWarning)]
+    assert len(mine) == 1, [str(w.message) for w in seen]
+    assert "OldRun names a batch form (batch_form = 'plugin_batch_forms:Run'), but the batch engine now ticks" \
+        in str(mine[0].message) and mine[0].filename.endswith("test_batch_c.py")
+    heat = load_tree_file(TREES / "heat.yaml", overrides=["run.max_time=30"])
+    assert [r["outcome"] for r in rows] == [r["outcome"] for r in run_batch(heat, [10000, 10001])]  # Run's C ran

@@ -519,56 +519,48 @@ def test_a_tree_of_behaviours_without_batch_forms_runs_per_episode_in_the_batch_
     assert not [k for k in py_trees.blackboard.Blackboard.storage if "/e0/" in k]  # the batch let go of its keys
 
 
+CAST = """
+    from bt_seek import SeekBehaviour, Status
+
+    class Cast(SeekBehaviour):
+        action = "cast"
+        decision = "tumble"
+        def initialise(self):
+            self._end = self.now() + 1.0
+        def update(self):
+            {move}
+            return Status.SUCCESS if self.now() >= self._end else Status.RUNNING
+"""
+
+
+def _cast_sweep(folder, move):
+    """A 4-episode batch sweep of heat with its Tumble a plugin's Cast that moves by ``move``: its stderr."""
+    folder.mkdir(exist_ok=True)
+    env = installed_plugin(folder, "bt_seek.behaviours", "Cast", CAST.replace("{move}", move))
+    tree = folder / "cast.yaml"
+    tree.write_text((TREES / "heat.yaml").read_text().replace("- Tumble ", "- Cast "))
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "sweep", str(tree), "--episodes", "4", "--engine", "batch",
+                        "--set", "run.max_time=20", "--out", str(folder / "s")], env=env, capture_output=True,
+                       text=True, timeout=300, cwd=folder)
+    assert r.returncode == 0, r.stderr
+    assert len((folder / "s" / "episodes.jsonl").read_text().splitlines()) == 4
+    assert json.loads((folder / "s" / "sweep.json").read_text())["engine"] == "batch"
+    return next(x for x in r.stderr.splitlines() if x.startswith("bt-seek: sweep: 4 episodes"))
+
+
 def test_a_sweep_says_which_engine_it_took_and_why_naming_the_per_episode_leaves(tmp_path):
     from bt_seek.sweep import parse_grid
     from bt_seek.sweep.execution import choose_engine
 
-    env = installed_plugin(tmp_path, "bt_seek.behaviours", "Cast", """
-        from bt_seek import SeekBehaviour, Status
-
-        class Cast(SeekBehaviour):
-            action = "cast"
-            decision = "tumble"
-            def initialise(self):
-                self._end = self.now() + 1.0
-            def update(self):
-                self.command.set_velocity(0.0, 0.2, 0.0)
-                return Status.SUCCESS if self.now() >= self._end else Status.RUNNING
-    """)
-    tree = tmp_path / "cast.yaml"
-    tree.write_text((TREES / "heat.yaml").read_text().replace("- Tumble ", "- Cast "))
-    r = subprocess.run([sys.executable, "-m", "bt_seek", "sweep", str(tree), "--episodes", "4", "--engine", "batch",
-                        "--set", "run.max_time=20", "--out", str(tmp_path / "s")], env=env, capture_output=True,
-                       text=True, timeout=300, cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
-    assert ("bt-seek: sweep: 4 episodes on the batch engine (--engine batch: the tree's C, every episode of a batch in "
-            "one call)") in r.stderr.splitlines(), r.stderr  # the plugin's Python is in the subset: its C is derived
-    assert json.loads((tmp_path / "s" / "sweep.json").read_text())["engine"] == "batch"
-    assert len((tmp_path / "s" / "episodes.jsonl").read_text().splitlines()) == 4
-    (tmp_path / "outside").mkdir()
-    env = installed_plugin(tmp_path / "outside", "bt_seek.behaviours", "Cast", """
-        from bt_seek import SeekBehaviour, Status
-
-        class Cast(SeekBehaviour):
-            action = "cast"
-            decision = "tumble"
-            def initialise(self):
-                self._end = self.now() + 1.0
-            def update(self):
-                for vy in [0.2]:  # a loop over a list: outside the subset C is derived from
-                    self.command.set_velocity(0.0, vy, 0.0)
-                return Status.SUCCESS if self.now() >= self._end else Status.RUNNING
-    """)
-    r = subprocess.run([sys.executable, "-m", "bt_seek", "sweep", str(tree), "--episodes", "4", "--engine", "batch",
-                        "--set", "run.max_time=20", "--out", str(tmp_path / "s2")], env=env, capture_output=True,
-                       text=True, timeout=300, cwd=tmp_path / "outside")
-    assert r.returncode == 0, r.stderr
-    line = next(x for x in r.stderr.splitlines() if x.startswith("bt-seek: sweep: 4 episodes"))
+    line = _cast_sweep(tmp_path / "in", "self.command.set_velocity(0.0, 0.2, 0.0)")
+    assert line == ("bt-seek: sweep: 4 episodes on the batch engine (--engine batch: the tree's C, every episode of a "
+                    "batch in one call)")  # the plugin's Python is in the subset: its C is derived
+    line = _cast_sweep(tmp_path / "outside", "for vy in [0.2]:  # a loop over a list: outside the subset\n"
+                                             "                self.command.set_velocity(0.0, vy, 0.0)")
     assert line.startswith("bt-seek: sweep: 4 episodes on the batch engine (--engine batch: the tree has no C (node "
                            "'Cast' (Cast) has no C form: "), line
     assert "a for loop is `for i in range(N):`" in line and line.endswith(
         "), so numpy ticks it, its leaves with no batch form (11) one reference node per episode inside the batch)"), line
-    assert len((tmp_path / "s2" / "episodes.jsonl").read_text().splitlines()) == 4
     heat = choose_engine("reference", str(TREES / "heat.yaml"), tmp_path / "n", parse_grid([]), 4, 2, [])
     assert heat.line(4) == "sweep: 4 episodes on the reference engine (--engine reference)"
 

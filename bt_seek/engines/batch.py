@@ -872,25 +872,16 @@ _WARNED: set[type] = set()
 def _warn_unused_batch_forms(program: Program) -> None:
     """A plugin behaviour that names a batch form, in a tree the batch engine ticks in C: the form is not used (its C
     is), and deprecated; a warning once per class, at the class (the compatibility promise: docs/plugins.md)."""
-    import inspect
-    import warnings
-
-    from ..errors import BtSeekDeprecationWarning
+    from ..errors import warn_deprecated_at
 
     for nd in program.leaves:
         cls = type(nd.source)
         if cls in _WARNED or getattr(cls, "batch_form", None) is None:
             continue
         _WARNED.add(cls)
-        try:
-            _, line = inspect.getsourcelines(cls)
-            file = inspect.getsourcefile(cls) or "?"
-        except (OSError, TypeError):
-            file, line = "?", 0
-        warnings.warn_explicit(f"{cls.__name__} names a batch form (batch_form = {cls.batch_form!r}), but the batch "
-                               "engine now ticks the tree's C (derived from its Python): the batch form is not used, "
-                               "and deprecated; drop batch_form (docs/plugins.md, \"Batch forms\")",
-                               BtSeekDeprecationWarning, file, line)
+        warn_deprecated_at(cls, f"{cls.__name__} names a batch form (batch_form = {cls.batch_form!r}), but the batch "
+                                "engine now ticks the tree's C (derived from its Python): the batch form is not used, "
+                                "and deprecated; drop batch_form (docs/plugins.md, \"Batch forms\")")
 
 
 def tree_in_c(program: Program) -> str | None:

@@ -1341,19 +1341,11 @@ def _warn_if_derivable(cls: type) -> None:
         derived_form(cls)
     except NotCompilable:
         return  # outside the subset: the hand-written form is the only C it has
-    import warnings
+    from ...errors import warn_deprecated_at
 
-    from ...errors import BtSeekDeprecationWarning
-
-    try:
-        _, line = inspect.getsourcelines(cls)
-        file = inspect.getsourcefile(cls) or "?"
-    except (OSError, TypeError):
-        file, line = "?", 0
-    warnings.warn_explicit(f"{cls.__name__} names a hand-written C form (c_form = {cls.c_form!r}), but its C can now "
-                           "be derived from its Python: the hand-written form is still used, and deprecated; drop "
-                           "c_form to use the derived one (docs/onboard.md, \"A behaviour's C\")",
-                           BtSeekDeprecationWarning, file, line)
+    warn_deprecated_at(cls, f"{cls.__name__} names a hand-written C form (c_form = {cls.c_form!r}), but its C can now "
+                            "be derived from its Python: the hand-written form is still used, and deprecated; drop "
+                            "c_form to use the derived one (docs/onboard.md, \"A behaviour's C\")")
 
 
 def c_form_of(behaviour: Any, node_name: str) -> Any:
