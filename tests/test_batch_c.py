@@ -38,17 +38,23 @@ sys.path.insert(0, str(ROOT / "examples"))
 from pyrun_plugin import PyRun  # noqa: E402  (a plugin behaviour written only in Python)
 
 
-def test_a_python_only_plugin_behaviour_runs_in_its_derived_c_in_a_batch(tmp_path, monkeypatch):
+def _heat_with(tmp_path, monkeypatch, cls, max_time):
+    """heat.yaml with its Run replaced by behaviour ``cls``, registered for the test under its class name."""
     from bt_seek.contracts.registry import registry
-    from bt_seek.engines import batch
 
     reg = registry()
     reg.names("behaviour")
-    monkeypatch.setitem(reg._eps["behaviour"], "PyRun", reg._eps["behaviour"].get("Run"))
-    monkeypatch.setitem(reg._loaded, ("behaviour", "PyRun"), PyRun)
-    tree = tmp_path / "pyrun.yaml"
-    tree.write_text((TREES / "heat.yaml").read_text().replace("- Run ", "- PyRun "))
-    tf = load_tree_file(tree, overrides=["run.max_time=120"])
+    monkeypatch.setitem(reg._eps["behaviour"], cls.__name__, reg._eps["behaviour"].get("Run"))
+    monkeypatch.setitem(reg._loaded, ("behaviour", cls.__name__), cls)
+    tree = tmp_path / f"{cls.__name__}.yaml"
+    tree.write_text((TREES / "heat.yaml").read_text().replace("- Run ", f"- {cls.__name__} "))
+    return load_tree_file(tree, overrides=[f"run.max_time={max_time}"])
+
+
+def test_a_python_only_plugin_behaviour_runs_in_its_derived_c_in_a_batch(tmp_path, monkeypatch):
+    from bt_seek.engines import batch
+
+    tf = _heat_with(tmp_path, monkeypatch, PyRun, 120)
     seeds = list(range(10000, 10006))
     per_episode = []
     original = batch.PerEpisodeLeaf.__init__
@@ -113,7 +119,6 @@ def test_a_tree_with_no_c_falls_back_to_the_batch_forms_with_one_line(tmp_path):
 def test_a_plugins_batch_form_the_c_replaces_warns_once_at_its_class(tmp_path, monkeypatch):
     import warnings
 
-    from bt_seek.contracts.registry import registry
     from bt_seek.errors import BtSeekDeprecationWarning
     from bt_seek_behaviours.motion import Run
 
@@ -122,13 +127,7 @@ def test_a_plugins_batch_form_the_c_replaces_warns_once_at_its_class(tmp_path, m
 
         batch_form = "plugin_batch_forms:Run"
 
-    reg = registry()
-    reg.names("behaviour")
-    monkeypatch.setitem(reg._eps["behaviour"], "OldRun", reg._eps["behaviour"].get("Run"))
-    monkeypatch.setitem(reg._loaded, ("behaviour", "OldRun"), OldRun)
-    path = tmp_path / "old.yaml"
-    path.write_text((TREES / "heat.yaml").read_text().replace("- Run ", "- OldRun "))
-    tf = load_tree_file(path, overrides=["run.max_time=30"])
+    tf = _heat_with(tmp_path, monkeypatch, OldRun, 30)
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
         rows = run_batch(tf, [10000, 10001])

@@ -189,21 +189,19 @@ def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int,
 
 def c_problem(tree: str, cell: Cell, extra: list[str], scenario: str | None = None, sweep_seed: int = 0,
               first_seed: int | None = None) -> str | None:
-    """Why ``--engine batch-c`` cannot tick this tree in C (a node with no C form, no C compiler), or None."""
+    """Why the batch engine cannot tick this tree in C (a node with no C form, no C compiler), or None: the batch
+    engine's own rule (:func:`bt_seek.engines.batch.tree_in_c`), asked of the sweep's first cell."""
     from ..contracts.registry import registry
-    from ..engines.c.build import find_compiler
+    from ..engines.batch import tree_in_c
     from ..engines.compiled import compile_tree
     from ..errors import NotCompilable
     from ..tree.builder import build_tree
 
-    if find_compiler() is None:
-        return "no C compiler here (bt-seek run --engine c says how to get one)"
     tf = episode_tree(tree, cell, episode_seed(sweep_seed, cell.index, 0, first_seed), extra, scenario)
     try:
-        compile_tree(build_tree(tf, registry()).root, "c")
+        return tree_in_c(compile_tree(build_tree(tf, registry()).root))
     except NotCompilable as exc:
         return str(exc)
-    return None
 
 
 def batch_problem(tree: str, cells: list[Cell], extra: list[str], scenario: str | None = None,

@@ -172,7 +172,8 @@ class _Deriver:
         self.arrays: dict[str, int] = dict(getattr(cls, "arrays", {}) or {})
         self.doubles = frozenset(getattr(cls, "doubles", ()) or ())
         for attr, cap in self.arrays.items():
-            if not (isinstance(attr, str) and attr.startswith("_") and isinstance(cap, int) and not isinstance(cap, bool)
+            if not (isinstance(attr, str) and attr.startswith("_") and attr.isidentifier() and attr.isascii()
+                    and isinstance(cap, int) and not isinstance(cap, bool)
                     and 1 <= cap <= MAX_ARRAY):
                 raise NotCompilable(f"{self.name}: arrays = {{{attr!r}: {cap!r}}}: each entry names a state field "
                                     f"(self._name) and the most elements it holds, 1 to {MAX_ARRAY}")
