@@ -348,3 +348,9 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         """The range (m) under which this node treats a beam as an obstacle, if it has one;
         recordings colour beams under it."""
         return None
+
+    def picture(self) -> tuple[Any, tuple[float, float, float, float]] | None:
+        """An image this node shows under the drone on the map (a belief over the room): (values H x W, row 0 at
+        the bottom, and its extent (x0, x1, y0, y1) in the world), or ``None`` (the default, and while it has
+        none). Rerun draws it as the run goes; only the reference engine's nodes hold one."""
+        return None

@@ -176,6 +176,20 @@ class FieldModel(ABC):
     def expected(self, x: float, y: float, z: float, source: tuple[float, float, float]) -> float:
         """The noiseless steady field at a point (for maps, baselines and checks)."""
 
+    def mean_map(self, xs: Any, ys: Any, z: float, source: tuple[float, float, float]) -> Any:
+        """The field's time-mean on the grid ``xs`` x ``ys`` (an H x W array; H = ``len(ys)``), where it is not
+        :meth:`expected` (a plume's: its meander spreads the mean wider than the steady plume), or ``None`` (the
+        default: pictures shade :meth:`expected`). Called once a picture; it must not draw from the episode's
+        streams."""
+        return None
+
+    def overlay(self, points: bool = True) -> dict[str, Any]:
+        """What this model shows over the map at this moment, for pictures: ``points``, a dict of name ->
+        (positions N x 2 in the world, radii N) (a plume's puffs), asked for only when ``points`` is True; and
+        ``hit``, whether the field reaches the sensor now (a plume's filament at the drone). The default shows
+        nothing. It must not draw from the episode's streams: a run is the same with pictures or without."""
+        return {}
+
     def batch(self, n: int) -> Any:
         """This model for ``n`` episodes at once (a :class:`bt_seek.engines.batch.BatchField`), or ``None``
         when it has no batch form (sweeps of it then run on the reference engine)."""

@@ -215,6 +215,11 @@ class World(ABC):
         """The sensor's noiseless field over the arena: (values H x W, (x0, x1, y0, y1)), or None."""
         return None
 
+    def overlay(self, points: bool = True) -> dict[str, Any]:
+        """What the world shows over the map at this moment (its sensor model's :meth:`FieldModel.overlay`:
+        ``points``, name -> (positions N x 2, radii N), and ``hit``); empty by default and on hardware."""
+        return {}
+
     def record_flight(self, folder: Any) -> None:
         """Called once before the first tick when the run keeps a record; ``folder`` is a
         :class:`pathlib.Path` inside it that the world may fill (a hardware flight log)."""

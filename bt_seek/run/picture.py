@@ -66,7 +66,41 @@ def _title(summary: dict[str, Any]) -> str:
 
 #: The picture draws at most about this many of a run's ticks (evenly spaced), whatever its length.
 MAX_POINTS = 20_000
+#: ... and at most about this many of its hits (a plume's: where a filament reached the drone).
+MAX_HITS = 5_000
+#: The record's file of hits (t, x, y), written where a run had any.
+HITS_CSV = "hits.csv"
 _KEEP = ("t", "x", "y", "z", "true_x", "true_y", "distance", "signal", "signal_filtered", "action")
+
+
+def write_hits(path: Path, rows: list[dict[str, Any]]) -> None:
+    """``hits.csv``: where the field reached the drone (a plume's filament), one row a hit, thinned as the picture."""
+    import csv
+
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with tmp.open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["t", "x", "y"])
+            w.writerows([[f"{r['t']:.3f}", f"{r['x']:.4f}", f"{r['y']:.4f}"] for r in rows])
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def read_hits(path: Path) -> list[tuple[float, float]]:
+    """The hits of a record's ``hits.csv`` (none where it has none); rows that do not parse are skipped."""
+    import csv
+
+    if not path.exists():
+        return []
+    out = []
+    with path.open(newline="") as f:
+        for row in csv.DictReader(f):
+            x, y = _number(row.get("x")), _number(row.get("y"))
+            if x == x and y == y:
+                out.append((x, y))
+    return out
 
 
 class Thinned:
@@ -74,14 +108,14 @@ class Thinned:
 
     Rows are mappings of column -> value (text from a CSV, or numbers from a run in progress)."""
 
-    def __init__(self, most: int = MAX_POINTS) -> None:
-        self.most, self.step, self.seen = most, 1, 0
+    def __init__(self, most: int = MAX_POINTS, keep: tuple[str, ...] | None = None) -> None:
+        self.most, self.step, self.seen, self.keep = most, 1, 0, keep
         self.rows: list[dict[str, Any]] = []
 
     def add(self, row: Any) -> None:
         """Offer the next row; it is kept if it falls on the current stride."""
         if self.seen % self.step == 0:
-            self.rows.append({k: row.get(k, "") for k in _KEEP})
+            self.rows.append({k: row.get(k, "") for k in (self.keep or _KEEP)})
             if len(self.rows) > self.most:
                 self.rows = self.rows[::2]
                 self.step *= 2
@@ -116,15 +150,40 @@ def _number(value: Any) -> float:
     return max(-PLOT_BOUND, min(PLOT_BOUND, x))
 
 
+#: A field whose values span more than this ratio is shaded on a log scale, from its largest / LOG_SPAN up.
+LOG_SPAN = 1000.0
+
+
+def _scaled(values: Any) -> tuple[Any, Any]:
+    """A field and the colour scale to shade it on: linear, or logarithmic where its positive values span more than
+    two decades (a plume's mean: tens of ppm at the leak, hundredths a few metres off), its zeros at the scale's
+    floor."""
+    import numpy as np
+    from matplotlib.colors import LogNorm
+
+    v = np.asarray(values, dtype=float)
+    finite = v[np.isfinite(v)]
+    if finite.size == 0 or finite.min() < 0 or finite.max() <= 0:
+        return v, None
+    top = float(finite.max())
+    low = float(finite[finite > 0].min())
+    if top / low <= 100:
+        return v, None
+    floor = max(low, top / LOG_SPAN)
+    return np.maximum(v, floor), LogNorm(vmin=floor, vmax=top)
+
+
 def _draw_map(ax: Any, rows: list[dict[str, Any]], scene: dict[str, Any], summary: dict[str, Any],
-              field: tuple[Any, tuple[float, float, float, float]] | None) -> None:
-    """The left panel: the field, the arena, the obstacles, the path, the source and the start."""
+              field: tuple[Any, tuple[float, float, float, float]] | None,
+              hits: list[tuple[float, float]] | None = None) -> None:
+    """The left panel: the field, the arena, the obstacles, the path, the hits, the source and the start."""
     from matplotlib.patches import Circle, Rectangle
 
     if field is not None:
         values, (x0, x1, y0, y1) = field
+        values, norm = _scaled(values)
         image = ax.imshow(values, origin="lower", extent=(x0, x1, y0, y1), cmap="viridis", alpha=0.55,
-                          aspect="equal")
+                          aspect="equal", norm=norm)
         bar = ax.figure.colorbar(image, ax=ax, fraction=0.046, pad=0.02)
         bar.set_label(f"expected signal ({summary.get('sensor_units', '')})", fontsize=8)
         bar.ax.tick_params(labelsize=7)
@@ -146,6 +205,9 @@ def _draw_map(ax: Any, rows: list[dict[str, Any]], scene: dict[str, Any], summar
         xs, ys = _floats(rows, "x"), _floats(rows, "y")
         path_label = "path (estimate)"
     ax.plot(xs, ys, "-", color="#d21e1e", lw=1.0, label=path_label)
+    if hits:
+        ax.plot([h[0] for h in hits], [h[1] for h in hits], ".", color="#14aa3c", ms=3,
+                label="hit (gas at the drone)")
     if "source" in scene:
         ax.plot(*scene["source"], "kD", ms=8, label="source")
         if scene.get("success_radius"):
@@ -187,7 +249,7 @@ def _shade_actions(bx: Any, rows: list[dict[str, Any]], t: list[float],
 def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, float]] | None = None,
                    out: Path | None = None, rows: list[dict[str, Any]] | None = None,
                    scene: dict[str, Any] | None = None, summary: dict[str, Any] | None = None,
-                   colours: dict[str, str] | None = None) -> Path:
+                   colours: dict[str, str] | None = None, hits: list[tuple[float, float]] | None = None) -> Path:
     """Draw ``record``/summary.png (or ``out``).
 
     ``rows``, ``scene`` and ``summary`` are what a run has in memory (the record observer passes them);
@@ -200,7 +262,9 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
         scene = json.loads((record / "scene.json").read_text()) if (record / "scene.json").exists() else {}
     if summary is None:
         summary = json.loads((record / "summary.json").read_text()) if (record / "summary.json").exists() else {}
-    fig = draw_summary(rows, scene, summary, field, colours)
+    if hits is None:
+        hits = read_hits(record / HITS_CSV)
+    fig = draw_summary(rows, scene, summary, field, colours, hits)
     target = out or record / "summary.png"
     tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp.png")
     try:
@@ -213,7 +277,7 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
 
 def draw_summary(rows: list[dict[str, Any]], scene: dict[str, Any], summary: dict[str, Any],
                  field: tuple[Any, tuple[float, float, float, float]] | None = None,
-                 colours: dict[str, str] | None = None) -> Any:
+                 colours: dict[str, str] | None = None, hits: list[tuple[float, float]] | None = None) -> Any:
     """The summary picture as a matplotlib Figure (what :func:`summary_figure` saves)."""
     from matplotlib.figure import Figure  # not pyplot: no backend machinery, no global figure state
     from matplotlib.patches import Rectangle
@@ -223,7 +287,7 @@ def draw_summary(rows: list[dict[str, Any]], scene: dict[str, Any], summary: dic
     # under the panels, where they cover no data
     fig.subplots_adjust(left=0.055, right=0.935, bottom=0.25, top=0.93, wspace=0.3)
     ax, bx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.1, 1.4]})
-    _draw_map(ax, rows, scene, summary, field)
+    _draw_map(ax, rows, scene, summary, field, hits)
     t = _floats(rows, "t")
     shaded = _shade_actions(bx, rows, t, colours)
     distance = _floats(rows, "distance")
@@ -254,6 +318,7 @@ class SummaryPicture(Observer):
     def __init__(self, folder: Path) -> None:
         self.folder = folder
         self._kept = Thinned()
+        self._hits = Thinned(MAX_HITS, keep=("t", "x", "y"))
         self._world: Any = None
         self._scene: dict[str, Any] = {}
         self._colours: dict[str, str] = {}
@@ -264,8 +329,11 @@ class SummaryPicture(Observer):
         self._colours = declared_colours(start.root)
 
     def on_tick(self, v: TickView) -> None:
-        """Keep this tick's point, if it falls on the current stride."""
+        """Keep this tick's point, if it falls on the current stride, and where the field reached the drone (a
+        plume's hit, :meth:`bt_seek.World.overlay`)."""
         p, truth = v.perception, v.truth
+        if self._world.overlay(points=False).get("hit"):
+            self._hits.add({"t": v.t, "x": truth.x if truth else p.pose.x, "y": truth.y if truth else p.pose.y})
         self._kept.add({"t": v.t, "x": p.pose.x, "y": p.pose.y, "z": p.pose.z,
                         "true_x": truth.x if truth else None, "true_y": truth.y if truth else None,
                         "distance": truth.distance_to_source if truth else None, "signal": p.signal,
@@ -273,5 +341,8 @@ class SummaryPicture(Observer):
 
     def on_end(self, summary: dict[str, Any]) -> None:
         """Draw the picture into the folder."""
+        hits = [(float(h["x"]), float(h["y"])) for h in self._hits.rows]
+        if hits:  # kept beside the picture, so that a picture drawn again from the record shows them
+            write_hits(self.folder / HITS_CSV, self._hits.rows)
         summary_figure(self.folder, self._world.field_map(), rows=self._kept.rows, scene=self._scene, summary=summary,
-                       colours=self._colours)
+                       colours=self._colours, hits=hits)

@@ -244,7 +244,7 @@ def trajectory_rows(record: Path, notes: list[str] | None = None) -> Iterator[di
             raise BtSeekError(f"{path}:{n}: not UTF-8 text") from None
 
 
-RECORD_FILES = ("trajectory.csv", "summary.json", "scene.json", "tree.yaml", "recording.rrd", "summary.png")
+RECORD_FILES = ("trajectory.csv", "summary.json", "scene.json", "tree.yaml", "recording.rrd", "summary.png", "hits.csv")
 
 
 class RunRecord:

@@ -12,6 +12,9 @@ Entities:
 - ``world/drone`` (position), ``world/heading`` (arrow), ``world/beams`` (the four horizontal
   range beams, red under ``obst_threshold``), ``world/trajectory`` (the path: one stretch
   every 10 ticks, shown over all time up to the cursor, so the recording grows linearly), ``world/collisions``;
+- ``world/overlay/NAME`` (what the world shows over the map, :meth:`bt_seek.World.overlay`: a plume's puffs, every
+  5 ticks, sized by their spread), ``world/hits`` (where a filament reached the drone), ``world/pictures/NODE``
+  (a node's picture under the drone, every 10 ticks: Infotaxis' posterior over the source's place);
 - ``signal/raw``, ``signal/filtered``, ``signal/prev`` (the value the last decision compared
   against), ``signal/distance`` (ground truth);
 - ``tree/graph`` (GraphNodes and GraphEdges; node colours are the status at each tick),
@@ -29,7 +32,7 @@ from typing import Any
 import numpy as np
 import py_trees
 
-from ..contracts.behaviour import DECLARED
+from ..contracts.behaviour import DECLARED, SeekBehaviour
 from .observers import Observer, RunStart, TickView
 from ..contracts.world import BEAM_ANGLES, HORIZONTAL_BEAMS
 
@@ -43,6 +46,10 @@ STATUS_COLOURS = {
 }
 
 _BEAM_ANGLE = BEAM_ANGLES
+#: The world's overlay points (a plume's puffs) are logged every this many ticks (its hits at every tick).
+OVERLAY_EVERY = 5
+#: A node's picture (a belief over the room) is logged every this many ticks.
+PICTURE_EVERY = 10
 
 
 def packed(rgb: tuple[int, int, int]) -> int:
@@ -54,6 +61,13 @@ def packed(rgb: tuple[int, int, int]) -> int:
 _RED, _GREEN, _GREY = packed((230, 40, 40)), packed((120, 200, 120)), packed((210, 210, 210))
 _STATUS_PACKED = {s: packed(c) for s, c in STATUS_COLOURS.items()}
 _PATH = packed((220, 30, 30))
+
+
+def _entity(name: str) -> str:
+    """A name as one part of an entity path (no slashes, spaces or odd characters)."""
+    import re
+
+    return re.sub(r"[^A-Za-z0-9_-]+", "_", name) or "_"
 
 
 def _num(v: float | None) -> str:
@@ -93,6 +107,8 @@ def _colour_map(values: Any) -> Any:
     v = np.asarray(values, dtype=float)
     if np.all(v > 0) and v.max() / max(v.min(), 1e-12) > 100:
         v = np.log(v)
+    elif np.all(v >= 0) and v.max() > 0 and v.max() / v[v > 0].min() > 100:  # zeros too (a plume, a belief)
+        v = np.log(np.maximum(v, v.max() / 1000.0))
     lo, hi = np.nanmin(v), np.nanmax(v)
     f = (v - lo) / (hi - lo) if hi > lo else np.zeros_like(v)
     stops = np.array([[20, 30, 90], [40, 120, 160], [120, 190, 90], [250, 230, 60]], dtype=float)
@@ -159,6 +175,9 @@ class RerunRecorder(Observer):
             values, extent = field
             image = (_colour_map(values), extent)
         tf = start.tree_file
+        self._world = start.world
+        self._pictured = [n for n in start.root.iterate()
+                          if getattr(type(n), "picture", SeekBehaviour.picture) is not SeekBehaviour.picture]
         self._open(start.root, start.world.static_scene(), image, start.sensor.units, start.beam_threshold(),
                    self.rrd, self.spawn, tf.name, recording_id(tf))
 
@@ -170,10 +189,41 @@ class RerunRecorder(Observer):
                        [n.status for n in self.nodes]))
         for t, kind, detail in view.events:
             self.event(t, view.tick, f"{kind}: {detail}", "WARN" if kind == DECLARED else "INFO")
+        self.overlay(view.tick, view.t, self._world.overlay(points=view.tick % OVERLAY_EVERY == 0),
+                     truth=(truth.x, truth.y) if truth else (p.pose.x, p.pose.y))
+        if view.tick % PICTURE_EVERY == 0:
+            for node in self._pictured:
+                self.picture(view.tick, view.t, node.name, node.picture())
 
     def on_end(self, summary: dict[str, Any]) -> None:
         if getattr(self, "_open_done", False):
             self.close()
+
+    def overlay(self, tick: int, t: float, shown: dict[str, Any], truth: tuple[float, float]) -> None:
+        """Buffer what the world shows over the map at this tick (:meth:`bt_seek.World.overlay`): its points (a
+        plume's puffs, sized by their spread) and a hit (a filament at the drone), marked where the drone is."""
+        if shown.get("hit"):
+            self._plume_hits.append((tick, t, truth[0], truth[1]))
+        for name, (xy, radii) in (shown.get("points") or {}).items():
+            self._points.setdefault(str(name), []).append((tick, t, np.asarray(xy, np.float32).reshape(-1, 2),
+                                                           np.asarray(radii, np.float32).reshape(-1)))
+
+    def picture(self, tick: int, t: float, name: str, shown: Any) -> None:
+        """Log a node's picture (:meth:`bt_seek.SeekBehaviour.picture`: a belief over the room) under the drone."""
+        if shown is None:
+            return
+        rr, rec = self.rr, self.rec
+        values, (x0, x1, y0, y1) = shown
+        values = np.asarray(values, dtype=float)
+        if values.ndim != 2 or values.size == 0:
+            return
+        h, w = values.shape
+        path = f"world/pictures/{_entity(name)}"
+        rec.set_time("tick", sequence=tick)
+        rec.set_time("sim_time", duration=t)
+        rec.log(path, rr.Transform3D(translation=[x0, y0, 0.0], scale=[(x1 - x0) / w, (y1 - y0) / h, 1.0]))
+        rec.log(path, rr.Image(_colour_map(values), opacity=0.6,
+                               draw_order=-5.0))
 
     def _open(self, root: py_trees.behaviour.Behaviour, scene: dict[str, Any],
               field: tuple[np.ndarray, tuple[float, float, float, float]] | None, units: str,
@@ -209,6 +259,8 @@ class RerunRecorder(Observer):
         self._logs: list[tuple[int, float, str, str]] = []
         self._snapshots: list[tuple[int, float, str]] = []
         self._hits: list[tuple[int, float, float, float]] = []
+        self._plume_hits: list[tuple[int, float, float, float]] = []
+        self._points: dict[str, list[tuple[int, float, np.ndarray, np.ndarray]]] = {}
         self._next_snapshot = 0
         self._static(scene, field)
         self._open_done = True
@@ -312,6 +364,18 @@ class RerunRecorder(Observer):
             rec.send_columns("tree/snapshot", indexes=idx(self._snapshots),
                              columns=rr.TextDocument.columns(text=[i[2] for i in self._snapshots]))
             self._snapshots = []
+        if self._plume_hits:
+            rec.send_columns("world/hits", indexes=idx(self._plume_hits), columns=rr.Points2D.columns(
+                positions=[[i[2], i[3]] for i in self._plume_hits], radii=[0.03] * len(self._plume_hits),
+                colors=[packed((20, 170, 60))] * len(self._plume_hits)))
+            self._plume_hits = []
+        for name, shots in self._points.items():
+            if shots:
+                rec.send_columns(f"world/overlay/{_entity(name)}", indexes=idx(shots), columns=rr.Points2D.columns(
+                    positions=np.concatenate([i[2] for i in shots]), radii=np.concatenate([i[3] for i in shots]),
+                    colors=np.full(sum(len(i[3]) for i in shots), packed((255, 140, 0)), dtype=np.uint32),
+                ).partition([len(i[3]) for i in shots]))
+        self._points = {}
         if self._hits:
             rec.send_columns("world/collisions", indexes=idx(self._hits), columns=rr.Points2D.columns(
                 positions=[[i[2], i[3]] for i in self._hits], radii=[0.04] * len(self._hits),

@@ -44,6 +44,12 @@ BASELINE_SPREAD = 0.2  # ppm: each flight's baseline drawn in +- this
 DRIFT = 0.002  # ppm / sqrt(s): the baseline's random walk
 WHITE = 0.03  # ppm
 RESOLUTION = 0.001  # ppm: the read-out's step
+#: A hit in pictures: a filament at the drone, the plume's own concentration (before the sensor's lag) over this,
+#: three times the sensor's white noise.
+HIT_PPM = 0.1
+#: The time-mean pictures shade: the plume sampled this long (s), every MEAN_EVERY s, on a stream of its own.
+MEAN_SECONDS = 300.0
+MEAN_EVERY = 0.5
 
 
 def settings_of(o: dict) -> PlumeSettings:
@@ -62,6 +68,12 @@ def to_plume_frame(dx, dy, wind_dir: float):  # noqa: ANN001, ANN201 - numbers o
     """An offset from the source in the plume's frame: along the wind (toward ``wind_dir``, degrees), and across it."""
     c, s = math.cos(math.radians(wind_dir)), math.sin(math.radians(wind_dir))
     return dx * c + dy * s, -dx * s + dy * c
+
+
+def from_plume_frame(along, across, wind_dir: float):  # noqa: ANN001, ANN201 - numbers or arrays alike
+    """The inverse of :func:`to_plume_frame`: an offset from the source in the world."""
+    c, s = math.cos(math.radians(wind_dir)), math.sin(math.radians(wind_dir))
+    return along * c - across * s, along * s + across * c
 
 
 def plume_step(settings: PlumeSettings, period: float) -> tuple[float, int]:
@@ -116,6 +128,7 @@ class _Mox:
             c = self.plume.concentration(px, py, 0.0)
             r = r + (c - r) * np.where(c > r, self.up, self.down)
         self.response = r
+        self.last_c = c  # the plume at the drone, for pictures' hits
         value = r
         if self.noise_scale > 0:
             draws = self.normals.take(2)
@@ -164,7 +177,51 @@ class GasModel(FieldModel):
         along, across = to_plume_frame(x - source[0], y - source[1], self.o["wind_dir"])
         return steady_concentration(self.o, along, across)
 
+    def mean_map(self, xs, ys, z, source):  # noqa: ANN001, ANN201 - as FieldModel says
+        """The plume's time-mean concentration on the grid: puffs of a plume of the same settings on a stream of its
+        own (seed 0, never the episode's), every ``MEAN_EVERY`` s over ``MEAN_SECONDS``, each puff's amount at the
+        flight's height binned into the cell its centre is in (the cell's mean, for puffs smaller than a cell)."""
+        xs, ys = np.asarray(xs, float), np.asarray(ys, float)
+        m = _Mox(self.o, self.period, 1)
+        m.noise_scale = self.noise_scale
+        m.reset([np.random.default_rng(0)], np.array([source[0]]), np.array([source[1]]), np.array([source[:2]]))
+        plume = m.plume
+        assert plume is not None
+        edges_x = np.concatenate([[xs[0] - (xs[1] - xs[0]) / 2], (xs[1:] + xs[:-1]) / 2, [xs[-1] + (xs[-1] - xs[-2]) / 2]])
+        edges_y = np.concatenate([[ys[0] - (ys[1] - ys[0]) / 2], (ys[1:] + ys[:-1]) / 2, [ys[-1] + (ys[-1] - ys[-2]) / 2]])
+        total = np.zeros((len(xs), len(ys)))
+        snapshots = int(round(MEAN_SECONDS / MEAN_EVERY))
+        steps = max(1, int(round(MEAN_EVERY / m.dt)))
+        for _ in range(snapshots):
+            for _ in range(steps):
+                plume.step(m.dt)
+            alive = plume.alive[0]
+            r = np.sqrt(plume.r_sq[0, alive])
+            # a puff's amount a square metre at z = 0: its Gaussian integrated over x and y
+            weight = plume.s.puff_amount * np.exp(-plume.z[0, alive] ** 2 / (2 * r * r)) / (math.sqrt(2 * math.pi) * r)
+            dx, dy = from_plume_frame(plume.x[0, alive], plume.y[0, alive], self.o["wind_dir"])
+            h, _, _ = np.histogram2d(dx + source[0], dy + source[1], bins=(edges_x, edges_y), weights=weight)
+            total += h
+        area = np.outer(np.diff(edges_x), np.diff(edges_y))
+        return (total / (snapshots * area)).T
+
+    def overlay(self, points: bool = True) -> dict:
+        """The puffs now (their centres in the world, sized by their spread) and whether a filament is at the drone
+        (the plume over ``HIT_PPM`` there, before the sensor's lag)."""
+        m = self._m
+        if m is None or m.plume is None:
+            return {}
+        out: dict = {"hit": bool(getattr(m, "last_c", np.zeros(1))[0] > HIT_PPM)}
+        if points:
+            plume = m.plume
+            alive = plume.alive[0]
+            dx, dy = from_plume_frame(plume.x[0, alive], plume.y[0, alive], self.o["wind_dir"])
+            sx, sy = self._source[0], self._source[1]
+            out["points"] = {"puffs": (np.stack([dx + sx, dy + sy], axis=1), np.sqrt(plume.r_sq[0, alive]))}
+        return out
+
     def reset(self, rng: np.random.Generator, probe: Probe) -> None:
+        self._source = probe.source
         self._m = _Mox(self.o, self.period, 1)
         self._m.noise_scale = self.noise_scale
         self._m.reset([rng], np.array([probe.x]), np.array([probe.y]), np.array([probe.source]))

@@ -313,6 +313,16 @@ class Infotaxis(SeekBehaviour):
     def _cells(self) -> int:
         return min(MAX_CELLS, self.p.cells_x * self.p.cells_y)
 
+    def picture(self):  # noqa: ANN201 - the contract's (values, extent) or None
+        """The posterior over the source's place, as Rerun draws it under the drone (once the grid is laid out)."""
+        if not self._ready or self.p.cells_x * self.p.cells_y > MAX_CELLS:
+            return None
+        import numpy as np
+
+        nx, ny = self.p.cells_x, self.p.cells_y
+        grid = np.asarray(self._p[: nx * ny], dtype=float).reshape(nx, ny).T  # cell k = i * cells_y + j: rows are y
+        return grid, (self.p.grid_min_x, self.p.grid_max_x, self.p.grid_min_y, self.p.grid_max_y)
+
     def _cell_x(self, k: int) -> float:
         i = k // self.p.cells_y
         return self.p.grid_min_x + (i + 0.5) * (self.p.grid_max_x - self.p.grid_min_x) / self.p.cells_x

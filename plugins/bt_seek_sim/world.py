@@ -229,9 +229,19 @@ class SimWorld(World):
         step = max(w, h) / cells
         nx, ny = max(2, round(w / step)), max(2, round(h / step))
         z = 0.3
-        values = np.array([[self.model.expected((i + 0.5) * w / nx, (j + 0.5) * h / ny, z, self._source3)
-                            for i in range(nx)] for j in range(ny)], dtype=float)
-        return values, (0.0, w, 0.0, h)
+        key = (nx, ny)
+        if getattr(self, "_field_map", (None,))[0] != key:  # a plume's time-mean takes a while: once a run
+            xs, ys = (np.arange(nx) + 0.5) * w / nx, (np.arange(ny) + 0.5) * h / ny
+            mean_map = getattr(self.model, "mean_map", None)  # a model written before it was part of the contract
+            values = mean_map(xs, ys, z, self._source3) if mean_map is not None else None
+            if values is None:
+                values = np.array([[self.model.expected(x, y, z, self._source3) for x in xs] for y in ys], dtype=float)
+            self._field_map = (key, np.asarray(values, dtype=float))
+        return self._field_map[1], (0.0, w, 0.0, h)
+
+    def overlay(self, points: bool = True) -> dict[str, Any]:
+        overlay = getattr(self.model, "overlay", None)
+        return overlay(points) if overlay is not None else {}
 
     def static_scene(self) -> dict[str, Any]:
         return {**self.sc.to_json(), "drone_radius": self.radius, "sensor_units": self.sensor.units}
