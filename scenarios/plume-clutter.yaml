@@ -1,4 +1,4 @@
-description: plume-open with four random obstacles (0.1-0.25 m) between the start and the leak; they do not shadow the plume (docs/plumes.md).
+description: plume-open with four random obstacles (0.1-0.25 m) between the start and the leak; they hold the puffs back and shadow the plume behind them (docs/plumes.md).
 scenario:
   arena: [10.0, 6.0]
   source: [1.5, 3.0]

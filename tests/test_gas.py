@@ -172,3 +172,87 @@ def test_the_tuned_cast_and_surge_tree_finds_the_leak_on_its_seeds():
     assert sum(s["found"] for s in summaries) >= 6
     assert sum(s["false_declaration"] for s in summaries) <= 1
     assert all(s["collisions"] == 0 for s in summaries)
+
+
+def test_an_obstacle_holds_the_puffs_back_and_shadows_the_plume_downwind():
+    """A disc 1 m downwind of the leak: no puff ever enters it, and behind it the plume's time-mean falls, while
+    beside the plume it is as before."""
+    from bt_seek_gas.gas import from_plume_frame
+
+    disc = (2.5, 3.0, 0.35)
+
+    def obstacle_at(x, y):
+        return (x - disc[0]) ** 2 + (y - disc[1]) ** 2 < disc[2] ** 2
+
+    probe = Probe(0.0, 6.0, 3.0, 0.3, (1.5, 3.0, 0.0), lambda p, q: True)
+    means = {}
+    for blocked in (False, True):
+        m = _gas().binding("sim")
+        m.noise_scale = 1.0
+        m.obstacle_at = obstacle_at if blocked else None
+        m.reset(np.random.default_rng(5), probe)
+        behind, inside = [], 0
+        for _ in range(1200):
+            m.sample(probe)
+            plume = m._m.plume
+            wx, wy = from_plume_frame(plume.x[0], plume.y[0], 0.0)
+            inside += int(np.sum(plume.alive[0] & obstacle_at(wx + 1.5, wy + 3.0)))
+            behind.append(float(plume.concentration(np.array([1.6]), np.array([0.0]), 0.0)[0]))  # 0.6 m behind it
+        means[blocked] = float(np.mean(behind))
+        if blocked:
+            assert inside == 0
+    assert means[True] < 0.6 * means[False], means
+
+
+def test_a_cluttered_plume_episode_is_the_same_alone_and_in_a_batch():
+    """The sim world and the batch world block the puffs with the same obstacles, the same arithmetic: the
+    reference runner's episode and the batch engine's, on plume-clutter, agree."""
+    import dataclasses
+
+    from bt_seek.engines.batch import run_batch
+    from bt_seek.run.runner import Runner
+
+    tf = load_tree_file(TREES / "plume-cast.yaml", overrides=["run.max_time=60", "world.range_noise=0"],
+                        scenario=str(ROOT / "scenarios" / "plume-clutter.yaml"))
+    seeds = [10000, 10001, 10002]
+    rows = run_batch(tf, seeds, tree="c")
+    for seed, row in zip(seeds, rows):
+        ref = Runner(dataclasses.replace(tf, run={**tf.run, "seed": seed})).run(catch_sigint=False).summary
+        if ref["collisions"]:
+            continue
+        assert (row["outcome"], row["ticks"], row["decisions"]) == (ref["outcome"], ref["ticks"], ref["decisions"])
+        assert row["path_length_m"] == pytest.approx(ref["path_length_m"], abs=1e-6)
+
+
+def test_a_model_without_a_batch_form_gets_its_own_episodes_obstacles_as_the_batch_drops_episodes():
+    """PerEpisodeField hands each reference model its episode's obstacles, by its row as finished rows drop:
+    the gas model run so reads what its own batch form reads."""
+    from bt_seek.engines.batch import PerEpisodeField
+
+    discs = np.array([[2.5, 3.0, 0.35], [2.0, 2.8, 0.3], [3.0, 3.3, 0.4]])
+    state = {"rows": np.arange(3)}
+
+    def obstacle_at(x, y, rows=None):
+        d = discs[state["rows"]] if rows is None else discs[state["rows"][np.asarray(rows)]]
+        return (x - d[:, 0:1]) ** 2 + (y - d[:, 1:2]) ** 2 < d[:, 2:3] ** 2
+
+    sensor = _gas()
+    per = PerEpisodeField([sensor.binding("sim") for _ in range(3)])
+    own = sensor.binding("sim").batch(3)
+    src = np.array([[1.5, 3.0, 0.0]] * 3)
+    xs, ys = np.array([4.0, 3.5, 3.0]), np.array([3.0, 2.9, 3.2])
+    for f in (per, own):
+        f.obstacle_at = obstacle_at
+    state["rows"] = np.arange(3)
+    per.reset([np.random.default_rng(s) for s in (1, 2, 3)], 0.0, xs, ys, np.full(3, 0.3), src)
+    own.reset([np.random.default_rng(s) for s in (1, 2, 3)], 0.0, xs, ys, np.full(3, 0.3), src)
+    for k in range(60):
+        if k == 20:  # episode 0 ends
+            keep = np.array([1, 2])
+            state["rows"] = state["rows"][keep]
+            per.compact(keep)
+            own.compact(keep)
+            xs, ys, src = xs[keep], ys[keep], src[keep]
+        a = per.sample(0.1 * (k + 1), xs, ys, np.full(len(xs), 0.3), src)
+        b = own.sample(0.1 * (k + 1), xs, ys, np.full(len(xs), 0.3), src)
+        assert list(a) == list(b), k

@@ -130,6 +130,10 @@ class FieldModel(ABC):
     """
 
     noise_scale: float = 1.0
+    #: Set by a world with obstacles before :meth:`reset`: ``obstacle_at(x, y)`` says for each point (numpy arrays,
+    #: in the world) whether it is inside an obstacle (not the arena's walls), for a field whose flow they block
+    #: (a plume's puffs: ``bt_seek_gas``). ``None``: no obstacles, or a world that does not say.
+    obstacle_at: Callable[[Any, Any], Any] | None = None
     #: Copied from the sensor's :attr:`Sensor.may_drop_readings` by :meth:`Sensor.binding`: a ``None``
     #: reading is then a dropped sample (read as NaN) rather than a fault.
     may_drop_readings: bool = False

@@ -156,6 +156,9 @@ class BatchField:
     #: the per-episode attributes, which :meth:`compact` keeps the rows of
     rows: tuple[str, ...] = ()
     noise_scale: float = 1.0
+    #: As :attr:`bt_seek.FieldModel.obstacle_at`, for rows of points: ``obstacle_at(x, y)`` with ``x`` and ``y``
+    #: (episodes, k), row e episode e's points, in the batch's current order (``rows=`` picks episodes).
+    obstacle_at: Any = None
 
     def compact(self, keep: np.ndarray) -> None:
         """Keep only the episodes ``keep`` (see :meth:`BatchWorld.compact`)."""
@@ -197,12 +200,29 @@ class PerEpisodeField(BatchField):
               source: np.ndarray, line_of_sight: Any = None) -> None:
         for i, m in enumerate(self.models):
             m.noise_scale = self.noise_scale
+            if self.obstacle_at is not None:  # episode i's obstacles, for its own model (its row, as rows drop)
+                m.obstacle_at = self._obstacles_of(m, i)
             m.reset(rngs[i], self._probe(i, t, x, y, z, source, line_of_sight))
 
     def sample(self, t: float, x: np.ndarray, y: np.ndarray, z: np.ndarray, source: np.ndarray,
                line_of_sight: Any = None) -> np.ndarray:
         return np.array([m.read(self._probe(i, t, x, y, z, source, line_of_sight))
                          for i, m in enumerate(self.models)])
+
+    def compact(self, keep: np.ndarray) -> None:
+        super().compact(keep)
+        for i, m in enumerate(self.models):  # each model's episode is now row i
+            if hasattr(m, "_bt_seek_row"):
+                m._bt_seek_row[0] = i
+
+    def _obstacles_of(self, model: Any, i: int) -> Any:
+        row = model._bt_seek_row = [i]
+        at = self.obstacle_at
+
+        def obstacle_at(px: Any, py: Any) -> Any:
+            return at(np.asarray(px, float)[None], np.asarray(py, float)[None], rows=row)[0]
+
+        return obstacle_at
 
     @staticmethod
     def _probe(i: int, t: float, x: Any, y: Any, z: Any, source: Any, line_of_sight: Any) -> Any:

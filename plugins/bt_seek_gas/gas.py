@@ -9,8 +9,10 @@ recovery tens of seconds for bulk MOX sensors), so a sensor that crossed a burst
 and a short burst never reaches its full height. On top: a baseline that differs from flight to flight and
 drifts (a random walk), white noise, and the read-out's step.
 
-What is not modelled (docs/plumes.md): obstacles do not shadow the flow, the drone's own downwash does not stir the
-plume, and the plume is the flight's plane (the leak at the drone's height; the puffs wander vertically about it).
+Obstacles (the world's ``obstacle_at``) hold the puffs back: a puff whose step would end in one stays where it was,
+so a shadow falls downwind of it; the wind itself blows through them (no wake, no flow round them). What is not
+modelled (docs/plumes.md): that wake, the drone's own downwash stirring the plume, and a third dimension (the plume
+is the flight's plane: the leak at the drone's height; the puffs wander vertically about it).
 No gas flight is in ../shared/seed-data, so the sensor's settings are the sources' orders of magnitude, not a fit.
 
 The wind blows toward ``wind_dir`` (degrees, counter-clockwise from +x). The Crazyflie carries no wind sensor; a
@@ -93,6 +95,7 @@ class _Mox:
         self.up = 1.0 - math.exp(-self.dt / o["tau_rise"])  # the sensor's lag over one plume step, rising
         self.down = 1.0 - math.exp(-self.dt / o["tau_decay"])  # ... and falling
         self.noise_scale = 1.0
+        self.obstacle_at = None  # the world's obstacles (FieldModel.obstacle_at), blocking the puffs
         self.plume: FilamentPlume | None = None
 
     def frame(self, x: np.ndarray, y: np.ndarray, source: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -107,7 +110,8 @@ class _Mox:
         settings = self.settings
         if self.noise_scale == 0:  # the noiseless plume: no meander, no mixing, a steady release
             settings = _noiseless(settings)
-        self.plume = FilamentPlume(settings, self.plume_rngs, steady=self.noise_scale == 0)
+        self.plume = FilamentPlume(settings, self.plume_rngs, steady=self.noise_scale == 0,
+                                   blocked=self._blocked(source) if self.obstacle_at is not None else None)
         self.baseline = np.array([o["baseline_spread"] * float(r.uniform(-1.0, 1.0)) for r in noise_rngs])
         self.normals = BatchDraws(noise_rngs, "standard_normal")
         self.baseline *= self.noise_scale
@@ -117,6 +121,18 @@ class _Mox:
             self.plume.step(self.dt)
         px, py = self.frame(x, y, source)
         self.response = self.plume.concentration(px, py, 0.0)
+
+    def _blocked(self, source: np.ndarray):  # noqa: ANN202 - the plume's callback
+        """The world's obstacles in the plume's frame: each row of puffs moved back to its episode's world."""
+        at = self.obstacle_at
+        wind_dir = self.o["wind_dir"]
+        self._src = np.array(source, dtype=float)[:, :2]  # kept in step with the episodes (compact)
+
+        def blocked(px: np.ndarray, py: np.ndarray) -> np.ndarray:
+            dx, dy = from_plume_frame(px, py, wind_dir)
+            return at(dx + self._src[:, 0:1], dy + self._src[:, 1:2])
+
+        return blocked
 
     def sample(self, x: np.ndarray, y: np.ndarray, source: np.ndarray) -> np.ndarray:
         assert self.plume is not None, "reset() first"
@@ -141,6 +157,8 @@ class _Mox:
         assert self.plume is not None
         self.plume.compact(keep)
         self.baseline, self.response = self.baseline[keep], self.response[keep]
+        if hasattr(self, "_src"):
+            self._src = self._src[keep]
         self.normals.compact(keep)
         self.n = len(keep)
 
@@ -184,6 +202,7 @@ class GasModel(FieldModel):
         xs, ys = np.asarray(xs, float), np.asarray(ys, float)
         m = _Mox(self.o, self.period, 1)
         m.noise_scale = self.noise_scale
+        m.obstacle_at = self.obstacle_at
         m.reset([np.random.default_rng(0)], np.array([source[0]]), np.array([source[1]]), np.array([source[:2]]))
         plume = m.plume
         assert plume is not None
@@ -224,6 +243,7 @@ class GasModel(FieldModel):
         self._source = probe.source
         self._m = _Mox(self.o, self.period, 1)
         self._m.noise_scale = self.noise_scale
+        self._m.obstacle_at = self.obstacle_at
         self._m.reset([rng], np.array([probe.x]), np.array([probe.y]), np.array([probe.source]))
 
     def sample(self, probe: Probe) -> float:
@@ -246,6 +266,7 @@ class GasBatch(BatchField):
     def reset(self, rngs, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001 - arrays, as BatchField says
         self._m = _Mox(self.model.o, self.model.period, self.n)
         self._m.noise_scale = self.noise_scale
+        self._m.obstacle_at = self.obstacle_at
         self._m.reset(list(rngs), np.asarray(x, float), np.asarray(y, float), np.asarray(source, float))
 
     def sample(self, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001, ANN201

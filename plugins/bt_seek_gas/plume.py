@@ -21,6 +21,7 @@ licence), so that the two can be compared on the same settings (bench/plume_pomp
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,9 +133,14 @@ class FilamentPlume:
         rngs: one generator per episode: its plume's draws (the wind's noise, the releases, the puffs' motion).
         steady: release a puff every ``1 / puff_release_rate`` seconds instead of as a Poisson process (with no
             meander and no mixing: the noiseless plume a sensor's ``expected()`` describes).
+        blocked: ``blocked(x, y)``, for arrays (episodes, puffs) of the plume's own coordinates: True inside an
+            obstacle. A puff whose step would end in one stays where it was (its mixing moves it on later), so
+            an obstacle holds the gas back and leaves a shadow downwind; the wind blows through it. ``None``: none.
     """
 
-    def __init__(self, settings: PlumeSettings, rngs: list[np.random.Generator], steady: bool = False) -> None:
+    def __init__(self, settings: PlumeSettings, rngs: list[np.random.Generator], steady: bool = False,
+                 blocked: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> None:
+        self.blocked = blocked
         settings.check()
         s = self.s = settings
         n, p = len(rngs), settings.max_puffs
@@ -254,8 +260,15 @@ class FilamentPlume:
         e, k = np.nonzero(self.alive)  # episode makes do not depend on how many puffs it has
         u, v = self.wind_at(self.x[e, k], self.y[e, k], e)
         scale = s.centre_rel_diff_scale
-        self.x[e, k] += (u + scale * draw[e, k]) * dt
-        self.y[e, k] += (v + scale * draw[e, p + k]) * dt
+        if self.blocked is None:
+            self.x[e, k] += (u + scale * draw[e, k]) * dt
+            self.y[e, k] += (v + scale * draw[e, p + k]) * dt
+        else:  # the same step, then each puff that would end inside an obstacle kept where it was
+            x, y = self.x.copy(), self.y.copy()
+            x[e, k] += (u + scale * draw[e, k]) * dt
+            y[e, k] += (v + scale * draw[e, p + k]) * dt
+            stop = self.blocked(x, y) & self.alive
+            self.x, self.y = np.where(stop, self.x, x), np.where(stop, self.y, y)
         if s.model_z_disp:
             self.z[e, k] += scale * draw[e, 2 * p + k] * dt
         self.r_sq[e, k] += s.puff_spread_rate * dt

@@ -29,7 +29,7 @@ from bt_seek import BEAM_ANGLES, HORIZONTAL_BEAMS, RANGE_DIRECTIONS, BatchDraws,
 from . import ranger
 from .dynamics import ARRIVED_M, MAX_COMMAND_SPEED, gain, substeps_array
 from . import scenario as scenario_mod
-from .raycast import first_hits
+from .raycast import first_hits, inside_obstacles
 
 LANDED, CLIMBING, FLYING, LANDING = 0, 1, 2, 3
 _FAR = 1e6  # where padding shapes sit: no beam or drone reaches them
@@ -116,6 +116,8 @@ class SimBatch(BatchWorld):
                                             BatchDraws(ranges, "standard_normal"))
         self.field = field
         field.noise_scale = options["sensor_noise"]
+        if self.scenes.d.shape[1] or self.scenes.b.shape[1]:  # as the sim world does: a plume's puffs are blocked
+            field.obstacle_at = self._obstacle_at
         field.reset([sensor.stream(s) for s in seeds], 0.0, self.x, self.y, self.z,
                     self.source, self._line_of_sight)
         self._value = np.full(n, np.nan)
@@ -327,6 +329,11 @@ class SimBatch(BatchWorld):
             self._next_sample_ns += self._sensor_ns
             self._seq += 1
             self._value = self.field.sample(ns * 1e-9, self.x, self.y, self.z, self.source, self._line_of_sight)
+
+    def _obstacle_at(self, x: np.ndarray, y: np.ndarray, rows: Any = None) -> np.ndarray:
+        """Per point: inside an obstacle; ``x`` and ``y`` (episodes, k), row e episode e's (or ``rows[e]``'s)."""
+        scenes = self.scenes if rows is None else self.scenes.subset(np.asarray(rows))
+        return inside_obstacles(scenes, x, y)
 
     def _line_of_sight(self, a: np.ndarray, b: np.ndarray, rows: Any = None) -> np.ndarray:
         """Per segment a[k] -> b[k] (one per episode, or one per episode in ``rows``): no obstacle on it."""

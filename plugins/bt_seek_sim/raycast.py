@@ -166,3 +166,19 @@ def _boxes(ax, ay, dx, dy, x0: float, y0: float, x1: float, y1: float):  # noqa:
     miss |= flat_y & ~((y0 <= ay) & (ay <= y1))
     miss |= (lo > hi) | (hi < 0.0)
     return np.where(miss, 2.0, np.maximum(lo, 0.0))
+
+
+def inside_obstacles(scene: Scene, x, y):  # noqa: ANN001, ANN201 - numpy arrays in, a numpy array out
+    """Whether each point (x, y) lies inside an obstacle of ``scene`` (a disc or a box; not the arena's walls): a
+    :class:`Scene` for one episode's points, or the batch's scenes for rows of points, one row an episode, with the
+    same arithmetic (so an episode's answers are the same alone and in a batch)."""
+    import numpy as np
+
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    inside = np.zeros(np.broadcast_shapes(x.shape, y.shape), dtype=bool)
+    for cx, cy, r in scene.discs:
+        dx, dy = x - cx, y - cy
+        inside |= dx * dx + dy * dy < r * r
+    for x0, y0, x1, y1 in scene.boxes:
+        inside |= (x > x0) & (x < x1) & (y > y0) & (y < y1)
+    return inside

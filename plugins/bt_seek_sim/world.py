@@ -35,7 +35,7 @@ from bt_seek import (
 from . import ranger
 from .dynamics import ARRIVED_M, MAX_COMMAND_SPEED, gain, substeps
 from . import scenario as scenario_mod
-from .raycast import Scene, wall_boxes
+from .raycast import Scene, inside_obstacles, wall_boxes
 
 # Flight-time budget. Bitcraze gives the Crazyflie 2.1 "7 minutes" of flight on its stock 250 mAh
 # battery with no deck and a 15 g payload limit. The paper's drone carried a Flow deck v2 (1.6 g),
@@ -127,6 +127,9 @@ class SimWorld(World):
         # sensor
         self.model: FieldModel = sensor.binding("sim")
         self.model.noise_scale = options["sensor_noise"]
+        if self.scene.discs or self.scene.boxes:  # for a field whose flow they block (a plume's puffs)
+            scene = self.scene
+            self.model.obstacle_at = lambda x, y: inside_obstacles(scene, x, y)
         self._source3 = (self.sc.source[0], self.sc.source[1], 0.0)
         self.model.reset(sensor.stream(seed), self._probe())
         self._sample: SignalSample | None = None
