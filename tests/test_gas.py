@@ -120,6 +120,20 @@ def test_a_plume_scenario_starts_downwind_and_sets_the_sensors_wind(tmp_path):
         make_world(load_tree_file(TREES / "plume-cast.yaml", scenario=str(bad)), registry())
 
 
+@pytest.mark.parametrize("name", ["plume-tumble", "plume-cast", "plume-infotaxis"])
+def test_a_scenarios_wind_sets_the_parameter_the_sensor_and_the_behaviours_share(tmp_path, name):
+    """The tree's sensor reads ``wind_dir: "{wind_dir}"``: a scenario's ``sensor: {wind_dir: 90}`` sets that
+    parameter, so the casts turn with the plume, and a tree whose only reader is the sensor still loads."""
+    turned = tmp_path / "turned.yaml"
+    turned.write_text("scenario:\n  arena: [6.0, 10.0]\n  source: [3.0, 1.5]\nsensor:\n  wind_dir: 90.0\n")
+    tf = load_tree_file(TREES / f"{name}.yaml", scenario=str(turned))
+    assert tf.sensor.options["wind_dir"] == 90.0
+    assert tf.parameters["wind_dir"] == 90.0
+    assert load_tree_file(TREES / f"{name}.yaml", scenario=str(turned), overrides=["wind_dir=45"]).sensor.options[
+        "wind_dir"] == 45.0  # --set still wins
+    load_tree_file(TREES / f"{name}.yaml", scenario="plume-clutter")  # loads: the scenario sets wind_dir too
+
+
 def test_a_scenario_files_sensor_options_must_be_the_trees_sensors(tmp_path):
     bad = tmp_path / "s.yaml"
     bad.write_text("scenario:\n  arena: [4, 4]\nsensor:\n  wind_speed: 0.5\n")

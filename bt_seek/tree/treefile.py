@@ -298,6 +298,7 @@ def _apply_scenario_file(data: dict[str, Any], lines: dict[str, int], path: Path
         base = data.get(key)
         if isinstance(base, str):
             base = Section({"type": base}, file=str(path), where=key)
+        extra = _into_parameters(data, base, extra, path)
         merged = dict(base or {})
         merged.update(extra)
         klines = dict(getattr(base, "key_lines", {}) or {})
@@ -306,6 +307,30 @@ def _apply_scenario_file(data: dict[str, Any], lines: dict[str, int], path: Path
         own = getattr(base, "file", None) or str(path)  # the tree file's keys keep the tree file's name
         kfiles.update({k: str(path) for k in extra})
         data[key] = Section(merged, file=own, line=extra.line, key_lines=klines, where=key, key_files=kfiles)
+
+
+def _into_parameters(data: dict[str, Any], base: Any, extra: Section, path: Path) -> Section:
+    """A scenario file's sensor or world options, less those the tree reads from a parameter (``wind_dir:
+    "{wind_dir}"``): those set the parameter instead, so that the sensor and the behaviours sharing it stay one
+    value (the scenario's wind turns the tree's casts with it). The rest, to be merged over the tree's options."""
+    from .subtrees import reference
+
+    keep: dict[str, Any] = {}
+    params = data.get("parameters")
+    for k, v in extra.items():
+        ref = reference(base.get(k)) if isinstance(base, Section) else None
+        if ref is None or not isinstance(params, Section):
+            keep[k] = v
+            continue
+        values = dict(params)
+        values[ref] = v
+        params = Section(values, file=params.file, line=params.line,
+                         key_lines={**params.key_lines, ref: extra.line_of(k)}, where=params.where,
+                         key_files={**params.key_files, ref: str(path)})
+    if params is not None:
+        data["parameters"] = params
+    return Section(keep, file=extra.file, line=extra.line, key_lines={k: extra.line_of(k) for k in keep},
+                   where=extra.where, key_files={k: f for k, f in extra.key_files.items() if k in keep})
 
 
 def _set_path(node: Any, head: str, keys: list[str], value: Any, file: str, line: int | None) -> Section:
