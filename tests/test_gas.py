@@ -157,6 +157,7 @@ def test_the_plume_trees_c_gives_the_reference_nodes_episodes_bit_for_bit(name):
 
 
 @pytest.mark.parametrize("name, tree", [("CastAndSurge", None), ("CastAndSurge", "plume-spiral"),
+                                        ("CastAndSurge", "plume-cast-tuned"), ("PlumeSourceNear", "plume-infotaxis-confirm"),
                                         ("PlumeSourceNear", None), ("Infotaxis", None), ("SourceLikely", None)])
 def test_the_plume_behaviours_derived_c_agrees_with_their_reference(name, tree):
     """Written only in Python: check-behaviour holds the derived C to the py_trees reference tick by tick."""
@@ -183,9 +184,23 @@ def test_the_tuned_cast_and_surge_tree_finds_the_leak_on_its_seeds():
 
     summaries = [Runner(load_tree_file(TREES / "plume-cast-tuned.yaml", seed=seed), record_dir=None).run().summary
                  for seed in range(10)]
-    assert sum(s["found"] for s in summaries) >= 6
+    assert sum(s["found"] for s in summaries) >= 9  # 10 of 10 with on_blocked: turn
     assert sum(s["false_declaration"] for s in summaries) <= 1
     assert all(s["collisions"] == 0 for s in summaries)
+
+
+def test_a_cast_leg_cut_short_at_a_wall_turns_back_instead_of_pinning_the_drone_there():
+    """Seeds 1 and 9 of the tuned cast with ``on_blocked: keep`` (the behaviour's default, as before): each cast leg
+    the avoidance cut short starts again toward the same wall, and the drone spends minutes there until the battery
+    ends the flight. With ``turn`` (the shipped trees') the leg goes back the other way, and it finds the leak."""
+    from bt_seek.run.runner import Runner
+
+    for seed in (1, 9):
+        runs = {b: Runner(load_tree_file(TREES / "plume-cast-tuned.yaml", seed=seed, overrides=[f"on_blocked={b}"]),
+                          record_dir=None).run().summary for b in ("keep", "turn")}
+        assert runs["keep"]["outcome"] == "battery" and runs["keep"]["action_time_s"]["avoid"] > 60.0
+        assert runs["keep"]["final_distance_m"] > 2.5  # at a side wall, 3 m from the leak's line
+        assert runs["turn"]["found"] and runs["turn"]["action_time_s"].get("avoid", 0.0) < 30.0
 
 
 def test_an_obstacle_holds_the_puffs_back_and_shadows_the_plume_downwind():
@@ -270,3 +285,13 @@ def test_a_model_without_a_batch_form_gets_its_own_episodes_obstacles_as_the_bat
         a = per.sample(0.1 * (k + 1), xs, ys, np.full(len(xs), 0.3), src)
         b = own.sample(0.1 * (k + 1), xs, ys, np.full(len(xs), 0.3), src)
         assert list(a) == list(b), k
+
+
+def test_a_dropped_reading_is_no_reading_to_the_declaration_rule_in_python_as_in_c():
+    """PlumeSourceNear counts readings as the C does, a dropped one (None) not at all; it counted it as a weak
+    reading, and its C parted from it on the 'random' and 'missing' inputs (seed 17), where readings drop."""
+    from bt_seek.run.behaviour_check import SCRIPTS, check_behaviour
+
+    report = check_behaviour("PlumeSourceNear", TREES / "plume-cast-tuned.yaml", seeds=(17,),
+                             scripts={k: n for k, n in SCRIPTS.items() if k in ("random", "missing")})
+    assert report.ok, report.problems

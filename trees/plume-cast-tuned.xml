@@ -11,7 +11,7 @@
   </BtSeekConfig>
   <BehaviorTree ID="plume-cast-tuned">
     <Sequence name="BtSeekParameters">
-      <Script code="wind_dir:=0.0; rise_level:=0.1199; surge_speed:=0.2941; surge_time:=6.178; cast_speed:=0.2902; cast_leg:=1.621; cast_growth:=1.102; approach_level:=4.237; approach_speed:=0.2239; cast_drift:=0.03319; near_level:=2.654; near_window:=30; near_hits:=22; near_peak:=0.7331; obst_threshold:=0.35; fwd_velocity:=0.3; ao_time:=0.5; window:=30" />
+      <Script code="wind_dir:=0.0; rise_level:=0.1199; surge_speed:=0.2941; surge_time:=6.178; cast_speed:=0.2902; cast_leg:=1.621; cast_growth:=1.102; on_blocked:='turn'; approach_level:=4.237; approach_speed:=0.2239; cast_drift:=0.03319; near_level:=2.654; near_window:=30; near_hits:=22; near_peak:=0.7331; obst_threshold:=0.35; fwd_velocity:=0.3; ao_time:=0.5; window:=30" />
       <Sequence name="mission">
         <TakeOff height="0.3" />
         <Repeat name="keep seeking" num_cycles="-1">
@@ -24,7 +24,7 @@
               <ObstacleNear obst_threshold="{obst_threshold}" />
               <AvoidObstacle fwd_velocity="{fwd_velocity}" obst_threshold="{obst_threshold}" ao_time="{ao_time}" />
             </Sequence>
-            <CastAndSurge wind_dir="{wind_dir}" rise_level="{rise_level}" surge_speed="{surge_speed}" surge_time="{surge_time}" approach_level="{approach_level}" approach_speed="{approach_speed}" cast_speed="{cast_speed}" cast_leg="{cast_leg}" cast_growth="{cast_growth}" cast_drift="{cast_drift}" />
+            <CastAndSurge wind_dir="{wind_dir}" rise_level="{rise_level}" surge_speed="{surge_speed}" surge_time="{surge_time}" approach_level="{approach_level}" approach_speed="{approach_speed}" cast_speed="{cast_speed}" cast_leg="{cast_leg}" cast_growth="{cast_growth}" cast_drift="{cast_drift}" on_blocked="{on_blocked}" />
           </ReactiveFallback>
         </Repeat>
       </Sequence>
@@ -53,6 +53,7 @@
       <input_port name="cast_drift" type="double" default="0.1">downwind drift while casting (negative: upwind) [m/s]</input_port>
       <input_port name="search" type="std::string" default="cast">how a lost plume is searched for: crosswind casts, or an outward spiral about where it was lost (spiral-surge)</input_port>
       <input_port name="spiral_gap" type="double" default="1.0">the spiral's distance between turns [m]</input_port>
+      <input_port name="on_blocked" type="std::string" default="keep">a cast leg an avoidance cut short: start it again the same way (keep), or go back the other way, the leg as long (turn: a wall or an obstacle is there)</input_port>
     </Action>
     <Condition ID="ObstacleNear">
       <input_port name="obst_threshold" type="double" default="0.5">an obstacle closer than this on any horizontal beam triggers avoidance [m]</input_port>

@@ -1,6 +1,8 @@
 # plume-cast.yaml with its twelve parameters tuned: bt-seek tune, 30 trials (TPE, seed 0) on seeds
-# 0-79 of plume-open, objective success (trial 24 of 30: 49/80 there). Its held-out figures, on
-# seeds 10000 up, are in docs/results.md's plume table. The command:
+# 0-79 of plume-open, objective success (trial 24 of 30: 49/80 there). Then on_blocked: turn was
+# set (a cast leg an avoidance cut short goes back, instead of pinning the drone at a wall), the
+# tuned values kept. Its held-out figures, on seeds 10000 up, are in docs/results.md's plume table,
+# with and without it. The tuning command:
 #   bt-seek tune trees/plume-cast.yaml --trials 30 --episodes 80 --space rise_level=0.05..0.5 \
 #     --space surge_time=1..8 --space approach_level=0.5..6 --space approach_speed=0.03..0.3 \
 #     --space near_level=1..6 --space near_hits=8..30:int --space near_peak=0.5..1.0 \
@@ -41,6 +43,7 @@ parameters:
   cast_speed: 0.2902         # m/s
   cast_leg: 1.621           # m, the first cast leg
   cast_growth: 1.102        # each leg this much longer than the last
+  on_blocked: turn        # a cast leg an avoidance cut short goes back the other way
   approach_level: 4.237
   approach_speed: 0.2239
   cast_drift: 0.03319

@@ -34,6 +34,7 @@ parameters:
   cast_speed: 0.3         # m/s
   cast_leg: 0.6           # m, the first cast leg
   cast_growth: 0.5        # each leg this much longer than the last
+  on_blocked: turn        # a cast leg an avoidance cut short goes back the other way
   near_level: 2.0         # ppm above the lowest: a strong reading
   near_window: 30         # readings (3 s at 10 Hz)
   near_hits: 24           # strong readings among them that declare the leak

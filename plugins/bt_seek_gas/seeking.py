@@ -42,6 +42,10 @@ class CastAndSurge(SeekBehaviour):
     so an avoidance's turn does not change where the search goes; ``wind_dir`` is in that frame too (on the drone:
     its frame at take-off, x along its heading then). Each hit is counted in ``hits`` and its time kept in
     ``last_hit_t``.
+
+    Started again after a pre-emption (an avoidance), it starts a new first leg; with ``on_blocked: turn`` a cast
+    goes back the way it came instead, its leg as long: the way was blocked, and a leg started again toward a wall
+    ends only at the battery.
     """
 
     params = (WIND_DIR,
@@ -66,7 +70,10 @@ class CastAndSurge(SeekBehaviour):
                     description="how a lost plume is searched for: crosswind casts, or an outward spiral about "
                                 "where it was lost (spiral-surge)"),
               Param("spiral_gap", float, 1.0, unit="m", min=0.1, max=10.0,
-                    description="the spiral's distance between turns"))
+                    description="the spiral's distance between turns"),
+              Param("on_blocked", str, "keep", choices=("keep", "turn"),
+                    description="a cast leg an avoidance cut short: start it again the same way (keep), or go "
+                                "back the other way, the leg as long (turn: a wall or an obstacle is there)"))
     reads = ("signal", "signal_seq", "signal_filtered", "signal_filtered_min", "pose")
     writes = ("hits", "last_hit_t")
     action = "cast-and-surge"
@@ -83,10 +90,16 @@ class CastAndSurge(SeekBehaviour):
         self._leg = 0.0
         self._leg_x = 0.0
         self._leg_y = 0.0
+        self._starts = 0
 
     def initialise(self) -> None:
         pose = self.bb.pose
-        self._start_leg(pose.x, pose.y, self.p.cast_leg)
+        self._starts += 1
+        if self._starts > 1 and self._mode == CAST and self.p.search == "cast" and self.p.on_blocked == "turn":
+            self._side = -self._side  # back from the wall or the obstacle the avoidance met, the leg as long
+            self._start_leg(pose.x, pose.y, self._leg)
+        else:
+            self._start_leg(pose.x, pose.y, self.p.cast_leg)
 
     def _start_leg(self, x: float, y: float, length: float) -> None:
         self._leg_x = x
@@ -193,9 +206,9 @@ class PlumeSourceNear(SeekBehaviour):
     def update(self) -> Status:
         seq = self.bb.signal_seq
         low = self.bb.signal_filtered_min
-        if seq != self._seen:
+        value = self.bb.signal
+        if seq != self._seen and value is not None:  # a dropped reading is none (as the C counts readings)
             self._seen = seq
-            value = self.bb.signal
             now_strong = 0.0
             if value is not None and low is not None and hit(value, low, self.p.near_level):
                 now_strong = 1.0
@@ -206,8 +219,8 @@ class PlumeSourceNear(SeekBehaviour):
             else:
                 self._count += 1
             self._ring[self._head] = now_strong
-            self._vals[self._head] = value if value is not None else -math.inf
-            self._last = value if value is not None else -math.inf
+            self._vals[self._head] = value
+            self._last = value
             self._strong += int(now_strong)
             self._head = (self._head + 1) % w
         self.feedback_message = f"{self._strong} of {self._count} strong"
