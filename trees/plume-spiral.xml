@@ -53,6 +53,7 @@
       <input_port name="cast_drift" type="double" default="0.1">downwind drift while casting (negative: upwind) [m/s]</input_port>
       <input_port name="search" type="std::string" default="cast">how a lost plume is searched for: crosswind casts, or an outward spiral about where it was lost (spiral-surge)</input_port>
       <input_port name="spiral_gap" type="double" default="1.0">the spiral's distance between turns [m]</input_port>
+      <input_port name="on_blocked" type="std::string" default="keep">a cast leg an avoidance cut short: start it again the same way (keep), or go back the other way, the leg as long (turn: a wall or an obstacle is there)</input_port>
     </Action>
     <Condition ID="ObstacleNear">
       <input_port name="obst_threshold" type="double" default="0.5">an obstacle closer than this on any horizontal beam triggers avoidance [m]</input_port>

@@ -243,6 +243,7 @@ class SimWorld(World):
         return self._field_map[1], (0.0, w, 0.0, h)
 
     def overlay(self, points: bool = True) -> dict[str, Any]:
+        """The sensor model's overlay (a plume's puffs and hit), for pictures; nothing for a model without one."""
         overlay = getattr(self.model, "overlay", None)
         return overlay(points) if overlay is not None else {}
 
