@@ -316,23 +316,30 @@ def test_the_page_view_web_names_shows_the_run_in_a_real_browser(heat_record, tm
     import time
 
     web, grpc = _free_port(), _free_port()
+    browser = _browser()  # first: it skips where there is no browser (outside CI)
+    from selenium.common.exceptions import TimeoutException
+
     view = subprocess.Popen([sys.executable, "-m", "bt_seek.cli", "view", str(heat_record), "--web",
                              "--web-port", str(web), "--port", str(grpc)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    browser = _browser()
     try:
         line = view.stderr.readline()
         url = re.search(r"open (http://\S+)", line).group(1)
         shots = {}
         for name, page in (("welcome", f"http://127.0.0.1:{web}/"), ("run", url)):
-            deadline, best = time.monotonic() + 90, 0
+            deadline, best, png, seen = time.monotonic() + 90, 0, None, 0
             browser.get(page)
             while time.monotonic() < deadline:  # the viewer loads (wasm), connects and draws; poll its pixels
                 time.sleep(2.0)
-                png = browser.get_screenshot_as_png()
+                try:
+                    png = browser.get_screenshot_as_png()
+                except TimeoutException:  # the renderer is busy (software WebGL on a loaded machine): not yet
+                    continue
+                seen += 1
                 best = max(best, _path_pixels(png))
-                if best > 500 or (name == "welcome" and time.monotonic() > deadline - 84):
+                if best > 500 or (name == "welcome" and seen >= 3):
                     break
+            assert png is not None, f"no screenshot of the {name} page in 90 s"
             shots[name] = (best, png)
             (tmp_path / f"{name}.png").write_bytes(png)
     finally:
