@@ -311,6 +311,7 @@ class Infotaxis(SeekBehaviour):
     action_colour = "#bebada"
     description = "move where the next hit or miss is expected to tell most about the source (a grid posterior)"
     arrays = {"_p": MAX_CELLS}
+    doubles = ("_wx", "_wy")  # the upwind unit vector, worked out once: kept as the reference's double computes it
 
     def on_setup(self) -> None:
         """No grid yet: it is laid out at the first leg."""
@@ -322,6 +323,8 @@ class Infotaxis(SeekBehaviour):
         self._tx = 0.0
         self._ty = 0.0
         self._end = 0.0
+        self._wx = 0.0
+        self._wy = 0.0
 
     def _cells(self) -> int:
         return min(MAX_CELLS, self.p.cells_x * self.p.cells_y)
@@ -348,10 +351,10 @@ class Infotaxis(SeekBehaviour):
         return self.p.grid_min_x <= x <= self.p.grid_max_x and self.p.grid_min_y <= y <= self.p.grid_max_y
 
     def _ux(self) -> float:
-        return math.cos(math.radians(self.p.wind_dir) + math.pi)  # upwind
+        return self._wx  # upwind (worked out once, when the grid is laid out: a decision scores 4 x 400 cells)
 
     def _uy(self) -> float:
-        return math.sin(math.radians(self.p.wind_dir) + math.pi)
+        return self._wy
 
     def _chances(self, k: int, x: float, y: float) -> tuple[float, float]:
         """The chances of a hit and of a strong hit at (x, y) were the source in cell ``k``."""
@@ -459,6 +462,8 @@ class Infotaxis(SeekBehaviour):
         pose = self.bb.pose
         if not self._ready:  # the prior: uniform over the grid
             self._ready = True
+            self._wx = math.cos(math.radians(self.p.wind_dir) + math.pi)
+            self._wy = math.sin(math.radians(self.p.wind_dir) + math.pi)
             n = self._cells()
             for k in range(MAX_CELLS):
                 self._p[k] = 1.0 / n if k < n else 0.0
