@@ -125,7 +125,7 @@ def test_the_package_root_loads_its_names_on_first_use():
 #: layer's public names and imports them lazily.
 LAYERS: dict[str, tuple[str, ...]] = {
     "foundation": ("errors", "params", "clock", "rng", "section", "yamlfile", "filters", "metrics", "library",
-                   "blackboard", "moved", "outcomes", "files"),
+                   "blackboard", "moved", "outcomes", "files", "radio"),
     "contracts": ("contracts",),
     "tree": ("tree",),
     "engines": ("engines",),
