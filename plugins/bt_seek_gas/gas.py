@@ -121,6 +121,7 @@ class _Mox:
             self.plume.step(self.dt)
         px, py = self.frame(x, y, source)
         self.response = self.plume.concentration(px, py, 0.0)
+        self.last_c = np.zeros(self.n)  # the plume at the drone at the last reading (none yet), for pictures
 
     def _blocked(self, source: np.ndarray):  # noqa: ANN202 - the plume's callback
         """The world's obstacles in the plume's frame: each row of puffs moved back to its episode's world."""
@@ -179,6 +180,12 @@ def steady_concentration(o: dict, along: float, across: float) -> float:
     return per_m * o["puff_amount"] / (2.0 * math.pi * r_sq) * math.exp(-across * across / (2.0 * r_sq))
 
 
+def _edges(centres: np.ndarray) -> np.ndarray:
+    """The cell edges of a grid of cell centres (at least two)."""
+    c = centres
+    return np.concatenate([[c[0] - (c[1] - c[0]) / 2], (c[1:] + c[:-1]) / 2, [c[-1] + (c[-1] - c[-2]) / 2]])
+
+
 class GasModel(FieldModel):
     """One episode's plume and MOX sensor (the sim world's binding)."""
 
@@ -206,8 +213,7 @@ class GasModel(FieldModel):
         m.reset([np.random.default_rng(0)], np.array([source[0]]), np.array([source[1]]), np.array([source[:2]]))
         plume = m.plume
         assert plume is not None
-        edges_x = np.concatenate([[xs[0] - (xs[1] - xs[0]) / 2], (xs[1:] + xs[:-1]) / 2, [xs[-1] + (xs[-1] - xs[-2]) / 2]])
-        edges_y = np.concatenate([[ys[0] - (ys[1] - ys[0]) / 2], (ys[1:] + ys[:-1]) / 2, [ys[-1] + (ys[-1] - ys[-2]) / 2]])
+        edges_x, edges_y = _edges(xs), _edges(ys)
         total = np.zeros((len(xs), len(ys)))
         snapshots = int(round(MEAN_SECONDS / MEAN_EVERY))
         steps = max(1, int(round(MEAN_EVERY / m.dt)))
@@ -230,7 +236,7 @@ class GasModel(FieldModel):
         m = self._m
         if m is None or m.plume is None:
             return {}
-        out: dict = {"hit": bool(getattr(m, "last_c", np.zeros(1))[0] > HIT_PPM)}
+        out: dict = {"hit": bool(m.last_c[0] > HIT_PPM)}
         if points:
             plume = m.plume
             alive = plume.alive[0]
