@@ -220,6 +220,11 @@ class World(ABC):
         ``points``, name -> (positions N x 2, radii N), and ``hit``); empty by default and on hardware."""
         return {}
 
+    def reading_source(self) -> Any:
+        """The object whose ``sample()`` makes this world's readings (a simulation's :class:`FieldModel`), so that a
+        reading that is not a number is named at its line; ``None`` (the default, and on hardware): not known."""
+        return None
+
     def record_flight(self, folder: Any) -> None:
         """Called once before the first tick when the run keeps a record; ``folder`` is a
         :class:`pathlib.Path` inside it that the world may fill (a hardware flight log)."""

@@ -518,8 +518,8 @@ class Runner:
         def bad(value: float, t: float) -> None:
             from ..contracts.sensor import code_location
 
-            where = code_location(type(getattr(self.world, "model", None)).sample) if hasattr(
-                getattr(self.world, "model", None), "sample") else None
+            source = getattr(self.world, "reading_source", lambda: None)()  # a world written before the hook: none
+            where = code_location(type(source).sample) if hasattr(source, "sample") else None
             raise PluginError(f"{self._who('sensor', self.tf.sensor.name)} gave a reading that is not a number "
                               f"({value!r}) at t = {t:.2f} s" + (f", from sample() at {where}" if where else "")
                               + "; a sensor that may drop samples declares may_drop_readings = True")

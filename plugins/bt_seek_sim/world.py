@@ -242,6 +242,10 @@ class SimWorld(World):
             self._field_map = (key, np.asarray(values, dtype=float))
         return self._field_map[1], (0.0, w, 0.0, h)
 
+    def reading_source(self) -> FieldModel:
+        """The sensor model: its ``sample()`` makes the readings."""
+        return self.model
+
     def overlay(self, points: bool = True) -> dict[str, Any]:
         """The sensor model's overlay (a plume's puffs and hit), for pictures; nothing for a model without one."""
         overlay = getattr(self.model, "overlay", None)
