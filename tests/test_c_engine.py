@@ -277,6 +277,32 @@ def test_crazyflie_app_export_is_laid_out_as_the_firmware_examples(tmp_path):
     assert "PARAM_ADD(PARAM_FLOAT, fwd_velocity, &p_fwd_velocity)" in app and "commanderSetSetpoint" in app
 
 
+def test_an_export_format_is_a_plugin_given_the_trees_c(tmp_path):
+    """The Crazyflie app is one export format a plugin adds (bt_seek.exports); a third party's works the same way, and
+    a bad format or a bad plugin is one line, exit 2, and writes nothing."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from helpers import installed_plugin
+
+    (tmp_path / "p").mkdir()
+    env = installed_plugin(tmp_path / "p", "bt_seek.exports", "listing", """
+        def listing(export):
+            names = sorted(export.sources)
+            return {"files.txt": "\\n".join(names) + "\\n", "params.txt": repr(sorted(export.defaults)),
+                    "sensor.txt": f"{type(export.sensor).__name__} {export.sensor_period_ms()} ms",
+                    "flight.h": export.runtime("bt_seek_flight.h")}
+        """)
+    out = tmp_path / "listing"
+    r = _cli("export", "trees/heat.yaml", "--format", "listing", "-o", out, env=env)
+    assert r.returncode == 0, r.stderr
+    assert (out / "files.txt").read_text().split() == ["bt_seek.h", "bt_seek_runtime.c", "bt_seek_tree.c",
+                                                       "bt_seek_tree.h", "bt_seek_tree.json"]
+    assert "fwd_velocity" in (out / "params.txt").read_text() and (out / "sensor.txt").read_text() == "Heat 200 ms"
+    assert "bt_seek_flight_step" in (out / "flight.h").read_text()
+    bad = _cli("export", "trees/heat.yaml", "--format", "listin", "-o", tmp_path / "x", env=env)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "did you mean 'listing'" in bad.stderr, bad.stderr
+    assert "crazyflie-app" in bad.stderr and not (tmp_path / "x").exists()
+
+
 def _arm_gcc():
     gcc = shutil.which("arm-none-eabi-gcc")
     if gcc is None:

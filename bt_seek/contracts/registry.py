@@ -21,6 +21,7 @@ GROUPS = {
     "sensor": "bt_seek.sensors",
     "behaviour": "bt_seek.behaviours",
     "command": "bt_seek.commands",
+    "export": "bt_seek.exports",
 }
 
 
@@ -273,8 +274,14 @@ def _check_command(obj: Any, reg: Registry | None) -> list[str]:
     return []
 
 
+def _check_export(obj: Any, reg: Registry | None) -> list[str]:
+    if not callable(obj):
+        return [f"is a {type(obj).__name__}, not a function of a bt_seek.CExport"]
+    return []
+
+
 _CHECKS = {"world": _check_world, "sensor": _check_sensor, "behaviour": _check_behaviour,
-           "command": _check_command}
+           "command": _check_command, "export": _check_export}
 
 
 _default: Registry | None = None

@@ -1,4 +1,9 @@
-"""``bt-seek export --format c`` and ``--format crazyflie-app``: a tree's C, written as a folder.
+"""``bt-seek export --format c`` and the export formats plugins add (``--format crazyflie-app``, the crazyflie
+plugin's): a tree's C, written as a folder.
+
+A plugin's format is a function found through the entry point group ``bt_seek.exports``: it is given a
+:class:`CExport` (the tree's C, its settable parameters and their ranges, the sensor, and the runtime's portable
+files) and returns the folder's files. The core knows no firmware: the Crazyflie app's glue is the plugin's.
 
 A folder is written whole or not at all: into a temporary folder beside it, then renamed into place.
 An existing folder is refused; with ``--force`` it is replaced only if it holds an earlier export
@@ -8,13 +13,58 @@ An existing folder is refused; with ``--force`` it is replaced only if it holds 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ...errors import BtSeekError, NotCompilable
-from .generate import c_sources
+from .generate import c_comment, c_sources, c_string, runtime_text
+from .settings import APP_SETTINGS, sensor_period_ms
 
-FORMATS = ("c", "crazyflie-app")
+#: The folder formats the core writes itself; plugins add theirs (``bt_seek.exports``).
+FORMATS = ("c",)
+
+
+@dataclass(frozen=True)
+class CExport:
+    """What an export format plugin is given (``bt_seek.exports``): a tree's C and what goes around it.
+
+    Attributes:
+        tree: the tree file (:class:`~bt_seek.tree.treefile.TreeFile`: ``name``, ``path``, ``run``, ``sensor``).
+        sources: the tree's C (``bt_seek.h``, ``bt_seek_runtime.c``, ``bt_seek_tree.c``/``.h``, ``bt_seek_tree.json``),
+            file name -> text, its parameters' values written in.
+        defaults: the tree's settable numeric parameters and their values (an app's parameters).
+        ranges: each one's range (the narrowest its nodes' Params declare).
+        sensor: the tree's sensor (:class:`bt_seek.Sensor`); its bindings say what an app reads.
+        app_settings: the on-board flight's own settings (``max_time``, ``sensor_timeout``, ``min_vbat``,
+            ``land_velocity``) and their ranges, which ``bt_seek_flight.c`` and ``cfsim --onboard`` use.
+    """
+
+    tree: Any
+    sources: dict[str, str]
+    defaults: dict[str, float]
+    ranges: dict[str, tuple[float, float]]
+    sensor: Any
+    app_settings: dict[str, tuple[float, float]]
+
+    @staticmethod
+    def runtime(name: str) -> str:
+        """One of the runtime's portable files (``bt_seek_flight.c``, ``bt_seek_flight.h``)."""
+        return runtime_text(name)
+
+    @staticmethod
+    def c_string(text: str) -> str:
+        """``text`` as a safe C string literal (no trigraph, no splice, no escape reading on)."""
+        return c_string(text)
+
+    @staticmethod
+    def c_comment(text: str) -> str:
+        """``text`` made safe inside a C comment."""
+        return c_comment(text)
+
+    def sensor_period_ms(self) -> int:
+        """How often the on-board flight counts a new reading of the sensor (whole 10 ms, 10 ms to 2.5 s)."""
+        return sensor_period_ms(self.sensor.rate_hz)
 
 
 def tree_sources(tf: Any, reg: Any, values: str = "literal") -> tuple[dict[str, str], Any, Any]:
@@ -35,21 +85,29 @@ def tree_sources(tf: Any, reg: Any, values: str = "literal") -> tuple[dict[str, 
         raise BtSeekError(f"{tf.path}: cannot export to C: {exc}") from None
 
 
+def folder_formats(reg: Any) -> list[str]:
+    """The folder formats ``export`` writes: ``c`` and each plugin's (``bt_seek.exports``)."""
+    return [*FORMATS, *sorted(reg.names("export"))]
+
+
 def export_files(tf: Any, reg: Any, fmt: str) -> dict[str, str]:
-    """The files of an export of ``tf`` in format ``fmt`` (relative path -> text)."""
+    """The files of an export of ``tf`` in format ``fmt`` (relative path -> text): ``c``, the tree's C; any other,
+    the plugin format of that name, given the tree's :class:`CExport`."""
+    if fmt not in FORMATS and fmt not in reg.names("export"):
+        raise BtSeekError(f"no export format '{fmt}'", choices=folder_formats(reg), wrong=fmt)
     sources, built, program = tree_sources(tf, reg)
     if fmt == "c":
         return sources
     from ...tree.factory import make_sensor
-    from .app import app_files
 
-    sensor = make_sensor(tf, reg)
-    try:
-        binding = sensor.binding("crazyflie")
-    except BtSeekError as exc:
-        raise BtSeekError(f"{tf.path}: sensor '{tf.sensor.name}' has no binding on a Crazyflie: {exc}") from None
+    exporter = reg.load("export", fmt)
     defaults = param_defaults(sources, program)
-    return app_files(sources, tf, binding, sensor.rate_hz, defaults, param_ranges(program, defaults))
+    files = exporter(CExport(tf, sources, defaults, param_ranges(program, defaults), make_sensor(tf, reg),
+                             dict(APP_SETTINGS)))
+    if not isinstance(files, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in files.items()):
+        raise BtSeekError(f"export format '{fmt}' (a plugin's) gave {type(files).__name__}, not a dict of file names "
+                          "to texts")
+    return files
 
 
 def param_defaults(sources: dict[str, str], program: Any) -> dict[str, float]:

@@ -1,5 +1,7 @@
 """A tree as a Crazyflie app-layer folder (``bt-seek export TREE --format crazyflie-app -o DIR``).
 
+An export format of this plugin (entry point ``bt_seek.exports``: ``crazyflie-app``): the core gives the tree's C
+and the portable flight around it (:class:`bt_seek.CExport`); this module writes the Crazyflie firmware's part.
 The folder is laid out as the firmware's ``examples/app_*`` are: a ``Makefile`` that includes the
 firmware's ``tools/make/oot.mk`` from ``CRAZYFLIE_BASE``, a ``Kbuild``, an ``app-config`` that enables
 the app layer with the stack the tree needs, and ``src/`` with the tree's C (:mod:`.generate`), the
@@ -13,9 +15,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ...errors import BtSeekError
-from .generate import c_comment, c_string, runtime_text
-from .settings import APP_SETTINGS, sensor_period_ms
+from bt_seek import BtSeekError, CExport
 
 #: The app's stack in 32-bit words (APP_STACKSIZE): the firmware's default, 300 words, with room to spare
 #: over the worst stack the tree's tick needs (bench/onboard.py measures it; docs/onboard.md gives it).
@@ -27,18 +27,19 @@ _LOG_READ = {"float": "logGetFloat", "int8_t": "logGetInt", "int16_t": "logGetIn
 _FIXED = ("run", "seed", "max_time", "sensor_timeout", "min_vbat", "land_velocity")
 
 
-def app_files(sources: dict[str, str], tf: Any, binding: Any, sensor_rate_hz: float,
-              defaults: dict[str, float], ranges: dict[str, tuple[float, float]] | None = None) -> dict[str, str]:
-    """The app folder's files (relative path -> text).
+def crazyflie_app(export: CExport) -> dict[str, str]:
+    """The app folder's files (relative path -> text), from the tree's C (``export``).
 
-    Args:
-        sources: the tree's C (:func:`bt_seek.engines.c.generate.c_sources`).
-        tf: the tree file.
-        binding: the sensor's :class:`~bt_seek.LogBinding` (the log variable the app reads).
-        sensor_rate_hz: how often the sensor gives a new reading.
-        defaults: the tree's settable parameters and their values.
-        ranges: their ranges (a value set out of range, or NaN, is replaced by the default at the run's start).
+    The app reads the sensor's :class:`~bt_seek.LogBinding` (its ``crazyflie`` binding), takes the tree's settable
+    parameters (``export.defaults``) in their ranges (``export.ranges``: a value set out of range, or NaN, is
+    replaced by the default at the run's start) and the app's own settings (``export.app_settings``).
     """
+    tf = export.tree
+    try:
+        binding = export.sensor.binding("crazyflie")
+    except BtSeekError as exc:
+        raise BtSeekError(f"{tf.path}: sensor '{tf.sensor.name}' has no binding on a Crazyflie: {exc}") from None
+    sources, defaults = export.sources, export.defaults
     group, _, name = binding.variable.partition(".")
     if not group or not name or binding.ctype not in _LOG_READ:
         raise BtSeekError(f"sensor '{tf.sensor.name}': its log variable {binding.variable!r} ({binding.ctype}) is "
@@ -52,11 +53,11 @@ def app_files(sources: dict[str, str], tf: Any, binding: Any, sensor_rate_hz: fl
     if abs(1000.0 / period_ms - tick_hz) > 1e-9:
         raise BtSeekError(f"{tf.path}: run.tick_hz {tick_hz:g} is not a whole number of milliseconds per tick, "
                           "which the firmware's scheduler needs")
-    sensor_ms = sensor_period_ms(sensor_rate_hz)
+    sensor_ms = export.sensor_period_ms()
     files = {f"src/{k}": v for k, v in sources.items() if not k.endswith(".json")}
-    files["src/bt_seek_flight.h"] = runtime_text("bt_seek_flight.h")
-    files["src/bt_seek_flight.c"] = runtime_text("bt_seek_flight.c")
-    files["src/bt_seek_app.c"] = _glue(tf, group, name, binding, period_ms, sensor_ms, defaults, ranges or {})
+    files["src/bt_seek_flight.h"] = export.runtime("bt_seek_flight.h")
+    files["src/bt_seek_flight.c"] = export.runtime("bt_seek_flight.c")
+    files["src/bt_seek_app.c"] = _glue(export, group, name, binding, period_ms, sensor_ms)
     files["src/Kbuild"] = ("# the tree's C builds without a warning: these flags hold for this folder only (the firmware's own\n"
                            "# sources are built with the firmware's flags)\nccflags-y += -Wall -Wextra -Werror\n"
                            "obj-y += bt_seek_app.o\nobj-y += bt_seek_flight.o\nobj-y += bt_seek_runtime.o\nobj-y += bt_seek_tree.o\n")
@@ -118,8 +119,9 @@ def _f(x: float) -> str:
     return f"{float(x)!r}f"
 
 
-def _glue(tf: Any, group: str, name: str, binding: Any, period_ms: int, sensor_ms: int,
-          defaults: dict[str, float], ranges: dict[str, tuple[float, float]]) -> str:
+def _glue(export: CExport, group: str, name: str, binding: Any, period_ms: int, sensor_ms: int) -> str:
+    tf, defaults, ranges = export.tree, export.defaults, export.ranges
+    c_string, c_comment = export.c_string, export.c_comment
     read = _LOG_READ[binding.ctype]
     cast = "" if read == "logGetFloat" else "(float)"
     pvars = "\n".join(f"static float p_{k} = {_f(v)};" for k, v in sorted(defaults.items()))
@@ -129,7 +131,7 @@ def _glue(tf: Any, group: str, name: str, binding: Any, period_ms: int, sensor_m
         for k, v in sorted(defaults.items()))
     app_defaults = {"max_time": float(tf.run["max_time"]), "sensor_timeout": 3.0, "min_vbat": 3.1,
                     "land_velocity": float(tf.run["land_velocity"])}
-    fixed = {k: f"in_range({k}_param, {_f(lo)}, {_f(hi)}, {_f(app_defaults[k])})" for k, (lo, hi) in APP_SETTINGS.items()}
+    fixed = {k: f"in_range({k}_param, {_f(lo)}, {_f(hi)}, {_f(app_defaults[k])})" for k, (lo, hi) in export.app_settings.items()}
     padds = "\n".join(f"PARAM_ADD(PARAM_FLOAT, {k}, &p_{k})" for k in sorted(defaults))
     return f"""/*
  * {c_comment(tf.name)} as a Crazyflie app: the firmware glue around bt_seek_flight.c. Generated by bt-seek
