@@ -8,9 +8,8 @@ as a plugin on PYTHONPATH), which the numpy batch engine runs one reference node
 in its derived C. Each pair of sweeps is checked to give the same episodes (every summary field, bit for bit).
 
 ``--old`` is a checkout of the commit to compare with (``git worktree add /tmp/old 6b9564e``: the last commit with
-the numpy batch forms as the default); without it, the numpy machine of this checkout stands in for the old engine
-(``--engine batch`` with ``BT_SEEK_BATCH_TREE=numpy``: each leaf one reference node per episode, slower than the old
-forms were).
+the numpy batch forms as the default). The numpy machine this checkout once had in their place is gone, so the
+old engine is always another checkout.
 
     python bench/batch_c.py --old /tmp/old                  # 1000 heat episodes, 2 workers; 200 with the plugin
     python bench/batch_c.py --old /tmp/old --episodes 200 --plugin-episodes 50 --runs 1
@@ -84,7 +83,8 @@ def compare(label: str, trees: dict[str, Path], setups: dict[str, tuple[Path, di
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--old", type=Path, help="a checkout of the commit to compare with (its numpy batch forms)")
+    ap.add_argument("--old", type=Path, required=True,
+                    help="a checkout of the commit to compare with (its numpy batch forms)")
     ap.add_argument("--episodes", type=int, default=1000)
     ap.add_argument("--plugin-episodes", type=int, default=200)
     ap.add_argument("--workers", type=int, default=2)
@@ -92,11 +92,9 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        old_root = args.old.resolve() if args.old else ROOT
+        old_root = args.old.resolve()
         old_env = plugin_env(tmp / "old-plugin", old_root)
-        if args.old is None:
-            old_env["BT_SEEK_BATCH_TREE"] = "numpy"
-        old_name = f"old ({old_root.name}, numpy)" if args.old else "this checkout, numpy machine"
+        old_name = f"old ({old_root.name}, numpy)"
         setups = {old_name: (old_root, old_env), "new (this checkout, the tree's C)": (ROOT, plugin_env(tmp / "new-plugin", ROOT))}
         heat = {name: root / "trees" / "heat.yaml" for name, (root, _) in setups.items()}
         compare("heat", heat, setups, args.episodes, args.workers, args.runs, tmp)

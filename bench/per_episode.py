@@ -1,6 +1,6 @@
 """A sweep of a tree with a plugin behaviour and a plugin sensor (neither with a batch form): the reference engine
-against the batch engine, which runs the plugin's leaf per episode inside the batch (bt_seek.PerEpisodeLeaf) and
-the sensor's model per episode (bt_seek.PerEpisodeField).
+against the batch engine, which runs the plugin's leaf in the C derived from its Python and the sensor's model per
+episode (bt_seek.PerEpisodeField).
 
     python bench/per_episode.py                    # 100 episodes, 2 workers, 3 repeats of each, whole process
     python bench/per_episode.py --episodes 200 --repeats 5

@@ -24,11 +24,13 @@ more:
   :func:`world_factory`: holding a sensor or world plugin to the contract, what the check found,
   and the worlds a tree file makes, to check; :func:`check_behaviour`, :class:`BehaviourReport`: a
   behaviour's batch and C forms held to its reference.
-- :class:`BatchLeaf`, :class:`BatchWorld`, :class:`BatchField`, :class:`PerEpisodeField`,
-  :class:`BatchDraws`, :class:`Batch`, :class:`BatchStatus`: batch forms of behaviours, worlds and sensor models, for the batch engine
-  that runs sweeps many episodes at a time (:mod:`bt_seek.engines.batch`).
+- :class:`BatchWorld`, :class:`BatchField`, :class:`PerEpisodeField`, :class:`BatchDraws`, :class:`BatchStatus`:
+  batch forms of worlds and sensor models (:mod:`bt_seek.contracts.batch`), for the batch engine that runs sweeps
+  many episodes at a time (:mod:`bt_seek.engines.batch`, whose :class:`Batch` is the flight state it keeps);
+  :class:`BatchLeaf`, a behaviour's batch form, is deprecated: no engine runs it.
 - :class:`CForm`: a behaviour's C form, for the C back end that runs a tree on the drone's own
-  microcontroller (``bt-seek export --format c``, ``bt-seek run --engine c``); :func:`onboard_flight`,
+  microcontroller (``bt-seek export --format c``, ``bt-seek run --engine c``); :class:`CExport`: what an export
+  format plugin (entry point group ``bt_seek.exports``, the crazyflie plugin's ``crazyflie-app``) is given; :func:`onboard_flight`,
   :class:`OnboardFlight`: that app, loaded on the host, for a simulated drone to run (``cfsim --onboard``).
 """
 
@@ -58,17 +60,35 @@ _HOME = {
     **dict.fromkeys(("check_behaviour", "BehaviourReport"), "run.behaviour_check"),
     **dict.fromkeys(("Observer", "RunStart", "TickView"), "run.observers"),
     "Perception": "run.perception",
-    **dict.fromkeys(("Batch", "BatchDraws", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "PerEpisodeField",
-                     "PerEpisodeLeaf"), "engines.batch"),
+    **dict.fromkeys(("BatchDraws", "BatchField", "BatchLeaf", "BatchStatus", "BatchWorld", "PerEpisodeField"),
+                    "contracts.batch"),
+    "Batch": "engines.batch",
     "write_atomic": "files",
     **dict.fromkeys(("check_writable", "trajectory_rows"), "run.record"),
     "load_tree_file": "tree.treefile",
     "CForm": "contracts.cform",
+    "CExport": "engines.c.export",
     **dict.fromkeys(("OnboardFlight", "onboard_flight"), "engines.c.host"),
 }
 
 
+#: Public names that went, kept importable with a deprecation warning: name -> (module, name, why).
+_GONE = {"PerEpisodeLeaf": ("contracts.batch", "BatchLeaf",
+                            "bt_seek.PerEpisodeLeaf is gone: the batch engine ticks a tree's C and runs no leaf per "
+                            "episode (a tree with a node that has no C runs on the reference engine); this name is "
+                            "now BatchLeaf, and goes in a later release")}
+
+
 def __getattr__(name: str):
+    if name in _GONE:
+        import importlib
+        import warnings
+
+        from .errors import BtSeekDeprecationWarning
+
+        module, real, why = _GONE[name]
+        warnings.warn(why, BtSeekDeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module(f".{module}", __name__), real)
     home = _HOME.get(name)
     if home is None:
         raise AttributeError(f"module 'bt_seek' has no attribute {name!r}")

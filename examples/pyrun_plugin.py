@@ -1,4 +1,4 @@
-"""A plugin behaviour written only in Python: bt-seek derives its C (``--engine c``, ``sweep --engine batch-c``, the
+"""A plugin behaviour written only in Python: bt-seek derives its C (``--engine c``, ``bt-seek sweep``, the
 drone's app) from this class alone (docs/onboard.md, "A behaviour's C").
 
 Register it with an entry point in your package's pyproject.toml::

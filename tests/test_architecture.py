@@ -244,8 +244,7 @@ def test_the_code_passes_the_linter_configured_in_pyproject():
 
 
 def test_every_control_node_has_every_form_in_its_entry():
-    """One entry per control node: its tags read back to it, its batch form resolves, its name map is derived."""
-    from bt_seek.engines.batch import batch_form
+    """One entry per control node: its tags read back to it, its C form is in the runtime, its name map is derived."""
     from bt_seek.tree.btcpp import BTCPP_READS, write_tag
     from bt_seek.tree.nodes import BY_CLASS, CONTROL_NODES
 
@@ -256,9 +255,6 @@ def test_every_control_node_has_every_form_in_its_entry():
         settings = {p.name: 1.0 if p.default is None else p.default for p in node.params}
         tag = write_tag(node, settings, {})
         assert tag in node.btcpp.tags, node.type
-        assert (node.compiled is None) == (node.batch is None), node.type
-        if node.batch is not None:
-            assert callable(batch_form(node.compiled)), node.type
         # the C form: a kind the runtime declares and its iterative tick handles, for every compiled kind
         assert (node.compiled is None) == (node.c is None), node.type
         if node.c is not None:

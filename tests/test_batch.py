@@ -1,8 +1,7 @@
 """The batch engine against the reference engine.
 
-(a) Node by node: a tree's py_trees form and its compiled batch form are fed the same input
-    streams (signals, beams, headings, a toy world's flight states) and must give every node the
-    same status and the world the same commands, tick for tick, for every episode.
+(a) Node by node: the batch engine ticks the tree's C, which tests/test_c_engine.py holds to the reference node by
+    node, tick for tick, on the same input streams (and on random trees).
 (b) Episode by episode: with the beams' noise off (the one set of draws the two engines do not
     share) and no contact, a batch episode flies the reference episode of its seed.
 Also: an episode's result does not depend on what else is in its batch; sweeps run on the batch
@@ -22,59 +21,23 @@ import pytest
 
 from bt_seek import load_tree_file
 from bt_seek.engines.batch import NotCompilable, check_batch, run_batch
-from bt_seek.run.behaviour_check import Inputs, drive_batch
-from zoos import (_HEAD, ITE_TREE, NODE_ZOO, PAPER_ZOO, STRATEGY_ZOOS, random_trees, reference_trace,
-                  tree_of)
+from zoos import NODE_ZOO, tree_of
 from bt_seek.contracts.registry import registry
 from conftest import ROOT
 
 TREES = ROOT / "trees"
 
 
-# -- (a) node by node --------------------------------------------------------------------------------
-
-# the streams, the toy worlds and the drivers are bt_seek.check_behaviour's (bt_seek/run/behaviour_check.py)
-
-
-def _batch(tf, inputs: list[Inputs], seeds: list[int], ticks: int):
-    traces = drive_batch(tf, inputs, seeds, ticks)
-    return (np.stack([t.statuses for t in traces], axis=1), np.stack([t.commands for t in traces], axis=1),
-            [t.flight for t in traces], np.stack([t.declared for t in traces], axis=1))
-
-
-@pytest.mark.parametrize("name,text", [("heat.yaml", None), ("paper-heat.yaml", None), ("zoo", NODE_ZOO),
-                                       ("paper zoo", PAPER_ZOO), ("if-then-else", ITE_TREE),
-                                       ("heat-adaptive.yaml", None), ("heat-return.yaml", None),
-                                       ("heat-probe.yaml", None), ("ble-fit.yaml", None),
-                                       ("heat-fit.yaml", None), ("light-fit.yaml", None), *STRATEGY_ZOOS.items()])
-def test_every_node_gives_the_reference_status_tip_and_commands_tick_for_tick(tmp_path, name, text):
-    tf = tree_of(tmp_path, text, name)
-    ticks, seeds = 400, [3, 17, 101, 2024, 99999, 5]
-    inputs = [Inputs(1000 + s, ticks) for s in seeds]
-    st_b, cmd_b, log_b, decl_b = _batch(tf, inputs, seeds, ticks)
-    seen = set()
-    for e, seed in enumerate(seeds):
-        st_r, cmd_r, log_r, decl_r = reference_trace(tf, inputs[e], seed, ticks)
-        for k in range(ticks):
-            assert list(st_b[k, e]) == list(st_r[k]), f"episode {e} tick {k}: node statuses or tips differ"
-            assert np.allclose(cmd_b[k, e], cmd_r[k], rtol=0, atol=1e-12), f"episode {e} tick {k}: commands differ"
-        assert log_b[e] == log_r
-        assert list(decl_b[:, e]) == list(decl_r)
-        seen |= {(i, s) for row in st_r for i, s in enumerate(row)}
-    # the inputs reach every node in every status it can take (so the comparison covers them)
-    nodes = {i for i, _ in seen}
-    assert nodes == set(range(st_b.shape[2]))  # every node (and the tip column)
-    assert {s for i, s in seen if i < st_b.shape[2] - 1} == {0, 1, 2, 3}
-
-
-def test_a_tree_with_a_node_without_a_batch_form_says_which(tmp_path):
+def test_a_tree_with_a_node_without_c_says_which(tmp_path):
     tf = load_tree_file(TREES / "baselines" / "heat-oracle.yaml")
-    with pytest.raises(NotCompilable, match=r"\(OracleTurn\) has no batch form"):
+    with pytest.raises(NotCompilable, match=r"\(OracleTurn\) has no C form: it reads the world"):
         check_batch(tf)
     check_batch(load_tree_file(TREES / "ble.yaml"))  # a sensor model without a batch form runs per episode
     tf = tree_of(tmp_path, NODE_ZOO.replace("- AlwaysSuccess", "- Parallel: {children: [AlwaysSuccess]}"))
-    with pytest.raises(NotCompilable, match=r"\(Parallel\) has no compiled form"):
+    with pytest.raises(NotCompilable, match=r"\(Parallel\) has no C form"):
         check_batch(tf)
+    with pytest.raises(ValueError, match=r"the numpy machine is gone"):
+        run_batch(load_tree_file(TREES / "heat.yaml"), [1], tree="numpy")
 
 
 # -- (b) episode by episode -------------------------------------------------------------------------
@@ -159,7 +122,7 @@ def test_a_batch_sweep_of_a_tree_it_cannot_run_falls_back_with_a_warning(tmp_pat
     r = _sweep(str(TREES / "baselines" / "heat-oracle.yaml"), "--engine", "batch", "--episodes", "1", "--set",
                "run.max_time=3", "--out", str(tmp_path / "s"), "-q")
     assert r.returncode == 0, r.stderr
-    assert "--engine batch cannot run" in r.stderr and "(OracleTurn) has no batch form" in r.stderr
+    assert "--engine batch cannot run" in r.stderr and "(OracleTurn) has no C form" in r.stderr
     assert "running it on the reference engine" in r.stderr
 
 
@@ -178,10 +141,10 @@ def test_auto_takes_the_batch_engine_where_it_applies_and_pays(tmp_path):
     assert pick("auto", heat, tmp_path / "new", cells, big - 1, 2, []) == ("reference", None)
     assert "under 50 episodes a worker" in choose_engine("auto", heat, tmp_path / "new", cells, big - 1, 2, []).reason
     engine, why = pick("auto", oracle, tmp_path / "new", cells, 10 * big, 2, [])  # says why, naming the node
-    assert engine == "reference" and "--engine auto" in why and "'OracleTurn'" in why and "no batch form" in why
+    assert engine == "reference" and "--engine auto" in why and "'OracleTurn'" in why and "no C form" in why
     assert pick("reference", heat, tmp_path / "new", cells, 10 * big, 2, []) == ("reference", None)
     engine, why = pick("batch", oracle, tmp_path / "new", cells, 4, 2, [])
-    assert engine == "reference" and "(OracleTurn) has no batch form" in why
+    assert engine == "reference" and "(OracleTurn) has no C form" in why
     ble = str(TREES / "ble.yaml")  # a sensor model without a batch form of its own runs per episode
     assert pick("auto", ble, tmp_path / "new", cells, big, 2, []) == ("batch", None)
     assert pick("batch", heat, tmp_path / "new", cells, 4, 2, []) == ("batch", None)
@@ -191,24 +154,3 @@ def test_auto_takes_the_batch_engine_where_it_applies_and_pays(tmp_path):
     begun.mkdir()
     (begun / "sweep.json").write_text('{"engine": "batch"}')
     assert pick("auto", heat, begun, cells, 4, 2, []) == ("batch", None)  # a folder keeps its engine
-
-
-# -- (a) on random trees ------------------------------------------------------------------------------
-
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-
-@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                                 HealthCheck.too_slow])
-@given(tree=random_trees(), seed=st.integers(0, 2**20))
-def test_random_trees_give_the_reference_statuses_tips_and_commands_tick_for_tick(tmp_path, tree, seed):
-    tf = tree_of(tmp_path, _HEAD % tree)
-    ticks, seeds = 120, [seed, seed + 1, seed + 2]
-    inputs = [Inputs(s, ticks) for s in seeds]
-    st_b, cmd_b, log_b, decl_b = _batch(tf, inputs, seeds, ticks)
-    for e, s in enumerate(seeds):
-        st_r, cmd_r, log_r, decl_r = reference_trace(tf, inputs[e], s, ticks)
-        assert (st_b[:, e] == st_r).all(), f"{tree}: episode {e}: node statuses or tips differ"
-        assert np.allclose(cmd_b[:, e], cmd_r, rtol=0, atol=1e-12), f"{tree}: episode {e}: commands differ"
-        assert log_b[e] == log_r and list(decl_b[:, e]) == list(decl_r)

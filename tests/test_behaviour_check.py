@@ -1,5 +1,5 @@
-"""bt_seek.check_behaviour and bt-seek check-behaviour: every built-in behaviour's forms agree with its reference,
-and each planted fault in a batch or C form is caught, named with the form, the inputs and the tick."""
+"""bt_seek.check_behaviour and bt-seek check-behaviour: every built-in behaviour's C agrees with its reference, and
+each planted fault in a C form is caught, named with the form, the inputs and the tick."""
 
 from __future__ import annotations
 
@@ -7,14 +7,12 @@ import dataclasses
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
-from bt_seek import BatchStatus, check_behaviour
+from bt_seek import check_behaviour
 from bt_seek.engines.c.build import find_compiler
 from bt_seek.engines.c.derive import derive_cform
 from bt_seek.run.behaviour_check import SCRIPTS
-import plugin_batch_forms as batch_forms
 from bt_seek_behaviours.conditions import SignalImproved
 from bt_seek_behaviours.motion import Run, Tumble
 from conftest import ROOT
@@ -33,8 +31,8 @@ BUILT_IN = ["TakeOff", "Land", "SourceDeclared", "Run", "AdaptiveRun", "Tumble",
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", BUILT_IN)
-def test_every_built_in_behaviours_batch_and_c_forms_agree_with_its_reference(name):
-    # one seed and no 3,000-tick run here: tests/test_batch.py and test_c_engine.py hold the same forms node by node
+def test_every_built_in_behaviours_c_agrees_with_its_reference(name):
+    # one seed and no 3,000-tick run here: tests/test_c_engine.py holds the same forms node by node
     # on four seeds, and whole episodes elsewhere; the planted faults below meet every input
     report = check_behaviour(name, seeds=(3,), scripts={k: n for k, n in SCRIPTS.items() if k != "long"})
     assert report.ok, report.problems
@@ -51,52 +49,23 @@ def test_a_behaviour_that_reads_the_world_is_checked_on_the_reference_alone():
     assert report.ok and report.forms == ["reference"], report.checked
 
 
-# -- planted faults: each a subclass of a built-in whose batch or C form is wrong in one way ------------------
+# -- planted faults: each a subclass of a built-in whose C form is wrong in one way ------------------------------
 
-class LateRunLeaf(batch_forms.Run):
-    """Ends one tick after run_time."""
-
-    def update(self, b, m):
-        b.world.set_velocity(m, self.p.fwd_velocity, 0.0, 0.0)
-        return np.where(b.t >= self.end + 0.1 - 1e-9, BatchStatus.SUCCESS, BatchStatus.RUNNING).astype(np.int8)
-
-
-class StaleRunLeaf(batch_forms.Run):
-    """Keeps the first run's end: a pre-empted run does not start again."""
-
-    def initialise(self, b, m):
-        fresh = m & (self.end == 0)
-        self.end[fresh] = b.t + self.p.run_time
-
-
-class NaNImprovedLeaf(batch_forms.SignalImproved):
-    """Takes a missing reading for an improvement."""
-
-    def update(self, b, m):
-        status = super().update(b, m)
-        return np.where(np.isnan(b.filtered), BatchStatus.SUCCESS, status).astype(np.int8)
-
-
-class OtherDrawLeaf(batch_forms.Tumble):
-    """Draws its angle from another stream than the reference's."""
-
-    def initialise(self, b, m):
-        angle = np.zeros(self.n)
-        for i in np.flatnonzero(m).tolist():
-            rng = b.rng(i, "Tumble", self.name, "another")
-            angle[i] = (1.0 if rng.random() < 0.5 else -1.0) * np.radians(rng.uniform(0.0, self.p.max_angle))
-        self.start_turn(b, m, angle)
-
-
-def _planted_c(name, old, new):
-    """The C form derived from a subclass of Run called ``name``, with ``old`` replaced by ``new`` in its C."""
-    form = derive_cform(type(name, (Run,), {"__module__": __name__}))
+def _planted_c(name, base, old, new):
+    """The C form derived from a subclass of ``base`` called ``name``, with ``old`` replaced by ``new`` in its C."""
+    form = derive_cform(type(name, (base,), {"__module__": __name__}))
     assert old in form.helpers, form.helpers
     return dataclasses.replace(form, helpers=form.helpers.replace(old, new))
 
 
-FAST_RUN_C = _planted_c("FastRunC", "bt_cmd_velocity(c, p->fwd_velocity,", "bt_cmd_velocity(c, (bt_real)1.01 * p->fwd_velocity,")
-LONG_RUN_C = _planted_c("LongRunC", "(st->s_end - 1e-09)", "(st->s_end + 0.1 - 1e-09)")  # +0.1 s
+FAST_RUN_C = _planted_c("FastRunC", Run, "bt_cmd_velocity(c, p->fwd_velocity,",
+                        "bt_cmd_velocity(c, (bt_real)1.01 * p->fwd_velocity,")
+LONG_RUN_C = _planted_c("LongRunC", Run, "(st->s_end - 1e-09)", "(st->s_end + 0.1 - 1e-09)")  # +0.1 s
+STALE_RUN_C = _planted_c("StaleRunC", Run, "    st->s_end = (((double)c->in->t_ns",  # a pre-empted run never restarts
+                         "    if (st->s_end == 0.0) st->s_end = (((double)c->in->t_ns")
+NAN_IMPROVED_C = _planted_c("NaNImprovedC", SignalImproved, "if (bt_isnan(v_value)) {\n        return BT_FAILURE;",
+                            "if (bt_isnan(v_value)) {\n        return BT_SUCCESS;")
+SIDE_TUMBLE_C = _planted_c("SideTumbleC", Tumble, "< 0.5 ? 1.0 : (-1.0)", "< 0.5 ? (-1.0) : 1.0")  # the other side
 
 
 def _fault(base, name, **forms):
@@ -105,16 +74,14 @@ def _fault(base, name, **forms):
 
 
 FAULTS = {
-    "a batch run that ends a tick late": (_fault(Run, "LateRun", batch_form=f"{__name__}:LateRunLeaf"), "batch",
-                                          "node 'LateRun' is"),
-    "a batch run that does not restart after pre-emption": (_fault(Run, "StaleRun", batch_form=f"{__name__}:StaleRunLeaf"),
-                                                            "batch", "parts from the reference"),
-    "a batch condition that takes NaN for a rise": (_fault(SignalImproved, "NaNImproved",
-                                                           batch_form=f"{__name__}:NaNImprovedLeaf"), "batch", "'nan' inputs"),
-    "a batch tumble on another random stream": (_fault(Tumble, "OtherDraw", batch_form=f"{__name__}:OtherDrawLeaf"), "batch",
-                                                "velocity command"),
     "a C run 1 % too fast": (_fault(Run, "FastRunC", c_form=f"{__name__}:FAST_RUN_C"), "C", "velocity command"),
     "a C run that ends a tick late": (_fault(Run, "LongRunC", c_form=f"{__name__}:LONG_RUN_C"), "C", "node 'LongRunC' is"),
+    "a C run that does not restart after pre-emption": (_fault(Run, "StaleRunC", c_form=f"{__name__}:STALE_RUN_C"), "C",
+                                                        "parts from the reference"),
+    "a C condition that takes NaN for a rise": (_fault(SignalImproved, "NaNImprovedC",
+                                                       c_form=f"{__name__}:NAN_IMPROVED_C"), "C", "'nan' inputs"),
+    "a C tumble that turns to the other side": (_fault(Tumble, "SideTumbleC", c_form=f"{__name__}:SIDE_TUMBLE_C"), "C",
+                                                "velocity command"),
 }
 
 

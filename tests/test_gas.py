@@ -3,6 +3,7 @@ world alike; the plume scenarios; and the plume behaviours (plugins/bt_seek_gas/
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -146,14 +147,23 @@ def test_a_scenario_files_sensor_options_must_be_the_trees_sensors(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["plume-cast", "plume-tumble"])
-def test_the_plume_trees_c_gives_the_reference_nodes_episodes_bit_for_bit(name):
+def test_the_plume_trees_batch_episodes_are_the_reference_runners(name):
     from bt_seek.engines.batch import run_batch
+    from bt_seek.run.runner import Runner
 
-    tf = load_tree_file(TREES / f"{name}.yaml", overrides=["run.max_time=60"])
+    tf = load_tree_file(TREES / f"{name}.yaml", overrides=["run.max_time=60", "world.range_noise=0"])
     seeds = list(range(10000, 10004))
-    c_rows = run_batch(tf, seeds, tree="c")
-    assert c_rows == run_batch(tf, seeds, tree="numpy")  # each leaf its reference node, per episode
-    assert all(r["path_length_m"] > 1.0 for r in c_rows)  # they flew
+    rows = run_batch(tf, seeds)
+    assert all(r["path_length_m"] > 1.0 for r in rows)  # they flew
+    keys = ("outcome", "found", "declared_time_s", "sim_time_s", "ticks", "collisions", "decisions", "action_time_s")
+    compared = 0
+    for seed, row in zip(seeds, rows):  # the batch ticks the tree's C; with the beams' noise off, the reference's
+        ref = Runner(dataclasses.replace(tf, run={**tf.run, "seed": seed})).run(catch_sigint=False).summary
+        if ref["collisions"]:
+            continue  # contacts are where the engines differ (pymunk's solver against a projection)
+        assert {k: row[k] for k in keys} == {k: ref[k] for k in keys}, seed
+        compared += 1
+    assert compared >= 2
 
 
 @pytest.mark.parametrize("name, tree", [("CastAndSurge", None), ("CastAndSurge", "plume-spiral"),

@@ -496,12 +496,12 @@ def _plain_heat(tmp_path):
     return p, reg
 
 
-def test_a_tree_of_behaviours_without_batch_forms_runs_per_episode_in_the_batch_as_on_the_reference(tmp_path):
+def test_a_tree_of_plugin_behaviours_runs_in_their_derived_c_in_the_batch_as_on_the_reference(tmp_path):
     from bt_seek.engines.batch import check_batch, run_batch
 
     p, reg = _plain_heat(tmp_path)
     tf = load_tree_file(p, overrides=["world.range_noise=0", "run.max_time=120"])
-    assert len(check_batch(tf, reg=reg)) == 11  # every leaf
+    assert check_batch(tf, reg=reg) == []  # every leaf's C derived from its Python
     seeds = [10000, 10001, 10002, 10003]
     keys = ("outcome", "found", "declared_time_s", "sim_time_s", "ticks", "collisions", "decisions", "action_time_s")
     rows = run_batch(tf, seeds, reg=reg)
@@ -514,9 +514,6 @@ def test_a_tree_of_behaviours_without_batch_forms_runs_per_episode_in_the_batch_
         assert row["path_length_m"] == pytest.approx(ref["path_length_m"], abs=1e-6)
         compared += 1
     assert compared >= 3
-    import py_trees
-
-    assert not [k for k in py_trees.blackboard.Blackboard.storage if "/e0/" in k]  # the batch let go of its keys
 
 
 CAST = """
@@ -533,7 +530,7 @@ CAST = """
 """
 
 
-def _cast_sweep(folder, move):
+def _cast_sweep(folder, move, engine="batch"):
     """A 4-episode batch sweep of heat with its Tumble a plugin's Cast that moves by ``move``: its stderr."""
     folder.mkdir(exist_ok=True)
     env = installed_plugin(folder, "bt_seek.behaviours", "Cast", CAST.replace("{move}", move))
@@ -544,11 +541,11 @@ def _cast_sweep(folder, move):
                        text=True, timeout=300, cwd=folder)
     assert r.returncode == 0, r.stderr
     assert len((folder / "s" / "episodes.jsonl").read_text().splitlines()) == 4
-    assert json.loads((folder / "s" / "sweep.json").read_text())["engine"] == "batch"
+    assert json.loads((folder / "s" / "sweep.json").read_text())["engine"] == engine
     return next(x for x in r.stderr.splitlines() if x.startswith("bt-seek: sweep: 4 episodes"))
 
 
-def test_a_sweep_says_which_engine_it_took_and_why_naming_the_per_episode_leaves(tmp_path):
+def test_a_sweep_says_which_engine_it_took_and_why_naming_the_node_with_no_c(tmp_path):
     from bt_seek.sweep import parse_grid
     from bt_seek.sweep.execution import choose_engine
 
@@ -556,11 +553,10 @@ def test_a_sweep_says_which_engine_it_took_and_why_naming_the_per_episode_leaves
     assert line == ("bt-seek: sweep: 4 episodes on the batch engine (--engine batch: the tree's C, every episode of a "
                     "batch in one call)")  # the plugin's Python is in the subset: its C is derived
     line = _cast_sweep(tmp_path / "outside", "for vy in [0.2]:  # a loop over a list: outside the subset\n"
-                                             "                self.command.set_velocity(0.0, vy, 0.0)")
-    assert line.startswith("bt-seek: sweep: 4 episodes on the batch engine (--engine batch: the tree has no C (node "
+                                             "                self.command.set_velocity(0.0, vy, 0.0)", "reference")
+    assert line.startswith("bt-seek: sweep: 4 episodes on the reference engine (the batch engine cannot run it: node "
                            "'Cast' (Cast) has no C form: "), line
-    assert "a for loop is `for i in range(N):`" in line and line.endswith(
-        "), so numpy ticks it, its leaves with no batch form (11) one reference node per episode inside the batch)"), line
+    assert "a for loop is `for i in range(N):`" in line, line
     heat = choose_engine("reference", str(TREES / "heat.yaml"), tmp_path / "n", parse_grid([]), 4, 2, [])
     assert heat.line(4) == "sweep: 4 episodes on the reference engine (--engine reference)"
 

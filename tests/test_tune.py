@@ -291,12 +291,12 @@ def test_a_second_tuner_on_the_same_study_is_refused(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "s-best.yaml").exists()
 
 
-def test_engine_batch_c_runs_the_trials_in_the_trees_c_and_gives_the_batch_engines_scores(tmp_path):
+def test_engine_batch_c_is_the_batch_engine_and_gives_its_scores(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     a.mkdir()
     b.mkdir()
     batch = _tune(a, "--trials", "2", "--holdout-episodes", "0")
     in_c = _tune(b, "--trials", "2", "--holdout-episodes", "0", "--engine", "batch-c")
     assert batch.returncode == 0 and in_c.returncode == 0, batch.stderr + in_c.stderr
-    assert "tune: trials of 6 episodes on the batch-c engine (1 workers)" in in_c.stderr, in_c.stderr
+    assert "tune: trials of 6 episodes on the batch engine (1 workers)" in in_c.stderr, in_c.stderr  # 0.3's name
     assert [t.values for t in _trials(a / "s.db")] == [t.values for t in _trials(b / "s.db")]  # the same scores

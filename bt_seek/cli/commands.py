@@ -625,9 +625,9 @@ def _write_output(text: str, output: Path | None, force: bool) -> None:
 
 @cli.command()
 @click.argument("tree", type=TreePath())
-@click.option("--format", "fmt", type=click.Choice(["xml", "yaml", "c", "crazyflie-app"]), required=True,
-              help="What to write: BT.CPP XML, canonical YAML, the tree as portable C99 (a folder), or a Crazyflie "
-                   "app-layer folder (docs/onboard.md).")
+@click.option("--format", "fmt", required=True, metavar="xml|yaml|c|FORMAT",
+              help="What to write: BT.CPP XML, canonical YAML, the tree as portable C99 (a folder), or a folder "
+                   "format a plugin adds (crazyflie-app: a Crazyflie app-layer folder, docs/onboard.md).")
 @click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
               help="Output file (default: standard output); for c and crazyflie-app, the folder to create.")
 @click.option("--force", is_flag=True, help="Replace an existing output file (or an earlier export's folder).")
@@ -643,9 +643,12 @@ def export(tree: Path, fmt: str, output: Path | None, force: bool, config: str) 
     from ..tree.treefile import load_tree_file, read_document
     from ..tree.xmlfile import config_file_beside
 
-    if fmt in ("c", "crazyflie-app"):
-        from ..engines.c.export import export_files, write_folder
+    if fmt not in ("xml", "yaml"):
+        from ..engines.c.export import export_files, folder_formats, write_folder
 
+        if fmt not in folder_formats(registry()):
+            raise BtSeekError(f"--format {fmt}: no such format", choices=["xml", "yaml", *folder_formats(registry())],
+                              wrong=fmt)
         if output is None:
             raise BtSeekError(f"--format {fmt} writes a folder: give it with -o DIR")
         if config != "inline":
@@ -797,11 +800,10 @@ def workers_options(f: Any) -> Any:
 @workers_options
 @click.option("--engine", type=click.Choice(["auto", "batch", "batch-c", "reference"]), default="auto",
               show_default=True,
-              help="reference: py_trees and the world, an episode at a time; batch: the compiled tree, a batch of "
-                   "episodes per worker, many times faster (a tree it cannot run falls back, with a warning); "
-                   "batch-c: the batch engine with the tree's C ticking every episode in one call (faster again, "
-                   "plugin behaviours at the built-ins' speed; needs a C compiler); auto: batch where it applies "
-                   "and pays (50 or more episodes a worker), else reference (docs/sweeps.md).")
+              help="reference: py_trees and the world, an episode at a time; batch: the tree's C ticking a batch "
+                   "of episodes per worker in one call a tick, many times faster (a tree with a node that has no C "
+                   "falls back, with a warning); batch-c: the same as batch (the name of 0.3); auto: batch where it "
+                   "applies and pays (50 or more episodes a worker), else reference (docs/sweeps.md).")
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="Sweep seed.")
 @click.option("--first-seed", type=click.IntRange(0), default=None,
               help="Run episode k of every cell with seed N+k instead of seeds drawn from --seed "
@@ -904,8 +906,8 @@ def sweep(tree: Path, episodes: int, grid: tuple[str, ...], overrides: tuple[str
 @workers_options
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True, help="The sampler's seed.")
 @click.option("--engine", "engine_name", type=click.Choice(["batch", "batch-c"]), default="batch", show_default=True,
-              help="What runs the trials' episodes: the batch engine, or the batch engine with the tree in C "
-                   "(as sweep's --engine batch-c: faster, and a plugin behaviour in its derived C).")
+              help="What runs the trials' episodes: the batch engine (the tree's C; batch-c is the same, the name "
+                   "of 0.3).")
 @click.option("-q", "--quiet", is_flag=True, help="No line per trial.")
 @debug_option
 def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective: str, trials: int, episodes: int,
@@ -975,9 +977,9 @@ def tune(tree: Path, space: tuple[str, ...], space_file: Path | None, objective:
 
 
 def _tune_engine(tree: Path, extra: list[str], first_seed: int, asked: str) -> str:
-    """The engine a study's trials run on (``batch``, ``batch-c`` or ``reference``), with a warning where it is not
-    the one asked for."""
-    from ..sweep.execution import batch_problem, c_problem, warn
+    """The engine a study's trials run on (``batch`` or ``reference``), with a warning where it is not the one asked
+    for (``batch-c`` is ``batch``)."""
+    from ..sweep.execution import batch_problem, warn
     from ..sweep.grid import Cell
 
     why = batch_problem(str(tree), [Cell(0, ())], extra, None, 0, first_seed)
@@ -985,13 +987,7 @@ def _tune_engine(tree: Path, extra: list[str], first_seed: int, asked: str) -> s
         warn(f"tune: the batch engine cannot run {tree} ({why}); trials run on the reference engine, many times "
              "slower")
         return "reference"
-    if asked != "batch-c":
-        return "batch"
-    no_c = c_problem(str(tree), Cell(0, ()), extra, None, 0, first_seed)
-    if no_c is not None:
-        warn(f"tune: --engine batch-c cannot run {tree}'s tree in C ({no_c}); trials run on its batch forms")
-        return "batch"
-    return "batch-c"
+    return "batch"
 
 
 def _said_of_study(opt: Any, study: Any, path: Path, engine: str, workers: int, quiet: bool) -> None:

@@ -205,14 +205,13 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         description: one line for ``bt-seek list`` and the docs.
         node_kind: ``"action"`` or ``"condition"`` (a check that takes one tick), as
             BehaviorTree.CPP's TreeNodesModel and Groot2 classify nodes.
-        batch_form: where its batch form lives, as ``"module:Class"`` (a leading ``.`` is
-            relative to the behaviour's own package), the way Gymnasium declares a
-            ``vector_entry_point``; ``None`` (the default): it has none, and a tree that uses it
-            runs on the reference engine only. Imported only when the batch engine runs it.
-        runs_per_episode: with no batch form, whether the batch engine may run the behaviour as one reference
-            node per episode (:class:`bt_seek.PerEpisodeLeaf`): it may (the default) when it keeps to perception
-            and ``self.command``; a behaviour that reads ``self.world`` (ground truth) sets False, and a tree that
-            uses it runs on the reference engine.
+        batch_form: deprecated (bt-seek 0.4): where a batch form lived, as ``"module:Class"``. The batch
+            engine ticks a tree's C, derived from its behaviours' Python, and uses no batch form; one named
+            here gets a deprecation warning at the class and is not imported.
+        runs_per_episode: whether the behaviour keeps to perception and ``self.command`` (True, the default),
+            so that it can run where there is no world object (its derived C: the batch engine, the drone); a
+            behaviour that reads ``self.world`` (ground truth) sets False, and a tree that uses it runs on the
+            reference engine only.
         c_form: where its C form lives, likewise (``".c_forms:RUN"``, a :class:`bt_seek.CForm`);
             ``None``: it has none, and a tree that uses it cannot be exported to C or run with
             ``--engine c`` (the refusal names the node).
@@ -319,10 +318,8 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         return self.clock.now()
 
     def batch(self) -> Any:
-        """This behaviour's batch form: a :class:`bt_seek.engines.batch.BatchLeaf` subclass, built with the
-        compiled node and the number of episodes; ``None`` when it has none (the batch engine then runs it per
-        episode, unless :attr:`runs_per_episode` is False). The default imports what :attr:`batch_form` names;
-        overriding this method (as plugins written before ``batch_form`` did) still works."""
+        """Deprecated (bt-seek 0.4): the batch form :attr:`batch_form` names (a :class:`bt_seek.BatchLeaf`
+        subclass), or ``None``. No engine calls it any more: the batch engine ticks the tree's C."""
         if self.batch_form is None:
             return None
         return self._form(self.batch_form)

@@ -6,9 +6,10 @@ in it refers to py_trees, numpy or a world, so a back end other than :mod:`bt_se
 the drone's own microcontroller, say) can read the same program.
 
 A control node compiles when its entry in :data:`bt_seek.tree.nodes.CONTROL_NODES` names a compiled
-kind (every one does but ``Parallel``, ``OneShot`` and ``Condition``); a leaf compiles when its behaviour says how it runs in a batch
-(:meth:`bt_seek.SeekBehaviour.batch`). :func:`compile_tree` raises :class:`NotCompilable`, naming
-the first node that does not, and the caller falls back to the reference engine.
+kind (every one does but ``Parallel``, ``OneShot`` and ``Condition``); a leaf compiles for C when its behaviour
+has C (derived from its Python, :mod:`bt_seek.engines.c.derive`, or a plugin's ``c_form``).
+:func:`compile_tree` raises :class:`NotCompilable`, naming the first node that does not, and the caller falls
+back to the reference engine.
 """
 
 from __future__ import annotations
@@ -76,9 +77,10 @@ class Program:
         return [n for n in self.nodes if n.kind == "leaf"]
 
 
-def compile_tree(root: py_trees.behaviour.Behaviour, form: str = "batch") -> Program:
-    """The built tree ``root`` as a :class:`Program`, for the back end that needs ``form`` of each leaf
-    (``batch``: :meth:`~bt_seek.SeekBehaviour.batch`; ``c``: :meth:`~bt_seek.SeekBehaviour.c`).
+def compile_tree(root: py_trees.behaviour.Behaviour, form: str = "plain") -> Program:
+    """The built tree ``root`` as a :class:`Program`; with ``form="c"``, only if every leaf has C (the batch
+    engine, ``--engine c`` and an export ask for it); ``plain`` (the default) checks the control nodes only. The
+    old ``batch`` means ``plain`` (no leaf has a batch form any more).
 
     Raises:
         NotCompilable: a node has no compiled form, or no such form (the message names it).
@@ -118,9 +120,6 @@ def _node(b: py_trees.behaviour.Behaviour, index: int, form: str = "batch") -> N
             from .c.derive import c_form_of  # the C back end, only when C is asked for
 
             c_form_of(b, name)
-        if form == "batch" and b.batch() is None and not type(b).runs_per_episode:
-            raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no batch form, and cannot run per episode "
-                                "(runs_per_episode = False)")
         return Node(index, "leaf", name, behaviour=type(b).__name__, params=dict(vars(b.p)), action=b.action,
                     decision=b.decision, source=b)
     raise NotCompilable(f"node '{name}' ({type(b).__name__}) has no compiled form")

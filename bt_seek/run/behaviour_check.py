@@ -1,9 +1,7 @@
 """Holding a behaviour's fast forms to its reference: :func:`bt_seek.check_behaviour`, ``bt-seek check-behaviour``.
 
-A behaviour runs three ways: its py_trees class (the reference), C (derived from its Python, or a plugin's
-``c_form``: for ``--engine c``, the drone, and the batch engine, which ticks the tree's C for every episode) and,
-for a tree with no C or a plugin that names one, the numpy batch engine's form (its ``batch_form``, or one reference
-node per episode when it has none). The
+A behaviour runs two ways: its py_trees class (the reference) and C (derived from its Python, or a plugin's
+``c_form``: for ``--engine c``, the drone, and the batch engine, which ticks the tree's C for every episode). The
 checker drives every form it has on the same perception, tick by tick, and reports the first tick where a
 node's status, the tree's tip, the commands to the world, a take-off or landing, or a declaration differ from
 the reference's, with the inputs that got it there. What it feeds them:
@@ -126,64 +124,6 @@ class ToyWorld(World):
         self.clock.advance_ns(round(DT * 1e9))
 
 
-class ToyBatch:
-    """:class:`ToyWorld` for a batch of episodes (a :class:`bt_seek.BatchWorld`)."""
-
-    def __init__(self, inputs: list[Inputs]) -> None:
-        n = self.n = len(inputs)
-        self.inputs, self.k = inputs, 0
-        self.state = np.zeros(n, dtype=np.int8)  # 0 landed, 1 climbing, 2 flying, 3 landing
-        self.left = np.zeros(n, dtype=np.int64)
-        self.yaw = np.zeros(n)
-        self.x, self.y, self.z = np.zeros(n), np.zeros(n), np.full(n, 0.3)
-        self.cmd = np.zeros((n, 3))
-        self.commands: list[list[tuple]] = [[] for _ in range(n)]
-
-    def take_off(self, m: np.ndarray, height: float, velocity: float) -> None:
-        self.state[m], self.left[m] = 1, 3
-        for i in np.flatnonzero(m):
-            self.commands[i].append(("take_off", height, velocity))
-
-    def land(self, m: np.ndarray, velocity: float) -> None:
-        go = m & (self.state != 0)
-        self.state[go], self.left[go] = 3, 3
-        self.cmd[go] = 0.0
-        for i in np.flatnonzero(go):
-            self.commands[i].append(("land", velocity))
-
-    def set_velocity(self, m: np.ndarray, vx: Any, vy: Any, yaw_rate: Any) -> None:
-        go = m & ((self.state == 2) | (self.state == 1))
-        for j, v in enumerate((vx, vy, yaw_rate)):
-            self.cmd[go, j] = np.broadcast_to(v, self.n)[go]
-
-    def stop(self, m: np.ndarray) -> None:
-        """Hover, where ``m``."""
-        self.set_velocity(m, 0.0, 0.0, 0.0)
-
-    def battery(self) -> None:
-        """No battery model: the toy flies on."""
-        return None
-
-    @property
-    def flying(self) -> np.ndarray:
-        return self.state == 2
-
-    @property
-    def landed(self) -> np.ndarray:
-        return self.state == 0
-
-    def advance(self, until: float) -> None:
-        drift = np.array([inp.drift[self.k] for inp in self.inputs])
-        for i in range(self.n):  # in floats, as the reference world moves
-            self.x[i], self.y[i] = _moved(float(self.x[i]), float(self.y[i]), float(self.yaw[i]), self.cmd[i].tolist())
-        self.yaw = np.mod(self.yaw + self.cmd[:, 2] * DT + drift + math.pi, 2 * math.pi) - math.pi
-        ending = self.left == 1
-        self.left = np.maximum(self.left - 1, 0)
-        self.state[ending & (self.state == 1)] = 2
-        self.state[ending & (self.state == 3)] = 0
-        self.k += 1
-
-
 @dataclass
 class Trace:
     """What one form did, tick by tick: every node's status and the tip (``statuses``, preorder, the tip's
@@ -237,43 +177,6 @@ def drive_reference(tf: Any, inputs: Inputs, seed: int, ticks: int, reg: Any = N
         return Trace(np.array(statuses), np.array(cmds), world.commands, np.array(declared))
     finally:
         clear_namespace(ns)
-
-
-def drive_batch(tf: Any, inputs: list[Inputs], seeds: list[int], ticks: int, reg: Any = None) -> list[Trace]:
-    """The batch engine's form of ``tf``'s tree, all of ``inputs`` at once on :class:`ToyBatch`; one
-    :class:`Trace` per episode."""
-    from ..contracts.registry import registry
-    from ..tree.builder import build_tree
-    from ..engines.batch import Batch, Machine
-    from ..engines.compiled import compile_tree
-
-    built = build_tree(tf, reg or registry())
-    program = compile_tree(built.root)
-    world = ToyBatch(inputs)
-    machine = Machine(program, len(inputs))
-    b = Batch(world, seeds, window=1)
-    statuses, cmds, declared = [], [], []
-    try:
-        for k in range(ticks):
-            b.t = k * DT
-            b.signal = np.array([inp.raw[k] for inp in inputs])
-            b.filtered = np.array([inp.filtered[k] for inp in inputs])
-            b.filtered_min = np.array([inp.fmin[k] for inp in inputs])
-            b.filtered_first = np.array([inp.ffirst[k] for inp in inputs])
-            b.seq = np.full(len(inputs), k)  # a new sample every tick, as the reference's Perception says
-            b.ranges = np.array([inp.ranges[k] for inp in inputs])
-            b.flying, b.landed = world.flying.copy(), world.landed.copy()  # as Batch.sense takes them
-            machine.tick(b, np.ones(len(inputs), dtype=bool))
-            statuses.append(np.concatenate([machine.status.T, machine.tip()[:, None]], axis=1))
-            cmds.append(world.cmd.copy())
-            declared.append(b.declared.copy())
-            world.advance(b.t + DT)
-    finally:
-        for leaf in machine.leaves.values():
-            leaf.close()
-        b.close()
-    st, cm, de = np.array(statuses), np.array(cmds), np.array(declared)
-    return [Trace(st[:, e], cm[:, e], world.commands[e], de[:, e]) for e in range(len(inputs))]
 
 
 class _Declarations:
@@ -442,8 +345,6 @@ def _compare_forms(tf: Any, report: BehaviourReport, seeds: list[int], reg: Any,
         inputs = [Inputs(1000 * (i + 1) + s, ticks, kind) for i, s in enumerate(seeds)]
         refs = [drive_reference(tf, inp, s, ticks, reg) for inp, s in zip(inputs, seeds)]
         others: dict[str, list[Trace]] = {}
-        if "batch" in report.forms:
-            others["batch"] = drive_batch(tf, inputs, seeds, ticks, reg)
         if c_lib is not None:
             others["C"] = [drive_c(tf, inp, s, ticks, lib=c_lib) for inp, s in zip(inputs, seeds)]
         for form, traces in others.items():
@@ -460,8 +361,8 @@ def _forms(tf: Any, name: str, reg: Any, report: BehaviourReport) -> Any:
     """Which forms the tree runs in (recorded in ``report.forms``); the C library, when it has one."""
     from ..contracts.registry import registry
     from ..tree.builder import build_tree
-    from ..engines.batch import NotCompilable, check_batch
     from ..engines.c.build import find_compiler
+    from ..errors import NotCompilable
     from ..engines.compiled import compile_tree
 
     report.forms.append("reference")
@@ -472,17 +373,13 @@ def _forms(tf: Any, name: str, reg: Any, report: BehaviourReport) -> Any:
             "a C form, not checked: no C compiler here (bt-seek run --engine c says how to get one)"
     except (NotCompilable, BtSeekError) as exc:
         no_c = f"no C form ({exc})"
-    named = [nd.name for nd in _preorder(built.root) if getattr(type(nd), "batch_form", None)]
-    if no_c is None and not named:  # the batch engine ticks the tree's C: the C form is the batch engine's
-        report.checked.append("batch: the batch engine ticks the tree's C (checked as the C form)")
-    else:  # the numpy batch engine: a plugin's own batch forms, the other leaves per episode
-        try:
-            per_episode = check_batch(tf, reg=reg)
-            report.forms.append("batch")
-            if per_episode:
-                report.checked.append(f"batch: run per episode, as the reference node: {', '.join(per_episode)}")
-        except (NotCompilable, BtSeekError) as exc:
-            report.checked.append(f"no batch form ({exc})")
+    named = sorted({type(nd).__name__ for nd in _preorder(built.root) if getattr(type(nd), "batch_form", None)})
+    if named:
+        report.checked.append(f"batch_form, deprecated and not used (the batch engine ticks the tree's C): "
+                              f"{', '.join(named)}")
+    report.checked.append("batch: the batch engine ticks the tree's C (checked as the C form)" if no_c is None else
+                          "batch: none (the batch engine ticks a tree's C); a sweep runs this tree on the reference "
+                          "engine")
     if no_c is not None:
         report.checked.append(no_c)
         return None

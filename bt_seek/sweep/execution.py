@@ -166,18 +166,15 @@ class TickMeter:
 
 
 def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int, extra: list[str],
-                    scenario: str | None = None, first_seed: int | None = None,
-                    tree_in: str = "auto") -> list[dict[str, Any]]:
+                    scenario: str | None = None, first_seed: int | None = None) -> list[dict[str, Any]]:
     """Episodes ``episodes`` of ``cell`` at once on the batch engine (:mod:`bt_seek.engines.batch`): the same
-    rows as :func:`run_episode` gives each. ``tree_in`` is what ticks the tree (:func:`bt_seek.engines.batch.run_batch`):
-    ``"auto"`` its C where it has C (``--engine batch``), ``"c"`` its C or an error (``--engine batch-c``)."""
+    rows as :func:`run_episode` gives each."""
     from ..engines.batch import prepare, run_batch
 
     seeds = [episode_seed(sweep_seed, cell.index, e, first_seed) for e in episodes]
     tf = episode_tree(tree, cell, seeds[0], extra, scenario)
     prepared = prepare(tf)
-    rows = run_batch(tf, seeds, with_scenes=True, prepared=prepared, on_tick=_count_ticks if _TICKS is not None else None,
-                     tree=tree_in)
+    rows = run_batch(tf, seeds, with_scenes=True, prepared=prepared, on_tick=_count_ticks if _TICKS is not None else None)
     built = prepared[0]
     out = []
     for e, seed, row in zip(episodes, seeds, rows):
@@ -187,37 +184,18 @@ def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int,
     return out
 
 
-def c_problem(tree: str, cell: Cell, extra: list[str], scenario: str | None = None, sweep_seed: int = 0,
-              first_seed: int | None = None) -> str | None:
-    """Why the batch engine cannot tick this tree in C (a node with no C form, no C compiler), or None: the batch
-    engine's own rule (:func:`bt_seek.engines.batch.tree_in_c`), asked of the sweep's first cell."""
-    from ..contracts.registry import registry
-    from ..engines.batch import tree_in_c
-    from ..engines.compiled import compile_tree
-    from ..errors import NotCompilable
-    from ..tree.builder import build_tree
-
-    tf = episode_tree(tree, cell, episode_seed(sweep_seed, cell.index, 0, first_seed), extra, scenario)
-    try:
-        return tree_in_c(compile_tree(build_tree(tf, registry()).root))
-    except NotCompilable as exc:
-        return str(exc)
-
-
 def batch_problem(tree: str, cells: list[Cell], extra: list[str], scenario: str | None = None,
-                  sweep_seed: int = 0, first_seed: int | None = None, per_episode: list[str] | None = None) -> str | None:
-    """Why the batch engine cannot run this sweep (a node, the world or the sensor without a batch
-    form), or None when it can. ``per_episode`` is given the leaves it would run per episode."""
+                  sweep_seed: int = 0, first_seed: int | None = None) -> str | None:
+    """Why the batch engine cannot run this sweep (a node with no C, no C compiler, the world or the sensor
+    without a batch form), or None when it can."""
     from ..engines.batch import NotCompilable, check_batch
 
     for cell in cells:
         seed = episode_seed(sweep_seed, cell.index, 0, first_seed)
         try:
-            leaves = check_batch(episode_tree(tree, cell, seed, extra, scenario), seed)
+            check_batch(episode_tree(tree, cell, seed, extra, scenario), seed)
         except NotCompilable as exc:
             return f"--grid cell {cell.label}: {exc}" if len(cells) > 1 else str(exc)
-        if per_episode is not None:
-            per_episode.extend(x for x in leaves if x not in per_episode)
     return None
 
 
@@ -256,9 +234,9 @@ def choose_engine(requested: str, tree: str, out: Path, cells: list[Cell], episo
     when it can run the tree and there are at least :data:`AUTO_BATCH_PER_WORKER` episodes of a
     cell per worker, else the reference engine. ``batch`` falls back to ``reference``, with a
     warning, for a tree the batch engine cannot run; ``auto`` says so too, naming the part that has
-    no batch form, when the sweep is large enough that the batch engine would have been taken. A leaf
-    without a batch form runs per episode inside the batch (:class:`bt_seek.PerEpisodeLeaf`); the reason
-    names it."""
+    no C (or batch form, for the world and sensor), when the sweep is large enough that the batch engine would have
+    been taken. ``batch-c`` is ``batch`` (the batch engine ticks a tree's C: the name stays for the commands
+    written with it)."""
     if requested == "reference":
         return EngineChoice("reference", None, "--engine reference")
     if requested == "auto":
@@ -267,23 +245,14 @@ def choose_engine(requested: str, tree: str, out: Path, cells: list[Cell], episo
         except (OSError, ValueError, AttributeError):
             begun = None
         if begun in ("batch", "batch-c", "reference"):
+            begun = "batch" if begun == "batch-c" else begun
             return EngineChoice(begun, None, f"--engine auto: the engine {out} was begun with")
         if episodes < AUTO_BATCH_PER_WORKER * max(1, workers):
             return EngineChoice("reference", None, f"--engine auto: under {AUTO_BATCH_PER_WORKER} episodes a worker, "
                                                    "where the batch engine does not pay")
-    per_episode: list[str] = []
-    why = batch_problem(tree, cells, extra, scenario, sweep_seed, first_seed, per_episode)
-    no_c = c_problem(tree, cells[0], extra, scenario, sweep_seed, first_seed) if why is None else None
-    if why is None and no_c is None:
-        return EngineChoice("batch-c" if requested == "batch-c" else "batch", None,
-                            f"--engine {requested}: the tree's C, every episode of a batch in one call")
-    if why is None and requested == "batch-c":
-        return EngineChoice("batch", f"--engine batch-c cannot run {tree}'s tree in C ({no_c}); running it on the "
-                            "numpy batch engine", f"the tree has no C: {no_c}")
+    why = batch_problem(tree, cells, extra, scenario, sweep_seed, first_seed)
     if why is None:
-        inside = (f", its leaves with no batch form ({len(per_episode)}) one reference node per episode inside the batch"
-                  if per_episode else "")
-        return EngineChoice("batch", None, f"--engine {requested}: the tree has no C ({no_c}), so numpy ticks it{inside}")
+        return EngineChoice("batch", None, f"--engine {requested}: the tree's C, every episode of a batch in one call")
     if requested == "auto":
         return EngineChoice("reference", f"--engine auto: the batch engine cannot run {tree} ({why}); running it on "
                             "the reference engine", f"the batch engine cannot run it: {why}")
@@ -408,6 +377,11 @@ def run_sweep(tree: str, out: Path, cells: list[Cell], episodes: int, workers: i
             ray_session.close()
 
 
+def _engine_of(name: str) -> str:
+    """The engine a sweep folder's ``engine`` names: ``batch-c`` is ``batch`` (one batch engine, the tree's C)."""
+    return "batch" if name == "batch-c" else name
+
+
 def _begin(out: Path, config: dict[str, Any], episodes: int) -> None:
     """Write ``sweep.json``, or check that the folder's own describes the same sweep (resume)."""
     cfg_path = out / "sweep.json"
@@ -417,7 +391,7 @@ def _begin(out: Path, config: dict[str, Any], episodes: int) -> None:
         if {k: old.get(k) for k in keys} != {k: config[k] for k in keys}:
             raise BtSeekError(f"{out}: holds a different sweep (tree, seeds, overrides or grid); use another --out")
         begun = old.get("engine", "reference")
-        if begun != config["engine"]:
+        if _engine_of(begun) != _engine_of(config["engine"]):
             raise BtSeekError(f"{out}: was begun with --engine {begun}; resume it with that engine, or use another "
                               "--out", choices=[f"--engine {begun}"])
         for k, what in (("tree_sha256", "tree file"), ("scenario_sha256", "scenario file")):
@@ -518,8 +492,7 @@ def _sweep_into(tree: str, out: Path, cells: list[Cell], episodes: int, workers:
 
         absolute = str(Path(tree).resolve())  # Ray workers need not share the driver's working directory
         if engine in ("batch", "batch-c"):
-            _batch_sweep(tree, absolute, cells, list(todo), workers,
-                         (sweep_seed, extra, scenario, first_seed, "c" if engine == "batch-c" else "auto"),
+            _batch_sweep(tree, absolute, cells, list(todo), workers, (sweep_seed, extra, scenario, first_seed),
                          ray_session, keep, progress, t0)
         elif ray_session is not None:
             for row in ray_session.map(run_episode, ((absolute, c, e, sweep_seed, extra, scenario, first_seed)

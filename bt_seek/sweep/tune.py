@@ -329,8 +329,7 @@ class Evaluator:
             episodes = [s - seeds[0] for s in mine]  # named seeds: episode e is seed first + e
             if self.engine in ("batch", "batch-c"):
                 size = max(1, math.ceil(len(episodes) / self.workers))
-                tree_in = "c" if self.engine == "batch-c" else "auto"
-                calls += [(self.tree, cell, episodes[i:i + size], 0, extra, None, seeds[0], tree_in)
+                calls += [(self.tree, cell, episodes[i:i + size], 0, extra, None, seeds[0])
                           for i in range(0, len(episodes), size)]
             else:
                 calls += [(self.tree, cell, e, 0, extra, None, seeds[0]) for e in episodes]

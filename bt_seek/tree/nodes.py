@@ -2,9 +2,9 @@
 
 Each control node is one entry of :data:`CONTROL_NODES`, holding every form of it: its name and
 parameters in tree files, how to build its py_trees node, its BehaviorTree.CPP names and ports
-(reading, export, Groot2), its compiled kind and its batch form. The loaders, the exporters, the
-monitor, the compiler and the batch engine all read this table, so adding a control node is adding
-an entry here (and its batch form, if it has one). Behaviours (leaves) come from plugins.
+(reading, export, Groot2), its compiled kind and its C form. The loaders, the exporters, the
+monitor, the compiler and the C back end all read this table, so adding a control node is adding
+an entry here (and its case in the C runtime's tick, if it has one). Behaviours (leaves) come from plugins.
 """
 
 from __future__ import annotations
@@ -78,12 +78,10 @@ class ControlNode:
         read: the settings of a built node (the inverse of ``build``), for the back ends.
         btcpp: its BehaviorTree.CPP form (reading, export, Groot2's view).
         compiled: its kind in a compiled :class:`~bt_seek.engines.compiled.Program`; ``None``: it has none,
-            and the batch engine falls back to the reference engine for a tree holding it.
-        batch: ``"module:attribute"`` of its batch form, a function ``(machine, index, batch, mask)
-            -> status codes`` that ticks it for the episodes in ``mask`` (:mod:`bt_seek.engines.batch`).
-        c: the name of its C form, a function of the C back end's runtime
-            (``bt_seek/engines/c/runtime/bt_seek_runtime.c``) that ticks it for one episode as the batch
-            form does for many; ``None``: the C back end refuses a tree holding it.
+            and a sweep runs a tree holding it on the reference engine.
+        c: the name of its C form, the ``BT_KIND_*`` case of the C runtime's iterative tick
+            (``bt_seek/engines/c/runtime/bt_seek_runtime.c``), which the batch engine, ``--engine c`` and the
+            drone run; ``None``: the C back end refuses a tree holding it.
         status_map: for a decorator that only maps its child's status, that map (child -> own).
         children: how many children a composite takes: (fewest, most; ``None``: no limit).
     """
@@ -97,7 +95,6 @@ class ControlNode:
     btcpp: Btcpp
     read: Callable[[Behaviour], dict[str, Any]] = lambda b: {}
     compiled: str | None = None
-    batch: str | None = None
     c: str | None = None
     status_map: dict[str, str] | None = None
     children: tuple[int, int | None] = (1, None)
@@ -168,13 +165,12 @@ _STATUS = {"success": Status.SUCCESS, "failure": Status.FAILURE, "running": Stat
 _ONESHOT = {"success": py_trees.common.OneShotPolicy.ON_SUCCESSFUL_COMPLETION,
             "completion": py_trees.common.OneShotPolicy.ON_COMPLETION}
 _D = py_trees.decorators
-_BATCH = "bt_seek.engines.batch:Machine."
 
 
 def _status_map(type_: str, cls: type, btcpp: str | None, status_map: dict[str, str], description: str) -> ControlNode:
     """A decorator whose whole meaning is a map of its child's status."""
     return ControlNode(type_, "decorator", (), lambda name, child: cls(name=name, child=child), description, cls,
-                       Btcpp({btcpp or type_: {}}), compiled="map", batch=_BATCH + "_map", c="bt_seek_map", status_map=status_map)
+                       Btcpp({btcpp or type_: {}}), compiled="map", c="bt_seek_map", status_map=status_map)
 
 
 def _memory(b: Behaviour) -> dict[str, Any]:
@@ -188,13 +184,13 @@ CONTROL_NODES: dict[str, ControlNode] = {n.type: n for n in [
                 py_trees.composites.Sequence,
                 Btcpp({"Sequence": {"memory": True}, "SequenceWithMemory": {"memory": True},
                        "ReactiveSequence": {"memory": False}}, literal=("memory",)),
-                read=_memory, compiled="sequence", batch=_BATCH + "_sequence", c="bt_seek_sequence"),
+                read=_memory, compiled="sequence", c="bt_seek_sequence"),
     ControlNode("Selector", "composite", (_MEMORY,),
                 lambda name, children, memory: py_trees.composites.Selector(name, memory, children),
                 "tick children in order until one succeeds or runs (a fallback; first is highest priority)",
                 py_trees.composites.Selector,
                 Btcpp({"Fallback": {"memory": True}, "ReactiveFallback": {"memory": False}}, literal=("memory",)),
-                read=_memory, compiled="selector", batch=_BATCH + "_selector", c="bt_seek_selector"),
+                read=_memory, compiled="selector", c="bt_seek_selector"),
     ControlNode("Parallel", "composite", (
         Param("policy", str, "all", choices=("all", "one"),
               description="succeed when all children have succeeded, or when one has"),
@@ -205,7 +201,7 @@ CONTROL_NODES: dict[str, ControlNode] = {n.type: n for n in [
         read=_read_parallel),
     ControlNode("IfThenElse", "composite", (), lambda name, children: IfThenElse(name, children),
                 "tick the first child until it ends; then the second if it succeeded, else the third (or fail)",
-                IfThenElse, Btcpp({"IfThenElse": {}}), compiled="if_then_else", batch=_BATCH + "_if_then_else", c="bt_seek_if_then_else",
+                IfThenElse, Btcpp({"IfThenElse": {}}), compiled="if_then_else", c="bt_seek_if_then_else",
                 children=(2, 3)),
     _status_map("Inverter", _D.Inverter, None, {"SUCCESS": "FAILURE", "FAILURE": "SUCCESS"},
                 "swap success and failure"),
@@ -224,13 +220,13 @@ CONTROL_NODES: dict[str, ControlNode] = {n.type: n for n in [
         lambda name, child, num_success: _D.Repeat(name=name, child=child, num_success=num_success),
         "tick the child again each time it succeeds; fail when it fails", _D.Repeat,
         Btcpp({"Repeat": {}}, ports={"num_cycles": ("num_success", int, 1)}),
-        read=lambda b: {"num_success": b.num_success}, compiled="repeat", batch=_BATCH + "_counted", c="bt_seek_repeat"),
+        read=lambda b: {"num_success": b.num_success}, compiled="repeat", c="bt_seek_repeat"),
     ControlNode("Retry", "decorator", (
         Param("num_failures", int, 3, min=1, description="failures tolerated before the decorator fails"),),
         lambda name, child, num_failures: _D.Retry(name=name, child=child, num_failures=num_failures),
         "tick the child again each time it fails; succeed when it succeeds", _D.Retry,
         Btcpp({"RetryUntilSuccessful": {}}, ports={"num_attempts": ("num_failures", int, 1)}),
-        read=lambda b: {"num_failures": b.num_failures}, compiled="retry", batch=_BATCH + "_counted", c="bt_seek_retry"),
+        read=lambda b: {"num_failures": b.num_failures}, compiled="retry", c="bt_seek_retry"),
     ControlNode("OneShot", "decorator", (
         Param("on", str, "success", choices=tuple(_ONESHOT),
               description="latch after the first success, or after the first success or failure"),),
@@ -246,16 +242,16 @@ CONTROL_NODES: dict[str, ControlNode] = {n.type: n for n in [
         read=lambda b: {"status": next(k for k, v in _STATUS.items() if v == b.succeed_status)}),
     ControlNode("AlwaysSuccess", "leaf", (), lambda name: py_trees.behaviours.Success(name=name),
                 "succeed at once", py_trees.behaviours.Success, Btcpp({"AlwaysSuccess": {}}),
-                compiled="success", batch=_BATCH + "_fixed", c="bt_seek_success"),
+                compiled="success", c="bt_seek_success"),
     ControlNode("AlwaysFailure", "leaf", (), lambda name: py_trees.behaviours.Failure(name=name),
                 "fail at once", py_trees.behaviours.Failure, Btcpp({"AlwaysFailure": {}}),
-                compiled="failure", batch=_BATCH + "_fixed", c="bt_seek_failure"),
+                compiled="failure", c="bt_seek_failure"),
     ControlNode("Timeout", "decorator", (
         Param("duration", float, None, unit="s", min=0.0, description="how long the child may run"),),
         lambda name, child, duration: ClockTimeout(name=name, child=child, duration=duration),
         "fail the child if it still runs after `duration` seconds on the run's clock", ClockTimeout,
         Btcpp({"Timeout": {}}, ports={"msec": ("duration", float, 1e-3)}, literal=("duration",)),
-        read=lambda b: {"duration": b.duration}, compiled="timeout", batch=_BATCH + "_timeout", c="bt_seek_timeout"),
+        read=lambda b: {"duration": b.duration}, compiled="timeout", c="bt_seek_timeout"),
 ]}
 #: Other names accepted for the same nodes in YAML.
 ALIASES = {"Fallback": "Selector"}

@@ -1,12 +1,12 @@
 """The batch engine's tree as C: N runs of the tree's C, ticked in one call a tick.
 
-:class:`CMachine` stands where the numpy :class:`~bt_seek.engines.batch.Machine` stands in a batch: it is given the
+:class:`CMachine` is what ticks the tree in a batch (:mod:`bt_seek.engines.batch`): it is given the
 batch's perception inputs (from the numpy batch world), ticks every episode's ``bt_seek_state`` in one call
 (``bt_seek_tick_many``), and replays each episode's commands on the batch world in the order the tree gave them,
 op slot by op slot, so that every episode's world sees its commands as the reference's world does. The C is
 built in double: ``--engine c-double`` gives the reference's statuses and commands bit for bit, so the batch's
 episodes are the reference's. Every behaviour's C is its derived or named C form; a tree with a node that has
-none is refused (:class:`~bt_seek.errors.NotCompilable`), and the batch engine then uses its numpy forms.
+none is refused (:class:`~bt_seek.errors.NotCompilable`), and a sweep then runs it on the reference engine.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from .host import MAX_OPS, OP_DECLARE, OP_LAND, OP_STOP, OP_TAKEOFF, OP_VELOCITY
 
 
 class CMachine:
-    """A :class:`Program`'s C for N episodes: the batch engine's ``Machine``, in C."""
+    """A :class:`Program`'s C for N episodes: the state of every episode's tree, and their tick."""
 
     def __init__(self, program: Program, n: int, seeds: list[int], tree_name: str, window: int,
                  followers: dict[str, tuple[str, ...]] | None = None, tick_hz: float | None = None) -> None:
@@ -39,8 +39,6 @@ class CMachine:
         self.cmds["decision_node"] = -1
         self._seq = np.full(n, -1, dtype=np.int64)
         self.names = [nd.name for nd in program.nodes]
-        #: what _Episodes closes at the end (the numpy Machine's leaves)
-        self.leaves: dict[int, Any] = {}
 
     def compact(self, keep: np.ndarray) -> None:
         """Keep only the episodes ``keep``."""
