@@ -56,6 +56,8 @@ class RunContext:
         seed: the run's seed.
         events: (t, kind, detail) tuples that behaviours report; the runner records them.
         declaration: the run's first source declaration, once one is made.
+        drone: which drone of a swarm this context is (``scenario.drones``; 0, the default, for one drone): each
+            drone has its own context, blackboard namespace, random streams and declaration.
     """
 
     world: World
@@ -64,9 +66,13 @@ class RunContext:
     seed: int
     events: list[tuple[float, str, str]] = field(default_factory=list)
     declaration: Declaration | None = None
+    drone: int = 0
 
     def rng(self, *names: str) -> np.random.Generator:
-        """A random stream of its own for one behaviour, derived from the run's seed and ``names``."""
+        """A random stream of its own for one behaviour, derived from the run's seed and ``names`` (and, past a
+        swarm's first drone, from the drone's number: each drone draws its own)."""
+        if self.drone:
+            return stream(self.seed, "behaviour", "drone", str(self.drone), *names)
         return stream(self.seed, "behaviour", *names)
 
     def report(self, kind: str, detail: str = "") -> None:

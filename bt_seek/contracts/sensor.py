@@ -168,6 +168,14 @@ class FieldModel(ABC):
         self._failed = True
         raise ReadingError(f"{problem} at t = {probe.t:.2f} s", where=code_location(type(self).sample))
 
+    def share(self, other: "FieldModel") -> None:
+        """Give ``other``, a fresh model of the same sensor for another drone of the same episode (a swarm:
+        ``scenario.drones``), what this model drew of the episode's environment, before the world resets it on
+        that drone's own stream: the drones then sense one field, each with its own sensor (noise, lag, warmth).
+        A heat model shares its day's air, a BLE model its room's shadowing. The default shares nothing, which is
+        right for a model whose field has no random part (light) and makes each drone draw its own otherwise. A
+        model whose environment cannot be shared yet raises :class:`bt_seek.BtSeekError` saying so."""
+
     @abstractmethod
     def reset(self, rng: np.random.Generator, probe: Probe) -> None:
         """Start a new episode; ``probe`` is the robot's starting place."""

@@ -144,7 +144,9 @@ class StatusLog(Observer):
                                    "tree_name": name, "tree_xml": xml}, separators=(",", ":"))]
 
     def on_tick(self, view: TickView) -> None:
-        """A frame, when a status changed."""
+        """A frame, when a status changed (drone 0's tree, in a swarm)."""
+        if view.drone:
+            return
         now = statuses(self._nodes, self._last)
         if now != self._prev:
             self._lines.append(f'{{"t":{round(view.t, 4)!r},"s":[{",".join(f"[{u},{s}]" for u, s in now)}]}}')
@@ -219,8 +221,8 @@ class Groot2Server(Observer):
 
     def on_tick(self, view: TickView) -> None:
         """Swap in the status buffer of this tick (the server thread reads whole buffers only); until a
-        client has asked for the tree, nothing (a run nobody watches pays one flag test a tick)."""
-        if not self._asked_tree.is_set():
+        client has asked for the tree, nothing (a run nobody watches pays one flag test a tick). A swarm's: drone 0's."""
+        if view.drone or not self._asked_tree.is_set():
             return
         self._status = self._pack()
         p = view.perception

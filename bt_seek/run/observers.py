@@ -87,6 +87,8 @@ class TickView:
             is no longer ticked).
         decision: the decision the tree made at this tick (``run``, ``tumble``, ``avoid``,
             ``declare``: a decision node started), ``None`` if it made none.
+        drone: which drone of a swarm this view is of (``scenario.drones``): every tick, each drone's view is
+            shown in turn, drone 0's first, all with the same ``tick``; 0 for a one-drone run.
     """
 
     tick: int
@@ -101,6 +103,7 @@ class TickView:
     declaration: Declaration | None = None
     landing: bool = False
     decision: str | None = None
+    drone: int = 0
 
     @property
     def xy(self) -> tuple[float, float]:
@@ -155,7 +158,7 @@ class ProgressObserver(Observer):
         self._max_time = start.tree_file.run["max_time"]
 
     def on_tick(self, view: TickView) -> None:
-        if view.t >= self._next:
+        if view.drone == 0 and view.t >= self._next:  # a swarm's progress is drone 0's clock and place
             self._next += 1.0
             distance = view.truth.distance_to_source if view.truth is not None else None
             battery = getattr(view.perception, "battery", None)
@@ -186,6 +189,9 @@ class PathMeter(Observer):
 
     length: float = 0.0
     _last: tuple[float, float] | None = field(default=None, repr=False)
+    #: a swarm's other drones: each one's path, and where it was last (the team's ``length`` is every drone's)
+    lengths: dict[int, float] = field(default_factory=dict)
+    _lasts: dict[int, tuple[float, float]] = field(default_factory=dict, repr=False)
 
     def on_start(self, start: RunStart) -> None:
         if start.truth is not None:
@@ -196,8 +202,18 @@ class PathMeter(Observer):
 
     def on_tick(self, view: TickView) -> None:
         x, y = view.xy
+        if view.drone:
+            last = self._lasts.get(view.drone)
+            if last is not None:
+                step = math.hypot(x - last[0], y - last[1])
+                self.lengths[view.drone] = self.lengths.get(view.drone, 0.0) + step
+                self.length += step
+            self._lasts[view.drone] = (x, y)
+            return
         if self._last is not None:
-            self.length += math.hypot(x - self._last[0], y - self._last[1])
+            step = math.hypot(x - self._last[0], y - self._last[1])
+            self.length += step
+            self.lengths[0] = self.lengths.get(0, 0.0) + step
         self._last = (x, y)
 
 
@@ -214,13 +230,18 @@ class ActivityMeter(Observer):
         self.action_time: dict[str, float] = {}
         self.first_within: tuple[float, float] | None = None  # (t, path length)
         self._last: tuple[float, str] | None = None
+        self._lasts: dict[int, tuple[float, str]] = {}  # a swarm's other drones' (every drone's actions count)
 
     def on_tick(self, view: TickView) -> None:
         if view.decision:
             self.decisions[view.decision] = self.decisions.get(view.decision, 0) + 1
-        if self._last is not None and self._last[1]:
-            self.action_time[self._last[1]] = self.action_time.get(self._last[1], 0.0) + view.t - self._last[0]
-        self._last = (view.t, view.action)
+        last = self._lasts.get(view.drone) if view.drone else self._last
+        if last is not None and last[1]:
+            self.action_time[last[1]] = self.action_time.get(last[1], 0.0) + view.t - last[0]
+        if view.drone:
+            self._lasts[view.drone] = (view.t, view.action)
+        else:
+            self._last = (view.t, view.action)
         truth = view.truth
         if (self.first_within is None and truth is not None and truth.success_radius is not None
                 and truth.distance_to_source <= truth.success_radius):

@@ -246,11 +246,33 @@ def _shade_actions(bx: Any, rows: list[dict[str, Any]], t: list[float],
     return shaded
 
 
+#: The other drones' path colours (drone 0's path is red, as a one-drone run's).
+TEAM_COLOURS = ("#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2", "#7f7f7f")
+
+
+def read_team(path: Path) -> dict[int, list[tuple[float, float]]]:
+    """A swarm record's other drones' paths (team.csv's true positions, every drone past the first), thinned to
+    :data:`MAX_POINTS` each; empty for a one-drone record."""
+    import csv
+
+    if not path.exists():
+        return {}
+    out: dict[int, list[tuple[float, float]]] = {}
+    with path.open(encoding="utf-8", newline="") as f:
+        for row in csv.DictReader(f):
+            k = int(row["drone"])
+            if k and row.get("true_x") and row.get("true_y"):
+                out.setdefault(k, []).append((float(row["true_x"]), float(row["true_y"])))
+    return {k: [r["p"] for r in _thinned(iter([{"p": p} for p in pts]), MAX_POINTS)] for k, pts in out.items()}
+
+
 def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, float]] | None = None,
                    out: Path | None = None, rows: list[dict[str, Any]] | None = None,
                    scene: dict[str, Any] | None = None, summary: dict[str, Any] | None = None,
-                   colours: dict[str, str] | None = None, hits: list[tuple[float, float]] | None = None) -> Path:
-    """Draw ``record``/summary.png (or ``out``).
+                   colours: dict[str, str] | None = None, hits: list[tuple[float, float]] | None = None,
+                   team: dict[int, list[tuple[float, float]]] | None = None) -> Path:
+    """Draw ``record``/summary.png (or ``out``). ``team``: a swarm's other drones' paths, drone -> points (read from
+    the record's team.csv when not given).
 
     ``rows``, ``scene`` and ``summary`` are what a run has in memory (the record observer passes them);
     each one not given is read from the record's trajectory.csv, scene.json and summary.json. ``colours`` are
@@ -264,7 +286,9 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
         summary = json.loads((record / "summary.json").read_text()) if (record / "summary.json").exists() else {}
     if hits is None:
         hits = read_hits(record / HITS_CSV)
-    fig = draw_summary(rows, scene, summary, field, colours, hits)
+    if team is None:
+        team = read_team(record / "team.csv")
+    fig = draw_summary(rows, scene, summary, field, colours, hits, team)
     target = out or record / "summary.png"
     tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp.png")
     try:
@@ -277,7 +301,8 @@ def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, fl
 
 def draw_summary(rows: list[dict[str, Any]], scene: dict[str, Any], summary: dict[str, Any],
                  field: tuple[Any, tuple[float, float, float, float]] | None = None,
-                 colours: dict[str, str] | None = None, hits: list[tuple[float, float]] | None = None) -> Any:
+                 colours: dict[str, str] | None = None, hits: list[tuple[float, float]] | None = None,
+                 team: dict[int, list[tuple[float, float]]] | None = None) -> Any:
     """The summary picture as a matplotlib Figure (what :func:`summary_figure` saves)."""
     from matplotlib.figure import Figure  # not pyplot: no backend machinery, no global figure state
     from matplotlib.patches import Rectangle
@@ -288,6 +313,13 @@ def draw_summary(rows: list[dict[str, Any]], scene: dict[str, Any], summary: dic
     fig.subplots_adjust(left=0.055, right=0.935, bottom=0.25, top=0.93, wspace=0.3)
     ax, bx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.1, 1.4]})
     _draw_map(ax, rows, scene, summary, field, hits)
+    for k, points in sorted((team or {}).items()):  # a swarm: each other drone's path in a colour of its own
+        colour = TEAM_COLOURS[(k - 1) % len(TEAM_COLOURS)]
+        ax.plot([p[0] for p in points], [p[1] for p in points], "-", color=colour, lw=0.9, label=f"drone {k}")
+        if points:
+            ax.plot(*points[0], "o", color=colour, ms=5)
+    if team:
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=8, ncol=4, frameon=False)
     t = _floats(rows, "t")
     shaded = _shade_actions(bx, rows, t, colours)
     distance = _floats(rows, "distance")
@@ -322,6 +354,7 @@ class SummaryPicture(Observer):
         self._world: Any = None
         self._scene: dict[str, Any] = {}
         self._colours: dict[str, str] = {}
+        self._team: dict[int, Thinned] = {}
 
     def on_start(self, start: RunStart) -> None:
         """Keep the world (its field) and the scene the picture is drawn over."""
@@ -330,8 +363,12 @@ class SummaryPicture(Observer):
 
     def on_tick(self, v: TickView) -> None:
         """Keep this tick's point, if it falls on the current stride, and where the field reached the drone (a
-        plume's hit, :meth:`bt_seek.World.overlay`)."""
+        plume's hit, :meth:`bt_seek.World.overlay`); a swarm's other drones' paths apart."""
         p, truth = v.perception, v.truth
+        if v.drone:
+            kept = self._team.setdefault(v.drone, Thinned())
+            kept.add({"t": v.t, "x": truth.x if truth else p.pose.x, "y": truth.y if truth else p.pose.y})
+            return
         if self._world.overlay(points=False).get("hit"):
             self._hits.add({"t": v.t, "x": truth.x if truth else p.pose.x, "y": truth.y if truth else p.pose.y})
         self._kept.add({"t": v.t, "x": p.pose.x, "y": p.pose.y, "z": p.pose.z,
@@ -344,5 +381,6 @@ class SummaryPicture(Observer):
         hits = [(float(h["x"]), float(h["y"])) for h in self._hits.rows]
         if hits:  # kept beside the picture, so that a picture drawn again from the record shows them
             write_hits(self.folder / HITS_CSV, self._hits.rows)
+        team = {k: [(float(r["x"]), float(r["y"])) for r in kept.rows] for k, kept in self._team.items()}
         summary_figure(self.folder, self._world.field_map(), rows=self._kept.rows, scene=self._scene, summary=summary,
-                       colours=self._colours, hits=hits)
+                       colours=self._colours, hits=hits, team=team)

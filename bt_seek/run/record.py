@@ -244,7 +244,10 @@ def trajectory_rows(record: Path, notes: list[str] | None = None) -> Iterator[di
             raise BtSeekError(f"{path}:{n}: not UTF-8 text") from None
 
 
-RECORD_FILES = ("trajectory.csv", "summary.json", "scene.json", "tree.yaml", "recording.rrd", "summary.png", "hits.csv")
+#: A swarm's record: every drone's trajectory (trajectory.csv's columns, after the drone's number).
+TEAM_CSV = "team.csv"
+RECORD_FILES = ("trajectory.csv", "summary.json", "scene.json", "tree.yaml", "recording.rrd", "summary.png", "hits.csv",
+                TEAM_CSV)
 
 
 class RunRecord:
@@ -348,7 +351,8 @@ class TrajectoryKeeper(Observer):
         self.rows: list[dict[str, Any]] = []
 
     def on_tick(self, v: TickView) -> None:
-        self.rows.append(row_of(v))
+        if v.drone == 0:  # a swarm's drone 0 (the others' are in the record's team.csv)
+            self.rows.append(row_of(v))
 
 
 class RecordObserver(Observer):
@@ -367,6 +371,7 @@ class RecordObserver(Observer):
         self.force = force
         self.extras = list(extras or [])
         self.record: RunRecord | None = None
+        self._team: Any = None
 
     def on_start(self, start: RunStart) -> None:
         self.record = RunRecord(self.path, force=self.force)
@@ -375,13 +380,25 @@ class RecordObserver(Observer):
             self.record.write_json("scene.json", start.world.static_scene())
         except OSError as exc:
             raise BtSeekError(f"cannot write the record in {self.path}: {_why(exc)}") from None
+        drones = len(getattr(start.world, "drones", lambda: [start.world])())
+        self._team: Any = None
+        if drones > 1:  # a swarm: every drone's rows too, streamed as trajectory.csv is
+            try:
+                self._team = open(self.path / TEAM_CSV, "w", encoding="utf-8")  # noqa: SIM115 - closed at on_end
+                self._team.write(",".join(["drone", *TRAJECTORY_COLUMNS]) + "\n")
+            except OSError as exc:
+                raise BtSeekError(f"cannot write the record in {self.path}: {_why(exc)}") from None
         for extra in self.extras:
             extra.on_start(start)
         start.world.record_flight(self.path / "flight")
 
     def on_tick(self, v: TickView) -> None:
         assert self.record is not None
-        self.record.row(tuple(exact(get(v)) if ex else get(v) for get, ex in zip(_GETTERS, _EXACT)))
+        if v.drone == 0:
+            self.record.row(tuple(exact(get(v)) if ex else get(v) for get, ex in zip(_GETTERS, _EXACT)))
+        if self._team is not None:
+            self._team.write(",".join([str(v.drone), *(_fmt(exact(get(v)) if ex else get(v))
+                                                       for get, ex in zip(_GETTERS, _EXACT))]) + "\n")
         for extra in self.extras:
             extra.on_tick(v)
 
@@ -390,6 +407,8 @@ class RecordObserver(Observer):
             return
         try:
             self.record.close()
+            if self._team is not None:  # a swarm: every drone's trajectory, drone by drone, tick by tick
+                self._team.close()
             self.record.write_json("summary.json", summary)
             for extra in self.extras:
                 extra.on_end(summary)

@@ -182,6 +182,8 @@ class RerunRecorder(Observer):
                    self.rrd, self.spawn, tf.name, recording_id(tf))
 
     def on_tick(self, view: TickView) -> None:
+        if view.drone:  # a swarm's other drones are not drawn yet: drone 0's run
+            return
         p, truth = view.perception, view.truth
         self.tick(_Row(view.tick, view.t, p.pose.x, p.pose.y, p.pose.z, p.pose.yaw, p.ranges, p.signal, p.filtered, view.prev,
                        view.action, view.node, view.feedback, (truth.x, truth.y) if truth else None,

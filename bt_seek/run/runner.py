@@ -268,27 +268,66 @@ class _StopSignals:
 
 
 @dataclass
-class _Loop:
-    """The state of one run's loop, in one place: what the loop shares with the observers and the
-    summary (the context, the blackboard writer, the observers, the clock's origin, the stop
-    signals), and what it has found so far."""
+class _Member:
+    """One drone's part of the loop: its world (for a swarm's drones past the first, the arena's view of it), its
+    context, blackboard and tree, its perception, and how its flight is ending. A one-drone run has one."""
 
+    k: int
+    world: World
     ctx: RunContext
-    board: Board | None
-    observers: list[Observer]
-    signals: _StopSignals
-    t_origin: float = 0.0
+    board: Board | None = None
+    tree: Any = None  # what the loops tick: _ReferenceTree, _CTree or _OnboardTree
+    bt: Any = None  # the py_trees BehaviourTree around the root (set up and shut down with the run)
+    perceiver: Perceiver | None = None
+    perception: Any = None
+    tip: tuple[str, str, str] | None = None
+    status: py_trees.common.Status = py_trees.common.Status.INVALID
     events_shown: int = 0  # how many of ctx.events the observers have seen
-    tick: int = 0
-    t: float = 0.0
-    end: str | None = None  # why the loop stopped
-    detail: str | None = None  # the fault's or the error's message
     root_status: str | None = None  # the root's status when it ended the mission
     landing_since: float | None = None
     root_ended_in_air: bool = False  # the root ended with the drone airborne and nothing declared
     has_flown: bool = False
+    end: str | None = None  # why this drone's flight ended
+    team_landing: bool = False  # a swarm's drone landing because another declared the source
+
+
+def _drone0(name: str) -> property:
+    """A field of the loop that is drone 0's (the one drone of a one-drone run)."""
+
+    def get(loop: "_Loop") -> Any:
+        return getattr(loop.members[0], name)
+
+    def put(loop: "_Loop", value: Any) -> None:
+        setattr(loop.members[0], name, value)
+
+    return property(get, put)
+
+
+@dataclass
+class _Loop:
+    """The state of one run's loop, in one place: what the loop shares with the observers and the
+    summary (the observers, the clock's origin, the stop signals), every drone's part of it
+    (:class:`_Member`; ``ctx``, ``board``, ``tree`` and the landing fields are drone 0's), and what it has
+    found so far."""
+
+    observers: list[Observer]
+    signals: _StopSignals
+    members: list[_Member] = field(default_factory=list)
+    t_origin: float = 0.0
+    tick: int = 0
+    t: float = 0.0
+    end: str | None = None  # why the loop stopped
+    detail: str | None = None  # the fault's or the error's message
     error: BaseException | None = None
-    tree: Any = None  # what the loops tick: _ReferenceTree or _CTree
+
+    ctx = _drone0("ctx")
+    board = _drone0("board")
+    tree = _drone0("tree")
+    events_shown = _drone0("events_shown")
+    root_status = _drone0("root_status")
+    landing_since = _drone0("landing_since")
+    root_ended_in_air = _drone0("root_ended_in_air")
+    has_flown = _drone0("has_flown")
 
 
 def _last_frame_in(exc: BaseException, owner: Any) -> str:
@@ -431,23 +470,29 @@ class Runner:
         """
         tf, world = self.tf, self.world
         declared, activity, observers = self._pipeline()
-        namespace = new_namespace()
-        ctx = RunContext(world=world, clock=world.clock, namespace=namespace, seed=tf.run["seed"])
-        tree = py_trees.trees.BehaviourTree(self.built.root)
-        loop = _Loop(ctx, None, observers, _StopSignals(catch_sigint))
+        views = self._drones()
+        namespaces = [new_namespace() for _ in views]
+        members = [_Member(k, view, RunContext(world=view, clock=world.clock, namespace=ns, seed=tf.run["seed"],
+                                               drone=k))
+                   for k, (view, ns) in enumerate(zip(views, namespaces))]
+        ctx = members[0].ctx
+        loop = _Loop(observers, _StopSignals(catch_sigint), members)
         wall0 = time.perf_counter()  # reporting only (the run reads world.clock); reset when the loop starts
         start = RunStart(tf, self.built.root, world, self.sensor, self.record_dir, world.ground_truth())
         with loop.signals:  # until the record is whole: a signal after the loop still lets it finish
             try:
-                tree.setup(context=ctx)
-                loop.board = Board(namespace)
-                board = world.tree_on_board()
-                if board is not None:
-                    loop.tree = self._onboard_tree(board, ctx)
-                elif self._clib is not None:
-                    loop.tree = _CTree(self._clib, tf.run["seed"], world, ctx, self.built.root)
-                else:
-                    loop.tree = _ReferenceTree(self.built.root, loop.board)
+                for m in members:
+                    root = self.built.root if m.k == 0 else build_tree(tf, self.reg).root
+                    m.bt = py_trees.trees.BehaviourTree(root)
+                    m.bt.setup(context=m.ctx)
+                    m.board = Board(m.ctx.namespace)
+                    board = m.world.tree_on_board()
+                    if board is not None:
+                        m.tree = self._onboard_tree(board, m.ctx)
+                    elif self._clib is not None:
+                        m.tree = _CTree(self._clib, tf.run["seed"], m.world, m.ctx, root)
+                    else:
+                        m.tree = _ReferenceTree(root, m.board)
                 for obs in observers:
                     obs.on_start(start)
                 # the run's time starts now: a hardware world's clock has been running since it connected
@@ -469,15 +514,18 @@ class Runner:
             finally:
                 loop.signals.patient = True  # from here a signal waits for the record (summary, picture) to be whole
                 try:
-                    tree.shutdown()
+                    for m in members:
+                        if m.bt is not None:
+                            m.bt.shutdown()
                 finally:
                     world.close()
-                    clear_namespace(namespace)
+                    for ns in namespaces:
+                        clear_namespace(ns)
             summary = self._summary(loop, declared, activity, start, time.perf_counter() - wall0)
             for obs in observers:
                 obs.on_end(summary)
-        result = RunResult(summary, self.record_dir, list(ctx.events),
-                           self._kept.rows if self._kept is not None else None)
+        result = RunResult(summary, self.record_dir, [e for m in members for e in m.ctx.events] if len(members) > 1
+                           else list(ctx.events), self._kept.rows if self._kept is not None else None)
         if loop.end == "interrupted" or loop.signals.requested:  # a signal while the record was finished: it is whole
             raise KeyboardInterrupt
         if loop.end == "fault":
@@ -486,39 +534,82 @@ class Runner:
             raise loop.error
         return result
 
+    def _drones(self) -> list[World]:
+        """The run's drones: the world's ``drones()`` (a swarm's views, drone 0 the world itself), or the world."""
+        views = list(getattr(self.world, "drones", lambda: [self.world])())
+        if not views or views[0] is not self.world:
+            raise PluginError(f"world '{self.tf.world.name}': drones() must give the world itself first, then the "
+                              "other drones' views")
+        if len(views) > 1 and (self.world.decision_points() is not None or self.world.tree_on_board() is not None
+                               or self._clib is not None):
+            raise BtSeekError(f"{self.tf.path}: a swarm (scenario.drones: {len(views)}) flies on the reference engine, "
+                              "its trees on this machine: not with --engine c, in a replay, nor on board",
+                              choices=["--engine reference"])
+        return views
+
     def _clock_loop(self, loop: _Loop) -> None:
-        """Tick the tree at the tree file's rate on the world's clock until the run ends."""
-        world, tree = self.world, loop.tree
-        perceiver = self._perceiver()
+        """Tick every drone's tree at the tree file's rate on the world's clock until the run ends: each drone
+        perceives, then each ticks (on what it perceived before any moved), then the observers see each, then
+        each drone's flight is judged, then the world runs on to the next tick."""
+        world, members = self.world, loop.members
+        for m in members:
+            m.perceiver = self._perceiver(m)
         period_ns = round(1e9 / self.tf.run["tick_hz"])
-        status = py_trees.common.Status.INVALID
         while True:
             if loop.signals.requested:  # Ctrl-C, taken between ticks so the record stays whole
                 raise KeyboardInterrupt
             loop.t = t = loop.tick * period_ns * 1e-9
-            perception = perceiver.sense(world, t)
-            tree.sense(perception)
-            landing = loop.landing_since is not None
-            tip = None
-            if not landing:
-                status = tree.tick()
-                tip = tree.tip()
-            action = "land" if landing else (tip[1] if tip is not None else "")
-            world.observe(t, action)
-            self._show(loop, perception, tip, action, tree.made(), landing)
-            loop.has_flown = loop.has_flown or world.flying
-            loop.end = self._end_of_tick(loop, status, t)
+            for m in members:
+                m.perception = m.perceiver.sense(m.world, t)
+                m.tree.sense(m.perception)
+            for m in members:
+                m.tip = None
+                if m.landing_since is None and m.end is None:
+                    m.status = m.tree.tick()
+                    m.tip = m.tree.tip()
+            for m in members:
+                landing = m.landing_since is not None
+                action = "land" if landing else (m.tip[1] if m.tip is not None else "")
+                if m.k == 0:
+                    world.observe(t, action)
+                self._show(loop, m.perception, m.tip, action, m.tree.made(), landing, m)
+            loop.tick += 1
+            for m in members:
+                m.has_flown = m.has_flown or m.world.flying
+                if m.end is None:
+                    m.end = self._end_of_tick(loop, m.status, t, m)
+            loop.end = self._team_end(loop, t)
             if loop.end is not None:
                 return
             world.advance(loop.t_origin + (loop.tick * period_ns) * 1e-9)
 
-    def _perceiver(self) -> Perceiver:
-        """The run's perception step, with the guard against readings that are not numbers."""
+    def _team_end(self, loop: _Loop, t: float) -> str | None:
+        """Why the run ends after this tick, or ``None``. One drone: its own end. A swarm: once one drone has
+        declared and landed, the others land (a team declaration); the run ends when every drone's flight has,
+        ``declared`` if one declared, else as drone 0's ended."""
+        members = loop.members
+        if len(members) == 1:
+            return members[0].end
+        if any(m.end == "declared" for m in members):
+            for m in members:
+                if m.end is None and m.landing_since is None:
+                    m.world.stop()
+                    m.world.land(self.tf.run["land_velocity"])
+                    m.landing_since, m.team_landing = t, True
+            if all(m.end is not None for m in members):
+                return "declared"
+        if all(m.end is not None for m in members):
+            return members[0].end
+        return None
+
+    def _perceiver(self, m: _Member | None = None) -> Perceiver:
+        """A drone's perception step, with the guard against readings that are not numbers."""
+        world = m.world if m is not None else self.world
 
         def bad(value: float, t: float) -> None:
             from ..contracts.sensor import code_location
 
-            source = getattr(self.world, "reading_source", lambda: None)()  # a world written before the hook: none
+            source = getattr(world, "reading_source", lambda: None)()  # a world written before the hook: none
             where = code_location(type(source).sample) if hasattr(source, "sample") else None
             raise PluginError(f"{self._who('sensor', self.tf.sensor.name)} gave a reading that is not a number "
                               f"({value!r}) at t = {t:.2f} s" + (f", from sample() at {where}" if where else "")
@@ -613,18 +704,22 @@ class Runner:
                 "behaviours": {b: self.reg.provenance("behaviour", b) for b in behaviours}}
 
     def _show(self, loop: _Loop, perception: Any, tip: tuple[str, str, str] | None, action: str, decision: str | None,
-              landing: bool) -> None:
-        """Hand one tick to the observers and count it; ``tip`` is the tip's (name, action, feedback)."""
-        ctx = loop.ctx
-        events = tuple((e[0] - loop.t_origin, e[1], e[2]) for e in ctx.events[loop.events_shown:])
-        loop.events_shown = len(ctx.events)
-        view = TickView(tick=loop.tick, t=perception.t, perception=perception, prev=loop.tree.signal_prev,
+              landing: bool, m: _Member | None = None) -> None:
+        """Hand one drone's tick to the observers; ``tip`` is the tip's (name, action, feedback). Without ``m``
+        (drone 0 of a loop that ticks one drone: the replay, a landing after a fault), it also counts the tick."""
+        member = m if m is not None else loop.members[0]
+        ctx = member.ctx
+        events = tuple((e[0] - loop.t_origin, e[1], e[2]) for e in ctx.events[member.events_shown:])
+        member.events_shown = len(ctx.events)
+        view = TickView(tick=loop.tick, t=perception.t, perception=perception, prev=member.tree.signal_prev,
                         action=action, node=tip[0] if tip is not None else "",
-                        feedback=tip[2] if tip is not None else "", truth=self.world.ground_truth(),
-                        events=events, declaration=ctx.declaration, landing=landing, decision=decision)
+                        feedback=tip[2] if tip is not None else "", truth=member.world.ground_truth(),
+                        events=events, declaration=ctx.declaration, landing=landing, decision=decision,
+                        drone=member.k)
         for obs in loop.observers:
             obs.on_tick(view)
-        loop.tick += 1
+        if m is None:
+            loop.tick += 1
 
     def _replay_loop(self, loop: _Loop, points: list[float]) -> None:
         """Drive the tree by a log, decision point by decision point.
@@ -663,29 +758,52 @@ class Runner:
             loop.has_flown = loop.has_flown or world.flying
         loop.end = "replayed"
 
-    def _end_of_tick(self, loop: _Loop, status: py_trees.common.Status, t: float) -> str | None:
-        """Why the run ends after this tick, or ``None`` to go on. Starts the landing when the root ends."""
-        world = self.world
-        if loop.ctx.declaration is not None and world.landed:
+    def _end_of_tick(self, loop: _Loop, status: py_trees.common.Status, t: float,
+                     m: _Member | None = None) -> str | None:
+        """Why a drone's flight (drone 0's without ``m``: the run's, for one drone) ends after this tick, or
+        ``None`` to go on. Starts the landing when the root ends."""
+        m = m if m is not None else loop.members[0]
+        world = m.world
+        if m.ctx.declaration is not None and world.landed:
             return "declared"
-        if loop.landing_since is None and status in _ENDED:
-            loop.root_status = status.name
+        if m.landing_since is None and status in _ENDED:
+            m.root_status = status.name
             world.stop()  # the root's end is the mission's end: zero velocity at once, then down
             if world.landed:
                 return f"tree_{status.name.lower()}"
-            loop.root_ended_in_air = loop.ctx.declaration is None
+            m.root_ended_in_air = m.ctx.declaration is None
             world.land(self.tf.run["land_velocity"])
-            loop.landing_since = t
+            m.landing_since = t
             return None
-        if loop.landing_since is not None:
-            if world.landed or t - loop.landing_since >= LANDING_LIMIT_S:
-                return f"tree_{(loop.root_status or '').lower()}"
+        if m.landing_since is not None:
+            if world.landed or t - m.landing_since >= LANDING_LIMIT_S:
+                return "team_declared" if m.team_landing else f"tree_{(m.root_status or '').lower()}"
             return None
-        if loop.has_flown and world.landed:
+        if m.has_flown and world.landed:
             return world.landing_reason() or "landed"
         if t >= self.tf.run["max_time"]:
             return "timeout"
         return None
+
+    def _team_summary(self, loop: _Loop, activity: ActivityMeter) -> dict[str, Any]:
+        """A swarm's part of the summary: ``drones``, and ``team``, each drone's end, path, collisions, distance
+        and declaration; the run's ``collisions`` are every drone's, ``final_distance_m`` the nearest drone's
+        (``path_length_m`` is every drone's path already). Nothing for one drone."""
+        members = loop.members
+        if len(members) == 1:
+            return {}
+        team = []
+        for m in members:
+            truth = m.world.ground_truth()
+            decl = m.ctx.declaration
+            team.append({"drone": m.k, "end": m.end, "path_length_m": activity.path.lengths.get(m.k, 0.0),
+                         "collisions": truth.collisions if truth else None,
+                         "final_distance_m": truth.distance_to_source if truth else None,
+                         "declared_time_s": decl.t - loop.t_origin if decl else None})
+        distances = [d["final_distance_m"] for d in team if d["final_distance_m"] is not None]
+        return {"drones": len(members), "team": team,
+                "collisions": sum(d["collisions"] or 0 for d in team),
+                "final_distance_m": min(distances) if distances else None}
 
     def _summary(self, loop: _Loop, declared: DeclarationTracker, activity: ActivityMeter, start: RunStart,
                  wall: float) -> dict[str, Any]:
@@ -730,6 +848,7 @@ class Runner:
             "plugins": self._plugins(),
             "bt_seek_version": __version__,
             "pose_frame": getattr(self.world, "pose_frame", "arena"),
+            **self._team_summary(loop, activity),
             "engine": self.engine,
             "recording": str(Path(self.rrd).resolve()) if self.rrd is not None else None,
         }

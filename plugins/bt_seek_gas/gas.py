@@ -245,6 +245,12 @@ class GasModel(FieldModel):
             out["points"] = {"puffs": (np.stack([dx + sx, dy + sy], axis=1), np.sqrt(plume.r_sq[0, alive]))}
         return out
 
+    def share(self, other: FieldModel) -> None:
+        """Not yet: the plume is stepped inside each reading, for one sensor; drones would each see a plume of
+        their own, which is not a swarm in one plume."""
+        raise BtSeekError("sensor 'gas': a swarm (scenario.drones > 1) in one gas plume is not modelled yet: the "
+                          "plume is stepped for one sensor; fly the gas sensor with one drone")
+
     def reset(self, rng: np.random.Generator, probe: Probe) -> None:
         self._source = probe.source
         self._m = _Mox(self.o, self.period, 1)

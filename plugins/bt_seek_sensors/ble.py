@@ -74,11 +74,18 @@ class BleModel(FieldModel):
         return float(self.p["adv_rate"] * np.sum(wts * p) / np.sum(wts))
 
     # -- sampling -------------------------------------------------------------------------
+    def share(self, other: FieldModel) -> None:
+        """Another drone of the episode flies in the same room: the same shadowing (its packets are its own)."""
+        other._team_room = (self._k, self._phase)  # type: ignore[attr-defined]
+
     def reset(self, rng: np.random.Generator, probe: Probe) -> None:
         self.rng = rng
         # Gaussian correlation exp(-r^2 / (2 l^2)): wave vectors drawn N(0, 1/l^2) per axis
         self._k = rng.standard_normal((_FEATURES, 2)) / self.shadow_length
         self._phase = rng.uniform(0.0, 2.0 * math.pi, _FEATURES)
+        room = getattr(self, "_team_room", None)
+        if room is not None:  # another drone of a swarm: drone 0's room (its own draws are spent, not used)
+            self._k, self._phase = room
         self.packets.clear()
         self.last_t = probe.t - self.window
         self._receive(probe, self.window)

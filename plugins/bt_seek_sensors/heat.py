@@ -64,10 +64,17 @@ class HeatModel(FieldModel):
         d = math.hypot(x - source[0], y - source[1])
         return self.ambient + self.amplitude * math.exp(-d / self.length)
 
+    def share(self, other: FieldModel) -> None:
+        """Another drone of the episode breathes the same air (its sensor's warmth, lag and noise are its own)."""
+        other._team_ambient = self.ambient  # type: ignore[attr-defined]
+
     def reset(self, rng: np.random.Generator, probe: Probe) -> None:
         self.rng = rng
         # the episode's day: its air, and how warm the sensor leaves the ground (both seeded)
         self.ambient = self.base_ambient + self.ambient_spread * float(rng.uniform(-1.0, 1.0))
+        team = getattr(self, "_team_ambient", None)
+        if team is not None:  # another drone of a swarm: the air drone 0 drew (its own draw is spent, not used)
+            self.ambient = team
         excess = max(0.0, self.start_excess + self.start_excess_spread * float(rng.uniform(-1.0, 1.0)))
         self.reading = self.expected(probe.x, probe.y, probe.z, probe.source) + excess
         self.fluct = 0.0

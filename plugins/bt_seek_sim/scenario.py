@@ -60,6 +60,13 @@ class Scenario:
     success_radius: float
     ceiling: float | None
     obstacles: list[Obstacle] = field(default_factory=list)
+    #: the other drones' starts and headings (x, y, yaw), drones 1 .. N-1 (``drones: N``); drone 0 is ``start``
+    team: tuple[tuple[float, float, float], ...] = ()
+
+    @property
+    def drones(self) -> int:
+        """How many drones fly in the arena."""
+        return 1 + len(self.team)
 
     def clearance(self, x: float, y: float) -> float:
         """Distance from a point to the nearest obstacle or wall (negative inside one)."""
@@ -79,6 +86,8 @@ class Scenario:
                 {"disc": [o.x, o.y, o.r]} if isinstance(o, Disc) else {"box": [o.x, o.y, o.w, o.h]}
                 for o in self.obstacles
             ],
+            **({"team": [{"start": [x, y], "start_yaw_deg": math.degrees(yaw)} for x, y, yaw in self.team]}
+               if self.team else {}),
         }
 
 
@@ -95,6 +104,9 @@ MIN_OBSTACLE_SIZE_M = 0.01
 MAX_LAYOUT_WORK = 100_000
 #: The route check (``passage``) uses 5 cm cells, coarser in a large arena so the grid has at most this many.
 MAX_ROUTE_CELLS = 40_000
+#: At most this many drones in one arena (``drones``): Crazyswarm flies 49 on three radios; a bt-seek swarm ticks
+#: every drone's tree each tick on one core.
+MAX_DRONES = 16
 
 SUCCESS_RADIUS = Param("success_radius", float, 0.5, unit="m", min=0.0,
                        description="a declaration within this distance of the source counts as found")
@@ -136,6 +148,15 @@ SCENARIO_PARAMS: tuple[Param, ...] = (
     START_YAW,
     SUCCESS_RADIUS,
     CEILING,
+    Param("drones", int, 1, min=1, max=MAX_DRONES,
+          description="how many drones fly in the arena, each with its own copy of the tree; drone 0 starts at "
+                      "start, the others at drone_starts or, without it, at random free points start_distance from "
+                      "the source (start_bearing too), each at least drone_spacing from the others"),
+    Param("drone_starts", list, None, unit="m", optional=True,
+          description="[[x, y], ...]: the starts of drones 1 .. drones-1 (drone 0's is start)"),
+    Param("drone_spacing", float, 0.5, unit="m", min=0.0, max=MAX_ARENA_M,
+          description="the least distance between two drones' starts (centre to centre, at least the drones' "
+                      "width)"),
     Param("obstacles", list, [], description="fixed obstacles, each {disc: [x, y, r]} or {box: [x, y, w, h]} "
                                              "(centre and size, m)"),
     Param("random_obstacles", dict, None, optional=True,
@@ -145,6 +166,7 @@ SCENARIO_PARAMS: tuple[Param, ...] = (
     Param("random_obstacles.size", list, [0.1, 0.3], unit="m",
           description="[min, max] of each obstacle's radius (a box's half side), drawn uniformly"),
 )
+SCENARIO_PARAMS_BY_NAME = {p.name: p for p in SCENARIO_PARAMS}
 #: the keys :func:`parse` accepts: those declared, so that the reference cannot miss one
 SCENARIO_KEYS = tuple(p.name for p in SCENARIO_PARAMS if "." not in p.name)
 RANDOM_KEYS = tuple(p.name.partition(".")[2] for p in SCENARIO_PARAMS if p.name.startswith("random_obstacles."))
@@ -265,7 +287,72 @@ def parse(section: Section, seed: int, drone_radius: float) -> Scenario:
 
     if scenario.clearance(*start) < drone_radius:
         raise section.error(f"the start {list(start)} is inside an obstacle or a wall", "start")
+    scenario.team = _team(section, seed, scenario, drone_radius, yaw_deg)
     return scenario
+
+
+def _team(section: Section, seed: int, sc: Scenario, drone_radius: float,
+          yaw_deg: float | None) -> tuple[tuple[float, float, float], ...]:
+    """The starts of drones 1 .. N-1 (``drones``): given (``drone_starts``) or drawn, each from a stream of its own
+    (``stream(seed, "scenario", "drone", str(k))``), after everything drone 0's episode draws, so that one drone's
+    episode is today's, whatever ``drones`` says."""
+    n = section.value(SCENARIO_PARAMS_BY_NAME["drones"])
+    spacing = section.value(SCENARIO_PARAMS_BY_NAME["drone_spacing"])
+    if spacing < 2 * drone_radius:
+        raise section.error(f"'drone_spacing' {spacing:g} m is less than a drone's width ({2 * drone_radius:g} m): two "
+                            "drones would start inside each other", "drone_spacing")
+    placed = [sc.start]
+    given = section.get("drone_starts")
+    if given is not None:
+        if not isinstance(given, list) or len(given) != n - 1:
+            raise section.error(f"'drone_starts' must list the starts of drones 1 .. {n - 1} ({n - 1} [x, y] points) "
+                                f"for drones: {n}", "drone_starts")
+        for k, point in enumerate(given, 1):
+            xy = _point(Section({"drone_starts": point}, file=section.file, line=section.line_of("drone_starts"),
+                                where=section.where), "drone_starts")
+            x, y = xy
+            if not (0 < x < sc.width and 0 < y < sc.height) or sc.clearance(x, y) < drone_radius:
+                raise section.error(f"drone {k}'s start {[x, y]} is outside the arena or inside an obstacle or a wall",
+                                    "drone_starts")
+            near = min(math.hypot(x - px, y - py) for px, py in placed)
+            if near < spacing:
+                raise section.error(f"drone {k}'s start {[x, y]} is {near:.2f} m from another drone's, under "
+                                    f"drone_spacing {spacing:g} m", "drone_starts")
+            placed.append((x, y))
+    lo, hi = _range(section, "start_distance") if "start_distance" in section else (1.0, 1.0)
+    bearing = (-math.pi, math.pi)
+    if "start_bearing" in section:
+        b0, b1 = _point(section, "start_bearing")
+        bearing = (math.radians(b0), math.radians(b1))
+    team = []
+    for k in range(1, n):
+        rng = stream(seed, "scenario", "drone", str(k))
+        if given is None:
+            spot = _free_start(rng, sc, lo, hi, drone_radius, bearing, placed, spacing)
+            if spot is None:
+                raise section.error(f"{n} drones do not fit in the {sc.width:g} x {sc.height:g} m arena "
+                                    f"{lo:g}-{hi:g} m from the source and drone_spacing {spacing:g} m apart: drone "
+                                    f"{k} found no free start (fewer drones, a smaller drone_spacing or a wider "
+                                    "start_distance)", "drones")
+            placed.append(spot)
+        x, y = placed[k]
+        yaw = math.radians(yaw_deg) if yaw_deg is not None else float(rng.uniform(-math.pi, math.pi))
+        team.append((x, y, yaw))
+    return tuple(team)
+
+
+def _free_start(rng: np.random.Generator, sc: Scenario, lo: float, hi: float, drone_radius: float,
+                bearing: tuple[float, float], placed: list[tuple[float, float]],
+                spacing: float) -> tuple[float, float] | None:
+    """A random start for another drone: as drone 0's rule, and ``spacing`` from every drone placed."""
+    for _ in range(50):
+        spot = _random_start(rng, sc.width, sc.height, sc.source, lo, hi, drone_radius * 2, sc.obstacles,
+                             drone_radius, bearing)
+        if spot is None:
+            return None
+        if all(math.hypot(spot[0] - px, spot[1] - py) >= spacing for px, py in placed):
+            return spot
+    return None
 
 
 def _random_start(rng: np.random.Generator, width: float, height: float, source: tuple[float, float],

@@ -90,8 +90,12 @@ class SimWorld(World):
     def batch(cls, *, options: dict[str, Any], scenario: Section, sensor: Sensor, seeds: list[int]) -> Any:
         """One episode per seed, stepped together (``batch.py``). A sensor model without a batch form of its
         own runs as one reference model per episode (``PerEpisodeField``)."""
-        from bt_seek import PerEpisodeField
+        from bt_seek import NotCompilable, PerEpisodeField
 
+        drones = scenario.value(scenario_mod.SCENARIO_PARAMS_BY_NAME["drones"])
+        if drones > 1:
+            raise NotCompilable(f"the batch world flies one drone (scenario.drones: {drones}); a swarm runs on the "
+                                "reference engine")
         field = sensor.binding("sim").batch(len(seeds))
         if field is None:
             field = PerEpisodeField([sensor.binding("sim") for _ in seeds])
@@ -107,37 +111,29 @@ class SimWorld(World):
         self._dt_ns = round(1e9 / options["physics_hz"])
         self._range_ns = round(1e9 / options["range_hz"])
         self._sensor_ns = round(1e9 / sensor.rate_hz)
-        self._range_rng = stream(seed, "world", "ranges")
         self._ray_offsets = ranger.ray_offsets(options["beam_rays"], math.radians(options["beam_fov"]))
-        self._build_space()
         self._yaw_tau, self._velocity_tau = options["yaw_tau"], options["velocity_tau"]
         self._max_step = options["max_step_distance"]
-        # flight state
-        self._z = 0.0
-        self._z_target = 0.0
-        self._z_rate = 0.0
-        self._state = FlightState.LANDED
-        self._cmd = (0.0, 0.0, 0.0)
-        self._yaw = self.sc.start_yaw
-        self._yaw_rate = 0.0
-        self._collisions = 0
-        self._contacts = 0
-        self._airborne_ns = 0  # time since the take-off began, for the battery
-        self._battery_out = False
-        # sensor
-        self.model: FieldModel = sensor.binding("sim")
-        self.model.noise_scale = options["sensor_noise"]
-        if self.scene.discs or self.scene.boxes:  # for a field whose flow they block (a plume's puffs)
-            scene = self.scene
-            self.model.obstacle_at = lambda x, y: inside_obstacles(scene, x, y)
         self._source3 = (self.sc.source[0], self.sc.source[1], 0.0)
-        self.model.reset(sensor.stream(seed), self._probe())
-        self._sample: SignalSample | None = None
-        self._seq = -1
-        self._next_sample_ns = 0
-        self._next_range_ns = 0
-        self._ranges: dict[str, float | None] = {}
-        self._on_schedule()
+        self._build_space()
+        # drone 0 draws from the streams a one-drone world always has; drone k from streams of its own
+        starts = [(self.sc.start[0], self.sc.start[1], self.sc.start_yaw), *self.sc.team]
+        self._drones: list[_Drone] = []
+        for k, (x, y, yaw) in enumerate(starts):
+            self._drones.append(_Drone(self, k, (x, y), yaw, sensor, seed))
+        self._d = self._drones[0]
+        self.space.on_collision(DRONE, OBSTACLE, begin=self._begin_contact, separate=self._end_contact)
+        self.space.on_collision(DRONE, DRONE, begin=self._begin_contact, separate=self._end_contact)
+        self.body = self._d.body
+        self.model: FieldModel = self._d.model
+        self._views: list[World] = [self, *(_DroneView(self, d) for d in self._drones[1:])]
+        for d in self._drones:
+            d.on_schedule(self.clock.ns)
+
+    def drones(self) -> list[World]:
+        """Every drone in the arena, as a world of its own (drone 0 is this world): each one's commands, perception
+        and ground truth. The arena is stepped once for all of them (:meth:`advance`, on this world only)."""
+        return list(self._views)
 
     # -- construction ---------------------------------------------------------
     def _build_space(self) -> None:
@@ -167,63 +163,50 @@ class SimWorld(World):
             s.filter = pymunk.ShapeFilter(categories=_CAT_OBSTACLE)
             s.elasticity = 0.0
             s.friction = 0.0
-        body = pymunk.Body(0.027, math.inf)
-        body.position = sc.start
-        drone = pymunk.Circle(body, self.radius)
-        drone.collision_type = DRONE
-        drone.filter = pymunk.ShapeFilter(categories=_CAT_DRONE)
-        drone.elasticity = 0.0
-        drone.friction = 0.0
-        space.add(body, drone, *shapes)
-        space.on_collision(DRONE, OBSTACLE, begin=self._begin_contact, separate=self._end_contact)
-        self.space, self.body = space, body
+        self._static_shapes = shapes  # added with drone 0's body, in the order a one-drone world always had
+        self.space = space
+        self._by_shape: dict[pymunk.Shape, _Drone] = {}
         self.scene = Scene(w, h, boxes, discs)  # the same shapes, for beams and lines of sight (raycast.py)
 
     def _begin_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-        self._collisions += 1
-        self._contacts += 1
+        for shape in arbiter.shapes:  # a contact with an obstacle counts for the drone; between drones, for both
+            d = self._by_shape.get(shape)
+            if d is not None:
+                d.collisions += 1
+                d.contacts += 1
 
     def _end_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-        self._contacts = max(0, self._contacts - 1)
+        for shape in arbiter.shapes:
+            d = self._by_shape.get(shape)
+            if d is not None:
+                d.contacts = max(0, d.contacts - 1)
 
-    # -- commands ---------------------------------------------------------------
+    # -- commands (drone 0's; the others' through drones()) ---------------------------------
     def take_off(self, height: float, velocity: float) -> None:
-        if self._battery_out:
-            return
-        self._z_target, self._z_rate, self._state = height, velocity, FlightState.CLIMBING
+        self._d.take_off(height, velocity)
 
     def land(self, velocity: float) -> None:
-        if self._state is not FlightState.LANDED:
-            self._z_target, self._z_rate, self._state = 0.0, velocity, FlightState.LANDING
-            self._cmd = (0.0, 0.0, 0.0)
+        self._d.land(velocity)
 
     def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
-        if self._state in (FlightState.FLYING, FlightState.CLIMBING):
-            speed = math.hypot(vx, vy)
-            if speed > MAX_COMMAND_SPEED:
-                vx, vy = vx * MAX_COMMAND_SPEED / speed, vy * MAX_COMMAND_SPEED / speed
-            self._cmd = (vx, vy, yaw_rate)
+        self._d.set_velocity(vx, vy, yaw_rate)
 
     # -- perception ---------------------------------------------------------------
     def pose(self) -> Pose:
-        x, y = self.body.position
-        return Pose(x, y, self._z, self._yaw)
+        return self._d.pose()
 
     def ranges(self) -> dict[str, float | None]:
-        return self._ranges
+        return self._d.ranges
 
     def signal(self) -> SignalSample | None:
-        return self._sample
+        return self._d.sample
 
     @property
     def state(self) -> FlightState:
-        return self._state
+        return self._d.state
 
     def ground_truth(self) -> GroundTruth:
-        x, y = self.body.position
-        sx, sy = self.sc.source
-        return GroundTruth(x, y, self._yaw, self.sc.source, math.hypot(x - sx, y - sy), self._collisions,
-                           self._contacts > 0, self.sc.success_radius)
+        return self._d.ground_truth()
 
     def field_map(self, cells: int = 120) -> tuple[Any, tuple[float, float, float, float]]:
         import numpy as np
@@ -258,112 +241,311 @@ class SimWorld(World):
     def advance(self, until: float) -> None:
         until_ns = round(until * 1e9)
         clock = self.clock
+        drones = self._drones
         while clock.ns < until_ns:
             step = min(self._dt_ns, until_ns - clock.ns)
-            self._drain(step)
+            for d in drones:
+                d.drain(step)
             self._step(step * 1e-9)
             clock.advance_ns(step)
-            self._on_schedule()
+            for d in drones:
+                d.on_schedule(clock.ns)
 
     def battery(self) -> float | None:
         """The share of the flight-time budget (``battery``) still left; ``None`` with no budget."""
-        budget = self.options["battery"]
-        return max(0.0, 1.0 - self._airborne_ns * 1e-9 / budget) if budget > 0 else None
+        return self._d.battery()
 
     def landing_reason(self) -> str | None:
         """``battery`` once the flight-time budget has run out and the drone was put down."""
-        return "battery" if self._battery_out else None
+        return self._d.landing_reason()
 
     def report(self) -> dict[str, Any]:
         """The battery budget, the flight time spent, and whether it ran out."""
-        budget = self.options["battery"]
-        return {"battery_s": budget, "flight_time_s": round(self._airborne_ns * 1e-9, 3),
-                "battery_out": self._battery_out}
-
-    def _drain(self, step_ns: int) -> None:
-        """Count flight time; when the budget is spent, land at once (commands are ignored from here)."""
-        if self._state is FlightState.LANDED:
-            return
-        self._airborne_ns += step_ns
-        budget = self.options["battery"]
-        if budget > 0 and not self._battery_out and self._airborne_ns >= round(budget * 1e9):
-            self._battery_out = True
-            self._cmd = (0.0, 0.0, 0.0)
-            self._z_target, self._z_rate = 0.0, self.options["battery_land_velocity"]
-            self._state = FlightState.LANDING
+        return self._d.report()
 
     def _step(self, dt: float) -> None:
-        vx_b, vy_b, wz = self._cmd
-        if self._state is FlightState.LANDED:
-            vx_b = vy_b = wz = 0.0
-        # yaw: first-order response of the rate, integrated
-        self._yaw_rate += (wz - self._yaw_rate) * gain(dt, self._yaw_tau)
-        self._yaw = (self._yaw + self._yaw_rate * dt + math.pi) % (2 * math.pi) - math.pi
-        c, s = math.cos(self._yaw), math.sin(self._yaw)
-        tx, ty = c * vx_b - s * vy_b, s * vx_b + c * vy_b
-        body = self.body
-        vx, vy = body.velocity
-        # split the step where the drone is fast, so a contact starts shallow and nothing tunnels
-        speed = max(math.hypot(vx, vy), math.hypot(tx, ty))
+        """One physics step of every drone: yaw, then the horizontal motion in shared sub-steps (as many as the
+        fastest drone needs), then the height."""
+        moves = [d.start_step(dt) for d in self._drones]
+        speed = max(m[0] for m in moves)
+        # split the step where a drone is fast, so a contact starts shallow and nothing tunnels
         n = min(MAX_SUBSTEPS, substeps(speed * dt / self._max_step))  # bounded, whatever the speed
         h = dt / n
         a = gain(h, self._velocity_tau)
         step = self.space.step
-        for i in range(n):
-            if i:
-                vx, vy = body.velocity
-            body.velocity = (vx + (tx - vx) * a, vy + (ty - vy) * a)
-            step(h)
-        # height: climbs and descents at the commanded rate
-        if self._state in (FlightState.CLIMBING, FlightState.LANDING):
-            dz = self._z_target - self._z
-            move = math.copysign(min(abs(dz), self._z_rate * dt), dz)
-            self._z += move
-            if abs(self._z_target - self._z) < ARRIVED_M:
-                self._z = self._z_target
-                if self._state is FlightState.CLIMBING:
-                    self._state = FlightState.FLYING
-                else:
-                    self._state = FlightState.LANDED
-                    self.body.velocity = (0.0, 0.0)
-                    self._yaw_rate = 0.0
-
-    def _on_schedule(self) -> None:
-        ns = self.clock.ns
-        if ns >= self._next_range_ns:
-            self._next_range_ns += self._range_ns
-            self._ranges = self._read_ranges()
-        if ns >= self._next_sample_ns:
-            self._next_sample_ns += self._sensor_ns
-            self._seq += 1
-            value = self.model.read(self._probe())
-            self._sample = SignalSample(value, ns * 1e-9, self._seq)
+        if len(moves) == 1:  # one drone: the loop as it always was, bit for bit
+            (_, tx, ty, vx, vy), body = moves[0], self._d.body
+            for i in range(n):
+                if i:
+                    vx, vy = body.velocity
+                body.velocity = (vx + (tx - vx) * a, vy + (ty - vy) * a)
+                step(h)
+        else:
+            for i in range(n):
+                for d, (_, tx, ty, vx, vy) in zip(self._drones, moves):
+                    if i:
+                        vx, vy = d.body.velocity
+                    d.body.velocity = (vx + (tx - vx) * a, vy + (ty - vy) * a)
+                step(h)
+        for d in self._drones:
+            d.end_step(dt)
 
     def _probe(self) -> Probe:
-        x, y = self.body.position
-        return Probe(self.clock.now(), x, y, self._z, self._source3, self.line_of_sight)
+        return self._d.probe()
 
     def line_of_sight(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
         """True when no obstacle lies on the straight segment from ``a`` to ``b`` (sensor shadows)."""
         return self.scene.clear(a[0], a[1], b[0], b[1])
 
+    def beam_hit(self, d: "_Drone", x0: float, y0: float, x1: float, y1: float) -> float | None:
+        """Where along the ray from (x0, y0) to (x1, y1) (a fraction of it) the first wall, obstacle or other drone
+        is, for drone ``d``'s beams; ``None`` when nothing is on it."""
+        hit = self.scene.first_hit(x0, y0, x1, y1)
+        if len(self._drones) > 1:
+            for other in self._drones:
+                if other is not d:
+                    ox, oy = other.body.position
+                    t = _circle_hit(x0, y0, x1 - x0, y1 - y0, ox, oy, self.radius)
+                    if t is not None and (hit is None or t < hit):
+                        hit = t
+        return hit
+
+
+def _circle_hit(x0: float, y0: float, dx: float, dy: float, cx: float, cy: float, r: float) -> float | None:
+    """The first t in [0, 1] where x0 + t dx, y0 + t dy is on the circle (cx, cy, r); ``None`` if the ray misses it."""
+    fx, fy = x0 - cx, y0 - cy
+    a = dx * dx + dy * dy
+    b = 2.0 * (fx * dx + fy * dy)
+    c = fx * fx + fy * fy - r * r
+    disc = b * b - 4.0 * a * c
+    if a == 0.0 or disc < 0.0:
+        return None
+    root = math.sqrt(disc)
+    for t in ((-b - root) / (2.0 * a), (-b + root) / (2.0 * a)):
+        if 0.0 <= t <= 1.0:
+            return t
+    return None
+
+
+class _Drone:
+    """One drone in the arena: its body, its flight state, its sensor model and readings, its beams."""
+
+    def __init__(self, world: SimWorld, k: int, start: tuple[float, float], yaw: float, sensor: Sensor,
+                 seed: int) -> None:
+        self.world, self.k = world, k
+        opts = world.options
+        body = pymunk.Body(0.027, math.inf)
+        body.position = start
+        shape = pymunk.Circle(body, world.radius)
+        shape.collision_type = DRONE
+        shape.filter = pymunk.ShapeFilter(categories=_CAT_DRONE)
+        shape.elasticity = 0.0
+        shape.friction = 0.0
+        world.space.add(body, shape, *(world._static_shapes if k == 0 else ()))
+        world._by_shape[shape] = self
+        self.body = body
+        self.z = 0.0
+        self.z_target = 0.0
+        self.z_rate = 0.0
+        self.state = FlightState.LANDED
+        self.cmd = (0.0, 0.0, 0.0)
+        self.yaw = yaw
+        self.yaw_rate = 0.0
+        self.collisions = 0
+        self.contacts = 0
+        self.airborne_ns = 0  # time since the take-off began, for the battery
+        self.battery_out = False
+        self._range_rng = stream(seed, "world", "ranges") if k == 0 else stream(seed, "world", "ranges", str(k))
+        # the sensor: drone 0's is the one-drone world's; another's senses the same field where the model says how
+        self.model: FieldModel = sensor.binding("sim")
+        if k:  # the same episode's field: what drone 0's model drew of it (a heat model's day's air), where it says
+            world._drones[0].model.share(self.model)
+        self.model.noise_scale = opts["sensor_noise"]
+        scene = world.scene
+        if scene.discs or scene.boxes:  # for a field whose flow they block (a plume's puffs)
+            self.model.obstacle_at = lambda x, y: inside_obstacles(scene, x, y)
+        rng = sensor.stream(seed) if k == 0 else stream(seed, "sensor", type(sensor).__name__, "drone", str(k))
+        self.model.reset(rng, self.probe())
+        self.sample: SignalSample | None = None
+        self.seq = -1
+        self.next_sample_ns = 0
+        self.next_range_ns = 0
+        self.ranges: dict[str, float | None] = {}
+
+    # -- commands ---------------------------------------------------------------
+    def take_off(self, height: float, velocity: float) -> None:
+        if self.battery_out:
+            return
+        self.z_target, self.z_rate, self.state = height, velocity, FlightState.CLIMBING
+
+    def land(self, velocity: float) -> None:
+        if self.state is not FlightState.LANDED:
+            self.z_target, self.z_rate, self.state = 0.0, velocity, FlightState.LANDING
+            self.cmd = (0.0, 0.0, 0.0)
+
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        if self.state in (FlightState.FLYING, FlightState.CLIMBING):
+            speed = math.hypot(vx, vy)
+            if speed > MAX_COMMAND_SPEED:
+                vx, vy = vx * MAX_COMMAND_SPEED / speed, vy * MAX_COMMAND_SPEED / speed
+            self.cmd = (vx, vy, yaw_rate)
+
+    # -- perception ---------------------------------------------------------------
+    def pose(self) -> Pose:
+        x, y = self.body.position
+        return Pose(x, y, self.z, self.yaw)
+
+    def ground_truth(self) -> GroundTruth:
+        x, y = self.body.position
+        sc = self.world.sc
+        sx, sy = sc.source
+        return GroundTruth(x, y, self.yaw, sc.source, math.hypot(x - sx, y - sy), self.collisions,
+                           self.contacts > 0, sc.success_radius)
+
+    def probe(self) -> Probe:
+        x, y = self.body.position
+        w = self.world
+        return Probe(w.clock.now(), x, y, self.z, w._source3, w.line_of_sight)
+
+    # -- the battery ------------------------------------------------------------------
+    def battery(self) -> float | None:
+        budget = self.world.options["battery"]
+        return max(0.0, 1.0 - self.airborne_ns * 1e-9 / budget) if budget > 0 else None
+
+    def landing_reason(self) -> str | None:
+        return "battery" if self.battery_out else None
+
+    def report(self) -> dict[str, Any]:
+        budget = self.world.options["battery"]
+        return {"battery_s": budget, "flight_time_s": round(self.airborne_ns * 1e-9, 3),
+                "battery_out": self.battery_out}
+
+    def drain(self, step_ns: int) -> None:
+        """Count flight time; when the budget is spent, land at once (commands are ignored from here)."""
+        if self.state is FlightState.LANDED:
+            return
+        self.airborne_ns += step_ns
+        opts = self.world.options
+        budget = opts["battery"]
+        if budget > 0 and not self.battery_out and self.airborne_ns >= round(budget * 1e9):
+            self.battery_out = True
+            self.cmd = (0.0, 0.0, 0.0)
+            self.z_target, self.z_rate = 0.0, opts["battery_land_velocity"]
+            self.state = FlightState.LANDING
+
+    # -- a physics step, in three parts (the world shares the sub-steps) ------------------------
+    def start_step(self, dt: float) -> tuple[float, float, float, float, float]:
+        """The yaw's response; the horizontal target velocity in the world frame: (speed, tx, ty, vx, vy)."""
+        vx_b, vy_b, wz = self.cmd
+        if self.state is FlightState.LANDED:
+            vx_b = vy_b = wz = 0.0
+        # yaw: first-order response of the rate, integrated
+        self.yaw_rate += (wz - self.yaw_rate) * gain(dt, self.world._yaw_tau)
+        self.yaw = (self.yaw + self.yaw_rate * dt + math.pi) % (2 * math.pi) - math.pi
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        tx, ty = c * vx_b - s * vy_b, s * vx_b + c * vy_b
+        vx, vy = self.body.velocity
+        return max(math.hypot(vx, vy), math.hypot(tx, ty)), tx, ty, vx, vy
+
+    def end_step(self, dt: float) -> None:
+        """The height: climbs and descents at the commanded rate."""
+        if self.state in (FlightState.CLIMBING, FlightState.LANDING):
+            dz = self.z_target - self.z
+            move = math.copysign(min(abs(dz), self.z_rate * dt), dz)
+            self.z += move
+            if abs(self.z_target - self.z) < ARRIVED_M:
+                self.z = self.z_target
+                if self.state is FlightState.CLIMBING:
+                    self.state = FlightState.FLYING
+                else:
+                    self.state = FlightState.LANDED
+                    self.body.velocity = (0.0, 0.0)
+                    self.yaw_rate = 0.0
+
+    def on_schedule(self, ns: int) -> None:
+        w = self.world
+        if ns >= self.next_range_ns:
+            self.next_range_ns += w._range_ns
+            self.ranges = self._read_ranges()
+        if ns >= self.next_sample_ns:
+            self.next_sample_ns += w._sensor_ns
+            self.seq += 1
+            value = self.model.read(self.probe())
+            self.sample = SignalSample(value, ns * 1e-9, self.seq)
+
     def _read_ranges(self) -> dict[str, float | None]:
         x, y = self.body.position
-        rmax = self.options["range_max"]
-        noise = self.options["range_noise"]
+        w = self.world
+        rmax = w.options["range_max"]
+        noise = w.options["range_noise"]
         out: dict[str, float | None] = {}
-        first_hit = self.scene.first_hit
+        hit_of = w.beam_hit
         for name, rel in _BEAMS:
             alpha = 2.0
-            for off in self._ray_offsets:
-                a = self._yaw + rel + off
-                hit = first_hit(x, y, x + rmax * math.cos(a), y + rmax * math.sin(a))
+            for off in w._ray_offsets:
+                a = self.yaw + rel + off
+                hit = hit_of(self, x, y, x + rmax * math.cos(a), y + rmax * math.sin(a))
                 if hit is not None and hit < alpha:
                     alpha = hit
             out[name] = ranger.reading(alpha * rmax if alpha <= 1.0 else None, self._range_rng, noise, rmax)
-        if self.sc.ceiling is None:
+        if w.sc.ceiling is None:
             out["up"] = None
         else:
-            up = self.sc.ceiling - self._z
+            up = w.sc.ceiling - self.z
             out["up"] = up if 0 <= up <= rmax else None
         return out
+
+
+class _DroneView(World):
+    """Drone k (>= 1) of a :class:`SimWorld`, as a world of its own: its commands, perception and ground truth.
+    The arena steps once for every drone: :meth:`advance` is the world's."""
+
+    sensor_binding = "sim"
+
+    def __init__(self, world: SimWorld, drone: _Drone) -> None:  # noqa: D107 - not a world a tree file makes
+        self.options, self.sensor, self.seed = world.options, world.sensor, world.seed
+        self.clock = world.clock
+        self._w, self._d = world, drone
+
+    def take_off(self, height: float, velocity: float) -> None:
+        self._d.take_off(height, velocity)
+
+    def land(self, velocity: float) -> None:
+        self._d.land(velocity)
+
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        self._d.set_velocity(vx, vy, yaw_rate)
+
+    def pose(self) -> Pose:
+        return self._d.pose()
+
+    def ranges(self) -> dict[str, float | None]:
+        return self._d.ranges
+
+    def signal(self) -> SignalSample | None:
+        return self._d.sample
+
+    @property
+    def state(self) -> FlightState:
+        return self._d.state
+
+    def ground_truth(self) -> GroundTruth:
+        return self._d.ground_truth()
+
+    def battery(self) -> float | None:
+        return self._d.battery()
+
+    def landing_reason(self) -> str | None:
+        return self._d.landing_reason()
+
+    def report(self) -> dict[str, Any]:
+        return self._d.report()
+
+    def reading_source(self) -> FieldModel:
+        return self._d.model
+
+    def static_scene(self) -> dict[str, Any]:
+        return self._w.static_scene()
+
+    def advance(self, until: float) -> None:
+        raise RuntimeError("a drone's view does not step the arena: advance the world (drones()[0])")
