@@ -25,6 +25,9 @@ PERCEPTION_KEYS: dict[str, str] = {
     "flying": "True while airborne at the flight height",
     "landed": "True while on the ground (before take-off and after landing)",
     "battery": "the charge left, a fraction (1 full, 0 empty); None where the world does not know it",
+    "team": "a swarm's other drones, as the radio last brought them: {drone: {key: value, ..., 'age_s': seconds since "
+            "it was sent}}, each drone's latest packet of what its behaviours share; {} before any arrives; None for "
+            "one drone",
 }
 #: Keys behaviours write to remember decisions.
 DECISION_KEYS: dict[str, str] = {

@@ -12,8 +12,8 @@ packet, so a run stays a function of its tree, its world config and its seed.
 packet: a version byte, the sender, a count, then per value its key's index and a float32. :func:`packet_size`
 says how large a set of shares is before anything flies, so a tree whose shares do not fit is refused at load.
 
-This module is the channel alone: issue #39's swarm (N drones in one world, each with its tree) uses it. Nothing in a
-single-drone run calls it.
+The runner (:class:`bt_seek.Runner`) flies a swarm's radio: each tick, every drone's shares go out in one packet, and
+what arrived is each drone's ``team`` perception. Nothing in a single-drone run calls it.
 """
 
 from __future__ import annotations
@@ -46,6 +46,10 @@ PARAMS = (
     Param("budget_hz", float, 20.0, unit="Hz", min=0.1, max=1000.0,
           description="the packets a second a drone may send; over it, they are dropped"),
 )
+
+
+#: The radio's settings, as a scenario's ``radio:`` section declares them (``bt_seek.RADIO_PARAMS``).
+RADIO_PARAMS = PARAMS
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from bt_seek_sensors.light import Light
 from bt_seek_sim import scenario as scen
 from bt_seek_sim.world import SimWorld
 from conftest import ROOT
+from helpers import installed_plugin
 
 TREES = ROOT / "trees"
 
@@ -210,3 +211,122 @@ def test_a_swarm_is_refused_where_it_cannot_fly_yet(tmp_path):
 
     with pytest.raises(NotCompilable, match=r"the batch world flies one drone \(scenario.drones: 2\)"):
         check_batch(load_tree_file(path))
+
+
+# -- the radio and what the drones share ---------------------------------------------------------------------------
+
+def test_what_a_drone_shares_reaches_the_others_and_radio_csv_says_what_became_of_every_packet(tmp_path):
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(TREES / "swarm-heat.yaml"), "--seed", "10000",
+                        "--out", str(out)], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    with (out / "radio.csv").open() as f:
+        packets = list(csv.DictReader(f))
+    assert packets and {p["outcome"] for p in packets} == {"delivered"}  # lossless, in range, within budget
+    assert {p["bytes"] for p in packets} <= {"3", "8", "13", "18"}  # header + 5 bytes a value shared
+    assert {(p["sender"], p["receiver"]) for p in packets} == {(a, b) for a in "012" for b in "012" if a != b}
+    assert summary["decisions"].get("join", 0) > 0  # a drone flew to a teammate's best
+
+
+def test_a_radio_that_loses_every_packet_leaves_each_drone_alone(tmp_path):
+    path = TREES / "swarm-heat.yaml"
+    lossy = Runner(load_tree_file(path, seed=10000, overrides=["scenario.radio.loss=1.0"])).run(
+        catch_sigint=False).summary
+    assert lossy["decisions"].get("join", 0) == 0
+    alone = Runner(load_tree_file(TREES / "heat.yaml", seed=10000, overrides=["scenario.drones=3"])).run(
+        catch_sigint=False).summary  # the same drones without the radio's behaviours
+    assert lossy["drones"] == alone["drones"] == 3
+    again = Runner(load_tree_file(path, seed=10000, overrides=["scenario.radio.loss=0.3"])).run(catch_sigint=False)
+    twice = Runner(load_tree_file(path, seed=10000, overrides=["scenario.radio.loss=0.3"])).run(catch_sigint=False)
+    assert again.summary["team"] == twice.summary["team"]  # the radio's losses are a function of the seed
+
+
+def run_leaf(cls, keys):
+    """Tick a fresh ``cls`` node once with the blackboard ``keys``: its status's name and the blackboard."""
+    from conftest import Harness
+
+    h = Harness(cls("node"))
+    try:
+        for k, v in keys.items():
+            h.set(k, v)
+        h.root.tick_once()
+        return h.root.status.name, {k: h.get(k) for k in ("team_x", "team_y")}
+    finally:
+        h.close()
+
+
+def test_team_better_picks_the_fresh_far_best_and_ignores_the_rest():
+    from bt_seek import Pose
+    from bt_seek_behaviours.team import TeamBetter
+
+    pose = Pose(1.0, 1.0, 0.3, 0.0)
+    team = {1: {"best_rise": 4.0, "best_x": 3.0, "best_y": 1.0, "age_s": 0.1},
+            2: {"best_rise": 6.0, "best_x": 2.0, "best_y": 2.0, "age_s": 9.0},  # stale
+            3: {"best_rise": 9.0, "best_x": 1.1, "best_y": 1.0, "age_s": 0.1},  # here already
+            4: {"best_x": 0.0, "best_y": 0.0, "age_s": 0.1}}  # its best not heard
+    status, bb = run_leaf(TeamBetter, {"team": team, "best_rise": 2.0, "pose": pose})
+    assert status == "SUCCESS" and (bb["team_x"], bb["team_y"]) == (3.0, 1.0)
+    status, _ = run_leaf(TeamBetter, {"team": team, "best_rise": 3.8, "pose": pose})  # within margin 0.5
+    assert status == "FAILURE"
+    assert run_leaf(TeamBetter, {"team": None, "best_rise": None, "pose": pose})[0] == "FAILURE"  # one drone
+
+
+def test_a_share_nobody_writes_and_shares_over_a_packet_are_refused_on_one_line(tmp_path):
+    env = installed_plugin(tmp_path, "bt_seek.behaviours", "Leaky", """
+        from bt_seek import SeekBehaviour, Status
+
+
+        class Leaky(SeekBehaviour):
+            writes = ("mine",)
+            shares = ("mine", "yours")
+
+            def update(self):
+                return Status.SUCCESS
+    """)
+    tree = tmp_path / "t.yaml"
+    tree.write_text((TREES / "heat.yaml").read_text().replace("- SignalRisen ", "- Leaky\n                      - SignalRisen ", 1))
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "validate", str(tree)], capture_output=True, text=True,
+                       env=env, cwd=tmp_path, timeout=300)
+    assert r.returncode == 2 and "shares blackboard key 'yours', which it does not write" in r.stdout, r.stdout
+    big = tmp_path / "big"
+    big.mkdir()
+    keys = tuple(f"k{i}" for i in range(12))
+    env = installed_plugin(big, "bt_seek.behaviours", "Chatty", f"""
+        from bt_seek import SeekBehaviour, Status
+
+
+        class Chatty(SeekBehaviour):
+            writes = {keys!r}
+            shares = {keys!r}
+
+            def update(self):
+                return Status.SUCCESS
+    """)
+    tree2 = big / "t.yaml"
+    tree2.write_text(tree.read_text().replace("Leaky", "Chatty"))
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "validate", str(tree2)], capture_output=True, text=True,
+                       env=env, cwd=big, timeout=300)
+    found = [x for x in r.stdout.splitlines() if "12 values make a packet of 63 bytes, over the radio's 60" in x]
+    assert r.returncode == 2 and len(found) == 1 and "t.yaml" in found[0], r.stdout + r.stderr
+
+
+def test_a_bad_radio_setting_names_its_line_and_range(tmp_path):
+    text = (TREES / "swarm-heat.yaml").read_text().replace("    loss: 0.0 ", "    loss: 2.0 ")
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(path), "--no-record"], capture_output=True,
+                       text=True, cwd=ROOT, timeout=300)
+    line = next(i for i, x in enumerate(text.splitlines(), 1) if "loss: 2.0" in x)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and f"bad.yaml:{line}" in r.stderr, r.stderr
+    assert "loss" in r.stderr and "1" in r.stderr
+
+
+def test_a_swarm_sweep_runs_on_the_reference_engine_and_says_why():
+    from bt_seek.sweep import parse_grid
+    from bt_seek.sweep.execution import choose_engine
+
+    c = choose_engine("batch", str(TREES / "heat.yaml"), ROOT / "nowhere", parse_grid([]), 400, 2, ["scenario.drones=3"])
+    assert c.engine == "reference" and "the batch world flies one drone (scenario.drones: 3)" in c.warning
+    c = choose_engine("auto", str(TREES / "swarm-heat.yaml"), ROOT / "nowhere", parse_grid([]), 400, 2, [])
+    assert c.engine == "reference" and "'TeamBetter' (TeamBetter) has no C form" in c.warning  # team perception

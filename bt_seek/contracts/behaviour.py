@@ -225,6 +225,10 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
             holds a list or a numpy array (``self._sums = np.zeros(n)``) named with the most elements it ever
             holds (``{"_sums": MAX_CELLS}``), so that the drone's RAM for it is fixed at export (docs/onboard.md,
             "A behaviour's C"). The reference ignores it.
+        shares: blackboard keys it writes that a swarm's drone sends to the others over the radio
+            (``scenario.drones``, ``scenario.radio``), as numbers (a float32 each; None or NaN is not sent): the others
+            read them in ``team`` (``{drone: {key: value, 'age_s': s}}``). Nothing passes between drones' trees any
+            other way. Each must be in ``writes``, and a tree's shares must fit one 60-byte packet (11 values).
         doubles: the state fields (numbers or arrays) the derived C keeps in double precision in the float build
             too (the drone's): each a place where exactness needs it (a running sum of squares), counted by
             ``bt-seek check-behaviour``. The double build keeps every number in double anyway.
@@ -257,6 +261,7 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
     c_form: ClassVar[str | None] = None
     arrays: ClassVar[dict[str, int]] = {}
     doubles: ClassVar[tuple[str, ...]] = ()
+    shares: ClassVar[tuple[str, ...]] = ()
     #: How many times this node has started (py_trees called ``initialise``); the runner reads it.
     starts: int = 0
 

@@ -202,8 +202,8 @@ def _check_behaviour(obj: Any, reg: Registry | None) -> list[str]:
     problems = _base_class(obj, SeekBehaviour)
     if problems:
         return problems
-    for attr in ("reads", "writes"):
-        keys = getattr(obj, attr)
+    for attr in ("reads", "writes", "shares"):
+        keys = getattr(obj, attr, ())
         if not isinstance(keys, tuple) or not all(isinstance(k, str) and k for k in keys):
             problems.append(f"declares {attr} as {keys!r}, not a tuple of key names")
     if problems:
@@ -216,6 +216,17 @@ def _check_behaviour(obj: Any, reg: Registry | None) -> list[str]:
             hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
             problems.append(f"reads blackboard key '{key}', which neither the runner nor any installed behaviour "
                             f"writes{hint} (the runner writes: {', '.join(sorted(PROVIDED_KEYS))})")
+    for key in getattr(obj, "shares", ()):
+        if key not in obj.writes:
+            problems.append(f"shares blackboard key '{key}', which it does not write (its writes: "
+                            f"{', '.join(obj.writes) or 'none'}): a drone shares only what its own behaviours write")
+    if not problems and getattr(obj, "shares", ()):
+        from ..radio import check_shares
+
+        try:
+            check_shares(obj.shares, "shares")
+        except BtSeekError as exc:
+            problems.append(str(exc))
     if obj.node_kind not in ("action", "condition"):
         problems.append(f"declares node_kind {obj.node_kind!r} (valid: action, condition)")
     return problems + _actions(obj) + _params(obj)

@@ -89,6 +89,9 @@ class TickView:
             ``declare``: a decision node started), ``None`` if it made none.
         drone: which drone of a swarm this view is of (``scenario.drones``): every tick, each drone's view is
             shown in turn, drone 0's first, all with the same ``tick``; 0 for a one-drone run.
+        packets: on drone 0's view of a swarm, what became of each radio packet since the last tick, as
+            ``(sent_t, sender, receiver, outcome, bytes)`` (``delivered``, ``lost``, ``out_of_range``,
+            ``over_budget``); empty otherwise.
     """
 
     tick: int
@@ -104,6 +107,7 @@ class TickView:
     landing: bool = False
     decision: str | None = None
     drone: int = 0
+    packets: tuple[tuple[float, int, int, str, int], ...] = ()
 
     @property
     def xy(self) -> tuple[float, float]:

@@ -106,13 +106,15 @@ class Board:
 
     def __init__(self, namespace: str) -> None:
         self.client = py_trees.blackboard.Client(name="runner", namespace=namespace)
-        for key in (*self.KEYS, "signal_prev", "declared"):
+        for key in (*self.KEYS, "signal_prev", "declared", "team"):
             self.client.register_key(key, access=py_trees.common.Access.WRITE)
         self.client.signal_prev = None
         self.client.declared = False
+        self.client.team = None  # one drone; a swarm's runner writes what the radio brought (write_team)
         self.storage = py_trees.blackboard.Blackboard.storage
         self._keys = tuple(f"{namespace}/{k}" for k in self.KEYS)
         self._prev = f"{namespace}/signal_prev"
+        self._team = f"{namespace}/team"
 
     def write(self, p: Perception) -> None:
         """Put ``p`` on the blackboard for the next tick of the tree."""
@@ -128,6 +130,10 @@ class Board:
         s[kfirst] = p.filtered_first
         s[kland] = p.landed
         s[kbat] = p.battery
+
+    def write_team(self, team: dict[int, dict[str, float]]) -> None:
+        """Put what the other drones of a swarm last shared on the blackboard (``team``)."""
+        self.storage[self._team] = team
 
     @property
     def signal_prev(self) -> float | None:

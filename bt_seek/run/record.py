@@ -244,10 +244,12 @@ def trajectory_rows(record: Path, notes: list[str] | None = None) -> Iterator[di
             raise BtSeekError(f"{path}:{n}: not UTF-8 text") from None
 
 
-#: A swarm's record: every drone's trajectory (trajectory.csv's columns, after the drone's number).
+#: A swarm's record: every drone's trajectory (trajectory.csv's columns, after the drone's number), and every radio
+#: packet's fate at each receiver.
 TEAM_CSV = "team.csv"
+RADIO_CSV = "radio.csv"
 RECORD_FILES = ("trajectory.csv", "summary.json", "scene.json", "tree.yaml", "recording.rrd", "summary.png", "hits.csv",
-                TEAM_CSV)
+                TEAM_CSV, RADIO_CSV)
 
 
 class RunRecord:
@@ -372,6 +374,7 @@ class RecordObserver(Observer):
         self.extras = list(extras or [])
         self.record: RunRecord | None = None
         self._team: Any = None
+        self._radio: Any = None
 
     def on_start(self, start: RunStart) -> None:
         self.record = RunRecord(self.path, force=self.force)
@@ -382,10 +385,13 @@ class RecordObserver(Observer):
             raise BtSeekError(f"cannot write the record in {self.path}: {_why(exc)}") from None
         drones = len(getattr(start.world, "drones", lambda: [start.world])())
         self._team: Any = None
+        self._radio: Any = None
         if drones > 1:  # a swarm: every drone's rows too, streamed as trajectory.csv is
             try:
                 self._team = open(self.path / TEAM_CSV, "w", encoding="utf-8")  # noqa: SIM115 - closed at on_end
                 self._team.write(",".join(["drone", *TRAJECTORY_COLUMNS]) + "\n")
+                self._radio = open(self.path / RADIO_CSV, "w", encoding="utf-8")  # noqa: SIM115 - closed at on_end
+                self._radio.write("sent_t,sender,receiver,outcome,bytes\n")
             except OSError as exc:
                 raise BtSeekError(f"cannot write the record in {self.path}: {_why(exc)}") from None
         for extra in self.extras:
@@ -396,6 +402,8 @@ class RecordObserver(Observer):
         assert self.record is not None
         if v.drone == 0:
             self.record.row(tuple(exact(get(v)) if ex else get(v) for get, ex in zip(_GETTERS, _EXACT)))
+        if self._radio is not None and v.packets:
+            self._radio.write("".join(f"{exact(t0)},{a},{b},{what},{size}\n" for t0, a, b, what, size in v.packets))
         if self._team is not None:
             self._team.write(",".join([str(v.drone), *(_fmt(exact(get(v)) if ex else get(v))
                                                        for get, ex in zip(_GETTERS, _EXACT))]) + "\n")
@@ -409,6 +417,7 @@ class RecordObserver(Observer):
             self.record.close()
             if self._team is not None:  # a swarm: every drone's trajectory, drone by drone, tick by tick
                 self._team.close()
+                self._radio.close()
             self.record.write_json("summary.json", summary)
             for extra in self.extras:
                 extra.on_end(summary)

@@ -291,6 +291,51 @@ class _Member:
     team_landing: bool = False  # a swarm's drone landing because another declared the source
 
 
+class _Team:
+    """A swarm's radio in the loop: after every tick each drone broadcasts what its behaviours share (one packet,
+    :func:`bt_seek.radio.encode`), and before the next each drone's ``team`` is what reached it (the latest packet
+    from each other drone, and how old it is)."""
+
+    def __init__(self, radio: Any, members: list[_Member], shares: tuple[str, ...]) -> None:
+        self.radio, self.members, self.shares = radio, members, shares
+        self.heard: list[dict[int, tuple[float, dict[str, float]]]] = [{} for _ in members]
+
+    def broadcast(self, t: float) -> None:
+        """Every drone still flying sends its shares (nothing when the tree shares nothing)."""
+        if not self.shares:
+            return
+        from ..radio import encode
+
+        storage = py_trees.blackboard.Blackboard.storage
+        positions = [(p.pose.x, p.pose.y) for p in (m.perception for m in self.members)]
+        for m in self.members:
+            if m.end is not None:
+                continue
+            ns = m.ctx.namespace
+            values = {k: _number(storage.get(f"{ns}/{k}")) for k in self.shares}
+            self.radio.send(t, m.k, encode(m.k, self.shares, values), positions)
+
+    def deliver(self, t: float) -> None:
+        """Each drone's ``team``: the latest packet that reached it from each other drone, with its age."""
+        from ..radio import decode
+
+        for packet in self.radio.receive(t):
+            got = decode(packet.payload, self.shares)
+            if got is not None:  # a packet that is not one of these shares' is dropped, as a drone would
+                self.heard[packet.receiver][got[0]] = (packet.sent_t, got[1])
+        for m, heard in zip(self.members, self.heard):
+            m.board.write_team({k: {**values, "age_s": t - sent} for k, (sent, values) in sorted(heard.items())})
+
+    def take_log(self) -> tuple[tuple[float, int, int, str, int], ...]:
+        """The packets' fates since the last call: (sent_t, sender, receiver, outcome, bytes)."""
+        return tuple(self.radio.take_log())
+
+
+def _number(value: Any) -> float | None:
+    """A blackboard value as a number to send, or None (not a number: not sent)."""
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+
+
 def _drone0(name: str) -> property:
     """A field of the loop that is drone 0's (the one drone of a one-drone run)."""
 
@@ -319,6 +364,7 @@ class _Loop:
     end: str | None = None  # why the loop stopped
     detail: str | None = None  # the fault's or the error's message
     error: BaseException | None = None
+    radio: Any = None  # a swarm's _Team (the radio and what each drone last heard); None for one drone
 
     ctx = _drone0("ctx")
     board = _drone0("board")
@@ -493,6 +539,7 @@ class Runner:
                         m.tree = _CTree(self._clib, tf.run["seed"], m.world, m.ctx, root)
                     else:
                         m.tree = _ReferenceTree(root, m.board)
+                loop.radio = self._radio(members)
                 for obs in observers:
                     obs.on_start(start)
                 # the run's time starts now: a hardware world's clock has been running since it connected
@@ -562,11 +609,15 @@ class Runner:
             for m in members:
                 m.perception = m.perceiver.sense(m.world, t)
                 m.tree.sense(m.perception)
+            if loop.radio is not None:
+                loop.radio.deliver(t)
             for m in members:
                 m.tip = None
                 if m.landing_since is None and m.end is None:
                     m.status = m.tree.tick()
                     m.tip = m.tree.tip()
+            if loop.radio is not None:
+                loop.radio.broadcast(t)
             for m in members:
                 landing = m.landing_since is not None
                 action = "land" if landing else (m.tip[1] if m.tip is not None else "")
@@ -582,6 +633,26 @@ class Runner:
             if loop.end is not None:
                 return
             world.advance(loop.t_origin + (loop.tick * period_ns) * 1e-9)
+
+    def _radio(self, members: list[_Member]) -> "_Team | None":
+        """A swarm's radio (``scenario.radio``), carrying what the tree's behaviours share; None for one drone."""
+        if len(members) == 1:
+            return None
+        from ..radio import Radio, RadioSettings, check_shares
+        from ..rng import stream
+
+        shares: list[str] = []
+        for node in self.built.root.iterate():
+            for key in getattr(type(node), "shares", ()):
+                if key not in shares:
+                    shares.append(key)
+        try:
+            check_shares(shares, "the tree's shares")
+        except BtSeekError as exc:
+            raise BtSeekError(f"{self.tf.path}: {exc}") from None
+        section = self.tf.scenario.sub("radio") if "radio" in self.tf.scenario else None
+        settings = RadioSettings.parse(section)
+        return _Team(Radio(settings, len(members), stream(self.tf.run["seed"], "radio")), members, tuple(shares))
 
     def _team_end(self, loop: _Loop, t: float) -> str | None:
         """Why the run ends after this tick, or ``None``. One drone: its own end. A swarm: once one drone has
@@ -711,11 +782,12 @@ class Runner:
         ctx = member.ctx
         events = tuple((e[0] - loop.t_origin, e[1], e[2]) for e in ctx.events[member.events_shown:])
         member.events_shown = len(ctx.events)
+        packets = loop.radio.take_log() if loop.radio is not None and member.k == 0 else ()
         view = TickView(tick=loop.tick, t=perception.t, perception=perception, prev=member.tree.signal_prev,
                         action=action, node=tip[0] if tip is not None else "",
                         feedback=tip[2] if tip is not None else "", truth=member.world.ground_truth(),
                         events=events, declaration=ctx.declaration, landing=landing, decision=decision,
-                        drone=member.k)
+                        drone=member.k, packets=packets)
         for obs in loop.observers:
             obs.on_tick(view)
         if m is None:

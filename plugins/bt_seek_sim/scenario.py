@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bt_seek import BtSeekError, Param, Section, stream
+from bt_seek import RADIO_PARAMS, BtSeekError, Param, Section, stream
 
 
 @dataclass(frozen=True)
@@ -157,6 +157,11 @@ SCENARIO_PARAMS: tuple[Param, ...] = (
     Param("drone_spacing", float, 0.5, unit="m", min=0.0, max=MAX_ARENA_M,
           description="the least distance between two drones' starts (centre to centre, at least the drones' "
                       "width)"),
+    Param("radio", dict, None, optional=True,
+          description="the swarm's peer-to-peer radio (the radio.* keys below; the runner reads them): what the "
+                      "drones' behaviours share (shares) reaches the others through it"),
+    *(Param(f"radio.{p.name}", p.type, p.default, unit=p.unit, description=p.description, min=p.min, max=p.max)
+      for p in RADIO_PARAMS),
     Param("obstacles", list, [], description="fixed obstacles, each {disc: [x, y, r]} or {box: [x, y, w, h]} "
                                              "(centre and size, m)"),
     Param("random_obstacles", dict, None, optional=True,

@@ -1,0 +1,120 @@
+"""Behaviours of a swarm (``scenario.drones``): what a drone shares over the radio, and how it uses what the others
+shared (docs/swarms.md).
+
+A drone learns of the others only through ``team``, the perception the radio brings (``{drone: {key: value,
+'age_s': s}}``), and tells them only what a behaviour declares in ``shares``. The pose they share is each drone's
+own estimate, in the arena's frame (the sim world's; on real drones, a shared positioning system's).
+"""
+
+from __future__ import annotations
+
+import math
+
+from bt_seek import Param, SeekBehaviour, Status
+
+from .strategies import ARRIVE_RADIUS, return_limit, toward
+from .motion import FWD_VELOCITY
+
+
+class ShareBest(SeekBehaviour):
+    """Keep this drone's best rise so far (its filtered reading above the lowest it has read, as ``SignalRisen``
+    measures it) and where it was, and share them with the team.
+
+    A rise, not the reading itself: each drone's sensor has its own offset and leaves the ground warm (the heat
+    model's take-off warmth), so the highest reading of a flight is often its first, at the start; the rise above
+    the drone's own lowest is zero there and grows toward the source, and it compares across drones. It succeeds
+    every tick it is ticked (bookkeeping, not a check): put it first in a reactive Sequence so that it runs every
+    tick that sequence does.
+    """
+
+    node_kind = "condition"
+    reads = ("signal_filtered", "signal_filtered_min", "pose")
+    writes = ("best_rise", "best_x", "best_y")
+    shares = ("best_rise", "best_x", "best_y")
+    description = "remember the best rise above the lowest reading and where (best_rise, best_x, best_y); share them"
+
+    def on_setup(self) -> None:
+        """No best yet."""
+        self.bb.best_rise = None
+        self.bb.best_x = 0.0
+        self.bb.best_y = 0.0
+
+    def update(self) -> Status:
+        value, low = self.bb.signal_filtered, self.bb.signal_filtered_min
+        if value is not None and low is not None:
+            rise = value - low
+            if self.bb.best_rise is None or rise > self.bb.best_rise:
+                pose = self.bb.pose
+                self.bb.best_rise, self.bb.best_x, self.bb.best_y = rise, pose.x, pose.y
+        return Status.SUCCESS
+
+
+class TeamBetter(SeekBehaviour):
+    """Succeed when another drone shared a best rise (:class:`ShareBest`) above this drone's own by ``margin``, recently enough and far
+    enough away to be worth flying to: the shared best, Sniffy Bug's swarm rule. The point to fly to (the best such
+    drone's best, the lowest drone number on a tie) goes in ``team_x``, ``team_y``."""
+
+    params = (Param("margin", float, 0.5, unit="signal units", min=0.0,
+                    description="how far another drone's best rise must be above this drone's own to be joined"),
+              Param("max_age", float, 3.0, unit="s", min=0.0, max=3600.0,
+                    description="a teammate's packet older than this is not acted on"),
+              Param("min_distance", float, 0.4, unit="m", min=0.0, max=100.0,
+                    description="a teammate's best closer than this to the drone is not flown to (it is here)"))
+    node_kind = "condition"
+    reads = ("team", "best_rise", "pose")
+    writes = ("team_x", "team_y")
+    description = "another drone's shared best rise is above this drone's own by margin, fresh and far enough"
+
+    def on_setup(self) -> None:
+        """No point to fly to yet."""
+        self.bb.team_x = 0.0
+        self.bb.team_y = 0.0
+
+    def update(self) -> Status:
+        team = self.bb.team
+        own = self.bb.best_rise
+        pose = self.bb.pose
+        chosen = None
+        for drone in sorted(team or {}):
+            shared = team[drone]
+            value = shared.get("best_rise")
+            if value is None or "best_x" not in shared or "best_y" not in shared or shared["age_s"] > self.p.max_age:
+                continue
+            if own is not None and value <= own + self.p.margin:
+                continue
+            if math.hypot(shared["best_x"] - pose.x, shared["best_y"] - pose.y) < self.p.min_distance:
+                continue
+            if chosen is None or value > chosen[0]:
+                chosen = (value, shared["best_x"], shared["best_y"], drone)
+        if chosen is None:
+            return Status.FAILURE
+        self.bb.team_x, self.bb.team_y = chosen[1], chosen[2]
+        self.feedback_message = f"drone {chosen[3]}'s best {chosen[0]:.4g}"
+        return Status.SUCCESS
+
+
+class JoinTeamBest(SeekBehaviour):
+    """Fly straight to the point :class:`TeamBetter` chose (``team_x``, ``team_y``) at ``fwd_velocity``, keeping the
+    heading; succeed, hovering, within ``arrive_radius``, or after twice the time the flight should take plus 1 s."""
+
+    params = (FWD_VELOCITY, ARRIVE_RADIUS)
+    reads = ("pose", "team_x", "team_y")
+    action = "join"
+    action_colour = "#fb8072"
+    decision = "join"
+    description = "fly to the teammate's best point chosen by TeamBetter (team_x, team_y), then hover"
+
+    def initialise(self) -> None:
+        pose = self.bb.pose
+        dx, dy = self.bb.team_x - pose.x, self.bb.team_y - pose.y
+        self._limit = self.now() + return_limit(math.sqrt(dx * dx + dy * dy), self.p.fwd_velocity)
+
+    def update(self) -> Status:
+        pose = self.bb.pose
+        dx, dy = self.bb.team_x - pose.x, self.bb.team_y - pose.y
+        if math.sqrt(dx * dx + dy * dy) <= self.p.arrive_radius or self.now() >= self._limit:
+            self.command.stop()
+            return Status.SUCCESS
+        vx, vy = toward(dx, dy, pose.yaw, self.p.fwd_velocity)
+        self.command.set_velocity(vx, vy, 0.0)
+        return Status.RUNNING
