@@ -149,6 +149,30 @@ def sim_quantities(rows: list[dict]) -> dict:
             "first_within_time_s": [r["first_within_time_s"] for r in reached], "ratio": ratio}
 
 
+#: The sections of results.md their own benches write (bench/plume_table.py, bench/swarm_table.py, by hand from their
+#: output): kept as they are when the rest is regenerated.
+KEPT = ("## Gas plumes", "## Swarms")
+
+
+def kept_sections(path: Path) -> list[str]:
+    """The :data:`KEPT` sections of the results.md there is, each up to the next ``## `` heading."""
+    if not path.exists():
+        return []
+    lines = path.read_text().splitlines()
+    out: list[str] = []
+    i = 0
+    while i < len(lines):
+        if lines[i] in KEPT:
+            j = i + 1
+            while j < len(lines) and not lines[j].startswith("## "):
+                j += 1
+            out += lines[i:j]
+            i = j
+        else:
+            i += 1
+    return out
+
+
 def main() -> None:
     from calibration.seeddata import seed_dir
 
@@ -332,6 +356,7 @@ def main() -> None:
     from strategies import section  # the Strategies section: bench/strategies.py measures it
 
     L += section().splitlines() + [""]
+    L += kept_sections(ROOT / "docs" / "results.md")
     L += ["## What the paper reported", "",
           "The paper reports 6/7 fires and 4/4 lights found in flight (mean seek times 1 min 13 s and 1 min 58 s),",
           "with absolute thresholds (Table I) that no logged flight reached: the operators ended those flights by",

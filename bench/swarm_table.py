@@ -66,6 +66,8 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=200)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "sweeps" / "swarm")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="an override for every cell (scenario.drone_spacing=0.3: five drones in the paper's arena)")
     ap.add_argument("--first-seed", type=int, default=20000,
                     help="held-out seeds from here (20000: a first version of the shared best was looked at on "
                          "10000-10199)")
@@ -75,14 +77,17 @@ def main() -> None:
           "with a collision |")
     print("|---|---|---|---|---|---|---|---|---|")
     for n in a.drones:
-        rows = sweep("heat.yaml", a.out / f"alone-{n}", a.episodes, a.workers, [f"scenario.drones={n}"], a.first_seed)
-        print(row("heat (searching alone)", n, "none", rows), flush=True)
+        tag = "".join(f"-{x}" for x in a.sets).replace("scenario.", "").replace("=", "")
+        rows = sweep("heat.yaml", a.out / f"alone-{n}{tag}", a.episodes, a.workers, [f"scenario.drones={n}", *a.sets],
+                     a.first_seed)
+        print(row("heat (searching alone)" + (f" {' '.join(a.sets)}" if a.sets else ""), n, "none", rows), flush=True)
         if n < 2:
             continue
         for loss in a.loss:
-            rows = sweep("swarm-heat.yaml", a.out / f"shared-{n}-loss{loss:g}", a.episodes, a.workers,
-                         [f"scenario.drones={n}", f"scenario.radio.loss={loss:g}"], a.first_seed)
-            print(row("swarm-heat (shared best)", n, f"{100 * loss:.0f} % loss", rows), flush=True)
+            rows = sweep("swarm-heat.yaml", a.out / f"shared-{n}-loss{loss:g}{tag}", a.episodes, a.workers,
+                         [f"scenario.drones={n}", f"scenario.radio.loss={loss:g}", *a.sets], a.first_seed)
+            print(row("swarm-heat (shared best)" + (f" {' '.join(a.sets)}" if a.sets else ""), n,
+                      f"{100 * loss:.0f} % loss", rows), flush=True)
 
 
 if __name__ == "__main__":

@@ -571,8 +571,9 @@ class Runner:
             summary = self._summary(loop, declared, activity, start, time.perf_counter() - wall0)
             for obs in observers:
                 obs.on_end(summary)
-        result = RunResult(summary, self.record_dir, [e for m in members for e in m.ctx.events] if len(members) > 1
-                           else list(ctx.events), self._kept.rows if self._kept is not None else None)
+        events = sorted((e for m in members for e in m.ctx.events), key=lambda e: e[0]) if len(members) > 1 \
+            else list(ctx.events)  # a swarm's: every drone's, in time order
+        result = RunResult(summary, self.record_dir, events, self._kept.rows if self._kept is not None else None)
         if loop.end == "interrupted" or loop.signals.requested:  # a signal while the record was finished: it is whole
             raise KeyboardInterrupt
         if loop.end == "fault":
