@@ -106,6 +106,8 @@ AUTHORS_SCRIPTS = {"paper-heat", "paper-light"}  # the authors' flight logic, me
 
 #: BLE's run-and-tumble trees find 60-71 % of held-out episodes (docs/results.md, Strategies): their guard is lower
 FOUND_AT_LEAST = {"ble": 5, "ble-probe": 5, "ble-return": 5}
+#: three drones make three chances of a false declaration (swarm-heat: 4-7 % held out, docs/results.md, Swarms)
+FALSE_AT_MOST = {"swarm-heat": 2}
 
 
 #: the plume trees find 1-61 % of held-out episodes (docs/results.md, Gas plumes): tests/test_gas.py guards them
@@ -120,7 +122,7 @@ def test_shipped_trees_find_their_source_without_collisions(tree):
     assert sum(s["found"] for s in summaries) >= FOUND_AT_LEAST.get(tree.stem, 8)
     assert sum(s["collisions"] == 0 for s in summaries) >= 9
     # the fitted world makes near misses real (docs/results.md: 2-4 % false declarations held out)
-    assert sum(s["false_declaration"] for s in summaries) <= 1
+    assert sum(s["false_declaration"] for s in summaries) <= FALSE_AT_MOST.get(tree.stem, 1)
 
 
 def test_the_paper_heat_tree_never_reaches_the_scripts_30_degC_in_the_simulation():
