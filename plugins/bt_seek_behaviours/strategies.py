@@ -74,7 +74,26 @@ class SignalLost(SeekBehaviour):
         return Status.FAILURE
 
 
-class ReturnToBest(SeekBehaviour):
+class _FlyTo(SeekBehaviour):
+    """Flying straight to a point at ``fwd_velocity``, keeping the heading: what :class:`ReturnToBest` and a swarm's
+    :class:`~bt_seek_behaviours.team.JoinTeamBest` share. The point is given as the offset (dx, dy) from the drone."""
+
+    def start_flight(self, dx: float, dy: float) -> None:
+        """Start a flight of the offset (dx, dy): it may take twice its time, plus 1 s."""
+        self._limit = self.now() + return_limit(math.sqrt(dx * dx + dy * dy), self.p.fwd_velocity)
+
+    def fly(self, dx: float, dy: float) -> Status:
+        """One tick of the flight, the point now (dx, dy) away: SUCCESS, hovering, within ``arrive_radius`` or at the
+        limit; else RUNNING, moving toward it."""
+        if math.sqrt(dx * dx + dy * dy) <= self.p.arrive_radius or self.now() >= self._limit:
+            self.command.stop()
+            return Status.SUCCESS
+        vx, vy = toward(dx, dy, self.bb.pose.yaw, self.p.fwd_velocity)
+        self.command.set_velocity(vx, vy, 0.0)
+        return Status.RUNNING
+
+
+class ReturnToBest(_FlyTo):
     """Fly back by odometry to where the best signal was read, at ``fwd_velocity``, keeping the heading.
 
     It disarms :class:`SignalLost`'s rule, and succeeds, hovering, within ``arrive_radius`` of the
@@ -92,18 +111,11 @@ class ReturnToBest(SeekBehaviour):
     def initialise(self) -> None:
         self.bb.best_armed = False
         pose = self.bb.pose
-        dx, dy = self.bb.best_x - pose.x, self.bb.best_y - pose.y
-        self._limit = self.now() + return_limit(math.sqrt(dx * dx + dy * dy), self.p.fwd_velocity)
+        self.start_flight(self.bb.best_x - pose.x, self.bb.best_y - pose.y)
 
     def update(self) -> Status:
         pose = self.bb.pose
-        dx, dy = self.bb.best_x - pose.x, self.bb.best_y - pose.y
-        if math.sqrt(dx * dx + dy * dy) <= self.p.arrive_radius or self.now() >= self._limit:
-            self.command.stop()
-            return Status.SUCCESS
-        vx, vy = toward(dx, dy, pose.yaw, self.p.fwd_velocity)
-        self.command.set_velocity(vx, vy, 0.0)
-        return Status.RUNNING
+        return self.fly(self.bb.best_x - pose.x, self.bb.best_y - pose.y)
 
 
 class TurnBy(_Turning):

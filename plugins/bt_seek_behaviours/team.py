@@ -12,8 +12,8 @@ import math
 
 from bt_seek import Param, SeekBehaviour, Status
 
-from .strategies import ARRIVE_RADIUS, return_limit, toward
 from .motion import FWD_VELOCITY
+from .strategies import ARRIVE_RADIUS, _FlyTo
 
 
 class ShareBest(SeekBehaviour):
@@ -93,7 +93,7 @@ class TeamBetter(SeekBehaviour):
         return Status.SUCCESS
 
 
-class JoinTeamBest(SeekBehaviour):
+class JoinTeamBest(_FlyTo):
     """Fly straight to the point :class:`TeamBetter` chose (``team_x``, ``team_y``) at ``fwd_velocity``, keeping the
     heading; succeed, hovering, within ``arrive_radius``, or after twice the time the flight should take plus 1 s."""
 
@@ -106,15 +106,8 @@ class JoinTeamBest(SeekBehaviour):
 
     def initialise(self) -> None:
         pose = self.bb.pose
-        dx, dy = self.bb.team_x - pose.x, self.bb.team_y - pose.y
-        self._limit = self.now() + return_limit(math.sqrt(dx * dx + dy * dy), self.p.fwd_velocity)
+        self.start_flight(self.bb.team_x - pose.x, self.bb.team_y - pose.y)
 
     def update(self) -> Status:
         pose = self.bb.pose
-        dx, dy = self.bb.team_x - pose.x, self.bb.team_y - pose.y
-        if math.sqrt(dx * dx + dy * dy) <= self.p.arrive_radius or self.now() >= self._limit:
-            self.command.stop()
-            return Status.SUCCESS
-        vx, vy = toward(dx, dy, pose.yaw, self.p.fwd_velocity)
-        self.command.set_velocity(vx, vy, 0.0)
-        return Status.RUNNING
+        return self.fly(self.bb.team_x - pose.x, self.bb.team_y - pose.y)

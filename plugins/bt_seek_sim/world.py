@@ -52,7 +52,51 @@ _CAT_DRONE, _CAT_OBSTACLE = 0b01, 0b10
 _BEAMS = tuple(BEAM_ANGLES.items())
 
 
-class SimWorld(World):
+class _OneDrone:
+    """A world's commands and perception as one drone's (``self._d``, a :class:`_Drone`): the sim world's are drone
+    0's, a :class:`_DroneView`'s its drone's."""
+
+    _d: "_Drone"
+
+    def take_off(self, height: float, velocity: float) -> None:
+        self._d.take_off(height, velocity)
+
+    def land(self, velocity: float) -> None:
+        self._d.land(velocity)
+
+    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
+        self._d.set_velocity(vx, vy, yaw_rate)
+
+    def pose(self) -> Pose:
+        return self._d.pose()
+
+    def ranges(self) -> dict[str, float | None]:
+        return self._d.ranges
+
+    def signal(self) -> SignalSample | None:
+        return self._d.sample
+
+    @property
+    def state(self) -> FlightState:
+        return self._d.state
+
+    def ground_truth(self) -> GroundTruth:
+        return self._d.ground_truth()
+
+    def battery(self) -> float | None:
+        """The share of the flight-time budget (``battery``) still left; ``None`` with no budget."""
+        return self._d.battery()
+
+    def landing_reason(self) -> str | None:
+        """``battery`` once the flight-time budget has run out and the drone was put down."""
+        return self._d.landing_reason()
+
+    def report(self) -> dict[str, Any]:
+        """The battery budget, the flight time spent, and whether it ran out."""
+        return self._d.report()
+
+
+class SimWorld(_OneDrone, World):
     """A 2-D pymunk arena with a simulated Crazyflie flying at a fixed height."""
 
     sensor_binding = "sim"
@@ -181,33 +225,6 @@ class SimWorld(World):
             if d is not None:
                 d.contacts = max(0, d.contacts - 1)
 
-    # -- commands (drone 0's; the others' through drones()) ---------------------------------
-    def take_off(self, height: float, velocity: float) -> None:
-        self._d.take_off(height, velocity)
-
-    def land(self, velocity: float) -> None:
-        self._d.land(velocity)
-
-    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
-        self._d.set_velocity(vx, vy, yaw_rate)
-
-    # -- perception ---------------------------------------------------------------
-    def pose(self) -> Pose:
-        return self._d.pose()
-
-    def ranges(self) -> dict[str, float | None]:
-        return self._d.ranges
-
-    def signal(self) -> SignalSample | None:
-        return self._d.sample
-
-    @property
-    def state(self) -> FlightState:
-        return self._d.state
-
-    def ground_truth(self) -> GroundTruth:
-        return self._d.ground_truth()
-
     def field_map(self, cells: int = 120) -> tuple[Any, tuple[float, float, float, float]]:
         import numpy as np
 
@@ -250,18 +267,6 @@ class SimWorld(World):
             clock.advance_ns(step)
             for d in drones:
                 d.on_schedule(clock.ns)
-
-    def battery(self) -> float | None:
-        """The share of the flight-time budget (``battery``) still left; ``None`` with no budget."""
-        return self._d.battery()
-
-    def landing_reason(self) -> str | None:
-        """``battery`` once the flight-time budget has run out and the drone was put down."""
-        return self._d.landing_reason()
-
-    def report(self) -> dict[str, Any]:
-        """The battery budget, the flight time spent, and whether it ran out."""
-        return self._d.report()
 
     def _step(self, dt: float) -> None:
         """One physics step of every drone: yaw, then the horizontal motion in shared sub-steps (as many as the
@@ -496,7 +501,7 @@ class _Drone:
         return out
 
 
-class _DroneView(World):
+class _DroneView(_OneDrone, World):
     """Drone k (>= 1) of a :class:`SimWorld`, as a world of its own: its commands, perception and ground truth.
     The arena steps once for every drone: :meth:`advance` is the world's."""
 
@@ -506,40 +511,6 @@ class _DroneView(World):
         self.options, self.sensor, self.seed = world.options, world.sensor, world.seed
         self.clock = world.clock
         self._w, self._d = world, drone
-
-    def take_off(self, height: float, velocity: float) -> None:
-        self._d.take_off(height, velocity)
-
-    def land(self, velocity: float) -> None:
-        self._d.land(velocity)
-
-    def set_velocity(self, vx: float, vy: float, yaw_rate: float) -> None:
-        self._d.set_velocity(vx, vy, yaw_rate)
-
-    def pose(self) -> Pose:
-        return self._d.pose()
-
-    def ranges(self) -> dict[str, float | None]:
-        return self._d.ranges
-
-    def signal(self) -> SignalSample | None:
-        return self._d.sample
-
-    @property
-    def state(self) -> FlightState:
-        return self._d.state
-
-    def ground_truth(self) -> GroundTruth:
-        return self._d.ground_truth()
-
-    def battery(self) -> float | None:
-        return self._d.battery()
-
-    def landing_reason(self) -> str | None:
-        return self._d.landing_reason()
-
-    def report(self) -> dict[str, Any]:
-        return self._d.report()
 
     def reading_source(self) -> FieldModel:
         return self._d.model
