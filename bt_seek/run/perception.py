@@ -110,7 +110,8 @@ class Board:
             self.client.register_key(key, access=py_trees.common.Access.WRITE)
         self.client.signal_prev = None
         self.client.declared = False
-        self.client.team = None  # one drone; a swarm's runner writes what the radio brought (write_team)
+        if f"{namespace}/team" not in py_trees.blackboard.Blackboard.storage:  # a plugin's own "team" key stays
+            self.client.team = None  # one drone; a swarm's runner writes what the radio brought (write_team)
         self.storage = py_trees.blackboard.Blackboard.storage
         self._keys = tuple(f"{namespace}/{k}" for k in self.KEYS)
         self._prev = f"{namespace}/signal_prev"
