@@ -278,58 +278,27 @@ class SimWorld(_OneDrone, World):
         h = dt / n
         a = gain(h, self._velocity_tau)
         step = self.space.step
-        if len(moves) == 1:  # one drone: the loop as it always was, bit for bit
-            (_, tx, ty, vx, vy), body = moves[0], self._d.body
-            for i in range(n):
+        drones = self._drones
+        for i in range(n):
+            for d, (_, tx, ty, vx, vy) in zip(drones, moves):
                 if i:
-                    vx, vy = body.velocity
-                body.velocity = (vx + (tx - vx) * a, vy + (ty - vy) * a)
-                step(h)
-        else:
-            for i in range(n):
-                for d, (_, tx, ty, vx, vy) in zip(self._drones, moves):
-                    if i:
-                        vx, vy = d.body.velocity
-                    d.body.velocity = (vx + (tx - vx) * a, vy + (ty - vy) * a)
-                step(h)
+                    vx, vy = d.body.velocity
+                d.body.velocity = (vx + (tx - vx) * a, vy + (ty - vy) * a)
+            step(h)
         for d in self._drones:
             d.end_step(dt)
-
-    def _probe(self) -> Probe:
-        return self._d.probe()
 
     def line_of_sight(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
         """True when no obstacle lies on the straight segment from ``a`` to ``b`` (sensor shadows)."""
         return self.scene.clear(a[0], a[1], b[0], b[1])
 
-    def beam_hit(self, d: "_Drone", x0: float, y0: float, x1: float, y1: float) -> float | None:
-        """Where along the ray from (x0, y0) to (x1, y1) (a fraction of it) the first wall, obstacle or other drone
-        is, for drone ``d``'s beams; ``None`` when nothing is on it."""
-        hit = self.scene.first_hit(x0, y0, x1, y1)
-        if len(self._drones) > 1:
-            for other in self._drones:
-                if other is not d:
-                    ox, oy = other.body.position
-                    t = _circle_hit(x0, y0, x1 - x0, y1 - y0, ox, oy, self.radius)
-                    if t is not None and (hit is None or t < hit):
-                        hit = t
-        return hit
-
-
-def _circle_hit(x0: float, y0: float, dx: float, dy: float, cx: float, cy: float, r: float) -> float | None:
-    """The first t in [0, 1] where x0 + t dx, y0 + t dy is on the circle (cx, cy, r); ``None`` if the ray misses it."""
-    fx, fy = x0 - cx, y0 - cy
-    a = dx * dx + dy * dy
-    b = 2.0 * (fx * dx + fy * dy)
-    c = fx * fx + fy * fy - r * r
-    disc = b * b - 4.0 * a * c
-    if a == 0.0 or disc < 0.0:
-        return None
-    root = math.sqrt(disc)
-    for t in ((-b - root) / (2.0 * a), (-b + root) / (2.0 * a)):
-        if 0.0 <= t <= 1.0:
-            return t
-    return None
+    def beam_scene(self, d: "_Drone") -> Scene:
+        """What drone ``d``'s beams can hit: the walls and obstacles, and the other drones, as discs."""
+        others = tuple((*o.body.position, self.radius) for o in self._drones if o is not d)
+        if not others:
+            return self.scene
+        s = self.scene
+        return Scene(s.width, s.height, s.boxes, s.discs + others)
 
 
 class _Drone:
@@ -484,12 +453,12 @@ class _Drone:
         rmax = w.options["range_max"]
         noise = w.options["range_noise"]
         out: dict[str, float | None] = {}
-        hit_of = w.beam_hit
+        first_hit = w.beam_scene(self).first_hit
         for name, rel in _BEAMS:
             alpha = 2.0
             for off in w._ray_offsets:
                 a = self.yaw + rel + off
-                hit = hit_of(self, x, y, x + rmax * math.cos(a), y + rmax * math.sin(a))
+                hit = first_hit(x, y, x + rmax * math.cos(a), y + rmax * math.sin(a))
                 if hit is not None and hit < alpha:
                     alpha = hit
             out[name] = ranger.reading(alpha * rmax if alpha <= 1.0 else None, self._range_rng, noise, rmax)
