@@ -151,21 +151,6 @@ def _warn_unused_batch_forms(root: Any) -> None:
                                 "and deprecated; drop batch_form (docs/plugins.md, \"Batch forms\")")
 
 
-def tree_in_c(program: Program) -> str | None:
-    """Why the batch engine cannot tick ``program`` in C (no C compiler; a node with no C form), or None when it can."""
-    from .c.build import find_compiler
-    from .c.derive import c_form_of
-
-    if find_compiler() is None:
-        return "no C compiler here (bt-seek run --engine c says how to get one)"
-    for nd in program.leaves:
-        try:
-            c_form_of(nd.source, nd.name)
-        except NotCompilable as exc:
-            return str(exc)
-    return None
-
-
 #: what ``run_batch``'s ``tree`` may be: every one is the tree's C now (``numpy`` named the numpy machine, gone)
 TREE_FORMS = ("auto", "c")
 

@@ -257,13 +257,18 @@ def read_team(path: Path) -> dict[int, list[tuple[float, float]]]:
 
     if not path.exists():
         return {}
-    out: dict[int, list[tuple[float, float]]] = {}
+    kept: dict[int, Thinned] = {}
     with path.open(encoding="utf-8", newline="") as f:
         for row in csv.DictReader(f):
             k = int(row["drone"])
             if k and row.get("true_x") and row.get("true_y"):
-                out.setdefault(k, []).append((float(row["true_x"]), float(row["true_y"])))
-    return {k: [r["p"] for r in _thinned(iter([{"p": p} for p in pts]), MAX_POINTS)] for k, pts in out.items()}
+                kept.setdefault(k, Thinned()).add({"x": float(row["true_x"]), "y": float(row["true_y"])})
+    return team_paths(kept)
+
+
+def team_paths(kept: dict[int, Thinned]) -> dict[int, list[tuple[float, float]]]:
+    """Each other drone's kept points as a path."""
+    return {k: [(float(r["x"]), float(r["y"])) for r in t.rows] for k, t in kept.items()}
 
 
 def summary_figure(record: Path, field: tuple[Any, tuple[float, float, float, float]] | None = None,
@@ -381,6 +386,6 @@ class SummaryPicture(Observer):
         hits = [(float(h["x"]), float(h["y"])) for h in self._hits.rows]
         if hits:  # kept beside the picture, so that a picture drawn again from the record shows them
             write_hits(self.folder / HITS_CSV, self._hits.rows)
-        team = {k: [(float(r["x"]), float(r["y"])) for r in kept.rows] for k, kept in self._team.items()}
+        team = team_paths(self._team)
         summary_figure(self.folder, self._world.field_map(), rows=self._kept.rows, scene=self._scene, summary=summary,
                        colours=self._colours, hits=hits, team=team)

@@ -400,13 +400,13 @@ class RecordObserver(Observer):
 
     def on_tick(self, v: TickView) -> None:
         assert self.record is not None
+        values = tuple(exact(get(v)) if ex else get(v) for get, ex in zip(_GETTERS, _EXACT))
         if v.drone == 0:
-            self.record.row(tuple(exact(get(v)) if ex else get(v) for get, ex in zip(_GETTERS, _EXACT)))
-        if self._radio is not None and v.packets:
-            self._radio.write("".join(f"{exact(t0)},{a},{b},{what},{size}\n" for t0, a, b, what, size in v.packets))
-        if self._team is not None:
-            self._team.write(",".join([str(v.drone), *(_fmt(exact(get(v)) if ex else get(v))
-                                                       for get, ex in zip(_GETTERS, _EXACT))]) + "\n")
+            self.record.row(values)
+        if self._team is not None:  # a swarm: the same row, after the drone's number; and the packets' fates
+            self._team.write(",".join([str(v.drone), *map(_fmt, values)]) + "\n")
+            if v.packets:
+                self._radio.write("".join(f"{exact(t0)},{a},{b},{what},{size}\n" for t0, a, b, what, size in v.packets))
         for extra in self.extras:
             extra.on_tick(v)
 

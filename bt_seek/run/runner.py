@@ -629,7 +629,7 @@ class Runner:
             for m in members:
                 m.has_flown = m.has_flown or m.world.flying
                 if m.end is None:
-                    m.end = self._end_of_tick(loop, m.status, t, m)
+                    m.end = self._end_of_tick(m, t)
             loop.end = self._team_end(loop, t)
             if loop.end is not None:
                 return
@@ -660,19 +660,16 @@ class Runner:
         declared and landed, the others land (a team declaration); the run ends when every drone's flight has,
         ``declared`` if one declared, else as drone 0's ended."""
         members = loop.members
-        if len(members) == 1:
-            return members[0].end
-        if any(m.end == "declared" for m in members):
+        declared = any(m.end == "declared" for m in members)
+        if declared:
             for m in members:
                 if m.end is None and m.landing_since is None:
                     m.world.stop()
                     m.world.land(self.tf.run["land_velocity"])
                     m.landing_since, m.team_landing = t, True
-            if all(m.end is not None for m in members):
-                return "declared"
-        if all(m.end is not None for m in members):
-            return members[0].end
-        return None
+        if any(m.end is None for m in members):
+            return None
+        return "declared" if declared else members[0].end
 
     def _perceiver(self, m: _Member | None = None) -> Perceiver:
         """A drone's perception step, with the guard against readings that are not numbers."""
@@ -831,12 +828,10 @@ class Runner:
             loop.has_flown = loop.has_flown or world.flying
         loop.end = "replayed"
 
-    def _end_of_tick(self, loop: _Loop, status: py_trees.common.Status, t: float,
-                     m: _Member | None = None) -> str | None:
-        """Why a drone's flight (drone 0's without ``m``: the run's, for one drone) ends after this tick, or
-        ``None`` to go on. Starts the landing when the root ends."""
-        m = m if m is not None else loop.members[0]
-        world = m.world
+    def _end_of_tick(self, m: _Member, t: float) -> str | None:
+        """Why drone ``m``'s flight (a one-drone run's: the run) ends after this tick, or ``None`` to go on. Starts
+        the landing when the root ends (its last status, ``m.status``)."""
+        world, status = m.world, m.status
         if m.ctx.declaration is not None and world.landed:
             return "declared"
         if m.landing_since is None and status in _ENDED:
