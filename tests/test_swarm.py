@@ -330,3 +330,10 @@ def test_a_swarm_sweep_runs_on_the_reference_engine_and_says_why():
     assert c.engine == "reference" and "the batch world flies one drone (scenario.drones: 3)" in c.warning
     c = choose_engine("auto", str(TREES / "swarm-heat.yaml"), ROOT / "nowhere", parse_grid([]), 400, 2, [])
     assert c.engine == "reference" and "'TeamBetter' (TeamBetter) has no C form" in c.warning  # team perception
+
+
+def test_one_drone_of_any_size_needs_no_spacing():
+    """drone_spacing holds only between drones: a wide one-drone world is not refused for it."""
+    sc = scen.parse(to_section({"arena": [4.0, 3.0], "source": [3.0, 1.5], "start": [1.0, 1.5]}, "t.yaml", 1,
+                               "scenario"), 0, 0.3)
+    assert sc.team == ()

@@ -244,14 +244,7 @@ def parse(section: Section, seed: int, drone_radius: float) -> Scenario:
     if "start" in section:
         start = inside(_point(section, "start"), "start")
     else:
-        lo, hi = _range(section, "start_distance") if "start_distance" in section else (1.0, 1.0)
-        bearing = (-math.pi, math.pi)
-        if "start_bearing" in section:
-            b0, b1 = _point(section, "start_bearing")
-            if not (-360.0 <= b0 <= b1 <= 360.0):
-                raise section.error("'start_bearing' must be [min, max] in degrees with -360 <= min <= max <= 360",
-                                    "start_bearing")
-            bearing = (math.radians(b0), math.radians(b1))
+        lo, hi, bearing = _start_rule(section)
         start = _random_start(rng, width, height, source, lo, hi, margin, obstacles, drone_radius, bearing)
         if start is None:
             raise section.error(f"no free start {lo}-{hi} m from the source"
@@ -296,12 +289,29 @@ def parse(section: Section, seed: int, drone_radius: float) -> Scenario:
     return scenario
 
 
+def _start_rule(section: Section) -> tuple[float, float, tuple[float, float]]:
+    """A random start's rule: its distance from the source (min, max) and its direction's range (radians)."""
+    lo, hi = _range(section, "start_distance") if "start_distance" in section else (1.0, 1.0)
+    bearing = (-math.pi, math.pi)
+    if "start_bearing" in section:
+        b0, b1 = _point(section, "start_bearing")
+        if not (-360.0 <= b0 <= b1 <= 360.0):
+            raise section.error("'start_bearing' must be [min, max] in degrees with -360 <= min <= max <= 360",
+                                "start_bearing")
+        bearing = (math.radians(b0), math.radians(b1))
+    return lo, hi, bearing
+
+
 def _team(section: Section, seed: int, sc: Scenario, drone_radius: float,
           yaw_deg: float | None) -> tuple[tuple[float, float, float], ...]:
     """The starts of drones 1 .. N-1 (``drones``): given (``drone_starts``) or drawn, each from a stream of its own
     (``stream(seed, "scenario", "drone", str(k))``), after everything drone 0's episode draws, so that one drone's
     episode is today's, whatever ``drones`` says."""
     n = section.value(SCENARIO_PARAMS_BY_NAME["drones"])
+    if n == 1:  # one drone: nothing to place (nor a spacing to hold to its width)
+        if section.get("drone_starts"):
+            raise section.error("'drone_starts' lists other drones' starts; drones is 1", "drone_starts")
+        return ()
     spacing = section.value(SCENARIO_PARAMS_BY_NAME["drone_spacing"])
     if spacing < 2 * drone_radius:
         raise section.error(f"'drone_spacing' {spacing:g} m is less than a drone's width ({2 * drone_radius:g} m): two "
@@ -324,11 +334,7 @@ def _team(section: Section, seed: int, sc: Scenario, drone_radius: float,
                 raise section.error(f"drone {k}'s start {[x, y]} is {near:.2f} m from another drone's, under "
                                     f"drone_spacing {spacing:g} m", "drone_starts")
             placed.append((x, y))
-    lo, hi = _range(section, "start_distance") if "start_distance" in section else (1.0, 1.0)
-    bearing = (-math.pi, math.pi)
-    if "start_bearing" in section:
-        b0, b1 = _point(section, "start_bearing")
-        bearing = (math.radians(b0), math.radians(b1))
+    lo, hi, bearing = _start_rule(section)
     team = []
     for k in range(1, n):
         rng = stream(seed, "scenario", "drone", str(k))
