@@ -207,8 +207,24 @@ def alive(pid: int) -> bool:
         return False
 
 
-def free_udp_port() -> int:
-    """A UDP port on 127.0.0.1 that nothing is bound to now (for a cfsim peer)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+def free_udp_port(run: int = 1) -> int:
+    """A UDP port on 127.0.0.1 that nothing is bound to now (for a cfsim peer); with ``run``, the first of that
+    many consecutive free ones (for a swarm's, cfsim --drones)."""
+    for _ in range(100):
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind(("127.0.0.1", 0))
+            base = s.getsockname()[1]
+        if base + run > 65536:
+            continue
+        socks = []
+        try:
+            for k in range(run):
+                socks.append(socket.socket(socket.AF_INET, socket.SOCK_DGRAM))
+                socks[-1].bind(("127.0.0.1", base + k))
+            return base
+        except OSError:
+            continue
+        finally:
+            for x in socks:
+                x.close()
+    raise RuntimeError(f"no {run} consecutive free UDP ports")

@@ -414,15 +414,13 @@ def test_the_peer_levels_and_cuts_without_setpoints_from_real_cflib(peer):
 
 def test_the_pose_is_in_the_estimators_frame_unless_the_take_off_pose_is_given():
     from bt_seek import Pose
-    from bt_seek_crazyflie.world import CrazyflieWorld
+    from bt_seek_crazyflie.world import CrazyflieWorld, _starts
 
     tf = crazyflie_tree("udp://127.0.0.1:9")
     world = CrazyflieWorld.__new__(CrazyflieWorld)  # the frame's arithmetic alone: no link
-    world.options = {**tf.world.options, "start_x": None, "start_y": None, "start_yaw": 0.0}
-    world._pose, world.pose_frame = Pose(1.0, 0.5, 0.3, 0.2), "takeoff"
+    world._pose, world._start = Pose(1.0, 0.5, 0.3, 0.2), None
     assert world.pose() == Pose(1.0, 0.5, 0.3, 0.2)
-    world.options.update(start_x=2.0, start_y=3.0, start_yaw=90.0)
-    world.pose_frame = "arena"
+    world._start = _starts({**tf.world.options, "starts": None, "start_x": 2.0, "start_y": 3.0, "start_yaw": 90.0}, 1)[0]
     p = world.pose()  # turned a quarter counter-clockwise, then moved to the take-off point
     assert (p.x, p.y, p.z) == pytest.approx((1.5, 4.0, 0.3)) and p.yaw == pytest.approx(0.2 + math.pi / 2)
     with pytest.raises(BtSeekError, match="world.start_x and world.start_y go together"):

@@ -148,13 +148,13 @@ def run_page(page: Path, ws: Path) -> list[str]:
     until the page's commands are done. The failures, one line each."""
     exe = Path(sys.executable).with_name("bt-seek")
     env = dict(os.environ, PATH=f"{exe.parent}{os.pathsep}{os.environ.get('PATH', '')}")
-    port = str(free_udp_port())
+    port = free_udp_port(10)  # the pages' 19850-19859: a drone, or a swarm's (cfsim --drones), here port+0..9
     failures, background = [], []
     try:
         for cmd in commands(page):
             if why_not(cmd):
                 continue
-            line = small(cmd).replace("19850", port)  # run by bash, as a person would: globs expanded
+            line = re.sub(r"\b1985(\d)\b", lambda m: str(port + int(m.group(1))), small(cmd))  # run by bash: globs expanded
             if line.endswith("&"):
                 log = ws / f"background-{len(background)}.log"
                 with log.open("w") as sink:

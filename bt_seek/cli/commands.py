@@ -332,8 +332,9 @@ def cli() -> None:
 @click.option("--params", "params_files", multiple=True, type=TreePath(what="params"),
               metavar="FILE", help="A YAML file of key: value overrides, as --set takes them (before any --set).")
 @click.option("--world", default=None, help="World plugin to run in (default: the tree file's world).")
-@click.option("--uri", default=None, help="Where the robot is, for worlds that connect to one "
-              "(--world crazyflie --uri radio://0/80/2M/E7E7E7E7E7); the same as --set world.uri=URI.")
+@click.option("--uri", "uris", multiple=True, metavar="URI", help="Where the robot is, for worlds that connect to "
+              "one (--world crazyflie --uri radio://0/80/2M/E7E7E7E7E7); the same as --set world.uri=URI. Repeated, "
+              "a swarm: one drone per URI (docs/swarms.md).")
 @click.option("--log", "log_dir", type=click.Path(path_type=Path), default=None,
               help="A recorded flight to feed through the tree (--world replay --log DIR); "
               "the same as --set world.log=DIR.")
@@ -361,7 +362,7 @@ def cli() -> None:
 @debug_option
 def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ...], params_files: tuple[Path, ...],
         world: str | None,
-        uri: str | None, log_dir: Path | None, scenario: str | None, max_time: float | None, no_record: bool,
+        uris: tuple[str, ...], log_dir: Path | None, scenario: str | None, max_time: float | None, no_record: bool,
         rrd: Path | None, live: bool, no_rrd: bool, force: bool,
         groot2: int | None, groot2_bind: str, groot2_wait: float, btview_log: bool, engine: str, quiet: bool) -> None:
     """Run TREE (a YAML or XML tree file, or a built-in tree's name: bt-seek trees) until the source is
@@ -371,8 +372,8 @@ def run(tree: Path, seed: int | None, out: Path | None, overrides: tuple[str, ..
 
     sets = [item for f in params_files for item in read_params_file(f)] + list(overrides)
     # a path or an address is text, never YAML to interpret (`--log inf` is the folder "inf"): given as a quoted string
-    if uri is not None:
-        sets.append(f"world.uri={json.dumps(uri)}")
+    if uris:
+        sets.append(f"world.uri={json.dumps(','.join(uris))}")
     if log_dir is not None:
         sets.append(f"world.log={json.dumps(str(log_dir))}")
     if max_time is not None:

@@ -622,8 +622,7 @@ class Runner:
             for m in members:
                 landing = m.landing_since is not None
                 action = "land" if landing else (m.tip[1] if m.tip is not None else "")
-                if m.k == 0:
-                    world.observe(t, action)
+                m.world.observe(t, action)
                 self._show(loop, m.perception, m.tip, action, m.tree.made(), landing, m)
             loop.tick += 1
             for m in members:

@@ -43,12 +43,15 @@ import click
 @click.option("--speed", type=click.FloatRange(0.1, 10.0), default=1.0, show_default=True,
               help="The simulated drone's clock runs this many times real time: for an on-board flight or a script "
                    "that measures no real time. A tree flown from the PC needs 1 (its setpoints come each real 0.1 s).")
+@click.option("--drones", type=click.IntRange(1, 16), default=1, show_default=True,
+              help="Serve a swarm: this many drones in one arena (scenario.drones), drone K on port PORT+K (or free "
+                   "ports with --port 0); cflib's Swarm flies them, bt-seek run --uri URI --uri URI ... their trees.")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[str, ...], scenario: str | None,
           out: Path | None, once: bool, duration: float | None, loss: float, latency_ms: float,
           silent_after: float | None, die_after: float | None, low_battery_after: float | None,
           sensor_stall_after: float | None, missing: tuple[str, ...], require_arming: bool, onboard: bool,
-          speed: float, debug: bool) -> None:
+          speed: float, drones: int, debug: bool) -> None:
     """Serve a simulated Crazyflie in TREE's scenario, with TREE's sensor deck, for cflib on udp://HOST:PORT.
 
     \b
@@ -67,11 +70,18 @@ def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[s
                     missing_decks=tuple(missing))
     # a bad tree file, a port in use or an unknown deck raises BtSeekError: the bt-seek CLI's one error
     # boundary prints it on one line (with the traceback under --debug) and exits with status 2
-    peer = peer_for_tree(tree, seed=seed, overrides=list(overrides), scenario=scenario, host=host, port=port,
-                         faults=faults, require_arming=require_arming, onboard=onboard,
-                         clock=WallClock(rate=speed))
+    kwargs = dict(seed=seed, overrides=list(overrides), scenario=scenario, host=host, port=port, faults=faults,
+                  require_arming=require_arming, onboard=onboard, clock=WallClock(rate=speed))
+    if drones > 1:
+        from .peer.swarm import swarm_for_tree
 
-    peer.warn = lambda line: click.echo(line, err=True)  # what the peer does not serve is said, not dropped
+        peer: Any = swarm_for_tree(tree, drones, **kwargs)
+        peers = peer.peers
+    else:
+        peer = peer_for_tree(tree, **kwargs)
+        peers = [peer]
+    for p in peers:
+        p.warn = lambda line: click.echo(line, err=True)  # what the peer does not serve is said, not dropped
 
     def stop(signum: int, frame: Any) -> None:
         peer.stop()
@@ -79,28 +89,45 @@ def cfsim(tree: Path, port: int, host: str, seed: int | None, overrides: tuple[s
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, stop)
         signal.signal(signal.SIGTERM, stop)
-    truth = peer.world.ground_truth()
-    where = f"; source at ({truth.source[0]:.2f}, {truth.source[1]:.2f}) m" if truth else ""
-
-    app = " with the tree on board (set btseek.run = 1 to start it)" if onboard else ""
-    app += f", at {speed:g}x real time" if speed != 1.0 else ""
-    click.echo(f"cfsim: serving udp://{peer.host}:{peer.port} ({peer.binding.variable} deck, seed {peer.seed}{where}){app}",
-               err=False)
-    if truth:  # the take-off pose in the arena's frame, for the crazyflie world's world.start_* (docs/crazyflie.md)
-        click.echo(f"cfsim: the drone stands at ({truth.x:.4f}, {truth.y:.4f}) m heading {math.degrees(truth.yaw):.2f} deg "
-                   f"in the arena's frame: --set world.start_x={truth.x:.4f} --set world.start_y={truth.y:.4f} "
-                   f"--set world.start_yaw={math.degrees(truth.yaw):.2f}")
+    _say_serving(peers, onboard, speed)
     sys.stdout.flush()
     try:
         peer.serve(duration=duration, once=once)
     finally:
-        r = peer.report()
         if out is not None:
             peer.write_record(out)
-        d = r["distance_to_source_m"]
-        click.echo(f"cfsim: done: {r['take_offs']} take-off(s), {'CRASHED, ' if r['crashed'] else ''}"
-                   f"{'landed' if r['landed'] else 'in the air'}"
-                   + (f" {d:.2f} m from the source" if d is not None else "")
-                   + f", {r['collisions']} collisions, {r['setpoints']} setpoints"
-                   + (f", {sum(r['bad_packets'].values())} malformed and {r['refused_packets']} refused packets"
-                      if r["bad_packets"] or r["refused_packets"] else ""))
+        for p in peers:
+            _say_done(p.report(), f"drone {p.drone}: " if drones > 1 else "")
+
+
+def _say_serving(peers: list[Any], onboard: bool, speed: float) -> None:
+    """What cfsim serves, and where each drone stands (for the crazyflie world's world.start_* / world.starts)."""
+    p0 = peers[0]
+    truth = p0.world.ground_truth()
+    where = f"; source at ({truth.source[0]:.2f}, {truth.source[1]:.2f}) m" if truth else ""
+    app = " with the tree on board (set btseek.run = 1 to start it)" if onboard else ""
+    app += f", at {speed:g}x real time" if speed != 1.0 else ""
+    uris = ", ".join(f"udp://{p.host}:{p.port}" for p in peers)
+    team = f"{len(peers)} drones, " if len(peers) > 1 else ""
+    click.echo(f"cfsim: serving {uris} ({team}{p0.binding.variable} deck, seed {p0.seed}{where}){app}")
+    poses = [p.world.ground_truth() for p in peers]
+    if not all(poses):
+        return
+    if len(peers) == 1:  # the take-off pose in the arena's frame, for the crazyflie world's world.start_* (docs/crazyflie.md)
+        click.echo(f"cfsim: the drone stands at ({truth.x:.4f}, {truth.y:.4f}) m heading {math.degrees(truth.yaw):.2f} deg "
+                   f"in the arena's frame: --set world.start_x={truth.x:.4f} --set world.start_y={truth.y:.4f} "
+                   f"--set world.start_yaw={math.degrees(truth.yaw):.2f}")
+        return
+    starts = ",".join(f"[{g.x:.4f},{g.y:.4f},{math.degrees(g.yaw):.2f}]" for g in poses)
+    click.echo(f"cfsim: the drones stand at {', '.join(f'({g.x:.2f}, {g.y:.2f})' for g in poses)} m in the arena's "
+               f"frame: --set 'world.starts=[{starts}]'")
+
+
+def _say_done(r: dict[str, Any], who: str) -> None:
+    d = r["distance_to_source_m"]
+    click.echo(f"cfsim: {who}done: {r['take_offs']} take-off(s), {'CRASHED, ' if r['crashed'] else ''}"
+               f"{'landed' if r['landed'] else 'in the air'}"
+               + (f" {d:.2f} m from the source" if d is not None else "")
+               + f", {r['collisions']} collisions, {r['setpoints']} setpoints"
+               + (f", {sum(r['bad_packets'].values())} malformed and {r['refused_packets']} refused packets"
+                  if r["bad_packets"] or r["refused_packets"] else ""))

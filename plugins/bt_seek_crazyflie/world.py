@@ -31,6 +31,7 @@ from bt_seek import (RANGE_DIRECTIONS, BtSeekError, FlightState, LogBinding, Par
 from .flightlog import FlightLogWriter
 
 DEFAULT_URI = "radio://0/80/2M/E7E7E7E7E7"
+MAX_TEAM = 16  # the drones one run flies, as the simulation's scenario.drones
 REQUIRED_DECKS = (("deck.bcFlow2", "Flow deck v2"), ("deck.bcMultiranger", "Multi-ranger deck"))
 
 
@@ -42,6 +43,65 @@ def _cflib() -> Any:
     except ImportError:
         raise BtSeekError("the crazyflie world needs cflib: pip install 'bt-seek[crazyflie]'") from None
     return cflib, Crazyflie, LogConfig
+
+
+def _quiet_cflib() -> None:
+    import logging
+
+    if not logging.getLogger("cflib").handlers and logging.getLogger().level > logging.DEBUG:
+        # cflib logs a failed connection with its traceback; the world's fault says it in one line
+        logging.getLogger("cflib").setLevel(logging.CRITICAL)
+
+
+def _toc_cache() -> str | None:
+    """cflib's table-of-contents cache, under the user's cache folder (None where it cannot be made)."""
+    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "bt-seek" / "cflib-toc"
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return str(cache)
+
+
+def split_uris(text: str) -> list[str]:
+    """``world.uri``: one URI, or a swarm's, comma-separated; each drone its own (a URI is one radio address or
+    UDP port, so two drones on one would both obey every setpoint)."""
+    uris = [u.strip() for u in text.split(",")]
+    if any(not u for u in uris):
+        raise BtSeekError(f"world.uri = {text!r}: an empty URI (a swarm's URIs are comma-separated, "
+                          "e.g. udp://127.0.0.1:19850,udp://127.0.0.1:19851)")
+    seen: set[str] = set()
+    for u in uris:
+        if u in seen:
+            raise BtSeekError(f"world.uri: {u} is given twice: two drones cannot share one URI (one radio "
+                              "address or port per drone)", choices=[x for x in uris if x != u] or None)
+        seen.add(u)
+    if len(uris) > MAX_TEAM:
+        raise BtSeekError(f"world.uri: {len(uris)} URIs: a swarm flies at most {MAX_TEAM} drones")
+    return uris
+
+
+def _starts(options: dict[str, Any], n: int) -> list[tuple[float, float, float] | None]:
+    """Each drone's take-off pose in the arena's frame (x, y, yaw in radians), or None: its estimator's frame."""
+    starts = options["starts"]
+    if starts is None:
+        if (options["start_x"] is None) != (options["start_y"] is None):
+            raise BtSeekError("world.start_x and world.start_y go together: set both (the take-off point in the "
+                              "arena's frame) or neither (the estimator's frame)")
+        first = None if options["start_x"] is None else (options["start_x"], options["start_y"],
+                                                         math.radians(options["start_yaw"]))
+        if n > 1 and first is not None:
+            raise BtSeekError("world.start_x/start_y place one drone: a swarm's take-off poses are world.starts, "
+                              "one [x, y, yaw_deg] per URI")
+        return [first] + [None] * (n - 1)
+    if options["start_x"] is not None:
+        raise BtSeekError("world.starts and world.start_x both place drone 0: give one of them")
+    if len(starts) != n or not all(isinstance(p, list) and len(p) in (2, 3) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= 1000
+            for v in p) for p in starts):
+        raise BtSeekError(f"world.starts must be {n} take-off pose(s), one [x, y] or [x, y, yaw_deg] per URI in "
+                          f"world.uri (|values| <= 1000), not {starts!r}")
+    return [(float(p[0]), float(p[1]), math.radians(p[2]) if len(p) == 3 else 0.0) for p in starts]
 
 
 #: The on-board app's log group (bt_seek_app.c): name, C type.
@@ -63,7 +123,9 @@ class CrazyflieWorld(World):
     sensor_binding = "crazyflie"
     description = "a real Crazyflie 2.1 through cflib (Flow, Multi-ranger and a sensor deck)"
     params = (
-        Param("uri", str, DEFAULT_URI, description="cflib URI of the drone (--uri sets it)"),
+        Param("uri", str, DEFAULT_URI, description=(
+            "cflib URI of the drone (--uri sets it); a swarm: one URI per drone, comma-separated (--uri repeated), "
+            "connected and landed together through cflib's Swarm")),
         Param("connect_timeout", float, 10.0, unit="s", min=0.1, max=120.0,
               description="give up connecting (and downloading the tables) after this long"),
         Param("link_timeout", float, 1.0, unit="s", min=0.05, max=10.0,
@@ -90,6 +152,9 @@ class CrazyflieWorld(World):
               description="where the drone takes off, in the arena's frame (with start_x)"),
         Param("start_yaw", float, 0.0, unit="deg", min=-360.0, max=360.0,
               description="the drone's heading at take-off in the arena's frame, counter-clockwise from +x (with start_x)"),
+        Param("starts", list, None, optional=True, description=(
+            "a swarm's take-off poses in the arena's frame, one [x, y, yaw_deg] per URI (cfsim --drones prints them): "
+            "the drones' poses, and so the positions they share, are then in one frame")),
         Param("onboard", bool, False, description=(
             "the tree runs on the drone (its app: bt-seek export --format crazyflie-app, or cfsim --onboard): "
             "upload the tree's parameters, set btseek.run = 1, record the flight from the logs; no setpoint is sent")),
@@ -97,18 +162,39 @@ class CrazyflieWorld(World):
 
     def __init__(self, *, options: dict[str, Any], scenario: Any, sensor: Any, seed: int) -> None:
         super().__init__(options=options, scenario=scenario, sensor=sensor, seed=seed)
-        self.binding: LogBinding = sensor.binding("crazyflie")
-        self.uri = options["uri"]
-        self._where = f"crazyflie {self.uri}"  # errors before flight name the drone as others name a file
+        uris = split_uris(options["uri"])
+        starts = _starts(options, len(uris))
         self.clock = WallClock()
+        self._link_state(uris[0], starts[0], sensor)
+        self._team: list[CrazyflieWorld] = [self]
+        self._swarm: Any = None
+        if len(uris) == 1:
+            self._connect()
+            return
+        if options["onboard"]:
+            raise BtSeekError("world.onboard flies one drone: a swarm's trees run on this machine (one URI per drone)",
+                              file=self._where)
+        for k, uri in enumerate(uris[1:], 1):
+            mate = CrazyflieWorld.__new__(CrazyflieWorld)
+            World.__init__(mate, options=options, scenario=scenario, sensor=sensor, seed=seed)
+            mate.clock = self.clock  # one clock for the team: the run's time
+            mate._link_state(uri, starts[k], sensor)
+            mate._team, mate._swarm, mate._drone = [mate], None, k
+            self._team.append(mate)
+        self._connect_team()
+
+    def _link_state(self, uri: str, start: tuple[float, float, float] | None, sensor: Any) -> None:
+        """The state of one drone's link: its URI, where it took off, what it last logged and was sent."""
+        self.binding: LogBinding = sensor.binding("crazyflie")
+        self.uri = uri
+        self._drone = 0
+        self._where = f"crazyflie {self.uri}"  # errors before flight name the drone as others name a file
         self._lock = threading.Lock()
         self._fault: str | None = None
         self._closed = False
         self._pose = Pose(0.0, 0.0, 0.0, 0.0)  # the estimator's, in its own frame (origin and yaw 0 at take-off)
-        if (options["start_x"] is None) != (options["start_y"] is None):
-            raise BtSeekError("world.start_x and world.start_y go together: set both (the take-off point in the "
-                              "arena's frame) or neither (the estimator's frame)")
-        self.pose_frame = "takeoff" if options["start_x"] is None else "arena"
+        self._start = start
+        self.pose_frame = "takeoff" if start is None else "arena"
         self._ranges: dict[str, float | None] = {d: None for d in RANGE_DIRECTIONS}
         self._sample: SignalSample | None = None
         self._seq = 0
@@ -124,24 +210,21 @@ class CrazyflieWorld(World):
         self._ramp_done_at: float | None = None
         self._writer: FlightLogWriter | None = None
         self._app: dict[str, int] = {}  # the on-board app's btseek.* log values (world.onboard)
-        self._connect()
+
+    def drones(self) -> list[World]:
+        """The team, one drone per URI: this world (the first URI), then the others, which the first one's
+        :meth:`advance` keeps flying."""
+        return list(self._team)
 
     # -- connection ----------------------------------------------------------
-    def _connect(self) -> None:
+    def _connect(self, cf: Any = None) -> None:
+        """Open the link (to ``cf``, a Crazyflie a swarm made, or a new one), check the decks and start the logs."""
         cflib, Crazyflie, LogConfig = _cflib()
-        import logging
-
-        if not logging.getLogger("cflib").handlers and logging.getLogger().level > logging.DEBUG:
-            # cflib logs a failed connection with its traceback; the fault below says it in one line
-            logging.getLogger("cflib").setLevel(logging.CRITICAL)
-        cflib.crtp.init_drivers()
-        cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "bt-seek" / "cflib-toc"
-        try:
-            cache.mkdir(parents=True, exist_ok=True)
-            rw_cache = str(cache)
-        except OSError:
-            rw_cache = None
-        self.cf = cf = Crazyflie(rw_cache=rw_cache)
+        if cf is None:
+            _quiet_cflib()
+            cflib.crtp.init_drivers()
+            cf = Crazyflie(rw_cache=_toc_cache())
+        self.cf = cf
         done = threading.Event()
         failure: list[str] = []
         cf.fully_connected.add_callback(lambda uri: done.set())
@@ -175,6 +258,26 @@ class CrazyflieWorld(World):
             self._drop_link(wait=False)
             raise
         self._state = FlightState.LANDED
+
+    def _connect_team(self) -> None:
+        """Connect every drone at once, each in its own thread, through cflib's ``Swarm``; if one cannot be
+        reached, the others' links close again and the first reason is raised."""
+        cflib, _, _ = _cflib()
+        from cflib.crazyflie.swarm import CachedCfFactory, Swarm
+
+        _quiet_cflib()
+        cflib.crtp.init_drivers()
+        team = {m.uri: m for m in self._team}
+        self._swarm = Swarm(list(team), factory=CachedCfFactory(rw_cache=_toc_cache()))
+        try:
+            self._swarm.parallel_safe(lambda scf, m: m._connect(scf.cf), {uri: [m] for uri, m in team.items()})
+        except Exception as exc:  # noqa: BLE001 - Swarm wraps each thread's error; the first one is the reason
+            for m in self._team:
+                m._drop_link(wait=False)
+            cause = exc.__cause__ or exc
+            if isinstance(cause, BtSeekError):
+                raise cause from None
+            raise BtSeekError(f"cannot connect the swarm: {cause}", file=self._where) from None
 
     def _has_param(self, name: str) -> bool:
         group, _, var = name.partition(".")
@@ -331,14 +434,15 @@ class CrazyflieWorld(World):
 
     # -- perception ---------------------------------------------------------------
     def pose(self) -> Pose:
-        """The state estimate; with world.start_x/start_y, turned and moved into the arena's frame."""
-        p, o = self._pose, self.options
-        if self.pose_frame == "takeoff":
+        """The state estimate; with the take-off pose (world.start_x/start_y, or world.starts), turned and moved
+        into the arena's frame."""
+        p = self._pose
+        if self._start is None:
             return p
-        a = math.radians(o["start_yaw"])
+        x0, y0, a = self._start
         c, s = math.cos(a), math.sin(a)
         yaw = (p.yaw + a + math.pi) % (2 * math.pi) - math.pi
-        return Pose(o["start_x"] + c * p.x - s * p.y, o["start_y"] + s * p.x + c * p.y, p.z, yaw)
+        return Pose(x0 + c * p.x - s * p.y, y0 + s * p.x + c * p.y, p.z, yaw)
 
     def ranges(self) -> dict[str, float | None]:
         return dict(self._ranges)
@@ -372,19 +476,27 @@ class CrazyflieWorld(World):
 
     # -- time -----------------------------------------------------------------------
     def advance(self, until: float) -> None:
-        """Wait (really) until ``until``, resending the setpoint and watching the link, sensor and battery."""
+        """Wait (really) until ``until``, resending every drone's setpoint and watching its link, sensor and
+        battery (a swarm's drones all through the first one's)."""
+        if self._drone:
+            raise RuntimeError("a swarm's drone does not keep the time: advance the world (drones()[0])")
         period = 1.0 / self.options["setpoint_hz"]
+        onboard = self.options["onboard"]
         while True:
             now = self.clock.now()
-            self._check_faults(now)
-            if not self.options["onboard"]:
-                self._update_state(now)
-            if not self.options["onboard"] and self._state is not FlightState.LANDED and now - self._last_sent >= period:
-                self._send(now)
+            wake = until
+            for m in self._team:
+                m._check_faults(now)
+                if onboard:
+                    continue
+                m._update_state(now)
+                if m._state is not FlightState.LANDED:
+                    if now - m._last_sent >= period:
+                        m._send(now)
+                    wake = min(wake, m._last_sent + period)
             if now >= until:
                 return
-            self.clock.wait_until(min(until, self._last_sent + period
-                                      if self._state is not FlightState.LANDED and not self.options["onboard"] else until))
+            self.clock.wait_until(wake)
 
     def _update_state(self, now: float) -> None:
         z_sp = self._z_now(now)
@@ -412,11 +524,16 @@ class CrazyflieWorld(World):
             if mean < o["min_vbat"]:
                 self._fault = f"battery low: {mean:.2f} V < {o['min_vbat']:.2f} V (world.min_vbat)"
         if self._fault is not None:
-            raise WorldFault(self._fault)
+            raise WorldFault(self._fault if self._swarm is None and not self._drone or self.uri in self._fault
+                             else f"{self.uri}: {self._fault}")
 
     # -- records ------------------------------------------------------------------
     def record_flight(self, folder: Any) -> None:
-        self._writer = FlightLogWriter(Path(folder), self.binding.csv)
+        """The flight in the authors' layout: ``folder`` for drone 0, ``folder-K`` beside it for a swarm's drone K."""
+        folder = Path(folder)
+        for m in self._team:
+            m._writer = FlightLogWriter(folder if not m._drone else folder.with_name(f"{folder.name}-{m._drone}"),
+                                        self.binding.csv)
 
     def observe(self, t: float, action: str) -> None:
         if self._writer is not None and self._cf_t is not None:
@@ -428,16 +545,31 @@ class CrazyflieWorld(World):
 
     # -- the end: always down ------------------------------------------------------
     def close(self) -> None:
-        """Stop, land and disconnect. Safe to call more than once and after any failure."""
+        """Stop, land and disconnect every drone (a swarm's at once, one thread each). Safe to call more than once
+        and after any failure."""
+        if self._closed:
+            return
+        if self._swarm is None:
+            self._close_one()
+            return
+        try:
+            self._swarm.parallel_safe(lambda scf, m: m._close_one(), {m.uri: [m] for m in self._team})
+        except Exception:  # noqa: BLE001 - each drone's landing is its own; one that failed must not stop the rest
+            for m in self._team:
+                if not m._closed:
+                    m._close_one()
+
+    def _close_one(self) -> None:
         if self._closed:
             return
         cf = getattr(self, "cf", None)
+        who = f" {self.uri}" if self._swarm is not None or self._drone else ""
         try:
             if cf is not None and cf.link is not None and self.options["onboard"]:
                 self._stop_app()
             elif cf is not None and cf.link is not None and self._state is not FlightState.LANDED:
                 why = f" ({self._fault})" if self._fault else ""
-                sys.stderr.write(f"bt-seek: crazyflie: stopping and landing{why}\n")
+                sys.stderr.write(f"bt-seek: crazyflie{who}: stopping and landing{why}\n")
                 self._fail_safe_land()
         finally:
             self._closed = True

@@ -19,25 +19,12 @@ class LinkService:
         """Serve until :meth:`stop`, ``duration`` seconds, or (``once``) until a client that has flown
         has landed (or crashed) and then sent nothing for ``idle_exit`` real seconds (``duration`` is on the peer's
         clock, which ``cfsim --speed`` makes run faster than real time)."""
-        while not self.stopped:
-            now = self.clock.now()
-            if duration is not None and now >= duration:
-                break
-            if once and self.take_offs and (self.world.landed or self.crashed) and self.last_packet_in is not None \
-                    and now - self.last_packet_in > idle_exit * getattr(self.clock, "rate", 1.0):
-                break
-            self.step(now)
-            if self.dead:
-                break
-            wake = self._next_wake(now)
-            timeout = max(0.0, wake - self.clock.now()) / getattr(self.clock, "rate", 1.0)  # in real seconds
-            try:
-                ready, _, _ = select.select([self.sock], [], [], timeout)
-            except (OSError, ValueError):  # socket closed under us
-                break
-            if ready:
-                self._receive()
-        self.close()
+        serve_peers([self], duration=duration, once=once, idle_exit=idle_exit)
+
+    def _done(self, now: float, idle_exit: float) -> bool:
+        """``--once``: a client has flown, the drone is down and the client has been quiet for ``idle_exit``."""
+        return bool(self.take_offs) and (self.world.landed or self.crashed) and self.last_packet_in is not None \
+            and now - self.last_packet_in > idle_exit * getattr(self.clock, "rate", 1.0)
 
     def _next_wake(self, now: float) -> float:
         wake = now + PHYSICS_PERIOD
@@ -254,3 +241,36 @@ class LinkService:
             if index < len(entries):
                 e = entries[index]
                 self._send(port, 0, struct.pack("<BHB", cmd, index, type_id(e)) + crtp.toc_name(e.group, e.name))
+
+
+def serve_peers(peers: list[Any], duration: float | None = None, once: bool = False, idle_exit: float = 2.0) -> None:
+    """Serve several peers on one clock (one drone, or a swarm's, ``cfsim --drones N``) in one loop: each steps
+    at the same instant, then the loop waits for the first socket with a datagram or the first peer's next
+    deadline. Ends when any peer is stopped, every peer has died, at ``duration``, or (``once``) when every peer
+    is done."""
+    clock = peers[0].clock
+    rate = getattr(clock, "rate", 1.0)
+    try:
+        while not any(p.stopped for p in peers):
+            now = clock.now()
+            if duration is not None and now >= duration:
+                break
+            if once and all(p._done(now, idle_exit) for p in peers):
+                break
+            for p in peers:
+                p.step(now)
+            live = [p for p in peers if not p.dead]  # a swarm's drone that died leaves the others flying
+            if not live:
+                break
+            wake = min(p._next_wake(now) for p in live)
+            timeout = max(0.0, wake - clock.now()) / rate  # in real seconds
+            try:
+                ready, _, _ = select.select([p.sock for p in live], [], [], timeout)
+            except (OSError, ValueError):  # a socket closed under us
+                break
+            for p in live:
+                if p.sock in ready:
+                    p._receive()
+    finally:
+        for p in peers:
+            p.close()

@@ -1,0 +1,211 @@
+"""A swarm through cflib: ``cfsim --drones N`` serves N drones in one arena on N URIs, cflib's own ``Swarm``
+flies them, and the crazyflie world with several URIs flies each drone's tree from this machine."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import struct
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+if not os.environ.get("CI"):  # under CI a missing cflib is a failure, not a skip
+    pytest.importorskip("cflib")
+
+from bt_seek import BtSeekError, SimClock, load_tree_file  # noqa: E402
+from bt_seek.run.runner import Runner, RunFault  # noqa: E402
+from bt_seek_crazyflie import crtp  # noqa: E402
+from bt_seek_crazyflie.peer.swarm import swarm_for_tree  # noqa: E402
+from bt_seek_crazyflie.world import split_uris  # noqa: E402
+from helpers import wait_for  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+HEAT = ROOT / "trees" / "heat.yaml"
+SWARM = ROOT / "trees" / "swarm-heat.yaml"
+BT_SEEK = [sys.executable, "-m", "bt_seek.cli"]
+
+
+def _cfsim(tmp_path, tree, *args, drones=3, seed=3):
+    """``cfsim --drones N`` in a subprocess: the process, the drones' URIs and the world.starts it printed."""
+    proc = subprocess.Popen([*BT_SEEK, "cfsim", str(tree), "--drones", str(drones), "--port", "0", "--seed", str(seed),
+                             "--once", "--out", str(tmp_path / "peer"), *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    serving, stands = proc.stdout.readline(), proc.stdout.readline()
+    uris = re.findall(r"udp://127\.0\.0\.1:\d+", serving)
+    assert len(uris) == drones and f"({drones} drones, " in serving, serving + proc.stderr.read()
+    starts = json.loads(re.search(r"world\.starts=(\[.*\])'$", stands.strip()).group(1))
+    assert len(starts) == drones
+    return proc, uris, starts
+
+
+def _hover(vx, vy, yaw_rate, z):
+    return bytes([crtp.header(crtp.COMMANDER_GENERIC, 0), crtp.SP_HOVER]) + struct.pack("<ffff", vx, vy, yaw_rate, z)
+
+
+@pytest.mark.slow
+def test_cflibs_own_swarm_flies_three_drones_in_one_arena(tmp_path):
+    """examples/swarm_hop.py is cflib's Swarm and MotionCommander and nothing of bt-seek's: each drone takes off,
+    hops 0.2 m ahead and lands, at once; the peer's record has each drone's flight."""
+    proc, uris, starts = _cfsim(tmp_path, HEAT)
+    try:
+        r = subprocess.run([sys.executable, str(ROOT / "examples" / "swarm_hop.py"), *uris], capture_output=True,
+                           text=True, timeout=120)
+        assert r.returncode == 0, r.stdout + r.stderr
+    finally:
+        out, err = proc.communicate(timeout=30)
+    assert [line for line in out.splitlines() if line.startswith("cfsim: drone ")] == [
+        line for line in out.splitlines() if re.match(r"cfsim: drone \d: done: 1 take-off\(s\), landed ", line)], out
+    report = json.loads((tmp_path / "peer" / "peer.json").read_text())
+    assert report["uris"] == uris and report["landed"] and not report["crashed"] and report["take_offs"] == 3
+    for k, (d, (x0, y0, yaw)) in enumerate(zip(report["drones"], starts)):
+        assert d["take_offs"] == 1 and d["landed"] and d["setpoints"] > 10, k
+        hop = math.hypot(d["final"]["x"] - x0, d["final"]["y"] - y0)
+        assert 0.12 < hop < 0.3, (k, hop)  # each drone moved in the one arena, its own hop
+        ahead = math.atan2(d["final"]["y"] - y0, d["final"]["x"] - x0)
+        assert abs((ahead - math.radians(yaw) + math.pi) % (2 * math.pi) - math.pi) < 0.35, k  # along its heading
+        assert (tmp_path / "peer" / f"setpoints-{k}.csv").read_text().count("\n") == d["setpoints_kept"] + 1
+    # each stood where cfsim said, and the record says it too, in the arena's frame
+    assert len({(round(x, 2), round(y, 2)) for x, y, _ in starts}) == 3
+
+
+@pytest.mark.slow
+def test_each_drones_tree_flies_from_this_machine_and_every_drone_lands(tmp_path):
+    """bt-seek run with three --uri: three trees on this machine, three cflib links (connected through cflib's
+    Swarm), the runner's radio between the trees. stop_rise=0 declares at the first check after take-off, so
+    the path through cflib is certain whatever the machine's timing."""
+    proc, uris, starts = _cfsim(tmp_path, SWARM)
+    try:
+        run = subprocess.run([*BT_SEEK, "run", str(SWARM), "--seed", "3", "--world", "crazyflie",
+                              *[a for u in uris for a in ("--uri", u)], "--set", f"world.starts={json.dumps(starts)}",
+                              "--set", "stop_rise=0", "--max-time", "60", "--out", str(tmp_path / "rec"), "-q",
+                              "--no-rrd"], capture_output=True, text=True, cwd=ROOT, timeout=200)
+        assert run.returncode == 0, run.stdout + run.stderr
+    finally:
+        proc.communicate(timeout=30)
+    assert run.stdout.startswith("declared the source after"), run.stdout
+    summary = json.loads((tmp_path / "rec" / "summary.json").read_text())
+    assert summary["world"] == "crazyflie" and summary["drones"] == 3 and summary["outcome"] == "declared"
+    assert [m["drone"] for m in summary["team"]] == [0, 1, 2]
+    assert all(m["end"] in ("declared", "team_declared") for m in summary["team"])
+    report = json.loads((tmp_path / "peer" / "peer.json").read_text())
+    assert all(d["take_offs"] == 1 and d["landed"] and not d["crashed"] for d in report["drones"])
+    # every drone's flight in the authors' layout, and its declaration (action 4) last
+    for k, name in enumerate(("flight", "flight-1", "flight-2")):
+        codes = [line.split(",")[1].strip() for line in (tmp_path / "rec" / name / "action.csv").read_text().splitlines()]
+        assert codes and codes[-1] == "4", (k, codes[-5:])
+    # the poses are in the arena's frame (world.starts): each drone's first row is where cfsim put it
+    team = (tmp_path / "rec" / "team.csv").read_text().splitlines()
+    header = team[0].split(",")
+    first = {}
+    for row in team[1:]:
+        cells = dict(zip(header, row.split(",")))
+        first.setdefault(int(cells["drone"]), (float(cells["x"]), float(cells["y"])))
+    for k, (x0, y0, _) in enumerate(starts):
+        assert math.hypot(first[k][0] - x0, first[k][1] - y0) < 0.05, (k, first[k], (x0, y0))
+    assert (tmp_path / "rec" / "radio.csv").read_text().count("\n") > 3  # the trees shared over the runner's radio
+
+
+@pytest.mark.slow
+def test_a_drone_whose_link_dies_ends_the_run_and_the_others_land(tmp_path):
+    """The swarm's fault is the run's: the dead drone's URI is named, and every other drone lands, not cut."""
+    swarm = swarm_for_tree(SWARM, 3, seed=3, port=0)
+    thread = threading.Thread(target=swarm.serve, kwargs={"duration": 150}, daemon=True)
+    thread.start()
+    starts = [[g.x, g.y, math.degrees(g.yaw)] for g in (p.world.ground_truth() for p in swarm.peers)]
+    victim = swarm.peers[1]
+
+    def kill_when_flying():
+        if wait_for(lambda: victim.take_offs and victim.world.pose().z > 0.25, 60):
+            victim.dead = True
+            victim.sock.close()
+
+    killer = threading.Thread(target=kill_when_flying, daemon=True)
+    killer.start()
+    try:
+        tf = load_tree_file(SWARM, world="crazyflie", seed=3, overrides=[
+            f"world.uri={','.join(swarm.uris)}", f"world.starts={json.dumps(starts)}", "run.max_time=60"])
+        with pytest.raises(RunFault) as err:
+            Runner(tf, record_dir=tmp_path / "rec").run(catch_sigint=False)
+        killer.join(5)
+        assert swarm.uris[1] in str(err.value) and "lost" in str(err.value), str(err.value)
+        assert wait_for(lambda: all(p.world.landed for p in swarm.peers if p is not victim), 15)
+    finally:
+        swarm.stop()
+        thread.join(10)
+    report = swarm.report()
+    assert [d["crashed"] for d in report["drones"]] == [False, False, False]
+    assert report["drones"][0]["landed"] and report["drones"][2]["landed"]
+    assert json.loads((tmp_path / "rec" / "summary.json").read_text())["outcome"] == "fault"
+
+
+def test_the_arena_steps_once_for_every_drone_and_each_peer_commands_its_own():
+    """On the simulated clock: drone 1's peer takes its drone off and flies it; drone 0, on the ground, stays; the
+    arena's time is the peers' time, not twice it."""
+    clock = SimClock()
+    swarm = swarm_for_tree(HEAT, 2, seed=3, port=0, clock=clock)
+    try:
+        p0, p1 = swarm.peers
+        start0, start1 = p0.world.pose(), p1.world.pose()
+        client = ("127.0.0.1", 40000)
+        for i in range(400):  # 4 s: take off, then fly forward
+            clock.advance_ns(10_000_000)
+            if i % 10 == 0:
+                p1.handle(_hover(0.2 if i > 200 else 0.0, 0.0, 0.0, 0.3), client)
+            for p in swarm.peers:
+                p.step(clock.now())
+        assert swarm.world.clock.now() == pytest.approx(clock.now(), abs=0.006)
+        assert p0.world.landed and p0.take_offs == 0 and (p0.world.pose().x, p0.world.pose().y) == (start0.x, start0.y)
+        moved = math.hypot(p1.world.pose().x - start1.x, p1.world.pose().y - start1.y)
+        assert p1.take_offs == 1 and not p1.world.landed and 0.2 < moved < 0.45, moved
+        assert p1.world.pose().z == pytest.approx(0.3, abs=0.05)
+    finally:
+        swarm.close()
+
+
+@pytest.mark.parametrize("uri, message", [
+    ("udp://127.0.0.1:19850,udp://127.0.0.1:19850", "udp://127.0.0.1:19850 is given twice: two drones cannot share one URI"),
+    ("udp://127.0.0.1:19850,", "an empty URI"),
+    (",".join(f"udp://127.0.0.1:{19850 + k}" for k in range(17)), "17 URIs: a swarm flies at most 16 drones"),
+], ids=["two drones on one URI", "empty", "too many"])
+def test_the_swarms_uris_are_refused_in_one_line(uri, message):
+    with pytest.raises(BtSeekError, match=re.escape(message)):
+        split_uris(uri)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--uri", "udp://127.0.0.1:9", "--uri", "udp://127.0.0.1:9"],
+     "world.uri: udp://127.0.0.1:9 is given twice: two drones cannot share one URI"),
+    (["--uri", "udp://127.0.0.1:9", "--uri", "udp://127.0.0.1:10", "--set", "world.starts=[[0,0,0]]"],
+     "world.starts must be 2 take-off pose(s)"),
+    (["--uri", "udp://127.0.0.1:9", "--uri", "udp://127.0.0.1:10", "--set", "world.starts=[[0,0],[1,'a']]"],
+     "world.starts must be 2 take-off pose(s)"),
+    (["--uri", "udp://127.0.0.1:9", "--uri", "udp://127.0.0.1:10", "--set", "world.start_x=1", "--set",
+      "world.start_y=1"], "world.start_x/start_y place one drone: a swarm's take-off poses are world.starts"),
+    (["--uri", "udp://127.0.0.1:9", "--uri", "udp://127.0.0.1:10", "--set", "world.onboard=true"],
+     "world.onboard flies one drone"),
+], ids=["two drones on one URI", "starts too few", "starts not numbers", "start_x in a swarm", "onboard swarm"])
+def test_a_swarm_run_with_bad_uris_or_starts_is_one_line_and_exit_2_before_connecting(args, message):
+    r = subprocess.run([*BT_SEEK, "run", str(SWARM), "--world", "crazyflie", "--no-record", *args],
+                       capture_output=True, text=True, cwd=ROOT, timeout=60)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and message in lines[0], r.stderr
+    assert "swarm-heat.yaml" in lines[0] or "crazyflie udp://127.0.0.1:9" in lines[0], lines[0]  # where
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--drones", "3", "--onboard"], "cfsim --onboard flies one drone"),
+    (["--drones", "3", "--port", "65534"], "the drones' ports 65534-65536 go past 65535"),
+    (["--drones", "17"], "Invalid value for '--drones': 17 is not in the range 1<=x<=16."),
+    (["--drones", "12", "--set", "scenario.drone_spacing=1.0"], "cfsim --drones 12: 12 drones do not fit in the 3.6 x 2.2 m"),
+], ids=["onboard", "ports", "too many", "do not fit"])
+def test_cfsim_refuses_a_swarm_it_cannot_serve_in_one_line(args, message):
+    r = subprocess.run([*BT_SEEK, "cfsim", str(HEAT), "--duration", "1", *args], capture_output=True, text=True,
+                       cwd=ROOT, timeout=60)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and message in lines[-1] and len([x for x in lines if "rror" in x]) == 1, r.stderr
