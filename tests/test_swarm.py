@@ -133,11 +133,61 @@ def test_the_drones_sense_one_field_each_with_its_own_sensor():
     assert light.drones()[0].signal().value != light.drones()[1].signal().value
 
 
-def test_a_gas_plume_is_not_shared_between_drones_yet_and_says_so(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(swarm_tree(tmp_path, 2, "plume-cast")),
-                        "--no-record"], capture_output=True, text=True, cwd=ROOT, timeout=300)
-    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
-    assert "a swarm (scenario.drones > 1) in one gas plume is not modelled yet" in r.stderr
+def _gas_world(n: int, starts: list | None = None, seed: int = 4) -> SimWorld:
+    from bt_seek_gas.gas import Gas
+
+    scenario = {"arena": [10.0, 6.0], "source": [1.5, 3.0], "start": [3.0, 3.0], "drones": n}
+    if starts:
+        scenario["drone_starts"] = starts
+    return make_world(scenario, seed=seed, sensor=Gas(defaults(Gas.params)))
+
+
+def _readings(world: SimWorld, seconds: float) -> list[list[float]]:
+    out = [[] for _ in world.drones()]
+    t = world.clock.now()
+    seq = [-1] * len(out)
+    while t < seconds:
+        t += 0.1
+        world.advance(t)
+        for k, d in enumerate(world.drones()):
+            s = d.signal()
+            if s is not None and s.seq != seq[k]:
+                seq[k] = s.seq
+                out[k].append(s.value)
+    return out
+
+
+def test_a_swarm_flies_in_one_gas_plume_each_drone_with_its_own_sensor():
+    """One plume for every drone: stepped once an instant, each drone's MOX response at its own place. Drone 0
+    reads what it reads alone (the plume is its, stepped as alone); a drone 1 m downwind of the leak on the
+    plume's axis reads it far more than one 2.5 m across the wind, and two drones in the same place read the same
+    plume through their own noise."""
+    alone = _readings(_gas_world(1), 30.0)[0]
+    w = _gas_world(3, [[2.5, 3.0], [3.0, 0.5]])
+    models = [d.reading_source() for d in w.drones()]
+    assert models[0]._team is models[1]._team is models[2]._team is not None
+    assert {id(m._m.plume) for m in models} == {id(models[0]._m.plume), id(None)}  # one plume: drone 0's
+    team = _readings(w, 30.0)
+    assert team[0] == alone  # drone 0, on the ground at (3, 3), bit for bit
+    on_axis, across = sum(team[1]) / len(team[1]), sum(team[2]) / len(team[2])
+    assert on_axis > 0.5 and across < 0.1 * on_axis, (on_axis, across)
+    assert len(team[1]) == len(team[2]) == len(alone)
+    # the plume's concentration at several points is its concentration at each
+    plume = models[0]._m.plume
+    xs, ys = [0.5, 1.0, 2.0], [0.0, 0.1, -0.2]
+    import numpy as np
+
+    for x, y, c in zip(xs, ys, plume.points(np.array(xs), np.array(ys))):
+        assert c == pytest.approx(plume.concentration(np.array([x]), np.array([y]))[0], rel=1e-12)
+
+
+def test_a_gas_swarm_runs_and_its_drones_search_one_plume(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(swarm_tree(tmp_path, 3, "plume-cast-tuned")),
+                        "--seed", "10001", "--out", str(tmp_path / "rec"), "--no-rrd", "-q"], capture_output=True,
+                       text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((tmp_path / "rec" / "summary.json").read_text())
+    assert summary["drones"] == 3 and len(summary["team"]) == 3 and summary["outcome"] in ("found", "declared", "timeout")
 
 
 # -- the runner ------------------------------------------------------------------------------------------------

@@ -84,9 +84,25 @@ def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: lis
     tf = episode_tree(tree, cell, seed, extra, scenario)
     runner = Runner(tf, record_dir=None)
     summary = runner.run(catch_sigint=False).summary  # Ctrl-C stops the sweep, not one episode
-    shortest, t_star = _t_star(runner.built, runner.world.static_scene())
-    return {"cell": cell.index, "episode": episode, "seed": seed, **{k: summary[k] for k in EPISODE_KEYS},
-            "shortest_path_m": shortest, "t_star_s": t_star}
+    scene = runner.world.static_scene()
+    shortest, t_star = _t_star(runner.built, scene)
+    row = {"cell": cell.index, "episode": episode, "seed": seed, **{k: summary[k] for k in EPISODE_KEYS},
+           "shortest_path_m": shortest, "t_star_s": t_star}
+    if "team" in summary:  # a swarm: each drone's end, path and declaration, and its own shortest path
+        row["team"] = [{**member, "shortest_path_m": _drone_shortest(scene, member["drone"], shortest)}
+                       for member in summary["team"]]
+    return row
+
+
+def _drone_shortest(scene: dict[str, Any], k: int, first: float | None) -> float | None:
+    """Drone ``k``'s shortest path to the source: from its own start (the scene's ``team``; drone 0's is
+    ``first``)."""
+    from ..metrics import shortest_path_length
+
+    team = scene.get("team") or []
+    if k == 0 or k > len(team):
+        return first if k == 0 else None
+    return shortest_path_length({**scene, "start": team[k - 1]["start"]})
 
 
 def _t_star(built: Any, scene: dict[str, Any]) -> tuple[float | None, float | None]:

@@ -112,9 +112,7 @@ class _Mox:
             settings = _noiseless(settings)
         self.plume = FilamentPlume(settings, self.plume_rngs, steady=self.noise_scale == 0,
                                    blocked=self._blocked(source) if self.obstacle_at is not None else None)
-        self.baseline = np.array([o["baseline_spread"] * float(r.uniform(-1.0, 1.0)) for r in noise_rngs])
-        self.normals = BatchDraws(noise_rngs, "standard_normal")
-        self.baseline *= self.noise_scale
+        self._noise(noise_rngs)
         # the plume has flowed a while before the flight: as long as the wind takes to cross the region
         settle = (o["upwind_m"] + o["downwind_m"]) / max(o["wind_speed"], 0.05)
         for _ in range(int(math.ceil(settle / self.dt))):
@@ -122,6 +120,17 @@ class _Mox:
         px, py = self.frame(x, y, source)
         self.response = self.plume.concentration(px, py, 0.0)
         self.last_c = np.zeros(self.n)  # the plume at the drone at the last reading (none yet), for pictures
+
+    def _noise(self, noise_rngs: list[np.random.Generator]) -> None:
+        """The sensor's own draws: each flight's baseline, and the stream of its drift and white noise."""
+        self.baseline = np.array([self.o["baseline_spread"] * float(r.uniform(-1.0, 1.0)) for r in noise_rngs])
+        self.normals = BatchDraws(noise_rngs, "standard_normal")
+        self.baseline *= self.noise_scale
+
+    def join(self, rng: np.random.Generator) -> None:
+        """A swarm's drone in another drone's plume (:class:`_TeamPlume`): only its sensor's draws, from its own
+        stream, drawn as :meth:`reset` draws them."""
+        self._noise([np.random.default_rng(int(rng.integers(0, 2**63, size=2)[1]))])
 
     def _blocked(self, source: np.ndarray):  # noqa: ANN202 - the plume's callback
         """The world's obstacles in the plume's frame: each row of puffs moved back to its episode's world."""
@@ -137,15 +146,24 @@ class _Mox:
 
     def sample(self, x: np.ndarray, y: np.ndarray, source: np.ndarray) -> np.ndarray:
         assert self.plume is not None, "reset() first"
-        o = self.o
         px, py = self.frame(x, y, source)
-        r = self.response
-        for _ in range(self.k):
+        self.response = self.lag(self.response, px, py, self.k)
+        return self.read_out(self.response)
+
+    def lag(self, r: np.ndarray, px: np.ndarray, py: np.ndarray, steps: int, points: bool = False) -> np.ndarray:
+        """Step the plume ``steps`` times; the sensor's response ``r`` at (px, py) after each: each episode's at its
+        point, or (``points``) episode 0's at each of several (a swarm's drones)."""
+        assert self.plume is not None
+        for _ in range(steps):
             self.plume.step(self.dt)
-            c = self.plume.concentration(px, py, 0.0)
+            c = self.plume.points(px, py) if points else self.plume.concentration(px, py, 0.0)
             r = r + (c - r) * np.where(c > r, self.up, self.down)
-        self.response = r
         self.last_c = c  # the plume at the drone, for pictures' hits
+        return r
+
+    def read_out(self, r: np.ndarray) -> np.ndarray:
+        """The reading of a response ``r``: the baseline's drift and white noise added, then the read-out's step."""
+        o = self.o
         value = r
         if self.noise_scale > 0:
             draws = self.normals.take(2)
@@ -186,12 +204,61 @@ def _edges(centres: np.ndarray) -> np.ndarray:
     return np.concatenate([[c[0] - (c[1] - c[0]) / 2], (c[1:] + c[:-1]) / 2, [c[-1] + (c[-1] - c[-2]) / 2]])
 
 
+class _TeamPlume:
+    """A swarm's one plume: the first drone's (its ``_Mox`` steps it), each drone's sensor response integrated
+    at that drone's position at every plume step, each drone's noise its own.
+
+    The drones read on one schedule (the sim world's), in drone order. The first reading of an instant steps the
+    plume through the sensor's period, with every drone's response at its latest position: the reading drone's
+    now, the others' at their last reading, one period before (a drone moves 3 cm in a 0.1 s period at 0.3 m/s).
+    A later reading of the same instant finds the plume there already and reads its own response.
+    """
+
+    def __init__(self, lead: "GasModel") -> None:
+        assert lead._m is not None, "reset() first"
+        self.mox = lead._m  # the lead drone's: the plume, its step, the lag's gains
+        self.members: list[GasModel] = [lead]
+        self.xy = [lead._xy]
+        self.r = np.array([float(lead._m.response[0])])
+        self.readings = [0]
+        self.steps = 0
+
+    def join(self, model: "GasModel", rng: np.random.Generator, probe: Probe) -> None:
+        m = self.mox
+        model._m = _Mox(model.o, model.period, 1)
+        model._m.noise_scale = model.noise_scale
+        model._m.join(rng)
+        px, py = m.frame(np.array([probe.x]), np.array([probe.y]), np.array([probe.source]))
+        assert m.plume is not None
+        self.members.append(model)
+        self.xy.append((probe.x, probe.y))
+        self.r = np.append(self.r, m.plume.points(px, py)[0])
+        self.readings.append(0)
+
+    def response(self, model: "GasModel", probe: Probe) -> float:
+        """Drone ``model``'s sensor response at its reading now (before its noise)."""
+        j = self.members.index(model)
+        self.xy[j] = (probe.x, probe.y)
+        self.readings[j] += 1
+        m = self.mox
+        due = self.readings[j] * m.k
+        if self.steps < due:
+            xy = np.array(self.xy)
+            source = np.repeat(np.array([probe.source], dtype=float)[:, :2], len(xy), axis=0)
+            px, py = m.frame(xy[:, 0], xy[:, 1], source)
+            self.r = m.lag(self.r, px, py, due - self.steps, points=True)
+            self.steps = due
+            m.last_c = m.last_c[:1]  # the lead drone's, for its pictures
+        return float(self.r[j])
+
+
 class GasModel(FieldModel):
     """One episode's plume and MOX sensor (the sim world's binding)."""
 
     def __init__(self, options: dict, period: float) -> None:
         self.o, self.period = dict(options), period
         self._m: _Mox | None = None
+        self._team: _TeamPlume | None = None  # a swarm's one plume (share), or None
 
     @property
     def plume(self) -> FilamentPlume | None:
@@ -246,13 +313,21 @@ class GasModel(FieldModel):
         return out
 
     def share(self, other: FieldModel) -> None:
-        """Not yet: the plume is stepped inside each reading, for one sensor; drones would each see a plume of
-        their own, which is not a swarm in one plume."""
-        raise BtSeekError("sensor 'gas': a swarm (scenario.drones > 1) in one gas plume is not modelled yet: the "
-                          "plume is stepped for one sensor; fly the gas sensor with one drone")
+        """A swarm in one plume: ``other`` (a teammate's model, not reset yet) reads this drone's plume, each drone's
+        sensor its own (:class:`_TeamPlume`)."""
+        if not isinstance(other, GasModel):
+            raise BtSeekError("sensor 'gas': a swarm flies one sensor: every drone's model is the gas sensor's")
+        if self._team is None:
+            self._team = _TeamPlume(self)
+        other._team = self._team
 
     def reset(self, rng: np.random.Generator, probe: Probe) -> None:
         self._source = probe.source
+        self._xy = (probe.x, probe.y)
+        if self._team is not None and self._team.members[0] is not self:  # a teammate: in the first drone's plume
+            self._team.join(self, rng, probe)
+            return
+        self._team = None
         self._m = _Mox(self.o, self.period, 1)
         self._m.noise_scale = self.noise_scale
         self._m.obstacle_at = self.obstacle_at
@@ -260,6 +335,8 @@ class GasModel(FieldModel):
 
     def sample(self, probe: Probe) -> float:
         assert self._m is not None, "reset() first"
+        if self._team is not None:
+            return float(self._m.read_out(np.array([self._team.response(self, probe)]))[0])
         return float(self._m.sample(np.array([probe.x]), np.array([probe.y]), np.array([probe.source]))[0])
 
     def batch(self, n: int) -> "GasBatch":

@@ -286,6 +286,15 @@ class FilamentPlume:
         c = amplitude / self.r_sq ** 1.5 * np.exp(-d_sq / (2.0 * self.r_sq))
         return np.where(self.alive, c, 0.0).sum(axis=1)
 
+    def points(self, x: np.ndarray, y: np.ndarray, z: float = 0.0) -> np.ndarray:
+        """Episode 0's concentration at several points (x[i], y[i], z): a swarm's drones in one plume."""
+        x = np.asarray(x, dtype=float).reshape(-1, 1)
+        y = np.asarray(y, dtype=float).reshape(-1, 1)
+        d_sq = (self.x[0] - x) ** 2 + (self.y[0] - y) ** 2 + (self.z[0] - z) ** 2
+        amplitude = self.s.puff_amount / math.sqrt(8.0 * math.pi ** 3)
+        c = amplitude / self.r_sq[0] ** 1.5 * np.exp(-d_sq / (2.0 * self.r_sq[0]))
+        return np.where(self.alive[0], c, 0.0).sum(axis=1)
+
     def puff_count(self) -> np.ndarray:
         """Each episode's puffs alive."""
         return self.alive.sum(axis=1)
