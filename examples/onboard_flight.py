@@ -22,7 +22,8 @@ from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 
 PHASES = ("idle", "running", "landing", "done")
-ENDS = ("none", "declared", "tree_success", "tree_failure", "stopped", "sensor", "battery", "timeout", "landed")
+ENDS = ("none", "declared", "tree_success", "tree_failure", "stopped", "sensor", "battery", "timeout", "landed",
+        "team_declared")
 VARIABLES = (("btseek.phase", "uint8_t"), ("btseek.end", "uint8_t"), ("btseek.decision", "int16_t"),
              ("btseek.ticks", "uint32_t"), ("btseek.filtered", "float"), ("stateEstimate.x", "float"),
              ("stateEstimate.y", "float"), ("stateEstimate.z", "float"))

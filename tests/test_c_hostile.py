@@ -109,7 +109,7 @@ def _unescape(literal: str) -> bytes:
 def _preprocess(folder: Path, files: dict[str, str], name: str) -> str:
     for rel, text in files.items():
         (folder / Path(rel).name).write_text(text, encoding="utf-8")
-    for stub in ("app.h", "FreeRTOS.h", "task.h", "commander.h", "log.h", "param.h", "debug.h"):
+    for stub in ("app.h", "FreeRTOS.h", "task.h", "queue.h", "commander.h", "radiolink.h", "log.h", "param.h", "debug.h"):
         (folder / stub).write_text("")  # the firmware's headers: their macros stay as identifiers
     r = subprocess.run(["cc", "-E", "-P", "-std=c99", "-I", str(folder), str(folder / name)], capture_output=True,
                        text=True, timeout=60)

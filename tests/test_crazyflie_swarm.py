@@ -144,6 +144,89 @@ def test_a_drone_whose_link_dies_ends_the_run_and_the_others_land(tmp_path):
     assert json.loads((tmp_path / "rec" / "summary.json").read_text())["outcome"] == "fault"
 
 
+ONBOARD_TREE = ROOT / "trees" / "heat-tuned.yaml"
+#: three drones 1.1-1.2 m from the fire and no obstacles, seed 9: drone 1 declares about 12 s after btseek.run
+ONBOARD_SETS = ["scenario.start_distance=[1.1,1.2]", "scenario.random_obstacles.count=0"]
+
+
+@pytest.mark.realtime
+@pytest.mark.slow
+def test_cflibs_swarm_starts_three_trees_on_board_and_the_first_declaration_lands_the_team(tmp_path):
+    """cfsim --drones 3 --onboard: each drone runs the tree's app. examples/swarm_onboard.py (cflib's Swarm) only
+    sets btseek.drone, btseek.seed and btseek.run; the drone that declares tells the others over the peer-to-peer
+    radio, and they land. The drones' clock runs at 4x real time; the script measures no time."""
+    proc, uris, starts = _cfsim(tmp_path, ONBOARD_TREE, "--onboard", "--speed", "4",
+                                *[a for s in ONBOARD_SETS for a in ("--set", s)], seed=9)
+    try:
+        r = subprocess.run([sys.executable, str(ROOT / "examples" / "swarm_onboard.py"), *uris, "--seed", "90",
+                            "--timeout", "120"], capture_output=True, text=True, timeout=200)
+        assert r.returncode == 0, r.stdout + r.stderr
+    finally:
+        proc.communicate(timeout=30)
+    ends = [line.rsplit(": ", 1)[1] for line in r.stdout.splitlines() if "the run is over" in line]
+    assert len(ends) == 3 and ends.count("declared") >= 1 and set(ends) <= {"declared", "team_declared"}, r.stdout
+    report = json.loads((tmp_path / "peer" / "peer.json").read_text())
+    assert report["landed"] and not report["crashed"]
+    declarer = ends.index("declared")
+    d = report["drones"][declarer]
+    assert d["distance_to_source_m"] <= d["success_radius_m"]  # it found the fire
+    for k, other in enumerate(report["drones"]):
+        runs = other["onboard"]["runs"]
+        assert len(runs) == 1 and runs[0]["link_setpoints_after"] == 0, k  # nothing but the app flew it
+        if ends[k] == "team_declared":
+            assert other["onboard"]["p2p"]["heard"] >= 1 and other["onboard"]["p2p"]["told"] == 0
+    assert report["drones"][declarer]["onboard"]["p2p"]["told"] == 10
+    # the peer's record of the packets between them: the declarer's, to each teammate
+    rows = (tmp_path / "peer" / "p2p.csv").read_text().splitlines()
+    assert rows[0] == "sent_t,sender,receiver,outcome,bytes,what"
+    told = [row.split(",") for row in rows[1:]]
+    assert {int(row[1]) for row in told} == {declarer} and {row[3] for row in told} == {"delivered"}
+    assert {int(row[2]) for row in told} == {0, 1, 2} - {declarer} and all(row[5].startswith("declared at ") for row in told)
+
+
+@pytest.mark.parametrize("loss, heard", [(0.0, True), (1.0, False)])
+def test_on_board_a_teammates_declaration_lands_the_team_unless_the_radio_loses_it(loss, heard):
+    """The same flight on the simulated clock, with the scenario's radio: lossless, the team lands when drone 1
+    declares; with every packet lost, the others fly on (each until its own end)."""
+    swarm = swarm_for_tree(ONBOARD_TREE, 3, seed=9, port=0, clock=SimClock(), onboard=True,
+                           overrides=[*ONBOARD_SETS, f"scenario.radio.loss={loss}", "run.max_time=40"])
+    try:
+        report = swarm.fly_onboard(120, seeds=[90, 91, 92])
+    finally:
+        swarm.close()
+    ends = [d["onboard"]["end"] for d in report["drones"]]
+    assert ends[1] == "declared" and report["landed"], ends
+    if heard:
+        assert ends == ["team_declared", "declared", "team_declared"]
+        assert report["p2p"]["outcomes"] == {"delivered": 20}
+    else:
+        assert "team_declared" not in ends and report["p2p"]["outcomes"] == {"lost": 20}
+        assert all(d["onboard"]["p2p"]["heard"] == 0 for d in report["drones"])
+
+
+def test_the_apps_hear_only_a_well_formed_teammates_declaration():
+    """bt_seek_flight_hear: a declaration from another drone ends a running run; the drone's own, another version,
+    a short or long packet, another index and garbage are counted and ignored."""
+    import struct as st
+
+    from bt_seek import load_tree_file, onboard_flight
+
+    app = onboard_flight(load_tree_file(ONBOARD_TREE))
+    app.set(drone=2)
+    app.start(1, 0)
+    app.board.run, app.board.vbat, app.board.reading_new = 1, 4.0, 1
+    good = bytes([1, 0, 1, 255]) + st.pack("<f", 3.5)
+    for bad in (bytes([1, 2, 1, 255]) + st.pack("<f", 3.5), bytes([2, 0, 1, 255]) + st.pack("<f", 3.5), good[:7],
+                good + b"\0", bytes([1, 0, 1, 3]) + st.pack("<f", 3.5), b"", bytes(range(60))):
+        assert not app.hear(bad)
+    assert app.get("ignored") == 7 and app.get("heard") == 0
+    app.step(100)
+    assert app.end_name == "none"
+    assert app.hear(good) and app.get("heard") == 1
+    app.step(200)
+    assert app.end_name == "team_declared" and app.tell() == b""  # a drone that did not declare tells nothing
+
+
 def test_the_arena_steps_once_for_every_drone_and_each_peer_commands_its_own():
     """On the simulated clock: drone 1's peer takes its drone off and flies it; drone 0, on the ground, stays; the
     arena's time is the peers' time, not twice it."""
@@ -199,11 +282,10 @@ def test_a_swarm_run_with_bad_uris_or_starts_is_one_line_and_exit_2_before_conne
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--drones", "3", "--onboard"], "cfsim --onboard flies one drone"),
     (["--drones", "3", "--port", "65534"], "the drones' ports 65534-65536 go past 65535"),
     (["--drones", "17"], "Invalid value for '--drones': 17 is not in the range 1<=x<=16."),
     (["--drones", "12", "--set", "scenario.drone_spacing=1.0"], "cfsim --drones 12: 12 drones do not fit in the 3.6 x 2.2 m"),
-], ids=["onboard", "ports", "too many", "do not fit"])
+], ids=["ports", "too many", "do not fit"])
 def test_cfsim_refuses_a_swarm_it_cannot_serve_in_one_line(args, message):
     r = subprocess.run([*BT_SEEK, "cfsim", str(HEAT), "--duration", "1", *args], capture_output=True, text=True,
                        cwd=ROOT, timeout=60)

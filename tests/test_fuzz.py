@@ -256,3 +256,40 @@ def test_after_a_datagram_flood_real_cflib_still_connects_and_flies():
     finally:
         peer.stop()
         thread.join(5)
+
+
+_APP: list = []
+
+
+def _app():
+    """One on-board app (the tree's C and the flight around it), built once for the fuzzing below."""
+    if not _APP:
+        from bt_seek import load_tree_file, onboard_flight
+
+        _APP.append(onboard_flight(load_tree_file(TREES / "heat-tuned.yaml")))
+    return _APP[0]
+
+
+@settings(FUZZ, max_examples=300)
+@given(packets=st.lists(st.one_of(
+    st.binary(max_size=60),  # anything the radio could bring
+    st.builds(lambda v, s, c, i, x: bytes([v, s, c, i]) + struct.pack("<f", x), st.integers(0, 255),
+              st.integers(0, 255), st.integers(0, 255), st.integers(0, 255),
+              st.floats(allow_nan=True, allow_infinity=True, width=32))), max_size=40))
+def test_fuzz_p2p_packets_to_the_onboard_app(packets):
+    """A swarm's peer-to-peer packets, as the app's P2P callback hands them over (cfsim --drones N --onboard, the
+    firmware's radio): only a teammate's declaration (version 1, another sender, count 1, index 255, any float)
+    ends the run; everything else is counted, and the app flies on."""
+    app = _app()
+    app.set(drone=3)
+    app.start(7, 0)
+    app.board.run, app.board.vbat, app.board.reading_new = 1, 4.0, 1
+    heard = ignored = 0
+    for now, p in enumerate(packets, 1):
+        is_declaration = len(p) == 8 and p[0] == 1 and p[1] != 3 and p[2] == 1 and p[3] == 255
+        assert app.hear(p) == is_declaration
+        heard += is_declaration
+        ignored += not is_declaration
+        app.step(now * 100)
+        assert app.end_name == ("team_declared" if heard else "none")
+    assert (app.get("heard"), app.get("ignored")) == (heard, ignored)  # counted since the run started

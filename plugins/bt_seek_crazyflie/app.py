@@ -24,7 +24,7 @@ APP_STACK_WORDS = 300
 MAX_PARAM_NAME = 26 - 2 - len("btseek")
 _LOG_READ = {"float": "logGetFloat", "int8_t": "logGetInt", "int16_t": "logGetInt", "int32_t": "logGetInt",
              "uint8_t": "logGetUint", "uint16_t": "logGetUint", "uint32_t": "logGetUint"}
-_FIXED = ("run", "seed", "max_time", "sensor_timeout", "min_vbat", "land_velocity")
+_FIXED = ("run", "seed", "drone", "max_time", "sensor_timeout", "min_vbat", "land_velocity")
 
 
 def crazyflie_app(export: CExport) -> dict[str, str]:
@@ -144,7 +144,9 @@ def _glue(export: CExport, group: str, name: str, binding: Any, period_ms: int, 
 #include "app.h"
 #include "FreeRTOS.h"
 #include "task.h"
+#include "queue.h"
 #include "commander.h"
+#include "radiolink.h"
 #include "log.h"
 #include "param.h"
 
@@ -157,6 +159,8 @@ def _glue(export: CExport, group: str, name: str, binding: Any, period_ms: int, 
 #define BT_SEEK_SENSOR_PERIOD_MS {sensor_ms}  /* a new reading of {c_comment(binding.variable)} this often */
 /* above the radio's setpoints (COMMANDER_PRIORITY_CRTP): the app flies, the link only watches */
 #define BT_SEEK_PRIORITY COMMANDER_PRIORITY_EXTRX
+/* teammates' peer-to-peer packets waiting for the next tick (the radio's own P2P queue holds 5) */
+#define BT_SEEK_P2P_QUEUE 8
 
 /* names reach the firmware only as string data, printed with %s */
 static const char tree_name[] = {c_string(tf.name)};
@@ -170,6 +174,9 @@ static setpoint_t setpoint;
 
 static uint8_t run_param;
 static uint32_t seed_param;
+static uint8_t drone_param;  /* this drone's number in a swarm: the sender of its peer-to-peer packets */
+static QueueHandle_t p2p_in;
+static P2PPacket heard, told;
 static float max_time_param = {float(tf.run["max_time"])!r}f;
 static float sensor_timeout_param = 3.0f;
 static float min_vbat_param = 3.1f;
@@ -188,6 +195,14 @@ static float in_range(float v, float lo, float hi, float dflt)
     return (v >= lo && v <= hi) ? v : dflt;
 }}
 
+/* a teammate's peer-to-peer packet, in the radio link's task: queued for the app's next tick, never waited on */
+static void on_p2p(P2PPacket *p)
+{{
+    if (p2p_in != 0 && p->size <= P2P_MAX_DATA_SIZE) {{
+        (void)xQueueSend(p2p_in, p, 0);
+    }}
+}}
+
 static void start(uint32_t now)
 {{
     flight.sensor_timeout_ms = (uint32_t)({fixed["sensor_timeout"]} * 1000.0f);
@@ -195,6 +210,7 @@ static void start(uint32_t now)
     flight.land_velocity = {fixed["land_velocity"]};
     flight.max_time_ms = (uint32_t)({fixed["max_time"]} * 1000.0f);
     bt_seek_flight_start(&flight, seed_param, now);
+    flight.drone = drone_param;
 {psets}
     DEBUG_PRINT("run: seed %lu\\n", (unsigned long)seed_param);
 }}
@@ -214,6 +230,8 @@ void appMain(void)
         id_range[k] = logGetVarId("range", beams[k]);
     }}
     bt_seek_flight_defaults(&flight, BT_SEEK_PERIOD_MS, (uint32_t)(max_time_param * 1000.0f));
+    p2p_in = xQueueCreate(BT_SEEK_P2P_QUEUE, sizeof(P2PPacket));
+    p2pRegisterCB(on_p2p);
     if (!logVarIdIsValid(id_sensor)) {{
         DEBUG_PRINT("no log variable %s.%s: is the sensor deck attached?\\n", sensor_group, sensor_name);
     }}
@@ -243,7 +261,15 @@ void appMain(void)
             board.range_mm[k] = logVarIdIsValid(id_range[k]) ? (uint16_t)logGetUint(id_range[k]) : 8000;
         }}
         board.vbat = logGetFloat(id_vbat);
+        while (p2p_in != 0 && xQueueReceive(p2p_in, &heard, 0) == pdTRUE) {{
+            (void)bt_seek_flight_hear(&flight, heard.data, heard.size);
+        }}
         bt_seek_flight_step(&flight, now, &board, &out);
+        told.size = (uint8_t)bt_seek_flight_tell(&flight, told.data, P2P_MAX_DATA_SIZE);
+        if (told.size) {{  /* this drone declared: tell the team (a broadcast, no acknowledgement) */
+            told.port = 0;
+            (void)radiolinkSendP2PPacketBroadcast(&told);
+        }}
         if (out.send) {{
             memset(&setpoint, 0, sizeof(setpoint));
             setpoint.mode.z = modeAbs;
@@ -278,6 +304,7 @@ void appMain(void)
 PARAM_GROUP_START(btseek)
 PARAM_ADD(PARAM_UINT8, run, &run_param)
 PARAM_ADD(PARAM_UINT32, seed, &seed_param)
+PARAM_ADD(PARAM_UINT8, drone, &drone_param)
 PARAM_ADD(PARAM_FLOAT, max_time, &max_time_param)
 PARAM_ADD(PARAM_FLOAT, sensor_timeout, &sensor_timeout_param)
 PARAM_ADD(PARAM_FLOAT, min_vbat, &min_vbat_param)

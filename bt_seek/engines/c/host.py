@@ -232,9 +232,13 @@ class Setpoint(ctypes.Structure):
 
 
 #: bt_seek_flight_get's fields, by name.
-FLIGHT_FIELDS = {"phase": 0, "end": 1, "state": 2, "status": 3, "ticks": 4, "decisions": 5, "decision": 6, "action": 7}
+FLIGHT_FIELDS = {"phase": 0, "end": 1, "state": 2, "status": 3, "ticks": 4, "decisions": 5, "decision": 6, "action": 7,
+                 "heard": 8, "ignored": 9, "told": 10}
 PHASES = ("idle", "running", "landing", "done")
-ENDS = ("none", "declared", "tree_success", "tree_failure", "stopped", "sensor", "battery", "timeout", "landed")
+ENDS = ("none", "declared", "tree_success", "tree_failure", "stopped", "sensor", "battery", "timeout", "landed",
+        "team_declared")
+#: The most bytes of a peer-to-peer packet (the firmware's P2P_MAX_DATA_SIZE).
+P2P_MAX_DATA_SIZE = 60
 
 
 class OnboardFlight:
@@ -269,6 +273,10 @@ class OnboardFlight:
         lib.bt_seek_flight_step.restype = ctypes.c_uint8
         lib.bt_seek_set_param.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_double]
         lib.bt_seek_set_param.restype = ctypes.c_int
+        lib.bt_seek_flight_hear.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint8), ctypes.c_uint32]
+        lib.bt_seek_flight_hear.restype = ctypes.c_int
+        lib.bt_seek_flight_tell.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint8), ctypes.c_uint32]
+        lib.bt_seek_flight_tell.restype = ctypes.c_uint32
         self.buf = (ctypes.c_uint64 * ((lib.bt_seek_flight_sizeof() + 7) // 8))()
         self.ptr = ctypes.cast(self.buf, ctypes.c_void_p)
         self.tree_offset = self._tree_offset()
@@ -297,6 +305,19 @@ class OnboardFlight:
         self.lib.bt_seek_flight_step(self.ptr, now_ms, ctypes.byref(self.board), ctypes.byref(self.setpoint))
         return self.setpoint
 
+    def hear(self, payload: bytes) -> bool:
+        """A teammate's peer-to-peer packet, as the app's P2P callback hands it over: True for a declaration (the
+        run ends at the next step, landing); anything else is counted (``get("ignored")``)."""
+        data = bytes(payload)[:P2P_MAX_DATA_SIZE]
+        buf = (ctypes.c_uint8 * max(1, len(data))).from_buffer_copy(data or b"\0")
+        return bool(self.lib.bt_seek_flight_hear(self.ptr, buf, len(data)))
+
+    def tell(self) -> bytes:
+        """The packet the app broadcasts after this step (its declaration, for a while after it declared), or b""."""
+        buf = (ctypes.c_uint8 * P2P_MAX_DATA_SIZE)()
+        n = self.lib.bt_seek_flight_tell(self.ptr, buf, P2P_MAX_DATA_SIZE)
+        return bytes(buf[:n])
+
     def get(self, what: str) -> int:
         """A field of the flight: ``phase``, ``end``, ``state``, ``status``, ``ticks``, ``decisions``, ..."""
         return self.lib.bt_seek_flight_get(self.ptr, FLIGHT_FIELDS[what])
@@ -322,7 +343,8 @@ class OnboardFlight:
         return in_range(float(value), lo, hi, self.settings[name])
 
     def set(self, **settings: float) -> None:
-        """The fail-safes' settings (sensor_timeout_ms, min_vbat, land_velocity, max_time_ms), as numbers in range."""
+        """The fail-safes' settings (sensor_timeout_ms, min_vbat, land_velocity, max_time_ms) and the drone's number in
+        a team (drone), as numbers in range."""
         for k, v in settings.items():
             fn = getattr(self.lib, f"bt_seek_flight_set_{k}")
             fn.argtypes = [ctypes.c_void_p, ctypes.c_double]

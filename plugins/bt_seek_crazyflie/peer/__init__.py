@@ -101,14 +101,17 @@ class CrazyfliePeer(LinkService, LogService, ParamService, CommanderService, Hig
         sensor_rate_hz: the deck's log rate.
         clock: the peer's clock (default: the wall clock, which :meth:`serve` needs).
         onboard: the tree's app (:func:`bt_seek.onboard_flight`), to run on board (``cfsim --onboard``), or None.
+        drone: its number in a swarm (``cfsim --drones``), the default of its app's ``btseek.drone``.
     """
 
 
     def __init__(self, world: World, binding: LogBinding, *, sensor_rate_hz: float, host: str = "127.0.0.1",
                  port: int = 19850, seed: int = 0, faults: Faults | None = None,
                  battery_life: float = 420.0, clock: Clock | None = None, require_arming: bool = False,
-                 onboard: Any = None) -> None:
+                 onboard: Any = None, drone: int = 0) -> None:
         self.world = world
+        self.drone = drone  # its number in a swarm (cfsim --drones): its app's btseek.drone
+        self.p2p: Any = None  # a swarm's peer-to-peer radio between the apps (swarm.P2PHub), or None
         self.onboard = onboard
         self.binding = binding
         self.decks = ["deck.bcFlow2", "deck.bcMultiranger"] + ([binding.deck] if binding.deck else [])

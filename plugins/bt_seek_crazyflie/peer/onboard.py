@@ -57,6 +57,7 @@ class OnboardService:
         settings = app.settings
         return [crtp.ParamVar("btseek", "run", "uint8_t", 0, on_write=on_run),
                 crtp.ParamVar("btseek", "seed", "uint32_t", 0),
+                crtp.ParamVar("btseek", "drone", "uint8_t", getattr(self, "drone", 0)),
                 *(crtp.ParamVar("btseek", k, "float", v) for k, v in settings.items()),
                 *(crtp.ParamVar("btseek", k, "float", v) for k, v in sorted(app.params.items()))]
 
@@ -109,7 +110,8 @@ class OnboardService:
             s = {k: app.setting(k, self.param(f"btseek.{k}")) for k in ("sensor_timeout", "min_vbat", "land_velocity",
                                                                           "max_time")}
             app.set(sensor_timeout_ms=s["sensor_timeout"] * 1000, min_vbat=s["min_vbat"],
-                    land_velocity=s["land_velocity"], max_time_ms=s["max_time"] * 1000)
+                    land_velocity=s["land_velocity"], max_time_ms=s["max_time"] * 1000,
+                    drone=self.param("btseek.drone"))
             app.start(int(self.param("btseek.seed")), ms, params)
             self.onboard_runs.append({"t_run": t, "setpoints_before": self.setpoints_total,
                                       "link_setpoints_after": 0, "end": None, "t_end": None})
@@ -129,8 +131,16 @@ class OnboardService:
             r = ranges.get(d)
             b.range_mm[k] = RANGE_NONE_MM if r is None else int(min(r * 1000.0, 65535))
         b.vbat = self.vbat
+        hub = getattr(self, "p2p", None)
+        if hub is not None:  # what the teammates' apps broadcast and the radio brought, as the P2P callback would
+            for payload in hub.arrived(self, t):
+                app.hear(payload)
         before = app.get("phase")
         sp = app.step(ms)
+        if hub is not None:
+            told = app.tell()
+            if told:
+                hub.send(self, t, told)
         if sp.send and not self.crashed:
             self._setpoint(Setpoint(t, "onboard", sp.vx, sp.vy, sp.yaw_rate_deg, flight_height(sp.z)))
         if sp.motors_off:
@@ -173,4 +183,6 @@ class OnboardService:
         if self.onboard is None:
             return None
         return {"phase": self.onboard.phase_name, "end": self.onboard.end_name,
-                "runs": list(self.onboard_runs), "link_setpoints_ignored": self.link_setpoints_ignored}
+                "runs": list(self.onboard_runs), "link_setpoints_ignored": self.link_setpoints_ignored,
+                "p2p": {"heard": self.onboard.get("heard"), "ignored": self.onboard.get("ignored"),
+                        "told": self.onboard.get("told")}}

@@ -2,6 +2,8 @@
  * bt-seek on board: the flight around the tree (see bt_seek_flight.h). Portable C99: the firmware
  * app and the simulated drone both run this file.
  */
+#include <string.h>
+
 #include "bt_seek_flight.h"
 
 #define RAD2DEG (180.0f / 3.14159265358979f)
@@ -22,6 +24,10 @@ void bt_seek_flight_defaults(bt_seek_flight *f, uint32_t period_ms, uint32_t max
     f->z_from = f->z_to = 0;
     f->z_rate = 1;
     f->vbat_n = f->vbat_head = 0;
+    f->drone = 0;
+    f->heard = f->told = 0;
+    f->declared_ms = 0;
+    f->heard_packets = f->bad_packets = 0;
 }
 
 static float z_now(const bt_seek_flight *f, uint32_t now)
@@ -117,6 +123,9 @@ void bt_seek_flight_start(bt_seek_flight *f, uint64_t seed, uint32_t now_ms)
     f->vx = f->vy = f->yaw_rate = 0;
     f->last_arrival_ms = now_ms;
     f->vbat_n = f->vbat_head = 0;
+    f->heard = f->told = 0;
+    f->declared_ms = 0;
+    f->heard_packets = f->bad_packets = 0;
 }
 
 static int vbat_low(bt_seek_flight *f, uint32_t now, float vbat)
@@ -182,6 +191,8 @@ uint8_t bt_seek_flight_step(bt_seek_flight *f, uint32_t now, const bt_seek_board
             end_run(f, now, BT_END_SENSOR);
         } else if (low) {
             end_run(f, now, BT_END_BATTERY);
+        } else if (f->heard) {
+            end_run(f, now, BT_END_TEAM_DECLARED);
         } else {
             bt_seek_inputs *in = &f->in;
             in->t_ns = (int64_t)t * 1000000;
@@ -208,6 +219,9 @@ uint8_t bt_seek_flight_step(bt_seek_flight *f, uint32_t now, const bt_seek_board
             if (f->state != BT_STATE_LANDED) {
                 f->has_flown = 1;
             }
+            if (f->tree.pc.declared && !f->declared_ms) {
+                f->declared_ms = t > 0 ? t : 1;  /* tell the team from this tick */
+            }
             if (f->tree.pc.declared && f->state == BT_STATE_LANDED) {
                 f->end = BT_END_DECLARED;
                 f->phase = BT_PHASE_DONE;
@@ -233,6 +247,42 @@ uint8_t bt_seek_flight_step(bt_seek_flight *f, uint32_t now, const bt_seek_board
     return f->phase;
 }
 
+int bt_seek_flight_hear(bt_seek_flight *f, const uint8_t *data, uint32_t len)
+{
+    if (data == 0 || len != BT_P2P_DECLARATION_BYTES || data[0] != BT_P2P_VERSION || data[2] != 1
+            || data[3] != BT_P2P_DECLARED || data[1] == f->drone) {
+        f->bad_packets += 1;
+        return 0;
+    }
+    f->heard_packets += 1;
+    if (f->phase == BT_PHASE_RUNNING && !f->tree.pc.declared) {
+        f->heard = 1;
+    }
+    return 1;
+}
+
+uint32_t bt_seek_flight_tell(bt_seek_flight *f, uint8_t *buf, uint32_t cap)
+{
+    float t;
+    uint32_t bits;
+    if (!f->declared_ms || f->told >= BT_TELL_TIMES || f->end == BT_END_TEAM_DECLARED || buf == 0
+            || cap < BT_P2P_DECLARATION_BYTES) {
+        return 0;
+    }
+    t = (float)f->declared_ms / 1000.0f;
+    memcpy(&bits, &t, sizeof bits);
+    buf[0] = BT_P2P_VERSION;
+    buf[1] = f->drone;
+    buf[2] = 1;
+    buf[3] = BT_P2P_DECLARED;
+    buf[4] = (uint8_t)(bits & 0xFFu);
+    buf[5] = (uint8_t)((bits >> 8) & 0xFFu);
+    buf[6] = (uint8_t)((bits >> 16) & 0xFFu);
+    buf[7] = (uint8_t)((bits >> 24) & 0xFFu);
+    f->told += 1;
+    return BT_P2P_DECLARATION_BYTES;
+}
+
 uint32_t bt_seek_flight_sizeof(void)
 {
     return (uint32_t)sizeof(bt_seek_flight);
@@ -249,6 +299,9 @@ int32_t bt_seek_flight_get(const bt_seek_flight *f, int what)
     case 5: return (int32_t)f->decisions;
     case 6: return f->decision;
     case 7: return f->action;
+    case 8: return (int32_t)f->heard_packets;
+    case 9: return (int32_t)f->bad_packets;
+    case 10: return f->told;
     default: return -1;
     }
 }
@@ -286,3 +339,4 @@ void bt_seek_flight_set_sensor_timeout_ms(bt_seek_flight *f, double v) { f->sens
 void bt_seek_flight_set_min_vbat(bt_seek_flight *f, double v) { f->min_vbat = float_of(v, f->min_vbat); }
 void bt_seek_flight_set_land_velocity(bt_seek_flight *f, double v) { f->land_velocity = float_of(v, f->land_velocity); }
 void bt_seek_flight_set_max_time_ms(bt_seek_flight *f, double v) { f->max_time_ms = ms_of(v, f->max_time_ms); }
+void bt_seek_flight_set_drone(bt_seek_flight *f, double v) { f->drone = (v >= 0.0 && v <= 254.0) ? (uint8_t)v : f->drone; }

@@ -16,7 +16,12 @@
  * - fail-safes land the drone and end the run: `run` back to 0, a sensor reading that is not a number
  *   or no reading arriving for `sensor_timeout_ms` (a deck that went silent: judged by arrival, as the
  *   crazyflie world judges its log packets, never by the value, which may honestly stay the same), a
- *   battery voltage whose 1 s mean is under `min_vbat`, and `max_time_ms`.
+ *   battery voltage whose 1 s mean is under `min_vbat`, and `max_time_ms`;
+ * - a swarm (each drone with this app, `drone` its number): once this drone has declared the source, it tells the
+ *   others over the peer-to-peer radio (bt_seek_flight_tell, BT_TELL_TIMES packets a tick apart: the radio gives
+ *   no guarantee), and a teammate's declaration (bt_seek_flight_hear) ends this drone's run: it lands
+ *   (BT_END_TEAM_DECLARED). The packet is bt_seek.radio's: version 1, the sender, a count of 1, the index
+ *   BT_P2P_DECLARED and the declaration's time since the run began (s, a little-endian float32).
  */
 #ifndef BT_SEEK_FLIGHT_H
 #define BT_SEEK_FLIGHT_H
@@ -56,6 +61,13 @@ typedef struct {
 #define BT_END_BATTERY 6
 #define BT_END_TIMEOUT 7
 #define BT_END_LANDED 8             /* came down by itself */
+#define BT_END_TEAM_DECLARED 9      /* a teammate declared the source (its peer-to-peer packet): landed */
+
+/* The team's packets (bt_seek.radio's format). */
+#define BT_P2P_VERSION 1
+#define BT_P2P_DECLARED 255         /* the value's index that says "declared" */
+#define BT_P2P_DECLARATION_BYTES 8  /* version, sender, count, index, float32 */
+#define BT_TELL_TIMES 10            /* a declaration is told this many times, a tick apart */
 
 #define BT_STATE_LANDED 0
 #define BT_STATE_CLIMBING 1
@@ -87,6 +99,12 @@ typedef struct {
     bt_seek_state tree;
     bt_seek_inputs in;
     bt_seek_command cmd;
+    /* the team */
+    uint8_t drone;                  /* this drone's number (btseek.drone): the sender of its packets */
+    uint8_t heard;                  /* a teammate's declaration arrived, not yet acted on */
+    uint8_t told;                   /* declaration packets sent this run */
+    uint32_t declared_ms;           /* when this drone declared, since the run began */
+    uint32_t heard_packets, bad_packets;  /* since the run started */
 } bt_seek_flight;
 
 /* Settings to their defaults (the crazyflie world's: 3 s sensor timeout, 3.1 V, 0.3 m/s fail-safe landing). */
@@ -96,13 +114,21 @@ void bt_seek_flight_start(bt_seek_flight *f, uint64_t seed, uint32_t now_ms);
 /* One tick; returns the phase. */
 uint8_t bt_seek_flight_step(bt_seek_flight *f, uint32_t now_ms, const bt_seek_board *board, bt_seek_setpoint *sp);
 /* For hosts that load this as a library: sizeof(bt_seek_flight), and a field by number (0 phase, 1 end,
- * 2 state, 3 the root's status, 4 ticks, 5 decisions, 6 the last decision's code, 7 the last action's). */
+ * 2 state, 3 the root's status, 4 ticks, 5 decisions, 6 the last decision's code, 7 the last action's, 8 the
+ * declaration packets heard, 9 the packets ignored, 10 the declaration packets told). */
 uint32_t bt_seek_flight_sizeof(void);
+/* A peer-to-peer packet a teammate broadcast (`len` bytes): its declaration ends this drone's running run at the
+ * next step (it lands: BT_END_TEAM_DECLARED); this drone's own, a packet of another kind or a malformed one is
+ * counted and ignored. Returns 1 for a teammate's declaration. */
+int bt_seek_flight_hear(bt_seek_flight *f, const uint8_t *data, uint32_t len);
+/* The packet to broadcast after this step into `buf` (`cap` bytes): its length, or 0 for none. */
+uint32_t bt_seek_flight_tell(bt_seek_flight *f, uint8_t *buf, uint32_t cap);
 bt_seek_state *bt_seek_flight_tree(bt_seek_flight *f);
 void bt_seek_flight_set_sensor_timeout_ms(bt_seek_flight *f, double v);
 void bt_seek_flight_set_min_vbat(bt_seek_flight *f, double v);
 void bt_seek_flight_set_land_velocity(bt_seek_flight *f, double v);
 void bt_seek_flight_set_max_time_ms(bt_seek_flight *f, double v);
+void bt_seek_flight_set_drone(bt_seek_flight *f, double v);  /* 0-254, else kept */
 int32_t bt_seek_flight_get(const bt_seek_flight *f, int what);
 
 #endif /* BT_SEEK_FLIGHT_H */
