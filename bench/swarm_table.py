@@ -3,13 +3,16 @@ reading over the radio, lossless and lossy, on held-out seeds, every rate and me
 
     python bench/swarm_table.py                                   # heat, N = 1 2 3 5, loss 0 0.3 0.6, 200 seeds
     python bench/swarm_table.py --drones 3 --loss 0 --episodes 50 --out /tmp/swarm
+    python bench/swarm_table.py --sensor gas --drones 1 3 --loss 0 0.3   # the gas plume: plume-cast-tuned, swarm-plume
 
 Each cell is one `bt-seek sweep` on the reference engine (a swarm flies there; the batch world flies one drone),
 held-out seeds from ``--first-seed`` (20000), into ``--out``/NAME (a folder already holding the same sweep is resumed, not run again). The
-baseline is ``trees/heat.yaml --set scenario.drones=N``: the same drones, the same starts and the same fields,
-without the radio; the cooperative tree is ``trees/swarm-heat.yaml``. Success is the first declaration within the
-success radius (any drone's); "time" is its median over the found episodes (95 % interval of the median), "path"
-the team's total path, median (quartiles).
+baseline is ``trees/heat.yaml --set scenario.drones=N`` (``--sensor``'s baseline tree): the same drones, the same
+starts and the same fields, without the radio; the cooperative tree is ``trees/swarm-heat.yaml`` (its swarm tree).
+Success is the first declaration within the success radius (any drone's); "time" is its median over the found
+episodes (95 % interval of the median), "path" the team's total path, median (quartiles); "finder's path" is, over
+the found episodes, the path of the drone that declared over its own shortest path from its start into the success
+radius, median (quartiles).
 """
 
 from __future__ import annotations
@@ -28,9 +31,10 @@ sys.path.insert(0, str(ROOT))
 from bt_seek.sweep.statistics import median_ci, wilson  # noqa: E402
 
 
-def sweep(tree: str, out: Path, episodes: int, workers: int, sets: list[str], first_seed: int) -> list[dict]:
-    """Run (or resume) one sweep; its episodes."""
-    cmd = [sys.executable, "-m", "bt_seek", "sweep", str(ROOT / "trees" / tree), "--engine", "reference",
+def sweep(tree: str, out: Path, episodes: int, workers: int, sets: list[str], first_seed: int,
+          engine: str = "reference") -> list[dict]:
+    """Run (or resume) one sweep; its episodes (one drone on the batch engine: the same episodes, faster)."""
+    cmd = [sys.executable, "-m", "bt_seek", "sweep", str(ROOT / "trees" / tree), "--engine", engine,
            "--first-seed", str(first_seed), "--episodes", str(episodes), "--workers", str(workers), "--out", str(out), "-q"]
     for s in sets:
         cmd += ["--set", s]
@@ -38,6 +42,31 @@ def sweep(tree: str, out: Path, episodes: int, workers: int, sets: list[str], fi
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)}: {done.stderr.strip()[-400:]}")
     return [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines() if line.strip()]
+
+
+#: Per sensor: the baseline tree (searching alone), the cooperative tree, and the settings both fly with.
+SENSORS = {"heat": ("heat.yaml", "swarm-heat.yaml", []),
+           "gas": ("plume-cast-tuned.yaml", "swarm-plume.yaml", [])}
+
+
+def finders_ratio(rows: list[dict]) -> str:
+    """The declaring drone's path over its own shortest path, over the found episodes: median [quartiles]."""
+    ratios = []
+    for r in rows:
+        if not r["found"]:
+            continue
+        team = r.get("team")
+        if not team:  # one drone: the run's own path and shortest
+            if r.get("shortest_path_m"):
+                ratios.append(r["path_length_m"] / r["shortest_path_m"])
+            continue
+        finder = min((m for m in team if m["declared_time_s"] is not None), key=lambda m: m["declared_time_s"])
+        if finder.get("shortest_path_m"):
+            ratios.append(finder["path_length_m"] / finder["shortest_path_m"])
+    if not ratios:
+        return "-"
+    q1, m, q3 = np.quantile(ratios, [0.25, 0.5, 0.75])
+    return f"{m:.2f} [{q1:.2f}-{q3:.2f}]"
 
 
 def row(label: str, n_drones: int, radio: str, rows: list[dict]) -> str:
@@ -55,12 +84,14 @@ def row(label: str, n_drones: int, radio: str, rows: list[dict]) -> str:
     flo, fhi = wilson(false, n)
     collided = sum((r["collisions"] or 0) > 0 for r in rows)
     return (f"| {label} | {n_drones} | {radio} | {n} | {100 * len(found) / n:.1f} % ({100 * lo:.1f}-{100 * hi:.1f}) | "
-            f"{time} | {pm:.1f} m [{q1:.1f}-{q3:.1f}] | {100 * false / n:.1f} % ({100 * flo:.1f}-{100 * fhi:.1f}) | "
-            f"{collided} |")
+            f"{time} | {pm:.1f} m [{q1:.1f}-{q3:.1f}] | {finders_ratio(rows)} | "
+            f"{100 * false / n:.1f} % ({100 * flo:.1f}-{100 * fhi:.1f}) | {collided} |")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sensor", choices=sorted(SENSORS), default="heat",
+                    help="which trees: heat (heat.yaml, swarm-heat.yaml) or gas (plume-cast-tuned.yaml, swarm-plume.yaml)")
     ap.add_argument("--drones", type=int, nargs="+", default=[1, 2, 3, 5])
     ap.add_argument("--loss", type=float, nargs="+", default=[0.0, 0.3, 0.6])
     ap.add_argument("--episodes", type=int, default=200)
@@ -73,20 +104,24 @@ def main() -> None:
                          "10000-10199)")
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
-    print("| tree | drones | radio | episodes | success | time to the source | team path | false declarations | "
-          "with a collision |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    alone, shared, base_sets = SENSORS[a.sensor]
+    sets = [*base_sets, *a.sets]
+    print("| tree | drones | radio | episodes | success | time to the source | team path | finder's path / shortest | "
+          "false declarations | with a collision |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    prefix = "" if a.sensor == "heat" else f"{a.sensor}-"
     for n in a.drones:
         tag = "".join(f"-{x}" for x in a.sets).replace("scenario.", "").replace("=", "")
-        rows = sweep("heat.yaml", a.out / f"alone-{n}{tag}", a.episodes, a.workers, [f"scenario.drones={n}", *a.sets],
-                     a.first_seed)
-        print(row("heat (searching alone)" + (f" {' '.join(a.sets)}" if a.sets else ""), n, "none", rows), flush=True)
+        rows = sweep(alone, a.out / f"{prefix}alone-{n}{tag}", a.episodes, a.workers, [f"scenario.drones={n}", *sets],
+                     a.first_seed, engine="batch" if n == 1 else "reference")
+        name = alone.removesuffix(".yaml")
+        print(row(f"{name} (searching alone)" + (f" {' '.join(a.sets)}" if a.sets else ""), n, "none", rows), flush=True)
         if n < 2:
             continue
         for loss in a.loss:
-            rows = sweep("swarm-heat.yaml", a.out / f"shared-{n}-loss{loss:g}{tag}", a.episodes, a.workers,
-                         [f"scenario.drones={n}", f"scenario.radio.loss={loss:g}", *a.sets], a.first_seed)
-            print(row("swarm-heat (shared best)" + (f" {' '.join(a.sets)}" if a.sets else ""), n,
+            rows = sweep(shared, a.out / f"{prefix}shared-{n}-loss{loss:g}{tag}", a.episodes, a.workers,
+                         [f"scenario.drones={n}", f"scenario.radio.loss={loss:g}", *sets], a.first_seed)
+            print(row(f"{shared.removesuffix('.yaml')} (shared best)" + (f" {' '.join(a.sets)}" if a.sets else ""), n,
                       f"{100 * loss:.0f} % loss", rows), flush=True)
 
 

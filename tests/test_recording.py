@@ -398,3 +398,34 @@ def test_the_last_action_is_shaded_to_the_end_of_the_run():
     assert [a for a, _ in shaded] == ["run", "cast"]
     cast = bx.collections[1].get_paths()[0].vertices
     assert cast[:, 0].min() == pytest.approx(3.5) and cast[:, 0].max() == pytest.approx(39.9)
+
+
+def test_a_swarms_recording_draws_every_drone_its_path_and_beams_and_the_packets_between_them(tmp_path):
+    """Rerun shows a swarm: drone 0 where a one-drone run has it, each other drone under world/team/K (where it is,
+    its beams and its path, in summary.png's colour), and world/radio the packets the radio delivered, each a line
+    from its sender to its receiver."""
+    import csv
+
+    out = tmp_path / "swarm"
+    r = bt_seek("run", "trees/swarm-heat.yaml", "--seed", "1", "--out", str(out), "--max-time", "30")
+    assert r.returncode == 0, r.stderr
+    rrd = out / "recording.rrd"
+    team = {}
+    for row in csv.DictReader((out / "team.csv").open()):
+        team.setdefault(int(row["drone"]), []).append((int(row["tick"]), float(row["x"]), float(row["y"])))
+    assert sorted(team) == [0, 1, 2]
+    for k in (1, 2):
+        drawn = rows_of(rrd, f"/world/team/{k}/drone", "positions")
+        assert len(drawn) == len(team[k])  # every tick of drone k
+        tick, (x, y) = drawn[-1][0], drawn[-1][1][0]
+        last = next(p for p in team[k] if p[0] == tick)
+        assert (x, y) == pytest.approx((last[1], last[2]), abs=1e-3)  # where team.csv has it
+        assert len(rows_of(rrd, f"/world/team/{k}/beams", "strips")) == len(team[k])
+        path = [p for _, strips in rows_of(rrd, f"/world/team/{k}/trajectory", "strips") for s in strips for p in s]
+        assert len(path) >= len(team[k]) and path[0] == pytest.approx([team[k][0][1], team[k][0][2]], abs=1e-3)
+    assert len(rows_of(rrd, "/world/drone", "positions")) == len(team[0])  # drone 0, as alone
+    radio = rows_of(rrd, "/world/radio", "strips")
+    delivered = sum(1 for row in csv.DictReader((out / "radio.csv").open()) if row["outcome"] == "delivered")
+    assert radio and 0 < sum(len(strips) for _, strips in radio) <= delivered
+    ends = {tuple(round(v, 3) for v in p) for _, strips in radio for s in strips for p in s}
+    assert len(ends) >= 3  # lines between different drones' places

@@ -12,6 +12,9 @@ Entities:
 - ``world/drone`` (position), ``world/heading`` (arrow), ``world/beams`` (the four horizontal
   range beams, red under ``obst_threshold``), ``world/trajectory`` (the path: one stretch
   every 10 ticks, shown over all time up to the cursor, so the recording grows linearly), ``world/collisions``;
+- a swarm's other drones, each under ``world/team/K`` (``drone``, ``heading``, ``beams``, ``trajectory``, in the
+  drone's colour, summary.png's), and ``world/radio``: each packet the radio delivered, a line from its sender to
+  its receiver at the tick it went;
 - ``world/overlay/NAME`` (what the world shows over the map, :meth:`bt_seek.World.overlay`: a plume's puffs, every
   5 ticks, sized by their spread), ``world/hits`` (where a filament reached the drone), ``world/pictures/NODE``
   (a node's picture under the drone, every 10 ticks: Infotaxis' posterior over the source's place);
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from dataclasses import field as dc_field
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +65,7 @@ def packed(rgb: tuple[int, int, int]) -> int:
 _RED, _GREEN, _GREY = packed((230, 40, 40)), packed((120, 200, 120)), packed((210, 210, 210))
 _STATUS_PACKED = {s: packed(c) for s, c in STATUS_COLOURS.items()}
 _PATH = packed((220, 30, 30))
+_RADIO = packed((120, 120, 120))  # a delivered packet's line
 
 
 def _entity(name: str) -> str:
@@ -100,6 +105,32 @@ class _Row:
     distance: float | None
     collisions: int | None
     statuses: list[Status]
+
+
+@dataclass
+class _Mate:
+    """What the recorder keeps of a swarm's other drone at one tick."""
+
+    tick: int
+    t: float
+    x: float
+    y: float
+    yaw: float
+    ranges: dict[str, float | None]
+    true_xy: tuple[float, float] | None
+
+
+@dataclass
+class _Track:
+    """A swarm's other drone's buffered ticks, and the last point of its path sent."""
+
+    rows: list[_Mate] = dc_field(default_factory=list)
+    piece: list[tuple[float, float]] = dc_field(default_factory=list)
+
+
+def _rgb(hex_colour: str) -> tuple[int, int, int]:
+    """``#rrggbb`` as (r, g, b)."""
+    return int(hex_colour[1:3], 16), int(hex_colour[3:5], 16), int(hex_colour[5:7], 16)
 
 
 def _colour_map(values: Any) -> Any:
@@ -176,15 +207,21 @@ class RerunRecorder(Observer):
             image = (_colour_map(values), extent)
         tf = start.tree_file
         self._world = start.world
+        self._drones = len(list(getattr(start.world, "drones", lambda: [start.world])()))
         self._pictured = [n for n in start.root.iterate()
                           if getattr(type(n), "picture", SeekBehaviour.picture) is not SeekBehaviour.picture]
         self._open(start.root, start.world.static_scene(), image, start.sensor.units, start.beam_threshold(),
                    self.rrd, self.spawn, tf.name, recording_id(tf))
 
     def on_tick(self, view: TickView) -> None:
-        if view.drone:  # a swarm's other drones are not drawn yet: drone 0's run
-            return
         p, truth = view.perception, view.truth
+        xy = (truth.x, truth.y) if truth else (p.pose.x, p.pose.y)
+        self._where[view.drone] = xy
+        if view.drone:  # a swarm's other drone: where it is, its beams and its path, in its colour
+            self._team.setdefault(view.drone, _Track()).rows.append(
+                _Mate(view.tick, view.t, p.pose.x, p.pose.y, p.pose.yaw, p.ranges, xy))
+            return
+        self._radio_lines(view)
         self.tick(_Row(view.tick, view.t, p.pose.x, p.pose.y, p.pose.z, p.pose.yaw, p.ranges, p.signal, p.filtered, view.prev,
                        view.action, view.node, view.feedback, (truth.x, truth.y) if truth else None,
                        truth.distance_to_source if truth else None, truth.collisions if truth else None,
@@ -196,6 +233,13 @@ class RerunRecorder(Observer):
         if view.tick % PICTURE_EVERY == 0:
             for node in self._pictured:
                 self.picture(view.tick, view.t, node.name, node.picture())
+
+    def _radio_lines(self, view: TickView) -> None:
+        """The packets delivered since the last tick, as lines from sender to receiver (where each was last seen)."""
+        lines = [(self._where[s], self._where[r]) for _, s, r, outcome, _ in view.packets
+                 if outcome == "delivered" and s in self._where and r in self._where]
+        if lines:
+            self._radio.append((view.tick, view.t, lines))
 
     def on_end(self, summary: dict[str, Any]) -> None:
         if getattr(self, "_open_done", False):
@@ -264,13 +308,18 @@ class RerunRecorder(Observer):
         self._plume_hits: list[tuple[int, float, float, float]] = []
         self._points: dict[str, list[tuple[int, float, np.ndarray, np.ndarray]]] = {}
         self._next_snapshot = 0
+        self._team: dict[int, _Track] = {}  # a swarm's other drones, by number
+        self._where: dict[int, tuple[float, float]] = {}  # where each drone was last seen (the radio's lines)
+        self._radio: list[tuple[int, float, list[tuple[tuple[float, float], tuple[float, float]]]]] = []
         self._static(scene, field)
         self._open_done = True
         self.rec.send_blueprint(rrb.Blueprint(
             rrb.Horizontal(
                 rrb.Spatial2DView(origin="/", contents="/world/**", name="map", overrides={
-                    "world/trajectory": rrb.VisibleTimeRanges(rrb.VisibleTimeRange(
-                        "tick", start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()))}),
+                    path: rrb.VisibleTimeRanges(rrb.VisibleTimeRange(
+                        "tick", start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()))
+                    for path in ["world/trajectory",
+                                 *(f"world/team/{k}/trajectory" for k in range(1, getattr(self, "_drones", 1)))]}),
                 rrb.Vertical(
                     rrb.TimeSeriesView(origin="/signal", name=f"signal ({units})"),
                     rrb.GraphView(origin="/tree/graph", name="tree"),
@@ -394,22 +443,7 @@ class RerunRecorder(Observer):
         ticks = np.array([r.tick for r in rows])
         times = np.array([r.t for r in rows])
         idx = [rr.TimeColumn("tick", sequence=ticks), rr.TimeColumn("sim_time", duration=times)]
-        pos = np.array([[r.x, r.y] for r in rows])
-        rec.send_columns("world/drone", indexes=idx, columns=rr.Points2D.columns(positions=pos))
-        heading = np.array([[0.15 * math.cos(r.yaw), 0.15 * math.sin(r.yaw)] for r in rows])
-        rec.send_columns("world/heading", indexes=idx,
-                         columns=rr.Arrows2D.columns(origins=pos, vectors=heading))
-        # the four horizontal beams of every tick, as one (ticks * 4, 2, 2) array
-        read = np.array([[r.ranges.get(d) if r.ranges.get(d) is not None else np.nan for d in HORIZONTAL_BEAMS]
-                         for r in rows], dtype=float)
-        angles = np.array([r.yaw for r in rows])[:, None] + np.array([_BEAM_ANGLE[d] for d in HORIZONTAL_BEAMS])[None, :]
-        length = np.where(np.isnan(read), 4.0, read)
-        ends = pos[:, None, :] + length[..., None] * np.stack([np.cos(angles), np.sin(angles)], axis=-1)
-        strips = np.stack([np.broadcast_to(pos[:, None, :], ends.shape), ends], axis=2).reshape(-1, 2, 2)
-        near = (read < self.threshold) if self.threshold is not None else np.zeros_like(read, dtype=bool)
-        colours = np.where(np.isnan(read), _GREY, np.where(near, _RED, _GREEN)).astype(np.uint32).reshape(-1)
-        rec.send_columns("world/beams", indexes=idx, columns=rr.LineStrips2D.columns(
-            strips=strips.astype(np.float32), colors=colours).partition([len(HORIZONTAL_BEAMS)] * len(rows)))
+        self._motion("world", rows, idx, None)
         for series, values in (("raw", [r.signal for r in rows]), ("filtered", [r.filtered for r in rows]),
                                ("prev", [r.prev for r in rows]), ("distance", [r.distance for r in rows])):
             keep = [i for i, v in enumerate(values) if v is not None]
@@ -423,21 +457,75 @@ class RerunRecorder(Observer):
         colours = [_STATUS_PACKED[s] for r in rows for s in r.statuses]
         rec.send_columns("tree/graph", indexes=idx, columns=rr.GraphNodes.columns(
             colors=np.array(colours, dtype=np.uint32)).partition([len(self.nodes)] * len(rows)))
-        # the path: one entity; each row is the stretch since the last (every 10 ticks), joined to it.
-        # The map shows the entity over all time up to the cursor (the blueprint's visible time range),
-        # so the whole path so far is drawn, and the recording grows linearly.
-        points = self._piece + [(r.true_xy or (r.x, r.y)) for r in rows]
-        lead = len(self._piece)  # the last point of the previous stretch, if any
+        self._piece = self._path("world/trajectory", rows, self._piece, _PATH)
+        self._rows = []
+        self._flush_team()
+
+    def _motion(self, prefix: str, rows: list[Any], idx: list[Any], colour: int | None) -> None:
+        """A drone's position, heading and four horizontal beams at each of ``rows``' ticks, under ``prefix``."""
+        rr, rec = self.rr, self.rec
+        pos = np.array([[r.x, r.y] for r in rows])
+        points = rr.Points2D.columns(positions=pos) if colour is None else rr.Points2D.columns(
+            positions=pos, colors=np.full(len(rows), colour, dtype=np.uint32), radii=np.full(len(rows), 0.05))
+        rec.send_columns(f"{prefix}/drone", indexes=idx, columns=points)
+        heading = np.array([[0.15 * math.cos(r.yaw), 0.15 * math.sin(r.yaw)] for r in rows])
+        rec.send_columns(f"{prefix}/heading", indexes=idx,
+                         columns=rr.Arrows2D.columns(origins=pos, vectors=heading))
+        # the four horizontal beams of every tick, as one (ticks * 4, 2, 2) array
+        read = np.array([[r.ranges.get(d) if r.ranges.get(d) is not None else np.nan for d in HORIZONTAL_BEAMS]
+                         for r in rows], dtype=float)
+        angles = np.array([r.yaw for r in rows])[:, None] + np.array([_BEAM_ANGLE[d] for d in HORIZONTAL_BEAMS])[None, :]
+        length = np.where(np.isnan(read), 4.0, read)
+        ends = pos[:, None, :] + length[..., None] * np.stack([np.cos(angles), np.sin(angles)], axis=-1)
+        strips = np.stack([np.broadcast_to(pos[:, None, :], ends.shape), ends], axis=2).reshape(-1, 2, 2)
+        near = (read < self.threshold) if self.threshold is not None else np.zeros_like(read, dtype=bool)
+        colours = np.where(np.isnan(read), _GREY, np.where(near, _RED, _GREEN)).astype(np.uint32).reshape(-1)
+        rec.send_columns(f"{prefix}/beams", indexes=idx, columns=rr.LineStrips2D.columns(
+            strips=strips.astype(np.float32), colors=colours).partition([len(HORIZONTAL_BEAMS)] * len(rows)))
+
+    def _path(self, entity: str, rows: list[Any], piece: list[tuple[float, float]], colour: int) -> list[tuple[float, float]]:
+        """The path: one entity; each row is the stretch since the last (every 10 ticks), joined to it. The map
+        shows the entity over all time up to the cursor (the blueprint's visible time range), so the whole path so
+        far is drawn, and the recording grows linearly. Returns the last point, the next stretch's start."""
+        rr = self.rr
+        ticks = np.array([r.tick for r in rows])
+        times = np.array([r.t for r in rows])
+        points = piece + [(r.true_xy or (r.x, r.y)) for r in rows]
+        lead = len(piece)  # the last point of the previous stretch, if any
         every = [i for i in range(len(rows)) if (i + 1) % 10 == 0 or i == len(rows) - 1]
         strips, begin = [], 0
         for i in every:
             strips.append(np.array(points[begin: lead + i + 1], dtype=np.float32))
             begin = lead + i
         sub = [rr.TimeColumn("tick", sequence=ticks[every]), rr.TimeColumn("sim_time", duration=times[every])]
-        rec.send_columns("world/trajectory", indexes=sub, columns=rr.LineStrips2D.columns(
-            strips=strips, colors=np.full(len(strips), _PATH, dtype=np.uint32)).partition([1] * len(strips)))
-        self._piece = [points[-1]]
-        self._rows = []
+        self.rec.send_columns(entity, indexes=sub, columns=rr.LineStrips2D.columns(
+            strips=strips, colors=np.full(len(strips), colour, dtype=np.uint32)).partition([1] * len(strips)))
+        return [points[-1]]
+
+    def _flush_team(self) -> None:
+        """A swarm's other drones' buffered ticks, and the radio's lines."""
+        from .picture import TEAM_COLOURS
+
+        rr = self.rr
+        for k, track in sorted(self._team.items()):
+            if not track.rows:
+                continue
+            rows = track.rows
+            idx = [rr.TimeColumn("tick", sequence=[r.tick for r in rows]),
+                   rr.TimeColumn("sim_time", duration=[r.t for r in rows])]
+            colour = packed(_rgb(TEAM_COLOURS[(k - 1) % len(TEAM_COLOURS)]))
+            self._motion(f"world/team/{k}", rows, idx, colour)
+            track.piece = self._path(f"world/team/{k}/trajectory", rows, track.piece, colour)
+            track.rows = []
+        if self._radio:
+            radio = self._radio
+            idx = [rr.TimeColumn("tick", sequence=[i[0] for i in radio]),
+                   rr.TimeColumn("sim_time", duration=[i[1] for i in radio])]
+            strips = [np.array(line, dtype=np.float32) for _, _, lines in radio for line in lines]
+            self.rec.send_columns("world/radio", indexes=idx, columns=rr.LineStrips2D.columns(
+                strips=strips, colors=np.full(len(strips), _RADIO, dtype=np.uint32),
+                radii=np.full(len(strips), 0.01, dtype=np.float32)).partition([len(i[2]) for i in radio]))
+            self._radio = []
 
     def close(self) -> None:
         self.flush()
