@@ -46,6 +46,8 @@ def sweep(tree: str, out: Path, episodes: int, workers: int, sets: list[str], fi
 
 #: Per sensor: the baseline tree (searching alone), the cooperative tree, and the settings both fly with.
 SENSORS = {"heat": ("heat.yaml", "swarm-heat.yaml", []),
+           "light": ("light.yaml", "swarm-light.yaml", []),
+           "ble": ("ble.yaml", "swarm-ble.yaml", ["scenario.drone_spacing=2.0"]),
            "gas": ("plume-cast-tuned.yaml", "swarm-plume.yaml", [])}
 
 
@@ -91,7 +93,8 @@ def row(label: str, n_drones: int, radio: str, rows: list[dict]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sensor", choices=sorted(SENSORS), default="heat",
-                    help="which trees: heat (heat.yaml, swarm-heat.yaml) or gas (plume-cast-tuned.yaml, swarm-plume.yaml)")
+                    help="which trees: heat (heat.yaml, swarm-heat.yaml), light (light.yaml, swarm-light.yaml), ble "
+                         "(ble.yaml, swarm-ble.yaml) or gas (plume-cast-tuned.yaml, swarm-plume.yaml)")
     ap.add_argument("--drones", type=int, nargs="+", default=[1, 2, 3, 5])
     ap.add_argument("--loss", type=float, nargs="+", default=[0.0, 0.3, 0.6])
     ap.add_argument("--episodes", type=int, default=200)

@@ -105,13 +105,15 @@ AUTHORS_SCRIPTS = {"paper-heat", "paper-light"}  # the authors' flight logic, me
 
 
 #: BLE's run-and-tumble trees find 60-71 % of held-out episodes (docs/results.md, Strategies): their guard is lower
-FOUND_AT_LEAST = {"ble": 5, "ble-probe": 5, "ble-return": 5}
-#: three drones make three chances of a false declaration (swarm-heat: 4-7 % held out, docs/results.md, Swarms)
-FALSE_AT_MOST = {"swarm-heat": 2}
+FOUND_AT_LEAST = {"ble": 5, "ble-probe": 5, "ble-return": 5, "swarm-ble": 5}
+#: three drones make three chances of a false declaration (swarm-heat: 4-7 % held out; BLE's lower guard, more:
+#: docs/results.md, Swarms)
+FALSE_AT_MOST = {"swarm-heat": 2, "swarm-ble": 3}
 
 
 #: the plume trees find 1-61 % of held-out episodes (docs/results.md, Gas plumes): tests/test_gas.py guards them
-PLUME_TREES = {t.stem for t in SHIPPED_TREES if t.stem.startswith("plume-")}
+#: (swarm-plume: tests/test_swarm.py)
+PLUME_TREES = {t.stem for t in SHIPPED_TREES if t.stem.startswith("plume-")} | {"swarm-plume"}
 
 
 @pytest.mark.parametrize("tree", [t for t in SHIPPED_TREES if t.stem not in AUTHORS_SCRIPTS | PLUME_TREES],

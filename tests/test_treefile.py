@@ -73,7 +73,7 @@ def test_shipped_trees_load_and_build(path):
     elif path.stem == "heat-adaptive":  # heat.yaml with run-length-adaptive runs (docs/strategies.md)
         assert {"AdaptiveRun", "SignalImproving", "Run", "Tumble", "AvoidObstacle", "SourceDeclared",
                 "ObstacleNear"} <= types
-    elif path.stem.startswith("plume-"):  # the gas plume's trees (docs/plumes.md): each its strategy
+    elif "plume" in path.stem:  # the gas plume's trees (docs/plumes.md, swarms.md): each its strategy
         assert {"TakeOff", "AvoidObstacle", "SourceDeclared", "ObstacleNear"} <= types
         assert types & {"CastAndSurge", "Infotaxis", "Tumble"} and types & {"PlumeSourceNear", "SourceLikely"}
     else:

@@ -22,9 +22,8 @@ import numpy as np
 
 from collections import deque
 
-from bt_seek import BtSeekError, WallClock, World, load_tree_file, make_sensor, make_world, write_atomic
-from bt_seek.radio import Radio, RadioSettings
-from bt_seek.rng import stream
+from bt_seek import (BtSeekError, Radio, RadioSettings, WallClock, World, load_tree_file, make_sensor, make_world,
+                     stream, write_atomic)
 
 from .link import serve_peers
 
