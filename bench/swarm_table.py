@@ -33,7 +33,7 @@ from bt_seek.sweep.statistics import median_ci, wilson  # noqa: E402
 
 def sweep(tree: str, out: Path, episodes: int, workers: int, sets: list[str], first_seed: int,
           engine: str = "reference") -> list[dict]:
-    """Run (or resume) one sweep; its episodes (one drone on the batch engine: the same episodes, faster)."""
+    """Run (or resume) one sweep; its episodes."""
     cmd = [sys.executable, "-m", "bt_seek", "sweep", str(ROOT / "trees" / tree), "--engine", engine,
            "--first-seed", str(first_seed), "--episodes", str(episodes), "--workers", str(workers), "--out", str(out), "-q"]
     for s in sets:
@@ -116,7 +116,7 @@ def main() -> None:
     for n in a.drones:
         tag = "".join(f"-{x}" for x in a.sets).replace("scenario.", "").replace("=", "")
         rows = sweep(alone, a.out / f"{prefix}alone-{n}{tag}", a.episodes, a.workers, [f"scenario.drones={n}", *sets],
-                     a.first_seed, engine="batch" if n == 1 else "reference")
+                     a.first_seed)  # every N on the reference engine: like with like
         name = alone.removesuffix(".yaml")
         print(row(f"{name} (searching alone)" + (f" {' '.join(a.sets)}" if a.sets else ""), n, "none", rows), flush=True)
         if n < 2:

@@ -227,6 +227,34 @@ def test_the_apps_hear_only_a_well_formed_teammates_declaration():
     assert app.end_name == "team_declared" and app.tell() == b""  # a drone that did not declare tells nothing
 
 
+def test_a_swarm_with_one_drone_unreachable_fails_in_one_line_and_leaves_the_others_untouched(tmp_path):
+    """Two drones answer, the third URI has nobody behind it: the run is refused on one line naming that drone's URI
+    (exit 2), no record is written, and no drone took off, though the two that answer were connected (in parallel,
+    through cflib's Swarm)."""
+    import socket
+
+    swarm = swarm_for_tree(SWARM, 2, seed=3, port=0)
+    thread = threading.Thread(target=swarm.serve, kwargs={"duration": 60}, daemon=True)
+    thread.start()
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    dead = f"udp://127.0.0.1:{s.getsockname()[1]}"
+    s.close()
+    try:
+        r = subprocess.run([*BT_SEEK, "run", str(SWARM), "--world", "crazyflie", "--uri", swarm.uris[0], "--uri",
+                            swarm.uris[1], "--uri", dead, "--out", str(tmp_path / "rec")], capture_output=True,
+                           text=True, cwd=ROOT, timeout=60)
+        assert r.returncode == 2, r.stderr
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"bt-seek: error: crazyflie {dead}: cannot connect: "), lines
+        assert not (tmp_path / "rec").exists()
+        assert [p.take_offs for p in swarm.peers] == [0, 0]
+        assert all(any(e.kind == "client" for e in p.events) for p in swarm.peers)
+    finally:
+        swarm.stop()
+        thread.join(10)
+
+
 def test_the_arena_steps_once_for_every_drone_and_each_peer_commands_its_own():
     """On the simulated clock: drone 1's peer takes its drone off and flies it; drone 0, on the ground, stays; the
     arena's time is the peers' time, not twice it."""
