@@ -184,6 +184,40 @@ def test_cflibs_swarm_starts_three_trees_on_board_and_the_first_declaration_land
     assert {int(row[2]) for row in told} == {0, 1, 2} - {declarer} and all(row[5].startswith("declared at ") for row in told)
 
 
+@pytest.mark.realtime
+@pytest.mark.slow
+def test_the_crazyflie_world_starts_every_drones_app_and_records_the_swarm_from_the_logs(tmp_path):
+    """bt-seek run --world crazyflie with three URIs and world.onboard: the world starts each drone's app (btseek.drone
+    K, the seed + K) and records each flight from the logs; the drone that declares lands the others over the
+    apps' own radio, and the run ends declared."""
+    from bt_seek import WallClock
+
+    swarm = swarm_for_tree(ONBOARD_TREE, 3, seed=9, port=0, onboard=True, overrides=ONBOARD_SETS, clock=WallClock())
+    thread = threading.Thread(target=swarm.serve, kwargs={"duration": 150}, daemon=True)
+    thread.start()
+    starts = [[g.x, g.y, math.degrees(g.yaw)] for g in (p.world.ground_truth() for p in swarm.peers)]
+    try:
+        tf = load_tree_file(ONBOARD_TREE, world="crazyflie", seed=90, overrides=[
+            f"world.uri={','.join(swarm.uris)}", f"world.starts={json.dumps(starts)}", "world.onboard=true",
+            "run.max_time=90"])
+        result = Runner(tf, record_dir=tmp_path / "rec").run(catch_sigint=False)
+        assert wait_for(lambda: all(p.world.landed for p in swarm.peers), 15)
+    finally:
+        swarm.stop()
+        thread.join(10)
+    s = result.summary
+    assert s["outcome"] == "declared" and s["drones"] == 3, s["outcome"]
+    ends = [m["end"] for m in s["team"]]
+    assert ends.count("declared") == 1 and set(ends) == {"declared", "team_declared"}, ends
+    report = swarm.report()
+    apps = [d["onboard"]["runs"][0] for d in report["drones"]]
+    assert [a["end"] for a in apps].count("declared") == 1 and all(a["link_setpoints_after"] == 0 for a in apps)
+    assert [p.param("btseek.drone") for p in swarm.peers] == [0, 1, 2]
+    assert [p.param("btseek.seed") for p in swarm.peers] == [90, 91, 92]
+    for name in ("flight", "flight-1", "flight-2"):
+        assert (tmp_path / "rec" / name / "pos.csv").read_text().count("\n") > 100, name
+
+
 @pytest.mark.parametrize("loss, heard", [(0.0, True), (1.0, False)])
 def test_on_board_a_teammates_declaration_lands_the_team_unless_the_radio_loses_it(loss, heard):
     """The same flight on the simulated clock, with the scenario's radio: lossless, the team lands when drone 1
@@ -298,9 +332,7 @@ def test_the_swarms_uris_are_refused_in_one_line(uri, message):
      "world.starts must be 2 take-off pose(s)"),
     (["--uri", "udp://127.0.0.1:9", "--uri", "udp://127.0.0.1:10", "--set", "world.start_x=1", "--set",
       "world.start_y=1"], "world.start_x/start_y place one drone: a swarm's take-off poses are world.starts"),
-    (["--uri", "udp://127.0.0.1:9", "--uri", "udp://127.0.0.1:10", "--set", "world.onboard=true"],
-     "world.onboard flies one drone"),
-], ids=["two drones on one URI", "starts too few", "starts not numbers", "start_x in a swarm", "onboard swarm"])
+], ids=["two drones on one URI", "starts too few", "starts not numbers", "start_x in a swarm"])
 def test_a_swarm_run_with_bad_uris_or_starts_is_one_line_and_exit_2_before_connecting(args, message):
     r = subprocess.run([*BT_SEEK, "run", str(SWARM), "--world", "crazyflie", "--no-record", *args],
                        capture_output=True, text=True, cwd=ROOT, timeout=60)

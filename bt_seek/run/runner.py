@@ -539,7 +539,8 @@ class Runner:
                         m.tree = _CTree(self._clib, tf.run["seed"], m.world, m.ctx, root)
                     else:
                         m.tree = _ReferenceTree(root, m.board)
-                loop.radio = self._radio(members)
+                # on board, the drones' apps talk over their own radio (bt_seek_flight.c): the runner carries nothing
+                loop.radio = self._radio(members) if members[0].world.tree_on_board() is None else None
                 for obs in observers:
                     obs.on_start(start)
                 # the run's time starts now: a hardware world's clock has been running since it connected
@@ -588,11 +589,12 @@ class Runner:
         if not views or views[0] is not self.world:
             raise PluginError(f"world '{self.tf.world.name}': drones() must give the world itself first, then the "
                               "other drones' views")
-        if len(views) > 1 and (self.world.decision_points() is not None or self.world.tree_on_board() is not None
-                               or self._clib is not None):
-            raise BtSeekError(f"{self.tf.path}: a swarm (scenario.drones: {len(views)}) flies on the reference engine, "
-                              "its trees on this machine: not with --engine c, in a replay, nor on board",
-                              choices=["--engine reference"])
+        if len(views) > 1 and (self.world.decision_points() is not None or self._clib is not None):
+            raise BtSeekError(f"{self.tf.path}: a swarm (scenario.drones: {len(views)}) flies on the reference engine "
+                              "or on board: not with --engine c, nor in a replay", choices=["--engine reference"])
+        aboard = [v.tree_on_board() is not None for v in views]
+        if len(views) > 1 and any(aboard) and not all(aboard):
+            raise PluginError(f"world '{self.tf.world.name}': a swarm's trees are all on board or none")
         return views
 
     def _clock_loop(self, loop: _Loop) -> None:

@@ -157,7 +157,8 @@ class CrazyflieWorld(World):
             "the drones' poses, and so the positions they share, are then in one frame")),
         Param("onboard", bool, False, description=(
             "the tree runs on the drone (its app: bt-seek export --format crazyflie-app, or cfsim --onboard): "
-            "upload the tree's parameters, set btseek.run = 1, record the flight from the logs; no setpoint is sent")),
+            "upload the tree's parameters, set btseek.run = 1, record the flight from the logs; no setpoint is sent "
+            "(a swarm: every drone's app, drone K with btseek.drone = K and the seed + K)")),
     )
 
     def __init__(self, *, options: dict[str, Any], scenario: Any, sensor: Any, seed: int) -> None:
@@ -171,9 +172,6 @@ class CrazyflieWorld(World):
         if len(uris) == 1:
             self._connect()
             return
-        if options["onboard"]:
-            raise BtSeekError("world.onboard flies one drone: a swarm's trees run on this machine (one URI per drone)",
-                              file=self._where)
         for k, uri in enumerate(uris[1:], 1):
             mate = CrazyflieWorld.__new__(CrazyflieWorld)
             World.__init__(mate, options=options, scenario=scenario, sensor=sensor, seed=seed)
@@ -462,13 +460,20 @@ class CrazyflieWorld(World):
         return self if self.options["onboard"] else None
 
     def start(self, params: dict[str, float], seed: int) -> None:
-        """Upload the tree's parameters and the seed, then set btseek.run = 1."""
+        """Upload the tree's parameters and the seed, then set btseek.run = 1. A swarm's drone K gets ``seed + K`` and
+        ``btseek.drone`` = K (the sender of its peer-to-peer packets), as examples/swarm_onboard.py sets them."""
         for key, value in sorted(params.items()):
             if self._has_param(f"btseek.{key}"):
                 self.cf.param.set_value(f"btseek.{key}", repr(float(value)))
-        self.cf.param.set_value("btseek.seed", str(int(seed) & 0xFFFFFFFF))
+        if self._has_param("btseek.drone"):
+            self.cf.param.set_value("btseek.drone", str(self._drone))
+        self.cf.param.set_value("btseek.seed", str((int(seed) + self._drone) & 0xFFFFFFFF))
         self.cf.param.set_value("btseek.run", "1")
         self._app_started = True
+
+    def landing_reason(self) -> str | None:
+        """Why the drone came down by itself: on board, a teammate's declaration the app heard (btseek.end 9)."""
+        return "team_declared" if self.options["onboard"] and self._app.get("end") == 9 else None
 
     def view(self) -> dict[str, int]:
         """The on-board app's latest btseek.* log values."""
