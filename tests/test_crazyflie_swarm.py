@@ -289,6 +289,18 @@ def test_a_swarm_with_one_drone_unreachable_fails_in_one_line_and_leaves_the_oth
         thread.join(10)
 
 
+def test_each_drone_serves_the_led_mask_a_swarms_light_check_sets():
+    """cflib's swarm example starts with a light check (led.bitmask = 255, then 0) on every drone."""
+    swarm = swarm_for_tree(HEAT, 2, seed=3, port=0, clock=SimClock())
+    try:
+        for p in swarm.peers:
+            var = p._param_by_name["led.bitmask"]
+            p._write_param(var, 255)
+            assert p.param("led.bitmask") == 255
+    finally:
+        swarm.close()
+
+
 def test_the_arena_steps_once_for_every_drone_and_each_peer_commands_its_own():
     """On the simulated clock: drone 1's peer takes its drone off and flies it; drone 0, on the ground, stays; the
     arena's time is the peers' time, not twice it."""

@@ -42,7 +42,9 @@ class ParamService:
         # group mask that set_group_mask sets too; the Flow deck's switch for the estimator
         p += [crtp.ParamVar("hlCommander", "vtoff", "float", 0.5), crtp.ParamVar("hlCommander", "vland", "float", 0.5),
               crtp.ParamVar("hlCommander", "groupmask", "uint8_t", 0),
-              crtp.ParamVar("motion", "disable", "uint8_t", 0)]
+              crtp.ParamVar("motion", "disable", "uint8_t", 0),
+              # the LED ring's bit mask (led.c): which LEDs a client forces on; a swarm's light check sets it
+              crtp.ParamVar("led", "bitmask", "uint8_t", 0)]
         for var in p:
             var.limits = param_limits(var.full)
         return p
