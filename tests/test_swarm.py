@@ -292,8 +292,8 @@ def test_a_radio_that_loses_every_packet_leaves_each_drone_alone(tmp_path):
     assert again.summary["team"] == twice.summary["team"]  # the radio's losses are a function of the seed
 
 
-def run_leaf(cls, keys):
-    """Tick a fresh ``cls`` node once with the blackboard ``keys``: its status's name and the blackboard."""
+def run_leaf(cls, keys, out=("team_x", "team_y")):
+    """Tick a fresh ``cls`` node once with the blackboard ``keys``: its status's name and the blackboard's ``out``."""
     from conftest import Harness
 
     h = Harness(cls("node"))
@@ -301,7 +301,7 @@ def run_leaf(cls, keys):
         for k, v in keys.items():
             h.set(k, v)
         h.root.tick_once()
-        return h.root.status.name, {k: h.get(k) for k in ("team_x", "team_y")}
+        return h.root.status.name, {k: h.get(k) for k in out}
     finally:
         h.close()
 
@@ -320,6 +320,42 @@ def test_team_better_picks_the_fresh_far_best_and_ignores_the_rest():
     status, _ = run_leaf(TeamBetter, {"team": team, "best_rise": 3.8, "pose": pose})  # within margin 0.5
     assert status == "FAILURE"
     assert run_leaf(TeamBetter, {"team": None, "best_rise": None, "pose": pose})[0] == "FAILURE"  # one drone
+
+
+def test_team_too_close_moves_spacing_away_from_the_nearest_fresh_teammate():
+    from bt_seek import Pose
+    from bt_seek_behaviours.team import TeamTooClose
+
+    pose = Pose(1.0, 1.0, 0.3, 0.0)
+    team = {1: {"place_x": 1.3, "place_y": 1.0, "age_s": 0.1},   # 0.3 m east
+            2: {"place_x": 1.0, "place_y": 0.8, "age_s": 0.1},   # 0.2 m south: the nearest
+            3: {"place_x": 1.0, "place_y": 1.05, "age_s": 9.0},  # nearer, but stale
+            4: {"best_rise": 9.0, "age_s": 0.1}}                 # its place not heard
+    out = ("apart_x", "apart_y")
+    status, bb = run_leaf(TeamTooClose, {"team": team, "pose": pose}, out)
+    assert status == "SUCCESS" and bb["apart_x"] == pytest.approx(1.0) and bb["apart_y"] == pytest.approx(1.5)
+    far = {1: {"place_x": 1.6, "place_y": 1.0, "age_s": 0.1}}  # 0.6 m: beyond spacing 0.5
+    assert run_leaf(TeamTooClose, {"team": far, "pose": pose}, out)[0] == "FAILURE"
+    same = {1: {"place_x": 1.0, "place_y": 1.0, "age_s": 0.1}}  # on the same spot: away along +x
+    status, bb = run_leaf(TeamTooClose, {"team": same, "pose": pose}, out)
+    assert status == "SUCCESS" and (bb["apart_x"], bb["apart_y"]) == (1.5, 1.0)
+    assert run_leaf(TeamTooClose, {"team": None, "pose": pose}, out)[0] == "FAILURE"  # one drone
+
+
+def test_spaced_drones_share_their_places_and_move_apart(tmp_path):
+    """swarm-heat-spaced: each drone's place goes out with its best (packets of more than ShareBest's three values),
+    and drones that start closer than spacing move apart."""
+    out = tmp_path / "spaced"
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(TREES / "swarm-heat-spaced.yaml"), "--seed", "2",
+                        "--out", str(out), "--max-time", "20", "--set", "scenario.drone_spacing=0.3",
+                        "--set", "spacing=1.0"], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr
+    with (out / "radio.csv").open() as f:
+        sizes = {int(p["bytes"]) for p in csv.DictReader(f)}
+    assert max(sizes) > 18 and sizes <= {3 + 5 * k for k in range(6)}  # header + 5 bytes a value, up to five
+    with (out / "team.csv").open() as f:
+        assert "apart" in {row["action"] for row in csv.DictReader(f)}
+    assert json.loads((out / "summary.json").read_text())["decisions"].get("apart", 0) > 0
 
 
 def test_a_share_nobody_writes_and_shares_over_a_packet_are_refused_on_one_line(tmp_path):

@@ -111,3 +111,87 @@ class JoinTeamBest(_FlyTo):
     def update(self) -> Status:
         pose = self.bb.pose
         return self.fly(self.bb.team_x - pose.x, self.bb.team_y - pose.y)
+
+
+class SharePlace(SeekBehaviour):
+    """Share where this drone is now (``place_x``, ``place_y``: its pose's estimate), so that the team can keep apart
+    (:class:`TeamTooClose`). It succeeds every tick it is ticked (bookkeeping, not a check): put it first in a
+    reactive Sequence."""
+
+    node_kind = "condition"
+    reads = ("pose",)
+    writes = ("place_x", "place_y")
+    shares = ("place_x", "place_y")
+    description = "share where this drone is (place_x, place_y)"
+
+    def on_setup(self) -> None:
+        """Nowhere shared yet."""
+        self.bb.place_x = 0.0
+        self.bb.place_y = 0.0
+
+    def update(self) -> Status:
+        pose = self.bb.pose
+        self.bb.place_x, self.bb.place_y = pose.x, pose.y
+        return Status.SUCCESS
+
+
+class TeamTooClose(SeekBehaviour):
+    """Succeed when a teammate's shared place (:class:`SharePlace`), recent enough, is closer than ``spacing``: two
+    drones on the same ground search it twice, and meet. The point to move to, ``spacing`` from this drone straight
+    away from the nearest such teammate (along +x on a tie of places), goes in ``apart_x``, ``apart_y``: the two are
+    then about their distance plus ``spacing`` apart, beyond it. The drone keeps its own heading
+    (:class:`MoveApart`)."""
+
+    params = (Param("spacing", float, 0.5, unit="m", min=0.0, max=100.0,
+                    description="a teammate closer than this is moved away from, this far"),
+              Param("max_age", float, 3.0, unit="s", min=0.0, max=3600.0,
+                    description="a teammate's packet older than this is not acted on"))
+    node_kind = "condition"
+    reads = ("team", "pose")
+    writes = ("apart_x", "apart_y")
+    description = "a teammate's fresh shared place is closer than spacing; the point away from it in apart_x, apart_y"
+
+    def on_setup(self) -> None:
+        """Nowhere to move to yet."""
+        self.bb.apart_x = 0.0
+        self.bb.apart_y = 0.0
+
+    def update(self) -> Status:
+        team = self.bb.team
+        pose = self.bb.pose
+        nearest = None
+        for drone in sorted(team or {}):
+            shared = team[drone]
+            if "place_x" not in shared or "place_y" not in shared or shared["age_s"] > self.p.max_age:
+                continue
+            d = math.hypot(pose.x - shared["place_x"], pose.y - shared["place_y"])
+            if d < self.p.spacing and (nearest is None or d < nearest[0]):
+                nearest = (d, shared["place_x"], shared["place_y"], drone)
+        if nearest is None:
+            return Status.FAILURE
+        d, x, y, drone = nearest
+        ux, uy = ((pose.x - x) / d, (pose.y - y) / d) if d > 1e-9 else (1.0, 0.0)
+        self.bb.apart_x, self.bb.apart_y = pose.x + ux * self.p.spacing, pose.y + uy * self.p.spacing
+        self.feedback_message = f"drone {drone} {d:.2f} m away"
+        return Status.SUCCESS
+
+
+class MoveApart(_FlyTo):
+    """Fly straight to the point :class:`TeamTooClose` chose (``apart_x``, ``apart_y``) at ``fwd_velocity``, keeping
+    the heading; succeed, hovering, within ``arrive_radius``, or after twice the time the flight should take plus
+    1 s."""
+
+    params = (FWD_VELOCITY, ARRIVE_RADIUS)
+    reads = ("pose", "apart_x", "apart_y")
+    action = "apart"
+    action_colour = "#bc80bd"
+    decision = "apart"
+    description = "fly away from the teammate TeamTooClose found, to apart_x, apart_y, then hover"
+
+    def initialise(self) -> None:
+        pose = self.bb.pose
+        self.start_flight(self.bb.apart_x - pose.x, self.bb.apart_y - pose.y)
+
+    def update(self) -> Status:
+        pose = self.bb.pose
+        return self.fly(self.bb.apart_x - pose.x, self.bb.apart_y - pose.y)
