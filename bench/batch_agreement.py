@@ -3,6 +3,7 @@
     python bench/batch_agreement.py                          # trees/heat.yaml, seeds 10000-10999
     python bench/batch_agreement.py --reference-one-worker --write   # docs/figures/batch_agreement.json
     python bench/batch_agreement.py --first-seed 11000 --name batch_agreement_11000 --write
+    python bench/batch_agreement.py --set scenario.drones=3 --repeats 1 --name batch_agreement_swarm3 --write
 
 Runs the same held-out sweep (``--first-seed 10000``) as whole ``bt-seek sweep`` processes: the batch
 engine on 1 and 2 workers (``--repeats`` times each, interleaved: the median and the best), the
@@ -30,12 +31,14 @@ from figures import commit_of, rel, save  # bench/ is on the path when this scri
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def sweep(tree: Path, episodes: int, first_seed: int, engine: str, workers: int, out: Path) -> dict:
+def sweep(tree: Path, episodes: int, first_seed: int, engine: str, workers: int, out: Path,
+          sets: list[str] | None = None) -> dict:
     """One whole ``bt-seek sweep`` process; its wall time, the largest child's peak memory so far, the rows."""
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "bt_seek.cli", "sweep", str(tree), "--episodes", str(episodes),
                     "--first-seed", str(first_seed), "--workers", str(workers), "--engine", engine, "--out",
-                    str(out), "-q"], check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
+                    str(out), "-q", *(a for x in sets or [] for a in ("--set", x))], check=True,
+                   stdout=subprocess.DEVNULL, cwd=ROOT)
     wall = time.perf_counter() - t0
     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     rows = sorted((json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()),
@@ -73,6 +76,8 @@ def main() -> None:
     ap.add_argument("--reference-one-worker", action="store_true", help="also time the reference engine on 1 worker")
     ap.add_argument("--write", action="store_true", help="save docs/figures/NAME.json")
     ap.add_argument("--name", default="batch_agreement", help="the figure's name (default: batch_agreement)")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="an override for both engines' sweeps (scenario.drones=3: a swarm)")
     args = ap.parse_args()
     commit = commit_of(ROOT)
     plan = [("batch", 1), ("batch", 2)] * args.repeats + [("reference", 2)]
@@ -80,7 +85,7 @@ def main() -> None:
     runs: list[dict] = []
     with tempfile.TemporaryDirectory() as tmp:
         for i, (engine, workers) in enumerate(plan):  # a 1-worker batch first: its peak is the first child's
-            r = sweep(args.tree, args.episodes, args.first_seed, engine, workers, Path(tmp) / f"s{i}")
+            r = sweep(args.tree, args.episodes, args.first_seed, engine, workers, Path(tmp) / f"s{i}", args.sets)
             runs.append(r)
             print(f"{engine:9s} {workers} worker(s): {r['seconds']:.1f} s, {args.episodes / r['seconds']:.1f} "
                   f"episodes/s (peak {r['peak_mib_so_far']:.0f} MiB so far)")
@@ -100,6 +105,7 @@ def main() -> None:
     if args.write:
         save(args.name, {
             "tree": rel(args.tree.resolve()), "episodes": args.episodes, "first_seed": args.first_seed,
+            "sets": args.sets,
             "runs": [{k: v for k, v in r.items() if k != "rows"} for r in runs], "same_on_every_worker_count": same,
             "repeats": args.repeats,
             "stats": stats}, commit=commit)

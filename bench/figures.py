@@ -280,7 +280,8 @@ def render_batch_agreement(d: dict) -> str:
     r = d["results"]
     n, first = r["episodes"], r["first_seed"]
     reps = r.get("repeats", 1)
-    out = [_provenance(d, f"`bt-seek sweep {r['tree']} --episodes {n} --first-seed {first}` (seeds {first}-"
+    sets = "".join(f" --set {x}" for x in r.get("sets", []))
+    out = [_provenance(d, f"`bt-seek sweep {r['tree']} --episodes {n} --first-seed {first}{sets}` (seeds {first}-"
                           f"{first + n - 1}), the whole command: "
                           + (f"the batch engine {reps} times on each worker count, interleaved, median (best)"
                              if reps > 1 else "each engine once on each worker count")), "",
@@ -332,7 +333,7 @@ def render_onboard(d: dict) -> str:
 
 RENDER: dict[str, Callable[[dict], str]] = {
     **{f"batch_agreement{suffix}": render_batch_agreement  # one per seed set or tree
-       for suffix in ("", "_11000", "_light", "_ble", "_paper-sim", "_random_walk")},
+       for suffix in ("", "_11000", "_light", "_ble", "_paper-sim", "_random_walk", "_swarm3")},
     "bench_run": render_bench_run,
     "bench_sweep": render_bench_sweep,
     "bench_crazyflie": render_bench_crazyflie,

@@ -4,6 +4,7 @@ reading over the radio, lossless and lossy, on held-out seeds, every rate and me
     python bench/swarm_table.py                                   # heat, N = 1 2 3 5, loss 0 0.3 0.6, 200 seeds
     python bench/swarm_table.py --drones 3 --loss 0 --episodes 50 --out /tmp/swarm
     python bench/swarm_table.py --sensor gas --drones 1 3 --loss 0 0.3   # the gas plume: plume-cast-tuned, swarm-plume
+    python bench/swarm_table.py --drones 3 --loss 0 --swarm-tree swarm-heat-spaced.yaml   # another cooperative tree
 
 Each cell is one `bt-seek sweep` on the reference engine (a swarm flies there; the batch world flies one drone),
 held-out seeds from ``--first-seed`` (20000), into ``--out``/NAME (a folder already holding the same sweep is resumed, not run again). The
@@ -49,6 +50,9 @@ SENSORS = {"heat": ("heat.yaml", "swarm-heat.yaml", []),
            "light": ("light.yaml", "swarm-light.yaml", []),
            "ble": ("ble.yaml", "swarm-ble.yaml", ["scenario.drone_spacing=2.0"]),
            "gas": ("plume-cast-tuned.yaml", "swarm-plume.yaml", [])}
+
+#: what each cooperative tree does, for its rows' label
+STRATEGY = {"swarm-heat-spaced": "shared best, kept apart"}
 
 
 def finders_ratio(rows: list[dict]) -> str:
@@ -97,6 +101,8 @@ def main() -> None:
                          "(ble.yaml, swarm-ble.yaml) or gas (plume-cast-tuned.yaml, swarm-plume.yaml)")
     ap.add_argument("--drones", type=int, nargs="+", default=[1, 2, 3, 5])
     ap.add_argument("--loss", type=float, nargs="+", default=[0.0, 0.3, 0.6])
+    ap.add_argument("--swarm-tree", metavar="FILE",
+                    help="the cooperative tree, a file in trees/ (default: the sensor's, e.g. swarm-heat.yaml)")
     ap.add_argument("--episodes", type=int, default=200)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "sweeps" / "swarm")
@@ -108,6 +114,13 @@ def main() -> None:
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
     alone, shared, base_sets = SENSORS[a.sensor]
+    if a.swarm_tree and not (ROOT / "trees" / a.swarm_tree).is_file():
+        ap.error(f"--swarm-tree: no trees/{a.swarm_tree} (valid: "
+                 f"{', '.join(sorted(p.name for p in (ROOT / 'trees').glob('swarm-*.yaml')))})")
+    # the sensor's own cooperative tree keeps its folders' names (earlier sweeps are resumed); another is named
+    tree_tag = "" if not a.swarm_tree or a.swarm_tree == shared else f"{a.swarm_tree.removesuffix('.yaml')}-"
+    shared = a.swarm_tree or shared
+    strategy = STRATEGY.get(shared.removesuffix(".yaml"), "shared best")
     sets = [*base_sets, *a.sets]
     print("| tree | drones | radio | episodes | success | time to the source | team path | finder's path / shortest | "
           "false declarations | with a collision |")
@@ -122,9 +135,9 @@ def main() -> None:
         if n < 2:
             continue
         for loss in a.loss:
-            rows = sweep(shared, a.out / f"{prefix}shared-{n}-loss{loss:g}{tag}", a.episodes, a.workers,
+            rows = sweep(shared, a.out / f"{prefix}{tree_tag}shared-{n}-loss{loss:g}{tag}", a.episodes, a.workers,
                          [f"scenario.drones={n}", f"scenario.radio.loss={loss:g}", *sets], a.first_seed)
-            print(row(f"{shared.removesuffix('.yaml')} (shared best)" + (f" {' '.join(a.sets)}" if a.sets else ""), n,
+            print(row(f"{shared.removesuffix('.yaml')} ({strategy})" + (f" {' '.join(a.sets)}" if a.sets else ""), n,
                       f"{100 * loss:.0f} % loss", rows), flush=True)
 
 

@@ -257,10 +257,6 @@ def test_a_swarm_is_refused_where_it_cannot_fly_yet(tmp_path):
     r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(path), "--engine", "c", "--no-record"],
                        capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert r.returncode == 2 and "a swarm (scenario.drones: 2) flies on the reference engine" in r.stderr, r.stderr
-    from bt_seek.engines.batch import NotCompilable, check_batch
-
-    with pytest.raises(NotCompilable, match=r"the batch world flies one drone \(scenario.drones: 2\)"):
-        check_batch(load_tree_file(path))
 
 
 # -- the radio and what the drones share ---------------------------------------------------------------------------
@@ -408,12 +404,12 @@ def test_a_bad_radio_setting_names_its_line_and_range(tmp_path):
     assert "loss" in r.stderr and "1" in r.stderr
 
 
-def test_a_swarm_sweep_runs_on_the_reference_engine_and_says_why():
+def test_a_swarm_sweep_takes_the_batch_engine_unless_its_tree_has_team_perception():
     from bt_seek.sweep import parse_grid
     from bt_seek.sweep.execution import choose_engine
 
     c = choose_engine("batch", str(TREES / "heat.yaml"), ROOT / "nowhere", parse_grid([]), 400, 2, ["scenario.drones=3"])
-    assert c.engine == "reference" and "the batch world flies one drone (scenario.drones: 3)" in c.warning
+    assert c.engine == "batch"  # independent searchers: tests/test_batch_swarm.py
     c = choose_engine("auto", str(TREES / "swarm-heat.yaml"), ROOT / "nowhere", parse_grid([]), 400, 2, [])
     assert c.engine == "reference" and "'TeamBetter' (TeamBetter) has no C form" in c.warning  # team perception
 

@@ -145,6 +145,14 @@ class BatchField:
         """Start every episode's field; ``source`` is (N, 3); ``line_of_sight`` as for :meth:`sample`."""
         raise NotImplementedError
 
+    def share(self, leaders: np.ndarray) -> None:
+        """A swarm in a batch (``scenario.drones``): its rows are drones, and row ``i`` senses the field that row
+        ``leaders[i]`` (its episode's drone 0) draws, as :meth:`bt_seek.FieldModel.share` gives a teammate's model
+        drone 0's environment. Called before :meth:`reset`; what is shared is applied there. A world calls it only
+        for a model that overrides ``FieldModel.share``. The default cannot share, and says so: a swarm of that
+        sensor then runs on the reference engine."""
+        raise NotImplementedError(f"{type(self).__name__} cannot share an episode's field between its drones")
+
     def sample(self, t: float, x: np.ndarray, y: np.ndarray, z: np.ndarray, source: np.ndarray,
                line_of_sight: Any = None) -> np.ndarray:
         """One reading per episode at time ``t``.
@@ -170,11 +178,19 @@ class PerEpisodeField(BatchField):
 
     def __init__(self, models: list[Any]) -> None:
         self.models, self.n = list(models), len(models)
+        self._leaders: np.ndarray | None = None
+
+    def share(self, leaders: np.ndarray) -> None:
+        """Each row's model takes what its leader's drew (``FieldModel.share``), after the leader's reset."""
+        self._leaders = np.asarray(leaders)
 
     def reset(self, rngs: list[np.random.Generator], t: float, x: np.ndarray, y: np.ndarray, z: np.ndarray,
               source: np.ndarray, line_of_sight: Any = None) -> None:
         for i, m in enumerate(self.models):
             m.noise_scale = self.noise_scale
+            lead = i if self._leaders is None else int(self._leaders[i])
+            if lead != i:  # a teammate: its leader (an earlier row) is reset already, as drone 0 is in the reference
+                self.models[lead].share(m)
             if self.obstacle_at is not None:  # episode i's obstacles, for its own model (its row, as rows drop)
                 m.obstacle_at = self._obstacles_of(m, i)
             m.reset(rngs[i], self._probe(i, t, x, y, z, source, line_of_sight))

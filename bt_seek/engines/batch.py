@@ -21,6 +21,7 @@ result is a function of its tree, world config and seed, whatever else runs in t
 from __future__ import annotations
 
 import math
+import zlib
 from collections.abc import Callable
 from typing import Any
 
@@ -118,9 +119,30 @@ def check_batch(tf: Any, seed: int = 0, reg: Any = None) -> list[str]:
     from ..contracts.registry import registry as default_registry
 
     reg = reg or default_registry()
-    _, program, sensor = prepare(tf, reg)
-    _world_batch(tf, reg, sensor, [seed])
+    built, program, sensor = prepare(tf, reg)
+    _check_team(built, _world_batch(tf, reg, sensor, [seed]))
     return []
+
+
+def _check_team(built: Any, world: BatchWorld) -> None:
+    """A swarm in a batch flies with no radio: a tree that shares (``shares``) runs on the reference engine."""
+    if getattr(world, "team", 1) < 2:
+        return
+    shares = sorted({key for node in built.root.iterate() for key in getattr(type(node), "shares", ())})
+    if shares:
+        raise NotCompilable(f"the batch engine's swarm has no radio, and the tree shares {', '.join(shares)} "
+                            f"(scenario.drones: {world.team}); a swarm that shares runs on the reference engine")
+
+
+def team_seed(seed: int, drone: int) -> int:
+    """The seed drone ``drone`` of a swarm's episode ``seed`` starts its tree's C with in a batch: drone 0 the
+    episode's own (its behaviours draw what a reference run's drone 0 draws), drone k > 0 one derived from both.
+    The reference gives drone k streams keyed by its number (``RunContext.drone``), which the C's seeding does not
+    take: the batch's drone k draws from other, as independent streams (the same distributions)."""
+    if drone == 0:
+        return seed
+    seq = np.random.SeedSequence(seed, spawn_key=(zlib.crc32(b"batch drone"), drone))
+    return int(seq.generate_state(1, np.uint64)[0])
 
 
 _WARNED: set[type] = set()
@@ -179,8 +201,10 @@ def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = Fa
     reg = reg or default_registry()
     built, program, sensor = prepared or prepare(tf, reg)
     world = _world_batch(tf, reg, sensor, seeds)
+    _check_team(built, world)
+    episodes = _TeamEpisodes if getattr(world, "team", 1) > 1 else _Episodes
     try:
-        return _Episodes(tf, built, program, world, seeds, with_scenes).run(on_tick)
+        return episodes(tf, built, program, world, seeds, with_scenes).run(on_tick)
     except ReadingError as exc:  # a sensor model run per episode gave a non-number: the sensor's error, named
         where = f", from sample() at {exc.where}" if exc.where else ""
         raise PluginError(f"sensor '{tf.sensor.name}' {exc}{where} (in a batch of seeds {seeds[0]}..{seeds[-1]})") from exc
@@ -280,6 +304,10 @@ class _Episodes:
         self.decision_counts[rows, self.kind_of[decision[rows]]] += 1
         newly = live & self.b.declared & np.isnan(self.declared_distance)
         self.declared_distance[newly] = d[newly]
+        self._first_within(t, live, d)
+
+    def _first_within(self, t: float, live: np.ndarray, d: np.ndarray) -> None:
+        """The first tick the drone is within the success radius, and its path then."""
         within = live & np.isnan(self.first_within[:, 0]) & (d <= self.radius)
         self.first_within[within, 0] = t
         self.first_within[within, 1] = self.path[within]
@@ -350,4 +378,138 @@ class _Episodes:
             "action_time_s": {k: round(float(v), 6) for k, v in zip(self.actions, self.action_time[i]) if v},
             "first_within_time_s": None if math.isnan(fw[0]) else float(fw[0]),
             "first_within_path_m": None if math.isnan(fw[1]) else float(fw[1]),
+        }
+
+
+class _TeamEpisodes(_Episodes):
+    """:class:`_Episodes` for a swarm (the world's ``team``, N drones an episode): a row is a drone, drone k of
+    episode e at row e N + k, and the runner's swarm rules (:meth:`bt_seek.Runner._end_of_tick` per drone, then
+    ``_team_end``): a drone's flight ends by the one-drone rules and it stays down; once one drone has declared and
+    landed the others stop and land (``team_declared``); the episode ends when every drone's flight has,
+    ``declared`` if one declared, else as drone 0's ended. Its summary is the reference's swarm summary: the first
+    declaration judged, the team's path and collisions, the nearest drone's distance, and ``team``."""
+
+    ROWS = (*_Episodes.ROWS, "member_end", "team_landing")
+
+    def __init__(self, tf: Any, built: Any, program: Program, world: BatchWorld, seeds: list[int],
+                 with_scenes: bool = False) -> None:
+        self.team = world.team
+        row_seeds = [team_seed(s, k) for s in seeds for k in range(self.team)]
+        super().__init__(tf, built, program, world, row_seeds, with_scenes)
+        self.episode_seeds = list(seeds)
+        self.results = [None] * len(seeds)
+        self.member_end = np.full(self.n, None, dtype=object)
+        self.team_landing = np.zeros(self.n, dtype=bool)
+
+    def _tick(self, t: float, tick: int) -> None:
+        world, b, live = self.world, self.b, self.live
+        b.sense(t)
+        landing = ~np.isnan(self.landing_since)
+        flying_on = np.array([e is None for e in self.member_end.tolist()], dtype=bool)
+        ticked = live & ~landing & flying_on
+        status = self.machine.tick(b, ticked, live)
+        act = np.where(landing, self.actions.index("land"), np.where(ticked, self.action_of[self.machine.tip()], -1))
+        decision = self.machine.decisions()
+        self._observe(t, live, act, np.where(ticked, decision, -1))
+        self.has_flown |= live & world.flying
+        self._end_of_tick(t, tick, status, ticked, landing)
+
+    def _first_within(self, t: float, live: np.ndarray, d: np.ndarray) -> None:
+        """The first tick any drone of an episode is within the success radius, and the team's path then."""
+        n = self.team
+        within = (live & (d <= self.radius)).reshape(-1, n).any(axis=1)
+        fresh = within & np.isnan(self.first_within[::n, 0])
+        if fresh.any():
+            path = self.path.reshape(-1, n).sum(axis=1)
+            rows = np.flatnonzero(fresh) * n
+            self.first_within[rows, 0] = t
+            self.first_within[rows, 1] = path[fresh]
+
+    def _end_of_tick(self, t: float, tick: int, status: np.ndarray, ticked: np.ndarray,
+                     landing: np.ndarray) -> None:
+        world, n = self.world, self.team
+        landed = world.landed
+        end = self.member_end
+        rest = self.live & np.array([e is None for e in end.tolist()], dtype=bool)
+        done = rest & self.b.declared & landed
+        end[done] = "declared"
+        rest &= ~done
+        root_end = rest & ticked & ((status == SUCCESS) | (status == FAILURE))
+        if root_end.any():
+            self.root_status[root_end] = status[root_end]
+            world.stop(root_end)
+            for i in np.flatnonzero(root_end & landed).tolist():
+                end[i] = f"tree_{NAMES[int(status[i])].lower()}"
+            up = root_end & ~landed
+            if up.any():
+                world.land(up, self.tf.run["land_velocity"])
+                self.landing_since[up] = t
+        rest &= ~root_end
+        down = rest & landing & (landed | (t - self.landing_since >= LANDING_LIMIT_S))
+        for i in np.flatnonzero(down).tolist():
+            end[i] = "team_declared" if self.team_landing[i] else f"tree_{NAMES[int(self.root_status[i])].lower()}"
+        rest &= ~landing
+        came_down = rest & self.has_flown & landed
+        if came_down.any():
+            reasons = world.landing_reason()
+            for i in np.flatnonzero(came_down).tolist():
+                end[i] = reasons[i] or "landed"
+        rest &= ~came_down
+        if t >= self.tf.run["max_time"]:
+            end[rest] = "timeout"
+        # the team: a declaration lands the others; an episode ends when every drone's flight has
+        ended_row = np.array([e is not None for e in end.tolist()], dtype=bool).reshape(-1, n)
+        declared = (end == "declared").reshape(-1, n).any(axis=1)
+        told = self.live & np.repeat(declared, n) & ~ended_row.ravel() & np.isnan(self.landing_since)
+        if told.any():
+            world.stop(told)
+            world.land(told, self.tf.run["land_velocity"])
+            self.landing_since[told] = t
+            self.team_landing |= told
+        over = self.live.reshape(-1, n)[:, 0] & ended_row.all(axis=1)
+        if not over.any():
+            return
+        _, _, d, coll = world.truth()
+        for e in np.flatnonzero(over).tolist():
+            rows = np.arange(e * n, e * n + n)
+            team_end = "declared" if declared[e] else str(end[rows[0]])
+            row = self._team_summary(rows, team_end, t, tick + 1, d, coll)
+            if self.with_scenes:
+                row["scene"] = world.static_scene(int(rows[0]))
+            self.results[int(self.ids[rows[0]]) // n] = row
+            self.live[rows] = False
+
+    def _team_summary(self, rows: np.ndarray, end: str, t: float, ticks: int, d: np.ndarray,
+                      coll: np.ndarray) -> dict[str, Any]:
+        from ..outcomes import DeclaredAt, judge
+
+        dt = self.b.declared_t[rows]
+        first = int(rows[int(np.nanargmin(dt))]) if np.isfinite(dt).any() else None  # a tie: the lowest drone
+        at = (DeclaredAt(float(self.b.declared_t[first]), float(self.declared_distance[first]),
+                            float(self.radius[first])) if first is not None else None)
+        verdict = judge(end, at)
+        fw = self.first_within[rows[0]]
+        decisions = self.decision_counts[rows].sum(axis=0)
+        action_time = self.action_time[rows].sum(axis=0)
+        team = [{"drone": k, "end": self.member_end[i], "path_length_m": float(self.path[i]),
+                 "collisions": int(coll[i]), "final_distance_m": float(d[i]),
+                 "declared_time_s": None if math.isnan(self.b.declared_t[i]) else float(self.b.declared_t[i])}
+                for k, i in enumerate(rows.tolist())]
+        return {
+            "found": verdict.found,
+            "outcome": verdict.outcome,
+            "false_declaration": verdict.false_declaration,
+            "declared_time_s": at.t if at else None,
+            "sim_time_s": t,
+            "ticks": ticks,
+            "path_length_m": float(self.path[rows].sum()),
+            "collisions": int(coll[rows].sum()),
+            "start_distance_m": float(self.start_distance[rows[0]]),
+            "final_distance_m": float(d[rows].min()),
+            "decisions": {k: int(c) for k, c in zip(self.kinds, decisions) if c},
+            "action_time_s": {k: round(float(v), 6) for k, v in zip(self.actions, action_time) if v},
+            "first_within_time_s": None if math.isnan(fw[0]) else float(fw[0]),
+            "first_within_path_m": None if math.isnan(fw[1]) else float(fw[1]),
+            "drones": self.team,
+            "team": team,
         }

@@ -194,9 +194,13 @@ def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int,
     built = prepared[0]
     out = []
     for e, seed, row in zip(episodes, seeds, rows):
-        shortest, t_star = _t_star(built, row.pop("scene"))
+        scene = row.pop("scene")
+        shortest, t_star = _t_star(built, scene)
         out.append({"cell": cell.index, "episode": e, "seed": seed, **{k: row[k] for k in EPISODE_KEYS},
                     "shortest_path_m": shortest, "t_star_s": t_star})
+        if "team" in row:  # a swarm, as run_episode keeps it
+            out[-1]["team"] = [{**member, "shortest_path_m": _drone_shortest(scene, member["drone"], shortest)}
+                               for member in row["team"]]
     return out
 
 

@@ -116,6 +116,11 @@ class HeatBatch(BatchField):
         self.fluct = np.zeros(n)
         self.last_t: float | None = None
         self.normals = BatchDraws([], "standard_normal")
+        self._leaders: np.ndarray | None = None
+
+    def share(self, leaders):  # noqa: ANN001, ANN201 - as BatchField says
+        """A swarm's drones breathe their episode's drone 0's air (HeatModel.share)."""
+        self._leaders = np.asarray(leaders)
 
     def expected(self, x: np.ndarray, y: np.ndarray, source: np.ndarray) -> np.ndarray:
         d = np.hypot(x - source[:, 0], y - source[:, 1])
@@ -128,7 +133,7 @@ class HeatBatch(BatchField):
         for i, rng in enumerate(rngs):
             amb[i] = m.base_ambient + m.ambient_spread * float(rng.uniform(-1.0, 1.0))
             exc[i] = max(0.0, m.start_excess + m.start_excess_spread * float(rng.uniform(-1.0, 1.0)))
-        self.ambient = amb
+        self.ambient = amb if self._leaders is None else amb[self._leaders]  # a teammate's own draw is spent
         self.reading = self.expected(x, y, source) + exc
         self.fluct = np.zeros(self.n)
         self.last_t = t

@@ -15,6 +15,11 @@ What is the same as the reference world (``world.py``), and what is not:
   a collision. And the beams' noise is drawn from streams of their own (same distributions as
   ``ranger.reading``, other draws). Episodes that touch obstacles or read noisy beams therefore
   agree with the reference in distribution, not draw for draw (docs/performance.md).
+- **A swarm** (``scenario.drones: N``) is N rows an episode, one a drone, drone k of episode e at row e N + k:
+  each drone's start, range noise and sensor stream as the reference world's drone k has them (its range noise
+  from a stream of its own, as a one-drone batch's), the field shared as the model shares it
+  (``BatchField.share``), and the other drones of its episode discs its beams see and it is pushed out of (half
+  the overlap each, a contact a collision for both). A swarm's episodes agree with the reference in distribution.
 """
 
 from __future__ import annotations
@@ -72,9 +77,12 @@ class SimBatch(BatchWorld):
 
     rows = ("x", "y", "yaw", "source", "radius_ok", "ceiling", "vx", "vy", "yaw_rate", "z", "z_target", "z_rate",
             "state", "cmd", "airborne_ns", "battery_out", "collisions", "contact", "scs", "seeds", "_value", "_ranges",
-            "_near")
+            "_near", "drone")
 
     def compact(self, keep: np.ndarray) -> None:
+        if self.team > 1 and (len(keep) % self.team or np.any(keep.reshape(-1, self.team) % self.team
+                                                               != np.arange(self.team))):
+            raise ValueError(f"a swarm's batch keeps whole episodes ({self.team} rows each, in order)")
         super().compact(keep)
         self.scenes = self.scenes.subset(keep)
         for draws in (self._u, self._spur, self._noise):
@@ -82,14 +90,21 @@ class SimBatch(BatchWorld):
         self.field.compact(keep)
 
     def __init__(self, options: dict[str, Any], scenario: Any, sensor: Any, seeds: list[int], field: Any) -> None:
-        n = self.n = len(seeds)
-        self.options, self.sensor, self.seeds = options, sensor, list(seeds)
+        self.options, self.sensor = options, sensor
         self.radius = r = options["drone_radius"]
-        self.scs = [scenario_mod.parse(scenario, s, r) for s in seeds]
+        episodes = [scenario_mod.parse(scenario, s, r) for s in seeds]
+        #: drones an episode: its rows, e N .. e N + N - 1 (drone k at e N + k)
+        self.team = team = episodes[0].drones if episodes else 1
+        self.scs = [sc for sc in episodes for _ in range(team)]
+        self.seeds = [s for s in seeds for _ in range(team)]  # each row's episode's seed
+        self.drone = np.tile(np.arange(team), len(seeds))
+        n = self.n = len(self.scs)
+        self._others = np.array([[j for j in range(team) if j != k] for k in range(team)], dtype=np.int64)
         self.scenes = _Scenes.of(self.scs)
-        self.x = np.array([sc.start[0] for sc in self.scs], dtype=float)
-        self.y = np.array([sc.start[1] for sc in self.scs], dtype=float)
-        self.yaw = np.array([sc.start_yaw for sc in self.scs], dtype=float)
+        starts = [((sc.start[0], sc.start[1], sc.start_yaw), *sc.team)[k] for sc, k in zip(self.scs, self.drone)]
+        self.x = np.array([p[0] for p in starts], dtype=float)
+        self.y = np.array([p[1] for p in starts], dtype=float)
+        self.yaw = np.array([p[2] for p in starts], dtype=float)
         self.source = np.array([[sc.source[0], sc.source[1], 0.0] for sc in self.scs])
         self.radius_ok = np.array([sc.success_radius for sc in self.scs])
         self.ceiling = np.array([np.nan if sc.ceiling is None else sc.ceiling for sc in self.scs])
@@ -100,7 +115,7 @@ class SimBatch(BatchWorld):
         self.airborne_ns = np.zeros(n, dtype=np.int64)
         self.battery_out = np.zeros(n, dtype=bool)
         self.collisions = np.zeros(n, dtype=np.int64)
-        self.contact = np.zeros((n, 4 + self.scenes.d.shape[1] + self.scenes.b.shape[1]), dtype=bool)
+        self.contact = np.zeros((n, 4 + self.scenes.d.shape[1] + self.scenes.b.shape[1] + team - 1), dtype=bool)
         self._touched = False  # whether any drone is in contact
         self._near = np.ones(n, dtype=bool)  # the drones that may touch something before the next tick
         self.ns = 0
@@ -111,14 +126,16 @@ class SimBatch(BatchWorld):
         offsets = ranger.ray_offsets(k, math.radians(options["beam_fov"]))
         self._rays = np.array([BEAM_ANGLES[d] + off for d in HORIZONTAL_BEAMS for off in offsets])
         self._per_beam = k
-        ranges = [stream(s, "world", "ranges", "batch") for s in seeds]
+        ranges = [stream(s, "world", "ranges", "batch", *(("drone", str(k)) if k else ()))
+                  for s, k in zip(self.seeds, self.drone.tolist())]
         self._u, self._spur, self._noise = (BatchDraws(ranges, "random"), BatchDraws(ranges, "random"),
                                             BatchDraws(ranges, "standard_normal"))
         self.field = field
         field.noise_scale = options["sensor_noise"]
         if self.scenes.d.shape[1] or self.scenes.b.shape[1]:  # as the sim world does: a plume's puffs are blocked
             field.obstacle_at = self._obstacle_at
-        field.reset([sensor.stream(s) for s in seeds], 0.0, self.x, self.y, self.z,
+        field.reset([stream(s, "sensor", type(sensor).__name__, "drone", str(k)) if k else sensor.stream(s)
+                     for s, k in zip(self.seeds, self.drone.tolist())], 0.0, self.x, self.y, self.z,
                     self.source, self._line_of_sight)
         self._value = np.full(n, np.nan)
         self._seq = -1
@@ -247,6 +264,10 @@ class SimBatch(BatchWorld):
             self.state[down] = LANDED
             self.vx[down] = self.vy[down] = self.yaw_rate[down] = 0.0
 
+    def _mates(self, a: np.ndarray) -> np.ndarray:
+        """Per row, ``a`` of the other drones of its episode: (n, N - 1)."""
+        return a.reshape(-1, self.team)[:, self._others].reshape(self.n, self.team - 1)
+
     def _may_touch(self, span: float) -> np.ndarray:
         """The drones that could touch a wall or an obstacle within ``span`` seconds: those nearer to one than
         they can fly in that time. A first-order response never outruns the larger of the speed now and
@@ -260,7 +281,11 @@ class SimBatch(BatchWorld):
             qx, qy = np.clip(x, sc.b[:, :, 0], sc.b[:, :, 2]), np.clip(y, sc.b[:, :, 1], sc.b[:, :, 3])
             gap = np.minimum(gap, np.hypot(x - qx, y - qy).min(axis=1) - r)
         reach = np.maximum(np.hypot(self.vx, self.vy), np.hypot(self.cmd[:, 0], self.cmd[:, 1])) * span
-        return gap <= reach + 1e-6
+        near = gap <= reach + 1e-6
+        if self.team > 1:  # two drones close in on each other at both their reaches
+            apart = np.hypot(x - self._mates(self.x), y - self._mates(self.y)) - 2 * r
+            near |= (apart - self._mates(reach)).min(axis=1) <= reach + 1e-6
+        return near
 
     def _collide(self, go: np.ndarray) -> None:
         """Put overlapping drones back on the surface, drop their velocity into it, count new contacts."""
@@ -300,17 +325,27 @@ class SimBatch(BatchWorld):
                     self._push(i, float(cx[i, j]), float(cy[i, j]), float(cr if kind == "boxes" else cr[i, j]))
                 touching[:, col:col + hit.shape[1]] = hit
             col += sc.d.shape[1]
+        if self.team > 1:  # the other drones: each of two is pushed out of the other by half the overlap
+            ox, oy = self._mates(self.x), self._mates(self.y)
+            d = np.hypot(x - ox, y - oy)
+            hit = (d <= 2 * r) & (d > 0.0) & go[:, None]
+            if hit.any():
+                rows, cols = np.nonzero(hit)
+                for i, j in zip(rows.tolist(), cols.tolist()):
+                    self._push(i, float(ox[i, j]), float(oy[i, j]), r, share=0.5)
+            touching[:, 4 + nd + sc.b.shape[1]:] = hit
         if self._touched or touching.any():  # contacts begin and end (nothing to do while nothing touches)
             new = touching & ~self.contact
             self.collisions += new.sum(axis=1)
             self.contact = np.where(go[:, None], touching, self.contact)
             self._touched = bool(self.contact.any())
 
-    def _push(self, i: int, cx: float, cy: float, cr: float) -> None:
-        """Episode ``i``'s drone out of a disc at (cx, cy) of radius cr (a box: its nearest point, cr 0)."""
+    def _push(self, i: int, cx: float, cy: float, cr: float, share: float = 1.0) -> None:
+        """Episode ``i``'s drone out of a disc at (cx, cy) of radius cr (a box: its nearest point, cr 0), by
+        ``share`` of the overlap (another drone, pushed too: half)."""
         dx, dy = self.x[i] - cx, self.y[i] - cy
         d = math.hypot(dx, dy)
-        depth = self.radius + cr - d
+        depth = (self.radius + cr - d) * share
         if depth < 0.0 or d == 0.0:
             return
         nx, ny = dx / d, dy / d
@@ -345,7 +380,13 @@ class SimBatch(BatchWorld):
         rmax, scale = o["range_max"], o["range_noise"]
         a = self.yaw[:, None] + self._rays[None, :]
         x, y = self.x[:, None], self.y[:, None]
-        t = first_hits(self.scenes, x, y, x + rmax * np.cos(a), y + rmax * np.sin(a))
+        scenes = self.scenes
+        if self.team > 1:  # the beams see the other drones, as discs
+            sc = scenes
+            mates = np.stack([self._mates(self.x), self._mates(self.y), np.full((self.n, self.team - 1), self.radius)],
+                             axis=2)
+            scenes = _Scenes(np.concatenate([sc.d, mates], axis=1), sc.b, sc.width, sc.height)
+        t = first_hits(scenes, x, y, x + rmax * np.cos(a), y + rmax * np.sin(a))
         t = t.reshape(self.n, 4, self._per_beam)
         alpha = np.min(np.where(np.isnan(t), 2.0, t), axis=2)
         true = np.where(alpha <= 1.0, alpha * rmax, np.nan)

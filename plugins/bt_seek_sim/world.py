@@ -133,16 +133,25 @@ class SimWorld(_OneDrone, World):
     @classmethod
     def batch(cls, *, options: dict[str, Any], scenario: Section, sensor: Sensor, seeds: list[int]) -> Any:
         """One episode per seed, stepped together (``batch.py``). A sensor model without a batch form of its
-        own runs as one reference model per episode (``PerEpisodeField``)."""
-        from bt_seek import NotCompilable, PerEpisodeField
+        own runs as one reference model per episode (``PerEpisodeField``). A swarm (``scenario.drones: N``) is
+        N rows an episode, one a drone."""
+        import numpy as np
+
+        from bt_seek import FieldModel, NotCompilable, PerEpisodeField
 
         drones = scenario.value(scenario_mod.SCENARIO_PARAMS_BY_NAME["drones"])
-        if drones > 1:
-            raise NotCompilable(f"the batch world flies one drone (scenario.drones: {drones}); a swarm runs on the "
-                                "reference engine")
-        field = sensor.binding("sim").batch(len(seeds))
+        rows = len(seeds) * drones
+        model = sensor.binding("sim")
+        field = model.batch(rows)
         if field is None:
-            field = PerEpisodeField([sensor.binding("sim") for _ in seeds])
+            field = PerEpisodeField([sensor.binding("sim") for _ in range(rows)])
+        shared = drones > 1 and type(model).share is not FieldModel.share
+        if shared:  # the drones sense one field: the batch form must share it as the model does
+            try:
+                field.share(np.repeat(np.arange(0, rows, drones), drones))
+            except NotImplementedError as exc:
+                raise NotCompilable(f"sensor '{sensor.label()}': {exc} (scenario.drones: {drones}); a swarm of it "
+                                    "runs on the reference engine") from None
         from .batch import SimBatch
 
         return SimBatch(options, scenario, sensor, seeds, field)

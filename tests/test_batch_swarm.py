@@ -1,0 +1,146 @@
+"""A swarm on the batch engine: N rows an episode, the drones seeing and meeting each other as in the reference
+world, the runner's team rules, and what it refuses (a tree that shares: the batch has no radio)."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bt_seek import BEAM_ANGLES, HORIZONTAL_BEAMS, RANGE_DIRECTIONS, load_tree_file
+from bt_seek.contracts.registry import registry
+from bt_seek.engines.batch import NotCompilable, check_batch, run_batch, team_seed
+from bt_seek.tree.factory import make_batch_world, make_sensor, make_world
+from conftest import ROOT
+
+TREES = ROOT / "trees"
+HEAT = TREES / "heat.yaml"
+
+
+def swarm(n: int, *more: str, tree=HEAT):
+    return load_tree_file(tree, overrides=[f"scenario.drones={n}", *more])
+
+
+def test_a_swarm_episode_in_a_batch_does_not_depend_on_its_batch():
+    tf = swarm(3)
+    seeds = list(range(20000, 20012))  # 36 rows: the batch compacts (whole episodes) as they end
+    together = run_batch(tf, seeds)
+    for i in (0, 7, 11):
+        alone = run_batch(tf, [seeds[i]])[0]
+        assert json.dumps(alone, sort_keys=True) == json.dumps(together[i], sort_keys=True)
+
+
+def test_a_swarm_batch_episode_keeps_the_runners_team_rules():
+    rows = run_batch(swarm(3), list(range(20000, 20010)))
+    declared = 0
+    for r in rows:
+        team = r["team"]
+        assert r["drones"] == 3 and [m["drone"] for m in team] == [0, 1, 2]
+        assert r["path_length_m"] == pytest.approx(sum(m["path_length_m"] for m in team))
+        assert r["collisions"] == sum(m["collisions"] for m in team)
+        assert r["final_distance_m"] == min(m["final_distance_m"] for m in team)
+        ends = [m["end"] for m in team]
+        if "declared" in ends:  # the first to declare and land ends the mission: the others were told to land
+            declared += 1
+            assert r["outcome"] in ("found", "false_declaration")
+            assert all(e in ("declared", "team_declared") or e.startswith(("tree_", "battery", "landed"))
+                       for e in ends), ends
+            times = [m["declared_time_s"] for m in team if m["declared_time_s"] is not None]
+            assert r["declared_time_s"] == min(times)
+        else:
+            assert r["outcome"] == {"timeout": "timeout", "battery": "battery"}.get(ends[0], r["outcome"])
+    assert declared >= 8  # heat.yaml's three drones find 96 % held out (docs/results.md)
+
+
+def test_drone_k_of_a_batch_draws_from_a_stream_of_its_own():
+    assert team_seed(20000, 0) == 20000
+    seeds = {team_seed(s, k) for s in range(20000, 20050) for k in range(1, 4)}
+    assert len(seeds) == 150 and not seeds & set(range(20000, 20050))  # not another episode's drone 0
+
+
+def _wall_distance(x: float, y: float, angle: float, w: float, h: float) -> float:
+    c, s = math.cos(angle), math.sin(angle)
+    ts = [t for t in ((w - x) / c if c > 1e-12 else math.inf, -x / c if c < -1e-12 else math.inf,
+                      (h - y) / s if s > 1e-12 else math.inf, -y / s if s < -1e-12 else math.inf)]
+    return min(ts)
+
+
+def test_in_a_batch_the_drones_see_each_other_in_their_beams_as_the_reference_world_has_them():
+    reg = registry()
+    sees_a_teammate = 0
+    for seed in range(8):
+        tf = swarm(4, "scenario.arena=[1.6,1.6]", "scenario.source=[0.8,0.8]", "scenario.start_distance=[0.2,0.7]",
+                   "scenario.drone_spacing=0.2", "scenario.random_obstacles.count=0", "world.range_noise=0",
+                   "world.beam_rays=1", f"run.seed={seed}")
+        ref = make_world(tf, reg)
+        batch = make_batch_world(tf, reg, make_sensor(tf, reg), [seed])
+        assert batch.team == 4 and batch.n == 4
+        for k, view in enumerate(ref.drones()):
+            pose, got = view.pose(), batch.ranges()[k]
+            assert (batch.x[k], batch.y[k], batch.yaw[k]) == pytest.approx((pose.x, pose.y, pose.yaw))
+            for j, name in enumerate(RANGE_DIRECTIONS[:4]):
+                want = view.ranges()[name]
+                assert (math.isnan(got[j]) and want is None) or got[j] == pytest.approx(want, abs=1e-9), (seed, k, name)
+                wall = _wall_distance(pose.x, pose.y, pose.yaw + BEAM_ANGLES[name], 1.6, 1.6)
+                sees_a_teammate += want is not None and want < wall - 1e-6  # something nearer than the wall
+    assert sees_a_teammate >= 3
+    assert HORIZONTAL_BEAMS == RANGE_DIRECTIONS[:4]
+
+
+def test_two_drones_flown_into_each_other_touch_count_a_collision_each_and_do_not_pass_through():
+    reg = registry()
+    tf = swarm(2, "scenario.arena=[3.0,2.0]", "scenario.source=[2.8,1.8]", "scenario.start=[1.0,1.0]",
+               "scenario.drone_starts=[[1.8,1.0]]", "scenario.random_obstacles.count=0")
+    w = make_batch_world(tf, reg, make_sensor(tf, reg), [3])
+    both = np.ones(2, dtype=bool)
+    w.take_off(both, 0.3, 0.5)
+    t = 0.0
+    for _ in range(15):
+        t += 0.1
+        w.advance(t)
+    toward = np.array([1.0, -1.0])  # drone 0 east, drone 1 west, in each one's body frame
+    c, s = np.cos(w.yaw), np.sin(w.yaw)
+    closest = math.inf
+    for _ in range(40):
+        c, s = np.cos(w.yaw), np.sin(w.yaw)
+        w.set_velocity(both, c * toward * 0.3, -s * toward * 0.3, np.zeros(2))
+        t += 0.1
+        w.advance(t)
+        closest = min(closest, math.hypot(w.x[0] - w.x[1], w.y[0] - w.y[1]))
+    assert list(w.collisions) == [1, 1]  # one contact, counted for both, held while they push
+    assert closest >= 2 * w.radius - 0.01  # pushed apart: at most the depth of one sub-step
+    assert math.hypot(w.x[0] - w.x[1], w.y[0] - w.y[1]) < 2 * w.radius + 0.01  # still against each other
+
+
+def test_a_swarm_that_shares_or_senses_a_plume_runs_on_the_reference_engine_and_says_why(tmp_path):
+    text = re.sub(r"^scenario:.*$", "scenario:\n  drones: 2", HEAT.read_text(), count=1, flags=re.M)
+    text = text.replace("                - Sequence:\n                    name: at source?",
+                        "                - ShareBest\n                - Sequence:\n                    name: at source?",
+                        1)
+    path = tmp_path / "sharing.yaml"
+    path.write_text(text)
+    with pytest.raises(NotCompilable, match=r"no radio, and the tree shares best_rise, best_x, best_y"):
+        check_batch(load_tree_file(path))
+    assert check_batch(load_tree_file(path, overrides=["scenario.drones=1"])) == []  # one drone: nothing to share
+    with pytest.raises(NotCompilable, match=r"sensor 'gas': GasBatch cannot share an episode's field"):
+        check_batch(swarm(3, tree=TREES / "plume-cast-tuned.yaml"))
+
+
+def test_a_batch_sweep_of_a_swarm_keeps_each_drones_path_and_shortest_path(tmp_path):
+    out = tmp_path / "s"
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "sweep", str(HEAT), "--engine", "batch", "--episodes", "4",
+                        "--first-seed", "20000", "--set", "scenario.drones=3", "--out", str(out), "-q"],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "reference" not in r.stderr  # it did not fall back
+    rows = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
+    assert len(rows) == 4
+    for row in rows:
+        team = row["team"]
+        assert len(team) == 3 and team[0]["shortest_path_m"] == row["shortest_path_m"]
+        assert all(m["shortest_path_m"] > 0 for m in team)
