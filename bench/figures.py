@@ -312,6 +312,26 @@ def render_batch_agreement(d: dict) -> str:
     return "\n".join(out)
 
 
+# ---------------------------------------------------------------- swarm_speed.py
+
+def render_swarm_speed(d: dict) -> str:
+    """The batch engine's swarm against one drone: whole sweep commands, episodes a second."""
+    r = d["results"]
+    n, first = r["episodes"], r["first_seed"]
+    sets = "".join(f" --set {x}" for x in r.get("sets", []))
+    out = [_provenance(d, f"`bt-seek sweep {r['tree']} --engine batch --episodes {n} --first-seed {first}{sets} "
+                          f"--set scenario.drones=N`, the whole command, {r['repeats']} runs of each setting, "
+                          "interleaved, median (best)"), "",
+           "| drones | workers | seconds | episodes/s | drone-seconds simulated a second (median) | "
+           "episodes/s against one drone's (median) |", "|---|---|---|---|---|---|"]
+    runs = {(x["drones"], x["workers"]): x for x in r["runs"]}
+    for (k, w), x in sorted(runs.items()):
+        med, one = _med(x["seconds"]), _med(runs[(min(d for d, _ in runs), w)]["seconds"])
+        out.append(f"| {k} | {w} | {med:.1f} ({min(x['seconds']):.1f}) | {n / med:.1f} ({n / min(x['seconds']):.1f}) "
+                   f"| {x['simulated_drone_s'] / med:,.0f} | {one / med:.2f} |")
+    return "\n".join(out + [""])
+
+
 # ---------------------------------------------------------------- onboard.py
 
 def render_onboard(d: dict) -> str:
@@ -341,6 +361,7 @@ RENDER: dict[str, Callable[[dict], str]] = {
     "clutter_cover": render_clutter_cover,
     "groot2_cost": render_groot2_cost,
     "onboard": render_onboard,
+    "swarm_speed": render_swarm_speed,
     "strategies": lambda d: _strategies().render(d),
 }
 FILE_OF = {"replay": "replay-paper"}  # a figure made from several files names its first
