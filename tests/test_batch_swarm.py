@@ -14,7 +14,7 @@ import pytest
 
 from bt_seek import BEAM_ANGLES, HORIZONTAL_BEAMS, RANGE_DIRECTIONS, load_tree_file
 from bt_seek.contracts.registry import registry
-from bt_seek.engines.batch import NotCompilable, check_batch, run_batch, team_seed
+from bt_seek.engines.batch import NotCompilable, check_batch, run_batch
 from bt_seek.tree.factory import make_batch_world, make_sensor, make_world
 from conftest import ROOT
 
@@ -57,10 +57,29 @@ def test_a_swarm_batch_episode_keeps_the_runners_team_rules():
     assert declared >= 8  # heat.yaml's three drones find 96 % held out (docs/results.md)
 
 
-def test_drone_k_of_a_batch_draws_from_a_stream_of_its_own():
-    assert team_seed(20000, 0) == 20000
-    seeds = {team_seed(s, k) for s in range(20000, 20050) for k in range(1, 4)}
-    assert len(seeds) == 150 and not seeds & set(range(20000, 20050))  # not another episode's drone 0
+@pytest.mark.parametrize("tree,overrides", [("heat.yaml", []), ("ble.yaml", ["scenario.drone_spacing=2.0"])])
+def test_without_the_draws_it_does_not_share_a_batch_swarm_episode_flies_the_reference_swarms(tree, overrides):
+    """Each drone's streams are the reference's drone's (its tree's C keyed by its number, bt_seek_init_drone; its
+    sensor's), the field is shared as the reference shares it, and the drones share their sub-steps: with the beams'
+    noise off, an episode without contact is the reference's, drone by drone."""
+    from bt_seek import Runner
+
+    over = ["scenario.drones=3", "world.range_noise=0", "run.max_time=150", *overrides]
+    seeds = [20000, 20001, 20002, 20003, 20004, 20005]
+    rows = run_batch(load_tree_file(TREES / tree, overrides=over), seeds)
+    compared = 0
+    for seed, row in zip(seeds, rows):
+        ref = Runner(load_tree_file(TREES / tree, overrides=over, seed=seed)).run(catch_sigint=False).summary
+        if ref["collisions"]:
+            continue  # contacts are where the engines differ (pymunk's solver against a projection)
+        compared += 1
+        keys = ("outcome", "declared_time_s", "sim_time_s", "ticks", "collisions", "decisions", "action_time_s")
+        assert {k: row[k] for k in keys} == {k: ref[k] for k in keys}, seed
+        for mine, theirs in zip(row["team"], ref["team"], strict=True):
+            assert (mine["end"], mine["declared_time_s"]) == (theirs["end"], theirs["declared_time_s"]), seed
+            assert mine["path_length_m"] == pytest.approx(theirs["path_length_m"], abs=1e-6), seed
+            assert mine["final_distance_m"] == pytest.approx(theirs["final_distance_m"], abs=1e-6), seed
+    assert compared >= 4
 
 
 def _wall_distance(x: float, y: float, angle: float, w: float, h: float) -> float:

@@ -21,7 +21,6 @@ result is a function of its tree, world config and seed, whatever else runs in t
 from __future__ import annotations
 
 import math
-import zlib
 from collections.abc import Callable
 from typing import Any
 
@@ -134,17 +133,6 @@ def _check_team(built: Any, world: BatchWorld) -> None:
                             f"(scenario.drones: {world.team}); a swarm that shares runs on the reference engine")
 
 
-def team_seed(seed: int, drone: int) -> int:
-    """The seed drone ``drone`` of a swarm's episode ``seed`` starts its tree's C with in a batch: drone 0 the
-    episode's own (its behaviours draw what a reference run's drone 0 draws), drone k > 0 one derived from both.
-    The reference gives drone k streams keyed by its number (``RunContext.drone``), which the C's seeding does not
-    take: the batch's drone k draws from other, as independent streams (the same distributions)."""
-    if drone == 0:
-        return seed
-    seq = np.random.SeedSequence(seed, spawn_key=(zlib.crc32(b"batch drone"), drone))
-    return int(seq.generate_state(1, np.uint64)[0])
-
-
 _WARNED: set[type] = set()
 
 
@@ -202,7 +190,11 @@ def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = Fa
     built, program, sensor = prepared or prepare(tf, reg)
     world = _world_batch(tf, reg, sensor, seeds)
     _check_team(built, world)
-    episodes = _TeamEpisodes if getattr(world, "team", 1) > 1 else _Episodes
+    team = getattr(world, "team", 1)
+    episodes = _TeamEpisodes if team > 1 else _Episodes
+    if team > 1 and on_tick is not None:  # progress counts episode-ticks: a swarm's rows are drone-ticks
+        count = on_tick
+        on_tick = lambda rows: count(rows // team)  # noqa: E731 - the live rows are whole episodes
     try:
         return episodes(tf, built, program, world, seeds, with_scenes).run(on_tick)
     except ReadingError as exc:  # a sensor model run per episode gave a non-number: the sensor's error, named
@@ -229,7 +221,9 @@ class _Episodes:
         self.tf, self.program, self.world, self.n, self.with_scenes = tf, program, world, n, with_scenes
         from .c.batch_c import CMachine
 
-        self.machine = CMachine(program, n, seeds, tf.name, built.core["window"], built.followers, tf.run["tick_hz"])
+        drones = getattr(world, "drone", None)  # a swarm's rows: each drone's number keys its streams
+        self.machine = CMachine(program, n, seeds, tf.name, built.core["window"], built.followers, tf.run["tick_hz"],
+                                None if drones is None else [int(k) for k in drones])
         self.b = Batch(world, seeds)
         self.results: list[dict[str, Any] | None] = [None] * n
         self.ids = np.arange(n)
@@ -394,8 +388,7 @@ class _TeamEpisodes(_Episodes):
     def __init__(self, tf: Any, built: Any, program: Program, world: BatchWorld, seeds: list[int],
                  with_scenes: bool = False) -> None:
         self.team = world.team
-        row_seeds = [team_seed(s, k) for s in seeds for k in range(self.team)]
-        super().__init__(tf, built, program, world, row_seeds, with_scenes)
+        super().__init__(tf, built, program, world, [s for s in seeds for _ in range(self.team)], with_scenes)
         self.episode_seeds = list(seeds)
         self.results = [None] * len(seeds)
         self.member_end = np.full(self.n, None, dtype=object)

@@ -233,6 +233,8 @@ class SimBatch(BatchWorld):
         tx, ty = c * vx_b - s * vy_b, s * vx_b + c * vy_b
         speed = np.maximum(np.hypot(self.vx, self.vy), np.hypot(tx, ty))
         parts = substeps_array(speed * dt / o["max_step_distance"])
+        if self.team > 1:  # as the reference world: an episode's drones share its fastest drone's sub-steps
+            parts = np.repeat(parts.reshape(-1, self.team).max(axis=1), self.team)
         tau = o["velocity_tau"]
         most = int(parts.max())
         if most == int(parts.min()):  # the usual case: every drone splits the step alike

@@ -26,13 +26,14 @@ class CMachine:
     """A :class:`Program`'s C for N episodes: the state of every episode's tree, and their tick."""
 
     def __init__(self, program: Program, n: int, seeds: list[int], tree_name: str, window: int,
-                 followers: dict[str, tuple[str, ...]] | None = None, tick_hz: float | None = None) -> None:
+                 followers: dict[str, tuple[str, ...]] | None = None, tick_hz: float | None = None,
+                 drones: list[int] | None = None) -> None:
         self.program, self.n = program, n
         self.libc: CLibrary = load(program, tree_name, window, followers, real="double", tick_hz=tick_hz)
         self.words = (self.libc.state_size + 7) // 8  # each state aligned for int64 and double
         self.states = np.zeros((n, self.words), dtype=np.uint64)
-        for i, seed in enumerate(seeds):
-            self.libc.init_state(ctypes.c_void_p(self.states[i].ctypes.data), seed)
+        for i, seed in enumerate(seeds):  # a swarm's row: its drone's number keys its streams
+            self.libc.init_state(ctypes.c_void_p(self.states[i].ctypes.data), seed, drones[i] if drones else 0)
         self.inputs = np.zeros(n, dtype=np.dtype(self.libc.Inputs))  # the C's structs, field for field
         self.cmds = np.zeros(n, dtype=np.dtype(self.libc.Command))
         self.cmds["tip"] = -1

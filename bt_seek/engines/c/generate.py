@@ -447,7 +447,7 @@ def _tables_source(program: Program, leaves: list[_Leaf], actions: list[str], de
 def _init_source(leaves: list[_Leaf], keys: dict[str, tuple[str, str]], table: bool = False) -> list[str]:
     """bt_seek_init_tree: the parameters' values (unless ``table``: bt_seek_set_values set them), the keys' first
     values, the random streams' seeds."""
-    out = ["void bt_seek_init_tree(bt_seek_state *s, uint64_t seed)", "{",
+    out = ["void bt_seek_init_tree(bt_seek_state *s, uint64_t seed, int32_t drone)", "{",
            "    memset(&s->leaves, 0, sizeof(s->leaves));  /* every node's state starts at zero, once */"]
     streams = []
     for leaf in leaves:
@@ -463,12 +463,12 @@ def _init_source(leaves: list[_Leaf], keys: dict[str, tuple[str, str]], table: b
         out.append(f"    s->keys.{key} = {init};")
     for i, words, names in streams:
         out += ["    {", f"        /* stream {c_comment(repr(names))} */", f"        static const uint32_t key[] = {{{words}}};",
-                f"        bt_rng_seed(&s->leaves.n{i}.rng, seed, key, {len(names)});", "    }"]
+                f"        bt_seek_seed_stream(&s->leaves.n{i}.rng, seed, key, {len(names)}, drone);", "    }"]
     for leaf in leaves:
         if leaf.form.setup.strip():
             i = leaf.node.index
             out.append(f"    {leaf.form.name}_setup(&s->params.n{i}, &s->leaves.n{i});  /* its on_setup */")
-    return out + ["    (void)s; (void)seed;", "}", ""]
+    return out + ["    (void)s; (void)seed; (void)drone;", "}", ""]
 
 
 def _set_values_source(leaves: list[_Leaf]) -> list[str]:

@@ -80,6 +80,8 @@ class CLibrary:
         self.state_size = sizes[2]
         lib.bt_seek_init.argtypes = [ctypes.c_void_p, ctypes.c_uint64]
         lib.bt_seek_init.restype = None
+        lib.bt_seek_init_drone.argtypes = [ctypes.c_void_p, ctypes.c_uint64, ctypes.c_int32]
+        lib.bt_seek_init_drone.restype = None
         for fn in (lib.bt_seek_tick, lib.bt_seek_decide):
             fn.argtypes = [ctypes.c_void_p, ctypes.POINTER(self.Inputs), ctypes.POINTER(self.Command)]
             fn.restype = ctypes.c_int8
@@ -100,11 +102,15 @@ class CLibrary:
             lib.bt_seek_set_values.restype = None
             self._values = (ctypes.c_double * max(1, len(self.values)))(*self.values)
 
-    def init_state(self, ptr: Any, seed: int) -> None:
-        """Start a run's state at ``ptr``: its parameters' values (a host library), then ``bt_seek_init``."""
+    def init_state(self, ptr: Any, seed: int, drone: int = 0) -> None:
+        """Start a run's state at ``ptr``: its parameters' values (a host library), then ``bt_seek_init`` (for drone
+        ``drone`` of a swarm, ``bt_seek_init_drone``: its streams keyed by its number, as the reference's)."""
         if self._values is not None:
             self.lib.bt_seek_set_values(ptr, self._values)
-        self.lib.bt_seek_init(ptr, int(seed) & 0xFFFFFFFFFFFFFFFF)
+        if drone:
+            self.lib.bt_seek_init_drone(ptr, int(seed) & 0xFFFFFFFFFFFFFFFF, int(drone))
+        else:
+            self.lib.bt_seek_init(ptr, int(seed) & 0xFFFFFFFFFFFFFFFF)
 
     def new_state(self, seed: int) -> "CState":
         """A fresh run's state, initialised with ``seed``."""

@@ -161,10 +161,12 @@ typedef struct {
 extern const bt_seek_node bt_seek_nodes[];
 extern const bt_seek_leaf bt_seek_leaves[];
 /* Seeds the leaves' random streams and sets the parameters' values (generated). */
-void bt_seek_init_tree(bt_seek_state *s, uint64_t seed);
+void bt_seek_init_tree(bt_seek_state *s, uint64_t seed, int32_t drone);
 
 /* -- the API ---------------------------------------------------------------------------------- */
 void bt_seek_init(bt_seek_state *s, uint64_t seed);
+/* bt_seek_init for drone ``drone`` of a swarm (0 .. 15): its random streams are its own, as the reference's drone's */
+void bt_seek_init_drone(bt_seek_state *s, uint64_t seed, int32_t drone);
 int8_t bt_seek_tick(bt_seek_state *s, const bt_seek_inputs *in, bt_seek_command *cmd);
 void bt_seek_sense(bt_seek_state *s, const bt_seek_inputs *in);
 /* n runs' states side by side (state_size bytes each): what[i] 1 perceives run i's inputs, 2 perceives and decides
@@ -211,6 +213,7 @@ int64_t bt_ns_strict(double seconds);
 double bt_rng_random(bt_seek_rng *r);
 /* Seed a stream as bt_seek.rng.stream(seed, names...) does: `key` holds the CRC-32 of each name. */
 void bt_rng_seed(bt_seek_rng *r, uint64_t seed, const uint32_t *key, int n_key);
+void bt_seek_seed_stream(bt_seek_rng *r, uint64_t seed, const uint32_t *key, int n_key, int32_t drone);
 /* NaN by the bits, float or double (where a type has no FPU, x != x is a library call) */
 static inline int bt_isnanf_(float x)
 {

@@ -386,6 +386,11 @@ void bt_seek_halt(bt_seek_state *s)
 
 void bt_seek_init(bt_seek_state *s, uint64_t seed)
 {
+    bt_seek_init_drone(s, seed, 0);
+}
+
+void bt_seek_init_drone(bt_seek_state *s, uint64_t seed, int32_t drone)
+{
     int16_t k;
     int32_t w;  /* the window holds up to 1,000,000 samples (MAX_C_WINDOW): an int16_t never reached its end */
     s->pc.signal = BT_NAN;
@@ -403,7 +408,7 @@ void bt_seek_init(bt_seek_state *s, uint64_t seed)
         s->current[k] = -1;
         s->aux[k] = 0;
     }
-    bt_seek_init_tree(s, seed);
+    bt_seek_init_tree(s, seed, drone);
 }
 
 int8_t bt_seek_node_status(const bt_seek_state *s, int16_t i)
@@ -633,7 +638,7 @@ int bt_nearest_beam(const bt_real ranges[BT_SEEK_BEAMS], bt_real *dist)
 #define SS_MIX_L 0xca01f9ddu
 #define SS_MIX_R 0x4973f715u
 #define SS_POOL 4
-#define SS_MAX_KEY 8
+#define SS_MAX_KEY 10
 
 static uint32_t hashmix(uint32_t value, uint32_t *hash_const)
 {
@@ -749,4 +754,26 @@ void bt_rng_seed(bt_seek_rng *r, uint64_t seed, const uint32_t *key, int n_key)
     pcg_step(r);
     add128(&r->state_hi, &r->state_lo, val[0], val[1]);
     pcg_step(r);
+}
+
+/* A swarm's drone k > 0 draws from streams of its own, keyed ("behaviour", "drone", "k", ...), as
+   RunContext.rng keys them: the CRC-32s of "drone" and of "0" .. "15" (16 drones at most, scenario.drones). */
+static const uint32_t BT_CRC_DRONE = 0xee8b1164u;
+static const uint32_t BT_CRC_NUMBER[16] = {0xf4dbdf21u, 0x83dcefb7u, 0x1ad5be0du, 0x6dd28e9bu, 0xf3b61b38u, 0x84b12baeu, 0x1db87a14u, 0x6abf4a82u, 0xfa005713u, 0x8d076785u, 0xa15d25e1u, 0xd65a1577u, 0x4f5344cdu, 0x3854745bu, 0xa630e1f8u, 0xd137d16eu};
+
+void bt_seek_seed_stream(bt_seek_rng *r, uint64_t seed, const uint32_t *key, int n_key, int32_t drone)
+{
+    uint32_t keyed[SS_MAX_KEY];
+    int i, n = 0;
+    if (drone <= 0 || drone >= 16 || n_key < 1) {
+        bt_rng_seed(r, seed, key, n_key);
+        return;
+    }
+    keyed[n++] = key[0];
+    keyed[n++] = BT_CRC_DRONE;
+    keyed[n++] = BT_CRC_NUMBER[drone];
+    for (i = 1; i < n_key && n < SS_MAX_KEY; i++) {
+        keyed[n++] = key[i];
+    }
+    bt_rng_seed(r, seed, keyed, n);
 }
