@@ -103,6 +103,11 @@ class ReadingError(PluginError):
         self.where = where
 
 
+class BtSeekWarning(UserWarning):
+    """Something in a tree file that works but is seldom meant (a shared parameter that behaviours take with
+    different meanings); the message says what to write instead."""
+
+
 class BtSeekDeprecationWarning(DeprecationWarning):
     """Something a plugin or a tree written to an earlier bt-seek does that still works, but will not:
     the message names what to write instead. The CLI shows these (Python hides other DeprecationWarnings)."""

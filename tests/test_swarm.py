@@ -313,7 +313,7 @@ def test_team_better_picks_the_fresh_far_best_and_ignores_the_rest():
             4: {"best_x": 0.0, "best_y": 0.0, "age_s": 0.1}}  # its best not heard
     status, bb = run_leaf(TeamBetter, {"team": team, "best_rise": 2.0, "pose": pose})
     assert status == "SUCCESS" and (bb["team_x"], bb["team_y"]) == (3.0, 1.0)
-    status, _ = run_leaf(TeamBetter, {"team": team, "best_rise": 3.8, "pose": pose})  # within margin 0.5
+    status, _ = run_leaf(TeamBetter, {"team": team, "best_rise": 3.8, "pose": pose})  # within team_margin 0.5
     assert status == "FAILURE"
     assert run_leaf(TeamBetter, {"team": None, "best_rise": None, "pose": pose})[0] == "FAILURE"  # one drone
 

@@ -59,8 +59,14 @@ def error_of(path: Path, **kwargs) -> BtSeekError:
 
 @pytest.mark.parametrize("path", SHIPPED_TREES, ids=lambda p: p.name)
 def test_shipped_trees_load_and_build(path):
+    import warnings
+
+    from bt_seek.errors import BtSeekWarning
+
     tf = load_tree_file(path)
-    built = build_tree(tf, registry())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BtSeekWarning)  # no shared parameter of two meanings in a shipped tree
+        built = build_tree(tf, registry())
     names = [n.name for n in built.root.iterate()]
     assert len(names) == len(set(names))  # stable, unique node names
     types = {type(n).__name__ for n in built.root.iterate()}
@@ -343,3 +349,42 @@ def test_validate_lists_top_level_and_run_problems_with_the_parameter_ones(tmp_p
     assert "nme" not in problems[0].split("valid:")[1]  # the valid choices are the real keys only
     with pytest.raises(BtSeekError, match="unknown key 'versio'"):  # a run still stops at the first
         load_tree_file(bad)
+
+
+def test_a_shared_parameter_two_behaviours_take_with_different_meanings_is_warned_at_its_line(tmp_path):
+    """The swarm trees' ``margin`` once set SignalImproved's margin too (a run needed a 0.5 degC rise): a shared
+    value that behaviours read as different things is warned of, naming them; the tree still runs."""
+    import re
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+    from helpers import installed_plugin
+
+    env = installed_plugin(tmp_path, "bt_seek.behaviours", "Wide", """
+        from bt_seek import Param, SeekBehaviour, Status
+
+
+        class Wide(SeekBehaviour):
+            params = (Param("margin", float, 1.0, unit="m", description="how wide a berth to give"),)
+
+            def update(self):
+                return Status.FAILURE
+    """)
+    text = (TREES / "heat.yaml").read_text()
+    text = re.sub(r"^parameters:.*$", lambda m: m.group(0) + "\n  margin: 0.2", text, count=1, flags=re.M)
+    text = text.replace("- SignalRisen ", "- Wide\n                      - SignalRisen ", 1)
+    tree = tmp_path / "t.yaml"
+    tree.write_text(text)
+    line = text.splitlines().index("  margin: 0.2") + 1
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(tree), "--max-time", "1", "--no-record"],
+                       capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr
+    warned = [x for x in r.stderr.splitlines() if "different meanings" in x]
+    assert len(warned) == 1, r.stderr
+    assert f"t.yaml:{line}" in warned[0] and "SignalImproved" in warned[0] and "Wide" in warned[0], warned
+    same = text.replace("  margin: 0.2\n", "", 1).replace("- Wide\n", "- Wide: {margin: 0.2}\n", 1)
+    tree.write_text(same)  # each node its own value: nothing to warn of
+    r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(tree), "--max-time", "1", "--no-record"],
+                       capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert r.returncode == 0 and "different meanings" not in r.stderr, r.stderr

@@ -1,7 +1,7 @@
 # A swarm seeking a Bluetooth transmitter together (bt-seek's, not the paper's): ble.yaml's run-and-tumble
 # on each of three drones, which share their best rise over the radio and fly to a teammate's best when it
-# beats their own by margin (the shared best, as swarm-heat.yaml). ble.yaml with scenario.drones: 3 is the
-# same three drones searching alone: the baseline (docs/swarms.md). margin was set once, to 3 dB (above
+# beats their own by team_margin (the shared best, as swarm-heat.yaml). ble.yaml with scenario.drones: 3 is the
+# same three drones searching alone: the baseline (docs/swarms.md). team_margin was set once, to 3 dB (above
 # the field's 2 dB shadowing), and not tuned.
 #
 #   bt-seek run trees/swarm-ble.yaml
@@ -43,7 +43,7 @@ parameters:
   ao_angle: 30.0        # deg
   obst_threshold: 1.0   # m
   window: 1             # the latest reading (itself the mean RSSI of a second of packets)
-  margin: 3.0           # dB a teammate's best rise must beat this drone's own by to be joined
+  team_margin: 3.0      # dB a teammate's best rise must beat this drone's own by to be joined
   max_age: 3.0          # s: an older packet is not acted on
 
 tree:
@@ -75,7 +75,7 @@ tree:
                     name: join the best?
                     children:             # reactive: keep the best every tick, join while a teammate's is better
                       - ShareBest         # this drone's best rise and where; shared over the radio
-                      - TeamBetter        # a teammate's fresh shared best is above ours by margin, and away
+                      - TeamBetter        # a teammate's fresh shared best is above ours by team_margin, and away
                       - JoinTeamBest      # fly there at fwd_velocity
                 - Selector:
                     name: run or tumble

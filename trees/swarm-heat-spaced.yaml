@@ -51,7 +51,7 @@ parameters:             # Table I (heat seeking) but two, shared by every node t
   ao_angle: 20.0        # deg turned away afterwards
   obst_threshold: 0.35  # m
   window: 30            # samples in the moving average (paper: 30 for heat)
-  margin: 0.5           # degC a teammate's best must beat this drone's own by to be joined
+  team_margin: 0.5      # degC a teammate's best must beat this drone's own by to be joined
   max_age: 3.0          # s: an older packet is not acted on
   spacing: 0.5          # m: a teammate closer than this is moved away from, this far
 
@@ -90,7 +90,7 @@ tree:
                     name: join the best?
                     children:             # reactive: keep the best every tick, join while a teammate's is better
                       - ShareBest         # this drone's best reading and where; shared over the radio
-                      - TeamBetter        # a teammate's fresh shared best is above ours by margin, and away
+                      - TeamBetter        # a teammate's fresh shared best is above ours by team_margin, and away
                       - JoinTeamBest      # fly there at fwd_velocity
                 - Selector:
                     name: run or tumble

@@ -11,7 +11,7 @@
   </BtSeekConfig>
   <BehaviorTree ID="swarm-heat">
     <Sequence name="BtSeekParameters">
-      <Script code="stop_rise:=5.0; fwd_velocity:=0.3; run_time:=1.0; settle_time:=3.0; ao_time:=0.5; ao_angle:=20.0; obst_threshold:=0.35; window:=30; margin:=0.5; max_age:=3.0" />
+      <Script code="stop_rise:=5.0; fwd_velocity:=0.3; run_time:=1.0; settle_time:=3.0; ao_time:=0.5; ao_angle:=20.0; obst_threshold:=0.35; window:=30; team_margin:=0.5; max_age:=3.0" />
       <Sequence name="mission">
         <TakeOff height="0.3" />
         <Repeat name="keep seeking" num_cycles="-1">
@@ -26,12 +26,12 @@
             </Sequence>
             <ReactiveSequence name="join the best?">
               <ShareBest />
-              <TeamBetter margin="{margin}" max_age="{max_age}" />
+              <TeamBetter team_margin="{team_margin}" max_age="{max_age}" />
               <JoinTeamBest fwd_velocity="{fwd_velocity}" />
             </ReactiveSequence>
             <Fallback name="run or tumble">
               <Sequence name="improving">
-                <SignalImproved margin="{margin}" />
+                <SignalImproved />
                 <Run fwd_velocity="{fwd_velocity}" run_time="{run_time}" />
                 <Settle settle_time="{settle_time}" />
               </Sequence>
@@ -85,7 +85,7 @@
       <input_port name="climb_velocity" type="double" default="0.3">climb speed [m/s]</input_port>
     </Action>
     <Condition ID="TeamBetter">
-      <input_port name="margin" type="double" default="0.5">how far another drone's best rise must be above this drone's own to be joined [signal units]</input_port>
+      <input_port name="team_margin" type="double" default="0.5">how far another drone's best rise must be above this drone's own to be joined [signal units]</input_port>
       <input_port name="max_age" type="double" default="3.0">a teammate's packet older than this is not acted on [s]</input_port>
       <input_port name="min_distance" type="double" default="0.4">a teammate's best closer than this to the drone is not flown to (it is here) [m]</input_port>
     </Condition>

@@ -1,6 +1,6 @@
 # A swarm seeking heat together (bt-seek's, not the paper's): heat.yaml's run-and-tumble on each of
 # three drones, which share their best reading over the radio and fly to a teammate's best when it
-# beats their own by margin (the shared best, as Sniffy Bug's swarm rule pulls each drone toward the
+# beats their own by team_margin (the shared best, as Sniffy Bug's swarm rule pulls each drone toward the
 # swarm's best). heat.yaml with scenario.drones: 3 is the same three drones searching alone: the
 # baseline (docs/swarms.md).
 #
@@ -52,7 +52,7 @@ parameters:             # Table I (heat seeking) but two, shared by every node t
   ao_angle: 20.0        # deg turned away afterwards
   obst_threshold: 0.35  # m
   window: 30            # samples in the moving average (paper: 30 for heat)
-  margin: 0.5           # degC a teammate's best must beat this drone's own by to be joined
+  team_margin: 0.5      # degC a teammate's best must beat this drone's own by to be joined
   max_age: 3.0          # s: an older packet is not acted on
 
 tree:
@@ -84,7 +84,7 @@ tree:
                     name: join the best?
                     children:             # reactive: keep the best every tick, join while a teammate's is better
                       - ShareBest         # this drone's best reading and where; shared over the radio
-                      - TeamBetter        # a teammate's fresh shared best is above ours by margin, and away
+                      - TeamBetter        # a teammate's fresh shared best is above ours by team_margin, and away
                       - JoinTeamBest      # fly there at fwd_velocity
                 - Selector:
                     name: run or tumble

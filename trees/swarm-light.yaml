@@ -1,7 +1,7 @@
 # A swarm seeking a light together (bt-seek's, not the paper's): light.yaml's run-and-tumble on each of
 # three drones, which share their best rise over the radio and fly to a teammate's best when it beats
-# their own by margin (the shared best, as swarm-heat.yaml). light.yaml with scenario.drones: 3 is the
-# same three drones searching alone: the baseline (docs/swarms.md). margin was set once, to a fifth of
+# their own by team_margin (the shared best, as swarm-heat.yaml). light.yaml with scenario.drones: 3 is the
+# same three drones searching alone: the baseline (docs/swarms.md). team_margin was set once, to a fifth of
 # stop_rise, and not tuned.
 #
 #   bt-seek run trees/swarm-light.yaml
@@ -44,7 +44,7 @@ parameters:             # Table I (light seeking), shared by every node that tak
   ao_angle: 20.0        # deg turned away afterwards
   obst_threshold: 0.5   # m
   window: 10            # samples in the moving average (paper: 10 for light)
-  margin: 50.0          # lux a teammate's best rise must beat this drone's own by to be joined
+  team_margin: 50.0     # lux a teammate's best rise must beat this drone's own by to be joined
   max_age: 3.0          # s: an older packet is not acted on
 
 tree:
@@ -76,7 +76,7 @@ tree:
                     name: join the best?
                     children:             # reactive: keep the best every tick, join while a teammate's is better
                       - ShareBest         # this drone's best rise and where; shared over the radio
-                      - TeamBetter        # a teammate's fresh shared best is above ours by margin, and away
+                      - TeamBetter        # a teammate's fresh shared best is above ours by team_margin, and away
                       - JoinTeamBest      # fly there at fwd_velocity
                 - Selector:
                     name: run or tumble

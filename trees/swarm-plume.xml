@@ -11,7 +11,7 @@
   </BtSeekConfig>
   <BehaviorTree ID="swarm-plume">
     <Sequence name="BtSeekParameters">
-      <Script code="wind_dir:=0.0; rise_level:=0.1199; surge_speed:=0.2941; surge_time:=6.178; cast_speed:=0.2902; cast_leg:=1.621; cast_growth:=1.102; on_blocked:='turn'; approach_level:=4.237; approach_speed:=0.2239; cast_drift:=0.03319; near_level:=2.654; near_window:=30; near_hits:=22; near_peak:=0.7331; obst_threshold:=0.35; fwd_velocity:=0.3; ao_time:=0.5; window:=30; margin:=1.0; max_age:=3.0" />
+      <Script code="wind_dir:=0.0; rise_level:=0.1199; surge_speed:=0.2941; surge_time:=6.178; cast_speed:=0.2902; cast_leg:=1.621; cast_growth:=1.102; on_blocked:='turn'; approach_level:=4.237; approach_speed:=0.2239; cast_drift:=0.03319; near_level:=2.654; near_window:=30; near_hits:=22; near_peak:=0.7331; obst_threshold:=0.35; fwd_velocity:=0.3; ao_time:=0.5; window:=30; team_margin:=1.0; max_age:=3.0" />
       <Sequence name="mission">
         <TakeOff height="0.3" />
         <Repeat name="keep seeking" num_cycles="-1">
@@ -26,7 +26,7 @@
             </Sequence>
             <ReactiveSequence name="join the best?">
               <ShareBest />
-              <TeamBetter margin="{margin}" max_age="{max_age}" />
+              <TeamBetter team_margin="{team_margin}" max_age="{max_age}" />
               <JoinTeamBest fwd_velocity="{fwd_velocity}" />
             </ReactiveSequence>
             <CastAndSurge wind_dir="{wind_dir}" rise_level="{rise_level}" surge_speed="{surge_speed}" surge_time="{surge_time}" approach_level="{approach_level}" approach_speed="{approach_speed}" cast_speed="{cast_speed}" cast_leg="{cast_leg}" cast_growth="{cast_growth}" cast_drift="{cast_drift}" on_blocked="{on_blocked}" />
@@ -82,7 +82,7 @@
       <input_port name="climb_velocity" type="double" default="0.3">climb speed [m/s]</input_port>
     </Action>
     <Condition ID="TeamBetter">
-      <input_port name="margin" type="double" default="0.5">how far another drone's best rise must be above this drone's own to be joined [signal units]</input_port>
+      <input_port name="team_margin" type="double" default="0.5">how far another drone's best rise must be above this drone's own to be joined [signal units]</input_port>
       <input_port name="max_age" type="double" default="3.0">a teammate's packet older than this is not acted on [s]</input_port>
       <input_port name="min_distance" type="double" default="0.4">a teammate's best closer than this to the drone is not flown to (it is here) [m]</input_port>
     </Condition>

@@ -1,7 +1,7 @@
 # A swarm seeking a gas leak together (bt-seek's, not the paper's): plume-cast-tuned's cast-and-surge on each of
 # three drones, which share their best rise over the radio and fly to a teammate's best when it beats their own
-# by margin (the shared best, as swarm-heat.yaml; Sniffy Bug's swarm rule). plume-cast-tuned.yaml with
-# scenario.drones: 3 is the same three drones searching alone: the baseline (docs/swarms.md). margin was set
+# by team_margin (the shared best, as swarm-heat.yaml; Sniffy Bug's swarm rule). plume-cast-tuned.yaml with
+# scenario.drones: 3 is the same three drones searching alone: the baseline (docs/swarms.md). team_margin was set
 # once, to about a third of near_level (a strong reading), and not tuned.
 #
 #   bt-seek run trees/swarm-plume.yaml
@@ -49,7 +49,7 @@ parameters:
   fwd_velocity: 0.3       # m/s, the avoidance's strafe
   ao_time: 0.5            # s
   window: 30              # samples in the moving average (3 s)
-  margin: 1.0             # ppm a teammate's best rise must beat this drone's own by to be joined
+  team_margin: 1.0        # ppm a teammate's best rise must beat this drone's own by to be joined
   max_age: 3.0            # s: an older packet is not acted on
 
 tree:
@@ -81,6 +81,6 @@ tree:
                     name: join the best?
                     children:
                       - ShareBest         # this drone's best rise and where; shared over the radio
-                      - TeamBetter        # a teammate's fresh shared best is above ours by margin, and away
+                      - TeamBetter        # a teammate's fresh shared best is above ours by team_margin, and away
                       - JoinTeamBest      # fly there at fwd_velocity
                 - CastAndSurge

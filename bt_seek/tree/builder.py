@@ -14,7 +14,7 @@ from typing import Any
 
 import py_trees
 
-from ..errors import BtSeekError, Diagnostics
+from ..errors import BtSeekError, BtSeekWarning, Diagnostics
 from .nodes import ALIASES, CONTROL_NODES, MAX_TREE_NODES
 from ..params import Param
 from ..contracts.registry import Registry
@@ -70,6 +70,8 @@ class _TreeBuilder:
         self.counts: dict[str, int] = {}
         self.behaviour_params: dict[str, Param] = {p.name: p for p in CORE_PARAMS}
         self.leaves: list[tuple[type, str, tuple[int | None, int | None]]] = []  # (class, name, where)
+        #: per shared parameter: its meanings (unit, description) -> the behaviour types that take it with that one
+        self.meanings: dict[str, dict[tuple[str, str], list[str]]] = {}
         self.built = 0  # nodes built so far (a YAML alias repeats its nodes)
 
     def shared(self, param: Param) -> tuple[bool, Any]:
@@ -109,8 +111,26 @@ class _TreeBuilder:
                 self.report(BtSeekError(f"--set {key}: no node in this tree takes a parameter '{key}' "
                                         "(dotted keys reach scenario., sensor., world., run.)",
                                         choices=known, wrong=key))
+        self.warn_meanings()
         return BuiltTree(root, core, frozenset(self.used), {k: tuple(v) for k, v in self.followers.items()},
                          dict(self.names))
+
+    def warn_meanings(self) -> None:
+        """A shared parameter (``parameters:`` or ``--set``) that behaviours take with different meanings: one value
+        sets them all, which is seldom meant (a swarm tree's ``margin`` once set SignalImproved's too). A warning
+        at the key's line naming the types, not an error: a tree that means it keeps working. Set the value on each
+        node instead."""
+        import warnings
+
+        for key, meanings in self.meanings.items():
+            if len(meanings) < 2:
+                continue
+            kinds = [", ".join(k) for k in meanings.values()]
+            line = self.tf.parameters.line_of(key) if key in self.tf.parameters else None
+            where = f"--set {key}" if key in self.tf.overrides else f"parameters: {key}"
+            warnings.warn_explicit(f"{where} is taken with different meanings by {' and by '.join(kinds)}: one value "
+                                   "sets them all; set it on each node to give them their own",
+                                   BtSeekWarning, str(self.file or "<tree>"), line or 0, registry=_WARNED)
 
     def check_keys(self) -> None:
         """Every blackboard key a node reads must be written by the runner or by a node of this tree."""
@@ -244,6 +264,9 @@ class _TreeBuilder:
             try:
                 if self.resolve(p, body, values, f"{kind} '{name}'", loc):
                     self.followers.setdefault(p.name, []).append(name)
+                    kinds = self.meanings.setdefault(p.name, {}).setdefault((p.unit, p.description), [])
+                    if kind not in kinds:
+                        kinds.append(kind)
             except BtSeekError as exc:
                 self.report(exc)
                 bad = True
@@ -291,6 +314,10 @@ class _TreeBuilder:
             raise self.err(f"{what} needs parameter '{p.name}' ({p.describe()}); set it on the node or in "
                            "'parameters:'", loc)
         return False
+
+
+#: the meaning warnings given in this process (``warnings``' registry): a sweep builds a tree once an episode
+_WARNED: dict = {}
 
 
 def build_tree(tf: TreeFile, registry: Registry) -> BuiltTree:

@@ -50,11 +50,11 @@ class ShareBest(SeekBehaviour):
 
 
 class TeamBetter(SeekBehaviour):
-    """Succeed when another drone shared a best rise (:class:`ShareBest`) above this drone's own by ``margin``, recently enough and far
+    """Succeed when another drone shared a best rise (:class:`ShareBest`) above this drone's own by ``team_margin``, recently enough and far
     enough away to be worth flying to: the shared best, Sniffy Bug's swarm rule. The point to fly to (the best such
     drone's best, the lowest drone number on a tie) goes in ``team_x``, ``team_y``."""
 
-    params = (Param("margin", float, 0.5, unit="signal units", min=0.0,
+    params = (Param("team_margin", float, 0.5, unit="signal units", min=0.0,
                     description="how far another drone's best rise must be above this drone's own to be joined"),
               Param("max_age", float, 3.0, unit="s", min=0.0, max=3600.0,
                     description="a teammate's packet older than this is not acted on"),
@@ -63,7 +63,7 @@ class TeamBetter(SeekBehaviour):
     node_kind = "condition"
     reads = ("team", "best_rise", "pose")
     writes = ("team_x", "team_y")
-    description = "another drone's shared best rise is above this drone's own by margin, fresh and far enough"
+    description = "another drone's shared best rise is above this drone's own by team_margin, fresh and far enough"
 
     def on_setup(self) -> None:
         """No point to fly to yet."""
@@ -80,7 +80,7 @@ class TeamBetter(SeekBehaviour):
             value = shared.get("best_rise")
             if value is None or "best_x" not in shared or "best_y" not in shared or shared["age_s"] > self.p.max_age:
                 continue
-            if own is not None and value <= own + self.p.margin:
+            if own is not None and value <= own + self.p.team_margin:
                 continue
             if math.hypot(shared["best_x"] - pose.x, shared["best_y"] - pose.y) < self.p.min_distance:
                 continue
