@@ -45,8 +45,8 @@ _install_moved()  # bt-seek 0.1's module paths (bt_seek.runner, ...) still impor
 _HOME = {
     **dict.fromkeys(("READ", "WRITE", "Command", "Declaration", "RunContext", "SeekBehaviour", "Status"), "contracts.behaviour"),
     **dict.fromkeys(("Clock", "SimClock", "WallClock"), "clock"),
-    **dict.fromkeys(("BtSeekDeprecationWarning", "BtSeekError", "Diagnostics", "NotCompilable", "PluginError",
-                     "ReadingError", "WorldFault"), "errors"),
+    **dict.fromkeys(("BtSeekDeprecationWarning", "BtSeekError", "BtSeekWarning", "Diagnostics", "NotCompilable",
+                     "PluginError", "ReadingError", "WorldFault"), "errors"),
     "Section": "section",
     "Param": "params",
     "stream": "rng",

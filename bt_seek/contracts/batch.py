@@ -55,6 +55,11 @@ class BatchWorld:
     yaw: np.ndarray
     #: the per-episode attributes, which :meth:`compact` keeps the rows of
     rows: tuple[str, ...] = ()
+    #: drones an episode (``scenario.drones``): a swarm's rows are drones, drone k of episode e at row e team + k,
+    #: and the engine applies the runner's team rules and keeps an episode's rows together; 1 for one drone
+    team: int = 1
+    #: each row's drone number (0 .. team - 1), which keys its tree's random streams; ``None``: every row drone 0
+    drone: np.ndarray | None = None
 
     def compact(self, keep: np.ndarray) -> None:
         """Keep only the episodes ``keep`` (indices, in order): the engine drops finished episodes

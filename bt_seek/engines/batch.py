@@ -190,7 +190,7 @@ def run_batch(tf: Any, seeds: list[int], reg: Any = None, with_scenes: bool = Fa
     built, program, sensor = prepared or prepare(tf, reg)
     world = _world_batch(tf, reg, sensor, seeds)
     _check_team(built, world)
-    team = getattr(world, "team", 1)
+    team = getattr(world, "team", 1)  # BatchWorld.team; a world written before swarms has none
     episodes = _TeamEpisodes if team > 1 else _Episodes
     if team > 1 and on_tick is not None:  # progress counts episode-ticks: a swarm's rows are drone-ticks
         count = on_tick

@@ -70,7 +70,7 @@ class _TreeBuilder:
         self.counts: dict[str, int] = {}
         self.behaviour_params: dict[str, Param] = {p.name: p for p in CORE_PARAMS}
         self.leaves: list[tuple[type, str, tuple[int | None, int | None]]] = []  # (class, name, where)
-        #: per shared parameter: its meanings (unit, description) -> the behaviour types that take it with that one
+        #: per shared parameter: its meanings (unit, default) -> the behaviour types that take it with that one
         self.meanings: dict[str, dict[tuple[str, str], list[str]]] = {}
         self.built = 0  # nodes built so far (a YAML alias repeats its nodes)
 
@@ -116,10 +116,11 @@ class _TreeBuilder:
                          dict(self.names))
 
     def warn_meanings(self) -> None:
-        """A shared parameter (``parameters:`` or ``--set``) that behaviours take with different meanings: one value
-        sets them all, which is seldom meant (a swarm tree's ``margin`` once set SignalImproved's too). A warning
-        at the key's line naming the types, not an error: a tree that means it keeps working. Set the value on each
-        node instead."""
+        """A shared parameter (``parameters:`` or ``--set``) that behaviours declare with another unit or another
+        default, so probably another meaning: one value sets them all, which is seldom meant (a swarm tree's
+        ``margin`` once set SignalImproved's too: 0.0 against TeamBetter's 0.5). A warning at the key's line naming
+        the types, not an error: a tree that means it keeps working. Set the value on each node instead. (A plugin's
+        ``fwd_velocity`` in m/s with the built-ins' default is the same parameter, whatever its description.)"""
         import warnings
 
         for key, meanings in self.meanings.items():
@@ -264,7 +265,7 @@ class _TreeBuilder:
             try:
                 if self.resolve(p, body, values, f"{kind} '{name}'", loc):
                     self.followers.setdefault(p.name, []).append(name)
-                    kinds = self.meanings.setdefault(p.name, {}).setdefault((p.unit, p.description), [])
+                    kinds = self.meanings.setdefault(p.name, {}).setdefault((p.unit, repr(p.default)), [])
                     if kind not in kinds:
                         kinds.append(kind)
             except BtSeekError as exc:
