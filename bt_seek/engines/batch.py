@@ -308,15 +308,28 @@ class _Episodes:
 
     def _end_of_tick(self, t: float, tick: int, status: np.ndarray, ticked: np.ndarray,
                      landing: np.ndarray) -> None:
-        """Why each live episode ends after this tick (the runner's ``_end_of_tick``, rule by rule and
-        in its order), and the landing that starts when the root ends."""
+        """Why each live episode ends after this tick, and the landing that starts when the root ends."""
+        world = self.world
+        ended = self._flight_ends(t, status, ticked, landing, self.live.copy())
+        if ended:
+            _, _, d, coll = world.truth()
+            for i, end in ended.items():
+                row = self._summary(i, end, t, tick + 1, float(d[i]), int(coll[i]))
+                if self.with_scenes:
+                    row["scene"] = world.static_scene(i)
+                self.results[int(self.ids[i])] = row
+            self.live[list(ended)] = False
+
+    def _flight_ends(self, t: float, status: np.ndarray, ticked: np.ndarray, landing: np.ndarray,
+                     rest: np.ndarray) -> dict[int, str]:
+        """Each row of ``rest`` whose flight ends after this tick, and why: the runner's ``_end_of_tick``, rule by
+        rule and in its order. Starts the landing of a row whose root ended in the air."""
         world = self.world
         landed = world.landed
         ended: dict[int, str] = {}
-        rest = self.live.copy()
         done = rest & self.b.declared & landed
         ended.update(dict.fromkeys(np.flatnonzero(done).tolist(), "declared"))
-        rest &= ~done
+        rest = rest & ~done
         root_end = rest & ticked & ((status == SUCCESS) | (status == FAILURE))
         if root_end.any():
             self.root_status[root_end] = status[root_end]
@@ -330,7 +343,7 @@ class _Episodes:
         rest &= ~root_end
         down = rest & landing & (landed | (t - self.landing_since >= LANDING_LIMIT_S))
         for i in np.flatnonzero(down).tolist():
-            ended[i] = f"tree_{NAMES[int(self.root_status[i])].lower()}"
+            ended[i] = self._landed_end(i)
         rest &= ~landing
         came_down = rest & self.has_flown & landed
         if came_down.any():
@@ -340,14 +353,11 @@ class _Episodes:
         rest &= ~came_down
         if t >= self.tf.run["max_time"]:
             ended.update(dict.fromkeys(np.flatnonzero(rest).tolist(), "timeout"))
-        if ended:
-            _, _, d, coll = world.truth()
-            for i, end in ended.items():
-                row = self._summary(i, end, t, tick + 1, float(d[i]), int(coll[i]))
-                if self.with_scenes:
-                    row["scene"] = world.static_scene(i)
-                self.results[int(self.ids[i])] = row
-            self.live[list(ended)] = False
+        return ended
+
+    def _landed_end(self, i: int) -> str:
+        """Row ``i``'s end once the landing its root's end began is down."""
+        return f"tree_{NAMES[int(self.root_status[i])].lower()}"
 
     def _summary(self, i: int, end: str, t: float, ticks: int, distance: float, collisions: int) -> dict[str, Any]:
         from ..outcomes import DeclaredAt, judge
@@ -421,35 +431,10 @@ class _TeamEpisodes(_Episodes):
     def _end_of_tick(self, t: float, tick: int, status: np.ndarray, ticked: np.ndarray,
                      landing: np.ndarray) -> None:
         world, n = self.world, self.team
-        landed = world.landed
         end = self.member_end
-        rest = self.live & np.array([e is None for e in end.tolist()], dtype=bool)
-        done = rest & self.b.declared & landed
-        end[done] = "declared"
-        rest &= ~done
-        root_end = rest & ticked & ((status == SUCCESS) | (status == FAILURE))
-        if root_end.any():
-            self.root_status[root_end] = status[root_end]
-            world.stop(root_end)
-            for i in np.flatnonzero(root_end & landed).tolist():
-                end[i] = f"tree_{NAMES[int(status[i])].lower()}"
-            up = root_end & ~landed
-            if up.any():
-                world.land(up, self.tf.run["land_velocity"])
-                self.landing_since[up] = t
-        rest &= ~root_end
-        down = rest & landing & (landed | (t - self.landing_since >= LANDING_LIMIT_S))
-        for i in np.flatnonzero(down).tolist():
-            end[i] = "team_declared" if self.team_landing[i] else f"tree_{NAMES[int(self.root_status[i])].lower()}"
-        rest &= ~landing
-        came_down = rest & self.has_flown & landed
-        if came_down.any():
-            reasons = world.landing_reason()
-            for i in np.flatnonzero(came_down).tolist():
-                end[i] = reasons[i] or "landed"
-        rest &= ~came_down
-        if t >= self.tf.run["max_time"]:
-            end[rest] = "timeout"
+        flying_on = np.array([e is None for e in end.tolist()], dtype=bool)
+        for i, why in self._flight_ends(t, status, ticked, landing, self.live & flying_on).items():
+            end[i] = why
         # the team: a declaration lands the others; an episode ends when every drone's flight has
         ended_row = np.array([e is not None for e in end.tolist()], dtype=bool).reshape(-1, n)
         declared = (end == "declared").reshape(-1, n).any(axis=1)
@@ -471,6 +456,10 @@ class _TeamEpisodes(_Episodes):
                 row["scene"] = world.static_scene(int(rows[0]))
             self.results[int(self.ids[rows[0]]) // n] = row
             self.live[rows] = False
+
+    def _landed_end(self, i: int) -> str:
+        """A drone the team's declaration landed ends ``team_declared``."""
+        return "team_declared" if self.team_landing[i] else super()._landed_end(i)
 
     def _team_summary(self, rows: np.ndarray, end: str, t: float, ticks: int, d: np.ndarray,
                       coll: np.ndarray) -> dict[str, Any]:
