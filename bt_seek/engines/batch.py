@@ -277,13 +277,17 @@ class _Episodes:
         world, b, live = self.world, self.b, self.live
         b.sense(t)
         landing = ~np.isnan(self.landing_since)
-        ticked = live & ~landing
+        ticked = live & ~landing & self._flying_on()
         status = self.machine.tick(b, ticked, live)
-        act = np.where(landing, self.actions.index("land"), self.action_of[self.machine.tip()])
+        act = np.where(landing, self.actions.index("land"), np.where(ticked, self.action_of[self.machine.tip()], -1))
         decision = self.machine.decisions()
         self._observe(t, live, act, np.where(ticked, decision, -1))
         self.has_flown |= live & world.flying
         self._end_of_tick(t, tick, status, ticked, landing)
+
+    def _flying_on(self) -> np.ndarray | bool:
+        """The rows whose flight has not ended (one drone: its flight is its episode, which ``live`` says)."""
+        return True
 
     def _observe(self, t: float, live: np.ndarray, act: np.ndarray, decision: np.ndarray) -> None:
         """The observers the summary needs: path, action time, decisions, declaration, first within."""
@@ -360,13 +364,18 @@ class _Episodes:
         return f"tree_{NAMES[int(self.root_status[i])].lower()}"
 
     def _summary(self, i: int, end: str, t: float, ticks: int, distance: float, collisions: int) -> dict[str, Any]:
+        return self._summary_of(np.array([i]), i if self.b.declared[i] else None, end, t, ticks, distance, collisions)
+
+    def _summary_of(self, rows: np.ndarray, first: int | None, end: str, t: float, ticks: int, distance: float,
+                    collisions: int) -> dict[str, Any]:
+        """An episode's summary over its drones' ``rows`` (one drone: one row), judged on row ``first``'s
+        declaration (None: none); the path, decisions and action time are the rows' totals."""
         from ..outcomes import DeclaredAt, judge
 
-        declared = bool(self.b.declared[i])
-        at = (DeclaredAt(float(self.b.declared_t[i]), float(self.declared_distance[i]), float(self.radius[i]))
-              if declared else None)
+        at = (DeclaredAt(float(self.b.declared_t[first]), float(self.declared_distance[first]),
+                         float(self.radius[first])) if first is not None else None)
         verdict = judge(end, at)
-        fw = self.first_within[i]
+        fw = self.first_within[rows[0]]
         return {
             "found": verdict.found,
             "outcome": verdict.outcome,
@@ -374,12 +383,13 @@ class _Episodes:
             "declared_time_s": at.t if at else None,
             "sim_time_s": t,
             "ticks": ticks,
-            "path_length_m": float(self.path[i]),
+            "path_length_m": float(self.path[rows].sum()),
             "collisions": collisions,
-            "start_distance_m": float(self.start_distance[i]),
+            "start_distance_m": float(self.start_distance[rows[0]]),
             "final_distance_m": distance,
-            "decisions": {k: int(c) for k, c in zip(self.kinds, self.decision_counts[i]) if c},
-            "action_time_s": {k: round(float(v), 6) for k, v in zip(self.actions, self.action_time[i]) if v},
+            "decisions": {k: int(c) for k, c in zip(self.kinds, self.decision_counts[rows].sum(axis=0)) if c},
+            "action_time_s": {k: round(float(v), 6) for k, v in zip(self.actions, self.action_time[rows].sum(axis=0))
+                              if v},
             "first_within_time_s": None if math.isnan(fw[0]) else float(fw[0]),
             "first_within_path_m": None if math.isnan(fw[1]) else float(fw[1]),
         }
@@ -404,18 +414,9 @@ class _TeamEpisodes(_Episodes):
         self.member_end = np.full(self.n, None, dtype=object)
         self.team_landing = np.zeros(self.n, dtype=bool)
 
-    def _tick(self, t: float, tick: int) -> None:
-        world, b, live = self.world, self.b, self.live
-        b.sense(t)
-        landing = ~np.isnan(self.landing_since)
-        flying_on = np.array([e is None for e in self.member_end.tolist()], dtype=bool)
-        ticked = live & ~landing & flying_on
-        status = self.machine.tick(b, ticked, live)
-        act = np.where(landing, self.actions.index("land"), np.where(ticked, self.action_of[self.machine.tip()], -1))
-        decision = self.machine.decisions()
-        self._observe(t, live, act, np.where(ticked, decision, -1))
-        self.has_flown |= live & world.flying
-        self._end_of_tick(t, tick, status, ticked, landing)
+    def _flying_on(self) -> np.ndarray:
+        """The drones whose own flight has not ended (an ended one stays down while its team flies on)."""
+        return np.array([e is None for e in self.member_end.tolist()], dtype=bool)
 
     def _first_within(self, t: float, live: np.ndarray, d: np.ndarray) -> None:
         """The first tick any drone of an episode is within the success radius, and the team's path then."""
@@ -432,11 +433,10 @@ class _TeamEpisodes(_Episodes):
                      landing: np.ndarray) -> None:
         world, n = self.world, self.team
         end = self.member_end
-        flying_on = np.array([e is None for e in end.tolist()], dtype=bool)
-        for i, why in self._flight_ends(t, status, ticked, landing, self.live & flying_on).items():
+        for i, why in self._flight_ends(t, status, ticked, landing, self.live & self._flying_on()).items():
             end[i] = why
         # the team: a declaration lands the others; an episode ends when every drone's flight has
-        ended_row = np.array([e is not None for e in end.tolist()], dtype=bool).reshape(-1, n)
+        ended_row = ~self._flying_on().reshape(-1, n)
         declared = (end == "declared").reshape(-1, n).any(axis=1)
         told = self.live & np.repeat(declared, n) & ~ended_row.ravel() & np.isnan(self.landing_since)
         if told.any():
@@ -463,35 +463,11 @@ class _TeamEpisodes(_Episodes):
 
     def _team_summary(self, rows: np.ndarray, end: str, t: float, ticks: int, d: np.ndarray,
                       coll: np.ndarray) -> dict[str, Any]:
-        from ..outcomes import DeclaredAt, judge
-
         dt = self.b.declared_t[rows]
         first = int(rows[int(np.nanargmin(dt))]) if np.isfinite(dt).any() else None  # a tie: the lowest drone
-        at = (DeclaredAt(float(self.b.declared_t[first]), float(self.declared_distance[first]),
-                            float(self.radius[first])) if first is not None else None)
-        verdict = judge(end, at)
-        fw = self.first_within[rows[0]]
-        decisions = self.decision_counts[rows].sum(axis=0)
-        action_time = self.action_time[rows].sum(axis=0)
         team = [{"drone": k, "end": self.member_end[i], "path_length_m": float(self.path[i]),
                  "collisions": int(coll[i]), "final_distance_m": float(d[i]),
                  "declared_time_s": None if math.isnan(self.b.declared_t[i]) else float(self.b.declared_t[i])}
                 for k, i in enumerate(rows.tolist())]
-        return {
-            "found": verdict.found,
-            "outcome": verdict.outcome,
-            "false_declaration": verdict.false_declaration,
-            "declared_time_s": at.t if at else None,
-            "sim_time_s": t,
-            "ticks": ticks,
-            "path_length_m": float(self.path[rows].sum()),
-            "collisions": int(coll[rows].sum()),
-            "start_distance_m": float(self.start_distance[rows[0]]),
-            "final_distance_m": float(d[rows].min()),
-            "decisions": {k: int(c) for k, c in zip(self.kinds, decisions) if c},
-            "action_time_s": {k: round(float(v), 6) for k, v in zip(self.actions, action_time) if v},
-            "first_within_time_s": None if math.isnan(fw[0]) else float(fw[0]),
-            "first_within_path_m": None if math.isnan(fw[1]) else float(fw[1]),
-            "drones": self.team,
-            "team": team,
-        }
+        return {**self._summary_of(rows, first, end, t, ticks, float(d[rows].min()), int(coll[rows].sum())),
+                "drones": self.team, "team": team}

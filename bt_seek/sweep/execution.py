@@ -89,9 +89,13 @@ def run_episode(tree: str, cell: Cell, episode: int, sweep_seed: int, extra: lis
     row = {"cell": cell.index, "episode": episode, "seed": seed, **{k: summary[k] for k in EPISODE_KEYS},
            "shortest_path_m": shortest, "t_star_s": t_star}
     if "team" in summary:  # a swarm: each drone's end, path and declaration, and its own shortest path
-        row["team"] = [{**member, "shortest_path_m": _drone_shortest(scene, member["drone"], shortest)}
-                       for member in summary["team"]]
+        row["team"] = _team_rows(summary["team"], scene, shortest)
     return row
+
+
+def _team_rows(team: list[dict[str, Any]], scene: dict[str, Any], first: float | None) -> list[dict[str, Any]]:
+    """A swarm's ``team`` summary, each drone with its own shortest path (drone 0's is ``first``)."""
+    return [{**member, "shortest_path_m": _drone_shortest(scene, member["drone"], first)} for member in team]
 
 
 def _drone_shortest(scene: dict[str, Any], k: int, first: float | None) -> float | None:
@@ -199,8 +203,7 @@ def run_batch_chunk(tree: str, cell: Cell, episodes: list[int], sweep_seed: int,
         out.append({"cell": cell.index, "episode": e, "seed": seed, **{k: row[k] for k in EPISODE_KEYS},
                     "shortest_path_m": shortest, "t_star_s": t_star})
         if "team" in row:  # a swarm, as run_episode keeps it
-            out[-1]["team"] = [{**member, "shortest_path_m": _drone_shortest(scene, member["drone"], shortest)}
-                               for member in row["team"]]
+            out[-1]["team"] = _team_rows(row["team"], scene, shortest)
     return out
 
 

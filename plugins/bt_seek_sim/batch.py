@@ -35,6 +35,7 @@ from . import ranger
 from .dynamics import ARRIVED_M, MAX_COMMAND_SPEED, gain, substeps_array
 from . import scenario as scenario_mod
 from .raycast import first_hits, inside_obstacles
+from .world import drone_sensor_stream
 
 LANDED, CLIMBING, FLYING, LANDING = 0, 1, 2, 3
 _FAR = 1e6  # where padding shapes sit: no beam or drone reaches them
@@ -134,8 +135,8 @@ class SimBatch(BatchWorld):
         field.noise_scale = options["sensor_noise"]
         if self.scenes.d.shape[1] or self.scenes.b.shape[1]:  # as the sim world does: a plume's puffs are blocked
             field.obstacle_at = self._obstacle_at
-        field.reset([stream(s, "sensor", type(sensor).__name__, "drone", str(k)) if k else sensor.stream(s)
-                     for s, k in zip(self.seeds, self.drone.tolist())], 0.0, self.x, self.y, self.z,
+        field.reset([drone_sensor_stream(sensor, s, k) for s, k in zip(self.seeds, self.drone.tolist())],
+                    0.0, self.x, self.y, self.z,
                     self.source, self._line_of_sight)
         self._value = np.full(n, np.nan)
         self._seq = -1

@@ -310,6 +310,11 @@ class SimWorld(_OneDrone, World):
         return Scene(s.width, s.height, s.boxes, s.discs + others)
 
 
+def drone_sensor_stream(sensor: Sensor, seed: int, k: int) -> Any:
+    """Drone ``k``'s sensor stream: drone 0's is the one-drone world's, another's a stream of its own."""
+    return sensor.stream(seed) if k == 0 else stream(seed, "sensor", type(sensor).__name__, "drone", str(k))
+
+
 class _Drone:
     """One drone in the arena: its body, its flight state, its sensor model and readings, its beams."""
 
@@ -347,7 +352,7 @@ class _Drone:
         scene = world.scene
         if scene.discs or scene.boxes:  # for a field whose flow they block (a plume's puffs)
             self.model.obstacle_at = lambda x, y: inside_obstacles(scene, x, y)
-        rng = sensor.stream(seed) if k == 0 else stream(seed, "sensor", type(sensor).__name__, "drone", str(k))
+        rng = drone_sensor_stream(sensor, seed, k)
         self.model.reset(rng, self.probe())
         self.sample: SignalSample | None = None
         self.seq = -1
