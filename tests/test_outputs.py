@@ -146,6 +146,25 @@ def test_default_record_folders_are_claimed_exclusively(tmp_path, monkeypatch):
     assert a != b and a.is_dir() and b.is_dir()
 
 
+def test_a_runs_folder_that_another_run_releases_meanwhile_is_made_again(tmp_path, monkeypatch):
+    """Two runs started in one folder: the first made runs/, met bad input and released it (empty) between the
+    second's look at runs/ and its mkdir. The second makes runs/ again instead of failing (a CI race, once)."""
+    monkeypatch.chdir(tmp_path)
+    Path("runs").mkdir()  # the other run's
+    real_mkdir = Path.mkdir
+    released = []
+
+    def mkdir(self, *args, **kwargs):
+        if self == Path("runs") / "heat-seed0" and not released:
+            Path("runs").rmdir()  # the other run releases runs/ just now
+            released.append(1)
+        return real_mkdir(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "mkdir", mkdir)
+    got = choose_record_dir(None, "heat", 0, False)
+    assert released and got == Path("runs") / "heat-seed0" and got.is_dir()
+
+
 def test_check_writable_accepts_what_can_be_written(tmp_path):
     check_writable(tmp_path / "new" / "deeper", "--out", folder=True)
     check_writable(tmp_path / "x.xml", "-o")

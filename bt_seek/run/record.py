@@ -149,6 +149,7 @@ def choose_record_dir(out: str | Path | None, base_name: str, seed: int, force: 
     base_name = os.fsencode(base_name).decode("utf-8", "replace").replace("\ufffd", "_")
     stem = f"{base_name}-seed{seed}"
     n = 1
+    vanished = 0
     while True:
         path = root / (stem if n == 1 else f"{stem}-{n}")
         try:
@@ -159,6 +160,12 @@ def choose_record_dir(out: str | Path | None, base_name: str, seed: int, force: 
             return path
         except FileExistsError:
             n += 1
+        except FileNotFoundError as exc:
+            # another run that made runs/ released it (empty) between our look and our mkdir: make it again
+            vanished += 1
+            if vanished > 50:
+                raise BtSeekError(f"cannot create the record folder {path}: {_why(exc)}; "
+                                  "pass --out or --no-record") from None
         except OSError as exc:
             raise BtSeekError(f"cannot create the record folder {path}: {_why(exc)}; pass --out or --no-record") from None
 
