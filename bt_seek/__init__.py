@@ -50,7 +50,7 @@ _HOME = {
     "Section": "section",
     "Param": "params",
     "stream": "rng",
-    **dict.fromkeys(("RADIO_PARAMS", "Radio", "RadioSettings"), "radio"),
+    **dict.fromkeys(("RADIO_PARAMS", "Radio", "RadioSettings", "TEAM_MAX"), "radio"),
     **dict.fromkeys(("FieldModel", "LogBinding", "Probe", "Sensor", "binding_for"), "contracts.sensor"),
     **dict.fromkeys(("BEAM_ANGLES", "HORIZONTAL_BEAMS", "RANGE_DIRECTIONS", "FlightState", "GroundTruth", "Pose",
                      "SignalSample", "World"), "contracts.world"),

@@ -169,6 +169,24 @@ class Radio:
         return out
 
 
+#: The most drones whose packets a behaviour reads (``SeekBehaviour.heard``, ``for k in range(TEAM_MAX)``): the C's
+#: team arrays hold this many (``BT_SEEK_TEAM_MAX``). A drone numbered this or above still flies and hears; no tree
+#: hears it.
+TEAM_MAX = 16
+
+
+def tree_shares(nodes: object) -> tuple[str, ...]:
+    """The keys a tree's behaviours share (``shares``), in the order its packets number them: leaf by leaf, left to
+    right, each key once. ``nodes``: the tree's nodes in any order in which its leaves come left to right
+    (``root.iterate()``, or a compiled program's nodes' sources)."""
+    out: list[str] = []
+    for node in nodes:  # type: ignore[attr-defined]
+        for key in getattr(type(node), "shares", ()):
+            if key not in out:
+                out.append(key)
+    return tuple(out)
+
+
 def packet_size(shares: tuple[str, ...] | list[str]) -> int:
     """The bytes a packet of these shared values takes."""
     return HEADER.size + VALUE.size * len(shares)

@@ -266,9 +266,8 @@ def test_every_control_node_has_every_form_in_its_entry():
 
 
 def test_every_built_in_behaviour_has_a_c_form_named_or_derived_but_the_baselines():
-    import pytest
-
-    from bt_seek import CForm, NotCompilable
+    """The swarm's too: a behaviour reads the team with self.heard and self.heard_age, which derive."""
+    from bt_seek import CForm
     from bt_seek.contracts.registry import registry
     from bt_seek.engines.c.derive import c_form_of
 
@@ -277,10 +276,6 @@ def test_every_built_in_behaviour_has_a_c_form_named_or_derived_but_the_baseline
         cls = reg.load("behaviour", name)
         if cls.__module__.startswith("bt_seek_behaviours.baselines"):
             assert cls.c_form is None  # ground truth: never on a drone
-            continue
-        if "team" in cls.reads:  # a swarm's team perception is a mapping, outside the subset (docs/swarms.md, "Not yet")
-            with pytest.raises(NotCompilable, match=r"team\.py:\d+"):
-                c_form_of(cls(name="x", **{p.name: 1.0 for p in cls.params if p.required}), "x")
             continue
         if cls.__module__.startswith("bt_seek_behaviours"):
             form = c_form_of(cls(name="x", **{p.name: 1.0 for p in cls.params if p.required}), "x")

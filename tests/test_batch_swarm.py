@@ -1,5 +1,5 @@
 """A swarm on the batch engine: N rows an episode, the drones seeing and meeting each other as in the reference
-world, the runner's team rules, and what it refuses (a tree that shares: the batch has no radio)."""
+world, the runner's team rules, the reference's radio between the drones' C, and what it refuses (a gas swarm)."""
 
 from __future__ import annotations
 
@@ -57,15 +57,10 @@ def test_a_swarm_batch_episode_keeps_the_runners_team_rules():
     assert declared >= 8  # heat.yaml's three drones find 96 % held out (docs/results.md)
 
 
-@pytest.mark.parametrize("tree,overrides", [("heat.yaml", []), ("ble.yaml", ["scenario.drone_spacing=2.0"])])
-def test_without_the_draws_it_does_not_share_a_batch_swarm_episode_flies_the_reference_swarms(tree, overrides):
-    """Each drone's streams are the reference's drone's (its tree's C keyed by its number, bt_seek_init_drone; its
-    sensor's), the field is shared as the reference shares it, and the drones share their sub-steps: with the beams'
-    noise off, an episode without contact is the reference's, drone by drone."""
+def _same_episodes_drone_by_drone(tree, overrides, seeds, at_least):
     from bt_seek import Runner
 
     over = ["scenario.drones=3", "world.range_noise=0", "run.max_time=150", *overrides]
-    seeds = [20000, 20001, 20002, 20003, 20004, 20005]
     rows = run_batch(load_tree_file(TREES / tree, overrides=over), seeds)
     compared = 0
     for seed, row in zip(seeds, rows):
@@ -79,7 +74,43 @@ def test_without_the_draws_it_does_not_share_a_batch_swarm_episode_flies_the_ref
             assert (mine["end"], mine["declared_time_s"]) == (theirs["end"], theirs["declared_time_s"]), seed
             assert mine["path_length_m"] == pytest.approx(theirs["path_length_m"], abs=1e-6), seed
             assert mine["final_distance_m"] == pytest.approx(theirs["final_distance_m"], abs=1e-6), seed
-    assert compared >= 4
+    assert compared >= at_least
+    return rows
+
+
+@pytest.mark.parametrize("tree,overrides", [("heat.yaml", []), ("ble.yaml", ["scenario.drone_spacing=2.0"])])
+def test_without_the_draws_it_does_not_share_a_batch_swarm_episode_flies_the_reference_swarms(tree, overrides):
+    """Each drone's streams are the reference's drone's (its tree's C keyed by its number, bt_seek_init_drone; its
+    sensor's), the field is shared as the reference shares it, and the drones share their sub-steps: with the beams'
+    noise off, an episode without contact is the reference's, drone by drone."""
+    _same_episodes_drone_by_drone(tree, overrides, [20000, 20001, 20002, 20003, 20004, 20005], 4)
+
+
+@pytest.mark.parametrize("tree,overrides", [
+    ("swarm-heat.yaml", []),
+    # lossy, late (2.5 ticks), over budget (4 packets a second at 10 ticks) and out of range now and then
+    ("swarm-heat.yaml", ["scenario.radio.loss=0.6", "scenario.radio.latency_s=0.25", "scenario.radio.budget_hz=4",
+                         "scenario.radio.range_m=3"]),
+    ("swarm-heat-spaced.yaml", ["scenario.radio.loss=0.3"]),
+])
+def test_a_cooperative_batch_swarm_episode_is_the_reference_swarms_radio_and_all(tree, overrides):
+    """The cooperative trees' C (TeamBetter and TeamTooClose read the team with self.heard, as derived C) and the
+    batch's radio (the reference's channel: its loss draws, latency, budget and range): drone by drone, the
+    reference's episodes. The drones act on what they heard: they join and move apart."""
+    rows = _same_episodes_drone_by_drone(tree, overrides, [20000, 20001, 20002, 20003, 20004, 20005], 4)
+    assert sum(r["decisions"].get("join", 0) for r in rows) >= 20
+    if "spaced" in tree:
+        assert sum(r["decisions"].get("apart", 0) for r in rows) >= 10
+
+
+def test_the_radio_changes_a_cooperative_batch_episode_as_it_changes_the_reference():
+    """The same seeds with the radio out of range: no drone joins another, and the episodes differ from the lossless
+    ones (what was heard was acted on)."""
+    tf = load_tree_file(TREES / "swarm-heat.yaml", overrides=["scenario.radio.range_m=0"])
+    deaf = run_batch(tf, [20000, 20001, 20002])
+    heard = run_batch(load_tree_file(TREES / "swarm-heat.yaml"), [20000, 20001, 20002])
+    assert all(r["decisions"].get("join", 0) == 0 for r in deaf)
+    assert [r["decisions"] for r in deaf] != [r["decisions"] for r in heard]
 
 
 def _wall_distance(x: float, y: float, angle: float, w: float, h: float) -> float:
@@ -136,18 +167,33 @@ def test_two_drones_flown_into_each_other_touch_count_a_collision_each_and_do_no
     assert math.hypot(w.x[0] - w.x[1], w.y[0] - w.y[1]) < 2 * w.radius + 0.01  # still against each other
 
 
-def test_a_swarm_that_shares_or_senses_a_plume_runs_on_the_reference_engine_and_says_why(tmp_path):
-    text = re.sub(r"^scenario:.*$", "scenario:\n  drones: 2", HEAT.read_text(), count=1, flags=re.M)
-    text = text.replace("                - Sequence:\n                    name: at source?",
-                        "                - ShareBest\n                - Sequence:\n                    name: at source?",
-                        1)
-    path = tmp_path / "sharing.yaml"
-    path.write_text(text)
-    with pytest.raises(NotCompilable, match=r"no radio, and the tree shares best_rise, best_x, best_y"):
-        check_batch(load_tree_file(path))
-    assert check_batch(load_tree_file(path, overrides=["scenario.drones=1"])) == []  # one drone: nothing to share
+def test_a_swarm_that_senses_a_plume_runs_on_the_reference_engine_and_says_why(tmp_path):
     with pytest.raises(NotCompilable, match=r"sensor 'gas': GasBatch cannot share an episode's field"):
         check_batch(swarm(3, tree=TREES / "plume-cast-tuned.yaml"))
+
+
+def test_a_tree_whose_shares_do_not_fit_a_packet_is_refused_by_the_batch_as_by_the_runner(tmp_path):
+    text = re.sub(r"^scenario:.*$", "scenario:\n  drones: 2", HEAT.read_text(), count=1, flags=re.M)
+    path = tmp_path / "sharing.yaml"
+    path.write_text(text)
+    assert check_batch(load_tree_file(path)) == []  # shares nothing: independent searchers
+    from bt_seek.engines import batch as engine
+
+    class Many:
+        shares = tuple(f"k{i}" for i in range(12))
+
+    class Root:
+        def iterate(self):
+            return iter([Many()])
+
+    class Built:
+        root = Root()
+
+    class World:
+        team = 2
+
+    with pytest.raises(Exception, match=r"12 values make a packet of 63 bytes, over the radio's 60"):
+        engine._check_team(Built(), World())
 
 
 def test_a_batch_sweep_of_a_swarm_keeps_each_drones_path_and_shortest_path(tmp_path):

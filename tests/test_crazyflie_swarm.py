@@ -238,6 +238,60 @@ def test_on_board_a_teammates_declaration_lands_the_team_unless_the_radio_loses_
         assert all(d["onboard"]["p2p"]["heard"] == 0 for d in report["drones"])
 
 
+def test_on_board_the_cooperative_trees_share_over_the_apps_radio_and_act_on_it():
+    """swarm-heat on board, on the simulated clock: every app broadcasts its tree's shares each tick (bt_seek_share)
+    and hears its teammates' (bt_seek_hear): the team perception is the apps' own radio. With the radio out of range
+    the same drones hear nothing, and fly otherwise."""
+    def fly(*more):
+        swarm = swarm_for_tree(ROOT / "trees" / "swarm-heat.yaml", 3, seed=9, port=0, clock=SimClock(), onboard=True,
+                               overrides=["scenario.start_distance=[1.5,2.5]", "scenario.random_obstacles.count=0",
+                                          "run.max_time=90", *more])
+        try:
+            return swarm.fly_onboard(150, seeds=[90, 91, 92])
+        finally:
+            swarm.close()
+
+    heard = fly()
+    for d in heard["drones"]:
+        p2p = d["onboard"]["p2p"]
+        assert p2p["shared_told"] > 100 and p2p["shared_heard"] > 100, p2p
+    assert {"declared", "team_declared"} >= {d["onboard"]["end"] for d in heard["drones"]}
+    deaf = fly("scenario.radio.range_m=0")
+    assert all(d["onboard"]["p2p"]["shared_heard"] == 0 for d in deaf["drones"])
+    assert [d["onboard"]["runs"][0]["decisions"] for d in deaf["drones"]] != \
+        [d["onboard"]["runs"][0]["decisions"] for d in heard["drones"]]
+
+
+def test_the_apps_hear_a_teammates_shares_and_nothing_malformed():
+    """bt_seek_flight_hear with a tree that shares (swarm-heat: best_rise, best_x, best_y): a teammate's share packet
+    is kept (2); the drone's own, one with an index beyond the shares, a value twice, a NaN, a count that does not
+    match its length and one over 60 bytes are ignored; what it tells is its own shares in the radio's format."""
+    import struct as st
+
+    from bt_seek import load_tree_file, onboard_flight
+    from bt_seek.radio import decode, encode
+
+    app = onboard_flight(load_tree_file(ROOT / "trees" / "swarm-heat.yaml"))
+    shares = tuple(app.manifest["shares"])
+    assert shares == ("best_rise", "best_x", "best_y")
+    app.set(drone=2)
+    app.start(1, 0)
+    app.board.run, app.board.vbat, app.board.reading_new = 1, 4.0, 1
+    app.step(100)
+    good = encode(0, shares, {"best_rise": 5.0, "best_x": 1.0, "best_y": 1.0})
+    bad = [encode(2, shares, {"best_rise": 5.0}), bytes([1, 0, 1, 3]) + st.pack("<f", 1.0),
+           bytes([1, 0, 2, 0]) + st.pack("<f", 1.0) + bytes([0]) + st.pack("<f", 2.0),
+           bytes([1, 0, 1, 0]) + st.pack("<f", float("nan")), good[:-1], good + b"\0",
+           bytes([1, 0, 12]) + bytes(60), bytes([2]) + good[1:]]
+    for packet in bad:
+        assert app.hear(packet) == 0, packet
+    assert app.get("ignored") == len(bad) and app.get("shared_heard") == 0
+    assert app.hear(good) == 2 and app.get("shared_heard") == 1
+    app.step(200)
+    told = decode(app.tell(), shares)  # its own shares, as the reference's radio reads them
+    assert told is not None and told[0] == 2 and set(told[1]) <= set(shares) and app.get("shared_told") == 1
+
+
 def test_the_apps_hear_only_a_well_formed_teammates_declaration():
     """bt_seek_flight_hear: a declaration from another drone ends a running run; the drone's own, another version,
     a short or long packet, another index and garbage are counted and ignored."""

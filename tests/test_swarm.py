@@ -252,11 +252,27 @@ def test_when_one_drone_declares_the_others_land_and_the_run_ends_declared(tmp_p
     pytest.fail("no seed of 12 declared")
 
 
-def test_a_swarm_is_refused_where_it_cannot_fly_yet(tmp_path):
-    path = swarm_tree(tmp_path, 2)
-    r = subprocess.run([sys.executable, "-m", "bt_seek", "run", str(path), "--engine", "c", "--no-record"],
-                       capture_output=True, text=True, cwd=ROOT, timeout=300)
-    assert r.returncode == 2 and "a swarm (scenario.drones: 2) flies on the reference engine" in r.stderr, r.stderr
+@pytest.mark.parametrize("tree,overrides", [
+    ("swarm-heat.yaml", ["scenario.radio.loss=0.3", "scenario.radio.latency_s=0.15"]),
+    ("swarm-heat-spaced.yaml", []),
+])
+def test_a_cooperative_swarm_with_engine_c_double_is_the_reference_swarm(tree, overrides):
+    """--engine c-double: each drone's tree is its C (its streams keyed by its number), packing its own packets
+    (bt_seek_share) and hearing the others' (bt_seek_hear) through the runner's radio: the reference's run, drone by
+    drone; the float build (the drone's) flies too."""
+    def run(engine, seed):
+        tf = load_tree_file(TREES / tree, overrides=["run.max_time=120", *overrides], seed=seed)
+        return Runner(tf, engine=engine).run(catch_sigint=False).summary
+
+    joined = 0
+    for seed in (20000, 20001, 20004):
+        ref, c = run("reference", seed), run("c-double", seed)
+        keys = ("outcome", "declared_time_s", "ticks", "collisions", "decisions", "action_time_s", "team",
+                "path_length_m")
+        assert {k: c[k] for k in keys} == {k: ref[k] for k in keys}, seed
+        joined += ref["decisions"].get("join", 0)
+    assert joined >= 5  # the drones acted on what they heard
+    assert run("c", 20000)["outcome"] in ("found", "false_declaration", "timeout")
 
 
 # -- the radio and what the drones share ---------------------------------------------------------------------------
@@ -404,14 +420,16 @@ def test_a_bad_radio_setting_names_its_line_and_range(tmp_path):
     assert "loss" in r.stderr and "1" in r.stderr
 
 
-def test_a_swarm_sweep_takes_the_batch_engine_unless_its_tree_has_team_perception():
+def test_a_swarm_sweep_takes_the_batch_engine_but_for_a_gas_plume():
     from bt_seek.sweep import parse_grid
     from bt_seek.sweep.execution import choose_engine
 
     c = choose_engine("batch", str(TREES / "heat.yaml"), ROOT / "nowhere", parse_grid([]), 400, 2, ["scenario.drones=3"])
     assert c.engine == "batch"  # independent searchers: tests/test_batch_swarm.py
     c = choose_engine("auto", str(TREES / "swarm-heat.yaml"), ROOT / "nowhere", parse_grid([]), 400, 2, [])
-    assert c.engine == "reference" and "'TeamBetter' (TeamBetter) has no C form" in c.warning  # team perception
+    assert c.engine == "batch"  # the team perception is C, the radio the batch's (tests/test_batch_swarm.py)
+    c = choose_engine("auto", str(TREES / "swarm-plume.yaml"), ROOT / "nowhere", parse_grid([]), 400, 2, [])
+    assert c.engine == "reference" and "GasBatch cannot share" in c.warning
 
 
 def test_one_drone_of_any_size_needs_no_spacing():

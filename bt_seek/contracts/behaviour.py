@@ -328,6 +328,22 @@ class SeekBehaviour(py_trees.behaviour.Behaviour):
         """The run's time (s) on the injected clock; never the wall clock."""
         return self.clock.now()
 
+    def heard(self, drone: int, key: str) -> float | None:
+        """The value drone ``drone`` shared under ``key`` in the latest packet this drone heard from it (a float32, as
+        the radio carries it); None when nothing was heard from it, when that packet carried no ``key``, and for this
+        drone itself. The behaviour reads ``team`` (``reads = ("team", ...)``); ``key`` is a constant string. Loop
+        over the team as ``for k in range(TEAM_MAX):`` (``bt_seek.TEAM_MAX``) and the behaviour's C derives."""
+        team = self.bb.team
+        shared = team.get(drone) if team else None
+        return None if shared is None else shared.get(key)
+
+    def heard_age(self, drone: int) -> float | None:
+        """How long ago (s) drone ``drone`` sent the latest packet this drone heard from it; None when none was heard
+        (and for this drone itself). Reads ``team``, as :meth:`heard` does."""
+        team = self.bb.team
+        shared = team.get(drone) if team else None
+        return None if shared is None else shared["age_s"]
+
     def batch(self) -> Any:
         """Deprecated (bt-seek 0.4): the batch form :attr:`batch_form` names (a :class:`bt_seek.BatchLeaf`
         subclass), or ``None``. No engine calls it any more: the batch engine ticks the tree's C."""

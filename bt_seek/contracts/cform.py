@@ -40,6 +40,8 @@ class CForm:
         helpers: C functions it shares with other forms (written once per tree, likewise).
         setup: the body run once when the tree starts (``on_setup``'s first values), after the state is zeroed; it
             sees ``p`` and ``st`` only.
+        team_keys: the shared keys it reads from the team (``bt_team_value(c, k, BT_SHARE_<key>)``; the tree's
+            header defines each ``BT_SHARE_<key>`` as the key's index in the tree's shares, -1 where none shares it).
     """
 
     name: str
@@ -51,3 +53,4 @@ class CForm:
     types: str = ""
     helpers: str = ""
     setup: str = ""
+    team_keys: tuple[str, ...] = ()

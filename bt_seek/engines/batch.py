@@ -124,13 +124,13 @@ def check_batch(tf: Any, seed: int = 0, reg: Any = None) -> list[str]:
 
 
 def _check_team(built: Any, world: BatchWorld) -> None:
-    """A swarm in a batch flies with no radio: a tree that shares (``shares``) runs on the reference engine."""
+    """A swarm in a batch flies the reference's radio (:class:`bt_seek.engines.batch_radio.BatchRadio`) between its
+    drones' C: a tree's shares must fit a packet, as the runner refuses at load."""
     if getattr(world, "team", 1) < 2:
         return
-    shares = sorted({key for node in built.root.iterate() for key in getattr(type(node), "shares", ())})
-    if shares:
-        raise NotCompilable(f"the batch engine's swarm has no radio, and the tree shares {', '.join(shares)} "
-                            f"(scenario.drones: {world.team}); a swarm that shares runs on the reference engine")
+    from ..radio import check_shares, tree_shares
+
+    check_shares(tree_shares(built.root.iterate()), "the tree's shares")
 
 
 _WARNED: set[type] = set()
@@ -278,7 +278,9 @@ class _Episodes:
         b.sense(t)
         landing = ~np.isnan(self.landing_since)
         ticked = live & ~landing & self._flying_on()
+        self._hear(t)
         status = self.machine.tick(b, ticked, live)
+        self._tell(t, live)
         act = np.where(landing, self.actions.index("land"), np.where(ticked, self.action_of[self.machine.tip()], -1))
         decision = self.machine.decisions()
         self._observe(t, live, act, np.where(ticked, decision, -1))
@@ -288,6 +290,12 @@ class _Episodes:
     def _flying_on(self) -> np.ndarray | bool:
         """The rows whose flight has not ended (one drone: its flight is its episode, which ``live`` says)."""
         return True
+
+    def _hear(self, t: float) -> None:
+        """Before the tick: what the radio brought (one drone: nothing)."""
+
+    def _tell(self, t: float, live: np.ndarray) -> None:
+        """After the tick: what each drone broadcasts (one drone: nothing)."""
 
     def _observe(self, t: float, live: np.ndarray, act: np.ndarray, decision: np.ndarray) -> None:
         """The observers the summary needs: path, action time, decisions, declaration, first within."""
@@ -413,6 +421,27 @@ class _TeamEpisodes(_Episodes):
         self.results = [None] * len(seeds)
         self.member_end = np.full(self.n, None, dtype=object)
         self.team_landing = np.zeros(self.n, dtype=bool)
+        self.radio = None
+        from ..radio import RadioSettings, tree_shares
+
+        if tree_shares(built.root.iterate()):  # a tree that shares nothing sends nothing (as the runner's)
+            from .batch_radio import BatchRadio
+
+            section = tf.scenario.sub("radio") if "radio" in tf.scenario else None
+            self.radio = BatchRadio(RadioSettings.parse(section), list(seeds), self.team)
+
+    def _hear(self, t: float) -> None:
+        if self.radio is not None:
+            self.radio.deliver(t, self.machine)
+
+    def _tell(self, t: float, live: np.ndarray) -> None:
+        if self.radio is not None:
+            self.radio.broadcast(t, round(t * 1e9), live & self._flying_on(), self.machine, self.world.x, self.world.y)
+
+    def _compact(self, keep: np.ndarray) -> None:
+        super()._compact(keep)
+        if self.radio is not None:
+            self.radio.compact(keep)
 
     def _flying_on(self) -> np.ndarray:
         """The drones whose own flight has not ended (an ended one stays down while its team flies on)."""

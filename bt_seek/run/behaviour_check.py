@@ -67,6 +67,35 @@ class Inputs:
         self.drift = rng.normal(0.0, 0.05, ticks)
 
 
+class TeamScript:
+    """The packets a drone of a swarm hears, tick by tick, when its tree shares something (else none): from drones 1
+    to 4, now and then, each sent up to 6 s before (``sent_ns`` on the tick grid), carrying each shared key or not,
+    values float32 as the radio carries them: a key named ``*_x`` or ``*_y`` about a metre from where the drone is
+    (so that places near and far come), any other about 0 (a rise). The reference and the C hear the same packets as
+    long as they fly the same path, and the first tick at which they part is reported before the packets do."""
+
+    def __init__(self, seed: int, shares: tuple[str, ...] | list[str]) -> None:
+        self.shares = tuple(shares)
+        self.rng = np.random.default_rng([seed, 39])
+        self.dt_ns = round(DT * 1e9)
+
+    def at(self, k: int, pose: Pose) -> list[tuple[int, int, dict[str, float]]]:
+        if not self.shares:
+            return []
+        rng, heard = self.rng, []
+        for j in range(1, 5):
+            if rng.random() < 0.25:
+                sent_ns = max(0, k - int(rng.integers(0, 60))) * self.dt_ns
+                values = {}
+                for key in self.shares:
+                    centre = pose.x if key.endswith("_x") else pose.y if key.endswith("_y") else 0.0
+                    v = float(np.float32(centre + rng.normal(0.0, 1.0 if centre else 2.0)))
+                    if rng.random() < 0.85:
+                        values[key] = v
+                heard.append((j, sent_ns, values))
+        return heard
+
+
 def _moved(x: float, y: float, yaw: float, cmd: Any) -> tuple[float, float]:
     """The toy worlds' position after one tick of the body-frame velocity ``cmd`` at heading ``yaw``."""
     c, s = math.cos(yaw), math.sin(yaw)
@@ -163,11 +192,20 @@ def drive_reference(tf: Any, inputs: Inputs, seed: int, ticks: int, reg: Any = N
         board = Board(ns)
         nodes = _preorder(built.root)
         statuses, cmds, declared = [], [], []
+        from ..radio import tree_shares
+
+        script = TeamScript(seed, tree_shares(built.root.iterate()))
+        heard: dict[int, tuple[int, dict[str, float]]] = {}
         for k in range(ticks):
             t = k * DT
             raw, f, lo, first = (_none(v) for v in (inputs.raw[k], inputs.filtered[k], inputs.fmin[k], inputs.ffirst[k]))
             board.write(Perception(t, raw, f, k, world.ranges(), world.pose(), world.flying, lo, first, world.landed,
                                    world.battery()))
+            events = script.at(k, world.pose())
+            if events or heard:
+                heard.update({j: (sent, values) for j, sent, values in events})
+                now_s = round(t * 1e9) * 1e-9  # the age as the C computes it, from the same nanoseconds
+                board.write_team({j: {**v, "age_s": now_s - sent * 1e-9} for j, (sent, v) in sorted(heard.items())})
             built.root.tick_once()
             tip = built.root.tip()
             statuses.append([_CODE[n.status.name] for n in nodes] + [nodes.index(tip) if tip is not None else -1])
@@ -210,7 +248,13 @@ def drive_c(tf: Any, inputs: Inputs, seed: int, ticks: int, real: str = "double"
     ctx = _Declarations()
     command, names = Command(world), [n["name"] for n in lib.manifest["nodes"]]
     statuses, cmds, declared = [], [], []
+    from ..radio import encode
+
+    shares = tuple(lib.manifest.get("shares", ()))
+    script = TeamScript(seed, shares)
     for k in range(ticks):
+        for j, sent, values in script.at(k, world.pose()):
+            state.hear(sent * 1e-9, encode(j, shares, values))
         pc = state.pc
         pc.signal, pc.filtered, pc.filtered_min, pc.filtered_first = (
             inputs.raw[k], inputs.filtered[k], inputs.fmin[k], inputs.ffirst[k])
@@ -318,6 +362,38 @@ def harness_tree(name: str, reg: Any = None) -> str:
         if key not in PROVIDED_KEYS and key not in cls.writes:
             found = [w for w in reg.writers(key, skip=cls) if w not in writers]
             writers += found[:1]
+    # a behaviour that reads the team hears from drones whose trees share what it reads (self.heard's keys, as its
+    # derived C lists them): a behaviour that shares each goes in, so that the scripted packets carry them
+    if "team" in cls.reads:
+        try:
+            from ..engines.c.derive import derived_form
+            from ..errors import NotCompilable
+
+            heard = derived_form(cls).team_keys
+        except NotCompilable:  # no C: the reference's check has no keys to script
+            heard = ()
+        for key in heard:
+            shared = {k for name in writers for k in getattr(reg.load("behaviour", name), "shares", ())}
+            if key not in shared and key not in getattr(cls, "shares", ()):
+                found = [w for w in reg.writers(key, skip=cls)
+                         if w not in writers and key in getattr(reg.load("behaviour", w), "shares", ())]
+                writers += found[:1]
+    # a writer that reads what none of these writes gets its own writer, ticked before it (JoinTeamBest reads what
+    # TeamBetter writes, which reads what ShareBest writes)
+    k = 0
+    while k < len(writers) and len(writers) < 8:
+        w = reg.load("behaviour", writers[k])
+        have = {*PROVIDED_KEYS, *cls.writes, *(key for name in writers for key in reg.load("behaviour", name).writes)}
+        before = []
+        for key in w.reads:
+            if key not in have:
+                found = [x for x in reg.writers(key, skip=cls) if x not in writers and x not in before]
+                before += found[:1]
+                have.update(reg.load("behaviour", found[0]).writes if found else ())
+        if before:
+            writers[k:k] = before
+        else:
+            k += 1
     if writers:
         feeds = ", ".join(f"FailureIsSuccess: {{child: {{RunningIsSuccess: {{child: {w}}}}}}}" for w in writers)
         body = f"Sequence: {{memory: false, children: [{feeds}, {body}]}}"

@@ -170,14 +170,14 @@ class _CTree:
     watches the tree (Groot2, btview's log, Rerun) sees the C's tree."""
 
     def __init__(self, lib: Any, seed: int, world: World, ctx: RunContext,
-                 root: py_trees.behaviour.Behaviour | None = None) -> None:
+                 root: py_trees.behaviour.Behaviour | None = None, drone: int = 0) -> None:
         from ..contracts.behaviour import Command
 
         def preorder(node: py_trees.behaviour.Behaviour) -> list[py_trees.behaviour.Behaviour]:
             return [node] + [n for c in node.children for n in preorder(c)]
 
         self.nodes = preorder(root) if root is not None else []
-        self.state = lib.new_state(seed)
+        self.state = lib.new_state(seed, drone)
         self.manifest = lib.manifest
         self.names = [n["name"] for n in self.manifest["nodes"]]
         self.command, self.ctx = Command(world), ctx
@@ -311,6 +311,9 @@ class _Team:
         for m in self.members:
             if m.end is not None:
                 continue
+            if isinstance(m.tree, _CTree):  # the tree's C packs its own shares (bt_seek_share), as the drone's app
+                self.radio.send(t, m.k, m.tree.state.share(), positions)
+                continue
             ns = m.ctx.namespace
             values = {k: _number(storage.get(f"{ns}/{k}")) for k in self.shares}
             self.radio.send(t, m.k, encode(m.k, self.shares, values), positions)
@@ -323,6 +326,9 @@ class _Team:
             got = decode(packet.payload, self.shares)
             if got is not None:  # a packet that is not one of these shares' is dropped, as a drone would
                 self.heard[packet.receiver][got[0]] = (packet.sent_t, got[1])
+            tree = self.members[packet.receiver].tree
+            if isinstance(tree, _CTree):  # the tree's C hears the packet itself (bt_seek_hear), as the drone's app
+                tree.state.hear(packet.sent_t, packet.payload)
         for m, heard in zip(self.members, self.heard):
             m.board.write_team({k: {**values, "age_s": t - sent} for k, (sent, values) in sorted(heard.items())})
 
@@ -536,7 +542,7 @@ class Runner:
                     if board is not None:
                         m.tree = self._onboard_tree(board, m.ctx)
                     elif self._clib is not None:
-                        m.tree = _CTree(self._clib, tf.run["seed"], m.world, m.ctx, root)
+                        m.tree = _CTree(self._clib, tf.run["seed"], m.world, m.ctx, root, m.k)
                     else:
                         m.tree = _ReferenceTree(root, m.board)
                 # on board, the drones' apps talk over their own radio (bt_seek_flight.c): the runner carries nothing
@@ -589,9 +595,9 @@ class Runner:
         if not views or views[0] is not self.world:
             raise PluginError(f"world '{self.tf.world.name}': drones() must give the world itself first, then the "
                               "other drones' views")
-        if len(views) > 1 and (self.world.decision_points() is not None or self._clib is not None):
-            raise BtSeekError(f"{self.tf.path}: a swarm (scenario.drones: {len(views)}) flies on the reference engine "
-                              "or on board: not with --engine c, nor in a replay", choices=["--engine reference"])
+        if len(views) > 1 and self.world.decision_points() is not None:
+            raise BtSeekError(f"{self.tf.path}: a swarm (scenario.drones: {len(views)}) is not replayed from a log",
+                              choices=["--engine reference", "--engine c", "--engine c-double"])
         aboard = [v.tree_on_board() is not None for v in views]
         if len(views) > 1 and any(aboard) and not all(aboard):
             raise PluginError(f"world '{self.tf.world.name}': a swarm's trees are all on board or none")
@@ -640,14 +646,10 @@ class Runner:
         """A swarm's radio (``scenario.radio``), carrying what the tree's behaviours share; None for one drone."""
         if len(members) == 1:
             return None
-        from ..radio import Radio, RadioSettings, check_shares
+        from ..radio import Radio, RadioSettings, check_shares, tree_shares
         from ..rng import stream
 
-        shares: list[str] = []
-        for node in self.built.root.iterate():
-            for key in getattr(type(node), "shares", ()):
-                if key not in shares:
-                    shares.append(key)
+        shares = tree_shares(self.built.root.iterate())
         try:
             check_shares(shares, "the tree's shares")
         except BtSeekError as exc:

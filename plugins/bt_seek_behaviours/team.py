@@ -2,7 +2,8 @@
 shared (docs/swarms.md).
 
 A drone learns of the others only through ``team``, the perception the radio brings (``{drone: {key: value,
-'age_s': s}}``), and tells them only what a behaviour declares in ``shares``. The pose they share is each drone's
+'age_s': s}}``, read with ``self.heard(k, key)`` and ``self.heard_age(k)`` so that the C derives), and tells them
+only what a behaviour declares in ``shares``. The pose they share is each drone's
 own estimate, in the arena's frame (the sim world's; on real drones, a shared positioning system's).
 """
 
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from bt_seek import Param, SeekBehaviour, Status
+from bt_seek import TEAM_MAX, Param, SeekBehaviour, Status
 
 from .motion import FWD_VELOCITY
 from .strategies import ARRIVE_RADIUS, _FlyTo
@@ -71,25 +72,23 @@ class TeamBetter(SeekBehaviour):
         self.bb.team_y = 0.0
 
     def update(self) -> Status:
-        team = self.bb.team
         own = self.bb.best_rise
         pose = self.bb.pose
-        chosen = None
-        for drone in sorted(team or {}):
-            shared = team[drone]
-            value = shared.get("best_rise")
-            if value is None or "best_x" not in shared or "best_y" not in shared or shared["age_s"] > self.p.max_age:
-                continue
-            if own is not None and value <= own + self.p.team_margin:
-                continue
-            if math.hypot(shared["best_x"] - pose.x, shared["best_y"] - pose.y) < self.p.min_distance:
-                continue
-            if chosen is None or value > chosen[0]:
-                chosen = (value, shared["best_x"], shared["best_y"], drone)
-        if chosen is None:
+        who, best, bx, by = -1, 0.0, 0.0, 0.0
+        for k in range(TEAM_MAX):  # the lowest drone number first: on a tie it stays chosen
+            age = self.heard_age(k)
+            value = self.heard(k, "best_rise")
+            x = self.heard(k, "best_x")
+            y = self.heard(k, "best_y")
+            if age is not None and value is not None and x is not None and y is not None and age <= self.p.max_age:
+                if own is None or value > own + self.p.team_margin:
+                    if math.hypot(x - pose.x, y - pose.y) >= self.p.min_distance:
+                        if who < 0 or value > best:
+                            who, best, bx, by = k, value, x, y
+        if who < 0:
             return Status.FAILURE
-        self.bb.team_x, self.bb.team_y = chosen[1], chosen[2]
-        self.feedback_message = f"drone {chosen[3]}'s best {chosen[0]:.4g}"
+        self.bb.team_x, self.bb.team_y = bx, by
+        self.feedback_message = f"drone {who}'s best {best:.4g}"
         return Status.SUCCESS
 
 
@@ -157,22 +156,23 @@ class TeamTooClose(SeekBehaviour):
         self.bb.apart_y = 0.0
 
     def update(self) -> Status:
-        team = self.bb.team
         pose = self.bb.pose
-        nearest = None
-        for drone in sorted(team or {}):
-            shared = team[drone]
-            if "place_x" not in shared or "place_y" not in shared or shared["age_s"] > self.p.max_age:
-                continue
-            d = math.hypot(pose.x - shared["place_x"], pose.y - shared["place_y"])
-            if d < self.p.spacing and (nearest is None or d < nearest[0]):
-                nearest = (d, shared["place_x"], shared["place_y"], drone)
-        if nearest is None:
+        who, near, nx, ny = -1, 0.0, 0.0, 0.0
+        for k in range(TEAM_MAX):  # the lowest drone number first: on a tie it stays the nearest
+            age = self.heard_age(k)
+            x = self.heard(k, "place_x")
+            y = self.heard(k, "place_y")
+            if age is not None and x is not None and y is not None and age <= self.p.max_age:
+                d = math.hypot(pose.x - x, pose.y - y)
+                if d < self.p.spacing and (who < 0 or d < near):
+                    who, near, nx, ny = k, d, x, y
+        if who < 0:
             return Status.FAILURE
-        d, x, y, drone = nearest
-        ux, uy = ((pose.x - x) / d, (pose.y - y) / d) if d > 1e-9 else (1.0, 0.0)
+        ux, uy = 1.0, 0.0
+        if near > 1e-9:
+            ux, uy = (pose.x - nx) / near, (pose.y - ny) / near
         self.bb.apart_x, self.bb.apart_y = pose.x + ux * self.p.spacing, pose.y + uy * self.p.spacing
-        self.feedback_message = f"drone {drone} {d:.2f} m away"
+        self.feedback_message = f"drone {who} {near:.2f} m away"
         return Status.SUCCESS
 
 

@@ -158,6 +158,7 @@ class _Deriver:
         self.params = {p.name: p for p in cls.params}
         self.state: dict[str, str] = {}
         self.keys: dict[str, tuple[str, str]] = {}
+        self.team_keys: dict[str, None] = {}  # the shared keys it reads from the team (self.heard), in order
         self.stream: tuple[str, ...] | None = None
         self.rng_attr: str | None = None
         self.functions: dict[str, tuple[str, bool]] = {}  # C name -> (definition, a module function)
@@ -223,7 +224,7 @@ class _Deriver:
         init = f"{bodies['initialise']}(c, p, st);" if "initialise" in bodies else ""
         return CForm(self.name, update=f"return {bodies['update']}(c, p, st);", initialise=init, state=state,
                      stream=self.stream, keys=tuple((k, t, i) for k, (t, i) in self.keys.items()), helpers=helpers,
-                     setup=setup)
+                     setup=setup, team_keys=tuple(self.team_keys))
 
     def setup_body(self) -> str:
         """The C run once when the tree starts: the class's first values of state fields, then on_setup's."""
@@ -1010,6 +1011,8 @@ class _Deriver:
             raise self.fail(fn, e, "a call is of a name (a function, self.method, math.f, abs, min, max)")
         if name == "self.now" and not e.args:
             return "((double)c->in->t_ns * 1e-9)", _DOUBLE
+        if name in ("self.heard", "self.heard_age"):
+            return self.team_read(fn, e, name[5:])
         if name == "len" and len(e.args) == 1 and _self_attr(e.args[0]) in self.arrays:
             return f"st->s{_self_attr(e.args[0])}_n", _INT
         if name.startswith(("np.", "numpy.")):
@@ -1032,6 +1035,26 @@ class _Deriver:
             return self.function_call(fn, e, target, name)
         raise self.fail(fn, e, f"{name}() is not in the subset (its own methods, module functions, math's functions, "
                                "abs, min and max of two, float, the random stream's random() and uniform())")
+
+    def team_read(self, fn: _Fn, e: ast.Call, name: str) -> tuple[str, str]:
+        """``self.heard(k, "key")`` and ``self.heard_age(k)``: the team's arrays (``bt_team_value``, ``bt_team_age``),
+        a key by its index in the tree's shares (``BT_SHARE_<key>``, which the tree's header defines)."""
+        want = 2 if name == "heard" else 1
+        if len(e.args) != want:
+            raise self.fail(fn, e, "self.heard(drone, \"key\") and self.heard_age(drone) take a drone number"
+                                   + (" and a key" if want == 2 else ""))
+        code, t = self.expr(fn, e.args[0])
+        if _el(t) not in (_INT, _LIT) or _is_v(t):
+            raise self.fail(fn, e, f"self.{name}'s drone is an int (a loop's index over range(TEAM_MAX))")
+        k = _strip(_as(code, t, _INT))
+        if name == "heard_age":
+            return f"bt_team_age(c, {k})", _DOUBLE
+        key = e.args[1]
+        if not (isinstance(key, ast.Constant) and isinstance(key.value, str) and key.value.isidentifier()
+                and key.value.isascii()):
+            raise self.fail(fn, e, "self.heard's key is a constant string, a blackboard key's name")
+        self.team_keys.setdefault(key.value, None)
+        return f"bt_team_value(c, {k}, BT_SHARE_{key.value})", _REAL
 
     def np_call(self, fn: _Fn, e: ast.Call, name: str) -> tuple[str, str]:
         """numpy, elementwise: an array's elements one by one in the fused loop (a number's: as it is)."""

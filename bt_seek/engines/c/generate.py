@@ -214,18 +214,45 @@ def c_sources(program: Program, tree_name: str, window: int, followers: dict[str
     actions = sorted({nd.action for nd in nodes if nd.action})
     decisions = sorted({nd.decision for nd in nodes if nd.decision and nd.counts_decision})
     keys = _merged_keys(leaves)
-    header = _tree_header(program, tree_name, window, leaves, keys, values == "table")
-    source = _tree_source(program, tree_name, leaves, actions, decisions, keys, followers or {}, values == "table")
+    shares = _tree_shares(program, leaves, keys)
+    header = _tree_header(program, tree_name, window, leaves, keys, values == "table", shares)
+    source = _tree_source(program, tree_name, leaves, actions, decisions, keys, followers or {}, values == "table",
+                          shares)
     manifest = {
         "format": 1, "tree": tree_name, "window": window, "tick_hz": tick_hz,
         "nodes": [{"name": nd.name, "kind": nd.kind, "behaviour": nd.behaviour, "action": nd.action,
                    "decision": nd.decision if nd.counts_decision else None} for nd in nodes],
-        "actions": actions, "decisions": decisions,
+        "actions": actions, "decisions": decisions, "shares": [key for key, _ in shares],
         "parameters": {k: list(v) for k, v in sorted((followers or {}).items()) if _settable(k, v, leaves)},
     }
     return {"bt_seek.h": runtime_text("bt_seek.h"), "bt_seek_tree.h": header,
             "bt_seek_runtime.c": runtime_text("bt_seek_runtime.c"), "bt_seek_tree.c": source,
             "bt_seek_tree.json": json.dumps(manifest, indent=1) + "\n"}
+
+
+#: The perception's numbers a tree may share, as bt_seek_shared reads them (the rest it shares are written keys).
+_SHAREABLE_PERCEPTION = {"signal_prev": "s->pc.signal_prev", "signal_filtered": "s->pc.filtered",
+                         "signal_filtered_min": "s->pc.filtered_min", "signal_filtered_first": "s->pc.filtered_first",
+                         "signal": "(double)s->pc.signal"}
+
+
+def _tree_shares(program: Program, leaves: list[_Leaf], keys: dict[str, tuple[str, str]]) -> list[tuple[str, str]]:
+    """The keys the tree shares, in its packets' order (:func:`bt_seek.radio.tree_shares`), each with the C that reads
+    it from the state; refused where a shared key has no number in the C."""
+    from ...radio import P2P_MAX_PAYLOAD, packet_size, tree_shares
+
+    names = tree_shares(nd.source for nd in program.leaves)
+    if packet_size(names) > P2P_MAX_PAYLOAD:
+        raise NotCompilable(f"the tree shares {len(names)} values, over the {P2P_MAX_PAYLOAD}-byte packet's 11")
+    out = []
+    for key in names:
+        if key in keys and keys[key][0] in ("double", "float", "bt_real"):
+            out.append((key, f"(double)s->keys.{key}"))
+        elif key in _SHAREABLE_PERCEPTION:
+            out.append((key, _SHAREABLE_PERCEPTION[key]))
+        else:
+            raise NotCompilable(f"the tree shares '{key}', which no behaviour's C keeps as a number")
+    return out
 
 
 def _merged_keys(leaves: list[_Leaf]) -> dict[str, tuple[str, str]]:
@@ -304,13 +331,20 @@ def _settable(name: str, node_names: tuple[str, ...], leaves: list[_Leaf]) -> bo
 
 
 def _tree_header(program: Program, tree_name: str, window: int, leaves: list[_Leaf],
-                 keys: dict[str, tuple[str, str]], table: bool = False) -> str:
+                 keys: dict[str, tuple[str, str]], table: bool = False,
+                 shares: list[tuple[str, str]] | None = None) -> str:
     out = [f"/* The tree '{c_comment(tree_name)}', exported by bt-seek: its sizes and its state. Generated: do not edit. */",
            "#ifndef BT_SEEK_TREE_H", "#define BT_SEEK_TREE_H", "",
            f"#define BT_SEEK_NODES {len(program.nodes)}", f"#define BT_SEEK_LEAVES {len(leaves)}",
            f"#define BT_SEEK_WINDOW {int(window)}  /* samples in the moving average */",
            f"#define BT_SEEK_DEPTH {tree_depth(program)}  /* the longest path from the root, in nodes: the tick's stack of frames */",
            ""]
+    index = {key: i for i, (key, _) in enumerate(shares or ())}
+    read = [k for leaf in leaves for k in leaf.form.team_keys]
+    out.append(f"#define BT_SEEK_SHARES {len(index)}  /* the values its packets carry (what its behaviours share) */")
+    for key in dict.fromkeys([*index, *read]):
+        out.append(f"#define BT_SHARE_{key} {index.get(key, -1)}" + ("" if key in index else "  /* shared by none */"))
+    out.append("")
     done_types: set[str] = set()
     done_forms: set[str] = set()
     for leaf in leaves:
@@ -349,6 +383,7 @@ def _tree_header(program: Program, tree_name: str, window: int, leaves: list[_Le
             "    int16_t current[BT_SEEK_NODES];   /* a composite's current child (position), -1: none */",
             "    int64_t aux[BT_SEEK_NODES];       /* Repeat's successes, Retry's failures, Timeout's deadline (ns) */",
             "    bt_seek_keys keys;",
+            "    bt_seek_team team;               /* what the other drones last shared */",
             "    bt_seek_params params;",
             "    bt_seek_leaf_states leaves;",
             "};", ""]
@@ -360,7 +395,8 @@ def _tree_header(program: Program, tree_name: str, window: int, leaves: list[_Le
 
 
 def _tree_source(program: Program, tree_name: str, leaves: list[_Leaf], actions: list[str], decisions: list[str],
-                 keys: dict[str, tuple[str, str]], followers: dict[str, tuple[str, ...]], table: bool = False) -> str:
+                 keys: dict[str, tuple[str, str]], followers: dict[str, tuple[str, ...]], table: bool = False,
+                 shares: list[tuple[str, str]] | None = None) -> str:
     out = [f"/* The tree '{c_comment(tree_name)}', exported by bt-seek: its behaviours' C forms and its tables.",
            " * Generated: do not edit; export the tree file again. */",
            "#include <stddef.h>", "#include <string.h>", '#include "bt_seek.h"', ""]
@@ -368,6 +404,7 @@ def _tree_source(program: Program, tree_name: str, leaves: list[_Leaf], actions:
     out += _tables_source(program, leaves, actions, decisions)
     out += _init_source(leaves, keys, table)
     out += _set_param_source(leaves, followers)
+    out += _shared_source(shares or [])
     if table:
         out += _set_values_source(leaves)
     return "\n".join(out)
@@ -469,6 +506,18 @@ def _init_source(leaves: list[_Leaf], keys: dict[str, tuple[str, str]], table: b
             i = leaf.node.index
             out.append(f"    {leaf.form.name}_setup(&s->params.n{i}, &s->leaves.n{i});  /* its on_setup */")
     return out + ["    (void)s; (void)seed; (void)drone;", "}", ""]
+
+
+def _shared_source(shares: list[tuple[str, str]]) -> list[str]:
+    """bt_seek_shared: the tree's shared values now, each as its packet carries it (a float32), NaN for none."""
+    out = ["void bt_seek_shared(const bt_seek_state *s, double out[BT_SEEK_SHARES_MAX])", "{", "    int32_t i;",
+           "    for (i = 0; i < BT_SEEK_SHARES_MAX; i++) {", "        out[i] = (double)NAN;", "    }"]
+    for i, (key, code) in enumerate(shares):
+        out += [f"    {{  /* {c_comment(key)} */", f"        double v = {code};",
+                "        float f = (float)v;  /* a value beyond float32 (or NaN, None) is not sent */",
+                f"        out[{i}] = (f - f == 0.0f) ? (double)f : (double)NAN;  /* finite */",
+                "    }"]
+    return out + ["    (void)s;", "}", ""]
 
 
 def _set_values_source(leaves: list[_Leaf]) -> list[str]:

@@ -96,6 +96,15 @@ class CLibrary:
         lib.bt_seek_set_param.restype = ctypes.c_int
         lib.bt_seek_node_status.argtypes = [ctypes.c_void_p, ctypes.c_int16]
         lib.bt_seek_node_status.restype = ctypes.c_int8
+        lib.bt_seek_share.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint8)]
+        lib.bt_seek_share.restype = ctypes.c_int32
+        lib.bt_seek_hear.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.POINTER(ctypes.c_uint8), ctypes.c_int32]
+        lib.bt_seek_hear.restype = ctypes.c_int
+        lib.bt_seek_shared_many.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_int32, ctypes.c_void_p]
+        lib.bt_seek_shared_many.restype = None
+        lib.bt_seek_team_many.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_int32, ctypes.c_void_p,
+                                          ctypes.c_void_p]
+        lib.bt_seek_team_many.restype = None
         self._values = None
         if self.values is not None:
             lib.bt_seek_set_values.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
@@ -112,9 +121,9 @@ class CLibrary:
         else:
             self.lib.bt_seek_init(ptr, int(seed) & 0xFFFFFFFFFFFFFFFF)
 
-    def new_state(self, seed: int) -> "CState":
-        """A fresh run's state, initialised with ``seed``."""
-        return CState(self, seed)
+    def new_state(self, seed: int, drone: int = 0) -> "CState":
+        """A fresh run's state, initialised with ``seed`` (for drone ``drone`` of a swarm: its streams keyed by it)."""
+        return CState(self, seed, drone)
 
 
 _LOADED: dict[tuple[str, str, str, str], tuple[Any, Path]] = {}
@@ -140,14 +149,14 @@ def _real(value: float | None) -> float:
 class CState:
     """One run's tree in C: its state, the inputs it is given and the command it gives back."""
 
-    def __init__(self, lib: CLibrary, seed: int) -> None:
+    def __init__(self, lib: CLibrary, seed: int, drone: int = 0) -> None:
         self.libc, self.lib = lib, lib.lib
         self.buf = (ctypes.c_uint64 * ((lib.state_size + 7) // 8))()  # aligned for int64 and double
         self.ptr = ctypes.cast(self.buf, ctypes.c_void_p)
         self.inputs = lib.Inputs()
         self.command = lib.Command()
         self.pc = lib.Perception.from_buffer(self.buf)  # the state's first member
-        lib.init_state(self.ptr, seed)
+        lib.init_state(self.ptr, seed, drone)
         self._in_ref, self._cmd_ref = ctypes.byref(self.inputs), ctypes.byref(self.command)
 
     def set_inputs(self, t: float, reading: float | None, new: bool, ranges: dict[str, float | None], pose: Any,
@@ -191,6 +200,18 @@ class CState:
     def set_param(self, name: str, value: float) -> bool:
         """Set a tree parameter in every node that takes it; False for a name the tree lacks."""
         return self.lib.bt_seek_set_param(self.ptr, name.encode("utf-8"), float(value)) == 0
+
+    def share(self) -> bytes:
+        """This drone's packet of what its tree shares now (``bt_seek_share``: bt_seek.radio's format)."""
+        buf = (ctypes.c_uint8 * P2P_MAX_DATA_SIZE)()
+        return bytes(buf[:self.lib.bt_seek_share(self.ptr, buf)])
+
+    def hear(self, sent_t: float, payload: bytes) -> bool:
+        """A teammate's packet, sent at ``sent_t`` (s): kept as that drone's latest when it is one of this tree's
+        (``bt_seek_hear``); False when it is not."""
+        data = bytes(payload)[:P2P_MAX_DATA_SIZE + 1]
+        buf = (ctypes.c_uint8 * max(1, len(data))).from_buffer_copy(data or b"\0")
+        return bool(self.lib.bt_seek_hear(self.ptr, round(sent_t * 1e9), buf, len(data)))
 
     def ops(self) -> list[tuple[int, int, float, float, float]]:
         """This tick's commands, in order: (op, node, a, b, c)."""
@@ -239,7 +260,7 @@ class Setpoint(ctypes.Structure):
 
 #: bt_seek_flight_get's fields, by name.
 FLIGHT_FIELDS = {"phase": 0, "end": 1, "state": 2, "status": 3, "ticks": 4, "decisions": 5, "decision": 6, "action": 7,
-                 "heard": 8, "ignored": 9, "told": 10}
+                 "heard": 8, "ignored": 9, "told": 10, "shared_heard": 11, "shared_told": 12}
 PHASES = ("idle", "running", "landing", "done")
 ENDS = ("none", "declared", "tree_success", "tree_failure", "stopped", "sensor", "battery", "timeout", "landed",
         "team_declared")
@@ -311,12 +332,13 @@ class OnboardFlight:
         self.lib.bt_seek_flight_step(self.ptr, now_ms, ctypes.byref(self.board), ctypes.byref(self.setpoint))
         return self.setpoint
 
-    def hear(self, payload: bytes) -> bool:
-        """A teammate's peer-to-peer packet, as the app's P2P callback hands it over: True for a declaration (the
-        run ends at the next step, landing); anything else is counted (``get("ignored")``)."""
-        data = bytes(payload)[:P2P_MAX_DATA_SIZE]
+    def hear(self, payload: bytes) -> int:
+        """A teammate's peer-to-peer packet, as the app's P2P callback hands it over: 1 for a declaration (the run
+        ends at the next step, landing), 2 for its shares (the tree's team from the next tick), 0 for anything else
+        (counted: ``get("ignored")``)."""
+        data = bytes(payload)[:P2P_MAX_DATA_SIZE + 1]  # one byte over: a packet too long stays too long
         buf = (ctypes.c_uint8 * max(1, len(data))).from_buffer_copy(data or b"\0")
-        return bool(self.lib.bt_seek_flight_hear(self.ptr, buf, len(data)))
+        return int(self.lib.bt_seek_flight_hear(self.ptr, buf, len(data)))
 
     def tell(self) -> bytes:
         """The packet the app broadcasts after this step (its declaration, for a while after it declared), or b""."""

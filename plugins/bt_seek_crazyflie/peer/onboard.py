@@ -185,4 +185,5 @@ class OnboardService:
         return {"phase": self.onboard.phase_name, "end": self.onboard.end_name,
                 "runs": list(self.onboard_runs), "link_setpoints_ignored": self.link_setpoints_ignored,
                 "p2p": {"heard": self.onboard.get("heard"), "ignored": self.onboard.get("ignored"),
-                        "told": self.onboard.get("told")}}
+                        "told": self.onboard.get("told"), "shared_heard": self.onboard.get("shared_heard"),
+                        "shared_told": self.onboard.get("shared_told")}}

@@ -104,6 +104,8 @@ def _describe(payload: bytes) -> str:
 
     if len(payload) == 8 and payload[0] == 1 and payload[2] == 1 and payload[3] == 255:
         return f"declared at {struct.unpack_from('<f', payload, 4)[0]:.2f} s"
+    if len(payload) >= 3 and payload[0] == 1 and len(payload) == 3 + 5 * payload[2]:
+        return f"{payload[2]} shared values"
     return f"{len(payload)} bytes"
 
 

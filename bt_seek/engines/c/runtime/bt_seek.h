@@ -115,6 +115,20 @@ typedef struct {
     uint64_t state_hi, state_lo, inc_hi, inc_lo;
 } bt_seek_rng;
 
+/* The team: what this drone last heard from each other drone over the radio (a swarm's `team` perception, read by
+ * SeekBehaviour.heard and heard_age). A packet is bt_seek.radio's: a version byte (1), the sender, a count, then per
+ * value its index in the tree's shares (BT_SEEK_SHARES of them, in the order bt_seek.radio.tree_shares gives) and a
+ * little-endian float32. Drones 0 to BT_SEEK_TEAM_MAX - 1 are heard; a value the latest packet did not carry is NaN. */
+#define BT_SEEK_TEAM_MAX 16
+#define BT_SEEK_SHARES_MAX 11        /* (60 - 3) / 5: the most values a 60-byte packet carries */
+#define BT_SEEK_P2P_MAX 60           /* the firmware's P2P_MAX_DATA_SIZE */
+#define BT_SEEK_P2P_VERSION 1
+typedef struct {
+    int64_t sent_ns[BT_SEEK_TEAM_MAX];  /* when drone k sent the latest packet heard from it (this drone's clock); -1: none */
+    bt_real value[BT_SEEK_TEAM_MAX][BT_SEEK_SHARES_MAX];
+    int32_t drone;                      /* this drone's number: its own packets are not heard */
+} bt_seek_team;
+
 #include "bt_seek_tree.h"  /* the exported tree: its sizes, parameters and state (struct bt_seek_state) */
 
 typedef struct bt_seek_state bt_seek_state;
@@ -126,7 +140,36 @@ typedef struct {
     bt_seek_keys *keys;             /* the blackboard keys the tree's behaviours write */
     bt_seek_command *cmd;
     int16_t node;                   /* the node being ticked */
+    const bt_seek_team *team;       /* what the other drones shared (all unheard for one drone) */
 } bt_seek_ctx;
+
+/* The age (s) of the latest packet heard from drone k, NaN for none; its value at share index i (BT_SHARE_<key>, -1
+ * where the tree shares no such key), NaN where it carried none: SeekBehaviour.heard_age and heard, as derived. */
+static inline double bt_team_age(const bt_seek_ctx *c, int32_t k)
+{
+    if (k < 0 || k >= BT_SEEK_TEAM_MAX || c->team == 0 || c->team->sent_ns[k] < 0) {
+        return (double)NAN;
+    }
+    return (double)c->in->t_ns * 1e-9 - (double)c->team->sent_ns[k] * 1e-9;
+}
+static inline bt_real bt_team_value(const bt_seek_ctx *c, int32_t k, int32_t i)
+{
+    if (k < 0 || k >= BT_SEEK_TEAM_MAX || i < 0 || i >= BT_SEEK_SHARES_MAX || c->team == 0 || c->team->sent_ns[k] < 0) {
+        return (bt_real)NAN;
+    }
+    return c->team->value[k][i];
+}
+/* The tree's shared values now (s->keys), each rounded to float32 as the packet carries it, NaN for none (not sent). */
+void bt_seek_shared(const bt_seek_state *s, double out[BT_SEEK_SHARES_MAX]);
+/* This drone's packet of its shares (at most BT_SEEK_P2P_MAX bytes into `packet`); its length. */
+int32_t bt_seek_share(const bt_seek_state *s, uint8_t *packet);
+/* A packet a teammate broadcast at `sent_ns` (this drone's clock): kept as drone k's latest when well formed (this
+ * tree's shares, k below BT_SEEK_TEAM_MAX and not this drone). 1 kept, 0 ignored. */
+int bt_seek_hear(bt_seek_state *s, int64_t sent_ns, const uint8_t *packet, int32_t len);
+/* The batch engine's radio: n states' shares (n x BT_SEEK_SHARES_MAX), and their team set from arrays (n x
+ * BT_SEEK_TEAM_MAX sent times, n x BT_SEEK_TEAM_MAX x BT_SEEK_SHARES_MAX values). */
+void bt_seek_shared_many(const void *states, uint32_t state_size, int32_t n, double *out);
+void bt_seek_team_many(void *states, uint32_t state_size, int32_t n, const int64_t *sent_ns, const double *values);
 
 /* The exported tree's tables (bt_seek_tree.c), read by the runtime (bt_seek_runtime.c). A node's kind is its
  * control node (the `c` field of bt_seek.tree.nodes.CONTROL_NODES, as BT_KIND_*) or a leaf. */

@@ -109,6 +109,7 @@ static void end_run(bt_seek_flight *f, uint32_t now, uint8_t why)
 void bt_seek_flight_start(bt_seek_flight *f, uint64_t seed, uint32_t now_ms)
 {
     bt_seek_init(&f->tree, seed);
+    f->tree.team.drone = f->drone;  /* its own packets are not heard (the streams stay drone 0's: seed + K) */
     f->phase = BT_PHASE_RUNNING;
     f->end = BT_END_NONE;
     f->state = BT_STATE_LANDED;
@@ -126,6 +127,8 @@ void bt_seek_flight_start(bt_seek_flight *f, uint64_t seed, uint32_t now_ms)
     f->heard = f->told = 0;
     f->declared_ms = 0;
     f->heard_packets = f->bad_packets = 0;
+    f->shared_heard = f->shared_told = 0;
+    f->now_ms = 0;
 }
 
 static int vbat_low(bt_seek_flight *f, uint32_t now, float vbat)
@@ -166,6 +169,7 @@ uint8_t bt_seek_flight_step(bt_seek_flight *f, uint32_t now, const bt_seek_board
 {
     uint32_t t = now - f->t0_ms;
     int k;
+    f->now_ms = t;
     sp->send = 0;
     sp->motors_off = 0;
     if (f->phase == BT_PHASE_IDLE) {
@@ -249,22 +253,33 @@ uint8_t bt_seek_flight_step(bt_seek_flight *f, uint32_t now, const bt_seek_board
 
 int bt_seek_flight_hear(bt_seek_flight *f, const uint8_t *data, uint32_t len)
 {
-    if (data == 0 || len != BT_P2P_DECLARATION_BYTES || data[0] != BT_P2P_VERSION || data[2] != 1
-            || data[3] != BT_P2P_DECLARED || data[1] == f->drone) {
-        f->bad_packets += 1;
-        return 0;
+    if (data != 0 && len == BT_P2P_DECLARATION_BYTES && data[0] == BT_P2P_VERSION && data[2] == 1
+            && data[3] == BT_P2P_DECLARED && data[1] != f->drone) {
+        f->heard_packets += 1;
+        if (f->phase == BT_PHASE_RUNNING && !f->tree.pc.declared) {
+            f->heard = 1;
+        }
+        return 1;
     }
-    f->heard_packets += 1;
-    if (f->phase == BT_PHASE_RUNNING && !f->tree.pc.declared) {
-        f->heard = 1;
+    /* a teammate's shares: the tree's team from the next tick, stamped with its arrival (this drone's run clock) */
+    if (data != 0 && f->phase == BT_PHASE_RUNNING && len <= BT_SEEK_P2P_MAX
+            && bt_seek_hear(&f->tree, (int64_t)f->now_ms * 1000000, data, (int32_t)len)) {
+        f->shared_heard += 1;
+        return 2;
     }
-    return 1;
+    f->bad_packets += 1;
+    return 0;
 }
 
 uint32_t bt_seek_flight_tell(bt_seek_flight *f, uint8_t *buf, uint32_t cap)
 {
     float t;
     uint32_t bits;
+    if (buf != 0 && cap >= BT_SEEK_P2P_MAX && BT_SEEK_SHARES > 0 && f->phase == BT_PHASE_RUNNING
+            && (!f->declared_ms || f->told >= BT_TELL_TIMES)) {
+        f->shared_told += 1;
+        return (uint32_t)bt_seek_share(&f->tree, buf);
+    }
     if (!f->declared_ms || f->told >= BT_TELL_TIMES || f->end == BT_END_TEAM_DECLARED || buf == 0
             || cap < BT_P2P_DECLARATION_BYTES) {
         return 0;
@@ -302,6 +317,8 @@ int32_t bt_seek_flight_get(const bt_seek_flight *f, int what)
     case 8: return (int32_t)f->heard_packets;
     case 9: return (int32_t)f->bad_packets;
     case 10: return f->told;
+    case 11: return (int32_t)f->shared_heard;
+    case 12: return (int32_t)f->shared_told;
     default: return -1;
     }
 }
@@ -339,4 +356,8 @@ void bt_seek_flight_set_sensor_timeout_ms(bt_seek_flight *f, double v) { f->sens
 void bt_seek_flight_set_min_vbat(bt_seek_flight *f, double v) { f->min_vbat = float_of(v, f->min_vbat); }
 void bt_seek_flight_set_land_velocity(bt_seek_flight *f, double v) { f->land_velocity = float_of(v, f->land_velocity); }
 void bt_seek_flight_set_max_time_ms(bt_seek_flight *f, double v) { f->max_time_ms = ms_of(v, f->max_time_ms); }
-void bt_seek_flight_set_drone(bt_seek_flight *f, double v) { f->drone = (v >= 0.0 && v <= 254.0) ? (uint8_t)v : f->drone; }
+void bt_seek_flight_set_drone(bt_seek_flight *f, double v)
+{
+    f->drone = (v >= 0.0 && v <= 254.0) ? (uint8_t)v : f->drone;
+    f->tree.team.drone = f->drone;
+}

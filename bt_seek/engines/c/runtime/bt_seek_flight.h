@@ -21,7 +21,10 @@
  *   others over the peer-to-peer radio (bt_seek_flight_tell, BT_TELL_TIMES packets a tick apart: the radio gives
  *   no guarantee), and a teammate's declaration (bt_seek_flight_hear) ends this drone's run: it lands
  *   (BT_END_TEAM_DECLARED). The packet is bt_seek.radio's: version 1, the sender, a count of 1, the index
- *   BT_P2P_DECLARED and the declaration's time since the run began (s, a little-endian float32).
+ *   BT_P2P_DECLARED and the declaration's time since the run began (s, a little-endian float32);
+ * - a tree whose behaviours share values (BT_SEEK_SHARES > 0): every tick that tells no declaration, the running
+ *   drone broadcasts its shares (bt_seek_share), and a teammate's share packet is its team perception
+ *   (bt_seek_hear), stamped with the time it arrived (the drones' clocks are not one clock: an age is from arrival).
  */
 #ifndef BT_SEEK_FLIGHT_H
 #define BT_SEEK_FLIGHT_H
@@ -105,6 +108,8 @@ typedef struct {
     uint8_t told;                   /* declaration packets sent this run */
     uint32_t declared_ms;           /* when this drone declared, since the run began */
     uint32_t heard_packets, bad_packets;  /* since the run started */
+    uint32_t shared_heard, shared_told;   /* share packets heard (kept) and told, since the run started */
+    uint32_t now_ms;                /* the last step's time since the run began: when a packet heard arrived */
 } bt_seek_flight;
 
 /* Settings to their defaults (the crazyflie world's: 3 s sensor timeout, 3.1 V, 0.3 m/s fail-safe landing). */
@@ -115,13 +120,16 @@ void bt_seek_flight_start(bt_seek_flight *f, uint64_t seed, uint32_t now_ms);
 uint8_t bt_seek_flight_step(bt_seek_flight *f, uint32_t now_ms, const bt_seek_board *board, bt_seek_setpoint *sp);
 /* For hosts that load this as a library: sizeof(bt_seek_flight), and a field by number (0 phase, 1 end,
  * 2 state, 3 the root's status, 4 ticks, 5 decisions, 6 the last decision's code, 7 the last action's, 8 the
- * declaration packets heard, 9 the packets ignored, 10 the declaration packets told). */
+ * declaration packets heard, 9 the packets ignored, 10 the declaration packets told, 11 the share packets heard and
+ * kept, 12 the share packets told). */
 uint32_t bt_seek_flight_sizeof(void);
 /* A peer-to-peer packet a teammate broadcast (`len` bytes): its declaration ends this drone's running run at the
- * next step (it lands: BT_END_TEAM_DECLARED); this drone's own, a packet of another kind or a malformed one is
- * counted and ignored. Returns 1 for a teammate's declaration. */
+ * next step (it lands: BT_END_TEAM_DECLARED); its shares (a packet of this tree's shares) are the tree's team from
+ * the next tick; this drone's own, a packet of another kind or a malformed one is counted and ignored. Returns 1 for
+ * a teammate's declaration, 2 for its shares kept. */
 int bt_seek_flight_hear(bt_seek_flight *f, const uint8_t *data, uint32_t len);
-/* The packet to broadcast after this step into `buf` (`cap` bytes): its length, or 0 for none. */
+/* The packet to broadcast after this step into `buf` (`cap` bytes): its length, or 0 for none. A declaration is told
+ * first (BT_TELL_TIMES steps); else, while the tree runs and shares something, its shares. */
 uint32_t bt_seek_flight_tell(bt_seek_flight *f, uint8_t *buf, uint32_t cap);
 bt_seek_state *bt_seek_flight_tree(bt_seek_flight *f);
 void bt_seek_flight_set_sensor_timeout_ms(bt_seek_flight *f, double v);

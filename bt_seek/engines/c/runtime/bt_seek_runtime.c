@@ -343,6 +343,7 @@ int8_t bt_seek_decide(bt_seek_state *s, const bt_seek_inputs *in, bt_seek_comman
     c.keys = &s->keys;
     c.cmd = cmd;
     c.node = 0;
+    c.team = &s->team;
     cmd->n_ops = 0;
     cmd->overflow = 0;
     cmd->has_velocity = cmd->take_off = cmd->land = cmd->declared = 0;
@@ -408,7 +409,100 @@ void bt_seek_init_drone(bt_seek_state *s, uint64_t seed, int32_t drone)
         s->current[k] = -1;
         s->aux[k] = 0;
     }
+    for (k = 0; k < BT_SEEK_TEAM_MAX; k++) {
+        s->team.sent_ns[k] = -1;
+        for (w = 0; w < BT_SEEK_SHARES_MAX; w++) {
+            s->team.value[k][w] = BT_NAN;
+        }
+    }
+    s->team.drone = drone;
     bt_seek_init_tree(s, seed, drone);
+}
+
+/* -- the team's packets (bt_seek.radio's format) ------------------------------------------------- */
+int32_t bt_seek_share(const bt_seek_state *s, uint8_t *packet)
+{
+    double v[BT_SEEK_SHARES_MAX];
+    int32_t i, n = 3;
+    uint8_t count = 0;
+    bt_seek_shared(s, v);
+    packet[0] = BT_SEEK_P2P_VERSION;
+    packet[1] = (uint8_t)(s->team.drone & 0xFF);
+    for (i = 0; i < BT_SEEK_SHARES && i < BT_SEEK_SHARES_MAX; i++) {
+        union { float f; uint32_t u; } x;
+        if (bt_isnand_(v[i])) {
+            continue;
+        }
+        x.f = (float)v[i];
+        packet[n] = (uint8_t)i;
+        packet[n + 1] = (uint8_t)(x.u & 0xFF);
+        packet[n + 2] = (uint8_t)((x.u >> 8) & 0xFF);
+        packet[n + 3] = (uint8_t)((x.u >> 16) & 0xFF);
+        packet[n + 4] = (uint8_t)((x.u >> 24) & 0xFF);
+        n += 5;
+        count++;
+    }
+    packet[2] = count;
+    return n;
+}
+
+int bt_seek_hear(bt_seek_state *s, int64_t sent_ns, const uint8_t *packet, int32_t len)
+{
+    bt_real v[BT_SEEK_SHARES_MAX];
+    uint8_t seen[BT_SEEK_SHARES_MAX];
+    int32_t i, count, sender;
+    if (packet == 0 || len < 3 || len > BT_SEEK_P2P_MAX || packet[0] != BT_SEEK_P2P_VERSION) {
+        return 0;
+    }
+    sender = packet[1];
+    count = packet[2];
+    if (len != 3 + 5 * count || sender >= BT_SEEK_TEAM_MAX || sender == s->team.drone || sent_ns < 0) {
+        return 0;
+    }
+    for (i = 0; i < BT_SEEK_SHARES_MAX; i++) {
+        v[i] = BT_NAN;
+        seen[i] = 0;
+    }
+    for (i = 0; i < count; i++) {
+        const uint8_t *p = packet + 3 + 5 * i;
+        union { float f; uint32_t u; } x;
+        x.u = (uint32_t)p[1] | ((uint32_t)p[2] << 8) | ((uint32_t)p[3] << 16) | ((uint32_t)p[4] << 24);
+        int32_t at = (int32_t)p[0];
+        if (at >= BT_SEEK_SHARES || at >= BT_SEEK_SHARES_MAX || seen[at] || (x.u & 0x7f800000u) == 0x7f800000u) {
+            return 0;  /* an index out of range, a value twice, or not finite: the whole packet, as bt_seek.radio.decode */
+        }
+        seen[at] = 1;
+        v[at] = (bt_real)x.f;
+    }
+    s->team.sent_ns[sender] = sent_ns;
+    for (i = 0; i < BT_SEEK_SHARES_MAX; i++) {
+        s->team.value[sender][i] = v[i];
+    }
+    return 1;
+}
+
+void bt_seek_shared_many(const void *states, uint32_t state_size, int32_t n, double *out)
+{
+    int32_t i;
+    for (i = 0; i < n; i++) {
+        bt_seek_shared((const bt_seek_state *)(const void *)((const char *)states + (uint32_t)i * state_size),
+                       out + (uint32_t)i * BT_SEEK_SHARES_MAX);
+    }
+}
+
+void bt_seek_team_many(void *states, uint32_t state_size, int32_t n, const int64_t *sent_ns, const double *values)
+{
+    int32_t i, k, j;
+    for (i = 0; i < n; i++) {
+        bt_seek_state *s = (bt_seek_state *)(void *)((char *)states + (uint32_t)i * state_size);
+        for (k = 0; k < BT_SEEK_TEAM_MAX; k++) {
+            s->team.sent_ns[k] = sent_ns[(uint32_t)i * BT_SEEK_TEAM_MAX + (uint32_t)k];
+            for (j = 0; j < BT_SEEK_SHARES_MAX; j++) {
+                s->team.value[k][j] = (bt_real)values[((uint32_t)i * BT_SEEK_TEAM_MAX + (uint32_t)k) * BT_SEEK_SHARES_MAX
+                                                      + (uint32_t)j];
+            }
+        }
+    }
 }
 
 int8_t bt_seek_node_status(const bt_seek_state *s, int16_t i)
