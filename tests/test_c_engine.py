@@ -312,7 +312,7 @@ def _arm_gcc():
     return gcc
 
 
-@pytest.mark.parametrize("tree", SHIPPED + STRATEGIES)
+@pytest.mark.parametrize("tree", SHIPPED + STRATEGIES + ["swarm-heat-spaced"])  # the last: the team's packets
 def test_the_trees_c_cross_compiles_for_the_cortex_m4f_without_a_warning(tmp_path, tree):
     gcc = _arm_gcc()
     out = tmp_path / "app"

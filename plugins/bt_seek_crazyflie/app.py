@@ -266,7 +266,7 @@ void appMain(void)
         }}
         bt_seek_flight_step(&flight, now, &board, &out);
         told.size = (uint8_t)bt_seek_flight_tell(&flight, told.data, P2P_MAX_DATA_SIZE);
-        if (told.size) {{  /* this drone declared: tell the team (a broadcast, no acknowledgement) */
+        if (told.size) {{  /* its declaration, else its tree's shares: a broadcast, no acknowledgement */
             told.port = 0;
             (void)radiolinkSendP2PPacketBroadcast(&told);
         }}
