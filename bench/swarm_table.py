@@ -5,9 +5,12 @@ reading over the radio, lossless and lossy, on held-out seeds, every rate and me
     python bench/swarm_table.py --drones 3 --loss 0 --episodes 50 --out /tmp/swarm
     python bench/swarm_table.py --sensor gas --drones 1 3 --loss 0 0.3   # the gas plume: plume-cast-tuned, swarm-plume
     python bench/swarm_table.py --drones 3 --loss 0 --swarm-tree swarm-heat-spaced.yaml   # another cooperative tree
+    python bench/swarm_table.py --engine batch --episodes 1000 --drones 1 2 3 5      # every cell on the batch engine
 
-Each cell is one `bt-seek sweep` on the reference engine (a swarm flies there; the batch world flies one drone),
-held-out seeds from ``--first-seed`` (20000), into ``--out``/NAME (a folder already holding the same sweep is resumed, not run again). The
+Each cell is one `bt-seek sweep` on ``--engine`` (the reference engine by default; ``batch`` flies every cell there,
+the radio and the cooperative trees' C included, but for a gas swarm), held-out seeds from ``--first-seed`` (20000),
+into ``--out``/NAME (a folder already holding the same sweep is resumed, not run again; a batch cell's NAME ends in
+``-batch``). The
 baseline is ``trees/heat.yaml --set scenario.drones=N`` (``--sensor``'s baseline tree): the same drones, the same
 starts and the same fields, without the radio; the cooperative tree is ``trees/swarm-heat.yaml`` (its swarm tree).
 Success is the first declaration within the success radius (any drone's); "time" is its median over the found
@@ -108,6 +111,8 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "sweeps" / "swarm")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="an override for every cell (scenario.drone_spacing=0.3: five drones in the paper's arena)")
+    ap.add_argument("--engine", choices=("reference", "batch"), default="reference",
+                    help="every cell on this engine, like with like (batch: the gas plume's swarm cannot)")
     ap.add_argument("--first-seed", type=int, default=20000,
                     help="held-out seeds from here (20000: a first version of the shared best was looked at on "
                          "10000-10199)")
@@ -128,15 +133,16 @@ def main() -> None:
     prefix = "" if a.sensor == "heat" else f"{a.sensor}-"
     for n in a.drones:
         tag = "".join(f"-{x}" for x in a.sets).replace("scenario.", "").replace("=", "")
+        tag += "-batch" if a.engine == "batch" else ""
         rows = sweep(alone, a.out / f"{prefix}alone-{n}{tag}", a.episodes, a.workers, [f"scenario.drones={n}", *sets],
-                     a.first_seed)  # every N on the reference engine: like with like
+                     a.first_seed, a.engine)  # every N on one engine: like with like
         name = alone.removesuffix(".yaml")
         print(row(f"{name} (searching alone)" + (f" {' '.join(a.sets)}" if a.sets else ""), n, "none", rows), flush=True)
         if n < 2:
             continue
         for loss in a.loss:
             rows = sweep(shared, a.out / f"{prefix}{tree_tag}shared-{n}-loss{loss:g}{tag}", a.episodes, a.workers,
-                         [f"scenario.drones={n}", f"scenario.radio.loss={loss:g}", *sets], a.first_seed)
+                         [f"scenario.drones={n}", f"scenario.radio.loss={loss:g}", *sets], a.first_seed, a.engine)
             print(row(f"{shared.removesuffix('.yaml')} ({strategy})" + (f" {' '.join(a.sets)}" if a.sets else ""), n,
                       f"{100 * loss:.0f} % loss", rows), flush=True)
 

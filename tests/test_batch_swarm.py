@@ -1,5 +1,6 @@
 """A swarm on the batch engine: N rows an episode, the drones seeing and meeting each other as in the reference
-world, the runner's team rules, the reference's radio between the drones' C, and what it refuses (a gas swarm)."""
+world, the runner's team rules, the reference's radio between the drones' C, and one field (a gas swarm's plume
+through the reference models)."""
 
 from __future__ import annotations
 
@@ -167,9 +168,14 @@ def test_two_drones_flown_into_each_other_touch_count_a_collision_each_and_do_no
     assert math.hypot(w.x[0] - w.x[1], w.y[0] - w.y[1]) < 2 * w.radius + 0.01  # still against each other
 
 
-def test_a_swarm_that_senses_a_plume_runs_on_the_reference_engine_and_says_why(tmp_path):
-    with pytest.raises(NotCompilable, match=r"sensor 'gas': GasBatch cannot share an episode's field"):
-        check_batch(swarm(3, tree=TREES / "plume-cast-tuned.yaml"))
+@pytest.mark.parametrize("tree", ["plume-cast-tuned.yaml", "swarm-plume.yaml"])
+def test_a_gas_swarm_in_a_batch_is_the_reference_swarm_in_one_plume(tree):
+    """The gas plume's batch form cannot share one plume between an episode's drones, so the batch world runs the
+    reference models, shared as they share (GasModel.share: one plume, each drone's MOX its own): drone by drone,
+    the reference's episodes, searching alone and with the shared best."""
+    assert check_batch(swarm(3, tree=TREES / tree)) == []
+    rows = _same_episodes_drone_by_drone(tree, [], [20000, 20001, 20002, 20003], 3)
+    assert all(r["drones"] == 3 for r in rows)
 
 
 def test_a_tree_whose_shares_do_not_fit_a_packet_is_refused_by_the_batch_as_by_the_runner(tmp_path):

@@ -420,7 +420,7 @@ def test_a_bad_radio_setting_names_its_line_and_range(tmp_path):
     assert "loss" in r.stderr and "1" in r.stderr
 
 
-def test_a_swarm_sweep_takes_the_batch_engine_but_for_a_gas_plume():
+def test_a_swarm_sweep_takes_the_batch_engine_cooperative_or_not_gas_or_not():
     from bt_seek.sweep import parse_grid
     from bt_seek.sweep.execution import choose_engine
 
@@ -429,7 +429,7 @@ def test_a_swarm_sweep_takes_the_batch_engine_but_for_a_gas_plume():
     c = choose_engine("auto", str(TREES / "swarm-heat.yaml"), ROOT / "nowhere", parse_grid([]), 400, 2, [])
     assert c.engine == "batch"  # the team perception is C, the radio the batch's (tests/test_batch_swarm.py)
     c = choose_engine("auto", str(TREES / "swarm-plume.yaml"), ROOT / "nowhere", parse_grid([]), 400, 2, [])
-    assert c.engine == "reference" and "GasBatch cannot share" in c.warning
+    assert c.engine == "batch"  # one plume, through the reference models (tests/test_batch_swarm.py)
 
 
 def test_one_drone_of_any_size_needs_no_spacing():

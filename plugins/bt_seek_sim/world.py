@@ -134,10 +134,11 @@ class SimWorld(_OneDrone, World):
     def batch(cls, *, options: dict[str, Any], scenario: Section, sensor: Sensor, seeds: list[int]) -> Any:
         """One episode per seed, stepped together (``batch.py``). A sensor model without a batch form of its
         own runs as one reference model per episode (``PerEpisodeField``). A swarm (``scenario.drones: N``) is
-        N rows an episode, one a drone."""
+        N rows an episode, one a drone, sensing one field: shared by the batch form (``BatchField.share``), or,
+        where that cannot share (the gas plume's), by the reference models as they share (``FieldModel.share``)."""
         import numpy as np
 
-        from bt_seek import FieldModel, NotCompilable, PerEpisodeField
+        from bt_seek import FieldModel, PerEpisodeField
 
         drones = scenario.value(scenario_mod.SCENARIO_PARAMS_BY_NAME["drones"])
         rows = len(seeds) * drones
@@ -147,11 +148,12 @@ class SimWorld(_OneDrone, World):
             field = PerEpisodeField([sensor.binding("sim") for _ in range(rows)])
         shared = drones > 1 and type(model).share is not FieldModel.share
         if shared:  # the drones sense one field: the batch form must share it as the model does
+            leaders = np.repeat(np.arange(0, rows, drones), drones)
             try:
-                field.share(np.repeat(np.arange(0, rows, drones), drones))
-            except NotImplementedError as exc:
-                raise NotCompilable(f"sensor '{sensor.label()}': {exc} (scenario.drones: {drones}); a swarm of it "
-                                    "runs on the reference engine") from None
+                field.share(leaders)
+            except NotImplementedError:  # a batch form that cannot share: the reference models, shared as they share
+                field = PerEpisodeField([sensor.binding("sim") for _ in range(rows)])
+                field.share(leaders)
         from .batch import SimBatch
 
         return SimBatch(options, scenario, sensor, seeds, field)
