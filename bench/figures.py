@@ -353,7 +353,7 @@ def render_onboard(d: dict) -> str:
 
 RENDER: dict[str, Callable[[dict], str]] = {
     **{f"batch_agreement{suffix}": render_batch_agreement  # one per seed set or tree
-       for suffix in ("", "_11000", "_light", "_ble", "_paper-sim", "_random_walk", "_swarm3")},
+       for suffix in ("", "_11000", "_light", "_ble", "_paper-sim", "_random_walk", "_swarm3", "_swarm_heat")},
     "bench_run": render_bench_run,
     "bench_sweep": render_bench_sweep,
     "bench_crazyflie": render_bench_crazyflie,
@@ -362,6 +362,7 @@ RENDER: dict[str, Callable[[dict], str]] = {
     "groot2_cost": render_groot2_cost,
     "onboard": render_onboard,
     "swarm_speed": render_swarm_speed,
+    "swarm_speed_shared": render_swarm_speed,
     "strategies": lambda d: _strategies().render(d),
 }
 FILE_OF = {"replay": "replay-paper"}  # a figure made from several files names its first

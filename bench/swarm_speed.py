@@ -3,6 +3,7 @@
     python bench/swarm_speed.py                              # heat.yaml, N = 1 and 3, 1 and 2 workers, 3 runs each
     python bench/swarm_speed.py --drones 1 3 5 --set scenario.drone_spacing=0.3 --set "scenario.start_distance=[0.9,2.0]"
     python bench/swarm_speed.py --write                      # docs/figures/swarm_speed.json
+    python bench/swarm_speed.py --tree trees/swarm-heat.yaml --name swarm_speed_shared --write   # the radio too
 
 Each run is one whole ``bt-seek sweep TREE --engine batch --episodes 1000 --first-seed 10000 --set
 scenario.drones=N`` process (what a user gets: start-up, the C build cached after the first run, the report),
@@ -52,7 +53,8 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=10000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--write", action="store_true", help="save docs/figures/swarm_speed.json")
+    ap.add_argument("--write", action="store_true", help="save docs/figures/NAME.json")
+    ap.add_argument("--name", default="swarm_speed", help="the figure's name (default: swarm_speed)")
     a = ap.parse_args()
     commit = commit_of(ROOT)
     times: dict[tuple[int, int], list[float]] = {}
@@ -76,7 +78,7 @@ def main() -> None:
         print(f"| {n} | {w} | {med:.1f} ({min(ts):.1f}) | {a.episodes / med:.1f} ({a.episodes / min(ts):.1f}) | "
               f"{sim[n] / med:,.0f} | {one / med:.2f} |")
     if a.write:
-        save("swarm_speed", {"tree": rel(a.tree.resolve()), "episodes": a.episodes, "first_seed": a.first_seed,
+        save(a.name, {"tree": rel(a.tree.resolve()), "episodes": a.episodes, "first_seed": a.first_seed,
                              "sets": a.sets, "repeats": a.repeats, "runs": out}, commit=commit)
 
 
