@@ -15,6 +15,7 @@ from bt_seek.engines.c.derive import derive_cform
 from bt_seek.run.behaviour_check import SCRIPTS
 from bt_seek_behaviours.conditions import SignalImproved
 from bt_seek_behaviours.motion import Run, Tumble
+from bt_seek_behaviours.team import TeamBetter
 from conftest import ROOT
 
 import os
@@ -66,6 +67,10 @@ STALE_RUN_C = _planted_c("StaleRunC", Run, "    st->s_end = (((double)c->in->t_n
 NAN_IMPROVED_C = _planted_c("NaNImprovedC", SignalImproved, "if (bt_isnan(v_value)) {\n        return BT_FAILURE;",
                             "if (bt_isnan(v_value)) {\n        return BT_SUCCESS;")
 SIDE_TUMBLE_C = _planted_c("SideTumbleC", Tumble, "< 0.5 ? 1.0 : (-1.0)", "< 0.5 ? (-1.0) : 1.0")  # the other side
+STALE_TEAM_C = _planted_c("StaleTeamC", TeamBetter, "v_age <= ((double)p->max_age)",  # acts on stale packets
+                          "v_age <= ((double)p->max_age) + 3.0")
+NEXT_DRONE_C = _planted_c("NextDroneC", TeamBetter, "v_x = bt_team_value(c, v_k, BT_SHARE_best_x);",  # a teammate's x,
+                          "v_x = bt_team_value(c, (v_k + 1) % 16, BT_SHARE_best_x);")  # another's
 
 
 def _fault(base, name, **forms):
@@ -82,6 +87,12 @@ FAULTS = {
                                                        c_form=f"{__name__}:NAN_IMPROVED_C"), "C", "'nan' inputs"),
     "a C tumble that turns to the other side": (_fault(Tumble, "SideTumbleC", c_form=f"{__name__}:SIDE_TUMBLE_C"), "C",
                                                 "velocity command"),
+    # the team: the check scripts teammates' packets (TeamScript), so a C that misreads them parts too
+    "a C team rule that acts on stale packets": (_fault(TeamBetter, "StaleTeamC", c_form=f"{__name__}:STALE_TEAM_C"),
+                                                 "C", "parts from the reference"),
+    "a C team rule that takes one drone's x for another's": (_fault(TeamBetter, "NextDroneC",
+                                                                    c_form=f"{__name__}:NEXT_DRONE_C"), "C",
+                                                             "parts from the reference"),
 }
 
 

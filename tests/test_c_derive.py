@@ -151,6 +151,9 @@ OUTSIDE = {
     "a constant too big for 32 bits": ("x = LIMIT", "x = LIMIT", "the constant LIMIT fits 32 bits"),
     "a text parameter compared with no choice": ("x = 1.0 if self.p.k == 'big' else 0.0", "x = 1.0",
                                                  "the constant 'big' has no C value"),
+    "the team, undeclared": ("x = self.heard(1, 'best_x')", "x = self.heard", "self.heard reads the team: the "
+                                                                                "class declares it"),
+    "the team as a mapping": ("x = self.bb.team", "x = self.bb.team", "self.bb.team is a mapping, outside the subset"),
 }
 
 

@@ -159,6 +159,7 @@ class _Deriver:
         self.state: dict[str, str] = {}
         self.keys: dict[str, tuple[str, str]] = {}
         self.team_keys: dict[str, None] = {}  # the shared keys it reads from the team (self.heard), in order
+        self.reads_team = "team" in tuple(getattr(cls, "reads", ()) or ())
         self.stream: tuple[str, ...] | None = None
         self.rng_attr: str | None = None
         self.functions: dict[str, tuple[str, bool]] = {}  # C name -> (definition, a module function)
@@ -852,6 +853,9 @@ class _Deriver:
                 return "c->in->ranges", _RANGES
             if last == "pose":
                 return "pose", _POSE_T
+            if last == "team":
+                raise self.fail(fn, e, "self.bb.team is a mapping, outside the subset: read the team one drone at a "
+                                       "time, self.heard(k, \"key\") and self.heard_age(k) in for k in range(TEAM_MAX)")
             self.keys.setdefault(last, ("double", ""))
             return f"c->keys->{last}", _DOUBLE
         if head == "self" and last in self.arrays:  # a whole array: its element in the fused loop
@@ -1040,6 +1044,8 @@ class _Deriver:
         """``self.heard(k, "key")`` and ``self.heard_age(k)``: the team's arrays (``bt_team_value``, ``bt_team_age``),
         a key by its index in the tree's shares (``BT_SHARE_<key>``, which the tree's header defines)."""
         want = 2 if name == "heard" else 1
+        if not self.reads_team:
+            raise self.fail(fn, e, f"self.{name} reads the team: the class declares it (reads = (..., \"team\"))")
         if len(e.args) != want:
             raise self.fail(fn, e, "self.heard(drone, \"key\") and self.heard_age(drone) take a drone number"
                                    + (" and a key" if want == 2 else ""))
