@@ -596,8 +596,8 @@ class Runner:
             raise PluginError(f"world '{self.tf.world.name}': drones() must give the world itself first, then the "
                               "other drones' views")
         if len(views) > 1 and self.world.decision_points() is not None:
-            raise BtSeekError(f"{self.tf.path}: a swarm (scenario.drones: {len(views)}) is not replayed from a log",
-                              choices=["--engine reference", "--engine c", "--engine c-double"])
+            raise BtSeekError(f"{self.tf.path}: a swarm (scenario.drones: {len(views)}) is not replayed from a log: "
+                              "a log is one drone's flight")
         aboard = [v.tree_on_board() is not None for v in views]
         if len(views) > 1 and any(aboard) and not all(aboard):
             raise PluginError(f"world '{self.tf.world.name}': a swarm's trees are all on board or none")
