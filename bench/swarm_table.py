@@ -52,10 +52,12 @@ def sweep(tree: str, out: Path, episodes: int, workers: int, sets: list[str], fi
 SENSORS = {"heat": ("heat.yaml", "swarm-heat.yaml", []),
            "light": ("light.yaml", "swarm-light.yaml", []),
            "ble": ("ble.yaml", "swarm-ble.yaml", ["scenario.drone_spacing=2.0"]),
-           "gas": ("plume-cast-tuned.yaml", "swarm-plume.yaml", [])}
+           "gas": ("plume-cast-tuned.yaml", "swarm-plume.yaml", []),
+           # the path-loss fit: each drone fitting its own readings, against one fit of every drone's
+           "ble-fit": ("ble-fit.yaml", "swarm-ble-fit.yaml", ["scenario.drone_spacing=2.0"])}
 
 #: what each cooperative tree does, for its rows' label
-STRATEGY = {"swarm-heat-spaced": "shared best, kept apart"}
+STRATEGY = {"swarm-heat-spaced": "shared best, kept apart", "swarm-ble-fit": "shared readings, one fit"}
 
 
 def finders_ratio(rows: list[dict]) -> str:
@@ -101,7 +103,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sensor", choices=sorted(SENSORS), default="heat",
                     help="which trees: heat (heat.yaml, swarm-heat.yaml), light (light.yaml, swarm-light.yaml), ble "
-                         "(ble.yaml, swarm-ble.yaml) or gas (plume-cast-tuned.yaml, swarm-plume.yaml)")
+                         "(ble.yaml, swarm-ble.yaml), gas (plume-cast-tuned.yaml, swarm-plume.yaml) or ble-fit "
+                         "(ble-fit.yaml, swarm-ble-fit.yaml)")
     ap.add_argument("--drones", type=int, nargs="+", default=[1, 2, 3, 5])
     ap.add_argument("--loss", type=float, nargs="+", default=[0.0, 0.3, 0.6])
     ap.add_argument("--swarm-tree", metavar="FILE",

@@ -15,7 +15,7 @@ import pytest
 
 from bt_seek import BEAM_ANGLES, HORIZONTAL_BEAMS, RANGE_DIRECTIONS, load_tree_file
 from bt_seek.contracts.registry import registry
-from bt_seek.engines.batch import NotCompilable, check_batch, run_batch
+from bt_seek.engines.batch import check_batch, run_batch
 from bt_seek.tree.factory import make_batch_world, make_sensor, make_world
 from conftest import ROOT
 
@@ -215,3 +215,19 @@ def test_a_batch_sweep_of_a_swarm_keeps_each_drones_path_and_shortest_path(tmp_p
         team = row["team"]
         assert len(team) == 3 and team[0]["shortest_path_m"] == row["shortest_path_m"]
         assert all(m["shortest_path_m"] > 0 for m in team)
+
+
+def test_one_fit_over_the_team_uses_the_teammates_readings_and_without_them_is_each_drones_own_fit():
+    """swarm-ble-fit (ShareReading, FitSourceTeam): with the radio out of range each drone's fit has its own
+    readings only, and the episodes are ble-fit.yaml's three drones', decision for decision; with the radio, the
+    teammates' readings change the fits, and the drones find the transmitter sooner (docs/results.md, Swarms)."""
+    seeds = [20000, 20001, 20002, 20003, 20004, 20005]
+    alone = run_batch(load_tree_file(TREES / "ble-fit.yaml", overrides=["scenario.drones=3",
+                                                                         "scenario.drone_spacing=2.0"]), seeds)
+    deaf = run_batch(load_tree_file(TREES / "swarm-ble-fit.yaml", overrides=["scenario.radio.range_m=0"]), seeds)
+    keys = ("outcome", "declared_time_s", "ticks", "decisions", "path_length_m", "team")
+    assert [{k: r[k] for k in keys} for r in deaf] == [{k: r[k] for k in keys} for r in alone]
+    shared = run_batch(load_tree_file(TREES / "swarm-ble-fit.yaml"), seeds)
+    assert [r["decisions"] for r in shared] != [r["decisions"] for r in alone]
+    found = [r["declared_time_s"] for r in shared if r["outcome"] == "found"]
+    assert len(found) >= 5

@@ -333,25 +333,33 @@ class FitSource(SeekBehaviour):
         pose = self.bb.pose
         if self._n == 0:  # the grid centred where the first reading is
             self._ox, self._oy = pose.x, pose.y
+        self._add(value, pose.x, pose.y)
+        if self._n >= self.p.min_samples:
+            self._fit()
+        return Status.SUCCESS
+
+    def _add(self, value: float, x: float, y: float) -> None:
+        """A reading read at (x, y) into every cell's sums."""
         self._n += 1
         self._sr += value
         self._srr += value * value
         cx, cy = grid_centre(np.arange(self.p.grid_cells * self.p.grid_cells), self._ox, self._oy, self.p.grid_half,
                              self.p.grid_cells)
-        d = np.sqrt((cx - pose.x) ** 2 + (cy - pose.y) ** 2)
+        d = np.sqrt((cx - x) ** 2 + (cy - y) ** 2)
         g = regressor(d, self.p.fit_model, self.p.fit_length)
         self._sg += g
         self._sgg += g * g
         self._srg += value * g
-        if self._n >= self.p.min_samples:
-            err = fit_error(self._n, self._sr, self._srr, self._sg, self._sgg, self._srg, self.p.fit_slope)
-            k = int(np.argmin(err))
-            least = float(np.min(err))
-            self.bb.estimate_x, self.bb.estimate_y = grid_centre(k, self._ox, self._oy, self.p.grid_half,
-                                                                 self.p.grid_cells)
-            self.bb.estimate_ok = bool(least < (1.0 - EXPLAINED) * (self._srr - self._sr * self._sr / self._n))
-            self.feedback_message = f"estimate ({self.bb.estimate_x:.1f}, {self.bb.estimate_y:.1f}) m"
-        return Status.SUCCESS
+
+    def _fit(self) -> None:
+        """The estimate: the cell of least squared error, and whether the fit explains enough."""
+        err = fit_error(self._n, self._sr, self._srr, self._sg, self._sgg, self._srg, self.p.fit_slope)
+        k = int(np.argmin(err))
+        least = float(np.min(err))
+        self.bb.estimate_x, self.bb.estimate_y = grid_centre(k, self._ox, self._oy, self.p.grid_half,
+                                                             self.p.grid_cells)
+        self.bb.estimate_ok = bool(least < (1.0 - EXPLAINED) * (self._srr - self._sr * self._sr / self._n))
+        self.feedback_message = f"estimate ({self.bb.estimate_x:.1f}, {self.bb.estimate_y:.1f}) m"
 
 
 class FaceEstimate(_Facing):

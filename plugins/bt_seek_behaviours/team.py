@@ -14,7 +14,7 @@ import math
 from bt_seek import TEAM_MAX, Param, SeekBehaviour, Status
 
 from .motion import FWD_VELOCITY
-from .strategies import ARRIVE_RADIUS, _FlyTo
+from .strategies import ARRIVE_RADIUS, FitSource, _FlyTo
 
 
 class ShareBest(SeekBehaviour):
@@ -195,3 +195,66 @@ class MoveApart(_FlyTo):
     def update(self) -> Status:
         pose = self.bb.pose
         return self.fly(self.bb.apart_x - pose.x, self.bb.apart_y - pose.y)
+
+
+class ShareReading(SeekBehaviour):
+    """Share this drone's latest reading, where it was read and its number (``reading``, ``reading_x``,
+    ``reading_y``, ``reading_seq``), so that the team fits the source from every drone's readings
+    (:class:`FitSourceTeam`). It succeeds every tick it is ticked (bookkeeping, not a check): put it first in a
+    reactive Sequence, before the fit."""
+
+    node_kind = "condition"
+    reads = ("signal", "signal_seq", "pose")
+    writes = ("reading", "reading_x", "reading_y", "reading_seq")
+    shares = ("reading", "reading_x", "reading_y", "reading_seq")
+    description = "share the latest reading, where it was read and its number (reading, reading_x/_y, reading_seq)"
+
+    def on_setup(self) -> None:
+        """No reading yet."""
+        self.bb.reading = None
+        self.bb.reading_x = 0.0
+        self.bb.reading_y = 0.0
+        self.bb.reading_seq = None
+
+    def update(self) -> Status:
+        value = self.bb.signal
+        seq = self.bb.signal_seq
+        if value is not None and (self.bb.reading_seq is None or seq != self.bb.reading_seq):
+            pose = self.bb.pose
+            self.bb.reading, self.bb.reading_x, self.bb.reading_y = value, pose.x, pose.y
+            self.bb.reading_seq = seq
+        return Status.SUCCESS
+
+
+class FitSourceTeam(FitSource):
+    """:class:`FitSource` over the team: this drone's readings and every teammate's (:class:`ShareReading`), each
+    once, go into one fit of the field's shape, so that the estimate has readings from as many places as the team
+    has drones. A teammate's reading joins once this drone has read its own first (the grid is centred there); one
+    lost on the radio is not seen. The offset is one for all: the drones read one field, with sensors alike."""
+
+    reads = ("signal", "signal_seq", "pose", "team")
+    arrays = {**FitSource.arrays, "_heard_seq": TEAM_MAX}
+    description = "fit the field's shape to this drone's and its teammates' shared readings; the best cell is the estimate"
+
+    def on_setup(self) -> None:
+        """No estimate yet, and no teammate's reading seen."""
+        super().on_setup()
+        self._heard_seq = [-1.0] * TEAM_MAX
+
+    def update(self) -> Status:
+        super().update()
+        added = False
+        if self._n > 0:  # the grid is centred where this drone's first reading is
+            for k in range(TEAM_MAX):
+                seq = self.heard(k, "reading_seq")
+                value = self.heard(k, "reading")
+                x = self.heard(k, "reading_x")
+                y = self.heard(k, "reading_y")
+                if seq is not None and value is not None and x is not None and y is not None:
+                    if seq != self._heard_seq[k]:
+                        self._heard_seq[k] = seq
+                        self._add(value, x, y)
+                        added = True
+        if added and self._n >= self.p.min_samples:
+            self._fit()
+        return Status.SUCCESS
