@@ -87,10 +87,9 @@ def test_every_built_in_behaviour_has_its_c_derived_from_its_python():
     reg = registry()
     named = {n: reg.load("behaviour", n) for n in reg.names("behaviour")}
     named = {n: cls for n, cls in named.items() if cls.runs_per_episode and cls.__module__.startswith("bt_seek_")}
-    team = {n for n, cls in named.items() if "team" in cls.reads}  # a swarm's mapping: no C yet (docs/swarms.md)
-    assert team == {"TeamBetter", "TeamTooClose"}, team
-    named = {n: cls for n, cls in named.items() if n not in team}
-    assert len(named) >= 25
+    team = {n for n, cls in named.items() if "team" in cls.reads}  # a swarm's: read with self.heard, derived too
+    assert team == {"TeamBetter", "TeamTooClose", "FitSourceTeam"}, team
+    assert len(named) >= 28
     for name, cls in named.items():
         assert cls.c_form is None, f"{name} names a hand-written C form"
         assert derive_cform(cls).name == cls.__name__

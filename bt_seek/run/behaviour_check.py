@@ -80,6 +80,7 @@ class TeamScript:
         self.dt_ns = round(DT * 1e9)
 
     def at(self, k: int, pose: Pose) -> list[tuple[int, int, dict[str, float]]]:
+        """The packets heard before tick ``k``, the drone at ``pose``: (sender, sent_ns, values) each."""
         if not self.shares:
             return []
         rng, heard = self.rng, []

@@ -1013,12 +1013,9 @@ class _Deriver:
             return {"inf": "((double)INFINITY)", "-inf": "(-(double)INFINITY)", "nan": "((double)NAN)"}[e.args[0].value], _LIT
         if name is None:
             raise self.fail(fn, e, "a call is of a name (a function, self.method, math.f, abs, min, max)")
-        if name == "self.now" and not e.args:
-            return "((double)c->in->t_ns * 1e-9)", _DOUBLE
-        if name in ("self.heard", "self.heard_age"):
-            return self.team_read(fn, e, name[5:])
-        if name == "len" and len(e.args) == 1 and _self_attr(e.args[0]) in self.arrays:
-            return f"st->s{_self_attr(e.args[0])}_n", _INT
+        found = self.context_call(fn, e, name)
+        if found is not None:
+            return found
         if name.startswith(("np.", "numpy.")):
             return self.np_call(fn, e, name.partition(".")[2])
         if name.startswith("self.") and name.count(".") == 1:
@@ -1039,6 +1036,17 @@ class _Deriver:
             return self.function_call(fn, e, target, name)
         raise self.fail(fn, e, f"{name}() is not in the subset (its own methods, module functions, math's functions, "
                                "abs, min and max of two, float, the random stream's random() and uniform())")
+
+    def context_call(self, fn: _Fn, e: ast.Call, name: str) -> tuple[str, str] | None:
+        """What the run gives a behaviour by call: the clock (``self.now()``), the team (``self.heard``,
+        ``self.heard_age``) and an array's length; None for another call."""
+        if name == "self.now" and not e.args:
+            return "((double)c->in->t_ns * 1e-9)", _DOUBLE
+        if name in ("self.heard", "self.heard_age"):
+            return self.team_read(fn, e, name[5:])
+        if name == "len" and len(e.args) == 1 and _self_attr(e.args[0]) in self.arrays:
+            return f"st->s{_self_attr(e.args[0])}_n", _INT
+        return None
 
     def team_read(self, fn: _Fn, e: ast.Call, name: str) -> tuple[str, str]:
         """``self.heard(k, "key")`` and ``self.heard_age(k)``: the team's arrays (``bt_team_value``, ``bt_team_age``),
