@@ -38,8 +38,6 @@ class BatchRadio:
         # the loss draws matter only where a packet can be lost; the reference's stream, one per episode
         self.rngs = [stream(seed, "radio") for seed in seeds] if settings.loss > 0 else None
         self.queue: list[tuple[float, int, np.ndarray, np.ndarray]] = []  # (arrival, sent_ns, heard, values)
-        self.sent = 0
-        self.dropped = 0
 
     def compact(self, keep: np.ndarray) -> None:
         """Keep the rows ``keep`` (whole episodes, in order)."""
@@ -77,8 +75,6 @@ class BatchRadio:
         self.last_t[sending] = t
         on_air = sending & (self.tokens >= 1.0)
         self.tokens[on_air] -= 1.0
-        self.sent += int(on_air.sum())
-        self.dropped += int((sending & ~on_air).sum())
         lost = np.zeros((rows, n), dtype=bool)  # lost[sender row, receiver drone]
         if self.rngs is not None:
             for e in np.flatnonzero(sending.reshape(-1, n).any(axis=1)).tolist():
