@@ -58,14 +58,15 @@ def test_a_swarm_batch_episode_keeps_the_runners_team_rules():
     assert declared >= 8  # heat.yaml's three drones find 96 % held out (docs/results.md)
 
 
-def _same_episodes_drone_by_drone(tree, overrides, seeds, at_least):
+def _same_episodes_drone_by_drone(tree, overrides, seeds, at_least, scenario=None):
     from bt_seek import Runner
 
     over = ["scenario.drones=3", "world.range_noise=0", "run.max_time=150", *overrides]
-    rows = run_batch(load_tree_file(TREES / tree, overrides=over), seeds)
+    rows = run_batch(load_tree_file(TREES / tree, overrides=over, scenario=scenario), seeds)
     compared = 0
     for seed, row in zip(seeds, rows):
-        ref = Runner(load_tree_file(TREES / tree, overrides=over, seed=seed)).run(catch_sigint=False).summary
+        ref = Runner(load_tree_file(TREES / tree, overrides=over, seed=seed, scenario=scenario)).run(
+            catch_sigint=False).summary
         if ref["collisions"]:
             continue  # contacts are where the engines differ (pymunk's solver against a projection)
         compared += 1
@@ -170,12 +171,39 @@ def test_two_drones_flown_into_each_other_touch_count_a_collision_each_and_do_no
 
 @pytest.mark.parametrize("tree", ["plume-cast-tuned.yaml", "swarm-plume.yaml"])
 def test_a_gas_swarm_in_a_batch_is_the_reference_swarm_in_one_plume(tree):
-    """The gas plume's batch form cannot share one plume between an episode's drones, so the batch world runs the
-    reference models, shared as they share (GasModel.share: one plume, each drone's MOX its own): drone by drone,
-    the reference's episodes, searching alone and with the shared best."""
-    assert check_batch(swarm(3, tree=TREES / tree)) == []
+    """The gas plume's batch form shares one plume between an episode's drones as GasModel.share does (one plume,
+    each drone's MOX its own; a teammate's response where it last read): drone by drone, the reference's
+    episodes, searching alone and with the shared best."""
+    tf = swarm(3, tree=TREES / tree)
+    assert check_batch(tf) == []
+    reg = registry()
+    assert type(make_batch_world(tf, reg, make_sensor(tf, reg), [1, 2]).field).__name__ == "GasBatch"
     rows = _same_episodes_drone_by_drone(tree, [], [20000, 20001, 20002, 20003], 3)
     assert all(r["drones"] == 3 for r in rows)
+
+
+def test_a_gas_swarm_among_obstacles_in_a_batch_is_the_reference_swarm_and_does_not_depend_on_its_batch():
+    """plume-clutter's obstacles hold each episode's puffs back (the plume asks the world about its own episode's
+    rows, through compaction): drone by drone the reference's, and an episode alone is the same in a batch."""
+    _same_episodes_drone_by_drone("swarm-plume.yaml", [], [20010, 20011, 20012, 20013], 2, scenario="plume-clutter")
+    tf = load_tree_file(TREES / "swarm-plume.yaml", overrides=["scenario.drones=2", "run.max_time=120"],
+                        scenario="plume-clutter")
+    seeds = list(range(20000, 20008))
+    together = run_batch(tf, seeds)
+    assert len({r["sim_time_s"] for r in together}) > 2  # episodes end apart: the batch compacts between them
+    for i in (0, 5, 7):
+        alone = run_batch(tf, [seeds[i]])[0]
+        assert json.dumps(alone, sort_keys=True) == json.dumps(together[i], sort_keys=True)
+
+
+def test_the_gas_batch_shares_only_an_episodes_consecutive_rows():
+    from bt_seek_gas.gas import GasBatch
+
+    model = make_sensor(swarm(1, tree=TREES / "plume-cast-tuned.yaml"), registry()).binding("sim")
+    GasBatch(model, 6).share(np.repeat([0, 3], 3))  # two episodes of three drones
+    for leaders in ([0, 0, 2, 2, 2, 2], [1, 1, 1, 4, 4, 4], [0, 0, 0, 0, 4, 4], []):
+        with pytest.raises(NotImplementedError):
+            GasBatch(model, max(len(leaders), 1)).share(np.array(leaders, dtype=int))
 
 
 def test_a_tree_whose_shares_do_not_fit_a_packet_is_refused_by_the_batch_as_by_the_runner(tmp_path):

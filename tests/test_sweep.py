@@ -280,3 +280,20 @@ def test_a_batch_sweep_says_its_progress_from_the_ticks_while_its_chunks_run(tmp
     assert _eta_line(0, 400, 2.0, 0.1) == "0/400 episodes, 10% of the ticks, ETA 18 s"
     assert _eta_line(200, 400, 10.0, None) == "200/400 episodes, 20.0/s, ETA 10 s"
     assert _eta_line(0, 400, 0.0, None) is None
+
+
+def test_a_swarms_spl_is_its_finders():
+    """SPL of a swarm episode: the drone that declared first, over its own shortest path (the team's summed path
+    over drone 0's shortest would punish every drone that searched)."""
+    from bt_seek.sweep.statistics import spl_values
+
+    def member(k, path, shortest, t):
+        return {"drone": k, "path_length_m": path, "shortest_path_m": shortest, "declared_time_s": t}
+
+    one = {"found": True, "collisions": 0, "path_length_m": 4.0, "shortest_path_m": 2.0}
+    team = {**one, "path_length_m": 30.0, "team": [member(0, 10.0, 2.0, None), member(1, 6.0, 3.0, 20.0),
+                                                   member(2, 14.0, 4.0, 25.0)]}
+    tie = {**team, "team": [member(0, 10.0, 2.0, 20.0), member(1, 6.0, 3.0, 20.0)]}
+    failed = {**team, "found": False}
+    nobody = {**team, "found": False, "team": [member(0, 10.0, 2.0, None), member(1, 6.0, 3.0, None)]}
+    assert spl_values([one, team, tie, failed, nobody]) == [0.5, 0.5, 0.2, 0.0, 0.0]

@@ -45,10 +45,26 @@ def succeeded(r: dict[str, Any]) -> bool:
     return bool(r["found"]) and r["collisions"] in (0, None)
 
 
+def finder(r: dict[str, Any]) -> dict[str, Any]:
+    """Who an episode's SPL is of: the episode itself for one drone; for a swarm (its ``team``), the drone that
+    declared first (a tie: the lowest), or drone 0 when none did."""
+    team = r.get("team")
+    if not team:
+        return r
+    declared = [m for m in team if m.get("declared_time_s") is not None]
+    return min(declared, key=lambda m: (m["declared_time_s"], m["drone"])) if declared else team[0]
+
+
 def spl_values(rows: list[dict[str, Any]]) -> list[float]:
-    """SPL (success weighted by path length), S * l* / max(l, l*), of every episode that has a shortest path."""
-    return [(1.0 if succeeded(r) else 0.0) * r["shortest_path_m"] / max(r["path_length_m"], r["shortest_path_m"])
-            for r in rows if r.get("shortest_path_m")]
+    """SPL (success weighted by path length), S * l* / max(l, l*), of every episode that has a shortest path. A
+    swarm's is its finder's (:func:`finder`): the declaring drone's path over its own shortest, as
+    ``bench/swarm_table.py``'s "finder's path"; the team's summed path over drone 0's shortest meant nothing."""
+    out = []
+    for r in rows:
+        f = finder(r)
+        if f.get("shortest_path_m"):
+            out.append((1.0 if succeeded(r) else 0.0) * f["shortest_path_m"] / max(f["path_length_m"], f["shortest_path_m"]))
+    return out
 
 
 def cell_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:

@@ -85,6 +85,11 @@ def plume_step(settings: PlumeSettings, period: float) -> tuple[float, int]:
     return period / k, k
 
 
+def draw_seeds(rngs: list[np.random.Generator]) -> np.ndarray:
+    """Each episode's two seeds, (episodes, 2): its plume's stream, then its sensor's, drawn from its own stream."""
+    return np.array([rng.integers(0, 2**63, size=2) for rng in rngs], dtype=np.int64).reshape(len(rngs), 2)
+
+
 class _Mox:
     """The sensor's arithmetic on arrays (one episode or many): the same code for the sim model and the batch."""
 
@@ -103,10 +108,15 @@ class _Mox:
         return to_plume_frame(x - source[:, 0], y - source[:, 1], self.o["wind_dir"])
 
     def reset(self, rngs: list[np.random.Generator], x: np.ndarray, y: np.ndarray, source: np.ndarray) -> None:
+        seeds = draw_seeds(rngs)
+        self.start(seeds[:, 0], seeds[:, 1], x, y, source)
+
+    def start(self, plume_seeds: np.ndarray, noise_seeds: np.ndarray, x: np.ndarray, y: np.ndarray,
+              source: np.ndarray) -> None:
+        """:meth:`reset` from each episode's two seeds (:func:`draw_seeds`): the plume's, then the sensor's."""
         o = self.o
-        seeds = [rng.integers(0, 2**63, size=2) for rng in rngs]  # the plume's stream, then the sensor's
-        self.plume_rngs = [np.random.default_rng(int(s[0])) for s in seeds]
-        noise_rngs = [np.random.default_rng(int(s[1])) for s in seeds]
+        self.plume_rngs = [np.random.default_rng(int(s)) for s in plume_seeds]
+        noise_rngs = [np.random.default_rng(int(s)) for s in noise_seeds]
         settings = self.settings
         if self.noise_scale == 0:  # the noiseless plume: no meander, no mixing, a steady release
             settings = _noiseless(settings)
@@ -130,7 +140,7 @@ class _Mox:
     def join(self, rng: np.random.Generator) -> None:
         """A swarm's drone in another drone's plume (:class:`_TeamPlume`): only its sensor's draws, from its own
         stream, drawn as :meth:`reset` draws them."""
-        self._noise([np.random.default_rng(int(rng.integers(0, 2**63, size=2)[1]))])
+        self._noise([np.random.default_rng(int(draw_seeds([rng])[0, 1]))])
 
     def _blocked(self, source: np.ndarray):  # noqa: ANN202 - the plume's callback
         """The world's obstacles in the plume's frame: each row of puffs moved back to its episode's world."""
@@ -351,21 +361,107 @@ class GasBatch(BatchField):
     def __init__(self, model: GasModel, n: int) -> None:
         self.model, self.n = model, n
         self._m: _Mox | None = None
+        self._team: _BatchTeams | None = None
+        self._drones = 0  # a batch of swarms (share): drones an episode; 0: a row an episode
+
+    def share(self, leaders):  # noqa: ANN001, ANN201 - as BatchField says
+        """A batch of swarms: an episode's drones (rows ``e N`` to ``e N + N - 1``, ``leaders`` their first) fly
+        in one plume, each drone's MOX its own, as :meth:`GasModel.share` (:class:`_BatchTeams`). Other layouts
+        cannot share (NotImplementedError: the world runs the reference models)."""
+        leaders = np.asarray(leaders)
+        firsts = np.flatnonzero(np.arange(len(leaders)) == leaders)
+        drones = len(leaders) // max(len(firsts), 1)
+        if len(leaders) == 0 or drones * len(firsts) != len(leaders) \
+                or not np.array_equal(leaders, np.repeat(firsts, drones)) or not np.array_equal(firsts % drones, 0 * firsts):
+            raise NotImplementedError("GasBatch shares a plume only between an episode's consecutive rows")
+        self._drones = drones
 
     def reset(self, rngs, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001 - arrays, as BatchField says
+        x, y, source = np.asarray(x, float), np.asarray(y, float), np.asarray(source, float)
+        if self._drones:
+            self._team = _BatchTeams(self.model, self.n, self._drones, self.noise_scale, self.obstacle_at)
+            self._team.reset(list(rngs), x, y, source)
+            return
         self._m = _Mox(self.model.o, self.model.period, self.n)
         self._m.noise_scale = self.noise_scale
         self._m.obstacle_at = self.obstacle_at
-        self._m.reset(list(rngs), np.asarray(x, float), np.asarray(y, float), np.asarray(source, float))
+        self._m.reset(list(rngs), x, y, source)
 
     def sample(self, t, x, y, z, source, line_of_sight=None):  # noqa: ANN001, ANN201
+        x, y, source = np.asarray(x, float), np.asarray(y, float), np.asarray(source, float)
+        if self._team is not None:
+            return self._team.sample(x, y, source)
         assert self._m is not None, "reset() first"
-        return self._m.sample(np.asarray(x, float), np.asarray(y, float), np.asarray(source, float))
+        return self._m.sample(x, y, source)
 
     def compact(self, keep: np.ndarray) -> None:
-        assert self._m is not None
-        self._m.compact(np.asarray(keep))
+        keep = np.asarray(keep)
+        if self._team is not None:
+            self._team.compact(keep)
+        else:
+            assert self._m is not None
+            self._m.compact(keep)
         self.n = len(keep)
+
+
+class _BatchTeams:
+    """:class:`_TeamPlume` for a batch of swarms: one plume an episode (its first drone's draws step it), every
+    drone's sensor response integrated in it at every plume step, each drone's noise its own.
+
+    As the reference's drones read in drone order, the first drone's reading steps the plume with its position now
+    and its teammates' at their last reading (a tick before; at the start, where they were placed); a teammate's
+    reading is its response there. Whole episodes are dropped at once (the batch compacts a swarm's rows together).
+    """
+
+    def __init__(self, model: GasModel, n: int, drones: int, noise_scale: float, obstacle_at) -> None:  # noqa: ANN001
+        self.o, self.period, self.n, self.drones = model.o, model.period, n, drones
+        self.noise_scale, self.obstacle_at = noise_scale, obstacle_at
+        self.plume = _Mox(self.o, self.period, n // drones)  # an episode a row: the plume and the lag's gains
+        self.noise = _Mox(self.o, self.period, n)  # a drone a row: its baseline, drift and white noise
+        self.first = np.arange(n) % drones == 0
+        self.leads = np.flatnonzero(self.first)  # each episode's first drone's row, kept in step with compaction
+
+    def reset(self, rngs: list[np.random.Generator], x: np.ndarray, y: np.ndarray, source: np.ndarray) -> None:
+        seeds = draw_seeds(rngs)  # every drone draws its two, as GasModel.reset (the first) and join (the others)
+        lead, m = self.leads, self.plume
+        m.noise_scale = self.noise_scale
+        if self.obstacle_at is not None:
+            at = self.obstacle_at
+            m.obstacle_at = lambda px, py: at(px, py, rows=self.leads)
+        m.start(seeds[lead, 0], seeds[lead, 1], x[lead], y[lead], source[lead])
+        self.noise.noise_scale = self.noise_scale
+        self.noise._noise([np.random.default_rng(int(s)) for s in seeds[:, 1]])
+        self.last_x, self.last_y = x.copy(), y.copy()
+        self.r = self._at(x, y, source)
+
+    def _at(self, x: np.ndarray, y: np.ndarray, source: np.ndarray) -> np.ndarray:
+        assert self.plume.plume is not None
+        px, py = self.plume.frame(x, y, source)
+        return self.plume.plume.at_points(px.reshape(-1, self.drones), py.reshape(-1, self.drones)).ravel()
+
+    def sample(self, x: np.ndarray, y: np.ndarray, source: np.ndarray) -> np.ndarray:
+        m = self.plume
+        assert m.plume is not None, "reset() first"
+        px, py = m.frame(np.where(self.first, x, self.last_x), np.where(self.first, y, self.last_y), source)
+        px, py = px.reshape(-1, self.drones), py.reshape(-1, self.drones)
+        r = self.r
+        for _ in range(m.k):
+            m.plume.step(m.dt)
+            c = m.plume.at_points(px, py).ravel()
+            r = r + (c - r) * np.where(c > r, m.up, m.down)
+        self.r, self.last_x, self.last_y = r, x.copy(), y.copy()
+        return self.noise.read_out(r)
+
+    def compact(self, keep: np.ndarray) -> None:
+        episodes = keep[keep % self.drones == 0] // self.drones
+        self.plume.compact(episodes)
+        noise = self.noise  # the sensors' draws only: no plume of their own
+        noise.baseline, noise.n = noise.baseline[keep], len(keep)
+        noise.normals.compact(keep)
+        self.r, self.last_x, self.last_y = self.r[keep], self.last_x[keep], self.last_y[keep]
+        self.n = len(keep)
+        self.first = np.arange(self.n) % self.drones == 0
+        self.leads = np.flatnonzero(self.first)
 
 
 class Gas(Sensor):

@@ -295,6 +295,18 @@ class FilamentPlume:
         c = amplitude / self.r_sq[0] ** 1.5 * np.exp(-d_sq / (2.0 * self.r_sq[0]))
         return np.where(self.alive[0], c, 0.0).sum(axis=1)
 
+    def at_points(self, x: np.ndarray, y: np.ndarray, z: float = 0.0) -> np.ndarray:
+        """Each episode's concentration at each of its points (x[e, j], y[e, j], z), shape (episodes, points): a
+        batch of swarms, an episode's drones in its plume (:meth:`points`, the same arithmetic, for every
+        episode)."""
+        x = np.asarray(x, dtype=float).reshape(self.n, -1, 1)
+        y = np.asarray(y, dtype=float).reshape(self.n, -1, 1)
+        d_sq = (self.x[:, None] - x) ** 2 + (self.y[:, None] - y) ** 2 + (self.z[:, None] - z) ** 2
+        amplitude = self.s.puff_amount / math.sqrt(8.0 * math.pi ** 3)
+        r_sq = self.r_sq[:, None]
+        c = amplitude / r_sq ** 1.5 * np.exp(-d_sq / (2.0 * r_sq))
+        return np.where(self.alive[:, None], c, 0.0).sum(axis=2)
+
     def puff_count(self) -> np.ndarray:
         """Each episode's puffs alive."""
         return self.alive.sum(axis=1)
