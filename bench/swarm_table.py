@@ -6,13 +6,15 @@ reading over the radio, lossless and lossy, on held-out seeds, every rate and me
     python bench/swarm_table.py --sensor gas --drones 1 3 --loss 0 0.3   # the gas plume: plume-cast-tuned, swarm-plume
     python bench/swarm_table.py --drones 3 --loss 0 --swarm-tree swarm-heat-spaced.yaml   # another cooperative tree
     python bench/swarm_table.py --engine batch --episodes 1000 --drones 1 2 3 5      # every cell on the batch engine
+    python bench/swarm_table.py --sensor gas --alone-tree plume-cast-tuned-3.yaml --swarm-tree swarm-plume-tuned.yaml
 
 Each cell is one `bt-seek sweep` on ``--engine`` (the reference engine by default; ``batch`` flies every cell there,
 the radio and the cooperative trees' C included, but for a gas swarm), held-out seeds from ``--first-seed`` (20000),
 into ``--out``/NAME (a folder already holding the same sweep is resumed, not run again; a batch cell's NAME ends in
 ``-batch``). The
-baseline is ``trees/heat.yaml --set scenario.drones=N`` (``--sensor``'s baseline tree): the same drones, the same
-starts and the same fields, without the radio; the cooperative tree is ``trees/swarm-heat.yaml`` (its swarm tree).
+baseline is ``trees/heat.yaml --set scenario.drones=N`` (``--sensor``'s baseline tree, or ``--alone-tree``): the same
+drones, the same starts and the same fields, without the radio; the cooperative tree is ``trees/swarm-heat.yaml``
+(its swarm tree, or ``--swarm-tree``).
 Success is the first declaration within the success radius (any drone's); "time" is its median over the found
 episodes (95 % interval of the median), "path" the team's total path, median (quartiles); "finder's path" is, over
 the found episodes, the path of the drone that declared over its own shortest path from its start into the success
@@ -109,6 +111,8 @@ def main() -> None:
     ap.add_argument("--loss", type=float, nargs="+", default=[0.0, 0.3, 0.6])
     ap.add_argument("--swarm-tree", metavar="FILE",
                     help="the cooperative tree, a file in trees/ (default: the sensor's, e.g. swarm-heat.yaml)")
+    ap.add_argument("--alone-tree", metavar="FILE",
+                    help="the baseline tree, a file in trees/ (default: the sensor's, e.g. heat.yaml)")
     ap.add_argument("--episodes", type=int, default=200)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "sweeps" / "swarm")
@@ -122,9 +126,12 @@ def main() -> None:
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
     alone, shared, base_sets = SENSORS[a.sensor]
-    if a.swarm_tree and not (ROOT / "trees" / a.swarm_tree).is_file():
-        ap.error(f"--swarm-tree: no trees/{a.swarm_tree} (valid: "
-                 f"{', '.join(sorted(p.name for p in (ROOT / 'trees').glob('swarm-*.yaml')))})")
+    for flag, given in (("--swarm-tree", a.swarm_tree), ("--alone-tree", a.alone_tree)):
+        if given and not (ROOT / "trees" / given).is_file():
+            ap.error(f"{flag}: no trees/{given} (valid: "
+                     f"{', '.join(sorted(p.name for p in (ROOT / 'trees').glob('*.yaml')))})")
+    alone_tag = "" if not a.alone_tree or a.alone_tree == alone else f"{a.alone_tree.removesuffix('.yaml')}-"
+    alone = a.alone_tree or alone
     # the sensor's own cooperative tree keeps its folders' names (earlier sweeps are resumed); another is named
     tree_tag = "" if not a.swarm_tree or a.swarm_tree == shared else f"{a.swarm_tree.removesuffix('.yaml')}-"
     shared = a.swarm_tree or shared
@@ -137,7 +144,7 @@ def main() -> None:
     for n in a.drones:
         tag = "".join(f"-{x}" for x in a.sets).replace("scenario.", "").replace("=", "")
         tag += "-batch" if a.engine == "batch" else ""
-        rows = sweep(alone, a.out / f"{prefix}alone-{n}{tag}", a.episodes, a.workers, [f"scenario.drones={n}", *sets],
+        rows = sweep(alone, a.out / f"{prefix}{alone_tag}alone-{n}{tag}", a.episodes, a.workers, [f"scenario.drones={n}", *sets],
                      a.first_seed, a.engine)  # every N on one engine: like with like
         name = alone.removesuffix(".yaml")
         print(row(f"{name} (searching alone)" + (f" {' '.join(a.sets)}" if a.sets else ""), n, "none", rows), flush=True)
