@@ -437,3 +437,27 @@ def test_one_drone_of_any_size_needs_no_spacing():
     sc = scen.parse(to_section({"arena": [4.0, 3.0], "source": [3.0, 1.5], "start": [1.0, 1.5]}, "t.yaml", 1,
                                "scenario"), 0, 0.3)
     assert sc.team == ()
+
+
+@pytest.mark.parametrize("tuned,origin,team", [("swarm-plume-tuned", "swarm-plume", True),
+                                               ("plume-cast-tuned-3", "plume-cast-tuned", False)])
+def test_the_gas_trees_tuned_for_three_drones_are_their_origins_with_other_values(tuned, origin, team):
+    """swarm-plume-tuned and its baseline plume-cast-tuned-3 change only the values the header's tune searched
+    (the same twelve, and the two team parameters for the shared best), and fly three drones."""
+    import yaml
+
+    new, old = (yaml.safe_load((ROOT / "trees" / f"{n}.yaml").read_text()) for n in (tuned, origin))
+    assert new["tree"] == old["tree"] and new["sensor"] == old["sensor"] and new["run"] == old["run"]
+    def arena(scenario):
+        return {k: v for k, v in scenario.items() if k not in ("drones", "drone_spacing")}
+
+    assert new["scenario"]["drones"] == 3 and arena(new["scenario"]) == arena(old["scenario"])
+    searched = {"rise_level", "surge_time", "approach_level", "approach_speed", "near_level", "near_hits", "near_peak",
+                "cast_leg", "cast_growth", "cast_drift", "surge_speed", "cast_speed"} | (
+                   {"team_margin", "max_age"} if team else set())
+    changed = {k for k in old["parameters"] if new["parameters"][k] != old["parameters"][k]}
+    assert set(new["parameters"]) == set(old["parameters"]) and changed <= searched and len(changed) >= 10
+    header = (ROOT / "trees" / f"{tuned}.yaml").read_text().split("\nversion:")[0]
+    assert all(f"--space {k}=" in header for k in searched)  # the command that made it is in its header
+    tf = load_tree_file(ROOT / "trees" / f"{tuned}.yaml")
+    assert tf.scenario.value(scen.SCENARIO_PARAMS_BY_NAME["drones"]) == 3
