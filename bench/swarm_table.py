@@ -34,7 +34,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bt_seek.sweep.statistics import median_ci, wilson  # noqa: E402
+from bt_seek.sweep.statistics import finder, median_ci, wilson  # noqa: E402
 
 
 def sweep(tree: str, out: Path, episodes: int, workers: int, sets: list[str], first_seed: int,
@@ -66,16 +66,9 @@ def finders_ratio(rows: list[dict]) -> str:
     """The declaring drone's path over its own shortest path, over the found episodes: median [quartiles]."""
     ratios = []
     for r in rows:
-        if not r["found"]:
-            continue
-        team = r.get("team")
-        if not team:  # one drone: the run's own path and shortest
-            if r.get("shortest_path_m"):
-                ratios.append(r["path_length_m"] / r["shortest_path_m"])
-            continue
-        finder = min((m for m in team if m["declared_time_s"] is not None), key=lambda m: m["declared_time_s"])
-        if finder.get("shortest_path_m"):
-            ratios.append(finder["path_length_m"] / finder["shortest_path_m"])
+        f = finder(r)  # one drone: the run itself; a swarm: the first to declare, as its SPL is
+        if r["found"] and f.get("shortest_path_m"):
+            ratios.append(f["path_length_m"] / f["shortest_path_m"])
     if not ratios:
         return "-"
     q1, m, q3 = np.quantile(ratios, [0.25, 0.5, 0.75])
