@@ -369,10 +369,9 @@ class GasBatch(BatchField):
         in one plume, each drone's MOX its own, as :meth:`GasModel.share` (:class:`_BatchTeams`). Other layouts
         cannot share (NotImplementedError: the world runs the reference models)."""
         leaders = np.asarray(leaders)
-        firsts = np.flatnonzero(np.arange(len(leaders)) == leaders)
-        drones = len(leaders) // max(len(firsts), 1)
-        if len(leaders) == 0 or drones * len(firsts) != len(leaders) \
-                or not np.array_equal(leaders, np.repeat(firsts, drones)) or not np.array_equal(firsts % drones, 0 * firsts):
+        n = len(leaders)
+        drones = int(np.count_nonzero(leaders == leaders[0])) if n else 0
+        if not drones or n % drones or not np.array_equal(leaders, np.repeat(np.arange(0, n, drones), drones)):
             raise NotImplementedError("GasBatch shares a plume only between an episode's consecutive rows")
         self._drones = drones
 
